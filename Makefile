@@ -1,0 +1,53 @@
+# Set-up and everyday commands. Everything runs inside .venv, created on first use.
+PY ?= python3.11
+VENV := .venv
+BIN := $(VENV)/bin
+STAMP_BASE := $(VENV)/.stamp-base
+STAMP_TEST := $(VENV)/.stamp-test
+STAMP_RL := $(VENV)/.stamp-rl
+TORCH_PIN := torch==2.13.0
+export PYGAME_HIDE_SUPPORT_PROMPT := 1
+export SDL_VIDEODRIVER ?= dummy
+export MPLBACKEND := Agg
+
+.PHONY: demo test lint install install-test install-rl bench clean
+
+$(BIN)/python:
+	$(PY) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --upgrade pip
+
+$(STAMP_BASE): $(BIN)/python pyproject.toml
+	$(BIN)/pip install --quiet -e ".[video]"
+	touch $@
+
+# torch is pinned to the CPU wheel that lies on this machine's disk; any other request
+# pulls a multi-GB CUDA build.
+$(STAMP_RL): $(STAMP_BASE)
+	$(BIN)/pip install --quiet "$(TORCH_PIN)"
+	$(BIN)/pip install --quiet -e ".[rl,video]" "$(TORCH_PIN)"
+	touch $@
+
+$(STAMP_TEST): $(STAMP_RL)
+	$(BIN)/pip install --quiet -e ".[dev,rl,video]" "$(TORCH_PIN)"
+	touch $@
+
+install: $(STAMP_BASE)
+install-rl: $(STAMP_RL)
+install-test: $(STAMP_TEST)
+
+demo: $(STAMP_BASE)
+	$(BIN)/dsbp demo --out results
+
+test: $(STAMP_TEST)
+	$(BIN)/ruff check .
+	$(BIN)/python -m pytest -q -n 2 tests
+
+lint: $(STAMP_TEST)
+	$(BIN)/ruff check .
+
+bench: $(STAMP_TEST)
+	$(BIN)/pip install --quiet -e ".[bench]" "$(TORCH_PIN)" || echo "bench extra not fully installable; peers will be skipped"
+	for f in benchmarks/*.py; do $(BIN)/python $$f || exit 1; done
+
+clean:
+	rm -rf $(VENV) build *.egg-info results

@@ -1,0 +1,1 @@
+"""agents: the DSBP expert, RL baselines and the planner-vs-RL evaluation."""

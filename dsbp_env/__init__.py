@@ -1,0 +1,59 @@
+"""dsbp_env: bicycle-model cars, integrators, scenarios and the PettingZoo environment.
+
+Public names are resolved lazily so that ``import dsbp_env`` stays cheap (no pygame, no
+PettingZoo import until an environment is built).
+"""
+
+from __future__ import annotations
+
+import importlib
+from typing import Any
+
+from dsbp_env.scenarios.scenario import Scenario, VehicleSpec
+from dsbp_env.vehicle import STATE_DIM, STATE_NAMES, VehicleParams, bicycle_dynamics
+
+_LAZY: dict[str, str] = {
+    # integrators
+    "INTEGRATORS": "dsbp_env.integrators",
+    "integrate": "dsbp_env.integrators",
+    "get_integrator": "dsbp_env.integrators",
+    # scenarios
+    "load_scenario": "dsbp_env.scenarios.io",
+    "scenario_from_dict": "dsbp_env.scenarios.io",
+    "BUILTIN_SCENARIOS": "dsbp_env.scenarios.builtin",
+    "procedural_scenario": "dsbp_env.scenarios.procedural",
+    # environments
+    "EnvConfig": "dsbp_env.envs.config",
+    "parallel_env": "dsbp_env.envs.parallel",
+    "env": "dsbp_env.envs.parallel",
+    "raw_env": "dsbp_env.envs.parallel",
+    "DSBPParallelEnv": "dsbp_env.envs.parallel",
+    "SingleCarEnv": "dsbp_env.envs.single_car",
+    # rendering
+    "Renderer": "dsbp_env.render.renderer",
+    "record_episode": "dsbp_env.render.video",
+    "write_video": "dsbp_env.render.video",
+}
+
+__all__ = [
+    "STATE_DIM",
+    "STATE_NAMES",
+    "Scenario",
+    "VehicleParams",
+    "VehicleSpec",
+    "bicycle_dynamics",
+    *sorted(_LAZY),
+]
+
+
+def __getattr__(name: str) -> Any:
+    module = _LAZY.get(name)
+    if module is None:
+        raise AttributeError(f"module 'dsbp_env' has no attribute {name!r}")
+    value = getattr(importlib.import_module(module), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_LAZY))

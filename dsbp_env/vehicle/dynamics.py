@@ -1,0 +1,138 @@
+"""Dynamic bicycle model with linear tire forces, blended to the kinematic bicycle at low speed.
+
+State order (the last axis of every state array): ``(X, Y, theta, v_x, v_y, r)``
+— position of the centre of gravity [m], heading [rad], longitudinal and lateral body
+velocity [m/s], yaw rate [rad/s].
+
+With no longitudinal tire force (``F_xf = F_xr = 0``: the paper holds ``v_x`` constant) the
+model is::
+
+    Xdot   = v_x cos(theta) - v_y sin(theta)
+    Ydot   = v_x sin(theta) + v_y cos(theta)
+    thdot  = r
+    v_xdot = a                                   (0 in the paper; the env's acceleration input)
+    v_ydot = (F_yf cos(delta) + F_yr) / m - v_x r
+    rdot   = (L_f F_yf cos(delta) - L_r F_yr) / I_z
+    F_yf = -C_af alpha_f,  F_yr = -C_ar alpha_r
+    alpha_f = (v_y + L_f r) / v_x - delta,  alpha_r = (v_y - L_r r) / v_x
+
+Corrections to the seed paper's equations (its LaTeX draft has typos):
+
+1. ``alpha_r``'s denominator is ``v_x``, not ``v_y``, and its yaw term uses ``L_r``, not ``L_f``.
+2. The reduced ``rdot`` equation lost a closing parenthesis and its ``- F_xf sin(delta)`` term;
+   with ``F_xf = 0`` it reads ``(L_f F_yf cos(delta) - L_r F_yr) / I_z`` as above.
+3. The reduced ``v_ydot`` keeps the ``- F_xf sin(delta) / m`` term of the full model in the
+   paper; it is zero here because ``F_xf = 0``.
+
+Low speed. The slip angles divide by ``v_x``. Below ``params.kinematic_speed_low`` the lateral
+states follow the kinematic bicycle instead: ``r -> v_x tan(delta) / L`` and
+``v_y -> L_r r`` (the velocity of the centre of gravity of a car whose rear axle does not slip),
+reached by first-order relaxation with time constant ``params.kinematic_relaxation_time`` plus
+the exact derivative of those values under acceleration. Between ``kinematic_speed_low`` and
+``kinematic_speed_high`` the two right-hand sides are blended with a C1 smoothstep weight; above
+it the model is exactly the dynamic bicycle. The dynamic branch divides by
+``max(v_x, kinematic_speed_low)``, so ``v_x = 0`` is valid and never produces NaN.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from dsbp_env.vehicle.params import DEFAULT_PARAMS, VehicleParams
+
+STATE_DIM = 6
+STATE_NAMES = ("X", "Y", "theta", "v_x", "v_y", "r")
+X, Y, THETA, VX, VY, R = range(STATE_DIM)
+
+
+def _check_states(states: ArrayLike) -> NDArray[np.float64]:
+    arr = np.asarray(states, dtype=np.float64)
+    if arr.ndim == 0 or arr.shape[-1] != STATE_DIM:
+        raise ValueError(
+            f"states must have shape (N, {STATE_DIM}) ordered {STATE_NAMES}, got shape {arr.shape}"
+        )
+    return arr
+
+
+def dynamic_weight(vx: NDArray[np.float64], params: VehicleParams) -> NDArray[np.float64]:
+    """Weight of the dynamic model in the blend: 0 below the low threshold, 1 above the high."""
+    u = (vx - params.kinematic_speed_low) / (params.kinematic_speed_high - params.kinematic_speed_low)
+    u = np.clip(u, 0.0, 1.0)
+    return u * u * (3.0 - 2.0 * u)
+
+
+def bicycle_dynamics(
+    states: ArrayLike,
+    steer: ArrayLike,
+    params: VehicleParams = DEFAULT_PARAMS,
+    accel: ArrayLike | None = None,
+) -> NDArray[np.float64]:
+    """Time derivatives of a batch of states ``(N, 6)`` under steer angles ``delta`` [rad].
+
+    ``steer`` (and the optional longitudinal acceleration ``accel`` [m/s^2]; default 0, the
+    paper's constant-speed model) broadcast against ``states[..., 0]``. Returns an array with the
+    shape of ``states``. No Python loop over the batch.
+    """
+    x = _check_states(states)
+    delta = np.asarray(steer, dtype=np.float64)
+    theta, vx, vy, r = x[..., THETA], x[..., VX], x[..., VY], x[..., R]
+    a = np.zeros_like(vx) if accel is None else np.broadcast_to(np.asarray(accel, float), vx.shape)
+    delta = np.broadcast_to(delta, vx.shape)
+
+    out = np.empty(np.broadcast_shapes(x.shape, (*vx.shape, STATE_DIM)))
+    c, s = np.cos(theta), np.sin(theta)
+    out[..., X] = vx * c - vy * s
+    out[..., Y] = vx * s + vy * c
+    out[..., THETA] = r
+    out[..., VX] = a
+
+    p = params
+    # Dynamic (linear tire) branch; the denominator is floored so v_x = 0 stays finite.
+    v_safe = np.maximum(vx, p.kinematic_speed_low)
+    alpha_f = (vy + p.lf * r) / v_safe - delta
+    alpha_r = (vy - p.lr * r) / v_safe
+    fyf = -p.cornering_stiffness_front * alpha_f
+    fyr = -p.cornering_stiffness_rear * alpha_r
+    cos_d = np.cos(delta)
+    dvy_dyn = (fyf * cos_d + fyr) / p.mass - vx * r
+    dr_dyn = (p.lf * fyf * cos_d - p.lr * fyr) / p.yaw_inertia
+
+    # Kinematic branch: relax to the no-slip values and follow their change under accel.
+    curvature = np.tan(delta) / p.wheelbase
+    r_kin = vx * curvature
+    vy_kin = p.lr * r_kin
+    tau = p.kinematic_relaxation_time
+    dr_kin = (r_kin - r) / tau + curvature * a
+    dvy_kin = (vy_kin - vy) / tau + p.lr * curvature * a
+
+    w = dynamic_weight(vx, p)
+    out[..., VY] = w * dvy_dyn + (1.0 - w) * dvy_kin
+    out[..., R] = w * dr_dyn + (1.0 - w) * dr_kin
+    return out
+
+
+def steady_state_yaw_rate(vx: float, steer: float, params: VehicleParams = DEFAULT_PARAMS) -> float:
+    """Linear understeer-gradient steady yaw rate ``r = v delta / (L + K_us v^2)`` [rad/s]."""
+    return vx * steer / (params.wheelbase + params.understeer_gradient * vx * vx)
+
+
+def lateral_jacobian(
+    vx: float, steer: float = 0.0, params: VehicleParams = DEFAULT_PARAMS
+) -> NDArray[np.float64]:
+    """2x2 matrix A of the lateral dynamics d(v_y, r)/dt = A (v_y, r) + b(delta) at speed vx.
+
+    The front stiffness enters as ``C_af cos(delta)``. Above ``kinematic_speed_high`` the lateral
+    subsystem is exactly linear, so A's eigenvalues decide explicit-integrator stability (the
+    integrator study quotes them).
+    """
+    p = params
+    cf = p.cornering_stiffness_front * np.cos(steer)
+    cr, m, iz = p.cornering_stiffness_rear, p.mass, p.yaw_inertia
+    v = max(float(vx), p.kinematic_speed_low)
+    return np.array(
+        [
+            [-(cf + cr) / (m * v), -(p.lf * cf - p.lr * cr) / (m * v) - v],
+            [-(p.lf * cf - p.lr * cr) / (iz * v), -(p.lf**2 * cf + p.lr**2 * cr) / (iz * v)],
+        ]
+    )

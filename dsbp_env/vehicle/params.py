@@ -1,0 +1,91 @@
+"""Vehicle parameters of the dynamic bicycle model (frozen, with units)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, fields
+from typing import Any
+
+
+@dataclass(frozen=True)
+class VehicleParams:
+    """Physical and actuator parameters of one car (defaults: a mid-size saloon).
+
+    The dynamic model uses ``mass`` … ``cornering_stiffness_rear``; the footprint is the
+    ``length`` × ``width`` rectangle centred on the centre of gravity; the actuator limits are
+    used by the environment (the planner holds ``v_x`` constant).
+    """
+
+    mass: float = 1500.0  # m [kg]
+    yaw_inertia: float = 2500.0  # I_z [kg m^2]
+    lf: float = 1.2  # L_f, centre of gravity to front axle [m]
+    lr: float = 1.6  # L_r, centre of gravity to rear axle [m]
+    cornering_stiffness_front: float = 80_000.0  # C_alpha_f [N/rad]
+    cornering_stiffness_rear: float = 80_000.0  # C_alpha_r [N/rad]
+    length: float = 4.5  # footprint length [m]
+    width: float = 1.8  # footprint width [m]
+    max_steer: float = 0.6  # |delta| limit [rad]
+    max_steer_rate: float = 1.0  # |d delta / dt| limit [rad/s] (environment actuator)
+    max_accel: float = 3.0  # longitudinal acceleration limit [m/s^2] (environment actuator)
+    max_brake: float = 6.0  # longitudinal deceleration limit [m/s^2] (environment actuator)
+    max_speed: float = 20.0  # speed command limit [m/s]
+    # Below ``kinematic_speed_low`` the lateral dynamics are those of the kinematic bicycle;
+    # above ``kinematic_speed_high`` they are the dynamic (linear-tire) bicycle; in between the
+    # two right-hand sides are blended with a C1 smoothstep weight.
+    kinematic_speed_low: float = 1.0  # [m/s]
+    kinematic_speed_high: float = 3.0  # [m/s]
+    # In the kinematic regime v_y and r relax to their kinematic values with this time constant.
+    kinematic_relaxation_time: float = 0.05  # [s]
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if not isinstance(value, int | float) or isinstance(value, bool):
+                raise TypeError(f"VehicleParams.{f.name} must be a number, got {value!r}")
+            if not math.isfinite(value) or value <= 0.0:
+                raise ValueError(f"VehicleParams.{f.name} must be finite and > 0, got {value!r}")
+        if self.kinematic_speed_high <= self.kinematic_speed_low:
+            raise ValueError(
+                "VehicleParams.kinematic_speed_high must exceed kinematic_speed_low, got "
+                f"{self.kinematic_speed_high} <= {self.kinematic_speed_low}"
+            )
+        if self.max_steer >= math.pi / 2:
+            raise ValueError(f"VehicleParams.max_steer must be < pi/2 rad, got {self.max_steer}")
+
+    @property
+    def wheelbase(self) -> float:
+        """L = L_f + L_r [m]."""
+        return self.lf + self.lr
+
+    @property
+    def understeer_gradient(self) -> float:
+        """K_us = m (L_r / C_af - L_f / C_ar) / L [rad s^2 / m] (> 0: understeer)."""
+        m, L = self.mass, self.wheelbase
+        return m * (self.lr / self.cornering_stiffness_front
+                    - self.lf / self.cornering_stiffness_rear) / L
+
+    @property
+    def circumradius(self) -> float:
+        """Half the footprint diagonal [m]: a disc of this radius covers the car."""
+        return 0.5 * math.hypot(self.length, self.width)
+
+    def to_dict(self) -> dict[str, float]:
+        """Plain-dict form (JSON friendly)."""
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any], *, where: str = "params") -> VehicleParams:
+        """Build from a dict; unknown keys raise a ValueError naming them and ``where``."""
+        if not isinstance(data, dict):
+            raise TypeError(f"{where} must be an object/dict, got {type(data).__name__}")
+        known = {f.name for f in fields(cls)}
+        unknown = sorted(set(data) - known)
+        if unknown:
+            raise ValueError(f"{where}: unknown vehicle parameter(s) {unknown}; valid: {sorted(known)}")
+        try:
+            return cls(**data)
+        except (TypeError, ValueError) as exc:
+            raise type(exc)(f"{where}: {exc}") from None
+
+
+DEFAULT_PARAMS = VehicleParams()

@@ -1,0 +1,1 @@
+"""planners: kinodynamic RRT, IRRT, velocity tuning (VT) and DSBP."""

@@ -57,3 +57,16 @@ def __getattr__(name: str) -> Any:
 
 def __dir__() -> list[str]:
     return sorted(set(globals()) | set(_LAZY))
+
+
+def _register_gymnasium_envs() -> None:
+    """Register ``dsbp_env/SingleCar-v0`` with Gymnasium (entry point imported on make)."""
+    import gymnasium
+
+    if "dsbp_env/SingleCar-v0" not in gymnasium.registry:
+        gymnasium.register(
+            id="dsbp_env/SingleCar-v0", entry_point="dsbp_env.envs.single_car:SingleCarEnv"
+        )
+
+
+_register_gymnasium_envs()

@@ -8,9 +8,10 @@ Imports stay inside the commands, so ``dsbp --help`` is fast.
 from __future__ import annotations
 
 import argparse
-import importlib
 import sys
 from collections.abc import Sequence
+
+from dsbp_env.cli import register_modules
 
 # Order of the packages whose ``cli.register`` contributes subcommands.
 _CLI_MODULES = ("dsbp_env.cli", "planners.cli", "agents.commands")
@@ -24,14 +25,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     sub.required = True
-    for name in _CLI_MODULES:
-        try:
-            module = importlib.import_module(name)
-        except ModuleNotFoundError as exc:
-            if exc.name == name:  # that package has no commands yet
-                continue
-            raise
-        module.register(sub)
+    register_modules(sub, _CLI_MODULES)
     return parser
 
 

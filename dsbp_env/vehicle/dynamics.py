@@ -57,7 +57,8 @@ def _check_states(states: ArrayLike) -> NDArray[np.float64]:
 
 def dynamic_weight(vx: NDArray[np.float64], params: VehicleParams) -> NDArray[np.float64]:
     """Weight of the dynamic model in the blend: 0 below the low threshold, 1 above the high."""
-    u = (vx - params.kinematic_speed_low) / (params.kinematic_speed_high - params.kinematic_speed_low)
+    lo, hi = params.kinematic_speed_low, params.kinematic_speed_high
+    u = (vx - lo) / (hi - lo)
     u = np.clip(u, 0.0, 1.0)
     return u * u * (3.0 - 2.0 * u)
 

@@ -81,7 +81,9 @@ class VehicleParams:
         known = {f.name for f in fields(cls)}
         unknown = sorted(set(data) - known)
         if unknown:
-            raise ValueError(f"{where}: unknown vehicle parameter(s) {unknown}; valid: {sorted(known)}")
+            raise ValueError(
+                f"{where}: unknown vehicle parameter(s) {unknown}; valid: {sorted(known)}"
+            )
         try:
             return cls(**data)
         except (TypeError, ValueError) as exc:

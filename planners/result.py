@@ -1,0 +1,179 @@
+"""What a planner returns: status, budget, statistics, the tree and the result record.
+
+Statuses (``PlannerStatus``):
+
+- ``EXACT``: the path ends inside the goal region.
+- ``APPROXIMATE``: the budget ran out; the path leads to the tree node nearest the goal, and that
+  node is strictly nearer the goal than the start is (some progress was made).
+- ``TIMEOUT``: the budget ran out with no progress toward the goal; the path is empty.
+- ``INVALID_START``: the start pose is out of bounds or in collision (with the margin).
+- ``INVALID_GOAL``: the goal centre is out of bounds or no footprint could be valid there.
+- ``INFEASIBLE``: proven unsolvable before searching (e.g. the goal is not connected to the start
+  in the free space of the configuration-space distance field).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from enum import Enum
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from planners.trajectory import Trajectory
+
+
+class PlannerStatus(Enum):
+    """Outcome of ``solve``; only ``EXACT`` counts as success."""
+
+    EXACT = "exact"
+    APPROXIMATE = "approximate"
+    TIMEOUT = "timeout"
+    INVALID_START = "invalid_start"
+    INVALID_GOAL = "invalid_goal"
+    INFEASIBLE = "infeasible"
+
+
+@dataclass(frozen=True)
+class Budget:
+    """Planning budget: stop after ``max_iterations`` iterations and/or ``max_seconds`` [s].
+
+    At least one limit must be set; whichever is reached first stops the planner.
+    """
+
+    max_iterations: int | None = None  # iterations (samples drawn)
+    max_seconds: float | None = 5.0  # wall-clock seconds [s]
+
+    def __post_init__(self) -> None:
+        if self.max_iterations is None and self.max_seconds is None:
+            raise ValueError("Budget needs max_iterations or max_seconds (both are None)")
+        if self.max_iterations is not None:
+            if isinstance(self.max_iterations, bool) or not isinstance(
+                self.max_iterations, int | np.integer
+            ):
+                raise TypeError(
+                    f"Budget.max_iterations must be an int or None, got {self.max_iterations!r}"
+                )
+            if self.max_iterations < 1:
+                raise ValueError(f"Budget.max_iterations must be >= 1, got {self.max_iterations}")
+        if self.max_seconds is not None:
+            if isinstance(self.max_seconds, bool) or not isinstance(
+                self.max_seconds, int | float | np.floating
+            ):
+                raise TypeError(
+                    f"Budget.max_seconds must be a number or None, got {self.max_seconds!r}"
+                )
+            if not math.isfinite(self.max_seconds) or self.max_seconds <= 0.0:
+                raise ValueError(
+                    f"Budget.max_seconds must be finite and > 0, got {self.max_seconds}"
+                )
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> Budget:
+        """Build from a dict; unknown keys raise a ValueError naming them."""
+        known = {"max_iterations", "max_seconds"}
+        unknown = sorted(set(data) - known)
+        if unknown:
+            raise ValueError(f"Budget: unknown key(s) {unknown}; valid: {sorted(known)}")
+        return cls(**data)
+
+    def exhausted(self, iterations: int, seconds: float) -> bool:
+        """True once either limit is reached."""
+        if self.max_iterations is not None and iterations >= self.max_iterations:
+            return True
+        return self.max_seconds is not None and seconds >= self.max_seconds
+
+
+@dataclass(frozen=True)
+class PlanStats:
+    """Counters of one ``solve`` call."""
+
+    iterations: int  # samples drawn
+    nodes: int  # tree size including the root
+    seconds: float  # wall-clock time of solve [s]
+
+
+@dataclass(frozen=True)
+class Tree:
+    """A search tree: node positions, parent indices (-1 for the root) and optional states.
+
+    ``edges`` (optional, (n, S, 2)) holds the sampled positions of the motion that reaches each
+    node from its parent (row 0, the root, is ignored); with it ``segments()`` draws the true
+    curved edges instead of straight chords.
+    """
+
+    positions: NDArray[np.float64]  # (n, 2) [m]
+    parents: NDArray[np.int64]  # (n,) parent index, -1 for the root
+    states: NDArray[np.float64] | None = None  # (n, 6) full states, optional
+    edges: NDArray[np.float64] | None = field(default=None, repr=False)  # (n, S, 2) optional
+
+    def __post_init__(self) -> None:
+        pos = np.asarray(self.positions, dtype=np.float64).reshape(-1, 2)
+        par = np.asarray(self.parents, dtype=np.int64).reshape(-1)
+        if par.shape[0] != pos.shape[0]:
+            raise ValueError(
+                f"Tree.parents has {par.shape[0]} entries but positions has {pos.shape[0]}"
+            )
+        if np.any(par >= pos.shape[0]) or np.any(par < -1):
+            raise ValueError("Tree.parents must be -1 or a valid node index")
+        object.__setattr__(self, "positions", pos)
+        object.__setattr__(self, "parents", par)
+        if self.states is not None:
+            st = np.asarray(self.states, dtype=np.float64)
+            if st.shape != (pos.shape[0], 6):
+                raise ValueError(f"Tree.states must have shape ({pos.shape[0]}, 6), got {st.shape}")
+            object.__setattr__(self, "states", st)
+        if self.edges is not None:
+            ed = np.asarray(self.edges, dtype=np.float64)
+            if ed.ndim != 3 or ed.shape[0] != pos.shape[0] or ed.shape[2] != 2:
+                raise ValueError(
+                    f"Tree.edges must have shape ({pos.shape[0]}, S, 2), got {ed.shape}"
+                )
+            object.__setattr__(self, "edges", ed)
+
+    @classmethod
+    def empty(cls) -> Tree:
+        """A tree with no nodes."""
+        return cls(np.zeros((0, 2)), np.zeros(0, dtype=np.int64))
+
+    @property
+    def n_nodes(self) -> int:
+        """Number of nodes."""
+        return int(self.positions.shape[0])
+
+    def segments(self) -> NDArray[np.float64]:
+        """(E, 2, 2) line segments for drawing (parent→child chords, or the sampled edges)."""
+        child = np.flatnonzero(self.parents >= 0)
+        if child.size == 0:
+            return np.zeros((0, 2, 2))
+        if self.edges is None:
+            return np.stack([self.positions[self.parents[child]], self.positions[child]], axis=1)
+        pts = self.edges[child]  # (c, S, 2)
+        return np.stack([pts[:, :-1], pts[:, 1:]], axis=2).reshape(-1, 2, 2)
+
+    def path_to(self, node: int) -> NDArray[np.int64]:
+        """Node indices from the root to ``node`` (inclusive)."""
+        if not 0 <= node < self.n_nodes:
+            raise ValueError(f"node {node} is not in the tree (0..{self.n_nodes - 1})")
+        out = [node]
+        while self.parents[out[-1]] >= 0:
+            out.append(int(self.parents[out[-1]]))
+        return np.asarray(out[::-1], dtype=np.int64)
+
+
+@dataclass(frozen=True)
+class PlanResult:
+    """Status, path (never None; empty on failure), tree and stats of one ``solve`` call."""
+
+    status: PlannerStatus
+    path: Trajectory
+    tree: Tree
+    stats: PlanStats
+    message: str = ""  # human-readable reason (why it failed, or which goal check passed)
+
+    @property
+    def success(self) -> bool:
+        """True iff the status is ``EXACT``."""
+        return self.status is PlannerStatus.EXACT

@@ -1,0 +1,79 @@
+"""Shared vectorized predicates on segments and polygons (float64, broadcasting).
+
+Conventions: segments are closed (touching endpoints intersect), polygons are ``(M, 2)``
+vertex arrays, not closed (the last vertex is not repeated), either orientation.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+
+def cross2(u: NDArray[np.float64], v: NDArray[np.float64]) -> NDArray[np.float64]:
+    """z-component of the cross product of ``(..., 2)`` vectors."""
+    return u[..., 0] * v[..., 1] - u[..., 1] * v[..., 0]
+
+
+def segments_intersect(
+    p0: ArrayLike, p1: ArrayLike, q0: ArrayLike, q1: ArrayLike
+) -> NDArray[np.bool_]:
+    """Whether closed segments ``p0-p1`` and ``q0-q1`` intersect (touching and collinear overlap
+    count); arguments are ``(..., 2)`` arrays that broadcast together."""
+    a0, a1, b0, b1 = (np.asarray(x, dtype=np.float64) for x in (p0, p1, q0, q1))
+    d1 = cross2(b1 - b0, a0 - b0)
+    d2 = cross2(b1 - b0, a1 - b0)
+    d3 = cross2(a1 - a0, b0 - a0)
+    d4 = cross2(a1 - a0, b1 - a0)
+    lo_a, hi_a = np.minimum(a0, a1), np.maximum(a0, a1)
+    lo_b, hi_b = np.minimum(b0, b1), np.maximum(b0, b1)
+    boxes = ((lo_a <= hi_b) & (lo_b <= hi_a)).all(axis=-1)
+    return (d1 * d2 <= 0.0) & (d3 * d4 <= 0.0) & boxes
+
+
+def validate_polygon(polygon: ArrayLike, name: str) -> NDArray[np.float64]:
+    """Return ``polygon`` as a finite ``(M, 2)`` float array with ``M >= 3`` and non-zero area.
+
+    A closing vertex equal to the first one is dropped. Raises ``ValueError`` naming ``name``.
+    """
+    try:
+        poly = np.array(polygon, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{name} must be an (M, 2) array of (x, y) vertices: {exc}") from exc
+    if poly.ndim != 2 or poly.shape[1] != 2:
+        raise ValueError(f"{name} must have shape (M, 2) (x, y vertices), got shape {poly.shape}")
+    if poly.shape[0] > 3 and np.array_equal(poly[0], poly[-1]):
+        poly = poly[:-1]
+    if poly.shape[0] < 3:
+        raise ValueError(f"{name} needs at least 3 vertices, got {poly.shape[0]}")
+    if not np.isfinite(poly).all():
+        raise ValueError(f"{name} has NaN or inf coordinates")
+    nxt = np.roll(poly, -1, axis=0)
+    area = 0.5 * float(np.sum(poly[:, 0] * nxt[:, 1] - nxt[:, 0] * poly[:, 1]))
+    scale = float(np.abs(poly - poly.mean(axis=0)).max()) ** 2
+    if not abs(area) > 1e-12 * max(scale, 1e-300):
+        raise ValueError(f"{name} has zero area (all vertices collinear or repeated)")
+    return poly
+
+
+def points_in_polygon(points: ArrayLike, polygon: ArrayLike) -> NDArray[np.bool_]:
+    """Crossing-number test: which of ``points (N, 2)`` lie inside ``polygon (M, 2)``.
+
+    Works for non-convex simple polygons; points exactly on the boundary may go either way.
+    """
+    pts = np.asarray(points, dtype=np.float64)
+    if pts.ndim != 2 or pts.shape[1] != 2:
+        raise ValueError(f"points must have shape (N, 2), got shape {pts.shape}")
+    if not math.isfinite(float(pts.sum())):
+        raise ValueError("points contain NaN or inf")
+    poly = validate_polygon(polygon, "polygon")
+    x0, y0 = poly[:, 0], poly[:, 1]
+    nxt = np.roll(poly, -1, axis=0)
+    ex, ey = nxt[:, 0] - x0, nxt[:, 1] - y0
+    px, py = pts[:, 0:1], pts[:, 1:2]
+    straddle = (y0 > py) != (nxt[:, 1] > py)
+    side = ex * (py - y0) - (px - x0) * ey
+    crossing = straddle & ((side > 0.0) == (ey > 0.0))
+    return (np.count_nonzero(crossing, axis=1) & 1).astype(bool)

@@ -1,0 +1,271 @@
+"""Checks that turn raw scenario data into a valid :class:`Scenario`, with clear errors.
+
+Every error names the offending field by its path in the JSON document, e.g.
+``vehicles[1].start: car footprint intersects obstacle 3``. Ill-typed values raise
+``TypeError``; missing fields, unknown keys and bad values raise ``ValueError``.
+
+Two stages:
+
+1. :func:`parse_scenario_data` checks the structure (required and unknown keys, types, finite
+   numbers, polygon vertex counts, positive radii and speeds, integer priorities) and builds a
+   normalised ``Scenario`` (tuples of floats).
+2. :func:`check_scenario_geometry` checks what needs geometry: simple polygons with an area,
+   start footprints (``length`` × ``width`` rectangle) inside the bounds and clear of every
+   obstacle and of each other, goal centres inside the bounds and outside every obstacle.
+
+:func:`validate_scenario` runs both on a ``Scenario`` object built by hand.
+"""
+
+from __future__ import annotations
+
+import difflib
+import math
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import numpy as np
+import shapely
+from shapely.geometry import Point as ShapelyPoint
+from shapely.geometry import Polygon as ShapelyPolygon
+from shapely.geometry import box
+
+from dsbp_env.scenarios.scenario import Scenario, VehicleSpec
+from dsbp_env.vehicle.params import DEFAULT_PARAMS, VehicleParams
+
+SCENARIO_KEYS_REQUIRED: tuple[str, ...] = ("name", "bounds", "obstacles", "vehicles")
+SCENARIO_KEYS_OPTIONAL: tuple[str, ...] = ("description",)
+VEHICLE_KEYS_REQUIRED: tuple[str, ...] = ("start", "goal")
+VEHICLE_KEYS_OPTIONAL: tuple[str, ...] = ("goal_radius", "speed", "priority", "params")
+
+_VEHICLE_DEFAULTS = VehicleSpec(start=(0.0, 0.0, 0.0), goal=(0.0, 0.0))
+
+
+def _type_name(value: Any) -> str:
+    return type(value).__name__
+
+
+def _check_keys(
+    data: Any, where: str, required: Sequence[str], optional: Sequence[str]
+) -> Mapping[str, Any]:
+    """``data`` must be a mapping holding every required key and no unknown key."""
+    if not isinstance(data, Mapping):
+        raise TypeError(f"{where}: must be an object (dict), got {_type_name(data)}")
+    valid = (*required, *optional)
+    for key in data:
+        if not isinstance(key, str):
+            raise TypeError(f"{where}: keys must be strings, got {key!r}")
+    unknown = [k for k in data if k not in valid]
+    if unknown:
+        hints = []
+        for key in unknown:
+            close = difflib.get_close_matches(key, valid, n=1)
+            hints.append(f"{key!r}" + (f" (did you mean {close[0]!r}?)" if close else ""))
+        raise ValueError(
+            f"{where}: unknown key(s) {', '.join(hints)}; valid keys: {', '.join(valid)}"
+        )
+    missing = [k for k in required if k not in data]
+    if missing:
+        raise ValueError(f"{where}: missing required key(s) {', '.join(map(repr, missing))}")
+    return data
+
+
+def _number(value: Any, where: str) -> float:
+    """A finite real number (bools are rejected)."""
+    if isinstance(value, bool) or not isinstance(value, int | float | np.integer | np.floating):
+        raise TypeError(f"{where}: must be a number, got {_type_name(value)} {value!r}")
+    out = float(value)
+    if not math.isfinite(out):
+        raise ValueError(f"{where}: must be finite, got {value!r}")
+    return out
+
+
+def _positive(value: Any, where: str, unit: str) -> float:
+    out = _number(value, where)
+    if out <= 0.0:
+        raise ValueError(f"{where}: must be > 0 {unit}, got {out!r}")
+    return out
+
+
+def _sequence(value: Any, where: str) -> Sequence[Any]:
+    """A list/tuple/array (not a string or mapping)."""
+    if isinstance(value, np.ndarray):
+        return list(value)
+    if isinstance(value, str | bytes | Mapping) or not isinstance(value, Sequence):
+        raise TypeError(f"{where}: must be a list, got {_type_name(value)} {value!r}")
+    return value
+
+
+def _numbers(value: Any, where: str, n: int, what: str) -> tuple[float, ...]:
+    seq = _sequence(value, where)
+    if len(seq) != n:
+        raise ValueError(f"{where}: must be {what} ({n} numbers), got {len(seq)} value(s)")
+    return tuple(_number(x, f"{where}[{i}]") for i, x in enumerate(seq))
+
+
+def _integer(value: Any, where: str) -> int:
+    if isinstance(value, bool) or not isinstance(value, int | np.integer):
+        raise TypeError(f"{where}: must be an integer, got {_type_name(value)} {value!r}")
+    return int(value)
+
+
+def _string(value: Any, where: str, *, allow_empty: bool) -> str:
+    if not isinstance(value, str):
+        raise TypeError(f"{where}: must be a string, got {_type_name(value)} {value!r}")
+    if not allow_empty and not value.strip():
+        raise ValueError(f"{where}: must be a non-empty string")
+    return value
+
+
+def _bounds(value: Any, where: str) -> tuple[float, float, float, float]:
+    x0, y0, x1, y1 = _numbers(value, where, 4, "[x_min, y_min, x_max, y_max]")
+    if x1 <= x0 or y1 <= y0:
+        raise ValueError(
+            f"{where}: need x_max > x_min and y_max > y_min, got [{x0}, {y0}, {x1}, {y1}]"
+        )
+    return (x0, y0, x1, y1)
+
+
+def _polygon(value: Any, where: str) -> tuple[tuple[float, float], ...]:
+    """A list of >= 3 ``[x, y]`` vertices; a repeated closing vertex is dropped."""
+    seq = _sequence(value, where)
+    pts = [_numbers(p, f"{where}[{j}]", 2, "a vertex [x, y]") for j, p in enumerate(seq)]
+    if len(pts) >= 2 and pts[0] == pts[-1]:
+        pts = pts[:-1]
+    if len(pts) < 3:
+        raise ValueError(f"{where}: a polygon needs at least 3 distinct vertices, got {len(pts)}")
+    return tuple((p[0], p[1]) for p in pts)
+
+
+def _params(value: Any, where: str) -> VehicleParams:
+    if isinstance(value, VehicleParams):
+        return value
+    return VehicleParams.from_dict(value, where=where)
+
+
+def _vehicle(data: Any, where: str) -> VehicleSpec:
+    if isinstance(data, VehicleSpec):
+        data = {
+            "start": data.start,
+            "goal": data.goal,
+            "goal_radius": data.goal_radius,
+            "speed": data.speed,
+            "priority": data.priority,
+            "params": data.params,
+        }
+    d = _check_keys(data, where, VEHICLE_KEYS_REQUIRED, VEHICLE_KEYS_OPTIONAL)
+    start = _numbers(d["start"], f"{where}.start", 3, "a pose [x, y, heading]")
+    goal = _numbers(d["goal"], f"{where}.goal", 2, "a point [x, y]")
+    goal_radius = _positive(d.get("goal_radius", _VEHICLE_DEFAULTS.goal_radius),
+                            f"{where}.goal_radius", "m")
+    speed = _positive(d.get("speed", _VEHICLE_DEFAULTS.speed), f"{where}.speed", "m/s")
+    priority = _integer(d.get("priority", _VEHICLE_DEFAULTS.priority), f"{where}.priority")
+    params = _params(d.get("params", DEFAULT_PARAMS), f"{where}.params")
+    if speed > params.max_speed:
+        raise ValueError(
+            f"{where}.speed: {speed} m/s exceeds the car's max_speed {params.max_speed} m/s "
+            f"(lower the speed or raise {where}.params.max_speed)"
+        )
+    return VehicleSpec(
+        start=(start[0], start[1], start[2]),
+        goal=(goal[0], goal[1]),
+        goal_radius=goal_radius,
+        speed=speed,
+        priority=priority,
+        params=params,
+    )
+
+
+def parse_scenario_data(data: Any, *, default_name: str | None = None) -> Scenario:
+    """Check the structure of a scenario mapping and build a normalised ``Scenario``.
+
+    ``default_name`` is used when ``data`` has no ``"name"`` (e.g. a file's stem).
+    """
+    if isinstance(data, Mapping) and "name" not in data and default_name is not None:
+        data = {**data, "name": default_name}
+    d = _check_keys(data, "scenario", SCENARIO_KEYS_REQUIRED, SCENARIO_KEYS_OPTIONAL)
+    name = _string(d["name"], "name", allow_empty=False)
+    description = _string(d.get("description", ""), "description", allow_empty=True)
+    bounds = _bounds(d["bounds"], "bounds")
+    obstacles = tuple(
+        _polygon(p, f"obstacles[{i}]") for i, p in enumerate(_sequence(d["obstacles"], "obstacles"))
+    )
+    vehicles_raw = _sequence(d["vehicles"], "vehicles")
+    if len(vehicles_raw) == 0:
+        raise ValueError("vehicles: a scenario needs at least one vehicle")
+    vehicles = tuple(_vehicle(v, f"vehicles[{i}]") for i, v in enumerate(vehicles_raw))
+    return Scenario(
+        name=name, bounds=bounds, obstacles=obstacles, vehicles=vehicles, description=description
+    )
+
+
+def start_footprint(spec: VehicleSpec) -> ShapelyPolygon:
+    """The car's ``length`` × ``width`` rectangle at its start pose (shapely polygon)."""
+    x, y, th = spec.start
+    hl, hw = 0.5 * spec.params.length, 0.5 * spec.params.width
+    c, s = math.cos(th), math.sin(th)
+    local = ((hl, hw), (-hl, hw), (-hl, -hw), (hl, -hw))
+    return ShapelyPolygon([(x + c * u - s * v, y + s * u + c * v) for u, v in local])
+
+
+def check_scenario_geometry(scenario: Scenario) -> None:
+    """Geometric checks on a structurally valid scenario; raises ``ValueError`` on failure."""
+    x0, y0, x1, y1 = scenario.bounds
+    bounds_box = box(x0, y0, x1, y1)
+    polys: list[ShapelyPolygon] = []
+    for i, coords in enumerate(scenario.obstacles):
+        poly = ShapelyPolygon(coords)
+        if not poly.is_valid or not poly.exterior.is_simple:
+            reason = shapely.is_valid_reason(poly)
+            raise ValueError(
+                f"obstacles[{i}]: polygon is not simple ({reason}); list the vertices in order "
+                "around the boundary without crossing edges"
+            )
+        if poly.area <= 0.0:
+            raise ValueError(f"obstacles[{i}]: polygon has zero area")
+        polys.append(poly)
+    footprints = []
+    for k, spec in enumerate(scenario.vehicles):
+        where = f"vehicles[{k}]"
+        fp = start_footprint(spec)
+        if not bounds_box.covers(fp):
+            raise ValueError(
+                f"{where}.start: car footprint ({spec.params.length} x {spec.params.width} m at "
+                f"{list(spec.start)}) is not inside the bounds {list(scenario.bounds)}"
+            )
+        for i, poly in enumerate(polys):
+            if fp.intersects(poly):
+                raise ValueError(f"{where}.start: car footprint intersects obstacle {i}")
+        for j, other in enumerate(footprints):
+            if fp.intersects(other):
+                raise ValueError(
+                    f"{where}.start: car footprint overlaps the start footprint of vehicles[{j}]"
+                )
+        footprints.append(fp)
+        gx, gy = spec.goal
+        if not (x0 < gx < x1 and y0 < gy < y1):
+            raise ValueError(
+                f"{where}.goal: {list(spec.goal)} is not inside the bounds {list(scenario.bounds)}"
+            )
+        goal_pt = ShapelyPoint(gx, gy)
+        for i, poly in enumerate(polys):
+            if poly.covers(goal_pt):
+                raise ValueError(f"{where}.goal: {list(spec.goal)} is inside obstacle {i}")
+
+
+def validate_scenario(scenario: Scenario) -> Scenario:
+    """Run every check on a ``Scenario`` object; return it normalised (tuples of floats)."""
+    if not isinstance(scenario, Scenario):
+        raise TypeError(f"expected a Scenario, got {_type_name(scenario)}")
+    data = {
+        "name": scenario.name,
+        "bounds": scenario.bounds,
+        "obstacles": scenario.obstacles,
+        "vehicles": scenario.vehicles,
+        "description": scenario.description,
+    }
+    for i, v in enumerate(_sequence(scenario.vehicles, "vehicles")):
+        if not isinstance(v, VehicleSpec | Mapping):
+            raise TypeError(f"vehicles[{i}]: must be a VehicleSpec, got {_type_name(v)}")
+    normalised = parse_scenario_data(data)
+    check_scenario_geometry(normalised)
+    return normalised

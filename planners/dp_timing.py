@@ -1,0 +1,113 @@
+"""Exact dynamic programming over the VT lattice: the earliest feasible arrival at s = 1.
+
+The search runs forward in time over the states (position units, speed level) of
+:class:`planners.timing_lattice.TimingLattice`, one lattice step per stage, with the same speed
+and acceleration limits and the same X_obs step check as VT. The first stage in which some
+collision-free step reaches the path end holds the earliest arrival (within that stage the
+exact crossing times are compared), so the result is the optimum over every lattice timing,
+including every timing VT can return: ``VT arrival / DP arrival >= 1``.
+
+The state set per stage is deduplicated through a dense (units x levels) mask, so one stage
+costs O(units x levels) at worst; rows after the last higher-priority car has left are free,
+so a surviving state always reaches the end and the loop terminates (``max_time`` bounds it
+too).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from planners.timing_lattice import TimingLattice, timing_from_levels
+
+
+@dataclass(frozen=True)
+class DPResult:
+    """Earliest arrival over the lattice, with the optimal speed-level profile."""
+
+    feasible: bool
+    arrival_time: float  # [s], inf when infeasible
+    levels: NDArray[np.int64]  # speed level at every step boundary of the optimum
+    arrival_fraction: float  # fraction of the last step at which s = 1 is reached
+    knots: tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]  # (t, s, v)
+    states_expanded: int  # states expanded over all stages
+    seconds: float  # wall-clock time [s]
+    message: str = ""
+
+
+def earliest_arrival(lattice: TimingLattice, max_time: float | None = None) -> DPResult:
+    """Earliest time [s] at which the car can reach its path end on ``lattice``."""
+    t0 = time.perf_counter()
+    q, c_lo, c_hi = lattice.q, lattice.c_min, lattice.c_max
+    n_lev = c_hi - c_lo + 1
+    goal = lattice.goal_units
+    n_units = math.ceil(goal) + 1
+    if max_time is None:
+        v_top = c_hi * lattice.dv
+        max_time = lattice.grid.t_clear + lattice.grid.path_length / v_top + v_top / (
+            lattice.dv / lattice.step * q) + 10.0
+    n_stages = max(1, math.ceil(max_time / lattice.step))
+    if not lattice.start_free():
+        return _infeasible(t0, 0, "the start (t = 0, s = 0) lies in X_obs")
+    b = np.zeros(1, np.int64)
+    c = np.array([lattice.c0], np.int64)
+    history: list[tuple[NDArray[np.int64], NDArray[np.int64]]] = []  # (flat states, parents)
+    dc = np.arange(-q, q + 1)
+    expanded = 0
+    mark = np.zeros(n_units * n_lev, dtype=bool)
+    parent_of = np.zeros(n_units * n_lev, dtype=np.int64)
+    for i in range(n_stages):
+        expanded += b.size
+        flat_prev = b * n_lev + (c - c_lo)
+        bb = np.repeat(b, dc.size)
+        cc = np.repeat(c, dc.size)
+        c2 = cc + np.tile(dc, b.size)
+        pp = np.repeat(flat_prev, dc.size)
+        keep = (c2 >= c_lo) & (c2 <= c_hi)
+        bb, cc, c2, pp = bb[keep], cc[keep], c2[keep], pp[keep]
+        free = lattice.step_free(np.full(bb.shape, i), bb, cc, c2)
+        frac = lattice.arrival_fraction(bb, cc, c2)
+        arrive = free & np.isfinite(frac)
+        if np.any(arrive):
+            idx = np.flatnonzero(arrive)
+            best = idx[np.argmin(frac[idx])]
+            levels = _backtrack(history, int(pp[best]), n_lev, c_lo)
+            levels = np.append(levels, c2[best])
+            x = float(frac[best])
+            knots = timing_from_levels(lattice, 0, 0, levels, x)
+            return DPResult(True, (i + x) * lattice.step, levels, x, knots, expanded,
+                            time.perf_counter() - t0, "earliest arrival found")
+        go = free & ~np.isfinite(frac)
+        nb = bb[go] + cc[go] + c2[go]
+        flat = nb * n_lev + (c2[go] - c_lo)
+        mark[flat] = True
+        parent_of[flat] = pp[go]
+        new = np.flatnonzero(mark)
+        mark[new] = False
+        if new.size == 0:
+            return _infeasible(t0, expanded,
+                               f"every timing enters X_obs by t = {(i + 1) * lattice.step:.2f} s")
+        history.append((new, parent_of[new].copy()))
+        b, c = new // n_lev, new % n_lev + c_lo
+    return _infeasible(t0, expanded, f"no arrival within {max_time:.1f} s")
+
+
+def _backtrack(history: list[tuple[NDArray[np.int64], NDArray[np.int64]]], flat: int,
+               n_lev: int, c_lo: int) -> NDArray[np.int64]:
+    """Levels at the step boundaries from the start to the state ``flat`` of the last stage."""
+    levels = [flat % n_lev + c_lo]
+    for states, parents in reversed(history):
+        k = int(np.searchsorted(states, flat))
+        flat = int(parents[k])
+        levels.append(flat % n_lev + c_lo)
+    return np.asarray(levels[::-1], dtype=np.int64)
+
+
+def _infeasible(t0: float, expanded: int, message: str) -> DPResult:
+    empty = np.zeros(0)
+    return DPResult(False, math.inf, np.zeros(0, np.int64), math.nan, (empty, empty, empty),
+                    expanded, time.perf_counter() - t0, message)

@@ -1,0 +1,344 @@
+"""Velocity tuning (VT, the paper's Algorithm 2): an RRT in path–time space (t, s).
+
+A car follows a fixed path (from IRRT); higher-priority cars are moving obstacles (their
+``TimedTrajectory``). VT finds a timing s(t) from (0, 0) to the line s = 1 (the path end) that
+stays out of X_obs (:mod:`planners.xobs`) within speed and acceleration limits. Each iteration:
+
+1. draw K samples (default 10): ceil(K/2) on the line s = 1 and the rest in the whole space
+   [0, T] x [0, 1];
+2. extend each from its nearest *earlier-in-time* tree node (distance in the scaled space
+   t' = t v_max / L, s' = s / L, where a drive at v_max is the diagonal);
+3. the extension aims at the slope of the chord to the sample, clamped to [v_min, v_max], with
+   the change of speed limited by a_max (the speed moves toward the target at most a_max);
+4. drop the extensions whose s(t) curve enters X_obs (the whole swept curve is checked, not
+   just its end) and keep the one with the least F2 = g2 + H2; stop on reaching s = 1.
+
+Documented choices where the paper is silent or garbled:
+
+- the "other" K/2 samples are drawn uniformly in the whole space; T = (time the last
+  higher-priority car leaves) + L / v_max + v_max / a_max + 2 s;
+- g2 is the length of the tree path in the scaled space and H2 = sqrt(2) (1 - s'), the scaled
+  distance to the goal line along a drive at v_max, so F2 grows only when the car is slower
+  than v_max;
+- "Acc" (the acceleration limit the paper leaves as ????) is applied exactly: the timing lives
+  on the lattice of :mod:`planners.timing_lattice` (steps of 0.2 s, constant acceleration per
+  step, ``|dv/dt| <= a_max``), and one extension spans at most ``max_edge_time`` (1 s);
+- defaults: v_min = 0 (the car may wait), v_max = the car's start (nominal) speed (the path was
+  planned at that speed, so VT only slows down or stops), a_max = 3 m/s^2;
+- a car that reaches the end of its path leaves the world (env semantics), so only the part of
+  the curve before the path end is checked;
+- the budget stops the search (status TIMEOUT); the tree is returned for figures.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, fields
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from planners.result import Budget, PlannerStatus, PlanStats, Tree
+from planners.timed_trajectory import TimedTrajectory
+from planners.timing_lattice import TimingLattice, timing_from_levels
+from planners.trajectory import Trajectory
+from planners.xobs import XObsGrid, compute_xobs
+
+_SQRT2 = math.sqrt(2.0)
+
+
+@dataclass(frozen=True)
+class VTConfig:
+    """Parameters of velocity tuning (units in comments); ``from_dict`` rejects unknown keys."""
+
+    k: int = 10  # samples per iteration (ceil(k/2) on s = 1)
+    v_min: float = 0.0  # lowest speed [m/s] (0: the car may wait)
+    v_max: float | None = None  # highest speed [m/s]; None: the car's start (nominal) speed
+    a_max: float = 3.0  # largest |acceleration| [m/s^2]
+    time_step: float = 0.2  # lattice step [s] (a whole multiple of xobs_dt)
+    speed_levels_per_step: int = 1  # speed levels reachable per step at a_max
+    max_edge_time: float = 1.0  # longest extension [s]
+    margin: float = 0.25  # footprint inflation of every car in X_obs [m]
+    xobs_dt: float = 0.05  # X_obs row height [s]
+    xobs_ds: float = 0.2  # X_obs column width [m]
+
+    def __post_init__(self) -> None:
+        _check_int("k", self.k, 1)
+        _check_int("speed_levels_per_step", self.speed_levels_per_step, 1)
+        _check_number("v_min", self.v_min, allow_zero=True)
+        if self.v_max is not None:
+            _check_number("v_max", self.v_max)
+            if self.v_max <= self.v_min:
+                raise ValueError(
+                    f"VTConfig.v_max ({self.v_max}) must exceed v_min ({self.v_min})"
+                )
+        for name in ("a_max", "time_step", "max_edge_time", "xobs_dt", "xobs_ds"):
+            _check_number(name, getattr(self, name))
+        _check_number("margin", self.margin, allow_zero=True)
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> VTConfig:
+        """Build from a dict; unknown keys raise a ValueError naming them."""
+        known = {f.name for f in fields(cls)}
+        unknown = sorted(set(data) - known)
+        if unknown:
+            raise ValueError(f"VTConfig: unknown key(s) {unknown}; valid: {sorted(known)}")
+        return cls(**data)
+
+
+def _check_int(name: str, value: Any, minimum: int) -> None:
+    if isinstance(value, bool) or not isinstance(value, int | np.integer):
+        raise TypeError(f"VTConfig.{name} must be an int, got {value!r}")
+    if value < minimum:
+        raise ValueError(f"VTConfig.{name} must be >= {minimum}, got {value}")
+
+
+def _check_number(name: str, value: Any, allow_zero: bool = False) -> None:
+    if isinstance(value, bool) or not isinstance(value, int | float | np.floating):
+        raise TypeError(f"VTConfig.{name} must be a number, got {value!r}")
+    if not math.isfinite(value) or value < 0.0 or (value == 0.0 and not allow_zero):
+        bound = ">= 0" if allow_zero else "> 0"
+        raise ValueError(f"VTConfig.{name} must be finite and {bound}, got {value}")
+
+
+@dataclass(frozen=True)
+class VTResult:
+    """Outcome of one VT ``solve``: status, timing (None on failure), tree, X_obs, stats."""
+
+    status: PlannerStatus
+    timing: TimedTrajectory | None  # the car's timed trajectory when EXACT
+    tree: Tree  # positions (t [s], s / L); edges sampled at the lattice steps
+    stats: PlanStats
+    xobs: XObsGrid
+    lattice: TimingLattice | None  # None when the inputs were rejected before the search
+    arrival_time: float = math.nan  # t at which s = 1 [s] (NaN on failure)
+    message: str = ""
+
+    @property
+    def success(self) -> bool:
+        """True iff the status is ``EXACT``."""
+        return self.status is PlannerStatus.EXACT
+
+
+class VTPlanner:
+    """Velocity tuning along a fixed path among higher-priority moving cars."""
+
+    def __init__(self, config: VTConfig | None = None, seed: int | None = None,
+                 **overrides: Any) -> None:
+        base = config if config is not None else VTConfig()
+        if overrides:
+            merged = {f.name: getattr(base, f.name) for f in fields(base)}
+            unknown = sorted(set(overrides) - set(merged))
+            if unknown:
+                raise ValueError(f"VTPlanner: unknown option(s) {unknown}; valid: {sorted(merged)}")
+            merged.update(overrides)
+            base = VTConfig(**merged)
+        self.config = base
+        self.rng = np.random.default_rng(seed)
+
+    # ------------------------------------------------------------------ public
+    def solve(
+        self,
+        path: Trajectory,
+        moving_obstacles: Sequence[TimedTrajectory] = (),
+        budget: Budget | None = None,
+        *,
+        length: float = 4.5,
+        width: float = 1.8,
+        start_speed: float | None = None,
+        xobs: XObsGrid | None = None,
+        vehicle: int = -1,
+    ) -> VTResult:
+        """Time ``path`` (footprint ``length`` x ``width`` [m]) among ``moving_obstacles``."""
+        budget = budget if budget is not None else Budget()
+        t0 = time.perf_counter()
+        cfg = self.config
+        if not isinstance(path, Trajectory):
+            raise TypeError(f"VT path must be a Trajectory, got {type(path).__name__}")
+        if path.is_empty:
+            raise ValueError("VT path is empty (the path planner failed); nothing to time")
+        if start_speed is None:
+            start_speed = float(path.states[0, 3])
+        if not math.isfinite(start_speed) or start_speed < 0.0:
+            raise ValueError(f"VT start speed must be finite and >= 0, got {start_speed}")
+        v_max = cfg.v_max if cfg.v_max is not None else start_speed
+        if v_max <= 0.0:
+            raise ValueError("VT v_max must be > 0 (set VTConfig.v_max for a car starting at rest)")
+        if v_max <= cfg.v_min:
+            raise ValueError(f"VT v_max ({v_max}) must exceed v_min ({cfg.v_min})")
+        grid = xobs if xobs is not None else compute_xobs(
+            path, moving_obstacles, length=length, width=width, margin=cfg.margin,
+            dt=cfg.xobs_dt, ds=cfg.xobs_ds)
+        lattice = TimingLattice.build(
+            grid, step=cfg.time_step, v_min=cfg.v_min, v_max=v_max, a_max=cfg.a_max,
+            start_speed=start_speed, q=cfg.speed_levels_per_step)
+        if not lattice.start_free():
+            who = grid.cell_blocker(0.0, 0.0)
+            return self._failure(
+                PlannerStatus.INVALID_START, grid, lattice, t0,
+                f"the start pose overlaps higher-priority vehicle {who} at t = 0")
+        if path.length <= 1e-9:
+            timing = TimedTrajectory(path, np.array([0.0, 1e-6]), np.zeros(2),
+                                     np.zeros(2), length=length, width=width, vehicle=vehicle)
+            tree = Tree(np.zeros((1, 2)), np.array([-1]))
+            return VTResult(PlannerStatus.EXACT, timing, tree,
+                            PlanStats(0, 1, time.perf_counter() - t0), grid, lattice, 1e-6,
+                            "zero-length path")
+        return self._search(path, lattice, budget, t0, v_max, length, width, vehicle)
+
+    # ------------------------------------------------------------------ internals
+    def _failure(self, status: PlannerStatus, grid: XObsGrid, lattice: TimingLattice | None,
+                 t0: float, message: str, tree: Tree | None = None,
+                 iterations: int = 0) -> VTResult:
+        tree = tree if tree is not None else Tree(np.zeros((1, 2)), np.array([-1]))
+        stats = PlanStats(iterations, tree.n_nodes, time.perf_counter() - t0)
+        return VTResult(status, None, tree, stats, grid, lattice, math.nan, message)
+
+    def _search(self, path: Trajectory, lat: TimingLattice, budget: Budget, t0: float,
+                v_max: float, length: float, width: float, vehicle: int) -> VTResult:
+        cfg, rng = self.config, self.rng
+        big_l, tau, unit, q = path.length, lat.step, lat.unit, lat.q
+        horizon = lat.grid.t_clear + big_l / v_max + v_max / cfg.a_max + 2.0
+        n_max = max(1, round(cfg.max_edge_time / tau))
+        k_line = (cfg.k + 1) // 2
+        t_scale = v_max / big_l  # t' = t * t_scale
+        # node storage
+        cap = 256
+        ni = np.zeros(cap, np.int64)
+        nb = np.zeros(cap, np.int64)
+        nc = np.zeros(cap, np.int64)
+        npar = np.full(cap, -1, np.int64)
+        ng = np.zeros(cap)
+        nc[0] = lat.c0
+        n_nodes = 1
+        edge_levels: list[NDArray[np.int64]] = [np.array([lat.c0])]
+        seen = {(0, 0, lat.c0)}
+        offsets = np.arange(-q * n_max, q * n_max + 1)  # (J,)
+        ks = np.arange(n_max + 1)  # (n_max+1,)
+        iterations = 0
+        goal_node, goal_frac, goal_time = -1, math.nan, math.nan
+        while not budget.exhausted(iterations, time.perf_counter() - t0):
+            iterations += 1
+            t_r = rng.uniform(tau, horizon, cfg.k)
+            s_r = np.empty(cfg.k)
+            s_r[:k_line] = big_l
+            s_r[k_line:] = rng.uniform(0.0, big_l, cfg.k - k_line)
+            i_r = np.maximum(1, np.rint(t_r / tau).astype(np.int64))
+            # nearest earlier-in-time node
+            dt_s = (i_r[:, None] - ni[None, :n_nodes]) * (tau * t_scale)
+            ds_s = (s_r[:, None] - nb[None, :n_nodes] * unit) / big_l
+            d2 = dt_s * dt_s + ds_s * ds_s
+            d2[ni[None, :n_nodes] >= i_r[:, None]] = np.inf
+            near = np.argmin(d2, axis=1)
+            i0, b0, c0 = ni[near], nb[near], nc[near]
+            gap = i_r - i0
+            n = np.minimum(gap, n_max)
+            target = (b0 * unit + (s_r - b0 * unit) * n / gap) / unit - b0  # units to advance
+            # candidate end levels and their profiles: (K, J, n_max+1)
+            c_star = c0[:, None] + offsets[None, :]
+            ok = (c_star >= lat.c_min) & (c_star <= lat.c_max)
+            ok &= np.abs(offsets)[None, :] <= q * n[:, None]
+            prof = c0[:, None, None] + np.clip(
+                (c_star - c0[:, None])[:, :, None], -q * ks, q * ks)
+            pos = np.concatenate(
+                [np.zeros((*prof.shape[:2], 1), np.int64),
+                 np.cumsum(prof[:, :, :-1] + prof[:, :, 1:], axis=2)], axis=2)
+            reach = np.take_along_axis(pos, n[:, None, None], axis=2)[:, :, 0]  # (K, J)
+            err = np.where(ok, np.abs(reach - target[:, None]), np.inf)
+            j_best = np.argmin(err, axis=1)
+            levels = prof[np.arange(cfg.k), j_best]  # (K, n_max+1)
+            steps_pos = pos[np.arange(cfg.k), j_best]  # (K, n_max+1)
+            # check every step of every candidate, stop at the path end
+            kk = ks[:-1][None, :]
+            si = i0[:, None] + kk
+            sb = b0[:, None] + steps_pos[:, :-1]
+            free = lat.step_free(si, sb, levels[:, :-1], levels[:, 1:])
+            frac = lat.arrival_fraction(sb, levels[:, :-1], levels[:, 1:])
+            active = kk < n[:, None]
+            arrive = active & np.isfinite(frac)
+            first_arr = np.where(arrive.any(axis=1), np.argmax(arrive, axis=1), n_max)
+            used = active & (kk <= first_arr[:, None])
+            valid = np.all(free | ~used, axis=1)
+            if not np.any(valid):
+                continue
+            arrived = first_arr < n_max
+            n_used = np.where(arrived, first_arr + 1, n)
+            end_b = b0 + np.take_along_axis(steps_pos, n_used[:, None], axis=1)[:, 0]
+            end_c = np.take_along_axis(levels, n_used[:, None], axis=1)[:, 0]
+            fr = np.take_along_axis(frac, np.minimum(first_arr, n_max - 1)[:, None], axis=1)[:, 0]
+            t_end = np.where(arrived, (i0 + first_arr + np.nan_to_num(fr)) * tau,
+                             (i0 + n_used) * tau)
+            s_end = np.where(arrived, big_l, end_b * unit)
+            seg = np.hypot((t_end - i0 * tau) * t_scale, (s_end - b0 * unit) / big_l)
+            f2 = ng[near] + seg + _SQRT2 * (1.0 - s_end / big_l)
+            f2 = np.where(valid, f2, np.inf)
+            for idx in np.argsort(f2):
+                if not np.isfinite(f2[idx]):
+                    break
+                key = (int(i0[idx] + n_used[idx]), int(end_b[idx]), int(end_c[idx]))
+                if not arrived[idx] and key in seen:
+                    continue
+                if n_nodes == cap:
+                    cap *= 2
+                    ni, nb, nc, npar, ng = (np.resize(a, cap) for a in (ni, nb, nc, npar, ng))
+                ni[n_nodes], nb[n_nodes], nc[n_nodes] = key
+                npar[n_nodes] = near[idx]
+                ng[n_nodes] = ng[near[idx]] + seg[idx]
+                edge_levels.append(levels[idx, : n_used[idx] + 1].copy())
+                seen.add(key)
+                n_nodes += 1
+                if arrived[idx]:
+                    goal_node, goal_frac, goal_time = n_nodes - 1, float(fr[idx]), float(
+                        t_end[idx])
+                break
+            if goal_node >= 0:
+                break
+        tree = self._tree(lat, ni[:n_nodes], nb[:n_nodes], npar[:n_nodes], edge_levels,
+                          n_max, goal_node, goal_frac)
+        stats = PlanStats(iterations, n_nodes, time.perf_counter() - t0)
+        if goal_node < 0:
+            return VTResult(
+                PlannerStatus.TIMEOUT, None, tree, stats, lat.grid, lat, math.nan,
+                f"VT budget exhausted after {iterations} iterations without reaching s = 1")
+        chain = [goal_node]
+        while npar[chain[-1]] >= 0:
+            chain.append(int(npar[chain[-1]]))
+        chain.reverse()
+        all_t, all_s, all_v = [np.zeros(1)], [np.zeros(1)], [np.array([lat.c0 * lat.dv])]
+        for node in chain[1:]:
+            par = int(npar[node])
+            fr_ = goal_frac if node == goal_node else math.nan
+            t_k, s_k, v_k = timing_from_levels(lat, int(ni[par]), int(nb[par]),
+                                               edge_levels[node], fr_)
+            all_t.append(t_k[1:])
+            all_s.append(s_k[1:])
+            all_v.append(v_k[1:])
+        timing = TimedTrajectory(path, np.concatenate(all_t), np.concatenate(all_s),
+                                 np.concatenate(all_v), length=length, width=width,
+                                 vehicle=vehicle)
+        stats = PlanStats(iterations, n_nodes, time.perf_counter() - t0)
+        return VTResult(PlannerStatus.EXACT, timing, tree, stats, lat.grid, lat, goal_time,
+                        f"reached s = 1 at t = {goal_time:.2f} s")
+
+    @staticmethod
+    def _tree(lat: TimingLattice, ni: NDArray[np.int64], nb: NDArray[np.int64],
+              npar: NDArray[np.int64], edge_levels: list[NDArray[np.int64]], n_max: int,
+              goal_node: int, goal_frac: float) -> Tree:
+        big_l = lat.grid.path_length
+        n = ni.size
+        pos = np.column_stack([ni * lat.step, nb * lat.unit / big_l])
+        edges = np.repeat(pos[:, None, :], n_max + 2, axis=1)
+        for node in range(1, n):
+            par = int(npar[node])
+            fr = goal_frac if node == goal_node else math.nan
+            t_k, s_k, _ = timing_from_levels(lat, int(ni[par]), int(nb[par]), edge_levels[node],
+                                             fr)
+            m = t_k.size
+            edges[node, :m, 0] = t_k
+            edges[node, :m, 1] = s_k / big_l
+            edges[node, m:] = edges[node, m - 1]
+            pos[node] = edges[node, m - 1]
+        return Tree(pos, npar, edges=edges)

@@ -1,0 +1,225 @@
+"""The obstacle region X_obs of velocity tuning on a (t, s) grid (the paper's black blocks).
+
+Grid and resolution. Row ``a`` is the closed time interval ``[a dt, (a+1) dt]``; column ``b`` is
+the closed arc-length interval ``[b ds, min((b+1) ds, L)]`` of the timed car's path (length L).
+Defaults: ``dt = 0.05 s``, ``ds = 0.2 m``. Cell ``(a, b)`` is occupied when, for some time in
+row ``a`` and some arc length in column ``b``, the car could touch a higher-priority car.
+
+Conservative by construction (so that a timing through free cells is collision-free in
+continuous time, not just at the samples):
+
+- the timed car is represented in column ``b`` by its footprint at the column's mid arc length,
+  grown on every side by ``d_b`` = the largest distance any point of the body can move within
+  the column (half the column's arc length plus the circumradius times the heading change);
+- each higher-priority car is represented in row ``a`` by its footprint at the row's mid time,
+  grown by ``e_a`` = the same bound over its motion during the row;
+- both are further grown by ``margin`` (default 0.25 m), so free cells mean a gap >= 2 margin.
+
+A body moving rigidly stays inside its mid-interval footprint grown by the largest point
+displacement (points move at most |v| + |r| R), and a disc of radius d lies inside the square of
+half-side d, so growing the rectangle's half-length and half-width by d covers the swept area.
+Higher-priority cars exist only while present (``t <= t_end``, the env removes a car at its
+goal); rows after every car has left are free and are not stored.
+
+The overlap test is the exact separating-axis test for two oriented rectangles, in closed form
+(centre offset projected on the four axes), vectorized over the (t, s) pairs left by a circle
+prefilter (centre distance <= sum of circumradii), processed in chunks of rows to bound memory.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+from planners.timed_trajectory import TimedTrajectory
+from planners.trajectory import Trajectory
+
+_CHUNK_PAIRS = 1 << 20  # (rows x columns) per chunk of the prefilter
+
+
+@dataclass(frozen=True)
+class XObsGrid:
+    """Occupancy of the (t, s) grid: ``occupied[a, b]`` and the index of a blocking car."""
+
+    dt: float  # row height [s]
+    ds: float  # column width [m]
+    path_length: float  # L [m]
+    occupied: NDArray[np.bool_]  # (A, B) True inside X_obs
+    blocker: NDArray[np.int16]  # (A, B) vehicle index of a car that blocks the cell, -1 if free
+    margin: float = 0.25  # inflation of every footprint [m]
+    _cum: NDArray[np.int32] = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        occ = np.asarray(self.occupied, dtype=bool)
+        cum = np.zeros((occ.shape[0], occ.shape[1] + 1), dtype=np.int32)
+        np.cumsum(occ, axis=1, out=cum[:, 1:])
+        object.__setattr__(self, "occupied", occ)
+        object.__setattr__(self, "_cum", cum)
+
+    @property
+    def n_rows(self) -> int:
+        """Number of stored time rows A (rows >= A are free)."""
+        return int(self.occupied.shape[0])
+
+    @property
+    def n_cols(self) -> int:
+        """Number of arc-length columns B."""
+        return int(self.occupied.shape[1])
+
+    @property
+    def t_clear(self) -> float:
+        """Time after which no higher-priority car is present [s]."""
+        return self.n_rows * self.dt
+
+    def range_blocked(
+        self, rows: NDArray[np.int64], s_lo: NDArray[np.float64], s_hi: NDArray[np.float64]
+    ) -> NDArray[np.bool_]:
+        """Whether any cell of row ``rows`` between arc lengths ``s_lo <= s_hi`` [m] is occupied.
+
+        Vectorized (any equal shapes). Rows beyond the grid are free.
+        """
+        rows = np.asarray(rows, dtype=np.int64)
+        if self.n_rows == 0:
+            return np.zeros(np.broadcast_shapes(rows.shape, np.shape(s_lo)), dtype=bool)
+        lo = np.clip(np.floor(np.asarray(s_lo) / self.ds), 0, self.n_cols - 1).astype(np.int64)
+        hi = np.clip(np.ceil(np.asarray(s_hi) / self.ds) - 1, 0, self.n_cols - 1).astype(np.int64)
+        hi = np.maximum(hi, lo)
+        inside = (rows >= 0) & (rows < self.n_rows)
+        r = np.where(inside, rows, 0)
+        count = self._cum[r, hi + 1] - self._cum[r, lo]
+        return inside & (count > 0)
+
+    def cell_blocker(self, t: float, s: float) -> int:
+        """Vehicle index blocking the cell that contains (t [s], s [m]), or -1."""
+        a = math.floor(t / self.dt)
+        b = min(max(math.floor(s / self.ds), 0), self.n_cols - 1)
+        if a < 0 or a >= self.n_rows:
+            return -1
+        return int(self.blocker[a, b])
+
+
+def heading_variation(path: Trajectory) -> NDArray[np.float64]:
+    """(M,) cumulative total variation of the (unwrapped) heading along the path [rad]."""
+    theta = np.unwrap(path.states[:, 2])
+    return np.concatenate([[0.0], np.cumsum(np.abs(np.diff(theta)))])
+
+
+def _rect_overlap(
+    ca: NDArray[np.float64],
+    tha: NDArray[np.float64],
+    ha: NDArray[np.float64],
+    cb: NDArray[np.float64],
+    thb: NDArray[np.float64],
+    hb: NDArray[np.float64],
+) -> NDArray[np.bool_]:
+    """Exact SAT overlap of oriented rectangles (centres (P,2), headings (P,), half dims (P,2))."""
+    d = cb - ca
+    ca_, sa_ = np.cos(tha), np.sin(tha)
+    cb_, sb_ = np.cos(thb), np.sin(thb)
+    rel = thb - tha
+    c, s = np.abs(np.cos(rel)), np.abs(np.sin(rel))
+    hax, hay, hbx, hby = ha[:, 0], ha[:, 1], hb[:, 0], hb[:, 1]
+    sep = np.abs(d[:, 0] * ca_ + d[:, 1] * sa_) > hax + hbx * c + hby * s
+    sep |= np.abs(-d[:, 0] * sa_ + d[:, 1] * ca_) > hay + hbx * s + hby * c
+    sep |= np.abs(d[:, 0] * cb_ + d[:, 1] * sb_) > hbx + hax * c + hay * s
+    sep |= np.abs(-d[:, 0] * sb_ + d[:, 1] * cb_) > hby + hax * s + hay * c
+    return ~sep
+
+
+def _path_cells(
+    path: Trajectory, length: float, width: float, ds: float
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Mid poses (B,3) and grown half dims (B,2) of the timed car's arc-length columns."""
+    big_l = path.length
+    n_cols = max(1, math.ceil(big_l / ds - 1e-9))
+    lo = np.arange(n_cols) * ds
+    hi = np.minimum(lo + ds, big_l)
+    mid = 0.5 * (lo + hi)
+    tv = np.interp(np.stack([lo, mid, hi]), path.arc_length, heading_variation(path))
+    radius = 0.5 * math.hypot(length, width)
+    grow = 0.5 * (hi - lo) + radius * np.maximum(tv[1] - tv[0], tv[2] - tv[1])
+    half = np.column_stack([0.5 * length + grow, 0.5 * width + grow])
+    return path.pose_at_s(mid), half
+
+
+def _obstacle_rows(
+    obstacle: TimedTrajectory, dt: float
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Mid poses (A_j,3) and grown half dims (A_j,2) of a moving car's time rows."""
+    n_rows = max(1, math.ceil(obstacle.t_end / dt - 1e-9))
+    lo = np.arange(n_rows) * dt
+    hi = np.minimum(lo + dt, obstacle.t_end)
+    mid = 0.5 * (lo + hi)
+    s = obstacle.s_at(np.stack([lo, mid, hi]))
+    path = obstacle.path
+    tv = np.interp(s, path.arc_length, heading_variation(path))
+    radius = 0.5 * math.hypot(obstacle.length, obstacle.width)
+    grow = np.maximum(s[1] - s[0] + radius * (tv[1] - tv[0]),
+                      s[2] - s[1] + radius * (tv[2] - tv[1]))
+    half = np.column_stack([0.5 * obstacle.length + grow, 0.5 * obstacle.width + grow])
+    return path.pose_at_s(s[1]), half
+
+
+def compute_xobs(
+    path: Trajectory,
+    obstacles: Sequence[TimedTrajectory],
+    *,
+    length: float = 4.5,
+    width: float = 1.8,
+    margin: float = 0.25,
+    dt: float = 0.05,
+    ds: float = 0.2,
+) -> XObsGrid:
+    """X_obs of a car (footprint ``length`` x ``width`` [m]) on ``path`` among moving cars.
+
+    ``obstacles`` are the higher-priority cars' timed trajectories; ``blocker`` records their
+    ``vehicle`` index (or their position in ``obstacles`` when that is -1).
+    """
+    if path.is_empty:
+        raise ValueError("compute_xobs: the path is empty (its planner failed)")
+    for name, value in (("dt", dt), ("ds", ds), ("length", length), ("width", width)):
+        if not (isinstance(value, int | float) and math.isfinite(value) and value > 0.0):
+            raise ValueError(f"compute_xobs: {name} must be finite and > 0, got {value!r}")
+    if not (math.isfinite(margin) and margin >= 0.0):
+        raise ValueError(f"compute_xobs: margin must be finite and >= 0, got {margin!r}")
+    for j, ob in enumerate(obstacles):
+        if not isinstance(ob, TimedTrajectory):
+            raise TypeError(
+                f"compute_xobs: obstacle {j} must be a TimedTrajectory, got {type(ob).__name__}"
+            )
+    pose_s, half_s = _path_cells(path, length, width, ds)
+    half_s = half_s + margin
+    rad_s = np.hypot(half_s[:, 0], half_s[:, 1])
+    n_cols = pose_s.shape[0]
+    n_rows = max((math.ceil(ob.t_end / dt - 1e-9) for ob in obstacles), default=0)
+    occupied = np.zeros((n_rows, n_cols), dtype=bool)
+    blocker = np.full((n_rows, n_cols), -1, dtype=np.int16)
+    rows_per_chunk = max(1, _CHUNK_PAIRS // n_cols)
+    for j, ob in enumerate(obstacles):
+        ident = ob.vehicle if ob.vehicle >= 0 else j
+        pose_o, half_o = _obstacle_rows(ob, dt)
+        half_o = half_o + margin
+        rad_o = np.hypot(half_o[:, 0], half_o[:, 1])
+        for a0 in range(0, pose_o.shape[0], rows_per_chunk):
+            a1 = min(a0 + rows_per_chunk, pose_o.shape[0])
+            dx = pose_o[a0:a1, None, 0] - pose_s[None, :, 0]
+            dy = pose_o[a0:a1, None, 1] - pose_s[None, :, 1]
+            near = dx * dx + dy * dy <= (rad_o[a0:a1, None] + rad_s[None, :]) ** 2
+            ia, ib = np.nonzero(near)
+            if ia.size == 0:
+                continue
+            ia_abs = ia + a0
+            hit = _rect_overlap(
+                pose_s[ib, :2], pose_s[ib, 2], half_s[ib],
+                pose_o[ia_abs, :2], pose_o[ia_abs, 2], half_o[ia_abs],
+            )
+            ra, rb = ia_abs[hit], ib[hit]
+            fresh = ~occupied[ra, rb]
+            blocker[ra[fresh], rb[fresh]] = ident
+            occupied[ra, rb] = True
+    return XObsGrid(dt=float(dt), ds=float(ds), path_length=path.length, occupied=occupied,
+                    blocker=blocker, margin=float(margin))

@@ -1,0 +1,92 @@
+"""VT on a synthetic crossing: limits, monotonicity, X_obs avoided, exact footprints apart."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from _vt_synthetic import arc_path, min_pair_distance, straight_path
+
+from planners.dp_timing import earliest_arrival
+from planners.result import Budget, PlannerStatus
+from planners.timed_trajectory import TimedTrajectory
+from planners.vt import VTConfig, VTPlanner
+
+
+def _crossing(offset: float = 0.0):
+    a = straight_path((-30.0, 0.0), 0.0, 60.0)
+    b = straight_path((0.0, -30.0 + offset), np.pi / 2, 60.0)
+    return b, TimedTrajectory.constant_speed(a, 10.0, vehicle=0)
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_vt_timing_respects_limits_and_avoids_xobs(seed: int) -> None:
+    path, hp = _crossing()
+    cfg = VTConfig(v_min=0.0, a_max=3.0)
+    res = VTPlanner(cfg, seed=seed).solve(path, [hp], Budget(max_seconds=5.0), vehicle=1)
+    assert res.status is PlannerStatus.EXACT, res.message
+    tt = res.timing
+    assert tt is not None and tt.t_end == pytest.approx(res.arrival_time)
+    t = np.arange(0.0, tt.t_end, 0.005)
+    s, v = tt.s_at(t), tt.speed_at(t)
+    assert np.all(np.diff(s) >= -1e-9)
+    assert s[0] == 0.0 and tt.s_at(tt.t_end) == pytest.approx(path.length)
+    assert np.all(v >= -1e-9) and np.all(v <= 10.0 + 1e-9)
+    acc = np.diff(tt.v_knots) / np.diff(tt.t_knots)
+    assert np.all(np.abs(acc) <= cfg.a_max + 1e-9)
+    # the timing never enters X_obs (every dense (t, s) lies in a free cell)
+    g = res.xobs
+    rows = np.floor(t / g.dt).astype(int)
+    cols = np.minimum(np.floor(s / g.ds).astype(int), g.n_cols - 1)
+    inside = rows < g.n_rows
+    assert not np.any(g.occupied[rows[inside], cols[inside]])
+    # exact footprints never overlap (the higher-priority car drives through at 10 m/s)
+    assert min_pair_distance([hp, tt], dt=0.02) >= 2 * cfg.margin - 1e-6
+    # without VT (both at nominal speed) they would collide
+    naive = TimedTrajectory.constant_speed(path, 10.0)
+    assert min_pair_distance([hp, naive], dt=0.02) == 0.0
+
+
+@pytest.mark.parametrize("seed", range(8))
+def test_vt_over_dp_ratio_at_least_one(seed: int) -> None:
+    path, hp = _crossing(offset=float(seed))
+    res = VTPlanner(seed=seed).solve(path, [hp], Budget(max_seconds=5.0))
+    assert res.success
+    dp = earliest_arrival(res.lattice)
+    assert dp.feasible
+    assert res.arrival_time / dp.arrival_time >= 1.0 - 1e-12
+    # the DP optimum is itself a valid timing
+    t_k, s_k, v_k = dp.knots
+    opt = TimedTrajectory(path, t_k, s_k, v_k)
+    assert opt.t_end == pytest.approx(dp.arrival_time)
+    assert min_pair_distance([hp, opt], dt=0.02) > 0.0
+
+
+def test_vt_free_path_goes_at_full_speed() -> None:
+    path = arc_path((0.0, 0.0), 30.0, 0.0, 1.5)
+    res = VTPlanner(seed=0).solve(path, [])
+    assert res.success
+    assert res.arrival_time == pytest.approx(path.length / 10.0, rel=0.02)
+    dp = earliest_arrival(res.lattice).arrival_time
+    assert dp <= res.arrival_time <= 1.01 * dp
+
+
+def test_vt_cannot_wait_when_v_min_positive_reports_failure() -> None:
+    # the higher-priority car sits across the path end for 6 s; with v_min > 0 the car cannot
+    # wait long enough: VT gives up within its budget and the DP proves it infeasible
+    path = straight_path((0.0, -30.0), np.pi / 2, 30.0)
+    park = straight_path((-1.0, 0.0), 0.0, 2.0, v=0.5)
+    hp = TimedTrajectory.constant_speed(park, 2.0 / 6.0, vehicle=0)
+    res = VTPlanner(VTConfig(v_min=8.0), seed=0).solve(path, [hp], Budget(max_seconds=0.3))
+    assert res.status is PlannerStatus.TIMEOUT and res.timing is None
+    assert not earliest_arrival(res.lattice).feasible
+    waited = VTPlanner(seed=0).solve(path, [hp], Budget(max_seconds=5.0))
+    assert waited.success and waited.arrival_time > hp.t_end - 1.0
+
+
+def test_vt_start_inside_xobs_is_invalid_start() -> None:
+    path = straight_path((0.0, 0.0), 0.0, 30.0)
+    other = straight_path((0.0, 1.0), 0.0, 30.0)
+    hp = TimedTrajectory.constant_speed(other, 10.0, vehicle=3)
+    res = VTPlanner(seed=0).solve(path, [hp])
+    assert res.status is PlannerStatus.INVALID_START
+    assert "vehicle 3" in res.message

@@ -1,0 +1,300 @@
+"""Report of the integrator study: CSV, Markdown table with the eigenvalue analysis, figure.
+
+Only formatting and plotting here; the numbers come from
+:func:`dsbp_env.studies.integrator_study.run_integrator_study`. Every file is written to a
+temporary file and moved into place (``os.replace``), so a crash never leaves half a file.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import math
+from pathlib import Path
+
+import numpy as np
+
+from dsbp_env.studies.atomic_io import write_text_atomic, write_with_atomic
+from dsbp_env.studies.integrator_study import (
+    CSV_COLUMNS,
+    IntegratorStudyResult,
+    StudyRow,
+)
+
+CSV_NAME = "integrators.csv"
+MARKDOWN_NAME = "integrators.md"
+FIGURE_NAME = "yaw_rate_stability.png"
+
+_LABELS = {
+    "euler": "Euler forward",
+    "backward_euler": "Euler backward",
+    "trapezoidal": "Trapezoidal",
+    "rk3": "Runge-Kutta 3 (Kutta)",
+    "rk4": "Runge-Kutta 4",
+    "rk6": "Runge-Kutta 6 (Butcher)",
+    "dopri5": "Dormand-Prince 5 (fixed step)",
+    "ab4": "Adams-Bashforth 4",
+    "dopri5_adaptive": "Dormand-Prince 5(4) adaptive",
+}
+
+
+def csv_text(result: IntegratorStudyResult) -> str:
+    """The CSV (one row per method and step, then the adaptive row)."""
+    buf = io.StringIO()
+    writer = csv.DictWriter(buf, fieldnames=list(CSV_COLUMNS), lineterminator="\n")
+    writer.writeheader()
+    for row in (*result.rows, result.adaptive):
+        writer.writerow(row.as_csv())
+    return buf.getvalue()
+
+
+def _err(row: StudyRow) -> str:
+    if not row.stable:
+        return "diverged" if math.isinf(row.error) or row.error > 1e3 else f"{row.error:.2e} (div.)"
+    return f"{row.error:.2e}"
+
+
+def _ms(row: StudyRow) -> str:
+    return "—" if math.isnan(row.time_s) else f"{row.time_s * 1e3:.2f}"
+
+
+def _hmax(value: float) -> str:
+    return "none (A-stable)" if math.isinf(value) else f"{value:.3f}"
+
+
+def _largest_stable(result: IntegratorStudyResult, method: str) -> str:
+    hs = [r.h for r in result.rows if r.method == method]
+    best = None
+    for r in sorted((r for r in result.rows if r.method == method), key=lambda r: r.h):
+        if not r.stable:
+            break
+        best = r.h
+    if best is None:
+        return "none"
+    return f"{best:g} (all)" if best == max(hs) else f"{best:g}"
+
+
+def stability_paragraph(result: IntegratorStudyResult) -> str:
+    """Which methods are unstable at large steps, and why, from the lateral eigenvalues."""
+    cfg = result.config
+    lam = result.eigenvalues[np.argmax(result.eigenvalues.imag)]
+    mag = abs(lam)
+    zeta = -lam.real / mag if mag > 0 else 1.0
+    eig_text = (
+        f"{lam.real:.2f} ± {abs(lam.imag):.2f}i 1/s (|λ| = {mag:.2f} 1/s, damping ratio {zeta:.2f})"
+        if abs(lam.imag) > 0
+        else ", ".join(f"{e.real:.2f}" for e in result.eigenvalues) + " 1/s"
+    )
+    limits = result.stability_limits
+    explicit = [m for m in cfg.methods if m not in ("backward_euler", "trapezoidal")]
+    implicit = [m for m in cfg.methods if m in ("backward_euler", "trapezoidal")]
+    lim_text = ", ".join(f"{m} {limits[m]:.3f} s" for m in explicit)
+    unstable_by_h: dict[float, list[str]] = {}
+    for r in result.rows:
+        if not r.stable:
+            unstable_by_h.setdefault(r.h, []).append(r.method)
+    agree = all(r.stable == r.linear_stable for r in result.rows)
+    first_unstable = {
+        m: min((r.h for r in result.rows if r.method == m and not r.stable), default=None)
+        for m in cfg.methods
+    }
+    parts = [
+        f"**Why some methods blow up.** Above the kinematic blend speed the lateral states "
+        f"(v_y, r) obey a linear system d(v_y, r)/dt = A (v_y, r) + b; at v_x = {cfg.speed:g} m/s "
+        f"and δ = {cfg.steer:.4f} rad the eigenvalues of A "
+        f"(`dsbp_env.vehicle.dynamics.lateral_jacobian`) are λ = {eig_text}. (X, Y, θ only "
+        "integrate these states and add eigenvalues 0, which every method handles.) A method "
+        "is stable when its growth factor per step |R(hλ)| ≤ 1, where R is the stability "
+        "polynomial of the Runge-Kutta tableau (for AB4, the largest root of its characteristic "
+        "polynomial). Along this eigenvalue the explicit methods are stable only for "
+        f"h ≤ h_max: {lim_text}."
+    ]
+    if implicit:
+        parts.append(
+            f" {' and '.join(implicit)} are A-stable (|R| < 1 for every Re(hλ) < 0), so they "
+            "stay bounded at every step, at the price of a Newton solve per step and, for "
+            "backward Euler, a first-order error."
+        )
+    measured = "; ".join(
+        f"{m} from h = {h:g} s" for m, h in first_unstable.items() if h is not None
+    )
+    parts.append(
+        f" Measured on the step grid, the solution diverges for {measured or 'no method'}"
+        + (
+            ", exactly where the linear theory predicts (every row's `stable` equals "
+            "`linear_stable` in the CSV)."
+            if agree
+            else "; see `stable` vs `linear_stable` in the CSV for where theory and run differ."
+        )
+    )
+    # Compare with the paper's claim.
+    claim_h = [
+        h
+        for h, ms in sorted(unstable_by_h.items())
+        if {"euler", "rk3", "ab4"} <= set(ms) and "rk4" not in ms
+    ]
+    if claim_h:
+        parts.append(
+            f" This confirms the paper's claim that Euler forward, RK3 and AB4 are unstable at "
+            f"large steps while RK4 is good: at h = {claim_h[0]:g} s all three diverge and RK4 "
+            "does not. It needs two qualifications. RK4 is good only up to its limit "
+            f"{limits.get('rk4', math.nan):.3f} s (RK6 {limits.get('rk6', math.nan):.3f} s, "
+            f"fixed-step Dormand-Prince {limits.get('dopri5', math.nan):.3f} s); beyond that "
+            "every explicit method diverges. And AB4 is by far the most fragile (h_max = "
+            f"{limits.get('ab4', math.nan):.4f} s): its stability region reaches only "
+            "|hλ| ≈ 0.3 along the negative real axis, so it needs steps "
+            f"{limits.get('euler', math.nan) / limits.get('ab4', math.nan):.1f} times smaller "
+            "than Euler forward."
+        )
+    return "".join(parts)
+
+
+def markdown_text(result: IntegratorStudyResult) -> str:
+    """The paper's table (error and time per method) plus the error grid and the analysis."""
+    cfg = result.config
+    ths = [h for h in cfg.table_steps if any(math.isclose(r.h, h) for r in result.rows)]
+    lines = [
+        "# Integrator study: error and computational time",
+        "",
+        f"Test of the paper: v_x = {cfg.speed:g} m/s, steer δ = {cfg.steer:.4f} rad held, start "
+        f"from straight-line motion (v_y = r = 0), horizon {cfg.horizon:g} s. Error = maximum "
+        "position error over the horizon against scipy `solve_ivp(DOP853, rtol=atol=1e-12)`; "
+        f"time = median of {cfg.repeats} runs of one whole integration (one car, N = 1). Steps "
+        "that do not divide the horizon end with one shorter step.",
+        "",
+        f"Machine: {result.machine}. Study wall time {result.seconds:.1f} s.",
+        "",
+    ]
+    header = ["Method", "order"]
+    for h in ths:
+        header += [f"error @ h={h:g} s [m]", f"time @ h={h:g} s [ms]"]
+    header += ["largest stable h on grid [s]", "linear h_max [s]"]
+    lines += ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    orders = {
+        "euler": 1,
+        "backward_euler": 1,
+        "trapezoidal": 2,
+        "rk3": 3,
+        "rk4": 4,
+        "rk6": 6,
+        "dopri5": 5,
+        "ab4": 4,
+    }
+    for m in cfg.methods:
+        cells = [_LABELS.get(m, m) + f" (`{m}`)", str(orders.get(m, ""))]
+        for h in ths:
+            row = result.row(m, h)
+            cells += [_err(row), _ms(row)]
+        cells += [_largest_stable(result, m), _hmax(result.stability_limits[m])]
+        lines.append("| " + " | ".join(cells) + " |")
+    a = result.adaptive
+    lines += [
+        "",
+        f"Adaptive Dormand-Prince 5(4) (`integrate_adaptive`, {a.note.split(';')[0]}): "
+        f"{a.n_steps} accepted steps, {a.rhs_evals} right-hand-side evaluations, error "
+        f"{a.error:.2e} m, time {a.time_s * 1e3:.2f} ms.",
+        "",
+        "## Error [m] by step size",
+        "",
+        "`div.` marks a diverged solution (lateral transient grew).",
+        "",
+    ]
+    hs = list(dict.fromkeys(r.h for r in result.rows))
+    lines += ["| method | " + " | ".join(f"{h:g}" for h in hs) + " |", "|---|" + "---|" * len(hs)]
+    for m in cfg.methods:
+        cells = []
+        for h in hs:
+            r = result.row(m, h)
+            cells.append(f"{r.error:.1e}" if r.stable else "div.")
+        lines.append(f"| `{m}` | " + " | ".join(cells) + " |")
+    lines += ["", "## Stability", "", stability_paragraph(result), ""]
+    if result.curves:
+        fh = sorted({h for _, h in result.curves})
+        lines += [
+            f"![Yaw rate at h = {', '.join(f'{h:g}' for h in fh)} s]({FIGURE_NAME})",
+            "",
+        ]
+    return "\n".join(lines)
+
+
+def plot_yaw_rate(result: IntegratorStudyResult, path: str | Path) -> Path:
+    """Yaw rate vs time for each method at the figure steps beside the reference (PNG)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    cfg = result.config
+    methods = list(cfg.methods)
+    ncol = min(4, len(methods))
+    nrow = math.ceil(len(methods) / ncol)
+    fig, axes = plt.subplots(
+        nrow, ncol, figsize=(3.6 * ncol, 2.9 * nrow), sharex=True, sharey=True, squeeze=False
+    )
+    ref = result.reference
+    lo, hi = float(np.min(ref.r)), float(np.max(ref.r))
+    span = max(hi - lo, 1e-6)
+    ylim = (lo - 0.6 * span, hi + 0.6 * span)
+    steps = sorted({h for _, h in result.curves})
+    styles = ["--", "-", ":", "-."]
+    colors = ["tab:blue", "tab:red", "tab:green", "tab:purple"]
+    for ax, m in zip(axes.flat, methods, strict=False):
+        ax.plot(ref.t, ref.r, color="black", lw=1.6, label="reference")
+        for k, h in enumerate(steps):
+            c = result.curves.get((m, h))
+            if c is None:
+                continue
+            out = ~np.isfinite(c.r) | (c.r < ylim[0]) | (c.r > ylim[1])
+            last = int(np.argmax(out)) if np.any(out) else c.r.size - 1
+            shown = np.clip(np.where(np.isfinite(c.r[: last + 1]), c.r[: last + 1], ylim[1]), *ylim)
+            label = f"h={h:g} s" + ("" if c.stable else " (diverged)")
+            ax.plot(
+                c.t[: last + 1],
+                shown,
+                styles[k % 4],
+                color=colors[k % 4],
+                marker="o",
+                ms=2.5,
+                lw=1.2,
+                label=label,
+            )
+            if np.any(out):  # the curve leaves the plot here: mark it and stop drawing
+                ax.plot(c.t[last], shown[-1], "x", color=colors[k % 4], ms=10, mew=2.5)
+        limit = result.stability_limits[m]
+        limit_text = "A-stable" if math.isinf(limit) else f"h_max {limit:.3f} s"
+        ax.set_title(f"{_LABELS.get(m, m)} ({limit_text})", fontsize=9)
+        ax.set_ylim(*ylim)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7, loc="lower right")
+    for ax in axes.flat[len(methods) :]:
+        ax.set_visible(False)
+    for ax in axes[-1]:
+        ax.set_xlabel("time [s]")
+    for ax in axes[:, 0]:
+        ax.set_ylabel("yaw rate r [rad/s]")
+    fig.suptitle(
+        f"Stability test: yaw rate at v_x = {cfg.speed:g} m/s, δ = {cfg.steer:.3f} rad "
+        "(× = curve leaves the plot: diverged)",
+        fontsize=10,
+    )
+    fig.tight_layout()
+
+    def save(tmp: Path) -> None:
+        fig.savefig(tmp, format="png", dpi=100)
+
+    try:
+        return write_with_atomic(path, save)
+    finally:
+        plt.close(fig)
+
+
+def write_integrator_report(result: IntegratorStudyResult, out_dir: str | Path) -> dict[str, Path]:
+    """Write ``integrators.csv``, ``integrators.md`` and ``yaw_rate_stability.png`` atomically."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    paths = {
+        "csv": write_text_atomic(out / CSV_NAME, csv_text(result)),
+        "markdown": write_text_atomic(out / MARKDOWN_NAME, markdown_text(result)),
+        "figure": plot_yaw_rate(result, out / FIGURE_NAME),
+    }
+    return paths

@@ -1,0 +1,33 @@
+"""Actuator models of the environment's cars (vectorised over the batch).
+
+* Steering: the steer angle ``delta`` moves toward the commanded angle at most
+  ``max_steer_rate * h`` per substep of length ``h`` and is held over the substep.
+* Speed: a dead-beat speed controller picks the acceleration that would reach the commanded
+  speed within the substep, clipped to ``[-max_brake, max_accel]``; it is held over the substep,
+  so ``v_x`` approaches the command at the actuator limit and never overshoots it.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+FloatArray = NDArray[np.float64]
+
+
+def rate_limited_steer(
+    steer: FloatArray, command: FloatArray, max_step: FloatArray
+) -> FloatArray:
+    """Steer angles [rad] after one substep: ``steer`` moved toward ``command`` by <= max_step."""
+    return steer + np.minimum(np.maximum(command - steer, -max_step), max_step)
+
+
+def speed_control_accel(
+    vx: FloatArray,
+    command: FloatArray,
+    inv_h: float,
+    max_brake: FloatArray,
+    max_accel: FloatArray,
+) -> FloatArray:
+    """Acceleration [m/s^2] driving ``vx`` toward ``command`` within the limits (held for h)."""
+    return np.minimum(np.maximum((command - vx) * inv_h, -max_brake), max_accel)

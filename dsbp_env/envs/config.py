@@ -1,0 +1,151 @@
+"""``EnvConfig``: the environment's typed, frozen configuration (units in comments)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, fields
+from typing import Any
+
+ACTION_TYPES: tuple[str, ...] = ("physical", "normalized")
+WRECK_POLICIES: tuple[str, ...] = ("remain", "remove")
+OBSERVATION_PART_NAMES: tuple[str, ...] = ("ego", "goal", "lidar", "neighbors")
+START_SPEEDS: tuple[str, ...] = ("nominal", "zero")
+
+
+@dataclass(frozen=True)
+class EnvConfig:
+    """Configuration of ``DSBPParallelEnv`` / ``SingleCarEnv``; ``from_dict`` rejects unknown keys.
+
+    The control period must be a whole multiple of the simulation substep: the action is held
+    for ``control_period / substep`` substeps, and collisions and goals are checked after every
+    substep.
+    """
+
+    # --- time and integration -------------------------------------------------------------
+    control_period: float = 0.1  # time between actions [s]
+    substep: float = 0.05  # integration step and collision-check period [s]
+    integrator: str = "rk4"  # a name from dsbp_env.INTEGRATORS
+    max_steps: int = 500  # control steps before every remaining car is truncated
+    # --- actions and collisions -----------------------------------------------------------
+    action_type: str = "physical"  # "physical" (steer [rad], speed [m/s]) or "normalized" [-1, 1]
+    wreck_policy: str = "remain"  # crashed car stays as a static obstacle, or "remove"
+    start_speed: str = "nominal"  # initial v_x: the scenario's nominal speed, or "zero"
+    start_jitter_xy: float = 0.0  # uniform start-position jitter half-width [m]
+    start_jitter_heading: float = 0.0  # uniform start-heading jitter half-width [rad]
+    # --- observations ---------------------------------------------------------------------
+    observations: tuple[str, ...] = OBSERVATION_PART_NAMES  # parts, in this order
+    lidar_beams: int = 32  # number of beams
+    lidar_fov: float = 2.0 * math.pi  # field of view, centred on the heading [rad]
+    lidar_range: float = 50.0  # maximum beam length [m]
+    k_nearest: int = 3  # other cars in the "neighbors" part
+    normalize_observations: bool = False  # divide each entry by its documented scale
+    # --- rewards --------------------------------------------------------------------------
+    reward_progress: float = 1.0  # per metre of goal distance gained [1/m]
+    reward_goal: float = 50.0  # bonus on reaching the goal
+    reward_collision: float = 50.0  # penalty (subtracted) on crashing
+    reward_time: float = 0.1  # penalty (subtracted) per second of driving [1/s]
+    # --- procedural / callable scenarios --------------------------------------------------
+    n_vehicles: int = 4  # cars per procedural scenario (fixed: possible_agents never change)
+    n_obstacles: int = 20  # obstacles per procedural scenario
+    # --- rendering ------------------------------------------------------------------------
+    render_width: int = 600  # [px]
+    render_height: int = 600  # [px]
+    render_lidar: bool = False  # draw the lidar rays
+    trail_length: int = 200  # control steps of trail drawn per car
+
+    def __post_init__(self) -> None:
+        for name in ("control_period", "substep", "lidar_fov", "lidar_range"):
+            _check_positive_float(self, name)
+        for name in ("start_jitter_xy", "start_jitter_heading", "reward_progress",
+                     "reward_goal", "reward_collision", "reward_time"):
+            _check_float(self, name, nonnegative=name.startswith("start_"))
+        for name in ("max_steps", "lidar_beams", "n_vehicles", "render_width", "render_height",
+                     "trail_length"):
+            _check_int(self, name, minimum=1)
+        _check_int(self, "k_nearest", minimum=0)
+        _check_int(self, "n_obstacles", minimum=0)
+        for name in ("normalize_observations", "render_lidar"):
+            if not isinstance(getattr(self, name), bool):
+                raise TypeError(f"EnvConfig.{name} must be a bool, got {getattr(self, name)!r}")
+        _check_choice(self, "action_type", ACTION_TYPES)
+        _check_choice(self, "wreck_policy", WRECK_POLICIES)
+        _check_choice(self, "start_speed", START_SPEEDS)
+        if not isinstance(self.integrator, str):
+            raise TypeError(f"EnvConfig.integrator must be a str, got {self.integrator!r}")
+        ratio = self.control_period / self.substep
+        if abs(ratio - round(ratio)) > 1e-9 * max(1.0, ratio) or round(ratio) < 1:
+            raise ValueError(
+                f"EnvConfig.control_period ({self.control_period} s) must be a whole multiple of "
+                f"EnvConfig.substep ({self.substep} s)"
+            )
+        parts = self.observations
+        if isinstance(parts, str) or not isinstance(parts, tuple | list):
+            raise TypeError(
+                f"EnvConfig.observations must be a tuple of part names from "
+                f"{OBSERVATION_PART_NAMES}, got {parts!r}"
+            )
+        object.__setattr__(self, "observations", tuple(parts))
+        bad = [p for p in parts if p not in OBSERVATION_PART_NAMES]
+        if bad:
+            raise ValueError(
+                f"EnvConfig.observations: unknown part(s) {bad}; valid: {OBSERVATION_PART_NAMES}"
+            )
+        if not parts or len(set(parts)) != len(parts):
+            raise ValueError(
+                f"EnvConfig.observations must name at least one part, each once, got {parts!r}"
+            )
+
+    @property
+    def n_substeps(self) -> int:
+        """Substeps per control step."""
+        return round(self.control_period / self.substep)
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain-dict form (JSON friendly)."""
+        d = asdict(self)
+        d["observations"] = list(self.observations)
+        return d
+
+    def replace(self, **changes: Any) -> EnvConfig:
+        """A copy with ``changes`` applied (unknown keys raise a ValueError)."""
+        return EnvConfig.from_dict({**asdict(self), **changes})
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any], *, where: str = "EnvConfig") -> EnvConfig:
+        """Build from a dict; an unknown key raises a ValueError naming it and the valid keys."""
+        if not isinstance(data, dict):
+            raise TypeError(f"{where} must be a dict, got {type(data).__name__}")
+        known = [f.name for f in fields(cls)]
+        unknown = sorted(set(data) - set(known))
+        if unknown:
+            raise ValueError(f"{where}: unknown key(s) {unknown}; valid keys: {known}")
+        return cls(**data)
+
+
+def _check_float(cfg: EnvConfig, name: str, *, nonnegative: bool = False) -> None:
+    value = getattr(cfg, name)
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise TypeError(f"EnvConfig.{name} must be a number, got {value!r}")
+    if not math.isfinite(value) or (nonnegative and value < 0):
+        raise ValueError(f"EnvConfig.{name} must be finite and >= 0, got {value!r}")
+    object.__setattr__(cfg, name, float(value))
+
+
+def _check_positive_float(cfg: EnvConfig, name: str) -> None:
+    _check_float(cfg, name)
+    if getattr(cfg, name) <= 0:
+        raise ValueError(f"EnvConfig.{name} must be > 0, got {getattr(cfg, name)!r}")
+
+
+def _check_int(cfg: EnvConfig, name: str, *, minimum: int) -> None:
+    value = getattr(cfg, name)
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise TypeError(f"EnvConfig.{name} must be an int, got {value!r}")
+    if value < minimum:
+        raise ValueError(f"EnvConfig.{name} must be >= {minimum}, got {value}")
+
+
+def _check_choice(cfg: EnvConfig, name: str, choices: tuple[str, ...]) -> None:
+    value = getattr(cfg, name)
+    if value not in choices:
+        raise ValueError(f"EnvConfig.{name} must be one of {choices}, got {value!r}")

@@ -1,0 +1,277 @@
+"""Pluggable observation parts (highway-env style), computed for all observed cars at once.
+
+Every part is in the ego frame of the observing car (x forward, y to the left) and has fixed,
+documented bounds and units. ``EnvConfig.observations`` picks the parts and their order;
+``ObservationBuilder`` concatenates them into one float32 vector per car.
+
+=========== ===== ========================================================= ================
+part        size  entries                                                   units
+=========== ===== ========================================================= ================
+ego         6     v_x, v_y, yaw rate r, cos(theta), sin(theta), steer delta m/s, m/s, rad/s,
+                                                                            -, -, rad
+goal        3     distance to the goal centre, cos / sin of its bearing    m, -, -
+lidar       B     distance along beam k (beam 0 on the heading, CCW)        m, in [0, range]
+neighbors   7 k   per nearest other car: dx, dy, cos / sin of relative      m, m, -, -, m/s,
+                  heading, dv_x, dv_y (relative velocity), present flag     m/s, {0, 1}
+=========== ===== ========================================================= ================
+
+``neighbors`` lists the ``k`` nearest OTHER cars that are present (driving, or wrecks when
+``wreck_policy="remain"``), nearest first; empty slots are all zero (present = 0). With
+``normalize_observations=True`` each entry is divided by its ``scale`` (speeds by the largest
+``max_speed``, distances by ``lidar_range``), and the Box bounds are scaled the same way.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from abc import ABC, abstractmethod
+from dataclasses import dataclass
+from typing import ClassVar
+
+import numpy as np
+from gymnasium import spaces
+from numpy.typing import NDArray
+
+from dsbp_env.core.world import World
+from dsbp_env.envs.config import EnvConfig
+
+FloatArray = NDArray[np.float64]
+IntArray = NDArray[np.int64]
+INF = math.inf
+
+
+@dataclass(frozen=True)
+class Entry:
+    """One observation entry: name, unit, bounds and normalisation scale."""
+
+    name: str
+    unit: str
+    low: float
+    high: float
+    scale: float = 1.0
+
+
+@dataclass
+class EgoView:
+    """Per-step quantities shared by the parts: the observed cars and their heading."""
+
+    world: World
+    indices: IntArray  # observed cars (rows of the output)
+    states: FloatArray  # (n, 6) their states
+    cos: FloatArray  # (n,) cos(theta)
+    sin: FloatArray  # (n,) sin(theta)
+
+
+class ObservationPart(ABC):
+    """A block of the observation vector; ``compute`` fills its columns for all cars."""
+
+    name: ClassVar[str]
+
+    def __init__(self, config: EnvConfig, speed_scale: float) -> None:
+        self.config = config
+        self.entries: tuple[Entry, ...] = tuple(self._entries(config, speed_scale))
+
+    @property
+    def dim(self) -> int:
+        """Number of entries."""
+        return len(self.entries)
+
+    @abstractmethod
+    def _entries(self, config: EnvConfig, speed_scale: float) -> list[Entry]:
+        """The entries of this part for ``config``."""
+
+    @abstractmethod
+    def compute(self, view: EgoView, out: NDArray[np.float32]) -> None:
+        """Write this part's ``(n, dim)`` values into ``out`` (a column slice)."""
+
+
+class EgoPart(ObservationPart):
+    """Ego motion: body velocities, yaw rate, heading (cos, sin) and the steer actuator angle."""
+
+    name = "ego"
+
+    def _entries(self, config: EnvConfig, speed_scale: float) -> list[Entry]:
+        return [
+            Entry("v_x", "m/s", -INF, INF, speed_scale),
+            Entry("v_y", "m/s", -INF, INF, speed_scale),
+            Entry("yaw_rate", "rad/s", -INF, INF),
+            Entry("cos_heading", "-", -1.0, 1.0),
+            Entry("sin_heading", "-", -1.0, 1.0),
+            Entry("steer", "rad", -0.5 * math.pi, 0.5 * math.pi),
+        ]
+
+    def compute(self, view: EgoView, out: NDArray[np.float32]) -> None:
+        out[:, 0:3] = view.states[:, 3:6]
+        out[:, 3] = view.cos
+        out[:, 4] = view.sin
+        out[:, 5] = view.world.steer[view.indices]
+
+
+class GoalPart(ObservationPart):
+    """Distance [m] to the goal centre and the cos / sin of its bearing in the ego frame."""
+
+    name = "goal"
+
+    def _entries(self, config: EnvConfig, speed_scale: float) -> list[Entry]:
+        return [
+            Entry("goal_distance", "m", 0.0, INF, config.lidar_range),
+            Entry("goal_cos_bearing", "-", -1.0, 1.0),
+            Entry("goal_sin_bearing", "-", -1.0, 1.0),
+        ]
+
+    def compute(self, view: EgoView, out: NDArray[np.float32]) -> None:
+        d = view.world.goal[view.indices] - view.states[:, :2]
+        c, s = view.cos, view.sin
+        ex = c * d[:, 0] + s * d[:, 1]
+        ey = c * d[:, 1] - s * d[:, 0]
+        dist = np.sqrt(ex * ex + ey * ey)
+        safe = np.where(dist > 0.0, dist, 1.0)
+        out[:, 0] = dist
+        out[:, 1] = np.where(dist > 0.0, ex / safe, 1.0)
+        out[:, 2] = ey / safe
+
+
+class LidarPart(ObservationPart):
+    """``lidar_beams`` distances [m] in ``[0, lidar_range]`` (obstacles, bounds, other cars)."""
+
+    name = "lidar"
+
+    def _entries(self, config: EnvConfig, speed_scale: float) -> list[Entry]:
+        r = config.lidar_range
+        return [Entry(f"lidar_{k}", "m", 0.0, r, r) for k in range(config.lidar_beams)]
+
+    def compute(self, view: EgoView, out: NDArray[np.float32]) -> None:
+        cfg = self.config
+        scan = view.world.lidar(view.indices, cfg.lidar_beams, cfg.lidar_range, cfg.lidar_fov)
+        self.last_scan = scan
+        out[:] = scan
+
+    last_scan: FloatArray | None = None
+
+
+class NeighborsPart(ObservationPart):
+    """The ``k_nearest`` nearest other present cars: relative pose and velocity, ego frame."""
+
+    name = "neighbors"
+    FIELDS: ClassVar[tuple[str, ...]] = ("dx", "dy", "cos_dtheta", "sin_dtheta", "dv_x", "dv_y",
+                                         "present")
+
+    def _entries(self, config: EnvConfig, speed_scale: float) -> list[Entry]:
+        r = config.lidar_range
+        out: list[Entry] = []
+        for j in range(config.k_nearest):
+            out += [
+                Entry(f"car{j}_dx", "m", -INF, INF, r),
+                Entry(f"car{j}_dy", "m", -INF, INF, r),
+                Entry(f"car{j}_cos_dtheta", "-", -1.0, 1.0),
+                Entry(f"car{j}_sin_dtheta", "-", -1.0, 1.0),
+                Entry(f"car{j}_dv_x", "m/s", -INF, INF, speed_scale),
+                Entry(f"car{j}_dv_y", "m/s", -INF, INF, speed_scale),
+                Entry(f"car{j}_present", "-", 0.0, 1.0),
+            ]
+        return out
+
+    def compute(self, view: EgoView, out: NDArray[np.float32]) -> None:
+        k = self.config.k_nearest
+        world = view.world
+        n_obs, n_all = len(view.indices), world.n
+        if k == 0:
+            return
+        if n_all < 2:
+            out[:] = 0.0
+            return
+        states = world.states
+        pos = states[:, :2]
+        rel = pos[None, :, :] - view.states[:, None, :2]  # (n, N, 2) world frame
+        d2 = rel[..., 0] * rel[..., 0] + rel[..., 1] * rel[..., 1]
+        visible = world.present[None, :] & (view.indices[:, None] != np.arange(n_all)[None, :])
+        d2 = np.where(visible, d2, INF)
+        m = min(k, n_all - 1)
+        order = np.argsort(d2, axis=1, kind="stable")[:, :m]  # (n, m) nearest first
+        rows = np.arange(n_obs)[:, None]
+        present = np.isfinite(d2[rows, order])
+        c, s = view.cos[:, None], view.sin[:, None]
+        r = rel[rows, order]  # (n, m, 2)
+        th = states[:, 2]
+        ct, st = np.cos(th), np.sin(th)
+        vw_x = states[:, 3] * ct - states[:, 4] * st  # (N,) world-frame velocities
+        vw_y = states[:, 3] * st + states[:, 4] * ct
+        ego_vx = vw_x[view.indices][:, None]
+        ego_vy = vw_y[view.indices][:, None]
+        dvx = vw_x[order] - ego_vx
+        dvy = vw_y[order] - ego_vy
+        oc, os_ = ct[order], st[order]
+        block = np.zeros((n_obs, k, 7))
+        block[:, :m, 0] = c * r[..., 0] + s * r[..., 1]
+        block[:, :m, 1] = c * r[..., 1] - s * r[..., 0]
+        block[:, :m, 2] = oc * c + os_ * s  # cos(theta_j - theta_i)
+        block[:, :m, 3] = os_ * c - oc * s  # sin(theta_j - theta_i)
+        block[:, :m, 4] = c * dvx + s * dvy
+        block[:, :m, 5] = c * dvy - s * dvx
+        block[:, :m, 6] = 1.0
+        block[:, :m] *= present[..., None]
+        out[:] = block.reshape(n_obs, 7 * k)
+
+
+OBSERVATION_PARTS: dict[str, type[ObservationPart]] = {
+    cls.name: cls for cls in (EgoPart, GoalPart, LidarPart, NeighborsPart)
+}
+
+
+class ObservationBuilder:
+    """Concatenates the configured parts into one float32 ``Box`` observation per car.
+
+    Args:
+        config: the environment configuration (parts, lidar, k_nearest, normalisation).
+        speed_scale: speed normalisation [m/s] (the largest ``max_speed`` of the cars).
+    """
+
+    def __init__(self, config: EnvConfig, speed_scale: float) -> None:
+        self.config = config
+        self.parts: tuple[ObservationPart, ...] = tuple(
+            OBSERVATION_PARTS[name](config, speed_scale) for name in config.observations
+        )
+        self.entries: tuple[Entry, ...] = tuple(e for p in self.parts for e in p.entries)
+        self.dim = len(self.entries)
+        offsets = np.cumsum([0] + [p.dim for p in self.parts])
+        self._slices = [slice(int(a), int(b)) for a, b in itertools.pairwise(offsets)]
+        scale = np.array([e.scale for e in self.entries], dtype=np.float64)
+        self._inv_scale: NDArray[np.float32] | None = (
+            (1.0 / scale).astype(np.float32) if config.normalize_observations else None
+        )
+        div = scale if config.normalize_observations else np.ones(self.dim)
+        self.low = (np.array([e.low for e in self.entries]) / div).astype(np.float32)
+        self.high = (np.array([e.high for e in self.entries]) / div).astype(np.float32)
+
+    def space(self) -> spaces.Box:
+        """A new ``Box`` of this layout (the env builds one per agent)."""
+        return spaces.Box(self.low, self.high, shape=(self.dim,), dtype=np.float32)
+
+    @property
+    def lidar(self) -> LidarPart | None:
+        """The lidar part, if configured."""
+        for p in self.parts:
+            if isinstance(p, LidarPart):
+                return p
+        return None
+
+    def compute(self, world: World, indices: IntArray) -> NDArray[np.float32]:
+        """Observations ``(len(indices), dim)`` float32 of cars ``indices`` (a fresh array)."""
+        states = world.states[indices]
+        th = states[:, 2]
+        view = EgoView(world, indices, states, np.cos(th), np.sin(th))
+        out = np.empty((len(indices), self.dim), dtype=np.float32)
+        for part, sl in zip(self.parts, self._slices, strict=True):
+            part.compute(view, out[:, sl])
+        if self._inv_scale is not None:
+            out *= self._inv_scale
+            np.minimum(np.maximum(out, self.low, out=out), self.high, out=out)  # round-off
+        return out
+
+    def table(self) -> str:
+        """The observation layout as a Markdown table (index, entry, unit, low, high)."""
+        rows = ["| index | entry | unit | low | high |", "| --- | --- | --- | --- | --- |"]
+        for i, e in enumerate(self.entries):
+            rows.append(f"| {i} | {e.name} | {e.unit} | {self.low[i]:g} | {self.high[i]:g} |")
+        return "\n".join(rows)

@@ -1,0 +1,584 @@
+"""dsbp_v0: several dynamic-bicycle cars drive to their goals among polygon obstacles.
+
+This environment is the PettingZoo face of ``dsbp_env``'s physics core (``dsbp_env.core.World``).
+
+| Import             | ``from dsbp_env import parallel_env`` (AEC: ``dsbp_env.env``)           |
+|--------------------|---------------------------------------------------------------------------|
+| Actions            | Continuous                                                                |
+| Parallel API       | Yes                                                                       |
+| Manual Control     | No                                                                        |
+| Agents             | ``agents = ["car_0", ..., "car_{n-1}"]`` (n = the scenario's cars)        |
+| Action Shape       | (2,)                                                                      |
+| Action Values      | ``Box([-max_steer, 0], [max_steer, max_speed])``, or ``[-1, 1]^2``        |
+| Observation Shape  | (6 + 3 + lidar_beams + 7 k_nearest,) = (62,) by default                   |
+| Observation Values | float32, see the table in ``DSBPParallelEnv``                             |
+| State Shape        | (13 n + 1,)                                                               |
+| State Values       | float32, see ``DSBPParallelEnv.state``                                    |
+
+Usage::
+
+    import dsbp_env
+
+    env = dsbp_env.parallel_env(scenario="intersection", render_mode="rgb_array")
+    observations, infos = env.reset(seed=0)
+    while env.agents:
+        actions = {agent: env.action_space(agent).sample() for agent in env.agents}
+        observations, rewards, terminations, truncations, infos = env.step(actions)
+    env.close()
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import gymnasium
+import numpy as np
+from gymnasium import spaces
+from gymnasium.utils import seeding
+from numpy.typing import NDArray
+from pettingzoo import ParallelEnv
+from pettingzoo.utils.conversions import parallel_to_aec
+
+from dsbp_env.core.world import COLLISION_NAMES, World
+from dsbp_env.envs.config import EnvConfig
+from dsbp_env.envs.observations import ObservationBuilder
+from dsbp_env.envs.rewards import REWARD_TERMS, reward_terms
+from dsbp_env.envs.scenario_source import ScenarioLike, ScenarioSource
+from dsbp_env.scenarios.scenario import Scenario
+
+AgentID = str
+FloatArray = NDArray[np.float64]
+STATE_FIELDS: tuple[str, ...] = (
+    "X", "Y", "cos_theta", "sin_theta", "v_x", "v_y", "r", "steer", "goal_x", "goal_y",
+    "alive", "crashed", "finished",
+)
+
+
+class DSBPParallelEnv(ParallelEnv[AgentID, np.ndarray, np.ndarray]):
+    """Cars of a ``Scenario`` drive toward their goal discs; each car is one agent.
+
+    ## Description
+
+    Every car is the dynamic bicycle model with linear tires (``dsbp_env.vehicle``), blended
+    to the kinematic bicycle below walking speed, integrated with ``config.integrator``
+    (``"rk4"``) at ``config.substep`` (0.05 s). An action is held for ``config.control_period``
+    (0.1 s = 2 substeps). Collisions are exact (oriented-rectangle footprints against
+    arbitrary simple polygons, the bounds and the other cars) and checked after EVERY substep.
+
+    ## Action Space
+
+    ``Box(2,)`` float32 per car. With ``action_type="physical"`` (default):
+
+    | index | action        | unit | min          | max          |
+    |-------|---------------|------|--------------|--------------|
+    | 0     | steer angle δ | rad  | -max_steer   | max_steer    |
+    | 1     | speed command | m/s  | 0            | max_speed    |
+
+    (the car's ``VehicleParams``: 0.6 rad and 20 m/s by default). With
+    ``action_type="normalized"`` both entries are in ``[-1, 1]`` and map linearly onto the
+    ranges above. Out-of-range actions are CLIPPED to the space. The steer angle follows its
+    command at most ``max_steer_rate`` (1 rad/s); ``v_x`` is driven toward the speed command
+    at most at ``max_accel`` (3 m/s²) / ``max_brake`` (6 m/s²), without overshoot.
+
+    A NaN or inf action, an action of the wrong shape, or an action for an agent that is
+    unknown or no longer alive raises a ValueError naming the agent. A live agent that is
+    missing from the actions dict (or whose action is ``None``) keeps its previous command.
+
+    ## Observation Space
+
+    ``Box`` float32 per car, every part in the car's ego frame (x forward, y left); the parts
+    and their order are ``config.observations``. Default layout (B = 32 beams, k = 3):
+
+    | index        | observation                                  | unit  | min    | max   |
+    |--------------|----------------------------------------------|-------|--------|-------|
+    | 0            | v_x, longitudinal velocity                   | m/s   | -inf   | inf   |
+    | 1            | v_y, lateral velocity                        | m/s   | -inf   | inf   |
+    | 2            | r, yaw rate                                  | rad/s | -inf   | inf   |
+    | 3, 4         | cos θ, sin θ (heading in the world frame)    | -     | -1     | 1     |
+    | 5            | δ, current steer angle                       | rad   | -π/2   | π/2   |
+    | 6            | distance to the goal centre                  | m     | 0      | inf   |
+    | 7, 8         | cos, sin of the goal bearing                 | -     | -1     | 1     |
+    | 9 … 8+B      | lidar distance of beam k (beam 0 ahead, CCW) | m     | 0      | range |
+    | 9+B + 7j + 0 | dx of the j-th nearest other car             | m     | -inf   | inf   |
+    | … + 1        | dy                                           | m     | -inf   | inf   |
+    | … + 2, 3     | cos, sin of its relative heading             | -     | -1     | 1     |
+    | … + 4, 5     | its relative velocity dv_x, dv_y             | m/s   | -inf   | inf   |
+    | … + 6        | present flag (0: empty slot, all zeros)      | -     | 0      | 1     |
+
+    The lidar (``lidar_beams`` = 32 beams over ``lidar_fov`` = 2π, ``lidar_range`` = 50 m)
+    hits obstacles, the bounds and the other present cars. ``normalize_observations=True``
+    divides speeds by ``max_speed`` and distances by ``lidar_range`` (bounds scaled alike).
+    ``env.unwrapped.observation_table()`` prints the layout of the current configuration.
+
+    ## Rewards
+
+    Per step: ``reward_progress`` (1.0) × metres gained toward the goal centre, plus
+    ``reward_goal`` (50) on reaching the goal, minus ``reward_collision`` (50) on crashing,
+    minus ``reward_time`` (0.1 per second) × ``control_period``. Every term is in
+    ``info[agent]["reward_terms"]`` (keys ``progress``, ``goal``, ``collision``, ``time``).
+
+    ## Starting State
+
+    Each car starts at its scenario start pose (plus, if configured, a uniform jitter of
+    ``±start_jitter_xy`` m and ``±start_jitter_heading`` rad drawn from ``np_random``, redrawn
+    if the jittered cars collide), at its nominal speed (``start_speed="nominal"``) or at rest
+    (``"zero"``), with ``v_y = r = δ = 0``. With ``scenario="procedural"`` (or a callable
+    scenario factory) every reset draws a new scenario from ``np_random``.
+
+    ## Episode End
+
+    A car's episode ends when:
+
+    1. Termination: it reaches its goal disc (centre within ``goal_radius`` of the goal);
+       ``info[agent]["goal_reached"] = True`` and the car LEAVES the world (it is no longer
+       seen and no longer collides).
+    2. Termination: it collides; ``info[agent]["collision"]`` is ``"obstacle"``,
+       ``"vehicle"`` or ``"boundary"``, and for ``"vehicle"``, ``info[agent]["collided_with"]``
+       names the other car (``"car_j"``). With ``wreck_policy="remain"`` (default) the wreck
+       stays as a static obstacle; with ``"remove"`` it disappears.
+    3. Truncation: ``max_steps`` (500) control steps have passed; every remaining car is
+       truncated.
+
+    If a car hits several things in one substep, ``vehicle`` wins over ``obstacle`` over
+    ``boundary``; a collision in the substep that reaches the goal counts as a collision.
+
+    ## Info
+
+    ``info[agent]``: ``collision`` (str or None), ``collided_with`` (agent name or None),
+    ``goal_reached`` (bool), ``distance_to_goal`` [m], ``reward_terms`` (dict of floats).
+
+    ## Arguments
+
+    ``parallel_env(scenario="intersection", render_mode=None, config=None, **config_kwargs)``
+
+    * ``scenario``: a built-in name (``dsbp_env.BUILTIN_SCENARIOS``), a path to a scenario
+      JSON file, a ``Scenario``, ``"procedural"`` (a new procedural scenario with
+      ``n_vehicles`` cars and ``n_obstacles`` obstacles per reset) or a callable
+      ``rng -> Scenario`` (a new scenario per reset; always the same number of cars).
+    * ``render_mode``: ``None``, ``"rgb_array"`` (``render()`` returns an H×W×3 uint8 frame)
+      or ``"human"`` (a pygame window, refreshed at every step).
+    * ``config``: an ``EnvConfig`` or dict; ``config_kwargs`` override single keys (see
+      ``EnvConfig`` for all keys and units; an unknown key raises a ValueError).
+
+    ## Version History
+
+    * v0: initial version.
+    """
+
+    metadata: dict[str, Any] = {  # noqa: RUF012 - PettingZoo's convention
+        "render_modes": ["human", "rgb_array"],
+        "name": "dsbp_v0",
+        "render_fps": 10,
+        "is_parallelizable": True,
+    }
+
+    def __init__(
+        self,
+        scenario: ScenarioLike = "intersection",
+        render_mode: str | None = None,
+        config: EnvConfig | Mapping[str, Any] | None = None,
+        **config_kwargs: Any,
+    ) -> None:
+        self.config = _make_config(config, config_kwargs)
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(
+                f"render_mode must be None or one of {self.metadata['render_modes']}, got "
+                f"{render_mode!r}"
+            )
+        self.render_mode = render_mode
+        fps = 1.0 / self.config.control_period
+        self.metadata = {**type(self).metadata, "render_fps": round(fps) if
+                         math.isclose(fps, round(fps)) else fps}
+        self._source = ScenarioSource(scenario, self.config)
+        template = self._source.template
+        cfg = self.config
+        self.possible_agents: list[AgentID] = [f"car_{i}" for i in range(template.n_vehicles)]
+        self._index: dict[AgentID, int] = {a: i for i, a in enumerate(self.possible_agents)}
+        self.agents: list[AgentID] = []
+        self._act_low, self._act_high = _physical_limits(template)
+        speed_scale = float(self._act_high[:, 1].max())
+        self._obs = ObservationBuilder(cfg, speed_scale)
+        self._observation_spaces = {a: self._obs.space() for a in self.possible_agents}
+        if cfg.action_type == "physical":
+            self._action_spaces = {
+                a: spaces.Box(self._act_low[i].astype(np.float32),
+                              self._act_high[i].astype(np.float32), dtype=np.float32)
+                for i, a in enumerate(self.possible_agents)
+            }
+        else:
+            self._action_spaces = {
+                a: spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
+                for a in self.possible_agents
+            }
+        n = template.n_vehicles
+        state_low = np.tile(np.array([-np.inf, -np.inf, -1, -1] + [-np.inf] * 6 + [0, 0, 0]), n)
+        state_high = np.tile(np.array([np.inf, np.inf, 1, 1] + [np.inf] * 6 + [1, 1, 1]), n)
+        self.state_space = spaces.Box(
+            np.append(state_low, 0.0).astype(np.float32),
+            np.append(state_high, 1.0).astype(np.float32),
+            dtype=np.float32,
+        )
+        self.np_random: np.random.Generator | None = None
+        self.np_random_seed: int | None = None
+        self.world: World | None = None
+        if not self._source.is_drawn:
+            self.world = self._make_world(template)
+        self._live = np.zeros(0, dtype=np.int64)
+        self._is_live = np.zeros(n, dtype=bool)
+        self._distance = np.zeros(n)
+        self._steps = 0
+        self._overlays: tuple[Any, ...] = ()
+        self._renderer: Any = None
+        self._lidar_ends: FloatArray | None = None
+
+    # ------------------------------------------------------------------ spaces
+    def observation_space(self, agent: AgentID) -> spaces.Box:
+        """The (same) observation ``Box`` of ``agent`` on every call."""
+        return self._observation_spaces[self._check_agent(agent)]
+
+    def action_space(self, agent: AgentID) -> spaces.Box:
+        """The (same) action ``Box`` of ``agent`` on every call."""
+        return self._action_spaces[self._check_agent(agent)]
+
+    def _check_agent(self, agent: AgentID) -> AgentID:
+        if agent not in self._index:
+            raise ValueError(f"unknown agent {agent!r}; possible agents: {self.possible_agents}")
+        return agent
+
+    @property
+    def scenario(self) -> Scenario:
+        """The scenario of the current episode (the template before the first reset)."""
+        return self.world.scenario if self.world is not None else self._source.template
+
+    def observation_table(self) -> str:
+        """The observation layout of this configuration as a Markdown table."""
+        return self._obs.table()
+
+    # ------------------------------------------------------------------ episode
+    def reset(
+        self, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[dict[AgentID, np.ndarray], dict[AgentID, dict[str, Any]]]:
+        """Start an episode; ``seed`` re-seeds ``np_random`` (options are accepted, unused)."""
+        if seed is not None or self.np_random is None:
+            self.np_random, self.np_random_seed = seeding.np_random(seed)
+        rng = self.np_random
+        if self._source.is_drawn:
+            scenario = self._source.draw(rng)
+            self._check_limits(scenario)
+            self.world = self._make_world(scenario)
+            if self._renderer is not None:
+                self._renderer.close()
+                self._renderer = None
+        world = self.world
+        assert world is not None
+        cfg = self.config
+        speeds = None if cfg.start_speed == "nominal" else np.zeros(world.n)
+        world.reset(self._start_poses(world, rng), speeds)
+        self.agents = self.possible_agents[:]
+        self._live = np.arange(world.n)
+        self._is_live = np.ones(world.n, dtype=bool)
+        self._steps = 0
+        self._distance = world.goal_distance()
+        self._overlays = ()
+        obs = self._obs.compute(world, self._live)
+        self._remember_lidar()
+        observations = dict(zip(self.agents, obs, strict=True))
+        dist = self._distance.tolist()
+        infos = {
+            a: {
+                "collision": None,
+                "collided_with": None,
+                "goal_reached": False,
+                "distance_to_goal": dist[i],
+                "reward_terms": dict.fromkeys(REWARD_TERMS, 0.0),
+            }
+            for i, a in enumerate(self.agents)
+        }
+        if self.render_mode == "human":
+            self.render()
+        return observations, infos
+
+    def step(self, actions: Mapping[AgentID, Any]) -> tuple[
+        dict[AgentID, np.ndarray],
+        dict[AgentID, float],
+        dict[AgentID, bool],
+        dict[AgentID, bool],
+        dict[AgentID, dict[str, Any]],
+    ]:
+        """Apply ``actions`` for one control period; returns PettingZoo's five dicts."""
+        world = self.world
+        if world is None or not self.agents:
+            raise RuntimeError("the episode is over (no agents left) or not started: call reset()")
+        self._apply_actions(actions)
+        live = self._live
+        cfg = self.config
+        world.step(cfg.n_substeps)
+        world.record_trail()
+        self._steps += 1
+        before = self._distance
+        after = world.goal_distance()
+        self._distance = after
+        reached = world.finished[live]
+        crashed = world.crashed[live]
+        terms = reward_terms(cfg, before[live], after[live], reached, crashed)
+        rewards_arr = terms.sum(axis=1)
+        obs = self._obs.compute(world, live)
+        self._remember_lidar()
+        terminated = reached | crashed
+        truncated = ~terminated if self._steps >= cfg.max_steps else np.zeros_like(terminated)
+
+        agents = self.agents
+        observations = dict(zip(agents, obs, strict=True))
+        rewards = dict(zip(agents, rewards_arr.tolist(), strict=True))
+        term_l = terminated.tolist()
+        trunc_l = truncated.tolist()
+        terminations = dict(zip(agents, term_l, strict=True))
+        truncations = dict(zip(agents, trunc_l, strict=True))
+        kinds = world.collision[live].tolist()
+        others = world.collided_with[live].tolist()
+        dist = after[live].tolist()
+        rows = terms.tolist()
+        names = self.possible_agents
+        infos = {
+            a: {
+                "collision": COLLISION_NAMES[kinds[j]],
+                "collided_with": names[others[j]] if others[j] >= 0 else None,
+                "goal_reached": reached[j].item(),
+                "distance_to_goal": dist[j],
+                "reward_terms": dict(zip(REWARD_TERMS, rows[j], strict=True)),
+            }
+            for j, a in enumerate(agents)
+        }
+        done = terminated | truncated
+        if done.any():
+            keep = ~done
+            self.agents = [a for a, k in zip(agents, keep.tolist(), strict=True) if k]
+            self._live = live[keep]
+            self._is_live[live[done]] = False
+        if self.render_mode == "human":
+            self.render()
+        return observations, rewards, terminations, truncations, infos
+
+    def _apply_actions(self, actions: Mapping[AgentID, Any]) -> None:
+        """Validate, clip and hold the commands of the agents named in ``actions``."""
+        if not isinstance(actions, Mapping):
+            raise TypeError(f"actions must be a dict agent -> action, got {type(actions).__name__}")
+        world = self.world
+        assert world is not None
+        alive = self._is_live
+        idx: list[int] = []
+        rows: list[Any] = []
+        for agent, action in actions.items():
+            i = self._index.get(agent)
+            if i is None:
+                raise ValueError(
+                    f"action for unknown agent {agent!r}; possible agents: {self.possible_agents}"
+                )
+            if not alive[i]:
+                raise ValueError(
+                    f"action for agent {agent!r}, which is no longer alive (terminated or "
+                    "truncated); send actions only for the agents in env.agents"
+                )
+            if action is None:
+                continue
+            idx.append(i)
+            rows.append(action)
+        if not rows:
+            return
+        try:
+            arr = np.array(rows, dtype=np.float64)
+        except (TypeError, ValueError):
+            arr = None
+        if arr is None or arr.shape != (len(rows), 2):
+            for i, a in zip(idx, rows, strict=True):
+                shape = np.shape(a) if not isinstance(a, str) else "str"
+                if shape != (2,):
+                    raise ValueError(
+                        f"action for agent {self.possible_agents[i]!r} must have shape (2,) "
+                        f"(steer, speed), got {a!r}"
+                    )
+            raise ValueError(f"actions must be numbers of shape (2,), got {rows!r}")
+        finite = np.isfinite(arr).all(axis=1)
+        if not finite.all():
+            j = int(np.argmin(finite))
+            raise ValueError(
+                f"action for agent {self.possible_agents[idx[j]]!r} is not finite: "
+                f"{arr[j].tolist()}"
+            )
+        ix = np.array(idx)
+        if self.config.action_type == "physical":
+            low, high = self._act_low[ix], self._act_high[ix]
+            arr = np.minimum(np.maximum(arr, low), high)
+        else:
+            low, high = self._act_low[ix], self._act_high[ix]
+            u = np.minimum(np.maximum(arr, -1.0), 1.0)
+            arr = low + 0.5 * (u + 1.0) * (high - low)
+        world.steer_command[ix] = arr[:, 0]
+        world.speed_command[ix] = arr[:, 1]
+
+    def state(self) -> np.ndarray:
+        """Global state ``(13 n + 1,)`` float32: per car (in ``possible_agents`` order)
+        X [m], Y [m], cos θ, sin θ, v_x [m/s], v_y [m/s], r [rad/s], δ [rad], goal x [m],
+        goal y [m], alive, crashed, finished (flags 0/1); then the elapsed fraction
+        ``steps / max_steps``."""
+        world = self.world
+        if world is None:
+            raise RuntimeError("call reset() before state()")
+        s = world.states
+        block = np.column_stack((
+            s[:, 0], s[:, 1], np.cos(s[:, 2]), np.sin(s[:, 2]), s[:, 3], s[:, 4], s[:, 5],
+            world.steer, world.goal[:, 0], world.goal[:, 1], world.alive, world.crashed,
+            world.finished,
+        ))
+        frac = min(self._steps / self.config.max_steps, 1.0)
+        return np.append(block.ravel(), frac).astype(np.float32)
+
+    # ------------------------------------------------------------------ rendering
+    def set_overlays(self, overlays: Sequence[Any]) -> None:
+        """Drawings (``PathOverlay`` / ``TreeOverlay``) shown by the following renders.
+
+        A policy hands planned paths or trees here; ``reset`` clears them.
+        """
+        from dsbp_env.render.overlays import PathOverlay, TreeOverlay
+
+        items = tuple(overlays)
+        for ov in items:
+            if not isinstance(ov, PathOverlay | TreeOverlay):
+                raise TypeError(
+                    f"overlays must be PathOverlay or TreeOverlay objects, got {type(ov).__name__}"
+                )
+        self._overlays = items
+
+    def render(self) -> np.ndarray | None:
+        """rgb_array: the current frame (H, W, 3) uint8; human: show it and return None."""
+        if self.render_mode is None:
+            gymnasium.logger.warn(
+                "You are calling render method without specifying any render mode. You can "
+                "specify the render_mode at initialization, e.g. "
+                'dsbp_env.parallel_env(scenario=..., render_mode="rgb_array")'
+            )
+            return None
+        frame = self._frame()
+        if self.render_mode == "human":
+            self._renderer.show(frame)
+            return None
+        return frame
+
+    def _frame(self) -> np.ndarray:
+        from dsbp_env.render.renderer import Renderer
+
+        world = self.world
+        if world is None:
+            raise RuntimeError("call reset() before render()")
+        cfg = self.config
+        if self._renderer is None:
+            self._renderer = Renderer(world.scenario, cfg.render_width, cfg.render_height)
+        gone = world.finished | (world.crashed & (world.wreck_policy == "remove"))
+        caption = f"{world.scenario.name}  t = {world.time:.1f} s  step {self._steps}"
+        return self._renderer.draw(
+            world.states[:, :3],
+            alive=world.alive,
+            trails=world.trails(),
+            lidar_endpoints=self._lidar_ends if cfg.render_lidar else None,
+            overlays=self._overlays,
+            caption=caption,
+            reached=gone,
+        )
+
+    def _remember_lidar(self) -> None:
+        """Keep the beam end points of the last scan for drawing (only if they are drawn)."""
+        part = self._obs.lidar
+        if not self.config.render_lidar or part is None or part.last_scan is None:
+            return
+        world = self.world
+        assert world is not None
+        ends = np.repeat(world.states[:, None, :2], part.last_scan.shape[1], axis=1)
+        ends[self._live] = world.lidar_endpoints(part.last_scan, self._live, self.config.lidar_fov)
+        self._lidar_ends = ends
+
+    def close(self) -> None:
+        """Close the render window (if any)."""
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+
+    # ------------------------------------------------------------------ helpers
+    def _make_world(self, scenario: Scenario) -> World:
+        cfg = self.config
+        return World(
+            scenario,
+            substep=cfg.substep,
+            integrator=cfg.integrator,
+            wreck_policy=cfg.wreck_policy,
+            trail_length=cfg.trail_length,
+        )
+
+    def _check_limits(self, scenario: Scenario) -> None:
+        low, high = _physical_limits(scenario)
+        if self.config.action_type == "physical" and not (
+            np.array_equal(low, self._act_low) and np.array_equal(high, self._act_high)
+        ):
+            raise ValueError(
+                f"scenario {scenario.name!r} has other steer/speed limits than the env's action "
+                "spaces; a scenario factory must keep the VehicleParams limits fixed"
+            )
+        self._act_low, self._act_high = low, high
+
+    def _start_poses(self, world: World, rng: np.random.Generator) -> FloatArray:
+        cfg = self.config
+        base = world.start_poses
+        if cfg.start_jitter_xy == 0.0 and cfg.start_jitter_heading == 0.0:
+            return base
+        jitter = np.array([cfg.start_jitter_xy, cfg.start_jitter_xy, cfg.start_jitter_heading])
+        for _ in range(20):
+            poses = base + rng.uniform(-1.0, 1.0, size=base.shape) * jitter
+            world.reset(poses)
+            if not np.any(np.column_stack(world.collision_report())):
+                return poses
+        return base
+
+
+def _physical_limits(scenario: Scenario) -> tuple[FloatArray, FloatArray]:
+    """Per-car action bounds ``(n, 2)``: [-max_steer, 0] and [max_steer, max_speed]."""
+    ms = np.array([v.params.max_steer for v in scenario.vehicles])
+    mv = np.array([v.params.max_speed for v in scenario.vehicles])
+    return np.column_stack((-ms, np.zeros_like(mv))), np.column_stack((ms, mv))
+
+
+def _make_config(config: EnvConfig | Mapping[str, Any] | None, overrides: dict[str, Any]
+                 ) -> EnvConfig:
+    if config is None:
+        base: dict[str, Any] = {}
+    elif isinstance(config, EnvConfig):
+        base = config.to_dict()
+        base["observations"] = config.observations
+    elif isinstance(config, Mapping):
+        base = dict(config)
+    else:
+        raise TypeError(f"config must be an EnvConfig, a dict or None, got {type(config).__name__}")
+    return EnvConfig.from_dict({**base, **overrides})
+
+
+def parallel_env(
+    scenario: ScenarioLike = "intersection", render_mode: str | None = None, **config: Any
+) -> DSBPParallelEnv:
+    """The PettingZoo parallel env (see ``DSBPParallelEnv`` for the full specification)."""
+    return DSBPParallelEnv(scenario=scenario, render_mode=render_mode, **config)
+
+
+def raw_env(
+    scenario: ScenarioLike = "intersection", render_mode: str | None = None, **config: Any
+) -> Any:
+    """The AEC env without PettingZoo's order-enforcing wrapper (``parallel_to_aec_wrapper``)."""
+    from pettingzoo.utils.conversions import parallel_to_aec_wrapper
+
+    return parallel_to_aec_wrapper(parallel_env(scenario, render_mode, **config))
+
+
+def env(
+    scenario: ScenarioLike = "intersection", render_mode: str | None = None, **config: Any
+) -> Any:
+    """The AEC env: ``parallel_to_aec`` of ``parallel_env`` (with order enforcing)."""
+    return parallel_to_aec(parallel_env(scenario, render_mode, **config))

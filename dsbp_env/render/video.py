@@ -9,13 +9,14 @@ from __future__ import annotations
 
 import math
 import os
-import tempfile
 from collections.abc import Callable, Iterable, Iterator
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
+
+from dsbp_env.scenarios.atomic import atomic_output
 
 VIDEO_SUFFIXES: tuple[str, ...] = (".mp4", ".gif")
 
@@ -63,13 +64,9 @@ def write_video(frames: Iterable[NDArray[np.uint8]], path: str | os.PathLike[str
         math.isfinite(fps) and fps > 0
     ):
         raise ValueError(f"fps must be a finite number > 0, got {fps!r}")
-    if not path.parent.is_dir():
-        raise FileNotFoundError(f"directory {str(path.parent)!r} does not exist")
     import imageio.v2 as imageio
 
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=suffix, dir=path.parent)
-    os.close(fd)
-    try:
+    with atomic_output(path) as tmp:
         count = 0
         if suffix == ".mp4":
             writer = imageio.get_writer(
@@ -93,11 +90,6 @@ def write_video(frames: Iterable[NDArray[np.uint8]], path: str | os.PathLike[str
                             duration=1000.0 / fps, loop=0)
         if count == 0:
             raise ValueError("write_video got no frames")
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
     return path
 
 

@@ -4,21 +4,21 @@ Every part is in the ego frame of the observing car (x forward, y to the left) a
 documented bounds and units. ``EnvConfig.observations`` picks the parts and their order;
 ``ObservationBuilder`` concatenates them into one float32 vector per car.
 
-=========== ===== ========================================================= ================
-part        size  entries                                                   units
-=========== ===== ========================================================= ================
-ego         6     v_x, v_y, yaw rate r, cos(theta), sin(theta), steer delta m/s, m/s, rad/s,
-                                                                            -, -, rad
-goal        3     distance to the goal centre, cos / sin of its bearing    m, -, -
-lidar       B     distance along beam k (beam 0 on the heading, CCW)        m, in [0, range]
-neighbors   7 k   per nearest other car: dx, dy, cos / sin of relative      m, m, -, -, m/s,
-                  heading, dv_x, dv_y (relative velocity), present flag     m/s, {0, 1}
-=========== ===== ========================================================= ================
+| part      | size | entries (units)                                               | bounds      |
+|-----------|------|---------------------------------------------------------------|-------------|
+| ego       | 6    | v_x, v_y [m/s]; yaw rate r [rad/s]; cos θ, sin θ; steer [rad] | ±2 V; ±10;  |
+|           |      |                                                               | ±1; ±π/2    |
+| goal      | 3    | distance to the goal centre [m]; cos, sin of its bearing      | [0, D]; ±1  |
+| lidar     | B    | distance along beam k [m] (beam 0 on the heading, CCW)        | [0, range]  |
+| neighbors | 7 k  | per nearest other car: dx, dy [m]; cos, sin of the relative   | ±D; ±1;     |
+|           |      | heading; relative velocity dv_x, dv_y [m/s]; present flag     | ±4 V; {0,1} |
 
-``neighbors`` lists the ``k`` nearest OTHER cars that are present (driving, or wrecks when
+V is the largest ``max_speed`` of the scenario's cars and D the diagonal of its bounds (of the
+template scenario for drawn scenarios); values are clipped to the bounds. ``neighbors`` lists
+the ``k`` nearest OTHER cars that are present (driving, or wrecks when
 ``wreck_policy="remain"``), nearest first; empty slots are all zero (present = 0). With
-``normalize_observations=True`` each entry is divided by its ``scale`` (speeds by the largest
-``max_speed``, distances by ``lidar_range``), and the Box bounds are scaled the same way.
+``normalize_observations=True`` each entry is divided by its ``scale`` (speeds by V, distances
+by ``lidar_range``), and the Box bounds are scaled the same way.
 """
 
 from __future__ import annotations
@@ -39,6 +39,7 @@ from dsbp_env.envs.config import EnvConfig
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
 INF = math.inf
+YAW_RATE_BOUND = 10.0  # |r| bound of the observation [rad/s]
 
 
 @dataclass(frozen=True)
@@ -63,14 +64,27 @@ class EgoView:
     sin: FloatArray  # (n,) sin(theta)
 
 
+@dataclass(frozen=True)
+class Limits:
+    """Scenario-derived scales of the bounds: the fastest car and the longest distance."""
+
+    speed: float  # largest max_speed of the cars [m/s]
+    distance: float  # longest distance inside the bounds (their diagonal) [m]
+
+    @property
+    def speed_bound(self) -> float:
+        """Bound of |v_x|, |v_y| [m/s]: twice the fastest speed command."""
+        return 2.0 * self.speed
+
+
 class ObservationPart(ABC):
     """A block of the observation vector; ``compute`` fills its columns for all cars."""
 
     name: ClassVar[str]
 
-    def __init__(self, config: EnvConfig, speed_scale: float) -> None:
+    def __init__(self, config: EnvConfig, limits: Limits) -> None:
         self.config = config
-        self.entries: tuple[Entry, ...] = tuple(self._entries(config, speed_scale))
+        self.entries: tuple[Entry, ...] = tuple(self._entries(config, limits))
 
     @property
     def dim(self) -> int:
@@ -78,7 +92,7 @@ class ObservationPart(ABC):
         return len(self.entries)
 
     @abstractmethod
-    def _entries(self, config: EnvConfig, speed_scale: float) -> list[Entry]:
+    def _entries(self, config: EnvConfig, limits: Limits) -> list[Entry]:
         """The entries of this part for ``config``."""
 
     @abstractmethod
@@ -91,11 +105,12 @@ class EgoPart(ObservationPart):
 
     name = "ego"
 
-    def _entries(self, config: EnvConfig, speed_scale: float) -> list[Entry]:
+    def _entries(self, config: EnvConfig, limits: Limits) -> list[Entry]:
+        v = limits.speed_bound
         return [
-            Entry("v_x", "m/s", -INF, INF, speed_scale),
-            Entry("v_y", "m/s", -INF, INF, speed_scale),
-            Entry("yaw_rate", "rad/s", -INF, INF),
+            Entry("v_x", "m/s", -v, v, limits.speed),
+            Entry("v_y", "m/s", -v, v, limits.speed),
+            Entry("yaw_rate", "rad/s", -YAW_RATE_BOUND, YAW_RATE_BOUND),
             Entry("cos_heading", "-", -1.0, 1.0),
             Entry("sin_heading", "-", -1.0, 1.0),
             Entry("steer", "rad", -0.5 * math.pi, 0.5 * math.pi),
@@ -113,9 +128,9 @@ class GoalPart(ObservationPart):
 
     name = "goal"
 
-    def _entries(self, config: EnvConfig, speed_scale: float) -> list[Entry]:
+    def _entries(self, config: EnvConfig, limits: Limits) -> list[Entry]:
         return [
-            Entry("goal_distance", "m", 0.0, INF, config.lidar_range),
+            Entry("goal_distance", "m", 0.0, limits.distance, config.lidar_range),
             Entry("goal_cos_bearing", "-", -1.0, 1.0),
             Entry("goal_sin_bearing", "-", -1.0, 1.0),
         ]
@@ -137,7 +152,7 @@ class LidarPart(ObservationPart):
 
     name = "lidar"
 
-    def _entries(self, config: EnvConfig, speed_scale: float) -> list[Entry]:
+    def _entries(self, config: EnvConfig, limits: Limits) -> list[Entry]:
         r = config.lidar_range
         return [Entry(f"lidar_{k}", "m", 0.0, r, r) for k in range(config.lidar_beams)]
 
@@ -157,17 +172,17 @@ class NeighborsPart(ObservationPart):
     FIELDS: ClassVar[tuple[str, ...]] = ("dx", "dy", "cos_dtheta", "sin_dtheta", "dv_x", "dv_y",
                                          "present")
 
-    def _entries(self, config: EnvConfig, speed_scale: float) -> list[Entry]:
-        r = config.lidar_range
+    def _entries(self, config: EnvConfig, limits: Limits) -> list[Entry]:
+        r, d, v = config.lidar_range, limits.distance, 2.0 * limits.speed_bound
         out: list[Entry] = []
         for j in range(config.k_nearest):
             out += [
-                Entry(f"car{j}_dx", "m", -INF, INF, r),
-                Entry(f"car{j}_dy", "m", -INF, INF, r),
+                Entry(f"car{j}_dx", "m", -d, d, r),
+                Entry(f"car{j}_dy", "m", -d, d, r),
                 Entry(f"car{j}_cos_dtheta", "-", -1.0, 1.0),
                 Entry(f"car{j}_sin_dtheta", "-", -1.0, 1.0),
-                Entry(f"car{j}_dv_x", "m/s", -INF, INF, speed_scale),
-                Entry(f"car{j}_dv_y", "m/s", -INF, INF, speed_scale),
+                Entry(f"car{j}_dv_x", "m/s", -v, v, limits.speed),
+                Entry(f"car{j}_dv_y", "m/s", -v, v, limits.speed),
                 Entry(f"car{j}_present", "-", 0.0, 1.0),
             ]
         return out
@@ -222,15 +237,18 @@ OBSERVATION_PARTS: dict[str, type[ObservationPart]] = {
 class ObservationBuilder:
     """Concatenates the configured parts into one float32 ``Box`` observation per car.
 
+    Values are clipped to the Box bounds (which only matters for round-off and for extreme
+    states beyond the documented physical range).
+
     Args:
         config: the environment configuration (parts, lidar, k_nearest, normalisation).
-        speed_scale: speed normalisation [m/s] (the largest ``max_speed`` of the cars).
+        limits: the scenario's speed and distance scales.
     """
 
-    def __init__(self, config: EnvConfig, speed_scale: float) -> None:
+    def __init__(self, config: EnvConfig, limits: Limits) -> None:
         self.config = config
         self.parts: tuple[ObservationPart, ...] = tuple(
-            OBSERVATION_PARTS[name](config, speed_scale) for name in config.observations
+            OBSERVATION_PARTS[name](config, limits) for name in config.observations
         )
         self.entries: tuple[Entry, ...] = tuple(e for p in self.parts for e in p.entries)
         self.dim = len(self.entries)
@@ -266,7 +284,7 @@ class ObservationBuilder:
             part.compute(view, out[:, sl])
         if self._inv_scale is not None:
             out *= self._inv_scale
-            np.minimum(np.maximum(out, self.low, out=out), self.high, out=out)  # round-off
+        np.minimum(np.maximum(out, self.low, out=out), self.high, out=out)
         return out
 
     def table(self) -> str:

@@ -43,7 +43,7 @@ from pettingzoo.utils.conversions import parallel_to_aec
 
 from dsbp_env.core.world import COLLISION_NAMES, World
 from dsbp_env.envs.config import EnvConfig
-from dsbp_env.envs.observations import ObservationBuilder
+from dsbp_env.envs.observations import Limits, ObservationBuilder
 from dsbp_env.envs.rewards import REWARD_TERMS, reward_terms
 from dsbp_env.envs.scenario_source import ScenarioLike, ScenarioSource
 from dsbp_env.scenarios.scenario import Scenario
@@ -93,20 +93,23 @@ class DSBPParallelEnv(ParallelEnv[AgentID, np.ndarray, np.ndarray]):
 
     | index        | observation                                  | unit  | min    | max   |
     |--------------|----------------------------------------------|-------|--------|-------|
-    | 0            | v_x, longitudinal velocity                   | m/s   | -inf   | inf   |
-    | 1            | v_y, lateral velocity                        | m/s   | -inf   | inf   |
-    | 2            | r, yaw rate                                  | rad/s | -inf   | inf   |
+    | 0            | v_x, longitudinal velocity                   | m/s   | -2 V   | 2 V   |
+    | 1            | v_y, lateral velocity                        | m/s   | -2 V   | 2 V   |
+    | 2            | r, yaw rate                                  | rad/s | -10    | 10    |
     | 3, 4         | cos θ, sin θ (heading in the world frame)    | -     | -1     | 1     |
     | 5            | δ, current steer angle                       | rad   | -π/2   | π/2   |
-    | 6            | distance to the goal centre                  | m     | 0      | inf   |
+    | 6            | distance to the goal centre                  | m     | 0      | D     |
     | 7, 8         | cos, sin of the goal bearing                 | -     | -1     | 1     |
     | 9 … 8+B      | lidar distance of beam k (beam 0 ahead, CCW) | m     | 0      | range |
-    | 9+B + 7j + 0 | dx of the j-th nearest other car             | m     | -inf   | inf   |
-    | … + 1        | dy                                           | m     | -inf   | inf   |
+    | 9+B + 7j + 0 | dx of the j-th nearest other car             | m     | -D     | D     |
+    | … + 1        | dy                                           | m     | -D     | D     |
     | … + 2, 3     | cos, sin of its relative heading             | -     | -1     | 1     |
-    | … + 4, 5     | its relative velocity dv_x, dv_y             | m/s   | -inf   | inf   |
+    | … + 4, 5     | its relative velocity dv_x, dv_y             | m/s   | -4 V   | 4 V   |
     | … + 6        | present flag (0: empty slot, all zeros)      | -     | 0      | 1     |
 
+    V is the largest ``max_speed`` of the cars (20 m/s by default), D the diagonal of the
+    scenario bounds; values are clipped to these bounds (they are physically far out of reach
+    except D for scenarios drawn per reset that are larger than the first one).
     The lidar (``lidar_beams`` = 32 beams over ``lidar_fov`` = 2π, ``lidar_range`` = 50 m)
     hits obstacles, the bounds and the other present cars. ``normalize_observations=True``
     divides speeds by ``max_speed`` and distances by ``lidar_range`` (bounds scaled alike).
@@ -198,8 +201,10 @@ class DSBPParallelEnv(ParallelEnv[AgentID, np.ndarray, np.ndarray]):
         self._index: dict[AgentID, int] = {a: i for i, a in enumerate(self.possible_agents)}
         self.agents: list[AgentID] = []
         self._act_low, self._act_high = _physical_limits(template)
-        speed_scale = float(self._act_high[:, 1].max())
-        self._obs = ObservationBuilder(cfg, speed_scale)
+        x0, y0, x1, y1 = template.bounds
+        limits = Limits(speed=float(self._act_high[:, 1].max()),
+                        distance=float(math.hypot(x1 - x0, y1 - y0)))
+        self._obs = ObservationBuilder(cfg, limits)
         self._observation_spaces = {a: self._obs.space() for a in self.possible_agents}
         if cfg.action_type == "physical":
             self._action_spaces = {

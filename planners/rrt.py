@@ -1,0 +1,329 @@
+"""Kinodynamic IRRT (the paper's Algorithm 1) and the RRT baseline (the same code with K = 1).
+
+Each iteration: draw a sample (goal-biased), find the nearest tree node, form the K-nearest
+vector (Definition 1: that node, its parent and up to K - 2 further ancestors; fewer near the
+root), steer from every member toward the sample and integrate the dynamic bicycle model over
+the horizon in one batch, drop the extensions that collide (every step and the interpolated
+poses between, one batched validity call), and add the one with the least
+``F = g + H`` (Definition 2: ``g`` travelled distance from the start, ``H`` straight-line
+distance to the goal centre) with the member it grew from as its parent.
+
+Documented choices where the paper is garbled or silent:
+
+1. Goal bias. The paper draws ``rho`` in [0, 1] and samples the terminal zone when
+   ``rho >= rho'``; its formula for that sample is garbled (``goal_x + a + rho 2a``). Here, with
+   probability ``goal_bias = 1 - rho'`` (default 0.2, i.e. ``rho' = 0.8``) the sample is
+   uniform in the square ``[goal - a, goal + a]^2`` (``a = goal_box``, default 10 m), clipped to
+   the bounds; otherwise uniform in the bounds.
+2. Nearest uses the position distance only (as the paper: "the nearest point"), no heading.
+3. Steering: one constant pure-pursuit angle per extension (see ``planners.steer``), at the
+   constant speed ``v_x`` of the problem; ``v_x`` stays in the 6-vector.
+4. Termination: the goal region is the scenario's goal disc (the environment's rule: the centre
+   within ``goal_radius``), not the paper's ``||p - goal|| <= a``. An extension that enters the
+   disc is cut at its first step inside. If several collision-free members reach the disc, the
+   one with the least ``g`` at entry is kept.
+5. ``g`` is the arc length of the integrated positions; ``H`` uses the goal centre.
+6. Budget exhausted: ``APPROXIMATE`` with the path to the node nearest the goal if that node is
+   nearer than the start, else ``TIMEOUT`` with an empty path. Before searching, the start and
+   the goal disc must lie in one 8-connected free component of the distance field (the cells
+   where a margin-respecting centre can be), else ``INFEASIBLE``.
+7. The returned path has one sample per integration step ``dt`` (default 0.1 s); with a
+   single-step integrator, re-integrating its inputs step by step reproduces its states.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import asdict, dataclass, fields, replace
+from typing import Any
+
+import numpy as np
+import shapely
+
+from dsbp_env.integrators import INTEGRATORS
+from planners.problem import PlanningProblem
+from planners.result import Budget, PlannerStatus, PlanResult, PlanStats, Tree
+from planners.steer import extend_batch
+from planners.trajectory import Trajectory
+from planners.tree import TreeBuffer
+from planners.validity import DistanceFieldChecker
+
+
+@dataclass(frozen=True)
+class IRRTConfig:
+    """Settings of the IRRT/RRT planners (``RRTPlanner`` is this with ``k = 1``)."""
+
+    k: int = 4  # length of the K-nearest vector (1 = plain RRT)
+    goal_bias: float = 0.2  # probability 1 - rho' of sampling the goal square
+    goal_box: float = 10.0  # half side a of the goal square [m]
+    horizon: float = 1.0  # duration of one extension [s]
+    dt: float = 0.1  # integration (and path sample) step [s]
+    integrator: str = "rk4"  # one of dsbp_env.integrators.INTEGRATORS
+    margin: float = 0.3  # guaranteed clearance of the exact footprint [m]
+    resolution: float = 0.1  # distance-field cell side [m]
+    n_discs: int = 5  # discs covering the footprint
+    n_interp: int = 4  # checked poses per integration step (3 interpolated between steps)
+    lookahead: float | None = None  # pure-pursuit look-ahead [m]; None: v_x * horizon
+    batch: int = 8  # samples extended per round in one integration call (1 = sequential)
+    match_frontier: bool = True  # ancestors integrate until the nearest node's extension ends
+
+    def __post_init__(self) -> None:
+        for name in ("k", "n_discs", "n_interp", "batch"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int | np.integer) or v < 1:
+                raise ValueError(f"{name} must be an int >= 1, got {v!r}")
+        for name in ("goal_box", "horizon", "dt", "resolution"):
+            v = getattr(self, name)
+            if not isinstance(v, int | float) or not math.isfinite(v) or v <= 0:
+                raise ValueError(f"{name} must be finite and > 0, got {v!r}")
+        if not (isinstance(self.goal_bias, int | float) and 0.0 <= self.goal_bias <= 1.0):
+            raise ValueError(f"goal_bias must be in [0, 1], got {self.goal_bias!r}")
+        if not (math.isfinite(self.margin) and self.margin >= 0):
+            raise ValueError(f"margin must be finite and >= 0 m, got {self.margin!r}")
+        if self.lookahead is not None and not (
+            math.isfinite(self.lookahead) and self.lookahead > 0
+        ):
+            raise ValueError(f"lookahead must be None or > 0 m, got {self.lookahead!r}")
+        if self.integrator not in INTEGRATORS:
+            raise ValueError(f"unknown integrator {self.integrator!r}; valid: {INTEGRATORS}")
+        if self.horizon < self.dt - 1e-12:
+            raise ValueError(f"horizon ({self.horizon} s) must be >= dt ({self.dt} s)")
+
+    @property
+    def n_steps(self) -> int:
+        """Integration steps per extension, ``round(horizon / dt)``."""
+        return max(round(self.horizon / self.dt), 1)
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> IRRTConfig:
+        """Build from a dict; unknown keys raise a ValueError naming them."""
+        known = {f.name for f in fields(cls)}
+        unknown = sorted(set(data) - known)
+        if unknown:
+            raise ValueError(f"IRRTConfig: unknown key(s) {unknown}; valid: {sorted(known)}")
+        return cls(**data)
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain-dict form."""
+        return asdict(self)
+
+
+class IRRTPlanner:
+    """IRRT (paper's Algorithm 1): extend from the nearest node and its K - 1 ancestors.
+
+    Keyword arguments are the fields of :class:`IRRTConfig`; ``seed`` seeds the planner's one
+    ``np.random.Generator`` (successive ``solve`` calls continue its stream); ``checker``
+    optionally supplies a prebuilt :class:`DistanceFieldChecker` (else one is made per problem
+    from the cached distance field).
+    """
+
+    name = "IRRT"
+
+    def __init__(
+        self,
+        k: int = 4,
+        goal_bias: float = 0.2,
+        goal_box: float = 10.0,
+        horizon: float = 1.0,
+        integrator: str = "rk4",
+        seed: int | None = None,
+        *,
+        checker: DistanceFieldChecker | None = None,
+        **options: Any,
+    ) -> None:
+        self.config = IRRTConfig.from_dict(
+            {"k": k, "goal_bias": goal_bias, "goal_box": goal_box, "horizon": horizon,
+             "integrator": integrator, **options})
+        self.rng = np.random.default_rng(seed)
+        self.checker = checker
+
+    def with_config(self, **changes: Any) -> IRRTPlanner:
+        """A planner of the same class with some settings changed (and a fresh unseeded RNG)."""
+        new = type(self).__new__(type(self))
+        new.config = replace(self.config, **changes)
+        new.rng = np.random.default_rng()
+        new.checker = self.checker
+        return new
+
+    def _checker_for(self, problem: PlanningProblem) -> DistanceFieldChecker:
+        c = self.config
+        ch = self.checker
+        if ch is not None and ch.problem.world_key() == problem.world_key() and (
+            ch.params == problem.params
+        ):
+            return ch
+        return DistanceFieldChecker(problem, problem.params, c.margin, c.resolution, c.n_discs)
+
+    def solve(self, problem: PlanningProblem, budget: Budget | None = None) -> PlanResult:
+        """Plan from ``problem.start`` to its goal disc within ``budget`` (default 5 s)."""
+        if not isinstance(problem, PlanningProblem):
+            raise TypeError(f"solve needs a PlanningProblem, got {type(problem).__name__}")
+        budget = Budget() if budget is None else budget
+        if not isinstance(budget, Budget):
+            raise TypeError(f"budget must be a Budget, got {type(budget).__name__}")
+        t0 = time.perf_counter()
+        cfg = self.config
+        checker = self._checker_for(problem)
+        start = np.array(problem.start, dtype=np.float64)
+        goal = np.asarray(problem.goal, dtype=np.float64)
+        n_steps = cfg.n_steps
+        tree = TreeBuffer(start)
+
+        def done(status: PlannerStatus, path: Trajectory, message: str, it: int) -> PlanResult:
+            stats = PlanStats(it, tree.n, time.perf_counter() - t0)
+            return PlanResult(status, path, tree.to_tree(), stats, message)
+
+        early = self._precheck(problem, checker)
+        if early is not None:
+            status, message = early
+            return done(status, Trajectory.empty(), message, 0)
+        r_goal = problem.goal_radius
+        if math.hypot(*(start[:2] - goal)) <= r_goal:
+            return done(PlannerStatus.EXACT, tree.trajectory_to(0, cfg.dt),
+                        "start already in the goal region", 0)
+
+        params = problem.params
+        lookahead = cfg.lookahead if cfg.lookahead is not None else problem.speed * cfg.horizon
+        x_min, y_min, x_max, y_max = problem.bounds
+        lo = np.array([x_min, y_min])
+        hi = np.array([x_max, y_max])
+        g_lo = np.maximum(goal - cfg.goal_box, lo)
+        g_hi = np.minimum(goal + cfg.goal_box, hi)
+        rng, k, dt, method, q = self.rng, cfg.k, cfg.dt, cfg.integrator, cfg.n_interp
+        batch = cfg.batch
+        max_lag = (k - 1) * n_steps
+        h_start = float(np.hypot(*(start[:2] - goal)))
+        h_best, best = h_start, 0
+        it = 0
+        max_s, max_it = budget.max_seconds, budget.max_iterations
+        clock = time.perf_counter
+        cols = np.arange(batch * k)
+        while True:
+            if max_it is not None and it >= max_it:
+                break
+            if max_s is not None and clock() - t0 >= max_s:
+                break
+            b = batch if max_it is None else min(batch, max_it - it)
+            it += b
+            r = b * k
+            # --- samples, nearest nodes and K-nearest vectors (b, k); -1 past the root
+            use_goal = rng.random(b) < cfg.goal_bias
+            samples = np.where(use_goal[:, None], rng.uniform(g_lo, g_hi, (b, 2)),
+                               rng.uniform(lo, hi, (b, 2)))
+            near = tree.nearest(samples)
+            kv = tree.k_nearest_vectors(near, k)
+            exists = (kv >= 0).reshape(r)
+            rows = np.maximum(kv, 0).reshape(r)
+            target = np.repeat(samples, k, axis=0)
+            # --- steer and integrate every member in one batch (frontier-matched durations)
+            x0 = tree.states[rows]
+            if cfg.match_frontier:
+                lag = np.repeat(tree.step[near], k) - tree.step[rows]
+                n_lim = np.where(lag <= max_lag, n_steps + lag, 0)
+            else:
+                n_lim = np.full(r, n_steps)
+            n_lim = np.where(exists, n_lim, 0)
+            ext = extend_batch(x0, target, n_lim, checker, params, dt, method, lookahead, q,
+                               goal, r_goal)
+            ok = ext.ok
+            if not ok.any():
+                continue
+            traj, steer, n_i = ext.traj, ext.steer, ext.n_used
+            # --- costs F = g + H at each member's end; goal entry along the way
+            xy = traj[:, :, :2]
+            step_len = np.hypot(xy[1:, :, 0] - xy[:-1, :, 0], xy[1:, :, 1] - xy[:-1, :, 1])
+            arc = np.concatenate([np.zeros((1, r)), np.cumsum(step_len, axis=0)])  # (n+1, r)
+            g_end = tree.g[rows] + arc[n_i, cols[:r]]
+            at_goal = ok & (ext.goal_step > 0)
+            if at_goal.any():
+                j = int(np.argmin(np.where(at_goal, g_end, np.inf)))
+                m = int(n_i[j])
+                node = tree.add(traj[m, j][None], rows[j : j + 1], g_end[j : j + 1],
+                                tree.step[rows[j : j + 1]] + m, [traj[1 : m + 1, j].copy()],
+                                [steer[:m, j].copy()])[0]
+                return done(PlannerStatus.EXACT, tree.trajectory_to(int(node), dt),
+                            "reached the goal region", it)
+            end_xy = traj[n_i, cols[:r], :2]
+            h_end = np.hypot(end_xy[:, 0] - goal[0], end_xy[:, 1] - goal[1])
+            f = np.where(ok, g_end + h_end, np.inf).reshape(b, k)
+            choice = np.argmin(f, axis=1)
+            keep = np.isfinite(f[np.arange(b), choice])
+            if not keep.any():
+                continue
+            sel = (np.arange(b) * k + choice)[keep]
+            ends = n_i[sel]
+            ids = tree.add(traj[ends, sel], rows[sel], g_end[sel], tree.step[rows[sel]] + ends,
+                           [traj[1 : e + 1, j].copy() for e, j in zip(ends, sel, strict=True)],
+                           [steer[:e, j].copy() for e, j in zip(ends, sel, strict=True)])
+            h_new = h_end[sel]
+            jb = int(np.argmin(h_new))
+            if h_new[jb] < h_best:
+                h_best, best = float(h_new[jb]), int(ids[jb])
+        if best != 0 and h_best < h_start:
+            return done(PlannerStatus.APPROXIMATE, tree.trajectory_to(best, dt),
+                        f"budget exhausted; path to the node {h_best:.2f} m from the goal", it)
+        return done(PlannerStatus.TIMEOUT, Trajectory.empty(),
+                    "budget exhausted with no progress toward the goal", it)
+
+    def _precheck(
+        self, problem: PlanningProblem, checker: DistanceFieldChecker
+    ) -> tuple[PlannerStatus, str] | None:
+        """INVALID_START / INVALID_GOAL / INFEASIBLE checks before searching (None if fine)."""
+        start = problem.start
+        if not bool(checker.is_valid(start[None, :3])[0]):
+            return (PlannerStatus.INVALID_START,
+                    f"start pose {tuple(np.round(start[:3], 3))} is out of bounds or within "
+                    f"{checker.margin} m of an obstacle")
+        gx, gy = (float(v) for v in problem.goal)
+        x_min, y_min, x_max, y_max = problem.bounds
+        if not (x_min <= gx <= x_max and y_min <= gy <= y_max):
+            return (PlannerStatus.INVALID_GOAL,
+                    f"goal ({gx}, {gy}) is outside the bounds {problem.bounds}")
+        point = shapely.Point(gx, gy)
+        for i, poly in enumerate(problem.obstacles):
+            if shapely.Polygon(poly).covers(point):
+                return (PlannerStatus.INVALID_GOAL, f"goal ({gx}, {gy}) is inside obstacle {i}")
+        need = problem.params.width / 2 + checker.margin - checker.field.raster_error
+        h = checker.resolution
+        r = problem.goal_radius
+        xs = np.arange(gx - r, gx + r + h, h)
+        ys = np.arange(gy - r, gy + r + h, h)
+        mx, my = np.meshgrid(xs, ys)
+        disc = (mx - gx) ** 2 + (my - gy) ** 2 <= r * r
+        pts = np.stack([mx[disc], my[disc]], axis=-1)
+        if pts.size == 0 or float(np.max(checker.clearance(pts))) + checker.field.raster_error \
+                < need - 1e-9:
+            return (PlannerStatus.INVALID_GOAL,
+                    "no car centre position in the goal disc is clear of obstacles and bounds")
+        if not checker.goal_reachable(start[:2], problem.goal, r):
+            return (PlannerStatus.INFEASIBLE,
+                    "the goal disc is not connected to the start in the free space of the "
+                    "distance field (walled off or too narrow for the car plus margin)")
+        return None
+
+
+class RRTPlanner(IRRTPlanner):
+    """Kinodynamic RRT baseline: IRRT with ``k = 1`` (same steer, integrator, checks, bias)."""
+
+    name = "RRT"
+
+    def __init__(
+        self,
+        goal_bias: float = 0.2,
+        goal_box: float = 10.0,
+        horizon: float = 1.0,
+        integrator: str = "rk4",
+        seed: int | None = None,
+        *,
+        checker: DistanceFieldChecker | None = None,
+        **options: Any,
+    ) -> None:
+        if options.get("k", 1) != 1:
+            raise ValueError("RRTPlanner has k = 1; use IRRTPlanner for k > 1")
+        options.pop("k", None)
+        super().__init__(1, goal_bias, goal_box, horizon, integrator, seed, checker=checker,
+                         **options)
+
+
+__all__ = ["IRRTConfig", "IRRTPlanner", "RRTPlanner", "Tree"]

@@ -1,0 +1,163 @@
+"""Steering law, batched propagation and the swept-motion inflation used by the RRT planners.
+
+Steering law (closed loop: re-computed from the current state at every integration step and
+held over the step). A pure-pursuit arc toward the sample: heading error
+``alpha = wrap(atan2(dy, dx) - theta)``, look-ahead
+``L_d = min(distance to sample, lookahead)`` (``lookahead`` defaults to the reach of one
+extension, ``v_x * horizon``), curvature ``kappa = 2 sin(alpha) / L_d`` (``sign(alpha) * inf``
+when the sample is behind, ``|alpha| > pi / 2``). The angle that holds that curvature in steady
+state on the linear-tire bicycle is ``delta = atan(kappa L) + K_us v_x^2 kappa`` (understeer
+gradient ``K_us``), clipped to ``[-max_steer, max_steer]``.
+
+Propagation. All members of a round are integrated in one ``(R, 6)`` batch, one
+``dsbp_env.integrators.integrate(method, x, steer, dt, 1)`` call per step (default rk4); the
+stored inputs are the per-step angles, so re-integrating them reproduces the states (a
+multistep method such as ab4 restarts at every step under this scheme).
+
+Swept motion. After each step the new state and ``n_interp - 1`` poses linearly interpolated
+between the old and new state are checked, with every disc inflated by ``step_inflation``:
+half the largest disc-centre chord per sub-interval (``(|dp| + o_max |dtheta|) / n_interp``),
+plus twice the linear-interpolation error bound ``A dt^2 / 8`` of a point with acceleration
+``A <= |v_y r| + |dv_y/dt| + v_x |r| + (|dr/dt| + r^2) o_max`` (finite differences over the
+step, maxima of the two end states), plus ``o_max dtheta^2 / 8`` for interpolating the heading
+(``o_max`` the largest disc offset from the centre of gravity). The dense exact-geometry test
+of returned paths checks that this bound holds.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from dsbp_env.integrators import integrate
+from dsbp_env.vehicle.params import VehicleParams
+from planners.validity import DistanceFieldChecker
+
+
+def wrap_angle(a: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Wrap angles to [-pi, pi)."""
+    return (a + np.pi) % (2.0 * np.pi) - np.pi
+
+
+def steering_toward(
+    states: NDArray[np.float64],
+    target: NDArray[np.float64],
+    params: VehicleParams,
+    lookahead: float,
+) -> NDArray[np.float64]:
+    """(K,) steering angles [rad] from states (K, 6) toward targets (2,) or (K, 2)."""
+    tgt = np.asarray(target, dtype=np.float64)
+    dx = tgt[..., 0] - states[:, 0]
+    dy = tgt[..., 1] - states[:, 1]
+    alpha = wrap_angle(np.arctan2(dy, dx) - states[:, 2])
+    ld = np.clip(np.hypot(dx, dy), 1e-6, lookahead)
+    kappa = np.where(np.abs(alpha) < np.pi / 2, 2.0 * np.sin(alpha) / ld, np.sign(alpha) * 1e3)
+    v = states[:, 3]
+    delta = np.arctan(kappa * params.wheelbase) + params.understeer_gradient * v * v * kappa
+    return np.clip(delta, -params.max_steer, params.max_steer)
+
+
+def propagate(
+    states: NDArray[np.float64],
+    steer: NDArray[np.float64],
+    params: VehicleParams,
+    dt: float,
+    n_steps: int,
+    method: str = "rk4",
+) -> NDArray[np.float64]:
+    """(n_steps + 1, K, 6) states from (K, 6) with constant steer (K,), initial row included."""
+    return integrate(method, states, steer, dt, n_steps, params=params, return_trajectory=True)
+
+
+@dataclass
+class Extensions:
+    """The outcome of extending a batch of R members toward their samples."""
+
+    traj: NDArray[np.float64]  # (n + 1, R, 6) states, initial row included
+    steer: NDArray[np.float64]  # (n, R) steering angle held over each step [rad]
+    n_used: NDArray[np.int64]  # (R,) steps of each extension (its end state is traj[n_used])
+    ok: NDArray[np.bool_]  # (R,) collision-free (over its n_used steps) and finite
+    goal_step: NDArray[np.int64]  # (R,) first step whose state is in the goal disc, or -1
+
+
+def step_inflation(
+    x0: NDArray[np.float64], x1: NDArray[np.float64], dt: float, offset_max: float, n_interp: int
+) -> NDArray[np.float64]:
+    """(R,) inflation [m] covering the true motion between the checked poses of one step."""
+    dp = np.hypot(x1[:, 0] - x0[:, 0], x1[:, 1] - x0[:, 1])
+    dth = np.abs(x1[:, 2] - x0[:, 2])
+    chord = dp + offset_max * dth
+    r = np.maximum(np.abs(x0[:, 5]), np.abs(x1[:, 5]))
+    vy = np.maximum(np.abs(x0[:, 4]), np.abs(x1[:, 4]))
+    vx = np.maximum(np.abs(x0[:, 3]), np.abs(x1[:, 3]))
+    dvy = np.abs(x1[:, 4] - x0[:, 4]) / dt
+    dr = np.abs(x1[:, 5] - x0[:, 5]) / dt
+    accel = vy * r + dvy + vx * r + (dr + r * r) * offset_max
+    return 0.5 * chord / n_interp + accel * dt * dt / 4.0 + offset_max * dth * dth / 8.0
+
+
+def extend_batch(
+    states: NDArray[np.float64],
+    targets: NDArray[np.float64],
+    n_limit: NDArray[np.int64],
+    checker: DistanceFieldChecker,
+    params: VehicleParams,
+    dt: float,
+    method: str,
+    lookahead: float,
+    n_interp: int,
+    goal: NDArray[np.float64],
+    goal_radius: float,
+) -> Extensions:
+    """Steer every member (R, 6) toward its target (R, 2) for at most ``n_limit`` (R,) steps.
+
+    Closed loop: the pure-pursuit angle is re-computed every step and held over it; the whole
+    batch is integrated with one ``integrate(method, x, steer, dt, 1)`` call per step and
+    checked with one validity call per step (the new state and ``n_interp - 1`` interpolated
+    poses, inflated by ``step_inflation``). A member stops when it collides, reaches its
+    target (within one step of travel), enters the goal disc or uses up ``n_limit``; the loop
+    ends as soon as every member has stopped.
+    """
+    r = states.shape[0]
+    n_max = int(n_limit.max())
+    traj = np.empty((n_max + 1, r, 6))
+    steer = np.zeros((n_max, r))
+    traj[0] = states
+    n_used = np.zeros(r, dtype=np.int64)
+    ok = np.ones(r, dtype=bool)
+    goal_step = np.full(r, -1, dtype=np.int64)
+    running = n_limit > 0
+    reach2 = (np.abs(states[:, 3]) * dt) ** 2
+    off = float(np.max(np.abs(checker.disc_offsets)))
+    w = (np.arange(1, n_interp + 1) / n_interp)[:, None, None]  # (q, 1, 1)
+    x = states
+    last = 0
+    with np.errstate(over="ignore", invalid="ignore"):
+        for i in range(n_max):
+            d = steering_toward(x, targets, params, lookahead)
+            x_new = integrate(method, x, d, dt, 1, params=params)
+            finite = np.isfinite(x_new).all(axis=1)
+            x_new = np.where(finite[:, None], x_new, x)
+            traj[i + 1] = x_new
+            steer[i] = d
+            last = i + 1
+            p0, p1 = x[:, :3], x_new[:, :3].copy()
+            p1[:, 2] = p0[:, 2] + wrap_angle(p1[:, 2] - p0[:, 2])
+            poses = p0 + w * (p1 - p0)  # (q, R, 3): interpolated poses and the new state
+            extra = step_inflation(x, x_new, dt, off, n_interp)
+            free = checker.is_valid(poses, extra).all(axis=0) & finite
+            ok &= free | ~running
+            running &= free
+            n_used += running
+            gx, gy = x_new[:, 0] - goal[0], x_new[:, 1] - goal[1]
+            in_goal = running & (gx * gx + gy * gy <= goal_radius * goal_radius)
+            goal_step[in_goal & (goal_step < 0)] = i + 1
+            tx, ty = x_new[:, 0] - targets[:, 0], x_new[:, 1] - targets[:, 1]
+            running &= ~in_goal & (tx * tx + ty * ty > reach2) & (n_used < n_limit)
+            x = x_new
+            if not running.any():
+                break
+    ok &= n_used > 0
+    return Extensions(traj[: last + 1], steer[:last], n_used, ok, goal_step)

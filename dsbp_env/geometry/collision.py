@@ -80,21 +80,29 @@ class ObstacleSet:
             q1[i, : m - 1] = p[1:]
             q1[i, m - 1 :] = p[0]
         qe = q1 - q0
-        # d3/d4 (rectangle edge vs polygon vertex) = [rex, rey] @ m34 + c.
-        self._m34 = np.concatenate(
+        # d3/d4 (rectangle edge vs polygon vertex) = [rex, rey] @ mat34 + c, shape (P, 2, 2V).
+        self._mat34 = np.concatenate(
             (np.stack((q0[..., 1], -q0[..., 0]), axis=1), np.stack((q1[..., 1], -q1[..., 0]), 1)),
             axis=2,
         )
-        # d1/d2 (polygon edge vs rectangle corner) = [ry, rx] @ m12 + g.
-        self._m12 = np.stack((qe[..., 0], -qe[..., 1]), axis=1)
-        self._g = (qe[..., 1] * q0[..., 0] - qe[..., 0] * q0[..., 1])[:, None, :]
-        # Crossing-number tables.
+        # Per-edge table (P, 5, V): rows 0-1 give d1 (polygon edge vs rectangle corner)
+        # = [rx, ry] @ rows[0:2] + row 2; rows 3-4 are y0, y1 for the crossing number.
+        self._edge_table = np.stack(
+            (
+                -qe[..., 1],
+                qe[..., 0],
+                qe[..., 1] * q0[..., 0] - qe[..., 0] * q0[..., 1],
+                q0[..., 1],
+                q1[..., 1],
+            ),
+            axis=1,
+        )
+        # Crossing-number tables for points_in_obstacles, (P, V).
         self._x0 = q0[..., 0].copy()
         self._y0 = q0[..., 1].copy()
         self._y1 = q1[..., 1].copy()
         self._ex = qe[..., 0].copy()
         self._ey = qe[..., 1].copy()
-        self._up = self._ey > 0.0
         # AABBs stored as (-x_max, -y_max, x_min, y_min) so that a rectangle box
         # (-x_min, -y_min, x_max, y_max) overlaps iff it is >= componentwise.
         if n_poly:
@@ -115,8 +123,10 @@ class ObstacleSet:
             [np.full(len(p), i, dtype=np.intp) for i, p in enumerate(polys)]
             + [np.full(4, -1, dtype=np.intp)]
         )
-        self.segments.setflags(write=False)
-        self.segment_polygon.setflags(write=False)
+        self.segment_starts: NDArray[np.float64] = self.segments[:, 0].copy()  # (S, 2)
+        self.segment_vectors: NDArray[np.float64] = self.segments[:, 1] - self.segments[:, 0]
+        for arr in (self.segments, self.segment_polygon, self.segment_starts, self.segment_vectors):
+            arr.setflags(write=False)
 
     @property
     def n_polygons(self) -> int:
@@ -132,7 +142,9 @@ class ObstacleSet:
     ) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
         """(car, polygon) index pairs whose bounding boxes overlap, sorted by car then polygon."""
         key = np.concatenate((-lo, hi), axis=1)
-        overlap = (key[:, None, :] >= self._aabb_key[None, :, :]).all(axis=2)
+        ge = key[:, None, :] >= self._aabb_key[None, :, :]  # (N, P, 4) bool, C-contiguous
+        # All four comparisons true <=> the 4 bytes read as one uint32 equal 0x01010101.
+        overlap = ge.view(np.uint32)[..., 0] == 0x01010101
         return np.nonzero(overlap)
 
     def _pairs_hit(
@@ -142,29 +154,28 @@ class ObstacleSet:
         r = corners[cars]  # (K, 4, 2)
         re = r[:, _NEXT] - r  # rectangle edge vectors
         n_vert = self._n_vert
-        # d3, d4: orientation of the polygon edge's endpoints w.r.t. each rectangle edge.
+        # d3, d4: orientation of each polygon edge's endpoints w.r.t. each rectangle edge.
         c = re[..., 1] * r[..., 0] - re[..., 0] * r[..., 1]
-        d34 = re @ self._m34[polys] + c[..., None]  # (K, 4, 2V)
+        d34 = re @ self._mat34[polys] + c[..., None]  # (K, 4, 2V)
         d3 = d34[..., :n_vert]
         d4 = d34[..., n_vert:]
-        # d1, d2: orientation of the rectangle edge's endpoints w.r.t. each polygon edge.
-        d1 = r[..., ::-1] @ self._m12[polys] + self._g[polys]  # (K, 4, V)
+        # d1, d2: orientation of each rectangle edge's endpoints w.r.t. each polygon edge.
+        table = self._edge_table[polys]  # (K, 5, V)
+        d1 = r @ table[:, 0:2] + table[:, 2:3]  # (K, 4, V)
         d2 = d1[:, _NEXT]
         # Proper or touching crossing; d1 != d2 drops collinear pairs (and zero-length
         # padding), whose contacts are always also seen by a non-collinear neighbour pair.
         crossing = (d1 * d2 <= 0.0) & (d1 != d2) & (d3 * d4 <= 0.0)
-        hit = crossing.any(axis=(1, 2))
+        hit = crossing.reshape(crossing.shape[0], -1).any(axis=1)
         # Polygon vertex 0 inside the (convex) rectangle: same side of all four edges.
         v0 = d3[..., 0]
-        hit |= (v0 >= 0.0).all(axis=1) | (v0 <= 0.0).all(axis=1)
-        # Rectangle corner 0 inside the polygon (crossing number, non-convex OK).
-        px = r[:, 0, 0:1]
+        hit |= v0.min(axis=1) * v0.max(axis=1) >= 0.0
+        # Rectangle corner 0 inside the polygon: crossing number of a ray towards +x; the
+        # orientation d1[:, 0] of corner 0 w.r.t. edge j tells on which side the edge passes.
         py = r[:, 0, 1:2]
-        y0 = self._y0[polys]
-        straddle = (y0 > py) != (self._y1[polys] > py)
-        side = self._ex[polys] * (py - y0) - (px - self._x0[polys]) * self._ey[polys]
-        crossing_n = np.count_nonzero(straddle & ((side > 0.0) == self._up[polys]), axis=1)
-        hit |= (crossing_n & 1).astype(bool)
+        straddle = (table[:, 3] > py) != (table[:, 4] > py)
+        crosses = straddle & (d1[:, 0] * self._ey[polys] > 0.0)
+        hit |= np.logical_xor.reduce(crosses, axis=1)
         return hit
 
     def _obstacle_index(
@@ -230,8 +241,7 @@ class ObstacleSet:
         py = pts[:, 1, None, None]
         straddle = (self._y0 > py) != (self._y1 > py)
         side = self._ex * (py - self._y0) - (px - self._x0) * self._ey
-        n_cross = np.count_nonzero(straddle & ((side > 0.0) == self._up), axis=2)
-        return ((n_cross & 1) == 1).any(axis=1)
+        return np.logical_xor.reduce(straddle & (side * self._ey > 0.0), axis=2).any(axis=1)
 
 
 def rect_pairs_overlap(corners: ArrayLike) -> NDArray[np.bool_]:

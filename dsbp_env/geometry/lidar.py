@@ -98,6 +98,116 @@ def _check_inputs(
     return o, h, r, cc, si
 
 
+def _segment_arrays(
+    obstacles: ObstacleSet, cc: NDArray[np.float64] | None
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Start points ``(S, 2)`` and edge vectors ``(S, 2)``: static segments, then car edges."""
+    a, e = obstacles.segment_starts, obstacles.segment_vectors
+    if cc is not None:
+        a = np.concatenate((a, cc.reshape(-1, 2)), axis=0)
+        e = np.concatenate((e, (cc[:, _NEXT] - cc).reshape(-1, 2)), axis=0)
+    return a, e
+
+
+def _own_columns(si: NDArray[np.intp], n_static: int) -> tuple[NDArray[np.intp], ...]:
+    """(row, column) indices of each origin's own car edges in the segment arrays."""
+    rows = np.arange(si.size) if si.min() >= 0 else np.nonzero(si >= 0)[0]
+    return rows[:, None], n_static + 4 * si[rows, None] + np.arange(4)
+
+
+def _scan_sparse(
+    o: NDArray[np.float64],
+    h: NDArray[np.float64],
+    n_beams: int,
+    r: float,
+    a: NDArray[np.float64],
+    e: NDArray[np.float64],
+    own: tuple[NDArray[np.intp], ...] | None,
+) -> NDArray[np.float64]:
+    """Full-circle scan: each segment is intersected only with the beams inside its wedge.
+
+    Per (origin, segment) the wedge the segment subtends is turned into a contiguous run of
+    beam indices; the (origin, segment, beam) triples are then expanded with ``np.repeat``
+    and reduced into the scan with ``np.minimum.at``.
+    """
+    n, s_tot = o.shape[0], a.shape[0]
+    ex = e[:, 0]
+    ey = e[:, 1]
+    wax = a[:, 0] - o[:, 0:1]  # (N, S) segment start relative to the origin
+    way = a[:, 1] - o[:, 1:2]
+    wbx = wax + ex
+    wby = way + ey
+    tn = wax * wby - way * wbx  # > 0 when the origin sees the segment counter-clockwise
+    th_a = np.arctan2(way, wax)
+    th_b = np.arctan2(wby, wbx)
+    width = np.abs(th_b - th_a)
+    width = np.minimum(width, _TWO_PI - width)  # angle the segment subtends, [0, pi]
+    start = np.where(tn >= 0.0, th_a, th_b)  # its clockwise-most endpoint
+    scale = n_beams / _TWO_PI
+    h_mod = np.mod(h, _TWO_PI)
+    f0 = (start - h_mod[:, None]) * scale  # wedge [f0, f0 + width * scale] in beam units
+    k0 = np.ceil(f0)
+    count = (np.floor(f0 + width * scale) - k0).astype(np.intp) + 1
+    # A segment seen edge-on (origin on its line, outside it) is seen through its
+    # neighbours' shared endpoints instead.
+    count *= width > 0.0
+    if own is not None:
+        count[own] = 0
+    count = count.ravel()
+    out = np.full(n * n_beams, r)
+    total = int(count.sum())
+    if total == 0:
+        return out.reshape(n, n_beams)
+    pair = np.repeat(np.arange(n * s_tot), count)  # (K,) flat (origin, segment) index
+    before = np.cumsum(count) - count
+    beam = np.repeat(k0.ravel().astype(np.intp) - before, count) + np.arange(total)
+    i, seg = np.divmod(pair, s_tot)
+    ib = i * n_beams + beam % n_beams
+    ang = (h_mod[:, None] + np.arange(n_beams) * (1.0 / scale)).ravel()
+    denom = np.abs(np.cos(ang)[ib] * ey[seg] - np.sin(ang)[ib] * ex[seg])
+    dist = np.abs(tn.ravel()[pair]) / np.maximum(denom, _TINY)
+    np.minimum.at(out, ib, dist)
+    return out.reshape(n, n_beams)
+
+
+def _scan_dense(
+    o: NDArray[np.float64],
+    h: NDArray[np.float64],
+    offsets: NDArray[np.float64],
+    r: float,
+    a: NDArray[np.float64],
+    e: NDArray[np.float64],
+    own: tuple[NDArray[np.intp], ...] | None,
+) -> NDArray[np.float64]:
+    """Any field of view: every beam against every segment, ``(N, B, S)`` at once."""
+    n, s_tot = o.shape[0], a.shape[0]
+    wa = a[None, :, :] - o[:, None, :]
+    wb = wa + e[None, :, :]
+    tn = wa[..., 0] * wb[..., 1] - wa[..., 1] * wb[..., 0]
+    flip = (tn < 0.0)[..., None]
+    # Orient every segment so that the origin sees it counter-clockwise from pa to pb.
+    pa = np.where(flip, wb, wa)
+    pb = np.where(flip, wa, wb)
+    inv_tn = 1.0 / np.maximum(np.abs(tn), _TINY)
+    if own is not None:
+        inv_tn[own] = 0.0
+    # For beam direction d: u = cross(pa, d) >= 0 and w = cross(d, pb) >= 0 iff d lies in the
+    # wedge the segment subtends; then the hit distance is |tn| / (u + w).
+    mat = np.empty((n, 2, 2 * s_tot))
+    mat[:, 0, :s_tot] = -pa[..., 1]
+    mat[:, 1, :s_tot] = pa[..., 0]
+    mat[:, 0, s_tot:] = pb[..., 1]
+    mat[:, 1, s_tot:] = -pb[..., 0]
+    ang = h[:, None] + offsets[None, :]
+    dirs = np.stack((np.cos(ang), np.sin(ang)), axis=-1)  # (N, B, 2)
+    uw = dirs @ mat  # (N, B, 2S)
+    u = uw[..., :s_tot]
+    w = uw[..., s_tot:]
+    inv_dist = (u + w) * inv_tn[:, None, :]
+    inv_dist *= np.minimum(u, w) >= 0.0
+    return 1.0 / np.maximum(inv_dist.max(axis=2), 1.0 / r)
+
+
 def lidar_scan(
     origins: ArrayLike,
     headings: ArrayLike,
@@ -123,8 +233,8 @@ def lidar_scan(
             are ignored), ``-1`` for none.
         fov: field of view [rad], ``2 pi`` for a full circle.
 
-    A beam that grazes a vertex counts as a hit; a beam running exactly along a segment sees
-    that segment only through its neighbours' shared endpoints. Never returns NaN.
+    A beam that grazes a vertex counts as a hit; a segment seen exactly edge-on is seen only
+    through its neighbours' shared endpoints. Never returns NaN.
     """
     o, h, r, cc, si = _check_inputs(
         origins, headings, max_range, obstacles, car_corners, self_index
@@ -133,40 +243,8 @@ def lidar_scan(
     n = o.shape[0]
     if n == 0:
         return np.zeros((0, offsets.size))
-    seg = obstacles.segments
-    a = seg[:, 0, :]
-    b = seg[:, 1, :]
-    n_static = a.shape[0]
-    if cc is not None:
-        a = np.concatenate((a, cc.reshape(-1, 2)), axis=0)
-        b = np.concatenate((b, cc[:, _NEXT].reshape(-1, 2)), axis=0)
-    # Endpoints relative to each origin, (N, S, 2); orient every segment so that the origin
-    # sees it counter-clockwise from A to B (cross(wa, wb) >= 0).
-    wa = a[None, :, :] - o[:, None, :]
-    wb = b[None, :, :] - o[:, None, :]
-    tn = wa[..., 0] * wb[..., 1] - wa[..., 1] * wb[..., 0]
-    flip = (tn < 0.0)[..., None]
-    pa = np.where(flip, wb, wa)
-    pb = np.where(flip, wa, wb)
-    inv_tn = 1.0 / np.maximum(np.abs(tn), _TINY)
-    if cc is not None:
-        rows = np.nonzero(si >= 0)[0]
-        if rows.size:
-            cols = n_static + 4 * si[rows, None] + np.arange(4)
-            inv_tn[rows[:, None], cols] = 0.0
-    s_tot = a.shape[0]
-    # For beam direction d: u = cross(pa, d) >= 0 and w = cross(d, pb) >= 0 iff d lies in the
-    # wedge the segment subtends; then the hit distance is tn / (u + w).
-    mat = np.empty((n, 2, 2 * s_tot))
-    mat[:, 0, :s_tot] = -pa[..., 1]
-    mat[:, 1, :s_tot] = pa[..., 0]
-    mat[:, 0, s_tot:] = pb[..., 1]
-    mat[:, 1, s_tot:] = -pb[..., 0]
-    ang = h[:, None] + offsets[None, :]
-    dirs = np.stack((np.cos(ang), np.sin(ang)), axis=-1)  # (N, B, 2)
-    uw = dirs @ mat  # (N, B, 2S)
-    u = uw[..., :s_tot]
-    w = uw[..., s_tot:]
-    inv_dist = (u + w) * inv_tn[:, None, :]
-    best = np.max(inv_dist, axis=2, where=np.minimum(u, w) >= 0.0, initial=0.0)
-    return 1.0 / np.maximum(best, 1.0 / r)
+    a, e = _segment_arrays(obstacles, cc)
+    own = _own_columns(si, obstacles.segment_starts.shape[0]) if cc is not None else None
+    if fov >= _TWO_PI - 1e-9:
+        return _scan_sparse(o, h, int(n_beams), r, a, e, own)
+    return _scan_dense(o, h, offsets, r, a, e, own)

@@ -68,11 +68,11 @@ def test_single_car_env_passes_check_env():
 
 def test_single_car_env_episode_and_shared_rng():
     env = gymnasium.make("dsbp_env/SingleCar-v0", scenario="open_field", max_steps=20)
-    obs, _ = env.reset(seed=0)
+    env.reset(seed=0)
     assert env.unwrapped.parallel.np_random is env.unwrapped.np_random
     done, steps = False, 0
     while not done:
-        obs, reward, terminated, truncated, info = env.step(env.action_space.sample())
+        _obs, reward, terminated, truncated, info = env.step(env.action_space.sample())
         assert isinstance(reward, float) and set(info["reward_terms"]) == {
             "progress", "goal", "collision", "time"}
         done = terminated or truncated

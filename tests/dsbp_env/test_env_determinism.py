@@ -55,8 +55,9 @@ def test_same_seed_and_actions_give_bit_identical_episodes(scenario, config):
 
 def test_different_seeds_differ_for_drawn_scenarios():
     cfg = {"n_vehicles": 2, "n_obstacles": 4}
-    t1 = record_episode(dsbp_env.parallel_env("procedural", **cfg), seed=1, action_seed=0, max_steps=3)
-    t2 = record_episode(dsbp_env.parallel_env("procedural", **cfg), seed=2, action_seed=0, max_steps=3)
+    env = dsbp_env.parallel_env("procedural", **cfg)
+    t1 = record_episode(env, seed=1, action_seed=0, max_steps=3)
+    t2 = record_episode(env, seed=2, action_seed=0, max_steps=3)
     assert t1[0][0]["car_0"].tobytes() != t2[0][0]["car_0"].tobytes()
 
 
@@ -74,7 +75,7 @@ def test_no_nan_in_1e5_random_agent_steps():
         while env.agents and agent_steps < 100_000:
             u = rng.uniform(-1.0, 1.0, (len(env.agents), 2))
             u[rng.random(len(env.agents)) < 0.2] = np.array([1.0, -1.0])  # lock + stop
-            obs, rew, _, _, infos = env.step(dict(zip(env.agents, u, strict=True)))
+            obs, rew, _, _, _infos = env.step(dict(zip(env.agents, u, strict=True)))
             agent_steps += len(obs)
             block = np.stack(list(obs.values()))
             assert np.isfinite(block).all()

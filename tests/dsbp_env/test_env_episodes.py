@@ -146,7 +146,7 @@ def test_goal_termination_and_the_car_leaves_the_world():
     env = dsbp_env.parallel_env(sc, max_steps=300)
     env.reset(seed=0)
     ends = run_until_done(env, hold)
-    step, info, reward, terminated = ends["car_0"]
+    step, info, _reward, terminated = ends["car_0"]
     assert step == 35 and terminated and info["goal_reached"] and info["collision"] is None
     assert info["reward_terms"]["goal"] == 50.0
     assert ends["car_1"][1]["goal_reached"] and ends["car_1"][1]["collision"] is None

@@ -19,14 +19,14 @@ def env():
 
 @pytest.mark.parametrize("bad", [np.nan, np.inf, -np.inf])
 def test_non_finite_action_names_the_agent(env, bad):
-    with pytest.raises(ValueError, match="car_1.*not finite"):
+    with pytest.raises(ValueError, match=r"car_1.*not finite"):
         env.step({"car_0": np.array([0.0, 5.0]), "car_1": np.array([bad, 5.0])})
 
 
 def test_wrong_shape_action_names_the_agent(env):
-    with pytest.raises(ValueError, match="car_0.*shape \\(2,\\)"):
+    with pytest.raises(ValueError, match=r"car_0.*shape \(2,\)"):
         env.step({"car_0": np.array([0.0, 5.0, 1.0])})
-    with pytest.raises(ValueError, match="car_1.*shape"):
+    with pytest.raises(ValueError, match=r"car_1.*shape"):
         env.step({"car_0": [0.0, 1.0], "car_1": "fast"})
 
 
@@ -43,7 +43,7 @@ def test_action_for_a_dead_agent_names_it():
     while "car_0" in env.agents:
         env.step({})
     assert env.agents == ["car_1"]
-    with pytest.raises(ValueError, match="car_0.*no longer alive"):
+    with pytest.raises(ValueError, match=r"car_0.*no longer alive"):
         env.step({"car_0": np.zeros(2), "car_1": np.zeros(2)})
 
 
@@ -99,7 +99,7 @@ def test_factory_must_keep_the_number_of_cars():
 
 
 def test_single_car_env_rejects_multi_car_scenarios():
-    with pytest.raises(ValueError, match="single-car scenario.*intersection.*4 cars"):
+    with pytest.raises(ValueError, match=r"single-car scenario.*intersection.*4 cars"):
         dsbp_env.SingleCarEnv("intersection")
 
 

@@ -11,7 +11,8 @@ Construction:
    the car starts facing its goal. Every straight route therefore passes near the centre, and
    since all starts are about equally far from it and speeds are similar (``speed_range``),
    cars reach the centre at about the same time: routes conflict and timing matters. Goals are
-   kept ``2 * goal_radius`` apart and ``goal_radius + 3`` m from every start footprint.
+   kept ``2 * goal_radius`` apart and ``goal_radius + 3`` m from every start footprint;
+   start footprints are at least 2 m apart.
 2. **Obstacles.** Random polygons, half convex (hull of points on a jittered circle), half
    non-convex (star-shaped: alternating inner and outer radii), of radius ``obstacle_radius``,
    randomly rotated. A candidate is rejected unless it stays ``min_gap`` away from the bounds
@@ -35,7 +36,7 @@ from shapely.geometry import Point, box
 
 from dsbp_env.scenarios.reachability import disc_reachable
 from dsbp_env.scenarios.scenario import Polygon, Scenario, VehicleSpec
-from dsbp_env.scenarios.validation import start_footprint, validate_scenario
+from dsbp_env.scenarios.validation import validate_scenario
 from dsbp_env.vehicle.params import DEFAULT_PARAMS
 
 _MAX_TRIES_CARS = 200
@@ -68,10 +69,11 @@ def _place_cars(rng: np.random.Generator, n: int, bounds: tuple[float, float, fl
     cx, cy = 0.5 * (x0 + x1), 0.5 * (y0 + y1)
     rx, ry = 0.5 * (x1 - x0) - edge_margin, 0.5 * (y1 - y0) - edge_margin
     priorities = rng.permutation(n)
-    # Goals sit near the antipode of the start, midway between two other cars' starts when
-    # n >= 3 (so a goal does not land on a start).
+    rho = DEFAULT_PARAMS.circumradius
     # Two cars start a quarter turn apart (an antipodal pair would not always cross).
     spacing = 2.0 * math.pi / n if n != 2 else 0.5 * math.pi
+    # Goals sit near the antipode of the start, midway between two other cars' starts when
+    # n >= 3 (so a goal does not land on a start).
     goal_offset = 0.0 if n <= 2 else 0.5 * spacing - math.fmod(math.pi, spacing)
     goal_jitter = min(math.pi / 4, 0.3 * spacing)
     for _ in range(_MAX_TRIES_CARS):
@@ -83,27 +85,23 @@ def _place_cars(rng: np.random.Generator, n: int, bounds: tuple[float, float, fl
         goals = np.stack([cx + gscale * rx * np.cos(gphi), cy + gscale * ry * np.sin(gphi)],
                          axis=1)
         heading = np.arctan2(goals[:, 1] - starts[:, 1], goals[:, 0] - starts[:, 0])
-        speeds = rng.uniform(*speed_range, n)
-        specs = [
-            VehicleSpec(
-                start=(round(float(s[0]), 3), round(float(s[1]), 3), round(float(h), 4)),
-                goal=(round(float(g[0]), 3), round(float(g[1]), 3)),
-                goal_radius=goal_radius,
-                speed=round(float(v), 2),
-                priority=int(p),
-            )
-            for s, g, h, v, p in zip(starts, goals, heading, speeds, priorities, strict=True)
-        ]
-        footprints = [start_footprint(s) for s in specs]
-        ok = all(
-            not footprints[i].buffer(2.0).intersects(footprints[j])
-            for i in range(n) for j in range(i)
-        )
+        # Centre distances with the circumradius are conservative footprint separations.
+        ss = np.linalg.norm(starts[:, None] - starts[None], axis=-1) + np.eye(n) * 1e9
         gg = np.linalg.norm(goals[:, None] - goals[None], axis=-1) + np.eye(n) * 1e9
-        gs = min(
-            (fp.distance(Point(g)) for fp in footprints for g in goals), default=math.inf
-        )
-        if ok and gg.min() >= 2.0 * goal_radius and gs >= goal_radius + 3.0:
+        gs = np.linalg.norm(goals[:, None] - starts[None], axis=-1)
+        if (ss.min() >= 2.0 * rho + 2.0 and gg.min() >= 2.0 * goal_radius
+                and gs.min() >= goal_radius + 3.0 + rho):
+            speeds = rng.uniform(*speed_range, n)
+            specs = [
+                VehicleSpec(
+                    start=(round(float(s[0]), 3), round(float(s[1]), 3), round(float(h), 4)),
+                    goal=(round(float(g[0]), 3), round(float(g[1]), 3)),
+                    goal_radius=goal_radius,
+                    speed=round(float(v), 2),
+                    priority=int(p),
+                )
+                for s, g, h, v, p in zip(starts, goals, heading, speeds, priorities, strict=True)
+            ]
             return specs
     raise ValueError(
         f"procedural_scenario: could not place {n} cars with separated starts and goals in a "

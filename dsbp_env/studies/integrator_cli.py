@@ -38,6 +38,6 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--out", default="results/integrators", help="output folder")
     p.add_argument("--horizon", type=float, default=None, help="horizon [s] (default 3)")
-    p.add_argument("--repeats", type=int, default=None, help="timed runs per step (default 3)")
+    p.add_argument("--repeats", type=int, default=None, help="timed runs per step (default 5)")
     p.add_argument("--quick", action="store_true", help="5 steps, 1 repeat (a few seconds)")
     p.set_defaults(func=_run)

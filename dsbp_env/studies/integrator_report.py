@@ -149,6 +149,20 @@ def stability_paragraph(result: IntegratorStudyResult) -> str:
     return "".join(parts)
 
 
+def _severity(result: IntegratorStudyResult) -> str:
+    cfg = result.config
+    g = abs(cfg.speed * float(result.steady_lateral[1])) / 9.81
+    limit = (
+        f"exceeds the car's steer limit ({cfg.params.max_steer:g} rad) and "
+        if abs(cfg.steer) > cfg.params.max_steer
+        else ""
+    )
+    return (
+        f"The steer {limit}gives a steady lateral acceleration v_x r of {g:.1f} g with linear "
+        "tires, so this is a numerical stress test rather than a realistic manoeuvre."
+    )
+
+
 def markdown_text(result: IntegratorStudyResult) -> str:
     """The paper's table (error and time per method) plus the error grid and the analysis."""
     cfg = result.config
@@ -159,8 +173,11 @@ def markdown_text(result: IntegratorStudyResult) -> str:
         f"Test of the paper: v_x = {cfg.speed:g} m/s, steer δ = {cfg.steer:.4f} rad held, start "
         f"from straight-line motion (v_y = r = 0), horizon {cfg.horizon:g} s. Error = maximum "
         "position error over the horizon against scipy `solve_ivp(DOP853, rtol=atol=1e-12)`; "
-        f"time = median of {cfg.repeats} runs of one whole integration (one car, N = 1). Steps "
-        "that do not divide the horizon end with one shorter step.",
+        f"time = median of {cfg.repeats} runs of one whole integration (one car, N = 1; fewer "
+        f"runs once a row's runs took {cfg.time_budget:g} s). Steps that do not divide the "
+        "horizon end with one shorter step; the CSV also has the process CPU time "
+        "(`cpu_time_s`), which is less sensitive to other load on the machine. "
+        + _severity(result),
         "",
         f"Machine: {result.machine}. Study wall time {result.seconds:.1f} s.",
         "",
@@ -168,6 +185,7 @@ def markdown_text(result: IntegratorStudyResult) -> str:
     header = ["Method", "order"]
     for h in ths:
         header += [f"error @ h={h:g} s [m]", f"time @ h={h:g} s [ms]"]
+    header += [f"RHS evals @ h={ths[0]:g} s"] if ths else []
     header += ["largest stable h on grid [s]", "linear h_max [s]"]
     lines += ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     orders = {
@@ -185,6 +203,7 @@ def markdown_text(result: IntegratorStudyResult) -> str:
         for h in ths:
             row = result.row(m, h)
             cells += [_err(row), _ms(row)]
+        cells += [str(result.row(m, ths[0]).rhs_evals)] if ths else []
         cells += [_largest_stable(result, m), _hmax(result.stability_limits[m])]
         lines.append("| " + " | ".join(cells) + " |")
     a = result.adaptive

@@ -6,14 +6,15 @@ runs at every step size; a step that does not divide the horizon (0.4 s) ends wi
 step (for ``ab4`` that last step is an RK4 step). The reference is scipy's
 ``solve_ivp(method="DOP853", rtol=1e-12, atol=1e-12)`` with dense output.
 
-Per (method, h): ``error`` = max over the step times of the position error [m]; ``time_s`` =
-median wall time of one whole integration over ``repeats`` runs; ``stable`` = the solution stays
-finite and its lateral transient did not grow: above the kinematic blend speed the lateral
-states obey the linear system d(v_y, r)/dt = A (v_y, r) + b, and the modal amplitude of
-(v_y, r) minus the equilibrium -A^{-1} b at the horizon is at most its initial value
-(``transient_growth <= 1``). ``amplification`` is the method's linear growth factor per step
-on A's eigenvalues, so ``linear_stable = amplification <= 1`` is the theory it is checked
-against.
+Per (method, h): ``error`` = max over the step times of the position error [m];
+``time_s`` = median wall time of one whole integration over ``repeats`` runs (fewer once the
+runs of one (method, h) took ``time_budget`` seconds: only the slowest small-step rows);
+``stable`` = the solution stays finite and its lateral transient did not grow: above the
+kinematic blend speed the lateral states obey the linear system
+d(v_y, r)/dt = A (v_y, r) + b, and the modal amplitude of (v_y, r) minus the equilibrium
+-A^{-1} b at the horizon is at most its initial value (``transient_growth <= 1``).
+``amplification`` is the method's linear growth factor per step on A's eigenvalues, so
+``linear_stable = amplification <= 1`` is the theory it is checked against.
 Reports and figures live in :mod:`dsbp_env.studies.integrator_report`.
 """
 
@@ -66,6 +67,7 @@ CSV_COLUMNS: tuple[str, ...] = (
     "error",
     "time_s",
     "stable",
+    "cpu_time_s",
     "n_steps",
     "rhs_evals",
     "final_yaw_rate_error",
@@ -85,7 +87,8 @@ class IntegratorStudyConfig:
     horizon: float = 3.0  # [s]
     steps: tuple[float, ...] = DEFAULT_STEPS  # step sizes h [s]
     methods: tuple[str, ...] = INTEGRATORS
-    repeats: int = 3  # timed runs per (method, h); the median is reported
+    repeats: int = 5  # timed runs per (method, h); the median is reported
+    time_budget: float = 1.0  # [s] stop repeating a (method, h) once its runs took this long
     figure_steps: tuple[float, ...] = (0.25, 0.3)  # large steps drawn in the yaw-rate figure [s]
     table_steps: tuple[float, ...] = (0.01, 0.1)  # representative steps of the paper's table [s]
     adaptive_rtol: float = 1e-6  # tolerances of the adaptive Dormand-Prince row
@@ -93,7 +96,7 @@ class IntegratorStudyConfig:
     params: VehicleParams = field(default=DEFAULT_PARAMS)
 
     def __post_init__(self) -> None:
-        for name in ("speed", "horizon", "adaptive_rtol", "adaptive_atol"):
+        for name in ("speed", "horizon", "adaptive_rtol", "adaptive_atol", "time_budget"):
             value = getattr(self, name)
             if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
                 raise ValueError(
@@ -162,6 +165,7 @@ class StudyRow:
     h: float  # [s] nominal step (mean accepted step for the adaptive row)
     error: float  # max position error over the horizon [m] (inf if diverged/failed)
     time_s: float  # median wall time of one whole integration [s]
+    cpu_time_s: float  # median process CPU time of the same runs [s] (less load-sensitive)
     stable: bool
     n_steps: int
     rhs_evals: int
@@ -274,10 +278,11 @@ def _position_error(
     return float(np.max(err)) if np.all(np.isfinite(err)) else math.inf
 
 
-def _timed(fn: Callable[[], Any]) -> tuple[float, Any]:
-    start = time.perf_counter()
+def _timed(fn: Callable[[], Any]) -> tuple[tuple[float, float], Any]:
+    """``((wall [s], process CPU [s]), fn())``."""
+    start, cpu = time.perf_counter(), time.process_time()
     out = fn()
-    return time.perf_counter() - start, out
+    return (time.perf_counter() - start, time.process_time() - cpu), out
 
 
 @dataclass(frozen=True)
@@ -293,7 +298,7 @@ class _Context:
         h: float,
         traj: NDArray[np.float64] | None,
         t: NDArray[np.float64],
-        times: list[float],
+        times: list[tuple[float, float]],
         n_steps: int,
         rhs_evals: int,
         growth: float,
@@ -301,18 +306,19 @@ class _Context:
     ) -> StudyRow:
         if traj is None:  # Newton failure
             return StudyRow(
-                method,
-                h,
-                math.inf,
-                math.nan,
-                False,
-                n_steps,
-                rhs_evals,
-                math.inf,
-                math.inf,
-                growth,
-                growth <= 1.0,
-                note,
+                method=method,
+                h=float(h),
+                error=math.inf,
+                time_s=math.nan,
+                cpu_time_s=math.nan,
+                stable=False,
+                n_steps=n_steps,
+                rhs_evals=rhs_evals,
+                final_yaw_rate_error=math.inf,
+                transient_growth=math.inf,
+                amplification=float(growth),
+                linear_stable=bool(growth <= 1.0),
+                note=note,
             )
         transient = self.lateral.transient_growth(traj)
         stable = transient <= 1.0
@@ -323,7 +329,8 @@ class _Context:
             method=method,
             h=float(h),
             error=_position_error(traj, t, self.ref),
-            time_s=float(statistics.median(times)),
+            time_s=float(statistics.median(w for w, _ in times)),
+            cpu_time_s=float(statistics.median(c for _, c in times)),
             stable=stable,
             n_steps=n_steps,
             rhs_evals=rhs_evals,
@@ -340,7 +347,7 @@ def _run_method(ctx: _Context, method: str, h: float) -> tuple[StudyRow, Curve]:
     f = vehicle_rhs(np.array([config.steer]), config.params)
     steps = step_sequence(h, config.horizon)
     t = np.concatenate([[0.0], np.cumsum(steps)])
-    times: list[float] = []
+    times: list[tuple[float, float]] = []
     traj: NDArray[np.float64] | None = None
     note, rhs_evals = "", 0
     for _ in range(config.repeats):
@@ -354,6 +361,8 @@ def _run_method(ctx: _Context, method: str, h: float) -> tuple[StudyRow, Curve]:
         times.append(elapsed)
         if traj is None:
             traj, rhs_evals = out[:, 0, :], integrator.rhs_evaluations
+        if sum(w for w, _ in times) >= config.time_budget:
+            break
     growth = ctx.lateral.growth_per_step(method, h)
     row = ctx.row(method, h, traj, t, times, len(steps), rhs_evals, growth, note)
     r = np.full(t.size, np.nan) if traj is None else traj[:, 5].copy()
@@ -362,7 +371,8 @@ def _run_method(ctx: _Context, method: str, h: float) -> tuple[StudyRow, Curve]:
 
 def _run_adaptive(ctx: _Context) -> StudyRow:
     config = ctx.config
-    times, res = [], None
+    times: list[tuple[float, float]] = []
+    res = None
     for _ in range(config.repeats):
         elapsed, res = _timed(
             lambda: solve_dopri5_adaptive(

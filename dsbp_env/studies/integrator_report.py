@@ -55,7 +55,9 @@ def _err(row: StudyRow) -> str:
 
 
 def _ms(row: StudyRow) -> str:
-    return "—" if math.isnan(row.time_s) else f"{row.time_s * 1e3:.2f}"
+    if math.isnan(row.time_s):
+        return "—"
+    return f"{row.time_s * 1e3:.2f} / {row.cpu_time_s * 1e3:.2f}"
 
 
 def _hmax(value: float) -> str:
@@ -184,7 +186,7 @@ def markdown_text(result: IntegratorStudyResult) -> str:
     ]
     header = ["Method", "order"]
     for h in ths:
-        header += [f"error @ h={h:g} s [m]", f"time @ h={h:g} s [ms]"]
+        header += [f"error @ h={h:g} s [m]", f"time @ h={h:g} s, wall / CPU [ms]"]
     header += [f"RHS evals @ h={ths[0]:g} s"] if ths else []
     header += ["largest stable h on grid [s]", "linear h_max [s]"]
     lines += ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]

@@ -148,6 +148,7 @@ class Renderer:
             trails: per car an ``(M, 2)`` polyline [m] (or None), drawn in the car's colour.
             lidar_endpoints: ``(N, B, 2)`` beam end points [m], drawn from each live car.
             overlays: ``PathOverlay`` / ``TreeOverlay`` drawings, under the cars.
+            (Drawing order: overlays, lidar rays, trails, cars, caption.)
             caption: text in the top-left corner.
             reached: ``(N,)`` bool; cars that reached their goal left the world and are not
                 drawn (their trails are).
@@ -168,6 +169,12 @@ class Renderer:
 
         for ov in overlays:
             self._draw_overlay(surf, ov)
+        if lidar_endpoints is not None:
+            ends = np.asarray(lidar_endpoints, dtype=np.float64)
+            if ends.ndim != 3 or ends.shape[0] != n or ends.shape[2] != 2:
+                raise ValueError(f"lidar_endpoints must have shape ({n}, B, 2), got {ends.shape}")
+            self._draw_rays(surf, poses_arr, ends, alive_arr & ~reached_arr)
+
         if trails is not None:
             if len(trails) != n:
                 raise ValueError(f"trails must hold one polyline per car ({n}), got {len(trails)}")
@@ -177,12 +184,6 @@ class Renderer:
                 pts = self.world_to_pixel(np.asarray(trail, dtype=np.float64).reshape(-1, 2))
                 if len(pts) >= 2:
                     pg.draw.lines(surf, self._colors[k], False, pts.tolist(), 2)
-        if lidar_endpoints is not None:
-            ends = np.asarray(lidar_endpoints, dtype=np.float64)
-            if ends.ndim != 3 or ends.shape[0] != n or ends.shape[2] != 2:
-                raise ValueError(f"lidar_endpoints must have shape ({n}, B, 2), got {ends.shape}")
-            self._draw_rays(surf, poses_arr, ends, alive_arr & ~reached_arr)
-
         corners = self.world_to_pixel(car_corners(poses_arr, self._lengths, self._widths))
         marker = self.world_to_pixel(self._heading_markers(poses_arr))
         for k in range(n):
@@ -236,20 +237,19 @@ class Renderer:
 
     def _draw_overlay(self, surf: Any, ov: Overlay) -> None:
         pg = self._pg
+        if not isinstance(ov, PathOverlay | TreeOverlay):
+            raise TypeError(
+                f"overlays must be PathOverlay or TreeOverlay, got {type(ov).__name__}"
+            )
         color = overlay_color(ov)
         if isinstance(ov, PathOverlay):
             if len(ov.points) >= 2:
                 pg.draw.lines(surf, color, False, self.world_to_pixel(ov.points).tolist(),
                               ov.width)
-        elif isinstance(ov, TreeOverlay):
-            segs = self.world_to_pixel(ov.segments).tolist()
-            line = pg.draw.line
-            for a, b in segs:
-                line(surf, color, a, b, ov.width)
         else:
-            raise TypeError(
-                f"overlays must be PathOverlay or TreeOverlay, got {type(ov).__name__}"
-            )
+            line = pg.draw.line
+            for a, b in self.world_to_pixel(ov.segments).tolist():
+                line(surf, color, a, b, ov.width)
 
     # --- human mode --------------------------------------------------------------------
     def show(self, frame: NDArray[np.uint8]) -> None:

@@ -103,7 +103,8 @@ def record_episode(
     """Run one episode of a PettingZoo ``ParallelEnv`` and save its frames as a video.
 
     ``env`` must have ``render_mode="rgb_array"``; ``policy(observations, env)`` returns the
-    actions dict of the live agents. The frame rate is ``1 / env.config.control_period``. The
+    actions dict of the live agents ``env.agents`` (after a step, ``observations`` also holds
+    the agents that have just finished). The frame rate is ``1 / env.config.control_period``. The
     episode ends when no agent is left or after ``max_steps`` steps. Returns ``{"path",
     "steps", "frames", "fps", "returns" (per agent), "final_infos"}``.
     """

@@ -7,6 +7,7 @@ machine, then a table of microseconds per step (median of R runs of N steps) and
 from __future__ import annotations
 
 import argparse
+import os
 import statistics
 import sys
 import time
@@ -49,6 +50,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--repeats", type=int, default=5, help="timed runs (median)")
     args = parser.parse_args(argv)
     print(f"machine: {machine_summary()}")
+    if hasattr(os, "getloadavg"):  # timings are wall times: other load inflates them
+        print("load average (1, 5, 15 min): " + ", ".join(f"{v:.2f}" for v in os.getloadavg()))
     print(f"bicycle model, h = 0.01 s, {args.steps} steps per run, median of {args.repeats} runs")
     head = " | ".join(f"N={n} [us/step]" for n in BATCHES)
     print(f"| method | {head} | N={BATCHES[-1]} [us/car-step] |")

@@ -97,6 +97,7 @@ class World:
         self.goal = np.array([v.goal for v in specs], dtype=np.float64).reshape(n, 2)
         self.goal_radius = np.array([v.goal_radius for v in specs], dtype=np.float64)
         self._goal_r2 = self.goal_radius**2
+        self.goal_complex = self.goal[:, 0] + 1j * self.goal[:, 1]  # goal centres x + i y [m]
         self.start_poses = np.array([v.start for v in specs], dtype=np.float64).reshape(n, 3)
         self.nominal_speed = np.array([v.speed for v in specs], dtype=np.float64)
         self._same_size = bool(np.all(self.length == self.length[0])
@@ -167,6 +168,11 @@ class World:
     def poses(self) -> FloatArray:
         """``(N, 3)`` poses (x [m], y [m], theta [rad]) (a copy)."""
         return self.states[:, :3].copy()
+
+    def position_complex(self, indices: IntArray | None = None) -> NDArray[np.complex128]:
+        """Positions ``x + i y`` [m] of all cars, or of ``indices``."""
+        st = self.states if indices is None else self.states[indices]
+        return st[:, 0] + 1j * st[:, 1]
 
     def goal_distance(self) -> FloatArray:
         """Distance [m] of each car's centre to its goal centre ``(N,)``."""

@@ -53,15 +53,22 @@ class Entry:
     scale: float = 1.0
 
 
-@dataclass
 class EgoView:
-    """Per-step quantities shared by the parts: the observed cars and their heading."""
+    """Per-step quantities shared by the parts (computed once per step, lazily).
 
-    world: World
-    indices: IntArray  # observed cars (rows of the output)
-    states: FloatArray  # (n, 6) their states
-    cos: FloatArray  # (n,) cos(theta)
-    sin: FloatArray  # (n,) sin(theta)
+    Planar quantities are complex numbers ``x + i y``: a car's heading is ``u = exp(i theta)``
+    and a world vector ``w`` seen in the ego frame of car ``i`` is ``w * conj(u_i)``.
+    """
+
+    def __init__(self, world: World, indices: IntArray) -> None:
+        self.world = world
+        self.indices = indices  # observed cars (rows of the output)
+        self.states = world.states[indices]  # (n, 6)
+        self.heading = np.exp(1j * world.states[:, 2])  # (N,) u = cos + i sin, all cars
+        self.ego_heading = self.heading[indices]  # (n,)
+        self.to_ego = np.conj(self.ego_heading)  # (n,) rotation world -> ego frame
+        self.cos = self.ego_heading.real
+        self.sin = self.ego_heading.imag
 
 
 @dataclass(frozen=True)
@@ -136,15 +143,13 @@ class GoalPart(ObservationPart):
         ]
 
     def compute(self, view: EgoView, out: NDArray[np.float32]) -> None:
-        d = view.world.goal[view.indices] - view.states[:, :2]
-        c, s = view.cos, view.sin
-        ex = c * d[:, 0] + s * d[:, 1]
-        ey = c * d[:, 1] - s * d[:, 0]
-        dist = np.sqrt(ex * ex + ey * ey)
-        safe = np.where(dist > 0.0, dist, 1.0)
+        world = view.world
+        g = world.goal_complex[view.indices] - world.position_complex(view.indices)
+        dist = np.abs(g)
         out[:, 0] = dist
-        out[:, 1] = np.where(dist > 0.0, ex / safe, 1.0)
-        out[:, 2] = ey / safe
+        bearing = g * view.to_ego / np.where(dist > 0.0, dist, 1.0)
+        bearing[dist == 0.0] = 1.0
+        out[:, 1:3] = bearing.view(np.float64).reshape(-1, 2)
 
 
 class LidarPart(ObservationPart):
@@ -196,37 +201,34 @@ class NeighborsPart(ObservationPart):
         if n_all < 2:
             out[:] = 0.0
             return
-        states = world.states
-        pos = states[:, :2]
-        rel = pos[None, :, :] - view.states[:, None, :2]  # (n, N, 2) world frame
-        d2 = rel[..., 0] * rel[..., 0] + rel[..., 1] * rel[..., 1]
-        visible = world.present[None, :] & (view.indices[:, None] != np.arange(n_all)[None, :])
-        d2 = np.where(visible, d2, INF)
+        st = world.states
+        u = view.heading  # (N,)
+        p = world.position_complex()  # (N,)
+        v = (st[:, 3] + 1j * st[:, 4]) * u  # world-frame velocities (N,)
+        idx = view.indices
+        rot = view.to_ego[:, None]  # (n, 1)
+        # (n, N, 3): relative position, relative heading, relative velocity, in the ego frame.
+        rel = np.stack(((p[None, :] - p[idx, None]) * rot, u[None, :] * rot,
+                        (v[None, :] - v[idx, None]) * rot), axis=-1)
+        d = np.abs(rel[..., 0])
+        visible = world.present[None, :] & self._not_self(n_all)[idx]
+        d = np.where(visible, d, INF)
         m = min(k, n_all - 1)
-        order = np.argsort(d2, axis=1, kind="stable")[:, :m]  # (n, m) nearest first
+        order = np.argsort(d, axis=1, kind="stable")[:, :m]  # (n, m) nearest first
         rows = np.arange(n_obs)[:, None]
-        present = np.isfinite(d2[rows, order])
-        c, s = view.cos[:, None], view.sin[:, None]
-        r = rel[rows, order]  # (n, m, 2)
-        th = states[:, 2]
-        ct, st = np.cos(th), np.sin(th)
-        vw_x = states[:, 3] * ct - states[:, 4] * st  # (N,) world-frame velocities
-        vw_y = states[:, 3] * st + states[:, 4] * ct
-        ego_vx = vw_x[view.indices][:, None]
-        ego_vy = vw_y[view.indices][:, None]
-        dvx = vw_x[order] - ego_vx
-        dvy = vw_y[order] - ego_vy
-        oc, os_ = ct[order], st[order]
+        present = np.isfinite(d[rows, order])
         block = np.zeros((n_obs, k, 7))
-        block[:, :m, 0] = c * r[..., 0] + s * r[..., 1]
-        block[:, :m, 1] = c * r[..., 1] - s * r[..., 0]
-        block[:, :m, 2] = oc * c + os_ * s  # cos(theta_j - theta_i)
-        block[:, :m, 3] = os_ * c - oc * s  # sin(theta_j - theta_i)
-        block[:, :m, 4] = c * dvx + s * dvy
-        block[:, :m, 5] = c * dvy - s * dvx
+        block[:, :m, :6] = rel[rows, order].view(np.float64)
         block[:, :m, 6] = 1.0
         block[:, :m] *= present[..., None]
         out[:] = block.reshape(n_obs, 7 * k)
+
+    _mask: NDArray[np.bool_] | None = None
+
+    def _not_self(self, n: int) -> NDArray[np.bool_]:
+        if self._mask is None or self._mask.shape[0] != n:
+            self._mask = ~np.eye(n, dtype=bool)
+        return self._mask
 
 
 OBSERVATION_PARTS: dict[str, type[ObservationPart]] = {
@@ -276,9 +278,7 @@ class ObservationBuilder:
 
     def compute(self, world: World, indices: IntArray) -> NDArray[np.float32]:
         """Observations ``(len(indices), dim)`` float32 of cars ``indices`` (a fresh array)."""
-        states = world.states[indices]
-        th = states[:, 2]
-        view = EgoView(world, indices, states, np.cos(th), np.sin(th))
+        view = EgoView(world, indices)
         out = np.empty((len(indices), self.dim), dtype=np.float32)
         for part, sl in zip(self.parts, self._slices, strict=True):
             part.compute(view, out[:, sl])

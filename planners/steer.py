@@ -9,8 +9,9 @@ when the sample is behind, ``|alpha| > pi / 2``). The angle that holds that curv
 state on the linear-tire bicycle is ``delta = atan(kappa L) + K_us v_x^2 kappa`` (understeer
 gradient ``K_us``), clipped to ``[-max_steer, max_steer]``.
 
-Propagation. All members of a round are integrated in one ``(R, 6)`` batch, one
-``dsbp_env.integrators.integrate(method, x, steer, dt, 1)`` call per step (default rk4); the
+Propagation. All members of a round are integrated in one ``(R, 6)`` batch, one step of the
+``dsbp_env.integrators`` method per step (default rk4), exactly as
+``integrate(method, x, steer, dt, 1)`` would; the
 stored inputs are the per-step angles, so re-integrating them reproduces the states (a
 multistep method such as ab4 restarts at every step under this scheme).
 
@@ -31,7 +32,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from dsbp_env.integrators import integrate
+from dsbp_env.integrators import get_integrator, integrate
+from dsbp_env.vehicle.dynamics import bicycle_dynamics
 from dsbp_env.vehicle.params import VehicleParams
 from planners.validity import DistanceFieldChecker
 
@@ -114,7 +116,8 @@ def extend_batch(
     """Steer every member (R, 6) toward its target (R, 2) for at most ``n_limit`` (R,) steps.
 
     Closed loop: the pure-pursuit angle is re-computed every step and held over it; the whole
-    batch is integrated with one ``integrate(method, x, steer, dt, 1)`` call per step and
+    batch is advanced one integrator step at a time (the same arithmetic as one
+``integrate(method, x, steer, dt, 1)`` call, without its per-call validation) and
     checked with one validity call per step (the new state and ``n_interp - 1`` interpolated
     poses, inflated by ``step_inflation``). A member stops when it collides, reaches its
     target (within one step of travel), enters the goal disc or uses up ``n_limit``; the loop
@@ -134,10 +137,16 @@ def extend_batch(
     w = (np.arange(1, n_interp + 1) / n_interp)[:, None, None]  # (q, 1, 1)
     x = states
     last = 0
+    integrator = get_integrator(method)
     with np.errstate(over="ignore", invalid="ignore"):
         for i in range(n_max):
             d = steering_toward(x, targets, params, lookahead)
-            x_new = integrate(method, x, d, dt, 1, params=params)
+            integrator.reset()  # exactly what integrate(method, x, d, dt, 1) does per call
+
+            def rhs(z: NDArray[np.float64], d: NDArray[np.float64] = d) -> NDArray[np.float64]:
+                return bicycle_dynamics(z, d, params)
+
+            x_new = np.asarray(integrator.step(rhs, x, dt), dtype=np.float64)
             finite = np.isfinite(x_new).all(axis=1)
             x_new = np.where(finite[:, None], x_new, x)
             traj[i + 1] = x_new

@@ -28,7 +28,7 @@ from __future__ import annotations
 
 import math
 from collections import OrderedDict
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import shapely
@@ -50,6 +50,8 @@ class DistanceField:
     values: NDArray[np.float64]  # (ny, nx) distance of each cell centre, 0 if occupied [m]
     origin: tuple[float, float]  # lower-left corner of cell (0, 0) [m]
     resolution: float  # cell side h [m]
+    labels: dict[float, NDArray[np.int32]] = field(  # free-space components by threshold
+        default_factory=dict, compare=False, repr=False)
 
     @property
     def raster_error(self) -> float:
@@ -119,15 +121,15 @@ _FIELD_CACHE: OrderedDict[tuple[object, ...], DistanceField] = OrderedDict()
 def cached_distance_field(problem: PlanningProblem, resolution: float = 0.1) -> DistanceField:
     """The distance field of ``problem``'s world, built once and cached (LRU of 8 worlds)."""
     key = (*problem.world_key(), float(resolution))
-    field = _FIELD_CACHE.get(key)
-    if field is None:
-        field = build_distance_field(problem.bounds, problem.obstacles, resolution)
-        _FIELD_CACHE[key] = field
+    dist = _FIELD_CACHE.get(key)
+    if dist is None:
+        dist = build_distance_field(problem.bounds, problem.obstacles, resolution)
+        _FIELD_CACHE[key] = dist
         while len(_FIELD_CACHE) > _CACHE_SIZE:
             _FIELD_CACHE.popitem(last=False)
     else:
         _FIELD_CACHE.move_to_end(key)
-    return field
+    return dist
 
 
 def disc_cover(length: float, width: float, n_discs: int) -> tuple[NDArray[np.float64], float]:
@@ -181,7 +183,6 @@ class DistanceFieldChecker:
             self.params.length, self.params.width, n_discs)
         self._flat = self.field.values.ravel()
         self._err = self.field.raster_error
-        self._labels: dict[float, NDArray[np.int32]] = {}
 
     @property
     def threshold(self) -> float:
@@ -216,11 +217,12 @@ class DistanceFieldChecker:
 
     def free_components(self, min_clearance: float) -> NDArray[np.int32]:
         """8-connected labels (ny, nx) of cells whose field value is >= ``min_clearance``."""
-        key = round(float(min_clearance), 9)
-        lab = self._labels.get(key)
+        thr = round(float(min_clearance), 9)
+        cache = self.field.labels  # shared by every checker of this world
+        lab = cache.get(thr)
         if lab is None:
-            lab, _ = label(self.field.values >= key, structure=np.ones((3, 3), dtype=bool))
-            self._labels[key] = lab
+            lab, _ = label(self.field.values >= thr, structure=np.ones((3, 3), dtype=bool))
+            cache[thr] = lab
         return lab
 
     def goal_reachable(self, start_xy: ArrayLike, goal_xy: ArrayLike, goal_radius: float) -> bool:

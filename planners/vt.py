@@ -27,7 +27,12 @@ Documented choices where the paper is silent or garbled:
   planned at that speed, so VT only slows down or stops), a_max = 3 m/s^2;
 - a car that reaches the end of its path leaves the world (env semantics), so only the part of
   the curve before the path end is checked;
-- the budget stops the search (status TIMEOUT); the tree is returned for figures.
+- VT is incomplete, so that it never spends its whole budget on an impossible timing, after
+  ``feasibility_check_after`` iterations (500) without reaching s = 1 it runs the exact DP of
+  :mod:`planners.dp_timing` once: if no lattice timing exists it stops with INFEASIBLE and
+  the DP's reason; otherwise the budget stops the search (TIMEOUT), unless ``dp_fallback``
+  (off by default, so VT stays the paper's) returns the DP's timing then. The tree is returned
+  for figures either way.
 """
 
 from __future__ import annotations
@@ -41,6 +46,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from planners.dp_timing import DPResult, earliest_arrival
 from planners.result import Budget, PlannerStatus, PlanStats, Tree
 from planners.timed_trajectory import TimedTrajectory
 from planners.timing_lattice import TimingLattice, timing_from_levels
@@ -64,10 +70,13 @@ class VTConfig:
     margin: float = 0.25  # footprint inflation of every car in X_obs [m]
     xobs_dt: float = 0.05  # X_obs row height [s]
     xobs_ds: float = 0.2  # X_obs column width [m]
+    feasibility_check_after: int = 500  # iterations without success before the DP proof check
+    dp_fallback: bool = False  # at that check, return the DP's timing if one exists
 
     def __post_init__(self) -> None:
         _check_int("k", self.k, 1)
         _check_int("speed_levels_per_step", self.speed_levels_per_step, 1)
+        _check_int("feasibility_check_after", self.feasibility_check_after, 1)
         _check_number("v_min", self.v_min, allow_zero=True)
         if self.v_max is not None:
             _check_number("v_max", self.v_max)
@@ -78,6 +87,8 @@ class VTConfig:
         for name in ("a_max", "time_step", "max_edge_time", "xobs_dt", "xobs_ds"):
             _check_number(name, getattr(self, name))
         _check_number("margin", self.margin, allow_zero=True)
+        if not isinstance(self.dp_fallback, bool):
+            raise TypeError(f"VTConfig.dp_fallback must be a bool, got {self.dp_fallback!r}")
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> VTConfig:
@@ -220,8 +231,17 @@ class VTPlanner:
         ks = np.arange(n_max + 1)  # (n_max+1,)
         iterations = 0
         goal_node, goal_frac, goal_time = -1, math.nan, math.nan
+        proof = ""
         while not budget.exhausted(iterations, time.perf_counter() - t0):
             iterations += 1
+            if iterations == cfg.feasibility_check_after:
+                dp = earliest_arrival(lat)
+                if not dp.feasible:
+                    proof = dp.message
+                    break
+                if cfg.dp_fallback:
+                    return self._from_dp(path, lat, dp, t0, iterations, n_nodes, length, width,
+                                         vehicle)
             t_r = rng.uniform(tau, horizon, cfg.k)
             s_r = np.empty(cfg.k)
             s_r[:k_line] = big_l
@@ -299,6 +319,11 @@ class VTPlanner:
         tree = self._tree(lat, ni[:n_nodes], nb[:n_nodes], npar[:n_nodes], edge_levels,
                           n_max, goal_node, goal_frac)
         stats = PlanStats(iterations, n_nodes, time.perf_counter() - t0)
+        if goal_node < 0 and proof:
+            return VTResult(
+                PlannerStatus.INFEASIBLE, None, tree, stats, lat.grid, lat, math.nan,
+                f"no timing exists within the limits (dynamic programming over the lattice: "
+                f"{proof})")
         if goal_node < 0:
             return VTResult(
                 PlannerStatus.TIMEOUT, None, tree, stats, lat.grid, lat, math.nan,
@@ -322,6 +347,20 @@ class VTPlanner:
         stats = PlanStats(iterations, n_nodes, time.perf_counter() - t0)
         return VTResult(PlannerStatus.EXACT, timing, tree, stats, lat.grid, lat, goal_time,
                         f"reached s = 1 at t = {goal_time:.2f} s")
+
+    @staticmethod
+    def _from_dp(path: Trajectory, lat: TimingLattice, dp: DPResult, t0: float,
+                 iterations: int, n_nodes: int, length: float, width: float,
+                 vehicle: int) -> VTResult:
+        t_k, s_k, v_k = dp.knots
+        timing = TimedTrajectory(path, t_k, s_k, v_k, length=length, width=width,
+                                 vehicle=vehicle)
+        tree = Tree(np.column_stack([t_k, s_k / path.length]),
+                    np.arange(-1, t_k.size - 1))
+        stats = PlanStats(iterations, n_nodes, time.perf_counter() - t0)
+        return VTResult(PlannerStatus.EXACT, timing, tree, stats, lat.grid, lat,
+                        dp.arrival_time, f"VT did not reach s = 1 in {iterations} iterations; "
+                        f"timing from the dynamic-programming fallback")
 
     @staticmethod
     def _tree(lat: TimingLattice, ni: NDArray[np.int64], nb: NDArray[np.int64],

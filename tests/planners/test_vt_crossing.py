@@ -72,13 +72,17 @@ def test_vt_free_path_goes_at_full_speed() -> None:
 
 def test_vt_cannot_wait_when_v_min_positive_reports_failure() -> None:
     # the higher-priority car sits across the path end for 6 s; with v_min > 0 the car cannot
-    # wait long enough: VT gives up within its budget and the DP proves it infeasible
+    # wait long enough: VT's DP check proves it infeasible long before the 5 s budget
     path = straight_path((0.0, -30.0), np.pi / 2, 30.0)
     park = straight_path((-1.0, 0.0), 0.0, 2.0, v=0.5)
     hp = TimedTrajectory.constant_speed(park, 2.0 / 6.0, vehicle=0)
-    res = VTPlanner(VTConfig(v_min=8.0), seed=0).solve(path, [hp], Budget(max_seconds=0.3))
-    assert res.status is PlannerStatus.TIMEOUT and res.timing is None
+    res = VTPlanner(VTConfig(v_min=8.0), seed=0).solve(path, [hp], Budget(max_seconds=5.0))
+    assert res.status is PlannerStatus.INFEASIBLE and res.timing is None
+    assert "dynamic programming" in res.message and res.stats.seconds < 2.0
     assert not earliest_arrival(res.lattice).feasible
+    short = VTPlanner(VTConfig(v_min=8.0, feasibility_check_after=10**6), seed=0).solve(
+        path, [hp], Budget(max_seconds=0.2))
+    assert short.status is PlannerStatus.TIMEOUT and short.timing is None
     waited = VTPlanner(seed=0).solve(path, [hp], Budget(max_seconds=5.0))
     assert waited.success and waited.arrival_time > hp.t_end - 1.0
 

@@ -1,0 +1,274 @@
+"""DSBP (the paper's Algorithm 3): decoupled planning for several cars, IRRT paths + VT timings.
+
+1. Order the cars by priority (``Scenario.priority_order``: lower ``priority`` first, ties by
+   index).
+2. Plan a path for every car with IRRT (or the RRT baseline), ignoring the other cars.
+3. The highest-priority car drives its path at its constant nominal speed. Every other car
+   gets a VT timing (:mod:`planners.vt`) against the timed trajectories of all the cars
+   before it, through its X_obs grid (:mod:`planners.xobs`).
+
+Documented choices: the budget is shared by the whole call (each sub-planner gets what is
+left); a car whose path or timing fails is reported (which car, which stage, why) and the cars
+after it are not timed, since they would have to avoid a car without a plan; a car leaves the
+world at the end of its path (env semantics), so it stops being an obstacle then.
+Randomness: one ``np.random.Generator`` seeded from ``seed``; every ``solve`` draws entropy
+from it and spawns independent child seeds (``np.random.SeedSequence``) for the sub-planners.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field, fields
+from typing import Any
+
+import numpy as np
+
+from dsbp_env.scenarios.scenario import Scenario
+from planners.problem import PlanningProblem
+from planners.result import Budget, PlannerStatus, PlanResult
+from planners.rrt import IRRTPlanner, RRTPlanner
+from planners.timed_trajectory import TimedTrajectory
+from planners.vt import VTConfig, VTPlanner, VTResult
+from planners.xobs import XObsGrid, compute_xobs
+
+PATH_PLANNERS: tuple[str, ...] = ("irrt", "rrt")
+STAGES: tuple[str, ...] = ("irrt", "xobs", "vt")
+
+
+@dataclass(frozen=True)
+class DSBPConfig:
+    """DSBP settings: path planner, its options and the VT settings; ``from_dict`` is strict."""
+
+    path_planner: str = "irrt"  # "irrt" (K-nearest) or "rrt" (K = 1 baseline)
+    path_options: dict[str, Any] = field(default_factory=dict)  # IRRTConfig fields (k, ...)
+    vt: VTConfig = field(default_factory=VTConfig)  # velocity tuning settings
+
+    def __post_init__(self) -> None:
+        if self.path_planner not in PATH_PLANNERS:
+            raise ValueError(
+                f"DSBPConfig.path_planner must be one of {PATH_PLANNERS}, got "
+                f"{self.path_planner!r}")
+        if not isinstance(self.path_options, dict):
+            raise TypeError("DSBPConfig.path_options must be a dict of IRRTConfig fields")
+        if not isinstance(self.vt, VTConfig):
+            raise TypeError(f"DSBPConfig.vt must be a VTConfig, got {type(self.vt).__name__}")
+        self.make_path_planner(None)  # validates path_options
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> DSBPConfig:
+        """Build from a dict (``vt`` may be a dict); unknown keys raise a ValueError."""
+        known = {f.name for f in fields(cls)}
+        unknown = sorted(set(data) - known)
+        if unknown:
+            raise ValueError(f"DSBPConfig: unknown key(s) {unknown}; valid: {sorted(known)}")
+        data = dict(data)
+        if isinstance(data.get("vt"), dict):
+            data["vt"] = VTConfig.from_dict(data["vt"])
+        return cls(**data)
+
+    def make_path_planner(self, seed: int | None) -> IRRTPlanner:
+        """A fresh path planner of the configured kind."""
+        if self.path_planner == "rrt":
+            return RRTPlanner(seed=seed, **self.path_options)
+        return IRRTPlanner(seed=seed, **self.path_options)
+
+
+@dataclass(frozen=True)
+class VehicleFailure:
+    """Why a car has no timed trajectory."""
+
+    vehicle: int  # index in the scenario
+    stage: str  # "path", "timing" or "skipped"
+    status: PlannerStatus
+    reason: str
+
+    def __str__(self) -> str:
+        return f"vehicle {self.vehicle} ({self.stage}, {self.status.value}): {self.reason}"
+
+
+@dataclass(frozen=True)
+class VehiclePlan:
+    """One car's plan: path result, timing, VT result and X_obs grid (for figures)."""
+
+    vehicle: int  # index in the scenario
+    rank: int  # 0 = highest priority
+    path_result: PlanResult | None  # None when the car was skipped
+    timing: TimedTrajectory | None  # φ_i(t) when planned
+    vt_result: VTResult | None = None  # None for the highest-priority car
+    xobs: XObsGrid | None = None  # None for the highest-priority car
+
+    @property
+    def success(self) -> bool:
+        """True when the car has a timed trajectory."""
+        return self.timing is not None
+
+
+@dataclass(frozen=True)
+class DSBPResult:
+    """Outcome of ``DSBPPlanner.solve``: status, per-car plans, stage times and failures."""
+
+    status: PlannerStatus  # EXACT iff every car has a timed trajectory
+    plans: tuple[VehiclePlan, ...]  # indexed by vehicle index
+    order: tuple[int, ...]  # vehicle indices, highest priority first
+    stage_seconds: dict[str, float]  # wall-clock time per stage ("irrt", "xobs", "vt") [s]
+    seconds: float  # total wall-clock time [s]
+    failures: tuple[VehicleFailure, ...] = ()
+    scenario: str = ""
+
+    @property
+    def success(self) -> bool:
+        """True iff the status is ``EXACT``."""
+        return self.status is PlannerStatus.EXACT
+
+    @property
+    def trajectories(self) -> tuple[TimedTrajectory | None, ...]:
+        """The timed trajectory of every car (None where it failed)."""
+        return tuple(p.timing for p in self.plans)
+
+    @property
+    def message(self) -> str:
+        """A one-line summary (the failures, if any)."""
+        if self.success:
+            return f"all {len(self.plans)} vehicles planned and timed"
+        return "; ".join(str(f) for f in self.failures)
+
+
+class DSBPPlanner:
+    """Decoupled sampling-based planner for every car of a ``Scenario``."""
+
+    def __init__(self, config: DSBPConfig | None = None, seed: int | None = None,
+                 **overrides: Any) -> None:
+        base = config if config is not None else DSBPConfig()
+        if overrides:
+            data = {f.name: getattr(base, f.name) for f in fields(base)}
+            unknown = sorted(set(overrides) - set(data))
+            if unknown:
+                raise ValueError(f"DSBPPlanner: unknown option(s) {unknown}; valid: "
+                                 f"{sorted(data)}")
+            data.update(overrides)
+            base = DSBPConfig.from_dict(data)
+        self.config = base
+        self.rng = np.random.default_rng(seed)
+
+    def solve(self, scenario: Scenario, budget: Budget | None = None) -> DSBPResult:
+        """Plan and time every car of ``scenario`` within ``budget`` (default 5 s in total)."""
+        if not isinstance(scenario, Scenario):
+            raise TypeError(f"DSBP needs a Scenario, got {type(scenario).__name__}")
+        budget = budget if budget is not None else Budget()
+        if not isinstance(budget, Budget):
+            raise TypeError(f"budget must be a Budget, got {type(budget).__name__}")
+        if scenario.n_vehicles == 0:
+            raise ValueError(f"scenario {scenario.name!r} has no vehicles to plan")
+        t0 = time.perf_counter()
+        order = tuple(scenario.priority_order())
+        n = len(order)
+        children = np.random.SeedSequence(int(self.rng.integers(2**63))).spawn(2 * n)
+        seeds = [int(c.generate_state(1, np.uint64)[0] >> np.uint64(1)) for c in children]
+        stage = dict.fromkeys(STAGES, 0.0)
+        failures: list[VehicleFailure] = []
+        paths: dict[int, PlanResult] = {}
+
+        def remaining() -> Budget | None:
+            if budget.max_seconds is None:
+                return budget
+            left = budget.max_seconds - (time.perf_counter() - t0)
+            return Budget(budget.max_iterations, left) if left > 1e-3 else None
+
+        # Stage 1: a path per car (the paper's first loop).
+        for rank, v in enumerate(order):
+            sub = remaining()
+            if sub is None:
+                failures.append(VehicleFailure(v, "path", PlannerStatus.TIMEOUT,
+                                               "the DSBP budget ran out before its path"))
+                continue
+            ts = time.perf_counter()
+            res = self.config.make_path_planner(seeds[rank]).solve(
+                PlanningProblem.from_scenario(scenario, v), sub)
+            stage["irrt"] += time.perf_counter() - ts
+            paths[v] = res
+            if not res.success:
+                failures.append(VehicleFailure(
+                    v, "path", res.status,
+                    f"{self.config.path_planner.upper()} found no path to the goal: "
+                    f"{res.message or res.status.value}"))
+        # Stage 2: timings in priority order (the paper's second loop).
+        plans: dict[int, VehiclePlan] = {}
+        timed: list[TimedTrajectory] = []
+        blocked_by: int | None = None
+        for rank, v in enumerate(order):
+            spec = scenario.vehicles[v]
+            res = paths.get(v)
+            if res is None or not res.success:  # its path failure is already recorded
+                plans[v] = VehiclePlan(v, rank, res, None)
+                blocked_by = v if blocked_by is None else blocked_by
+                continue
+            if blocked_by is not None:
+                failures.append(VehicleFailure(
+                    v, "skipped", PlannerStatus.INFEASIBLE,
+                    f"not timed: higher-priority vehicle {blocked_by} has no plan"))
+                plans[v] = VehiclePlan(v, rank, res, None)
+                continue
+            length, width = spec.params.length, spec.params.width
+            if rank == 0:
+                tt = TimedTrajectory.constant_speed(res.path, spec.speed, length=length,
+                                                    width=width, vehicle=v)
+                plans[v] = VehiclePlan(v, rank, res, tt)
+                timed.append(tt)
+                continue
+            vt_cfg = self.config.vt
+            ts = time.perf_counter()
+            grid = compute_xobs(res.path, timed, length=length, width=width,
+                                margin=vt_cfg.margin, dt=vt_cfg.xobs_dt, ds=vt_cfg.xobs_ds)
+            stage["xobs"] += time.perf_counter() - ts
+            sub = remaining()
+            if sub is None:
+                failures.append(VehicleFailure(v, "timing", PlannerStatus.TIMEOUT,
+                                               "the DSBP budget ran out before its timing"))
+                plans[v] = VehiclePlan(v, rank, res, None, None, grid)
+                blocked_by = v
+                continue
+            start_speed = spec.speed if vt_cfg.v_max is None else min(spec.speed, vt_cfg.v_max)
+            ts = time.perf_counter()
+            vt_res = VTPlanner(vt_cfg, seed=seeds[n + rank]).solve(
+                res.path, timed, sub, length=length, width=width, start_speed=start_speed,
+                xobs=grid, vehicle=v)
+            stage["vt"] += time.perf_counter() - ts
+            plans[v] = VehiclePlan(v, rank, res, vt_res.timing, vt_res, grid)
+            if vt_res.success and vt_res.timing is not None:
+                timed.append(vt_res.timing)
+            else:
+                failures.append(VehicleFailure(v, "timing", vt_res.status,
+                                               _timing_reason(vt_res, order[:rank])))
+                blocked_by = v
+        status = PlannerStatus.EXACT
+        if failures:
+            status = failures[0].status
+        return DSBPResult(
+            status=status,
+            plans=tuple(plans[v] for v in range(n)),
+            order=order,
+            stage_seconds=stage,
+            seconds=time.perf_counter() - t0,
+            failures=tuple(failures),
+            scenario=scenario.name,
+        )
+
+
+def _timing_reason(res: VTResult, higher: tuple[int, ...]) -> str:
+    """Explain a VT failure, naming the cars that block it."""
+    grid = res.xobs
+    who = sorted({int(b) for b in np.unique(grid.blocker) if b >= 0})
+    base = res.message or res.status.value
+    if who:
+        return f"VT found no timing avoiding vehicle(s) {who}: {base}"
+    return f"VT found no timing (higher-priority vehicles {list(higher)}): {base}"
+
+
+__all__ = [
+    "PATH_PLANNERS",
+    "DSBPConfig",
+    "DSBPPlanner",
+    "DSBPResult",
+    "VehicleFailure",
+    "VehiclePlan",
+]

@@ -1,0 +1,1 @@
+"""The paper's planner experiments (``dsbp experiments <study>``): CSV, markdown and PNG."""

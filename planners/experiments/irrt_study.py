@@ -1,0 +1,227 @@
+"""Experiment 1: IRRT vs RRT on the five road maps (the paper's "Computational time" table).
+
+``dsbp experiments irrt [--seeds N] [--budget S] [--out DIR]`` runs IRRT (K = 4) and RRT (the
+same code with K = 1) for seeds ``0..N-1`` on ``open_field``, ``slalom``, ``bug_trap``, ``maze``
+and ``corridor``, and writes into DIR (default ``results/irrt``):
+
+- ``runs.csv``: one row per run (map, planner, seed, status, seconds, iterations, nodes,
+  path length, path duration);
+- ``summary.csv`` / ``summary.md``: per map and planner the success rate and the median and
+  inter-quartile range (IQR, 25th-75th percentile) of planning time and path length, time over
+  all runs (a failure counts with its full budget) and length over successful runs, plus the
+  IRRT/RRT ratio of median times;
+- ``distributions.png`` (box plots) and ``examples.png`` (seed 0 trees and paths).
+
+The distance field of each map is built once before the timed runs (its build time is
+reported separately), as every planner and vehicle of a map shares it. A few extra runs of the
+literal reading of the paper (every member integrated for one horizon, no frontier matching:
+``IRRT-literal``) with a short budget show why that reading is not used.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import io
+import os
+import platform
+import tempfile
+import time
+from collections.abc import Callable, Sequence
+from pathlib import Path
+
+import numpy as np
+
+ROAD_MAPS: tuple[str, ...] = ("open_field", "slalom", "bug_trap", "maze", "corridor")
+FIELDS = ("map", "planner", "seed", "status", "success", "seconds", "iterations", "nodes",
+          "path_length_m", "duration_s")
+
+
+def machine_info() -> str:
+    """CPU model, cores, Python and NumPy versions."""
+    cpu = platform.processor() or platform.machine()
+    try:
+        with open("/proc/cpuinfo", encoding="utf-8") as fh:
+            for line in fh:
+                if line.startswith("model name"):
+                    cpu = line.split(":", 1)[1].strip()
+                    break
+    except OSError:
+        pass
+    return (f"{cpu}, {os.cpu_count()} cores, Python {platform.python_version()}, "
+            f"NumPy {np.__version__}")
+
+
+def _atomic_write(path: Path, text: str) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(suffix=path.suffix, dir=path.parent)
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8", newline="") as fh:
+            fh.write(text)
+        os.replace(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.remove(tmp)
+
+
+def _csv_text(rows: Sequence[dict[str, object]], fields: Sequence[str]) -> str:
+    buf = io.StringIO()
+    writer = csv.DictWriter(buf, fieldnames=list(fields), lineterminator="\n")
+    writer.writeheader()
+    for row in rows:
+        writer.writerow({k: row[k] for k in fields})
+    return buf.getvalue()
+
+
+def run_study(
+    maps: Sequence[str] = ROAD_MAPS,
+    seeds: int = 30,
+    budget_s: float = 5.0,
+    k: int = 4,
+    literal_seeds: int = 5,
+    literal_budget_s: float = 1.0,
+    progress: bool = True,
+) -> tuple[list[dict[str, object]], dict[str, float], dict[tuple[str, str], object], dict]:
+    """Run every (map, planner, seed): runs, field build times, seed-0 results, scenarios."""
+    import dsbp_env
+    from planners.problem import PlanningProblem
+    from planners.result import Budget
+    from planners.rrt import IRRTPlanner, RRTPlanner
+    from planners.validity import DistanceFieldChecker
+
+    if isinstance(seeds, bool) or not isinstance(seeds, int) or seeds < 1:
+        raise ValueError(f"--seeds must be an int >= 1, got {seeds!r}")
+    if not (isinstance(budget_s, int | float) and np.isfinite(budget_s) and budget_s > 0):
+        raise ValueError(f"--budget must be > 0 seconds, got {budget_s!r}")
+    factories: dict[str, Callable[[int], IRRTPlanner]] = {
+        "IRRT": lambda s: IRRTPlanner(k=k, seed=s),
+        "RRT": lambda s: RRTPlanner(seed=s),
+        "IRRT-literal": lambda s: IRRTPlanner(k=k, seed=s, match_frontier=False),
+    }
+    jobs = [(m, p, s) for m in maps for p in ("IRRT", "RRT") for s in range(seeds)]
+    jobs += [(m, "IRRT-literal", s) for m in maps for s in range(literal_seeds)]
+    scenarios, problems, build = {}, {}, {}
+    for m in maps:
+        scenarios[m] = dsbp_env.load_scenario(m)
+        problems[m] = PlanningProblem.from_scenario(scenarios[m], 0)
+        t0 = time.perf_counter()
+        DistanceFieldChecker(problems[m])  # builds and caches the field
+        build[m] = time.perf_counter() - t0
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=len(jobs), desc="irrt study", unit="run")
+    runs: list[dict[str, object]] = []
+    examples: dict[tuple[str, str], object] = {}
+    try:
+        for m, planner, seed in jobs:
+            limit = literal_budget_s if planner == "IRRT-literal" else budget_s
+            res = factories[planner](seed).solve(problems[m], Budget(max_seconds=limit))
+            runs.append({
+                "map": m, "planner": planner, "seed": seed, "status": res.status.name,
+                "success": bool(res.success), "seconds": round(res.stats.seconds, 5),
+                "iterations": res.stats.iterations, "nodes": res.stats.nodes,
+                "path_length_m": round(res.path.length, 3) if res.success else "",
+                "duration_s": round(res.path.duration, 3) if res.success else "",
+            })
+            if seed == 0:
+                examples[(planner, m)] = res
+            if bar is not None:
+                bar.update(1)
+    finally:
+        if bar is not None:
+            bar.close()
+    return runs, build, examples, scenarios
+
+
+def summarize(runs: Sequence[dict[str, object]]) -> list[dict[str, object]]:
+    """Per (map, planner): n, success rate, median/IQR of time (all runs) and length (successes)."""
+    keys = list(dict.fromkeys((r["map"], r["planner"]) for r in runs))
+    out = []
+    for m, p in keys:
+        sel = [r for r in runs if r["map"] == m and r["planner"] == p]
+        t = np.array([float(r["seconds"]) for r in sel])  # type: ignore[arg-type]
+        lengths = np.array([float(r["path_length_m"]) for r in sel  # type: ignore[arg-type]
+                            if r["success"]])
+        q = np.percentile(t, [25, 50, 75])
+        lq = np.percentile(lengths, [25, 50, 75]) if lengths.size else np.full(3, np.nan)
+        out.append({
+            "map": m, "planner": p, "runs": len(sel),
+            "success_rate": round(float(np.mean([bool(r["success"]) for r in sel])), 3),
+            "time_median_s": round(float(q[1]), 4), "time_q25_s": round(float(q[0]), 4),
+            "time_q75_s": round(float(q[2]), 4),
+            "length_median_m": round(float(lq[1]), 2), "length_q25_m": round(float(lq[0]), 2),
+            "length_q75_m": round(float(lq[2]), 2),
+        })
+    return out
+
+
+def markdown_table(summary: Sequence[dict[str, object]], build: dict[str, float],
+                   budget_s: float, machine: str) -> str:
+    """The README table: IRRT next to RRT per map, with the time ratio."""
+    lines = [
+        f"IRRT (K = 4) vs RRT (K = 1), budget {budget_s:g} s per run. Time: median "
+        "[IQR] over all runs (a failure counts its full budget); length: median [IQR] over "
+        "successful runs.",
+        "",
+        "| map | planner | runs | success | time [s] | path length [m] | IRRT/RRT time |",
+        "|---|---|---:|---:|---|---|---:|",
+    ]
+    by = {(s["map"], s["planner"]): s for s in summary}
+    for m in dict.fromkeys(s["map"] for s in summary):
+        rrt = by.get((m, "RRT"))
+        for p in ("IRRT", "RRT", "IRRT-literal"):
+            s = by.get((m, p))
+            if s is None:
+                continue
+            ratio = ""
+            if p == "IRRT" and rrt is not None and float(rrt["time_median_s"]) > 0:
+                ratio = f"{float(s['time_median_s']) / float(rrt['time_median_s']):.2f}"
+            length = ("–" if np.isnan(float(s["length_median_m"])) else
+                      f"{s['length_median_m']:.1f} [{s['length_q25_m']:.1f}, "
+                      f"{s['length_q75_m']:.1f}]")
+            lines.append(
+                f"| {m} | {p} | {s['runs']} | {100 * float(s['success_rate']):.0f} % | "
+                f"{s['time_median_s']:.3f} [{s['time_q25_s']:.3f}, {s['time_q75_s']:.3f}] | "
+                f"{length} | {ratio} |")
+    lines += ["", "Distance-field build (once per map, shared, not in the times above): "
+              + ", ".join(f"{m} {t:.2f} s" for m, t in build.items()) + ".",
+              "", f"Machine: {machine}.", ""]
+    return "\n".join(lines)
+
+
+def main(args: argparse.Namespace) -> int:
+    """Run the study and write CSV, markdown and PNG into ``args.out``."""
+    from planners.figures.irrt_figures import plot_distributions, plot_examples
+
+    out = Path(args.out)
+    maps = tuple(args.maps) if args.maps else ROAD_MAPS
+    runs, build, examples, scenarios = run_study(
+        maps, args.seeds, args.budget, literal_seeds=args.literal_seeds,
+        progress=not args.no_progress)
+    summary = summarize(runs)
+    machine = machine_info()
+    _atomic_write(out / "runs.csv", _csv_text(runs, FIELDS))
+    _atomic_write(out / "summary.csv", _csv_text(summary, list(summary[0])))
+    md = markdown_table(summary, build, args.budget, machine)
+    _atomic_write(out / "summary.md", md)
+    plot_distributions(runs, maps, ("IRRT", "RRT"), out / "distributions.png")
+    plot_examples(scenarios, examples, ("IRRT", "RRT"), out / "examples.png")  # type: ignore[arg-type]
+    print(md)
+    print(f"wrote {out}/runs.csv, summary.csv, summary.md, distributions.png, examples.png")
+    return 0
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add ``irrt`` to ``dsbp experiments``."""
+    p = sub.add_parser("irrt", help="IRRT vs RRT on the five road maps (paper's time table)")
+    p.add_argument("--seeds", type=int, default=30, help="seeds per map and planner (default 30)")
+    p.add_argument("--budget", type=float, default=5.0, help="seconds per run (default 5)")
+    p.add_argument("--out", default="results/irrt", help="output folder (default results/irrt)")
+    p.add_argument("--maps", nargs="*", default=None, choices=ROAD_MAPS,
+                   help="subset of the road maps (default all five)")
+    p.add_argument("--literal-seeds", type=int, default=5,
+                   help="seeds of the literal-reading IRRT (1 s budget each; default 5)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(func=main)

@@ -1,0 +1,1 @@
+"""Figures of the planner experiments (matplotlib, Agg); algorithms never plot."""

@@ -44,6 +44,13 @@ def _check_bounds(bounds: ArrayLike) -> tuple[float, float, float, float]:
     return x_min, y_min, x_max, y_max
 
 
+def _counter_clockwise(poly: NDArray[np.float64]) -> NDArray[np.float64]:
+    """``poly`` with its vertices in counter-clockwise order (positive signed area)."""
+    nxt = np.roll(poly, -1, axis=0)
+    area2 = float(np.sum(poly[:, 0] * nxt[:, 1] - nxt[:, 0] * poly[:, 1]))
+    return poly if area2 > 0.0 else poly[::-1].copy()
+
+
 class ObstacleSet:
     """Static polygon obstacles (convex or not) inside rectangular bounds, built once per scenario.
 
@@ -53,15 +60,23 @@ class ObstacleSet:
     so the exact test runs on a handful of pairs even with many obstacles.
 
     Args:
-        polygons: sequence of ``(M_i, 2)`` vertex arrays (``M_i >= 3``, simple, not closed).
+        polygons: sequence of ``(M_i, 2)`` vertex arrays (``M_i >= 3``, simple, not closed,
+            either orientation; ``polygons`` stores them counter-clockwise).
         bounds: ``(x_min, y_min, x_max, y_max)`` [m].
+
+    Attributes ``segments (S, 2, 2)`` (obstacle edges, then the 4 boundary edges, each with
+    the free side on its right), ``segment_polygon (S,)`` (polygon index, -1 for the bounds)
+    and ``aabbs (P, 4)`` are read-only arrays.
     """
 
     def __init__(self, polygons: Sequence[ArrayLike], bounds: ArrayLike) -> None:
         if isinstance(polygons, np.ndarray) and polygons.ndim == 2:
             raise ValueError("polygons must be a sequence of (M, 2) arrays, not a single array")
         self.bounds: tuple[float, float, float, float] = _check_bounds(bounds)
-        polys = tuple(validate_polygon(p, f"polygons[{i}]") for i, p in enumerate(polygons))
+        polys = tuple(
+            _counter_clockwise(validate_polygon(p, f"polygons[{i}]"))
+            for i, p in enumerate(polygons)
+        )
         for p in polys:
             p.setflags(write=False)
         self.polygons: tuple[NDArray[np.float64], ...] = polys
@@ -113,9 +128,10 @@ class ObstacleSet:
         self.aabbs: NDArray[np.float64] = np.concatenate((lo, hi), axis=1)  # (P, 4)
         self._aabb_key = np.concatenate((-hi, lo), axis=1)
 
-        # Static segments for the lidar: every polygon edge, then the 4 boundary edges.
+        # Static segments for the lidar: every polygon edge (counter-clockwise), then the 4
+        # boundary edges (clockwise), so that the free side of every segment is on its right.
         x_min, y_min, x_max, y_max = self.bounds
-        box = np.array([[x_min, y_min], [x_max, y_min], [x_max, y_max], [x_min, y_max]])
+        box = np.array([[x_min, y_min], [x_min, y_max], [x_max, y_max], [x_max, y_min]])
         edges = [np.stack((p, np.roll(p, -1, axis=0)), axis=1) for p in polys]
         edges.append(np.stack((box, np.roll(box, -1, axis=0)), axis=1))
         self.segments: NDArray[np.float64] = np.concatenate(edges, axis=0)  # (S, 2, 2)

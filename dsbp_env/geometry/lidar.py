@@ -11,6 +11,7 @@ from dsbp_env.geometry.collision import ObstacleSet
 
 _TWO_PI = 2.0 * math.pi
 _NEXT = np.array([1, 2, 3, 0])
+_ARANGE4 = np.arange(4)
 _TINY = 1e-150  # floor of the origin/segment cross product (origin on a segment's line)
 
 
@@ -57,7 +58,11 @@ def _check_inputs(
     car_corners: ArrayLike | None,
     self_index: ArrayLike | None,
 ) -> tuple[
-    NDArray[np.float64], NDArray[np.float64], float, NDArray[np.float64] | None, NDArray[np.intp]
+    NDArray[np.float64],
+    NDArray[np.float64],
+    float,
+    NDArray[np.float64] | None,
+    NDArray[np.intp] | None,
 ]:
     o = np.asarray(origins, dtype=np.float64)
     if o.ndim != 2 or o.shape[1] != 2:
@@ -83,18 +88,20 @@ def _check_inputs(
         if cc.shape[0] == 0:
             cc = None
     m = 0 if cc is None else cc.shape[0]
-    if self_index is None:
-        si = np.full(n, -1, dtype=np.intp)
-    else:
+    si: NDArray[np.intp] | None = None
+    if self_index is not None:
         si_raw = np.asarray(self_index)
-        if si_raw.shape != (n,) or not np.issubdtype(si_raw.dtype, np.integer):
+        if si_raw.shape != (n,) or si_raw.dtype.kind not in "iu":
             raise ValueError(
                 f"self_index must be an integer array of shape ({n},), got {si_raw.dtype} "
                 f"{si_raw.shape}"
             )
-        si = si_raw.astype(np.intp, copy=False)
-        if n and (si.min() < -1 or si.max() >= m):
-            raise ValueError(f"self_index values must be in [-1, {m}) (rows of car_corners)")
+        if n:
+            lo, hi = int(si_raw.min()), int(si_raw.max())
+            if lo < -1 or hi >= m:
+                raise ValueError(f"self_index values must be in [-1, {m}) (rows of car_corners)")
+            if hi >= 0:
+                si = si_raw.astype(np.intp, copy=False)
     return o, h, r, cc, si
 
 
@@ -109,10 +116,10 @@ def _segment_arrays(
     return a, e
 
 
-def _own_columns(si: NDArray[np.intp], n_static: int) -> tuple[NDArray[np.intp], ...]:
-    """(row, column) indices of each origin's own car edges in the segment arrays."""
-    rows = np.arange(si.size) if si.min() >= 0 else np.nonzero(si >= 0)[0]
-    return rows[:, None], n_static + 4 * si[rows, None] + np.arange(4)
+def _own_columns(si: NDArray[np.intp], n_static: int, s_tot: int) -> NDArray[np.intp]:
+    """Flat indices into an ``(N, S)`` array of each origin's own car edges."""
+    flat = (np.arange(si.size) * s_tot + (n_static + 4 * si))[:, None] + _ARANGE4
+    return flat[si >= 0].ravel() if si.min() < 0 else flat.ravel()
 
 
 def _scan_sparse(
@@ -122,7 +129,7 @@ def _scan_sparse(
     r: float,
     a: NDArray[np.float64],
     e: NDArray[np.float64],
-    own: tuple[NDArray[np.intp], ...] | None,
+    own: NDArray[np.intp] | None,
 ) -> NDArray[np.float64]:
     """Full-circle scan: each segment is intersected only with the beams inside its wedge.
 
@@ -137,23 +144,22 @@ def _scan_sparse(
     way = a[:, 1] - o[:, 1:2]
     wbx = wax + ex
     wby = way + ey
-    tn = wax * wby - way * wbx  # > 0 when the origin sees the segment counter-clockwise
+    tn = wax * wby - way * wbx  # < 0 iff the origin is on the segment's free (right) side
     th_a = np.arctan2(way, wax)
     th_b = np.arctan2(wby, wbx)
-    width = np.abs(th_b - th_a)
-    width = np.minimum(width, _TWO_PI - width)  # angle the segment subtends, [0, pi]
-    start = np.where(tn >= 0.0, th_a, th_b)  # its clockwise-most endpoint
     scale = n_beams / _TWO_PI
     h_mod = np.mod(h, _TWO_PI)
-    f0 = (start - h_mod[:, None]) * scale  # wedge [f0, f0 + width * scale] in beam units
+    # Seen from its free side, the segment spans the wedge from B counter-clockwise to A.
+    f0 = (th_b - h_mod[:, None]) * scale  # wedge [f0, f0 + width] in beam units
+    width = th_a - th_b
+    width += _TWO_PI * (width < 0.0)
     k0 = np.ceil(f0)
     count = (np.floor(f0 + width * scale) - k0).astype(np.intp) + 1
-    # A segment seen edge-on (origin on its line, outside it) is seen through its
-    # neighbours' shared endpoints instead.
-    count *= width > 0.0
+    # Back faces (and segments seen edge-on) are never the first hit: skip them.
+    count *= tn < 0.0
+    count = count.ravel()
     if own is not None:
         count[own] = 0
-    count = count.ravel()
     out = np.full(n * n_beams, r)
     total = int(count.sum())
     if total == 0:
@@ -164,8 +170,9 @@ def _scan_sparse(
     i, seg = np.divmod(pair, s_tot)
     ib = i * n_beams + beam % n_beams
     ang = (h_mod[:, None] + np.arange(n_beams) * (1.0 / scale)).ravel()
-    denom = np.abs(np.cos(ang)[ib] * ey[seg] - np.sin(ang)[ib] * ex[seg])
-    dist = np.abs(tn.ravel()[pair]) / np.maximum(denom, _TINY)
+    # cross(beam, segment) < 0 on a front face; the clamp only guards rounding.
+    cross = np.minimum(np.cos(ang)[ib] * ey[seg] - np.sin(ang)[ib] * ex[seg], -_TINY)
+    dist = tn.ravel()[pair] / cross
     np.minimum.at(out, ib, dist)
     return out.reshape(n, n_beams)
 
@@ -177,20 +184,20 @@ def _scan_dense(
     r: float,
     a: NDArray[np.float64],
     e: NDArray[np.float64],
-    own: tuple[NDArray[np.intp], ...] | None,
+    own: NDArray[np.intp] | None,
 ) -> NDArray[np.float64]:
     """Any field of view: every beam against every segment, ``(N, B, S)`` at once."""
     n, s_tot = o.shape[0], a.shape[0]
     wa = a[None, :, :] - o[:, None, :]
     wb = wa + e[None, :, :]
     tn = wa[..., 0] * wb[..., 1] - wa[..., 1] * wb[..., 0]
-    flip = (tn < 0.0)[..., None]
-    # Orient every segment so that the origin sees it counter-clockwise from pa to pb.
-    pa = np.where(flip, wb, wa)
-    pb = np.where(flip, wa, wb)
-    inv_tn = 1.0 / np.maximum(np.abs(tn), _TINY)
+    # Only front faces (origin on the free side, tn < 0) count; seen from there the segment
+    # runs counter-clockwise from pa = B to pb = A.
+    pa = wb
+    pb = wa
+    inv_tn = (tn < 0.0) / np.maximum(-tn, _TINY)
     if own is not None:
-        inv_tn[own] = 0.0
+        inv_tn.ravel()[own] = 0.0
     # For beam direction d: u = cross(pa, d) >= 0 and w = cross(d, pb) >= 0 iff d lies in the
     # wedge the segment subtends; then the hit distance is |tn| / (u + w).
     mat = np.empty((n, 2, 2 * s_tot))
@@ -233,8 +240,11 @@ def lidar_scan(
             are ignored), ``-1`` for none.
         fov: field of view [rad], ``2 pi`` for a full circle.
 
-    A beam that grazes a vertex counts as a hit; a segment seen exactly edge-on is seen only
-    through its neighbours' shared endpoints. Never returns NaN.
+    Edges are one-sided, as a lidar sees surfaces: obstacles and other cars from outside,
+    the bounds from inside (an origin inside an obstacle or car sees through it; this also
+    hides the own car from an origin inside it). A beam that grazes a vertex counts as a hit;
+    a segment seen exactly edge-on is seen through its neighbours' shared endpoints. Car
+    corners must be counter-clockwise (as ``footprint_corners`` returns them). Never NaN.
     """
     o, h, r, cc, si = _check_inputs(
         origins, headings, max_range, obstacles, car_corners, self_index
@@ -244,7 +254,7 @@ def lidar_scan(
     if n == 0:
         return np.zeros((0, offsets.size))
     a, e = _segment_arrays(obstacles, cc)
-    own = _own_columns(si, obstacles.segment_starts.shape[0]) if cc is not None else None
+    own = None if si is None else _own_columns(si, obstacles.segment_starts.shape[0], len(a))
     if fov >= _TWO_PI - 1e-9:
         return _scan_sparse(o, h, int(n_beams), r, a, e, own)
     return _scan_dense(o, h, offsets, r, a, e, own)

@@ -138,9 +138,12 @@ def test_static_segments_and_aabbs() -> None:
     assert obs.segments.shape == (8 + 3 + 4, 2, 2)
     np.testing.assert_array_equal(obs.segment_polygon, [0] * 8 + [1] * 3 + [-1] * 4)
     np.testing.assert_allclose(obs.aabbs[0], [0, 0, 10, 10])
+    # Bounds run clockwise (free side on the right), polygons counter-clockwise.
     np.testing.assert_allclose(
-        obs.segments[-4:, 0], [(-100, -100), (100, -100), (100, 100), (-100, 100)]
+        obs.segments[-4:, 0], [(-100, -100), (-100, 100), (100, 100), (100, -100)]
     )
+    cw = ObstacleSet([[(0, 0), (0, 1), (1, 0)]], BOUNDS)
+    np.testing.assert_allclose(cw.polygons[0], [(1, 0), (0, 1), (0, 0)])
 
 
 def test_points_in_obstacles_and_polygon() -> None:

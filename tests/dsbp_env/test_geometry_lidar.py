@@ -15,6 +15,7 @@ from dsbp_env.geometry import (
     lidar_endpoints,
     lidar_scan,
 )
+from dsbp_env.geometry.lidar import _own_columns, _scan_dense, _scan_sparse, _segment_arrays
 
 WALL = [(10, -20), (11, -20), (11, 20), (10, 20)]  # a wall whose face is x = 10
 BIG = (-100.0, -100.0, 100.0, 100.0)
@@ -59,9 +60,12 @@ def test_other_cars_seen_own_car_ignored() -> None:
     assert d[0, 0] == pytest.approx(5.0 - 0.9)  # car 1 is across the beam, 1.8 wide
     assert d[1, 2] == pytest.approx(5.0 - 2.25)  # car 1's beam 2 points west (car 0's front)
     assert d[1, 6] == pytest.approx(5.0)  # car 1's beam 6 points east: wall at x = 10
-    # Without self-exclusion the ray starts inside its own footprint and hits it.
+    # Edges are one-sided: from inside its own footprint a car never sees itself.
     d_self = scan(poses[:, :2], poses[:, 2], car_corners=cars, self_index=np.array([-1, -1]))
-    assert d_self[0, 0] == pytest.approx(2.25)
+    np.testing.assert_array_equal(d_self, d)
+    # An origin outside its own car still ignores it through self_index.
+    d_out = scan([[-5.0, 0.0]], [0.0], car_corners=cars, self_index=np.array([0]))
+    assert d_out[0, 0] == pytest.approx(5.0 + 5.0 - 0.9)
     # An external origin (self_index -1) sees both cars.
     d_ext = scan([[-10.0, 0.0]], [0.0], car_corners=cars, self_index=np.array([-1]))
     assert d_ext[0, 0] == pytest.approx(10.0 - 2.25)
@@ -72,10 +76,13 @@ def test_rays_parallel_to_edges_and_origin_on_segment_no_nan() -> None:
     d = scan([[0.0, 0.0]], [0.0], n_beams=4, polys=(box,))
     assert np.isfinite(d).all()
     assert d[0, 0] == pytest.approx(5.0)  # reaches the box's corner (5, 0)
-    # Origin exactly on an edge: that edge is seen at distance 0 (from one side), no NaN.
-    d2 = scan([[10.0, 0.0]], [0.0], n_beams=4)
-    assert np.isfinite(d2).all()
-    assert d2.min() == pytest.approx(0.0, abs=1e-9)
+    # Origin exactly on an edge or inside an obstacle: no NaN (one-sided edges are seen from
+    # outside only, so the wall is transparent from within).
+    for x in (10.0, 10.5):
+        d2 = scan([[x, 0.0]], [0.0], n_beams=4)
+        assert np.isfinite(d2).all()
+        assert (d2 >= 0).all()
+    assert scan([[10.5, 0.0]], [0.0], n_beams=4)[0, 0] == pytest.approx(50.0)
     # Beams along the lines through the bounds' edges (origin on the boundary).
     d3 = scan([[0.0, 0.0]], [0.0], n_beams=8, polys=(), bounds=(0, 0, 10, 10))
     assert np.isfinite(d3).all()
@@ -115,6 +122,39 @@ def oracle(origin, heading, n_beams, max_range, polys, bounds, cars):
     return np.array(out)
 
 
+def free_poses(rng: np.random.Generator, polys: list, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """n car poses whose footprints avoid the polygons and each other."""
+    taken = shapely.union_all([shapely.Polygon(p) for p in polys])
+    poses = []
+    while len(poses) < n:
+        pose = np.array([rng.uniform(5, 55), rng.uniform(5, 55), rng.uniform(-3, 3)])
+        rect = shapely.Polygon(footprint_corners(pose[None], 4.5, 1.8)[0])
+        if not rect.intersects(taken):
+            poses.append(pose)
+            taken = taken.union(rect)
+    p = np.array(poses)
+    return p, footprint_corners(p, 4.5, 1.8)
+
+
+def test_sparse_and_dense_paths_agree() -> None:
+    rng = np.random.default_rng(11)
+    polys = [
+        c + np.column_stack((np.cos(t), np.sin(t))) * rng.uniform(1, 5, t.size)[:, None]
+        for c, t in (
+            (rng.uniform(5, 55, 2), np.sort(rng.uniform(0, 2 * np.pi, 7))) for _ in range(8)
+        )
+    ]
+    polys = [p for p in polys if shapely.Polygon(p).is_valid]
+    obs = ObstacleSet(polys, (0.0, 0.0, 60.0, 60.0))
+    poses, cars = free_poses(rng, polys, 5)
+    a, e = _segment_arrays(obs, cars)
+    own = _own_columns(np.arange(5), obs.segment_starts.shape[0], len(a))
+    sparse = _scan_sparse(poses[:, :2], poses[:, 2], 64, 40.0, a, e, own)
+    dense = _scan_dense(poses[:, :2], poses[:, 2], beam_angles(64), 40.0, a, e, own)
+    np.testing.assert_allclose(sparse, dense, atol=1e-9)
+    assert sparse.min() < 40.0
+
+
 def test_lidar_matches_shapely_on_random_scenes() -> None:
     rng = np.random.default_rng(3)
     bounds = (0.0, 0.0, 60.0, 60.0)
@@ -127,10 +167,7 @@ def test_lidar_matches_shapely_on_random_scenes() -> None:
             p = c + np.column_stack((rad * np.cos(ang), rad * np.sin(ang)))
             if shapely.Polygon(p).is_valid:
                 polys.append(p)
-        poses = np.column_stack(
-            (rng.uniform(5, 55, 3), rng.uniform(5, 55, 3), rng.uniform(-3, 3, 3))
-        )
-        cars = footprint_corners(poses, 4.5, 1.8)
+        poses, cars = free_poses(rng, polys, 3)
         obs = ObstacleSet(polys, bounds)
         d = lidar_scan(poses[:, :2], poses[:, 2], 24, 30.0, obs, cars, np.arange(3))
         for i in range(3):

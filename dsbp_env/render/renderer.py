@@ -3,7 +3,8 @@
 ``Renderer.draw`` returns an ``(height, width, 3)`` uint8 RGB frame and needs no display (it
 draws on a plain ``pygame.Surface``; only ``pygame.font`` is initialised). ``Renderer.show``
 opens a window lazily for ``render_mode="human"``. The static layer (background, 10 m grid,
-obstacles, bounds, goals) is drawn once and blitted every frame.
+obstacles, bounds, goals) is drawn once and blitted every frame; surfaces are 24-bit with the
+bytes in R, G, B order, so the blit and the read-out of the frame are plain memory copies.
 
 World coordinates are metres with y up; the bounds are fitted into the canvas keeping the
 aspect ratio, centred, with ``padding`` pixels of margin.
@@ -22,6 +23,10 @@ from numpy.typing import ArrayLike, NDArray
 from dsbp_env.render import colors
 from dsbp_env.render.overlays import Overlay, PathOverlay, TreeOverlay, overlay_color
 from dsbp_env.scenarios.scenario import Scenario
+
+_RGB_MASKS = (0x0000FF, 0x00FF00, 0xFF0000, 0) if np.little_endian else (
+    0xFF0000, 0x00FF00, 0x0000FF, 0
+)
 
 
 def _import_pygame() -> Any:
@@ -97,7 +102,7 @@ class Renderer:
         pg = self._pg = _import_pygame()
         self._font = pg.font.Font(None, max(14, self.height // 32))
         self._small_font = pg.font.Font(None, max(12, self.height // 45))
-        surf = pg.Surface((self.width, self.height))
+        surf = self._new_surface()
         surf.fill(colors.OUTSIDE)
         x0, y0, x1, y1 = self.scenario.bounds
         (c0, r0), (c1, r1) = self.world_to_pixel([[x0, y1], [x1, y0]]).tolist()
@@ -127,7 +132,12 @@ class Renderer:
         surf.set_clip(None)
         pg.draw.rect(surf, colors.BOUNDS, rect, width=2)
         self._static = surf
-        self._canvas = pg.Surface((self.width, self.height))
+        self._canvas = self._new_surface()
+
+    def _new_surface(self) -> Any:
+        # 24-bit surfaces whose bytes are R, G, B in memory: blits between them are copies and
+        # the frame is read out with one memcpy (no per-pixel conversion).
+        return self._pg.Surface((self.width, self.height), 0, 24, _RGB_MASKS)
 
     # --- frames ------------------------------------------------------------------------
     def draw(
@@ -204,8 +214,13 @@ class Renderer:
             box = text.get_rect(topleft=(self.padding + 4, self.padding + 4)).inflate(8, 4)
             pg.draw.rect(surf, colors.CAPTION_BOX, box)
             surf.blit(text, (box.x + 4, box.y + 2))
-        buf = pg.image.tobytes(surf, "RGB")
-        return np.frombuffer(buf, dtype=np.uint8).reshape(self.height, self.width, 3).copy()
+        return self._read_pixels(surf)
+
+    def _read_pixels(self, surf: Any) -> NDArray[np.uint8]:
+        rows = np.frombuffer(surf.get_buffer(), dtype=np.uint8).reshape(
+            self.height, surf.get_pitch()
+        )
+        return rows[:, : 3 * self.width].reshape(self.height, self.width, 3).copy()
 
     def _flags(self, value: ArrayLike | None, default: bool, what: str) -> NDArray[np.bool_]:
         n = self.scenario.n_vehicles

@@ -1,0 +1,101 @@
+"""Renderer throughput: rgb_array frames/s at 600x600 with trails and lidar rays.
+
+Run: ``python benchmarks/render_throughput.py [--seconds 2] [--beams 32] [--trail 50]``.
+
+For 2, 4 and 8 cars (procedural scenarios with 10 obstacles) it times ``Renderer.draw`` with a
+trail of ``--trail`` points and ``--beams`` lidar rays per car, cars moving every frame, and
+prints frames/s, then the same with an RRT-like tree overlay of 400 edges of about 3 m.
+Single process, one thread (pinned to one core when the OS allows it).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import time
+
+os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")
+
+import numpy as np
+
+from dsbp_env.render import Renderer, TreeOverlay
+from dsbp_env.scenarios.procedural import procedural_scenario
+
+
+def machine() -> str:
+    """CPU model, cores, Python/NumPy/pygame versions."""
+    cpu = platform.processor() or platform.machine()
+    try:
+        with open("/proc/cpuinfo") as fh:
+            for line in fh:
+                if line.startswith("model name"):
+                    cpu = line.split(":", 1)[1].strip()
+                    break
+    except OSError:
+        pass
+    import pygame
+
+    return (f"{cpu}, {os.cpu_count()} cores, Python {platform.python_version()}, "
+            f"NumPy {np.__version__}, pygame {pygame.version.ver}")
+
+
+def bench(n_cars: int, beams: int, trail: int, seconds: float, tree: bool) -> float:
+    """Frames per second of ``Renderer.draw`` for one configuration."""
+    scenario = procedural_scenario(n_cars, 10, seed=0)
+    renderer = Renderer(scenario, 600, 600)
+    rng = np.random.default_rng(0)
+    start = np.array([v.start for v in scenario.vehicles])
+    angles = np.linspace(0.0, 2.0 * np.pi, beams, endpoint=False)
+    overlays = []
+    if tree:  # an RRT-like tree: each node 3 m from a random earlier node
+        pts = np.zeros((401, 2))
+        pts[0] = (50.0, 50.0)
+        for i in range(1, 401):
+            step = rng.normal(size=2)
+            pts[i] = np.clip(pts[rng.integers(i)] + 3.0 * step / np.linalg.norm(step), 0, 100)
+        parents = [int(np.argmin(np.linalg.norm(pts[:i] - pts[i], axis=1))) for i in
+                   range(1, 401)]
+        overlays = [TreeOverlay(np.stack([pts[1:], pts[parents]], axis=1), vehicle=0)]
+    frames, t0 = 0, time.perf_counter()
+    while True:
+        t = 0.1 * frames
+        poses = start + np.array([np.cos(start[:, 2]), np.sin(start[:, 2]), 0 * start[:, 2]]).T \
+            * min(t, 30.0)
+        trails = [poses[k, :2] - np.outer(np.linspace(0, 5, trail), [np.cos(poses[k, 2]),
+                                                                      np.sin(poses[k, 2])])
+                  for k in range(n_cars)]
+        ranges = rng.uniform(5.0, 50.0, (n_cars, beams))
+        ang = poses[:, 2:3] + angles
+        ends = poses[:, None, :2] + ranges[..., None] * np.stack([np.cos(ang), np.sin(ang)], -1)
+        frame = renderer.draw(poses, trails=trails, lidar_endpoints=ends, overlays=overlays,
+                              caption=f"t = {t:.1f} s")
+        assert frame.shape == (600, 600, 3)
+        frames += 1
+        if time.perf_counter() - t0 >= seconds:
+            break
+    renderer.close()
+    return frames / (time.perf_counter() - t0)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seconds", type=float, default=2.0, help="time per configuration")
+    parser.add_argument("--beams", type=int, default=32, help="lidar rays per car")
+    parser.add_argument("--trail", type=int, default=50, help="trail points per car")
+    args = parser.parse_args()
+    if hasattr(os, "sched_setaffinity"):
+        os.sched_setaffinity(0, {min(os.sched_getaffinity(0))})
+    print(f"machine: {machine()}")
+    print(f"Renderer.draw -> 600x600 rgb_array, {args.beams} rays and {args.trail}-point "
+          "trails per car, 10 obstacles")
+    print(f"{'cars':>5} {'frames/s':>10} {'+ 400-edge tree':>16}")
+    for n in (2, 4, 8):
+        plain = bench(n, args.beams, args.trail, args.seconds, tree=False)
+        with_tree = bench(n, args.beams, args.trail, args.seconds, tree=True)
+        print(f"{n:>5} {plain:>10.0f} {with_tree:>16.0f}")
+    print("target: >= 200 frames/s")
+
+
+if __name__ == "__main__":
+    main()

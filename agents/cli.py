@@ -14,7 +14,7 @@ from collections.abc import Sequence
 from dsbp_env.cli import register_modules
 
 # Order of the packages whose ``cli.register`` contributes subcommands.
-_CLI_MODULES = ("dsbp_env.cli", "planners.cli", "agents.commands")
+_CLI_MODULES = ("dsbp_env.cli", "planners.cli", "agents.commands", "agents.commands_rl")
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -1,0 +1,105 @@
+"""``dsbp train``: PPO / SAC / behaviour cloning on procedural scenarios (extra ``rl``)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+from typing import Any
+
+
+def _run_train(args: argparse.Namespace) -> int:
+    try:
+        import torch
+    except ImportError as exc:  # the rl extra is missing
+        raise ValueError("dsbp train needs the rl extra: pip install 'dsbp[rl]'") from exc
+    from agents.rl.config import TrainConfig
+    from agents.rl.train import train
+
+    if args.threads is not None:
+        torch.set_num_threads(args.threads)
+    values: dict[str, Any] = {}
+    if args.config is not None:
+        values.update(json.loads(Path(args.config).read_text(encoding="utf-8")))
+        values = values.get("train_config", values)  # accept a model's config JSON too
+    for key in ("algo", "timesteps", "seed", "n_cars", "n_obstacles", "n_envs", "teacher",
+                "bc_into", "demo_episodes", "bc_epochs", "learning_rate", "checkpoint_every",
+                "init_bc"):
+        value = getattr(args, key)
+        if value is not None:
+            values[key] = value
+    if args.net_arch is not None:
+        values["net_arch"] = [int(h) for h in args.net_arch.split(",")]
+    if args.env is not None:
+        values["env"] = {**values.get("env", TrainConfig().env), **json.loads(args.env)}
+    if values.get("algo") == "bc" and args.timesteps is not None:
+        raise ValueError("--timesteps has no meaning for --algo bc (use --demo-episodes)")
+    if values.get("init_bc") and values.get("algo") == "bc":
+        raise ValueError("--init-bc initialises PPO/SAC from a BC model; use it with --algo ppo")
+    config = TrainConfig.from_dict(values)
+    result = train(config, args.out, progress_bar=not args.no_progress,
+                   tensorboard=args.tensorboard)
+    s = result.summary
+    print(f"model:   {result.model_path}")
+    print(f"config:  {result.config_path}")
+    if result.monitor_path is not None:
+        print(f"monitor: {result.monitor_path}")
+    if result.figure_path is not None:
+        print(f"figure:  {result.figure_path}")
+    if "bc" in s:
+        bc = s["bc"]
+        print(f"bc: {bc['demo_samples']} samples from {bc['demo_episodes']} {bc['teacher']} "
+              f"episodes; held-out {bc['loss']} {bc['heldout_loss_before']} -> "
+              f"{bc['heldout_loss_after']}; action correlation {bc['heldout_action_correlation']}")
+    else:
+        f = s["final"]
+        print(f"{s['timesteps']} samples in {s['wall_seconds']} s ({s['samples_per_second']} "
+              f"samples/s); last {f.get('window', 0)} car episodes: mean return "
+              f"{f.get('mean_return')}, success {f.get('success_rate')}")
+    return 0
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add ``dsbp train``."""
+    p = sub.add_parser(
+        "train", help="train a PPO/SAC/BC baseline on procedural scenarios (extra rl)",
+        description="Train one policy shared by all cars on procedurally generated scenarios "
+                    "(new scenario per episode, normalized actions, black-death padding). "
+                    "Writes OUT.zip, OUT.json (config + figures), OUT.monitor.csv, OUT.png and "
+                    "OUT_checkpoints/.",
+    )
+    p.add_argument("--algo", choices=("ppo", "sac", "bc"), default=None,
+                   help="ppo (default), sac, or bc (behaviour cloning from --teacher)")
+    p.add_argument("--timesteps", type=int, default=None,
+                   help="training samples, one per car per step (default 200000)")
+    p.add_argument("--out", required=True, help="model path without .zip, e.g. models/ppo")
+    p.add_argument("--seed", type=int, default=None, help="seed of torch and the envs (0)")
+    p.add_argument("--n-cars", dest="n_cars", type=int, default=None,
+                   help="cars per procedural scenario (2)")
+    p.add_argument("--n-obstacles", dest="n_obstacles", type=int, default=None,
+                   help="obstacles per procedural scenario (10)")
+    p.add_argument("--n-envs", dest="n_envs", type=int, default=None,
+                   help="env copies stepped together (4)")
+    p.add_argument("--net-arch", dest="net_arch", default=None,
+                   help="hidden layers, e.g. 128,128 (default)")
+    p.add_argument("--learning-rate", dest="learning_rate", type=float, default=None)
+    p.add_argument("--checkpoint-every", dest="checkpoint_every", type=int, default=None,
+                   help="samples between checkpoints (50000; 0: none)")
+    p.add_argument("--tensorboard", default=None, help="TensorBoard log folder (optional)")
+    p.add_argument("--init-bc", dest="init_bc", default=None,
+                   help="initialise the PPO policy from this BC model zip")
+    p.add_argument("--teacher", choices=("dsbp", "naive"), default=None,
+                   help="teacher of --algo bc (dsbp: the DSBP expert)")
+    p.add_argument("--bc-into", dest="bc_into", choices=("ppo", "sac"), default=None,
+                   help="network fitted by BC: PPO's actor-critic (default) or SAC's actor")
+    p.add_argument("--demo-episodes", dest="demo_episodes", type=int, default=None,
+                   help="teacher episodes for BC (50)")
+    p.add_argument("--bc-epochs", dest="bc_epochs", type=int, default=None)
+    p.add_argument("--env", default=None,
+                   help='JSON of EnvConfig overrides, e.g. \'{"max_steps": 400}\'')
+    p.add_argument("--config", default=None,
+                   help="JSON file of TrainConfig keys (or a model's config JSON) to start from")
+    p.add_argument("--threads", type=int, default=1, help="torch threads (default 1)")
+    p.add_argument("--no-progress", dest="no_progress", action="store_true",
+                   help="no progress bar")
+    p.set_defaults(func=_run_train)

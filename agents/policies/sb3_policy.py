@@ -1,0 +1,143 @@
+"""``SB3Policy``: a stable-baselines3 model zip (PPO or SAC, trained by ``dsbp train``)."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from agents.policies.actions import agent_indices, normalized_to_env
+from agents.policies.protocol import Actions, BasePolicy, Observations, live_agents
+from dsbp_env.envs.parallel import DSBPParallelEnv
+
+SB3_ALGOS: tuple[str, ...] = ("PPO", "SAC")
+# EnvConfig keys that change what an observation means (the model must see the same ones).
+OBSERVATION_KEYS: tuple[str, ...] = (
+    "observations", "lidar_beams", "lidar_fov", "lidar_range", "k_nearest",
+    "normalize_observations", "control_period",
+)
+
+
+class MissingModelError(FileNotFoundError, ValueError):
+    """A model file that does not exist (both a FileNotFoundError and a ValueError)."""
+
+
+class SB3Policy(BasePolicy):
+    """Drive every live car with one SB3 model (shared policy, normalized actions).
+
+    The config JSON written beside the zip by ``dsbp train`` (``NAME.json``) names the
+    algorithm and the observation settings the model was trained with; ``env_overrides()``
+    returns those settings so that the evaluation builds a matching env, and ``reset`` checks
+    the env against them. Without the JSON, ``algo`` must be given and only the spaces are
+    checked.
+
+    Args:
+        path: the model zip.
+        algo: ``"PPO"`` or ``"SAC"`` (default: from the config JSON).
+        deterministic: act with the mean action (default) instead of sampling.
+        name: label in tables (default: the file's stem).
+    """
+
+    def __init__(self, path: str | os.PathLike[str], algo: str | None = None,
+                 deterministic: bool = True, name: str | None = None) -> None:
+        from agents.rl.artifacts import read_model_config
+
+        self.path = Path(path)
+        if self.path.suffix != ".zip" and not self.path.is_file():
+            self.path = self.path.with_suffix(".zip")
+        if not self.path.is_file():
+            raise MissingModelError(
+                f"model file not found: {self.path} (train one with `dsbp train --algo ppo "
+                "--out models/NAME` or use a shipped model from agents/models/)"
+            )
+        self.config = read_model_config(self.path) or {}
+        algo_name = (algo or self.config.get("sb3_algo") or "").upper()
+        if algo_name not in SB3_ALGOS:
+            raise ValueError(
+                f"{self.path}: cannot tell the SB3 algorithm ({algo!r}); pass algo='PPO' or "
+                f"'SAC' (spec 'ppo=PATH' / 'sac=PATH') or keep the config JSON beside the zip"
+            )
+        self.algo = algo_name
+        self.model = _load(self.path, algo_name)
+        self.deterministic = bool(deterministic)
+        self.name = name or self.path.stem
+        self._checked: int | None = None
+
+    @property
+    def observation_shape(self) -> tuple[int, ...]:
+        """The observation shape the model expects."""
+        return tuple(self.model.observation_space.shape or ())
+
+    def env_overrides(self) -> dict[str, Any]:
+        """The observation settings (``EnvConfig`` keys) the model was trained with."""
+        env_cfg = self.config.get("env_config", {})
+        return {k: env_cfg[k] for k in OBSERVATION_KEYS if k in env_cfg}
+
+    def check_env(self, env: DSBPParallelEnv) -> None:
+        """Raise a ValueError if ``env``'s spaces or observation settings differ from the model."""
+        agent = env.possible_agents[0]
+        env_obs = tuple(env.observation_space(agent).shape or ())
+        if env_obs != self.observation_shape:
+            raise ValueError(
+                f"model {self.path} expects observations of shape {self.observation_shape}, "
+                f"but the env of scenario {env.scenario.name!r} gives {env_obs}; build the env "
+                f"with the model's settings: {self.env_overrides() or 'see its config JSON'}"
+            )
+        model_act = tuple(self.model.action_space.shape or ())
+        env_act = tuple(env.action_space(agent).shape or ())
+        if model_act != env_act:
+            raise ValueError(
+                f"model {self.path} outputs actions of shape {model_act}, but the env of "
+                f"scenario {env.scenario.name!r} takes {env_act}"
+            )
+        env_cfg = env.config.to_dict()
+        wrong = {k: (v, env_cfg[k]) for k, v in self.env_overrides().items()
+                 if k in env_cfg and _norm(env_cfg[k]) != _norm(v)}
+        if wrong:
+            detail = ", ".join(f"{k}: model {m!r} vs env {e!r}" for k, (m, e) in wrong.items())
+            raise ValueError(
+                f"model {self.path} was trained with other observation settings than the env "
+                f"of scenario {env.scenario.name!r} ({detail}); pass "
+                "policy.env_overrides() to dsbp_env.parallel_env"
+            )
+
+    def reset(self, env: DSBPParallelEnv, seed: int | None = None) -> None:
+        """Check the env (once per env object); seed the model's sampling if not deterministic."""
+        if self._checked != id(env):
+            self.check_env(env)
+            self._checked = id(env)
+        if seed is not None and not self.deterministic:
+            import torch
+
+            torch.manual_seed(seed)
+
+    def act(self, observations: Observations, env: DSBPParallelEnv) -> Actions:
+        """One batched ``model.predict`` over the live cars, converted to the env's actions."""
+        agents = live_agents(observations, env)
+        if not agents:
+            return {}
+        batch = np.stack([np.asarray(observations[a], dtype=np.float32) for a in agents])
+        if batch.shape[1:] != self.observation_shape:
+            raise ValueError(
+                f"model {self.path} expects observations of shape {self.observation_shape}, "
+                f"got {batch.shape[1:]}"
+            )
+        actions, _ = self.model.predict(batch, deterministic=self.deterministic)
+        idx = agent_indices(env, agents)
+        return dict(zip(agents, normalized_to_env(env, idx, actions), strict=True))
+
+
+def _norm(value: Any) -> Any:
+    return list(value) if isinstance(value, tuple | list) else value
+
+
+def _load(path: Path, algo: str) -> Any:
+    from stable_baselines3 import PPO, SAC
+
+    cls = {"PPO": PPO, "SAC": SAC}[algo]
+    try:
+        return cls.load(path, device="cpu")
+    except Exception as exc:  # a corrupt zip or one of another algorithm
+        raise ValueError(f"cannot load {path} as an SB3 {algo} model: {exc}") from exc

@@ -1,0 +1,71 @@
+"""Files of a trained model: ``NAME.zip`` (SB3), ``NAME.json`` (config), ``NAME.monitor.csv``.
+
+Everything is written to a temporary file first and moved into place with ``os.replace``, so
+an interrupted run never leaves a half-written model or config.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from pathlib import Path
+from typing import Any
+
+from stable_baselines3.common.base_class import BaseAlgorithm
+
+
+def model_stem(out: str | os.PathLike[str]) -> Path:
+    """``models/NAME`` for ``models/NAME`` or ``models/NAME.zip``."""
+    path = Path(out)
+    return path.with_suffix("") if path.suffix == ".zip" else path
+
+
+def config_path(model_path: str | os.PathLike[str]) -> Path:
+    """The config JSON beside a model: ``NAME.json`` for ``NAME.zip``."""
+    return model_stem(model_path).with_suffix(".json")
+
+
+def save_model_atomic(model: BaseAlgorithm, path: str | os.PathLike[str]) -> Path:
+    """Save ``model`` to ``path`` (``.zip`` appended if missing) through a temporary file."""
+    target = model_stem(path).with_suffix(".zip")
+    target.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(suffix=".zip", dir=target.parent, prefix=f".{target.stem}.")
+    os.close(fd)
+    try:
+        model.save(tmp)
+        os.chmod(tmp, 0o644)
+        os.replace(tmp, target)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+    return target
+
+
+def write_json_atomic(data: dict[str, Any], path: str | os.PathLike[str]) -> Path:
+    """Write ``data`` as indented JSON to ``path`` through a temporary file."""
+    target = Path(path)
+    target.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(suffix=".json", dir=target.parent, prefix=f".{target.stem}.")
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as fh:
+            json.dump(data, fh, indent=2, sort_keys=True)
+            fh.write("\n")
+        os.chmod(tmp, 0o644)
+        os.replace(tmp, target)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+    return target
+
+
+def read_model_config(model_path: str | os.PathLike[str]) -> dict[str, Any] | None:
+    """The config JSON beside ``model_path``, or None if there is none."""
+    path = config_path(model_path)
+    if not path.is_file():
+        return None
+    with path.open(encoding="utf-8") as fh:
+        data = json.load(fh)
+    if not isinstance(data, dict):
+        raise ValueError(f"{path}: a model config must be a JSON object, got {type(data).__name__}")
+    return data

@@ -1,0 +1,278 @@
+"""Behaviour cloning: teacher demonstrations in the env, then a short supervised loop in torch.
+
+1. ``collect_demonstrations(teacher, ...)`` drives the training env (procedural scenarios,
+   normalized actions) with any ``agents.policies.Policy`` (the DSBP expert, or the naive
+   policy for tests) and records every live car's ``(observation, action)`` and its
+   discounted return.
+2. ``fit_actor_critic`` fits PPO's ``ActorCriticPolicy``: it maximises the log-likelihood of
+   the teacher's actions under the Gaussian policy, and regresses the value head on the
+   teacher's discounted returns (so that PPO initialised from BC starts with a sensible
+   critic). The fitted log std is floored at ``min_log_std`` so that PPO fine-tuning still
+   explores. ``fit_sac_actor`` fits SAC's squashed-Gaussian actor by MSE between its mean
+   action and the teacher's.
+
+Why not the ``imitation`` library: its releases pin gymnasium 0.29 and stable-baselines3
+2.2, which conflict with this project's gymnasium 1.x / stable-baselines3 2.9; the loop
+needed here is twenty lines of torch.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import torch
+from numpy.typing import NDArray
+from stable_baselines3.common.policies import ActorCriticPolicy
+from stable_baselines3.sac.policies import SACPolicy
+
+from agents.policies.protocol import Policy
+from agents.rl.artifacts import config_path, model_stem, save_model_atomic, write_json_atomic
+from agents.rl.config import TrainConfig
+from agents.rl.train import TrainResult, build_model, make_training_env, run_summary
+from dsbp_env.envs.parallel import parallel_env
+from dsbp_env.envs.scenario_source import ScenarioLike
+
+
+@dataclass(frozen=True)
+class Demonstrations:
+    """Teacher samples: one row per live car per step."""
+
+    observations: NDArray[np.float32]  # (N, D)
+    actions: NDArray[np.float32]  # (N, 2) normalized [-1, 1]
+    returns: NDArray[np.float32]  # (N,) discounted return from this step on (scaled reward)
+    episode: NDArray[np.int64]  # (N,) index of the demonstration episode
+    n_episodes: int
+    car_success_rate: float  # fraction of car episodes that reached the goal
+
+    def __len__(self) -> int:
+        return int(self.actions.shape[0])
+
+    def split(self, fraction: float) -> tuple[Demonstrations, Demonstrations]:
+        """(train, held-out) by episode: the last ``fraction`` of the episodes are held out."""
+        cut = self.n_episodes - max(1, round(fraction * self.n_episodes))
+        if cut < 1:
+            raise ValueError(f"need at least 2 demonstration episodes to hold some out, got "
+                             f"{self.n_episodes}")
+        train, held = self.episode < cut, self.episode >= cut
+        return self._subset(train, cut), self._subset(held, self.n_episodes - cut)
+
+    def _subset(self, mask: NDArray[np.bool_], n_episodes: int) -> Demonstrations:
+        return Demonstrations(self.observations[mask], self.actions[mask], self.returns[mask],
+                              self.episode[mask], n_episodes, self.car_success_rate)
+
+
+def collect_demonstrations(
+    teacher: Policy,
+    n_episodes: int,
+    *,
+    scenario: ScenarioLike = "procedural",
+    env_config: dict[str, Any] | None = None,
+    seed: int = 0,
+    gamma: float = 0.99,
+    reward_scale: float = 1.0,
+    progress_bar: bool = False,
+) -> Demonstrations:
+    """Drive ``n_episodes`` episodes (seeds ``seed, seed + 1, ...``) with ``teacher``."""
+    if isinstance(n_episodes, bool) or not isinstance(n_episodes, int) or n_episodes < 1:
+        raise ValueError(f"n_episodes must be an int >= 1, got {n_episodes!r}")
+    cfg = {**(env_config or {}), "action_type": "normalized"}
+    env = parallel_env(scenario, **cfg)
+    obs_rows: list[np.ndarray] = []
+    act_rows: list[np.ndarray] = []
+    ret_rows: list[np.ndarray] = []
+    ep_rows: list[np.ndarray] = []
+    successes = cars = 0
+    episodes = range(n_episodes)
+    if progress_bar:
+        from tqdm import tqdm
+
+        episodes = tqdm(episodes, desc="demonstrations", unit="episode")
+    for e in episodes:
+        observations, _ = env.reset(seed=seed + e)
+        teacher.reset(env, seed + e)
+        per_car: dict[str, tuple[list[np.ndarray], list[np.ndarray], list[float]]] = {
+            a: ([], [], []) for a in env.agents
+        }
+        while env.agents:
+            live = {a: observations[a] for a in env.agents}
+            actions = teacher.act(live, env)
+            for a, o in live.items():
+                per_car[a][0].append(np.asarray(o, dtype=np.float32))
+                per_car[a][1].append(np.clip(np.asarray(actions[a], dtype=np.float32), -1, 1))
+            observations, rewards, term, trunc, infos = env.step(actions)
+            for a, r in rewards.items():
+                per_car[a][2].append(float(r) * reward_scale)
+                if term[a] or trunc[a]:
+                    cars += 1
+                    successes += int(bool(infos[a]["goal_reached"]))
+        for o_list, a_list, r_list in per_car.values():
+            if not o_list:
+                continue
+            obs_rows.append(np.stack(o_list))
+            act_rows.append(np.stack(a_list))
+            ret_rows.append(discounted_returns(np.asarray(r_list), gamma))
+            ep_rows.append(np.full(len(o_list), e, dtype=np.int64))
+    env.close()
+    return Demonstrations(
+        np.concatenate(obs_rows), np.concatenate(act_rows),
+        np.concatenate(ret_rows).astype(np.float32), np.concatenate(ep_rows), n_episodes,
+        successes / max(cars, 1),
+    )
+
+
+def discounted_returns(rewards: NDArray[np.float64], gamma: float) -> NDArray[np.float64]:
+    """``G_t = sum_k gamma^k r_{t+k}`` of one episode (vectorized via a reversed cumsum)."""
+    r = np.asarray(rewards, dtype=np.float64)
+    if r.size == 0:
+        return r
+    powers = gamma ** np.arange(r.size)
+    return np.cumsum((r * powers)[::-1])[::-1] / powers
+
+
+def imitation_loss(policy: ActorCriticPolicy | SACPolicy, demos: Demonstrations) -> float:
+    """Negative log-likelihood per sample (PPO) or action MSE (SAC) on ``demos``."""
+    obs = torch.as_tensor(demos.observations)
+    act = torch.as_tensor(demos.actions)
+    with torch.no_grad():
+        if isinstance(policy, ActorCriticPolicy):
+            _, logp, _ = policy.evaluate_actions(obs, act)
+            return float(-logp.mean())
+        return float(((policy.actor(obs, deterministic=True) - act) ** 2).mean())
+
+
+def policy_actions(policy: ActorCriticPolicy | SACPolicy, observations: NDArray[np.float32]
+                   ) -> NDArray[np.float32]:
+    """The policy's deterministic (mean) normalized actions for ``observations`` (N, D)."""
+    obs = torch.as_tensor(observations)
+    with torch.no_grad():
+        if isinstance(policy, ActorCriticPolicy):
+            out = policy.get_distribution(obs).distribution.mean
+            return out.clamp(-1.0, 1.0).numpy()
+        return policy.actor(obs, deterministic=True).numpy()
+
+
+def fit_actor_critic(policy: ActorCriticPolicy, demos: Demonstrations, *, epochs: int = 30,
+                     batch_size: int = 256, learning_rate: float = 1e-3, value_coef: float = 0.5,
+                     min_log_std: float = -1.5, seed: int = 0) -> list[float]:
+    """Max log-likelihood of the teacher actions (+ value regression); per-epoch mean NLL."""
+    gen = torch.Generator().manual_seed(seed)
+    obs = torch.as_tensor(demos.observations)
+    act = torch.as_tensor(demos.actions)
+    ret = torch.as_tensor(demos.returns)
+    opt = torch.optim.Adam(policy.parameters(), lr=learning_rate)
+    policy.set_training_mode(True)
+    history = []
+    for _ in range(epochs):
+        perm = torch.randperm(len(demos), generator=gen)
+        total = 0.0
+        for start in range(0, len(demos), batch_size):
+            b = perm[start:start + batch_size]
+            values, logp, _ = policy.evaluate_actions(obs[b], act[b])
+            nll = -logp.mean()
+            loss = nll + value_coef * torch.mean((values.flatten() - ret[b]) ** 2)
+            opt.zero_grad()
+            loss.backward()
+            opt.step()
+            total += float(nll.detach()) * len(b)
+        history.append(total / len(demos))
+    with torch.no_grad():
+        policy.log_std.clamp_(min=min_log_std)
+    policy.set_training_mode(False)
+    return history
+
+
+def fit_sac_actor(policy: SACPolicy, demos: Demonstrations, *, epochs: int = 30,
+                  batch_size: int = 256, learning_rate: float = 1e-3, seed: int = 0
+                  ) -> list[float]:
+    """MSE between SAC's deterministic (tanh-squashed mean) action and the teacher's."""
+    gen = torch.Generator().manual_seed(seed)
+    obs = torch.as_tensor(demos.observations)
+    act = torch.as_tensor(np.clip(demos.actions, -0.999, 0.999))
+    opt = torch.optim.Adam(policy.actor.parameters(), lr=learning_rate)
+    policy.set_training_mode(True)
+    history = []
+    for _ in range(epochs):
+        perm = torch.randperm(len(demos), generator=gen)
+        total = 0.0
+        for start in range(0, len(demos), batch_size):
+            b = perm[start:start + batch_size]
+            loss = torch.mean((policy.actor(obs[b], deterministic=True) - act[b]) ** 2)
+            opt.zero_grad()
+            loss.backward()
+            opt.step()
+            total += float(loss.detach()) * len(b)
+        history.append(total / len(demos))
+    policy.set_training_mode(False)
+    return history
+
+
+def action_correlation(policy: ActorCriticPolicy | SACPolicy, demos: Demonstrations
+                       ) -> list[float]:
+    """Pearson correlation of the policy's and the teacher's steer and speed actions."""
+    pred = policy_actions(policy, demos.observations)
+    out = []
+    for k in range(2):
+        a, b = pred[:, k], demos.actions[:, k]
+        ok = a.std() > 0 and b.std() > 0
+        out.append(round(float(np.corrcoef(a, b)[0, 1]), 4) if ok else float("nan"))
+    return out
+
+
+def train_bc(config: TrainConfig, out: str | os.PathLike[str], *, progress_bar: bool = True,
+             write_figure: bool = True, teacher: Policy | None = None) -> TrainResult:
+    """``dsbp train --algo bc``: demonstrations, fit, then the model files (like ``train``)."""
+    from agents.policies.registry import make_policy
+
+    stem = model_stem(out)
+    stem.parent.mkdir(parents=True, exist_ok=True)
+    if teacher is None:
+        teacher = make_policy("dsbp" if config.teacher == "dsbp" else "naive")
+    torch.manual_seed(config.seed)
+    start = time.perf_counter()
+    demos = collect_demonstrations(
+        teacher, config.demo_episodes, env_config=config.env_config, seed=config.seed,
+        gamma=config.gamma, reward_scale=config.reward_scale, progress_bar=progress_bar,
+    )
+    collect_s = time.perf_counter() - start
+    train_demos, held = demos.split(0.1) if demos.n_episodes >= 2 else (demos, demos)
+    env = make_training_env(config)
+    try:
+        model = build_model(config, env, algo=config.bc_into)
+        before = imitation_loss(model.policy, held)
+        if config.bc_into == "ppo":
+            losses = fit_actor_critic(model.policy, train_demos, epochs=config.bc_epochs,
+                                      batch_size=config.bc_batch_size,
+                                      min_log_std=config.bc_min_log_std, seed=config.seed)
+        else:
+            losses = fit_sac_actor(model.policy, train_demos, epochs=config.bc_epochs,
+                                   batch_size=config.bc_batch_size, seed=config.seed)
+        wall = time.perf_counter() - start
+        model_path = save_model_atomic(model, stem)
+        summary = run_summary(config, model, env, None, wall)
+    finally:
+        env.close()
+    summary["timesteps"] = 0
+    summary["samples_per_second"] = None
+    summary["bc"] = {
+        "teacher": getattr(teacher, "name", type(teacher).__name__),
+        "demo_episodes": demos.n_episodes,
+        "demo_samples": len(demos),
+        "teacher_car_success_rate": round(demos.car_success_rate, 4),
+        "collect_seconds": round(collect_s, 2),
+        "heldout_loss_before": round(before, 5),
+        "heldout_loss_after": round(imitation_loss(model.policy, held), 5),
+        "train_loss_per_epoch": [round(x, 5) for x in losses],
+        "heldout_action_correlation": action_correlation(model.policy, held),
+        "loss": "negative log-likelihood" if config.bc_into == "ppo" else "action MSE",
+    }
+    cfg_path = write_json_atomic(summary, config_path(stem))
+    figure = None
+    if write_figure:
+        from agents.figures.learning_curves import plot_bc_loss
+
+        figure = plot_bc_loss(losses, stem.with_suffix(".png"), label=summary["bc"]["loss"])
+    return TrainResult(model_path, cfg_path, None, figure, summary)

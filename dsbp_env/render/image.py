@@ -10,7 +10,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from dsbp_env.render.overlays import PathOverlay
-from dsbp_env.render.renderer import Renderer
+from dsbp_env.render.renderer import Renderer, _import_pygame
 from dsbp_env.scenarios.atomic import atomic_output
 from dsbp_env.scenarios.scenario import Scenario
 
@@ -49,15 +49,16 @@ def montage(tiles: Sequence[NDArray[np.uint8]], columns: int, gap: int = 4,
 
 
 def write_png(frame: NDArray[np.uint8], path: str | os.PathLike[str]) -> Path:
-    """Write an ``(H, W, 3)`` uint8 image to ``path`` (.png), atomically."""
+    """Write an ``(H, W, 3)`` uint8 image to ``path`` (.png) with pygame, atomically."""
     path = Path(path)
     if path.suffix.lower() != ".png":
         raise ValueError(f"image files must end in .png, got {str(path)!r}")
     arr = np.asarray(frame)
     if arr.ndim != 3 or arr.shape[2] != 3 or arr.dtype != np.uint8:
         raise ValueError(f"image must be (H, W, 3) uint8, got {arr.shape} {arr.dtype}")
-    import imageio.v3 as iio
-
+    pg = _import_pygame()
+    h, w = arr.shape[:2]
+    surface = pg.image.frombuffer(np.ascontiguousarray(arr).tobytes(), (w, h), "RGB")
     with atomic_output(path) as tmp:
-        iio.imwrite(tmp, arr, extension=".png", optimize=True)
+        pg.image.save(surface, tmp)  # PNG chosen by the .png suffix of the temp file
     return path

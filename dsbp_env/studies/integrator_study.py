@@ -450,6 +450,6 @@ def run_integrator_study(
         stability_limits=limits,
         reference=ref_curve,
         curves=curves,
-        machine=machine_summary(),
+        machine=machine_summary(include_load=True),
         seconds=time.perf_counter() - start,
     )

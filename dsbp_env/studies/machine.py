@@ -20,9 +20,12 @@ def cpu_model() -> str:
     return platform.processor() or platform.machine() or "unknown CPU"
 
 
-def machine_summary() -> str:
-    """CPU model, logical cores, Python and NumPy versions."""
-    return (
+def machine_summary(include_load: bool = False) -> str:
+    """CPU model, logical cores, Python and NumPy versions (and the 1-min load average)."""
+    text = (
         f"{cpu_model()}, {os.cpu_count()} logical cores, Python {platform.python_version()}, "
         f"NumPy {np.__version__}, {platform.system()} {platform.machine()}"
     )
+    if include_load and hasattr(os, "getloadavg"):
+        text += f", load average {os.getloadavg()[0]:.2f} during the run"
+    return text

@@ -64,7 +64,12 @@ def write_video(frames: Iterable[NDArray[np.uint8]], path: str | os.PathLike[str
         math.isfinite(fps) and fps > 0
     ):
         raise ValueError(f"fps must be a finite number > 0, got {fps!r}")
-    import imageio.v2 as imageio
+    try:
+        import imageio.v2 as imageio
+    except ImportError:
+        raise ImportError(
+            "write_video needs imageio and imageio-ffmpeg: pip install 'dsbp[video]'"
+        ) from None
 
     with atomic_output(path) as tmp:
         count = 0

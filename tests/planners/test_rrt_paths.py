@@ -85,3 +85,21 @@ def test_irrt_grows_edges_from_ancestors_and_rrt_does_not() -> None:
     assert irrt.edges is not None and rrt.edges is not None
     assert irrt.edges.shape[1] - 1 > 10
     assert rrt.edges.shape[1] - 1 <= 10
+
+
+@pytest.mark.parametrize("name", ["corridor", "bug_trap"])
+def test_builtin_road_map_path_is_collision_free(name: str) -> None:
+    import dsbp_env
+    from planners import PlanningProblem
+
+    sc = dsbp_env.load_scenario(name)
+    problem = PlanningProblem.from_scenario(sc, 0)
+    res = IRRTPlanner(seed=1).solve(problem, Budget(max_seconds=10.0))
+    assert res.success
+    tr = res.path
+    dt = float(tr.t[1] - tr.t[0])
+    fine = integrate("rk4", tr.states[:-1], tr.steer[:-1], dt / 10, 10, params=problem.params,
+                     return_trajectory=True)
+    clr = exact_clearance(fine[..., :3].reshape(-1, 3), problem.params, sc.bounds,
+                          sc.obstacles)
+    assert np.all(clr > 0.0)

@@ -109,9 +109,12 @@ def run_study(
         build[m] = time.perf_counter() - t0
     bar = None
     if progress:
-        from tqdm import tqdm
-
-        bar = tqdm(total=len(jobs), desc="irrt study", unit="run")
+        try:
+            from tqdm import tqdm
+        except ImportError:  # tqdm is optional: no bar without it
+            tqdm = None
+        if tqdm is not None:
+            bar = tqdm(total=len(jobs), desc="irrt study", unit="run")
     runs: list[dict[str, object]] = []
     examples: dict[tuple[str, str], object] = {}
     try:

@@ -20,6 +20,9 @@ _LAZY: dict[str, str] = {
     # scenarios
     "load_scenario": "dsbp_env.scenarios.io",
     "scenario_from_dict": "dsbp_env.scenarios.io",
+    "scenario_to_dict": "dsbp_env.scenarios.io",
+    "save_scenario": "dsbp_env.scenarios.io",
+    "validate_scenario": "dsbp_env.scenarios.validation",
     "BUILTIN_SCENARIOS": "dsbp_env.scenarios.builtin",
     "procedural_scenario": "dsbp_env.scenarios.procedural",
     # environments
@@ -31,6 +34,8 @@ _LAZY: dict[str, str] = {
     "SingleCarEnv": "dsbp_env.envs.single_car",
     # rendering
     "Renderer": "dsbp_env.render.renderer",
+    "PathOverlay": "dsbp_env.render.overlays",
+    "TreeOverlay": "dsbp_env.render.overlays",
     "record_episode": "dsbp_env.render.video",
     "write_video": "dsbp_env.render.video",
 }

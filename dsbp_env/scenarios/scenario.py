@@ -7,7 +7,10 @@ ties are broken by vehicle index.
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -48,6 +51,18 @@ class Scenario:
     def obstacle_arrays(self) -> list[NDArray[np.float64]]:
         """Obstacles as a list of ``(M_i, 2)`` float arrays."""
         return [np.asarray(p, dtype=np.float64) for p in self.obstacles]
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready dict (the inverse of ``dsbp_env.scenario_from_dict``)."""
+        from dsbp_env.scenarios.io import scenario_to_dict
+
+        return scenario_to_dict(self)
+
+    def save(self, path: str | os.PathLike[str]) -> Path:
+        """Validate and write this scenario as JSON (atomically); returns the path."""
+        from dsbp_env.scenarios.io import save_scenario
+
+        return Path(save_scenario(self, path))
 
     def priority_order(self) -> list[int]:
         """Vehicle indices, highest priority first (stable on ties)."""

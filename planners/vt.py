@@ -227,8 +227,18 @@ class VTPlanner:
         n_nodes = 1
         edge_levels: list[NDArray[np.int64]] = [np.array([lat.c0])]
         seen = {(0, 0, lat.c0)}
+        # Level-change tables: a profile toward end level c0 + offsets[j] moves at most q levels
+        # per step; its levels are c0 + off_lev[j] and its position c0 * 2k + off_pos[j] units.
         offsets = np.arange(-q * n_max, q * n_max + 1)  # (J,)
+        abs_off = np.abs(offsets)
         ks = np.arange(n_max + 1)  # (n_max+1,)
+        kk = ks[None, :-1]
+        rows = np.arange(cfg.k)
+        off_lev = np.clip(offsets[:, None], -q * ks[None, :], q * ks[None, :])  # (J, n_max+1)
+        off_pos = np.concatenate(
+            [np.zeros((offsets.size, 1), np.int64),
+             np.cumsum(off_lev[:, :-1] + off_lev[:, 1:], axis=1)], axis=1)
+        goal_units = lat.goal_units
         iterations = 0
         goal_node, goal_frac, goal_time = -1, math.nan, math.nan
         proof = ""
@@ -256,41 +266,35 @@ class VTPlanner:
             i0, b0, c0 = ni[near], nb[near], nc[near]
             gap = i_r - i0
             n = np.minimum(gap, n_max)
-            target = (b0 * unit + (s_r - b0 * unit) * n / gap) / unit - b0  # units to advance
-            # candidate end levels and their profiles: (K, J, n_max+1)
-            c_star = c0[:, None] + offsets[None, :]
-            ok = (c_star >= lat.c_min) & (c_star <= lat.c_max)
-            ok &= np.abs(offsets)[None, :] <= q * n[:, None]
-            prof = c0[:, None, None] + np.clip(
-                (c_star - c0[:, None])[:, :, None], -q * ks, q * ks)
-            pos = np.concatenate(
-                [np.zeros((*prof.shape[:2], 1), np.int64),
-                 np.cumsum(prof[:, :, :-1] + prof[:, :, 1:], axis=2)], axis=2)
-            reach = np.take_along_axis(pos, n[:, None, None], axis=2)[:, :, 0]  # (K, J)
+            target = (s_r - b0 * unit) * n / gap / unit  # units to advance in n steps
+            # candidate end levels c0 + offset; their profiles come from the tables
+            ok = (c0[:, None] + offsets[None, :] >= lat.c_min) & (
+                c0[:, None] + offsets[None, :] <= lat.c_max)
+            ok &= abs_off[None, :] <= q * n[:, None]
+            reach = 2 * c0[:, None] * n[:, None] + off_pos[:, n].T  # (K, J)
             err = np.where(ok, np.abs(reach - target[:, None]), np.inf)
             j_best = np.argmin(err, axis=1)
-            levels = prof[np.arange(cfg.k), j_best]  # (K, n_max+1)
-            steps_pos = pos[np.arange(cfg.k), j_best]  # (K, n_max+1)
-            # check every step of every candidate, stop at the path end
-            kk = ks[:-1][None, :]
-            si = i0[:, None] + kk
+            levels = c0[:, None] + off_lev[j_best]  # (K, n_max+1)
+            steps_pos = 2 * c0[:, None] * ks[None, :] + off_pos[j_best]  # (K, n_max+1)
+            # check every step of every candidate up to the path end
             sb = b0[:, None] + steps_pos[:, :-1]
-            free = lat.step_free(si, sb, levels[:, :-1], levels[:, 1:])
-            frac = lat.arrival_fraction(sb, levels[:, :-1], levels[:, 1:])
+            lv0, lv1 = levels[:, :-1], levels[:, 1:]
             active = kk < n[:, None]
-            arrive = active & np.isfinite(frac)
-            first_arr = np.where(arrive.any(axis=1), np.argmax(arrive, axis=1), n_max)
+            arrive = active & (sb + lv0 + lv1 >= goal_units - 1e-9)
+            arrived = arrive.any(axis=1)
+            first_arr = np.where(arrived, np.argmax(arrive, axis=1), n_max)
             used = active & (kk <= first_arr[:, None])
+            free = lat.step_free(i0[:, None] + kk, sb, lv0, lv1)
             valid = np.all(free | ~used, axis=1)
             if not np.any(valid):
                 continue
-            arrived = first_arr < n_max
             n_used = np.where(arrived, first_arr + 1, n)
-            end_b = b0 + np.take_along_axis(steps_pos, n_used[:, None], axis=1)[:, 0]
-            end_c = np.take_along_axis(levels, n_used[:, None], axis=1)[:, 0]
-            fr = np.take_along_axis(frac, np.minimum(first_arr, n_max - 1)[:, None], axis=1)[:, 0]
-            t_end = np.where(arrived, (i0 + first_arr + np.nan_to_num(fr)) * tau,
-                             (i0 + n_used) * tau)
+            end_b = b0 + steps_pos[rows, n_used]
+            end_c = levels[rows, n_used]
+            fa = np.minimum(first_arr, n_max - 1)
+            fr = lat.arrival_fraction(sb[rows, fa], lv0[rows, fa], lv1[rows, fa])
+            fr = np.where(arrived, fr, 0.0)
+            t_end = np.where(arrived, (i0 + fa + fr) * tau, (i0 + n_used) * tau)
             s_end = np.where(arrived, big_l, end_b * unit)
             seg = np.hypot((t_end - i0 * tau) * t_scale, (s_end - b0 * unit) / big_l)
             f2 = ng[near] + seg + _SQRT2 * (1.0 - s_end / big_l)

@@ -15,6 +15,12 @@ from numpy.typing import ArrayLike, NDArray
 from dsbp_env.geometry.segments import validate_polygon
 
 _NEXT = np.array([1, 2, 3, 0])
+_ALL4 = 0x01010101  # four True bytes read as one uint32 (any byte order)
+
+
+def _box_key(c: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Bounding boxes of rectangles ``(N, 4, 2)`` as ``(N, 4)``: (-x_min, -y_min, x_max, y_max)."""
+    return np.concatenate((-c, c), axis=2).max(axis=1)
 
 
 def check_corners(corners: ArrayLike, name: str = "corners") -> NDArray[np.float64]:
@@ -112,6 +118,15 @@ class ObstacleSet:
             ),
             axis=1,
         )
+        # Edges on the polygon's convex hull (all vertices on their inner side) are separating
+        # axes; padding edges are not.
+        self._hull_edge = np.zeros((n_poly, n_vert), dtype=bool)
+        for i, p in enumerate(polys):
+            e = np.roll(p, -1, axis=0) - p
+            side = e[:, None, 0] * (p[None, :, 1] - p[:, None, 1]) - e[:, None, 1] * (
+                p[None, :, 0] - p[:, None, 0]
+            )
+            self._hull_edge[i, : len(p)] = (side >= 0.0).all(axis=1) & (np.abs(e).sum(1) > 0)
         # Crossing-number tables for points_in_obstacles, (P, V).
         self._x0 = q0[..., 0].copy()
         self._y0 = q0[..., 1].copy()
@@ -127,6 +142,8 @@ class ObstacleSet:
             lo = hi = np.zeros((0, 2))
         self.aabbs: NDArray[np.float64] = np.concatenate((lo, hi), axis=1)  # (P, 4)
         self._aabb_key = np.concatenate((-hi, lo), axis=1)
+        x_min, y_min, x_max, y_max = self.bounds
+        self._bounds_key = np.array([-x_min, -y_min, x_max, y_max])
 
         # Static segments for the lidar: every polygon edge (counter-clockwise), then the 4
         # boundary edges (clockwise), so that the free side of every segment is on its right.
@@ -153,14 +170,14 @@ class ObstacleSet:
         return f"ObstacleSet(n_polygons={self.n_polygons}, bounds={self.bounds})"
 
     # ---- narrow phase -------------------------------------------------------------------
-    def _candidates(
-        self, lo: NDArray[np.float64], hi: NDArray[np.float64]
-    ) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
-        """(car, polygon) index pairs whose bounding boxes overlap, sorted by car then polygon."""
-        key = np.concatenate((-lo, hi), axis=1)
+    def _candidates(self, key: NDArray[np.float64]) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
+        """(car, polygon) index pairs whose bounding boxes overlap, sorted by car then polygon.
+
+        ``key`` is ``(N, 4)``: each rectangle's ``(-x_min, -y_min, x_max, y_max)``.
+        """
         ge = key[:, None, :] >= self._aabb_key[None, :, :]  # (N, P, 4) bool, C-contiguous
         # All four comparisons true <=> the 4 bytes read as one uint32 equal 0x01010101.
-        overlap = ge.view(np.uint32)[..., 0] == 0x01010101
+        overlap = ge.view(np.uint32)[..., 0] == _ALL4
         return np.nonzero(overlap)
 
     def _pairs_hit(
@@ -169,23 +186,38 @@ class ObstacleSet:
         """Exact rectangle/polygon test for K candidate pairs -> ``(K,)`` bool."""
         r = corners[cars]  # (K, 4, 2)
         re = r[:, _NEXT] - r  # rectangle edge vectors
+        if (re[:, 0, 0] * re[:, 1, 1] - re[:, 0, 1] * re[:, 1, 0] <= 0.0).any():
+            raise ValueError(
+                "corners must be counter-clockwise rectangles with positive area "
+                "(as footprint_corners returns them)"
+            )
         n_vert = self._n_vert
-        # d3, d4: orientation of each polygon edge's endpoints w.r.t. each rectangle edge.
+        # d3, d4: orientation of each polygon edge's endpoints w.r.t. each rectangle edge
+        # (> 0: on the rectangle's inner side).
         c = re[..., 1] * r[..., 0] - re[..., 0] * r[..., 1]
         d34 = re @ self._mat34[polys] + c[..., None]  # (K, 4, 2V)
         d3 = d34[..., :n_vert]
         d4 = d34[..., n_vert:]
-        # d1, d2: orientation of each rectangle edge's endpoints w.r.t. each polygon edge.
+        # Early exits, the common case for near misses: every pair has a separating line,
+        # either a rectangle edge with all polygon vertices strictly outside it, or (below) a
+        # convex-hull edge of the polygon with all rectangle corners strictly outside it.
+        separated = (d3.max(axis=2) < 0.0).any(axis=1)
+        if separated.all():
+            return np.zeros(cars.size, dtype=bool)
+        # d1, d2: orientation of each rectangle edge's endpoints w.r.t. each polygon edge
+        # (> 0: on the polygon's inner side).
         table = self._edge_table[polys]  # (K, 5, V)
         d1 = r @ table[:, 0:2] + table[:, 2:3]  # (K, 4, V)
+        separated |= ((d1.max(axis=1) < 0.0) & self._hull_edge[polys]).any(axis=1)
+        if separated.all():
+            return np.zeros(cars.size, dtype=bool)
         d2 = d1[:, _NEXT]
         # Proper or touching crossing; d1 != d2 drops collinear pairs (and zero-length
         # padding), whose contacts are always also seen by a non-collinear neighbour pair.
         crossing = (d1 * d2 <= 0.0) & (d1 != d2) & (d3 * d4 <= 0.0)
         hit = crossing.reshape(crossing.shape[0], -1).any(axis=1)
-        # Polygon vertex 0 inside the (convex) rectangle: same side of all four edges.
-        v0 = d3[..., 0]
-        hit |= v0.min(axis=1) * v0.max(axis=1) >= 0.0
+        # Polygon vertex 0 inside the (convex) rectangle: inner side of all four edges.
+        hit |= (d3[..., 0] >= 0.0).all(axis=1)
         # Rectangle corner 0 inside the polygon: crossing number of a ray towards +x; the
         # orientation d1[:, 0] of corner 0 w.r.t. edge j tells on which side the edge passes.
         py = r[:, 0, 1:2]
@@ -195,12 +227,12 @@ class ObstacleSet:
         return hit
 
     def _obstacle_index(
-        self, corners: NDArray[np.float64], lo: NDArray[np.float64], hi: NDArray[np.float64]
+        self, corners: NDArray[np.float64], key: NDArray[np.float64]
     ) -> NDArray[np.intp]:
         out = np.full(corners.shape[0], -1, dtype=np.intp)
         if not self.polygons or corners.shape[0] == 0:
             return out
-        cars, polys = self._candidates(lo, hi)
+        cars, polys = self._candidates(key)
         if cars.size == 0:
             return out
         hit = self._pairs_hit(corners, cars, polys)
@@ -212,20 +244,20 @@ class ObstacleSet:
             out[hc[first]] = hp[first]
         return out
 
-    def _out_of_bounds(self, lo: NDArray[np.float64], hi: NDArray[np.float64]) -> NDArray[np.bool_]:
-        x_min, y_min, x_max, y_max = self.bounds
-        inside = (lo[:, 0] > x_min) & (lo[:, 1] > y_min) & (hi[:, 0] < x_max) & (hi[:, 1] < y_max)
-        return ~inside
+    def _out_of_bounds(self, key: NDArray[np.float64]) -> NDArray[np.bool_]:
+        inside = key < self._bounds_key  # (N, 4) bool, C-contiguous
+        return inside.view(np.uint32)[:, 0] != _ALL4
 
     # ---- public API ---------------------------------------------------------------------
     def obstacle_index(self, corners: ArrayLike) -> NDArray[np.intp]:
         """Index of the first (lowest-index) polygon each rectangle hits, ``-1`` if none.
 
         Args:
-            corners: ``(N, 4, 2)`` rectangle corners (see ``footprint_corners``).
+            corners: ``(N, 4, 2)`` rectangle corners, counter-clockwise (see
+                ``footprint_corners``).
         """
         c = check_corners(corners)
-        return self._obstacle_index(c, c.min(axis=1), c.max(axis=1))
+        return self._obstacle_index(c, _box_key(c))
 
     def rects_hit_obstacles(self, corners: ArrayLike) -> NDArray[np.bool_]:
         """``(N,)`` bool: whether each rectangle ``(N, 4, 2)`` touches or overlaps any polygon."""
@@ -233,15 +265,13 @@ class ObstacleSet:
 
     def rects_out_of_bounds(self, corners: ArrayLike) -> NDArray[np.bool_]:
         """``(N,)`` bool: whether any corner of each rectangle is on or outside the bounds."""
-        c = check_corners(corners)
-        return self._out_of_bounds(c.min(axis=1), c.max(axis=1))
+        return self._out_of_bounds(_box_key(check_corners(corners)))
 
     def check(self, corners: ArrayLike) -> tuple[NDArray[np.intp], NDArray[np.bool_]]:
         """Both checks in one pass: ``(obstacle_index (N,), out_of_bounds (N,))``."""
         c = check_corners(corners)
-        lo = c.min(axis=1)
-        hi = c.max(axis=1)
-        return self._obstacle_index(c, lo, hi), self._out_of_bounds(lo, hi)
+        key = _box_key(c)
+        return self._obstacle_index(c, key), self._out_of_bounds(key)
 
     def points_in_obstacles(self, points: ArrayLike) -> NDArray[np.bool_]:
         """``(N,)`` bool: whether each point ``(N, 2)`` lies inside any polygon (crossing

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -15,6 +16,16 @@ _ARANGE4 = np.arange(4)
 _TINY = 1e-150  # floor of the origin/segment cross product (origin on a segment's line)
 
 
+def _check_beams(n_beams: int, fov: float) -> bool:
+    """Validate ``n_beams`` and ``fov``; return whether the scan is a full circle."""
+    if isinstance(n_beams, bool) or not isinstance(n_beams, int | np.integer) or n_beams < 1:
+        raise ValueError(f"n_beams must be an integer >= 1, got {n_beams!r}")
+    fov = float(fov)
+    if not (math.isfinite(fov) and 0.0 < fov <= _TWO_PI + 1e-9):
+        raise ValueError(f"fov must be in (0, 2 pi] rad, got {fov!r}")
+    return fov >= _TWO_PI - 1e-9
+
+
 def beam_angles(n_beams: int, fov: float = _TWO_PI) -> NDArray[np.float64]:
     """Beam directions [rad] relative to the heading, counter-clockwise, ``(n_beams,)``.
 
@@ -22,12 +33,7 @@ def beam_angles(n_beams: int, fov: float = _TWO_PI) -> NDArray[np.float64]:
     ``2 pi k / n_beams``. A narrower ``fov`` spreads the beams evenly over
     ``[-fov / 2, fov / 2]`` (so the sensor is symmetric about the heading).
     """
-    if isinstance(n_beams, bool) or not isinstance(n_beams, int | np.integer) or n_beams < 1:
-        raise ValueError(f"n_beams must be an integer >= 1, got {n_beams!r}")
-    fov = float(fov)
-    if not (math.isfinite(fov) and 0.0 < fov <= _TWO_PI + 1e-9):
-        raise ValueError(f"fov must be in (0, 2 pi] rad, got {fov!r}")
-    if fov >= _TWO_PI - 1e-9:
+    if _check_beams(n_beams, fov):
         return np.arange(n_beams) * (_TWO_PI / n_beams)
     if n_beams == 1:
         return np.zeros(1)
@@ -116,9 +122,17 @@ def _segment_arrays(
     return a, e
 
 
+@functools.lru_cache(maxsize=64)
+def _row_starts(n: int, n_static: int, s_tot: int) -> NDArray[np.intp]:
+    """``(N, 1)`` flat index of each row's first car edge in an ``(N, S)`` array."""
+    out = (np.arange(n) * s_tot + n_static)[:, None]
+    out.setflags(write=False)
+    return out
+
+
 def _own_columns(si: NDArray[np.intp], n_static: int, s_tot: int) -> NDArray[np.intp]:
     """Flat indices into an ``(N, S)`` array of each origin's own car edges."""
-    flat = (np.arange(si.size) * s_tot + (n_static + 4 * si))[:, None] + _ARANGE4
+    flat = _row_starts(si.size, n_static, s_tot) + (4 * si[:, None] + _ARANGE4)
     return flat[si >= 0].ravel() if si.min() < 0 else flat.ravel()
 
 
@@ -242,19 +256,20 @@ def lidar_scan(
 
     Edges are one-sided, as a lidar sees surfaces: obstacles and other cars from outside,
     the bounds from inside (an origin inside an obstacle or car sees through it; this also
-    hides the own car from an origin inside it). A beam that grazes a vertex counts as a hit;
-    a segment seen exactly edge-on is seen through its neighbours' shared endpoints. Car
-    corners must be counter-clockwise (as ``footprint_corners`` returns them). Never NaN.
+    hides the own car from an origin inside it). A beam that exactly grazes a silhouette
+    vertex may or may not count as a hit (rounding); a segment seen exactly edge-on is seen
+    through its neighbours' shared endpoints. Car corners must be counter-clockwise (as
+    ``footprint_corners`` returns them). Never returns NaN.
     """
     o, h, r, cc, si = _check_inputs(
         origins, headings, max_range, obstacles, car_corners, self_index
     )
-    offsets = beam_angles(n_beams, fov)
+    full_circle = _check_beams(n_beams, fov)
     n = o.shape[0]
     if n == 0:
-        return np.zeros((0, offsets.size))
+        return np.zeros((0, int(n_beams)))
     a, e = _segment_arrays(obstacles, cc)
     own = None if si is None else _own_columns(si, obstacles.segment_starts.shape[0], len(a))
-    if fov >= _TWO_PI - 1e-9:
+    if full_circle:
         return _scan_sparse(o, h, int(n_beams), r, a, e, own)
-    return _scan_dense(o, h, offsets, r, a, e, own)
+    return _scan_dense(o, h, beam_angles(n_beams, fov), r, a, e, own)

@@ -303,3 +303,66 @@ def test_empty_inputs() -> None:
     assert obs.rects_hit_obstacles(np.zeros((0, 4, 2))).shape == (0,)
     assert rect_pairs_overlap(np.zeros((0, 4, 2))).shape == (0, 0)
     assert not obs.rects_hit_obstacles(corners_of((0.0, 0.0, 0.0))).any()
+
+
+def test_grid_aligned_contacts_match_shapely() -> None:
+    """Integer-grid polygons and half-metre-grid cars: many exact touches and collinear edges
+    (computed exactly in float64 by both implementations)."""
+    rng = np.random.default_rng(2024)
+    shapes = [
+        U_SHAPE,
+        L_SHAPE,
+        [(0, 0), (4, 0), (4, 4), (0, 4)],
+        [(0, 0), (6, 0), (6, 1), (1, 1), (1, 5), (0, 5)],
+        [(0, 0), (3, 0), (3, 3), (2, 3), (2, 1), (1, 1), (1, 3), (0, 3)],
+    ]
+    n_cases = 0
+    for _ in range(60):
+        polys = [np.asarray(shapes[j], float) + rng.integers(-6, 6, 2) for j in rng.choice(5, 3)]
+        obs = ObstacleSet(polys, BOUNDS)
+        n = 40
+        poses = np.column_stack(
+            (
+                rng.integers(-20, 21, n) * 0.5,
+                rng.integers(-20, 21, n) * 0.5,
+                rng.integers(0, 4, n) * (math.pi / 2),
+            )
+        )
+        c = np.round(footprint_corners(poses, rng.integers(1, 9, n) * 0.5, 1.0), 12)
+        got = obs.obstacle_index(c)
+        shp = [shapely.Polygon(p) for p in polys]
+        for k in range(n):
+            rect = shapely.Polygon(c[k])
+            expected = next((i for i, s in enumerate(shp) if s.intersects(rect)), -1)
+            assert got[k] == expected, (polys, c[k])
+            n_cases += rect.touches(shapely.union_all(shp))
+    assert n_cases > 50  # the sample really contains many exact contacts
+
+
+def test_clockwise_corners_rejected() -> None:
+    obs = ObstacleSet([U_SHAPE], BOUNDS)
+    c = corners_of((5.0, 5.0, 0.0))[:, ::-1]
+    with pytest.raises(ValueError, match="counter-clockwise"):
+        obs.rects_hit_obstacles(c)
+
+
+def test_sat_grid_aligned_contacts_match_shapely() -> None:
+    rng = np.random.default_rng(5)
+    touching = 0
+    for _ in range(40):
+        n = 8
+        poses = np.column_stack(
+            (
+                rng.integers(0, 12, n) * 0.5,
+                rng.integers(0, 12, n) * 0.5,
+                rng.integers(0, 4, n) * (math.pi / 2),
+            )
+        )
+        c = np.round(footprint_corners(poses, rng.integers(1, 7, n) * 0.5, 1.0), 12)
+        m = rect_pairs_overlap(c)
+        shp = [shapely.Polygon(r) for r in c]
+        for i in range(n):
+            for j in range(i + 1, n):
+                assert m[i, j] == shp[i].intersects(shp[j])
+                touching += shp[i].touches(shp[j])
+    assert touching > 20

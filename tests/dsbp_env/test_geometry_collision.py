@@ -366,3 +366,21 @@ def test_sat_grid_aligned_contacts_match_shapely() -> None:
                 assert m[i, j] == shp[i].intersects(shp[j])
                 touching += shp[i].touches(shp[j])
     assert touching > 20
+
+
+def test_repeated_and_collinear_vertices() -> None:
+    """Zero-length edges and chains of collinear edges: contacts along them are still seen."""
+    square = [(0, 0), (2, 0), (2, 0), (4, 0), (4, 4), (2, 4), (0, 4), (0, 2)]
+    obs = ObstacleSet([square], BOUNDS)
+    cases = {
+        (1.0 + L / 2, -W / 2, 0.0): True,  # top edge lies along the split bottom edge
+        (1.0 + L / 2, -W / 2 - 0.001, 0.0): False,
+        (-W / 2, 2.0, math.pi / 2): True,  # right side on x = 0 across the vertex (0, 2)
+        (-W / 2 - 0.001, 2.0, math.pi / 2): False,
+        (2.0, 2.0, 0.3): True,  # inside
+    }
+    got = obs.rects_hit_obstacles(corners_of(*cases))
+    np.testing.assert_array_equal(got, list(cases.values()))
+    shp = shapely.Polygon(square)
+    for pose, hit in zip(cases, got, strict=True):
+        assert shp.intersects(shapely.Polygon(corners_of(pose)[0])) == hit

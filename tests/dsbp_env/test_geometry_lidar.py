@@ -200,3 +200,12 @@ def test_bad_lidar_input() -> None:
         lidar_scan(o, h, 8, 10.0, obs, cars, np.array([0.0, 1.0]))
     with pytest.raises(ValueError, match="car_corners"):
         lidar_scan(o, h, 8, 10.0, obs, np.zeros((2, 3, 2)))
+
+
+def test_repeated_vertex_and_beam_through_vertex() -> None:
+    square = [(10, -2), (10, -2), (12, -2), (12, 2), (10, 2), (10, 0)]  # (10, 0) splits a face
+    d = scan([[0.0, 0.0]], [0.0], n_beams=8, polys=(square,))
+    assert np.isfinite(d).all()
+    assert d[0, 0] == pytest.approx(10.0)  # beam 0 hits the face exactly at the vertex (10, 0)
+    d2 = scan([[0.0, -2.0]], [0.0], n_beams=8, polys=(square,))
+    assert np.isfinite(d2).all()

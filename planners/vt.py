@@ -22,7 +22,11 @@ Documented choices where the paper is silent or garbled:
   than v_max;
 - "Acc" (the acceleration limit the paper leaves as ????) is applied exactly: the timing lives
   on the lattice of :mod:`planners.timing_lattice` (steps of 0.2 s, constant acceleration per
-  step, ``|dv/dt| <= a_max``), and one extension spans at most ``max_edge_time`` (1 s);
+  step, ``|dv/dt| <= a_max``), and one extension spans at most ``max_edge_time`` (0.6 s, the
+  best of 0.6 / 1 / 2 s in VT-over-DP arrival on the built-in scenarios);
+- ``line_sample_speed="max"`` (off by default) makes the s = 1 samples goal samples: their
+  extension heads for the line as fast as the limits allow, the sample's time only choosing
+  the node to extend; it lowers VT's arrival time by a few per cent (see the benchmark);
 - defaults: v_min = 0 (the car may wait), v_max = the car's start (nominal) speed (the path was
   planned at that speed, so VT only slows down or stops), a_max = 3 m/s^2;
 - a car that reaches the end of its path leaves the world (env semantics), so only the part of
@@ -66,7 +70,8 @@ class VTConfig:
     a_max: float = 3.0  # largest |acceleration| [m/s^2]
     time_step: float = 0.2  # lattice step [s] (a whole multiple of xobs_dt)
     speed_levels_per_step: int = 1  # speed levels reachable per step at a_max
-    max_edge_time: float = 1.0  # longest extension [s]
+    max_edge_time: float = 0.6  # longest extension [s]
+    line_sample_speed: str = "slope"  # s = 1 samples: "slope" (the paper's rule) or "max"
     margin: float = 0.25  # footprint inflation of every car in X_obs [m]
     xobs_dt: float = 0.05  # X_obs row height [s]
     xobs_ds: float = 0.2  # X_obs column width [m]
@@ -87,6 +92,9 @@ class VTConfig:
         for name in ("a_max", "time_step", "max_edge_time", "xobs_dt", "xobs_ds"):
             _check_number(name, getattr(self, name))
         _check_number("margin", self.margin, allow_zero=True)
+        if self.line_sample_speed not in ("slope", "max"):
+            raise ValueError(f"VTConfig.line_sample_speed must be 'slope' or 'max', got "
+                             f"{self.line_sample_speed!r}")
         if not isinstance(self.dp_fallback, bool):
             raise TypeError(f"VTConfig.dp_fallback must be a bool, got {self.dp_fallback!r}")
 
@@ -239,6 +247,7 @@ class VTPlanner:
             [np.zeros((offsets.size, 1), np.int64),
              np.cumsum(off_lev[:, :-1] + off_lev[:, 1:], axis=1)], axis=1)
         goal_units = lat.goal_units
+        line_max = cfg.line_sample_speed == "max"
         iterations = 0
         goal_node, goal_frac, goal_time = -1, math.nan, math.nan
         proof = ""
@@ -267,6 +276,8 @@ class VTPlanner:
             gap = i_r - i0
             n = np.minimum(gap, n_max)
             target = (s_r - b0 * unit) * n / gap / unit  # units to advance in n steps
+            if line_max:
+                target[:k_line] = 1e12  # head for the line s = 1 as fast as allowed
             # candidate end levels c0 + offset; their profiles come from the tables
             ok = (c0[:, None] + offsets[None, :] >= lat.c_min) & (
                 c0[:, None] + offsets[None, :] <= lat.c_max)

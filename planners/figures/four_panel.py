@@ -118,8 +118,10 @@ def four_panel_figure(scenario: Scenario, result: DSBPResult, *, st_vehicle: int
         if plan.timing is None:
             continue
         t = np.linspace(0.0, plan.timing.t_end, 300)
+        top = plan.rank == 0
         ax_c.plot(t, plan.timing.speed_at(t), color=colors[plan.vehicle],
-                  lw=2.2 if plan.rank == 0 else 1.5, label=f"vehicle {plan.vehicle}")
+                  lw=3.0 if top else 1.6, ls="-" if top else "--", zorder=2 if top else 3,
+                  label=f"vehicle {plan.vehicle}")
     ax_c.set_xlabel("t [s]")
     ax_c.set_ylabel("speed [m/s]")
     ax_c.set_ylim(bottom=0.0)

@@ -17,7 +17,8 @@ from planners.vt import VTConfig, VTPlanner
     [({"k": 0}, "k"), ({"a_max": 0.0}, "a_max"), ({"a_max": -1.0}, "a_max"),
      ({"v_max": 0.0}, "v_max"), ({"v_min": -1.0}, "v_min"), ({"time_step": 0.0}, "time_step"),
      ({"v_min": 5.0, "v_max": 4.0}, "v_max"), ({"max_edge_time": -1.0}, "max_edge_time"),
-     ({"xobs_ds": 0.0}, "xobs_ds"), ({"margin": -0.1}, "margin")],
+     ({"xobs_ds": 0.0}, "xobs_ds"), ({"margin": -0.1}, "margin"),
+     ({"line_sample_speed": "fast"}, "line_sample_speed")],
 )
 def test_vt_config_rejects_bad_limits(kwargs: dict, match: str) -> None:
     with pytest.raises(ValueError, match=match):

@@ -49,7 +49,8 @@ def test_vt_timing_respects_limits_and_avoids_xobs(seed: int) -> None:
 @pytest.mark.parametrize("seed", range(8))
 def test_vt_over_dp_ratio_at_least_one(seed: int) -> None:
     path, hp = _crossing(offset=float(seed))
-    res = VTPlanner(seed=seed).solve(path, [hp], Budget(max_seconds=5.0))
+    line = "max" if seed % 2 else "slope"
+    res = VTPlanner(seed=seed, line_sample_speed=line).solve(path, [hp], Budget(max_seconds=5.0))
     assert res.success
     dp = earliest_arrival(res.lattice)
     assert dp.feasible

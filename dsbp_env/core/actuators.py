@@ -16,18 +16,20 @@ FloatArray = NDArray[np.float64]
 
 
 def rate_limited_steer(
-    steer: FloatArray, command: FloatArray, max_step: FloatArray
+    steer: FloatArray, command: FloatArray, max_step: FloatArray, min_step: FloatArray
 ) -> FloatArray:
-    """Steer angles [rad] after one substep: ``steer`` moved toward ``command`` by <= max_step."""
-    return steer + np.minimum(np.maximum(command - steer, -max_step), max_step)
+    """Steer angles [rad] after one substep: ``steer`` moved toward ``command`` by at most
+    ``max_step`` (``min_step = -max_step``, passed precomputed)."""
+    return steer + np.minimum(np.maximum(command - steer, min_step), max_step)
 
 
 def speed_control_accel(
     vx: FloatArray,
     command: FloatArray,
     inv_h: float,
-    max_brake: FloatArray,
+    min_accel: FloatArray,
     max_accel: FloatArray,
 ) -> FloatArray:
-    """Acceleration [m/s^2] driving ``vx`` toward ``command`` within the limits (held for h)."""
-    return np.minimum(np.maximum((command - vx) * inv_h, -max_brake), max_accel)
+    """Acceleration [m/s^2] driving ``vx`` toward ``command`` within ``[min_accel, max_accel]``
+    (``min_accel = -max_brake``), held for the substep ``h = 1 / inv_h``."""
+    return np.minimum(np.maximum((command - vx) * inv_h, min_accel), max_accel)

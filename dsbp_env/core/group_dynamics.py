@@ -75,12 +75,7 @@ class GroupDynamics:
     def __call__(self, x: FloatArray) -> FloatArray:
         """Time derivative of the states ``x`` ``(n, 6)`` under the held inputs."""
         theta, vx, vy, r = x[:, 2], x[:, 3], x[:, 4], x[:, 5]
-        out = np.empty_like(x)
         c, s = np.cos(theta), np.sin(theta)
-        out[:, 0] = vx * c - vy * s
-        out[:, 1] = vx * s + vy * c
-        out[:, 2] = r
-        out[:, 3] = self._accel
         inv_v = 1.0 / np.maximum(vx, self._lo)
         dvy = (self._a11 * vy + self._a12 * r) * inv_v + self._b1 - vx * r
         dr = (self._a21 * vy + self._a22 * r) * inv_v + self._b2
@@ -95,6 +90,5 @@ class GroupDynamics:
             dvy_kin = (self._lr * r_kin - vy) * self._inv_tau + self._lr * self._curv_a
             dvy = w * dvy + (1.0 - w) * dvy_kin
             dr = w * dr + (1.0 - w) * dr_kin
-        out[:, 4] = dvy
-        out[:, 5] = dr
-        return out
+        # (6, n) built in one call, returned as its (n, 6) transpose (a view).
+        return np.array((vx * c - vy * s, vx * s + vy * c, r, self._accel, dvy, dr)).T

@@ -94,6 +94,8 @@ class World:
         self._steer_step = np.array([p.max_steer_rate for p in params]) * self.h
         self._max_accel = np.array([p.max_accel for p in params])
         self._max_brake = np.array([p.max_brake for p in params])
+        self._neg_steer_step = -self._steer_step
+        self._neg_max_brake = -self._max_brake
         self.goal = np.array([v.goal for v in specs], dtype=np.float64).reshape(n, 2)
         self.goal_radius = np.array([v.goal_radius for v in specs], dtype=np.float64)
         self._goal_r2 = self.goal_radius**2
@@ -171,8 +173,8 @@ class World:
 
     def position_complex(self, indices: IntArray | None = None) -> NDArray[np.complex128]:
         """Positions ``x + i y`` [m] of all cars, or of ``indices``."""
-        st = self.states if indices is None else self.states[indices]
-        return st[:, 0] + 1j * st[:, 1]
+        z = self.states[:, 0:2].view(np.complex128)[:, 0]
+        return z if indices is None else z[indices]
 
     def goal_distance(self) -> FloatArray:
         """Distance [m] of each car's centre to its goal centre ``(N,)``."""
@@ -223,9 +225,10 @@ class World:
         x, steer = old_states, old_steer
         single = len(self._groups) == 1
         for k in range(k_sub):
-            steer = rate_limited_steer(steer, self.steer_command, self._steer_step)
+            steer = rate_limited_steer(steer, self.steer_command, self._steer_step,
+                                       self._neg_steer_step)
             accel = speed_control_accel(
-                x[:, 3], self.speed_command, inv_h, self._max_brake, self._max_accel
+                x[:, 3], self.speed_command, inv_h, self._neg_max_brake, self._max_accel
             )
             if single:
                 dyn = self._groups[0][1]
@@ -265,7 +268,8 @@ class World:
         self, traj: FloatArray, corners: FloatArray, present: BoolArray
     ) -> BoolArray | None:
         """``(K, N, N)`` car-car overlaps (columns limited to ``present`` cars), or None if no
-        pair is within the sum of its circumradii at any substep (bounding-circle prefilter)."""
+        pair is within the sum of its circumradii at any substep (bounding-circle prefilter);
+        the exact test runs only on the cars that belong to some near pair."""
         if self.n < 2:
             return None
         pos = traj[..., :2]
@@ -274,7 +278,14 @@ class World:
         near &= present[None, None, :]
         if not near.any():
             return None
-        return rect_pairs_overlap(corners) & near
+        involved = near.any(axis=(0, 2))
+        involved |= near.any(axis=(0, 1))
+        if involved.all():
+            return rect_pairs_overlap(corners) & near
+        sub = np.flatnonzero(involved)  # exact test only among cars in some near pair
+        overlap = np.zeros_like(near)
+        overlap[:, sub[:, None], sub[None, :]] = rect_pairs_overlap(corners[:, sub])
+        return overlap & near
 
     def _replay(
         self,

@@ -203,13 +203,15 @@ class NeighborsPart(ObservationPart):
             return
         st = world.states
         u = view.heading  # (N,)
-        p = world.position_complex()  # (N,)
-        v = (st[:, 3] + 1j * st[:, 4]) * u  # world-frame velocities (N,)
+        p = st[:, 0:2].view(np.complex128)[:, 0]  # positions x + i y (N,)
+        v = st[:, 3:5].view(np.complex128)[:, 0] * u  # world-frame velocities (N,)
         idx = view.indices
         rot = view.to_ego[:, None]  # (n, 1)
         # (n, N, 3): relative position, relative heading, relative velocity, in the ego frame.
-        rel = np.stack(((p[None, :] - p[idx, None]) * rot, u[None, :] * rot,
-                        (v[None, :] - v[idx, None]) * rot), axis=-1)
+        rel = np.empty((n_obs, n_all, 3), dtype=np.complex128)
+        np.multiply(p[None, :] - p[idx, None], rot, out=rel[..., 0])
+        np.multiply(u[None, :], rot, out=rel[..., 1])
+        np.multiply(v[None, :] - v[idx, None], rot, out=rel[..., 2])
         d = np.abs(rel[..., 0])
         visible = world.present[None, :] & self._not_self(n_all)[idx]
         d = np.where(visible, d, INF)

@@ -38,8 +38,16 @@ def assert_identical(t1, t2):
     ("scenario", "config"),
     [
         ("intersection", {"action_type": "normalized"}),
-        ("procedural", {"n_vehicles": 3, "n_obstacles": 8, "start_jitter_xy": 0.5,
-                        "start_jitter_heading": 0.05, "action_type": "normalized"}),
+        (
+            "procedural",
+            {
+                "n_vehicles": 3,
+                "n_obstacles": 8,
+                "start_jitter_xy": 0.5,
+                "start_jitter_heading": 0.05,
+                "action_type": "normalized",
+            },
+        ),
     ],
 )
 def test_same_seed_and_actions_give_bit_identical_episodes(scenario, config):
@@ -62,9 +70,9 @@ def test_different_seeds_differ_for_drawn_scenarios():
 
 
 def test_no_nan_in_1e5_random_agent_steps():
-    # 8 cars on a map with obstacles, random normalized actions (full lock, full brake
-    # included), wrecks remain; 12,500 env steps = 10^5 agent-steps (live agents only).
-    env = dsbp_env.parallel_env(many_cars_scenario(8), action_type="normalized", max_steps=250)
+    # 64 cars on a grid with obstacles, random normalized actions (20% full lock + full brake),
+    # wrecks remain: 10^5 agent-steps (live agents only) in a few thousand batched env steps.
+    env = dsbp_env.parallel_env(many_cars_scenario(8, 8), action_type="normalized", max_steps=60)
     rng = np.random.default_rng(0)
     agent_steps, episode = 0, 0
     lows = env.observation_space("car_0").low
@@ -75,7 +83,7 @@ def test_no_nan_in_1e5_random_agent_steps():
         while env.agents and agent_steps < 100_000:
             u = rng.uniform(-1.0, 1.0, (len(env.agents), 2))
             u[rng.random(len(env.agents)) < 0.2] = np.array([1.0, -1.0])  # lock + stop
-            obs, rew, _, _, _infos = env.step(dict(zip(env.agents, u, strict=True)))
+            obs, rew, _, _, _ = env.step(dict(zip(env.agents, u, strict=True)))
             agent_steps += len(obs)
             block = np.stack(list(obs.values()))
             assert np.isfinite(block).all()

@@ -153,12 +153,14 @@ class TimedTrajectory:
         return (t_arr >= 0.0) & (t_arr <= self.t_end + 1e-9)
 
     def sample(self, dt: float) -> NDArray[np.float64]:
-        """Rows ``[t, x, y, theta, v]`` (M, 5) every ``dt`` [s] from 0, plus the row at t_end."""
+        """Rows ``[t, x, y, theta, v]`` (M, 5) every ``dt`` [s] from 0; the last row is at t_end."""
         if not np.isfinite(dt) or dt <= 0.0:
             raise ValueError(f"sample(dt): dt must be finite and > 0, got {dt}")
         n = int(np.floor(self.t_end / dt + 1e-9))
         t = np.arange(n + 1) * dt
-        if self.t_end - t[-1] > 1e-9:
+        if self.t_end - t[-1] > 1e-3 * dt:
             t = np.append(t, self.t_end)
+        else:  # the last sample falls (almost) on t_end: end exactly there
+            t[-1] = self.t_end
         pose = self.pose_at(t)
         return np.column_stack([t, pose, self.speed_at(t)])

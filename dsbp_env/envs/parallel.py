@@ -144,6 +144,9 @@ class DSBPParallelEnv(ParallelEnv[AgentID, np.ndarray, np.ndarray]):
     3. Truncation: ``max_steps`` (500) control steps have passed; every remaining car is
        truncated.
 
+    Once no agent is left, ``step({})`` returns five empty dicts until ``reset()`` (as
+    wrappers such as supersuit's ``black_death_v3`` expect).
+
     If a car hits several things in one substep, ``vehicle`` wins over ``obstacle`` over
     ``boundary``; a collision in the substep that reaches the goal counts as a collision.
 
@@ -234,6 +237,7 @@ class DSBPParallelEnv(ParallelEnv[AgentID, np.ndarray, np.ndarray]):
         self._is_live = np.zeros(n, dtype=bool)
         self._distance = np.zeros(n)
         self._steps = 0
+        self._started = False
         self._overlays: tuple[Any, ...] = ()
         self._renderer: Any = None
         self._lidar_ends: FloatArray | None = None
@@ -282,6 +286,7 @@ class DSBPParallelEnv(ParallelEnv[AgentID, np.ndarray, np.ndarray]):
         speeds = None if cfg.start_speed == "nominal" else np.zeros(world.n)
         world.reset(self._start_poses(world, rng), speeds)
         self.agents = self.possible_agents[:]
+        self._started = True
         self._live = np.arange(world.n)
         self._is_live = np.ones(world.n, dtype=bool)
         self._steps = 0
@@ -314,8 +319,11 @@ class DSBPParallelEnv(ParallelEnv[AgentID, np.ndarray, np.ndarray]):
     ]:
         """Apply ``actions`` for one control period; returns PettingZoo's five dicts."""
         world = self.world
-        if world is None or not self.agents:
-            raise RuntimeError("the episode is over (no agents left) or not started: call reset()")
+        if world is None or not self._started:
+            raise RuntimeError("call reset() before step()")
+        if not self.agents:  # episode over: empty dicts (as supersuit's black_death expects)
+            self._apply_actions(actions)
+            return {}, {}, {}, {}, {}
         self._apply_actions(actions)
         live = self._live
         cfg = self.config

@@ -19,8 +19,13 @@ def test_parallel_api(scenario):
 
 
 def test_parallel_api_procedural_normalized():
-    env = dsbp_env.parallel_env("procedural", n_vehicles=3, n_obstacles=6,
-                                action_type="normalized", normalize_observations=True)
+    env = dsbp_env.parallel_env(
+        "procedural",
+        n_vehicles=3,
+        n_obstacles=6,
+        action_type="normalized",
+        normalize_observations=True,
+    )
     parallel_api_test(env, num_cycles=100)
 
 
@@ -36,8 +41,12 @@ def test_render_test_on_the_aec_env():
 
 def test_metadata_agents_and_spaces():
     env = dsbp_env.parallel_env("intersection")
-    assert env.metadata == {"render_modes": ["human", "rgb_array"], "name": "dsbp_v0",
-                            "render_fps": 10, "is_parallelizable": True}
+    assert env.metadata == {
+        "render_modes": ["human", "rgb_array"],
+        "name": "dsbp_v0",
+        "render_fps": 10,
+        "is_parallelizable": True,
+    }
     assert env.possible_agents == ["car_0", "car_1", "car_2", "car_3"]
     for a in env.possible_agents:
         assert env.observation_space(a) is env.observation_space(a)
@@ -74,7 +83,11 @@ def test_single_car_env_episode_and_shared_rng():
     while not done:
         _obs, reward, terminated, truncated, info = env.step(env.action_space.sample())
         assert isinstance(reward, float) and set(info["reward_terms"]) == {
-            "progress", "goal", "collision", "time"}
+            "progress",
+            "goal",
+            "collision",
+            "time",
+        }
         done = terminated or truncated
         steps += 1
     assert steps <= 20
@@ -84,3 +97,18 @@ def test_render_fps_follows_the_control_period():
     env = dsbp_env.parallel_env("intersection", control_period=0.2, substep=0.05)
     assert env.metadata["render_fps"] == 5
     assert dsbp_env.parallel_env.__doc__ and "DSBPParallelEnv" in dsbp_env.parallel_env.__doc__
+
+
+def test_supersuit_black_death_vector_env():
+    ss = pytest.importorskip("supersuit")
+    env = dsbp_env.parallel_env("intersection", action_type="normalized", max_steps=20)
+    venv = ss.pettingzoo_env_to_vec_env_v1(ss.black_death_v3(env))
+    venv = ss.concat_vec_envs_v1(venv, 1, num_cpus=0, base_class="stable_baselines3")
+    obs = venv.reset()
+    assert obs.shape == (4, 62)
+    dones = 0
+    for _ in range(45):
+        obs, rew, done, _ = venv.step(np.zeros((4, 2)))
+        dones += int(done.sum())
+        assert np.isfinite(obs).all() and np.isfinite(rew).all()
+    assert dones >= 4  # every car's episode ended at least once (max_steps = 20)

@@ -57,8 +57,9 @@ def test_grazing_corner_is_exact_not_conservative():
     # The car (half width 0.9 m) drives along y=50 past a block whose corner is at y=48.9+-eps.
     for gap, crashed in ((0.01, False), (-0.01, True)):
         top = 50.0 - 0.9 - gap
-        sc = scenario(car(10.0, 50.0, goal=(100.0, 50.0), radius=2.0),
-                      obstacles=(box(30.0, 40.0, 34.0, top),))
+        sc = scenario(
+            car(10.0, 50.0, goal=(100.0, 50.0), radius=2.0), obstacles=(box(30.0, 40.0, 34.0, top),)
+        )
         env = dsbp_env.parallel_env(sc)
         env.reset(seed=0)
         ends = run_until_done(env, hold)
@@ -70,8 +71,16 @@ def test_grazing_corner_is_exact_not_conservative():
 def test_non_convex_obstacle_notch_is_free_space():
     # A U-shaped obstacle opening toward the car: the car drives into the notch and stops
     # there without touching (its convex hull or bounding box would collide).
-    u = ((40.0, 44.0), (56.0, 44.0), (56.0, 56.0), (40.0, 56.0), (40.0, 53.0), (52.0, 53.0),
-         (52.0, 47.0), (40.0, 47.0))
+    u = (
+        (40.0, 44.0),
+        (56.0, 44.0),
+        (56.0, 56.0),
+        (40.0, 56.0),
+        (40.0, 53.0),
+        (52.0, 53.0),
+        (52.0, 47.0),
+        (40.0, 47.0),
+    )
     sc = scenario(car(20.0, 50.0, goal=(190.0, 90.0)), obstacles=(u,))
     env = dsbp_env.parallel_env(sc, max_steps=60)
     env.reset(seed=0)
@@ -141,8 +150,11 @@ def test_wreck_policy(policy):
 
 def test_goal_termination_and_the_car_leaves_the_world():
     # car_0 reaches its goal (x >= 55) at 3.5 s; car_1 then drives through that spot.
-    sc = scenario(car(20.0, 50.0, goal=(60.0, 50.0), radius=5.0),
-                  car(2.5, 50.0, goal=(190.0, 50.0)), bounds=(0.0, 0.0, 200.0, 100.0))
+    sc = scenario(
+        car(20.0, 50.0, goal=(60.0, 50.0), radius=5.0),
+        car(2.5, 50.0, goal=(190.0, 50.0)),
+        bounds=(0.0, 0.0, 200.0, 100.0),
+    )
     env = dsbp_env.parallel_env(sc, max_steps=300)
     env.reset(seed=0)
     ends = run_until_done(env, hold)
@@ -176,8 +188,9 @@ def test_truncation_hits_every_remaining_car():
     assert all(trunc.values()) and not any(term.values())
     assert set(trunc) == set(env.possible_agents)
     assert env.agents == []
+    assert env.step({}) == ({}, {}, {}, {}, {})  # over: empty dicts until reset
     with pytest.raises(RuntimeError, match="reset"):
-        env.step({})
+        dsbp_env.parallel_env("intersection").step({})
 
 
 def test_actions_are_clipped_and_missing_actions_hold_the_command():
@@ -271,8 +284,9 @@ def test_set_overlays_and_rgb_frames():
     env = dsbp_env.parallel_env("obstacle_rich", render_mode="rgb_array", render_lidar=True)
     env.reset(seed=0)
     plain = env.render()
-    env.set_overlays([PathOverlay(np.array([[5.0, 5.0], [60.0, 60.0]]), color=(255, 0, 0),
-                                  width=3, vehicle=0)])
+    env.set_overlays(
+        [PathOverlay(np.array([[5.0, 5.0], [60.0, 60.0]]), color=(255, 0, 0), width=3, vehicle=0)]
+    )
     with_path = env.render()
     assert plain.shape == (600, 600, 3) and plain.dtype == np.uint8
     assert not np.array_equal(plain, with_path)

@@ -61,9 +61,11 @@ class ObstacleSet:
     """Static polygon obstacles (convex or not) inside rectangular bounds, built once per scenario.
 
     A rectangle hits a polygon iff one of its edges intersects a polygon edge (touching
-    counts), or a rectangle corner lies inside the polygon, or a polygon vertex lies inside the
-    rectangle. An axis-aligned bounding-box prefilter keeps only nearby (car, polygon) pairs,
-    so the exact test runs on a handful of pairs even with many obstacles.
+    counts), or a rectangle corner lies inside the polygon (crossing number), or a polygon
+    vertex lies inside the rectangle. An axis-aligned bounding-box prefilter keeps only nearby
+    (car, polygon) pairs, and two cheap separating-line tests settle most near misses before
+    the full test, so the cost stays small with many obstacles. Rectangles are given by their
+    corners ``(N, 4, 2)``, counter-clockwise (as ``footprint_corners`` returns them).
 
     Args:
         polygons: sequence of ``(M_i, 2)`` vertex arrays (``M_i >= 3``, simple, not closed,
@@ -158,7 +160,13 @@ class ObstacleSet:
         )
         self.segment_starts: NDArray[np.float64] = self.segments[:, 0].copy()  # (S, 2)
         self.segment_vectors: NDArray[np.float64] = self.segments[:, 1] - self.segments[:, 0]
-        for arr in (self.segments, self.segment_polygon, self.segment_starts, self.segment_vectors):
+        for arr in (
+            self.aabbs,
+            self.segments,
+            self.segment_polygon,
+            self.segment_starts,
+            self.segment_vectors,
+        ):
             arr.setflags(write=False)
 
     @property

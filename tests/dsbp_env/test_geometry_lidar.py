@@ -209,3 +209,39 @@ def test_repeated_vertex_and_beam_through_vertex() -> None:
     assert d[0, 0] == pytest.approx(10.0)  # beam 0 hits the face exactly at the vertex (10, 0)
     d2 = scan([[0.0, -2.0]], [0.0], n_beams=8, polys=(square,))
     assert np.isfinite(d2).all()
+
+
+def test_scan_is_invariant_under_rigid_motion() -> None:
+    """Rotating and translating the scene (and the headings) leaves the scan unchanged; the
+    bounds are far out of range so that only obstacles and cars are seen."""
+    rng = np.random.default_rng(8)
+    polys = [
+        c + np.column_stack((np.cos(t), np.sin(t))) * rng.uniform(2, 6, t.size)[:, None]
+        for c, t in ((rng.uniform(-30, 30, 2), np.sort(rng.uniform(0, 6.28, 6))) for _ in range(6))
+    ]
+    polys = [p for p in polys if shapely.Polygon(p).is_valid]
+    rng2 = np.random.default_rng(9)
+    poses, cars = free_poses(rng2, [p + 30.0 for p in polys], 3)
+    poses[:, :2] -= 30.0
+    cars = cars - 30.0
+    world = (-1e4, -1e4, 1e4, 1e4)
+    base = lidar_scan(
+        poses[:, :2], poses[:, 2], 32, 40.0, ObstacleSet(polys, world), cars, np.arange(3)
+    )
+    phi, shift = 0.7, np.array([500.0, -300.0])
+    rot = np.array([[math.cos(phi), -math.sin(phi)], [math.sin(phi), math.cos(phi)]])
+
+    def move(p: np.ndarray) -> np.ndarray:
+        return p @ rot.T + shift
+
+    moved = lidar_scan(
+        move(poses[:, :2]),
+        poses[:, 2] + phi,
+        32,
+        40.0,
+        ObstacleSet([move(p) for p in polys], world),
+        move(cars),
+        np.arange(3),
+    )
+    np.testing.assert_allclose(moved, base, atol=1e-9)
+    assert (base < 40.0).sum() > 10  # the scene is actually seen

@@ -46,18 +46,26 @@ class TrainResult:
 
 
 class AtomicCheckpoint(BaseCallback):
-    """Save the model every ``every`` samples to ``folder/NAME_<steps>.zip`` (atomically)."""
+    """Every ``every`` samples, save ``folder/NAME_<steps>.zip`` and its config JSON (atomic).
 
-    def __init__(self, every: int, folder: Path, name: str) -> None:
+    ``meta`` goes into each checkpoint's JSON (algorithm, configs, spaces), so that a
+    checkpoint loads like a final model (``make_policy("sb3=...")``).
+    """
+
+    def __init__(self, every: int, folder: Path, name: str, meta: dict[str, Any]) -> None:
         super().__init__()
         self.every = every
         self.folder = folder
         self.name = name
+        self.meta = meta
         self._next = every
 
     def _on_step(self) -> bool:
         if self.every > 0 and self.num_timesteps >= self._next:
-            save_model_atomic(self.model, self.folder / f"{self.name}_{self.num_timesteps}.zip")
+            stem = self.folder / f"{self.name}_{self.num_timesteps}"
+            save_model_atomic(self.model, stem)
+            write_json_atomic({**self.meta, "timesteps": int(self.num_timesteps),
+                               "checkpoint": True}, config_path(stem))
             self._next += self.every
         return True
 
@@ -139,9 +147,13 @@ def train(config: TrainConfig, out: str | os.PathLike[str], *, progress_bar: boo
             init_from_bc(model, config.init_bc)
         callbacks = []
         if config.checkpoint_every > 0:
+            meta = {"sb3_algo": type(model).__name__, "train_config": config.to_dict(),
+                    "env_config": dict(env.env_config), "scenario": "procedural",
+                    "observation_shape": list(env.observation_space.shape or ()),
+                    "action_shape": list(env.action_space.shape or ())}
             callbacks.append(AtomicCheckpoint(config.checkpoint_every,
                                               stem.with_name(stem.name + "_checkpoints"),
-                                              stem.name))
+                                              stem.name, meta))
         start = time.perf_counter()
         model.learn(total_timesteps=config.timesteps, callback=callbacks,
                     progress_bar=progress_bar, tb_log_name=stem.name)

@@ -114,3 +114,13 @@ def test_action_conversions_round_trip() -> None:
 def test_naive_gain_must_be_positive() -> None:
     with pytest.raises(ValueError, match="gain"):
         NaivePolicy(gain=0.0)
+
+
+def test_rollout_stats_of_the_naive_policy() -> None:
+    from agents.rl.rollout import rollout_stats
+
+    stats = rollout_stats(NaivePolicy(), "intersection", 1)
+    assert stats["car_success_rate"] == 0.0 and stats["all_cars_success_rate"] == 0.0
+    assert stats["collision_rate"]["vehicle"] == 1.0
+    with pytest.raises(ValueError, match="episodes"):
+        rollout_stats(NaivePolicy(), "intersection", 0)

@@ -30,7 +30,10 @@ def test_outputs_written_beside_the_model(ppo_run) -> None:
     assert r.model_path.name == "tiny.zip" and r.model_path.is_file()
     assert r.config_path.name == "tiny.json" and r.figure_path.stat().st_size > 1000
     ckpts = sorted(p.name for p in (r.model_path.parent / "tiny_checkpoints").iterdir())
-    assert ckpts == ["tiny_128.zip", "tiny_64.zip"]
+    assert ckpts == ["tiny_128.json", "tiny_128.zip", "tiny_64.json", "tiny_64.zip"]
+    ckpt = json.loads((r.model_path.parent / "tiny_checkpoints" / "tiny_64.json").read_text())
+    assert ckpt["sb3_algo"] == "PPO" and ckpt["timesteps"] == 64
+    assert ckpt["env_config"]["normalize_observations"] is True
     assert not [p for p in r.model_path.parent.iterdir() if p.name.startswith(".")]  # no temps
     data = json.loads(r.config_path.read_text())
     assert data["sb3_algo"] == "PPO" and data["timesteps"] == 128

@@ -1,0 +1,94 @@
+"""Quick success statistics of a policy on a scenario (training distribution or a built-in).
+
+This is the trainer's own check (``dsbp train`` figures, the shipped models' JSON); the full
+planner-vs-RL comparison is ``dsbp evaluate``.
+
+    python -m agents.rl.rollout agents/models/ppo_2car.zip --episodes 100 [--scenario NAME]
+"""
+
+from __future__ import annotations
+
+import argparse
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import numpy as np
+
+from agents.policies.protocol import Policy, live_agents, policy_env_overrides
+from dsbp_env.envs.parallel import parallel_env
+from dsbp_env.envs.scenario_source import ScenarioLike
+
+HELD_OUT_SEED = 1_000_000  # evaluation seeds start here (training resets never use them)
+
+
+def rollout_stats(policy: Policy, scenario: ScenarioLike, episodes: int, *, seed: int = 0,
+                  env_config: Mapping[str, Any] | None = None) -> dict[str, Any]:
+    """Per-car and per-episode success, collision kinds and mean car return over ``episodes``."""
+    if isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 1:
+        raise ValueError(f"episodes must be an int >= 1, got {episodes!r}")
+    cfg = {**policy_env_overrides(policy), **(env_config or {})}
+    env = parallel_env(scenario, **cfg)
+    car_success: list[bool] = []
+    all_success: list[bool] = []
+    returns: list[float] = []
+    kinds: dict[str, int] = {"obstacle": 0, "vehicle": 0, "boundary": 0}
+    for e in range(episodes):
+        obs, _ = env.reset(seed=seed + e)
+        policy.reset(env, seed + e)
+        ret = dict.fromkeys(env.agents, 0.0)
+        reached = dict.fromkeys(env.agents, False)
+        while env.agents:
+            obs, rew, _term, _trunc, infos = env.step(policy.act(
+                {a: obs[a] for a in live_agents(obs, env)}, env))
+            for a, r in rew.items():
+                ret[a] += float(r)
+                reached[a] = reached[a] or bool(infos[a]["goal_reached"])
+                kind = infos[a]["collision"]
+                if kind is not None:
+                    kinds[kind] += 1
+        car_success += list(reached.values())
+        all_success.append(all(reached.values()))
+        returns += list(ret.values())
+    n_cars = len(car_success)
+    return {
+        "scenario": getattr(env.scenario, "name", str(scenario)) if not isinstance(
+            scenario, str) or scenario != "procedural" else "procedural",
+        "episodes": episodes,
+        "seed": seed,
+        "car_success_rate": round(float(np.mean(car_success)), 4),
+        "all_cars_success_rate": round(float(np.mean(all_success)), 4),
+        "collision_rate": {k: round(v / n_cars, 4) for k, v in kinds.items()},
+        "mean_car_return": round(float(np.mean(returns)), 3),
+    }
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Command line (see the module docstring); prints the statistics as JSON."""
+    import json
+
+    import torch
+
+    from agents.policies.registry import make_policy
+
+    parser = argparse.ArgumentParser(description="success statistics of a policy")
+    parser.add_argument("policy", help="a model zip, or a make_policy spec such as naive")
+    parser.add_argument("--scenario", default="procedural")
+    parser.add_argument("--episodes", type=int, default=100)
+    parser.add_argument("--seed", type=int, default=HELD_OUT_SEED)
+    parser.add_argument("--n-cars", type=int, default=2)
+    parser.add_argument("--n-obstacles", type=int, default=10)
+    args = parser.parse_args(argv)
+    torch.set_num_threads(1)
+    spec = f"sb3={args.policy}" if args.policy.endswith(".zip") else args.policy
+    policy = make_policy(spec, seed=args.seed)
+    env_config: dict[str, Any] = {"max_steps": 300}
+    if args.scenario == "procedural":
+        env_config |= {"n_vehicles": args.n_cars, "n_obstacles": args.n_obstacles}
+    stats = rollout_stats(policy, args.scenario, args.episodes, seed=args.seed,
+                          env_config=env_config)
+    print(json.dumps(stats))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

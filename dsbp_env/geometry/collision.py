@@ -209,14 +209,15 @@ class ObstacleSet:
         # Early exits, the common case for near misses: every pair has a separating line,
         # either a rectangle edge with all polygon vertices strictly outside it, or (below) a
         # convex-hull edge of the polygon with all rectangle corners strictly outside it.
-        separated = (d3.max(axis=2) < 0.0).any(axis=1)
+        # (d4 holds the same vertices as d3, so d34 can be tested as a whole.)
+        separated = (d34 < 0.0).all(axis=2).any(axis=1)
         if separated.all():
             return np.zeros(cars.size, dtype=bool)
         # d1, d2: orientation of each rectangle edge's endpoints w.r.t. each polygon edge
         # (> 0: on the polygon's inner side).
         table = self._edge_table[polys]  # (K, 5, V)
         d1 = r @ table[:, 0:2] + table[:, 2:3]  # (K, 4, V)
-        separated |= ((d1.max(axis=1) < 0.0) & self._hull_edge[polys]).any(axis=1)
+        separated |= ((d1 < 0.0).all(axis=1) & self._hull_edge[polys]).any(axis=1)
         if separated.all():
             return np.zeros(cars.size, dtype=bool)
         d2 = d1[:, _NEXT]

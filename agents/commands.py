@@ -1,23 +1,29 @@
-"""``dsbp`` subcommands contributed by ``agents`` (the main job ``demo``)."""
+"""``dsbp`` subcommands contributed by ``agents``: ``demo`` (the main job) and ``evaluate``."""
 
 from __future__ import annotations
 
 import argparse
-from pathlib import Path
 
 
 def _run_demo(args: argparse.Namespace) -> int:
-    from dsbp_env.studies.integrator_report import write_integrator_report
-    from dsbp_env.studies.integrator_study import run_integrator_study
+    from agents.demo import run_demo
 
-    out = Path(args.out) / "integrators"
-    write_integrator_report(run_integrator_study(progress=print), out)
-    print(f"demo: integrator study written to {out}")
-    return 0
+    return run_demo(args.out, seed=args.seed, episodes=args.episodes, workers=args.workers)
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    """Add ``dsbp demo``."""
-    demo = sub.add_parser("demo", help="the main job on the built-in default (writes results/)")
+    """Add ``dsbp demo`` and ``dsbp evaluate``."""
+    from agents.evaluation.command import add_parser
+
+    demo = sub.add_parser(
+        "demo", help="the main job: DSBP on narrow_passage, the expert in the env (writes "
+        "results/)", description="Plan DSBP on narrow_passage (four-panel figure), drive the "
+        "DSBP expert in the env (MP4), and evaluate it beside the naive and random baselines "
+        "(metrics table); everything goes to OUT/demo.")
     demo.add_argument("--out", default="results", help="output folder (default: results)")
+    demo.add_argument("--seed", type=int, default=0, help="planner / evaluation seed (default 0)")
+    demo.add_argument("--episodes", type=int, default=5,
+                      help="episodes per policy in the metrics table (default 5)")
+    demo.add_argument("--workers", type=int, default=1, help="worker processes (default 1)")
     demo.set_defaults(func=_run_demo)
+    add_parser(sub)

@@ -1,0 +1,97 @@
+"""``dsbp evaluate``: policies × scenarios → per-episode JSONL, summary CSV/JSON/Markdown, PNGs."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shlex
+import sys
+
+EXAMPLE = ("dsbp evaluate --scenario narrow_passage --scenario intersection --policy dsbp "
+           "--policy ppo --policy naive --policy random --episodes 20 --seed 0 --workers 2 "
+           "--out results/eval --video")
+
+
+def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
+    """Add ``dsbp evaluate`` to the subcommands."""
+    p = sub.add_parser(
+        "evaluate", help="compare policies (expert, RL models, baselines) on scenarios",
+        description="Run --episodes episodes of every --policy on every --scenario and write a "
+        "table per scenario and policy: success rate, per-car success, collision rates "
+        "(obstacle / vehicle / boundary), makespan, path length, minimum separation, episode "
+        "return and compute per decision. Files in --out: episodes.jsonl (one line per finished "
+        "episode, written at once), episodes.csv, summary.csv, summary.json, summary.md, "
+        "success_rate.png, outcomes.png, makespan.png, and with --video "
+        "videos/SCENARIO__POLICY.mp4 (the first episode).",
+        epilog=f"example: {EXAMPLE}")
+    p.add_argument("--scenario", action="append", required=True, metavar="NAME_OR_FILE",
+                   help="a built-in name, a scenario JSON file, 'procedural:V:O:SEED' (one "
+                   "procedural scenario) or 'procedural:N[:cars=C][:obstacles=O][:seed=S]' (N "
+                   "procedural scenarios, one table row; default 2 cars, 10 obstacles); repeat "
+                   "for several")
+    p.add_argument("--policy", action="append", required=True, metavar="SPEC",
+                   help="dsbp, naive, random, ppo, sac, bc (shipped models), ppo=PATH, sac=PATH, "
+                   "bc=PATH or sb3=PATH; repeat for several")
+    p.add_argument("--episodes", type=int, default=10,
+                   help="episodes per scenario and policy (default 10)")
+    p.add_argument("--seed", type=int, default=0, help="evaluation seed (default 0)")
+    p.add_argument("--workers", type=int, default=1,
+                   help="local worker processes (default 1); results do not depend on it")
+    p.add_argument("--out", default="results/eval", help="output folder (default results/eval)")
+    p.add_argument("--video", action="store_true",
+                   help="write an MP4 of the first episode per scenario and policy")
+    p.add_argument("--json", action="store_true",
+                   help="print the summary (rows and settings) as JSON on stdout")
+    p.add_argument("--max-steps", type=int, default=None,
+                   help="EnvConfig.max_steps of every env (default: the env's 500)")
+    p.add_argument("--resume", action="store_true",
+                   help="keep the finished episodes of an earlier cut-off run in --out")
+    p.add_argument("--no-figures", action="store_true", help="skip the PNG bar charts")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(func=run)
+    return p
+
+
+def run(args: argparse.Namespace) -> int:
+    """Execute ``dsbp evaluate`` (exit 0; bad input raises a ValueError -> exit 2)."""
+    from agents.evaluation.evaluate import evaluate
+    from agents.evaluation.report import markdown_table
+    from agents.evaluation.runner import EvaluationError
+
+    if args.episodes is None or args.episodes < 1:
+        raise ValueError(f"--episodes must be >= 1, got {args.episodes} (nothing to evaluate)")
+    if args.workers < 1:
+        raise ValueError(f"--workers must be >= 1, got {args.workers}")
+    if args.seed < 0:
+        raise ValueError(f"--seed must be >= 0, got {args.seed}")
+    env: dict[str, int] = {}
+    if args.max_steps is not None:
+        if args.max_steps < 1:
+            raise ValueError(f"--max-steps must be >= 1, got {args.max_steps}")
+        env["max_steps"] = args.max_steps
+    command = "dsbp evaluate " + " ".join(
+        shlex.quote(a) for a in (sys.argv[2:] if sys.argv[1:2] == ["evaluate"] else []))
+    try:
+        report = evaluate(args.scenario, args.policy, args.out, episodes=args.episodes,
+                          seed=args.seed, workers=args.workers, video=args.video,
+                          figures=not args.no_figures, progress=not args.no_progress,
+                          resume=args.resume, env=env, command=command.strip())
+    except EvaluationError as exc:
+        print(f"dsbp evaluate: {exc}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print(f"dsbp evaluate: interrupted; the finished episodes are in {args.out}/"
+              "episodes.jsonl (rerun with --resume to complete them)", file=sys.stderr)
+        return 130
+    if args.json:
+        print(json.dumps(report.document, allow_nan=False))
+    else:
+        print(markdown_table(report.rows), end="")
+        for kind, path in report.files.items():
+            print(f"{kind}: {path}")
+    return 0
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add ``dsbp evaluate`` (the ``register(subparsers)`` convention of the CLI modules)."""
+    add_parser(sub)

@@ -1,0 +1,418 @@
+"""Run the episodes of (scenario, policy, seed) on several local processes, streaming to disk.
+
+Determinism: every episode is a pure function of (scenario, env config, policy, episode seed).
+The episode seed is derived from the evaluation seed, the scenario group's name, the scenario's
+index in the group and the episode index (``episode_seed``), NOT from the policy (every policy
+meets the same seeds) and not from the worker that runs it, so the results (everything but the
+wall-clock timings) are identical whatever ``workers`` is. Each worker process builds its own
+policies from their specs and caches them and the envs between episodes; torch runs
+single-threaded in the evaluation (also with one worker), so that SB3 outputs do not depend on
+the thread count.
+
+Durability: the main process appends each finished episode as one JSON line to
+``episodes.jsonl`` and flushes it at once, so an evaluation cut off part way (an error, Ctrl-C,
+a killed job) leaves every finished episode on disk; ``load_episodes`` reads such a file (a
+truncated last line is skipped) and ``resume=True`` runs only the missing episodes.
+"""
+
+from __future__ import annotations
+
+import json
+import multiprocessing
+import os
+import sys
+import zlib
+from collections import OrderedDict
+from collections.abc import Callable, Iterator, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from agents.evaluation.metrics import EpisodeMetrics
+from agents.evaluation.scenarios import ScenarioGroup
+from agents.policies.protocol import Policy, policy_env_overrides
+
+EPISODES_FILE = "episodes.jsonl"
+VIDEOS_DIR = "videos"
+_ENV_CACHE_SIZE = 8
+
+
+class EvaluationError(RuntimeError):
+    """An episode failed; the finished episodes are on disk (``path``)."""
+
+    def __init__(self, message: str, path: Path | None = None, finished: int = 0) -> None:
+        super().__init__(message)
+        self.path = path
+        self.finished = finished
+
+
+@dataclass(frozen=True)
+class PolicyEntry:
+    """One evaluated policy: a ``make_policy`` spec, or a picklable zero-argument factory.
+
+    ``label`` is the column name in the tables (default: the built policy's ``name``).
+    """
+
+    spec: str | None = None
+    factory: Callable[[], Policy] | None = None
+    label: str = ""
+
+    def __post_init__(self) -> None:
+        if (self.spec is None) == (self.factory is None):
+            raise ValueError("PolicyEntry needs exactly one of spec (e.g. 'ppo=PATH') or factory")
+
+    def build(self) -> Policy:
+        """A fresh policy (``make_policy(spec)`` or ``factory()``)."""
+        if self.factory is not None:
+            return self.factory()
+        from agents.policies.registry import make_policy
+
+        assert self.spec is not None
+        try:
+            return make_policy(self.spec)
+        except ImportError as exc:
+            raise ValueError(f"policy {self.spec!r} is not available: {exc} (is its package "
+                             "installed? SB3 models need the rl extra: pip install 'dsbp[rl]')"
+                             ) from exc
+
+
+@dataclass(frozen=True)
+class EvaluationConfig:
+    """How many episodes, which seed, how many processes; ``env`` holds extra EnvConfig keys."""
+
+    episodes: int = 10  # episodes per (scenario, policy)
+    seed: int = 0  # evaluation seed (episode seeds derive from it)
+    workers: int = 1  # local processes (1: run in this process)
+    video: bool = False  # MP4 of the first episode per (scenario group, policy)
+    progress: bool = True  # tqdm progress bar on stderr
+    env: dict[str, Any] = field(default_factory=dict)  # EnvConfig keys for every env
+
+    def __post_init__(self) -> None:
+        for name, low in (("episodes", 1), ("seed", 0), ("workers", 1)):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int | np.integer):
+                raise TypeError(f"{name} must be an int, got {value!r}")
+            if value < low:
+                hint = " (nothing to evaluate)" if name == "episodes" else ""
+                raise ValueError(f"{name} must be >= {low}, got {value}{hint}")
+        if not isinstance(self.env, dict):
+            raise TypeError(f"env must be a dict of EnvConfig keys, got {type(self.env).__name__}")
+
+
+@dataclass(frozen=True)
+class Task:
+    """One episode to run."""
+
+    group: int  # index of the scenario group
+    scenario: int  # index of the scenario in the group
+    policy: int  # index of the policy entry
+    episode: int
+    seed: int
+    video: str | None = None  # video path (the first episode per group and policy)
+
+
+@dataclass
+class EvaluationResult:
+    """The finished episodes (sorted by group, scenario, policy, episode) and the files."""
+
+    groups: tuple[ScenarioGroup, ...]
+    labels: tuple[str, ...]
+    config: EvaluationConfig
+    episodes: list[EpisodeMetrics]
+    out_dir: Path
+    episodes_path: Path
+    videos: dict[tuple[str, str], Path] = field(default_factory=dict)  # (group, policy) -> mp4
+
+
+def episode_seed(seed: int, group: str, scenario_index: int, episode: int) -> int:
+    """The env/policy seed of one episode: a 32-bit hash of (seed, group, scenario, episode)."""
+    ss = np.random.SeedSequence(entropy=int(seed), spawn_key=(
+        zlib.crc32(group.encode("utf-8")), int(scenario_index), int(episode)))
+    return int(ss.generate_state(1, np.uint32)[0])
+
+
+def safe_name(text: str) -> str:
+    """``text`` reduced to characters that are safe in file names."""
+    out = "".join(c if c.isalnum() or c in "-_." else "_" for c in text)
+    return out.strip("._") or "x"
+
+
+def video_path(out_dir: Path, group: str, label: str) -> Path:
+    """Where the video of (group, policy) goes."""
+    return out_dir / VIDEOS_DIR / f"{safe_name(group)}__{safe_name(label)}.mp4"
+
+
+# ---------------------------------------------------------------------------- validation
+def prepare_policies(entries: Sequence[PolicyEntry], groups: Sequence[ScenarioGroup],
+                     env_config: dict[str, Any] | None = None) -> tuple[str, ...]:
+    """Build every policy once and check it against every scenario group; returns the labels.
+
+    Raises a ValueError naming the policy (unknown name, missing model file, a model whose
+    observation or action space does not match the scenario's env, a label given twice).
+    """
+    from dsbp_env.envs.parallel import parallel_env
+
+    if not entries:
+        raise ValueError("give at least one --policy (e.g. --policy naive --policy dsbp)")
+    labels: list[str] = []
+    for entry in entries:
+        policy = entry.build()
+        label = entry.label or str(getattr(policy, "name", "")) or (entry.spec or "policy")
+        if label in labels:
+            raise ValueError(f"policy {label!r} is given twice; give each policy once")
+        labels.append(label)
+        check = getattr(policy, "check_env", None)
+        for group in groups:
+            env = parallel_env(group.scenarios[0], **_env_kwargs(env_config, policy))
+            try:
+                if callable(check):
+                    try:
+                        check(env)
+                    except ValueError as exc:
+                        raise ValueError(f"policy {label!r} does not fit scenario "
+                                         f"{group.name!r}: {exc}") from None
+            finally:
+                env.close()
+    return tuple(labels)
+
+
+def _env_kwargs(env_config: dict[str, Any] | None, policy: Policy) -> dict[str, Any]:
+    return {**(env_config or {}), **policy_env_overrides(policy)}
+
+
+def make_tasks(groups: Sequence[ScenarioGroup], labels: Sequence[str], config: EvaluationConfig,
+               out_dir: Path) -> list[Task]:
+    """Every episode of the evaluation, in (group, scenario, policy, episode) order."""
+    tasks: list[Task] = []
+    for g, group in enumerate(groups):
+        for s in range(len(group.scenarios)):
+            for p, label in enumerate(labels):
+                for e in range(config.episodes):
+                    video = (str(video_path(out_dir, group.name, label))
+                             if config.video and s == 0 and e == 0 else None)
+                    tasks.append(Task(g, s, p, e, episode_seed(config.seed, group.name, s, e),
+                                      video))
+    return tasks
+
+
+# ---------------------------------------------------------------------------- workers
+class _Worker:
+    """Per-process state: the groups, the policy entries, and caches of policies and envs."""
+
+    def __init__(self, groups: Sequence[ScenarioGroup], entries: Sequence[PolicyEntry],
+                 labels: Sequence[str], env_config: dict[str, Any]) -> None:
+        self.groups = tuple(groups)
+        self.entries = tuple(entries)
+        self.labels = tuple(labels)
+        self.env_config = dict(env_config)
+        self.policies: dict[int, Policy] = {}
+        self.envs: OrderedDict[tuple[int, int, int, bool], Any] = OrderedDict()
+
+    def policy(self, p: int) -> Policy:
+        if p not in self.policies:
+            policy = self.entries[p].build()
+            if "torch" in sys.modules:  # same numerics with any number of workers
+                sys.modules["torch"].set_num_threads(1)
+            self.policies[p] = policy
+        return self.policies[p]
+
+    def env(self, task: Task, policy: Policy) -> Any:
+        from dsbp_env.envs.parallel import parallel_env
+
+        render = task.video is not None
+        key = (task.group, task.scenario, task.policy, render)
+        env = self.envs.get(key)
+        if env is None:
+            scenario = self.groups[task.group].scenarios[task.scenario]
+            env = parallel_env(scenario, render_mode="rgb_array" if render else None,
+                               **_env_kwargs(self.env_config, policy))
+            self.envs[key] = env
+            while len(self.envs) > _ENV_CACHE_SIZE:
+                _, old = self.envs.popitem(last=False)
+                old.close()
+        else:
+            self.envs.move_to_end(key)
+        return env
+
+    def run(self, task: Task) -> EpisodeMetrics:
+        from agents.evaluation.episode import run_episode, run_episode_video
+
+        policy = self.policy(task.policy)
+        env = self.env(task, policy)
+        kwargs = {"group": self.groups[task.group].name, "scenario_index": task.scenario,
+                  "episode": task.episode, "label": self.labels[task.policy]}
+        if task.video is not None:
+            Path(task.video).parent.mkdir(parents=True, exist_ok=True)
+            return run_episode_video(env, policy, task.seed, task.video, **kwargs)
+        return run_episode(env, policy, task.seed, **kwargs)
+
+    def close(self) -> None:
+        for env in self.envs.values():
+            env.close()
+        self.envs.clear()
+
+
+_STATE: _Worker | None = None
+
+
+def _init_worker(groups: Sequence[ScenarioGroup], entries: Sequence[PolicyEntry],
+                 labels: Sequence[str], env_config: dict[str, Any]) -> None:
+    global _STATE
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+    os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")
+    _STATE = _Worker(groups, entries, labels, env_config)
+
+
+def _run_task(task: Task) -> tuple[Task, EpisodeMetrics | None, str | None]:
+    """Run one task in a worker; an exception comes back as text (the main process reports)."""
+    assert _STATE is not None
+    try:
+        return task, _STATE.run(task), None
+    except Exception as exc:  # reported by the main process, which stops the evaluation
+        return task, None, f"{type(exc).__name__}: {exc}"
+
+
+# ---------------------------------------------------------------------------- files
+def load_episodes(path: str | os.PathLike[str]) -> list[EpisodeMetrics]:
+    """The episodes of an ``episodes.jsonl`` file; an incomplete LAST line is skipped.
+
+    A malformed line elsewhere raises a ValueError naming the line.
+    """
+    path = Path(path)
+    lines = path.read_text(encoding="utf-8").split("\n")
+    out: list[EpisodeMetrics] = []
+    for number, line in enumerate(lines, start=1):
+        if not line.strip():
+            continue
+        try:
+            out.append(EpisodeMetrics.from_dict(json.loads(line)))
+        except (json.JSONDecodeError, ValueError) as exc:
+            if number == len(lines):  # written when the run was cut off
+                break
+            raise ValueError(f"{path}: line {number} is not an episode record: {exc}") from None
+    return out
+
+
+def _write_jsonl(path: Path, records: Sequence[EpisodeMetrics]) -> None:
+    from dsbp_env.scenarios.atomic import atomic_output
+
+    with atomic_output(path) as tmp, open(tmp, "w", encoding="utf-8") as fh:
+        for m in records:
+            fh.write(json.dumps(m.to_dict(), allow_nan=False) + "\n")
+
+
+# ---------------------------------------------------------------------------- main loop
+def run_evaluation(groups: Sequence[ScenarioGroup], entries: Sequence[PolicyEntry],
+                   config: EvaluationConfig, out_dir: str | os.PathLike[str], *,
+                   resume: bool = False, labels: Sequence[str] | None = None
+                   ) -> EvaluationResult:
+    """Run every (scenario, policy, episode) and return the sorted episodes.
+
+    Writes ``out_dir/episodes.jsonl`` as episodes finish (and videos under ``out_dir/videos``
+    with ``config.video``). ``labels`` skips the validation of ``prepare_policies`` when the
+    caller has done it. With ``resume``, the episodes of an earlier run of the same evaluation
+    found in ``episodes.jsonl`` are kept and only the missing ones are run. On a failing
+    episode the pool is stopped and an ``EvaluationError`` names the episode.
+    """
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    groups = tuple(groups)
+    entries = tuple(entries)
+    if not groups:
+        raise ValueError("give at least one --scenario")
+    if labels is None:
+        labels = prepare_policies(entries, groups, config.env)
+    labels = tuple(labels)
+    tasks = make_tasks(groups, labels, config, out)
+    path = out / EPISODES_FILE
+    done: dict[tuple[str, int, str, int], EpisodeMetrics] = {}
+    if resume and path.is_file():
+        wanted = {(groups[t.group].name, t.scenario, labels[t.policy], t.episode): t.seed
+                  for t in tasks}
+        for m in load_episodes(path):
+            if wanted.get(m.key) == m.seed:
+                done[m.key] = m
+    _write_jsonl(path, [done[k] for k in sorted(done)])
+    videos = {(groups[t.group].name, labels[t.policy]): Path(t.video) for t in tasks
+              if t.video is not None}
+    todo = [t for t in tasks
+            if (groups[t.group].name, t.scenario, labels[t.policy], t.episode) not in done
+            or (t.video is not None and not Path(t.video).is_file())]
+    results = dict(done)
+    with open(path, "a", encoding="utf-8") as fh, _progress(config, len(tasks),
+                                                             len(tasks) - len(todo)) as bar:
+        for task, metrics, error in _execute(todo, groups, entries, labels, config):
+            if error is not None or metrics is None:
+                group = groups[task.group]
+                raise EvaluationError(
+                    f"episode {task.episode} of policy {labels[task.policy]!r} on scenario "
+                    f"{group.scenarios[task.scenario].name!r} (group {group.name!r}, seed "
+                    f"{task.seed}) failed: {error}; the {len(results)} finished episodes are in "
+                    f"{path}", path, len(results))
+            if metrics.key not in results:
+                fh.write(json.dumps(metrics.to_dict(), allow_nan=False) + "\n")
+                fh.flush()
+            results[metrics.key] = metrics
+            bar.update(1)
+    episodes = [results[k] for k in sorted(results, key=_sort_key(groups, labels))]
+    return EvaluationResult(groups, labels, config, episodes, out, path, videos)
+
+
+def _sort_key(groups: Sequence[ScenarioGroup], labels: Sequence[str]
+              ) -> Callable[[tuple[str, int, str, int]], tuple[int, int, int, int]]:
+    g_index = {g.name: i for i, g in enumerate(groups)}
+    p_index = {label: i for i, label in enumerate(labels)}
+    return lambda k: (g_index[k[0]], k[1], p_index[k[2]], k[3])
+
+
+def _execute(tasks: Sequence[Task], groups: tuple[ScenarioGroup, ...],
+             entries: tuple[PolicyEntry, ...], labels: tuple[str, ...],
+             config: EvaluationConfig) -> Iterator[tuple[Task, EpisodeMetrics | None, str | None]]:
+    """Results of ``tasks`` as they finish (in this process, or on a pool of workers)."""
+    global _STATE
+    if not tasks:
+        return
+    workers = min(config.workers, len(tasks))
+    if workers == 1:
+        previous = _STATE
+        _STATE = _Worker(groups, entries, labels, config.env)
+        try:
+            for task in tasks:
+                yield _run_task(task)
+        finally:
+            _STATE.close()
+            _STATE = previous
+        return
+    ctx = multiprocessing.get_context("spawn")
+    pool = ctx.Pool(workers, initializer=_init_worker,
+                    initargs=(groups, entries, labels, config.env))
+    try:
+        yield from pool.imap_unordered(_run_task, tasks, chunksize=1)
+        pool.close()
+    finally:
+        pool.terminate()
+        pool.join()
+
+
+class _NoBar:
+    def update(self, n: int) -> None:
+        del n
+
+    def __enter__(self) -> _NoBar:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        return None
+
+
+def _progress(config: EvaluationConfig, total: int, initial: int) -> Any:
+    if not config.progress:
+        return _NoBar()
+    try:
+        from tqdm import tqdm
+    except ImportError:
+        return _NoBar()
+    return tqdm(total=total, initial=initial, desc="evaluate", unit="episode", file=sys.stderr,
+                dynamic_ncols=True)

@@ -1,0 +1,125 @@
+"""The ``--scenario`` arguments of ``dsbp evaluate``: one scenario, or a set of procedural ones.
+
+=================================================== =============================================
+argument                                            scenarios (one table row)
+=================================================== =============================================
+``narrow_passage`` (any built-in name)              that built-in scenario
+``path/to/file.json``                               the scenario in that file
+``procedural:N_VEHICLES:N_OBSTACLES:SEED``          one procedural scenario (``load_scenario``)
+``procedural:N``                                    N procedural scenarios, seeds 0 … N-1, with
+                                                    2 cars and 10 obstacles (the distribution the
+                                                    RL baselines train on)
+``procedural:N:cars=C:obstacles=O:seed=S``          N procedural scenarios with C cars, O
+                                                    obstacles, seeds S … S+N-1 (any subset of the
+                                                    keys, in any order)
+=================================================== =============================================
+
+A procedural set is ONE table row (group) named ``procedural<N>_c<C>_o<O>`` (plus ``_s<S>``
+when S is not 0); every scenario of the set gets ``--episodes`` episodes. Its scenarios do not
+depend on the evaluation's ``--seed``, so runs with other seeds drive the same maps.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from dsbp_env.scenarios.scenario import Scenario
+
+PROCEDURAL_PREFIX = "procedural:"
+PROCEDURAL_DEFAULTS: dict[str, int] = {"cars": 2, "obstacles": 10, "seed": 0}
+
+
+@dataclass(frozen=True)
+class ScenarioGroup:
+    """The scenarios of one ``--scenario`` argument (one row per policy in the tables)."""
+
+    name: str  # row label
+    spec: str  # the argument as given
+    scenarios: tuple[Scenario, ...]
+
+    @property
+    def n_cars(self) -> tuple[int, ...]:
+        """Number of cars of each scenario."""
+        return tuple(s.n_vehicles for s in self.scenarios)
+
+
+def parse_procedural_set(spec: str) -> tuple[int, dict[str, int]] | None:
+    """``(N, {"cars", "obstacles", "seed"})`` of a ``procedural:N[:key=value…]`` set, or None.
+
+    Returns None for anything else (including the single-scenario form with three integers).
+    A malformed set raises a ValueError naming the bad part.
+    """
+    if not spec.startswith(PROCEDURAL_PREFIX):
+        return None
+    parts = spec[len(PROCEDURAL_PREFIX):].split(":")
+    if len(parts) == 3 and all(p.strip().lstrip("-").isdigit() for p in parts):
+        return None  # procedural:N_VEHICLES:N_OBSTACLES:SEED, one scenario
+    try:
+        count = int(parts[0])
+    except ValueError:
+        raise ValueError(
+            f"scenario {spec!r}: 'procedural:N' needs an integer N of scenarios, got "
+            f"{parts[0]!r} (or use 'procedural:N_VEHICLES:N_OBSTACLES:SEED' for one scenario)"
+        ) from None
+    if count < 1:
+        raise ValueError(f"scenario {spec!r}: the number of procedural scenarios must be >= 1")
+    options = dict(PROCEDURAL_DEFAULTS)
+    for part in parts[1:]:
+        key, sep, value = part.partition("=")
+        key = key.strip()
+        if not sep or key not in PROCEDURAL_DEFAULTS:
+            raise ValueError(
+                f"scenario {spec!r}: bad option {part!r}; use key=value with keys "
+                f"{', '.join(PROCEDURAL_DEFAULTS)} (e.g. 'procedural:50:cars=4:obstacles=20')"
+            )
+        try:
+            options[key] = int(value)
+        except ValueError:
+            raise ValueError(f"scenario {spec!r}: option {key!r} needs an integer, got "
+                             f"{value!r}") from None
+    low = {"cars": 1, "obstacles": 0, "seed": 0}
+    for key, minimum in low.items():
+        if options[key] < minimum:
+            raise ValueError(f"scenario {spec!r}: {key} must be >= {minimum}, got {options[key]}")
+    return count, options
+
+
+def resolve_scenario(spec: str) -> ScenarioGroup:
+    """The ``ScenarioGroup`` of one ``--scenario`` argument (module table)."""
+    if not isinstance(spec, str) or not spec.strip():
+        raise ValueError(f"--scenario needs a built-in name, a JSON file or 'procedural:N', "
+                         f"got {spec!r}")
+    spec = spec.strip()
+    proc = parse_procedural_set(spec)
+    if proc is not None:
+        from dsbp_env.scenarios.procedural import procedural_scenario
+
+        count, opt = proc
+        scenarios = tuple(procedural_scenario(opt["cars"], opt["obstacles"], opt["seed"] + k)
+                          for k in range(count))
+        name = f"procedural{count}_c{opt['cars']}_o{opt['obstacles']}"
+        if opt["seed"]:
+            name += f"_s{opt['seed']}"
+        return ScenarioGroup(name, spec, scenarios)
+    from dsbp_env.scenarios.io import load_scenario
+
+    scenario = load_scenario(spec)
+    return ScenarioGroup(scenario.name, spec, (scenario,))
+
+
+def check_unique(groups: tuple[ScenarioGroup, ...]) -> tuple[ScenarioGroup, ...]:
+    """``groups`` if there is at least one and no name is used twice, else a ValueError."""
+    if not groups:
+        raise ValueError("give at least one --scenario (e.g. --scenario narrow_passage)")
+    seen: dict[str, str] = {}
+    for g in groups:
+        if g.name in seen:
+            raise ValueError(f"scenario {g.name!r} is given twice (--scenario {seen[g.name]!r} "
+                             f"and {g.spec!r}); give each once")
+        seen[g.name] = g.spec
+    return groups
+
+
+def resolve_scenarios(specs: list[str] | tuple[str, ...]) -> tuple[ScenarioGroup, ...]:
+    """Every ``--scenario`` argument resolved; a scenario named twice raises a ValueError."""
+    return check_unique(tuple(resolve_scenario(s) for s in specs))

@@ -6,7 +6,6 @@ Only drawing here; the numbers come from ``agents.evaluation.report.summarize``.
 from __future__ import annotations
 
 import os
-import tempfile
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -39,17 +38,16 @@ def _layout(rows: Sequence[dict[str, Any]]) -> tuple[list[str], list[str], dict[
 
 
 def _save(fig: Any, path: Path, dpi: int = 100) -> Path:
+    """Write ``fig`` as PNG atomically (temp file, then ``os.replace``) and close it."""
+    from dsbp_env.scenarios.atomic import atomic_output
+
     plt = _pyplot()
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}.", suffix=".png", dir=path.parent)
-    os.close(fd)
     try:
-        fig.savefig(tmp, dpi=dpi, bbox_inches="tight")
-        os.replace(tmp, path)
+        with atomic_output(path) as tmp:
+            fig.savefig(tmp, dpi=dpi, bbox_inches="tight", format="png")
     finally:
         plt.close(fig)
-        if os.path.exists(tmp):
-            os.remove(tmp)
     return path
 
 

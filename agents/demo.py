@@ -1,0 +1,105 @@
+"""``dsbp demo``: the main job on the built-in default scenario ``narrow_passage``.
+
+1. Plan every car with DSBP (the plan the DSBP expert makes at the start of the first
+   evaluation episode) and write the paper's four-panel figure.
+2. Drive the expert (``DSBPExpert``) in the env beside the naive and random baselines for a few
+   seeded episodes; write the metrics table (Markdown, CSV, JSON), the bar charts and an MP4 of
+   the first episode of every policy.
+3. Print a summary.
+
+Everything goes to ``OUT/demo/``. If the expert is not installed, the plan comes from
+``DSBPPlanner`` directly and only the baselines are driven (the summary says so).
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from pathlib import Path
+from typing import Any
+
+SCENARIO = "narrow_passage"
+BASELINES: tuple[str, ...] = ("naive", "random")
+
+
+def _expert_available() -> bool:
+    try:
+        import agents.expert  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+def plan_first_episode(scenario: str, seed: int) -> tuple[Any, Any, str]:
+    """(scenario, DSBPResult, source) of the plan the expert makes at the start of an episode.
+
+    ``seed`` is the episode seed (the expert re-seeds from it, so this is the plan the
+    evaluation's episode drives). Without the expert, ``DSBPPlanner(seed=seed)`` plans.
+    """
+    from dsbp_env.envs.parallel import parallel_env
+
+    if _expert_available():
+        from agents.policies.registry import make_policy
+
+        env = parallel_env(scenario)
+        try:
+            env.reset(seed=seed)
+            expert = make_policy("dsbp")
+            expert.reset(env, seed=seed)
+            outcome = getattr(expert, "outcome", None)
+            if outcome is not None:
+                return outcome.request.scenario, outcome.result, "DSBP expert"
+        finally:
+            env.close()
+    from dsbp_env.scenarios.io import load_scenario
+    from planners.dsbp import DSBPPlanner
+    from planners.result import Budget
+
+    sc = load_scenario(scenario)
+    return sc, DSBPPlanner(seed=seed).solve(sc, Budget(max_seconds=5.0)), "DSBPPlanner"
+
+
+def run_demo(out: str | os.PathLike[str] = "results", *, seed: int = 0, episodes: int = 5,
+             workers: int = 1, progress: bool = True) -> int:
+    """Run the demo into ``out/demo``; returns the exit code (0)."""
+    from agents.evaluation.evaluate import evaluate
+    from agents.evaluation.report import markdown_table
+    from agents.evaluation.runner import episode_seed
+    from planners.figures.four_panel import write_four_panel
+    from planners.separation import min_separation
+
+    if isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 1:
+        raise ValueError(f"--episodes must be >= 1, got {episodes!r}")
+    folder = Path(out) / "demo"
+    folder.mkdir(parents=True, exist_ok=True)
+    t0 = time.perf_counter()
+    expert = _expert_available()
+    # 1. the plan of the first episode (the same seed as the evaluation's episode 0)
+    scenario, result, source = plan_first_episode(SCENARIO, episode_seed(seed, SCENARIO, 0, 0))
+    figure = write_four_panel(scenario, result, folder / f"four_panel_{SCENARIO}.png")
+    trajs = [tr for tr in result.trajectories if tr is not None]
+    sep = min_separation(trajs) if len(trajs) >= 2 else float("inf")
+    # 2. the expert and the baselines in the env
+    policies = (("dsbp",) if expert else ()) + BASELINES
+    report = evaluate([SCENARIO], list(policies), folder, episodes=episodes, seed=seed,
+                      workers=workers, video=True, progress=progress,
+                      command=f"dsbp evaluate --scenario {SCENARIO} "
+                      + " ".join(f"--policy {p}" for p in policies)
+                      + f" --episodes {episodes} --seed {seed} --video --out {folder}")
+    # 3. summary
+    print(f"demo: {SCENARIO}, {scenario.n_vehicles} cars")
+    print(f"plan ({source}): {result.status.value} in {result.seconds:.2f} s; maneuver times "
+          + ", ".join(f"{tr.t_end:.1f} s" for tr in trajs)
+          + (f"; planned min separation {sep:.2f} m" if sep != float("inf") else ""))
+    if not expert:
+        print("note: agents.expert is not available, so only the baselines were driven")
+    print()
+    print(markdown_table(report.rows), end="")
+    print()
+    print(f"four-panel figure: {figure}")
+    for (_group, label), path in report.result.videos.items():
+        print(f"video ({label}): {path}")
+    print(f"metrics table: {report.files['markdown']} (also {report.files['csv'].name}, "
+          f"{report.files['json'].name}, episodes.jsonl)")
+    print(f"demo finished in {time.perf_counter() - t0:.1f} s")
+    return 0

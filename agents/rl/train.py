@@ -135,6 +135,11 @@ def train(config: TrainConfig, out: str | os.PathLike[str], *, progress_bar: boo
         from agents.rl.bc import train_bc
 
         return train_bc(config, out, progress_bar=progress_bar, write_figure=write_figure)
+    if tensorboard is not None:
+        import importlib.util
+
+        if importlib.util.find_spec("tensorboard") is None:
+            raise ValueError("--tensorboard needs the tensorboard package: pip install tensorboard")
     stem = model_stem(out)
     stem.parent.mkdir(parents=True, exist_ok=True)
     monitor = stem.with_name(stem.name + ".monitor.csv")

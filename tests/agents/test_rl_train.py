@@ -110,10 +110,15 @@ def test_cli_train_and_errors(tmp_path, capsys) -> None:
     from agents.cli import main
 
     out = tmp_path / "cli_ppo"
+    import importlib.util
+
+    tb = ["--tensorboard", str(tmp_path / "tb")] if importlib.util.find_spec("tensorboard") else []
     code = main(["train", "--algo", "ppo", "--timesteps", "64", "--out", str(out), "--n-envs",
                  "1", "--n-obstacles", "2", "--net-arch", "16", "--no-progress",
-                 "--checkpoint-every", "0", "--env", '{"max_steps": 50}'])
+                 "--checkpoint-every", "0", "--env", '{"max_steps": 50}', *tb])
     assert code == 0
+    if tb:
+        assert list((tmp_path / "tb").glob("cli_ppo_1/events.out.tfevents.*"))
     text = capsys.readouterr().out
     assert "samples/s" in text and (tmp_path / "cli_ppo.zip").is_file()
     data = json.loads((tmp_path / "cli_ppo.json").read_text())

@@ -12,7 +12,8 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from dsbp_env.geometry.segments import validate_polygon
+from dsbp_env.geometry.convex import convex_pieces
+from dsbp_env.geometry.segments import check_simple, validate_polygon
 
 _NEXT = np.array([1, 2, 3, 0])
 _ALL4 = 0x01010101  # four True bytes read as one uint32 (any byte order)
@@ -60,16 +61,17 @@ def _counter_clockwise(poly: NDArray[np.float64]) -> NDArray[np.float64]:
 class ObstacleSet:
     """Static polygon obstacles (convex or not) inside rectangular bounds, built once per scenario.
 
-    A rectangle hits a polygon iff one of its edges intersects a polygon edge (touching
-    counts), or a rectangle corner lies inside the polygon (crossing number), or a polygon
-    vertex lies inside the rectangle. An axis-aligned bounding-box prefilter keeps only nearby
-    (car, polygon) pairs, and two cheap separating-line tests settle most near misses before
-    the full test, so the cost stays small with many obstacles. Rectangles are given by their
-    corners ``(N, 4, 2)``, counter-clockwise (as ``footprint_corners`` returns them).
+    Each polygon is split once into convex pieces (ear clipping + Hertel-Mehlhorn merging);
+    a rectangle hits a polygon iff it meets one of its pieces, which the separating-axis
+    theorem decides exactly (edge crossings, touching and containment either way included).
+    An axis-aligned bounding-box prefilter on the pieces keeps only nearby (car, piece) pairs,
+    so the cost stays small with many obstacles. Rectangles are given by their corners
+    ``(N, 4, 2)``, counter-clockwise (as ``footprint_corners`` returns them).
 
     Args:
         polygons: sequence of ``(M_i, 2)`` vertex arrays (``M_i >= 3``, simple, not closed,
-            either orientation; ``polygons`` stores them counter-clockwise).
+            either orientation; ``polygons`` stores them counter-clockwise, without repeated
+            vertices).
         bounds: ``(x_min, y_min, x_max, y_max)`` [m].
 
     Attributes ``segments (S, 2, 2)`` (obstacle edges, then the 4 boundary edges, each with
@@ -85,15 +87,53 @@ class ObstacleSet:
             _counter_clockwise(validate_polygon(p, f"polygons[{i}]"))
             for i, p in enumerate(polygons)
         )
-        for p in polys:
+        for i, p in enumerate(polys):
+            check_simple(p, f"polygons[{i}]")
             p.setflags(write=False)
         self.polygons: tuple[NDArray[np.float64], ...] = polys
         n_poly = len(polys)
         n_vert = max((len(p) for p in polys), default=1)
-        self._n_vert = n_vert
 
-        # Padded vertex/edge tables (P, V): padding repeats vertex 0 (zero-length edges, which
-        # never intersect anything and never cross a ray).
+        # Convex pieces (SAT is exact on convex sets): (Q, W) padded tables; a padding vertex
+        # repeats vertex 0 (harmless for the vertex tests) and a padding edge has the constant
+        # orientation +1 (it never separates).
+        pieces: list[NDArray[np.float64]] = []
+        owner: list[int] = []
+        for i, p in enumerate(polys):
+            for piece in convex_pieces(p, f"polygons[{i}]"):
+                pieces.append(piece)
+                owner.append(i)
+        n_piece = len(pieces)
+        width = max((len(p) for p in pieces), default=1)
+        v0 = np.empty((n_piece, width, 2))
+        v1 = np.empty((n_piece, width, 2))
+        for k, p in enumerate(pieces):
+            m = len(p)
+            v0[k, :m] = p
+            v0[k, m:] = p[0]
+            v1[k, : m - 1] = p[1:]
+            v1[k, m - 1 :] = p[0]
+        ve = v1 - v0
+        # Orientation of piece vertex j w.r.t. rectangle edge i: [rex, rey] @ vertex_mat + c.
+        self._vertex_mat = np.stack((v0[..., 1], -v0[..., 0]), axis=1)  # (Q, 2, W)
+        # Orientation of rectangle corner i w.r.t. piece edge j: [rx, ry] @ rows 0-1 + row 2.
+        self._edge_mat = np.stack(
+            (-ve[..., 1], ve[..., 0], ve[..., 1] * v0[..., 0] - ve[..., 0] * v0[..., 1]), axis=1
+        )  # (Q, 3, W)
+        for k, p in enumerate(pieces):
+            self._edge_mat[k, :, len(p) :] = np.array([[0.0], [0.0], [1.0]])
+        self.piece_polygon: NDArray[np.intp] = np.array(owner, dtype=np.intp)
+        self.n_pieces: int = n_piece
+        if n_piece:
+            lo = np.array([p.min(axis=0) for p in pieces])
+            hi = np.array([p.max(axis=0) for p in pieces])
+        else:
+            lo = hi = np.zeros((0, 2))
+        # Piece AABBs stored as (-x_max, -y_max, x_min, y_min) so that a rectangle box
+        # (-x_min, -y_min, x_max, y_max) overlaps iff it is >= componentwise.
+        self._aabb_key = np.concatenate((-hi, lo), axis=1)
+
+        # Padded polygon tables (P, V) for the crossing number of points_in_obstacles.
         q0 = np.empty((n_poly, n_vert, 2))
         q1 = np.empty((n_poly, n_vert, 2))
         for i, p in enumerate(polys):
@@ -103,47 +143,22 @@ class ObstacleSet:
             q1[i, : m - 1] = p[1:]
             q1[i, m - 1 :] = p[0]
         qe = q1 - q0
-        # d3/d4 (rectangle edge vs polygon vertex) = [rex, rey] @ mat34 + c, shape (P, 2, 2V).
-        self._mat34 = np.concatenate(
-            (np.stack((q0[..., 1], -q0[..., 0]), axis=1), np.stack((q1[..., 1], -q1[..., 0]), 1)),
-            axis=2,
-        )
-        # Per-edge table (P, 5, V): rows 0-1 give d1 (polygon edge vs rectangle corner)
-        # = [rx, ry] @ rows[0:2] + row 2; rows 3-4 are y0, y1 for the crossing number.
-        self._edge_table = np.stack(
-            (
-                -qe[..., 1],
-                qe[..., 0],
-                qe[..., 1] * q0[..., 0] - qe[..., 0] * q0[..., 1],
-                q0[..., 1],
-                q1[..., 1],
-            ),
-            axis=1,
-        )
-        # Edges on the polygon's convex hull (all vertices on their inner side) are separating
-        # axes; padding edges are not.
-        self._hull_edge = np.zeros((n_poly, n_vert), dtype=bool)
-        for i, p in enumerate(polys):
-            e = np.roll(p, -1, axis=0) - p
-            side = e[:, None, 0] * (p[None, :, 1] - p[:, None, 1]) - e[:, None, 1] * (
-                p[None, :, 0] - p[:, None, 0]
-            )
-            self._hull_edge[i, : len(p)] = (side >= 0.0).all(axis=1) & (np.abs(e).sum(1) > 0)
         # Crossing-number tables for points_in_obstacles, (P, V).
         self._x0 = q0[..., 0].copy()
         self._y0 = q0[..., 1].copy()
         self._y1 = q1[..., 1].copy()
         self._ex = qe[..., 0].copy()
         self._ey = qe[..., 1].copy()
-        # AABBs stored as (-x_max, -y_max, x_min, y_min) so that a rectangle box
-        # (-x_min, -y_min, x_max, y_max) overlaps iff it is >= componentwise.
         if n_poly:
-            lo = np.array([p.min(axis=0) for p in polys])
-            hi = np.array([p.max(axis=0) for p in polys])
+            self.aabbs: NDArray[np.float64] = np.concatenate(
+                (
+                    np.array([p.min(axis=0) for p in polys]),
+                    np.array([p.max(axis=0) for p in polys]),
+                ),
+                axis=1,
+            )  # (P, 4): x_min, y_min, x_max, y_max
         else:
-            lo = hi = np.zeros((0, 2))
-        self.aabbs: NDArray[np.float64] = np.concatenate((lo, hi), axis=1)  # (P, 4)
-        self._aabb_key = np.concatenate((-hi, lo), axis=1)
+            self.aabbs = np.zeros((0, 4))
         x_min, y_min, x_max, y_max = self.bounds
         self._bounds_key = np.array([-x_min, -y_min, x_max, y_max])
 
@@ -162,6 +177,7 @@ class ObstacleSet:
         self.segment_vectors: NDArray[np.float64] = self.segments[:, 1] - self.segments[:, 0]
         for arr in (
             self.aabbs,
+            self.piece_polygon,
             self.segments,
             self.segment_polygon,
             self.segment_starts,
@@ -179,75 +195,58 @@ class ObstacleSet:
 
     # ---- narrow phase -------------------------------------------------------------------
     def _candidates(self, key: NDArray[np.float64]) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
-        """(car, polygon) index pairs whose bounding boxes overlap, sorted by car then polygon.
+        """(car, piece) index pairs whose bounding boxes overlap, sorted by car then piece.
 
         ``key`` is ``(N, 4)``: each rectangle's ``(-x_min, -y_min, x_max, y_max)``.
         """
-        ge = key[:, None, :] >= self._aabb_key[None, :, :]  # (N, P, 4) bool, C-contiguous
+        ge = key[:, None, :] >= self._aabb_key[None, :, :]  # (N, Q, 4) bool, C-contiguous
         # All four comparisons true <=> the 4 bytes read as one uint32 equal 0x01010101.
         overlap = ge.view(np.uint32)[..., 0] == _ALL4
         return np.nonzero(overlap)
 
     def _pairs_hit(
-        self, corners: NDArray[np.float64], cars: NDArray[np.intp], polys: NDArray[np.intp]
+        self, corners: NDArray[np.float64], cars: NDArray[np.intp], pieces: NDArray[np.intp]
     ) -> NDArray[np.bool_]:
-        """Exact rectangle/polygon test for K candidate pairs -> ``(K,)`` bool."""
+        """Exact rectangle/convex-piece test (separating axes) for K pairs -> ``(K,)`` bool.
+
+        Two convex sets are disjoint iff a line separates them strictly, and for polygons one
+        of their edge lines does: either all piece vertices lie strictly outside a rectangle
+        edge, or all rectangle corners lie strictly outside a piece edge. Contact is a hit.
+        """
         r = corners[cars]  # (K, 4, 2)
         re = r[:, _NEXT] - r  # rectangle edge vectors
-        if (re[:, 0, 0] * re[:, 1, 1] - re[:, 0, 1] * re[:, 1, 0] <= 0.0).any():
+        c = re[..., 1] * r[..., 0] - re[..., 0] * r[..., 1]  # cross(corner, edge)
+        if (c.sum(axis=1) <= 0.0).any():  # the shoelace sum is twice the signed area
             raise ValueError(
                 "corners must be counter-clockwise rectangles with positive area "
                 "(as footprint_corners returns them)"
             )
-        n_vert = self._n_vert
-        # d3, d4: orientation of each polygon edge's endpoints w.r.t. each rectangle edge
-        # (> 0: on the rectangle's inner side).
-        c = re[..., 1] * r[..., 0] - re[..., 0] * r[..., 1]
-        d34 = re @ self._mat34[polys] + c[..., None]  # (K, 4, 2V)
-        d3 = d34[..., :n_vert]
-        d4 = d34[..., n_vert:]
-        # Early exits, the common case for near misses: every pair has a separating line,
-        # either a rectangle edge with all polygon vertices strictly outside it, or (below) a
-        # convex-hull edge of the polygon with all rectangle corners strictly outside it.
-        # (d4 holds the same vertices as d3, so d34 can be tested as a whole.)
-        separated = (d34 < 0.0).all(axis=2).any(axis=1)
+        # Orientation of every piece vertex w.r.t. every rectangle edge (> 0: inner side).
+        d_rect = re @ self._vertex_mat[pieces] + c[..., None]  # (K, 4, W)
+        separated = (d_rect < 0.0).all(axis=2).any(axis=1)
         if separated.all():
-            return np.zeros(cars.size, dtype=bool)
-        # d1, d2: orientation of each rectangle edge's endpoints w.r.t. each polygon edge
-        # (> 0: on the polygon's inner side).
-        table = self._edge_table[polys]  # (K, 5, V)
-        d1 = r @ table[:, 0:2] + table[:, 2:3]  # (K, 4, V)
-        separated |= ((d1 < 0.0).all(axis=1) & self._hull_edge[polys]).any(axis=1)
-        if separated.all():
-            return np.zeros(cars.size, dtype=bool)
-        d2 = d1[:, _NEXT]
-        # Proper or touching crossing; d1 != d2 drops collinear pairs (and zero-length
-        # padding), whose contacts are always also seen by a non-collinear neighbour pair.
-        crossing = (d1 * d2 <= 0.0) & (d1 != d2) & (d3 * d4 <= 0.0)
-        hit = crossing.reshape(crossing.shape[0], -1).any(axis=1)
-        # Polygon vertex 0 inside the (convex) rectangle: inner side of all four edges.
-        hit |= (d3[..., 0] >= 0.0).all(axis=1)
-        # Rectangle corner 0 inside the polygon: crossing number of a ray towards +x; the
-        # orientation d1[:, 0] of corner 0 w.r.t. edge j tells on which side the edge passes.
-        py = r[:, 0, 1:2]
-        straddle = (table[:, 3] > py) != (table[:, 4] > py)
-        crosses = straddle & (d1[:, 0] * self._ey[polys] > 0.0)
-        hit |= np.logical_xor.reduce(crosses, axis=1)
-        return hit
+            return ~separated
+        # Orientation of every rectangle corner w.r.t. every piece edge (> 0: inner side).
+        table = self._edge_mat[pieces]  # (K, 3, W)
+        d_piece = r @ table[:, 0:2] + table[:, 2:3]  # (K, 4, W)
+        separated |= (d_piece < 0.0).all(axis=1).any(axis=1)
+        return ~separated
 
     def _obstacle_index(
         self, corners: NDArray[np.float64], key: NDArray[np.float64]
     ) -> NDArray[np.intp]:
         out = np.full(corners.shape[0], -1, dtype=np.intp)
-        if not self.polygons or corners.shape[0] == 0:
+        if not self.n_pieces or corners.shape[0] == 0:
             return out
-        cars, polys = self._candidates(key)
+        cars, pieces = self._candidates(key)
         if cars.size == 0:
             return out
-        hit = self._pairs_hit(corners, cars, polys)
+        hit = self._pairs_hit(corners, cars, pieces)
         if hit.any():
+            # Pieces are numbered polygon by polygon, so the first hit piece of each car
+            # belongs to its lowest-index hit polygon.
             hc = cars[hit]
-            hp = polys[hit]
+            hp = self.piece_polygon[pieces[hit]]
             first = np.ones(hc.size, dtype=bool)
             first[1:] = hc[1:] != hc[:-1]
             out[hc[first]] = hp[first]

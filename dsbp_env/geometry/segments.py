@@ -36,7 +36,8 @@ def segments_intersect(
 def validate_polygon(polygon: ArrayLike, name: str) -> NDArray[np.float64]:
     """Return ``polygon`` as a finite ``(M, 2)`` float array with ``M >= 3`` and non-zero area.
 
-    A closing vertex equal to the first one is dropped. Raises ``ValueError`` naming ``name``.
+    Consecutive repeated vertices (including a closing vertex equal to the first one) are
+    dropped. Raises ``ValueError`` naming ``name``.
     """
     try:
         poly = np.array(polygon, dtype=np.float64)
@@ -44,8 +45,8 @@ def validate_polygon(polygon: ArrayLike, name: str) -> NDArray[np.float64]:
         raise ValueError(f"{name} must be an (M, 2) array of (x, y) vertices: {exc}") from exc
     if poly.ndim != 2 or poly.shape[1] != 2:
         raise ValueError(f"{name} must have shape (M, 2) (x, y vertices), got shape {poly.shape}")
-    if poly.shape[0] > 3 and np.array_equal(poly[0], poly[-1]):
-        poly = poly[:-1]
+    if poly.shape[0] > 1:
+        poly = poly[(poly != np.roll(poly, 1, axis=0)).any(axis=1)]
     if poly.shape[0] < 3:
         raise ValueError(f"{name} needs at least 3 vertices, got {poly.shape[0]}")
     if not np.isfinite(poly).all():
@@ -56,6 +57,25 @@ def validate_polygon(polygon: ArrayLike, name: str) -> NDArray[np.float64]:
     if not abs(area) > 1e-12 * max(scale, 1e-300):
         raise ValueError(f"{name} has zero area (all vertices collinear or repeated)")
     return poly
+
+
+def check_simple(polygon: NDArray[np.float64], name: str) -> None:
+    """Raise ``ValueError`` naming ``name`` if two non-adjacent edges of ``polygon`` touch or
+    cross (a self-intersecting or self-touching polygon)."""
+    m = polygon.shape[0]
+    if m < 4:
+        return
+    a = polygon
+    b = np.roll(polygon, -1, axis=0)
+    hit = segments_intersect(a[:, None], b[:, None], a[None, :], b[None, :])
+    i, j = np.triu_indices(m, k=2)
+    keep = ~((i == 0) & (j == m - 1))  # the first and last edges are adjacent
+    bad = hit[i[keep], j[keep]]
+    if bad.any():
+        k = int(np.argmax(bad))
+        raise ValueError(
+            f"{name} is not simple: edges {int(i[keep][k])} and {int(j[keep][k])} intersect"
+        )
 
 
 def points_in_polygon(points: ArrayLike, polygon: ArrayLike) -> NDArray[np.bool_]:

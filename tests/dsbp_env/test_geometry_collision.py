@@ -15,6 +15,7 @@ from dsbp_env.geometry import (
     rect_pairs_overlap,
     segments_intersect,
 )
+from dsbp_env.geometry.convex import convex_pieces, is_convex
 
 L, W = 4.5, 1.8
 BOUNDS = (-100.0, -100.0, 100.0, 100.0)
@@ -384,3 +385,32 @@ def test_repeated_and_collinear_vertices() -> None:
     shp = shapely.Polygon(square)
     for pose, hit in zip(cases, got, strict=True):
         assert shp.intersects(shapely.Polygon(corners_of(pose)[0])) == hit
+
+
+def test_convex_pieces_partition_random_polygons() -> None:
+    rng = np.random.default_rng(21)
+    n_done = 0
+    for _ in range(300):
+        p = random_star_polygon(rng, int(rng.integers(3, 14)), np.zeros(2))
+        if not shapely.Polygon(p).is_valid:
+            continue
+        obs = ObstacleSet([p], BOUNDS)
+        poly = obs.polygons[0]
+        pieces = convex_pieces(poly)
+        assert all(is_convex(q) for q in pieces)
+        areas = sum(shapely.Polygon(q).area for q in pieces)
+        assert areas == pytest.approx(shapely.Polygon(poly).area, rel=1e-9)
+        union = shapely.union_all([shapely.Polygon(q) for q in pieces])
+        assert union.symmetric_difference(shapely.Polygon(poly)).area < 1e-9
+        n_done += 1
+    assert n_done > 100
+    assert len(convex_pieces(ObstacleSet([U_SHAPE], BOUNDS).polygons[0])) == 3
+
+
+def test_self_intersecting_polygon_rejected() -> None:
+    spiky = [(0, 0), (4, 0), (4, 4), (2, -2), (0, 4)]
+    with pytest.raises(ValueError, match=r"polygons\[1\] is not simple"):
+        ObstacleSet([U_SHAPE, spiky], BOUNDS)
+    touching = [(0, 0), (4, 0), (2, 2), (4, 4), (0, 4), (2, 2)]  # pinched at (2, 2)
+    with pytest.raises(ValueError, match=r"polygons\[0\] is not simple"):
+        ObstacleSet([touching], BOUNDS)

@@ -17,17 +17,21 @@ from it and spawns independent child seeds (``np.random.SeedSequence``) for the 
 
 from __future__ import annotations
 
+import math
 import time
-from dataclasses import dataclass, field, fields
+from collections.abc import Sequence
+from dataclasses import dataclass, field, fields, replace
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from dsbp_env.scenarios.scenario import Scenario
 from planners.problem import PlanningProblem
 from planners.result import Budget, PlannerStatus, PlanResult
 from planners.rrt import IRRTPlanner, RRTPlanner
 from planners.timed_trajectory import TimedTrajectory
+from planners.trajectory import Trajectory
 from planners.vt import VTConfig, VTPlanner, VTResult
 from planners.xobs import XObsGrid, compute_xobs
 
@@ -150,10 +154,20 @@ class DSBPPlanner:
         self.config = base
         self.rng = np.random.default_rng(seed)
 
-    def solve(self, scenario: Scenario, budget: Budget | None = None) -> DSBPResult:
-        """Plan and time every car of ``scenario`` within ``budget`` (default 5 s in total)."""
+    def solve(self, scenario: Scenario, budget: Budget | None = None,
+              start_speeds: Sequence[float] | NDArray[np.float64] | None = None) -> DSBPResult:
+        """Plan and time every car of ``scenario`` within ``budget`` (default 5 s in total).
+
+        ``start_speeds`` (optional, one per vehicle, [m/s] >= 0) are the cars' current speeds
+        v_x (e.g. when replanning from the env's states). With it, every VT timing starts at
+        the car's speed (top speed: its nominal speed), and the highest-priority car, if its
+        speed differs from the nominal one, gets the fastest profile that changes speed at
+        ``vt.a_max`` to the nominal speed. ``None`` (default): every car starts at its nominal
+        speed, as in the paper.
+        """
         if not isinstance(scenario, Scenario):
             raise TypeError(f"DSBP needs a Scenario, got {type(scenario).__name__}")
+        starts = _check_start_speeds(start_speeds, scenario)
         budget = budget if budget is not None else Budget()
         if not isinstance(budget, Budget):
             raise TypeError(f"budget must be a Budget, got {type(budget).__name__}")
@@ -210,8 +224,12 @@ class DSBPPlanner:
                 continue
             length, width = spec.params.length, spec.params.width
             if rank == 0:
-                tt = TimedTrajectory.constant_speed(res.path, spec.speed, length=length,
-                                                    width=width, vehicle=v)
+                if starts is None or abs(starts[v] - spec.speed) <= 1e-6:
+                    tt = TimedTrajectory.constant_speed(res.path, spec.speed, length=length,
+                                                        width=width, vehicle=v)
+                else:
+                    tt = _ramp_timing(res.path, float(starts[v]), spec.speed,
+                                      self.config.vt.a_max, length, width, v)
                 plans[v] = VehiclePlan(v, rank, res, tt)
                 timed.append(tt)
                 continue
@@ -228,6 +246,9 @@ class DSBPPlanner:
                 blocked_by = v
                 continue
             start_speed = spec.speed if vt_cfg.v_max is None else min(spec.speed, vt_cfg.v_max)
+            if starts is not None:  # top speed stays the nominal one, start at the car's speed
+                vt_cfg = replace(vt_cfg, v_max=start_speed)
+                start_speed = min(float(starts[v]), start_speed)
             ts = time.perf_counter()
             vt_res = VTPlanner(vt_cfg, seed=seeds[n + rank]).solve(
                 res.path, timed, sub, length=length, width=width, start_speed=start_speed,
@@ -252,6 +273,41 @@ class DSBPPlanner:
             failures=tuple(failures),
             scenario=scenario.name,
         )
+
+
+def _check_start_speeds(start_speeds: Sequence[float] | NDArray[np.float64] | None,
+                        scenario: Scenario) -> NDArray[np.float64] | None:
+    """The validated ``(n,)`` start speeds, or None."""
+    if start_speeds is None:
+        return None
+    arr = np.asarray(start_speeds, dtype=np.float64).reshape(-1)
+    if arr.shape != (scenario.n_vehicles,) or not np.all(np.isfinite(arr)) or np.any(arr < 0):
+        raise ValueError(
+            f"start_speeds must be {scenario.n_vehicles} finite speeds >= 0 m/s (one per "
+            f"vehicle of {scenario.name!r}), got {start_speeds!r}")
+    return arr
+
+
+def _ramp_timing(path: Trajectory, v0: float, v_top: float, a_max: float, length: float,
+                 width: float, vehicle: int) -> TimedTrajectory:
+    """From ``v0`` to ``v_top`` at ``a_max`` [m/s^2], then constant (or the path ends first)."""
+    big_l = path.length
+    d_ramp = abs(v_top * v_top - v0 * v0) / (2.0 * a_max)
+    if big_l <= 1e-9:
+        return TimedTrajectory(path, np.array([0.0, 1e-6]), np.zeros(2), np.full(2, v0),
+                               length=length, width=width, vehicle=vehicle)
+    if d_ramp >= big_l:  # the path ends during the speed change
+        sign = 1.0 if v_top > v0 else -1.0
+        v_end = math.sqrt(max(v0 * v0 + sign * 2.0 * a_max * big_l, 0.0))
+        t_end = 2.0 * big_l / max(v0 + v_end, 1e-9)
+        return TimedTrajectory(path, np.array([0.0, t_end]), np.array([0.0, big_l]),
+                               np.array([v0, v_end]), length=length, width=width,
+                               vehicle=vehicle)
+    t1 = abs(v_top - v0) / a_max
+    t_end = t1 + (big_l - d_ramp) / v_top
+    return TimedTrajectory(path, np.array([0.0, t1, t_end]), np.array([0.0, d_ramp, big_l]),
+                           np.array([v0, v_top, v_top]), length=length, width=width,
+                           vehicle=vehicle)
 
 
 def _timing_reason(res: VTResult, higher: tuple[int, ...]) -> str:

@@ -36,6 +36,8 @@ it the model is exactly the dynamic bicycle. The dynamic branch divides by
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -63,6 +65,21 @@ def dynamic_weight(vx: NDArray[np.float64], params: VehicleParams) -> NDArray[np
     return u * u * (3.0 - 2.0 * u)
 
 
+@lru_cache(maxsize=64)
+def _coefficients(params: VehicleParams) -> tuple[float, ...]:
+    """Constants of the right-hand side folded once per parameter set."""
+    p = params
+    cf, cr = p.cornering_stiffness_front, p.cornering_stiffness_rear
+    return (
+        cf / p.mass,  # front force per unit slip / m
+        cr / p.mass,  # rear force per unit slip / m
+        p.lf * cf / p.yaw_inertia,  # front yaw moment per unit slip / I_z
+        p.lr * cr / p.yaw_inertia,  # rear yaw moment per unit slip / I_z
+        1.0 / p.wheelbase,
+        1.0 / p.kinematic_relaxation_time,
+    )
+
+
 def bicycle_dynamics(
     states: ArrayLike,
     steer: ArrayLike,
@@ -73,43 +90,49 @@ def bicycle_dynamics(
 
     ``steer`` (and the optional longitudinal acceleration ``accel`` [m/s^2]; default 0, the
     paper's constant-speed model) broadcast against ``states[..., 0]``. Returns an array with the
-    shape of ``states``. No Python loop over the batch.
+    shape of ``states``. No Python loop over the batch; the kinematic branch is evaluated only
+    when some car is below ``kinematic_speed_high``.
     """
     x = _check_states(states)
     delta = np.asarray(steer, dtype=np.float64)
     theta, vx, vy, r = x[..., THETA], x[..., VX], x[..., VY], x[..., R]
-    a = np.zeros_like(vx) if accel is None else np.broadcast_to(np.asarray(accel, float), vx.shape)
-    delta = np.broadcast_to(delta, vx.shape)
+    kf, kr, mf, mr, inv_wheelbase, inv_tau = _coefficients(params)
+    p = params
+    # Per-call NumPy overhead dominates for the small batches of the env and the planners, so
+    # this avoids broadcast_to/stack/moveaxis and reductions other than one ``min``.
+    low_speed = vx.size > 0 and vx.min() < p.kinematic_speed_high
 
-    out = np.empty(np.broadcast_shapes(x.shape, (*vx.shape, STATE_DIM)))
+    # Dynamic (linear tire) branch. alpha_f = (v_y + L_f r)/v_x - delta, alpha_r =
+    # (v_y - L_r r)/v_x; the denominator is floored so v_x = 0 stays finite.
+    inv_v = 1.0 / (np.maximum(vx, p.kinematic_speed_low) if low_speed else vx)
+    vy_v, r_v = vy * inv_v, r * inv_v
+    front = (delta - vy_v - p.lf * r_v) * np.cos(delta)  # = F_yf cos(delta) / C_af
+    rear = vy_v - p.lr * r_v  # = alpha_r = -F_yr / C_ar
+    dvy = kf * front - kr * rear - vx * r
+    dr = mf * front + mr * rear
+
+    if low_speed:
+        # Kinematic branch: relax to the no-slip values and follow their change under accel.
+        curvature = np.tan(delta) * inv_wheelbase
+        r_kin = vx * curvature
+        dr_kin = (r_kin - r) * inv_tau
+        dvy_kin = (p.lr * r_kin - vy) * inv_tau
+        if accel is not None:
+            a = np.asarray(accel, dtype=np.float64)
+            dr_kin = dr_kin + curvature * a
+            dvy_kin = dvy_kin + p.lr * curvature * a
+        w = dynamic_weight(vx, p)
+        dvy = dvy_kin + w * (dvy - dvy_kin)
+        dr = dr_kin + w * (dr - dr_kin)
+
+    out = np.empty(np.broadcast_shapes(x.shape, (*np.shape(dvy), STATE_DIM)))
     c, s = np.cos(theta), np.sin(theta)
     out[..., X] = vx * c - vy * s
     out[..., Y] = vx * s + vy * c
     out[..., THETA] = r
-    out[..., VX] = a
-
-    p = params
-    # Dynamic (linear tire) branch; the denominator is floored so v_x = 0 stays finite.
-    v_safe = np.maximum(vx, p.kinematic_speed_low)
-    alpha_f = (vy + p.lf * r) / v_safe - delta
-    alpha_r = (vy - p.lr * r) / v_safe
-    fyf = -p.cornering_stiffness_front * alpha_f
-    fyr = -p.cornering_stiffness_rear * alpha_r
-    cos_d = np.cos(delta)
-    dvy_dyn = (fyf * cos_d + fyr) / p.mass - vx * r
-    dr_dyn = (p.lf * fyf * cos_d - p.lr * fyr) / p.yaw_inertia
-
-    # Kinematic branch: relax to the no-slip values and follow their change under accel.
-    curvature = np.tan(delta) / p.wheelbase
-    r_kin = vx * curvature
-    vy_kin = p.lr * r_kin
-    tau = p.kinematic_relaxation_time
-    dr_kin = (r_kin - r) / tau + curvature * a
-    dvy_kin = (vy_kin - vy) / tau + p.lr * curvature * a
-
-    w = dynamic_weight(vx, p)
-    out[..., VY] = w * dvy_dyn + (1.0 - w) * dvy_kin
-    out[..., R] = w * dr_dyn + (1.0 - w) * dr_kin
+    out[..., VX] = 0.0 if accel is None else accel
+    out[..., VY] = dvy
+    out[..., R] = dr
     return out
 
 

@@ -4,9 +4,9 @@ Prints env-steps/s and agent-steps/s for 2, 4 and 8 cars (32-beam lidar on, 20 o
 rendering), rgb_array frames/s at 600x600, and, when they are installed, the same number of
 steps of PettingZoo MPE ``simple_spread`` (``mpe2``) and highway-env ``highway-fast-v0`` with
 the ratios. Every car is live in every timed step: the cars follow a cheap goal-pursuit
-policy and the episode restarts (reset included in the timing) as soon as one car reaches its
-goal or crashes. Both wall-clock and process CPU time are reported (the CPU figure is the
-one-core cost, less sensitive to other load on the machine).
+policy and the episode restarts as soon as one car reaches its goal or crashes; only
+``env.step`` is timed (``reset`` is reported apart). Both wall-clock and process CPU time are
+reported (the CPU figure is the one-core cost, less sensitive to other load on the machine).
 
     python benchmarks/env_throughput.py            # 3000 steps per measurement
     python benchmarks/env_throughput.py --steps 500 --out results/env_throughput.md
@@ -78,36 +78,42 @@ def timed(fn: Callable[[], int]) -> tuple[float, float, int]:
 
 
 def dsbp_steps(n_cars: int, steps: int) -> dict[str, float]:
-    """Time ``steps`` env steps with every car live (restart as soon as one car ends)."""
+    """Time ``steps`` calls of ``env.step`` with every car live.
+
+    A cheap goal-pursuit policy (steer toward the goal bearing, observation entries 7 and 8,
+    noisy speed) drives; the episode restarts as soon as one car ends. Only ``step`` is
+    timed; ``reset`` is timed separately.
+    """
     env = dsbp_env.parallel_env(bench_scenario(n_cars), max_steps=10**6)
     rng = np.random.default_rng(0)
     n = len(env.possible_agents)
-    resets = 0
-
+    clock = {"wall": 0.0, "cpu": 0.0, "reset_cpu": 0.0, "resets": 0, "agent_steps": 0}
     obs, _ = env.reset(seed=0)
 
-    def run(count: int) -> int:
-        # A cheap goal-pursuit policy (steer toward the goal bearing, noisy speed) read from
-        # the observations (entries 7, 8 = cos, sin of the goal bearing).
-        nonlocal resets, obs
-        agent_steps = 0
+    def run(count: int) -> None:
+        nonlocal obs
         for _ in range(count):
             if len(env.agents) < n:
+                c0 = time.process_time()
                 obs, _ = env.reset()
-                resets += 1
+                clock["reset_cpu"] += time.process_time() - c0
+                clock["resets"] += 1
             o = np.stack([obs[a] for a in env.agents])
             steer = np.clip(2.0 * np.arctan2(o[:, 8], o[:, 7]), -0.6, 0.6)
             speed = rng.uniform(6.0, 10.0, n)
             actions = {a: np.array([steer[i], speed[i]]) for i, a in enumerate(env.agents)}
+            w0, c0 = time.perf_counter(), time.process_time()
             obs, *_ = env.step(actions)
-            agent_steps += len(obs)
-        return agent_steps
+            clock["cpu"] += time.process_time() - c0
+            clock["wall"] += time.perf_counter() - w0
+            clock["agent_steps"] += len(obs)
 
     run(min(200, steps))  # warm-up
-    resets = 0
-    wall, cpu, agent_steps = timed(lambda: run(steps))
-    return {"cars": n, "wall": wall, "cpu": cpu, "steps": steps, "agent_steps": agent_steps,
-            "resets": resets, "obs_dim": env.observation_space("car_0").shape[0]}
+    for key in clock:
+        clock[key] = 0
+    run(steps)
+    return {"cars": n, "steps": steps, "obs_dim": env.observation_space("car_0").shape[0],
+            **clock}
 
 
 def render_fps(frames: int, lidar: bool) -> tuple[float, float]:
@@ -118,6 +124,24 @@ def render_fps(frames: int, lidar: bool) -> tuple[float, float]:
     wall, cpu, _ = timed(lambda: sum(env.render() is not None for _ in range(frames)))
     env.close()
     return frames / wall, frames / cpu
+
+
+def save_frame(path: Path) -> None:
+    """Write one rgb_array frame (4 cars after 15 steps, lidar rays) as PNG, atomically."""
+    import imageio.v3 as iio
+
+    env = dsbp_env.parallel_env(bench_scenario(4), render_mode="rgb_array", render_lidar=True)
+    env.reset(seed=0)
+    for _ in range(15):
+        if env.agents:
+            env.step({})
+    frame = env.render()
+    env.close()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".png")
+    os.close(fd)
+    iio.imwrite(tmp, frame)
+    os.replace(tmp, path)
 
 
 def mpe_steps(n_agents: int, steps: int) -> tuple[float, float, str] | None:
@@ -174,6 +198,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--steps", type=int, default=3000, help="env steps per measurement")
     parser.add_argument("--frames", type=int, default=300, help="frames for the render test")
     parser.add_argument("--out", type=Path, default=None, help="also write the report here")
+    parser.add_argument("--frame", type=Path, default=None,
+                        help="also save a 600x600 rgb_array frame (4 cars, lidar rays) as PNG")
     args = parser.parse_args(argv)
     if args.steps < 10 or args.frames < 10:
         parser.error("--steps and --frames must be >= 10")
@@ -181,17 +207,18 @@ def main(argv: list[str] | None = None) -> int:
     lines = [f"Machine: {machine()}",
              f"Small NumPy ufunc call: {numpy_op_latency():.2f} us CPU (contention yardstick)", "",
              f"dsbp_v0, {N_OBSTACLES} obstacles, 32-beam lidar, rk4 at 0.05 s, "
-             f"{args.steps} steps, every car live in every step:", "",
+             f"{args.steps} timed env.step calls, every car live in every step:", "",
              "| cars | obs dim | env-steps/s (wall) | env-steps/s (CPU) | agent-steps/s (CPU) "
-             "| resets |",
+             "| reset (CPU) |",
              "|---|---|---|---|---|---|"]
     results = {}
     for n in (2, 4, 8):
         r = dsbp_steps(n, args.steps)
         results[n] = r
+        reset_ms = 1e3 * r["reset_cpu"] / max(r["resets"], 1)
         lines.append(f"| {n} | {r['obs_dim']} | {r['steps'] / r['wall']:,.0f} | "
                      f"{r['steps'] / r['cpu']:,.0f} | {r['agent_steps'] / r['cpu']:,.0f} | "
-                     f"{r['resets']} |")
+                     f"{reset_ms:.2f} ms |")
         print(lines[-1], flush=True)
     fw, fc = render_fps(args.frames, lidar=False)
     lw, lc = render_fps(args.frames, lidar=True)
@@ -211,6 +238,9 @@ def main(argv: list[str] | None = None) -> int:
         wall, cpu, ver = res
         lines.append(f"| {name} | {ver} | {args.steps / wall:,.0f} | {args.steps / cpu:,.0f} | "
                      f"{ours / (args.steps / cpu):.2f} |")
+    if args.frame is not None:
+        save_frame(args.frame)
+        lines += ["", f"frame: {args.frame}"]
     report = "\n".join(lines) + "\n"
     print(report)
     if args.out is not None:

@@ -76,12 +76,13 @@ class GroupDynamics:
         """Time derivative of the states ``x`` ``(n, 6)`` under the held inputs."""
         theta, vx, vy, r = x[:, 2], x[:, 3], x[:, 4], x[:, 5]
         c, s = np.cos(theta), np.sin(theta)
-        inv_v = 1.0 / np.maximum(vx, self._lo)
-        dvy = (self._a11 * vy + self._a12 * r) * inv_v + self._b1 - vx * r
-        dr = (self._a21 * vy + self._a22 * r) * inv_v + self._b2
         dynamic_only = self._dynamic_only
         if dynamic_only is None:
             dynamic_only = bool(vx.min() >= self._hi)
+        # v_x >= kinematic_speed_high > kinematic_speed_low needs no floor (same values)
+        inv_v = 1.0 / vx if dynamic_only else 1.0 / np.maximum(vx, self._lo)
+        dvy = (self._a11 * vy + self._a12 * r) * inv_v + self._b1 - vx * r
+        dr = (self._a21 * vy + self._a22 * r) * inv_v + self._b2
         if not dynamic_only:
             u = np.clip((vx - self._lo) * self._inv_span, 0.0, 1.0)
             w = u * u * (3.0 - 2.0 * u)

@@ -373,15 +373,12 @@ class World:
         """
         present = self.present
         states = self.states[indices]
-        if present.any():
-            slot = np.cumsum(present) - 1
-            self_index = np.where(present[indices], slot[indices], -1)
-            car_corners: FloatArray | None = self.corners[present]
-        else:
-            self_index, car_corners = None, None
+        # Edges are one-sided (seen from outside), so a car's own footprint, which contains
+        # the beam origin, is invisible to it: no self_index needed.
+        car_corners = self.corners[present] if present.any() else None
         return lidar_scan(
             states[:, :2], states[:, 2], n_beams, max_range, self.obstacles, car_corners,
-            self_index, fov=fov,
+            None, fov=fov,
         )
 
     def lidar_endpoints(self, distances: FloatArray, indices: IntArray, fov: float) -> FloatArray:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import asdict, dataclass, fields
 from typing import Any
 
@@ -124,7 +125,7 @@ class EnvConfig:
 
 def _check_float(cfg: EnvConfig, name: str, *, nonnegative: bool = False) -> None:
     value = getattr(cfg, name)
-    if isinstance(value, bool) or not isinstance(value, int | float):
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
         raise TypeError(f"EnvConfig.{name} must be a number, got {value!r}")
     if not math.isfinite(value) or (nonnegative and value < 0):
         raise ValueError(f"EnvConfig.{name} must be finite and >= 0, got {value!r}")
@@ -139,10 +140,11 @@ def _check_positive_float(cfg: EnvConfig, name: str) -> None:
 
 def _check_int(cfg: EnvConfig, name: str, *, minimum: int) -> None:
     value = getattr(cfg, name)
-    if isinstance(value, bool) or not isinstance(value, int):
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral):
         raise TypeError(f"EnvConfig.{name} must be an int, got {value!r}")
     if value < minimum:
         raise ValueError(f"EnvConfig.{name} must be >= {minimum}, got {value}")
+    object.__setattr__(cfg, name, int(value))
 
 
 def _check_choice(cfg: EnvConfig, name: str, choices: tuple[str, ...]) -> None:

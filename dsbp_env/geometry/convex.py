@@ -1,7 +1,7 @@
 """Convex partition of simple polygons (ear clipping, then Hertel-Mehlhorn merging).
 
 Used once per scenario so that exact collision tests can run the separating-axis theorem on
-convex pieces only. Pure Python over the vertices (construction time, not a hot path).
+convex pieces only. Plain Python over the vertices (construction time, not a hot path).
 """
 
 from __future__ import annotations
@@ -9,47 +9,48 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
+Point = tuple[float, float]
 
-def _cross(o: NDArray[np.float64], a: NDArray[np.float64], b: NDArray[np.float64]) -> float:
+
+def _cross(o: Point, a: Point, b: Point) -> float:
     """z of (a - o) x (b - o)."""
-    return float((a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0]))
+    return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
+
+
+def _convex(pts: list[Point]) -> bool:
+    """Whether the counter-clockwise ring ``pts`` is convex (straight angles allowed)."""
+    n = len(pts)
+    return all(_cross(pts[k - 1], pts[k], pts[(k + 1) % n]) >= 0.0 for k in range(n))
 
 
 def is_convex(polygon: NDArray[np.float64]) -> bool:
     """Whether a counter-clockwise polygon ``(M, 2)`` is convex (straight angles allowed)."""
-    nxt = np.roll(polygon, -1, axis=0)
-    nxt2 = np.roll(polygon, -2, axis=0)
-    e1 = nxt - polygon
-    e2 = nxt2 - nxt
-    return bool((e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0] >= 0.0).all())
+    return _convex([(float(x), float(y)) for x, y in polygon])
 
 
-def _in_triangle(
-    p: NDArray[np.float64], a: NDArray[np.float64], b: NDArray[np.float64], c: NDArray[np.float64]
-) -> bool:
+def _in_triangle(p: Point, a: Point, b: Point, c: Point) -> bool:
     """Closed point-in-triangle test for a counter-clockwise triangle."""
     return _cross(a, b, p) >= 0.0 and _cross(b, c, p) >= 0.0 and _cross(c, a, p) >= 0.0
 
 
-def _ear_clip(poly: NDArray[np.float64], name: str) -> list[list[int]]:
-    """Triangles (vertex index triples, counter-clockwise) of a simple CCW polygon."""
-    idx = list(range(len(poly)))
+def _ear_clip(pts: list[Point], name: str) -> list[list[int]]:
+    """Triangles (vertex index triples, counter-clockwise) of a simple CCW ring."""
+    idx = list(range(len(pts)))
     tris: list[list[int]] = []
     while len(idx) > 3:
         n = len(idx)
         for k in range(n):
             i0, i1, i2 = idx[k - 1], idx[k], idx[(k + 1) % n]
-            turn = _cross(poly[i0], poly[i1], poly[i2])
+            a, b, c = pts[i0], pts[i1], pts[i2]
+            turn = _cross(a, b, c)
             if turn == 0.0:  # straight angle: drop the vertex, the boundary is unchanged
                 del idx[k]
                 break
             if turn < 0.0:
                 continue
-            others = (j for j in idx if j not in (i0, i1, i2))
             if any(
-                _in_triangle(poly[j], poly[i0], poly[i1], poly[i2])
-                and not (np.array_equal(poly[j], poly[i0]) or np.array_equal(poly[j], poly[i2]))
-                for j in others
+                j not in (i0, i1, i2) and pts[j] not in (a, c) and _in_triangle(pts[j], a, b, c)
+                for j in idx
             ):
                 continue
             tris.append([i0, i1, i2])
@@ -57,7 +58,7 @@ def _ear_clip(poly: NDArray[np.float64], name: str) -> list[list[int]]:
             break
         else:
             raise ValueError(f"{name} is not a simple polygon (it could not be triangulated)")
-    if _cross(poly[idx[0]], poly[idx[1]], poly[idx[2]]) > 0.0:
+    if _cross(pts[idx[0]], pts[idx[1]], pts[idx[2]]) > 0.0:
         tris.append(idx)
     return tris
 
@@ -65,9 +66,9 @@ def _ear_clip(poly: NDArray[np.float64], name: str) -> list[list[int]]:
 def _merge(a: list[int], b: list[int], u: int, v: int) -> list[int]:
     """Union of two CCW pieces sharing the edge u->v (in ``a``) / v->u (in ``b``)."""
     ia = a.index(v)
-    path_a = [a[(ia + k) % len(a)] for k in range(len(a))]  # v ... u
+    path_a = a[ia:] + a[:ia]  # v ... u
     ib = b.index(u)
-    path_b = [b[(ib + k) % len(b)] for k in range(len(b))]  # u ... v
+    path_b = b[ib:] + b[:ib]  # u ... v
     return path_a[: path_a.index(u) + 1] + path_b[1 : path_b.index(v)]
 
 
@@ -79,9 +80,10 @@ def convex_pieces(polygon: NDArray[np.float64], name: str = "polygon") -> list[N
     times the minimum number of pieces). Raises ``ValueError`` naming ``name`` if the polygon
     is not simple.
     """
-    if is_convex(polygon):
+    pts = [(float(x), float(y)) for x, y in polygon]
+    if _convex(pts):
         return [polygon]
-    pieces = _ear_clip(polygon, name)
+    pieces = _ear_clip(pts, name)
     merged = True
     while merged:
         merged = False
@@ -94,7 +96,7 @@ def convex_pieces(polygon: NDArray[np.float64], name: str = "polygon") -> list[N
             if pb is None or pb == pa:
                 continue
             cand = _merge(pieces[pa], pieces[pb], u, v)
-            if is_convex(polygon[cand]):
+            if _convex([pts[i] for i in cand]):
                 pieces[pa] = cand
                 del pieces[pb]
                 merged = True

@@ -113,11 +113,17 @@ class EpisodeMetrics:
             raise ValueError(f"episode record: {exc}") from None
 
     def deterministic_dict(self) -> dict[str, Any]:
-        """``to_dict`` without the wall-clock timings (equal for equal episodes)."""
+        """``to_dict`` without the wall-clock timings (equal for equal episodes): the
+        ``TIMING_FIELDS`` and the ``extra`` entries named ``*seconds``, ``*_s`` or ``*_ms``."""
         d = self.to_dict()
         for k in TIMING_FIELDS:
             d.pop(k, None)
+        d["extra"] = {k: v for k, v in d["extra"].items() if not _is_timing(k)}
         return d
+
+
+def _is_timing(key: str) -> bool:
+    return key.endswith(("seconds", "_s", "_ms"))
 
 
 def min_footprint_separation(poses: FloatArray, active: BoolArray, length: FloatArray,

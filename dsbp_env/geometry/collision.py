@@ -173,15 +173,16 @@ class ObstacleSet:
             [np.full(len(p), i, dtype=np.intp) for i, p in enumerate(polys)]
             + [np.full(4, -1, dtype=np.intp)]
         )
-        self.segment_starts: NDArray[np.float64] = self.segments[:, 0].copy()  # (S, 2)
-        self.segment_vectors: NDArray[np.float64] = self.segments[:, 1] - self.segments[:, 0]
+        # (S, 6) rows (ax, ay, bx, by, ex, ey) for the lidar.
+        self.lidar_table: NDArray[np.float64] = np.concatenate(
+            (self.segments.reshape(-1, 4), self.segments[:, 1] - self.segments[:, 0]), axis=1
+        )
         for arr in (
             self.aabbs,
             self.piece_polygon,
             self.segments,
             self.segment_polygon,
-            self.segment_starts,
-            self.segment_vectors,
+            self.lidar_table,
         ):
             arr.setflags(write=False)
 

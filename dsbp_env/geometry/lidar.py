@@ -111,15 +111,18 @@ def _check_inputs(
     return o, h, r, cc, si
 
 
-def _segment_arrays(
-    obstacles: ObstacleSet, cc: NDArray[np.float64] | None
-) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """Start points ``(S, 2)`` and edge vectors ``(S, 2)``: static segments, then car edges."""
-    a, e = obstacles.segment_starts, obstacles.segment_vectors
-    if cc is not None:
-        a = np.concatenate((a, cc.reshape(-1, 2)), axis=0)
-        e = np.concatenate((e, (cc[:, _NEXT] - cc).reshape(-1, 2)), axis=0)
-    return a, e
+def _segment_table(obstacles: ObstacleSet, cc: NDArray[np.float64] | None) -> NDArray[np.float64]:
+    """``(S, 6)`` rows ``(ax, ay, bx, by, ex, ey)``: static segments, then car edges.
+
+    The ends ``b`` are stored (not recomputed as ``a + e``) so that two edges sharing a vertex
+    see it at bitwise the same angle, which leaves no gap between their wedges.
+    """
+    static = obstacles.lidar_table
+    if cc is None:
+        return static
+    nxt = cc[:, _NEXT]
+    cars = np.concatenate((cc, nxt, nxt - cc), axis=2).reshape(-1, 6)
+    return np.concatenate((static, cars), axis=0)
 
 
 @functools.lru_cache(maxsize=64)
@@ -141,8 +144,7 @@ def _scan_sparse(
     h: NDArray[np.float64],
     n_beams: int,
     r: float,
-    a: NDArray[np.float64],
-    e: NDArray[np.float64],
+    seg: NDArray[np.float64],
     own: NDArray[np.intp] | None,
 ) -> NDArray[np.float64]:
     """Full-circle scan: each segment is intersected only with the beams inside its wedge.
@@ -151,13 +153,13 @@ def _scan_sparse(
     beam indices; the (origin, segment, beam) triples are then expanded with ``np.repeat``
     and reduced into the scan with ``np.minimum.at``.
     """
-    n, s_tot = o.shape[0], a.shape[0]
-    ex = e[:, 0]
-    ey = e[:, 1]
-    wax = a[:, 0] - o[:, 0:1]  # (N, S) segment start relative to the origin
-    way = a[:, 1] - o[:, 1:2]
-    wbx = wax + ex
-    wby = way + ey
+    n, s_tot = o.shape[0], seg.shape[0]
+    ex = seg[:, 4]
+    ey = seg[:, 5]
+    wax = seg[:, 0] - o[:, 0:1]  # (N, S) segment start relative to the origin
+    way = seg[:, 1] - o[:, 1:2]
+    wbx = seg[:, 2] - o[:, 0:1]  # and its end
+    wby = seg[:, 3] - o[:, 1:2]
     tn = wax * wby - way * wbx  # < 0 iff the origin is on the segment's free (right) side
     th_a = np.arctan2(way, wax)
     th_b = np.arctan2(wby, wbx)
@@ -196,14 +198,13 @@ def _scan_dense(
     h: NDArray[np.float64],
     offsets: NDArray[np.float64],
     r: float,
-    a: NDArray[np.float64],
-    e: NDArray[np.float64],
+    seg: NDArray[np.float64],
     own: NDArray[np.intp] | None,
 ) -> NDArray[np.float64]:
     """Any field of view: every beam against every segment, ``(N, B, S)`` at once."""
-    n, s_tot = o.shape[0], a.shape[0]
-    wa = a[None, :, :] - o[:, None, :]
-    wb = wa + e[None, :, :]
+    n, s_tot = o.shape[0], seg.shape[0]
+    wa = seg[None, :, 0:2] - o[:, None, :]
+    wb = seg[None, :, 2:4] - o[:, None, :]
     tn = wa[..., 0] * wb[..., 1] - wa[..., 1] * wb[..., 0]
     # Only front faces (origin on the free side, tn < 0) count; seen from there the segment
     # runs counter-clockwise from pa = B to pb = A.
@@ -268,8 +269,8 @@ def lidar_scan(
     n = o.shape[0]
     if n == 0:
         return np.zeros((0, int(n_beams)))
-    a, e = _segment_arrays(obstacles, cc)
-    own = None if si is None else _own_columns(si, obstacles.segment_starts.shape[0], len(a))
+    seg = _segment_table(obstacles, cc)
+    own = None if si is None else _own_columns(si, len(obstacles.lidar_table), len(seg))
     if full_circle:
-        return _scan_sparse(o, h, int(n_beams), r, a, e, own)
-    return _scan_dense(o, h, beam_angles(n_beams, fov), r, a, e, own)
+        return _scan_sparse(o, h, int(n_beams), r, seg, own)
+    return _scan_dense(o, h, beam_angles(n_beams, fov), r, seg, own)

@@ -15,7 +15,7 @@ from dsbp_env.geometry import (
     lidar_endpoints,
     lidar_scan,
 )
-from dsbp_env.geometry.lidar import _own_columns, _scan_dense, _scan_sparse, _segment_arrays
+from dsbp_env.geometry.lidar import _own_columns, _scan_dense, _scan_sparse, _segment_table
 
 WALL = [(10, -20), (11, -20), (11, 20), (10, 20)]  # a wall whose face is x = 10
 BIG = (-100.0, -100.0, 100.0, 100.0)
@@ -147,10 +147,10 @@ def test_sparse_and_dense_paths_agree() -> None:
     polys = [p for p in polys if shapely.Polygon(p).is_valid]
     obs = ObstacleSet(polys, (0.0, 0.0, 60.0, 60.0))
     poses, cars = free_poses(rng, polys, 5)
-    a, e = _segment_arrays(obs, cars)
-    own = _own_columns(np.arange(5), obs.segment_starts.shape[0], len(a))
-    sparse = _scan_sparse(poses[:, :2], poses[:, 2], 64, 40.0, a, e, own)
-    dense = _scan_dense(poses[:, :2], poses[:, 2], beam_angles(64), 40.0, a, e, own)
+    seg = _segment_table(obs, cars)
+    own = _own_columns(np.arange(5), len(obs.lidar_table), len(seg))
+    sparse = _scan_sparse(poses[:, :2], poses[:, 2], 64, 40.0, seg, own)
+    dense = _scan_dense(poses[:, :2], poses[:, 2], beam_angles(64), 40.0, seg, own)
     np.testing.assert_allclose(sparse, dense, atol=1e-9)
     assert sparse.min() < 40.0
 
@@ -245,3 +245,21 @@ def test_scan_is_invariant_under_rigid_motion() -> None:
     )
     np.testing.assert_allclose(moved, base, atol=1e-9)
     assert (base < 40.0).sum() > 10  # the scene is actually seen
+
+
+def test_beams_aimed_at_vertices_never_slip_through() -> None:
+    """A beam aimed exactly at a vertex where two front faces meet hits it (no gap between
+    the two faces' wedges)."""
+    rng = np.random.default_rng(4)
+    for _ in range(200):
+        v = rng.uniform(-30, 30, 2)
+        if np.linalg.norm(v) < 5:
+            continue
+        u = v / np.linalg.norm(v)
+        side = np.array([-u[1], u[0]]) * rng.uniform(0.5, 3)
+        depth = u * rng.uniform(0.5, 3)
+        diamond = [v, v + depth - side, v + 2 * depth, v + depth + side]  # tip v faces the origin
+        obs = ObstacleSet([diamond], (-100, -100, 100, 100))
+        heading = math.atan2(v[1], v[0])
+        d = lidar_scan(np.zeros((1, 2)), np.array([heading]), 8, 80.0, obs)
+        assert d[0, 0] == pytest.approx(np.linalg.norm(v), abs=1e-9)

@@ -27,13 +27,13 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
     p.add_argument("--scenario", action="append", required=True, metavar="NAME_OR_FILE",
                    help="a built-in name, a scenario JSON file, 'procedural:V:O:SEED' (one "
                    "procedural scenario) or 'procedural:N[:cars=C][:obstacles=O][:seed=S]' (N "
-                   "procedural scenarios, one table row; default 2 cars, 10 obstacles); repeat "
-                   "for several")
+                   "procedural scenarios, one table row, episode e on scenario e %% N; default "
+                   "2 cars, 10 obstacles, seeds 0..N-1); repeat for several")
     p.add_argument("--policy", action="append", required=True, metavar="SPEC",
                    help="dsbp, naive, random, ppo, sac, bc (shipped models), ppo=PATH, sac=PATH, "
                    "bc=PATH or sb3=PATH; repeat for several")
     p.add_argument("--episodes", type=int, default=10,
-                   help="episodes per scenario and policy (default 10)")
+                   help="episodes per scenario (or procedural set) and policy (default 10)")
     p.add_argument("--seed", type=int, default=0, help="evaluation seed (default 0)")
     p.add_argument("--workers", type=int, default=1,
                    help="local worker processes (default 1); results do not depend on it")

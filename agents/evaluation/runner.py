@@ -82,7 +82,7 @@ class PolicyEntry:
 class EvaluationConfig:
     """How many episodes, which seed, how many processes; ``env`` holds extra EnvConfig keys."""
 
-    episodes: int = 10  # episodes per (scenario, policy)
+    episodes: int = 10  # episodes per (scenario group, policy); episode e on scenario e % n
     seed: int = 0  # evaluation seed (episode seeds derive from it)
     workers: int = 1  # local processes (1: run in this process)
     video: bool = False  # MP4 of the first episode per (scenario group, policy)
@@ -184,16 +184,20 @@ def _env_kwargs(env_config: dict[str, Any] | None, policy: Policy) -> dict[str, 
 
 def make_tasks(groups: Sequence[ScenarioGroup], labels: Sequence[str], config: EvaluationConfig,
                out_dir: Path) -> list[Task]:
-    """Every episode of the evaluation, in (group, scenario, policy, episode) order."""
+    """Every episode of the evaluation, in (group, policy, episode) order.
+
+    Episode ``e`` of a group of ``n`` scenarios drives scenario ``e % n`` (a procedural set of
+    N scenarios with ``episodes = N`` drives each once).
+    """
     tasks: list[Task] = []
     for g, group in enumerate(groups):
-        for s in range(len(group.scenarios)):
-            for p, label in enumerate(labels):
-                for e in range(config.episodes):
-                    video = (str(video_path(out_dir, group.name, label))
-                             if config.video and s == 0 and e == 0 else None)
-                    tasks.append(Task(g, s, p, e, episode_seed(config.seed, group.name, s, e),
-                                      video))
+        n = len(group.scenarios)
+        for p, label in enumerate(labels):
+            for e in range(config.episodes):
+                video = (str(video_path(out_dir, group.name, label))
+                         if config.video and e == 0 else None)
+                tasks.append(Task(g, e % n, p, e, episode_seed(config.seed, group.name, e % n, e),
+                                  video))
     return tasks
 
 

@@ -15,7 +15,9 @@ argument                                            scenarios (one table row)
 =================================================== =============================================
 
 A procedural set is ONE table row (group) named ``procedural<N>_c<C>_o<O>`` (plus ``_s<S>``
-when S is not 0); every scenario of the set gets ``--episodes`` episodes. Its scenarios do not
+when S is not 0). ``--episodes`` counts the episodes of a row: episode ``e`` drives scenario
+``e % N``, so ``--scenario procedural:50 --episodes 50`` drives each of the 50 scenarios once
+(beside 50 seeded episodes of every built-in scenario in the same command). The scenarios do not
 depend on the evaluation's ``--seed``, so runs with other seeds drive the same maps.
 """
 

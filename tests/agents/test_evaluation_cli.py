@@ -73,7 +73,7 @@ def test_outputs_and_json_agree(capsys: pytest.CaptureFixture[str], tmp_path: Pa
     assert naive["episodes"] == 2 and naive["success_rate"] == 0.0
     assert naive["crash_vehicle_rate"] == 1.0 and naive["min_separation_m"] == 0.0
     proc = rows[("procedural2_c3_o4", "random")]
-    assert proc["n_scenarios"] == 2 and proc["episodes"] == 4 and proc["cars"] == "3"
+    assert proc["n_scenarios"] == 2 and proc["episodes"] == 2 and proc["cars"] == "3"
     for r in doc["rows"]:
         total = sum(r[k] for k in ("car_success_rate", "crash_obstacle_rate",
                                    "crash_vehicle_rate", "crash_boundary_rate", "timeout_rate"))
@@ -83,7 +83,11 @@ def test_outputs_and_json_agree(capsys: pytest.CaptureFixture[str], tmp_path: Pa
     assert len(table) == 4 and float(table[0]["crash_vehicle_rate"]) == 1.0
     md = (out / "summary.md").read_text()
     assert md.count("| narrow_passage |") == 2 and "dsbp evaluate" in md
-    assert len((out / "episodes.jsonl").read_text().splitlines()) == 2 * 2 + 2 * 2 * 2
+    records = [json.loads(x) for x in (out / "episodes.jsonl").read_text().splitlines()]
+    assert len(records) == 2 * 2 * 2
+    assert {(r["scenario_index"], r["scenario"]) for r in records
+            if r["group"] == "procedural2_c3_o4"} == {(0, "procedural_v3_o4_s0"),
+                                                      (1, "procedural_v3_o4_s1")}
     for name in ("success_rate.png", "outcomes.png", "makespan.png"):
         assert (out / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert doc["meta"]["seed"] == 5 and doc["meta"]["policies"] == ["naive", "random"]

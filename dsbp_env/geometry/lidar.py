@@ -13,7 +13,7 @@ from dsbp_env.geometry.collision import ObstacleSet
 _TWO_PI = 2.0 * math.pi
 _NEXT = np.array([1, 2, 3, 0])
 _ARANGE4 = np.arange(4)
-_TINY = 1e-150  # floor of the origin/segment cross product (origin on a segment's line)
+_TINY = 1e-150  # guards divisions by cross products that are zero only through rounding
 
 
 def _check_beams(n_beams: int, fov: float) -> bool:
@@ -183,11 +183,11 @@ def _scan_sparse(
     pair = np.repeat(np.arange(n * s_tot), count)  # (K,) flat (origin, segment) index
     before = np.cumsum(count) - count
     beam = np.repeat(k0.ravel().astype(np.intp) - before, count) + np.arange(total)
-    i, seg = np.divmod(pair, s_tot)
+    i, j = np.divmod(pair, s_tot)  # origin and segment of each triple
     ib = i * n_beams + beam % n_beams
     ang = (h_mod[:, None] + np.arange(n_beams) * (1.0 / scale)).ravel()
     # cross(beam, segment) < 0 on a front face; the clamp only guards rounding.
-    cross = np.minimum(np.cos(ang)[ib] * ey[seg] - np.sin(ang)[ib] * ex[seg], -_TINY)
+    cross = np.minimum(np.cos(ang)[ib] * ey[j] - np.sin(ang)[ib] * ex[j], -_TINY)
     dist = tn.ravel()[pair] / cross
     np.minimum.at(out, ib, dist)
     return out.reshape(n, n_beams)

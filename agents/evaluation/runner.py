@@ -23,7 +23,8 @@ import os
 import sys
 import zlib
 from collections import OrderedDict
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Generator, Sequence
+from contextlib import closing
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -345,9 +346,11 @@ def run_evaluation(groups: Sequence[ScenarioGroup], entries: Sequence[PolicyEntr
             if (groups[t.group].name, t.scenario, labels[t.policy], t.episode) not in done
             or (t.video is not None and not Path(t.video).is_file())]
     results = dict(done)
+    finished = _execute(todo, groups, entries, labels, config)
     with open(path, "a", encoding="utf-8") as fh, _progress(config, len(tasks),
-                                                             len(tasks) - len(todo)) as bar:
-        for task, metrics, error in _execute(todo, groups, entries, labels, config):
+                                                             len(tasks) - len(todo)) as bar, \
+            closing(finished):  # stops the pool at once on an error or Ctrl-C
+        for task, metrics, error in finished:
             if error is not None or metrics is None:
                 group = groups[task.group]
                 raise EvaluationError(
@@ -373,7 +376,8 @@ def _sort_key(groups: Sequence[ScenarioGroup], labels: Sequence[str]
 
 def _execute(tasks: Sequence[Task], groups: tuple[ScenarioGroup, ...],
              entries: tuple[PolicyEntry, ...], labels: tuple[str, ...],
-             config: EvaluationConfig) -> Iterator[tuple[Task, EpisodeMetrics | None, str | None]]:
+             config: EvaluationConfig
+             ) -> Generator[tuple[Task, EpisodeMetrics | None, str | None], None, None]:
     """Results of ``tasks`` as they finish (in this process, or on a pool of workers)."""
     global _STATE
     if not tasks:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import functools
 import json
+import multiprocessing
 import os
 import signal
 import subprocess
@@ -97,6 +98,7 @@ def test_failure_in_a_worker_process_is_reported(tmp_path: Path) -> None:
     flaky = PolicyEntry(factory=functools.partial(make_flaky, bad), label="flaky")
     with pytest.raises(EvaluationError, match="episode 2 of policy 'flaky'"):
         run_evaluation(groups, (flaky,), cfg, tmp_path)
+    assert not multiprocessing.active_children()  # the pool is stopped at once
     assert all(m.episode != 2 for m in load_episodes(tmp_path / EPISODES_FILE))
 
 

@@ -141,6 +141,7 @@ def save_frame(path: Path) -> None:
     fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".png")
     os.close(fd)
     iio.imwrite(tmp, frame)
+    os.chmod(tmp, 0o644)
     os.replace(tmp, path)
 
 
@@ -248,6 +249,7 @@ def main(argv: list[str] | None = None) -> int:
         fd, tmp = tempfile.mkstemp(dir=args.out.parent, suffix=".tmp")
         with os.fdopen(fd, "w") as fh:
             fh.write(report)
+        os.chmod(tmp, 0o644)
         os.replace(tmp, args.out)
         print(f"wrote {args.out}")
     return 0

@@ -8,7 +8,7 @@ import gymnasium
 import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
-from pettingzoo.test import api_test, parallel_api_test, render_test
+from pettingzoo.test import api_test, parallel_api_test, parallel_seed_test, render_test
 
 import dsbp_env
 
@@ -27,6 +27,11 @@ def test_parallel_api_procedural_normalized():
         normalize_observations=True,
     )
     parallel_api_test(env, num_cycles=100)
+
+
+def test_parallel_seed_test():
+    parallel_seed_test(lambda: dsbp_env.parallel_env("intersection", start_jitter_xy=0.5))
+    parallel_seed_test(lambda: dsbp_env.parallel_env("procedural", n_vehicles=3, n_obstacles=5))
 
 
 def test_aec_api():

@@ -159,6 +159,32 @@ class World:
         self.trail.clear()
         self.record_trail()
 
+    _STATE_FIELDS: tuple[str, ...] = (
+        "states", "steer", "steer_command", "speed_command", "alive", "finished", "crashed",
+        "collision", "collided_with", "event_time",
+    )
+
+    def snapshot(self) -> dict[str, object]:
+        """Copies of everything that evolves (states, actuators, commands, masks, events,
+        time); ``restore`` puts them back, also into another World of the same cars (e.g. a
+        planner's look-ahead copy)."""
+        snap: dict[str, object] = {k: getattr(self, k).copy() for k in self._STATE_FIELDS}
+        snap["substeps_done"] = self._substeps_done
+        return snap
+
+    def restore(self, snap: dict[str, object]) -> None:
+        """Load a ``snapshot`` (of this World or one with the same number of cars)."""
+        states = np.asarray(snap["states"])
+        if states.shape != (self.n, 6):
+            raise ValueError(f"snapshot has states {states.shape}, this world needs ({self.n}, 6)")
+        for k in self._STATE_FIELDS:
+            setattr(self, k, np.array(snap[k], copy=True))
+        self._substeps_done = int(snap["substeps_done"])  # type: ignore[call-overload]
+        self.time = self._substeps_done * self.h
+        self.corners = self._corners(self.states)
+        for integ in self._integrators:
+            integ.reset()
+
     @property
     def present(self) -> BoolArray:
         """Cars that occupy space: alive ones, plus wrecks under ``wreck_policy="remain"``."""

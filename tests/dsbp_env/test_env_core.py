@@ -27,13 +27,15 @@ def test_group_dynamics_equals_the_vehicle_model(with_hint):
     accel = rng.uniform(-6.0, 3.0, 200)
     f = GroupDynamics(params, substep=0.05)
     f.set_inputs(steer, accel, x[:, 3] if with_hint else None)
-    np.testing.assert_allclose(f(x), bicycle_dynamics(x, steer, params, accel),
-                               rtol=1e-12, atol=1e-9)
+    np.testing.assert_allclose(
+        f(x), bicycle_dynamics(x, steer, params, accel), rtol=1e-12, atol=1e-9
+    )
     # fast path: every car above the blend band
     fast = x[:50]
     f.set_inputs(steer[:50], np.zeros(50), fast[:, 3])
-    np.testing.assert_allclose(f(fast), bicycle_dynamics(fast, steer[:50], params),
-                               rtol=1e-12, atol=1e-9)
+    np.testing.assert_allclose(
+        f(fast), bicycle_dynamics(fast, steer[:50], params), rtol=1e-12, atol=1e-9
+    )
 
 
 def test_world_matches_a_reference_rk4_loop():
@@ -58,8 +60,9 @@ def test_every_integrator_drives_the_env(name):
     obs, _ = env.reset(seed=0)
     rng = np.random.default_rng(0)
     while env.agents:
-        obs, *_ = env.step({a: env.action_space(a).sample() * 0 + rng.uniform(0, 1, 2)
-                            for a in env.agents})
+        obs, *_ = env.step(
+            {a: env.action_space(a).sample() * 0 + rng.uniform(0, 1, 2) for a in env.agents}
+        )
         assert all(np.isfinite(o).all() for o in obs.values())
 
 
@@ -86,8 +89,9 @@ def test_cars_with_different_params_are_integrated_with_their_own():
         w.step(30)
     np.testing.assert_allclose(both.states[0], alone_a.states[0], rtol=1e-12, atol=1e-12)
     np.testing.assert_allclose(both.states[1], alone_b.states[0], rtol=1e-12, atol=1e-12)
-    assert not np.allclose(alone_a.states[0, 1:], alone_b.states[0, 1:] - np.array(
-        [50.0, 0, 0, 0, 0]))  # the light car really turned differently
+    assert not np.allclose(
+        alone_a.states[0, 1:], alone_b.states[0, 1:] - np.array([50.0, 0, 0, 0, 0])
+    )  # the light car really turned differently
     corners = both.corners
     assert np.linalg.norm(corners[0, 1] - corners[0, 0]) == pytest.approx(3.5)
 
@@ -114,3 +118,23 @@ def test_bad_world_inputs():
         World(sc).reset(np.zeros((2, 3)))
     with pytest.raises(TypeError, match="Scenario"):
         World("intersection")
+
+
+def test_snapshot_restore_replays_exactly():
+    env = dsbp_env.parallel_env("intersection")
+    env.reset(seed=0)
+    for _ in range(5):
+        env.step({})
+    world = env.world
+    snap = world.snapshot()
+    world.step(20)
+    after = world.states.copy()
+    world.restore(snap)
+    world.step(20)
+    np.testing.assert_array_equal(world.states, after)
+    copy = World(world.scenario)
+    copy.restore(snap)
+    copy.step(20)
+    np.testing.assert_array_equal(copy.states, after)
+    with pytest.raises(ValueError, match="snapshot"):
+        World(scenario(car(20.0, 50.0))).restore(snap)

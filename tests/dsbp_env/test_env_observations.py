@@ -14,8 +14,11 @@ import dsbp_env
 def two_car_env(**config):
     # car_0 at (50, 50) heading north at 10 m/s, goal straight ahead at (50, 90);
     # car_1 at (60, 50) heading east at 10 m/s, goal at (60, 20) (to its right).
-    sc = scenario(car(50.0, 50.0, math.pi / 2, goal=(50.0, 90.0)),
-                  car(60.0, 50.0, 0.0, goal=(60.0, 20.0)), bounds=(0.0, 0.0, 100.0, 100.0))
+    sc = scenario(
+        car(50.0, 50.0, math.pi / 2, goal=(50.0, 90.0)),
+        car(60.0, 50.0, 0.0, goal=(60.0, 20.0)),
+        bounds=(0.0, 0.0, 100.0, 100.0),
+    )
     return dsbp_env.parallel_env(sc, lidar_range=60.0, **config)
 
 
@@ -69,10 +72,12 @@ def test_normalized_observations_stay_in_their_box():
 
 
 def test_finished_car_is_not_seen_and_wreck_is():
-    sc = scenario(car(50.0, 50.0, 0.0, goal=(52.0, 50.0), radius=5.0),
-                  car(50.0, 80.0, 0.0, goal=(95.0, 80.0)),
-                  car(8.0, 20.0, math.pi, goal=(95.0, 20.0)),  # crashes into x = 0
-                  bounds=(0.0, 0.0, 100.0, 100.0))
+    sc = scenario(
+        car(50.0, 50.0, 0.0, goal=(52.0, 50.0), radius=5.0),
+        car(50.0, 80.0, 0.0, goal=(95.0, 80.0)),
+        car(8.0, 20.0, math.pi, goal=(95.0, 20.0)),  # crashes into x = 0
+        bounds=(0.0, 0.0, 100.0, 100.0),
+    )
     env = dsbp_env.parallel_env(sc, k_nearest=2)
     env.reset(seed=0)
     obs, _, term, _, infos = env.step({})

@@ -5,12 +5,13 @@ BIN := $(VENV)/bin
 STAMP_BASE := $(VENV)/.stamp-base
 STAMP_TEST := $(VENV)/.stamp-test
 STAMP_RL := $(VENV)/.stamp-rl
+STAMP_BENCH := $(VENV)/.stamp-bench
 TORCH_PIN := torch==2.13.0
 export PYGAME_HIDE_SUPPORT_PROMPT := 1
 export SDL_VIDEODRIVER ?= dummy
 export MPLBACKEND := Agg
 
-.PHONY: demo test lint install install-test install-rl bench clean
+.PHONY: demo test lint install install-test install-rl install-bench bench clean
 
 $(BIN)/python:
 	$(PY) -m venv $(VENV)
@@ -45,9 +46,17 @@ test: $(STAMP_TEST)
 lint: $(STAMP_TEST)
 	$(BIN)/ruff check .
 
-bench: $(STAMP_TEST)
-	$(BIN)/pip install --quiet -e ".[bench]" "$(TORCH_PIN)" || echo "bench extra not fully installable; peers will be skipped"
-	for f in benchmarks/*.py; do $(BIN)/python $$f || exit 1; done
+# mpe2 and highway-env declare pygame-ce, which clobbers pygame's files: install them without
+# their dependencies (the rest of what they need is in the bench extra).
+$(STAMP_BENCH): $(STAMP_TEST)
+	$(BIN)/pip install --quiet -e ".[bench,dev,rl,video]" "$(TORCH_PIN)"
+	$(BIN)/pip install --quiet --no-deps "mpe2>=1.1" "highway-env>=1.12"
+	touch $@
+
+install-bench: $(STAMP_BENCH)
+
+bench: $(STAMP_BENCH)
+	for f in benchmarks/*.py; do echo "== $$f"; $(BIN)/python $$f || exit 1; done
 
 clean:
 	rm -rf $(VENV) build *.egg-info results

@@ -21,19 +21,23 @@ class ExplicitRungeKutta(Integrator):
         self.order = tableau.order
         used = np.flatnonzero(tableau.b)
         self._n_stages = int(used[-1]) + 1
+        # Non-zero coefficients as Python floats, looked up once (the env and the planners
+        # call ``step`` on tiny batches, where per-call overhead matters).
+        self._stage_terms = [
+            [(j, float(tableau.a[i, j])) for j in range(i) if tableau.a[i, j] != 0.0]
+            for i in range(self._n_stages)
+        ]
+        self._weights = [(i, float(tableau.b[i])) for i in range(self._n_stages) if tableau.b[i]]
 
     def step(self, f: RHS, x: FloatArray, h: float, jac: JacobianFn | None = None) -> FloatArray:
         """One explicit step of size ``h`` for the batch ``x`` ``(N, d)``."""
-        a, b = self.tableau.a, self.tableau.b
         ks: list[FloatArray] = []
-        for i in range(self._n_stages):
+        for terms in self._stage_terms:
             xi = x
-            for j in range(i):
-                if a[i, j] != 0.0:
-                    xi = xi + (h * a[i, j]) * ks[j]
+            for j, aij in terms:
+                xi = xi + (h * aij) * ks[j]
             ks.append(self._call(f, xi))
         out = x
-        for i in range(self._n_stages):
-            if b[i] != 0.0:
-                out = out + (h * b[i]) * ks[i]
+        for i, bi in self._weights:
+            out = out + (h * bi) * ks[i]
         return np.asarray(out, dtype=np.float64)

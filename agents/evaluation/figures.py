@@ -102,10 +102,13 @@ def outcome_figure(rows: Sequence[dict[str, Any]]) -> Any:
     """Per-car outcomes (goal / obstacle / vehicle / boundary / timeout) as stacked bars."""
     plt = _pyplot()
     scenarios, policies, table = _layout(rows)
-    fig, axes = plt.subplots(1, len(scenarios), figsize=(max(4.0, 2.2 + 0.9 * len(policies))
-                                                         * len(scenarios), 3.8), squeeze=False,
-                             sharey=True)
-    for ax, s in zip(axes[0], scenarios, strict=True):
+    ncols = min(3, len(scenarios))
+    nrows = -(-len(scenarios) // ncols)
+    fig, axes = plt.subplots(nrows, ncols, figsize=(max(3.5, 1.6 + 0.75 * len(policies)) * ncols,
+                                                    3.4 * nrows), squeeze=False, sharey=True)
+    for ax in axes.ravel()[len(scenarios):]:
+        ax.set_visible(False)
+    for ax, s in zip(axes.ravel(), scenarios, strict=False):
         x = np.arange(len(policies))
         bottom = np.zeros(len(policies))
         for key, name, color in _OUTCOME_STYLE:
@@ -116,8 +119,9 @@ def outcome_figure(rows: Sequence[dict[str, Any]]) -> Any:
         ax.set_title(s)
         ax.set_ylim(0.0, 1.0)
         ax.grid(axis="y", alpha=0.3)
-    axes[0][0].set_ylabel("fraction of cars")
-    axes[0][-1].legend(fontsize=7, loc="center left", bbox_to_anchor=(1.0, 0.5))
+    for row in axes:
+        row[0].set_ylabel("fraction of cars")
+    axes[0][ncols - 1].legend(fontsize=7, loc="center left", bbox_to_anchor=(1.0, 0.5))
     fig.suptitle("Per-car outcome: goal, collision (obstacle / vehicle / boundary), timeout")
     fig.tight_layout()
     return fig

@@ -29,7 +29,7 @@ class ExpertConfig:
     vehicle_margin: float = 0.6  # VT inflation of every car's footprint [m]
     plan_iterations: int = 4000  # iteration budget of every sub-planner (deterministic)
     plan_seconds: float = 20.0  # wall-clock cap of one DSBP call [s] (a safety net)
-    plan_attempts: int = 4  # DSBP calls (new seeds, then smaller margins) before giving up
+    plan_attempts: int = 6  # DSBP calls (new seeds, adapted margins) before giving up
     # --- lateral tracking -------------------------------------------------------------------
     steering: str = "pure_pursuit"  # "pure_pursuit" or "stanley"
     lookahead_time: float = 0.5  # pure-pursuit look-ahead per unit speed [s]

@@ -31,7 +31,13 @@ import numpy as np
 from numpy.typing import NDArray
 
 from agents.expert.config import ExpertConfig
-from agents.expert.planning import PlanOutcome, PlanRequest, current_scenario, plan_with_retries
+from agents.expert.planning import (
+    PlanOutcome,
+    PlanRequest,
+    RetryHint,
+    current_scenario,
+    plan_with_retries,
+)
 from agents.expert.prediction import Prediction, Predictor
 from agents.expert.tracker import PathTracker, TrackingErrors, TrackingReference
 from agents.policies.actions import agent_indices, physical_to_env
@@ -157,10 +163,15 @@ class DSBPExpert(BasePolicy):
                 self._predictor = Predictor(world, env.config.n_substeps, cfg.verify_clearance)
             steps_left = env.config.max_steps - round(world.time / env.config.control_period)
 
-            def evaluate(result: DSBPResult) -> tuple[bool, tuple[float, ...], Any]:
+            def evaluate(result: DSBPResult
+                         ) -> tuple[bool, tuple[float, ...], Any, RetryHint]:
                 self._install(world, request, result)
                 pred = self._predict(world, env, steps_left)
-                return pred.success, (float(pred.n_finished),), pred
+                static = pred.static_crashes()
+                slow = tuple(int(j) for j in np.flatnonzero(static[request.cars]))
+                hint = RetryHint(1.5 if slow else 1.0, 1.5 if pred.collided("vehicle") else 1.0,
+                                 slow)
+                return pred.success, (float(pred.n_finished),), pred, hint
 
         outcome = plan_with_retries(request, cfg, self.rng, evaluate)
         self.outcome = outcome

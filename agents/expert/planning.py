@@ -10,7 +10,6 @@ smaller margins when a car cannot be planned or timed, and returns the best atte
 from __future__ import annotations
 
 import dataclasses
-import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -29,6 +28,11 @@ from planners.vt import VTConfig
 
 IntArray = NDArray[np.int64]
 FloatArray = NDArray[np.float64]
+
+MIN_MARGIN_FACTOR = 0.125  # smallest margin, relative to the configured one
+MAX_MARGIN_FACTOR = 3.0  # largest margin, relative to the configured one
+SLOW_FACTOR = 0.75  # speed factor per retry of a car predicted to hit an obstacle
+MIN_SPEED_FACTOR = 0.4  # slowest planned speed, relative to the nominal one
 
 
 @dataclass(frozen=True)
@@ -74,16 +78,26 @@ def current_scenario(world: World, cars: IntArray) -> PlanRequest:
     return PlanRequest(scenario, cars, world.states[cars, 3].copy())
 
 
-def margin_schedule(config: ExpertConfig, attempt: int) -> float:
-    """Margin factor of attempt ``attempt`` (0-based): full margins for the first half of the
-    attempts, then halved at every further attempt (so a car that has drifted near an obstacle
-    or another car can still be planned)."""
-    full = math.ceil(config.plan_attempts / 2)
-    return 1.0 if attempt < full else 0.5 ** (attempt - full + 1)
+@dataclass(frozen=True)
+class RetryHint:
+    """How to change the next attempt after a rejected plan."""
+
+    obstacle_factor: float = 1.0  # scales the obstacle margin
+    vehicle_factor: float = 1.0  # scales the vehicle margin
+    slow_down: tuple[int, ...] = ()  # vehicles (request order) to plan at SLOW_FACTOR x speed
 
 
-Evaluation = Callable[[DSBPResult], tuple[bool, tuple[float, ...], Any]]
-"""``result -> (accepted, score, payload)``: the higher score wins among rejected attempts."""
+Evaluation = Callable[[DSBPResult], tuple[bool, tuple[float, ...], Any, RetryHint]]
+"""``result -> (accepted, score, payload, hint)``: the higher score wins among rejected
+attempts; the hint adapts the next attempt."""
+
+
+def with_speeds(request: PlanRequest, factors: FloatArray) -> PlanRequest:
+    """``request`` with every vehicle's nominal speed scaled by ``factors`` (m,)."""
+    vehicles = tuple(dataclasses.replace(v, speed=v.speed * float(f))
+                     for v, f in zip(request.scenario.vehicles, factors, strict=True))
+    return dataclasses.replace(request, scenario=dataclasses.replace(request.scenario,
+                                                                     vehicles=vehicles))
 
 
 def plan_with_retries(request: PlanRequest, config: ExpertConfig, rng: np.random.Generator,
@@ -95,29 +109,51 @@ def plan_with_retries(request: PlanRequest, config: ExpertConfig, rng: np.random
     the planner gets the cars' current speeds. An attempt is accepted when DSBP times every
     car and ``evaluate`` (if given) accepts it; otherwise the best-scoring attempt is returned
     with ``accepted=False``.
+
+    Margins: the first attempt uses the configured ones. When DSBP cannot time every car a
+    second time, both margins are halved (a car may have drifted near an obstacle or another
+    car); when ``evaluate`` rejects a plan, the margins are scaled by the factors it returns
+    (e.g. a larger obstacle margin after a predicted obstacle collision), within
+    ``[MIN_MARGIN_FACTOR, MAX_MARGIN_FACTOR]`` of the configured ones, and the cars it names
+    are planned at ``SLOW_FACTOR`` times their speed (down to ``MIN_SPEED_FACTOR`` times the
+    nominal one): a slower car turns in less distance under the steer-rate limit.
     """
     t0 = time.perf_counter()
-    best: tuple[tuple[float, ...], DSBPResult, Any] | None = None
+    best: tuple[tuple[float, ...], DSBPResult, Any, PlanRequest] | None = None
     attempts = 0
-    for attempt in range(config.plan_attempts):
+    f_obs = f_veh = 1.0
+    f_speed = np.ones(request.cars.size)
+    plan_failures = 0
+    base_request = request
+    for _ in range(config.plan_attempts):
         attempts += 1
-        f = margin_schedule(config, attempt)
+        request = with_speeds(base_request, f_speed) if np.any(f_speed < 1.0) else base_request
         dsbp_cfg = DSBPConfig(
             path_planner=config.path_planner,
-            path_options={"margin": config.obstacle_margin * f},
-            vt=VTConfig(margin=config.vehicle_margin * f),
+            path_options={"margin": config.obstacle_margin * f_obs},
+            vt=VTConfig(margin=config.vehicle_margin * f_veh),
         )
         planner = DSBPPlanner(dsbp_cfg, seed=int(rng.integers(2**31 - 1)))
         budget = Budget(max_iterations=config.plan_iterations, max_seconds=config.plan_seconds)
         result = planner.solve(request.scenario, budget, start_speeds=request.start_speeds)
         timed = float(sum(p.timing is not None for p in result.plans))
-        ok, score, payload = (True, (), None) if evaluate is None else evaluate(result)
-        ok = ok and result.success
+        if not result.success:
+            plan_failures += 1
+            ok, score, payload = False, (-1.0,), None
+            hint = RetryHint(0.5, 0.5) if plan_failures >= 2 else RetryHint()
+        elif evaluate is None:
+            ok, score, payload, hint = True, (), None, RetryHint()
+        else:
+            ok, score, payload, hint = evaluate(result)
         key = (float(ok), *score, timed)
         if best is None or key > best[0]:
-            best = (key, result, payload)
+            best = (key, result, payload, request)
         if ok:
             break
+        f_obs = min(max(f_obs * hint.obstacle_factor, MIN_MARGIN_FACTOR), MAX_MARGIN_FACTOR)
+        f_veh = min(max(f_veh * hint.vehicle_factor, MIN_MARGIN_FACTOR), MAX_MARGIN_FACTOR)
+        for j in hint.slow_down:
+            f_speed[j] = max(f_speed[j] * SLOW_FACTOR, MIN_SPEED_FACTOR)
     assert best is not None
-    return PlanOutcome(request, best[1], attempts, time.perf_counter() - t0,
+    return PlanOutcome(best[3], best[1], attempts, time.perf_counter() - t0,
                        accepted=bool(best[0][0]), evaluation=best[2])

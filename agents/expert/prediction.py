@@ -23,7 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from dsbp_env.core.world import World
+from dsbp_env.core.world import COLLISION_NAMES, World
 from dsbp_env.scenarios.scenario import Scenario
 
 FloatArray = NDArray[np.float64]
@@ -45,6 +45,21 @@ class Prediction:
     crashed: BoolArray  # (n,) collided (with the grown footprints)
     planned: BoolArray  # (n,) cars that the plan had to bring home (alive at the start)
     clearance: float  # footprint growth of the check [m]
+    collision: IntArray | None = None  # (n,) kind per car (dsbp_env.core.world codes, 0: none)
+
+    def static_crashes(self) -> BoolArray:
+        """(n,) planned cars that hit an obstacle or the bounds."""
+        if self.collision is None:
+            return np.zeros_like(self.crashed)
+        kinds = (COLLISION_NAMES.index("obstacle"), COLLISION_NAMES.index("boundary"))
+        return self.crashed & np.isin(self.collision, kinds)
+
+    def collided(self, kind: str) -> bool:
+        """Whether some planned car hit a ``kind`` ("obstacle", "vehicle", "boundary")."""
+        if self.collision is None:
+            return False
+        code = COLLISION_NAMES.index(kind)
+        return bool(np.any(self.crashed & (self.collision == code)))
 
     @property
     def success(self) -> bool:
@@ -128,4 +143,5 @@ class Predictor:
             states.append(sim.states.copy())
             alive.append(sim.alive.copy())
         return Prediction(np.stack(states), np.stack(alive), sim.finished & planned,
-                          sim.crashed & planned, planned, self.clearance)
+                          sim.crashed & planned, planned, self.clearance,
+                          sim.collision.copy())

@@ -201,6 +201,8 @@ def write_report(episodes: Sequence[EpisodeMetrics], out_dir: str | os.PathLike[
     title = "# Evaluation\n\n"
     if meta and meta.get("command"):
         title += f"    {meta['command']}\n\n"
+    if meta and meta.get("machine"):
+        title += f"Machine: {meta['machine']}.\n\n"
     return {
         "csv": _atomic_text(out / "summary.csv", rows_to_csv(rows, SUMMARY_FIELDS)),
         "json": _atomic_text(out / "summary.json",

@@ -1,24 +1,32 @@
 """``DSBPExpert``: the DSBP planner as an expert driver of ``DSBPParallelEnv``.
 
-At ``reset`` it plans every car with DSBP from the cars' TRUE initial states (privileged
-information: ``env.world``), with safety margins that cover the tracking error
-(``ExpertConfig.obstacle_margin`` / ``vehicle_margin``). At every ``act`` it tracks each live
-car's timed trajectory in the env's own dynamics (steer-rate limit, acceleration and braking
-limits) with :class:`agents.expert.tracker.PathTracker`: pure pursuit (or Stanley) on the path,
-speed from the VT profile with feedback on the progress along the path.
+At ``reset`` it plans every car with DSBP from the cars' TRUE initial states and speeds
+(privileged information: ``env.world``), with safety margins meant to cover the tracking
+error (``ExpertConfig.obstacle_margin`` / ``vehicle_margin``). At every ``act`` it tracks each
+live car's timed trajectory in the env's own dynamics (steer-rate limit, acceleration and
+braking limits) with :class:`agents.expert.tracker.PathTracker`: pure pursuit (or Stanley)
+on the path, speed from the VT profile with feedback on the progress along the path.
 
-Replanning. A car's footprint deviates from its planned one by at most about
-``|e| + (length / 2) |sin(heading error)|`` sideways and ``hypot(s - s_ref, e)`` in all
-(cross-track ``e``, progress lag ``s - s_ref``). The plan keeps ``obstacle_margin`` from
-obstacles and ``2 vehicle_margin`` between cars, so when a live car's sideways deviation
-exceeds ``replan_fraction * obstacle_margin``, its total deviation exceeds
-``replan_fraction * vehicle_margin``, or its heading error exceeds ``max_heading_error``, the
-expert replans ALL the cars still driving with DSBP, from their current states and speeds,
-leaving finished cars out and treating wrecks as obstacles (at most every
-``replan_cooldown`` seconds, ``max_replans`` times per episode). A car without a timed
-trajectory (planning failed even after the retries of
-:func:`agents.expert.planning.plan_with_retries`) is held at rest and triggers a new plan
-after the cool-down.
+Verification (``verify``, default on). The planner's cars hold their speed and may jump their
+steering angle; the env's cannot. So every DSBP plan is first driven by this same tracker in a
+copy of the env's physics (:mod:`agents.expert.prediction`) with footprints grown by
+``verify_clearance``. A plan whose prediction has a collision or a car that does not arrive is
+rejected, and DSBP is called again (:func:`agents.expert.planning.plan_with_retries`: new
+seed; larger obstacle margin and a slower plan for a car that hit an obstacle, larger vehicle
+margin after a car-car hit). If no attempt passes, the best one is used.
+
+Replanning (``replan``). With verification, the safety margin of the plan is the verified
+clearance around the PREDICTED motion; a car's tracking error is measured against that
+prediction at the same time step: sideways ``|e| + (length / 2) |sin(heading error)|``, in
+all ``hypot(along, e) + (length / 2) |sin(heading error)|`` (``along``: the timing slip along
+the predicted heading), and the heading error. When one exceeds ``replan_fraction *
+verify_clearance`` (heading: ``max_heading_error``), or a car is still driving after its
+predicted arrival, the expert replans ALL the cars still driving, from their current states
+and speeds, with finished cars left out and wrecks as obstacles (at most every
+``replan_cooldown`` seconds, ``max_replans`` times per episode). Without verification the
+errors are taken from the plan itself (cross-track, heading and ``s - s_ref(t)``) against
+``replan_fraction`` of the planner margins. A car without a timed trajectory (planning failed
+even after the retries) is held at rest and triggers a new plan after the cool-down.
 """
 
 from __future__ import annotations

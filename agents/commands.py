@@ -18,12 +18,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     demo = sub.add_parser(
         "demo", help="the main job: DSBP on narrow_passage, the expert in the env (writes "
         "results/)", description="Plan DSBP on narrow_passage (four-panel figure), drive the "
-        "DSBP expert in the env (MP4), and evaluate it beside the naive and random baselines "
-        "(metrics table); everything goes to OUT/demo.")
+        "DSBP expert in the env (MP4), and evaluate it beside the shipped RL models and the "
+        "naive and random baselines (metrics table); everything goes to OUT/demo.")
     demo.add_argument("--out", default="results", help="output folder (default: results)")
     demo.add_argument("--seed", type=int, default=0, help="planner / evaluation seed (default 0)")
-    demo.add_argument("--episodes", type=int, default=5,
-                      help="episodes per policy in the metrics table (default 5)")
+    demo.add_argument("--episodes", type=int, default=10,
+                      help="episodes per policy in the metrics table (default 10)")
     demo.add_argument("--workers", type=int, default=1, help="worker processes (default 1)")
     demo.set_defaults(func=_run_demo)
     add_parser(sub)

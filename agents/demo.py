@@ -2,9 +2,10 @@
 
 1. Plan every car with DSBP (the plan the DSBP expert makes at the start of the first
    evaluation episode) and write the paper's four-panel figure.
-2. Drive the expert (``DSBPExpert``) in the env beside the naive and random baselines for a few
-   seeded episodes; write the metrics table (Markdown, CSV, JSON), the bar charts and an MP4 of
-   the first episode of every policy.
+2. Drive the expert (``DSBPExpert``) in the env beside the shipped RL models (when the rl extra
+   is installed) and the naive and random baselines for a few seeded episodes; write the
+   metrics table (Markdown, CSV, JSON), the bar charts and an MP4 of the first episode of every
+   policy.
 3. Print a summary.
 
 Everything goes to ``OUT/demo/``. If the expert is not installed, the plan comes from
@@ -28,6 +29,18 @@ def _expert_available() -> bool:
     except ImportError:
         return False
     return True
+
+
+def shipped_rl_policies() -> tuple[str, ...]:
+    """The shipped RL models (``ppo``, ``sac``, ``bc`` specs) whose files exist, if the rl
+    extra (stable-baselines3) is installed; ``()`` otherwise."""
+    import importlib.util
+
+    from agents.policies.registry import MODELS_DIR, SHIPPED_MODELS
+
+    if importlib.util.find_spec("stable_baselines3") is None:
+        return ()
+    return tuple(kind for kind, name in SHIPPED_MODELS.items() if (MODELS_DIR / name).is_file())
 
 
 def plan_first_episode(scenario: str, seed: int) -> tuple[Any, Any, str]:
@@ -59,7 +72,7 @@ def plan_first_episode(scenario: str, seed: int) -> tuple[Any, Any, str]:
     return sc, DSBPPlanner(seed=seed).solve(sc, Budget(max_seconds=5.0)), "DSBPPlanner"
 
 
-def run_demo(out: str | os.PathLike[str] = "results", *, seed: int = 0, episodes: int = 5,
+def run_demo(out: str | os.PathLike[str] = "results", *, seed: int = 0, episodes: int = 10,
              workers: int = 1, progress: bool = True) -> int:
     """Run the demo into ``out/demo``; returns the exit code (0)."""
     from agents.evaluation.evaluate import evaluate
@@ -80,7 +93,8 @@ def run_demo(out: str | os.PathLike[str] = "results", *, seed: int = 0, episodes
     trajs = [tr for tr in result.trajectories if tr is not None]
     sep = min_separation(trajs) if len(trajs) >= 2 else float("inf")
     # 2. the expert and the baselines in the env
-    policies = (("dsbp",) if expert else ()) + BASELINES
+    rl = shipped_rl_policies()
+    policies = (("dsbp",) if expert else ()) + rl + BASELINES
     report = evaluate([SCENARIO], list(policies), folder, episodes=episodes, seed=seed,
                       workers=workers, video=True, progress=progress,
                       command=f"dsbp evaluate --scenario {SCENARIO} "
@@ -93,6 +107,9 @@ def run_demo(out: str | os.PathLike[str] = "results", *, seed: int = 0, episodes
           + (f"; planned min separation {sep:.2f} m" if sep != float("inf") else ""))
     if not expert:
         print("note: agents.expert is not available, so only the baselines were driven")
+    if not rl:
+        print("note: no shipped RL model (or no rl extra: pip install 'dsbp[rl]'), so no RL "
+              "policy was driven")
     print()
     print(markdown_table(report.rows), end="")
     print()

@@ -26,7 +26,9 @@ def test_demo_writes_figure_video_and_metrics(tmp_path: Path,
     video = folder / "videos" / "narrow_passage__dsbp.mp4"
     assert video.stat().st_size > 10_000
     rows = {r["policy"]: r for r in json.loads((folder / "summary.json").read_text())["rows"]}
-    assert set(rows) == {"dsbp", "naive", "random"}
+    from agents.demo import shipped_rl_policies
+
+    assert set(rows) == {"dsbp", "naive", "random", *shipped_rl_policies()}
     assert rows["naive"]["crash_vehicle_rate"] == 1.0
     assert rows["dsbp"]["success_rate"] == 1.0  # the expert's first episode on narrow_passage
     assert "| narrow_passage | dsbp |" in (folder / "summary.md").read_text()

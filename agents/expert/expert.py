@@ -63,6 +63,9 @@ BoolArray = NDArray[np.bool_]
 class DSBPExpert(BasePolicy):
     """Plans with DSBP at reset, tracks the timed trajectories, replans on large deviations.
 
+    ``act`` without a ``reset`` for the current episode (as ``dsbp_env.record_episode``
+    drives a plain callable) plans first, seeded with ``config.seed``.
+
     Args:
         config: an ``ExpertConfig``, a dict of its fields, or None (defaults).
         **overrides: single ``ExpertConfig`` fields (unknown names raise a ValueError).
@@ -100,11 +103,15 @@ class DSBPExpert(BasePolicy):
         self._predictor: Predictor | None = None
         self._prediction: Prediction | None = None
         self._errors: TrackingErrors | None = None
+        self._world: World | None = None  # the world of the planned episode
+        self._last_time = 0.0  # env time of the last reset or act [s]
+        self._last_alive = np.zeros(0, dtype=bool)  # cars alive then (they never come back)
 
     # ------------------------------------------------------------------ protocol
     def reset(self, env: DSBPParallelEnv, seed: int | None = None) -> None:
         """Plan every car of the episode ``env`` has just started (true initial states)."""
         world = _world(env)
+        self._world, self._last_time, self._last_alive = world, world.time, world.alive.copy()
         self.rng = np.random.default_rng(self.config.seed if seed is None else seed)
         self.stats = {"decisions": 0, "replans": 0, "plan_seconds": 0.0, "act_seconds": 0.0,
                       "plan_attempts": 0}
@@ -123,8 +130,10 @@ class DSBPExpert(BasePolicy):
         if not agents:
             return {}
         world = _world(env)
-        if self._tracker is None and self.outcome is None:
-            raise RuntimeError("DSBPExpert.act: call reset(env) after env.reset() first")
+        if (self.outcome is None or world is not self._world or world.time < self._last_time
+                or np.any(world.alive & ~self._last_alive)):
+            self.reset(env)  # a new episode that nobody announced (e.g. record_episode)
+        self._last_time, self._last_alive = world.time, world.alive.copy()
         t0 = time.perf_counter()
         idx = agent_indices(env, agents)
         steer, speed = self._commands(world, idx, env)

@@ -36,8 +36,13 @@ def test_registry_overlays_and_act_before_reset() -> None:
     assert isinstance(expert, DSBPExpert) and expert.name == "dsbp"
     env = parallel_env("narrow_passage", render_mode="rgb_array")
     observations, _ = env.reset(seed=0)
-    with pytest.raises(RuntimeError, match="reset"):
-        expert.act(observations, env)
+    actions = expert.act(observations, env)  # no reset: the expert plans on its own
+    assert set(actions) == {"car_0", "car_1"} and expert.stats["decisions"] == 1
+    observations, *_ = env.step(actions)
+    observations, *_ = env.step(expert.act(observations, env))
+    observations, _ = env.reset(seed=0)  # a new episode is noticed (time went back)
+    expert.act(observations, env)
+    assert expert.stats["decisions"] == 1
     with pytest.raises(TypeError, match="DSBPParallelEnv"):
         expert.reset(object())
     expert = DSBPExpert(draw_trees=True)

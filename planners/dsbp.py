@@ -11,6 +11,11 @@ Documented choices: the budget is shared by the whole call (each sub-planner get
 left); a car whose path or timing fails is reported (which car, which stage, why) and the cars
 after it are not timed, since they would have to avoid a car without a plan; a car leaves the
 world at the end of its path (env semantics), so it stops being an obstacle then.
+Restarts (beyond the paper): prioritized decoupled planning can be infeasible for a given set
+of paths (e.g. a higher-priority path runs head-on through a lower-priority car's lane; VT's
+exact DP check proves it). Then, while the budget lasts, DSBP makes up to ``restarts`` (3) new
+passes with fresh paths; ``DSBPResult.attempts`` counts the passes, and a path failure (the
+path planner already used the budget, or proved the goal unreachable) is not retried.
 Randomness: one ``np.random.Generator`` seeded from ``seed``; every ``solve`` draws entropy
 from it and spawns independent child seeds (``np.random.SeedSequence``) for the sub-planners.
 """
@@ -19,7 +24,7 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, fields, replace
 from typing import Any
 
@@ -46,6 +51,7 @@ class DSBPConfig:
     path_planner: str = "irrt"  # "irrt" (K-nearest) or "rrt" (K = 1 baseline)
     path_options: dict[str, Any] = field(default_factory=dict)  # IRRTConfig fields (k, ...)
     vt: VTConfig = field(default_factory=VTConfig)  # velocity tuning settings
+    restarts: int = 3  # new passes (fresh paths) after a timing failure, budget permitting
 
     def __post_init__(self) -> None:
         if self.path_planner not in PATH_PLANNERS:
@@ -54,6 +60,9 @@ class DSBPConfig:
                 f"{self.path_planner!r}")
         if not isinstance(self.path_options, dict):
             raise TypeError("DSBPConfig.path_options must be a dict of IRRTConfig fields")
+        if isinstance(self.restarts, bool) or not isinstance(self.restarts, int) or (
+                self.restarts < 0):
+            raise ValueError(f"DSBPConfig.restarts must be an int >= 0, got {self.restarts!r}")
         if not isinstance(self.vt, VTConfig):
             raise TypeError(f"DSBPConfig.vt must be a VTConfig, got {type(self.vt).__name__}")
         self.make_path_planner(None)  # validates path_options
@@ -118,6 +127,7 @@ class DSBPResult:
     seconds: float  # total wall-clock time [s]
     failures: tuple[VehicleFailure, ...] = ()
     scenario: str = ""
+    attempts: int = 1  # passes made (restarts after a timing failure add passes)
 
     @property
     def success(self) -> bool:
@@ -176,11 +186,7 @@ class DSBPPlanner:
         t0 = time.perf_counter()
         order = tuple(scenario.priority_order())
         n = len(order)
-        children = np.random.SeedSequence(int(self.rng.integers(2**63))).spawn(2 * n)
-        seeds = [int(c.generate_state(1, np.uint64)[0] >> np.uint64(1)) for c in children]
         stage = dict.fromkeys(STAGES, 0.0)
-        failures: list[VehicleFailure] = []
-        paths: dict[int, PlanResult] = {}
 
         def remaining() -> Budget | None:
             if budget.max_seconds is None:
@@ -188,6 +194,42 @@ class DSBPPlanner:
             left = budget.max_seconds - (time.perf_counter() - t0)
             return Budget(budget.max_iterations, left) if left > 1e-3 else None
 
+        attempts = 0
+        while True:
+            attempts += 1
+            plans, failures = self._attempt(scenario, order, starts, stage, remaining)
+            if not (failures and attempts <= self.config.restarts and remaining() is not None
+                    and all(f.stage != "path" for f in failures)):
+                break
+        status = PlannerStatus.EXACT
+        if failures:
+            status = failures[0].status
+        return DSBPResult(
+            status=status,
+            plans=tuple(plans[v] for v in range(n)),
+            order=order,
+            stage_seconds=stage,
+            seconds=time.perf_counter() - t0,
+            failures=tuple(failures),
+            scenario=scenario.name,
+            attempts=attempts,
+        )
+
+
+    def _attempt(
+        self,
+        scenario: Scenario,
+        order: tuple[int, ...],
+        starts: NDArray[np.float64] | None,
+        stage: dict[str, float],
+        remaining: Callable[[], Budget | None],
+    ) -> tuple[dict[int, VehiclePlan], list[VehicleFailure]]:
+        """One pass of the paper's two loops (paths, then timings) with fresh child seeds."""
+        n = len(order)
+        children = np.random.SeedSequence(int(self.rng.integers(2**63))).spawn(2 * n)
+        seeds = [int(c.generate_state(1, np.uint64)[0] >> np.uint64(1)) for c in children]
+        failures: list[VehicleFailure] = []
+        paths: dict[int, PlanResult] = {}
         # Stage 1: a path per car (the paper's first loop).
         for rank, v in enumerate(order):
             sub = remaining()
@@ -261,19 +303,7 @@ class DSBPPlanner:
                 failures.append(VehicleFailure(v, "timing", vt_res.status,
                                                _timing_reason(vt_res, order[:rank])))
                 blocked_by = v
-        status = PlannerStatus.EXACT
-        if failures:
-            status = failures[0].status
-        return DSBPResult(
-            status=status,
-            plans=tuple(plans[v] for v in range(n)),
-            order=order,
-            stage_seconds=stage,
-            seconds=time.perf_counter() - t0,
-            failures=tuple(failures),
-            scenario=scenario.name,
-        )
-
+        return plans, failures
 
 def _check_start_speeds(start_speeds: Sequence[float] | NDArray[np.float64] | None,
                         scenario: Scenario) -> NDArray[np.float64] | None:

@@ -21,7 +21,8 @@ from planners.experiments.vehicle_scaling import _progress, write_text
 SCENARIOS: tuple[str, ...] = ("obstacle_rich", "narrow_passage")
 PAPER = {"obstacle_rich": (6.0, 10.0), "narrow_passage": (7.0, 11.0)}  # maneuver, computation [s]
 FIELDS = ("scenario", "seed", "success", "seconds", "irrt_s", "xobs_s", "vt_s",
-          "maneuver_s", "maneuver_per_vehicle_s", "min_separation_m", "vt_over_dp")
+          "maneuver_s", "maneuver_top_s", "maneuver_per_vehicle_s", "min_separation_m",
+          "vt_over_dp")
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -59,7 +60,7 @@ def run_multi(seeds: int = 20, budget_s: float = 5.0, out: Path | None = None,
                 ends = [tr.t_end for tr in res.trajectories]
                 ratios = [p.vt_result.arrival_time / earliest_arrival(p.vt_result.lattice)
                           .arrival_time for p in res.plans if p.vt_result is not None]
-                row.update(maneuver_s=max(ends),
+                row.update(maneuver_s=max(ends), maneuver_top_s=ends[res.order[0]],
                            maneuver_per_vehicle_s=" ".join(f"{e:.2f}" for e in ends),
                            min_separation_m=min_separation(res.trajectories),
                            vt_over_dp=float(np.max(ratios)))
@@ -73,21 +74,23 @@ def run_multi(seeds: int = 20, budget_s: float = 5.0, out: Path | None = None,
 
 def summary_markdown(rows: list[dict[str, Any]]) -> str:
     """Markdown table beside the paper's numbers."""
-    lines = ["| scenario | success | maneuver time median [IQR] (s) | paper maneuver (s) | "
+    lines = ["| scenario | success | maneuver time median [IQR] (s) | highest-priority car (s) | "
+             "paper maneuver (s) | "
              "computation time median [IQR] (s) | paper computation (s) | min separation "
              "(m, worst) | VT / DP arrival (median) |",
-             "|---|---:|---|---:|---|---:|---:|---:|"]
+             "|---|---:|---|---:|---:|---|---:|---:|---:|"]
     for name in SCENARIOS:
         sel = [r for r in rows if r["scenario"] == name]
         ok = [r for r in sel if r["success"]]
         t = np.array([r["seconds"] for r in sel])
         m = np.array([r["maneuver_s"] for r in ok]) if ok else np.array([np.nan])
+        top = np.median([r["maneuver_top_s"] for r in ok]) if ok else float("nan")
         pm, pc = PAPER[name]
         sep = min((r["min_separation_m"] for r in ok), default=float("nan"))
         ratio = np.median([r["vt_over_dp"] for r in ok]) if ok else float("nan")
         lines.append(
             f"| {name} | {len(ok)}/{len(sel)} | {np.median(m):.2f} "
-            f"[{np.percentile(m, 25):.2f}, {np.percentile(m, 75):.2f}] | {pm:g} | "
+            f"[{np.percentile(m, 25):.2f}, {np.percentile(m, 75):.2f}] | {top:.2f} | {pm:g} | "
             f"{np.median(t):.3f} [{np.percentile(t, 25):.3f}, {np.percentile(t, 75):.3f}] | "
             f"{pc:g} | {sep:.2f} | {ratio:.3f} |")
     return "\n".join(lines) + "\n"
@@ -104,7 +107,8 @@ def run(args: argparse.Namespace) -> int:
     write_text(out / "multi_runs.csv", buf.getvalue())
     md = ("# DSBP on the paper's two multi-vehicle scenarios\n\n"
           f"{args.seeds} seeds each, budget {args.budget:g} s. Maneuver time = the last car's "
-          "arrival; computation time = total DSBP wall-clock time.\n\n" + summary_markdown(rows))
+          "arrival (the lower-priority car, which yields); computation time = total DSBP "
+          "wall-clock time.\n\n" + summary_markdown(rows))
     write_text(out / "multi.md", md)
     print(md)
     print(f"wrote {out / 'multi.md'}, {out / 'multi_runs.csv'} and four-panel PNGs in {out}")

@@ -133,7 +133,7 @@ def four_panel_figure(scenario: Scenario, result: DSBPResult, *, st_vehicle: int
         ids = [tr.vehicle for tr in trajs]
         for p, (i, j) in enumerate(pairs):
             ax_d.plot(t, dist[:, p], lw=1.2, label=f"{ids[i]}–{ids[j]}")
-        margin = 2.0 * result.plans[result.order[-1]].xobs.margin if timed else 0.0
+        margin = 2.0 * timed[0].xobs.margin if timed else 0.0
         ax_d.axhline(margin, color="k", ls=":", lw=1.0, label="2 × margin")
         if len(pairs) <= 6:
             ax_d.legend(loc="best", fontsize=7)

@@ -88,6 +88,9 @@ def test_dsbp_reports_which_vehicle_cannot_be_timed_and_why() -> None:
     assert second.vehicle == 2 and second.stage == "skipped" and "vehicle 1" in second.reason
     assert res.plans[0].success and not res.plans[1].success and res.plans[2].timing is None
     assert "vehicle 1" in res.message
+    assert res.attempts == 1 + DSBPConfig().restarts  # retried with fresh paths, in vain
+    once = DSBPPlanner(seed=0, restarts=0).solve(sc, Budget(max_seconds=5.0))
+    assert once.attempts == 1 and once.failures[0].vehicle == 1
 
 
 def test_dsbp_reports_path_failure() -> None:
@@ -116,6 +119,8 @@ def test_dsbp_bad_input() -> None:
         DSBPConfig.from_dict({"planner": "rrt"})
     with pytest.raises(ValueError):
         DSBPConfig(path_options={"k": 0})
+    with pytest.raises(ValueError, match="restarts"):
+        DSBPConfig(restarts=-1)
     with pytest.raises(TypeError, match="Scenario"):
         DSBPPlanner().solve("obstacle_rich")  # type: ignore[arg-type]
     assert DSBPConfig.from_dict({"vt": {"k": 6}}).vt.k == 6

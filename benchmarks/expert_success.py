@@ -9,7 +9,9 @@ truncated cars, mean makespan, compute per decision (planning included), replans
 attempts per episode, and the machine.
 
     python benchmarks/expert_success.py --episodes 50 [--scenarios NAME ...] [--json]
-        [--out FILE.md] [--config '{"verify": false}']
+        [--out FILE.md] [--config '{"verify": false}'] [--gust-rate 0.05 --gust-sigma 0.5]
+
+``--gust-rate`` pushes random cars during the episodes (to exercise replanning).
 """
 
 from __future__ import annotations
@@ -21,6 +23,7 @@ import platform
 import sys
 import tempfile
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -56,8 +59,30 @@ def machine() -> str:
             f"Python {platform.python_version()} | NumPy {np.__version__}{load}")
 
 
+def gusts(rate: float, sigma: float, seed: int) -> Callable[[Any, int], None]:
+    """A disturbance: before each decision, with probability ``rate`` one random live car is
+    shifted sideways by N(0, sigma) metres and turned by N(0, sigma / 4) radians."""
+    rng = np.random.default_rng(seed)
+
+    def push(env: Any, step: int) -> None:
+        del step
+        world = env.world
+        live = np.flatnonzero(world.alive)
+        if live.size == 0 or rng.random() >= rate:
+            return
+        i = int(rng.choice(live))
+        th = world.states[i, 2]
+        d = rng.normal(0.0, sigma)
+        world.states[i, 0] -= d * np.sin(th)
+        world.states[i, 1] += d * np.cos(th)
+        world.states[i, 2] += rng.normal(0.0, sigma / 4.0)
+
+    return push
+
+
 def run_scenario(name: str, episodes: int, config: ExpertConfig,
-                 env_config: dict[str, Any]) -> list[EpisodeOutcome]:
+                 env_config: dict[str, Any], gust: tuple[float, float] = (0.0, 0.0)
+                 ) -> list[EpisodeOutcome]:
     """``episodes`` expert episodes on ``name`` (or one per procedural seed)."""
     expert = DSBPExpert(config)
     outcomes = []
@@ -69,7 +94,8 @@ def run_scenario(name: str, episodes: int, config: ExpertConfig,
         else:
             assert env is not None
             ep_env = env
-        outcomes.append(run_episode(ep_env, expert, seed))
+        disturb = gusts(gust[0], gust[1], 10_000 + seed) if gust[0] > 0 else None
+        outcomes.append(run_episode(ep_env, expert, seed, disturb=disturb))
     return outcomes
 
 
@@ -123,6 +149,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--scenarios", nargs="+", default=list(SCENARIOS), choices=SCENARIOS)
     parser.add_argument("--config", default="{}", help="ExpertConfig fields as JSON")
     parser.add_argument("--env-config", default="{}", help="EnvConfig fields as JSON")
+    parser.add_argument("--gust-rate", type=float, default=0.0,
+                        help="probability per decision that a random car is pushed")
+    parser.add_argument("--gust-sigma", type=float, default=0.5,
+                        help="standard deviation of a push sideways [m] (heading: sigma/4 rad)")
     parser.add_argument("--json", action="store_true", help="print the rows as JSON")
     parser.add_argument("--out", type=Path, help="also write the Markdown table here")
     args = parser.parse_args(argv)
@@ -137,12 +167,15 @@ def main(argv: list[str] | None = None) -> int:
     t0 = time.perf_counter()
     for name in args.scenarios:
         ts = time.perf_counter()
-        rows.append(summarize(name, run_scenario(name, args.episodes, config, env_config)))
+        rows.append(summarize(name, run_scenario(name, args.episodes, config, env_config,
+                                                 (args.gust_rate, args.gust_sigma))))
         r = rows[-1]
         print(f"{name:15s} success {100 * r['success_rate']:5.1f} %  "
               f"({time.perf_counter() - ts:.0f} s)  failed seeds {r['failed_seeds']}",
               flush=True)
-    header = (f"DSBP expert, {args.episodes} episodes per scenario "
+    gust = (f", gusts: rate {args.gust_rate} / decision, sigma {args.gust_sigma} m"
+            if args.gust_rate > 0 else "")
+    header = (f"DSBP expert{gust}, {args.episodes} episodes per scenario "
               f"({time.perf_counter() - t0:.0f} s wall); machine: {machine()}")
     table = markdown(rows, header)
     if args.json:

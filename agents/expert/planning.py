@@ -75,7 +75,7 @@ def current_scenario(world: World, cars: IntArray) -> PlanRequest:
         for i in cars
     )
     scenario = Scenario(base.name, base.bounds, tuple(obstacles), vehicles, base.description)
-    return PlanRequest(scenario, cars, world.states[cars, 3].copy())
+    return PlanRequest(scenario, cars, np.maximum(world.states[cars, 3], 0.0))
 
 
 @dataclass(frozen=True)

@@ -8,7 +8,7 @@ every car reached its goal and none collided (a truncated car is not a success).
 from __future__ import annotations
 
 import time
-from collections.abc import Iterable, Mapping
+from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -49,8 +49,12 @@ class EpisodeOutcome:
 
 
 def run_episode(env: DSBPParallelEnv, policy: Policy, seed: int | None = None,
-                max_steps: int | None = None) -> EpisodeOutcome:
-    """Reset ``env`` with ``seed``, let ``policy`` drive until no agent is left."""
+                max_steps: int | None = None,
+                disturb: Callable[[DSBPParallelEnv, int], None] | None = None) -> EpisodeOutcome:
+    """Reset ``env`` with ``seed``, let ``policy`` drive until no agent is left.
+
+    ``disturb(env, step)``, if given, runs before every decision (e.g. to push a car).
+    """
     observations, _ = env.reset(seed=seed)
     t0 = time.perf_counter()
     policy.reset(env, seed)
@@ -61,6 +65,8 @@ def run_episode(env: DSBPParallelEnv, policy: Policy, seed: int | None = None,
     limit = env.config.max_steps if max_steps is None else max_steps
     truncated = 0
     while env.agents and steps < limit:
+        if disturb is not None:
+            disturb(env, steps)
         t0 = time.perf_counter()
         actions = policy.act(observations, env)
         seconds += time.perf_counter() - t0

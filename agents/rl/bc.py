@@ -10,6 +10,10 @@
    critic). The fitted log std is floored at ``min_log_std`` so that PPO fine-tuning still
    explores. ``fit_sac_actor`` fits SAC's squashed-Gaussian actor by MSE between its mean
    action and the teacher's.
+3. Optionally DAgger (``dagger_rounds``): the cloned policy drives (the teacher's action is
+   executed only with probability ``beta^(round+1)``), the teacher labels every visited state,
+   and the network is refitted on all the data so far. This counters the compounding error of
+   plain BC (the learner leaves the teacher's state distribution and has no labels there).
 
 Why not the ``imitation`` library: its releases pin gymnasium 0.29 and stable-baselines3
 2.2, which conflict with this project's gymnasium 1.x / stable-baselines3 2.9; the loop
@@ -29,11 +33,12 @@ from numpy.typing import NDArray
 from stable_baselines3.common.policies import ActorCriticPolicy
 from stable_baselines3.sac.policies import SACPolicy
 
-from agents.policies.protocol import Policy
+from agents.policies.actions import agent_indices, normalized_to_env
+from agents.policies.protocol import Actions, BasePolicy, Observations, Policy, live_agents
 from agents.rl.artifacts import config_path, model_stem, save_model_atomic, write_json_atomic
 from agents.rl.config import TrainConfig
 from agents.rl.train import TrainResult, build_model, make_training_env, run_summary
-from dsbp_env.envs.parallel import parallel_env
+from dsbp_env.envs.parallel import DSBPParallelEnv, parallel_env
 from dsbp_env.envs.scenario_source import ScenarioLike
 
 
@@ -60,6 +65,17 @@ class Demonstrations:
         train, held = self.episode < cut, self.episode >= cut
         return self._subset(train, cut), self._subset(held, self.n_episodes - cut)
 
+    def merged(self, other: Demonstrations) -> Demonstrations:
+        """Both datasets in one (``other``'s episodes renumbered after this one's)."""
+        n = self.n_episodes + other.n_episodes
+        rate = (self.car_success_rate * self.n_episodes
+                + other.car_success_rate * other.n_episodes) / n
+        return Demonstrations(
+            np.concatenate((self.observations, other.observations)),
+            np.concatenate((self.actions, other.actions)),
+            np.concatenate((self.returns, other.returns)),
+            np.concatenate((self.episode, other.episode + self.n_episodes)), n, rate)
+
     def _subset(self, mask: NDArray[np.bool_], n_episodes: int) -> Demonstrations:
         return Demonstrations(self.observations[mask], self.actions[mask], self.returns[mask],
                               self.episode[mask], n_episodes, self.car_success_rate)
@@ -75,10 +91,20 @@ def collect_demonstrations(
     gamma: float = 0.99,
     reward_scale: float = 1.0,
     progress_bar: bool = False,
+    learner: Policy | None = None,
+    beta: float = 1.0,
 ) -> Demonstrations:
-    """Drive ``n_episodes`` episodes (seeds ``seed, seed + 1, ...``) with ``teacher``."""
+    """Drive ``n_episodes`` episodes (seeds ``seed, seed + 1, ...``), labelled by ``teacher``.
+
+    Without ``learner`` the teacher drives. With one (DAgger), each car executes the teacher's
+    action with probability ``beta`` and the learner's otherwise (one Generator seeded with
+    ``seed``); the recorded action is always the teacher's.
+    """
     if isinstance(n_episodes, bool) or not isinstance(n_episodes, int) or n_episodes < 1:
         raise ValueError(f"n_episodes must be an int >= 1, got {n_episodes!r}")
+    if not 0.0 <= beta <= 1.0:
+        raise ValueError(f"beta must be in [0, 1], got {beta!r}")
+    mix = np.random.default_rng(seed)
     cfg = {**(env_config or {}), "action_type": "normalized"}
     env = parallel_env(scenario, **cfg)
     obs_rows: list[np.ndarray] = []
@@ -94,6 +120,8 @@ def collect_demonstrations(
     for e in episodes:
         observations, _ = env.reset(seed=seed + e)
         teacher.reset(env, seed + e)
+        if learner is not None:
+            learner.reset(env, seed + e)
         per_car: dict[str, tuple[list[np.ndarray], list[np.ndarray], list[float]]] = {
             a: ([], [], []) for a in env.agents
         }
@@ -103,6 +131,11 @@ def collect_demonstrations(
             for a, o in live.items():
                 per_car[a][0].append(np.asarray(o, dtype=np.float32))
                 per_car[a][1].append(np.clip(np.asarray(actions[a], dtype=np.float32), -1, 1))
+            if learner is not None:
+                own = learner.act(live, env)
+                use_teacher = mix.random(len(live)) < beta
+                actions = {a: actions[a] if t else own[a]
+                           for a, t in zip(live, use_teacher.tolist(), strict=True)}
             observations, rewards, term, trunc, infos = env.step(actions)
             for a, r in rewards.items():
                 per_car[a][2].append(float(r) * reward_scale)
@@ -210,6 +243,24 @@ def fit_sac_actor(policy: SACPolicy, demos: Demonstrations, *, epochs: int = 30,
     return history
 
 
+class NetworkPolicy(BasePolicy):
+    """An in-memory SB3 policy network as a ``Policy`` (deterministic, normalized actions)."""
+
+    name = "learner"
+
+    def __init__(self, network: ActorCriticPolicy | SACPolicy) -> None:
+        self.network = network
+
+    def act(self, observations: Observations, env: DSBPParallelEnv) -> Actions:
+        """The network's mean actions for the live cars."""
+        agents = live_agents(observations, env)
+        if not agents:
+            return {}
+        u = policy_actions(self.network, np.stack([observations[a] for a in agents]))
+        return dict(zip(agents, normalized_to_env(env, agent_indices(env, agents), u),
+                        strict=True))
+
+
 def action_correlation(policy: ActorCriticPolicy | SACPolicy, demos: Demonstrations
                        ) -> list[float]:
     """Pearson correlation of the policy's and the teacher's steer and speed actions."""
@@ -250,6 +301,23 @@ def train_bc(config: TrainConfig, out: str | os.PathLike[str], *, progress_bar: 
         else:
             losses = fit_sac_actor(model.policy, train_demos, epochs=config.bc_epochs,
                                    batch_size=config.bc_batch_size, seed=config.seed)
+        dagger = []
+        for k in range(config.dagger_rounds):
+            beta = config.dagger_beta ** (k + 1)
+            extra = collect_demonstrations(
+                teacher, config.dagger_episodes, env_config=config.env_config,
+                seed=config.seed + 100_000 * (k + 1), gamma=config.gamma,
+                reward_scale=config.reward_scale, progress_bar=progress_bar,
+                learner=NetworkPolicy(model.policy), beta=beta,
+            )
+            train_demos = train_demos.merged(extra)
+            fit = fit_actor_critic if config.bc_into == "ppo" else fit_sac_actor
+            kwargs = {"min_log_std": config.bc_min_log_std} if config.bc_into == "ppo" else {}
+            losses += fit(model.policy, train_demos, epochs=max(1, config.bc_epochs // 2),
+                          batch_size=config.bc_batch_size, seed=config.seed + k + 1, **kwargs)
+            dagger.append({"round": k + 1, "beta": round(beta, 4), "samples": len(extra),
+                           "car_success_rate_while_collecting": round(extra.car_success_rate, 4),
+                           "heldout_loss": round(imitation_loss(model.policy, held), 5)})
         wall = time.perf_counter() - start
         model_path = save_model_atomic(model, stem)
         summary = run_summary(config, model, env, None, wall)
@@ -268,6 +336,7 @@ def train_bc(config: TrainConfig, out: str | os.PathLike[str], *, progress_bar: 
         "train_loss_per_epoch": [round(x, 5) for x in losses],
         "heldout_action_correlation": action_correlation(model.policy, held),
         "loss": "negative log-likelihood" if config.bc_into == "ppo" else "action MSE",
+        "dagger": dagger,
     }
     cfg_path = write_json_atomic(summary, config_path(stem))
     figure = None

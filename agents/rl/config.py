@@ -53,6 +53,9 @@ class TrainConfig:
     bc_epochs: int = 100
     bc_batch_size: int = 128
     bc_min_log_std: float = -1.5  # floor of the fitted log std (keeps PPO fine-tuning exploring)
+    dagger_rounds: int = 0  # DAgger rounds after plain BC (learner drives, teacher labels)
+    dagger_episodes: int = 50  # episodes per DAgger round
+    dagger_beta: float = 0.5  # round i executes the teacher's action with probability beta^(i+1)
 
     def __post_init__(self) -> None:
         for name, choices in (("algo", ALGOS), ("teacher", TEACHERS), ("bc_into", BC_TARGETS)):
@@ -64,12 +67,12 @@ class TrainConfig:
                           ("batch_size", 2), ("n_epochs", 1), ("buffer_size", 1),
                           ("learning_starts", 0), ("sac_batch_size", 2), ("train_freq", 1),
                           ("gradient_steps", 1), ("demo_episodes", 1), ("bc_epochs", 1),
-                          ("bc_batch_size", 2)):
+                          ("bc_batch_size", 2), ("dagger_rounds", 0), ("dagger_episodes", 1)):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or value < low:
                 raise ValueError(f"TrainConfig.{name} must be an int >= {low}, got {value!r}")
         for name in ("reward_scale", "learning_rate", "gamma", "gae_lambda", "clip_range",
-                     "ent_coef", "log_std_init", "bc_min_log_std"):
+                     "ent_coef", "log_std_init", "bc_min_log_std", "dagger_beta"):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(
                 value
@@ -84,6 +87,8 @@ class TrainConfig:
         if not arch or any(isinstance(h, bool) or not isinstance(h, int) or h < 1 for h in arch):
             raise ValueError(f"TrainConfig.net_arch must be positive ints, got {self.net_arch!r}")
         object.__setattr__(self, "net_arch", arch)
+        if not 0.0 <= self.dagger_beta <= 1.0:
+            raise ValueError(f"TrainConfig.dagger_beta must be in [0, 1], got {self.dagger_beta}")
         if not isinstance(self.env, dict):
             raise TypeError(f"TrainConfig.env must be a dict of EnvConfig keys, got {self.env!r}")
         for bad in ("action_type", "n_vehicles", "n_obstacles"):

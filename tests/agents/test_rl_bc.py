@@ -77,6 +77,7 @@ def test_sac_actor_fit_reduces_mse(demos) -> None:
 
 def test_train_bc_writes_a_model_that_initialises_ppo(tmp_path) -> None:
     cfg = tiny_config(algo="bc", teacher="naive", demo_episodes=6, bc_epochs=20,
+                      dagger_rounds=1, dagger_episodes=2,
                       env={"normalize_observations": True, "max_steps": 60,
                            "start_jitter_heading": 0.5})
     res = train_bc(cfg, tmp_path / "bc", progress_bar=False)
@@ -85,9 +86,29 @@ def test_train_bc_writes_a_model_that_initialises_ppo(tmp_path) -> None:
     assert data["sb3_algo"] == "PPO" and bc["teacher"] == "naive" and bc["demo_samples"] > 100
     assert bc["heldout_loss_after"] < bc["heldout_loss_before"]
     assert res.figure_path.is_file() and res.monitor_path is None
+    assert bc["dagger"][0]["round"] == 1 and bc["dagger"][0]["samples"] > 0
     ppo_cfg = tiny_config()
     model = build_model(ppo_cfg, make_training_env(ppo_cfg))
     init_from_bc(model, res.model_path)  # same net_arch: PPO initialised from BC
+
+
+def test_dagger_labels_learner_states_with_the_teacher() -> None:
+    env_config = {**DEMO_ENV, "max_steps": 40}
+    plain = collect_demonstrations(NaivePolicy(), 2, env_config=env_config, seed=1)
+    same = collect_demonstrations(NaivePolicy(), 2, env_config=env_config, seed=1,
+                                  learner=RandomPolicy(0), beta=1.0)
+    np.testing.assert_array_equal(plain.observations, same.observations)
+    mixed = collect_demonstrations(NaivePolicy(), 2, env_config=env_config, seed=1,
+                                   learner=RandomPolicy(0), beta=0.0)
+    assert mixed.observations.shape != plain.observations.shape or not np.array_equal(
+        mixed.observations, plain.observations)
+    # labels are the teacher's: nominal speed 8-10 m/s -> normalized in [-0.2, 0]
+    assert np.all((mixed.actions[:, 1] >= -0.2 - 1e-6) & (mixed.actions[:, 1] <= 1e-6))
+    merged = plain.merged(mixed)
+    assert len(merged) == len(plain) + len(mixed) and merged.n_episodes == 4
+    assert set(np.unique(merged.episode)) == {0, 1, 2, 3}
+    with pytest.raises(ValueError, match="beta"):
+        collect_demonstrations(NaivePolicy(), 1, learner=RandomPolicy(0), beta=2.0)
 
 
 def test_any_policy_can_teach() -> None:

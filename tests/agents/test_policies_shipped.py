@@ -1,0 +1,31 @@
+"""The model files shipped in agents/models/: small, documented, and usable on every scenario."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+import torch
+
+import dsbp_env
+from agents.policies import make_policy
+from agents.policies.registry import MODELS_DIR, SHIPPED_MODELS
+
+torch.set_num_threads(1)
+
+
+@pytest.mark.parametrize("kind", sorted(SHIPPED_MODELS))
+def test_shipped_model_loads_and_drives_the_builtin_scenarios(kind: str) -> None:
+    path = MODELS_DIR / SHIPPED_MODELS[kind]
+    if not path.is_file():
+        pytest.skip(f"{path.name} is not shipped")
+    assert path.stat().st_size < 5_000_000
+    meta = json.loads(path.with_suffix(".json").read_text())
+    assert meta["observation_shape"] == [62] and meta["train_config"]["n_cars"] >= 1
+    policy = make_policy(kind)
+    for scenario in ("narrow_passage", "obstacle_rich", "intersection"):
+        env = dsbp_env.parallel_env(scenario, **policy.env_overrides())
+        obs, _ = env.reset(seed=0)
+        policy.reset(env, 0)  # checks the spaces and observation settings
+        actions = policy.act(obs, env)
+        assert all(env.action_space(a).contains(actions[a]) for a in env.agents)

@@ -129,6 +129,7 @@ def main() -> int:
     fd, tmp = tempfile.mkstemp(suffix=".md", dir=out)
     with os.fdopen(fd, "w", encoding="utf-8") as fh:
         fh.write("# DSBP planning benchmark\n\n" + text)
+    os.chmod(tmp, 0o644)  # mkstemp creates 0600 files
     os.replace(tmp, out / "planning.md")
     print(f"wrote {out / 'planning.md'}")
     return 0

@@ -104,6 +104,7 @@ def write_text(path: Path, text: str) -> None:
     fd, tmp = tempfile.mkstemp(suffix=path.suffix, dir=path.parent)
     with os.fdopen(fd, "w", encoding="utf-8") as fh:
         fh.write(text)
+    os.chmod(tmp, 0o644)  # mkstemp creates 0600 files
     os.replace(tmp, path)
 
 

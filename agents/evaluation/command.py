@@ -6,6 +6,7 @@ import argparse
 import json
 import shlex
 import sys
+from typing import Any
 
 EXAMPLE = ("dsbp evaluate --scenario narrow_passage --scenario intersection --policy dsbp "
            "--policy ppo --policy naive --policy random --episodes 20 --seed 0 --workers 2 "
@@ -44,6 +45,10 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
                    help="print the summary (rows and settings) as JSON on stdout")
     p.add_argument("--max-steps", type=int, default=None,
                    help="EnvConfig.max_steps of every env (default: the env's 500)")
+    p.add_argument("--env", action="append", default=[], metavar="KEY=VALUE",
+                   help="an EnvConfig key for every env, e.g. --env start_jitter_xy=1.0 (a "
+                   "deterministic policy on a fixed scenario repeats one episode unless the "
+                   "starts are jittered); repeat for several")
     p.add_argument("--resume", action="store_true",
                    help="keep the finished episodes of an earlier cut-off run in --out")
     p.add_argument("--no-figures", action="store_true", help="skip the PNG bar charts")
@@ -64,7 +69,7 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError(f"--workers must be >= 1, got {args.workers}")
     if args.seed < 0:
         raise ValueError(f"--seed must be >= 0, got {args.seed}")
-    env: dict[str, int] = {}
+    env = parse_env_options(args.env)
     if args.max_steps is not None:
         if args.max_steps < 1:
             raise ValueError(f"--max-steps must be >= 1, got {args.max_steps}")
@@ -90,6 +95,31 @@ def run(args: argparse.Namespace) -> int:
         for kind, path in report.files.items():
             print(f"{kind}: {path}")
     return 0
+
+
+def parse_env_options(items: list[str]) -> dict[str, Any]:
+    """``["key=value", ...]`` to a dict; values are JSON literals (``1.0``, ``true``) or text.
+
+    Unknown keys are rejected by ``EnvConfig`` (ValueError naming the key) when the envs are
+    built; a malformed item raises a ValueError here.
+    """
+    from dsbp_env.envs.config import EnvConfig
+
+    known = set(EnvConfig().to_dict())
+    out: dict[str, Any] = {}
+    for item in items:
+        key, sep, text = item.partition("=")
+        key = key.strip()
+        if not sep or not key:
+            raise ValueError(f"--env {item!r}: use KEY=VALUE, e.g. --env start_jitter_xy=1.0")
+        if key not in known:
+            raise ValueError(f"--env {item!r}: unknown EnvConfig key {key!r}; valid keys: "
+                             f"{', '.join(sorted(known))}")
+        try:
+            out[key] = json.loads(text)
+        except json.JSONDecodeError:
+            out[key] = text
+    return out
 
 
 def register(sub: argparse._SubParsersAction) -> None:

@@ -28,6 +28,8 @@ def _run(capsys: pytest.CaptureFixture[str], *argv: str) -> tuple[int, str, str]
     (["--policy", "naive", "--scenario", "procedural:3:trees=2"], "bad option 'trees=2'"),
     (["--policy", "naive", "--policy", "naive"], "policy 'naive' is given twice"),
     (["--policy", "naive", "--scenario", "narrow_passage"], "'narrow_passage' is given twice"),
+    (["--policy", "naive", "--env", "gravity=2"], "unknown EnvConfig key 'gravity'"),
+    (["--policy", "naive", "--env", "start_jitter_xy=-1"], "start_jitter_xy must be finite"),
 ])
 def test_bad_input_exits_2_naming_the_problem(capsys: pytest.CaptureFixture[str],
                                               tmp_path: Path, argv: list[str],
@@ -103,3 +105,15 @@ def test_procedural_sets() -> None:
     assert len({s.name for s in group.scenarios}) == 3
     single = resolve_scenario("procedural:2:3:1")
     assert len(single.scenarios) == 1 and single.scenarios[0].n_vehicles == 2
+
+
+def test_env_options_reach_every_env(capsys: pytest.CaptureFixture[str], tmp_path: Path) -> None:
+    code, stdout, _ = _run(capsys, "--scenario", "narrow_passage", "--policy", "naive",
+                           "--episodes", "3", "--env", "start_jitter_xy=1.5", "--env",
+                           "max_steps=40", "--json", "--out", str(tmp_path))
+    assert code == 0
+    doc = json.loads(stdout)
+    assert doc["meta"]["env"] == {"start_jitter_xy": 1.5, "max_steps": 40}
+    records = [json.loads(x) for x in (tmp_path / "episodes.jsonl").read_text().splitlines()]
+    assert all(r["steps"] <= 40 for r in records)
+    assert len({tuple(r["path_length_m"]) for r in records}) == 3  # the starts differ

@@ -42,6 +42,7 @@ demo: $(STAMP_BASE)
 test: $(STAMP_TEST)
 	$(BIN)/ruff check .
 	$(BIN)/python -m pytest -q -n 2 tests
+	$(BIN)/python -m pytest -q -n 2 --nbmake notebooks
 
 lint: $(STAMP_TEST)
 	$(BIN)/ruff check .

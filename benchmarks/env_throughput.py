@@ -19,7 +19,6 @@ import math
 import os
 import platform
 import sys
-import tempfile
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -30,6 +29,7 @@ os.environ.setdefault("SDL_VIDEODRIVER", "dummy")
 import numpy as np
 
 import dsbp_env
+from dsbp_env.atomic_io import atomic_path, write_text_atomic
 from dsbp_env.scenarios.scenario import Scenario
 
 N_OBSTACLES = 20
@@ -137,12 +137,8 @@ def save_frame(path: Path) -> None:
             env.step({})
     frame = env.render()
     env.close()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".png")
-    os.close(fd)
-    iio.imwrite(tmp, frame)
-    os.chmod(tmp, 0o644)
-    os.replace(tmp, path)
+    with atomic_path(path) as tmp:
+        iio.imwrite(tmp, frame)
 
 
 def mpe_steps(n_agents: int, steps: int) -> tuple[float, float, str] | None:
@@ -245,12 +241,7 @@ def main(argv: list[str] | None = None) -> int:
     report = "\n".join(lines) + "\n"
     print(report)
     if args.out is not None:
-        args.out.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(dir=args.out.parent, suffix=".tmp")
-        with os.fdopen(fd, "w") as fh:
-            fh.write(report)
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, args.out)
+        write_text_atomic(args.out, report)
         print(f"wrote {args.out}")
     return 0
 

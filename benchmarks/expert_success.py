@@ -21,7 +21,6 @@ import json
 import os
 import platform
 import sys
-import tempfile
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -36,6 +35,7 @@ if str(ROOT) not in sys.path:
 from agents.expert import DSBPExpert, ExpertConfig  # noqa: E402
 from agents.expert.rollout import COLLISION_KINDS, EpisodeOutcome, run_episode  # noqa: E402
 from dsbp_env import procedural_scenario  # noqa: E402
+from dsbp_env.atomic_io import write_text_atomic  # noqa: E402
 from dsbp_env.envs.parallel import parallel_env  # noqa: E402
 
 SCENARIOS: tuple[str, ...] = ("obstacle_rich", "narrow_passage", "intersection", "procedural")
@@ -185,11 +185,7 @@ def main(argv: list[str] | None = None) -> int:
         print()
         print(table)
     if args.out is not None:
-        args.out.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(dir=args.out.parent, suffix=".tmp")
-        with os.fdopen(fd, "w") as fh:
-            fh.write(table)
-        os.replace(tmp, args.out)
+        write_text_atomic(args.out, table)
     return 0
 
 

@@ -23,7 +23,6 @@ from __future__ import annotations
 import argparse
 import os
 import platform
-import tempfile
 import time
 import timeit
 from collections.abc import Callable
@@ -31,6 +30,7 @@ from collections.abc import Callable
 import numpy as np
 import shapely
 
+from dsbp_env.atomic_io import write_text_atomic
 from dsbp_env.geometry import (
     ObstacleSet,
     beam_angles,
@@ -123,20 +123,6 @@ def shapely_lidar(
     return out.reshape(n, n_beams)
 
 
-def write_atomic(path: str, text: str) -> None:
-    """Write ``text`` to ``path`` through a temporary file and ``os.replace``."""
-    folder = os.path.dirname(os.path.abspath(path))
-    os.makedirs(folder, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=folder, suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w") as f:
-            f.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        os.unlink(tmp)
-        raise
-
-
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", default="results/geometry/benchmark.md", help="Markdown table")
@@ -222,7 +208,7 @@ def main() -> None:
         + "\n".join(rows)
         + "\n"
     )
-    write_atomic(args.out, text)
+    write_text_atomic(args.out, text)
     print(f"wrote {args.out}")
 
 

@@ -21,13 +21,13 @@ for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
 import argparse  # noqa: E402
 import platform  # noqa: E402
 import sys  # noqa: E402
-import tempfile  # noqa: E402
 import time  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 import numpy as np  # noqa: E402
 
 import dsbp_env  # noqa: E402
+from dsbp_env.atomic_io import write_text_atomic  # noqa: E402
 from planners.dp_timing import earliest_arrival  # noqa: E402
 from planners.dsbp import DSBPPlanner  # noqa: E402
 from planners.result import Budget  # noqa: E402
@@ -125,12 +125,7 @@ def main() -> int:
     text = "\n".join(lines) + "\n"
     print(text)
     out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(suffix=".md", dir=out)
-    with os.fdopen(fd, "w", encoding="utf-8") as fh:
-        fh.write("# DSBP planning benchmark\n\n" + text)
-    os.chmod(tmp, 0o644)  # mkstemp creates 0600 files
-    os.replace(tmp, out / "planning.md")
+    write_text_atomic(out / "planning.md", "# DSBP planning benchmark\n\n" + text)
     print(f"wrote {out / 'planning.md'}")
     return 0
 

@@ -34,11 +34,11 @@ from pathlib import Path
 import numpy as np
 
 import dsbp_env
+from dsbp_env.atomic_io import write_text_atomic
 from dsbp_env.integrators import integrate
 from planners import Budget, DistanceFieldChecker, IRRTPlanner, PlanningProblem, RRTPlanner
 from planners.experiments.irrt_study import (
     ROAD_MAPS,
-    _atomic_write,
     _csv_text,
     machine_info,
 )
@@ -189,8 +189,8 @@ def main(argv: list[str] | None = None) -> int:
     lines += ["", f"Machine: {machine}.", ""]
     md = "\n".join(lines)
     out = Path(args.out)
-    _atomic_write(out / "summary.md", md)
-    _atomic_write(out / "runs.csv", _csv_text(runs, ["map", "planner", "seed", "success",
+    write_text_atomic(out / "summary.md", md)
+    write_text_atomic(out / "runs.csv", _csv_text(runs, ["map", "planner", "seed", "success",
                                                      "seconds", "path_length_m"]))
     print(md)
     sys.stdout.flush()

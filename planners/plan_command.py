@@ -5,11 +5,11 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import os
 import sys
-import tempfile
 from pathlib import Path
 from typing import Any
+
+from dsbp_env.atomic_io import write_text_atomic
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -59,15 +59,6 @@ def plan_to_dict(result: Any, seed: int, dt: float) -> dict[str, Any]:
     }
 
 
-def _write_text(path: Path, text: str) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(suffix=path.suffix, dir=path.parent)
-    with os.fdopen(fd, "w", encoding="utf-8") as fh:
-        fh.write(text)
-    os.chmod(tmp, 0o644)  # mkstemp creates 0600 files
-    os.replace(tmp, path)
-
-
 def run(args: argparse.Namespace) -> int:
     """Execute ``dsbp plan``."""
     import dsbp_env
@@ -87,7 +78,7 @@ def run(args: argparse.Namespace) -> int:
         text = json.dumps(doc, allow_nan=False)
         print(text)
         if out is not None:
-            _write_text(out / "plan.json", text)
+            write_text_atomic(out / "plan.json", text)
     else:
         from planners.figures.four_panel import write_four_panel
 

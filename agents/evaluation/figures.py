@@ -12,6 +12,8 @@ from typing import Any
 
 import numpy as np
 
+from dsbp_env.atomic_io import save_figure_atomic
+
 _OUTCOME_STYLE: tuple[tuple[str, str, str], ...] = (
     ("car_success_rate", "goal", "tab:green"),
     ("crash_obstacle_rate", "obstacle", "tab:brown"),
@@ -39,16 +41,11 @@ def _layout(rows: Sequence[dict[str, Any]]) -> tuple[list[str], list[str], dict[
 
 def _save(fig: Any, path: Path, dpi: int = 100) -> Path:
     """Write ``fig`` as PNG atomically (temp file, then ``os.replace``) and close it."""
-    from dsbp_env.scenarios.atomic import atomic_output
-
     plt = _pyplot()
-    path.parent.mkdir(parents=True, exist_ok=True)
     try:
-        with atomic_output(path) as tmp:
-            fig.savefig(tmp, dpi=dpi, bbox_inches="tight", format="png")
+        return save_figure_atomic(fig, path, dpi=dpi, bbox_inches="tight", format="png")
     finally:
         plt.close(fig)
-    return path
 
 
 def _grouped_bars(rows: Sequence[dict[str, Any]], key: str, ylabel: str, title: str,

@@ -30,6 +30,7 @@ from typing import Any
 import numpy as np
 
 from agents.evaluation.metrics import EpisodeMetrics
+from dsbp_env.atomic_io import write_text_atomic
 
 SUMMARY_FIELDS: tuple[str, ...] = (
     "scenario", "policy", "episodes", "n_scenarios", "cars", "success_rate", "success_ci95_low",
@@ -179,15 +180,6 @@ def summary_document(rows: Sequence[dict[str, Any]], meta: dict[str, Any]) -> di
     return {"meta": dict(meta), "rows": [dict(r) for r in rows]}
 
 
-def _atomic_text(path: Path, text: str) -> Path:
-    from dsbp_env.scenarios.atomic import atomic_output
-
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with atomic_output(path) as tmp:
-        Path(tmp).write_text(text, encoding="utf-8")
-    return path
-
-
 def write_report(episodes: Sequence[EpisodeMetrics], out_dir: str | os.PathLike[str],
                  meta: dict[str, Any] | None = None, groups: Sequence[str] | None = None,
                  policies: Sequence[str] | None = None) -> dict[str, Path]:
@@ -204,10 +196,10 @@ def write_report(episodes: Sequence[EpisodeMetrics], out_dir: str | os.PathLike[
     if meta and meta.get("machine"):
         title += f"Machine: {meta['machine']}.\n\n"
     return {
-        "csv": _atomic_text(out / "summary.csv", rows_to_csv(rows, SUMMARY_FIELDS)),
-        "json": _atomic_text(out / "summary.json",
+        "csv": write_text_atomic(out / "summary.csv", rows_to_csv(rows, SUMMARY_FIELDS)),
+        "json": write_text_atomic(out / "summary.json",
                              json.dumps(doc, indent=2, allow_nan=False) + "\n"),
-        "markdown": _atomic_text(out / "summary.md", title + markdown_table(rows)),
-        "episodes_csv": _atomic_text(out / "episodes.csv", rows_to_csv(
+        "markdown": write_text_atomic(out / "summary.md", title + markdown_table(rows)),
+        "episodes_csv": write_text_atomic(out / "episodes.csv", rows_to_csv(
             [m.to_dict() for m in episodes], EPISODE_CSV_FIELDS)),
     }

@@ -34,6 +34,7 @@ import numpy as np
 from agents.evaluation.metrics import EpisodeMetrics
 from agents.evaluation.scenarios import ScenarioGroup
 from agents.policies.protocol import Policy, policy_env_overrides
+from dsbp_env.atomic_io import write_text_atomic
 
 EPISODES_FILE = "episodes.jsonl"
 VIDEOS_DIR = "videos"
@@ -301,11 +302,8 @@ def load_episodes(path: str | os.PathLike[str]) -> list[EpisodeMetrics]:
 
 
 def _write_jsonl(path: Path, records: Sequence[EpisodeMetrics]) -> None:
-    from dsbp_env.scenarios.atomic import atomic_output
-
-    with atomic_output(path) as tmp, open(tmp, "w", encoding="utf-8") as fh:
-        for m in records:
-            fh.write(json.dumps(m.to_dict(), allow_nan=False) + "\n")
+    text = "".join(json.dumps(m.to_dict(), allow_nan=False) + "\n" for m in records)
+    write_text_atomic(path, text, make_parents=False)
 
 
 # ---------------------------------------------------------------------------- main loop

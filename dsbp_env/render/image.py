@@ -9,9 +9,9 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
+from dsbp_env.atomic_io import atomic_path
 from dsbp_env.render.overlays import PathOverlay
 from dsbp_env.render.renderer import Renderer, _import_pygame
-from dsbp_env.scenarios.atomic import atomic_output
 from dsbp_env.scenarios.scenario import Scenario
 
 
@@ -59,6 +59,6 @@ def write_png(frame: NDArray[np.uint8], path: str | os.PathLike[str]) -> Path:
     pg = _import_pygame()
     h, w = arr.shape[:2]
     surface = pg.image.frombuffer(np.ascontiguousarray(arr).tobytes(), (w, h), "RGB")
-    with atomic_output(path) as tmp:
-        pg.image.save(surface, tmp)  # PNG chosen by the .png suffix of the temp file
+    with atomic_path(path, make_parents=False) as tmp:
+        pg.image.save(surface, str(tmp))  # PNG chosen by the .png suffix of the temp file
     return path

@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from dsbp_env.scenarios.atomic import atomic_output
+from dsbp_env.atomic_io import atomic_path
 
 VIDEO_SUFFIXES: tuple[str, ...] = (".mp4", ".gif")
 
@@ -71,11 +71,11 @@ def write_video(frames: Iterable[NDArray[np.uint8]], path: str | os.PathLike[str
             "write_video needs imageio and imageio-ffmpeg: pip install 'dsbp[video]'"
         ) from None
 
-    with atomic_output(path) as tmp:
+    with atomic_path(path, make_parents=False) as tmp:
         count = 0
         if suffix == ".mp4":
             writer = imageio.get_writer(
-                tmp, format="FFMPEG", mode="I", fps=float(fps), codec="libx264",
+                str(tmp), format="FFMPEG", mode="I", fps=float(fps), codec="libx264",
                 quality=7, pixelformat="yuv420p", macro_block_size=1, ffmpeg_log_level="error",
             )
             try:
@@ -91,7 +91,7 @@ def write_video(frames: Iterable[NDArray[np.uint8]], path: str | os.PathLike[str
                 import imageio.v3 as iio
 
                 # GIF frame durations are in milliseconds (multiples of 10 ms in the format).
-                iio.imwrite(tmp, np.stack(all_frames), extension=".gif", plugin="pillow",
+                iio.imwrite(str(tmp), np.stack(all_frames), extension=".gif", plugin="pillow",
                             duration=1000.0 / fps, loop=0)
         if count == 0:
             raise ValueError("write_video got no frames")

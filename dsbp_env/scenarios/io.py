@@ -21,7 +21,7 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-from dsbp_env.scenarios.atomic import atomic_output
+from dsbp_env.atomic_io import write_text_atomic
 from dsbp_env.scenarios.scenario import Scenario
 from dsbp_env.scenarios.validation import (
     check_scenario_geometry,
@@ -112,9 +112,7 @@ def save_scenario(scenario: Scenario, path: str | os.PathLike[str]) -> Path:
     if path.suffix.lower() != ".json":
         raise ValueError(f"scenario files must end in .json, got {str(path)!r}")
     text = scenario_to_json(scenario)
-    with atomic_output(path) as tmp, open(tmp, "w", encoding="utf-8") as fh:
-        fh.write(text)
-    return path
+    return write_text_atomic(path, text, make_parents=False)
 
 
 def read_scenario_file(path: str | os.PathLike[str], *, validate: bool = True) -> Scenario:

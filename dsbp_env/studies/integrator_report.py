@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from dsbp_env.studies.atomic_io import write_text_atomic, write_with_atomic
+from dsbp_env.atomic_io import save_figure_atomic, write_text_atomic
 from dsbp_env.studies.integrator_study import (
     CSV_COLUMNS,
     IntegratorStudyResult,
@@ -300,11 +300,8 @@ def plot_yaw_rate(result: IntegratorStudyResult, path: str | Path) -> Path:
     )
     fig.tight_layout()
 
-    def save(tmp: Path) -> None:
-        fig.savefig(tmp, format="png", dpi=100)
-
     try:
-        return write_with_atomic(path, save)
+        return save_figure_atomic(fig, path, format="png", dpi=100)
     finally:
         plt.close(fig)
 

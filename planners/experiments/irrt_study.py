@@ -25,12 +25,13 @@ import csv
 import io
 import os
 import platform
-import tempfile
 import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
 import numpy as np
+
+from dsbp_env.atomic_io import write_text_atomic
 
 ROAD_MAPS: tuple[str, ...] = ("open_field", "slalom", "bug_trap", "maze", "corridor")
 FIELDS = ("map", "planner", "seed", "status", "success", "seconds", "iterations", "nodes",
@@ -50,19 +51,6 @@ def machine_info() -> str:
         pass
     return (f"{cpu}, {os.cpu_count()} cores, Python {platform.python_version()}, "
             f"NumPy {np.__version__}")
-
-
-def _atomic_write(path: Path, text: str) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(suffix=path.suffix, dir=path.parent)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8", newline="") as fh:
-            fh.write(text)
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.remove(tmp)
 
 
 def _csv_text(rows: Sequence[dict[str, object]], fields: Sequence[str]) -> str:
@@ -206,10 +194,10 @@ def main(args: argparse.Namespace) -> int:
         progress=not args.no_progress)
     summary = summarize(runs)
     machine = machine_info()
-    _atomic_write(out / "runs.csv", _csv_text(runs, FIELDS))
-    _atomic_write(out / "summary.csv", _csv_text(summary, list(summary[0])))
+    write_text_atomic(out / "runs.csv", _csv_text(runs, FIELDS))
+    write_text_atomic(out / "summary.csv", _csv_text(summary, list(summary[0])))
     md = markdown_table(summary, build, args.budget, machine)
-    _atomic_write(out / "summary.md", md)
+    write_text_atomic(out / "summary.md", md)
     plot_distributions(runs, maps, ("IRRT", "RRT"), out / "distributions.png")
     plot_examples(scenarios, examples, ("IRRT", "RRT"), out / "examples.png")  # type: ignore[arg-type]
     print(md)

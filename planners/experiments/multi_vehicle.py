@@ -16,7 +16,8 @@ from typing import Any
 
 import numpy as np
 
-from planners.experiments.vehicle_scaling import _progress, write_text
+from dsbp_env.atomic_io import write_text_atomic
+from planners.experiments.vehicle_scaling import _progress
 
 SCENARIOS: tuple[str, ...] = ("obstacle_rich", "narrow_passage")
 PAPER = {"obstacle_rich": (6.0, 10.0), "narrow_passage": (7.0, 11.0)}  # maneuver, computation [s]
@@ -104,12 +105,12 @@ def run(args: argparse.Namespace) -> int:
     w = csv.DictWriter(buf, fieldnames=FIELDS, restval="")
     w.writeheader()
     w.writerows(rows)
-    write_text(out / "multi_runs.csv", buf.getvalue())
+    write_text_atomic(out / "multi_runs.csv", buf.getvalue())
     md = ("# DSBP on the paper's two multi-vehicle scenarios\n\n"
           f"{args.seeds} seeds each, budget {args.budget:g} s. Maneuver time = the last car's "
           "arrival (the lower-priority car, which yields); computation time = total DSBP "
           "wall-clock time.\n\n" + summary_markdown(rows))
-    write_text(out / "multi.md", md)
+    write_text_atomic(out / "multi.md", md)
     print(md)
     print(f"wrote {out / 'multi.md'}, {out / 'multi_runs.csv'} and four-panel PNGs in {out}")
     return 0

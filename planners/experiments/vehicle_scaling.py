@@ -11,13 +11,13 @@ from __future__ import annotations
 import argparse
 import csv
 import io
-import os
-import tempfile
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from dsbp_env.atomic_io import write_text_atomic
 
 FIELDS = ("n_vehicles", "seed", "planner", "success", "status", "seconds", "irrt_s", "xobs_s",
           "vt_s", "max_maneuver_s", "failure")
@@ -95,17 +95,7 @@ def write_csv(rows: Sequence[dict[str, Any]], path: Path) -> None:
     w = csv.DictWriter(buf, fieldnames=FIELDS)
     w.writeheader()
     w.writerows(rows)
-    write_text(path, buf.getvalue())
-
-
-def write_text(path: Path, text: str) -> None:
-    """Write a text file atomically."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(suffix=path.suffix, dir=path.parent)
-    with os.fdopen(fd, "w", encoding="utf-8") as fh:
-        fh.write(text)
-    os.chmod(tmp, 0o644)  # mkstemp creates 0600 files
-    os.replace(tmp, path)
+    write_text_atomic(path, buf.getvalue())
 
 
 def _progress(total: int, desc: str, enabled: bool) -> Any:
@@ -131,7 +121,7 @@ def run(args: argparse.Namespace) -> int:
     md = ("# DSBP computation time vs number of vehicles\n\n"
           f"Procedural scenarios with {args.obstacles} obstacles, {args.seeds} seeds per count, "
           f"budget {args.budget:g} s per run.\n\n" + summary_markdown(rows))
-    write_text(out / "scaling.md", md)
+    write_text_atomic(out / "scaling.md", md)
     write_scaling_figure(rows, out / "scaling.png",
                          title=f"DSBP on procedural scenarios ({args.seeds} seeds per count)")
     print(md)

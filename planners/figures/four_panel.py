@@ -8,12 +8,12 @@ footprint distance of every pair of present cars over time.
 from __future__ import annotations
 
 import os
-import tempfile
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from dsbp_env.atomic_io import save_figure_atomic
 from dsbp_env.scenarios.scenario import Scenario
 from planners.dsbp import DSBPResult
 from planners.separation import pairwise_distances
@@ -28,22 +28,6 @@ def vehicle_colors(result: DSBPResult) -> dict[int, str]:
     for k, v in enumerate(result.order[1:]):
         colors[v] = _OTHER_COLORS[k % len(_OTHER_COLORS)]
     return colors
-
-
-def save_figure(fig: Any, path: str | os.PathLike[str], dpi: int = 100) -> Path:
-    """Write a matplotlib figure atomically (temp file, then ``os.replace``)."""
-    out = Path(path)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(suffix=out.suffix, dir=out.parent)
-    os.close(fd)
-    try:
-        fig.savefig(tmp, dpi=dpi, bbox_inches="tight")
-        os.chmod(tmp, 0o644)  # mkstemp creates 0600 files
-        os.replace(tmp, out)
-    finally:
-        if os.path.exists(tmp):
-            os.remove(tmp)
-    return out
 
 
 def four_panel_figure(scenario: Scenario, result: DSBPResult, *, st_vehicle: int | None = None,
@@ -160,6 +144,6 @@ def write_four_panel(scenario: Scenario, result: DSBPResult, path: str | os.Path
 
     fig = four_panel_figure(scenario, result, **kwargs)
     try:
-        return save_figure(fig, path)
+        return save_figure_atomic(fig, path, dpi=100, bbox_inches="tight")
     finally:
         plt.close(fig)

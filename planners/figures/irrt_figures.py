@@ -2,31 +2,16 @@
 
 from __future__ import annotations
 
-import os
-import tempfile
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 import numpy as np
 
+from dsbp_env.atomic_io import save_figure_atomic
 from dsbp_env.scenarios.scenario import Scenario
 from planners.result import PlanResult
 
 COLORS = {"IRRT": "tab:red", "RRT": "tab:blue", "IRRT-literal": "tab:gray"}
-
-
-def _savefig(fig: object, path: Path, dpi: int = 100) -> None:
-    """Write a figure atomically (temp file then ``os.replace``)."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(suffix=path.suffix, dir=path.parent)
-    os.close(fd)
-    try:
-        fig.savefig(tmp, dpi=dpi, bbox_inches="tight")  # type: ignore[attr-defined]
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.remove(tmp)
 
 
 def plot_distributions(
@@ -62,7 +47,7 @@ def plot_distributions(
     axes[0].set_yscale("log")
     axes[0].legend()
     fig.suptitle("IRRT vs RRT on the five road maps (successful runs)")
-    _savefig(fig, path)
+    save_figure_atomic(fig, path, dpi=100, bbox_inches="tight")
     plt.close(fig)
 
 
@@ -108,5 +93,5 @@ def plot_examples(
             ax.set_aspect("equal")
             ax.set_xticks([])
             ax.set_yticks([])
-    _savefig(fig, path, dpi=80)
+    save_figure_atomic(fig, path, dpi=80, bbox_inches="tight")
     plt.close(fig)

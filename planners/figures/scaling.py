@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
-from planners.figures.four_panel import save_figure
+from dsbp_env.atomic_io import save_figure_atomic
 
 _COLORS = {"irrt": "tab:red", "rrt": "tab:blue"}
 
@@ -52,6 +52,6 @@ def write_scaling_figure(rows: Sequence[Mapping[str, object]], path: str | os.Pa
         fig.suptitle(title)
     fig.tight_layout()
     try:
-        return save_figure(fig, path)
+        return save_figure_atomic(fig, path, dpi=100, bbox_inches="tight")
     finally:
         plt.close(fig)

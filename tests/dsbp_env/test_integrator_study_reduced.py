@@ -9,8 +9,8 @@ from pathlib import Path
 
 import pytest
 
+from dsbp_env.atomic_io import atomic_path
 from dsbp_env.studies import integrator_cli
-from dsbp_env.studies.atomic_io import write_with_atomic
 from dsbp_env.studies.integrator_report import write_integrator_report
 from dsbp_env.studies.integrator_study import (
     CSV_COLUMNS,
@@ -81,7 +81,7 @@ def test_markdown_and_figure(written: Path, study: IntegratorStudyResult) -> Non
     assert "confirms the paper's claim" in md and "h_max" in md
     png = written / "yaw_rate_stability.png"
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size < 300_000
-    assert not list(written.glob(".*tmp"))  # no temporary files left behind
+    assert not list(written.glob(".*"))  # no temporary files left behind
 
 
 def test_atomic_write_leaves_target_untouched(tmp_path: Path) -> None:
@@ -92,8 +92,8 @@ def test_atomic_write_leaves_target_untouched(tmp_path: Path) -> None:
         tmp.write_text("half")
         raise RuntimeError("boom")
 
-    with pytest.raises(RuntimeError, match="boom"):
-        write_with_atomic(target, broken)
+    with pytest.raises(RuntimeError, match="boom"), atomic_path(target) as tmp:
+        broken(tmp)
     assert target.read_text() == "old"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["keep.txt"]
 

@@ -17,7 +17,6 @@ from __future__ import annotations
 import argparse
 import math
 import os
-import platform
 import sys
 import time
 from collections.abc import Callable
@@ -30,26 +29,10 @@ import numpy as np
 
 import dsbp_env
 from dsbp_env.atomic_io import atomic_path, write_text_atomic
+from dsbp_env.machine_info import machine_summary
 from dsbp_env.scenarios.scenario import Scenario
 
 N_OBSTACLES = 20
-
-
-def machine() -> str:
-    """CPU model, cores, OS, Python and NumPy versions (and the load average)."""
-    cpu = platform.processor() or "unknown CPU"
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    load = ""
-    if hasattr(os, "getloadavg"):
-        load = f" | load average {os.getloadavg()[0]:.2f}"
-    return (f"{cpu} | {os.cpu_count()} cores | {platform.system()} {platform.release()} | "
-            f"Python {platform.python_version()} | NumPy {np.__version__}{load}")
 
 
 def numpy_op_latency() -> float:
@@ -201,7 +184,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.steps < 10 or args.frames < 10:
         parser.error("--steps and --frames must be >= 10")
 
-    lines = [f"Machine: {machine()}",
+    lines = [f"Machine: {machine_summary()}",
              f"Small NumPy ufunc call: {numpy_op_latency():.2f} us CPU (contention yardstick)", "",
              f"dsbp_v0, {N_OBSTACLES} obstacles, 32-beam lidar, rk4 at 0.05 s, "
              f"{args.steps} timed env.step calls, every car live in every step:", "",

@@ -18,8 +18,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
-import platform
 import sys
 import time
 from collections.abc import Callable
@@ -37,26 +35,9 @@ from agents.expert.rollout import COLLISION_KINDS, EpisodeOutcome, run_episode  
 from dsbp_env import procedural_scenario  # noqa: E402
 from dsbp_env.atomic_io import write_text_atomic  # noqa: E402
 from dsbp_env.envs.parallel import parallel_env  # noqa: E402
+from dsbp_env.machine_info import machine_summary  # noqa: E402
 
 SCENARIOS: tuple[str, ...] = ("obstacle_rich", "narrow_passage", "intersection", "procedural")
-
-
-def machine() -> str:
-    """CPU model, cores, OS, Python and NumPy versions, load average."""
-    cpu = platform.processor() or "unknown CPU"
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    load = ""
-    if hasattr(os, "getloadavg"):
-        a, b, c = os.getloadavg()
-        load = f" | load avg {a:.2f} {b:.2f} {c:.2f}"
-    return (f"{cpu} | {os.cpu_count()} cores | {platform.system()} {platform.release()} | "
-            f"Python {platform.python_version()} | NumPy {np.__version__}{load}")
 
 
 def gusts(rate: float, sigma: float, seed: int) -> Callable[[Any, int], None]:
@@ -176,10 +157,10 @@ def main(argv: list[str] | None = None) -> int:
     gust = (f", gusts: rate {args.gust_rate} / decision, sigma {args.gust_sigma} m"
             if args.gust_rate > 0 else "")
     header = (f"DSBP expert{gust}, {args.episodes} episodes per scenario "
-              f"({time.perf_counter() - t0:.0f} s wall); machine: {machine()}")
+              f"({time.perf_counter() - t0:.0f} s wall); machine: {machine_summary()}")
     table = markdown(rows, header)
     if args.json:
-        print(json.dumps({"machine": machine(), "config": config.to_dict(), "rows": rows},
+        print(json.dumps({"machine": machine_summary(), "config": config.to_dict(), "rows": rows},
                          indent=2))
     else:
         print()

@@ -21,8 +21,6 @@ The table is also written as Markdown to ``--out`` (atomically).
 from __future__ import annotations
 
 import argparse
-import os
-import platform
 import time
 import timeit
 from collections.abc import Callable
@@ -38,29 +36,13 @@ from dsbp_env.geometry import (
     lidar_scan,
     rect_pairs_overlap,
 )
+from dsbp_env.machine_info import machine_summary
 
 N_OBSTACLES = 20
 N_BEAMS = 32
 MAX_RANGE = 50.0
 BOUNDS = (0.0, 0.0, 100.0, 100.0)
 LENGTH, WIDTH = 4.5, 1.8
-
-
-def machine() -> str:
-    """CPU model, cores and library versions."""
-    cpu = platform.processor() or platform.machine()
-    try:
-        with open("/proc/cpuinfo") as f:
-            for line in f:
-                if line.startswith("model name"):
-                    cpu = line.split(":", 1)[1].strip()
-                    break
-    except OSError:
-        pass
-    return (
-        f"{cpu}, {os.cpu_count()} cores, Python {platform.python_version()}, "
-        f"NumPy {np.__version__}, shapely {shapely.__version__}"
-    )
 
 
 def make_obstacles(rng: np.random.Generator) -> list[np.ndarray]:
@@ -132,7 +114,8 @@ def main() -> None:
     obs = ObstacleSet(polys, BOUNDS)
     shp_polys = [shapely.Polygon(p) for p in polys]
     tree = shapely.STRtree(shp_polys)
-    print(f"machine: {machine()}")
+    machine = machine_summary({"shapely": shapely.__version__})
+    print(f"machine: {machine}")
     print(
         f"world: {N_OBSTACLES} obstacles ({len(obs.segments)} static segments incl. bounds), "
         f"{N_BEAMS} beams, range {MAX_RANGE:g} m; CPU us per call, best of 5"
@@ -204,7 +187,7 @@ def main() -> None:
     text = (
         f"CPU microseconds per call (best of 5), {N_OBSTACLES} obstacles, {N_BEAMS} beams, "
         f"{MAX_RANGE:g} m range; ratio = shapely time / dsbp time.\n"
-        f"Machine: {machine()}. Lidar vs shapely reference: max |difference| {err:.1e} m.\n\n"
+        f"Machine: {machine}. Lidar vs shapely reference: max |difference| {err:.1e} m.\n\n"
         + "\n".join(rows)
         + "\n"
     )

@@ -7,7 +7,6 @@ machine, then a table of microseconds per step (median of R runs of N steps) and
 from __future__ import annotations
 
 import argparse
-import os
 import statistics
 import sys
 import time
@@ -15,7 +14,7 @@ import time
 import numpy as np
 
 from dsbp_env.integrators import INTEGRATORS, get_integrator, march, vehicle_rhs
-from dsbp_env.studies.machine import machine_summary
+from dsbp_env.machine_info import machine_summary
 from dsbp_env.vehicle import VehicleParams
 
 BATCHES = (1, 64, 1024)
@@ -49,9 +48,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--steps", type=int, default=100, help="steps per timed run")
     parser.add_argument("--repeats", type=int, default=5, help="timed runs (median)")
     args = parser.parse_args(argv)
-    print(f"machine: {machine_summary()}")
-    if hasattr(os, "getloadavg"):  # timings are wall times: other load inflates them
-        print("load average (1, 5, 15 min): " + ", ".join(f"{v:.2f}" for v in os.getloadavg()))
+    print(f"machine: {machine_summary()}")  # wall times: the load average says how loaded
     print(f"bicycle model, h = 0.01 s, {args.steps} steps per run, median of {args.repeats} runs")
     head = " | ".join(f"N={n} [us/step]" for n in BATCHES)
     print(f"| method | {head} | N={BATCHES[-1]} [us/car-step] |")

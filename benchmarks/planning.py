@@ -19,7 +19,6 @@ for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
 
 import argparse  # noqa: E402
-import platform  # noqa: E402
 import sys  # noqa: E402
 import time  # noqa: E402
 from pathlib import Path  # noqa: E402
@@ -28,6 +27,7 @@ import numpy as np  # noqa: E402
 
 import dsbp_env  # noqa: E402
 from dsbp_env.atomic_io import write_text_atomic  # noqa: E402
+from dsbp_env.machine_info import machine_summary  # noqa: E402
 from planners.dp_timing import earliest_arrival  # noqa: E402
 from planners.dsbp import DSBPPlanner  # noqa: E402
 from planners.result import Budget  # noqa: E402
@@ -35,22 +35,6 @@ from planners.separation import min_separation  # noqa: E402
 
 TIMED = ("obstacle_rich", "narrow_passage")
 PAPER_COMPUTATION = {"obstacle_rich": 10.0, "narrow_passage": 11.0}  # [s]
-
-
-def machine() -> str:
-    """CPU model, cores, load and library versions."""
-    cpu = platform.processor() or platform.machine()
-    try:
-        with open("/proc/cpuinfo") as f:
-            for line in f:
-                if line.startswith("model name"):
-                    cpu = line.split(":", 1)[1].strip()
-                    break
-    except OSError:
-        pass
-    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
-    return (f"{cpu}, {os.cpu_count()} cores (load average {load:.2f}), Python "
-            f"{platform.python_version()}, NumPy {np.__version__}")
 
 
 def run_scenario(name: str, seeds: int, budget_s: float) -> list[dict[str, float]]:
@@ -89,7 +73,7 @@ def main() -> int:
     ap.add_argument("--budget", type=float, default=5.0)
     ap.add_argument("--out", default="results/dsbp")
     args = ap.parse_args()
-    info = machine()
+    info = machine_summary()
     print(f"machine: {info}", flush=True)
     results = {}
     for name in dsbp_env.BUILTIN_SCENARIOS:

@@ -36,12 +36,9 @@ import numpy as np
 import dsbp_env
 from dsbp_env.atomic_io import write_text_atomic
 from dsbp_env.integrators import integrate
+from dsbp_env.machine_info import machine_summary
 from planners import Budget, DistanceFieldChecker, IRRTPlanner, PlanningProblem, RRTPlanner
-from planners.experiments.irrt_study import (
-    ROAD_MAPS,
-    _csv_text,
-    machine_info,
-)
+from planners.experiments.irrt_study import ROAD_MAPS, _csv_text
 
 DT = 0.1  # propagation step [s]
 MAX_STEPS = 10  # longest control duration (1 s, our horizon)
@@ -151,8 +148,8 @@ def main(argv: list[str] | None = None) -> int:
         print("OMPL is not installed: .venv/bin/pip install ompl==2.0.1", file=sys.stderr)
         return 1
     ou.setLogLevel(ou.LogLevel.LOG_NONE)
-    machine = machine_info()
-    print(f"machine: {machine}; OMPL {getattr(ompl, '__version__', '2.0.1')}")
+    machine = machine_summary({"OMPL": getattr(ompl, "__version__", "2.0.1")})
+    print(f"machine: {machine}")
     planners = ("IRRT", "RRT", "oc.RRT", "oc.KPIECE1", "oc.EST")
     runs: list[dict[str, object]] = []
     for m in args.maps:

@@ -12,32 +12,15 @@ from __future__ import annotations
 
 import argparse
 import os
-import platform
 import time
 
 os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")
 
 import numpy as np
 
+from dsbp_env.machine_info import machine_summary
 from dsbp_env.render import Renderer, TreeOverlay
 from dsbp_env.scenarios.procedural import procedural_scenario
-
-
-def machine() -> str:
-    """CPU model, cores, Python/NumPy/pygame versions."""
-    cpu = platform.processor() or platform.machine()
-    try:
-        with open("/proc/cpuinfo") as fh:
-            for line in fh:
-                if line.startswith("model name"):
-                    cpu = line.split(":", 1)[1].strip()
-                    break
-    except OSError:
-        pass
-    import pygame
-
-    return (f"{cpu}, {os.cpu_count()} cores, Python {platform.python_version()}, "
-            f"NumPy {np.__version__}, pygame {pygame.version.ver}")
 
 
 def bench(n_cars: int, beams: int, trail: int, seconds: float, tree: bool) -> float:
@@ -86,7 +69,9 @@ def main() -> None:
     args = parser.parse_args()
     if hasattr(os, "sched_setaffinity"):
         os.sched_setaffinity(0, {min(os.sched_getaffinity(0))})
-    print(f"machine: {machine()}")
+    import pygame
+
+    print(f"machine: {machine_summary({'pygame': pygame.version.ver})}")
     print(f"Renderer.draw -> 600x600 rgb_array, {args.beams} rays and {args.trail}-point "
           "trails per car, 10 obstacles")
     print(f"{'cars':>5} {'frames/s':>10} {'+ 400-edge tree':>16}")

@@ -44,12 +44,12 @@ def _entries(policies: Sequence[str | PolicyEntry]) -> tuple[PolicyEntry, ...]:
 
 def _meta(result: EvaluationResult, files: dict[str, Path],
           command: str | None = None) -> dict[str, Any]:
-    from dsbp_env.studies.machine import machine_summary
+    from dsbp_env.machine_info import machine_summary
 
     cfg = asdict(result.config)
     return {
         "command": command,
-        "machine": machine_summary(include_load=True),
+        "machine": machine_summary(),
         "scenarios": [{"name": g.name, "spec": g.spec, "n_scenarios": len(g.scenarios)}
                       for g in result.groups],
         "policies": list(result.labels),

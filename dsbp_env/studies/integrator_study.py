@@ -42,7 +42,7 @@ from dsbp_env.integrators import (
     step_sequence,
     vehicle_rhs,
 )
-from dsbp_env.studies.machine import machine_summary
+from dsbp_env.machine_info import machine_summary
 from dsbp_env.vehicle.dynamics import bicycle_dynamics, lateral_jacobian
 from dsbp_env.vehicle.params import DEFAULT_PARAMS, VehicleParams
 
@@ -450,6 +450,6 @@ def run_integrator_study(
         stability_limits=limits,
         reference=ref_curve,
         curves=curves,
-        machine=machine_summary(include_load=True),
+        machine=machine_summary(),
         seconds=time.perf_counter() - start,
     )

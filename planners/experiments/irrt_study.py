@@ -23,8 +23,6 @@ from __future__ import annotations
 import argparse
 import csv
 import io
-import os
-import platform
 import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -32,25 +30,11 @@ from pathlib import Path
 import numpy as np
 
 from dsbp_env.atomic_io import write_text_atomic
+from dsbp_env.machine_info import machine_summary
 
 ROAD_MAPS: tuple[str, ...] = ("open_field", "slalom", "bug_trap", "maze", "corridor")
 FIELDS = ("map", "planner", "seed", "status", "success", "seconds", "iterations", "nodes",
           "path_length_m", "duration_s")
-
-
-def machine_info() -> str:
-    """CPU model, cores, Python and NumPy versions."""
-    cpu = platform.processor() or platform.machine()
-    try:
-        with open("/proc/cpuinfo", encoding="utf-8") as fh:
-            for line in fh:
-                if line.startswith("model name"):
-                    cpu = line.split(":", 1)[1].strip()
-                    break
-    except OSError:
-        pass
-    return (f"{cpu}, {os.cpu_count()} cores, Python {platform.python_version()}, "
-            f"NumPy {np.__version__}")
 
 
 def _csv_text(rows: Sequence[dict[str, object]], fields: Sequence[str]) -> str:
@@ -193,7 +177,7 @@ def main(args: argparse.Namespace) -> int:
         maps, args.seeds, args.budget, literal_seeds=args.literal_seeds,
         progress=not args.no_progress)
     summary = summarize(runs)
-    machine = machine_info()
+    machine = machine_summary()
     write_text_atomic(out / "runs.csv", _csv_text(runs, FIELDS))
     write_text_atomic(out / "summary.csv", _csv_text(summary, list(summary[0])))
     md = markdown_table(summary, build, args.budget, machine)

@@ -20,7 +20,7 @@ import torch
 
 from agents.rl.config import TrainConfig
 from agents.rl.train import build_model, make_training_env
-from dsbp_env.studies.machine import machine_summary
+from dsbp_env.machine_info import machine_summary
 
 
 def timed(fn) -> tuple[float, float]:
@@ -39,7 +39,7 @@ def main() -> int:
     config = TrainConfig(learning_starts=500, checkpoint_every=0)
     counts = {k: max(512, int(v * args.scale)) for k, v in
               {"vecenv": 20_000, "ppo": 16_384, "sac": 4_000}.items()}
-    print(machine_summary(include_load=True))
+    print(machine_summary())
     print(f"config: {config.n_cars} cars, {config.n_obstacles} obstacles, {config.n_envs} env "
           f"copies ({config.n_envs * config.n_cars} samples per step), MLP {config.net_arch}")
 

@@ -31,6 +31,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from dsbp_env.config_dict import checked_config_dict
 from dsbp_env.scenarios.scenario import Scenario
 from planners.problem import PlanningProblem
 from planners.result import Budget, PlannerStatus, PlanResult
@@ -70,11 +71,7 @@ class DSBPConfig:
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> DSBPConfig:
         """Build from a dict (``vt`` may be a dict); unknown keys raise a ValueError."""
-        known = {f.name for f in fields(cls)}
-        unknown = sorted(set(data) - known)
-        if unknown:
-            raise ValueError(f"DSBPConfig: unknown key(s) {unknown}; valid: {sorted(known)}")
-        data = dict(data)
+        data = checked_config_dict(cls, data)
         if isinstance(data.get("vt"), dict):
             data["vt"] = VTConfig.from_dict(data["vt"])
         return cls(**data)
@@ -154,13 +151,9 @@ class DSBPPlanner:
                  **overrides: Any) -> None:
         base = config if config is not None else DSBPConfig()
         if overrides:
+            checked_config_dict(DSBPConfig, overrides, "DSBPPlanner", noun="option")
             data = {f.name: getattr(base, f.name) for f in fields(base)}
-            unknown = sorted(set(overrides) - set(data))
-            if unknown:
-                raise ValueError(f"DSBPPlanner: unknown option(s) {unknown}; valid: "
-                                 f"{sorted(data)}")
-            data.update(overrides)
-            base = DSBPConfig.from_dict(data)
+            base = DSBPConfig.from_dict({**data, **overrides})
         self.config = base
         self.rng = np.random.default_rng(seed)
 

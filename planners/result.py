@@ -22,6 +22,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from dsbp_env.config_dict import checked_config_dict
 from planners.trajectory import Trajectory
 
 
@@ -73,11 +74,7 @@ class Budget:
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> Budget:
         """Build from a dict; unknown keys raise a ValueError naming them."""
-        known = {"max_iterations", "max_seconds"}
-        unknown = sorted(set(data) - known)
-        if unknown:
-            raise ValueError(f"Budget: unknown key(s) {unknown}; valid: {sorted(known)}")
-        return cls(**data)
+        return cls(**checked_config_dict(cls, data))
 
     def exhausted(self, iterations: int, seconds: float) -> bool:
         """True once either limit is reached."""

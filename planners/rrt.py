@@ -35,12 +35,13 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import asdict, dataclass, fields, replace
+from dataclasses import asdict, dataclass, replace
 from typing import Any
 
 import numpy as np
 import shapely
 
+from dsbp_env.config_dict import checked_config_dict
 from dsbp_env.integrators import INTEGRATORS
 from planners.problem import PlanningProblem
 from planners.result import Budget, PlannerStatus, PlanResult, PlanStats, Tree
@@ -98,11 +99,7 @@ class IRRTConfig:
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> IRRTConfig:
         """Build from a dict; unknown keys raise a ValueError naming them."""
-        known = {f.name for f in fields(cls)}
-        unknown = sorted(set(data) - known)
-        if unknown:
-            raise ValueError(f"IRRTConfig: unknown key(s) {unknown}; valid: {sorted(known)}")
-        return cls(**data)
+        return cls(**checked_config_dict(cls, data))
 
     def to_dict(self) -> dict[str, Any]:
         """Plain-dict form."""

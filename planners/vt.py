@@ -50,6 +50,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from dsbp_env.config_dict import checked_config_dict
 from planners.dp_timing import DPResult, earliest_arrival
 from planners.result import Budget, PlannerStatus, PlanStats, Tree
 from planners.timed_trajectory import TimedTrajectory
@@ -101,11 +102,7 @@ class VTConfig:
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> VTConfig:
         """Build from a dict; unknown keys raise a ValueError naming them."""
-        known = {f.name for f in fields(cls)}
-        unknown = sorted(set(data) - known)
-        if unknown:
-            raise ValueError(f"VTConfig: unknown key(s) {unknown}; valid: {sorted(known)}")
-        return cls(**data)
+        return cls(**checked_config_dict(cls, data))
 
 
 def _check_int(name: str, value: Any, minimum: int) -> None:
@@ -149,12 +146,9 @@ class VTPlanner:
                  **overrides: Any) -> None:
         base = config if config is not None else VTConfig()
         if overrides:
+            checked_config_dict(VTConfig, overrides, "VTPlanner", noun="option")
             merged = {f.name: getattr(base, f.name) for f in fields(base)}
-            unknown = sorted(set(overrides) - set(merged))
-            if unknown:
-                raise ValueError(f"VTPlanner: unknown option(s) {unknown}; valid: {sorted(merged)}")
-            merged.update(overrides)
-            base = VTConfig(**merged)
+            base = VTConfig(**{**merged, **overrides})
         self.config = base
         self.rng = np.random.default_rng(seed)
 

@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, fields
+from dataclasses import asdict, dataclass
 from typing import Any
+
+from dsbp_env.config_dict import checked_config_dict
 
 STEERING_LAWS: tuple[str, ...] = ("pure_pursuit", "stanley")
 
@@ -90,13 +92,7 @@ class ExpertConfig:
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> ExpertConfig:
         """Build from a dict; an unknown key raises a ValueError naming it and the valid keys."""
-        if not isinstance(data, dict):
-            raise TypeError(f"ExpertConfig.from_dict needs a dict, got {type(data).__name__}")
-        known = [f.name for f in fields(cls)]
-        unknown = sorted(set(data) - set(known))
-        if unknown:
-            raise ValueError(f"ExpertConfig: unknown key(s) {unknown}; valid keys: {known}")
-        return cls(**data)
+        return cls(**checked_config_dict(cls, data))
 
 
 def _check_number(name: str, value: Any, *, allow_zero: bool) -> None:

@@ -4,8 +4,10 @@ from __future__ import annotations
 
 import math
 import numbers
-from dataclasses import asdict, dataclass, fields
+from dataclasses import asdict, dataclass
 from typing import Any
+
+from dsbp_env.config_dict import checked_config_dict
 
 ACTION_TYPES: tuple[str, ...] = ("physical", "normalized")
 WRECK_POLICIES: tuple[str, ...] = ("remain", "remove")
@@ -114,13 +116,7 @@ class EnvConfig:
     @classmethod
     def from_dict(cls, data: dict[str, Any], *, where: str = "EnvConfig") -> EnvConfig:
         """Build from a dict; an unknown key raises a ValueError naming it and the valid keys."""
-        if not isinstance(data, dict):
-            raise TypeError(f"{where} must be a dict, got {type(data).__name__}")
-        known = [f.name for f in fields(cls)]
-        unknown = sorted(set(data) - set(known))
-        if unknown:
-            raise ValueError(f"{where}: unknown key(s) {unknown}; valid keys: {known}")
-        return cls(**data)
+        return cls(**checked_config_dict(cls, data, where))
 
 
 def _check_float(cfg: EnvConfig, name: str, *, nonnegative: bool = False) -> None:

@@ -24,13 +24,14 @@ import math
 import statistics
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 from scipy.integrate import solve_ivp
 
+from dsbp_env.config_dict import checked_config_dict
 from dsbp_env.integrators import (
     INTEGRATORS,
     ConvergenceError,
@@ -137,13 +138,7 @@ class IntegratorStudyConfig:
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> IntegratorStudyConfig:
         """Build from a dict; unknown keys raise a ValueError naming them."""
-        known = {f.name for f in fields(cls)}
-        unknown = sorted(set(data) - known)
-        if unknown:
-            raise ValueError(
-                f"unknown integrator-study setting(s) {unknown}; valid: {sorted(known)}"
-            )
-        values = dict(data)
+        values = checked_config_dict(cls, data, noun="integrator-study setting")
         for name in ("steps", "methods", "figure_steps", "table_steps"):
             if name in values:
                 values[name] = tuple(values[name])

@@ -6,6 +6,8 @@ import math
 from dataclasses import asdict, dataclass, fields
 from typing import Any
 
+from dsbp_env.config_dict import checked_config_dict
+
 
 @dataclass(frozen=True)
 class VehicleParams:
@@ -76,14 +78,7 @@ class VehicleParams:
     @classmethod
     def from_dict(cls, data: dict[str, Any], *, where: str = "params") -> VehicleParams:
         """Build from a dict; unknown keys raise a ValueError naming them and ``where``."""
-        if not isinstance(data, dict):
-            raise TypeError(f"{where} must be an object/dict, got {type(data).__name__}")
-        known = {f.name for f in fields(cls)}
-        unknown = sorted(set(data) - known)
-        if unknown:
-            raise ValueError(
-                f"{where}: unknown vehicle parameter(s) {unknown}; valid: {sorted(known)}"
-            )
+        data = checked_config_dict(cls, data, where, noun="vehicle parameter")
         try:
             return cls(**data)
         except (TypeError, ValueError) as exc:

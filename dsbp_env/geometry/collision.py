@@ -51,6 +51,25 @@ def _check_bounds(bounds: ArrayLike) -> tuple[float, float, float, float]:
     return x_min, y_min, x_max, y_max
 
 
+def _padded_edges(
+    polygons: Sequence[NDArray[np.float64]], width: int
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Edge start and end points ``(P, width, 2)`` of closed polygons, padded to ``width``.
+
+    Edge j of polygon i runs from vertex j to vertex j + 1 (the last one back to vertex 0);
+    padding edges are the degenerate point vertex 0 -> vertex 0.
+    """
+    start = np.empty((len(polygons), width, 2))
+    end = np.empty((len(polygons), width, 2))
+    for i, p in enumerate(polygons):
+        m = len(p)
+        start[i, :m] = p
+        start[i, m:] = p[0]
+        end[i, : m - 1] = p[1:]
+        end[i, m - 1 :] = p[0]
+    return start, end
+
+
 def _counter_clockwise(poly: NDArray[np.float64]) -> NDArray[np.float64]:
     """``poly`` with its vertices in counter-clockwise order (positive signed area)."""
     nxt = np.roll(poly, -1, axis=0)
@@ -104,15 +123,7 @@ class ObstacleSet:
                 pieces.append(piece)
                 owner.append(i)
         n_piece = len(pieces)
-        width = max((len(p) for p in pieces), default=1)
-        v0 = np.empty((n_piece, width, 2))
-        v1 = np.empty((n_piece, width, 2))
-        for k, p in enumerate(pieces):
-            m = len(p)
-            v0[k, :m] = p
-            v0[k, m:] = p[0]
-            v1[k, : m - 1] = p[1:]
-            v1[k, m - 1 :] = p[0]
+        v0, v1 = _padded_edges(pieces, max((len(p) for p in pieces), default=1))
         ve = v1 - v0
         # Orientation of piece vertex j w.r.t. rectangle edge i: [rex, rey] @ vertex_mat + c.
         self._vertex_mat = np.stack((v0[..., 1], -v0[..., 0]), axis=1)  # (Q, 2, W)
@@ -134,14 +145,7 @@ class ObstacleSet:
         self._aabb_key = np.concatenate((-hi, lo), axis=1)
 
         # Padded polygon tables (P, V) for the crossing number of points_in_obstacles.
-        q0 = np.empty((n_poly, n_vert, 2))
-        q1 = np.empty((n_poly, n_vert, 2))
-        for i, p in enumerate(polys):
-            m = len(p)
-            q0[i, :m] = p
-            q0[i, m:] = p[0]
-            q1[i, : m - 1] = p[1:]
-            q1[i, m - 1 :] = p[0]
+        q0, q1 = _padded_edges(polys, n_vert)
         qe = q1 - q0
         # Crossing-number tables for points_in_obstacles, (P, V).
         self._x0 = q0[..., 0].copy()

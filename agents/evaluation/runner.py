@@ -35,6 +35,7 @@ from agents.evaluation.metrics import EpisodeMetrics
 from agents.evaluation.scenarios import ScenarioGroup
 from agents.policies.protocol import Policy, policy_env_overrides
 from dsbp_env.atomic_io import write_text_atomic
+from dsbp_env.progress import progress_bar
 
 EPISODES_FILE = "episodes.jsonl"
 VIDEOS_DIR = "videos"
@@ -402,23 +403,6 @@ def _execute(tasks: Sequence[Task], groups: tuple[ScenarioGroup, ...],
         pool.join()
 
 
-class _NoBar:
-    def update(self, n: int) -> None:
-        del n
-
-    def __enter__(self) -> _NoBar:
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        return None
-
-
 def _progress(config: EvaluationConfig, total: int, initial: int) -> Any:
-    if not config.progress:
-        return _NoBar()
-    try:
-        from tqdm import tqdm
-    except ImportError:
-        return _NoBar()
-    return tqdm(total=total, initial=initial, desc="evaluate", unit="episode", file=sys.stderr,
-                dynamic_ncols=True)
+    return progress_bar(total, "evaluate", unit="episode", enabled=config.progress,
+                        initial=initial, file=sys.stderr, dynamic_ncols=True)

@@ -31,6 +31,7 @@ import numpy as np
 
 from dsbp_env.atomic_io import write_text_atomic
 from dsbp_env.machine_info import machine_summary
+from dsbp_env.progress import progress_bar
 
 ROAD_MAPS: tuple[str, ...] = ("open_field", "slalom", "bug_trap", "maze", "corridor")
 FIELDS = ("map", "planner", "seed", "status", "success", "seconds", "iterations", "nodes",
@@ -80,14 +81,7 @@ def run_study(
         t0 = time.perf_counter()
         DistanceFieldChecker(problems[m])  # builds and caches the field
         build[m] = time.perf_counter() - t0
-    bar = None
-    if progress:
-        try:
-            from tqdm import tqdm
-        except ImportError:  # tqdm is optional: no bar without it
-            tqdm = None
-        if tqdm is not None:
-            bar = tqdm(total=len(jobs), desc="irrt study", unit="run")
+    bar = progress_bar(len(jobs), "irrt study", enabled=progress)
     runs: list[dict[str, object]] = []
     examples: dict[tuple[str, str], object] = {}
     try:
@@ -103,11 +97,9 @@ def run_study(
             })
             if seed == 0:
                 examples[(planner, m)] = res
-            if bar is not None:
-                bar.update(1)
+            bar.update(1)
     finally:
-        if bar is not None:
-            bar.close()
+        bar.close()
     return runs, build, examples, scenarios
 
 

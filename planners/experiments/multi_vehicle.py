@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from dsbp_env.atomic_io import write_text_atomic
-from planners.experiments.vehicle_scaling import _progress
+from dsbp_env.progress import progress_bar
 
 SCENARIOS: tuple[str, ...] = ("obstacle_rich", "narrow_passage")
 PAPER = {"obstacle_rich": (6.0, 10.0), "narrow_passage": (7.0, 11.0)}  # maneuver, computation [s]
@@ -48,7 +48,7 @@ def run_multi(seeds: int = 20, budget_s: float = 5.0, out: Path | None = None,
     if seeds < 1 or budget_s <= 0:
         raise ValueError("need --seeds >= 1 and --budget > 0")
     rows = []
-    bar = _progress(seeds * len(SCENARIOS), "multi", progress)
+    bar = progress_bar(seeds * len(SCENARIOS), "multi", enabled=progress)
     for name in SCENARIOS:
         sc = dsbp_env.load_scenario(name)
         for seed in range(seeds):

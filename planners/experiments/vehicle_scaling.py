@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 
 from dsbp_env.atomic_io import write_text_atomic
+from dsbp_env.progress import progress_bar
 
 FIELDS = ("n_vehicles", "seed", "planner", "success", "status", "seconds", "irrt_s", "xobs_s",
           "vt_s", "max_maneuver_s", "failure")
@@ -45,7 +46,7 @@ def run_scaling(max_vehicles: int = 8, seeds: int = 10, n_obstacles: int = 10,
     if max_vehicles < 1 or seeds < 1 or n_obstacles < 0 or budget_s <= 0:
         raise ValueError("need --max-vehicles >= 1, --seeds >= 1, --obstacles >= 0, --budget > 0")
     jobs = [(n, s, p) for n in range(1, max_vehicles + 1) for s in range(seeds) for p in planners]
-    bar = _progress(len(jobs), "scaling", progress)
+    bar = progress_bar(len(jobs), "scaling", enabled=progress)
     rows = []
     scenarios: dict[tuple[int, int], Any] = {}
     for n, seed, planner in jobs:
@@ -96,19 +97,6 @@ def write_csv(rows: Sequence[dict[str, Any]], path: Path) -> None:
     w.writeheader()
     w.writerows(rows)
     write_text_atomic(path, buf.getvalue())
-
-
-def _progress(total: int, desc: str, enabled: bool) -> Any:
-    try:
-        from tqdm import tqdm
-    except ImportError:  # pragma: no cover - tqdm is in the rl extra
-        enabled = False
-    if not enabled:
-        class _Null:
-            def update(self, n: int) -> None: ...
-            def close(self) -> None: ...
-        return _Null()
-    return tqdm(total=total, desc=desc, unit="run")
 
 
 def run(args: argparse.Namespace) -> int:

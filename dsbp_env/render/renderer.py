@@ -20,6 +20,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from dsbp_env.geometry.footprint import footprint_corners
 from dsbp_env.render import colors
 from dsbp_env.render.overlays import Overlay, PathOverlay, TreeOverlay, overlay_color
 from dsbp_env.scenarios.scenario import Scenario
@@ -38,16 +39,14 @@ def _import_pygame() -> Any:
     return pygame
 
 
+_FRONT_LEFT_FIRST = np.array([2, 3, 0, 1])
+
+
 def car_corners(poses: NDArray[np.float64], length: NDArray[np.float64],
                 width: NDArray[np.float64]) -> NDArray[np.float64]:
-    """Footprint corners ``(N, 4, 2)``, counter-clockwise, of cars at ``poses`` (N, 3)."""
-    c, s = np.cos(poses[:, 2]), np.sin(poses[:, 2])
-    hl, hw = 0.5 * length, 0.5 * width
-    u = np.stack([hl, -hl, -hl, hl], axis=1)  # (N, 4) along heading
-    v = np.stack([hw, hw, -hw, -hw], axis=1)  # (N, 4) to the left
-    x = poses[:, 0:1] + c[:, None] * u - s[:, None] * v
-    y = poses[:, 1:2] + s[:, None] * u + c[:, None] * v
-    return np.stack([x, y], axis=-1)
+    """Footprint corners ``(N, 4, 2)``, counter-clockwise from the front-left one, of cars at
+    ``poses`` (N, 3) (:func:`~dsbp_env.geometry.footprint_corners`, which starts rear-right)."""
+    return footprint_corners(poses, length, width)[:, _FRONT_LEFT_FIRST]
 
 
 class Renderer:

@@ -13,7 +13,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from dsbp_env.geometry.convex import convex_pieces
-from dsbp_env.geometry.segments import check_simple, validate_polygon
+from dsbp_env.geometry.segments import check_points, check_simple, validate_polygon
 
 _NEXT = np.array([1, 2, 3, 0])
 _ALL4 = 0x01010101  # four True bytes read as one uint32 (any byte order)
@@ -289,11 +289,7 @@ class ObstacleSet:
     def points_in_obstacles(self, points: ArrayLike) -> NDArray[np.bool_]:
         """``(N,)`` bool: whether each point ``(N, 2)`` lies inside any polygon (crossing
         number; points exactly on an edge may go either way)."""
-        pts = np.asarray(points, dtype=np.float64)
-        if pts.ndim != 2 or pts.shape[1] != 2:
-            raise ValueError(f"points must have shape (N, 2), got shape {pts.shape}")
-        if not math.isfinite(float(pts.sum())):
-            raise ValueError("points contain NaN or inf")
+        pts = check_points(points)
         if not self.polygons:
             return np.zeros(pts.shape[0], dtype=bool)
         px = pts[:, 0, None, None]

@@ -78,16 +78,22 @@ def check_simple(polygon: NDArray[np.float64], name: str) -> None:
         )
 
 
+def check_points(points: ArrayLike, name: str = "points") -> NDArray[np.float64]:
+    """Return ``points`` as a finite float64 ``(N, 2)`` array or raise ``ValueError``."""
+    pts = np.asarray(points, dtype=np.float64)
+    if pts.ndim != 2 or pts.shape[1] != 2:
+        raise ValueError(f"{name} must have shape (N, 2), got shape {pts.shape}")
+    if not math.isfinite(float(pts.sum())):
+        raise ValueError(f"{name} contain NaN or inf")
+    return pts
+
+
 def points_in_polygon(points: ArrayLike, polygon: ArrayLike) -> NDArray[np.bool_]:
     """Crossing-number test: which of ``points (N, 2)`` lie inside ``polygon (M, 2)``.
 
     Works for non-convex simple polygons; points exactly on the boundary may go either way.
     """
-    pts = np.asarray(points, dtype=np.float64)
-    if pts.ndim != 2 or pts.shape[1] != 2:
-        raise ValueError(f"points must have shape (N, 2), got shape {pts.shape}")
-    if not math.isfinite(float(pts.sum())):
-        raise ValueError("points contain NaN or inf")
+    pts = check_points(points)
     poly = validate_polygon(polygon, "polygon")
     x0, y0 = poly[:, 0], poly[:, 1]
     nxt = np.roll(poly, -1, axis=0)

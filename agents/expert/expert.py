@@ -53,6 +53,7 @@ from agents.policies.protocol import Actions, BasePolicy, Observations, live_age
 from dsbp_env.core.world import World
 from dsbp_env.envs.parallel import DSBPParallelEnv
 from planners.dsbp import DSBPResult
+from planners.steer import wrap_angle
 from planners.timed_trajectory import TimedTrajectory
 
 FloatArray = NDArray[np.float64]
@@ -305,7 +306,7 @@ class DSBPExpert(BasePolicy):
             th = ref[idx, 2]
             along = d[:, 0] * np.cos(th) + d[:, 1] * np.sin(th)
             cross = -d[:, 0] * np.sin(th) + d[:, 1] * np.cos(th)
-            h = _wrap(world.states[idx, 2] - th)
+            h = wrap_angle(world.states[idx, 2] - th)
             limit = cfg.replan_fraction * cfg.verify_clearance
             side = np.abs(cross) + half * np.abs(np.sin(h))
             total = np.hypot(along, cross) + half * np.abs(np.sin(h))
@@ -351,11 +352,6 @@ def _env_roundtrip(action_type: str, world: World, steer: FloatArray, speed: Flo
         u = np.minimum(np.maximum(u.astype(np.float64), -1.0), 1.0)
         a = lo + 0.5 * (u + 1.0) * (hi - lo)
     return a[:, 0], a[:, 1]
-
-
-def _wrap(a: FloatArray) -> FloatArray:
-    """Angles wrapped to [-pi, pi)."""
-    return (a + np.pi) % (2.0 * np.pi) - np.pi
 
 
 def _world(env: DSBPParallelEnv) -> World:

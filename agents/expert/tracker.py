@@ -35,6 +35,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from planners.steer import wrap_angle
 from planners.timed_trajectory import TimedTrajectory
 
 FloatArray = NDArray[np.float64]
@@ -261,7 +262,7 @@ class PathTracker:
         s, cross, seg = self.project(rows, states[:, :2])
         self.segment = seg
         _, h, _ = self.ref.at_arc(s)
-        heading = _wrap(states[:, 2] - h)
+        heading = wrap_angle(states[:, 2] - h)
         s_ref, v_ref = self.ref.timing(t)
         return TrackingErrors(s, cross, heading, s - s_ref, s_ref, v_ref)
 
@@ -290,7 +291,7 @@ class PathTracker:
             target, _, _ = self.ref.at_arc(s_pred + ld)
             dx, dy = target[:, 0] - xy[:, 0], target[:, 1] - xy[:, 1]
             dist = np.maximum(np.hypot(dx, dy), 1e-6)
-            alpha = _wrap(np.arctan2(dy, dx) - th)
+            alpha = wrap_angle(np.arctan2(dy, dx) - th)
             alpha = np.clip(alpha, -0.5 * np.pi, 0.5 * np.pi)
             kappa = 2.0 * np.sin(alpha) / dist
         else:
@@ -298,13 +299,8 @@ class PathTracker:
             front = xy + self.lf[:, None] * np.column_stack((np.cos(th), np.sin(th)))
             s_f, e_f, _ = self.project(rows, front)
             _, h_f, k_f = self.ref.at_arc(s_f)
-            e_h = _wrap(th - h_f)
+            e_h = wrap_angle(th - h_f)
             correction = e_h + np.arctan(self.stanley_gain * e_f / (v + 1.0))
             kappa = k_f - np.tan(np.clip(correction, -1.2, 1.2)) / big_l
         delta = np.arctan(kappa * big_l) + self.understeer * v * v * kappa
         return np.clip(delta, -self.max_steer, self.max_steer)
-
-
-def _wrap(a: FloatArray) -> FloatArray:
-    """Angles wrapped to [-pi, pi)."""
-    return (a + np.pi) % (2.0 * np.pi) - np.pi

@@ -16,13 +16,25 @@ from dsbp_env.render.renderer import Renderer, car_corners
 from dsbp_env.scenarios.builtin import builtin_scenario
 from dsbp_env.scenarios.scenario import Scenario, VehicleSpec
 
-U_SHAPE = ((40.0, 30.0), (70.0, 30.0), (70.0, 70.0), (40.0, 70.0), (40.0, 65.0), (65.0, 65.0),
-           (65.0, 35.0), (40.0, 35.0))
+U_SHAPE = (
+    (40.0, 30.0),
+    (70.0, 30.0),
+    (70.0, 70.0),
+    (40.0, 70.0),
+    (40.0, 65.0),
+    (65.0, 65.0),
+    (65.0, 35.0),
+    (40.0, 35.0),
+)
 SCENE = Scenario(
-    "scene", (0.0, 0.0, 100.0, 100.0), (U_SHAPE,),
-    (VehicleSpec(start=(10.0, 80.0, 0.0), goal=(90.0, 90.0)),
-     VehicleSpec(start=(10.0, 20.0, 0.5), goal=(90.0, 10.0)),
-     VehicleSpec(start=(50.0, 90.0, -1.0), goal=(20.0, 50.0))),
+    "scene",
+    (0.0, 0.0, 100.0, 100.0),
+    (U_SHAPE,),
+    (
+        VehicleSpec(start=(10.0, 80.0, 0.0), goal=(90.0, 90.0)),
+        VehicleSpec(start=(10.0, 20.0, 0.5), goal=(90.0, 10.0)),
+        VehicleSpec(start=(50.0, 90.0, -1.0), goal=(20.0, 50.0)),
+    ),
 )
 POSES = np.array([[20.0, 80.0, 0.3], [20.0, 20.0, 1.2], [77.0, 84.0, -2.0]])
 
@@ -83,8 +95,9 @@ def test_trails_rays_overlays_and_caption() -> None:
     ends[0] = [[20.0, 95.0], [35.0, 80.0], [20.0, 60.0], [5.0, 80.0]]
     tree = TreeOverlay(np.array([[[5.0, 5.0], [5.0, 40.0]]]), color=(255, 0, 255))
     path = PathOverlay(np.array([[30.0, 5.0], [30.0, 25.0], [35.0, 25.0]]), vehicle=2, width=3)
-    frame = r.draw(POSES, trails=trails, lidar_endpoints=ends, overlays=[tree, path],
-                   caption="t = 1.0 s")
+    frame = r.draw(
+        POSES, trails=trails, lidar_endpoints=ends, overlays=[tree, path], caption="t = 1.0 s"
+    )
     assert pixel(r, frame, 14.0, 80.0) == vehicle_color(0)  # trail behind car 0
     ray = colors.blend(vehicle_color(0), colors.BACKGROUND, 0.6)
     assert pixel(r, frame, 20.0, 90.0) == ray  # beam going up from car 0
@@ -106,8 +119,12 @@ def test_frames_are_reproducible_and_static_layer_is_reused() -> None:
 
 
 def test_aspect_ratio_is_kept() -> None:
-    wide = Scenario("wide", (0.0, 0.0, 200.0, 50.0), (),
-                    (VehicleSpec(start=(10.0, 25.0, 0.0), goal=(190.0, 25.0)),))
+    wide = Scenario(
+        "wide",
+        (0.0, 0.0, 200.0, 50.0),
+        (),
+        (VehicleSpec(start=(10.0, 25.0, 0.0), goal=(190.0, 25.0)),),
+    )
     r = Renderer(wide, 600, 600)
     (c0, r0), (c1, r1) = r.world_to_pixel([[0.0, 50.0], [200.0, 0.0]])
     assert abs((c1 - c0) / (r1 - r0) - 4.0) < 0.05
@@ -118,8 +135,7 @@ def test_aspect_ratio_is_kept() -> None:
 
 def test_car_corners_counter_clockwise() -> None:
     c = car_corners(np.array([[1.0, 2.0, np.pi / 2]]), np.array([4.0]), np.array([2.0]))
-    np.testing.assert_allclose(c[0], [[0.0, 4.0], [0.0, 0.0], [2.0, 0.0], [2.0, 4.0]],
-                               atol=1e-12)
+    np.testing.assert_allclose(c[0], [[0.0, 4.0], [0.0, 0.0], [2.0, 0.0], [2.0, 4.0]], atol=1e-12)
     x, y = c[0, :, 0], c[0, :, 1]
     assert 0.5 * np.sum(x * np.roll(y, -1) - np.roll(x, -1) * y) > 0
 
@@ -175,10 +191,11 @@ def test_palette_colours_are_distinct_from_scene_colours() -> None:
 
 
 def test_import_is_lazy() -> None:
-    code = ("import sys, dsbp_env.render, dsbp_env.render.renderer, dsbp_env.render.video; "
-            "print('pygame' in sys.modules, 'imageio' in sys.modules)")
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                         check=True)
+    code = (
+        "import sys, dsbp_env.render, dsbp_env.render.renderer, dsbp_env.render.video; "
+        "print('pygame' in sys.modules, 'imageio' in sys.modules)"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.split() == ["False", "False"]
 
 

@@ -74,8 +74,9 @@ def test_unknown_suffix_and_bad_arguments(tmp_path: Path) -> None:
         (np.zeros((40, 64, 3), dtype=np.uint8), "frame 2 has shape (40, 64, 3)"),
     ],
 )
-def test_bad_frame_leaves_no_file(tmp_path: Path, suffix: str, bad: np.ndarray,
-                                  fragment: str) -> None:
+def test_bad_frame_leaves_no_file(
+    tmp_path: Path, suffix: str, bad: np.ndarray, fragment: str
+) -> None:
     target = tmp_path / f"clip{suffix}"
     with pytest.raises(ValueError) as info:
         write_video([*frames(2), bad, *frames(2)], target, fps=10)

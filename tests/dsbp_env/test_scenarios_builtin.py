@@ -25,8 +25,14 @@ from dsbp_env.scenarios.validation import start_footprint, validate_scenario
 from dsbp_env.vehicle.params import DEFAULT_PARAMS
 
 EXPECTED_CARS = {
-    "open_field": 1, "slalom": 1, "bug_trap": 1, "maze": 1, "corridor": 1,
-    "obstacle_rich": 2, "narrow_passage": 2, "intersection": 4,
+    "open_field": 1,
+    "slalom": 1,
+    "bug_trap": 1,
+    "maze": 1,
+    "corridor": 1,
+    "obstacle_rich": 2,
+    "narrow_passage": 2,
+    "intersection": 4,
 }
 
 
@@ -35,8 +41,9 @@ def test_names_are_the_contract_and_match_the_data_files() -> None:
     assert dsbp_env.BUILTIN_SCENARIOS == BUILTIN_SCENARIOS
     assert SINGLE_CAR_SCENARIOS + MULTI_CAR_SCENARIOS == BUILTIN_SCENARIOS
     data_dir = resources.files("dsbp_env.scenarios") / "data"
-    stems = sorted(p.name.removesuffix(".json") for p in data_dir.iterdir()
-                   if p.name.endswith(".json"))
+    stems = sorted(
+        p.name.removesuffix(".json") for p in data_dir.iterdir() if p.name.endswith(".json")
+    )
     assert stems == sorted(BUILTIN_SCENARIOS)
     names = [json.loads(builtin_text(n))["name"] for n in BUILTIN_SCENARIOS]
     assert names == list(BUILTIN_SCENARIOS)  # file name == scenario name, no duplicates
@@ -61,7 +68,9 @@ def test_builtin_validates_with_expected_cars(name: str) -> None:
 
 def test_some_builtin_has_a_non_convex_obstacle() -> None:
     non_convex = {
-        name for name in BUILTIN_SCENARIOS for p in builtin_scenario(name).obstacles
+        name
+        for name in BUILTIN_SCENARIOS
+        for p in builtin_scenario(name).obstacles
         if shapely.Polygon(p).convex_hull.area > shapely.Polygon(p).area + 1e-9
     }
     assert {"bug_trap", "corridor", "maze", "obstacle_rich"} <= non_convex
@@ -78,8 +87,10 @@ def test_reachability_detects_a_walled_off_goal() -> None:
     wall = ((60.0, 0.0), (64.0, 0.0), (64.0, 100.0), (60.0, 100.0))
     blocked = type(s)(s.name, s.bounds, (*s.obstacles, wall), s.vehicles)
     assert not disc_reachable(blocked).any()
-    gap = ((60.0, 0.0), (64.0, 0.0), (64.0, 47.0), (60.0, 47.0)), (
-        (60.0, 51.0), (64.0, 51.0), (64.0, 100.0), (60.0, 100.0))
+    gap = (
+        ((60.0, 0.0), (64.0, 0.0), (64.0, 47.0), (60.0, 47.0)),
+        ((60.0, 51.0), (64.0, 51.0), (64.0, 100.0), (60.0, 100.0)),
+    )
     narrow = type(s)(s.name, s.bounds, gap, s.vehicles)  # a 4 m gap: too narrow for the disc
     assert not disc_reachable(narrow).any()
     assert disc_reachable(narrow, radius=1.0).all()

@@ -53,8 +53,23 @@ def test_gallery(tmp_path: Path) -> None:
 
 def test_generate_and_validate(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     out = tmp_path / "p.json"
-    assert run(["scenarios", "generate", "--vehicles", "3", "--obstacles", "6", "--seed", "5",
-                "--out", str(out)]) == 0
+    assert (
+        run(
+            [
+                "scenarios",
+                "generate",
+                "--vehicles",
+                "3",
+                "--obstacles",
+                "6",
+                "--seed",
+                "5",
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
     assert load_scenario(out) == procedural_scenario(3, 6, 5)
     bad = tmp_path / "bad.json"
     bad.write_text(out.read_text().replace('"goal_radius": 4.5', '"goal_radius": -1', 1))

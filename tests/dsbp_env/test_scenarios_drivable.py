@@ -45,8 +45,9 @@ def grid_path(s: Scenario, k: int) -> NDArray[np.float64] | None:
     prev: dict[tuple[int, int], tuple[int, int]] = {}
     queue = [(0.0, start)]
     end = None
-    moves = [(dx, dy, math.hypot(dx, dy) * RES) for dx in (-1, 0, 1) for dy in (-1, 0, 1)
-             if dx or dy]
+    moves = [
+        (dx, dy, math.hypot(dx, dy) * RES) for dx in (-1, 0, 1) for dy in (-1, 0, 1) if dx or dy
+    ]
     while queue:
         c, u = heapq.heappop(queue)
         if c > best[u]:
@@ -72,8 +73,9 @@ def grid_path(s: Scenario, k: int) -> NDArray[np.float64] | None:
     return path
 
 
-def pure_pursuit(s: Scenario, k: int, path: NDArray[np.float64], dt: float = 0.05,
-                 lookahead: float = 7.0) -> tuple[bool, NDArray[np.float64]]:
+def pure_pursuit(
+    s: Scenario, k: int, path: NDArray[np.float64], dt: float = 0.05, lookahead: float = 7.0
+) -> tuple[bool, NDArray[np.float64]]:
     """Drive the path; returns (goal reached, poses (T, 3))."""
     v = s.vehicles[k]
     p = v.params
@@ -81,14 +83,21 @@ def pure_pursuit(s: Scenario, k: int, path: NDArray[np.float64], dt: float = 0.0
     poses, idx = [state[0, :3].copy()], 0
     for _ in range(int(60.0 / dt)):
         pos = state[0, :2]
-        idx += int(np.argmin(np.linalg.norm(path[idx:idx + 200] - pos, axis=1)))
+        idx += int(np.argmin(np.linalg.norm(path[idx : idx + 200] - pos, axis=1)))
         j = idx
         while j < len(path) - 1 and np.linalg.norm(path[j] - pos) < lookahead:
             j += 1
         alpha = math.atan2(path[j, 1] - pos[1], path[j, 0] - pos[0]) - state[0, 2]
         alpha = (alpha + math.pi) % (2 * math.pi) - math.pi
-        steer = np.array([np.clip(math.atan2(2 * p.wheelbase * math.sin(alpha), lookahead),
-                                  -p.max_steer, p.max_steer)])
+        steer = np.array(
+            [
+                np.clip(
+                    math.atan2(2 * p.wheelbase * math.sin(alpha), lookahead),
+                    -p.max_steer,
+                    p.max_steer,
+                )
+            ]
+        )
 
         def f(x: NDArray[np.float64], steer: NDArray[np.float64] = steer) -> NDArray[np.float64]:
             return bicycle_dynamics(x, steer, p)

@@ -54,8 +54,14 @@ def test_round_trip_keeps_params_and_extreme_floats(tmp_path: Path) -> None:
         bounds=(-10.5, 0.1, 90.25, 77.7),
         obstacles=(((20.0, 20.0), (30.0, 20.0), (25.0, 30.0)),),
         vehicles=(
-            VehicleSpec(start=(0.123456789012345, 10.0, -3.0000000001), goal=(80.0, 70.0),
-                        goal_radius=4.25, speed=25.5, priority=-2, params=params),
+            VehicleSpec(
+                start=(0.123456789012345, 10.0, -3.0000000001),
+                goal=(80.0, 70.0),
+                goal_radius=4.25,
+                speed=25.5,
+                priority=-2,
+                params=params,
+            ),
             VehicleSpec(start=(0.0, 60.0, 0.1), goal=(80.0, 10.0)),
         ),
         description="float and params round trip",
@@ -101,12 +107,16 @@ def test_default_name_from_file_stem(tmp_path: Path) -> None:
     ("text", "fragment"),
     [
         ("{not json", "invalid JSON"),
-        ('{"name": "a", "name": "b", "bounds": [0, 0, 1, 1], "obstacles": [], "vehicles": []}',
-         "duplicate key 'name'"),
+        (
+            '{"name": "a", "name": "b", "bounds": [0, 0, 1, 1], "obstacles": [], "vehicles": []}',
+            "duplicate key 'name'",
+        ),
         (ISSUE_EXAMPLE.replace('"speed": 10.0', '"speed": NaN'), "non-finite number NaN"),
         (ISSUE_EXAMPLE.replace('"speed": 10.0', '"speed": Infinity'), "non-finite"),
-        (ISSUE_EXAMPLE.replace("[5, 50, 0.0]", "[50, 50, 0.0]"),
-         "vehicles[0].start: car footprint intersects obstacle 0"),
+        (
+            ISSUE_EXAMPLE.replace("[5, 50, 0.0]", "[50, 50, 0.0]"),
+            "vehicles[0].start: car footprint intersects obstacle 0",
+        ),
         ("[]", "scenario: must be an object"),
     ],
 )
@@ -133,8 +143,12 @@ def test_json_text_is_readable() -> None:
 
 
 def test_save_rejects_invalid_and_leaves_no_file(tmp_path: Path) -> None:
-    bad = Scenario("bad", (0.0, 0.0, 50.0, 50.0), (((10.0, 0.0), (20.0, 0.0), (15.0, 20.0)),),
-                   (VehicleSpec(start=(15.0, 5.0, 0.0), goal=(40.0, 40.0)),))
+    bad = Scenario(
+        "bad",
+        (0.0, 0.0, 50.0, 50.0),
+        (((10.0, 0.0), (20.0, 0.0), (15.0, 20.0)),),
+        (VehicleSpec(start=(15.0, 5.0, 0.0), goal=(40.0, 40.0)),),
+    )
     with pytest.raises(ValueError, match=r"vehicles\[0\].start"):
         save_scenario(bad, tmp_path / "bad.json")
     assert list(tmp_path.iterdir()) == []

@@ -17,10 +17,14 @@ GOOD: dict[str, Any] = {
     "bounds": [0, 0, 100, 100],
     "obstacles": [[[40, 40], [60, 40], [60, 60], [40, 60]]],
     "vehicles": [
-        {"start": [5, 50, 0.0], "goal": [95, 50], "goal_radius": 5.0, "speed": 10.0,
-         "priority": 0},
-        {"start": [50, 5, 1.5708], "goal": [50, 95], "goal_radius": 5.0, "speed": 10.0,
-         "priority": 1},
+        {"start": [5, 50, 0.0], "goal": [95, 50], "goal_radius": 5.0, "speed": 10.0, "priority": 0},
+        {
+            "start": [50, 5, 1.5708],
+            "goal": [50, 95],
+            "goal_radius": 5.0,
+            "speed": 10.0,
+            "priority": 1,
+        },
     ],
 }
 
@@ -57,67 +61,154 @@ BAD_CASES: list[tuple[str, dict[str, Any], type[Exception], tuple[str, ...]]] = 
     ("bounds nan", edited("bounds", [0, 0, math.nan, 100]), ValueError, ("bounds[2]", "finite")),
     ("bounds bool", edited("bounds", [0, 0, True, 100]), TypeError, ("bounds[2]",)),
     ("obstacles not list", edited("obstacles", {"a": 1}), TypeError, ("obstacles",)),
-    ("polygon 2 vertices", edited("obstacles.0", [[0, 0], [1, 1]]), ValueError,
-     ("obstacles[0]", "at least 3")),
-    ("closed 3-ring is 2 vertices", edited("obstacles.0", [[0, 0], [1, 1], [0, 0]]),
-     ValueError, ("obstacles[0]", "at least 3")),
-    ("vertex wrong size", edited("obstacles.0.2", [60, 60, 1]), ValueError,
-     ("obstacles[0][2]",)),
-    ("vertex inf", edited("obstacles.0.1", [math.inf, 40]), ValueError,
-     ("obstacles[0][1][0]", "finite")),
-    ("self-intersecting", edited("obstacles.0", [[40, 40], [60, 60], [60, 40], [40, 60]]),
-     ValueError, ("obstacles[0]", "not simple", "Self-intersection")),
-    ("zero area", edited("obstacles.0", [[10, 10], [20, 20], [30, 30]]), ValueError,
-     ("obstacles[0]",)),
+    (
+        "polygon 2 vertices",
+        edited("obstacles.0", [[0, 0], [1, 1]]),
+        ValueError,
+        ("obstacles[0]", "at least 3"),
+    ),
+    (
+        "closed 3-ring is 2 vertices",
+        edited("obstacles.0", [[0, 0], [1, 1], [0, 0]]),
+        ValueError,
+        ("obstacles[0]", "at least 3"),
+    ),
+    ("vertex wrong size", edited("obstacles.0.2", [60, 60, 1]), ValueError, ("obstacles[0][2]",)),
+    (
+        "vertex inf",
+        edited("obstacles.0.1", [math.inf, 40]),
+        ValueError,
+        ("obstacles[0][1][0]", "finite"),
+    ),
+    (
+        "self-intersecting",
+        edited("obstacles.0", [[40, 40], [60, 60], [60, 40], [40, 60]]),
+        ValueError,
+        ("obstacles[0]", "not simple", "Self-intersection"),
+    ),
+    (
+        "zero area",
+        edited("obstacles.0", [[10, 10], [20, 20], [30, 30]]),
+        ValueError,
+        ("obstacles[0]",),
+    ),
     ("no vehicles", edited("vehicles", []), ValueError, ("vehicles", "at least one")),
     ("vehicle not object", edited("vehicles.1", [1, 2]), TypeError, ("vehicles[1]",)),
     ("missing start", edited("vehicles.1.start", ...), ValueError, ("vehicles[1]", "'start'")),
     ("missing goal", edited("vehicles.0.goal", ...), ValueError, ("vehicles[0]", "'goal'")),
-    ("unknown vehicle key", edited("vehicles.1.goal_radus", 4.0), ValueError,
-     ("vehicles[1]", "'goal_radus'", "goal_radius")),
-    ("start 2 numbers", edited("vehicles.1.start", [50, 5]), ValueError,
-     ("vehicles[1].start", "[x, y, heading]")),
-    ("start str", edited("vehicles.0.start", [5, "50", 0]), TypeError,
-     ("vehicles[0].start[1]",)),
-    ("heading nan", edited("vehicles.0.start", [5, 50, math.nan]), ValueError,
-     ("vehicles[0].start[2]", "finite")),
+    (
+        "unknown vehicle key",
+        edited("vehicles.1.goal_radus", 4.0),
+        ValueError,
+        ("vehicles[1]", "'goal_radus'", "goal_radius"),
+    ),
+    (
+        "start 2 numbers",
+        edited("vehicles.1.start", [50, 5]),
+        ValueError,
+        ("vehicles[1].start", "[x, y, heading]"),
+    ),
+    ("start str", edited("vehicles.0.start", [5, "50", 0]), TypeError, ("vehicles[0].start[1]",)),
+    (
+        "heading nan",
+        edited("vehicles.0.start", [5, 50, math.nan]),
+        ValueError,
+        ("vehicles[0].start[2]", "finite"),
+    ),
     ("goal 3 numbers", edited("vehicles.0.goal", [1, 2, 3]), ValueError, ("vehicles[0].goal",)),
-    ("goal radius 0", edited("vehicles.0.goal_radius", 0), ValueError,
-     ("vehicles[0].goal_radius", "> 0")),
-    ("goal radius str", edited("vehicles.0.goal_radius", "5"), TypeError,
-     ("vehicles[0].goal_radius",)),
+    (
+        "goal radius 0",
+        edited("vehicles.0.goal_radius", 0),
+        ValueError,
+        ("vehicles[0].goal_radius", "> 0"),
+    ),
+    (
+        "goal radius str",
+        edited("vehicles.0.goal_radius", "5"),
+        TypeError,
+        ("vehicles[0].goal_radius",),
+    ),
     ("speed negative", edited("vehicles.1.speed", -1.0), ValueError, ("vehicles[1].speed",)),
-    ("speed too high", edited("vehicles.1.speed", 25.0), ValueError,
-     ("vehicles[1].speed", "max_speed")),
-    ("priority float", edited("vehicles.1.priority", 1.0), TypeError,
-     ("vehicles[1].priority", "integer")),
+    (
+        "speed too high",
+        edited("vehicles.1.speed", 25.0),
+        ValueError,
+        ("vehicles[1].speed", "max_speed"),
+    ),
+    (
+        "priority float",
+        edited("vehicles.1.priority", 1.0),
+        TypeError,
+        ("vehicles[1].priority", "integer"),
+    ),
     ("priority bool", edited("vehicles.1.priority", True), TypeError, ("vehicles[1].priority",)),
-    ("params unknown", edited("vehicles.0.params", {"mas": 1.0}), ValueError,
-     ("vehicles[0].params", "mas")),
-    ("params bad value", edited("vehicles.0.params", {"mass": -1.0}), ValueError,
-     ("vehicles[0].params", "mass")),
+    (
+        "params unknown",
+        edited("vehicles.0.params", {"mas": 1.0}),
+        ValueError,
+        ("vehicles[0].params", "mas"),
+    ),
+    (
+        "params bad value",
+        edited("vehicles.0.params", {"mass": -1.0}),
+        ValueError,
+        ("vehicles[0].params", "mass"),
+    ),
     ("params not object", edited("vehicles.0.params", 3), TypeError, ("vehicles[0].params",)),
-    ("start inside obstacle", edited("vehicles.0.start", [50, 50, 0.0]), ValueError,
-     ("vehicles[0].start", "obstacle 0")),
-    ("start footprint grazes obstacle", edited("vehicles.0.start", [38.0, 50, 0.0]), ValueError,
-     ("vehicles[0].start", "intersects obstacle 0")),
-    ("start footprint leaves bounds", edited("vehicles.0.start", [1.0, 50, 0.0]), ValueError,
-     ("vehicles[0].start", "bounds")),
-    ("start outside bounds", edited("vehicles.1.start", [150, 50, 0.0]), ValueError,
-     ("vehicles[1].start", "bounds")),
-    ("starts overlap", edited("vehicles.1.start", [7, 51, 0.3]), ValueError,
-     ("vehicles[1].start", "vehicles[0]", "overlap")),
-    ("goal outside bounds", edited("vehicles.0.goal", [105, 50]), ValueError,
-     ("vehicles[0].goal", "bounds")),
-    ("goal inside obstacle", edited("vehicles.1.goal", [50, 50]), ValueError,
-     ("vehicles[1].goal", "obstacle 0")),
-    ("goal on obstacle edge", edited("vehicles.1.goal", [50, 40]), ValueError,
-     ("vehicles[1].goal", "obstacle 0")),
+    (
+        "start inside obstacle",
+        edited("vehicles.0.start", [50, 50, 0.0]),
+        ValueError,
+        ("vehicles[0].start", "obstacle 0"),
+    ),
+    (
+        "start footprint grazes obstacle",
+        edited("vehicles.0.start", [38.0, 50, 0.0]),
+        ValueError,
+        ("vehicles[0].start", "intersects obstacle 0"),
+    ),
+    (
+        "start footprint leaves bounds",
+        edited("vehicles.0.start", [1.0, 50, 0.0]),
+        ValueError,
+        ("vehicles[0].start", "bounds"),
+    ),
+    (
+        "start outside bounds",
+        edited("vehicles.1.start", [150, 50, 0.0]),
+        ValueError,
+        ("vehicles[1].start", "bounds"),
+    ),
+    (
+        "starts overlap",
+        edited("vehicles.1.start", [7, 51, 0.3]),
+        ValueError,
+        ("vehicles[1].start", "vehicles[0]", "overlap"),
+    ),
+    (
+        "goal outside bounds",
+        edited("vehicles.0.goal", [105, 50]),
+        ValueError,
+        ("vehicles[0].goal", "bounds"),
+    ),
+    (
+        "goal inside obstacle",
+        edited("vehicles.1.goal", [50, 50]),
+        ValueError,
+        ("vehicles[1].goal", "obstacle 0"),
+    ),
+    (
+        "goal on obstacle edge",
+        edited("vehicles.1.goal", [50, 40]),
+        ValueError,
+        ("vehicles[1].goal", "obstacle 0"),
+    ),
 ]
 
 
-@pytest.mark.parametrize(("data", "exc", "fragments"), [c[1:] for c in BAD_CASES],
-                         ids=[c[0] for c in BAD_CASES])
+@pytest.mark.parametrize(
+    ("data", "exc", "fragments"), [c[1:] for c in BAD_CASES], ids=[c[0] for c in BAD_CASES]
+)
 def test_bad_input_is_rejected_with_field_name(
     data: dict[str, Any], exc: type[Exception], fragments: tuple[str, ...]
 ) -> None:
@@ -155,13 +246,21 @@ def test_non_convex_polygon_is_valid_and_its_pocket_is_free() -> None:
 
 
 def test_validate_scenario_object() -> None:
-    good = Scenario("ok", (0, 0, 50, 50), ([(20, 20), (30, 20), (25, 30)],),  # type: ignore[arg-type]
-                    (VehicleSpec(start=(5, 5, 0), goal=(45, 45)),))  # type: ignore[arg-type]
+    good = Scenario(
+        "ok",
+        (0, 0, 50, 50),
+        ([(20, 20), (30, 20), (25, 30)],),  # type: ignore[arg-type]
+        (VehicleSpec(start=(5, 5, 0), goal=(45, 45)),),
+    )  # type: ignore[arg-type]
     out = validate_scenario(good)
     assert out.obstacles == (((20.0, 20.0), (30.0, 20.0), (25.0, 30.0)),)
     assert isinstance(out.bounds[0], float)
-    bad = Scenario("bad", (0, 0, 50, 50), (), (VehicleSpec(start=(5, 5, 0), goal=(45, 45),
-                                                          speed=float("nan")),))  # type: ignore[arg-type]
+    bad = Scenario(
+        "bad",
+        (0, 0, 50, 50),
+        (),
+        (VehicleSpec(start=(5, 5, 0), goal=(45, 45), speed=float("nan")),),
+    )  # type: ignore[arg-type]
     with pytest.raises(ValueError, match=r"vehicles\[0\].speed: must be finite"):
         validate_scenario(bad)
     wrong = Scenario("bad", (0, 0, 50, 50), (), ("car",))  # type: ignore[arg-type]

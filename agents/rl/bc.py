@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import os
 import time
+import warnings
 from dataclasses import dataclass
 from typing import Any
 
@@ -52,6 +53,7 @@ class Demonstrations:
     episode: NDArray[np.int64]  # (N,) index of the demonstration episode
     n_episodes: int
     car_success_rate: float  # fraction of car episodes that reached the goal
+    teacher_errors: int = 0  # DAgger episodes dropped because the teacher raised
 
     def __len__(self) -> int:
         return int(self.actions.shape[0])
@@ -105,6 +107,7 @@ def collect_demonstrations(
     if not 0.0 <= beta <= 1.0:
         raise ValueError(f"beta must be in [0, 1], got {beta!r}")
     mix = np.random.default_rng(seed)
+    teacher_errors = 0
     cfg = {**(env_config or {}), "action_type": "normalized"}
     env = parallel_env(scenario, **cfg)
     obs_rows: list[np.ndarray] = []
@@ -127,7 +130,18 @@ def collect_demonstrations(
         }
         while env.agents:
             live = {a: observations[a] for a in env.agents}
-            actions = teacher.act(live, env)
+            try:
+                actions = teacher.act(live, env)
+            except Exception as exc:
+                if learner is None:
+                    raise
+                # The teacher failed on a state the learner led it to: drop this episode.
+                warnings.warn(f"teacher {getattr(teacher, 'name', teacher)!r} failed in DAgger "
+                              f"episode seed {seed + e}: {exc!r}; episode dropped",
+                              RuntimeWarning, stacklevel=2)
+                teacher_errors += 1
+                per_car = {}
+                break
             for a, o in live.items():
                 per_car[a][0].append(np.asarray(o, dtype=np.float32))
                 per_car[a][1].append(np.clip(np.asarray(actions[a], dtype=np.float32), -1, 1))
@@ -150,10 +164,13 @@ def collect_demonstrations(
             ret_rows.append(discounted_returns(np.asarray(r_list), gamma))
             ep_rows.append(np.full(len(o_list), e, dtype=np.int64))
     env.close()
+    if not obs_rows:
+        raise ValueError(f"no demonstrations collected: the teacher failed in all {n_episodes} "
+                         "episodes")
     return Demonstrations(
         np.concatenate(obs_rows), np.concatenate(act_rows),
         np.concatenate(ret_rows).astype(np.float32), np.concatenate(ep_rows), n_episodes,
-        successes / max(cars, 1),
+        successes / max(cars, 1), teacher_errors,
     )
 
 
@@ -316,6 +333,7 @@ def train_bc(config: TrainConfig, out: str | os.PathLike[str], *, progress_bar: 
             losses += fit(model.policy, train_demos, epochs=max(1, config.bc_epochs // 2),
                           batch_size=config.bc_batch_size, seed=config.seed + k + 1, **kwargs)
             dagger.append({"round": k + 1, "beta": round(beta, 4), "samples": len(extra),
+                           "teacher_errors": extra.teacher_errors,
                            "car_success_rate_while_collecting": round(extra.car_success_rate, 4),
                            "heldout_loss": round(imitation_loss(model.policy, held), 5)})
         wall = time.perf_counter() - start

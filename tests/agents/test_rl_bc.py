@@ -111,6 +111,29 @@ def test_dagger_labels_learner_states_with_the_teacher() -> None:
         collect_demonstrations(NaivePolicy(), 1, learner=RandomPolicy(0), beta=2.0)
 
 
+class FlakyTeacher(NaivePolicy):
+    """Fails at the 5th step of odd episodes."""
+
+    def reset(self, env, seed=None) -> None:
+        self.steps, self.odd = 0, bool(seed % 2)
+
+    def act(self, observations, env):
+        self.steps += 1
+        if self.odd and self.steps == 5:
+            raise RuntimeError("planner failure")
+        return super().act(observations, env)
+
+
+def test_dagger_drops_episodes_where_the_teacher_fails() -> None:
+    env_config = {**DEMO_ENV, "max_steps": 20}
+    with pytest.warns(RuntimeWarning, match="planner failure"):
+        d = collect_demonstrations(FlakyTeacher(), 4, env_config=env_config, seed=0,
+                                   learner=RandomPolicy(0), beta=0.5)
+    assert d.teacher_errors == 2 and set(np.unique(d.episode)) == {0, 2}
+    with pytest.raises(RuntimeError, match="planner failure"):
+        collect_demonstrations(FlakyTeacher(), 2, env_config=env_config, seed=0)
+
+
 def test_any_policy_can_teach() -> None:
     d = collect_demonstrations(RandomPolicy(0), 2, env_config={**DEMO_ENV, "max_steps": 20})
     assert len(d) > 0 and d.actions.std() > 0.3

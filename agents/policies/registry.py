@@ -8,7 +8,7 @@ spec                    policy
 ``dsbp``                ``agents.expert.DSBPExpert`` (the DSBP planner as an expert)
 ``ppo`` / ``ppo=PATH``  ``SB3Policy`` of a PPO zip (default: the shipped ``ppo_2car``)
 ``sac`` / ``sac=PATH``  ``SB3Policy`` of a SAC zip (default: the shipped ``sac_2car``)
-``bc`` / ``bc=PATH``    ``SB3Policy`` of a behaviour-cloned zip (default: ``bc_2car``)
+``bc`` / ``bc=PATH``    ``SB3Policy`` of a behaviour-cloned zip (default: ``bc_dagger_2car``)
 ``sb3=PATH``            ``SB3Policy``, algorithm read from the config JSON beside the zip
 ======================= ================================================================
 """
@@ -22,7 +22,7 @@ from agents.policies.protocol import Policy
 POLICY_NAMES: tuple[str, ...] = ("random", "naive", "dsbp", "ppo", "sac", "bc", "sb3")
 MODELS_DIR = Path(__file__).resolve().parent.parent / "models"
 SHIPPED_MODELS: dict[str, str] = {"ppo": "ppo_2car.zip", "sac": "sac_2car.zip",
-                                  "bc": "bc_2car.zip"}
+                                  "bc": "bc_dagger_2car.zip"}
 _ALGO_OF: dict[str, str | None] = {"ppo": "PPO", "sac": "SAC", "bc": None, "sb3": None}
 
 

@@ -24,7 +24,7 @@ def _run_train(args: argparse.Namespace) -> int:
         values = values.get("train_config", values)  # accept a model's config JSON too
     for key in ("algo", "timesteps", "seed", "n_cars", "n_obstacles", "n_envs", "teacher",
                 "bc_into", "demo_episodes", "bc_epochs", "learning_rate", "checkpoint_every",
-                "init_bc", "dagger_rounds"):
+                "init_bc", "dagger_rounds", "dagger_episodes"):
         value = getattr(args, key)
         if value is not None:
             values[key] = value
@@ -97,6 +97,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--bc-epochs", dest="bc_epochs", type=int, default=None)
     p.add_argument("--dagger-rounds", dest="dagger_rounds", type=int, default=None,
                    help="DAgger rounds after BC: the clone drives, the teacher labels (0)")
+    p.add_argument("--dagger-episodes", dest="dagger_episodes", type=int, default=None,
+                   help="episodes per DAgger round (50)")
     p.add_argument("--env", default=None,
                    help='JSON of EnvConfig overrides, e.g. \'{"max_steps": 400}\'')
     p.add_argument("--config", default=None,

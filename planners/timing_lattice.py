@@ -57,11 +57,15 @@ class TimingLattice:
                 f"VT time step {step} s must be a whole multiple of the X_obs row {grid.dt} s"
             )
         base = a_max * step / q
-        if start_speed > 0.0:
+        if start_speed >= 0.5 * base:
+            # The start speed is a level: dv = start_speed / n <= base (so |a| <= a_max) and
+            # dv > base / 2, which keeps the number of levels and position units small.
             n = max(1, math.ceil(start_speed / base - 1e-9))
             dv = start_speed / n
             c0 = n
         else:
+            # A start speed below half a level (a_max * step / 2q, 0.3 m/s by default) is taken
+            # as rest: a smaller level would blow the lattice up (levels ~ v_max / start_speed).
             dv, c0 = base, 0
         c_max = math.floor(v_max / dv + 1e-9)
         c_min = math.ceil(v_min / dv - 1e-9)

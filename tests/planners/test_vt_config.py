@@ -75,3 +75,15 @@ def test_timed_trajectory_queries_and_presence() -> None:
         TimedTrajectory(path, np.array([0.0, 1.0]), np.array([5.0, 0.0]), np.array([0, -10.0]))
     with pytest.raises(ValueError, match="non-empty"):
         TimedTrajectory.constant_speed(Trajectory.empty(), 1.0)
+
+
+@pytest.mark.parametrize("start_speed", [1e-9, 1e-4, 0.2])
+def test_near_rest_start_speed_keeps_the_lattice_small(start_speed: float) -> None:
+    """A car creeping at a tiny speed is timed from rest instead of on a huge lattice."""
+    path = straight_path((0.0, 0.0), 0.0, 40.0)
+    config = VTConfig(v_max=10.0)
+    result = VTPlanner(config, seed=0).solve(path, (), start_speed=start_speed)
+    assert result.status is PlannerStatus.EXACT
+    assert result.lattice.c0 == 0
+    assert result.lattice.c_max <= 10.0 / (0.5 * config.a_max * config.time_step) + 1
+    assert result.timing.t_end < 40.0 / 10.0 + 10.0 / config.a_max + 1.0

@@ -5,8 +5,7 @@ Public names are resolved lazily (``import agents`` imports neither torch nor th
 
 from __future__ import annotations
 
-import importlib
-from typing import Any
+from dsbp_env.lazy_names import lazy_attributes
 
 _LAZY: dict[str, str] = {
     "DSBPExpert": "agents.expert",
@@ -22,14 +21,4 @@ _LAZY: dict[str, str] = {
 __all__ = sorted(_LAZY)
 
 
-def __getattr__(name: str) -> Any:
-    module = _LAZY.get(name)
-    if module is None:
-        raise AttributeError(f"module 'agents' has no attribute {name!r}")
-    value = getattr(importlib.import_module(module), name)
-    globals()[name] = value
-    return value
-
-
-def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(_LAZY))
+__getattr__, __dir__ = lazy_attributes("agents", _LAZY, globals())

@@ -6,9 +6,7 @@ PettingZoo import until an environment is built).
 
 from __future__ import annotations
 
-import importlib
-from typing import Any
-
+from dsbp_env.lazy_names import lazy_attributes
 from dsbp_env.scenarios.scenario import Scenario, VehicleSpec
 from dsbp_env.vehicle import STATE_DIM, STATE_NAMES, VehicleParams, bicycle_dynamics
 
@@ -51,17 +49,7 @@ __all__ = [
 ]
 
 
-def __getattr__(name: str) -> Any:
-    module = _LAZY.get(name)
-    if module is None:
-        raise AttributeError(f"module 'dsbp_env' has no attribute {name!r}")
-    value = getattr(importlib.import_module(module), name)
-    globals()[name] = value
-    return value
-
-
-def __dir__() -> list[str]:
-    return sorted(set(globals()) | set(_LAZY))
+__getattr__, __dir__ = lazy_attributes("dsbp_env", _LAZY, globals())
 
 
 def _register_gymnasium_envs() -> None:

@@ -7,11 +7,12 @@ from __future__ import annotations
 
 import argparse
 import os
-import tempfile
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 import numpy as np
+
+from dsbp_env.atomic_io import save_figure_atomic
 
 
 def rolling_mean(values: np.ndarray, window: int) -> np.ndarray:
@@ -81,18 +82,10 @@ def plot_bc_loss(losses: Sequence[float], out: str | os.PathLike[str],
 def _save(fig: object, target: Path) -> Path:
     import matplotlib.pyplot as plt
 
-    target.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(suffix=".png", dir=target.parent, prefix=f".{target.stem}.")
-    os.close(fd)
     try:
-        fig.savefig(tmp, format="png")  # type: ignore[attr-defined]
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, target)
+        return save_figure_atomic(fig, target, format="png")
     finally:
         plt.close(fig)  # type: ignore[arg-type]
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-    return target
 
 
 def main(argv: Sequence[str] | None = None) -> int:

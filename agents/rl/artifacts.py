@@ -8,11 +8,12 @@ from __future__ import annotations
 
 import json
 import os
-import tempfile
 from pathlib import Path
 from typing import Any
 
 from stable_baselines3.common.base_class import BaseAlgorithm
+
+from dsbp_env.atomic_io import atomic_path, write_text_atomic
 
 
 def model_stem(out: str | os.PathLike[str]) -> Path:
@@ -29,34 +30,14 @@ def config_path(model_path: str | os.PathLike[str]) -> Path:
 def save_model_atomic(model: BaseAlgorithm, path: str | os.PathLike[str]) -> Path:
     """Save ``model`` to ``path`` (``.zip`` appended if missing) through a temporary file."""
     target = model_stem(path).with_suffix(".zip")
-    target.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(suffix=".zip", dir=target.parent, prefix=f".{target.stem}.")
-    os.close(fd)
-    try:
-        model.save(tmp)
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, target)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
+    with atomic_path(target) as tmp:
+        model.save(tmp)  # tmp ends in ".zip", so SB3 writes exactly there
     return target
 
 
 def write_json_atomic(data: dict[str, Any], path: str | os.PathLike[str]) -> Path:
     """Write ``data`` as indented JSON to ``path`` through a temporary file."""
-    target = Path(path)
-    target.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(suffix=".json", dir=target.parent, prefix=f".{target.stem}.")
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            json.dump(data, fh, indent=2, sort_keys=True)
-            fh.write("\n")
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, target)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-    return target
+    return write_text_atomic(path, json.dumps(data, indent=2, sort_keys=True) + "\n")
 
 
 def read_model_config(model_path: str | os.PathLike[str]) -> dict[str, Any] | None:

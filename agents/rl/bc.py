@@ -25,6 +25,7 @@ from __future__ import annotations
 import os
 import time
 import warnings
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -205,6 +206,29 @@ def policy_actions(policy: ActorCriticPolicy | SACPolicy, observations: NDArray[
         return policy.actor(obs, deterministic=True).numpy()
 
 
+def _minibatch_epochs(opt: torch.optim.Optimizer,
+                      batch_loss: Callable[[torch.Tensor], tuple[torch.Tensor, torch.Tensor]],
+                      n: int, epochs: int, batch_size: int, gen: torch.Generator) -> list[float]:
+    """Shuffled minibatch descent on ``batch_loss(indices) -> (loss, reported)``.
+
+    Each epoch draws one permutation of ``range(n)`` from ``gen``; returns per epoch the
+    sample-weighted mean of the reported quantity.
+    """
+    history = []
+    for _ in range(epochs):
+        perm = torch.randperm(n, generator=gen)
+        total = 0.0
+        for start in range(0, n, batch_size):
+            b = perm[start:start + batch_size]
+            loss, reported = batch_loss(b)
+            opt.zero_grad()
+            loss.backward()
+            opt.step()
+            total += float(reported.detach()) * len(b)
+        history.append(total / n)
+    return history
+
+
 def fit_actor_critic(policy: ActorCriticPolicy, demos: Demonstrations, *, epochs: int = 30,
                      batch_size: int = 256, learning_rate: float = 1e-3, value_coef: float = 0.5,
                      min_log_std: float = -1.5, seed: int = 0) -> list[float]:
@@ -215,20 +239,13 @@ def fit_actor_critic(policy: ActorCriticPolicy, demos: Demonstrations, *, epochs
     ret = torch.as_tensor(demos.returns)
     opt = torch.optim.Adam(policy.parameters(), lr=learning_rate)
     policy.set_training_mode(True)
-    history = []
-    for _ in range(epochs):
-        perm = torch.randperm(len(demos), generator=gen)
-        total = 0.0
-        for start in range(0, len(demos), batch_size):
-            b = perm[start:start + batch_size]
-            values, logp, _ = policy.evaluate_actions(obs[b], act[b])
-            nll = -logp.mean()
-            loss = nll + value_coef * torch.mean((values.flatten() - ret[b]) ** 2)
-            opt.zero_grad()
-            loss.backward()
-            opt.step()
-            total += float(nll.detach()) * len(b)
-        history.append(total / len(demos))
+
+    def batch_loss(b: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        values, logp, _ = policy.evaluate_actions(obs[b], act[b])
+        nll = -logp.mean()
+        return nll + value_coef * torch.mean((values.flatten() - ret[b]) ** 2), nll
+
+    history = _minibatch_epochs(opt, batch_loss, len(demos), epochs, batch_size, gen)
     with torch.no_grad():
         policy.log_std.clamp_(min=min_log_std)
     policy.set_training_mode(False)
@@ -244,18 +261,12 @@ def fit_sac_actor(policy: SACPolicy, demos: Demonstrations, *, epochs: int = 30,
     act = torch.as_tensor(np.clip(demos.actions, -0.999, 0.999))
     opt = torch.optim.Adam(policy.actor.parameters(), lr=learning_rate)
     policy.set_training_mode(True)
-    history = []
-    for _ in range(epochs):
-        perm = torch.randperm(len(demos), generator=gen)
-        total = 0.0
-        for start in range(0, len(demos), batch_size):
-            b = perm[start:start + batch_size]
-            loss = torch.mean((policy.actor(obs[b], deterministic=True) - act[b]) ** 2)
-            opt.zero_grad()
-            loss.backward()
-            opt.step()
-            total += float(loss.detach()) * len(b)
-        history.append(total / len(demos))
+
+    def batch_loss(b: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        loss = torch.mean((policy.actor(obs[b], deterministic=True) - act[b]) ** 2)
+        return loss, loss
+
+    history = _minibatch_epochs(opt, batch_loss, len(demos), epochs, batch_size, gen)
     policy.set_training_mode(False)
     return history
 

@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, field, fields
+from dataclasses import asdict, dataclass, field
 from typing import Any
+
+from dsbp_env.config_dict import checked_config_dict
 
 ALGOS: tuple[str, ...] = ("ppo", "sac", "bc")
 TEACHERS: tuple[str, ...] = ("dsbp", "naive")
@@ -115,13 +117,7 @@ class TrainConfig:
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> TrainConfig:
         """Build from a dict; an unknown key raises a ValueError naming it and the valid keys."""
-        if not isinstance(data, dict):
-            raise TypeError(f"TrainConfig must be a dict, got {type(data).__name__}")
-        known = [f.name for f in fields(cls)]
-        unknown = sorted(set(data) - set(known))
-        if unknown:
-            raise ValueError(f"TrainConfig: unknown key(s) {unknown}; valid keys: {known}")
-        d = dict(data)
+        d = checked_config_dict(cls, data)
         if "net_arch" in d:
             d["net_arch"] = tuple(d["net_arch"])
         if "env" in d:

@@ -30,6 +30,7 @@ from stable_baselines3.common.callbacks import BaseCallback
 from agents.rl.artifacts import config_path, model_stem, save_model_atomic, write_json_atomic
 from agents.rl.config import TrainConfig
 from agents.rl.vec_env import MultiCarVecEnv
+from dsbp_env.machine_info import cpu_model
 
 SB3_CLASSES: dict[str, type[BaseAlgorithm]] = {"PPO": PPO, "SAC": SAC}
 
@@ -194,7 +195,7 @@ def run_summary(config: TrainConfig, model: BaseAlgorithm, env: MultiCarVecEnv,
         "wall_seconds": round(wall, 2),
         "samples_per_second": round(model.num_timesteps / wall, 1) if wall > 0 else None,
         "final": stats,
-        "machine": {"cpu": _cpu_name(), "cores": os.cpu_count(), "torch_threads":
+        "machine": {"cpu": cpu_model(), "cores": os.cpu_count(), "torch_threads":
                     torch.get_num_threads(), "python": platform.python_version()},
         "versions": {"stable_baselines3": stable_baselines3.__version__,
                      "torch": torch.__version__, "numpy": np.__version__},
@@ -232,14 +233,3 @@ def read_monitor(path: str | os.PathLike[str]) -> list[dict[str, Any]]:
                      "success": int(row["success"]), "collision": row["collision"],
                      "total_steps": int(row["total_steps"])})
     return rows
-
-
-def _cpu_name() -> str:
-    try:
-        with open("/proc/cpuinfo", encoding="utf-8") as fh:
-            for line in fh:
-                if line.startswith("model name"):
-                    return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or platform.machine()

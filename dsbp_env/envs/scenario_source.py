@@ -9,6 +9,7 @@ import numpy as np
 
 from dsbp_env.envs.config import EnvConfig
 from dsbp_env.scenarios.scenario import Scenario
+from dsbp_env.scenarios.validation import validate_scenario
 
 ScenarioFactory = Callable[[np.random.Generator], Scenario]
 ScenarioLike = Scenario | str | os.PathLike[str] | ScenarioFactory
@@ -18,7 +19,8 @@ PROCEDURAL = "procedural"
 class ScenarioSource:
     """Resolves the ``scenario`` argument of the environments.
 
-    * a ``Scenario`` object: used as is (not re-validated);
+    * a ``Scenario`` object: validated with ``dsbp_env.validate_scenario`` (a start inside an
+      obstacle, overlapping starts, ... raise a ValueError naming the field);
     * a built-in name, ``"procedural:N:M:SEED"`` or a path to a JSON file: loaded once with
       ``dsbp_env.load_scenario`` (its errors name the problem);
     * ``"procedural"``: a new ``procedural_scenario(config.n_vehicles, config.n_obstacles,
@@ -27,14 +29,16 @@ class ScenarioSource:
       the env's ``np_random``; it must always return ``len(possible_agents)`` cars.
 
     ``template`` is the scenario that fixes the agents and spaces: the fixed scenario, or for
-    drawn scenarios the one the factory returns for ``np.random.default_rng(0)``.
+    drawn scenarios the one the factory returns for ``np.random.default_rng(0)``. The template is
+    validated; later draws of a callable factory are not (``procedural_scenario`` validates its
+    own output), to keep resets cheap.
     """
 
     def __init__(self, scenario: ScenarioLike, config: EnvConfig) -> None:
         self.fixed: Scenario | None = None
         self.factory: ScenarioFactory | None = None
         if isinstance(scenario, Scenario):
-            self.fixed = scenario
+            self.fixed = validate_scenario(scenario)
         elif isinstance(scenario, str) and scenario == PROCEDURAL:
             self.factory = _procedural_factory(config.n_vehicles, config.n_obstacles)
         elif isinstance(scenario, str | os.PathLike):
@@ -48,8 +52,8 @@ class ScenarioSource:
                 "scenario must be a built-in name, 'procedural', a path to a .json file, a "
                 f"Scenario or a callable rng -> Scenario, got {type(scenario).__name__}"
             )
-        self.template = self.fixed if self.fixed is not None else self._call(
-            np.random.default_rng(0)
+        self.template = self.fixed if self.fixed is not None else validate_scenario(
+            self._call(np.random.default_rng(0))
         )
         self.name = self.template.name if self.fixed is not None else (
             PROCEDURAL if isinstance(scenario, str) else getattr(scenario, "__name__", "factory")

@@ -111,3 +111,21 @@ def test_bad_render_mode():
 def test_actions_must_be_a_dict(env):
     with pytest.raises(TypeError, match="dict"):
         env.step([np.zeros(2), np.zeros(2)])
+
+
+def test_scenario_object_with_a_start_inside_an_obstacle_is_rejected():
+    bad = dsbp_env.Scenario(
+        name="start_in_block",
+        bounds=(0.0, 0.0, 50.0, 50.0),
+        obstacles=(((10.0, 10.0), (20.0, 10.0), (20.0, 20.0), (10.0, 20.0)),),
+        vehicles=(dsbp_env.VehicleSpec(start=(15.0, 15.0, 0.0), goal=(40.0, 40.0)),),
+    )
+    with pytest.raises(ValueError, match=r"vehicles\[0\]\.start.*obstacle 0"):
+        dsbp_env.parallel_env(bad)
+
+
+def test_scenario_factory_whose_template_overlaps_starts_is_rejected():
+    spec = dsbp_env.VehicleSpec(start=(10.0, 10.0, 0.0), goal=(40.0, 40.0))
+    overlapping = dsbp_env.Scenario("twins", (0.0, 0.0, 50.0, 50.0), (), (spec, spec))
+    with pytest.raises(ValueError, match=r"vehicles\[1\]\.start"):
+        dsbp_env.parallel_env(lambda rng: overlapping)

@@ -11,7 +11,7 @@ export PYGAME_HIDE_SUPPORT_PROMPT := 1
 export SDL_VIDEODRIVER ?= dummy
 export MPLBACKEND := Agg
 
-.PHONY: demo test lint install install-test install-rl install-bench bench clean
+.PHONY: demo test lint install install-test install-rl install-bench bench experiments clean
 
 $(BIN)/python:
 	$(PY) -m venv $(VENV)
@@ -58,6 +58,14 @@ install-bench: $(STAMP_BENCH)
 
 bench: $(STAMP_BENCH)
 	for f in benchmarks/*.py; do echo "== $$f"; $(BIN)/python $$f || exit 1; done
+
+# The paper's studies, written under results/ (about 10 minutes on 2 cores).
+experiments: $(STAMP_TEST)
+	$(BIN)/dsbp integrators --out results/integrators
+	$(BIN)/dsbp experiments irrt --seeds 30 --budget 5 --out results/irrt
+	$(BIN)/dsbp experiments multi --seeds 20 --out results/multi
+	$(BIN)/dsbp experiments scaling --seeds 10 --out results/scaling
+	$(BIN)/dsbp scenarios gallery --out results/scenarios
 
 clean:
 	rm -rf $(VENV) build *.egg-info results

@@ -3,25 +3,54 @@
 Each package exposes ``register(subparsers)`` in its ``cli`` module; a subcommand sets
 ``func`` on its parser, which receives the parsed namespace and returns an exit code.
 Imports stay inside the commands, so ``dsbp --help`` is fast.
+
+Errors are mapped to exit codes here, once for every command (``EXIT_CODES``), with one line
+on stderr: the library raises domain errors (``ValueError`` subclasses for bad input,
+``OSError`` from the file system) and never exits itself.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from collections.abc import Sequence
+from typing import NoReturn
 
 from dsbp_env.cli import register_modules
+from dsbp_env.cli_types import one_line
 
 # Order of the packages whose ``cli.register`` contributes subcommands.
 _CLI_MODULES = ("dsbp_env.cli", "planners.cli", "agents.commands", "agents.commands_rl")
 
+EXIT_FAILED = 1  # the command ran but its result is a failure (no plan, a failed episode)
+EXIT_BAD_INPUT = 2  # bad arguments or input files (the message names the thing)
+EXIT_OS_ERROR = 74  # the OS could not read or write a file (EX_IOERR of sysexits.h)
+EXIT_INTERRUPTED = 130  # Ctrl-C (128 + SIGINT)
+EXIT_CODES = """exit codes:
+  0    success
+  1    the command ran but failed (no plan found, an episode failed, an invalid scenario file)
+  2    bad input: an argument, option value or input file (the one-line message names it)
+  74   an operating-system error reading or writing a file (permission denied, disk full,
+       file size limit, name too long, not a directory, ...)
+  130  interrupted (Ctrl-C)"""
+
+
+class OneLineParser(argparse.ArgumentParser):
+    """An ArgumentParser whose usage errors are one line (and exit 2)."""
+
+    def error(self, message: str) -> NoReturn:
+        """Print ``PROG: error: MESSAGE (see PROG --help)`` and exit 2."""
+        self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {one_line(message)} "
+                                  f"(see {self.prog} --help)\n")
+
 
 def build_parser() -> argparse.ArgumentParser:
     """The full argument parser with every available subcommand."""
-    parser = argparse.ArgumentParser(
+    parser = OneLineParser(
         prog="dsbp",
         description="Decoupled sampling-based planning for several cars: env, planners, agents.",
+        epilog=EXIT_CODES, formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     sub.required = True
@@ -29,15 +58,58 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    """Run the ``dsbp`` command line; returns the process exit code."""
-    parser = build_parser()
-    args = parser.parse_args(argv)
+def command_name(args: argparse.Namespace) -> str:
+    """``dsbp COMMAND [SUBCOMMAND]`` of the parsed arguments."""
+    parts = [getattr(args, k, None) for k in ("command", "scenarios_command", "study")]
+    return " ".join(["dsbp", *(p for p in parts if p)])
+
+
+def _fail(name: str, message: str, code: int) -> int:
+    print(f"{name}: {one_line(message)}", file=sys.stderr)
+    return code
+
+
+def os_error_text(exc: OSError) -> str:
+    """``FILE: reason`` of an OSError (its strerror and file names when it has them)."""
+    reason = exc.strerror or str(exc) or type(exc).__name__
+    files = [str(f) for f in (exc.filename, exc.filename2) if f is not None]
+    return f"{' -> '.join(files)}: {reason}" if files else reason
+
+
+def _quiet_stdout() -> None:
+    """Point stdout at /dev/null (a closed pipe must not raise again at exit)."""
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+    except (OSError, ValueError):
+        pass
+
+
+def run_command(args: argparse.Namespace) -> int:
+    """Call ``args.func(args)`` and map its errors to an exit code and one line on stderr."""
+    name = command_name(args)
     try:
         return int(args.func(args) or 0)
-    except (ValueError, FileNotFoundError, TypeError) as exc:
-        print(f"dsbp {args.command}: error: {exc}", file=sys.stderr)
-        return 2
+    except KeyboardInterrupt:
+        return _fail(name, "interrupted", EXIT_INTERRUPTED)
+    except (ValueError, TypeError, FileNotFoundError) as exc:
+        return _fail(name, f"error: {exc}", EXIT_BAD_INPUT)
+    except BrokenPipeError:
+        _quiet_stdout()
+        return _fail(name, "error: output pipe closed", EXIT_OS_ERROR)
+    except OSError as exc:
+        return _fail(name, f"error: {os_error_text(exc)}", EXIT_OS_ERROR)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the ``dsbp`` command line; returns the process exit code (``EXIT_CODES``)."""
+    try:
+        args = build_parser().parse_args(argv)
+    except SystemExit as exc:  # --help, or a usage error (already printed, one line)
+        return exc.code if isinstance(exc.code, int) else EXIT_BAD_INPUT
+    except KeyboardInterrupt:  # while the parser was being built
+        return _fail("dsbp", "interrupted", EXIT_INTERRUPTED)
+    return run_command(args)
 
 
 if __name__ == "__main__":

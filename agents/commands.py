@@ -4,10 +4,14 @@ from __future__ import annotations
 
 import argparse
 
+from dsbp_env.cli_types import int_in, seed_arg
+
 
 def _run_demo(args: argparse.Namespace) -> int:
     from agents.demo import run_demo
+    from agents.evaluation.command import note_worker_cap
 
+    note_worker_cap("dsbp demo", args.workers)
     return run_demo(args.out, seed=args.seed, episodes=args.episodes, workers=args.workers)
 
 
@@ -21,9 +25,11 @@ def register(sub: argparse._SubParsersAction) -> None:
         "DSBP expert in the env (MP4), and evaluate it beside the shipped RL models and the "
         "naive and random baselines (metrics table); everything goes to OUT/demo.")
     demo.add_argument("--out", default="results", help="output folder (default: results)")
-    demo.add_argument("--seed", type=int, default=0, help="planner / evaluation seed (default 0)")
-    demo.add_argument("--episodes", type=int, default=10,
+    demo.add_argument("--seed", type=seed_arg, default=0,
+                      help="planner / evaluation seed (default 0)")
+    demo.add_argument("--episodes", type=int_in(1, 10**6), default=10,
                       help="episodes per policy in the metrics table (default 10)")
-    demo.add_argument("--workers", type=int, default=1, help="worker processes (default 1)")
+    demo.add_argument("--workers", type=int_in(1, 4096), default=1,
+                      help="worker processes (default 1; at most the number of CPUs)")
     demo.set_defaults(func=_run_demo)
     add_parser(sub)

@@ -7,38 +7,70 @@ import json
 from pathlib import Path
 from typing import Any
 
+from dsbp_env.cli_types import MAX_SEED, float_in, int_in, short
 
-def _run_train(args: argparse.Namespace) -> int:
+_OVERRIDE_KEYS: tuple[str, ...] = (
+    "algo", "timesteps", "seed", "n_cars", "n_obstacles", "n_envs", "teacher", "bc_into",
+    "demo_episodes", "bc_epochs", "learning_rate", "checkpoint_every", "init_bc",
+    "dagger_rounds", "dagger_episodes")
+
+
+def parse_net_arch(text: str) -> list[int]:
+    """``"128,128"`` to ``[128, 128]``; anything else raises a ValueError naming --net-arch."""
     try:
-        import torch
-    except ImportError as exc:  # the rl extra is missing
-        raise ValueError("dsbp train needs the rl extra: pip install 'dsbp[rl]'") from exc
-    from agents.rl.config import TrainConfig
-    from agents.rl.train import train
+        arch = [int(h) for h in text.split(",")]
+    except ValueError:
+        arch = []
+    if not arch or any(h < 1 or h > 65536 for h in arch):
+        raise ValueError(f"--net-arch must be comma-separated layer widths in [1, 65536], "
+                         f"e.g. 128,128; got {short(text)}")
+    return arch
 
-    if args.threads is not None:
-        torch.set_num_threads(args.threads)
-    values: dict[str, Any] = {}
-    if args.config is not None:
-        values.update(json.loads(Path(args.config).read_text(encoding="utf-8")))
-        values = values.get("train_config", values)  # accept a model's config JSON too
-    for key in ("algo", "timesteps", "seed", "n_cars", "n_obstacles", "n_envs", "teacher",
-                "bc_into", "demo_episodes", "bc_epochs", "learning_rate", "checkpoint_every",
-                "init_bc", "dagger_rounds", "dagger_episodes"):
-        value = getattr(args, key)
-        if value is not None:
-            values[key] = value
+
+def parse_json_object(text: str, what: str) -> dict[str, Any]:
+    """A JSON object from ``text``; bad JSON or another type raises a ValueError naming ``what``."""
+    try:
+        value = json.loads(text)
+    except (json.JSONDecodeError, RecursionError) as exc:
+        raise ValueError(f"{what}: not valid JSON ({exc})") from None
+    if not isinstance(value, dict):
+        raise ValueError(f"{what}: must be a JSON object of keys, got a {type(value).__name__}")
+    return value
+
+
+def read_config_file(path: str) -> dict[str, Any]:
+    """The TrainConfig keys in ``--config FILE`` (a model's config JSON gives its train_config)."""
+    file = Path(path)
+    if not file.is_file():
+        kind = "a directory" if file.is_dir() else "missing" if not file.exists() else (
+            "not a regular file")
+        raise ValueError(f"--config {short(path)}: {kind}; give a JSON file")
+    values = parse_json_object(file.read_text(encoding="utf-8"), f"--config {short(path)}")
+    values = values.get("train_config", values)  # accept a model's config JSON too
+    if not isinstance(values, dict):
+        raise ValueError(f"--config {short(path)}: train_config must be a JSON object")
+    return values
+
+
+def train_values(args: argparse.Namespace) -> dict[str, Any]:
+    """The TrainConfig keys of the command line (on top of ``--config``)."""
+    from agents.rl.config import TrainConfig
+
+    values = read_config_file(args.config) if args.config is not None else {}
+    values.update({k: getattr(args, k) for k in _OVERRIDE_KEYS if getattr(args, k) is not None})
     if args.net_arch is not None:
-        values["net_arch"] = [int(h) for h in args.net_arch.split(",")]
+        values["net_arch"] = parse_net_arch(args.net_arch)
     if args.env is not None:
-        values["env"] = {**values.get("env", TrainConfig().env), **json.loads(args.env)}
+        values["env"] = {**values.get("env", TrainConfig().env),
+                         **parse_json_object(args.env, "--env")}
     if values.get("algo") == "bc" and args.timesteps is not None:
         raise ValueError("--timesteps has no meaning for --algo bc (use --demo-episodes)")
     if values.get("init_bc") and values.get("algo") == "bc":
         raise ValueError("--init-bc initialises PPO/SAC from a BC model; use it with --algo ppo")
-    config = TrainConfig.from_dict(values)
-    result = train(config, args.out, progress_bar=not args.no_progress,
-                   tensorboard=args.tensorboard)
+    return values
+
+
+def _print_result(result: Any) -> None:
     s = result.summary
     print(f"model:   {result.model_path}")
     print(f"config:  {result.config_path}")
@@ -56,6 +88,21 @@ def _run_train(args: argparse.Namespace) -> int:
         print(f"{s['timesteps']} samples in {s['wall_seconds']} s ({s['samples_per_second']} "
               f"samples/s); last {f.get('window', 0)} car episodes: mean return "
               f"{f.get('mean_return')}, success {f.get('success_rate')}")
+
+
+def _run_train(args: argparse.Namespace) -> int:
+    try:
+        import torch
+    except ImportError as exc:  # the rl extra is missing
+        raise ValueError("dsbp train needs the rl extra: pip install 'dsbp[rl]'") from exc
+    from agents.rl.config import TrainConfig
+    from agents.rl.train import train
+
+    config = TrainConfig.from_dict(train_values(args))
+    torch.set_num_threads(args.threads)
+    result = train(config, args.out, progress_bar=not args.no_progress,
+                   tensorboard=args.tensorboard)
+    _print_result(result)
     return 0
 
 
@@ -70,20 +117,23 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--algo", choices=("ppo", "sac", "bc"), default=None,
                    help="ppo (default), sac, or bc (behaviour cloning from --teacher)")
-    p.add_argument("--timesteps", type=int, default=None,
+    p.add_argument("--timesteps", type=int_in(1, 10**10), default=None,
                    help="training samples, one per car per step (default 200000)")
     p.add_argument("--out", required=True, help="model path without .zip, e.g. models/ppo")
-    p.add_argument("--seed", type=int, default=None, help="seed of torch and the envs (0)")
-    p.add_argument("--n-cars", dest="n_cars", type=int, default=None,
+    p.add_argument("--seed", type=int_in(0, MAX_SEED), default=None,
+                   help="seed of torch and the envs (0)")
+    p.add_argument("--n-cars", dest="n_cars", type=int_in(1, 64), default=None,
                    help="cars per procedural scenario (2)")
-    p.add_argument("--n-obstacles", dest="n_obstacles", type=int, default=None,
+    p.add_argument("--n-obstacles", dest="n_obstacles", type=int_in(0, 1000), default=None,
                    help="obstacles per procedural scenario (10)")
-    p.add_argument("--n-envs", dest="n_envs", type=int, default=None,
+    p.add_argument("--n-envs", dest="n_envs", type=int_in(1, 256), default=None,
                    help="env copies stepped together (4)")
     p.add_argument("--net-arch", dest="net_arch", default=None,
                    help="hidden layers, e.g. 128,128 (default)")
-    p.add_argument("--learning-rate", dest="learning_rate", type=float, default=None)
-    p.add_argument("--checkpoint-every", dest="checkpoint_every", type=int, default=None,
+    p.add_argument("--learning-rate", dest="learning_rate",
+                   type=float_in(0.0, 1.0, low_open=True), default=None)
+    p.add_argument("--checkpoint-every", dest="checkpoint_every", type=int_in(0, 10**10),
+                   default=None,
                    help="samples between checkpoints (50000; 0: none)")
     p.add_argument("--tensorboard", default=None, help="TensorBoard log folder (optional)")
     p.add_argument("--init-bc", dest="init_bc", default=None,
@@ -92,18 +142,18 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="teacher of --algo bc (dsbp: the DSBP expert)")
     p.add_argument("--bc-into", dest="bc_into", choices=("ppo", "sac"), default=None,
                    help="network fitted by BC: PPO's actor-critic (default) or SAC's actor")
-    p.add_argument("--demo-episodes", dest="demo_episodes", type=int, default=None,
+    p.add_argument("--demo-episodes", dest="demo_episodes", type=int_in(1, 10**6), default=None,
                    help="teacher episodes for BC (50)")
-    p.add_argument("--bc-epochs", dest="bc_epochs", type=int, default=None)
-    p.add_argument("--dagger-rounds", dest="dagger_rounds", type=int, default=None,
+    p.add_argument("--bc-epochs", dest="bc_epochs", type=int_in(1, 10**5), default=None)
+    p.add_argument("--dagger-rounds", dest="dagger_rounds", type=int_in(0, 100), default=None,
                    help="DAgger rounds after BC: the clone drives, the teacher labels (0)")
-    p.add_argument("--dagger-episodes", dest="dagger_episodes", type=int, default=None,
+    p.add_argument("--dagger-episodes", dest="dagger_episodes", type=int_in(1, 10**6), default=None,
                    help="episodes per DAgger round (50)")
     p.add_argument("--env", default=None,
                    help='JSON of EnvConfig overrides, e.g. \'{"max_steps": 400}\'')
     p.add_argument("--config", default=None,
                    help="JSON file of TrainConfig keys (or a model's config JSON) to start from")
-    p.add_argument("--threads", type=int, default=1, help="torch threads (default 1)")
+    p.add_argument("--threads", type=int_in(1, 256), default=1, help="torch threads (default 1)")
     p.add_argument("--no-progress", dest="no_progress", action="store_true",
                    help="no progress bar")
     p.set_defaults(func=_run_train)

@@ -10,6 +10,7 @@ from pathlib import Path
 from typing import Any
 
 from dsbp_env.atomic_io import write_text_atomic
+from dsbp_env.cli_types import float_in, seed_arg
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -18,13 +19,15 @@ def register(sub: argparse._SubParsersAction) -> None:
                        description="Plan every car of a scenario with DSBP. With --json, print "
                        "the plan as JSON; otherwise write the four-panel figure.")
     p.add_argument("--scenario", required=True, help="built-in name or path to a JSON scenario")
-    p.add_argument("--seed", type=int, default=0, help="planner seed (default 0)")
+    p.add_argument("--seed", type=seed_arg, default=0, help="planner seed (default 0)")
     p.add_argument("--json", action="store_true", help="print the plan as JSON on stdout")
     p.add_argument("--out", default=None,
                    help="output folder for the figure (and plan.json); default results/plan")
-    p.add_argument("--budget", type=float, default=5.0, help="total planning budget [s]")
+    p.add_argument("--budget", type=float_in(0.0, 3600.0, low_open=True), default=5.0,
+                   help="total planning budget [s], in (0, 3600] (default 5)")
     p.add_argument("--planner", choices=("irrt", "rrt"), default="irrt", help="path planner")
-    p.add_argument("--dt", type=float, default=0.1, help="trajectory sample period [s]")
+    p.add_argument("--dt", type=float_in(1e-3, 10.0), default=0.1,
+                   help="trajectory sample period [s], in [0.001, 10] (default 0.1)")
     p.set_defaults(func=run)
 
 
@@ -65,10 +68,6 @@ def run(args: argparse.Namespace) -> int:
     from planners.dsbp import DSBPPlanner
     from planners.result import Budget
 
-    if not (math.isfinite(args.dt) and args.dt > 0):
-        raise ValueError(f"--dt must be > 0 s, got {args.dt}")
-    if not (math.isfinite(args.budget) and args.budget > 0):
-        raise ValueError(f"--budget must be > 0 s, got {args.budget}")
     scenario = dsbp_env.load_scenario(args.scenario)
     result = DSBPPlanner(seed=args.seed, path_planner=args.planner).solve(
         scenario, Budget(max_seconds=args.budget))
@@ -76,9 +75,9 @@ def run(args: argparse.Namespace) -> int:
     out = Path(args.out) if args.out is not None else None
     if args.json:
         text = json.dumps(doc, allow_nan=False)
-        print(text)
-        if out is not None:
+        if out is not None:  # written before printing: a failed write prints no JSON
             write_text_atomic(out / "plan.json", text)
+        print(text)
     else:
         from planners.figures.four_panel import write_four_panel
 

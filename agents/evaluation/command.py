@@ -8,6 +8,11 @@ import shlex
 import sys
 from typing import Any
 
+from dsbp_env.cli_types import int_in, seed_arg
+
+MAX_EPISODES = 10**9
+MAX_WORKERS = 4096
+
 EXAMPLE = ("dsbp evaluate --scenario narrow_passage --scenario intersection --policy dsbp "
            "--policy ppo --policy naive --policy random --episodes 20 --seed 0 --workers 2 "
            "--out results/eval --video")
@@ -33,17 +38,18 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
     p.add_argument("--policy", action="append", required=True, metavar="SPEC",
                    help="dsbp, naive, random, ppo, sac, bc (shipped models), ppo=PATH, sac=PATH, "
                    "bc=PATH or sb3=PATH; repeat for several")
-    p.add_argument("--episodes", type=int, default=10,
+    p.add_argument("--episodes", type=int_in(1, MAX_EPISODES), default=10,
                    help="episodes per scenario (or procedural set) and policy (default 10)")
-    p.add_argument("--seed", type=int, default=0, help="evaluation seed (default 0)")
-    p.add_argument("--workers", type=int, default=1,
-                   help="local worker processes (default 1); results do not depend on it")
+    p.add_argument("--seed", type=seed_arg, default=0, help="evaluation seed (default 0)")
+    p.add_argument("--workers", type=int_in(1, MAX_WORKERS), default=1,
+                   help="local worker processes (default 1; at most the number of CPUs); "
+                   "results do not depend on it")
     p.add_argument("--out", default="results/eval", help="output folder (default results/eval)")
     p.add_argument("--video", action="store_true",
                    help="write an MP4 of the first episode per scenario and policy")
     p.add_argument("--json", action="store_true",
                    help="print the summary (rows and settings) as JSON on stdout")
-    p.add_argument("--max-steps", type=int, default=None,
+    p.add_argument("--max-steps", type=int_in(1, 10**6), default=None,
                    help="EnvConfig.max_steps of every env (default: the env's 500)")
     p.add_argument("--env", action="append", default=[], metavar="KEY=VALUE",
                    help="an EnvConfig key for every env, e.g. --env start_jitter_xy=1.0 (a "
@@ -63,17 +69,10 @@ def run(args: argparse.Namespace) -> int:
     from agents.evaluation.report import markdown_table
     from agents.evaluation.runner import EvaluationError
 
-    if args.episodes is None or args.episodes < 1:
-        raise ValueError(f"--episodes must be >= 1, got {args.episodes} (nothing to evaluate)")
-    if args.workers < 1:
-        raise ValueError(f"--workers must be >= 1, got {args.workers}")
-    if args.seed < 0:
-        raise ValueError(f"--seed must be >= 0, got {args.seed}")
     env = parse_env_options(args.env)
     if args.max_steps is not None:
-        if args.max_steps < 1:
-            raise ValueError(f"--max-steps must be >= 1, got {args.max_steps}")
         env["max_steps"] = args.max_steps
+    note_worker_cap("dsbp evaluate", args.workers, getattr(args, "backend", "local"))
     command = "dsbp evaluate " + " ".join(
         shlex.quote(a) for a in (sys.argv[2:] if sys.argv[1:2] == ["evaluate"] else []))
     try:
@@ -95,6 +94,16 @@ def run(args: argparse.Namespace) -> int:
         for kind, path in report.files.items():
             print(f"{kind}: {path}")
     return 0
+
+
+def note_worker_cap(command: str, workers: int, backend: str = "local") -> None:
+    """Say on stderr when the local backend will run fewer ``workers`` (one per CPU)."""
+    from agents.evaluation.runner import available_cpus
+
+    cpus = available_cpus()
+    if backend == "local" and workers > cpus:
+        print(f"{command}: note: --workers {workers} capped at {cpus}, the number of CPUs",
+              file=sys.stderr)
 
 
 def parse_env_options(items: list[str]) -> dict[str, Any]:

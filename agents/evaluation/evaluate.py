@@ -8,7 +8,7 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
-from agents.evaluation.report import summarize, summary_document, write_report
+from agents.evaluation.report import remove_report, summarize, summary_document, write_report
 from agents.evaluation.runner import (
     EvaluationConfig,
     EvaluationResult,
@@ -86,6 +86,8 @@ def evaluate(scenarios: Sequence[str | ScenarioGroup], policies: Sequence[str | 
     names = [g.name for g in groups]
     entries = _entries(policies)
     labels = prepare_policies(entries, groups, config.env)
+    if Path(out_dir).is_dir():
+        remove_report(out_dir)
     result = run_evaluation(groups, entries, config, out_dir, resume=resume, labels=labels)
     files: dict[str, Path] = {"episodes_jsonl": result.episodes_path}
     rows = summarize(result.episodes, names, labels)

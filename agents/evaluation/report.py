@@ -31,6 +31,7 @@ import numpy as np
 
 from agents.evaluation.metrics import EpisodeMetrics
 from dsbp_env.atomic_io import write_text_atomic
+from dsbp_env.cli_types import one_line
 
 SUMMARY_FIELDS: tuple[str, ...] = (
     "scenario", "policy", "episodes", "n_scenarios", "cars", "success_rate", "success_ci95_low",
@@ -39,6 +40,9 @@ SUMMARY_FIELDS: tuple[str, ...] = (
     "makespan_std_s", "path_length_m", "min_separation_m", "min_separation_min_m",
     "return_mean", "return_std", "compute_ms_per_decision", "reset_ms", "steps_mean",
 )
+# Files derived from episodes.jsonl (removed before a run, so none is older than the records).
+REPORT_FILES: tuple[str, ...] = ("summary.csv", "summary.json", "summary.md", "episodes.csv",
+                                 "success_rate.png", "outcomes.png", "makespan.png")
 EPISODE_CSV_FIELDS: tuple[str, ...] = (
     "group", "scenario", "scenario_index", "policy", "episode", "seed", "n_cars", "success",
     "per_car_success", "outcomes", "collisions_obstacle", "collisions_vehicle",
@@ -149,6 +153,15 @@ def rows_to_csv(rows: Sequence[dict[str, Any]], fields: Sequence[str]) -> str:
     return buf.getvalue()
 
 
+def md_cell(text: object, limit: int = 200) -> str:
+    """``text`` as one Markdown table cell: ``|`` escaped, line breaks as spaces, cut to
+    ``limit`` characters."""
+    s = " ".join(str(text).split())
+    if len(s) > limit:
+        s = s[: limit - 1] + "…"
+    return s.replace("\\", "\\\\").replace("|", "\\|")
+
+
 def _pct(x: float | None) -> str:
     return "–" if x is None else f"{100 * x:.0f} %"
 
@@ -167,7 +180,8 @@ def markdown_table(rows: Sequence[dict[str, Any]]) -> str:
         crash = " / ".join(_pct(r[k]) for k in ("crash_obstacle_rate", "crash_vehicle_rate",
                                                  "crash_boundary_rate"))
         lines.append(
-            f"| {r['scenario']} | {r['policy']} | {r['episodes']} | {_pct(r['success_rate'])} "
+            f"| {md_cell(r['scenario'])} | {md_cell(r['policy'])} | {r['episodes']} "
+            f"| {_pct(r['success_rate'])} "
             f"| {_pct(r['car_success_rate'])} | {crash} | {_pct(r['timeout_rate'])} "
             f"| {_num(r['makespan_s'])} | {_num(r['path_length_m'])} "
             f"| {_num(r['min_separation_m'], 2)} | {_num(r['return_mean'])} "
@@ -178,6 +192,13 @@ def markdown_table(rows: Sequence[dict[str, Any]]) -> str:
 def summary_document(rows: Sequence[dict[str, Any]], meta: dict[str, Any]) -> dict[str, Any]:
     """The JSON document of an evaluation: ``meta`` (settings, files) and the ``rows``."""
     return {"meta": dict(meta), "rows": [dict(r) for r in rows]}
+
+
+def remove_report(out_dir: str | os.PathLike[str]) -> None:
+    """Delete the ``REPORT_FILES`` of an earlier run in ``out_dir`` (before the records change,
+    so that a failed run never leaves a summary of other records)."""
+    for name in REPORT_FILES:
+        (Path(out_dir) / name).unlink(missing_ok=True)
 
 
 def write_report(episodes: Sequence[EpisodeMetrics], out_dir: str | os.PathLike[str],
@@ -192,7 +213,7 @@ def write_report(episodes: Sequence[EpisodeMetrics], out_dir: str | os.PathLike[
     doc = summary_document(rows, meta or {})
     title = "# Evaluation\n\n"
     if meta and meta.get("command"):
-        title += f"    {meta['command']}\n\n"
+        title += f"    {one_line(meta['command'])}\n\n"
     if meta and meta.get("machine"):
         title += f"Machine: {meta['machine']}.\n\n"
     return {

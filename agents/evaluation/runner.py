@@ -17,13 +17,14 @@ truncated last line is skipped) and ``resume=True`` runs only the missing episod
 
 from __future__ import annotations
 
-import json
+import itertools
 import multiprocessing
 import os
+import signal
 import sys
 import zlib
 from collections import OrderedDict
-from collections.abc import Callable, Generator, Sequence
+from collections.abc import Callable, Generator, Iterable, Iterator, Mapping, Sequence
 from contextlib import closing
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -31,15 +32,23 @@ from typing import Any
 
 import numpy as np
 
+from agents.evaluation.fingerprint import (
+    episode_fingerprint,
+    load_records,
+    record_line,
+    resumed_episodes,
+)
 from agents.evaluation.metrics import EpisodeMetrics
 from agents.evaluation.scenarios import ScenarioGroup
 from agents.policies.protocol import Policy, policy_env_overrides
 from dsbp_env.atomic_io import write_text_atomic
+from dsbp_env.cli_types import short
 from dsbp_env.progress import progress_bar
 
 EPISODES_FILE = "episodes.jsonl"
 VIDEOS_DIR = "videos"
 _ENV_CACHE_SIZE = 8
+_BATCH_PER_WORKER = 16  # tasks handed to the pool at a time, per worker
 
 
 class EvaluationError(RuntimeError):
@@ -182,26 +191,43 @@ def prepare_policies(entries: Sequence[PolicyEntry], groups: Sequence[ScenarioGr
 
 
 def _env_kwargs(env_config: dict[str, Any] | None, policy: Policy) -> dict[str, Any]:
-    return {**(env_config or {}), **policy_env_overrides(policy)}
+    """The policy's settings, then the evaluation's (which win: ``check_env`` then refuses a
+    model whose recorded settings they contradict)."""
+    return {**policy_env_overrides(policy), **(env_config or {})}
 
 
-def make_tasks(groups: Sequence[ScenarioGroup], labels: Sequence[str], config: EvaluationConfig,
-               out_dir: Path) -> list[Task]:
-    """Every episode of the evaluation, in (group, policy, episode) order.
+def iter_tasks(groups: Sequence[ScenarioGroup], labels: Sequence[str], config: EvaluationConfig,
+               out_dir: Path) -> Iterator[Task]:
+    """Every episode of the evaluation, one at a time, in (group, policy, episode) order.
 
     Episode ``e`` of a group of ``n`` scenarios drives scenario ``e % n`` (a procedural set of
     N scenarios with ``episodes = N`` drives each once).
     """
-    tasks: list[Task] = []
     for g, group in enumerate(groups):
         n = len(group.scenarios)
         for p, label in enumerate(labels):
             for e in range(config.episodes):
                 video = (str(video_path(out_dir, group.name, label))
                          if config.video and e == 0 else None)
-                tasks.append(Task(g, e % n, p, e, episode_seed(config.seed, group.name, e % n, e),
-                                  video))
-    return tasks
+                yield Task(g, e % n, p, e, episode_seed(config.seed, group.name, e % n, e), video)
+
+
+def make_tasks(groups: Sequence[ScenarioGroup], labels: Sequence[str], config: EvaluationConfig,
+               out_dir: Path) -> list[Task]:
+    """Every episode of the evaluation as a list (``iter_tasks`` without the memory)."""
+    return list(iter_tasks(groups, labels, config, out_dir))
+
+
+def available_cpus() -> int:
+    """CPUs this process may run on."""
+    if hasattr(os, "sched_getaffinity"):
+        return max(1, len(os.sched_getaffinity(0)))
+    return max(1, os.cpu_count() or 1)
+
+
+def local_workers(requested: int, n_tasks: int) -> int:
+    """Worker processes of the local backend: ``requested``, at most one per CPU and task."""
+    return max(1, min(requested, available_cpus(), n_tasks))
 
 
 # ---------------------------------------------------------------------------- workers
@@ -267,6 +293,7 @@ _STATE: _Worker | None = None
 def _init_worker(groups: Sequence[ScenarioGroup], entries: Sequence[PolicyEntry],
                  labels: Sequence[str], env_config: dict[str, Any]) -> None:
     global _STATE
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the main process handles Ctrl-C
     os.environ.setdefault("OMP_NUM_THREADS", "1")
     os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")
     _STATE = _Worker(groups, entries, labels, env_config)
@@ -287,24 +314,49 @@ def load_episodes(path: str | os.PathLike[str]) -> list[EpisodeMetrics]:
 
     A malformed line elsewhere raises a ValueError naming the line.
     """
-    path = Path(path)
-    lines = path.read_text(encoding="utf-8").split("\n")
-    out: list[EpisodeMetrics] = []
-    for number, line in enumerate(lines, start=1):
-        if not line.strip():
-            continue
-        try:
-            out.append(EpisodeMetrics.from_dict(json.loads(line)))
-        except (json.JSONDecodeError, ValueError) as exc:
-            if number == len(lines):  # written when the run was cut off
-                break
-            raise ValueError(f"{path}: line {number} is not an episode record: {exc}") from None
+    return [metrics for metrics, _ in load_records(path)]
+
+
+def _write_jsonl(path: Path, records: Sequence[EpisodeMetrics],
+                 prints: Mapping[tuple[str, str], dict[str, Any]]) -> None:
+    text = "".join(record_line(m, prints[(m.group, m.policy)]) + "\n" for m in records)
+    write_text_atomic(path, text, make_parents=False)
+
+
+def evaluation_fingerprints(groups: Sequence[ScenarioGroup], entries: Sequence[PolicyEntry],
+                            labels: Sequence[str], env_config: dict[str, Any]
+                            ) -> dict[tuple[str, str], dict[str, Any]]:
+    """The fingerprint of the episodes of every (group, policy label)."""
+    out = {}
+    for entry, label in zip(entries, labels, strict=True):
+        policy = entry.build()
+        for group in groups:
+            out[(group.name, label)] = episode_fingerprint(
+                group, policy, env_config, _env_kwargs(env_config, policy))
     return out
 
 
-def _write_jsonl(path: Path, records: Sequence[EpisodeMetrics]) -> None:
-    text = "".join(json.dumps(m.to_dict(), allow_nan=False) + "\n" for m in records)
-    write_text_atomic(path, text, make_parents=False)
+def _wanted(groups: Sequence[ScenarioGroup], labels: Sequence[str], config: EvaluationConfig
+            ) -> Callable[[EpisodeMetrics], bool]:
+    """Whether a record is an episode of this evaluation (group, scenario, policy, seed)."""
+    sizes = {g.name: len(g.scenarios) for g in groups}
+
+    def wanted(m: EpisodeMetrics) -> bool:
+        n = sizes.get(m.group)
+        return (n is not None and m.policy in labels and 0 <= m.episode < config.episodes
+                and m.scenario_index == m.episode % n
+                and m.seed == episode_seed(config.seed, m.group, m.scenario_index, m.episode))
+
+    return wanted
+
+
+def _pending(tasks: Iterable[Task], done: Mapping[tuple[str, int, str, int], Any],
+             groups: Sequence[ScenarioGroup], labels: Sequence[str]) -> Iterator[Task]:
+    """The tasks not in ``done`` (and those whose video is missing)."""
+    for t in tasks:
+        if ((groups[t.group].name, t.scenario, labels[t.policy], t.episode) not in done
+                or (t.video is not None and not Path(t.video).is_file())):
+            yield t
 
 
 # ---------------------------------------------------------------------------- main loop
@@ -329,36 +381,26 @@ def run_evaluation(groups: Sequence[ScenarioGroup], entries: Sequence[PolicyEntr
     if labels is None:
         labels = prepare_policies(entries, groups, config.env)
     labels = tuple(labels)
-    tasks = make_tasks(groups, labels, config, out)
     path = out / EPISODES_FILE
-    done: dict[tuple[str, int, str, int], EpisodeMetrics] = {}
-    if resume and path.is_file():
-        wanted = {(groups[t.group].name, t.scenario, labels[t.policy], t.episode): t.seed
-                  for t in tasks}
-        for m in load_episodes(path):
-            if wanted.get(m.key) == m.seed:
-                done[m.key] = m
-    _write_jsonl(path, [done[k] for k in sorted(done)])
-    videos = {(groups[t.group].name, labels[t.policy]): Path(t.video) for t in tasks
-              if t.video is not None}
-    todo = [t for t in tasks
-            if (groups[t.group].name, t.scenario, labels[t.policy], t.episode) not in done
-            or (t.video is not None and not Path(t.video).is_file())]
+    prints = evaluation_fingerprints(groups, entries, labels, config.env)
+    done = (resumed_episodes(path, _wanted(groups, labels, config), prints)
+            if resume and path.is_file() else {})
+    _write_jsonl(path, [done[k] for k in sorted(done)], prints)
+    videos = {(g.name, label): video_path(out, g.name, label) for g in groups
+              for label in labels} if config.video else {}
+    total = len(groups) * len(labels) * config.episodes
+    n_todo = total - len(done) + sum(
+        (g, 0, label, 0) in done and not v.is_file() for (g, label), v in videos.items())
+    todo = _pending(iter_tasks(groups, labels, config, out), done, groups, labels)
     results = dict(done)
-    finished = _execute(todo, groups, entries, labels, config)
-    with open(path, "a", encoding="utf-8") as fh, _progress(config, len(tasks),
-                                                             len(tasks) - len(todo)) as bar, \
+    finished = _execute(todo, n_todo, groups, entries, labels, config)
+    with open(path, "a", encoding="utf-8") as fh, _progress(config, total, total - n_todo) as bar, \
             closing(finished):  # stops the pool at once on an error or Ctrl-C
         for task, metrics, error in finished:
             if error is not None or metrics is None:
-                group = groups[task.group]
-                raise EvaluationError(
-                    f"episode {task.episode} of policy {labels[task.policy]!r} on scenario "
-                    f"{group.scenarios[task.scenario].name!r} (group {group.name!r}, seed "
-                    f"{task.seed}) failed: {error}; the {len(results)} finished episodes are in "
-                    f"{path}", path, len(results))
+                raise _episode_error(task, error, groups, labels, path, len(results))
             if metrics.key not in results:
-                fh.write(json.dumps(metrics.to_dict(), allow_nan=False) + "\n")
+                fh.write(record_line(metrics, prints[(metrics.group, metrics.policy)]) + "\n")
                 fh.flush()
             results[metrics.key] = metrics
             bar.update(1)
@@ -373,15 +415,32 @@ def _sort_key(groups: Sequence[ScenarioGroup], labels: Sequence[str]
     return lambda k: (g_index[k[0]], k[1], p_index[k[2]], k[3])
 
 
-def _execute(tasks: Sequence[Task], groups: tuple[ScenarioGroup, ...],
+def _episode_error(task: Task, error: str | None, groups: Sequence[ScenarioGroup],
+                   labels: Sequence[str], path: Path, finished: int) -> EvaluationError:
+    group = groups[task.group]
+    return EvaluationError(
+        f"episode {task.episode} of policy {labels[task.policy]!r} on scenario "
+        f"{short(group.scenarios[task.scenario].name)} (group {short(group.name)}, seed "
+        f"{task.seed}) failed: {error}; the {finished} finished episodes are in {path}",
+        path, finished)
+
+
+def _batches(tasks: Iterable[Task], size: int) -> Iterator[list[Task]]:
+    it = iter(tasks)
+    while batch := list(itertools.islice(it, size)):
+        yield batch
+
+
+def _execute(tasks: Iterable[Task], n_tasks: int, groups: tuple[ScenarioGroup, ...],
              entries: tuple[PolicyEntry, ...], labels: tuple[str, ...],
              config: EvaluationConfig
              ) -> Generator[tuple[Task, EpisodeMetrics | None, str | None], None, None]:
-    """Results of ``tasks`` as they finish (in this process, or on a pool of workers)."""
+    """Results of ``tasks`` as they finish (in this process, or on a pool of local workers:
+    ``local_workers``; the tasks are handed out in batches, never all at once)."""
     global _STATE
-    if not tasks:
+    if n_tasks <= 0:
         return
-    workers = min(config.workers, len(tasks))
+    workers = local_workers(config.workers, n_tasks)
     if workers == 1:
         previous = _STATE
         _STATE = _Worker(groups, entries, labels, config.env)
@@ -396,7 +455,8 @@ def _execute(tasks: Sequence[Task], groups: tuple[ScenarioGroup, ...],
     pool = ctx.Pool(workers, initializer=_init_worker,
                     initargs=(groups, entries, labels, config.env))
     try:
-        yield from pool.imap_unordered(_run_task, tasks, chunksize=1)
+        for batch in _batches(tasks, workers * _BATCH_PER_WORKER):
+            yield from pool.imap_unordered(_run_task, batch, chunksize=1)
         pool.close()
     finally:
         pool.terminate()

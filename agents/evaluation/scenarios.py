@@ -23,12 +23,55 @@ depend on the evaluation's ``--seed``, so runs with other seeds drive the same m
 
 from __future__ import annotations
 
+from collections import OrderedDict
+from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any, overload
 
 from dsbp_env.scenarios.scenario import Scenario
 
 PROCEDURAL_PREFIX = "procedural:"
 PROCEDURAL_DEFAULTS: dict[str, int] = {"cars": 2, "obstacles": 10, "seed": 0}
+
+
+class ProceduralScenarios(Sequence[Scenario]):
+    """``count`` procedural scenarios with seeds ``seed … seed + count - 1``, made when first
+    used (a few are cached), so a set of 100,000 costs nothing up front. Picklable."""
+
+    _CACHE = 16
+
+    def __init__(self, count: int, cars: int, obstacles: int, seed: int) -> None:
+        self.count, self.cars, self.obstacles, self.seed = count, cars, obstacles, seed
+        self._cache: OrderedDict[int, Scenario] = OrderedDict()
+
+    def __len__(self) -> int:
+        return self.count
+
+    @overload
+    def __getitem__(self, index: int) -> Scenario: ...
+    @overload
+    def __getitem__(self, index: slice) -> Sequence[Scenario]: ...
+
+    def __getitem__(self, index: int | slice) -> Scenario | Sequence[Scenario]:
+        if isinstance(index, slice):
+            return [self[i] for i in range(*index.indices(self.count))]
+        k = index + self.count if index < 0 else index
+        if not 0 <= k < self.count:
+            raise IndexError(f"procedural scenario {index} of {self.count}")
+        if k not in self._cache:
+            from dsbp_env.scenarios.procedural import procedural_scenario
+
+            self._cache[k] = procedural_scenario(self.cars, self.obstacles, self.seed + k)
+            while len(self._cache) > self._CACHE:
+                self._cache.popitem(last=False)
+        return self._cache[k]
+
+    def __getstate__(self) -> dict[str, Any]:
+        return {**self.__dict__, "_cache": OrderedDict()}
+
+    def __repr__(self) -> str:
+        return (f"ProceduralScenarios(count={self.count}, cars={self.cars}, "
+                f"obstacles={self.obstacles}, seed={self.seed})")
 
 
 @dataclass(frozen=True)
@@ -37,7 +80,7 @@ class ScenarioGroup:
 
     name: str  # row label
     spec: str  # the argument as given
-    scenarios: tuple[Scenario, ...]
+    scenarios: Sequence[Scenario]  # a tuple, or ProceduralScenarios (made lazily)
 
     @property
     def n_cars(self) -> tuple[int, ...]:
@@ -94,11 +137,8 @@ def resolve_scenario(spec: str) -> ScenarioGroup:
     spec = spec.strip()
     proc = parse_procedural_set(spec)
     if proc is not None:
-        from dsbp_env.scenarios.procedural import procedural_scenario
-
         count, opt = proc
-        scenarios = tuple(procedural_scenario(opt["cars"], opt["obstacles"], opt["seed"] + k)
-                          for k in range(count))
+        scenarios = ProceduralScenarios(count, opt["cars"], opt["obstacles"], opt["seed"])
         name = f"procedural{count}_c{opt['cars']}_o{opt['obstacles']}"
         if opt["seed"]:
             name += f"_s{opt['seed']}"

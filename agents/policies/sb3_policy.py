@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import hashlib
 import os
 from pathlib import Path
 from typing import Any
@@ -13,11 +14,16 @@ from agents.policies.protocol import Actions, BasePolicy, Observations, live_age
 from dsbp_env.envs.parallel import DSBPParallelEnv
 
 SB3_ALGOS: tuple[str, ...] = ("PPO", "SAC")
-# EnvConfig keys that change what an observation means (the model must see the same ones).
+# EnvConfig keys that change what an observation or an action means, or the time between two
+# decisions: a model only fits an env with the same values (recorded in NAME.json).
 OBSERVATION_KEYS: tuple[str, ...] = (
     "observations", "lidar_beams", "lidar_fov", "lidar_range", "k_nearest",
-    "normalize_observations", "control_period",
+    "normalize_observations",
 )
+ACTION_KEYS: tuple[str, ...] = ("action_type",)  # the model's: "normalized" (the policy
+# converts its actions to the env's action type, so the env may use either)
+TIMING_KEYS: tuple[str, ...] = ("control_period", "substep", "integrator")
+MODEL_ENV_KEYS: tuple[str, ...] = OBSERVATION_KEYS + ACTION_KEYS + TIMING_KEYS
 
 
 class MissingModelError(FileNotFoundError, ValueError):
@@ -28,10 +34,11 @@ class SB3Policy(BasePolicy):
     """Drive every live car with one SB3 model (shared policy, normalized actions).
 
     The config JSON written beside the zip by ``dsbp train`` (``NAME.json``) names the
-    algorithm and the observation settings the model was trained with; ``env_overrides()``
-    returns those settings so that the evaluation builds a matching env, and ``reset`` checks
-    the env against them. Without the JSON, ``algo`` must be given and only the spaces are
-    checked.
+    algorithm and, in ``env_config``, the observation, action and timing settings the model was
+    trained with (``MODEL_ENV_KEYS``; a JSON without all of them is refused);
+    ``env_overrides()`` returns those settings so that the evaluation builds a matching env,
+    and ``reset`` checks the env against every one of them. Without the JSON, ``algo`` must be
+    given and only the spaces are checked.
 
     Args:
         path: the model zip.
@@ -44,15 +51,9 @@ class SB3Policy(BasePolicy):
                  deterministic: bool = True, name: str | None = None) -> None:
         from agents.rl.artifacts import read_model_config
 
-        self.path = Path(path)
-        if self.path.suffix != ".zip" and not self.path.is_file():
-            self.path = self.path.with_suffix(".zip")
-        if not self.path.is_file():
-            raise MissingModelError(
-                f"model file not found: {self.path} (train one with `dsbp train --algo ppo "
-                "--out models/NAME` or use a shipped model from agents/models/)"
-            )
+        self.path = model_file(path)
         self.config = read_model_config(self.path) or {}
+        self._trained_env = _recorded_settings(self.path, self.config)
         algo_name = (algo or self.config.get("sb3_algo") or "").upper()
         if algo_name not in SB3_ALGOS:
             raise ValueError(
@@ -71,9 +72,14 @@ class SB3Policy(BasePolicy):
         return tuple(self.model.observation_space.shape or ())
 
     def env_overrides(self) -> dict[str, Any]:
-        """The observation settings (``EnvConfig`` keys) the model was trained with."""
-        env_cfg = self.config.get("env_config", {})
-        return {k: env_cfg[k] for k in OBSERVATION_KEYS if k in env_cfg}
+        """The observation, action and timing settings (``EnvConfig`` keys) of the training."""
+        return dict(self._trained_env)
+
+    def fingerprint(self) -> dict[str, Any]:
+        """What decides this policy's actions: the model file, its config and the settings."""
+        digest = hashlib.sha256(self.path.read_bytes()).hexdigest()
+        return {"type": "SB3Policy", "algo": self.algo, "deterministic": self.deterministic,
+                "model_sha256": digest, "env": self.env_overrides()}
 
     def check_env(self, env: DSBPParallelEnv) -> None:
         """Raise a ValueError if ``env``'s spaces or observation settings differ from the model."""
@@ -92,15 +98,14 @@ class SB3Policy(BasePolicy):
                 f"model {self.path} outputs actions of shape {model_act}, but the env of "
                 f"scenario {env.scenario.name!r} takes {env_act}"
             )
-        env_cfg = env.config.to_dict()
-        wrong = {k: (v, env_cfg[k]) for k, v in self.env_overrides().items()
-                 if k in env_cfg and _norm(env_cfg[k]) != _norm(v)}
+        trained = {k: v for k, v in self.env_overrides().items() if k not in ACTION_KEYS}
+        wrong = mismatched_settings(trained, env.config.to_dict())
         if wrong:
             detail = ", ".join(f"{k}: model {m!r} vs env {e!r}" for k, (m, e) in wrong.items())
             raise ValueError(
-                f"model {self.path} was trained with other observation settings than the env "
-                f"of scenario {env.scenario.name!r} ({detail}); pass "
-                "policy.env_overrides() to dsbp_env.parallel_env"
+                f"model {self.path} was trained with other settings than the env of scenario "
+                f"{env.scenario.name!r} (mismatching keys {sorted(wrong)}: {detail}); build "
+                "the env with policy.env_overrides()"
             )
 
     def reset(self, env: DSBPParallelEnv, seed: int | None = None) -> None:
@@ -131,6 +136,49 @@ class SB3Policy(BasePolicy):
 
 def _norm(value: Any) -> Any:
     return list(value) if isinstance(value, tuple | list) else value
+
+
+def mismatched_settings(trained: dict[str, Any], env_cfg: dict[str, Any]
+                        ) -> dict[str, tuple[Any, Any]]:
+    """``{key: (trained value, env value)}`` of the keys whose values differ (or are missing)."""
+    return {k: (v, env_cfg.get(k, "<missing>")) for k, v in trained.items()
+            if k not in env_cfg or _norm(env_cfg[k]) != _norm(v)}
+
+
+def model_file(path: str | os.PathLike[str]) -> Path:
+    """The model zip of ``path`` (``.zip`` appended when that file exists); a missing path
+    raises ``MissingModelError``, a directory or a FIFO a ValueError naming it."""
+    file = Path(path)
+    if file.suffix != ".zip" and not file.exists():
+        file = file.with_suffix(".zip")
+    if not file.exists():
+        raise MissingModelError(
+            f"model file not found: {file} (train one with `dsbp train --algo ppo "
+            "--out models/NAME` or use a shipped model from agents/models/)"
+        )
+    if not file.is_file():
+        kind = "a directory" if file.is_dir() else "not a regular file (a FIFO or a device?)"
+        raise ValueError(f"model path {file} is {kind}; give a model zip")
+    return file
+
+
+def _recorded_settings(path: Path, config: dict[str, Any]) -> dict[str, Any]:
+    """The ``MODEL_ENV_KEYS`` recorded in the model's config JSON (none without a JSON)."""
+    if not config:
+        return {}
+    env_cfg = config.get("env_config")
+    if not isinstance(env_cfg, dict):
+        raise ValueError(f"model config of {path}: 'env_config' must be an object of the "
+                         "EnvConfig settings the model was trained with")
+    missing = [k for k in MODEL_ENV_KEYS if k not in env_cfg]
+    if missing:
+        raise ValueError(
+            f"model config of {path}: env_config does not record {missing}; add the values "
+            "the model was trained with (every observation, action and timing setting)")
+    if env_cfg["action_type"] != "normalized":
+        raise ValueError(f"model config of {path}: action_type {env_cfg['action_type']!r} is "
+                         "not supported (SB3 models act in normalized [-1, 1] actions)")
+    return {k: env_cfg[k] for k in MODEL_ENV_KEYS}
 
 
 def _load(path: Path, algo: str) -> Any:

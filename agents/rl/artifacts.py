@@ -41,12 +41,20 @@ def write_json_atomic(data: dict[str, Any], path: str | os.PathLike[str]) -> Pat
 
 
 def read_model_config(model_path: str | os.PathLike[str]) -> dict[str, Any] | None:
-    """The config JSON beside ``model_path``, or None if there is none."""
+    """The config JSON beside ``model_path``, or None if there is none.
+
+    A config that is not a regular file, not UTF-8 JSON, or not a JSON object raises a
+    ValueError naming the file.
+    """
     path = config_path(model_path)
-    if not path.is_file():
+    if not path.exists():
         return None
-    with path.open(encoding="utf-8") as fh:
-        data = json.load(fh)
+    if not path.is_file():
+        raise ValueError(f"model config {path} is not a regular file (a directory or a FIFO?)")
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except (UnicodeDecodeError, json.JSONDecodeError, RecursionError) as exc:
+        raise ValueError(f"model config {path} is not valid JSON: {exc}") from None
     if not isinstance(data, dict):
-        raise ValueError(f"{path}: a model config must be a JSON object, got {type(data).__name__}")
+        raise ValueError(f"model config {path} must be a JSON object, got {type(data).__name__}")
     return data

@@ -154,7 +154,7 @@ def train(config: TrainConfig, out: str | os.PathLike[str], *, progress_bar: boo
         callbacks = []
         if config.checkpoint_every > 0:
             meta = {"sb3_algo": type(model).__name__, "train_config": config.to_dict(),
-                    "env_config": dict(env.env_config), "scenario": "procedural",
+                    "env_config": full_env_config(env), "scenario": "procedural",
                     "observation_shape": list(env.observation_space.shape or ()),
                     "action_shape": list(env.action_space.shape or ())}
             callbacks.append(AtomicCheckpoint(config.checkpoint_every,
@@ -177,6 +177,11 @@ def train(config: TrainConfig, out: str | os.PathLike[str], *, progress_bar: boo
     return TrainResult(model_path, cfg_path, monitor, figure, summary)
 
 
+def full_env_config(env: MultiCarVecEnv) -> dict[str, Any]:
+    """Every ``EnvConfig`` key of the training env (what ``SB3Policy`` checks an env against)."""
+    return env.envs[0].config.to_dict()
+
+
 def run_summary(config: TrainConfig, model: BaseAlgorithm, env: MultiCarVecEnv,
                 monitor: Path | None, wall: float) -> dict[str, Any]:
     """The config JSON content: config, spaces, versions and the measured figures."""
@@ -186,7 +191,7 @@ def run_summary(config: TrainConfig, model: BaseAlgorithm, env: MultiCarVecEnv,
     return {
         "sb3_algo": type(model).__name__,
         "train_config": config.to_dict(),
-        "env_config": dict(env.env_config),
+        "env_config": full_env_config(env),
         "scenario": "procedural",
         "observation_shape": list(env.observation_space.shape or ()),
         "action_shape": list(env.action_space.shape or ()),

@@ -15,6 +15,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from dsbp_env.cli_types import float_in, int_in, seed_arg
 from dsbp_env.scenarios.scenario import Scenario
 
 
@@ -123,13 +124,15 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = cmds.add_parser("show", help="describe a scenario and optionally draw it to a PNG")
     p.add_argument("scenario", help="built-in name, JSON file or procedural:NV:NO:SEED")
     p.add_argument("--out", help="PNG file to write")
-    p.add_argument("--size", type=int, default=600, help="picture size [px] (default 600)")
+    p.add_argument("--size", type=int_in(16, 8192), default=600,
+                   help="picture size [px] (default 600)")
     p.add_argument("--no-routes", action="store_true", help="omit the straight start-goal lines")
     p.set_defaults(func=_cmd_show)
 
     p = cmds.add_parser("gallery", help="draw every built-in scenario into a directory")
     p.add_argument("--out", required=True, help="output directory")
-    p.add_argument("--size", type=int, default=400, help="tile size [px] (default 400)")
+    p.add_argument("--size", type=int_in(16, 8192), default=400,
+                   help="tile size [px] (default 400)")
     p.set_defaults(func=_cmd_gallery)
 
     p = cmds.add_parser("validate", help="check scenario files (exit code 1 if any is bad)")
@@ -137,9 +140,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=_cmd_validate)
 
     p = cmds.add_parser("generate", help="write a seeded procedural scenario to JSON")
-    p.add_argument("--vehicles", type=int, required=True, help="number of cars")
-    p.add_argument("--obstacles", type=int, required=True, help="number of obstacles")
-    p.add_argument("--seed", type=int, required=True, help="random seed")
-    p.add_argument("--map-size", type=float, default=100.0, help="map side [m] (default 100)")
+    p.add_argument("--vehicles", type=int_in(1, 64), required=True, help="number of cars")
+    p.add_argument("--obstacles", type=int_in(0, 1000), required=True, help="number of obstacles")
+    p.add_argument("--seed", type=seed_arg, required=True, help="random seed")
+    p.add_argument("--map-size", type=float_in(10.0, 100_000.0), default=100.0,
+                   help="map side [m] (default 100)")
     p.add_argument("--out", required=True, help="JSON file to write")
     p.set_defaults(func=_cmd_generate)

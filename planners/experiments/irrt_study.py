@@ -30,6 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from dsbp_env.atomic_io import write_text_atomic
+from dsbp_env.cli_types import float_in, int_in
 from dsbp_env.machine_info import machine_summary
 from dsbp_env.progress import progress_bar
 
@@ -184,12 +185,14 @@ def main(args: argparse.Namespace) -> int:
 def register(sub: argparse._SubParsersAction) -> None:
     """Add ``irrt`` to ``dsbp experiments``."""
     p = sub.add_parser("irrt", help="IRRT vs RRT on the five road maps (paper's time table)")
-    p.add_argument("--seeds", type=int, default=30, help="seeds per map and planner (default 30)")
-    p.add_argument("--budget", type=float, default=5.0, help="seconds per run (default 5)")
+    p.add_argument("--seeds", type=int_in(1, 10_000), default=30,
+                   help="seeds per map and planner (default 30)")
+    p.add_argument("--budget", type=float_in(0.0, 3600.0, low_open=True), default=5.0,
+                   help="seconds per run (default 5)")
     p.add_argument("--out", default="results/irrt", help="output folder (default results/irrt)")
     p.add_argument("--maps", nargs="*", default=None, choices=ROAD_MAPS,
                    help="subset of the road maps (default all five)")
-    p.add_argument("--literal-seeds", type=int, default=5,
+    p.add_argument("--literal-seeds", type=int_in(0, 10_000), default=5,
                    help="seeds of the literal-reading IRRT (1 s budget each; default 5)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=main)

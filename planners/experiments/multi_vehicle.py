@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 
 from dsbp_env.atomic_io import write_text_atomic
+from dsbp_env.cli_types import float_in, int_in
 from dsbp_env.progress import progress_bar
 
 SCENARIOS: tuple[str, ...] = ("obstacle_rich", "narrow_passage")
@@ -29,8 +30,9 @@ FIELDS = ("scenario", "seed", "success", "seconds", "irrt_s", "xobs_s", "vt_s",
 def register(sub: argparse._SubParsersAction) -> None:
     """Add ``dsbp experiments multi``."""
     p = sub.add_parser("multi", help="obstacle_rich and narrow_passage four-panel figures")
-    p.add_argument("--seeds", type=int, default=20, help="seeds per scenario (20)")
-    p.add_argument("--budget", type=float, default=5.0, help="DSBP budget per run [s] (5)")
+    p.add_argument("--seeds", type=int_in(1, 10_000), default=20, help="seeds per scenario (20)")
+    p.add_argument("--budget", type=float_in(0.0, 3600.0, low_open=True), default=5.0,
+                   help="DSBP budget per run [s] (5)")
     p.add_argument("--out", default="results/multi", help="output folder")
     p.set_defaults(func=run)
 

@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 
 from dsbp_env.atomic_io import write_text_atomic
+from dsbp_env.cli_types import float_in, int_in
 from dsbp_env.progress import progress_bar
 
 FIELDS = ("n_vehicles", "seed", "planner", "success", "status", "seconds", "irrt_s", "xobs_s",
@@ -27,10 +28,14 @@ FIELDS = ("n_vehicles", "seed", "planner", "success", "status", "seconds", "irrt
 def register(sub: argparse._SubParsersAction) -> None:
     """Add ``dsbp experiments scaling``."""
     p = sub.add_parser("scaling", help="DSBP time vs number of vehicles (IRRT vs RRT)")
-    p.add_argument("--max-vehicles", type=int, default=8, help="largest number of cars (8)")
-    p.add_argument("--seeds", type=int, default=10, help="scenarios per vehicle count (10)")
-    p.add_argument("--obstacles", type=int, default=10, help="obstacles per scenario (10)")
-    p.add_argument("--budget", type=float, default=5.0, help="DSBP budget per run [s] (5)")
+    p.add_argument("--max-vehicles", type=int_in(1, 64), default=8,
+                   help="largest number of cars (8)")
+    p.add_argument("--seeds", type=int_in(1, 10_000), default=10,
+                   help="scenarios per vehicle count (10)")
+    p.add_argument("--obstacles", type=int_in(0, 1000), default=10,
+                   help="obstacles per scenario (10)")
+    p.add_argument("--budget", type=float_in(0.0, 3600.0, low_open=True), default=5.0,
+                   help="DSBP budget per run [s] (5)")
     p.add_argument("--out", default="results/scaling", help="output folder")
     p.set_defaults(func=run)
 

@@ -21,8 +21,10 @@ def _run(capsys: pytest.CaptureFixture[str], *argv: str) -> tuple[int, str, str]
 @pytest.mark.parametrize(("argv", "needle"), [
     (["--policy", "ppo=no/such/model.zip"], "model file not found: no/such/model.zip"),
     (["--policy", "teleport"], "unknown policy 'teleport'"),
-    (["--policy", "naive", "--episodes", "0"], "--episodes must be >= 1, got 0"),
-    (["--policy", "naive", "--workers", "0"], "--workers must be >= 1"),
+    (["--policy", "naive", "--episodes", "0"],
+     "argument --episodes: must be an integer in [1, 1000000000], got 0"),
+    (["--policy", "naive", "--workers", "0"],
+     "argument --workers: must be an integer in [1, 4096], got 0"),
     (["--policy", "naive", "--scenario", "atlantis"], "unknown scenario 'atlantis'"),
     (["--policy", "naive", "--scenario", "procedural:x"], "integer N"),
     (["--policy", "naive", "--scenario", "procedural:3:trees=2"], "bad option 'trees=2'"),

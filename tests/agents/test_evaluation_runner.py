@@ -14,7 +14,7 @@ from pathlib import Path
 
 import imageio.v3 as iio
 import pytest
-from evaluation_helpers import make_flaky, make_named_naive, make_straight, parallel_lanes
+from evaluation_helpers import make_flaky, make_straight, parallel_lanes
 
 from agents.evaluation import (
     EvaluationConfig,
@@ -83,8 +83,8 @@ def test_failing_episode_stops_the_run_and_leaves_valid_records(tmp_path: Path) 
     assert [m.episode for m in records] == [0, 1, 2, 3]  # in order with one worker
     for line in (tmp_path / EPISODES_FILE).read_text().splitlines():
         json.loads(line)  # every line is a complete record
-    # resume with a healthy policy of the same label: only episodes 4 and 5 run
-    healthy = PolicyEntry(factory=functools.partial(make_named_naive, "flaky"), label="flaky")
+    # resume with the same policy, now healthy (same fingerprint): only episodes 4 and 5 run
+    healthy = PolicyEntry(factory=functools.partial(make_flaky, -1), label="flaky")
     res = run_evaluation(groups, (healthy,), cfg, tmp_path, resume=True)
     assert [m.episode for m in res.episodes] == list(range(6))
     fresh = run_evaluation(groups, (healthy,), cfg, tmp_path / "fresh")

@@ -7,6 +7,7 @@ Every writer of the project (scenarios, videos, images, figures, tables, reports
 from __future__ import annotations
 
 import contextlib
+import errno
 import os
 import tempfile
 from collections.abc import Iterator
@@ -28,12 +29,15 @@ def atomic_path(path: str | os.PathLike[str], *, make_parents: bool = True) -> I
     suffix, so matplotlib, imageio or pygame infer the format from it). On success it gets the
     usual permissions (0666 minus the umask) and is moved onto ``path`` with ``os.replace``; on
     any exception it is removed and ``path`` is left untouched. With ``make_parents=False`` a
-    missing folder raises :class:`FileNotFoundError` instead of being created.
+    missing folder raises :class:`FileNotFoundError` instead of being created (and a folder
+    that is a file :class:`NotADirectoryError`).
     """
     target = Path(path)
     if make_parents:
         target.parent.mkdir(parents=True, exist_ok=True)
     elif not target.parent.is_dir():
+        if target.parent.exists():
+            raise NotADirectoryError(errno.ENOTDIR, "Not a directory", str(target.parent))
         raise FileNotFoundError(f"directory {str(target.parent)!r} does not exist")
     fd, tmp_name = tempfile.mkstemp(prefix=f".{target.stem}.", suffix=target.suffix,
                                     dir=target.parent)

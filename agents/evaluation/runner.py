@@ -173,7 +173,7 @@ def prepare_policies(entries: Sequence[PolicyEntry], groups: Sequence[ScenarioGr
         policy = entry.build()
         label = entry.label or str(getattr(policy, "name", "")) or (entry.spec or "policy")
         if label in labels:
-            raise ValueError(f"policy {label!r} is given twice; give each policy once")
+            raise ValueError(f"policy {short(label)} is given twice; give each policy once")
         labels.append(label)
         check = getattr(policy, "check_env", None)
         for group in groups:
@@ -183,8 +183,8 @@ def prepare_policies(entries: Sequence[PolicyEntry], groups: Sequence[ScenarioGr
                     try:
                         check(env)
                     except ValueError as exc:
-                        raise ValueError(f"policy {label!r} does not fit scenario "
-                                         f"{group.name!r}: {exc}") from None
+                        raise ValueError(f"policy {short(label)} does not fit scenario "
+                                         f"{short(group.name)}: {exc}") from None
             finally:
                 env.close()
     return tuple(labels)

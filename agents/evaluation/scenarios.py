@@ -28,6 +28,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any, overload
 
+from dsbp_env.cli_types import short
 from dsbp_env.scenarios.scenario import Scenario
 
 PROCEDURAL_PREFIX = "procedural:"
@@ -156,8 +157,8 @@ def check_unique(groups: tuple[ScenarioGroup, ...]) -> tuple[ScenarioGroup, ...]
     seen: dict[str, str] = {}
     for g in groups:
         if g.name in seen:
-            raise ValueError(f"scenario {g.name!r} is given twice (--scenario {seen[g.name]!r} "
-                             f"and {g.spec!r}); give each once")
+            raise ValueError(f"scenario {short(g.name)} is given twice (--scenario "
+                             f"{short(seen[g.name])} and {short(g.spec)}); give each once")
         seen[g.name] = g.spec
     return groups
 

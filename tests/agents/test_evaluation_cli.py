@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import json
+import re
 from pathlib import Path
 
 import pytest
@@ -119,3 +120,36 @@ def test_env_options_reach_every_env(capsys: pytest.CaptureFixture[str], tmp_pat
     records = [json.loads(x) for x in (tmp_path / "episodes.jsonl").read_text().splitlines()]
     assert all(r["steps"] <= 40 for r in records)
     assert len({tuple(r["path_length_m"]) for r in records}) == 3  # the starts differ
+
+
+def _named_scenario(tmp_path: Path, name: str, file: str = "s.json") -> Path:
+    doc = json.loads((Path(__file__).parents[2] / "dsbp_env" / "scenarios" / "data"
+                      / "open_field.json").read_text())
+    path = tmp_path / file
+    path.write_text(json.dumps({**doc, "name": name}))
+    return path
+
+
+@pytest.mark.parametrize("name", ["left|right", "two\nlines", "a\\|b"])
+def test_summary_table_survives_any_scenario_name(capsys: pytest.CaptureFixture[str],
+                                                  tmp_path: Path, name: str) -> None:
+    path = _named_scenario(tmp_path, name)
+    code, out, err = _run(capsys, "--scenario", str(path), "--policy", "naive", "--episodes",
+                          "1", "--max-steps", "3", "--no-figures", "--out", str(tmp_path / "e"))
+    assert code == 0, err
+    for text in (out, (tmp_path / "e" / "summary.md").read_text()):
+        rows = [line for line in text.splitlines() if line.startswith("| ")]
+        assert len(rows) == 2  # the header and one row: no line break inside a cell
+        cells = [c for c in re.split(r"(?<!\\)\|", rows[1].replace("\\\\", ""))[1:-1]]
+        assert len(cells) == 13 and cells[1].strip() == "naive"
+
+
+def test_huge_names_are_cut_in_messages(capsys: pytest.CaptureFixture[str],
+                                        tmp_path: Path) -> None:
+    name = "n" * 1_000_000
+    a, b = _named_scenario(tmp_path, name, "a.json"), _named_scenario(tmp_path, name, "b.json")
+    code, _, err = _run(capsys, "--scenario", str(a), "--scenario", str(b), "--policy", "naive",
+                        "--out", str(tmp_path / "e"))
+    assert code == 2
+    assert len(err) < 2000 and len(err.splitlines()) == 1
+    assert "is given twice" in err and "(1000000 characters)" in err

@@ -1,0 +1,50 @@
+"""Ctrl-C (SIGINT) during any ``dsbp`` command: one line on stderr and exit 130."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from agents.cli import EXIT_INTERRUPTED
+
+
+def _commands(tmp: Path) -> dict[str, list[str]]:
+    return {
+        "plan": ["plan", "--scenario", "procedural:12:20:0", "--budget", "120", "--out",
+                 str(tmp / "plan")],
+        "scenarios validate": ["scenarios", "validate", *["obstacle_rich"] * 20000],
+        "integrators": ["integrators", "--out", str(tmp / "int")],
+        "experiments irrt": ["experiments", "irrt", "--seeds", "1000", "--no-progress",
+                             "--out", str(tmp / "irrt")],
+        "train": ["train", "--out", str(tmp / "m"), "--timesteps", "10000000",
+                  "--no-progress", "--checkpoint-every", "0"],
+        "evaluate": ["evaluate", "--scenario", "narrow_passage", "--policy", "naive",
+                     "--episodes", "1000000", "--no-progress", "--out", str(tmp / "e")],
+    }
+
+
+@pytest.mark.parametrize("name", ["plan", "scenarios validate", "integrators",
+                                  "experiments irrt", "train", "evaluate"])
+def test_sigint_prints_one_line_and_exits_130(tmp_path: Path, name: str) -> None:
+    env = {**os.environ, "PYGAME_HIDE_SUPPORT_PROMPT": "1", "SDL_VIDEODRIVER": "dummy",
+           "MPLBACKEND": "Agg", "OMP_NUM_THREADS": "1"}
+    proc = subprocess.Popen([sys.executable, "-m", "agents.cli", *_commands(tmp_path)[name]],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+                            env=env)
+    time.sleep(4.0)
+    assert proc.poll() is None, f"dsbp {name} ended before the interrupt"
+    proc.send_signal(signal.SIGINT)
+    try:
+        _, err = proc.communicate(timeout=60)
+    finally:
+        proc.kill()
+    assert proc.returncode == EXIT_INTERRUPTED, err
+    lines = [line for line in err.splitlines() if line.strip()]
+    assert "Traceback" not in err
+    assert len(lines) == 1 and lines[0].startswith(f"dsbp {name}: interrupted"), err

@@ -1,14 +1,18 @@
 """Throughput of the dsbp PettingZoo env, its rgb_array rendering, and two peer environments.
 
 Prints env-steps/s and agent-steps/s for 2, 4 and 8 cars (32-beam lidar on, 20 obstacles, no
-rendering), rgb_array frames/s at 600x600, and, when they are installed, the same number of
-steps of PettingZoo MPE ``simple_spread`` (``mpe2``) and highway-env ``highway-fast-v0`` with
-the ratios. Every car is live in every timed step: the cars follow a cheap goal-pursuit
-policy and the episode restarts as soon as one car reaches its goal or crashes; only
-``env.step`` is timed (``reset`` is reported apart). Both wall-clock and process CPU time are
-reported (the CPU figure is the one-core cost, less sensitive to other load on the machine).
+rendering), rgb_array frames/s at 600x600 in steady state (150-step trails), and the same
+number of steps of the peers PettingZoo MPE ``simple_spread_v4`` (``mpe2==1.2.0``) and
+highway-env ``highway-fast-v0`` (``highway-env==1.12.1``) with the ratios; a missing peer (or
+another version) stops the script with a non-zero exit unless ``--skip-peers`` is given. Every
+car is live in every timed step: the cars follow a cheap goal-pursuit policy and the episode
+restarts as soon as one car reaches its goal or crashes. For dsbp and the peers alike only
+``step`` is timed: the actions are made before the timed call and resets are not timed
+(dsbp's reset is reported apart). Both wall-clock and process CPU time are reported (the CPU
+figure is the one-core cost, less sensitive to other load on the machine).
 
     python benchmarks/env_throughput.py            # 3000 steps per measurement
+    python benchmarks/env_throughput.py --skip-peers
     python benchmarks/env_throughput.py --steps 500 --out results/env_throughput.md
 """
 
@@ -21,6 +25,7 @@ import sys
 import time
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")
 os.environ.setdefault("SDL_VIDEODRIVER", "dummy")
@@ -99,14 +104,21 @@ def dsbp_steps(n_cars: int, steps: int) -> dict[str, float]:
             **clock}
 
 
-def render_fps(frames: int, lidar: bool) -> tuple[float, float]:
-    """rgb_array frames/s (wall, CPU) at 600x600 of a 4-car scenario."""
-    env = dsbp_env.parallel_env(bench_scenario(4), render_mode="rgb_array", render_lidar=lidar)
+def render_fps(frames: int, lidar: bool, trail_steps: int = 150) -> tuple[float, float, int]:
+    """rgb_array frames/s (wall, CPU) at 600x600 of a 4-car scenario in steady state: after
+    ``trail_steps`` control steps (slow circles), so every trail has ``trail_steps + 1`` points.
+    Returns (wall, CPU, trail points)."""
+    env = dsbp_env.parallel_env(bench_scenario(4), render_mode="rgb_array", render_lidar=lidar,
+                                action_type="physical", max_steps=10**6)
     env.reset(seed=0)
+    for _ in range(trail_steps):
+        env.step({a: np.array([0.5, 2.0]) for a in env.agents})
+    assert env.agents, "every car stopped before the trails were long"
     env.render()
+    points = len(env.world.trails()[0])
     wall, cpu, _ = timed(lambda: sum(env.render() is not None for _ in range(frames)))
     env.close()
-    return frames / wall, frames / cpu
+    return frames / wall, frames / cpu, points
 
 
 def save_frame(path: Path) -> None:
@@ -124,52 +136,78 @@ def save_frame(path: Path) -> None:
         iio.imwrite(tmp, frame)
 
 
-def mpe_steps(n_agents: int, steps: int) -> tuple[float, float, str] | None:
-    """mpe2 simple_spread with ``n_agents`` agents: (wall, CPU, version), None if missing."""
-    try:
-        from importlib.metadata import version
+MPE2_VERSION = "1.2.0"  # the peer versions the README quotes (pinned in the Makefile)
+HIGHWAY_ENV_VERSION = "1.12.1"
 
-        from mpe2 import simple_spread_v3
-    except ImportError:
-        return None
-    env = simple_spread_v3.parallel_env(N=n_agents, max_cycles=10**6, continuous_actions=True)
+
+def require_peer(module: str, dist: str, pinned: str) -> Any:
+    """Import a peer environment of the README's table, or exit non-zero saying how to
+    install the pinned version (``--skip-peers`` runs without them)."""
+    import importlib
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        found = version(dist)
+        imported = importlib.import_module(module)
+    except (ImportError, PackageNotFoundError) as exc:
+        raise SystemExit(f"env_throughput: peer {dist}=={pinned} is missing ({exc}); install it "
+                         "with `make install-bench`, or pass --skip-peers") from None
+    if found != pinned:
+        raise SystemExit(f"env_throughput: peer {dist} {found} is installed, the README quotes "
+                         f"{dist}=={pinned}; install it with `make install-bench`, or pass "
+                         "--skip-peers")
+    return imported
+
+
+def _time_steps(step: Callable[[Any], bool], actions: list[Any], reset: Callable[[], None]
+                ) -> tuple[float, float]:
+    """(wall, CPU) seconds of the ``step`` calls alone: the actions are made beforehand and the
+    resets (when ``step`` returns True) are not timed, as for dsbp."""
+    wall = cpu = 0.0
+    for action in actions:
+        w0, c0 = time.perf_counter(), time.process_time()
+        done = step(action)
+        cpu += time.process_time() - c0
+        wall += time.perf_counter() - w0
+        if done:
+            reset()
+    return wall, cpu
+
+
+def mpe_steps(n_agents: int, steps: int) -> tuple[float, float, str]:
+    """mpe2 simple_spread_v4 with ``n_agents`` agents: (wall, CPU, version) of ``step`` alone."""
+    mpe = require_peer("mpe2.simple_spread_v4", "mpe2", MPE2_VERSION)
+    env = mpe.parallel_env(N=n_agents, max_cycles=10**6, continuous_actions=True)
     env.reset(seed=0)
-    for a in env.possible_agents:
-        env.action_space(a).seed(0)
+    rng = np.random.default_rng(0)
+    space = env.action_space(env.possible_agents[0])
+    actions = [{a: rng.uniform(space.low, space.high).astype(space.dtype)
+                for a in env.possible_agents} for _ in range(steps)]
 
-    def run() -> int:
-        for _ in range(steps):
-            if not env.agents:
-                env.reset()
-            env.step({a: env.action_space(a).sample() for a in env.agents})
-        return steps
+    def step(action: dict[str, np.ndarray]) -> bool:
+        env.step(action)
+        return len(env.agents) < n_agents
 
-    wall, cpu, _ = timed(run)
-    return wall, cpu, version("mpe2")
+    wall, cpu = _time_steps(step, actions, lambda: env.reset())
+    return wall, cpu, MPE2_VERSION
 
 
-def highway_steps(steps: int) -> tuple[float, float, str] | None:
-    """highway-env highway-fast-v0 (one controlled car): (wall, CPU, version) or None."""
-    try:
-        from importlib.metadata import version
+def highway_steps(steps: int) -> tuple[float, float, str]:
+    """highway-env highway-fast-v0 (one controlled car): (wall, CPU, version) of ``step``."""
+    require_peer("highway_env", "highway-env", HIGHWAY_ENV_VERSION)
+    import gymnasium
 
-        import gymnasium
-        import highway_env  # noqa: F401
-    except ImportError:
-        return None
     env = gymnasium.make("highway-fast-v0")
     env.reset(seed=0)
     env.action_space.seed(0)
+    actions = [env.action_space.sample() for _ in range(steps)]
 
-    def run() -> int:
-        for _ in range(steps):
-            _, _, terminated, truncated, _ = env.step(env.action_space.sample())
-            if terminated or truncated:
-                env.reset()
-        return steps
+    def step(action: Any) -> bool:
+        _, _, terminated, truncated, _ = env.step(action)
+        return bool(terminated or truncated)
 
-    wall, cpu, _ = timed(run)
-    return wall, cpu, version("highway-env")
+    wall, cpu = _time_steps(step, actions, lambda: env.reset())
+    return wall, cpu, HIGHWAY_ENV_VERSION
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -178,6 +216,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--steps", type=int, default=3000, help="env steps per measurement")
     parser.add_argument("--frames", type=int, default=300, help="frames for the render test")
     parser.add_argument("--out", type=Path, default=None, help="also write the report here")
+    parser.add_argument("--skip-peers", action="store_true",
+                        help="do not time the peer envs (they are required otherwise)")
     parser.add_argument("--frame", type=Path, default=None,
                         help="also save a 600x600 rgb_array frame (4 cars, lidar rays) as PNG")
     args = parser.parse_args(argv)
@@ -200,22 +240,19 @@ def main(argv: list[str] | None = None) -> int:
                      f"{r['steps'] / r['cpu']:,.0f} | {r['agent_steps'] / r['cpu']:,.0f} | "
                      f"{reset_ms:.2f} ms |")
         print(lines[-1], flush=True)
-    fw, fc = render_fps(args.frames, lidar=False)
-    lw, lc = render_fps(args.frames, lidar=True)
-    lines += ["", "| rgb_array 600x600, 4 cars | frames/s (wall) | frames/s (CPU) |",
-              "|---|---|---|",
+    fw, fc, points = render_fps(args.frames, lidar=False)
+    lw, lc, _ = render_fps(args.frames, lidar=True)
+    lines += ["", f"| rgb_array 600x600, 4 cars, {points}-point trails (steady state) "
+              "| frames/s (wall) | frames/s (CPU) |", "|---|---|---|",
               f"| cars + trails | {fw:,.0f} | {fc:,.0f} |",
               f"| cars + trails + lidar rays | {lw:,.0f} | {lc:,.0f} |"]
     ours = results[4]["steps"] / results[4]["cpu"]
-    lines += ["", "| peer (same number of steps) | version | env-steps/s (wall) | "
-              "env-steps/s (CPU) | dsbp 4 cars / peer (CPU) |", "|---|---|---|---|---|"]
-    peers = [("mpe2 simple_spread_v3, N=4, continuous", mpe_steps(4, args.steps)),
-             ("highway-env highway-fast-v0", highway_steps(args.steps))]
-    for name, res in peers:
-        if res is None:
-            lines.append(f"| {name} | not installed | - | - | - |")
-            continue
-        wall, cpu, ver = res
+    lines += ["", "| peer (same number of steps, step alone timed) | version | env-steps/s (wall) "
+              "| env-steps/s (CPU) | dsbp 4 cars / peer (CPU) |", "|---|---|---|---|---|"]
+    peers = [] if args.skip_peers else [
+        ("mpe2 simple_spread_v4, N=4, continuous", mpe_steps(4, args.steps)),
+        ("highway-env highway-fast-v0", highway_steps(args.steps))]
+    for name, (wall, cpu, ver) in peers:
         lines.append(f"| {name} | {ver} | {args.steps / wall:,.0f} | {args.steps / cpu:,.0f} | "
                      f"{ours / (args.steps / cpu):.2f} |")
     if args.frame is not None:

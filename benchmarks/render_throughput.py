@@ -1,10 +1,12 @@
 """Renderer throughput: rgb_array frames/s at 600x600 with trails and lidar rays.
 
-Run: ``python benchmarks/render_throughput.py [--seconds 2] [--beams 32] [--trail 50]``.
+Run: ``python benchmarks/render_throughput.py [--seconds 2] [--beams 32] [--trail 151]``.
 
-For 2, 4 and 8 cars (procedural scenarios with 10 obstacles) it times ``Renderer.draw`` with a
-trail of ``--trail`` points and ``--beams`` lidar rays per car, cars moving every frame, and
-prints frames/s, then the same with an RRT-like tree overlay of 400 edges of about 3 m.
+For 2, 4 and 8 cars (procedural scenarios with 10 obstacles) it times ``Renderer.draw`` in
+steady state: every car has a trail of ``--trail`` points (default 151, the trail after 150
+control steps: 15 s of driving at 10 m/s, 1 m apart on an arc across the map) and ``--beams``
+lidar rays, cars moving every frame; it prints frames/s, then the same with an RRT-like tree
+overlay of 400 edges of about 3 m.
 Single process, one thread (pinned to one core when the OS allows it).
 """
 
@@ -21,6 +23,16 @@ import numpy as np
 from dsbp_env.machine_info import machine_summary
 from dsbp_env.render import Renderer, TreeOverlay
 from dsbp_env.scenarios.procedural import procedural_scenario
+
+
+def steady_trail(pose: np.ndarray, points: int, spacing: float = 1.0) -> np.ndarray:
+    """A trail of ``points`` positions ``spacing`` m apart ending at ``pose``: an arc of radius
+    40 m behind the car (what 0.1 s control steps at 10 m/s leave)."""
+    phi = spacing * np.arange(points)[::-1] / 40.0  # arc angle behind the car [rad]
+    back = pose[2] + np.pi
+    centre = pose[:2] + 40.0 * np.array([np.cos(back + np.pi / 2), np.sin(back + np.pi / 2)])
+    ang = back - np.pi / 2 + phi
+    return centre + 40.0 * np.stack([np.cos(ang), np.sin(ang)], axis=1)
 
 
 def bench(n_cars: int, beams: int, trail: int, seconds: float, tree: bool) -> float:
@@ -45,9 +57,7 @@ def bench(n_cars: int, beams: int, trail: int, seconds: float, tree: bool) -> fl
         t = 0.1 * frames
         poses = start + np.array([np.cos(start[:, 2]), np.sin(start[:, 2]), 0 * start[:, 2]]).T \
             * min(t, 30.0)
-        trails = [poses[k, :2] - np.outer(np.linspace(0, 5, trail), [np.cos(poses[k, 2]),
-                                                                      np.sin(poses[k, 2])])
-                  for k in range(n_cars)]
+        trails = [steady_trail(poses[k], trail) for k in range(n_cars)]
         ranges = rng.uniform(5.0, 50.0, (n_cars, beams))
         ang = poses[:, 2:3] + angles
         ends = poses[:, None, :2] + ranges[..., None] * np.stack([np.cos(ang), np.sin(ang)], -1)
@@ -65,7 +75,8 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seconds", type=float, default=2.0, help="time per configuration")
     parser.add_argument("--beams", type=int, default=32, help="lidar rays per car")
-    parser.add_argument("--trail", type=int, default=50, help="trail points per car")
+    parser.add_argument("--trail", type=int, default=151,
+                        help="trail points per car (default 151: after 150 control steps)")
     args = parser.parse_args()
     if hasattr(os, "sched_setaffinity"):
         os.sched_setaffinity(0, {min(os.sched_getaffinity(0))})

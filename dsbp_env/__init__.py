@@ -25,6 +25,13 @@ _LAZY: dict[str, str] = {
     "procedural_scenario": "dsbp_env.scenarios.procedural",
     # environments
     "EnvConfig": "dsbp_env.envs.config",
+    "collision_name": "dsbp_env.envs.infos",
+    "collision_code": "dsbp_env.envs.infos",
+    "COLLISION_KIND_NAMES": "dsbp_env.envs.infos",
+    "INFO_KEYS": "dsbp_env.envs.infos",
+    "ActionType": "dsbp_env.envs.action_types",
+    "PhysicalAction": "dsbp_env.envs.action_types",
+    "NormalizedAction": "dsbp_env.envs.action_types",
     "parallel_env": "dsbp_env.envs.parallel",
     "env": "dsbp_env.envs.parallel",
     "raw_env": "dsbp_env.envs.parallel",
@@ -58,7 +65,8 @@ def _register_gymnasium_envs() -> None:
 
     if "dsbp_env/SingleCar-v0" not in gymnasium.registry:
         gymnasium.register(
-            id="dsbp_env/SingleCar-v0", entry_point="dsbp_env.envs.single_car:SingleCarEnv"
+            id="dsbp_env/SingleCar-v0", entry_point="dsbp_env.envs.single_car:SingleCarEnv",
+            max_episode_steps=500,  # EnvConfig.max_steps's default (TimeLimit wrapper)
         )
 
 

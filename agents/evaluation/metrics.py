@@ -38,6 +38,7 @@ import numpy as np
 import shapely
 from numpy.typing import NDArray
 
+from dsbp_env.envs.infos import collision_name
 from dsbp_env.geometry import footprint_corners
 
 FloatArray = NDArray[np.float64]
@@ -221,8 +222,8 @@ class EpisodeRecorder:
             if terminations.get(agent, False):
                 if info.get("goal_reached"):
                     self.outcomes[k] = "goal"
-                elif info.get("collision") in COLLISION_KINDS:
-                    self.outcomes[k] = str(info["collision"])
+                elif collision_name(info.get("collision", 0)) in COLLISION_KINDS:
+                    self.outcomes[k] = collision_name(info["collision"])
                 else:  # terminated for a reason the env does not name
                     self.outcomes[k] = "timeout"
                 self._driving[k] = False

@@ -51,6 +51,7 @@ from agents.expert.tracker import PathTracker, TrackingErrors, TrackingReference
 from agents.policies.actions import agent_indices, physical_to_env
 from agents.policies.protocol import Actions, BasePolicy, Observations, live_agents
 from dsbp_env.core.world import World
+from dsbp_env.envs.action_types import ActionType
 from dsbp_env.envs.parallel import DSBPParallelEnv
 from planners.dsbp import DSBPResult
 from planners.steer import wrap_angle
@@ -247,12 +248,12 @@ class DSBPExpert(BasePolicy):
             plan_steps = (float(tracker.ref.t_end.max()) + self.config.end_horizon) \
                 / env.config.control_period
             horizon = min(steps_left, int(np.ceil(plan_steps)))
-        action_type = env.config.action_type
+        action_type = env.unwrapped.action_type
 
         def commands(states: FloatArray, live: BoolArray, t: float
                      ) -> tuple[FloatArray, FloatArray]:
             steer, speed, _ = self._all_commands(tracker, world, states, t)
-            return _env_roundtrip(action_type, world, steer, speed)
+            return _env_roundtrip(action_type, steer, speed)
 
         return self._predictor.run(world, commands, 0.0, horizon)
 
@@ -337,20 +338,11 @@ class DSBPExpert(BasePolicy):
             env.set_overlays(self.overlays())
 
 
-def _env_roundtrip(action_type: str, world: World, steer: FloatArray, speed: FloatArray
+def _env_roundtrip(action_type: ActionType, steer: FloatArray, speed: FloatArray
                    ) -> tuple[FloatArray, FloatArray]:
     """The commands (n,) as the env applies them after ``physical_to_env`` (float32 actions,
     clipped; normalized ones mapped back), so that a prediction matches the env exactly."""
-    lo = np.column_stack((-world.max_steer, np.zeros(world.n)))
-    hi = np.column_stack((world.max_steer, world.max_speed))
-    p = np.clip(np.column_stack((steer, speed)), lo, hi)
-    if action_type == "physical":
-        a = np.minimum(np.maximum(p.astype(np.float32).astype(np.float64), lo), hi)
-    else:
-        span = np.where(hi > lo, hi - lo, 1.0)
-        u = np.clip(2.0 * (p - lo) / span - 1.0, -1.0, 1.0).astype(np.float32)
-        u = np.minimum(np.maximum(u.astype(np.float64), -1.0), 1.0)
-        a = lo + 0.5 * (u + 1.0) * (hi - lo)
+    a = action_type.applied(np.column_stack((steer, speed)))
     return a[:, 0], a[:, 1]
 
 

@@ -15,6 +15,7 @@ from typing import Any
 import numpy as np
 
 from agents.policies.protocol import Policy, live_agents, policy_env_overrides
+from dsbp_env.envs.infos import NO_COLLISION, collision_name
 from dsbp_env.envs.parallel import parallel_env
 from dsbp_env.envs.scenario_source import ScenarioLike
 
@@ -44,8 +45,8 @@ def rollout_stats(policy: Policy, scenario: ScenarioLike, episodes: int, *, seed
                 ret[a] += float(r)
                 reached[a] = reached[a] or bool(infos[a]["goal_reached"])
                 kind = infos[a]["collision"]
-                if kind is not None:
-                    kinds[kind] += 1
+                if kind != NO_COLLISION:
+                    kinds[collision_name(kind)] += 1
         car_success += list(reached.values())
         all_success.append(all(reached.values()))
         returns += list(ret.values())

@@ -37,6 +37,7 @@ from gymnasium import spaces
 from stable_baselines3.common.vec_env import VecEnv
 from stable_baselines3.common.vec_env.base_vec_env import VecEnvIndices, VecEnvStepReturn
 
+from dsbp_env.envs.infos import NO_COLLISION, collision_name
 from dsbp_env.envs.parallel import DSBPParallelEnv, parallel_env
 from dsbp_env.envs.scenario_source import ScenarioLike
 
@@ -209,7 +210,8 @@ class MultiCarVecEnv(VecEnv):
             "t": round(time.time() - self._t_start, 6),
         }
         success = bool(env_info.get("goal_reached", False))
-        collision = env_info.get("collision")
+        code = env_info.get("collision", NO_COLLISION)
+        collision = collision_name(code) if code != NO_COLLISION else None
         if self._monitor is not None:
             row = [ep["r"], ep["l"], ep["t"], int(success), collision or "",
                    self.total_steps, k, agent]
@@ -226,8 +228,8 @@ class MultiCarVecEnv(VecEnv):
     def _open_monitor(self, path: Path) -> None:
         path.parent.mkdir(parents=True, exist_ok=True)
         self._monitor = path.open("w", encoding="utf-8")
-        header = {"t_start": self._t_start, "env_id": "dsbp_v0", "n_cars": self.n_cars,
-                  "n_envs": len(self.envs)}
+        header = {"t_start": self._t_start, "env_id": DSBPParallelEnv.metadata["name"],
+                  "n_cars": self.n_cars, "n_envs": len(self.envs)}
         self._monitor.write("#" + json.dumps(header) + "\n")
         self._monitor.write(",".join(MONITOR_FIELDS) + "\n")
         self._monitor.flush()

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import numbers
+from collections.abc import Mapping
 from dataclasses import asdict, dataclass
 from typing import Any
 
@@ -28,9 +29,11 @@ class EnvConfig:
     control_period: float = 0.1  # time between actions [s]
     substep: float = 0.05  # integration step and collision-check period [s]
     integrator: str = "rk4"  # a name from dsbp_env.INTEGRATORS
-    max_steps: int = 500  # control steps before every remaining car is truncated
+    max_steps: int = 500  # control steps before every remaining car is truncated (alias:
+    # max_cycles, PettingZoo's name, accepted by from_dict)
     # --- actions and collisions -----------------------------------------------------------
     action_type: str = "physical"  # "physical" (steer [rad], speed [m/s]) or "normalized" [-1, 1]
+    strict_actions: bool = False  # raise on an action for a car that has finished (else ignored)
     wreck_policy: str = "remain"  # crashed car stays as a static obstacle, or "remove"
     start_speed: str = "nominal"  # initial v_x: the scenario's nominal speed, or "zero"
     start_jitter_xy: float = 0.0  # uniform start-position jitter half-width [m]
@@ -67,7 +70,7 @@ class EnvConfig:
             _check_int(self, name, minimum=1)
         _check_int(self, "k_nearest", minimum=0)
         _check_int(self, "n_obstacles", minimum=0)
-        for name in ("normalize_observations", "render_lidar"):
+        for name in ("normalize_observations", "render_lidar", "strict_actions"):
             if not isinstance(getattr(self, name), bool):
                 raise TypeError(f"EnvConfig.{name} must be a bool, got {getattr(self, name)!r}")
         _check_choice(self, "action_type", ACTION_TYPES)
@@ -111,12 +114,34 @@ class EnvConfig:
 
     def replace(self, **changes: Any) -> EnvConfig:
         """A copy with ``changes`` applied (unknown keys raise a ValueError)."""
-        return EnvConfig.from_dict({**asdict(self), **changes})
+        base = asdict(self)
+        if "max_cycles" in changes:
+            del base["max_steps"]
+        return EnvConfig.from_dict({**base, **changes})
 
     @classmethod
     def from_dict(cls, data: dict[str, Any], *, where: str = "EnvConfig") -> EnvConfig:
-        """Build from a dict; an unknown key raises a ValueError naming it and the valid keys."""
+        """Build from a dict; an unknown key raises a ValueError naming it and the valid keys.
+
+        ``max_cycles`` (PettingZoo's name) is an alias of ``max_steps``; giving both with
+        different values raises a ValueError.
+        """
+        data = _resolve_alias(data, "max_cycles", "max_steps", where)
         return cls(**checked_config_dict(cls, data, where))
+
+
+def _resolve_alias(data: dict[str, Any], alias: str, name: str, where: str) -> dict[str, Any]:
+    if not isinstance(data, Mapping) or alias not in data:
+        return data
+    data = dict(data)
+    value = data.pop(alias)
+    if name in data and data[name] != value:
+        raise ValueError(
+            f"{where}: {alias!r} is an alias of {name!r}, but both are given with different "
+            f"values ({alias}={value!r}, {name}={data[name]!r})"
+        )
+    data[name] = value
+    return data
 
 
 def _check_float(cfg: EnvConfig, name: str, *, nonnegative: bool = False) -> None:

@@ -1,4 +1,4 @@
-"""dsbp_v0: several dynamic-bicycle cars drive to their goals among polygon obstacles.
+"""dsbp_v1: several dynamic-bicycle cars drive to their goals among polygon obstacles.
 
 This environment is the PettingZoo face of ``dsbp_env``'s physics core (``dsbp_env.core.World``).
 
@@ -41,8 +41,10 @@ from numpy.typing import NDArray
 from pettingzoo import ParallelEnv
 from pettingzoo.utils.conversions import parallel_to_aec
 
-from dsbp_env.core.world import COLLISION_NAMES, World
+from dsbp_env.core.world import World
+from dsbp_env.envs.action_types import ActionType, make_action_type
 from dsbp_env.envs.config import EnvConfig
+from dsbp_env.envs.infos import NO_AGENT, NO_COLLISION, agent_info, collision_name
 from dsbp_env.envs.observations import Limits, ObservationBuilder
 from dsbp_env.envs.rewards import REWARD_TERMS, reward_terms
 from dsbp_env.envs.scenario_source import ScenarioLike, ScenarioSource
@@ -78,13 +80,19 @@ class DSBPParallelEnv(ParallelEnv[AgentID, np.ndarray, np.ndarray]):
 
     (the car's ``VehicleParams``: 0.6 rad and 20 m/s by default). With
     ``action_type="normalized"`` both entries are in ``[-1, 1]`` and map linearly onto the
-    ranges above. Out-of-range actions are CLIPPED to the space. The steer angle follows its
+    ranges above. The mapping is ``env.unwrapped.action_type`` (``PhysicalAction`` /
+    ``NormalizedAction``, ``dsbp_env.envs.action_types``): ``to_physical``,
+    ``from_physical``, ``clip`` and ``space``, vectorised over (..., 2) arrays with per-car
+    bounds. Out-of-range actions are CLIPPED to the space. The steer angle follows its
     command at most ``max_steer_rate`` (1 rad/s); ``v_x`` is driven toward the speed command
     at most at ``max_accel`` (3 m/s²) / ``max_brake`` (6 m/s²), without overshoot.
 
-    A NaN or inf action, an action of the wrong shape, or an action for an agent that is
-    unknown or no longer alive raises a ValueError naming the agent. A live agent that is
-    missing from the actions dict (or whose action is ``None``) keeps its previous command.
+    A NaN or inf action or an action of the wrong shape for a live agent, or an action for
+    an agent name that is not in ``possible_agents``, raises a ValueError naming the agent.
+    An action for a car that has finished (terminated or truncated) is IGNORED, as
+    PettingZoo's own wrappers do; ``strict_actions=True`` makes it a ValueError instead. A
+    live agent that is missing from the actions dict (or whose action is ``None``) keeps its
+    previous command.
 
     ## Observation Space
 
@@ -119,8 +127,9 @@ class DSBPParallelEnv(ParallelEnv[AgentID, np.ndarray, np.ndarray]):
 
     Per step: ``reward_progress`` (1.0) × metres gained toward the goal centre, plus
     ``reward_goal`` (50) on reaching the goal, minus ``reward_collision`` (50) on crashing,
-    minus ``reward_time`` (0.1 per second) × ``control_period``. Every term is in
-    ``info[agent]["reward_terms"]`` (keys ``progress``, ``goal``, ``collision``, ``time``).
+    minus ``reward_time`` (0.1 per second) × ``control_period``. Every term is a float in
+    the info: ``info[agent]["reward_progress"]``, ``"reward_goal"``, ``"reward_collision"``,
+    ``"reward_time"``.
 
     ## Starting State
 
@@ -137,12 +146,13 @@ class DSBPParallelEnv(ParallelEnv[AgentID, np.ndarray, np.ndarray]):
     1. Termination: it reaches its goal disc (centre within ``goal_radius`` of the goal);
        ``info[agent]["goal_reached"] = True`` and the car LEAVES the world (it is no longer
        seen and no longer collides).
-    2. Termination: it collides; ``info[agent]["collision"]`` is ``"obstacle"``,
-       ``"vehicle"`` or ``"boundary"``, and for ``"vehicle"``, ``info[agent]["collided_with"]``
-       names the other car (``"car_j"``). With ``wreck_policy="remain"`` (default) the wreck
-       stays as a static obstacle; with ``"remove"`` it disappears.
+    2. Termination: it collides; ``info[agent]["collision"]`` is the kind code 1
+       (obstacle), 2 (vehicle) or 3 (boundary), and for a vehicle,
+       ``info[agent]["collided_with"]`` is the other car's index ``j`` (agent ``"car_j"``).
+       With ``wreck_policy="remain"`` (default) the wreck stays as a static obstacle; with
+       ``"remove"`` it disappears.
     3. Truncation: ``max_steps`` (500) control steps have passed; every remaining car is
-       truncated.
+       truncated. ``max_cycles`` (PettingZoo's name) is accepted as an alias of ``max_steps``.
 
     Once no agent is left, ``step({})`` returns five empty dicts until ``reset()`` (as
     wrappers such as supersuit's ``black_death_v3`` expect).
@@ -152,8 +162,32 @@ class DSBPParallelEnv(ParallelEnv[AgentID, np.ndarray, np.ndarray]):
 
     ## Info
 
-    ``info[agent]``: ``collision`` (str or None), ``collided_with`` (agent name or None),
-    ``goal_reached`` (bool), ``distance_to_goal`` [m], ``reward_terms`` (dict of floats).
+    ``info[agent]`` has the same keys, each with one type, at reset and at every step
+    (``dsbp_env.INFO_KEYS``), so that libraries can build fixed specs from it:
+
+    | key               | type  | meaning                                                 |
+    |-------------------|-------|---------------------------------------------------------|
+    | collision         | int   | collision kind code (table below), 0 if none            |
+    | collided_with     | int   | index of the other car in ``possible_agents``, -1: none |
+    | goal_reached      | bool  | the car reached its goal disc                           |
+    | distance_to_goal  | float | distance of the car's centre to its goal centre [m]     |
+    | reward_progress   | float | the reward terms of this step (0.0 at reset)            |
+    | reward_goal       | float |                                                         |
+    | reward_collision  | float |                                                         |
+    | reward_time       | float |                                                         |
+
+    | collision code | 0      | 1          | 2         | 3          |
+    |----------------|--------|------------|-----------|------------|
+    | name           | none   | obstacle   | vehicle   | boundary   |
+
+    Names: ``dsbp_env.collision_name(code)`` (also ``env.unwrapped.collision_name``) and
+    ``env.unwrapped.agent_name(index)`` (None for -1).
+
+    ## Pickling
+
+    The env pickles (``pickle``, ``cloudpickle``, ``copy.deepcopy``) before and after
+    ``render()``: the renderer drops its pygame surfaces and module and rebuilds them on the
+    next render; a copy continues the episode identically (same state and generator).
 
     ## Arguments
 
@@ -170,12 +204,16 @@ class DSBPParallelEnv(ParallelEnv[AgentID, np.ndarray, np.ndarray]):
 
     ## Version History
 
+    * v1: numeric infos with fixed keys and types (collision codes, ``collided_with``
+      index, flat ``reward_<term>`` floats); actions for finished cars ignored
+      (``strict_actions``); ``max_cycles`` alias; ``observation_spaces`` / ``action_spaces``
+      dicts; finite state bounds (see CHANGELOG.md).
     * v0: initial version.
     """
 
     metadata: dict[str, Any] = {  # noqa: RUF012 - PettingZoo's convention
         "render_modes": ["human", "rgb_array"],
-        "name": "dsbp_v0",
+        "name": "dsbp_v1",
         "render_fps": 10,
         "is_parallelizable": True,
     }
@@ -203,31 +241,19 @@ class DSBPParallelEnv(ParallelEnv[AgentID, np.ndarray, np.ndarray]):
         self.possible_agents: list[AgentID] = [f"car_{i}" for i in range(template.n_vehicles)]
         self._index: dict[AgentID, int] = {a: i for i, a in enumerate(self.possible_agents)}
         self.agents: list[AgentID] = []
-        self._act_low, self._act_high = _physical_limits(template)
+        self._action_type = self._make_action_type(template)
         x0, y0, x1, y1 = template.bounds
-        limits = Limits(speed=float(self._act_high[:, 1].max()),
+        limits = Limits(speed=float(self._action_type.high[:, 1].max()),
                         distance=float(math.hypot(x1 - x0, y1 - y0)))
         self._obs = ObservationBuilder(cfg, limits)
-        self._observation_spaces = {a: self._obs.space() for a in self.possible_agents}
-        if cfg.action_type == "physical":
-            self._action_spaces = {
-                a: spaces.Box(self._act_low[i].astype(np.float32),
-                              self._act_high[i].astype(np.float32), dtype=np.float32)
-                for i, a in enumerate(self.possible_agents)
-            }
-        else:
-            self._action_spaces = {
-                a: spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
-                for a in self.possible_agents
-            }
+        self.observation_spaces: dict[AgentID, spaces.Box] = {
+            a: self._obs.space() for a in self.possible_agents
+        }
+        self.action_spaces: dict[AgentID, spaces.Box] = {
+            a: self._action_type.space(i) for i, a in enumerate(self.possible_agents)
+        }
         n = template.n_vehicles
-        state_low = np.tile(np.array([-np.inf, -np.inf, -1, -1] + [-np.inf] * 6 + [0, 0, 0]), n)
-        state_high = np.tile(np.array([np.inf, np.inf, 1, 1] + [np.inf] * 6 + [1, 1, 1]), n)
-        self.state_space = spaces.Box(
-            np.append(state_low, 0.0).astype(np.float32),
-            np.append(state_high, 1.0).astype(np.float32),
-            dtype=np.float32,
-        )
+        self.state_space = _state_space(template, limits, n)
         self.np_random: np.random.Generator | None = None
         self.np_random_seed: int | None = None
         self.world: World | None = None
@@ -245,11 +271,26 @@ class DSBPParallelEnv(ParallelEnv[AgentID, np.ndarray, np.ndarray]):
     # ------------------------------------------------------------------ spaces
     def observation_space(self, agent: AgentID) -> spaces.Box:
         """The (same) observation ``Box`` of ``agent`` on every call."""
-        return self._observation_spaces[self._check_agent(agent)]
+        return self.observation_spaces[self._check_agent(agent)]
 
     def action_space(self, agent: AgentID) -> spaces.Box:
         """The (same) action ``Box`` of ``agent`` on every call."""
-        return self._action_spaces[self._check_agent(agent)]
+        return self.action_spaces[self._check_agent(agent)]
+
+    @property
+    def action_type(self) -> ActionType:
+        """The ``ActionType`` (``PhysicalAction`` / ``NormalizedAction``) of the current
+        scenario's cars: ``to_physical`` / ``from_physical`` map actions and commands."""
+        return self._action_type
+
+    @staticmethod
+    def collision_name(code: int) -> str:
+        """The name of an ``info["collision"]`` code (see ``dsbp_env.collision_name``)."""
+        return collision_name(code)
+
+    def agent_name(self, index: int) -> str | None:
+        """The agent name of an ``info["collided_with"]`` index (None for -1)."""
+        return None if index == NO_AGENT else self.possible_agents[index]
 
     def _check_agent(self, agent: AgentID) -> AgentID:
         if agent not in self._index:
@@ -296,14 +337,9 @@ class DSBPParallelEnv(ParallelEnv[AgentID, np.ndarray, np.ndarray]):
         self._remember_lidar()
         observations = dict(zip(self.agents, obs, strict=True))
         dist = self._distance.tolist()
+        zeros = [0.0] * len(REWARD_TERMS)
         infos = {
-            a: {
-                "collision": None,
-                "collided_with": None,
-                "goal_reached": False,
-                "distance_to_goal": dist[i],
-                "reward_terms": dict.fromkeys(REWARD_TERMS, 0.0),
-            }
+            a: agent_info(NO_COLLISION, NO_AGENT, False, dist[i], zeros)
             for i, a in enumerate(self.agents)
         }
         if self.render_mode == "human":
@@ -353,15 +389,9 @@ class DSBPParallelEnv(ParallelEnv[AgentID, np.ndarray, np.ndarray]):
         others = world.collided_with[live].tolist()
         dist = after[live].tolist()
         rows = terms.tolist()
-        names = self.possible_agents
+        goals = reached.tolist()
         infos = {
-            a: {
-                "collision": COLLISION_NAMES[kinds[j]],
-                "collided_with": names[others[j]] if others[j] >= 0 else None,
-                "goal_reached": reached[j].item(),
-                "distance_to_goal": dist[j],
-                "reward_terms": dict(zip(REWARD_TERMS, rows[j], strict=True)),
-            }
+            a: agent_info(kinds[j], others[j], goals[j], dist[j], rows[j])
             for j, a in enumerate(agents)
         }
         done = terminated | truncated
@@ -390,10 +420,12 @@ class DSBPParallelEnv(ParallelEnv[AgentID, np.ndarray, np.ndarray]):
                     f"action for unknown agent {agent!r}; possible agents: {self.possible_agents}"
                 )
             if not alive[i]:
-                raise ValueError(
-                    f"action for agent {agent!r}, which is no longer alive (terminated or "
-                    "truncated); send actions only for the agents in env.agents"
-                )
+                if self.config.strict_actions:
+                    raise ValueError(
+                        f"action for agent {agent!r}, which is no longer alive (terminated or "
+                        "truncated); send actions only for the agents in env.agents"
+                    )
+                continue
             if action is None:
                 continue
             idx.append(i)
@@ -421,13 +453,7 @@ class DSBPParallelEnv(ParallelEnv[AgentID, np.ndarray, np.ndarray]):
                 f"{arr[j].tolist()}"
             )
         ix = np.array(idx)
-        if self.config.action_type == "physical":
-            low, high = self._act_low[ix], self._act_high[ix]
-            arr = np.minimum(np.maximum(arr, low), high)
-        else:
-            low, high = self._act_low[ix], self._act_high[ix]
-            u = np.minimum(np.maximum(arr, -1.0), 1.0)
-            arr = low + 0.5 * (u + 1.0) * (high - low)
+        arr = self._action_type.to_physical(arr, ix)
         world.steer_command[ix] = arr[:, 0]
         world.speed_command[ix] = arr[:, 1]
 
@@ -446,7 +472,9 @@ class DSBPParallelEnv(ParallelEnv[AgentID, np.ndarray, np.ndarray]):
             world.finished,
         ))
         frac = min(self._steps / self.config.max_steps, 1.0)
-        return np.append(block.ravel(), frac).astype(np.float32)
+        state = np.append(block.ravel(), frac).astype(np.float32)
+        space = self.state_space
+        return np.clip(state, space.low, space.high)
 
     # ------------------------------------------------------------------ rendering
     def set_overlays(self, overlays: Sequence[Any]) -> None:
@@ -528,16 +556,18 @@ class DSBPParallelEnv(ParallelEnv[AgentID, np.ndarray, np.ndarray]):
             trail_length=cfg.trail_length,
         )
 
+    def _make_action_type(self, scenario: Scenario) -> ActionType:
+        return make_action_type(self.config.action_type, [v.params for v in scenario.vehicles])
+
     def _check_limits(self, scenario: Scenario) -> None:
-        low, high = _physical_limits(scenario)
-        if self.config.action_type == "physical" and not (
-            np.array_equal(low, self._act_low) and np.array_equal(high, self._act_high)
-        ):
+        action_type = self._make_action_type(scenario)
+        if self.config.action_type == "physical" and not action_type.same_bounds(
+                self._action_type):
             raise ValueError(
                 f"scenario {scenario.name!r} has other steer/speed limits than the env's action "
                 "spaces; a scenario factory must keep the VehicleParams limits fixed"
             )
-        self._act_low, self._act_high = low, high
+        self._action_type = action_type
 
     def _start_poses(self, world: World, rng: np.random.Generator) -> FloatArray:
         cfg = self.config
@@ -553,11 +583,20 @@ class DSBPParallelEnv(ParallelEnv[AgentID, np.ndarray, np.ndarray]):
         return base
 
 
-def _physical_limits(scenario: Scenario) -> tuple[FloatArray, FloatArray]:
-    """Per-car action bounds ``(n, 2)``: [-max_steer, 0] and [max_steer, max_speed]."""
-    ms = np.array([v.params.max_steer for v in scenario.vehicles])
-    mv = np.array([v.params.max_speed for v in scenario.vehicles])
-    return np.column_stack((-ms, np.zeros_like(mv))), np.column_stack((ms, mv))
+def _state_bounds(scenario: Scenario, limits: Limits) -> tuple[FloatArray, FloatArray]:
+    """Per-car low / high of the 13 state fields: positions within the scenario bounds
+    widened by their diagonal D, speeds within ±2 V, yaw rate ±10 rad/s, steer ±π/2."""
+    x0, y0, x1, y1 = scenario.bounds
+    d, v = limits.distance, 2.0 * limits.speed
+    lo = [x0 - d, y0 - d, -1, -1, -v, -v, -10.0, -math.pi / 2, x0 - d, y0 - d, 0, 0, 0]
+    hi = [x1 + d, y1 + d, 1, 1, v, v, 10.0, math.pi / 2, x1 + d, y1 + d, 1, 1, 1]
+    return np.array(lo, dtype=np.float64), np.array(hi, dtype=np.float64)
+
+
+def _state_space(scenario: Scenario, limits: Limits, n: int) -> spaces.Box:
+    lo, hi = _state_bounds(scenario, limits)
+    return spaces.Box(np.append(np.tile(lo, n), 0.0).astype(np.float32),
+                      np.append(np.tile(hi, n), 1.0).astype(np.float32), dtype=np.float32)
 
 
 def _make_config(config: EnvConfig | Mapping[str, Any] | None, overrides: dict[str, Any]
@@ -571,6 +610,8 @@ def _make_config(config: EnvConfig | Mapping[str, Any] | None, overrides: dict[s
         base = dict(config)
     else:
         raise TypeError(f"config must be an EnvConfig, a dict or None, got {type(config).__name__}")
+    if "max_cycles" in overrides:  # an override of the alias replaces the base's max_steps
+        base.pop("max_steps", None)
     return EnvConfig.from_dict({**base, **overrides})
 
 

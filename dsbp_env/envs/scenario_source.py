@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import os
 from collections.abc import Callable
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -40,7 +41,7 @@ class ScenarioSource:
         if isinstance(scenario, Scenario):
             self.fixed = validate_scenario(scenario)
         elif isinstance(scenario, str) and scenario == PROCEDURAL:
-            self.factory = _procedural_factory(config.n_vehicles, config.n_obstacles)
+            self.factory = ProceduralFactory(config.n_vehicles, config.n_obstacles)
         elif isinstance(scenario, str | os.PathLike):
             from dsbp_env.scenarios.io import load_scenario
 
@@ -87,11 +88,18 @@ class ScenarioSource:
         return scenario
 
 
-def _procedural_factory(n_vehicles: int, n_obstacles: int) -> ScenarioFactory:
-    from dsbp_env.scenarios.procedural import procedural_scenario
+@dataclass(frozen=True)
+class ProceduralFactory:
+    """The ``"procedural"`` scenario source: ``procedural_scenario(n_vehicles, n_obstacles,
+    seed)`` with the seed drawn from the env's generator. A module-level class (not a closure)
+    so that envs built on it pickle."""
 
-    def factory(rng: np.random.Generator) -> Scenario:
-        return procedural_scenario(n_vehicles, n_obstacles, int(rng.integers(2**31 - 1)))
+    n_vehicles: int
+    n_obstacles: int
+    __name__ = PROCEDURAL
 
-    factory.__name__ = PROCEDURAL
-    return factory
+    def __call__(self, rng: np.random.Generator) -> Scenario:
+        from dsbp_env.scenarios.procedural import procedural_scenario
+
+        return procedural_scenario(self.n_vehicles, self.n_obstacles,
+                                   int(rng.integers(2**31 - 1)))

@@ -66,7 +66,13 @@ class SingleCarEnv(gymnasium.Env[np.ndarray, np.ndarray]):
 
     ``reward_progress`` × metres gained toward the goal + ``reward_goal`` on arrival −
     ``reward_collision`` on a crash − ``reward_time`` × ``control_period``; the terms are in
-    ``info["reward_terms"]``.
+    ``info["reward_progress"]``, ``"reward_goal"``, ``"reward_collision"``, ``"reward_time"``.
+
+    ## Info
+
+    The numeric info of ``DSBPParallelEnv`` (same keys and types at reset and every step):
+    ``collision`` code (0 none, 1 obstacle, 3 boundary; ``dsbp_env.collision_name``),
+    ``collided_with`` (-1), ``goal_reached``, ``distance_to_goal`` [m], ``reward_<term>``.
 
     ## Starting State
 
@@ -78,9 +84,14 @@ class SingleCarEnv(gymnasium.Env[np.ndarray, np.ndarray]):
     ## Episode End
 
     1. Termination: the car reaches its goal disc (``info["goal_reached"] = True``).
-    2. Termination: the car collides (``info["collision"]`` is ``"obstacle"`` or
-       ``"boundary"``).
-    3. Truncation: ``max_steps`` control steps have passed.
+    2. Termination: the car collides (``info["collision"]`` is 1, obstacle, or 3, boundary).
+    3. Truncation: ``max_steps`` control steps have passed. The registered spec also has
+       ``max_episode_steps=500`` (the default ``max_steps``), so ``gymnasium.make`` adds a
+       ``TimeLimit``; with ``max_steps`` above 500 pass the same ``max_episode_steps`` (or -1)
+       to ``gymnasium.make``.
+
+    The env pickles before and after ``render()`` (see ``DSBPParallelEnv``), and Gymnasium's
+    ``RecordVideo`` works with the ``video`` extra (moviepy).
 
     ## Arguments
 

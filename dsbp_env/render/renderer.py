@@ -87,6 +87,17 @@ class Renderer:
         self._font: Any = None
         self._window: Any = None
 
+    _PYGAME_FIELDS = ("_pg", "_static", "_canvas", "_font", "_small_font", "_window")
+
+    def __getstate__(self) -> dict[str, Any]:
+        """Picklable state: the pygame module, surfaces, fonts and window are dropped and
+        rebuilt lazily by the next ``draw`` / ``show`` (a copy has no window open)."""
+        state = self.__dict__.copy()
+        for name in self._PYGAME_FIELDS:
+            if name in state:
+                state[name] = None
+        return state
+
     # --- coordinates -------------------------------------------------------------------
     def world_to_pixel(self, points: ArrayLike) -> NDArray[np.int64]:
         """Pixel coordinates (column, row) of world points (..., 2) [m]."""

@@ -62,7 +62,7 @@ def test_policies_skip_agents_that_just_finished() -> None:
 @pytest.mark.parametrize("scenario", ["narrow_passage", "obstacle_rich", "intersection"])
 def test_naive_collides_on_crossing_scenarios(scenario: str) -> None:
     final = run_episode(dsbp_env.parallel_env(scenario), NaivePolicy())
-    kinds = {info["collision"] for info in final.values()}
+    kinds = {dsbp_env.collision_name(info["collision"]) for info in final.values()}
     assert "vehicle" in kinds
     assert not all(info["goal_reached"] for info in final.values())
 

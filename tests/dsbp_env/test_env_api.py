@@ -48,7 +48,7 @@ def test_metadata_agents_and_spaces():
     env = dsbp_env.parallel_env("intersection")
     assert env.metadata == {
         "render_modes": ["human", "rgb_array"],
-        "name": "dsbp_v0",
+        "name": "dsbp_v1",
         "render_fps": 10,
         "is_parallelizable": True,
     }
@@ -62,7 +62,7 @@ def test_metadata_agents_and_spaces():
     obs, _ = env.reset(seed=0)
     assert all(env.observation_space(a).contains(o) for a, o in obs.items())
     assert dsbp_env.raw_env("intersection").unwrapped is not None
-    assert dsbp_env.env("intersection").unwrapped.metadata["name"] == "dsbp_v0"
+    assert dsbp_env.env("intersection").unwrapped.metadata["name"] == "dsbp_v1"
 
 
 def test_single_car_env_passes_check_env():
@@ -87,11 +87,9 @@ def test_single_car_env_episode_and_shared_rng():
     done, steps = False, 0
     while not done:
         _obs, reward, terminated, truncated, info = env.step(env.action_space.sample())
-        assert isinstance(reward, float) and set(info["reward_terms"]) == {
-            "progress",
-            "goal",
-            "collision",
-            "time",
+        assert isinstance(reward, float) and set(info) == set(dsbp_env.INFO_KEYS) == {
+            "collision", "collided_with", "goal_reached", "distance_to_goal",
+            "reward_progress", "reward_goal", "reward_collision", "reward_time",
         }
         done = terminated or truncated
         steps += 1

@@ -16,6 +16,9 @@ from env_scenarios import (
 )
 
 import dsbp_env
+from dsbp_env.envs.infos import REWARD_KEYS, collision_code
+
+OBSTACLE, VEHICLE, BOUNDARY = (collision_code(k) for k in ("obstacle", "vehicle", "boundary"))
 
 STRAIGHT = np.array([0.0, 10.0], dtype=np.float32)
 
@@ -45,12 +48,12 @@ def test_wall_crash_at_the_exact_substep():
     ends = run_until_done(env, lambda e: {"car_0": STRAIGHT})
     step, info, reward, terminated = ends["car_0"]
     assert step == 8 and terminated
-    assert info["collision"] == "obstacle" and info["collided_with"] is None
+    assert info["collision"] == OBSTACLE and info["collided_with"] == -1
     assert not info["goal_reached"]
     assert env.world.event_time[0] == pytest.approx(0.8)
     assert env.world.states[0, 0] == pytest.approx(10.0 + 8.0)  # frozen at the crash substep
-    assert info["reward_terms"]["collision"] == -50.0
-    assert reward == pytest.approx(sum(info["reward_terms"].values()))
+    assert info["reward_collision"] == -50.0
+    assert reward == pytest.approx(sum(info[k] for k in REWARD_KEYS))
 
 
 def test_grazing_corner_is_exact_not_conservative():
@@ -64,7 +67,7 @@ def test_grazing_corner_is_exact_not_conservative():
         env.reset(seed=0)
         ends = run_until_done(env, hold)
         info = ends["car_0"][1]
-        assert (info["collision"] == "obstacle") is crashed
+        assert (info["collision"] == OBSTACLE) is crashed
         assert info["goal_reached"] is (not crashed)
 
 
@@ -91,7 +94,7 @@ def test_non_convex_obstacle_notch_is_free_space():
         _, _, term, trunc, infos = env.step({"car_0": np.array([0.0, cmd])})
         if term["car_0"] or trunc["car_0"]:
             break
-    assert infos["car_0"]["collision"] is None
+    assert infos["car_0"]["collision"] == 0
     assert trunc["car_0"]
     x = env.world.states[0, 0]
     assert 42.0 < x and x + 2.25 < 52.0  # inside the notch, short of its back wall
@@ -103,7 +106,7 @@ def test_boundary_collision():
     env = dsbp_env.parallel_env(sc)
     env.reset(seed=0)
     info = run_until_done(env, hold)["car_0"][1]
-    assert info["collision"] == "boundary"
+    assert info["collision"] == BOUNDARY
 
 
 def test_head_on_collision_names_the_other_car():
@@ -112,9 +115,9 @@ def test_head_on_collision_names_the_other_car():
     ends = run_until_done(env, hold)
     # Bumpers 35.5 m apart closing at 20 m/s: contact at 1.775 s, seen at 1.80 s (step 18).
     assert ends["car_0"][0] == ends["car_1"][0] == 18
-    assert ends["car_0"][1]["collision"] == "vehicle"
-    assert ends["car_0"][1]["collided_with"] == "car_1"
-    assert ends["car_1"][1]["collided_with"] == "car_0"
+    assert ends["car_0"][1]["collision"] == VEHICLE
+    assert ends["car_0"][1]["collided_with"] == 1 and env.agent_name(1) == "car_1"
+    assert ends["car_1"][1]["collided_with"] == 0
 
 
 @pytest.mark.parametrize("policy", ["remain", "remove"])
@@ -137,14 +140,14 @@ def test_wreck_policy(policy):
             if expected < 50.0:
                 assert ahead == pytest.approx(expected, abs=1e-3)
     # car_0 hits the block at 1.8 s (front bumper 22.25 -> 40 m) and stops at x = 38 m.
-    assert ends["car_0"][1]["collision"] == "obstacle"
+    assert ends["car_0"][1]["collision"] == OBSTACLE
     assert env.world.states[0, 0] == pytest.approx(38.0)
     info1 = ends["car_1"][1]
     if policy == "remain":
-        assert info1["collision"] == "vehicle" and info1["collided_with"] == "car_0"
+        assert info1["collision"] == VEHICLE and info1["collided_with"] == 0
         assert env.world.states[1, 0] + 2.25 == pytest.approx(35.75, abs=0.26)
     else:
-        assert info1["collision"] == "obstacle" and info1["collided_with"] is None
+        assert info1["collision"] == OBSTACLE and info1["collided_with"] == -1
         assert env.world.states[1, 0] + 2.25 == pytest.approx(40.0, abs=0.26)
 
 
@@ -159,9 +162,9 @@ def test_goal_termination_and_the_car_leaves_the_world():
     env.reset(seed=0)
     ends = run_until_done(env, hold)
     step, info, _reward, terminated = ends["car_0"]
-    assert step == 35 and terminated and info["goal_reached"] and info["collision"] is None
-    assert info["reward_terms"]["goal"] == 50.0
-    assert ends["car_1"][1]["goal_reached"] and ends["car_1"][1]["collision"] is None
+    assert step == 35 and terminated and info["goal_reached"] and info["collision"] == 0
+    assert info["reward_goal"] == 50.0
+    assert ends["car_1"][1]["goal_reached"] and ends["car_1"][1]["collision"] == 0
     assert env.world.finished.all()
 
 

@@ -37,14 +37,21 @@ def test_unknown_agent_action(env):
         env.action_space("bus_0")
 
 
-def test_action_for_a_dead_agent_names_it():
-    env = dsbp_env.parallel_env(wreck_scenario())
+def test_action_for_a_dead_agent_names_it_under_strict_actions():
+    env = dsbp_env.parallel_env(wreck_scenario(), strict_actions=True)
     env.reset(seed=0)
     while "car_0" in env.agents:
         env.step({})
     assert env.agents == ["car_1"]
     with pytest.raises(ValueError, match=r"car_0.*no longer alive"):
         env.step({"car_0": np.zeros(2), "car_1": np.zeros(2)})
+
+
+def test_action_for_an_unknown_agent_names_it_even_when_not_strict():
+    env = dsbp_env.parallel_env(wreck_scenario())
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match=r"unknown agent 'car_9'"):
+        env.step({"car_9": np.zeros(2)})
 
 
 def test_unknown_config_key():

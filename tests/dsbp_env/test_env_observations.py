@@ -84,7 +84,7 @@ def test_finished_car_is_not_seen_and_wreck_is():
     assert term["car_0"] and infos["car_0"]["goal_reached"]
     while "car_2" in env.agents:
         obs, _, term, _, infos = env.step({})
-    assert infos["car_2"]["collision"] == "boundary"
+    assert dsbp_env.collision_name(infos["car_2"]["collision"]) == "boundary"
     o1 = obs["car_1"]
     # car_1 sees only car_2's wreck (car_0 left the world): slot 0 present, slot 1 empty
     assert o1[41 + 6] == 1.0 and o1[48 + 6] == 0.0

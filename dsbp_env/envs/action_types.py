@@ -17,7 +17,7 @@ uses all rows, so the array is ``(..., n, 2)``. Out-of-range inputs are clipped.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import Any, ClassVar
+from typing import ClassVar
 
 import numpy as np
 from gymnasium import spaces
@@ -110,11 +110,6 @@ class ActionType:
 
     def __repr__(self) -> str:
         return f"{type(self).__name__}(n={self.n})"
-
-    def __eq__(self, other: object) -> bool:
-        return type(other) is type(self) and self.same_bounds(other)  # type: ignore[arg-type]
-
-    __hash__: Any = None
 
 
 class PhysicalAction(ActionType):

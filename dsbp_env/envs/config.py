@@ -32,7 +32,8 @@ class EnvConfig:
     max_steps: int = 500  # control steps before every remaining car is truncated (alias:
     # max_cycles, PettingZoo's name, accepted by from_dict)
     # --- actions and collisions -----------------------------------------------------------
-    action_type: str = "physical"  # "physical" (steer [rad], speed [m/s]) or "normalized" [-1, 1]
+    action_type: str = "normalized"  # "normalized" [-1, 1]^2, or "physical" (steer [rad],
+    # speed [m/s])
     strict_actions: bool = False  # raise on an action for a car that has finished (else ignored)
     wreck_policy: str = "remain"  # crashed car stays as a static obstacle, or "remove"
     start_speed: str = "nominal"  # initial v_x: the scenario's nominal speed, or "zero"

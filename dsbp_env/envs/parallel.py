@@ -9,7 +9,7 @@ This environment is the PettingZoo face of ``dsbp_env``'s physics core (``dsbp_e
 | Manual Control     | No                                                                        |
 | Agents             | ``agents = ["car_0", ..., "car_{n-1}"]`` (n = the scenario's cars)        |
 | Action Shape       | (2,)                                                                      |
-| Action Values      | ``Box([-max_steer, 0], [max_steer, max_speed])``, or ``[-1, 1]^2``        |
+| Action Values      | ``[-1, 1]^2``, or ``Box([-max_steer, 0], [max_steer, max_speed])``        |
 | Observation Shape  | (6 + 3 + lidar_beams + 7 k_nearest,) = (62,) by default                   |
 | Observation Values | float32, see the table in ``DSBPParallelEnv``                             |
 | State Shape        | (13 n + 1,)                                                               |
@@ -71,21 +71,22 @@ class DSBPParallelEnv(ParallelEnv[AgentID, np.ndarray, np.ndarray]):
 
     ## Action Space
 
-    ``Box(2,)`` float32 per car. With ``action_type="physical"`` (default):
+    ``Box(2,)`` float32 per car. With ``action_type="normalized"`` (default) both entries are
+    in ``[-1, 1]`` and map linearly onto the physical ranges below (-1 is the minimum, +1 the
+    maximum); with ``action_type="physical"`` the action is the physical command itself:
 
     | index | action        | unit | min          | max          |
     |-------|---------------|------|--------------|--------------|
     | 0     | steer angle δ | rad  | -max_steer   | max_steer    |
     | 1     | speed command | m/s  | 0            | max_speed    |
 
-    (the car's ``VehicleParams``: 0.6 rad and 20 m/s by default). With
-    ``action_type="normalized"`` both entries are in ``[-1, 1]`` and map linearly onto the
-    ranges above. The mapping is ``env.unwrapped.action_type`` (``PhysicalAction`` /
-    ``NormalizedAction``, ``dsbp_env.envs.action_types``): ``to_physical``,
-    ``from_physical``, ``clip`` and ``space``, vectorised over (..., 2) arrays with per-car
-    bounds. Out-of-range actions are CLIPPED to the space. The steer angle follows its
-    command at most ``max_steer_rate`` (1 rad/s); ``v_x`` is driven toward the speed command
-    at most at ``max_accel`` (3 m/s²) / ``max_brake`` (6 m/s²), without overshoot.
+    (the car's ``VehicleParams``: 0.6 rad and 20 m/s by default). The mapping is
+    ``env.unwrapped.action_type`` (``NormalizedAction`` / ``PhysicalAction``,
+    ``dsbp_env.envs.action_types``): ``to_physical``, ``from_physical``, ``clip`` and
+    ``space``, vectorised over (..., 2) arrays with per-car bounds. Out-of-range actions are
+    CLIPPED to the space. The steer angle follows its command at most ``max_steer_rate``
+    (1 rad/s); ``v_x`` is driven toward the speed command at most at ``max_accel``
+    (3 m/s²) / ``max_brake`` (6 m/s²), without overshoot.
 
     A NaN or inf action or an action of the wrong shape for a live agent, or an action for
     an agent name that is not in ``possible_agents``, raises a ValueError naming the agent.
@@ -207,7 +208,8 @@ class DSBPParallelEnv(ParallelEnv[AgentID, np.ndarray, np.ndarray]):
     * v1: numeric infos with fixed keys and types (collision codes, ``collided_with``
       index, flat ``reward_<term>`` floats); actions for finished cars ignored
       (``strict_actions``); ``max_cycles`` alias; ``observation_spaces`` / ``action_spaces``
-      dicts; finite state bounds (see CHANGELOG.md).
+      dicts; finite state bounds; ``action_type="normalized"`` is the default (see
+      CHANGELOG.md).
     * v0: initial version.
     """
 

@@ -2,7 +2,7 @@
 
 | Import             | ``gymnasium.make("dsbp_env/SingleCar-v0", scenario="slalom")``           |
 |--------------------|---------------------------------------------------------------------------|
-| Actions            | Continuous, ``Box(2,)``: steer angle [rad], speed command [m/s]            |
+| Actions            | Continuous, ``Box(-1, 1, (2,))``: steer angle, speed command (normalized) |
 | Observation Shape  | (6 + 3 + lidar_beams,) = (41,) by default (no other cars)                 |
 | Observation Values | float32, see ``SingleCarEnv``                                             |
 | Scenarios          | single-car ones: ``open_field``, ``slalom``, ``bug_trap``, ``maze``,      |
@@ -32,14 +32,15 @@ class SingleCarEnv(gymnasium.Env[np.ndarray, np.ndarray]):
 
     ## Action Space
 
-    ``Box(2,)`` float32; ``action_type="physical"`` (default):
+    ``Box(2,)`` float32; ``action_type="normalized"`` (default): both in ``[-1, 1]``, mapped
+    linearly onto the physical ranges; ``action_type="physical"``:
 
     | index | action        | unit | min        | max        |
     |-------|---------------|------|------------|------------|
     | 0     | steer angle δ | rad  | -max_steer | max_steer  |
     | 1     | speed command | m/s  | 0          | max_speed  |
 
-    ``action_type="normalized"``: both in ``[-1, 1]``. Out-of-range actions are CLIPPED; a NaN
+    Out-of-range actions are CLIPPED; a NaN
     or inf action raises a ValueError. The steer angle is rate-limited (``max_steer_rate``)
     and ``v_x`` follows the command under ``max_accel`` / ``max_brake``.
 

@@ -61,7 +61,7 @@ def test_collision_codes_match_the_world_and_the_names():
 
 
 def _after_car_0_finished(**config):
-    env = dsbp_env.parallel_env(wreck_scenario(), **config)
+    env = dsbp_env.parallel_env(wreck_scenario(), action_type="physical", **config)
     env.reset(seed=0)
     while "car_0" in env.agents:
         env.step({})
@@ -173,7 +173,6 @@ def test_single_car_spec_has_max_episode_steps():
 
 
 def test_record_video_writes_a_video_of_single_car(tmp_path):
-    pytest.importorskip("moviepy")
     env = gymnasium.make("dsbp_env/SingleCar-v0", scenario="slalom", render_mode="rgb_array",
                          max_steps=15, max_episode_steps=15)
     env = gymnasium.wrappers.RecordVideo(env, str(tmp_path / "videos"),
@@ -186,3 +185,13 @@ def test_record_video_writes_a_video_of_single_car(tmp_path):
     env.close()
     videos = list((tmp_path / "videos").glob("*.mp4"))
     assert len(videos) == 1 and videos[0].stat().st_size > 1000
+
+
+def test_default_single_car_passes_both_checkers_without_warnings():
+    from gymnasium.utils.env_checker import check_env
+    from stable_baselines3.common.env_checker import check_env as sb3_check_env
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # e.g. SB3's "use a symmetric normalized action space"
+        check_env(gymnasium.make("dsbp_env/SingleCar-v0", scenario="slalom").unwrapped)
+        sb3_check_env(gymnasium.make("dsbp_env/SingleCar-v0", scenario="slalom"))

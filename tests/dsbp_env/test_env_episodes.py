@@ -43,7 +43,7 @@ def hold(env):
 def test_wall_crash_at_the_exact_substep():
     # Front bumper at 12.25 m, wall face at 20 m: contact after 7.75 m at 10 m/s = 0.775 s,
     # first seen at the substep ending at 0.80 s = control step 8.
-    env = dsbp_env.parallel_env(wall_scenario())
+    env = dsbp_env.parallel_env(wall_scenario(), action_type="physical")
     env.reset(seed=0)
     ends = run_until_done(env, lambda e: {"car_0": STRAIGHT})
     step, info, reward, terminated = ends["car_0"]
@@ -85,7 +85,7 @@ def test_non_convex_obstacle_notch_is_free_space():
         (40.0, 47.0),
     )
     sc = scenario(car(20.0, 50.0, goal=(190.0, 90.0)), obstacles=(u,))
-    env = dsbp_env.parallel_env(sc, max_steps=60)
+    env = dsbp_env.parallel_env(sc, max_steps=60, action_type="physical")
     env.reset(seed=0)
     # Braking from 10 m/s at 6 m/s^2 takes 8.33 m: brake when the front bumper is at 40.5 m.
     for _ in range(60):
@@ -197,7 +197,7 @@ def test_truncation_hits_every_remaining_car():
 
 
 def test_actions_are_clipped_and_missing_actions_hold_the_command():
-    env = dsbp_env.parallel_env(wall_scenario())
+    env = dsbp_env.parallel_env(wall_scenario(), action_type="physical")
     env.reset(seed=0)
     env.step({"car_0": np.array([5.0, 99.0])})
     world = env.world
@@ -212,8 +212,9 @@ def test_actions_are_clipped_and_missing_actions_hold_the_command():
     assert world.steer[0] == pytest.approx(0.3)
 
 
-def test_normalized_actions_map_onto_the_physical_ranges():
-    env = dsbp_env.parallel_env(wall_scenario(), action_type="normalized")
+def test_normalized_actions_are_the_default_and_map_onto_the_physical_ranges():
+    assert dsbp_env.EnvConfig().action_type == "normalized"
+    env = dsbp_env.parallel_env(wall_scenario())
     env.reset(seed=0)
     space = env.action_space("car_0")
     assert np.all(space.low == -1.0) and np.all(space.high == 1.0)
@@ -226,7 +227,7 @@ def test_normalized_actions_map_onto_the_physical_ranges():
 
 
 def test_start_speed_zero_and_speed_control_never_overshoots():
-    env = dsbp_env.parallel_env(wall_scenario(), start_speed="zero")
+    env = dsbp_env.parallel_env(wall_scenario(), start_speed="zero", action_type="physical")
     env.reset(seed=0)
     assert env.world.states[0, 3] == 0.0
     speeds = []

@@ -17,7 +17,9 @@ from typing import Any
 import gymnasium
 import numpy as np
 
+from dsbp_env.envs.action_types import ActionType
 from dsbp_env.envs.config import EnvConfig
+from dsbp_env.envs.infos import collision_name
 from dsbp_env.envs.parallel import DSBPParallelEnv
 from dsbp_env.envs.scenario_source import ScenarioLike
 
@@ -139,6 +141,17 @@ class SingleCarEnv(gymnasium.Env[np.ndarray, np.ndarray]):
     def parallel(self) -> DSBPParallelEnv:
         """The underlying one-agent ``DSBPParallelEnv`` (world, overlays, state)."""
         return self._env
+
+    @property
+    def action_type(self) -> ActionType:
+        """The ``ActionType`` of the car (``to_physical`` / ``from_physical``; see
+        ``DSBPParallelEnv.action_type``)."""
+        return self._env.action_type
+
+    @staticmethod
+    def collision_name(code: int) -> str:
+        """The name of an ``info["collision"]`` code (see ``dsbp_env.collision_name``)."""
+        return collision_name(code)
 
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None

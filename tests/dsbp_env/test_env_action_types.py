@@ -81,3 +81,14 @@ def test_env_applies_its_action_type(kind):
     np.testing.assert_array_equal(env.world.steer_command, applied[:, 0])
     np.testing.assert_array_equal(env.world.speed_command, applied[:, 1])
     assert applied[3].tolist() == pytest.approx([0.6, 20.0])  # clipped
+
+
+def test_single_car_and_aec_expose_the_action_type():
+    import gymnasium
+
+    single = gymnasium.make("dsbp_env/SingleCar-v0", scenario="slalom")
+    at = single.unwrapped.action_type
+    assert at.name == "normalized" and at.n == 1 and single.action_space == at.space(0)
+    assert single.unwrapped.collision_name(3) == "boundary"
+    aec = dsbp_env.env("intersection", action_type="physical")
+    assert aec.unwrapped.action_type.name == "physical"

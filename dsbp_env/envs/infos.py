@@ -64,12 +64,16 @@ def collision_code(name: str) -> int:
 
 def agent_info(collision: int, collided_with: int, goal_reached: bool, distance: float,
                rewards: list[float]) -> dict[str, Any]:
-    """One agent's info dict with the documented keys and types."""
-    info: dict[str, Any] = {
+    """One agent's info dict with the documented keys and types (``rewards`` in
+    ``REWARD_TERMS`` order; the arguments are Python numbers, e.g. from ``tolist()``)."""
+    progress, goal, crash, time = rewards
+    return {
         "collision": int(collision),
         "collided_with": int(collided_with),
         "goal_reached": bool(goal_reached),
         "distance_to_goal": float(distance),
+        "reward_progress": float(progress),
+        "reward_goal": float(goal),
+        "reward_collision": float(crash),
+        "reward_time": float(time),
     }
-    info.update(zip(REWARD_KEYS, map(float, rewards), strict=True))
-    return info

@@ -8,7 +8,7 @@ With ``d`` the distance [m] from the car's centre to its goal centre, per contro
     collision = -reward_collision  if the car crashed in this step, else 0
     time      = -reward_time * dt
 
-and the reward is their sum. Every term is reported in ``info[agent]["reward_terms"]``.
+and the reward is their sum. Every term is reported as ``info[agent]["reward_<term>"]``.
 """
 
 from __future__ import annotations

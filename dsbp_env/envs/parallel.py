@@ -292,7 +292,14 @@ class DSBPParallelEnv(ParallelEnv[AgentID, np.ndarray, np.ndarray]):
 
     def agent_name(self, index: int) -> str | None:
         """The agent name of an ``info["collided_with"]`` index (None for -1)."""
-        return None if index == NO_AGENT else self.possible_agents[index]
+        if index == NO_AGENT:
+            return None
+        if isinstance(index, bool) or not 0 <= index < len(self.possible_agents):
+            raise ValueError(
+                f"no agent index {index!r}; indices are -1 (none) or 0 .. "
+                f"{len(self.possible_agents) - 1}"
+            )
+        return self.possible_agents[index]
 
     def _check_agent(self, agent: AgentID) -> AgentID:
         if agent not in self._index:
@@ -463,7 +470,9 @@ class DSBPParallelEnv(ParallelEnv[AgentID, np.ndarray, np.ndarray]):
         """Global state ``(13 n + 1,)`` float32: per car (in ``possible_agents`` order)
         X [m], Y [m], cos θ, sin θ, v_x [m/s], v_y [m/s], r [rad/s], δ [rad], goal x [m],
         goal y [m], alive, crashed, finished (flags 0/1); then the elapsed fraction
-        ``steps / max_steps``."""
+        ``steps / max_steps``. Clipped to ``state_space``: positions within the scenario
+        bounds widened by their diagonal, speeds ±2 V, yaw rate ±10 rad/s, steer ±π/2 (out of
+        reach for a fixed scenario)."""
         world = self.world
         if world is None:
             raise RuntimeError("call reset() before state()")

@@ -53,6 +53,9 @@ def test_collision_codes_match_the_world_and_the_names():
     env = dsbp_env.parallel_env("intersection")
     assert env.unwrapped.collision_name(2) == "vehicle"
     assert env.agent_name(-1) is None and env.agent_name(3) == "car_3"
+    for bad in (4, -2):
+        with pytest.raises(ValueError, match="no agent index"):
+            env.agent_name(bad)
     for bad in (4, -1, 1.5, True):
         with pytest.raises(ValueError, match="unknown collision code"):
             dsbp_env.collision_name(bad)

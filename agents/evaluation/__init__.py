@@ -8,6 +8,7 @@
 
 from agents.evaluation.episode import run_episode, run_episode_video
 from agents.evaluation.evaluate import EvaluationReport, evaluate
+from agents.evaluation.fingerprint import ResumeMismatch
 from agents.evaluation.metrics import COLLISION_KINDS, OUTCOMES, EpisodeMetrics
 from agents.evaluation.report import markdown_table, summarize, write_report
 from agents.evaluation.runner import (
@@ -28,6 +29,7 @@ __all__ = [
     "EvaluationError",
     "EvaluationReport",
     "PolicyEntry",
+    "ResumeMismatch",
     "ScenarioGroup",
     "episode_seed",
     "evaluate",

@@ -12,7 +12,14 @@ the thread count.
 Durability: the main process appends each finished episode as one JSON line to
 ``episodes.jsonl`` and flushes it at once, so an evaluation cut off part way (an error, Ctrl-C,
 a killed job) leaves every finished episode on disk; ``load_episodes`` reads such a file (a
-truncated last line is skipped) and ``resume=True`` runs only the missing episodes.
+truncated last line is skipped) and ``resume=True`` runs only the missing episodes. Each line
+carries the episode's fingerprint (``agents.evaluation.fingerprint``): a resumed run refuses
+records made with other settings.
+
+Scale: the tasks are made one at a time (``iter_tasks``) and handed to the local pool in
+batches, and a procedural set makes its maps when first driven, so a run of 10^9 episodes or
+10^5 maps starts at once. The local backend runs at most one worker per CPU
+(``local_workers``).
 """
 
 from __future__ import annotations

@@ -24,6 +24,8 @@ from dsbp_env.machine_info import machine_summary
 from dsbp_env.render import Renderer, TreeOverlay
 from dsbp_env.scenarios.procedural import procedural_scenario
 
+STEADY_TRAIL = 151  # trail points after 150 control steps (the default of --trail)
+
 
 def steady_trail(pose: np.ndarray, points: int, spacing: float = 1.0) -> np.ndarray:
     """A trail of ``points`` positions ``spacing`` m apart ending at ``pose``: an arc of radius
@@ -75,7 +77,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seconds", type=float, default=2.0, help="time per configuration")
     parser.add_argument("--beams", type=int, default=32, help="lidar rays per car")
-    parser.add_argument("--trail", type=int, default=151,
+    parser.add_argument("--trail", type=int, default=STEADY_TRAIL,
                         help="trail points per car (default 151: after 150 control steps)")
     args = parser.parse_args()
     if hasattr(os, "sched_setaffinity"):

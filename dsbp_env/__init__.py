@@ -15,6 +15,7 @@ _LAZY: dict[str, str] = {
     "INTEGRATORS": "dsbp_env.integrators",
     "integrate": "dsbp_env.integrators",
     "get_integrator": "dsbp_env.integrators",
+    "max_stable_substep": "dsbp_env.integrators",
     # scenarios
     "load_scenario": "dsbp_env.scenarios.io",
     "scenario_from_dict": "dsbp_env.scenarios.io",

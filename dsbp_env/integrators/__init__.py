@@ -3,7 +3,8 @@
 ``INTEGRATORS`` lists the eight methods; ``get_integrator(name)`` returns a fresh
 :class:`Integrator` with ``step(f, x, h, jac=None)`` and ``reset()``; ``integrate(...)`` runs the
 vehicle model for ``n_steps`` steps. ``integrate_adaptive`` / ``solve_dopri5_adaptive`` are the
-error-controlled Dormand-Prince 5(4).
+error-controlled Dormand-Prince 5(4). ``max_stable_substep(name, params)`` is the largest
+linearly stable fixed step over the car's whole speed range.
 """
 
 from dsbp_env.integrators.adaptive import AdaptiveResult, integrate_adaptive, solve_dopri5_adaptive
@@ -21,10 +22,16 @@ from dsbp_env.integrators.registry import (
     step_sequence,
 )
 from dsbp_env.integrators.rhs import vehicle_rhs
-from dsbp_env.integrators.stability import amplification, stability_limit
+from dsbp_env.integrators.speed_range import (
+    SpeedRangeLimit,
+    max_stable_substep,
+    speed_range_limit,
+)
+from dsbp_env.integrators.stability import A_STABLE, amplification, stability_limit
 from dsbp_env.integrators.tableaus import TABLEAUS, ButcherTableau
 
 __all__ = [
+    "A_STABLE",
     "INTEGRATORS",
     "NEWTON_MAX_ITER",
     "NEWTON_TOL",
@@ -38,6 +45,7 @@ __all__ = [
     "ExplicitRungeKutta",
     "Integrator",
     "JacobianFn",
+    "SpeedRangeLimit",
     "Trapezoidal",
     "amplification",
     "finite_difference_jacobian",
@@ -46,7 +54,9 @@ __all__ = [
     "integrate_adaptive",
     "integrate_to",
     "march",
+    "max_stable_substep",
     "solve_dopri5_adaptive",
+    "speed_range_limit",
     "stability_limit",
     "step_sequence",
     "vehicle_rhs",

@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+from functools import cache
+
 import numpy as np
+from numpy.typing import NDArray
 
 from dsbp_env.integrators.tableaus import TABLEAUS
 
@@ -27,6 +30,46 @@ def amplification(method: str, z: complex) -> float:
         poly = np.array([1.0, -1.0, 0.0, 0.0, 0.0], dtype=complex)
         poly[1:] -= z * _AB4_BETA
         return float(np.max(np.abs(np.roots(poly))))
+    raise ValueError(f"no stability model for method {method!r}")
+
+
+@cache
+def _rk_polynomial(method: str) -> tuple[float, ...]:
+    """Coefficients of the explicit RK stability polynomial, highest power first.
+
+    ``R(z) = 1 + sum_k (b^T A^(k-1) 1) z^k`` (``A`` is strictly lower triangular, so finite).
+    """
+    tab = TABLEAUS[method]
+    coeffs, v = [1.0], np.ones(tab.stages)
+    for _ in range(tab.stages):
+        coeffs.append(float(tab.b @ v))
+        v = tab.a @ v
+    return tuple(reversed(coeffs))
+
+
+A_STABLE: frozenset[str] = frozenset({"backward_euler", "trapezoidal"})
+
+
+def amplification_array(method: str, z: NDArray[np.complex128]) -> NDArray[np.float64]:
+    """:func:`amplification` for an array of ``z = h lambda`` at once (same shape as ``z``)."""
+    z = np.asarray(z, dtype=np.complex128)
+    if method in TABLEAUS:
+        out = np.zeros_like(z)
+        for c in _rk_polynomial(method):  # Horner, highest power first
+            out = out * z + c
+        return np.abs(out)
+    if method == "backward_euler":
+        return 1.0 / np.abs(1.0 - z)
+    if method == "trapezoidal":
+        return np.abs((1.0 + 0.5 * z) / (1.0 - 0.5 * z))
+    if method == "ab4":
+        # companion matrices of zeta^4 + c1 zeta^3 + c2 zeta^2 + c3 zeta + c4
+        flat = z.ravel()
+        comp = np.zeros((flat.size, 4, 4), dtype=np.complex128)
+        comp[:, 0, 0] = 1.0 + flat * _AB4_BETA[0]
+        comp[:, 0, 1:] = flat[:, None] * _AB4_BETA[1:]
+        comp[:, 1, 0] = comp[:, 2, 1] = comp[:, 3, 2] = 1.0
+        return np.max(np.abs(np.linalg.eigvals(comp)), axis=-1).reshape(z.shape)
     raise ValueError(f"no stability model for method {method!r}")
 
 

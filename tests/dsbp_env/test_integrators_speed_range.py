@@ -1,0 +1,87 @@
+"""The speed-range stability rule against brute-force integration of the bicycle model."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from dsbp_env.integrators import INTEGRATORS, integrate
+from dsbp_env.integrators.speed_range import (
+    lateral_matrix,
+    max_stable_substep,
+    speed_range_limit,
+)
+from dsbp_env.vehicle import DEFAULT_PARAMS, VehicleParams, bicycle_dynamics
+
+EXPLICIT = [m for m in INTEGRATORS if m not in ("backward_euler", "trapezoidal")]
+SPEEDS = (0.0, 0.5, 1.0, 1.5, 2.0, 2.5, 3.0, 5.0, 10.0, 20.0)
+
+
+def _lateral_growth(method: str, vx, steer, h: float, n: int = 1200) -> np.ndarray:
+    """Per car: max |(v_y, r) - steady state| over n steps from a 0.1 perturbation, / 0.1."""
+    vx, steer = np.broadcast_arrays(np.atleast_1d(vx).astype(float), np.atleast_1d(steer))
+    x0 = np.zeros((vx.size, 6))
+    x0[:, 3] = vx
+    steady = integrate("backward_euler", x0, steer, 0.5, 200)  # A-stable: converges
+    start = steady.copy()
+    start[:, 4:] += 0.1
+    with np.errstate(all="ignore"):
+        traj = integrate(method, start, steer, h, n, return_trajectory=True)[..., 4:]
+        dev = np.abs(traj - steady[:, 4:]).max(axis=(0, 2)) / 0.1
+    return np.where(np.isfinite(dev), dev, np.inf)
+
+
+def test_lateral_matrix_is_the_models_jacobian() -> None:
+    for vx in SPEEDS:
+        x = np.array([0.0, 0.0, 0.3, vx, 0.2, 0.1])
+        eps = 1e-6
+        cols = []
+        for k in (4, 5):
+            dx = np.zeros(6)
+            dx[k] = eps
+            diff = bicycle_dynamics(x + dx, 0.2) - bicycle_dynamics(x - dx, 0.2)
+            cols.append(diff[4:] / (2 * eps))
+        np.testing.assert_allclose(np.array(cols).T, lateral_matrix(vx, 0.2), rtol=1e-6,
+                                   atol=1e-6)
+
+
+@pytest.mark.parametrize("method", EXPLICIT)
+def test_diverges_just_above_and_bounded_just_below_at_every_speed(method: str) -> None:
+    lim = speed_range_limit(method)
+    assert 0 < lim.substep < 1
+    assert _lateral_growth(method, lim.speed, lim.steer, 1.03 * lim.substep)[0] > 1e3
+    vx, steer = np.meshgrid([*SPEEDS, lim.speed], [0.0, DEFAULT_PARAMS.max_steer])
+    growth = _lateral_growth(method, vx.ravel(), steer.ravel(), 0.97 * lim.substep)
+    assert np.all(growth < 10), growth
+
+
+def test_binding_speed_is_in_the_blend_band() -> None:
+    # eigenvalues grow like C_alpha / (m v) as the speed falls, until the kinematic blend takes
+    # over: the binding speed is neither 0 nor the top speed
+    lim = speed_range_limit("rk4")
+    p = DEFAULT_PARAMS
+    assert p.kinematic_speed_low < lim.speed < p.kinematic_speed_high
+    assert lim.substep < max_stable_substep("rk4", v_max=0.5) == pytest.approx(
+        2.785293563 * p.kinematic_relaxation_time, rel=1e-6)  # RK4 real interval x tau
+
+
+def test_default_limits() -> None:
+    assert 0.05 < max_stable_substep("rk4") < 0.06  # the default 0.05 s substep is stable
+    assert max_stable_substep("ab4") < 0.01  # ab4 at 0.05 s is not
+    assert max_stable_substep("euler") < 0.05
+
+
+@pytest.mark.parametrize("method", ["backward_euler", "trapezoidal"])
+def test_a_stable_methods_have_no_limit(method: str) -> None:
+    assert max_stable_substep(method) == math.inf
+
+
+def test_limit_shrinks_with_stiffer_tyres_and_is_cached() -> None:
+    stiff = VehicleParams(cornering_stiffness_front=160_000.0, cornering_stiffness_rear=160_000.0)
+    assert max_stable_substep("rk4", stiff) < max_stable_substep("rk4")
+    before = speed_range_limit.cache_info().hits
+    for _ in range(3):
+        max_stable_substep("ab4", stiff, 15.0)
+    assert speed_range_limit.cache_info().hits >= before + 2

@@ -6,6 +6,7 @@ PettingZoo import until an environment is built).
 
 from __future__ import annotations
 
+from dsbp_env.errors import ConfigError, NonPhysicalStateError, ScenarioError
 from dsbp_env.lazy_names import lazy_attributes
 from dsbp_env.scenarios.scenario import Scenario, VehicleSpec
 from dsbp_env.vehicle import STATE_DIM, STATE_NAMES, VehicleParams, bicycle_dynamics
@@ -41,6 +42,9 @@ _LAZY: dict[str, str] = {
 
 __all__ = [
     "STATE_DIM",
+    "ConfigError",
+    "NonPhysicalStateError",
+    "ScenarioError",
     "STATE_NAMES",
     "Scenario",
     "VehicleParams",

@@ -6,20 +6,22 @@ from collections.abc import Mapping
 from dataclasses import fields
 from typing import Any
 
+from dsbp_env.errors import ConfigError
+
 
 def checked_config_dict(cls: type, data: Any, where: str | None = None, *,
                         noun: str = "key") -> dict[str, Any]:
     """A copy of ``data`` after checking it is a dict whose keys are fields of dataclass ``cls``.
 
-    A non-mapping raises a TypeError; unknown keys raise a ValueError naming them and the valid
-    ones, prefixed with ``where`` (default: the class name), e.g.
+    A non-mapping or unknown keys raise a :class:`~dsbp_env.errors.ConfigError` naming them and
+    the valid ones, prefixed with ``where`` (default: the class name), e.g.
     ``"VTConfig: unknown key(s) ['dtt']; valid: ['dt', ...]"``.
     """
     where = cls.__name__ if where is None else where
     if not isinstance(data, Mapping):
-        raise TypeError(f"{where} must be a dict, got {type(data).__name__}")
+        raise ConfigError(f"{where} must be a dict, got {type(data).__name__}")
     known = [f.name for f in fields(cls)]
     unknown = sorted(set(data) - set(known))
     if unknown:
-        raise ValueError(f"{where}: unknown {noun}(s) {unknown}; valid: {known}")
+        raise ConfigError(f"{where}: unknown {noun}(s) {unknown}; valid: {known}")
     return dict(data)

@@ -8,6 +8,7 @@ from dataclasses import asdict, dataclass
 from typing import Any
 
 from dsbp_env.config_dict import checked_config_dict
+from dsbp_env.errors import ConfigError
 
 ACTION_TYPES: tuple[str, ...] = ("physical", "normalized")
 WRECK_POLICIES: tuple[str, ...] = ("remain", "remove")
@@ -69,32 +70,32 @@ class EnvConfig:
         _check_int(self, "n_obstacles", minimum=0)
         for name in ("normalize_observations", "render_lidar"):
             if not isinstance(getattr(self, name), bool):
-                raise TypeError(f"EnvConfig.{name} must be a bool, got {getattr(self, name)!r}")
+                raise ConfigError(f"EnvConfig.{name} must be a bool, got {getattr(self, name)!r}")
         _check_choice(self, "action_type", ACTION_TYPES)
         _check_choice(self, "wreck_policy", WRECK_POLICIES)
         _check_choice(self, "start_speed", START_SPEEDS)
         if not isinstance(self.integrator, str):
-            raise TypeError(f"EnvConfig.integrator must be a str, got {self.integrator!r}")
+            raise ConfigError(f"EnvConfig.integrator must be a str, got {self.integrator!r}")
         ratio = self.control_period / self.substep
         if abs(ratio - round(ratio)) > 1e-9 * max(1.0, ratio) or round(ratio) < 1:
-            raise ValueError(
+            raise ConfigError(
                 f"EnvConfig.control_period ({self.control_period} s) must be a whole multiple of "
                 f"EnvConfig.substep ({self.substep} s)"
             )
         parts = self.observations
         if isinstance(parts, str) or not isinstance(parts, tuple | list):
-            raise TypeError(
+            raise ConfigError(
                 f"EnvConfig.observations must be a tuple of part names from "
                 f"{OBSERVATION_PART_NAMES}, got {parts!r}"
             )
         object.__setattr__(self, "observations", tuple(parts))
         bad = [p for p in parts if p not in OBSERVATION_PART_NAMES]
         if bad:
-            raise ValueError(
+            raise ConfigError(
                 f"EnvConfig.observations: unknown part(s) {bad}; valid: {OBSERVATION_PART_NAMES}"
             )
         if not parts or len(set(parts)) != len(parts):
-            raise ValueError(
+            raise ConfigError(
                 f"EnvConfig.observations must name at least one part, each once, got {parts!r}"
             )
 
@@ -110,40 +111,40 @@ class EnvConfig:
         return d
 
     def replace(self, **changes: Any) -> EnvConfig:
-        """A copy with ``changes`` applied (unknown keys raise a ValueError)."""
+        """A copy with ``changes`` applied (unknown keys raise a ConfigError)."""
         return EnvConfig.from_dict({**asdict(self), **changes})
 
     @classmethod
     def from_dict(cls, data: dict[str, Any], *, where: str = "EnvConfig") -> EnvConfig:
-        """Build from a dict; an unknown key raises a ValueError naming it and the valid keys."""
+        """Build from a dict; an unknown key raises a ConfigError naming it and the valid keys."""
         return cls(**checked_config_dict(cls, data, where))
 
 
 def _check_float(cfg: EnvConfig, name: str, *, nonnegative: bool = False) -> None:
     value = getattr(cfg, name)
     if isinstance(value, bool) or not isinstance(value, numbers.Real):
-        raise TypeError(f"EnvConfig.{name} must be a number, got {value!r}")
+        raise ConfigError(f"EnvConfig.{name} must be a number, got {value!r}")
     if not math.isfinite(value) or (nonnegative and value < 0):
-        raise ValueError(f"EnvConfig.{name} must be finite and >= 0, got {value!r}")
+        raise ConfigError(f"EnvConfig.{name} must be finite and >= 0, got {value!r}")
     object.__setattr__(cfg, name, float(value))
 
 
 def _check_positive_float(cfg: EnvConfig, name: str) -> None:
     _check_float(cfg, name)
     if getattr(cfg, name) <= 0:
-        raise ValueError(f"EnvConfig.{name} must be > 0, got {getattr(cfg, name)!r}")
+        raise ConfigError(f"EnvConfig.{name} must be > 0, got {getattr(cfg, name)!r}")
 
 
 def _check_int(cfg: EnvConfig, name: str, *, minimum: int) -> None:
     value = getattr(cfg, name)
     if isinstance(value, bool) or not isinstance(value, numbers.Integral):
-        raise TypeError(f"EnvConfig.{name} must be an int, got {value!r}")
+        raise ConfigError(f"EnvConfig.{name} must be an int, got {value!r}")
     if value < minimum:
-        raise ValueError(f"EnvConfig.{name} must be >= {minimum}, got {value}")
+        raise ConfigError(f"EnvConfig.{name} must be >= {minimum}, got {value}")
     object.__setattr__(cfg, name, int(value))
 
 
 def _check_choice(cfg: EnvConfig, name: str, choices: tuple[str, ...]) -> None:
     value = getattr(cfg, name)
     if value not in choices:
-        raise ValueError(f"EnvConfig.{name} must be one of {choices}, got {value!r}")
+        raise ConfigError(f"EnvConfig.{name} must be one of {choices}, got {value!r}")

@@ -13,7 +13,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from dsbp_env.geometry.convex import convex_pieces
-from dsbp_env.geometry.segments import check_points, check_simple, validate_polygon
+from dsbp_env.geometry.segments import check_points, obstacle_polygon
 
 _NEXT = np.array([1, 2, 3, 0])
 _ALL4 = 0x01010101  # four True bytes read as one uint32 (any byte order)
@@ -34,6 +34,22 @@ def check_corners(corners: ArrayLike, name: str = "corners") -> NDArray[np.float
     if not math.isfinite(float(c.sum())):
         raise ValueError(f"{name} contain NaN or inf; every corner must be finite")
     return c
+
+
+def _outside(key: NDArray[np.float64], bounds_key: NDArray[np.float64]) -> NDArray[np.bool_]:
+    """Per box key ``(N, 4)``: not strictly inside the bounds key (touching is outside)."""
+    inside = np.ascontiguousarray(key < bounds_key)  # (N, 4) bool
+    return inside.view(np.uint32)[:, 0] != _ALL4
+
+
+def rects_out_of_bounds(corners: ArrayLike, bounds: ArrayLike) -> NDArray[np.bool_]:
+    """``(N,)`` bool: whether any corner of each rectangle is on or outside ``bounds``.
+
+    The boundary rule shared by the environment (a crash) and scenario validation (an invalid
+    start): touching the boundary line counts as outside.
+    """
+    x_min, y_min, x_max, y_max = _check_bounds(bounds)
+    return _outside(_box_key(check_corners(corners)), np.array([-x_min, -y_min, x_max, y_max]))
 
 
 def _check_bounds(bounds: ArrayLike) -> tuple[float, float, float, float]:
@@ -103,11 +119,10 @@ class ObstacleSet:
             raise ValueError("polygons must be a sequence of (M, 2) arrays, not a single array")
         self.bounds: tuple[float, float, float, float] = _check_bounds(bounds)
         polys = tuple(
-            _counter_clockwise(validate_polygon(p, f"polygons[{i}]"))
+            _counter_clockwise(obstacle_polygon(p, f"polygons[{i}]"))
             for i, p in enumerate(polygons)
         )
-        for i, p in enumerate(polys):
-            check_simple(p, f"polygons[{i}]")
+        for p in polys:
             p.setflags(write=False)
         self.polygons: tuple[NDArray[np.float64], ...] = polys
         n_poly = len(polys)
@@ -258,8 +273,7 @@ class ObstacleSet:
         return out
 
     def _out_of_bounds(self, key: NDArray[np.float64]) -> NDArray[np.bool_]:
-        inside = key < self._bounds_key  # (N, 4) bool, C-contiguous
-        return inside.view(np.uint32)[:, 0] != _ALL4
+        return _outside(key, self._bounds_key)
 
     # ---- public API ---------------------------------------------------------------------
     def obstacle_index(self, corners: ArrayLike) -> NDArray[np.intp]:

@@ -9,7 +9,12 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import shapely
 from numpy.typing import ArrayLike, NDArray
+
+from dsbp_env.errors import ScenarioError
+
+MAX_OBSTACLE_VERTICES = 1000  # per obstacle: the convex partition is quadratic in it
 
 
 def cross2(u: NDArray[np.float64], v: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -33,49 +38,91 @@ def segments_intersect(
     return (d1 * d2 <= 0.0) & (d3 * d4 <= 0.0) & boxes
 
 
+def _vertex_array(polygon: ArrayLike, name: str) -> NDArray[np.float64]:
+    """A finite ``(M, 2)`` array, ``M >= 3``, without consecutive repeated vertices."""
+    try:
+        poly = np.array(polygon, dtype=np.float64)
+    except (TypeError, ValueError, OverflowError) as exc:
+        raise ScenarioError(f"{name} must be an (M, 2) array of (x, y) vertices: {exc}") from None
+    if poly.ndim != 2 or poly.shape[1] != 2:
+        raise ScenarioError(f"{name} must have shape (M, 2) (x, y vertices), got {poly.shape}")
+    if poly.shape[0] > 1:
+        poly = poly[(poly != np.roll(poly, 1, axis=0)).any(axis=1)]
+    if poly.shape[0] < 3:
+        raise ScenarioError(f"{name} needs at least 3 vertices, got {poly.shape[0]}")
+    if not np.isfinite(poly).all():
+        raise ScenarioError(f"{name} has NaN or inf coordinates")
+    return poly
+
+
+def has_area(poly: NDArray[np.float64]) -> bool:
+    """Whether the signed area of ``poly (M, 2)`` is non-zero relative to its size squared.
+
+    The test the environment applies (``|area| > 1e-12 size^2``): a sliver whose area is
+    zero to rounding fails it.
+    """
+    nxt = np.roll(poly, -1, axis=0)
+    area = 0.5 * float(np.sum(poly[:, 0] * nxt[:, 1] - nxt[:, 0] * poly[:, 1]))
+    scale = float(np.abs(poly - poly.mean(axis=0)).max()) ** 2
+    return abs(area) > 1e-12 * max(scale, 1e-300)
+
+
+def _zero_area(name: str) -> ScenarioError:
+    return ScenarioError(
+        f"{name}: polygon has zero area (all vertices collinear or repeated, to rounding)"
+    )
+
+
 def validate_polygon(polygon: ArrayLike, name: str) -> NDArray[np.float64]:
     """Return ``polygon`` as a finite ``(M, 2)`` float array with ``M >= 3`` and non-zero area.
 
     Consecutive repeated vertices (including a closing vertex equal to the first one) are
-    dropped. Raises ``ValueError`` naming ``name``.
+    dropped. Raises :class:`ScenarioError` (a ``ValueError``) naming ``name``.
     """
-    try:
-        poly = np.array(polygon, dtype=np.float64)
-    except (TypeError, ValueError) as exc:
-        raise ValueError(f"{name} must be an (M, 2) array of (x, y) vertices: {exc}") from exc
-    if poly.ndim != 2 or poly.shape[1] != 2:
-        raise ValueError(f"{name} must have shape (M, 2) (x, y vertices), got shape {poly.shape}")
-    if poly.shape[0] > 1:
-        poly = poly[(poly != np.roll(poly, 1, axis=0)).any(axis=1)]
-    if poly.shape[0] < 3:
-        raise ValueError(f"{name} needs at least 3 vertices, got {poly.shape[0]}")
-    if not np.isfinite(poly).all():
-        raise ValueError(f"{name} has NaN or inf coordinates")
-    nxt = np.roll(poly, -1, axis=0)
-    area = 0.5 * float(np.sum(poly[:, 0] * nxt[:, 1] - nxt[:, 0] * poly[:, 1]))
-    scale = float(np.abs(poly - poly.mean(axis=0)).max()) ** 2
-    if not abs(area) > 1e-12 * max(scale, 1e-300):
-        raise ValueError(f"{name} has zero area (all vertices collinear or repeated)")
+    poly = _vertex_array(polygon, name)
+    if not has_area(poly):
+        raise _zero_area(name)
     return poly
 
 
 def check_simple(polygon: NDArray[np.float64], name: str) -> None:
-    """Raise ``ValueError`` naming ``name`` if two non-adjacent edges of ``polygon`` touch or
-    cross (a self-intersecting or self-touching polygon)."""
-    m = polygon.shape[0]
-    if m < 4:
+    """Raise :class:`ScenarioError` naming ``name`` if two non-adjacent edges of ``polygon``
+    touch or cross (a self-intersecting or self-touching polygon).
+
+    Uses GEOS (shapely ``is_valid`` and ring ``is_simple``): O(n log n) time and O(n) memory.
+    """
+    if polygon.shape[0] < 4:
         return
-    a = polygon
-    b = np.roll(polygon, -1, axis=0)
-    hit = segments_intersect(a[:, None], b[:, None], a[None, :], b[None, :])
-    i, j = np.triu_indices(m, k=2)
-    keep = ~((i == 0) & (j == m - 1))  # the first and last edges are adjacent
-    bad = hit[i[keep], j[keep]]
-    if bad.any():
-        k = int(np.argmax(bad))
-        raise ValueError(
-            f"{name} is not simple: edges {int(i[keep][k])} and {int(j[keep][k])} intersect"
+    ring = shapely.LinearRing(polygon)
+    if not ring.is_simple or not shapely.is_valid(shapely.Polygon(ring)):
+        reason = shapely.is_valid_reason(shapely.Polygon(ring))
+        raise ScenarioError(
+            f"{name}: polygon is not simple ({reason}); list the vertices in order around the "
+            "boundary without crossing or touching edges"
         )
+
+
+def obstacle_polygon(polygon: ArrayLike, name: str) -> NDArray[np.float64]:
+    """The obstacle predicate shared by scenario validation and the environment.
+
+    Returns ``polygon`` as a finite ``(M, 2)`` array (consecutive repeated vertices dropped)
+    with ``3 <= M <= MAX_OBSTACLE_VERTICES``, non-zero area (:func:`validate_polygon`'s
+    relative test) and no touching or crossing edges; raises :class:`ScenarioError` naming
+    ``name`` otherwise.
+    """
+    n = np.shape(polygon)[0] if np.ndim(polygon) >= 1 else 0
+    if n > MAX_OBSTACLE_VERTICES:
+        raise ScenarioError(
+            f"{name}: polygon has {n} vertices; at most {MAX_OBSTACLE_VERTICES} are allowed "
+            "(simplify the polygon or split it into several obstacles)"
+        )
+    poly = _vertex_array(polygon, name)
+    if not has_area(poly):
+        if shapely.MultiPoint(poly).convex_hull.area > 0.0:
+            check_simple(poly, name)  # e.g. a bow tie: a crossing ring whose areas cancel
+        raise _zero_area(name)
+    check_simple(poly, name)
+    return poly
 
 
 def check_points(points: ArrayLike, name: str = "points") -> NDArray[np.float64]:

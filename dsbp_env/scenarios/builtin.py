@@ -22,6 +22,7 @@ import json
 from functools import cache
 from importlib import resources
 
+from dsbp_env.errors import ScenarioError
 from dsbp_env.scenarios.scenario import Scenario
 
 BUILTIN_SCENARIOS: tuple[str, ...] = (
@@ -41,7 +42,7 @@ MULTI_CAR_SCENARIOS: tuple[str, ...] = BUILTIN_SCENARIOS[5:]
 def builtin_text(name: str) -> str:
     """The JSON text of a built-in scenario."""
     if name not in BUILTIN_SCENARIOS:
-        raise ValueError(
+        raise ScenarioError(
             f"unknown built-in scenario {name!r}; valid: {', '.join(BUILTIN_SCENARIOS)}"
         )
     return (resources.files("dsbp_env.scenarios") / "data" / f"{name}.json").read_text("utf-8")
@@ -54,7 +55,7 @@ def builtin_scenario(name: str) -> Scenario:
 
     try:
         return scenario_from_dict(json.loads(builtin_text(name)))
-    except (TypeError, ValueError) as exc:
+    except ScenarioError as exc:
         if name not in BUILTIN_SCENARIOS:
             raise
-        raise type(exc)(f"built-in scenario {name!r}: {exc}") from None
+        raise ScenarioError(f"built-in scenario {name!r}: {exc}") from None

@@ -22,6 +22,7 @@ from pathlib import Path
 from typing import Any
 
 from dsbp_env.atomic_io import write_text_atomic
+from dsbp_env.errors import ScenarioError
 from dsbp_env.scenarios.scenario import Scenario
 from dsbp_env.scenarios.validation import (
     check_scenario_geometry,
@@ -33,20 +34,52 @@ from dsbp_env.vehicle.params import DEFAULT_PARAMS
 PROCEDURAL_PREFIX = "procedural:"
 
 
+MAX_SCENARIO_FILE_BYTES = 32 * 2**20  # larger scenario files are refused unread
+
+
 def _reject_duplicate_keys(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
     """``json`` object hook: a key given twice is an error, not a silent override."""
     out: dict[str, Any] = {}
     for key, value in pairs:
         if key in out:
-            raise ValueError(
-                f"duplicate key {key!r} in a JSON object with keys {[k for k, _ in pairs]}"
-            )
+            keys = [k for k, _ in pairs][:10]
+            raise ScenarioError(f"duplicate key {key!r} in a JSON object with keys {keys}")
         out[key] = value
     return out
 
 
-def _reject_constant(token: str) -> float:
-    raise ValueError(f"non-finite number {token} is not allowed in a scenario file")
+def _decode(raw: bytes) -> str:
+    """UTF-8 text (a UTF-8 byte-order mark is allowed); anything else is a ScenarioError."""
+    if raw[:2] in (b"\xff\xfe", b"\xfe\xff"):
+        raise ScenarioError("the file is UTF-16 encoded; save it as UTF-8")
+    if b"\x00" in raw:
+        raise ScenarioError("the file contains NUL bytes (UTF-16 or binary?); save it as UTF-8")
+    try:
+        return raw.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        raise ScenarioError(
+            f"the file is not UTF-8 text (byte 0x{raw[exc.start]:02x} at offset {exc.start}); "
+            "save it as UTF-8"
+        ) from None
+
+
+def parse_scenario_json(text: str) -> Any:
+    """Parse scenario JSON text; malformed JSON raises a one-line :class:`ScenarioError`.
+
+    ``NaN`` / ``Infinity`` parse to floats so that validation rejects them naming the field;
+    duplicate keys, nesting deeper than the interpreter allows and integer literals with more
+    digits than Python converts are errors.
+    """
+    try:
+        return json.loads(text, object_pairs_hook=_reject_duplicate_keys, parse_constant=float)
+    except json.JSONDecodeError as exc:
+        raise ScenarioError(f"invalid JSON: {exc}") from None
+    except RecursionError:
+        raise ScenarioError("invalid JSON: nested too deeply") from None
+    except ValueError as exc:  # e.g. an integer literal beyond sys.get_int_max_str_digits()
+        if isinstance(exc, ScenarioError):
+            raise
+        raise ScenarioError(f"invalid JSON: {str(exc).splitlines()[0][:200]}") from None
 
 
 def scenario_from_dict(
@@ -110,7 +143,7 @@ def save_scenario(scenario: Scenario, path: str | os.PathLike[str]) -> Path:
     scenario = validate_scenario(scenario)
     path = Path(path)
     if path.suffix.lower() != ".json":
-        raise ValueError(f"scenario files must end in .json, got {str(path)!r}")
+        raise ScenarioError(f"scenario files must end in .json, got {str(path)!r}")
     text = scenario_to_json(scenario)
     return write_text_atomic(path, text, make_parents=False)
 
@@ -120,17 +153,16 @@ def read_scenario_file(path: str | os.PathLike[str], *, validate: bool = True) -
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"scenario file {str(path)!r} does not exist")
+    size = path.stat().st_size
+    if size > MAX_SCENARIO_FILE_BYTES:
+        raise ScenarioError(f"scenario file {path.name!r}: {size} bytes is larger than the "
+                            f"{MAX_SCENARIO_FILE_BYTES} bytes allowed")
+    raw = path.read_bytes()
     try:
-        data = json.loads(
-            path.read_text(encoding="utf-8"),
-            object_pairs_hook=_reject_duplicate_keys,
-            parse_constant=_reject_constant,
-        )
+        data = parse_scenario_json(_decode(raw))
         return scenario_from_dict(data, default_name=path.stem, validate=validate)
-    except json.JSONDecodeError as exc:
-        raise ValueError(f"scenario file {path.name!r}: invalid JSON: {exc}") from None
-    except (TypeError, ValueError) as exc:
-        raise type(exc)(f"scenario file {path.name!r}: {exc}") from None
+    except ScenarioError as exc:
+        raise ScenarioError(f"scenario file {path.name!r}: {exc}") from None
 
 
 def _procedural_from_spec(spec: str) -> Scenario:
@@ -140,11 +172,14 @@ def _procedural_from_spec(spec: str) -> Scenario:
     try:
         n_vehicles, n_obstacles, seed = (int(p) for p in parts)
     except ValueError:
-        raise ValueError(
+        raise ScenarioError(
             f"procedural scenario spec {spec!r} must be 'procedural:N_VEHICLES:N_OBSTACLES:SEED' "
             "with integers, e.g. 'procedural:4:10:0'"
         ) from None
-    return procedural_scenario(n_vehicles, n_obstacles, seed)
+    try:
+        return procedural_scenario(n_vehicles, n_obstacles, seed)
+    except ValueError as exc:
+        raise ScenarioError(f"procedural scenario spec {spec!r}: {exc}") from None
 
 
 def load_scenario(
@@ -166,14 +201,14 @@ def load_scenario(
     if isinstance(source, str) and source.startswith(PROCEDURAL_PREFIX):
         return _procedural_from_spec(source)
     if not isinstance(source, str | os.PathLike):
-        raise TypeError(
+        raise ScenarioError(
             "scenario must be a built-in name, a path to a .json file or a Scenario, got "
             f"{type(source).__name__}"
         )
     path = Path(source)
     if path.is_file() or path.suffix.lower() == ".json" or len(path.parts) > 1:
         return read_scenario_file(path, validate=validate)
-    raise ValueError(
+    raise ScenarioError(
         f"unknown scenario {str(source)!r}: not a built-in ({', '.join(BUILTIN_SCENARIOS)}), "
         "not an existing .json file, and not 'procedural:N_VEHICLES:N_OBSTACLES:SEED'"
     )

@@ -1,17 +1,19 @@
 """Checks that turn raw scenario data into a valid :class:`Scenario`, with clear errors.
 
 Every error names the offending field by its path in the JSON document, e.g.
-``vehicles[1].start: car footprint intersects obstacle 3``. Ill-typed values raise
-``TypeError``; missing fields, unknown keys and bad values raise ``ValueError``.
+``vehicles[1].start: car footprint intersects obstacle 3``. Every problem (ill-typed values,
+missing fields, unknown keys, bad values) raises :class:`~dsbp_env.errors.ScenarioError`.
 
 Two stages:
 
 1. :func:`parse_scenario_data` checks the structure (required and unknown keys, types, finite
    numbers, polygon vertex counts, positive radii and speeds, integer priorities) and builds a
    normalised ``Scenario`` (tuples of floats).
-2. :func:`check_scenario_geometry` checks what needs geometry: simple polygons with an area,
-   start footprints (``length`` × ``width`` rectangle) inside the bounds and clear of every
-   obstacle and of each other, goal centres inside the bounds and outside every obstacle.
+2. :func:`check_scenario_geometry` checks what needs geometry, with the environment's own
+   predicates where the environment has one: simple polygons with an area and at most
+   ``MAX_OBSTACLE_VERTICES`` vertices, start footprints (``length`` × ``width`` rectangle)
+   strictly inside the bounds and clear of every obstacle and of each other, goal centres
+   inside the bounds and outside every obstacle. Coordinates are within ``+-MAX_COORDINATE``.
 
 :func:`validate_scenario` runs both on a ``Scenario`` object built by hand.
 """
@@ -24,11 +26,14 @@ from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
-import shapely
+from numpy.typing import NDArray
 from shapely.geometry import Point as ShapelyPoint
 from shapely.geometry import Polygon as ShapelyPolygon
-from shapely.geometry import box
 
+from dsbp_env.errors import ConfigError, ScenarioError, short_repr
+from dsbp_env.geometry.collision import rects_out_of_bounds
+from dsbp_env.geometry.footprint import footprint_corners
+from dsbp_env.geometry.segments import obstacle_polygon
 from dsbp_env.scenarios.scenario import Scenario, VehicleSpec
 from dsbp_env.vehicle.params import DEFAULT_PARAMS, VehicleParams
 
@@ -36,6 +41,9 @@ SCENARIO_KEYS_REQUIRED: tuple[str, ...] = ("name", "bounds", "obstacles", "vehic
 SCENARIO_KEYS_OPTIONAL: tuple[str, ...] = ("description",)
 VEHICLE_KEYS_REQUIRED: tuple[str, ...] = ("start", "goal")
 VEHICLE_KEYS_OPTIONAL: tuple[str, ...] = ("goal_radius", "speed", "priority", "params")
+
+MAX_COORDINATE = 1e6  # |x|, |y| limit of bounds, vertices, starts, goals [m] (and headings)
+MAX_PRIORITY = 2**31 - 1  # |priority| limit
 
 _VEHICLE_DEFAULTS = VehicleSpec(start=(0.0, 0.0, 0.0), goal=(0.0, 0.0))
 
@@ -49,40 +57,56 @@ def _check_keys(
 ) -> Mapping[str, Any]:
     """``data`` must be a mapping holding every required key and no unknown key."""
     if not isinstance(data, Mapping):
-        raise TypeError(f"{where}: must be an object (dict), got {_type_name(data)}")
+        raise ScenarioError(f"{where}: must be an object (dict), got {_type_name(data)}")
     valid = (*required, *optional)
     for key in data:
         if not isinstance(key, str):
-            raise TypeError(f"{where}: keys must be strings, got {key!r}")
+            raise ScenarioError(f"{where}: keys must be strings, got {short_repr(key)}")
     unknown = [k for k in data if k not in valid]
     if unknown:
         hints = []
         for key in unknown:
             close = difflib.get_close_matches(key, valid, n=1)
-            hints.append(f"{key!r}" + (f" (did you mean {close[0]!r}?)" if close else ""))
-        raise ValueError(
+            hints.append(f"{short_repr(key)}" + (f" (did you mean {close[0]!r}?)" if close else ""))
+        raise ScenarioError(
             f"{where}: unknown key(s) {', '.join(hints)}; valid keys: {', '.join(valid)}"
         )
     missing = [k for k in required if k not in data]
     if missing:
-        raise ValueError(f"{where}: missing required key(s) {', '.join(map(repr, missing))}")
+        raise ScenarioError(f"{where}: missing required key(s) {', '.join(map(repr, missing))}")
     return data
 
 
 def _number(value: Any, where: str) -> float:
     """A finite real number (bools are rejected)."""
     if isinstance(value, bool) or not isinstance(value, int | float | np.integer | np.floating):
-        raise TypeError(f"{where}: must be a number, got {_type_name(value)} {value!r}")
-    out = float(value)
+        raise ScenarioError(
+            f"{where}: must be a number, got {_type_name(value)} {short_repr(value)}"
+        )
+    try:
+        out = float(value)
+    except OverflowError:
+        out = math.inf
     if not math.isfinite(out):
-        raise ValueError(f"{where}: must be finite, got {value!r}")
+        raise ScenarioError(f"{where}: must be finite, got {short_repr(value)}")
+    return out
+
+
+def _coordinate(value: Any, where: str) -> float:
+    """A finite number with ``|x| <= MAX_COORDINATE`` [m]."""
+    out = _number(value, where)
+    if abs(out) > MAX_COORDINATE:
+        raise ScenarioError(
+            f"{where}: {out:g} is out of range; coordinates must be within "
+            f"+-{MAX_COORDINATE:g} m (headings +-{MAX_COORDINATE:g} rad)"
+        )
     return out
 
 
 def _positive(value: Any, where: str, unit: str) -> float:
     out = _number(value, where)
     if out <= 0.0:
-        raise ValueError(f"{where}: must be > 0 {unit}, got {out!r}")
+        raise ScenarioError(f"{where}: must be > 0 {unit}, got {out!r}")
     return out
 
 
@@ -91,35 +115,42 @@ def _sequence(value: Any, where: str) -> Sequence[Any]:
     if isinstance(value, np.ndarray):
         return list(value)
     if isinstance(value, str | bytes | Mapping) or not isinstance(value, Sequence):
-        raise TypeError(f"{where}: must be a list, got {_type_name(value)} {value!r}")
+        raise ScenarioError(f"{where}: must be a list, got {_type_name(value)} {short_repr(value)}")
     return value
 
 
 def _numbers(value: Any, where: str, n: int, what: str) -> tuple[float, ...]:
+    """``n`` numbers, each within ``+-MAX_COORDINATE`` (metres, or radians for a heading)."""
     seq = _sequence(value, where)
     if len(seq) != n:
-        raise ValueError(f"{where}: must be {what} ({n} numbers), got {len(seq)} value(s)")
-    return tuple(_number(x, f"{where}[{i}]") for i, x in enumerate(seq))
+        raise ScenarioError(f"{where}: must be {what} ({n} numbers), got {len(seq)} value(s)")
+    return tuple(_coordinate(x, f"{where}[{i}]") for i, x in enumerate(seq))
 
 
 def _integer(value: Any, where: str) -> int:
     if isinstance(value, bool) or not isinstance(value, int | np.integer):
-        raise TypeError(f"{where}: must be an integer, got {_type_name(value)} {value!r}")
+        raise ScenarioError(
+            f"{where}: must be an integer, got {_type_name(value)} {short_repr(value)}"
+        )
+    if abs(int(value)) > MAX_PRIORITY:
+        raise ScenarioError(f"{where}: must be within +-{MAX_PRIORITY}")
     return int(value)
 
 
 def _string(value: Any, where: str, *, allow_empty: bool) -> str:
     if not isinstance(value, str):
-        raise TypeError(f"{where}: must be a string, got {_type_name(value)} {value!r}")
+        raise ScenarioError(
+            f"{where}: must be a string, got {_type_name(value)} {short_repr(value)}"
+        )
     if not allow_empty and not value.strip():
-        raise ValueError(f"{where}: must be a non-empty string")
+        raise ScenarioError(f"{where}: must be a non-empty string")
     return value
 
 
 def _bounds(value: Any, where: str) -> tuple[float, float, float, float]:
     x0, y0, x1, y1 = _numbers(value, where, 4, "[x_min, y_min, x_max, y_max]")
     if x1 <= x0 or y1 <= y0:
-        raise ValueError(
+        raise ScenarioError(
             f"{where}: need x_max > x_min and y_max > y_min, got [{x0}, {y0}, {x1}, {y1}]"
         )
     return (x0, y0, x1, y1)
@@ -132,14 +163,19 @@ def _polygon(value: Any, where: str) -> tuple[tuple[float, float], ...]:
     if len(pts) >= 2 and pts[0] == pts[-1]:
         pts = pts[:-1]
     if len(pts) < 3:
-        raise ValueError(f"{where}: a polygon needs at least 3 distinct vertices, got {len(pts)}")
+        raise ScenarioError(
+            f"{where}: a polygon needs at least 3 distinct vertices, got {len(pts)}"
+        )
     return tuple((p[0], p[1]) for p in pts)
 
 
 def _params(value: Any, where: str) -> VehicleParams:
     if isinstance(value, VehicleParams):
         return value
-    return VehicleParams.from_dict(value, where=where)
+    try:
+        return VehicleParams.from_dict(value, where=where)
+    except ConfigError as exc:
+        raise ScenarioError(str(exc)) from None
 
 
 def _vehicle(data: Any, where: str) -> VehicleSpec:
@@ -161,7 +197,7 @@ def _vehicle(data: Any, where: str) -> VehicleSpec:
     priority = _integer(d.get("priority", _VEHICLE_DEFAULTS.priority), f"{where}.priority")
     params = _params(d.get("params", DEFAULT_PARAMS), f"{where}.params")
     if speed > params.max_speed:
-        raise ValueError(
+        raise ScenarioError(
             f"{where}.speed: {speed} m/s exceeds the car's max_speed {params.max_speed} m/s "
             f"(lower the speed or raise {where}.params.max_speed)"
         )
@@ -191,71 +227,88 @@ def parse_scenario_data(data: Any, *, default_name: str | None = None) -> Scenar
     )
     vehicles_raw = _sequence(d["vehicles"], "vehicles")
     if len(vehicles_raw) == 0:
-        raise ValueError("vehicles: a scenario needs at least one vehicle")
+        raise ScenarioError("vehicles: a scenario needs at least one vehicle")
     vehicles = tuple(_vehicle(v, f"vehicles[{i}]") for i, v in enumerate(vehicles_raw))
     return Scenario(
         name=name, bounds=bounds, obstacles=obstacles, vehicles=vehicles, description=description
     )
 
 
+def start_corners(spec: VehicleSpec) -> NDArray[np.float64]:
+    """The car's footprint corners ``(1, 4, 2)`` at its start pose (the env's footprint)."""
+    return footprint_corners(np.array([spec.start]), spec.params.length, spec.params.width)
+
+
 def start_footprint(spec: VehicleSpec) -> ShapelyPolygon:
     """The car's ``length`` × ``width`` rectangle at its start pose (shapely polygon)."""
-    x, y, th = spec.start
-    hl, hw = 0.5 * spec.params.length, 0.5 * spec.params.width
-    c, s = math.cos(th), math.sin(th)
-    local = ((hl, hw), (-hl, hw), (-hl, -hw), (hl, -hw))
-    return ShapelyPolygon([(x + c * u - s * v, y + s * u + c * v) for u, v in local])
+    return ShapelyPolygon(start_corners(spec)[0])
+
+
+def _obstacle_polygons(scenario: Scenario) -> list[ShapelyPolygon]:
+    """Check every obstacle with the environment's predicate; shapely polygons of them."""
+    polys = []
+    for i, coords in enumerate(scenario.obstacles):
+        obstacle_polygon(coords, f"obstacles[{i}]")
+        polys.append(ShapelyPolygon(coords))
+    return polys
+
+
+def _check_start(scenario: Scenario, k: int, polys: list[ShapelyPolygon],
+                 footprints: list[ShapelyPolygon]) -> ShapelyPolygon:
+    """A start footprint strictly inside the bounds (the env's boundary rule), clear of the
+    obstacles and of the earlier starts; returns the footprint."""
+    spec, where = scenario.vehicles[k], f"vehicles[{k}]"
+    if rects_out_of_bounds(start_corners(spec), scenario.bounds)[0]:
+        raise ScenarioError(
+            f"{where}.start: car footprint ({spec.params.length} x {spec.params.width} m at "
+            f"{list(spec.start)}) is not strictly inside the bounds {list(scenario.bounds)} "
+            "(touching the boundary is a crash)"
+        )
+    fp = start_footprint(spec)
+    for i, poly in enumerate(polys):
+        if fp.intersects(poly):
+            raise ScenarioError(f"{where}.start: car footprint intersects obstacle {i}")
+    for j, other in enumerate(footprints):
+        if fp.intersects(other):
+            raise ScenarioError(
+                f"{where}.start: car footprint overlaps the start footprint of vehicles[{j}]"
+            )
+    return fp
+
+
+def _check_goal(scenario: Scenario, k: int, polys: list[ShapelyPolygon]) -> None:
+    spec, where = scenario.vehicles[k], f"vehicles[{k}]"
+    x0, y0, x1, y1 = scenario.bounds
+    gx, gy = spec.goal
+    if not (x0 < gx < x1 and y0 < gy < y1):
+        raise ScenarioError(
+            f"{where}.goal: {list(spec.goal)} is not inside the bounds {list(scenario.bounds)}"
+        )
+    goal_pt = ShapelyPoint(gx, gy)
+    for i, poly in enumerate(polys):
+        if poly.covers(goal_pt):
+            raise ScenarioError(f"{where}.goal: {list(spec.goal)} is inside obstacle {i}")
 
 
 def check_scenario_geometry(scenario: Scenario) -> None:
-    """Geometric checks on a structurally valid scenario; raises ``ValueError`` on failure."""
-    x0, y0, x1, y1 = scenario.bounds
-    bounds_box = box(x0, y0, x1, y1)
-    polys: list[ShapelyPolygon] = []
-    for i, coords in enumerate(scenario.obstacles):
-        poly = ShapelyPolygon(coords)
-        if not poly.is_valid or not poly.exterior.is_simple:
-            reason = shapely.is_valid_reason(poly)
-            raise ValueError(
-                f"obstacles[{i}]: polygon is not simple ({reason}); list the vertices in order "
-                "around the boundary without crossing edges"
-            )
-        if poly.area <= 0.0:
-            raise ValueError(f"obstacles[{i}]: polygon has zero area")
-        polys.append(poly)
-    footprints = []
-    for k, spec in enumerate(scenario.vehicles):
-        where = f"vehicles[{k}]"
-        fp = start_footprint(spec)
-        if not bounds_box.covers(fp):
-            raise ValueError(
-                f"{where}.start: car footprint ({spec.params.length} x {spec.params.width} m at "
-                f"{list(spec.start)}) is not inside the bounds {list(scenario.bounds)}"
-            )
-        for i, poly in enumerate(polys):
-            if fp.intersects(poly):
-                raise ValueError(f"{where}.start: car footprint intersects obstacle {i}")
-        for j, other in enumerate(footprints):
-            if fp.intersects(other):
-                raise ValueError(
-                    f"{where}.start: car footprint overlaps the start footprint of vehicles[{j}]"
-                )
-        footprints.append(fp)
-        gx, gy = spec.goal
-        if not (x0 < gx < x1 and y0 < gy < y1):
-            raise ValueError(
-                f"{where}.goal: {list(spec.goal)} is not inside the bounds {list(scenario.bounds)}"
-            )
-        goal_pt = ShapelyPoint(gx, gy)
-        for i, poly in enumerate(polys):
-            if poly.covers(goal_pt):
-                raise ValueError(f"{where}.goal: {list(spec.goal)} is inside obstacle {i}")
+    """Geometric checks on a structurally valid scenario; raises ``ScenarioError`` on failure.
+
+    Obstacles use the environment's own polygon predicate
+    (:func:`dsbp_env.geometry.segments.obstacle_polygon`) and starts its boundary rule
+    (:func:`dsbp_env.geometry.collision.rects_out_of_bounds`), so a scenario that validates
+    builds an environment and does not crash at the first substep by construction.
+    """
+    polys = _obstacle_polygons(scenario)
+    footprints: list[ShapelyPolygon] = []
+    for k in range(scenario.n_vehicles):
+        footprints.append(_check_start(scenario, k, polys, footprints))
+        _check_goal(scenario, k, polys)
 
 
 def validate_scenario(scenario: Scenario) -> Scenario:
     """Run every check on a ``Scenario`` object; return it normalised (tuples of floats)."""
     if not isinstance(scenario, Scenario):
-        raise TypeError(f"expected a Scenario, got {_type_name(scenario)}")
+        raise ScenarioError(f"expected a Scenario, got {_type_name(scenario)}")
     data = {
         "name": scenario.name,
         "bounds": scenario.bounds,
@@ -265,7 +318,7 @@ def validate_scenario(scenario: Scenario) -> Scenario:
     }
     for i, v in enumerate(_sequence(scenario.vehicles, "vehicles")):
         if not isinstance(v, VehicleSpec | Mapping):
-            raise TypeError(f"vehicles[{i}]: must be a VehicleSpec, got {_type_name(v)}")
+            raise ScenarioError(f"vehicles[{i}]: must be a VehicleSpec, got {_type_name(v)}")
     normalised = parse_scenario_data(data)
     check_scenario_geometry(normalised)
     return normalised

@@ -7,6 +7,28 @@ from dataclasses import asdict, dataclass, fields
 from typing import Any
 
 from dsbp_env.config_dict import checked_config_dict
+from dsbp_env.errors import ConfigError, short_repr
+
+# Accepted range [lo, hi] of every field, in the field's unit: physical sanity limits that also
+# keep the model's arithmetic away from underflow and overflow (max_steer stays below pi/2).
+PARAM_RANGES: dict[str, tuple[float, float]] = {
+    "mass": (1.0, 1e6),  # [kg]
+    "yaw_inertia": (1e-2, 1e8),  # [kg m^2]
+    "lf": (1e-2, 100.0),  # [m]
+    "lr": (1e-2, 100.0),  # [m]
+    "cornering_stiffness_front": (1.0, 1e8),  # [N/rad]
+    "cornering_stiffness_rear": (1.0, 1e8),  # [N/rad]
+    "length": (1e-2, 100.0),  # [m]
+    "width": (1e-2, 100.0),  # [m]
+    "max_steer": (1e-3, 1.5),  # [rad]
+    "max_steer_rate": (1e-3, 100.0),  # [rad/s]
+    "max_accel": (1e-3, 100.0),  # [m/s^2]
+    "max_brake": (1e-3, 100.0),  # [m/s^2]
+    "max_speed": (1e-2, 200.0),  # [m/s]
+    "kinematic_speed_low": (1e-3, 100.0),  # [m/s]
+    "kinematic_speed_high": (1e-3, 100.0),  # [m/s]
+    "kinematic_relaxation_time": (1e-3, 10.0),  # [s]
+}
 
 
 @dataclass(frozen=True)
@@ -15,7 +37,8 @@ class VehicleParams:
 
     The dynamic model uses ``mass`` … ``cornering_stiffness_rear``; the footprint is the
     ``length`` × ``width`` rectangle centred on the centre of gravity; the actuator limits are
-    used by the environment (the planner holds ``v_x`` constant).
+    used by the environment (the planner holds ``v_x`` constant). Every field must lie in its
+    ``PARAM_RANGES`` interval; a bad value raises :class:`~dsbp_env.errors.ConfigError`.
     """
 
     mass: float = 1500.0  # m [kg]
@@ -43,16 +66,19 @@ class VehicleParams:
         for f in fields(self):
             value = getattr(self, f.name)
             if not isinstance(value, int | float) or isinstance(value, bool):
-                raise TypeError(f"VehicleParams.{f.name} must be a number, got {value!r}")
-            if not math.isfinite(value) or value <= 0.0:
-                raise ValueError(f"VehicleParams.{f.name} must be finite and > 0, got {value!r}")
+                raise ConfigError(
+                    f"VehicleParams.{f.name} must be a number, got {short_repr(value)}"
+                )
+            lo, hi = PARAM_RANGES[f.name]
+            if not lo <= value <= hi:  # NaN fails too
+                raise ConfigError(
+                    f"VehicleParams.{f.name} must be finite, in [{lo:g}, {hi:g}], got {value!r}"
+                )
         if self.kinematic_speed_high <= self.kinematic_speed_low:
-            raise ValueError(
+            raise ConfigError(
                 "VehicleParams.kinematic_speed_high must exceed kinematic_speed_low, got "
                 f"{self.kinematic_speed_high} <= {self.kinematic_speed_low}"
             )
-        if self.max_steer >= math.pi / 2:
-            raise ValueError(f"VehicleParams.max_steer must be < pi/2 rad, got {self.max_steer}")
 
     @property
     def wheelbase(self) -> float:
@@ -77,12 +103,12 @@ class VehicleParams:
 
     @classmethod
     def from_dict(cls, data: dict[str, Any], *, where: str = "params") -> VehicleParams:
-        """Build from a dict; unknown keys raise a ValueError naming them and ``where``."""
+        """Build from a dict; unknown keys raise a ConfigError naming them and ``where``."""
         data = checked_config_dict(cls, data, where, noun="vehicle parameter")
         try:
             return cls(**data)
-        except (TypeError, ValueError) as exc:
-            raise type(exc)(f"{where}: {exc}") from None
+        except ConfigError as exc:
+            raise ConfigError(f"{where}: {exc}") from None
 
 
 DEFAULT_PARAMS = VehicleParams()

@@ -7,6 +7,7 @@ from dataclasses import dataclass
 import pytest
 
 from dsbp_env.config_dict import checked_config_dict
+from dsbp_env.errors import ConfigError
 
 
 @dataclass(frozen=True)
@@ -22,10 +23,10 @@ def test_known_keys_give_a_copy() -> None:
 
 
 def test_unknown_keys_and_non_dicts() -> None:
-    with pytest.raises(ValueError, match=r"_Cfg: unknown key\(s\) \['gamma'\]; valid: \['alpha', "
+    with pytest.raises(ConfigError, match=r"_Cfg: unknown key\(s\) \['gamma'\]; valid: \['alpha', "
                                          r"'beta'\]"):
         checked_config_dict(_Cfg, {"alpha": 1.0, "gamma": 0})
     with pytest.raises(ValueError, match=r"planner: unknown option\(s\) \['x'\]"):
         checked_config_dict(_Cfg, {"x": 0}, "planner", noun="option")
-    with pytest.raises(TypeError, match="cfg must be a dict, got list"):
+    with pytest.raises(ConfigError, match="cfg must be a dict, got list"):
         checked_config_dict(_Cfg, [("alpha", 1.0)], "cfg")

@@ -256,7 +256,7 @@ def test_sat_matches_shapely_on_random_cases() -> None:
     ("polys", "match"),
     [
         ([[(0, 0), (1, 0)]], r"polygons\[0\] needs at least 3 vertices"),
-        ([[(0, 0), (1, 0), (2, 0)]], r"polygons\[0\] has zero area"),
+        ([[(0, 0), (1, 0), (2, 0)]], r"polygons\[0\]: polygon has zero area"),
         ([[(0, 0), (1, 0), (1, np.nan)]], r"polygons\[0\] has NaN"),
         ([[(0, 0), (1, 0), (1, 1)], [[0, 1, 2]]], r"polygons\[1\] must have shape"),
         (np.zeros((4, 2)), "sequence of"),
@@ -409,8 +409,8 @@ def test_convex_pieces_partition_random_polygons() -> None:
 
 def test_self_intersecting_polygon_rejected() -> None:
     spiky = [(0, 0), (4, 0), (4, 4), (2, -2), (0, 4)]
-    with pytest.raises(ValueError, match=r"polygons\[1\] is not simple"):
+    with pytest.raises(ValueError, match=r"polygons\[1\]: polygon is not simple"):
         ObstacleSet([U_SHAPE, spiky], BOUNDS)
     touching = [(0, 0), (4, 0), (2, 2), (4, 4), (0, 4), (2, 2)]  # pinched at (2, 2)
-    with pytest.raises(ValueError, match=r"polygons\[0\] is not simple"):
+    with pytest.raises(ValueError, match=r"polygons\[0\]: polygon is not simple"):
         ObstacleSet([touching], BOUNDS)

@@ -10,6 +10,7 @@ from pathlib import Path
 import pytest
 
 import dsbp_env
+from dsbp_env.errors import ScenarioError
 from dsbp_env.scenarios import io as scenario_io
 from dsbp_env.scenarios.builtin import BUILTIN_SCENARIOS, builtin_scenario
 from dsbp_env.scenarios.io import (
@@ -89,7 +90,7 @@ def test_sources() -> None:
         load_scenario("mazee")
     with pytest.raises(ValueError, match="procedural:N_VEHICLES:N_OBSTACLES:SEED"):
         load_scenario("procedural:3:x")
-    with pytest.raises(TypeError, match="built-in name"):
+    with pytest.raises(ScenarioError, match="built-in name"):
         load_scenario(42)  # type: ignore[arg-type]
     with pytest.raises(FileNotFoundError, match="does not exist"):
         load_scenario("no/such/file.json")
@@ -111,8 +112,8 @@ def test_default_name_from_file_stem(tmp_path: Path) -> None:
             '{"name": "a", "name": "b", "bounds": [0, 0, 1, 1], "obstacles": [], "vehicles": []}',
             "duplicate key 'name'",
         ),
-        (ISSUE_EXAMPLE.replace('"speed": 10.0', '"speed": NaN'), "non-finite number NaN"),
-        (ISSUE_EXAMPLE.replace('"speed": 10.0', '"speed": Infinity'), "non-finite"),
+        (ISSUE_EXAMPLE.replace('"speed": 10.0', '"speed": NaN'), "vehicles[0].speed: must be"),
+        (ISSUE_EXAMPLE.replace('"speed": 10.0', '"speed": -Infinity'), "vehicles[0].speed"),
         (
             ISSUE_EXAMPLE.replace("[5, 50, 0.0]", "[50, 50, 0.0]"),
             "vehicles[0].start: car footprint intersects obstacle 0",
@@ -123,7 +124,7 @@ def test_default_name_from_file_stem(tmp_path: Path) -> None:
 def test_bad_files_name_the_file_and_field(tmp_path: Path, text: str, fragment: str) -> None:
     path = tmp_path / "bad.json"
     path.write_text(text)
-    with pytest.raises((ValueError, TypeError)) as info:
+    with pytest.raises(ScenarioError) as info:
         load_scenario(path)
     assert "scenario file 'bad.json'" in str(info.value)
     assert fragment in str(info.value)

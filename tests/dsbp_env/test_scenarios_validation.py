@@ -8,6 +8,7 @@ from typing import Any
 
 import pytest
 
+from dsbp_env.errors import ScenarioError
 from dsbp_env.scenarios.io import scenario_from_dict
 from dsbp_env.scenarios.scenario import Scenario, VehicleSpec
 from dsbp_env.scenarios.validation import validate_scenario
@@ -53,14 +54,14 @@ BAD_CASES: list[tuple[str, dict[str, Any], type[Exception], tuple[str, ...]]] = 
     ("missing name", edited("name", ...), ValueError, ("scenario", "'name'")),
     ("missing vehicles", edited("vehicles", ...), ValueError, ("'vehicles'",)),
     ("unknown top key", {**GOOD, "obstacle": []}, ValueError, ("'obstacle'", "did you mean")),
-    ("name not str", edited("name", 3), TypeError, ("name",)),
+    ("name not str", edited("name", 3), ScenarioError, ("name",)),
     ("empty name", edited("name", "  "), ValueError, ("name",)),
     ("bounds short", edited("bounds", [0, 0, 100]), ValueError, ("bounds",)),
-    ("bounds str", edited("bounds", "0 0 1 1"), TypeError, ("bounds",)),
+    ("bounds str", edited("bounds", "0 0 1 1"), ScenarioError, ("bounds",)),
     ("bounds inverted", edited("bounds", [0, 0, -5, 100]), ValueError, ("bounds", "x_max")),
     ("bounds nan", edited("bounds", [0, 0, math.nan, 100]), ValueError, ("bounds[2]", "finite")),
-    ("bounds bool", edited("bounds", [0, 0, True, 100]), TypeError, ("bounds[2]",)),
-    ("obstacles not list", edited("obstacles", {"a": 1}), TypeError, ("obstacles",)),
+    ("bounds bool", edited("bounds", [0, 0, True, 100]), ScenarioError, ("bounds[2]",)),
+    ("obstacles not list", edited("obstacles", {"a": 1}), ScenarioError, ("obstacles",)),
     (
         "polygon 2 vertices",
         edited("obstacles.0", [[0, 0], [1, 1]]),
@@ -93,7 +94,7 @@ BAD_CASES: list[tuple[str, dict[str, Any], type[Exception], tuple[str, ...]]] = 
         ("obstacles[0]",),
     ),
     ("no vehicles", edited("vehicles", []), ValueError, ("vehicles", "at least one")),
-    ("vehicle not object", edited("vehicles.1", [1, 2]), TypeError, ("vehicles[1]",)),
+    ("vehicle not object", edited("vehicles.1", [1, 2]), ScenarioError, ("vehicles[1]",)),
     ("missing start", edited("vehicles.1.start", ...), ValueError, ("vehicles[1]", "'start'")),
     ("missing goal", edited("vehicles.0.goal", ...), ValueError, ("vehicles[0]", "'goal'")),
     (
@@ -108,7 +109,8 @@ BAD_CASES: list[tuple[str, dict[str, Any], type[Exception], tuple[str, ...]]] = 
         ValueError,
         ("vehicles[1].start", "[x, y, heading]"),
     ),
-    ("start str", edited("vehicles.0.start", [5, "50", 0]), TypeError, ("vehicles[0].start[1]",)),
+    ("start str", edited("vehicles.0.start", [5, "50", 0]), ScenarioError,
+     ("vehicles[0].start[1]",)),
     (
         "heading nan",
         edited("vehicles.0.start", [5, 50, math.nan]),
@@ -125,7 +127,7 @@ BAD_CASES: list[tuple[str, dict[str, Any], type[Exception], tuple[str, ...]]] = 
     (
         "goal radius str",
         edited("vehicles.0.goal_radius", "5"),
-        TypeError,
+        ScenarioError,
         ("vehicles[0].goal_radius",),
     ),
     ("speed negative", edited("vehicles.1.speed", -1.0), ValueError, ("vehicles[1].speed",)),
@@ -138,10 +140,11 @@ BAD_CASES: list[tuple[str, dict[str, Any], type[Exception], tuple[str, ...]]] = 
     (
         "priority float",
         edited("vehicles.1.priority", 1.0),
-        TypeError,
+        ScenarioError,
         ("vehicles[1].priority", "integer"),
     ),
-    ("priority bool", edited("vehicles.1.priority", True), TypeError, ("vehicles[1].priority",)),
+    ("priority bool", edited("vehicles.1.priority", True), ScenarioError,
+     ("vehicles[1].priority",)),
     (
         "params unknown",
         edited("vehicles.0.params", {"mas": 1.0}),
@@ -154,7 +157,7 @@ BAD_CASES: list[tuple[str, dict[str, Any], type[Exception], tuple[str, ...]]] = 
         ValueError,
         ("vehicles[0].params", "mass"),
     ),
-    ("params not object", edited("vehicles.0.params", 3), TypeError, ("vehicles[0].params",)),
+    ("params not object", edited("vehicles.0.params", 3), ScenarioError, ("vehicles[0].params",)),
     (
         "start inside obstacle",
         edited("vehicles.0.start", [50, 50, 0.0]),
@@ -220,14 +223,14 @@ def test_bad_input_is_rejected_with_field_name(
 
 
 def test_not_a_mapping() -> None:
-    with pytest.raises(TypeError, match="scenario: must be an object"):
+    with pytest.raises(ScenarioError, match="scenario: must be an object"):
         scenario_from_dict([1, 2, 3])  # type: ignore[arg-type]
 
 
 def test_geometry_checks_can_be_skipped_but_structure_cannot() -> None:
     s = scenario_from_dict(edited("vehicles.0.start", [50, 50, 0.0]), validate=False)
     assert s.vehicles[0].start == (50.0, 50.0, 0.0)
-    with pytest.raises(TypeError, match=r"vehicles\[0\].start\[1\]"):
+    with pytest.raises(ScenarioError, match=r"vehicles\[0\].start\[1\]"):
         scenario_from_dict(edited("vehicles.0.start", [5, None, 0]), validate=False)
 
 
@@ -264,7 +267,7 @@ def test_validate_scenario_object() -> None:
     with pytest.raises(ValueError, match=r"vehicles\[0\].speed: must be finite"):
         validate_scenario(bad)
     wrong = Scenario("bad", (0, 0, 50, 50), (), ("car",))  # type: ignore[arg-type]
-    with pytest.raises(TypeError, match=r"vehicles\[0\]: must be a VehicleSpec"):
+    with pytest.raises(ScenarioError, match=r"vehicles\[0\]: must be a VehicleSpec"):
         validate_scenario(wrong)
-    with pytest.raises(TypeError, match="expected a Scenario"):
+    with pytest.raises(ScenarioError, match="expected a Scenario"):
         validate_scenario({"name": "x"})  # type: ignore[arg-type]

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from dsbp_env.errors import ConfigError
 from dsbp_env.integrators import integrate
 from dsbp_env.vehicle import VehicleParams, bicycle_dynamics
 
@@ -44,12 +45,14 @@ def test_wrong_state_shape(shape: tuple[int, ...]) -> None:
 @pytest.mark.parametrize(
     ("data", "exc", "match"),
     [
-        ({"mass": -1.0}, ValueError, "mass must be finite and > 0"),
-        ({"lf": float("nan")}, ValueError, "lf must be finite"),
-        ({"max_steer": 2.0}, ValueError, "max_steer must be < pi/2"),
-        ({"mass": "heavy"}, TypeError, "mass must be a number"),
-        ({"masss": 1.0}, ValueError, "unknown vehicle parameter"),
-        ({"kinematic_speed_high": 0.5}, ValueError, "must exceed kinematic_speed_low"),
+        ({"mass": -1.0}, ConfigError, r"mass must be finite, in \[1, 1e\+06\]"),
+        ({"lf": float("nan")}, ConfigError, "lf must be finite"),
+        ({"max_steer": 2.0}, ConfigError, r"max_steer must be finite, in \[0.001, 1.5\]"),
+        ({"mass": "heavy"}, ConfigError, "mass must be a number"),
+        ({"masss": 1.0}, ConfigError, "unknown vehicle parameter"),
+        ({"kinematic_speed_high": 0.5}, ConfigError, "must exceed kinematic_speed_low"),
+        ({"width": 1e-320}, ConfigError, "width must be finite, in"),
+        ({"max_speed": 1e300}, ConfigError, "max_speed must be finite, in"),
     ],
 )
 def test_bad_params(data: dict, exc: type[Exception], match: str) -> None:

@@ -1,0 +1,30 @@
+"""The library's domain errors: one exception type per kind of bad input.
+
+Every message is one line that names the offending field (``vehicles[1].start: ...``,
+``EnvConfig.substep: ...``). Both are ``ValueError`` subclasses, so ``except ValueError`` catches
+them; wrong types raise them too (not ``TypeError``).
+"""
+
+from __future__ import annotations
+
+
+def short_repr(value: object, limit: int = 60) -> str:
+    """``repr(value)`` on one line, cut to about ``limit`` characters (for error messages)."""
+    text = repr(value).replace("\n", "\\n")
+    return text if len(text) <= limit else f"{text[:limit]}... ({len(text)} characters)"
+
+
+class ScenarioError(ValueError):
+    """A scenario (JSON file, dict or ``Scenario`` object) is invalid."""
+
+
+class ConfigError(ValueError):
+    """A configuration value (``EnvConfig``, ``VehicleParams``, a planner config ...) is invalid."""
+
+
+class NonPhysicalStateError(RuntimeError):
+    """The simulation reached a non-physical state (non-finite values or runaway speed).
+
+    Raised by the parallel environment instead of scoring such a step; it means the
+    integrator, its substep or the vehicle parameters are unsuitable.
+    """

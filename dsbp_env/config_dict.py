@@ -6,7 +6,7 @@ from collections.abc import Mapping
 from dataclasses import fields
 from typing import Any
 
-from dsbp_env.errors import ConfigError
+from dsbp_env.errors import ConfigError, short_repr
 
 
 def checked_config_dict(cls: type, data: Any, where: str | None = None, *,
@@ -21,7 +21,7 @@ def checked_config_dict(cls: type, data: Any, where: str | None = None, *,
     if not isinstance(data, Mapping):
         raise ConfigError(f"{where} must be a dict, got {type(data).__name__}")
     known = [f.name for f in fields(cls)]
-    unknown = sorted(set(data) - set(known))
+    unknown = sorted((k for k in data if k not in known), key=repr)
     if unknown:
-        raise ConfigError(f"{where}: unknown {noun}(s) {unknown}; valid: {known}")
+        raise ConfigError(f"{where}: unknown {noun}(s) {short_repr(unknown)}; valid: {known}")
     return dict(data)

@@ -27,6 +27,7 @@ from numpy.typing import NDArray
 
 from dsbp_env.core.actuators import rate_limited_steer, speed_control_accel
 from dsbp_env.core.group_dynamics import GroupDynamics
+from dsbp_env.core.safety import check_world_settings, raise_if_nonphysical
 from dsbp_env.geometry import (
     ObstacleSet,
     footprint_corners,
@@ -55,6 +56,9 @@ class World:
         scenario: bounds, obstacle polygons and the cars (start, goal disc, params).
         substep: integration step and collision-check period ``h`` [s].
         integrator: a name from ``dsbp_env.INTEGRATORS``; unknown names raise a ValueError.
+            An integrator/substep combination that is unstable for some car, or a substep at
+            which a car could pass through an obstacle or another car between two collision
+            checks, raises a ``ConfigError`` (see ``dsbp_env.core.safety``).
         wreck_policy: ``"remain"`` (a crashed car stays as an obstacle) or ``"remove"``.
         trail_length: positions per car kept in ``trail`` (one per ``record_trail`` call).
     """
@@ -76,6 +80,7 @@ class World:
             raise ValueError(f"wreck_policy must be one of {WRECK_POLICIES}, got {wreck_policy!r}")
         if not (isinstance(substep, int | float) and np.isfinite(substep) and substep > 0):
             raise ValueError(f"substep must be a finite number > 0 [s], got {substep!r}")
+        check_world_settings(scenario, float(substep), integrator)  # stability, tunnelling
         self.scenario = scenario
         self.n = n = scenario.n_vehicles
         self.h = float(substep)
@@ -271,6 +276,7 @@ class World:
         if not alive0.all():  # cars that stopped earlier stay frozen
             traj = np.where(alive0[None, :, None], traj, old_states[None])
             steer_traj = np.where(alive0[None, :], steer_traj, old_steer[None])
+        raise_if_nonphysical(self, traj, alive0)  # never score a diverged state
         corners = self._corners(traj.reshape(k_sub * n, 6)).reshape(k_sub, n, 4, 2)
         obstacle_index, out_of_bounds = self.obstacles.check(corners.reshape(k_sub * n, 4, 2))
         hit_obstacle = (obstacle_index >= 0).reshape(k_sub, n)

@@ -8,12 +8,37 @@ from dataclasses import asdict, dataclass
 from typing import Any
 
 from dsbp_env.config_dict import checked_config_dict
-from dsbp_env.errors import ConfigError
+from dsbp_env.errors import ConfigError, short_repr
 
 ACTION_TYPES: tuple[str, ...] = ("physical", "normalized")
 WRECK_POLICIES: tuple[str, ...] = ("remain", "remove")
 OBSERVATION_PART_NAMES: tuple[str, ...] = ("ego", "goal", "lidar", "neighbors")
 START_SPEEDS: tuple[str, ...] = ("nominal", "zero")
+
+
+# Accepted range [lo, hi] of every numeric field (units as in the field comments); the
+# minimums keep time steps away from denormals, the maximums bound memory and work.
+CONFIG_RANGES: dict[str, tuple[float, float]] = {
+    "control_period": (1e-3, 60.0),
+    "substep": (1e-4, 60.0),
+    "max_steps": (1, 10**7),
+    "start_jitter_xy": (0.0, 1e3),
+    "start_jitter_heading": (0.0, 2.0 * math.pi),
+    "lidar_beams": (1, 4096),
+    "lidar_fov": (1e-3, 2.0 * math.pi),
+    "lidar_range": (1e-2, 1e6),
+    "k_nearest": (0, 1000),
+    "reward_progress": (-1e9, 1e9),
+    "reward_goal": (-1e9, 1e9),
+    "reward_collision": (-1e9, 1e9),
+    "reward_time": (-1e9, 1e9),
+    "n_vehicles": (1, 1000),
+    "n_obstacles": (0, 10_000),
+    "render_width": (1, 8192),
+    "render_height": (1, 8192),
+    "trail_length": (1, 10**6),
+}
+MAX_SUBSTEPS = 10_000  # substeps per control step
 
 
 @dataclass(frozen=True)
@@ -22,7 +47,8 @@ class EnvConfig:
 
     The control period must be a whole multiple of the simulation substep: the action is held
     for ``control_period / substep`` substeps, and collisions and goals are checked after every
-    substep.
+    substep. Every numeric field must lie in its ``CONFIG_RANGES`` interval; a bad value of any
+    field raises :class:`~dsbp_env.errors.ConfigError` naming it.
     """
 
     # --- time and integration -------------------------------------------------------------
@@ -70,12 +96,17 @@ class EnvConfig:
         _check_int(self, "n_obstacles", minimum=0)
         for name in ("normalize_observations", "render_lidar"):
             if not isinstance(getattr(self, name), bool):
-                raise ConfigError(f"EnvConfig.{name} must be a bool, got {getattr(self, name)!r}")
+                raise ConfigError(
+                    f"EnvConfig.{name} must be a bool, got {short_repr(getattr(self, name))}"
+                )
+        _check_ranges(self)
         _check_choice(self, "action_type", ACTION_TYPES)
         _check_choice(self, "wreck_policy", WRECK_POLICIES)
         _check_choice(self, "start_speed", START_SPEEDS)
         if not isinstance(self.integrator, str):
-            raise ConfigError(f"EnvConfig.integrator must be a str, got {self.integrator!r}")
+            raise ConfigError(
+                f"EnvConfig.integrator must be a str, got {short_repr(self.integrator)}"
+            )
         ratio = self.control_period / self.substep
         if abs(ratio - round(ratio)) > 1e-9 * max(1.0, ratio) or round(ratio) < 1:
             raise ConfigError(
@@ -86,17 +117,19 @@ class EnvConfig:
         if isinstance(parts, str) or not isinstance(parts, tuple | list):
             raise ConfigError(
                 f"EnvConfig.observations must be a tuple of part names from "
-                f"{OBSERVATION_PART_NAMES}, got {parts!r}"
+                f"{OBSERVATION_PART_NAMES}, got {short_repr(parts)}"
             )
         object.__setattr__(self, "observations", tuple(parts))
         bad = [p for p in parts if p not in OBSERVATION_PART_NAMES]
         if bad:
             raise ConfigError(
-                f"EnvConfig.observations: unknown part(s) {bad}; valid: {OBSERVATION_PART_NAMES}"
+                f"EnvConfig.observations: unknown part(s) {short_repr(bad)}; valid: "
+                f"{OBSERVATION_PART_NAMES}"
             )
         if not parts or len(set(parts)) != len(parts):
             raise ConfigError(
-                f"EnvConfig.observations must name at least one part, each once, got {parts!r}"
+                "EnvConfig.observations must name at least one part, each once, got "
+                f"{short_repr(parts)}"
             )
 
     @property
@@ -120,12 +153,26 @@ class EnvConfig:
         return cls(**checked_config_dict(cls, data, where))
 
 
+def _check_ranges(cfg: EnvConfig) -> None:
+    for name, (lo, hi) in CONFIG_RANGES.items():
+        value = getattr(cfg, name)
+        if not lo <= value <= hi:
+            raise ConfigError(
+                f"EnvConfig.{name} must be in [{lo:g}, {hi:g}], got {short_repr(value)}"
+            )
+    if cfg.control_period / cfg.substep > MAX_SUBSTEPS + 0.5:
+        raise ConfigError(
+            f"EnvConfig.substep ({cfg.substep} s) gives more than {MAX_SUBSTEPS} substeps per "
+            f"control period ({cfg.control_period} s)"
+        )
+
+
 def _check_float(cfg: EnvConfig, name: str, *, nonnegative: bool = False) -> None:
     value = getattr(cfg, name)
     if isinstance(value, bool) or not isinstance(value, numbers.Real):
-        raise ConfigError(f"EnvConfig.{name} must be a number, got {value!r}")
+        raise ConfigError(f"EnvConfig.{name} must be a number, got {short_repr(value)}")
     if not math.isfinite(value) or (nonnegative and value < 0):
-        raise ConfigError(f"EnvConfig.{name} must be finite and >= 0, got {value!r}")
+        raise ConfigError(f"EnvConfig.{name} must be finite and >= 0, got {short_repr(value)}")
     object.__setattr__(cfg, name, float(value))
 
 
@@ -138,7 +185,7 @@ def _check_positive_float(cfg: EnvConfig, name: str) -> None:
 def _check_int(cfg: EnvConfig, name: str, *, minimum: int) -> None:
     value = getattr(cfg, name)
     if isinstance(value, bool) or not isinstance(value, numbers.Integral):
-        raise ConfigError(f"EnvConfig.{name} must be an int, got {value!r}")
+        raise ConfigError(f"EnvConfig.{name} must be an int, got {short_repr(value)}")
     if value < minimum:
         raise ConfigError(f"EnvConfig.{name} must be >= {minimum}, got {value}")
     object.__setattr__(cfg, name, int(value))
@@ -147,4 +194,4 @@ def _check_int(cfg: EnvConfig, name: str, *, minimum: int) -> None:
 def _check_choice(cfg: EnvConfig, name: str, choices: tuple[str, ...]) -> None:
     value = getattr(cfg, name)
     if value not in choices:
-        raise ConfigError(f"EnvConfig.{name} must be one of {choices}, got {value!r}")
+        raise ConfigError(f"EnvConfig.{name} must be one of {choices}, got {short_repr(value)}")

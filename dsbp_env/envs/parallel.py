@@ -46,6 +46,8 @@ from dsbp_env.envs.config import EnvConfig
 from dsbp_env.envs.observations import Limits, ObservationBuilder
 from dsbp_env.envs.rewards import REWARD_TERMS, reward_terms
 from dsbp_env.envs.scenario_source import ScenarioLike, ScenarioSource
+from dsbp_env.envs.seeds import checked_seed
+from dsbp_env.errors import ConfigError
 from dsbp_env.scenarios.scenario import Scenario
 
 AgentID = str
@@ -270,6 +272,7 @@ class DSBPParallelEnv(ParallelEnv[AgentID, np.ndarray, np.ndarray]):
         self, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[dict[AgentID, np.ndarray], dict[AgentID, dict[str, Any]]]:
         """Start an episode; ``seed`` re-seeds ``np_random`` (options are accepted, unused)."""
+        seed = checked_seed(seed)  # NumPy integers too
         if seed is not None or self.np_random is None:
             self.np_random, self.np_random_seed = seeding.np_random(seed)
         rng = self.np_random
@@ -570,7 +573,9 @@ def _make_config(config: EnvConfig | Mapping[str, Any] | None, overrides: dict[s
     elif isinstance(config, Mapping):
         base = dict(config)
     else:
-        raise TypeError(f"config must be an EnvConfig, a dict or None, got {type(config).__name__}")
+        raise ConfigError(
+            f"config must be an EnvConfig, a dict or None, got {type(config).__name__}"
+        )
     return EnvConfig.from_dict({**base, **overrides})
 
 

@@ -20,6 +20,7 @@ import numpy as np
 from dsbp_env.envs.config import EnvConfig
 from dsbp_env.envs.parallel import DSBPParallelEnv
 from dsbp_env.envs.scenario_source import ScenarioLike
+from dsbp_env.envs.seeds import checked_seed
 
 AGENT = "car_0"
 
@@ -132,7 +133,7 @@ class SingleCarEnv(gymnasium.Env[np.ndarray, np.ndarray]):
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[np.ndarray, dict[str, Any]]:
         """Start an episode; ``seed`` re-seeds ``np_random`` (shared with the inner env)."""
-        super().reset(seed=seed)
+        super().reset(seed=checked_seed(seed))  # NumPy integers too
         self._env.np_random = self.np_random  # one generator for the whole env
         obs, infos = self._env.reset(options=options)
         return obs[AGENT], infos[AGENT]

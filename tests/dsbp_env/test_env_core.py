@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import numpy as np
 import pytest
@@ -11,7 +12,7 @@ from env_scenarios import car, scenario
 import dsbp_env
 from dsbp_env.core import World
 from dsbp_env.core.group_dynamics import GroupDynamics
-from dsbp_env.integrators import INTEGRATORS, get_integrator
+from dsbp_env.integrators import INTEGRATORS, get_integrator, max_stable_substep
 from dsbp_env.scenarios.scenario import VehicleSpec
 from dsbp_env.vehicle import VehicleParams, bicycle_dynamics
 
@@ -56,7 +57,10 @@ def test_world_matches_a_reference_rk4_loop():
 
 @pytest.mark.parametrize("name", INTEGRATORS)
 def test_every_integrator_drives_the_env(name):
-    env = dsbp_env.parallel_env("intersection", integrator=name, max_steps=30)
+    # at a substep within the method's speed-range stability limit (ab4, euler: below 0.05 s)
+    n_sub = max(2, math.ceil(0.1 / min(max_stable_substep(name), 0.1)))
+    env = dsbp_env.parallel_env("intersection", integrator=name, max_steps=30,
+                                substep=0.1 / n_sub)
     obs, _ = env.reset(seed=0)
     rng = np.random.default_rng(0)
     while env.agents:
@@ -79,7 +83,7 @@ def test_integrators_agree_on_a_smooth_turn():
 
 
 def test_cars_with_different_params_are_integrated_with_their_own():
-    light = dataclasses.replace(VehicleParams(), mass=900.0, length=3.5, width=1.6)
+    light = dataclasses.replace(VehicleParams(), mass=1200.0, length=3.5, width=1.6)
     a = VehicleSpec(start=(20.0, 20.0, 0.0), goal=(190.0, 20.0), params=light)
     b = VehicleSpec(start=(20.0, 70.0, 0.0), goal=(190.0, 70.0))
     both = World(scenario(a, b))

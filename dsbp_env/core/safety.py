@@ -1,0 +1,164 @@
+"""Settings the physics core refuses, and the non-physical-state check it runs after a step.
+
+Two construction-time rules (a :class:`~dsbp_env.errors.ConfigError` names the setting, the
+car and the limit):
+
+* **Stability.** The fixed substep ``h`` must not exceed
+  :func:`dsbp_env.integrators.max_stable_substep` of the integrator for each car's
+  ``VehicleParams`` (linear stability of the lateral dynamics at every speed
+  ``0 .. max_speed`` and steer ``|delta| <= max_steer``). The A-stable implicit methods have
+  no limit.
+* **Tunnelling.** Collisions are checked once per substep, so a car could jump over a thin
+  obstacle or another car between two checks. It can only do so if, along its direction of
+  travel, it moves further than its own extent plus the other body's. The core therefore
+  requires, with ``TUNNELLING_FRACTION`` = 0.75 as safety margin and ``W`` the footprint
+  width (its smallest extent in any direction) and ``v`` the car's ``max_speed``:
+
+  - car vs obstacle: ``v h <= TUNNELLING_FRACTION (W + w_min)``, where ``w_min`` is the
+    thinnest obstacle's width (the smallest caliper width over the convex pieces the
+    collision check uses; for a convex obstacle, its minimum width);
+  - car vs car: ``(v_i + v_j) h <= TUNNELLING_FRACTION (W_i + W_j)`` for every pair.
+
+  Grazing a corner between two checks (a contact shorter than one substep) is not excluded.
+
+At run time :func:`nonphysical_mask` flags cars whose state is non-finite or whose speed
+exceeds ``NONPHYSICAL_SPEED_FACTOR`` × ``max_speed``; ``World.step`` calls
+:func:`raise_if_nonphysical` on each step's trajectory before any collision, goal or reward is
+computed from it, so the parallel environment raises a
+:class:`~dsbp_env.errors.NonPhysicalStateError` (a batched environment can use the mask to
+truncate single worlds instead).
+"""
+
+from __future__ import annotations
+
+import math
+from functools import lru_cache
+from typing import TYPE_CHECKING
+
+import numpy as np
+from numpy.typing import NDArray
+
+from dsbp_env.errors import ConfigError, NonPhysicalStateError
+from dsbp_env.geometry.convex import convex_pieces
+from dsbp_env.geometry.segments import obstacle_polygon
+from dsbp_env.integrators import INTEGRATORS, speed_range_limit
+from dsbp_env.scenarios.scenario import Scenario
+
+if TYPE_CHECKING:
+    from dsbp_env.core.world import World
+
+TUNNELLING_FRACTION = 0.75
+NONPHYSICAL_SPEED_FACTOR = 2.0
+
+
+def check_stability(scenario: Scenario, substep: float, integrator: str) -> None:
+    """Refuse an integrator/substep combination that is unstable for some car."""
+    if integrator not in INTEGRATORS:
+        raise ConfigError(f"integrator: unknown integrator {integrator!r}; valid names: "
+                          f"{', '.join(INTEGRATORS)}")
+    seen = set()
+    for k, spec in enumerate(scenario.vehicles):
+        if spec.params in seen:
+            continue
+        seen.add(spec.params)
+        lim = speed_range_limit(integrator, spec.params)
+        if substep > lim.substep:
+            raise ConfigError(
+                f"substep: integrator {integrator!r} is unstable at substep {substep:g} s for "
+                f"vehicles[{k}] (speeds 0-{spec.params.max_speed:g} m/s): its largest stable "
+                f"substep is {lim.substep:.4g} s (binding at {lim.speed:.2f} m/s); use a smaller "
+                "substep or an A-stable integrator ('backward_euler', 'trapezoidal')"
+            )
+
+
+def _caliper_width(poly: NDArray[np.float64]) -> float:
+    """Minimum width of a convex polygon ``(M, 2)``: min over edges of the farthest vertex."""
+    edge = np.roll(poly, -1, axis=0) - poly
+    normal = np.stack((-edge[:, 1], edge[:, 0]), axis=1)
+    normal /= np.maximum(np.linalg.norm(normal, axis=1, keepdims=True), 1e-300)
+    proj = poly @ normal.T  # (vertices, edges)
+    return float((proj.max(axis=0) - proj.min(axis=0)).min())
+
+
+@lru_cache(maxsize=256)
+def thinnest_obstacle_width(obstacles: tuple[tuple[tuple[float, float], ...], ...]) -> float:
+    """The smallest caliper width [m] over the convex pieces of ``obstacles`` (inf if none)."""
+    widths = [
+        _caliper_width(piece)
+        for i, coords in enumerate(obstacles)
+        for piece in convex_pieces(_ccw(obstacle_polygon(coords, f"obstacles[{i}]")))
+    ]
+    return min(widths, default=math.inf)
+
+
+def _ccw(poly: NDArray[np.float64]) -> NDArray[np.float64]:
+    nxt = np.roll(poly, -1, axis=0)
+    area2 = float(np.sum(poly[:, 0] * nxt[:, 1] - nxt[:, 0] * poly[:, 1]))
+    return poly if area2 > 0.0 else poly[::-1].copy()
+
+
+def check_tunnelling(scenario: Scenario, substep: float) -> None:
+    """Refuse a substep at which a car could pass through an obstacle or a car unchecked."""
+    speed = np.array([v.params.max_speed for v in scenario.vehicles])
+    width = np.array([min(v.params.width, v.params.length) for v in scenario.vehicles])
+    travel = speed * substep
+    w_min = thinnest_obstacle_width(scenario.obstacles)
+    bad = travel > TUNNELLING_FRACTION * (width + w_min)
+    if bad.any():
+        k = int(np.argmax(bad))
+        raise ConfigError(
+            f"substep: at substep {substep:g} s vehicles[{k}] moves up to {travel[k]:.3g} m per "
+            f"collision check (max_speed {speed[k]:g} m/s), more than {TUNNELLING_FRACTION} x "
+            f"(its width {width[k]:g} m + the thinnest obstacle's {w_min:.3g} m): it could pass "
+            f"through the obstacle; use a substep <= "
+            f"{TUNNELLING_FRACTION * (width[k] + w_min) / speed[k]:.3g} s"
+        )
+    pair = (travel[:, None] + travel[None, :]) > TUNNELLING_FRACTION * (width[:, None]
+                                                                         + width[None, :])
+    np.fill_diagonal(pair, False)
+    if pair.any():
+        i, j = (int(a) for a in np.argwhere(pair)[0])
+        limit = TUNNELLING_FRACTION * (width[i] + width[j]) / (speed[i] + speed[j])
+        raise ConfigError(
+            f"substep: at substep {substep:g} s vehicles[{i}] and vehicles[{j}] close in by up "
+            f"to {travel[i] + travel[j]:.3g} m per collision check, more than "
+            f"{TUNNELLING_FRACTION} x their widths ({width[i]:g} + {width[j]:g} m): they could "
+            f"pass through each other; use a substep <= {limit:.3g} s"
+        )
+
+
+def check_world_settings(scenario: Scenario, substep: float, integrator: str) -> None:
+    """Both construction-time rules (stability, then tunnelling)."""
+    check_stability(scenario, substep, integrator)
+    check_tunnelling(scenario, substep)
+
+
+def nonphysical_mask(states: NDArray[np.float64], max_speed: NDArray[np.float64]
+                     ) -> NDArray[np.bool_]:
+    """Per car ``(N,)``: a non-finite state, or a speed above ``NONPHYSICAL_SPEED_FACTOR`` ×
+    ``max_speed`` [m/s] at any substep (states ``(N, 6)`` or a trajectory ``(K, N, 6)``,
+    max_speed ``(N,)``)."""
+    x = states.reshape(-1, *states.shape[-2:])
+    with np.errstate(over="ignore", invalid="ignore"):
+        speed = np.hypot(x[..., 3], x[..., 4])
+        bad = ~np.isfinite(x).all(axis=-1) | ~(speed <= NONPHYSICAL_SPEED_FACTOR * max_speed)
+    return bad.any(axis=0)
+
+
+def raise_if_nonphysical(world: World, traj: NDArray[np.float64], cars: NDArray[np.bool_]
+                         ) -> None:
+    """Raise :class:`NonPhysicalStateError` if a car in the mask ``cars`` is non-physical in
+    the trajectory ``traj (K, N, 6)`` of ``world``'s next step (before it is scored)."""
+    bad = nonphysical_mask(traj, world.max_speed) & cars
+    if not bad.any():
+        return
+    idx = [int(i) for i in np.flatnonzero(bad)]
+    with np.errstate(over="ignore", invalid="ignore"):
+        speed = np.hypot(traj[:, idx, 3], traj[:, idx, 4])
+    peak = np.where(np.isnan(speed), np.inf, speed).max(axis=0)
+    raise NonPhysicalStateError(
+        f"non-physical state within {len(traj)} substep(s) after t = {world.time:.3f} s for "
+        f"car(s) {idx}: peak speed {np.array2string(peak, precision=4)} m/s (max_speed "
+        f"{np.array2string(world.max_speed[idx], precision=4)} m/s) or non-finite values; "
+        f"integrator {world.integrator_name!r} at substep {world.h:g} s is unsuitable here"
+    )

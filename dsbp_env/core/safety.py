@@ -32,7 +32,7 @@ truncate single worlds instead).
 from __future__ import annotations
 
 import math
-from functools import lru_cache
+from collections.abc import Sequence
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -40,7 +40,6 @@ from numpy.typing import NDArray
 
 from dsbp_env.errors import ConfigError, NonPhysicalStateError
 from dsbp_env.geometry.convex import convex_pieces
-from dsbp_env.geometry.segments import obstacle_polygon
 from dsbp_env.integrators import INTEGRATORS, speed_range_limit
 from dsbp_env.scenarios.scenario import Scenario
 
@@ -80,29 +79,22 @@ def _caliper_width(poly: NDArray[np.float64]) -> float:
     return float((proj.max(axis=0) - proj.min(axis=0)).min())
 
 
-@lru_cache(maxsize=256)
-def thinnest_obstacle_width(obstacles: tuple[tuple[tuple[float, float], ...], ...]) -> float:
-    """The smallest caliper width [m] over the convex pieces of ``obstacles`` (inf if none)."""
-    widths = [
-        _caliper_width(piece)
-        for i, coords in enumerate(obstacles)
-        for piece in convex_pieces(_ccw(obstacle_polygon(coords, f"obstacles[{i}]")))
-    ]
-    return min(widths, default=math.inf)
+def thinnest_obstacle_width(polygons: Sequence[NDArray[np.float64]]) -> float:
+    """The smallest caliper width [m] over the convex pieces of ``polygons`` (inf if none).
+
+    ``polygons`` are checked, counter-clockwise ``(M, 2)`` arrays (``ObstacleSet.polygons``).
+    """
+    return min((_caliper_width(piece) for p in polygons for piece in convex_pieces(p)),
+               default=math.inf)
 
 
-def _ccw(poly: NDArray[np.float64]) -> NDArray[np.float64]:
-    nxt = np.roll(poly, -1, axis=0)
-    area2 = float(np.sum(poly[:, 0] * nxt[:, 1] - nxt[:, 0] * poly[:, 1]))
-    return poly if area2 > 0.0 else poly[::-1].copy()
-
-
-def check_tunnelling(scenario: Scenario, substep: float) -> None:
+def check_tunnelling(scenario: Scenario, substep: float,
+                     polygons: Sequence[NDArray[np.float64]]) -> None:
     """Refuse a substep at which a car could pass through an obstacle or a car unchecked."""
     speed = np.array([v.params.max_speed for v in scenario.vehicles])
     width = np.array([min(v.params.width, v.params.length) for v in scenario.vehicles])
     travel = speed * substep
-    w_min = thinnest_obstacle_width(scenario.obstacles)
+    w_min = thinnest_obstacle_width(polygons)
     bad = travel > TUNNELLING_FRACTION * (width + w_min)
     if bad.any():
         k = int(np.argmax(bad))
@@ -127,10 +119,12 @@ def check_tunnelling(scenario: Scenario, substep: float) -> None:
         )
 
 
-def check_world_settings(scenario: Scenario, substep: float, integrator: str) -> None:
-    """Both construction-time rules (stability, then tunnelling)."""
+def check_world_settings(scenario: Scenario, substep: float, integrator: str,
+                         polygons: Sequence[NDArray[np.float64]]) -> None:
+    """Both construction-time rules (stability, then tunnelling); ``polygons`` are the checked
+    counter-clockwise obstacles (``ObstacleSet.polygons``)."""
     check_stability(scenario, substep, integrator)
-    check_tunnelling(scenario, substep)
+    check_tunnelling(scenario, substep, polygons)
 
 
 def nonphysical_mask(states: NDArray[np.float64], max_speed: NDArray[np.float64]

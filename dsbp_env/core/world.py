@@ -80,7 +80,6 @@ class World:
             raise ValueError(f"wreck_policy must be one of {WRECK_POLICIES}, got {wreck_policy!r}")
         if not (isinstance(substep, int | float) and np.isfinite(substep) and substep > 0):
             raise ValueError(f"substep must be a finite number > 0 [s], got {substep!r}")
-        check_world_settings(scenario, float(substep), integrator)  # stability, tunnelling
         self.scenario = scenario
         self.n = n = scenario.n_vehicles
         self.h = float(substep)
@@ -88,6 +87,7 @@ class World:
         self.wreck_policy = wreck_policy
         self._wrecks_remain = wreck_policy == "remain"
         self.obstacles = ObstacleSet(scenario.obstacle_arrays(), scenario.bounds)
+        check_world_settings(scenario, self.h, integrator, self.obstacles.polygons)
 
         specs = scenario.vehicles
         params: list[VehicleParams] = [v.params for v in specs]

@@ -9,6 +9,7 @@ from env_scenarios import box, car, scenario
 import dsbp_env
 from dsbp_env.core import safety, world
 from dsbp_env.errors import ConfigError, NonPhysicalStateError
+from dsbp_env.geometry.collision import ObstacleSet
 from dsbp_env.integrators import max_stable_substep
 from dsbp_env.scenarios.scenario import VehicleSpec
 from dsbp_env.vehicle import VehicleParams
@@ -91,10 +92,14 @@ def test_builtin_scenarios_pass_at_the_defaults() -> None:
 
 
 def test_thinnest_obstacle_width() -> None:
-    assert safety.thinnest_obstacle_width((box(0, 0, 3, 0.2),)) == pytest.approx(0.2)
+    def width(*polys) -> float:
+        return safety.thinnest_obstacle_width(ObstacleSet([np.array(p) for p in polys],
+                                                          (-50, -50, 50, 50)).polygons)
+
+    assert width(box(0, 0, 3, 0.2), box(5, 5, 9, 9)) == pytest.approx(0.2)
     l_shape = ((0, 0), (10, 0), (10, 0.5), (0.5, 0.5), (0.5, 10), (0, 10))  # 0.5 m thin arms
-    assert safety.thinnest_obstacle_width((l_shape,)) <= 0.5 + 1e-12
-    assert safety.thinnest_obstacle_width(()) == np.inf
+    assert width(l_shape) <= 0.5 + 1e-12
+    assert width() == np.inf
 
 
 @pytest.mark.parametrize("poke", [(3, 1e3), (4, np.inf), (0, np.nan)])

@@ -171,9 +171,14 @@ def _check_float(cfg: EnvConfig, name: str, *, nonnegative: bool = False) -> Non
     value = getattr(cfg, name)
     if isinstance(value, bool) or not isinstance(value, numbers.Real):
         raise ConfigError(f"EnvConfig.{name} must be a number, got {short_repr(value)}")
-    if not math.isfinite(value) or (nonnegative and value < 0):
-        raise ConfigError(f"EnvConfig.{name} must be finite and >= 0, got {short_repr(value)}")
-    object.__setattr__(cfg, name, float(value))
+    try:
+        as_float = float(value)
+    except OverflowError:  # an int beyond the float range
+        as_float = math.inf
+    if not math.isfinite(as_float) or (nonnegative and as_float < 0):
+        raise ConfigError(f"EnvConfig.{name} must be finite{' and >= 0' if nonnegative else ''}, "
+                          f"got {short_repr(value)}")
+    object.__setattr__(cfg, name, as_float)
 
 
 def _check_positive_float(cfg: EnvConfig, name: str) -> None:

@@ -68,9 +68,14 @@ def test_binding_speed_is_in_the_blend_band() -> None:
 
 
 def test_default_limits() -> None:
-    assert 0.05 < max_stable_substep("rk4") < 0.06  # the default 0.05 s substep is stable
-    assert max_stable_substep("ab4") < 0.01  # ab4 at 0.05 s is not
-    assert max_stable_substep("euler") < 0.05
+    # the README's figures
+    quoted = {"euler": 0.0411, "rk3": 0.0517, "rk4": 0.0573, "rk6": 0.0587, "dopri5": 0.0680,
+              "ab4": 0.0062}
+    for method, value in quoted.items():
+        assert max_stable_substep(method) == pytest.approx(value, abs=6e-5), method
+    assert speed_range_limit("rk4").speed == pytest.approx(2.51, abs=0.01)
+    assert max_stable_substep("rk4", VehicleParams(mass=900.0)) == pytest.approx(0.0425, abs=1e-4)
+    assert max_stable_substep("rk4") > 0.05  # the default substep is stable
 
 
 @pytest.mark.parametrize("method", ["backward_euler", "trapezoidal"])

@@ -7,6 +7,7 @@ import pytest
 from env_scenarios import box, car, scenario
 
 import dsbp_env
+from dsbp_env import collision_name
 from dsbp_env.core import safety, world
 from dsbp_env.errors import ConfigError, NonPhysicalStateError
 from dsbp_env.geometry.collision import ObstacleSet
@@ -63,12 +64,12 @@ def test_small_fast_car_would_tunnel_and_is_refused(monkeypatch: pytest.MonkeyPa
         dsbp_env.parallel_env(_thin_wall())
     # what the rule prevents: without it the car drives through the wall to its goal
     monkeypatch.setattr(world, "check_world_settings", lambda *a: None)
-    info = _drive(dsbp_env.parallel_env(_thin_wall()))
-    assert info["goal_reached"] and info["collision"] is None
+    info = _drive(dsbp_env.parallel_env(_thin_wall(), action_type="physical"))
+    assert info["goal_reached"] and collision_name(info["collision"]) == "none"
     monkeypatch.undo()
     # at a substep the rule allows, the crash is seen
-    info = _drive(dsbp_env.parallel_env(_thin_wall(), substep=0.025))
-    assert info["collision"] == "obstacle"
+    info = _drive(dsbp_env.parallel_env(_thin_wall(), substep=0.025, action_type="physical"))
+    assert collision_name(info["collision"]) == "obstacle"
 
 
 def test_default_car_with_one_substep_per_control_step_is_refused() -> None:

@@ -152,10 +152,10 @@ def test_fuzz_a_start_that_validates_does_not_crash_at_rest(
         COUNTS["starts rejected"] += 1
         _check_message(exc, "vehicle", "bound")
         return
-    env = dsbp_env.parallel_env(sc, start_speed="zero")
+    env = dsbp_env.parallel_env(sc, start_speed="zero", action_type="physical")
     env.reset(seed=0)
     *_, infos = env.step({a: np.zeros(2, dtype=np.float32) for a in env.agents})
-    assert all(info["collision"] is None for info in infos.values()), infos
+    assert all(info["collision"] == 0 for info in infos.values()), infos
 
 
 CONFIG_KEYS = [*EnvConfig().to_dict(), "substeps", "lidar_beam"]
@@ -209,7 +209,7 @@ def test_fuzz_env_settings_build_and_run_or_refuse(
     try:
         sc = scenario_from_dict(doc)
         env = dsbp_env.parallel_env(sc, substep=substep, control_period=substep * k,
-                                    integrator=integrator, max_steps=15)
+                                    integrator=integrator, max_steps=15, action_type="physical")
     except (ScenarioError, ConfigError) as exc:
         COUNTS["env settings refused"] += 1
         _check_message(exc)

@@ -9,6 +9,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from dsbp_env.envs.config import EnvConfig
+from dsbp_env.errors import ScenarioError
 from dsbp_env.scenarios.scenario import Scenario
 from dsbp_env.scenarios.validation import validate_scenario
 
@@ -49,7 +50,7 @@ class ScenarioSource:
         elif callable(scenario):
             self.factory = scenario
         else:
-            raise TypeError(
+            raise ScenarioError(
                 "scenario must be a built-in name, 'procedural', a path to a .json file, a "
                 f"Scenario or a callable rng -> Scenario, got {type(scenario).__name__}"
             )
@@ -72,7 +73,7 @@ class ScenarioSource:
         scenario = self._call(rng)
         n = self.template.n_vehicles
         if scenario.n_vehicles != n:
-            raise ValueError(
+            raise ScenarioError(
                 f"scenario factory {self.name!r} returned {scenario.n_vehicles} cars, but the "
                 f"env's possible_agents are fixed at {n}; return the same number every time"
             )
@@ -82,7 +83,7 @@ class ScenarioSource:
         assert self.factory is not None
         scenario = self.factory(rng)
         if not isinstance(scenario, Scenario):
-            raise TypeError(
+            raise ScenarioError(
                 f"scenario factory must return a dsbp_env.Scenario, got {type(scenario).__name__}"
             )
         return scenario

@@ -8,6 +8,7 @@ from env_scenarios import car, head_on_scenario, scenario, wreck_scenario
 
 import dsbp_env
 from dsbp_env.envs.config import EnvConfig
+from dsbp_env.errors import ScenarioError
 
 
 @pytest.fixture
@@ -86,10 +87,12 @@ def test_bad_integrator_name():
 
 
 def test_bad_scenario_name_propagates_a_clear_error():
-    with pytest.raises(ValueError, match="unknown scenario 'crossroads'"):
+    with pytest.raises(ScenarioError, match="unknown scenario 'crossroads'"):
         dsbp_env.parallel_env("crossroads")
-    with pytest.raises(TypeError, match="scenario must be"):
+    with pytest.raises(ScenarioError, match="scenario must be"):
         dsbp_env.parallel_env(42)
+    with pytest.raises(ScenarioError, match="factory must return a dsbp_env"):
+        dsbp_env.parallel_env(lambda rng: "maze")
 
 
 def test_factory_must_keep_the_number_of_cars():
@@ -101,7 +104,7 @@ def test_factory_must_keep_the_number_of_cars():
         return scenario(*[car(10.0, 20.0 + 30 * i) for i in range(n)])
 
     env = dsbp_env.parallel_env(factory)
-    with pytest.raises(ValueError, match="returned 2 cars"):
+    with pytest.raises(ScenarioError, match="returned 2 cars"):
         env.reset(seed=0)
 
 

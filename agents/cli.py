@@ -64,6 +64,21 @@ def command_name(args: argparse.Namespace) -> str:
     return " ".join(["dsbp", *(p for p in parts if p)])
 
 
+_GROUPS = ("scenarios", "experiments")  # commands with subcommands
+
+
+def name_from_argv(argv: Sequence[str]) -> str:
+    """``dsbp COMMAND [SUBCOMMAND]`` read from the raw arguments (before they are parsed)."""
+    parts = ["dsbp"]
+    for arg in argv[:2]:
+        if arg.startswith("-"):
+            break
+        parts.append(arg)
+        if arg not in _GROUPS:
+            break
+    return " ".join(parts)
+
+
 def _fail(name: str, message: str, code: int) -> int:
     print(f"{name}: {one_line(message)}", file=sys.stderr)
     return code
@@ -103,12 +118,13 @@ def run_command(args: argparse.Namespace) -> int:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the ``dsbp`` command line; returns the process exit code (``EXIT_CODES``)."""
+    argv = list(sys.argv[1:] if argv is None else argv)
     try:
         args = build_parser().parse_args(argv)
     except SystemExit as exc:  # --help, or a usage error (already printed, one line)
         return exc.code if isinstance(exc.code, int) else EXIT_BAD_INPUT
     except KeyboardInterrupt:  # while the parser was being built
-        return _fail("dsbp", "interrupted", EXIT_INTERRUPTED)
+        return _fail(name_from_argv(argv), "interrupted", EXIT_INTERRUPTED)
     return run_command(args)
 
 

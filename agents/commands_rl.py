@@ -44,11 +44,11 @@ def read_config_file(path: str) -> dict[str, Any]:
     if not file.is_file():
         kind = "a directory" if file.is_dir() else "missing" if not file.exists() else (
             "not a regular file")
-        raise ValueError(f"--config {short(path)}: {kind}; give a JSON file")
-    values = parse_json_object(file.read_text(encoding="utf-8"), f"--config {short(path)}")
+        raise ValueError(f"--config {path!r}: {kind}; give a JSON file")
+    values = parse_json_object(file.read_text(encoding="utf-8"), f"--config {path!r}")
     values = values.get("train_config", values)  # accept a model's config JSON too
     if not isinstance(values, dict):
-        raise ValueError(f"--config {short(path)}: train_config must be a JSON object")
+        raise ValueError(f"--config {path!r}: train_config must be a JSON object")
     return values
 
 

@@ -34,7 +34,7 @@ CONFIG_RANGES: dict[str, tuple[float, float]] = {
     "reward_collision": (-1e9, 1e9),
     "reward_time": (-1e9, 1e9),
     "n_vehicles": (1, 1000),
-    "n_obstacles": (0, 10_000),
+    "n_obstacles": (0, 2000),
     "render_width": (1, 8192),
     "render_height": (1, 8192),
     "trail_length": (1, 10**6),

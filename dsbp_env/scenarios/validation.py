@@ -13,7 +13,8 @@ Two stages:
    predicates where the environment has one: simple polygons with an area and at most
    ``MAX_OBSTACLE_VERTICES`` vertices, start footprints (``length`` × ``width`` rectangle)
    strictly inside the bounds and clear of every obstacle and of each other, goal centres
-   inside the bounds and outside every obstacle. Coordinates are within ``+-MAX_COORDINATE``.
+   inside the bounds and outside every obstacle. Coordinates are within ``+-MAX_COORDINATE``;
+   at most ``MAX_OBSTACLES`` obstacles and ``MAX_VEHICLES`` cars.
 
 :func:`validate_scenario` runs both on a ``Scenario`` object built by hand.
 """
@@ -26,6 +27,7 @@ from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
+import shapely
 from numpy.typing import NDArray
 from shapely.geometry import Point as ShapelyPoint
 from shapely.geometry import Polygon as ShapelyPolygon
@@ -42,6 +44,8 @@ SCENARIO_KEYS_OPTIONAL: tuple[str, ...] = ("description",)
 VEHICLE_KEYS_REQUIRED: tuple[str, ...] = ("start", "goal")
 VEHICLE_KEYS_OPTIONAL: tuple[str, ...] = ("goal_radius", "speed", "priority", "params")
 
+MAX_OBSTACLES = 2000  # obstacles per scenario (the collision tables grow with it)
+MAX_VEHICLES = 1000  # cars per scenario
 MAX_COORDINATE = 1e6  # |x|, |y| limit of bounds, vertices, starts, goals [m] (and headings)
 MAX_PRIORITY = 2**31 - 1  # |priority| limit
 
@@ -222,12 +226,17 @@ def parse_scenario_data(data: Any, *, default_name: str | None = None) -> Scenar
     name = _string(d["name"], "name", allow_empty=False)
     description = _string(d.get("description", ""), "description", allow_empty=True)
     bounds = _bounds(d["bounds"], "bounds")
-    obstacles = tuple(
-        _polygon(p, f"obstacles[{i}]") for i, p in enumerate(_sequence(d["obstacles"], "obstacles"))
-    )
+    obstacles_raw = _sequence(d["obstacles"], "obstacles")
+    if len(obstacles_raw) > MAX_OBSTACLES:
+        raise ScenarioError(f"obstacles: {len(obstacles_raw)} obstacles; at most "
+                            f"{MAX_OBSTACLES} are allowed")
+    obstacles = tuple(_polygon(p, f"obstacles[{i}]") for i, p in enumerate(obstacles_raw))
     vehicles_raw = _sequence(d["vehicles"], "vehicles")
     if len(vehicles_raw) == 0:
         raise ScenarioError("vehicles: a scenario needs at least one vehicle")
+    if len(vehicles_raw) > MAX_VEHICLES:
+        raise ScenarioError(f"vehicles: {len(vehicles_raw)} vehicles; at most {MAX_VEHICLES} "
+                            "are allowed")
     vehicles = tuple(_vehicle(v, f"vehicles[{i}]") for i, v in enumerate(vehicles_raw))
     return Scenario(
         name=name, bounds=bounds, obstacles=obstacles, vehicles=vehicles, description=description
@@ -253,10 +262,19 @@ def _obstacle_polygons(scenario: Scenario) -> list[ShapelyPolygon]:
     return polys
 
 
-def _check_start(scenario: Scenario, k: int, polys: list[ShapelyPolygon],
-                 footprints: list[ShapelyPolygon]) -> ShapelyPolygon:
-    """A start footprint strictly inside the bounds (the env's boundary rule), clear of the
-    obstacles and of the earlier starts; returns the footprint."""
+def _first_hit(tree: shapely.STRtree, geom: shapely.Geometry, predicate: str,
+               below: int | None = None) -> int | None:
+    """Lowest index of a tree geometry meeting ``geom`` (only indices < ``below``), or None."""
+    hits = tree.query(geom, predicate=predicate)
+    if below is not None:
+        hits = hits[hits < below]
+    return int(hits.min()) if hits.size else None
+
+
+def _check_start(scenario: Scenario, k: int, obstacles: shapely.STRtree,
+                 footprints: shapely.STRtree) -> None:
+    """Start ``k`` strictly inside the bounds (the env's boundary rule), clear of the obstacles
+    and of the earlier starts."""
     spec, where = scenario.vehicles[k], f"vehicles[{k}]"
     if rects_out_of_bounds(start_corners(spec), scenario.bounds)[0]:
         raise ScenarioError(
@@ -264,19 +282,16 @@ def _check_start(scenario: Scenario, k: int, polys: list[ShapelyPolygon],
             f"{list(spec.start)}) is not strictly inside the bounds {list(scenario.bounds)} "
             "(touching the boundary is a crash)"
         )
-    fp = start_footprint(spec)
-    for i, poly in enumerate(polys):
-        if fp.intersects(poly):
-            raise ScenarioError(f"{where}.start: car footprint intersects obstacle {i}")
-    for j, other in enumerate(footprints):
-        if fp.intersects(other):
-            raise ScenarioError(
-                f"{where}.start: car footprint overlaps the start footprint of vehicles[{j}]"
-            )
-    return fp
+    fp = footprints.geometries[k]
+    if (i := _first_hit(obstacles, fp, "intersects")) is not None:
+        raise ScenarioError(f"{where}.start: car footprint intersects obstacle {i}")
+    if (j := _first_hit(footprints, fp, "intersects", below=k)) is not None:
+        raise ScenarioError(
+            f"{where}.start: car footprint overlaps the start footprint of vehicles[{j}]"
+        )
 
 
-def _check_goal(scenario: Scenario, k: int, polys: list[ShapelyPolygon]) -> None:
+def _check_goal(scenario: Scenario, k: int, obstacles: shapely.STRtree) -> None:
     spec, where = scenario.vehicles[k], f"vehicles[{k}]"
     x0, y0, x1, y1 = scenario.bounds
     gx, gy = spec.goal
@@ -284,10 +299,8 @@ def _check_goal(scenario: Scenario, k: int, polys: list[ShapelyPolygon]) -> None
         raise ScenarioError(
             f"{where}.goal: {list(spec.goal)} is not inside the bounds {list(scenario.bounds)}"
         )
-    goal_pt = ShapelyPoint(gx, gy)
-    for i, poly in enumerate(polys):
-        if poly.covers(goal_pt):
-            raise ScenarioError(f"{where}.goal: {list(spec.goal)} is inside obstacle {i}")
+    if (i := _first_hit(obstacles, ShapelyPoint(gx, gy), "covered_by")) is not None:
+        raise ScenarioError(f"{where}.goal: {list(spec.goal)} is inside obstacle {i}")
 
 
 def check_scenario_geometry(scenario: Scenario) -> None:
@@ -296,13 +309,14 @@ def check_scenario_geometry(scenario: Scenario) -> None:
     Obstacles use the environment's own polygon predicate
     (:func:`dsbp_env.geometry.segments.obstacle_polygon`) and starts its boundary rule
     (:func:`dsbp_env.geometry.collision.rects_out_of_bounds`), so a scenario that validates
-    builds an environment and does not crash at the first substep by construction.
+    builds an environment and does not crash at the first substep by construction. Overlaps
+    are found with R-trees (O(n log n) in the numbers of cars and obstacles).
     """
-    polys = _obstacle_polygons(scenario)
-    footprints: list[ShapelyPolygon] = []
+    obstacles = shapely.STRtree(_obstacle_polygons(scenario))
+    footprints = shapely.STRtree([start_footprint(v) for v in scenario.vehicles])
     for k in range(scenario.n_vehicles):
-        footprints.append(_check_start(scenario, k, polys, footprints))
-        _check_goal(scenario, k, polys)
+        _check_start(scenario, k, obstacles, footprints)
+        _check_goal(scenario, k, obstacles)
 
 
 def validate_scenario(scenario: Scenario) -> Scenario:

@@ -137,3 +137,14 @@ def test_huge_polygon_is_refused_quickly_with_little_memory() -> None:
     _raises(_with(obstacles=[bad]), "obstacles[0]", "not simple")
     scenario_from_dict(_with(obstacles=[_ring(1000, wiggle=1.0)]))  # a star at the cap is valid
     assert resource.getrusage(resource.RUSAGE_SELF).ru_maxrss - before < 200_000  # kB
+
+
+def test_many_cars_and_obstacles_validate_in_n_log_n_or_are_capped() -> None:
+    cars = [{"start": [10.0 + 8 * (i % 100), 10.0 + 6 * (i // 100), 0.0], "goal": [5, 5]}
+            for i in range(1000)]
+    blocks = [[[x, 70], [x + 1, 70], [x + 1, 71]] for x in np.arange(5.0, 805.0, 0.4)]
+    t = time.perf_counter()
+    scenario_from_dict(_with(bounds=[0, 0, 820, 80], vehicles=cars, obstacles=blocks))
+    assert time.perf_counter() - t < 5.0  # was O(cars x (cars + obstacles)) shapely calls
+    _raises(_with(vehicles=cars * 2), "vehicles", "at most 1000")
+    _raises(_with(obstacles=blocks * 2), "obstacles", "at most 2000")

@@ -22,9 +22,10 @@ class ConfigError(ValueError):
     """A configuration value (``EnvConfig``, ``VehicleParams``, a planner config ...) is invalid."""
 
 
-class NonPhysicalStateError(RuntimeError):
+class NonPhysicalStateError(ValueError):
     """The simulation reached a non-physical state (non-finite values or runaway speed).
 
-    Raised by the parallel environment instead of scoring such a step; it means the
-    integrator, its substep or the vehicle parameters are unsuitable.
+    Raised by the parallel environment instead of scoring such a step. Its cause is the
+    settings (integrator, substep or vehicle parameters), hence a ``ValueError``: command-line
+    tools report it as bad input, in one line.
     """

@@ -13,7 +13,7 @@ from collections.abc import Callable
 
 MAX_SEED = 2**32 - 1  # the largest seed of every seeded command
 MESSAGE_LIMIT = 1000  # characters of an error message printed by the CLI
-NAME_LIMIT = 80  # characters of a user-given name quoted in a message
+NAME_LIMIT = 300  # characters of a user-given name or path quoted in a message
 
 
 def short(text: object, limit: int = NAME_LIMIT) -> str:

@@ -39,7 +39,7 @@ from planners.rrt import IRRTPlanner, RRTPlanner
 from planners.timed_trajectory import TimedTrajectory
 from planners.trajectory import Trajectory
 from planners.vt import VTConfig, VTPlanner, VTResult
-from planners.xobs import XObsGrid, compute_xobs
+from planners.xobs import XObsGrid, compute_xobs, rect_overlap
 
 PATH_PLANNERS: tuple[str, ...] = ("irrt", "rrt")
 STAGES: tuple[str, ...] = ("irrt", "xobs", "vt")
@@ -88,7 +88,7 @@ class VehicleFailure:
     """Why a car has no timed trajectory."""
 
     vehicle: int  # index in the scenario
-    stage: str  # "path", "timing" or "skipped"
+    stage: str  # "setup" (checked before planning), "path", "timing" or "skipped"
     status: PlannerStatus
     reason: str
 
@@ -187,6 +187,13 @@ class DSBPPlanner:
             left = budget.max_seconds - (time.perf_counter() - t0)
             return Budget(budget.max_iterations, left) if left > 1e-3 else None
 
+        failures = self._setup_failures(scenario, order, budget)
+        if failures:
+            return DSBPResult(
+                status=failures[0].status,
+                plans=tuple(VehiclePlan(v, order.index(v), None, None) for v in range(n)),
+                order=order, stage_seconds=stage, seconds=time.perf_counter() - t0,
+                failures=tuple(failures), scenario=scenario.name, attempts=0)
         attempts = 0
         while True:
             attempts += 1
@@ -208,6 +215,29 @@ class DSBPPlanner:
             attempts=attempts,
         )
 
+
+    def _setup_failures(self, scenario: Scenario, order: tuple[int, ...], budget: Budget
+                        ) -> list[VehicleFailure]:
+        """Every car's start and goal checked before any car is planned (stage ``"setup"``).
+
+        Per car: the path planner's checks (start valid with its margin, goal inside the bounds,
+        outside obstacles and with room, goal connected to the start when affordable); per pair
+        of cars: start footprints closer than twice the VT margin (they could never be timed).
+        """
+        failures = []
+        checker = self.config.make_path_planner(None)
+        for v in order:
+            early = checker.check_problem(PlanningProblem.from_scenario(scenario, v), budget)
+            if early is not None:
+                failures.append(VehicleFailure(v, "setup", early[0], early[1]))
+        margin = self.config.vt.margin
+        for a, b in _overlapping_starts(scenario, margin):
+            lower = max(a, b, key=order.index)
+            failures.append(VehicleFailure(
+                lower, "setup", PlannerStatus.INVALID_START,
+                f"start footprint within {2 * margin} m (twice the VT margin) of vehicle "
+                f"{min(a, b, key=order.index)}'s start"))
+        return failures
 
     def _attempt(
         self,
@@ -297,6 +327,20 @@ class DSBPPlanner:
                                                _timing_reason(vt_res, order[:rank])))
                 blocked_by = v
         return plans, failures
+
+def _overlapping_starts(scenario: Scenario, margin: float) -> list[tuple[int, int]]:
+    """Pairs of cars whose start rectangles, each grown by ``margin`` [m], overlap."""
+    specs = scenario.vehicles
+    n = len(specs)
+    if n < 2:
+        return []
+    pose = np.array([s.start for s in specs], dtype=np.float64)
+    half = np.array([(s.params.length / 2 + margin, s.params.width / 2 + margin)
+                     for s in specs])
+    ia, ib = np.triu_indices(n, 1)
+    hit = rect_overlap(pose[ia, :2], pose[ia, 2], half[ia], pose[ib, :2], pose[ib, 2], half[ib])
+    return [(int(a), int(b)) for a, b in zip(ia[hit], ib[hit], strict=True)]
+
 
 def _check_start_speeds(start_speeds: Sequence[float] | NDArray[np.float64] | None,
                         scenario: Scenario) -> NDArray[np.float64] | None:

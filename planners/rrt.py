@@ -171,7 +171,7 @@ class IRRTPlanner:
             stats = PlanStats(it, tree.n, time.perf_counter() - t0)
             return PlanResult(status, path, tree.to_tree(), stats, message)
 
-        early = self._precheck(problem, checker)
+        early = self._precheck(problem, checker, budget, t0)
         if early is not None:
             status, message = early
             return done(status, Trajectory.empty(), message, 0)
@@ -263,15 +263,29 @@ class IRRTPlanner:
         return done(PlannerStatus.TIMEOUT, Trajectory.empty(),
                     "budget exhausted with no progress toward the goal", it)
 
+    def check_problem(self, problem: PlanningProblem, budget: Budget | None = None
+                      ) -> tuple[PlannerStatus, str] | None:
+        """INVALID_START / INVALID_GOAL / INFEASIBLE checks without searching (None if fine).
+
+        Cheap: the start and the goal are looked up in the lazily tiled field; the connectivity
+        proof (INFEASIBLE) runs only while it costs at most a quarter of ``budget``'s seconds
+        (always with an iterations-only budget; its whole field is cached per world).
+        """
+        budget = Budget() if budget is None else budget
+        return self._precheck(problem, self._checker_for(problem), budget, time.perf_counter())
+
     def _precheck(
-        self, problem: PlanningProblem, checker: DistanceFieldChecker
+        self, problem: PlanningProblem, checker: DistanceFieldChecker, budget: Budget,
+        t0: float,
     ) -> tuple[PlannerStatus, str] | None:
         """INVALID_START / INVALID_GOAL / INFEASIBLE checks before searching (None if fine)."""
         start = problem.start
         if not bool(checker.is_valid(start[None, :3])[0]):
             return (PlannerStatus.INVALID_START,
-                    f"start pose {tuple(np.round(start[:3], 3))} is out of bounds or within "
-                    f"{checker.margin} m of an obstacle")
+                    f"start pose {tuple(np.round(start[:3], 3))} is out of bounds or within the "
+                    f"planner margin {checker.margin} m of an obstacle or the bounds (the "
+                    f"scenario validator asks for no margin; lower IRRTConfig.margin to plan "
+                    f"from it)")
         gx, gy = (float(v) for v in problem.goal)
         x_min, y_min, x_max, y_max = problem.bounds
         if not (x_min <= gx <= x_max and y_min <= gy <= y_max):
@@ -281,19 +295,14 @@ class IRRTPlanner:
         for i, poly in enumerate(problem.obstacles):
             if shapely.Polygon(poly).covers(point):
                 return (PlannerStatus.INVALID_GOAL, f"goal ({gx}, {gy}) is inside obstacle {i}")
-        need = problem.params.width / 2 + checker.margin - checker.field.raster_error
-        h = checker.resolution
-        r = problem.goal_radius
-        xs = np.arange(gx - r, gx + r + h, h)
-        ys = np.arange(gy - r, gy + r + h, h)
-        mx, my = np.meshgrid(xs, ys)
-        disc = (mx - gx) ** 2 + (my - gy) ** 2 <= r * r
-        pts = np.stack([mx[disc], my[disc]], axis=-1)
-        if pts.size == 0 or float(np.max(checker.clearance(pts))) + checker.field.raster_error \
-                < need - 1e-9:
+        max_s = budget.max_seconds
+        deadline = math.inf if max_s is None else t0 + max_s
+        if not checker.goal_has_room(problem.goal, problem.goal_radius, deadline):
             return (PlannerStatus.INVALID_GOAL,
                     "no car centre position in the goal disc is clear of obstacles and bounds")
-        if not checker.goal_reachable(start[:2], problem.goal, r):
+        left = math.inf if max_s is None else max_s - (time.perf_counter() - t0)
+        if checker.connectivity_cost() <= 0.25 * left and not checker.goal_reachable(
+                start[:2], problem.goal, problem.goal_radius):
             return (PlannerStatus.INFEASIBLE,
                     "the goal disc is not connected to the start in the free space of the "
                     "distance field (walled off or too narrow for the car plus margin)")

@@ -1,19 +1,12 @@
 """Fast, conservative collision checking for planning: a distance field and a disc cover.
 
-Construction (built once per world and cached, keyed by bounds + obstacles + resolution):
-
-1. Raster. Square cells of side ``h = resolution`` (default 0.1 m) cover the bounds plus a
-   one-cell border. A cell is *occupied* if its square may touch an obstacle or the outside of
-   the bounds: its centre lies in the obstacle polygon buffered by ``1.01 * h * sqrt(2) / 2``
-   (the 1 % covers the polygonal approximation of the round buffer), or the square is not fully
-   inside the bounds.
-2. Field. ``scipy.ndimage.distance_transform_edt`` gives, for each free cell centre, the
-   distance ``D`` to the nearest occupied cell centre.
-3. Error bound. Every obstacle point lies in an occupied cell, within ``h sqrt(2)/2`` of its
-   centre, and a query point is snapped to its cell centre, again within ``h sqrt(2)/2``. So the
-   true distance from a point ``p`` to the obstacles and the outside satisfies
-   ``d(p) >= D(cell(p)) - h sqrt(2)``. ``clearance(p)`` returns that lower bound (``raster_error
-   = h sqrt(2)``, one cell diagonal, 0.141 m at the default resolution).
+The field (``planners.distance_field``): square cells of side ``resolution`` (default 0.1 m);
+``clearance(p)`` is a lower bound of the distance from ``p`` to the obstacles and the outside of
+the bounds, ``D(cell(p)) - raster_error`` with ``raster_error = h sqrt(2)`` (0.141 m at the
+default resolution). Queries use the lazily tiled field (built on first use, per tile, so that
+set-up does not grow with the map), whose values are clipped at ``cap`` (at least 4 m, and
+2.5 m more than the footprint threshold): a point farther than ``cap`` from everything reads
+as ``cap``. The whole field is built only for the connectivity proof (``goal_reachable``).
 
 Footprint. The ``length x width`` rectangle is split along its long axis into ``n_discs``
 (default 5) equal sub-rectangles; each is covered by the disc through its corners, radius
@@ -22,114 +15,45 @@ pose is valid when every disc centre has ``clearance >= radius + margin (+ extra
 exact rectangle is at least ``margin`` (default 0.3 m) away from every obstacle and inside the
 bounds shrunk by ``margin``. ``extra`` is a per-pose inflation the planner adds for the motion
 between checked poses (see ``planners.steer``).
+
+Margin. ``dsbp scenarios validate`` (and the env) accept a start whose footprint merely does not
+touch an obstacle or leave the bounds (margin 0). The planners ask for ``margin`` (0.3 m) more,
+so that their conservative checks have room; a start that the validator accepts but that lies
+within the margin is reported as ``INVALID_START`` with that reason (lower ``margin`` to plan
+from it).
 """
 
 from __future__ import annotations
 
 import math
-from collections import OrderedDict
-from dataclasses import dataclass, field
+import time
 
 import numpy as np
-import shapely
 from numpy.typing import ArrayLike, NDArray
-from scipy.ndimage import distance_transform_edt, label
+from scipy.ndimage import label
 
 from dsbp_env.scenarios.scenario import Scenario
 from dsbp_env.vehicle.params import VehicleParams
+from planners.distance_field import (
+    MAX_FIELD_CELLS,
+    SECONDS_PER_CELL,
+    DistanceField,
+    TiledDistanceField,
+    build_distance_field,
+    raster_shape,
+    tiled_field,
+    whole_field,
+    whole_field_is_cached,
+)
 from planners.problem import PlanningProblem
 
-_BUFFER_SLACK = 1.01  # covers the chord error of shapely's round buffer (quad_segs=8: 0.5 %)
-_CACHE_SIZE = 8
-
-
-@dataclass(frozen=True)
-class DistanceField:
-    """Raster distance field ``D`` [m] of one world: free cell centre to nearest occupied one."""
-
-    values: NDArray[np.float64]  # (ny, nx) distance of each cell centre, 0 if occupied [m]
-    origin: tuple[float, float]  # lower-left corner of cell (0, 0) [m]
-    resolution: float  # cell side h [m]
-    labels: dict[float, NDArray[np.int32]] = field(  # free-space components by threshold
-        default_factory=dict, compare=False, repr=False)
-
-    @property
-    def raster_error(self) -> float:
-        """Bound on ``D(cell(p)) - d(p)``: one cell diagonal ``h sqrt(2)`` [m]."""
-        return self.resolution * math.sqrt(2.0)
-
-    @property
-    def shape(self) -> tuple[int, int]:
-        """(ny, nx)."""
-        return self.values.shape  # type: ignore[return-value]
-
-    def cell_index(self, points: NDArray[np.float64]) -> tuple[NDArray[np.intp], NDArray[np.bool_]]:
-        """Flat cell index of each point and whether it lies on the raster."""
-        ny, nx = self.values.shape
-        ix = np.floor((points[..., 0] - self.origin[0]) / self.resolution)
-        iy = np.floor((points[..., 1] - self.origin[1]) / self.resolution)
-        inside = (ix >= 0) & (ix < nx) & (iy >= 0) & (iy < ny)
-        flat = np.where(inside, iy * nx + ix, 0).astype(np.intp)
-        return flat, inside
-
-
-def build_distance_field(
-    bounds: tuple[float, float, float, float],
-    obstacles: tuple[NDArray[np.float64], ...],
-    resolution: float = 0.1,
-) -> DistanceField:
-    """Rasterise the obstacles and the outside of ``bounds`` and run the exact EDT."""
-    h = float(resolution)
-    x_min, y_min, x_max, y_max = bounds
-    ox, oy = x_min - h, y_min - h
-    nx = math.ceil((x_max - x_min) / h - 1e-9) + 2
-    ny = math.ceil((y_max - y_min) / h - 1e-9) + 2
-    if nx * ny > 50_000_000:
-        raise ValueError(f"distance field of {nx}x{ny} cells is too large; raise the resolution "
-                         f"(now {h} m) or shrink the bounds {bounds}")
-    xs = ox + (np.arange(nx) + 0.5) * h
-    ys = oy + (np.arange(ny) + 0.5) * h
-    eps = 1e-9
-    out_x = (xs - h / 2 < x_min - eps) | (xs + h / 2 > x_max + eps)
-    out_y = (ys - h / 2 < y_min - eps) | (ys + h / 2 > y_max + eps)
-    occupied = out_y[:, None] | out_x[None, :]
-    grow = _BUFFER_SLACK * h * math.sqrt(2.0) / 2.0
-    for poly in obstacles:
-        geom = shapely.Polygon(poly)
-        if not geom.is_valid:
-            geom = shapely.make_valid(geom)
-        geom = geom.buffer(grow)
-        gx0, gy0, gx1, gy1 = geom.bounds
-        i0 = max(int(np.searchsorted(xs, gx0)) - 1, 0)
-        i1 = min(int(np.searchsorted(xs, gx1)) + 1, nx)
-        j0 = max(int(np.searchsorted(ys, gy0)) - 1, 0)
-        j1 = min(int(np.searchsorted(ys, gy1)) + 1, ny)
-        if i1 <= i0 or j1 <= j0:
-            continue
-        gx, gy = np.meshgrid(xs[i0:i1], ys[j0:j1])
-        shapely.prepare(geom)
-        occupied[j0:j1, i0:i1] |= shapely.intersects_xy(geom, gx, gy)
-    values = distance_transform_edt(~occupied, sampling=h)
-    values = np.asarray(values, dtype=np.float64)
-    values.setflags(write=False)
-    return DistanceField(values, (ox, oy), h)
-
-
-_FIELD_CACHE: OrderedDict[tuple[object, ...], DistanceField] = OrderedDict()
+__all__ = ["DistanceField", "DistanceFieldChecker", "TiledDistanceField",
+           "build_distance_field", "cached_distance_field", "disc_cover"]
 
 
 def cached_distance_field(problem: PlanningProblem, resolution: float = 0.1) -> DistanceField:
-    """The distance field of ``problem``'s world, built once and cached (LRU of 8 worlds)."""
-    key = (*problem.world_key(), float(resolution))
-    dist = _FIELD_CACHE.get(key)
-    if dist is None:
-        dist = build_distance_field(problem.bounds, problem.obstacles, resolution)
-        _FIELD_CACHE[key] = dist
-        while len(_FIELD_CACHE) > _CACHE_SIZE:
-            _FIELD_CACHE.popitem(last=False)
-    else:
-        _FIELD_CACHE.move_to_end(key)
-    return dist
+    """The whole distance field of ``problem``'s world, built once and cached (LRU of 8)."""
+    return whole_field(problem.bounds, problem.obstacles, resolution)
 
 
 def disc_cover(length: float, width: float, n_discs: int) -> tuple[NDArray[np.float64], float]:
@@ -178,11 +102,32 @@ class DistanceFieldChecker:
         self.params = params if params is not None else problem.params
         self.margin = float(margin)
         self.resolution = float(resolution)
-        self.field = cached_distance_field(problem, self.resolution)
         self.disc_offsets, self.disc_radius = disc_cover(
             self.params.length, self.params.width, n_discs)
-        self._flat = self.field.values.ravel()
-        self._err = self.field.raster_error
+        self.cap = max(4.0, self.threshold + 2.5)
+        self.tiles: TiledDistanceField = tiled_field(
+            problem.bounds, problem.obstacles, self.resolution, self.cap)
+        self.raster_error = self.resolution * math.sqrt(2.0)
+        self._err = self.raster_error
+
+    @property
+    def field(self) -> DistanceField:
+        """The whole distance field (built on first use, cached per world; costly on big maps)."""
+        return whole_field(self.problem.bounds, self.problem.obstacles, self.resolution)
+
+    @property
+    def n_cells(self) -> int:
+        """Cells of the whole raster."""
+        ny, nx = raster_shape(self.problem.bounds, self.resolution)
+        return ny * nx
+
+    def connectivity_cost(self) -> float:
+        """Rough seconds :meth:`goal_reachable` needs now (0 once the whole field is cached)."""
+        if whole_field_is_cached(self.problem.bounds, self.problem.obstacles, self.resolution):
+            return 0.0
+        if self.n_cells > MAX_FIELD_CELLS:
+            return math.inf
+        return self.n_cells * SECONDS_PER_CELL
 
     @property
     def threshold(self) -> float:
@@ -192,11 +137,11 @@ class DistanceFieldChecker:
     def clearance(self, points: ArrayLike) -> NDArray[np.float64]:
         """Lower bound (…,) on the distance [m] from each point to obstacles and outside.
 
-        Negative inside occupied cells; ``-inf`` off the raster.
+        Negative inside occupied cells; ``-inf`` off the raster; at most ``cap - raster_error``.
         """
         pts = np.asarray(points, dtype=np.float64)
-        flat, inside = self.field.cell_index(pts)
-        return np.where(inside, self._flat[flat] - self._err, -np.inf)
+        vals, inside = self.tiles.lookup(pts)
+        return np.where(inside, vals - self._err, -np.inf)
 
     def disc_centres(self, poses: NDArray[np.float64]) -> NDArray[np.float64]:
         """(…, n_discs, 2) disc centres of poses (…, 3)."""
@@ -218,12 +163,55 @@ class DistanceFieldChecker:
     def free_components(self, min_clearance: float) -> NDArray[np.int32]:
         """8-connected labels (ny, nx) of cells whose field value is >= ``min_clearance``."""
         thr = round(float(min_clearance), 9)
-        cache = self.field.labels  # shared by every checker of this world
+        field = self.field
+        cache = field.labels  # shared by every checker of this world
         lab = cache.get(thr)
         if lab is None:
-            lab, _ = label(self.field.values >= thr, structure=np.ones((3, 3), dtype=bool))
+            lab, _ = label(field.values >= thr, structure=np.ones((3, 3), dtype=bool))
             cache[thr] = lab
         return lab
+
+    @property
+    def centre_clearance(self) -> float:
+        """Field value a car centre needs when its rectangle clears everything by the margin."""
+        return self.params.width / 2 + self.margin - self._err - 1e-9
+
+    def goal_has_room(self, goal_xy: ArrayLike, goal_radius: float,
+                      deadline: float = math.inf) -> bool:
+        """False proves that no car centre in the goal disc can clear obstacles by the margin.
+
+        Looks at the cells that meet the disc (clipped to the raster), tile by tile from the
+        goal centre outward, and stops at the first roomy cell; past ``deadline``
+        (``time.perf_counter`` seconds) it gives up and returns True (unknown).
+        """
+        g = np.asarray(goal_xy, dtype=np.float64)
+        r = float(goal_radius) + self.resolution
+        tiles, h, t = self.tiles, self.resolution, self.tiles.tile
+        ox, oy = tiles.origin
+        ny, nx = tiles.shape
+        j0, j1 = (max(math.floor((g[1] - r - oy) / h), 0),
+                  min(math.floor((g[1] + r - oy) / h) + 1, ny))
+        i0, i1 = (max(math.floor((g[0] - r - ox) / h), 0),
+                  min(math.floor((g[0] + r - ox) / h) + 1, nx))
+        if i1 <= i0 or j1 <= j0:
+            return False
+        cy, cx = (g[1] - oy) / (h * t) - 0.5, (g[0] - ox) / (h * t) - 0.5
+        order = sorted(((a, b) for a in range(j0 // t, (j1 - 1) // t + 1)
+                        for b in range(i0 // t, (i1 - 1) // t + 1)),
+                       key=lambda ab: (ab[0] - cy) ** 2 + (ab[1] - cx) ** 2)
+        for a, b in order:
+            if time.perf_counter() > deadline:
+                return True
+            ys = oy + (np.arange(max(a * t, j0), min((a + 1) * t, j1)) + 0.5) * h
+            xs = ox + (np.arange(max(b * t, i0), min((b + 1) * t, i1)) + 0.5) * h
+            mx, my = np.meshgrid(xs, ys)
+            near = (mx - g[0]) ** 2 + (my - g[1]) ** 2 <= r * r
+            if not near.any():
+                continue
+            vals, _ = tiles.lookup(np.column_stack([mx[near], my[near]]))
+            if float(vals.max()) >= self.centre_clearance + self._err:
+                return True
+        return False
 
     def goal_reachable(self, start_xy: ArrayLike, goal_xy: ArrayLike, goal_radius: float) -> bool:
         """Necessary condition for a path: the start cell and the goal disc share a component.
@@ -231,21 +219,43 @@ class DistanceFieldChecker:
         A pose whose exact rectangle clears obstacles by ``margin`` has its centre at least
         ``width / 2 + margin`` from them, so its cell value is at least that minus the raster
         error; the centre's continuous path stays in one 8-connected component of such cells.
-        False therefore proves that no margin-respecting path exists.
+        False therefore proves that no margin-respecting path exists. Builds the whole field
+        (see :meth:`connectivity_cost`); the goal disc is clipped to the raster.
         """
-        lab = self.free_components(self.params.width / 2 + self.margin - self._err - 1e-9)
-        flat, inside = self.field.cell_index(np.asarray(start_xy, dtype=np.float64)[None])
+        lab = self.free_components(self.centre_clearance)
+        field = self.field
+        flat, inside = field.cell_index(np.asarray(start_xy, dtype=np.float64)[None])
         if not inside[0]:
             return False
         comp = lab.ravel()[flat[0]]
         if comp == 0:
             return False
-        h = self.resolution
         g = np.asarray(goal_xy, dtype=np.float64)
-        r = float(goal_radius) + h
-        xs = np.arange(g[0] - r, g[0] + r + h, h)
-        ys = np.arange(g[1] - r, g[1] + r + h, h)
-        gx, gy = np.meshgrid(xs, ys)
-        near = (gx - g[0]) ** 2 + (gy - g[1]) ** 2 <= r * r
-        flat_g, inside_g = self.field.cell_index(np.stack([gx[near], gy[near]], axis=-1))
-        return bool(np.any(lab.ravel()[flat_g[inside_g]] == comp))
+        win = disc_window(field.origin, self.resolution, field.shape, g,
+                          float(goal_radius) + self.resolution)
+        if win is None:
+            return False
+        rows, cols, mask = win
+        return bool(np.any(lab[rows, cols][mask] == comp))
+
+
+def disc_window(origin: tuple[float, float], h: float, shape: tuple[int, int],
+                centre: NDArray[np.float64], r: float
+                ) -> tuple[slice, slice, NDArray[np.bool_]] | None:
+    """Rows, columns and mask of the raster cells whose centre lies within ``r`` of ``centre``.
+
+    Clipped to the raster (so a huge ``r`` costs at most the raster); None if no cell.
+    """
+    ny, nx = shape
+    ox, oy = origin
+    cx, cy = float(centre[0]), float(centre[1])
+    i0 = max(math.floor((cx - r - ox) / h), 0)
+    i1 = min(math.floor((cx + r - ox) / h) + 1, nx)
+    j0 = max(math.floor((cy - r - oy) / h), 0)
+    j1 = min(math.floor((cy + r - oy) / h) + 1, ny)
+    if i1 <= i0 or j1 <= j0:
+        return None
+    xs = ox + (np.arange(i0, i1) + 0.5) * h - cx
+    ys = oy + (np.arange(j0, j1) + 0.5) * h - cy
+    mask = ys[:, None] ** 2 + xs[None, :] ** 2 <= r * r
+    return slice(j0, j1), slice(i0, i1), mask

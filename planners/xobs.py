@@ -108,7 +108,7 @@ def heading_variation(path: Trajectory) -> NDArray[np.float64]:
     return np.concatenate([[0.0], np.cumsum(np.abs(np.diff(theta)))])
 
 
-def _rect_overlap(
+def rect_overlap(
     ca: NDArray[np.float64],
     tha: NDArray[np.float64],
     ha: NDArray[np.float64],
@@ -128,6 +128,9 @@ def _rect_overlap(
     sep |= np.abs(d[:, 0] * cb_ + d[:, 1] * sb_) > hbx + hax * c + hay * s
     sep |= np.abs(-d[:, 0] * sb_ + d[:, 1] * cb_) > hby + hax * s + hay * c
     return ~sep
+
+
+_rect_overlap = rect_overlap  # former private name
 
 
 def _path_cells(
@@ -213,7 +216,7 @@ def compute_xobs(
             if ia.size == 0:
                 continue
             ia_abs = ia + a0
-            hit = _rect_overlap(
+            hit = rect_overlap(
                 pose_s[ib, :2], pose_s[ib, 2], half_s[ib],
                 pose_o[ia_abs, :2], pose_o[ia_abs, 2], half_o[ia_abs],
             )

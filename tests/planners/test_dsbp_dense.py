@@ -82,15 +82,12 @@ def test_dsbp_reports_which_vehicle_cannot_be_timed_and_why() -> None:
     )
     res = DSBPPlanner(seed=0).solve(sc, Budget(max_seconds=5.0))
     assert not res.success and res.status is PlannerStatus.INVALID_START
-    first, second = res.failures
-    assert first.vehicle == 1 and first.stage == "timing"
+    (first,) = res.failures  # found at set-up, before any car is planned
+    assert first.vehicle == 1 and first.stage == "setup"
     assert "vehicle 0" in first.reason
-    assert second.vehicle == 2 and second.stage == "skipped" and "vehicle 1" in second.reason
-    assert res.plans[0].success and not res.plans[1].success and res.plans[2].timing is None
+    assert res.attempts == 0 and res.seconds < 1.0
+    assert all(p.timing is None and p.path_result is None for p in res.plans)
     assert "vehicle 1" in res.message
-    assert res.attempts == 1 + DSBPConfig().restarts  # retried with fresh paths, in vain
-    once = DSBPPlanner(seed=0, restarts=0).solve(sc, Budget(max_seconds=5.0))
-    assert once.attempts == 1 and once.failures[0].vehicle == 1
 
 
 def test_dsbp_reports_path_failure() -> None:
@@ -108,8 +105,29 @@ def test_dsbp_reports_path_failure() -> None:
     )
     res = DSBPPlanner(seed=0).solve(sc, Budget(max_seconds=2.0))
     assert not res.success and res.seconds < 4.0
-    assert res.failures[0].vehicle == 0 and res.failures[0].stage == "path"
-    assert any(f.vehicle == 1 and f.stage == "skipped" for f in res.failures)
+    assert res.failures[0].vehicle == 0 and res.failures[0].stage == "setup"
+    assert res.status is PlannerStatus.INFEASIBLE and res.seconds < 1.0
+
+
+def test_dsbp_checks_every_start_and_goal_before_planning() -> None:
+    # the last car's start is inside an obstacle and another's goal is outside: both are
+    # reported at once, without spending the budget on the cars before them
+    sc = Scenario(
+        name="bad_last",
+        bounds=(0.0, 0.0, 80.0, 80.0),
+        obstacles=(((60.0, 60.0), (70.0, 60.0), (70.0, 70.0), (60.0, 70.0)),),
+        vehicles=(
+            VehicleSpec(start=(5.0, 40.0, 0.0), goal=(75.0, 40.0), priority=0),
+            VehicleSpec(start=(40.0, 5.0, np.pi / 2), goal=(40.0, 95.0), priority=1),
+            VehicleSpec(start=(65.0, 65.0, 0.0), goal=(5.0, 5.0), priority=2),
+        ),
+    )
+    res = DSBPPlanner(seed=0).solve(sc, Budget(max_seconds=5.0))
+    assert res.seconds < 1.0 and res.attempts == 0
+    got = {(f.vehicle, f.stage, f.status) for f in res.failures}
+    assert got == {(1, "setup", PlannerStatus.INVALID_GOAL),
+                   (2, "setup", PlannerStatus.INVALID_START)}
+    assert "margin" in next(f.reason for f in res.failures if f.vehicle == 2)
 
 
 def test_dsbp_bad_input() -> None:

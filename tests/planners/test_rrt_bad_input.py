@@ -121,3 +121,23 @@ def test_bad_problems_raise(kwargs: dict, match: str) -> None:
     bounds = args.pop("bounds")
     with pytest.raises(ValueError, match=match):
         PlanningProblem.from_poses(args.pop("start"), args.pop("goal"), bounds, (), **args)
+
+
+def _big_map(side: float, goal_radius: float) -> PlanningProblem:
+    posts = tuple(((100.0 + 50 * i, 100.0), (110.0 + 50 * i, 100.0), (110.0 + 50 * i, 600.0),
+                   (100.0 + 50 * i, 600.0)) for i in range(10))
+    return PlanningProblem.from_poses((10.0, 10.0, 0.0), (side - 20, side - 20),
+                                      (0.0, 0.0, side, side), posts, goal_radius=goal_radius)
+
+
+@pytest.mark.parametrize("goal_radius", [5.0, 600.0, 1e6])
+def test_large_map_set_up_is_lazy(goal_radius: float) -> None:
+    # a 700 m map has 49 M cells: only the tiles the search touches are built, the goal disc is
+    # clipped to the map, and the whole field (connectivity proof) is skipped on a short budget
+    from planners.validity import DistanceFieldChecker
+
+    problem = _big_map(700.0, goal_radius)
+    res = IRRTPlanner(seed=0).solve(problem, Budget(max_seconds=0.1))
+    assert res.status in (PlannerStatus.APPROXIMATE, PlannerStatus.TIMEOUT, PlannerStatus.EXACT)
+    tiles = DistanceFieldChecker(problem).tiles
+    assert tiles.tiles_built < 0.05 * tiles._slot.size

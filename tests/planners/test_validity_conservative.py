@@ -38,8 +38,18 @@ def test_clearance_is_a_lower_bound_of_the_exact_distance(checker: DistanceField
     clr = checker.clearance(pts)
     assert np.all(clr[inside] <= exact[inside] + 1e-9)
     assert np.all(clr[~inside] <= 0.0)
-    # and tight to within two raster errors
-    assert np.max(exact[inside] - clr[inside]) <= 2 * checker.field.raster_error + 1e-9
+    # and tight to within two raster errors (below the cap of the tiled field)
+    capped = np.minimum(exact[inside], checker.cap)
+    assert np.max(capped - clr[inside]) <= 2 * checker.raster_error + 1e-9
+
+
+def test_tiled_field_equals_the_whole_field_below_its_cap(checker: DistanceFieldChecker) -> None:
+    rng = np.random.default_rng(3)
+    pts = rng.uniform([-0.05, -0.05], [60.05, 40.05], (20000, 2))
+    tiled, inside_t = checker.tiles.lookup(pts)
+    whole, inside_w = checker.field.lookup(pts)
+    np.testing.assert_array_equal(inside_t, inside_w)
+    np.testing.assert_array_equal(tiled[inside_t], np.minimum(whole, checker.cap)[inside_t])
 
 
 def test_accepted_poses_clear_every_obstacle_by_the_margin(checker: DistanceFieldChecker) -> None:

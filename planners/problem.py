@@ -49,11 +49,11 @@ class PlanningProblem:
     vehicle_index: int = 0
 
     def __post_init__(self) -> None:
-        start = np.asarray(self.start, dtype=np.float64).reshape(-1)
+        start = np.array(self.start, dtype=np.float64).reshape(-1)
         if start.shape != (6,) or not np.all(np.isfinite(start)):
             raise ValueError(f"start must be a finite (6,) state (X, Y, theta, v_x, v_y, r), "
                              f"got {np.asarray(self.start).shape}")
-        goal = np.asarray(self.goal, dtype=np.float64).reshape(-1)
+        goal = np.array(self.goal, dtype=np.float64).reshape(-1)
         if goal.shape != (2,) or not np.all(np.isfinite(goal)):
             raise ValueError(f"goal must be a finite (x, y) pair, got {self.goal!r}")
         b = tuple(float(v) for v in self.bounds)

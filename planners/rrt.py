@@ -27,8 +27,11 @@ Documented choices where the paper is garbled or silent:
    nearer than the start, else ``TIMEOUT`` with an empty path. Before searching, the start and
    the goal disc must lie in one 8-connected free component of the distance field (the cells
    where a margin-respecting centre can be), else ``INFEASIBLE``.
-7. The returned path has one sample per integration step ``dt`` (default 0.1 s); with a
-   single-step integrator, re-integrating its inputs step by step reproduces its states.
+7. The returned path has one sample per planner step ``dt`` (default 0.1 s); each step is
+   ``substeps`` integrator steps (default: the fewest that the linear stability rule allows at
+   the problem's speed, see ``planners.steer.stable_substeps``; one at the paper's 10 m/s with
+   rk4). Re-integrating the inputs step by step, each as ``substeps`` steps of
+   ``dt / substeps``, reproduces the states.
 """
 
 from __future__ import annotations
@@ -45,7 +48,7 @@ from dsbp_env.config_dict import checked_config_dict
 from dsbp_env.integrators import INTEGRATORS
 from planners.problem import PlanningProblem
 from planners.result import Budget, PlannerStatus, PlanResult, PlanStats, Tree
-from planners.steer import extend_batch
+from planners.steer import extend_batch, stable_substeps
 from planners.trajectory import Trajectory
 from planners.tree import TreeBuffer
 from planners.validity import DistanceFieldChecker
@@ -59,7 +62,8 @@ class IRRTConfig:
     goal_bias: float = 0.2  # probability 1 - rho' of sampling the goal square
     goal_box: float = 10.0  # half side a of the goal square [m]
     horizon: float = 1.0  # duration of one extension [s]
-    dt: float = 0.1  # integration (and path sample) step [s]
+    dt: float = 0.1  # planner step: path sample and steering update interval [s]
+    substeps: int | None = None  # integrator steps per dt; None: from the stability rule
     integrator: str = "rk4"  # one of dsbp_env.integrators.INTEGRATORS
     margin: float = 0.3  # guaranteed clearance of the exact footprint [m]
     resolution: float = 0.1  # distance-field cell side [m]
@@ -70,6 +74,9 @@ class IRRTConfig:
     match_frontier: bool = True  # ancestors integrate until the nearest node's extension ends
 
     def __post_init__(self) -> None:
+        if self.substeps is not None and (isinstance(self.substeps, bool) or not isinstance(
+                self.substeps, int | np.integer) or self.substeps < 1):
+            raise ValueError(f"substeps must be None or an int >= 1, got {self.substeps!r}")
         for name in ("k", "n_discs", "n_interp", "batch"):
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int | np.integer) or v < 1:
@@ -188,6 +195,7 @@ class IRRTPlanner:
         g_lo = np.maximum(goal - cfg.goal_box, lo)
         g_hi = np.minimum(goal + cfg.goal_box, hi)
         rng, k, dt, method, q = self.rng, cfg.k, cfg.dt, cfg.integrator, cfg.n_interp
+        n_sub = self.substeps_for(problem)
         batch = cfg.batch
         max_lag = (k - 1) * n_steps
         h_start = float(np.hypot(*(start[:2] - goal)))
@@ -222,7 +230,7 @@ class IRRTPlanner:
                 n_lim = np.full(r, n_steps)
             n_lim = np.where(exists, n_lim, 0)
             ext = extend_batch(x0, target, n_lim, checker, params, dt, method, lookahead, q,
-                               goal, r_goal)
+                               goal, r_goal, n_sub)
             ok = ext.ok
             if not ok.any():
                 continue
@@ -262,6 +270,13 @@ class IRRTPlanner:
                         f"budget exhausted; path to the node {h_best:.2f} m from the goal", it)
         return done(PlannerStatus.TIMEOUT, Trajectory.empty(),
                     "budget exhausted with no progress toward the goal", it)
+
+    def substeps_for(self, problem: PlanningProblem) -> int:
+        """Integrator substeps per planner step for ``problem`` (config or stability rule)."""
+        cfg = self.config
+        if cfg.substeps is not None:
+            return int(cfg.substeps)
+        return stable_substeps(cfg.integrator, problem.params, problem.speed, cfg.dt)
 
     def check_problem(self, problem: PlanningProblem, budget: Budget | None = None
                       ) -> tuple[PlannerStatus, str] | None:

@@ -9,11 +9,14 @@ when the sample is behind, ``|alpha| > pi / 2``). The angle that holds that curv
 state on the linear-tire bicycle is ``delta = atan(kappa L) + K_us v_x^2 kappa`` (understeer
 gradient ``K_us``), clipped to ``[-max_steer, max_steer]``.
 
-Propagation. All members of a round are integrated in one ``(R, 6)`` batch, one step of the
-``dsbp_env.integrators`` method per step (default rk4), exactly as
-``integrate(method, x, steer, dt, 1)`` would; the
-stored inputs are the per-step angles, so re-integrating them reproduces the states (a
-multistep method such as ab4 restarts at every step under this scheme).
+Propagation. All members of a round are integrated in one ``(R, 6)`` batch. Each planner step
+``dt`` (default 0.1 s) is ``n_sub`` substeps of ``h = dt / n_sub`` of the
+``dsbp_env.integrators`` method (default rk4), exactly as
+``integrate(method, x, steer, dt / n_sub, n_sub)`` would; the stored inputs are the per-step
+angles, so re-integrating them that way reproduces the states (a multistep method such as ab4
+restarts at every planner step under this scheme). ``n_sub`` comes from the linear stability
+rule (:func:`stable_substeps`): the planner holds ``v_x`` at the nominal speed, so the binding
+case is that speed, at every steer angle; at 10 m/s rk4 needs one substep (0.1 s), at 2 m/s two.
 
 Swept motion. After each step the new state and ``n_interp - 1`` poses linearly interpolated
 between the old and new state are checked, with every disc inflated by ``step_inflation``:
@@ -33,6 +36,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from dsbp_env.integrators import get_integrator, integrate
+from dsbp_env.integrators.speed_range import lateral_matrix, ray_limits
 from dsbp_env.vehicle.dynamics import bicycle_dynamics
 from dsbp_env.vehicle.params import VehicleParams
 from planners.validity import DistanceFieldChecker
@@ -61,6 +65,32 @@ def steering_toward(
     return np.clip(delta, -params.max_steer, params.max_steer)
 
 
+SUBSTEP_SAFETY = 0.9  # substeps are at most this fraction of the linear stability limit
+_N_STEER = 7  # steer angles in [0, max_steer] checked by stable_substeps
+
+
+def stable_step(method: str, params: VehicleParams, speed: float) -> float:
+    """Largest linearly stable step [s] of ``method`` at the constant speed ``v_x`` [m/s].
+
+    The lateral states obey ``d(v_y, r)/dt = A(v_x, delta) (v_y, r) + b`` exactly when ``v_x``
+    is held (``dsbp_env.integrators.speed_range.lateral_matrix``, kinematic blend included); the
+    limit is the least over the eigenvalues of ``A`` at every steer in ``[0, max_steer]`` of the
+    step that keeps ``h lambda`` in the method's stability region (``inf``: A-stable).
+    """
+    steers = np.linspace(0.0, params.max_steer, _N_STEER)
+    eig = np.array([np.linalg.eigvals(lateral_matrix(float(speed), float(d), params))
+                    for d in steers])
+    return float(ray_limits(method, eig).min())
+
+
+def stable_substeps(method: str, params: VehicleParams, speed: float, dt: float) -> int:
+    """Substeps per planner step ``dt`` [s]: ``ceil(dt / (0.9 stable_step))`` (at least 1)."""
+    limit = stable_step(method, params, speed)
+    if not np.isfinite(limit):
+        return 1
+    return max(1, int(np.ceil(dt / (SUBSTEP_SAFETY * limit) - 1e-12)))
+
+
 def propagate(
     states: NDArray[np.float64],
     steer: NDArray[np.float64],
@@ -68,9 +98,15 @@ def propagate(
     dt: float,
     n_steps: int,
     method: str = "rk4",
+    n_sub: int = 1,
 ) -> NDArray[np.float64]:
-    """(n_steps + 1, K, 6) states from (K, 6) with constant steer (K,), initial row included."""
-    return integrate(method, states, steer, dt, n_steps, params=params, return_trajectory=True)
+    """(n_steps + 1, K, 6) states every ``dt`` from (K, 6) with constant steer (K,).
+
+    Each step of ``dt`` is ``n_sub`` substeps of ``dt / n_sub``; the initial row is included.
+    """
+    traj = integrate(method, states, steer, dt / n_sub, n_steps * n_sub, params=params,
+                     return_trajectory=True)
+    return traj[::n_sub]
 
 
 @dataclass
@@ -112,12 +148,13 @@ def extend_batch(
     n_interp: int,
     goal: NDArray[np.float64],
     goal_radius: float,
+    n_sub: int = 1,
 ) -> Extensions:
     """Steer every member (R, 6) toward its target (R, 2) for at most ``n_limit`` (R,) steps.
 
     Closed loop: the pure-pursuit angle is re-computed every step and held over it; the whole
-    batch is advanced one integrator step at a time (the same arithmetic as one
-``integrate(method, x, steer, dt, 1)`` call, without its per-call validation) and
+    batch is advanced one planner step at a time (the same arithmetic as one
+    ``integrate(method, x, steer, dt / n_sub, n_sub)`` call, without its validation) and
     checked with one validity call per step (the new state and ``n_interp - 1`` interpolated
     poses, inflated by ``step_inflation``). A member stops when it collides, reaches its
     target (within one step of travel), enters the goal disc or uses up ``n_limit``; the loop
@@ -138,15 +175,18 @@ def extend_batch(
     x = states
     last = 0
     integrator = get_integrator(method)
+    h = dt / n_sub
     with np.errstate(over="ignore", invalid="ignore"):
         for i in range(n_max):
             d = steering_toward(x, targets, params, lookahead)
-            integrator.reset()  # exactly what integrate(method, x, d, dt, 1) does per call
+            integrator.reset()  # what a fresh integrate(method, x, d, h, n_sub) call does
 
             def rhs(z: NDArray[np.float64], d: NDArray[np.float64] = d) -> NDArray[np.float64]:
                 return bicycle_dynamics(z, d, params)
 
-            x_new = np.asarray(integrator.step(rhs, x, dt), dtype=np.float64)
+            x_new = x
+            for _ in range(n_sub):
+                x_new = np.asarray(integrator.step(rhs, x_new, h), dtype=np.float64)
             finite = np.isfinite(x_new).all(axis=1)
             x_new = np.where(finite[:, None], x_new, x)
             traj[i + 1] = x_new

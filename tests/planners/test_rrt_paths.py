@@ -51,9 +51,10 @@ def test_reintegrating_the_inputs_reproduces_the_states(solved) -> None:
         tr = res.path
         dt = float(tr.t[1] - tr.t[0])
         assert np.allclose(np.diff(tr.t), dt)
+        sub = IRRTPlanner().substeps_for(problem)
         x = tr.states[:1]
         for i in range(len(tr) - 1):
-            x = integrate("rk4", x, tr.steer[i : i + 1], dt, 1, params=problem.params)
+            x = integrate("rk4", x, tr.steer[i : i + 1], dt / sub, sub, params=problem.params)
             assert np.max(np.abs(x[0] - tr.states[i + 1])) < 1e-9
         assert np.all(np.abs(tr.steer) <= problem.params.max_steer + 1e-12)
         assert np.allclose(tr.states[:, 3], problem.speed)  # constant v_x

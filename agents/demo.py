@@ -47,7 +47,8 @@ def plan_first_episode(scenario: str, seed: int) -> tuple[Any, Any, str]:
     """(scenario, DSBPResult, source) of the plan the expert makes at the start of an episode.
 
     ``seed`` is the episode seed (the expert re-seeds from it, so this is the plan the
-    evaluation's episode drives). Without the expert, ``DSBPPlanner(seed=seed)`` plans.
+    evaluation's episode drives). Without the expert,
+    ``DSBPPlanner.for_scenario(sc, seed=seed)`` plans.
     """
     from dsbp_env.envs.parallel import parallel_env
 
@@ -69,7 +70,8 @@ def plan_first_episode(scenario: str, seed: int) -> tuple[Any, Any, str]:
     from planners.result import Budget
 
     sc = load_scenario(scenario)
-    return sc, DSBPPlanner(seed=seed).solve(sc, Budget(max_seconds=5.0)), "DSBPPlanner"
+    result = DSBPPlanner.for_scenario(sc, seed=seed).solve(sc, Budget(max_seconds=5.0))
+    return sc, result, "DSBPPlanner"
 
 
 def run_demo(out: str | os.PathLike[str] = "results", *, seed: int = 0, episodes: int = 10,

@@ -43,7 +43,7 @@ def run_scenario(name: str, seeds: int, budget_s: float) -> list[dict[str, float
     rows = []
     for seed in range(seeds):
         c0 = time.process_time()
-        res = DSBPPlanner(seed=seed).solve(sc, Budget(max_seconds=budget_s))
+        res = DSBPPlanner.for_scenario(sc, seed=seed).solve(sc, Budget(max_seconds=budget_s))
         cpu = time.process_time() - c0
         row = {"success": float(res.success), "wall": res.seconds, "cpu": cpu,
                **{k: v for k, v in res.stage_seconds.items()}}

@@ -18,7 +18,7 @@ import numpy as np
 
 from dsbp_env.machine_info import machine_summary
 from dsbp_env.scenarios.scenario import Scenario, VehicleSpec
-from planners import Budget, DSBPPlanner, IRRTPlanner, PlanningProblem
+from planners import Budget, DSBPPlanner, IRRTPlanner, PlanningProblem, PlanningSpace
 from planners import distance_field as df
 
 
@@ -57,10 +57,12 @@ def main() -> None:
                         _clear_caches()
                         t0 = time.perf_counter()
                         if name == "IRRT":
-                            IRRTPlanner(seed=rep).solve(PlanningProblem.from_scenario(sc, 0),
+                            IRRTPlanner(PlanningSpace.from_scenario(sc), seed=rep).solve(
+                                PlanningProblem.from_scenario(sc, 0),
                                                         Budget(max_seconds=budget_s))
                         else:
-                            DSBPPlanner(seed=rep).solve(sc, Budget(max_seconds=budget_s))
+                            DSBPPlanner.for_scenario(sc, seed=rep).solve(
+                                sc, Budget(max_seconds=budget_s))
                         ratios.append((time.perf_counter() - t0) / budget_s)
                     print(f"{name:7s} {side:7.0f} {goal_r:9.0f} {budget_s:9.1f}  "
                           f"{np.median(ratios):18.3f}  {max(ratios):5.3f}", flush=True)

@@ -37,7 +37,14 @@ import dsbp_env
 from dsbp_env.atomic_io import write_text_atomic
 from dsbp_env.integrators import integrate
 from dsbp_env.machine_info import machine_summary
-from planners import Budget, DistanceFieldChecker, IRRTPlanner, PlanningProblem, RRTPlanner
+from planners import (
+    Budget,
+    DistanceFieldChecker,
+    IRRTPlanner,
+    PlanningProblem,
+    PlanningSpace,
+    RRTPlanner,
+)
 from planners.experiments.irrt_study import ROAD_MAPS, _csv_text
 
 DT = 0.1  # propagation step [s]
@@ -50,10 +57,10 @@ def ompl_solve(planner_name: str, problem: PlanningProblem, checker: DistanceFie
     from ompl import base as ob
     from ompl import control as oc
 
-    params, v = problem.params, problem.speed
+    params, v = checker.params, problem.speed
     space = ob.RealVectorStateSpace(5)
     bounds = ob.RealVectorBounds(5)
-    x0, y0, x1, y1 = problem.bounds
+    x0, y0, x1, y1 = checker.bounds
     for i, (lo, hi) in enumerate([(x0, x1), (y0, y1), (-math.pi, math.pi), (-10.0, 10.0),
                                   (-5.0, 5.0)]):
         bounds.setLow(i, lo)
@@ -123,10 +130,11 @@ def ompl_solve(planner_name: str, problem: PlanningProblem, checker: DistanceFie
             "path_length_m": length}
 
 
-def ours_solve(name: str, seed: int, problem: PlanningProblem,
+def ours_solve(name: str, seed: int, problem: PlanningProblem, space: PlanningSpace,
                budget_s: float) -> dict[str, object]:
     """One run of our IRRT or RRT."""
-    planner = IRRTPlanner(seed=seed) if name == "IRRT" else RRTPlanner(seed=seed)
+    cls = IRRTPlanner if name == "IRRT" else RRTPlanner
+    planner = cls(space, seed=seed)
     res = planner.solve(problem, Budget(max_seconds=budget_s))
     return {"success": res.success,
             "seconds": res.stats.seconds if res.success else budget_s,
@@ -154,13 +162,15 @@ def main(argv: list[str] | None = None) -> int:
     runs: list[dict[str, object]] = []
     for m in args.maps:
         problem = PlanningProblem.from_scenario(dsbp_env.load_scenario(m), 0)
-        checker = DistanceFieldChecker(problem)  # builds and caches the shared field
+        space = PlanningSpace.from_scenario(dsbp_env.load_scenario(m), 0)
+        checker = space.checker
+        _ = checker.field  # builds and caches the whole field before timing
         for name in planners:
             for seed in range(args.seeds):
                 if name.startswith("oc."):
                     row = ompl_solve(name[3:], problem, checker, args.budget)
                 else:
-                    row = ours_solve(name, seed, problem, args.budget)
+                    row = ours_solve(name, seed, problem, space, args.budget)
                 runs.append({"map": m, "planner": name, "seed": seed, **row})
             sel = [r for r in runs if r["map"] == m and r["planner"] == name]
             print(f"  {m:10s} {name:11s} success {np.mean([r['success'] for r in sel]):.0%} "

@@ -2,9 +2,11 @@
 
 from planners.dp_timing import DPResult, earliest_arrival
 from planners.dsbp import DSBPConfig, DSBPPlanner, DSBPResult, VehicleFailure, VehiclePlan
+from planners.path_time_space import PathTimeSpace, TimingProblem
 from planners.problem import PlanningProblem
-from planners.result import Budget, PlannerStatus, PlanResult, PlanStats, Tree
+from planners.result import Budget, PlannerResult, PlannerStatus, PlanResult, PlanStats, Tree
 from planners.rrt import IRRTConfig, IRRTPlanner, RRTPlanner
+from planners.space import PlanningSpace
 from planners.timed_trajectory import TimedTrajectory
 from planners.trajectory import Trajectory
 from planners.validity import DistanceFieldChecker
@@ -20,12 +22,16 @@ __all__ = [
     "DistanceFieldChecker",
     "IRRTConfig",
     "IRRTPlanner",
+    "PathTimeSpace",
     "PlanResult",
     "PlanStats",
+    "PlannerResult",
     "PlannerStatus",
     "PlanningProblem",
+    "PlanningSpace",
     "RRTPlanner",
     "TimedTrajectory",
+    "TimingProblem",
     "Trajectory",
     "Tree",
     "VTConfig",

@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import math
 import time
+import warnings
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, fields, replace
 from typing import Any
@@ -33,9 +34,12 @@ from numpy.typing import NDArray
 
 from dsbp_env.config_dict import checked_config_dict
 from dsbp_env.scenarios.scenario import Scenario
+from dsbp_env.vehicle.params import VehicleParams
+from planners.path_time_space import PathTimeSpace, TimingProblem
 from planners.problem import PlanningProblem
-from planners.result import Budget, PlannerStatus, PlanResult
-from planners.rrt import IRRTPlanner, RRTPlanner
+from planners.result import Budget, PlannerResult, PlannerStatus, PlanResult, PlanStats
+from planners.rrt import IRRTConfig, IRRTPlanner, RRTPlanner
+from planners.space import PlanningSpace
 from planners.timed_trajectory import TimedTrajectory
 from planners.trajectory import Trajectory
 from planners.vt import VTConfig, VTPlanner, VTResult
@@ -66,7 +70,7 @@ class DSBPConfig:
             raise ValueError(f"DSBPConfig.restarts must be an int >= 0, got {self.restarts!r}")
         if not isinstance(self.vt, VTConfig):
             raise TypeError(f"DSBPConfig.vt must be a VTConfig, got {type(self.vt).__name__}")
-        self.make_path_planner(None)  # validates path_options
+        self.path_config()  # validates path_options
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> DSBPConfig:
@@ -76,11 +80,24 @@ class DSBPConfig:
             data["vt"] = VTConfig.from_dict(data["vt"])
         return cls(**data)
 
-    def make_path_planner(self, seed: int | None) -> IRRTPlanner:
-        """A fresh path planner of the configured kind."""
+    def path_config(self) -> IRRTConfig:
+        """The path planner's settings (``path_options`` over the defaults; K = 1 for RRT)."""
         if self.path_planner == "rrt":
-            return RRTPlanner(seed=seed, **self.path_options)
-        return IRRTPlanner(seed=seed, **self.path_options)
+            if self.path_options.get("k", 1) != 1:
+                raise ValueError("DSBPConfig.path_options: RRT has k = 1")
+            return IRRTConfig.from_dict({**self.path_options, "k": 1})
+        return IRRTConfig.from_dict(self.path_options)
+
+    def path_space(self, world: PlanningSpace, params: VehicleParams) -> PlanningSpace:
+        """One car's planning space: ``world`` with its parameters and the path checker's."""
+        c = self.path_config()
+        return world.with_vehicle(params, margin=c.margin, resolution=c.resolution,
+                                  n_discs=c.n_discs)
+
+    def make_path_planner(self, space: PlanningSpace, seed: int | None) -> IRRTPlanner:
+        """A fresh path planner of the configured kind in ``space``."""
+        cls = RRTPlanner if self.path_planner == "rrt" else IRRTPlanner
+        return cls(space, self.path_config(), seed=seed)
 
 
 @dataclass(frozen=True)
@@ -114,7 +131,7 @@ class VehiclePlan:
 
 
 @dataclass(frozen=True)
-class DSBPResult:
+class DSBPResult(PlannerResult):
     """Outcome of ``DSBPPlanner.solve``: status, per-car plans, stage times and failures."""
 
     status: PlannerStatus  # EXACT iff every car has a timed trajectory
@@ -125,6 +142,7 @@ class DSBPResult:
     failures: tuple[VehicleFailure, ...] = ()
     scenario: str = ""
     attempts: int = 1  # passes made (restarts after a timing failure add passes)
+    stats: PlanStats = field(default_factory=lambda: PlanStats(0, 0, 0.0))  # summed over cars
 
     @property
     def success(self) -> bool:
@@ -145,17 +163,42 @@ class DSBPResult:
 
 
 class DSBPPlanner:
-    """Decoupled sampling-based planner for every car of a ``Scenario``."""
+    """Decoupled sampling-based planner for every car of a ``Scenario``.
 
-    def __init__(self, config: DSBPConfig | None = None, seed: int | None = None,
+    ``DSBPPlanner(space, config, *, seed)``: ``space`` is the :class:`PlanningSpace` of the
+    world (each car plans in it with its own ``VehicleParams`` and the path checker's margin);
+    ``solve(scenario, budget)`` plans the scenario's cars (its world must be the space's).
+    Keyword ``overrides`` set single :class:`DSBPConfig` fields. The deprecated form
+    ``DSBPPlanner(config, seed=...)`` takes the world from the scenario at ``solve``.
+    """
+
+    def __init__(self, space: PlanningSpace | DSBPConfig | None = None,
+                 config: DSBPConfig | None = None, *, seed: int | None = None,
                  **overrides: Any) -> None:
+        if not isinstance(space, PlanningSpace):
+            if isinstance(space, DSBPConfig):  # the old first positional argument
+                config, space = space, None
+            elif space is not None:
+                raise TypeError(f"DSBPPlanner needs a PlanningSpace, got {type(space).__name__}")
+            warnings.warn("DSBPPlanner() without a PlanningSpace is deprecated; use "
+                          "DSBPPlanner(PlanningSpace.from_scenario(scenario), config, seed=...)",
+                          DeprecationWarning, stacklevel=2)
+        self.space = space
         base = config if config is not None else DSBPConfig()
+        if not isinstance(base, DSBPConfig):
+            raise TypeError(f"config must be a DSBPConfig, got {type(base).__name__}")
         if overrides:
             checked_config_dict(DSBPConfig, overrides, "DSBPPlanner", noun="option")
             data = {f.name: getattr(base, f.name) for f in fields(base)}
             base = DSBPConfig.from_dict({**data, **overrides})
         self.config = base
         self.rng = np.random.default_rng(seed)
+
+    @classmethod
+    def for_scenario(cls, scenario: Scenario, config: DSBPConfig | None = None, *,
+                     seed: int | None = None, **overrides: Any) -> DSBPPlanner:
+        """``DSBPPlanner(PlanningSpace.from_scenario(scenario), config, seed=seed)``."""
+        return cls(PlanningSpace.from_scenario(scenario), config, seed=seed, **overrides)
 
     def solve(self, scenario: Scenario, budget: Budget | None = None,
               start_speeds: Sequence[float] | NDArray[np.float64] | None = None) -> DSBPResult:
@@ -187,7 +230,8 @@ class DSBPPlanner:
             left = budget.max_seconds - (time.perf_counter() - t0)
             return Budget(budget.max_iterations, left) if left > 1e-3 else None
 
-        failures = self._setup_failures(scenario, order, budget)
+        spaces = self._spaces(scenario)
+        failures = self._setup_failures(scenario, spaces, order, budget)
         if failures:
             return DSBPResult(
                 status=failures[0].status,
@@ -197,7 +241,7 @@ class DSBPPlanner:
         attempts = 0
         while True:
             attempts += 1
-            plans, failures = self._attempt(scenario, order, starts, stage, remaining)
+            plans, failures = self._attempt(scenario, spaces, order, starts, stage, remaining)
             if not (failures and attempts <= self.config.restarts and remaining() is not None
                     and all(f.stage != "path" for f in failures)):
                 break
@@ -213,11 +257,23 @@ class DSBPPlanner:
             failures=tuple(failures),
             scenario=scenario.name,
             attempts=attempts,
+            stats=_stats(plans, attempts, time.perf_counter() - t0),
         )
 
+    def _spaces(self, scenario: Scenario) -> dict[int, PlanningSpace]:
+        """Each car's planning space (the planner's world, checked against the scenario's)."""
+        world = self.space
+        if world is None:
+            world = PlanningSpace.from_scenario(scenario)
+        elif not world.same_world(scenario):
+            raise ValueError(f"scenario {scenario.name!r} has other bounds or obstacles than "
+                             "the planner's PlanningSpace")
+        return {v: self.config.path_space(world, spec.params)
+                for v, spec in enumerate(scenario.vehicles)}
 
-    def _setup_failures(self, scenario: Scenario, order: tuple[int, ...], budget: Budget
-                        ) -> list[VehicleFailure]:
+
+    def _setup_failures(self, scenario: Scenario, spaces: dict[int, PlanningSpace],
+                        order: tuple[int, ...], budget: Budget) -> list[VehicleFailure]:
         """Every car's start and goal checked before any car is planned (stage ``"setup"``).
 
         Per car: the path planner's checks (start valid with its margin, goal inside the bounds,
@@ -225,9 +281,8 @@ class DSBPPlanner:
         of cars: start footprints closer than twice the VT margin (they could never be timed).
         """
         failures = []
-        checker = self.config.make_path_planner(None)
         for v in order:
-            early = checker.check_problem(PlanningProblem.from_scenario(scenario, v), budget)
+            early = spaces[v].check_problem(PlanningProblem.from_scenario(scenario, v), budget)
             if early is not None:
                 failures.append(VehicleFailure(v, "setup", early[0], early[1]))
         margin = self.config.vt.margin
@@ -242,6 +297,7 @@ class DSBPPlanner:
     def _attempt(
         self,
         scenario: Scenario,
+        spaces: dict[int, PlanningSpace],
         order: tuple[int, ...],
         starts: NDArray[np.float64] | None,
         stage: dict[str, float],
@@ -261,7 +317,7 @@ class DSBPPlanner:
                                                "the DSBP budget ran out before its path"))
                 continue
             ts = time.perf_counter()
-            res = self.config.make_path_planner(seeds[rank]).solve(
+            res = self.config.make_path_planner(spaces[v], seeds[rank]).solve(
                 PlanningProblem.from_scenario(scenario, v), sub)
             stage["irrt"] += time.perf_counter() - ts
             paths[v] = res
@@ -315,9 +371,10 @@ class DSBPPlanner:
                 vt_cfg = replace(vt_cfg, v_max=start_speed)
                 start_speed = min(float(starts[v]), start_speed)
             ts = time.perf_counter()
-            vt_res = VTPlanner(vt_cfg, seed=seeds[n + rank]).solve(
-                res.path, timed, sub, length=length, width=width, start_speed=start_speed,
-                xobs=grid, vehicle=v)
+            vt_space = PathTimeSpace(res.path, tuple(timed), length, width, vt_cfg.margin,
+                                     vt_cfg.xobs_dt, vt_cfg.xobs_ds, v, grid)
+            vt_res = VTPlanner(vt_space, vt_cfg, seed=seeds[n + rank]).solve(
+                TimingProblem(start_speed), sub)
             stage["vt"] += time.perf_counter() - ts
             plans[v] = VehiclePlan(v, rank, res, vt_res.timing, vt_res, grid)
             if vt_res.success and vt_res.timing is not None:
@@ -327,6 +384,18 @@ class DSBPPlanner:
                                                _timing_reason(vt_res, order[:rank])))
                 blocked_by = v
         return plans, failures
+
+
+def _stats(plans: dict[int, VehiclePlan], attempts: int, seconds: float) -> PlanStats:
+    """Iterations and nodes of the last pass's sub-planners, summed; ``seconds`` in total."""
+    its = nodes = 0
+    for plan in plans.values():
+        for sub in (plan.path_result, plan.vt_result):
+            if sub is not None:
+                its += sub.stats.iterations
+                nodes += sub.stats.nodes
+    return PlanStats(its, nodes, seconds)
+
 
 def _overlapping_starts(scenario: Scenario, margin: float) -> list[tuple[int, int]]:
     """Pairs of cars whose start rectangles, each grown by ``margin`` [m], overlap."""

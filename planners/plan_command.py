@@ -70,7 +70,7 @@ def run(args: argparse.Namespace) -> int:
     if not (math.isfinite(args.budget) and args.budget > 0):
         raise ValueError(f"--budget must be > 0 s, got {args.budget}")
     scenario = dsbp_env.load_scenario(args.scenario)
-    result = DSBPPlanner(seed=args.seed, path_planner=args.planner).solve(
+    result = DSBPPlanner.for_scenario(scenario, seed=args.seed, path_planner=args.planner).solve(
         scenario, Budget(max_seconds=args.budget))
     doc = plan_to_dict(result, args.seed, args.dt)
     out = Path(args.out) if args.out is not None else None

@@ -160,8 +160,25 @@ class Tree:
         return np.asarray(out[::-1], dtype=np.int64)
 
 
+class PlannerResult:
+    """What every planner's ``solve`` returns: ``status``, ``stats`` and ``message``.
+
+    The base of :class:`PlanResult` (IRRT/RRT), ``planners.vt.VTResult`` and
+    ``planners.dsbp.DSBPResult``; each adds its own outcome (path, timing, per-car plans).
+    """
+
+    status: PlannerStatus
+    stats: PlanStats
+    message: str
+
+    @property
+    def success(self) -> bool:
+        """True iff the status is ``EXACT``."""
+        return self.status is PlannerStatus.EXACT
+
+
 @dataclass(frozen=True)
-class PlanResult:
+class PlanResult(PlannerResult):
     """Status, path (never None; empty on failure), tree and stats of one ``solve`` call."""
 
     status: PlannerStatus
@@ -169,8 +186,3 @@ class PlanResult:
     tree: Tree
     stats: PlanStats
     message: str = ""  # human-readable reason (why it failed, or which goal check passed)
-
-    @property
-    def success(self) -> bool:
-        """True iff the status is ``EXACT``."""
-        return self.status is PlannerStatus.EXACT

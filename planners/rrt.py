@@ -38,20 +38,19 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import asdict, dataclass, replace
+import warnings
+from dataclasses import asdict, dataclass
 from typing import Any
 
 import numpy as np
-import shapely
 
 from dsbp_env.config_dict import checked_config_dict
 from dsbp_env.integrators import INTEGRATORS
 from planners.problem import PlanningProblem
 from planners.result import Budget, PlannerStatus, PlanResult, PlanStats, Tree
-from planners.steer import extend_batch, stable_substeps
+from planners.space import PlanningSpace
 from planners.trajectory import Trajectory
 from planners.tree import TreeBuffer
-from planners.validity import DistanceFieldChecker
 
 
 @dataclass(frozen=True)
@@ -116,48 +115,51 @@ class IRRTConfig:
 class IRRTPlanner:
     """IRRT (paper's Algorithm 1): extend from the nearest node and its K - 1 ancestors.
 
-    Keyword arguments are the fields of :class:`IRRTConfig`; ``seed`` seeds the planner's one
-    ``np.random.Generator`` (successive ``solve`` calls continue its stream); ``checker``
-    optionally supplies a prebuilt :class:`DistanceFieldChecker` (else one is made per problem
-    from the cached distance field).
+    ``IRRTPlanner(space, config, *, seed)``: ``space`` is the car's
+    :class:`planners.space.PlanningSpace` (world, car, validity checker); ``config`` an
+    :class:`IRRTConfig` or a dict of its fields (keyword ``options`` override single fields);
+    ``seed`` seeds the planner's one ``np.random.Generator`` (successive ``solve`` calls
+    continue its stream). Without a space (the deprecated form, e.g. ``IRRTPlanner(k=4,
+    seed=0)``) the space is built at ``solve`` from the problem's world hint with the config's
+    ``margin``, ``resolution`` and ``n_discs``.
     """
 
     name = "IRRT"
 
     def __init__(
         self,
-        k: int = 4,
-        goal_bias: float = 0.2,
-        goal_box: float = 10.0,
-        horizon: float = 1.0,
-        integrator: str = "rk4",
-        seed: int | None = None,
+        space: PlanningSpace | None = None,
+        config: IRRTConfig | dict[str, Any] | None = None,
         *,
-        checker: DistanceFieldChecker | None = None,
+        seed: int | None = None,
         **options: Any,
     ) -> None:
-        self.config = IRRTConfig.from_dict(
-            {"k": k, "goal_bias": goal_bias, "goal_box": goal_box, "horizon": horizon,
-             "integrator": integrator, **options})
+        if not isinstance(space, PlanningSpace):
+            if space is not None:  # the old first positional argument, k
+                options = {"k": space, **options}
+            warnings.warn(f"{type(self).__name__}() without a PlanningSpace is deprecated; use "
+                          f"{type(self).__name__}(space, config, seed=...)",
+                          DeprecationWarning, stacklevel=2)
+            space = None
+        self.space = space
+        self.config = _merged_config(config, self._fixed_options(options))
         self.rng = np.random.default_rng(seed)
-        self.checker = checker
 
-    def with_config(self, **changes: Any) -> IRRTPlanner:
-        """A planner of the same class with some settings changed (and a fresh unseeded RNG)."""
-        new = type(self).__new__(type(self))
-        new.config = replace(self.config, **changes)
-        new.rng = np.random.default_rng()
-        new.checker = self.checker
-        return new
+    @staticmethod
+    def _fixed_options(options: dict[str, Any]) -> dict[str, Any]:
+        return options
 
-    def _checker_for(self, problem: PlanningProblem) -> DistanceFieldChecker:
+    def _space_for(self, problem: PlanningProblem) -> PlanningSpace:
+        if self.space is not None:
+            return self.space
+        hint = problem.world_hint
+        if hint is None:
+            raise TypeError(f"{type(self).__name__} has no PlanningSpace and the problem holds "
+                            "no world; build the planner as "
+                            f"{type(self).__name__}(space, config, seed=...)")
         c = self.config
-        ch = self.checker
-        if ch is not None and ch.problem.world_key() == problem.world_key() and (
-            ch.params == problem.params
-        ):
-            return ch
-        return DistanceFieldChecker(problem, problem.params, c.margin, c.resolution, c.n_discs)
+        return PlanningSpace(hint[0], hint[1], hint[2], margin=c.margin,
+                             resolution=c.resolution, n_discs=c.n_discs)
 
     def solve(self, problem: PlanningProblem, budget: Budget | None = None) -> PlanResult:
         """Plan from ``problem.start`` to its goal disc within ``budget`` (default 5 s)."""
@@ -168,7 +170,7 @@ class IRRTPlanner:
             raise TypeError(f"budget must be a Budget, got {type(budget).__name__}")
         t0 = time.perf_counter()
         cfg = self.config
-        checker = self._checker_for(problem)
+        space = self._space_for(problem)
         start = np.array(problem.start, dtype=np.float64)
         goal = np.asarray(problem.goal, dtype=np.float64)
         n_steps = cfg.n_steps
@@ -178,7 +180,7 @@ class IRRTPlanner:
             stats = PlanStats(it, tree.n, time.perf_counter() - t0)
             return PlanResult(status, path, tree.to_tree(), stats, message)
 
-        early = self._precheck(problem, checker, budget, t0)
+        early = space.check_problem(problem, budget, t0)
         if early is not None:
             status, message = early
             return done(status, Trajectory.empty(), message, 0)
@@ -187,15 +189,14 @@ class IRRTPlanner:
             return done(PlannerStatus.EXACT, tree.trajectory_to(0, cfg.dt),
                         "start already in the goal region", 0)
 
-        params = problem.params
         lookahead = cfg.lookahead if cfg.lookahead is not None else problem.speed * cfg.horizon
-        x_min, y_min, x_max, y_max = problem.bounds
+        x_min, y_min, x_max, y_max = space.bounds
         lo = np.array([x_min, y_min])
         hi = np.array([x_max, y_max])
         g_lo = np.maximum(goal - cfg.goal_box, lo)
         g_hi = np.minimum(goal + cfg.goal_box, hi)
         rng, k, dt, method, q = self.rng, cfg.k, cfg.dt, cfg.integrator, cfg.n_interp
-        n_sub = self.substeps_for(problem)
+        n_sub = self._substeps(space, problem)
         batch = cfg.batch
         max_lag = (k - 1) * n_steps
         h_start = float(np.hypot(*(start[:2] - goal)))
@@ -229,8 +230,9 @@ class IRRTPlanner:
             else:
                 n_lim = np.full(r, n_steps)
             n_lim = np.where(exists, n_lim, 0)
-            ext = extend_batch(x0, target, n_lim, checker, params, dt, method, lookahead, q,
-                               goal, r_goal, n_sub)
+            ext = space.propagate_while_valid(
+                x0, target, n_lim, dt=dt, method=method, lookahead=lookahead, n_interp=q,
+                goal=goal, goal_radius=r_goal, n_sub=n_sub)
             ok = ext.ok
             if not ok.any():
                 continue
@@ -271,57 +273,31 @@ class IRRTPlanner:
         return done(PlannerStatus.TIMEOUT, Trajectory.empty(),
                     "budget exhausted with no progress toward the goal", it)
 
-    def substeps_for(self, problem: PlanningProblem) -> int:
-        """Integrator substeps per planner step for ``problem`` (config or stability rule)."""
+    def _substeps(self, space: PlanningSpace, problem: PlanningProblem) -> int:
         cfg = self.config
         if cfg.substeps is not None:
             return int(cfg.substeps)
-        return stable_substeps(cfg.integrator, problem.params, problem.speed, cfg.dt)
+        return space.substeps(cfg.integrator, problem.speed, cfg.dt)
+
+    def substeps_for(self, problem: PlanningProblem) -> int:
+        """Integrator substeps per planner step for ``problem`` (config or stability rule)."""
+        return self._substeps(self._space_for(problem), problem)
 
     def check_problem(self, problem: PlanningProblem, budget: Budget | None = None
                       ) -> tuple[PlannerStatus, str] | None:
-        """INVALID_START / INVALID_GOAL / INFEASIBLE checks without searching (None if fine).
+        """INVALID_START / INVALID_GOAL / INFEASIBLE without searching (``PlanningSpace``)."""
+        return self._space_for(problem).check_problem(problem, budget)
 
-        Cheap: the start and the goal are looked up in the lazily tiled field; the connectivity
-        proof (INFEASIBLE) runs only while it costs at most a quarter of ``budget``'s seconds
-        (always with an iterations-only budget; its whole field is cached per world).
-        """
-        budget = Budget() if budget is None else budget
-        return self._precheck(problem, self._checker_for(problem), budget, time.perf_counter())
 
-    def _precheck(
-        self, problem: PlanningProblem, checker: DistanceFieldChecker, budget: Budget,
-        t0: float,
-    ) -> tuple[PlannerStatus, str] | None:
-        """INVALID_START / INVALID_GOAL / INFEASIBLE checks before searching (None if fine)."""
-        start = problem.start
-        if not bool(checker.is_valid(start[None, :3])[0]):
-            return (PlannerStatus.INVALID_START,
-                    f"start pose {tuple(np.round(start[:3], 3))} is out of bounds or within the "
-                    f"planner margin {checker.margin} m of an obstacle or the bounds (the "
-                    f"scenario validator asks for no margin; lower IRRTConfig.margin to plan "
-                    f"from it)")
-        gx, gy = (float(v) for v in problem.goal)
-        x_min, y_min, x_max, y_max = problem.bounds
-        if not (x_min <= gx <= x_max and y_min <= gy <= y_max):
-            return (PlannerStatus.INVALID_GOAL,
-                    f"goal ({gx}, {gy}) is outside the bounds {problem.bounds}")
-        point = shapely.Point(gx, gy)
-        for i, poly in enumerate(problem.obstacles):
-            if shapely.Polygon(poly).covers(point):
-                return (PlannerStatus.INVALID_GOAL, f"goal ({gx}, {gy}) is inside obstacle {i}")
-        max_s = budget.max_seconds
-        deadline = math.inf if max_s is None else t0 + max_s
-        if not checker.goal_has_room(problem.goal, problem.goal_radius, deadline):
-            return (PlannerStatus.INVALID_GOAL,
-                    "no car centre position in the goal disc is clear of obstacles and bounds")
-        left = math.inf if max_s is None else max_s - (time.perf_counter() - t0)
-        if checker.connectivity_cost() <= 0.25 * left and not checker.goal_reachable(
-                start[:2], problem.goal, problem.goal_radius):
-            return (PlannerStatus.INFEASIBLE,
-                    "the goal disc is not connected to the start in the free space of the "
-                    "distance field (walled off or too narrow for the car plus margin)")
-        return None
+def _merged_config(config: IRRTConfig | dict[str, Any] | None,
+                   options: dict[str, Any]) -> IRRTConfig:
+    """``config`` (an IRRTConfig, a dict or None) with single fields overridden by ``options``."""
+    if isinstance(config, dict):
+        config = IRRTConfig.from_dict(config)
+    if config is not None and not isinstance(config, IRRTConfig):
+        raise TypeError(f"config must be an IRRTConfig or a dict, got {type(config).__name__}")
+    base = asdict(config) if config is not None else {}
+    return IRRTConfig.from_dict({**base, **options})
 
 
 class RRTPlanner(IRRTPlanner):
@@ -329,22 +305,11 @@ class RRTPlanner(IRRTPlanner):
 
     name = "RRT"
 
-    def __init__(
-        self,
-        goal_bias: float = 0.2,
-        goal_box: float = 10.0,
-        horizon: float = 1.0,
-        integrator: str = "rk4",
-        seed: int | None = None,
-        *,
-        checker: DistanceFieldChecker | None = None,
-        **options: Any,
-    ) -> None:
+    @staticmethod
+    def _fixed_options(options: dict[str, Any]) -> dict[str, Any]:
         if options.get("k", 1) != 1:
             raise ValueError("RRTPlanner has k = 1; use IRRTPlanner for k > 1")
-        options.pop("k", None)
-        super().__init__(1, goal_bias, goal_box, horizon, integrator, seed, checker=checker,
-                         **options)
+        return {**options, "k": 1}
 
 
 __all__ = ["IRRTConfig", "IRRTPlanner", "RRTPlanner", "Tree"]

@@ -33,7 +33,7 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.ndimage import label
 
 from dsbp_env.scenarios.scenario import Scenario
-from dsbp_env.vehicle.params import VehicleParams
+from dsbp_env.vehicle.params import DEFAULT_PARAMS, VehicleParams
 from planners.distance_field import (
     MAX_FIELD_CELLS,
     SECONDS_PER_CELL,
@@ -45,15 +45,34 @@ from planners.distance_field import (
     whole_field,
     whole_field_is_cached,
 )
-from planners.problem import PlanningProblem
+from planners.problem import PlanningProblem, as_polygons, check_bounds
 
 __all__ = ["DistanceField", "DistanceFieldChecker", "TiledDistanceField",
            "build_distance_field", "cached_distance_field", "disc_cover"]
 
 
-def cached_distance_field(problem: PlanningProblem, resolution: float = 0.1) -> DistanceField:
-    """The whole distance field of ``problem``'s world, built once and cached (LRU of 8)."""
-    return whole_field(problem.bounds, problem.obstacles, resolution)
+def cached_distance_field(world: object, resolution: float = 0.1) -> DistanceField:
+    """The whole distance field of a world (see :class:`DistanceFieldChecker`), cached."""
+    bounds, obstacles, _ = _world_of(world)
+    return whole_field(bounds, obstacles, resolution)
+
+
+def _world_of(world: object) -> tuple[tuple[float, float, float, float],
+                                      tuple[NDArray[np.float64], ...], VehicleParams]:
+    """(bounds, obstacles, params) of a space-like object, a Scenario or a hinted problem."""
+    if isinstance(world, Scenario):
+        params = world.vehicles[0].params if world.n_vehicles else DEFAULT_PARAMS
+        return check_bounds(world.bounds), as_polygons(world.obstacle_arrays()), params
+    if isinstance(world, PlanningProblem):
+        if world.world_hint is None:
+            raise TypeError("DistanceFieldChecker: this PlanningProblem holds no world; pass "
+                            "a PlanningSpace or a Scenario")
+        return world.world_hint
+    if hasattr(world, "bounds") and hasattr(world, "obstacles"):
+        return (check_bounds(world.bounds), as_polygons(world.obstacles),  # type: ignore
+                getattr(world, "params", DEFAULT_PARAMS))
+    raise TypeError("DistanceFieldChecker needs a PlanningSpace, a Scenario or a "
+                    f"PlanningProblem, got {type(world).__name__}")
 
 
 def disc_cover(length: float, width: float, n_discs: int) -> tuple[NDArray[np.float64], float]:
@@ -66,64 +85,52 @@ def disc_cover(length: float, width: float, n_discs: int) -> tuple[NDArray[np.fl
 class DistanceFieldChecker:
     """Conservative footprint validity from a cached distance field (OMPL's validity checker).
 
-    ``problem_or_scenario``: a ``PlanningProblem`` or a ``Scenario`` (its world); ``params``: the
-    car (default: the problem's, or the scenario's first car); ``margin`` [m]: guaranteed
-    clearance of the exact rectangle; ``resolution`` [m]: raster cell side; ``n_discs``: discs
-    covering the footprint.
+    ``world``: anything with ``bounds`` and ``obstacles`` (a ``PlanningSpace``), a ``Scenario``,
+    or a ``PlanningProblem`` built with a world (its ``world_hint``); ``params``: the car
+    (default: the world's, or the scenario's first car); ``margin`` [m]: guaranteed clearance of
+    the exact rectangle; ``resolution`` [m]: raster cell side; ``n_discs``: footprint discs.
     """
 
     def __init__(
         self,
-        problem_or_scenario: PlanningProblem | Scenario,
+        world: object,
         params: VehicleParams | None = None,
         margin: float = 0.3,
         resolution: float = 0.1,
         n_discs: int = 5,
     ) -> None:
-        if isinstance(problem_or_scenario, Scenario):
-            sc = problem_or_scenario
-            if sc.n_vehicles:
-                problem = PlanningProblem.from_scenario(sc, 0)
-            else:  # a world without cars: a placeholder task, only the world matters
-                problem = PlanningProblem(np.array([0, 0, 0, 1.0, 0, 0]), np.zeros(2), 1.0, 1.0,
-                                          sc.bounds, tuple(sc.obstacle_arrays()), name=sc.name)
-        elif isinstance(problem_or_scenario, PlanningProblem):
-            problem = problem_or_scenario
-        else:
-            raise TypeError("DistanceFieldChecker needs a PlanningProblem or a Scenario, got "
-                            f"{type(problem_or_scenario).__name__}")
+        bounds, obstacles, own = _world_of(world)
         if not (math.isfinite(margin) and margin >= 0.0):
             raise ValueError(f"margin must be finite and >= 0 m, got {margin!r}")
         if not (math.isfinite(resolution) and resolution > 0.0):
             raise ValueError(f"resolution must be finite and > 0 m, got {resolution!r}")
         if isinstance(n_discs, bool) or not isinstance(n_discs, int) or n_discs < 1:
             raise ValueError(f"n_discs must be an int >= 1, got {n_discs!r}")
-        self.problem = problem
-        self.params = params if params is not None else problem.params
+        self.bounds, self.obstacles = bounds, obstacles
+        self.params = params if params is not None else own
         self.margin = float(margin)
         self.resolution = float(resolution)
         self.disc_offsets, self.disc_radius = disc_cover(
             self.params.length, self.params.width, n_discs)
         self.cap = max(4.0, self.threshold + 2.5)
-        self.tiles: TiledDistanceField = tiled_field(
-            problem.bounds, problem.obstacles, self.resolution, self.cap)
+        self.tiles: TiledDistanceField = tiled_field(bounds, obstacles, self.resolution, self.cap)
         self.raster_error = self.resolution * math.sqrt(2.0)
         self._err = self.raster_error
 
     @property
     def field(self) -> DistanceField:
         """The whole distance field (built on first use, cached per world; costly on big maps)."""
-        return whole_field(self.problem.bounds, self.problem.obstacles, self.resolution)
+        return whole_field(self.bounds, self.obstacles, self.resolution)
 
     @property
     def n_cells(self) -> int:
         """Cells of the whole raster."""
-        ny, nx = raster_shape(self.problem.bounds, self.resolution)
+        ny, nx = raster_shape(self.bounds, self.resolution)
         return ny * nx
 
     def connectivity_cost(self) -> float:
         """Rough seconds :meth:`goal_reachable` needs now (0 once the whole field is cached)."""
-        if whole_field_is_cached(self.problem.bounds, self.problem.obstacles, self.resolution):
+        if whole_field_is_cached(self.bounds, self.obstacles, self.resolution):
             return 0.0
         if self.n_cells > MAX_FIELD_CELLS:
             return math.inf

@@ -43,6 +43,7 @@ from __future__ import annotations
 
 import math
 import time
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass, fields
 from typing import Any
@@ -52,7 +53,8 @@ from numpy.typing import NDArray
 
 from dsbp_env.config_dict import checked_config_dict
 from planners.dp_timing import DPResult, earliest_arrival
-from planners.result import Budget, PlannerStatus, PlanStats, Tree
+from planners.path_time_space import PathTimeSpace, TimingProblem
+from planners.result import Budget, PlannerResult, PlannerStatus, PlanStats, Tree
 from planners.timed_trajectory import TimedTrajectory
 from planners.timing_lattice import TimingLattice, timing_from_levels
 from planners.trajectory import Trajectory
@@ -121,7 +123,7 @@ def _check_number(name: str, value: Any, allow_zero: bool = False) -> None:
 
 
 @dataclass(frozen=True)
-class VTResult:
+class VTResult(PlannerResult):
     """Outcome of one VT ``solve``: status, timing (None on failure), tree, X_obs, stats."""
 
     status: PlannerStatus
@@ -133,27 +135,59 @@ class VTResult:
     arrival_time: float = math.nan  # t at which s = 1 [s] (NaN on failure)
     message: str = ""
 
-    @property
-    def success(self) -> bool:
-        """True iff the status is ``EXACT``."""
-        return self.status is PlannerStatus.EXACT
-
 
 class VTPlanner:
-    """Velocity tuning along a fixed path among higher-priority moving cars."""
+    """Velocity tuning along a fixed path among higher-priority moving cars.
 
-    def __init__(self, config: VTConfig | None = None, seed: int | None = None,
+    ``VTPlanner(space, config, *, seed)`` with a :class:`PathTimeSpace`, then
+    ``solve(TimingProblem(start_speed), budget)``. Keyword ``overrides`` set single
+    :class:`VTConfig` fields. The deprecated form ``VTPlanner(config, seed=...)`` takes no space
+    and is solved as ``solve(path, moving_obstacles, budget, length=..., width=...,
+    start_speed=..., xobs=..., vehicle=...)``.
+    """
+
+    def __init__(self, space: PathTimeSpace | VTConfig | None = None,
+                 config: VTConfig | None = None, *, seed: int | None = None,
                  **overrides: Any) -> None:
+        if not isinstance(space, PathTimeSpace):
+            if isinstance(space, VTConfig):  # the old first positional argument
+                config, space = space, None
+            elif space is not None:
+                raise TypeError(f"VTPlanner needs a PathTimeSpace, got {type(space).__name__}")
+            warnings.warn("VTPlanner() without a PathTimeSpace is deprecated; use "
+                          "VTPlanner(space, config, seed=...).solve(TimingProblem(v0), budget)",
+                          DeprecationWarning, stacklevel=2)
         base = config if config is not None else VTConfig()
+        if not isinstance(base, VTConfig):
+            raise TypeError(f"config must be a VTConfig, got {type(base).__name__}")
         if overrides:
             checked_config_dict(VTConfig, overrides, "VTPlanner", noun="option")
             merged = {f.name: getattr(base, f.name) for f in fields(base)}
             base = VTConfig(**{**merged, **overrides})
+        self.space = space
         self.config = base
         self.rng = np.random.default_rng(seed)
 
     # ------------------------------------------------------------------ public
-    def solve(
+    def solve(self, problem: TimingProblem | Trajectory | None = None,
+              budget: Budget | Sequence[TimedTrajectory] | None = None, *args: Any,
+              **kwargs: Any) -> VTResult:
+        """Time the space's path from ``problem.start_speed`` within ``budget`` (default 5 s)."""
+        if self.space is None:
+            return self._solve_legacy(problem, budget, *args, **kwargs)  # type: ignore[arg-type]
+        if args or kwargs:
+            raise TypeError("VTPlanner.solve(problem, budget) takes no other arguments when the "
+                            "planner has a PathTimeSpace")
+        problem = TimingProblem() if problem is None else problem
+        if not isinstance(problem, TimingProblem):
+            raise TypeError(f"solve needs a TimingProblem, got {type(problem).__name__}")
+        if budget is not None and not isinstance(budget, Budget):
+            raise TypeError(f"budget must be a Budget, got {type(budget).__name__}")
+        sp = self.space
+        return self._solve(sp.path, budget, sp.length, sp.width, problem.start_speed, sp.xobs,
+                           sp.vehicle)
+
+    def _solve_legacy(
         self,
         path: Trajectory,
         moving_obstacles: Sequence[TimedTrajectory] = (),
@@ -165,14 +199,22 @@ class VTPlanner:
         xobs: XObsGrid | None = None,
         vehicle: int = -1,
     ) -> VTResult:
-        """Time ``path`` (footprint ``length`` x ``width`` [m]) among ``moving_obstacles``."""
-        budget = budget if budget is not None else Budget()
-        t0 = time.perf_counter()
-        cfg = self.config
         if not isinstance(path, Trajectory):
             raise TypeError(f"VT path must be a Trajectory, got {type(path).__name__}")
         if path.is_empty:
             raise ValueError("VT path is empty (the path planner failed); nothing to time")
+        cfg = self.config
+        grid = xobs if xobs is not None else compute_xobs(
+            path, moving_obstacles, length=length, width=width, margin=cfg.margin,
+            dt=cfg.xobs_dt, ds=cfg.xobs_ds)
+        return self._solve(path, budget, length, width, start_speed, grid, vehicle)
+
+    def _solve(self, path: Trajectory, budget: Budget | None, length: float, width: float,
+               start_speed: float | None, grid: XObsGrid, vehicle: int) -> VTResult:
+        """Time ``path`` (footprint ``length`` x ``width`` [m]) through the region ``grid``."""
+        budget = budget if budget is not None else Budget()
+        t0 = time.perf_counter()
+        cfg = self.config
         if start_speed is None:
             start_speed = float(path.states[0, 3])
         if not math.isfinite(start_speed) or start_speed < 0.0:
@@ -182,9 +224,6 @@ class VTPlanner:
             raise ValueError("VT v_max must be > 0 (set VTConfig.v_max for a car starting at rest)")
         if v_max <= cfg.v_min:
             raise ValueError(f"VT v_max ({v_max}) must exceed v_min ({cfg.v_min})")
-        grid = xobs if xobs is not None else compute_xobs(
-            path, moving_obstacles, length=length, width=width, margin=cfg.margin,
-            dt=cfg.xobs_dt, ds=cfg.xobs_ds)
         lattice = TimingLattice.build(
             grid, step=cfg.time_step, v_min=cfg.v_min, v_max=v_max, a_max=cfg.a_max,
             start_speed=start_speed, q=cfg.speed_levels_per_step)

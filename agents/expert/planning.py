@@ -133,7 +133,8 @@ def plan_with_retries(request: PlanRequest, config: ExpertConfig, rng: np.random
             path_options={"margin": config.obstacle_margin * f_obs},
             vt=VTConfig(margin=config.vehicle_margin * f_veh),
         )
-        planner = DSBPPlanner(dsbp_cfg, seed=int(rng.integers(2**31 - 1)))
+        planner = DSBPPlanner.for_scenario(request.scenario, dsbp_cfg,
+                                           seed=int(rng.integers(2**31 - 1)))
         budget = Budget(max_iterations=config.plan_iterations, max_seconds=config.plan_seconds)
         result = planner.solve(request.scenario, budget, start_speeds=request.start_speeds)
         timed = float(sum(p.timing is not None for p in result.plans))

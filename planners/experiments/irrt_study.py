@@ -61,25 +61,27 @@ def run_study(
     from planners.problem import PlanningProblem
     from planners.result import Budget
     from planners.rrt import IRRTPlanner, RRTPlanner
-    from planners.validity import DistanceFieldChecker
+    from planners.space import PlanningSpace
 
     if isinstance(seeds, bool) or not isinstance(seeds, int) or seeds < 1:
         raise ValueError(f"--seeds must be an int >= 1, got {seeds!r}")
     if not (isinstance(budget_s, int | float) and np.isfinite(budget_s) and budget_s > 0):
         raise ValueError(f"--budget must be > 0 seconds, got {budget_s!r}")
-    factories: dict[str, Callable[[int], IRRTPlanner]] = {
-        "IRRT": lambda s: IRRTPlanner(k=k, seed=s),
-        "RRT": lambda s: RRTPlanner(seed=s),
-        "IRRT-literal": lambda s: IRRTPlanner(k=k, seed=s, match_frontier=False),
+    factories: dict[str, Callable[[PlanningSpace, int], IRRTPlanner]] = {
+        "IRRT": lambda sp, s: IRRTPlanner(sp, {"k": k}, seed=s),
+        "RRT": lambda sp, s: RRTPlanner(sp, seed=s),
+        "IRRT-literal": lambda sp, s: IRRTPlanner(sp, {"k": k, "match_frontier": False},
+                                                  seed=s),
     }
     jobs = [(m, p, s) for m in maps for p in ("IRRT", "RRT") for s in range(seeds)]
     jobs += [(m, "IRRT-literal", s) for m in maps for s in range(literal_seeds)]
-    scenarios, problems, build = {}, {}, {}
+    scenarios, problems, spaces, build = {}, {}, {}, {}
     for m in maps:
         scenarios[m] = dsbp_env.load_scenario(m)
         problems[m] = PlanningProblem.from_scenario(scenarios[m], 0)
         t0 = time.perf_counter()
-        DistanceFieldChecker(problems[m])  # builds and caches the field
+        spaces[m] = PlanningSpace.from_scenario(scenarios[m], 0)
+        _ = spaces[m].checker.field  # builds and caches the whole field (connectivity proof)
         build[m] = time.perf_counter() - t0
     bar = progress_bar(len(jobs), "irrt study", enabled=progress)
     runs: list[dict[str, object]] = []
@@ -87,7 +89,8 @@ def run_study(
     try:
         for m, planner, seed in jobs:
             limit = literal_budget_s if planner == "IRRT-literal" else budget_s
-            res = factories[planner](seed).solve(problems[m], Budget(max_seconds=limit))
+            res = factories[planner](spaces[m], seed).solve(problems[m],
+                                                             Budget(max_seconds=limit))
             runs.append({
                 "map": m, "planner": planner, "seed": seed, "status": res.status.name,
                 "success": bool(res.success), "seconds": round(res.stats.seconds, 5),

@@ -52,7 +52,7 @@ def run_multi(seeds: int = 20, budget_s: float = 5.0, out: Path | None = None,
     for name in SCENARIOS:
         sc = dsbp_env.load_scenario(name)
         for seed in range(seeds):
-            res = DSBPPlanner(seed=seed).solve(sc, Budget(max_seconds=budget_s))
+            res = DSBPPlanner.for_scenario(sc, seed=seed).solve(sc, Budget(max_seconds=budget_s))
             row: dict[str, Any] = {"scenario": name, "seed": seed, "success": res.success,
                                    "seconds": res.seconds, "irrt_s": res.stage_seconds["irrt"],
                                    "xobs_s": res.stage_seconds["xobs"],

@@ -53,7 +53,7 @@ def run_scaling(max_vehicles: int = 8, seeds: int = 10, n_obstacles: int = 10,
         key = (n, seed)
         if key not in scenarios:
             scenarios[key] = dsbp_env.procedural_scenario(n, n_obstacles, seed)
-        res = DSBPPlanner(seed=seed, path_planner=planner).solve(
+        res = DSBPPlanner.for_scenario(scenarios[key], seed=seed, path_planner=planner).solve(
             scenarios[key], Budget(max_seconds=budget_s))
         ends = [tr.t_end for tr in res.trajectories if tr is not None]
         rows.append({

@@ -58,13 +58,14 @@ def test_registry_overlays_and_act_before_reset() -> None:
 def test_dsbp_start_speeds() -> None:
     scenario = dsbp_env.load_scenario("narrow_passage")
     budget = Budget(max_iterations=4000, max_seconds=20.0)
-    res = DSBPPlanner(seed=0).solve(scenario, budget, start_speeds=[0.0, 0.0])
+    planner = DSBPPlanner.for_scenario(scenario, seed=0)
+    res = planner.solve(scenario, budget, start_speeds=[0.0, 0.0])
     assert res.success
     first, second = (res.plans[v].timing for v in res.order)
     assert first.v_knots[0] == 0.0 and first.speed_at(first.t_end) == pytest.approx(10.0)
     assert first.s_at(1.0) == pytest.approx(1.5)  # 3 m/s^2 from rest
     assert second.v_knots[0] == 0.0 and np.all(second.v_knots <= 10.0 + 1e-9)
     with pytest.raises(ValueError, match="start_speeds"):
-        DSBPPlanner(seed=0).solve(scenario, budget, start_speeds=[1.0])
+        DSBPPlanner.for_scenario(scenario, seed=0).solve(scenario, budget, start_speeds=[1.0])
     with pytest.raises(ValueError, match="start_speeds"):
-        DSBPPlanner(seed=0).solve(scenario, budget, start_speeds=[-1.0, 0.0])
+        DSBPPlanner.for_scenario(scenario, seed=0).solve(scenario, budget, start_speeds=[-1.0, 0.0])

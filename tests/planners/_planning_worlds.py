@@ -8,6 +8,7 @@ from numpy.typing import NDArray
 
 from dsbp_env.vehicle.params import VehicleParams
 from planners.problem import PlanningProblem
+from planners.space import PlanningSpace
 
 BOUNDS = (0.0, 0.0, 60.0, 40.0)
 OBSTACLES = (
@@ -47,3 +48,10 @@ def exact_clearance(
     dist = shapely.distance(rects, world)
     hit = shapely.intersects(rects, world)
     return np.where(hit, -1.0, dist)
+
+
+def space_for(problem: PlanningProblem, **checker: float) -> PlanningSpace:
+    """The planning space of the world a test problem was built in."""
+    assert problem.world_hint is not None
+    bounds, obstacles, params = problem.world_hint
+    return PlanningSpace(bounds, obstacles, params, **checker)

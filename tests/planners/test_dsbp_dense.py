@@ -42,7 +42,7 @@ def _check_plan(result, margin: float) -> None:
 
 def test_dsbp_synthetic_crossing_never_overlaps() -> None:
     sc = _crossing_scenario()
-    res = DSBPPlanner(seed=0).solve(sc, Budget(max_seconds=5.0))
+    res = DSBPPlanner.for_scenario(sc, seed=0).solve(sc, Budget(max_seconds=5.0))
     _check_plan(res, DSBPConfig().vt.margin)
     # at nominal speed along the same paths the two cars would collide
     naive = [TimedTrajectory.constant_speed(p.path_result.path, 10.0) for p in res.plans]
@@ -52,7 +52,8 @@ def test_dsbp_synthetic_crossing_never_overlaps() -> None:
 @pytest.mark.parametrize("name", ["obstacle_rich", "narrow_passage"])
 @pytest.mark.parametrize("seed", [0, 1])
 def test_dsbp_builtin_never_overlaps(name: str, seed: int) -> None:
-    res = DSBPPlanner(seed=seed).solve(dsbp_env.load_scenario(name), Budget(max_seconds=5.0))
+    sc = dsbp_env.load_scenario(name)
+    res = DSBPPlanner.for_scenario(sc, seed=seed).solve(sc, Budget(max_seconds=5.0))
     _check_plan(res, DSBPConfig().vt.margin)
     t, pairs, dist = pairwise_distances(res.trajectories, dt=0.02)
     assert pairs == [(0, 1)] and dist.shape == (t.size, 1)
@@ -60,8 +61,8 @@ def test_dsbp_builtin_never_overlaps(name: str, seed: int) -> None:
 
 def test_dsbp_is_deterministic_per_seed() -> None:
     sc = _crossing_scenario()
-    a = DSBPPlanner(seed=7).solve(sc)
-    b = DSBPPlanner(seed=7).solve(sc)
+    a = DSBPPlanner.for_scenario(sc, seed=7).solve(sc)
+    b = DSBPPlanner.for_scenario(sc, seed=7).solve(sc)
     for ta, tb in zip(a.trajectories, b.trajectories, strict=True):
         np.testing.assert_array_equal(ta.t_knots, tb.t_knots)
         np.testing.assert_array_equal(ta.path.states, tb.path.states)
@@ -80,7 +81,7 @@ def test_dsbp_reports_which_vehicle_cannot_be_timed_and_why() -> None:
             VehicleSpec(start=(40.0, 5.0, np.pi / 2), goal=(40.0, 75.0), priority=2),
         ),
     )
-    res = DSBPPlanner(seed=0).solve(sc, Budget(max_seconds=5.0))
+    res = DSBPPlanner.for_scenario(sc, seed=0).solve(sc, Budget(max_seconds=5.0))
     assert not res.success and res.status is PlannerStatus.INVALID_START
     (first,) = res.failures  # found at set-up, before any car is planned
     assert first.vehicle == 1 and first.stage == "setup"
@@ -103,7 +104,7 @@ def test_dsbp_reports_path_failure() -> None:
             VehicleSpec(start=(40.0, 5.0, np.pi / 2), goal=(40.0, 75.0), priority=1),
         ),
     )
-    res = DSBPPlanner(seed=0).solve(sc, Budget(max_seconds=2.0))
+    res = DSBPPlanner.for_scenario(sc, seed=0).solve(sc, Budget(max_seconds=2.0))
     assert not res.success and res.seconds < 4.0
     assert res.failures[0].vehicle == 0 and res.failures[0].stage == "setup"
     assert res.status is PlannerStatus.INFEASIBLE and res.seconds < 1.0
@@ -122,7 +123,7 @@ def test_dsbp_checks_every_start_and_goal_before_planning() -> None:
             VehicleSpec(start=(65.0, 65.0, 0.0), goal=(5.0, 5.0), priority=2),
         ),
     )
-    res = DSBPPlanner(seed=0).solve(sc, Budget(max_seconds=5.0))
+    res = DSBPPlanner.for_scenario(sc, seed=0).solve(sc, Budget(max_seconds=5.0))
     assert res.seconds < 1.0 and res.attempts == 0
     got = {(f.vehicle, f.stage, f.status) for f in res.failures}
     assert got == {(1, "setup", PlannerStatus.INVALID_GOAL),
@@ -140,5 +141,11 @@ def test_dsbp_bad_input() -> None:
     with pytest.raises(ValueError, match="restarts"):
         DSBPConfig(restarts=-1)
     with pytest.raises(TypeError, match="Scenario"):
-        DSBPPlanner().solve("obstacle_rich")  # type: ignore[arg-type]
+        DSBPPlanner.for_scenario(dsbp_env.load_scenario("obstacle_rich")).solve(
+            "obstacle_rich")  # type: ignore[arg-type]
+    with pytest.warns(DeprecationWarning, match="PlanningSpace"):
+        DSBPPlanner(seed=0)
+    with pytest.raises(ValueError, match="other bounds or obstacles"):
+        DSBPPlanner.for_scenario(dsbp_env.load_scenario("obstacle_rich")).solve(
+            dsbp_env.load_scenario("narrow_passage"))
     assert DSBPConfig.from_dict({"vt": {"k": 6}}).vt.k == 6

@@ -6,7 +6,7 @@ import time
 
 import numpy as np
 import pytest
-from _planning_worlds import BOUNDS, OBSTACLES, slalom_problem
+from _planning_worlds import BOUNDS, OBSTACLES, slalom_problem, space_for
 
 from planners import Budget, IRRTPlanner, PlannerStatus, PlanningProblem, RRTPlanner
 
@@ -29,20 +29,20 @@ def shapely_ring(x0: float, y0: float, x1: float, y1: float) -> tuple:
 
 def test_start_in_collision() -> None:
     problem = PlanningProblem.from_poses((20.0, 10.0, 0.0), (55.0, 30.0), BOUNDS, OBSTACLES)
-    res = IRRTPlanner(seed=0).solve(problem, Budget(max_seconds=1.0))
+    res = IRRTPlanner(space_for(problem), seed=0).solve(problem, Budget(max_seconds=1.0))
     assert res.status is PlannerStatus.INVALID_START and not res.success
     assert res.path.is_empty and "start" in res.message
 
 
 def test_start_touching_the_bounds() -> None:
     problem = PlanningProblem.from_poses((1.0, 20.0, 0.0), (55.0, 30.0), BOUNDS, OBSTACLES)
-    assert IRRTPlanner().solve(problem).status is PlannerStatus.INVALID_START
+    assert IRRTPlanner(space_for(problem)).solve(problem).status is PlannerStatus.INVALID_START
 
 
 @pytest.mark.parametrize("goal", [(70.0, 10.0), (20.0, 10.0), (-5.0, 45.0)])
 def test_goal_outside_or_inside_an_obstacle(goal: tuple[float, float]) -> None:
     problem = PlanningProblem.from_poses((5.0, 5.0, 0.0), goal, BOUNDS, OBSTACLES)
-    res = RRTPlanner(seed=0).solve(problem, Budget(max_seconds=1.0))
+    res = RRTPlanner(space_for(problem), seed=0).solve(problem, Budget(max_seconds=1.0))
     assert res.status is PlannerStatus.INVALID_GOAL and res.path.is_empty
 
 
@@ -50,21 +50,22 @@ def test_walled_off_goal_is_infeasible_quickly() -> None:
     problem = PlanningProblem.from_poses((5.0, 5.0, 0.0), (48.0, 28.0), BOUNDS, _walled_box(),
                                          goal_radius=2.0)
     t0 = time.perf_counter()
-    res = IRRTPlanner(seed=0).solve(problem, Budget(max_seconds=2.0))
+    res = IRRTPlanner(space_for(problem), seed=0).solve(problem, Budget(max_seconds=2.0))
     assert res.status is PlannerStatus.INFEASIBLE and res.path.is_empty
     assert time.perf_counter() - t0 < 2.0
 
 
 def test_budget_runs_out_without_hanging() -> None:
     problem = slalom_problem()
-    res = IRRTPlanner(seed=0).solve(problem, Budget(max_iterations=3, max_seconds=None))
+    budget = Budget(max_iterations=3, max_seconds=None)
+    res = IRRTPlanner(space_for(problem), seed=0).solve(problem, budget)
     assert res.status in (PlannerStatus.APPROXIMATE, PlannerStatus.TIMEOUT)
     assert res.stats.iterations == 3
     if res.status is PlannerStatus.APPROXIMATE:
         end = res.path.positions[-1]
         assert np.hypot(*(end - problem.goal)) < np.hypot(*(problem.start[:2] - problem.goal))
     t0 = time.perf_counter()
-    res = RRTPlanner(seed=0).solve(problem, Budget(max_seconds=0.05))
+    res = RRTPlanner(space_for(problem), seed=0).solve(problem, Budget(max_seconds=0.05))
     assert time.perf_counter() - t0 < 0.5
     assert res.status in (PlannerStatus.EXACT, PlannerStatus.APPROXIMATE, PlannerStatus.TIMEOUT)
 
@@ -72,7 +73,7 @@ def test_budget_runs_out_without_hanging() -> None:
 def test_start_in_goal_is_exact() -> None:
     problem = PlanningProblem.from_poses((52.0, 30.0, 0.0), (55.0, 30.0), BOUNDS, OBSTACLES,
                                          goal_radius=4.0)
-    res = IRRTPlanner().solve(problem)
+    res = IRRTPlanner(space_for(problem)).solve(problem)
     assert res.success and len(res.path) == 1
 
 
@@ -92,12 +93,12 @@ def test_start_in_goal_is_exact() -> None:
 )
 def test_bad_planner_settings_raise(kwargs: dict, match: str) -> None:
     with pytest.raises(ValueError, match=match):
-        IRRTPlanner(**kwargs)
+        IRRTPlanner(space_for(slalom_problem()), **kwargs)
 
 
 def test_rrt_refuses_k_and_bad_budgets() -> None:
     with pytest.raises(ValueError, match="k = 1"):
-        RRTPlanner(k=3)
+        RRTPlanner(space_for(slalom_problem()), k=3)
     with pytest.raises(ValueError, match="max_iterations or max_seconds"):
         Budget(max_iterations=None, max_seconds=None)
     with pytest.raises(ValueError, match="max_seconds"):
@@ -105,7 +106,21 @@ def test_rrt_refuses_k_and_bad_budgets() -> None:
     with pytest.raises(ValueError, match="max_iterations"):
         Budget(max_iterations=0)
     with pytest.raises(TypeError, match="PlanningProblem"):
-        IRRTPlanner().solve("slalom")  # type: ignore[arg-type]
+        IRRTPlanner(space_for(slalom_problem())).solve("slalom")  # type: ignore[arg-type]
+
+
+def test_old_constructors_warn_and_still_plan() -> None:
+    problem = slalom_problem()
+    with pytest.warns(DeprecationWarning, match="PlanningSpace"):
+        old = IRRTPlanner(k=4, seed=3)
+    with pytest.warns(DeprecationWarning, match="PlanningSpace"):
+        RRTPlanner(seed=3)
+    budget = Budget(max_iterations=300, max_seconds=None)
+    new = IRRTPlanner(space_for(problem), {"k": 4}, seed=3)
+    a, b = old.solve(problem, budget), new.solve(problem, budget)
+    assert a.status == b.status and np.array_equal(a.path.states, b.path.states)
+    with pytest.raises(TypeError, match="holds no world"):
+        old.solve(PlanningProblem(problem.start, problem.goal, 3.0), budget)
 
 
 @pytest.mark.parametrize(
@@ -137,7 +152,7 @@ def test_large_map_set_up_is_lazy(goal_radius: float) -> None:
     from planners.validity import DistanceFieldChecker
 
     problem = _big_map(700.0, goal_radius)
-    res = IRRTPlanner(seed=0).solve(problem, Budget(max_seconds=0.1))
+    res = IRRTPlanner(space_for(problem), seed=0).solve(problem, Budget(max_seconds=0.1))
     assert res.status in (PlannerStatus.APPROXIMATE, PlannerStatus.TIMEOUT, PlannerStatus.EXACT)
     tiles = DistanceFieldChecker(problem).tiles
     assert tiles.tiles_built < 0.05 * tiles._slot.size

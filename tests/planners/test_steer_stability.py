@@ -3,7 +3,6 @@ linear stability rule), and slow cars find collision-free paths."""
 
 from __future__ import annotations
 
-import dataclasses
 import functools
 
 import numpy as np
@@ -13,7 +12,14 @@ from _planning_worlds import exact_clearance
 import dsbp_env
 from dsbp_env.integrators import INTEGRATORS, integrate
 from dsbp_env.vehicle.params import DEFAULT_PARAMS
-from planners import Budget, IRRTPlanner, PlannerStatus, PlanningProblem
+from planners import (
+    Budget,
+    IRRTConfig,
+    IRRTPlanner,
+    PlannerStatus,
+    PlanningProblem,
+    PlanningSpace,
+)
 from planners.steer import propagate, stable_step, stable_substeps
 
 SPEEDS = (0.3, 1.0, 1.5, 2.0, 2.5, 3.0, 4.0, 4.5, 6.0, 10.0, 15.0, 20.0)  # [m/s]
@@ -55,20 +61,21 @@ def test_one_substep_at_the_papers_speed_and_more_where_rk4_would_diverge() -> N
         assert stable_substeps("rk4", p, v, 0.1) >= 2
     assert stable_substeps("backward_euler", p, 2.0, 0.1) == 1  # A-stable
     with pytest.raises(ValueError, match="substeps"):
-        IRRTPlanner(substeps=0)
+        IRRTConfig(substeps=0)
 
 
 @pytest.mark.parametrize("speed", [2.0, 3.0])
 def test_a_slow_car_finds_a_collision_free_path_on_a_builtin(speed: float) -> None:
     sc = dsbp_env.load_scenario("corridor")
-    problem = dataclasses.replace(PlanningProblem.from_scenario(sc, 0), speed=speed)
-    planner = IRRTPlanner(seed=0)
+    problem = PlanningProblem.from_scenario(sc, 0).at_speed(speed)
+    space = PlanningSpace.from_scenario(sc, 0)
+    planner = IRRTPlanner(space, seed=0)
     res = planner.solve(problem, Budget(max_seconds=20.0))
     assert res.status is PlannerStatus.EXACT, res.message
     tr = res.path
     assert np.allclose(tr.states[:, 3], speed) and np.all(np.abs(tr.states[:, 4:]) < 2.0)
     sub = planner.substeps_for(problem)
     fine = integrate("rk4", tr.states[:-1], tr.steer[:-1], 0.1 / (10 * sub), 10 * sub,
-                     params=problem.params, return_trajectory=True)
-    clr = exact_clearance(fine[..., :3].reshape(-1, 3), problem.params, sc.bounds, sc.obstacles)
+                     params=space.params, return_trajectory=True)
+    clr = exact_clearance(fine[..., :3].reshape(-1, 3), space.params, sc.bounds, sc.obstacles)
     assert np.min(clr) >= 0.3 - 0.02

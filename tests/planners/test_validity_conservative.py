@@ -80,5 +80,5 @@ def test_reachability_and_bad_arguments(checker: DistanceFieldChecker) -> None:
         DistanceFieldChecker(slalom_problem(), resolution=0.0)
     with pytest.raises(ValueError, match="n_discs"):
         DistanceFieldChecker(slalom_problem(), n_discs=0)
-    with pytest.raises(TypeError, match="PlanningProblem or a Scenario"):
+    with pytest.raises(TypeError, match="PlanningSpace, a Scenario or a PlanningProblem"):
         DistanceFieldChecker("map")  # type: ignore[arg-type]

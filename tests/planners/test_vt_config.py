@@ -11,6 +11,9 @@ from planners.timed_trajectory import TimedTrajectory
 from planners.trajectory import Trajectory
 from planners.vt import VTConfig, VTPlanner
 
+# the (t, s) planner through its deprecated form (no PathTimeSpace): kept working as a shim
+pytestmark = pytest.mark.filterwarnings("ignore::DeprecationWarning")
+
 
 @pytest.mark.parametrize(
     ("kwargs", "match"),

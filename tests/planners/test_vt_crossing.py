@@ -11,6 +11,9 @@ from planners.result import Budget, PlannerStatus
 from planners.timed_trajectory import TimedTrajectory
 from planners.vt import VTConfig, VTPlanner
 
+# the (t, s) planner through its deprecated form (no PathTimeSpace): kept working as a shim
+pytestmark = pytest.mark.filterwarnings("ignore::DeprecationWarning")
+
 
 def _crossing(offset: float = 0.0):
     a = straight_path((-30.0, 0.0), 0.0, 60.0)
@@ -95,3 +98,21 @@ def test_vt_start_inside_xobs_is_invalid_start() -> None:
     res = VTPlanner(seed=0).solve(path, [hp])
     assert res.status is PlannerStatus.INVALID_START
     assert "vehicle 3" in res.message
+
+
+@pytest.mark.filterwarnings("error::DeprecationWarning")
+def test_vt_in_a_path_time_space_matches_the_old_form() -> None:
+    from planners import PathTimeSpace, TimingProblem
+
+    path, hp = _crossing()
+    cfg = VTConfig()
+    space = PathTimeSpace(path, [hp], vehicle=1)
+    new = VTPlanner(space, cfg, seed=2).solve(TimingProblem(), Budget(max_seconds=5.0))
+    with pytest.warns(DeprecationWarning, match="PathTimeSpace"):
+        old_planner = VTPlanner(cfg, seed=2)
+    old = old_planner.solve(path, [hp], Budget(max_seconds=5.0), vehicle=1)
+    assert new.status is old.status is PlannerStatus.EXACT
+    np.testing.assert_array_equal(new.timing.t_knots, old.timing.t_knots)
+    assert new.timing.vehicle == 1 and new.success and isinstance(new.message, str)
+    with pytest.raises(TypeError, match="TimingProblem"):
+        VTPlanner(space, cfg).solve(path)  # type: ignore[arg-type]

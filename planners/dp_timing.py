@@ -53,6 +53,10 @@ def earliest_arrival(lattice: TimingLattice, max_time: float | None = None) -> D
     n_stages = max(1, math.ceil(max_time / lattice.step))
     if not lattice.start_free():
         return _infeasible(t0, 0, "the start (t = 0, s = 0) lies in X_obs")
+    if not math.isfinite(lattice.park_clear):
+        return _infeasible(t0, 0, "the path end lies in a parked higher-priority car's "
+                                  "footprint (the car could never park there)")
+    max_time = max(max_time, lattice.park_clear + 10.0)
     b = np.zeros(1, np.int64)
     c = np.array([lattice.c0], np.int64)
     history: list[tuple[NDArray[np.int64], NDArray[np.int64]]] = []  # (flat states, parents)
@@ -71,7 +75,8 @@ def earliest_arrival(lattice: TimingLattice, max_time: float | None = None) -> D
         bb, cc, c2, pp = bb[keep], cc[keep], c2[keep], pp[keep]
         free = lattice.step_free(np.full(bb.shape, i), bb, cc, c2)
         frac = lattice.arrival_fraction(bb, cc, c2)
-        arrive = free & np.isfinite(frac)
+        arrive = free & np.isfinite(frac) & (
+            (i + np.nan_to_num(frac)) * lattice.step >= lattice.park_clear - 1e-9)
         if np.any(arrive):
             idx = np.flatnonzero(arrive)
             best = idx[np.argmin(frac[idx])]

@@ -9,8 +9,12 @@
 
 Documented choices: the budget is shared by the whole call (each sub-planner gets what is
 left); a car whose path or timing fails is reported (which car, which stage, why) and the cars
-after it are not timed, since they would have to avoid a car without a plan; a car leaves the
-world at the end of its path (env semantics), so it stops being an obstacle then.
+after it are not timed, since they would have to avoid a car without a plan. Goal policy
+(``DSBPConfig.goal_policy``): ``"leave"`` (default, the paper's and the env's default) - a car
+leaves the world at the end of its path, so it stops being an obstacle then; ``"park"`` - it
+stays there at rest: VT treats parked higher-priority cars as static obstacles from their
+arrival on, a car may arrive only when its parking place stays clear of the higher-priority
+cars for ever, and no path ends in a higher-priority car's parking place.
 Restarts (beyond the paper): prioritized decoupled planning can be infeasible for a given set
 of paths (e.g. a higher-priority path runs head-on through a lower-priority car's lane; VT's
 exact DP check proves it). Then, while the budget lasts, DSBP makes up to ``restarts`` (3) new
@@ -42,7 +46,7 @@ from planners.rrt import IRRTConfig, IRRTPlanner, RRTPlanner
 from planners.space import PlanningSpace
 from planners.timed_trajectory import TimedTrajectory
 from planners.trajectory import Trajectory
-from planners.vt import VTConfig, VTPlanner, VTResult
+from planners.vt import GOAL_POLICIES, VTConfig, VTPlanner, VTResult
 from planners.xobs import XObsGrid, compute_xobs, rect_overlap
 
 PATH_PLANNERS: tuple[str, ...] = ("irrt", "rrt")
@@ -57,6 +61,7 @@ class DSBPConfig:
     path_options: dict[str, Any] = field(default_factory=dict)  # IRRTConfig fields (k, ...)
     vt: VTConfig = field(default_factory=VTConfig)  # velocity tuning settings
     restarts: int = 3  # new passes (fresh paths) after a timing failure, budget permitting
+    goal_policy: str = "leave"  # "leave" (the paper, the env's default) or "park"
 
     def __post_init__(self) -> None:
         if self.path_planner not in PATH_PLANNERS:
@@ -70,6 +75,14 @@ class DSBPConfig:
             raise ValueError(f"DSBPConfig.restarts must be an int >= 0, got {self.restarts!r}")
         if not isinstance(self.vt, VTConfig):
             raise TypeError(f"DSBPConfig.vt must be a VTConfig, got {type(self.vt).__name__}")
+        if self.goal_policy not in GOAL_POLICIES:
+            raise ValueError(f"DSBPConfig.goal_policy must be one of {GOAL_POLICIES}, got "
+                             f"{self.goal_policy!r}")
+        if self.vt.goal_policy != self.goal_policy:
+            if self.vt.goal_policy != "leave":
+                raise ValueError(f"DSBPConfig.goal_policy {self.goal_policy!r} differs from "
+                                 f"vt.goal_policy {self.vt.goal_policy!r}")
+            object.__setattr__(self, "vt", replace(self.vt, goal_policy=self.goal_policy))
         self.path_config()  # validates path_options
 
     @classmethod
@@ -309,7 +322,23 @@ class DSBPPlanner:
         seeds = [int(c.generate_state(1, np.uint64)[0] >> np.uint64(1)) for c in children]
         failures: list[VehicleFailure] = []
         paths: dict[int, PlanResult] = {}
-        # Stage 1: a path per car (the paper's first loop).
+        self._plan_paths(scenario, spaces, order, seeds, stage, remaining, paths, failures)
+        plans = self._time_paths(scenario, order, starts, seeds, stage, remaining, paths,
+                                 failures)
+        return plans, failures
+
+    def _plan_paths(self, scenario: Scenario, spaces: dict[int, PlanningSpace],
+                    order: tuple[int, ...], seeds: list[int], stage: dict[str, float],
+                    remaining: Callable[[], Budget | None], paths: dict[int, PlanResult],
+                    failures: list[VehicleFailure]) -> None:
+        """Stage 1, the paper's first loop: a path per car, in priority order.
+
+        Goal policy ``"park"``: a car's path may not end where a higher-priority car parks
+        (its last pose, grown by twice the VT margin plus one X_obs column).
+        """
+        parked: list[list[float]] = []
+        vt = self.config.vt
+        grow = 2.0 * vt.margin + vt.xobs_ds
         for rank, v in enumerate(order):
             sub = remaining()
             if sub is None:
@@ -317,16 +346,29 @@ class DSBPPlanner:
                                                "the DSBP budget ran out before its path"))
                 continue
             ts = time.perf_counter()
-            res = self.config.make_path_planner(spaces[v], seeds[rank]).solve(
-                PlanningProblem.from_scenario(scenario, v), sub)
+            problem = PlanningProblem.from_scenario(scenario, v)
+            if parked:
+                problem = problem.excluding(np.array(parked))
+            res = self.config.make_path_planner(spaces[v], seeds[rank]).solve(problem, sub)
             stage["irrt"] += time.perf_counter() - ts
             paths[v] = res
+            if res.success and self.config.goal_policy == "park":
+                p = scenario.vehicles[v].params
+                parked.append([*res.path.poses[-1], p.length / 2 + grow, p.width / 2 + grow])
             if not res.success:
                 failures.append(VehicleFailure(
                     v, "path", res.status,
                     f"{self.config.path_planner.upper()} found no path to the goal: "
                     f"{res.message or res.status.value}"))
-        # Stage 2: timings in priority order (the paper's second loop).
+
+    def _time_paths(self, scenario: Scenario, order: tuple[int, ...],
+                    starts: NDArray[np.float64] | None, seeds: list[int],
+                    stage: dict[str, float], remaining: Callable[[], Budget | None],
+                    paths: dict[int, PlanResult], failures: list[VehicleFailure]
+                    ) -> dict[int, VehiclePlan]:
+        """Stage 2, the paper's second loop: the top car at its speed, VT for the others."""
+        n = len(order)
+        parks = self.config.goal_policy == "park"
         plans: dict[int, VehiclePlan] = {}
         timed: list[TimedTrajectory] = []
         blocked_by: int | None = None
@@ -351,6 +393,7 @@ class DSBPPlanner:
                 else:
                     tt = _ramp_timing(res.path, float(starts[v]), spec.speed,
                                       self.config.vt.a_max, length, width, v)
+                tt = replace(tt, parks=parks)
                 plans[v] = VehiclePlan(v, rank, res, tt)
                 timed.append(tt)
                 continue
@@ -383,7 +426,7 @@ class DSBPPlanner:
                 failures.append(VehicleFailure(v, "timing", vt_res.status,
                                                _timing_reason(vt_res, order[:rank])))
                 blocked_by = v
-        return plans, failures
+        return plans
 
 
 def _stats(plans: dict[int, VehiclePlan], attempts: int, seconds: float) -> PlanStats:

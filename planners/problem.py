@@ -9,13 +9,14 @@ the deprecated planner constructors that take no space (``world_hint``).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from dsbp_env.scenarios.scenario import Scenario
 from dsbp_env.vehicle.params import DEFAULT_PARAMS, VehicleParams
+from planners.xobs import rect_overlap
 
 World = tuple[tuple[float, float, float, float], tuple[NDArray[np.float64], ...], VehicleParams]
 
@@ -55,6 +56,9 @@ class PlanningProblem:
     start: NDArray[np.float64]  # (6,) initial state
     goal: NDArray[np.float64]  # (2,) goal centre [m]
     goal_radius: float = 5.0  # [m]
+    # (K, 5) rectangles (x, y, theta, half length, half width) [m, rad] the car's footprint
+    # must not overlap where it ends (e.g. other cars' parking places); empty: none
+    goal_exclusions: NDArray[np.float64] = field(default_factory=lambda: np.zeros((0, 5)))
 
     def __post_init__(self) -> None:
         start = np.array(self.start, dtype=np.float64).reshape(-1)
@@ -68,6 +72,12 @@ class PlanningProblem:
             raise ValueError(f"goal must be a finite (x, y) pair, got {self.goal!r}")
         if not (math.isfinite(self.goal_radius) and self.goal_radius > 0):
             raise ValueError(f"goal_radius must be finite and > 0, got {self.goal_radius!r}")
+        excl = np.array(self.goal_exclusions, dtype=np.float64).reshape(-1, 5)
+        if not (np.all(np.isfinite(excl)) and np.all(excl[:, 3:] > 0)):
+            raise ValueError("goal_exclusions must be finite (x, y, theta, half length, half "
+                             "width) rows with positive half sizes")
+        excl.setflags(write=False)
+        object.__setattr__(self, "goal_exclusions", excl)
         start.setflags(write=False)
         goal.setflags(write=False)
         object.__setattr__(self, "start", start)
@@ -140,5 +150,23 @@ class PlanningProblem:
         """The same problem at another nominal speed [m/s] (the world hint is kept)."""
         start = self.start.copy()
         start[3] = speed
-        out = PlanningProblem(start, self.goal, self.goal_radius)
+        return self._keep_world(replace(self, start=start))
+
+    def excluding(self, rectangles: NDArray[np.float64]) -> PlanningProblem:
+        """The same problem with ``goal_exclusions`` (K, 5) (the world hint is kept)."""
+        return self._keep_world(replace(self, goal_exclusions=rectangles))
+
+    def _keep_world(self, out: PlanningProblem) -> PlanningProblem:
         return out._with_world(self._world) if self._world is not None else out  # type: ignore
+
+    def end_allowed(self, poses: NDArray[np.float64], length: float, width: float
+                    ) -> NDArray[np.bool_]:
+        """(R,) whether a ``length`` x ``width`` car at poses (R, 3+) avoids every exclusion."""
+        poses = np.asarray(poses, dtype=np.float64)
+        ok = np.ones(poses.shape[0], dtype=bool)
+        half = np.array([0.5 * length, 0.5 * width])
+        for ex in self.goal_exclusions:
+            r = poses.shape[0]
+            ok &= ~rect_overlap(poses[:, :2], poses[:, 2], np.tile(half, (r, 1)),
+                                np.tile(ex[:2], (r, 1)), np.full(r, ex[2]), np.tile(ex[3:], (r, 1)))
+        return ok

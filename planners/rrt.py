@@ -185,7 +185,12 @@ class IRRTPlanner:
             status, message = early
             return done(status, Trajectory.empty(), message, 0)
         r_goal = problem.goal_radius
-        if math.hypot(*(start[:2] - goal)) <= r_goal:
+        p = space.params
+        end_ok = None
+        if problem.goal_exclusions.size:
+            def end_ok(x: np.ndarray) -> np.ndarray:
+                return problem.end_allowed(x, p.length, p.width)
+        if math.hypot(*(start[:2] - goal)) <= r_goal and (end_ok is None or end_ok(start[None])[0]):
             return done(PlannerStatus.EXACT, tree.trajectory_to(0, cfg.dt),
                         "start already in the goal region", 0)
 
@@ -232,7 +237,7 @@ class IRRTPlanner:
             n_lim = np.where(exists, n_lim, 0)
             ext = space.propagate_while_valid(
                 x0, target, n_lim, dt=dt, method=method, lookahead=lookahead, n_interp=q,
-                goal=goal, goal_radius=r_goal, n_sub=n_sub)
+                goal=goal, goal_radius=r_goal, n_sub=n_sub, end_allowed=end_ok)
             ok = ext.ok
             if not ok.any():
                 continue

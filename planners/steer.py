@@ -30,6 +30,7 @@ of returned paths checks that this bound holds.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -149,6 +150,7 @@ def extend_batch(
     goal: NDArray[np.float64],
     goal_radius: float,
     n_sub: int = 1,
+    end_allowed: Callable[[NDArray[np.float64]], NDArray[np.bool_]] | None = None,
 ) -> Extensions:
     """Steer every member (R, 6) toward its target (R, 2) for at most ``n_limit`` (R,) steps.
 
@@ -202,6 +204,8 @@ def extend_batch(
             n_used += running
             gx, gy = x_new[:, 0] - goal[0], x_new[:, 1] - goal[1]
             in_goal = running & (gx * gx + gy * gy <= goal_radius * goal_radius)
+            if end_allowed is not None and in_goal.any():
+                in_goal[in_goal] &= end_allowed(x_new[in_goal])
             goal_step[in_goal & (goal_step < 0)] = i + 1
             tx, ty = x_new[:, 0] - targets[:, 0], x_new[:, 1] - targets[:, 1]
             running &= ~in_goal & (tx * tx + ty * ty > reach2) & (n_used < n_limit)

@@ -6,10 +6,12 @@ between knots, so ``s(t)`` [m] is piecewise quadratic and ``v(t)`` [m/s] is piec
 continuous. Time starts at 0 (every car starts at its start pose at t = 0) and ends at ``t_end``,
 when the car reaches the end of its path.
 
-Presence (the env's semantics): a car that reaches its goal is removed from the world. So for
-``t > t_end`` the car is *not present* (:meth:`TimedTrajectory.is_present` is False); ``pose_at``
-and ``speed_at`` then return the last pose and speed (clipped time), which callers must mask
-with ``is_present``. For ``0 <= t <= t_end`` the car is present, including while it waits.
+Presence follows the goal policy. ``parks=False`` (goal policy ``"leave"``, the env's default):
+a car that reaches its goal is removed from the world, so for ``t > t_end`` it is *not present*
+(:meth:`TimedTrajectory.is_present` is False); ``pose_at`` and ``speed_at`` then return the last
+pose and speed (clipped time), which callers must mask with ``is_present``. ``parks=True``
+(``"park"``): the car stays at its last pose, at rest, from ``t_end`` on, and is present for
+every ``t >= 0``. For ``0 <= t <= t_end`` the car is present, including while it waits.
 """
 
 from __future__ import annotations
@@ -35,6 +37,7 @@ class TimedTrajectory:
     length: float = 4.5  # footprint length [m]
     width: float = 1.8  # footprint width [m]
     vehicle: int = -1  # index of the car in its scenario (-1 if none)
+    parks: bool = False  # True: stays at its last pose from t_end on (goal policy "park")
 
     def __post_init__(self) -> None:
         if self.path.is_empty:
@@ -85,6 +88,7 @@ class TimedTrajectory:
         length: float = 4.5,
         width: float = 1.8,
         vehicle: int = -1,
+        parks: bool = False,
     ) -> TimedTrajectory:
         """The whole path at one constant speed [m/s] (default: ``path.length / duration``)."""
         if path.is_empty:
@@ -103,6 +107,7 @@ class TimedTrajectory:
             length=length,
             width=width,
             vehicle=vehicle,
+            parks=parks,
         )
 
     # ------------------------------------------------------------------ queries
@@ -148,9 +153,9 @@ class TimedTrajectory:
         return self.path.pose_at_s(self.s_at(t))
 
     def is_present(self, t: ArrayLike) -> NDArray[np.bool_]:
-        """True while the car is in the world: ``0 <= t <= t_end`` (it leaves at its goal)."""
+        """True while the car is in the world: ``0 <= t <= t_end``, or ``t >= 0`` if it parks."""
         t_arr = np.asarray(t, dtype=np.float64)
-        return (t_arr >= 0.0) & (t_arr <= self.t_end + 1e-9)
+        return (t_arr >= 0.0) & ((t_arr <= self.t_end + 1e-9) | self.parks)
 
     def sample(self, dt: float) -> NDArray[np.float64]:
         """Rows ``[t, x, y, theta, v]`` (M, 5) every ``dt`` [s] from 0; the last row is at t_end."""

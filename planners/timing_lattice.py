@@ -10,8 +10,9 @@ linear and continuous).
 
 A step is collision-free when every X_obs cell its s(t) curve passes through is free (the
 swept range of s in each X_obs row it spans), up to the moment the car reaches the path end,
-where it leaves. VT and the DP use this same check, so a VT timing is always a DP candidate and
-``VT arrival / DP arrival >= 1``.
+where it leaves, or, if it parks there, from which the end column must stay free for ever
+(an arrival is valid only at or after ``park_clear``). VT and the DP use this same check, so
+a VT timing is always a DP candidate and ``VT arrival / DP arrival >= 1``.
 """
 
 from __future__ import annotations
@@ -37,6 +38,7 @@ class TimingLattice:
     c_min: int  # lowest speed level (v_min)
     c_max: int  # highest speed level (v_max)
     c0: int  # start level (start speed)
+    park_clear: float = 0.0  # earliest arrival [s] (parking: the path end is free from then on)
 
     @classmethod
     def build(
@@ -49,8 +51,13 @@ class TimingLattice:
         a_max: float,
         start_speed: float,
         q: int = 1,
+        parks: bool = False,
     ) -> TimingLattice:
-        """Lattice for ``grid`` with the speed limits [m/s], a_max [m/s^2] and start speed."""
+        """Lattice for ``grid`` with the speed limits [m/s], a_max [m/s^2] and start speed.
+
+        ``parks``: the car stays at its path end once there (goal policy ``"park"``), so it may
+        only arrive once the end column of X_obs is free for ever (``park_clear``).
+        """
         m = round(step / grid.dt)
         if m < 1 or abs(m * grid.dt - step) > 1e-9 * max(1.0, step):
             raise ValueError(
@@ -76,7 +83,8 @@ class TimingLattice:
         if c_max < 1:
             raise ValueError(f"VT v_max {v_max} m/s is below one speed level ({dv:.3g} m/s)")
         return cls(grid=grid, step=float(step), substeps=int(m), dv=float(dv), q=int(q),
-                   c_min=int(c_min), c_max=int(c_max), c0=int(c0))
+                   c_min=int(c_min), c_max=int(c_max), c0=int(c0),
+                   park_clear=grid.end_clear_time() if parks else 0.0)
 
     @property
     def unit(self) -> float:

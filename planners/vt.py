@@ -61,6 +61,7 @@ from planners.trajectory import Trajectory
 from planners.xobs import XObsGrid, compute_xobs
 
 _SQRT2 = math.sqrt(2.0)
+GOAL_POLICIES: tuple[str, ...] = ("leave", "park")
 
 
 @dataclass(frozen=True)
@@ -80,8 +81,12 @@ class VTConfig:
     xobs_ds: float = 0.2  # X_obs column width [m]
     feasibility_check_after: int = 500  # iterations without success before the DP proof check
     dp_fallback: bool = False  # at that check, return the DP's timing if one exists
+    goal_policy: str = "leave"  # "leave": gone at its path end; "park": stays there at rest
 
     def __post_init__(self) -> None:
+        if self.goal_policy not in GOAL_POLICIES:
+            raise ValueError(f"VTConfig.goal_policy must be one of {GOAL_POLICIES}, got "
+                             f"{self.goal_policy!r}")
         _check_int("k", self.k, 1)
         _check_int("speed_levels_per_step", self.speed_levels_per_step, 1)
         _check_int("feasibility_check_after", self.feasibility_check_after, 1)
@@ -226,15 +231,21 @@ class VTPlanner:
             raise ValueError(f"VT v_max ({v_max}) must exceed v_min ({cfg.v_min})")
         lattice = TimingLattice.build(
             grid, step=cfg.time_step, v_min=cfg.v_min, v_max=v_max, a_max=cfg.a_max,
-            start_speed=start_speed, q=cfg.speed_levels_per_step)
+            start_speed=start_speed, q=cfg.speed_levels_per_step,
+            parks=cfg.goal_policy == "park")
         if not lattice.start_free():
             who = grid.cell_blocker(0.0, 0.0)
             return self._failure(
                 PlannerStatus.INVALID_START, grid, lattice, t0,
                 f"the start pose overlaps higher-priority vehicle {who} at t = 0")
+        if path.length <= 1e-9 and lattice.park_clear > 0.0:
+            return self._failure(
+                PlannerStatus.INFEASIBLE, grid, lattice, t0,
+                "a zero-length path parks at once, but a higher-priority car crosses its pose")
         if path.length <= 1e-9:
             timing = TimedTrajectory(path, np.array([0.0, 1e-6]), np.zeros(2),
-                                     np.zeros(2), length=length, width=width, vehicle=vehicle)
+                                     np.zeros(2), length=length, width=width, vehicle=vehicle,
+                                     parks=self.config.goal_policy == "park")
             tree = Tree(np.zeros((1, 2)), np.array([-1]))
             return VTResult(PlannerStatus.EXACT, timing, tree,
                             PlanStats(0, 1, time.perf_counter() - t0), grid, lattice, 1e-6,
@@ -332,12 +343,13 @@ class VTPlanner:
             valid = np.all(free | ~used, axis=1)
             if not np.any(valid):
                 continue
-            n_used = np.where(arrived, first_arr + 1, n)
-            end_b = b0 + steps_pos[rows, n_used]
-            end_c = levels[rows, n_used]
             fa = np.minimum(first_arr, n_max - 1)
             fr = lat.arrival_fraction(sb[rows, fa], lv0[rows, fa], lv1[rows, fa])
             fr = np.where(arrived, fr, 0.0)
+            valid &= ~arrived | ((i0 + fa + fr) * tau >= lat.park_clear - 1e-9)
+            n_used = np.where(arrived, first_arr + 1, n)
+            end_b = b0 + steps_pos[rows, n_used]
+            end_c = levels[rows, n_used]
             t_end = np.where(arrived, (i0 + fa + fr) * tau, (i0 + n_used) * tau)
             s_end = np.where(arrived, big_l, end_b * unit)
             seg = np.hypot((t_end - i0 * tau) * t_scale, (s_end - b0 * unit) / big_l)
@@ -391,18 +403,17 @@ class VTPlanner:
             all_v.append(v_k[1:])
         timing = TimedTrajectory(path, np.concatenate(all_t), np.concatenate(all_s),
                                  np.concatenate(all_v), length=length, width=width,
-                                 vehicle=vehicle)
+                                 vehicle=vehicle, parks=self.config.goal_policy == "park")
         stats = PlanStats(iterations, n_nodes, time.perf_counter() - t0)
         return VTResult(PlannerStatus.EXACT, timing, tree, stats, lat.grid, lat, goal_time,
                         f"reached s = 1 at t = {goal_time:.2f} s")
 
-    @staticmethod
-    def _from_dp(path: Trajectory, lat: TimingLattice, dp: DPResult, t0: float,
+    def _from_dp(self, path: Trajectory, lat: TimingLattice, dp: DPResult, t0: float,
                  iterations: int, n_nodes: int, length: float, width: float,
                  vehicle: int) -> VTResult:
         t_k, s_k, v_k = dp.knots
         timing = TimedTrajectory(path, t_k, s_k, v_k, length=length, width=width,
-                                 vehicle=vehicle)
+                                 vehicle=vehicle, parks=self.config.goal_policy == "park")
         tree = Tree(np.column_stack([t_k, s_k / path.length]),
                     np.arange(-1, t_k.size - 1))
         stats = PlanStats(iterations, n_nodes, time.perf_counter() - t0)

@@ -18,8 +18,11 @@ continuous time, not just at the samples):
 A body moving rigidly stays inside its mid-interval footprint grown by the largest point
 displacement (points move at most |v| + |r| R), and a disc of radius d lies inside the square of
 half-side d, so growing the rectangle's half-length and half-width by d covers the swept area.
-Higher-priority cars exist only while present (``t <= t_end``, the env removes a car at its
-goal); rows after every car has left are free and are not stored.
+Higher-priority cars that leave (goal policy ``"leave"``) exist only while present
+(``t <= t_end``); rows after every car has left are free and are not stored. A car that parks
+(``TimedTrajectory.parks``) is a static obstacle from its arrival on: its last pose, grown by
+``margin`` only, occupies its columns in every row from ``ceil(t_end / dt)`` on, and in every
+row past the stored ones (the grid's ``tail``).
 
 The overlap test is the exact separating-axis test for two oriented rectangles, in closed form
 (centre offset projected on the four axes), vectorized over the (t, s) pairs left by a circle
@@ -51,14 +54,33 @@ class XObsGrid:
     occupied: NDArray[np.bool_]  # (A, B) True inside X_obs
     blocker: NDArray[np.int16]  # (A, B) vehicle index of a car that blocks the cell, -1 if free
     margin: float = 0.25  # inflation of every footprint [m]
+    tail: NDArray[np.bool_] | None = None  # (B,) columns blocked in every row >= A (parked cars)
+    tail_blocker: NDArray[np.int16] | None = None  # (B,) parked car blocking each column, or -1
     _cum: NDArray[np.int32] = field(init=False, repr=False)
+    _tail_cum: NDArray[np.int32] = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         occ = np.asarray(self.occupied, dtype=bool)
         cum = np.zeros((occ.shape[0], occ.shape[1] + 1), dtype=np.int32)
         np.cumsum(occ, axis=1, out=cum[:, 1:])
+        tail = np.zeros(occ.shape[1], bool) if self.tail is None else np.asarray(self.tail, bool)
+        who = (np.full(occ.shape[1], -1, np.int16) if self.tail_blocker is None
+               else np.asarray(self.tail_blocker, np.int16))
         object.__setattr__(self, "occupied", occ)
         object.__setattr__(self, "_cum", cum)
+        object.__setattr__(self, "tail", tail)
+        object.__setattr__(self, "tail_blocker", who)
+        object.__setattr__(self, "_tail_cum", np.concatenate([[0], np.cumsum(tail)]))
+
+    def end_clear_time(self) -> float:
+        """Earliest time [s] from which the last column (the path end) stays free for ever.
+
+        ``inf`` when a parked car blocks it for ever; 0 when it is never blocked.
+        """
+        if self.tail[-1]:  # type: ignore[index]
+            return math.inf
+        rows = np.flatnonzero(self.occupied[:, -1]) if self.n_rows else np.zeros(0, np.int64)
+        return float((rows[-1] + 1) * self.dt) if rows.size else 0.0
 
     @property
     def n_rows(self) -> int:
@@ -83,22 +105,26 @@ class XObsGrid:
         Vectorized (any equal shapes). Rows beyond the grid are free.
         """
         rows = np.asarray(rows, dtype=np.int64)
-        if self.n_rows == 0:
-            return np.zeros(np.broadcast_shapes(rows.shape, np.shape(s_lo)), dtype=bool)
         lo = np.clip(np.floor(np.asarray(s_lo) / self.ds), 0, self.n_cols - 1).astype(np.int64)
         hi = np.clip(np.ceil(np.asarray(s_hi) / self.ds) - 1, 0, self.n_cols - 1).astype(np.int64)
         hi = np.maximum(hi, lo)
-        inside = (rows >= 0) & (rows < self.n_rows)
+        past = rows >= self.n_rows
+        tail = past & ((self._tail_cum[hi + 1] - self._tail_cum[lo]) > 0)
+        if self.n_rows == 0:
+            return tail
+        inside = (rows >= 0) & ~past
         r = np.where(inside, rows, 0)
         count = self._cum[r, hi + 1] - self._cum[r, lo]
-        return inside & (count > 0)
+        return (inside & (count > 0)) | tail
 
     def cell_blocker(self, t: float, s: float) -> int:
         """Vehicle index blocking the cell that contains (t [s], s [m]), or -1."""
         a = math.floor(t / self.dt)
         b = min(max(math.floor(s / self.ds), 0), self.n_cols - 1)
-        if a < 0 or a >= self.n_rows:
+        if a < 0:
             return -1
+        if a >= self.n_rows:
+            return int(self.tail_blocker[b])  # type: ignore[index]
         return int(self.blocker[a, b])
 
 
@@ -196,33 +222,50 @@ def compute_xobs(
             )
     pose_s, half_s = _path_cells(path, length, width, ds)
     half_s = half_s + margin
-    rad_s = np.hypot(half_s[:, 0], half_s[:, 1])
     n_cols = pose_s.shape[0]
     n_rows = max((math.ceil(ob.t_end / dt - 1e-9) for ob in obstacles), default=0)
     occupied = np.zeros((n_rows, n_cols), dtype=bool)
     blocker = np.full((n_rows, n_cols), -1, dtype=np.int16)
-    rows_per_chunk = max(1, _CHUNK_PAIRS // n_cols)
+    tail = np.zeros(n_cols, dtype=bool)
+    tail_blocker = np.full(n_cols, -1, dtype=np.int16)
     for j, ob in enumerate(obstacles):
         ident = ob.vehicle if ob.vehicle >= 0 else j
         pose_o, half_o = _obstacle_rows(ob, dt)
-        half_o = half_o + margin
-        rad_o = np.hypot(half_o[:, 0], half_o[:, 1])
-        for a0 in range(0, pose_o.shape[0], rows_per_chunk):
-            a1 = min(a0 + rows_per_chunk, pose_o.shape[0])
-            dx = pose_o[a0:a1, None, 0] - pose_s[None, :, 0]
-            dy = pose_o[a0:a1, None, 1] - pose_s[None, :, 1]
-            near = dx * dx + dy * dy <= (rad_o[a0:a1, None] + rad_s[None, :]) ** 2
-            ia, ib = np.nonzero(near)
-            if ia.size == 0:
-                continue
-            ia_abs = ia + a0
-            hit = rect_overlap(
-                pose_s[ib, :2], pose_s[ib, 2], half_s[ib],
-                pose_o[ia_abs, :2], pose_o[ia_abs, 2], half_o[ia_abs],
-            )
-            ra, rb = ia_abs[hit], ib[hit]
-            fresh = ~occupied[ra, rb]
-            blocker[ra[fresh], rb[fresh]] = ident
-            occupied[ra, rb] = True
+        _mark(occupied, blocker, pose_s, half_s, pose_o, half_o + margin, ident)
+        if ob.parks:
+            end = ob.path.poses[-1][None]
+            half_end = np.array([[0.5 * ob.length + margin, 0.5 * ob.width + margin]])
+            cols = np.zeros((1, n_cols), dtype=bool)
+            who = np.full((1, n_cols), -1, dtype=np.int16)
+            _mark(cols, who, pose_s, half_s, end, half_end, ident)
+            a0 = math.ceil(ob.t_end / dt - 1e-9)
+            occupied[a0:] |= cols
+            blocker[a0:] = np.where((blocker[a0:] < 0) & cols, ident, blocker[a0:])
+            tail_blocker[cols[0] & ~tail] = ident
+            tail |= cols[0]
     return XObsGrid(dt=float(dt), ds=float(ds), path_length=path.length, occupied=occupied,
-                    blocker=blocker, margin=float(margin))
+                    blocker=blocker, margin=float(margin), tail=tail, tail_blocker=tail_blocker)
+
+
+def _mark(occupied: NDArray[np.bool_], blocker: NDArray[np.int16],
+          pose_s: NDArray[np.float64], half_s: NDArray[np.float64],
+          pose_o: NDArray[np.float64], half_o: NDArray[np.float64], ident: int) -> None:
+    """Mark row k where the k-th obstacle footprint (pose_o, half_o) meets a path column."""
+    rad_s = np.hypot(half_s[:, 0], half_s[:, 1])
+    rad_o = np.hypot(half_o[:, 0], half_o[:, 1])
+    rows_per_chunk = max(1, _CHUNK_PAIRS // pose_s.shape[0])
+    for a0 in range(0, pose_o.shape[0], rows_per_chunk):
+        a1 = min(a0 + rows_per_chunk, pose_o.shape[0])
+        dx = pose_o[a0:a1, None, 0] - pose_s[None, :, 0]
+        dy = pose_o[a0:a1, None, 1] - pose_s[None, :, 1]
+        near = dx * dx + dy * dy <= (rad_o[a0:a1, None] + rad_s[None, :]) ** 2
+        ia, ib = np.nonzero(near)
+        if ia.size == 0:
+            continue
+        ia_abs = ia + a0
+        hit = rect_overlap(pose_s[ib, :2], pose_s[ib, 2], half_s[ib],
+                           pose_o[ia_abs, :2], pose_o[ia_abs, 2], half_o[ia_abs])
+        ra, rb = ia_abs[hit], ib[hit]
+        fresh = ~occupied[ra, rb]
+        blocker[ra[fresh], rb[fresh]] = ident
+        occupied[ra, rb] = True

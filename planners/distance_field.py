@@ -37,6 +37,7 @@ from scipy.ndimage import distance_transform_edt
 _BUFFER_SLACK = 1.01  # covers the chord error of shapely's round buffer (quad_segs=8: 0.5 %)
 _CACHE_SIZE = 8
 MAX_FIELD_CELLS = 50_000_000  # refuse whole fields larger than this
+DENSE_MAX_CELLS = 4_000_000  # tiled fields up to this size keep one dense array (32 MB)
 SECONDS_PER_CELL = 2.0e-7  # rough cost of a whole field per cell (for budget decisions) [s]
 
 World = tuple[tuple[float, float, float, float], tuple[NDArray[np.float64], ...]]
@@ -162,6 +163,11 @@ class TiledDistanceField:
         self._boxes = np.array([g.bounds for g in self._geoms]).reshape(-1, 4)
         nty, ntx = (math.ceil(n / self.tile) for n in self.shape)
         self._slot = np.full((nty, ntx), -1, dtype=np.int64)
+        # small worlds: one dense array filled tile by tile (a lookup is one gather); large
+        # ones: a growing stack of tiles addressed through their slot
+        self._dense: NDArray[np.float64] | None = None
+        if nty * ntx * self.tile * self.tile <= DENSE_MAX_CELLS:
+            self._dense = np.zeros((nty * self.tile, ntx * self.tile))
         self._store = np.zeros((0, self.tile, self.tile), dtype=np.float64)
         self.tiles_built = 0
 
@@ -187,32 +193,38 @@ class TiledDistanceField:
         else:
             values = distance_transform_edt(~occ, sampling=h)[w:w + t, w:w + t]
         slot = self.tiles_built
-        if slot == self._store.shape[0]:
-            grown = np.zeros((max(2 * slot, 4), t, t), dtype=np.float64)
-            grown[:slot] = self._store
-            self._store = grown
-        self._store[self.tiles_built] = np.minimum(values, self.cap)
-        self._slot[ty, tx] = self.tiles_built
+        values = np.minimum(values, self.cap)
+        if self._dense is not None:
+            self._dense[ty * t:(ty + 1) * t, tx * t:(tx + 1) * t] = values
+        else:
+            if slot == self._store.shape[0]:
+                grown = np.zeros((max(2 * slot, 4), t, t), dtype=np.float64)
+                grown[:slot] = self._store
+                self._store = grown
+            self._store[slot] = values
+        self._slot[ty, tx] = slot
         self.tiles_built += 1
 
     def lookup(self, points: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
         """Field values (…,) at the cells of points (…, 2) and whether they lie on the raster."""
         h, t = self.resolution, self.tile
         ny, nx = self.shape
-        ix = np.floor((points[..., 0] - self.origin[0]) / h)
-        iy = np.floor((points[..., 1] - self.origin[1]) / h)
-        inside = (ix >= 0) & (ix < nx) & (iy >= 0) & (iy < ny)
-        ix = np.where(inside, ix, 0).astype(np.intp)
-        iy = np.where(inside, iy, 0).astype(np.intp)
+        fx = np.floor((points[..., 0] - self.origin[0]) / h)
+        fy = np.floor((points[..., 1] - self.origin[1]) / h)
+        inside = (fx >= 0) & (fx < nx) & (fy >= 0) & (fy < ny)
+        ix = np.clip(fx, 0, nx - 1).astype(np.intp)
+        iy = np.clip(fy, 0, ny - 1).astype(np.intp)
         ty, tx = iy // t, ix // t
         slot = self._slot[ty, tx]
-        if np.any(slot < 0):
+        if (slot < 0).any():
             missing = np.unique((ty * self._slot.shape[1] + tx)[slot < 0])
             for key in missing:
                 self._build_tile(*divmod(int(key), self._slot.shape[1]))
             slot = self._slot[ty, tx]
-        vals = self._store[slot, iy - ty * t, ix - tx * t].astype(np.float64)
-        return vals, inside
+        if self._dense is not None:
+            return self._dense.ravel()[iy * self._dense.shape[1] + ix], inside
+        flat = (slot * t + (iy - ty * t)) * t + (ix - tx * t)
+        return self._store.ravel()[flat], inside
 
 
 _WHOLE_CACHE: OrderedDict[tuple[object, ...], DistanceField] = OrderedDict()

@@ -20,6 +20,12 @@ of paths (e.g. a higher-priority path runs head-on through a lower-priority car'
 exact DP check proves it). Then, while the budget lasts, DSBP makes up to ``restarts`` (3) new
 passes with fresh paths; ``DSBPResult.attempts`` counts the passes, and a path failure (the
 path planner already used the budget, or proved the goal unreachable) is not retried.
+Mode (``DSBPConfig.mode``): ``"paper"`` (default) is Algorithm 3 as above. ``"alternatives"``
+lets lower-priority cars step aside: when VT cannot time a car, up to ``n_alternatives``
+via-point paths (:mod:`planners.alternatives`: through a place beside the higher-priority
+paths, e.g. a bay) are tried and the first that VT can time is kept; when none can, the car is
+promoted before the car that blocks it and the timings are redone (a priority search, each
+order at most once). Same statuses, failures and shared budget.
 Randomness: one ``np.random.Generator`` seeded from ``seed``; every ``solve`` draws entropy
 from it and spawns independent child seeds (``np.random.SeedSequence``) for the sub-planners.
 """
@@ -39,6 +45,7 @@ from numpy.typing import NDArray
 from dsbp_env.config_dict import checked_config_dict
 from dsbp_env.scenarios.scenario import Scenario
 from dsbp_env.vehicle.params import VehicleParams
+from planners.alternatives import promote, sample_via_point, via_point_path
 from planners.path_time_space import PathTimeSpace, TimingProblem
 from planners.problem import PlanningProblem
 from planners.result import Budget, PlannerResult, PlannerStatus, PlanResult, PlanStats
@@ -50,6 +57,7 @@ from planners.vt import GOAL_POLICIES, VTConfig, VTPlanner, VTResult
 from planners.xobs import XObsGrid, compute_xobs, rect_overlap
 
 PATH_PLANNERS: tuple[str, ...] = ("irrt", "rrt")
+MODES: tuple[str, ...] = ("paper", "alternatives")
 STAGES: tuple[str, ...] = ("irrt", "xobs", "vt")
 
 
@@ -62,6 +70,8 @@ class DSBPConfig:
     vt: VTConfig = field(default_factory=VTConfig)  # velocity tuning settings
     restarts: int = 3  # new passes (fresh paths) after a timing failure, budget permitting
     goal_policy: str = "leave"  # "leave" (the paper, the env's default) or "park"
+    mode: str = "paper"  # "paper" (Algorithm 3) or "alternatives" (step-aside paths, reordering)
+    n_alternatives: int = 6  # via-point paths tried per car VT cannot time ("alternatives")
 
     def __post_init__(self) -> None:
         if self.path_planner not in PATH_PLANNERS:
@@ -75,6 +85,12 @@ class DSBPConfig:
             raise ValueError(f"DSBPConfig.restarts must be an int >= 0, got {self.restarts!r}")
         if not isinstance(self.vt, VTConfig):
             raise TypeError(f"DSBPConfig.vt must be a VTConfig, got {type(self.vt).__name__}")
+        if self.mode not in MODES:
+            raise ValueError(f"DSBPConfig.mode must be one of {MODES}, got {self.mode!r}")
+        if isinstance(self.n_alternatives, bool) or not isinstance(self.n_alternatives, int) or (
+                self.n_alternatives < 0):
+            raise ValueError(f"DSBPConfig.n_alternatives must be an int >= 0, got "
+                             f"{self.n_alternatives!r}")
         if self.goal_policy not in GOAL_POLICIES:
             raise ValueError(f"DSBPConfig.goal_policy must be one of {GOAL_POLICIES}, got "
                              f"{self.goal_policy!r}")
@@ -254,7 +270,8 @@ class DSBPPlanner:
         attempts = 0
         while True:
             attempts += 1
-            plans, failures = self._attempt(scenario, spaces, order, starts, stage, remaining)
+            plans, failures, used = self._attempt(scenario, spaces, order, starts, stage,
+                                                  remaining)
             if not (failures and attempts <= self.config.restarts and remaining() is not None
                     and all(f.stage != "path" for f in failures)):
                 break
@@ -264,7 +281,7 @@ class DSBPPlanner:
         return DSBPResult(
             status=status,
             plans=tuple(plans[v] for v in range(n)),
-            order=order,
+            order=used,
             stage_seconds=stage,
             seconds=time.perf_counter() - t0,
             failures=tuple(failures),
@@ -315,17 +332,37 @@ class DSBPPlanner:
         starts: NDArray[np.float64] | None,
         stage: dict[str, float],
         remaining: Callable[[], Budget | None],
-    ) -> tuple[dict[int, VehiclePlan], list[VehicleFailure]]:
-        """One pass of the paper's two loops (paths, then timings) with fresh child seeds."""
+    ) -> tuple[dict[int, VehiclePlan], list[VehicleFailure], tuple[int, ...]]:
+        """One pass of the paper's two loops (paths, then timings) with fresh child seeds.
+
+        Mode ``"alternatives"``: a car VT cannot time gets via-point paths, and when none can
+        be timed it is promoted before the car that blocks it and the timings are redone
+        (each order at most once). Returns the plans, the failures and the order used.
+        """
         n = len(order)
         children = np.random.SeedSequence(int(self.rng.integers(2**63))).spawn(2 * n)
         seeds = [int(c.generate_state(1, np.uint64)[0] >> np.uint64(1)) for c in children]
         failures: list[VehicleFailure] = []
         paths: dict[int, PlanResult] = {}
         self._plan_paths(scenario, spaces, order, seeds, stage, remaining, paths, failures)
-        plans = self._time_paths(scenario, order, starts, seeds, stage, remaining, paths,
-                                 failures)
-        return plans, failures
+        ctx = _Pass(scenario, spaces, starts, {v: seeds[n + r] for r, v in enumerate(order)},
+                    stage, remaining, paths)
+        tried = {order}
+        while True:
+            timing_failures: list[VehicleFailure] = []
+            plans = self._time_paths(ctx, order, timing_failures)
+            first = timing_failures[0] if timing_failures else None
+            if (self.config.mode != "alternatives" or first is None or failures
+                    or first.stage != "timing" or remaining() is None):
+                break
+            grid = plans[first.vehicle].xobs
+            blockers = set() if grid is None else _blockers(grid)
+            new = promote(order, first.vehicle, blockers)
+            if new in tried:
+                break
+            tried.add(new)
+            order = new
+        return plans, failures + timing_failures, order
 
     def _plan_paths(self, scenario: Scenario, spaces: dict[int, PlanningSpace],
                     order: tuple[int, ...], seeds: list[int], stage: dict[str, float],
@@ -361,20 +398,14 @@ class DSBPPlanner:
                     f"{self.config.path_planner.upper()} found no path to the goal: "
                     f"{res.message or res.status.value}"))
 
-    def _time_paths(self, scenario: Scenario, order: tuple[int, ...],
-                    starts: NDArray[np.float64] | None, seeds: list[int],
-                    stage: dict[str, float], remaining: Callable[[], Budget | None],
-                    paths: dict[int, PlanResult], failures: list[VehicleFailure]
-                    ) -> dict[int, VehiclePlan]:
+    def _time_paths(self, ctx: _Pass, order: tuple[int, ...],
+                    failures: list[VehicleFailure]) -> dict[int, VehiclePlan]:
         """Stage 2, the paper's second loop: the top car at its speed, VT for the others."""
-        n = len(order)
-        parks = self.config.goal_policy == "park"
         plans: dict[int, VehiclePlan] = {}
         timed: list[TimedTrajectory] = []
         blocked_by: int | None = None
         for rank, v in enumerate(order):
-            spec = scenario.vehicles[v]
-            res = paths.get(v)
+            res = ctx.paths.get(v)
             if res is None or not res.success:  # its path failure is already recorded
                 plans[v] = VehiclePlan(v, rank, res, None)
                 blocked_by = v if blocked_by is None else blocked_by
@@ -385,48 +416,128 @@ class DSBPPlanner:
                     f"not timed: higher-priority vehicle {blocked_by} has no plan"))
                 plans[v] = VehiclePlan(v, rank, res, None)
                 continue
-            length, width = spec.params.length, spec.params.width
             if rank == 0:
-                if starts is None or abs(starts[v] - spec.speed) <= 1e-6:
-                    tt = TimedTrajectory.constant_speed(res.path, spec.speed, length=length,
-                                                        width=width, vehicle=v)
-                else:
-                    tt = _ramp_timing(res.path, float(starts[v]), spec.speed,
-                                      self.config.vt.a_max, length, width, v)
-                tt = replace(tt, parks=parks)
-                plans[v] = VehiclePlan(v, rank, res, tt)
-                timed.append(tt)
+                plans[v] = self._top_plan(ctx, v, res)
+            else:
+                plans[v] = self._time_car(ctx, v, rank, res, timed)
+                if not plans[v].success and self.config.mode == "alternatives":
+                    plans[v] = self._alternatives(ctx, v, rank, timed, plans[v])
+            plan = plans[v]
+            if plan.success and plan.timing is not None:
+                timed.append(plan.timing)
                 continue
-            vt_cfg = self.config.vt
-            ts = time.perf_counter()
-            grid = compute_xobs(res.path, timed, length=length, width=width,
-                                margin=vt_cfg.margin, dt=vt_cfg.xobs_dt, ds=vt_cfg.xobs_ds)
-            stage["xobs"] += time.perf_counter() - ts
-            sub = remaining()
-            if sub is None:
+            if plan.vt_result is None:
                 failures.append(VehicleFailure(v, "timing", PlannerStatus.TIMEOUT,
                                                "the DSBP budget ran out before its timing"))
-                plans[v] = VehiclePlan(v, rank, res, None, None, grid)
-                blocked_by = v
-                continue
-            start_speed = spec.speed if vt_cfg.v_max is None else min(spec.speed, vt_cfg.v_max)
-            if starts is not None:  # top speed stays the nominal one, start at the car's speed
-                vt_cfg = replace(vt_cfg, v_max=start_speed)
-                start_speed = min(float(starts[v]), start_speed)
-            ts = time.perf_counter()
-            vt_space = PathTimeSpace(res.path, tuple(timed), length, width, vt_cfg.margin,
-                                     vt_cfg.xobs_dt, vt_cfg.xobs_ds, v, grid)
-            vt_res = VTPlanner(vt_space, vt_cfg, seed=seeds[n + rank]).solve(
-                TimingProblem(start_speed), sub)
-            stage["vt"] += time.perf_counter() - ts
-            plans[v] = VehiclePlan(v, rank, res, vt_res.timing, vt_res, grid)
-            if vt_res.success and vt_res.timing is not None:
-                timed.append(vt_res.timing)
             else:
-                failures.append(VehicleFailure(v, "timing", vt_res.status,
-                                               _timing_reason(vt_res, order[:rank])))
-                blocked_by = v
+                failures.append(VehicleFailure(v, "timing", plan.vt_result.status,
+                                               _timing_reason(plan.vt_result, order[:rank])))
+            blocked_by = v
         return plans
+
+    def _top_plan(self, ctx: _Pass, v: int, res: PlanResult) -> VehiclePlan:
+        """The highest-priority car: its nominal speed (or a ramp from its start speed)."""
+        spec = ctx.scenario.vehicles[v]
+        length, width = spec.params.length, spec.params.width
+        starts = ctx.starts
+        if starts is None or abs(starts[v] - spec.speed) <= 1e-6:
+            tt = TimedTrajectory.constant_speed(res.path, spec.speed, length=length,
+                                                width=width, vehicle=v)
+        else:
+            tt = _ramp_timing(res.path, float(starts[v]), spec.speed, self.config.vt.a_max,
+                              length, width, v)
+        tt = replace(tt, parks=self.config.goal_policy == "park")
+        return VehiclePlan(v, 0, res, tt)
+
+    def _time_car(self, ctx: _Pass, v: int, rank: int, res: PlanResult,
+                  timed: list[TimedTrajectory]) -> VehiclePlan:
+        """VT for car ``v`` on ``res.path`` against the cars in ``timed``."""
+        spec = ctx.scenario.vehicles[v]
+        length, width = spec.params.length, spec.params.width
+        vt_cfg = self.config.vt
+        ts = time.perf_counter()
+        grid = compute_xobs(res.path, timed, length=length, width=width,
+                            margin=vt_cfg.margin, dt=vt_cfg.xobs_dt, ds=vt_cfg.xobs_ds)
+        ctx.stage["xobs"] += time.perf_counter() - ts
+        sub = ctx.remaining()
+        if sub is None:
+            return VehiclePlan(v, rank, res, None, None, grid)
+        start_speed = spec.speed if vt_cfg.v_max is None else min(spec.speed, vt_cfg.v_max)
+        if ctx.starts is not None:  # top speed stays the nominal one, start at its speed
+            vt_cfg = replace(vt_cfg, v_max=start_speed)
+            start_speed = min(float(ctx.starts[v]), start_speed)
+        ts = time.perf_counter()
+        vt_space = PathTimeSpace(res.path, tuple(timed), length, width, vt_cfg.margin,
+                                 vt_cfg.xobs_dt, vt_cfg.xobs_ds, v, grid)
+        vt_res = VTPlanner(vt_space, vt_cfg, seed=ctx.vt_seeds[v]).solve(
+            TimingProblem(start_speed), sub)
+        ctx.stage["vt"] += time.perf_counter() - ts
+        return VehiclePlan(v, rank, res, vt_res.timing, vt_res, grid)
+
+    def _alternatives(self, ctx: _Pass, v: int, rank: int, timed: list[TimedTrajectory],
+                      failed: VehiclePlan) -> VehiclePlan:
+        """Up to ``n_alternatives`` via-point paths for car ``v``; the first VT can time."""
+        if failed.vt_result is None or failed.path_result is None:
+            return failed
+        rng = np.random.default_rng(ctx.vt_seeds[v])
+        space = ctx.spaces[v]
+        problem = PlanningProblem.from_scenario(ctx.scenario, v)
+        if self.config.goal_policy == "park":
+            problem = problem.excluding(_parking_places(ctx.scenario, ctx.paths, v,
+                                                        self.config.vt))
+        n_alt = self.config.n_alternatives
+        avoid = np.concatenate([tt.path.positions for tt in timed]) if timed else None
+        p = ctx.scenario.vehicles[v].params
+        gap = p.circumradius + 0.5 * p.width + 2.0 * self.config.vt.margin
+        for k in range(n_alt):
+            sub = ctx.remaining()
+            via = sample_via_point(rng, space, failed.path_result.path, avoid, gap)
+            if sub is None or via is None:
+                break
+            if sub.max_seconds is not None:  # share what is left among the alternatives
+                sub = Budget(sub.max_iterations, sub.max_seconds / (n_alt - k + 1))
+            planner = self.config.make_path_planner(space, int(rng.integers(2**62)))
+            ts = time.perf_counter()
+            alt = via_point_path(space, problem, via, planner.solve, sub)
+            ctx.stage["irrt"] += time.perf_counter() - ts
+            if alt is None:
+                continue
+            plan = self._time_car(ctx, v, rank, alt, timed)
+            if plan.success:
+                ctx.paths[v] = alt
+                return plan
+        return failed
+
+
+@dataclass
+class _Pass:
+    """What one DSBP pass shares between its stages."""
+
+    scenario: Scenario
+    spaces: dict[int, PlanningSpace]
+    starts: NDArray[np.float64] | None
+    vt_seeds: dict[int, int]
+    stage: dict[str, float]
+    remaining: Callable[[], Budget | None]
+    paths: dict[int, PlanResult]
+
+
+def _blockers(grid: XObsGrid) -> set[int]:
+    """Vehicle indices that block some cell of ``grid`` (the tail included)."""
+    who = set(np.unique(grid.blocker).tolist()) | set(np.unique(grid.tail_blocker).tolist())
+    return {int(b) for b in who if b >= 0}
+
+
+def _parking_places(scenario: Scenario, paths: dict[int, PlanResult], v: int,
+                    vt: VTConfig) -> NDArray[np.float64]:
+    """(K, 5) last poses of every other planned car, grown as in stage 1 (``"park"``)."""
+    grow = 2.0 * vt.margin + vt.xobs_ds
+    rows = []
+    for u, res in paths.items():
+        if u != v and res.success:
+            p = scenario.vehicles[u].params
+            rows.append([*res.path.poses[-1], p.length / 2 + grow, p.width / 2 + grow])
+    return np.array(rows).reshape(-1, 5)
 
 
 def _stats(plans: dict[int, VehiclePlan], attempts: int, seconds: float) -> PlanStats:

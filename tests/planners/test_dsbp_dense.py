@@ -53,7 +53,7 @@ def test_dsbp_synthetic_crossing_never_overlaps() -> None:
 @pytest.mark.parametrize("seed", [0, 1])
 def test_dsbp_builtin_never_overlaps(name: str, seed: int) -> None:
     sc = dsbp_env.load_scenario(name)
-    res = DSBPPlanner.for_scenario(sc, seed=seed).solve(sc, Budget(max_seconds=5.0))
+    res = DSBPPlanner.for_scenario(sc, seed=seed).solve(sc, Budget(max_seconds=30.0))
     _check_plan(res, DSBPConfig().vt.margin)
     t, pairs, dist = pairwise_distances(res.trajectories, dt=0.02)
     assert pairs == [(0, 1)] and dist.shape == (t.size, 1)

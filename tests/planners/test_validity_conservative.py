@@ -82,3 +82,18 @@ def test_reachability_and_bad_arguments(checker: DistanceFieldChecker) -> None:
         DistanceFieldChecker(slalom_problem(), n_discs=0)
     with pytest.raises(TypeError, match="PlanningSpace, a Scenario or a PlanningProblem"):
         DistanceFieldChecker("map")  # type: ignore[arg-type]
+
+
+def test_tile_stack_of_large_worlds_equals_the_dense_form(monkeypatch: pytest.MonkeyPatch) -> None:
+    from planners import distance_field as df
+
+    dense = df.TiledDistanceField(BOUNDS, slalom_problem().world_hint[1], 0.1, 4.0)
+    monkeypatch.setattr(df, "DENSE_MAX_CELLS", 0)
+    stacked = df.TiledDistanceField(BOUNDS, slalom_problem().world_hint[1], 0.1, 4.0)
+    assert dense._dense is not None and stacked._dense is None
+    pts = np.random.default_rng(4).uniform([-1, -1], [61, 41], (5000, 2))
+    a, ina = dense.lookup(pts)
+    b, inb = stacked.lookup(pts)
+    np.testing.assert_array_equal(ina, inb)
+    np.testing.assert_array_equal(a[ina], b[inb])
+    assert stacked.tiles_built == dense.tiles_built

@@ -1,0 +1,64 @@
+"""DSBP mode "alternatives": via-point paths chosen by VT and the priority search."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from dsbp_env.scenarios.scenario import Scenario, VehicleSpec
+from planners import Budget, DSBPConfig, DSBPPlanner, PlannerStatus, PlanningSpace
+from planners.alternatives import join, promote, sample_via_point
+from planners.separation import min_separation
+
+
+def _box(x0: float, y0: float, x1: float, y1: float) -> tuple:
+    return ((x0, y0), (x1, y0), (x1, y1), (x0, y1))
+
+
+def _head_on() -> Scenario:
+    # a 12 m corridor with a 20 m x 14 m bay: the two cars drive head-on along its axis
+    return Scenario(
+        name="head_on_bay", bounds=(0.0, 0.0, 80.0, 40.0),
+        obstacles=(_box(0, 0, 80, 14), _box(0, 26, 30, 40), _box(50, 26, 80, 40)),
+        vehicles=(VehicleSpec(start=(5.0, 20.0, 0.0), goal=(75.0, 20.0), goal_radius=3.0),
+                  VehicleSpec(start=(75.0, 20.0, np.pi), goal=(5.0, 20.0), goal_radius=3.0,
+                              priority=1)))
+
+
+@pytest.mark.parametrize("seed", [2, 3])
+def test_alternatives_time_a_head_on_swap_in_one_pass(seed: int) -> None:
+    sc = _head_on()
+    res = DSBPPlanner.for_scenario(sc, DSBPConfig(mode="alternatives"), seed=seed).solve(
+        sc, Budget(max_seconds=20.0))
+    assert res.status is PlannerStatus.EXACT, res.message
+    assert res.attempts == 1  # no restart with fresh paths was needed
+    assert min_separation(res.trajectories, dt=0.02) >= 2 * 0.25 - 1e-6
+    for plan in res.plans:  # every path, alternative or not, is a consistent timed path
+        path = plan.path_result.path
+        assert np.all(np.diff(path.t) > 0) and plan.timing.path_length == pytest.approx(
+            path.length)
+
+
+def test_promote_moves_a_car_before_its_highest_blocker() -> None:
+    assert promote((0, 1, 2, 3), 3, {1, 2}) == (0, 3, 1, 2)
+    assert promote((0, 1, 2), 2, {0}) == (2, 0, 1)
+    assert promote((0, 1, 2), 1, set()) == (0, 1, 2)
+    assert promote((0, 1, 2), 0, {2}) == (0, 1, 2)  # blockers of lower priority: no change
+
+
+def test_via_points_fit_the_car_and_keep_away_from_other_paths() -> None:
+    sc = _head_on()
+    space = PlanningSpace.from_scenario(sc, 1)
+    line = np.column_stack([np.linspace(5, 75, 200), np.full(200, 20.0)])
+    from planners.trajectory import Trajectory
+
+    path = Trajectory(np.arange(200) * 0.1, np.column_stack(
+        [line, np.zeros((200, 4))]), np.zeros(200))
+    rng = np.random.default_rng(0)
+    for _ in range(20):
+        w = sample_via_point(rng, space, path, line, 3.0)
+        assert w is not None
+        assert space.checker.clearance(w[None])[0] >= 2.25 + 0.3
+        assert np.min(np.hypot(*(line - w).T)) >= 3.0 + 1.0
+    both = join(path, path)
+    assert len(both) == 2 * len(path) - 1 and np.all(np.diff(both.t) > 0)

@@ -11,6 +11,7 @@ _EXPERIMENT_MODULES = (
     "planners.experiments.irrt_study",
     "planners.experiments.vehicle_scaling",
     "planners.experiments.multi_vehicle",
+    "planners.experiments.benchmark_set",
 )
 
 

@@ -1,0 +1,259 @@
+"""``dsbp experiments benchmark``: categories in the spirit of public multi-robot benchmarks.
+
+Categories (each instance is built from a seed, which moves the cars and the openings a little):
+
+- ``swap2``, ``swap3``, ``swap4``: head-on swaps in a corridor one car wide plus a bay;
+- ``alcove``: one car must wait in a short alcove while the other passes;
+- ``window4``: four cars crossing one gap in a wall;
+- ``goals_starts``: three cars whose goals are the next car's start;
+- ``forest2``, ``forest4``, ``forest8``: random forests (``procedural_scenario``);
+- ``open10``, ``open20``, ``open30``: open maps;
+- ``wall_start``: a car that starts facing a wall 4 m away (needs reverse: forward-only
+  planners are expected to fail; kept to show it);
+- ``speed2``, ``speed3``, ``speed5``: ``obstacle_rich`` with every car at 2, 3 or 5 m/s.
+
+Every plan is checked independently with exact geometry every 0.02 s: shapely footprints
+against the obstacles and the bounds, and every pair of cars, under the plan's goal policy and
+also with every car parked at its goal (so a ``"leave"`` plan that would collide with parked
+cars is counted). Rows: category, seed, mode, goal policy, status, seconds, makespan and the
+checks. Writes ``benchmark_runs.csv`` and ``benchmark.md`` under ``--out``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import dataclasses
+import io
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import shapely
+
+from dsbp_env.atomic_io import write_text_atomic
+from dsbp_env.geometry import footprint_corners
+from dsbp_env.machine_info import machine_summary
+from dsbp_env.progress import progress_bar
+from dsbp_env.scenarios.scenario import Scenario, VehicleSpec
+
+MODES: tuple[str, ...] = ("paper", "alternatives")
+POLICIES: tuple[str, ...] = ("leave", "park")
+FIELDS = ("category", "seed", "mode", "goal_policy", "status", "success", "seconds",
+          "makespan_s", "obstacle_clear", "cars_apart", "cars_apart_parked", "verified")
+
+
+def _box(x0: float, y0: float, x1: float, y1: float) -> tuple:
+    return ((x0, y0), (x1, y0), (x1, y1), (x0, y1))
+
+
+def _corridor_swap(n: int, rng: np.random.Generator, bay_depth: float = 9.0,
+                   bay_len: float = 22.0) -> Scenario:
+    """A 6 m corridor along y = 20 with a bay above; cars alternate from both ends."""
+    bx = 40.0 + rng.uniform(-4, 4)
+    obstacles = (_box(0, 0, 100, 17), _box(0, 23, bx - bay_len / 2, 40),
+                 _box(bx + bay_len / 2, 23, 100, 40), _box(bx - bay_len / 2, 23 + bay_depth,
+                                                         bx + bay_len / 2, 40))
+    cars = []
+    for i in range(n):
+        k = i // 2
+        jitter = rng.uniform(-1.0, 1.0)
+        if i % 2 == 0:
+            cars.append(VehicleSpec(start=(6.0 + 9.0 * k + jitter, 20.0, 0.0),
+                                    goal=(94.0 - 9.0 * k, 20.0), goal_radius=3.0, speed=8.0,
+                                    priority=i))
+        else:
+            cars.append(VehicleSpec(start=(94.0 - 9.0 * k + jitter, 20.0, np.pi),
+                                    goal=(6.0 + 9.0 * k, 20.0), goal_radius=3.0, speed=8.0,
+                                    priority=i))
+    return Scenario(name=f"swap{n}", bounds=(0.0, 0.0, 100.0, 40.0), obstacles=obstacles,
+                    vehicles=tuple(cars))
+
+
+def _window(rng: np.random.Generator) -> Scenario:
+    gy = 40.0 + rng.uniform(-5, 5)
+    wall = (_box(38, 0, 42, gy - 4.5), _box(38, gy + 4.5, 42, 80))
+    cars = (VehicleSpec(start=(8.0, 20.0, 0.0), goal=(72.0, 60.0), goal_radius=4.0),
+            VehicleSpec(start=(8.0, 60.0, 0.0), goal=(72.0, 20.0), goal_radius=4.0, priority=1),
+            VehicleSpec(start=(72.0, 30.0, np.pi), goal=(8.0, 50.0), goal_radius=4.0,
+                        priority=2),
+            VehicleSpec(start=(72.0, 50.0, np.pi), goal=(8.0, 30.0), goal_radius=4.0,
+                        priority=3))
+    return Scenario(name="window4", bounds=(0.0, 0.0, 80.0, 80.0), obstacles=wall, vehicles=cars)
+
+
+def _goals_starts(rng: np.random.Generator) -> Scenario:
+    c, r = np.array([40.0, 40.0]), 25.0
+    angles = rng.uniform(0, 2 * np.pi) + np.arange(3) * 2 * np.pi / 3
+    pts = c + r * np.column_stack([np.cos(angles), np.sin(angles)])
+    cars = []
+    for i in range(3):
+        nxt = pts[(i + 1) % 3]
+        head = float(np.arctan2(*(nxt - pts[i])[::-1]))
+        cars.append(VehicleSpec(start=(*pts[i], head), goal=tuple(nxt), goal_radius=3.0,
+                                priority=i))
+    return Scenario(name="goals_starts", bounds=(0.0, 0.0, 80.0, 80.0),
+                    obstacles=(_box(36, 36, 44, 44),), vehicles=tuple(cars))
+
+
+def _wall_start(rng: np.random.Generator) -> Scenario:
+    gap = 4.0 + rng.uniform(-0.5, 0.5)
+    return Scenario(name="wall_start", bounds=(0.0, 0.0, 60.0, 40.0),
+                    obstacles=(_box(10.0 + 2.25 + gap, 5, 14.0 + 2.25 + gap, 35),),
+                    vehicles=(VehicleSpec(start=(10.0, 20.0, 0.0), goal=(50.0, 20.0),
+                                          goal_radius=3.0, speed=5.0),))
+
+
+def _at_speed(v: float) -> Callable[[np.random.Generator], Scenario]:
+    def make(rng: np.random.Generator) -> Scenario:
+        import dsbp_env
+
+        sc = dsbp_env.load_scenario("obstacle_rich")
+        cars = tuple(dataclasses.replace(c, speed=v) for c in sc.vehicles)
+        return dataclasses.replace(sc, name=f"speed{v:g}", vehicles=cars)
+    return make
+
+
+def _procedural(n: int, n_obstacles: int, size: float) -> Callable[[np.random.Generator], Scenario]:
+    def make(rng: np.random.Generator) -> Scenario:
+        import dsbp_env
+
+        return dsbp_env.procedural_scenario(n, n_obstacles, int(rng.integers(2**31)), size)
+    return make
+
+
+CATEGORIES: dict[str, Callable[[np.random.Generator], Scenario]] = {
+    "swap2": lambda rng: _corridor_swap(2, rng),
+    "swap3": lambda rng: _corridor_swap(3, rng),
+    "swap4": lambda rng: _corridor_swap(4, rng),
+    "alcove": lambda rng: _corridor_swap(2, rng, bay_depth=7.0, bay_len=14.0),
+    "window4": _window,
+    "goals_starts": _goals_starts,
+    "forest2": _procedural(2, 12, 80.0),
+    "forest4": _procedural(4, 12, 80.0),
+    "forest8": _procedural(8, 12, 80.0),
+    "open10": _procedural(10, 0, 120.0),
+    "open20": _procedural(20, 0, 150.0),
+    "open30": _procedural(30, 0, 180.0),
+    "wall_start": _wall_start,
+    "speed2": _at_speed(2.0),
+    "speed3": _at_speed(3.0),
+    "speed5": _at_speed(5.0),
+}
+
+
+def make_instance(category: str, seed: int) -> Scenario:
+    """The instance ``seed`` of ``category``."""
+    if category not in CATEGORIES:
+        raise ValueError(f"unknown benchmark category {category!r}; valid: {list(CATEGORIES)}")
+    return CATEGORIES[category](np.random.default_rng(seed))
+
+
+def verify(scenario: Scenario, trajectories: list, dt: float = 0.02) -> dict[str, bool]:
+    """Exact checks every ``dt`` [s]: obstacles and bounds, pairs, pairs with cars parked."""
+    from planners.separation import min_separation
+
+    t_end = max(tr.t_end for tr in trajectories)
+    t = np.arange(0.0, t_end + 0.5 * dt, dt)
+    box = shapely.box(*scenario.bounds)
+    walls = shapely.union_all([shapely.Polygon(p) for p in scenario.obstacle_arrays()] or
+                              [shapely.Point(-1e9, -1e9)])
+    clear = True
+    for tr in trajectories:
+        polys = shapely.polygons(footprint_corners(tr.pose_at(t), tr.length, tr.width))
+        seen = tr.is_present(t)
+        clear &= bool(np.all(shapely.within(polys[seen], box)))
+        clear &= not bool(np.any(shapely.intersects(polys[seen], walls)))
+    apart = min_separation(trajectories, dt) > 0.0
+    parked = [dataclasses.replace(tr, parks=True) for tr in trajectories]
+    apart_parked = min_separation(parked, dt) > 0.0
+    return {"obstacle_clear": clear, "cars_apart": apart, "cars_apart_parked": apart_parked}
+
+
+def run_one(category: str, seed: int, mode: str, policy: str, budget_s: float
+            ) -> dict[str, Any]:
+    """Plan one instance with one mode and goal policy, then verify it."""
+    from planners.dsbp import DSBPConfig, DSBPPlanner
+    from planners.result import Budget
+
+    sc = make_instance(category, seed)
+    cfg = DSBPConfig(mode=mode, goal_policy=policy)
+    res = DSBPPlanner.for_scenario(sc, cfg, seed=seed).solve(sc, Budget(max_seconds=budget_s))
+    row: dict[str, Any] = {"category": category, "seed": seed, "mode": mode,
+                           "goal_policy": policy, "status": res.status.value,
+                           "success": res.success, "seconds": round(res.seconds, 4)}
+    if res.success:
+        trajs = list(res.trajectories)
+        checks = verify(sc, trajs)
+        row.update(checks)
+        row["makespan_s"] = round(max(tr.t_end for tr in trajs), 3)
+        need_parked = policy == "park"
+        row["verified"] = checks["obstacle_clear"] and checks["cars_apart"] and (
+            checks["cars_apart_parked"] or not need_parked)
+    return row
+
+
+def summary_markdown(rows: list[dict[str, Any]]) -> str:
+    """Per category, mode and policy: success, verified, median time and makespan."""
+    lines = ["| category | mode | goal policy | success | verified | median time (s) | "
+             "median makespan (s) | leave plans colliding with parked cars |",
+             "|---|---|---|---:|---:|---:|---:|---:|"]
+    keys = sorted({(r["category"], r["mode"], r["goal_policy"]) for r in rows},
+                  key=lambda k: (list(CATEGORIES).index(k[0]), k[1], k[2]))
+    for cat, mode, pol in keys:
+        sel = [r for r in rows if (r["category"], r["mode"], r["goal_policy"]) == (cat, mode, pol)]
+        ok = [r for r in sel if r["success"]]
+        ver = sum(bool(r.get("verified")) for r in ok)
+        t = np.median([r["seconds"] for r in sel])
+        ms = np.median([r["makespan_s"] for r in ok]) if ok else float("nan")
+        bad = sum(not r.get("cars_apart_parked", True) for r in ok) if pol == "leave" else ""
+        lines.append(f"| {cat} | {mode} | {pol} | {len(ok)}/{len(sel)} | {ver}/{len(ok)} | "
+                     f"{t:.2f} | {ms:.1f} | {bad} |")
+    return "\n".join(lines) + "\n"
+
+
+def run_benchmark(categories: list[str], seeds: int, budget_s: float, modes: list[str],
+                  policies: list[str], progress: bool = True) -> list[dict[str, Any]]:
+    """Every (category, seed, mode, policy) run, verified."""
+    jobs = [(c, s, m, p) for c in categories for s in range(seeds) for m in modes
+            for p in policies]
+    bar = progress_bar(len(jobs), "benchmark", enabled=progress)
+    rows = []
+    for job in jobs:
+        rows.append(run_one(*job, budget_s))
+        bar.update(1)
+    bar.close()
+    return rows
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add ``dsbp experiments benchmark``."""
+    p = sub.add_parser("benchmark", help="the benchmark categories, paper DSBP vs alternatives")
+    p.add_argument("--seeds", type=int, default=10, help="instances per category (10)")
+    p.add_argument("--budget", type=float, default=30.0, help="DSBP budget per run [s] (30)")
+    p.add_argument("--categories", nargs="+", default=list(CATEGORIES), choices=list(CATEGORIES))
+    p.add_argument("--modes", nargs="+", default=list(MODES), choices=list(MODES))
+    p.add_argument("--policies", nargs="+", default=list(POLICIES), choices=list(POLICIES))
+    p.add_argument("--out", default="results/benchmark", help="output folder")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Execute ``dsbp experiments benchmark``."""
+    if args.seeds < 1 or not args.budget > 0:
+        raise ValueError("need --seeds >= 1 and --budget > 0")
+    rows = run_benchmark(args.categories, args.seeds, args.budget, args.modes, args.policies)
+    out = Path(args.out)
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, fieldnames=FIELDS, restval="")
+    w.writeheader()
+    w.writerows(rows)
+    write_text_atomic(out / "benchmark_runs.csv", buf.getvalue())
+    md = (f"# Benchmark categories\n\nmachine: {machine_summary()}\n\n{args.seeds} instances "
+          f"per category, budget {args.budget:g} s; every plan verified with exact geometry "
+          "every 0.02 s.\n\n" + summary_markdown(rows))
+    write_text_atomic(out / "benchmark.md", md)
+    print(md)
+    print(f"wrote {out / 'benchmark.md'} and {out / 'benchmark_runs.csv'}")
+    return 0

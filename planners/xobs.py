@@ -253,6 +253,10 @@ def _mark(occupied: NDArray[np.bool_], blocker: NDArray[np.int16],
     """Mark row k where the k-th obstacle footprint (pose_o, half_o) meets a path column."""
     rad_s = np.hypot(half_s[:, 0], half_s[:, 1])
     rad_o = np.hypot(half_o[:, 0], half_o[:, 1])
+    lo_s, hi_s = (pose_s[:, :2] - rad_s[:, None]).min(0), (pose_s[:, :2] + rad_s[:, None]).max(0)
+    lo_o, hi_o = (pose_o[:, :2] - rad_o[:, None]).min(0), (pose_o[:, :2] + rad_o[:, None]).max(0)
+    if np.any(hi_o < lo_s) or np.any(hi_s < lo_o):  # swept regions never meet: skip the pair
+        return
     rows_per_chunk = max(1, _CHUNK_PAIRS // pose_s.shape[0])
     for a0 in range(0, pose_o.shape[0], rows_per_chunk):
         a1 = min(a0 + rows_per_chunk, pose_o.shape[0])

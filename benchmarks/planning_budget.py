@@ -44,11 +44,13 @@ def _clear_caches() -> None:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--sides", type=float, nargs="+", default=[100.0, 300.0, 700.0, 1000.0])
+    ap.add_argument("--goal-radii", type=float, nargs="+", default=[5.0, 600.0])
     args = ap.parse_args()
     print(f"machine: {machine_summary()}")
     print("planner  map[m]  goal_r[m]  budget[s]  wall/budget median  worst")
-    for side in (100.0, 300.0, 700.0, 1000.0):
-        for goal_r in (5.0, 600.0):
+    for side in args.sides:
+        for goal_r in args.goal_radii:
             sc = _scenario(side, goal_r)
             for budget_s in (0.1, 0.5, 2.0):
                 for name in ("IRRT", "DSBP"):

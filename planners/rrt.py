@@ -210,6 +210,7 @@ class IRRTPlanner:
         max_s, max_it = budget.max_seconds, budget.max_iterations
         clock = time.perf_counter
         cols = np.arange(batch * k)
+        deadline = math.inf if max_s is None else t0 + max_s
         while True:
             if max_it is not None and it >= max_it:
                 break
@@ -237,7 +238,8 @@ class IRRTPlanner:
             n_lim = np.where(exists, n_lim, 0)
             ext = space.propagate_while_valid(
                 x0, target, n_lim, dt=dt, method=method, lookahead=lookahead, n_interp=q,
-                goal=goal, goal_radius=r_goal, n_sub=n_sub, end_allowed=end_ok)
+                goal=goal, goal_radius=r_goal, n_sub=n_sub, end_allowed=end_ok,
+                deadline=deadline)
             ok = ext.ok
             if not ok.any():
                 continue

@@ -94,13 +94,15 @@ class PlanningSpace:
         goal: NDArray[np.float64] | None = None, goal_radius: float = 0.0,
         n_sub: int | None = None,
         end_allowed: Callable[[NDArray[np.float64]], NDArray[np.bool_]] | None = None,
+        deadline: float = math.inf,
     ) -> Extensions:
         """Steer states (R, 6) toward targets (R, 2) for at most ``n_limit`` (R,) steps of ``dt``.
 
         Each member stops at its first invalid step (footprint or swept motion), at its target,
         in the goal disc (if ``goal`` is given) or after ``n_limit`` steps. ``lookahead``
         defaults to one second of travel; ``n_sub`` to the stability rule at the states' speed;
-        ``end_allowed`` (states (m, 6) -> (m,) bool) restricts where the goal disc counts.
+        ``end_allowed`` (states (m, 6) -> (m,) bool) restricts where the goal disc counts;
+        ``deadline`` (``time.perf_counter()`` seconds) stops the propagation early.
         """
         states = np.asarray(states, dtype=np.float64)
         speed = float(np.max(np.abs(states[:, 3]))) if states.size else 1.0
@@ -110,7 +112,8 @@ class PlanningSpace:
         g = np.full(2, np.inf) if goal is None else np.asarray(goal, dtype=np.float64)
         return extend_batch(states, np.asarray(targets, dtype=np.float64),
                             np.asarray(n_limit, dtype=np.int64), self.checker, self.params, dt,
-                            method, look, n_interp, g, goal_radius, n_sub, end_allowed)
+                            method, look, n_interp, g, goal_radius, n_sub, end_allowed,
+                            deadline)
 
     def check_problem(self, problem: PlanningProblem, budget: Budget | None = None,
                       t0: float | None = None) -> tuple[PlannerStatus, str] | None:

@@ -30,6 +30,8 @@ of returned paths checks that this bound holds.
 
 from __future__ import annotations
 
+import math
+import time
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -151,6 +153,7 @@ def extend_batch(
     goal_radius: float,
     n_sub: int = 1,
     end_allowed: Callable[[NDArray[np.float64]], NDArray[np.bool_]] | None = None,
+    deadline: float = math.inf,
 ) -> Extensions:
     """Steer every member (R, 6) toward its target (R, 2) for at most ``n_limit`` (R,) steps.
 
@@ -160,7 +163,8 @@ def extend_batch(
     checked with one validity call per step (the new state and ``n_interp - 1`` interpolated
     poses, inflated by ``step_inflation``). A member stops when it collides, reaches its
     target (within one step of travel), enters the goal disc or uses up ``n_limit``; the loop
-    ends as soon as every member has stopped.
+    ends as soon as every member has stopped, or at ``deadline`` (``time.perf_counter()``
+    seconds; the steps made so far are kept).
     """
     r = states.shape[0]
     n_max = int(n_limit.max())
@@ -210,7 +214,7 @@ def extend_batch(
             tx, ty = x_new[:, 0] - targets[:, 0], x_new[:, 1] - targets[:, 1]
             running &= ~in_goal & (tx * tx + ty * ty > reach2) & (n_used < n_limit)
             x = x_new
-            if not running.any():
+            if not running.any() or time.perf_counter() >= deadline:
                 break
     ok &= n_used > 0
     return Extensions(traj[: last + 1], steer[:last], n_used, ok, goal_step)

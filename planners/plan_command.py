@@ -26,6 +26,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--budget", type=float_in(0.0, 3600.0, low_open=True), default=5.0,
                    help="total planning budget [s], in (0, 3600] (default 5)")
     p.add_argument("--planner", choices=("irrt", "rrt"), default="irrt", help="path planner")
+    p.add_argument("--mode", choices=("paper", "alternatives"), default="paper",
+                   help="DSBP mode: the paper's, or step-aside alternatives (default paper)")
+    p.add_argument("--goal-policy", choices=("leave", "park"), default="leave",
+                   help="a car at its goal leaves the world or parks there (default leave)")
     p.add_argument("--dt", type=float_in(1e-3, 10.0), default=0.1,
                    help="trajectory sample period [s], in [0.001, 10] (default 0.1)")
     p.set_defaults(func=run)
@@ -69,7 +73,9 @@ def run(args: argparse.Namespace) -> int:
     from planners.result import Budget
 
     scenario = dsbp_env.load_scenario(args.scenario)
-    result = DSBPPlanner.for_scenario(scenario, seed=args.seed, path_planner=args.planner).solve(
+    result = DSBPPlanner.for_scenario(
+        scenario, seed=args.seed, path_planner=args.planner, mode=args.mode,
+        goal_policy=args.goal_policy).solve(
         scenario, Budget(max_seconds=args.budget))
     doc = plan_to_dict(result, args.seed, args.dt)
     out = Path(args.out) if args.out is not None else None

@@ -26,6 +26,13 @@ def test_dsbp_plan_json(capsys: pytest.CaptureFixture[str]) -> None:
         assert all(b[0] > a[0] for a, b in itertools.pairwise(traj))
 
 
+def test_dsbp_plan_park_alternatives_json(capsys: pytest.CaptureFixture[str]) -> None:
+    rc = main(["plan", "--scenario", "obstacle_rich", "--seed", "1", "--json", "--budget", "30",
+               "--mode", "alternatives", "--goal-policy", "park"])
+    doc = json.loads(capsys.readouterr().out)
+    assert rc == 0 and doc["success"] is True and doc["min_separation_m"] >= 0.5 - 1e-6
+
+
 def test_dsbp_plan_figure_and_bad_scenario(tmp_path: Path,
                                            capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["plan", "--scenario", "obstacle_rich", "--seed", "1", "--out",

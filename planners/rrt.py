@@ -39,10 +39,12 @@ from __future__ import annotations
 import math
 import time
 import warnings
+from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from dsbp_env.config_dict import checked_config_dict
 from dsbp_env.integrators import INTEGRATORS
@@ -185,11 +187,7 @@ class IRRTPlanner:
             status, message = early
             return done(status, Trajectory.empty(), message, 0)
         r_goal = problem.goal_radius
-        p = space.params
-        end_ok = None
-        if problem.goal_exclusions.size:
-            def end_ok(x: np.ndarray) -> np.ndarray:
-                return problem.end_allowed(x, p.length, p.width)
+        end_ok = _end_check(problem, space)
         if math.hypot(*(start[:2] - goal)) <= r_goal and (end_ok is None or end_ok(start[None])[0]):
             return done(PlannerStatus.EXACT, tree.trajectory_to(0, cfg.dt),
                         "start already in the goal region", 0)
@@ -294,6 +292,18 @@ class IRRTPlanner:
                       ) -> tuple[PlannerStatus, str] | None:
         """INVALID_START / INVALID_GOAL / INFEASIBLE without searching (``PlanningSpace``)."""
         return self._space_for(problem).check_problem(problem, budget)
+
+
+def _end_check(problem: PlanningProblem, space: PlanningSpace
+               ) -> Callable[[NDArray[np.float64]], NDArray[np.bool_]] | None:
+    """Where the goal disc counts (the problem's exclusions), or None when it all does."""
+    if not problem.goal_exclusions.size:
+        return None
+    p = space.params
+
+    def end_ok(x: NDArray[np.float64]) -> NDArray[np.bool_]:
+        return problem.end_allowed(x, p.length, p.width)
+    return end_ok
 
 
 def _merged_config(config: IRRTConfig | dict[str, Any] | None,

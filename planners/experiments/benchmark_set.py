@@ -33,6 +33,7 @@ import numpy as np
 import shapely
 
 from dsbp_env.atomic_io import write_text_atomic
+from dsbp_env.cli_types import float_in, int_in
 from dsbp_env.geometry import footprint_corners
 from dsbp_env.machine_info import machine_summary
 from dsbp_env.progress import progress_bar
@@ -230,8 +231,10 @@ def run_benchmark(categories: list[str], seeds: int, budget_s: float, modes: lis
 def register(sub: argparse._SubParsersAction) -> None:
     """Add ``dsbp experiments benchmark``."""
     p = sub.add_parser("benchmark", help="the benchmark categories, paper DSBP vs alternatives")
-    p.add_argument("--seeds", type=int, default=10, help="instances per category (10)")
-    p.add_argument("--budget", type=float, default=30.0, help="DSBP budget per run [s] (30)")
+    p.add_argument("--seeds", type=int_in(1, 10_000), default=10,
+                   help="instances per category (10)")
+    p.add_argument("--budget", type=float_in(0.0, 3600.0, low_open=True), default=30.0,
+                   help="DSBP budget per run [s] (30)")
     p.add_argument("--categories", nargs="+", default=list(CATEGORIES), choices=list(CATEGORIES))
     p.add_argument("--modes", nargs="+", default=list(MODES), choices=list(MODES))
     p.add_argument("--policies", nargs="+", default=list(POLICIES), choices=list(POLICIES))

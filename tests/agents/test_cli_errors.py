@@ -163,6 +163,7 @@ def test_help_documents_the_exit_codes(capsys: pytest.CaptureFixture[str]) -> No
     (["integrators", "--repeats", "0"], "argument --repeats"),
     (["experiments", "irrt", "--seeds", "0"], "argument --seeds"),
     (["experiments", "scaling", "--max-vehicles", "1000"], "argument --max-vehicles"),
+    (["experiments", "benchmark", "--budget", "0"], "argument --budget"),
 ])
 def test_bad_numbers_and_json_exit_2_naming_the_option(
         argv: list[str], needle: str, capsys: pytest.CaptureFixture[str]) -> None:

@@ -29,6 +29,8 @@ _LAZY: dict[str, str] = {
     "env": "dsbp_env.envs.parallel",
     "raw_env": "dsbp_env.envs.parallel",
     "DSBPParallelEnv": "dsbp_env.envs.parallel",
+    "vector_env": "dsbp_env.envs.vector",
+    "DSBPVectorEnv": "dsbp_env.envs.vector",
     "SingleCarEnv": "dsbp_env.envs.single_car",
     # rendering
     "Renderer": "dsbp_env.render.renderer",

@@ -1,0 +1,150 @@
+"""dsbp_env.vector_env: world b is bit-identical to parallel_env(seed + b), same actions."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import dsbp_env
+from dsbp_env.envs.rewards import REWARD_TERMS
+from dsbp_env.scenarios.io import save_scenario
+from dsbp_env.scenarios.procedural import procedural_scenario
+
+COLLISIONS = (None, "obstacle", "vehicle", "boundary")
+
+
+def _info_row(info: dict) -> dict:
+    """A parallel-env info as the vector env's numeric row."""
+    other = info["collided_with"]
+    row = {
+        "collision": info["collision"] if isinstance(info["collision"], int | np.integer)
+        else COLLISIONS.index(info["collision"]),
+        "collided_with": -1 if other is None else (
+            other if isinstance(other, int | np.integer) else int(other[4:])),
+        "goal_reached": bool(info["goal_reached"]),
+        "distance_to_goal": info["distance_to_goal"],
+    }
+    terms = info.get("reward_terms")
+    for t in REWARD_TERMS:
+        row[f"reward_{t}"] = terms[t] if terms is not None else info[f"reward_{t}"]
+    return row
+
+
+def _assert_world_matches(b, obs, out, par_obs, par_out, agents):
+    """Row b of the vector outputs equals the parallel env's dicts (bit for bit)."""
+    vec_rew, vec_term, vec_trunc, vec_infos = out
+    par_rew, par_term, par_trunc, par_infos = par_out
+    active = vec_infos["active"][b]
+    assert [a for i, a in enumerate(agents) if active[i]] == sorted(
+        par_obs, key=agents.index)
+    for i, a in enumerate(agents):
+        if a not in par_obs:
+            assert not obs[b, i].any() and vec_rew[b, i] == 0.0
+            assert not vec_term[b, i] and not vec_trunc[b, i]
+            continue
+        assert obs[b, i].tobytes() == par_obs[a].tobytes(), (b, a)
+        if par_rew is None:  # a reset
+            continue
+        assert vec_rew[b, i] == par_rew[a]
+        assert vec_term[b, i] == par_term[a] and vec_trunc[b, i] == par_trunc[a]
+        for k, v in _info_row(par_infos[a]).items():
+            assert vec_infos[k][b, i] == v, (b, a, k)
+
+
+def _run_equivalence(scenario, n_worlds, n_steps, seed=11, **config):
+    venv = dsbp_env.vector_env(scenario, num_envs=n_worlds, **config)
+    penvs = [dsbp_env.parallel_env(scenario, **config) for _ in range(n_worlds)]
+    agents = venv.possible_agents
+    obs, infos = venv.reset(seed=seed)
+    for b, penv in enumerate(penvs):
+        p_obs, _ = penv.reset(seed=seed + b)
+        _assert_world_matches(b, obs, (None, None, None, infos), p_obs, (None,) * 4, agents)
+    rng = np.random.default_rng(0)
+    episodes = 0
+    for _ in range(n_steps):
+        actions = rng.uniform(-1.0, 1.0, size=(n_worlds, len(agents), 2))
+        actions[rng.uniform(size=actions.shape[:2]) < 0.05] = np.nan  # ignored where not alive
+        actions[venv.alive] = rng.uniform(-1.0, 1.0, size=(int(venv.alive.sum()), 2))
+        obs, rew, term, trunc, infos = venv.step(actions)
+        for b, penv in enumerate(penvs):
+            if infos["reset"][b]:
+                p_obs, _ = penv.reset()
+                episodes += 1
+                _assert_world_matches(b, obs, (rew, term, trunc, infos), p_obs, (None,) * 4,
+                                      agents)
+                assert not rew[b].any() and not term[b].any()
+                continue
+            acts = {a: actions[b, agents.index(a)] for a in penv.agents}
+            p_out = penv.step(acts)
+            _assert_world_matches(b, obs, (rew, term, trunc, infos), p_out[0], p_out[1:],
+                                  agents)
+            assert [agents[i] for i in np.flatnonzero(infos["alive"][b])] == penv.agents
+    return episodes
+
+
+def test_builtin_scenario_worlds_equal_seeded_parallel_envs():
+    episodes = _run_equivalence("intersection", 3, 160, action_type="normalized", max_steps=40,
+                                start_jitter_xy=0.5, start_jitter_heading=0.05)
+    assert episodes >= 3  # full episodes and autoresets were compared
+
+
+def test_json_file_scenario_worlds_equal_seeded_parallel_envs(tmp_path):
+    path = tmp_path / "map.json"
+    save_scenario(procedural_scenario(3, 6, seed=4), path)
+    episodes = _run_equivalence(str(path), 2, 120, action_type="normalized", max_steps=30,
+                                wreck_policy="remove")
+    assert episodes >= 2
+
+
+def test_procedural_worlds_equal_seeded_parallel_envs():
+    episodes = _run_equivalence("procedural", 2, 100, action_type="normalized", max_steps=30,
+                                n_vehicles=3, n_obstacles=6)
+    assert episodes >= 2
+
+
+def test_same_step_autoreset_puts_the_final_observation_in_infos():
+    venv = dsbp_env.vector_env("intersection", num_envs=2, autoreset_mode="same_step",
+                               max_steps=5)
+    ref = dsbp_env.vector_env("intersection", num_envs=2, max_steps=5)
+    obs, _ = venv.reset(seed=3)
+    ref.reset(seed=3)
+    actions = np.zeros((2, venv.n_agents, 2))
+    actions[..., 1] = 5.0
+    for _ in range(5):
+        obs, _, _, trunc, infos = venv.step(actions)
+        r_obs, *_ = ref.step(actions)
+    assert trunc.all() and infos["_final_obs"].all()
+    assert infos["final_obs"].tobytes() == r_obs.tobytes()
+    assert infos["alive"].all() and infos["reset"].all()
+    r_obs, _, _, _, r_inf = ref.step(actions)  # next_step mode resets now
+    assert r_inf["reset"].all() and obs.tobytes() == r_obs.tobytes()
+
+
+def test_seeds_arrays_spaces_and_errors():
+    venv = dsbp_env.vector_env("intersection", num_envs=4)
+    obs, infos = venv.reset(seed=[5, 6, 7, 8])
+    obs2, _ = dsbp_env.vector_env("intersection", num_envs=4).reset(seed=5)
+    assert obs.tobytes() == obs2.tobytes()
+    assert obs.dtype == np.float32 and obs.shape == (4, venv.n_agents, venv.obs_dim)
+    assert venv.observation_space.contains(obs)
+    assert infos["alive"].all() and venv.state().shape == (4, 13 * venv.n_agents + 1)
+    with pytest.raises(ValueError, match="shape"):
+        venv.step(np.zeros((3, venv.n_agents, 2)))
+    bad = np.zeros((4, venv.n_agents, 2))
+    bad[2, 1, 0] = np.inf
+    with pytest.raises(ValueError, match="world 2, car 'car_1'"):
+        venv.step(bad)
+    with pytest.raises(ValueError, match="num_envs"):
+        dsbp_env.vector_env("intersection", num_envs=0)
+    with pytest.raises(ValueError, match="autoreset_mode"):
+        dsbp_env.vector_env("intersection", autoreset_mode="sometimes")
+
+
+def test_render_a_chosen_world():
+    venv = dsbp_env.vector_env("procedural", num_envs=2, render_mode="rgb_array",
+                               n_vehicles=2, n_obstacles=3)
+    venv.reset(seed=0)
+    f0, f1 = venv.render(world=0), venv.render(world=1)
+    assert f0.shape == f1.shape and f0.dtype == np.uint8 and (f0 != f1).any()
+    with pytest.raises(ValueError, match="world"):
+        venv.render(world=2)

@@ -23,7 +23,6 @@ by ``lidar_range``), and the Box bounds are scaled the same way.
 
 from __future__ import annotations
 
-import itertools
 import math
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
@@ -33,8 +32,11 @@ import numpy as np
 from gymnasium import spaces
 from numpy.typing import NDArray
 
+from dsbp_env.core.batch import BatchWorld
+from dsbp_env.core.observe import PART_EGO, PART_GOAL, PART_LIDAR, PART_NEIGHBORS, observe_worlds
 from dsbp_env.core.world import World
 from dsbp_env.envs.config import EnvConfig
+from dsbp_env.geometry.lidar import _check_beams, beam_angles
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
@@ -53,24 +55,6 @@ class Entry:
     scale: float = 1.0
 
 
-class EgoView:
-    """Per-step quantities shared by the parts (computed once per step, lazily).
-
-    Planar quantities are complex numbers ``x + i y``: a car's heading is ``u = exp(i theta)``
-    and a world vector ``w`` seen in the ego frame of car ``i`` is ``w * conj(u_i)``.
-    """
-
-    def __init__(self, world: World, indices: IntArray) -> None:
-        self.world = world
-        self.indices = indices  # observed cars (rows of the output)
-        self.states = world.states[indices]  # (n, 6)
-        self.heading = np.exp(1j * world.states[:, 2])  # (N,) u = cos + i sin, all cars
-        self.ego_heading = self.heading[indices]  # (n,)
-        self.to_ego = np.conj(self.ego_heading)  # (n,) rotation world -> ego frame
-        self.cos = self.ego_heading.real
-        self.sin = self.ego_heading.imag
-
-
 @dataclass(frozen=True)
 class Limits:
     """Scenario-derived scales of the bounds: the fastest car and the longest distance."""
@@ -85,7 +69,7 @@ class Limits:
 
 
 class ObservationPart(ABC):
-    """A block of the observation vector; ``compute`` fills its columns for all cars."""
+    """A block of the observation vector: its entries (names, units, bounds, scales)."""
 
     name: ClassVar[str]
 
@@ -101,10 +85,6 @@ class ObservationPart(ABC):
     @abstractmethod
     def _entries(self, config: EnvConfig, limits: Limits) -> list[Entry]:
         """The entries of this part for ``config``."""
-
-    @abstractmethod
-    def compute(self, view: EgoView, out: NDArray[np.float32]) -> None:
-        """Write this part's ``(n, dim)`` values into ``out`` (a column slice)."""
 
 
 class EgoPart(ObservationPart):
@@ -123,13 +103,6 @@ class EgoPart(ObservationPart):
             Entry("steer", "rad", -0.5 * math.pi, 0.5 * math.pi),
         ]
 
-    def compute(self, view: EgoView, out: NDArray[np.float32]) -> None:
-        out[:, 0:3] = view.states[:, 3:6]
-        out[:, 3] = view.cos
-        out[:, 4] = view.sin
-        out[:, 5] = view.world.steer[view.indices]
-
-
 class GoalPart(ObservationPart):
     """Distance [m] to the goal centre and the cos / sin of its bearing in the ego frame."""
 
@@ -142,16 +115,6 @@ class GoalPart(ObservationPart):
             Entry("goal_sin_bearing", "-", -1.0, 1.0),
         ]
 
-    def compute(self, view: EgoView, out: NDArray[np.float32]) -> None:
-        world = view.world
-        g = world.goal_complex[view.indices] - world.position_complex(view.indices)
-        dist = np.abs(g)
-        out[:, 0] = dist
-        bearing = g * view.to_ego / np.where(dist > 0.0, dist, 1.0)
-        bearing[dist == 0.0] = 1.0
-        out[:, 1:3] = bearing.view(np.float64).reshape(-1, 2)
-
-
 class LidarPart(ObservationPart):
     """``lidar_beams`` distances [m] in ``[0, lidar_range]`` (obstacles, bounds, other cars)."""
 
@@ -160,15 +123,6 @@ class LidarPart(ObservationPart):
     def _entries(self, config: EnvConfig, limits: Limits) -> list[Entry]:
         r = config.lidar_range
         return [Entry(f"lidar_{k}", "m", 0.0, r, r) for k in range(config.lidar_beams)]
-
-    def compute(self, view: EgoView, out: NDArray[np.float32]) -> None:
-        cfg = self.config
-        scan = view.world.lidar(view.indices, cfg.lidar_beams, cfg.lidar_range, cfg.lidar_fov)
-        self.last_scan = scan
-        out[:] = scan
-
-    last_scan: FloatArray | None = None
-
 
 class NeighborsPart(ObservationPart):
     """The ``k_nearest`` nearest other present cars: relative pose and velocity, ego frame."""
@@ -192,47 +146,6 @@ class NeighborsPart(ObservationPart):
             ]
         return out
 
-    def compute(self, view: EgoView, out: NDArray[np.float32]) -> None:
-        k = self.config.k_nearest
-        world = view.world
-        n_obs, n_all = len(view.indices), world.n
-        if k == 0:
-            return
-        if n_all < 2:
-            out[:] = 0.0
-            return
-        st = world.states
-        u = view.heading  # (N,)
-        p = st[:, 0:2].view(np.complex128)[:, 0]  # positions x + i y (N,)
-        v = st[:, 3:5].view(np.complex128)[:, 0] * u  # world-frame velocities (N,)
-        idx = view.indices
-        rot = view.to_ego[:, None]  # (n, 1)
-        # (n, N, 3): relative position, relative heading, relative velocity, in the ego frame.
-        rel = np.empty((n_obs, n_all, 3), dtype=np.complex128)
-        np.multiply(p[None, :] - p[idx, None], rot, out=rel[..., 0])
-        np.multiply(u[None, :], rot, out=rel[..., 1])
-        np.multiply(v[None, :] - v[idx, None], rot, out=rel[..., 2])
-        d = np.abs(rel[..., 0])
-        visible = world.present[None, :] & self._not_self(n_all)[idx]
-        d = np.where(visible, d, INF)
-        m = min(k, n_all - 1)
-        order = np.argsort(d, axis=1, kind="stable")[:, :m]  # (n, m) nearest first
-        rows = np.arange(n_obs)[:, None]
-        present = np.isfinite(d[rows, order])
-        block = np.zeros((n_obs, k, 7))
-        block[:, :m, :6] = rel[rows, order].view(np.float64)
-        block[:, :m, 6] = 1.0
-        block[:, :m] *= present[..., None]
-        out[:] = block.reshape(n_obs, 7 * k)
-
-    _mask: NDArray[np.bool_] | None = None
-
-    def _not_self(self, n: int) -> NDArray[np.bool_]:
-        if self._mask is None or self._mask.shape[0] != n:
-            self._mask = ~np.eye(n, dtype=bool)
-        return self._mask
-
-
 OBSERVATION_PARTS: dict[str, type[ObservationPart]] = {
     cls.name: cls for cls in (EgoPart, GoalPart, LidarPart, NeighborsPart)
 }
@@ -241,8 +154,9 @@ OBSERVATION_PARTS: dict[str, type[ObservationPart]] = {
 class ObservationBuilder:
     """Concatenates the configured parts into one float32 ``Box`` observation per car.
 
-    Values are clipped to the Box bounds (which only matters for round-off and for extreme
-    states beyond the documented physical range).
+    The values are computed by the compiled kernel ``dsbp_env.core.observe.observe_worlds``
+    for any number of worlds at once. Values are clipped to the Box bounds (which only
+    matters for round-off and for extreme states beyond the documented physical range).
 
     Args:
         config: the environment configuration (parts, lidar, k_nearest, normalisation).
@@ -256,38 +170,43 @@ class ObservationBuilder:
         )
         self.entries: tuple[Entry, ...] = tuple(e for p in self.parts for e in p.entries)
         self.dim = len(self.entries)
-        offsets = np.cumsum([0] + [p.dim for p in self.parts])
-        self._slices = [slice(int(a), int(b)) for a, b in itertools.pairwise(offsets)]
         scale = np.array([e.scale for e in self.entries], dtype=np.float64)
-        self._inv_scale: NDArray[np.float32] | None = (
-            (1.0 / scale).astype(np.float32) if config.normalize_observations else None
-        )
+        self._normalize = config.normalize_observations
+        self._inv_scale = (1.0 / scale).astype(np.float32)
         div = scale if config.normalize_observations else np.ones(self.dim)
         self.low = (np.array([e.low for e in self.entries]) / div).astype(np.float32)
         self.high = (np.array([e.high for e in self.entries]) / div).astype(np.float32)
+        self._codes = np.array([_PART_CODES[p.name] for p in self.parts], dtype=np.int64)
+        self._full_circle = _check_beams(config.lidar_beams, config.lidar_fov)
+        self._offsets = beam_angles(config.lidar_beams, config.lidar_fov)
+        self.has_lidar = "lidar" in config.observations
+        self.last_scan: FloatArray | None = None  # (B, N, beams) raw lidar of the last call
 
     def space(self) -> spaces.Box:
         """A new ``Box`` of this layout (the env builds one per agent)."""
         return spaces.Box(self.low, self.high, shape=(self.dim,), dtype=np.float32)
 
-    @property
-    def lidar(self) -> LidarPart | None:
-        """The lidar part, if configured."""
-        for p in self.parts:
-            if isinstance(p, LidarPart):
-                return p
-        return None
+    def compute_batch(self, core: BatchWorld, observe: NDArray[np.bool_],
+                      out: NDArray[np.float32] | None = None) -> NDArray[np.float32]:
+        """Observations ``(B, N, dim)`` float32 of the ``observe (B, N)`` cars of ``core``
+        (rows of other cars are zero, or left as they are in ``out``)."""
+        cfg = self.config
+        if out is None:
+            out = np.zeros((core.n_worlds, core.n, self.dim), dtype=np.float32)
+        if self.last_scan is None or self.last_scan.shape[:2] != (core.n_worlds, core.n):
+            self.last_scan = np.zeros((core.n_worlds, core.n, cfg.lidar_beams))
+        observe_worlds(
+            self._codes, cfg.lidar_beams, cfg.lidar_range, self._full_circle, self._offsets,
+            cfg.k_nearest, self._inv_scale, self._normalize, self.low, self.high,
+            np.ascontiguousarray(observe, dtype=np.bool_), core.present(), core.car,
+            core.states, core.steer, core.seg, core.ns, out, self.last_scan)
+        return out
 
     def compute(self, world: World, indices: IntArray) -> NDArray[np.float32]:
         """Observations ``(len(indices), dim)`` float32 of cars ``indices`` (a fresh array)."""
-        view = EgoView(world, indices)
-        out = np.empty((len(indices), self.dim), dtype=np.float32)
-        for part, sl in zip(self.parts, self._slices, strict=True):
-            part.compute(view, out[:, sl])
-        if self._inv_scale is not None:
-            out *= self._inv_scale
-        np.minimum(np.maximum(out, self.low, out=out), self.high, out=out)
-        return out
+        observe = np.zeros((1, world.n), dtype=bool)
+        observe[0, indices] = True
+        return self.compute_batch(world._core, observe)[0, indices]
 
     def table(self) -> str:
         """The observation layout as a Markdown table (index, entry, unit, low, high)."""
@@ -295,3 +214,7 @@ class ObservationBuilder:
         for i, e in enumerate(self.entries):
             rows.append(f"| {i} | {e.name} | {e.unit} | {self.low[i]:g} | {self.high[i]:g} |")
         return "\n".join(rows)
+
+
+_PART_CODES = {"ego": PART_EGO, "goal": PART_GOAL, "lidar": PART_LIDAR,
+               "neighbors": PART_NEIGHBORS}

@@ -502,13 +502,14 @@ class DSBPParallelEnv(ParallelEnv[AgentID, np.ndarray, np.ndarray]):
 
     def _remember_lidar(self) -> None:
         """Keep the beam end points of the last scan for drawing (only if they are drawn)."""
-        part = self._obs.lidar
-        if not self.config.render_lidar or part is None or part.last_scan is None:
+        scan = self._obs.last_scan
+        if not self.config.render_lidar or not self._obs.has_lidar or scan is None:
             return
         world = self.world
         assert world is not None
-        ends = np.repeat(world.states[:, None, :2], part.last_scan.shape[1], axis=1)
-        ends[self._live] = world.lidar_endpoints(part.last_scan, self._live, self.config.lidar_fov)
+        ends = np.repeat(world.states[:, None, :2], scan.shape[2], axis=1)
+        ends[self._live] = world.lidar_endpoints(scan[0, self._live], self._live,
+                                                 self.config.lidar_fov)
         self._lidar_ends = ends
 
     def close(self) -> None:

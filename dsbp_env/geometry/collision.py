@@ -123,6 +123,7 @@ class ObstacleSet:
                 pieces.append(piece)
                 owner.append(i)
         n_piece = len(pieces)
+        self.pieces: tuple[NDArray[np.float64], ...] = tuple(pieces)  # convex, CCW
         v0, v1 = _padded_edges(pieces, max((len(p) for p in pieces), default=1))
         ve = v1 - v0
         # Orientation of piece vertex j w.r.t. rectangle edge i: [rex, rey] @ vertex_mat + c.

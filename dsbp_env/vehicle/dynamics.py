@@ -41,6 +41,7 @@ from functools import lru_cache
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from dsbp_env.vehicle.model import param_row, uniform_rhs
 from dsbp_env.vehicle.params import DEFAULT_PARAMS, VehicleParams
 
 STATE_DIM = 6
@@ -66,18 +67,10 @@ def dynamic_weight(vx: NDArray[np.float64], params: VehicleParams) -> NDArray[np
 
 
 @lru_cache(maxsize=64)
-def _coefficients(params: VehicleParams) -> tuple[float, ...]:
-    """Constants of the right-hand side folded once per parameter set."""
-    p = params
-    cf, cr = p.cornering_stiffness_front, p.cornering_stiffness_rear
-    return (
-        cf / p.mass,  # front force per unit slip / m
-        cr / p.mass,  # rear force per unit slip / m
-        p.lf * cf / p.yaw_inertia,  # front yaw moment per unit slip / I_z
-        p.lr * cr / p.yaw_inertia,  # rear yaw moment per unit slip / I_z
-        1.0 / p.wheelbase,
-        1.0 / p.kinematic_relaxation_time,
-    )
+def _param_row(params: VehicleParams) -> NDArray[np.float64]:
+    row = param_row(params)
+    row.setflags(write=False)
+    return row
 
 
 def bicycle_dynamics(
@@ -89,51 +82,19 @@ def bicycle_dynamics(
     """Time derivatives of a batch of states ``(N, 6)`` under steer angles ``delta`` [rad].
 
     ``steer`` (and the optional longitudinal acceleration ``accel`` [m/s^2]; default 0, the
-    paper's constant-speed model) broadcast against ``states[..., 0]``. Returns an array with the
-    shape of ``states``. No Python loop over the batch; the kinematic branch is evaluated only
-    when some car is below ``kinematic_speed_high``.
+    paper's constant-speed model) broadcast against ``states[..., 0]``. Returns an array with
+    the shape of the broadcast. Evaluated by the compiled kernel of ``dsbp_env.vehicle.model``
+    (the one implementation of the model, shared with the environment's core).
     """
     x = _check_states(states)
     delta = np.asarray(steer, dtype=np.float64)
-    theta, vx, vy, r = x[..., THETA], x[..., VX], x[..., VY], x[..., R]
-    kf, kr, mf, mr, inv_wheelbase, inv_tau = _coefficients(params)
-    p = params
-    # Per-call NumPy overhead dominates for the small batches of the env and the planners, so
-    # this avoids broadcast_to/stack/moveaxis and reductions other than one ``min``.
-    low_speed = vx.size > 0 and vx.min() < p.kinematic_speed_high
-
-    # Dynamic (linear tire) branch. alpha_f = (v_y + L_f r)/v_x - delta, alpha_r =
-    # (v_y - L_r r)/v_x; the denominator is floored so v_x = 0 stays finite.
-    inv_v = 1.0 / (np.maximum(vx, p.kinematic_speed_low) if low_speed else vx)
-    vy_v, r_v = vy * inv_v, r * inv_v
-    front = (delta - vy_v - p.lf * r_v) * np.cos(delta)  # = F_yf cos(delta) / C_af
-    rear = vy_v - p.lr * r_v  # = alpha_r = -F_yr / C_ar
-    dvy = kf * front - kr * rear - vx * r
-    dr = mf * front + mr * rear
-
-    if low_speed:
-        # Kinematic branch: relax to the no-slip values and follow their change under accel.
-        curvature = np.tan(delta) * inv_wheelbase
-        r_kin = vx * curvature
-        dr_kin = (r_kin - r) * inv_tau
-        dvy_kin = (p.lr * r_kin - vy) * inv_tau
-        if accel is not None:
-            a = np.asarray(accel, dtype=np.float64)
-            dr_kin = dr_kin + curvature * a
-            dvy_kin = dvy_kin + p.lr * curvature * a
-        w = dynamic_weight(vx, p)
-        dvy = dvy_kin + w * (dvy - dvy_kin)
-        dr = dr_kin + w * (dr - dr_kin)
-
-    out = np.empty(np.broadcast_shapes(x.shape, (*np.shape(dvy), STATE_DIM)))
-    c, s = np.cos(theta), np.sin(theta)
-    out[..., X] = vx * c - vy * s
-    out[..., Y] = vx * s + vy * c
-    out[..., THETA] = r
-    out[..., VX] = 0.0 if accel is None else accel
-    out[..., VY] = dvy
-    out[..., R] = dr
-    return out
+    acc = np.zeros(()) if accel is None else np.asarray(accel, dtype=np.float64)
+    lead = np.broadcast_shapes(x.shape[:-1], delta.shape, acc.shape)
+    flat = np.ascontiguousarray(np.broadcast_to(x, (*lead, STATE_DIM))).reshape(-1, STATE_DIM)
+    n = flat.shape[0]
+    d = np.ascontiguousarray(np.broadcast_to(delta, lead)).reshape(n)
+    a = np.ascontiguousarray(np.broadcast_to(acc, lead)).reshape(n)
+    return uniform_rhs(flat, d, a, _param_row(params)).reshape(*lead, STATE_DIM)
 
 
 def steady_state_yaw_rate(vx: float, steer: float, params: VehicleParams = DEFAULT_PARAMS) -> float:

@@ -1,0 +1,233 @@
+"""Compiled substep loop of the batched core: actuators, integrator, exact checks, events.
+
+``step_worlds`` advances every active world of a batch by ``n_sub`` substeps of ``h``; per
+substep and world: the steer-rate limit and the speed controller (``dsbp_env.core.actuators``
+semantics), one integrator step of every alive car (explicit Runge-Kutta from a Butcher
+tableau, or Adams-Bashforth 4 with a per-world history), then the exact checks of every alive
+car against the obstacle pieces, the bounds, the other present cars (alive ones and wrecks
+under ``wreck_policy="remain"``, at their substep-start status) and its goal disc. Precedence:
+vehicle (lowest-index other car) > obstacle > boundary; a crash in the substep that reaches
+the goal counts as a crash. A car that stops being alive freezes at that substep.
+
+Array arguments of a batch of ``B`` worlds with ``N`` car slots (see ``BatchWorld``):
+``prm (B, N, N_PARAMS)`` model parameters, ``car (B, N, N_CAR)`` the other per-car constants
+(``CAR_*`` columns), states ``(B, N, 6)``, steer / commands ``(B, N)``, masks ``(B, N)``,
+``collision`` / ``collided_with`` ``(B, N)`` int64, ``event_time (B, N)``, ``substeps
+(B,)`` int64, obstacle tables as in ``dsbp_env.geometry.kernels`` with a leading ``B`` axis.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from dsbp_env.geometry.kernels import car_corners, out_of_bounds, rect_hits_obstacles, rects_overlap
+from dsbp_env.jit import jit
+from dsbp_env.vehicle.model import N_COEFFS, rhs, set_coefficients
+
+FloatArray = NDArray[np.float64]
+BoolArray = NDArray[np.bool_]
+IntArray = NDArray[np.int64]
+
+# Columns of the per-car constant table.
+(CAR_LENGTH, CAR_WIDTH, CAR_STEER_STEP, CAR_MAX_ACCEL, CAR_MAX_BRAKE, CAR_GOAL_X, CAR_GOAL_Y,
+ CAR_GOAL_R2, CAR_RADIUS) = range(9)
+N_CAR = 9
+NO_COLLISION, OBSTACLE, VEHICLE, BOUNDARY = 0, 1, 2, 3
+METHOD_RK, METHOD_AB4 = 0, 1
+_AB4 = (55.0 / 24.0, -59.0 / 24.0, 37.0 / 24.0, -9.0 / 24.0)
+
+
+@jit
+def _rk_step(x: FloatArray, co: FloatArray, accel: float, prm: FloatArray, h: float,
+             rk_a: FloatArray, rk_b: FloatArray, n_stages: int, ks: FloatArray,
+             xi: FloatArray) -> None:
+    """One explicit Runge-Kutta step of one car, in place on ``x`` (6,)."""
+    for i in range(n_stages):
+        for d in range(6):
+            xi[d] = x[d]
+        for j in range(i):
+            aij = rk_a[i, j]
+            if aij != 0.0:
+                ha = h * aij
+                for d in range(6):
+                    xi[d] = xi[d] + ha * ks[j, d]
+        rhs(xi, co, accel, prm, ks[i])
+    for i in range(n_stages):
+        bi = rk_b[i]
+        if bi != 0.0:
+            hb = h * bi
+            for d in range(6):
+                x[d] = x[d] + hb * ks[i, d]
+
+
+@jit
+def _ab4_step(x: FloatArray, co: FloatArray, accel: float, prm: FloatArray, h: float,
+              hist: FloatArray, n_hist: int, ks: FloatArray, xi: FloatArray) -> None:
+    """One Adams-Bashforth 4 step of one car (RK4 while ``n_hist`` < 4), in place on ``x``;
+    ``hist (4, 6)`` holds f_n ... f_{n-3} of this car (shifted here)."""
+    for m in range(3, 0, -1):
+        for d in range(6):
+            hist[m, d] = hist[m - 1, d]
+    rhs(x, co, accel, prm, hist[0])
+    if n_hist < 4:  # RK4 start-up step with k1 = f_n
+        for d in range(6):
+            ks[0, d] = hist[0, d]
+        for st, c in ((1, 0.5), (2, 0.5), (3, 1.0)):
+            for d in range(6):
+                xi[d] = x[d] + (c * h) * ks[st - 1, d]
+            rhs(xi, co, accel, prm, ks[st])
+        for d in range(6):
+            x[d] = x[d] + (h / 6.0) * (ks[0, d] + 2.0 * ks[1, d] + 2.0 * ks[2, d] + ks[3, d])
+    else:
+        w0, w1, w2, w3 = _AB4
+        for d in range(6):
+            x[d] = x[d] + h * (w0 * hist[0, d] + w1 * hist[1, d] + w2 * hist[2, d]
+                               + w3 * hist[3, d])
+
+
+@jit
+def advance_world(b: int, h: float, method: int, rk_a: FloatArray, rk_b: FloatArray,
+                  n_stages: int, prm: FloatArray, car: FloatArray, states: FloatArray,
+                  steer: FloatArray, steer_cmd: FloatArray, speed_cmd: FloatArray,
+                  alive: BoolArray, hist: FloatArray, hist_n: IntArray, accel_out: FloatArray,
+                  integrate: bool) -> None:
+    """Actuators (and, if ``integrate``, one integrator step) of world ``b``'s alive cars;
+    the accelerations go to ``accel_out (N,)``."""
+    n = states.shape[1]
+    inv_h = 1.0 / h
+    co = np.empty(N_COEFFS)
+    ks = np.empty((max(n_stages, 4), 6))
+    xi = np.empty(6)
+    n_hist = min(hist_n[b] + 1, 4)
+    for i in range(n):
+        if not alive[b, i]:
+            continue
+        cp = car[b, i]
+        step = cp[CAR_STEER_STEP]
+        st = steer[b, i] + min(max(steer_cmd[b, i] - steer[b, i], -step), step)
+        steer[b, i] = st
+        acc = min(max((speed_cmd[b, i] - states[b, i, 3]) * inv_h, -cp[CAR_MAX_BRAKE]),
+                  cp[CAR_MAX_ACCEL])
+        accel_out[i] = acc
+        if not integrate:
+            continue
+        set_coefficients(st, prm[b, i], co)
+        if method == METHOD_RK:
+            _rk_step(states[b, i], co, acc, prm[b, i], h, rk_a, rk_b, n_stages, ks, xi)
+        else:
+            _ab4_step(states[b, i], co, acc, prm[b, i], h, hist[b, :, i], n_hist, ks, xi)
+    if method == METHOD_AB4 and integrate:
+        hist_n[b] = n_hist
+
+
+@jit
+def check_world(b: int, k: int, h: float, remain: bool, car: FloatArray, states: FloatArray,
+                alive: BoolArray, finished: BoolArray, crashed: BoolArray,
+                collision: IntArray, collided_with: IntArray, event_time: FloatArray,
+                substeps: IntArray, pv: FloatArray, pn: IntArray, pbox: FloatArray,
+                nq: IntArray, bounds: FloatArray, changed: BoolArray) -> bool:
+    """Checks and events of world ``b`` after its substep ``k`` of this step; returns
+    whether some car stopped."""
+    n = states.shape[1]
+    cc = np.empty((n, 4, 2))
+    present = np.empty(n, dtype=np.bool_)
+    kind = np.zeros(n, dtype=np.int64)
+    other = np.full(n, -1, dtype=np.int64)
+    reached = np.zeros(n, dtype=np.bool_)
+    for j in range(n):
+        present[j] = alive[b, j] or (remain and crashed[b, j])
+        if present[j]:
+            x = states[b, j]
+            car_corners(x[0], x[1], x[2], car[b, j, CAR_LENGTH], car[b, j, CAR_WIDTH], cc[j])
+    for i in range(n):
+        if not alive[b, i]:
+            continue
+        x = states[b, i]
+        for j in range(n):
+            if j == i or not present[j]:
+                continue
+            dx, dy = x[0] - states[b, j, 0], x[1] - states[b, j, 1]
+            near = car[b, i, CAR_RADIUS] + car[b, j, CAR_RADIUS]
+            if dx * dx + dy * dy <= near * near and rects_overlap(cc[i], cc[j]):
+                other[i] = j
+                break
+        if other[i] >= 0:
+            kind[i] = VEHICLE
+        elif rect_hits_obstacles(cc[i], pv[b], pn[b], pbox[b], nq[b]):
+            kind[i] = OBSTACLE
+        elif out_of_bounds(cc[i], bounds[b]):
+            kind[i] = BOUNDARY
+        gx, gy = x[0] - car[b, i, CAR_GOAL_X], x[1] - car[b, i, CAR_GOAL_Y]
+        reached[i] = gx * gx + gy * gy <= car[b, i, CAR_GOAL_R2]
+    t = substeps[b] * h + (k + 1) * h
+    stopped = False
+    for i in range(n):
+        if not alive[b, i] or not (kind[i] != NO_COLLISION or reached[i]):
+            continue
+        if kind[i] != NO_COLLISION:
+            collision[b, i] = kind[i]
+            collided_with[b, i] = other[i]
+            crashed[b, i] = True
+        else:
+            finished[b, i] = True
+        alive[b, i] = False
+        event_time[b, i] = t
+        changed[b, i] = True
+        stopped = True
+    return stopped
+
+
+@jit
+def step_worlds(n_sub: int, h: float, method: int, rk_a: FloatArray, rk_b: FloatArray,
+                n_stages: int, remain: bool, active: BoolArray, prm: FloatArray,
+                car: FloatArray, states: FloatArray, steer: FloatArray, steer_cmd: FloatArray,
+                speed_cmd: FloatArray, alive: BoolArray, finished: BoolArray,
+                crashed: BoolArray, collision: IntArray, collided_with: IntArray,
+                event_time: FloatArray, substeps: IntArray, hist: FloatArray,
+                hist_n: IntArray, pv: FloatArray, pn: IntArray, pbox: FloatArray,
+                nq: IntArray, bounds: FloatArray) -> BoolArray:
+    """Advance every ``active`` world that has an alive car by ``n_sub`` substeps; returns
+    the cars whose status changed ``(B, N)``."""
+    n_worlds, n = alive.shape
+    changed = np.zeros((n_worlds, n), dtype=np.bool_)
+    accel = np.empty(n)
+    for b in range(n_worlds):
+        if not active[b] or not alive[b].any():
+            continue
+        event = False
+        for k in range(n_sub):
+            advance_world(b, h, method, rk_a, rk_b, n_stages, prm, car, states, steer,
+                          steer_cmd, speed_cmd, alive, hist, hist_n, accel, True)
+            if check_world(b, k, h, remain, car, states, alive, finished, crashed, collision,
+                           collided_with, event_time, substeps, pv, pn, pbox, nq, bounds,
+                           changed):
+                event = True
+        substeps[b] += n_sub
+        if event:
+            hist_n[b] = 0  # a car froze: the multistep history restarts (as a new trajectory)
+    return changed
+
+
+@jit
+def collision_masks(b: int, car: FloatArray, states: FloatArray, present: BoolArray,
+                    pv: FloatArray, pn: IntArray, pbox: FloatArray, nq: IntArray,
+                    bounds: FloatArray) -> tuple[BoolArray, BoolArray, BoolArray]:
+    """``(hit_obstacle, out_of_bounds, hit_car)`` of world ``b``'s current poses (every car;
+    cars collide with the ``present (N,)`` ones)."""
+    n = states.shape[1]
+    cc = np.empty((n, 4, 2))
+    for j in range(n):
+        x = states[b, j]
+        car_corners(x[0], x[1], x[2], car[b, j, CAR_LENGTH], car[b, j, CAR_WIDTH], cc[j])
+    hit_obs = np.zeros(n, dtype=np.bool_)
+    oob = np.zeros(n, dtype=np.bool_)
+    hit_car = np.zeros(n, dtype=np.bool_)
+    for i in range(n):
+        hit_obs[i] = rect_hits_obstacles(cc[i], pv[b], pn[b], pbox[b], nq[b])
+        oob[i] = out_of_bounds(cc[i], bounds[b])
+        for j in range(n):
+            if j != i and present[j] and rects_overlap(cc[i], cc[j]):
+                hit_car[i] = True
+                break
+    return hit_obs, oob, hit_car

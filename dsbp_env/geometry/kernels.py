@@ -1,0 +1,208 @@
+"""Compiled geometry kernels of the batched core: footprints, exact SAT collisions, lidar.
+
+Same predicates as the NumPy routines of ``dsbp_env.geometry`` (contact counts as collision;
+separating axes on the convex pieces of every obstacle polygon; one-sided lidar segments) for
+ONE world, called per world by ``dsbp_env.core`` inside its compiled loops.
+
+Obstacle tables of one world (``dsbp_env.core.tables``):
+
+* ``pv (Q, W, 2)``, ``pn (Q,)``: vertices of the convex pieces (counter-clockwise) and their
+  counts, ``pbox (Q, 4)`` their boxes ``(x_min, y_min, x_max, y_max)``, ``nq`` pieces used;
+* ``bounds (4,)``: ``(x_min, y_min, x_max, y_max)``;
+* ``seg (S, 6)``, ``ns``: lidar segments ``(ax, ay, bx, by, ex, ey)`` (free side on the
+  right), obstacle edges then the 4 boundary edges.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numpy.typing import NDArray
+
+from dsbp_env.jit import jit
+
+FloatArray = NDArray[np.float64]
+TWO_PI = 2.0 * math.pi
+TINY = 1e-150
+
+
+@jit
+def car_corners(x: float, y: float, theta: float, length: float, width: float,
+                out: FloatArray) -> None:
+    """Corners ``out (4, 2)`` of a footprint, counter-clockwise from rear-right."""
+    c, s = math.cos(theta), math.sin(theta)
+    hl, hw = 0.5 * length, 0.5 * width
+    lx = (-hl, hl, hl, -hl)
+    ly = (-hw, -hw, hw, hw)
+    for k in range(4):
+        out[k, 0] = lx[k] * c + ly[k] * (-s) + x
+        out[k, 1] = lx[k] * s + ly[k] * c + y
+
+
+@jit
+def out_of_bounds(r: FloatArray, bounds: FloatArray) -> bool:
+    """Whether a rectangle ``r (4, 2)`` touches or leaves the bounds."""
+    for k in range(4):
+        if not (bounds[0] < r[k, 0] < bounds[2] and bounds[1] < r[k, 1] < bounds[3]):
+            return True
+    return False
+
+
+@jit
+def rect_hits_piece(r: FloatArray, v: FloatArray, nv: int) -> bool:
+    """Exact rectangle ``r (4, 2)`` vs convex CCW piece ``v[:nv]`` test (contact is a hit)."""
+    for i in range(4):  # all piece vertices strictly outside a rectangle edge?
+        j = (i + 1) % 4
+        ex, ey = r[j, 0] - r[i, 0], r[j, 1] - r[i, 1]
+        c = ey * r[i, 0] - ex * r[i, 1]
+        separated = True
+        for m in range(nv):
+            if ex * v[m, 1] + ey * (-v[m, 0]) + c >= 0.0:
+                separated = False
+                break
+        if separated:
+            return False
+    for m in range(nv):  # all rectangle corners strictly outside a piece edge?
+        m1 = (m + 1) % nv
+        vx, vy = v[m1, 0] - v[m, 0], v[m1, 1] - v[m, 1]
+        c = vy * v[m, 0] - vx * v[m, 1]
+        separated = True
+        for i in range(4):
+            if r[i, 0] * (-vy) + r[i, 1] * vx + c >= 0.0:
+                separated = False
+                break
+        if separated:
+            return False
+    return True
+
+
+@jit
+def rect_hits_obstacles(r: FloatArray, pv: FloatArray, pn: NDArray[np.int64],
+                        pbox: FloatArray, nq: int) -> bool:
+    """Whether a rectangle ``r (4, 2)`` touches any convex piece of the world."""
+    x0 = min(r[0, 0], r[1, 0], r[2, 0], r[3, 0])
+    x1 = max(r[0, 0], r[1, 0], r[2, 0], r[3, 0])
+    y0 = min(r[0, 1], r[1, 1], r[2, 1], r[3, 1])
+    y1 = max(r[0, 1], r[1, 1], r[2, 1], r[3, 1])
+    for q in range(nq):
+        if x0 <= pbox[q, 2] and y0 <= pbox[q, 3] and x1 >= pbox[q, 0] and y1 >= pbox[q, 1]:
+            if rect_hits_piece(r, pv[q], pn[q]):
+                return True
+    return False
+
+
+@jit
+def rects_overlap(a: FloatArray, b: FloatArray) -> bool:
+    """Exact overlap of two rectangles ``(4, 2)`` by separating axes (contact overlaps)."""
+    for axis_of in range(2):
+        r = a if axis_of == 0 else b
+        for e in range(2):
+            ax, ay = r[e + 1, 0] - r[e, 0], r[e + 1, 1] - r[e, 1]
+            lo_a = hi_a = a[0, 0] * ax + a[0, 1] * ay
+            lo_b = hi_b = b[0, 0] * ax + b[0, 1] * ay
+            for k in range(1, 4):
+                pa = a[k, 0] * ax + a[k, 1] * ay
+                pb = b[k, 0] * ax + b[k, 1] * ay
+                lo_a, hi_a = min(lo_a, pa), max(hi_a, pa)
+                lo_b, hi_b = min(lo_b, pb), max(hi_b, pb)
+            if hi_a < lo_b or hi_b < lo_a:
+                return False
+    return True
+
+
+@jit
+def _segment_hits(ox: float, oy: float, h_mod: float, n_beams: int, r: float, ax: float,
+                  ay: float, bx: float, by: float, ex: float, ey: float, cos_b: FloatArray,
+                  sin_b: FloatArray, out: FloatArray) -> None:
+    """Full-circle scan update of ``out`` by one segment (only the beams in its wedge)."""
+    wax, way, wbx, wby = ax - ox, ay - oy, bx - ox, by - oy
+    tn = wax * wby - way * wbx
+    if not tn < 0.0:  # back face or edge-on: never the first hit
+        return
+    # box distance > range: no beam can hit it in range
+    dx = max(min(ax, bx) - ox, 0.0, ox - max(ax, bx))
+    dy = max(min(ay, by) - oy, 0.0, oy - max(ay, by))
+    if dx * dx + dy * dy > r * r * (1.0 + 1e-9):
+        return
+    scale = n_beams / TWO_PI
+    th_a = math.atan2(way, wax)
+    th_b = math.atan2(wby, wbx)
+    f0 = (th_b - h_mod) * scale
+    width = th_a - th_b
+    if width < 0.0:
+        width += TWO_PI
+    k0 = math.ceil(f0)
+    count = int(math.floor(f0 + width * scale) - k0) + 1
+    for m in range(count):
+        beam = (int(k0) + m) % n_beams
+        cross = min(cos_b[beam] * ey - sin_b[beam] * ex, -TINY)
+        dist = tn / cross
+        if dist < out[beam]:
+            out[beam] = dist
+
+
+@jit
+def scan_full(ox: float, oy: float, heading: float, n_beams: int, r: float, seg: FloatArray,
+              ns: int, cars: FloatArray, n_cars: int, out: FloatArray) -> None:
+    """Full-circle lidar ``out (n_beams,)`` [m] from ``(ox, oy)`` against ``seg[:ns]`` and
+    the footprints ``cars[:n_cars] (M, 4, 2)`` (as ``dsbp_env.geometry.lidar_scan``)."""
+    h_mod = heading % TWO_PI
+    step = 1.0 / (n_beams / TWO_PI)
+    cos_b = np.empty(n_beams)
+    sin_b = np.empty(n_beams)
+    for k in range(n_beams):
+        ang = h_mod + k * step
+        cos_b[k] = math.cos(ang)
+        sin_b[k] = math.sin(ang)
+        out[k] = r
+    for s in range(ns):
+        _segment_hits(ox, oy, h_mod, n_beams, r, seg[s, 0], seg[s, 1], seg[s, 2], seg[s, 3],
+                      seg[s, 4], seg[s, 5], cos_b, sin_b, out)
+    for c in range(n_cars):
+        for k in range(4):
+            k1 = (k + 1) % 4
+            ax, ay, bx, by = cars[c, k, 0], cars[c, k, 1], cars[c, k1, 0], cars[c, k1, 1]
+            _segment_hits(ox, oy, h_mod, n_beams, r, ax, ay, bx, by, bx - ax, by - ay, cos_b,
+                          sin_b, out)
+
+
+@jit
+def _dense_update(ox: float, oy: float, ax: float, ay: float, bx: float, by: float,
+                  dxs: FloatArray, dys: FloatArray, best: FloatArray) -> None:
+    wax, way, wbx, wby = ax - ox, ay - oy, bx - ox, by - oy
+    tn = wax * wby - way * wbx
+    if not tn < 0.0:
+        return
+    inv_tn = 1.0 / max(-tn, TINY)
+    for k in range(dxs.shape[0]):  # pa = wb, pb = wa; u = cross(pa, d), w = cross(d, pb)
+        u = dxs[k] * (-wby) + dys[k] * wbx
+        w = dxs[k] * way + dys[k] * (-wax)
+        if min(u, w) >= 0.0:
+            inv = (u + w) * inv_tn
+            if inv > best[k]:
+                best[k] = inv
+
+
+@jit
+def scan_dense(ox: float, oy: float, heading: float, offsets: FloatArray, r: float,
+               seg: FloatArray, ns: int, cars: FloatArray, n_cars: int, out: FloatArray
+               ) -> None:
+    """Lidar over any field of view (beam ``k`` at ``heading + offsets[k]``)."""
+    nb = offsets.shape[0]
+    dxs = np.empty(nb)
+    dys = np.empty(nb)
+    best = np.empty(nb)
+    for k in range(nb):
+        dxs[k] = math.cos(heading + offsets[k])
+        dys[k] = math.sin(heading + offsets[k])
+        best[k] = 0.0
+    for s in range(ns):
+        _dense_update(ox, oy, seg[s, 0], seg[s, 1], seg[s, 2], seg[s, 3], dxs, dys, best)
+    for c in range(n_cars):
+        for k in range(4):
+            k1 = (k + 1) % 4
+            _dense_update(ox, oy, cars[c, k, 0], cars[c, k, 1], cars[c, k1, 0], cars[c, k1, 1],
+                          dxs, dys, best)
+    for k in range(nb):
+        out[k] = 1.0 / max(best[k], 1.0 / r)

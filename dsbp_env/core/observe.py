@@ -14,7 +14,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from dsbp_env.core.physics import CAR_GOAL_X, CAR_GOAL_Y, CAR_LENGTH, CAR_WIDTH
-from dsbp_env.geometry.kernels import car_corners, scan_dense, scan_full
+from dsbp_env.geometry.kernels import car_corners, scan
 from dsbp_env.jit import jit
 
 FloatArray = NDArray[np.float64]
@@ -36,15 +36,13 @@ def present_corners(b: int, car: FloatArray, states: FloatArray, present: NDArra
 
 
 @jit
-def lidar_world(b: int, i: int, n_beams: int, r: float, full: bool, offsets: FloatArray,
-                states: FloatArray, seg: FloatArray, ns: NDArray[np.int64], cc: FloatArray,
-                m: int, out: FloatArray) -> None:
-    """Lidar scan ``out (n_beams,)`` of car ``i`` of world ``b`` (cars ``cc[:m]``)."""
+def lidar_world(b: int, i: int, r: float, states: FloatArray, seg: FloatArray,
+                ns: NDArray[np.int64], cc: FloatArray, m: int, cos_k: FloatArray,
+                sin_k: FloatArray, out: FloatArray) -> None:
+    """Lidar scan ``out (n_beams,)`` of car ``i`` of world ``b`` (cars ``cc[:m]``; beam
+    offsets with cos ``cos_k`` and sin ``sin_k``)."""
     x = states[b, i]
-    if full:
-        scan_full(x[0], x[1], x[2], n_beams, r, seg[b], ns[b], cc, m, out)
-    else:
-        scan_dense(x[0], x[1], x[2], offsets, r, seg[b], ns[b], cc, m, out)
+    scan(x[0], x[1], x[2], r, seg[b], ns[b], cc, m, cos_k, sin_k, out)
 
 
 @jit
@@ -86,8 +84,8 @@ def _neighbors(b: int, i: int, k: int, states: FloatArray, present: NDArray[np.b
 
 
 @jit
-def observe_worlds(parts: NDArray[np.int64], n_beams: int, r: float, full: bool,
-                   offsets: FloatArray, k_near: int, inv_scale: NDArray[np.float32],
+def observe_worlds(parts: NDArray[np.int64], r: float, cos_k: FloatArray,
+                   sin_k: FloatArray, k_near: int, inv_scale: NDArray[np.float32],
                    normalize: bool, low: NDArray[np.float32], high: NDArray[np.float32],
                    observe: NDArray[np.bool_], present: NDArray[np.bool_], car: FloatArray,
                    states: FloatArray, steer: FloatArray, seg: FloatArray,
@@ -99,6 +97,7 @@ def observe_worlds(parts: NDArray[np.int64], n_beams: int, r: float, full: bool,
     d = out.shape[2]
     cc = np.empty((n, 4, 2))
     row = np.empty(d)
+    n_beams = cos_k.shape[0]
     for b in range(n_worlds):
         if not observe[b].any():
             continue
@@ -125,8 +124,7 @@ def observe_worlds(parts: NDArray[np.int64], n_beams: int, r: float, full: bool,
                         row[o + 1], row[o + 2] = 1.0, 0.0
                     o += 3
                 elif part == PART_LIDAR:
-                    lidar_world(b, i, n_beams, r, full, offsets, states, seg, ns, cc, m,
-                                scans[b, i])
+                    lidar_world(b, i, r, states, seg, ns, cc, m, cos_k, sin_k, scans[b, i])
                     for k in range(n_beams):
                         row[o + k] = scans[b, i, k]
                     o += n_beams

@@ -245,16 +245,17 @@ class World:
         wrecks); beam 0 points along the heading and the beams go counter-clockwise over
         ``fov``.
         """
-        full = _check_beams(n_beams, fov)
+        _check_beams(n_beams, fov)
         core = self._core
         cc = np.empty((self.n, 4, 2))
         m = present_corners(0, core.car, core.states, core.present(), cc)
         offsets = beam_angles(n_beams, fov)
+        cos_k, sin_k = np.cos(offsets), np.sin(offsets)
         idx = np.asarray(indices, dtype=np.int64).reshape(-1)
         out = np.empty((idx.size, int(n_beams)))
         for row, i in enumerate(idx):
-            lidar_world(0, int(i), int(n_beams), float(max_range), full, offsets, core.states,
-                        core.seg, core.ns, cc, m, out[row])
+            lidar_world(0, int(i), float(max_range), core.states, core.seg, core.ns, cc, m,
+                        cos_k, sin_k, out[row])
         return out
 
     def lidar_endpoints(self, distances: FloatArray, indices: IntArray, fov: float) -> FloatArray:

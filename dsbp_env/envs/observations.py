@@ -36,7 +36,7 @@ from dsbp_env.core.batch import BatchWorld
 from dsbp_env.core.observe import PART_EGO, PART_GOAL, PART_LIDAR, PART_NEIGHBORS, observe_worlds
 from dsbp_env.core.world import World
 from dsbp_env.envs.config import EnvConfig
-from dsbp_env.geometry.lidar import _check_beams, beam_angles
+from dsbp_env.geometry.lidar import beam_angles
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
@@ -177,8 +177,8 @@ class ObservationBuilder:
         self.low = (np.array([e.low for e in self.entries]) / div).astype(np.float32)
         self.high = (np.array([e.high for e in self.entries]) / div).astype(np.float32)
         self._codes = np.array([_PART_CODES[p.name] for p in self.parts], dtype=np.int64)
-        self._full_circle = _check_beams(config.lidar_beams, config.lidar_fov)
-        self._offsets = beam_angles(config.lidar_beams, config.lidar_fov)
+        offsets = beam_angles(config.lidar_beams, config.lidar_fov)
+        self._cos_k, self._sin_k = np.cos(offsets), np.sin(offsets)
         self.has_lidar = "lidar" in config.observations
         self.last_scan: FloatArray | None = None  # (B, N, beams) raw lidar of the last call
 
@@ -196,8 +196,8 @@ class ObservationBuilder:
         if self.last_scan is None or self.last_scan.shape[:2] != (core.n_worlds, core.n):
             self.last_scan = np.zeros((core.n_worlds, core.n, cfg.lidar_beams))
         observe_worlds(
-            self._codes, cfg.lidar_beams, cfg.lidar_range, self._full_circle, self._offsets,
-            cfg.k_nearest, self._inv_scale, self._normalize, self.low, self.high,
+            self._codes, cfg.lidar_range, self._cos_k, self._sin_k, cfg.k_nearest,
+            self._inv_scale, self._normalize, self.low, self.high,
             np.ascontiguousarray(observe, dtype=np.bool_), core.present(), core.car,
             core.states, core.steer, core.seg, core.ns, out, self.last_scan)
         return out

@@ -44,12 +44,14 @@ from pettingzoo.utils.conversions import parallel_to_aec
 from dsbp_env.core.world import COLLISION_NAMES, World
 from dsbp_env.envs.config import EnvConfig
 from dsbp_env.envs.observations import Limits, ObservationBuilder
-from dsbp_env.envs.rewards import REWARD_TERMS, reward_terms
+from dsbp_env.envs.rewards import REWARD_TERMS
 from dsbp_env.envs.scenario_source import ScenarioLike, ScenarioSource
+from dsbp_env.envs.transition import start_poses, step_batch, to_physical
 from dsbp_env.scenarios.scenario import Scenario
 
 AgentID = str
 FloatArray = NDArray[np.float64]
+_ONE_WORLD = np.ones(1, dtype=bool)
 STATE_FIELDS: tuple[str, ...] = (
     "X", "Y", "cos_theta", "sin_theta", "v_x", "v_y", "r", "steer", "goal_x", "goal_y",
     "alive", "crashed", "finished",
@@ -283,8 +285,9 @@ class DSBPParallelEnv(ParallelEnv[AgentID, np.ndarray, np.ndarray]):
         world = self.world
         assert world is not None
         cfg = self.config
-        speeds = None if cfg.start_speed == "nominal" else np.zeros(world.n)
-        world.reset(self._start_poses(world, rng), speeds)
+        speeds = world.nominal_speed if cfg.start_speed == "nominal" else np.zeros(world.n)
+        poses = start_poses(world._core, 0, world.start_poses, world.nominal_speed, cfg, rng)
+        world.reset(poses, speeds)
         self.agents = self.possible_agents[:]
         self._started = True
         self._live = np.arange(world.n)
@@ -326,21 +329,19 @@ class DSBPParallelEnv(ParallelEnv[AgentID, np.ndarray, np.ndarray]):
             return {}, {}, {}, {}, {}
         self._apply_actions(actions)
         live = self._live
-        cfg = self.config
-        world.step(cfg.n_substeps)
-        world.record_trail()
         self._steps += 1
-        before = self._distance
-        after = world.goal_distance()
-        self._distance = after
+        tr = step_batch(world._core, self.config, self._obs, self._is_live[None],
+                        self._distance[None], np.array([self._steps]), _ONE_WORLD)
+        world.record_trail()
+        self._distance = tr.distance[0]
+        after = self._distance
         reached = world.finished[live]
-        crashed = world.crashed[live]
-        terms = reward_terms(cfg, before[live], after[live], reached, crashed)
-        rewards_arr = terms.sum(axis=1)
-        obs = self._obs.compute(world, live)
+        obs = tr.obs[0, live]
+        rewards_arr = tr.rewards[0, live]
+        terms = tr.terms[0, live]
+        terminated = tr.terminated[0, live]
+        truncated = tr.truncated[0, live]
         self._remember_lidar()
-        terminated = reached | crashed
-        truncated = ~terminated if self._steps >= cfg.max_steps else np.zeros_like(terminated)
 
         agents = self.agents
         observations = dict(zip(agents, obs, strict=True))
@@ -421,13 +422,7 @@ class DSBPParallelEnv(ParallelEnv[AgentID, np.ndarray, np.ndarray]):
                 f"{arr[j].tolist()}"
             )
         ix = np.array(idx)
-        if self.config.action_type == "physical":
-            low, high = self._act_low[ix], self._act_high[ix]
-            arr = np.minimum(np.maximum(arr, low), high)
-        else:
-            low, high = self._act_low[ix], self._act_high[ix]
-            u = np.minimum(np.maximum(arr, -1.0), 1.0)
-            arr = low + 0.5 * (u + 1.0) * (high - low)
+        arr = to_physical(arr, self._act_low[ix], self._act_high[ix], self.config.action_type)
         world.steer_command[ix] = arr[:, 0]
         world.speed_command[ix] = arr[:, 1]
 
@@ -539,19 +534,6 @@ class DSBPParallelEnv(ParallelEnv[AgentID, np.ndarray, np.ndarray]):
                 "spaces; a scenario factory must keep the VehicleParams limits fixed"
             )
         self._act_low, self._act_high = low, high
-
-    def _start_poses(self, world: World, rng: np.random.Generator) -> FloatArray:
-        cfg = self.config
-        base = world.start_poses
-        if cfg.start_jitter_xy == 0.0 and cfg.start_jitter_heading == 0.0:
-            return base
-        jitter = np.array([cfg.start_jitter_xy, cfg.start_jitter_xy, cfg.start_jitter_heading])
-        for _ in range(20):
-            poses = base + rng.uniform(-1.0, 1.0, size=base.shape) * jitter
-            world.reset(poses)
-            if not np.any(np.column_stack(world.collision_report())):
-                return poses
-        return base
 
 
 def _physical_limits(scenario: Scenario) -> tuple[FloatArray, FloatArray]:

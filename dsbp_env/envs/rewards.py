@@ -31,11 +31,11 @@ def reward_terms(
     reached: BoolArray,
     crashed: BoolArray,
 ) -> FloatArray:
-    """``(n, 4)`` reward terms, columns in ``REWARD_TERMS`` order (the reward is their sum)."""
-    n = distance_after.shape[0]
-    terms = np.empty((n, 4))
-    terms[:, 0] = config.reward_progress * (distance_before - distance_after)
-    terms[:, 1] = np.where(reached, config.reward_goal, 0.0)
-    terms[:, 2] = np.where(crashed, -config.reward_collision, 0.0)
-    terms[:, 3] = -config.reward_time * config.control_period
+    """``(..., 4)`` reward terms of cars ``(...)``, last axis in ``REWARD_TERMS`` order (the
+    reward is their sum)."""
+    terms = np.empty((*distance_after.shape, 4))
+    terms[..., 0] = config.reward_progress * (distance_before - distance_after)
+    terms[..., 1] = np.where(reached, config.reward_goal, 0.0)
+    terms[..., 2] = np.where(crashed, -config.reward_collision, 0.0)
+    terms[..., 3] = -config.reward_time * config.control_period
     return terms

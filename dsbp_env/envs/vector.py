@@ -25,18 +25,25 @@ Usage::
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping, Sequence
 from typing import Any
 
+import gymnasium
 import numpy as np
 from gymnasium import spaces
+from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode
 from numpy.typing import NDArray
 
+from dsbp_env.core.batch import BatchWorld, WorldTables
 from dsbp_env.envs.config import EnvConfig
-from dsbp_env.envs.parallel import DSBPParallelEnv, _make_config
+from dsbp_env.envs.observations import Limits, ObservationBuilder
+from dsbp_env.envs.parallel import _make_config, _physical_limits
 from dsbp_env.envs.rewards import REWARD_TERMS
-from dsbp_env.envs.scenario_source import ScenarioLike
+from dsbp_env.envs.scenario_source import ScenarioLike, ScenarioSource
+from dsbp_env.envs.transition import goal_distance, start_poses, step_batch, to_physical
+from dsbp_env.scenarios.scenario import Scenario
 
 FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
@@ -134,60 +141,105 @@ class DSBPVectorEnv:
                 f"render_mode must be None or one of {self.metadata['render_modes']}, got "
                 f"{render_mode!r}"
             )
-        self.config = _make_config(config, config_kwargs)
+        self.config = cfg = _make_config(config, config_kwargs)
         self.render_mode = render_mode
-        self.num_envs = int(num_envs)
+        self.num_envs = b = int(num_envs)
         self.metadata = {**type(self).metadata, "autoreset_mode": (
             AutoresetMode.NEXT_STEP if self.autoreset_mode == "next_step"
             else AutoresetMode.SAME_STEP)}
-        self._envs = [DSBPParallelEnv(scenario, render_mode=render_mode, config=self.config)
-                      for _ in range(self.num_envs)]
-        first = self._envs[0]
-        self.possible_agents: list[str] = list(first.possible_agents)
-        self.n_agents = len(self.possible_agents)
-        self.single_observation_space: spaces.Box = first.observation_space("car_0")
-        self.obs_dim = int(self.single_observation_space.shape[0])
-        low = np.stack([first.action_space(a).low for a in self.possible_agents])
-        high = np.stack([first.action_space(a).high for a in self.possible_agents])
-        self.action_low: NDArray[np.float32] = low  # (N, 2) per-car action bounds
-        self.action_high: NDArray[np.float32] = high
-        b, n, d = self.num_envs, self.n_agents, self.obs_dim
+        self._source = ScenarioSource(scenario, cfg)
+        template = self._source.template
+        self.possible_agents: list[str] = [f"car_{i}" for i in range(template.n_vehicles)]
+        self.n_agents = n = template.n_vehicles
+        low, high = _physical_limits(template)
+        self._act_low, self._act_high = low, high
+        x0, y0, x1, y1 = template.bounds
+        limits = Limits(speed=float(high[:, 1].max()), distance=float(math.hypot(x1 - x0,
+                                                                             y1 - y0)))
+        self._obs = ObservationBuilder(cfg, limits)
+        self.single_observation_space: spaces.Box = self._obs.space()
+        self.obs_dim = d = self._obs.dim
+        if cfg.action_type == "physical":
+            a_low, a_high = low.astype(np.float32), high.astype(np.float32)
+        else:
+            a_low, a_high = np.full((n, 2), -1.0, np.float32), np.full((n, 2), 1.0, np.float32)
+        self.action_low: NDArray[np.float32] = a_low  # (N, 2) per-car action bounds
+        self.action_high: NDArray[np.float32] = a_high
         self.observation_space = spaces.Box(
-            np.broadcast_to(self.single_observation_space.low, (b, n, d)),
-            np.broadcast_to(self.single_observation_space.high, (b, n, d)), dtype=np.float32)
-        self.action_space = spaces.Box(np.broadcast_to(low, (b, n, 2)),
-                                       np.broadcast_to(high, (b, n, 2)), dtype=np.float32)
-        self.single_state_space: spaces.Box = first.state_space
-        self._alive = np.zeros((b, n), dtype=bool)
+            np.broadcast_to(self._obs.low, (b, n, d)),
+            np.broadcast_to(self._obs.high, (b, n, d)), dtype=np.float32)
+        self.action_space = spaces.Box(np.broadcast_to(a_low, (b, n, 2)),
+                                       np.broadcast_to(a_high, (b, n, 2)), dtype=np.float32)
+        self.core = BatchWorld(b, n, substep=cfg.substep, integrator=cfg.integrator,
+                               wreck_policy=cfg.wreck_policy)
+        self._fixed = None if self._source.is_drawn else WorldTables(template, cfg.substep)
+        self._tables: list[WorldTables | None] = [self._fixed] * b
+        if self._fixed is not None:
+            for w in range(b):
+                self.core.set_tables(w, self._fixed)
+        self.np_random: list[np.random.Generator | None] = [None] * b
+        self._live = np.zeros((b, n), dtype=bool)
+        self._distance = np.zeros((b, n))
+        self._steps = np.zeros(b, dtype=np.int64)
         self._needs_reset = np.zeros(b, dtype=bool)
         self._started = False
+        self._renderers: dict[int, Any] = {}
 
     # ------------------------------------------------------------------ properties
     @property
     def alive(self) -> BoolArray:
         """``(B, N)`` cars that act in the next step (a copy)."""
-        return self._alive.copy()
+        return self._live.copy()
+
+    def scenario(self, world: int) -> Scenario:
+        """The scenario of world ``world``'s current episode."""
+        self._check_world(world)
+        tables = self._tables[world]
+        return tables.scenario if tables is not None else self._source.template
 
     def observation_table(self) -> str:
         """The per-car observation layout as a Markdown table."""
-        return self._envs[0].observation_table()
+        return self._obs.table()
 
     # ------------------------------------------------------------------ episode
     def reset(self, seed: int | Sequence[int] | None = None, options: dict[str, Any] | None = None
               ) -> tuple[NDArray[np.float32], dict[str, np.ndarray]]:
         """Reset every world; world b gets seed ``seed + b`` (see the class docstring)."""
-        seeds = _world_seeds(seed, self.num_envs)
-        b, n, d = self.num_envs, self.n_agents, self.obs_dim
-        obs = np.zeros((b, n, d), dtype=np.float32)
-        infos = self._empty_infos()
-        for w, env in enumerate(self._envs):
-            o, inf = env.reset(seed=seeds[w])
-            self._write_reset(w, o, inf, obs, infos)
-        self._alive = infos["alive"].copy()
+        for w, s in enumerate(_world_seeds(seed, self.num_envs)):
+            self.np_random[w], _ = seeding.np_random(s)
+            self._reset_world(w)
         self._needs_reset[:] = False
         self._started = True
+        obs = self._obs.compute_batch(self.core, self._live)
+        infos = self._infos(np.zeros((self.num_envs, self.n_agents, len(REWARD_TERMS))),
+                            self._live.copy())
         infos["reset"][:] = True
         return obs, infos
+
+    def _reset_world(self, w: int) -> None:
+        """Draw world ``w``'s scenario (if drawn) and start poses from its ``np_random``."""
+        rng = self.np_random[w]
+        assert rng is not None
+        cfg = self.config
+        if self._source.is_drawn:
+            sc = self._source.draw(rng)
+            low, high = _physical_limits(sc)
+            if cfg.action_type == "physical" and not (
+                    np.array_equal(low, self._act_low) and np.array_equal(high, self._act_high)):
+                raise ValueError(
+                    f"scenario {sc.name!r} has other steer/speed limits than the env's action "
+                    "spaces; a scenario factory must keep the VehicleParams limits fixed")
+            self._act_low, self._act_high = low, high
+            self._tables[w] = WorldTables(sc, cfg.substep)
+            self.core.set_tables(w, self._tables[w])
+        sc = self.scenario(w)
+        base = np.array([v.start for v in sc.vehicles], dtype=np.float64).reshape(-1, 3)
+        nominal = np.array([v.speed for v in sc.vehicles], dtype=np.float64)
+        speeds = nominal if cfg.start_speed == "nominal" else np.zeros(self.n_agents)
+        self.core.reset_world(w, start_poses(self.core, w, base, nominal, cfg, rng), speeds)
+        self._live[w] = True
+        self._steps[w] = 0
+        self._distance[w] = goal_distance(self.core)[w]
 
     def step(self, actions: ArrayLikeActions) -> tuple[
         NDArray[np.float32], FloatArray, BoolArray, BoolArray, dict[str, np.ndarray]
@@ -196,67 +248,108 @@ class DSBPVectorEnv:
         if not self._started:
             raise RuntimeError("call reset() before step()")
         act = self._check_actions(actions)
-        b, n, d = self.num_envs, self.n_agents, self.obs_dim
-        obs = np.zeros((b, n, d), dtype=np.float32)
-        rewards = np.zeros((b, n))
-        term = np.zeros((b, n), dtype=bool)
-        trunc = np.zeros((b, n), dtype=bool)
-        infos = self._empty_infos()
-        same_step = self.autoreset_mode == "same_step"
-        if same_step:
-            infos["final_obs"] = np.zeros((b, n, d), dtype=np.float32)
-            infos["_final_obs"] = np.zeros(b, dtype=bool)
-        for w, env in enumerate(self._envs):
-            if self._needs_reset[w]:
-                o, inf = env.reset()
-                self._write_reset(w, o, inf, obs, infos)
-                infos["reset"][w] = True
-                self._needs_reset[w] = False
-                continue
-            acts = {a: act[w, i] for i, a in enumerate(self.possible_agents) if self._alive[w, i]}
-            o, r, te, tr, inf = env.step(acts)
-            for a, ob in o.items():
-                i = int(a[4:])
-                obs[w, i] = ob
-                rewards[w, i] = r[a]
-                term[w, i] = te[a]
-                trunc[w, i] = tr[a]
-                infos["active"][w, i] = True
-                _write_info(infos, w, i, inf[a])
-            alive = np.zeros(n, dtype=bool)
-            for a in env.agents:
-                alive[int(a[4:])] = True
-            infos["alive"][w] = alive
-            if not alive.any():
-                if same_step:
-                    infos["final_obs"][w] = obs[w]
-                    infos["_final_obs"][w] = True
-                    o, inf = env.reset()
-                    obs[w] = 0.0
-                    for a, ob in o.items():
-                        obs[w, int(a[4:])] = ob
-                    infos["alive"][w] = True
-                    infos["reset"][w] = True
-                else:
-                    self._needs_reset[w] = True
-        self._alive = infos["alive"].copy()
-        return obs, rewards, term, trunc, infos
+        resetting = self._needs_reset.copy()
+        acting = self._live & ~resetting[:, None]
+        phys = to_physical(act, self._act_low, self._act_high, self.config.action_type)
+        core = self.core
+        core.steer_command[acting] = phys[acting][:, 0]
+        core.speed_command[acting] = phys[acting][:, 1]
+        stepping = ~resetting
+        self._steps += stepping
+        tr = step_batch(core, self.config, self._obs, acting, self._distance, self._steps,
+                        stepping)
+        self._distance = np.where(stepping[:, None], tr.distance, self._distance)
+        active = acting.copy()
+        self._live = np.where(stepping[:, None], tr.live, self._live)
+        obs = tr.obs
+        for w in np.flatnonzero(resetting):
+            self._reset_world(w)
+        if resetting.any():
+            fresh = np.zeros_like(self._live)
+            fresh[resetting] = True
+            self._obs.compute_batch(core, fresh, obs)
+            active |= fresh
+        ended = stepping & ~self._live.any(axis=1)
+        infos = self._infos(tr.terms, active)
+        infos["reset"] = resetting.copy()
+        self._needs_reset = resetting & False
+        if ended.any():
+            if self.autoreset_mode == "same_step":
+                infos["final_obs"] = obs.copy()
+                infos["_final_obs"] = ended
+                for w in np.flatnonzero(ended):
+                    self._reset_world(w)
+                obs[ended] = 0.0
+                self._obs.compute_batch(core, np.where(ended[:, None], self._live, False), obs)
+                infos["reset"] |= ended
+            else:
+                self._needs_reset = ended
+        elif self.autoreset_mode == "same_step":
+            infos["final_obs"] = np.zeros_like(obs)
+            infos["_final_obs"] = ended
+        infos["alive"] = self._live.copy()
+        return obs, tr.rewards, tr.terminated, tr.truncated, infos
+
+    def _infos(self, terms: FloatArray, active: BoolArray) -> dict[str, np.ndarray]:
+        core = self.core
+        infos: dict[str, np.ndarray] = {
+            "alive": self._live.copy(),
+            "active": active,
+            "collision": np.where(active, core.collision, 0),
+            "collided_with": np.where(active, core.collided_with, -1),
+            "goal_reached": core.finished & active,
+            "distance_to_goal": np.where(active, self._distance, 0.0),
+        }
+        for k, t in enumerate(REWARD_TERMS):
+            infos[f"reward_{t}"] = terms[..., k]
+        infos["reset"] = np.zeros(self.num_envs, dtype=bool)
+        return infos
 
     def state(self) -> NDArray[np.float32]:
         """``(B, 13 N + 1)`` float32: row b is world b's ``DSBPParallelEnv.state()``."""
         if not self._started:
             raise RuntimeError("call reset() before state()")
-        return np.stack([env.state() for env in self._envs])
+        core = self.core
+        s = core.states
+        from dsbp_env.core.physics import CAR_GOAL_X, CAR_GOAL_Y
+
+        block = np.stack((
+            s[..., 0], s[..., 1], np.cos(s[..., 2]), np.sin(s[..., 2]), s[..., 3], s[..., 4],
+            s[..., 5], core.steer, core.car[..., CAR_GOAL_X], core.car[..., CAR_GOAL_Y],
+            core.alive, core.crashed, core.finished,
+        ), axis=-1)
+        frac = np.minimum(self._steps / self.config.max_steps, 1.0)
+        return np.concatenate((block.reshape(self.num_envs, -1), frac[:, None]),
+                              axis=1).astype(np.float32)
 
     def render(self, world: int = 0) -> np.ndarray | None:
         """World ``world``'s current frame (H, W, 3) uint8 (``render_mode="rgb_array"``)."""
         self._check_world(world)
-        return self._envs[world].render()
+        if self.render_mode is None:
+            gymnasium.logger.warn("render() without a render_mode: pass render_mode='rgb_array'")
+            return None
+        if not self._started:
+            raise RuntimeError("call reset() before render()")
+        from dsbp_env.render.renderer import Renderer
+
+        sc = self.scenario(world)
+        renderer = self._renderers.get(world)
+        if renderer is None or renderer.scenario is not sc:
+            cfg = self.config
+            renderer = Renderer(sc, cfg.render_width, cfg.render_height)
+            self._renderers[world] = renderer
+        core = self.core
+        gone = core.finished[world] | (core.crashed[world] & (not core.remain))
+        t = core.substeps[world] * core.h
+        caption = f"{sc.name}  world {world}  t = {t:.1f} s  step {self._steps[world]}"
+        return renderer.draw(core.states[world, :, :3], alive=core.alive[world],
+                             caption=caption, reached=gone)
 
     def close(self) -> None:
         """Release the renderers (if any)."""
-        for env in self._envs:
-            env.close()
+        for r in self._renderers.values():
+            r.close()
+        self._renderers.clear()
 
     # ------------------------------------------------------------------ helpers
     def _check_world(self, world: int) -> None:
@@ -272,7 +365,7 @@ class DSBPVectorEnv:
             raise ValueError(f"actions must be a float array of shape {shape}: {exc}") from None
         if act.shape != shape:
             raise ValueError(f"actions must have shape {shape} (worlds, cars, 2), got {act.shape}")
-        acting = self._alive & ~self._needs_reset[:, None]
+        acting = self._live & ~self._needs_reset[:, None]
         bad = acting & ~np.isfinite(act).all(axis=2)
         if bad.any():
             w, i = (int(v) for v in np.argwhere(bad)[0])
@@ -281,44 +374,8 @@ class DSBPVectorEnv:
                 f"{act[w, i].tolist()}")
         return act
 
-    def _empty_infos(self) -> dict[str, np.ndarray]:
-        b, n = self.num_envs, self.n_agents
-        infos: dict[str, np.ndarray] = {
-            "alive": np.zeros((b, n), dtype=bool),
-            "active": np.zeros((b, n), dtype=bool),
-            "collision": np.zeros((b, n), dtype=np.int64),
-            "collided_with": np.full((b, n), -1, dtype=np.int64),
-            "goal_reached": np.zeros((b, n), dtype=bool),
-            "distance_to_goal": np.zeros((b, n)),
-        }
-        for t in REWARD_TERMS:
-            infos[f"reward_{t}"] = np.zeros((b, n))
-        infos["reset"] = np.zeros(b, dtype=bool)
-        return infos
-
-    def _write_reset(self, w: int, o: dict[str, Any], inf: dict[str, Any],
-                     obs: NDArray[np.float32], infos: dict[str, np.ndarray]) -> None:
-        for a, ob in o.items():
-            i = int(a[4:])
-            obs[w, i] = ob
-            infos["alive"][w, i] = True
-            infos["active"][w, i] = True
-            _write_info(infos, w, i, inf[a])
-
 
 ArrayLikeActions = Any
-
-
-def _write_info(infos: dict[str, np.ndarray], w: int, i: int, info: dict[str, Any]) -> None:
-    from dsbp_env.core.world import COLLISION_NAMES
-
-    infos["collision"][w, i] = COLLISION_NAMES.index(info["collision"])
-    other = info["collided_with"]
-    infos["collided_with"][w, i] = -1 if other is None else int(other[4:])
-    infos["goal_reached"][w, i] = info["goal_reached"]
-    infos["distance_to_goal"][w, i] = info["distance_to_goal"]
-    for t, v in info["reward_terms"].items():
-        infos[f"reward_{t}"][w, i] = v
 
 
 def _autoreset_mode(mode: str | AutoresetMode) -> str:

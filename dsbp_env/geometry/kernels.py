@@ -112,97 +112,57 @@ def rects_overlap(a: FloatArray, b: FloatArray) -> bool:
 
 
 @jit
-def _segment_hits(ox: float, oy: float, h_mod: float, n_beams: int, r: float, ax: float,
-                  ay: float, bx: float, by: float, ex: float, ey: float, cos_b: FloatArray,
-                  sin_b: FloatArray, out: FloatArray) -> None:
-    """Full-circle scan update of ``out`` by one segment (only the beams in its wedge)."""
+def _segment_hits(ox: float, oy: float, r: float, ax: float, ay: float, bx: float, by: float,
+                  ex: float, ey: float, cos_b: FloatArray, sin_b: FloatArray, out: FloatArray
+                  ) -> None:
+    """Lidar update of ``out`` by one one-sided segment ``a -> b`` (edge ``e = b - a``).
+
+    Only a front face (origin on the free, right side: ``tn < 0``) within range can be hit.
+    Beam ``d`` lies in the wedge the segment subtends (from ``b`` counter-clockwise to
+    ``a``) iff ``cross(b - o, d) >= 0`` and ``cross(d, a - o) >= 0``; a vertex shared by two
+    edges gives exactly opposite values in the two tests, so no beam slips between them.
+    The hit distance is ``tn / cross(d, e)``. The beam loop is branch-free (vectorised).
+    """
     wax, way, wbx, wby = ax - ox, ay - oy, bx - ox, by - oy
     tn = wax * wby - way * wbx
     if not tn < 0.0:  # back face or edge-on: never the first hit
         return
-    # box distance > range: no beam can hit it in range
     dx = max(min(ax, bx) - ox, 0.0, ox - max(ax, bx))
     dy = max(min(ay, by) - oy, 0.0, oy - max(ay, by))
-    if dx * dx + dy * dy > r * r * (1.0 + 1e-9):
+    if dx * dx + dy * dy > r * r * (1.0 + 1e-9):  # out of range
         return
-    scale = n_beams / TWO_PI
-    th_a = math.atan2(way, wax)
-    th_b = math.atan2(wby, wbx)
-    f0 = (th_b - h_mod) * scale
-    width = th_a - th_b
-    if width < 0.0:
-        width += TWO_PI
-    k0 = math.ceil(f0)
-    count = int(math.floor(f0 + width * scale) - k0) + 1
-    for m in range(count):
-        beam = (int(k0) + m) % n_beams
-        cross = min(cos_b[beam] * ey - sin_b[beam] * ex, -TINY)
-        dist = tn / cross
-        if dist < out[beam]:
-            out[beam] = dist
+    for k in range(cos_b.shape[0]):
+        c, s = cos_b[k], sin_b[k]
+        u = wbx * s - wby * c
+        w = c * way - s * wax
+        dist = tn / min(c * ey - s * ex, -TINY)
+        out[k] = min(out[k], dist if (u >= 0.0) & (w >= 0.0) else np.inf)
 
 
 @jit
-def scan_full(ox: float, oy: float, heading: float, n_beams: int, r: float, seg: FloatArray,
-              ns: int, cars: FloatArray, n_cars: int, out: FloatArray) -> None:
-    """Full-circle lidar ``out (n_beams,)`` [m] from ``(ox, oy)`` against ``seg[:ns]`` and
-    the footprints ``cars[:n_cars] (M, 4, 2)`` (as ``dsbp_env.geometry.lidar_scan``)."""
-    h_mod = heading % TWO_PI
-    step = 1.0 / (n_beams / TWO_PI)
+def scan(ox: float, oy: float, heading: float, r: float, seg: FloatArray, ns: int,
+         cars: FloatArray, n_cars: int, cos_k: FloatArray, sin_k: FloatArray, out: FloatArray
+         ) -> None:
+    """Lidar ``out (n_beams,)`` [m] from ``(ox, oy)`` against ``seg[:ns]`` and the
+    footprints ``cars[:n_cars] (M, 4, 2)`` (as ``dsbp_env.geometry.lidar_scan``).
+
+    Beam ``k`` points at ``heading + offset_k``; ``cos_k``, ``sin_k`` are the cos and sin
+    of the offsets (``beam_angles``), rotated here by the heading (angle addition: the
+    distances match the NumPy scan to about 1e-14 relative).
+    """
+    n_beams = cos_k.shape[0]
+    ch, sh = math.cos(heading), math.sin(heading)
     cos_b = np.empty(n_beams)
     sin_b = np.empty(n_beams)
     for k in range(n_beams):
-        ang = h_mod + k * step
-        cos_b[k] = math.cos(ang)
-        sin_b[k] = math.sin(ang)
+        cos_b[k] = ch * cos_k[k] - sh * sin_k[k]
+        sin_b[k] = sh * cos_k[k] + ch * sin_k[k]
         out[k] = r
     for s in range(ns):
-        _segment_hits(ox, oy, h_mod, n_beams, r, seg[s, 0], seg[s, 1], seg[s, 2], seg[s, 3],
-                      seg[s, 4], seg[s, 5], cos_b, sin_b, out)
+        _segment_hits(ox, oy, r, seg[s, 0], seg[s, 1], seg[s, 2], seg[s, 3], seg[s, 4],
+                      seg[s, 5], cos_b, sin_b, out)
     for c in range(n_cars):
         for k in range(4):
             k1 = (k + 1) % 4
             ax, ay, bx, by = cars[c, k, 0], cars[c, k, 1], cars[c, k1, 0], cars[c, k1, 1]
-            _segment_hits(ox, oy, h_mod, n_beams, r, ax, ay, bx, by, bx - ax, by - ay, cos_b,
-                          sin_b, out)
-
-
-@jit
-def _dense_update(ox: float, oy: float, ax: float, ay: float, bx: float, by: float,
-                  dxs: FloatArray, dys: FloatArray, best: FloatArray) -> None:
-    wax, way, wbx, wby = ax - ox, ay - oy, bx - ox, by - oy
-    tn = wax * wby - way * wbx
-    if not tn < 0.0:
-        return
-    inv_tn = 1.0 / max(-tn, TINY)
-    for k in range(dxs.shape[0]):  # pa = wb, pb = wa; u = cross(pa, d), w = cross(d, pb)
-        u = dxs[k] * (-wby) + dys[k] * wbx
-        w = dxs[k] * way + dys[k] * (-wax)
-        if min(u, w) >= 0.0:
-            inv = (u + w) * inv_tn
-            if inv > best[k]:
-                best[k] = inv
-
-
-@jit
-def scan_dense(ox: float, oy: float, heading: float, offsets: FloatArray, r: float,
-               seg: FloatArray, ns: int, cars: FloatArray, n_cars: int, out: FloatArray
-               ) -> None:
-    """Lidar over any field of view (beam ``k`` at ``heading + offsets[k]``)."""
-    nb = offsets.shape[0]
-    dxs = np.empty(nb)
-    dys = np.empty(nb)
-    best = np.empty(nb)
-    for k in range(nb):
-        dxs[k] = math.cos(heading + offsets[k])
-        dys[k] = math.sin(heading + offsets[k])
-        best[k] = 0.0
-    for s in range(ns):
-        _dense_update(ox, oy, seg[s, 0], seg[s, 1], seg[s, 2], seg[s, 3], dxs, dys, best)
-    for c in range(n_cars):
-        for k in range(4):
-            k1 = (k + 1) % 4
-            _dense_update(ox, oy, cars[c, k, 0], cars[c, k, 1], cars[c, k1, 0], cars[c, k1, 1],
-                          dxs, dys, best)
-    for k in range(nb):
-        out[k] = 1.0 / max(best[k], 1.0 / r)
+            _segment_hits(ox, oy, r, ax, ay, bx, by, bx - ax, by - ay, cos_b, sin_b, out)

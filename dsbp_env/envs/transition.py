@@ -1,0 +1,92 @@
+"""One control step of a batch of worlds: the episode logic shared by every dsbp env.
+
+``DSBPParallelEnv`` (B = 1, dicts) and ``DSBPVectorEnv`` (B worlds, arrays) both call these
+functions on a ``dsbp_env.core.BatchWorld``, so their observations, rewards, terminations and
+infos are the same computation.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from dsbp_env.core.batch import BatchWorld
+from dsbp_env.envs.config import EnvConfig
+from dsbp_env.envs.observations import ObservationBuilder
+from dsbp_env.envs.rewards import reward_terms
+
+FloatArray = NDArray[np.float64]
+BoolArray = NDArray[np.bool_]
+
+
+@dataclass
+class Transition:
+    """Arrays ``(B, N)`` of one step (rows of cars not ``live`` before the step are zero)."""
+
+    obs: NDArray[np.float32]  # (B, N, D)
+    rewards: FloatArray
+    terminated: BoolArray
+    truncated: BoolArray
+    terms: FloatArray  # (B, N, len(REWARD_TERMS))
+    distance: FloatArray  # goal distance after the step [m]
+    live: BoolArray  # cars still live after the step
+
+
+def goal_distance(core: BatchWorld) -> FloatArray:
+    """``(B, N)`` distance [m] of every car's centre to its goal centre."""
+    from dsbp_env.core.physics import CAR_GOAL_X, CAR_GOAL_Y
+
+    dx = core.states[..., 0] - core.car[..., CAR_GOAL_X]
+    dy = core.states[..., 1] - core.car[..., CAR_GOAL_Y]
+    return np.sqrt(dx * dx + dy * dy)
+
+
+def to_physical(actions: FloatArray, low: FloatArray, high: FloatArray, action_type: str
+                ) -> FloatArray:
+    """Clip ``actions (..., 2)`` to the space and map normalized ones onto ``[low, high]``."""
+    if action_type == "physical":
+        return np.minimum(np.maximum(actions, low), high)
+    u = np.minimum(np.maximum(actions, -1.0), 1.0)
+    return low + 0.5 * (u + 1.0) * (high - low)
+
+
+def start_poses(core: BatchWorld, b: int, base: FloatArray, nominal: FloatArray,
+                config: EnvConfig, rng: np.random.Generator) -> FloatArray:
+    """World ``b``'s start poses: ``base`` plus the configured jitter from ``rng``, redrawn
+    (up to 20 times, then ``base``) while the jittered cars collide."""
+    cfg = config
+    if cfg.start_jitter_xy == 0.0 and cfg.start_jitter_heading == 0.0:
+        return base
+    jitter = np.array([cfg.start_jitter_xy, cfg.start_jitter_xy, cfg.start_jitter_heading])
+    for _ in range(20):
+        poses = base + rng.uniform(-1.0, 1.0, size=base.shape) * jitter
+        core.reset_world(b, poses, nominal)
+        if not np.any(np.column_stack(core.collision_report(b))):
+            return poses
+    return base
+
+
+def step_batch(core: BatchWorld, config: EnvConfig, observer: ObservationBuilder,
+               live: BoolArray, distance: FloatArray, steps: NDArray[np.int64],
+               active: BoolArray) -> Transition:
+    """Step the ``active`` worlds one control period and score the ``live (B, N)`` cars.
+
+    ``distance`` is the goal distance before the step, ``steps`` the control steps done
+    after this one (truncation at ``config.max_steps``). Inactive worlds' rows are zero.
+    """
+    cfg = config
+    core.step(cfg.n_substeps, active)
+    after = goal_distance(core)
+    live = live & active[:, None]
+    reached = core.finished & live
+    crashed = core.crashed & live
+    terms = reward_terms(cfg, distance, after, reached, crashed)
+    terms = np.where(live[..., None], terms, 0.0)
+    rewards = terms.sum(axis=-1)
+    obs = observer.compute_batch(core, live)
+    terminated = reached | crashed
+    truncated = live & ~terminated & (steps >= cfg.max_steps)[:, None]
+    return Transition(obs, rewards, terminated, truncated, terms, after,
+                      live & ~(terminated | truncated))

@@ -37,12 +37,13 @@ from gymnasium.vector import AutoresetMode
 from numpy.typing import NDArray
 
 from dsbp_env.core.batch import BatchWorld, WorldTables
+from dsbp_env.envs.action_types import ActionType, make_action_type
 from dsbp_env.envs.config import EnvConfig
 from dsbp_env.envs.observations import Limits, ObservationBuilder
-from dsbp_env.envs.parallel import _make_config, _physical_limits
+from dsbp_env.envs.parallel import _make_config, _state_space
 from dsbp_env.envs.rewards import REWARD_TERMS
 from dsbp_env.envs.scenario_source import ScenarioLike, ScenarioSource
-from dsbp_env.envs.transition import goal_distance, start_poses, step_batch, to_physical
+from dsbp_env.envs.transition import goal_distance, start_poses, step_batch
 from dsbp_env.scenarios.scenario import Scenario
 
 FloatArray = NDArray[np.float64]
@@ -151,18 +152,18 @@ class DSBPVectorEnv:
         template = self._source.template
         self.possible_agents: list[str] = [f"car_{i}" for i in range(template.n_vehicles)]
         self.n_agents = n = template.n_vehicles
-        low, high = _physical_limits(template)
-        self._act_low, self._act_high = low, high
+        self.action_type: ActionType = make_action_type(
+            cfg.action_type, [v.params for v in template.vehicles])
         x0, y0, x1, y1 = template.bounds
-        limits = Limits(speed=float(high[:, 1].max()), distance=float(math.hypot(x1 - x0,
-                                                                             y1 - y0)))
+        limits = Limits(speed=float(self.action_type.high[:, 1].max()),
+                        distance=float(math.hypot(x1 - x0, y1 - y0)))
         self._obs = ObservationBuilder(cfg, limits)
         self.single_observation_space: spaces.Box = self._obs.space()
         self.obs_dim = d = self._obs.dim
-        if cfg.action_type == "physical":
-            a_low, a_high = low.astype(np.float32), high.astype(np.float32)
-        else:
-            a_low, a_high = np.full((n, 2), -1.0, np.float32), np.full((n, 2), 1.0, np.float32)
+        boxes = [self.action_type.space(i) for i in range(n)]
+        a_low = np.stack([box.low for box in boxes])
+        a_high = np.stack([box.high for box in boxes])
+        self.single_state_space: spaces.Box = _state_space(template, limits, n)
         self.action_low: NDArray[np.float32] = a_low  # (N, 2) per-car action bounds
         self.action_high: NDArray[np.float32] = a_high
         self.observation_space = spaces.Box(
@@ -223,13 +224,12 @@ class DSBPVectorEnv:
         cfg = self.config
         if self._source.is_drawn:
             sc = self._source.draw(rng)
-            low, high = _physical_limits(sc)
-            if cfg.action_type == "physical" and not (
-                    np.array_equal(low, self._act_low) and np.array_equal(high, self._act_high)):
+            action_type = make_action_type(cfg.action_type, [v.params for v in sc.vehicles])
+            if cfg.action_type == "physical" and not action_type.same_bounds(self.action_type):
                 raise ValueError(
                     f"scenario {sc.name!r} has other steer/speed limits than the env's action "
                     "spaces; a scenario factory must keep the VehicleParams limits fixed")
-            self._act_low, self._act_high = low, high
+            self.action_type = action_type
             self._tables[w] = WorldTables(sc, cfg.substep)
             self.core.set_tables(w, self._tables[w])
         sc = self.scenario(w)
@@ -250,7 +250,7 @@ class DSBPVectorEnv:
         act = self._check_actions(actions)
         resetting = self._needs_reset.copy()
         acting = self._live & ~resetting[:, None]
-        phys = to_physical(act, self._act_low, self._act_high, self.config.action_type)
+        phys = self.action_type.to_physical(act)
         core = self.core
         core.steer_command[acting] = phys[acting][:, 0]
         core.speed_command[acting] = phys[acting][:, 1]
@@ -319,8 +319,10 @@ class DSBPVectorEnv:
             core.alive, core.crashed, core.finished,
         ), axis=-1)
         frac = np.minimum(self._steps / self.config.max_steps, 1.0)
-        return np.concatenate((block.reshape(self.num_envs, -1), frac[:, None]),
-                              axis=1).astype(np.float32)
+        state = np.concatenate((block.reshape(self.num_envs, -1), frac[:, None]),
+                               axis=1).astype(np.float32)
+        space = self.single_state_space
+        return np.clip(state, space.low, space.high)
 
     def render(self, world: int = 0) -> np.ndarray | None:
         """World ``world``'s current frame (H, W, 3) uint8 (``render_mode="rgb_array"``)."""

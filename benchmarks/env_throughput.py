@@ -1,25 +1,34 @@
-"""Throughput of the dsbp PettingZoo env, its rgb_array rendering, and two peer environments.
+"""Agent-steps/s of the dsbp envs (parallel B = 1, vector B = 64/256/1024) and of three peers.
 
-Prints env-steps/s and agent-steps/s for 2, 4 and 8 cars (32-beam lidar on, 20 obstacles, no
-rendering), rgb_array frames/s at 600x600, and, when they are installed, the same number of
-steps of PettingZoo MPE ``simple_spread`` (``mpe2``) and highway-env ``highway-fast-v0`` with
-the ratios. Every car is live in every timed step: the cars follow a cheap goal-pursuit
-policy and the episode restarts as soon as one car reaches its goal or crashes; only
-``env.step`` is timed (``reset`` is reported apart). Both wall-clock and process CPU time are
-reported (the CPU figure is the one-core cost, less sensitive to other load on the machine).
+Every env is timed on the same kind of work: ``step`` only, in steady state (after a warm-up),
+with the actions prepared OUTSIDE the timed region. dsbp runs 4 cars, 32 lidar beams, 20
+obstacles (``procedural_scenario(4, 20, 0)``), rk4 at 0.05 s, two substeps per step; the cars
+follow a cheap goal-pursuit policy computed from the previous observation (outside the timed
+region). An agent-step is one live car stepped once (finished cars leave, so a dsbp env step
+counts only the cars still driving; the vector env's autoreset steps are timed and count 0).
+Peers (pinned versions, each must be installed or the script fails):
 
-    python benchmarks/env_throughput.py            # 3000 steps per measurement
-    python benchmarks/env_throughput.py --steps 500 --out results/env_throughput.md
+* PettingZoo MPE2 ``simple_spread_v4`` (``mpe2==1.2.0``), N = 4, continuous actions;
+* VMAS ``navigation`` on CPU, 1024 worlds, 4 agents, 32 lidar rays, ``torch.set_num_threads(1)``
+  (``vmas==1.5.2``, ``torch==2.13.0``);
+* highway-env ``highway-fast-v0`` (``highway-env==1.12.2``), one controlled car.
+
+With ``--baseline-python PY`` the dsbp parallel env is also timed on the same work in another
+interpreter (e.g. the venv of a git worktree of an older version), for the speed-up ratio.
+Figures are process CPU time (the one-core cost; wall time is printed too).
+
+    python benchmarks/env_throughput.py --out benchmarks/results/env/throughput.md
+    python benchmarks/env_throughput.py --baseline-python ../old/.venv/bin/python
 """
 
 from __future__ import annotations
 
 import argparse
-import math
+import json
 import os
+import subprocess
 import sys
 import time
-from collections.abc import Callable
 from pathlib import Path
 
 os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")
@@ -27,200 +36,229 @@ os.environ.setdefault("SDL_VIDEODRIVER", "dummy")
 
 import numpy as np
 
-import dsbp_env
-from dsbp_env.atomic_io import atomic_path, write_text_atomic
-from dsbp_env.machine_info import machine_summary
-from dsbp_env.scenarios.scenario import Scenario
-
-N_OBSTACLES = 20
+N_CARS, N_OBSTACLES, N_BEAMS = 4, 20, 32
+PEER_VERSIONS = {"mpe2": "1.2.0", "vmas": "1.5.2", "highway-env": "1.12.2"}
 
 
-def numpy_op_latency() -> float:
-    """Process-CPU microseconds of one small NumPy ufunc call (a contention yardstick: the env
-    step costs a few hundred of them)."""
-    a = np.ones(4)
-    best = math.inf
-    for _ in range(5):
-        c0 = time.process_time()
-        for _ in range(20_000):
-            np.add(a, a)
-        best = min(best, (time.process_time() - c0) / 20_000)
-    return best * 1e6
+class Clock:
+    """Accumulates the wall and CPU time of the timed regions and the agent-steps done."""
+
+    def __init__(self) -> None:
+        self.wall = self.cpu = 0.0
+        self.agent_steps = self.steps = 0
+
+    def __enter__(self) -> Clock:
+        self._w, self._c = time.perf_counter(), time.process_time()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.cpu += time.process_time() - self._c
+        self.wall += time.perf_counter() - self._w
+
+    def row(self, name: str, version: str) -> dict[str, object]:
+        return {"name": name, "version": version, "steps": self.steps,
+                "agent_steps_cpu": self.agent_steps / self.cpu,
+                "agent_steps_wall": self.agent_steps / self.wall,
+                "env_steps_cpu": self.steps / self.cpu}
 
 
-def bench_scenario(n_cars: int) -> Scenario:
-    """A procedural scenario with ``n_cars`` cars and 20 obstacles (seed 0)."""
-    return dsbp_env.procedural_scenario(n_cars, N_OBSTACLES, 0)
+def _pursuit(obs: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """Normalized actions ``(..., 2)``: steer toward the goal bearing, speed 6-10 m/s."""
+    steer = np.clip(2.0 * np.arctan2(obs[..., 8], obs[..., 7]) / 0.6, -1.0, 1.0)
+    speed = rng.uniform(-0.4, 0.0, steer.shape)  # 6..10 m/s of 0..20 m/s
+    return np.stack((steer, speed), axis=-1)
 
 
-def timed(fn: Callable[[], int]) -> tuple[float, float, int]:
-    """(wall seconds, CPU seconds, fn's count)."""
-    w0, c0 = time.perf_counter(), time.process_time()
-    count = fn()
-    return time.perf_counter() - w0, time.process_time() - c0, count
+def dsbp_parallel(steps: int) -> dict[str, object]:
+    """The PettingZoo parallel env (one world); restarts when a car ends (reset untimed)."""
+    import dsbp_env
 
-
-def dsbp_steps(n_cars: int, steps: int) -> dict[str, float]:
-    """Time ``steps`` calls of ``env.step`` with every car live.
-
-    A cheap goal-pursuit policy (steer toward the goal bearing, observation entries 7 and 8,
-    noisy speed) drives; the episode restarts as soon as one car ends. Only ``step`` is
-    timed; ``reset`` is timed separately.
-    """
-    env = dsbp_env.parallel_env(bench_scenario(n_cars), max_steps=10**6)
+    env = dsbp_env.parallel_env(dsbp_env.procedural_scenario(N_CARS, N_OBSTACLES, 0),
+                                action_type="normalized", max_steps=10**6)
     rng = np.random.default_rng(0)
-    n = len(env.possible_agents)
-    clock = {"wall": 0.0, "cpu": 0.0, "reset_cpu": 0.0, "resets": 0, "agent_steps": 0}
     obs, _ = env.reset(seed=0)
-
-    def run(count: int) -> None:
-        nonlocal obs
-        for _ in range(count):
-            if len(env.agents) < n:
-                c0 = time.process_time()
-                obs, _ = env.reset()
-                clock["reset_cpu"] += time.process_time() - c0
-                clock["resets"] += 1
-            o = np.stack([obs[a] for a in env.agents])
-            steer = np.clip(2.0 * np.arctan2(o[:, 8], o[:, 7]), -0.6, 0.6)
-            speed = rng.uniform(6.0, 10.0, n)
-            actions = {a: np.array([steer[i], speed[i]]) for i, a in enumerate(env.agents)}
-            w0, c0 = time.perf_counter(), time.process_time()
+    clock = Clock()
+    for k in range(steps + 200):
+        if k == 200:
+            clock = Clock()  # warm-up done
+        if len(env.agents) < N_CARS:
+            obs, _ = env.reset()
+        acts = _pursuit(np.stack([obs[a] for a in env.agents]), rng)
+        actions = dict(zip(env.agents, acts, strict=True))
+        with clock:
             obs, *_ = env.step(actions)
-            clock["cpu"] += time.process_time() - c0
-            clock["wall"] += time.perf_counter() - w0
-            clock["agent_steps"] += len(obs)
-
-    run(min(200, steps))  # warm-up
-    for key in clock:
-        clock[key] = 0
-    run(steps)
-    return {"cars": n, "steps": steps, "obs_dim": env.observation_space("car_0").shape[0],
-            **clock}
+        clock.steps += 1
+        clock.agent_steps += len(actions)
+    return clock.row("dsbp parallel env (B = 1)", _version("dsbp"))
 
 
-def render_fps(frames: int, lidar: bool) -> tuple[float, float]:
-    """rgb_array frames/s (wall, CPU) at 600x600 of a 4-car scenario."""
-    env = dsbp_env.parallel_env(bench_scenario(4), render_mode="rgb_array", render_lidar=lidar)
+def dsbp_vector(n_worlds: int, steps: int) -> dict[str, object]:
+    """The vector env with ``n_worlds`` worlds; autoresets (next step) are timed."""
+    import dsbp_env
+
+    env = dsbp_env.vector_env(dsbp_env.procedural_scenario(N_CARS, N_OBSTACLES, 0),
+                              num_envs=n_worlds, action_type="normalized", max_steps=10**6)
+    rng = np.random.default_rng(0)
+    obs, _ = env.reset(seed=0)
+    clock = Clock()
+    for k in range(steps + 20):
+        if k == 20:
+            clock = Clock()
+        actions = _pursuit(obs, rng)
+        with clock:
+            obs, _, _, _, infos = env.step(actions)
+        clock.steps += n_worlds
+        clock.agent_steps += int((infos["active"] & ~infos["reset"][:, None]).sum())
+    return clock.row(f"dsbp vector env (B = {n_worlds})", _version("dsbp"))
+
+
+def mpe2_spread(steps: int) -> dict[str, object]:
+    """MPE2 simple_spread_v4, N = 4, continuous actions, pre-sampled."""
+    from mpe2 import simple_spread_v4
+
+    env = simple_spread_v4.parallel_env(N=N_CARS, max_cycles=10**7, continuous_actions=True)
     env.reset(seed=0)
-    env.render()
-    wall, cpu, _ = timed(lambda: sum(env.render() is not None for _ in range(frames)))
-    env.close()
-    return frames / wall, frames / cpu
+    rng = np.random.default_rng(0)
+    pool = [{a: rng.uniform(0.0, 1.0, 5).astype(np.float32) for a in env.possible_agents}
+            for _ in range(64)]
+    clock = Clock()
+    for k in range(steps + 200):
+        if k == 200:
+            clock = Clock()
+        actions = pool[k % 64]
+        with clock:
+            env.step(actions)
+        clock.steps += 1
+        clock.agent_steps += N_CARS
+    return clock.row("MPE2 simple_spread_v4 (N = 4)", _version("mpe2"))
 
 
-def save_frame(path: Path) -> None:
-    """Write one rgb_array frame (4 cars after 15 steps, lidar rays) as PNG, atomically."""
-    import imageio.v3 as iio
+def vmas_navigation(steps: int, n_worlds: int = 1024) -> dict[str, object]:
+    """VMAS navigation on CPU (one thread), 4 agents, 32 lidar rays, pre-sampled actions."""
+    import torch
+    import vmas
 
-    env = dsbp_env.parallel_env(bench_scenario(4), render_mode="rgb_array", render_lidar=True)
-    env.reset(seed=0)
-    for _ in range(15):
-        if env.agents:
-            env.step({})
-    frame = env.render()
-    env.close()
-    with atomic_path(path) as tmp:
-        iio.imwrite(tmp, frame)
-
-
-def mpe_steps(n_agents: int, steps: int) -> tuple[float, float, str] | None:
-    """mpe2 simple_spread with ``n_agents`` agents: (wall, CPU, version), None if missing."""
-    try:
-        from importlib.metadata import version
-
-        from mpe2 import simple_spread_v3
-    except ImportError:
-        return None
-    env = simple_spread_v3.parallel_env(N=n_agents, max_cycles=10**6, continuous_actions=True)
-    env.reset(seed=0)
-    for a in env.possible_agents:
-        env.action_space(a).seed(0)
-
-    def run() -> int:
-        for _ in range(steps):
-            if not env.agents:
-                env.reset()
-            env.step({a: env.action_space(a).sample() for a in env.agents})
-        return steps
-
-    wall, cpu, _ = timed(run)
-    return wall, cpu, version("mpe2")
+    torch.set_num_threads(1)
+    env = vmas.make_env("navigation", num_envs=n_worlds, device="cpu",
+                        continuous_actions=True, seed=0, n_agents=N_CARS,
+                        n_lidar_rays=N_BEAMS)
+    env.reset()
+    gen = torch.Generator().manual_seed(0)
+    pool = [[torch.rand((n_worlds, 2), generator=gen) * 2.0 - 1.0 for _ in range(N_CARS)]
+            for _ in range(16)]
+    clock = Clock()
+    with torch.no_grad():
+        for k in range(steps + 5):
+            if k == 5:
+                clock = Clock()
+            actions = pool[k % 16]
+            with clock:
+                env.step(actions)
+            clock.steps += n_worlds
+            clock.agent_steps += n_worlds * N_CARS
+    return clock.row(f"VMAS navigation CPU ({n_worlds} worlds, {N_BEAMS} rays)",
+                     _version("vmas"))
 
 
-def highway_steps(steps: int) -> tuple[float, float, str] | None:
-    """highway-env highway-fast-v0 (one controlled car): (wall, CPU, version) or None."""
-    try:
-        from importlib.metadata import version
+def highway(steps: int) -> dict[str, object]:
+    """highway-env highway-fast-v0 (one controlled car), pre-sampled discrete actions."""
+    import gymnasium
+    import highway_env  # noqa: F401 - registers the envs
 
-        import gymnasium
-        import highway_env  # noqa: F401
-    except ImportError:
-        return None
     env = gymnasium.make("highway-fast-v0")
     env.reset(seed=0)
-    env.action_space.seed(0)
+    rng = np.random.default_rng(0)
+    pool = rng.integers(0, env.action_space.n, 256).tolist()
+    clock = Clock()
+    for k in range(steps + 20):
+        if k == 20:
+            clock = Clock()
+        with clock:
+            _, _, terminated, truncated, _ = env.step(pool[k % 256])
+        clock.steps += 1
+        clock.agent_steps += 1
+        if terminated or truncated:
+            env.reset()
+    return clock.row("highway-env highway-fast-v0", _version("highway-env"))
 
-    def run() -> int:
-        for _ in range(steps):
-            _, _, terminated, truncated, _ = env.step(env.action_space.sample())
-            if terminated or truncated:
-                env.reset()
-        return steps
 
-    wall, cpu, _ = timed(run)
-    return wall, cpu, version("highway-env")
+def _version(dist: str) -> str:
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version(dist)
+    except PackageNotFoundError:
+        return "?"
+
+
+def _check_peers() -> None:
+    """Fail loudly unless every peer is installed at its pinned version."""
+    missing = [f"{d}=={v} (found {_version(d)})" for d, v in PEER_VERSIONS.items()
+               if _version(d) != v]
+    if missing:
+        raise SystemExit(
+            "benchmarks/env_throughput.py: peer(s) missing or at another version: "
+            + ", ".join(missing) + ". Install: pip install vmas==1.5.2 torch==2.13.0; "
+            "pip install --no-deps mpe2==1.2.0 highway-env==1.12.2")
+
+
+def baseline(python: str, steps: int) -> dict[str, object]:
+    """The parallel env timed in another interpreter (``--worker``), same work."""
+    env = {**os.environ, "PYTHONDONTWRITEBYTECODE": "1"}
+    out = subprocess.run([python, __file__, "--worker", str(steps)], capture_output=True,
+                         text=True, check=False, env=env, cwd=Path(__file__).parent)
+    if out.returncode != 0:
+        raise SystemExit(f"baseline interpreter {python} failed:\n{out.stderr}")
+    row = json.loads(out.stdout.strip().splitlines()[-1])
+    row["name"] = "dsbp parallel env (B = 1), baseline interpreter"
+    return row
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Run the benchmark and print (and optionally write) a Markdown report."""
+    """Run every measurement and print (and optionally write) a Markdown report."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--steps", type=int, default=3000, help="env steps per measurement")
-    parser.add_argument("--frames", type=int, default=300, help="frames for the render test")
+    parser.add_argument("--steps", type=int, default=2000, help="parallel/MPE2/highway steps")
+    parser.add_argument("--batch-steps", type=int, default=100,
+                        help="steps of the batched envs (vector, VMAS)")
+    parser.add_argument("--baseline-python", default=None,
+                        help="an interpreter whose dsbp_env is the version to compare with")
     parser.add_argument("--out", type=Path, default=None, help="also write the report here")
-    parser.add_argument("--frame", type=Path, default=None,
-                        help="also save a 600x600 rgb_array frame (4 cars, lidar rays) as PNG")
+    parser.add_argument("--worker", type=int, default=None, help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
-    if args.steps < 10 or args.frames < 10:
-        parser.error("--steps and --frames must be >= 10")
+    if args.worker is not None:
+        print(json.dumps(dsbp_parallel(args.worker)))
+        return 0
+    if args.steps < 10 or args.batch_steps < 5:
+        parser.error("--steps must be >= 10 and --batch-steps >= 5")
+    _check_peers()
+    from dsbp_env.atomic_io import write_text_atomic
+    from dsbp_env.machine_info import machine_summary
 
-    lines = [f"Machine: {machine_summary()}",
-             f"Small NumPy ufunc call: {numpy_op_latency():.2f} us CPU (contention yardstick)", "",
-             f"dsbp_v0, {N_OBSTACLES} obstacles, 32-beam lidar, rk4 at 0.05 s, "
-             f"{args.steps} timed env.step calls, every car live in every step:", "",
-             "| cars | obs dim | env-steps/s (wall) | env-steps/s (CPU) | agent-steps/s (CPU) "
-             "| reset (CPU) |",
-             "|---|---|---|---|---|---|"]
-    results = {}
-    for n in (2, 4, 8):
-        r = dsbp_steps(n, args.steps)
-        results[n] = r
-        reset_ms = 1e3 * r["reset_cpu"] / max(r["resets"], 1)
-        lines.append(f"| {n} | {r['obs_dim']} | {r['steps'] / r['wall']:,.0f} | "
-                     f"{r['steps'] / r['cpu']:,.0f} | {r['agent_steps'] / r['cpu']:,.0f} | "
-                     f"{reset_ms:.2f} ms |")
+    rows = [dsbp_parallel(args.steps)]
+    if args.baseline_python:
+        rows.append(baseline(args.baseline_python, args.steps))
+    rows += [dsbp_vector(b, args.batch_steps) for b in (64, 256, 1024)]
+    rows += [mpe2_spread(args.steps), vmas_navigation(args.batch_steps),
+             highway(args.steps)]
+    vmas_rate = rows[-2]["agent_steps_cpu"]
+    lines = [f"Machine: {machine_summary()}", "",
+             f"dsbp: {N_CARS} cars, {N_BEAMS} beams, {N_OBSTACLES} obstacles; step only, "
+             "actions prepared outside the timed region, steady state.", "",
+             "| env | version | agent-steps/s (CPU) | agent-steps/s (wall) | env-steps/s (CPU) "
+             "| / VMAS (CPU) |", "|---|---|---|---|---|---|"]
+    for r in rows:
+        lines.append(f"| {r['name']} | {r['version']} | {r['agent_steps_cpu']:,.0f} | "
+                     f"{r['agent_steps_wall']:,.0f} | {r['env_steps_cpu']:,.0f} | "
+                     f"{r['agent_steps_cpu'] / vmas_rate:.2f} |")
         print(lines[-1], flush=True)
-    fw, fc = render_fps(args.frames, lidar=False)
-    lw, lc = render_fps(args.frames, lidar=True)
-    lines += ["", "| rgb_array 600x600, 4 cars | frames/s (wall) | frames/s (CPU) |",
-              "|---|---|---|",
-              f"| cars + trails | {fw:,.0f} | {fc:,.0f} |",
-              f"| cars + trails + lidar rays | {lw:,.0f} | {lc:,.0f} |"]
-    ours = results[4]["steps"] / results[4]["cpu"]
-    lines += ["", "| peer (same number of steps) | version | env-steps/s (wall) | "
-              "env-steps/s (CPU) | dsbp 4 cars / peer (CPU) |", "|---|---|---|---|---|"]
-    peers = [("mpe2 simple_spread_v3, N=4, continuous", mpe_steps(4, args.steps)),
-             ("highway-env highway-fast-v0", highway_steps(args.steps))]
-    for name, res in peers:
-        if res is None:
-            lines.append(f"| {name} | not installed | - | - | - |")
-            continue
-        wall, cpu, ver = res
-        lines.append(f"| {name} | {ver} | {args.steps / wall:,.0f} | {args.steps / cpu:,.0f} | "
-                     f"{ours / (args.steps / cpu):.2f} |")
-    if args.frame is not None:
-        save_frame(args.frame)
-        lines += ["", f"frame: {args.frame}"]
+    if args.baseline_python:
+        ratio = rows[0]["env_steps_cpu"] / rows[1]["env_steps_cpu"]
+        lines += ["", f"dsbp parallel env-steps/s, this version / baseline: {ratio:.2f}x"]
+    big = next(r for r in rows if r["name"] == "dsbp vector env (B = 1024)")
+    mpe = next(r for r in rows if r["name"].startswith("MPE2"))
+    lines += [f"dsbp vector B = 1024 / VMAS: {big['agent_steps_cpu'] / vmas_rate:.2f}x; "
+              f"/ MPE2: {big['agent_steps_cpu'] / mpe['agent_steps_cpu']:.1f}x (agent-steps/s, "
+              "CPU)"]
     report = "\n".join(lines) + "\n"
     print(report)
     if args.out is not None:

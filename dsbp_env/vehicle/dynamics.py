@@ -88,13 +88,20 @@ def bicycle_dynamics(
     """
     x = _check_states(states)
     delta = np.asarray(steer, dtype=np.float64)
-    acc = np.zeros(()) if accel is None else np.asarray(accel, dtype=np.float64)
+    acc = _ZERO if accel is None else np.asarray(accel, dtype=np.float64)
+    n = x.shape[0] if x.ndim == 2 else -1
+    if n >= 0 and delta.shape in ((), (n,)) and acc.shape in ((), (n,)):  # the common case
+        return uniform_rhs(np.ascontiguousarray(x), delta.reshape(-1), acc.reshape(-1),
+                           _param_row(params))
     lead = np.broadcast_shapes(x.shape[:-1], delta.shape, acc.shape)
     flat = np.ascontiguousarray(np.broadcast_to(x, (*lead, STATE_DIM))).reshape(-1, STATE_DIM)
-    n = flat.shape[0]
-    d = np.ascontiguousarray(np.broadcast_to(delta, lead)).reshape(n)
-    a = np.ascontiguousarray(np.broadcast_to(acc, lead)).reshape(n)
+    m = flat.shape[0]
+    d = np.ascontiguousarray(np.broadcast_to(delta, lead)).reshape(m)
+    a = np.ascontiguousarray(np.broadcast_to(acc, lead)).reshape(m)
     return uniform_rhs(flat, d, a, _param_row(params)).reshape(*lead, STATE_DIM)
+
+
+_ZERO = np.zeros(())
 
 
 def steady_state_yaw_rate(vx: float, steer: float, params: VehicleParams = DEFAULT_PARAMS) -> float:

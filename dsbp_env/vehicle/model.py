@@ -111,11 +111,17 @@ def batch_rhs(x: NDArray[np.float64], co: NDArray[np.float64], accel: NDArray[np
 @jit
 def uniform_rhs(x: NDArray[np.float64], steer: NDArray[np.float64],
                 accel: NDArray[np.float64], prm: NDArray[np.float64]) -> NDArray[np.float64]:
-    """``dx/dt`` ``(n, 6)`` of ``n`` cars sharing one parameter row ``prm`` (P,)."""
+    """``dx/dt`` ``(n, 6)`` of ``n`` cars sharing one parameter row ``prm`` (P,);
+    ``steer`` and ``accel`` are ``(n,)`` or ``(1,)`` (one value for every car)."""
     n = x.shape[0]
     out = np.empty((n, 6))
     co = np.empty(N_COEFFS)
+    one_steer = steer.shape[0] == 1
+    one_accel = accel.shape[0] == 1
+    if one_steer:
+        set_coefficients(steer[0], prm, co)
     for i in range(n):
-        set_coefficients(steer[i], prm, co)
-        rhs(x[i], co, accel[i], prm, out[i])
+        if not one_steer:
+            set_coefficients(steer[i], prm, co)
+        rhs(x[i], co, accel[0] if one_accel else accel[i], prm, out[i])
     return out

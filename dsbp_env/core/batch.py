@@ -32,7 +32,13 @@ from dsbp_env.integrators import get_integrator
 from dsbp_env.integrators.explicit import ExplicitRungeKutta
 from dsbp_env.integrators.multistep import AdamsBashforth4
 from dsbp_env.scenarios.scenario import Scenario
-from dsbp_env.vehicle.model import N_PARAMS, batch_coefficients, batch_rhs, param_row
+from dsbp_env.vehicle.model import (
+    N_PARAMS,
+    batch_coefficients,
+    batch_rhs,
+    heading_trig,
+    param_row,
+)
 
 FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
@@ -230,7 +236,8 @@ class BatchWorld:
 
                 def f(x: FloatArray, co: FloatArray = co, acc: FloatArray = acc,
                       prm: FloatArray = prm) -> FloatArray:
-                    return batch_rhs(np.ascontiguousarray(x), co, acc, prm)
+                    x = np.ascontiguousarray(x)
+                    return batch_rhs(x, *heading_trig(x), co, acc, prm)
 
                 self.states[b, live] = self._python_integrators[b].step(
                     f, self.states[b, live], self.h)

@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from dsbp_env.vehicle.model import batch_coefficients, batch_rhs, param_row
+from dsbp_env.vehicle.model import batch_coefficients, batch_rhs, heading_trig, param_row
 from dsbp_env.vehicle.params import VehicleParams
 
 FloatArray = NDArray[np.float64]
@@ -39,5 +39,5 @@ class GroupDynamics:
 
     def __call__(self, x: FloatArray) -> FloatArray:
         """Time derivative of the states ``x`` ``(n, 6)`` under the held inputs."""
-        return batch_rhs(np.ascontiguousarray(x, dtype=np.float64), self._co, self._accel,
-                         self._prm)
+        x = np.ascontiguousarray(x, dtype=np.float64)
+        return batch_rhs(x, *heading_trig(x), self._co, self._accel, self._prm)

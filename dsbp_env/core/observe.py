@@ -29,8 +29,8 @@ def present_corners(b: int, car: FloatArray, states: FloatArray, present: NDArra
     m = 0
     for j in range(states.shape[1]):
         if present[b, j]:
-            x = states[b, j]
-            car_corners(x[0], x[1], x[2], car[b, j, CAR_LENGTH], car[b, j, CAR_WIDTH], out[m])
+            car_corners(states[b, j, 0], states[b, j, 1], states[b, j, 2], car[b, j, CAR_LENGTH],
+                        car[b, j, CAR_WIDTH], out, m)
             m += 1
     return m
 

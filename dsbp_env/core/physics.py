@@ -18,12 +18,14 @@ Array arguments of a batch of ``B`` worlds with ``N`` car slots (see ``BatchWorl
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numpy.typing import NDArray
 
 from dsbp_env.geometry.kernels import car_corners, out_of_bounds, rect_hits_obstacles, rects_overlap
 from dsbp_env.jit import jit
-from dsbp_env.vehicle.model import N_COEFFS, rhs, set_coefficients
+from dsbp_env.vehicle.model import blend_params, coefficients, derivative
 
 FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
@@ -39,51 +41,67 @@ _AB4 = (55.0 / 24.0, -59.0 / 24.0, 37.0 / 24.0, -9.0 / 24.0)
 
 
 @jit
-def _rk_step(x: FloatArray, co: FloatArray, accel: float, prm: FloatArray, h: float,
+def _stage_derivative(xi: FloatArray, accel: float, co: tuple[float, ...],
+                      bp: tuple[float, float, float, float, float], ks: FloatArray, st: int
+                      ) -> None:
+    """``ks[st] = f(xi)`` for one car."""
+    d = derivative(xi[3], xi[4], xi[5], math.cos(xi[2]), math.sin(xi[2]), accel, co, bp)
+    for k in range(6):
+        ks[st, k] = d[k]
+
+
+@jit
+def _rk_step(states: FloatArray, b: int, i: int, co: tuple[float, ...],
+             bp: tuple[float, float, float, float, float], accel: float, h: float,
              rk_a: FloatArray, rk_b: FloatArray, n_stages: int, ks: FloatArray,
              xi: FloatArray) -> None:
-    """One explicit Runge-Kutta step of one car, in place on ``x`` (6,)."""
-    for i in range(n_stages):
+    """One explicit Runge-Kutta step of car ``i`` of world ``b``, in place."""
+    for st in range(n_stages):
         for d in range(6):
-            xi[d] = x[d]
-        for j in range(i):
-            aij = rk_a[i, j]
+            xi[d] = states[b, i, d]
+        for j in range(st):
+            aij = rk_a[st, j]
             if aij != 0.0:
                 ha = h * aij
                 for d in range(6):
                     xi[d] = xi[d] + ha * ks[j, d]
-        rhs(xi, co, accel, prm, ks[i])
-    for i in range(n_stages):
-        bi = rk_b[i]
+        _stage_derivative(xi, accel, co, bp, ks, st)
+    for st in range(n_stages):
+        bi = rk_b[st]
         if bi != 0.0:
             hb = h * bi
             for d in range(6):
-                x[d] = x[d] + hb * ks[i, d]
+                states[b, i, d] = states[b, i, d] + hb * ks[st, d]
 
 
 @jit
-def _ab4_step(x: FloatArray, co: FloatArray, accel: float, prm: FloatArray, h: float,
+def _ab4_step(states: FloatArray, b: int, i: int, co: tuple[float, ...],
+              bp: tuple[float, float, float, float, float], accel: float, h: float,
               hist: FloatArray, n_hist: int, ks: FloatArray, xi: FloatArray) -> None:
-    """One Adams-Bashforth 4 step of one car (RK4 while ``n_hist`` < 4), in place on ``x``;
-    ``hist (4, 6)`` holds f_n ... f_{n-3} of this car (shifted here)."""
+    """One Adams-Bashforth 4 step of car ``i`` of world ``b`` (RK4 while ``n_hist`` < 4),
+    in place; ``hist[b, :, i]`` holds f_n ... f_{n-3} of this car (shifted here)."""
+    for d in range(6):
+        xi[d] = states[b, i, d]
+    _stage_derivative(xi, accel, co, bp, ks, 0)
     for m in range(3, 0, -1):
         for d in range(6):
-            hist[m, d] = hist[m - 1, d]
-    rhs(x, co, accel, prm, hist[0])
+            hist[b, m, i, d] = hist[b, m - 1, i, d]
+    for d in range(6):
+        hist[b, 0, i, d] = ks[0, d]
     if n_hist < 4:  # RK4 start-up step with k1 = f_n
-        for d in range(6):
-            ks[0, d] = hist[0, d]
         for st, c in ((1, 0.5), (2, 0.5), (3, 1.0)):
             for d in range(6):
-                xi[d] = x[d] + (c * h) * ks[st - 1, d]
-            rhs(xi, co, accel, prm, ks[st])
+                xi[d] = states[b, i, d] + (c * h) * ks[st - 1, d]
+            _stage_derivative(xi, accel, co, bp, ks, st)
         for d in range(6):
-            x[d] = x[d] + (h / 6.0) * (ks[0, d] + 2.0 * ks[1, d] + 2.0 * ks[2, d] + ks[3, d])
+            states[b, i, d] = states[b, i, d] + (h / 6.0) * (
+                ks[0, d] + 2.0 * ks[1, d] + 2.0 * ks[2, d] + ks[3, d])
     else:
         w0, w1, w2, w3 = _AB4
         for d in range(6):
-            x[d] = x[d] + h * (w0 * hist[0, d] + w1 * hist[1, d] + w2 * hist[2, d]
-                               + w3 * hist[3, d])
+            states[b, i, d] = states[b, i, d] + h * (
+                w0 * hist[b, 0, i, d] + w1 * hist[b, 1, i, d] + w2 * hist[b, 2, i, d]
+                + w3 * hist[b, 3, i, d])
 
 
 @jit
@@ -96,29 +114,35 @@ def advance_world(b: int, h: float, method: int, rk_a: FloatArray, rk_b: FloatAr
     the accelerations go to ``accel_out (N,)``."""
     n = states.shape[1]
     inv_h = 1.0 / h
-    co = np.empty(N_COEFFS)
     ks = np.empty((max(n_stages, 4), 6))
     xi = np.empty(6)
     n_hist = min(hist_n[b] + 1, 4)
+    prm_b = prm[b]
     for i in range(n):
         if not alive[b, i]:
             continue
-        cp = car[b, i]
-        step = cp[CAR_STEER_STEP]
+        step = car[b, i, CAR_STEER_STEP]
         st = steer[b, i] + min(max(steer_cmd[b, i] - steer[b, i], -step), step)
         steer[b, i] = st
-        acc = min(max((speed_cmd[b, i] - states[b, i, 3]) * inv_h, -cp[CAR_MAX_BRAKE]),
-                  cp[CAR_MAX_ACCEL])
+        acc = min(max((speed_cmd[b, i] - states[b, i, 3]) * inv_h, -car[b, i, CAR_MAX_BRAKE]),
+                  car[b, i, CAR_MAX_ACCEL])
         accel_out[i] = acc
         if not integrate:
             continue
-        set_coefficients(st, prm[b, i], co)
+        co = coefficients(st, prm_b, i)
+        bp = blend_params(prm_b, i)
         if method == METHOD_RK:
-            _rk_step(states[b, i], co, acc, prm[b, i], h, rk_a, rk_b, n_stages, ks, xi)
+            _rk_step(states, b, i, co, bp, acc, h, rk_a, rk_b, n_stages, ks, xi)
         else:
-            _ab4_step(states[b, i], co, acc, prm[b, i], h, hist[b, :, i], n_hist, ks, xi)
+            _ab4_step(states, b, i, co, bp, acc, h, hist, n_hist, ks, xi)
     if method == METHOD_AB4 and integrate:
         hist_n[b] = n_hist
+
+
+@jit
+def _corners_of(b: int, car: FloatArray, states: FloatArray, j: int, cc: FloatArray) -> None:
+    car_corners(states[b, j, 0], states[b, j, 1], states[b, j, 2], car[b, j, CAR_LENGTH],
+                car[b, j, CAR_WIDTH], cc, j)
 
 
 @jit
@@ -138,27 +162,26 @@ def check_world(b: int, k: int, h: float, remain: bool, car: FloatArray, states:
     for j in range(n):
         present[j] = alive[b, j] or (remain and crashed[b, j])
         if present[j]:
-            x = states[b, j]
-            car_corners(x[0], x[1], x[2], car[b, j, CAR_LENGTH], car[b, j, CAR_WIDTH], cc[j])
+            _corners_of(b, car, states, j, cc)
     for i in range(n):
         if not alive[b, i]:
             continue
-        x = states[b, i]
         for j in range(n):
             if j == i or not present[j]:
                 continue
-            dx, dy = x[0] - states[b, j, 0], x[1] - states[b, j, 1]
+            dx, dy = states[b, i, 0] - states[b, j, 0], states[b, i, 1] - states[b, j, 1]
             near = car[b, i, CAR_RADIUS] + car[b, j, CAR_RADIUS]
-            if dx * dx + dy * dy <= near * near and rects_overlap(cc[i], cc[j]):
+            if dx * dx + dy * dy <= near * near and rects_overlap(cc, i, j):
                 other[i] = j
                 break
         if other[i] >= 0:
             kind[i] = VEHICLE
-        elif rect_hits_obstacles(cc[i], pv[b], pn[b], pbox[b], nq[b]):
+        elif rect_hits_obstacles(cc, i, pv, pn, pbox, nq, b):
             kind[i] = OBSTACLE
-        elif out_of_bounds(cc[i], bounds[b]):
+        elif out_of_bounds(cc, i, bounds, b):
             kind[i] = BOUNDARY
-        gx, gy = x[0] - car[b, i, CAR_GOAL_X], x[1] - car[b, i, CAR_GOAL_Y]
+        gx = states[b, i, 0] - car[b, i, CAR_GOAL_X]
+        gy = states[b, i, 1] - car[b, i, CAR_GOAL_Y]
         reached[i] = gx * gx + gy * gy <= car[b, i, CAR_GOAL_R2]
     t = substeps[b] * h + (k + 1) * h
     stopped = False
@@ -218,16 +241,15 @@ def collision_masks(b: int, car: FloatArray, states: FloatArray, present: BoolAr
     n = states.shape[1]
     cc = np.empty((n, 4, 2))
     for j in range(n):
-        x = states[b, j]
-        car_corners(x[0], x[1], x[2], car[b, j, CAR_LENGTH], car[b, j, CAR_WIDTH], cc[j])
+        _corners_of(b, car, states, j, cc)
     hit_obs = np.zeros(n, dtype=np.bool_)
     oob = np.zeros(n, dtype=np.bool_)
     hit_car = np.zeros(n, dtype=np.bool_)
     for i in range(n):
-        hit_obs[i] = rect_hits_obstacles(cc[i], pv[b], pn[b], pbox[b], nq[b])
-        oob[i] = out_of_bounds(cc[i], bounds[b])
+        hit_obs[i] = rect_hits_obstacles(cc, i, pv, pn, pbox, nq, b)
+        oob[i] = out_of_bounds(cc, i, bounds, b)
         for j in range(n):
-            if j != i and present[j] and rects_overlap(cc[i], cc[j]):
+            if j != i and present[j] and rects_overlap(cc, i, j):
                 hit_car[i] = True
                 break
     return hit_obs, oob, hit_car

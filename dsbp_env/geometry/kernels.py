@@ -29,47 +29,48 @@ TINY = 1e-150
 
 @jit
 def car_corners(x: float, y: float, theta: float, length: float, width: float,
-                out: FloatArray) -> None:
-    """Corners ``out (4, 2)`` of a footprint, counter-clockwise from rear-right."""
+                out: FloatArray, j: int) -> None:
+    """Corners ``out[j] (4, 2)`` of a footprint, counter-clockwise from rear-right."""
     c, s = math.cos(theta), math.sin(theta)
     hl, hw = 0.5 * length, 0.5 * width
     lx = (-hl, hl, hl, -hl)
     ly = (-hw, -hw, hw, hw)
     for k in range(4):
-        out[k, 0] = lx[k] * c + ly[k] * (-s) + x
-        out[k, 1] = lx[k] * s + ly[k] * c + y
+        out[j, k, 0] = lx[k] * c + ly[k] * (-s) + x
+        out[j, k, 1] = lx[k] * s + ly[k] * c + y
 
 
 @jit
-def out_of_bounds(r: FloatArray, bounds: FloatArray) -> bool:
-    """Whether a rectangle ``r (4, 2)`` touches or leaves the bounds."""
+def out_of_bounds(cc: FloatArray, i: int, bounds: FloatArray, b: int) -> bool:
+    """Whether rectangle ``cc[i] (4, 2)`` touches or leaves world ``b``'s bounds."""
     for k in range(4):
-        if not (bounds[0] < r[k, 0] < bounds[2] and bounds[1] < r[k, 1] < bounds[3]):
+        if not (bounds[b, 0] < cc[i, k, 0] < bounds[b, 2]
+                and bounds[b, 1] < cc[i, k, 1] < bounds[b, 3]):
             return True
     return False
 
 
 @jit
-def rect_hits_piece(r: FloatArray, v: FloatArray, nv: int) -> bool:
-    """Exact rectangle ``r (4, 2)`` vs convex CCW piece ``v[:nv]`` test (contact is a hit)."""
-    for i in range(4):  # all piece vertices strictly outside a rectangle edge?
-        j = (i + 1) % 4
-        ex, ey = r[j, 0] - r[i, 0], r[j, 1] - r[i, 1]
-        c = ey * r[i, 0] - ex * r[i, 1]
+def rect_hits_piece(cc: FloatArray, i: int, pv: FloatArray, b: int, q: int, nv: int) -> bool:
+    """Exact rectangle ``cc[i]`` vs convex CCW piece ``pv[b, q, :nv]`` (contact is a hit)."""
+    for e in range(4):  # all piece vertices strictly outside a rectangle edge?
+        e1 = (e + 1) % 4
+        ex, ey = cc[i, e1, 0] - cc[i, e, 0], cc[i, e1, 1] - cc[i, e, 1]
+        c = ey * cc[i, e, 0] - ex * cc[i, e, 1]
         separated = True
         for m in range(nv):
-            if ex * v[m, 1] + ey * (-v[m, 0]) + c >= 0.0:
+            if ex * pv[b, q, m, 1] + ey * (-pv[b, q, m, 0]) + c >= 0.0:
                 separated = False
                 break
         if separated:
             return False
     for m in range(nv):  # all rectangle corners strictly outside a piece edge?
         m1 = (m + 1) % nv
-        vx, vy = v[m1, 0] - v[m, 0], v[m1, 1] - v[m, 1]
-        c = vy * v[m, 0] - vx * v[m, 1]
+        vx, vy = pv[b, q, m1, 0] - pv[b, q, m, 0], pv[b, q, m1, 1] - pv[b, q, m, 1]
+        c = vy * pv[b, q, m, 0] - vx * pv[b, q, m, 1]
         separated = True
-        for i in range(4):
-            if r[i, 0] * (-vy) + r[i, 1] * vx + c >= 0.0:
+        for k in range(4):
+            if cc[i, k, 0] * (-vy) + cc[i, k, 1] * vx + c >= 0.0:
                 separated = False
                 break
         if separated:
@@ -78,32 +79,32 @@ def rect_hits_piece(r: FloatArray, v: FloatArray, nv: int) -> bool:
 
 
 @jit
-def rect_hits_obstacles(r: FloatArray, pv: FloatArray, pn: NDArray[np.int64],
-                        pbox: FloatArray, nq: int) -> bool:
-    """Whether a rectangle ``r (4, 2)`` touches any convex piece of the world."""
-    x0 = min(r[0, 0], r[1, 0], r[2, 0], r[3, 0])
-    x1 = max(r[0, 0], r[1, 0], r[2, 0], r[3, 0])
-    y0 = min(r[0, 1], r[1, 1], r[2, 1], r[3, 1])
-    y1 = max(r[0, 1], r[1, 1], r[2, 1], r[3, 1])
-    for q in range(nq):
-        if x0 <= pbox[q, 2] and y0 <= pbox[q, 3] and x1 >= pbox[q, 0] and y1 >= pbox[q, 1]:
-            if rect_hits_piece(r, pv[q], pn[q]):
-                return True
+def rect_hits_obstacles(cc: FloatArray, i: int, pv: FloatArray, pn: NDArray[np.int64],
+                        pbox: FloatArray, nq: NDArray[np.int64], b: int) -> bool:
+    """Whether rectangle ``cc[i]`` touches any convex piece of world ``b``."""
+    x0 = min(cc[i, 0, 0], cc[i, 1, 0], cc[i, 2, 0], cc[i, 3, 0])
+    x1 = max(cc[i, 0, 0], cc[i, 1, 0], cc[i, 2, 0], cc[i, 3, 0])
+    y0 = min(cc[i, 0, 1], cc[i, 1, 1], cc[i, 2, 1], cc[i, 3, 1])
+    y1 = max(cc[i, 0, 1], cc[i, 1, 1], cc[i, 2, 1], cc[i, 3, 1])
+    for q in range(nq[b]):
+        if (x0 <= pbox[b, q, 2] and y0 <= pbox[b, q, 3] and x1 >= pbox[b, q, 0]
+                and y1 >= pbox[b, q, 1] and rect_hits_piece(cc, i, pv, b, q, pn[b, q])):
+            return True
     return False
 
 
 @jit
-def rects_overlap(a: FloatArray, b: FloatArray) -> bool:
-    """Exact overlap of two rectangles ``(4, 2)`` by separating axes (contact overlaps)."""
-    for axis_of in range(2):
-        r = a if axis_of == 0 else b
+def rects_overlap(cc: FloatArray, i: int, j: int) -> bool:
+    """Exact overlap of rectangles ``cc[i]`` and ``cc[j]`` by separating axes (contact
+    overlaps)."""
+    for r in (i, j):
         for e in range(2):
-            ax, ay = r[e + 1, 0] - r[e, 0], r[e + 1, 1] - r[e, 1]
-            lo_a = hi_a = a[0, 0] * ax + a[0, 1] * ay
-            lo_b = hi_b = b[0, 0] * ax + b[0, 1] * ay
+            ax, ay = cc[r, e + 1, 0] - cc[r, e, 0], cc[r, e + 1, 1] - cc[r, e, 1]
+            lo_a = hi_a = cc[i, 0, 0] * ax + cc[i, 0, 1] * ay
+            lo_b = hi_b = cc[j, 0, 0] * ax + cc[j, 0, 1] * ay
             for k in range(1, 4):
-                pa = a[k, 0] * ax + a[k, 1] * ay
-                pb = b[k, 0] * ax + b[k, 1] * ay
+                pa = cc[i, k, 0] * ax + cc[i, k, 1] * ay
+                pb = cc[j, k, 0] * ax + cc[j, k, 1] * ay
                 lo_a, hi_a = min(lo_a, pa), max(hi_a, pa)
                 lo_b, hi_b = min(lo_b, pb), max(hi_b, pb)
             if hi_a < lo_b or hi_b < lo_a:

@@ -41,7 +41,7 @@ from functools import lru_cache
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from dsbp_env.vehicle.model import param_row, uniform_rhs
+from dsbp_env.vehicle.model import heading_trig, param_row, uniform_rhs
 from dsbp_env.vehicle.params import DEFAULT_PARAMS, VehicleParams
 
 STATE_DIM = 6
@@ -68,7 +68,7 @@ def dynamic_weight(vx: NDArray[np.float64], params: VehicleParams) -> NDArray[np
 
 @lru_cache(maxsize=64)
 def _param_row(params: VehicleParams) -> NDArray[np.float64]:
-    row = param_row(params)
+    row = param_row(params)[None]  # (1, P)
     row.setflags(write=False)
     return row
 
@@ -91,14 +91,16 @@ def bicycle_dynamics(
     acc = _ZERO if accel is None else np.asarray(accel, dtype=np.float64)
     n = x.shape[0] if x.ndim == 2 else -1
     if n >= 0 and delta.shape in ((), (n,)) and acc.shape in ((), (n,)):  # the common case
-        return uniform_rhs(np.ascontiguousarray(x), delta.reshape(-1), acc.reshape(-1),
+        xc = np.ascontiguousarray(x)
+        return uniform_rhs(xc, *heading_trig(xc), delta.reshape(-1), acc.reshape(-1),
                            _param_row(params))
     lead = np.broadcast_shapes(x.shape[:-1], delta.shape, acc.shape)
     flat = np.ascontiguousarray(np.broadcast_to(x, (*lead, STATE_DIM))).reshape(-1, STATE_DIM)
     m = flat.shape[0]
     d = np.ascontiguousarray(np.broadcast_to(delta, lead)).reshape(m)
     a = np.ascontiguousarray(np.broadcast_to(acc, lead)).reshape(m)
-    return uniform_rhs(flat, d, a, _param_row(params)).reshape(*lead, STATE_DIM)
+    return uniform_rhs(flat, *heading_trig(flat), d, a, _param_row(params)).reshape(
+        *lead, STATE_DIM)
 
 
 _ZERO = np.zeros(())

@@ -5,11 +5,14 @@ the planners' propagator and the integrator study) evaluates these numba kernels
 equations are those of ``dsbp_env.vehicle.dynamics`` (its docstring is the specification).
 
 Per car the steer angle ``delta`` and the acceleration are held over a substep, so everything
-that depends only on ``delta`` is folded once into a coefficient row (``set_coefficients``):
+that depends only on ``delta`` is folded once into a coefficient tuple (``coefficients``):
 the lateral dynamics read ``d(v_y, r)/dt = A (v_y, r) / v + b - (v_x r, 0)`` with ``A = (a11,
 a12; a21, a22)`` and ``b = (b1, b2)``, plus the kinematic curvature ``tan(delta) / L``.
 Above ``kinematic_speed_high`` the evaluation is exactly the dynamic bicycle; below it, the
 kinematic right-hand side is blended in with the smoothstep weight.
+
+The kernels take and return scalars and tuples (no array views in the per-car loops, which
+would cost a reference count each); ``derivative`` is the one place the equations are written.
 """
 
 from __future__ import annotations
@@ -42,48 +45,48 @@ def param_row(params: VehicleParams) -> NDArray[np.float64]:
 
 
 @jit
-def set_coefficients(steer: float, prm: NDArray[np.float64], co: NDArray[np.float64]) -> None:
-    """Fill ``co`` (``N_COEFFS``,) with the held-steer coefficients of one car."""
-    m, iz, lf, lr, cr = prm[P_MASS], prm[P_IZ], prm[P_LF], prm[P_LR], prm[P_CR]
-    cfc = prm[P_CF] * math.cos(steer)  # C_af cos(delta)
-    co[C_A11] = cfc * (-1.0 / m) - cr / m
-    co[C_A12] = cfc * (-lf / m) + cr * lr / m
-    co[C_A21] = cfc * (-lf / iz) + cr * lr / iz
-    co[C_A22] = cfc * (-lf * lf / iz) - cr * lr * lr / iz
+def coefficients(steer: float, prm: NDArray[np.float64], p: int) -> tuple[float, ...]:
+    """The held-steer coefficients (``C_*`` order) of the car with parameter row ``prm[p]``."""
+    m, iz, lf, lr, cr = prm[p, P_MASS], prm[p, P_IZ], prm[p, P_LF], prm[p, P_LR], prm[p, P_CR]
+    cfc = prm[p, P_CF] * math.cos(steer)  # C_af cos(delta)
     cfd = cfc * steer
-    co[C_B1] = cfd * (1.0 / m)
-    co[C_B2] = cfd * (lf / iz)
-    co[C_CURV] = math.tan(steer) * prm[P_INV_L]
+    return (cfc * (-1.0 / m) - cr / m,
+            cfc * (-lf / m) + cr * lr / m,
+            cfc * (-lf / iz) + cr * lr / iz,
+            cfc * (-lf * lf / iz) - cr * lr * lr / iz,
+            cfd * (1.0 / m),
+            cfd * (lf / iz),
+            math.tan(steer) * prm[p, P_INV_L])
 
 
 @jit
-def rhs(x: NDArray[np.float64], co: NDArray[np.float64], accel: float,
-        prm: NDArray[np.float64], out: NDArray[np.float64]) -> None:
-    """``out = dx/dt`` (6,) of one car's state ``x`` (6,) under held coefficients ``co``."""
-    theta, vx, vy, r = x[2], x[3], x[4], x[5]
-    lo, hi = prm[P_LO], prm[P_HI]
+def blend_params(prm: NDArray[np.float64], p: int) -> tuple[float, float, float, float, float]:
+    """``(kinematic_speed_low, kinematic_speed_high, 1 / span, 1 / tau, L_r)`` of row ``p``."""
+    return (prm[p, P_LO], prm[p, P_HI], prm[p, P_INV_SPAN], prm[p, P_INV_TAU], prm[p, P_LR])
+
+
+@jit
+def derivative(vx: float, vy: float, r: float, c: float, s: float, accel: float,
+               co: tuple[float, ...], bp: tuple[float, float, float, float, float]
+               ) -> tuple[float, float, float, float, float, float]:
+    """``dx/dt`` of one car: speeds ``vx, vy`` [m/s], yaw rate ``r``, heading ``cos``/``sin``,
+    acceleration, held-steer coefficients ``co`` and ``bp = blend_params(...)``."""
+    lo, hi, inv_span, inv_tau, lr = bp
     dynamic_only = vx >= hi
     inv_v = 1.0 / vx if dynamic_only else 1.0 / max(vx, lo)
     dvy = (co[C_A11] * vy + co[C_A12] * r) * inv_v + co[C_B1] - vx * r
     dr = (co[C_A21] * vy + co[C_A22] * r) * inv_v + co[C_B2]
     if not dynamic_only:
-        u = min(max((vx - lo) * prm[P_INV_SPAN], 0.0), 1.0)
+        u = min(max((vx - lo) * inv_span, 0.0), 1.0)
         w = u * u * (3.0 - 2.0 * u)
         curv = co[C_CURV]
         curv_a = curv * accel
         r_kin = vx * curv
-        inv_tau = prm[P_INV_TAU]
         dr_kin = (r_kin - r) * inv_tau + curv_a
-        dvy_kin = (prm[P_LR] * r_kin - vy) * inv_tau + prm[P_LR] * curv_a
+        dvy_kin = (lr * r_kin - vy) * inv_tau + lr * curv_a
         dvy = w * dvy + (1.0 - w) * dvy_kin
         dr = w * dr + (1.0 - w) * dr_kin
-    c, s = math.cos(theta), math.sin(theta)
-    out[0] = vx * c - vy * s
-    out[1] = vx * s + vy * c
-    out[2] = r
-    out[3] = accel
-    out[4] = dvy
-    out[5] = dr
+    return (vx * c - vy * s, vx * s + vy * c, r, accel, dvy, dr)
 
 
 @jit
@@ -93,35 +96,52 @@ def batch_coefficients(steer: NDArray[np.float64], prm: NDArray[np.float64]
     n = steer.shape[0]
     co = np.empty((n, N_COEFFS))
     for i in range(n):
-        set_coefficients(steer[i], prm[i], co[i])
+        row = coefficients(steer[i], prm, i)
+        for k in range(N_COEFFS):
+            co[i, k] = row[k]
     return co
 
 
 @jit
-def batch_rhs(x: NDArray[np.float64], co: NDArray[np.float64], accel: NDArray[np.float64],
-              prm: NDArray[np.float64]) -> NDArray[np.float64]:
-    """``dx/dt`` ``(n, 6)`` of states ``x (n, 6)`` (coefficients ``co``, accelerations)."""
+def batch_rhs(x: NDArray[np.float64], cos_th: NDArray[np.float64],
+              sin_th: NDArray[np.float64], co: NDArray[np.float64],
+              accel: NDArray[np.float64], prm: NDArray[np.float64]) -> NDArray[np.float64]:
+    """``dx/dt`` ``(n, 6)`` of states ``x (n, 6)`` (heading trig ``(n,)``, coefficient rows
+    ``co``, accelerations ``(n,)``, parameter rows ``prm (n, P)``)."""
     n = x.shape[0]
     out = np.empty((n, 6))
     for i in range(n):
-        rhs(x[i], co[i], accel[i], prm[i], out[i])
+        ci = (co[i, 0], co[i, 1], co[i, 2], co[i, 3], co[i, 4], co[i, 5], co[i, 6])
+        d = derivative(x[i, 3], x[i, 4], x[i, 5], cos_th[i], sin_th[i], accel[i], ci,
+                       blend_params(prm, i))
+        for k in range(6):
+            out[i, k] = d[k]
     return out
 
 
 @jit
-def uniform_rhs(x: NDArray[np.float64], steer: NDArray[np.float64],
+def uniform_rhs(x: NDArray[np.float64], cos_th: NDArray[np.float64],
+                sin_th: NDArray[np.float64], steer: NDArray[np.float64],
                 accel: NDArray[np.float64], prm: NDArray[np.float64]) -> NDArray[np.float64]:
-    """``dx/dt`` ``(n, 6)`` of ``n`` cars sharing one parameter row ``prm`` (P,);
+    """``dx/dt`` ``(n, 6)`` of ``n`` cars sharing one parameter row ``prm (1, P)``;
     ``steer`` and ``accel`` are ``(n,)`` or ``(1,)`` (one value for every car)."""
     n = x.shape[0]
     out = np.empty((n, 6))
-    co = np.empty(N_COEFFS)
     one_steer = steer.shape[0] == 1
     one_accel = accel.shape[0] == 1
-    if one_steer:
-        set_coefficients(steer[0], prm, co)
+    bp = blend_params(prm, 0)
+    co = coefficients(steer[0], prm, 0)
     for i in range(n):
         if not one_steer:
-            set_coefficients(steer[i], prm, co)
-        rhs(x[i], co, accel[0] if one_accel else accel[i], prm, out[i])
+            co = coefficients(steer[i], prm, 0)
+        d = derivative(x[i, 3], x[i, 4], x[i, 5], cos_th[i], sin_th[i],
+                       accel[0] if one_accel else accel[i], co, bp)
+        for k in range(6):
+            out[i, k] = d[k]
     return out
+
+
+def heading_trig(x: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """``cos``, ``sin`` ``(n,)`` of the headings of states ``x (n, 6)`` (NumPy, vectorised)."""
+    theta = x[:, 2]
+    return np.cos(theta), np.sin(theta)

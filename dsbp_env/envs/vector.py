@@ -50,9 +50,9 @@ FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
 
 AUTORESET_MODES: tuple[str, ...] = ("next_step", "same_step")
-INFO_KEYS: tuple[str, ...] = (
+VECTOR_INFO_KEYS: tuple[str, ...] = (
     "alive", "active", "collision", "collided_with", "goal_reached", "distance_to_goal",
-    *(f"reward_{t}" for t in REWARD_TERMS),
+    *(f"reward_{t}" for t in REWARD_TERMS), "reset",
 )
 
 
@@ -85,7 +85,8 @@ class DSBPVectorEnv:
     step), or world ``b`` was reset in this call (then the row is the reset's). Other rows are
     zero (black death): observation 0, reward 0, not terminated, not truncated.
 
-    ``infos`` (every entry an array; the keys are ``INFO_KEYS`` plus ``"reset"``):
+    ``infos`` (every entry an array; the keys are ``VECTOR_INFO_KEYS``, the parallel env's
+    ``dsbp_env.INFO_KEYS`` plus ``alive``, ``active`` and ``reset``):
 
     | key                 | shape  | dtype   | meaning                                        |
     |---------------------|--------|---------|------------------------------------------------|

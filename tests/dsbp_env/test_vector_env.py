@@ -148,3 +148,17 @@ def test_render_a_chosen_world():
     assert f0.shape == f1.shape and f0.dtype == np.uint8 and (f0 != f1).any()
     with pytest.raises(ValueError, match="world"):
         venv.render(world=2)
+
+
+def test_vector_env_pickles_mid_episode_and_continues_identically():
+    import pickle
+
+    venv = dsbp_env.vector_env("procedural", num_envs=3, n_vehicles=2, n_obstacles=4)
+    venv.reset(seed=1)
+    actions = np.zeros((3, 2, 2))
+    venv.step(actions)
+    copy = pickle.loads(pickle.dumps(venv))
+    for _ in range(5):
+        a, b = venv.step(actions), copy.step(actions)
+        assert a[0].tobytes() == b[0].tobytes() and (a[1] == b[1]).all()
+    assert sorted(a[4]) == sorted(dsbp_env.envs.vector.VECTOR_INFO_KEYS)

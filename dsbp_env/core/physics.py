@@ -1,13 +1,21 @@
 """Compiled substep loop of the batched core: actuators, integrator, exact checks, events.
 
 ``step_worlds`` advances every active world of a batch by ``n_sub`` substeps of ``h``; per
-substep and world: the steer-rate limit and the speed controller (``dsbp_env.core.actuators``
-semantics), one integrator step of every alive car (explicit Runge-Kutta from a Butcher
-tableau, or Adams-Bashforth 4 with a per-world history), then the exact checks of every alive
-car against the obstacle pieces, the bounds, the other present cars (alive ones and wrecks
-under ``wreck_policy="remain"``, at their substep-start status) and its goal disc. Precedence:
+substep and world: the actuators, one integrator step of every alive car (explicit
+Runge-Kutta from a Butcher tableau, or Adams-Bashforth 4 with a per-world history), then the
+exact checks of every alive car against the obstacle pieces, the bounds, the other present
+cars (alive ones and wrecks under ``wreck_policy="remain"``, at their substep-start status)
+and its goal disc. Precedence:
 vehicle (lowest-index other car) > obstacle > boundary; a crash in the substep that reaches
 the goal counts as a crash. A car that stops being alive freezes at that substep.
+
+Actuators, per substep of length ``h``:
+
+* steering: the steer angle ``delta`` moves toward the commanded angle by at most
+  ``max_steer_rate * h`` and is held over the substep;
+* speed: a dead-beat controller picks the acceleration that would reach the commanded speed
+  within the substep, clipped to ``[-max_brake, max_accel]``, held over the substep (so
+  ``v_x`` approaches the command at the actuator limit and never overshoots it).
 
 Array arguments of a batch of ``B`` worlds with ``N`` car slots (see ``BatchWorld``):
 ``prm (B, N, N_PARAMS)`` model parameters, ``car (B, N, N_CAR)`` the other per-car constants

@@ -6,7 +6,7 @@ world), i.e. the same compiled code as ``dsbp_env.vector_env``:
 * states ``(N, 6)`` ordered ``(X, Y, theta, v_x, v_y, r)`` (see ``dsbp_env.vehicle.dynamics``),
   steer actuator states ``(N,)`` and the held commands;
 * per substep: actuators (steer-rate limit, speed control toward the command under
-  ``max_accel`` / ``max_brake``, see ``dsbp_env.core.actuators``), one step of the chosen
+  ``max_accel`` / ``max_brake``, see ``dsbp_env.core.physics``), one step of the chosen
   integrator, then exact collision checks (car vs obstacle polygons through their convex
   pieces, car vs bounds, car vs car, by separating axes) and goal checks;
 * status masks: ``alive`` (still driving), ``finished`` (reached its goal disc: it LEAVES the

@@ -6,28 +6,14 @@ import numpy as np
 import pytest
 
 import dsbp_env
-from dsbp_env.envs.rewards import REWARD_TERMS
 from dsbp_env.scenarios.io import save_scenario
 from dsbp_env.scenarios.procedural import procedural_scenario
 
-COLLISIONS = (None, "obstacle", "vehicle", "boundary")
-
 
 def _info_row(info: dict) -> dict:
-    """A parallel-env info as the vector env's numeric row."""
-    other = info["collided_with"]
-    row = {
-        "collision": info["collision"] if isinstance(info["collision"], int | np.integer)
-        else COLLISIONS.index(info["collision"]),
-        "collided_with": -1 if other is None else (
-            other if isinstance(other, int | np.integer) else int(other[4:])),
-        "goal_reached": bool(info["goal_reached"]),
-        "distance_to_goal": info["distance_to_goal"],
-    }
-    terms = info.get("reward_terms")
-    for t in REWARD_TERMS:
-        row[f"reward_{t}"] = terms[t] if terms is not None else info[f"reward_{t}"]
-    return row
+    """A parallel-env info (numeric, ``dsbp_env.INFO_KEYS``) as the vector env's row."""
+    assert tuple(info) == dsbp_env.INFO_KEYS
+    return info
 
 
 def _assert_world_matches(b, obs, out, par_obs, par_out, agents):

@@ -244,8 +244,8 @@ def main(argv: list[str] | None = None) -> int:
     lines = [f"Machine: {machine_summary()}", "",
              f"dsbp: {N_CARS} cars, {N_BEAMS} beams, {N_OBSTACLES} obstacles; step only, "
              "actions prepared outside the timed region, steady state.", "",
-             "| env | version | agent-steps/s (CPU) | agent-steps/s (wall) | env-steps/s (CPU) "
-             "| / VMAS (CPU) |", "|---|---|---|---|---|---|"]
+             "| env | version | agent-steps/s (CPU) | agent-steps/s (wall) | world-steps/s (CPU) "
+             "| agent-steps / VMAS (CPU) |", "|---|---|---|---|---|---|"]
     for r in rows:
         lines.append(f"| {r['name']} | {r['version']} | {r['agent_steps_cpu']:,.0f} | "
                      f"{r['agent_steps_wall']:,.0f} | {r['env_steps_cpu']:,.0f} | "

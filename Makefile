@@ -51,7 +51,8 @@ lint: $(STAMP_TEST)
 # their dependencies (the rest of what they need is in the bench extra).
 $(STAMP_BENCH): $(STAMP_TEST)
 	$(BIN)/pip install --quiet -e ".[bench,dev,rl,video]" "$(TORCH_PIN)"
-	$(BIN)/pip install --quiet --no-deps "mpe2>=1.1" "highway-env>=1.12"
+	$(BIN)/pip install --quiet --no-deps "mpe2==1.2.0" "highway-env==1.12.2"
+	$(BIN)/pip install --quiet "vmas==1.5.2" "$(TORCH_PIN)"
 	touch $@
 
 install-bench: $(STAMP_BENCH)

@@ -74,6 +74,14 @@ def test_builtin_scenario_worlds_equal_seeded_parallel_envs():
     assert episodes >= 3  # full episodes and autoresets were compared
 
 
+@pytest.mark.parametrize("integrator", ["ab4", "trapezoidal", "euler"])
+def test_every_kind_of_integrator_gives_the_same_worlds(integrator):
+    # ab4 keeps a per-world history; the implicit methods run their Newton loop per world
+    episodes = _run_equivalence("intersection", 2, 40, action_type="normalized", max_steps=15,
+                                integrator=integrator)
+    assert episodes >= 2
+
+
 def test_json_file_scenario_worlds_equal_seeded_parallel_envs(tmp_path):
     path = tmp_path / "map.json"
     save_scenario(procedural_scenario(3, 6, seed=4), path)

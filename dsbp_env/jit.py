@@ -5,21 +5,71 @@ Compiled functions are cached on disk (numba's cache: ``NUMBA_CACHE_DIR`` if set
 does not recompile. If the cache cannot be written (``NUMBA_CACHE_DIR`` unwritable, or a
 read-only install with no writable fallback), the functions are compiled in memory at first
 use instead, and one ``RuntimeWarning`` says so.
+
+Numba stamps a cached function with its own source file only, so a kernel whose callee in
+another file changed would load stale machine code. The dsbp kernels are therefore stamped
+with a digest of EVERY dsbp_env source file that defines kernels (``_kernel_sources_digest``):
+editing any of them recompiles them all. Other packages' numba functions are unaffected.
 """
 
 from __future__ import annotations
 
 import functools
+import hashlib
 import os
 import tempfile
 import warnings
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any, TypeVar
 
 import numba
+from numba.core import caching
 
 F = TypeVar("F", bound=Callable[..., Any])
 _warned = False
+
+
+_PACKAGE = Path(__file__).resolve().parent
+_MARK = b"from dsbp_env.jit import jit"
+
+
+@functools.cache
+def _kernel_sources_digest() -> str:
+    """SHA-256 of the dsbp_env source files that define compiled kernels."""
+    digest = hashlib.sha256()
+    for path in sorted(_PACKAGE.rglob("*.py")):
+        data = path.read_bytes()
+        if _MARK in data:
+            digest.update(path.relative_to(_PACKAGE).as_posix().encode() + b"\0" + data)
+    return digest.hexdigest()
+
+
+def _dsbp_locator(base: type) -> type:
+    """``base`` (a numba cache locator) restricted to dsbp_env functions, with a stamp that
+    covers every kernel source file."""
+
+    def from_function(cls: type, py_func: Callable[..., Any], py_file: str) -> Any:
+        if not py_func.__module__.startswith("dsbp_env."):
+            return None
+        return base.from_function.__func__(cls, py_func, py_file)  # type: ignore[attr-defined]
+
+    def get_source_stamp(self: Any) -> Any:
+        return (base.get_source_stamp(self), _kernel_sources_digest())
+
+    return type(f"Dsbp{base.__name__}", (base,), {
+        "from_function": classmethod(from_function), "get_source_stamp": get_source_stamp})
+
+
+def _install_locators() -> None:
+    impl = caching.CacheImpl
+    if not getattr(impl, "_dsbp_locators", False):
+        impl._locator_classes = [_dsbp_locator(b) for b in impl._locator_classes] + list(
+            impl._locator_classes)
+        impl._dsbp_locators = True
+
+
+_install_locators()
 
 
 @functools.cache

@@ -20,3 +20,20 @@ def test_unwritable_cache_dir_falls_back_to_in_memory_with_one_message(tmp_path)
     assert out.stderr.count("compiling in memory") == 1
     assert "NUMBA_CACHE_DIR" in out.stderr
     assert not (blocker / "cache").exists()
+
+
+def test_kernels_are_stamped_with_every_kernel_source():
+    # numba stamps a cache entry with the function's own file only; ours add a digest of every
+    # dsbp_env file that defines kernels, so an edited callee in another file recompiles its
+    # callers instead of loading stale code.
+    from dsbp_env import jit
+    from dsbp_env.core.physics import step_worlds
+    from dsbp_env.vehicle.model import derivative
+
+    locator = step_worlds._cache._impl.locator
+    assert type(locator).__name__.startswith("Dsbp")
+    stamp = locator.get_source_stamp()
+    assert stamp[1] == jit._kernel_sources_digest()
+    kernel_files = {p.name for p in jit._PACKAGE.rglob("*.py") if jit._MARK in p.read_bytes()}
+    assert {"physics.py", "kernels.py", "model.py", "observe.py"} <= kernel_files
+    assert derivative._cache._impl.locator.get_source_stamp()[1] == stamp[1]

@@ -13,6 +13,9 @@ Peers (pinned versions, each must be installed or the script fails):
   (``vmas==1.5.2``, ``torch==2.13.0``);
 * highway-env ``highway-fast-v0`` (``highway-env==1.12.2``), one controlled car.
 
+``render_fps`` (rgb_array frames/s in steady state) is kept for the harness test; the render
+figures are ``benchmarks/render_throughput.py``'s.
+
 With ``--baseline-python PY`` the dsbp parallel env is also timed on the same work in another
 interpreter (e.g. the venv of a git worktree of an older version), for the speed-up ratio.
 Figures are process CPU time (the one-core cost; wall time is printed too).
@@ -30,6 +33,7 @@ import subprocess
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
 os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")
 os.environ.setdefault("SDL_VIDEODRIVER", "dummy")
@@ -37,7 +41,11 @@ os.environ.setdefault("SDL_VIDEODRIVER", "dummy")
 import numpy as np
 
 N_CARS, N_OBSTACLES, N_BEAMS = 4, 20, 32
-PEER_VERSIONS = {"mpe2": "1.2.0", "vmas": "1.5.2", "highway-env": "1.12.2"}
+MPE2_VERSION = "1.2.0"  # the peer versions the README quotes (pinned in the Makefile)
+VMAS_VERSION = "1.5.2"
+HIGHWAY_ENV_VERSION = "1.12.2"
+PEERS = (("mpe2", "mpe2", MPE2_VERSION), ("vmas", "vmas", VMAS_VERSION),
+         ("highway_env", "highway-env", HIGHWAY_ENV_VERSION))
 
 
 class Clock:
@@ -191,15 +199,45 @@ def _version(dist: str) -> str:
         return "?"
 
 
-def _check_peers() -> None:
-    """Fail loudly unless every peer is installed at its pinned version."""
-    missing = [f"{d}=={v} (found {_version(d)})" for d, v in PEER_VERSIONS.items()
-               if _version(d) != v]
-    if missing:
-        raise SystemExit(
-            "benchmarks/env_throughput.py: peer(s) missing or at another version: "
-            + ", ".join(missing) + ". Install: pip install vmas==1.5.2 torch==2.13.0; "
-            "pip install --no-deps mpe2==1.2.0 highway-env==1.12.2")
+def require_peer(module: str, dist: str, pinned: str) -> Any:
+    """Import a peer of the README's table, or exit non-zero saying how to install the
+    pinned version (a missing peer or another version fails loudly)."""
+    import importlib
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        found = version(dist)
+        imported = importlib.import_module(module)
+    except (ImportError, PackageNotFoundError) as exc:
+        raise SystemExit(f"env_throughput: peer {dist}=={pinned} is missing ({exc}); install it "
+                         "with `make install-bench`") from None
+    if found != pinned:
+        raise SystemExit(f"env_throughput: peer {dist} {found} is installed, the README quotes "
+                         f"{dist}=={pinned}; install it with `make install-bench`")
+    return imported
+
+
+def render_fps(frames: int, lidar: bool, trail_steps: int = 150) -> tuple[float, float, int]:
+    """rgb_array frames/s (wall, CPU) at 600x600 of the 4-car scenario in steady state: after
+    ``trail_steps`` control steps (slow circles) every trail has ``trail_steps + 1`` points.
+    Returns (wall, CPU, trail points)."""
+    import dsbp_env
+
+    env = dsbp_env.parallel_env(dsbp_env.procedural_scenario(N_CARS, N_OBSTACLES, 0),
+                                render_mode="rgb_array", render_lidar=lidar,
+                                action_type="physical", max_steps=10**6)
+    env.reset(seed=0)
+    for _ in range(trail_steps):
+        env.step({a: np.array([0.5, 2.0]) for a in env.agents})
+    assert env.agents, "every car stopped before the trails were long"
+    env.render()
+    points = len(env.world.trails()[0])
+    clock = Clock()
+    with clock:
+        for _ in range(frames):
+            env.render()
+    env.close()
+    return frames / clock.wall, frames / clock.cpu, points
 
 
 def baseline(python: str, steps: int) -> dict[str, object]:
@@ -230,7 +268,8 @@ def main(argv: list[str] | None = None) -> int:
         return 0
     if args.steps < 10 or args.batch_steps < 5:
         parser.error("--steps must be >= 10 and --batch-steps >= 5")
-    _check_peers()
+    for module, dist, pinned in PEERS:
+        require_peer(module, dist, pinned)
     from dsbp_env.atomic_io import write_text_atomic
     from dsbp_env.machine_info import machine_summary
 

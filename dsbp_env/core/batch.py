@@ -27,6 +27,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from dsbp_env.core import physics as ph
+from dsbp_env.core.safety import NONPHYSICAL_SPEED_FACTOR
+from dsbp_env.errors import NonPhysicalStateError
 from dsbp_env.geometry import ObstacleSet
 from dsbp_env.integrators import get_integrator
 from dsbp_env.integrators.explicit import ExplicitRungeKutta
@@ -47,7 +49,12 @@ WRECK_POLICIES: tuple[str, ...] = ("remain", "remove")
 
 
 class WorldTables:
-    """The constant tables of one scenario (built once per scenario, copied into a slot)."""
+    """The constant tables of one scenario (built once per scenario, copied into a slot).
+
+    The envs check the settings with ``dsbp_env.core.safety.check_world_settings`` (an
+    unstable integrator/substep, or a substep at which a car could tunnel, is a ConfigError)
+    when they build the tables of a scenario.
+    """
 
     def __init__(self, scenario: Scenario, substep: float,
                  obstacles: ObstacleSet | None = None) -> None:
@@ -60,7 +67,8 @@ class WorldTables:
         for i, v in enumerate(specs):
             p = v.params
             car[i] = (p.length, p.width, p.max_steer_rate * substep, p.max_accel, p.max_brake,
-                      v.goal[0], v.goal[1], v.goal_radius**2, 0.5 * math.hypot(p.length, p.width))
+                      v.goal[0], v.goal[1], v.goal_radius**2, 0.5 * math.hypot(p.length, p.width),
+                      NONPHYSICAL_SPEED_FACTOR * p.max_speed)
         self.car = car
         pieces = self.obstacles.pieces
         self.nq = len(pieces)
@@ -206,16 +214,36 @@ class BatchWorld:
         """Advance the ``active`` worlds (default: all) by ``n_substeps`` substeps; returns
         the cars whose status changed ``(B, N)``. A world with no alive car does not advance."""
         act = self._all if active is None else np.asarray(active, dtype=bool)
+        bad = np.zeros((self.n_worlds, self.n), dtype=bool)
+        t0 = self.substeps * self.h
         if self.method < 0:
-            return self._step_python(int(n_substeps), act)
-        return ph.step_worlds(
-            int(n_substeps), self.h, self.method, self.rk_a, self.rk_b, self.n_stages,
-            self.remain, act, self.prm, self.car, self.states, self.steer,
-            self.steer_command, self.speed_command, self.alive, self.finished, self.crashed,
-            self.collision, self.collided_with, self.event_time, self.substeps, self.hist,
-            self.hist_n, self.pv, self.pn, self.pbox, self.nq, self.bounds)
+            changed = self._step_python(int(n_substeps), act, bad)
+        else:
+            changed = ph.step_worlds(
+                int(n_substeps), self.h, self.method, self.rk_a, self.rk_b, self.n_stages,
+                self.remain, act, self.prm, self.car, self.states, self.steer,
+                self.steer_command, self.speed_command, self.alive, self.finished,
+                self.crashed, self.collision, self.collided_with, self.event_time,
+                self.substeps, self.hist, self.hist_n, self.pv, self.pn, self.pbox, self.nq,
+                self.bounds, bad)
+        if bad.any():
+            self._raise_nonphysical(bad, int(n_substeps), t0)
+        return changed
 
-    def _step_python(self, n_sub: int, act: BoolArray) -> BoolArray:
+    def _raise_nonphysical(self, bad: BoolArray, n_sub: int, t0: FloatArray) -> None:
+        """Refuse to go on from a diverged state (checked at every substep, before it is
+        checked for collisions or scored)."""
+        w = int(np.flatnonzero(bad.any(axis=1))[0])
+        idx = [int(i) for i in np.flatnonzero(bad[w])]
+        where = f"world {w}: " if self.n_worlds > 1 else ""
+        raise NonPhysicalStateError(
+            f"{where}non-physical state within {n_sub} substep(s) after t = {t0[w]:.3f} s for "
+            f"car(s) {idx}: speed above {NONPHYSICAL_SPEED_FACTOR:g} x max_speed "
+            f"({self.car[w, idx, ph.CAR_SPEED_LIMIT] / NONPHYSICAL_SPEED_FACTOR} m/s) or "
+            f"non-finite values; integrator {self.integrator_name!r} at substep {self.h:g} s "
+            "is unsuitable here")
+
+    def _step_python(self, n_sub: int, act: BoolArray, bad: BoolArray) -> BoolArray:
         """Implicit integrators: NumPy Newton per world, compiled actuators and checks."""
         if self._python_integrators is None:
             self._python_integrators = [get_integrator(self.integrator_name)
@@ -239,8 +267,11 @@ class BatchWorld:
                     x = np.ascontiguousarray(x)
                     return batch_rhs(x, *heading_trig(x), co, acc, prm)
 
-                self.states[b, live] = self._python_integrators[b].step(
-                    f, self.states[b, live], self.h)
+                with np.errstate(over="ignore", invalid="ignore"):
+                    self.states[b, live] = self._python_integrators[b].step(
+                        f, self.states[b, live], self.h)
+                if ph.flag_nonphysical(b, self.car, self.states, self.alive, bad):
+                    break
                 event |= ph.check_world(
                     b, k, self.h, self.remain, self.car, self.states, self.alive,
                     self.finished, self.crashed, self.collision, self.collided_with,

@@ -41,8 +41,8 @@ IntArray = NDArray[np.int64]
 
 # Columns of the per-car constant table.
 (CAR_LENGTH, CAR_WIDTH, CAR_STEER_STEP, CAR_MAX_ACCEL, CAR_MAX_BRAKE, CAR_GOAL_X, CAR_GOAL_Y,
- CAR_GOAL_R2, CAR_RADIUS) = range(9)
-N_CAR = 9
+ CAR_GOAL_R2, CAR_RADIUS, CAR_SPEED_LIMIT) = range(10)
+N_CAR = 10  # CAR_SPEED_LIMIT: speeds above it are non-physical (dsbp_env.core.safety)
 NO_COLLISION, OBSTACLE, VEHICLE, BOUNDARY = 0, 1, 2, 3
 METHOD_RK, METHOD_AB4 = 0, 1
 _AB4 = (55.0 / 24.0, -59.0 / 24.0, 37.0 / 24.0, -9.0 / 24.0)
@@ -210,6 +210,25 @@ def check_world(b: int, k: int, h: float, remain: bool, car: FloatArray, states:
 
 
 @jit
+def flag_nonphysical(b: int, car: FloatArray, states: FloatArray, alive: BoolArray,
+                     bad: BoolArray) -> bool:
+    """Mark in ``bad (B, N)`` world ``b``'s alive cars whose state is non-finite or faster
+    than ``CAR_SPEED_LIMIT``; returns whether there was one."""
+    found = False
+    for i in range(states.shape[1]):
+        if not alive[b, i]:
+            continue
+        finite = True
+        for d in range(6):
+            finite = finite and math.isfinite(states[b, i, d])
+        if not (finite and math.hypot(states[b, i, 3], states[b, i, 4])
+                <= car[b, i, CAR_SPEED_LIMIT]):
+            bad[b, i] = True
+            found = True
+    return found
+
+
+@jit
 def step_worlds(n_sub: int, h: float, method: int, rk_a: FloatArray, rk_b: FloatArray,
                 n_stages: int, remain: bool, active: BoolArray, prm: FloatArray,
                 car: FloatArray, states: FloatArray, steer: FloatArray, steer_cmd: FloatArray,
@@ -217,9 +236,10 @@ def step_worlds(n_sub: int, h: float, method: int, rk_a: FloatArray, rk_b: Float
                 crashed: BoolArray, collision: IntArray, collided_with: IntArray,
                 event_time: FloatArray, substeps: IntArray, hist: FloatArray,
                 hist_n: IntArray, pv: FloatArray, pn: IntArray, pbox: FloatArray,
-                nq: IntArray, bounds: FloatArray) -> BoolArray:
+                nq: IntArray, bounds: FloatArray, bad: BoolArray) -> BoolArray:
     """Advance every ``active`` world that has an alive car by ``n_sub`` substeps; returns
-    the cars whose status changed ``(B, N)``."""
+    the cars whose status changed ``(B, N)``. A world in which an alive car becomes
+    non-physical stops at that substep, unchecked, with the car marked in ``bad (B, N)``."""
     n_worlds, n = alive.shape
     changed = np.zeros((n_worlds, n), dtype=np.bool_)
     accel = np.empty(n)
@@ -230,6 +250,8 @@ def step_worlds(n_sub: int, h: float, method: int, rk_a: FloatArray, rk_b: Float
         for k in range(n_sub):
             advance_world(b, h, method, rk_a, rk_b, n_stages, prm, car, states, steer,
                           steer_cmd, speed_cmd, alive, hist, hist_n, accel, True)
+            if flag_nonphysical(b, car, states, alive, bad):
+                break
             if check_world(b, k, h, remain, car, states, alive, finished, crashed, collision,
                            collided_with, event_time, substeps, pv, pn, pbox, nq, bounds,
                            changed):

@@ -1,7 +1,7 @@
 """dsbp_env: bicycle-model cars, integrators, scenarios and the PettingZoo environment.
 
 Public names are resolved lazily so that ``import dsbp_env`` stays cheap (no pygame, no
-PettingZoo import until an environment is built).
+PettingZoo and no numba import until an environment or the vehicle model is used).
 """
 
 from __future__ import annotations
@@ -9,9 +9,13 @@ from __future__ import annotations
 from dsbp_env.errors import ConfigError, NonPhysicalStateError, ScenarioError
 from dsbp_env.lazy_names import lazy_attributes
 from dsbp_env.scenarios.scenario import Scenario, VehicleSpec
-from dsbp_env.vehicle import STATE_DIM, STATE_NAMES, VehicleParams, bicycle_dynamics
+from dsbp_env.vehicle.params import VehicleParams
 
 _LAZY: dict[str, str] = {
+    # vehicle model (compiled: loads numba on first use)
+    "STATE_DIM": "dsbp_env.vehicle.dynamics",
+    "STATE_NAMES": "dsbp_env.vehicle.dynamics",
+    "bicycle_dynamics": "dsbp_env.vehicle.dynamics",
     # integrators
     "INTEGRATORS": "dsbp_env.integrators",
     "integrate": "dsbp_env.integrators",
@@ -50,15 +54,12 @@ _LAZY: dict[str, str] = {
 }
 
 __all__ = [
-    "STATE_DIM",
     "ConfigError",
     "NonPhysicalStateError",
     "ScenarioError",
-    "STATE_NAMES",
     "Scenario",
     "VehicleParams",
     "VehicleSpec",
-    "bicycle_dynamics",
     *sorted(_LAZY),
 ]
 

@@ -9,13 +9,23 @@
 
 Documented choices: the budget is shared by the whole call (each sub-planner gets what is
 left); a car whose path or timing fails is reported (which car, which stage, why) and the cars
-after it are not timed, since they would have to avoid a car without a plan; a car leaves the
-world at the end of its path (env semantics), so it stops being an obstacle then.
+after it are not timed, since they would have to avoid a car without a plan. Goal policy
+(``DSBPConfig.goal_policy``): ``"leave"`` (default, the paper's and the env's default) - a car
+leaves the world at the end of its path, so it stops being an obstacle then; ``"park"`` - it
+stays there at rest: VT treats parked higher-priority cars as static obstacles from their
+arrival on, a car may arrive only when its parking place stays clear of the higher-priority
+cars for ever, and no path ends in a higher-priority car's parking place.
 Restarts (beyond the paper): prioritized decoupled planning can be infeasible for a given set
 of paths (e.g. a higher-priority path runs head-on through a lower-priority car's lane; VT's
 exact DP check proves it). Then, while the budget lasts, DSBP makes up to ``restarts`` (3) new
 passes with fresh paths; ``DSBPResult.attempts`` counts the passes, and a path failure (the
 path planner already used the budget, or proved the goal unreachable) is not retried.
+Mode (``DSBPConfig.mode``): ``"paper"`` (default) is Algorithm 3 as above. ``"alternatives"``
+lets lower-priority cars step aside: when VT cannot time a car, up to ``n_alternatives``
+via-point paths (:mod:`planners.alternatives`: through a place beside the higher-priority
+paths, e.g. a bay) are tried and the first that VT can time is kept; when none can, the car is
+promoted before the car that blocks it and the timings are redone (a priority search, each
+order at most once). Same statuses, failures and shared budget.
 Randomness: one ``np.random.Generator`` seeded from ``seed``; every ``solve`` draws entropy
 from it and spawns independent child seeds (``np.random.SeedSequence``) for the sub-planners.
 """
@@ -24,6 +34,7 @@ from __future__ import annotations
 
 import math
 import time
+import warnings
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, fields, replace
 from typing import Any
@@ -33,15 +44,20 @@ from numpy.typing import NDArray
 
 from dsbp_env.config_dict import checked_config_dict
 from dsbp_env.scenarios.scenario import Scenario
+from dsbp_env.vehicle.params import VehicleParams
+from planners.alternatives import promote, sample_via_point, via_point_path
+from planners.path_time_space import PathTimeSpace, TimingProblem
 from planners.problem import PlanningProblem
-from planners.result import Budget, PlannerStatus, PlanResult
-from planners.rrt import IRRTPlanner, RRTPlanner
+from planners.result import Budget, PlannerResult, PlannerStatus, PlanResult, PlanStats
+from planners.rrt import IRRTConfig, IRRTPlanner, RRTPlanner
+from planners.space import PlanningSpace
 from planners.timed_trajectory import TimedTrajectory
 from planners.trajectory import Trajectory
-from planners.vt import VTConfig, VTPlanner, VTResult
-from planners.xobs import XObsGrid, compute_xobs
+from planners.vt import GOAL_POLICIES, VTConfig, VTPlanner, VTResult
+from planners.xobs import XObsGrid, compute_xobs, rect_overlap
 
 PATH_PLANNERS: tuple[str, ...] = ("irrt", "rrt")
+MODES: tuple[str, ...] = ("paper", "alternatives")
 STAGES: tuple[str, ...] = ("irrt", "xobs", "vt")
 
 
@@ -53,6 +69,9 @@ class DSBPConfig:
     path_options: dict[str, Any] = field(default_factory=dict)  # IRRTConfig fields (k, ...)
     vt: VTConfig = field(default_factory=VTConfig)  # velocity tuning settings
     restarts: int = 3  # new passes (fresh paths) after a timing failure, budget permitting
+    goal_policy: str = "leave"  # "leave" (the paper, the env's default) or "park"
+    mode: str = "paper"  # "paper" (Algorithm 3) or "alternatives" (step-aside paths, reordering)
+    n_alternatives: int = 6  # via-point paths tried per car VT cannot time ("alternatives")
 
     def __post_init__(self) -> None:
         if self.path_planner not in PATH_PLANNERS:
@@ -66,7 +85,21 @@ class DSBPConfig:
             raise ValueError(f"DSBPConfig.restarts must be an int >= 0, got {self.restarts!r}")
         if not isinstance(self.vt, VTConfig):
             raise TypeError(f"DSBPConfig.vt must be a VTConfig, got {type(self.vt).__name__}")
-        self.make_path_planner(None)  # validates path_options
+        if self.mode not in MODES:
+            raise ValueError(f"DSBPConfig.mode must be one of {MODES}, got {self.mode!r}")
+        if isinstance(self.n_alternatives, bool) or not isinstance(self.n_alternatives, int) or (
+                self.n_alternatives < 0):
+            raise ValueError(f"DSBPConfig.n_alternatives must be an int >= 0, got "
+                             f"{self.n_alternatives!r}")
+        if self.goal_policy not in GOAL_POLICIES:
+            raise ValueError(f"DSBPConfig.goal_policy must be one of {GOAL_POLICIES}, got "
+                             f"{self.goal_policy!r}")
+        if self.vt.goal_policy != self.goal_policy:
+            if self.vt.goal_policy != "leave":
+                raise ValueError(f"DSBPConfig.goal_policy {self.goal_policy!r} differs from "
+                                 f"vt.goal_policy {self.vt.goal_policy!r}")
+            object.__setattr__(self, "vt", replace(self.vt, goal_policy=self.goal_policy))
+        self.path_config()  # validates path_options
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> DSBPConfig:
@@ -76,11 +109,24 @@ class DSBPConfig:
             data["vt"] = VTConfig.from_dict(data["vt"])
         return cls(**data)
 
-    def make_path_planner(self, seed: int | None) -> IRRTPlanner:
-        """A fresh path planner of the configured kind."""
+    def path_config(self) -> IRRTConfig:
+        """The path planner's settings (``path_options`` over the defaults; K = 1 for RRT)."""
         if self.path_planner == "rrt":
-            return RRTPlanner(seed=seed, **self.path_options)
-        return IRRTPlanner(seed=seed, **self.path_options)
+            if self.path_options.get("k", 1) != 1:
+                raise ValueError("DSBPConfig.path_options: RRT has k = 1")
+            return IRRTConfig.from_dict({**self.path_options, "k": 1})
+        return IRRTConfig.from_dict(self.path_options)
+
+    def path_space(self, world: PlanningSpace, params: VehicleParams) -> PlanningSpace:
+        """One car's planning space: ``world`` with its parameters and the path checker's."""
+        c = self.path_config()
+        return world.with_vehicle(params, margin=c.margin, resolution=c.resolution,
+                                  n_discs=c.n_discs)
+
+    def make_path_planner(self, space: PlanningSpace, seed: int | None) -> IRRTPlanner:
+        """A fresh path planner of the configured kind in ``space``."""
+        cls = RRTPlanner if self.path_planner == "rrt" else IRRTPlanner
+        return cls(space, self.path_config(), seed=seed)
 
 
 @dataclass(frozen=True)
@@ -88,7 +134,7 @@ class VehicleFailure:
     """Why a car has no timed trajectory."""
 
     vehicle: int  # index in the scenario
-    stage: str  # "path", "timing" or "skipped"
+    stage: str  # "setup" (checked before planning), "path", "timing" or "skipped"
     status: PlannerStatus
     reason: str
 
@@ -114,7 +160,7 @@ class VehiclePlan:
 
 
 @dataclass(frozen=True)
-class DSBPResult:
+class DSBPResult(PlannerResult):
     """Outcome of ``DSBPPlanner.solve``: status, per-car plans, stage times and failures."""
 
     status: PlannerStatus  # EXACT iff every car has a timed trajectory
@@ -125,6 +171,7 @@ class DSBPResult:
     failures: tuple[VehicleFailure, ...] = ()
     scenario: str = ""
     attempts: int = 1  # passes made (restarts after a timing failure add passes)
+    stats: PlanStats = field(default_factory=lambda: PlanStats(0, 0, 0.0))  # summed over cars
 
     @property
     def success(self) -> bool:
@@ -145,17 +192,42 @@ class DSBPResult:
 
 
 class DSBPPlanner:
-    """Decoupled sampling-based planner for every car of a ``Scenario``."""
+    """Decoupled sampling-based planner for every car of a ``Scenario``.
 
-    def __init__(self, config: DSBPConfig | None = None, seed: int | None = None,
+    ``DSBPPlanner(space, config, *, seed)``: ``space`` is the :class:`PlanningSpace` of the
+    world (each car plans in it with its own ``VehicleParams`` and the path checker's margin);
+    ``solve(scenario, budget)`` plans the scenario's cars (its world must be the space's).
+    Keyword ``overrides`` set single :class:`DSBPConfig` fields. The deprecated form
+    ``DSBPPlanner(config, seed=...)`` takes the world from the scenario at ``solve``.
+    """
+
+    def __init__(self, space: PlanningSpace | DSBPConfig | None = None,
+                 config: DSBPConfig | None = None, *, seed: int | None = None,
                  **overrides: Any) -> None:
+        if not isinstance(space, PlanningSpace):
+            if isinstance(space, DSBPConfig):  # the old first positional argument
+                config, space = space, None
+            elif space is not None:
+                raise TypeError(f"DSBPPlanner needs a PlanningSpace, got {type(space).__name__}")
+            warnings.warn("DSBPPlanner() without a PlanningSpace is deprecated; use "
+                          "DSBPPlanner(PlanningSpace.from_scenario(scenario), config, seed=...)",
+                          DeprecationWarning, stacklevel=2)
+        self.space = space
         base = config if config is not None else DSBPConfig()
+        if not isinstance(base, DSBPConfig):
+            raise TypeError(f"config must be a DSBPConfig, got {type(base).__name__}")
         if overrides:
             checked_config_dict(DSBPConfig, overrides, "DSBPPlanner", noun="option")
             data = {f.name: getattr(base, f.name) for f in fields(base)}
             base = DSBPConfig.from_dict({**data, **overrides})
         self.config = base
         self.rng = np.random.default_rng(seed)
+
+    @classmethod
+    def for_scenario(cls, scenario: Scenario, config: DSBPConfig | None = None, *,
+                     seed: int | None = None, **overrides: Any) -> DSBPPlanner:
+        """``DSBPPlanner(PlanningSpace.from_scenario(scenario), config, seed=seed)``."""
+        return cls(PlanningSpace.from_scenario(scenario), config, seed=seed, **overrides)
 
     def solve(self, scenario: Scenario, budget: Budget | None = None,
               start_speeds: Sequence[float] | NDArray[np.float64] | None = None) -> DSBPResult:
@@ -187,10 +259,19 @@ class DSBPPlanner:
             left = budget.max_seconds - (time.perf_counter() - t0)
             return Budget(budget.max_iterations, left) if left > 1e-3 else None
 
+        spaces = self._spaces(scenario)
+        failures = self._setup_failures(scenario, spaces, order, budget)
+        if failures:
+            return DSBPResult(
+                status=failures[0].status,
+                plans=tuple(VehiclePlan(v, order.index(v), None, None) for v in range(n)),
+                order=order, stage_seconds=stage, seconds=time.perf_counter() - t0,
+                failures=tuple(failures), scenario=scenario.name, attempts=0)
         attempts = 0
         while True:
             attempts += 1
-            plans, failures = self._attempt(scenario, order, starts, stage, remaining)
+            plans, failures, used = self._attempt(scenario, spaces, order, starts, stage,
+                                                  remaining)
             if not (failures and attempts <= self.config.restarts and remaining() is not None
                     and all(f.stage != "path" for f in failures)):
                 break
@@ -200,30 +281,101 @@ class DSBPPlanner:
         return DSBPResult(
             status=status,
             plans=tuple(plans[v] for v in range(n)),
-            order=order,
+            order=used,
             stage_seconds=stage,
             seconds=time.perf_counter() - t0,
             failures=tuple(failures),
             scenario=scenario.name,
             attempts=attempts,
+            stats=_stats(plans, attempts, time.perf_counter() - t0),
         )
 
+    def _spaces(self, scenario: Scenario) -> dict[int, PlanningSpace]:
+        """Each car's planning space (the planner's world, checked against the scenario's)."""
+        world = self.space
+        if world is None:
+            world = PlanningSpace.from_scenario(scenario)
+        elif not world.same_world(scenario):
+            raise ValueError(f"scenario {scenario.name!r} has other bounds or obstacles than "
+                             "the planner's PlanningSpace")
+        return {v: self.config.path_space(world, spec.params)
+                for v, spec in enumerate(scenario.vehicles)}
+
+
+    def _setup_failures(self, scenario: Scenario, spaces: dict[int, PlanningSpace],
+                        order: tuple[int, ...], budget: Budget) -> list[VehicleFailure]:
+        """Every car's start and goal checked before any car is planned (stage ``"setup"``).
+
+        Per car: the path planner's checks (start valid with its margin, goal inside the bounds,
+        outside obstacles and with room, goal connected to the start when affordable); per pair
+        of cars: start footprints closer than twice the VT margin (they could never be timed).
+        """
+        failures = []
+        for v in order:
+            early = spaces[v].check_problem(PlanningProblem.from_scenario(scenario, v), budget)
+            if early is not None:
+                failures.append(VehicleFailure(v, "setup", early[0], early[1]))
+        margin = self.config.vt.margin
+        for a, b in _overlapping_starts(scenario, margin):
+            lower = max(a, b, key=order.index)
+            failures.append(VehicleFailure(
+                lower, "setup", PlannerStatus.INVALID_START,
+                f"start footprint within {2 * margin} m (twice the VT margin) of vehicle "
+                f"{min(a, b, key=order.index)}'s start"))
+        return failures
 
     def _attempt(
         self,
         scenario: Scenario,
+        spaces: dict[int, PlanningSpace],
         order: tuple[int, ...],
         starts: NDArray[np.float64] | None,
         stage: dict[str, float],
         remaining: Callable[[], Budget | None],
-    ) -> tuple[dict[int, VehiclePlan], list[VehicleFailure]]:
-        """One pass of the paper's two loops (paths, then timings) with fresh child seeds."""
+    ) -> tuple[dict[int, VehiclePlan], list[VehicleFailure], tuple[int, ...]]:
+        """One pass of the paper's two loops (paths, then timings) with fresh child seeds.
+
+        Mode ``"alternatives"``: a car VT cannot time gets via-point paths, and when none can
+        be timed it is promoted before the car that blocks it and the timings are redone
+        (each order at most once). Returns the plans, the failures and the order used.
+        """
         n = len(order)
         children = np.random.SeedSequence(int(self.rng.integers(2**63))).spawn(2 * n)
         seeds = [int(c.generate_state(1, np.uint64)[0] >> np.uint64(1)) for c in children]
         failures: list[VehicleFailure] = []
         paths: dict[int, PlanResult] = {}
-        # Stage 1: a path per car (the paper's first loop).
+        self._plan_paths(scenario, spaces, order, seeds, stage, remaining, paths, failures)
+        ctx = _Pass(scenario, spaces, starts, {v: seeds[n + r] for r, v in enumerate(order)},
+                    stage, remaining, paths)
+        tried = {order}
+        while True:
+            timing_failures: list[VehicleFailure] = []
+            plans = self._time_paths(ctx, order, timing_failures)
+            first = timing_failures[0] if timing_failures else None
+            if (self.config.mode != "alternatives" or first is None or failures
+                    or first.stage != "timing" or remaining() is None):
+                break
+            grid = plans[first.vehicle].xobs
+            blockers = set() if grid is None else _blockers(grid)
+            new = promote(order, first.vehicle, blockers)
+            if new in tried:
+                break
+            tried.add(new)
+            order = new
+        return plans, failures + timing_failures, order
+
+    def _plan_paths(self, scenario: Scenario, spaces: dict[int, PlanningSpace],
+                    order: tuple[int, ...], seeds: list[int], stage: dict[str, float],
+                    remaining: Callable[[], Budget | None], paths: dict[int, PlanResult],
+                    failures: list[VehicleFailure]) -> None:
+        """Stage 1, the paper's first loop: a path per car, in priority order.
+
+        Goal policy ``"park"``: a car's path may not end where a higher-priority car parks
+        (its last pose, grown by twice the VT margin plus one X_obs column).
+        """
+        parked: list[list[float]] = []
+        vt = self.config.vt
+        grow = 2.0 * vt.margin + vt.xobs_ds
         for rank, v in enumerate(order):
             sub = remaining()
             if sub is None:
@@ -231,22 +383,29 @@ class DSBPPlanner:
                                                "the DSBP budget ran out before its path"))
                 continue
             ts = time.perf_counter()
-            res = self.config.make_path_planner(seeds[rank]).solve(
-                PlanningProblem.from_scenario(scenario, v), sub)
+            problem = PlanningProblem.from_scenario(scenario, v)
+            if parked:
+                problem = problem.excluding(np.array(parked))
+            res = self.config.make_path_planner(spaces[v], seeds[rank]).solve(problem, sub)
             stage["irrt"] += time.perf_counter() - ts
             paths[v] = res
+            if res.success and self.config.goal_policy == "park":
+                p = scenario.vehicles[v].params
+                parked.append([*res.path.poses[-1], p.length / 2 + grow, p.width / 2 + grow])
             if not res.success:
                 failures.append(VehicleFailure(
                     v, "path", res.status,
                     f"{self.config.path_planner.upper()} found no path to the goal: "
                     f"{res.message or res.status.value}"))
-        # Stage 2: timings in priority order (the paper's second loop).
+
+    def _time_paths(self, ctx: _Pass, order: tuple[int, ...],
+                    failures: list[VehicleFailure]) -> dict[int, VehiclePlan]:
+        """Stage 2, the paper's second loop: the top car at its speed, VT for the others."""
         plans: dict[int, VehiclePlan] = {}
         timed: list[TimedTrajectory] = []
         blocked_by: int | None = None
         for rank, v in enumerate(order):
-            spec = scenario.vehicles[v]
-            res = paths.get(v)
+            res = ctx.paths.get(v)
             if res is None or not res.success:  # its path failure is already recorded
                 plans[v] = VehiclePlan(v, rank, res, None)
                 blocked_by = v if blocked_by is None else blocked_by
@@ -257,46 +416,154 @@ class DSBPPlanner:
                     f"not timed: higher-priority vehicle {blocked_by} has no plan"))
                 plans[v] = VehiclePlan(v, rank, res, None)
                 continue
-            length, width = spec.params.length, spec.params.width
             if rank == 0:
-                if starts is None or abs(starts[v] - spec.speed) <= 1e-6:
-                    tt = TimedTrajectory.constant_speed(res.path, spec.speed, length=length,
-                                                        width=width, vehicle=v)
-                else:
-                    tt = _ramp_timing(res.path, float(starts[v]), spec.speed,
-                                      self.config.vt.a_max, length, width, v)
-                plans[v] = VehiclePlan(v, rank, res, tt)
-                timed.append(tt)
+                plans[v] = self._top_plan(ctx, v, res)
+            else:
+                plans[v] = self._time_car(ctx, v, rank, res, timed)
+                if not plans[v].success and self.config.mode == "alternatives":
+                    plans[v] = self._alternatives(ctx, v, rank, timed, plans[v])
+            plan = plans[v]
+            if plan.success and plan.timing is not None:
+                timed.append(plan.timing)
                 continue
-            vt_cfg = self.config.vt
-            ts = time.perf_counter()
-            grid = compute_xobs(res.path, timed, length=length, width=width,
-                                margin=vt_cfg.margin, dt=vt_cfg.xobs_dt, ds=vt_cfg.xobs_ds)
-            stage["xobs"] += time.perf_counter() - ts
-            sub = remaining()
-            if sub is None:
+            if plan.vt_result is None:
                 failures.append(VehicleFailure(v, "timing", PlannerStatus.TIMEOUT,
                                                "the DSBP budget ran out before its timing"))
-                plans[v] = VehiclePlan(v, rank, res, None, None, grid)
-                blocked_by = v
-                continue
-            start_speed = spec.speed if vt_cfg.v_max is None else min(spec.speed, vt_cfg.v_max)
-            if starts is not None:  # top speed stays the nominal one, start at the car's speed
-                vt_cfg = replace(vt_cfg, v_max=start_speed)
-                start_speed = min(float(starts[v]), start_speed)
-            ts = time.perf_counter()
-            vt_res = VTPlanner(vt_cfg, seed=seeds[n + rank]).solve(
-                res.path, timed, sub, length=length, width=width, start_speed=start_speed,
-                xobs=grid, vehicle=v)
-            stage["vt"] += time.perf_counter() - ts
-            plans[v] = VehiclePlan(v, rank, res, vt_res.timing, vt_res, grid)
-            if vt_res.success and vt_res.timing is not None:
-                timed.append(vt_res.timing)
             else:
-                failures.append(VehicleFailure(v, "timing", vt_res.status,
-                                               _timing_reason(vt_res, order[:rank])))
-                blocked_by = v
-        return plans, failures
+                failures.append(VehicleFailure(v, "timing", plan.vt_result.status,
+                                               _timing_reason(plan.vt_result, order[:rank])))
+            blocked_by = v
+        return plans
+
+    def _top_plan(self, ctx: _Pass, v: int, res: PlanResult) -> VehiclePlan:
+        """The highest-priority car: its nominal speed (or a ramp from its start speed)."""
+        spec = ctx.scenario.vehicles[v]
+        length, width = spec.params.length, spec.params.width
+        starts = ctx.starts
+        if starts is None or abs(starts[v] - spec.speed) <= 1e-6:
+            tt = TimedTrajectory.constant_speed(res.path, spec.speed, length=length,
+                                                width=width, vehicle=v)
+        else:
+            tt = _ramp_timing(res.path, float(starts[v]), spec.speed, self.config.vt.a_max,
+                              length, width, v)
+        tt = replace(tt, parks=self.config.goal_policy == "park")
+        return VehiclePlan(v, 0, res, tt)
+
+    def _time_car(self, ctx: _Pass, v: int, rank: int, res: PlanResult,
+                  timed: list[TimedTrajectory]) -> VehiclePlan:
+        """VT for car ``v`` on ``res.path`` against the cars in ``timed``."""
+        spec = ctx.scenario.vehicles[v]
+        length, width = spec.params.length, spec.params.width
+        vt_cfg = self.config.vt
+        ts = time.perf_counter()
+        grid = compute_xobs(res.path, timed, length=length, width=width,
+                            margin=vt_cfg.margin, dt=vt_cfg.xobs_dt, ds=vt_cfg.xobs_ds)
+        ctx.stage["xobs"] += time.perf_counter() - ts
+        sub = ctx.remaining()
+        if sub is None:
+            return VehiclePlan(v, rank, res, None, None, grid)
+        start_speed = spec.speed if vt_cfg.v_max is None else min(spec.speed, vt_cfg.v_max)
+        if ctx.starts is not None:  # top speed stays the nominal one, start at its speed
+            vt_cfg = replace(vt_cfg, v_max=start_speed)
+            start_speed = min(float(ctx.starts[v]), start_speed)
+        ts = time.perf_counter()
+        vt_space = PathTimeSpace(res.path, tuple(timed), length, width, vt_cfg.margin,
+                                 vt_cfg.xobs_dt, vt_cfg.xobs_ds, v, grid)
+        vt_res = VTPlanner(vt_space, vt_cfg, seed=ctx.vt_seeds[v]).solve(
+            TimingProblem(start_speed), sub)
+        ctx.stage["vt"] += time.perf_counter() - ts
+        return VehiclePlan(v, rank, res, vt_res.timing, vt_res, grid)
+
+    def _alternatives(self, ctx: _Pass, v: int, rank: int, timed: list[TimedTrajectory],
+                      failed: VehiclePlan) -> VehiclePlan:
+        """Up to ``n_alternatives`` via-point paths for car ``v``; the first VT can time."""
+        if failed.vt_result is None or failed.path_result is None:
+            return failed
+        rng = np.random.default_rng(ctx.vt_seeds[v])
+        space = ctx.spaces[v]
+        problem = PlanningProblem.from_scenario(ctx.scenario, v)
+        if self.config.goal_policy == "park":
+            problem = problem.excluding(_parking_places(ctx.scenario, ctx.paths, v,
+                                                        self.config.vt))
+        n_alt = self.config.n_alternatives
+        avoid = np.concatenate([tt.path.positions for tt in timed]) if timed else None
+        p = ctx.scenario.vehicles[v].params
+        gap = p.circumradius + 0.5 * p.width + 2.0 * self.config.vt.margin
+        for k in range(n_alt):
+            sub = ctx.remaining()
+            via = sample_via_point(rng, space, failed.path_result.path, avoid, gap)
+            if sub is None or via is None:
+                break
+            if sub.max_seconds is not None:  # share what is left among the alternatives
+                sub = Budget(sub.max_iterations, sub.max_seconds / (n_alt - k + 1))
+            planner = self.config.make_path_planner(space, int(rng.integers(2**62)))
+            ts = time.perf_counter()
+            alt = via_point_path(space, problem, via, planner.solve, sub)
+            ctx.stage["irrt"] += time.perf_counter() - ts
+            if alt is None:
+                continue
+            plan = self._time_car(ctx, v, rank, alt, timed)
+            if plan.success:
+                ctx.paths[v] = alt
+                return plan
+        return failed
+
+
+@dataclass
+class _Pass:
+    """What one DSBP pass shares between its stages."""
+
+    scenario: Scenario
+    spaces: dict[int, PlanningSpace]
+    starts: NDArray[np.float64] | None
+    vt_seeds: dict[int, int]
+    stage: dict[str, float]
+    remaining: Callable[[], Budget | None]
+    paths: dict[int, PlanResult]
+
+
+def _blockers(grid: XObsGrid) -> set[int]:
+    """Vehicle indices that block some cell of ``grid`` (the tail included)."""
+    who = set(np.unique(grid.blocker).tolist()) | set(np.unique(grid.tail_blocker).tolist())
+    return {int(b) for b in who if b >= 0}
+
+
+def _parking_places(scenario: Scenario, paths: dict[int, PlanResult], v: int,
+                    vt: VTConfig) -> NDArray[np.float64]:
+    """(K, 5) last poses of every other planned car, grown as in stage 1 (``"park"``)."""
+    grow = 2.0 * vt.margin + vt.xobs_ds
+    rows = []
+    for u, res in paths.items():
+        if u != v and res.success:
+            p = scenario.vehicles[u].params
+            rows.append([*res.path.poses[-1], p.length / 2 + grow, p.width / 2 + grow])
+    return np.array(rows).reshape(-1, 5)
+
+
+def _stats(plans: dict[int, VehiclePlan], attempts: int, seconds: float) -> PlanStats:
+    """Iterations and nodes of the last pass's sub-planners, summed; ``seconds`` in total."""
+    its = nodes = 0
+    for plan in plans.values():
+        for sub in (plan.path_result, plan.vt_result):
+            if sub is not None:
+                its += sub.stats.iterations
+                nodes += sub.stats.nodes
+    return PlanStats(its, nodes, seconds)
+
+
+def _overlapping_starts(scenario: Scenario, margin: float) -> list[tuple[int, int]]:
+    """Pairs of cars whose start rectangles, each grown by ``margin`` [m], overlap."""
+    specs = scenario.vehicles
+    n = len(specs)
+    if n < 2:
+        return []
+    pose = np.array([s.start for s in specs], dtype=np.float64)
+    half = np.array([(s.params.length / 2 + margin, s.params.width / 2 + margin)
+                     for s in specs])
+    ia, ib = np.triu_indices(n, 1)
+    hit = rect_overlap(pose[ia, :2], pose[ia, 2], half[ia], pose[ib, :2], pose[ib, 2], half[ib])
+    return [(int(a), int(b)) for a, b in zip(ia[hit], ib[hit], strict=True)]
+
 
 def _check_start_speeds(start_speeds: Sequence[float] | NDArray[np.float64] | None,
                         scenario: Scenario) -> NDArray[np.float64] | None:

@@ -46,14 +46,16 @@ from dsbp_env.envs.action_types import ActionType, make_action_type
 from dsbp_env.envs.config import EnvConfig
 from dsbp_env.envs.infos import NO_AGENT, NO_COLLISION, agent_info, collision_name
 from dsbp_env.envs.observations import Limits, ObservationBuilder
-from dsbp_env.envs.rewards import REWARD_TERMS, reward_terms
+from dsbp_env.envs.rewards import REWARD_TERMS
 from dsbp_env.envs.scenario_source import ScenarioLike, ScenarioSource
 from dsbp_env.envs.seeds import checked_seed
+from dsbp_env.envs.transition import start_poses, step_batch
 from dsbp_env.errors import ConfigError
 from dsbp_env.scenarios.scenario import Scenario
 
 AgentID = str
 FloatArray = NDArray[np.float64]
+_ONE_WORLD = np.ones(1, dtype=bool)
 STATE_FIELDS: tuple[str, ...] = (
     "X", "Y", "cos_theta", "sin_theta", "v_x", "v_y", "r", "steer", "goal_x", "goal_y",
     "alive", "crashed", "finished",
@@ -336,8 +338,9 @@ class DSBPParallelEnv(ParallelEnv[AgentID, np.ndarray, np.ndarray]):
         world = self.world
         assert world is not None
         cfg = self.config
-        speeds = None if cfg.start_speed == "nominal" else np.zeros(world.n)
-        world.reset(self._start_poses(world, rng), speeds)
+        speeds = world.nominal_speed if cfg.start_speed == "nominal" else np.zeros(world.n)
+        poses = start_poses(world._core, 0, world.start_poses, world.nominal_speed, cfg, rng)
+        world.reset(poses, speeds)
         self.agents = self.possible_agents[:]
         self._started = True
         self._live = np.arange(world.n)
@@ -374,21 +377,19 @@ class DSBPParallelEnv(ParallelEnv[AgentID, np.ndarray, np.ndarray]):
             return {}, {}, {}, {}, {}
         self._apply_actions(actions)
         live = self._live
-        cfg = self.config
-        world.step(cfg.n_substeps)
-        world.record_trail()
         self._steps += 1
-        before = self._distance
-        after = world.goal_distance()
-        self._distance = after
+        tr = step_batch(world._core, self.config, self._obs, self._is_live[None],
+                        self._distance[None], np.array([self._steps]), _ONE_WORLD)
+        world.record_trail()
+        self._distance = tr.distance[0]
+        after = self._distance
         reached = world.finished[live]
-        crashed = world.crashed[live]
-        terms = reward_terms(cfg, before[live], after[live], reached, crashed)
-        rewards_arr = terms.sum(axis=1)
-        obs = self._obs.compute(world, live)
+        obs = tr.obs[0, live]
+        rewards_arr = tr.rewards[0, live]
+        terms = tr.terms[0, live]
+        terminated = tr.terminated[0, live]
+        truncated = tr.truncated[0, live]
         self._remember_lidar()
-        terminated = reached | crashed
-        truncated = ~terminated if self._steps >= cfg.max_steps else np.zeros_like(terminated)
 
         agents = self.agents
         observations = dict(zip(agents, obs, strict=True))
@@ -544,13 +545,14 @@ class DSBPParallelEnv(ParallelEnv[AgentID, np.ndarray, np.ndarray]):
 
     def _remember_lidar(self) -> None:
         """Keep the beam end points of the last scan for drawing (only if they are drawn)."""
-        part = self._obs.lidar
-        if not self.config.render_lidar or part is None or part.last_scan is None:
+        scan = self._obs.last_scan
+        if not self.config.render_lidar or not self._obs.has_lidar or scan is None:
             return
         world = self.world
         assert world is not None
-        ends = np.repeat(world.states[:, None, :2], part.last_scan.shape[1], axis=1)
-        ends[self._live] = world.lidar_endpoints(part.last_scan, self._live, self.config.lidar_fov)
+        ends = np.repeat(world.states[:, None, :2], scan.shape[2], axis=1)
+        ends[self._live] = world.lidar_endpoints(scan[0, self._live], self._live,
+                                                 self.config.lidar_fov)
         self._lidar_ends = ends
 
     def close(self) -> None:
@@ -582,19 +584,6 @@ class DSBPParallelEnv(ParallelEnv[AgentID, np.ndarray, np.ndarray]):
                 "spaces; a scenario factory must keep the VehicleParams limits fixed"
             )
         self._action_type = action_type
-
-    def _start_poses(self, world: World, rng: np.random.Generator) -> FloatArray:
-        cfg = self.config
-        base = world.start_poses
-        if cfg.start_jitter_xy == 0.0 and cfg.start_jitter_heading == 0.0:
-            return base
-        jitter = np.array([cfg.start_jitter_xy, cfg.start_jitter_xy, cfg.start_jitter_heading])
-        for _ in range(20):
-            poses = base + rng.uniform(-1.0, 1.0, size=base.shape) * jitter
-            world.reset(poses)
-            if not np.any(np.column_stack(world.collision_report())):
-                return poses
-        return base
 
 
 def _state_bounds(scenario: Scenario, limits: Limits) -> tuple[FloatArray, FloatArray]:

@@ -1,4 +1,5 @@
-"""``dsbp train``: PPO / SAC / behaviour cloning on procedural scenarios (extra ``rl``)."""
+"""``dsbp train`` (PPO / SAC / behaviour cloning on procedural scenarios) and ``dsbp export-npz``
+(a model's actor as plain arrays); both need the extra ``rl``."""
 
 from __future__ import annotations
 
@@ -106,8 +107,38 @@ def _run_train(args: argparse.Namespace) -> int:
     return 0
 
 
+def _run_export_npz(args: argparse.Namespace) -> int:
+    try:
+        import torch
+    except ImportError as exc:  # the rl extra is missing
+        raise ValueError("dsbp export-npz needs the rl extra: pip install 'dsbp[rl]'") from exc
+    from agents.rl.export_npz import export_npz
+
+    torch.set_num_threads(1)
+    if args.out is not None and len(args.models) != 1:
+        raise ValueError("--out names one file: give one MODEL.zip with it")
+    for model in args.models:
+        print(f"{model} -> {export_npz(model, args.out)}")
+    return 0
+
+
+def _add_export_parser(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "export-npz", help="export SB3 models' actors to .npz (driven without torch; extra rl)",
+        description="Write the deterministic actor of each SB3 model zip (weights, activation, "
+                    "output squashing, shapes and the env settings of its config JSON) to "
+                    "NAME.npz beside it; NumpyActorPolicy drives it without torch. The files "
+                    "are byte-for-byte reproducible.",
+    )
+    p.add_argument("models", nargs="+", metavar="MODEL.zip", help="SB3 model zip(s)")
+    p.add_argument("--out", default=None, help="output .npz (one model only; default: beside "
+                   "the zip)")
+    p.set_defaults(func=_run_export_npz)
+
+
 def register(sub: argparse._SubParsersAction) -> None:
-    """Add ``dsbp train``."""
+    """Add ``dsbp train`` and ``dsbp export-npz``."""
+    _add_export_parser(sub)
     p = sub.add_parser(
         "train", help="train a PPO/SAC/BC baseline on procedural scenarios (extra rl)",
         description="Train one policy shared by all cars on procedurally generated scenarios "

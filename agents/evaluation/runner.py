@@ -246,8 +246,9 @@ class _Worker:
     def policy(self, p: int) -> Policy:
         if p not in self.policies:
             policy = self.entries[p].build()
-            if "torch" in sys.modules:  # same numerics with any number of workers
-                sys.modules["torch"].set_num_threads(1)
+            torch = sys.modules.get("torch")  # None when its import is blocked
+            if torch is not None:  # same numerics with any number of workers
+                torch.set_num_threads(1)
             self.policies[p] = policy
         return self.policies[p]
 

@@ -11,10 +11,15 @@ spec                    policy
 ``bc`` / ``bc=PATH``    ``SB3Policy`` of a behaviour-cloned zip (default: ``bc_dagger_2car``)
 ``sb3=PATH``            ``SB3Policy``, algorithm read from the config JSON beside the zip
 ======================= ================================================================
+
+Without torch or stable-baselines3 (the base install), the SB3 specs drive the exported actor
+``NAME.npz`` beside ``NAME.zip`` (``NumpyActorPolicy``, same deterministic actions); a
+``PATH`` ending in ``.npz`` always does.
 """
 
 from __future__ import annotations
 
+import importlib.util
 from pathlib import Path
 
 from agents.policies.protocol import Policy
@@ -55,12 +60,38 @@ def make_policy(spec: str, seed: int | None = None) -> Policy:
         from agents.expert import DSBPExpert
 
         return DSBPExpert()
-    from agents.policies.sb3_policy import SB3Policy
-
     if sep and not arg.strip():
         raise ValueError(f"policy spec {spec!r} has an empty path after '='")
     if not sep and kind == "sb3":
         raise ValueError("policy 'sb3' needs a path: 'sb3=models/NAME.zip'")
     path = Path(arg.strip()) if sep else MODELS_DIR / SHIPPED_MODELS[kind]
     label = kind if not sep else f"{kind}:{path.stem}"
-    return SB3Policy(path, algo=_ALGO_OF[kind], name=label)
+    return model_policy(path, _ALGO_OF[kind], label)
+
+
+def model_policy(path: Path, algo: str | None, label: str) -> Policy:
+    """``SB3Policy`` of ``path``, or ``NumpyActorPolicy`` of its ``.npz`` when ``path`` ends
+    in ``.npz`` or torch / stable-baselines3 are not installed."""
+    from agents.policies.numpy_policy import NumpyActorPolicy
+    from agents.policies.sb3_policy import MissingModelError, SB3Policy
+
+    if path.suffix == ".npz":
+        return NumpyActorPolicy(path, algo=algo, name=label)
+    if rl_available():
+        return SB3Policy(path, algo=algo, name=label)
+    npz = path.with_suffix(".npz")
+    if not npz.is_file():
+        raise MissingModelError(
+            f"{path} needs torch and stable-baselines3 (pip install 'dsbp[rl]'), and its "
+            f"exported actor {npz} does not exist (write it with `dsbp export-npz {path}` "
+            "where the rl extra is installed)")
+    return NumpyActorPolicy(npz, algo=algo, name=label)
+
+
+def rl_available() -> bool:
+    """Whether torch and stable-baselines3 can be imported (the rl extra)."""
+    try:
+        return all(importlib.util.find_spec(m) is not None
+                   for m in ("torch", "stable_baselines3"))
+    except (ImportError, ValueError):  # a blocked or half-imported module
+        return False

@@ -53,7 +53,7 @@ class SB3Policy(BasePolicy):
 
         self.path = model_file(path)
         self.config = read_model_config(self.path) or {}
-        self._trained_env = _recorded_settings(self.path, self.config)
+        self._trained_env = recorded_settings(self.path, self.config)
         algo_name = (algo or self.config.get("sb3_algo") or "").upper()
         if algo_name not in SB3_ALGOS:
             raise ValueError(
@@ -83,30 +83,8 @@ class SB3Policy(BasePolicy):
 
     def check_env(self, env: DSBPParallelEnv) -> None:
         """Raise a ValueError if ``env``'s spaces or observation settings differ from the model."""
-        agent = env.possible_agents[0]
-        env_obs = tuple(env.observation_space(agent).shape or ())
-        if env_obs != self.observation_shape:
-            raise ValueError(
-                f"model {self.path} expects observations of shape {self.observation_shape}, "
-                f"but the env of scenario {env.scenario.name!r} gives {env_obs}; build the env "
-                f"with the model's settings: {self.env_overrides() or 'see its config JSON'}"
-            )
-        model_act = tuple(self.model.action_space.shape or ())
-        env_act = tuple(env.action_space(agent).shape or ())
-        if model_act != env_act:
-            raise ValueError(
-                f"model {self.path} outputs actions of shape {model_act}, but the env of "
-                f"scenario {env.scenario.name!r} takes {env_act}"
-            )
-        trained = {k: v for k, v in self.env_overrides().items() if k not in ACTION_KEYS}
-        wrong = mismatched_settings(trained, env.config.to_dict())
-        if wrong:
-            detail = ", ".join(f"{k}: model {m!r} vs env {e!r}" for k, (m, e) in wrong.items())
-            raise ValueError(
-                f"model {self.path} was trained with other settings than the env of scenario "
-                f"{env.scenario.name!r} (mismatching keys {sorted(wrong)}: {detail}); build "
-                "the env with policy.env_overrides()"
-            )
+        check_model_env(self.path, self.observation_shape,
+                        tuple(self.model.action_space.shape or ()), self.env_overrides(), env)
 
     def reset(self, env: DSBPParallelEnv, seed: int | None = None) -> None:
         """Check the env (once per env object); seed the model's sampling if not deterministic."""
@@ -138,6 +116,36 @@ def _norm(value: Any) -> Any:
     return list(value) if isinstance(value, tuple | list) else value
 
 
+def check_model_env(path: Path, observation_shape: tuple[int, ...],
+                    action_shape: tuple[int, ...], trained_env: dict[str, Any],
+                    env: DSBPParallelEnv) -> None:
+    """Raise a ValueError if ``env``'s spaces or settings differ from those of the model at
+    ``path`` (its observation and action shapes and its recorded ``trained_env`` settings)."""
+    agent = env.possible_agents[0]
+    env_obs = tuple(env.observation_space(agent).shape or ())
+    if env_obs != observation_shape:
+        raise ValueError(
+            f"model {path} expects observations of shape {observation_shape}, "
+            f"but the env of scenario {env.scenario.name!r} gives {env_obs}; build the env "
+            f"with the model's settings: {trained_env or 'see its config JSON'}"
+        )
+    env_act = tuple(env.action_space(agent).shape or ())
+    if action_shape != env_act:
+        raise ValueError(
+            f"model {path} outputs actions of shape {action_shape}, but the env of "
+            f"scenario {env.scenario.name!r} takes {env_act}"
+        )
+    trained = {k: v for k, v in trained_env.items() if k not in ACTION_KEYS}
+    wrong = mismatched_settings(trained, env.config.to_dict())
+    if wrong:
+        detail = ", ".join(f"{k}: model {m!r} vs env {e!r}" for k, (m, e) in wrong.items())
+        raise ValueError(
+            f"model {path} was trained with other settings than the env of scenario "
+            f"{env.scenario.name!r} (mismatching keys {sorted(wrong)}: {detail}); build "
+            "the env with policy.env_overrides()"
+        )
+
+
 def mismatched_settings(trained: dict[str, Any], env_cfg: dict[str, Any]
                         ) -> dict[str, tuple[Any, Any]]:
     """``{key: (trained value, env value)}`` of the keys whose values differ (or are missing)."""
@@ -162,7 +170,7 @@ def model_file(path: str | os.PathLike[str]) -> Path:
     return file
 
 
-def _recorded_settings(path: Path, config: dict[str, Any]) -> dict[str, Any]:
+def recorded_settings(path: Path, config: dict[str, Any]) -> dict[str, Any]:
     """The ``MODEL_ENV_KEYS`` recorded in the model's config JSON (none without a JSON)."""
     if not config:
         return {}

@@ -2,10 +2,12 @@
 
 1. Plan every car with DSBP (the plan the DSBP expert makes at the start of the first
    evaluation episode) and write the paper's four-panel figure.
-2. Drive the expert (``DSBPExpert``) in the env beside the shipped RL models (when the rl extra
-   is installed) and the naive and random baselines for a few seeded episodes; write the
-   metrics table (Markdown, CSV, JSON), the bar charts and an MP4 of the first episode of every
-   policy.
+2. Drive the expert (``DSBPExpert``) in the env beside the shipped RL baselines (PPO, SAC and
+   behaviour cloning: SB3 models with the rl extra, else their exported ``.npz`` actors in
+   NumPy, same actions) and the naive and random baselines for a few seeded episodes; write the
+   metrics table (Markdown, CSV, JSON), the bar charts, an MP4 of the first episode of every
+   policy and ``grid.mp4``: those first episodes (same scenario and seed) side by side, each
+   tile labelled with the policy and its outcome.
 3. Print a summary.
 
 Everything goes to ``OUT/demo/``. If the expert is not installed, the plan comes from
@@ -32,15 +34,39 @@ def _expert_available() -> bool:
 
 
 def shipped_rl_policies() -> tuple[str, ...]:
-    """The shipped RL models (``ppo``, ``sac``, ``bc`` specs) whose files exist, if the rl
-    extra (stable-baselines3) is installed; ``()`` otherwise."""
-    import importlib.util
+    """The shipped RL baselines (``ppo``, ``sac``, ``bc`` specs) that can be driven: their zip
+    with the rl extra (torch, stable-baselines3), their exported ``.npz`` without it."""
+    from agents.policies.registry import MODELS_DIR, SHIPPED_MODELS, rl_available
 
-    from agents.policies.registry import MODELS_DIR, SHIPPED_MODELS
+    suffix = ".zip" if rl_available() else ".npz"
+    return tuple(kind for kind, name in SHIPPED_MODELS.items()
+                 if (MODELS_DIR / name).with_suffix(suffix).is_file())
 
-    if importlib.util.find_spec("stable_baselines3") is None:
-        return ()
-    return tuple(kind for kind, name in SHIPPED_MODELS.items() if (MODELS_DIR / name).is_file())
+
+def rl_backend() -> str:
+    """How the shipped RL models run: ``"SB3 (torch)"`` or ``"NumPy (.npz)"``."""
+    from agents.policies.registry import rl_available
+
+    return "SB3 (torch)" if rl_available() else "NumPy (.npz)"
+
+
+def write_grid(report: Any, folder: Path) -> Path:
+    """``folder/grid.mp4``: the first episode of every policy, tiled and labelled."""
+    from agents.evaluation.video_grid import write_video_grid
+
+    first = {m.policy: m for m in report.result.episodes if m.episode == 0}
+    tiles = [(f"{label}{_outcome(first.get(label))}", path)
+             for (_group, label), path in report.result.videos.items()]  # in policy order
+    return write_video_grid(tiles, folder / "grid.mp4", columns=3 if len(tiles) > 4 else 2)
+
+
+def _outcome(m: Any) -> str:
+    """`` - success`` or `` - fail: <what the cars that failed hit>`` of an episode."""
+    if m is None:
+        return ""
+    if m.success:
+        return " - success"
+    return " - fail: " + ", ".join(sorted({o for o in m.outcomes if o != "goal"}))
 
 
 def plan_first_episode(scenario: str, seed: int) -> tuple[Any, Any, str]:
@@ -100,6 +126,7 @@ def run_demo(out: str | os.PathLike[str] = "results", *, seed: int = 0, episodes
                       command=f"dsbp evaluate --scenario {SCENARIO} "
                       + " ".join(f"--policy {p}" for p in policies)
                       + f" --episodes {episodes} --seed {seed} --video --out {folder}")
+    grid = write_grid(report, folder)
     # 3. summary
     print(f"demo: {SCENARIO}, {scenario.n_vehicles} cars")
     print(f"plan ({source}): {result.status.value} in {result.seconds:.2f} s; maneuver times "
@@ -107,13 +134,16 @@ def run_demo(out: str | os.PathLike[str] = "results", *, seed: int = 0, episodes
           + (f"; planned min separation {sep:.2f} m" if sep != float("inf") else ""))
     if not expert:
         print("note: agents.expert is not available, so only the baselines were driven")
-    if not rl:
-        print("note: no shipped RL model (or no rl extra: pip install 'dsbp[rl]'), so no RL "
-              "policy was driven")
+    if rl:
+        print(f"RL baselines ({', '.join(rl)}): the shipped models, run by {rl_backend()}")
+    else:
+        print("note: no shipped RL model file was found (agents/models/*.zip with the rl "
+              "extra, *.npz without), so no RL policy was driven")
     print()
     print(markdown_table(report.rows), end="")
     print()
     print(f"four-panel figure: {figure}")
+    print(f"video grid (first episode of every policy, same seed): {grid}")
     for (_group, label), path in report.result.videos.items():
         print(f"video ({label}): {path}")
     print(f"metrics table: {report.files['markdown']} (also {report.files['csv'].name}, "

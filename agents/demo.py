@@ -98,7 +98,7 @@ def plan_first_episode(scenario: str, seed: int) -> tuple[Any, Any, str]:
     return sc, DSBPPlanner(seed=seed).solve(sc, Budget(max_seconds=5.0)), "DSBPPlanner"
 
 
-def run_demo(out: str | os.PathLike[str] = "results", *, seed: int = 0, episodes: int = 10,
+def run_demo(out: str | os.PathLike[str] = "results", *, seed: int = 0, episodes: int = 5,
              workers: int = 1, progress: bool = True) -> int:
     """Run the demo into ``out/demo``; returns the exit code (0)."""
     from agents.evaluation.evaluate import evaluate

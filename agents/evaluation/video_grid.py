@@ -72,8 +72,11 @@ def _downscale(frame: NDArray[np.uint8], scale: int) -> NDArray[np.uint8]:
     if scale == 1:
         return frame
     h, w = (frame.shape[0] // scale) * scale, (frame.shape[1] // scale) * scale
-    blocks = frame[:h, :w].reshape(h // scale, scale, w // scale, scale, 3)
-    return blocks.mean(axis=(1, 3)).round().astype(np.uint8)
+    total = np.zeros((h // scale, w // scale, 3), dtype=np.uint32)
+    for dy in range(scale):
+        for dx in range(scale):
+            total += frame[dy:h:scale, dx:w:scale]
+    return ((total + scale * scale // 2) // (scale * scale)).astype(np.uint8)
 
 
 def _tile(frames: Sequence[NDArray[np.uint8]], titles: Sequence[NDArray[np.uint8]],

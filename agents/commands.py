@@ -27,7 +27,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     demo.add_argument("--out", default="results", help="output folder (default: results)")
     demo.add_argument("--seed", type=seed_arg, default=0,
                       help="planner / evaluation seed (default 0)")
-    demo.add_argument("--episodes", type=int_in(1, 10**6), default=10,
+    demo.add_argument("--episodes", type=int_in(1, 10**6), default=5,
                       help="episodes per policy in the metrics table (default 5)")
     demo.add_argument("--workers", type=int_in(1, 4096), default=1,
                       help="worker processes (default 1; at most the number of CPUs)")

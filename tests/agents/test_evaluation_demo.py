@@ -28,11 +28,54 @@ def test_demo_writes_figure_video_and_metrics(tmp_path: Path,
     rows = {r["policy"]: r for r in json.loads((folder / "summary.json").read_text())["rows"]}
     from agents.demo import shipped_rl_policies
 
-    assert set(rows) == {"dsbp", "naive", "random", *shipped_rl_policies()}
+    assert shipped_rl_policies() == ("ppo", "sac", "bc")
+    assert set(rows) == {"dsbp", "ppo", "sac", "bc", "naive", "random"}
     assert rows["naive"]["crash_vehicle_rate"] == 1.0
     assert rows["dsbp"]["success_rate"] == 1.0  # the expert's first episode on narrow_passage
+    assert rows["ppo"]["success_rate"] == 1.0  # the shipped PPO solves narrow_passage too
     assert "| narrow_passage | dsbp |" in (folder / "summary.md").read_text()
     assert "plan (DSBP expert): exact" in out and str(figure) in out
+    assert "run by SB3 (torch)" in out and f"{folder / 'grid.mp4'}" in out
+    assert_grid(folder, rows)
+
+
+def assert_grid(folder: Path, rows: dict) -> None:
+    """grid.mp4: 2 x 3 tiles of half-size frames, as long as the longest first episode."""
+    import imageio.v2 as imageio
+
+    from agents.evaluation.video_grid import TITLE_HEIGHT
+
+    reader = imageio.get_reader(str(folder / "grid.mp4"))
+    frames = [f for f in reader]
+    reader.close()
+    assert frames[0].shape == (2 * (300 + TITLE_HEIGHT), 3 * 300, 3)
+    episodes = [json.loads(line) for line in (folder / "episodes.jsonl").read_text().splitlines()]
+    longest = max(e["steps"] for e in episodes if e["episode"] == 0)
+    assert len(frames) == longest + 1 and len(rows) == 6
+
+
+BLOCKED_DEMO = """
+import sys
+sys.modules["torch"] = None  # the base install: no torch, no stable-baselines3
+sys.modules["stable_baselines3"] = None
+from agents.cli import main
+sys.exit(main(["demo", "--out", sys.argv[1], "--episodes", "1"]))
+"""
+
+
+def test_demo_drives_the_rl_baselines_without_torch(tmp_path: Path) -> None:
+    import subprocess
+    import sys
+
+    run = subprocess.run([sys.executable, "-c", BLOCKED_DEMO, str(tmp_path)], check=False,
+                         capture_output=True, text=True, timeout=300)
+    assert run.returncode == 0, run.stderr
+    assert "RL baselines (ppo, sac, bc): the shipped models, run by NumPy (.npz)" in run.stdout
+    folder = tmp_path / "demo"
+    rows = {r["policy"]: r for r in json.loads((folder / "summary.json").read_text())["rows"]}
+    assert set(rows) == {"dsbp", "ppo", "sac", "bc", "naive", "random"}
+    assert rows["ppo"]["success_rate"] == 1.0 and rows["naive"]["success_rate"] == 0.0
+    assert_grid(folder, rows)
 
 
 def test_expert_results_do_not_depend_on_the_workers(tmp_path: Path) -> None:

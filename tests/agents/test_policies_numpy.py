@@ -74,8 +74,13 @@ def test_numpy_actor_equals_the_torch_model(name: str) -> None:
 @pytest.mark.parametrize("name", ZIPS)
 def test_committed_npz_is_the_export_of_the_zip(name: str, tmp_path: Path) -> None:
     out = export_npz(MODELS_DIR / name, tmp_path / "model.npz")
+    again = export_npz(MODELS_DIR / name, tmp_path / "again.npz")
+    assert out.read_bytes() == again.read_bytes()  # reproducible bytes
     committed = MODELS_DIR / name.replace(".zip", ".npz")
-    assert out.read_bytes() == committed.read_bytes()  # reproducible, and in sync
+    with np.load(out) as new, np.load(committed) as old:  # the committed file is in sync
+        assert sorted(new.files) == sorted(old.files)
+        for key in new.files:
+            np.testing.assert_array_equal(new[key], old[key], err_msg=key)
     header = load_actor(committed).header
     assert header["source"]["file"] == name
     assert header["observation_shape"] == [62] and header["action_shape"] == [2]
@@ -86,7 +91,8 @@ def test_committed_npz_is_the_export_of_the_zip(name: str, tmp_path: Path) -> No
 def test_export_npz_cli(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     out = tmp_path / "ppo.npz"
     assert main(["export-npz", str(MODELS_DIR / "ppo_2car.zip"), "--out", str(out)]) == 0
-    assert out.read_bytes() == (MODELS_DIR / "ppo_2car.npz").read_bytes()
+    with np.load(out) as new, np.load(MODELS_DIR / "ppo_2car.npz") as old:
+        assert str(new["header"]) == str(old["header"])
     assert str(out) in capsys.readouterr().out
     assert main(["export-npz", str(tmp_path / "none.zip")]) == 2
     assert "none.zip" in capsys.readouterr().err

@@ -1,9 +1,11 @@
-"""One policy interface for every driver of the env: expert, SB3 models, random, naive.
+"""One policy interface for every driver of the env: expert, SB3 models (or their NumPy
+``.npz`` export), random, naive.
 
 ``make_policy(spec)`` builds any of them from a short string (see ``registry``).
 """
 
 from agents.policies.naive_policy import NaivePolicy
+from agents.policies.numpy_policy import NumpyActorPolicy
 from agents.policies.protocol import BasePolicy, Policy, policy_env_overrides, policy_overlays
 from agents.policies.random_policy import RandomPolicy
 from agents.policies.registry import POLICY_NAMES, make_policy
@@ -12,6 +14,7 @@ __all__ = [
     "POLICY_NAMES",
     "BasePolicy",
     "NaivePolicy",
+    "NumpyActorPolicy",
     "Policy",
     "RandomPolicy",
     "make_policy",

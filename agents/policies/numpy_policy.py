@@ -98,6 +98,8 @@ def npz_file(path: str | os.PathLike[str]) -> Path:
     file = Path(path)
     if file.suffix != ".npz":
         file = file.with_suffix(".npz")
+    if file.exists() and not file.is_file():
+        raise ValueError(f"exported model path {file} is not a regular file (a directory?)")
     if not file.is_file():
         raise MissingModelError(
             f"exported model file not found: {file} (write it with `dsbp export-npz "

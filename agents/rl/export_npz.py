@@ -21,6 +21,7 @@ from numpy.typing import NDArray
 
 from agents.policies.numpy_policy import NPZ_FORMAT, NPZ_VERSION
 from agents.policies.sb3_policy import SB3Policy, model_file
+from agents.rl.artifacts import config_path
 from dsbp_env.atomic_io import atomic_path
 
 _ACTIVATION_NAMES = {"Tanh": "tanh", "ReLU": "relu"}
@@ -34,6 +35,9 @@ def export_npz(model: str | os.PathLike[str], out: str | os.PathLike[str] | None
     (``SB3Policy``'s check); they go into the header. Returns the path written (atomically).
     """
     path = model_file(model)
+    if not config_path(path).is_file():
+        raise ValueError(f"{path} has no config JSON ({config_path(path).name}) recording the "
+                         "env settings it was trained with; the export needs them")
     policy = SB3Policy(path)
     arrays, header = actor_arrays(policy)
     target = Path(out) if out is not None else path.with_suffix(".npz")

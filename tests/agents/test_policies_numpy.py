@@ -135,6 +135,9 @@ def test_npz_errors_name_the_file(tmp_path: Path) -> None:
         make_policy(f"ppo={tmp_path / 'nope.npz'}")
     with pytest.raises(ValueError, match=r"SB3 PPO model, not SAC"):
         make_policy(f"sac={MODELS_DIR / 'ppo_2car.npz'}")
+    (tmp_path / "dir.npz").mkdir()
+    with pytest.raises(ValueError, match=r"dir\.npz is not a regular file"):
+        NumpyActorPolicy(tmp_path / "dir.npz")
     bad = tmp_path / "bad.npz"
     bad.write_bytes(b"not a zip")
     with pytest.raises(ValueError, match=r"bad\.npz is not a readable \.npz"):
@@ -152,6 +155,13 @@ def test_npz_errors_name_the_file(tmp_path: Path) -> None:
     np.savez(tmp_path / "cut.npz", **{k: v for k, v in arrays.items() if k != "w_out"})
     with pytest.raises(ValueError, match=r"cut\.npz lacks the array 'w_out'"):
         NumpyActorPolicy(tmp_path / "cut.npz")
+
+
+def test_export_needs_the_recorded_env_settings(tmp_path: Path) -> None:
+    shutil.copy(MODELS_DIR / "ppo_2car.zip", tmp_path / "bare.zip")  # no bare.json
+    with pytest.raises(ValueError, match=r"bare\.zip has no config JSON \(bare\.json\)"):
+        export_npz(tmp_path / "bare.zip")
+    assert not (tmp_path / "bare.npz").exists()
 
 
 def test_without_torch_a_zip_spec_needs_its_npz(tmp_path: Path, monkeypatch) -> None:

@@ -6,8 +6,9 @@ The file holds, as plain arrays (``np.load(..., allow_pickle=False)`` reads it):
 * ``header``: a 0-d string array, the JSON header (``NPZ_FORMAT``, version, source model and
   its SHA-256, SB3 algorithm, ``hidden`` layer sizes, ``activation`` (``tanh`` or ``relu``),
   ``output`` (``clip``: PPO's Gaussian mean clipped to the action bounds; ``tanh``: SAC's
-  squashed mean rescaled to the bounds), observation and action shapes, and the
-  ``env_config`` the model was trained with);
+  squashed mean rescaled to the bounds), observation and action shapes, the ``env_config``
+  settings the model was trained with (every observation, action and timing key, checked
+  against the env) and ``trained_on`` (its training scenarios and samples, informative);
 * ``w0, b0, ..., w{k-1}, b{k-1}``: the hidden layers (``w``: ``(out, in)``, as torch stores
   them), ``w_out, b_out``: the action-mean layer;
 * ``action_low, action_high``: the model's action bounds (``[-1, 1]``: normalized actions).

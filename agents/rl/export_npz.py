@@ -52,6 +52,10 @@ def export_npz(model: str | os.PathLike[str], out: str | os.PathLike[str] | None
 def actor_arrays(policy: SB3Policy) -> tuple[dict[str, NDArray[Any]], dict[str, Any]]:
     """(arrays, header) of the deterministic actor of ``policy``'s PPO or SAC model."""
     sb3 = policy.model.policy
+    obs_space = policy.model.observation_space
+    if type(obs_space).__name__ != "Box" or len(obs_space.shape or ()) != 1:
+        raise ValueError(f"{policy.path}: only flat Box observations export (SB3 preprocesses "
+                         f"them by a float cast only), got {obs_space}")
     if policy.algo == "SAC":
         actor = sb3.actor
         if actor.use_sde:
@@ -74,11 +78,20 @@ def actor_arrays(policy: SB3Policy) -> tuple[dict[str, NDArray[Any]], dict[str, 
         "policy_class": type(sb3).__name__, "hidden": [int(lin.out_features) for lin in linears],
         "activation": activations, "output": output,
         "observation_shape": list(policy.observation_shape),
+        "preprocessing": "float32 cast (flat Box observations; normalized by the env itself)",
         "action_shape": list(space.shape), "action_type": "normalized",
-        "env_config": dict(policy.config.get("env_config", {})),
+        "env_config": policy.env_overrides(),  # every observation, action, timing setting
+        "trained_on": _trained_on(policy.config),
         "versions": dict(policy.config.get("versions", {})),
     }
     return arrays, header
+
+
+def _trained_on(config: dict[str, Any]) -> dict[str, Any]:
+    """The training scenarios and budget recorded in the model's config JSON (informative)."""
+    env = config.get("env_config", {})
+    return {"scenario": config.get("scenario"), "timesteps": config.get("timesteps"),
+            **{k: env[k] for k in ("n_vehicles", "n_obstacles", "max_steps") if k in env}}
 
 
 def _flatten_only(sb3: Any) -> bool:

@@ -210,3 +210,18 @@ def test_shipped_policies_drive_an_episode_with_torch_blocked(spec: str) -> None
     for agent, action in sb3.act(obs, env).items():
         np.testing.assert_allclose(result["first"][agent], action, rtol=0, atol=1e-5)
     assert not math.isnan(sum(sum(v) for v in result["first"].values()))
+
+
+def test_evaluate_takes_an_npz_and_refuses_other_settings(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    npz = MODELS_DIR / "ppo_2car.npz"
+    assert main(["evaluate", "--scenario", "narrow_passage", "--policy", f"ppo={npz}",
+                 "--episodes", "1", "--no-progress", "--out", str(tmp_path / "ok")]) == 0
+    rows = json.loads((tmp_path / "ok" / "summary.json").read_text())["rows"]
+    assert [(r["policy"], r["success_rate"]) for r in rows] == [("ppo:ppo_2car", 1.0)]
+    capsys.readouterr()
+    code = main(["evaluate", "--scenario", "narrow_passage", "--policy", f"ppo={npz}", "--env",
+                 "control_period=0.2", "--no-progress", "--out", str(tmp_path / "bad")])
+    err = capsys.readouterr().err
+    assert code == 2 and "ppo_2car.npz" in err and "mismatching keys ['control_period']" in err
+    assert not (tmp_path / "bad" / "episodes.jsonl").exists()

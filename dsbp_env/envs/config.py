@@ -9,11 +9,37 @@ from dataclasses import asdict, dataclass
 from typing import Any
 
 from dsbp_env.config_dict import checked_config_dict
+from dsbp_env.errors import ConfigError, short_repr
 
 ACTION_TYPES: tuple[str, ...] = ("physical", "normalized")
 WRECK_POLICIES: tuple[str, ...] = ("remain", "remove")
 OBSERVATION_PART_NAMES: tuple[str, ...] = ("ego", "goal", "lidar", "neighbors")
 START_SPEEDS: tuple[str, ...] = ("nominal", "zero")
+
+
+# Accepted range [lo, hi] of every numeric field (units as in the field comments); the
+# minimums keep time steps away from denormals, the maximums bound memory and work.
+CONFIG_RANGES: dict[str, tuple[float, float]] = {
+    "control_period": (1e-3, 60.0),
+    "substep": (1e-4, 60.0),
+    "max_steps": (1, 10**7),
+    "start_jitter_xy": (0.0, 1e3),
+    "start_jitter_heading": (0.0, 2.0 * math.pi),
+    "lidar_beams": (1, 4096),
+    "lidar_fov": (1e-3, 2.0 * math.pi),
+    "lidar_range": (1e-2, 1e6),
+    "k_nearest": (0, 1000),
+    "reward_progress": (-1e9, 1e9),
+    "reward_goal": (-1e9, 1e9),
+    "reward_collision": (-1e9, 1e9),
+    "reward_time": (-1e9, 1e9),
+    "n_vehicles": (1, 1000),
+    "n_obstacles": (0, 10_000),
+    "render_width": (1, 8192),
+    "render_height": (1, 8192),
+    "trail_length": (1, 10**6),
+}
+MAX_SUBSTEPS = 10_000  # substeps per control step
 
 
 @dataclass(frozen=True)
@@ -22,7 +48,8 @@ class EnvConfig:
 
     The control period must be a whole multiple of the simulation substep: the action is held
     for ``control_period / substep`` substeps, and collisions and goals are checked after every
-    substep.
+    substep. Every numeric field must lie in its ``CONFIG_RANGES`` interval; a bad value of any
+    field raises :class:`~dsbp_env.errors.ConfigError` naming it.
     """
 
     # --- time and integration -------------------------------------------------------------
@@ -73,33 +100,40 @@ class EnvConfig:
         _check_int(self, "n_obstacles", minimum=0)
         for name in ("normalize_observations", "render_lidar", "strict_actions"):
             if not isinstance(getattr(self, name), bool):
-                raise TypeError(f"EnvConfig.{name} must be a bool, got {getattr(self, name)!r}")
+                raise ConfigError(
+                    f"EnvConfig.{name} must be a bool, got {short_repr(getattr(self, name))}"
+                )
+        _check_ranges(self)
         _check_choice(self, "action_type", ACTION_TYPES)
         _check_choice(self, "wreck_policy", WRECK_POLICIES)
         _check_choice(self, "start_speed", START_SPEEDS)
         if not isinstance(self.integrator, str):
-            raise TypeError(f"EnvConfig.integrator must be a str, got {self.integrator!r}")
+            raise ConfigError(
+                f"EnvConfig.integrator must be a str, got {short_repr(self.integrator)}"
+            )
         ratio = self.control_period / self.substep
         if abs(ratio - round(ratio)) > 1e-9 * max(1.0, ratio) or round(ratio) < 1:
-            raise ValueError(
+            raise ConfigError(
                 f"EnvConfig.control_period ({self.control_period} s) must be a whole multiple of "
                 f"EnvConfig.substep ({self.substep} s)"
             )
         parts = self.observations
         if isinstance(parts, str) or not isinstance(parts, tuple | list):
-            raise TypeError(
+            raise ConfigError(
                 f"EnvConfig.observations must be a tuple of part names from "
-                f"{OBSERVATION_PART_NAMES}, got {parts!r}"
+                f"{OBSERVATION_PART_NAMES}, got {short_repr(parts)}"
             )
         object.__setattr__(self, "observations", tuple(parts))
         bad = [p for p in parts if p not in OBSERVATION_PART_NAMES]
         if bad:
-            raise ValueError(
-                f"EnvConfig.observations: unknown part(s) {bad}; valid: {OBSERVATION_PART_NAMES}"
+            raise ConfigError(
+                f"EnvConfig.observations: unknown part(s) {short_repr(bad)}; valid: "
+                f"{OBSERVATION_PART_NAMES}"
             )
         if not parts or len(set(parts)) != len(parts):
-            raise ValueError(
-                f"EnvConfig.observations must name at least one part, each once, got {parts!r}"
+            raise ConfigError(
+                "EnvConfig.observations must name at least one part, each once, got "
+                f"{short_repr(parts)}"
             )
 
     @property
@@ -114,7 +148,7 @@ class EnvConfig:
         return d
 
     def replace(self, **changes: Any) -> EnvConfig:
-        """A copy with ``changes`` applied (unknown keys raise a ValueError)."""
+        """A copy with ``changes`` applied (unknown keys raise a ConfigError)."""
         base = asdict(self)
         if "max_cycles" in changes:
             del base["max_steps"]
@@ -122,10 +156,10 @@ class EnvConfig:
 
     @classmethod
     def from_dict(cls, data: dict[str, Any], *, where: str = "EnvConfig") -> EnvConfig:
-        """Build from a dict; an unknown key raises a ValueError naming it and the valid keys.
+        """Build from a dict; an unknown key raises a ConfigError naming it and the valid keys.
 
         ``max_cycles`` (PettingZoo's name) is an alias of ``max_steps``; giving both with
-        different values raises a ValueError.
+        different values raises a ConfigError.
         """
         data = _resolve_alias(data, "max_cycles", "max_steps", where)
         return cls(**checked_config_dict(cls, data, where))
@@ -137,39 +171,58 @@ def _resolve_alias(data: dict[str, Any], alias: str, name: str, where: str) -> d
     data = dict(data)
     value = data.pop(alias)
     if name in data and data[name] != value:
-        raise ValueError(
+        raise ConfigError(
             f"{where}: {alias!r} is an alias of {name!r}, but both are given with different "
-            f"values ({alias}={value!r}, {name}={data[name]!r})"
+            f"values ({alias}={short_repr(value)}, {name}={short_repr(data[name])})"
         )
     data[name] = value
     return data
 
 
+def _check_ranges(cfg: EnvConfig) -> None:
+    for name, (lo, hi) in CONFIG_RANGES.items():
+        value = getattr(cfg, name)
+        if not lo <= value <= hi:
+            raise ConfigError(
+                f"EnvConfig.{name} must be in [{lo:g}, {hi:g}], got {short_repr(value)}"
+            )
+    if cfg.control_period / cfg.substep > MAX_SUBSTEPS + 0.5:
+        raise ConfigError(
+            f"EnvConfig.substep ({cfg.substep} s) gives more than {MAX_SUBSTEPS} substeps per "
+            f"control period ({cfg.control_period} s)"
+        )
+
+
 def _check_float(cfg: EnvConfig, name: str, *, nonnegative: bool = False) -> None:
     value = getattr(cfg, name)
     if isinstance(value, bool) or not isinstance(value, numbers.Real):
-        raise TypeError(f"EnvConfig.{name} must be a number, got {value!r}")
-    if not math.isfinite(value) or (nonnegative and value < 0):
-        raise ValueError(f"EnvConfig.{name} must be finite and >= 0, got {value!r}")
-    object.__setattr__(cfg, name, float(value))
+        raise ConfigError(f"EnvConfig.{name} must be a number, got {short_repr(value)}")
+    try:
+        as_float = float(value)
+    except OverflowError:  # an int beyond the float range
+        as_float = math.inf
+    if not math.isfinite(as_float) or (nonnegative and as_float < 0):
+        raise ConfigError(f"EnvConfig.{name} must be finite{' and >= 0' if nonnegative else ''}, "
+                          f"got {short_repr(value)}")
+    object.__setattr__(cfg, name, as_float)
 
 
 def _check_positive_float(cfg: EnvConfig, name: str) -> None:
     _check_float(cfg, name)
     if getattr(cfg, name) <= 0:
-        raise ValueError(f"EnvConfig.{name} must be > 0, got {getattr(cfg, name)!r}")
+        raise ConfigError(f"EnvConfig.{name} must be > 0, got {getattr(cfg, name)!r}")
 
 
 def _check_int(cfg: EnvConfig, name: str, *, minimum: int) -> None:
     value = getattr(cfg, name)
     if isinstance(value, bool) or not isinstance(value, numbers.Integral):
-        raise TypeError(f"EnvConfig.{name} must be an int, got {value!r}")
+        raise ConfigError(f"EnvConfig.{name} must be an int, got {short_repr(value)}")
     if value < minimum:
-        raise ValueError(f"EnvConfig.{name} must be >= {minimum}, got {value}")
+        raise ConfigError(f"EnvConfig.{name} must be >= {minimum}, got {value}")
     object.__setattr__(cfg, name, int(value))
 
 
 def _check_choice(cfg: EnvConfig, name: str, choices: tuple[str, ...]) -> None:
     value = getattr(cfg, name)
     if value not in choices:
-        raise ValueError(f"EnvConfig.{name} must be one of {choices}, got {value!r}")
+        raise ConfigError(f"EnvConfig.{name} must be one of {choices}, got {short_repr(value)}")

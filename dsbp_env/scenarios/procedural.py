@@ -15,12 +15,17 @@ Construction:
    start footprints are at least 2 m apart.
 2. **Obstacles.** Random polygons, half convex (hull of points on a jittered circle), half
    non-convex (star-shaped: alternating inner and outer radii), of radius ``obstacle_radius``,
-   randomly rotated. A candidate is rejected unless it stays ``min_gap`` away from the bounds
-   and from every other obstacle, clears a disc of ``start_clearance`` around each start and of
-   ``goal_radius + 3`` m around each goal, and leaves every car's goal reachable by a disc of
-   the car's circumradius + 0.5 m (see :mod:`dsbp_env.scenarios.reachability`). Retries draw
-   ever smaller polygons (down to a quarter of the size), so that dense maps still fill up.
-3. The result passes :func:`~dsbp_env.scenarios.validation.validate_scenario`.
+   randomly rotated, vertices rounded to 1 mm. A candidate is rejected unless it stays
+   ``min_gap`` away from the bounds and from every other obstacle, clears a disc of
+   ``start_clearance`` around each start and of ``goal_radius + 3`` m around each goal, and
+   leaves every car's goal reachable by a disc of the car's circumradius + 0.5 m (see
+   :mod:`dsbp_env.scenarios.reachability` and :class:`_ObstacleField`). Retries draw ever
+   smaller polygons (down to a quarter of the size), so that dense maps still fill up.
+   Candidates are drawn in blocks of NumPy random numbers and checked with exact compiled
+   predicates (:mod:`dsbp_env.scenarios.procedural_kernels`): about 1 ms per map with 4 cars
+   and 20 obstacles (``python benchmarks/procedural_maps.py``).
+3. The result passes :func:`~dsbp_env.scenarios.validation.validate_scenario` (with the
+   default arguments by construction, otherwise the validator runs).
 
 If the rejection sampling fails (too many cars or obstacles for ``size``), a ``ValueError``
 says which part could not be placed.
@@ -31,9 +36,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import shapely
-from shapely.geometry import Point, box
 
+from dsbp_env.scenarios import procedural_kernels as kernels
 from dsbp_env.scenarios.reachability import disc_reachable
 from dsbp_env.scenarios.scenario import Polygon, Scenario, VehicleSpec
 from dsbp_env.scenarios.validation import validate_scenario
@@ -41,25 +45,96 @@ from dsbp_env.vehicle.params import DEFAULT_PARAMS
 
 _MAX_TRIES_CARS = 200
 _MAX_TRIES_OBSTACLE = 500
+_BLOCK = 128  # candidate obstacles drawn per batch of random numbers
+_REACH_MARGIN = 0.5  # [m] added to the car's circumradius in the reachability guarantee
 
 
-def _random_polygon(rng: np.random.Generator, centre: np.ndarray, radius: float) -> Polygon:
-    """A convex or star-shaped (non-convex) polygon around ``centre`` of size ``radius``."""
-    n = int(rng.integers(5, 10))
-    # Evenly spread, jittered angles keep the vertices apart (no slivers).
-    angles = np.linspace(0.0, 2.0 * math.pi, n, endpoint=False) + rng.uniform(
-        -0.3, 0.3, n
-    ) * (math.pi / n) + rng.uniform(0.0, 2.0 * math.pi)
-    if rng.random() < 0.5:
-        radii = radius * rng.uniform(0.75, 1.0, n)
-        pts = np.stack([np.cos(angles) * radii, np.sin(angles) * radii], axis=1) + centre
-        hull = shapely.Polygon(pts).convex_hull
-        coords = np.asarray(hull.exterior.coords)[:-1]
-    else:
-        radii = radius * np.where(np.arange(n) % 2 == 0, rng.uniform(0.8, 1.0, n),
-                                  rng.uniform(0.35, 0.6, n))
-        coords = np.stack([np.cos(angles) * radii, np.sin(angles) * radii], axis=1) + centre
-    return tuple((round(float(x), 3), round(float(y), 3)) for x, y in coords)
+class _ObstacleField:
+    """The obstacles placed so far and the checks a new one must pass (see the module doc).
+
+    Reachability: when ``min_gap > 2 ρ`` (ρ = circumradius + 0.5 m) and every start and goal
+    lies more than ρ inside the bounds, it is guaranteed by construction. Every obstacle's
+    convex hull is kept more than 2 ρ from the other hulls and more than ρ from every start and
+    goal; the hulls grown by ρ are then disjoint convex sets inside the bounds shrunk by ρ, so
+    the rest of that box (free for the disc, and containing every start and goal) is connected.
+    Otherwise each candidate is checked with :func:`disc_reachable` (exact, slower).
+    """
+
+    def __init__(self, bounds: tuple[float, float, float, float],
+                 vehicles: list[VehicleSpec], min_gap: float, start_clearance: float,
+                 goal_radius: float) -> None:
+        x0, y0, x1, y1 = bounds
+        self.bounds, self.vehicles, self.min_gap = bounds, vehicles, float(min_gap)
+        self.inner = np.array([x0 + min_gap, y0 + min_gap, x1 - min_gap, y1 - min_gap])
+        self.discs = np.array(
+            [(*v.start[:2], start_clearance) for v in vehicles]
+            + [(*v.goal, goal_radius + 3.0) for v in vehicles], dtype=np.float64)
+        rho = max(v.params.circumradius for v in vehicles) + _REACH_MARGIN
+        centres = self.discs[:, :2]
+        inside = bool(np.all((centres > [x0 + rho, y0 + rho]) & (centres < [x1 - rho, y1 - rho])))
+        self.by_construction = min_gap > 2.0 * rho and inside
+        self.hull_clearance = rho if self.by_construction else -1.0
+        # Hulls at least 2 ρ + 1 µm apart: the grown hulls are disjoint, not just touching.
+        self.hull_gap = 2.0 * rho + 1e-6 if self.by_construction else -1.0
+        self.polygons: list[Polygon] = []
+
+    def fill(self, rng: np.random.Generator, n: int, radius: tuple[float, float],
+             name: str) -> tuple[Polygon, ...]:
+        """Place ``n`` obstacles with candidates drawn from ``rng``; ValueError if one fails."""
+        v = kernels.MAX_VERTICES
+        placed, placed_n = np.zeros((n, v, 2)), np.zeros(n, dtype=np.int64)
+        hulls, hulls_n = np.zeros((n, v, 2)), np.zeros(n, dtype=np.int64)
+        circles = np.zeros((n, 3))
+        out, out_hull, info = np.zeros((v, 2)), np.zeros((v, 2)), np.zeros(5)
+        block, start, attempt = self._draw(rng, radius), 0, 0
+        while len(self.polygons) < n:
+            k = len(self.polygons)
+            c, attempt = kernels.next_obstacle(
+                *block, start, attempt, _MAX_TRIES_OBSTACLE, self.inner, self.discs,
+                self.hull_clearance, placed, placed_n, hulls, hulls_n, circles, k,
+                self.min_gap, self.hull_gap, out, out_hull, info)
+            if c < 0:
+                self._fail(k, n)
+            if c == _BLOCK:
+                block, start = self._draw(rng, radius), 0
+                continue
+            start = c + 1
+            m, h = int(info[0]), int(info[1])
+            poly = tuple((float(x), float(y)) for x, y in out[:m])
+            if not self.by_construction and not self._reachable(poly, name):
+                continue
+            placed[k, :m], placed_n[k], hulls[k, :h], hulls_n[k] = out[:m], m, out_hull[:h], h
+            circles[k] = info[2:5]
+            self.polygons.append(poly)
+            attempt = 0
+        return tuple(self.polygons)
+
+    def _draw(self, rng: np.random.Generator,
+              radius: tuple[float, float]) -> tuple[np.ndarray, ...]:
+        """Random parameters of ``_BLOCK`` candidates (centre, size, shape), one array each."""
+        v = kernels.MAX_VERTICES
+        lo, hi = self.inner[:2], self.inner[2:]
+        return (
+            rng.uniform(lo, hi, (_BLOCK, 2)),
+            rng.uniform(radius[0], radius[1], _BLOCK),
+            rng.integers(kernels.MIN_VERTICES, v + 1, _BLOCK),
+            rng.uniform(-0.3, 0.3, (_BLOCK, v)),
+            rng.uniform(0.0, 2.0 * math.pi, _BLOCK),
+            rng.random((_BLOCK, v)),
+            rng.random(_BLOCK) < 0.5,
+        )
+
+    def _reachable(self, poly: Polygon, name: str) -> bool:
+        trial = Scenario(name, self.bounds, (*self.polygons, poly), tuple(self.vehicles))
+        return bool(disc_reachable(trial, margin=_REACH_MARGIN).all())
+
+    def _fail(self, k: int, n: int) -> None:
+        x0, y0, x1, y1 = self.bounds
+        raise ValueError(
+            f"procedural_scenario: could not place obstacle {k + 1} of {n} in a "
+            f"{x1 - x0:g} x {y1 - y0:g} m map with min_gap {self.min_gap} m; use fewer "
+            "obstacles, a smaller min_gap or a larger size"
+        )
 
 
 def _place_cars(rng: np.random.Generator, n: int, bounds: tuple[float, float, float, float],
@@ -161,37 +236,9 @@ def procedural_scenario(
     bounds = (0.0, 0.0, width, height)
     vehicles = _place_cars(rng, int(n_vehicles), bounds, edge_margin, goal_radius,
                            (float(lo), float(hi)))
-    keep_out = shapely.union_all(
-        [Point(v.start[:2]).buffer(start_clearance) for v in vehicles]
-        + [Point(v.goal).buffer(goal_radius + 3.0) for v in vehicles]
-    )
-    inner = box(min_gap, min_gap, width - min_gap, height - min_gap)
-    obstacles: list[Polygon] = []
-    shapes: list[shapely.Polygon] = []
     name = f"procedural_v{n_vehicles}_o{n_obstacles}_s{seed}"
-    for k in range(int(n_obstacles)):
-        for attempt in range(_MAX_TRIES_OBSTACLE):
-            # Later attempts draw smaller polygons, so dense maps still fill up.
-            shrink = max(0.25, 1.0 - 1.5 * attempt / _MAX_TRIES_OBSTACLE)
-            centre = rng.uniform([min_gap, min_gap], [width - min_gap, height - min_gap])
-            poly = _random_polygon(rng, centre, shrink * float(rng.uniform(r_lo, r_hi)))
-            shape = shapely.Polygon(poly)
-            if not shape.is_valid or not inner.covers(shape) or shape.intersects(keep_out):
-                continue
-            if any(shape.distance(other) < min_gap for other in shapes):
-                continue
-            trial = Scenario(name, bounds, (*obstacles, poly), tuple(vehicles))
-            if not disc_reachable(trial, margin=0.5).all():
-                continue
-            obstacles.append(poly)
-            shapes.append(shape)
-            break
-        else:
-            raise ValueError(
-                f"procedural_scenario: could not place obstacle {k + 1} of {n_obstacles} in a "
-                f"{width:g} x {height:g} m map with min_gap {min_gap} m; use fewer obstacles, "
-                "a smaller min_gap or a larger size"
-            )
+    field = _ObstacleField(bounds, vehicles, min_gap, start_clearance, goal_radius)
+    obstacles = field.fill(rng, int(n_obstacles), (float(r_lo), float(r_hi)), name)
     scenario = Scenario(
         name=name,
         bounds=bounds,
@@ -202,4 +249,28 @@ def procedural_scenario(
             f"{n_obstacles} random polygons, seed {seed}."
         ),
     )
+    if _valid_by_construction(scenario, edge_margin, start_clearance):
+        return scenario
     return validate_scenario(scenario)
+
+
+def _valid_by_construction(scenario: Scenario, edge_margin: float,
+                           start_clearance: float) -> bool:
+    """Whether the construction alone guarantees what ``validate_scenario`` checks.
+
+    Polygons are simple by construction (convex hulls, or star-shaped with strictly increasing
+    angles), start footprints are 2 m apart by construction, goals are ``goal_radius + 3`` m
+    from every obstacle. What remains: starts more than a footprint circumradius inside the
+    bounds (ring ``edge_margin`` inside, 0.5 mm rounding) and from every obstacle (their
+    distance exceeds ``start_clearance``), goals strictly inside the bounds, finite positive
+    goal radii, speeds within the car's limit. Otherwise the full validator runs.
+    """
+    x0, y0, x1, y1 = scenario.bounds
+    for v in scenario.vehicles:
+        circ = v.params.circumradius
+        gx, gy = v.goal
+        if not (edge_margin > circ + 1e-3 and start_clearance >= circ
+                and math.isfinite(v.goal_radius) and v.goal_radius > 0.0
+                and x0 < gx < x1 and y0 < gy < y1 and 0.0 < v.speed <= v.params.max_speed):
+            return False
+    return True

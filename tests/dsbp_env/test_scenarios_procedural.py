@@ -92,3 +92,54 @@ def test_rectangular_size() -> None:
 def test_bad_arguments(kwargs: dict, fragment: str) -> None:
     with pytest.raises(ValueError, match=fragment):
         procedural_scenario(**kwargs)
+
+
+def _check_guarantees(s, min_gap: float, start_clearance: float) -> None:
+    """What the generator promises, checked with shapely and the full validator."""
+    assert validate_scenario(s) == s
+    assert disc_reachable(s, margin=0.5).all()
+    x0, y0, x1, y1 = s.bounds
+    inner = shapely.box(x0 + min_gap, y0 + min_gap, x1 - min_gap, y1 - min_gap)
+    polys = [shapely.Polygon(p) for p in s.obstacles]
+    for p in polys:
+        assert p.is_valid and inner.covers(p)
+        for v in s.vehicles:
+            assert p.distance(shapely.Point(v.start[:2])) > start_clearance
+            assert p.distance(shapely.Point(v.goal)) > v.goal_radius + 3.0
+    for a, b in itertools.combinations(polys, 2):
+        assert a.distance(b) >= min_gap
+
+
+@pytest.mark.parametrize(("n_vehicles", "n_obstacles"), [(2, 10), (4, 20)])
+def test_full_validator_and_guarantees_over_many_seeds(n_vehicles: int, n_obstacles: int) -> None:
+    for seed in range(150):
+        _check_guarantees(procedural_scenario(n_vehicles, n_obstacles, seed), 7.0, 9.0)
+
+
+def test_small_gaps_check_reachability_exactly() -> None:
+    """A min_gap below twice the car's disc (2 x (circumradius + 0.5 m)) takes the exact
+    reachability check per obstacle instead of the construction's guarantee."""
+    for seed in range(8):
+        s = procedural_scenario(3, 15, seed, min_gap=4.0, start_clearance=2.5, edge_margin=3.0)
+        _check_guarantees(s, 4.0, 2.5)
+
+
+def test_maps_are_diverse() -> None:
+    """One map per seed: no two of 100 seeds share an obstacle layout."""
+    layouts = {procedural_scenario(4, 20, seed).obstacles for seed in range(100)}
+    assert len(layouts) == 100
+
+
+def test_same_seed_same_map_in_every_env() -> None:
+    """Procedural envs reset with the same seed draw the same map, in any env instance and
+    after other resets."""
+    cfg = {"n_vehicles": 3, "n_obstacles": 8}
+    a = dsbp_env.parallel_env(scenario="procedural", **cfg)
+    b = dsbp_env.parallel_env(scenario="procedural", **cfg)
+    a.reset(seed=11)
+    first = a.scenario
+    b.reset(seed=5)
+    b.reset(seed=11)
+    assert b.scenario == first
+    a.reset()
+    assert a.scenario != first

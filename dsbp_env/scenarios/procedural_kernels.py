@@ -15,18 +15,19 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+
+from dsbp_env.jit import jit
 
 MAX_VERTICES = 9  # candidates have 5..9 vertices
 MIN_VERTICES = 5
 
 
-@njit(cache=True)
+@jit
 def _cross(ox: float, oy: float, ax: float, ay: float, bx: float, by: float) -> float:
     return (ax - ox) * (by - oy) - (ay - oy) * (bx - ox)
 
 
-@njit(cache=True)
+@jit
 def point_segment_distance(px: float, py: float, ax: float, ay: float, bx: float,
                            by: float) -> float:
     """Euclidean distance from point p to the closed segment ab [m]."""
@@ -38,7 +39,7 @@ def point_segment_distance(px: float, py: float, ax: float, ay: float, bx: float
     return math.sqrt(ex * ex + ey * ey)
 
 
-@njit(cache=True)
+@jit
 def segment_distance(ax: float, ay: float, bx: float, by: float, cx: float, cy: float,
                      dx: float, dy: float) -> float:
     """Distance between the closed segments ab and cd (0 if they cross or touch) [m]."""
@@ -58,7 +59,7 @@ def segment_distance(ax: float, ay: float, bx: float, by: float, cx: float, cy: 
     )
 
 
-@njit(cache=True)
+@jit
 def point_in_polygon(px: float, py: float, poly: np.ndarray, m: int) -> bool:
     """Even-odd rule (points on the boundary may go either way; callers also check edges)."""
     inside = False
@@ -72,7 +73,7 @@ def point_in_polygon(px: float, py: float, poly: np.ndarray, m: int) -> bool:
     return inside
 
 
-@njit(cache=True)
+@jit
 def point_polygon_distance(px: float, py: float, poly: np.ndarray, m: int) -> float:
     """Distance from a point to a closed polygon (0 inside) [m]."""
     if point_in_polygon(px, py, poly, m):
@@ -85,7 +86,7 @@ def point_polygon_distance(px: float, py: float, poly: np.ndarray, m: int) -> fl
     return best
 
 
-@njit(cache=True)
+@jit
 def polygons_closer(p: np.ndarray, m: int, q: np.ndarray, k: int, gap: float) -> bool:
     """Whether two closed simple polygons are less than ``gap`` [m] apart (True if they
     intersect or nest). Edge pairs whose bounding boxes are ``gap`` or more apart are skipped
@@ -104,7 +105,7 @@ def polygons_closer(p: np.ndarray, m: int, q: np.ndarray, k: int, gap: float) ->
     return point_in_polygon(p[0, 0], p[0, 1], q, k) or point_in_polygon(q[0, 0], q[0, 1], p, m)
 
 
-@njit(cache=True)
+@jit
 def convex_hull(pts: np.ndarray, m: int, out: np.ndarray) -> int:
     """Counter-clockwise convex hull of ``pts[:m]`` (m <= MAX_VERTICES) into ``out``; returns
     its vertex count. Andrew's monotone chain; collinear points are dropped."""
@@ -135,7 +136,7 @@ def convex_hull(pts: np.ndarray, m: int, out: np.ndarray) -> int:
     return n
 
 
-@njit(cache=True)
+@jit
 def draw_polygon(cx: float, cy: float, radius: float, n: int, jitter: np.ndarray,
                  rotation: float, unit: np.ndarray, convex: bool, out: np.ndarray,
                  scratch: np.ndarray) -> int:
@@ -163,7 +164,7 @@ def draw_polygon(cx: float, cy: float, radius: float, n: int, jitter: np.ndarray
     return n
 
 
-@njit(cache=True)
+@jit
 def _clear_of_discs(poly: np.ndarray, m: int, hull: np.ndarray, h: int, cx: float,
                     cy: float, rad: float, discs: np.ndarray, hull_clearance: float) -> bool:
     """Every closed disc (x, y, r) misses the polygon (distance > r), and its centre is farther
@@ -181,7 +182,7 @@ def _clear_of_discs(poly: np.ndarray, m: int, hull: np.ndarray, h: int, cx: floa
     return True
 
 
-@njit(cache=True)
+@jit
 def _clear_of_obstacles(poly: np.ndarray, m: int, hull: np.ndarray, h: int, cx: float,
                         cy: float, rad: float, placed: np.ndarray, placed_n: np.ndarray,
                         hulls: np.ndarray, hulls_n: np.ndarray, circles: np.ndarray,
@@ -199,7 +200,7 @@ def _clear_of_obstacles(poly: np.ndarray, m: int, hull: np.ndarray, h: int, cx: 
     return True
 
 
-@njit(cache=True)
+@jit
 def next_obstacle(centres: np.ndarray, sizes: np.ndarray, counts: np.ndarray,
                   jitters: np.ndarray, rotations: np.ndarray, units: np.ndarray,
                   convex: np.ndarray, start: int, attempt: int, max_tries: int,

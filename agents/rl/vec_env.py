@@ -1,25 +1,32 @@
-"""``MultiCarVecEnv``: the PettingZoo parallel env as an SB3 ``VecEnv``, one sample per car.
+"""``MultiCarVecEnv``: ``dsbp_env.vector_env`` as an SB3 ``VecEnv``, one sample per car.
 
-One policy is shared by all cars: ``n_envs`` copies of the env with ``n`` cars each give
-``num_envs = n_envs * n`` samples per step (slot ``k * n + i`` is car ``i`` of copy ``k``).
+One policy is shared by all cars: ``n_envs`` worlds with ``n`` cars each give
+``num_envs = n_envs * n`` samples per step (slot ``k * n + i`` is car ``i`` of world ``k``).
+Every world steps in one call of the batched vector env (``autoreset_mode="same_step"``); the
+adapter only reshapes its ``(B, N, ...)`` arrays to ``(B * N, ...)`` and writes the per-slot
+infos SB3 needs.
 
 Agent death is handled with *black death* padding (as SuperSuit's ``black_death_v3``): when a
 car terminates or is truncated, its slot reports ``done=True`` once, with the real final
 observation in ``info["terminal_observation"]`` and ``info["TimeLimit.truncated"]`` set for
-time-limit truncations (so SB3 bootstraps them). Until the whole copy's episode ends, the slot
-then sees all-zero observations and zero rewards (``info["padding"] = True``), and its actions
-are ignored. When the copy's last car is done, the copy resets (a new procedural scenario with
-``scenario="procedural"``), and every padded slot reports ``done=True`` with a zero terminal
-observation, so no padding step is ever bootstrapped into a real episode.
+time-limit truncations (so SB3 bootstraps them). Until the whole world's episode ends, the
+slot then sees all-zero observations and zero rewards (``info["padding"] = True``), and its
+actions are ignored. When the world's last car is done, the world resets (a new procedural
+scenario with ``scenario="procedural"``), and every padded slot reports ``done=True`` with a
+zero terminal observation, so no padding step is ever bootstrapped into a real episode.
 
 Own adapter rather than SuperSuit's ``pettingzoo_env_to_vec_env_v1`` + ``concat_vec_envs_v1``:
 SuperSuit's ``ConcatVecEnv`` has no ``seed`` (so ``PPO(seed=...)`` fails on it), and its
-episode statistics count padding as episodes. Here ``VecEnv.seed`` seeds copy ``k`` with
+episode statistics count padding as episodes. Here ``VecEnv.seed`` seeds world ``k`` with
 ``seed + k * n`` at the next reset, and ``info["episode"]`` (``r`` raw return, ``l`` length,
 ``t`` wall time) is reported once per *car* episode, as SB3's ``Monitor`` would, together with
-``info["is_success"]`` (goal reached). Rewards are multiplied by ``reward_scale`` for the learner;
+``info["is_success"]`` (goal reached) and ``info["collision"]`` (``None``, ``"obstacle"``,
+``"vehicle"`` or ``"boundary"``). Rewards are multiplied by ``reward_scale`` for the learner;
 the reported returns are unscaled. With ``monitor_path`` every car episode is appended to a
 CSV in SB3's monitor format (``#{json}`` line, then ``r,l,t,...``).
+
+``get_attr`` / ``set_attr`` / ``env_method`` act on the one vector env behind every slot
+(``env_method`` calls the method once and returns its result for each requested slot).
 """
 
 from __future__ import annotations
@@ -37,21 +44,28 @@ from gymnasium import spaces
 from stable_baselines3.common.vec_env import VecEnv
 from stable_baselines3.common.vec_env.base_vec_env import VecEnvIndices, VecEnvStepReturn
 
-from dsbp_env.envs.parallel import DSBPParallelEnv, parallel_env
+from dsbp_env.core.world import COLLISION_NAMES
 from dsbp_env.envs.scenario_source import ScenarioLike
+from dsbp_env.envs.vector import DSBPVectorEnv, vector_env
 
 MONITOR_FIELDS: tuple[str, ...] = (
     "r", "l", "t", "success", "collision", "total_steps", "env_index", "car"
 )
 
 
+def make_batched_env(scenario: ScenarioLike, n_envs: int, cfg: Mapping[str, Any]
+                     ) -> DSBPVectorEnv:
+    """The batched env behind the adapter: ``n_envs`` worlds, same-step autoreset."""
+    return vector_env(scenario, num_envs=n_envs, autoreset_mode="same_step", **cfg)
+
+
 class MultiCarVecEnv(VecEnv):
-    """``n_envs`` copies of ``dsbp_env.parallel_env`` flattened into per-car SB3 samples.
+    """``n_envs`` worlds of ``dsbp_env.vector_env`` flattened into per-car SB3 samples.
 
     Args:
-        scenario: anything ``parallel_env`` accepts; ``"procedural"`` draws a new scenario with
-            ``env_config["n_vehicles"]`` cars per reset.
-        n_envs: number of env copies (>= 1), stepped in this process.
+        scenario: anything ``vector_env`` accepts; ``"procedural"`` draws a new scenario with
+            ``env_config["n_vehicles"]`` cars per world reset.
+        n_envs: number of worlds (>= 1), stepped together in this process.
         env_config: ``EnvConfig`` keys; ``action_type`` is forced to ``"normalized"``.
         reward_scale: factor applied to the rewards the learner sees (> 0).
         monitor_path: optional CSV file receiving one row per car episode.
@@ -78,21 +92,20 @@ class MultiCarVecEnv(VecEnv):
             )
         cfg["action_type"] = "normalized"
         self.env_config: dict[str, Any] = cfg
-        self.envs: list[DSBPParallelEnv] = [parallel_env(scenario, **cfg) for _ in range(n_envs)]
-        first = self.envs[0]
-        self.n_cars = len(first.possible_agents)
-        self.agent_names: list[str] = list(first.possible_agents)
-        self._index = {a: i for i, a in enumerate(self.agent_names)}
-        obs_space = first.observation_space(self.agent_names[0])
+        self.vec = make_batched_env(scenario, n_envs, cfg)
+        self.n_worlds = n_envs
+        self.n_cars = self.vec.n_agents
+        self.agent_names: list[str] = list(self.vec.possible_agents)
+        obs_space = self.vec.single_observation_space
         act_space = spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
         super().__init__(n_envs * self.n_cars, obs_space, act_space)
         self.reward_scale = float(reward_scale)
-        dim = int(np.prod(obs_space.shape))
-        self._obs = np.zeros((self.num_envs, dim), dtype=np.float32)
+        self._dim = int(np.prod(obs_space.shape))
         self._alive = np.zeros(self.num_envs, dtype=bool)
         self._ep_return = np.zeros(self.num_envs)
         self._ep_length = np.zeros(self.num_envs, dtype=np.int64)
         self._actions = np.zeros((self.num_envs, 2), dtype=np.float32)
+        self._zero_obs = np.zeros(self._dim, dtype=np.float32)
         self.total_steps = 0  # samples produced (including padding)
         self._t_start = time.time()
         self._monitor: TextIO | None = None
@@ -101,12 +114,15 @@ class MultiCarVecEnv(VecEnv):
 
     # ------------------------------------------------------------------ VecEnv API
     def reset(self) -> np.ndarray:
-        """Reset every copy (with the seeds given to ``seed`` if any); returns ``(num_envs, D)``."""
-        for k in range(len(self.envs)):
-            self._reset_copy(k, self._seeds[k * self.n_cars])
+        """Reset every world (with the seeds given to ``seed`` if any); ``(num_envs, D)``."""
+        seeds = [self._seeds[k * self.n_cars] for k in range(self.n_worlds)]
+        obs, infos = self.vec.reset(seed=None if any(s is None for s in seeds) else seeds)
+        self._alive = infos["alive"].reshape(-1).copy()
+        self._ep_return[:] = 0.0
+        self._ep_length[:] = 0
         self._reset_seeds()
         self._reset_options()
-        return self._obs.copy()
+        return obs.reshape(self.num_envs, self._dim)
 
     def step_async(self, actions: np.ndarray) -> None:
         """Store the ``(num_envs, 2)`` normalized actions for ``step_wait``."""
@@ -116,67 +132,64 @@ class MultiCarVecEnv(VecEnv):
         self._actions = arr
 
     def step_wait(self) -> VecEnvStepReturn:
-        """Step every copy once; black-death padding for cars that are done (module docstring)."""
-        n = self.n_cars
-        rewards = np.zeros(self.num_envs, dtype=np.float32)
-        dones = np.zeros(self.num_envs, dtype=bool)
-        infos: list[dict[str, Any]] = [{} for _ in range(self.num_envs)]
-        self.total_steps += self.num_envs
-        for k, env in enumerate(self.envs):
-            base = k * n
-            acts = {a: self._actions[base + self._index[a]] for a in env.agents}
-            obs, rew, term, trunc, info = env.step(acts)
-            for a, o in obs.items():
-                j = base + self._index[a]
-                r = float(rew[a])
-                self._ep_return[j] += r
-                self._ep_length[j] += 1
-                rewards[j] = r * self.reward_scale
-                if term[a] or trunc[a]:
-                    dones[j] = True
-                    self._alive[j] = False
-                    self._obs[j] = 0.0
-                    infos[j] = self._episode_info(k, a, o, info[a], bool(trunc[a] and not term[a]))
-                else:
-                    self._obs[j] = o
-            for j in range(base, base + n):
-                if not self._alive[j] and not dones[j]:
-                    infos[j]["padding"] = True
-            if not env.agents:
-                for j in range(base, base + n):
-                    if not dones[j]:
-                        dones[j] = True
-                        infos[j]["terminal_observation"] = np.zeros_like(self._obs[j])
-                        infos[j]["TimeLimit.truncated"] = False
-                self._reset_copy(k, None)
-        return self._obs.copy(), rewards, dones, infos
+        """Step every world once; black-death padding for cars that are done (module doc)."""
+        s, d = self.num_envs, self._dim
+        obs3, rew2, term2, trunc2, inf = self.vec.step(
+            self._actions.reshape(self.n_worlds, self.n_cars, 2))
+        self.total_steps += s
+        real = inf["active"].reshape(s)  # slot held a live car during this step
+        ended = np.repeat(inf["_final_obs"], self.n_cars)  # its world ended and was reset
+        rew = rew2.reshape(s)
+        term, trunc = term2.reshape(s), trunc2.reshape(s)
+        car_done = real & (term | trunc)
+        self._ep_return += rew  # zero for padded slots
+        self._ep_length += real
+        obs = obs3.reshape(s, d).copy()
+        final = np.where(ended[:, None], inf["final_obs"].reshape(s, d), obs)
+        obs[car_done & ~ended] = 0.0  # padding from the next step on
+        infos: list[dict[str, Any]] = [{} for _ in range(s)]
+        collision = inf["collision"].reshape(s)
+        goal = inf["goal_reached"].reshape(s)
+        for j in np.flatnonzero(car_done):
+            infos[j] = self._episode_info(int(j), final[j], bool(goal[j]),
+                                          COLLISION_NAMES[int(collision[j])],
+                                          bool(trunc[j] and not term[j]))
+        for j in np.flatnonzero(~real):
+            infos[j]["padding"] = True
+        for j in np.flatnonzero(ended & ~car_done):
+            infos[j]["terminal_observation"] = self._zero_obs.copy()
+            infos[j]["TimeLimit.truncated"] = False
+        self._ep_return[ended] = 0.0
+        self._ep_length[ended] = 0
+        self._alive = inf["alive"].reshape(s).copy()
+        rewards = (rew * self.reward_scale).astype(np.float32)
+        return obs, rewards, car_done | ended, infos
 
     def close(self) -> None:
-        """Close the env copies and the monitor file."""
-        for env in self.envs:
-            env.close()
+        """Close the vector env and the monitor file."""
+        self.vec.close()
         if self._monitor is not None:
             self._monitor.close()
             self._monitor = None
 
     def get_attr(self, attr_name: str, indices: VecEnvIndices = None) -> list[Any]:
-        """Attribute of the env copy behind each requested slot."""
-        return [getattr(self.envs[j // self.n_cars], attr_name) for j in self._get_indices(indices)]
+        """The vector env's attribute, once per requested slot."""
+        value = getattr(self.vec, attr_name)
+        return [value for _ in self._get_indices(indices)]
 
     def set_attr(self, attr_name: str, value: Any, indices: VecEnvIndices = None) -> None:
-        """Set an attribute on the env copies behind the requested slots."""
-        for k in sorted({j // self.n_cars for j in self._get_indices(indices)}):
-            setattr(self.envs[k], attr_name, value)
+        """Set an attribute on the vector env (shared by every slot)."""
+        setattr(self.vec, attr_name, value)
 
     def env_method(self, method_name: str, *method_args: Any, indices: VecEnvIndices = None,
                    **method_kwargs: Any) -> list[Any]:
-        """Call a method of the env copy behind each requested slot."""
-        return [getattr(self.envs[j // self.n_cars], method_name)(*method_args, **method_kwargs)
-                for j in self._get_indices(indices)]
+        """Call a method of the vector env once; its result for each requested slot."""
+        result = getattr(self.vec, method_name)(*method_args, **method_kwargs)
+        return [result for _ in self._get_indices(indices)]
 
     def env_is_wrapped(self, wrapper_class: type[gym.Wrapper], indices: VecEnvIndices = None
                        ) -> list[bool]:
-        """Always False: the copies are PettingZoo envs, not Gymnasium wrappers."""
+        """Always False: the worlds are not Gymnasium envs behind wrappers."""
         return [False for _ in self._get_indices(indices)]
 
     def get_images(self) -> Sequence[np.ndarray | None]:
@@ -189,34 +202,21 @@ class MultiCarVecEnv(VecEnv):
         """``(num_envs,)`` which slots hold a live car (False: padding)."""
         return self._alive.copy()
 
-    def _reset_copy(self, k: int, seed: int | None) -> None:
-        n = self.n_cars
-        obs, _ = self.envs[k].reset(seed=seed)
-        for a, o in obs.items():
-            j = k * n + self._index[a]
-            self._obs[j] = o
-        sl = slice(k * n, (k + 1) * n)
-        self._alive[sl] = True
-        self._ep_return[sl] = 0.0
-        self._ep_length[sl] = 0
-
-    def _episode_info(self, k: int, agent: str, final_obs: np.ndarray, env_info: Mapping[str, Any],
-                      truncated: bool) -> dict[str, Any]:
-        j = k * self.n_cars + self._index[agent]
+    def _episode_info(self, j: int, final_obs: np.ndarray, success: bool,
+                      collision: str | None, truncated: bool) -> dict[str, Any]:
         ep = {
             "r": round(float(self._ep_return[j]), 6),
             "l": int(self._ep_length[j]),
             "t": round(time.time() - self._t_start, 6),
         }
-        success = bool(env_info.get("goal_reached", False))
-        collision = env_info.get("collision")
         if self._monitor is not None:
+            k, i = divmod(j, self.n_cars)
             row = [ep["r"], ep["l"], ep["t"], int(success), collision or "",
-                   self.total_steps, k, agent]
+                   self.total_steps, k, self.agent_names[i]]
             self._monitor.write(",".join(str(x) for x in row) + "\n")
             self._monitor.flush()
         return {
-            "terminal_observation": np.asarray(final_obs, dtype=np.float32),
+            "terminal_observation": np.array(final_obs, dtype=np.float32),
             "TimeLimit.truncated": truncated,
             "episode": ep,
             "is_success": success,
@@ -227,14 +227,14 @@ class MultiCarVecEnv(VecEnv):
         path.parent.mkdir(parents=True, exist_ok=True)
         self._monitor = path.open("w", encoding="utf-8")
         header = {"t_start": self._t_start, "env_id": "dsbp_v0", "n_cars": self.n_cars,
-                  "n_envs": len(self.envs)}
+                  "n_envs": self.n_worlds}
         self._monitor.write("#" + json.dumps(header) + "\n")
         self._monitor.write(",".join(MONITOR_FIELDS) + "\n")
         self._monitor.flush()
 
 
 def slot_indices(n_envs: int, n_cars: int) -> Iterable[tuple[int, int, int]]:
-    """``(slot, copy, car)`` triples in slot order."""
+    """``(slot, world, car)`` triples in slot order."""
     for k in range(n_envs):
         for i in range(n_cars):
             yield k * n_cars + i, k, i

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import gymnasium as gym
 import numpy as np
 import pytest
 from rl_helpers import crash_scenario
@@ -134,3 +135,87 @@ def test_bad_action_shape() -> None:
     vec.reset()
     with pytest.raises(ValueError, match=r"\(2, 2\)"):
         vec.step(np.zeros((3, 2), dtype=np.float32))
+
+
+def _reference_rollout(scenario, n_worlds: int, cfg: dict, seed: int, actions: np.ndarray):
+    """Oracle: per-slot outputs built from one ``parallel_env`` per world, world k seeded with
+    ``seed + k * n`` and reset (without a seed) when its last car is done, with the black-death
+    rules of the module docstring."""
+    envs = [dsbp_env.parallel_env(scenario, action_type="normalized", **cfg)
+            for _ in range(n_worlds)]
+    names = envs[0].possible_agents
+    n = len(names)
+    first = [envs[k].reset(seed=seed + k * n)[0] for k in range(n_worlds)]
+    out = []
+    for act in actions:
+        obs = np.zeros((n_worlds * n, 62), np.float32)
+        rew, done = np.zeros(n_worlds * n), np.zeros(n_worlds * n, bool)
+        term_obs, truncated = {}, {}
+        for k, env in enumerate(envs):
+            o, r, te, tr, _ = env.step({a: act[k * n + i] for i, a in enumerate(names)
+                                        if a in env.agents})
+            for a, ob in o.items():
+                j = k * n + names.index(a)
+                rew[j] = r[a]
+                if te[a] or tr[a]:
+                    done[j], term_obs[j], truncated[j] = True, ob, bool(tr[a] and not te[a])
+                else:
+                    obs[j] = ob
+            if not env.agents:
+                for i in range(n):
+                    j = k * n + i
+                    if not done[j]:
+                        done[j], term_obs[j], truncated[j] = True, np.zeros(62, np.float32), False
+                o, _ = env.reset()
+                for a, ob in o.items():
+                    obs[k * n + names.index(a)] = ob
+        out.append((obs, rew, done, term_obs, truncated))
+    return np.stack([f[a] for f in first for a in names]), out
+
+
+@pytest.mark.parametrize("scenario", ["procedural", "narrow_passage"])
+def test_matches_one_parallel_env_per_world(scenario: str) -> None:
+    """Every slot's observation, reward, done, terminal observation and truncation flag equal
+    the per-world parallel envs' over several episodes (procedural worlds draw new maps)."""
+    cfg = {"n_vehicles": 2, "n_obstacles": 4, "max_steps": 25}
+    if scenario != "procedural":
+        cfg = {"max_steps": 25, "start_jitter_xy": 1.0}
+    rng = np.random.default_rng(5)
+    actions = rng.uniform(-1, 1, (80, 6, 2)).astype(np.float32)
+    actions[:, :, 1] = np.abs(actions[:, :, 1])  # mostly forward: some cars arrive or crash
+    first, expected = _reference_rollout(scenario, 3, cfg, 7, actions)
+    vec = MultiCarVecEnv(scenario, n_envs=3, env_config=cfg, reward_scale=0.5)
+    vec.seed(7)
+    np.testing.assert_array_equal(vec.reset(), first)
+    n_done = 0
+    for act, (obs, rew, done, term_obs, truncated) in zip(actions, expected, strict=True):
+        got_obs, got_rew, got_done, infos = vec.step(act)
+        np.testing.assert_array_equal(got_obs, obs)
+        np.testing.assert_array_equal(got_rew, (rew * 0.5).astype(np.float32))
+        np.testing.assert_array_equal(got_done, done)
+        for j in np.flatnonzero(done):
+            np.testing.assert_array_equal(infos[j]["terminal_observation"], term_obs[j])
+            assert infos[j]["TimeLimit.truncated"] is truncated[j]
+        for j in np.flatnonzero(~vec.alive & ~done):
+            assert infos[j]["padding"] and np.all(got_obs[j] == 0) and got_rew[j] == 0
+        n_done += int(done.sum())
+    assert n_done >= 12  # several episodes per world, so autoresets were exercised
+
+
+def test_sb3_conventions() -> None:
+    """reset returns observations only; step_async / step_wait; attribute access."""
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    vec = MultiCarVecEnv("narrow_passage", n_envs=2)
+    assert isinstance(vec.reset(), np.ndarray)
+    vec.step_async(np.zeros((4, 2), np.float32))
+    obs, rew, done, infos = vec.step_wait()
+    assert len(infos) == 4
+    assert obs.shape == (4, 62) and rew.dtype == np.float32 and done.dtype == bool
+    assert vec.get_attr("num_envs") == [2, 2, 2, 2]
+    assert vec.get_attr("n_agents", indices=[0, 3]) == [2, 2]
+    assert vec.env_method("observation_table", indices=1)[0].startswith("|")
+    assert vec.env_is_wrapped(gym.Wrapper) == [False] * 4
+    norm = VecNormalize(vec)  # SB3 wrappers accept it
+    assert norm.reset().shape == (4, 62)
+    vec.close()

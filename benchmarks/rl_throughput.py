@@ -1,68 +1,176 @@
-"""Throughput of the RL training pipeline: the multi-car VecEnv alone, and PPO / SAC learning.
+"""Throughput of the RL training pipeline: PPO learning samples/s with the batched VecEnv.
 
-Prints learner samples/s (one sample = one car for one control step) of ``MultiCarVecEnv``
-with random actions (2 cars per procedural scenario with 10 obstacles, 4 env copies, a new
-scenario per episode), and of ``PPO.learn`` / ``SAC.learn`` on it with the ``dsbp train``
-defaults (MLP 2x128, one torch thread). Wall-clock and process CPU time are both reported
-(the CPU figure is the one-core cost, less sensitive to other load on the machine).
+One sample = one car for one control step. Everything uses the ``dsbp train`` defaults of
+``agents.rl.config.TrainConfig`` (2 cars, 10 obstacles, 4 worlds, PPO n_steps 256, batch 256,
+10 epochs, MLP 2x128; not retuned) and one torch thread. In one run it measures:
 
-    python benchmarks/rl_throughput.py                  # 20k VecEnv, 16k PPO, 4k SAC samples
-    python benchmarks/rl_throughput.py --scale 0.25     # quicker
+1. ``PPO.learn`` samples/s on ``agents.rl.vec_env.MultiCarVecEnv`` (all worlds in one
+   ``dsbp_env.vector_env`` step) against the previous adapter, a Python loop over one
+   ``parallel_env`` per copy (``benchmarks/legacy_vec_env.py``), on the same env code;
+2. the same on a fixed map (``procedural:2:10:0``) against a new procedural map per episode;
+3. the VecEnv alone with random actions (both adapters), and ``SAC.learn`` (new adapter);
+4. with ``--baseline-rev REV``: ``PPO.learn`` with the code of git revision ``REV`` (its own
+   env and adapter, checked out into a temporary worktree and run in a subprocess), the
+   figure the targets refer to ("today's").
+
+Wall-clock and process CPU time are both reported (the CPU figure is the one-core cost, less
+sensitive to other load on the machine); ratios use CPU time.
+
+    python benchmarks/rl_throughput.py --baseline-rev c930adc   # 16k PPO samples per row
+    python benchmarks/rl_throughput.py --scale 0.25             # quicker
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
 import time
+from collections.abc import Callable
+from pathlib import Path
 
 import numpy as np
 import torch
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from legacy_vec_env import LoopMultiCarVecEnv
+
 from agents.rl.config import TrainConfig
-from agents.rl.train import build_model, make_training_env
+from agents.rl.train import build_model
+from agents.rl.vec_env import MultiCarVecEnv
 from dsbp_env.machine_info import machine_summary
 
+ROOT = Path(__file__).resolve().parent.parent
 
-def timed(fn) -> tuple[float, float]:
+# Run in the baseline revision's tree: PPO.learn with that revision's defaults (same settings).
+_BASELINE_SNIPPET = """
+import json, sys, time, torch
+torch.set_num_threads(1)
+from agents.rl.config import TrainConfig
+from agents.rl.train import build_model, make_training_env
+config = TrainConfig(checkpoint_every=0)
+env = make_training_env(config)
+env.seed(0)
+model = build_model(config, env)
+w, c = time.perf_counter(), time.process_time()
+model.learn(int(sys.argv[1]))
+w, c = time.perf_counter() - w, time.process_time() - c
+print(json.dumps({"n": int(model.num_timesteps), "wall": w, "cpu": c}))
+"""
+
+
+def timed(fn: Callable[[], object]) -> tuple[float, float]:
     """(wall seconds, process CPU seconds) of ``fn()``."""
     w, c = time.perf_counter(), time.process_time()
     fn()
     return time.perf_counter() - w, time.process_time() - c
 
 
-def main() -> int:
-    """Run the three measurements and print them with the machine."""
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--scale", type=float, default=1.0, help="multiply every sample count")
-    args = parser.parse_args()
-    torch.set_num_threads(1)
-    config = TrainConfig(learning_starts=500, checkpoint_every=0)
-    counts = {k: max(512, int(v * args.scale)) for k, v in
-              {"vecenv": 20_000, "ppo": 16_384, "sac": 4_000}.items()}
-    print(machine_summary())
-    print(f"config: {config.n_cars} cars, {config.n_obstacles} obstacles, {config.n_envs} env "
-          f"copies ({config.n_envs * config.n_cars} samples per step), MLP {config.net_arch}")
+def make_env(config: TrainConfig, adapter: type, scenario: str) -> MultiCarVecEnv:
+    """A training VecEnv of ``config`` with the given adapter class and scenario."""
+    env = adapter(scenario, n_envs=config.n_envs, env_config=config.env_config,
+                  reward_scale=config.reward_scale)
+    env.seed(config.seed)
+    return env
 
-    env = make_training_env(config)
-    env.seed(0)
+
+def ppo_rate(config: TrainConfig, adapter: type, scenario: str, samples: int
+             ) -> tuple[float, float, int]:
+    """(samples/s wall, samples/s CPU, samples) of ``PPO.learn`` for ``samples`` samples."""
+    env = make_env(config, adapter, scenario)
+    model = build_model(config, env)
+    wall, cpu = timed(lambda: model.learn(samples))
+    n = int(model.num_timesteps)
+    env.close()
+    return n / wall, n / cpu, n
+
+
+def env_rate(config: TrainConfig, adapter: type, samples: int) -> tuple[float, float]:
+    """(samples/s wall, samples/s CPU) of the VecEnv alone under random actions."""
+    env = make_env(config, adapter, "procedural")
     env.reset()
     rng = np.random.default_rng(0)
-    steps = counts["vecenv"] // env.num_envs
+    steps = max(1, samples // env.num_envs)
+    actions = rng.uniform(-1, 1, (steps, env.num_envs, 2)).astype(np.float32)
 
-    def run_env() -> None:
-        for _ in range(steps):
-            env.step(rng.uniform(-1, 1, (env.num_envs, 2)).astype(np.float32))
+    def run() -> None:
+        for a in actions:
+            env.step(a)
 
-    wall, cpu = timed(run_env)
-    n = steps * env.num_envs
-    print(f"VecEnv (random actions): {n / wall:8.0f} samples/s wall, {n / cpu:8.0f} per CPU-s")
-    for algo in ("ppo", "sac"):
-        model = build_model(config.replace(algo=algo), env)
-        wall, cpu = timed(lambda m=model, a=algo: m.learn(counts[a]))
-        n = model.num_timesteps
-        print(f"{algo.upper()}.learn:             {n / wall:8.0f} samples/s wall, "
-              f"{n / cpu:8.0f} per CPU-s ({n} samples)")
+    wall, cpu = timed(run)
     env.close()
+    n = steps * env.num_envs
+    return n / wall, n / cpu
+
+
+def baseline_rate(rev: str, samples: int) -> tuple[float, float, int]:
+    """PPO samples/s (wall, CPU) of git revision ``rev``'s own code, in a subprocess."""
+    with tempfile.TemporaryDirectory(prefix="dsbp-baseline-") as tmp:
+        tree = Path(tmp) / "tree"
+        subprocess.run(["git", "-C", str(ROOT), "worktree", "add", "--detach", "-q", str(tree),
+                        rev], check=True)
+        try:
+            env = {**os.environ, "PYTHONPATH": str(tree)}
+            out = subprocess.run([sys.executable, "-c", _BASELINE_SNIPPET, str(samples)],
+                                 cwd=tree, env=env, check=True, capture_output=True, text=True)
+        finally:
+            subprocess.run(["git", "-C", str(ROOT), "worktree", "remove", "--force", str(tree)],
+                           check=True)
+    r = json.loads(out.stdout.strip().splitlines()[-1])
+    return r["n"] / r["wall"], r["n"] / r["cpu"], int(r["n"])
+
+
+def _row(name: str, wall: float, cpu: float, extra: str = "") -> str:
+    return f"| {name} | {wall:,.0f} | {cpu:,.0f} | {extra} |"
+
+
+def main() -> int:
+    """Run the measurements and print them as a Markdown table with the machine."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--scale", type=float, default=1.0, help="multiply every sample count")
+    parser.add_argument("--baseline-rev", default=None,
+                        help="git revision whose own pipeline is timed as the baseline")
+    args = parser.parse_args()
+    if not args.scale > 0:
+        parser.error("--scale must be > 0")
+    torch.set_num_threads(1)
+    config = TrainConfig(checkpoint_every=0, learning_starts=500)
+    counts = {k: max(2048, int(v * args.scale)) for k, v in
+              {"vecenv": 20_000, "ppo": 16_384, "sac": 4_000}.items()}
+    fixed = f"procedural:{config.n_cars}:{config.n_obstacles}:0"
+    print(machine_summary({"torch": torch.__version__}))
+    print(f"config: {config.n_cars} cars, {config.n_obstacles} obstacles, {config.n_envs} worlds "
+          f"({config.n_envs * config.n_cars} samples per step), PPO n_steps {config.n_steps}, "
+          f"batch {config.batch_size}, {config.n_epochs} epochs, MLP {config.net_arch}\n")
+    print("| what | samples/s wall | samples/s per CPU-s | note |\n|---|---:|---:|---|")
+    new = ppo_rate(config, MultiCarVecEnv, "procedural", counts["ppo"])
+    old = ppo_rate(config, LoopMultiCarVecEnv, "procedural", counts["ppo"])
+    print(_row("PPO.learn, MultiCarVecEnv (vector env), procedural", *new[:2],
+               f"{new[2]} samples"), flush=True)
+    print(_row("PPO.learn, previous loop adapter, procedural", *old[:2],
+               f"new / previous = {new[1] / old[1]:.2f}x"), flush=True)
+    fix = ppo_rate(config, MultiCarVecEnv, fixed, counts["ppo"])
+    print(_row(f"PPO.learn, MultiCarVecEnv, fixed map {fixed}", *fix[:2],
+               f"procedural / fixed = {new[1] / fix[1]:.2f}"), flush=True)
+    if args.baseline_rev is not None:
+        base = baseline_rate(args.baseline_rev, counts["ppo"])
+        print(_row(f"PPO.learn, revision {args.baseline_rev} (its env and adapter)", *base[:2],
+                   f"new / baseline = {new[1] / base[1]:.2f}x"), flush=True)
+    env_new = env_rate(config, MultiCarVecEnv, counts["vecenv"])
+    env_old = env_rate(config, LoopMultiCarVecEnv, counts["vecenv"])
+    print(_row("VecEnv alone, random actions, MultiCarVecEnv", *env_new), flush=True)
+    print(_row("VecEnv alone, random actions, previous loop adapter", *env_old,
+               f"new / previous = {env_new[1] / env_old[1]:.2f}x"), flush=True)
+    sac_env = make_env(config, MultiCarVecEnv, "procedural")
+    sac = build_model(config.replace(algo="sac"), sac_env)
+    wall, cpu = timed(lambda: sac.learn(counts["sac"]))
+    n = int(sac.num_timesteps)
+    print(_row("SAC.learn, MultiCarVecEnv", n / wall, n / cpu, f"{n} samples"))
+    sac_env.close()
     return 0
 
 

@@ -32,6 +32,7 @@ _LAZY: dict[str, str] = {
     "vector_env": "dsbp_env.envs.vector",
     "DSBPVectorEnv": "dsbp_env.envs.vector",
     "SingleCarEnv": "dsbp_env.envs.single_car",
+    "SingleCarVectorEnv": "dsbp_env.envs.single_car_vector",
     # rendering
     "Renderer": "dsbp_env.render.renderer",
     "PathOverlay": "dsbp_env.render.overlays",
@@ -55,12 +56,15 @@ __getattr__, __dir__ = lazy_attributes("dsbp_env", _LAZY, globals())
 
 
 def _register_gymnasium_envs() -> None:
-    """Register ``dsbp_env/SingleCar-v0`` with Gymnasium (entry point imported on make)."""
+    """Register ``dsbp_env/SingleCar-v0`` with Gymnasium (entry points imported on make):
+    ``gymnasium.make`` builds ``SingleCarEnv``, ``gymnasium.make_vec(...,
+    vectorization_mode="vector_entry_point")`` the batched ``SingleCarVectorEnv``."""
     import gymnasium
 
     if "dsbp_env/SingleCar-v0" not in gymnasium.registry:
         gymnasium.register(
-            id="dsbp_env/SingleCar-v0", entry_point="dsbp_env.envs.single_car:SingleCarEnv"
+            id="dsbp_env/SingleCar-v0", entry_point="dsbp_env.envs.single_car:SingleCarEnv",
+            vector_entry_point="dsbp_env.envs.single_car_vector:SingleCarVectorEnv",
         )
 
 

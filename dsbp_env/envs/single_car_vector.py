@@ -20,6 +20,7 @@ from gymnasium.vector.utils import batch_space
 from numpy.typing import NDArray
 
 from dsbp_env.envs.config import EnvConfig
+from dsbp_env.envs.parallel import _make_config
 from dsbp_env.envs.scenario_source import ScenarioLike
 from dsbp_env.envs.vector import DSBPVectorEnv
 
@@ -69,9 +70,12 @@ class SingleCarVectorEnv(VectorEnv):
     ## Arguments
 
     ``SingleCarVectorEnv(num_envs=1, scenario="open_field", render_mode=None,
-    autoreset_mode="next_step", config=None, **config_kwargs)``: the arguments of
-    ``SingleCarEnv``; the scenario must have exactly one car. ``render()`` returns a tuple of
-    the worlds' frames (``render_mode="rgb_array"``).
+    autoreset_mode="next_step", config=None, max_episode_steps=None, **config_kwargs)``: the
+    arguments of ``SingleCarEnv``; the scenario must have exactly one car.
+    ``max_episode_steps`` (which ``gymnasium.make_vec`` passes from the registered spec) caps
+    ``max_steps``, as the ``TimeLimit`` wrapper of ``gymnasium.make`` does: episodes are
+    truncated after ``min(max_steps, max_episode_steps)`` steps (-1 or None: no cap).
+    ``render()`` returns a tuple of the worlds' frames (``render_mode="rgb_array"``).
     """
 
     metadata: dict[str, Any] = {  # noqa: RUF012 - Gymnasium's convention
@@ -86,13 +90,18 @@ class SingleCarVectorEnv(VectorEnv):
         render_mode: str | None = None,
         autoreset_mode: str | AutoresetMode = "next_step",
         config: EnvConfig | Mapping[str, Any] | None = None,
+        max_episode_steps: int | None = None,
         **config_kwargs: Any,
     ) -> None:
-        kwargs = single_car_config_kwargs(config, config_kwargs)
-        if config is not None:
-            kwargs["config"] = config
+        cfg = _make_config(config, single_car_config_kwargs(config, config_kwargs))
+        if max_episode_steps is not None and max_episode_steps != -1:
+            if isinstance(max_episode_steps, bool) or not isinstance(
+                    max_episode_steps, int | np.integer) or max_episode_steps < 1:
+                raise ValueError("max_episode_steps must be an int >= 1, -1 or None, got "
+                                 f"{max_episode_steps!r}")
+            cfg = cfg.replace(max_steps=min(cfg.max_steps, int(max_episode_steps)))
         self._vec = DSBPVectorEnv(scenario, num_envs=num_envs, render_mode=render_mode,
-                                  autoreset_mode=autoreset_mode, **kwargs)
+                                  autoreset_mode=autoreset_mode, config=cfg)
         if self._vec.n_agents != 1:
             raise ValueError(
                 f"SingleCarVectorEnv needs a single-car scenario, but it has "

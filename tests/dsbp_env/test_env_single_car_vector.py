@@ -104,3 +104,14 @@ def test_render_every_world_and_errors() -> None:
     with pytest.raises(ValueError, match="single-car scenario"):
         SingleCarVectorEnv(num_envs=2, scenario="intersection")
     assert dsbp_env.SingleCarVectorEnv is SingleCarVectorEnv
+
+
+def test_max_episode_steps_caps_the_episode_like_time_limit() -> None:
+    vec = gym.make_vec(ENV_ID, num_envs=2, vectorization_mode="vector_entry_point",
+                       scenario="open_field", max_episode_steps=7)
+    assert vec.unwrapped.config.max_steps == 7
+    vec.reset(seed=0)
+    truncs = [vec.step(np.zeros((2, 2), np.float32))[3] for _ in range(7)]
+    assert not np.any(truncs[:6]) and np.all(truncs[6])
+    with pytest.raises(ValueError, match="max_episode_steps"):
+        SingleCarVectorEnv(num_envs=1, max_episode_steps=0)

@@ -138,32 +138,39 @@ class MultiCarVecEnv(VecEnv):
             self._actions.reshape(self.n_worlds, self.n_cars, 2))
         self.total_steps += s
         real = inf["active"].reshape(s)  # slot held a live car during this step
-        ended = np.repeat(inf["_final_obs"], self.n_cars)  # its world ended and was reset
+        ended_world = inf["_final_obs"]  # the world ended and was reset
         rew = rew2.reshape(s)
         term, trunc = term2.reshape(s), trunc2.reshape(s)
         car_done = real & (term | trunc)
         self._ep_return += rew  # zero for padded slots
         self._ep_length += real
         obs = obs3.reshape(s, d).copy()
-        final = np.where(ended[:, None], inf["final_obs"].reshape(s, d), obs)
-        obs[car_done & ~ended] = 0.0  # padding from the next step on
         infos: list[dict[str, Any]] = [{} for _ in range(s)]
-        collision = inf["collision"].reshape(s)
-        goal = inf["goal_reached"].reshape(s)
-        for j in np.flatnonzero(car_done):
-            infos[j] = self._episode_info(int(j), final[j], bool(goal[j]),
-                                          COLLISION_NAMES[int(collision[j])],
-                                          bool(trunc[j] and not term[j]))
-        for j in np.flatnonzero(~real):
+        dones = car_done.copy()
+        if car_done.any():
+            final_obs = inf["final_obs"].reshape(s, d)
+            ended = np.repeat(ended_world, self.n_cars)
+            collision, goal = inf["collision"].reshape(s), inf["goal_reached"].reshape(s)
+            for j in np.flatnonzero(car_done).tolist():
+                final = final_obs[j] if ended[j] else obs[j]
+                infos[j] = self._episode_info(j, final, bool(goal[j]),
+                                              COLLISION_NAMES[int(collision[j])],
+                                              bool(trunc[j] and not term[j]))
+                if not ended[j]:
+                    obs[j] = 0.0  # padding from the next step on
+        for j in np.flatnonzero(~real).tolist():
             infos[j]["padding"] = True
-        for j in np.flatnonzero(ended & ~car_done):
-            infos[j]["terminal_observation"] = self._zero_obs.copy()
-            infos[j]["TimeLimit.truncated"] = False
-        self._ep_return[ended] = 0.0
-        self._ep_length[ended] = 0
+        for k in np.flatnonzero(ended_world).tolist():
+            for j in range(k * self.n_cars, (k + 1) * self.n_cars):
+                if not car_done[j]:  # a padded slot closes with a zero terminal observation
+                    dones[j] = True
+                    infos[j]["terminal_observation"] = self._zero_obs.copy()
+                    infos[j]["TimeLimit.truncated"] = False
+                self._ep_return[j] = 0.0
+                self._ep_length[j] = 0
         self._alive = inf["alive"].reshape(s).copy()
         rewards = (rew * self.reward_scale).astype(np.float32)
-        return obs, rewards, car_done | ended, infos
+        return obs, rewards, dones, infos
 
     def close(self) -> None:
         """Close the vector env and the monitor file."""

@@ -6,18 +6,22 @@ One sample = one car for one control step. Everything uses the ``dsbp train`` de
 
 1. ``PPO.learn`` samples/s on ``agents.rl.vec_env.MultiCarVecEnv`` (all worlds in one
    ``dsbp_env.vector_env`` step) against the previous adapter, a Python loop over one
-   ``parallel_env`` per copy (``benchmarks/legacy_vec_env.py``), on the same env code;
+   ``parallel_env`` per copy (``benchmarks/legacy_vec_env.py``), on the same env code, with
+   the default 4 worlds and with 16 (``--n-envs``; same PPO settings otherwise: n_steps is per
+   slot, so the rollout grows with the worlds, batch size and epochs do not change);
 2. the same on a fixed map (``procedural:2:10:0``) against a new procedural map per episode;
 3. the VecEnv alone with random actions (both adapters), and ``SAC.learn`` (new adapter);
 4. with ``--baseline-rev REV``: ``PPO.learn`` with the code of git revision ``REV`` (its own
-   env and adapter, checked out into a temporary worktree and run in a subprocess), the
-   figure the targets refer to ("today's").
+   env and adapter, checked out into a temporary worktree and run in a subprocess, same
+   worlds), the figure the targets refer to ("today's").
 
 Wall-clock and process CPU time are both reported (the CPU figure is the one-core cost, less
 sensitive to other load on the machine); ratios use CPU time.
 
     python benchmarks/rl_throughput.py --baseline-rev c930adc   # 16k PPO samples per row
-    python benchmarks/rl_throughput.py --scale 0.25             # quicker
+    python benchmarks/rl_throughput.py --scale 0.25 --n-envs 4  # quicker
+
+The table is also written to ``--out`` (Markdown, atomically).
 """
 
 from __future__ import annotations
@@ -42,6 +46,7 @@ from legacy_vec_env import LoopMultiCarVecEnv
 from agents.rl.config import TrainConfig
 from agents.rl.train import build_model
 from agents.rl.vec_env import MultiCarVecEnv
+from dsbp_env.atomic_io import write_text_atomic
 from dsbp_env.machine_info import machine_summary
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -52,7 +57,7 @@ import json, sys, time, torch
 torch.set_num_threads(1)
 from agents.rl.config import TrainConfig
 from agents.rl.train import build_model, make_training_env
-config = TrainConfig(checkpoint_every=0)
+config = TrainConfig(checkpoint_every=0, n_envs=int(sys.argv[2]))
 env = make_training_env(config)
 env.seed(0)
 model = build_model(config, env)
@@ -107,7 +112,7 @@ def env_rate(config: TrainConfig, adapter: type, samples: int) -> tuple[float, f
     return n / wall, n / cpu
 
 
-def baseline_rate(rev: str, samples: int) -> tuple[float, float, int]:
+def baseline_rate(rev: str, samples: int, n_envs: int) -> tuple[float, float, int]:
     """PPO samples/s (wall, CPU) of git revision ``rev``'s own code, in a subprocess."""
     with tempfile.TemporaryDirectory(prefix="dsbp-baseline-") as tmp:
         tree = Path(tmp) / "tree"
@@ -115,7 +120,8 @@ def baseline_rate(rev: str, samples: int) -> tuple[float, float, int]:
                         rev], check=True)
         try:
             env = {**os.environ, "PYTHONPATH": str(tree)}
-            out = subprocess.run([sys.executable, "-c", _BASELINE_SNIPPET, str(samples)],
+            out = subprocess.run([sys.executable, "-c", _BASELINE_SNIPPET, str(samples),
+                                  str(n_envs)],
                                  cwd=tree, env=env, check=True, capture_output=True, text=True)
         finally:
             subprocess.run(["git", "-C", str(ROOT), "worktree", "remove", "--force", str(tree)],
@@ -134,43 +140,60 @@ def main() -> int:
     parser.add_argument("--scale", type=float, default=1.0, help="multiply every sample count")
     parser.add_argument("--baseline-rev", default=None,
                         help="git revision whose own pipeline is timed as the baseline")
+    parser.add_argument("--out", default="benchmarks/results/rl/throughput.md",
+                        help="the printed table is also written here (Markdown)")
+    parser.add_argument("--n-envs", type=int, nargs="+", default=[4, 16],
+                        help="worlds per VecEnv to measure (4 is the dsbp train default)")
     args = parser.parse_args()
+    if any(n < 1 for n in args.n_envs):
+        parser.error("--n-envs must be >= 1")
     if not args.scale > 0:
         parser.error("--scale must be > 0")
     torch.set_num_threads(1)
+    lines: list[str] = []
+
+    def emit(text: str, flush: bool = True) -> None:
+        print(text, flush=flush)
+        lines.append(text)
+
     config = TrainConfig(checkpoint_every=0, learning_starts=500)
     counts = {k: max(2048, int(v * args.scale)) for k, v in
               {"vecenv": 20_000, "ppo": 16_384, "sac": 4_000}.items()}
     fixed = f"procedural:{config.n_cars}:{config.n_obstacles}:0"
-    print(machine_summary({"torch": torch.__version__}))
-    print(f"config: {config.n_cars} cars, {config.n_obstacles} obstacles, {config.n_envs} worlds "
+    emit(machine_summary({"torch": torch.__version__}))
+    emit(f"config: {config.n_cars} cars, {config.n_obstacles} obstacles, {config.n_envs} worlds "
           f"({config.n_envs * config.n_cars} samples per step), PPO n_steps {config.n_steps}, "
           f"batch {config.batch_size}, {config.n_epochs} epochs, MLP {config.net_arch}\n")
-    print("| what | samples/s wall | samples/s per CPU-s | note |\n|---|---:|---:|---|")
-    new = ppo_rate(config, MultiCarVecEnv, "procedural", counts["ppo"])
-    old = ppo_rate(config, LoopMultiCarVecEnv, "procedural", counts["ppo"])
-    print(_row("PPO.learn, MultiCarVecEnv (vector env), procedural", *new[:2],
-               f"{new[2]} samples"), flush=True)
-    print(_row("PPO.learn, previous loop adapter, procedural", *old[:2],
-               f"new / previous = {new[1] / old[1]:.2f}x"), flush=True)
-    fix = ppo_rate(config, MultiCarVecEnv, fixed, counts["ppo"])
-    print(_row(f"PPO.learn, MultiCarVecEnv, fixed map {fixed}", *fix[:2],
-               f"procedural / fixed = {new[1] / fix[1]:.2f}"), flush=True)
-    if args.baseline_rev is not None:
-        base = baseline_rate(args.baseline_rev, counts["ppo"])
-        print(_row(f"PPO.learn, revision {args.baseline_rev} (its env and adapter)", *base[:2],
-                   f"new / baseline = {new[1] / base[1]:.2f}x"), flush=True)
+    emit("| what | samples/s wall | samples/s per CPU-s | note |\n|---|---:|---:|---|")
+    for n_envs in args.n_envs:
+        cfg = config.replace(n_envs=n_envs)
+        tag = f"{n_envs} worlds" + (" (default)" if n_envs == config.n_envs else "")
+        new = ppo_rate(cfg, MultiCarVecEnv, "procedural", counts["ppo"])
+        emit(_row(f"PPO.learn, MultiCarVecEnv (vector env), procedural, {tag}", *new[:2],
+                   f"{new[2]} samples"), flush=True)
+        old = ppo_rate(cfg, LoopMultiCarVecEnv, "procedural", counts["ppo"])
+        emit(_row(f"PPO.learn, previous loop adapter, procedural, {tag}", *old[:2],
+                   f"new / previous = {new[1] / old[1]:.2f}x"), flush=True)
+        if args.baseline_rev is not None:
+            base = baseline_rate(args.baseline_rev, counts["ppo"], n_envs)
+            emit(_row(f"PPO.learn, revision {args.baseline_rev} (its env and adapter), {tag}",
+                       *base[:2], f"new / baseline = {new[1] / base[1]:.2f}x"), flush=True)
+        if n_envs == config.n_envs:
+            fix = ppo_rate(cfg, MultiCarVecEnv, fixed, counts["ppo"])
+            emit(_row(f"PPO.learn, MultiCarVecEnv, fixed map {fixed}, {tag}", *fix[:2],
+                       f"procedural / fixed = {new[1] / fix[1]:.2f}"), flush=True)
     env_new = env_rate(config, MultiCarVecEnv, counts["vecenv"])
     env_old = env_rate(config, LoopMultiCarVecEnv, counts["vecenv"])
-    print(_row("VecEnv alone, random actions, MultiCarVecEnv", *env_new), flush=True)
-    print(_row("VecEnv alone, random actions, previous loop adapter", *env_old,
+    emit(_row("VecEnv alone, random actions, MultiCarVecEnv", *env_new), flush=True)
+    emit(_row("VecEnv alone, random actions, previous loop adapter", *env_old,
                f"new / previous = {env_new[1] / env_old[1]:.2f}x"), flush=True)
     sac_env = make_env(config, MultiCarVecEnv, "procedural")
     sac = build_model(config.replace(algo="sac"), sac_env)
     wall, cpu = timed(lambda: sac.learn(counts["sac"]))
     n = int(sac.num_timesteps)
-    print(_row("SAC.learn, MultiCarVecEnv", n / wall, n / cpu, f"{n} samples"))
+    emit(_row("SAC.learn, MultiCarVecEnv", n / wall, n / cpu, f"{n} samples"))
     sac_env.close()
+    write_text_atomic(args.out, "\n".join(lines) + "\n")
     return 0
 
 

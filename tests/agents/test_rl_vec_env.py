@@ -219,3 +219,17 @@ def test_sb3_conventions() -> None:
     norm = VecNormalize(vec)  # SB3 wrappers accept it
     assert norm.reset().shape == (4, 62)
     vec.close()
+
+
+def test_dsbp_train_uses_the_batched_vec_env() -> None:
+    from rl_helpers import tiny_config
+
+    from agents.rl.train import make_training_env
+    from dsbp_env.envs.vector import DSBPVectorEnv
+
+    config = tiny_config(n_envs=3)
+    env = make_training_env(config)
+    assert isinstance(env, MultiCarVecEnv) and isinstance(env.vec, DSBPVectorEnv)
+    assert env.vec.num_envs == 3 and env.num_envs == 3 * config.n_cars
+    assert env.vec.metadata["autoreset_mode"].name == "SAME_STEP"
+    env.close()

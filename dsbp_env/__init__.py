@@ -25,6 +25,13 @@ _LAZY: dict[str, str] = {
     "procedural_scenario": "dsbp_env.scenarios.procedural",
     # environments
     "EnvConfig": "dsbp_env.envs.config",
+    "collision_name": "dsbp_env.envs.infos",
+    "collision_code": "dsbp_env.envs.infos",
+    "COLLISION_KIND_NAMES": "dsbp_env.envs.infos",
+    "INFO_KEYS": "dsbp_env.envs.infos",
+    "ActionType": "dsbp_env.envs.action_types",
+    "PhysicalAction": "dsbp_env.envs.action_types",
+    "NormalizedAction": "dsbp_env.envs.action_types",
     "parallel_env": "dsbp_env.envs.parallel",
     "env": "dsbp_env.envs.parallel",
     "raw_env": "dsbp_env.envs.parallel",
@@ -65,6 +72,7 @@ def _register_gymnasium_envs() -> None:
         gymnasium.register(
             id="dsbp_env/SingleCar-v0", entry_point="dsbp_env.envs.single_car:SingleCarEnv",
             vector_entry_point="dsbp_env.envs.single_car_vector:SingleCarVectorEnv",
+            max_episode_steps=500,  # EnvConfig.max_steps's default (TimeLimit wrapper)
         )
 
 

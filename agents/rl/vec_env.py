@@ -44,7 +44,8 @@ from gymnasium import spaces
 from stable_baselines3.common.vec_env import VecEnv
 from stable_baselines3.common.vec_env.base_vec_env import VecEnvIndices, VecEnvStepReturn
 
-from dsbp_env.core.world import COLLISION_NAMES
+from dsbp_env.envs.infos import NO_COLLISION, collision_name
+from dsbp_env.envs.parallel import DSBPParallelEnv
 from dsbp_env.envs.scenario_source import ScenarioLike
 from dsbp_env.envs.vector import DSBPVectorEnv, vector_env
 
@@ -153,9 +154,11 @@ class MultiCarVecEnv(VecEnv):
             collision, goal = inf["collision"].reshape(s), inf["goal_reached"].reshape(s)
             for j in np.flatnonzero(car_done).tolist():
                 final = final_obs[j] if ended[j] else obs[j]
-                infos[j] = self._episode_info(j, final, bool(goal[j]),
-                                              COLLISION_NAMES[int(collision[j])],
-                                              bool(trunc[j] and not term[j]))
+                code = int(collision[j])
+                infos[j] = self._episode_info(
+                    j, final, bool(goal[j]),
+                    None if code == NO_COLLISION else collision_name(code),
+                    bool(trunc[j] and not term[j]))
                 if not ended[j]:
                     obs[j] = 0.0  # padding from the next step on
         for j in np.flatnonzero(~real).tolist():
@@ -233,8 +236,8 @@ class MultiCarVecEnv(VecEnv):
     def _open_monitor(self, path: Path) -> None:
         path.parent.mkdir(parents=True, exist_ok=True)
         self._monitor = path.open("w", encoding="utf-8")
-        header = {"t_start": self._t_start, "env_id": "dsbp_v0", "n_cars": self.n_cars,
-                  "n_envs": self.n_worlds}
+        header = {"t_start": self._t_start, "env_id": DSBPParallelEnv.metadata["name"],
+                  "n_cars": self.n_cars, "n_envs": self.n_worlds}
         self._monitor.write("#" + json.dumps(header) + "\n")
         self._monitor.write(",".join(MONITOR_FIELDS) + "\n")
         self._monitor.flush()

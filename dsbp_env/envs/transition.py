@@ -1,5 +1,7 @@
 """One control step of a batch of worlds: the episode logic shared by every dsbp env.
 
+Actions are mapped to physical commands by the env's ``ActionType`` beforehand.
+
 ``DSBPParallelEnv`` (B = 1, dicts) and ``DSBPVectorEnv`` (B worlds, arrays) both call these
 functions on a ``dsbp_env.core.BatchWorld``, so their observations, rewards, terminations and
 infos are the same computation.
@@ -41,15 +43,6 @@ def goal_distance(core: BatchWorld) -> FloatArray:
     dx = core.states[..., 0] - core.car[..., CAR_GOAL_X]
     dy = core.states[..., 1] - core.car[..., CAR_GOAL_Y]
     return np.sqrt(dx * dx + dy * dy)
-
-
-def to_physical(actions: FloatArray, low: FloatArray, high: FloatArray, action_type: str
-                ) -> FloatArray:
-    """Clip ``actions (..., 2)`` to the space and map normalized ones onto ``[low, high]``."""
-    if action_type == "physical":
-        return np.minimum(np.maximum(actions, low), high)
-    u = np.minimum(np.maximum(actions, -1.0), 1.0)
-    return low + 0.5 * (u + 1.0) * (high - low)
 
 
 def start_poses(core: BatchWorld, b: int, base: FloatArray, nominal: FloatArray,

@@ -131,9 +131,16 @@ def convex_hull(pts: np.ndarray, m: int, out: np.ndarray) -> int:
         if idx == m - 1:
             lower = n + 1
     n -= 1  # the last point repeats the first
-    for i in range(n):
-        out[i, 0], out[i, 1] = work[i, 0], work[i, 1]
+    _copy_rows(work, out, n)
     return n
+
+
+@jit
+def _copy_rows(src: np.ndarray, dst: np.ndarray, n: int) -> None:
+    """``dst[:n] = src[:n]`` for (M, 2) arrays, as a loop (a slice assignment costs numba
+    seconds of compile time)."""
+    for i in range(n):
+        dst[i, 0], dst[i, 1] = src[i, 0], src[i, 1]
 
 
 @jit
@@ -156,11 +163,11 @@ def draw_polygon(cx: float, cy: float, radius: float, n: int, jitter: np.ndarray
             r = radius * (0.8 + 0.2 * unit[i])
         else:
             r = radius * (0.35 + 0.25 * unit[i])
-        scratch[i, 0] = np.rint((cx + r * math.cos(a)) * 1000.0) / 1000.0
-        scratch[i, 1] = np.rint((cy + r * math.sin(a)) * 1000.0) / 1000.0
+        scratch[i, 0] = round((cx + r * math.cos(a)) * 1000.0) / 1000.0  # half to even
+        scratch[i, 1] = round((cy + r * math.sin(a)) * 1000.0) / 1000.0
     if convex:
         return convex_hull(scratch, n, out)
-    out[:n] = scratch[:n]
+    _copy_rows(scratch, out, n)
     return n
 
 
@@ -240,7 +247,7 @@ def next_obstacle(centres: np.ndarray, sizes: np.ndarray, counts: np.ndarray,
             continue
         h = m if convex[c] else convex_hull(out, m, out_hull)
         if convex[c]:
-            out_hull[:m] = out[:m]
+            _copy_rows(out, out_hull, m)
         if not _clear_of_discs(out, m, out_hull, h, cx, cy, rad, discs, hull_clearance):
             continue
         if not _clear_of_obstacles(out, m, out_hull, h, cx, cy, rad, placed, placed_n, hulls,

@@ -5,8 +5,9 @@ Prints milliseconds per map of ``procedural_scenario(n_vehicles, n_obstacles, se
 percentile over the seeds; CPU time of this process, so other load on a shared machine
 inflates it less), and the time of ``env.reset()`` of a ``parallel_env`` with
 ``scenario="procedural"`` (a new map per reset) against the same env on one fixed map of the
-same size (``procedural:N:M:0``). The first call, which loads the compiled kernels from
-numba's cache (or compiles them), is reported separately.
+same size (``procedural:N:M:0``). The first call is reported separately, in a new process
+with an empty numba cache (compile) and again with that cache filled (warm start), CPU time
+of the process, imports included.
 
     python benchmarks/procedural_maps.py [--seeds 300] [--out results/scenarios/procedural_maps.md]
 
@@ -16,6 +17,10 @@ The table is also written as Markdown to ``--out`` (atomically).
 from __future__ import annotations
 
 import argparse
+import os
+import subprocess
+import sys
+import tempfile
 import time
 
 import numba
@@ -26,6 +31,19 @@ from dsbp_env.atomic_io import write_text_atomic
 from dsbp_env.machine_info import machine_summary
 
 CASES = ((2, 10), (4, 20))
+_FIRST_CALL = ("import time; c = time.process_time(); "
+               "from dsbp_env.scenarios.procedural import procedural_scenario; "
+               "procedural_scenario(4, 20, 0); print(time.process_time() - c)")
+
+
+def first_call_seconds() -> tuple[float, float]:
+    """(fresh-cache, warm-cache) CPU seconds of a new process's first map, imports included."""
+    with tempfile.TemporaryDirectory(prefix="dsbp-numba-") as cache:
+        env = {**os.environ, "NUMBA_CACHE_DIR": cache}
+        out = [float(subprocess.run([sys.executable, "-c", _FIRST_CALL], env=env, check=True,
+                                    capture_output=True, text=True).stdout.split()[-1])
+               for _ in range(2)]
+    return out[0], out[1]
 
 
 def _ms(samples: list[float]) -> tuple[float, float]:
@@ -74,13 +92,10 @@ def main() -> None:
     if args.seeds < 1:
         parser.error("--seeds must be >= 1")
     machine = machine_summary({"numba": numba.__version__, "shapely": shapely.__version__})
-    t0 = time.perf_counter()
-    from dsbp_env.scenarios.procedural import procedural_scenario
-
-    procedural_scenario(2, 1, 0)
-    first = time.perf_counter() - t0
+    fresh, warm = first_call_seconds()
     lines = [f"Machine: {machine}", "",
-             f"First call (import + numba cache load or compile): {first:.2f} s wall", "",
+             f"First map in a new process (imports included, CPU): {fresh:.2f} s with an empty "
+             f"numba cache (compile), {warm:.2f} s with the cache filled", "",
              "| cars / obstacles | what | ms median | ms p95 |", "|---|---|---:|---:|"]
     for nv, no in CASES:
         med, p95 = time_maps(nv, no, args.seeds)

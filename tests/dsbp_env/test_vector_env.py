@@ -6,28 +6,14 @@ import numpy as np
 import pytest
 
 import dsbp_env
-from dsbp_env.envs.rewards import REWARD_TERMS
 from dsbp_env.scenarios.io import save_scenario
 from dsbp_env.scenarios.procedural import procedural_scenario
 
-COLLISIONS = (None, "obstacle", "vehicle", "boundary")
-
 
 def _info_row(info: dict) -> dict:
-    """A parallel-env info as the vector env's numeric row."""
-    other = info["collided_with"]
-    row = {
-        "collision": info["collision"] if isinstance(info["collision"], int | np.integer)
-        else COLLISIONS.index(info["collision"]),
-        "collided_with": -1 if other is None else (
-            other if isinstance(other, int | np.integer) else int(other[4:])),
-        "goal_reached": bool(info["goal_reached"]),
-        "distance_to_goal": info["distance_to_goal"],
-    }
-    terms = info.get("reward_terms")
-    for t in REWARD_TERMS:
-        row[f"reward_{t}"] = terms[t] if terms is not None else info[f"reward_{t}"]
-    return row
+    """A parallel-env info (numeric, ``dsbp_env.INFO_KEYS``) as the vector env's row."""
+    assert tuple(info) == dsbp_env.INFO_KEYS
+    return info
 
 
 def _assert_world_matches(b, obs, out, par_obs, par_out, agents):
@@ -86,6 +72,14 @@ def test_builtin_scenario_worlds_equal_seeded_parallel_envs():
     episodes = _run_equivalence("intersection", 3, 160, action_type="normalized", max_steps=40,
                                 start_jitter_xy=0.5, start_jitter_heading=0.05)
     assert episodes >= 3  # full episodes and autoresets were compared
+
+
+@pytest.mark.parametrize("integrator", ["ab4", "trapezoidal", "euler"])
+def test_every_kind_of_integrator_gives_the_same_worlds(integrator):
+    # ab4 keeps a per-world history; the implicit methods run their Newton loop per world
+    episodes = _run_equivalence("intersection", 2, 40, action_type="normalized", max_steps=15,
+                                integrator=integrator)
+    assert episodes >= 2
 
 
 def test_json_file_scenario_worlds_equal_seeded_parallel_envs(tmp_path):
@@ -148,3 +142,17 @@ def test_render_a_chosen_world():
     assert f0.shape == f1.shape and f0.dtype == np.uint8 and (f0 != f1).any()
     with pytest.raises(ValueError, match="world"):
         venv.render(world=2)
+
+
+def test_vector_env_pickles_mid_episode_and_continues_identically():
+    import pickle
+
+    venv = dsbp_env.vector_env("procedural", num_envs=3, n_vehicles=2, n_obstacles=4)
+    venv.reset(seed=1)
+    actions = np.zeros((3, 2, 2))
+    venv.step(actions)
+    copy = pickle.loads(pickle.dumps(venv))
+    for _ in range(5):
+        a, b = venv.step(actions), copy.step(actions)
+        assert a[0].tobytes() == b[0].tobytes() and (a[1] == b[1]).all()
+    assert sorted(a[4]) == sorted(dsbp_env.envs.vector.VECTOR_INFO_KEYS)

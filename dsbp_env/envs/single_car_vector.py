@@ -127,8 +127,8 @@ class SingleCarVectorEnv(VectorEnv):
               options: dict[str, Any] | None = None
               ) -> tuple[NDArray[np.float32], dict[str, Any]]:
         """Reset every world; world b gets seed ``seed + b`` (or ``seed[b]``)."""
-        super().reset(seed=seed if isinstance(seed, int | np.integer) else None)
-        obs, infos = self._vec.reset(seed=seed, options=options)
+        obs, infos = self._vec.reset(seed=seed, options=options)  # checks the seed
+        super().reset(seed=int(seed) if isinstance(seed, int | np.integer) else None)
         return obs[:, 0], self._infos(infos)
 
     def step(self, actions: Any) -> tuple[NDArray[np.float32], NDArray[np.float64],

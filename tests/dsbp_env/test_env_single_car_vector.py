@@ -98,6 +98,10 @@ def test_render_every_world_and_errors() -> None:
     env.reset(seed=0)
     frames = env.render()
     assert len(frames) == 2 and frames[0].ndim == 3 and frames[0].dtype == np.uint8
+    a = env.reset(seed=np.int64(3))[0]
+    np.testing.assert_array_equal(a, env.reset(seed=[3, 4])[0])
+    with pytest.raises(ValueError, match="seed"):
+        env.reset(seed=-1)
     with pytest.raises(ValueError, match=r"actions must have shape \(2, 2\)"):
         env.step(np.zeros((3, 2)))
     env.close()

@@ -11,8 +11,6 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from dsbp_env.jit import jit
-
 
 def cross2(u: NDArray[np.float64], v: NDArray[np.float64]) -> NDArray[np.float64]:
     """z-component of the cross product of ``(..., 2)`` vectors."""
@@ -67,35 +65,17 @@ def check_simple(polygon: NDArray[np.float64], name: str) -> None:
     m = polygon.shape[0]
     if m < 4:
         return
-    i, j = _first_crossing(np.ascontiguousarray(polygon, dtype=np.float64))
-    if i >= 0:
-        raise ValueError(f"{name} is not simple: edges {i} and {j} intersect")
-
-
-@jit
-def _first_crossing(p: NDArray[np.float64]) -> tuple[int, int]:
-    """The first pair ``i < j`` of non-adjacent edges that touch or cross (closed segments,
-    the predicate of ``segments_intersect``), or (-1, -1). Compiled: called once per polygon
-    when an env builds its obstacle tables (at every reset for drawn scenarios)."""
-    m = p.shape[0]
-    for i in range(m):
-        ax, ay = p[i, 0], p[i, 1]
-        bx, by = p[(i + 1) % m, 0], p[(i + 1) % m, 1]
-        for j in range(i + 2, m):
-            if i == 0 and j == m - 1:
-                continue  # the first and last edges are adjacent
-            cx, cy = p[j, 0], p[j, 1]
-            dx, dy = p[(j + 1) % m, 0], p[(j + 1) % m, 1]
-            if (min(ax, bx) > max(cx, dx) or min(cx, dx) > max(ax, bx)
-                    or min(ay, by) > max(cy, dy) or min(cy, dy) > max(ay, by)):
-                continue
-            d1 = (dx - cx) * (ay - cy) - (dy - cy) * (ax - cx)
-            d2 = (dx - cx) * (by - cy) - (dy - cy) * (bx - cx)
-            d3 = (bx - ax) * (cy - ay) - (by - ay) * (cx - ax)
-            d4 = (bx - ax) * (dy - ay) - (by - ay) * (dx - ax)
-            if d1 * d2 <= 0.0 and d3 * d4 <= 0.0:
-                return i, j
-    return -1, -1
+    a = polygon
+    b = np.roll(polygon, -1, axis=0)
+    hit = segments_intersect(a[:, None], b[:, None], a[None, :], b[None, :])
+    i, j = np.triu_indices(m, k=2)
+    keep = ~((i == 0) & (j == m - 1))  # the first and last edges are adjacent
+    bad = hit[i[keep], j[keep]]
+    if bad.any():
+        k = int(np.argmax(bad))
+        raise ValueError(
+            f"{name} is not simple: edges {int(i[keep][k])} and {int(j[keep][k])} intersect"
+        )
 
 
 def check_points(points: ArrayLike, name: str = "points") -> NDArray[np.float64]:

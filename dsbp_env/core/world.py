@@ -32,6 +32,7 @@ from numpy.typing import NDArray
 from dsbp_env.core import physics as ph
 from dsbp_env.core.batch import WRECK_POLICIES, BatchWorld, WorldTables
 from dsbp_env.core.observe import lidar_world, present_corners
+from dsbp_env.core.safety import check_world_settings
 from dsbp_env.geometry import lidar_endpoints
 from dsbp_env.geometry.lidar import _check_beams, beam_angles
 from dsbp_env.scenarios.scenario import Scenario
@@ -71,6 +72,9 @@ class World:
         scenario: bounds, obstacle polygons and the cars (start, goal disc, params).
         substep: integration step and collision-check period ``h`` [s].
         integrator: a name from ``dsbp_env.INTEGRATORS``; unknown names raise a ValueError.
+            An integrator/substep combination that is unstable for some car, or a substep at
+            which a car could pass through an obstacle or another car between two collision
+            checks, raises a ``ConfigError`` (see ``dsbp_env.core.safety``).
         wreck_policy: ``"remain"`` (a crashed car stays as an obstacle) or ``"remove"``.
         trail_length: positions per car kept in ``trail`` (one per ``record_trail`` call).
     """
@@ -110,6 +114,7 @@ class World:
         self.integrator_name = integrator
         self.wreck_policy = wreck_policy
         self._tables = tables if tables is not None else WorldTables(scenario, self.h)
+        check_world_settings(scenario, self.h, integrator, self._tables.obstacles.polygons)
         self._core.set_tables(0, self._tables)
         self.obstacles = self._tables.obstacles
 

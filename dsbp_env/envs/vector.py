@@ -37,6 +37,7 @@ from gymnasium.vector import AutoresetMode
 from numpy.typing import NDArray
 
 from dsbp_env.core.batch import BatchWorld, WorldTables
+from dsbp_env.core.safety import check_world_settings
 from dsbp_env.envs.action_types import ActionType, make_action_type
 from dsbp_env.envs.config import EnvConfig
 from dsbp_env.envs.observations import Limits, ObservationBuilder
@@ -174,7 +175,7 @@ class DSBPVectorEnv:
                                        np.broadcast_to(a_high, (b, n, 2)), dtype=np.float32)
         self.core = BatchWorld(b, n, substep=cfg.substep, integrator=cfg.integrator,
                                wreck_policy=cfg.wreck_policy)
-        self._fixed = None if self._source.is_drawn else WorldTables(template, cfg.substep)
+        self._fixed = None if self._source.is_drawn else self._checked_tables(template)
         self._tables: list[WorldTables | None] = [self._fixed] * b
         if self._fixed is not None:
             for w in range(b):
@@ -231,7 +232,7 @@ class DSBPVectorEnv:
                     f"scenario {sc.name!r} has other steer/speed limits than the env's action "
                     "spaces; a scenario factory must keep the VehicleParams limits fixed")
             self.action_type = action_type
-            self._tables[w] = WorldTables(sc, cfg.substep)
+            self._tables[w] = self._checked_tables(sc)
             self.core.set_tables(w, self._tables[w])
         sc = self.scenario(w)
         base = np.array([v.start for v in sc.vehicles], dtype=np.float64).reshape(-1, 3)
@@ -241,6 +242,14 @@ class DSBPVectorEnv:
         self._live[w] = True
         self._steps[w] = 0
         self._distance[w] = goal_distance(self.core)[w]
+
+    def _checked_tables(self, scenario: Scenario) -> WorldTables:
+        """The core tables of ``scenario``; refuses unstable or tunnelling settings (as the
+        parallel env's World does, ``dsbp_env.core.safety``)."""
+        cfg = self.config
+        tables = WorldTables(scenario, cfg.substep)
+        check_world_settings(scenario, cfg.substep, cfg.integrator, tables.obstacles.polygons)
+        return tables
 
     def step(self, actions: ArrayLikeActions) -> tuple[
         NDArray[np.float32], FloatArray, BoolArray, BoolArray, dict[str, np.ndarray]

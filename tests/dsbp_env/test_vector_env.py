@@ -74,11 +74,13 @@ def test_builtin_scenario_worlds_equal_seeded_parallel_envs():
     assert episodes >= 3  # full episodes and autoresets were compared
 
 
-@pytest.mark.parametrize("integrator", ["ab4", "trapezoidal", "euler"])
-def test_every_kind_of_integrator_gives_the_same_worlds(integrator):
+@pytest.mark.parametrize(("integrator", "substep"),
+                         [("ab4", 0.005), ("trapezoidal", 0.05), ("euler", 0.025)])
+def test_every_kind_of_integrator_gives_the_same_worlds(integrator, substep):
     # ab4 keeps a per-world history; the implicit methods run their Newton loop per world
+    # (substeps within each method's stability limit, which the env enforces)
     episodes = _run_equivalence("intersection", 2, 40, action_type="normalized", max_steps=15,
-                                integrator=integrator)
+                                integrator=integrator, substep=substep)
     assert episodes >= 2
 
 
@@ -156,3 +158,13 @@ def test_vector_env_pickles_mid_episode_and_continues_identically():
         a, b = venv.step(actions), copy.step(actions)
         assert a[0].tobytes() == b[0].tobytes() and (a[1] == b[1]).all()
     assert sorted(a[4]) == sorted(dsbp_env.envs.vector.VECTOR_INFO_KEYS)
+
+
+def test_a_diverged_world_is_refused_naming_the_world_and_car():
+    from dsbp_env.errors import NonPhysicalStateError
+
+    venv = dsbp_env.vector_env("intersection", num_envs=3)
+    venv.reset(seed=0)
+    venv.core.states[1, 2, 3] = 1e3  # as a diverging integrator would leave it
+    with pytest.raises(NonPhysicalStateError, match=r"world 1: .*car\(s\) \[2\]"):
+        venv.step(np.zeros((3, venv.n_agents, 2)))

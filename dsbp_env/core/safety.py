@@ -39,7 +39,6 @@ import numpy as np
 from numpy.typing import NDArray
 
 from dsbp_env.errors import ConfigError, NonPhysicalStateError
-from dsbp_env.geometry.convex import convex_pieces
 from dsbp_env.integrators import INTEGRATORS, speed_range_limit
 from dsbp_env.scenarios.scenario import Scenario
 
@@ -79,22 +78,22 @@ def _caliper_width(poly: NDArray[np.float64]) -> float:
     return float((proj.max(axis=0) - proj.min(axis=0)).min())
 
 
-def thinnest_obstacle_width(polygons: Sequence[NDArray[np.float64]]) -> float:
-    """The smallest caliper width [m] over the convex pieces of ``polygons`` (inf if none).
+def thinnest_obstacle_width(pieces: Sequence[NDArray[np.float64]]) -> float:
+    """The smallest caliper width [m] over convex obstacle ``pieces`` (inf if none).
 
-    ``polygons`` are checked, counter-clockwise ``(M, 2)`` arrays (``ObstacleSet.polygons``).
+    ``pieces`` are the convex counter-clockwise ``(M, 2)`` pieces of the checked obstacles
+    (``ObstacleSet.pieces``, the partition the collision check already holds).
     """
-    return min((_caliper_width(piece) for p in polygons for piece in convex_pieces(p)),
-               default=math.inf)
+    return min((_caliper_width(piece) for piece in pieces), default=math.inf)
 
 
 def check_tunnelling(scenario: Scenario, substep: float,
-                     polygons: Sequence[NDArray[np.float64]]) -> None:
+                     pieces: Sequence[NDArray[np.float64]]) -> None:
     """Refuse a substep at which a car could pass through an obstacle or a car unchecked."""
     speed = np.array([v.params.max_speed for v in scenario.vehicles])
     width = np.array([min(v.params.width, v.params.length) for v in scenario.vehicles])
     travel = speed * substep
-    w_min = thinnest_obstacle_width(polygons)
+    w_min = thinnest_obstacle_width(pieces)
     bad = travel > TUNNELLING_FRACTION * (width + w_min)
     if bad.any():
         k = int(np.argmax(bad))
@@ -120,11 +119,11 @@ def check_tunnelling(scenario: Scenario, substep: float,
 
 
 def check_world_settings(scenario: Scenario, substep: float, integrator: str,
-                         polygons: Sequence[NDArray[np.float64]]) -> None:
-    """Both construction-time rules (stability, then tunnelling); ``polygons`` are the checked
-    counter-clockwise obstacles (``ObstacleSet.polygons``)."""
+                         pieces: Sequence[NDArray[np.float64]]) -> None:
+    """Both construction-time rules (stability, then tunnelling); ``pieces`` are the convex
+    pieces of the checked obstacles (``ObstacleSet.pieces``)."""
     check_stability(scenario, substep, integrator)
-    check_tunnelling(scenario, substep, polygons)
+    check_tunnelling(scenario, substep, pieces)
 
 
 def nonphysical_mask(states: NDArray[np.float64], max_speed: NDArray[np.float64]

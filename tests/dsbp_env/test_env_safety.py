@@ -95,7 +95,7 @@ def test_builtin_scenarios_pass_at_the_defaults() -> None:
 def test_thinnest_obstacle_width() -> None:
     def width(*polys) -> float:
         return safety.thinnest_obstacle_width(ObstacleSet([np.array(p) for p in polys],
-                                                          (-50, -50, 50, 50)).polygons)
+                                                          (-50, -50, 50, 50)).pieces)
 
     assert width(box(0, 0, 3, 0.2), box(5, 5, 9, 9)) == pytest.approx(0.2)
     l_shape = ((0, 0), (10, 0), (10, 0.5), (0.5, 0.5), (0.5, 10), (0, 10))  # 0.5 m thin arms

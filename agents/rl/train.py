@@ -179,7 +179,7 @@ def train(config: TrainConfig, out: str | os.PathLike[str], *, progress_bar: boo
 
 def full_env_config(env: MultiCarVecEnv) -> dict[str, Any]:
     """Every ``EnvConfig`` key of the training env (what ``SB3Policy`` checks an env against)."""
-    return env.envs[0].config.to_dict()
+    return env.config.to_dict()
 
 
 def run_summary(config: TrainConfig, model: BaseAlgorithm, env: MultiCarVecEnv,

@@ -44,6 +44,7 @@ from gymnasium import spaces
 from stable_baselines3.common.vec_env import VecEnv
 from stable_baselines3.common.vec_env.base_vec_env import VecEnvIndices, VecEnvStepReturn
 
+from dsbp_env.envs.config import EnvConfig
 from dsbp_env.envs.infos import NO_COLLISION, collision_name
 from dsbp_env.envs.parallel import DSBPParallelEnv
 from dsbp_env.envs.scenario_source import ScenarioLike
@@ -207,6 +208,11 @@ class MultiCarVecEnv(VecEnv):
         return [None for _ in range(self.num_envs)]
 
     # ------------------------------------------------------------------ helpers
+    @property
+    def config(self) -> EnvConfig:
+        """The ``EnvConfig`` of every world (all its keys, defaults included)."""
+        return self.vec.config
+
     @property
     def alive(self) -> np.ndarray:
         """``(num_envs,)`` which slots hold a live car (False: padding)."""

@@ -43,6 +43,7 @@ from __future__ import annotations
 
 import math
 import time
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass, fields
 from typing import Any
@@ -52,13 +53,15 @@ from numpy.typing import NDArray
 
 from dsbp_env.config_dict import checked_config_dict
 from planners.dp_timing import DPResult, earliest_arrival
-from planners.result import Budget, PlannerStatus, PlanStats, Tree
+from planners.path_time_space import PathTimeSpace, TimingProblem
+from planners.result import Budget, PlannerResult, PlannerStatus, PlanStats, Tree
 from planners.timed_trajectory import TimedTrajectory
 from planners.timing_lattice import TimingLattice, timing_from_levels
 from planners.trajectory import Trajectory
 from planners.xobs import XObsGrid, compute_xobs
 
 _SQRT2 = math.sqrt(2.0)
+GOAL_POLICIES: tuple[str, ...] = ("leave", "park")
 
 
 @dataclass(frozen=True)
@@ -78,8 +81,12 @@ class VTConfig:
     xobs_ds: float = 0.2  # X_obs column width [m]
     feasibility_check_after: int = 500  # iterations without success before the DP proof check
     dp_fallback: bool = False  # at that check, return the DP's timing if one exists
+    goal_policy: str = "leave"  # "leave": gone at its path end; "park": stays there at rest
 
     def __post_init__(self) -> None:
+        if self.goal_policy not in GOAL_POLICIES:
+            raise ValueError(f"VTConfig.goal_policy must be one of {GOAL_POLICIES}, got "
+                             f"{self.goal_policy!r}")
         _check_int("k", self.k, 1)
         _check_int("speed_levels_per_step", self.speed_levels_per_step, 1)
         _check_int("feasibility_check_after", self.feasibility_check_after, 1)
@@ -121,7 +128,7 @@ def _check_number(name: str, value: Any, allow_zero: bool = False) -> None:
 
 
 @dataclass(frozen=True)
-class VTResult:
+class VTResult(PlannerResult):
     """Outcome of one VT ``solve``: status, timing (None on failure), tree, X_obs, stats."""
 
     status: PlannerStatus
@@ -133,27 +140,59 @@ class VTResult:
     arrival_time: float = math.nan  # t at which s = 1 [s] (NaN on failure)
     message: str = ""
 
-    @property
-    def success(self) -> bool:
-        """True iff the status is ``EXACT``."""
-        return self.status is PlannerStatus.EXACT
-
 
 class VTPlanner:
-    """Velocity tuning along a fixed path among higher-priority moving cars."""
+    """Velocity tuning along a fixed path among higher-priority moving cars.
 
-    def __init__(self, config: VTConfig | None = None, seed: int | None = None,
+    ``VTPlanner(space, config, *, seed)`` with a :class:`PathTimeSpace`, then
+    ``solve(TimingProblem(start_speed), budget)``. Keyword ``overrides`` set single
+    :class:`VTConfig` fields. The deprecated form ``VTPlanner(config, seed=...)`` takes no space
+    and is solved as ``solve(path, moving_obstacles, budget, length=..., width=...,
+    start_speed=..., xobs=..., vehicle=...)``.
+    """
+
+    def __init__(self, space: PathTimeSpace | VTConfig | None = None,
+                 config: VTConfig | None = None, *, seed: int | None = None,
                  **overrides: Any) -> None:
+        if not isinstance(space, PathTimeSpace):
+            if isinstance(space, VTConfig):  # the old first positional argument
+                config, space = space, None
+            elif space is not None:
+                raise TypeError(f"VTPlanner needs a PathTimeSpace, got {type(space).__name__}")
+            warnings.warn("VTPlanner() without a PathTimeSpace is deprecated; use "
+                          "VTPlanner(space, config, seed=...).solve(TimingProblem(v0), budget)",
+                          DeprecationWarning, stacklevel=2)
         base = config if config is not None else VTConfig()
+        if not isinstance(base, VTConfig):
+            raise TypeError(f"config must be a VTConfig, got {type(base).__name__}")
         if overrides:
             checked_config_dict(VTConfig, overrides, "VTPlanner", noun="option")
             merged = {f.name: getattr(base, f.name) for f in fields(base)}
             base = VTConfig(**{**merged, **overrides})
+        self.space = space
         self.config = base
         self.rng = np.random.default_rng(seed)
 
     # ------------------------------------------------------------------ public
-    def solve(
+    def solve(self, problem: TimingProblem | Trajectory | None = None,
+              budget: Budget | Sequence[TimedTrajectory] | None = None, *args: Any,
+              **kwargs: Any) -> VTResult:
+        """Time the space's path from ``problem.start_speed`` within ``budget`` (default 5 s)."""
+        if self.space is None:
+            return self._solve_legacy(problem, budget, *args, **kwargs)  # type: ignore[arg-type]
+        if args or kwargs:
+            raise TypeError("VTPlanner.solve(problem, budget) takes no other arguments when the "
+                            "planner has a PathTimeSpace")
+        problem = TimingProblem() if problem is None else problem
+        if not isinstance(problem, TimingProblem):
+            raise TypeError(f"solve needs a TimingProblem, got {type(problem).__name__}")
+        if budget is not None and not isinstance(budget, Budget):
+            raise TypeError(f"budget must be a Budget, got {type(budget).__name__}")
+        sp = self.space
+        return self._solve(sp.path, budget, sp.length, sp.width, problem.start_speed, sp.xobs,
+                           sp.vehicle)
+
+    def _solve_legacy(
         self,
         path: Trajectory,
         moving_obstacles: Sequence[TimedTrajectory] = (),
@@ -165,14 +204,22 @@ class VTPlanner:
         xobs: XObsGrid | None = None,
         vehicle: int = -1,
     ) -> VTResult:
-        """Time ``path`` (footprint ``length`` x ``width`` [m]) among ``moving_obstacles``."""
-        budget = budget if budget is not None else Budget()
-        t0 = time.perf_counter()
-        cfg = self.config
         if not isinstance(path, Trajectory):
             raise TypeError(f"VT path must be a Trajectory, got {type(path).__name__}")
         if path.is_empty:
             raise ValueError("VT path is empty (the path planner failed); nothing to time")
+        cfg = self.config
+        grid = xobs if xobs is not None else compute_xobs(
+            path, moving_obstacles, length=length, width=width, margin=cfg.margin,
+            dt=cfg.xobs_dt, ds=cfg.xobs_ds)
+        return self._solve(path, budget, length, width, start_speed, grid, vehicle)
+
+    def _solve(self, path: Trajectory, budget: Budget | None, length: float, width: float,
+               start_speed: float | None, grid: XObsGrid, vehicle: int) -> VTResult:
+        """Time ``path`` (footprint ``length`` x ``width`` [m]) through the region ``grid``."""
+        budget = budget if budget is not None else Budget()
+        t0 = time.perf_counter()
+        cfg = self.config
         if start_speed is None:
             start_speed = float(path.states[0, 3])
         if not math.isfinite(start_speed) or start_speed < 0.0:
@@ -182,20 +229,23 @@ class VTPlanner:
             raise ValueError("VT v_max must be > 0 (set VTConfig.v_max for a car starting at rest)")
         if v_max <= cfg.v_min:
             raise ValueError(f"VT v_max ({v_max}) must exceed v_min ({cfg.v_min})")
-        grid = xobs if xobs is not None else compute_xobs(
-            path, moving_obstacles, length=length, width=width, margin=cfg.margin,
-            dt=cfg.xobs_dt, ds=cfg.xobs_ds)
         lattice = TimingLattice.build(
             grid, step=cfg.time_step, v_min=cfg.v_min, v_max=v_max, a_max=cfg.a_max,
-            start_speed=start_speed, q=cfg.speed_levels_per_step)
+            start_speed=start_speed, q=cfg.speed_levels_per_step,
+            parks=cfg.goal_policy == "park")
         if not lattice.start_free():
             who = grid.cell_blocker(0.0, 0.0)
             return self._failure(
                 PlannerStatus.INVALID_START, grid, lattice, t0,
                 f"the start pose overlaps higher-priority vehicle {who} at t = 0")
+        if path.length <= 1e-9 and lattice.park_clear > 0.0:
+            return self._failure(
+                PlannerStatus.INFEASIBLE, grid, lattice, t0,
+                "a zero-length path parks at once, but a higher-priority car crosses its pose")
         if path.length <= 1e-9:
             timing = TimedTrajectory(path, np.array([0.0, 1e-6]), np.zeros(2),
-                                     np.zeros(2), length=length, width=width, vehicle=vehicle)
+                                     np.zeros(2), length=length, width=width, vehicle=vehicle,
+                                     parks=self.config.goal_policy == "park")
             tree = Tree(np.zeros((1, 2)), np.array([-1]))
             return VTResult(PlannerStatus.EXACT, timing, tree,
                             PlanStats(0, 1, time.perf_counter() - t0), grid, lattice, 1e-6,
@@ -293,12 +343,13 @@ class VTPlanner:
             valid = np.all(free | ~used, axis=1)
             if not np.any(valid):
                 continue
-            n_used = np.where(arrived, first_arr + 1, n)
-            end_b = b0 + steps_pos[rows, n_used]
-            end_c = levels[rows, n_used]
             fa = np.minimum(first_arr, n_max - 1)
             fr = lat.arrival_fraction(sb[rows, fa], lv0[rows, fa], lv1[rows, fa])
             fr = np.where(arrived, fr, 0.0)
+            valid &= ~arrived | ((i0 + fa + fr) * tau >= lat.park_clear - 1e-9)
+            n_used = np.where(arrived, first_arr + 1, n)
+            end_b = b0 + steps_pos[rows, n_used]
+            end_c = levels[rows, n_used]
             t_end = np.where(arrived, (i0 + fa + fr) * tau, (i0 + n_used) * tau)
             s_end = np.where(arrived, big_l, end_b * unit)
             seg = np.hypot((t_end - i0 * tau) * t_scale, (s_end - b0 * unit) / big_l)
@@ -352,18 +403,17 @@ class VTPlanner:
             all_v.append(v_k[1:])
         timing = TimedTrajectory(path, np.concatenate(all_t), np.concatenate(all_s),
                                  np.concatenate(all_v), length=length, width=width,
-                                 vehicle=vehicle)
+                                 vehicle=vehicle, parks=self.config.goal_policy == "park")
         stats = PlanStats(iterations, n_nodes, time.perf_counter() - t0)
         return VTResult(PlannerStatus.EXACT, timing, tree, stats, lat.grid, lat, goal_time,
                         f"reached s = 1 at t = {goal_time:.2f} s")
 
-    @staticmethod
-    def _from_dp(path: Trajectory, lat: TimingLattice, dp: DPResult, t0: float,
+    def _from_dp(self, path: Trajectory, lat: TimingLattice, dp: DPResult, t0: float,
                  iterations: int, n_nodes: int, length: float, width: float,
                  vehicle: int) -> VTResult:
         t_k, s_k, v_k = dp.knots
         timing = TimedTrajectory(path, t_k, s_k, v_k, length=length, width=width,
-                                 vehicle=vehicle)
+                                 vehicle=vehicle, parks=self.config.goal_policy == "park")
         tree = Tree(np.column_stack([t_k, s_k / path.length]),
                     np.arange(-1, t_k.size - 1))
         stats = PlanStats(iterations, n_nodes, time.perf_counter() - t0)

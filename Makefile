@@ -29,7 +29,7 @@ $(STAMP_RL): $(STAMP_BASE)
 	touch $@
 
 $(STAMP_TEST): $(STAMP_RL)
-	$(BIN)/pip install --quiet -e ".[dev,rl,video]" "$(TORCH_PIN)"
+	$(BIN)/pip install --quiet -e ".[dev,rl,ray,video]" "$(TORCH_PIN)"
 	touch $@
 
 install: $(STAMP_BASE)
@@ -50,7 +50,7 @@ lint: $(STAMP_TEST)
 # mpe2 and highway-env declare pygame-ce, which clobbers pygame's files: install them without
 # their dependencies (the rest of what they need is in the bench extra).
 $(STAMP_BENCH): $(STAMP_TEST)
-	$(BIN)/pip install --quiet -e ".[bench,dev,rl,video]" "$(TORCH_PIN)"
+	$(BIN)/pip install --quiet -e ".[bench,dev,rl,ray,video]" "$(TORCH_PIN)"
 	$(BIN)/pip install --quiet --no-deps "mpe2>=1.1" "highway-env>=1.12"
 	touch $@
 

@@ -38,6 +38,13 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0, help="evaluation seed (default 0)")
     p.add_argument("--workers", type=int, default=1,
                    help="local worker processes (default 1); results do not depend on it")
+    p.add_argument("--backend", choices=("local", "ray"), default="local",
+                   help="where the episodes run: local processes (default) or Ray tasks on a "
+                   "Ray cluster (extra ray); results are the same")
+    p.add_argument("--address", default=None, metavar="auto|HOST:PORT",
+                   help="with --backend ray: the cluster to join ('auto': the one this machine "
+                   "is part of; HOST:PORT: its head node); default: a new Ray instance on this "
+                   "machine")
     p.add_argument("--out", default="results/eval", help="output folder (default results/eval)")
     p.add_argument("--video", action="store_true",
                    help="write an MP4 of the first episode per scenario and policy")
@@ -59,6 +66,8 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
 
 def run(args: argparse.Namespace) -> int:
     """Execute ``dsbp evaluate`` (exit 0; bad input raises a ValueError -> exit 2)."""
+    from gymnasium.error import DependencyNotInstalled
+
     from agents.evaluation.evaluate import evaluate
     from agents.evaluation.report import markdown_table
     from agents.evaluation.runner import EvaluationError
@@ -77,10 +86,14 @@ def run(args: argparse.Namespace) -> int:
     command = "dsbp evaluate " + " ".join(
         shlex.quote(a) for a in (sys.argv[2:] if sys.argv[1:2] == ["evaluate"] else []))
     try:
+        backend = _backend(args)
         report = evaluate(args.scenario, args.policy, args.out, episodes=args.episodes,
                           seed=args.seed, workers=args.workers, video=args.video,
                           figures=not args.no_figures, progress=not args.no_progress,
-                          resume=args.resume, env=env, command=command.strip())
+                          resume=args.resume, env=env, command=command.strip(), backend=backend)
+    except DependencyNotInstalled as exc:
+        print(f"dsbp evaluate: error: {exc}", file=sys.stderr)
+        return 2
     except EvaluationError as exc:
         print(f"dsbp evaluate: {exc}", file=sys.stderr)
         return 1
@@ -95,6 +108,20 @@ def run(args: argparse.Namespace) -> int:
         for kind, path in report.files.items():
             print(f"{kind}: {path}")
     return 0
+
+
+def _backend(args: argparse.Namespace) -> Any:
+    """``None`` (local processes) or a ``RayBackend`` from --backend/--address."""
+    if args.backend == "local":
+        if args.address is not None:
+            raise ValueError("--address is for --backend ray (the Ray cluster to join)")
+        return None
+    if args.workers != 1:
+        raise ValueError("--workers is for --backend local; --backend ray uses every CPU of the "
+                         "Ray cluster")
+    from agents.evaluation.ray_backend import RayBackend
+
+    return RayBackend(address=args.address)
 
 
 def parse_env_options(items: list[str]) -> dict[str, Any]:

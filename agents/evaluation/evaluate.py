@@ -10,6 +10,7 @@ from typing import Any
 
 from agents.evaluation.report import summarize, summary_document, write_report
 from agents.evaluation.runner import (
+    Backend,
     EvaluationConfig,
     EvaluationResult,
     PolicyEntry,
@@ -65,7 +66,7 @@ def evaluate(scenarios: Sequence[str | ScenarioGroup], policies: Sequence[str | 
              out_dir: str | os.PathLike[str], *, episodes: int = 10, seed: int = 0,
              workers: int = 1, video: bool = False, figures: bool = True, progress: bool = True,
              resume: bool = False, env: dict[str, Any] | None = None,
-             command: str | None = None) -> EvaluationReport:
+             command: str | None = None, backend: Backend | None = None) -> EvaluationReport:
     """Evaluate every policy on every scenario and write the report to ``out_dir``.
 
     ``scenarios`` are ``--scenario`` strings (see ``agents.evaluation.scenarios``) or groups;
@@ -73,7 +74,9 @@ def evaluate(scenarios: Sequence[str | ScenarioGroup], policies: Sequence[str | 
     ``"random"`` …) or ``PolicyEntry`` objects. Files: ``episodes.jsonl`` (streamed),
     ``episodes.csv``, ``summary.csv``, ``summary.json``, ``summary.md``, the bar charts
     ``success_rate.png``, ``outcomes.png``, ``makespan.png`` (``figures``) and with ``video``
-    ``videos/<scenario>__<policy>.mp4``. Bad input raises a ValueError naming it.
+    ``videos/<scenario>__<policy>.mp4``. Bad input raises a ValueError naming it. ``backend``
+    runs the episodes elsewhere, e.g. ``RayBackend("auto")`` on a Ray cluster (default:
+    ``workers`` local processes).
     """
     config = EvaluationConfig(episodes=episodes, seed=seed, workers=workers, video=video,
                               progress=progress, env=dict(env or {}))
@@ -86,7 +89,8 @@ def evaluate(scenarios: Sequence[str | ScenarioGroup], policies: Sequence[str | 
     names = [g.name for g in groups]
     entries = _entries(policies)
     labels = prepare_policies(entries, groups, config.env)
-    result = run_evaluation(groups, entries, config, out_dir, resume=resume, labels=labels)
+    result = run_evaluation(groups, entries, config, out_dir, resume=resume, labels=labels,
+                            backend=backend)
     files: dict[str, Path] = {"episodes_jsonl": result.episodes_path}
     rows = summarize(result.episodes, names, labels)
     if figures:

@@ -27,7 +27,7 @@ from collections.abc import Callable, Generator, Sequence
 from contextlib import closing
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -114,6 +114,20 @@ class Task:
     episode: int
     seed: int
     video: str | None = None  # video path (the first episode per group and policy)
+
+
+class Backend(Protocol):
+    """Where the episodes run: ``execute`` yields ``(task, metrics, error)`` as they finish."""
+
+    def execute(self, tasks: Sequence[Task], groups: tuple[ScenarioGroup, ...],
+                entries: tuple[PolicyEntry, ...], labels: tuple[str, ...],
+                config: EvaluationConfig
+                ) -> Generator[tuple[Task, EpisodeMetrics | None, str | None], None, None]:
+        """Run ``tasks``; an episode's exception comes back as its error text.
+
+        The runner closes the generator on an error or Ctrl-C: stop the work there.
+        """
+        ...
 
 
 @dataclass
@@ -310,15 +324,17 @@ def _write_jsonl(path: Path, records: Sequence[EpisodeMetrics]) -> None:
 # ---------------------------------------------------------------------------- main loop
 def run_evaluation(groups: Sequence[ScenarioGroup], entries: Sequence[PolicyEntry],
                    config: EvaluationConfig, out_dir: str | os.PathLike[str], *,
-                   resume: bool = False, labels: Sequence[str] | None = None
-                   ) -> EvaluationResult:
+                   resume: bool = False, labels: Sequence[str] | None = None,
+                   backend: Backend | None = None) -> EvaluationResult:
     """Run every (scenario, policy, episode) and return the sorted episodes.
 
     Writes ``out_dir/episodes.jsonl`` as episodes finish (and videos under ``out_dir/videos``
     with ``config.video``). ``labels`` skips the validation of ``prepare_policies`` when the
     caller has done it. With ``resume``, the episodes of an earlier run of the same evaluation
     found in ``episodes.jsonl`` are kept and only the missing ones are run. On a failing
-    episode the pool is stopped and an ``EvaluationError`` names the episode.
+    episode the pool is stopped and an ``EvaluationError`` names the episode. ``backend`` runs
+    the episodes elsewhere (``ray_backend.RayBackend``); default: ``config.workers`` local
+    processes.
     """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -345,7 +361,8 @@ def run_evaluation(groups: Sequence[ScenarioGroup], entries: Sequence[PolicyEntr
             if (groups[t.group].name, t.scenario, labels[t.policy], t.episode) not in done
             or (t.video is not None and not Path(t.video).is_file())]
     results = dict(done)
-    finished = _execute(todo, groups, entries, labels, config)
+    execute = _execute if backend is None else backend.execute
+    finished = execute(todo, groups, entries, labels, config)
     with open(path, "a", encoding="utf-8") as fh, _progress(config, len(tasks),
                                                              len(tasks) - len(todo)) as bar, \
             closing(finished):  # stops the pool at once on an error or Ctrl-C

@@ -91,3 +91,33 @@ def make_named_naive(name: str = "flaky") -> NaivePolicy:
     policy = NaivePolicy()
     policy.name = name
     return policy
+
+
+class DyingPolicy(NaivePolicy):
+    """The naive policy, but its process exits on one episode seed, once (a crashed worker).
+
+    ``marker`` is a file that records the crash, so the retried episode runs normally; with
+    ``marker=""`` the process exits every time.
+    """
+
+    def __init__(self, bad_seed: int, marker: str, name: str = "dying") -> None:
+        super().__init__()
+        self.bad_seed = int(bad_seed)
+        self.marker = marker
+        self.name = name
+
+    def reset(self, env: DSBPParallelEnv, seed: int | None = None) -> None:
+        """Kill this process (no cleanup, like a segfault or an OOM kill) the first time."""
+        import os
+
+        if seed == self.bad_seed and not (self.marker and os.path.exists(self.marker)):
+            if self.marker:
+                with open(self.marker, "w") as fh:
+                    fh.write(str(os.getpid()))
+            os._exit(1)
+        super().reset(env, seed)
+
+
+def make_dying(bad_seed: int, marker: str, name: str = "dying") -> DyingPolicy:
+    """Factory of ``DyingPolicy`` (use with ``functools.partial``)."""
+    return DyingPolicy(bad_seed, marker, name)

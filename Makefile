@@ -11,7 +11,8 @@ export PYGAME_HIDE_SUPPORT_PROMPT := 1
 export SDL_VIDEODRIVER ?= dummy
 export MPLBACKEND := Agg
 
-.PHONY: demo test lint install install-test install-rl install-bench bench experiments clean
+.PHONY: demo test lint install install-test install-rl install-bench bench experiments clean \
+	test-clients install-clients
 
 $(BIN)/python:
 	$(PY) -m venv $(VENV)
@@ -67,5 +68,54 @@ experiments: $(STAMP_TEST)
 	$(BIN)/dsbp experiments scaling --seeds 10 --out results/scaling
 	$(BIN)/dsbp scenarios gallery --out results/scenarios
 
+# ---------------------------------------------------------------- client libraries
+# Each client library gets its own virtual environment (RLlib pins gymnasium 1.2.2, BenchMARL
+# pins its TorchRL, AgileRL pulls pygame-ce), built from scratch with the versions the README's
+# "Use with..." table quotes; torch is the CPU wheel, and a venv that got any CUDA package
+# fails the build. `make test-clients` then runs tests/clients in each.
+CLIENT_PINS_TORCHRL := benchmarl==1.5.2 torchrl==0.11.1 tensordict==0.11.0 tianshou==2.1.0
+CLIENT_PINS_RLLIB := "ray[rllib]==2.61.0" gymnasium==1.2.2
+# AgileRL 2.58 imports peft without declaring it.
+CLIENT_PINS_AGILERL := agilerl==2.58.0 peft==0.22.0
+CLIENT_TESTS_TORCHRL := tests/clients/test_torchrl.py tests/clients/test_benchmarl.py \
+	tests/clients/test_tianshou.py
+CLIENT_TESTS_RLLIB := tests/clients/test_rllib.py
+CLIENT_TESTS_AGILERL := tests/clients/test_agilerl.py
+COMMA := ,
+CLIENT_PYTEST := DSBP_CLIENT_TESTS=1 RAY_USAGE_STATS_ENABLED=0 OMP_NUM_THREADS=1 \
+	-m pytest -q -p no:cacheprovider
+
+# $(1): venv folder, $(2): dsbp extras, $(3): pinned packages, $(4): modules to import,
+# $(5): distributions whose versions are printed
+define client_venv
+	rm -rf $(1)
+	$(PY) -m venv $(1)
+	$(1)/bin/python -m pip install --quiet --upgrade pip
+	$(1)/bin/pip install --quiet -e ".[$(2)]" $(3) "pytest>=8" "$(TORCH_PIN)"
+	@if $(1)/bin/pip list 2>/dev/null | grep -i -E '^(nvidia-|cuda-|triton )'; then \
+		echo "error: $(1) got CUDA packages (above): something asked for another torch than $(TORCH_PIN)" >&2; \
+		exit 1; fi
+	$(1)/bin/python -c "import sys, torch; v = torch.__version__; \
+		sys.exit(None if v.endswith('+cpu') else f'error: $(1) has torch {v}, not the CPU wheel')"
+	$(1)/bin/python -c "import importlib; [importlib.import_module(m) for m in '$(4)'.split()]"
+	$(1)/bin/python -c "from importlib.metadata import version as v; \
+		print('$(1):', *(f'{d}=={v(d)}' for d in '$(5) torch gymnasium pettingzoo numpy'.split()))"
+	touch $(1)/.stamp
+endef
+
+.venv-torchrl/.stamp: pyproject.toml
+	$(call client_venv,.venv-torchrl,marl$(COMMA)tianshou,$(CLIENT_PINS_TORCHRL),benchmarl torchrl tianshou,benchmarl torchrl tensordict tianshou)
+.venv-rllib/.stamp: pyproject.toml
+	$(call client_venv,.venv-rllib,rllib,$(CLIENT_PINS_RLLIB),ray.rllib,ray)
+.venv-agilerl/.stamp: pyproject.toml
+	$(call client_venv,.venv-agilerl,agilerl,$(CLIENT_PINS_AGILERL),agilerl.algorithms.ippo,agilerl peft)
+
+install-clients: .venv-torchrl/.stamp .venv-rllib/.stamp .venv-agilerl/.stamp
+
+test-clients: install-clients
+	.venv-torchrl/bin/python $(CLIENT_PYTEST) $(CLIENT_TESTS_TORCHRL)
+	.venv-rllib/bin/python $(CLIENT_PYTEST) $(CLIENT_TESTS_RLLIB)
+	.venv-agilerl/bin/python $(CLIENT_PYTEST) $(CLIENT_TESTS_AGILERL)
+
 clean:
-	rm -rf $(VENV) build *.egg-info results
+	rm -rf $(VENV) .venv-torchrl .venv-rllib .venv-agilerl build *.egg-info results

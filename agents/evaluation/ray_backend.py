@@ -130,10 +130,11 @@ class RayBackend:
             return False
         kwargs: dict[str, Any] = {"runtime_env": {"env_vars": dict(_WORKER_ENV)},
                                   "log_to_driver": False}
-        if self.address is None:  # a new instance on this machine
-            kwargs["include_dashboard"] = False
+        if self.address is None:  # a new instance on this machine, on loopback only
+            kwargs.update(address="local", include_dashboard=False,
+                          _node_ip_address="127.0.0.1")
         try:
-            r.init(address=self.address, **kwargs)
+            r.init(**{"address": self.address, **kwargs})
         except ConnectionError as exc:
             raise ValueError(f"cannot reach the Ray cluster at {self.address!r}: {exc} (start "
                              "it with `ray start --head`, or give its HOST:PORT)") from None

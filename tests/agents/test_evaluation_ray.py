@@ -43,6 +43,7 @@ def local_cluster() -> Iterator[None]:
     """A Ray instance of 2 CPUs in this process, shut down after the module."""
     os.environ.update(RAY_ENV)
     ray.init(address="local", num_cpus=2, include_dashboard=False, log_to_driver=False,
+             _node_ip_address="127.0.0.1",
              runtime_env={"env_vars": {"PYTHONPATH": HELPERS, "OMP_NUM_THREADS": "1"}})
     try:
         yield

@@ -1,0 +1,30 @@
+"""dsbp in multi-agent RL libraries: BenchMARL tasks, RLlib PPO, helpers (optional extras).
+
+Importing ``agents.marl`` needs none of the libraries; its names resolve on first use:
+
+* ``DSBPTask``, ``DSBPTaskClass``, ``dsbp_task`` (``agents.marl.benchmarl_task``, extra
+  ``marl``): a BenchMARL task for any dsbp scenario; ``python -m agents.marl.benchmarl_run``
+  trains BenchMARL's MAPPO, IPPO or MASAC on it.
+* ``agents.marl.rllib_ppo`` (extra ``rllib``): shared-policy PPO on RLlib's new API stack
+  through ``ParallelPettingZooEnv``; ``python -m agents.marl.rllib_ppo``.
+* ``FixedAgents`` (``agents.marl.fixed_agents``, PettingZoo only): keeps finished cars in the
+  step dicts, for clients that need fixed agent sets (AgileRL).
+
+A missing library raises gymnasium's ``DependencyNotInstalled`` naming the extra to install.
+"""
+
+from __future__ import annotations
+
+from agents.marl.extras import require
+from dsbp_env.lazy_names import lazy_attributes
+
+_LAZY = {
+    "DSBPTask": "agents.marl.benchmarl_task",
+    "DSBPTaskClass": "agents.marl.benchmarl_task",
+    "dsbp_task": "agents.marl.benchmarl_task",
+    "FixedAgents": "agents.marl.fixed_agents",
+}
+
+__all__ = ["require", *sorted(_LAZY)]
+
+__getattr__, __dir__ = lazy_attributes("agents.marl", _LAZY, globals())

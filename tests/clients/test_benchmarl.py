@@ -11,8 +11,7 @@ import pytest
 
 pytest.importorskip("benchmarl")
 
-from agents.marl import benchmarl_run
-from agents.marl import DSBPTask, dsbp_task
+from agents.marl import DSBPTask, benchmarl_run, dsbp_task
 
 FAST = ["--set", "on_policy_n_envs_per_worker=2", "--set", "on_policy_minibatch_size=250",
         "--set", "on_policy_n_minibatch_iters=2", "--set", "off_policy_n_envs_per_worker=2",

@@ -82,8 +82,7 @@ CLIENT_TESTS_TORCHRL := tests/clients/test_torchrl.py tests/clients/test_benchma
 CLIENT_TESTS_RLLIB := tests/clients/test_rllib.py
 CLIENT_TESTS_AGILERL := tests/clients/test_agilerl.py
 COMMA := ,
-CLIENT_PYTEST := DSBP_CLIENT_TESTS=1 RAY_USAGE_STATS_ENABLED=0 OMP_NUM_THREADS=1 \
-	-m pytest -q -p no:cacheprovider
+CLIENT_ENV := DSBP_CLIENT_TESTS=1 RAY_USAGE_STATS_ENABLED=0 OMP_NUM_THREADS=1
 
 # $(1): venv folder, $(2): dsbp extras, $(3): pinned packages, $(4): modules to import,
 # $(5): distributions whose versions are printed
@@ -113,9 +112,9 @@ endef
 install-clients: .venv-torchrl/.stamp .venv-rllib/.stamp .venv-agilerl/.stamp
 
 test-clients: install-clients
-	.venv-torchrl/bin/python $(CLIENT_PYTEST) $(CLIENT_TESTS_TORCHRL)
-	.venv-rllib/bin/python $(CLIENT_PYTEST) $(CLIENT_TESTS_RLLIB)
-	.venv-agilerl/bin/python $(CLIENT_PYTEST) $(CLIENT_TESTS_AGILERL)
+	$(CLIENT_ENV) .venv-torchrl/bin/python -m pytest -q -p no:cacheprovider $(CLIENT_TESTS_TORCHRL)
+	$(CLIENT_ENV) .venv-rllib/bin/python -m pytest -q -p no:cacheprovider $(CLIENT_TESTS_RLLIB)
+	$(CLIENT_ENV) .venv-agilerl/bin/python -m pytest -q -p no:cacheprovider $(CLIENT_TESTS_AGILERL)
 
 clean:
 	rm -rf $(VENV) .venv-torchrl .venv-rllib .venv-agilerl build *.egg-info results

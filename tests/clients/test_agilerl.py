@@ -9,17 +9,19 @@ import math
 import numpy as np
 import pytest
 
+torch = pytest.importorskip("torch")
 pytest.importorskip("agilerl")
 
-from agilerl.algorithms.ippo import IPPO
-from agilerl.training.train_multi_agent_on_policy import train_multi_agent_on_policy
-from agilerl.utils.utils import make_multi_agent_vect_envs
+from agilerl.algorithms.ippo import IPPO  # noqa: E402
+from agilerl.training.train_multi_agent_on_policy import train_multi_agent_on_policy  # noqa: E402
+from agilerl.utils.utils import make_multi_agent_vect_envs  # noqa: E402
 
-import dsbp_env
-from agents.marl.fixed_agents import FixedAgents
+import dsbp_env  # noqa: E402
+from agents.marl.fixed_agents import FixedAgents  # noqa: E402
 
 ENV = {"scenario": "intersection", "max_steps": 60}
 N_ENVS = 2
+STEPS = 120  # vector steps per learn: two 60-step episodes per env
 
 
 def _vec_env(wrappers=None):
@@ -28,20 +30,27 @@ def _vec_env(wrappers=None):
 
 
 def _ippo(env) -> IPPO:
+    torch.manual_seed(0)  # IPPO samples its actions with torch
     agents = env.possible_agents
     return IPPO(observation_spaces=[env.single_observation_space(a) for a in agents],
                 action_spaces=[env.single_action_space(a) for a in agents], agent_ids=agents,
                 learn_step=128, batch_size=64, update_epochs=1)
 
 
-def _collect_and_learn(env, algo: IPPO, steps: int) -> tuple[dict, int]:
-    """AgileRL's on-policy loop (as in its trainer): ``steps`` vector steps, then ``learn``."""
+def _collect_and_learn(env, algo: IPPO, steps: int) -> tuple[dict, int, int]:
+    """AgileRL's on-policy loop (as in its trainer): ``steps`` vector steps, then ``learn``.
+
+    Returns the losses, the NaN rewards seen, and the car-steps of cars that had finished while
+    others in their env still drove.
+    """
     agents = algo.agent_ids
     obs, info = env.reset(seed=0)
     buf = {k: {a: [] for a in agents} for k in ("s", "a", "lp", "r", "d", "v")}
     done = {a: np.zeros(N_ENVS) for a in agents}
-    nan_rewards = 0
+    nan_rewards = after_finish = 0
     for _ in range(steps):
+        prev = np.array([done[a] for a in agents])
+        after_finish += int(((prev == 1) & ~(prev == 1).all(0)[None, :]).sum())
         action, log_prob, _, value = algo.get_action(obs=obs, infos=info)
         clipped = {a: np.clip(x, env.single_action_space(a).low, env.single_action_space(a).high)
                    for a, x in action.items()}
@@ -55,7 +64,7 @@ def _collect_and_learn(env, algo: IPPO, steps: int) -> tuple[dict, int]:
                 for a in term}
         obs = next_obs
     loss = algo.learn((buf["s"], buf["a"], buf["lp"], buf["r"], buf["d"], buf["v"], obs, done))
-    return loss, nan_rewards
+    return loss, nan_rewards, after_finish
 
 
 def _finite_weights(algo: IPPO) -> bool:
@@ -80,7 +89,8 @@ def test_fixed_agents_keep_the_ippo_loss_finite() -> None:
     env = _vec_env([FixedAgents])
     try:
         algo = _ippo(env)
-        loss, nan_rewards = _collect_and_learn(env, algo, 64)
+        loss, nan_rewards, after_finish = _collect_and_learn(env, algo, STEPS)
+        assert after_finish > 0  # finished cars rode along with frozen entries
         assert nan_rewards == 0
         assert all(math.isfinite(v) for v in loss.values())
         assert _finite_weights(algo)
@@ -92,7 +102,7 @@ def test_without_the_wrapper_agilerl_pads_finished_cars_with_nan() -> None:
     env = _vec_env()
     try:
         algo = _ippo(env)
-        loss, nan_rewards = _collect_and_learn(env, algo, 64)
+        loss, nan_rewards, _ = _collect_and_learn(env, algo, STEPS)
         assert nan_rewards > 0  # a car finished: AgileRL filled its slot with NaN
         assert any(math.isnan(v) for v in loss.values())  # AgileRL's limitation (README)
     finally:

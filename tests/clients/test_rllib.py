@@ -81,3 +81,12 @@ def test_episode_ends_when_the_last_cars_end_for_different_reasons() -> None:
     assert truncs["__all__"] and not terms["__all__"]  # the episode is over
     stock_terms, stock_truncs = _drive_to_the_end(ParallelPettingZooEnv(parallel_env(**config)))
     assert not stock_terms["__all__"] and not stock_truncs["__all__"]  # RLlib's wrapper: neither
+
+
+def test_command_line_bad_input_is_one_line(capsys) -> None:
+    from agents.marl.rllib_ppo import main
+
+    assert main(["--scenario", "atlantis", "--iterations", "1"]) == 2
+    assert "atlantis" in capsys.readouterr().err
+    assert main(["--iterations", "0"]) == 2
+    assert "--iterations must be >= 1" in capsys.readouterr().err

@@ -2,7 +2,7 @@
 
 | Import             | ``gymnasium.make("dsbp_env/SingleCar-v0", scenario="slalom")``           |
 |--------------------|---------------------------------------------------------------------------|
-| Actions            | Continuous, ``Box(2,)``: steer angle [rad], speed command [m/s]            |
+| Actions            | Continuous, ``Box(-1, 1, (2,))``: steer angle, speed command (normalized) |
 | Observation Shape  | (6 + 3 + lidar_beams,) = (41,) by default (no other cars)                 |
 | Observation Values | float32, see ``SingleCarEnv``                                             |
 | Scenarios          | single-car ones: ``open_field``, ``slalom``, ``bug_trap``, ``maze``,      |
@@ -17,7 +17,9 @@ from typing import Any
 import gymnasium
 import numpy as np
 
+from dsbp_env.envs.action_types import ActionType
 from dsbp_env.envs.config import EnvConfig
+from dsbp_env.envs.infos import collision_name
 from dsbp_env.envs.parallel import DSBPParallelEnv
 from dsbp_env.envs.scenario_source import ScenarioLike
 
@@ -32,14 +34,15 @@ class SingleCarEnv(gymnasium.Env[np.ndarray, np.ndarray]):
 
     ## Action Space
 
-    ``Box(2,)`` float32; ``action_type="physical"`` (default):
+    ``Box(2,)`` float32; ``action_type="normalized"`` (default): both in ``[-1, 1]``, mapped
+    linearly onto the physical ranges; ``action_type="physical"``:
 
     | index | action        | unit | min        | max        |
     |-------|---------------|------|------------|------------|
     | 0     | steer angle δ | rad  | -max_steer | max_steer  |
     | 1     | speed command | m/s  | 0          | max_speed  |
 
-    ``action_type="normalized"``: both in ``[-1, 1]``. Out-of-range actions are CLIPPED; a NaN
+    Out-of-range actions are CLIPPED; a NaN
     or inf action raises a ValueError. The steer angle is rate-limited (``max_steer_rate``)
     and ``v_x`` follows the command under ``max_accel`` / ``max_brake``.
 
@@ -138,6 +141,17 @@ class SingleCarEnv(gymnasium.Env[np.ndarray, np.ndarray]):
     def parallel(self) -> DSBPParallelEnv:
         """The underlying one-agent ``DSBPParallelEnv`` (world, overlays, state)."""
         return self._env
+
+    @property
+    def action_type(self) -> ActionType:
+        """The ``ActionType`` of the car (``to_physical`` / ``from_physical``; see
+        ``DSBPParallelEnv.action_type``)."""
+        return self._env.action_type
+
+    @staticmethod
+    def collision_name(code: int) -> str:
+        """The name of an ``info["collision"]`` code (see ``dsbp_env.collision_name``)."""
+        return collision_name(code)
 
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None

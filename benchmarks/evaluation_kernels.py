@@ -3,8 +3,9 @@
 A Ray cluster of different machines runs NumPy and torch with the kernels of each machine's
 CPU (AVX-512, AVX2 or plain SSE), which may round the last bit of a float differently. This
 script emulates that on one machine: it runs the same ``dsbp evaluate`` with NumPy restricted to
-its x86-64-v2 (SSE4.2) kernels (``NPY_DISABLE_CPU_FEATURES``), with torch restricted to its
-default (non-AVX) kernels (``ATEN_CPU_CAPABILITY=default``) and with both, and compares every
+its x86-64-v2 (SSE4.2) kernels (``NPY_DISABLE_CPU_FEATURES``), with torch restricted to
+non-AVX kernels (``ATEN_CPU_CAPABILITY=default``, MKL at SSE4.2, oneDNN at SSE4.1) and with
+both, and compares every
 episode with the run on this CPU's own kernels: how many episodes differ at all, how many
 change outcome (a car's goal / crash / timeout), and the largest difference of a return and of
 a path length. It prints the table and the machine.
@@ -32,11 +33,12 @@ from dsbp_env.atomic_io import write_text_atomic  # noqa: E402
 from dsbp_env.machine_info import machine_summary  # noqa: E402
 
 NUMPY_V2 = {"NPY_DISABLE_CPU_FEATURES": "X86_V3 X86_V4 AVX512_ICL AVX512_SPR"}
-TORCH_DEFAULT = {"ATEN_CPU_CAPABILITY": "default"}
+TORCH_DEFAULT = {"ATEN_CPU_CAPABILITY": "default", "MKL_ENABLE_INSTRUCTIONS": "SSE4_2",
+                 "ONEDNN_MAX_CPU_ISA": "SSE41"}
 VARIANTS: dict[str, dict[str, str]] = {
     "this CPU's kernels": {},
     "NumPy x86-64-v2 kernels": NUMPY_V2,
-    "torch default kernels": TORCH_DEFAULT,
+    "torch SSE4 kernels (ATen, MKL, oneDNN)": TORCH_DEFAULT,
     "both": {**NUMPY_V2, **TORCH_DEFAULT},
 }
 POLICIES = ("ppo", "naive", "random")
@@ -63,25 +65,28 @@ def compare(reference: list[Any], other: list[Any]) -> dict[str, float]:
     """Episodes that differ, outcomes that differ, and the largest return / path differences."""
     ref = {m.key: m for m in reference}
     differ = outcome = 0
-    d_return = d_path = 0.0
+    d_return = d_path = d_same = 0.0
     for m in other:
         r = ref[m.key]
         differ += int(m.deterministic_dict() != r.deterministic_dict())
         outcome += int(m.outcomes != r.outcomes)
         d_return = max(d_return, _max_diff(m.returns, r.returns))
         d_path = max(d_path, _max_diff(m.path_length_m, r.path_length_m))
+        if m.outcomes == r.outcomes:
+            d_same = max(d_same, _max_diff(m.returns, r.returns))
     return {"episodes": len(other), "differ": differ, "outcome": outcome,
-            "return": d_return, "path": d_path}
+            "return": d_return, "same": d_same, "path": d_path}
 
 
 def table(rows: dict[str, dict[str, float]]) -> str:
     """The comparison as a Markdown table."""
     lines = ["| kernels | episodes | episodes not bit-identical | outcome changed | "
-             "max return difference | max path-length difference [m] |",
-             "|---|---|---|---|---|---|"]
+             "max return difference | same, where the outcome is unchanged | "
+             "max path-length difference [m] |",
+             "|---|---|---|---|---|---|---|"]
     for name, r in rows.items():
         lines.append(f"| {name} | {r['episodes']} | {r['differ']} | {r['outcome']} | "
-                     f"{r['return']:.3g} | {r['path']:.3g} |")
+                     f"{r['return']:.3g} | {r['same']:.3g} | {r['path']:.3g} |")
     return "\n".join(lines) + "\n"
 
 

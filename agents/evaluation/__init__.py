@@ -3,7 +3,8 @@
 ``evaluate(scenarios, policies, out_dir, episodes=..., seed=..., workers=...)`` runs it all
 (the ``dsbp evaluate`` command); the pieces are ``metrics`` (``EpisodeMetrics``), ``episode``
 (``run_episode``), ``runner`` (``run_evaluation``, ``load_episodes``), ``report``
-(``summarize``, ``write_report``) and ``figures`` (``write_figures``).
+(``summarize``, ``write_report``) and ``figures`` (``write_figures``); ``ray_backend``
+(``RayBackend``, extra ``ray``) runs the episodes as Ray tasks on a cluster.
 """
 
 from agents.evaluation.episode import run_episode, run_episode_video

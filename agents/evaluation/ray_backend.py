@@ -21,8 +21,9 @@ submitted at a time, so that stopping on an error or Ctrl-C cancels little work.
 
 from __future__ import annotations
 
+import itertools
 import os
-from collections.abc import Generator, Sequence
+from collections.abc import Generator, Iterable
 from dataclasses import dataclass
 from typing import Any
 
@@ -94,11 +95,11 @@ class RayBackend:
             if isinstance(value, bool) or not isinstance(value, int) or value < low:
                 raise ValueError(f"{name} must be an int >= {low}, got {value!r}")
 
-    def execute(self, tasks: Sequence[Task], groups: tuple[ScenarioGroup, ...],
+    def execute(self, tasks: Iterable[Task], n_tasks: int, groups: tuple[ScenarioGroup, ...],
                 entries: tuple[PolicyEntry, ...], labels: tuple[str, ...],
                 config: EvaluationConfig) -> Generator[Result, None, None]:
-        """Results of ``tasks`` as they finish on the cluster (any order)."""
-        if not tasks:
+        """Results of the ``n_tasks`` tasks of ``tasks`` as they finish on the cluster."""
+        if n_tasks <= 0:
             return
         r = _require_ray()
         started = self._connect(r)
@@ -109,14 +110,15 @@ class RayBackend:
                               num_cpus=1)(_run_remote)
             key = payload.hex()
             limit = self.max_in_flight or max(2, 2 * int(r.cluster_resources().get("CPU", 1)))
-            queue = list(reversed(tasks))
-            while queue or pending:
-                while queue and len(pending) < limit:
-                    task = queue.pop()
-                    pending[remote.remote(key, payload, task)] = task
+            queue = iter(tasks)
+            for task in itertools.islice(queue, limit):
+                pending[remote.remote(key, payload, task)] = task
+            while pending:
                 done, _ = r.wait(list(pending), num_returns=1)
                 for ref in done:
                     task = pending.pop(ref)
+                    for follow in itertools.islice(queue, 1):  # keep ``limit`` in flight
+                        pending[remote.remote(key, payload, follow)] = follow
                     yield _fetch(r, ref, task, self.max_retries)
         finally:
             for ref in pending:

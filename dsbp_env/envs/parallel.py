@@ -48,6 +48,8 @@ from dsbp_env.envs.infos import NO_AGENT, NO_COLLISION, agent_info, collision_na
 from dsbp_env.envs.observations import Limits, ObservationBuilder
 from dsbp_env.envs.rewards import REWARD_TERMS, reward_terms
 from dsbp_env.envs.scenario_source import ScenarioLike, ScenarioSource
+from dsbp_env.envs.seeds import checked_seed
+from dsbp_env.errors import ConfigError
 from dsbp_env.scenarios.scenario import Scenario
 
 AgentID = str
@@ -320,6 +322,7 @@ class DSBPParallelEnv(ParallelEnv[AgentID, np.ndarray, np.ndarray]):
         self, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[dict[AgentID, np.ndarray], dict[AgentID, dict[str, Any]]]:
         """Start an episode; ``seed`` re-seeds ``np_random`` (options are accepted, unused)."""
+        seed = checked_seed(seed)  # NumPy integers too
         if seed is not None or self.np_random is None:
             self.np_random, self.np_random_seed = seeding.np_random(seed)
         rng = self.np_random
@@ -620,7 +623,9 @@ def _make_config(config: EnvConfig | Mapping[str, Any] | None, overrides: dict[s
     elif isinstance(config, Mapping):
         base = dict(config)
     else:
-        raise TypeError(f"config must be an EnvConfig, a dict or None, got {type(config).__name__}")
+        raise ConfigError(
+            f"config must be an EnvConfig, a dict or None, got {type(config).__name__}"
+        )
     if "max_cycles" in overrides:  # an override of the alias replaces the base's max_steps
         base.pop("max_steps", None)
     return EnvConfig.from_dict({**base, **overrides})

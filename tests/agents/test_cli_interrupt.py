@@ -29,15 +29,30 @@ def _commands(tmp: Path) -> dict[str, list[str]]:
     }
 
 
+def _env() -> dict[str, str]:
+    return {**os.environ, "PYGAME_HIDE_SUPPORT_PROMPT": "1", "SDL_VIDEODRIVER": "dummy",
+            "MPLBACKEND": "Agg", "OMP_NUM_THREADS": "1"}
+
+
+@pytest.fixture(scope="module")
+def startup_wait() -> float:
+    """Seconds to wait before the interrupt: well past the time ``dsbp --help`` takes here
+    (the parser imports every command; a loaded machine can take several seconds)."""
+    t0 = time.perf_counter()
+    subprocess.run([sys.executable, "-m", "agents.cli", "--help"], env=_env(), check=True,
+                   stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, timeout=120)
+    return min(12.0, max(4.0, 3.0 * (time.perf_counter() - t0)))
+
+
 @pytest.mark.parametrize("name", ["plan", "scenarios validate", "integrators",
                                   "experiments irrt", "train", "evaluate"])
-def test_sigint_prints_one_line_and_exits_130(tmp_path: Path, name: str) -> None:
-    env = {**os.environ, "PYGAME_HIDE_SUPPORT_PROMPT": "1", "SDL_VIDEODRIVER": "dummy",
-           "MPLBACKEND": "Agg", "OMP_NUM_THREADS": "1"}
+def test_sigint_prints_one_line_and_exits_130(tmp_path: Path, name: str,
+                                              startup_wait: float) -> None:
+    env = _env()
     proc = subprocess.Popen([sys.executable, "-m", "agents.cli", *_commands(tmp_path)[name]],
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
                             env=env)
-    time.sleep(4.0)
+    time.sleep(startup_wait)
     assert proc.poll() is None, f"dsbp {name} ended before the interrupt"
     proc.send_signal(signal.SIGINT)
     try:

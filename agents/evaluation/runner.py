@@ -35,7 +35,7 @@ from collections.abc import Callable, Generator, Iterable, Iterator, Mapping, Se
 from contextlib import closing
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -130,6 +130,21 @@ class Task:
     episode: int
     seed: int
     video: str | None = None  # video path (the first episode per group and policy)
+
+
+class Backend(Protocol):
+    """Where the episodes run: ``execute`` yields ``(task, metrics, error)`` as they finish."""
+
+    def execute(self, tasks: Iterable[Task], n_tasks: int, groups: tuple[ScenarioGroup, ...],
+                entries: tuple[PolicyEntry, ...], labels: tuple[str, ...],
+                config: EvaluationConfig
+                ) -> Generator[tuple[Task, EpisodeMetrics | None, str | None], None, None]:
+        """Run the ``n_tasks`` tasks of the (lazy) iterable ``tasks``; an episode's exception
+        comes back as its error text.
+
+        The runner closes the generator on an error or Ctrl-C: stop the work there.
+        """
+        ...
 
 
 @dataclass
@@ -370,15 +385,17 @@ def _pending(tasks: Iterable[Task], done: Mapping[tuple[str, int, str, int], Any
 # ---------------------------------------------------------------------------- main loop
 def run_evaluation(groups: Sequence[ScenarioGroup], entries: Sequence[PolicyEntry],
                    config: EvaluationConfig, out_dir: str | os.PathLike[str], *,
-                   resume: bool = False, labels: Sequence[str] | None = None
-                   ) -> EvaluationResult:
+                   resume: bool = False, labels: Sequence[str] | None = None,
+                   backend: Backend | None = None) -> EvaluationResult:
     """Run every (scenario, policy, episode) and return the sorted episodes.
 
     Writes ``out_dir/episodes.jsonl`` as episodes finish (and videos under ``out_dir/videos``
     with ``config.video``). ``labels`` skips the validation of ``prepare_policies`` when the
     caller has done it. With ``resume``, the episodes of an earlier run of the same evaluation
     found in ``episodes.jsonl`` are kept and only the missing ones are run. On a failing
-    episode the pool is stopped and an ``EvaluationError`` names the episode.
+    episode the pool is stopped and an ``EvaluationError`` names the episode. ``backend`` runs
+    the episodes elsewhere (``ray_backend.RayBackend``); default: ``config.workers`` local
+    processes.
     """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -401,7 +418,8 @@ def run_evaluation(groups: Sequence[ScenarioGroup], entries: Sequence[PolicyEntr
         (g, 0, label, 0) in done and not v.is_file() for (g, label), v in videos.items())
     todo = _pending(iter_tasks(groups, labels, config, out), done, groups, labels)
     results = dict(done)
-    finished = _execute(todo, n_todo, groups, entries, labels, config)
+    execute = _execute if backend is None else backend.execute
+    finished = execute(todo, n_todo, groups, entries, labels, config)
     with open(path, "a", encoding="utf-8") as fh, _progress(config, total, total - n_todo) as bar, \
             closing(finished):  # stops the pool at once on an error or Ctrl-C
         for task, metrics, error in finished:

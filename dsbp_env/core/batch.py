@@ -94,12 +94,19 @@ class BatchWorld:
         substep: integration step and check period ``h`` [s].
         integrator: a name from ``dsbp_env.INTEGRATORS``.
         wreck_policy: ``"remain"`` or ``"remove"``.
+        on_nonphysical: ``"raise"`` (a ``NonPhysicalStateError`` naming the world and car) or
+            ``"flag"`` (the step marks the world in ``nonphysical (B,)``, stops its cars and
+            goes on with the other worlds).
     """
 
     def __init__(self, n_worlds: int, n_cars: int, *, substep: float = 0.05,
-                 integrator: str = "rk4", wreck_policy: str = "remain") -> None:
+                 integrator: str = "rk4", wreck_policy: str = "remain",
+                 on_nonphysical: str = "raise") -> None:
         if wreck_policy not in WRECK_POLICIES:
             raise ValueError(f"wreck_policy must be one of {WRECK_POLICIES}, got {wreck_policy!r}")
+        if on_nonphysical not in ("raise", "flag"):
+            raise ValueError(f"on_nonphysical must be 'raise' or 'flag', got {on_nonphysical!r}")
+        self.on_nonphysical = on_nonphysical
         if not (isinstance(substep, int | float) and np.isfinite(substep) and substep > 0):
             raise ValueError(f"substep must be a finite number > 0 [s], got {substep!r}")
         b, n = int(n_worlds), int(n_cars)
@@ -123,6 +130,7 @@ class BatchWorld:
         self.collided_with = np.full((b, n), -1, dtype=np.int64)
         self.event_time = np.full((b, n), np.nan)
         self.substeps = np.zeros(b, dtype=np.int64)
+        self.nonphysical = np.zeros(b, dtype=bool)  # worlds that diverged in the last step
         self.hist = np.zeros((b, 4, n, 6))
         self.hist_n = np.zeros(b, dtype=np.int64)
         self._all = np.ones(b, dtype=bool)
@@ -226,8 +234,11 @@ class BatchWorld:
                 self.crashed, self.collision, self.collided_with, self.event_time,
                 self.substeps, self.hist, self.hist_n, self.pv, self.pn, self.pbox, self.nq,
                 self.bounds, bad)
-        if bad.any():
-            self._raise_nonphysical(bad, int(n_substeps), t0)
+        self.nonphysical = bad.any(axis=1)
+        if self.nonphysical.any():
+            if self.on_nonphysical == "raise":
+                self._raise_nonphysical(bad, int(n_substeps), t0)
+            self.alive[self.nonphysical] = False  # the world cannot go on from there
         return changed
 
     def _raise_nonphysical(self, bad: BoolArray, n_sub: int, t0: FloatArray) -> None:

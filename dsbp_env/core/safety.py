@@ -21,29 +21,24 @@ car and the limit):
 
   Grazing a corner between two checks (a contact shorter than one substep) is not excluded.
 
-At run time :func:`nonphysical_mask` flags cars whose state is non-finite or whose speed
-exceeds ``NONPHYSICAL_SPEED_FACTOR`` × ``max_speed``; ``World.step`` calls
-:func:`raise_if_nonphysical` on each step's trajectory before any collision, goal or reward is
-computed from it, so the parallel environment raises a
-:class:`~dsbp_env.errors.NonPhysicalStateError` (a batched environment can use the mask to
-truncate single worlds instead).
+At run time the compiled substep loop (``dsbp_env.core.BatchWorld.step``) flags, at every
+substep and before any collision, goal or reward is computed, cars whose state is non-finite
+or whose speed exceeds ``NONPHYSICAL_SPEED_FACTOR`` × ``max_speed``: the parallel environment
+raises a :class:`~dsbp_env.errors.NonPhysicalStateError`, the vector environment truncates
+that world and sets ``infos["nonphysical"]``.
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import NDArray
 
-from dsbp_env.errors import ConfigError, NonPhysicalStateError
+from dsbp_env.errors import ConfigError
 from dsbp_env.integrators import INTEGRATORS, speed_range_limit
 from dsbp_env.scenarios.scenario import Scenario
-
-if TYPE_CHECKING:
-    from dsbp_env.core.world import World
 
 TUNNELLING_FRACTION = 0.75
 NONPHYSICAL_SPEED_FACTOR = 2.0
@@ -124,34 +119,3 @@ def check_world_settings(scenario: Scenario, substep: float, integrator: str,
     pieces of the checked obstacles (``ObstacleSet.pieces``)."""
     check_stability(scenario, substep, integrator)
     check_tunnelling(scenario, substep, pieces)
-
-
-def nonphysical_mask(states: NDArray[np.float64], max_speed: NDArray[np.float64]
-                     ) -> NDArray[np.bool_]:
-    """Per car ``(N,)``: a non-finite state, or a speed above ``NONPHYSICAL_SPEED_FACTOR`` ×
-    ``max_speed`` [m/s] at any substep (states ``(N, 6)`` or a trajectory ``(K, N, 6)``,
-    max_speed ``(N,)``)."""
-    x = states.reshape(-1, *states.shape[-2:])
-    with np.errstate(over="ignore", invalid="ignore"):
-        speed = np.hypot(x[..., 3], x[..., 4])
-        bad = ~np.isfinite(x).all(axis=-1) | ~(speed <= NONPHYSICAL_SPEED_FACTOR * max_speed)
-    return bad.any(axis=0)
-
-
-def raise_if_nonphysical(world: World, traj: NDArray[np.float64], cars: NDArray[np.bool_]
-                         ) -> None:
-    """Raise :class:`NonPhysicalStateError` if a car in the mask ``cars`` is non-physical in
-    the trajectory ``traj (K, N, 6)`` of ``world``'s next step (before it is scored)."""
-    bad = nonphysical_mask(traj, world.max_speed) & cars
-    if not bad.any():
-        return
-    idx = [int(i) for i in np.flatnonzero(bad)]
-    with np.errstate(over="ignore", invalid="ignore"):
-        speed = np.hypot(traj[:, idx, 3], traj[:, idx, 4])
-    peak = np.where(np.isnan(speed), np.inf, speed).max(axis=0)
-    raise NonPhysicalStateError(
-        f"non-physical state within {len(traj)} substep(s) after t = {world.time:.3f} s for "
-        f"car(s) {idx}: peak speed {np.array2string(peak, precision=4)} m/s (max_speed "
-        f"{np.array2string(world.max_speed[idx], precision=4)} m/s) or non-finite values; "
-        f"integrator {world.integrator_name!r} at substep {world.h:g} s is unsuitable here"
-    )

@@ -154,11 +154,14 @@ class SingleCarVectorEnv(VectorEnv):
         valid = infos["active"][:, 0]
         out: dict[str, Any] = {}
         for key, value in infos.items():
-            if key in ("alive", "active", "collided_with", "reset") or key.startswith("_"):
+            if key in ("alive", "active", "collided_with", "reset", "nonphysical") or (
+                    key.startswith("_")):
                 continue
             if key == "final_obs":
                 out[key], out["_final_obs"] = value[:, 0], infos["_final_obs"]
                 continue
             out[key], out[f"_{key}"] = value[:, 0], valid.copy()
-        out["reset"], out["_reset"] = infos["reset"], np.ones(self.num_envs, dtype=bool)
+        every = np.ones(self.num_envs, dtype=bool)
+        out["reset"], out["_reset"] = infos["reset"], every
+        out["nonphysical"], out["_nonphysical"] = infos["nonphysical"], every.copy()
         return out

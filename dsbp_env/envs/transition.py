@@ -68,11 +68,14 @@ def step_batch(core: BatchWorld, config: EnvConfig, observer: ObservationBuilder
 
     ``distance`` is the goal distance before the step, ``steps`` the control steps done
     after this one (truncation at ``config.max_steps``). Inactive worlds' rows are zero.
+    A world that turned non-physical (``core.nonphysical``, with a flagging core) is
+    truncated: its live cars get truncated=True, reward 0 and observation 0.
     """
     cfg = config
     core.step(cfg.n_substeps, active)
-    after = goal_distance(core)
-    live = live & active[:, None]
+    diverged = core.nonphysical[:, None] & live
+    after = np.where(diverged, 0.0, goal_distance(core))
+    live = live & active[:, None] & ~diverged
     reached = core.finished & live
     crashed = core.crashed & live
     terms = reward_terms(cfg, distance, after, reached, crashed)
@@ -80,6 +83,6 @@ def step_batch(core: BatchWorld, config: EnvConfig, observer: ObservationBuilder
     rewards = terms.sum(axis=-1)
     obs = observer.compute_batch(core, live)
     terminated = reached | crashed
-    truncated = live & ~terminated & (steps >= cfg.max_steps)[:, None]
+    truncated = (live & ~terminated & (steps >= cfg.max_steps)[:, None]) | diverged
     return Transition(obs, rewards, terminated, truncated, terms, after,
                       live & ~(terminated | truncated))

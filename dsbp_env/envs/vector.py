@@ -53,7 +53,7 @@ BoolArray = NDArray[np.bool_]
 AUTORESET_MODES: tuple[str, ...] = ("next_step", "same_step")
 VECTOR_INFO_KEYS: tuple[str, ...] = (
     "alive", "active", "collision", "collided_with", "goal_reached", "distance_to_goal",
-    *(f"reward_{t}" for t in REWARD_TERMS), "reset",
+    *(f"reward_{t}" for t in REWARD_TERMS), "reset", "nonphysical",
 )
 
 
@@ -99,6 +99,13 @@ class DSBPVectorEnv:
     | ``distance_to_goal``| (B, N) | float64 | [m] after the step                             |
     | ``reward_<term>``   | (B, N) | float64 | the reward terms (progress, goal, ...)         |
     | ``reset``           | (B,)   | bool    | world b was (auto)reset in this call           |
+    | ``nonphysical``     | (B,)   | bool    | world b diverged in this step (see below)      |
+
+    A world whose state turns non-physical (non-finite, or a speed above twice
+    ``max_speed``: an integrator unsuitable for the situation) is not scored from that state:
+    its live cars are truncated with reward 0 and observation 0, ``infos["nonphysical"][b]``
+    is set, and the world autoresets like any ended world; the other worlds go on (the
+    parallel env raises a ``NonPhysicalStateError`` instead).
 
     ## Autoreset
 
@@ -174,7 +181,7 @@ class DSBPVectorEnv:
         self.action_space = spaces.Box(np.broadcast_to(a_low, (b, n, 2)),
                                        np.broadcast_to(a_high, (b, n, 2)), dtype=np.float32)
         self.core = BatchWorld(b, n, substep=cfg.substep, integrator=cfg.integrator,
-                               wreck_policy=cfg.wreck_policy)
+                               wreck_policy=cfg.wreck_policy, on_nonphysical="flag")
         self._fixed = None if self._source.is_drawn else self._checked_tables(template)
         self._tables: list[WorldTables | None] = [self._fixed] * b
         if self._fixed is not None:
@@ -282,6 +289,7 @@ class DSBPVectorEnv:
         ended = stepping & ~self._live.any(axis=1)
         infos = self._infos(tr.terms, active)
         infos["reset"] = resetting.copy()
+        infos["nonphysical"] = core.nonphysical & stepping
         self._needs_reset = resetting & False
         if ended.any():
             if self.autoreset_mode == "same_step":
@@ -313,6 +321,7 @@ class DSBPVectorEnv:
         for k, t in enumerate(REWARD_TERMS):
             infos[f"reward_{t}"] = terms[..., k]
         infos["reset"] = np.zeros(self.num_envs, dtype=bool)
+        infos["nonphysical"] = np.zeros(self.num_envs, dtype=bool)
         return infos
 
     def state(self) -> NDArray[np.float32]:

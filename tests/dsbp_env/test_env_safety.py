@@ -111,11 +111,3 @@ def test_non_physical_state_raises(poke: tuple[int, float]) -> None:
     env.world.states[1, col] = value  # as a diverging integrator would leave it
     with pytest.raises(NonPhysicalStateError, match=r"car\(s\) \[1\]"):
         env.step({a: env.action_space(a).sample() for a in env.agents})
-
-
-def test_nonphysical_mask_is_per_car() -> None:
-    states = np.zeros((4, 6))
-    states[:, 3] = [10.0, 39.0, 41.0, 0.0]
-    states[3, 5] = np.nan
-    mask = safety.nonphysical_mask(states, np.full(4, 20.0))
-    assert mask.tolist() == [False, False, True, True]

@@ -160,11 +160,20 @@ def test_vector_env_pickles_mid_episode_and_continues_identically():
     assert sorted(a[4]) == sorted(dsbp_env.envs.vector.VECTOR_INFO_KEYS)
 
 
-def test_a_diverged_world_is_refused_naming_the_world_and_car():
-    from dsbp_env.errors import NonPhysicalStateError
-
+def test_a_diverged_world_is_truncated_and_flagged_while_the_others_go_on():
     venv = dsbp_env.vector_env("intersection", num_envs=3)
+    ref = dsbp_env.vector_env("intersection", num_envs=3)
     venv.reset(seed=0)
+    ref.reset(seed=0)
     venv.core.states[1, 2, 3] = 1e3  # as a diverging integrator would leave it
-    with pytest.raises(NonPhysicalStateError, match=r"world 1: .*car\(s\) \[2\]"):
-        venv.step(np.zeros((3, venv.n_agents, 2)))
+    zeros = np.zeros((3, venv.n_agents, 2))
+    obs, rew, term, trunc, info = venv.step(zeros)
+    obs_r, rew_r, term_r, trunc_r, _ = ref.step(zeros)
+    assert info["nonphysical"].tolist() == [False, True, False]
+    assert trunc[1].all() and not term[1].any() and (rew[1] == 0).all() and (obs[1] == 0).all()
+    assert not info["alive"][1].any() and np.isfinite(obs).all()
+    for w in (0, 2):  # the other worlds are exactly as without the diverged one
+        assert obs[w].tobytes() == obs_r[w].tobytes() and (rew[w] == rew_r[w]).all()
+        assert (trunc[w] == trunc_r[w]).all() and (term[w] == term_r[w]).all()
+    obs, *_, info = venv.step(zeros)  # next_step autoreset: the world starts afresh
+    assert info["reset"][1] and not info["nonphysical"].any() and info["alive"][1].all()

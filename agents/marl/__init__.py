@@ -5,6 +5,9 @@ Importing ``agents.marl`` needs none of the libraries; its names resolve on firs
 * ``DSBPTask``, ``DSBPTaskClass``, ``dsbp_task`` (``agents.marl.benchmarl_task``, extra
   ``marl``): a BenchMARL task for any dsbp scenario; ``python -m agents.marl.benchmarl_run``
   trains BenchMARL's MAPPO, IPPO or MASAC on it.
+* ``DSBPTorchRLVectorEnv`` (``agents.marl.torchrl_vector``, extra ``marl``): a TorchRL
+  ``EnvBase`` with ``batch_size=[B]`` over ``dsbp_env.vector_env`` (``VmasEnv``'s layout plus
+  a ``state`` entry and a per-car mask).
 * ``agents.marl.rllib_ppo`` (extra ``rllib``): shared-policy PPO on RLlib's new API stack
   through ``ParallelPettingZooEnv``; ``python -m agents.marl.rllib_ppo``.
 * ``FixedAgents`` (``agents.marl.fixed_agents``, PettingZoo only): keeps finished cars in the
@@ -22,6 +25,7 @@ _LAZY = {
     "DSBPTask": "agents.marl.benchmarl_task",
     "DSBPTaskClass": "agents.marl.benchmarl_task",
     "dsbp_task": "agents.marl.benchmarl_task",
+    "DSBPTorchRLVectorEnv": "agents.marl.torchrl_vector",
     "FixedAgents": "agents.marl.fixed_agents",
 }
 

@@ -15,17 +15,17 @@ from torchrl.envs.utils import check_env_specs  # noqa: E402
 import dsbp_env  # noqa: E402
 from agents.marl.torchrl_vector import GROUP, DSBPTorchRLVectorEnv  # noqa: E402
 
-B, MAX_STEPS, STEPS, SEED = 4, 15, 50, 3
+SCENARIO, B, MAX_STEPS, STEPS, SEED = "obstacle_rich", 4, 40, 50, 3
 
 
 def test_check_env_specs() -> None:
-    env = DSBPTorchRLVectorEnv("intersection", num_envs=B, max_steps=MAX_STEPS)
+    env = DSBPTorchRLVectorEnv(SCENARIO, num_envs=B, max_steps=MAX_STEPS)
     check_env_specs(env, seed=0)
     assert env.batch_size == torch.Size([B])
 
 
 def _rollout() -> tuple[DSBPTorchRLVectorEnv, object]:
-    env = DSBPTorchRLVectorEnv("intersection", num_envs=B, max_steps=MAX_STEPS)
+    env = DSBPTorchRLVectorEnv(SCENARIO, num_envs=B, max_steps=MAX_STEPS)
     env.set_seed(SEED)
     torch.manual_seed(SEED)
     return env, env.rollout(STEPS, break_when_any_done=False)
@@ -49,7 +49,9 @@ def test_rollout_shapes_and_finite_values() -> None:
     # a world ends with its last car
     assert torch.equal(nxt["done"].squeeze(-1), car_done.all(-1))
     assert torch.equal(nxt["done"], nxt["terminated"] | nxt["truncated"])
-    assert int(nxt["done"].sum()) >= B  # every world ended at least once (max_steps 15)
+    world_done = nxt["done"].squeeze(-1)  # (B, STEPS)
+    assert bool(world_done.any(-1).all())  # every world ended at least once (max_steps 40)
+    assert bool((world_done.any(0) & ~world_done.all(0)).any())  # and some alone: partial resets
     assert bool((car_done.any(-1) & ~car_done.all(-1)).any())  # some cars ended earlier
     was_done = ~td[GROUP, "mask"]
     assert float(nxt[GROUP, "reward"].squeeze(-1)[was_done].abs().sum()) == 0.0
@@ -57,7 +59,7 @@ def test_rollout_shapes_and_finite_values() -> None:
 
 def test_rollout_equals_the_vector_env() -> None:
     _, td = _rollout()
-    vec = dsbp_env.vector_env("intersection", num_envs=B, max_steps=MAX_STEPS,
+    vec = dsbp_env.vector_env(SCENARIO, num_envs=B, max_steps=MAX_STEPS,
                               autoreset_mode="same_step")
     obs, _ = vec.reset(seed=SEED)
     for t in range(STEPS):

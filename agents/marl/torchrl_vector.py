@@ -110,7 +110,7 @@ class DSBPTorchRLVectorEnv(_common.EnvBase):
     def _reset(self, tensordict: Any = None, **kwargs: Any) -> Any:
         vec = self.vector_env
         worlds = self._worlds_to_reset(tensordict)
-        if self._pending_seed is not None or not vec._started:
+        if self._pending_seed is not None or not vec.started:
             obs, _ = vec.reset(seed=self._pending_seed)
             self._pending_seed = None
             self._last_obs = obs
@@ -123,7 +123,7 @@ class DSBPTorchRLVectorEnv(_common.EnvBase):
 
     def _step(self, tensordict: Any) -> Any:
         vec = self.vector_env
-        waiting = np.flatnonzero(vec._needs_reset)
+        waiting = np.flatnonzero(vec.needs_reset)
         if waiting.size:
             raise RuntimeError(f"world {int(waiting[0])} is done: reset it (the '_reset' mask) "
                                "before stepping it again")
@@ -143,15 +143,7 @@ class DSBPTorchRLVectorEnv(_common.EnvBase):
 
     def _reset_worlds(self, worlds: np.ndarray) -> None:
         """Reset the ``worlds`` (B,) of the vector env from their own generators."""
-        vec = self.vector_env
-        for w in np.flatnonzero(worlds):
-            vec._reset_world(int(w))
-        vec._needs_reset[worlds] = False
-        fresh = np.zeros((vec.num_envs, vec.n_agents), dtype=bool)
-        fresh[worlds] = True
-        obs = self._last_obs.copy()
-        obs[worlds] = 0.0
-        self._last_obs = vec._obs.compute_batch(vec.core, fresh, obs)
+        self._last_obs = self.vector_env.reset_worlds(worlds, self._last_obs)
 
     def _output(self, rewards: np.ndarray | None) -> Any:
         vec = self.vector_env

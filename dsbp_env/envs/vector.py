@@ -34,7 +34,7 @@ import numpy as np
 from gymnasium import spaces
 from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from dsbp_env.core.batch import BatchWorld, WorldTables
 from dsbp_env.core.safety import check_world_settings
@@ -196,6 +196,35 @@ class DSBPVectorEnv:
         self._renderers: dict[int, Any] = {}
 
     # ------------------------------------------------------------------ properties
+    @property
+    def started(self) -> bool:
+        """``reset()`` has been called."""
+        return self._started
+
+    @property
+    def needs_reset(self) -> BoolArray:
+        """``(B,)`` worlds whose episode has ended and that the next ``step`` resets (a copy;
+        ``next_step`` autoreset only)."""
+        return self._needs_reset.copy()
+
+    def reset_worlds(self, worlds: ArrayLike, observations: NDArray[np.float32]
+                     ) -> NDArray[np.float32]:
+        """Reset the worlds of the ``(B,)`` mask ``worlds`` now, each from its own generator
+        (as an autoreset does), for a caller that drives resets itself (e.g. TorchRL's
+        ``"_reset"`` mask). Returns a copy of ``observations (B, N, D)`` whose rows of those
+        worlds are their reset observations."""
+        if not self._started:
+            raise RuntimeError("call reset() before reset_worlds()")
+        mask = np.asarray(worlds, dtype=bool).reshape(self.num_envs)
+        for w in np.flatnonzero(mask):
+            self._reset_world(int(w))
+        self._needs_reset[mask] = False
+        obs = np.array(observations, dtype=np.float32, copy=True)
+        obs[mask] = 0.0
+        fresh = np.zeros_like(self._live)
+        fresh[mask] = True
+        return self._obs.compute_batch(self.core, fresh, obs)
+
     @property
     def alive(self) -> BoolArray:
         """``(B, N)`` cars that act in the next step (a copy)."""

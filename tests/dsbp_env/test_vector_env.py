@@ -177,3 +177,22 @@ def test_a_diverged_world_is_truncated_and_flagged_while_the_others_go_on():
         assert (trunc[w] == trunc_r[w]).all() and (term[w] == term_r[w]).all()
     obs, *_, info = venv.step(zeros)  # next_step autoreset: the world starts afresh
     assert info["reset"][1] and not info["nonphysical"].any() and info["alive"][1].all()
+
+
+def test_reset_worlds_gives_the_autoreset_observations_of_those_worlds():
+    a = dsbp_env.vector_env("obstacle_rich", num_envs=3, max_steps=4)
+    b = dsbp_env.vector_env("obstacle_rich", num_envs=3, max_steps=4)
+    zeros = np.zeros((3, a.n_agents, 2))
+    assert not b.started
+    a.reset(seed=5)
+    obs_b, _ = b.reset(seed=5)
+    while not a.needs_reset.any():
+        a.step(zeros)
+        obs_b, *_ = b.step(zeros)
+    ended = a.needs_reset
+    assert (ended == b.needs_reset).all() and b.started
+    obs_a, *_ = a.step(zeros)  # next_step autoreset of the ended worlds
+    fresh = b.reset_worlds(ended, obs_b)
+    assert fresh[ended].tobytes() == obs_a[ended].tobytes()
+    assert fresh[~ended].tobytes() == obs_b[~ended].tobytes()
+    assert not b.needs_reset.any() and b.alive[ended].all()

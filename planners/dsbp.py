@@ -34,7 +34,6 @@ from __future__ import annotations
 
 import math
 import time
-import warnings
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, fields, replace
 from typing import Any
@@ -46,6 +45,7 @@ from dsbp_env.config_dict import checked_config_dict
 from dsbp_env.scenarios.scenario import Scenario
 from dsbp_env.vehicle.params import VehicleParams
 from planners.alternatives import promote, sample_via_point, via_point_path
+from planners.deprecation import legacy_space_and_config
 from planners.path_time_space import PathTimeSpace, TimingProblem
 from planners.problem import PlanningProblem
 from planners.result import Budget, PlannerResult, PlannerStatus, PlanResult, PlanStats
@@ -204,14 +204,9 @@ class DSBPPlanner:
     def __init__(self, space: PlanningSpace | DSBPConfig | None = None,
                  config: DSBPConfig | None = None, *, seed: int | None = None,
                  **overrides: Any) -> None:
-        if not isinstance(space, PlanningSpace):
-            if isinstance(space, DSBPConfig):  # the old first positional argument
-                config, space = space, None
-            elif space is not None:
-                raise TypeError(f"DSBPPlanner needs a PlanningSpace, got {type(space).__name__}")
-            warnings.warn("DSBPPlanner() without a PlanningSpace is deprecated; use "
-                          "DSBPPlanner(PlanningSpace.from_scenario(scenario), config, seed=...)",
-                          DeprecationWarning, stacklevel=2)
+        space, config = legacy_space_and_config(
+            "DSBPPlanner", space, config, PlanningSpace, DSBPConfig,
+            "DSBPPlanner(PlanningSpace.from_scenario(scenario), config, seed=...)")
         self.space = space
         base = config if config is not None else DSBPConfig()
         if not isinstance(base, DSBPConfig):

@@ -43,7 +43,6 @@ from __future__ import annotations
 
 import math
 import time
-import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass, fields
 from typing import Any
@@ -52,6 +51,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from dsbp_env.config_dict import checked_config_dict
+from planners.deprecation import legacy_space_and_config
 from planners.dp_timing import DPResult, earliest_arrival
 from planners.path_time_space import PathTimeSpace, TimingProblem
 from planners.result import Budget, PlannerResult, PlannerStatus, PlanStats, Tree
@@ -154,14 +154,9 @@ class VTPlanner:
     def __init__(self, space: PathTimeSpace | VTConfig | None = None,
                  config: VTConfig | None = None, *, seed: int | None = None,
                  **overrides: Any) -> None:
-        if not isinstance(space, PathTimeSpace):
-            if isinstance(space, VTConfig):  # the old first positional argument
-                config, space = space, None
-            elif space is not None:
-                raise TypeError(f"VTPlanner needs a PathTimeSpace, got {type(space).__name__}")
-            warnings.warn("VTPlanner() without a PathTimeSpace is deprecated; use "
-                          "VTPlanner(space, config, seed=...).solve(TimingProblem(v0), budget)",
-                          DeprecationWarning, stacklevel=2)
+        space, config = legacy_space_and_config(
+            "VTPlanner", space, config, PathTimeSpace, VTConfig,
+            "VTPlanner(space, config, seed=...).solve(TimingProblem(v0), budget)")
         base = config if config is not None else VTConfig()
         if not isinstance(base, VTConfig):
             raise TypeError(f"config must be a VTConfig, got {type(base).__name__}")

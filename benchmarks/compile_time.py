@@ -51,8 +51,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--warm-runs", type=int, default=3)
     parser.add_argument("--out", type=Path, default=None)
     args = parser.parse_args(argv)
-    from dsbp_env.atomic_io import write_text_atomic
-    from dsbp_env.machine_info import machine_summary
+    from dsbp_env._util.atomic_io import write_text_atomic
+    from dsbp_env._util.machine_info import machine_summary
 
     with tempfile.TemporaryDirectory() as cache:
         base = min(run(BASE, cache) for _ in range(3))

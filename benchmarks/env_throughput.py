@@ -270,8 +270,8 @@ def main(argv: list[str] | None = None) -> int:
         parser.error("--steps must be >= 10 and --batch-steps >= 5")
     for module, dist, pinned in PEERS:
         require_peer(module, dist, pinned)
-    from dsbp_env.atomic_io import write_text_atomic
-    from dsbp_env.machine_info import machine_summary
+    from dsbp_env._util.atomic_io import write_text_atomic
+    from dsbp_env._util.machine_info import machine_summary
 
     rows = [dsbp_parallel(args.steps)]
     if args.baseline_python:

@@ -29,8 +29,8 @@ if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
 from agents.evaluation.runner import load_episodes  # noqa: E402
-from dsbp_env.atomic_io import write_text_atomic  # noqa: E402
-from dsbp_env.machine_info import machine_summary  # noqa: E402
+from dsbp_env._util.atomic_io import write_text_atomic  # noqa: E402
+from dsbp_env._util.machine_info import machine_summary  # noqa: E402
 
 NUMPY_V2 = {"NPY_DISABLE_CPU_FEATURES": "X86_V3 X86_V4 AVX512_ICL AVX512_SPR"}
 TORCH_DEFAULT = {"ATEN_CPU_CAPABILITY": "default", "MKL_ENABLE_INSTRUCTIONS": "SSE4_2",

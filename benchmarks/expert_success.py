@@ -33,9 +33,9 @@ if str(ROOT) not in sys.path:
 from agents.expert import DSBPExpert, ExpertConfig  # noqa: E402
 from agents.expert.rollout import COLLISION_KINDS, EpisodeOutcome, run_episode  # noqa: E402
 from dsbp_env import procedural_scenario  # noqa: E402
-from dsbp_env.atomic_io import write_text_atomic  # noqa: E402
+from dsbp_env._util.atomic_io import write_text_atomic  # noqa: E402
+from dsbp_env._util.machine_info import machine_summary  # noqa: E402
 from dsbp_env.envs.parallel import parallel_env  # noqa: E402
-from dsbp_env.machine_info import machine_summary  # noqa: E402
 
 SCENARIOS: tuple[str, ...] = ("obstacle_rich", "narrow_passage", "intersection", "procedural")
 

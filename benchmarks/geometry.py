@@ -28,7 +28,8 @@ from collections.abc import Callable
 import numpy as np
 import shapely
 
-from dsbp_env.atomic_io import write_text_atomic
+from dsbp_env._util.atomic_io import write_text_atomic
+from dsbp_env._util.machine_info import machine_summary
 from dsbp_env.geometry import (
     ObstacleSet,
     beam_angles,
@@ -36,7 +37,6 @@ from dsbp_env.geometry import (
     lidar_scan,
     rect_pairs_overlap,
 )
-from dsbp_env.machine_info import machine_summary
 
 N_OBSTACLES = 20
 N_BEAMS = 32

@@ -13,8 +13,8 @@ import time
 
 import numpy as np
 
+from dsbp_env._util.machine_info import machine_summary
 from dsbp_env.integrators import INTEGRATORS, get_integrator, march, vehicle_rhs
-from dsbp_env.machine_info import machine_summary
 from dsbp_env.vehicle import VehicleParams
 
 BATCHES = (1, 64, 1024)

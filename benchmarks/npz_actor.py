@@ -27,7 +27,7 @@ from agents.policies import make_policy
 from agents.policies.numpy_policy import NumpyActorPolicy
 from agents.policies.registry import MODELS_DIR
 from agents.policies.sb3_policy import SB3Policy
-from dsbp_env.machine_info import machine_summary
+from dsbp_env._util.machine_info import machine_summary
 
 SCENARIOS = ("narrow_passage", "obstacle_rich", "intersection")
 

@@ -26,8 +26,8 @@ from pathlib import Path  # noqa: E402
 import numpy as np  # noqa: E402
 
 import dsbp_env  # noqa: E402
-from dsbp_env.atomic_io import write_text_atomic  # noqa: E402
-from dsbp_env.machine_info import machine_summary  # noqa: E402
+from dsbp_env._util.atomic_io import write_text_atomic  # noqa: E402
+from dsbp_env._util.machine_info import machine_summary  # noqa: E402
 from planners.dp_timing import earliest_arrival  # noqa: E402
 from planners.dsbp import DSBPPlanner  # noqa: E402
 from planners.result import Budget  # noqa: E402

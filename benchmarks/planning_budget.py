@@ -16,7 +16,7 @@ import time
 
 import numpy as np
 
-from dsbp_env.machine_info import machine_summary
+from dsbp_env._util.machine_info import machine_summary
 from dsbp_env.scenarios.scenario import Scenario, VehicleSpec
 from planners import Budget, DSBPPlanner, IRRTPlanner, PlanningProblem, PlanningSpace
 from planners import distance_field as df

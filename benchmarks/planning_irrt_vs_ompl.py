@@ -34,9 +34,9 @@ from pathlib import Path
 import numpy as np
 
 import dsbp_env
-from dsbp_env.atomic_io import write_text_atomic
+from dsbp_env._util.atomic_io import write_text_atomic
+from dsbp_env._util.machine_info import machine_summary
 from dsbp_env.integrators import integrate
-from dsbp_env.machine_info import machine_summary
 from planners import (
     Budget,
     DistanceFieldChecker,

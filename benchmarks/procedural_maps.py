@@ -27,8 +27,8 @@ import numba
 import numpy as np
 import shapely
 
-from dsbp_env.atomic_io import write_text_atomic
-from dsbp_env.machine_info import machine_summary
+from dsbp_env._util.atomic_io import write_text_atomic
+from dsbp_env._util.machine_info import machine_summary
 
 CASES = ((2, 10), (4, 20))
 _FIRST_CALL = ("import time; c = time.process_time(); "

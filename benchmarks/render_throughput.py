@@ -20,7 +20,7 @@ os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")
 
 import numpy as np
 
-from dsbp_env.machine_info import machine_summary
+from dsbp_env._util.machine_info import machine_summary
 from dsbp_env.render import Renderer, TreeOverlay
 from dsbp_env.scenarios.procedural import procedural_scenario
 

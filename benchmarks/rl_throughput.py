@@ -46,8 +46,8 @@ from legacy_vec_env import LoopMultiCarVecEnv
 from agents.rl.config import TrainConfig
 from agents.rl.train import build_model
 from agents.rl.vec_env import MultiCarVecEnv
-from dsbp_env.atomic_io import write_text_atomic
-from dsbp_env.machine_info import machine_summary
+from dsbp_env._util.atomic_io import write_text_atomic
+from dsbp_env._util.machine_info import machine_summary
 
 ROOT = Path(__file__).resolve().parent.parent
 

@@ -2,7 +2,8 @@
 
 Every message is one line that names the offending field (``vehicles[1].start: ...``,
 ``EnvConfig.substep: ...``). Both are ``ValueError`` subclasses, so ``except ValueError`` catches
-them; wrong types raise them too (not ``TypeError``).
+them; a config value of the wrong type raises :class:`ConfigTypeError`, a ``ConfigError`` that is
+also a ``TypeError``.
 """
 
 from __future__ import annotations
@@ -20,6 +21,10 @@ class ScenarioError(ValueError):
 
 class ConfigError(ValueError):
     """A configuration value (``EnvConfig``, ``VehicleParams``, a planner config ...) is invalid."""
+
+
+class ConfigTypeError(ConfigError, TypeError):
+    """A configuration value has the wrong type (a ``ConfigError`` and a ``TypeError``)."""
 
 
 class NonPhysicalStateError(ValueError):

@@ -34,14 +34,17 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable, Sequence
+import warnings
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field, fields, replace
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from dsbp_env.config_dict import checked_config_dict
+from dsbp_env._util.config_dict import checked_config_dict
+from dsbp_env._util.fields import CHECK, choice, instance, integer, validate_fields
+from dsbp_env.errors import ConfigError, ConfigTypeError
 from dsbp_env.scenarios.scenario import Scenario
 from dsbp_env.vehicle.params import VehicleParams
 from planners.alternatives import promote, sample_via_point, via_point_path
@@ -61,61 +64,74 @@ MODES: tuple[str, ...] = ("paper", "alternatives")
 STAGES: tuple[str, ...] = ("irrt", "xobs", "vt")
 
 
+def _path_options(where: str, value: Any) -> IRRTConfig | None:
+    if value is not None and not isinstance(value, IRRTConfig):
+        raise ConfigTypeError(f"{where} must be an IRRTConfig or None, got "
+                              f"{type(value).__name__}")
+    return value
+
+
 @dataclass(frozen=True)
 class DSBPConfig:
     """DSBP settings: path planner, its options and the VT settings; ``from_dict`` is strict."""
 
-    path_planner: str = "irrt"  # "irrt" (K-nearest) or "rrt" (K = 1 baseline)
-    path_options: dict[str, Any] = field(default_factory=dict)  # IRRTConfig fields (k, ...)
-    vt: VTConfig = field(default_factory=VTConfig)  # velocity tuning settings
-    restarts: int = 3  # new passes (fresh paths) after a timing failure, budget permitting
-    goal_policy: str = "leave"  # "leave" (the paper, the env's default) or "park"
-    mode: str = "paper"  # "paper" (Algorithm 3) or "alternatives" (step-aside paths, reordering)
-    n_alternatives: int = 6  # via-point paths tried per car VT cannot time ("alternatives")
+    path_planner: str = choice("irrt", PATH_PLANNERS)  # "irrt" (K-nearest) or "rrt" (K = 1
+    # baseline)
+    path_options: IRRTConfig | None = field(default=None, metadata={CHECK: _path_options})
+    # the path planner's settings; None: IRRTConfig's defaults (with k = 1 for RRT)
+    vt: VTConfig = instance(VTConfig, VTConfig)  # velocity tuning settings
+    restarts: int = integer(3, lo=0)  # new passes (fresh paths) after a timing failure,
+    # budget permitting
+    goal_policy: str = choice("leave", GOAL_POLICIES)  # "leave" (the paper, the env's
+    # default) or "park"
+    mode: str = choice("paper", MODES)  # "paper" (Algorithm 3) or "alternatives" (step-aside
+    # paths, reordering)
+    n_alternatives: int = integer(6, lo=0)  # via-point paths tried per car VT cannot time
+    # ("alternatives")
 
     def __post_init__(self) -> None:
-        if self.path_planner not in PATH_PLANNERS:
-            raise ValueError(
-                f"DSBPConfig.path_planner must be one of {PATH_PLANNERS}, got "
-                f"{self.path_planner!r}")
-        if not isinstance(self.path_options, dict):
-            raise TypeError("DSBPConfig.path_options must be a dict of IRRTConfig fields")
-        if isinstance(self.restarts, bool) or not isinstance(self.restarts, int) or (
-                self.restarts < 0):
-            raise ValueError(f"DSBPConfig.restarts must be an int >= 0, got {self.restarts!r}")
-        if not isinstance(self.vt, VTConfig):
-            raise TypeError(f"DSBPConfig.vt must be a VTConfig, got {type(self.vt).__name__}")
-        if self.mode not in MODES:
-            raise ValueError(f"DSBPConfig.mode must be one of {MODES}, got {self.mode!r}")
-        if isinstance(self.n_alternatives, bool) or not isinstance(self.n_alternatives, int) or (
-                self.n_alternatives < 0):
-            raise ValueError(f"DSBPConfig.n_alternatives must be an int >= 0, got "
-                             f"{self.n_alternatives!r}")
-        if self.goal_policy not in GOAL_POLICIES:
-            raise ValueError(f"DSBPConfig.goal_policy must be one of {GOAL_POLICIES}, got "
-                             f"{self.goal_policy!r}")
+        if isinstance(self.path_options, Mapping):
+            warnings.warn("DSBPConfig(path_options=dict) is deprecated; pass an IRRTConfig",
+                          DeprecationWarning, stacklevel=3)
+            object.__setattr__(self, "path_options", self._options_from_dict(self.path_options))
+        validate_fields(self)
         if self.vt.goal_policy != self.goal_policy:
             if self.vt.goal_policy != "leave":
-                raise ValueError(f"DSBPConfig.goal_policy {self.goal_policy!r} differs from "
-                                 f"vt.goal_policy {self.vt.goal_policy!r}")
+                raise ConfigError(f"DSBPConfig.goal_policy {self.goal_policy!r} differs from "
+                                  f"vt.goal_policy {self.vt.goal_policy!r}")
             object.__setattr__(self, "vt", replace(self.vt, goal_policy=self.goal_policy))
-        self.path_config()  # validates path_options
+        if self.path_planner == "rrt" and self.path_options is not None and (
+                self.path_options.k != 1):
+            raise ConfigError(f"DSBPConfig.path_options.k: RRT has k = 1, got "
+                              f"{self.path_options.k}")
+
+    def _options_from_dict(self, data: Mapping[str, Any]) -> IRRTConfig:
+        """IRRTConfig from a dict of its fields (k defaults to 1 for RRT)."""
+        default_k = {"k": 1} if self.path_planner == "rrt" else {}
+        try:
+            return IRRTConfig.from_dict({**default_k, **data})
+        except ConfigError as exc:
+            raise ConfigError(f"DSBPConfig.path_options: {exc}") from None
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> DSBPConfig:
-        """Build from a dict (``vt`` may be a dict); unknown keys raise a ValueError."""
+        """Build from a dict (``vt`` and ``path_options`` may be dicts); unknown keys raise a
+        ConfigError."""
         data = checked_config_dict(cls, data)
-        if isinstance(data.get("vt"), dict):
-            data["vt"] = VTConfig.from_dict(data["vt"])
+        if isinstance(data.get("path_options"), Mapping):
+            rrt = data.get("path_planner") == "rrt"
+            options = {"k": 1, **data["path_options"]} if rrt else data["path_options"]
+            try:
+                data["path_options"] = IRRTConfig.from_dict(options)
+            except ConfigError as exc:
+                raise ConfigError(f"DSBPConfig.path_options: {exc}") from None
         return cls(**data)
 
     def path_config(self) -> IRRTConfig:
-        """The path planner's settings (``path_options`` over the defaults; K = 1 for RRT)."""
-        if self.path_planner == "rrt":
-            if self.path_options.get("k", 1) != 1:
-                raise ValueError("DSBPConfig.path_options: RRT has k = 1")
-            return IRRTConfig.from_dict({**self.path_options, "k": 1})
-        return IRRTConfig.from_dict(self.path_options)
+        """The path planner's settings (``path_options``, or the defaults; K = 1 for RRT)."""
+        if self.path_options is not None:
+            return self.path_options
+        return IRRTConfig(k=1) if self.path_planner == "rrt" else IRRTConfig()
 
     def path_space(self, world: PlanningSpace, params: VehicleParams) -> PlanningSpace:
         """One car's planning space: ``world`` with its parameters and the path checker's."""

@@ -14,7 +14,6 @@ Statuses (``PlannerStatus``):
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 from enum import Enum
 from typing import Any
@@ -22,7 +21,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from dsbp_env.config_dict import checked_config_dict
+from dsbp_env._util.config_dict import checked_config_dict
+from dsbp_env._util.fields import integer, real, validate_fields
+from dsbp_env.errors import ConfigError
 from planners.trajectory import Trajectory
 
 
@@ -44,32 +45,15 @@ class Budget:
     At least one limit must be set; whichever is reached first stops the planner.
     """
 
-    max_iterations: int | None = None  # iterations (samples drawn)
-    max_seconds: float | None = 5.0  # wall-clock seconds [s]
+    max_iterations: int | None = integer(None, lo=1, optional=True)  # iterations (samples
+    # drawn)
+    max_seconds: float | None = real(5.0, lo=0.0, lo_open=True, optional=True)  # wall-clock
+    # seconds [s]
 
     def __post_init__(self) -> None:
         if self.max_iterations is None and self.max_seconds is None:
-            raise ValueError("Budget needs max_iterations or max_seconds (both are None)")
-        if self.max_iterations is not None:
-            if isinstance(self.max_iterations, bool) or not isinstance(
-                self.max_iterations, int | np.integer
-            ):
-                raise TypeError(
-                    f"Budget.max_iterations must be an int or None, got {self.max_iterations!r}"
-                )
-            if self.max_iterations < 1:
-                raise ValueError(f"Budget.max_iterations must be >= 1, got {self.max_iterations}")
-        if self.max_seconds is not None:
-            if isinstance(self.max_seconds, bool) or not isinstance(
-                self.max_seconds, int | float | np.floating
-            ):
-                raise TypeError(
-                    f"Budget.max_seconds must be a number or None, got {self.max_seconds!r}"
-                )
-            if not math.isfinite(self.max_seconds) or self.max_seconds <= 0.0:
-                raise ValueError(
-                    f"Budget.max_seconds must be finite and > 0, got {self.max_seconds}"
-                )
+            raise ConfigError("Budget needs max_iterations or max_seconds (both are None)")
+        validate_fields(self)
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> Budget:

@@ -46,7 +46,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from dsbp_env.config_dict import checked_config_dict
+from dsbp_env._util.config_dict import checked_config_dict
+from dsbp_env._util.fields import choice, flag, integer, real, validate_fields
+from dsbp_env.errors import ConfigError
 from dsbp_env.integrators import INTEGRATORS
 from planners.problem import PlanningProblem
 from planners.result import Budget, PlannerStatus, PlanResult, PlanStats, Tree
@@ -59,45 +61,32 @@ from planners.tree import TreeBuffer
 class IRRTConfig:
     """Settings of the IRRT/RRT planners (``RRTPlanner`` is this with ``k = 1``)."""
 
-    k: int = 4  # length of the K-nearest vector (1 = plain RRT)
-    goal_bias: float = 0.2  # probability 1 - rho' of sampling the goal square
-    goal_box: float = 10.0  # half side a of the goal square [m]
-    horizon: float = 1.0  # duration of one extension [s]
-    dt: float = 0.1  # planner step: path sample and steering update interval [s]
-    substeps: int | None = None  # integrator steps per dt; None: from the stability rule
-    integrator: str = "rk4"  # one of dsbp_env.integrators.INTEGRATORS
-    margin: float = 0.3  # guaranteed clearance of the exact footprint [m]
-    resolution: float = 0.1  # distance-field cell side [m]
-    n_discs: int = 5  # discs covering the footprint
-    n_interp: int = 4  # checked poses per integration step (3 interpolated between steps)
-    lookahead: float | None = None  # pure-pursuit look-ahead [m]; None: v_x * horizon
-    batch: int = 8  # samples extended per round in one integration call (1 = sequential)
-    match_frontier: bool = True  # ancestors integrate until the nearest node's extension ends
+    k: int = integer(4, lo=1)  # length of the K-nearest vector (1 = plain RRT)
+    goal_bias: float = real(0.2, 0.0, 1.0)  # probability 1 - rho' of sampling the goal square
+    goal_box: float = real(10.0, lo=0.0, lo_open=True)  # half side a of the goal square [m]
+    horizon: float = real(1.0, lo=0.0, lo_open=True)  # duration of one extension [s]
+    dt: float = real(0.1, lo=0.0, lo_open=True)  # planner step: path sample and steering
+    # update interval [s]
+    substeps: int | None = integer(None, lo=1, optional=True)  # integrator steps per dt;
+    # None: from the stability rule
+    integrator: str = choice("rk4", INTEGRATORS)  # one of dsbp_env.integrators.INTEGRATORS
+    margin: float = real(0.3, lo=0.0)  # guaranteed clearance of the exact footprint [m]
+    resolution: float = real(0.1, lo=0.0, lo_open=True)  # distance-field cell side [m]
+    n_discs: int = integer(5, lo=1)  # discs covering the footprint
+    n_interp: int = integer(4, lo=1)  # checked poses per integration step (3 interpolated
+    # between steps)
+    lookahead: float | None = real(None, lo=0.0, lo_open=True, optional=True)  # pure-pursuit
+    # look-ahead [m]; None: v_x * horizon
+    batch: int = integer(8, lo=1)  # samples extended per round in one integration call (1 =
+    # sequential)
+    match_frontier: bool = flag(True)  # ancestors integrate until the nearest node's
+    # extension ends
 
     def __post_init__(self) -> None:
-        if self.substeps is not None and (isinstance(self.substeps, bool) or not isinstance(
-                self.substeps, int | np.integer) or self.substeps < 1):
-            raise ValueError(f"substeps must be None or an int >= 1, got {self.substeps!r}")
-        for name in ("k", "n_discs", "n_interp", "batch"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, int | np.integer) or v < 1:
-                raise ValueError(f"{name} must be an int >= 1, got {v!r}")
-        for name in ("goal_box", "horizon", "dt", "resolution"):
-            v = getattr(self, name)
-            if not isinstance(v, int | float) or not math.isfinite(v) or v <= 0:
-                raise ValueError(f"{name} must be finite and > 0, got {v!r}")
-        if not (isinstance(self.goal_bias, int | float) and 0.0 <= self.goal_bias <= 1.0):
-            raise ValueError(f"goal_bias must be in [0, 1], got {self.goal_bias!r}")
-        if not (math.isfinite(self.margin) and self.margin >= 0):
-            raise ValueError(f"margin must be finite and >= 0 m, got {self.margin!r}")
-        if self.lookahead is not None and not (
-            math.isfinite(self.lookahead) and self.lookahead > 0
-        ):
-            raise ValueError(f"lookahead must be None or > 0 m, got {self.lookahead!r}")
-        if self.integrator not in INTEGRATORS:
-            raise ValueError(f"unknown integrator {self.integrator!r}; valid: {INTEGRATORS}")
+        validate_fields(self)
         if self.horizon < self.dt - 1e-12:
-            raise ValueError(f"horizon ({self.horizon} s) must be >= dt ({self.dt} s)")
+            raise ConfigError(
+                f"IRRTConfig.horizon ({self.horizon} s) must be >= dt ({self.dt} s)")
 
     @property
     def n_steps(self) -> int:

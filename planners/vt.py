@@ -50,7 +50,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from dsbp_env.config_dict import checked_config_dict
+from dsbp_env._util.config_dict import checked_config_dict
+from dsbp_env._util.fields import choice, flag, integer, real, validate_fields
+from dsbp_env.errors import ConfigError
 from planners.deprecation import legacy_space_and_config
 from planners.dp_timing import DPResult, earliest_arrival
 from planners.path_time_space import PathTimeSpace, TimingProblem
@@ -62,69 +64,42 @@ from planners.xobs import XObsGrid, compute_xobs
 
 _SQRT2 = math.sqrt(2.0)
 GOAL_POLICIES: tuple[str, ...] = ("leave", "park")
+LINE_SAMPLE_SPEEDS: tuple[str, ...] = ("slope", "max")
 
 
 @dataclass(frozen=True)
 class VTConfig:
     """Parameters of velocity tuning (units in comments); ``from_dict`` rejects unknown keys."""
 
-    k: int = 10  # samples per iteration (ceil(k/2) on s = 1)
-    v_min: float = 0.0  # lowest speed [m/s] (0: the car may wait)
-    v_max: float | None = None  # highest speed [m/s]; None: the car's start (nominal) speed
-    a_max: float = 3.0  # largest |acceleration| [m/s^2]
-    time_step: float = 0.2  # lattice step [s] (a whole multiple of xobs_dt)
-    speed_levels_per_step: int = 1  # speed levels reachable per step at a_max
-    max_edge_time: float = 0.6  # longest extension [s]
-    line_sample_speed: str = "slope"  # s = 1 samples: "slope" (the paper's rule) or "max"
-    margin: float = 0.25  # footprint inflation of every car in X_obs [m]
-    xobs_dt: float = 0.05  # X_obs row height [s]
-    xobs_ds: float = 0.2  # X_obs column width [m]
-    feasibility_check_after: int = 500  # iterations without success before the DP proof check
-    dp_fallback: bool = False  # at that check, return the DP's timing if one exists
-    goal_policy: str = "leave"  # "leave": gone at its path end; "park": stays there at rest
+    k: int = integer(10, lo=1)  # samples per iteration (ceil(k/2) on s = 1)
+    v_min: float = real(0.0, lo=0.0)  # lowest speed [m/s] (0: the car may wait)
+    v_max: float | None = real(None, lo=0.0, lo_open=True, optional=True)  # highest speed
+    # [m/s]; None: the car's start (nominal) speed
+    a_max: float = real(3.0, lo=0.0, lo_open=True)  # largest |acceleration| [m/s^2]
+    time_step: float = real(0.2, lo=0.0, lo_open=True)  # lattice step [s] (a whole multiple
+    # of xobs_dt)
+    speed_levels_per_step: int = integer(1, lo=1)  # speed levels reachable per step at a_max
+    max_edge_time: float = real(0.6, lo=0.0, lo_open=True)  # longest extension [s]
+    line_sample_speed: str = choice("slope", LINE_SAMPLE_SPEEDS)  # s = 1 samples: "slope"
+    # (the paper's rule) or "max"
+    margin: float = real(0.25, lo=0.0)  # footprint inflation of every car in X_obs [m]
+    xobs_dt: float = real(0.05, lo=0.0, lo_open=True)  # X_obs row height [s]
+    xobs_ds: float = real(0.2, lo=0.0, lo_open=True)  # X_obs column width [m]
+    feasibility_check_after: int = integer(500, lo=1)  # iterations without success before the
+    # DP proof check
+    dp_fallback: bool = flag(False)  # at that check, return the DP's timing if one exists
+    goal_policy: str = choice("leave", GOAL_POLICIES)  # "leave": gone at its path end;
+    # "park": stays there at rest
 
     def __post_init__(self) -> None:
-        if self.goal_policy not in GOAL_POLICIES:
-            raise ValueError(f"VTConfig.goal_policy must be one of {GOAL_POLICIES}, got "
-                             f"{self.goal_policy!r}")
-        _check_int("k", self.k, 1)
-        _check_int("speed_levels_per_step", self.speed_levels_per_step, 1)
-        _check_int("feasibility_check_after", self.feasibility_check_after, 1)
-        _check_number("v_min", self.v_min, allow_zero=True)
-        if self.v_max is not None:
-            _check_number("v_max", self.v_max)
-            if self.v_max <= self.v_min:
-                raise ValueError(
-                    f"VTConfig.v_max ({self.v_max}) must exceed v_min ({self.v_min})"
-                )
-        for name in ("a_max", "time_step", "max_edge_time", "xobs_dt", "xobs_ds"):
-            _check_number(name, getattr(self, name))
-        _check_number("margin", self.margin, allow_zero=True)
-        if self.line_sample_speed not in ("slope", "max"):
-            raise ValueError(f"VTConfig.line_sample_speed must be 'slope' or 'max', got "
-                             f"{self.line_sample_speed!r}")
-        if not isinstance(self.dp_fallback, bool):
-            raise TypeError(f"VTConfig.dp_fallback must be a bool, got {self.dp_fallback!r}")
+        validate_fields(self)
+        if self.v_max is not None and self.v_max <= self.v_min:
+            raise ConfigError(f"VTConfig.v_max ({self.v_max}) must exceed v_min ({self.v_min})")
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> VTConfig:
         """Build from a dict; unknown keys raise a ValueError naming them."""
         return cls(**checked_config_dict(cls, data))
-
-
-def _check_int(name: str, value: Any, minimum: int) -> None:
-    if isinstance(value, bool) or not isinstance(value, int | np.integer):
-        raise TypeError(f"VTConfig.{name} must be an int, got {value!r}")
-    if value < minimum:
-        raise ValueError(f"VTConfig.{name} must be >= {minimum}, got {value}")
-
-
-def _check_number(name: str, value: Any, allow_zero: bool = False) -> None:
-    if isinstance(value, bool) or not isinstance(value, int | float | np.floating):
-        raise TypeError(f"VTConfig.{name} must be a number, got {value!r}")
-    if not math.isfinite(value) or value < 0.0 or (value == 0.0 and not allow_zero):
-        bound = ">= 0" if allow_zero else "> 0"
-        raise ValueError(f"VTConfig.{name} must be finite and {bound}, got {value}")
 
 
 @dataclass(frozen=True)

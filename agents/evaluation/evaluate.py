@@ -45,7 +45,7 @@ def _entries(policies: Sequence[str | PolicyEntry]) -> tuple[PolicyEntry, ...]:
 
 def _meta(result: EvaluationResult, files: dict[str, Path],
           command: str | None = None) -> dict[str, Any]:
-    from dsbp_env.machine_info import machine_summary
+    from dsbp_env._util.machine_info import machine_summary
 
     cfg = asdict(result.config)
     return {

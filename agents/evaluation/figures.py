@@ -12,7 +12,7 @@ from typing import Any
 
 import numpy as np
 
-from dsbp_env.atomic_io import save_figure_atomic
+from dsbp_env._util.atomic_io import save_figure_atomic
 
 _OUTCOME_STYLE: tuple[tuple[str, str, str], ...] = (
     ("car_success_rate", "goal", "tab:green"),

@@ -36,13 +36,10 @@ from typing import Any
 
 import numpy as np
 import shapely
-from numpy.typing import NDArray
 
+from dsbp_env._util.types import BoolArray, FloatArray
 from dsbp_env.envs.infos import collision_name
 from dsbp_env.geometry import footprint_corners
-
-FloatArray = NDArray[np.float64]
-BoolArray = NDArray[np.bool_]
 
 COLLISION_KINDS: tuple[str, ...] = ("obstacle", "vehicle", "boundary")
 OUTCOMES: tuple[str, ...] = ("goal", *COLLISION_KINDS, "timeout")

@@ -30,7 +30,7 @@ from typing import Any
 import numpy as np
 
 from agents.evaluation.metrics import EpisodeMetrics
-from dsbp_env.atomic_io import write_text_atomic
+from dsbp_env._util.atomic_io import write_text_atomic
 from dsbp_env.cli_types import one_line
 
 SUMMARY_FIELDS: tuple[str, ...] = (

@@ -48,9 +48,10 @@ from agents.evaluation.fingerprint import (
 from agents.evaluation.metrics import EpisodeMetrics
 from agents.evaluation.scenarios import ScenarioGroup
 from agents.policies.protocol import Policy, policy_env_overrides
-from dsbp_env.atomic_io import write_text_atomic
+from dsbp_env._util.atomic_io import write_text_atomic
+from dsbp_env._util.fields import flag, integer, mapping, validate_fields
+from dsbp_env._util.progress import progress_bar
 from dsbp_env.cli_types import short
-from dsbp_env.progress import progress_bar
 
 EPISODES_FILE = "episodes.jsonl"
 VIDEOS_DIR = "videos"
@@ -101,23 +102,17 @@ class PolicyEntry:
 class EvaluationConfig:
     """How many episodes, which seed, how many processes; ``env`` holds extra EnvConfig keys."""
 
-    episodes: int = 10  # episodes per (scenario group, policy); episode e on scenario e % n
-    seed: int = 0  # evaluation seed (episode seeds derive from it)
-    workers: int = 1  # local processes (1: run in this process)
-    video: bool = False  # MP4 of the first episode per (scenario group, policy)
-    progress: bool = True  # tqdm progress bar on stderr
-    env: dict[str, Any] = field(default_factory=dict)  # EnvConfig keys for every env
+    episodes: int = integer(10, lo=1)  # episodes per (scenario group, policy); episode e on
+    # scenario e % n
+    seed: int = integer(0, lo=0)  # evaluation seed (episode seeds derive from it)
+    workers: int = integer(1, lo=1)  # local processes (1: run in this process)
+    video: bool = flag(False)  # MP4 of the first episode per (scenario group, policy)
+    progress: bool = flag(True)  # tqdm progress bar on stderr
+    env: dict[str, Any] = mapping(dict, "a dict of EnvConfig keys")  # EnvConfig keys for every
+    # env
 
     def __post_init__(self) -> None:
-        for name, low in (("episodes", 1), ("seed", 0), ("workers", 1)):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int | np.integer):
-                raise TypeError(f"{name} must be an int, got {value!r}")
-            if value < low:
-                hint = " (nothing to evaluate)" if name == "episodes" else ""
-                raise ValueError(f"{name} must be >= {low}, got {value}{hint}")
-        if not isinstance(self.env, dict):
-            raise TypeError(f"env must be a dict of EnvConfig keys, got {type(self.env).__name__}")
+        validate_fields(self)
 
 
 @dataclass(frozen=True)

@@ -2,13 +2,14 @@
 
 from __future__ import annotations
 
-import math
 from dataclasses import asdict, dataclass
 from typing import Any
 
-from dsbp_env.config_dict import checked_config_dict
+from dsbp_env._util.config_dict import checked_config_dict
+from dsbp_env._util.fields import choice, flag, integer, real, validate_fields
 
 STEERING_LAWS: tuple[str, ...] = ("pure_pursuit", "stanley")
+PATH_PLANNERS: tuple[str, ...] = ("irrt", "rrt")
 
 
 @dataclass(frozen=True)
@@ -26,60 +27,49 @@ class ExpertConfig:
     """
 
     # --- planning ---------------------------------------------------------------------------
-    path_planner: str = "irrt"  # "irrt" or "rrt" (DSBP's path stage)
-    obstacle_margin: float = 0.5  # IRRT clearance of the footprint from obstacles/bounds [m]
-    vehicle_margin: float = 0.6  # VT inflation of every car's footprint [m]
-    plan_iterations: int = 4000  # iteration budget of every sub-planner (deterministic)
-    plan_seconds: float = 20.0  # wall-clock cap of one DSBP call [s] (a safety net)
-    plan_attempts: int = 6  # DSBP calls (new seeds, adapted margins) before giving up
+    path_planner: str = choice("irrt", PATH_PLANNERS)  # "irrt" or "rrt" (DSBP's path stage)
+    # IRRT clearance of the footprint from obstacles/bounds [m]
+    obstacle_margin: float = real(0.5, lo=0.0)
+    vehicle_margin: float = real(0.6, lo=0.0)  # VT inflation of every car's footprint [m]
+    # iteration budget of every sub-planner (deterministic)
+    plan_iterations: int = integer(4000, lo=1)
+    # wall-clock cap of one DSBP call [s] (a safety net)
+    plan_seconds: float = real(20.0, lo=0.0, lo_open=True)
+    # DSBP calls (new seeds, adapted margins) before giving up
+    plan_attempts: int = integer(6, lo=1)
     # --- lateral tracking -------------------------------------------------------------------
-    steering: str = "pure_pursuit"  # "pure_pursuit" or "stanley"
-    lookahead_time: float = 0.5  # pure-pursuit look-ahead per unit speed [s]
-    lookahead_min: float = 3.0  # shortest look-ahead [m]
-    stanley_gain: float = 1.5  # Stanley cross-track gain [1/s]
-    steer_preview: float = 0.25  # feed-forward curvature preview (steer-rate lag) [s]
+    steering: str = choice("pure_pursuit", STEERING_LAWS)  # "pure_pursuit" or "stanley"
+    # pure-pursuit look-ahead per unit speed [s]
+    lookahead_time: float = real(0.5, lo=0.0, lo_open=True)
+    lookahead_min: float = real(3.0, lo=0.0, lo_open=True)  # shortest look-ahead [m]
+    stanley_gain: float = real(1.5, lo=0.0, lo_open=True)  # Stanley cross-track gain [1/s]
+    steer_preview: float = real(0.25, lo=0.0)  # feed-forward curvature preview (steer-rate lag) [s]
     # --- longitudinal tracking --------------------------------------------------------------
-    progress_gain: float = 1.0  # speed feedback on the arc-length lag s_ref - s [1/s]
-    speed_preview: float = 0.1  # the speed profile is read this far ahead [s]
-    end_speed: float = 5.0  # lowest speed once the timing has ended and the goal is ahead [m/s]
+    progress_gain: float = real(1.0, lo=0.0)  # speed feedback on the arc-length lag s_ref - s [1/s]
+    speed_preview: float = real(0.1, lo=0.0)  # the speed profile is read this far ahead [s]
+    # lowest speed once the timing has ended and the goal is ahead [m/s]
+    end_speed: float = real(5.0, lo=0.0)
     # --- verification -----------------------------------------------------------------------
-    verify: bool = True  # drive each plan in a copy of the env's physics before using it
-    verify_clearance: float = 0.25  # footprint growth of that check [m] (cars 2x apart)
-    end_horizon: float = 10.0  # the check drives on this long after the last timing ends [s]
+    verify: bool = flag(True)  # drive each plan in a copy of the env's physics before using it
+    # footprint growth of that check [m] (cars 2x apart)
+    verify_clearance: float = real(0.25, lo=0.0)
+    # the check drives on this long after the last timing ends [s]
+    end_horizon: float = real(10.0, lo=0.0)
     # --- replanning -------------------------------------------------------------------------
-    replan: bool = True  # replan when the tracking error threatens the margins
-    replan_fraction: float = 0.8  # share of a margin the error may use before a replan
-    max_heading_error: float = 0.35  # heading error that triggers a replan [rad]
-    replan_cooldown: float = 1.0  # least time between two replans [s]
-    max_replans: int = 20  # replans per episode
+    replan: bool = flag(True)  # replan when the tracking error threatens the margins
+    # share of a margin the error may use before a replan
+    replan_fraction: float = real(0.8, lo=0.0, lo_open=True)
+    # heading error that triggers a replan [rad]
+    max_heading_error: float = real(0.35, lo=0.0, lo_open=True)
+    replan_cooldown: float = real(1.0, lo=0.0)  # least time between two replans [s]
+    max_replans: int = integer(20, lo=0)  # replans per episode
     # --- drawing ----------------------------------------------------------------------------
-    draw_trees: bool = False  # overlays() also returns the IRRT trees
-    seed: int = 0  # default seed of the expert's generator (``reset(env, seed)`` overrides)
+    draw_trees: bool = flag(False)  # overlays() also returns the IRRT trees
+    # default seed of the expert's generator (``reset(env, seed)`` overrides)
+    seed: int = integer(0, lo=0)
 
     def __post_init__(self) -> None:
-        if self.path_planner not in ("irrt", "rrt"):
-            raise ValueError(
-                f"ExpertConfig.path_planner must be 'irrt' or 'rrt', got {self.path_planner!r}"
-            )
-        if self.steering not in STEERING_LAWS:
-            raise ValueError(
-                f"ExpertConfig.steering must be one of {STEERING_LAWS}, got {self.steering!r}"
-            )
-        for name in ("obstacle_margin", "vehicle_margin", "verify_clearance", "end_horizon",
-                     "steer_preview", "speed_preview", "progress_gain", "end_speed",
-                     "replan_cooldown"):
-            _check_number(name, getattr(self, name), allow_zero=True)
-        for name in ("plan_seconds", "lookahead_time", "lookahead_min", "stanley_gain",
-                     "replan_fraction", "max_heading_error"):
-            _check_number(name, getattr(self, name), allow_zero=False)
-        for name, minimum in (("plan_iterations", 1), ("plan_attempts", 1), ("max_replans", 0),
-                              ("seed", 0)):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
-                raise ValueError(f"ExpertConfig.{name} must be an int >= {minimum}, got {value!r}")
-        for name in ("verify", "replan", "draw_trees"):
-            if not isinstance(getattr(self, name), bool):
-                raise TypeError(f"ExpertConfig.{name} must be a bool, got {getattr(self, name)!r}")
+        validate_fields(self)
 
     def to_dict(self) -> dict[str, Any]:
         """Plain-dict form (JSON friendly)."""
@@ -94,10 +84,3 @@ class ExpertConfig:
         """Build from a dict; an unknown key raises a ValueError naming it and the valid keys."""
         return cls(**checked_config_dict(cls, data))
 
-
-def _check_number(name: str, value: Any, *, allow_zero: bool) -> None:
-    if isinstance(value, bool) or not isinstance(value, int | float):
-        raise TypeError(f"ExpertConfig.{name} must be a number, got {value!r}")
-    if not math.isfinite(value) or value < 0 or (value == 0 and not allow_zero):
-        bound = ">= 0" if allow_zero else "> 0"
-        raise ValueError(f"ExpertConfig.{name} must be finite and {bound}, got {value!r}")

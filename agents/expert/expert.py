@@ -36,7 +36,6 @@ from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
 
 from agents.expert.config import ExpertConfig
 from agents.expert.planning import (
@@ -50,16 +49,13 @@ from agents.expert.prediction import Prediction, Predictor
 from agents.expert.tracker import PathTracker, TrackingErrors, TrackingReference
 from agents.policies.actions import agent_indices, physical_to_env
 from agents.policies.protocol import Actions, BasePolicy, Observations, live_agents
+from dsbp_env._util.types import BoolArray, FloatArray, IntArray
 from dsbp_env.core.world import World
 from dsbp_env.envs.action_types import ActionType
 from dsbp_env.envs.parallel import DSBPParallelEnv
 from planners.dsbp import DSBPResult
 from planners.steer import wrap_angle
 from planners.timed_trajectory import TimedTrajectory
-
-FloatArray = NDArray[np.float64]
-IntArray = NDArray[np.int64]
-BoolArray = NDArray[np.bool_]
 
 
 class DSBPExpert(BasePolicy):

@@ -16,18 +16,16 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
 
 from agents.expert.config import ExpertConfig
+from dsbp_env._util.types import FloatArray, IntArray
 from dsbp_env.core.world import World
 from dsbp_env.geometry import footprint_corners
 from dsbp_env.scenarios.scenario import Scenario
 from planners.dsbp import DSBPConfig, DSBPPlanner, DSBPResult
 from planners.result import Budget
+from planners.rrt import IRRTConfig
 from planners.vt import VTConfig
-
-IntArray = NDArray[np.int64]
-FloatArray = NDArray[np.float64]
 
 MIN_MARGIN_FACTOR = 0.125  # smallest margin, relative to the configured one
 MAX_MARGIN_FACTOR = 3.0  # largest margin, relative to the configured one
@@ -130,7 +128,8 @@ def plan_with_retries(request: PlanRequest, config: ExpertConfig, rng: np.random
         request = with_speeds(base_request, f_speed) if np.any(f_speed < 1.0) else base_request
         dsbp_cfg = DSBPConfig(
             path_planner=config.path_planner,
-            path_options={"margin": config.obstacle_margin * f_obs},
+            path_options=IRRTConfig(k=1 if config.path_planner == "rrt" else IRRTConfig.k,
+                                    margin=config.obstacle_margin * f_obs),
             vt=VTConfig(margin=config.vehicle_margin * f_veh),
         )
         planner = DSBPPlanner.for_scenario(request.scenario, dsbp_cfg,

@@ -21,14 +21,10 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.typing import NDArray
 
+from dsbp_env._util.types import BoolArray, FloatArray, IntArray
 from dsbp_env.core.world import COLLISION_NAMES, World
 from dsbp_env.scenarios.scenario import Scenario
-
-FloatArray = NDArray[np.float64]
-BoolArray = NDArray[np.bool_]
-IntArray = NDArray[np.int64]
 
 CommandFn = Callable[[FloatArray, BoolArray, float], tuple[FloatArray, FloatArray]]
 """``(states (n, 6), alive (n,), plan time [s]) -> (steer, speed)`` (n,) for the live cars,

@@ -33,13 +33,10 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.typing import NDArray
 
+from dsbp_env._util.types import FloatArray, IntArray
 from planners.steer import wrap_angle
 from planners.timed_trajectory import TimedTrajectory
-
-FloatArray = NDArray[np.float64]
-IntArray = NDArray[np.int64]
 
 _EXTENSION = 40.0  # straight extension past the path end [m]
 _EXT_STEP = 1.0  # sample spacing of the extension [m]

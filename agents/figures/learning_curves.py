@@ -12,7 +12,8 @@ from pathlib import Path
 
 import numpy as np
 
-from dsbp_env.atomic_io import save_figure_atomic
+from agents.rl.monitor import read_monitor
+from dsbp_env._util.atomic_io import save_figure_atomic
 
 
 def rolling_mean(values: np.ndarray, window: int) -> np.ndarray:
@@ -34,8 +35,6 @@ def plot_learning_curves(monitors: Mapping[str, str | os.PathLike[str]],
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-
-    from agents.rl.train import read_monitor
 
     if not monitors:
         raise ValueError("plot_learning_curves needs at least one monitor CSV")

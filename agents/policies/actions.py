@@ -7,9 +7,8 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import NDArray
 
+from dsbp_env._util.types import FloatArray
 from dsbp_env.envs.parallel import DSBPParallelEnv
-
-FloatArray = NDArray[np.float64]
 
 
 def agent_indices(env: DSBPParallelEnv, agents: Sequence[str]) -> NDArray[np.int64]:

@@ -13,7 +13,7 @@ from typing import Any
 
 from stable_baselines3.common.base_class import BaseAlgorithm
 
-from dsbp_env.atomic_io import atomic_path, write_text_atomic
+from dsbp_env._util.atomic_io import atomic_path, write_text_atomic
 
 
 def model_stem(out: str | os.PathLike[str]) -> Path:

@@ -34,12 +34,15 @@ import torch
 from numpy.typing import NDArray
 from stable_baselines3.common.policies import ActorCriticPolicy
 from stable_baselines3.sac.policies import SACPolicy
+from tqdm import tqdm
 
+from agents.figures.learning_curves import plot_bc_loss
 from agents.policies.actions import agent_indices, normalized_to_env
 from agents.policies.protocol import Actions, BasePolicy, Observations, Policy, live_agents
+from agents.policies.registry import make_policy
 from agents.rl.artifacts import config_path, model_stem, save_model_atomic, write_json_atomic
+from agents.rl.builders import TrainResult, build_model, make_training_env, run_summary
 from agents.rl.config import TrainConfig
-from agents.rl.train import TrainResult, build_model, make_training_env, run_summary
 from dsbp_env.envs.parallel import DSBPParallelEnv, parallel_env
 from dsbp_env.envs.scenario_source import ScenarioLike
 
@@ -118,8 +121,6 @@ def collect_demonstrations(
     successes = cars = 0
     episodes = range(n_episodes)
     if progress_bar:
-        from tqdm import tqdm
-
         episodes = tqdm(episodes, desc="demonstrations", unit="episode")
     for e in episodes:
         observations, _ = env.reset(seed=seed + e)
@@ -304,8 +305,6 @@ def action_correlation(policy: ActorCriticPolicy | SACPolicy, demos: Demonstrati
 def train_bc(config: TrainConfig, out: str | os.PathLike[str], *, progress_bar: bool = True,
              write_figure: bool = True, teacher: Policy | None = None) -> TrainResult:
     """``dsbp train --algo bc``: demonstrations, fit, then the model files (like ``train``)."""
-    from agents.policies.registry import make_policy
-
     stem = model_stem(out)
     stem.parent.mkdir(parents=True, exist_ok=True)
     if teacher is None:
@@ -370,7 +369,5 @@ def train_bc(config: TrainConfig, out: str | os.PathLike[str], *, progress_bar: 
     cfg_path = write_json_atomic(summary, config_path(stem))
     figure = None
     if write_figure:
-        from agents.figures.learning_curves import plot_bc_loss
-
         figure = plot_bc_loss(losses, stem.with_suffix(".png"), label=summary["bc"]["loss"])
     return TrainResult(model_path, cfg_path, None, figure, summary)

@@ -2,11 +2,21 @@
 
 from __future__ import annotations
 
-import math
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass
 from typing import Any
 
-from dsbp_env.config_dict import checked_config_dict
+from dsbp_env._util.config_dict import checked_config_dict
+from dsbp_env._util.fields import (
+    Int,
+    choice,
+    integer,
+    items,
+    mapping,
+    real,
+    text,
+    validate_fields,
+)
+from dsbp_env.errors import ConfigError
 
 ALGOS: tuple[str, ...] = ("ppo", "sac", "bc")
 TEACHERS: tuple[str, ...] = ("dsbp", "naive")
@@ -21,82 +31,61 @@ DEFAULT_TRAIN_ENV: dict[str, Any] = {"normalize_observations": True, "max_steps"
 class TrainConfig:
     """Everything that defines a training run; ``from_dict`` rejects unknown keys."""
 
-    algo: str = "ppo"  # "ppo", "sac" or "bc" (behaviour cloning)
-    timesteps: int = 200_000  # learner samples (one per car per step, padding included)
-    seed: int = 0  # seeds torch, the policy and the env copies
-    n_cars: int = 2  # cars per procedural scenario
-    n_obstacles: int = 10  # obstacles per procedural scenario
-    n_envs: int = 4  # env copies (samples per step = n_envs * n_cars)
-    reward_scale: float = 0.1  # factor on the rewards the learner sees
-    net_arch: tuple[int, ...] = (128, 128)  # hidden layers of actor and critic
-    learning_rate: float = 3e-4
-    gamma: float = 0.99
-    checkpoint_every: int = 50_000  # timesteps between checkpoints (0: none)
-    env: dict[str, Any] = field(default_factory=lambda: dict(DEFAULT_TRAIN_ENV))  # EnvConfig keys
+    algo: str = choice("ppo", ALGOS)  # "ppo", "sac" or "bc" (behaviour cloning)
+    # learner samples (one per car per step, padding included)
+    timesteps: int = integer(200_000, lo=1)
+    seed: int = integer(0, lo=0)  # seeds torch, the policy and the env copies
+    n_cars: int = integer(2, lo=1)  # cars per procedural scenario
+    n_obstacles: int = integer(10, lo=0)  # obstacles per procedural scenario
+    n_envs: int = integer(4, lo=1)  # env copies (samples per step = n_envs * n_cars)
+    reward_scale: float = real(0.1, lo=0.0, lo_open=True)  # factor on the rewards the learner sees
+    # hidden layers of actor and critic
+    net_arch: tuple[int, ...] = items((128, 128), Int(lo=1), "layer widths")
+    learning_rate: float = real(3e-4, lo=0.0, lo_open=True)
+    gamma: float = real(0.99, 0.0, 1.0, lo_open=True)
+    checkpoint_every: int = integer(50_000, lo=0)  # timesteps between checkpoints (0: none)
+    # EnvConfig keys
+    env: dict[str, Any] = mapping(lambda: dict(DEFAULT_TRAIN_ENV), "a dict of EnvConfig keys")
     # --- PPO ------------------------------------------------------------------------------
-    n_steps: int = 256  # rollout length per slot (rollout = n_steps * n_envs * n_cars)
-    batch_size: int = 256
-    n_epochs: int = 10
-    gae_lambda: float = 0.95
-    clip_range: float = 0.2
-    ent_coef: float = 0.0
-    log_std_init: float = -0.5  # initial log std of the Gaussian policy (normalized actions)
-    init_bc: str | None = None  # a BC model zip to initialise PPO from
+    # rollout length per slot (rollout = n_steps * n_envs * n_cars)
+    n_steps: int = integer(256, lo=2)
+    batch_size: int = integer(256, lo=2)
+    n_epochs: int = integer(10, lo=1)
+    gae_lambda: float = real(0.95)
+    clip_range: float = real(0.2)
+    ent_coef: float = real(0.0)
+    log_std_init: float = real(-0.5)  # initial log std of the Gaussian policy (normalized actions)
+    init_bc: str | None = text(None, optional=True)  # a BC model zip to initialise PPO from
     # --- SAC ------------------------------------------------------------------------------
-    buffer_size: int = 200_000
-    learning_starts: int = 2_000
-    sac_batch_size: int = 256
-    train_freq: int = 1  # env steps (of all slots) between updates
-    gradient_steps: int = 1
+    buffer_size: int = integer(200_000, lo=1)
+    learning_starts: int = integer(2_000, lo=0)
+    sac_batch_size: int = integer(256, lo=2)
+    train_freq: int = integer(1, lo=1)  # env steps (of all slots) between updates
+    gradient_steps: int = integer(1, lo=1)
     # --- behaviour cloning ----------------------------------------------------------------
-    teacher: str = "naive"  # "dsbp" (the DSBP expert) or "naive"
-    bc_into: str = "ppo"  # network that is fitted: PPO's ActorCritic or SAC's actor
-    demo_episodes: int = 50  # teacher episodes collected
-    bc_epochs: int = 100
-    bc_batch_size: int = 128
-    bc_min_log_std: float = -1.5  # floor of the fitted log std (keeps PPO fine-tuning exploring)
-    dagger_rounds: int = 0  # DAgger rounds after plain BC (learner drives, teacher labels)
-    dagger_episodes: int = 50  # episodes per DAgger round
-    dagger_beta: float = 0.5  # round i executes the teacher's action with probability beta^(i+1)
+    teacher: str = choice("naive", TEACHERS)  # "dsbp" (the DSBP expert) or "naive"
+    # network that is fitted: PPO's ActorCritic or SAC's actor
+    bc_into: str = choice("ppo", BC_TARGETS)
+    demo_episodes: int = integer(50, lo=1)  # teacher episodes collected
+    bc_epochs: int = integer(100, lo=1)
+    bc_batch_size: int = integer(128, lo=2)
+    # floor of the fitted log std (keeps PPO fine-tuning exploring)
+    bc_min_log_std: float = real(-1.5)
+    # DAgger rounds after plain BC (learner drives, teacher labels)
+    dagger_rounds: int = integer(0, lo=0)
+    dagger_episodes: int = integer(50, lo=1)  # episodes per DAgger round
+    # round i executes the teacher's action with probability beta^(i+1)
+    dagger_beta: float = real(0.5, 0.0, 1.0)
 
     def __post_init__(self) -> None:
-        for name, choices in (("algo", ALGOS), ("teacher", TEACHERS), ("bc_into", BC_TARGETS)):
-            if getattr(self, name) not in choices:
-                raise ValueError(f"TrainConfig.{name} must be one of {choices}, "
-                                 f"got {getattr(self, name)!r}")
-        for name, low in (("timesteps", 1), ("seed", 0), ("n_cars", 1), ("n_obstacles", 0),
-                          ("n_envs", 1), ("checkpoint_every", 0), ("n_steps", 2),
-                          ("batch_size", 2), ("n_epochs", 1), ("buffer_size", 1),
-                          ("learning_starts", 0), ("sac_batch_size", 2), ("train_freq", 1),
-                          ("gradient_steps", 1), ("demo_episodes", 1), ("bc_epochs", 1),
-                          ("bc_batch_size", 2), ("dagger_rounds", 0), ("dagger_episodes", 1)):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int) or value < low:
-                raise ValueError(f"TrainConfig.{name} must be an int >= {low}, got {value!r}")
-        for name in ("reward_scale", "learning_rate", "gamma", "gae_lambda", "clip_range",
-                     "ent_coef", "log_std_init", "bc_min_log_std", "dagger_beta"):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(
-                value
-            ):
-                raise ValueError(f"TrainConfig.{name} must be a finite number, got {value!r}")
-            object.__setattr__(self, name, float(value))
-        if self.reward_scale <= 0 or self.learning_rate <= 0 or not 0 < self.gamma <= 1:
-            raise ValueError("TrainConfig: reward_scale and learning_rate must be > 0 and gamma "
-                             f"in (0, 1], got {self.reward_scale}, {self.learning_rate}, "
-                             f"{self.gamma}")
-        arch = tuple(self.net_arch)
-        if not arch or any(isinstance(h, bool) or not isinstance(h, int) or h < 1 for h in arch):
-            raise ValueError(f"TrainConfig.net_arch must be positive ints, got {self.net_arch!r}")
-        object.__setattr__(self, "net_arch", arch)
-        if not 0.0 <= self.dagger_beta <= 1.0:
-            raise ValueError(f"TrainConfig.dagger_beta must be in [0, 1], got {self.dagger_beta}")
-        if not isinstance(self.env, dict):
-            raise TypeError(f"TrainConfig.env must be a dict of EnvConfig keys, got {self.env!r}")
+        validate_fields(self)
+        if self.init_bc is not None and self.algo == "bc":
+            raise ConfigError("TrainConfig.init_bc initialises PPO or SAC from a BC model; "
+                              "algo 'bc' fits a network to demonstrations")
         for bad in ("action_type", "n_vehicles", "n_obstacles"):
             if bad in self.env:
-                raise ValueError(f"TrainConfig.env must not set {bad!r}: actions are normalized "
-                                 "and the cars/obstacles come from n_cars / n_obstacles")
+                raise ConfigError(f"TrainConfig.env must not set {bad!r}: actions are normalized "
+                                  "and the cars/obstacles come from n_cars / n_obstacles")
 
     @property
     def env_config(self) -> dict[str, Any]:

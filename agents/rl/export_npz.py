@@ -22,7 +22,7 @@ from numpy.typing import NDArray
 from agents.policies.numpy_policy import NPZ_FORMAT, NPZ_VERSION
 from agents.policies.sb3_policy import SB3Policy, model_file
 from agents.rl.artifacts import config_path
-from dsbp_env.atomic_io import atomic_path
+from dsbp_env._util.atomic_io import atomic_path
 
 _ACTIVATION_NAMES = {"Tanh": "tanh", "ReLU": "relu"}
 _ZIP_TIME = (1980, 1, 1, 0, 0, 0)

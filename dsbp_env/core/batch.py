@@ -24,8 +24,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numpy.typing import NDArray
 
+from dsbp_env._util.types import BoolArray, FloatArray
 from dsbp_env.core import physics as ph
 from dsbp_env.core.safety import NONPHYSICAL_SPEED_FACTOR
 from dsbp_env.errors import NonPhysicalStateError
@@ -42,9 +42,6 @@ from dsbp_env.vehicle.model import (
     param_row,
 )
 
-FloatArray = NDArray[np.float64]
-BoolArray = NDArray[np.bool_]
-IntArray = NDArray[np.int64]
 WRECK_POLICIES: tuple[str, ...] = ("remain", "remove")
 
 

@@ -8,12 +8,10 @@ into coefficient rows once, each call evaluates the kernel.
 from __future__ import annotations
 
 import numpy as np
-from numpy.typing import NDArray
 
+from dsbp_env._util.types import FloatArray
 from dsbp_env.vehicle.model import batch_coefficients, batch_rhs, heading_trig, param_row
 from dsbp_env.vehicle.params import VehicleParams
-
-FloatArray = NDArray[np.float64]
 
 
 class GroupDynamics:

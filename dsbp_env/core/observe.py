@@ -13,11 +13,11 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
+from dsbp_env._util.types import FloatArray
 from dsbp_env.core.physics import CAR_GOAL_X, CAR_GOAL_Y, CAR_LENGTH, CAR_WIDTH
 from dsbp_env.geometry.kernels import car_corners, scan
 from dsbp_env.jit import jit
 
-FloatArray = NDArray[np.float64]
 PART_EGO, PART_GOAL, PART_LIDAR, PART_NEIGHBORS = 0, 1, 2, 3
 PART_SIZES_FIXED = {PART_EGO: 6, PART_GOAL: 3}
 

@@ -29,15 +29,11 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numpy.typing import NDArray
 
+from dsbp_env._util.types import BoolArray, FloatArray, IntArray
 from dsbp_env.geometry.kernels import car_corners, out_of_bounds, rect_hits_obstacles, rects_overlap
 from dsbp_env.jit import jit
 from dsbp_env.vehicle.model import blend_params, coefficients, derivative
-
-FloatArray = NDArray[np.float64]
-BoolArray = NDArray[np.bool_]
-IntArray = NDArray[np.int64]
 
 # Columns of the per-car constant table.
 (CAR_LENGTH, CAR_WIDTH, CAR_STEER_STEP, CAR_MAX_ACCEL, CAR_MAX_BRAKE, CAR_GOAL_X, CAR_GOAL_Y,

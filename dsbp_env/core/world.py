@@ -29,6 +29,7 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import NDArray
 
+from dsbp_env._util.types import BoolArray, FloatArray, IntArray
 from dsbp_env.core import physics as ph
 from dsbp_env.core.batch import WRECK_POLICIES, BatchWorld, WorldTables
 from dsbp_env.core.observe import lidar_world, present_corners
@@ -37,10 +38,6 @@ from dsbp_env.geometry import lidar_endpoints
 from dsbp_env.geometry.lidar import _check_beams, beam_angles
 from dsbp_env.scenarios.scenario import Scenario
 from dsbp_env.vehicle.params import VehicleParams
-
-FloatArray = NDArray[np.float64]
-BoolArray = NDArray[np.bool_]
-IntArray = NDArray[np.int64]
 
 NO_COLLISION, OBSTACLE, VEHICLE, BOUNDARY = (ph.NO_COLLISION, ph.OBSTACLE, ph.VEHICLE,
                                              ph.BOUNDARY)

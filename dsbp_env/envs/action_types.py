@@ -21,11 +21,10 @@ from typing import ClassVar
 
 import numpy as np
 from gymnasium import spaces
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import ArrayLike
 
+from dsbp_env._util.types import FloatArray
 from dsbp_env.vehicle.params import VehicleParams
-
-FloatArray = NDArray[np.float64]
 
 
 def physical_bounds(params: Sequence[VehicleParams]) -> tuple[FloatArray, FloatArray]:

@@ -32,14 +32,13 @@ import numpy as np
 from gymnasium import spaces
 from numpy.typing import NDArray
 
+from dsbp_env._util.types import FloatArray, IntArray
 from dsbp_env.core.batch import BatchWorld
 from dsbp_env.core.observe import PART_EGO, PART_GOAL, PART_LIDAR, PART_NEIGHBORS, observe_worlds
 from dsbp_env.core.world import World
 from dsbp_env.envs.config import EnvConfig
 from dsbp_env.geometry.lidar import beam_angles
 
-FloatArray = NDArray[np.float64]
-IntArray = NDArray[np.int64]
 INF = math.inf
 YAW_RATE_BOUND = 10.0  # |r| bound of the observation [rad/s]
 

@@ -37,10 +37,10 @@ import gymnasium
 import numpy as np
 from gymnasium import spaces
 from gymnasium.utils import seeding
-from numpy.typing import NDArray
 from pettingzoo import ParallelEnv
 from pettingzoo.utils.conversions import parallel_to_aec
 
+from dsbp_env._util.types import FloatArray
 from dsbp_env.core.world import World
 from dsbp_env.envs.action_types import ActionType, make_action_type
 from dsbp_env.envs.config import EnvConfig
@@ -54,7 +54,6 @@ from dsbp_env.errors import ConfigError
 from dsbp_env.scenarios.scenario import Scenario
 
 AgentID = str
-FloatArray = NDArray[np.float64]
 _ONE_WORLD = np.ones(1, dtype=bool)
 STATE_FIELDS: tuple[str, ...] = (
     "X", "Y", "cos_theta", "sin_theta", "v_x", "v_y", "r", "steer", "goal_x", "goal_y",

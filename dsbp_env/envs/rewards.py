@@ -14,12 +14,9 @@ and the reward is their sum. Every term is reported as ``info[agent]["reward_<te
 from __future__ import annotations
 
 import numpy as np
-from numpy.typing import NDArray
 
+from dsbp_env._util.types import BoolArray, FloatArray
 from dsbp_env.envs.config import EnvConfig
-
-FloatArray = NDArray[np.float64]
-BoolArray = NDArray[np.bool_]
 
 REWARD_TERMS: tuple[str, ...] = ("progress", "goal", "collision", "time")
 

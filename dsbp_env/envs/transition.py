@@ -14,13 +14,11 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from dsbp_env._util.types import BoolArray, FloatArray
 from dsbp_env.core.batch import BatchWorld
 from dsbp_env.envs.config import EnvConfig
 from dsbp_env.envs.observations import ObservationBuilder
 from dsbp_env.envs.rewards import reward_terms
-
-FloatArray = NDArray[np.float64]
-BoolArray = NDArray[np.bool_]
 
 
 @dataclass

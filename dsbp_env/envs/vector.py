@@ -36,6 +36,7 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode
 from numpy.typing import ArrayLike, NDArray
 
+from dsbp_env._util.types import BoolArray, FloatArray
 from dsbp_env.core.batch import BatchWorld, WorldTables
 from dsbp_env.core.safety import check_world_settings
 from dsbp_env.envs.action_types import ActionType, make_action_type
@@ -46,9 +47,6 @@ from dsbp_env.envs.rewards import REWARD_TERMS
 from dsbp_env.envs.scenario_source import ScenarioLike, ScenarioSource
 from dsbp_env.envs.transition import goal_distance, start_poses, step_batch
 from dsbp_env.scenarios.scenario import Scenario
-
-FloatArray = NDArray[np.float64]
-BoolArray = NDArray[np.bool_]
 
 AUTORESET_MODES: tuple[str, ...] = ("next_step", "same_step")
 VECTOR_INFO_KEYS: tuple[str, ...] = (

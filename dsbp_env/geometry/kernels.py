@@ -20,9 +20,9 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
+from dsbp_env._util.types import FloatArray
 from dsbp_env.jit import jit
 
-FloatArray = NDArray[np.float64]
 TWO_PI = 2.0 * math.pi
 TINY = 1e-150
 

@@ -8,7 +8,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from dsbp_env.integrators.base import RHS, FloatArray
+from dsbp_env._util.types import FloatArray
+from dsbp_env.integrators.base import RHS
 from dsbp_env.integrators.rhs import vehicle_rhs
 from dsbp_env.integrators.tableaus import DOPRI5
 from dsbp_env.integrators.validation import check_input, check_params, check_states, check_step

@@ -5,10 +5,8 @@ from __future__ import annotations
 from abc import ABC, abstractmethod
 from collections.abc import Callable
 
-import numpy as np
-from numpy.typing import NDArray
+from dsbp_env._util.types import FloatArray
 
-FloatArray = NDArray[np.float64]
 RHS = Callable[[FloatArray], FloatArray]
 """Right-hand side ``f(x) -> dx/dt`` of a batch ``x`` of shape ``(N, d)`` (inputs held fixed)."""
 JacobianFn = Callable[[FloatArray], FloatArray]

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from dsbp_env.integrators.base import RHS, FloatArray, Integrator, JacobianFn
+from dsbp_env._util.types import FloatArray
+from dsbp_env.integrators.base import RHS, Integrator, JacobianFn
 from dsbp_env.integrators.tableaus import ButcherTableau
 
 

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from dsbp_env.integrators.base import RHS, ConvergenceError, FloatArray, Integrator, JacobianFn
+from dsbp_env._util.types import FloatArray
+from dsbp_env.integrators.base import RHS, ConvergenceError, Integrator, JacobianFn
 from dsbp_env.integrators.jacobian import finite_difference_jacobian
 
 NEWTON_TOL = 1e-10

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from dsbp_env.integrators.base import RHS, FloatArray
+from dsbp_env._util.types import FloatArray
+from dsbp_env.integrators.base import RHS
 
 _SQRT_EPS = float(np.sqrt(np.finfo(np.float64).eps))
 

@@ -6,7 +6,8 @@ from collections import deque
 
 import numpy as np
 
-from dsbp_env.integrators.base import RHS, FloatArray, Integrator, JacobianFn
+from dsbp_env._util.types import FloatArray
+from dsbp_env.integrators.base import RHS, Integrator, JacobianFn
 
 _AB4_WEIGHTS = np.array([55.0, -59.0, 37.0, -9.0]) / 24.0  # for f_n, f_{n-1}, f_{n-2}, f_{n-3}
 

@@ -7,7 +7,8 @@ from collections.abc import Callable
 import numpy as np
 from numpy.typing import ArrayLike
 
-from dsbp_env.integrators.base import FloatArray, Integrator
+from dsbp_env._util.types import FloatArray
+from dsbp_env.integrators.base import Integrator
 from dsbp_env.integrators.explicit import ExplicitRungeKutta
 from dsbp_env.integrators.implicit import BackwardEuler, Trapezoidal
 from dsbp_env.integrators.multistep import AdamsBashforth4

@@ -6,7 +6,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from dsbp_env.integrators.base import FloatArray
+from dsbp_env._util.types import FloatArray
 from dsbp_env.vehicle.dynamics import bicycle_dynamics
 from dsbp_env.vehicle.model import (
     N_PARAMS,

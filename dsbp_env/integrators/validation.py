@@ -8,7 +8,7 @@ import numbers
 import numpy as np
 from numpy.typing import ArrayLike
 
-from dsbp_env.integrators.base import FloatArray
+from dsbp_env._util.types import FloatArray
 from dsbp_env.vehicle.dynamics import STATE_DIM, STATE_NAMES
 from dsbp_env.vehicle.params import VehicleParams
 

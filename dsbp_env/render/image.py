@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from dsbp_env.atomic_io import atomic_path
+from dsbp_env._util.atomic_io import atomic_path
 from dsbp_env.render.overlays import PathOverlay
 from dsbp_env.render.renderer import Renderer, _import_pygame
 from dsbp_env.scenarios.scenario import Scenario

@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from dsbp_env.atomic_io import atomic_path
+from dsbp_env._util.atomic_io import atomic_path
 
 VIDEO_SUFFIXES: tuple[str, ...] = (".mp4", ".gif")
 

@@ -1,4 +1,5 @@
-"""The built-in scenarios, shipped as JSON files in ``dsbp_env/scenarios/data/``.
+"""The built-in scenarios, shipped as JSON files in ``dsbp_env/scenarios/data/`` (this module
+supplies their names and text; :func:`dsbp_env.scenarios.io.builtin_scenario` parses them).
 
 Single-car road maps for the paper's IRRT study (about 100 m × 100 m, nominal speed 8–10 m/s):
 
@@ -18,12 +19,9 @@ cars arrive at the conflict at about the same time, so they collide unless timed
 
 from __future__ import annotations
 
-import json
-from functools import cache
 from importlib import resources
 
 from dsbp_env.errors import ScenarioError
-from dsbp_env.scenarios.scenario import Scenario
 
 BUILTIN_SCENARIOS: tuple[str, ...] = (
     "open_field",
@@ -46,16 +44,3 @@ def builtin_text(name: str) -> str:
             f"unknown built-in scenario {name!r}; valid: {', '.join(BUILTIN_SCENARIOS)}"
         )
     return (resources.files("dsbp_env.scenarios") / "data" / f"{name}.json").read_text("utf-8")
-
-
-@cache
-def builtin_scenario(name: str) -> Scenario:
-    """Load (and validate) a built-in scenario by name; results are cached (frozen objects)."""
-    from dsbp_env.scenarios.io import scenario_from_dict
-
-    try:
-        return scenario_from_dict(json.loads(builtin_text(name)))
-    except ScenarioError as exc:
-        if name not in BUILTIN_SCENARIOS:
-            raise
-        raise ScenarioError(f"built-in scenario {name!r}: {exc}") from None

@@ -31,7 +31,8 @@ def _summary(s: Scenario) -> dict[str, Any]:
 
 
 def _cmd_list(args: argparse.Namespace) -> int:
-    from dsbp_env.scenarios.builtin import BUILTIN_SCENARIOS, builtin_scenario
+    from dsbp_env.scenarios.builtin import BUILTIN_SCENARIOS
+    from dsbp_env.scenarios.io import builtin_scenario
 
     rows = [_summary(builtin_scenario(n)) for n in BUILTIN_SCENARIOS]
     if args.json:
@@ -67,7 +68,8 @@ def _cmd_show(args: argparse.Namespace) -> int:
 
 def _cmd_gallery(args: argparse.Namespace) -> int:
     from dsbp_env.render.image import montage, scenario_picture, write_png
-    from dsbp_env.scenarios.builtin import BUILTIN_SCENARIOS, builtin_scenario
+    from dsbp_env.scenarios.builtin import BUILTIN_SCENARIOS
+    from dsbp_env.scenarios.io import builtin_scenario
 
     out_dir = Path(args.out)
     out_dir.mkdir(parents=True, exist_ok=True)

@@ -18,12 +18,15 @@ from __future__ import annotations
 import json
 import os
 from collections.abc import Mapping
+from functools import cache
 from pathlib import Path
 from typing import Any
 
-from dsbp_env.atomic_io import write_text_atomic
+from dsbp_env._util.atomic_io import write_text_atomic
 from dsbp_env.errors import ScenarioError
-from dsbp_env.scenarios.scenario import Scenario
+from dsbp_env.scenarios.builtin import BUILTIN_SCENARIOS, builtin_text
+from dsbp_env.scenarios.procedural import procedural_scenario
+from dsbp_env.scenarios.scenario import Scenario, register_writers
 from dsbp_env.scenarios.validation import (
     check_scenario_geometry,
     parse_scenario_data,
@@ -165,9 +168,18 @@ def read_scenario_file(path: str | os.PathLike[str], *, validate: bool = True) -
         raise ScenarioError(f"scenario file {path.name!r}: {exc}") from None
 
 
-def _procedural_from_spec(spec: str) -> Scenario:
-    from dsbp_env.scenarios.procedural import procedural_scenario
+@cache
+def builtin_scenario(name: str) -> Scenario:
+    """Load (and validate) a built-in scenario by name; results are cached (frozen objects)."""
+    try:
+        return scenario_from_dict(json.loads(builtin_text(name)))
+    except ScenarioError as exc:
+        if name not in BUILTIN_SCENARIOS:
+            raise
+        raise ScenarioError(f"built-in scenario {name!r}: {exc}") from None
 
+
+def _procedural_from_spec(spec: str) -> Scenario:
     parts = spec[len(PROCEDURAL_PREFIX):].split(":")
     try:
         n_vehicles, n_obstacles, seed = (int(p) for p in parts)
@@ -190,8 +202,6 @@ def load_scenario(
     ``validate=False`` skips the geometric checks (use it to build deliberately broken
     problems, e.g. a start in collision).
     """
-    from dsbp_env.scenarios.builtin import BUILTIN_SCENARIOS, builtin_scenario
-
     if isinstance(source, Scenario):
         if not validate:
             return source
@@ -212,3 +222,6 @@ def load_scenario(
         f"unknown scenario {str(source)!r}: not a built-in ({', '.join(BUILTIN_SCENARIOS)}), "
         "not an existing .json file, and not 'procedural:N_VEHICLES:N_OBSTACLES:SEED'"
     )
+
+
+register_writers(to_dict=scenario_to_dict, save=save_scenario)

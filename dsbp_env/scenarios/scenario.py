@@ -3,11 +3,18 @@
 Units: metres, radians, m/s. Polygons are sequences of ``(x, y)`` vertices (not closed: the
 last vertex is not repeated). ``priority``: a lower value is planned first (0 = highest);
 ties are broken by vehicle index.
+
+``Scenario`` is plain data: parsing, validation and writing live in
+:mod:`dsbp_env.scenarios.io`, which imports this module. ``Scenario.to_dict`` and
+``Scenario.save`` are kept as thin delegates of ``io``'s functions, which ``io`` hands to this
+module through :func:`register_writers` when it is imported (the ``dsbp_env.scenarios``
+package imports it, so it always is before a ``Scenario`` exists).
 """
 
 from __future__ import annotations
 
 import os
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -19,6 +26,15 @@ from dsbp_env.vehicle.params import DEFAULT_PARAMS, VehicleParams
 
 Point = tuple[float, float]
 Polygon = tuple[Point, ...]
+
+# the writers of dsbp_env.scenarios.io ("to_dict", "save"), set by register_writers
+_WRITERS: dict[str, Callable[..., Any]] = {}
+
+
+def register_writers(*, to_dict: Callable[[Scenario], dict[str, Any]],
+                     save: Callable[[Scenario, str | os.PathLike[str]], Path]) -> None:
+    """Give ``Scenario.to_dict`` / ``Scenario.save`` the functions they delegate to."""
+    _WRITERS.update(to_dict=to_dict, save=save)
 
 
 @dataclass(frozen=True)
@@ -53,16 +69,14 @@ class Scenario:
         return [np.asarray(p, dtype=np.float64) for p in self.obstacles]
 
     def to_dict(self) -> dict[str, Any]:
-        """JSON-ready dict (the inverse of ``dsbp_env.scenario_from_dict``)."""
-        from dsbp_env.scenarios.io import scenario_to_dict
-
-        return scenario_to_dict(self)
+        """JSON-ready dict: ``dsbp_env.scenario_to_dict(self)`` (``scenario_from_dict`` inverts
+        it)."""
+        return _WRITERS["to_dict"](self)
 
     def save(self, path: str | os.PathLike[str]) -> Path:
-        """Validate and write this scenario as JSON (atomically); returns the path."""
-        from dsbp_env.scenarios.io import save_scenario
-
-        return Path(save_scenario(self, path))
+        """Validate and write this scenario as JSON (atomically); returns the path:
+        ``dsbp_env.save_scenario(self, path)``."""
+        return Path(_WRITERS["save"](self, path))
 
     def priority_order(self) -> list[int]:
         """Vehicle indices, highest priority first (stable on ties)."""

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from dsbp_env.atomic_io import save_figure_atomic, write_text_atomic
+from dsbp_env._util.atomic_io import save_figure_atomic, write_text_atomic
 from dsbp_env.studies.integrator_study import (
     CSV_COLUMNS,
     IntegratorStudyResult,

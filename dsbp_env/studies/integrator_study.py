@@ -24,14 +24,17 @@ import math
 import statistics
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 from scipy.integrate import solve_ivp
 
-from dsbp_env.config_dict import checked_config_dict
+from dsbp_env._util.config_dict import checked_config_dict
+from dsbp_env._util.fields import OneOf, Real, instance, integer, items, real, validate_fields
+from dsbp_env._util.machine_info import machine_summary
+from dsbp_env.errors import ConfigError
 from dsbp_env.integrators import (
     INTEGRATORS,
     ConvergenceError,
@@ -43,7 +46,6 @@ from dsbp_env.integrators import (
     step_sequence,
     vehicle_rhs,
 )
-from dsbp_env.machine_info import machine_summary
 from dsbp_env.vehicle.dynamics import bicycle_dynamics, lateral_jacobian
 from dsbp_env.vehicle.params import DEFAULT_PARAMS, VehicleParams
 
@@ -83,57 +85,42 @@ CSV_COLUMNS: tuple[str, ...] = (
 class IntegratorStudyConfig:
     """Settings of the integrator study (units in comments)."""
 
-    speed: float = 15.0  # v_x [m/s], held constant
-    steer: float = math.pi / 4  # delta [rad], held
-    horizon: float = 3.0  # [s]
-    steps: tuple[float, ...] = DEFAULT_STEPS  # step sizes h [s]
-    methods: tuple[str, ...] = INTEGRATORS
-    repeats: int = 5  # timed runs per (method, h); the median is reported
-    time_budget: float = 1.0  # [s] stop repeating a (method, h) once its runs took this long
-    figure_steps: tuple[float, ...] = (0.25, 0.3)  # large steps drawn in the yaw-rate figure [s]
-    table_steps: tuple[float, ...] = (0.01, 0.1)  # representative steps of the paper's table [s]
-    adaptive_rtol: float = 1e-6  # tolerances of the adaptive Dormand-Prince row
-    adaptive_atol: float = 1e-9
-    params: VehicleParams = field(default=DEFAULT_PARAMS)
+    speed: float = real(15.0, lo=0.0, lo_open=True)  # v_x [m/s], held constant
+    steer: float = real(math.pi / 4)  # delta [rad], held
+    horizon: float = real(3.0, lo=0.0, lo_open=True)  # [s]
+    steps: tuple[float, ...] = items(DEFAULT_STEPS, Real(), "step sizes")  # step sizes h [s]
+    methods: tuple[str, ...] = items(INTEGRATORS, OneOf(INTEGRATORS), "integrator names")
+    repeats: int = integer(5, lo=1)  # timed runs per (method, h); the median is reported
+    time_budget: float = real(1.0, lo=0.0, lo_open=True)  # [s] stop repeating a (method, h)
+    # once its runs took this long
+    figure_steps: tuple[float, ...] = items((0.25, 0.3), Real(), "step sizes")  # large steps
+    # drawn in the yaw-rate figure [s]
+    table_steps: tuple[float, ...] = items((0.01, 0.1), Real(), "step sizes")  # representative
+    # steps of the paper's table [s]
+    adaptive_rtol: float = real(1e-6, lo=0.0, lo_open=True)  # tolerances of the adaptive
+    # Dormand-Prince row
+    adaptive_atol: float = real(1e-9, lo=0.0, lo_open=True)
+    params: VehicleParams = instance(VehicleParams, lambda: DEFAULT_PARAMS)
 
     def __post_init__(self) -> None:
-        for name in ("speed", "horizon", "adaptive_rtol", "adaptive_atol", "time_budget"):
-            value = getattr(self, name)
-            if not (isinstance(value, int | float) and math.isfinite(value) and value > 0):
-                raise ValueError(
-                    f"IntegratorStudyConfig.{name} must be finite and > 0, got {value!r}"
-                )
-        if not math.isfinite(self.steer) or abs(self.steer) >= math.pi / 2:
-            raise ValueError(
+        validate_fields(self)
+        if abs(self.steer) >= math.pi / 2:
+            raise ConfigError(
                 "IntegratorStudyConfig.steer must be finite with |steer| < pi/2, "
                 f"got {self.steer!r}"
             )
         if self.speed <= self.params.kinematic_speed_high:
-            raise ValueError(
+            raise ConfigError(
                 f"IntegratorStudyConfig.speed must exceed the kinematic blend "
                 f"({self.params.kinematic_speed_high} m/s) so the lateral dynamics are linear"
             )
         for name in ("steps", "figure_steps", "table_steps"):
             values = getattr(self, name)
-            if not all(
-                isinstance(h, int | float) and math.isfinite(h) and 0 < h <= self.horizon
-                for h in values
-            ):
-                raise ValueError(
+            if not all(0 < h <= self.horizon for h in values):
+                raise ConfigError(
                     f"IntegratorStudyConfig.{name} must be step sizes in (0, horizon], "
                     f"got {values!r}"
                 )
-        if not self.steps:
-            raise ValueError("IntegratorStudyConfig.steps must not be empty")
-        unknown = [m for m in self.methods if m not in INTEGRATORS]
-        if unknown or not self.methods:
-            raise ValueError(
-                f"IntegratorStudyConfig.methods: unknown {unknown}; valid: {', '.join(INTEGRATORS)}"
-            )
-        if not isinstance(self.repeats, int) or isinstance(self.repeats, bool) or self.repeats < 1:
-            raise ValueError(
-                f"IntegratorStudyConfig.repeats must be an int >= 1, got {self.repeats!r}"
-            )
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> IntegratorStudyConfig:

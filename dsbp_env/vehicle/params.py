@@ -3,34 +3,17 @@
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, fields
+from dataclasses import asdict, dataclass
 from typing import Any
 
-from dsbp_env.config_dict import checked_config_dict
-from dsbp_env.errors import ConfigError, short_repr
-
-# Accepted range [lo, hi] of every field, in the field's unit: physical sanity limits that also
-# keep the model's arithmetic away from underflow and overflow (max_steer stays below pi/2).
-PARAM_RANGES: dict[str, tuple[float, float]] = {
-    "mass": (1.0, 1e6),  # [kg]
-    "yaw_inertia": (1e-2, 1e8),  # [kg m^2]
-    "lf": (1e-2, 100.0),  # [m]
-    "lr": (1e-2, 100.0),  # [m]
-    "cornering_stiffness_front": (1.0, 1e8),  # [N/rad]
-    "cornering_stiffness_rear": (1.0, 1e8),  # [N/rad]
-    "length": (1e-2, 100.0),  # [m]
-    "width": (1e-2, 100.0),  # [m]
-    "max_steer": (1e-3, 1.5),  # [rad]
-    "max_steer_rate": (1e-3, 100.0),  # [rad/s]
-    "max_accel": (1e-3, 100.0),  # [m/s^2]
-    "max_brake": (1e-3, 100.0),  # [m/s^2]
-    "max_speed": (1e-2, 200.0),  # [m/s]
-    "kinematic_speed_low": (1e-3, 100.0),  # [m/s]
-    "kinematic_speed_high": (1e-3, 100.0),  # [m/s]
-    "kinematic_relaxation_time": (1e-3, 10.0),  # [s]
-}
+from dsbp_env._util.config_dict import checked_config_dict
+from dsbp_env._util.fields import field_ranges, real, validate_fields
+from dsbp_env.errors import ConfigError
 
 
+# Every field has an accepted range [lo, hi] in its unit (``PARAM_RANGES``): physical sanity
+# limits that also keep the model's arithmetic away from underflow and overflow (max_steer
+# stays below pi/2).
 @dataclass(frozen=True)
 class VehicleParams:
     """Physical and actuator parameters of one car (defaults: a mid-size saloon).
@@ -41,39 +24,32 @@ class VehicleParams:
     ``PARAM_RANGES`` interval; a bad value raises :class:`~dsbp_env.errors.ConfigError`.
     """
 
-    mass: float = 1500.0  # m [kg]
-    yaw_inertia: float = 2500.0  # I_z [kg m^2]
-    lf: float = 1.2  # L_f, centre of gravity to front axle [m]
-    lr: float = 1.6  # L_r, centre of gravity to rear axle [m]
-    cornering_stiffness_front: float = 80_000.0  # C_alpha_f [N/rad]
-    cornering_stiffness_rear: float = 80_000.0  # C_alpha_r [N/rad]
-    length: float = 4.5  # footprint length [m]
-    width: float = 1.8  # footprint width [m]
-    max_steer: float = 0.6  # |delta| limit [rad]
-    max_steer_rate: float = 1.0  # |d delta / dt| limit [rad/s] (environment actuator)
-    max_accel: float = 3.0  # longitudinal acceleration limit [m/s^2] (environment actuator)
-    max_brake: float = 6.0  # longitudinal deceleration limit [m/s^2] (environment actuator)
-    max_speed: float = 20.0  # speed command limit [m/s]
+    mass: float = real(1500.0, 1.0, 1e6)  # m [kg]
+    yaw_inertia: float = real(2500.0, 1e-2, 1e8)  # I_z [kg m^2]
+    lf: float = real(1.2, 1e-2, 100.0)  # L_f, centre of gravity to front axle [m]
+    lr: float = real(1.6, 1e-2, 100.0)  # L_r, centre of gravity to rear axle [m]
+    cornering_stiffness_front: float = real(80_000.0, 1.0, 1e8)  # C_alpha_f [N/rad]
+    cornering_stiffness_rear: float = real(80_000.0, 1.0, 1e8)  # C_alpha_r [N/rad]
+    length: float = real(4.5, 1e-2, 100.0)  # footprint length [m]
+    width: float = real(1.8, 1e-2, 100.0)  # footprint width [m]
+    max_steer: float = real(0.6, 1e-3, 1.5)  # |delta| limit [rad]
+    max_steer_rate: float = real(1.0, 1e-3, 100.0)  # |d delta / dt| limit [rad/s] (environment
+    # actuator)
+    max_accel: float = real(3.0, 1e-3, 100.0)  # longitudinal acceleration limit [m/s^2]
+    # (environment actuator)
+    max_brake: float = real(6.0, 1e-3, 100.0)  # longitudinal deceleration limit [m/s^2]
+    # (environment actuator)
+    max_speed: float = real(20.0, 1e-2, 200.0)  # speed command limit [m/s]
     # Below ``kinematic_speed_low`` the lateral dynamics are those of the kinematic bicycle;
     # above ``kinematic_speed_high`` they are the dynamic (linear-tire) bicycle; in between the
     # two right-hand sides are blended with a C1 smoothstep weight.
-    kinematic_speed_low: float = 1.0  # [m/s]
-    kinematic_speed_high: float = 3.0  # [m/s]
+    kinematic_speed_low: float = real(1.0, 1e-3, 100.0)  # [m/s]
+    kinematic_speed_high: float = real(3.0, 1e-3, 100.0)  # [m/s]
     # In the kinematic regime v_y and r relax to their kinematic values with this time constant.
-    kinematic_relaxation_time: float = 0.05  # [s]
+    kinematic_relaxation_time: float = real(0.05, 1e-3, 10.0)  # [s]
 
     def __post_init__(self) -> None:
-        for f in fields(self):
-            value = getattr(self, f.name)
-            if not isinstance(value, int | float) or isinstance(value, bool):
-                raise ConfigError(
-                    f"VehicleParams.{f.name} must be a number, got {short_repr(value)}"
-                )
-            lo, hi = PARAM_RANGES[f.name]
-            if not lo <= value <= hi:  # NaN fails too
-                raise ConfigError(
-                    f"VehicleParams.{f.name} must be finite, in [{lo:g}, {hi:g}], got {value!r}"
-                )
+        validate_fields(self)
         if self.kinematic_speed_high <= self.kinematic_speed_low:
             raise ConfigError(
                 "VehicleParams.kinematic_speed_high must exceed kinematic_speed_low, got "
@@ -111,4 +87,5 @@ class VehicleParams:
             raise ConfigError(f"{where}: {exc}") from None
 
 
+PARAM_RANGES: dict[str, tuple[float, float]] = field_ranges(VehicleParams)
 DEFAULT_PARAMS = VehicleParams()

@@ -32,11 +32,11 @@ from typing import Any
 import numpy as np
 import shapely
 
-from dsbp_env.atomic_io import write_text_atomic
+from dsbp_env._util.atomic_io import write_text_atomic
+from dsbp_env._util.machine_info import machine_summary
+from dsbp_env._util.progress import progress_bar
 from dsbp_env.cli_types import float_in, int_in
 from dsbp_env.geometry import footprint_corners
-from dsbp_env.machine_info import machine_summary
-from dsbp_env.progress import progress_bar
 from dsbp_env.scenarios.scenario import Scenario, VehicleSpec
 
 MODES: tuple[str, ...] = ("paper", "alternatives")

@@ -29,10 +29,10 @@ from pathlib import Path
 
 import numpy as np
 
-from dsbp_env.atomic_io import write_text_atomic
+from dsbp_env._util.atomic_io import write_text_atomic
+from dsbp_env._util.machine_info import machine_summary
+from dsbp_env._util.progress import progress_bar
 from dsbp_env.cli_types import float_in, int_in
-from dsbp_env.machine_info import machine_summary
-from dsbp_env.progress import progress_bar
 
 ROAD_MAPS: tuple[str, ...] = ("open_field", "slalom", "bug_trap", "maze", "corridor")
 FIELDS = ("map", "planner", "seed", "status", "success", "seconds", "iterations", "nodes",

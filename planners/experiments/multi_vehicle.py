@@ -16,9 +16,9 @@ from typing import Any
 
 import numpy as np
 
-from dsbp_env.atomic_io import write_text_atomic
+from dsbp_env._util.atomic_io import write_text_atomic
+from dsbp_env._util.progress import progress_bar
 from dsbp_env.cli_types import float_in, int_in
-from dsbp_env.progress import progress_bar
 
 SCENARIOS: tuple[str, ...] = ("obstacle_rich", "narrow_passage")
 PAPER = {"obstacle_rich": (6.0, 10.0), "narrow_passage": (7.0, 11.0)}  # maneuver, computation [s]

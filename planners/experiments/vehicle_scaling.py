@@ -17,9 +17,9 @@ from typing import Any
 
 import numpy as np
 
-from dsbp_env.atomic_io import write_text_atomic
+from dsbp_env._util.atomic_io import write_text_atomic
+from dsbp_env._util.progress import progress_bar
 from dsbp_env.cli_types import float_in, int_in
-from dsbp_env.progress import progress_bar
 
 FIELDS = ("n_vehicles", "seed", "planner", "success", "status", "seconds", "irrt_s", "xobs_s",
           "vt_s", "max_maneuver_s", "failure")

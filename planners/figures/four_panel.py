@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from dsbp_env.atomic_io import save_figure_atomic
+from dsbp_env._util.atomic_io import save_figure_atomic
 from dsbp_env.scenarios.scenario import Scenario
 from planners.dsbp import DSBPResult
 from planners.separation import pairwise_distances

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from dsbp_env.atomic_io import save_figure_atomic
+from dsbp_env._util.atomic_io import save_figure_atomic
 from dsbp_env.scenarios.scenario import Scenario
 from planners.result import PlanResult
 

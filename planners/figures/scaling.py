@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
-from dsbp_env.atomic_io import save_figure_atomic
+from dsbp_env._util.atomic_io import save_figure_atomic
 
 _COLORS = {"irrt": "tab:red", "rrt": "tab:blue"}
 

@@ -66,7 +66,7 @@ def test_unknown_config_key():
     ("key", "value", "match"),
     [
         ("control_period", 0.07, "whole multiple"),
-        ("substep", -0.1, "> 0"),
+        ("substep", -0.1, r"in \[0.0001, 60\], got -0.1"),
         ("action_type", "torque", "action_type"),
         ("wreck_policy", "explode", "wreck_policy"),
         ("observations", ("ego", "radar"), "radar"),

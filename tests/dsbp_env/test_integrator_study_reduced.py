@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from dsbp_env.atomic_io import atomic_path
+from dsbp_env._util.atomic_io import atomic_path
 from dsbp_env.studies import integrator_cli
 from dsbp_env.studies.integrator_report import write_integrator_report
 from dsbp_env.studies.integrator_study import (
@@ -103,7 +103,7 @@ def test_config_validation() -> None:
         IntegratorStudyConfig.from_dict({"step": [0.1]})
     with pytest.raises(ValueError, match="steps must be step sizes"):
         IntegratorStudyConfig(steps=(0.0,))
-    with pytest.raises(ValueError, match="methods: unknown"):
+    with pytest.raises(ValueError, match=r"methods\[0\] must be one of .*got .rk5."):
         IntegratorStudyConfig(methods=("rk5",))
     with pytest.raises(ValueError, match="repeats must be an int"):
         IntegratorStudyConfig(repeats=0)

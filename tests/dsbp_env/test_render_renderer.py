@@ -13,7 +13,7 @@ from dsbp_env.render import colors
 from dsbp_env.render.image import montage, scenario_picture, write_png
 from dsbp_env.render.overlays import PathOverlay, TreeOverlay, overlay_color, vehicle_color
 from dsbp_env.render.renderer import Renderer, car_corners
-from dsbp_env.scenarios.builtin import builtin_scenario
+from dsbp_env.scenarios.io import builtin_scenario
 from dsbp_env.scenarios.scenario import Scenario, VehicleSpec
 
 U_SHAPE = (

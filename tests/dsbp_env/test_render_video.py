@@ -13,7 +13,7 @@ import pytest
 
 from dsbp_env.render.renderer import Renderer
 from dsbp_env.render.video import record_episode, write_video
-from dsbp_env.scenarios.builtin import builtin_scenario
+from dsbp_env.scenarios.io import builtin_scenario
 
 
 def frames(n: int, h: int = 48, w: int = 64) -> list[np.ndarray]:

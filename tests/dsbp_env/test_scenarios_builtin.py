@@ -17,9 +17,9 @@ from dsbp_env.scenarios.builtin import (
     BUILTIN_SCENARIOS,
     MULTI_CAR_SCENARIOS,
     SINGLE_CAR_SCENARIOS,
-    builtin_scenario,
     builtin_text,
 )
+from dsbp_env.scenarios.io import builtin_scenario
 from dsbp_env.scenarios.reachability import disc_reachable
 from dsbp_env.scenarios.validation import start_footprint, validate_scenario
 from dsbp_env.vehicle.params import DEFAULT_PARAMS

@@ -18,7 +18,8 @@ from numpy.typing import NDArray
 from scipy import ndimage
 
 from dsbp_env.render.renderer import car_corners
-from dsbp_env.scenarios.builtin import BUILTIN_SCENARIOS, builtin_scenario
+from dsbp_env.scenarios.builtin import BUILTIN_SCENARIOS
+from dsbp_env.scenarios.io import builtin_scenario
 from dsbp_env.scenarios.scenario import Scenario
 from dsbp_env.vehicle.dynamics import bicycle_dynamics
 

@@ -12,8 +12,9 @@ import pytest
 import dsbp_env
 from dsbp_env.errors import ScenarioError
 from dsbp_env.scenarios import io as scenario_io
-from dsbp_env.scenarios.builtin import BUILTIN_SCENARIOS, builtin_scenario
+from dsbp_env.scenarios.builtin import BUILTIN_SCENARIOS
 from dsbp_env.scenarios.io import (
+    builtin_scenario,
     load_scenario,
     save_scenario,
     scenario_from_dict,

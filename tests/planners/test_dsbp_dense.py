@@ -9,6 +9,7 @@ import dsbp_env
 from dsbp_env.scenarios.scenario import Scenario, VehicleSpec
 from planners.dsbp import DSBPConfig, DSBPPlanner
 from planners.result import Budget, PlannerStatus
+from planners.rrt import IRRTConfig
 from planners.separation import min_separation, pairwise_distances
 from planners.timed_trajectory import TimedTrajectory
 
@@ -136,8 +137,18 @@ def test_dsbp_bad_input() -> None:
         DSBPConfig(path_planner="astar")
     with pytest.raises(ValueError, match="unknown key"):
         DSBPConfig.from_dict({"planner": "rrt"})
-    with pytest.raises(ValueError):
+    with pytest.raises(ValueError, match="k must be an int >= 1"):
+        DSBPConfig(path_options=IRRTConfig(k=0))
+    with pytest.warns(DeprecationWarning, match="IRRTConfig"), pytest.raises(
+            ValueError, match=r"DSBPConfig.path_options: IRRTConfig.k must be an int >= 1"):
         DSBPConfig(path_options={"k": 0})
+    with pytest.warns(DeprecationWarning, match="IRRTConfig"):
+        assert DSBPConfig(path_options={"margin": 0.4}).path_config() == IRRTConfig(margin=0.4)
+    assert DSBPConfig(path_planner="rrt").path_config().k == 1
+    assert DSBPConfig.from_dict({"path_planner": "rrt", "path_options": {"margin": 0.4}}
+                                ).path_config() == IRRTConfig(k=1, margin=0.4)
+    with pytest.raises(ValueError, match="RRT has k = 1"):
+        DSBPConfig(path_planner="rrt", path_options=IRRTConfig(k=3))
     with pytest.raises(ValueError, match="restarts"):
         DSBPConfig(restarts=-1)
     with pytest.raises(TypeError, match="Scenario"):

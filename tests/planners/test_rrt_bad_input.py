@@ -86,7 +86,7 @@ def test_start_in_goal_is_exact() -> None:
         ({"dt": 0.0}, "dt"),
         ({"goal_box": -2.0}, "goal_box"),
         ({"goal_bias": 1.5}, "goal_bias"),
-        ({"integrator": "leapfrog"}, "unknown integrator"),
+        ({"integrator": "leapfrog"}, r"IRRTConfig.integrator must be one of \(.*got .leapfrog."),
         ({"margin": -0.1}, "margin"),
         ({"bogus": 1}, "unknown key"),
     ],

@@ -8,7 +8,7 @@ import platform
 
 import numpy as np
 
-from dsbp_env.machine_info import cpu_model, machine_info, machine_summary
+from dsbp_env._util.machine_info import cpu_model, machine_info, machine_summary
 
 
 def test_summary_is_one_line_with_the_versions() -> None:

@@ -1,18 +1,18 @@
-"""Optional progress bars: a no-op bar when disabled, tqdm with the given total otherwise."""
+"""Progress bars: tqdm with the given total; a disabled bar prints nothing."""
 
 from __future__ import annotations
 
 import io
 
-from dsbp_env.progress import NullBar, progress_bar
+from dsbp_env._util.progress import progress_bar
 
 
-def test_disabled_bar_does_nothing() -> None:
-    bar = progress_bar(10, "x", enabled=False)
-    assert isinstance(bar, NullBar)
-    with bar as b:
-        b.update(3)
+def test_disabled_bar_prints_nothing() -> None:
+    out = io.StringIO()
+    with progress_bar(10, "x", enabled=False, file=out) as bar:
+        bar.update(3)
     bar.close()
+    assert out.getvalue() == ""
 
 
 def test_enabled_bar_is_tqdm_with_the_total() -> None:

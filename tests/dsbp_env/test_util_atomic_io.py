@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from dsbp_env.atomic_io import (
+from dsbp_env._util.atomic_io import (
     atomic_path,
     save_figure_atomic,
     write_bytes_atomic,

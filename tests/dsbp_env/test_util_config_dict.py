@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import pytest
 
-from dsbp_env.config_dict import checked_config_dict
+from dsbp_env._util.config_dict import checked_config_dict
 from dsbp_env.errors import ConfigError
 
 

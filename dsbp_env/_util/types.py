@@ -1,0 +1,10 @@
+"""The array type aliases used across the packages (NumPy's ``NDArray`` of one dtype)."""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+FloatArray = NDArray[np.float64]
+IntArray = NDArray[np.int64]
+BoolArray = NDArray[np.bool_]

@@ -8,6 +8,26 @@ also a ``TypeError``.
 
 from __future__ import annotations
 
+MESSAGE_LIMIT = 1000  # characters of an error message printed on one line
+NAME_LIMIT = 300  # characters of a user-given name or path quoted in a message
+
+
+def short(text: object, limit: int = NAME_LIMIT) -> str:
+    """``repr(text)`` of a user-given name or path, cut to about ``limit`` characters (with the
+    length when cut)."""
+    s = repr(text) if isinstance(text, str) else repr(str(text))
+    if len(s) <= limit:
+        return s
+    return f"{s[: limit - 1]}…' ({len(str(text))} characters)"
+
+
+def one_line(text: object, limit: int = MESSAGE_LIMIT) -> str:
+    """``text`` on one line (line breaks as ``\\n``), cut to about ``limit`` characters."""
+    s = str(text).replace("\r", "\\r").replace("\n", "\\n")
+    if len(s) <= limit:
+        return s
+    return f"{s[:limit]}… ({len(s) - limit} more characters)"
+
 
 def short_repr(value: object, limit: int = 60) -> str:
     """``repr(value)`` on one line, cut to about ``limit`` characters (for error messages)."""

@@ -31,7 +31,7 @@ import numpy as np
 
 from agents.evaluation.metrics import EpisodeMetrics
 from dsbp_env._util.atomic_io import write_text_atomic
-from dsbp_env.cli_types import one_line
+from dsbp_env.errors import one_line
 
 SUMMARY_FIELDS: tuple[str, ...] = (
     "scenario", "policy", "episodes", "n_scenarios", "cars", "success_rate", "success_ci95_low",

@@ -51,7 +51,7 @@ from agents.policies.protocol import Policy, policy_env_overrides
 from dsbp_env._util.atomic_io import write_text_atomic
 from dsbp_env._util.fields import flag, integer, mapping, validate_fields
 from dsbp_env._util.progress import progress_bar
-from dsbp_env.cli_types import short
+from dsbp_env.errors import short
 
 EPISODES_FILE = "episodes.jsonl"
 VIDEOS_DIR = "videos"
@@ -184,7 +184,7 @@ def prepare_policies(entries: Sequence[PolicyEntry], groups: Sequence[ScenarioGr
     from dsbp_env.envs.parallel import parallel_env
 
     if not entries:
-        raise ValueError("give at least one --policy (e.g. --policy naive --policy dsbp)")
+        raise ValueError("give at least one policy (e.g. 'naive' and 'dsbp')")
     labels: list[str] = []
     for entry in entries:
         policy = entry.build()
@@ -397,7 +397,7 @@ def run_evaluation(groups: Sequence[ScenarioGroup], entries: Sequence[PolicyEntr
     groups = tuple(groups)
     entries = tuple(entries)
     if not groups:
-        raise ValueError("give at least one --scenario")
+        raise ValueError("give at least one scenario")
     if labels is None:
         labels = prepare_policies(entries, groups, config.env)
     labels = tuple(labels)

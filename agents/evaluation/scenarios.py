@@ -28,7 +28,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any, overload
 
-from dsbp_env.cli_types import short
+from dsbp_env.errors import short
 from dsbp_env.scenarios.scenario import Scenario
 
 PROCEDURAL_PREFIX = "procedural:"
@@ -133,7 +133,7 @@ def parse_procedural_set(spec: str) -> tuple[int, dict[str, int]] | None:
 def resolve_scenario(spec: str) -> ScenarioGroup:
     """The ``ScenarioGroup`` of one ``--scenario`` argument (module table)."""
     if not isinstance(spec, str) or not spec.strip():
-        raise ValueError(f"--scenario needs a built-in name, a JSON file or 'procedural:N', "
+        raise ValueError(f"a scenario must be a built-in name, a JSON file or 'procedural:N', "
                          f"got {spec!r}")
     spec = spec.strip()
     proc = parse_procedural_set(spec)
@@ -153,11 +153,11 @@ def resolve_scenario(spec: str) -> ScenarioGroup:
 def check_unique(groups: tuple[ScenarioGroup, ...]) -> tuple[ScenarioGroup, ...]:
     """``groups`` if there is at least one and no name is used twice, else a ValueError."""
     if not groups:
-        raise ValueError("give at least one --scenario (e.g. --scenario narrow_passage)")
+        raise ValueError("give at least one scenario (e.g. 'narrow_passage')")
     seen: dict[str, str] = {}
     for g in groups:
         if g.name in seen:
-            raise ValueError(f"scenario {short(g.name)} is given twice (--scenario "
+            raise ValueError(f"scenario {short(g.name)} is given twice ("
                              f"{short(seen[g.name])} and {short(g.spec)}); give each once")
         seen[g.name] = g.spec
     return groups

@@ -5,7 +5,6 @@
 
 from __future__ import annotations
 
-import argparse
 import os
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -86,23 +85,3 @@ def _save(fig: object, target: Path) -> Path:
     finally:
         plt.close(fig)  # type: ignore[arg-type]
 
-
-def main(argv: Sequence[str] | None = None) -> int:
-    """Command line: ``LABEL=monitor.csv`` pairs and ``--out`` PNG."""
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("monitors", nargs="+", help="LABEL=path/to/NAME.monitor.csv")
-    parser.add_argument("--out", required=True, help="PNG to write")
-    parser.add_argument("--window", type=int, default=200, help="rolling-mean window (episodes)")
-    args = parser.parse_args(argv)
-    pairs = {}
-    for item in args.monitors:
-        label, sep, path = item.partition("=")
-        if not sep:
-            label, path = Path(item).name.split(".")[0], item
-        pairs[label] = path
-    print(plot_learning_curves(pairs, args.out, window=args.window))
-    return 0
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())

@@ -42,7 +42,7 @@ def export_npz(model: str | os.PathLike[str], out: str | os.PathLike[str] | None
     arrays, header = actor_arrays(policy)
     target = Path(out) if out is not None else path.with_suffix(".npz")
     if target.suffix != ".npz":
-        raise ValueError(f"--out must end in .npz, got {str(target)!r}")
+        raise ValueError(f"the .npz path must end in .npz, got {str(target)!r}")
     header["source"] = {"file": path.name,
                         "sha256": hashlib.sha256(path.read_bytes()).hexdigest()}
     write_npz(target, {"header": np.array(json.dumps(header, sort_keys=True)), **arrays})

@@ -3,13 +3,12 @@
 This is the trainer's own check (``dsbp train`` figures, the shipped models' JSON); the full
 planner-vs-RL comparison is ``dsbp evaluate``.
 
-    python -m agents.rl.rollout agents/models/ppo_2car.zip --episodes 100 [--scenario NAME]
+    dsbp rollout agents/models/ppo_2car.zip --episodes 100 [--scenario NAME]
 """
 
 from __future__ import annotations
 
-import argparse
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
@@ -62,34 +61,3 @@ def rollout_stats(policy: Policy, scenario: ScenarioLike, episodes: int, *, seed
         "mean_car_return": round(float(np.mean(returns)), 3),
     }
 
-
-def main(argv: Sequence[str] | None = None) -> int:
-    """Command line (see the module docstring); prints the statistics as JSON."""
-    import json
-
-    import torch
-
-    from agents.policies.registry import make_policy
-
-    parser = argparse.ArgumentParser(description="success statistics of a policy")
-    parser.add_argument("policy", help="a model zip, or a make_policy spec such as naive")
-    parser.add_argument("--scenario", default="procedural")
-    parser.add_argument("--episodes", type=int, default=100)
-    parser.add_argument("--seed", type=int, default=HELD_OUT_SEED)
-    parser.add_argument("--n-cars", type=int, default=2)
-    parser.add_argument("--n-obstacles", type=int, default=10)
-    args = parser.parse_args(argv)
-    torch.set_num_threads(1)
-    spec = f"sb3={args.policy}" if args.policy.endswith(".zip") else args.policy
-    policy = make_policy(spec, seed=args.seed)
-    env_config: dict[str, Any] = {"max_steps": 300}
-    if args.scenario == "procedural":
-        env_config |= {"n_vehicles": args.n_cars, "n_obstacles": args.n_obstacles}
-    stats = rollout_stats(policy, args.scenario, args.episodes, seed=args.seed,
-                          env_config=env_config)
-    print(json.dumps(stats))
-    return 0
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())

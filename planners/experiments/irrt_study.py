@@ -20,9 +20,9 @@ literal reading of the paper (every member integrated for one horizon, no fronti
 
 from __future__ import annotations
 
-import argparse
 import csv
 import io
+import os
 import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -32,7 +32,7 @@ import numpy as np
 from dsbp_env._util.atomic_io import write_text_atomic
 from dsbp_env._util.machine_info import machine_summary
 from dsbp_env._util.progress import progress_bar
-from dsbp_env.cli_types import float_in, int_in
+from planners.figures.irrt_figures import plot_distributions, plot_examples
 
 ROAD_MAPS: tuple[str, ...] = ("open_field", "slalom", "bug_trap", "maze", "corridor")
 FIELDS = ("map", "planner", "seed", "status", "success", "seconds", "iterations", "nodes",
@@ -65,9 +65,9 @@ def run_study(
     from planners.space import PlanningSpace
 
     if isinstance(seeds, bool) or not isinstance(seeds, int) or seeds < 1:
-        raise ValueError(f"--seeds must be an int >= 1, got {seeds!r}")
+        raise ValueError(f"seeds must be an int >= 1, got {seeds!r}")
     if not (isinstance(budget_s, int | float) and np.isfinite(budget_s) and budget_s > 0):
-        raise ValueError(f"--budget must be > 0 seconds, got {budget_s!r}")
+        raise ValueError(f"budget_s must be > 0 seconds, got {budget_s!r}")
     factories: dict[str, Callable[[PlanningSpace, int], IRRTPlanner]] = {
         "IRRT": lambda sp, s: IRRTPlanner(sp, {"k": k}, seed=s),
         "RRT": lambda sp, s: RRTPlanner(sp, seed=s),
@@ -163,39 +163,21 @@ def markdown_table(summary: Sequence[dict[str, object]], build: dict[str, float]
     return "\n".join(lines)
 
 
-def main(args: argparse.Namespace) -> int:
-    """Run the study and write CSV, markdown and PNG into ``args.out``."""
-    from planners.figures.irrt_figures import plot_distributions, plot_examples
-
-    out = Path(args.out)
-    maps = tuple(args.maps) if args.maps else ROAD_MAPS
+def write_irrt_study(out: str | os.PathLike[str], maps: Sequence[str] = ROAD_MAPS,
+                     seeds: int = 30, budget_s: float = 5.0, literal_seeds: int = 5,
+                     progress: bool = True) -> str:
+    """Run the study and write ``runs.csv``, ``summary.csv``, ``summary.md``,
+    ``distributions.png`` and ``examples.png`` into ``out``; returns the markdown."""
+    out = Path(out)
+    maps = tuple(maps) if maps else ROAD_MAPS
     runs, build, examples, scenarios = run_study(
-        maps, args.seeds, args.budget, literal_seeds=args.literal_seeds,
-        progress=not args.no_progress)
+        maps, seeds, budget_s, literal_seeds=literal_seeds, progress=progress)
     summary = summarize(runs)
     machine = machine_summary()
     write_text_atomic(out / "runs.csv", _csv_text(runs, FIELDS))
     write_text_atomic(out / "summary.csv", _csv_text(summary, list(summary[0])))
-    md = markdown_table(summary, build, args.budget, machine)
+    md = markdown_table(summary, build, budget_s, machine)
     write_text_atomic(out / "summary.md", md)
     plot_distributions(runs, maps, ("IRRT", "RRT"), out / "distributions.png")
     plot_examples(scenarios, examples, ("IRRT", "RRT"), out / "examples.png")  # type: ignore[arg-type]
-    print(md)
-    print(f"wrote {out}/runs.csv, summary.csv, summary.md, distributions.png, examples.png")
-    return 0
-
-
-def register(sub: argparse._SubParsersAction) -> None:
-    """Add ``irrt`` to ``dsbp experiments``."""
-    p = sub.add_parser("irrt", help="IRRT vs RRT on the five road maps (paper's time table)")
-    p.add_argument("--seeds", type=int_in(1, 10_000), default=30,
-                   help="seeds per map and planner (default 30)")
-    p.add_argument("--budget", type=float_in(0.0, 3600.0, low_open=True), default=5.0,
-                   help="seconds per run (default 5)")
-    p.add_argument("--out", default="results/irrt", help="output folder (default results/irrt)")
-    p.add_argument("--maps", nargs="*", default=None, choices=ROAD_MAPS,
-                   help="subset of the road maps (default all five)")
-    p.add_argument("--literal-seeds", type=int_in(0, 10_000), default=5,
-                   help="seeds of the literal-reading IRRT (1 s budget each; default 5)")
-    p.add_argument("--no-progress", action="store_true", help="no progress bar")
-    p.set_defaults(func=main)
+    return md

@@ -8,9 +8,9 @@ the paper's 6 s / 7 s and 10 s / 11 s. Writes ``multi_runs.csv``, ``multi.md`` a
 
 from __future__ import annotations
 
-import argparse
 import csv
 import io
+import os
 from pathlib import Path
 from typing import Any
 
@@ -18,23 +18,12 @@ import numpy as np
 
 from dsbp_env._util.atomic_io import write_text_atomic
 from dsbp_env._util.progress import progress_bar
-from dsbp_env.cli_types import float_in, int_in
 
 SCENARIOS: tuple[str, ...] = ("obstacle_rich", "narrow_passage")
 PAPER = {"obstacle_rich": (6.0, 10.0), "narrow_passage": (7.0, 11.0)}  # maneuver, computation [s]
 FIELDS = ("scenario", "seed", "success", "seconds", "irrt_s", "xobs_s", "vt_s",
           "maneuver_s", "maneuver_top_s", "maneuver_per_vehicle_s", "min_separation_m",
           "vt_over_dp")
-
-
-def register(sub: argparse._SubParsersAction) -> None:
-    """Add ``dsbp experiments multi``."""
-    p = sub.add_parser("multi", help="obstacle_rich and narrow_passage four-panel figures")
-    p.add_argument("--seeds", type=int_in(1, 10_000), default=20, help="seeds per scenario (20)")
-    p.add_argument("--budget", type=float_in(0.0, 3600.0, low_open=True), default=5.0,
-                   help="DSBP budget per run [s] (5)")
-    p.add_argument("--out", default="results/multi", help="output folder")
-    p.set_defaults(func=run)
 
 
 def run_multi(seeds: int = 20, budget_s: float = 5.0, out: Path | None = None,
@@ -48,7 +37,7 @@ def run_multi(seeds: int = 20, budget_s: float = 5.0, out: Path | None = None,
     from planners.separation import min_separation
 
     if seeds < 1 or budget_s <= 0:
-        raise ValueError("need --seeds >= 1 and --budget > 0")
+        raise ValueError(f"need seeds >= 1 and budget_s > 0, got {seeds!r} and {budget_s!r}")
     rows = []
     bar = progress_bar(seeds * len(SCENARIOS), "multi", enabled=progress)
     for name in SCENARIOS:
@@ -99,20 +88,20 @@ def summary_markdown(rows: list[dict[str, Any]]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def run(args: argparse.Namespace) -> int:
-    """Execute ``dsbp experiments multi``."""
-    out = Path(args.out)
-    rows = run_multi(args.seeds, args.budget, out)
+def write_multi_study(out: str | os.PathLike[str], seeds: int = 20, budget_s: float = 5.0,
+                      progress: bool = True) -> str:
+    """Run the study and write ``multi_runs.csv``, ``multi.md`` and the seed-0 four-panel
+    figures into ``out``; returns the markdown."""
+    out = Path(out)
+    rows = run_multi(seeds, budget_s, out, progress=progress)
     buf = io.StringIO()
     w = csv.DictWriter(buf, fieldnames=FIELDS, restval="")
     w.writeheader()
     w.writerows(rows)
     write_text_atomic(out / "multi_runs.csv", buf.getvalue())
     md = ("# DSBP on the paper's two multi-vehicle scenarios\n\n"
-          f"{args.seeds} seeds each, budget {args.budget:g} s. Maneuver time = the last car's "
+          f"{seeds} seeds each, budget {budget_s:g} s. Maneuver time = the last car's "
           "arrival (the lower-priority car, which yields); computation time = total DSBP "
           "wall-clock time.\n\n" + summary_markdown(rows))
     write_text_atomic(out / "multi.md", md)
-    print(md)
-    print(f"wrote {out / 'multi.md'}, {out / 'multi_runs.csv'} and four-panel PNGs in {out}")
-    return 0
+    return md

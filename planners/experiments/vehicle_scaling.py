@@ -8,9 +8,9 @@ Writes ``scaling_runs.csv``, ``scaling.md`` and ``scaling.png`` under ``--out``.
 
 from __future__ import annotations
 
-import argparse
 import csv
 import io
+import os
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -19,25 +19,10 @@ import numpy as np
 
 from dsbp_env._util.atomic_io import write_text_atomic
 from dsbp_env._util.progress import progress_bar
-from dsbp_env.cli_types import float_in, int_in
+from planners.figures.scaling import write_scaling_figure
 
 FIELDS = ("n_vehicles", "seed", "planner", "success", "status", "seconds", "irrt_s", "xobs_s",
           "vt_s", "max_maneuver_s", "failure")
-
-
-def register(sub: argparse._SubParsersAction) -> None:
-    """Add ``dsbp experiments scaling``."""
-    p = sub.add_parser("scaling", help="DSBP time vs number of vehicles (IRRT vs RRT)")
-    p.add_argument("--max-vehicles", type=int_in(1, 64), default=8,
-                   help="largest number of cars (8)")
-    p.add_argument("--seeds", type=int_in(1, 10_000), default=10,
-                   help="scenarios per vehicle count (10)")
-    p.add_argument("--obstacles", type=int_in(0, 1000), default=10,
-                   help="obstacles per scenario (10)")
-    p.add_argument("--budget", type=float_in(0.0, 3600.0, low_open=True), default=5.0,
-                   help="DSBP budget per run [s] (5)")
-    p.add_argument("--out", default="results/scaling", help="output folder")
-    p.set_defaults(func=run)
 
 
 def run_scaling(max_vehicles: int = 8, seeds: int = 10, n_obstacles: int = 10,
@@ -49,7 +34,7 @@ def run_scaling(max_vehicles: int = 8, seeds: int = 10, n_obstacles: int = 10,
     from planners.result import Budget
 
     if max_vehicles < 1 or seeds < 1 or n_obstacles < 0 or budget_s <= 0:
-        raise ValueError("need --max-vehicles >= 1, --seeds >= 1, --obstacles >= 0, --budget > 0")
+        raise ValueError("need max_vehicles >= 1, seeds >= 1, n_obstacles >= 0 and budget_s > 0")
     jobs = [(n, s, p) for n in range(1, max_vehicles + 1) for s in range(seeds) for p in planners]
     bar = progress_bar(len(jobs), "scaling", enabled=progress)
     rows = []
@@ -104,19 +89,18 @@ def write_csv(rows: Sequence[dict[str, Any]], path: Path) -> None:
     write_text_atomic(path, buf.getvalue())
 
 
-def run(args: argparse.Namespace) -> int:
-    """Execute ``dsbp experiments scaling``."""
-    from planners.figures.scaling import write_scaling_figure
-
-    rows = run_scaling(args.max_vehicles, args.seeds, args.obstacles, args.budget)
-    out = Path(args.out)
+def write_scaling_study(out: str | os.PathLike[str], max_vehicles: int = 8, seeds: int = 10,
+                        n_obstacles: int = 10, budget_s: float = 5.0,
+                        progress: bool = True) -> str:
+    """Run the study and write ``scaling_runs.csv``, ``scaling.md`` and ``scaling.png`` into
+    ``out``; returns the markdown."""
+    rows = run_scaling(max_vehicles, seeds, n_obstacles, budget_s, progress=progress)
+    out = Path(out)
     write_csv(rows, out / "scaling_runs.csv")
     md = ("# DSBP computation time vs number of vehicles\n\n"
-          f"Procedural scenarios with {args.obstacles} obstacles, {args.seeds} seeds per count, "
-          f"budget {args.budget:g} s per run.\n\n" + summary_markdown(rows))
+          f"Procedural scenarios with {n_obstacles} obstacles, {seeds} seeds per count, "
+          f"budget {budget_s:g} s per run.\n\n" + summary_markdown(rows))
     write_text_atomic(out / "scaling.md", md)
     write_scaling_figure(rows, out / "scaling.png",
-                         title=f"DSBP on procedural scenarios ({args.seeds} seeds per count)")
-    print(md)
-    print(f"wrote {out / 'scaling_runs.csv'}, {out / 'scaling.md'}, {out / 'scaling.png'}")
-    return 0
+                         title=f"DSBP on procedural scenarios ({seeds} seeds per count)")
+    return md

@@ -94,7 +94,7 @@ def test_permission_error_exits_74(tmp_path: Path, monkeypatch: pytest.MonkeyPat
     def refuse(*args: object, **kwargs: object) -> None:
         raise PermissionError(errno.EACCES, "Permission denied", str(tmp_path / "x.json"))
 
-    monkeypatch.setattr("dsbp_env.scenarios.io.save_scenario", refuse)
+    monkeypatch.setattr("agents.cli.scenarios.save_scenario", refuse)
     code, _, err = _run(capsys, ["scenarios", "generate", "--vehicles", "1", "--obstacles",
                                  "0", "--seed", "0", "--out", str(tmp_path / "x.json")])
     assert code == EXIT_OS_ERROR
@@ -221,3 +221,34 @@ def test_model_path_that_is_a_directory_or_a_fifo(tmp_path: Path,
                                      str(tmp_path / "e")])
         assert code == EXIT_BAD_INPUT
         assert f"model path {path} {kind}" in _one_line(err)
+
+
+def test_the_commands_are_an_explicit_list() -> None:
+    from agents import cli
+
+    sub = next(a for a in build_parser()._actions if a.dest == "command")
+    names = set(sub.choices)
+    assert names == {"demo", "evaluate", "plan", "experiments", "scenarios", "integrators",
+                     "train", "export-npz", "rollout", "learning-curves"}
+    assert all(hasattr(command, "add_parser") for command in cli.COMMANDS)
+
+
+@pytest.mark.parametrize("argv", [["train", "--out", "m", "--timesteps", "10"],
+                                  ["export-npz", "m.zip"]])
+def test_a_missing_extra_names_the_extra_to_install(
+        argv: list[str], monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    monkeypatch.setitem(sys.modules, "torch", None)  # `import torch` raises ImportError
+    code, _, err = _run(capsys, argv)
+    assert code == EXIT_BAD_INPUT
+    assert "install the rl extra (pip install 'dsbp[rl]')" in _one_line(err)
+
+
+def test_a_type_error_is_a_bug_not_bad_input(monkeypatch: pytest.MonkeyPatch) -> None:
+    def broken(*args: object, **kwargs: object) -> None:
+        raise TypeError("a bug")
+
+    monkeypatch.setattr("agents.cli.scenarios.procedural_scenario", broken)
+    with pytest.raises(TypeError, match="a bug"):
+        main(["scenarios", "generate", "--vehicles", "1", "--obstacles", "0", "--seed", "0",
+              "--out", "never.json"])

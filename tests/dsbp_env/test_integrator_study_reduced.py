@@ -9,8 +9,8 @@ from pathlib import Path
 
 import pytest
 
+from agents.cli import integrators as integrator_cli
 from dsbp_env._util.atomic_io import atomic_path
-from dsbp_env.studies import integrator_cli
 from dsbp_env.studies.integrator_report import write_integrator_report
 from dsbp_env.studies.integrator_study import (
     CSV_COLUMNS,
@@ -111,7 +111,7 @@ def test_config_validation() -> None:
 
 def test_cli_quick(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     parser = argparse.ArgumentParser(prog="dsbp")
-    integrator_cli.register(parser.add_subparsers(dest="command"))
+    integrator_cli.add_parser(parser.add_subparsers(dest="command"))
     args = parser.parse_args(
         ["integrators", "--out", str(tmp_path / "res"), "--quick", "--horizon", "2"]
     )

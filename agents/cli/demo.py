@@ -1,24 +1,21 @@
-"""``dsbp`` subcommands contributed by ``agents``: ``demo`` (the main job) and ``evaluate``."""
+"""``dsbp demo``: the main job (DSBP on narrow_passage, the expert in the env, a metrics table)."""
 
 from __future__ import annotations
 
 import argparse
 
-from dsbp_env.cli_types import int_in, seed_arg
+from agents.cli.evaluate import note_worker_cap
+from agents.cli.types import int_in, seed_arg
+from agents.demo import run_demo
 
 
-def _run_demo(args: argparse.Namespace) -> int:
-    from agents.demo import run_demo
-    from agents.evaluation.command import note_worker_cap
-
+def _run(args: argparse.Namespace) -> int:
     note_worker_cap("dsbp demo", args.workers)
     return run_demo(args.out, seed=args.seed, episodes=args.episodes, workers=args.workers)
 
 
-def register(sub: argparse._SubParsersAction) -> None:
-    """Add ``dsbp demo`` and ``dsbp evaluate``."""
-    from agents.evaluation.command import add_parser
-
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    """Add ``dsbp demo``."""
     demo = sub.add_parser(
         "demo", help="the main job: DSBP on narrow_passage, the expert in the env (writes "
         "results/)", description="Plan DSBP on narrow_passage (four-panel figure), drive the "
@@ -31,5 +28,4 @@ def register(sub: argparse._SubParsersAction) -> None:
                       help="episodes per policy in the metrics table (default 5)")
     demo.add_argument("--workers", type=int_in(1, 4096), default=1,
                       help="worker processes (default 1; at most the number of CPUs)")
-    demo.set_defaults(func=_run_demo)
-    add_parser(sub)
+    demo.set_defaults(func=_run)

@@ -9,7 +9,7 @@ from pathlib import Path
 import imageio.v3 as iio
 import pytest
 
-from dsbp_env.scenarios import cli
+from agents.cli import scenarios as cli
 from dsbp_env.scenarios.builtin import BUILTIN_SCENARIOS
 from dsbp_env.scenarios.io import load_scenario
 from dsbp_env.scenarios.procedural import procedural_scenario
@@ -18,7 +18,7 @@ from dsbp_env.scenarios.procedural import procedural_scenario
 def run(argv: list[str]) -> int:
     parser = argparse.ArgumentParser(prog="dsbp")
     sub = parser.add_subparsers(dest="command")
-    cli.register(sub)
+    cli.add_parser(sub)
     args = parser.parse_args(argv)
     return int(args.func(args))
 

@@ -9,11 +9,17 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from agents.cli.types import float_in, seed_arg
 from dsbp_env._util.atomic_io import write_text_atomic
-from dsbp_env.cli_types import float_in, seed_arg
+from dsbp_env.scenarios.io import load_scenario
+from planners.dsbp import MODES, PATH_PLANNERS, DSBPPlanner
+from planners.figures.four_panel import write_four_panel
+from planners.result import Budget
+from planners.separation import min_separation
+from planners.vt import GOAL_POLICIES
 
 
-def register(sub: argparse._SubParsersAction) -> None:
+def add_parser(sub: argparse._SubParsersAction) -> None:
     """Add ``dsbp plan``."""
     p = sub.add_parser("plan", help="plan every car of a scenario with DSBP (IRRT + VT)",
                        description="Plan every car of a scenario with DSBP. With --json, print "
@@ -25,10 +31,10 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="output folder for the figure (and plan.json); default results/plan")
     p.add_argument("--budget", type=float_in(0.0, 3600.0, low_open=True), default=5.0,
                    help="total planning budget [s], in (0, 3600] (default 5)")
-    p.add_argument("--planner", choices=("irrt", "rrt"), default="irrt", help="path planner")
-    p.add_argument("--mode", choices=("paper", "alternatives"), default="paper",
+    p.add_argument("--planner", choices=PATH_PLANNERS, default="irrt", help="path planner")
+    p.add_argument("--mode", choices=MODES, default="paper",
                    help="DSBP mode: the paper's, or step-aside alternatives (default paper)")
-    p.add_argument("--goal-policy", choices=("leave", "park"), default="leave",
+    p.add_argument("--goal-policy", choices=GOAL_POLICIES, default="leave",
                    help="a car at its goal leaves the world or parks there (default leave)")
     p.add_argument("--dt", type=float_in(1e-3, 10.0), default=0.1,
                    help="trajectory sample period [s], in [0.001, 10] (default 0.1)")
@@ -37,8 +43,6 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def plan_to_dict(result: Any, seed: int, dt: float) -> dict[str, Any]:
     """The JSON document of a DSBP result (trajectory rows ``[t, x, y, theta, v]``)."""
-    from planners.separation import min_separation
-
     trajs = [tr for tr in result.trajectories if tr is not None]
     sep = min_separation(trajs) if len(trajs) >= 2 else math.inf
     vehicles = []
@@ -68,11 +72,7 @@ def plan_to_dict(result: Any, seed: int, dt: float) -> dict[str, Any]:
 
 def run(args: argparse.Namespace) -> int:
     """Execute ``dsbp plan``."""
-    import dsbp_env
-    from planners.dsbp import DSBPPlanner
-    from planners.result import Budget
-
-    scenario = dsbp_env.load_scenario(args.scenario)
+    scenario = load_scenario(args.scenario)
     result = DSBPPlanner.for_scenario(
         scenario, seed=args.seed, path_planner=args.planner, mode=args.mode,
         goal_policy=args.goal_policy).solve(
@@ -85,8 +85,6 @@ def run(args: argparse.Namespace) -> int:
             write_text_atomic(out / "plan.json", text)
         print(text)
     else:
-        from planners.figures.four_panel import write_four_panel
-
         folder = out if out is not None else Path("results") / "plan"
         fig_path = write_four_panel(scenario, result,
                                     folder / f"plan_{scenario.name}_seed{args.seed}.png")

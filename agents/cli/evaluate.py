@@ -8,7 +8,13 @@ import shlex
 import sys
 from typing import Any
 
-from dsbp_env.cli_types import int_in, seed_arg
+from agents.cli.exits import EXIT_FAILED, EXIT_INTERRUPTED
+from agents.cli.types import int_in, seed_arg
+from agents.evaluation.evaluate import evaluate
+from agents.evaluation.report import markdown_table
+from agents.evaluation.runner import EvaluationError, available_cpus
+from dsbp_env._util.extras import require
+from dsbp_env.envs.config import EnvConfig
 
 MAX_EPISODES = 10**9
 MAX_WORKERS = 4096
@@ -72,12 +78,6 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
 
 def run(args: argparse.Namespace) -> int:
     """Execute ``dsbp evaluate`` (exit 0; bad input raises a ValueError -> exit 2)."""
-    from gymnasium.error import DependencyNotInstalled
-
-    from agents.evaluation.evaluate import evaluate
-    from agents.evaluation.report import markdown_table
-    from agents.evaluation.runner import EvaluationError
-
     env = parse_env_options(args.env)
     if args.max_steps is not None:
         env["max_steps"] = args.max_steps
@@ -90,16 +90,13 @@ def run(args: argparse.Namespace) -> int:
                           seed=args.seed, workers=args.workers, video=args.video,
                           figures=not args.no_figures, progress=not args.no_progress,
                           resume=args.resume, env=env, command=command.strip(), backend=backend)
-    except DependencyNotInstalled as exc:
-        print(f"dsbp evaluate: error: {exc}", file=sys.stderr)
-        return 2
     except EvaluationError as exc:
         print(f"dsbp evaluate: {exc}", file=sys.stderr)
-        return 1
+        return EXIT_FAILED
     except KeyboardInterrupt:
         print(f"dsbp evaluate: interrupted; the finished episodes are in {args.out}/"
               "episodes.jsonl (rerun with --resume to complete them)", file=sys.stderr)
-        return 130
+        return EXIT_INTERRUPTED
     if args.json:
         print(json.dumps(report.document, allow_nan=False))
     else:
@@ -118,15 +115,12 @@ def _backend(args: argparse.Namespace) -> Any:
     if args.workers != 1:
         raise ValueError("--workers is for --backend local; --backend ray uses every CPU of the "
                          "Ray cluster")
-    from agents.evaluation.ray_backend import RayBackend
-
-    return RayBackend(address=args.address)
+    ray_backend = require("agents.evaluation.ray_backend", "ray", what="--backend ray")
+    return ray_backend.RayBackend(address=args.address)
 
 
 def note_worker_cap(command: str, workers: int, backend: str = "local") -> None:
     """Say on stderr when the local backend will run fewer ``workers`` (one per CPU)."""
-    from agents.evaluation.runner import available_cpus
-
     cpus = available_cpus()
     if backend == "local" and workers > cpus:
         print(f"{command}: note: --workers {workers} capped at {cpus}, the number of CPUs",
@@ -139,8 +133,6 @@ def parse_env_options(items: list[str]) -> dict[str, Any]:
     Unknown keys are rejected by ``EnvConfig`` (ValueError naming the key) when the envs are
     built; a malformed item raises a ValueError here.
     """
-    from dsbp_env.envs.config import EnvConfig
-
     known = set(EnvConfig().to_dict())
     out: dict[str, Any] = {}
     for item in items:
@@ -157,7 +149,3 @@ def parse_env_options(items: list[str]) -> dict[str, Any]:
             out[key] = text
     return out
 
-
-def register(sub: argparse._SubParsersAction) -> None:
-    """Add ``dsbp evaluate`` (the ``register(subparsers)`` convention of the CLI modules)."""
-    add_parser(sub)

@@ -15,7 +15,12 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from dsbp_env.cli_types import float_in, int_in, seed_arg
+from agents.cli.types import float_in, int_in, seed_arg
+from dsbp_env.render.image import montage, scenario_picture, write_png
+from dsbp_env.scenarios.builtin import BUILTIN_SCENARIOS
+from dsbp_env.scenarios.io import builtin_scenario, load_scenario, save_scenario
+from dsbp_env.scenarios.procedural import procedural_scenario
+from dsbp_env.scenarios.reachability import disc_reachable
 from dsbp_env.scenarios.scenario import Scenario
 
 
@@ -31,9 +36,6 @@ def _summary(s: Scenario) -> dict[str, Any]:
 
 
 def _cmd_list(args: argparse.Namespace) -> int:
-    from dsbp_env.scenarios.builtin import BUILTIN_SCENARIOS
-    from dsbp_env.scenarios.io import builtin_scenario
-
     rows = [_summary(builtin_scenario(n)) for n in BUILTIN_SCENARIOS]
     if args.json:
         print(json.dumps(rows, indent=2))
@@ -46,8 +48,6 @@ def _cmd_list(args: argparse.Namespace) -> int:
 
 
 def _cmd_show(args: argparse.Namespace) -> int:
-    from dsbp_env.scenarios.io import load_scenario
-
     s = load_scenario(args.scenario)
     info = _summary(s)
     print(f"{s.name}: {info['cars']} car(s), {info['obstacles']} obstacle(s), bounds "
@@ -58,8 +58,6 @@ def _cmd_show(args: argparse.Namespace) -> int:
         print(f"  car_{k}: start {list(v.start)} goal {list(v.goal)} r={v.goal_radius} m "
               f"speed={v.speed} m/s priority={v.priority}")
     if args.out:
-        from dsbp_env.render.image import scenario_picture, write_png
-
         out = write_png(scenario_picture(s, args.size, args.size, routes=not args.no_routes),
                         args.out)
         print(f"wrote {out}")
@@ -67,10 +65,6 @@ def _cmd_show(args: argparse.Namespace) -> int:
 
 
 def _cmd_gallery(args: argparse.Namespace) -> int:
-    from dsbp_env.render.image import montage, scenario_picture, write_png
-    from dsbp_env.scenarios.builtin import BUILTIN_SCENARIOS
-    from dsbp_env.scenarios.io import builtin_scenario
-
     out_dir = Path(args.out)
     out_dir.mkdir(parents=True, exist_ok=True)
     tiles = []
@@ -83,14 +77,11 @@ def _cmd_gallery(args: argparse.Namespace) -> int:
 
 
 def _cmd_validate(args: argparse.Namespace) -> int:
-    from dsbp_env.scenarios.io import load_scenario
-    from dsbp_env.scenarios.reachability import disc_reachable
-
     failed = 0
     for source in args.files:
         try:
             s = load_scenario(source)
-        except (TypeError, ValueError, FileNotFoundError) as exc:
+        except (ValueError, FileNotFoundError) as exc:
             print(f"FAIL {source}: {exc}", file=sys.stderr)
             failed += 1
             continue
@@ -105,15 +96,12 @@ def _cmd_validate(args: argparse.Namespace) -> int:
 
 
 def _cmd_generate(args: argparse.Namespace) -> int:
-    from dsbp_env.scenarios.io import save_scenario
-    from dsbp_env.scenarios.procedural import procedural_scenario
-
     s = procedural_scenario(args.vehicles, args.obstacles, args.seed, size=args.map_size)
     print(f"wrote {save_scenario(s, args.out)} ({s.name})")
     return 0
 
 
-def register(sub: argparse._SubParsersAction) -> None:
+def add_parser(sub: argparse._SubParsersAction) -> None:
     """Add ``dsbp scenarios`` and its subcommands."""
     parser = sub.add_parser("scenarios", help="list, show, validate and generate scenarios")
     cmds = parser.add_subparsers(dest="scenarios_command", metavar="ACTION")

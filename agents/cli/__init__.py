@@ -1,12 +1,16 @@
-"""The ``dsbp`` console script: one entry point, subcommands contributed by each package.
+"""The ``dsbp`` console script: one entry point and an explicit list of commands.
 
-Each package exposes ``register(subparsers)`` in its ``cli`` module; a subcommand sets
-``func`` on its parser, which receives the parsed namespace and returns an exit code.
-Imports stay inside the commands, so ``dsbp --help`` is fast.
+Every command is a module of this package with ``add_parser(subparsers)``; its parser sets
+``func``, which receives the parsed namespace and returns an exit code. ``COMMANDS`` lists
+them in ``dsbp --help`` order. This package is the top of the import chain (``dsbp_env`` <-
+``planners`` <- ``agents`` <- ``agents.cli``) and the only code that knows flags and exit
+codes. Commands that need an optional extra (torch for ``train``) import it when they run
+and otherwise say which extra to install.
 
 Errors are mapped to exit codes here, once for every command (``EXIT_CODES``), with one line
 on stderr: the library raises domain errors (``ValueError`` subclasses for bad input,
-``OSError`` from the file system) and never exits itself.
+``OSError`` from the file system, Gymnasium's ``DependencyNotInstalled`` for a missing extra)
+and never exits itself.
 """
 
 from __future__ import annotations
@@ -17,24 +21,31 @@ import sys
 from collections.abc import Sequence
 from typing import NoReturn
 
-from dsbp_env.cli import register_modules
-from dsbp_env.cli_types import one_line
+from gymnasium.error import DependencyNotInstalled
 
-# Order of the packages whose ``cli.register`` contributes subcommands.
-_CLI_MODULES = ("dsbp_env.cli", "planners.cli", "agents.commands", "agents.commands_rl")
+from agents.cli import (
+    demo,
+    evaluate,
+    experiments,
+    integrators,
+    learning_curves,
+    plan,
+    rollout,
+    scenarios,
+    train,
+)
+from agents.cli.exits import (  # noqa: F401 (the exit codes are public here)
+    EXIT_BAD_INPUT,
+    EXIT_CODES,
+    EXIT_FAILED,
+    EXIT_INTERRUPTED,
+    EXIT_OS_ERROR,
+)
+from dsbp_env.errors import one_line
 
-EXIT_FAILED = 1  # the command ran but its result is a failure (no plan, a failed episode)
-EXIT_BAD_INPUT = 2  # bad arguments or input files (the message names the thing)
-EXIT_OS_ERROR = 74  # the OS could not read or write a file (EX_IOERR of sysexits.h)
-EXIT_INTERRUPTED = 130  # Ctrl-C (128 + SIGINT)
-EXIT_CODES = """exit codes:
-  0    success
-  1    the command ran but failed (no plan found, an episode failed, an invalid scenario file)
-  2    bad input: an argument, option value or input file (the one-line message names it)
-  74   an operating-system error reading or writing a file (permission denied, disk full,
-       file size limit, name too long, not a directory, ...)
-  130  interrupted (Ctrl-C)"""
-
+# Every command, in ``dsbp --help`` order (``train`` also adds ``export-npz``).
+COMMANDS = (demo, evaluate, plan, experiments, scenarios, integrators, train, rollout,
+            learning_curves)
 
 class OneLineParser(argparse.ArgumentParser):
     """An ArgumentParser whose usage errors are one line (and exit 2)."""
@@ -54,7 +65,8 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     sub.required = True
-    register_modules(sub, _CLI_MODULES)
+    for command in COMMANDS:
+        command.add_parser(sub)
     return parser
 
 
@@ -107,7 +119,7 @@ def run_command(args: argparse.Namespace) -> int:
         return int(args.func(args) or 0)
     except KeyboardInterrupt:
         return _fail(name, "interrupted", EXIT_INTERRUPTED)
-    except (ValueError, TypeError, FileNotFoundError) as exc:
+    except (ValueError, FileNotFoundError, DependencyNotInstalled) as exc:
         return _fail(name, f"error: {exc}", EXIT_BAD_INPUT)
     except BrokenPipeError:
         _quiet_stdout()
@@ -127,6 +139,3 @@ def main(argv: Sequence[str] | None = None) -> int:
         return _fail(name_from_argv(argv), "interrupted", EXIT_INTERRUPTED)
     return run_command(args)
 
-
-if __name__ == "__main__":
-    sys.exit(main())

@@ -4,13 +4,12 @@ from __future__ import annotations
 
 import argparse
 
-from dsbp_env.cli_types import float_in, int_in
+from agents.cli.types import float_in, int_in
+from dsbp_env.studies.integrator_report import write_integrator_report
+from dsbp_env.studies.integrator_study import IntegratorStudyConfig, run_integrator_study
 
 
 def _run(args: argparse.Namespace) -> int:
-    from dsbp_env.studies.integrator_report import write_integrator_report
-    from dsbp_env.studies.integrator_study import IntegratorStudyConfig, run_integrator_study
-
     overrides: dict[str, object] = {}
     if args.horizon is not None:
         overrides["horizon"] = args.horizon
@@ -29,7 +28,7 @@ def _run(args: argparse.Namespace) -> int:
     return 0
 
 
-def register(sub: argparse._SubParsersAction) -> None:
+def add_parser(sub: argparse._SubParsersAction) -> None:
     """Add ``dsbp integrators --out DIR [--horizon S] [--repeats N] [--quick]``."""
     p = sub.add_parser(
         "integrators",

@@ -1,5 +1,7 @@
 """``dsbp train`` (PPO / SAC / behaviour cloning on procedural scenarios) and ``dsbp export-npz``
-(a model's actor as plain arrays); both need the extra ``rl``."""
+(a model's actor as plain arrays); both need the extra ``rl`` (torch and stable-baselines3,
+imported when the command runs). The command chooses between ``agents.rl.train`` (PPO, SAC)
+and ``agents.rl.bc`` (behaviour cloning)."""
 
 from __future__ import annotations
 
@@ -8,7 +10,10 @@ import json
 from pathlib import Path
 from typing import Any
 
-from dsbp_env.cli_types import MAX_SEED, float_in, int_in, short
+from agents.cli.types import MAX_SEED, float_in, int_in
+from agents.rl.config import ALGOS, BC_TARGETS, DEFAULT_TRAIN_ENV, TEACHERS, TrainConfig
+from dsbp_env._util.extras import require
+from dsbp_env.errors import short
 
 _OVERRIDE_KEYS: tuple[str, ...] = (
     "algo", "timesteps", "seed", "n_cars", "n_obstacles", "n_envs", "teacher", "bc_into",
@@ -55,14 +60,12 @@ def read_config_file(path: str) -> dict[str, Any]:
 
 def train_values(args: argparse.Namespace) -> dict[str, Any]:
     """The TrainConfig keys of the command line (on top of ``--config``)."""
-    from agents.rl.config import TrainConfig
-
     values = read_config_file(args.config) if args.config is not None else {}
     values.update({k: getattr(args, k) for k in _OVERRIDE_KEYS if getattr(args, k) is not None})
     if args.net_arch is not None:
         values["net_arch"] = parse_net_arch(args.net_arch)
     if args.env is not None:
-        values["env"] = {**values.get("env", TrainConfig().env),
+        values["env"] = {**values.get("env", DEFAULT_TRAIN_ENV),
                          **parse_json_object(args.env, "--env")}
     if values.get("algo") == "bc" and args.timesteps is not None:
         raise ValueError("--timesteps has no meaning for --algo bc (use --demo-episodes)")
@@ -92,29 +95,23 @@ def _print_result(result: Any) -> None:
 
 
 def _run_train(args: argparse.Namespace) -> int:
-    try:
-        import torch
-    except ImportError as exc:  # the rl extra is missing
-        raise ValueError("dsbp train needs the rl extra: pip install 'dsbp[rl]'") from exc
-    from agents.rl.config import TrainConfig
-    from agents.rl.train import train
-
     config = TrainConfig.from_dict(train_values(args))
+    torch = require("torch", "rl", what="dsbp train")
     torch.set_num_threads(args.threads)
-    result = train(config, args.out, progress_bar=not args.no_progress,
-                   tensorboard=args.tensorboard)
+    if config.algo == "bc":
+        bc = require("agents.rl.bc", "rl", what="dsbp train")
+        result = bc.train_bc(config, args.out, progress_bar=not args.no_progress)
+    else:
+        rl_train = require("agents.rl.train", "rl", what="dsbp train")
+        result = rl_train.train(config, args.out, progress_bar=not args.no_progress,
+                                tensorboard=args.tensorboard)
     _print_result(result)
     return 0
 
 
 def _run_export_npz(args: argparse.Namespace) -> int:
-    try:
-        import torch
-    except ImportError as exc:  # the rl extra is missing
-        raise ValueError("dsbp export-npz needs the rl extra: pip install 'dsbp[rl]'") from exc
-    from agents.rl.export_npz import export_npz
-
-    torch.set_num_threads(1)
+    require("torch", "rl", what="dsbp export-npz").set_num_threads(1)
+    export_npz = require("agents.rl.export_npz", "rl", what="dsbp export-npz").export_npz
     if args.out is not None and len(args.models) != 1:
         raise ValueError("--out names one file: give one MODEL.zip with it")
     for model in args.models:
@@ -136,7 +133,7 @@ def _add_export_parser(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=_run_export_npz)
 
 
-def register(sub: argparse._SubParsersAction) -> None:
+def add_parser(sub: argparse._SubParsersAction) -> None:
     """Add ``dsbp train`` and ``dsbp export-npz``."""
     _add_export_parser(sub)
     p = sub.add_parser(
@@ -146,7 +143,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                     "Writes OUT.zip, OUT.json (config + figures), OUT.monitor.csv, OUT.png and "
                     "OUT_checkpoints/.",
     )
-    p.add_argument("--algo", choices=("ppo", "sac", "bc"), default=None,
+    p.add_argument("--algo", choices=ALGOS, default=None,
                    help="ppo (default), sac, or bc (behaviour cloning from --teacher)")
     p.add_argument("--timesteps", type=int_in(1, 10**10), default=None,
                    help="training samples, one per car per step (default 200000)")
@@ -169,9 +166,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--tensorboard", default=None, help="TensorBoard log folder (optional)")
     p.add_argument("--init-bc", dest="init_bc", default=None,
                    help="initialise the PPO policy from this BC model zip")
-    p.add_argument("--teacher", choices=("dsbp", "naive"), default=None,
+    p.add_argument("--teacher", choices=TEACHERS, default=None,
                    help="teacher of --algo bc (dsbp: the DSBP expert)")
-    p.add_argument("--bc-into", dest="bc_into", choices=("ppo", "sac"), default=None,
+    p.add_argument("--bc-into", dest="bc_into", choices=BC_TARGETS, default=None,
                    help="network fitted by BC: PPO's actor-critic (default) or SAC's actor")
     p.add_argument("--demo-episodes", dest="demo_episodes", type=int_in(1, 10**6), default=None,
                    help="teacher episodes for BC (50)")

@@ -1,0 +1,84 @@
+"""``dsbp experiments STUDY``: the paper's planner experiments (CSV, markdown, PNG)."""
+
+from __future__ import annotations
+
+import argparse
+
+from agents.cli.types import float_in, int_in
+from planners.experiments import benchmark_set
+from planners.experiments.irrt_study import ROAD_MAPS, write_irrt_study
+from planners.experiments.multi_vehicle import write_multi_study
+from planners.experiments.vehicle_scaling import write_scaling_study
+
+
+def _run_irrt(args: argparse.Namespace) -> int:
+    md = write_irrt_study(args.out, args.maps or ROAD_MAPS, args.seeds, args.budget,
+                          literal_seeds=args.literal_seeds, progress=not args.no_progress)
+    print(md)
+    print(f"wrote {args.out}/runs.csv, summary.csv, summary.md, distributions.png, "
+          "examples.png")
+    return 0
+
+
+def _run_multi(args: argparse.Namespace) -> int:
+    print(write_multi_study(args.out, args.seeds, args.budget))
+    print(f"wrote {args.out}/multi.md, multi_runs.csv and four-panel PNGs in {args.out}")
+    return 0
+
+
+def _run_scaling(args: argparse.Namespace) -> int:
+    print(write_scaling_study(args.out, args.max_vehicles, args.seeds, args.obstacles,
+                              args.budget))
+    print(f"wrote {args.out}/scaling_runs.csv, scaling.md and scaling.png")
+    return 0
+
+
+def _add_irrt(studies: argparse._SubParsersAction) -> None:
+    p = studies.add_parser("irrt", help="IRRT vs RRT on the five road maps (paper's time table)")
+    p.add_argument("--seeds", type=int_in(1, 10_000), default=30,
+                   help="seeds per map and planner (default 30)")
+    p.add_argument("--budget", type=float_in(0.0, 3600.0, low_open=True), default=5.0,
+                   help="seconds per run (default 5)")
+    p.add_argument("--out", default="results/irrt", help="output folder (default results/irrt)")
+    p.add_argument("--maps", nargs="*", default=None, choices=ROAD_MAPS,
+                   help="subset of the road maps (default all five)")
+    p.add_argument("--literal-seeds", type=int_in(0, 10_000), default=5,
+                   help="seeds of the literal-reading IRRT (1 s budget each; default 5)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(func=_run_irrt)
+
+
+def _add_scaling(studies: argparse._SubParsersAction) -> None:
+    p = studies.add_parser("scaling", help="DSBP time vs number of vehicles (IRRT vs RRT)")
+    p.add_argument("--max-vehicles", type=int_in(1, 64), default=8,
+                   help="largest number of cars (8)")
+    p.add_argument("--seeds", type=int_in(1, 10_000), default=10,
+                   help="scenarios per vehicle count (10)")
+    p.add_argument("--obstacles", type=int_in(0, 1000), default=10,
+                   help="obstacles per scenario (10)")
+    p.add_argument("--budget", type=float_in(0.0, 3600.0, low_open=True), default=5.0,
+                   help="DSBP budget per run [s] (5)")
+    p.add_argument("--out", default="results/scaling", help="output folder")
+    p.set_defaults(func=_run_scaling)
+
+
+def _add_multi(studies: argparse._SubParsersAction) -> None:
+    p = studies.add_parser("multi", help="obstacle_rich and narrow_passage four-panel figures")
+    p.add_argument("--seeds", type=int_in(1, 10_000), default=20, help="seeds per scenario (20)")
+    p.add_argument("--budget", type=float_in(0.0, 3600.0, low_open=True), default=5.0,
+                   help="DSBP budget per run [s] (5)")
+    p.add_argument("--out", default="results/multi", help="output folder")
+    p.set_defaults(func=_run_multi)
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    """Add ``dsbp experiments irrt|scaling|multi|benchmark``."""
+    experiments = sub.add_parser(
+        "experiments", help="reproduce the paper's planner experiments (CSV, markdown, PNG)"
+    )
+    studies = experiments.add_subparsers(dest="study", metavar="STUDY")
+    studies.required = True
+    _add_irrt(studies)
+    _add_scaling(studies)
+    _add_multi(studies)
+    benchmark_set.register(studies)  # its parser moves here once the benchmark work settles

@@ -3,8 +3,7 @@
 from __future__ import annotations
 
 import os
-import time
-from collections.abc import Generator
+from collections.abc import Generator, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -12,8 +11,46 @@ import numpy as np
 
 from agents.evaluation.metrics import EpisodeMetrics, EpisodeRecorder
 from agents.policies.protocol import Policy, policy_overlays
+from dsbp_env.episode import EpisodeHook, EpisodeStats
+from dsbp_env.episode import episode_frames as env_episode_frames
+from dsbp_env.episode import run_episode as dsbp_run_episode
+from dsbp_env.render.video import write_video
 
 Frames = Generator[np.ndarray, None, EpisodeMetrics]
+
+
+class MetricsHook(EpisodeHook):
+    """Feeds an :class:`EpisodeRecorder` from the episode loop (``dsbp_env.episode``)."""
+
+    def __init__(self) -> None:
+        self.recorder = EpisodeRecorder()
+
+    def on_reset(self, env: Any, observations: Mapping[str, Any],
+                 infos: Mapping[str, Any]) -> None:
+        """Remember the cars and their start poses."""
+        self.recorder.start(env)
+
+    def on_step(self, env: Any, actions: Mapping[str, Any], rewards: Mapping[str, float],
+                terminations: Mapping[str, bool], truncations: Mapping[str, bool],
+                infos: Mapping[str, Any]) -> None:
+        """Account for one step."""
+        self.recorder.record_step(env, dict(rewards), dict(terminations), dict(truncations),
+                                  dict(infos))
+
+    def metrics(self, env: Any, policy: Policy, stats: EpisodeStats, *, group: str,
+                scenario_index: int, episode: int, label: str | None) -> EpisodeMetrics:
+        """The episode's metrics, with the loop's timing and the policy's episode info."""
+        rec = self.recorder
+        rec.reset_seconds, rec.act_seconds = stats.reset_seconds, stats.act_seconds
+        rec.decisions = stats.decisions
+        extra_fn = getattr(policy, "episode_info", None)
+        extra_stats = getattr(policy, "stats", None)  # e.g. the expert's replans
+        extra = dict(extra_fn()) if callable(extra_fn) else dict(extra_stats) if isinstance(
+            extra_stats, dict) else {}
+        name = label or str(getattr(policy, "name", type(policy).__name__))
+        return rec.finish(env, group=group, scenario_index=scenario_index, policy=name,
+                          episode=episode, seed=stats.seed if stats.seed is not None else 0,
+                          wall_s=stats.wall_seconds, extra=_jsonable(extra))
 
 
 def episode_frames(env: Any, policy: Policy, seed: int, *, render: bool, group: str = "",
@@ -27,35 +64,17 @@ def episode_frames(env: Any, policy: Policy, seed: int, *, render: bool, group: 
     seed)`` is called right after the env reset with the same seed, so an episode is a pure
     function of (scenario, env config, policy, seed). ``label`` names the policy in the metrics
     (default: ``policy.name``). The policy's ``episode_info()`` (or its ``stats`` dict) after
-    the episode goes to ``EpisodeMetrics.extra`` (JSON scalars only).
+    the episode goes to ``EpisodeMetrics.extra`` (JSON scalars only). The loop is
+    :func:`dsbp_env.episode.iter_episode` with a :class:`MetricsHook`.
     """
-    t_episode = time.perf_counter()
-    recorder = EpisodeRecorder()
-    observations, _infos = env.reset(seed=seed)
-    t0 = time.perf_counter()
-    policy.reset(env, seed=seed)
-    recorder.reset_seconds = time.perf_counter() - t0
-    recorder.start(env)
+    hook = MetricsHook()
     if render:
-        yield _frame(env, policy)
-    limit = int(env.config.max_steps) + 1  # the env truncates at max_steps; this is a guard
-    while env.agents and recorder.steps < limit:
-        t0 = time.perf_counter()
-        actions = policy.act(observations, env)
-        recorder.act_seconds += time.perf_counter() - t0
-        recorder.decisions += 1
-        observations, rewards, terminations, truncations, infos = env.step(actions)
-        recorder.record_step(env, rewards, terminations, truncations, infos)
-        if render:
-            yield _frame(env, policy)
-    extra_fn = getattr(policy, "episode_info", None)
-    stats = getattr(policy, "stats", None)  # e.g. the expert's replans and planning time
-    extra = dict(extra_fn()) if callable(extra_fn) else dict(stats) if isinstance(
-        stats, dict) else {}
-    return recorder.finish(env, group=group, scenario_index=scenario_index,
-                           policy=label or str(getattr(policy, "name", type(policy).__name__)),
-                           episode=episode, seed=seed, wall_s=time.perf_counter() - t_episode,
-                           extra=_jsonable(extra))
+        stats = yield from env_episode_frames(env, policy, seed, hooks=[hook],
+                                              draw=lambda e: _draw_overlays(e, policy))
+    else:
+        stats = dsbp_run_episode(env, policy, seed, hooks=[hook])
+    return hook.metrics(env, policy, stats, group=group, scenario_index=scenario_index,
+                        episode=episode, label=label)
 
 
 def run_episode(env: Any, policy: Policy, seed: int, **kwargs: Any) -> EpisodeMetrics:
@@ -74,8 +93,6 @@ def run_episode_video(env: Any, policy: Policy, seed: int, path: str | os.PathLi
 
     ``env`` must have ``render_mode="rgb_array"``. The metrics equal ``run_episode``'s.
     """
-    from dsbp_env.render.video import write_video
-
     if getattr(env, "render_mode", None) != "rgb_array":
         raise ValueError("run_episode_video needs an env made with render_mode='rgb_array'")
     holder: dict[str, EpisodeMetrics] = {}
@@ -87,14 +104,10 @@ def run_episode_video(env: Any, policy: Policy, seed: int, path: str | os.PathLi
     return holder["metrics"]
 
 
-def _frame(env: Any, policy: Policy) -> np.ndarray:
+def _draw_overlays(env: Any, policy: Policy) -> None:
     overlays = policy_overlays(policy)
     if overlays:
         env.set_overlays(overlays)
-    frame = env.render()
-    if frame is None:
-        raise ValueError("env.render() returned None; make the env with render_mode='rgb_array'")
-    return np.asarray(frame)
 
 
 def _jsonable(d: dict[str, Any]) -> dict[str, Any]:

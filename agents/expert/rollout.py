@@ -7,7 +7,6 @@ every car reached its goal and none collided (a truncated car is not a success).
 
 from __future__ import annotations
 
-import time
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
@@ -17,6 +16,8 @@ import numpy as np
 from agents.policies.protocol import Policy
 from dsbp_env.envs.parallel import DSBPParallelEnv, parallel_env
 from dsbp_env.envs.scenario_source import ScenarioLike
+from dsbp_env.episode import EpisodeHook
+from dsbp_env.episode import run_episode as run_env_episode
 
 COLLISION_KINDS: tuple[str, ...] = ("obstacle", "vehicle", "boundary")
 
@@ -55,36 +56,35 @@ def run_episode(env: DSBPParallelEnv, policy: Policy, seed: int | None = None,
 
     ``disturb(env, step)``, if given, runs before every decision (e.g. to push a car).
     """
-    observations, _ = env.reset(seed=seed)
-    t0 = time.perf_counter()
-    policy.reset(env, seed)
-    seconds = time.perf_counter() - t0
-    decisions = steps = 0
+    hooks = [_Disturb(disturb)] if disturb is not None else []
+    stats = run_env_episode(env, policy, seed, hooks=hooks,
+                            max_steps=env.config.max_steps if max_steps is None else max_steps)
     world = env.world
     assert world is not None
-    limit = env.config.max_steps if max_steps is None else max_steps
-    truncated = 0
-    while env.agents and steps < limit:
-        if disturb is not None:
-            disturb(env, steps)
-        t0 = time.perf_counter()
-        actions = policy.act(observations, env)
-        seconds += time.perf_counter() - t0
-        decisions += 1
-        observations, _, _, truncations, _ = env.step(actions)
-        steps += 1
-        truncated += sum(bool(v) for v in truncations.values())
-    truncated += len(env.agents)  # cut short by max_steps here
     kinds = [COLLISION_KINDS[k - 1] for k in world.collision.tolist() if k > 0]
     collisions = {k: kinds.count(k) for k in COLLISION_KINDS}
     at_goal = int(world.finished.sum())
+    truncated = world.n - at_goal - len(kinds)  # truncated by the env or by max_steps here
     makespan = float(np.nanmax(world.event_time)) if at_goal == world.n else float("nan")
     info: dict[str, Any] = {}
-    stats = getattr(policy, "stats", None)
-    if isinstance(stats, Mapping):
-        info = {k: stats[k] for k in ("replans", "plan_seconds", "plan_attempts") if k in stats}
+    policy_stats = getattr(policy, "stats", None)
+    if isinstance(policy_stats, Mapping):
+        info = {k: policy_stats[k] for k in ("replans", "plan_seconds", "plan_attempts")
+                if k in policy_stats}
     return EpisodeOutcome(seed, world.scenario.name, world.n, at_goal, collisions, truncated,
-                          makespan, steps, decisions, seconds, info)
+                          makespan, stats.steps, stats.decisions,
+                          stats.reset_seconds + stats.act_seconds, info)
+
+
+class _Disturb(EpisodeHook):
+    """Calls ``disturb(env, step)`` before every decision."""
+
+    def __init__(self, disturb: Callable[[DSBPParallelEnv, int], None]) -> None:
+        self._disturb = disturb
+
+    def before_act(self, env: Any, step: int) -> None:
+        """Disturb the env."""
+        self._disturb(env, step)
 
 
 def run_episodes(scenario: ScenarioLike, policy: Policy, seeds: Iterable[int],

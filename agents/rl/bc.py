@@ -45,6 +45,7 @@ from agents.rl.builders import TrainResult, build_model, make_training_env, run_
 from agents.rl.config import TrainConfig
 from dsbp_env.envs.parallel import DSBPParallelEnv, parallel_env
 from dsbp_env.envs.scenario_source import ScenarioLike
+from dsbp_env.episode import EpisodeHook, run_episode
 
 
 @dataclass(frozen=True)
@@ -87,6 +88,76 @@ class Demonstrations:
                               self.episode[mask], n_episodes, self.car_success_rate)
 
 
+class _Demonstrator(EpisodeHook):
+    """Records each car's observations, the teacher's actions and rewards during an episode.
+
+    With a ``learner`` (DAgger), each car executes the teacher's action with probability
+    ``beta`` and the learner's otherwise; the recorded action is always the teacher's.
+    """
+
+    def __init__(self, learner: Policy | None, beta: float, mix: np.random.Generator,
+                 reward_scale: float) -> None:
+        self.learner, self.beta, self.mix, self.reward_scale = learner, beta, mix, reward_scale
+        self.per_car: dict[str, tuple[list[np.ndarray], list[np.ndarray], list[float]]] = {}
+        self.cars = self.successes = 0
+        self.seed = 0  # the episode's seed (the learner is reset with it)
+
+    def on_reset(self, env: Any, observations: Any, infos: Any) -> None:
+        """Start the episode's records (and reset the learner with the episode's seed)."""
+        self.per_car = {a: ([], [], []) for a in env.agents}
+        if self.learner is not None:
+            self.learner.reset(env, self.seed)
+
+    def on_actions(self, env: Any, observations: Any, actions: Actions) -> Actions:
+        """Record the teacher's actions; mix in the learner's (DAgger)."""
+        for a, o in observations.items():
+            self.per_car[a][0].append(np.asarray(o, dtype=np.float32))
+            self.per_car[a][1].append(np.clip(np.asarray(actions[a], dtype=np.float32), -1, 1))
+        if self.learner is None:
+            return actions
+        own = self.learner.act(observations, env)
+        use_teacher = self.mix.random(len(observations)) < self.beta
+        return {a: actions[a] if t else own[a]
+                for a, t in zip(observations, use_teacher.tolist(), strict=True)}
+
+    def on_step(self, env: Any, actions: Any, rewards: Any, terminations: Any,
+                truncations: Any, infos: Any) -> None:
+        """Record the rewards and count the cars that finished."""
+        for a, r in rewards.items():
+            self.per_car[a][2].append(float(r) * self.reward_scale)
+            if terminations[a] or truncations[a]:
+                self.cars += 1
+                self.successes += int(bool(infos[a]["goal_reached"]))
+
+
+class _Rows:
+    """The demonstration rows of every episode so far."""
+
+    def __init__(self, gamma: float) -> None:
+        self.gamma = gamma
+        self.obs: list[np.ndarray] = []
+        self.act: list[np.ndarray] = []
+        self.ret: list[np.ndarray] = []
+        self.ep: list[np.ndarray] = []
+
+    def add(self, per_car: dict[str, tuple[list[np.ndarray], list[np.ndarray], list[float]]],
+            episode: int) -> None:
+        for o_list, a_list, r_list in per_car.values():
+            if not o_list:
+                continue
+            self.obs.append(np.stack(o_list))
+            self.act.append(np.stack(a_list))
+            self.ret.append(discounted_returns(np.asarray(r_list), self.gamma))
+            self.ep.append(np.full(len(o_list), episode, dtype=np.int64))
+
+
+def _check_collection(n_episodes: Any, beta: float) -> None:
+    if isinstance(n_episodes, bool) or not isinstance(n_episodes, int) or n_episodes < 1:
+        raise ValueError(f"n_episodes must be an int >= 1, got {n_episodes!r}")
+    if not 0.0 <= beta <= 1.0:
+        raise ValueError(f"beta must be in [0, 1], got {beta!r}")
+
+
 def collect_demonstrations(
     teacher: Policy,
     n_episodes: int,
@@ -104,75 +175,36 @@ def collect_demonstrations(
 
     Without ``learner`` the teacher drives. With one (DAgger), each car executes the teacher's
     action with probability ``beta`` and the learner's otherwise (one Generator seeded with
-    ``seed``); the recorded action is always the teacher's.
+    ``seed``); the recorded action is always the teacher's. The loop is
+    :func:`dsbp_env.episode.run_episode`; an episode in which the teacher fails on a state the
+    learner led it to is dropped (with a warning).
     """
-    if isinstance(n_episodes, bool) or not isinstance(n_episodes, int) or n_episodes < 1:
-        raise ValueError(f"n_episodes must be an int >= 1, got {n_episodes!r}")
-    if not 0.0 <= beta <= 1.0:
-        raise ValueError(f"beta must be in [0, 1], got {beta!r}")
-    mix = np.random.default_rng(seed)
-    teacher_errors = 0
-    cfg = {**(env_config or {}), "action_type": "normalized"}
-    env = parallel_env(scenario, **cfg)
-    obs_rows: list[np.ndarray] = []
-    act_rows: list[np.ndarray] = []
-    ret_rows: list[np.ndarray] = []
-    ep_rows: list[np.ndarray] = []
-    successes = cars = 0
-    episodes = range(n_episodes)
-    if progress_bar:
-        episodes = tqdm(episodes, desc="demonstrations", unit="episode")
-    for e in episodes:
-        observations, _ = env.reset(seed=seed + e)
-        teacher.reset(env, seed + e)
-        if learner is not None:
-            learner.reset(env, seed + e)
-        per_car: dict[str, tuple[list[np.ndarray], list[np.ndarray], list[float]]] = {
-            a: ([], [], []) for a in env.agents
-        }
-        while env.agents:
-            live = {a: observations[a] for a in env.agents}
-            try:
-                actions = teacher.act(live, env)
-            except Exception as exc:
-                if learner is None:
-                    raise
-                # The teacher failed on a state the learner led it to: drop this episode.
-                warnings.warn(f"teacher {getattr(teacher, 'name', teacher)!r} failed in DAgger "
-                              f"episode seed {seed + e}: {exc!r}; episode dropped",
-                              RuntimeWarning, stacklevel=2)
-                teacher_errors += 1
-                per_car = {}
-                break
-            for a, o in live.items():
-                per_car[a][0].append(np.asarray(o, dtype=np.float32))
-                per_car[a][1].append(np.clip(np.asarray(actions[a], dtype=np.float32), -1, 1))
-            if learner is not None:
-                own = learner.act(live, env)
-                use_teacher = mix.random(len(live)) < beta
-                actions = {a: actions[a] if t else own[a]
-                           for a, t in zip(live, use_teacher.tolist(), strict=True)}
-            observations, rewards, term, trunc, infos = env.step(actions)
-            for a, r in rewards.items():
-                per_car[a][2].append(float(r) * reward_scale)
-                if term[a] or trunc[a]:
-                    cars += 1
-                    successes += int(bool(infos[a]["goal_reached"]))
-        for o_list, a_list, r_list in per_car.values():
-            if not o_list:
-                continue
-            obs_rows.append(np.stack(o_list))
-            act_rows.append(np.stack(a_list))
-            ret_rows.append(discounted_returns(np.asarray(r_list), gamma))
-            ep_rows.append(np.full(len(o_list), e, dtype=np.int64))
+    _check_collection(n_episodes, beta)
+    env = parallel_env(scenario, **{**(env_config or {}), "action_type": "normalized"})
+    demo = _Demonstrator(learner, beta, np.random.default_rng(seed), reward_scale)
+    rows, teacher_errors = _Rows(gamma), 0
+    for e in tqdm(range(n_episodes), desc="demonstrations", unit="episode",
+                  disable=not progress_bar):
+        demo.seed = seed + e
+        try:
+            run_episode(env, teacher, seed + e, hooks=[demo])
+        except Exception as exc:
+            if learner is None:
+                raise
+            warnings.warn(f"teacher {getattr(teacher, 'name', teacher)!r} failed in DAgger "
+                          f"episode seed {seed + e}: {exc!r}; episode dropped",
+                          RuntimeWarning, stacklevel=2)
+            teacher_errors += 1
+            continue
+        rows.add(demo.per_car, e)
     env.close()
-    if not obs_rows:
+    if not rows.obs:
         raise ValueError(f"no demonstrations collected: the teacher failed in all {n_episodes} "
                          "episodes")
     return Demonstrations(
-        np.concatenate(obs_rows), np.concatenate(act_rows),
-        np.concatenate(ret_rows).astype(np.float32), np.concatenate(ep_rows), n_episodes,
-        successes / max(cars, 1), teacher_errors,
+        np.concatenate(rows.obs), np.concatenate(rows.act),
+        np.concatenate(rows.ret).astype(np.float32), np.concatenate(rows.ep), n_episodes,
+        demo.successes / max(demo.cars, 1), teacher_errors,
     )
 
 

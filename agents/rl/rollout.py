@@ -13,10 +13,11 @@ from typing import Any
 
 import numpy as np
 
-from agents.policies.protocol import Policy, live_agents, policy_env_overrides
+from agents.policies.protocol import Policy, policy_env_overrides
 from dsbp_env.envs.infos import NO_COLLISION, collision_name
 from dsbp_env.envs.parallel import parallel_env
 from dsbp_env.envs.scenario_source import ScenarioLike
+from dsbp_env.episode import run_episode
 
 HELD_OUT_SEED = 1_000_000  # evaluation seeds start here (training resets never use them)
 
@@ -33,22 +34,15 @@ def rollout_stats(policy: Policy, scenario: ScenarioLike, episodes: int, *, seed
     returns: list[float] = []
     kinds: dict[str, int] = {"obstacle": 0, "vehicle": 0, "boundary": 0}
     for e in range(episodes):
-        obs, _ = env.reset(seed=seed + e)
-        policy.reset(env, seed + e)
-        ret = dict.fromkeys(env.agents, 0.0)
-        reached = dict.fromkeys(env.agents, False)
-        while env.agents:
-            obs, rew, _term, _trunc, infos = env.step(policy.act(
-                {a: obs[a] for a in live_agents(obs, env)}, env))
-            for a, r in rew.items():
-                ret[a] += float(r)
-                reached[a] = reached[a] or bool(infos[a]["goal_reached"])
-                kind = infos[a]["collision"]
-                if kind != NO_COLLISION:
-                    kinds[collision_name(kind)] += 1
+        stats = run_episode(env, policy, seed + e)
+        reached = {a: bool(stats.final_infos[a]["goal_reached"]) for a in env.possible_agents}
+        for a in env.possible_agents:
+            kind = stats.final_infos[a]["collision"]
+            if kind != NO_COLLISION:
+                kinds[collision_name(kind)] += 1
         car_success += list(reached.values())
         all_success.append(all(reached.values()))
-        returns += list(ret.values())
+        returns += [stats.returns[a] for a in env.possible_agents]
     n_cars = len(car_success)
     return {
         "scenario": getattr(env.scenario, "name", str(scenario)) if not isinstance(

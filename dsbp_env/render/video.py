@@ -17,6 +17,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from dsbp_env._util.atomic_io import atomic_path
+from dsbp_env.episode import EpisodeStats, check_max_steps, episode_frames
 
 VIDEO_SUFFIXES: tuple[str, ...] = (".mp4", ".gif")
 
@@ -108,55 +109,39 @@ def record_episode(
     """Run one episode of a PettingZoo ``ParallelEnv`` and save its frames as a video.
 
     ``env`` must have ``render_mode="rgb_array"``; ``policy(observations, env)`` returns the
-    actions dict of the live agents ``env.agents`` (after a step, ``observations`` also holds
-    the agents that have just finished). The frame rate is ``1 / env.config.control_period``. The
-    episode ends when no agent is left or after ``max_steps`` steps. Returns ``{"path",
-    "steps", "frames", "fps", "returns" (per agent), "final_infos"}``.
+    actions dict of the live agents ``env.agents`` (the loop is
+    :func:`dsbp_env.episode.episode_frames`). The frame rate is
+    ``1 / env.config.control_period``. The episode ends when no agent is left or after
+    ``max_steps`` steps. Returns ``{"path", "steps", "frames", "fps", "returns" (per agent),
+    "final_infos"}``.
     """
     if getattr(env, "render_mode", None) != "rgb_array":
         raise ValueError(
             f"record_episode needs an env made with render_mode='rgb_array', got "
             f"{getattr(env, 'render_mode', None)!r}"
         )
-    if max_steps is not None and (
-        isinstance(max_steps, bool) or not isinstance(max_steps, int) or max_steps < 0
-    ):
-        raise ValueError(f"max_steps must be None or an int >= 0, got {max_steps!r}")
+    check_max_steps(max_steps)
     period = float(env.config.control_period)
     if not (math.isfinite(period) and period > 0):
         raise ValueError(f"env.config.control_period must be > 0 s, got {period}")
     fps = 1.0 / period
-    limit = max_steps if max_steps is not None else 10_000_000
-    stats: dict[str, Any] = {"steps": 0, "returns": {}, "final_infos": {}}
-
-    def frames() -> Iterator[NDArray[np.uint8]]:
-        observations, infos = env.reset(seed=seed)
-        stats["returns"] = {agent: 0.0 for agent in env.possible_agents}
-        stats["final_infos"] = dict(infos)
-        yield _rendered(env)
-        while env.agents and stats["steps"] < limit:
-            actions = policy(observations, env)
-            observations, rewards, _terms, _truncs, infos = env.step(actions)
-            for agent, r in rewards.items():
-                stats["returns"][agent] = stats["returns"].get(agent, 0.0) + float(r)
-            stats["final_infos"].update(infos)
-            stats["steps"] += 1
-            yield _rendered(env)
-
+    done: dict[str, EpisodeStats] = {}
     count = 0
 
-    def counted() -> Iterator[NDArray[np.uint8]]:
+    def frames() -> Iterator[NDArray[np.uint8]]:
         nonlocal count
-        for frame in frames():
+        loop = episode_frames(env, policy, seed,
+                              max_steps=10_000_000 if max_steps is None else max_steps)
+        while True:
+            try:
+                frame = next(loop)
+            except StopIteration as stop:
+                done["stats"] = stop.value
+                return
             count += 1
             yield frame
 
-    out = write_video(counted(), path, fps)
-    return {"path": str(out), "frames": count, "fps": fps, **stats}
-
-
-def _rendered(env: Any) -> NDArray[np.uint8]:
-    frame = env.render()
-    if frame is None:
-        raise ValueError("env.render() returned None; create the env with render_mode='rgb_array'")
-    return np.asarray(frame)
+    out = write_video(frames(), path, fps)
+    stats = done["stats"]
+    return {"path": str(out), "frames": count, "fps": fps, "steps": stats.steps,
+            "returns": stats.returns, "final_infos": stats.final_infos}

@@ -14,6 +14,7 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 
+from dsbp_env.vehicle.params import DEFAULT_PARAMS
 from planners.timed_trajectory import TimedTrajectory
 from planners.trajectory import Trajectory
 from planners.xobs import XObsGrid, compute_xobs
@@ -25,8 +26,8 @@ class PathTimeSpace:
 
     path: Trajectory
     moving_obstacles: Sequence[TimedTrajectory] = ()
-    length: float = 4.5  # footprint length [m]
-    width: float = 1.8  # footprint width [m]
+    length: float = DEFAULT_PARAMS.length  # footprint length [m]
+    width: float = DEFAULT_PARAMS.width  # footprint width [m]
     margin: float = 0.25  # inflation of every footprint in X_obs [m]
     dt: float = 0.05  # X_obs row height [s]
     ds: float = 0.2  # X_obs column width [m]

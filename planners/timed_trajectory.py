@@ -21,6 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from dsbp_env.vehicle.params import DEFAULT_PARAMS
 from planners.trajectory import Trajectory
 
 _TOL = 1e-6
@@ -34,8 +35,8 @@ class TimedTrajectory:
     t_knots: NDArray[np.float64]  # (K,) knot times [s], t_knots[0] = 0, strictly increasing
     s_knots: NDArray[np.float64]  # (K,) arc length at the knots [m], non-decreasing
     v_knots: NDArray[np.float64]  # (K,) speed at the knots [m/s], >= 0
-    length: float = 4.5  # footprint length [m]
-    width: float = 1.8  # footprint width [m]
+    length: float = DEFAULT_PARAMS.length  # footprint length [m]
+    width: float = DEFAULT_PARAMS.width  # footprint width [m]
     vehicle: int = -1  # index of the car in its scenario (-1 if none)
     parks: bool = False  # True: stays at its last pose from t_end on (goal policy "park")
 
@@ -85,8 +86,8 @@ class TimedTrajectory:
         path: Trajectory,
         speed: float | None = None,
         *,
-        length: float = 4.5,
-        width: float = 1.8,
+        length: float = DEFAULT_PARAMS.length,
+        width: float = DEFAULT_PARAMS.width,
         vehicle: int = -1,
         parks: bool = False,
     ) -> TimedTrajectory:

@@ -53,6 +53,7 @@ from numpy.typing import NDArray
 from dsbp_env._util.config_dict import checked_config_dict
 from dsbp_env._util.fields import choice, flag, integer, real, validate_fields
 from dsbp_env.errors import ConfigError
+from dsbp_env.vehicle.params import DEFAULT_PARAMS
 from planners.deprecation import legacy_space_and_config
 from planners.dp_timing import DPResult, earliest_arrival
 from planners.path_time_space import PathTimeSpace, TimingProblem
@@ -168,8 +169,8 @@ class VTPlanner:
         moving_obstacles: Sequence[TimedTrajectory] = (),
         budget: Budget | None = None,
         *,
-        length: float = 4.5,
-        width: float = 1.8,
+        length: float = DEFAULT_PARAMS.length,
+        width: float = DEFAULT_PARAMS.width,
         start_speed: float | None = None,
         xobs: XObsGrid | None = None,
         vehicle: int = -1,

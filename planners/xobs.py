@@ -38,6 +38,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
+from dsbp_env.vehicle.params import DEFAULT_PARAMS
 from planners.timed_trajectory import TimedTrajectory
 from planners.trajectory import Trajectory
 
@@ -197,8 +198,8 @@ def compute_xobs(
     path: Trajectory,
     obstacles: Sequence[TimedTrajectory],
     *,
-    length: float = 4.5,
-    width: float = 1.8,
+    length: float = DEFAULT_PARAMS.length,
+    width: float = DEFAULT_PARAMS.width,
     margin: float = 0.25,
     dt: float = 0.05,
     ds: float = 0.2,

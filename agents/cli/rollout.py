@@ -11,6 +11,7 @@ from agents.cli.types import int_in, seed_arg
 from agents.policies.registry import make_policy
 from agents.rl.rollout import HELD_OUT_SEED, rollout_stats
 from dsbp_env._util.extras import require
+from dsbp_env.envs.config import TRAINING_PROCEDURAL_SIZE
 
 
 def _run(args: argparse.Namespace) -> int:
@@ -38,8 +39,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--episodes", type=int_in(1, 10**6), default=100, help="episodes (100)")
     p.add_argument("--seed", type=seed_arg, default=HELD_OUT_SEED,
                    help=f"seed of the episodes (default {HELD_OUT_SEED}, held out from training)")
-    p.add_argument("--n-cars", type=int_in(1, 64), default=2,
-                   help="cars per procedural scenario (2)")
-    p.add_argument("--n-obstacles", type=int_in(0, 1000), default=10,
-                   help="obstacles per procedural scenario (10)")
+    cars, obstacles = TRAINING_PROCEDURAL_SIZE
+    p.add_argument("--n-cars", type=int_in(1, 64), default=cars,
+                   help=f"cars per procedural scenario ({cars}, as in training)")
+    p.add_argument("--n-obstacles", type=int_in(0, 1000), default=obstacles,
+                   help=f"obstacles per procedural scenario ({obstacles}, as in training)")
     p.set_defaults(func=_run)

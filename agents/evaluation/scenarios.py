@@ -28,11 +28,13 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any, overload
 
+from dsbp_env.envs.config import TRAINING_PROCEDURAL_SIZE
 from dsbp_env.errors import short
 from dsbp_env.scenarios.scenario import Scenario
 
 PROCEDURAL_PREFIX = "procedural:"
-PROCEDURAL_DEFAULTS: dict[str, int] = {"cars": 2, "obstacles": 10, "seed": 0}
+PROCEDURAL_DEFAULTS: dict[str, int] = {"cars": TRAINING_PROCEDURAL_SIZE[0],
+                                        "obstacles": TRAINING_PROCEDURAL_SIZE[1], "seed": 0}
 
 
 class ProceduralScenarios(Sequence[Scenario]):

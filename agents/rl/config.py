@@ -16,6 +16,7 @@ from dsbp_env._util.fields import (
     text,
     validate_fields,
 )
+from dsbp_env.envs.config import TRAINING_PROCEDURAL_SIZE
 from dsbp_env.errors import ConfigError
 
 ALGOS: tuple[str, ...] = ("ppo", "sac", "bc")
@@ -35,8 +36,8 @@ class TrainConfig:
     # learner samples (one per car per step, padding included)
     timesteps: int = integer(200_000, lo=1)
     seed: int = integer(0, lo=0)  # seeds torch, the policy and the env copies
-    n_cars: int = integer(2, lo=1)  # cars per procedural scenario
-    n_obstacles: int = integer(10, lo=0)  # obstacles per procedural scenario
+    n_cars: int = integer(TRAINING_PROCEDURAL_SIZE[0], lo=1)  # cars per procedural scenario
+    n_obstacles: int = integer(TRAINING_PROCEDURAL_SIZE[1], lo=0)  # obstacles per scenario
     n_envs: int = integer(4, lo=1)  # env copies (samples per step = n_envs * n_cars)
     reward_scale: float = real(0.1, lo=0.0, lo_open=True)  # factor on the rewards the learner sees
     # hidden layers of actor and critic

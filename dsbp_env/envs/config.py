@@ -28,6 +28,12 @@ START_SPEEDS: tuple[str, ...] = ("nominal", "zero")
 
 MAX_SUBSTEPS = 10_000  # substeps per control step
 
+# The two sizes of procedural maps (cars, obstacles): the env's own default, and the smaller
+# maps the RL baselines train on and ``dsbp evaluate`` / ``dsbp rollout`` use for their
+# procedural sets (``TrainConfig``, ``agents.evaluation.scenarios``).
+ENV_PROCEDURAL_SIZE: tuple[int, int] = (4, 20)
+TRAINING_PROCEDURAL_SIZE: tuple[int, int] = (2, 10)
+
 
 def _parts(where: str, value: Any) -> str:
     if value not in OBSERVATION_PART_NAMES:
@@ -83,9 +89,9 @@ class EnvConfig:
     reward_time: float = real(0.1, -1e9, 1e9)  # penalty (subtracted) per second of driving
     # [1/s]
     # --- procedural / callable scenarios --------------------------------------------------
-    n_vehicles: int = integer(4, 1, 1000)  # cars per procedural scenario (fixed:
-    # possible_agents never change)
-    n_obstacles: int = integer(20, 0, 2000)  # obstacles per procedural scenario
+    # cars per procedural scenario (fixed: possible_agents never change)
+    n_vehicles: int = integer(ENV_PROCEDURAL_SIZE[0], 1, 1000)
+    n_obstacles: int = integer(ENV_PROCEDURAL_SIZE[1], 0, 2000)  # obstacles per scenario
     # --- rendering ------------------------------------------------------------------------
     render_width: int = integer(600, 1, 8192)  # [px]
     render_height: int = integer(600, 1, 8192)  # [px]

@@ -11,7 +11,7 @@ export PYGAME_HIDE_SUPPORT_PROMPT := 1
 export SDL_VIDEODRIVER ?= dummy
 export MPLBACKEND := Agg
 
-.PHONY: demo test lint install install-test install-rl install-bench bench experiments clean \
+.PHONY: demo test lint format install install-test install-rl install-bench bench experiments clean \
 	test-clients install-clients
 
 $(BIN)/python:
@@ -47,6 +47,10 @@ test: $(STAMP_TEST)
 
 lint: $(STAMP_TEST)
 	$(BIN)/ruff check .
+
+# Formats the whole tree in place (ruff format, black style).
+format: $(STAMP_TEST)
+	$(BIN)/ruff format .
 
 # mpe2 and highway-env declare pygame-ce, which clobbers pygame's files: install them without
 # their dependencies (the rest of what they need is in the bench extra).

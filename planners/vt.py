@@ -231,7 +231,7 @@ class VTPlanner:
         stats = PlanStats(iterations, tree.n_nodes, time.perf_counter() - t0)
         return VTResult(status, None, tree, stats, grid, lattice, math.nan, message)
 
-    def _search(self, path: Trajectory, lat: TimingLattice, budget: Budget, t0: float,
+    def _search(self, path: Trajectory, lat: TimingLattice, budget: Budget, t0: float,  # noqa: C901
                 v_max: float, length: float, width: float, vehicle: int) -> VTResult:
         cfg, rng = self.config, self.rng
         big_l, tau, unit, q = path.length, lat.step, lat.unit, lat.q

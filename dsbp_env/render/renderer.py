@@ -184,9 +184,8 @@ class Renderer:
         reached_arr = self._flags(reached, False, "reached")
         if self._static is None:
             self._setup()
-        pg, surf = self._pg, self._canvas
+        surf = self._canvas
         surf.blit(self._static, (0, 0))
-
         for ov in overlays:
             self._draw_overlay(surf, ov)
         if lidar_endpoints is not None:
@@ -194,23 +193,36 @@ class Renderer:
             if ends.ndim != 3 or ends.shape[0] != n or ends.shape[2] != 2:
                 raise ValueError(f"lidar_endpoints must have shape ({n}, B, 2), got {ends.shape}")
             self._draw_rays(surf, poses_arr, ends, alive_arr & ~reached_arr)
-
         if trails is not None:
-            if len(trails) != n:
-                raise ValueError(f"trails must hold one polyline per car ({n}), got {len(trails)}")
-            for k, trail in enumerate(trails):
-                if trail is None:
-                    continue
-                pts = self.world_to_pixel(np.asarray(trail, dtype=np.float64).reshape(-1, 2))
-                if len(pts) >= 2:
-                    pg.draw.lines(surf, self._colors[k], False, pts.tolist(), 2)
-        corners = self.world_to_pixel(car_corners(poses_arr, self._lengths, self._widths))
-        marker = self.world_to_pixel(self._heading_markers(poses_arr))
-        for k in range(n):
-            if reached_arr[k]:
+            self._draw_trails(surf, trails)
+        self._draw_cars(surf, poses_arr, alive_arr, reached_arr)
+        if caption:
+            self._draw_caption(surf, str(caption))
+        return self._read_pixels(surf)
+
+    def _draw_trails(self, surf: Any, trails: Sequence[ArrayLike | None]) -> None:
+        n = self.scenario.n_vehicles
+        if len(trails) != n:
+            raise ValueError(f"trails must hold one polyline per car ({n}), got {len(trails)}")
+        for k, trail in enumerate(trails):
+            if trail is None:
+                continue
+            pts = self.world_to_pixel(np.asarray(trail, dtype=np.float64).reshape(-1, 2))
+            if len(pts) >= 2:
+                self._pg.draw.lines(surf, self._colors[k], False, pts.tolist(), 2)
+
+    def _draw_cars(self, surf: Any, poses: NDArray[np.float64], alive: NDArray[np.bool_],
+                   reached: NDArray[np.bool_]) -> None:
+        """Live cars in their colour with a heading marker; wrecks grey with a red cross; cars
+        that reached their goal are not drawn."""
+        pg = self._pg
+        corners = self.world_to_pixel(car_corners(poses, self._lengths, self._widths))
+        marker = self.world_to_pixel(self._heading_markers(poses))
+        for k in range(self.scenario.n_vehicles):
+            if reached[k]:
                 continue
             quad = corners[k].tolist()
-            if alive_arr[k]:
+            if alive[k]:
                 pg.draw.polygon(surf, self._colors[k], quad)
                 pg.draw.polygon(surf, colors.HEADING, marker[k].tolist())
                 pg.draw.polygon(surf, colors.CAR_EDGE, quad, width=1)
@@ -219,12 +231,12 @@ class Renderer:
                 pg.draw.polygon(surf, colors.CAR_EDGE, quad, width=1)
                 pg.draw.line(surf, colors.DEAD_MARK, quad[0], quad[2], 2)
                 pg.draw.line(surf, colors.DEAD_MARK, quad[1], quad[3], 2)
-        if caption:
-            text = self._font.render(str(caption), True, colors.TEXT)
-            box = text.get_rect(topleft=(self.padding + 4, self.padding + 4)).inflate(8, 4)
-            pg.draw.rect(surf, colors.CAPTION_BOX, box)
-            surf.blit(text, (box.x + 4, box.y + 2))
-        return self._read_pixels(surf)
+
+    def _draw_caption(self, surf: Any, caption: str) -> None:
+        text = self._font.render(caption, True, colors.TEXT)
+        box = text.get_rect(topleft=(self.padding + 4, self.padding + 4)).inflate(8, 4)
+        self._pg.draw.rect(surf, colors.CAPTION_BOX, box)
+        surf.blit(text, (box.x + 4, box.y + 2))
 
     def _read_pixels(self, surf: Any) -> NDArray[np.uint8]:
         rows = np.frombuffer(surf.get_buffer(), dtype=np.uint8).reshape(

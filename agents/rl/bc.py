@@ -334,6 +334,40 @@ def action_correlation(policy: ActorCriticPolicy | SACPolicy, demos: Demonstrati
     return out
 
 
+def _fit(config: TrainConfig, policy: ActorCriticPolicy | SACPolicy, demos: Demonstrations,
+         epochs: int, seed: int) -> list[float]:
+    """Fit the ``config.bc_into`` network to ``demos``; the loss per epoch."""
+    if config.bc_into == "ppo":
+        return fit_actor_critic(policy, demos, epochs=epochs, batch_size=config.bc_batch_size,
+                                min_log_std=config.bc_min_log_std, seed=seed)
+    return fit_sac_actor(policy, demos, epochs=epochs, batch_size=config.bc_batch_size,
+                         seed=seed)
+
+
+def _dagger_rounds(config: TrainConfig, teacher: Policy, model: Any, demos: Demonstrations,
+                   held: Demonstrations, progress_bar: bool
+                   ) -> tuple[list[float], list[dict[str, Any]]]:
+    """``config.dagger_rounds`` rounds: the clone drives, the teacher labels, refit on all."""
+    losses: list[float] = []
+    rounds = []
+    for k in range(config.dagger_rounds):
+        beta = config.dagger_beta ** (k + 1)
+        extra = collect_demonstrations(
+            teacher, config.dagger_episodes, env_config=config.env_config,
+            seed=config.seed + 100_000 * (k + 1), gamma=config.gamma,
+            reward_scale=config.reward_scale, progress_bar=progress_bar,
+            learner=NetworkPolicy(model.policy), beta=beta,
+        )
+        demos = demos.merged(extra)
+        losses += _fit(config, model.policy, demos, max(1, config.bc_epochs // 2),
+                       config.seed + k + 1)
+        rounds.append({"round": k + 1, "beta": round(beta, 4), "samples": len(extra),
+                       "teacher_errors": extra.teacher_errors,
+                       "car_success_rate_while_collecting": round(extra.car_success_rate, 4),
+                       "heldout_loss": round(imitation_loss(model.policy, held), 5)})
+    return losses, rounds
+
+
 def train_bc(config: TrainConfig, out: str | os.PathLike[str], *, progress_bar: bool = True,
              write_figure: bool = True, teacher: Policy | None = None) -> TrainResult:
     """``dsbp train --algo bc``: demonstrations, fit, then the model files (like ``train``)."""
@@ -353,39 +387,14 @@ def train_bc(config: TrainConfig, out: str | os.PathLike[str], *, progress_bar: 
     try:
         model = build_model(config, env, algo=config.bc_into)
         before = imitation_loss(model.policy, held)
-        if config.bc_into == "ppo":
-            losses = fit_actor_critic(model.policy, train_demos, epochs=config.bc_epochs,
-                                      batch_size=config.bc_batch_size,
-                                      min_log_std=config.bc_min_log_std, seed=config.seed)
-        else:
-            losses = fit_sac_actor(model.policy, train_demos, epochs=config.bc_epochs,
-                                   batch_size=config.bc_batch_size, seed=config.seed)
-        dagger = []
-        for k in range(config.dagger_rounds):
-            beta = config.dagger_beta ** (k + 1)
-            extra = collect_demonstrations(
-                teacher, config.dagger_episodes, env_config=config.env_config,
-                seed=config.seed + 100_000 * (k + 1), gamma=config.gamma,
-                reward_scale=config.reward_scale, progress_bar=progress_bar,
-                learner=NetworkPolicy(model.policy), beta=beta,
-            )
-            train_demos = train_demos.merged(extra)
-            fit = fit_actor_critic if config.bc_into == "ppo" else fit_sac_actor
-            kwargs = {"min_log_std": config.bc_min_log_std} if config.bc_into == "ppo" else {}
-            losses += fit(model.policy, train_demos, epochs=max(1, config.bc_epochs // 2),
-                          batch_size=config.bc_batch_size, seed=config.seed + k + 1, **kwargs)
-            dagger.append({"round": k + 1, "beta": round(beta, 4), "samples": len(extra),
-                           "teacher_errors": extra.teacher_errors,
-                           "car_success_rate_while_collecting": round(extra.car_success_rate, 4),
-                           "heldout_loss": round(imitation_loss(model.policy, held), 5)})
-        wall = time.perf_counter() - start
+        losses = _fit(config, model.policy, train_demos, config.bc_epochs, config.seed)
+        more, dagger = _dagger_rounds(config, teacher, model, train_demos, held, progress_bar)
+        losses += more
         model_path = save_model_atomic(model, stem)
-        summary = run_summary(config, model, env, None, wall)
+        summary = run_summary(config, model, env, None, time.perf_counter() - start)
     finally:
         env.close()
-    summary["timesteps"] = 0
-    summary["samples_per_second"] = None
-    summary["bc"] = {
+    summary |= {"timesteps": 0, "samples_per_second": None, "bc": {
         "teacher": getattr(teacher, "name", type(teacher).__name__),
         "demo_episodes": demos.n_episodes,
         "demo_samples": len(demos),
@@ -397,7 +406,7 @@ def train_bc(config: TrainConfig, out: str | os.PathLike[str], *, progress_bar: 
         "heldout_action_correlation": action_correlation(model.policy, held),
         "loss": "negative log-likelihood" if config.bc_into == "ppo" else "action MSE",
         "dagger": dagger,
-    }
+    }}
     cfg_path = write_json_atomic(summary, config_path(stem))
     figure = None
     if write_figure:

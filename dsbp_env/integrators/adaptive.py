@@ -6,7 +6,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.typing import ArrayLike
+from numpy.typing import ArrayLike, NDArray
 
 from dsbp_env._util.types import FloatArray
 from dsbp_env.integrators.base import RHS
@@ -40,6 +40,44 @@ def _error_norm(
     return float(np.max(per_row)) if per_row.size else 0.0
 
 
+def _checked_start(x0: ArrayLike, rtol: float, atol: float) -> NDArray[np.float64]:
+    x = np.array(x0, dtype=np.float64)
+    if x.ndim != 2:
+        raise ValueError(f"x0 must have shape (N, d), got {x.shape}")
+    if not np.all(np.isfinite(x)):
+        raise ValueError("x0 contains NaN or inf")
+    for name, tol in (("rtol", rtol), ("atol", atol)):
+        if not (math.isfinite(tol) and tol > 0.0):
+            raise ValueError(f"{name} must be finite and > 0, got {tol!r}")
+    return x
+
+
+def _first_step(x: NDArray[np.float64], k1: NDArray[np.float64], t_end: float, rtol: float,
+                atol: float, h0: float | None) -> float:
+    """``h0``, or the Hairer-Norsett-Wanner starting step from the first derivative scale."""
+    if h0 is not None:
+        return min(check_step(h0, "h0"), t_end)
+    sc = atol + rtol * np.abs(x)
+    d0 = float(np.sqrt(np.mean((x / sc) ** 2)))
+    d1 = float(np.sqrt(np.mean((k1 / sc) ** 2)))
+    h = 0.01 * d0 / d1 if d0 > 1e-5 and d1 > 1e-5 else 1e-6
+    return min(h, t_end)
+
+
+def _dopri5_step(f: RHS, x: NDArray[np.float64], k1: NDArray[np.float64], h: float
+                 ) -> tuple[NDArray[np.float64], NDArray[np.float64], list[NDArray[np.float64]]]:
+    """One Dormand-Prince step: the 5th-order point, the error estimate and the stages."""
+    assert DOPRI5.b_err is not None
+    a, e = DOPRI5.a, DOPRI5.b - DOPRI5.b_err
+    ks = [k1]
+    for i in range(1, 7):
+        xi = x + h * sum(a[i, j] * ks[j] for j in range(i) if a[i, j] != 0.0)
+        ks.append(f(xi))
+    # row 7 of A equals b (FSAL), so the last stage point is the 5th-order step
+    err = h * sum(e[i] * ks[i] for i in range(7) if e[i] != 0.0)
+    return xi, err, ks
+
+
 def integrate_adaptive(
     f: RHS,
     x0: ArrayLike,
@@ -58,28 +96,11 @@ def integrate_adaptive(
     as the next step's first (FSAL). Raises RuntimeError if ``max_steps`` is exceeded or the
     step underflows, ValueError for bad tolerances or a non-finite start.
     """
-    x = np.array(x0, dtype=np.float64)
-    if x.ndim != 2:
-        raise ValueError(f"x0 must have shape (N, d), got {x.shape}")
-    if not np.all(np.isfinite(x)):
-        raise ValueError("x0 contains NaN or inf")
+    x = _checked_start(x0, rtol, atol)
     t_end = check_step(t_end, "t_end")
-    for name, tol in (("rtol", rtol), ("atol", atol)):
-        if not (math.isfinite(tol) and tol > 0.0):
-            raise ValueError(f"{name} must be finite and > 0, got {tol!r}")
-    assert DOPRI5.b_err is not None
-    a, e = DOPRI5.a, DOPRI5.b - DOPRI5.b_err
     k1 = f(x)
     n_rhs = 1
-    if h0 is None:
-        # Hairer-Norsett-Wanner starting step from the first derivative scale.
-        sc = atol + rtol * np.abs(x)
-        d0 = float(np.sqrt(np.mean((x / sc) ** 2)))
-        d1 = float(np.sqrt(np.mean((k1 / sc) ** 2)))
-        h = 0.01 * d0 / d1 if d0 > 1e-5 and d1 > 1e-5 else 1e-6
-        h = min(h, t_end)
-    else:
-        h = min(check_step(h0, "h0"), t_end)
+    h = _first_step(x, k1, t_end, rtol, atol, h0)
     ts, xs = [0.0], [x.copy()]
     t, n_acc, n_rej = 0.0, 0, 0
     while t < t_end:
@@ -87,13 +108,8 @@ def integrate_adaptive(
             raise RuntimeError(f"integrate_adaptive: more than {max_steps} steps before t_end")
         if t + h > t_end or t_end - (t + h) < 1e-12 * t_end:
             h = t_end - t
-        ks = [k1]
-        for i in range(1, 7):
-            xi = x + h * sum(a[i, j] * ks[j] for j in range(i) if a[i, j] != 0.0)
-            ks.append(f(xi))
+        x_new, err, ks = _dopri5_step(f, x, k1, h)
         n_rhs += 6
-        x_new = xi  # row 7 of A equals b (FSAL), so the last stage point is the 5th-order step
-        err = h * sum(e[i] * ks[i] for i in range(7) if e[i] != 0.0)
         norm = _error_norm(err, x, x_new, rtol, atol) if np.all(np.isfinite(x_new)) else np.inf
         if norm <= 1.0:
             t = t_end if h == t_end - t else t + h

@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 import shapely
-from evaluation_helpers import LANE_GAP, StraightPolicy, parallel_lanes, wall_ahead
+from helpers.evaluation import LANE_GAP, StraightPolicy, parallel_lanes, wall_ahead
 
 import dsbp_env
 from agents.evaluation.episode import run_episode

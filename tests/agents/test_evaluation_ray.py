@@ -16,7 +16,7 @@ from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
-from evaluation_helpers import make_dying, make_named_naive, make_straight, parallel_lanes
+from helpers.evaluation import make_dying, make_named_naive, make_straight, parallel_lanes
 
 from agents.cli import main
 from agents.evaluation import (
@@ -33,7 +33,7 @@ from agents.evaluation.runner import EPISODES_FILE
 ray = pytest.importorskip("ray")
 from agents.evaluation.ray_backend import RayBackend  # noqa: E402 (needs ray)
 
-HELPERS = str(Path(__file__).resolve().parent)  # evaluation_helpers, for the Ray workers
+HELPERS = str(Path(__file__).resolve().parents[1])  # tests/: helpers.evaluation, for Ray
 ROOT = Path(__file__).resolve().parents[2]
 RAY_ENV = {"RAY_USAGE_STATS_ENABLED": "0", "PYGAME_HIDE_SUPPORT_PROMPT": "1"}
 

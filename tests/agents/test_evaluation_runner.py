@@ -14,7 +14,7 @@ from pathlib import Path
 
 import imageio.v3 as iio
 import pytest
-from evaluation_helpers import make_flaky, make_straight, parallel_lanes
+from helpers.evaluation import make_flaky, make_straight, parallel_lanes
 
 from agents.evaluation import (
     EvaluationConfig,

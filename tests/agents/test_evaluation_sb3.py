@@ -7,18 +7,16 @@ from pathlib import Path
 import pytest
 
 torch = pytest.importorskip("torch")
-from rl_helpers import tiny_config  # noqa: E402
 
 from agents.evaluation import EvaluationConfig, PolicyEntry, resolve_scenario, run_evaluation  # noqa: E402
-from agents.rl.train import train  # noqa: E402
 
 torch.set_num_threads(1)
 
 
-@pytest.fixture(scope="module")
-def model_zip(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    out = tmp_path_factory.mktemp("sb3eval") / "tiny"
-    return train(tiny_config(), out, progress_bar=False, write_figure=False).model_path
+@pytest.fixture
+def model_zip(tiny_model_zip: Path) -> Path:
+    """The shared tiny PPO model (``tests/conftest.py``)."""
+    return tiny_model_zip
 
 
 def test_sb3_model_evaluates_identically_with_one_and_two_workers(model_zip: Path,

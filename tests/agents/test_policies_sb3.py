@@ -3,24 +3,23 @@
 from __future__ import annotations
 
 import shutil
+from pathlib import Path
 
 import numpy as np
 import pytest
 import torch
-from rl_helpers import tiny_config
 
 import dsbp_env
 from agents.policies import POLICY_NAMES, Policy, make_policy
 from agents.policies.sb3_policy import MissingModelError, SB3Policy
-from agents.rl.train import train
 
 torch.set_num_threads(1)
 
 
-@pytest.fixture(scope="module")
-def model_zip(tmp_path_factory):
-    out = tmp_path_factory.mktemp("sb3") / "tiny"
-    return train(tiny_config(), out, progress_bar=False, write_figure=False).model_path
+@pytest.fixture
+def model_zip(tiny_model_zip: Path) -> Path:
+    """The shared tiny PPO model (``tests/conftest.py``)."""
+    return tiny_model_zip
 
 
 def matching_env(policy: SB3Policy, scenario: str = "intersection", **kw):

@@ -72,7 +72,7 @@ def test_evaluate_refuses_env_settings_the_model_was_not_trained_with(
 
 
 def test_trained_model_records_the_full_env_config(tmp_path: Path) -> None:
-    from rl_helpers import tiny_config
+    from helpers.rl import tiny_config
 
     from agents.rl.train import train
     from dsbp_env.envs.config import EnvConfig

@@ -7,7 +7,7 @@ import json
 import numpy as np
 import pytest
 import torch
-from rl_helpers import tiny_config
+from helpers.rl import tiny_config
 
 from agents.policies import NaivePolicy, RandomPolicy
 from agents.rl.bc import (

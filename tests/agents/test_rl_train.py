@@ -7,7 +7,7 @@ import json
 import numpy as np
 import pytest
 import torch
-from rl_helpers import tiny_config
+from helpers.rl import tiny_config
 
 from agents.rl.config import TrainConfig
 from agents.rl.train import build_model, init_from_bc, make_training_env, train

@@ -5,7 +5,7 @@ from __future__ import annotations
 import gymnasium as gym
 import numpy as np
 import pytest
-from rl_helpers import crash_scenario
+from helpers.rl import crash_scenario
 
 import dsbp_env
 from agents.rl.train import read_monitor
@@ -222,7 +222,7 @@ def test_sb3_conventions() -> None:
 
 
 def test_dsbp_train_uses_the_batched_vec_env() -> None:
-    from rl_helpers import tiny_config
+    from helpers.rl import tiny_config
 
     from agents.rl.train import make_training_env
     from dsbp_env.envs.vector import DSBPVectorEnv

@@ -11,7 +11,7 @@ import cloudpickle
 import gymnasium
 import numpy as np
 import pytest
-from env_scenarios import wreck_scenario
+from helpers.env_scenarios import wreck_scenario
 from pettingzoo.test import max_cycles_test, state_test
 
 import dsbp_env

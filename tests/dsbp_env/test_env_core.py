@@ -7,7 +7,7 @@ import math
 
 import numpy as np
 import pytest
-from env_scenarios import car, scenario
+from helpers.env_scenarios import car, scenario
 
 import dsbp_env
 from dsbp_env.core import World

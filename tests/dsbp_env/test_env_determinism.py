@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from env_scenarios import many_cars_scenario
+from helpers.env_scenarios import many_cars_scenario
 
 import dsbp_env
 

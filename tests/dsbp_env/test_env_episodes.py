@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 import pytest
-from env_scenarios import (
+from helpers.env_scenarios import (
     box,
     car,
     head_on_scenario,

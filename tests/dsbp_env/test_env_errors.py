@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from env_scenarios import car, head_on_scenario, scenario, wreck_scenario
+from helpers.env_scenarios import car, head_on_scenario, scenario, wreck_scenario
 
 import dsbp_env
 from dsbp_env.envs.config import EnvConfig

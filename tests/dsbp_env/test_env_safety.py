@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from env_scenarios import box, car, scenario
+from helpers.env_scenarios import box, car, scenario
 
 import dsbp_env
 from dsbp_env import collision_name

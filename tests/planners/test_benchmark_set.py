@@ -7,7 +7,7 @@ import dataclasses
 
 import numpy as np
 import pytest
-from _vt_synthetic import straight_path
+from helpers.vt_synthetic import straight_path
 
 from dsbp_env.scenarios.validation import validate_scenario
 from planners.experiments.benchmark_set import CATEGORIES, make_instance, run_one, verify

@@ -7,7 +7,7 @@ import dataclasses
 
 import numpy as np
 import pytest
-from _vt_synthetic import straight_path
+from helpers.vt_synthetic import straight_path
 
 from dsbp_env.scenarios.scenario import Scenario, VehicleSpec
 from planners import (
@@ -133,7 +133,7 @@ def test_goal_policy_is_checked() -> None:
 
 
 def test_irrt_paths_do_not_end_in_an_excluded_parking_place() -> None:
-    from _planning_worlds import slalom_problem, space_for
+    from helpers.planning_worlds import slalom_problem, space_for
 
     from planners import IRRTPlanner
     from planners.xobs import rect_overlap

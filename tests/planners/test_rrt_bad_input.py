@@ -6,7 +6,7 @@ import time
 
 import numpy as np
 import pytest
-from _planning_worlds import BOUNDS, OBSTACLES, slalom_problem, space_for
+from helpers.planning_worlds import BOUNDS, OBSTACLES, slalom_problem, space_for
 
 from planners import Budget, IRRTPlanner, PlannerStatus, PlanningProblem, RRTPlanner
 

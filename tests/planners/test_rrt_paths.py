@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from _planning_worlds import BOUNDS, OBSTACLES, exact_clearance, slalom_problem, space_for
+from helpers.planning_worlds import BOUNDS, OBSTACLES, exact_clearance, slalom_problem, space_for
 
 from dsbp_env.integrators import integrate
 from dsbp_env.vehicle.params import DEFAULT_PARAMS

@@ -7,7 +7,7 @@ import functools
 
 import numpy as np
 import pytest
-from _planning_worlds import exact_clearance
+from helpers.planning_worlds import exact_clearance
 
 import dsbp_env
 from dsbp_env.integrators import INTEGRATORS, integrate

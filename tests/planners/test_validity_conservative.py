@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 import shapely
-from _planning_worlds import BOUNDS, OBSTACLES, exact_clearance, slalom_problem
+from helpers.planning_worlds import BOUNDS, OBSTACLES, exact_clearance, slalom_problem
 
 from planners.validity import DistanceFieldChecker, build_distance_field, disc_cover
 

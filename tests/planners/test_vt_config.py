@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from _vt_synthetic import straight_path
+from helpers.vt_synthetic import straight_path
 
 from planners.result import PlannerStatus
 from planners.timed_trajectory import TimedTrajectory

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from _vt_synthetic import arc_path, min_pair_distance, straight_path
+from helpers.vt_synthetic import arc_path, min_pair_distance, straight_path
 
 from planners.dp_timing import earliest_arrival
 from planners.result import Budget, PlannerStatus

@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 import pytest
-from _vt_synthetic import straight_path
+from helpers.vt_synthetic import straight_path
 
 from planners.dp_timing import earliest_arrival
 from planners.timed_trajectory import TimedTrajectory

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import shapely
-from _vt_synthetic import arc_path, rect_polygons, straight_path
+from helpers.vt_synthetic import arc_path, rect_polygons, straight_path
 
 from planners.timed_trajectory import TimedTrajectory
 from planners.xobs import _rect_overlap, compute_xobs

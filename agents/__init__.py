@@ -1,24 +1,22 @@
 """agents: the DSBP expert, RL baselines and the planner-vs-RL evaluation.
 
-Public names are resolved lazily (``import agents`` imports neither torch nor the planners).
+``import agents`` needs no optional extra: torch and stable-baselines3 load when an SB3 model
+is used or trained, and ``agents.marl``'s libraries when its names are first used.
 """
 
 from __future__ import annotations
 
-from dsbp_env.lazy_names import lazy_attributes
+from agents.evaluation import evaluate
+from agents.expert import DSBPExpert, ExpertConfig
+from agents.policies import BasePolicy, NaivePolicy, Policy, RandomPolicy, make_policy
 
-_LAZY: dict[str, str] = {
-    "DSBPExpert": "agents.expert",
-    "ExpertConfig": "agents.expert",
-    "Policy": "agents.policies",
-    "BasePolicy": "agents.policies",
-    "NaivePolicy": "agents.policies",
-    "RandomPolicy": "agents.policies",
-    "make_policy": "agents.policies",
-    "evaluate": "agents.evaluation",
-}
-
-__all__ = sorted(_LAZY)
-
-
-__getattr__, __dir__ = lazy_attributes("agents", _LAZY, globals())
+__all__ = [
+    "BasePolicy",
+    "DSBPExpert",
+    "ExpertConfig",
+    "NaivePolicy",
+    "Policy",
+    "RandomPolicy",
+    "evaluate",
+    "make_policy",
+]

@@ -21,6 +21,18 @@ import time
 from pathlib import Path
 from typing import Any
 
+from agents.evaluation.evaluate import evaluate
+from agents.evaluation.report import markdown_table
+from agents.evaluation.runner import episode_seed
+from agents.evaluation.video_grid import write_video_grid
+from agents.policies.registry import MODELS_DIR, SHIPPED_MODELS, make_policy, rl_available
+from dsbp_env.envs.parallel import parallel_env
+from dsbp_env.scenarios.io import load_scenario
+from planners.dsbp import DSBPPlanner
+from planners.figures.four_panel import write_four_panel
+from planners.result import Budget
+from planners.separation import min_separation
+
 SCENARIO = "narrow_passage"
 BASELINES: tuple[str, ...] = ("naive", "random")
 
@@ -32,33 +44,26 @@ def _expert_available() -> bool:
         return False
     return True
 
-
 def shipped_rl_policies() -> tuple[str, ...]:
     """The shipped RL baselines (``ppo``, ``sac``, ``bc`` specs) that can be driven: their zip
     with the rl extra (torch, stable-baselines3), their exported ``.npz`` without it."""
-    from agents.policies.registry import MODELS_DIR, SHIPPED_MODELS, rl_available
 
     suffix = ".zip" if rl_available() else ".npz"
     return tuple(kind for kind, name in SHIPPED_MODELS.items()
                  if (MODELS_DIR / name).with_suffix(suffix).is_file())
 
-
 def rl_backend() -> str:
     """How the shipped RL models run: ``"SB3 (torch)"`` or ``"NumPy (.npz)"``."""
-    from agents.policies.registry import rl_available
 
     return "SB3 (torch)" if rl_available() else "NumPy (.npz)"
 
-
 def write_grid(report: Any, folder: Path) -> Path:
     """``folder/grid.mp4``: the first episode of every policy, tiled and labelled."""
-    from agents.evaluation.video_grid import write_video_grid
 
     first = {m.policy: m for m in report.result.episodes if m.episode == 0}
     tiles = [(f"{label}{_outcome(first.get(label))}", path)
              for (_group, label), path in report.result.videos.items()]  # in policy order
     return write_video_grid(tiles, folder / "grid.mp4", columns=3 if len(tiles) > 4 else 2)
-
 
 def _outcome(m: Any) -> str:
     """`` - success`` or `` - fail: <what the cars that failed hit>`` of an episode."""
@@ -68,7 +73,6 @@ def _outcome(m: Any) -> str:
         return " - success"
     return " - fail: " + ", ".join(sorted({o for o in m.outcomes if o != "goal"}))
 
-
 def plan_first_episode(scenario: str, seed: int) -> tuple[Any, Any, str]:
     """(scenario, DSBPResult, source) of the plan the expert makes at the start of an episode.
 
@@ -76,10 +80,8 @@ def plan_first_episode(scenario: str, seed: int) -> tuple[Any, Any, str]:
     evaluation's episode drives). Without the expert,
     ``DSBPPlanner.for_scenario(sc, seed=seed)`` plans.
     """
-    from dsbp_env.envs.parallel import parallel_env
 
     if _expert_available():
-        from agents.policies.registry import make_policy
 
         env = parallel_env(scenario)
         try:
@@ -91,23 +93,14 @@ def plan_first_episode(scenario: str, seed: int) -> tuple[Any, Any, str]:
                 return outcome.request.scenario, outcome.result, "DSBP expert"
         finally:
             env.close()
-    from dsbp_env.scenarios.io import load_scenario
-    from planners.dsbp import DSBPPlanner
-    from planners.result import Budget
 
     sc = load_scenario(scenario)
     result = DSBPPlanner.for_scenario(sc, seed=seed).solve(sc, Budget(max_seconds=5.0))
     return sc, result, "DSBPPlanner"
 
-
 def run_demo(out: str | os.PathLike[str] = "results", *, seed: int = 0, episodes: int = 5,
              workers: int = 1, progress: bool = True) -> int:
     """Run the demo into ``out/demo``; returns the exit code (0)."""
-    from agents.evaluation.evaluate import evaluate
-    from agents.evaluation.report import markdown_table
-    from agents.evaluation.runner import episode_seed
-    from planners.figures.four_panel import write_four_panel
-    from planners.separation import min_separation
 
     if isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 1:
         raise ValueError(f"--episodes must be >= 1, got {episodes!r}")

@@ -1,71 +1,80 @@
 """dsbp_env: bicycle-model cars, integrators, scenarios and the PettingZoo environment.
 
-Public names are resolved lazily so that ``import dsbp_env`` stays cheap (no pygame, no
-PettingZoo and no numba import until an environment or the vehicle model is used).
+The public names are imported here (pygame and imageio load when something is first drawn or
+written, and the compiled kernels compile at their first call). ``dsbp_env.dsbp_v1`` is the
+versioned entry module of the multi-car env; ``dsbp_env.run_episode`` the one episode loop.
 """
 
 from __future__ import annotations
 
+from dsbp_env.envs.action_types import ActionType, NormalizedAction, PhysicalAction
+from dsbp_env.envs.config import EnvConfig
+from dsbp_env.envs.infos import COLLISION_KIND_NAMES, INFO_KEYS, collision_code, collision_name
+from dsbp_env.envs.parallel import DSBPParallelEnv, env, parallel_env, raw_env
+from dsbp_env.envs.single_car import SingleCarEnv
+from dsbp_env.envs.single_car_vector import SingleCarVectorEnv
+from dsbp_env.envs.vector import DSBPVectorEnv, vector_env
+from dsbp_env.episode import EpisodeHook, EpisodeStats, RecordFrames, run_episode
 from dsbp_env.errors import ConfigError, NonPhysicalStateError, ScenarioError
-from dsbp_env.lazy_names import lazy_attributes
+from dsbp_env.integrators import INTEGRATORS, get_integrator, integrate, max_stable_substep
+from dsbp_env.render.overlays import PathOverlay, TreeOverlay
+from dsbp_env.render.renderer import Renderer
+from dsbp_env.render.video import record_episode, write_video
+from dsbp_env.scenarios.builtin import BUILTIN_SCENARIOS
+from dsbp_env.scenarios.io import load_scenario, save_scenario, scenario_from_dict, scenario_to_dict
+from dsbp_env.scenarios.procedural import procedural_scenario
 from dsbp_env.scenarios.scenario import Scenario, VehicleSpec
+from dsbp_env.scenarios.validation import validate_scenario
+from dsbp_env.vehicle.dynamics import STATE_DIM, STATE_NAMES, bicycle_dynamics
 from dsbp_env.vehicle.params import VehicleParams
 
-_LAZY: dict[str, str] = {
-    # vehicle model (compiled: loads numba on first use)
-    "STATE_DIM": "dsbp_env.vehicle.dynamics",
-    "STATE_NAMES": "dsbp_env.vehicle.dynamics",
-    "bicycle_dynamics": "dsbp_env.vehicle.dynamics",
-    # integrators
-    "INTEGRATORS": "dsbp_env.integrators",
-    "integrate": "dsbp_env.integrators",
-    "get_integrator": "dsbp_env.integrators",
-    "max_stable_substep": "dsbp_env.integrators",
-    # scenarios
-    "load_scenario": "dsbp_env.scenarios.io",
-    "scenario_from_dict": "dsbp_env.scenarios.io",
-    "scenario_to_dict": "dsbp_env.scenarios.io",
-    "save_scenario": "dsbp_env.scenarios.io",
-    "validate_scenario": "dsbp_env.scenarios.validation",
-    "BUILTIN_SCENARIOS": "dsbp_env.scenarios.builtin",
-    "procedural_scenario": "dsbp_env.scenarios.procedural",
-    # environments
-    "EnvConfig": "dsbp_env.envs.config",
-    "collision_name": "dsbp_env.envs.infos",
-    "collision_code": "dsbp_env.envs.infos",
-    "COLLISION_KIND_NAMES": "dsbp_env.envs.infos",
-    "INFO_KEYS": "dsbp_env.envs.infos",
-    "ActionType": "dsbp_env.envs.action_types",
-    "PhysicalAction": "dsbp_env.envs.action_types",
-    "NormalizedAction": "dsbp_env.envs.action_types",
-    "parallel_env": "dsbp_env.envs.parallel",
-    "env": "dsbp_env.envs.parallel",
-    "raw_env": "dsbp_env.envs.parallel",
-    "DSBPParallelEnv": "dsbp_env.envs.parallel",
-    "vector_env": "dsbp_env.envs.vector",
-    "DSBPVectorEnv": "dsbp_env.envs.vector",
-    "SingleCarEnv": "dsbp_env.envs.single_car",
-    "SingleCarVectorEnv": "dsbp_env.envs.single_car_vector",
-    # rendering
-    "Renderer": "dsbp_env.render.renderer",
-    "PathOverlay": "dsbp_env.render.overlays",
-    "TreeOverlay": "dsbp_env.render.overlays",
-    "record_episode": "dsbp_env.render.video",
-    "write_video": "dsbp_env.render.video",
-}
-
 __all__ = [
+    "BUILTIN_SCENARIOS",
+    "COLLISION_KIND_NAMES",
+    "INFO_KEYS",
+    "INTEGRATORS",
+    "STATE_DIM",
+    "STATE_NAMES",
+    "ActionType",
     "ConfigError",
+    "DSBPParallelEnv",
+    "DSBPVectorEnv",
+    "EnvConfig",
+    "EpisodeHook",
+    "EpisodeStats",
     "NonPhysicalStateError",
-    "ScenarioError",
+    "NormalizedAction",
+    "PathOverlay",
+    "PhysicalAction",
+    "RecordFrames",
+    "Renderer",
     "Scenario",
+    "ScenarioError",
+    "SingleCarEnv",
+    "SingleCarVectorEnv",
+    "TreeOverlay",
     "VehicleParams",
     "VehicleSpec",
-    *sorted(_LAZY),
+    "bicycle_dynamics",
+    "collision_code",
+    "collision_name",
+    "env",
+    "get_integrator",
+    "integrate",
+    "load_scenario",
+    "max_stable_substep",
+    "parallel_env",
+    "procedural_scenario",
+    "raw_env",
+    "record_episode",
+    "run_episode",
+    "save_scenario",
+    "scenario_from_dict",
+    "scenario_to_dict",
+    "validate_scenario",
+    "vector_env",
+    "write_video",
 ]
-
-
-__getattr__, __dir__ = lazy_attributes("dsbp_env", _LAZY, globals())
 
 
 def _register_gymnasium_envs() -> None:

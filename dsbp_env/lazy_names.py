@@ -1,29 +1,9 @@
-"""Lazily resolved package attributes (PEP 562), shared by the top-level packages."""
+"""Deprecated alias: ``lazy_attributes`` is :func:`dsbp_env._util.extras.lazy_extras`, kept for
+the heavy optional extras only."""
 
-from __future__ import annotations
+import warnings
 
-import importlib
-from collections.abc import Callable, Mapping
-from typing import Any
+from dsbp_env._util.extras import lazy_extras as lazy_attributes  # noqa: F401
 
-
-def lazy_attributes(
-    package: str, table: Mapping[str, str], namespace: dict[str, Any]
-) -> tuple[Callable[[str], Any], Callable[[], list[str]]]:
-    """``(__getattr__, __dir__)`` for ``package`` resolving ``table[name]`` modules on first use.
-
-    A resolved value is cached in ``namespace`` (the package's ``globals()``).
-    """
-
-    def __getattr__(name: str) -> Any:
-        module = table.get(name)
-        if module is None:
-            raise AttributeError(f"module {package!r} has no attribute {name!r}")
-        value = getattr(importlib.import_module(module), name)
-        namespace[name] = value
-        return value
-
-    def __dir__() -> list[str]:
-        return sorted(set(namespace) | set(table))
-
-    return __getattr__, __dir__
+warnings.warn("dsbp_env.lazy_names is deprecated; use dsbp_env._util.extras.lazy_extras",
+              DeprecationWarning, stacklevel=2)

@@ -8,6 +8,7 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
+from agents.evaluation.figures import write_figures
 from agents.evaluation.report import remove_report, summarize, summary_document, write_report
 from agents.evaluation.runner import (
     Backend,
@@ -18,6 +19,7 @@ from agents.evaluation.runner import (
     run_evaluation,
 )
 from agents.evaluation.scenarios import ScenarioGroup, check_unique, resolve_scenario
+from dsbp_env._util.machine_info import machine_summary
 
 
 @dataclass
@@ -28,7 +30,6 @@ class EvaluationReport:
     rows: list[dict[str, Any]]
     files: dict[str, Path]
     document: dict[str, Any]  # the content of summary.json (what --json prints)
-
 
 def _entries(policies: Sequence[str | PolicyEntry]) -> tuple[PolicyEntry, ...]:
     out = []
@@ -42,10 +43,8 @@ def _entries(policies: Sequence[str | PolicyEntry]) -> tuple[PolicyEntry, ...]:
                             f"got {type(p).__name__}")
     return tuple(out)
 
-
 def _meta(result: EvaluationResult, files: dict[str, Path],
           command: str | None = None) -> dict[str, Any]:
-    from dsbp_env._util.machine_info import machine_summary
 
     cfg = asdict(result.config)
     return {
@@ -60,7 +59,6 @@ def _meta(result: EvaluationResult, files: dict[str, Path],
         "env": cfg["env"],
         "files": {k: str(v) for k, v in sorted(files.items())},
     }
-
 
 def evaluate(scenarios: Sequence[str | ScenarioGroup], policies: Sequence[str | PolicyEntry],
              out_dir: str | os.PathLike[str], *, episodes: int = 10, seed: int = 0,
@@ -96,7 +94,6 @@ def evaluate(scenarios: Sequence[str | ScenarioGroup], policies: Sequence[str | 
     files: dict[str, Path] = {"episodes_jsonl": result.episodes_path}
     rows = summarize(result.episodes, names, labels)
     if figures:
-        from agents.evaluation.figures import write_figures
 
         files.update(write_figures(rows, out_dir))
     for (group, label), path in result.videos.items():

@@ -28,6 +28,7 @@ from typing import Any
 from agents.evaluation.metrics import EpisodeMetrics
 from agents.evaluation.scenarios import ProceduralScenarios, ScenarioGroup
 from agents.policies.protocol import Policy
+from dsbp_env.envs.config import EnvConfig
 
 FINGERPRINT_KEY = "fingerprint"
 _MISSING = "<not set>"
@@ -36,12 +37,10 @@ _MISSING = "<not set>"
 class ResumeMismatch(ValueError):
     """The records of an earlier run were made with other settings than this run's."""
 
-
 def digest(value: Any) -> str:
     """A short SHA-256 of ``value``'s canonical JSON (sorted keys)."""
     text = json.dumps(value, sort_keys=True, default=repr, allow_nan=True)
     return hashlib.sha256(text.encode("utf-8")).hexdigest()[:16]
-
 
 def package_version() -> str:
     """The installed dsbp version (``"unknown"`` when not installed)."""
@@ -52,7 +51,6 @@ def package_version() -> str:
     except PackageNotFoundError:
         return "unknown"
 
-
 def scenario_digest(group: ScenarioGroup) -> str:
     """A digest of the group's scenarios (a procedural set: its generator arguments)."""
     scenarios = group.scenarios
@@ -60,7 +58,6 @@ def scenario_digest(group: ScenarioGroup) -> str:
         return digest({"procedural": [scenarios.count, scenarios.cars, scenarios.obstacles,
                                       scenarios.seed]})
     return digest([s.to_dict() for s in scenarios])
-
 
 def policy_description(policy: Policy) -> Any:
     """What decides the policy's actions: ``policy.fingerprint()``, else its type and config."""
@@ -73,18 +70,15 @@ def policy_description(policy: Policy) -> Any:
     kind = type(policy)
     return {"type": f"{kind.__module__}.{kind.__qualname__}", "config": config}
 
-
 def episode_fingerprint(group: ScenarioGroup, policy: Policy, env: dict[str, Any],
                         env_kwargs: dict[str, Any]) -> dict[str, Any]:
     """The fingerprint of an episode of ``policy`` on ``group`` (``env``: the evaluation's
     overrides; ``env_kwargs``: every key the env is built with)."""
-    from dsbp_env.envs.config import EnvConfig
 
     env = json.loads(json.dumps(env, sort_keys=True, default=repr))  # as read back from JSON
     return {"package": package_version(), "env": env,
             "env_config": digest(EnvConfig.from_dict(dict(env_kwargs)).to_dict()),
             "scenario": scenario_digest(group), "policy": digest(policy_description(policy))}
-
 
 def differences(recorded: Any, expected: dict[str, Any]) -> list[str]:
     """What differs between a record's fingerprint and this run's, in words (empty: none)."""
@@ -102,7 +96,6 @@ def differences(recorded: Any, expected: dict[str, Any]) -> list[str]:
         out.append("the policy (its model file or settings)")
     return out
 
-
 def _env_differences(recorded: Any, expected: dict[str, Any]) -> list[str]:
     if not isinstance(recorded, dict):
         return ["the env settings"]
@@ -110,7 +103,6 @@ def _env_differences(recorded: Any, expected: dict[str, Any]) -> list[str]:
     return [f"env {k}: {recorded.get(k, _MISSING)!r} in the records vs "
             f"{expected.get(k, _MISSING)!r} now" for k in keys
             if recorded.get(k, _MISSING) != expected.get(k, _MISSING)]
-
 
 def check_resumable(path: Any, group: str, label: str, recorded: Any,
                     expected: dict[str, Any]) -> None:
@@ -122,12 +114,10 @@ def check_resumable(path: Any, group: str, label: str, recorded: Any,
             f"with other settings ({'; '.join(diff)}); run again without resuming (it starts "
             "over) or with the earlier settings")
 
-
 # ---------------------------------------------------------------------------- records
 def record_line(metrics: EpisodeMetrics, fingerprint: dict[str, Any]) -> str:
     """One line of ``episodes.jsonl``: the episode's metrics and its fingerprint."""
     return json.dumps({**metrics.to_dict(), FINGERPRINT_KEY: fingerprint}, allow_nan=False)
-
 
 def load_records(path: str | os.PathLike[str]) -> list[tuple[EpisodeMetrics, Any]]:
     """(metrics, fingerprint or None) of every line of ``episodes.jsonl``.
@@ -150,7 +140,6 @@ def load_records(path: str | os.PathLike[str]) -> list[tuple[EpisodeMetrics, Any
                 break
             raise ValueError(f"{path}: line {number} is not an episode record: {exc}") from None
     return out
-
 
 def resumed_episodes(path: Path, wanted: Callable[[EpisodeMetrics], bool],
                      expected: Mapping[tuple[str, str], dict[str, Any]]

@@ -39,6 +39,7 @@ from typing import Any, Protocol
 
 import numpy as np
 
+from agents.evaluation.episode import run_episode, run_episode_video
 from agents.evaluation.fingerprint import (
     episode_fingerprint,
     load_records,
@@ -48,9 +49,11 @@ from agents.evaluation.fingerprint import (
 from agents.evaluation.metrics import EpisodeMetrics
 from agents.evaluation.scenarios import ScenarioGroup
 from agents.policies.protocol import Policy, policy_env_overrides
+from agents.policies.registry import make_policy
 from dsbp_env._util.atomic_io import write_text_atomic
 from dsbp_env._util.fields import flag, integer, mapping, validate_fields
 from dsbp_env._util.progress import progress_bar
+from dsbp_env.envs.parallel import parallel_env
 from dsbp_env.errors import short
 
 EPISODES_FILE = "episodes.jsonl"
@@ -66,7 +69,6 @@ class EvaluationError(RuntimeError):
         super().__init__(message)
         self.path = path
         self.finished = finished
-
 
 @dataclass(frozen=True)
 class PolicyEntry:
@@ -87,7 +89,6 @@ class PolicyEntry:
         """A fresh policy (``make_policy(spec)`` or ``factory()``)."""
         if self.factory is not None:
             return self.factory()
-        from agents.policies.registry import make_policy
 
         assert self.spec is not None
         try:
@@ -96,7 +97,6 @@ class PolicyEntry:
             raise ValueError(f"policy {self.spec!r} is not available: {exc} (is its package "
                              "installed? SB3 models need the rl extra: pip install 'dsbp[rl]')"
                              ) from exc
-
 
 @dataclass(frozen=True)
 class EvaluationConfig:
@@ -114,7 +114,6 @@ class EvaluationConfig:
     def __post_init__(self) -> None:
         validate_fields(self)
 
-
 @dataclass(frozen=True)
 class Task:
     """One episode to run."""
@@ -125,7 +124,6 @@ class Task:
     episode: int
     seed: int
     video: str | None = None  # video path (the first episode per group and policy)
-
 
 class Backend(Protocol):
     """Where the episodes run: ``execute`` yields ``(task, metrics, error)`` as they finish."""
@@ -141,7 +139,6 @@ class Backend(Protocol):
         """
         ...
 
-
 @dataclass
 class EvaluationResult:
     """The finished episodes (sorted by group, scenario, policy, episode) and the files."""
@@ -154,24 +151,20 @@ class EvaluationResult:
     episodes_path: Path
     videos: dict[tuple[str, str], Path] = field(default_factory=dict)  # (group, policy) -> mp4
 
-
 def episode_seed(seed: int, group: str, scenario_index: int, episode: int) -> int:
     """The env/policy seed of one episode: a 32-bit hash of (seed, group, scenario, episode)."""
     ss = np.random.SeedSequence(entropy=int(seed), spawn_key=(
         zlib.crc32(group.encode("utf-8")), int(scenario_index), int(episode)))
     return int(ss.generate_state(1, np.uint32)[0])
 
-
 def safe_name(text: str) -> str:
     """``text`` reduced to characters that are safe in file names."""
     out = "".join(c if c.isalnum() or c in "-_." else "_" for c in text)
     return out.strip("._") or "x"
 
-
 def video_path(out_dir: Path, group: str, label: str) -> Path:
     """Where the video of (group, policy) goes."""
     return out_dir / VIDEOS_DIR / f"{safe_name(group)}__{safe_name(label)}.mp4"
-
 
 # ---------------------------------------------------------------------------- validation
 def prepare_policies(entries: Sequence[PolicyEntry], groups: Sequence[ScenarioGroup],
@@ -181,7 +174,6 @@ def prepare_policies(entries: Sequence[PolicyEntry], groups: Sequence[ScenarioGr
     Raises a ValueError naming the policy (unknown name, missing model file, a model whose
     observation or action space does not match the scenario's env, a label given twice).
     """
-    from dsbp_env.envs.parallel import parallel_env
 
     if not entries:
         raise ValueError("give at least one policy (e.g. 'naive' and 'dsbp')")
@@ -206,12 +198,10 @@ def prepare_policies(entries: Sequence[PolicyEntry], groups: Sequence[ScenarioGr
                 env.close()
     return tuple(labels)
 
-
 def _env_kwargs(env_config: dict[str, Any] | None, policy: Policy) -> dict[str, Any]:
     """The policy's settings, then the evaluation's (which win: ``check_env`` then refuses a
     model whose recorded settings they contradict)."""
     return {**policy_env_overrides(policy), **(env_config or {})}
-
 
 def iter_tasks(groups: Sequence[ScenarioGroup], labels: Sequence[str], config: EvaluationConfig,
                out_dir: Path) -> Iterator[Task]:
@@ -228,12 +218,10 @@ def iter_tasks(groups: Sequence[ScenarioGroup], labels: Sequence[str], config: E
                          if config.video and e == 0 else None)
                 yield Task(g, e % n, p, e, episode_seed(config.seed, group.name, e % n, e), video)
 
-
 def make_tasks(groups: Sequence[ScenarioGroup], labels: Sequence[str], config: EvaluationConfig,
                out_dir: Path) -> list[Task]:
     """Every episode of the evaluation as a list (``iter_tasks`` without the memory)."""
     return list(iter_tasks(groups, labels, config, out_dir))
-
 
 def available_cpus() -> int:
     """CPUs this process may run on."""
@@ -241,11 +229,9 @@ def available_cpus() -> int:
         return max(1, len(os.sched_getaffinity(0)))
     return max(1, os.cpu_count() or 1)
 
-
 def local_workers(requested: int, n_tasks: int) -> int:
     """Worker processes of the local backend: ``requested``, at most one per CPU and task."""
     return max(1, min(requested, available_cpus(), n_tasks))
-
 
 # ---------------------------------------------------------------------------- workers
 class _Worker:
@@ -270,7 +256,6 @@ class _Worker:
         return self.policies[p]
 
     def env(self, task: Task, policy: Policy) -> Any:
-        from dsbp_env.envs.parallel import parallel_env
 
         render = task.video is not None
         key = (task.group, task.scenario, task.policy, render)
@@ -288,7 +273,6 @@ class _Worker:
         return env
 
     def run(self, task: Task) -> EpisodeMetrics:
-        from agents.evaluation.episode import run_episode, run_episode_video
 
         policy = self.policy(task.policy)
         env = self.env(task, policy)
@@ -304,7 +288,6 @@ class _Worker:
             env.close()
         self.envs.clear()
 
-
 _STATE: _Worker | None = None
 
 
@@ -316,7 +299,6 @@ def _init_worker(groups: Sequence[ScenarioGroup], entries: Sequence[PolicyEntry]
     os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")
     _STATE = _Worker(groups, entries, labels, env_config)
 
-
 def _run_task(task: Task) -> tuple[Task, EpisodeMetrics | None, str | None]:
     """Run one task in a worker; an exception comes back as text (the main process reports)."""
     assert _STATE is not None
@@ -324,7 +306,6 @@ def _run_task(task: Task) -> tuple[Task, EpisodeMetrics | None, str | None]:
         return task, _STATE.run(task), None
     except Exception as exc:  # reported by the main process, which stops the evaluation
         return task, None, f"{type(exc).__name__}: {exc}"
-
 
 # ---------------------------------------------------------------------------- files
 def load_episodes(path: str | os.PathLike[str]) -> list[EpisodeMetrics]:
@@ -334,12 +315,10 @@ def load_episodes(path: str | os.PathLike[str]) -> list[EpisodeMetrics]:
     """
     return [metrics for metrics, _ in load_records(path)]
 
-
 def _write_jsonl(path: Path, records: Sequence[EpisodeMetrics],
                  prints: Mapping[tuple[str, str], dict[str, Any]]) -> None:
     text = "".join(record_line(m, prints[(m.group, m.policy)]) + "\n" for m in records)
     write_text_atomic(path, text, make_parents=False)
-
 
 def evaluation_fingerprints(groups: Sequence[ScenarioGroup], entries: Sequence[PolicyEntry],
                             labels: Sequence[str], env_config: dict[str, Any]
@@ -352,7 +331,6 @@ def evaluation_fingerprints(groups: Sequence[ScenarioGroup], entries: Sequence[P
             out[(group.name, label)] = episode_fingerprint(
                 group, policy, env_config, _env_kwargs(env_config, policy))
     return out
-
 
 def _wanted(groups: Sequence[ScenarioGroup], labels: Sequence[str], config: EvaluationConfig
             ) -> Callable[[EpisodeMetrics], bool]:
@@ -367,7 +345,6 @@ def _wanted(groups: Sequence[ScenarioGroup], labels: Sequence[str], config: Eval
 
     return wanted
 
-
 def _pending(tasks: Iterable[Task], done: Mapping[tuple[str, int, str, int], Any],
              groups: Sequence[ScenarioGroup], labels: Sequence[str]) -> Iterator[Task]:
     """The tasks not in ``done`` (and those whose video is missing)."""
@@ -375,7 +352,6 @@ def _pending(tasks: Iterable[Task], done: Mapping[tuple[str, int, str, int], Any
         if ((groups[t.group].name, t.scenario, labels[t.policy], t.episode) not in done
                 or (t.video is not None and not Path(t.video).is_file())):
             yield t
-
 
 # ---------------------------------------------------------------------------- main loop
 def run_evaluation(groups: Sequence[ScenarioGroup], entries: Sequence[PolicyEntry],
@@ -428,13 +404,11 @@ def run_evaluation(groups: Sequence[ScenarioGroup], entries: Sequence[PolicyEntr
     episodes = [results[k] for k in sorted(results, key=_sort_key(groups, labels))]
     return EvaluationResult(groups, labels, config, episodes, out, path, videos)
 
-
 def _sort_key(groups: Sequence[ScenarioGroup], labels: Sequence[str]
               ) -> Callable[[tuple[str, int, str, int]], tuple[int, int, int, int]]:
     g_index = {g.name: i for i, g in enumerate(groups)}
     p_index = {label: i for i, label in enumerate(labels)}
     return lambda k: (g_index[k[0]], k[1], p_index[k[2]], k[3])
-
 
 def _episode_error(task: Task, error: str | None, groups: Sequence[ScenarioGroup],
                    labels: Sequence[str], path: Path, finished: int) -> EvaluationError:
@@ -445,12 +419,10 @@ def _episode_error(task: Task, error: str | None, groups: Sequence[ScenarioGroup
         f"{task.seed}) failed: {error}; the {finished} finished episodes are in {path}",
         path, finished)
 
-
 def _batches(tasks: Iterable[Task], size: int) -> Iterator[list[Task]]:
     it = iter(tasks)
     while batch := list(itertools.islice(it, size)):
         yield batch
-
 
 def _execute(tasks: Iterable[Task], n_tasks: int, groups: tuple[ScenarioGroup, ...],
              entries: tuple[PolicyEntry, ...], labels: tuple[str, ...],
@@ -482,7 +454,6 @@ def _execute(tasks: Iterable[Task], n_tasks: int, groups: tuple[ScenarioGroup, .
     finally:
         pool.terminate()
         pool.join()
-
 
 def _progress(config: EvaluationConfig, total: int, initial: int) -> Any:
     return progress_bar(total, "evaluate", unit="episode", enabled=config.progress,

@@ -19,7 +19,7 @@ A missing library raises gymnasium's ``DependencyNotInstalled`` naming the extra
 from __future__ import annotations
 
 from agents.marl.extras import require
-from dsbp_env.lazy_names import lazy_attributes
+from dsbp_env._util.extras import lazy_extras as lazy_attributes
 
 _LAZY = {
     "DSBPTask": "agents.marl.benchmarl_task",

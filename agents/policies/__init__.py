@@ -9,6 +9,7 @@ from agents.policies.numpy_policy import NumpyActorPolicy
 from agents.policies.protocol import BasePolicy, Policy, policy_env_overrides, policy_overlays
 from agents.policies.random_policy import RandomPolicy
 from agents.policies.registry import POLICY_NAMES, make_policy
+from agents.policies.sb3_policy import SB3Policy  # torch loads when a model is
 
 __all__ = [
     "POLICY_NAMES",
@@ -17,15 +18,9 @@ __all__ = [
     "NumpyActorPolicy",
     "Policy",
     "RandomPolicy",
+    "SB3Policy",
     "make_policy",
     "policy_env_overrides",
     "policy_overlays",
 ]
 
-
-def __getattr__(name: str) -> object:
-    if name == "SB3Policy":  # needs the rl extra (stable-baselines3, torch)
-        from agents.policies.sb3_policy import SB3Policy
-
-        return SB3Policy
-    raise AttributeError(f"module 'agents.policies' has no attribute {name!r}")

@@ -22,7 +22,12 @@ from __future__ import annotations
 import importlib.util
 from pathlib import Path
 
+from agents.expert import DSBPExpert
+from agents.policies.naive_policy import NaivePolicy
+from agents.policies.numpy_policy import NumpyActorPolicy
 from agents.policies.protocol import Policy
+from agents.policies.random_policy import RandomPolicy
+from agents.policies.sb3_policy import MissingModelError, SB3Policy
 
 POLICY_NAMES: tuple[str, ...] = ("random", "naive", "dsbp", "ppo", "sac", "bc", "sb3")
 MODELS_DIR = Path(__file__).resolve().parent.parent / "models"
@@ -49,15 +54,12 @@ def make_policy(spec: str, seed: int | None = None) -> Policy:
     if kind in ("random", "naive", "dsbp") and sep:
         raise ValueError(f"policy {kind!r} takes no argument, got {spec!r}")
     if kind == "random":
-        from agents.policies.random_policy import RandomPolicy
 
         return RandomPolicy(seed)
     if kind == "naive":
-        from agents.policies.naive_policy import NaivePolicy
 
         return NaivePolicy()
     if kind == "dsbp":
-        from agents.expert import DSBPExpert
 
         return DSBPExpert()
     if sep and not arg.strip():
@@ -68,12 +70,9 @@ def make_policy(spec: str, seed: int | None = None) -> Policy:
     label = kind if not sep else f"{kind}:{path.stem}"
     return model_policy(path, _ALGO_OF[kind], label)
 
-
 def model_policy(path: Path, algo: str | None, label: str) -> Policy:
     """``SB3Policy`` of ``path``, or ``NumpyActorPolicy`` of its ``.npz`` when ``path`` ends
     in ``.npz`` or torch / stable-baselines3 are not installed."""
-    from agents.policies.numpy_policy import NumpyActorPolicy
-    from agents.policies.sb3_policy import MissingModelError, SB3Policy
 
     if path.suffix == ".npz":
         return NumpyActorPolicy(path, algo=algo, name=label)
@@ -86,7 +85,6 @@ def model_policy(path: Path, algo: str | None, label: str) -> Policy:
             f"exported actor {npz} does not exist (write it with `dsbp export-npz {path}` "
             "where the rl extra is installed)")
     return NumpyActorPolicy(npz, algo=algo, name=label)
-
 
 def rl_available() -> bool:
     """Whether torch and stable-baselines3 can be imported (the rl extra)."""

@@ -10,6 +10,8 @@ import numpy as np
 
 from dsbp_env.envs.config import EnvConfig
 from dsbp_env.errors import ScenarioError
+from dsbp_env.scenarios.io import load_scenario
+from dsbp_env.scenarios.procedural import procedural_scenario
 from dsbp_env.scenarios.scenario import Scenario
 from dsbp_env.scenarios.validation import validate_scenario
 
@@ -44,7 +46,6 @@ class ScenarioSource:
         elif isinstance(scenario, str) and scenario == PROCEDURAL:
             self.factory = ProceduralFactory(config.n_vehicles, config.n_obstacles)
         elif isinstance(scenario, str | os.PathLike):
-            from dsbp_env.scenarios.io import load_scenario
 
             self.fixed = load_scenario(scenario)
         elif callable(scenario):
@@ -88,7 +89,6 @@ class ScenarioSource:
             )
         return scenario
 
-
 @dataclass(frozen=True)
 class ProceduralFactory:
     """The ``"procedural"`` scenario source: ``procedural_scenario(n_vehicles, n_obstacles,
@@ -100,7 +100,6 @@ class ProceduralFactory:
     __name__ = PROCEDURAL
 
     def __call__(self, rng: np.random.Generator) -> Scenario:
-        from dsbp_env.scenarios.procedural import procedural_scenario
 
         return procedural_scenario(self.n_vehicles, self.n_obstacles,
                                    int(rng.integers(2**31 - 1)))

@@ -29,15 +29,19 @@ from pathlib import Path
 
 import numpy as np
 
+import dsbp_env
 from dsbp_env._util.atomic_io import write_text_atomic
 from dsbp_env._util.machine_info import machine_summary
 from dsbp_env._util.progress import progress_bar
 from planners.figures.irrt_figures import plot_distributions, plot_examples
+from planners.problem import PlanningProblem
+from planners.result import Budget
+from planners.rrt import IRRTPlanner, RRTPlanner
+from planners.space import PlanningSpace
 
 ROAD_MAPS: tuple[str, ...] = ("open_field", "slalom", "bug_trap", "maze", "corridor")
 FIELDS = ("map", "planner", "seed", "status", "success", "seconds", "iterations", "nodes",
           "path_length_m", "duration_s")
-
 
 def _csv_text(rows: Sequence[dict[str, object]], fields: Sequence[str]) -> str:
     buf = io.StringIO()
@@ -46,7 +50,6 @@ def _csv_text(rows: Sequence[dict[str, object]], fields: Sequence[str]) -> str:
     for row in rows:
         writer.writerow({k: row[k] for k in fields})
     return buf.getvalue()
-
 
 def run_study(
     maps: Sequence[str] = ROAD_MAPS,
@@ -58,11 +61,6 @@ def run_study(
     progress: bool = True,
 ) -> tuple[list[dict[str, object]], dict[str, float], dict[tuple[str, str], object], dict]:
     """Run every (map, planner, seed): runs, field build times, seed-0 results, scenarios."""
-    import dsbp_env
-    from planners.problem import PlanningProblem
-    from planners.result import Budget
-    from planners.rrt import IRRTPlanner, RRTPlanner
-    from planners.space import PlanningSpace
 
     if isinstance(seeds, bool) or not isinstance(seeds, int) or seeds < 1:
         raise ValueError(f"seeds must be an int >= 1, got {seeds!r}")
@@ -106,7 +104,6 @@ def run_study(
         bar.close()
     return runs, build, examples, scenarios
 
-
 def summarize(runs: Sequence[dict[str, object]]) -> list[dict[str, object]]:
     """Per (map, planner): n, success rate, median/IQR of time (all runs) and length (successes)."""
     keys = list(dict.fromkeys((r["map"], r["planner"]) for r in runs))
@@ -127,7 +124,6 @@ def summarize(runs: Sequence[dict[str, object]]) -> list[dict[str, object]]:
             "length_q75_m": round(float(lq[2]), 2),
         })
     return out
-
 
 def markdown_table(summary: Sequence[dict[str, object]], build: dict[str, float],
                    budget_s: float, machine: str) -> str:
@@ -161,7 +157,6 @@ def markdown_table(summary: Sequence[dict[str, object]], build: dict[str, float]
               + ", ".join(f"{m} {t:.2f} s" for m, t in build.items()) + ".",
               "", f"Machine: {machine}.", ""]
     return "\n".join(lines)
-
 
 def write_irrt_study(out: str | os.PathLike[str], maps: Sequence[str] = ROAD_MAPS,
                      seeds: int = 30, budget_s: float = 5.0, literal_seeds: int = 5,

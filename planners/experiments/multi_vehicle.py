@@ -16,8 +16,14 @@ from typing import Any
 
 import numpy as np
 
+import dsbp_env
 from dsbp_env._util.atomic_io import write_text_atomic
 from dsbp_env._util.progress import progress_bar
+from planners.dp_timing import earliest_arrival
+from planners.dsbp import DSBPPlanner
+from planners.figures.four_panel import write_four_panel
+from planners.result import Budget
+from planners.separation import min_separation
 
 SCENARIOS: tuple[str, ...] = ("obstacle_rich", "narrow_passage")
 PAPER = {"obstacle_rich": (6.0, 10.0), "narrow_passage": (7.0, 11.0)}  # maneuver, computation [s]
@@ -25,16 +31,9 @@ FIELDS = ("scenario", "seed", "success", "seconds", "irrt_s", "xobs_s", "vt_s",
           "maneuver_s", "maneuver_top_s", "maneuver_per_vehicle_s", "min_separation_m",
           "vt_over_dp")
 
-
 def run_multi(seeds: int = 20, budget_s: float = 5.0, out: Path | None = None,
               progress: bool = True) -> list[dict[str, Any]]:
     """Run DSBP on both scenarios; write the seed-0 figures to ``out`` when given."""
-    import dsbp_env
-    from planners.dp_timing import earliest_arrival
-    from planners.dsbp import DSBPPlanner
-    from planners.figures.four_panel import write_four_panel
-    from planners.result import Budget
-    from planners.separation import min_separation
 
     if seeds < 1 or budget_s <= 0:
         raise ValueError(f"need seeds >= 1 and budget_s > 0, got {seeds!r} and {budget_s!r}")
@@ -63,7 +62,6 @@ def run_multi(seeds: int = 20, budget_s: float = 5.0, out: Path | None = None,
     bar.close()
     return rows
 
-
 def summary_markdown(rows: list[dict[str, Any]]) -> str:
     """Markdown table beside the paper's numbers."""
     lines = ["| scenario | success | maneuver time median [IQR] (s) | highest-priority car (s) | "
@@ -86,7 +84,6 @@ def summary_markdown(rows: list[dict[str, Any]]) -> str:
             f"{np.median(t):.3f} [{np.percentile(t, 25):.3f}, {np.percentile(t, 75):.3f}] | "
             f"{pc:g} | {sep:.2f} | {ratio:.3f} |")
     return "\n".join(lines) + "\n"
-
 
 def write_multi_study(out: str | os.PathLike[str], seeds: int = 20, budget_s: float = 5.0,
                       progress: bool = True) -> str:

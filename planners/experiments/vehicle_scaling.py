@@ -17,21 +17,20 @@ from typing import Any
 
 import numpy as np
 
+import dsbp_env
 from dsbp_env._util.atomic_io import write_text_atomic
 from dsbp_env._util.progress import progress_bar
+from planners.dsbp import DSBPPlanner
 from planners.figures.scaling import write_scaling_figure
+from planners.result import Budget
 
 FIELDS = ("n_vehicles", "seed", "planner", "success", "status", "seconds", "irrt_s", "xobs_s",
           "vt_s", "max_maneuver_s", "failure")
-
 
 def run_scaling(max_vehicles: int = 8, seeds: int = 10, n_obstacles: int = 10,
                 budget_s: float = 5.0, planners: Sequence[str] = ("irrt", "rrt"),
                 progress: bool = True) -> list[dict[str, Any]]:
     """Run the study; one row per (vehicle count, seed, planner)."""
-    import dsbp_env
-    from planners.dsbp import DSBPPlanner
-    from planners.result import Budget
 
     if max_vehicles < 1 or seeds < 1 or n_obstacles < 0 or budget_s <= 0:
         raise ValueError("need max_vehicles >= 1, seeds >= 1, n_obstacles >= 0 and budget_s > 0")
@@ -58,7 +57,6 @@ def run_scaling(max_vehicles: int = 8, seeds: int = 10, n_obstacles: int = 10,
     bar.close()
     return rows
 
-
 def summary_markdown(rows: Sequence[dict[str, Any]]) -> str:
     """Markdown table: per vehicle count and planner, time median [IQR], stages, success."""
     lines = ["| vehicles | path planner | total time median [IQR] (s) | IRRT/RRT stage (s) | "
@@ -79,7 +77,6 @@ def summary_markdown(rows: Sequence[dict[str, Any]]) -> str:
                          f"| {succ:.0f} % ({len(sel)}) |")
     return "\n".join(lines) + "\n"
 
-
 def write_csv(rows: Sequence[dict[str, Any]], path: Path) -> None:
     """Write the rows as CSV (atomic)."""
     buf = io.StringIO()
@@ -87,7 +84,6 @@ def write_csv(rows: Sequence[dict[str, Any]], path: Path) -> None:
     w.writeheader()
     w.writerows(rows)
     write_text_atomic(path, buf.getvalue())
-
 
 def write_scaling_study(out: str | os.PathLike[str], max_vehicles: int = 8, seeds: int = 10,
                         n_obstacles: int = 10, budget_s: float = 5.0,

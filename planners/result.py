@@ -134,15 +134,6 @@ class Tree:
         pts = self.edges[child]  # (c, S, 2)
         return np.stack([pts[:, :-1], pts[:, 1:]], axis=2).reshape(-1, 2, 2)
 
-    def path_to(self, node: int) -> NDArray[np.int64]:
-        """Node indices from the root to ``node`` (inclusive)."""
-        if not 0 <= node < self.n_nodes:
-            raise ValueError(f"node {node} is not in the tree (0..{self.n_nodes - 1})")
-        out = [node]
-        while self.parents[out[-1]] >= 0:
-            out.append(int(self.parents[out[-1]]))
-        return np.asarray(out[::-1], dtype=np.int64)
-
 
 class PlannerResult:
     """What every planner's ``solve`` returns: ``status``, ``stats`` and ``message``.

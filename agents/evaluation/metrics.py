@@ -30,7 +30,6 @@ Definitions (one episode; "car" = one agent of the scenario):
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
 from dataclasses import asdict, dataclass, field
 from typing import Any
 
@@ -284,8 +283,3 @@ class EpisodeRecorder:
             wall_s=float(wall_s),
             extra=dict(extra or {}),
         )
-
-
-def outcome_counts(outcomes: Sequence[str]) -> dict[str, int]:
-    """How many cars had each outcome (every name of ``OUTCOMES``, zeros included)."""
-    return {o: sum(1 for x in outcomes if x == o) for o in OUTCOMES}

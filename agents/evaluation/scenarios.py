@@ -163,8 +163,3 @@ def check_unique(groups: tuple[ScenarioGroup, ...]) -> tuple[ScenarioGroup, ...]
                              f"{short(seen[g.name])} and {short(g.spec)}); give each once")
         seen[g.name] = g.spec
     return groups
-
-
-def resolve_scenarios(specs: list[str] | tuple[str, ...]) -> tuple[ScenarioGroup, ...]:
-    """Every ``--scenario`` argument resolved; a scenario named twice raises a ValueError."""
-    return check_unique(tuple(resolve_scenario(s) for s in specs))

@@ -2,9 +2,11 @@
 
 ``current_scenario`` turns the env's world into a ``Scenario`` for the cars still driving:
 their TRUE current poses become the starts (privileged information), finished cars are left
-out (they have left the world), and wrecks that remain (``wreck_policy="remain"``) become
-static polygon obstacles. ``plan_with_retries`` runs DSBP on it, trying new seeds and then
-smaller margins when a car cannot be planned or timed, and returns the best attempt.
+out (they have left the world; under ``goal_policy="park"`` they stay, as static polygon
+obstacles, and DSBP plans with the same goal policy), and wrecks that remain
+(``wreck_policy="remain"``) become static polygon obstacles. ``plan_with_retries`` runs
+DSBP on it, trying new seeds and then smaller margins when a car cannot be planned or
+timed, and returns the best attempt.
 """
 
 from __future__ import annotations
@@ -42,6 +44,7 @@ class PlanRequest:
     scenario: Scenario  # starts = the cars' current poses
     cars: IntArray  # (m,) world index of planned vehicle j
     start_speeds: FloatArray  # (m,) current v_x of the cars [m/s]
+    goal_policy: str = "leave"  # the env's goal policy, planned with
 
 
 @dataclass(frozen=True)
@@ -66,7 +69,9 @@ def current_scenario(world: World, cars: IntArray) -> PlanRequest:
     base = world.scenario
     cars = np.asarray(cars, dtype=np.int64)
     obstacles = list(base.obstacles)
-    wrecks = np.flatnonzero(world.crashed) if world.wreck_policy == "remain" else []
+    wrecks = list(np.flatnonzero(world.crashed)) if world.wreck_policy == "remain" else []
+    if world.goal_policy == "park":
+        wrecks += list(np.flatnonzero(world.finished))
     for i in wrecks:
         corners = footprint_corners(world.states[i:i + 1, :3], world.length[i], world.width[i])
         obstacles.append(tuple((float(x), float(y)) for x, y in corners[0]))
@@ -75,7 +80,8 @@ def current_scenario(world: World, cars: IntArray) -> PlanRequest:
         for i in cars
     )
     scenario = Scenario(base.name, base.bounds, tuple(obstacles), vehicles, base.description)
-    return PlanRequest(scenario, cars, np.maximum(world.states[cars, 3], 0.0))
+    return PlanRequest(scenario, cars, np.maximum(world.states[cars, 3], 0.0),
+                       world.goal_policy)
 
 
 @dataclass(frozen=True)
@@ -132,6 +138,7 @@ def plan_with_retries(request: PlanRequest, config: ExpertConfig, rng: np.random
             path_planner=config.path_planner,
             path_options={"margin": config.obstacle_margin * f_obs},
             vt=VTConfig(margin=config.vehicle_margin * f_veh),
+            goal_policy=request.goal_policy,
         )
         planner = DSBPPlanner.for_scenario(request.scenario, dsbp_cfg,
                                            seed=int(rng.integers(2**31 - 1)))

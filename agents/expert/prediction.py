@@ -108,14 +108,15 @@ class Predictor:
         self.control_period = world.h * self.n_substeps
         self.sim = World(grown_scenario(world.scenario, self.clearance), substep=world.h,
                          integrator=world.integrator_name, wreck_policy=world.wreck_policy,
-                         trail_length=1)
+                         trail_length=1, goal_policy=world.goal_policy)
         self.scenario = world.scenario
 
     def matches(self, world: World) -> bool:
         """Whether this predictor was built for ``world``'s scenario and settings."""
         return (world.scenario is self.scenario and world.h == self.sim.h
                 and world.integrator_name == self.sim.integrator_name
-                and world.wreck_policy == self.sim.wreck_policy)
+                and world.wreck_policy == self.sim.wreck_policy
+                and world.goal_policy == self.sim.goal_policy)
 
     def run(self, world: World, commands: CommandFn, t_plan: float, max_steps: int
             ) -> Prediction:

@@ -46,6 +46,7 @@ FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
 IntArray = NDArray[np.int64]
 WRECK_POLICIES: tuple[str, ...] = ("remain", "remove")
+GOAL_POLICIES: tuple[str, ...] = ("leave", "park")
 
 
 class WorldTables:
@@ -94,6 +95,9 @@ class BatchWorld:
         substep: integration step and check period ``h`` [s].
         integrator: a name from ``dsbp_env.INTEGRATORS``.
         wreck_policy: ``"remain"`` or ``"remove"``.
+        goal_policy: ``"leave"`` (a car that reaches its goal leaves the world) or ``"park"``
+            (it stays there at rest, as a static obstacle that the others collide with and
+            see).
         on_nonphysical: ``"raise"`` (a ``NonPhysicalStateError`` naming the world and car) or
             ``"flag"`` (the step marks the world in ``nonphysical (B,)``, stops its cars and
             goes on with the other worlds).
@@ -101,9 +105,11 @@ class BatchWorld:
 
     def __init__(self, n_worlds: int, n_cars: int, *, substep: float = 0.05,
                  integrator: str = "rk4", wreck_policy: str = "remain",
-                 on_nonphysical: str = "raise") -> None:
+                 on_nonphysical: str = "raise", goal_policy: str = "leave") -> None:
         if wreck_policy not in WRECK_POLICIES:
             raise ValueError(f"wreck_policy must be one of {WRECK_POLICIES}, got {wreck_policy!r}")
+        if goal_policy not in GOAL_POLICIES:
+            raise ValueError(f"goal_policy must be one of {GOAL_POLICIES}, got {goal_policy!r}")
         if on_nonphysical not in ("raise", "flag"):
             raise ValueError(f"on_nonphysical must be 'raise' or 'flag', got {on_nonphysical!r}")
         self.on_nonphysical = on_nonphysical
@@ -115,6 +121,8 @@ class BatchWorld:
         self.integrator_name = integrator
         self.wreck_policy = wreck_policy
         self.remain = wreck_policy == "remain"
+        self.goal_policy = goal_policy
+        self.park = goal_policy == "park"
         self._set_method(integrator)
         self.tables: list[WorldTables | None] = [None] * b
         self.prm = np.zeros((b, n, N_PARAMS))
@@ -214,8 +222,12 @@ class BatchWorld:
             self._python_integrators[b].reset()
 
     def present(self) -> BoolArray:
-        """``(B, N)`` cars that occupy space: alive ones, and wrecks if they remain."""
-        return self.alive | self.crashed if self.remain else self.alive.copy()
+        """``(B, N)`` cars that occupy space: alive ones, wrecks if they remain, and parked
+        cars under ``goal_policy="park"``."""
+        present = self.alive | self.crashed if self.remain else self.alive.copy()
+        if self.park:
+            present |= self.finished
+        return present
 
     # ------------------------------------------------------------------ stepping
     def step(self, n_substeps: int = 1, active: BoolArray | None = None) -> BoolArray:
@@ -229,7 +241,7 @@ class BatchWorld:
         else:
             changed = ph.step_worlds(
                 int(n_substeps), self.h, self.method, self.rk_a, self.rk_b, self.n_stages,
-                self.remain, act, self.prm, self.car, self.states, self.steer,
+                self.remain, self.park, act, self.prm, self.car, self.states, self.steer,
                 self.steer_command, self.speed_command, self.alive, self.finished,
                 self.crashed, self.collision, self.collided_with, self.event_time,
                 self.substeps, self.hist, self.hist_n, self.pv, self.pn, self.pbox, self.nq,
@@ -284,7 +296,7 @@ class BatchWorld:
                 if ph.flag_nonphysical(b, self.car, self.states, self.alive, bad):
                     break
                 event |= ph.check_world(
-                    b, k, self.h, self.remain, self.car, self.states, self.alive,
+                    b, k, self.h, self.remain, self.park, self.car, self.states, self.alive,
                     self.finished, self.crashed, self.collision, self.collided_with,
                     self.event_time, self.substeps, self.pv, self.pn, self.pbox, self.nq,
                     self.bounds, changed)

@@ -4,10 +4,11 @@
 substep and world: the actuators, one integrator step of every alive car (explicit
 Runge-Kutta from a Butcher tableau, or Adams-Bashforth 4 with a per-world history), then the
 exact checks of every alive car against the obstacle pieces, the bounds, the other present
-cars (alive ones and wrecks under ``wreck_policy="remain"``, at their substep-start status)
-and its goal disc. Precedence:
-vehicle (lowest-index other car) > obstacle > boundary; a crash in the substep that reaches
-the goal counts as a crash. A car that stops being alive freezes at that substep.
+cars (alive ones, wrecks under ``wreck_policy="remain"`` and parked cars under
+``goal_policy="park"``, at their substep-start status) and its goal disc. A car that parks
+(reaches its goal under ``"park"``) stops there: its ``v_x``, ``v_y`` and ``r`` are set to 0.
+Precedence: vehicle (lowest-index other car) > obstacle > boundary; a crash in the substep
+that reaches the goal counts as a crash. A car that stops being alive freezes at that substep.
 
 Actuators, per substep of length ``h``:
 
@@ -15,7 +16,10 @@ Actuators, per substep of length ``h``:
   ``max_steer_rate * h`` and is held over the substep;
 * speed: a dead-beat controller picks the acceleration that would reach the commanded speed
   within the substep, clipped to ``[-max_brake, max_accel]``, held over the substep (so
-  ``v_x`` approaches the command at the actuator limit and never overshoots it).
+  ``v_x`` approaches the command at the actuator limit and never overshoots it). In reverse
+  (``v_x < 0``) speeding up backwards is the acceleration, so it is clipped to
+  ``[-max_accel, max_brake]`` there (a negative command exists only with
+  ``max_reverse_speed > 0``).
 
 Array arguments of a batch of ``B`` worlds with ``N`` car slots (see ``BatchWorld``):
 ``prm (B, N, N_PARAMS)`` model parameters, ``car (B, N, N_CAR)`` the other per-car constants
@@ -132,8 +136,11 @@ def advance_world(b: int, h: float, method: int, rk_a: FloatArray, rk_b: FloatAr
         step = car[b, i, CAR_STEER_STEP]
         st = steer[b, i] + min(max(steer_cmd[b, i] - steer[b, i], -step), step)
         steer[b, i] = st
-        acc = min(max((speed_cmd[b, i] - states[b, i, 3]) * inv_h, -car[b, i, CAR_MAX_BRAKE]),
-                  car[b, i, CAR_MAX_ACCEL])
+        vx = states[b, i, 3]
+        up, down = car[b, i, CAR_MAX_ACCEL], car[b, i, CAR_MAX_BRAKE]
+        if vx < 0.0:  # reverse: speeding up backwards is a negative acceleration
+            up, down = down, up
+        acc = min(max((speed_cmd[b, i] - vx) * inv_h, -down), up)
         accel_out[i] = acc
         if not integrate:
             continue
@@ -154,13 +161,14 @@ def _corners_of(b: int, car: FloatArray, states: FloatArray, j: int, cc: FloatAr
 
 
 @jit
-def check_world(b: int, k: int, h: float, remain: bool, car: FloatArray, states: FloatArray,
+def check_world(b: int, k: int, h: float, remain: bool, park: bool, car: FloatArray,
+                states: FloatArray,
                 alive: BoolArray, finished: BoolArray, crashed: BoolArray,
                 collision: IntArray, collided_with: IntArray, event_time: FloatArray,
                 substeps: IntArray, pv: FloatArray, pn: IntArray, pbox: FloatArray,
                 nq: IntArray, bounds: FloatArray, changed: BoolArray) -> bool:
     """Checks and events of world ``b`` after its substep ``k`` of this step; returns
-    whether some car stopped."""
+    whether some car stopped (``park``: a car that reaches its goal stays, at rest)."""
     n = states.shape[1]
     cc = np.empty((n, 4, 2))
     present = np.empty(n, dtype=np.bool_)
@@ -168,7 +176,7 @@ def check_world(b: int, k: int, h: float, remain: bool, car: FloatArray, states:
     other = np.full(n, -1, dtype=np.int64)
     reached = np.zeros(n, dtype=np.bool_)
     for j in range(n):
-        present[j] = alive[b, j] or (remain and crashed[b, j])
+        present[j] = alive[b, j] or (remain and crashed[b, j]) or (park and finished[b, j])
         if present[j]:
             _corners_of(b, car, states, j, cc)
     for i in range(n):
@@ -202,6 +210,9 @@ def check_world(b: int, k: int, h: float, remain: bool, car: FloatArray, states:
             crashed[b, i] = True
         else:
             finished[b, i] = True
+            if park:  # parked: at rest from now on
+                for d in range(3, 6):
+                    states[b, i, d] = 0.0
         alive[b, i] = False
         event_time[b, i] = t
         changed[b, i] = True
@@ -230,7 +241,7 @@ def flag_nonphysical(b: int, car: FloatArray, states: FloatArray, alive: BoolArr
 
 @jit
 def step_worlds(n_sub: int, h: float, method: int, rk_a: FloatArray, rk_b: FloatArray,
-                n_stages: int, remain: bool, active: BoolArray, prm: FloatArray,
+                n_stages: int, remain: bool, park: bool, active: BoolArray, prm: FloatArray,
                 car: FloatArray, states: FloatArray, steer: FloatArray, steer_cmd: FloatArray,
                 speed_cmd: FloatArray, alive: BoolArray, finished: BoolArray,
                 crashed: BoolArray, collision: IntArray, collided_with: IntArray,
@@ -252,9 +263,9 @@ def step_worlds(n_sub: int, h: float, method: int, rk_a: FloatArray, rk_b: Float
                           steer_cmd, speed_cmd, alive, hist, hist_n, accel, True)
             if flag_nonphysical(b, car, states, alive, bad):
                 break
-            if check_world(b, k, h, remain, car, states, alive, finished, crashed, collision,
-                           collided_with, event_time, substeps, pv, pn, pbox, nq, bounds,
-                           changed):
+            if check_world(b, k, h, remain, park, car, states, alive, finished, crashed,
+                           collision, collided_with, event_time, substeps, pv, pn, pbox, nq,
+                           bounds, changed):
                 event = True
         substeps[b] += n_sub
         if event:

@@ -9,9 +9,12 @@ world), i.e. the same compiled code as ``dsbp_env.vector_env``:
   ``max_accel`` / ``max_brake``, see ``dsbp_env.core.physics``), one step of the chosen
   integrator, then exact collision checks (car vs obstacle polygons through their convex
   pieces, car vs bounds, car vs car, by separating axes) and goal checks;
-* status masks: ``alive`` (still driving), ``finished`` (reached its goal disc: it LEAVES the
-  world, is not seen and does not collide any more), ``crashed`` (its wreck stays as a static
-  obstacle when ``wreck_policy="remain"``, and disappears with ``"remove"``).
+* status masks: ``alive`` (still driving), ``finished`` (reached its goal disc: under
+  ``goal_policy="leave"`` it LEAVES the world, is not seen and does not collide any more;
+  under ``"park"`` it stops there, at rest (``v_x = v_y = r = 0``), and stays as a static
+  obstacle: the others collide with it, ``collided_with`` naming it, and see it), ``crashed``
+  (its wreck stays as a static obstacle when ``wreck_policy="remain"``, and disappears with
+  ``"remove"``).
 
 Collision precedence when a car hits several things in one substep: ``vehicle`` (the
 lowest-index other car), then ``obstacle``, then ``boundary``. A collision in the same substep
@@ -30,7 +33,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from dsbp_env.core import physics as ph
-from dsbp_env.core.batch import WRECK_POLICIES, BatchWorld, WorldTables
+from dsbp_env.core.batch import GOAL_POLICIES, WRECK_POLICIES, BatchWorld, WorldTables
 from dsbp_env.core.observe import lidar_world, present_corners
 from dsbp_env.core.safety import check_world_settings
 from dsbp_env.geometry import lidar_endpoints
@@ -76,6 +79,8 @@ class World:
             which a car could pass through an obstacle or another car between two collision
             checks, raises a ``ConfigError`` (see ``dsbp_env.core.safety``).
         wreck_policy: ``"remain"`` (a crashed car stays as an obstacle) or ``"remove"``.
+        goal_policy: ``"leave"`` (a car at its goal leaves the world) or ``"park"`` (it stays
+            there at rest as a static obstacle).
         trail_length: positions per car kept in ``trail`` (one per ``record_trail`` call).
     """
 
@@ -99,6 +104,7 @@ class World:
         wreck_policy: str = "remain",
         trail_length: int = 200,
         tables: WorldTables | None = None,
+        goal_policy: str = "leave",
     ) -> None:
         if not isinstance(scenario, Scenario):
             raise TypeError(f"scenario must be a dsbp_env.Scenario, got {type(scenario).__name__}")
@@ -106,13 +112,16 @@ class World:
             raise ValueError(f"scenario {scenario.name!r} has no vehicles")
         if wreck_policy not in WRECK_POLICIES:
             raise ValueError(f"wreck_policy must be one of {WRECK_POLICIES}, got {wreck_policy!r}")
+        if goal_policy not in GOAL_POLICIES:
+            raise ValueError(f"goal_policy must be one of {GOAL_POLICIES}, got {goal_policy!r}")
         self.scenario = scenario
         self.n = n = scenario.n_vehicles
         self._core = BatchWorld(1, n, substep=substep, integrator=integrator,
-                                wreck_policy=wreck_policy)
+                                wreck_policy=wreck_policy, goal_policy=goal_policy)
         self.h = self._core.h
         self.integrator_name = integrator
         self.wreck_policy = wreck_policy
+        self.goal_policy = goal_policy
         self._tables = tables if tables is not None else WorldTables(scenario, self.h)
         check_world_settings(scenario, self.h, integrator, self._tables.obstacles.pieces)
         self._core.set_tables(0, self._tables)
@@ -184,7 +193,8 @@ class World:
 
     @property
     def present(self) -> BoolArray:
-        """Cars that occupy space: alive ones, plus wrecks under ``wreck_policy="remain"``."""
+        """Cars that occupy space: alive ones, plus wrecks under ``wreck_policy="remain"`` and
+        parked cars under ``goal_policy="park"``."""
         return self._core.present()[0]
 
     @property
@@ -246,8 +256,8 @@ class World:
     ) -> FloatArray:
         """Lidar distances [m] ``(len(indices), n_beams)`` from cars ``indices``.
 
-        Beams hit obstacles, bounds and the other present cars (alive ones and remaining
-        wrecks); beam 0 points along the heading and the beams go counter-clockwise over
+        Beams hit obstacles, bounds and the other present cars (alive ones, remaining wrecks
+        and parked cars); beam 0 points along the heading and the beams go counter-clockwise over
         ``fov``.
         """
         _check_beams(n_beams, fov)

@@ -13,6 +13,7 @@ from dsbp_env.errors import ConfigError, short_repr
 
 ACTION_TYPES: tuple[str, ...] = ("physical", "normalized")
 WRECK_POLICIES: tuple[str, ...] = ("remain", "remove")
+GOAL_POLICIES: tuple[str, ...] = ("leave", "park")
 OBSERVATION_PART_NAMES: tuple[str, ...] = ("ego", "goal", "lidar", "neighbors")
 START_SPEEDS: tuple[str, ...] = ("nominal", "zero")
 
@@ -63,6 +64,8 @@ class EnvConfig:
     # speed [m/s])
     strict_actions: bool = False  # raise on an action for a car that has finished (else ignored)
     wreck_policy: str = "remain"  # crashed car stays as a static obstacle, or "remove"
+    goal_policy: str = "leave"  # a car at its goal leaves the world, or "park": it stays
+    # there at rest as a static obstacle (as the planners' DSBPConfig.goal_policy)
     start_speed: str = "nominal"  # initial v_x: the scenario's nominal speed, or "zero"
     start_jitter_xy: float = 0.0  # uniform start-position jitter half-width [m]
     start_jitter_heading: float = 0.0  # uniform start-heading jitter half-width [rad]
@@ -106,6 +109,7 @@ class EnvConfig:
         _check_ranges(self)
         _check_choice(self, "action_type", ACTION_TYPES)
         _check_choice(self, "wreck_policy", WRECK_POLICIES)
+        _check_choice(self, "goal_policy", GOAL_POLICIES)
         _check_choice(self, "start_speed", START_SPEEDS)
         if not isinstance(self.integrator, str):
             raise ConfigError(

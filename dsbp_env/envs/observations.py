@@ -15,8 +15,9 @@ documented bounds and units. ``EnvConfig.observations`` picks the parts and thei
 
 V is the largest ``max_speed`` of the scenario's cars and D the diagonal of its bounds (of the
 template scenario for drawn scenarios); values are clipped to the bounds. ``neighbors`` lists
-the ``k`` nearest OTHER cars that are present (driving, or wrecks when
-``wreck_policy="remain"``), nearest first; empty slots are all zero (present = 0). With
+the ``k`` nearest OTHER cars that are present (driving, wrecks when
+``wreck_policy="remain"``, parked cars, at rest, when ``goal_policy="park"``), nearest
+first; empty slots are all zero (present = 0). With
 ``normalize_observations=True`` each entry is divided by its ``scale`` (speeds by V, distances
 by ``lidar_range``), and the Box bounds are scaled the same way.
 """

@@ -149,8 +149,12 @@ class DSBPParallelEnv(ParallelEnv[AgentID, np.ndarray, np.ndarray]):
     A car's episode ends when:
 
     1. Termination: it reaches its goal disc (centre within ``goal_radius`` of the goal);
-       ``info[agent]["goal_reached"] = True`` and the car LEAVES the world (it is no longer
-       seen and no longer collides).
+       ``info[agent]["goal_reached"] = True``. With ``goal_policy="leave"`` (default) the car
+       LEAVES the world (it is no longer seen and no longer collides). With ``"park"`` it
+       stops there (``v_x = v_y = r = 0``) and stays as a static obstacle: the others collide
+       with it (collision code 2, ``collided_with`` its index), their lidar sees it and their
+       ``neighbors`` part lists it (at zero velocity); in ``state()`` it keeps its pose, with
+       zero speeds and the flags alive 0, finished 1.
     2. Termination: it collides; ``info[agent]["collision"]`` is the kind code 1
        (obstacle), 2 (vehicle) or 3 (boundary), and for a vehicle,
        ``info[agent]["collided_with"]`` is the other car's index ``j`` (agent ``"car_j"``).
@@ -531,11 +535,12 @@ class DSBPParallelEnv(ParallelEnv[AgentID, np.ndarray, np.ndarray]):
         cfg = self.config
         if self._renderer is None:
             self._renderer = Renderer(world.scenario, cfg.render_width, cfg.render_height)
-        gone = world.finished | (world.crashed & (world.wreck_policy == "remove"))
+        parked = world.finished & (world.goal_policy == "park")
+        gone = (world.finished & ~parked) | (world.crashed & (world.wreck_policy == "remove"))
         caption = f"{world.scenario.name}  t = {world.time:.1f} s  step {self._steps}"
         return self._renderer.draw(
             world.states[:, :3],
-            alive=world.alive,
+            alive=world.alive | parked,
             trails=world.trails(),
             lidar_endpoints=self._lidar_ends if cfg.render_lidar else None,
             overlays=self._overlays,
@@ -570,6 +575,7 @@ class DSBPParallelEnv(ParallelEnv[AgentID, np.ndarray, np.ndarray]):
             integrator=cfg.integrator,
             wreck_policy=cfg.wreck_policy,
             trail_length=cfg.trail_length,
+            goal_policy=cfg.goal_policy,
         )
 
     def _make_action_type(self, scenario: Scenario) -> ActionType:

@@ -181,7 +181,8 @@ class DSBPVectorEnv:
         self.action_space = spaces.Box(np.broadcast_to(a_low, (b, n, 2)),
                                        np.broadcast_to(a_high, (b, n, 2)), dtype=np.float32)
         self.core = BatchWorld(b, n, substep=cfg.substep, integrator=cfg.integrator,
-                               wreck_policy=cfg.wreck_policy, on_nonphysical="flag")
+                               wreck_policy=cfg.wreck_policy, on_nonphysical="flag",
+                               goal_policy=cfg.goal_policy)
         self._fixed = None if self._source.is_drawn else self._checked_tables(template)
         self._tables: list[WorldTables | None] = [self._fixed] * b
         if self._fixed is not None:
@@ -389,10 +390,11 @@ class DSBPVectorEnv:
             renderer = Renderer(sc, cfg.render_width, cfg.render_height)
             self._renderers[world] = renderer
         core = self.core
-        gone = core.finished[world] | (core.crashed[world] & (not core.remain))
+        parked = core.finished[world] & core.park
+        gone = (core.finished[world] & ~parked) | (core.crashed[world] & (not core.remain))
         t = core.substeps[world] * core.h
         caption = f"{sc.name}  world {world}  t = {t:.1f} s  step {self._steps[world]}"
-        return renderer.draw(core.states[world, :, :3], alive=core.alive[world],
+        return renderer.draw(core.states[world, :, :3], alive=core.alive[world] | parked,
                              caption=caption, reached=gone)
 
     def close(self) -> None:

@@ -17,9 +17,9 @@ Actuators, per substep of length ``h``:
 * speed: a dead-beat controller picks the acceleration that would reach the commanded speed
   within the substep, clipped to ``[-max_brake, max_accel]``, held over the substep (so
   ``v_x`` approaches the command at the actuator limit and never overshoots it). In reverse
-  (``v_x < 0``) speeding up backwards is the acceleration, so it is clipped to
-  ``[-max_accel, max_brake]`` there (a negative command exists only with
-  ``max_reverse_speed > 0``).
+  (``v_x < 0``, or at rest with a negative command) speeding up backwards is the
+  acceleration, so it is clipped to ``[-max_accel, max_brake]`` there (a negative command
+  exists only with ``max_reverse_speed > 0``).
 
 Array arguments of a batch of ``B`` worlds with ``N`` car slots (see ``BatchWorld``):
 ``prm (B, N, N_PARAMS)`` model parameters, ``car (B, N, N_CAR)`` the other per-car constants
@@ -138,8 +138,8 @@ def advance_world(b: int, h: float, method: int, rk_a: FloatArray, rk_b: FloatAr
         steer[b, i] = st
         vx = states[b, i, 3]
         up, down = car[b, i, CAR_MAX_ACCEL], car[b, i, CAR_MAX_BRAKE]
-        if vx < 0.0:  # reverse: speeding up backwards is a negative acceleration
-            up, down = down, up
+        if vx < 0.0 or (vx == 0.0 and speed_cmd[b, i] < 0.0):  # reverse: speeding up
+            up, down = down, up  # backwards is a negative acceleration
         acc = min(max((speed_cmd[b, i] - vx) * inv_h, -down), up)
         accel_out[i] = acc
         if not integrate:

@@ -2,12 +2,16 @@
 
 An action type holds the per-car physical bounds ``low`` / ``high`` of shape ``(n, 2)``:
 column 0 is the steer angle δ [rad] in ``[-max_steer, max_steer]``, column 1 the speed command
-[m/s] in ``[0, max_speed]`` (``physical_bounds``). Only these bounds know about the sign of the
-speed: a reverse gear would only lower ``low[:, 1]``.
+[m/s] in ``[-max_reverse_speed, max_speed]`` (``physical_bounds``; ``max_reverse_speed`` is 0 by
+default, so the range is ``[0, max_speed]``). Only these bounds know about the sign of the
+speed: the reverse gear (``VehicleParams.max_reverse_speed > 0``) only lowers ``low[:, 1]``; a
+negative command drives backwards.
 
 * ``PhysicalAction``: the action IS the physical command, in ``Box(low[i], high[i])``.
 * ``NormalizedAction``: the action is in ``[-1, 1]^2`` and maps linearly onto
-  ``[low[i], high[i]]`` (-1 is ``low``, +1 is ``high``).
+  ``[low[i], high[i]]`` (-1 is ``low``, +1 is ``high``): with reverse, speed -1 is
+  ``-max_reverse_speed`` and the action of standstill is ``-1 + 2 r / (r + max_speed)``
+  (``r = max_reverse_speed``); without, -1 is standstill (the shipped policies' mapping).
 
 Every method is vectorised over arrays of shape ``(..., 2)``. ``cars`` selects the rows of the
 bounds (an int or an index array broadcasting with the leading dimensions); ``cars=None``
@@ -32,7 +36,8 @@ def physical_bounds(params: Sequence[VehicleParams]) -> tuple[FloatArray, FloatA
     """Per-car ``(n, 2)`` low / high of (steer [rad], speed [m/s]) from ``VehicleParams``."""
     ms = np.array([p.max_steer for p in params], dtype=np.float64)
     mv = np.array([p.max_speed for p in params], dtype=np.float64)
-    return np.column_stack((-ms, np.zeros_like(mv))), np.column_stack((ms, mv))
+    mr = np.array([p.max_reverse_speed for p in params], dtype=np.float64)
+    return np.column_stack((-ms, -mr)), np.column_stack((ms, mv))
 
 
 class ActionType:
@@ -113,7 +118,8 @@ class ActionType:
 
 
 class PhysicalAction(ActionType):
-    """Actions in physical units: ``Box([-max_steer, 0], [max_steer, max_speed])`` per car."""
+    """Actions in physical units: ``Box([-max_steer, -max_reverse_speed], [max_steer,
+    max_speed])`` per car."""
 
     name = "physical"
 

@@ -20,6 +20,8 @@ a grid search over (speed, steer), each eigenvalue's limit found along its ray b
 bisection, then a bounded refinement in speed around the binding grid point. Eigenvalues with
 ``Re lambda >= 0`` (an oversteering car beyond its critical speed grows physically) are not
 counted. The A-stable implicit methods return ``inf``. Results are cached per argument set.
+Reverse (``v_x < 0``) has ``w = 0``, so ``A = A_kin`` as at ``v_x = 0``: the limit over
+``[0, v_max]`` holds for the reverse gear as well.
 """
 
 from __future__ import annotations

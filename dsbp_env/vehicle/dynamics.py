@@ -32,6 +32,12 @@ the exact derivative of those values under acceleration. Between ``kinematic_spe
 ``kinematic_speed_high`` the two right-hand sides are blended with a C1 smoothstep weight; above
 it the model is exactly the dynamic bicycle. The dynamic branch divides by
 ``max(v_x, kinematic_speed_low)``, so ``v_x = 0`` is valid and never produces NaN.
+
+Reverse (``v_x < 0``, only with ``params.max_reverse_speed > 0``). The blend weight is 0 below
+``kinematic_speed_low``, so backwards the model is the kinematic bicycle: ``r -> v_x tan(delta)
+/ L`` (a positive steer turns the car clockwise while it backs up) and ``v_y -> L_r r``. Its
+lateral matrix is ``-I / kinematic_relaxation_time``, the same as at rest, so the stability
+rule over ``0 .. max_speed`` (``dsbp_env.integrators.speed_range``) covers reverse too.
 """
 
 from __future__ import annotations

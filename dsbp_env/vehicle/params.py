@@ -25,6 +25,7 @@ PARAM_RANGES: dict[str, tuple[float, float]] = {
     "max_accel": (1e-3, 100.0),  # [m/s^2]
     "max_brake": (1e-3, 100.0),  # [m/s^2]
     "max_speed": (1e-2, 200.0),  # [m/s]
+    "max_reverse_speed": (0.0, 100.0),  # [m/s] (also <= kinematic_speed_high, <= max_speed)
     "kinematic_speed_low": (1e-3, 100.0),  # [m/s]
     "kinematic_speed_high": (1e-3, 100.0),  # [m/s]
     "kinematic_relaxation_time": (1e-3, 10.0),  # [s]
@@ -37,7 +38,8 @@ class VehicleParams:
 
     The dynamic model uses ``mass`` … ``cornering_stiffness_rear``; the footprint is the
     ``length`` × ``width`` rectangle centred on the centre of gravity; the actuator limits are
-    used by the environment (the planner holds ``v_x`` constant). Every field must lie in its
+    used by the environment (the planner holds ``v_x`` constant, ``-max_reverse_speed`` in
+    reverse). Every field must lie in its
     ``PARAM_RANGES`` interval; a bad value raises :class:`~dsbp_env.errors.ConfigError`.
     """
 
@@ -54,6 +56,10 @@ class VehicleParams:
     max_accel: float = 3.0  # longitudinal acceleration limit [m/s^2] (environment actuator)
     max_brake: float = 6.0  # longitudinal deceleration limit [m/s^2] (environment actuator)
     max_speed: float = 20.0  # speed command limit [m/s]
+    # Reverse gear: speed commands go down to -max_reverse_speed (0: no reverse). Backwards the
+    # lateral dynamics are the kinematic bicycle (the blend weight is 0 for v_x < 0, see
+    # dsbp_env.vehicle.dynamics), a low-speed model, so this is at most kinematic_speed_high.
+    max_reverse_speed: float = 0.0  # [m/s]
     # Below ``kinematic_speed_low`` the lateral dynamics are those of the kinematic bicycle;
     # above ``kinematic_speed_high`` they are the dynamic (linear-tire) bicycle; in between the
     # two right-hand sides are blended with a C1 smoothstep weight.
@@ -78,6 +84,12 @@ class VehicleParams:
             raise ConfigError(
                 "VehicleParams.kinematic_speed_high must exceed kinematic_speed_low, got "
                 f"{self.kinematic_speed_high} <= {self.kinematic_speed_low}"
+            )
+        if self.max_reverse_speed > min(self.kinematic_speed_high, self.max_speed):
+            raise ConfigError(
+                "VehicleParams.max_reverse_speed must be at most kinematic_speed_high and "
+                f"max_speed (reverse is a low-speed kinematic regime), got "
+                f"{self.max_reverse_speed} > {min(self.kinematic_speed_high, self.max_speed)}"
             )
 
     @property

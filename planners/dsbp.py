@@ -5,7 +5,12 @@
 2. Plan a path for every car with IRRT (or the RRT baseline), ignoring the other cars.
 3. The highest-priority car drives its path at its constant nominal speed. Every other car
    gets a VT timing (:mod:`planners.vt`) against the timed trajectories of all the cars
-   before it, through its X_obs grid (:mod:`planners.xobs`).
+   before it, through its X_obs grid (:mod:`planners.xobs`). A path with reverse runs (cars
+   with ``max_reverse_speed > 0``) stops at each cusp: the top car gets the fastest
+   stop-and-go profile (:func:`planners.gears.stop_and_go_knots`), VT keeps the reverse
+   speed and crosses cusps at its slowest level; since VT's extensions seldom slow down to
+   that level, such a path takes the exact DP's timing (``dp_fallback``) when VT has not
+   reached s = 1 after ``REVERSE_DP_AFTER`` (100) iterations.
 
 Documented choices: the budget is shared by the whole call (each sub-planner gets what is
 left); a car whose path or timing fails is reported (which car, which stage, why) and the cars
@@ -46,6 +51,7 @@ from dsbp_env.scenarios.scenario import Scenario
 from dsbp_env.vehicle.params import VehicleParams
 from planners.alternatives import promote, sample_via_point, via_point_path
 from planners.deprecation import legacy_space_and_config
+from planners.gears import has_reverse, stop_and_go_knots
 from planners.path_time_space import PathTimeSpace, TimingProblem
 from planners.problem import PlanningProblem
 from planners.result import Budget, PlannerResult, PlannerStatus, PlanResult, PlanStats
@@ -59,6 +65,7 @@ from planners.xobs import XObsGrid, compute_xobs, rect_overlap
 PATH_PLANNERS: tuple[str, ...] = ("irrt", "rrt")
 MODES: tuple[str, ...] = ("paper", "alternatives")
 STAGES: tuple[str, ...] = ("irrt", "xobs", "vt")
+REVERSE_DP_AFTER = 100  # VT iterations before a path with cusps takes the DP's timing
 
 
 @dataclass(frozen=True)
@@ -435,7 +442,12 @@ class DSBPPlanner:
         spec = ctx.scenario.vehicles[v]
         length, width = spec.params.length, spec.params.width
         starts = ctx.starts
-        if starts is None or abs(starts[v] - spec.speed) <= 1e-6:
+        if has_reverse(res.path):  # stop at every cusp (planners.gears)
+            v0 = spec.speed if starts is None else float(starts[v])
+            knots = stop_and_go_knots(res.path, v0, spec.speed, spec.params.max_reverse_speed,
+                                      self.config.vt.a_max)
+            tt = TimedTrajectory(res.path, *knots, length=length, width=width, vehicle=v)
+        elif starts is None or abs(starts[v] - spec.speed) <= 1e-6:
             tt = TimedTrajectory.constant_speed(res.path, spec.speed, length=length,
                                                 width=width, vehicle=v)
         else:
@@ -457,6 +469,9 @@ class DSBPPlanner:
         sub = ctx.remaining()
         if sub is None:
             return VehiclePlan(v, rank, res, None, None, grid)
+        if has_reverse(res.path):  # cusps: VT's extensions rarely stop there; the DP does
+            vt_cfg = replace(vt_cfg, dp_fallback=True, feasibility_check_after=min(
+                vt_cfg.feasibility_check_after, REVERSE_DP_AFTER))
         start_speed = spec.speed if vt_cfg.v_max is None else min(spec.speed, vt_cfg.v_max)
         if ctx.starts is not None:  # top speed stays the nominal one, start at its speed
             vt_cfg = replace(vt_cfg, v_max=start_speed)

@@ -32,6 +32,14 @@ Documented choices where the paper is garbled or silent:
    the problem's speed, see ``planners.steer.stable_substeps``; one at the paper's 10 m/s with
    rk4). Re-integrating the inputs step by step, each as ``substeps`` steps of
    ``dt / substeps``, reproduces the states.
+8. Reverse (only for a car with ``VehicleParams.max_reverse_speed > 0``). Each sample is
+   extended in reverse with probability ``reverse_probability`` (0.3), at the constant speed
+   ``v_x = -max_reverse_speed`` (the kinematic regime, steered backwards by pure pursuit); a
+   member whose node is in the other gear changes gear there: it stops and sets off at rest
+   (``v_y = r = 0``), which costs ``cusp_cost`` (2 m) in ``g``. A path with reverse steps
+   therefore has cusps (:mod:`planners.gears`), where re-integration starts anew from the
+   reset state and every timing stops. The substeps also cover the kinematic regime.
+   Without reverse the search draws the same numbers as before.
 """
 
 from __future__ import annotations
@@ -51,6 +59,7 @@ from dsbp_env.integrators import INTEGRATORS
 from planners.problem import PlanningProblem
 from planners.result import Budget, PlannerStatus, PlanResult, PlanStats, Tree
 from planners.space import PlanningSpace
+from planners.steer import Extensions
 from planners.trajectory import Trajectory
 from planners.tree import TreeBuffer
 
@@ -73,6 +82,8 @@ class IRRTConfig:
     lookahead: float | None = None  # pure-pursuit look-ahead [m]; None: v_x * horizon
     batch: int = 8  # samples extended per round in one integration call (1 = sequential)
     match_frontier: bool = True  # ancestors integrate until the nearest node's extension ends
+    reverse_probability: float = 0.3  # share of samples extended in reverse (if the car can)
+    cusp_cost: float = 2.0  # added to g per gear change [m]
 
     def __post_init__(self) -> None:
         if self.substeps is not None and (isinstance(self.substeps, bool) or not isinstance(
@@ -86,8 +97,13 @@ class IRRTConfig:
             v = getattr(self, name)
             if not isinstance(v, int | float) or not math.isfinite(v) or v <= 0:
                 raise ValueError(f"{name} must be finite and > 0, got {v!r}")
-        if not (isinstance(self.goal_bias, int | float) and 0.0 <= self.goal_bias <= 1.0):
-            raise ValueError(f"goal_bias must be in [0, 1], got {self.goal_bias!r}")
+        for name in ("goal_bias", "reverse_probability"):
+            v = getattr(self, name)
+            if not (isinstance(v, int | float) and 0.0 <= v <= 1.0):
+                raise ValueError(f"{name} must be in [0, 1], got {v!r}")
+        if not (isinstance(self.cusp_cost, int | float) and math.isfinite(self.cusp_cost)
+                and self.cusp_cost >= 0):
+            raise ValueError(f"cusp_cost must be finite and >= 0 m, got {self.cusp_cost!r}")
         if not (math.isfinite(self.margin) and self.margin >= 0):
             raise ValueError(f"margin must be finite and >= 0 m, got {self.margin!r}")
         if self.lookahead is not None and not (
@@ -171,118 +187,31 @@ class IRRTPlanner:
         if not isinstance(budget, Budget):
             raise TypeError(f"budget must be a Budget, got {type(budget).__name__}")
         t0 = time.perf_counter()
-        cfg = self.config
         space = self._space_for(problem)
-        start = np.array(problem.start, dtype=np.float64)
-        goal = np.asarray(problem.goal, dtype=np.float64)
-        n_steps = cfg.n_steps
-        tree = TreeBuffer(start)
-
-        def done(status: PlannerStatus, path: Trajectory, message: str, it: int) -> PlanResult:
-            stats = PlanStats(it, tree.n, time.perf_counter() - t0)
-            return PlanResult(status, path, tree.to_tree(), stats, message)
-
-        early = space.check_problem(problem, budget, t0)
+        search = _Search(self.config, space, problem, self.rng, self._substeps(space, problem),
+                         budget, t0)
+        early = search.early_result()
         if early is not None:
-            status, message = early
-            return done(status, Trajectory.empty(), message, 0)
-        r_goal = problem.goal_radius
-        end_ok = _end_check(problem, space)
-        if math.hypot(*(start[:2] - goal)) <= r_goal and (end_ok is None or end_ok(start[None])[0]):
-            return done(PlannerStatus.EXACT, tree.trajectory_to(0, cfg.dt),
-                        "start already in the goal region", 0)
-
-        lookahead = cfg.lookahead if cfg.lookahead is not None else problem.speed * cfg.horizon
-        x_min, y_min, x_max, y_max = space.bounds
-        lo = np.array([x_min, y_min])
-        hi = np.array([x_max, y_max])
-        g_lo = np.maximum(goal - cfg.goal_box, lo)
-        g_hi = np.minimum(goal + cfg.goal_box, hi)
-        rng, k, dt, method, q = self.rng, cfg.k, cfg.dt, cfg.integrator, cfg.n_interp
-        n_sub = self._substeps(space, problem)
-        batch = cfg.batch
-        max_lag = (k - 1) * n_steps
-        h_start = float(np.hypot(*(start[:2] - goal)))
-        h_best, best = h_start, 0
-        it = 0
-        max_s, max_it = budget.max_seconds, budget.max_iterations
-        clock = time.perf_counter
-        cols = np.arange(batch * k)
-        deadline = math.inf if max_s is None else t0 + max_s
-        while True:
-            if max_it is not None and it >= max_it:
-                break
-            if max_s is not None and clock() - t0 >= max_s:
-                break
-            b = batch if max_it is None else min(batch, max_it - it)
-            it += b
-            r = b * k
-            # --- samples, nearest nodes and K-nearest vectors (b, k); -1 past the root
-            use_goal = rng.random(b) < cfg.goal_bias
-            samples = np.where(use_goal[:, None], rng.uniform(g_lo, g_hi, (b, 2)),
-                               rng.uniform(lo, hi, (b, 2)))
-            near = tree.nearest(samples)
-            kv = tree.k_nearest_vectors(near, k)
-            exists = (kv >= 0).reshape(r)
-            rows = np.maximum(kv, 0).reshape(r)
-            target = np.repeat(samples, k, axis=0)
-            # --- steer and integrate every member in one batch (frontier-matched durations)
-            x0 = tree.states[rows]
-            if cfg.match_frontier:
-                lag = np.repeat(tree.step[near], k) - tree.step[rows]
-                n_lim = np.where(lag <= max_lag, n_steps + lag, 0)
-            else:
-                n_lim = np.full(r, n_steps)
-            n_lim = np.where(exists, n_lim, 0)
-            ext = space.propagate_while_valid(
-                x0, target, n_lim, dt=dt, method=method, lookahead=lookahead, n_interp=q,
-                goal=goal, goal_radius=r_goal, n_sub=n_sub, end_allowed=end_ok,
-                deadline=deadline)
-            ok = ext.ok
-            if not ok.any():
+            return early
+        while search.has_budget():
+            samples, gears = search.sample()
+            members = search.members(samples, gears)
+            ext = search.extend(members)
+            if not ext.ok.any():
                 continue
-            traj, steer, n_i = ext.traj, ext.steer, ext.n_used
-            # --- costs F = g + H at each member's end; goal entry along the way
-            xy = traj[:, :, :2]
-            step_len = np.hypot(xy[1:, :, 0] - xy[:-1, :, 0], xy[1:, :, 1] - xy[:-1, :, 1])
-            arc = np.concatenate([np.zeros((1, r)), np.cumsum(step_len, axis=0)])  # (n+1, r)
-            g_end = tree.g[rows] + arc[n_i, cols[:r]]
-            at_goal = ok & (ext.goal_step > 0)
-            if at_goal.any():
-                j = int(np.argmin(np.where(at_goal, g_end, np.inf)))
-                m = int(n_i[j])
-                node = tree.add(traj[m, j][None], rows[j : j + 1], g_end[j : j + 1],
-                                tree.step[rows[j : j + 1]] + m, [traj[1 : m + 1, j].copy()],
-                                [steer[:m, j].copy()])[0]
-                return done(PlannerStatus.EXACT, tree.trajectory_to(int(node), dt),
-                            "reached the goal region", it)
-            end_xy = traj[n_i, cols[:r], :2]
-            h_end = np.hypot(end_xy[:, 0] - goal[0], end_xy[:, 1] - goal[1])
-            f = np.where(ok, g_end + h_end, np.inf).reshape(b, k)
-            choice = np.argmin(f, axis=1)
-            keep = np.isfinite(f[np.arange(b), choice])
-            if not keep.any():
-                continue
-            sel = (np.arange(b) * k + choice)[keep]
-            ends = n_i[sel]
-            ids = tree.add(traj[ends, sel], rows[sel], g_end[sel], tree.step[rows[sel]] + ends,
-                           [traj[1 : e + 1, j].copy() for e, j in zip(ends, sel, strict=True)],
-                           [steer[:e, j].copy() for e, j in zip(ends, sel, strict=True)])
-            h_new = h_end[sel]
-            jb = int(np.argmin(h_new))
-            if h_new[jb] < h_best:
-                h_best, best = float(h_new[jb]), int(ids[jb])
-        if best != 0 and h_best < h_start:
-            return done(PlannerStatus.APPROXIMATE, tree.trajectory_to(best, dt),
-                        f"budget exhausted; path to the node {h_best:.2f} m from the goal", it)
-        return done(PlannerStatus.TIMEOUT, Trajectory.empty(),
-                    "budget exhausted with no progress toward the goal", it)
+            result = search.insert(members, ext)
+            if result is not None:
+                return result
+        return search.final_result()
 
     def _substeps(self, space: PlanningSpace, problem: PlanningProblem) -> int:
         cfg = self.config
         if cfg.substeps is not None:
             return int(cfg.substeps)
-        return space.substeps(cfg.integrator, problem.speed, cfg.dt)
+        n_sub = space.substeps(cfg.integrator, problem.speed, cfg.dt)
+        if space.params.max_reverse_speed > 0.0:  # reverse is kinematic, as at rest
+            n_sub = max(n_sub, space.substeps(cfg.integrator, 0.0, cfg.dt))
+        return n_sub
 
     def substeps_for(self, problem: PlanningProblem) -> int:
         """Integrator substeps per planner step for ``problem`` (config or stability rule)."""
@@ -315,6 +244,172 @@ def _merged_config(config: IRRTConfig | dict[str, Any] | None,
         raise TypeError(f"config must be an IRRTConfig or a dict, got {type(config).__name__}")
     base = asdict(config) if config is not None else {}
     return IRRTConfig.from_dict({**base, **options})
+
+
+@dataclass
+class _Members:
+    """The K-nearest-vector members of one round: ``r = b * k`` rows, sample-major."""
+
+    near: NDArray[np.intp]  # (b,) nearest node of each sample
+    rows: NDArray[np.int64]  # (r,) tree node each member grows from (0 past the root)
+    exists: NDArray[np.bool_]  # (r,) the member is a real node
+    target: NDArray[np.float64]  # (r, 2) its sample
+    x0: NDArray[np.float64]  # (r, 6) its start state (in the member's gear)
+    cusp: NDArray[np.bool_]  # (r,) the member changes gear at its node
+    lookahead: NDArray[np.float64] | float  # pure-pursuit look-ahead [m], per member or one
+
+
+class _Search:
+    """One ``IRRTPlanner.solve`` run: the tree and the sample / extend / insert steps."""
+
+    def __init__(self, cfg: IRRTConfig, space: PlanningSpace, problem: PlanningProblem,
+                 rng: np.random.Generator, n_sub: int, budget: Budget, t0: float) -> None:
+        self.cfg, self.space, self.problem, self.rng = cfg, space, problem, rng
+        self.budget, self.t0 = budget, t0
+        self.start = np.array(problem.start, dtype=np.float64)
+        self.goal = np.asarray(problem.goal, dtype=np.float64)
+        self.tree = TreeBuffer(self.start)
+        self.end_ok = _end_check(problem, space)
+        x_min, y_min, x_max, y_max = space.bounds
+        self.lo, self.hi = np.array([x_min, y_min]), np.array([x_max, y_max])
+        self.g_lo = np.maximum(self.goal - cfg.goal_box, self.lo)
+        self.g_hi = np.minimum(self.goal + cfg.goal_box, self.hi)
+        self.v_rev = space.params.max_reverse_speed
+        self.n_sub = n_sub
+        self.max_lag = (cfg.k - 1) * cfg.n_steps
+        self.h_start = float(np.hypot(*(self.start[:2] - self.goal)))
+        self.h_best, self.best, self.it = self.h_start, 0, 0
+        max_s = budget.max_seconds
+        self.deadline = math.inf if max_s is None else t0 + max_s
+
+    # ------------------------------------------------------------------ results
+    def result(self, status: PlannerStatus, path: Trajectory, message: str) -> PlanResult:
+        stats = PlanStats(self.it, self.tree.n, time.perf_counter() - self.t0)
+        return PlanResult(status, path, self.tree.to_tree(), stats, message)
+
+    def early_result(self) -> PlanResult | None:
+        """INVALID_START / INVALID_GOAL / INFEASIBLE, or EXACT at the start; else None."""
+        early = self.space.check_problem(self.problem, self.budget, self.t0)
+        if early is not None:
+            return self.result(early[0], Trajectory.empty(), early[1])
+        start, end_ok = self.start, self.end_ok
+        if math.hypot(*(start[:2] - self.goal)) <= self.problem.goal_radius and (
+                end_ok is None or end_ok(start[None])[0]):
+            return self.result(PlannerStatus.EXACT, self.tree.trajectory_to(0, self.cfg.dt),
+                               "start already in the goal region")
+        return None
+
+    def final_result(self) -> PlanResult:
+        """APPROXIMATE (the node nearest the goal) or TIMEOUT once the budget is spent."""
+        if self.best != 0 and self.h_best < self.h_start:
+            return self.result(
+                PlannerStatus.APPROXIMATE, self.tree.trajectory_to(self.best, self.cfg.dt),
+                f"budget exhausted; path to the node {self.h_best:.2f} m from the goal")
+        return self.result(PlannerStatus.TIMEOUT, Trajectory.empty(),
+                           "budget exhausted with no progress toward the goal")
+
+    def has_budget(self) -> bool:
+        max_s, max_it = self.budget.max_seconds, self.budget.max_iterations
+        if max_it is not None and self.it >= max_it:
+            return False
+        return max_s is None or time.perf_counter() - self.t0 < max_s
+
+    # ------------------------------------------------------------------ steps
+    def sample(self) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
+        """``b`` goal-biased samples (b, 2) and their gears (b,) (+1, or -1 for reverse)."""
+        cfg, rng = self.cfg, self.rng
+        max_it = self.budget.max_iterations
+        b = cfg.batch if max_it is None else min(cfg.batch, max_it - self.it)
+        self.it += b
+        use_goal = rng.random(b) < cfg.goal_bias
+        samples = np.where(use_goal[:, None], rng.uniform(self.g_lo, self.g_hi, (b, 2)),
+                           rng.uniform(self.lo, self.hi, (b, 2)))
+        gears = np.ones(b, dtype=np.int64)
+        if self.v_rev > 0.0:
+            gears[rng.random(b) < cfg.reverse_probability] = -1
+        return samples, gears
+
+    def members(self, samples: NDArray[np.float64], gears: NDArray[np.int64]) -> _Members:
+        """Nearest nodes, K-nearest vectors and each member's start state in its gear."""
+        cfg, tree = self.cfg, self.tree
+        k = cfg.k
+        near = tree.nearest(samples)
+        kv = tree.k_nearest_vectors(near, k)
+        r = samples.shape[0] * k
+        rows = np.maximum(kv, 0).reshape(r)
+        x0 = tree.states[rows]
+        cusp = np.zeros(r, dtype=bool)
+        look: NDArray[np.float64] | float = (cfg.lookahead if cfg.lookahead is not None
+                                             else self.problem.speed * cfg.horizon)
+        if self.v_rev > 0.0:
+            gear = np.repeat(gears, k)
+            cusp = (x0[:, 3] < 0.0) != (gear < 0)
+            x0 = x0.copy()
+            # a gear change: the car stops at the node and sets off the other way, at rest
+            x0[cusp, 3] = np.where(gear[cusp] < 0, -self.v_rev, self.problem.speed)
+            x0[cusp, 4:] = 0.0
+            if cfg.lookahead is None:
+                look = np.where(gear < 0, self.v_rev, self.problem.speed) * cfg.horizon
+        return _Members(near, rows, (kv >= 0).reshape(r), np.repeat(samples, k, axis=0), x0,
+                        cusp, look)
+
+    def extend(self, m: _Members) -> Extensions:
+        """Steer and integrate every member in one batch (frontier-matched durations)."""
+        cfg, tree = self.cfg, self.tree
+        n_steps = cfg.n_steps
+        if cfg.match_frontier:
+            lag = np.repeat(tree.step[m.near], cfg.k) - tree.step[m.rows]
+            n_lim = np.where(lag <= self.max_lag, n_steps + lag, 0)
+        else:
+            n_lim = np.full(m.rows.size, n_steps)
+        n_lim = np.where(m.exists, n_lim, 0)
+        return self.space.propagate_while_valid(
+            m.x0, m.target, n_lim, dt=cfg.dt, method=cfg.integrator, lookahead=m.lookahead,
+            n_interp=cfg.n_interp, goal=self.goal, goal_radius=self.problem.goal_radius,
+            n_sub=self.n_sub, end_allowed=self.end_ok, deadline=self.deadline)
+
+    def insert(self, m: _Members, ext: Extensions) -> PlanResult | None:
+        """Add per sample the member with the least ``F = g + H``; EXACT when one reaches the
+        goal disc (the least ``g`` at entry among those), else None."""
+        tree, k, dt = self.tree, self.cfg.k, self.cfg.dt
+        traj, steer, n_i, ok = ext.traj, ext.steer, ext.n_used, ext.ok
+        r = m.rows.size
+        cols = np.arange(r)
+        xy = traj[:, :, :2]
+        step_len = np.hypot(xy[1:, :, 0] - xy[:-1, :, 0], xy[1:, :, 1] - xy[:-1, :, 1])
+        arc = np.concatenate([np.zeros((1, r)), np.cumsum(step_len, axis=0)])  # (n+1, r)
+        g_end = tree.g[m.rows] + arc[n_i, cols] + self.cfg.cusp_cost * m.cusp
+        at_goal = ok & (ext.goal_step > 0)
+        if at_goal.any():
+            j = int(np.argmin(np.where(at_goal, g_end, np.inf)))
+            node = self._add(traj, steer, n_i, m.rows, g_end, np.array([j]))[0]
+            return self.result(PlannerStatus.EXACT, tree.trajectory_to(int(node), dt),
+                               "reached the goal region")
+        end_xy = traj[n_i, cols, :2]
+        h_end = np.hypot(end_xy[:, 0] - self.goal[0], end_xy[:, 1] - self.goal[1])
+        b = r // k
+        f = np.where(ok, g_end + h_end, np.inf).reshape(b, k)
+        choice = np.argmin(f, axis=1)
+        keep = np.isfinite(f[np.arange(b), choice])
+        if not keep.any():
+            return None
+        sel = (np.arange(b) * k + choice)[keep]
+        ids = self._add(traj, steer, n_i, m.rows, g_end, sel)
+        h_new = h_end[sel]
+        jb = int(np.argmin(h_new))
+        if h_new[jb] < self.h_best:
+            self.h_best, self.best = float(h_new[jb]), int(ids[jb])
+        return None
+
+    def _add(self, traj: NDArray[np.float64], steer: NDArray[np.float64],
+             n_i: NDArray[np.int64], rows: NDArray[np.int64], g_end: NDArray[np.float64],
+             sel: NDArray[np.int64]) -> NDArray[np.int64]:
+        """Append the members ``sel`` as nodes (their end states, edges and inputs)."""
+        tree = self.tree
+        ends = n_i[sel]
+        return tree.add(traj[ends, sel], rows[sel], g_end[sel], tree.step[rows[sel]] + ends,
+                        [traj[1 : e + 1, j].copy() for e, j in zip(ends, sel, strict=True)],
+                        [steer[:e, j].copy() for e, j in zip(ends, sel, strict=True)])
 
 
 class RRTPlanner(IRRTPlanner):

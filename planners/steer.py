@@ -7,7 +7,9 @@ held over the step). A pure-pursuit arc toward the sample: heading error
 extension, ``v_x * horizon``), curvature ``kappa = 2 sin(alpha) / L_d`` (``sign(alpha) * inf``
 when the sample is behind, ``|alpha| > pi / 2``). The angle that holds that curvature in steady
 state on the linear-tire bicycle is ``delta = atan(kappa L) + K_us v_x^2 kappa`` (understeer
-gradient ``K_us``), clipped to ``[-max_steer, max_steer]``.
+gradient ``K_us``), clipped to ``[-max_steer, max_steer]``. In reverse (``v_x < 0``, see
+:mod:`planners.gears`) the heading error is taken from the direction of motion ``theta + pi``
+and the kinematic bicycle backwards needs ``delta = -atan(kappa L)``.
 
 Propagation. All members of a round are integrated in one ``(R, 6)`` batch. Each planner step
 ``dt`` (default 0.1 s) is ``n_sub`` substeps of ``h = dt / n_sub`` of the
@@ -61,10 +63,15 @@ def steering_toward(
     dx = tgt[..., 0] - states[:, 0]
     dy = tgt[..., 1] - states[:, 1]
     alpha = wrap_angle(np.arctan2(dy, dx) - states[:, 2])
+    v = states[:, 3]
+    back = v < 0.0  # reverse: pursue along the direction of motion, theta + pi
+    if back.any():
+        alpha = np.where(back, wrap_angle(alpha + np.pi), alpha)
     ld = np.clip(np.hypot(dx, dy), 1e-6, lookahead)
     kappa = np.where(np.abs(alpha) < np.pi / 2, 2.0 * np.sin(alpha) / ld, np.sign(alpha) * 1e3)
-    v = states[:, 3]
     delta = np.arctan(kappa * params.wheelbase) + params.understeer_gradient * v * v * kappa
+    if back.any():  # kinematic backwards: path curvature -tan(delta) / L, no understeer
+        delta = np.where(back, -np.arctan(kappa * params.wheelbase), delta)
     return np.clip(delta, -params.max_steer, params.max_steer)
 
 

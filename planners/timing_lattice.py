@@ -11,7 +11,10 @@ linear and continuous).
 A step is collision-free when every X_obs cell its s(t) curve passes through is free (the
 swept range of s in each X_obs row it spans), up to the moment the car reaches the path end,
 where it leaves, or, if it parks there, from which the end column must stay free for ever
-(an arrival is valid only at or after ``park_clear``). VT and the DP use this same check, so
+(an arrival is valid only at or after ``park_clear``), and when it respects the path's speed
+caps (:func:`planners.gears.speed_caps`: a step whose s range meets a capped interval may not
+be faster there than the cap, and a cusp, capped at standstill, is crossed at one level at
+most). VT and the DP use this same check, so
 a VT timing is always a DP candidate and ``VT arrival / DP arrival >= 1``.
 """
 
@@ -39,6 +42,7 @@ class TimingLattice:
     c_max: int  # highest speed level (v_max)
     c0: int  # start level (start speed)
     park_clear: float = 0.0  # earliest arrival [s] (parking: the path end is free from then on)
+    caps: NDArray[np.float64] | None = None  # (K, 3) s_lo [m], s_hi [m], highest level
 
     @classmethod
     def build(
@@ -52,11 +56,15 @@ class TimingLattice:
         start_speed: float,
         q: int = 1,
         parks: bool = False,
+        speed_caps: NDArray[np.float64] | None = None,
     ) -> TimingLattice:
         """Lattice for ``grid`` with the speed limits [m/s], a_max [m/s^2] and start speed.
 
         ``parks``: the car stays at its path end once there (goal policy ``"park"``), so it may
         only arrive once the end column of X_obs is free for ever (``park_clear``).
+        ``speed_caps``: ``(K, 3)`` rows ``(s_lo, s_hi, cap [m/s])`` (reverse runs and cusps of
+        the path, :func:`planners.gears.speed_caps`); each cap becomes the highest level
+        allowed there, at least one level (so a cusp is crossed at the slowest level).
         """
         m = round(step / grid.dt)
         if m < 1 or abs(m * grid.dt - step) > 1e-9 * max(1.0, step):
@@ -82,9 +90,13 @@ class TimingLattice:
             )
         if c_max < 1:
             raise ValueError(f"VT v_max {v_max} m/s is below one speed level ({dv:.3g} m/s)")
+        caps = None
+        if speed_caps is not None and len(speed_caps):
+            caps = np.array(speed_caps, dtype=np.float64).reshape(-1, 3)
+            caps[:, 2] = np.maximum(np.floor(caps[:, 2] / dv + 1e-9), 1.0)
         return cls(grid=grid, step=float(step), substeps=int(m), dv=float(dv), q=int(q),
                    c_min=int(c_min), c_max=int(c_max), c0=int(c0),
-                   park_clear=grid.end_clear_time() if parks else 0.0)
+                   park_clear=grid.end_clear_time() if parks else 0.0, caps=caps)
 
     @property
     def unit(self) -> float:
@@ -125,7 +137,20 @@ class TimingLattice:
         rows = np.asarray(i, dtype=np.int64)[..., None] * m + np.arange(m)
         relevant = lo < big_l - 1e-12
         blocked = self.grid.range_blocked(rows, np.minimum(lo, big_l), hi) & relevant
-        return ~np.any(blocked, axis=-1)
+        free = ~np.any(blocked, axis=-1)
+        if self.caps is not None:
+            free &= self._within_caps(pos[..., 0], np.minimum(pos[..., -1], big_l),
+                                      np.maximum(cc[..., 0], c22[..., 0]))
+        return free
+
+    def _within_caps(self, s0: NDArray[np.float64], s1: NDArray[np.float64],
+                     top: NDArray[np.float64]) -> NDArray[np.bool_]:
+        """Whether steps over ``[s0, s1]`` [m] with highest level ``top`` respect the caps."""
+        caps = self.caps
+        assert caps is not None
+        tol = 1e-9
+        meets = (s0[..., None] <= caps[:, 1] + tol) & (s1[..., None] >= caps[:, 0] - tol)
+        return ~np.any(meets & (top[..., None] > caps[:, 2] + 1e-9), axis=-1)
 
     def start_free(self) -> bool:
         """Whether the start (t = 0, s = 0) is outside X_obs."""

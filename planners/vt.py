@@ -29,6 +29,8 @@ Documented choices where the paper is silent or garbled:
   the node to extend; it lowers VT's arrival time by a few per cent (see the benchmark);
 - defaults: v_min = 0 (the car may wait), v_max = the car's start (nominal) speed (the path was
   planned at that speed, so VT only slows down or stops), a_max = 3 m/s^2;
+- a path with reverse runs (:mod:`planners.gears`) keeps them at most at their reverse speed
+  and crosses each cusp at the slowest speed level; one that starts in reverse starts at rest;
 - a car that reaches the end of its path leaves the world (env semantics), so only the part of
   the curve before the path end is checked;
 - VT is incomplete, so that it never spends its whole budget on an impossible timing, after
@@ -53,6 +55,7 @@ from numpy.typing import NDArray
 from dsbp_env.config_dict import checked_config_dict
 from planners.deprecation import legacy_space_and_config
 from planners.dp_timing import DPResult, earliest_arrival
+from planners.gears import speed_caps, starts_in_reverse
 from planners.path_time_space import PathTimeSpace, TimingProblem
 from planners.result import Budget, PlannerResult, PlannerStatus, PlanStats, Tree
 from planners.timed_trajectory import TimedTrajectory
@@ -224,10 +227,12 @@ class VTPlanner:
             raise ValueError("VT v_max must be > 0 (set VTConfig.v_max for a car starting at rest)")
         if v_max <= cfg.v_min:
             raise ValueError(f"VT v_max ({v_max}) must exceed v_min ({cfg.v_min})")
+        if starts_in_reverse(path):  # a path that backs out first starts from rest
+            start_speed = 0.0
         lattice = TimingLattice.build(
             grid, step=cfg.time_step, v_min=cfg.v_min, v_max=v_max, a_max=cfg.a_max,
             start_speed=start_speed, q=cfg.speed_levels_per_step,
-            parks=cfg.goal_policy == "park")
+            parks=cfg.goal_policy == "park", speed_caps=speed_caps(path))
         if not lattice.start_free():
             who = grid.cell_blocker(0.0, 0.0)
             return self._failure(

@@ -229,6 +229,7 @@ class DSBPExpert(BasePolicy):
             lf=np.array([p.lf for p in params]),
             max_steer=np.array([p.max_steer for p in params]),
             max_speed=np.array([p.max_speed for p in params]),
+            max_reverse_speed=np.array([p.max_reverse_speed for p in params]),
             steering=cfg.steering,
             lookahead_time=cfg.lookahead_time,
             lookahead_min=cfg.lookahead_min,

@@ -23,8 +23,18 @@ true states ``(X, Y, theta, v_x, v_y, r)``:
 * the speed command ``v_ref(t + speed_preview) + progress_gain * (s_ref(t) - s)``: the VT
   profile plus feedback on the progress along the path.
 
-Each path is extended past its end by a straight line along its last heading, so that the
-look-ahead and the projection stay defined until the car enters its goal disc.
+Each path is extended past its end by a straight line along its last heading (backwards if
+it ends in reverse), so that the look-ahead and the projection stay defined until the car
+enters its goal disc.
+
+Reverse (paths with cusps, :mod:`planners.gears`). A path is cut at its cusps into gear runs.
+The run being tracked is the one that holds the timing's ``s_ref(t)`` (the timing stops at
+each cusp, so the switch happens at standstill); the projection is searched within that run
+and the look-ahead target does not pass its end, so a car never skips to the run that comes
+back past it. In a reverse run the speed command is negative (``-max_reverse_speed`` at
+most) and the steering is pure pursuit backwards: the heading error is taken from the
+direction of motion ``theta + pi`` and the kinematic bicycle needs ``delta = -atan(kappa L)``
+(Stanley steering is used forward only; reverse runs are tracked by pure pursuit).
 """
 
 from __future__ import annotations
@@ -40,6 +50,7 @@ from planners.timed_trajectory import TimedTrajectory
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
+BoolArray = NDArray[np.bool_]
 
 _EXTENSION = 40.0  # straight extension past the path end [m]
 _EXT_STEP = 1.0  # sample spacing of the extension [m]
@@ -79,6 +90,12 @@ class TrackingReference:
     v_knots: FloatArray  # (n, K) speed at the knots [m/s]
     n_knots: IntArray  # (n,) real knots per row
     t_end: FloatArray  # (n,) end of each timing [s]
+    run_start: FloatArray  # (n, G) arc length where each gear run starts [m] (padded: inf)
+    run_end: FloatArray  # (n, G) arc length where it ends [m] (the last run: inf)
+    run_gear: IntArray  # (n, G) +1 forward, -1 reverse
+    run_first: IntArray  # (n, G) first segment of each run
+    run_last: IntArray  # (n, G) last segment of each run
+    n_runs: IntArray  # (n,) real runs per row
 
     @classmethod
     def from_trajectories(cls, trajectories: Sequence[TimedTrajectory]) -> TrackingReference:
@@ -94,7 +111,7 @@ class TrackingReference:
         tk, sk, vk = np.zeros((n, k)), np.zeros((n, k)), np.zeros((n, k))
         n_points = np.zeros(n, np.int64)
         n_knots = np.zeros(n, np.int64)
-        for i, ((p, h, a, c), tt) in enumerate(zip(rows, trajectories, strict=True)):
+        for i, ((p, h, a, c, _), tt) in enumerate(zip(rows, trajectories, strict=True)):
             j = p.shape[0]
             points[i, :j], points[i, j:] = p, p[-1]
             heading[i, :j], heading[i, j:] = h, h[-1]
@@ -115,7 +132,9 @@ class TrackingReference:
             n_knots[i] = kk
         length = np.array([tt.path_length for tt in trajectories])
         t_end = np.array([tt.t_end for tt in trajectories])
-        return cls(points, heading, arc, curv, n_points, length, tk, sk, vk, n_knots, t_end)
+        runs = _stack_runs([_runs(gears, a) for (_, _, a, _, gears) in rows])
+        return cls(points, heading, arc, curv, n_points, length, tk, sk, vk, n_knots, t_end,
+                   *runs)
 
     @property
     def n(self) -> int:
@@ -135,6 +154,13 @@ class TrackingReference:
         s = np.minimum(s0 + v0 * tau + 0.5 * acc * tau * tau, self.length)
         return s, v0 + acc * tau
 
+    def run_of(self, s: FloatArray) -> IntArray:
+        """Index (n,) of the gear run that holds arc length ``s`` (n,) [m]."""
+        rows = np.arange(self.n)
+        start = np.where(np.isfinite(self.run_start), self.run_start, np.inf)
+        k = np.sum(start[rows] <= s[:, None] + 1e-9, axis=1) - 1
+        return np.clip(k, 0, self.n_runs - 1)
+
     def at_arc(self, s: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
         """Points (n, 2), headings (n,) and curvatures (n,) at arc lengths ``s`` (n,) [m]."""
         rows = np.arange(self.n)
@@ -147,8 +173,10 @@ class TrackingReference:
         return p, h, c
 
 
-def _path_row(tt: TimedTrajectory) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
-    """Points, unwrapped headings, arc lengths and curvatures of one path plus its extension."""
+def _path_row(tt: TimedTrajectory
+              ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, IntArray]:
+    """Points, unwrapped headings, arc lengths, curvatures and segment gears of one path plus
+    its extension."""
     st = tt.path.states
     p = st[:, :2]
     seg = np.hypot(np.diff(p[:, 0]), np.diff(p[:, 1]))
@@ -157,14 +185,46 @@ def _path_row(tt: TimedTrajectory) -> tuple[FloatArray, FloatArray, FloatArray, 
     h = np.unwrap(st[:, 2])
     v = np.maximum(np.abs(st[:, 3]), 1e-3)
     c = st[:, 5] / v  # yaw rate / speed = d theta / d s on the planner's constant-speed path
+    gears = np.where(st[1:, 3] < 0.0, -1, 1).astype(np.int64)  # segment k: the gear of k + 1
+    last = int(gears[-1]) if gears.size else 1
     m_ext = round(_EXTENSION / _EXT_STEP)
-    d = _EXT_STEP * np.arange(1, m_ext + 1)
+    d = _EXT_STEP * np.arange(1, m_ext + 1) * last
     ext = p[-1] + d[:, None] * np.array([np.cos(h[-1]), np.sin(h[-1])])
     p = np.vstack([p, ext])
     h = np.concatenate([h, np.full(m_ext, h[-1])])
     c = np.concatenate([c, np.zeros(m_ext)])
+    gears = np.concatenate([gears, np.full(m_ext, last)])
     arc = np.concatenate([[0.0], np.cumsum(np.hypot(np.diff(p[:, 0]), np.diff(p[:, 1])))])
-    return p, h, arc, c
+    return p, h, arc, c, gears
+
+
+def _runs(gears: IntArray, arc: FloatArray) -> tuple[FloatArray, FloatArray, IntArray, IntArray,
+                                                     IntArray]:
+    """Start / end arc lengths, gear, first and last segment of each gear run of one row."""
+    change = np.flatnonzero(gears[1:] != gears[:-1]) + 1
+    first = np.concatenate([[0], change]).astype(np.int64)
+    last = np.concatenate([change - 1, [gears.size - 1]]).astype(np.int64)
+    end = arc[last + 1].astype(np.float64)
+    end[-1] = np.inf
+    return arc[first].astype(np.float64), end, gears[first], first, last
+
+
+def _stack_runs(per_row: list[tuple[FloatArray, FloatArray, IntArray, IntArray, IntArray]]
+                ) -> tuple[FloatArray, FloatArray, IntArray, IntArray, IntArray, IntArray]:
+    """The rows' runs, padded to the most runs (start inf, the last run repeated)."""
+    g = max(r[0].size for r in per_row)
+    n = len(per_row)
+    start, end = np.full((n, g), np.inf), np.full((n, g), np.inf)
+    gear, first, last = (np.zeros((n, g), np.int64) for _ in range(3))
+    counts = np.zeros(n, np.int64)
+    for i, (a, b, ge, f, la) in enumerate(per_row):
+        k = a.size
+        start[i, :k], end[i, :k] = a, b
+        gear[i, :k], gear[i, k:] = ge, ge[-1]
+        first[i, :k], first[i, k:] = f, f[-1]
+        last[i, :k], last[i, k:] = la, la[-1]
+        counts[i] = k
+    return start, end, gear, first, last, counts
 
 
 @dataclass(frozen=True)
@@ -186,7 +246,8 @@ class PathTracker:
         reference: the stacked plans of the tracked cars.
         wheelbase: L [m] per car (n,); understeer: K_us [rad s^2 / m] per car (n,);
         lf: centre of gravity to front axle [m] per car (n,) (Stanley's reference point).
-        max_steer: |delta| limit [rad] per car (n,); max_speed: speed limit [m/s] per car (n,).
+        max_steer: |delta| limit [rad] per car (n,); max_speed: speed limit [m/s] per car (n,);
+        max_reverse_speed: reverse speed limit [m/s] per car (n,) (None: no reverse).
         steering: ``"pure_pursuit"`` or ``"stanley"``; the remaining arguments are the
             ``ExpertConfig`` fields of the same names.
     """
@@ -200,6 +261,7 @@ class PathTracker:
         lf: FloatArray,
         max_steer: FloatArray,
         max_speed: FloatArray,
+        max_reverse_speed: FloatArray | None = None,
         steering: str = "pure_pursuit",
         lookahead_time: float = 0.5,
         lookahead_min: float = 3.0,
@@ -215,6 +277,8 @@ class PathTracker:
         self.lf = np.asarray(lf, dtype=np.float64)
         self.max_steer = np.asarray(max_steer, dtype=np.float64)
         self.max_speed = np.asarray(max_speed, dtype=np.float64)
+        self.max_reverse_speed = (np.zeros_like(self.max_speed) if max_reverse_speed is None
+                                  else np.asarray(max_reverse_speed, dtype=np.float64))
         self.steering = steering
         self.lookahead_time = lookahead_time
         self.lookahead_min = lookahead_min
@@ -224,12 +288,14 @@ class PathTracker:
         self.speed_preview = speed_preview
         self.end_speed = end_speed
         self.segment = np.zeros(reference.n, dtype=np.int64)  # last projection segment per car
+        self.run = np.zeros(reference.n, dtype=np.int64)  # gear run being tracked per car
 
     def copy(self) -> PathTracker:
         """An independent tracker in the same state (same reference, own progress indices)."""
         new = object.__new__(PathTracker)
         new.__dict__.update(self.__dict__)
         new.segment = self.segment.copy()
+        new.run = self.run.copy()
         return new
 
     # ------------------------------------------------------------------ geometry
@@ -238,8 +304,11 @@ class PathTracker:
         ``rows``, searched in a window around each car's last projection; also the segments."""
         ref = self.ref
         win = np.arange(-_WINDOW_BACK, _WINDOW_AHEAD)
-        last = np.maximum(ref.n_points[rows] - 2, 0)
-        idx = np.clip(self.segment[rows, None] + win[None, :], 0, last[:, None])  # (m, W)
+        run = self.run[rows]
+        lo = ref.run_first[rows, run]
+        hi = np.minimum(ref.run_last[rows, run], np.maximum(ref.n_points[rows] - 2, 0))
+        base = np.clip(self.segment[rows], lo, hi)
+        idx = np.clip(base[:, None] + win[None, :], lo[:, None], hi[:, None])  # (m, W)
         a = ref.points[rows[:, None], idx]  # (m, W, 2)
         b = ref.points[rows[:, None], idx + 1]
         ab = b - a
@@ -259,11 +328,12 @@ class PathTracker:
         """Tracking errors of all tracked cars (states (n, 6), plan times t (n,) [s]); updates
         the progress indices."""
         rows = np.arange(self.ref.n)
+        s_ref, v_ref = self.ref.timing(t)
+        self.run = np.maximum(self.run, self.ref.run_of(s_ref))  # switch runs at a cusp
         s, cross, seg = self.project(rows, states[:, :2])
         self.segment = seg
         _, h, _ = self.ref.at_arc(s)
         heading = wrap_angle(states[:, 2] - h)
-        s_ref, v_ref = self.ref.timing(t)
         return TrackingErrors(s, cross, heading, s - s_ref, s_ref, v_ref)
 
     # ------------------------------------------------------------------ commands
@@ -275,32 +345,58 @@ class PathTracker:
         speed = v_ahead + self.progress_gain * (errors.s_ref - errors.s)
         late = t > self.ref.t_end
         speed = np.where(late, np.maximum(speed, self.end_speed), speed)
-        return steer, np.clip(speed, 0.0, self.max_speed)
+        back = self._gear() < 0
+        speed = np.where(back, -np.clip(speed, 0.0, self.max_reverse_speed),
+                         np.clip(speed, 0.0, self.max_speed))
+        return steer, speed
+
+    def _gear(self) -> IntArray:
+        """The gear (n,) of each car's tracked run (+1 forward, -1 reverse)."""
+        return self.ref.run_gear[np.arange(self.ref.n), self.run]
 
     def _steer(self, states: FloatArray, errors: TrackingErrors) -> FloatArray:
-        rows = np.arange(self.ref.n)
-        v = np.maximum(states[:, 3], 0.0)
+        back = self._gear() < 0
+        v_signed = np.where(back, np.minimum(states[:, 3], 0.0), np.maximum(states[:, 3], 0.0))
+        v = np.abs(v_signed)
         tau = self.steer_preview
         th = states[:, 2] + states[:, 5] * tau  # predicted heading and position
         mid = states[:, 2] + 0.5 * states[:, 5] * tau
-        xy = states[:, :2] + (v * tau)[:, None] * np.column_stack((np.cos(mid), np.sin(mid)))
-        s_pred = errors.s + v * tau
-        big_l = self.wheelbase
+        step = (v_signed * tau)[:, None] * np.column_stack((np.cos(mid), np.sin(mid)))
+        xy = states[:, :2] + step
         if self.steering == "pure_pursuit":
-            ld = np.maximum(self.lookahead_min, self.lookahead_time * v)
-            target, _, _ = self.ref.at_arc(s_pred + ld)
-            dx, dy = target[:, 0] - xy[:, 0], target[:, 1] - xy[:, 1]
-            dist = np.maximum(np.hypot(dx, dy), 1e-6)
-            alpha = wrap_angle(np.arctan2(dy, dx) - th)
-            alpha = np.clip(alpha, -0.5 * np.pi, 0.5 * np.pi)
-            kappa = 2.0 * np.sin(alpha) / dist
+            delta = self._pursuit(xy, th, errors.s + v * tau, v, back)
         else:
-            # Stanley at the front axle of the predicted pose, with curvature feed-forward.
-            front = xy + self.lf[:, None] * np.column_stack((np.cos(th), np.sin(th)))
-            s_f, e_f, _ = self.project(rows, front)
-            _, h_f, k_f = self.ref.at_arc(s_f)
-            e_h = wrap_angle(th - h_f)
-            correction = e_h + np.arctan(self.stanley_gain * e_f / (v + 1.0))
-            kappa = k_f - np.tan(np.clip(correction, -1.2, 1.2)) / big_l
-        delta = np.arctan(kappa * big_l) + self.understeer * v * v * kappa
+            delta = self._stanley(xy, th, v)
+            if back.any():
+                delta = np.where(back, self._pursuit(xy, th, errors.s + v * tau, v, back),
+                                 delta)
         return np.clip(delta, -self.max_steer, self.max_steer)
+
+    def _pursuit(self, xy: FloatArray, th: FloatArray, s_pred: FloatArray, v: FloatArray,
+                 back: BoolArray) -> FloatArray:
+        """Pure pursuit from the predicted poses, backwards for the ``back`` cars, toward a
+        target that stays within the tracked gear run."""
+        rows = np.arange(self.ref.n)
+        big_l = self.wheelbase
+        ld = np.maximum(self.lookahead_min, self.lookahead_time * v)
+        run_end = self.ref.run_end[rows, self.run]
+        target, _, _ = self.ref.at_arc(np.minimum(s_pred + ld, run_end))
+        dx, dy = target[:, 0] - xy[:, 0], target[:, 1] - xy[:, 1]
+        dist = np.maximum(np.hypot(dx, dy), 1e-6)
+        alpha = wrap_angle(np.arctan2(dy, dx) - th - np.where(back, np.pi, 0.0))
+        alpha = np.clip(alpha, -0.5 * np.pi, 0.5 * np.pi)
+        kappa = 2.0 * np.sin(alpha) / dist
+        return np.where(back, -np.arctan(kappa * big_l),
+                        np.arctan(kappa * big_l) + self.understeer * v * v * kappa)
+
+    def _stanley(self, xy: FloatArray, th: FloatArray, v: FloatArray) -> FloatArray:
+        """Stanley at the front axle of the predicted pose, with curvature feed-forward."""
+        rows = np.arange(self.ref.n)
+        big_l = self.wheelbase
+        front = xy + self.lf[:, None] * np.column_stack((np.cos(th), np.sin(th)))
+        s_f, e_f, _ = self.project(rows, front)
+        _, h_f, k_f = self.ref.at_arc(s_f)
+        e_h = wrap_angle(th - h_f)
+        correction = e_h + np.arctan(self.stanley_gain * e_f / (v + 1.0))
+        kappa = k_f - np.tan(np.clip(correction, -1.2, 1.2)) / big_l
+        return np.arctan(kappa * big_l) + self.understeer * v * v * kappa

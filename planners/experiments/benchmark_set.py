@@ -10,6 +10,8 @@ Categories (each instance is built from a seed, which moves the cars and the ope
 - ``open10``, ``open20``, ``open30``: open maps;
 - ``wall_start``: a car that starts facing a wall 4 m away (needs reverse: forward-only
   planners are expected to fail; kept to show it);
+- ``wall_reverse``: two cars nose-in in bays, each facing its wall 3-5 m away, with the reverse
+  gear (``max_reverse_speed`` 2 m/s): they back out, and the second is timed around the first;
 - ``speed2``, ``speed3``, ``speed5``: ``obstacle_rich`` with every car at 2, 3 or 5 m/s.
 
 Every plan is checked independently with exact geometry every 0.02 s: shapely footprints
@@ -38,6 +40,7 @@ from dsbp_env.geometry import footprint_corners
 from dsbp_env.machine_info import machine_summary
 from dsbp_env.progress import progress_bar
 from dsbp_env.scenarios.scenario import Scenario, VehicleSpec
+from dsbp_env.vehicle.params import VehicleParams
 
 MODES: tuple[str, ...] = ("paper", "alternatives")
 POLICIES: tuple[str, ...] = ("leave", "park")
@@ -106,6 +109,22 @@ def _wall_start(rng: np.random.Generator) -> Scenario:
                                           goal_radius=3.0, speed=5.0),))
 
 
+def _wall_reverse(rng: np.random.Generator) -> Scenario:
+    """Two cars nose-in in bays, each facing its bay's wall 3-5 m away; reverse at 2 m/s."""
+    params = VehicleParams(max_reverse_speed=2.0)
+    obstacles: list[tuple] = []
+    cars = []
+    for i, y in enumerate((13.0, 27.0)):
+        front = 30.0 + 2.25 + rng.uniform(3.0, 5.0)  # front bumper to wall: 3-5 m
+        obstacles += [_box(front, y - 3.6, front + 2.0, y + 3.6),
+                      _box(29.0, y + 2.6, front, y + 3.6), _box(29.0, y - 3.6, front, y - 2.6)]
+        goal = (10.0 + rng.uniform(-3.0, 3.0), 35.0 if i == 0 else 5.0)  # their routes cross
+        cars.append(VehicleSpec(start=(30.0, y, 0.0), goal=goal, goal_radius=3.0, speed=5.0,
+                                priority=i, params=params))
+    return Scenario(name="wall_reverse", bounds=(0.0, 0.0, 60.0, 40.0),
+                    obstacles=tuple(obstacles), vehicles=tuple(cars))
+
+
 def _at_speed(v: float) -> Callable[[np.random.Generator], Scenario]:
     def make(rng: np.random.Generator) -> Scenario:
         import dsbp_env
@@ -138,6 +157,7 @@ CATEGORIES: dict[str, Callable[[np.random.Generator], Scenario]] = {
     "open20": _procedural(20, 0, 150.0),
     "open30": _procedural(30, 0, 180.0),
     "wall_start": _wall_start,
+    "wall_reverse": _wall_reverse,
     "speed2": _at_speed(2.0),
     "speed3": _at_speed(3.0),
     "speed5": _at_speed(5.0),

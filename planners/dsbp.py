@@ -12,14 +12,17 @@
    that level, such a path takes the exact DP's timing (``dp_fallback``) when VT has not
    reached s = 1 after ``REVERSE_DP_AFTER`` (100) iterations.
 
-Documented choices: the budget is shared by the whole call (each sub-planner gets what is
-left); a car whose path or timing fails is reported (which car, which stage, why) and the cars
-after it are not timed, since they would have to avoid a car without a plan. Goal policy
-(``DSBPConfig.goal_policy``): ``"leave"`` (default, the paper's and the env's default) - a car
-leaves the world at the end of its path, so it stops being an obstacle then; ``"park"`` - it
-stays there at rest: VT treats parked higher-priority cars as static obstacles from their
-arrival on, a car may arrive only when its parking place stays clear of the higher-priority
-cars for ever, and no path ends in a higher-priority car's parking place.
+Documented choices: the budget is shared by the whole call (each sub-planner gets what is left,
+except that a car's path planner gets an equal share of the seconds left among the cars still
+to plan, so that a car whose path cannot be found, e.g. one facing a wall without the reverse
+gear, does not leave the cars after it without paths); a car whose path or timing fails is
+reported (which car, which stage, why) and the cars after it are not timed, since they would
+have to avoid a car without a plan. Goal policy (``DSBPConfig.goal_policy``): ``"leave"``
+(default, the paper's and the env's default) - a car leaves the world at the end of its path,
+so it stops being an obstacle then; ``"park"`` - it stays there at rest: VT treats parked
+higher-priority cars as static obstacles from their arrival on, a car may arrive only when its
+parking place stays clear of the higher-priority cars for ever, and no path ends in a higher-
+priority car's parking place.
 Restarts (beyond the paper): prioritized decoupled planning can be infeasible for a given set
 of paths (e.g. a higher-priority path runs head-on through a lower-priority car's lane; VT's
 exact DP check proves it). Then, while the budget lasts, DSBP makes up to ``restarts`` (3) new
@@ -379,7 +382,7 @@ class DSBPPlanner:
         vt = self.config.vt
         grow = 2.0 * vt.margin + vt.xobs_ds
         for rank, v in enumerate(order):
-            sub = remaining()
+            sub = _path_share(remaining(), len(order) - rank)
             if sub is None:
                 failures.append(VehicleFailure(v, "path", PlannerStatus.TIMEOUT,
                                                "the DSBP budget ran out before its path"))
@@ -530,6 +533,14 @@ class _Pass:
     stage: dict[str, float]
     remaining: Callable[[], Budget | None]
     paths: dict[int, PlanResult]
+
+
+def _path_share(left: Budget | None, cars_left: int) -> Budget | None:
+    """One car's path budget: an equal share of the seconds left among the ``cars_left``
+    cars still to plan (what an easy car leaves goes to the later ones)."""
+    if left is None or left.max_seconds is None or cars_left <= 1:
+        return left
+    return Budget(left.max_iterations, left.max_seconds / cars_left)
 
 
 def _blockers(grid: XObsGrid) -> set[int]:

@@ -42,7 +42,8 @@ def test_every_numeric_field_has_a_range_that_holds_its_default() -> None:
     p = VehicleParams()
     assert set(PARAM_RANGES) == set(p.to_dict())
     for name, (lo, hi) in PARAM_RANGES.items():
-        assert 0 < lo <= getattr(p, name) <= hi < math.inf
+        # 0 is a meaningful value only for max_reverse_speed (no reverse gear)
+        assert (0 < lo or name == "max_reverse_speed") and lo <= getattr(p, name) <= hi < math.inf
 
 
 def test_env_config_errors_are_config_errors() -> None:

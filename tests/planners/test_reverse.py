@@ -137,3 +137,17 @@ def test_dsbp_times_two_cars_backing_out_of_bays_and_exact_checks_pass(policy):
     for c in cusps(top.path):  # the top car stops at its cusps
         k = int(np.argmin(np.abs(top.s_knots - c)))
         assert top.v_knots[k] == 0.0
+
+
+def test_a_forward_only_car_facing_a_wall_leaves_budget_for_the_cars_after_it():
+    wall = make_instance("wall_start", 0)  # forward only: its path cannot be found
+    other = dataclasses.replace(wall.vehicles[0], start=(10.0, 37.0, 0.0), goal=(50.0, 37.0),
+                                priority=1)
+    sc = dataclasses.replace(wall, vehicles=(wall.vehicles[0], other))
+    res = DSBPPlanner.for_scenario(sc, DSBPConfig(), seed=0).solve(sc, Budget(max_seconds=3.0))
+    assert not res.success
+    first = res.failures[0]
+    assert first.vehicle == 0 and first.stage == "path"
+    assert res.plans[0].path_result.stats.seconds <= 0.5 * 3.0 + 0.2  # its share, not all
+    assert res.plans[1].path_result.success  # the car after it still got its path
+    assert [f.stage for f in res.failures if f.vehicle == 1] == ["skipped"]

@@ -36,9 +36,10 @@ Documented choices where the paper is garbled or silent:
    extended in reverse with probability ``reverse_probability`` (0.3), at the constant speed
    ``v_x = -max_reverse_speed`` (the kinematic regime, steered backwards by pure pursuit); a
    member whose node is in the other gear changes gear there: it stops and sets off at rest
-   (``v_y = r = 0``), which costs ``cusp_cost`` (2 m) in ``g``. A path with reverse steps
-   therefore has cusps (:mod:`planners.gears`), where re-integration starts anew from the
-   reset state and every timing stops. The substeps also cover the kinematic regime.
+   (``v_y = r = 0``), which costs ``cusp_cost`` (2 m) in ``g``; ``g`` counts each metre
+   driven in reverse ``reverse_cost`` (2) times. A path with reverse steps therefore has
+   cusps (:mod:`planners.gears`), where re-integration starts anew from the reset state and
+   every timing stops. The substeps also cover the kinematic regime.
    Without reverse the search draws the same numbers as before.
 """
 
@@ -84,6 +85,7 @@ class IRRTConfig:
     match_frontier: bool = True  # ancestors integrate until the nearest node's extension ends
     reverse_probability: float = 0.3  # share of samples extended in reverse (if the car can)
     cusp_cost: float = 2.0  # added to g per gear change [m]
+    reverse_cost: float = 2.0  # g counts each metre driven in reverse this many times
 
     def __post_init__(self) -> None:
         if self.substeps is not None and (isinstance(self.substeps, bool) or not isinstance(
@@ -104,6 +106,9 @@ class IRRTConfig:
         if not (isinstance(self.cusp_cost, int | float) and math.isfinite(self.cusp_cost)
                 and self.cusp_cost >= 0):
             raise ValueError(f"cusp_cost must be finite and >= 0 m, got {self.cusp_cost!r}")
+        if not (isinstance(self.reverse_cost, int | float) and math.isfinite(self.reverse_cost)
+                and self.reverse_cost >= 1):
+            raise ValueError(f"reverse_cost must be finite and >= 1, got {self.reverse_cost!r}")
         if not (math.isfinite(self.margin) and self.margin >= 0):
             raise ValueError(f"margin must be finite and >= 0 m, got {self.margin!r}")
         if self.lookahead is not None and not (
@@ -378,7 +383,8 @@ class _Search:
         xy = traj[:, :, :2]
         step_len = np.hypot(xy[1:, :, 0] - xy[:-1, :, 0], xy[1:, :, 1] - xy[:-1, :, 1])
         arc = np.concatenate([np.zeros((1, r)), np.cumsum(step_len, axis=0)])  # (n+1, r)
-        g_end = tree.g[m.rows] + arc[n_i, cols] + self.cfg.cusp_cost * m.cusp
+        weight = np.where(m.x0[:, 3] < 0.0, self.cfg.reverse_cost, 1.0)
+        g_end = tree.g[m.rows] + weight * arc[n_i, cols] + self.cfg.cusp_cost * m.cusp
         at_goal = ok & (ext.goal_step > 0)
         if at_goal.any():
             j = int(np.argmin(np.where(at_goal, g_end, np.inf)))

@@ -21,11 +21,20 @@ exact DP check proves it). Then, while the budget lasts, DSBP makes up to ``rest
 passes with fresh paths; ``DSBPResult.attempts`` counts the passes, and a path failure (the
 path planner already used the budget, or proved the goal unreachable) is not retried.
 Mode (``DSBPConfig.mode``): ``"paper"`` (default) is Algorithm 3 as above. ``"alternatives"``
-lets lower-priority cars step aside: when VT cannot time a car, up to ``n_alternatives``
-via-point paths (:mod:`planners.alternatives`: through a place beside the higher-priority
-paths, e.g. a bay) are tried and the first that VT can time is kept; when none can, the car is
-promoted before the car that blocks it and the timings are redone (a priority search, each
-order at most once). Same statuses, failures and shared budget.
+(the step-aside mode) lets lower-priority cars get out of the way:
+
+- a car VT cannot time gets step-aside detours (:mod:`planners.step_aside`: its path shifted
+  into a bay, an alcove or any room beside it that clears the opposing paths, tracked with the
+  propagator), the first that VT can time (waiting in the pocket) is kept;
+- when none can, the priority search promotes the car before the car that blocks it and redoes
+  the timings (each order at most once); when no new order helps, the last order is timed once
+  more with up to ``n_alternatives`` random via-point paths (:mod:`planners.alternatives`,
+  at most ``VIA_SECONDS`` each);
+- VT runs its exact DP proof after at most ``FAST_PROOF`` iterations and returns the DP's
+  timing when its own search has not finished (``DSBPConfig.timing_config``), so that an
+  impossible timing costs little.
+
+Same statuses, failures, restarts and shared budget as ``"paper"``.
 Randomness: one ``np.random.Generator`` seeded from ``seed``; every ``solve`` draws entropy
 from it and spawns independent child seeds (``np.random.SeedSequence``) for the sub-planners.
 """
@@ -51,6 +60,7 @@ from planners.problem import PlanningProblem
 from planners.result import Budget, PlannerResult, PlannerStatus, PlanResult, PlanStats
 from planners.rrt import IRRTConfig, IRRTPlanner, RRTPlanner
 from planners.space import PlanningSpace
+from planners.step_aside import detour_paths
 from planners.timed_trajectory import TimedTrajectory
 from planners.trajectory import Trajectory
 from planners.vt import GOAL_POLICIES, VTConfig, VTPlanner, VTResult
@@ -59,6 +69,9 @@ from planners.xobs import XObsGrid, compute_xobs, rect_overlap
 PATH_PLANNERS: tuple[str, ...] = ("irrt", "rrt")
 MODES: tuple[str, ...] = ("paper", "alternatives")
 STAGES: tuple[str, ...] = ("irrt", "xobs", "vt")
+FAST_PROOF = 50  # VT iterations before the DP check in mode "alternatives"
+VIA_SECONDS = 2.0  # longest budget of one via-point path [s]
+DETOUR_SLACK = 0.05  # detours clear opposing paths by twice the VT margin plus this [m]
 
 
 @dataclass(frozen=True)
@@ -108,6 +121,16 @@ class DSBPConfig:
         if isinstance(data.get("vt"), dict):
             data["vt"] = VTConfig.from_dict(data["vt"])
         return cls(**data)
+
+    def timing_config(self) -> VTConfig:
+        """The VT settings DSBP times with: ``vt``; in mode ``"alternatives"`` VT runs its DP
+        proof after at most ``FAST_PROOF`` iterations and falls back to the DP's timing, so
+        that a car that cannot be timed is known at once and the step-aside search can go on.
+        """
+        if self.mode == "paper":
+            return self.vt
+        return replace(self.vt, dp_fallback=True, feasibility_check_after=min(
+            self.vt.feasibility_check_after, FAST_PROOF))
 
     def path_config(self) -> IRRTConfig:
         """The path planner's settings (``path_options`` over the defaults; K = 1 for RRT)."""
@@ -330,9 +353,9 @@ class DSBPPlanner:
     ) -> tuple[dict[int, VehiclePlan], list[VehicleFailure], tuple[int, ...]]:
         """One pass of the paper's two loops (paths, then timings) with fresh child seeds.
 
-        Mode ``"alternatives"``: a car VT cannot time gets via-point paths, and when none can
-        be timed it is promoted before the car that blocks it and the timings are redone
-        (each order at most once). Returns the plans, the failures and the order used.
+        Mode ``"alternatives"``: a car VT cannot time gets step-aside detours, and when none
+        can be timed, the priority search (:meth:`_priority_search`) reorders the cars.
+        Returns the plans, the failures and the order used.
         """
         n = len(order)
         children = np.random.SeedSequence(int(self.rng.integers(2**63))).spawn(2 * n)
@@ -342,22 +365,35 @@ class DSBPPlanner:
         self._plan_paths(scenario, spaces, order, seeds, stage, remaining, paths, failures)
         ctx = _Pass(scenario, spaces, starts, {v: seeds[n + r] for r, v in enumerate(order)},
                     stage, remaining, paths)
-        tried = {order}
-        while True:
-            timing_failures: list[VehicleFailure] = []
-            plans = self._time_paths(ctx, order, timing_failures)
-            first = timing_failures[0] if timing_failures else None
-            if (self.config.mode != "alternatives" or first is None or failures
-                    or first.stage != "timing" or remaining() is None):
-                break
-            grid = plans[first.vehicle].xobs
-            blockers = set() if grid is None else _blockers(grid)
-            new = promote(order, first.vehicle, blockers)
-            if new in tried:
-                break
-            tried.add(new)
-            order = new
+        plans, timing_failures = self._time_paths(ctx, order)
+        if self.config.mode == "alternatives" and not failures:
+            order, plans, timing_failures = self._priority_search(ctx, order, plans,
+                                                                  timing_failures)
         return plans, failures + timing_failures, order
+
+    def _priority_search(
+        self, ctx: _Pass, order: tuple[int, ...], plans: dict[int, VehiclePlan],
+        failures: list[VehicleFailure],
+    ) -> tuple[tuple[int, ...], dict[int, VehiclePlan], list[VehicleFailure]]:
+        """Mode ``"alternatives"``: while a car cannot be timed, promote it before its blocker.
+
+        Each order is tried at most once; when no new order helps, one last pass of the last
+        order also tries via-point paths (:mod:`planners.alternatives`).
+        """
+        tried = {order}
+        while failures and failures[0].stage == "timing" and ctx.remaining() is not None:
+            first = failures[0]
+            grid = plans[first.vehicle].xobs
+            new = promote(order, first.vehicle, set() if grid is None else _blockers(grid))
+            if new in tried:
+                if ctx.via:
+                    break
+                ctx.via = True  # the last resort: the random via-point paths
+            else:
+                tried.add(new)
+                order = new
+            plans, failures = self._time_paths(ctx, order)
+        return order, plans, failures
 
     def _plan_paths(self, scenario: Scenario, spaces: dict[int, PlanningSpace],
                     order: tuple[int, ...], seeds: list[int], stage: dict[str, float],
@@ -393,9 +429,10 @@ class DSBPPlanner:
                     f"{self.config.path_planner.upper()} found no path to the goal: "
                     f"{res.message or res.status.value}"))
 
-    def _time_paths(self, ctx: _Pass, order: tuple[int, ...],
-                    failures: list[VehicleFailure]) -> dict[int, VehiclePlan]:
+    def _time_paths(self, ctx: _Pass, order: tuple[int, ...]
+                    ) -> tuple[dict[int, VehiclePlan], list[VehicleFailure]]:
         """Stage 2, the paper's second loop: the top car at its speed, VT for the others."""
+        failures: list[VehicleFailure] = []
         plans: dict[int, VehiclePlan] = {}
         timed: list[TimedTrajectory] = []
         blocked_by: int | None = None
@@ -428,7 +465,7 @@ class DSBPPlanner:
                 failures.append(VehicleFailure(v, "timing", plan.vt_result.status,
                                                _timing_reason(plan.vt_result, order[:rank])))
             blocked_by = v
-        return plans
+        return plans, failures
 
     def _top_plan(self, ctx: _Pass, v: int, res: PlanResult) -> VehiclePlan:
         """The highest-priority car: its nominal speed (or a ramp from its start speed)."""
@@ -449,7 +486,7 @@ class DSBPPlanner:
         """VT for car ``v`` on ``res.path`` against the cars in ``timed``."""
         spec = ctx.scenario.vehicles[v]
         length, width = spec.params.length, spec.params.width
-        vt_cfg = self.config.vt
+        vt_cfg = self.config.timing_config()
         ts = time.perf_counter()
         grid = compute_xobs(res.path, timed, length=length, width=width,
                             margin=vt_cfg.margin, dt=vt_cfg.xobs_dt, ds=vt_cfg.xobs_ds)
@@ -471,26 +508,59 @@ class DSBPPlanner:
 
     def _alternatives(self, ctx: _Pass, v: int, rank: int, timed: list[TimedTrajectory],
                       failed: VehiclePlan) -> VehiclePlan:
-        """Up to ``n_alternatives`` via-point paths for car ``v``; the first VT can time."""
+        """Step-aside detours, then via-point paths for car ``v``; the first VT can time."""
         if failed.vt_result is None or failed.path_result is None:
             return failed
-        rng = np.random.default_rng(ctx.vt_seeds[v])
-        space = ctx.spaces[v]
         problem = PlanningProblem.from_scenario(ctx.scenario, v)
         if self.config.goal_policy == "park":
             problem = problem.excluding(_parking_places(ctx.scenario, ctx.paths, v,
                                                         self.config.vt))
+        plan = self._detours(ctx, v, rank, timed, problem, failed.path_result.path)
+        if plan is None and ctx.via:
+            plan = self._via_points(ctx, v, rank, timed, problem, failed.path_result.path)
+        if plan is None:
+            return failed
+        return plan
+
+    def _detours(self, ctx: _Pass, v: int, rank: int, timed: list[TimedTrajectory],
+                 problem: PlanningProblem, path: Trajectory) -> VehiclePlan | None:
+        """Up to ``n_alternatives`` step-aside detours (:mod:`planners.step_aside`) timed."""
+        sub = ctx.remaining()
+        if sub is None or self.config.n_alternatives == 0:
+            return None
+        deadline = math.inf if sub.max_seconds is None else time.perf_counter() + (
+            sub.max_seconds)
+        ts = time.perf_counter()
+        clearance = 2.0 * self.config.vt.margin + DETOUR_SLACK
+        alts = detour_paths(ctx.spaces[v], problem, path, timed, clearance,
+                            2 * self.config.n_alternatives, deadline)
+        ctx.stage["irrt"] += time.perf_counter() - ts
+        for alt in alts[: 2 * self.config.n_alternatives]:
+            if ctx.remaining() is None:
+                break
+            plan = self._time_car(ctx, v, rank, alt, timed)
+            if plan.success:
+                ctx.paths[v] = alt
+                return plan
+        return None
+
+    def _via_points(self, ctx: _Pass, v: int, rank: int, timed: list[TimedTrajectory],
+                    problem: PlanningProblem, path: Trajectory) -> VehiclePlan | None:
+        """Up to ``n_alternatives`` via-point paths (:mod:`planners.alternatives`) timed."""
+        rng = np.random.default_rng(ctx.vt_seeds[v])
+        space = ctx.spaces[v]
         n_alt = self.config.n_alternatives
         avoid = np.concatenate([tt.path.positions for tt in timed]) if timed else None
         p = ctx.scenario.vehicles[v].params
         gap = p.circumradius + 0.5 * p.width + 2.0 * self.config.vt.margin
         for k in range(n_alt):
             sub = ctx.remaining()
-            via = sample_via_point(rng, space, failed.path_result.path, avoid, gap)
+            via = sample_via_point(rng, space, path, avoid, gap)
             if sub is None or via is None:
                 break
-            if sub.max_seconds is not None:  # share what is left among the alternatives
-                sub = Budget(sub.max_iterations, sub.max_seconds / (n_alt - k + 1))
+            if sub.max_seconds is not None:  # a share of what is left, at most VIA_SECONDS
+                sub = Budget(sub.max_iterations,
+                             min(VIA_SECONDS, sub.max_seconds / (n_alt - k + 1)))
             planner = self.config.make_path_planner(space, int(rng.integers(2**62)))
             ts = time.perf_counter()
             alt = via_point_path(space, problem, via, planner.solve, sub)
@@ -501,7 +571,7 @@ class DSBPPlanner:
             if plan.success:
                 ctx.paths[v] = alt
                 return plan
-        return failed
+        return None
 
 
 @dataclass
@@ -515,6 +585,7 @@ class _Pass:
     stage: dict[str, float]
     remaining: Callable[[], Budget | None]
     paths: dict[int, PlanResult]
+    via: bool = False  # mode "alternatives": also try via-point paths
 
 
 def _blockers(grid: XObsGrid) -> set[int]:

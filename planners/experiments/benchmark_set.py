@@ -51,23 +51,31 @@ def _box(x0: float, y0: float, x1: float, y1: float) -> tuple:
 
 def _corridor_swap(n: int, rng: np.random.Generator, bay_depth: float = 9.0,
                    bay_len: float = 22.0) -> Scenario:
-    """A 6 m corridor along y = 20 with a bay above; cars alternate from both ends."""
+    """A 6 m corridor along y = 20 with a bay above; cars alternate from both ends.
+
+    The ``ceil(n / 2)`` cars heading east start at x = 6, 15, ... and the others, heading
+    west, at x = 94, 85, ...; every car ends at the other end in the same order as it
+    started (the car in front drives farthest), so that no parked car blocks the way of a
+    car behind it under the goal policy ``"park"``.
+    """
     bx = 40.0 + rng.uniform(-4, 4)
     obstacles = (_box(0, 0, 100, 17), _box(0, 23, bx - bay_len / 2, 40),
                  _box(bx + bay_len / 2, 23, 100, 40), _box(bx - bay_len / 2, 23 + bay_depth,
                                                          bx + bay_len / 2, 40))
+    n_east = (n + 1) // 2
+    n_west = n // 2
     cars = []
     for i in range(n):
         k = i // 2
         jitter = rng.uniform(-1.0, 1.0)
         if i % 2 == 0:
             cars.append(VehicleSpec(start=(6.0 + 9.0 * k + jitter, 20.0, 0.0),
-                                    goal=(94.0 - 9.0 * k, 20.0), goal_radius=3.0, speed=8.0,
-                                    priority=i))
+                                    goal=(94.0 - 9.0 * (n_east - 1 - k), 20.0),
+                                    goal_radius=3.0, speed=8.0, priority=i))
         else:
             cars.append(VehicleSpec(start=(94.0 - 9.0 * k + jitter, 20.0, np.pi),
-                                    goal=(6.0 + 9.0 * k, 20.0), goal_radius=3.0, speed=8.0,
-                                    priority=i))
+                                    goal=(6.0 + 9.0 * (n_west - 1 - k), 20.0),
+                                    goal_radius=3.0, speed=8.0, priority=i))
     return Scenario(name=f"swap{n}", bounds=(0.0, 0.0, 100.0, 40.0), obstacles=obstacles,
                     vehicles=tuple(cars))
 
@@ -214,17 +222,41 @@ def summary_markdown(rows: list[dict[str, Any]]) -> str:
     return "\n".join(lines) + "\n"
 
 
+def _run_job(job: tuple[str, int, str, str, float]) -> dict[str, Any]:
+    return run_one(*job)
+
+
 def run_benchmark(categories: list[str], seeds: int, budget_s: float, modes: list[str],
-                  policies: list[str], progress: bool = True) -> list[dict[str, Any]]:
-    """Every (category, seed, mode, policy) run, verified."""
-    jobs = [(c, s, m, p) for c in categories for s in range(seeds) for m in modes
+                  policies: list[str], progress: bool = True, jobs: int = 1,
+                  on_row: Callable[[list[dict[str, Any]]], None] | None = None,
+                  ) -> list[dict[str, Any]]:
+    """Every (category, seed, mode, policy) run, verified, in ``jobs`` processes.
+
+    ``on_row`` (optional) is called with the rows so far after every run (e.g. to save them).
+    """
+    work = [(c, s, m, p, budget_s) for c in categories for s in range(seeds) for m in modes
             for p in policies]
-    bar = progress_bar(len(jobs), "benchmark", enabled=progress)
-    rows = []
-    for job in jobs:
-        rows.append(run_one(*job, budget_s))
+    bar = progress_bar(len(work), "benchmark", enabled=progress)
+    rows: list[dict[str, Any]] = []
+
+    def done(row: dict[str, Any]) -> None:
+        rows.append(row)
         bar.update(1)
+        if on_row is not None:
+            on_row(rows)
+
+    if jobs <= 1:
+        for job in work:
+            done(_run_job(job))
+    else:
+        import multiprocessing
+
+        with multiprocessing.get_context("spawn").Pool(jobs) as pool:
+            for row in pool.imap_unordered(_run_job, work):
+                done(row)
     bar.close()
+    order = {job[:4]: i for i, job in enumerate(work)}
+    rows.sort(key=lambda r: order[(r["category"], r["seed"], r["mode"], r["goal_policy"])])
     return rows
 
 
@@ -238,25 +270,68 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--categories", nargs="+", default=list(CATEGORIES), choices=list(CATEGORIES))
     p.add_argument("--modes", nargs="+", default=list(MODES), choices=list(MODES))
     p.add_argument("--policies", nargs="+", default=list(POLICIES), choices=list(POLICIES))
+    p.add_argument("--jobs", type=int_in(1, 64), default=1,
+                   help="runs in parallel, one process each (1)")
+    p.add_argument("--summarize", nargs="+", metavar="CSV", default=None,
+                   help="only write the table of earlier runs (their benchmark_runs.csv files)")
     p.add_argument("--out", default="results/benchmark", help="output folder")
     p.set_defaults(func=run)
 
 
-def run(args: argparse.Namespace) -> int:
-    """Execute ``dsbp experiments benchmark``."""
-    if args.seeds < 1 or not args.budget > 0:
-        raise ValueError("need --seeds >= 1 and --budget > 0")
-    rows = run_benchmark(args.categories, args.seeds, args.budget, args.modes, args.policies)
-    out = Path(args.out)
+def _csv_text(rows: list[dict[str, Any]]) -> str:
     buf = io.StringIO()
     w = csv.DictWriter(buf, fieldnames=FIELDS, restval="")
     w.writeheader()
     w.writerows(rows)
-    write_text_atomic(out / "benchmark_runs.csv", buf.getvalue())
-    md = (f"# Benchmark categories\n\nmachine: {machine_summary()}\n\n{args.seeds} instances "
-          f"per category, budget {args.budget:g} s; every plan verified with exact geometry "
+    return buf.getvalue()
+
+
+def read_rows(path: Path) -> list[dict[str, Any]]:
+    """Rows of a ``benchmark_runs.csv`` with their types back (bools, numbers, blanks)."""
+    try:
+        text = path.read_text()
+    except OSError as exc:
+        raise OSError(f"cannot read benchmark runs {path}: {exc.strerror}") from exc
+    rows = []
+    for raw in csv.DictReader(io.StringIO(text)):
+        if set(raw) != set(FIELDS):
+            raise ValueError(f"{path} is not a benchmark_runs.csv (columns {sorted(raw)})")
+        row: dict[str, Any] = {}
+        for k, v in raw.items():
+            if v in ("True", "False"):
+                row[k] = v == "True"
+            elif k in ("seconds", "makespan_s") and v != "":
+                row[k] = float(v)
+            elif k == "seed":
+                row[k] = int(v)
+            elif v != "":
+                row[k] = v
+        rows.append(row)
+    return rows
+
+
+def run(args: argparse.Namespace) -> int:
+    """Execute ``dsbp experiments benchmark``."""
+    out = Path(args.out)
+    if args.summarize:
+        rows = [r for f in args.summarize for r in read_rows(Path(f))]
+        header = f"Runs read from {len(args.summarize)} file(s)."
+    else:
+        if args.seeds < 1 or not args.budget > 0:
+            raise ValueError("need --seeds >= 1 and --budget > 0")
+
+        def save(so_far: list[dict[str, Any]]) -> None:
+            write_text_atomic(out / "benchmark_runs.csv", _csv_text(so_far))
+
+        rows = run_benchmark(args.categories, args.seeds, args.budget, args.modes,
+                             args.policies, jobs=args.jobs, on_row=save)
+        header = (f"machine: {machine_summary()}\n\n{args.seeds} instances per category, "
+                  f"budget {args.budget:g} s, {args.jobs} run(s) in parallel")
+        write_text_atomic(out / "benchmark_runs.csv", _csv_text(rows))
+    md = (f"# Benchmark categories\n\n{header}; every plan verified with exact geometry "
           "every 0.02 s.\n\n" + summary_markdown(rows))
     write_text_atomic(out / "benchmark.md", md)
     print(md)
-    print(f"wrote {out / 'benchmark.md'} and {out / 'benchmark_runs.csv'}")
+    print(f"wrote {out / 'benchmark.md'}" + ("" if args.summarize else
+                                             f" and {out / 'benchmark_runs.csv'}"))
     return 0

@@ -70,6 +70,7 @@ PATH_PLANNERS: tuple[str, ...] = ("irrt", "rrt")
 MODES: tuple[str, ...] = ("paper", "alternatives")
 STAGES: tuple[str, ...] = ("irrt", "xobs", "vt")
 FAST_PROOF = 50  # VT iterations before the DP check in mode "alternatives"
+MIN_EXTENSION = 5.0  # shortest IRRT extension in mode "alternatives" [m]
 VIA_SECONDS = 2.0  # longest budget of one via-point path [s]
 DETOUR_SLACK = 0.05  # detours clear opposing paths by twice the VT margin plus this [m]
 
@@ -146,10 +147,19 @@ class DSBPConfig:
         return world.with_vehicle(params, margin=c.margin, resolution=c.resolution,
                                   n_discs=c.n_discs)
 
-    def make_path_planner(self, space: PlanningSpace, seed: int | None) -> IRRTPlanner:
-        """A fresh path planner of the configured kind in ``space``."""
+    def make_path_planner(self, space: PlanningSpace, seed: int | None,
+                          speed: float | None = None) -> IRRTPlanner:
+        """A fresh path planner of the configured kind in ``space``.
+
+        Mode ``"alternatives"``: for a car of nominal ``speed`` [m/s] and no ``horizon`` in
+        ``path_options``, one extension lasts at least ``MIN_EXTENSION / speed`` seconds, so
+        that a slow car's tree covers the map in as few nodes as a fast car's.
+        """
         cls = RRTPlanner if self.path_planner == "rrt" else IRRTPlanner
-        return cls(space, self.path_config(), seed=seed)
+        cfg = self.path_config()
+        if self.mode == "alternatives" and speed and "horizon" not in self.path_options:
+            cfg = replace(cfg, horizon=max(cfg.horizon, MIN_EXTENSION / speed))
+        return cls(space, cfg, seed=seed)
 
 
 @dataclass(frozen=True)
@@ -417,7 +427,8 @@ class DSBPPlanner:
             problem = PlanningProblem.from_scenario(scenario, v)
             if parked:
                 problem = problem.excluding(np.array(parked))
-            res = self.config.make_path_planner(spaces[v], seeds[rank]).solve(problem, sub)
+            planner = self.config.make_path_planner(spaces[v], seeds[rank], problem.speed)
+            res = planner.solve(problem, sub)
             stage["irrt"] += time.perf_counter() - ts
             paths[v] = res
             if res.success and self.config.goal_policy == "park":
@@ -561,7 +572,8 @@ class DSBPPlanner:
             if sub.max_seconds is not None:  # a share of what is left, at most VIA_SECONDS
                 sub = Budget(sub.max_iterations,
                              min(VIA_SECONDS, sub.max_seconds / (n_alt - k + 1)))
-            planner = self.config.make_path_planner(space, int(rng.integers(2**62)))
+            planner = self.config.make_path_planner(space, int(rng.integers(2**62)),
+                                                    problem.speed)
             ts = time.perf_counter()
             alt = via_point_path(space, problem, via, planner.solve, sub)
             ctx.stage["irrt"] += time.perf_counter() - ts

@@ -13,7 +13,8 @@ place while the other cars pass (``v_min = 0``).
    grown by ``clearance`` [m], overlaps no pose of the *other* cars' paths that drive against
    or across it (headings more than 60 degrees apart; cars going the same way are left to
    VT), where the car on its path itself does not (there VT can already wait). Pockets are
-   ranked by offset and spread along the path (at least ``SPREAD`` [m] apart).
+   ranked farthest along the path first (a car behind may need the room behind it) and
+   spread along the path (at least ``SPREAD`` [m] apart).
 2. **Reference.** The own path, resampled every 0.5 m, shifted by ``d b(s)`` along its left
    normal, where the bump ``b`` is 1 over a hold length around the pocket and rises and
    falls as a half cosine over a ramp length (``SHAPES``: gentle ramps need long pockets,
@@ -94,7 +95,7 @@ def find_pockets(space: PlanningSpace, path: Trajectory, timed: Sequence[TimedTr
                 if _clear_of(poses[i, j], half, others):
                     found.append((abs(float(d[j])), float(s[i]), float(d[j])))
                     break
-    found.sort()
+    found.sort(key=lambda f: -f[1])  # farthest along first: room behind for the next car
     chosen: list[tuple[float, float]] = []
     for _, s_i, d_i in found:
         if all(abs(s_i - c) >= SPREAD or np.sign(d_i) != np.sign(e) for c, e in chosen):

@@ -10,7 +10,10 @@ beside a corridor. VT, which may stop the car anywhere (``v_min = 0``), then cho
 it can wait in the bay while the other car passes.
 
 When no alternative can be timed, :func:`promote` moves the car in the priority order to just
-before the highest-priority car that blocks it in X_obs (the priority search).
+before the highest-priority car that blocks it in X_obs (the priority search). Before any
+timing, :func:`leaders_first` puts a car that starts ahead of another on that car's path, going
+the same way, before it (a follower timed first ignores its leader, who then has to get out of
+the way of a car behind it).
 """
 
 from __future__ import annotations
@@ -20,6 +23,7 @@ from collections.abc import Callable
 import numpy as np
 from numpy.typing import NDArray
 
+from dsbp_env.scenarios.scenario import Scenario
 from planners.problem import PlanningProblem
 from planners.result import Budget, PlannerStatus, PlanResult, PlanStats
 from planners.space import PlanningSpace
@@ -102,3 +106,39 @@ def promote(order: tuple[int, ...], vehicle: int, blockers: set[int]) -> tuple[i
     rest = [v for v in order if v != vehicle]
     first = min(ranks)
     return (*rest[:first], vehicle, *rest[first:])
+
+
+LEADER_COS = 0.5  # a leader's start heading within 60 degrees of the follower's path
+
+
+def leads(scenario: Scenario, a: int, path: Trajectory) -> bool:
+    """True if car ``a`` starts on ``path`` (within its car's width), ahead and the same way."""
+    x, y, th = scenario.vehicles[a].start
+    pos = path.positions
+    if pos.shape[0] < 2:
+        return False
+    d = np.hypot(pos[:, 0] - x, pos[:, 1] - y)
+    k = int(np.argmin(d))
+    heading = float(path.states[k, 2])
+    return bool(d[k] <= scenario.vehicles[a].params.width and k > 0
+                and np.cos(heading - th) > LEADER_COS)
+
+
+def leaders_first(order: tuple[int, ...], scenario: Scenario,
+                  paths: dict[int, PlanResult]) -> tuple[int, ...]:
+    """``order`` with every leader (:func:`leads`) moved just before its followers.
+
+    Stable: cars without a leader relation keep their order; at most ``n^2`` moves (a cycle of
+    leaders, which cannot be all satisfied, stops there).
+    """
+    out = list(order)
+    n = len(out)
+    for _ in range(n * n):
+        move = next(((i, j) for i in range(n) for j in range(i + 1, n)
+                     if out[i] in paths and paths[out[i]].success
+                     and leads(scenario, out[j], paths[out[i]].path)), None)
+        if move is None:
+            break
+        i, j = move
+        out.insert(i, out.pop(j))
+    return tuple(out)

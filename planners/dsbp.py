@@ -53,7 +53,7 @@ from numpy.typing import NDArray
 from dsbp_env.config_dict import checked_config_dict
 from dsbp_env.scenarios.scenario import Scenario
 from dsbp_env.vehicle.params import VehicleParams
-from planners.alternatives import promote, sample_via_point, via_point_path
+from planners.alternatives import leaders_first, promote, sample_via_point, via_point_path
 from planners.deprecation import legacy_space_and_config
 from planners.path_time_space import PathTimeSpace, TimingProblem
 from planners.problem import PlanningProblem
@@ -363,8 +363,10 @@ class DSBPPlanner:
     ) -> tuple[dict[int, VehiclePlan], list[VehicleFailure], tuple[int, ...]]:
         """One pass of the paper's two loops (paths, then timings) with fresh child seeds.
 
-        Mode ``"alternatives"``: a car VT cannot time gets step-aside detours, and when none
-        can be timed, the priority search (:meth:`_priority_search`) reorders the cars.
+        Mode ``"alternatives"``: cars are first reordered so that a car starting ahead of
+        another on that car's path comes first (:func:`planners.alternatives.leaders_first`);
+        a car VT cannot time gets step-aside detours, and when none can be timed, the
+        priority search (:meth:`_priority_search`) reorders the cars.
         Returns the plans, the failures and the order used.
         """
         n = len(order)
@@ -375,6 +377,8 @@ class DSBPPlanner:
         self._plan_paths(scenario, spaces, order, seeds, stage, remaining, paths, failures)
         ctx = _Pass(scenario, spaces, starts, {v: seeds[n + r] for r, v in enumerate(order)},
                     stage, remaining, paths)
+        if self.config.mode == "alternatives" and not failures:
+            order = leaders_first(order, scenario, paths)
         plans, timing_failures = self._time_paths(ctx, order)
         if self.config.mode == "alternatives" and not failures:
             order, plans, timing_failures = self._priority_search(ctx, order, plans,

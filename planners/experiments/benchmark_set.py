@@ -38,6 +38,7 @@ from dsbp_env.geometry import footprint_corners
 from dsbp_env.machine_info import machine_summary
 from dsbp_env.progress import progress_bar
 from dsbp_env.scenarios.scenario import Scenario, VehicleSpec
+from planners.experiments import witness
 
 MODES: tuple[str, ...] = ("paper", "alternatives")
 POLICIES: tuple[str, ...] = ("leave", "park")
@@ -200,6 +201,8 @@ def run_one(category: str, seed: int, mode: str, policy: str, budget_s: float
         need_parked = policy == "park"
         row["verified"] = checks["obstacle_clear"] and checks["cars_apart"] and (
             checks["cars_apart_parked"] or not need_parked)
+        if all(checks.values()):  # a solution under both goal policies: a witness
+            row["_plan"] = witness.to_record(trajs, mode, policy)
     return row
 
 
@@ -274,13 +277,42 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="runs in parallel, one process each (1)")
     p.add_argument("--summarize", nargs="+", metavar="CSV", default=None,
                    help="only write the table of earlier runs (their benchmark_runs.csv files)")
+    p.add_argument("--witnesses", default=None, metavar="DIR",
+                   help="keep one verified plan per instance in DIR/<category>.json (a plan "
+                        "already there is kept; with --witness-check only re-check them)")
+    p.add_argument("--witness-check", action="store_true",
+                   help="re-verify the witnesses in --witnesses and report per category")
     p.add_argument("--out", default="results/benchmark", help="output folder")
     p.set_defaults(func=run)
 
 
+def _keep_witness(folder: Path, row: dict[str, Any], cache: dict[str, dict]) -> None:
+    """Store ``row``'s plan as its instance's witness unless one is stored already."""
+    plan = row.pop("_plan", None)
+    if plan is None:
+        return
+    cat = row["category"]
+    if cat not in cache:
+        cache[cat] = witness.load(folder, cat)
+    if row["seed"] not in cache[cat]:
+        cache[cat][row["seed"]] = plan
+        witness.save(folder, cat, cache[cat])
+
+
+def check_witnesses(folder: Path, categories: list[str], seeds: int) -> str:
+    """A markdown table: per category, instances with a stored witness that re-verifies."""
+    lines = ["| category | instances with a verified witness | without |", "|---|---:|---|"]
+    for cat in categories:
+        stored = witness.load(folder, cat)
+        ok = [s for s in range(seeds) if s in stored and witness.check(cat, s, stored[s])]
+        missing = [s for s in range(seeds) if s not in ok]
+        lines.append(f"| {cat} | {len(ok)}/{seeds} | {missing or ''} |")
+    return "\n".join(lines) + "\n"
+
+
 def _csv_text(rows: list[dict[str, Any]]) -> str:
     buf = io.StringIO()
-    w = csv.DictWriter(buf, fieldnames=FIELDS, restval="")
+    w = csv.DictWriter(buf, fieldnames=FIELDS, restval="", extrasaction="ignore")
     w.writeheader()
     w.writerows(rows)
     return buf.getvalue()
@@ -313,6 +345,14 @@ def read_rows(path: Path) -> list[dict[str, Any]]:
 def run(args: argparse.Namespace) -> int:
     """Execute ``dsbp experiments benchmark``."""
     out = Path(args.out)
+    if args.witness_check:
+        if not args.witnesses:
+            raise ValueError("--witness-check needs --witnesses DIR")
+        md = check_witnesses(Path(args.witnesses), args.categories, args.seeds)
+        write_text_atomic(out / "witnesses.md", f"# Witness plans\n\n{md}")
+        print(md)
+        print(f"wrote {out / 'witnesses.md'}")
+        return 0
     if args.summarize:
         rows = [r for f in args.summarize for r in read_rows(Path(f))]
         header = f"Runs read from {len(args.summarize)} file(s)."
@@ -320,7 +360,12 @@ def run(args: argparse.Namespace) -> int:
         if args.seeds < 1 or not args.budget > 0:
             raise ValueError("need --seeds >= 1 and --budget > 0")
 
+        cache: dict[str, dict] = {}
+
         def save(so_far: list[dict[str, Any]]) -> None:
+            if args.witnesses:
+                _keep_witness(Path(args.witnesses), so_far[-1], cache)
+            so_far[-1].pop("_plan", None)
             write_text_atomic(out / "benchmark_runs.csv", _csv_text(so_far))
 
         rows = run_benchmark(args.categories, args.seeds, args.budget, args.modes,

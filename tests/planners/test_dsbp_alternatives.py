@@ -62,3 +62,23 @@ def test_via_points_fit_the_car_and_keep_away_from_other_paths() -> None:
         assert np.min(np.hypot(*(line - w).T)) >= 3.0 + 1.0
     both = join(path, path)
     assert len(both) == 2 * len(path) - 1 and np.all(np.diff(both.t) > 0)
+
+
+def test_leaders_come_before_the_cars_behind_them() -> None:
+    from planners.alternatives import leaders_first
+    from planners.experiments.benchmark_set import make_instance
+    from planners.result import PlanResult, PlanStats, Tree
+
+    sc = make_instance("swap4", 0)  # east: 0 behind 2; west: 1 behind 3
+    line = {}
+    for v, spec in enumerate(sc.vehicles):
+        heading = spec.start[2]
+        length = abs(spec.goal[0] - spec.start[0])
+        from _vt_synthetic import straight_path
+
+        line[v] = PlanResult(PlannerStatus.EXACT, straight_path(spec.start[:2], heading, length),
+                             Tree.empty(), PlanStats(0, 0, 0.0))
+    out = leaders_first((0, 1, 2, 3), sc, line)
+    assert out.index(2) < out.index(0) and out.index(3) < out.index(1)
+    assert leaders_first((2, 3, 0, 1), sc, line) == (2, 3, 0, 1)  # already so: unchanged
+    assert leaders_first((1, 0), make_instance("swap2", 0), {0: line[0], 1: line[1]}) == (1, 0)

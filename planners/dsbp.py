@@ -391,8 +391,9 @@ class DSBPPlanner:
     ) -> tuple[tuple[int, ...], dict[int, VehiclePlan], list[VehicleFailure]]:
         """Mode ``"alternatives"``: while a car cannot be timed, promote it before its blocker.
 
-        Each order is tried at most once; when no new order helps, one last pass of the last
-        order also tries via-point paths (:mod:`planners.alternatives`).
+        Each order is tried at most once, and a car's successful plan behind the same cars is
+        reused; when no new order helps, one last pass of the last order also tries via-point
+        paths (:mod:`planners.alternatives`).
         """
         tried = {order}
         while failures and failures[0].stage == "timing" and ctx.remaining() is not None:
@@ -463,13 +464,7 @@ class DSBPPlanner:
                     f"not timed: higher-priority vehicle {blocked_by} has no plan"))
                 plans[v] = VehiclePlan(v, rank, res, None)
                 continue
-            if rank == 0:
-                plans[v] = self._top_plan(ctx, v, res)
-            else:
-                plans[v] = self._time_car(ctx, v, rank, res, timed)
-                if not plans[v].success and self.config.mode == "alternatives":
-                    plans[v] = self._alternatives(ctx, v, rank, timed, plans[v])
-            plan = plans[v]
+            plans[v] = plan = self._plan_car(ctx, order[: rank + 1], res, timed)
             if plan.success and plan.timing is not None:
                 timed.append(plan.timing)
                 continue
@@ -481,6 +476,28 @@ class DSBPPlanner:
                                                _timing_reason(plan.vt_result, order[:rank])))
             blocked_by = v
         return plans, failures
+
+    def _plan_car(self, ctx: _Pass, prefix: tuple[int, ...], res: PlanResult,
+                  timed: list[TimedTrajectory]) -> VehiclePlan:
+        """The plan of car ``prefix[-1]`` behind the cars ``prefix[:-1]`` (timed in ``timed``).
+
+        A success is remembered for its prefix, so that the priority search does not time the
+        same car behind the same cars twice.
+        """
+        v, rank = prefix[-1], len(prefix) - 1
+        cached = ctx.cache.get(prefix)
+        if cached is not None and cached.path_result is not None:
+            ctx.paths[v] = cached.path_result
+            return cached
+        if rank == 0:
+            plan = self._top_plan(ctx, v, res)
+        else:
+            plan = self._time_car(ctx, v, rank, res, timed)
+            if not plan.success and self.config.mode == "alternatives":
+                plan = self._alternatives(ctx, v, rank, timed, plan)
+        if plan.success:
+            ctx.cache[prefix] = plan
+        return plan
 
     def _top_plan(self, ctx: _Pass, v: int, res: PlanResult) -> VehiclePlan:
         """The highest-priority car: its nominal speed (or a ramp from its start speed)."""
@@ -602,6 +619,7 @@ class _Pass:
     remaining: Callable[[], Budget | None]
     paths: dict[int, PlanResult]
     via: bool = False  # mode "alternatives": also try via-point paths
+    cache: dict[tuple[int, ...], VehiclePlan] = field(default_factory=dict)  # by prefix
 
 
 def _blockers(grid: XObsGrid) -> set[int]:

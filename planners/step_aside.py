@@ -12,8 +12,10 @@ place while the other cars pass (``v_min = 0``).
    parallel to its path, is valid in the planning space (static margin) and its footprint,
    grown by ``clearance`` [m], overlaps no pose of the *other* cars' paths that drive against
    or across it (headings more than 60 degrees apart; cars going the same way are left to
-   VT), where the car on its path itself does not (there VT can already wait). Pockets are
-   ranked farthest along the path first (a car behind may need the room behind it) and
+   VT), where the car on its path itself does not (there VT can already wait). Pockets the
+   car reaches at its nominal speed ``SLACK`` [s] before an opposing car comes within
+   ``REACH`` [m] come
+   first, farthest along the path first (a car behind may need the room behind it); they are
    spread along the path (at least ``SPREAD`` [m] apart).
 2. **Reference.** The own path, resampled every 0.5 m, shifted by ``d b(s)`` along its left
    normal, where the bump ``b`` is 1 over a hold length around the pocket and rises and
@@ -48,6 +50,8 @@ from planners.xobs import rect_overlap
 POCKET_STEP = 1.0  # spacing of the pocket candidates along the path [m]
 OFFSET_STEP = 0.25  # lateral offset step [m]
 MAX_OFFSET = 9.0  # largest lateral offset tried [m]
+SLACK = 1.0  # time to spare for braking into a pocket [s]
+REACH = 7.0  # an opposing car this near a pocket [m] must come after the car is in it
 SPREAD = 1.5  # least distance between two chosen pockets along the path [m]
 # (half length of the fully shifted part, ramp length) [m] of the detours tried per pocket:
 # short pockets (alcoves) need steep ramps, steep ramps need a short hold
@@ -81,7 +85,9 @@ def find_pockets(space: PlanningSpace, path: Trajectory, timed: Sequence[TimedTr
     offsets = np.arange(OFFSET_STEP, MAX_OFFSET + 1e-9, OFFSET_STEP)
     others = _others(timed)
     half = np.array([0.5 * space.params.length, 0.5 * space.params.width]) + clearance
-    found: list[tuple[float, float, float]] = []  # (|d|, s, d)
+    found: list[tuple[bool, float, float]] = []  # (too late, s, d)
+    passes = _passes(timed)
+    speed = max(float(path.states[0, 3]), 1e-3)
     for side in (1.0, -1.0):
         d = side * offsets  # (D,)
         pts = base[:, None, :2] + d[None, :, None] * normal[:, None, :]  # (S, D, 2)
@@ -93,9 +99,10 @@ def find_pockets(space: PlanningSpace, path: Trajectory, timed: Sequence[TimedTr
                 continue
             for j in np.flatnonzero(ok[i]):
                 if _clear_of(poses[i, j], half, others):
-                    found.append((abs(float(d[j])), float(s[i]), float(d[j])))
+                    late = _first_pass(passes, poses[i, j]) <= s[i] / speed + SLACK
+                    found.append((bool(late), float(s[i]), float(d[j])))
                     break
-    found.sort(key=lambda f: -f[1])  # farthest along first: room behind for the next car
+    found.sort(key=lambda f: (f[0], -f[1]))  # in time first, then farthest along
     chosen: list[tuple[float, float]] = []
     for _, s_i, d_i in found:
         if all(abs(s_i - c) >= SPREAD or np.sign(d_i) != np.sign(e) for c, e in chosen):
@@ -103,6 +110,22 @@ def find_pockets(space: PlanningSpace, path: Trajectory, timed: Sequence[TimedTr
         if len(chosen) >= max_pockets:
             break
     return chosen
+
+
+def _passes(timed: Sequence[TimedTrajectory], dt: float = 0.2) -> NDArray[np.float64]:
+    """(K, 4) samples (t, x, y, theta) of the other cars every ``dt`` [s]."""
+    rows = []
+    for tt in timed:
+        t = np.arange(0.0, tt.t_end + dt, dt)
+        rows.append(np.column_stack([t, tt.pose_at(t)]))
+    return np.concatenate(rows) if rows else np.zeros((0, 4))
+
+
+def _first_pass(passes: NDArray[np.float64], pose: NDArray[np.float64]) -> float:
+    """First time [s] an opposing or crossing car comes within ``REACH`` [m] of ``pose``."""
+    near = (np.hypot(passes[:, 1] - pose[0], passes[:, 2] - pose[1]) < REACH) & (
+        np.cos(passes[:, 3] - pose[2]) < _CROSS_COS)
+    return float(passes[near, 0].min()) if near.any() else math.inf
 
 
 def _clear_of(pose: NDArray[np.float64], half: NDArray[np.float64],

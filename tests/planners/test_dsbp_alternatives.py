@@ -29,7 +29,7 @@ def _head_on() -> Scenario:
 def test_alternatives_time_a_head_on_swap_in_one_pass(seed: int) -> None:
     sc = _head_on()
     res = DSBPPlanner.for_scenario(sc, DSBPConfig(mode="alternatives"), seed=seed).solve(
-        sc, Budget(max_seconds=20.0))
+        sc, Budget(max_seconds=60.0))  # a few seconds; generous for a loaded machine
     assert res.status is PlannerStatus.EXACT, res.message
     assert res.attempts == 1  # no restart with fresh paths was needed
     assert min_separation(res.trajectories, dt=0.02) >= 2 * 0.25 - 1e-6

@@ -34,7 +34,8 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
                    help="a built-in name, a scenario JSON file, 'procedural:V:O:SEED' (one "
                    "procedural scenario) or 'procedural:N[:cars=C][:obstacles=O][:seed=S]' (N "
                    "procedural scenarios, one table row, episode e on scenario e %% N; default "
-                   "2 cars, 10 obstacles, seeds 0..N-1); repeat for several")
+                   "2 cars, 10 obstacles, seeds 0..N-1), or heldout2, heldout4, heldout8 (the 100 "
+                   "frozen held-out procedural maps with 2, 4 or 8 cars); repeat for several")
     p.add_argument("--policy", action="append", required=True, metavar="SPEC",
                    help="dsbp, naive, random, ppo, sac, bc (shipped models), ppo=PATH, sac=PATH, "
                    "bc=PATH or sb3=PATH; repeat for several")

@@ -12,6 +12,8 @@ argument                                            scenarios (one table row)
 ``procedural:N:cars=C:obstacles=O:seed=S``          N procedural scenarios with C cars, O
                                                     obstacles, seeds S … S+N-1 (any subset of the
                                                     keys, in any order)
+``heldout2``, ``heldout4``, ``heldout8``            the 100 frozen held-out procedural maps with
+                                                    2, 4 or 8 cars (``agents.evaluation.heldout``)
 =================================================== =============================================
 
 A procedural set is ONE table row (group) named ``procedural<N>_c<C>_o<O>`` (plus ``_s<S>``
@@ -136,6 +138,10 @@ def resolve_scenario(spec: str) -> ScenarioGroup:
         raise ValueError(f"--scenario needs a built-in name, a JSON file or 'procedural:N', "
                          f"got {spec!r}")
     spec = spec.strip()
+    from agents.evaluation.heldout import HELDOUT_SETS, load_heldout
+
+    if spec in HELDOUT_SETS:
+        return ScenarioGroup(spec, spec, load_heldout(spec))
     proc = parse_procedural_set(spec)
     if proc is not None:
         count, opt = proc

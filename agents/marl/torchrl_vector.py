@@ -22,7 +22,9 @@ The layout follows TorchRL's ``VmasEnv`` (extra ``marl``, TorchRL 0.11):
 
 A car that has ended (goal, crash or time limit) stays ``done`` and masked (``mask`` False)
 until its world is reset; its observation and reward are then zero and its actions ignored
-(``vector_env``'s black death). A world's episode ends when its last car ends: root ``done``;
+(``vector_env``'s black death). With ``info=True`` the group also holds ``("agents", "info")``:
+``goal_reached`` (bool) and ``collision`` (int64, the env's code) of the last step, per car
+(all False / 0 after a reset). A world's episode ends when its last car ends: root ``done``;
 ``truncated`` if a car of that episode was truncated by the time limit, else ``terminated``.
 
 Resets are TorchRL's: the vector env's own autoreset is never used. A partial reset (the
@@ -63,13 +65,17 @@ class DSBPTorchRLVectorEnv(_common.EnvBase):
     ``config`` as for ``dsbp_env.vector_env``. The spec layout is the module docstring's.
     """
 
-    def __init__(self, scenario: Any = "intersection", num_envs: int = 1, **config: Any) -> None:
+    def __init__(self, scenario: Any = "intersection", num_envs: int = 1, info: bool = False,
+                 **config: Any) -> None:
         vec = dsbp_env.vector_env(scenario=scenario, num_envs=num_envs,
                                   autoreset_mode="next_step", **config)
         super().__init__(batch_size=torch.Size([vec.num_envs]), device="cpu",
                          allow_done_after_reset=True)
         self.vector_env = vec
+        self.info = bool(info)
         b, n = vec.num_envs, vec.n_agents
+        self._goal = np.zeros((b, n), dtype=bool)
+        self._collision = np.zeros((b, n), dtype=np.int64)
         self._pending_seed: int | None = None
         self._ended_term = np.zeros((b, n), dtype=bool)
         self._ended_trunc = np.zeros((b, n), dtype=bool)
@@ -86,6 +92,10 @@ class DSBPTorchRLVectorEnv(_common.EnvBase):
             {GROUP: Composite({
                 "observation": _box((b, n, d), obs_space.low, obs_space.high),
                 "mask": Categorical(2, shape=group, dtype=torch.bool),
+                **({"info": Composite({
+                    "goal_reached": Categorical(2, shape=group, dtype=torch.bool),
+                    "collision": Categorical(4, shape=group, dtype=torch.int64),
+                }, shape=group)} if self.info else {}),
             }, shape=group),
              "state": _box((b, state_space.shape[0]), state_space.low, state_space.high)},
             shape=(b,))
@@ -119,6 +129,8 @@ class DSBPTorchRLVectorEnv(_common.EnvBase):
             self._reset_worlds(worlds)
         self._ended_term[worlds] = False
         self._ended_trunc[worlds] = False
+        self._goal = np.zeros_like(self._goal)
+        self._collision = np.zeros_like(self._collision)
         return self._output(None)
 
     def _step(self, tensordict: Any) -> Any:
@@ -128,8 +140,9 @@ class DSBPTorchRLVectorEnv(_common.EnvBase):
             raise RuntimeError(f"world {int(waiting[0])} is done: reset it (the '_reset' mask) "
                                "before stepping it again")
         actions = tensordict.get((GROUP, "action")).detach().cpu().numpy()
-        obs, rewards, terminated, truncated, _ = vec.step(actions)
+        obs, rewards, terminated, truncated, infos = vec.step(actions)
         self._last_obs = obs
+        self._goal, self._collision = infos["goal_reached"], infos["collision"]
         self._ended_term |= terminated
         self._ended_trunc |= truncated
         return self._output(rewards)
@@ -158,6 +171,11 @@ class DSBPTorchRLVectorEnv(_common.EnvBase):
             "terminated": torch.from_numpy(self._ended_term[..., None].copy()),
             "truncated": torch.from_numpy(self._ended_trunc[..., None].copy()),
         }
+        if self.info:
+            group["info"] = TensorDict({
+                "goal_reached": torch.from_numpy(np.asarray(self._goal, dtype=bool).copy()),
+                "collision": torch.from_numpy(np.asarray(self._collision, dtype=np.int64)),
+            }, batch_size=alive.shape)
         if rewards is not None:
             group["reward"] = torch.from_numpy(rewards.astype(np.float32)[..., None])
         b, n = alive.shape

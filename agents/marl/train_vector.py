@@ -1,0 +1,346 @@
+"""Train MAPPO / IPPO (BenchMARL) on the vector env from a config file; resume; export.
+
+    python -m agents.marl.train_vector --config agents/marl/configs/mappo_4car.json \
+        --out results/marl/mappo_4car_s0 --seed 0          # train (checkpoints as it goes)
+    python -m agents.marl.train_vector --config ... --out ... --resume   # continue a cut run
+    python -m agents.marl.train_vector --config ... --out ... --export agents/models/X.npz
+
+The config file (JSON, ``VectorRunConfig``'s fields, an unknown key is an error) holds
+everything a run depends on: algorithm, scenario and EnvConfig keys, the number of worlds,
+frames, PPO settings and network. A "frame" is one step of one world; the samples (agent-
+steps, one car's transition) are ``frames * n_cars``: the figures report both.
+
+``--out`` holds BenchMARL's experiment folder (CSV scalars, ``checkpoints/checkpoint_F.pt``
+every ``checkpoint_every`` frames, the last 3 kept) and ``run.json`` (the config and seed).
+``--resume`` restarts from the newest checkpoint that loads (a checkpoint cut by a crash is
+skipped) up to ``frames``; a run cut between checkpoints repeats at most
+``checkpoint_every`` frames. ``curve.csv`` (frames, samples, wall-clock seconds, returns,
+goal and collision rates per iteration) is rewritten at the end and by ``--export``.
+``--export PATH.npz`` writes the deterministic actor of the newest checkpoint as a plain-
+array model that ``agents.policies.numpy_policy.NumpyActorPolicy`` drives without torch.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass, field, fields, replace
+from pathlib import Path
+from typing import Any
+
+from agents.marl.extras import require
+
+ALGOS = ("mappo", "ippo")
+RUN_FILE = "run.json"
+
+
+@dataclass(frozen=True)
+class VectorRunConfig:
+    """One BenchMARL run on ``DSBPTorchRLVectorEnv`` (units: frames = world steps)."""
+
+    algo: str = "mappo"  # mappo (centralized critic on env.state()) or ippo
+    scenario: str = "procedural"  # any scenario the vector env takes
+    env: dict[str, Any] = field(default_factory=dict)  # EnvConfig keys
+    reward_scale: float = 0.1  # learner's reward = env reward * reward_scale
+    num_envs: int = 32  # worlds stepped together
+    frames: int = 1_000_000  # world steps to train for
+    frames_per_batch: int = 3200  # world steps collected per iteration
+    minibatch_size: int = 800  # world steps per minibatch
+    minibatch_iters: int = 4  # passes over each collected batch
+    lr: float = 3e-4
+    gamma: float = 0.99
+    lmbda: float = 0.95  # GAE lambda
+    entropy_coef: float = 0.0
+    clip_epsilon: float = 0.2
+    num_cells: tuple[int, ...] = (128, 128)  # actor and critic hidden layers (tanh)
+    checkpoint_every: int = 64_000  # frames between checkpoints (a multiple of the batch)
+    evaluation_every: int = 64_000  # frames between BenchMARL's deterministic evaluations
+    evaluation_worlds: int = 8  # episodes per evaluation (one per world)
+
+    def __post_init__(self) -> None:
+        if self.algo not in ALGOS:
+            raise ValueError(f"algo must be one of {ALGOS}, got {self.algo!r}")
+        object.__setattr__(self, "num_cells", tuple(int(c) for c in self.num_cells))
+        for name in ("num_envs", "frames", "frames_per_batch", "minibatch_size",
+                     "minibatch_iters", "checkpoint_every", "evaluation_every",
+                     "evaluation_worlds"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+                raise ValueError(f"{name} must be an int >= 1, got {value!r}")
+        for name in ("checkpoint_every", "evaluation_every"):
+            if getattr(self, name) % self.frames_per_batch:
+                raise ValueError(f"{name} ({getattr(self, name)}) must be a multiple of "
+                                 f"frames_per_batch ({self.frames_per_batch})")
+        if self.frames_per_batch % self.num_envs:
+            raise ValueError(f"frames_per_batch ({self.frames_per_batch}) must be a multiple "
+                             f"of num_envs ({self.num_envs})")
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any], where: str = "config") -> VectorRunConfig:
+        """Build from a dict; an unknown key raises a ValueError naming it."""
+        known = {f.name for f in fields(cls)}
+        unknown = sorted(set(data) - known)
+        if unknown:
+            raise ValueError(f"{where}: unknown key(s) {unknown}; keys: {', '.join(sorted(known))}")
+        return cls(**data)
+
+    @classmethod
+    def from_file(cls, path: str | Path) -> VectorRunConfig:
+        """Read a JSON config file."""
+        path = Path(path)
+        if not path.is_file():
+            raise FileNotFoundError(f"config file {str(path)!r} does not exist")
+        return cls.from_dict(json.loads(path.read_text()), where=path.name)
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-friendly dict."""
+        d = asdict(self)
+        d["num_cells"] = list(self.num_cells)
+        return d
+
+    @property
+    def n_cars(self) -> int:
+        """Cars per world."""
+        import dsbp_env
+
+        return dsbp_env.vector_env(self.scenario, num_envs=1, **self.env).n_agents
+
+
+def experiment_config(cfg: VectorRunConfig, out: Path) -> Any:
+    """BenchMARL's ``ExperimentConfig`` of ``cfg`` writing under ``out``."""
+    experiment = require("benchmarl.experiment", "marl")
+    config = experiment.ExperimentConfig.get_from_yaml()
+    values = {
+        "max_n_frames": cfg.frames, "on_policy_collected_frames_per_batch": cfg.frames_per_batch,
+        "on_policy_n_envs_per_worker": cfg.num_envs, "on_policy_minibatch_size": cfg.minibatch_size,
+        "on_policy_n_minibatch_iters": cfg.minibatch_iters, "lr": cfg.lr, "gamma": cfg.gamma,
+        "loggers": ["csv"], "render": False, "create_json": True,
+        "evaluation_interval": cfg.evaluation_every, "evaluation_episodes": cfg.evaluation_worlds,
+        "checkpoint_interval": cfg.checkpoint_every, "checkpoint_at_end": True,
+        "keep_checkpoints_num": 3, "save_folder": str(out),
+        "sampling_device": "cpu", "train_device": "cpu", "buffer_device": "cpu",
+    }
+    for key, value in values.items():
+        setattr(config, key, value)
+    return config
+
+
+def build_experiment(cfg: VectorRunConfig, out: Path, seed: int) -> Any:
+    """The BenchMARL ``Experiment`` of ``cfg`` (not yet run)."""
+    from agents.marl.benchmarl_vector import dsbp_vector_task, masked_algorithm_config
+
+    experiment = require("benchmarl.experiment", "marl")
+    mlp = require("benchmarl.models.mlp", "marl")
+    task = dsbp_vector_task(cfg.scenario, reward_scale=cfg.reward_scale, **cfg.env)
+    algo = masked_algorithm_config(cfg.algo, lmbda=cfg.lmbda, entropy_coef=cfg.entropy_coef,
+                                   clip_epsilon=cfg.clip_epsilon)
+    model = mlp.MlpConfig.get_from_yaml()
+    model.num_cells = list(cfg.num_cells)
+    out.mkdir(parents=True, exist_ok=True)
+    return experiment.Experiment(task=task, algorithm_config=algo, model_config=model,
+                                 critic_model_config=model, seed=seed,
+                                 config=experiment_config(cfg, out))
+
+
+def checkpoints(out: Path) -> list[Path]:
+    """The checkpoints under ``out``, newest (most frames) first."""
+    files = list(Path(out).glob("*/checkpoints/checkpoint_*.pt"))
+    return sorted(files, key=lambda p: int(p.stem.rsplit("_", 1)[1]), reverse=True)
+
+
+def _loads(path: Path) -> bool:
+    torch = require("torch", "marl")
+    try:
+        torch.load(path, map_location="cpu", weights_only=False)
+    except Exception:  # a file cut by a crash
+        return False
+    return True
+
+
+def newest_checkpoint(out: Path) -> Path | None:
+    """The newest checkpoint under ``out`` that loads, or None."""
+    for path in checkpoints(out):
+        if _loads(path):
+            return path
+    return None
+
+
+def reload(checkpoint: Path, frames: int | None = None) -> Any:
+    """The experiment of ``checkpoint`` (BenchMARL's ``reload_from_file``)."""
+    experiment = require("benchmarl.experiment", "marl")
+    patch = {} if frames is None else {"max_n_frames": frames}
+    return experiment.Experiment.reload_from_file(str(checkpoint), experiment_patch=patch)
+
+
+def _write_run_file(out: Path, cfg: VectorRunConfig, seed: int) -> None:
+    from dsbp_env.atomic_io import write_text_atomic
+
+    path = out / RUN_FILE
+    record = {"config": cfg.to_dict(), "seed": seed}
+    if path.is_file():  # a resumed run: the same run, perhaps for more frames
+        old = json.loads(path.read_text())
+        same = {**old["config"], "frames": cfg.frames} == record["config"]
+        if not same or old["seed"] != seed:
+            raise ValueError(f"{path} records another run ({old}); use another --out")
+    write_text_atomic(path, json.dumps(record, indent=2, sort_keys=True) + "\n")
+
+
+def train(cfg: VectorRunConfig, out: Path, seed: int, resume: bool = False) -> Any:
+    """Run (or with ``resume`` continue) the training; returns the finished experiment."""
+    out = Path(out)
+    if not resume and checkpoints(out):
+        raise ValueError(f"{out} already holds a run; pass --resume to continue it")
+    out.mkdir(parents=True, exist_ok=True)
+    _write_run_file(out, cfg, seed)
+    start = newest_checkpoint(out) if resume else None
+    exp = reload(start, cfg.frames) if start is not None else build_experiment(cfg, out, seed)
+    exp.run()
+    write_curve(out, cfg.n_cars)
+    return exp
+
+
+def actor_arrays(exp: Any) -> dict[str, Any]:
+    """The shared actor's layers as arrays (hidden ``w{i}, b{i}``; ``w_out, b_out``: loc)."""
+    import numpy as np
+
+    policy = exp.group_policies["agents"]
+    params = dict(policy.named_parameters())
+    weights = sorted((k for k in params if k.endswith(".weight")),
+                     key=lambda k: int(k.rsplit(".", 2)[-2]))
+    if any(params[k].ndim != 2 for k in weights):
+        raise ValueError("only actors with shared parameters (share_policy_params) export")
+    arrays: dict[str, Any] = {}
+    for i, key in enumerate(weights):
+        w = params[key].detach().numpy().astype(np.float32)
+        b = params[key[:-len("weight")] + "bias"].detach().numpy().astype(np.float32)
+        if i < len(weights) - 1:
+            arrays[f"w{i}"], arrays[f"b{i}"] = w, b
+        else:  # logits = (loc, scale) per action entry: the deterministic action is tanh(loc)
+            half = w.shape[0] // 2
+            arrays["w_out"], arrays["b_out"] = w[:half], b[:half]
+    return arrays
+
+
+def export(out: Path, target: Path, checkpoint: Path | None = None) -> Path:
+    """Write the actor of the newest checkpoint under ``out`` to ``target`` (.npz)."""
+    import numpy as np
+
+    from agents.policies.numpy_policy import NPZ_FORMAT, NPZ_VERSION
+    from agents.policies.sb3_policy import MODEL_ENV_KEYS
+    from agents.rl.export_npz import write_npz
+    from dsbp_env.envs.config import EnvConfig
+
+    if target.suffix != ".npz":
+        raise ValueError(f"--export must end in .npz, got {str(target)!r}")
+    checkpoint = checkpoint or newest_checkpoint(out)
+    if checkpoint is None:
+        raise ValueError(f"{out} holds no checkpoint to export")
+    record = json.loads((out / RUN_FILE).read_text())
+    cfg = VectorRunConfig.from_dict(record["config"])
+    exp = reload(checkpoint)
+    arrays = actor_arrays(exp)
+    n_out = arrays["w_out"].shape[0]
+    arrays["action_low"] = -np.ones(n_out, dtype=np.float32)
+    arrays["action_high"] = np.ones(n_out, dtype=np.float32)
+    env_cfg = EnvConfig.from_dict(cfg.env).to_dict()
+    if env_cfg["action_type"] != "normalized":
+        raise ValueError("only models trained on normalized actions export")
+    header = {
+        "format": NPZ_FORMAT, "format_version": NPZ_VERSION, "sb3_algo": cfg.algo.upper(),
+        "library": "benchmarl", "policy_class": "shared MLP actor, TanhNormal (deterministic)",
+        "hidden": [int(arrays[f"w{i}"].shape[0]) for i in range(len(cfg.num_cells))],
+        "activation": "tanh", "output": "tanh",
+        "observation_shape": [int(arrays["w0"].shape[1])], "action_shape": [n_out],
+        "preprocessing": "float32 cast (flat Box observations; normalized by the env itself)",
+        "action_type": "normalized", "env_config": {k: env_cfg[k] for k in MODEL_ENV_KEYS},
+        "trained_on": {"scenario": cfg.scenario, "frames": int(exp.total_frames),
+                       "samples": int(exp.total_frames) * cfg.n_cars, "seed": record["seed"],
+                       "checkpoint": checkpoint.name,
+                       **{k: env_cfg[k] for k in ("n_vehicles", "n_obstacles", "max_steps")}},
+        "run_config": cfg.to_dict(),
+    }
+    write_npz(target, {"header": np.array(json.dumps(header, sort_keys=True)), **arrays})
+    write_curve(out, cfg.n_cars)
+    return target
+
+
+CURVE_COLUMNS = {  # curve.csv column -> BenchMARL scalar file
+    "frames": "counters_total_frames", "wall_s": "timers_total_time",
+    "train_return": "collection_agents_reward_episode_reward_mean",
+    "eval_return": "eval_agents_reward_episode_reward_mean",
+    "goal_rate": "dsbp_goal_rate", "collision_rate": "dsbp_collision_rate",
+    "alive_fraction": "dsbp_alive_fraction",
+}
+
+
+def _scalar(folder: Path, name: str) -> dict[int, float]:
+    """``{step: value}`` of one BenchMARL CSV scalar (the last row of a repeated step wins:
+    a resumed run repeats the steps after its checkpoint)."""
+    import csv
+
+    files = list(folder.glob(f"*/*/scalars/{name}.csv"))
+    rows: dict[int, float] = {}
+    for file in files:
+        for row in csv.reader(file.open()):
+            if len(row) >= 2:
+                rows[int(float(row[0]))] = float(row[-1])
+    return rows
+
+
+def write_curve(out: Path, n_cars: int) -> Path:
+    """``out/curve.csv``: one row per iteration (frames, samples, wall-clock, rates)."""
+    from dsbp_env.atomic_io import write_text_atomic
+
+    columns = {k: _scalar(Path(out), v) for k, v in CURVE_COLUMNS.items()}
+    steps = sorted(columns["frames"])
+    lines = ["iteration,frames,samples,wall_s," + ",".join(list(CURVE_COLUMNS)[2:])]
+    for s in steps:
+        frames = int(columns["frames"][s])
+        rest = [columns[k].get(s) for k in list(CURVE_COLUMNS)[2:]]
+        lines.append(",".join([str(s), str(frames), str(frames * n_cars),
+                               f"{columns['wall_s'].get(s, float('nan')):.2f}",
+                               *("" if v is None else f"{v:.5g}" for v in rest)]))
+    return write_text_atomic(Path(out) / "curve.csv", "\n".join(lines) + "\n")
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="python -m agents.marl.train_vector",
+                                description=__doc__.split("\n\n")[0],
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--config", required=True, help="JSON file of VectorRunConfig keys")
+    p.add_argument("--out", required=True, help="run folder")
+    p.add_argument("--seed", type=int, default=0, help="training seed (default 0)")
+    p.add_argument("--frames", type=int, default=None, help="override the config's frames")
+    p.add_argument("--resume", action="store_true", help="continue from the newest checkpoint")
+    p.add_argument("--export", default=None, metavar="PATH.npz",
+                   help="only export the newest checkpoint's actor to PATH.npz")
+    p.add_argument("--threads", type=int, default=1, help="torch threads (default 1)")
+    return p
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Command line; bad input exits 2 with one line naming it."""
+    from gymnasium.error import DependencyNotInstalled
+
+    args = _parser().parse_args(argv)
+    try:
+        require("torch", "marl").set_num_threads(max(1, args.threads))
+        cfg = VectorRunConfig.from_file(args.config)
+        if args.frames is not None:
+            cfg = replace(cfg, frames=args.frames)
+        if args.export is not None:
+            print("wrote", export(Path(args.out), Path(args.export)))
+            return 0
+        exp = train(cfg, Path(args.out), args.seed, resume=args.resume)
+    except (ValueError, TypeError, FileNotFoundError, DependencyNotInstalled) as exc:
+        print(f"train_vector: error: {exc}", file=sys.stderr)
+        return 2
+    print(f"trained {exp.total_frames} frames ({exp.total_frames * cfg.n_cars} samples) in "
+          f"{exp.total_time:.0f} s; results in {exp.folder_name}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

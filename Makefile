@@ -79,7 +79,7 @@ CLIENT_PINS_RLLIB := "ray[rllib]==2.61.0" gymnasium==1.2.2
 # AgileRL 2.58 imports peft without declaring it.
 CLIENT_PINS_AGILERL := agilerl==2.58.0 peft==0.22.0
 CLIENT_TESTS_TORCHRL := tests/clients/test_torchrl.py tests/clients/test_torchrl_vector.py \
-	tests/clients/test_benchmarl.py tests/clients/test_tianshou.py
+	tests/clients/test_benchmarl.py tests/clients/test_benchmarl_vector.py tests/clients/test_tianshou.py
 CLIENT_TESTS_RLLIB := tests/clients/test_rllib.py
 CLIENT_TESTS_AGILERL := tests/clients/test_agilerl.py
 COMMA := ,

@@ -229,7 +229,6 @@ def export(out: Path, target: Path, checkpoint: Path | None = None) -> Path:
 
     from agents.policies.numpy_policy import NPZ_FORMAT, NPZ_VERSION
     from agents.policies.sb3_policy import MODEL_ENV_KEYS
-    from agents.rl.export_npz import write_npz
     from dsbp_env.envs.config import EnvConfig
 
     if target.suffix != ".npz":
@@ -264,6 +263,26 @@ def export(out: Path, target: Path, checkpoint: Path | None = None) -> Path:
     write_npz(target, {"header": np.array(json.dumps(header, sort_keys=True)), **arrays})
     write_curve(out, cfg.n_cars)
     return target
+
+
+def write_npz(path: Path, arrays: dict[str, Any]) -> Path:
+    """The arrays as an ``.npz`` (fixed entry order and timestamp: reproducible bytes),
+    written atomically; the SB3 exporter's format, without its SB3 imports."""
+    import io
+    import zipfile
+
+    import numpy as np
+
+    from dsbp_env.atomic_io import atomic_path
+
+    with atomic_path(path) as tmp, zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as zf:
+        for name in sorted(arrays):
+            buffer = io.BytesIO()
+            np.lib.format.write_array(buffer, np.asarray(arrays[name]), allow_pickle=False)
+            info = zipfile.ZipInfo(f"{name}.npy", date_time=(1980, 1, 1, 0, 0, 0))
+            info.compress_type = zipfile.ZIP_DEFLATED
+            zf.writestr(info, buffer.getvalue())
+    return path
 
 
 CURVE_COLUMNS = {  # curve.csv column -> BenchMARL scalar file

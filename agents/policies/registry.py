@@ -10,6 +10,8 @@ spec                    policy
 ``sac`` / ``sac=PATH``  ``SB3Policy`` of a SAC zip (default: the shipped ``sac_2car``)
 ``bc`` / ``bc=PATH``    ``SB3Policy`` of a behaviour-cloned zip (default: ``bc_dagger_2car``)
 ``sb3=PATH``            ``SB3Policy``, algorithm read from the config JSON beside the zip
+``mappo`` / ``ippo``    ``NumpyActorPolicy`` of a BenchMARL actor exported to ``.npz``
+(``=PATH``)             (default: the shipped ``mappo_4car.npz`` / ``ippo_4car.npz``)
 ======================= ================================================================
 
 Without torch or stable-baselines3 (the base install), the SB3 specs drive the exported actor
@@ -24,11 +26,15 @@ from pathlib import Path
 
 from agents.policies.protocol import Policy
 
-POLICY_NAMES: tuple[str, ...] = ("random", "naive", "dsbp", "ppo", "sac", "bc", "sb3")
+POLICY_NAMES: tuple[str, ...] = ("random", "naive", "dsbp", "ppo", "sac", "bc", "sb3", "mappo",
+                                 "ippo")
 MODELS_DIR = Path(__file__).resolve().parent.parent / "models"
 SHIPPED_MODELS: dict[str, str] = {"ppo": "ppo_2car.zip", "sac": "sac_2car.zip",
                                   "bc": "bc_dagger_2car.zip"}
-_ALGO_OF: dict[str, str | None] = {"ppo": "PPO", "sac": "SAC", "bc": None, "sb3": None}
+# BenchMARL actors exported to .npz (``python -m agents.marl.train_vector --export``)
+MARL_MODELS: dict[str, str] = {"mappo": "mappo_4car.npz", "ippo": "ippo_4car.npz"}
+_ALGO_OF: dict[str, str | None] = {"ppo": "PPO", "sac": "SAC", "bc": None, "sb3": None,
+                                   "mappo": "MAPPO", "ippo": "IPPO"}
 
 
 def make_policy(spec: str, seed: int | None = None) -> Policy:
@@ -64,7 +70,7 @@ def make_policy(spec: str, seed: int | None = None) -> Policy:
         raise ValueError(f"policy spec {spec!r} has an empty path after '='")
     if not sep and kind == "sb3":
         raise ValueError("policy 'sb3' needs a path: 'sb3=models/NAME.zip'")
-    path = Path(arg.strip()) if sep else MODELS_DIR / SHIPPED_MODELS[kind]
+    path = Path(arg.strip()) if sep else MODELS_DIR / {**SHIPPED_MODELS, **MARL_MODELS}[kind]
     label = kind if not sep else f"{kind}:{path.stem}"
     return model_policy(path, _ALGO_OF[kind], label)
 
@@ -75,7 +81,7 @@ def model_policy(path: Path, algo: str | None, label: str) -> Policy:
     from agents.policies.numpy_policy import NumpyActorPolicy
     from agents.policies.sb3_policy import MissingModelError, SB3Policy
 
-    if path.suffix == ".npz":
+    if path.suffix == ".npz" or algo in ("MAPPO", "IPPO"):  # BenchMARL: exported actors only
         return NumpyActorPolicy(path, algo=algo, name=label)
     if rl_available():
         return SB3Policy(path, algo=algo, name=label)

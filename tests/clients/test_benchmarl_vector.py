@@ -1,0 +1,133 @@
+"""BenchMARL on the vector env: the task's specs, the masked PPO loss, a short MAPPO / IPPO
+run with a checkpoint, ``--resume``, and the .npz export driving the parallel env."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+torch = pytest.importorskip("torch")
+pytest.importorskip("benchmarl")
+
+import dsbp_env  # noqa: E402
+from agents.marl import train_vector  # noqa: E402
+from agents.marl.benchmarl_vector import (  # noqa: E402
+    GROUP,
+    MaskedClipPPOLoss,
+    dsbp_vector_task,
+    masked_algorithm_config,
+)
+from agents.marl.train_vector import VectorRunConfig  # noqa: E402
+
+ENV = {"n_vehicles": 3, "n_obstacles": 4, "max_steps": 40, "normalize_observations": True}
+TINY = {"algo": "mappo", "scenario": "procedural", "env": ENV, "num_envs": 8, "frames": 640,
+        "frames_per_batch": 320, "minibatch_size": 160, "minibatch_iters": 1,
+        "num_cells": [16, 16], "checkpoint_every": 320, "evaluation_every": 320,
+        "evaluation_worlds": 2}
+
+
+def test_task_specs_and_config_errors() -> None:
+    task = dsbp_vector_task("intersection", max_steps=50, reward_scale=0.1)
+    env = task.get_env_fun(4, True, 0, "cpu")()
+    assert env.batch_size == torch.Size([4])
+    assert task.group_map(env) == {GROUP: ["car_0", "car_1", "car_2", "car_3"]}
+    assert task.observation_spec(env)[GROUP, "observation"].shape == (4, env.vector_env.obs_dim)
+    assert task.state_spec(env)["state"].shape == (13 * 4 + 1,)
+    assert task.max_steps(env) == 50
+    with pytest.raises(ValueError, match="gravity"):
+        dsbp_vector_task("intersection", gravity=9.8)
+    with pytest.raises(ValueError, match="reward_scale"):
+        dsbp_vector_task("intersection", reward_scale=0)
+    with pytest.raises(ValueError, match="unknown key"):
+        VectorRunConfig.from_dict({**TINY, "learning_rate": 1.0})
+    with pytest.raises(ValueError, match="multiple of frames_per_batch"):
+        VectorRunConfig.from_dict({**TINY, "checkpoint_every": 100})
+    with pytest.raises(ValueError, match="not a mappo setting"):
+        masked_algorithm_config("mappo", lr=1.0)
+
+
+def test_state_is_normalized_for_the_critic() -> None:
+    task = dsbp_vector_task("intersection", max_steps=50)
+    env = task.get_env_fun(2, True, 0, "cpu")()
+    norm = task.get_env_transforms(env)[0]
+    state = env.reset()["state"]
+    mapped = norm(env.reset().clone())["state"]
+    assert mapped.abs().max() <= 1.0 + 1e-5 and not torch.equal(mapped, state)
+
+
+def _run(tmp_path: Path, algo: str, **changes) -> tuple[VectorRunConfig, Path]:
+    cfg = VectorRunConfig.from_dict({**TINY, "algo": algo, **changes})
+    out = tmp_path / algo
+    train_vector.train(cfg, out, seed=1)
+    return cfg, out
+
+
+def test_masked_loss_ignores_dead_cars(tmp_path: Path) -> None:
+    _cfg, out = _run(tmp_path, "mappo")
+    exp = train_vector.reload(train_vector.newest_checkpoint(out))
+    loss = exp.losses[GROUP]
+    assert isinstance(loss, MaskedClipPPOLoss)
+    batch = exp.replay_buffers[GROUP].sample()
+    mask = batch[GROUP, "mask"]
+    assert 0 < mask.float().mean() < 1  # cars die within 40 steps
+    before = loss(batch.clone())
+    changed = batch.clone()  # what dead entries hold must not matter
+    changed[GROUP, "advantage"][~mask] = 1e6
+    changed[GROUP, "value_target"][~mask] = -1e6
+    after = loss(changed)
+    for key in ("loss_objective", "loss_critic", "loss_entropy"):
+        assert torch.allclose(before[key], after[key]), key
+    from torchrl.objectives import ClipPPOLoss
+
+    raw = ClipPPOLoss.forward(loss, batch.clone())  # reduction "none": per (step, car)
+    m = mask.float()
+    expected = (raw["loss_critic"].reshape(m.shape) * m).sum() / m.sum()
+    assert torch.allclose(before["loss_critic"], expected)
+
+
+@pytest.mark.parametrize("algo", ["mappo", "ippo"])
+def test_run_checkpoints_resumes_and_exports(tmp_path: Path, algo: str) -> None:
+    cfg, out = _run(tmp_path, algo)
+    frames = sorted(int(p.stem.split("_")[1]) for p in train_vector.checkpoints(out))
+    assert frames == [320, 640]
+    with pytest.raises(ValueError, match="--resume"):
+        train_vector.train(cfg, out, seed=1)
+    bigger = VectorRunConfig.from_dict({**cfg.to_dict(), "frames": 960})
+    exp = train_vector.train(bigger, out, seed=1, resume=True)
+    assert exp.total_frames == 960
+    curve = (out / "curve.csv").read_text().splitlines()
+    assert curve[0].startswith("iteration,frames,samples,wall_s")
+    assert [int(r.split(",")[2]) for r in curve[1:]] == [320 * 3, 640 * 3, 960 * 3]
+    npz = train_vector.export(out, tmp_path / f"{algo}.npz")
+    _check_export(exp, npz, algo)
+
+
+def _check_export(exp, npz: Path, algo: str) -> None:
+    from torchrl.envs.utils import ExplorationType, set_exploration_type
+
+    from agents.policies import make_policy
+    from agents.policies.numpy_policy import load_actor
+
+    actor = load_actor(npz)
+    td = exp.test_env.reset()
+    with set_exploration_type(ExplorationType.DETERMINISTIC), torch.no_grad():
+        td = exp.policy(td)
+    obs = td[GROUP, "observation"].numpy().reshape(-1, actor.observation_shape[0])
+    expected = td[GROUP, "action"].numpy().reshape(-1, 2)
+    assert np.abs(actor.act(obs) - expected).max() < 1e-5
+    header = actor.header
+    assert header["sb3_algo"] == algo.upper() and header["trained_on"]["frames"] == 960
+    policy = make_policy(f"{algo}={npz}")
+    env = dsbp_env.parallel_env("procedural:3:4:7", **policy.env_overrides())
+    obs, _ = env.reset(seed=0)
+    policy.reset(env, 0)
+    for _ in range(10):
+        if not env.agents:
+            break
+        actions = policy.act(obs, env)
+        assert all(env.action_space(a).contains(actions[a]) for a in env.agents)
+        obs, *_ = env.step(actions)
+    assert json.loads(json.dumps(header))["run_config"]["algo"] == algo

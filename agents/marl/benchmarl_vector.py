@@ -23,6 +23,10 @@ return at the step it ends, a time-limit ``truncated`` bootstraps from the criti
 The learner sees the ``state`` mapped from its Box bounds to [-1, 1] (TorchRL
 ``ObservationNorm``: the raw state holds positions in metres) and the rewards multiplied by
 ``reward_scale`` (task key, default 1; a ``RewardScaling`` transform); the env is unchanged.
+Study options (task keys, off by default): ``separation_penalty`` / ``separation_distance``
+(reward shaping for separation, ``agents.marl.shaping``) and the scenario
+``"curriculum:crossing,merge,narrow[,procedural]"`` (crossing-heavy maps,
+``dsbp_env.scenarios.curriculum``).
 """
 
 from __future__ import annotations
@@ -41,7 +45,20 @@ Composite = require("torchrl.data", "marl").Composite
 
 ENV_NAME = "dsbp_vector"
 GROUP = "agents"
-TASK_KEYS = ("scenario", "reward_scale")
+TASK_KEYS = ("scenario", "reward_scale", "separation_penalty", "separation_distance")
+CURRICULUM_PREFIX = "curriculum:"
+
+
+def scenario_source(scenario: Any, config: dict[str, Any]) -> Any:
+    """What the vector env gets for ``scenario``: ``"curriculum:K1,K2,..."`` becomes a
+    ``CurriculumScenarios`` of those kinds (``dsbp_env.scenarios.curriculum``) with the
+    config's ``n_vehicles``; anything else is passed on as it is."""
+    if not (isinstance(scenario, str) and scenario.startswith(CURRICULUM_PREFIX)):
+        return scenario
+    from dsbp_env.scenarios.curriculum import CurriculumScenarios
+
+    kinds = [k.strip() for k in scenario[len(CURRICULUM_PREFIX):].split(",") if k.strip()]
+    return CurriculumScenarios(kinds, n_vehicles=_env_config(config).n_vehicles)
 
 
 def make_vector_env(config: dict[str, Any], num_envs: int, seed: int | None) -> Any:
@@ -49,7 +66,8 @@ def make_vector_env(config: dict[str, Any], num_envs: int, seed: int | None) -> 
     from agents.marl.torchrl_vector import DSBPTorchRLVectorEnv
 
     env_kwargs = {k: v for k, v in config.items() if k not in TASK_KEYS}
-    env = DSBPTorchRLVectorEnv(config["scenario"], num_envs=num_envs, info=True, **env_kwargs)
+    env = DSBPTorchRLVectorEnv(scenario_source(config["scenario"], config), num_envs=num_envs,
+                               info=True, **env_kwargs)
     if seed is not None:
         env.set_seed(seed)
     return env
@@ -68,10 +86,16 @@ def check_vector_task_config(config: dict[str, Any]) -> dict[str, Any]:
     if "scenario" not in config:
         raise ValueError("the dsbp vector task config needs 'scenario' (a built-in name, "
                          "'procedural', a JSON file, ...)")
-    scale = config.get("reward_scale", 1.0)
-    if isinstance(scale, bool) or not isinstance(scale, int | float) or not scale > 0:
-        raise ValueError(f"reward_scale must be a number > 0, got {scale!r}")
+    for key, default in (("reward_scale", 1.0), ("separation_penalty", 0.0),
+                         ("separation_distance", 8.0)):
+        value = config.get(key, default)
+        zero_ok = key == "separation_penalty"
+        if isinstance(value, bool) or not isinstance(value, int | float) or not (
+                value > 0 or (zero_ok and value == 0)):
+            raise ValueError(f"{key} must be a number {'>=' if zero_ok else '>'} 0, got "
+                             f"{value!r}")
     _env_config(config)
+    scenario_source(config["scenario"], config)  # a bad curriculum kind is named here
     return dict(config)
 
 
@@ -87,14 +111,21 @@ class DSBPVectorTaskClass(_common.TaskClass):
         return functools.partial(make_vector_env, dict(self.config), num_envs, seed)
 
     def get_env_transforms(self, env: Any) -> list[Any]:
-        """The ``state`` mapped to [-1, 1] from its Box bounds (an ``ObservationNorm``), and
+        """The separation shaping (``separation_penalty`` > 0, ``agents.marl.shaping``), the
+        ``state`` mapped to [-1, 1] from its Box bounds (an ``ObservationNorm``), and
         ``RewardScaling`` of the cars' rewards when ``reward_scale`` is not 1."""
         space = env.vector_env.single_state_space
         low = torch.as_tensor(space.low, dtype=torch.float32)
         high = torch.as_tensor(space.high, dtype=torch.float32)
         width = (high - low).clamp(min=1e-6)
-        out = [_transforms.ObservationNorm(loc=-(high + low) / width, scale=2.0 / width,
-                                           in_keys=["state"], standard_normal=False)]
+        out = []
+        if float(self.config.get("separation_penalty", 0.0)) > 0:
+            from agents.marl.shaping import SeparationShaping
+
+            out.append(SeparationShaping(float(self.config["separation_penalty"]),
+                                         float(self.config.get("separation_distance", 8.0))))
+        out.append(_transforms.ObservationNorm(loc=-(high + low) / width, scale=2.0 / width,
+                                               in_keys=["state"], standard_normal=False))
         scale = float(self.config.get("reward_scale", 1.0))
         if scale != 1.0:
             out.append(_transforms.RewardScaling(loc=0.0, scale=scale,

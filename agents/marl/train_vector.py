@@ -44,6 +44,8 @@ class VectorRunConfig:
     scenario: str = "procedural"  # any scenario the vector env takes
     env: dict[str, Any] = field(default_factory=dict)  # EnvConfig keys
     reward_scale: float = 0.1  # learner's reward = env reward * reward_scale
+    separation_penalty: float = 0.0  # shaping per close pair and step (0: off)
+    separation_distance: float = 8.0  # [m] centre distance below which pairs are penalised
     num_envs: int = 32  # worlds stepped together
     frames: int = 1_000_000  # world steps to train for
     frames_per_batch: int = 3200  # world steps collected per iteration
@@ -104,8 +106,10 @@ class VectorRunConfig:
     def n_cars(self) -> int:
         """Cars per world."""
         import dsbp_env
+        from agents.marl.benchmarl_vector import scenario_source
 
-        return dsbp_env.vector_env(self.scenario, num_envs=1, **self.env).n_agents
+        return dsbp_env.vector_env(scenario_source(self.scenario, self.env), num_envs=1,
+                                   **self.env).n_agents
 
 
 def experiment_config(cfg: VectorRunConfig, out: Path) -> Any:
@@ -133,7 +137,9 @@ def build_experiment(cfg: VectorRunConfig, out: Path, seed: int) -> Any:
 
     experiment = require("benchmarl.experiment", "marl")
     mlp = require("benchmarl.models.mlp", "marl")
-    task = dsbp_vector_task(cfg.scenario, reward_scale=cfg.reward_scale, **cfg.env)
+    task = dsbp_vector_task(cfg.scenario, reward_scale=cfg.reward_scale,
+                            separation_penalty=cfg.separation_penalty,
+                            separation_distance=cfg.separation_distance, **cfg.env)
     algo = masked_algorithm_config(cfg.algo, lmbda=cfg.lmbda, entropy_coef=cfg.entropy_coef,
                                    clip_epsilon=cfg.clip_epsilon)
     model = mlp.MlpConfig.get_from_yaml()
@@ -181,7 +187,8 @@ def _write_run_file(out: Path, cfg: VectorRunConfig, seed: int) -> None:
     record = {"config": cfg.to_dict(), "seed": seed}
     if path.is_file():  # a resumed run: the same run, perhaps for more frames
         old = json.loads(path.read_text())
-        same = {**old["config"], "frames": cfg.frames} == record["config"]
+        recorded = VectorRunConfig.from_dict({**old["config"], "frames": cfg.frames})
+        same = recorded.to_dict() == record["config"]
         if not same or old["seed"] != seed:
             raise ValueError(f"{path} records another run ({old}); use another --out")
     write_text_atomic(path, json.dumps(record, indent=2, sort_keys=True) + "\n")

@@ -131,3 +131,30 @@ def _check_export(exp, npz: Path, algo: str) -> None:
         assert all(env.action_space(a).contains(actions[a]) for a in env.agents)
         obs, *_ = env.step(actions)
     assert json.loads(json.dumps(header))["run_config"]["algo"] == algo
+
+
+def test_separation_term_penalises_close_pairs_of_live_cars() -> None:
+    from agents.marl.shaping import STATE_FIELDS, separation_term
+
+    state = torch.zeros(1, 3 * STATE_FIELDS + 1)
+    for i, (x, alive) in enumerate([(10.0, 1.0), (14.0, 1.0), (60.0, 1.0)]):
+        state[0, i * STATE_FIELDS] = x
+        state[0, i * STATE_FIELDS + 10] = alive
+    acted = torch.tensor([[True, True, True]])
+    term = separation_term(state, acted, penalty=2.0, distance=8.0)
+    assert torch.allclose(term, torch.tensor([[-1.0, -1.0, 0.0]]))  # 4 m of 8: half of 2
+    state[0, STATE_FIELDS + 10] = 0.0  # car 1 ended before this step: it did not act
+    term = separation_term(state, torch.tensor([[True, False, True]]), 2.0, 8.0)
+    assert torch.allclose(term, torch.tensor([[0.0, 0.0, 0.0]]))
+
+
+def test_study_options_train(tmp_path: Path) -> None:
+    """The curriculum scenario and the separation shaping in a one-iteration run."""
+    cfg, out = _run(tmp_path, "ippo", scenario="curriculum:crossing,narrow", frames=320,
+                    separation_penalty=0.5, separation_distance=6.0)
+    exp = train_vector.reload(train_vector.newest_checkpoint(out))
+    names = [type(t).__name__ for t in exp.test_env.transform]
+    assert names[0] == "SeparationShaping" and exp.total_frames == 320
+    assert cfg.n_cars == 3
+    with pytest.raises(ValueError, match=r"kinds must be"):
+        dsbp_vector_task("curriculum:roundabout", n_vehicles=3)

@@ -14,6 +14,8 @@ from dsbp_env.errors import ConfigError, short_repr
 ACTION_TYPES: tuple[str, ...] = ("physical", "normalized")
 WRECK_POLICIES: tuple[str, ...] = ("remain", "remove")
 OBSERVATION_PART_NAMES: tuple[str, ...] = ("ego", "goal", "lidar", "neighbors")
+# parts that are never in the default observation (dsbp_env.envs.observations)
+OPTIONAL_OBSERVATION_PART_NAMES: tuple[str, ...] = ("neighbor_ttca", "neighbor_goals")
 START_SPEEDS: tuple[str, ...] = ("nominal", "zero")
 
 
@@ -124,11 +126,11 @@ class EnvConfig:
                 f"{OBSERVATION_PART_NAMES}, got {short_repr(parts)}"
             )
         object.__setattr__(self, "observations", tuple(parts))
-        bad = [p for p in parts if p not in OBSERVATION_PART_NAMES]
+        valid = OBSERVATION_PART_NAMES + OPTIONAL_OBSERVATION_PART_NAMES
+        bad = [p for p in parts if p not in valid]
         if bad:
             raise ConfigError(
-                f"EnvConfig.observations: unknown part(s) {short_repr(bad)}; valid: "
-                f"{OBSERVATION_PART_NAMES}"
+                f"EnvConfig.observations: unknown part(s) {short_repr(bad)}; valid: {valid}"
             )
         if not parts or len(set(parts)) != len(parts):
             raise ConfigError(

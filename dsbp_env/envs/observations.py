@@ -13,6 +13,15 @@ documented bounds and units. ``EnvConfig.observations`` picks the parts and thei
 | neighbors | 7 k  | per nearest other car: dx, dy [m]; cos, sin of the relative   | ±D; ±1;     |
 |           |      | heading; relative velocity dv_x, dv_y [m/s]; present flag     | ±4 V; {0,1} |
 
+Optional parts (never in the default observation; add them to ``EnvConfig.observations``):
+
+| part           | size | entries per nearest other car (order of ``neighbors``)  | bounds       |
+|----------------|------|---------------------------------------------------------|--------------|
+| neighbor_ttca  | 2 k  | time to the closest approach at constant velocities [s];| [0, 10];     |
+|                |      | distance at that time [m] (empty slot: 10 s, D)         | [0, D]       |
+| neighbor_goals | 3 k  | cos, sin of the bearing from the car to ITS goal, ego   | ±1;          |
+|                |      | frame; its distance to its goal [m] (empty slot: 0)     | [0, D]       |
+
 V is the largest ``max_speed`` of the scenario's cars and D the diagonal of its bounds (of the
 template scenario for drawn scenarios); values are clipped to the bounds. ``neighbors`` lists
 the ``k`` nearest OTHER cars that are present (driving, or wrecks when
@@ -34,6 +43,7 @@ from numpy.typing import NDArray
 
 from dsbp_env.core.batch import BatchWorld
 from dsbp_env.core.observe import PART_EGO, PART_GOAL, PART_LIDAR, PART_NEIGHBORS, observe_worlds
+from dsbp_env.core.observe_extra import neighbor_extras
 from dsbp_env.core.world import World
 from dsbp_env.envs.config import EnvConfig
 from dsbp_env.geometry.lidar import beam_angles
@@ -42,6 +52,7 @@ FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
 INF = math.inf
 YAW_RATE_BOUND = 10.0  # |r| bound of the observation [rad/s]
+TTCA_HORIZON = 10.0  # bound of the time to the closest approach [s]
 
 
 @dataclass(frozen=True)
@@ -146,9 +157,39 @@ class NeighborsPart(ObservationPart):
             ]
         return out
 
+class NeighborTTCAPart(ObservationPart):
+    """Per nearest other car: time [s] to the closest approach and the distance [m] then."""
+
+    name = "neighbor_ttca"
+
+    def _entries(self, config: EnvConfig, limits: Limits) -> list[Entry]:
+        out: list[Entry] = []
+        for j in range(config.k_nearest):
+            out += [Entry(f"car{j}_ttca", "s", 0.0, TTCA_HORIZON, TTCA_HORIZON),
+                    Entry(f"car{j}_dcpa", "m", 0.0, limits.distance, config.lidar_range)]
+        return out
+
+
+class NeighborGoalsPart(ObservationPart):
+    """Per nearest other car: cos, sin (ego frame) of its bearing to its goal; its distance."""
+
+    name = "neighbor_goals"
+
+    def _entries(self, config: EnvConfig, limits: Limits) -> list[Entry]:
+        out: list[Entry] = []
+        for j in range(config.k_nearest):
+            out += [Entry(f"car{j}_goal_cos", "-", -1.0, 1.0),
+                    Entry(f"car{j}_goal_sin", "-", -1.0, 1.0),
+                    Entry(f"car{j}_goal_distance", "m", 0.0, limits.distance,
+                          config.lidar_range)]
+        return out
+
+
 OBSERVATION_PARTS: dict[str, type[ObservationPart]] = {
-    cls.name: cls for cls in (EgoPart, GoalPart, LidarPart, NeighborsPart)
+    cls.name: cls for cls in (EgoPart, GoalPart, LidarPart, NeighborsPart, NeighborTTCAPart,
+                              NeighborGoalsPart)
 }
+EXTRA_PARTS: tuple[str, ...] = ("neighbor_ttca", "neighbor_goals")  # not in the core kernel
 
 
 class ObservationBuilder:
@@ -176,7 +217,12 @@ class ObservationBuilder:
         div = scale if config.normalize_observations else np.ones(self.dim)
         self.low = (np.array([e.low for e in self.entries]) / div).astype(np.float32)
         self.high = (np.array([e.high for e in self.entries]) / div).astype(np.float32)
-        self._codes = np.array([_PART_CODES[p.name] for p in self.parts], dtype=np.int64)
+        core = [p.name not in EXTRA_PARTS for p in self.parts for _ in p.entries]
+        self._core_cols = np.flatnonzero(core)  # columns the core kernel computes
+        self._extra = len(self._core_cols) < self.dim
+        self._codes = np.array([_PART_CODES[p.name] for p in self.parts
+                                if p.name not in EXTRA_PARTS], dtype=np.int64)
+        self._limits = limits
         offsets = beam_angles(config.lidar_beams, config.lidar_fov)
         self._cos_k, self._sin_k = np.cos(offsets), np.sin(offsets)
         self.has_lidar = "lidar" in config.observations
@@ -195,11 +241,50 @@ class ObservationBuilder:
             out = np.zeros((core.n_worlds, core.n, self.dim), dtype=np.float32)
         if self.last_scan is None or self.last_scan.shape[:2] != (core.n_worlds, core.n):
             self.last_scan = np.zeros((core.n_worlds, core.n, cfg.lidar_beams))
+        observe = np.ascontiguousarray(observe, dtype=np.bool_)
+        if self._extra:
+            return self._compute_with_extras(core, observe, out)
         observe_worlds(
             self._codes, cfg.lidar_range, self._cos_k, self._sin_k, cfg.k_nearest,
             self._inv_scale, self._normalize, self.low, self.high,
-            np.ascontiguousarray(observe, dtype=np.bool_), core.present(), core.car,
+            observe, core.present(), core.car,
             core.states, core.steer, core.seg, core.ns, out, self.last_scan)
+        return out
+
+    def _compute_with_extras(self, core: BatchWorld, observe: NDArray[np.bool_],
+                             out: NDArray[np.float32]) -> NDArray[np.float32]:
+        """The core parts by the core kernel into their columns, the optional neighbour parts
+        (``dsbp_env.core.observe_extra``) into theirs, each normalized and clipped."""
+        cfg, cols = self.config, self._core_cols
+        b, n = observe.shape
+        if cols.size:
+            tmp = np.zeros((b, n, cols.size), dtype=np.float32)
+            observe_worlds(
+                self._codes, cfg.lidar_range, self._cos_k, self._sin_k, cfg.k_nearest,
+                np.ascontiguousarray(self._inv_scale[cols]), self._normalize,
+                np.ascontiguousarray(self.low[cols]), np.ascontiguousarray(self.high[cols]),
+                observe, core.present(), core.car, core.states, core.steer, core.seg,
+                core.ns, tmp, self.last_scan)
+        k = cfg.k_nearest
+        ttca, goals = np.zeros((b, n, 2 * k)), np.zeros((b, n, 3 * k))
+        neighbor_extras(k, TTCA_HORIZON, self._limits.distance, observe, core.present(),
+                        core.car, core.states, ttca, goals)
+        o = 0
+        rows = np.nonzero(observe)
+        for part in self.parts:
+            width = part.dim
+            if part.name in EXTRA_PARTS:
+                raw = (ttca if part.name == "neighbor_ttca" else goals).astype(np.float32)
+                block = raw[rows]
+                if self._normalize:
+                    block = block * self._inv_scale[o:o + width]
+                out[rows[0], rows[1], o:o + width] = np.clip(
+                    block, self.low[o:o + width], self.high[o:o + width])
+            o += width
+        if cols.size:
+            sub = out[rows]  # (M, D): the observed rows
+            sub[:, cols] = tmp[rows]
+            out[rows] = sub
         return out
 
     def compute(self, world: World, indices: IntArray) -> NDArray[np.float32]:

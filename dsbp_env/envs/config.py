@@ -24,6 +24,9 @@ ACTION_TYPES: tuple[str, ...] = ("physical", "normalized")
 WRECK_POLICIES: tuple[str, ...] = ("remain", "remove")
 GOAL_POLICIES: tuple[str, ...] = ("leave", "park")
 OBSERVATION_PART_NAMES: tuple[str, ...] = ("ego", "goal", "lidar", "neighbors")
+# parts that are never in the default observation (dsbp_env.envs.observations)
+OPTIONAL_OBSERVATION_PART_NAMES: tuple[str, ...] = ("neighbor_ttca", "neighbor_goals")
+ALL_OBSERVATION_PART_NAMES = OBSERVATION_PART_NAMES + OPTIONAL_OBSERVATION_PART_NAMES
 START_SPEEDS: tuple[str, ...] = ("nominal", "zero")
 
 
@@ -31,9 +34,9 @@ MAX_SUBSTEPS = 10_000  # substeps per control step
 
 
 def _parts(where: str, value: Any) -> str:
-    if value not in OBSERVATION_PART_NAMES:
+    if value not in ALL_OBSERVATION_PART_NAMES:
         raise ConfigError(f"{where}: unknown part {short_repr(value)}; valid: "
-                          f"{OBSERVATION_PART_NAMES}")
+                          f"{ALL_OBSERVATION_PART_NAMES}")
     return value
 
 
@@ -71,7 +74,7 @@ class EnvConfig:
     # half-width [rad]
     # --- observations ---------------------------------------------------------------------
     observations: tuple[str, ...] = items(OBSERVATION_PART_NAMES, _parts,
-                                          f"part names from {OBSERVATION_PART_NAMES}")  # parts,
+                                          f"part names from {ALL_OBSERVATION_PART_NAMES}")  # parts,
     # in this order
     lidar_beams: int = integer(32, 1, 4096)  # number of beams
     lidar_fov: float = real(2.0 * math.pi, 1e-3, 2.0 * math.pi)  # field of view, centred on

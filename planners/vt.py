@@ -55,6 +55,7 @@ from numpy.typing import NDArray
 from dsbp_env._util.config_dict import checked_config_dict
 from dsbp_env._util.fields import choice, flag, integer, real, validate_fields
 from dsbp_env.errors import ConfigError
+from dsbp_env.vehicle.params import DEFAULT_PARAMS
 from planners.deprecation import legacy_space_and_config
 from planners.dp_timing import DPResult, earliest_arrival
 from planners.gears import speed_caps, starts_in_reverse
@@ -171,8 +172,8 @@ class VTPlanner:
         moving_obstacles: Sequence[TimedTrajectory] = (),
         budget: Budget | None = None,
         *,
-        length: float = 4.5,
-        width: float = 1.8,
+        length: float = DEFAULT_PARAMS.length,
+        width: float = DEFAULT_PARAMS.width,
         start_speed: float | None = None,
         xobs: XObsGrid | None = None,
         vehicle: int = -1,
@@ -235,7 +236,7 @@ class VTPlanner:
         stats = PlanStats(iterations, tree.n_nodes, time.perf_counter() - t0)
         return VTResult(status, None, tree, stats, grid, lattice, math.nan, message)
 
-    def _search(self, path: Trajectory, lat: TimingLattice, budget: Budget, t0: float,
+    def _search(self, path: Trajectory, lat: TimingLattice, budget: Budget, t0: float,  # noqa: C901
                 v_max: float, length: float, width: float, vehicle: int) -> VTResult:
         cfg, rng = self.config, self.rng
         big_l, tau, unit, q = path.length, lat.step, lat.unit, lat.q

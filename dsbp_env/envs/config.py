@@ -22,7 +22,11 @@ from dsbp_env.errors import ConfigError, short_repr
 
 ACTION_TYPES: tuple[str, ...] = ("physical", "normalized")
 WRECK_POLICIES: tuple[str, ...] = ("remain", "remove")
+GOAL_POLICIES: tuple[str, ...] = ("leave", "park")
 OBSERVATION_PART_NAMES: tuple[str, ...] = ("ego", "goal", "lidar", "neighbors")
+# parts that are never in the default observation (dsbp_env.envs.observations)
+OPTIONAL_OBSERVATION_PART_NAMES: tuple[str, ...] = ("neighbor_ttca", "neighbor_goals")
+ALL_OBSERVATION_PART_NAMES = OBSERVATION_PART_NAMES + OPTIONAL_OBSERVATION_PART_NAMES
 START_SPEEDS: tuple[str, ...] = ("nominal", "zero")
 
 
@@ -36,9 +40,9 @@ TRAINING_PROCEDURAL_SIZE: tuple[int, int] = (2, 10)
 
 
 def _parts(where: str, value: Any) -> str:
-    if value not in OBSERVATION_PART_NAMES:
+    if value not in ALL_OBSERVATION_PART_NAMES:
         raise ConfigError(f"{where}: unknown part {short_repr(value)}; valid: "
-                          f"{OBSERVATION_PART_NAMES}")
+                          f"{ALL_OBSERVATION_PART_NAMES}")
     return value
 
 
@@ -67,6 +71,8 @@ class EnvConfig:
     # ignored)
     wreck_policy: str = choice("remain", WRECK_POLICIES)  # crashed car stays as a static
     # obstacle, or "remove"
+    goal_policy: str = choice("leave", GOAL_POLICIES)  # a car at its goal leaves the world, or
+    # "park": it stays there at rest as a static obstacle (as DSBPConfig.goal_policy)
     start_speed: str = choice("nominal", START_SPEEDS)  # initial v_x: the scenario's nominal
     # speed, or "zero"
     start_jitter_xy: float = real(0.0, 0.0, 1e3)  # uniform start-position jitter half-width [m]
@@ -74,7 +80,7 @@ class EnvConfig:
     # half-width [rad]
     # --- observations ---------------------------------------------------------------------
     observations: tuple[str, ...] = items(OBSERVATION_PART_NAMES, _parts,
-                                          f"part names from {OBSERVATION_PART_NAMES}")  # parts,
+                                          f"part names from {ALL_OBSERVATION_PART_NAMES}")  # parts,
     # in this order
     lidar_beams: int = integer(32, 1, 4096)  # number of beams
     lidar_fov: float = real(2.0 * math.pi, 1e-3, 2.0 * math.pi)  # field of view, centred on

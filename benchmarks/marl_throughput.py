@@ -25,7 +25,7 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 import importlib.util
 import sys
 
-from dsbp_env.machine_info import machine_summary
+from dsbp_env._util.machine_info import machine_summary
 
 if importlib.util.find_spec("benchmarl") is None:  # make bench runs .venv, without it
     print("marl_throughput: skipped, BenchMARL is not installed (run it with "

@@ -81,7 +81,7 @@ def heldout_document(name: str) -> dict:
 
 def write_heldout(names: Sequence[str] = tuple(HELDOUT_SETS)) -> list[Path]:
     """Write the sets ``names`` that have no file yet (one scenario per line)."""
-    from dsbp_env.atomic_io import write_text_atomic
+    from dsbp_env._util.atomic_io import write_text_atomic
 
     written = []
     for name in names:

@@ -181,7 +181,7 @@ def reload(checkpoint: Path, frames: int | None = None) -> Any:
 
 
 def _write_run_file(out: Path, cfg: VectorRunConfig, seed: int) -> None:
-    from dsbp_env.atomic_io import write_text_atomic
+    from dsbp_env._util.atomic_io import write_text_atomic
 
     path = out / RUN_FILE
     record = {"config": cfg.to_dict(), "seed": seed}
@@ -280,7 +280,7 @@ def write_npz(path: Path, arrays: dict[str, Any]) -> Path:
 
     import numpy as np
 
-    from dsbp_env.atomic_io import atomic_path
+    from dsbp_env._util.atomic_io import atomic_path
 
     with atomic_path(path) as tmp, zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as zf:
         for name in sorted(arrays):
@@ -317,7 +317,7 @@ def _scalar(folder: Path, name: str) -> dict[int, float]:
 
 def write_curve(out: Path, n_cars: int) -> Path:
     """``out/curve.csv``: one row per iteration (frames, samples, wall-clock, rates)."""
-    from dsbp_env.atomic_io import write_text_atomic
+    from dsbp_env._util.atomic_io import write_text_atomic
 
     columns = {k: _scalar(Path(out), v) for k, v in CURVE_COLUMNS.items()}
     steps = sorted(columns["frames"])

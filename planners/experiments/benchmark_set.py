@@ -201,6 +201,25 @@ def verify(scenario: Scenario, trajectories: list, dt: float = 0.02) -> dict[str
     return {"obstacle_clear": clear, "cars_apart": apart, "cars_apart_parked": apart_parked}
 
 
+
+def check_witness(category: str, seed: int, record: dict[str, Any]) -> bool:
+    """True if the stored plan solves its instance: one trajectory per car, from its start
+    pose (within 1 mm / 1 mrad) into its goal disc, passing every exact check, cars parked too.
+    """
+    sc = make_instance(category, seed)
+    trajs = witness.from_record(record)
+    if len(trajs) != sc.n_vehicles:
+        return False
+    for tr, spec in zip(trajs, sc.vehicles, strict=True):
+        start, end = tr.pose_at(0.0), tr.pose_at(tr.t_end)
+        dth = (start[2] - spec.start[2] + np.pi) % (2 * np.pi) - np.pi
+        if np.hypot(*(start[:2] - spec.start[:2])) > 1e-3 or abs(dth) > 1e-3:
+            return False
+        if np.hypot(*(end[:2] - np.asarray(spec.goal))) > spec.goal_radius:
+            return False
+    return all(verify(sc, trajs).values())
+
+
 def run_one(category: str, seed: int, mode: str, policy: str, budget_s: float
             ) -> dict[str, Any]:
     """Plan one instance with one mode and goal policy, then verify it."""
@@ -324,7 +343,7 @@ def check_witnesses(folder: Path, categories: list[str], seeds: int) -> str:
     lines = ["| category | instances with a verified witness | without |", "|---|---:|---|"]
     for cat in categories:
         stored = witness.load(folder, cat)
-        ok = [s for s in range(seeds) if s in stored and witness.check(cat, s, stored[s])]
+        ok = [s for s in range(seeds) if s in stored and check_witness(cat, s, stored[s])]
         missing = [s for s in range(seeds) if s not in ok]
         lines.append(f"| {cat} | {len(ok)}/{seeds} | {missing or ''} |")
     return "\n".join(lines) + "\n"

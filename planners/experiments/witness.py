@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from dsbp_env.atomic_io import write_text_atomic
+from dsbp_env._util.atomic_io import write_text_atomic
 from planners.timed_trajectory import TimedTrajectory
 from planners.trajectory import Trajectory
 
@@ -56,26 +56,6 @@ def from_record(record: dict[str, Any]) -> list[TimedTrajectory]:
         out.append(TimedTrajectory(path, t, s, v, length=car["length"], width=car["width"],
                                    vehicle=car["vehicle"], parks=car["parks"]))
     return out
-
-
-def check(category: str, seed: int, record: dict[str, Any]) -> bool:
-    """True if the stored plan solves its instance: one trajectory per car, from its start
-    pose (within 1 mm / 1 mrad) into its goal disc, passing every exact check, cars parked too.
-    """
-    from planners.experiments.benchmark_set import make_instance, verify
-
-    sc = make_instance(category, seed)
-    trajs = from_record(record)
-    if len(trajs) != sc.n_vehicles:
-        return False
-    for tr, spec in zip(trajs, sc.vehicles, strict=True):
-        start, end = tr.pose_at(0.0), tr.pose_at(tr.t_end)
-        dth = (start[2] - spec.start[2] + np.pi) % (2 * np.pi) - np.pi
-        if np.hypot(*(start[:2] - spec.start[:2])) > 1e-3 or abs(dth) > 1e-3:
-            return False
-        if np.hypot(*(end[:2] - np.asarray(spec.goal))) > spec.goal_radius:
-            return False
-    return all(verify(sc, trajs).values())
 
 
 def load(folder: Path, category: str) -> dict[int, dict[str, Any]]:

@@ -10,7 +10,13 @@ import pytest
 from helpers.vt_synthetic import straight_path
 
 from dsbp_env.scenarios.validation import validate_scenario
-from planners.experiments.benchmark_set import CATEGORIES, make_instance, run_one, verify
+from planners.experiments.benchmark_set import (
+    CATEGORIES,
+    check_witness,
+    make_instance,
+    run_one,
+    verify,
+)
 from planners.timed_trajectory import TimedTrajectory
 
 
@@ -50,12 +56,12 @@ def test_a_witness_round_trips_and_a_tampered_one_fails(tmp_path) -> None:
     assert row["success"] and "_plan" in row  # verified with every car parked: a witness
     witness.save(tmp_path, "goals_starts", {1: row["_plan"]})
     stored = witness.load(tmp_path, "goals_starts")
-    assert witness.check("goals_starts", 1, stored[1])
-    assert not witness.check("goals_starts", 2, stored[1])  # another instance's starts
+    assert check_witness("goals_starts", 1, stored[1])
+    assert not check_witness("goals_starts", 2, stored[1])  # another instance's starts
     bad = dict(stored[1])
     car = dict(bad["cars"][0])
     car["pose"] = [[x, y + 1.5, th] for x, y, th in car["pose"]]  # through another car
     bad["cars"] = [car, *bad["cars"][1:]]
-    assert witness.from_record(bad)[0].path.length > 0 and not witness.check(
+    assert witness.from_record(bad)[0].path.length > 0 and not check_witness(
         "goals_starts", 1, bad)  # it no longer starts at its start
     assert witness.load(tmp_path, "swap2") == {}

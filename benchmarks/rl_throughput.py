@@ -156,14 +156,14 @@ def main() -> int:
         print(text, flush=flush)
         lines.append(text)
 
-    config = TrainConfig(checkpoint_every=0, learning_starts=500)
+    config = TrainConfig.from_dict({"checkpoint_every": 0, "sac": {"learning_starts": 500}})
     counts = {k: max(2048, int(v * args.scale)) for k, v in
               {"vecenv": 20_000, "ppo": 16_384, "sac": 4_000}.items()}
     fixed = f"procedural:{config.n_cars}:{config.n_obstacles}:0"
     emit(machine_summary({"torch": torch.__version__}))
     emit(f"config: {config.n_cars} cars, {config.n_obstacles} obstacles, {config.n_envs} worlds "
-          f"({config.n_envs * config.n_cars} samples per step), PPO n_steps {config.n_steps}, "
-          f"batch {config.batch_size}, {config.n_epochs} epochs, MLP {config.net_arch}\n")
+          f"({config.n_envs * config.n_cars} samples per step), PPO n_steps {config.ppo.n_steps}, "
+          f"batch {config.ppo.batch_size}, {config.ppo.n_epochs} epochs, MLP {config.net_arch}\n")
     emit("| what | samples/s wall | samples/s per CPU-s | note |\n|---|---:|---:|---|")
     for n_envs in args.n_envs:
         cfg = config.replace(n_envs=n_envs)

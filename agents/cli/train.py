@@ -15,6 +15,8 @@ from agents.rl.config import ALGOS, BC_TARGETS, DEFAULT_TRAIN_ENV, TEACHERS, Tra
 from dsbp_env._util.extras import require
 from dsbp_env.errors import short
 
+# Flat TrainConfig keys (TrainConfig.from_dict puts "teacher", "bc_into", ... into their
+# sub-configs).
 _OVERRIDE_KEYS: tuple[str, ...] = (
     "algo", "timesteps", "seed", "n_cars", "n_obstacles", "n_envs", "teacher", "bc_into",
     "demo_episodes", "bc_epochs", "learning_rate", "checkpoint_every", "init_bc",

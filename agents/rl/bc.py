@@ -336,30 +336,30 @@ def action_correlation(policy: ActorCriticPolicy | SACPolicy, demos: Demonstrati
 
 def _fit(config: TrainConfig, policy: ActorCriticPolicy | SACPolicy, demos: Demonstrations,
          epochs: int, seed: int) -> list[float]:
-    """Fit the ``config.bc_into`` network to ``demos``; the loss per epoch."""
-    if config.bc_into == "ppo":
-        return fit_actor_critic(policy, demos, epochs=epochs, batch_size=config.bc_batch_size,
-                                min_log_std=config.bc_min_log_std, seed=seed)
-    return fit_sac_actor(policy, demos, epochs=epochs, batch_size=config.bc_batch_size,
+    """Fit the ``config.bc.into`` network to ``demos``; the loss per epoch."""
+    if config.bc.into == "ppo":
+        return fit_actor_critic(policy, demos, epochs=epochs, batch_size=config.bc.batch_size,
+                                min_log_std=config.bc.min_log_std, seed=seed)
+    return fit_sac_actor(policy, demos, epochs=epochs, batch_size=config.bc.batch_size,
                          seed=seed)
 
 
 def _dagger_rounds(config: TrainConfig, teacher: Policy, model: Any, demos: Demonstrations,
                    held: Demonstrations, progress_bar: bool
                    ) -> tuple[list[float], list[dict[str, Any]]]:
-    """``config.dagger_rounds`` rounds: the clone drives, the teacher labels, refit on all."""
+    """``config.bc.dagger_rounds`` rounds: the clone drives, the teacher labels, refit on all."""
     losses: list[float] = []
     rounds = []
-    for k in range(config.dagger_rounds):
-        beta = config.dagger_beta ** (k + 1)
+    for k in range(config.bc.dagger_rounds):
+        beta = config.bc.dagger_beta ** (k + 1)
         extra = collect_demonstrations(
-            teacher, config.dagger_episodes, env_config=config.env_config,
+            teacher, config.bc.dagger_episodes, env_config=config.env_config,
             seed=config.seed + 100_000 * (k + 1), gamma=config.gamma,
             reward_scale=config.reward_scale, progress_bar=progress_bar,
             learner=NetworkPolicy(model.policy), beta=beta,
         )
         demos = demos.merged(extra)
-        losses += _fit(config, model.policy, demos, max(1, config.bc_epochs // 2),
+        losses += _fit(config, model.policy, demos, max(1, config.bc.epochs // 2),
                        config.seed + k + 1)
         rounds.append({"round": k + 1, "beta": round(beta, 4), "samples": len(extra),
                        "teacher_errors": extra.teacher_errors,
@@ -374,20 +374,20 @@ def train_bc(config: TrainConfig, out: str | os.PathLike[str], *, progress_bar: 
     stem = model_stem(out)
     stem.parent.mkdir(parents=True, exist_ok=True)
     if teacher is None:
-        teacher = make_policy("dsbp" if config.teacher == "dsbp" else "naive")
+        teacher = make_policy("dsbp" if config.bc.teacher == "dsbp" else "naive")
     torch.manual_seed(config.seed)
     start = time.perf_counter()
     demos = collect_demonstrations(
-        teacher, config.demo_episodes, env_config=config.env_config, seed=config.seed,
+        teacher, config.bc.demo_episodes, env_config=config.env_config, seed=config.seed,
         gamma=config.gamma, reward_scale=config.reward_scale, progress_bar=progress_bar,
     )
     collect_s = time.perf_counter() - start
     train_demos, held = demos.split(0.1) if demos.n_episodes >= 2 else (demos, demos)
     env = make_training_env(config)
     try:
-        model = build_model(config, env, algo=config.bc_into)
+        model = build_model(config, env, algo=config.bc.into)
         before = imitation_loss(model.policy, held)
-        losses = _fit(config, model.policy, train_demos, config.bc_epochs, config.seed)
+        losses = _fit(config, model.policy, train_demos, config.bc.epochs, config.seed)
         more, dagger = _dagger_rounds(config, teacher, model, train_demos, held, progress_bar)
         losses += more
         model_path = save_model_atomic(model, stem)
@@ -404,7 +404,7 @@ def train_bc(config: TrainConfig, out: str | os.PathLike[str], *, progress_bar: 
         "heldout_loss_after": round(imitation_loss(model.policy, held), 5),
         "train_loss_per_epoch": [round(x, 5) for x in losses],
         "heldout_action_correlation": action_correlation(model.policy, held),
-        "loss": "negative log-likelihood" if config.bc_into == "ppo" else "action MSE",
+        "loss": "negative log-likelihood" if config.bc.into == "ppo" else "action MSE",
         "dagger": dagger,
     }}
     cfg_path = write_json_atomic(summary, config_path(stem))

@@ -49,24 +49,25 @@ def make_training_env(config: TrainConfig, monitor_path: str | os.PathLike[str] 
 def build_model(config: TrainConfig, env: MultiCarVecEnv, tensorboard: str | None = None,
                 algo: str | None = None) -> BaseAlgorithm:
     """A fresh PPO or SAC (``algo`` overrides ``config.algo``) seeded with ``config.seed``."""
-    kind = algo or (config.bc_into if config.algo == "bc" else config.algo)
+    kind = algo or (config.bc.into if config.algo == "bc" else config.algo)
     arch = list(config.net_arch)
     if kind == "ppo":
         return PPO(
-            "MlpPolicy", env, learning_rate=config.learning_rate, n_steps=config.n_steps,
-            batch_size=config.batch_size, n_epochs=config.n_epochs, gamma=config.gamma,
-            gae_lambda=config.gae_lambda, clip_range=config.clip_range,
-            ent_coef=config.ent_coef, seed=config.seed, device="cpu", verbose=0,
+            "MlpPolicy", env, learning_rate=config.learning_rate, n_steps=config.ppo.n_steps,
+            batch_size=config.ppo.batch_size, n_epochs=config.ppo.n_epochs, gamma=config.gamma,
+            gae_lambda=config.ppo.gae_lambda, clip_range=config.ppo.clip_range,
+            ent_coef=config.ppo.ent_coef, seed=config.seed, device="cpu", verbose=0,
             tensorboard_log=tensorboard,
             policy_kwargs={"net_arch": {"pi": arch, "vf": arch},
-                           "log_std_init": config.log_std_init},
+                           "log_std_init": config.ppo.log_std_init},
         )
     if kind == "sac":
         return SAC(
-            "MlpPolicy", env, learning_rate=config.learning_rate, buffer_size=config.buffer_size,
-            learning_starts=config.learning_starts, batch_size=config.sac_batch_size,
-            gamma=config.gamma, train_freq=config.train_freq,
-            gradient_steps=config.gradient_steps, seed=config.seed, device="cpu", verbose=0,
+            "MlpPolicy", env, learning_rate=config.learning_rate,
+            buffer_size=config.sac.buffer_size, learning_starts=config.sac.learning_starts,
+            batch_size=config.sac.batch_size,
+            gamma=config.gamma, train_freq=config.sac.train_freq,
+            gradient_steps=config.sac.gradient_steps, seed=config.seed, device="cpu", verbose=0,
             tensorboard_log=tensorboard,
             policy_kwargs={"net_arch": {"pi": arch, "qf": arch}},
         )

@@ -37,11 +37,11 @@ def _env() -> dict[str, str]:
 @pytest.fixture(scope="module")
 def startup_wait() -> float:
     """Seconds to wait before the interrupt: well past the time ``dsbp --help`` takes here
-    (the parser imports every command; a loaded machine can take several seconds)."""
+    (the start-up imports every package; a loaded machine can take many seconds)."""
     t0 = time.perf_counter()
     subprocess.run([sys.executable, "-m", "agents.cli", "--help"], env=_env(), check=True,
                    stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, timeout=120)
-    return min(12.0, max(4.0, 3.0 * (time.perf_counter() - t0)))
+    return min(60.0, max(4.0, 3.0 * (time.perf_counter() - t0)))
 
 
 @pytest.mark.parametrize("name", ["plan", "scenarios validate", "integrators",

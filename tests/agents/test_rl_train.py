@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -127,3 +128,22 @@ def test_cli_train_and_errors(tmp_path, capsys) -> None:
     assert "--timesteps" in capsys.readouterr().err
     assert main(["train", "--timesteps", "0", "--out", str(out)]) == 2
     assert "timesteps" in capsys.readouterr().err
+
+
+def test_train_config_has_one_sub_config_per_algorithm_and_reads_the_flat_form() -> None:
+    from agents.rl.config import LEGACY_KEYS, BCConfig, PPOConfig, SACConfig
+
+    cfg = TrainConfig.from_dict({"n_steps": 64, "sac_batch_size": 32, "bc_epochs": 7,
+                                 "teacher": "dsbp", "bc_into": "sac"})
+    assert cfg.ppo == PPOConfig(n_steps=64) and cfg.sac == SACConfig(batch_size=32)
+    assert cfg.bc == BCConfig(epochs=7, teacher="dsbp", into="sac")
+    assert TrainConfig.from_dict(cfg.to_dict()) == cfg
+    assert set(cfg.to_dict()) >= {"ppo", "sac", "bc"} and not set(cfg.to_dict()) & set(
+        LEGACY_KEYS)
+    with pytest.raises(ValueError, match=r"PPOConfig: unknown key"):
+        TrainConfig.from_dict({"ppo": {"n_stepz": 3}})
+    models = Path(__file__).resolve().parents[2] / "agents" / "models"
+    for path in models.glob("*.json"):  # every shipped model's config still loads
+        doc = json.loads(path.read_text())
+        if "train_config" in doc:
+            TrainConfig.from_dict(doc["train_config"])

@@ -12,7 +12,7 @@ import pytest
 
 from agents.evaluation.runner import EvaluationConfig
 from agents.expert.config import ExpertConfig
-from agents.rl.config import TrainConfig
+from agents.rl.config import BCConfig, PPOConfig, SACConfig, TrainConfig
 from dsbp_env._util.fields import CHECK, Int, Real, field_ranges, integer, real, validate_fields
 from dsbp_env.envs.config import EnvConfig
 from dsbp_env.errors import ConfigError, ConfigTypeError
@@ -24,7 +24,7 @@ from planners.rrt import IRRTConfig
 from planners.vt import VTConfig
 
 CONFIGS = (EnvConfig, VehicleParams, IntegratorStudyConfig, IRRTConfig, VTConfig, DSBPConfig,
-           Budget, ExpertConfig, TrainConfig, EvaluationConfig)
+           Budget, ExpertConfig, TrainConfig, PPOConfig, SACConfig, BCConfig, EvaluationConfig)
 
 
 @pytest.mark.parametrize("cls", CONFIGS, ids=lambda c: c.__name__)

@@ -13,6 +13,10 @@ from planners.rrt import IRRTConfig
 from planners.separation import min_separation, pairwise_distances
 from planners.timed_trajectory import TimedTrajectory
 
+# An iteration budget (not wall-clock seconds): the result does not depend on the load
+# of the machine.
+ITERATION_BUDGET = Budget(max_iterations=20_000, max_seconds=None)
+
 
 def _crossing_scenario() -> Scenario:
     return Scenario(
@@ -43,7 +47,7 @@ def _check_plan(result, margin: float) -> None:
 
 def test_dsbp_synthetic_crossing_never_overlaps() -> None:
     sc = _crossing_scenario()
-    res = DSBPPlanner.for_scenario(sc, seed=0).solve(sc, Budget(max_seconds=5.0))
+    res = DSBPPlanner.for_scenario(sc, seed=0).solve(sc, ITERATION_BUDGET)
     _check_plan(res, DSBPConfig().vt.margin)
     # at nominal speed along the same paths the two cars would collide
     naive = [TimedTrajectory.constant_speed(p.path_result.path, 10.0) for p in res.plans]
@@ -54,7 +58,7 @@ def test_dsbp_synthetic_crossing_never_overlaps() -> None:
 @pytest.mark.parametrize("seed", [0, 1])
 def test_dsbp_builtin_never_overlaps(name: str, seed: int) -> None:
     sc = dsbp_env.load_scenario(name)
-    res = DSBPPlanner.for_scenario(sc, seed=seed).solve(sc, Budget(max_seconds=30.0))
+    res = DSBPPlanner.for_scenario(sc, seed=seed).solve(sc, ITERATION_BUDGET)
     _check_plan(res, DSBPConfig().vt.margin)
     t, pairs, dist = pairwise_distances(res.trajectories, dt=0.02)
     assert pairs == [(0, 1)] and dist.shape == (t.size, 1)
@@ -82,7 +86,7 @@ def test_dsbp_reports_which_vehicle_cannot_be_timed_and_why() -> None:
             VehicleSpec(start=(40.0, 5.0, np.pi / 2), goal=(40.0, 75.0), priority=2),
         ),
     )
-    res = DSBPPlanner.for_scenario(sc, seed=0).solve(sc, Budget(max_seconds=5.0))
+    res = DSBPPlanner.for_scenario(sc, seed=0).solve(sc, ITERATION_BUDGET)
     assert not res.success and res.status is PlannerStatus.INVALID_START
     (first,) = res.failures  # found at set-up, before any car is planned
     assert first.vehicle == 1 and first.stage == "setup"
@@ -124,7 +128,7 @@ def test_dsbp_checks_every_start_and_goal_before_planning() -> None:
             VehicleSpec(start=(65.0, 65.0, 0.0), goal=(5.0, 5.0), priority=2),
         ),
     )
-    res = DSBPPlanner.for_scenario(sc, seed=0).solve(sc, Budget(max_seconds=5.0))
+    res = DSBPPlanner.for_scenario(sc, seed=0).solve(sc, ITERATION_BUDGET)
     assert res.seconds < 1.0 and res.attempts == 0
     got = {(f.vehicle, f.stage, f.status) for f in res.failures}
     assert got == {(1, "setup", PlannerStatus.INVALID_GOAL),

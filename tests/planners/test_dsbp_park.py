@@ -26,6 +26,10 @@ from planners.separation import min_separation
 from planners.timing_lattice import TimingLattice
 from planners.xobs import compute_xobs
 
+# An iteration budget (not wall-clock seconds): the result does not depend on the load
+# of the machine.
+ITERATION_BUDGET = Budget(max_iterations=20_000, max_seconds=None)
+
 
 def test_a_parked_car_is_present_for_ever_and_blocks_its_columns() -> None:
     hp_path = straight_path((0.0, 0.0), 0.0, 30.0)  # ends at (30, 0)
@@ -54,10 +58,10 @@ def test_vt_waits_to_park_until_its_place_stays_clear() -> None:
                                         vehicle=0)
     mine = straight_path((0.0, -30.0), np.pi / 2, 30.0)  # ends at (0, 0), reached at 3 s
     leave = VTPlanner(PathTimeSpace(mine, [hp], vehicle=1), VTConfig(), seed=0).solve(
-        TimingProblem(), Budget(max_seconds=5.0))
+        TimingProblem(), ITERATION_BUDGET)
     park_cfg = VTConfig(goal_policy="park")
     park = VTPlanner(PathTimeSpace(mine, [hp], vehicle=1), park_cfg, seed=0).solve(
-        TimingProblem(), Budget(max_seconds=5.0))
+        TimingProblem(), ITERATION_BUDGET)
     assert leave.success and park.success, (leave.message, park.message)
     assert park.timing.parks and not leave.timing.parks
     clear = park.xobs.end_clear_time()
@@ -75,7 +79,7 @@ def test_vt_refuses_to_park_in_a_parked_cars_place() -> None:
                                         vehicle=0, parks=True)  # parks at (0, 0)
     mine = straight_path((0.0, -20.0), np.pi / 2, 19.0)  # ends 1 m from it
     res = VTPlanner(PathTimeSpace(mine, [hp], vehicle=1), VTConfig(goal_policy="park"),
-                    seed=0).solve(TimingProblem(), Budget(max_seconds=5.0))
+                    seed=0).solve(TimingProblem(), ITERATION_BUDGET)
     assert res.status is PlannerStatus.INFEASIBLE and "parked" in res.message
 
 
@@ -96,7 +100,7 @@ def _parking_conflict() -> Scenario:
 def test_dsbp_park_plans_are_apart_with_cars_parked(seed: int) -> None:
     sc = _parking_conflict()
     park = DSBPPlanner.for_scenario(sc, DSBPConfig(goal_policy="park"), seed=seed).solve(
-        sc, Budget(max_seconds=10.0))
+        sc, ITERATION_BUDGET)
     assert park.status is PlannerStatus.EXACT, park.message
     trajs = park.trajectories
     assert all(tr.parks for tr in trajs)
@@ -114,7 +118,7 @@ def test_leave_plans_judged_by_the_park_rule_can_collide() -> None:
     sc = _parking_conflict()
     gaps = []
     for seed in range(3):
-        leave = DSBPPlanner.for_scenario(sc, seed=seed).solve(sc, Budget(max_seconds=10.0))
+        leave = DSBPPlanner.for_scenario(sc, seed=seed).solve(sc, ITERATION_BUDGET)
         assert leave.success and not any(tr.parks for tr in leave.trajectories)
         assert min_separation(leave.trajectories, dt=0.02) >= 0.5 - 1e-6
         as_parked = [dataclasses.replace(tr, parks=True) for tr in leave.trajectories]
@@ -143,7 +147,7 @@ def test_irrt_paths_do_not_end_in_an_excluded_parking_place() -> None:
     problem = base.excluding(taken)
     space = space_for(base)
     for seed in range(2):
-        res = IRRTPlanner(space, seed=seed).solve(problem, Budget(max_seconds=10.0))
+        res = IRRTPlanner(space, seed=seed).solve(problem, ITERATION_BUDGET)
         assert res.success, res.message
         end = res.path.poses[-1]
         assert np.hypot(*(end[:2] - base.goal)) <= base.goal_radius

@@ -11,13 +11,17 @@ from dsbp_env.integrators import integrate
 from dsbp_env.vehicle.params import DEFAULT_PARAMS
 from planners import Budget, IRRTPlanner, PlannerStatus, RRTPlanner
 
+# An iteration budget (not wall-clock seconds): the result does not depend on the load
+# of the machine.
+ITERATION_BUDGET = Budget(max_iterations=20_000, max_seconds=None)
+
 
 @pytest.fixture(scope="module", params=["irrt", "rrt"])
 def solved(request: pytest.FixtureRequest):
     problem = slalom_problem()
     cls = IRRTPlanner if request.param == "irrt" else RRTPlanner
     space = space_for(problem)
-    results = [cls(space, seed=s).solve(problem, Budget(max_seconds=10.0)) for s in range(3)]
+    results = [cls(space, seed=s).solve(problem, ITERATION_BUDGET) for s in range(3)]
     return problem, results
 
 
@@ -98,7 +102,7 @@ def test_builtin_road_map_path_is_collision_free(name: str) -> None:
 
     sc = dsbp_env.load_scenario(name)
     problem = PlanningProblem.from_scenario(sc, 0)
-    res = IRRTPlanner(space_for(problem), seed=1).solve(problem, Budget(max_seconds=10.0))
+    res = IRRTPlanner(space_for(problem), seed=1).solve(problem, ITERATION_BUDGET)
     assert res.success
     tr = res.path
     dt = float(tr.t[1] - tr.t[0])

@@ -22,6 +22,10 @@ from planners import (
 )
 from planners.steer import propagate, stable_step, stable_substeps
 
+# An iteration budget (not wall-clock seconds): the result does not depend on the load
+# of the machine.
+ITERATION_BUDGET = Budget(max_iterations=20_000, max_seconds=None)
+
 SPEEDS = (0.3, 1.0, 1.5, 2.0, 2.5, 3.0, 4.0, 4.5, 6.0, 10.0, 15.0, 20.0)  # [m/s]
 
 
@@ -70,7 +74,7 @@ def test_a_slow_car_finds_a_collision_free_path_on_a_builtin(speed: float) -> No
     problem = PlanningProblem.from_scenario(sc, 0).at_speed(speed)
     space = PlanningSpace.from_scenario(sc, 0)
     planner = IRRTPlanner(space, seed=0)
-    res = planner.solve(problem, Budget(max_seconds=20.0))
+    res = planner.solve(problem, ITERATION_BUDGET)
     assert res.status is PlannerStatus.EXACT, res.message
     tr = res.path
     assert np.allclose(tr.states[:, 3], speed) and np.all(np.abs(tr.states[:, 4:]) < 2.0)

@@ -11,6 +11,10 @@ from planners.result import Budget, PlannerStatus
 from planners.timed_trajectory import TimedTrajectory
 from planners.vt import VTConfig, VTPlanner
 
+# An iteration budget (not wall-clock seconds): the result does not depend on the load
+# of the machine.
+ITERATION_BUDGET = Budget(max_iterations=20_000, max_seconds=None)
+
 # the (t, s) planner through its deprecated form (no PathTimeSpace): kept working as a shim
 pytestmark = pytest.mark.filterwarnings("ignore::DeprecationWarning")
 
@@ -25,7 +29,7 @@ def _crossing(offset: float = 0.0):
 def test_vt_timing_respects_limits_and_avoids_xobs(seed: int) -> None:
     path, hp = _crossing()
     cfg = VTConfig(v_min=0.0, a_max=3.0)
-    res = VTPlanner(cfg, seed=seed).solve(path, [hp], Budget(max_seconds=5.0), vehicle=1)
+    res = VTPlanner(cfg, seed=seed).solve(path, [hp], ITERATION_BUDGET, vehicle=1)
     assert res.status is PlannerStatus.EXACT, res.message
     tt = res.timing
     assert tt is not None and tt.t_end == pytest.approx(res.arrival_time)
@@ -53,7 +57,7 @@ def test_vt_timing_respects_limits_and_avoids_xobs(seed: int) -> None:
 def test_vt_over_dp_ratio_at_least_one(seed: int) -> None:
     path, hp = _crossing(offset=float(seed))
     line = "max" if seed % 2 else "slope"
-    res = VTPlanner(seed=seed, line_sample_speed=line).solve(path, [hp], Budget(max_seconds=5.0))
+    res = VTPlanner(seed=seed, line_sample_speed=line).solve(path, [hp], ITERATION_BUDGET)
     assert res.success
     dp = earliest_arrival(res.lattice)
     assert dp.feasible
@@ -80,14 +84,14 @@ def test_vt_cannot_wait_when_v_min_positive_reports_failure() -> None:
     path = straight_path((0.0, -30.0), np.pi / 2, 30.0)
     park = straight_path((-1.0, 0.0), 0.0, 2.0, v=0.5)
     hp = TimedTrajectory.constant_speed(park, 2.0 / 6.0, vehicle=0)
-    res = VTPlanner(VTConfig(v_min=8.0), seed=0).solve(path, [hp], Budget(max_seconds=5.0))
+    res = VTPlanner(VTConfig(v_min=8.0), seed=0).solve(path, [hp], ITERATION_BUDGET)
     assert res.status is PlannerStatus.INFEASIBLE and res.timing is None
     assert "dynamic programming" in res.message and res.stats.seconds < 2.0
     assert not earliest_arrival(res.lattice).feasible
     short = VTPlanner(VTConfig(v_min=8.0, feasibility_check_after=10**6), seed=0).solve(
         path, [hp], Budget(max_seconds=0.2))
     assert short.status is PlannerStatus.TIMEOUT and short.timing is None
-    waited = VTPlanner(seed=0).solve(path, [hp], Budget(max_seconds=5.0))
+    waited = VTPlanner(seed=0).solve(path, [hp], ITERATION_BUDGET)
     assert waited.success and waited.arrival_time > hp.t_end - 1.0
 
 
@@ -107,10 +111,10 @@ def test_vt_in_a_path_time_space_matches_the_old_form() -> None:
     path, hp = _crossing()
     cfg = VTConfig()
     space = PathTimeSpace(path, [hp], vehicle=1)
-    new = VTPlanner(space, cfg, seed=2).solve(TimingProblem(), Budget(max_seconds=5.0))
+    new = VTPlanner(space, cfg, seed=2).solve(TimingProblem(), ITERATION_BUDGET)
     with pytest.warns(DeprecationWarning, match="PathTimeSpace"):
         old_planner = VTPlanner(cfg, seed=2)
-    old = old_planner.solve(path, [hp], Budget(max_seconds=5.0), vehicle=1)
+    old = old_planner.solve(path, [hp], ITERATION_BUDGET, vehicle=1)
     assert new.status is old.status is PlannerStatus.EXACT
     np.testing.assert_array_equal(new.timing.t_knots, old.timing.t_knots)
     assert new.timing.vehicle == 1 and new.success and isinstance(new.message, str)

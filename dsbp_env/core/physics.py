@@ -157,6 +157,20 @@ def _corners_of(b: int, car: FloatArray, states: FloatArray, j: int, cc: FloatAr
 
 
 @jit
+def _vehicle_hit(b: int, i: int, car: FloatArray, states: FloatArray, present: BoolArray,
+                 cc: FloatArray) -> int:
+    """Index of the first present car that car ``i`` of world ``b`` overlaps, or -1."""
+    for j in range(states.shape[1]):
+        if j == i or not present[j]:
+            continue
+        dx, dy = states[b, i, 0] - states[b, j, 0], states[b, i, 1] - states[b, j, 1]
+        near = car[b, i, CAR_RADIUS] + car[b, j, CAR_RADIUS]
+        if dx * dx + dy * dy <= near * near and rects_overlap(cc, i, j):
+            return j
+    return -1
+
+
+@jit
 def check_world(b: int, k: int, h: float, remain: bool, park: bool, car: FloatArray,
                 states: FloatArray,
                 alive: BoolArray, finished: BoolArray, crashed: BoolArray,
@@ -178,14 +192,7 @@ def check_world(b: int, k: int, h: float, remain: bool, park: bool, car: FloatAr
     for i in range(n):
         if not alive[b, i]:
             continue
-        for j in range(n):
-            if j == i or not present[j]:
-                continue
-            dx, dy = states[b, i, 0] - states[b, j, 0], states[b, i, 1] - states[b, j, 1]
-            near = car[b, i, CAR_RADIUS] + car[b, j, CAR_RADIUS]
-            if dx * dx + dy * dy <= near * near and rects_overlap(cc, i, j):
-                other[i] = j
-                break
+        other[i] = _vehicle_hit(b, i, car, states, present, cc)
         if other[i] >= 0:
             kind[i] = VEHICLE
         elif rect_hits_obstacles(cc, i, pv, pn, pbox, nq, b):

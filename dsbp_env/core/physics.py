@@ -157,9 +157,9 @@ def _corners_of(b: int, car: FloatArray, states: FloatArray, j: int, cc: FloatAr
 
 
 @jit
-def _car_hit(b: int, i: int, car: FloatArray, states: FloatArray, present: BoolArray,
-             cc: FloatArray) -> int:
-    """The first present car whose footprint overlaps car ``i``'s in world ``b``, or -1."""
+def _vehicle_hit(b: int, i: int, car: FloatArray, states: FloatArray, present: BoolArray,
+                 cc: FloatArray) -> int:
+    """Index of the first present car that car ``i`` of world ``b`` overlaps, or -1."""
     for j in range(states.shape[1]):
         if j == i or not present[j]:
             continue
@@ -192,7 +192,7 @@ def check_world(b: int, k: int, h: float, remain: bool, park: bool, car: FloatAr
     for i in range(n):
         if not alive[b, i]:
             continue
-        other[i] = _car_hit(b, i, car, states, present, cc)
+        other[i] = _vehicle_hit(b, i, car, states, present, cc)
         if other[i] >= 0:
             kind[i] = VEHICLE
         elif rect_hits_obstacles(cc, i, pv, pn, pbox, nq, b):

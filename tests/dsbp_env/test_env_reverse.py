@@ -81,3 +81,14 @@ def test_default_cars_cannot_reverse_and_keep_their_mapping():
     assert (at.low[:, 1] == 0.0).all()
     env.step({a: np.array([0.0, -1.0], dtype=np.float32) for a in env.agents})
     assert (env.world.speed_command == 0.0).all()
+
+
+def test_reverse_speed_round_trips_through_scenario_json(tmp_path):
+    from dsbp_env.scenarios.io import read_scenario_file, save_scenario, scenario_to_dict
+
+    sc = reverse_scenario()
+    assert scenario_to_dict(sc)["vehicles"][0]["params"] == {"max_reverse_speed": 2.0}
+    path = save_scenario(sc, tmp_path / "bay.json")
+    assert read_scenario_file(path).vehicles[0].params == REVERSE
+    default = scenario_to_dict(reverse_scenario(VehicleParams()))["vehicles"][0]
+    assert "params" not in default  # default cars' JSON (and fingerprints) are unchanged

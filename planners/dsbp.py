@@ -177,13 +177,13 @@ class DSBPConfig:
                           speed: float | None = None) -> IRRTPlanner:
         """A fresh path planner of the configured kind in ``space``.
 
-        Mode ``"alternatives"``: for a car of nominal ``speed`` [m/s] and no ``horizon`` in
-        ``path_options``, one extension lasts at least ``MIN_EXTENSION / speed`` seconds, so
-        that a slow car's tree covers the map in as few nodes as a fast car's.
+        Mode ``"alternatives"``: for a car of nominal ``speed`` [m/s] and no ``path_options``
+        (the default IRRT settings), one extension lasts at least ``MIN_EXTENSION / speed``
+        seconds, so that a slow car's tree covers the map in as few nodes as a fast car's.
         """
         cls = RRTPlanner if self.path_planner == "rrt" else IRRTPlanner
         cfg = self.path_config()
-        if self.mode == "alternatives" and speed and "horizon" not in self.path_options:
+        if self.mode == "alternatives" and speed and self.path_options is None:
             cfg = replace(cfg, horizon=max(cfg.horizon, MIN_EXTENSION / speed))
         return cls(space, cfg, seed=seed)
 

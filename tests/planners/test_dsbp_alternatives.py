@@ -74,7 +74,7 @@ def test_leaders_come_before_the_cars_behind_them() -> None:
     for v, spec in enumerate(sc.vehicles):
         heading = spec.start[2]
         length = abs(spec.goal[0] - spec.start[0])
-        from _vt_synthetic import straight_path
+        from helpers.vt_synthetic import straight_path
 
         line[v] = PlanResult(PlannerStatus.EXACT, straight_path(spec.start[:2], heading, length),
                              Tree.empty(), PlanStats(0, 0, 0.0))

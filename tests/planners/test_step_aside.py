@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import shapely
-from _vt_synthetic import straight_path
+from helpers.vt_synthetic import straight_path
 
 from dsbp_env.geometry import footprint_corners
 from planners import Budget, DSBPConfig, DSBPPlanner, PlannerStatus, PlanningProblem, PlanningSpace

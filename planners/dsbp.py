@@ -66,7 +66,7 @@ from dsbp_env.scenarios.scenario import Scenario
 from dsbp_env.vehicle.params import VehicleParams
 from planners.alternatives import leaders_first, promote, sample_via_point, via_point_path
 from planners.deprecation import legacy_space_and_config
-from planners.gears import has_reverse, stop_and_go_knots
+from planners.gears import cap_violation, has_reverse, speed_caps, stop_and_go_knots
 from planners.path_time_space import PathTimeSpace, TimingProblem
 from planners.problem import PlanningProblem
 from planners.result import Budget, PlannerResult, PlannerStatus, PlanResult, PlanStats
@@ -570,6 +570,7 @@ class DSBPPlanner:
         vt_res = VTPlanner(vt_space, vt_cfg, seed=ctx.vt_seeds[v]).solve(
             TimingProblem(start_speed), sub)
         ctx.stage["vt"] += time.perf_counter() - ts
+        _check_gear_timing(vt_res)
         return VehiclePlan(v, rank, res, vt_res.timing, vt_res, grid)
 
     def _alternatives(self, ctx: _Pass, v: int, rank: int, timed: list[TimedTrajectory],
@@ -654,6 +655,18 @@ class _Pass:
     paths: dict[int, PlanResult]
     via: bool = False  # mode "alternatives": also try via-point paths
     cache: dict[tuple[int, ...], VehiclePlan] = field(default_factory=dict)  # by prefix
+
+
+def _check_gear_timing(vt_res: VTResult) -> None:
+    """Refuse a VT timing of a path with cusps that does not keep the gears' speed caps (the
+    lattice check must have enforced them; a timing that ignores them would look right)."""
+    tt, lat = vt_res.timing, vt_res.lattice
+    if tt is None or lat is None or not has_reverse(tt.path):
+        return
+    why = cap_violation(tt.s_knots, tt.v_knots, speed_caps(tt.path), lat.dv)
+    if why is not None:
+        raise RuntimeError(f"VT returned a timing of vehicle {tt.vehicle} that does not keep "
+                           f"its gears' speed caps: {why}")
 
 
 def _path_share(left: Budget | None, cars_left: int) -> Budget | None:

@@ -143,3 +143,30 @@ def stop_and_go_knots(path: Trajectory, v0: float, v_forward: float, v_reverse: 
         v.append(v_in)
     s_arr = np.minimum(np.array(s), big_l)
     return np.array(t), s_arr, np.array(v)
+
+
+def _speed_at(s: FloatArray, s0: FloatArray, s1: FloatArray, v0: FloatArray,
+              v1: FloatArray) -> FloatArray:
+    """Speed at arc length ``s`` within knot intervals ``[s0, s1]`` (constant acceleration:
+    ``v^2`` is linear in ``s``)."""
+    w = np.clip((s - s0) / np.where(s1 > s0, s1 - s0, 1.0), 0.0, 1.0)
+    return np.sqrt(np.maximum(v0 * v0 + w * (v1 * v1 - v0 * v0), 0.0))
+
+
+def cap_violation(s_knots: FloatArray, v_knots: FloatArray, caps: FloatArray,
+                  cusp_speed: float) -> str | None:
+    """Why a timing (knots ``s`` [m], ``v`` [m/s], constant acceleration between knots)
+    breaks the ``speed_caps`` rows ``caps``, or None: faster than a reverse run's cap within
+    the run, or faster than ``cusp_speed`` [m/s] where it crosses a cusp."""
+    s0, s1, v0, v1 = s_knots[:-1], s_knots[1:], v_knots[:-1], v_knots[1:]
+    for lo, hi, cap in caps:
+        a, b = np.maximum(s0, lo), np.minimum(s1, hi)
+        meets = (a <= b + 1e-9) & (s1 > s0)
+        top = np.maximum(_speed_at(a, s0, s1, v0, v1), _speed_at(b, s0, s1, v0, v1))
+        limit = cusp_speed if hi <= lo else cap
+        if np.any(meets & (top > limit + 1e-6)):
+            where = f"the cusp at s = {lo:.2f} m" if hi <= lo else (
+                f"the reverse run {lo:.2f}-{hi:.2f} m")
+            return (f"{float(np.max(top[meets])):.2f} m/s on {where}, above its limit "
+                    f"{limit:.2f} m/s")
+    return None

@@ -11,12 +11,20 @@ from dsbp_env.integrators import integrate
 from dsbp_env.vehicle.params import VehicleParams
 from planners.dsbp import DSBPConfig, DSBPPlanner
 from planners.experiments.benchmark_set import make_instance, verify
-from planners.gears import cusps, has_reverse, segment_gears, speed_caps, stop_and_go_knots
+from planners.gears import (
+    cap_violation,
+    cusps,
+    has_reverse,
+    segment_gears,
+    speed_caps,
+    stop_and_go_knots,
+)
 from planners.problem import PlanningProblem
 from planners.result import Budget, PlannerStatus
 from planners.rrt import IRRTPlanner
 from planners.space import PlanningSpace
 from planners.steer import steering_toward
+from planners.timed_trajectory import TimedTrajectory
 from planners.trajectory import Trajectory
 
 REVERSE = VehicleParams(max_reverse_speed=2.0)
@@ -100,6 +108,10 @@ def test_gears_cusps_caps_and_the_stop_and_go_profile():
     in_rev = (s[:-1] >= c[0] - 1e-9) & (s[1:] <= c[1] + 1e-9)
     assert np.all(np.maximum(v[:-1], v[1:])[in_rev] <= 2.0 + 1e-9)
     assert s[-1] == pytest.approx(path.length)
+    assert cap_violation(s, v, caps, 0.0) is None
+    constant = TimedTrajectory.constant_speed(path, 5.0)  # ignores the gears: refused
+    why = cap_violation(constant.s_knots, constant.v_knots, caps, 0.6)
+    assert why is not None and "reverse run" in why
 
 
 def test_vt_and_dp_keep_the_caps_of_a_path_with_cusps():

@@ -83,6 +83,7 @@ def _cmd_gallery(args: argparse.Namespace) -> int:
 def _cmd_validate(args: argparse.Namespace) -> int:
     from dsbp_env.scenarios.io import load_scenario
     from dsbp_env.scenarios.reachability import disc_reachable
+    from dsbp_env.scenarios.validation import PLANNER_MARGIN, start_clearances
 
     failed = 0
     for source in args.files:
@@ -97,6 +98,11 @@ def _cmd_validate(args: argparse.Namespace) -> int:
             f" (warning: no disc-sized route to the goal for car(s) "
             f"{[int(i) for i in (~reach).nonzero()[0]]})"
         )
+        tight = [k for k, d in enumerate(start_clearances(s)) if d < PLANNER_MARGIN]
+        if tight:
+            note += (f" (warning: car(s) {tight} start closer than the planners' "
+                     f"{PLANNER_MARGIN} m margin to an obstacle or the bounds: valid for the "
+                     "env, INVALID_START for the planners)")
         print(f"OK   {source}: {s.name}, {s.n_vehicles} car(s), {len(s.obstacles)} obstacle(s)"
               + note)
     return 1 if failed else 0

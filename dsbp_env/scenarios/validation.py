@@ -253,6 +253,26 @@ def start_footprint(spec: VehicleSpec) -> ShapelyPolygon:
     return ShapelyPolygon(start_corners(spec)[0])
 
 
+PLANNER_MARGIN = 0.3  # the planners' default clearance of a start footprint [m]
+
+
+def start_clearances(scenario: Scenario) -> list[float]:
+    """Exact distance [m] from every car's start footprint to the obstacles and the bounds.
+
+    The env only needs it > 0 (what ``validate_scenario`` checks); the planners keep a
+    margin (``PLANNER_MARGIN`` by default) and report ``INVALID_START`` below it.
+    """
+    walls = [ShapelyPolygon(c) for c in scenario.obstacles]
+    x0, y0, x1, y1 = scenario.bounds
+    edge = shapely.box(x0, y0, x1, y1).exterior
+    out = []
+    for spec in scenario.vehicles:
+        fp = start_footprint(spec)
+        d = min([edge.distance(fp), *(w.distance(fp) for w in walls)])
+        out.append(float(d))
+    return out
+
+
 def _obstacle_polygons(scenario: Scenario) -> list[ShapelyPolygon]:
     """Check every obstacle with the environment's predicate; shapely polygons of them."""
     polys = []

@@ -77,3 +77,22 @@ def test_generate_and_validate(tmp_path: Path, capsys: pytest.CaptureFixture[str
     captured = capsys.readouterr()
     assert f"OK   {out}" in captured.out and "OK   maze" in captured.out
     assert "FAIL" in captured.err and "vehicles[0].goal_radius" in captured.err
+
+
+def test_validate_warns_of_starts_inside_the_planners_margin(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    import dataclasses
+
+    from dsbp_env.scenarios.validation import PLANNER_MARGIN, start_clearances
+
+    sc = load_scenario("obstacle_rich")
+    x, y1 = sc.vehicles[1].start[0], sc.bounds[3]
+    near = dataclasses.replace(sc.vehicles[1], start=(x, y1 - 0.9 - 0.2, 0.0))  # 0.2 m off
+    tight = dataclasses.replace(sc, vehicles=(sc.vehicles[0], near))
+    clear = start_clearances(tight)
+    assert clear[1] == pytest.approx(0.2, abs=1e-9) and clear[0] >= PLANNER_MARGIN
+    tight.save(tmp_path / "tight.json")
+    assert run(["scenarios", "validate", str(tmp_path / "tight.json"), "obstacle_rich"]) == 0
+    out = capsys.readouterr().out
+    assert "car(s) [1] start closer than the planners' 0.3 m margin" in out
+    assert out.count("margin") == 1  # obstacle_rich's starts are clear

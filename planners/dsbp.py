@@ -556,7 +556,8 @@ class DSBPPlanner:
 
     def _detours(self, ctx: _Pass, v: int, rank: int, timed: list[TimedTrajectory],
                  problem: PlanningProblem, path: Trajectory) -> VehiclePlan | None:
-        """Up to ``n_alternatives`` step-aside detours (:mod:`planners.step_aside`) timed."""
+        """Up to ``2 n_alternatives`` step-aside detours (:mod:`planners.step_aside`) timed;
+        before the last resort (``ctx.via``) only through pockets the car reaches in time."""
         sub = ctx.remaining()
         if sub is None or self.config.n_alternatives == 0:
             return None
@@ -565,7 +566,7 @@ class DSBPPlanner:
         ts = time.perf_counter()
         clearance = 2.0 * self.config.vt.margin + DETOUR_SLACK
         alts = detour_paths(ctx.spaces[v], problem, path, timed, clearance,
-                            2 * self.config.n_alternatives, deadline)
+                            2 * self.config.n_alternatives, deadline, in_time_only=not ctx.via)
         ctx.stage["irrt"] += time.perf_counter() - ts
         for alt in alts[: 2 * self.config.n_alternatives]:
             if ctx.remaining() is None:

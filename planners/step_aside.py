@@ -75,8 +75,10 @@ def _others(timed: Sequence[TimedTrajectory]) -> NDArray[np.float64]:
 
 
 def find_pockets(space: PlanningSpace, path: Trajectory, timed: Sequence[TimedTrajectory],
-                 clearance: float, max_pockets: int) -> list[tuple[float, float]]:
-    """Up to ``max_pockets`` (s [m], signed offset [m]) places beside ``path`` (see above)."""
+                 clearance: float, max_pockets: int, in_time_only: bool = False
+                 ) -> list[tuple[float, float]]:
+    """Up to ``max_pockets`` (s [m], signed offset [m]) places beside ``path`` (see above);
+    ``in_time_only``: only those the car reaches in time."""
     if path.length < 2.0 * POCKET_STEP:
         return []
     s = np.arange(POCKET_STEP, path.length - POCKET_STEP, POCKET_STEP)
@@ -104,7 +106,9 @@ def find_pockets(space: PlanningSpace, path: Trajectory, timed: Sequence[TimedTr
                     break
     found.sort(key=lambda f: (f[0], -f[1]))  # in time first, then farthest along
     chosen: list[tuple[float, float]] = []
-    for _, s_i, d_i in found:
+    for late, s_i, d_i in found:
+        if late and in_time_only:
+            break
         if all(abs(s_i - c) >= SPREAD or np.sign(d_i) != np.sign(e) for c, e in chosen):
             chosen.append((s_i, d_i))
         if len(chosen) >= max_pockets:
@@ -155,13 +159,14 @@ def _reference(ref: NDArray[np.float64], s_ref: NDArray[np.float64], s0: float, 
 
 def detour_paths(space: PlanningSpace, problem: PlanningProblem, path: Trajectory,
                  timed: Sequence[TimedTrajectory], clearance: float, max_pockets: int = 6,
-                 deadline: float = math.inf) -> list[PlanResult]:
+                 deadline: float = math.inf, in_time_only: bool = False) -> list[PlanResult]:
     """Tracked detour paths (EXACT results) through the pockets beside ``path``, best first.
 
     Pockets are looked for with ``clearance + POCKET_SLACK`` [m]; a tracked detour is kept
     only if one of its poses clears the opposing and crossing paths by ``clearance`` [m].
     """
-    pockets = find_pockets(space, path, timed, clearance + POCKET_SLACK, max_pockets)
+    pockets = find_pockets(space, path, timed, clearance + POCKET_SLACK, max_pockets,
+                           in_time_only)
     if not pockets:
         return []
     ref = _resample(path)

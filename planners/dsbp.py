@@ -5,16 +5,24 @@
 2. Plan a path for every car with IRRT (or the RRT baseline), ignoring the other cars.
 3. The highest-priority car drives its path at its constant nominal speed. Every other car
    gets a VT timing (:mod:`planners.vt`) against the timed trajectories of all the cars
-   before it, through its X_obs grid (:mod:`planners.xobs`).
+   before it, through its X_obs grid (:mod:`planners.xobs`). A path with reverse runs (cars
+   with ``max_reverse_speed > 0``) stops at each cusp: the top car gets the fastest
+   stop-and-go profile (:func:`planners.gears.stop_and_go_knots`), VT keeps the reverse
+   speed and crosses cusps at its slowest level; since VT's extensions seldom slow down to
+   that level, such a path takes the exact DP's timing (``dp_fallback``) when VT has not
+   reached s = 1 after ``REVERSE_DP_AFTER`` (100) iterations.
 
-Documented choices: the budget is shared by the whole call (each sub-planner gets what is
-left); a car whose path or timing fails is reported (which car, which stage, why) and the cars
-after it are not timed, since they would have to avoid a car without a plan. Goal policy
-(``DSBPConfig.goal_policy``): ``"leave"`` (default, the paper's and the env's default) - a car
-leaves the world at the end of its path, so it stops being an obstacle then; ``"park"`` - it
-stays there at rest: VT treats parked higher-priority cars as static obstacles from their
-arrival on, a car may arrive only when its parking place stays clear of the higher-priority
-cars for ever, and no path ends in a higher-priority car's parking place.
+Documented choices: the budget is shared by the whole call (each sub-planner gets what is left,
+except that a car's path planner gets an equal share of the seconds left among the cars still
+to plan, so that a car whose path cannot be found, e.g. one facing a wall without the reverse
+gear, does not leave the cars after it without paths); a car whose path or timing fails is
+reported (which car, which stage, why) and the cars after it are not timed, since they would
+have to avoid a car without a plan. Goal policy (``DSBPConfig.goal_policy``): ``"leave"``
+(default, the paper's and the env's default) - a car leaves the world at the end of its path,
+so it stops being an obstacle then; ``"park"`` - it stays there at rest: VT treats parked
+higher-priority cars as static obstacles from their arrival on, a car may arrive only when its
+parking place stays clear of the higher-priority cars for ever, and no path ends in a higher-
+priority car's parking place.
 Restarts (beyond the paper): prioritized decoupled planning can be infeasible for a given set
 of paths (e.g. a higher-priority path runs head-on through a lower-priority car's lane; VT's
 exact DP check proves it). Then, while the budget lasts, DSBP makes up to ``restarts`` (3) new
@@ -43,18 +51,22 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable, Sequence
+import warnings
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field, fields, replace
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from dsbp_env.config_dict import checked_config_dict
+from dsbp_env._util.config_dict import checked_config_dict
+from dsbp_env._util.fields import CHECK, choice, instance, integer, validate_fields
+from dsbp_env.errors import ConfigError, ConfigTypeError
 from dsbp_env.scenarios.scenario import Scenario
 from dsbp_env.vehicle.params import VehicleParams
 from planners.alternatives import leaders_first, promote, sample_via_point, via_point_path
 from planners.deprecation import legacy_space_and_config
+from planners.gears import has_reverse, stop_and_go_knots
 from planners.path_time_space import PathTimeSpace, TimingProblem
 from planners.problem import PlanningProblem
 from planners.result import Budget, PlannerResult, PlannerStatus, PlanResult, PlanStats
@@ -69,58 +81,74 @@ from planners.xobs import XObsGrid, compute_xobs, rect_overlap
 PATH_PLANNERS: tuple[str, ...] = ("irrt", "rrt")
 MODES: tuple[str, ...] = ("paper", "alternatives")
 STAGES: tuple[str, ...] = ("irrt", "xobs", "vt")
+REVERSE_DP_AFTER = 100  # VT iterations before a path with cusps takes the DP's timing
 FAST_PROOF = 50  # VT iterations before the DP check in mode "alternatives"
 MIN_EXTENSION = 5.0  # shortest IRRT extension in mode "alternatives" [m]
 VIA_SECONDS = 2.0  # longest budget of one via-point path [s]
 DETOUR_SLACK = 0.05  # detours clear opposing paths by twice the VT margin plus this [m]
 
 
+def _path_options(where: str, value: Any) -> IRRTConfig | None:
+    if value is not None and not isinstance(value, IRRTConfig):
+        raise ConfigTypeError(f"{where} must be an IRRTConfig or None, got "
+                              f"{type(value).__name__}")
+    return value
+
+
 @dataclass(frozen=True)
 class DSBPConfig:
     """DSBP settings: path planner, its options and the VT settings; ``from_dict`` is strict."""
 
-    path_planner: str = "irrt"  # "irrt" (K-nearest) or "rrt" (K = 1 baseline)
-    path_options: dict[str, Any] = field(default_factory=dict)  # IRRTConfig fields (k, ...)
-    vt: VTConfig = field(default_factory=VTConfig)  # velocity tuning settings
-    restarts: int = 3  # new passes (fresh paths) after a timing failure, budget permitting
-    goal_policy: str = "leave"  # "leave" (the paper, the env's default) or "park"
-    mode: str = "paper"  # "paper" (Algorithm 3) or "alternatives" (step-aside paths, reordering)
-    n_alternatives: int = 6  # via-point paths tried per car VT cannot time ("alternatives")
+    path_planner: str = choice("irrt", PATH_PLANNERS)  # "irrt" (K-nearest) or "rrt" (K = 1
+    # baseline)
+    path_options: IRRTConfig | None = field(default=None, metadata={CHECK: _path_options})
+    # the path planner's settings; None: IRRTConfig's defaults (with k = 1 for RRT)
+    vt: VTConfig = instance(VTConfig, VTConfig)  # velocity tuning settings
+    restarts: int = integer(3, lo=0)  # new passes (fresh paths) after a timing failure,
+    # budget permitting
+    goal_policy: str = choice("leave", GOAL_POLICIES)  # "leave" (the paper, the env's
+    # default) or "park"
+    mode: str = choice("paper", MODES)  # "paper" (Algorithm 3) or "alternatives" (step-aside
+    # paths, reordering)
+    n_alternatives: int = integer(6, lo=0)  # via-point paths tried per car VT cannot time
+    # ("alternatives")
 
     def __post_init__(self) -> None:
-        if self.path_planner not in PATH_PLANNERS:
-            raise ValueError(
-                f"DSBPConfig.path_planner must be one of {PATH_PLANNERS}, got "
-                f"{self.path_planner!r}")
-        if not isinstance(self.path_options, dict):
-            raise TypeError("DSBPConfig.path_options must be a dict of IRRTConfig fields")
-        if isinstance(self.restarts, bool) or not isinstance(self.restarts, int) or (
-                self.restarts < 0):
-            raise ValueError(f"DSBPConfig.restarts must be an int >= 0, got {self.restarts!r}")
-        if not isinstance(self.vt, VTConfig):
-            raise TypeError(f"DSBPConfig.vt must be a VTConfig, got {type(self.vt).__name__}")
-        if self.mode not in MODES:
-            raise ValueError(f"DSBPConfig.mode must be one of {MODES}, got {self.mode!r}")
-        if isinstance(self.n_alternatives, bool) or not isinstance(self.n_alternatives, int) or (
-                self.n_alternatives < 0):
-            raise ValueError(f"DSBPConfig.n_alternatives must be an int >= 0, got "
-                             f"{self.n_alternatives!r}")
-        if self.goal_policy not in GOAL_POLICIES:
-            raise ValueError(f"DSBPConfig.goal_policy must be one of {GOAL_POLICIES}, got "
-                             f"{self.goal_policy!r}")
+        if isinstance(self.path_options, Mapping):
+            warnings.warn("DSBPConfig(path_options=dict) is deprecated; pass an IRRTConfig",
+                          DeprecationWarning, stacklevel=3)
+            object.__setattr__(self, "path_options", self._options_from_dict(self.path_options))
+        validate_fields(self)
         if self.vt.goal_policy != self.goal_policy:
             if self.vt.goal_policy != "leave":
-                raise ValueError(f"DSBPConfig.goal_policy {self.goal_policy!r} differs from "
-                                 f"vt.goal_policy {self.vt.goal_policy!r}")
+                raise ConfigError(f"DSBPConfig.goal_policy {self.goal_policy!r} differs from "
+                                  f"vt.goal_policy {self.vt.goal_policy!r}")
             object.__setattr__(self, "vt", replace(self.vt, goal_policy=self.goal_policy))
-        self.path_config()  # validates path_options
+        if self.path_planner == "rrt" and self.path_options is not None and (
+                self.path_options.k != 1):
+            raise ConfigError(f"DSBPConfig.path_options.k: RRT has k = 1, got "
+                              f"{self.path_options.k}")
+
+    def _options_from_dict(self, data: Mapping[str, Any]) -> IRRTConfig:
+        """IRRTConfig from a dict of its fields (k defaults to 1 for RRT)."""
+        default_k = {"k": 1} if self.path_planner == "rrt" else {}
+        try:
+            return IRRTConfig.from_dict({**default_k, **data})
+        except ConfigError as exc:
+            raise ConfigError(f"DSBPConfig.path_options: {exc}") from None
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> DSBPConfig:
-        """Build from a dict (``vt`` may be a dict); unknown keys raise a ValueError."""
+        """Build from a dict (``vt`` and ``path_options`` may be dicts); unknown keys raise a
+        ConfigError."""
         data = checked_config_dict(cls, data)
-        if isinstance(data.get("vt"), dict):
-            data["vt"] = VTConfig.from_dict(data["vt"])
+        if isinstance(data.get("path_options"), Mapping):
+            rrt = data.get("path_planner") == "rrt"
+            options = {"k": 1, **data["path_options"]} if rrt else data["path_options"]
+            try:
+                data["path_options"] = IRRTConfig.from_dict(options)
+            except ConfigError as exc:
+                raise ConfigError(f"DSBPConfig.path_options: {exc}") from None
         return cls(**data)
 
     def timing_config(self) -> VTConfig:
@@ -134,12 +162,10 @@ class DSBPConfig:
             self.vt.feasibility_check_after, FAST_PROOF))
 
     def path_config(self) -> IRRTConfig:
-        """The path planner's settings (``path_options`` over the defaults; K = 1 for RRT)."""
-        if self.path_planner == "rrt":
-            if self.path_options.get("k", 1) != 1:
-                raise ValueError("DSBPConfig.path_options: RRT has k = 1")
-            return IRRTConfig.from_dict({**self.path_options, "k": 1})
-        return IRRTConfig.from_dict(self.path_options)
+        """The path planner's settings (``path_options``, or the defaults; K = 1 for RRT)."""
+        if self.path_options is not None:
+            return self.path_options
+        return IRRTConfig(k=1) if self.path_planner == "rrt" else IRRTConfig()
 
     def path_space(self, world: PlanningSpace, params: VehicleParams) -> PlanningSpace:
         """One car's planning space: ``world`` with its parameters and the path checker's."""
@@ -151,13 +177,13 @@ class DSBPConfig:
                           speed: float | None = None) -> IRRTPlanner:
         """A fresh path planner of the configured kind in ``space``.
 
-        Mode ``"alternatives"``: for a car of nominal ``speed`` [m/s] and no ``horizon`` in
-        ``path_options``, one extension lasts at least ``MIN_EXTENSION / speed`` seconds, so
-        that a slow car's tree covers the map in as few nodes as a fast car's.
+        Mode ``"alternatives"``: for a car of nominal ``speed`` [m/s] and no ``path_options``
+        (the default settings), one extension lasts at least ``MIN_EXTENSION / speed``
+        seconds, so that a slow car's tree covers the map in as few nodes as a fast car's.
         """
         cls = RRTPlanner if self.path_planner == "rrt" else IRRTPlanner
         cfg = self.path_config()
-        if self.mode == "alternatives" and speed and "horizon" not in self.path_options:
+        if self.mode == "alternatives" and speed and self.path_options is None:
             cfg = replace(cfg, horizon=max(cfg.horizon, MIN_EXTENSION / speed))
         return cls(space, cfg, seed=seed)
 
@@ -423,7 +449,7 @@ class DSBPPlanner:
         vt = self.config.vt
         grow = 2.0 * vt.margin + vt.xobs_ds
         for rank, v in enumerate(order):
-            sub = remaining()
+            sub = _path_share(remaining(), len(order) - rank)
             if sub is None:
                 failures.append(VehicleFailure(v, "path", PlannerStatus.TIMEOUT,
                                                "the DSBP budget ran out before its path"))
@@ -504,7 +530,12 @@ class DSBPPlanner:
         spec = ctx.scenario.vehicles[v]
         length, width = spec.params.length, spec.params.width
         starts = ctx.starts
-        if starts is None or abs(starts[v] - spec.speed) <= 1e-6:
+        if has_reverse(res.path):  # stop at every cusp (planners.gears)
+            v0 = spec.speed if starts is None else float(starts[v])
+            knots = stop_and_go_knots(res.path, v0, spec.speed, spec.params.max_reverse_speed,
+                                      self.config.vt.a_max)
+            tt = TimedTrajectory(res.path, *knots, length=length, width=width, vehicle=v)
+        elif starts is None or abs(starts[v] - spec.speed) <= 1e-6:
             tt = TimedTrajectory.constant_speed(res.path, spec.speed, length=length,
                                                 width=width, vehicle=v)
         else:
@@ -526,6 +557,9 @@ class DSBPPlanner:
         sub = ctx.remaining()
         if sub is None:
             return VehiclePlan(v, rank, res, None, None, grid)
+        if has_reverse(res.path):  # cusps: VT's extensions rarely stop there; the DP does
+            vt_cfg = replace(vt_cfg, dp_fallback=True, feasibility_check_after=min(
+                vt_cfg.feasibility_check_after, REVERSE_DP_AFTER))
         start_speed = spec.speed if vt_cfg.v_max is None else min(spec.speed, vt_cfg.v_max)
         if ctx.starts is not None:  # top speed stays the nominal one, start at its speed
             vt_cfg = replace(vt_cfg, v_max=start_speed)
@@ -621,6 +655,14 @@ class _Pass:
     paths: dict[int, PlanResult]
     via: bool = False  # mode "alternatives": also try via-point paths
     cache: dict[tuple[int, ...], VehiclePlan] = field(default_factory=dict)  # by prefix
+
+
+def _path_share(left: Budget | None, cars_left: int) -> Budget | None:
+    """One car's path budget: an equal share of the seconds left among the ``cars_left``
+    cars still to plan (what an easy car leaves goes to the later ones)."""
+    if left is None or left.max_seconds is None or cars_left <= 1:
+        return left
+    return Budget(left.max_iterations, left.max_seconds / cars_left)
 
 
 def _blockers(grid: XObsGrid) -> set[int]:

@@ -5,14 +5,14 @@
 
 from __future__ import annotations
 
-import argparse
 import os
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 import numpy as np
 
-from dsbp_env.atomic_io import save_figure_atomic
+from agents.rl.monitor import read_monitor
+from dsbp_env._util.atomic_io import save_figure_atomic
 
 
 def rolling_mean(values: np.ndarray, window: int) -> np.ndarray:
@@ -34,8 +34,6 @@ def plot_learning_curves(monitors: Mapping[str, str | os.PathLike[str]],
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-
-    from agents.rl.train import read_monitor
 
     if not monitors:
         raise ValueError("plot_learning_curves needs at least one monitor CSV")
@@ -87,23 +85,3 @@ def _save(fig: object, target: Path) -> Path:
     finally:
         plt.close(fig)  # type: ignore[arg-type]
 
-
-def main(argv: Sequence[str] | None = None) -> int:
-    """Command line: ``LABEL=monitor.csv`` pairs and ``--out`` PNG."""
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("monitors", nargs="+", help="LABEL=path/to/NAME.monitor.csv")
-    parser.add_argument("--out", required=True, help="PNG to write")
-    parser.add_argument("--window", type=int, default=200, help="rolling-mean window (episodes)")
-    args = parser.parse_args(argv)
-    pairs = {}
-    for item in args.monitors:
-        label, sep, path = item.partition("=")
-        if not sep:
-            label, path = Path(item).name.split(".")[0], item
-        pairs[label] = path
-    print(plot_learning_curves(pairs, args.out, window=args.window))
-    return 0
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())

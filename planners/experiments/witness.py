@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from dsbp_env.atomic_io import write_text_atomic
+from dsbp_env._util.atomic_io import write_text_atomic
 from planners.timed_trajectory import TimedTrajectory
 from planners.trajectory import Trajectory
 

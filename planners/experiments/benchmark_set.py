@@ -302,6 +302,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                         "already there is kept; with --witness-check only re-check them)")
     p.add_argument("--witness-check", action="store_true",
                    help="re-verify the witnesses in --witnesses and report per category")
+    p.add_argument("--note", default="", help="a sentence added to the table's header")
     p.add_argument("--out", default="results/benchmark", help="output folder")
     p.set_defaults(func=run)
 
@@ -362,6 +363,18 @@ def read_rows(path: Path) -> list[dict[str, Any]]:
     return rows
 
 
+def _first_of_each(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """The first row of every (category, seed, mode, goal policy): a run read twice counts once."""
+    seen: set[tuple] = set()
+    out = []
+    for r in rows:
+        key = (r["category"], r["seed"], r["mode"], r["goal_policy"])
+        if key not in seen:
+            seen.add(key)
+            out.append(r)
+    return out
+
+
 def run(args: argparse.Namespace) -> int:
     """Execute ``dsbp experiments benchmark``."""
     out = Path(args.out)
@@ -374,8 +387,8 @@ def run(args: argparse.Namespace) -> int:
         print(f"wrote {out / 'witnesses.md'}")
         return 0
     if args.summarize:
-        rows = [r for f in args.summarize for r in read_rows(Path(f))]
-        header = f"Runs read from {len(args.summarize)} file(s)."
+        rows = _first_of_each([r for f in args.summarize for r in read_rows(Path(f))])
+        header = f"Runs read from {len(args.summarize)} file(s)"
     else:
         if args.seeds < 1 or not args.budget > 0:
             raise ValueError("need --seeds >= 1 and --budget > 0")
@@ -393,8 +406,9 @@ def run(args: argparse.Namespace) -> int:
         header = (f"machine: {machine_summary()}\n\n{args.seeds} instances per category, "
                   f"budget {args.budget:g} s, {args.jobs} run(s) in parallel")
         write_text_atomic(out / "benchmark_runs.csv", _csv_text(rows))
+    note = f" {args.note}" if args.note else ""
     md = (f"# Benchmark categories\n\n{header}; every plan verified with exact geometry "
-          "every 0.02 s.\n\n" + summary_markdown(rows))
+          f"every 0.02 s.{note}\n\n" + summary_markdown(rows))
     write_text_atomic(out / "benchmark.md", md)
     print(md)
     print(f"wrote {out / 'benchmark.md'}" + ("" if args.summarize else

@@ -32,16 +32,15 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import shapely
 
 from dsbp_env._util.atomic_io import write_text_atomic
 from dsbp_env._util.machine_info import machine_summary
 from dsbp_env._util.progress import progress_bar
 from dsbp_env.cli_types import float_in, int_in
-from dsbp_env.geometry import footprint_corners
 from dsbp_env.scenarios.scenario import Scenario, VehicleSpec
 from dsbp_env.vehicle.params import VehicleParams
 from planners.experiments import witness
+from planners.experiments.witness import verify
 
 MODES: tuple[str, ...] = ("paper", "alternatives")
 POLICIES: tuple[str, ...] = ("leave", "park")
@@ -180,27 +179,6 @@ def make_instance(category: str, seed: int) -> Scenario:
     return CATEGORIES[category](np.random.default_rng(seed))
 
 
-def verify(scenario: Scenario, trajectories: list, dt: float = 0.02) -> dict[str, bool]:
-    """Exact checks every ``dt`` [s]: obstacles and bounds, pairs, pairs with cars parked."""
-    from planners.separation import min_separation
-
-    t_end = max(tr.t_end for tr in trajectories)
-    t = np.arange(0.0, t_end + 0.5 * dt, dt)
-    box = shapely.box(*scenario.bounds)
-    walls = shapely.union_all([shapely.Polygon(p) for p in scenario.obstacle_arrays()] or
-                              [shapely.Point(-1e9, -1e9)])
-    clear = True
-    for tr in trajectories:
-        polys = shapely.polygons(footprint_corners(tr.pose_at(t), tr.length, tr.width))
-        seen = tr.is_present(t)
-        clear &= bool(np.all(shapely.within(polys[seen], box)))
-        clear &= not bool(np.any(shapely.intersects(polys[seen], walls)))
-    apart = min_separation(trajectories, dt) > 0.0
-    parked = [dataclasses.replace(tr, parks=True) for tr in trajectories]
-    apart_parked = min_separation(parked, dt) > 0.0
-    return {"obstacle_clear": clear, "cars_apart": apart, "cars_apart_parked": apart_parked}
-
-
 def run_one(category: str, seed: int, mode: str, policy: str, budget_s: float
             ) -> dict[str, Any]:
     """Plan one instance with one mode and goal policy, then verify it."""
@@ -325,7 +303,8 @@ def check_witnesses(folder: Path, categories: list[str], seeds: int) -> str:
     lines = ["| category | instances with a verified witness | without |", "|---|---:|---|"]
     for cat in categories:
         stored = witness.load(folder, cat)
-        ok = [s for s in range(seeds) if s in stored and witness.check(cat, s, stored[s])]
+        ok = [s for s in range(seeds)
+              if s in stored and witness.check(make_instance(cat, s), stored[s])]
         missing = [s for s in range(seeds) if s not in ok]
         lines.append(f"| {cat} | {len(ok)}/{seeds} | {missing or ''} |")
     return "\n".join(lines) + "\n"

@@ -11,13 +11,18 @@ plan itself is the witness (not the plan before rounding).
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+import shapely
 
 from dsbp_env._util.atomic_io import write_text_atomic
+from dsbp_env.geometry import footprint_corners
+from dsbp_env.scenarios.scenario import Scenario
+from planners.separation import min_separation
 from planners.timed_trajectory import TimedTrajectory
 from planners.trajectory import Trajectory
 
@@ -58,24 +63,40 @@ def from_record(record: dict[str, Any]) -> list[TimedTrajectory]:
     return out
 
 
-def check(category: str, seed: int, record: dict[str, Any]) -> bool:
-    """True if the stored plan solves its instance: one trajectory per car, from its start
+def check(scenario: Scenario, record: dict[str, Any]) -> bool:
+    """True if the stored plan solves ``scenario``: one trajectory per car, from its start
     pose (within 1 mm / 1 mrad) into its goal disc, passing every exact check, cars parked too.
     """
-    from planners.experiments.benchmark_set import make_instance, verify
-
-    sc = make_instance(category, seed)
     trajs = from_record(record)
-    if len(trajs) != sc.n_vehicles:
+    if len(trajs) != scenario.n_vehicles:
         return False
-    for tr, spec in zip(trajs, sc.vehicles, strict=True):
+    for tr, spec in zip(trajs, scenario.vehicles, strict=True):
         start, end = tr.pose_at(0.0), tr.pose_at(tr.t_end)
         dth = (start[2] - spec.start[2] + np.pi) % (2 * np.pi) - np.pi
         if np.hypot(*(start[:2] - spec.start[:2])) > 1e-3 or abs(dth) > 1e-3:
             return False
         if np.hypot(*(end[:2] - np.asarray(spec.goal))) > spec.goal_radius:
             return False
-    return all(verify(sc, trajs).values())
+    return all(verify(scenario, trajs).values())
+
+
+def verify(scenario: Scenario, trajectories: list, dt: float = 0.02) -> dict[str, bool]:
+    """Exact checks every ``dt`` [s]: obstacles and bounds, pairs, pairs with cars parked."""
+    t_end = max(tr.t_end for tr in trajectories)
+    t = np.arange(0.0, t_end + 0.5 * dt, dt)
+    box = shapely.box(*scenario.bounds)
+    walls = shapely.union_all([shapely.Polygon(p) for p in scenario.obstacle_arrays()] or
+                              [shapely.Point(-1e9, -1e9)])
+    clear = True
+    for tr in trajectories:
+        polys = shapely.polygons(footprint_corners(tr.pose_at(t), tr.length, tr.width))
+        seen = tr.is_present(t)
+        clear &= bool(np.all(shapely.within(polys[seen], box)))
+        clear &= not bool(np.any(shapely.intersects(polys[seen], walls)))
+    apart = min_separation(trajectories, dt) > 0.0
+    parked = [dataclasses.replace(tr, parks=True) for tr in trajectories]
+    apart_parked = min_separation(parked, dt) > 0.0
+    return {"obstacle_clear": clear, "cars_apart": apart, "cars_apart_parked": apart_parked}
 
 
 def load(folder: Path, category: str) -> dict[int, dict[str, Any]]:

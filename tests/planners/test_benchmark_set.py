@@ -50,14 +50,14 @@ def test_a_witness_round_trips_and_a_tampered_one_fails(tmp_path) -> None:
     assert row["success"] and "_plan" in row  # verified with every car parked: a witness
     witness.save(tmp_path, "goals_starts", {1: row["_plan"]})
     stored = witness.load(tmp_path, "goals_starts")
-    assert witness.check("goals_starts", 1, stored[1])
-    assert not witness.check("goals_starts", 2, stored[1])  # another instance's starts
+    assert witness.check(make_instance("goals_starts", 1), stored[1])
+    assert not witness.check(make_instance("goals_starts", 2), stored[1])  # other starts
     bad = dict(stored[1])
     car = dict(bad["cars"][0])
     car["pose"] = [[x, y + 1.5, th] for x, y, th in car["pose"]]  # through another car
     bad["cars"] = [car, *bad["cars"][1:]]
     assert witness.from_record(bad)[0].path.length > 0 and not witness.check(
-        "goals_starts", 1, bad)  # it no longer starts at its start
+        make_instance("goals_starts", 1), bad)  # it no longer starts at its start
     assert witness.load(tmp_path, "swap2") == {}
 
 

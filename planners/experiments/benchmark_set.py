@@ -32,16 +32,15 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import shapely
 
 from dsbp_env._util.atomic_io import write_text_atomic
 from dsbp_env._util.machine_info import machine_summary
 from dsbp_env._util.progress import progress_bar
 from dsbp_env.cli_types import float_in, int_in
-from dsbp_env.geometry import footprint_corners
 from dsbp_env.scenarios.scenario import Scenario, VehicleSpec
 from dsbp_env.vehicle.params import VehicleParams
 from planners.experiments import witness
+from planners.experiments.witness import verify
 
 MODES: tuple[str, ...] = ("paper", "alternatives")
 POLICIES: tuple[str, ...] = ("leave", "park")
@@ -180,27 +179,6 @@ def make_instance(category: str, seed: int) -> Scenario:
     return CATEGORIES[category](np.random.default_rng(seed))
 
 
-def verify(scenario: Scenario, trajectories: list, dt: float = 0.02) -> dict[str, bool]:
-    """Exact checks every ``dt`` [s]: obstacles and bounds, pairs, pairs with cars parked."""
-    from planners.separation import min_separation
-
-    t_end = max(tr.t_end for tr in trajectories)
-    t = np.arange(0.0, t_end + 0.5 * dt, dt)
-    box = shapely.box(*scenario.bounds)
-    walls = shapely.union_all([shapely.Polygon(p) for p in scenario.obstacle_arrays()] or
-                              [shapely.Point(-1e9, -1e9)])
-    clear = True
-    for tr in trajectories:
-        polys = shapely.polygons(footprint_corners(tr.pose_at(t), tr.length, tr.width))
-        seen = tr.is_present(t)
-        clear &= bool(np.all(shapely.within(polys[seen], box)))
-        clear &= not bool(np.any(shapely.intersects(polys[seen], walls)))
-    apart = min_separation(trajectories, dt) > 0.0
-    parked = [dataclasses.replace(tr, parks=True) for tr in trajectories]
-    apart_parked = min_separation(parked, dt) > 0.0
-    return {"obstacle_clear": clear, "cars_apart": apart, "cars_apart_parked": apart_parked}
-
-
 def run_one(category: str, seed: int, mode: str, policy: str, budget_s: float
             ) -> dict[str, Any]:
     """Plan one instance with one mode and goal policy, then verify it."""
@@ -302,6 +280,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                         "already there is kept; with --witness-check only re-check them)")
     p.add_argument("--witness-check", action="store_true",
                    help="re-verify the witnesses in --witnesses and report per category")
+    p.add_argument("--note", default="", help="a sentence added to the table's header")
     p.add_argument("--out", default="results/benchmark", help="output folder")
     p.set_defaults(func=run)
 
@@ -324,7 +303,8 @@ def check_witnesses(folder: Path, categories: list[str], seeds: int) -> str:
     lines = ["| category | instances with a verified witness | without |", "|---|---:|---|"]
     for cat in categories:
         stored = witness.load(folder, cat)
-        ok = [s for s in range(seeds) if s in stored and witness.check(cat, s, stored[s])]
+        ok = [s for s in range(seeds)
+              if s in stored and witness.check(make_instance(cat, s), stored[s])]
         missing = [s for s in range(seeds) if s not in ok]
         lines.append(f"| {cat} | {len(ok)}/{seeds} | {missing or ''} |")
     return "\n".join(lines) + "\n"
@@ -362,6 +342,18 @@ def read_rows(path: Path) -> list[dict[str, Any]]:
     return rows
 
 
+def _first_of_each(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """The first row of every (category, seed, mode, goal policy): a run read twice counts once."""
+    seen: set[tuple] = set()
+    out = []
+    for r in rows:
+        key = (r["category"], r["seed"], r["mode"], r["goal_policy"])
+        if key not in seen:
+            seen.add(key)
+            out.append(r)
+    return out
+
+
 def run(args: argparse.Namespace) -> int:
     """Execute ``dsbp experiments benchmark``."""
     out = Path(args.out)
@@ -374,8 +366,8 @@ def run(args: argparse.Namespace) -> int:
         print(f"wrote {out / 'witnesses.md'}")
         return 0
     if args.summarize:
-        rows = [r for f in args.summarize for r in read_rows(Path(f))]
-        header = f"Runs read from {len(args.summarize)} file(s)."
+        rows = _first_of_each([r for f in args.summarize for r in read_rows(Path(f))])
+        header = f"Runs read from {len(args.summarize)} file(s)"
     else:
         if args.seeds < 1 or not args.budget > 0:
             raise ValueError("need --seeds >= 1 and --budget > 0")
@@ -393,8 +385,9 @@ def run(args: argparse.Namespace) -> int:
         header = (f"machine: {machine_summary()}\n\n{args.seeds} instances per category, "
                   f"budget {args.budget:g} s, {args.jobs} run(s) in parallel")
         write_text_atomic(out / "benchmark_runs.csv", _csv_text(rows))
+    note = f" {args.note}" if args.note else ""
     md = (f"# Benchmark categories\n\n{header}; every plan verified with exact geometry "
-          "every 0.02 s.\n\n" + summary_markdown(rows))
+          f"every 0.02 s.{note}\n\n" + summary_markdown(rows))
     write_text_atomic(out / "benchmark.md", md)
     print(md)
     print(f"wrote {out / 'benchmark.md'}" + ("" if args.summarize else

@@ -178,11 +178,7 @@ class DSBPConfig:
         """A fresh path planner of the configured kind in ``space``.
 
         Mode ``"alternatives"``: for a car of nominal ``speed`` [m/s] and no ``path_options``
-<<<<<<< ours
-        (the default IRRT settings), one extension lasts at least ``MIN_EXTENSION / speed``
-=======
         (the default settings), one extension lasts at least ``MIN_EXTENSION / speed``
->>>>>>> theirs
         seconds, so that a slow car's tree covers the map in as few nodes as a fast car's.
         """
         cls = RRTPlanner if self.path_planner == "rrt" else IRRTPlanner

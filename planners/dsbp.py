@@ -66,7 +66,7 @@ from dsbp_env.scenarios.scenario import Scenario
 from dsbp_env.vehicle.params import VehicleParams
 from planners.alternatives import leaders_first, promote, sample_via_point, via_point_path
 from planners.deprecation import legacy_space_and_config
-from planners.gears import has_reverse, stop_and_go_knots
+from planners.gears import cap_violation, has_reverse, speed_caps, stop_and_go_knots
 from planners.path_time_space import PathTimeSpace, TimingProblem
 from planners.problem import PlanningProblem
 from planners.result import Budget, PlannerResult, PlannerStatus, PlanResult, PlanStats
@@ -177,14 +177,13 @@ class DSBPConfig:
                           speed: float | None = None) -> IRRTPlanner:
         """A fresh path planner of the configured kind in ``space``.
 
-        Mode ``"alternatives"``: for a car of nominal ``speed`` [m/s] and the default
-        ``horizon`` in ``path_options``, one extension lasts at least ``MIN_EXTENSION / speed``
+        Mode ``"alternatives"``: for a car of nominal ``speed`` [m/s] and no ``path_options``
+        (the default settings), one extension lasts at least ``MIN_EXTENSION / speed``
         seconds, so that a slow car's tree covers the map in as few nodes as a fast car's.
         """
         cls = RRTPlanner if self.path_planner == "rrt" else IRRTPlanner
         cfg = self.path_config()
-        default_horizon = cfg.horizon == IRRTConfig.horizon
-        if self.mode == "alternatives" and speed and default_horizon:
+        if self.mode == "alternatives" and speed and self.path_options is None:
             cfg = replace(cfg, horizon=max(cfg.horizon, MIN_EXTENSION / speed))
         return cls(space, cfg, seed=seed)
 
@@ -571,6 +570,7 @@ class DSBPPlanner:
         vt_res = VTPlanner(vt_space, vt_cfg, seed=ctx.vt_seeds[v]).solve(
             TimingProblem(start_speed), sub)
         ctx.stage["vt"] += time.perf_counter() - ts
+        _check_gear_timing(vt_res)
         return VehiclePlan(v, rank, res, vt_res.timing, vt_res, grid)
 
     def _alternatives(self, ctx: _Pass, v: int, rank: int, timed: list[TimedTrajectory],
@@ -591,7 +591,8 @@ class DSBPPlanner:
 
     def _detours(self, ctx: _Pass, v: int, rank: int, timed: list[TimedTrajectory],
                  problem: PlanningProblem, path: Trajectory) -> VehiclePlan | None:
-        """Up to ``n_alternatives`` step-aside detours (:mod:`planners.step_aside`) timed."""
+        """Up to ``2 n_alternatives`` step-aside detours (:mod:`planners.step_aside`) timed;
+        before the last resort (``ctx.via``) only through pockets the car reaches in time."""
         sub = ctx.remaining()
         if sub is None or self.config.n_alternatives == 0:
             return None
@@ -600,7 +601,7 @@ class DSBPPlanner:
         ts = time.perf_counter()
         clearance = 2.0 * self.config.vt.margin + DETOUR_SLACK
         alts = detour_paths(ctx.spaces[v], problem, path, timed, clearance,
-                            2 * self.config.n_alternatives, deadline)
+                            2 * self.config.n_alternatives, deadline, in_time_only=not ctx.via)
         ctx.stage["irrt"] += time.perf_counter() - ts
         for alt in alts[: 2 * self.config.n_alternatives]:
             if ctx.remaining() is None:
@@ -655,6 +656,18 @@ class _Pass:
     paths: dict[int, PlanResult]
     via: bool = False  # mode "alternatives": also try via-point paths
     cache: dict[tuple[int, ...], VehiclePlan] = field(default_factory=dict)  # by prefix
+
+
+def _check_gear_timing(vt_res: VTResult) -> None:
+    """Refuse a VT timing of a path with cusps that does not keep the gears' speed caps (the
+    lattice check must have enforced them; a timing that ignores them would look right)."""
+    tt, lat = vt_res.timing, vt_res.lattice
+    if tt is None or lat is None or not has_reverse(tt.path):
+        return
+    why = cap_violation(tt.s_knots, tt.v_knots, speed_caps(tt.path), lat.dv)
+    if why is not None:
+        raise RuntimeError(f"VT returned a timing of vehicle {tt.vehicle} that does not keep "
+                           f"its gears' speed caps: {why}")
 
 
 def _path_share(left: Budget | None, cars_left: int) -> Budget | None:

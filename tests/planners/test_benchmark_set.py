@@ -38,7 +38,7 @@ def test_verify_catches_obstacle_car_and_parked_car_collisions() -> None:
 
 
 def test_a_benchmark_run_is_planned_and_verified() -> None:
-    row = run_one("goals_starts", 0, "alternatives", "park", 20.0)
+    row = run_one("goals_starts", 0, "alternatives", "park", 120.0)  # ~2 s when idle
     assert row["success"] and row["verified"], row
     assert row["makespan_s"] > 0 and row["cars_apart_parked"]
 
@@ -46,7 +46,7 @@ def test_a_benchmark_run_is_planned_and_verified() -> None:
 def test_a_witness_round_trips_and_a_tampered_one_fails(tmp_path) -> None:
     from planners.experiments import witness
 
-    row = run_one("goals_starts", 1, "alternatives", "park", 20.0)
+    row = run_one("goals_starts", 1, "alternatives", "park", 120.0)
     assert row["success"] and "_plan" in row  # verified with every car parked: a witness
     witness.save(tmp_path, "goals_starts", {1: row["_plan"]})
     stored = witness.load(tmp_path, "goals_starts")

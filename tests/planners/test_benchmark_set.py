@@ -79,3 +79,16 @@ def test_runs_saved_as_csv_read_back_and_counted_once(tmp_path) -> None:
     (tmp_path / "other.csv").write_text("a,b\n1,2\n")
     with pytest.raises(ValueError, match=r"is not a benchmark_runs\.csv"):
         read_rows(tmp_path / "other.csv")
+
+
+@pytest.mark.parametrize("category", ["swap2", "alcove", "window4"])
+def test_the_committed_witnesses_solve_their_instances(category: str) -> None:
+    from pathlib import Path
+
+    from planners.experiments import witness
+
+    folder = Path(__file__).resolve().parents[2] / "benchmarks/results/dsbp/witnesses"
+    stored = witness.load(folder, category)
+    assert len(stored) >= 8
+    for seed in sorted(stored)[:2]:
+        assert witness.check(make_instance(category, seed), stored[seed])

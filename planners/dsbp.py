@@ -177,13 +177,14 @@ class DSBPConfig:
                           speed: float | None = None) -> IRRTPlanner:
         """A fresh path planner of the configured kind in ``space``.
 
-        Mode ``"alternatives"``: for a car of nominal ``speed`` [m/s] and no ``path_options``
-        (the default settings), one extension lasts at least ``MIN_EXTENSION / speed``
+        Mode ``"alternatives"``: for a car of nominal ``speed`` [m/s] and the default
+        ``horizon`` in ``path_options``, one extension lasts at least ``MIN_EXTENSION / speed``
         seconds, so that a slow car's tree covers the map in as few nodes as a fast car's.
         """
         cls = RRTPlanner if self.path_planner == "rrt" else IRRTPlanner
         cfg = self.path_config()
-        if self.mode == "alternatives" and speed and self.path_options is None:
+        default_horizon = cfg.horizon == IRRTConfig.horizon
+        if self.mode == "alternatives" and speed and default_horizon:
             cfg = replace(cfg, horizon=max(cfg.horizon, MIN_EXTENSION / speed))
         return cls(space, cfg, seed=seed)
 
@@ -591,8 +592,7 @@ class DSBPPlanner:
 
     def _detours(self, ctx: _Pass, v: int, rank: int, timed: list[TimedTrajectory],
                  problem: PlanningProblem, path: Trajectory) -> VehiclePlan | None:
-        """Up to ``2 n_alternatives`` step-aside detours (:mod:`planners.step_aside`) timed;
-        before the last resort (``ctx.via``) only through pockets the car reaches in time."""
+        """Up to ``n_alternatives`` step-aside detours (:mod:`planners.step_aside`) timed."""
         sub = ctx.remaining()
         if sub is None or self.config.n_alternatives == 0:
             return None
@@ -601,7 +601,7 @@ class DSBPPlanner:
         ts = time.perf_counter()
         clearance = 2.0 * self.config.vt.margin + DETOUR_SLACK
         alts = detour_paths(ctx.spaces[v], problem, path, timed, clearance,
-                            2 * self.config.n_alternatives, deadline, in_time_only=not ctx.via)
+                            2 * self.config.n_alternatives, deadline)
         ctx.stage["irrt"] += time.perf_counter() - ts
         for alt in alts[: 2 * self.config.n_alternatives]:
             if ctx.remaining() is None:

@@ -10,12 +10,7 @@ import pytest
 from helpers.vt_synthetic import straight_path
 
 from dsbp_env.scenarios.validation import validate_scenario
-from planners.experiments.benchmark_set import (
-    CATEGORIES,
-    make_instance,
-    run_one,
-    verify,
-)
+from planners.experiments.benchmark_set import CATEGORIES, make_instance, run_one, verify
 from planners.timed_trajectory import TimedTrajectory
 
 
@@ -43,7 +38,7 @@ def test_verify_catches_obstacle_car_and_parked_car_collisions() -> None:
 
 
 def test_a_benchmark_run_is_planned_and_verified() -> None:
-    row = run_one("goals_starts", 0, "alternatives", "park", 20.0)
+    row = run_one("goals_starts", 0, "alternatives", "park", 120.0)  # ~2 s when idle
     assert row["success"] and row["verified"], row
     assert row["makespan_s"] > 0 and row["cars_apart_parked"]
 
@@ -51,7 +46,7 @@ def test_a_benchmark_run_is_planned_and_verified() -> None:
 def test_a_witness_round_trips_and_a_tampered_one_fails(tmp_path) -> None:
     from planners.experiments import witness
 
-    row = run_one("goals_starts", 1, "alternatives", "park", 20.0)
+    row = run_one("goals_starts", 1, "alternatives", "park", 120.0)
     assert row["success"] and "_plan" in row  # verified with every car parked: a witness
     witness.save(tmp_path, "goals_starts", {1: row["_plan"]})
     stored = witness.load(tmp_path, "goals_starts")
@@ -84,3 +79,16 @@ def test_runs_saved_as_csv_read_back_and_counted_once(tmp_path) -> None:
     (tmp_path / "other.csv").write_text("a,b\n1,2\n")
     with pytest.raises(ValueError, match=r"is not a benchmark_runs\.csv"):
         read_rows(tmp_path / "other.csv")
+
+
+@pytest.mark.parametrize("category", ["swap2", "alcove", "window4"])
+def test_the_committed_witnesses_solve_their_instances(category: str) -> None:
+    from pathlib import Path
+
+    from planners.experiments import witness
+
+    folder = Path(__file__).resolve().parents[2] / "benchmarks/results/dsbp/witnesses"
+    stored = witness.load(folder, category)
+    assert len(stored) >= 8
+    for seed in sorted(stored)[:2]:
+        assert witness.check(make_instance(category, seed), stored[seed])

@@ -70,17 +70,10 @@ class WorldTables:
                       v.goal[0], v.goal[1], v.goal_radius**2, 0.5 * math.hypot(p.length, p.width),
                       NONPHYSICAL_SPEED_FACTOR * p.max_speed)
         self.car = car
-        pieces = self.obstacles.pieces
-        self.nq = len(pieces)
-        self.w = max((len(p) for p in pieces), default=1)
-        self.pv = np.zeros((self.nq, self.w, 2))
-        self.pn = np.zeros(self.nq, dtype=np.int64)
-        self.pbox = np.zeros((self.nq, 4))
-        for q, p in enumerate(pieces):
-            self.pv[q, : len(p)] = p
-            self.pn[q] = len(p)
-            self.pbox[q, :2] = p.min(axis=0)
-            self.pbox[q, 2:] = p.max(axis=0)
+        obs = self.obstacles
+        self.nq = obs.n_pieces
+        self.w = obs.pv.shape[1]
+        self.pv, self.pn, self.pbox = obs.pv, obs.pn, obs.pbox
         self.seg = np.ascontiguousarray(self.obstacles.lidar_table)
         self.bounds = np.array(self.obstacles.bounds, dtype=np.float64)
 

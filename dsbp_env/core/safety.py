@@ -37,6 +37,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from dsbp_env.errors import ConfigError
+from dsbp_env.geometry.collision import ObstacleSet
+from dsbp_env.geometry.polygon_kernels import caliper_width
 from dsbp_env.integrators import INTEGRATORS, speed_range_limit
 from dsbp_env.scenarios.scenario import Scenario
 
@@ -64,26 +66,21 @@ def check_stability(scenario: Scenario, substep: float, integrator: str) -> None
             )
 
 
-def _caliper_width(poly: NDArray[np.float64]) -> float:
-    """Minimum width of a convex polygon ``(M, 2)``: min over edges of the farthest vertex."""
-    edge = np.roll(poly, -1, axis=0) - poly
-    normal = np.stack((-edge[:, 1], edge[:, 0]), axis=1)
-    normal /= np.maximum(np.linalg.norm(normal, axis=1, keepdims=True), 1e-300)
-    proj = poly @ normal.T  # (vertices, edges)
-    return float((proj.max(axis=0) - proj.min(axis=0)).min())
-
-
-def thinnest_obstacle_width(pieces: Sequence[NDArray[np.float64]]) -> float:
+def thinnest_obstacle_width(pieces: ObstacleSet | Sequence[NDArray[np.float64]]) -> float:
     """The smallest caliper width [m] over convex obstacle ``pieces`` (inf if none).
 
-    ``pieces`` are the convex counter-clockwise ``(M, 2)`` pieces of the checked obstacles
-    (``ObstacleSet.pieces``, the partition the collision check already holds).
+    ``pieces`` is an ``ObstacleSet`` (its precomputed ``thinnest_width``) or the convex
+    counter-clockwise ``(M, 2)`` pieces of the checked obstacles (``ObstacleSet.pieces``, the
+    partition the collision check already holds); both use the compiled caliper width.
     """
-    return min((_caliper_width(piece) for piece in pieces), default=math.inf)
+    if isinstance(pieces, ObstacleSet):
+        return pieces.thinnest_width
+    return min((caliper_width(np.ascontiguousarray(p, dtype=np.float64), len(p))
+                for p in pieces), default=math.inf)
 
 
 def check_tunnelling(scenario: Scenario, substep: float,
-                     pieces: Sequence[NDArray[np.float64]]) -> None:
+                     pieces: ObstacleSet | Sequence[NDArray[np.float64]]) -> None:
     """Refuse a substep at which a car could pass through an obstacle or a car unchecked."""
     speed = np.array([v.params.max_speed for v in scenario.vehicles])
     width = np.array([min(v.params.width, v.params.length) for v in scenario.vehicles])
@@ -114,8 +111,8 @@ def check_tunnelling(scenario: Scenario, substep: float,
 
 
 def check_world_settings(scenario: Scenario, substep: float, integrator: str,
-                         pieces: Sequence[NDArray[np.float64]]) -> None:
-    """Both construction-time rules (stability, then tunnelling); ``pieces`` are the convex
-    pieces of the checked obstacles (``ObstacleSet.pieces``)."""
+                         pieces: ObstacleSet | Sequence[NDArray[np.float64]]) -> None:
+    """Both construction-time rules (stability, then tunnelling); ``pieces`` is the checked
+    obstacles' ``ObstacleSet`` or its convex pieces (``ObstacleSet.pieces``)."""
     check_stability(scenario, substep, integrator)
     check_tunnelling(scenario, substep, pieces)

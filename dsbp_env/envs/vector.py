@@ -284,7 +284,7 @@ class DSBPVectorEnv:
         parallel env's World does, ``dsbp_env.core.safety``)."""
         cfg = self.config
         tables = WorldTables(scenario, cfg.substep)
-        check_world_settings(scenario, cfg.substep, cfg.integrator, tables.obstacles.pieces)
+        check_world_settings(scenario, cfg.substep, cfg.integrator, tables.obstacles)
         return tables
 
     def step(self, actions: ArrayLikeActions) -> tuple[

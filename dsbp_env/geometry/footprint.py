@@ -1,4 +1,5 @@
-"""Oriented-rectangle footprints of cars."""
+"""Oriented-rectangle footprints of cars (a wrapper over the compiled core's
+``dsbp_env.geometry.kernels.car_corners``)."""
 
 from __future__ import annotations
 
@@ -7,8 +8,7 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-# Unit corners in the body frame (x forward, y left), counter-clockwise from rear-right.
-_UNIT = np.array([[-0.5, -0.5], [0.5, -0.5], [0.5, 0.5], [-0.5, 0.5]])
+from dsbp_env.geometry.kernels import footprints
 
 
 def _dimension(value: ArrayLike, name: str, n: int) -> NDArray[np.float64] | float:
@@ -45,17 +45,9 @@ def footprint_corners(poses: ArrayLike, length: ArrayLike, width: ArrayLike) -> 
     if not math.isfinite(float(p.sum())):
         raise ValueError("poses contain NaN or inf; every pose must be finite")
     n = p.shape[0]
-    length_m = _dimension(length, "length", n)
-    width_m = _dimension(width, "width", n)
-    if isinstance(length_m, float) and isinstance(width_m, float):
-        local: NDArray[np.float64] = _UNIT * np.array([length_m, width_m])  # (4, 2)
-    else:
-        dims = np.empty((n, 1, 2))
-        dims[:, 0, 0] = length_m
-        dims[:, 0, 1] = width_m
-        local = _UNIT * dims  # (N, 4, 2)
-    c = np.cos(p[:, 2:3])
-    s = np.sin(p[:, 2:3])
-    # Rows of each rotation: the body x axis (c, s) and y axis (-s, c) in the world frame.
-    rot = np.concatenate((c, s, -s, c), axis=1).reshape(n, 2, 2)
-    return local @ rot + p[:, None, :2]
+    # Writable contiguous copies: the kernel is compiled for one array type.
+    length_m = np.array(np.broadcast_to(_dimension(length, "length", n), (n,)))
+    width_m = np.array(np.broadcast_to(_dimension(width, "width", n), (n,)))
+    out = np.empty((n, 4, 2))
+    footprints(np.array(p, order="C"), length_m, width_m, out)
+    return out

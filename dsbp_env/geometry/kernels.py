@@ -79,9 +79,11 @@ def rect_hits_piece(cc: FloatArray, i: int, pv: FloatArray, b: int, q: int, nv: 
 
 
 @jit
-def rect_hits_obstacles(cc: FloatArray, i: int, pv: FloatArray, pn: NDArray[np.int64],
-                        pbox: FloatArray, nq: NDArray[np.int64], b: int) -> bool:
-    """Whether rectangle ``cc[i]`` touches any convex piece of world ``b``."""
+def first_piece_hit(cc: FloatArray, i: int, pv: FloatArray, pn: NDArray[np.int64],
+                    pbox: FloatArray, nq: NDArray[np.int64], b: int) -> int:
+    """Index of the first convex piece of world ``b`` that rectangle ``cc[i]`` touches (-1:
+    none). Pieces are numbered polygon by polygon, so it belongs to the lowest-index hit
+    polygon."""
     x0 = min(cc[i, 0, 0], cc[i, 1, 0], cc[i, 2, 0], cc[i, 3, 0])
     x1 = max(cc[i, 0, 0], cc[i, 1, 0], cc[i, 2, 0], cc[i, 3, 0])
     y0 = min(cc[i, 0, 1], cc[i, 1, 1], cc[i, 2, 1], cc[i, 3, 1])
@@ -89,8 +91,92 @@ def rect_hits_obstacles(cc: FloatArray, i: int, pv: FloatArray, pn: NDArray[np.i
     for q in range(nq[b]):
         if (x0 <= pbox[b, q, 2] and y0 <= pbox[b, q, 3] and x1 >= pbox[b, q, 0]
                 and y1 >= pbox[b, q, 1] and rect_hits_piece(cc, i, pv, b, q, pn[b, q])):
-            return True
-    return False
+            return q
+    return -1
+
+
+@jit
+def rect_hits_obstacles(cc: FloatArray, i: int, pv: FloatArray, pn: NDArray[np.int64],
+                        pbox: FloatArray, nq: NDArray[np.int64], b: int) -> bool:
+    """Whether rectangle ``cc[i]`` touches any convex piece of world ``b``."""
+    return first_piece_hit(cc, i, pv, pn, pbox, nq, b) >= 0
+
+
+@jit
+def rect_area2(cc: FloatArray, i: int) -> float:
+    """Twice the signed area of rectangle ``cc[i]`` (positive: counter-clockwise)."""
+    s = 0.0
+    for k in range(4):
+        k1 = (k + 1) % 4
+        s += cc[i, k, 0] * cc[i, k1, 1] - cc[i, k1, 0] * cc[i, k, 1]
+    return s
+
+
+@jit
+def obstacle_indices(cc: FloatArray, pv: FloatArray, pn: NDArray[np.int64], pbox: FloatArray,
+                     nq: NDArray[np.int64], owner: NDArray[np.int64],
+                     out: NDArray[np.int64]) -> int:
+    """``out[i]``: the lowest-index polygon (``owner`` of its pieces) rectangle ``cc[i]``
+    touches in world 0, -1 if none. Returns the first rectangle that is not
+    counter-clockwise with positive area (-1: all are)."""
+    for i in range(cc.shape[0]):
+        if not rect_area2(cc, i) > 0.0:
+            return i
+        q = first_piece_hit(cc, i, pv, pn, pbox, nq, 0)
+        out[i] = -1 if q < 0 else owner[q]
+    return -1
+
+
+@jit
+def rects_out_of_bounds(cc: FloatArray, bounds: FloatArray, out: NDArray[np.bool_]) -> None:
+    """``out[i]``: rectangle ``cc[i]`` touches or leaves ``bounds[0]``."""
+    for i in range(cc.shape[0]):
+        out[i] = out_of_bounds(cc, i, bounds, 0)
+
+
+@jit
+def pairs_overlap(cc: FloatArray, out: NDArray[np.bool_]) -> None:
+    """``out[t, i, j]``: rectangles ``cc[t, i]`` and ``cc[t, j]`` overlap (``i != j``)."""
+    n = cc.shape[1]
+    for t in range(cc.shape[0]):
+        for i in range(n):
+            out[t, i, i] = False
+            for j in range(i + 1, n):
+                out[t, i, j] = out[t, j, i] = rects_overlap(cc[t], i, j)
+
+
+@jit
+def point_in_ring(px: float, py: float, poly: FloatArray, m: int) -> bool:
+    """Even-odd (crossing-number) rule for ring ``poly[:m]``; points exactly on the boundary
+    may go either way."""
+    inside = False
+    for k in range(m):
+        k1 = (k + 1) % m
+        x0, y0, y1 = poly[k, 0], poly[k, 1], poly[k1, 1]
+        ex, ey = poly[k1, 0] - x0, y1 - y0
+        if (y0 > py) != (y1 > py) and (ex * (py - y0) - (px - x0) * ey) * ey > 0.0:
+            inside = not inside
+    return inside
+
+
+@jit
+def points_in_rings(pts: FloatArray, polys: FloatArray, poly_n: NDArray[np.int64],
+                    out: NDArray[np.bool_]) -> None:
+    """``out[i]``: point ``pts[i]`` lies inside any ring ``polys[k, :poly_n[k]]``."""
+    for i in range(pts.shape[0]):
+        out[i] = False
+        for k in range(polys.shape[0]):
+            if point_in_ring(pts[i, 0], pts[i, 1], polys[k], poly_n[k]):
+                out[i] = True
+                break
+
+
+@jit
+def footprints(poses: FloatArray, length: FloatArray, width: FloatArray,
+               out: FloatArray) -> None:
+    """Corners ``out (N, 4, 2)`` of footprints ``poses (N, 3)`` with per-car dimensions."""
+    for j in range(poses.shape[0]):
+        car_corners(poses[j, 0], poses[j, 1], poses[j, 2], length[j], width[j], out, j)
 
 
 @jit
@@ -167,3 +253,21 @@ def scan(ox: float, oy: float, heading: float, r: float, seg: FloatArray, ns: in
             k1 = (k + 1) % 4
             ax, ay, bx, by = cars[c, k, 0], cars[c, k, 1], cars[c, k1, 0], cars[c, k1, 1]
             _segment_hits(ox, oy, r, ax, ay, bx, by, bx - ax, by - ay, cos_b, sin_b, out)
+
+
+@jit
+def scan_origins(o: FloatArray, h: FloatArray, r: float, seg: FloatArray, cars: FloatArray,
+                 own: NDArray[np.int64], cos_k: FloatArray, sin_k: FloatArray,
+                 out: FloatArray) -> None:
+    """Lidar ``out[i] (n_beams,)`` of origin ``o[i]`` with heading ``h[i]`` (as :func:`scan`)
+    against ``seg`` and every footprint of ``cars (M, 4, 2)`` except row ``own[i]``."""
+    m = cars.shape[0]
+    others = np.empty((max(m, 1), 4, 2))
+    for i in range(o.shape[0]):
+        n_cars = 0
+        for c in range(m):
+            if c != own[i]:
+                others[n_cars] = cars[c]
+                n_cars += 1
+        scan(o[i, 0], o[i, 1], h[i], r, seg, seg.shape[0], others, n_cars, cos_k, sin_k,
+             out[i])

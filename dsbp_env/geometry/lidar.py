@@ -1,19 +1,20 @@
-"""Batched 2-D lidar: rays against static segments (obstacles, bounds) and other cars."""
+"""2-D lidar: rays against static segments (obstacles, bounds) and other cars.
+
+``lidar_scan`` is a thin wrapper over the compiled scan of the batched core
+(:func:`dsbp_env.geometry.kernels.scan`).
+"""
 
 from __future__ import annotations
 
-import functools
 import math
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from dsbp_env.geometry import kernels
 from dsbp_env.geometry.collision import ObstacleSet
 
 _TWO_PI = 2.0 * math.pi
-_NEXT = np.array([1, 2, 3, 0])
-_ARANGE4 = np.arange(4)
-_TINY = 1e-150  # guards divisions by cross products that are zero only through rounding
 
 
 def _check_beams(n_beams: int, fov: float) -> bool:
@@ -111,125 +112,6 @@ def _check_inputs(
     return o, h, r, cc, si
 
 
-def _segment_table(obstacles: ObstacleSet, cc: NDArray[np.float64] | None) -> NDArray[np.float64]:
-    """``(S, 6)`` rows ``(ax, ay, bx, by, ex, ey)``: static segments, then car edges.
-
-    The ends ``b`` are stored (not recomputed as ``a + e``) so that two edges sharing a vertex
-    see it at bitwise the same angle, which leaves no gap between their wedges.
-    """
-    static = obstacles.lidar_table
-    if cc is None:
-        return static
-    nxt = cc[:, _NEXT]
-    cars = np.concatenate((cc, nxt, nxt - cc), axis=2).reshape(-1, 6)
-    return np.concatenate((static, cars), axis=0)
-
-
-@functools.lru_cache(maxsize=64)
-def _row_starts(n: int, n_static: int, s_tot: int) -> NDArray[np.intp]:
-    """``(N, 1)`` flat index of each row's first car edge in an ``(N, S)`` array."""
-    out = (np.arange(n) * s_tot + n_static)[:, None]
-    out.setflags(write=False)
-    return out
-
-
-def _own_columns(si: NDArray[np.intp], n_static: int, s_tot: int) -> NDArray[np.intp]:
-    """Flat indices into an ``(N, S)`` array of each origin's own car edges."""
-    flat = _row_starts(si.size, n_static, s_tot) + (4 * si[:, None] + _ARANGE4)
-    return flat[si >= 0].ravel() if si.min() < 0 else flat.ravel()
-
-
-def _scan_sparse(
-    o: NDArray[np.float64],
-    h: NDArray[np.float64],
-    n_beams: int,
-    r: float,
-    seg: NDArray[np.float64],
-    own: NDArray[np.intp] | None,
-) -> NDArray[np.float64]:
-    """Full-circle scan: each segment is intersected only with the beams inside its wedge.
-
-    Per (origin, segment) the wedge the segment subtends is turned into a contiguous run of
-    beam indices; the (origin, segment, beam) triples are then expanded with ``np.repeat``
-    and reduced into the scan with ``np.minimum.at``.
-    """
-    n, s_tot = o.shape[0], seg.shape[0]
-    ex = seg[:, 4]
-    ey = seg[:, 5]
-    wax = seg[:, 0] - o[:, 0:1]  # (N, S) segment start relative to the origin
-    way = seg[:, 1] - o[:, 1:2]
-    wbx = seg[:, 2] - o[:, 0:1]  # and its end
-    wby = seg[:, 3] - o[:, 1:2]
-    tn = wax * wby - way * wbx  # < 0 iff the origin is on the segment's free (right) side
-    th_a = np.arctan2(way, wax)
-    th_b = np.arctan2(wby, wbx)
-    scale = n_beams / _TWO_PI
-    h_mod = np.mod(h, _TWO_PI)
-    # Seen from its free side, the segment spans the wedge from B counter-clockwise to A.
-    f0 = (th_b - h_mod[:, None]) * scale  # wedge [f0, f0 + width] in beam units
-    width = th_a - th_b
-    width += _TWO_PI * (width < 0.0)
-    k0 = np.ceil(f0)
-    count = (np.floor(f0 + width * scale) - k0).astype(np.intp) + 1
-    # Back faces (and segments seen edge-on) are never the first hit: skip them.
-    count *= tn < 0.0
-    count = count.ravel()
-    if own is not None:
-        count[own] = 0
-    out = np.full(n * n_beams, r)
-    total = int(count.sum())
-    if total == 0:
-        return out.reshape(n, n_beams)
-    pair = np.repeat(np.arange(n * s_tot), count)  # (K,) flat (origin, segment) index
-    before = np.cumsum(count) - count
-    beam = np.repeat(k0.ravel().astype(np.intp) - before, count) + np.arange(total)
-    i, j = np.divmod(pair, s_tot)  # origin and segment of each triple
-    ib = i * n_beams + beam % n_beams
-    ang = (h_mod[:, None] + np.arange(n_beams) * (1.0 / scale)).ravel()
-    # cross(beam, segment) < 0 on a front face; the clamp only guards rounding.
-    cross = np.minimum(np.cos(ang)[ib] * ey[j] - np.sin(ang)[ib] * ex[j], -_TINY)
-    dist = tn.ravel()[pair] / cross
-    np.minimum.at(out, ib, dist)
-    return out.reshape(n, n_beams)
-
-
-def _scan_dense(
-    o: NDArray[np.float64],
-    h: NDArray[np.float64],
-    offsets: NDArray[np.float64],
-    r: float,
-    seg: NDArray[np.float64],
-    own: NDArray[np.intp] | None,
-) -> NDArray[np.float64]:
-    """Any field of view: every beam against every segment, ``(N, B, S)`` at once."""
-    n, s_tot = o.shape[0], seg.shape[0]
-    wa = seg[None, :, 0:2] - o[:, None, :]
-    wb = seg[None, :, 2:4] - o[:, None, :]
-    tn = wa[..., 0] * wb[..., 1] - wa[..., 1] * wb[..., 0]
-    # Only front faces (origin on the free side, tn < 0) count; seen from there the segment
-    # runs counter-clockwise from pa = B to pb = A.
-    pa = wb
-    pb = wa
-    inv_tn = (tn < 0.0) / np.maximum(-tn, _TINY)
-    if own is not None:
-        inv_tn.ravel()[own] = 0.0
-    # For beam direction d: u = cross(pa, d) >= 0 and w = cross(d, pb) >= 0 iff d lies in the
-    # wedge the segment subtends; then the hit distance is |tn| / (u + w).
-    mat = np.empty((n, 2, 2 * s_tot))
-    mat[:, 0, :s_tot] = -pa[..., 1]
-    mat[:, 1, :s_tot] = pa[..., 0]
-    mat[:, 0, s_tot:] = pb[..., 1]
-    mat[:, 1, s_tot:] = -pb[..., 0]
-    ang = h[:, None] + offsets[None, :]
-    dirs = np.stack((np.cos(ang), np.sin(ang)), axis=-1)  # (N, B, 2)
-    uw = dirs @ mat  # (N, B, 2S)
-    u = uw[..., :s_tot]
-    w = uw[..., s_tot:]
-    inv_dist = (u + w) * inv_tn[:, None, :]
-    inv_dist *= np.minimum(u, w) >= 0.0
-    return 1.0 / np.maximum(inv_dist.max(axis=2), 1.0 / r)
-
-
 def lidar_scan(
     origins: ArrayLike,
     headings: ArrayLike,
@@ -265,12 +147,14 @@ def lidar_scan(
     o, h, r, cc, si = _check_inputs(
         origins, headings, max_range, obstacles, car_corners, self_index
     )
-    full_circle = _check_beams(n_beams, fov)
+    _check_beams(n_beams, fov)
     n = o.shape[0]
+    out = np.empty((n, int(n_beams)))
     if n == 0:
-        return np.zeros((0, int(n_beams)))
-    seg = _segment_table(obstacles, cc)
-    own = None if si is None else _own_columns(si, len(obstacles.lidar_table), len(seg))
-    if full_circle:
-        return _scan_sparse(o, h, int(n_beams), r, seg, own)
-    return _scan_dense(o, h, beam_angles(n_beams, fov), r, seg, own)
+        return out
+    offsets = beam_angles(n_beams, fov)
+    cars = np.zeros((0, 4, 2)) if cc is None else np.ascontiguousarray(cc)
+    own = np.full(n, -1, dtype=np.int64) if si is None else si.astype(np.int64)
+    kernels.scan_origins(np.ascontiguousarray(o), np.ascontiguousarray(h), r,
+                         obstacles._lidar, cars, own, np.cos(offsets), np.sin(offsets), out)
+    return out

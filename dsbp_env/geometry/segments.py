@@ -13,6 +13,7 @@ import shapely
 from numpy.typing import ArrayLike, NDArray
 
 from dsbp_env.errors import ScenarioError
+from dsbp_env.geometry.kernels import points_in_rings
 
 MAX_OBSTACLE_VERTICES = 1000  # per obstacle: the convex partition is quadratic in it
 
@@ -138,15 +139,11 @@ def check_points(points: ArrayLike, name: str = "points") -> NDArray[np.float64]
 def points_in_polygon(points: ArrayLike, polygon: ArrayLike) -> NDArray[np.bool_]:
     """Crossing-number test: which of ``points (N, 2)`` lie inside ``polygon (M, 2)``.
 
-    Works for non-convex simple polygons; points exactly on the boundary may go either way.
+    Works for non-convex simple polygons; points exactly on the boundary may go either way
+    (the compiled crossing-number kernel ``dsbp_env.geometry.kernels.point_in_ring``).
     """
-    pts = check_points(points)
-    poly = validate_polygon(polygon, "polygon")
-    x0, y0 = poly[:, 0], poly[:, 1]
-    nxt = np.roll(poly, -1, axis=0)
-    ex, ey = nxt[:, 0] - x0, nxt[:, 1] - y0
-    px, py = pts[:, 0:1], pts[:, 1:2]
-    straddle = (y0 > py) != (nxt[:, 1] > py)
-    side = ex * (py - y0) - (px - x0) * ey
-    crossing = straddle & ((side > 0.0) == (ey > 0.0))
-    return (np.count_nonzero(crossing, axis=1) & 1).astype(bool)
+    pts = np.array(check_points(points), order="C")
+    poly = np.array(validate_polygon(polygon, "polygon"), order="C")
+    out = np.empty(pts.shape[0], dtype=bool)
+    points_in_rings(pts, poly[None], np.array([len(poly)], dtype=np.int64), out)
+    return out

@@ -100,7 +100,7 @@ class _ObstacleField:
                 continue
             start = c + 1
             m, h = int(info[0]), int(info[1])
-            poly = tuple((float(x), float(y)) for x, y in out[:m])
+            poly = tuple(map(tuple, out[:m].tolist()))
             if not self.by_construction and not self._reachable(poly, name):
                 continue
             placed[k, :m], placed_n[k], hulls[k, :h], hulls_n[k] = out[:m], m, out_hull[:h], h
@@ -137,51 +137,107 @@ class _ObstacleField:
         )
 
 
-def _place_cars(rng: np.random.Generator, n: int, bounds: tuple[float, float, float, float],
-                edge_margin: float, goal_radius: float,
-                speed_range: tuple[float, float]) -> list[VehicleSpec]:
-    x0, y0, x1, y1 = bounds
-    cx, cy = 0.5 * (x0 + x1), 0.5 * (y0 + y1)
-    rx, ry = 0.5 * (x1 - x0) - edge_margin, 0.5 * (y1 - y0) - edge_margin
-    priorities = rng.permutation(n)
-    rho = DEFAULT_PARAMS.circumradius
+def _ring_layout(n: int) -> tuple[float, float, float]:
+    """(start spacing, goal offset, goal jitter) [rad] of ``n`` cars on the ring."""
     # Two cars start a quarter turn apart (an antipodal pair would not always cross).
     spacing = 2.0 * math.pi / n if n != 2 else 0.5 * math.pi
     # Goals sit near the antipode of the start, midway between two other cars' starts when
     # n >= 3 (so a goal does not land on a start).
     goal_offset = 0.0 if n <= 2 else 0.5 * spacing - math.fmod(math.pi, spacing)
-    goal_jitter = min(math.pi / 4, 0.3 * spacing)
+    return spacing, goal_offset, min(math.pi / 4, 0.3 * spacing)
+
+
+def _draw_ring(rng: np.random.Generator, n: int, bounds: tuple[float, float, float, float],
+               edge_margin: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """One candidate draw: starts ``(n, 2)``, goals ``(n, 2)`` and start headings ``(n,)``."""
+    x0, y0, x1, y1 = bounds
+    cx, cy = 0.5 * (x0 + x1), 0.5 * (y0 + y1)
+    rx, ry = 0.5 * (x1 - x0) - edge_margin, 0.5 * (y1 - y0) - edge_margin
+    spacing, goal_offset, goal_jitter = _ring_layout(n)
+    base = rng.uniform(0.0, 2.0 * math.pi)
+    phi = base + spacing * np.arange(n) + rng.uniform(-0.2, 0.2, n) * min(spacing, math.pi)
+    gphi = phi + math.pi + goal_offset + rng.uniform(-goal_jitter, goal_jitter, n)
+    gscale = rng.uniform(0.65, 0.9, n)
+    starts = np.stack([cx + rx * np.cos(phi), cy + ry * np.sin(phi)], axis=1)
+    goals = np.stack([cx + gscale * rx * np.cos(gphi), cy + gscale * ry * np.sin(gphi)], axis=1)
+    heading = np.arctan2(goals[:, 1] - starts[:, 1], goals[:, 0] - starts[:, 0])
+    return starts, goals, heading
+
+
+def _separated(starts: np.ndarray, goals: np.ndarray, goal_radius: float) -> bool:
+    """Start footprints 2 m apart, goals ``2 goal_radius`` apart, goals ``goal_radius + 3``
+    m from every start footprint (centre distances with the circumradius: conservative)."""
+    n = len(starts)
+    rho = DEFAULT_PARAMS.circumradius
+    ss = np.linalg.norm(starts[:, None] - starts[None], axis=-1) + np.eye(n) * 1e9
+    gg = np.linalg.norm(goals[:, None] - goals[None], axis=-1) + np.eye(n) * 1e9
+    gs = np.linalg.norm(goals[:, None] - starts[None], axis=-1)
+    return bool(ss.min() >= 2.0 * rho + 2.0 and gg.min() >= 2.0 * goal_radius
+                and gs.min() >= goal_radius + 3.0 + rho)
+
+
+def _vehicle_specs(starts: np.ndarray, goals: np.ndarray, heading: np.ndarray,
+                   speeds: np.ndarray, priorities: np.ndarray,
+                   goal_radius: float) -> list[VehicleSpec]:
+    """The cars, with positions rounded to 1 mm, headings to 0.1 mrad, speeds to 1 cm/s."""
+    return [
+        VehicleSpec(
+            start=(round(float(s[0]), 3), round(float(s[1]), 3), round(float(h), 4)),
+            goal=(round(float(g[0]), 3), round(float(g[1]), 3)),
+            goal_radius=goal_radius,
+            speed=round(float(v), 2),
+            priority=int(p),
+        )
+        for s, g, h, v, p in zip(starts, goals, heading, speeds, priorities, strict=True)
+    ]
+
+
+def _place_cars(rng: np.random.Generator, n: int, bounds: tuple[float, float, float, float],
+                edge_margin: float, goal_radius: float,
+                speed_range: tuple[float, float]) -> list[VehicleSpec]:
+    """Cars on the ring (module doc, step 1), redrawn until separated."""
+    priorities = rng.permutation(n)
     for _ in range(_MAX_TRIES_CARS):
-        base = rng.uniform(0.0, 2.0 * math.pi)
-        phi = base + spacing * np.arange(n) + rng.uniform(-0.2, 0.2, n) * min(spacing, math.pi)
-        gphi = phi + math.pi + goal_offset + rng.uniform(-goal_jitter, goal_jitter, n)
-        gscale = rng.uniform(0.65, 0.9, n)
-        starts = np.stack([cx + rx * np.cos(phi), cy + ry * np.sin(phi)], axis=1)
-        goals = np.stack([cx + gscale * rx * np.cos(gphi), cy + gscale * ry * np.sin(gphi)],
-                         axis=1)
-        heading = np.arctan2(goals[:, 1] - starts[:, 1], goals[:, 0] - starts[:, 0])
-        # Centre distances with the circumradius are conservative footprint separations.
-        ss = np.linalg.norm(starts[:, None] - starts[None], axis=-1) + np.eye(n) * 1e9
-        gg = np.linalg.norm(goals[:, None] - goals[None], axis=-1) + np.eye(n) * 1e9
-        gs = np.linalg.norm(goals[:, None] - starts[None], axis=-1)
-        if (ss.min() >= 2.0 * rho + 2.0 and gg.min() >= 2.0 * goal_radius
-                and gs.min() >= goal_radius + 3.0 + rho):
+        starts, goals, heading = _draw_ring(rng, n, bounds, edge_margin)
+        if _separated(starts, goals, goal_radius):
             speeds = rng.uniform(*speed_range, n)
-            specs = [
-                VehicleSpec(
-                    start=(round(float(s[0]), 3), round(float(s[1]), 3), round(float(h), 4)),
-                    goal=(round(float(g[0]), 3), round(float(g[1]), 3)),
-                    goal_radius=goal_radius,
-                    speed=round(float(v), 2),
-                    priority=int(p),
-                )
-                for s, g, h, v, p in zip(starts, goals, heading, speeds, priorities, strict=True)
-            ]
-            return specs
+            return _vehicle_specs(starts, goals, heading, speeds, priorities, goal_radius)
+    x0, y0, x1, y1 = bounds
     raise ValueError(
         f"procedural_scenario: could not place {n} cars with separated starts and goals in a "
         f"{x1 - x0:g} x {y1 - y0:g} m map; use fewer cars or a larger size"
     )
+
+
+def _check_counts(n_vehicles: int, n_obstacles: int, seed: int) -> None:
+    for name, value, low in (("n_vehicles", n_vehicles, 1), ("n_obstacles", n_obstacles, 0),
+                             ("seed", seed, 0)):
+        if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < low:
+            raise ValueError(f"procedural_scenario: {name} must be an int >= {low}, got {value!r}")
+
+
+def _check_size(size: float | tuple[float, float]) -> tuple[float, float]:
+    width, height = (float(size), float(size)) if isinstance(size, int | float) else map(
+        float, size
+    )
+    if not (math.isfinite(width) and math.isfinite(height) and min(width, height) >= 30.0):
+        raise ValueError(f"procedural_scenario: size must be >= 30 m per side, got {size!r}")
+    return width, height
+
+
+def _check_ranges(speed_range: tuple[float, float],
+                  obstacle_radius: tuple[float, float]) -> tuple[tuple[float, float], ...]:
+    lo, hi = speed_range
+    if not (0.0 < lo <= hi <= DEFAULT_PARAMS.max_speed):
+        raise ValueError(
+            f"procedural_scenario: speed_range must satisfy 0 < low <= high <= "
+            f"{DEFAULT_PARAMS.max_speed} m/s, got {speed_range!r}"
+        )
+    r_lo, r_hi = obstacle_radius
+    if not (0.0 < r_lo <= r_hi):
+        raise ValueError(f"procedural_scenario: need 0 < obstacle_radius[0] <= [1], got "
+                         f"{obstacle_radius!r}")
+    return (float(lo), float(hi)), (float(r_lo), float(r_hi))
 
 
 def procedural_scenario(
@@ -212,37 +268,18 @@ def procedural_scenario(
         start_clearance: no obstacle within this distance of a start position [m].
         edge_margin: distance of the start ring from the bounds [m].
     """
-    for name, value, low in (("n_vehicles", n_vehicles, 1), ("n_obstacles", n_obstacles, 0)):
-        if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < low:
-            raise ValueError(f"procedural_scenario: {name} must be an int >= {low}, got {value!r}")
-    if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
-        raise ValueError(f"procedural_scenario: seed must be an int >= 0, got {seed!r}")
-    width, height = (float(size), float(size)) if isinstance(size, int | float) else map(
-        float, size
-    )
-    if not (math.isfinite(width) and math.isfinite(height) and min(width, height) >= 30.0):
-        raise ValueError(f"procedural_scenario: size must be >= 30 m per side, got {size!r}")
-    lo, hi = speed_range
-    if not (0.0 < lo <= hi <= DEFAULT_PARAMS.max_speed):
-        raise ValueError(
-            f"procedural_scenario: speed_range must satisfy 0 < low <= high <= "
-            f"{DEFAULT_PARAMS.max_speed} m/s, got {speed_range!r}"
-        )
-    r_lo, r_hi = obstacle_radius
-    if not (0.0 < r_lo <= r_hi):
-        raise ValueError(f"procedural_scenario: need 0 < obstacle_radius[0] <= [1], got "
-                         f"{obstacle_radius!r}")
+    _check_counts(n_vehicles, n_obstacles, seed)
+    width, height = _check_size(size)
+    speeds, radii = _check_ranges(speed_range, obstacle_radius)
     rng = np.random.default_rng(int(seed))
     bounds = (0.0, 0.0, width, height)
-    vehicles = _place_cars(rng, int(n_vehicles), bounds, edge_margin, goal_radius,
-                           (float(lo), float(hi)))
+    vehicles = _place_cars(rng, int(n_vehicles), bounds, edge_margin, goal_radius, speeds)
     name = f"procedural_v{n_vehicles}_o{n_obstacles}_s{seed}"
     field = _ObstacleField(bounds, vehicles, min_gap, start_clearance, goal_radius)
-    obstacles = field.fill(rng, int(n_obstacles), (float(r_lo), float(r_hi)), name)
     scenario = Scenario(
         name=name,
         bounds=bounds,
-        obstacles=tuple(obstacles),
+        obstacles=field.fill(rng, int(n_obstacles), radii, name),
         vehicles=tuple(vehicles),
         description=(
             f"Procedural: {n_vehicles} cars on a ring heading across the centre, "

@@ -7,6 +7,7 @@ import math
 import numpy as np
 import pytest
 import shapely
+from geometry_oracles import convex_pieces as python_convex_pieces
 
 from dsbp_env.geometry import (
     ObstacleSet,
@@ -405,6 +406,27 @@ def test_convex_pieces_partition_random_polygons() -> None:
         n_done += 1
     assert n_done > 100
     assert len(convex_pieces(ObstacleSet([U_SHAPE], BOUNDS).polygons[0])) == 3
+
+
+def test_compiled_partition_equals_the_python_oracle() -> None:
+    """The compiled ear clipping + Hertel-Mehlhorn merging gives exactly the pieces of the
+    previous plain-Python implementation (same vertices, same order), also on rounded
+    coordinates (collinear and repeated-coordinate cases)."""
+    rng = np.random.default_rng(5)
+    n_done = 0
+    for k in range(600):
+        p = random_star_polygon(rng, int(rng.integers(3, 25)), np.zeros(2))
+        if k % 3 == 0:
+            p = np.round(p, 1)
+        if not shapely.Polygon(p).is_valid:
+            continue
+        obs = ObstacleSet([p], BOUNDS)
+        want = python_convex_pieces(obs.polygons[0])
+        assert len(obs.pieces) == len(want)
+        for got, ref in zip(obs.pieces, want, strict=True):
+            np.testing.assert_array_equal(got, ref)
+        n_done += 1
+    assert n_done > 300
 
 
 def test_self_intersecting_polygon_rejected() -> None:

@@ -7,6 +7,13 @@ import math
 import numpy as np
 import pytest
 import shapely
+from geometry_oracles import (
+    _own_columns,
+    _scan_dense,
+    _scan_sparse,
+    _segment_table,
+    lidar_scan_numpy,
+)
 
 from dsbp_env.geometry import (
     ObstacleSet,
@@ -15,7 +22,6 @@ from dsbp_env.geometry import (
     lidar_endpoints,
     lidar_scan,
 )
-from dsbp_env.geometry.lidar import _own_columns, _scan_dense, _scan_sparse, _segment_table
 
 WALL = [(10, -20), (11, -20), (11, 20), (10, 20)]  # a wall whose face is x = 10
 BIG = (-100.0, -100.0, 100.0, 100.0)
@@ -153,6 +159,26 @@ def test_sparse_and_dense_paths_agree() -> None:
     dense = _scan_dense(poses[:, :2], poses[:, 2], beam_angles(64), 40.0, seg, own)
     np.testing.assert_allclose(sparse, dense, atol=1e-9)
     assert sparse.min() < 40.0
+
+
+@pytest.mark.parametrize("fov", [2 * math.pi, 2.0])
+def test_compiled_scan_matches_the_numpy_oracle(fov: float) -> None:
+    """The public lidar_scan (compiled kernel) against the previous NumPy implementation on
+    random scenes with other cars, own cars excluded (one a -1: it sees every car)."""
+    rng = np.random.default_rng(12)
+    for _ in range(20):
+        polys = [
+            c + np.column_stack((np.cos(t), np.sin(t))) * rng.uniform(1, 5, t.size)[:, None]
+            for c, t in ((rng.uniform(5, 55, 2), np.sort(rng.uniform(0, 2 * np.pi, 7)))
+                         for _ in range(6))
+        ]
+        polys = [p for p in polys if shapely.Polygon(p).is_valid]
+        obs = ObstacleSet(polys, (0.0, 0.0, 60.0, 60.0))
+        poses, cars = free_poses(rng, polys, 4)
+        own = np.array([0, 1, 2, -1])
+        got = lidar_scan(poses[:, :2], poses[:, 2], 32, 40.0, obs, cars, own, fov=fov)
+        want = lidar_scan_numpy(poses[:, :2], poses[:, 2], 32, 40.0, obs, cars, own, fov=fov)
+        np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-9)
 
 
 def test_lidar_matches_shapely_on_random_scenes() -> None:

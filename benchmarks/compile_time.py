@@ -1,9 +1,11 @@
 """First-use compile time of the numba core on a fresh cache, and the warm start (cache hit).
 
 Each measurement is a new Python process that imports ``dsbp_env``, builds a 4-car
-``parallel_env`` and a ``vector_env`` (64 worlds) and steps each once (everything the envs
-compile runs then); the time (wall and process CPU) is from the first statement to that point,
-imports included. The fresh run uses an empty ``NUMBA_CACHE_DIR``; the warm runs reuse it.
+``parallel_env``, a ``vector_env`` (64 worlds) and a procedural ``vector_env`` (a new map per
+world reset: the procedural generator's and the obstacle tables' kernels) and steps each once
+(everything the envs compile runs then); the time (wall and process CPU) is from the first
+statement to that point, imports included. The fresh run uses an empty
+``NUMBA_CACHE_DIR``; the warm runs reuse it.
 Targets: fresh <= 10 s, warm <= 1 s.
 
     python benchmarks/compile_time.py --out benchmarks/results/env/compile_time.md
@@ -29,6 +31,9 @@ env.step({a: env.action_space(a).sample() for a in env.agents})
 venv = dsbp_env.vector_env("intersection", num_envs=64)
 venv.reset(seed=0)
 venv.step(np.zeros((64, venv.n_agents, 2)))
+penv = dsbp_env.vector_env("procedural", num_envs=4, n_vehicles=4, n_obstacles=20)
+penv.reset(seed=0)
+penv.step(np.zeros((4, 4, 2)))
 print(time.perf_counter() - t0, time.process_time() - c0)
 """
 BASE = ("import time; t0, c0 = time.perf_counter(), time.process_time(); "

@@ -33,7 +33,7 @@ def convex_pieces(polygon: NDArray[np.float64], name: str = "polygon") -> list[N
         return [polygon]
     out = np.zeros((max(m - 2, 1), m, 2))
     out_n = np.zeros(len(out), dtype=np.int64)
-    k = pk.convex_partition(p, m, out, out_n)
+    k = pk.convex_partition(p, m, out, out_n, 0)
     if k < 0:
         raise ValueError(f"{name} is not a simple polygon (it could not be triangulated)")
     return [out[i, :n].copy() for i, n in enumerate(out_n[:k].tolist())]

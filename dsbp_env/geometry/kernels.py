@@ -267,7 +267,8 @@ def scan_origins(o: FloatArray, h: FloatArray, r: float, seg: FloatArray, cars: 
         n_cars = 0
         for c in range(m):
             if c != own[i]:
-                others[n_cars] = cars[c]
+                for k in range(4):
+                    others[n_cars, k, 0], others[n_cars, k, 1] = cars[c, k, 0], cars[c, k, 1]
                 n_cars += 1
         scan(o[i, 0], o[i, 1], h[i], r, seg, seg.shape[0], others, n_cars, cos_k, sin_k,
              out[i])

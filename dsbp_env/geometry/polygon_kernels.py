@@ -176,7 +176,9 @@ def _clip_one(p: np.ndarray, idx: np.ndarray, n: int, tris: np.ndarray, nt: int)
 def _ear_clip(p: np.ndarray, m: int, tris: np.ndarray) -> int:
     """Counter-clockwise triangles (vertex indices) of the simple CCW ring ``p[:m]``; their
     number, -1 if the ring could not be triangulated."""
-    idx = np.arange(m)
+    idx = np.empty(m, dtype=np.int64)
+    for k in range(m):
+        idx[k] = k
     n, nt = m, 0
     while n > 3:
         nt = _clip_one(p, idx, n, tris, nt)
@@ -258,7 +260,8 @@ def _merge_once(p: np.ndarray, pieces: np.ndarray, counts: np.ndarray, order: np
                 continue
             n = _merged(pieces, counts, pa, ka, order[sb], cand)
             if _ring_convex(p, cand, n):
-                pieces[pa, :n] = cand[:n]
+                for t in range(n):
+                    pieces[pa, t] = cand[t]
                 counts[pa] = n
                 for s in range(sb, n_pieces - 1):
                     order[s] = order[s + 1]
@@ -267,22 +270,28 @@ def _merge_once(p: np.ndarray, pieces: np.ndarray, counts: np.ndarray, order: np
 
 
 @jit
-def convex_partition(p: np.ndarray, m: int, out: np.ndarray, out_n: np.ndarray) -> int:
+def convex_partition(p: np.ndarray, m: int, out: np.ndarray, out_n: np.ndarray,
+                     q0: int) -> int:
     """Convex CCW pieces of the simple CCW polygon ``p[:m]``: piece ``k`` has the vertices
-    ``out[k, :out_n[k]]`` (``out`` needs ``m - 2`` rows of ``m``). Returns the number of
-    pieces, -1 if the polygon could not be triangulated (not simple)."""
+    ``out[q0 + k, :out_n[q0 + k]]`` (room for ``max(m - 2, 1)`` pieces of ``m`` vertices
+    needed). Returns the number of pieces, -1 if the polygon could not be triangulated (not
+    simple). Loops only (no slice assignments: they cost numba seconds of compile time)."""
     if ring_convex(p, m):
-        out[0, :m] = p[:m]
-        out_n[0] = m
+        for k in range(m):
+            out[q0, k, 0], out[q0, k, 1] = p[k, 0], p[k, 1]
+        out_n[q0] = m
         return 1
     tris = np.empty((max(m - 2, 1), 3), dtype=np.int64)
     nt = _ear_clip(p, m, tris)
     if nt < 0:
         return -1
     pieces = np.empty((nt, m), dtype=np.int64)
-    counts = np.full(nt, 3, dtype=np.int64)
-    pieces[:, :3] = tris[:nt]
-    order = np.arange(nt)
+    counts = np.empty(nt, dtype=np.int64)
+    order = np.empty(nt, dtype=np.int64)
+    for t in range(nt):
+        pieces[t, 0], pieces[t, 1], pieces[t, 2] = tris[t, 0], tris[t, 1], tris[t, 2]
+        counts[t] = 3
+        order[t] = t
     cand = np.empty(m, dtype=np.int64)
     n_pieces = nt
     while _merge_once(p, pieces, counts, order, n_pieces, cand):
@@ -290,8 +299,9 @@ def convex_partition(p: np.ndarray, m: int, out: np.ndarray, out_n: np.ndarray) 
     for s in range(n_pieces):
         q = order[s]
         for k in range(counts[q]):
-            out[s, k] = p[pieces[q, k]]
-        out_n[s] = counts[q]
+            v = pieces[q, k]
+            out[q0 + s, k, 0], out[q0 + s, k, 1] = p[v, 0], p[v, 1]
+        out_n[q0 + s] = counts[q]
     return n_pieces
 
 
@@ -340,7 +350,7 @@ def partition_polygons(polys: np.ndarray, poly_n: np.ndarray, pv: np.ndarray, pn
     pieces, or ``-1 - i`` if polygon ``i`` could not be triangulated."""
     q = 0
     for i in range(polys.shape[0]):
-        k = convex_partition(polys[i], poly_n[i], pv[q:], pn[q:])
+        k = convex_partition(polys[i], poly_n[i], pv, pn, q)
         if k < 0:
             return -1 - i
         for s in range(q, q + k):
@@ -353,6 +363,6 @@ def partition_polygons(polys: np.ndarray, poly_n: np.ndarray, pv: np.ndarray, pn
             pbox[s, 0], pbox[s, 1], pbox[s, 2], pbox[s, 3] = x0, y0, x1, y1
             width[s] = caliper_width(pv[s], pn[s])
             for t in range(pn[s], pv.shape[1]):  # padding repeats vertex 0
-                pv[s, t] = pv[s, 0]
+                pv[s, t, 0], pv[s, t, 1] = pv[s, 0, 0], pv[s, 0, 1]
         q += k
     return q

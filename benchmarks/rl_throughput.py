@@ -61,10 +61,21 @@ config = TrainConfig(checkpoint_every=0, n_envs=int(sys.argv[2]))
 env = make_training_env(config)
 env.seed(0)
 model = build_model(config, env)
+phases = {"train": 0.0, "env": 0.0}
+def timed_call(fn, key):
+    def call(*args, **kwargs):
+        c0 = time.process_time()
+        try:
+            return fn(*args, **kwargs)
+        finally:
+            phases[key] += time.process_time() - c0
+    return call
+model.train = timed_call(model.train, "train")
+env.step_wait = timed_call(env.step_wait, "env")
 w, c = time.perf_counter(), time.process_time()
 model.learn(int(sys.argv[1]))
 w, c = time.perf_counter() - w, time.process_time() - c
-print(json.dumps({"n": int(model.num_timesteps), "wall": w, "cpu": c}))
+print(json.dumps({"n": int(model.num_timesteps), "wall": w, "cpu": c, **phases}))
 """
 
 
@@ -83,15 +94,36 @@ def make_env(config: TrainConfig, adapter: type, scenario: str) -> MultiCarVecEn
     return env
 
 
+def _timed_method(obj: object, name: str, phases: dict[str, float], key: str) -> None:
+    """Wrap ``obj.name`` so that its process CPU time accumulates in ``phases[key]``."""
+    fn = getattr(obj, name)
+
+    def call(*args: object, **kwargs: object) -> object:
+        c0 = time.process_time()
+        try:
+            return fn(*args, **kwargs)
+        finally:
+            phases[key] += time.process_time() - c0
+
+    setattr(obj, name, call)
+
+
 def ppo_rate(config: TrainConfig, adapter: type, scenario: str, samples: int
-             ) -> tuple[float, float, int]:
-    """(samples/s wall, samples/s CPU, samples) of ``PPO.learn`` for ``samples`` samples."""
+             ) -> tuple[float, float, int, dict[str, float]]:
+    """(samples/s wall, samples/s CPU, samples, CPU seconds per phase) of ``PPO.learn`` for
+    ``samples`` samples. Phases: ``train`` (the gradient phase, ``PPO.train``), ``env``
+    (``VecEnv.step_wait``) and ``sb3`` (the rest of the collection: policy forward,
+    rollout buffer, callbacks)."""
     env = make_env(config, adapter, scenario)
     model = build_model(config, env)
+    phases = {"train": 0.0, "env": 0.0}
+    _timed_method(model, "train", phases, "train")
+    _timed_method(env, "step_wait", phases, "env")
     wall, cpu = timed(lambda: model.learn(samples))
     n = int(model.num_timesteps)
     env.close()
-    return n / wall, n / cpu, n
+    phases["sb3"] = cpu - phases["train"] - phases["env"]
+    return n / wall, n / cpu, n, phases
 
 
 def env_rate(config: TrainConfig, adapter: type, samples: int) -> tuple[float, float]:
@@ -112,8 +144,10 @@ def env_rate(config: TrainConfig, adapter: type, samples: int) -> tuple[float, f
     return n / wall, n / cpu
 
 
-def baseline_rate(rev: str, samples: int, n_envs: int) -> tuple[float, float, int]:
-    """PPO samples/s (wall, CPU) of git revision ``rev``'s own code, in a subprocess."""
+def baseline_rate(rev: str, samples: int, n_envs: int
+                  ) -> tuple[float, float, int, dict[str, float]]:
+    """PPO samples/s (wall, CPU) of git revision ``rev``'s own code, in a subprocess, with
+    the CPU seconds of its phases (as ``ppo_rate``)."""
     with tempfile.TemporaryDirectory(prefix="dsbp-baseline-") as tmp:
         tree = Path(tmp) / "tree"
         subprocess.run(["git", "-C", str(ROOT), "worktree", "add", "--detach", "-q", str(tree),
@@ -127,7 +161,13 @@ def baseline_rate(rev: str, samples: int, n_envs: int) -> tuple[float, float, in
             subprocess.run(["git", "-C", str(ROOT), "worktree", "remove", "--force", str(tree)],
                            check=True)
     r = json.loads(out.stdout.strip().splitlines()[-1])
-    return r["n"] / r["wall"], r["n"] / r["cpu"], int(r["n"])
+    phases = {"train": r["train"], "env": r["env"], "sb3": r["cpu"] - r["train"] - r["env"]}
+    return r["n"] / r["wall"], r["n"] / r["cpu"], int(r["n"]), phases
+
+
+def _phases(p: dict[str, float], n: int) -> str:
+    """CPU microseconds per sample of each phase."""
+    return ", ".join(f"{k} {1e6 * p[k] / n:.0f} µs" for k in ("env", "sb3", "train"))
 
 
 def _row(name: str, wall: float, cpu: float, extra: str = "") -> str:
@@ -170,14 +210,19 @@ def main() -> int:
         tag = f"{n_envs} worlds" + (" (default)" if n_envs == config.n_envs else "")
         new = ppo_rate(cfg, MultiCarVecEnv, "procedural", counts["ppo"])
         emit(_row(f"PPO.learn, MultiCarVecEnv (vector env), procedural, {tag}", *new[:2],
-                   f"{new[2]} samples"), flush=True)
+                   f"{new[2]} samples; CPU per sample: {_phases(new[3], new[2])}"), flush=True)
         old = ppo_rate(cfg, LoopMultiCarVecEnv, "procedural", counts["ppo"])
         emit(_row(f"PPO.learn, previous loop adapter, procedural, {tag}", *old[:2],
-                   f"new / previous = {new[1] / old[1]:.2f}x"), flush=True)
+                   f"new / previous = {new[1] / old[1]:.2f}x; {_phases(old[3], old[2])}"),
+             flush=True)
         if args.baseline_rev is not None:
             base = baseline_rate(args.baseline_rev, counts["ppo"], n_envs)
+            # Amdahl: even a free env leaves the gradient phase and SB3's own collection.
+            bound = (base[2] / base[1]) / ((new[3]["train"] + new[3]["sb3"]) * base[2] / new[2])
             emit(_row(f"PPO.learn, revision {args.baseline_rev} (its env and adapter), {tag}",
-                       *base[:2], f"new / baseline = {new[1] / base[1]:.2f}x"), flush=True)
+                       *base[:2], f"new / baseline = {new[1] / base[1]:.2f}x; "
+                       f"{_phases(base[3], base[2])}; bound with a free env: {bound:.2f}x"),
+                 flush=True)
         if n_envs == config.n_envs:
             fix = ppo_rate(cfg, MultiCarVecEnv, fixed, counts["ppo"])
             emit(_row(f"PPO.learn, MultiCarVecEnv, fixed map {fixed}, {tag}", *fix[:2],

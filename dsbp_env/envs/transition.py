@@ -17,7 +17,7 @@ from numpy.typing import NDArray
 from dsbp_env.core.batch import BatchWorld
 from dsbp_env.envs.config import EnvConfig
 from dsbp_env.envs.observations import ObservationBuilder
-from dsbp_env.envs.rewards import reward_terms
+from dsbp_env.envs.rewards import REWARD_TERMS, reward_weights, score_worlds
 
 FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
@@ -73,16 +73,15 @@ def step_batch(core: BatchWorld, config: EnvConfig, observer: ObservationBuilder
     """
     cfg = config
     core.step(cfg.n_substeps, active)
-    diverged = core.nonphysical[:, None] & live
-    after = np.where(diverged, 0.0, goal_distance(core))
-    live = live & active[:, None] & ~diverged
-    reached = core.finished & live
-    crashed = core.crashed & live
-    terms = reward_terms(cfg, distance, after, reached, crashed)
-    terms = np.where(live[..., None], terms, 0.0)
-    rewards = terms.sum(axis=-1)
-    obs = observer.compute_batch(core, live)
-    terminated = reached | crashed
-    truncated = (live & ~terminated & (steps >= cfg.max_steps)[:, None]) | diverged
+    b, n = live.shape
+    after, rewards = np.empty((b, n)), np.empty((b, n))
+    terms = np.empty((b, n, len(REWARD_TERMS)))
+    scored, terminated, truncated = (np.empty((b, n), dtype=bool) for _ in range(3))
+    score_worlds(reward_weights(cfg), core.car, core.states, np.ascontiguousarray(live),
+                 np.ascontiguousarray(active), core.nonphysical, core.finished, core.crashed,
+                 np.ascontiguousarray(distance, dtype=np.float64),
+                 np.ascontiguousarray(steps, dtype=np.int64), cfg.max_steps, after, terms,
+                 rewards, scored, terminated, truncated)
+    obs = observer.compute_batch(core, scored)
     return Transition(obs, rewards, terminated, truncated, terms, after,
-                      live & ~(terminated | truncated))
+                      scored & ~(terminated | truncated))

@@ -45,6 +45,7 @@ from dsbp_env.envs.parallel import _make_config, _state_space
 from dsbp_env.envs.rewards import REWARD_TERMS
 from dsbp_env.envs.scenario_source import ScenarioLike, ScenarioSource
 from dsbp_env.envs.transition import goal_distance, start_poses, step_batch
+from dsbp_env.geometry import lidar_endpoints
 from dsbp_env.scenarios.scenario import Scenario
 
 FloatArray = NDArray[np.float64]
@@ -194,6 +195,13 @@ class DSBPVectorEnv:
         self._needs_reset = np.zeros(b, dtype=bool)
         self._started = False
         self._renderers: dict[int, Any] = {}
+        # Trails for rendering (as the parallel env's World keeps them): a ring buffer of the
+        # last trail_length positions per world, only with a render_mode.
+        t = cfg.trail_length if render_mode is not None else 1
+        self._trail = np.zeros((b, t, n, 2))
+        self._trail_n = np.zeros(b, dtype=np.int64)
+        self._trail_head = np.zeros(b, dtype=np.int64)
+        self._rays = np.zeros((b, n), dtype=bool)  # cars observed last: their rays are drawn
 
     # ------------------------------------------------------------------ properties
     @property
@@ -278,6 +286,9 @@ class DSBPVectorEnv:
         self._live[w] = True
         self._steps[w] = 0
         self._distance[w] = goal_distance(self.core)[w]
+        self._trail_n[w] = self._trail_head[w] = 0
+        self._rays[w] = True
+        self._record_trails(np.arange(w, w + 1))
 
     def _checked_tables(self, scenario: Scenario) -> WorldTables:
         """The core tables of ``scenario``; refuses unstable or tunnelling settings (as the
@@ -305,6 +316,8 @@ class DSBPVectorEnv:
         tr = step_batch(core, self.config, self._obs, acting, self._distance, self._steps,
                         stepping)
         self._distance = np.where(stepping[:, None], tr.distance, self._distance)
+        self._record_trails(np.flatnonzero(stepping))
+        self._rays[stepping] = acting[stepping]
         active = acting.copy()
         self._live = np.where(stepping[:, None], tr.live, self._live)
         obs = tr.obs
@@ -383,17 +396,51 @@ class DSBPVectorEnv:
         from dsbp_env.render.renderer import Renderer
 
         sc = self.scenario(world)
+        cfg = self.config
         renderer = self._renderers.get(world)
         if renderer is None or renderer.scenario is not sc:
-            cfg = self.config
             renderer = Renderer(sc, cfg.render_width, cfg.render_height)
             self._renderers[world] = renderer
         core = self.core
         gone = core.finished[world] | (core.crashed[world] & (not core.remain))
         t = core.substeps[world] * core.h
-        caption = f"{sc.name}  world {world}  t = {t:.1f} s  step {self._steps[world]}"
+        caption = f"{sc.name}  t = {t:.1f} s  step {self._steps[world]}"  # as parallel_env
         return renderer.draw(core.states[world, :, :3], alive=core.alive[world],
-                             caption=caption, reached=gone)
+                             trails=self.trails(world),
+                             lidar_endpoints=self._lidar_endpoints(world), caption=caption,
+                             reached=gone)
+
+    def trails(self, world: int) -> list[FloatArray]:
+        """Per car of world ``world``, its recorded positions ``(M, 2)`` (oldest first, at most
+        ``trail_length``; recorded only with a ``render_mode``)."""
+        self._check_world(world)
+        n, t = int(self._trail_n[world]), self._trail.shape[1]
+        order = (self._trail_head[world] - n + np.arange(n)) % t
+        pts = self._trail[world, order]
+        return [pts[:, i] for i in range(self.n_agents)]
+
+    def _record_trails(self, worlds: NDArray[np.intp]) -> None:
+        """Append the current positions of ``worlds`` to their trails (with a render_mode)."""
+        if self.render_mode is None or worlds.size == 0:
+            return
+        head = self._trail_head[worlds]
+        self._trail[worlds, head] = self.core.states[worlds, :, :2]
+        self._trail_head[worlds] = (head + 1) % self._trail.shape[1]
+        self._trail_n[worlds] = np.minimum(self._trail_n[worlds] + 1, self._trail.shape[1])
+
+    def _lidar_endpoints(self, world: int) -> FloatArray | None:
+        """World ``world``'s beam end points ``(N, beams, 2)`` of the last scan of the cars
+        observed in the last step or reset (others' rays have length 0), as the parallel env
+        draws them."""
+        scan = self._obs.last_scan
+        if not self.config.render_lidar or not self._obs.has_lidar or scan is None:
+            return None
+        states = self.core.states[world]
+        ends = np.repeat(states[:, None, :2], scan.shape[2], axis=1)
+        seen = self._rays[world]
+        ends[seen] = lidar_endpoints(states[seen, :2], states[seen, 2], scan[world, seen],
+                                     self.config.lidar_fov)
+        return ends
 
     def close(self) -> None:
         """Release the renderers (if any)."""

@@ -121,14 +121,6 @@ def _read_only(a: NDArray) -> NDArray:
     return v
 
 
-def _padded_edges(polys: NDArray[np.float64], poly_n: NDArray[np.int64]) -> NDArray[np.float64]:
-    """Every polygon edge ``(S, 2, 2)`` (start, end), polygon by polygon."""
-    k = np.arange(polys.shape[1])
-    nxt = np.where(k[None, :] + 1 < poly_n[:, None], k[None, :] + 1, 0)
-    ends = np.take_along_axis(polys, nxt[..., None], axis=1)
-    return np.stack((polys, ends), axis=2)[k[None, :] < poly_n[:, None]]
-
-
 class ObstacleSet:
     """Static polygon obstacles (convex or not) inside rectangular bounds, built once per scenario.
 
@@ -191,21 +183,14 @@ class ObstacleSet:
     def _set_segments(self, polys: NDArray[np.float64], poly_n: NDArray[np.int64]) -> None:
         """Polygon boxes and the lidar's static segments: every polygon edge
         (counter-clockwise), then the 4 boundary edges (clockwise), so that the free side of
-        every segment is on its right."""
-        self.aabbs: NDArray[np.float64] = np.concatenate(
-            (polys.min(axis=1), polys.max(axis=1)), axis=1)[: len(poly_n)]
-        x_min, y_min, x_max, y_max = self.bounds
-        box = np.array([[x_min, y_min], [x_min, y_max], [x_max, y_max], [x_max, y_min]])
-        box_edges = np.stack((box, np.roll(box, -1, axis=0)), axis=1)
-        self.segments: NDArray[np.float64] = np.concatenate(
-            (_padded_edges(polys, poly_n), box_edges), axis=0)  # (S, 2, 2)
-        self.segment_polygon: NDArray[np.intp] = np.concatenate(
-            (np.repeat(np.arange(len(poly_n), dtype=np.intp), poly_n),
-             np.full(4, -1, dtype=np.intp)))
-        # (S, 6) rows (ax, ay, bx, by, ex, ey) for the lidar.
-        self._lidar = np.concatenate(
-            (self.segments.reshape(-1, 4), self.segments[:, 1] - self.segments[:, 0]), axis=1
-        )
+        every segment is on its right (one compiled call)."""
+        n_seg = int(poly_n.sum()) + 4
+        self.aabbs: NDArray[np.float64] = np.empty((len(poly_n), 4))  # x/y min, x/y max
+        self.segments: NDArray[np.float64] = np.empty((n_seg, 2, 2))
+        self.segment_polygon: NDArray[np.intp] = np.empty(n_seg, dtype=np.intp)
+        self._lidar = np.empty((n_seg, 6))  # rows (ax, ay, bx, by, ex, ey) for the lidar
+        pk.edge_tables(polys, poly_n, np.array(self.bounds), self.aabbs, self.segments,
+                       self.segment_polygon, self._lidar)
         self.lidar_table: NDArray[np.float64] = self._lidar
 
     @property

@@ -366,3 +366,40 @@ def partition_polygons(polys: np.ndarray, poly_n: np.ndarray, pv: np.ndarray, pn
                 pv[s, t, 0], pv[s, t, 1] = pv[s, 0, 0], pv[s, 0, 1]
         q += k
     return q
+
+
+@jit
+def edge_tables(polys: np.ndarray, poly_n: np.ndarray, bounds: np.ndarray, aabbs: np.ndarray,
+                seg: np.ndarray, seg_owner: np.ndarray, lidar: np.ndarray) -> None:
+    """Polygon boxes ``aabbs (P, 4)`` and the static segments: every polygon edge
+    (counter-clockwise, polygon by polygon), then the 4 boundary edges (clockwise from
+    ``(x_min, y_min)``), as ``seg (S, 2, 2)``, their polygon ``seg_owner (S,)`` (-1: bounds)
+    and the lidar rows ``lidar (S, 6)`` ``(ax, ay, bx, by, bx - ax, by - ay)``."""
+    s = 0
+    for i in range(polys.shape[0]):
+        m = poly_n[i]
+        aabbs[i, 0], aabbs[i, 1] = polys[i, 0, 0], polys[i, 0, 1]
+        aabbs[i, 2], aabbs[i, 3] = polys[i, 0, 0], polys[i, 0, 1]
+        for k in range(m):
+            k1 = (k + 1) % m
+            aabbs[i, 0], aabbs[i, 1] = min(aabbs[i, 0], polys[i, k, 0]), min(aabbs[i, 1],
+                                                                             polys[i, k, 1])
+            aabbs[i, 2], aabbs[i, 3] = max(aabbs[i, 2], polys[i, k, 0]), max(aabbs[i, 3],
+                                                                             polys[i, k, 1])
+            seg[s, 0, 0], seg[s, 0, 1] = polys[i, k, 0], polys[i, k, 1]
+            seg[s, 1, 0], seg[s, 1, 1] = polys[i, k1, 0], polys[i, k1, 1]
+            seg_owner[s] = i
+            s += 1
+    x0, y0, x1, y1 = bounds[0], bounds[1], bounds[2], bounds[3]
+    box_x = (x0, x0, x1, x1)
+    box_y = (y0, y1, y1, y0)
+    for k in range(4):
+        k1 = (k + 1) % 4
+        seg[s, 0, 0], seg[s, 0, 1] = box_x[k], box_y[k]
+        seg[s, 1, 0], seg[s, 1, 1] = box_x[k1], box_y[k1]
+        seg_owner[s] = -1
+        s += 1
+    for t in range(s):
+        lidar[t, 0], lidar[t, 1] = seg[t, 0, 0], seg[t, 0, 1]
+        lidar[t, 2], lidar[t, 3] = seg[t, 1, 0], seg[t, 1, 1]
+        lidar[t, 4], lidar[t, 5] = seg[t, 1, 0] - seg[t, 0, 0], seg[t, 1, 1] - seg[t, 0, 1]

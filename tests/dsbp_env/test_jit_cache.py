@@ -3,8 +3,10 @@
 from __future__ import annotations
 
 import os
+import shutil
 import subprocess
 import sys
+from pathlib import Path
 
 
 def test_unwritable_cache_dir_falls_back_to_in_memory_with_one_message(tmp_path):
@@ -37,3 +39,53 @@ def test_kernels_are_stamped_with_every_kernel_source():
     kernel_files = {p.name for p in jit._PACKAGE.rglob("*.py") if jit._MARK in p.read_bytes()}
     assert {"physics.py", "kernels.py", "model.py", "observe.py"} <= kernel_files
     assert derivative._cache._impl.locator.get_source_stamp()[1] == stamp[1]
+
+
+_COMPILES = """
+import numpy as np
+from numba.core import event
+n = [0]
+class Count(event.Listener):
+    def on_start(self, e):
+        n[0] += e.data["dispatcher"].py_func.__module__.startswith("dsbp_env.")
+    def on_end(self, e):
+        pass
+event.register("numba:compile", Count())
+import dsbp_env
+env = dsbp_env.parallel_env("intersection")
+env.reset(seed=0)
+env.step({a: env.action_space(a).sample() for a in env.agents})
+venv = dsbp_env.vector_env("procedural", num_envs=2, n_vehicles=2, n_obstacles=4)
+venv.reset(seed=0)
+venv.step(np.zeros((2, 2, 2)))
+print(dsbp_env.__file__, n[0])
+"""
+
+
+def test_installed_non_editable_package_caches_its_kernels(tmp_path):
+    """``pip install`` (a wheel, not editable) into a directory outside the repository: the
+    first process compiles and writes numba's cache next to the installed modules, the
+    second compiles nothing (a warm start)."""
+    root = Path(__file__).resolve().parents[2]
+    src = tmp_path / "src"
+    src.mkdir()
+    for name in ("pyproject.toml", "README.md"):
+        shutil.copy(root / name, src / name)
+    shutil.copytree(root / "dsbp_env", src / "dsbp_env",
+                    ignore=shutil.ignore_patterns("__pycache__"))
+    site = tmp_path / "site"
+    subprocess.run([sys.executable, "-m", "pip", "install", "--quiet", "--no-deps",
+                    "--no-build-isolation", "--target", str(site), str(src)],
+                   check=True, capture_output=True, timeout=600)
+    env = {k: v for k, v in os.environ.items() if k != "NUMBA_CACHE_DIR"}
+    env["PYTHONPATH"] = str(site)
+    runs = []
+    for _ in range(2):
+        out = subprocess.run([sys.executable, "-c", _COMPILES], env=env, cwd=tmp_path,
+                             capture_output=True, text=True, timeout=600, check=False)
+        assert out.returncode == 0, out.stderr
+        path, n = out.stdout.split()[-2:]
+        runs.append(int(n))
+        assert Path(path).is_relative_to(site)  # the installed copy, not the repository
+    assert runs[0] > 10 and runs[1] == 0
+    assert list((site / "dsbp_env").rglob("__pycache__/*.nbi"))

@@ -146,6 +146,29 @@ def test_render_a_chosen_world():
         venv.render(world=2)
 
 
+def test_rendered_world_is_the_parallel_envs_frame_with_trails_and_lidar():
+    """render(world=b) draws exactly what parallel_env(seed + b) draws after the same actions
+    (trails wrapped around a short trail_length, lidar rays, finished cars), also after an
+    autoreset."""
+    cfg = {"render_lidar": True, "trail_length": 5, "max_steps": 12, "action_type": "normalized"}
+    venv = dsbp_env.vector_env("intersection", num_envs=2, render_mode="rgb_array", **cfg)
+    penv = dsbp_env.parallel_env("intersection", render_mode="rgb_array", **cfg)
+    venv.reset(seed=3)
+    penv.reset(seed=4)
+    rng = np.random.default_rng(1)
+    frames = 0
+    for _ in range(30):
+        actions = rng.uniform(-1.0, 1.0, size=(2, venv.n_agents, 2))
+        _, _, _, _, infos = venv.step(actions)
+        if infos["reset"][1]:
+            penv.reset()
+        else:
+            penv.step({a: actions[1, venv.possible_agents.index(a)] for a in penv.agents})
+        assert np.array_equal(venv.render(world=1), penv.render())
+        frames += 1
+    assert frames == 30 and len(venv.trails(1)[0]) == 5
+
+
 def test_vector_env_pickles_mid_episode_and_continues_identically():
     import pickle
 

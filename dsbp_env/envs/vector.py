@@ -286,9 +286,10 @@ class DSBPVectorEnv:
         self._live[w] = True
         self._steps[w] = 0
         self._distance[w] = goal_distance(self.core)[w]
-        self._trail_n[w] = self._trail_head[w] = 0
-        self._rays[w] = True
-        self._record_trails(np.arange(w, w + 1))
+        if self.render_mode is not None:
+            self._trail_n[w] = self._trail_head[w] = 0
+            self._rays[w] = True
+            self._record_trails(np.arange(w, w + 1))
 
     def _checked_tables(self, scenario: Scenario) -> WorldTables:
         """The core tables of ``scenario``; refuses unstable or tunnelling settings (as the
@@ -309,15 +310,16 @@ class DSBPVectorEnv:
         acting = self._live & ~resetting[:, None]
         phys = self.action_type.to_physical(act)
         core = self.core
-        core.steer_command[acting] = phys[acting][:, 0]
-        core.speed_command[acting] = phys[acting][:, 1]
+        np.copyto(core.steer_command, phys[..., 0], where=acting)
+        np.copyto(core.speed_command, phys[..., 1], where=acting)
         stepping = ~resetting
         self._steps += stepping
         tr = step_batch(core, self.config, self._obs, acting, self._distance, self._steps,
                         stepping)
         self._distance = np.where(stepping[:, None], tr.distance, self._distance)
-        self._record_trails(np.flatnonzero(stepping))
-        self._rays[stepping] = acting[stepping]
+        if self.render_mode is not None:
+            self._record_trails(np.flatnonzero(stepping))
+            self._rays[stepping] = acting[stepping]
         active = acting.copy()
         self._live = np.where(stepping[:, None], tr.live, self._live)
         obs = tr.obs

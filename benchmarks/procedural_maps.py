@@ -4,8 +4,10 @@ Prints milliseconds per map of ``procedural_scenario(n_vehicles, n_obstacles, se
 2 cars / 10 obstacles and 4 cars / 20 obstacles over consecutive seeds (median and 95th
 percentile over the seeds; CPU time of this process, so other load on a shared machine
 inflates it less), and the time of ``env.reset()`` of a ``parallel_env`` with
-``scenario="procedural"`` (a new map per reset) against the same env on one fixed map of the
-same size (``procedural:N:M:0``). The first call is reported separately, in a new process
+``scenario="procedural"`` (a new map per reset: generation, convex partition, obstacle tables,
+checks, start poses, observations) against the same env on one fixed map of the same size
+(``procedural:N:M:0``), and of one world's reset in a procedural ``vector_env``
+(``reset_worlds``). The first call is reported separately, in a new process
 with an empty numba cache (compile) and again with that cache filled (warm start), CPU time
 of the process, imports included.
 
@@ -81,6 +83,15 @@ def time_resets(n_vehicles: int, n_obstacles: int, resets: int) -> dict[str, tup
             env.reset()
             out.append(time.process_time() - t0)
         result[name] = _ms(out)
+    venv = dsbp_env.vector_env(scenario="procedural", num_envs=4, **cfg)
+    obs, _ = venv.reset(seed=0)
+    out = []
+    for k in range(resets):
+        mask = np.arange(4) == k % 4
+        t0 = time.process_time()
+        obs = venv.reset_worlds(mask, obs)
+        out.append(time.process_time() - t0)
+    result["vector env, one world reset with a new map"] = _ms(out)
     return result
 
 

@@ -9,6 +9,7 @@ are thin wrappers over the compiled kernels of the batched core
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Sequence
 
@@ -148,8 +149,6 @@ class ObstacleSet:
         self.bounds: tuple[float, float, float, float] = _check_bounds(bounds)
         polys, poly_n = _checked_polygons(polygons)
         self._polys, self._poly_n = polys, poly_n
-        self.polygons: tuple[NDArray[np.float64], ...] = tuple(
-            polys[i, :m] for i, m in enumerate(poly_n.tolist()))
         self._set_pieces(polys, poly_n)
         self._set_segments(polys, poly_n)
         # The kernels get the writable tables (one compiled signature); the attributes are
@@ -157,8 +156,18 @@ class ObstacleSet:
         for name in ("aabbs", "pv", "pn", "pbox", "piece_width", "piece_polygon", "segments",
                      "segment_polygon", "lidar_table"):
             setattr(self, name, _read_only(getattr(self, name)))
-        self.polygons = tuple(_read_only(p) for p in self.polygons)
-        self.pieces = tuple(_read_only(p) for p in self.pieces)
+
+    @functools.cached_property
+    def polygons(self) -> tuple[NDArray[np.float64], ...]:
+        """The polygons ``(M_i, 2)``, counter-clockwise, without repeated vertices
+        (read-only views of the padded table)."""
+        return tuple(_read_only(self._polys[i, :m]) for i, m in enumerate(self._poly_n.tolist()))
+
+    @functools.cached_property
+    def pieces(self) -> tuple[NDArray[np.float64], ...]:
+        """The convex counter-clockwise pieces ``(M_k, 2)``, polygon by polygon (read-only
+        views of ``pv``)."""
+        return tuple(self.pv[k, :m] for k, m in enumerate(self.pn.tolist()))
 
     def _set_pieces(self, polys: NDArray[np.float64], poly_n: NDArray[np.int64]) -> None:
         """The convex partition as padded tables (one compiled call)."""
@@ -176,8 +185,6 @@ class ObstacleSet:
         self.piece_width: NDArray[np.float64] = width[:q]
         self.piece_polygon: NDArray[np.int64] = self._owner
         self.n_pieces: int = q
-        self.pieces: tuple[NDArray[np.float64], ...] = tuple(  # convex, CCW
-            self.pv[k, :m] for k, m in enumerate(self.pn.tolist()))
         self._nq = np.array([q], dtype=np.int64)
 
     def _set_segments(self, polys: NDArray[np.float64], poly_n: NDArray[np.int64]) -> None:
@@ -196,7 +203,7 @@ class ObstacleSet:
     @property
     def n_polygons(self) -> int:
         """Number of obstacle polygons."""
-        return len(self.polygons)
+        return len(self._poly_n)
 
     @property
     def thinnest_width(self) -> float:

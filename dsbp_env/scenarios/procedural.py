@@ -82,32 +82,55 @@ class _ObstacleField:
              name: str) -> tuple[Polygon, ...]:
         """Place ``n`` obstacles with candidates drawn from ``rng``; ValueError if one fails."""
         v = kernels.MAX_VERTICES
-        placed, placed_n = np.zeros((n, v, 2)), np.zeros(n, dtype=np.int64)
-        hulls, hulls_n = np.zeros((n, v, 2)), np.zeros(n, dtype=np.int64)
-        circles = np.zeros((n, 3))
-        out, out_hull, info = np.zeros((v, 2)), np.zeros((v, 2)), np.zeros(5)
+        self._tables = (np.zeros((n, v, 2)), np.zeros(n, dtype=np.int64), np.zeros((n, v, 2)),
+                        np.zeros(n, dtype=np.int64), np.zeros((n, 3)))
+        self._out = (np.zeros((v, 2)), np.zeros((v, 2)), np.zeros(5))
         block, start, attempt = self._draw(rng, radius), 0, 0
         while len(self.polygons) < n:
-            k = len(self.polygons)
-            c, attempt = kernels.next_obstacle(
-                *block, start, attempt, _MAX_TRIES_OBSTACLE, self.inner, self.discs,
-                self.hull_clearance, placed, placed_n, hulls, hulls_n, circles, k,
-                self.min_gap, self.hull_gap, out, out_hull, info)
+            step = self._place_all if self.by_construction else self._place_one
+            c, attempt = step(block, start, attempt, name)
             if c < 0:
-                self._fail(k, n)
+                self._fail(len(self.polygons), n)
             if c == _BLOCK:
                 block, start = self._draw(rng, radius), 0
-                continue
-            start = c + 1
-            m, h = int(info[0]), int(info[1])
-            poly = tuple(map(tuple, out[:m].tolist()))
-            if not self.by_construction and not self._reachable(poly, name):
-                continue
+            else:
+                start = c
+        return tuple(self.polygons)
+
+    def _place_all(self, block: tuple[np.ndarray, ...], start: int, attempt: int,
+                   name: str) -> tuple[int, int]:
+        """Every remaining obstacle in one compiled call (no reachability check needed);
+        returns (next candidate, attempt)."""
+        placed, placed_n = self._tables[:2]
+        k0 = len(self.polygons)
+        k, c, attempt = kernels.place_obstacles(
+            *block, start, attempt, _MAX_TRIES_OBSTACLE, self.inner, self.discs,
+            self.hull_clearance, *self._tables, k0, self.min_gap, self.hull_gap, *self._out)
+        self.polygons.extend(tuple(map(tuple, placed[j, : placed_n[j]].tolist()))
+                             for j in range(k0, k))
+        return c, attempt
+
+    def _place_one(self, block: tuple[np.ndarray, ...], start: int, attempt: int,
+                   name: str) -> tuple[int, int]:
+        """The next candidate that passes the compiled checks, kept if the goals stay
+        reachable; returns (next candidate, attempt)."""
+        placed, placed_n, hulls, hulls_n, circles = self._tables
+        out, out_hull, info = self._out
+        k = len(self.polygons)
+        c, attempt = kernels.next_obstacle(
+            *block, start, attempt, _MAX_TRIES_OBSTACLE, self.inner, self.discs,
+            self.hull_clearance, placed, placed_n, hulls, hulls_n, circles, k,
+            self.min_gap, self.hull_gap, out, out_hull, info)
+        if c < 0 or c == _BLOCK:
+            return c, attempt
+        m, h = int(info[0]), int(info[1])
+        poly = tuple(map(tuple, out[:m].tolist()))
+        if self._reachable(poly, name):
             placed[k, :m], placed_n[k], hulls[k, :h], hulls_n[k] = out[:m], m, out_hull[:h], h
             circles[k] = info[2:5]
             self.polygons.append(poly)
             attempt = 0
-        return tuple(self.polygons)
+        return c + 1, attempt
 
     def _draw(self, rng: np.random.Generator,
               radius: tuple[float, float]) -> tuple[np.ndarray, ...]:

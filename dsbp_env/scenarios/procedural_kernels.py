@@ -256,3 +256,35 @@ def next_obstacle(centres: np.ndarray, sizes: np.ndarray, counts: np.ndarray,
         out_info[0], out_info[1], out_info[2], out_info[3], out_info[4] = m, h, cx, cy, rad
         return c, attempt
     return sizes.shape[0], attempt
+
+
+@jit
+def place_obstacles(centres: np.ndarray, sizes: np.ndarray, counts: np.ndarray,
+                    jitters: np.ndarray, rotations: np.ndarray, units: np.ndarray,
+                    convex: np.ndarray, start: int, attempt: int, max_tries: int,
+                    inner: np.ndarray, discs: np.ndarray, hull_clearance: float,
+                    placed: np.ndarray, placed_n: np.ndarray, hulls: np.ndarray,
+                    hulls_n: np.ndarray, circles: np.ndarray, n_placed: int, min_gap: float,
+                    hull_gap: float, out: np.ndarray, out_hull: np.ndarray,
+                    out_info: np.ndarray) -> tuple[int, int, int]:
+    """:func:`next_obstacle` repeatedly, committing every accepted candidate to the placed
+    tables, until all ``placed.shape[0]`` obstacles are placed or the block runs out (when
+    no other acceptance check is needed). Returns ``(placed, next candidate, attempt)``; the
+    candidate is the block length when the block ran out, -1 after ``max_tries``."""
+    k, c = n_placed, start
+    while k < placed.shape[0]:
+        c, attempt = next_obstacle(centres, sizes, counts, jitters, rotations, units, convex,
+                                   c, attempt, max_tries, inner, discs, hull_clearance,
+                                   placed, placed_n, hulls, hulls_n, circles, k, min_gap,
+                                   hull_gap, out, out_hull, out_info)
+        if c < 0 or c == sizes.shape[0]:
+            return k, c, attempt
+        m, h = int(out_info[0]), int(out_info[1])
+        _copy_rows(out, placed[k], m)
+        _copy_rows(out_hull, hulls[k], h)
+        placed_n[k], hulls_n[k] = m, h
+        circles[k, 0], circles[k, 1], circles[k, 2] = out_info[2], out_info[3], out_info[4]
+        k += 1
+        c += 1
+        attempt = 0
+    return k, c, attempt

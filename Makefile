@@ -11,7 +11,7 @@ export PYGAME_HIDE_SUPPORT_PROMPT := 1
 export SDL_VIDEODRIVER ?= dummy
 export MPLBACKEND := Agg
 
-.PHONY: demo test lint install install-test install-rl install-bench bench experiments clean \
+.PHONY: demo test lint format install install-test install-rl install-bench bench experiments clean \
 	test-clients install-clients
 
 $(BIN)/python:
@@ -48,6 +48,10 @@ test: $(STAMP_TEST)
 lint: $(STAMP_TEST)
 	$(BIN)/ruff check .
 
+# Formats the whole tree in place (ruff format, black style).
+format: $(STAMP_TEST)
+	$(BIN)/ruff format .
+
 # mpe2 and highway-env declare pygame-ce, which clobbers pygame's files: install them without
 # their dependencies (the rest of what they need is in the bench extra).
 $(STAMP_BENCH): $(STAMP_TEST)
@@ -79,7 +83,7 @@ CLIENT_PINS_RLLIB := "ray[rllib]==2.61.0" gymnasium==1.2.2
 # AgileRL 2.58 imports peft without declaring it.
 CLIENT_PINS_AGILERL := agilerl==2.58.0 peft==0.22.0
 CLIENT_TESTS_TORCHRL := tests/clients/test_torchrl.py tests/clients/test_torchrl_vector.py \
-	tests/clients/test_benchmarl.py tests/clients/test_tianshou.py
+	tests/clients/test_benchmarl.py tests/clients/test_benchmarl_vector.py tests/clients/test_tianshou.py
 CLIENT_TESTS_RLLIB := tests/clients/test_rllib.py
 CLIENT_TESTS_AGILERL := tests/clients/test_agilerl.py
 COMMA := ,

@@ -5,27 +5,44 @@
 2. Plan a path for every car with IRRT (or the RRT baseline), ignoring the other cars.
 3. The highest-priority car drives its path at its constant nominal speed. Every other car
    gets a VT timing (:mod:`planners.vt`) against the timed trajectories of all the cars
-   before it, through its X_obs grid (:mod:`planners.xobs`).
+   before it, through its X_obs grid (:mod:`planners.xobs`). A path with reverse runs (cars
+   with ``max_reverse_speed > 0``) stops at each cusp: the top car gets the fastest
+   stop-and-go profile (:func:`planners.gears.stop_and_go_knots`), VT keeps the reverse
+   speed and crosses cusps at its slowest level; since VT's extensions seldom slow down to
+   that level, such a path takes the exact DP's timing (``dp_fallback``) when VT has not
+   reached s = 1 after ``REVERSE_DP_AFTER`` (100) iterations.
 
-Documented choices: the budget is shared by the whole call (each sub-planner gets what is
-left); a car whose path or timing fails is reported (which car, which stage, why) and the cars
-after it are not timed, since they would have to avoid a car without a plan. Goal policy
-(``DSBPConfig.goal_policy``): ``"leave"`` (default, the paper's and the env's default) - a car
-leaves the world at the end of its path, so it stops being an obstacle then; ``"park"`` - it
-stays there at rest: VT treats parked higher-priority cars as static obstacles from their
-arrival on, a car may arrive only when its parking place stays clear of the higher-priority
-cars for ever, and no path ends in a higher-priority car's parking place.
+Documented choices: the budget is shared by the whole call (each sub-planner gets what is left,
+except that a car's path planner gets an equal share of the seconds left among the cars still
+to plan, so that a car whose path cannot be found, e.g. one facing a wall without the reverse
+gear, does not leave the cars after it without paths); a car whose path or timing fails is
+reported (which car, which stage, why) and the cars after it are not timed, since they would
+have to avoid a car without a plan. Goal policy (``DSBPConfig.goal_policy``): ``"leave"``
+(default, the paper's and the env's default) - a car leaves the world at the end of its path,
+so it stops being an obstacle then; ``"park"`` - it stays there at rest: VT treats parked
+higher-priority cars as static obstacles from their arrival on, a car may arrive only when its
+parking place stays clear of the higher-priority cars for ever, and no path ends in a higher-
+priority car's parking place.
 Restarts (beyond the paper): prioritized decoupled planning can be infeasible for a given set
 of paths (e.g. a higher-priority path runs head-on through a lower-priority car's lane; VT's
 exact DP check proves it). Then, while the budget lasts, DSBP makes up to ``restarts`` (3) new
 passes with fresh paths; ``DSBPResult.attempts`` counts the passes, and a path failure (the
 path planner already used the budget, or proved the goal unreachable) is not retried.
 Mode (``DSBPConfig.mode``): ``"paper"`` (default) is Algorithm 3 as above. ``"alternatives"``
-lets lower-priority cars step aside: when VT cannot time a car, up to ``n_alternatives``
-via-point paths (:mod:`planners.alternatives`: through a place beside the higher-priority
-paths, e.g. a bay) are tried and the first that VT can time is kept; when none can, the car is
-promoted before the car that blocks it and the timings are redone (a priority search, each
-order at most once). Same statuses, failures and shared budget.
+(the step-aside mode) lets lower-priority cars get out of the way:
+
+- a car VT cannot time gets step-aside detours (:mod:`planners.step_aside`: its path shifted
+  into a bay, an alcove or any room beside it that clears the opposing paths, tracked with the
+  propagator), the first that VT can time (waiting in the pocket) is kept;
+- when none can, the priority search promotes the car before the car that blocks it and redoes
+  the timings (each order at most once); when no new order helps, the last order is timed once
+  more with up to ``n_alternatives`` random via-point paths (:mod:`planners.alternatives`,
+  at most ``VIA_SECONDS`` each);
+- VT runs its exact DP proof after at most ``FAST_PROOF`` iterations and returns the DP's
+  timing when its own search has not finished (``DSBPConfig.timing_config``), so that an
+  impossible timing costs little.
+
+Same statuses, failures, restarts and shared budget as ``"paper"``.
 Randomness: one ``np.random.Generator`` seeded from ``seed``; every ``solve`` draws entropy
 from it and spawns independent child seeds (``np.random.SeedSequence``) for the sub-planners.
 """
@@ -34,23 +51,28 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable, Sequence
+import warnings
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field, fields, replace
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from dsbp_env.config_dict import checked_config_dict
+from dsbp_env._util.config_dict import checked_config_dict
+from dsbp_env._util.fields import CHECK, choice, instance, integer, validate_fields
+from dsbp_env.errors import ConfigError, ConfigTypeError
 from dsbp_env.scenarios.scenario import Scenario
 from dsbp_env.vehicle.params import VehicleParams
-from planners.alternatives import promote, sample_via_point, via_point_path
+from planners.alternatives import leaders_first, promote, sample_via_point, via_point_path
 from planners.deprecation import legacy_space_and_config
+from planners.gears import has_reverse, stop_and_go_knots
 from planners.path_time_space import PathTimeSpace, TimingProblem
 from planners.problem import PlanningProblem
 from planners.result import Budget, PlannerResult, PlannerStatus, PlanResult, PlanStats
 from planners.rrt import IRRTConfig, IRRTPlanner, RRTPlanner
 from planners.space import PlanningSpace
+from planners.step_aside import detour_paths
 from planners.timed_trajectory import TimedTrajectory
 from planners.trajectory import Trajectory
 from planners.vt import GOAL_POLICIES, VTConfig, VTPlanner, VTResult
@@ -59,63 +81,91 @@ from planners.xobs import XObsGrid, compute_xobs, rect_overlap
 PATH_PLANNERS: tuple[str, ...] = ("irrt", "rrt")
 MODES: tuple[str, ...] = ("paper", "alternatives")
 STAGES: tuple[str, ...] = ("irrt", "xobs", "vt")
+REVERSE_DP_AFTER = 100  # VT iterations before a path with cusps takes the DP's timing
+FAST_PROOF = 50  # VT iterations before the DP check in mode "alternatives"
+MIN_EXTENSION = 5.0  # shortest IRRT extension in mode "alternatives" [m]
+VIA_SECONDS = 2.0  # longest budget of one via-point path [s]
+DETOUR_SLACK = 0.05  # detours clear opposing paths by twice the VT margin plus this [m]
+
+
+def _path_options(where: str, value: Any) -> IRRTConfig | None:
+    if value is not None and not isinstance(value, IRRTConfig):
+        raise ConfigTypeError(f"{where} must be an IRRTConfig or None, got "
+                              f"{type(value).__name__}")
+    return value
 
 
 @dataclass(frozen=True)
 class DSBPConfig:
     """DSBP settings: path planner, its options and the VT settings; ``from_dict`` is strict."""
 
-    path_planner: str = "irrt"  # "irrt" (K-nearest) or "rrt" (K = 1 baseline)
-    path_options: dict[str, Any] = field(default_factory=dict)  # IRRTConfig fields (k, ...)
-    vt: VTConfig = field(default_factory=VTConfig)  # velocity tuning settings
-    restarts: int = 3  # new passes (fresh paths) after a timing failure, budget permitting
-    goal_policy: str = "leave"  # "leave" (the paper, the env's default) or "park"
-    mode: str = "paper"  # "paper" (Algorithm 3) or "alternatives" (step-aside paths, reordering)
-    n_alternatives: int = 6  # via-point paths tried per car VT cannot time ("alternatives")
+    path_planner: str = choice("irrt", PATH_PLANNERS)  # "irrt" (K-nearest) or "rrt" (K = 1
+    # baseline)
+    path_options: IRRTConfig | None = field(default=None, metadata={CHECK: _path_options})
+    # the path planner's settings; None: IRRTConfig's defaults (with k = 1 for RRT)
+    vt: VTConfig = instance(VTConfig, VTConfig)  # velocity tuning settings
+    restarts: int = integer(3, lo=0)  # new passes (fresh paths) after a timing failure,
+    # budget permitting
+    goal_policy: str = choice("leave", GOAL_POLICIES)  # "leave" (the paper, the env's
+    # default) or "park"
+    mode: str = choice("paper", MODES)  # "paper" (Algorithm 3) or "alternatives" (step-aside
+    # paths, reordering)
+    n_alternatives: int = integer(6, lo=0)  # via-point paths tried per car VT cannot time
+    # ("alternatives")
 
     def __post_init__(self) -> None:
-        if self.path_planner not in PATH_PLANNERS:
-            raise ValueError(
-                f"DSBPConfig.path_planner must be one of {PATH_PLANNERS}, got "
-                f"{self.path_planner!r}")
-        if not isinstance(self.path_options, dict):
-            raise TypeError("DSBPConfig.path_options must be a dict of IRRTConfig fields")
-        if isinstance(self.restarts, bool) or not isinstance(self.restarts, int) or (
-                self.restarts < 0):
-            raise ValueError(f"DSBPConfig.restarts must be an int >= 0, got {self.restarts!r}")
-        if not isinstance(self.vt, VTConfig):
-            raise TypeError(f"DSBPConfig.vt must be a VTConfig, got {type(self.vt).__name__}")
-        if self.mode not in MODES:
-            raise ValueError(f"DSBPConfig.mode must be one of {MODES}, got {self.mode!r}")
-        if isinstance(self.n_alternatives, bool) or not isinstance(self.n_alternatives, int) or (
-                self.n_alternatives < 0):
-            raise ValueError(f"DSBPConfig.n_alternatives must be an int >= 0, got "
-                             f"{self.n_alternatives!r}")
-        if self.goal_policy not in GOAL_POLICIES:
-            raise ValueError(f"DSBPConfig.goal_policy must be one of {GOAL_POLICIES}, got "
-                             f"{self.goal_policy!r}")
+        if isinstance(self.path_options, Mapping):
+            warnings.warn("DSBPConfig(path_options=dict) is deprecated; pass an IRRTConfig",
+                          DeprecationWarning, stacklevel=3)
+            object.__setattr__(self, "path_options", self._options_from_dict(self.path_options))
+        validate_fields(self)
         if self.vt.goal_policy != self.goal_policy:
             if self.vt.goal_policy != "leave":
-                raise ValueError(f"DSBPConfig.goal_policy {self.goal_policy!r} differs from "
-                                 f"vt.goal_policy {self.vt.goal_policy!r}")
+                raise ConfigError(f"DSBPConfig.goal_policy {self.goal_policy!r} differs from "
+                                  f"vt.goal_policy {self.vt.goal_policy!r}")
             object.__setattr__(self, "vt", replace(self.vt, goal_policy=self.goal_policy))
-        self.path_config()  # validates path_options
+        if self.path_planner == "rrt" and self.path_options is not None and (
+                self.path_options.k != 1):
+            raise ConfigError(f"DSBPConfig.path_options.k: RRT has k = 1, got "
+                              f"{self.path_options.k}")
+
+    def _options_from_dict(self, data: Mapping[str, Any]) -> IRRTConfig:
+        """IRRTConfig from a dict of its fields (k defaults to 1 for RRT)."""
+        default_k = {"k": 1} if self.path_planner == "rrt" else {}
+        try:
+            return IRRTConfig.from_dict({**default_k, **data})
+        except ConfigError as exc:
+            raise ConfigError(f"DSBPConfig.path_options: {exc}") from None
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> DSBPConfig:
-        """Build from a dict (``vt`` may be a dict); unknown keys raise a ValueError."""
+        """Build from a dict (``vt`` and ``path_options`` may be dicts); unknown keys raise a
+        ConfigError."""
         data = checked_config_dict(cls, data)
-        if isinstance(data.get("vt"), dict):
-            data["vt"] = VTConfig.from_dict(data["vt"])
+        if isinstance(data.get("path_options"), Mapping):
+            rrt = data.get("path_planner") == "rrt"
+            options = {"k": 1, **data["path_options"]} if rrt else data["path_options"]
+            try:
+                data["path_options"] = IRRTConfig.from_dict(options)
+            except ConfigError as exc:
+                raise ConfigError(f"DSBPConfig.path_options: {exc}") from None
         return cls(**data)
 
+    def timing_config(self) -> VTConfig:
+        """The VT settings DSBP times with: ``vt``; in mode ``"alternatives"`` VT runs its DP
+        proof after at most ``FAST_PROOF`` iterations and falls back to the DP's timing, so
+        that a car that cannot be timed is known at once and the step-aside search can go on.
+        """
+        if self.mode == "paper":
+            return self.vt
+        return replace(self.vt, dp_fallback=True, feasibility_check_after=min(
+            self.vt.feasibility_check_after, FAST_PROOF))
+
     def path_config(self) -> IRRTConfig:
-        """The path planner's settings (``path_options`` over the defaults; K = 1 for RRT)."""
-        if self.path_planner == "rrt":
-            if self.path_options.get("k", 1) != 1:
-                raise ValueError("DSBPConfig.path_options: RRT has k = 1")
-            return IRRTConfig.from_dict({**self.path_options, "k": 1})
-        return IRRTConfig.from_dict(self.path_options)
+        """The path planner's settings (``path_options``, or the defaults; K = 1 for RRT)."""
+        if self.path_options is not None:
+            return self.path_options
+        return IRRTConfig(k=1) if self.path_planner == "rrt" else IRRTConfig()
 
     def path_space(self, world: PlanningSpace, params: VehicleParams) -> PlanningSpace:
         """One car's planning space: ``world`` with its parameters and the path checker's."""
@@ -123,10 +173,19 @@ class DSBPConfig:
         return world.with_vehicle(params, margin=c.margin, resolution=c.resolution,
                                   n_discs=c.n_discs)
 
-    def make_path_planner(self, space: PlanningSpace, seed: int | None) -> IRRTPlanner:
-        """A fresh path planner of the configured kind in ``space``."""
+    def make_path_planner(self, space: PlanningSpace, seed: int | None,
+                          speed: float | None = None) -> IRRTPlanner:
+        """A fresh path planner of the configured kind in ``space``.
+
+        Mode ``"alternatives"``: for a car of nominal ``speed`` [m/s] and no ``horizon`` in
+        ``path_options``, one extension lasts at least ``MIN_EXTENSION / speed`` seconds, so
+        that a slow car's tree covers the map in as few nodes as a fast car's.
+        """
         cls = RRTPlanner if self.path_planner == "rrt" else IRRTPlanner
-        return cls(space, self.path_config(), seed=seed)
+        cfg = self.path_config()
+        if self.mode == "alternatives" and speed and "horizon" not in self.path_options:
+            cfg = replace(cfg, horizon=max(cfg.horizon, MIN_EXTENSION / speed))
+        return cls(space, cfg, seed=seed)
 
 
 @dataclass(frozen=True)
@@ -330,9 +389,11 @@ class DSBPPlanner:
     ) -> tuple[dict[int, VehiclePlan], list[VehicleFailure], tuple[int, ...]]:
         """One pass of the paper's two loops (paths, then timings) with fresh child seeds.
 
-        Mode ``"alternatives"``: a car VT cannot time gets via-point paths, and when none can
-        be timed it is promoted before the car that blocks it and the timings are redone
-        (each order at most once). Returns the plans, the failures and the order used.
+        Mode ``"alternatives"``: cars are first reordered so that a car starting ahead of
+        another on that car's path comes first (:func:`planners.alternatives.leaders_first`);
+        a car VT cannot time gets step-aside detours, and when none can be timed, the
+        priority search (:meth:`_priority_search`) reorders the cars.
+        Returns the plans, the failures and the order used.
         """
         n = len(order)
         children = np.random.SeedSequence(int(self.rng.integers(2**63))).spawn(2 * n)
@@ -342,22 +403,38 @@ class DSBPPlanner:
         self._plan_paths(scenario, spaces, order, seeds, stage, remaining, paths, failures)
         ctx = _Pass(scenario, spaces, starts, {v: seeds[n + r] for r, v in enumerate(order)},
                     stage, remaining, paths)
-        tried = {order}
-        while True:
-            timing_failures: list[VehicleFailure] = []
-            plans = self._time_paths(ctx, order, timing_failures)
-            first = timing_failures[0] if timing_failures else None
-            if (self.config.mode != "alternatives" or first is None or failures
-                    or first.stage != "timing" or remaining() is None):
-                break
-            grid = plans[first.vehicle].xobs
-            blockers = set() if grid is None else _blockers(grid)
-            new = promote(order, first.vehicle, blockers)
-            if new in tried:
-                break
-            tried.add(new)
-            order = new
+        if self.config.mode == "alternatives" and not failures:
+            order = leaders_first(order, scenario, paths)
+        plans, timing_failures = self._time_paths(ctx, order)
+        if self.config.mode == "alternatives" and not failures:
+            order, plans, timing_failures = self._priority_search(ctx, order, plans,
+                                                                  timing_failures)
         return plans, failures + timing_failures, order
+
+    def _priority_search(
+        self, ctx: _Pass, order: tuple[int, ...], plans: dict[int, VehiclePlan],
+        failures: list[VehicleFailure],
+    ) -> tuple[tuple[int, ...], dict[int, VehiclePlan], list[VehicleFailure]]:
+        """Mode ``"alternatives"``: while a car cannot be timed, promote it before its blocker.
+
+        Each order is tried at most once, and a car's successful plan behind the same cars is
+        reused; when no new order helps, one last pass of the last order also tries via-point
+        paths (:mod:`planners.alternatives`).
+        """
+        tried = {order}
+        while failures and failures[0].stage == "timing" and ctx.remaining() is not None:
+            first = failures[0]
+            grid = plans[first.vehicle].xobs
+            new = promote(order, first.vehicle, set() if grid is None else _blockers(grid))
+            if new in tried:
+                if ctx.via:
+                    break
+                ctx.via = True  # the last resort: the random via-point paths
+            else:
+                tried.add(new)
+                order = new
+            plans, failures = self._time_paths(ctx, order)
+        return order, plans, failures
 
     def _plan_paths(self, scenario: Scenario, spaces: dict[int, PlanningSpace],
                     order: tuple[int, ...], seeds: list[int], stage: dict[str, float],
@@ -372,7 +449,7 @@ class DSBPPlanner:
         vt = self.config.vt
         grow = 2.0 * vt.margin + vt.xobs_ds
         for rank, v in enumerate(order):
-            sub = remaining()
+            sub = _path_share(remaining(), len(order) - rank)
             if sub is None:
                 failures.append(VehicleFailure(v, "path", PlannerStatus.TIMEOUT,
                                                "the DSBP budget ran out before its path"))
@@ -381,7 +458,8 @@ class DSBPPlanner:
             problem = PlanningProblem.from_scenario(scenario, v)
             if parked:
                 problem = problem.excluding(np.array(parked))
-            res = self.config.make_path_planner(spaces[v], seeds[rank]).solve(problem, sub)
+            planner = self.config.make_path_planner(spaces[v], seeds[rank], problem.speed)
+            res = planner.solve(problem, sub)
             stage["irrt"] += time.perf_counter() - ts
             paths[v] = res
             if res.success and self.config.goal_policy == "park":
@@ -393,9 +471,10 @@ class DSBPPlanner:
                     f"{self.config.path_planner.upper()} found no path to the goal: "
                     f"{res.message or res.status.value}"))
 
-    def _time_paths(self, ctx: _Pass, order: tuple[int, ...],
-                    failures: list[VehicleFailure]) -> dict[int, VehiclePlan]:
+    def _time_paths(self, ctx: _Pass, order: tuple[int, ...]
+                    ) -> tuple[dict[int, VehiclePlan], list[VehicleFailure]]:
         """Stage 2, the paper's second loop: the top car at its speed, VT for the others."""
+        failures: list[VehicleFailure] = []
         plans: dict[int, VehiclePlan] = {}
         timed: list[TimedTrajectory] = []
         blocked_by: int | None = None
@@ -411,13 +490,7 @@ class DSBPPlanner:
                     f"not timed: higher-priority vehicle {blocked_by} has no plan"))
                 plans[v] = VehiclePlan(v, rank, res, None)
                 continue
-            if rank == 0:
-                plans[v] = self._top_plan(ctx, v, res)
-            else:
-                plans[v] = self._time_car(ctx, v, rank, res, timed)
-                if not plans[v].success and self.config.mode == "alternatives":
-                    plans[v] = self._alternatives(ctx, v, rank, timed, plans[v])
-            plan = plans[v]
+            plans[v] = plan = self._plan_car(ctx, order[: rank + 1], res, timed)
             if plan.success and plan.timing is not None:
                 timed.append(plan.timing)
                 continue
@@ -428,14 +501,41 @@ class DSBPPlanner:
                 failures.append(VehicleFailure(v, "timing", plan.vt_result.status,
                                                _timing_reason(plan.vt_result, order[:rank])))
             blocked_by = v
-        return plans
+        return plans, failures
+
+    def _plan_car(self, ctx: _Pass, prefix: tuple[int, ...], res: PlanResult,
+                  timed: list[TimedTrajectory]) -> VehiclePlan:
+        """The plan of car ``prefix[-1]`` behind the cars ``prefix[:-1]`` (timed in ``timed``).
+
+        A success is remembered for its prefix, so that the priority search does not time the
+        same car behind the same cars twice.
+        """
+        v, rank = prefix[-1], len(prefix) - 1
+        cached = ctx.cache.get(prefix)
+        if cached is not None and cached.path_result is not None:
+            ctx.paths[v] = cached.path_result
+            return cached
+        if rank == 0:
+            plan = self._top_plan(ctx, v, res)
+        else:
+            plan = self._time_car(ctx, v, rank, res, timed)
+            if not plan.success and self.config.mode == "alternatives":
+                plan = self._alternatives(ctx, v, rank, timed, plan)
+        if plan.success:
+            ctx.cache[prefix] = plan
+        return plan
 
     def _top_plan(self, ctx: _Pass, v: int, res: PlanResult) -> VehiclePlan:
         """The highest-priority car: its nominal speed (or a ramp from its start speed)."""
         spec = ctx.scenario.vehicles[v]
         length, width = spec.params.length, spec.params.width
         starts = ctx.starts
-        if starts is None or abs(starts[v] - spec.speed) <= 1e-6:
+        if has_reverse(res.path):  # stop at every cusp (planners.gears)
+            v0 = spec.speed if starts is None else float(starts[v])
+            knots = stop_and_go_knots(res.path, v0, spec.speed, spec.params.max_reverse_speed,
+                                      self.config.vt.a_max)
+            tt = TimedTrajectory(res.path, *knots, length=length, width=width, vehicle=v)
+        elif starts is None or abs(starts[v] - spec.speed) <= 1e-6:
             tt = TimedTrajectory.constant_speed(res.path, spec.speed, length=length,
                                                 width=width, vehicle=v)
         else:
@@ -449,7 +549,7 @@ class DSBPPlanner:
         """VT for car ``v`` on ``res.path`` against the cars in ``timed``."""
         spec = ctx.scenario.vehicles[v]
         length, width = spec.params.length, spec.params.width
-        vt_cfg = self.config.vt
+        vt_cfg = self.config.timing_config()
         ts = time.perf_counter()
         grid = compute_xobs(res.path, timed, length=length, width=width,
                             margin=vt_cfg.margin, dt=vt_cfg.xobs_dt, ds=vt_cfg.xobs_ds)
@@ -457,6 +557,9 @@ class DSBPPlanner:
         sub = ctx.remaining()
         if sub is None:
             return VehiclePlan(v, rank, res, None, None, grid)
+        if has_reverse(res.path):  # cusps: VT's extensions rarely stop there; the DP does
+            vt_cfg = replace(vt_cfg, dp_fallback=True, feasibility_check_after=min(
+                vt_cfg.feasibility_check_after, REVERSE_DP_AFTER))
         start_speed = spec.speed if vt_cfg.v_max is None else min(spec.speed, vt_cfg.v_max)
         if ctx.starts is not None:  # top speed stays the nominal one, start at its speed
             vt_cfg = replace(vt_cfg, v_max=start_speed)
@@ -471,27 +574,61 @@ class DSBPPlanner:
 
     def _alternatives(self, ctx: _Pass, v: int, rank: int, timed: list[TimedTrajectory],
                       failed: VehiclePlan) -> VehiclePlan:
-        """Up to ``n_alternatives`` via-point paths for car ``v``; the first VT can time."""
+        """Step-aside detours, then via-point paths for car ``v``; the first VT can time."""
         if failed.vt_result is None or failed.path_result is None:
             return failed
-        rng = np.random.default_rng(ctx.vt_seeds[v])
-        space = ctx.spaces[v]
         problem = PlanningProblem.from_scenario(ctx.scenario, v)
         if self.config.goal_policy == "park":
             problem = problem.excluding(_parking_places(ctx.scenario, ctx.paths, v,
                                                         self.config.vt))
+        plan = self._detours(ctx, v, rank, timed, problem, failed.path_result.path)
+        if plan is None and ctx.via:
+            plan = self._via_points(ctx, v, rank, timed, problem, failed.path_result.path)
+        if plan is None:
+            return failed
+        return plan
+
+    def _detours(self, ctx: _Pass, v: int, rank: int, timed: list[TimedTrajectory],
+                 problem: PlanningProblem, path: Trajectory) -> VehiclePlan | None:
+        """Up to ``n_alternatives`` step-aside detours (:mod:`planners.step_aside`) timed."""
+        sub = ctx.remaining()
+        if sub is None or self.config.n_alternatives == 0:
+            return None
+        deadline = math.inf if sub.max_seconds is None else time.perf_counter() + (
+            sub.max_seconds)
+        ts = time.perf_counter()
+        clearance = 2.0 * self.config.vt.margin + DETOUR_SLACK
+        alts = detour_paths(ctx.spaces[v], problem, path, timed, clearance,
+                            2 * self.config.n_alternatives, deadline)
+        ctx.stage["irrt"] += time.perf_counter() - ts
+        for alt in alts[: 2 * self.config.n_alternatives]:
+            if ctx.remaining() is None:
+                break
+            plan = self._time_car(ctx, v, rank, alt, timed)
+            if plan.success:
+                ctx.paths[v] = alt
+                return plan
+        return None
+
+    def _via_points(self, ctx: _Pass, v: int, rank: int, timed: list[TimedTrajectory],
+                    problem: PlanningProblem, path: Trajectory) -> VehiclePlan | None:
+        """Up to ``n_alternatives`` via-point paths (:mod:`planners.alternatives`) timed."""
+        rng = np.random.default_rng(ctx.vt_seeds[v])
+        space = ctx.spaces[v]
         n_alt = self.config.n_alternatives
         avoid = np.concatenate([tt.path.positions for tt in timed]) if timed else None
         p = ctx.scenario.vehicles[v].params
         gap = p.circumradius + 0.5 * p.width + 2.0 * self.config.vt.margin
         for k in range(n_alt):
             sub = ctx.remaining()
-            via = sample_via_point(rng, space, failed.path_result.path, avoid, gap)
+            via = sample_via_point(rng, space, path, avoid, gap)
             if sub is None or via is None:
                 break
-            if sub.max_seconds is not None:  # share what is left among the alternatives
-                sub = Budget(sub.max_iterations, sub.max_seconds / (n_alt - k + 1))
-            planner = self.config.make_path_planner(space, int(rng.integers(2**62)))
+            if sub.max_seconds is not None:  # a share of what is left, at most VIA_SECONDS
+                sub = Budget(sub.max_iterations,
+                             min(VIA_SECONDS, sub.max_seconds / (n_alt - k + 1)))
+            planner = self.config.make_path_planner(space, int(rng.integers(2**62)),
+                                                    problem.speed)
             ts = time.perf_counter()
             alt = via_point_path(space, problem, via, planner.solve, sub)
             ctx.stage["irrt"] += time.perf_counter() - ts
@@ -501,7 +638,7 @@ class DSBPPlanner:
             if plan.success:
                 ctx.paths[v] = alt
                 return plan
-        return failed
+        return None
 
 
 @dataclass
@@ -515,6 +652,16 @@ class _Pass:
     stage: dict[str, float]
     remaining: Callable[[], Budget | None]
     paths: dict[int, PlanResult]
+    via: bool = False  # mode "alternatives": also try via-point paths
+    cache: dict[tuple[int, ...], VehiclePlan] = field(default_factory=dict)  # by prefix
+
+
+def _path_share(left: Budget | None, cars_left: int) -> Budget | None:
+    """One car's path budget: an equal share of the seconds left among the ``cars_left``
+    cars still to plan (what an easy car leaves goes to the later ones)."""
+    if left is None or left.max_seconds is None or cars_left <= 1:
+        return left
+    return Budget(left.max_iterations, left.max_seconds / cars_left)
 
 
 def _blockers(grid: XObsGrid) -> set[int]:

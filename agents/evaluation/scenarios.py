@@ -12,6 +12,8 @@ argument                                            scenarios (one table row)
 ``procedural:N:cars=C:obstacles=O:seed=S``          N procedural scenarios with C cars, O
                                                     obstacles, seeds S … S+N-1 (any subset of the
                                                     keys, in any order)
+``heldout2``, ``heldout4``, ``heldout8``            the 100 frozen held-out procedural maps with
+                                                    2, 4 or 8 cars (``agents.evaluation.heldout``)
 =================================================== =============================================
 
 A procedural set is ONE table row (group) named ``procedural<N>_c<C>_o<O>`` (plus ``_s<S>``
@@ -28,11 +30,13 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any, overload
 
-from dsbp_env.cli_types import short
+from dsbp_env.envs.config import TRAINING_PROCEDURAL_SIZE
+from dsbp_env.errors import short
 from dsbp_env.scenarios.scenario import Scenario
 
 PROCEDURAL_PREFIX = "procedural:"
-PROCEDURAL_DEFAULTS: dict[str, int] = {"cars": 2, "obstacles": 10, "seed": 0}
+PROCEDURAL_DEFAULTS: dict[str, int] = {"cars": TRAINING_PROCEDURAL_SIZE[0],
+                                        "obstacles": TRAINING_PROCEDURAL_SIZE[1], "seed": 0}
 
 
 class ProceduralScenarios(Sequence[Scenario]):
@@ -133,9 +137,13 @@ def parse_procedural_set(spec: str) -> tuple[int, dict[str, int]] | None:
 def resolve_scenario(spec: str) -> ScenarioGroup:
     """The ``ScenarioGroup`` of one ``--scenario`` argument (module table)."""
     if not isinstance(spec, str) or not spec.strip():
-        raise ValueError(f"--scenario needs a built-in name, a JSON file or 'procedural:N', "
+        raise ValueError(f"a scenario must be a built-in name, a JSON file or 'procedural:N', "
                          f"got {spec!r}")
     spec = spec.strip()
+    from agents.evaluation.heldout import HELDOUT_SETS, load_heldout
+
+    if spec in HELDOUT_SETS:
+        return ScenarioGroup(spec, spec, load_heldout(spec))
     proc = parse_procedural_set(spec)
     if proc is not None:
         count, opt = proc
@@ -153,11 +161,11 @@ def resolve_scenario(spec: str) -> ScenarioGroup:
 def check_unique(groups: tuple[ScenarioGroup, ...]) -> tuple[ScenarioGroup, ...]:
     """``groups`` if there is at least one and no name is used twice, else a ValueError."""
     if not groups:
-        raise ValueError("give at least one --scenario (e.g. --scenario narrow_passage)")
+        raise ValueError("give at least one scenario (e.g. 'narrow_passage')")
     seen: dict[str, str] = {}
     for g in groups:
         if g.name in seen:
-            raise ValueError(f"scenario {short(g.name)} is given twice (--scenario "
+            raise ValueError(f"scenario {short(g.name)} is given twice ("
                              f"{short(seen[g.name])} and {short(g.spec)}); give each once")
         seen[g.name] = g.spec
     return groups

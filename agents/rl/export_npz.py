@@ -22,7 +22,7 @@ from numpy.typing import NDArray
 from agents.policies.numpy_policy import NPZ_FORMAT, NPZ_VERSION
 from agents.policies.sb3_policy import SB3Policy, model_file
 from agents.rl.artifacts import config_path
-from dsbp_env.atomic_io import atomic_path
+from dsbp_env._util.atomic_io import atomic_path
 
 _ACTIVATION_NAMES = {"Tanh": "tanh", "ReLU": "relu"}
 _ZIP_TIME = (1980, 1, 1, 0, 0, 0)
@@ -42,7 +42,7 @@ def export_npz(model: str | os.PathLike[str], out: str | os.PathLike[str] | None
     arrays, header = actor_arrays(policy)
     target = Path(out) if out is not None else path.with_suffix(".npz")
     if target.suffix != ".npz":
-        raise ValueError(f"--out must end in .npz, got {str(target)!r}")
+        raise ValueError(f"the .npz path must end in .npz, got {str(target)!r}")
     header["source"] = {"file": path.name,
                         "sha256": hashlib.sha256(path.read_bytes()).hexdigest()}
     write_npz(target, {"header": np.array(json.dumps(header, sort_keys=True)), **arrays})

@@ -18,12 +18,10 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
+from dsbp_env._util.types import BoolArray, FloatArray
 from dsbp_env.core.physics import CAR_GOAL_X, CAR_GOAL_Y
 from dsbp_env.envs.config import EnvConfig
 from dsbp_env.jit import jit
-
-FloatArray = NDArray[np.float64]
-BoolArray = NDArray[np.bool_]
 
 REWARD_TERMS: tuple[str, ...] = ("progress", "goal", "collision", "time")
 

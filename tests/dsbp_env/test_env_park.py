@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 import shapely
-from env_scenarios import car, scenario
+from helpers.env_scenarios import car, scenario
 from test_vector_env import _run_equivalence
 
 import dsbp_env

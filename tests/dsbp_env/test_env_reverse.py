@@ -6,7 +6,7 @@ import dataclasses
 
 import numpy as np
 import pytest
-from env_scenarios import car, scenario
+from helpers.env_scenarios import car, scenario
 
 import dsbp_env
 from dsbp_env.envs.action_types import NormalizedAction, physical_bounds

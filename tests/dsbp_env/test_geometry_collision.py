@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 import shapely
-from geometry_oracles import convex_pieces as python_convex_pieces
+from helpers.geometry_oracles import convex_pieces as python_convex_pieces
 
 from dsbp_env.geometry import (
     ObstacleSet,

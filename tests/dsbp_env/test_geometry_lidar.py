@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 import shapely
-from geometry_oracles import (
+from helpers.geometry_oracles import (
     _own_columns,
     _scan_dense,
     _scan_sparse,

@@ -20,6 +20,8 @@ sensitive to other load on the machine); ratios use CPU time.
 
     python benchmarks/rl_throughput.py --baseline-rev c930adc   # 16k PPO samples per row
     python benchmarks/rl_throughput.py --scale 0.25 --n-envs 4  # quicker
+    python benchmarks/rl_throughput.py --baseline-rev c930adc --n-envs 4 --repeat 3  # loaded
+                                                                    # machine: best of 3
 
 The table is also written to ``--out`` (Markdown, atomically).
 """
@@ -170,6 +172,18 @@ def _phases(p: dict[str, float], n: int) -> str:
     return ", ".join(f"{k} {1e6 * p[k] / n:.0f} µs" for k in ("env", "sb3", "train"))
 
 
+def _best_of(runs: dict[str, Callable[[], tuple]], repeat: int) -> dict[str, tuple]:
+    """Each run ``repeat`` times, interleaved; per name the result with the most samples per
+    CPU second."""
+    best: dict[str, tuple] = {}
+    for _ in range(repeat):
+        for name, run in runs.items():
+            r = run()
+            if name not in best or r[1] > best[name][1]:
+                best[name] = r
+    return best
+
+
 def _row(name: str, wall: float, cpu: float, extra: str = "") -> str:
     return f"| {name} | {wall:,.0f} | {cpu:,.0f} | {extra} |"
 
@@ -184,11 +198,16 @@ def main() -> int:
                         help="the printed table is also written here (Markdown)")
     parser.add_argument("--n-envs", type=int, nargs="+", default=[4, 16],
                         help="worlds per VecEnv to measure (4 is the dsbp train default)")
+    parser.add_argument("--repeat", type=int, default=1,
+                        help="PPO rows: best (highest samples per CPU-s) of this many runs, "
+                             "interleaved (steadier on a loaded machine)")
     args = parser.parse_args()
     if any(n < 1 for n in args.n_envs):
         parser.error("--n-envs must be >= 1")
     if not args.scale > 0:
         parser.error("--scale must be > 0")
+    if args.repeat < 1:
+        parser.error("--repeat must be >= 1")
     torch.set_num_threads(1)
     lines: list[str] = []
 
@@ -208,15 +227,26 @@ def main() -> int:
     for n_envs in args.n_envs:
         cfg = config.replace(n_envs=n_envs)
         tag = f"{n_envs} worlds" + (" (default)" if n_envs == config.n_envs else "")
-        new = ppo_rate(cfg, MultiCarVecEnv, "procedural", counts["ppo"])
+        runs: dict[str, Callable[[], tuple]] = {
+            "new": lambda cfg=cfg: ppo_rate(cfg, MultiCarVecEnv, "procedural", counts["ppo"]),
+            "old": lambda cfg=cfg: ppo_rate(cfg, LoopMultiCarVecEnv, "procedural",
+                                            counts["ppo"]),
+        }
+        if args.baseline_rev is not None:
+            runs["base"] = lambda n_envs=n_envs: baseline_rate(args.baseline_rev,
+                                                               counts["ppo"], n_envs)
+        if n_envs == config.n_envs:
+            runs["fixed"] = lambda cfg=cfg: ppo_rate(cfg, MultiCarVecEnv, fixed, counts["ppo"])
+        best = _best_of(runs, args.repeat)
+        new = best["new"]
         emit(_row(f"PPO.learn, MultiCarVecEnv (vector env), procedural, {tag}", *new[:2],
                    f"{new[2]} samples; CPU per sample: {_phases(new[3], new[2])}"), flush=True)
-        old = ppo_rate(cfg, LoopMultiCarVecEnv, "procedural", counts["ppo"])
+        old = best["old"]
         emit(_row(f"PPO.learn, previous loop adapter, procedural, {tag}", *old[:2],
                    f"new / previous = {new[1] / old[1]:.2f}x; {_phases(old[3], old[2])}"),
              flush=True)
         if args.baseline_rev is not None:
-            base = baseline_rate(args.baseline_rev, counts["ppo"], n_envs)
+            base = best["base"]
             # Amdahl: even a free env leaves the gradient phase and SB3's own collection.
             bound = (base[2] / base[1]) / ((new[3]["train"] + new[3]["sb3"]) * base[2] / new[2])
             emit(_row(f"PPO.learn, revision {args.baseline_rev} (its env and adapter), {tag}",
@@ -224,7 +254,7 @@ def main() -> int:
                        f"{_phases(base[3], base[2])}; bound with a free env: {bound:.2f}x"),
                  flush=True)
         if n_envs == config.n_envs:
-            fix = ppo_rate(cfg, MultiCarVecEnv, fixed, counts["ppo"])
+            fix = best["fixed"]
             emit(_row(f"PPO.learn, MultiCarVecEnv, fixed map {fixed}, {tag}", *fix[:2],
                        f"procedural / fixed = {new[1] / fix[1]:.2f}"), flush=True)
     env_new = env_rate(config, MultiCarVecEnv, counts["vecenv"])

@@ -1,7 +1,8 @@
 """Exact 2-D geometry for the environment: car footprints, collisions and lidar.
 
-All functions are vectorized NumPy in float64. Contact counts as collision everywhere
-(obstacles, other cars and the bounds are closed sets).
+The functions are thin wrappers (input checks, then one compiled call) over the numba kernels
+the batched core runs (``kernels``, ``polygon_kernels``), in float64. Contact counts as
+collision everywhere (obstacles, other cars and the bounds are closed sets).
 """
 
 from __future__ import annotations

@@ -20,6 +20,8 @@ sensitive to other load on the machine); ratios use CPU time.
 
     python benchmarks/rl_throughput.py --baseline-rev c930adc   # 16k PPO samples per row
     python benchmarks/rl_throughput.py --scale 0.25 --n-envs 4  # quicker
+    python benchmarks/rl_throughput.py --baseline-rev c930adc --n-envs 4 --repeat 3  # loaded
+                                                                    # machine: best of 3
 
 The table is also written to ``--out`` (Markdown, atomically).
 """
@@ -61,10 +63,21 @@ config = TrainConfig(checkpoint_every=0, n_envs=int(sys.argv[2]))
 env = make_training_env(config)
 env.seed(0)
 model = build_model(config, env)
+phases = {"train": 0.0, "env": 0.0}
+def timed_call(fn, key):
+    def call(*args, **kwargs):
+        c0 = time.process_time()
+        try:
+            return fn(*args, **kwargs)
+        finally:
+            phases[key] += time.process_time() - c0
+    return call
+model.train = timed_call(model.train, "train")
+env.step_wait = timed_call(env.step_wait, "env")
 w, c = time.perf_counter(), time.process_time()
 model.learn(int(sys.argv[1]))
 w, c = time.perf_counter() - w, time.process_time() - c
-print(json.dumps({"n": int(model.num_timesteps), "wall": w, "cpu": c}))
+print(json.dumps({"n": int(model.num_timesteps), "wall": w, "cpu": c, **phases}))
 """
 
 
@@ -83,15 +96,36 @@ def make_env(config: TrainConfig, adapter: type, scenario: str) -> MultiCarVecEn
     return env
 
 
+def _timed_method(obj: object, name: str, phases: dict[str, float], key: str) -> None:
+    """Wrap ``obj.name`` so that its process CPU time accumulates in ``phases[key]``."""
+    fn = getattr(obj, name)
+
+    def call(*args: object, **kwargs: object) -> object:
+        c0 = time.process_time()
+        try:
+            return fn(*args, **kwargs)
+        finally:
+            phases[key] += time.process_time() - c0
+
+    setattr(obj, name, call)
+
+
 def ppo_rate(config: TrainConfig, adapter: type, scenario: str, samples: int
-             ) -> tuple[float, float, int]:
-    """(samples/s wall, samples/s CPU, samples) of ``PPO.learn`` for ``samples`` samples."""
+             ) -> tuple[float, float, int, dict[str, float]]:
+    """(samples/s wall, samples/s CPU, samples, CPU seconds per phase) of ``PPO.learn`` for
+    ``samples`` samples. Phases: ``train`` (the gradient phase, ``PPO.train``), ``env``
+    (``VecEnv.step_wait``) and ``sb3`` (the rest of the collection: policy forward,
+    rollout buffer, callbacks)."""
     env = make_env(config, adapter, scenario)
     model = build_model(config, env)
+    phases = {"train": 0.0, "env": 0.0}
+    _timed_method(model, "train", phases, "train")
+    _timed_method(env, "step_wait", phases, "env")
     wall, cpu = timed(lambda: model.learn(samples))
     n = int(model.num_timesteps)
     env.close()
-    return n / wall, n / cpu, n
+    phases["sb3"] = cpu - phases["train"] - phases["env"]
+    return n / wall, n / cpu, n, phases
 
 
 def env_rate(config: TrainConfig, adapter: type, samples: int) -> tuple[float, float]:
@@ -112,8 +146,10 @@ def env_rate(config: TrainConfig, adapter: type, samples: int) -> tuple[float, f
     return n / wall, n / cpu
 
 
-def baseline_rate(rev: str, samples: int, n_envs: int) -> tuple[float, float, int]:
-    """PPO samples/s (wall, CPU) of git revision ``rev``'s own code, in a subprocess."""
+def baseline_rate(rev: str, samples: int, n_envs: int
+                  ) -> tuple[float, float, int, dict[str, float]]:
+    """PPO samples/s (wall, CPU) of git revision ``rev``'s own code, in a subprocess, with
+    the CPU seconds of its phases (as ``ppo_rate``)."""
     with tempfile.TemporaryDirectory(prefix="dsbp-baseline-") as tmp:
         tree = Path(tmp) / "tree"
         subprocess.run(["git", "-C", str(ROOT), "worktree", "add", "--detach", "-q", str(tree),
@@ -127,7 +163,25 @@ def baseline_rate(rev: str, samples: int, n_envs: int) -> tuple[float, float, in
             subprocess.run(["git", "-C", str(ROOT), "worktree", "remove", "--force", str(tree)],
                            check=True)
     r = json.loads(out.stdout.strip().splitlines()[-1])
-    return r["n"] / r["wall"], r["n"] / r["cpu"], int(r["n"])
+    phases = {"train": r["train"], "env": r["env"], "sb3": r["cpu"] - r["train"] - r["env"]}
+    return r["n"] / r["wall"], r["n"] / r["cpu"], int(r["n"]), phases
+
+
+def _phases(p: dict[str, float], n: int) -> str:
+    """CPU microseconds per sample of each phase."""
+    return ", ".join(f"{k} {1e6 * p[k] / n:.0f} µs" for k in ("env", "sb3", "train"))
+
+
+def _best_of(runs: dict[str, Callable[[], tuple]], repeat: int) -> dict[str, tuple]:
+    """Each run ``repeat`` times, interleaved; per name the result with the most samples per
+    CPU second."""
+    best: dict[str, tuple] = {}
+    for _ in range(repeat):
+        for name, run in runs.items():
+            r = run()
+            if name not in best or r[1] > best[name][1]:
+                best[name] = r
+    return best
 
 
 def _row(name: str, wall: float, cpu: float, extra: str = "") -> str:
@@ -144,11 +198,16 @@ def main() -> int:
                         help="the printed table is also written here (Markdown)")
     parser.add_argument("--n-envs", type=int, nargs="+", default=[4, 16],
                         help="worlds per VecEnv to measure (4 is the dsbp train default)")
+    parser.add_argument("--repeat", type=int, default=1,
+                        help="PPO rows: best (highest samples per CPU-s) of this many runs, "
+                             "interleaved (steadier on a loaded machine)")
     args = parser.parse_args()
     if any(n < 1 for n in args.n_envs):
         parser.error("--n-envs must be >= 1")
     if not args.scale > 0:
         parser.error("--scale must be > 0")
+    if args.repeat < 1:
+        parser.error("--repeat must be >= 1")
     torch.set_num_threads(1)
     lines: list[str] = []
 
@@ -168,18 +227,34 @@ def main() -> int:
     for n_envs in args.n_envs:
         cfg = config.replace(n_envs=n_envs)
         tag = f"{n_envs} worlds" + (" (default)" if n_envs == config.n_envs else "")
-        new = ppo_rate(cfg, MultiCarVecEnv, "procedural", counts["ppo"])
-        emit(_row(f"PPO.learn, MultiCarVecEnv (vector env), procedural, {tag}", *new[:2],
-                   f"{new[2]} samples"), flush=True)
-        old = ppo_rate(cfg, LoopMultiCarVecEnv, "procedural", counts["ppo"])
-        emit(_row(f"PPO.learn, previous loop adapter, procedural, {tag}", *old[:2],
-                   f"new / previous = {new[1] / old[1]:.2f}x"), flush=True)
+        runs: dict[str, Callable[[], tuple]] = {
+            "new": lambda cfg=cfg: ppo_rate(cfg, MultiCarVecEnv, "procedural", counts["ppo"]),
+            "old": lambda cfg=cfg: ppo_rate(cfg, LoopMultiCarVecEnv, "procedural",
+                                            counts["ppo"]),
+        }
         if args.baseline_rev is not None:
-            base = baseline_rate(args.baseline_rev, counts["ppo"], n_envs)
-            emit(_row(f"PPO.learn, revision {args.baseline_rev} (its env and adapter), {tag}",
-                       *base[:2], f"new / baseline = {new[1] / base[1]:.2f}x"), flush=True)
+            runs["base"] = lambda n_envs=n_envs: baseline_rate(args.baseline_rev,
+                                                               counts["ppo"], n_envs)
         if n_envs == config.n_envs:
-            fix = ppo_rate(cfg, MultiCarVecEnv, fixed, counts["ppo"])
+            runs["fixed"] = lambda cfg=cfg: ppo_rate(cfg, MultiCarVecEnv, fixed, counts["ppo"])
+        best = _best_of(runs, args.repeat)
+        new = best["new"]
+        emit(_row(f"PPO.learn, MultiCarVecEnv (vector env), procedural, {tag}", *new[:2],
+                   f"{new[2]} samples; CPU per sample: {_phases(new[3], new[2])}"), flush=True)
+        old = best["old"]
+        emit(_row(f"PPO.learn, previous loop adapter, procedural, {tag}", *old[:2],
+                   f"new / previous = {new[1] / old[1]:.2f}x; {_phases(old[3], old[2])}"),
+             flush=True)
+        if args.baseline_rev is not None:
+            base = best["base"]
+            # Amdahl: even a free env leaves the gradient phase and SB3's own collection.
+            bound = (base[2] / base[1]) / ((new[3]["train"] + new[3]["sb3"]) * base[2] / new[2])
+            emit(_row(f"PPO.learn, revision {args.baseline_rev} (its env and adapter), {tag}",
+                       *base[:2], f"new / baseline = {new[1] / base[1]:.2f}x; "
+                       f"{_phases(base[3], base[2])}; bound with a free env: {bound:.2f}x"),
+                 flush=True)
+        if n_envs == config.n_envs:
+            fix = best["fixed"]
             emit(_row(f"PPO.learn, MultiCarVecEnv, fixed map {fixed}, {tag}", *fix[:2],
                        f"procedural / fixed = {new[1] / fix[1]:.2f}"), flush=True)
     env_new = env_rate(config, MultiCarVecEnv, counts["vecenv"])

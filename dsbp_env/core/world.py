@@ -120,7 +120,7 @@ class World:
         self.wreck_policy = wreck_policy
         self.goal_policy = goal_policy
         self._tables = tables if tables is not None else WorldTables(scenario, self.h)
-        check_world_settings(scenario, self.h, integrator, self._tables.obstacles.pieces)
+        check_world_settings(scenario, self.h, integrator, self._tables.obstacles)
         self._core.set_tables(0, self._tables)
         self.obstacles = self._tables.obstacles
 

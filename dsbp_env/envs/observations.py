@@ -24,8 +24,9 @@ Optional parts (never in the default observation; add them to ``EnvConfig.observ
 
 V is the largest ``max_speed`` of the scenario's cars and D the diagonal of its bounds (of the
 template scenario for drawn scenarios); values are clipped to the bounds. ``neighbors`` lists
-the ``k`` nearest OTHER cars that are present (driving, or wrecks when
-``wreck_policy="remain"``), nearest first; empty slots are all zero (present = 0). With
+the ``k`` nearest OTHER cars that are present (driving, wrecks when
+``wreck_policy="remain"``, parked cars, at rest, when ``goal_policy="park"``), nearest
+first; empty slots are all zero (present = 0). With
 ``normalize_observations=True`` each entry is divided by its ``scale`` (speeds by V, distances
 by ``lidar_range``), and the Box bounds are scaled the same way.
 """
@@ -41,6 +42,7 @@ import numpy as np
 from gymnasium import spaces
 from numpy.typing import NDArray
 
+from dsbp_env._util.types import FloatArray, IntArray
 from dsbp_env.core.batch import BatchWorld
 from dsbp_env.core.observe import PART_EGO, PART_GOAL, PART_LIDAR, PART_NEIGHBORS, observe_worlds
 from dsbp_env.core.observe_extra import neighbor_extras
@@ -48,8 +50,6 @@ from dsbp_env.core.world import World
 from dsbp_env.envs.config import EnvConfig
 from dsbp_env.geometry.lidar import beam_angles
 
-FloatArray = NDArray[np.float64]
-IntArray = NDArray[np.int64]
 INF = math.inf
 YAW_RATE_BOUND = 10.0  # |r| bound of the observation [rad/s]
 TTCA_HORIZON = 10.0  # bound of the time to the closest approach [s]

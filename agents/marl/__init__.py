@@ -8,6 +8,10 @@ Importing ``agents.marl`` needs none of the libraries; its names resolve on firs
 * ``DSBPTorchRLVectorEnv`` (``agents.marl.torchrl_vector``, extra ``marl``): a TorchRL
   ``EnvBase`` with ``batch_size=[B]`` over ``dsbp_env.vector_env`` (``VmasEnv``'s layout plus
   a ``state`` entry and a per-car mask).
+* ``dsbp_vector_task``, ``DSBPVectorTaskClass`` (``agents.marl.benchmarl_vector``, extra
+  ``marl``): the BenchMARL task over ``DSBPTorchRLVectorEnv``, with MAPPO / IPPO whose losses
+  are masked to live cars; ``python -m agents.marl.train_vector --config FILE`` trains from a
+  config file (checkpoints, ``--resume``, ``--export`` to ``.npz``).
 * ``agents.marl.rllib_ppo`` (extra ``rllib``): shared-policy PPO on RLlib's new API stack
   through ``ParallelPettingZooEnv``; ``python -m agents.marl.rllib_ppo``.
 * ``FixedAgents`` (``agents.marl.fixed_agents``, PettingZoo only): keeps finished cars in the
@@ -26,6 +30,8 @@ _LAZY = {
     "DSBPTaskClass": "agents.marl.benchmarl_task",
     "dsbp_task": "agents.marl.benchmarl_task",
     "DSBPTorchRLVectorEnv": "agents.marl.torchrl_vector",
+    "DSBPVectorTaskClass": "agents.marl.benchmarl_vector",
+    "dsbp_vector_task": "agents.marl.benchmarl_vector",
     "FixedAgents": "agents.marl.fixed_agents",
 }
 

@@ -11,7 +11,8 @@ frames, PPO settings and network. A "frame" is one step of one world; the sample
 steps, one car's transition) are ``frames * n_cars``: the figures report both.
 
 ``--out`` holds BenchMARL's experiment folder (CSV scalars, ``checkpoints/checkpoint_F.pt``
-every ``checkpoint_every`` frames, the last 3 kept) and ``run.json`` (the config and seed).
+every ``checkpoint_every`` frames, the last 3 kept), ``run.json`` (the config and seed) and,
+while a process trains there, ``train.lock`` (its pid: a second trainer is refused).
 ``--resume`` restarts from the newest checkpoint that loads (a checkpoint cut by a crash is
 skipped) up to ``frames``; a run cut between checkpoints repeats at most
 ``checkpoint_every`` frames. ``curve.csv`` (frames, samples, wall-clock seconds, returns,
@@ -34,6 +35,7 @@ from agents.marl.extras import require
 
 ALGOS = ("mappo", "ippo")
 RUN_FILE = "run.json"
+LOCK_FILE = "train.lock"  # the pid of the process training in the folder
 
 
 @dataclass(frozen=True)
@@ -194,17 +196,44 @@ def _write_run_file(out: Path, cfg: VectorRunConfig, seed: int) -> None:
     write_text_atomic(path, json.dumps(record, indent=2, sort_keys=True) + "\n")
 
 
+def _take_lock(out: Path) -> Path:
+    """``out/train.lock`` with this process's pid; a live other trainer is refused (a lock
+    left by a process that has ended is taken over)."""
+    import os
+
+    path = out / LOCK_FILE
+    if path.is_file():
+        text = path.read_text().strip()
+        pid = int(text) if text.isdigit() else 0
+        try:
+            alive = pid > 0 and pid != os.getpid() and (os.kill(pid, 0) is None)
+        except OSError:
+            alive = False
+        if alive:
+            raise ValueError(f"{out} is being trained by process {pid} ({path}); use another "
+                             "--out or stop that process")
+        path.unlink()
+    with open(path, "x") as fh:
+        fh.write(str(os.getpid()))
+    return path
+
+
 def train(cfg: VectorRunConfig, out: Path, seed: int, resume: bool = False) -> Any:
     """Run (or with ``resume`` continue) the training; returns the finished experiment."""
     out = Path(out)
     if not resume and checkpoints(out):
         raise ValueError(f"{out} already holds a run; pass --resume to continue it")
     out.mkdir(parents=True, exist_ok=True)
-    _write_run_file(out, cfg, seed)
-    start = newest_checkpoint(out) if resume else None
-    exp = reload(start, cfg.frames) if start is not None else build_experiment(cfg, out, seed)
-    exp.run()
-    write_curve(out, cfg.n_cars)
+    lock = _take_lock(out)
+    try:
+        _write_run_file(out, cfg, seed)
+        start = newest_checkpoint(out) if resume else None
+        exp = (reload(start, cfg.frames) if start is not None
+               else build_experiment(cfg, out, seed))
+        exp.run()
+        write_curve(out, cfg.n_cars)
+    finally:
+        lock.unlink(missing_ok=True)
     return exp
 
 

@@ -95,6 +95,13 @@ def test_run_checkpoints_resumes_and_exports(tmp_path: Path, algo: str) -> None:
     assert frames == [320, 640]
     with pytest.raises(ValueError, match="--resume"):
         train_vector.train(cfg, out, seed=1)
+    import os
+
+    assert not (out / train_vector.LOCK_FILE).exists()
+    (out / train_vector.LOCK_FILE).write_text(str(os.getppid()))  # a live other trainer
+    with pytest.raises(ValueError, match="is being trained by process"):
+        train_vector.train(cfg, out, seed=1, resume=True)
+    (out / train_vector.LOCK_FILE).write_text("999999999")  # a trainer that has ended
     bigger = VectorRunConfig.from_dict({**cfg.to_dict(), "frames": 960})
     exp = train_vector.train(bigger, out, seed=1, resume=True)
     assert exp.total_frames == 960

@@ -23,6 +23,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from planners.timing_lattice import TimingLattice, timing_from_levels
+from planners.vt_kernels import dp_backtrack, dp_search, lattice_constants
 
 
 @dataclass(frozen=True)
@@ -44,8 +45,7 @@ def earliest_arrival(lattice: TimingLattice, max_time: float | None = None) -> D
     t0 = time.perf_counter()
     q, c_lo, c_hi = lattice.q, lattice.c_min, lattice.c_max
     n_lev = c_hi - c_lo + 1
-    goal = lattice.goal_units
-    n_units = math.ceil(goal) + 1
+    n_units = math.ceil(lattice.goal_units) + 1
     if max_time is None:
         v_top = c_hi * lattice.dv
         max_time = lattice.grid.t_clear + lattice.grid.path_length / v_top + v_top / (
@@ -56,60 +56,22 @@ def earliest_arrival(lattice: TimingLattice, max_time: float | None = None) -> D
     if not math.isfinite(lattice.park_clear):
         return _infeasible(t0, 0, "the path end lies in a parked higher-priority car's "
                                   "footprint (the car could never park there)")
-    max_time = max(max_time, lattice.park_clear + 10.0)
-    b = np.zeros(1, np.int64)
-    c = np.array([lattice.c0], np.int64)
-    history: list[tuple[NDArray[np.int64], NDArray[np.int64]]] = []  # (flat states, parents)
-    dc = np.arange(-q, q + 1)
-    expanded = 0
-    mark = np.zeros(n_units * n_lev, dtype=bool)
-    parent_of = np.zeros(n_units * n_lev, dtype=np.int64)
-    for i in range(n_stages):
-        expanded += b.size
-        flat_prev = b * n_lev + (c - c_lo)
-        bb = np.repeat(b, dc.size)
-        cc = np.repeat(c, dc.size)
-        c2 = cc + np.tile(dc, b.size)
-        pp = np.repeat(flat_prev, dc.size)
-        keep = (c2 >= c_lo) & (c2 <= c_hi)
-        bb, cc, c2, pp = bb[keep], cc[keep], c2[keep], pp[keep]
-        free = lattice.step_free(np.full(bb.shape, i), bb, cc, c2)
-        frac = lattice.arrival_fraction(bb, cc, c2)
-        arrive = free & np.isfinite(frac) & (
-            (i + np.nan_to_num(frac)) * lattice.step >= lattice.park_clear - 1e-9)
-        if np.any(arrive):
-            idx = np.flatnonzero(arrive)
-            best = idx[np.argmin(frac[idx])]
-            levels = _backtrack(history, int(pp[best]), n_lev, c_lo)
-            levels = np.append(levels, c2[best])
-            x = float(frac[best])
-            knots = timing_from_levels(lattice, 0, 0, levels, x)
-            return DPResult(True, (i + x) * lattice.step, levels, x, knots, expanded,
-                            time.perf_counter() - t0, "earliest arrival found")
-        go = free & ~np.isfinite(frac)
-        nb = bb[go] + cc[go] + c2[go]
-        flat = nb * n_lev + (c2[go] - c_lo)
-        mark[flat] = True
-        parent_of[flat] = pp[go]
-        new = np.flatnonzero(mark)
-        mark[new] = False
-        if new.size == 0:
-            return _infeasible(t0, expanded,
-                               f"every timing enters X_obs by t = {(i + 1) * lattice.step:.2f} s")
-        history.append((new, parent_of[new].copy()))
-        b, c = new // n_lev, new % n_lev + c_lo
+    max_time = max(max_time, lattice.park_clear + 10.0)  # (park_clear <= t_clear: no effect)
+    fc, ic = lattice_constants(lattice)
+    grid = lattice.grid
+    i, expanded, best, states, parents, starts = dp_search(
+        n_stages, n_units, fc, ic, grid._cum, grid._tail_cum, lattice.c0)
+    if math.isfinite(best[0]):
+        levels = np.append(dp_backtrack(states, parents, starts, i, int(best[1]), n_lev, c_lo),
+                           int(best[2]))
+        x = float(best[0])
+        knots = timing_from_levels(lattice, 0, 0, levels, x)
+        return DPResult(True, (i + x) * lattice.step, levels, x, knots, expanded,
+                        time.perf_counter() - t0, "earliest arrival found")
+    if i < n_stages:
+        return _infeasible(t0, expanded,
+                           f"every timing enters X_obs by t = {(i + 1) * lattice.step:.2f} s")
     return _infeasible(t0, expanded, f"no arrival within {max_time:.1f} s")
-
-
-def _backtrack(history: list[tuple[NDArray[np.int64], NDArray[np.int64]]], flat: int,
-               n_lev: int, c_lo: int) -> NDArray[np.int64]:
-    """Levels at the step boundaries from the start to the state ``flat`` of the last stage."""
-    levels = [flat % n_lev + c_lo]
-    for states, parents in reversed(history):
-        k = int(np.searchsorted(states, flat))
-        flat = int(parents[k])
-        levels.append(flat % n_lev + c_lo)
-    return np.asarray(levels[::-1], dtype=np.int64)
 
 
 def _infeasible(t0: float, expanded: int, message: str) -> DPResult:

@@ -36,7 +36,14 @@ Documented choices where the paper is silent or garbled:
   :mod:`planners.dp_timing` once: if no lattice timing exists it stops with INFEASIBLE and
   the DP's reason; otherwise the budget stops the search (TIMEOUT), unless ``dp_fallback``
   (off by default, so VT stays the paper's) returns the DP's timing then. The tree is returned
-  for figures either way.
+  for figures either way;
+- of equal F2 the earliest sample wins. Ties are common (every extension at v_max along the
+  diagonal has F2 = sqrt(2) exactly); NumPy's default ``argsort``, used before the loop was
+  compiled, is not stable on AVX-512 CPUs, so it broke them in a machine-dependent order.
+
+The iterations run compiled (:mod:`planners.vt_search`, :mod:`planners.vt_kernels`), 64 per
+call with the budget checked between calls; a test checks them against the NumPy
+formulation, tree and timing bit for bit.
 """
 
 from __future__ import annotations
@@ -48,7 +55,6 @@ from dataclasses import dataclass, fields
 from typing import Any
 
 import numpy as np
-from numpy.typing import NDArray
 
 from dsbp_env.config_dict import checked_config_dict
 from planners.deprecation import legacy_space_and_config
@@ -56,11 +62,12 @@ from planners.dp_timing import DPResult, earliest_arrival
 from planners.path_time_space import PathTimeSpace, TimingProblem
 from planners.result import Budget, PlannerResult, PlannerStatus, PlanStats, Tree
 from planners.timed_trajectory import TimedTrajectory
-from planners.timing_lattice import TimingLattice, timing_from_levels
+from planners.timing_lattice import TimingLattice
 from planners.trajectory import Trajectory
+from planners.vt_search import VTSearch
 from planners.xobs import XObsGrid, compute_xobs
 
-_SQRT2 = math.sqrt(2.0)
+_CHUNK = 64  # iterations per compiled call (the budget is checked between calls)
 GOAL_POLICIES: tuple[str, ...] = ("leave", "park")
 
 
@@ -257,151 +264,55 @@ class VTPlanner:
 
     def _search(self, path: Trajectory, lat: TimingLattice, budget: Budget, t0: float,
                 v_max: float, length: float, width: float, vehicle: int) -> VTResult:
-        cfg, rng = self.config, self.rng
-        big_l, tau, unit, q = path.length, lat.step, lat.unit, lat.q
-        horizon = lat.grid.t_clear + big_l / v_max + v_max / cfg.a_max + 2.0
-        n_max = max(1, round(cfg.max_edge_time / tau))
-        k_line = (cfg.k + 1) // 2
-        t_scale = v_max / big_l  # t' = t * t_scale
-        # node storage
-        cap = 256
-        ni = np.zeros(cap, np.int64)
-        nb = np.zeros(cap, np.int64)
-        nc = np.zeros(cap, np.int64)
-        npar = np.full(cap, -1, np.int64)
-        ng = np.zeros(cap)
-        nc[0] = lat.c0
-        n_nodes = 1
-        edge_levels: list[NDArray[np.int64]] = [np.array([lat.c0])]
-        seen = {(0, 0, lat.c0)}
-        # Level-change tables: a profile toward end level c0 + offsets[j] moves at most q levels
-        # per step; its levels are c0 + off_lev[j] and its position c0 * 2k + off_pos[j] units.
-        offsets = np.arange(-q * n_max, q * n_max + 1)  # (J,)
-        abs_off = np.abs(offsets)
-        ks = np.arange(n_max + 1)  # (n_max+1,)
-        kk = ks[None, :-1]
-        rows = np.arange(cfg.k)
-        off_lev = np.clip(offsets[:, None], -q * ks[None, :], q * ks[None, :])  # (J, n_max+1)
-        off_pos = np.concatenate(
-            [np.zeros((offsets.size, 1), np.int64),
-             np.cumsum(off_lev[:, :-1] + off_lev[:, 1:], axis=1)], axis=1)
-        goal_units = lat.goal_units
-        line_max = cfg.line_sample_speed == "max"
-        iterations = 0
-        goal_node, goal_frac, goal_time = -1, math.nan, math.nan
-        proof = ""
-        while not budget.exhausted(iterations, time.perf_counter() - t0):
-            iterations += 1
-            if iterations == cfg.feasibility_check_after:
-                dp = earliest_arrival(lat)
-                if not dp.feasible:
-                    proof = dp.message
-                    break
-                if cfg.dp_fallback:
-                    return self._from_dp(path, lat, dp, t0, iterations, n_nodes, length, width,
-                                         vehicle)
-            t_r = rng.uniform(tau, horizon, cfg.k)
-            s_r = np.empty(cfg.k)
-            s_r[:k_line] = big_l
-            s_r[k_line:] = rng.uniform(0.0, big_l, cfg.k - k_line)
-            i_r = np.maximum(1, np.rint(t_r / tau).astype(np.int64))
-            # nearest earlier-in-time node
-            dt_s = (i_r[:, None] - ni[None, :n_nodes]) * (tau * t_scale)
-            ds_s = (s_r[:, None] - nb[None, :n_nodes] * unit) / big_l
-            d2 = dt_s * dt_s + ds_s * ds_s
-            d2[ni[None, :n_nodes] >= i_r[:, None]] = np.inf
-            near = np.argmin(d2, axis=1)
-            i0, b0, c0 = ni[near], nb[near], nc[near]
-            gap = i_r - i0
-            n = np.minimum(gap, n_max)
-            target = (s_r - b0 * unit) * n / gap / unit  # units to advance in n steps
-            if line_max:
-                target[:k_line] = 1e12  # head for the line s = 1 as fast as allowed
-            # candidate end levels c0 + offset; their profiles come from the tables
-            ok = (c0[:, None] + offsets[None, :] >= lat.c_min) & (
-                c0[:, None] + offsets[None, :] <= lat.c_max)
-            ok &= abs_off[None, :] <= q * n[:, None]
-            reach = 2 * c0[:, None] * n[:, None] + off_pos[:, n].T  # (K, J)
-            err = np.where(ok, np.abs(reach - target[:, None]), np.inf)
-            j_best = np.argmin(err, axis=1)
-            levels = c0[:, None] + off_lev[j_best]  # (K, n_max+1)
-            steps_pos = 2 * c0[:, None] * ks[None, :] + off_pos[j_best]  # (K, n_max+1)
-            # check every step of every candidate up to the path end
-            sb = b0[:, None] + steps_pos[:, :-1]
-            lv0, lv1 = levels[:, :-1], levels[:, 1:]
-            active = kk < n[:, None]
-            arrive = active & (sb + lv0 + lv1 >= goal_units - 1e-9)
-            arrived = arrive.any(axis=1)
-            first_arr = np.where(arrived, np.argmax(arrive, axis=1), n_max)
-            used = active & (kk <= first_arr[:, None])
-            free = lat.step_free(i0[:, None] + kk, sb, lv0, lv1)
-            valid = np.all(free | ~used, axis=1)
-            if not np.any(valid):
-                continue
-            fa = np.minimum(first_arr, n_max - 1)
-            fr = lat.arrival_fraction(sb[rows, fa], lv0[rows, fa], lv1[rows, fa])
-            fr = np.where(arrived, fr, 0.0)
-            valid &= ~arrived | ((i0 + fa + fr) * tau >= lat.park_clear - 1e-9)
-            n_used = np.where(arrived, first_arr + 1, n)
-            end_b = b0 + steps_pos[rows, n_used]
-            end_c = levels[rows, n_used]
-            t_end = np.where(arrived, (i0 + fa + fr) * tau, (i0 + n_used) * tau)
-            s_end = np.where(arrived, big_l, end_b * unit)
-            seg = np.hypot((t_end - i0 * tau) * t_scale, (s_end - b0 * unit) / big_l)
-            f2 = ng[near] + seg + _SQRT2 * (1.0 - s_end / big_l)
-            f2 = np.where(valid, f2, np.inf)
-            for idx in np.argsort(f2):
-                if not np.isfinite(f2[idx]):
-                    break
-                key = (int(i0[idx] + n_used[idx]), int(end_b[idx]), int(end_c[idx]))
-                if not arrived[idx] and key in seen:
-                    continue
-                if n_nodes == cap:
-                    cap *= 2
-                    ni, nb, nc, npar, ng = (np.resize(a, cap) for a in (ni, nb, nc, npar, ng))
-                ni[n_nodes], nb[n_nodes], nc[n_nodes] = key
-                npar[n_nodes] = near[idx]
-                ng[n_nodes] = ng[near[idx]] + seg[idx]
-                edge_levels.append(levels[idx, : n_used[idx] + 1].copy())
-                seen.add(key)
-                n_nodes += 1
-                if arrived[idx]:
-                    goal_node, goal_frac, goal_time = n_nodes - 1, float(fr[idx]), float(
-                        t_end[idx])
-                break
-            if goal_node >= 0:
-                break
-        tree = self._tree(lat, ni[:n_nodes], nb[:n_nodes], npar[:n_nodes], edge_levels,
-                          n_max, goal_node, goal_frac)
-        stats = PlanStats(iterations, n_nodes, time.perf_counter() - t0)
-        if goal_node < 0 and proof:
+        """The VT iterations (compiled, :mod:`planners.vt_kernels`) until s = 1, the budget
+        or the DP proof that no timing exists; then the result."""
+        cfg = self.config
+        horizon = lat.grid.t_clear + path.length / v_max + v_max / cfg.a_max + 2.0
+        search = VTSearch.start(cfg.k, cfg.max_edge_time, cfg.line_sample_speed == "max", lat,
+                                horizon, v_max)
+        iterations, dp = self._iterate(search, budget, t0)
+        if dp is not None and dp.feasible:
+            return self._from_dp(path, lat, dp, t0, iterations, search.n_nodes, length, width,
+                                 vehicle)
+        tree = search.tree()
+        stats = PlanStats(iterations, search.n_nodes, time.perf_counter() - t0)
+        if dp is not None:
             return VTResult(
                 PlannerStatus.INFEASIBLE, None, tree, stats, lat.grid, lat, math.nan,
                 f"no timing exists within the limits (dynamic programming over the lattice: "
-                f"{proof})")
-        if goal_node < 0:
+                f"{dp.message})")
+        if not search.reached:
             return VTResult(
                 PlannerStatus.TIMEOUT, None, tree, stats, lat.grid, lat, math.nan,
                 f"VT budget exhausted after {iterations} iterations without reaching s = 1")
-        chain = [goal_node]
-        while npar[chain[-1]] >= 0:
-            chain.append(int(npar[chain[-1]]))
-        chain.reverse()
-        all_t, all_s, all_v = [np.zeros(1)], [np.zeros(1)], [np.array([lat.c0 * lat.dv])]
-        for node in chain[1:]:
-            par = int(npar[node])
-            fr_ = goal_frac if node == goal_node else math.nan
-            t_k, s_k, v_k = timing_from_levels(lat, int(ni[par]), int(nb[par]),
-                                               edge_levels[node], fr_)
-            all_t.append(t_k[1:])
-            all_s.append(s_k[1:])
-            all_v.append(v_k[1:])
-        timing = TimedTrajectory(path, np.concatenate(all_t), np.concatenate(all_s),
-                                 np.concatenate(all_v), length=length, width=width,
-                                 vehicle=vehicle, parks=self.config.goal_policy == "park")
-        stats = PlanStats(iterations, n_nodes, time.perf_counter() - t0)
+        t_k, s_k, v_k = search.timing_knots()
+        timing = TimedTrajectory(path, t_k, s_k, v_k, length=length, width=width,
+                                 vehicle=vehicle, parks=cfg.goal_policy == "park")
+        goal_time = search.goal[2]
         return VTResult(PlannerStatus.EXACT, timing, tree, stats, lat.grid, lat, goal_time,
                         f"reached s = 1 at t = {goal_time:.2f} s")
+
+    def _iterate(self, search: VTSearch, budget: Budget, t0: float
+                 ) -> tuple[int, DPResult | None]:
+        """Iterate until s = 1 or the budget; returns the iterations made and the DP result
+        when it ended the search (infeasible, or feasible with ``dp_fallback``)."""
+        cfg = self.config
+        check_at = cfg.feasibility_check_after - 1  # iterations made before the DP check
+        iterations = 0
+        while not budget.exhausted(iterations, time.perf_counter() - t0):
+            if iterations == check_at:
+                dp = earliest_arrival(search.lattice)
+                if not dp.feasible or cfg.dp_fallback:
+                    return iterations + 1, dp
+            n = _CHUNK
+            if budget.max_iterations is not None:
+                n = min(n, budget.max_iterations - iterations)
+            if iterations < check_at:
+                n = min(n, check_at - iterations)
+            iterations += search.advance(self.rng, n)
+            if search.reached:
+                break
+        return iterations, None
 
     def _from_dp(self, path: Trajectory, lat: TimingLattice, dp: DPResult, t0: float,
                  iterations: int, n_nodes: int, length: float, width: float,
@@ -415,23 +326,3 @@ class VTPlanner:
         return VTResult(PlannerStatus.EXACT, timing, tree, stats, lat.grid, lat,
                         dp.arrival_time, f"VT did not reach s = 1 in {iterations} iterations; "
                         f"timing from the dynamic-programming fallback")
-
-    @staticmethod
-    def _tree(lat: TimingLattice, ni: NDArray[np.int64], nb: NDArray[np.int64],
-              npar: NDArray[np.int64], edge_levels: list[NDArray[np.int64]], n_max: int,
-              goal_node: int, goal_frac: float) -> Tree:
-        big_l = lat.grid.path_length
-        n = ni.size
-        pos = np.column_stack([ni * lat.step, nb * lat.unit / big_l])
-        edges = np.repeat(pos[:, None, :], n_max + 2, axis=1)
-        for node in range(1, n):
-            par = int(npar[node])
-            fr = goal_frac if node == goal_node else math.nan
-            t_k, s_k, _ = timing_from_levels(lat, int(ni[par]), int(nb[par]), edge_levels[node],
-                                             fr)
-            m = t_k.size
-            edges[node, :m, 0] = t_k
-            edges[node, :m, 1] = s_k / big_l
-            edges[node, m:] = edges[node, m - 1]
-            pos[node] = edges[node, m - 1]
-        return Tree(pos, npar, edges=edges)

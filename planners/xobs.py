@@ -32,7 +32,7 @@ prefilter (centre distance <= sum of circumradii), processed in chunks of rows t
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -40,8 +40,10 @@ from numpy.typing import NDArray
 
 from planners.timed_trajectory import TimedTrajectory
 from planners.trajectory import Trajectory
+from planners.xobs_kernels import near_pairs
 
-_CHUNK_PAIRS = 1 << 20  # (rows x columns) per chunk of the prefilter
+_CHUNK_PAIRS = 1 << 20  # (rows x columns) per chunk of the brute-force prefilter
+_BLOCK = 8  # rows or columns per block of the coarse-to-fine prefilter
 
 
 @dataclass(frozen=True)
@@ -202,11 +204,13 @@ def compute_xobs(
     margin: float = 0.25,
     dt: float = 0.05,
     ds: float = 0.2,
+    prune: bool = True,
 ) -> XObsGrid:
     """X_obs of a car (footprint ``length`` x ``width`` [m]) on ``path`` among moving cars.
 
     ``obstacles`` are the higher-priority cars' timed trajectories; ``blocker`` records their
-    ``vehicle`` index (or their position in ``obstacles`` when that is -1).
+    ``vehicle`` index (or their position in ``obstacles`` when that is -1). ``prune=False``
+    tests every (row, column) pair by brute force (same grid; for tests and benchmarks).
     """
     if path.is_empty:
         raise ValueError("compute_xobs: the path is empty (its planner failed)")
@@ -231,13 +235,13 @@ def compute_xobs(
     for j, ob in enumerate(obstacles):
         ident = ob.vehicle if ob.vehicle >= 0 else j
         pose_o, half_o = _obstacle_rows(ob, dt)
-        _mark(occupied, blocker, pose_s, half_s, pose_o, half_o + margin, ident)
+        _mark(occupied, blocker, pose_s, half_s, pose_o, half_o + margin, ident, prune)
         if ob.parks:
             end = ob.path.poses[-1][None]
             half_end = np.array([[0.5 * ob.length + margin, 0.5 * ob.width + margin]])
             cols = np.zeros((1, n_cols), dtype=bool)
             who = np.full((1, n_cols), -1, dtype=np.int16)
-            _mark(cols, who, pose_s, half_s, end, half_end, ident)
+            _mark(cols, who, pose_s, half_s, end, half_end, ident, prune)
             a0 = math.ceil(ob.t_end / dt - 1e-9)
             occupied[a0:] |= cols
             blocker[a0:] = np.where((blocker[a0:] < 0) & cols, ident, blocker[a0:])
@@ -249,14 +253,40 @@ def compute_xobs(
 
 def _mark(occupied: NDArray[np.bool_], blocker: NDArray[np.int16],
           pose_s: NDArray[np.float64], half_s: NDArray[np.float64],
-          pose_o: NDArray[np.float64], half_o: NDArray[np.float64], ident: int) -> None:
-    """Mark row k where the k-th obstacle footprint (pose_o, half_o) meets a path column."""
+          pose_o: NDArray[np.float64], half_o: NDArray[np.float64], ident: int,
+          prune: bool = True) -> None:
+    """Mark row k where the k-th obstacle footprint (pose_o, half_o) meets a path column.
+
+    ``prune`` (default): skip the pair when the swept bounding boxes never meet, and find the
+    near (row, column) pairs coarse-to-fine (:mod:`planners.xobs_kernels`); otherwise test
+    every pair. Both mark the same cells.
+    """
     rad_s = np.hypot(half_s[:, 0], half_s[:, 1])
     rad_o = np.hypot(half_o[:, 0], half_o[:, 1])
+    if prune and _boxes_apart(pose_s, rad_s, pose_o, rad_o):
+        return
+    pairs = _near_pairs_pruned if prune else _near_pairs_dense
+    for ia, ib in pairs(pose_s, rad_s, pose_o, rad_o):
+        hit = rect_overlap(pose_s[ib, :2], pose_s[ib, 2], half_s[ib],
+                           pose_o[ia, :2], pose_o[ia, 2], half_o[ia])
+        ra, rb = ia[hit], ib[hit]
+        fresh = ~occupied[ra, rb]
+        blocker[ra[fresh], rb[fresh]] = ident
+        occupied[ra, rb] = True
+
+
+def _boxes_apart(pose_s: NDArray[np.float64], rad_s: NDArray[np.float64],
+                 pose_o: NDArray[np.float64], rad_o: NDArray[np.float64]) -> bool:
+    """Whether the bounding boxes of all the path's and all the obstacle's circles are apart."""
     lo_s, hi_s = (pose_s[:, :2] - rad_s[:, None]).min(0), (pose_s[:, :2] + rad_s[:, None]).max(0)
     lo_o, hi_o = (pose_o[:, :2] - rad_o[:, None]).min(0), (pose_o[:, :2] + rad_o[:, None]).max(0)
-    if np.any(hi_o < lo_s) or np.any(hi_s < lo_o):  # swept regions never meet: skip the pair
-        return
+    return bool(np.any(hi_o < lo_s) or np.any(hi_s < lo_o))
+
+
+def _near_pairs_dense(pose_s: NDArray[np.float64], rad_s: NDArray[np.float64],
+                      pose_o: NDArray[np.float64], rad_o: NDArray[np.float64]
+                      ) -> Iterator[tuple[NDArray[np.int64], NDArray[np.int64]]]:
+    """Near (row, column) pairs by brute force, in chunks of rows."""
     rows_per_chunk = max(1, _CHUNK_PAIRS // pose_s.shape[0])
     for a0 in range(0, pose_o.shape[0], rows_per_chunk):
         a1 = min(a0 + rows_per_chunk, pose_o.shape[0])
@@ -264,12 +294,21 @@ def _mark(occupied: NDArray[np.bool_], blocker: NDArray[np.int16],
         dy = pose_o[a0:a1, None, 1] - pose_s[None, :, 1]
         near = dx * dx + dy * dy <= (rad_o[a0:a1, None] + rad_s[None, :]) ** 2
         ia, ib = np.nonzero(near)
-        if ia.size == 0:
-            continue
-        ia_abs = ia + a0
-        hit = rect_overlap(pose_s[ib, :2], pose_s[ib, 2], half_s[ib],
-                           pose_o[ia_abs, :2], pose_o[ia_abs, 2], half_o[ia_abs])
-        ra, rb = ia_abs[hit], ib[hit]
-        fresh = ~occupied[ra, rb]
-        blocker[ra[fresh], rb[fresh]] = ident
-        occupied[ra, rb] = True
+        if ia.size:
+            yield ia + a0, ib
+
+
+def _near_pairs_pruned(pose_s: NDArray[np.float64], rad_s: NDArray[np.float64],
+                       pose_o: NDArray[np.float64], rad_o: NDArray[np.float64]
+                       ) -> Iterator[tuple[NDArray[np.int64], NDArray[np.int64]]]:
+    """The same pairs, coarse-to-fine (compiled)."""
+    size = min(pose_o.shape[0] * pose_s.shape[0], 1 << 16)
+    while True:
+        ia, ib = np.empty(size, np.int64), np.empty(size, np.int64)
+        m = near_pairs(np.ascontiguousarray(pose_o[:, :2]), rad_o,
+                       np.ascontiguousarray(pose_s[:, :2]), rad_s, _BLOCK, ia, ib)
+        if m >= 0:
+            break
+        size *= 4
+    if m:
+        yield ia[:m], ib[:m]

@@ -31,12 +31,16 @@ Documented choices where the paper is silent or garbled:
   planned at that speed, so VT only slows down or stops), a_max = 3 m/s^2;
 - a car that reaches the end of its path leaves the world (env semantics), so only the part of
   the curve before the path end is checked;
-- VT is incomplete, so that it never spends its whole budget on an impossible timing, after
-  ``feasibility_check_after`` iterations (500) without reaching s = 1 it runs the exact DP of
-  :mod:`planners.dp_timing` once: if no lattice timing exists it stops with INFEASIBLE and
-  the DP's reason; otherwise the budget stops the search (TIMEOUT), unless ``dp_fallback``
-  (off by default, so VT stays the paper's) returns the DP's timing then. The tree is returned
-  for figures either way;
+- VT is incomplete. So that it never spends its whole budget on an impossible timing, from
+  ``feasibility_check_after`` iterations (500) without reaching s = 1 on it runs the exact DP
+  of :mod:`planners.dp_timing` alongside, ``dp_states_per_iteration`` (16) DP states per VT
+  iteration (about as much time as VT's own work; the DP costs 0.1-1 s on a 16-car map, VT
+  a few ms): if no lattice timing exists it stops with INFEASIBLE and the DP's reason. If the
+  DP finds the earliest arrival first, VT is stuck (in the paper's experiments VT always
+  arrives long before): ``dp_when_stuck`` (on) returns the DP's timing, otherwise the budget
+  stops the search (TIMEOUT). ``dp_fallback`` (off) runs the whole DP at the check instead
+  and returns its timing if one exists. The DP takes no random draws, so none of this
+  changes VT's tree; the tree is returned for figures either way;
 - of equal F2 the earliest sample wins. Ties are common (every extension at v_max along the
   diagonal has F2 = sqrt(2) exactly); NumPy's default ``argsort``, used before the loop was
   compiled, is not stable on AVX-512 CPUs, so it broke them in a machine-dependent order.
@@ -58,7 +62,7 @@ import numpy as np
 
 from dsbp_env.config_dict import checked_config_dict
 from planners.deprecation import legacy_space_and_config
-from planners.dp_timing import DPResult, earliest_arrival
+from planners.dp_timing import DPResult, DPSearch
 from planners.path_time_space import PathTimeSpace, TimingProblem
 from planners.result import Budget, PlannerResult, PlannerStatus, PlanStats, Tree
 from planners.timed_trajectory import TimedTrajectory
@@ -86,8 +90,10 @@ class VTConfig:
     margin: float = 0.25  # footprint inflation of every car in X_obs [m]
     xobs_dt: float = 0.05  # X_obs row height [s]
     xobs_ds: float = 0.2  # X_obs column width [m]
-    feasibility_check_after: int = 500  # iterations without success before the DP proof check
-    dp_fallback: bool = False  # at that check, return the DP's timing if one exists
+    feasibility_check_after: int = 500  # iterations without success before the DP starts
+    dp_states_per_iteration: int = 16  # DP work alongside VT from then on (states per iteration)
+    dp_fallback: bool = False  # at that check, run the whole DP; return its timing if one exists
+    dp_when_stuck: bool = True  # return the DP's timing if the DP ends before VT reaches s = 1
     goal_policy: str = "leave"  # "leave": gone at its path end; "park": stays there at rest
 
     def __post_init__(self) -> None:
@@ -97,6 +103,7 @@ class VTConfig:
         _check_int("k", self.k, 1)
         _check_int("speed_levels_per_step", self.speed_levels_per_step, 1)
         _check_int("feasibility_check_after", self.feasibility_check_after, 1)
+        _check_int("dp_states_per_iteration", self.dp_states_per_iteration, 1)
         _check_number("v_min", self.v_min, allow_zero=True)
         if self.v_max is not None:
             _check_number("v_max", self.v_max)
@@ -110,8 +117,9 @@ class VTConfig:
         if self.line_sample_speed not in ("slope", "max"):
             raise ValueError(f"VTConfig.line_sample_speed must be 'slope' or 'max', got "
                              f"{self.line_sample_speed!r}")
-        if not isinstance(self.dp_fallback, bool):
-            raise TypeError(f"VTConfig.dp_fallback must be a bool, got {self.dp_fallback!r}")
+        for name in ("dp_fallback", "dp_when_stuck"):
+            if not isinstance(getattr(self, name), bool):
+                raise TypeError(f"VTConfig.{name} must be a bool, got {getattr(self, name)!r}")
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> VTConfig:
@@ -295,24 +303,36 @@ class VTPlanner:
     def _iterate(self, search: VTSearch, budget: Budget, t0: float
                  ) -> tuple[int, DPResult | None]:
         """Iterate until s = 1 or the budget; returns the iterations made and the DP result
-        when it ended the search (infeasible, or feasible with ``dp_fallback``)."""
-        cfg = self.config
-        check_at = cfg.feasibility_check_after - 1  # iterations made before the DP check
-        iterations = 0
+        when it ended the search (no timing exists, or VT returns the DP's timing)."""
+        check_at = self.config.feasibility_check_after - 1  # iterations before the DP starts
+        iterations, dp = 0, None
         while not budget.exhausted(iterations, time.perf_counter() - t0):
-            if iterations == check_at:
-                dp = earliest_arrival(search.lattice)
-                if not dp.feasible or cfg.dp_fallback:
-                    return iterations + 1, dp
             n = _CHUNK
             if budget.max_iterations is not None:
                 n = min(n, budget.max_iterations - iterations)
             if iterations < check_at:
                 n = min(n, check_at - iterations)
+            else:
+                dp = dp if dp is not None else DPSearch(search.lattice)
+                verdict = self._dp_step(dp, n)
+                if verdict is not None:  # (the check counts as an iteration, as it always did)
+                    return iterations + 1, verdict
             iterations += search.advance(self.rng, n)
             if search.reached:
                 break
         return iterations, None
+
+    def _dp_step(self, dp: DPSearch, n: int) -> DPResult | None:
+        """Run the DP alongside the next ``n`` VT iterations (all of it with ``dp_fallback``);
+        its result if it ends the search now."""
+        cfg = self.config
+        if dp.arrived:  # the DP's timing was declined before: VT goes on
+            return None
+        dp.advance(-1 if cfg.dp_fallback else cfg.dp_states_per_iteration * n)
+        if not dp.done:
+            return None
+        res = dp.result()
+        return res if (not res.feasible or cfg.dp_fallback or cfg.dp_when_stuck) else None
 
     def _from_dp(self, path: Trajectory, lat: TimingLattice, dp: DPResult, t0: float,
                  iterations: int, n_nodes: int, length: float, width: float,

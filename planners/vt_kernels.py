@@ -479,44 +479,70 @@ def _grown(a: IntArray, size: int) -> IntArray:
 
 
 @jit
-def dp_search(
+def _store_stage(
+    i: int,
+    m: int,
+    touched: IntArray,
+    mark: NDArray[np.bool_],
+    parent_of: IntArray,
+    cur: IntArray,
+    hist_s: IntArray,
+    hist_p: IntArray,
+    starts: IntArray,
+) -> tuple[IntArray, IntArray]:
+    """Make the ``m`` touched states the current ones (ascending) and store them with their
+    parents as stage ``i + 1``; returns the (possibly grown) history arrays."""
+    states = np.sort(touched[:m])
+    mark[states] = False
+    cur[:m] = states
+    end = starts[i] + m
+    hist_s, hist_p = _grown(hist_s, end), _grown(hist_p, end)
+    hist_s[starts[i] : end] = states
+    hist_p[starts[i] : end] = parent_of[states]
+    starts[i + 1] = end
+    return hist_s, hist_p
+
+
+@jit
+def dp_advance(
+    limit: int,
     n_stages: int,
-    n_units: int,
     fc: FloatArray,
     ic: IntArray,
     cum: NDArray[np.int32],
     tail_cum: IntArray,
-    c0: int,
-) -> tuple[int, int, FloatArray, IntArray, IntArray, IntArray]:
-    """Forward DP over the lattice from (0 units, level c0).
+    prog: IntArray,
+    best: FloatArray,
+    cur: IntArray,
+    mark: NDArray[np.bool_],
+    parent_of: IntArray,
+    touched: IntArray,
+    hist_s: IntArray,
+    hist_p: IntArray,
+    starts: IntArray,
+) -> tuple[IntArray, IntArray]:
+    """Advance the forward DP by whole stages until ``limit`` more states are expanded (-1:
+    no limit) or it ends; returns the (possibly grown) history of states and parents.
 
-    Returns (last stage, states expanded, best = (fraction, parent, level), the stored
-    states and parents of the stages after the first and their offsets). The search stops at
-    the first stage with an arrival (``best[0]`` finite), when no state survives (then the
-    stage is the last one reached), or after ``n_stages``.
+    ``prog = (stage, states expanded, current states, outcome)``; outcome 0: running,
+    1: an arrival (``best = (fraction, parent, level)``, the first of the least fraction),
+    2: no state survives, 3: ``n_stages`` made. States are flat ``b * n_lev + c - c_min``.
     """
     n_lev = ic[5] - ic[4] + 1
-    mark = np.zeros(n_units * n_lev, np.bool_)
-    parent_of = np.zeros(n_units * n_lev, np.int64)
-    touched = np.zeros(n_units * n_lev, np.int64)
-    states = np.array([c0 - ic[4]], np.int64)
-    hist_states = np.zeros(1024, np.int64)
-    hist_parents = np.zeros(1024, np.int64)
-    starts = np.zeros(n_stages + 1, np.int64)
-    best = np.array([math.inf, -1.0, -1.0])
-    expanded = 0
-    for i in range(n_stages):
-        expanded += states.size
-        m = _dp_stage(
-            i, states, n_lev, ic[3], cum, tail_cum, fc, ic, mark, parent_of, touched, best
-        )
-        if math.isfinite(best[0]) or m == 0:
-            return i, expanded, best, hist_states, hist_parents, starts
-        states = np.sort(touched[:m])
-        mark[states] = False
-        end = starts[i] + m
-        hist_states, hist_parents = _grown(hist_states, end), _grown(hist_parents, end)
-        hist_states[starts[i] : end] = states
-        hist_parents[starts[i] : end] = parent_of[states]
-        starts[i + 1] = end
-    return n_stages, expanded, best, hist_states, hist_parents, starts
+    first = prog[1]
+    while prog[3] == 0 and (limit < 0 or prog[1] - first < limit):
+        i, n_cur = prog[0], prog[2]
+        prog[1] += n_cur
+        m = _dp_stage(i, cur[:n_cur], n_lev, ic[3], cum, tail_cum, fc, ic, mark, parent_of,
+                      touched, best)
+        if math.isfinite(best[0]):
+            prog[3] = 1
+        elif m == 0:
+            prog[3] = 2
+        else:
+            hist_s, hist_p = _store_stage(i, m, touched, mark, parent_of, cur, hist_s, hist_p,
+                                          starts)
+            prog[0], prog[2] = i + 1, m
+            if i + 1 >= n_stages:
+                prog[3] = 3
+    return hist_s, hist_p

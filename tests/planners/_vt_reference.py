@@ -13,7 +13,6 @@ import time
 import numpy as np
 from numpy.typing import NDArray
 
-from planners import dp_timing
 from planners.dp_timing import DPResult, earliest_arrival
 from planners.result import Budget, PlannerStatus, PlanStats, Tree
 from planners.timed_trajectory import TimedTrajectory
@@ -37,6 +36,12 @@ def _backtrack(
     return np.asarray(levels[::-1], dtype=np.int64)
 
 
+def _infeasible(t0: float, expanded: int, message: str) -> DPResult:
+    empty = np.zeros(0)
+    return DPResult(False, math.inf, np.zeros(0, np.int64), math.nan, (empty, empty, empty),
+                    expanded, time.perf_counter() - t0, message)
+
+
 def reference_earliest_arrival(lattice: TimingLattice, max_time: float | None = None) -> DPResult:
     """The NumPy DP (one vectorized stage at a time)."""
     t0 = time.perf_counter()
@@ -54,9 +59,9 @@ def reference_earliest_arrival(lattice: TimingLattice, max_time: float | None = 
         )
     n_stages = max(1, math.ceil(max_time / lattice.step))
     if not lattice.start_free():
-        return dp_timing._infeasible(t0, 0, "the start (t = 0, s = 0) lies in X_obs")
+        return _infeasible(t0, 0, "the start (t = 0, s = 0) lies in X_obs")
     if not math.isfinite(lattice.park_clear):
-        return dp_timing._infeasible(
+        return _infeasible(
             t0,
             0,
             "the path end lies in a parked higher-priority car's "
@@ -111,12 +116,12 @@ def reference_earliest_arrival(lattice: TimingLattice, max_time: float | None = 
         new = np.flatnonzero(mark)
         mark[new] = False
         if new.size == 0:
-            return dp_timing._infeasible(
+            return _infeasible(
                 t0, expanded, f"every timing enters X_obs by t = {(i + 1) * lattice.step:.2f} s"
             )
         history.append((new, parent_of[new].copy()))
         b, c = new // n_lev, new % n_lev + c_lo
-    return dp_timing._infeasible(t0, expanded, f"no arrival within {max_time:.1f} s")
+    return _infeasible(t0, expanded, f"no arrival within {max_time:.1f} s")
 
 
 def _backtrack(

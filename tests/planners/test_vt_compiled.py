@@ -7,7 +7,7 @@ import pytest
 from _vt_reference import ReferenceVTPlanner, reference_earliest_arrival
 from _vt_synthetic import arc_path, straight_path
 
-from planners.dp_timing import earliest_arrival
+from planners.dp_timing import DPSearch, earliest_arrival
 from planners.path_time_space import PathTimeSpace, TimingProblem
 from planners.result import Budget
 from planners.timed_trajectory import TimedTrajectory
@@ -51,15 +51,23 @@ def _config(seed: int) -> VTConfig:
         line_sample_speed=str(rng.choice(["slope", "max"])),
         feasibility_check_after=int(rng.choice([30, 500])),
         goal_policy=str(rng.choice(["leave", "park"])),
+        dp_when_stuck=False,
+        dp_states_per_iteration=10**9,  # the whole DP at the check, as in the reference
     )
 
 
 def _same(a, b) -> None:
+    """Same VT outcome. An INFEASIBLE proof may come later in ``a`` (the DP runs alongside VT
+    there, all at once in the reference): then ``a``'s tree extends ``b``'s."""
     assert a.status is b.status
-    assert a.stats.iterations == b.stats.iterations and a.stats.nodes == b.stats.nodes
-    assert np.array_equal(a.tree.positions, b.tree.positions)
-    assert np.array_equal(a.tree.parents, b.tree.parents)
-    assert np.array_equal(a.tree.edges, b.tree.edges)
+    n = b.stats.nodes
+    if a.status.value == "infeasible":
+        assert a.stats.iterations >= b.stats.iterations and a.stats.nodes >= n
+    else:
+        assert a.stats.iterations == b.stats.iterations and a.stats.nodes == n
+    assert np.array_equal(a.tree.positions[:n], b.tree.positions)
+    assert np.array_equal(a.tree.parents[:n], b.tree.parents)
+    assert np.array_equal(a.tree.edges[:n], b.tree.edges)
     if a.timing is None:
         assert b.timing is None
         return
@@ -92,7 +100,7 @@ def test_xobs_pruning_is_exact(seed: int) -> None:
         assert np.array_equal(getattr(pruned, name), getattr(dense, name)), name
     # so VT times the car identically (timing, or the same failure) under both goal policies
     for policy in ("leave", "park"):
-        cfg = VTConfig(goal_policy=policy, feasibility_check_after=200)
+        cfg = VTConfig(goal_policy=policy, feasibility_check_after=200, dp_when_stuck=False)
         results = []
         for grid in (pruned, dense):
             space = PathTimeSpace(path, obstacles, xobs=grid)
@@ -143,3 +151,34 @@ def test_compiled_dp_equals_numpy_formulation(seed: int) -> None:
     assert np.array_equal(fast.levels, ref.levels)
     for a, b in zip(fast.knots, ref.knots, strict=True):
         assert np.array_equal(a, b)
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_dp_in_pieces_equals_one_run(seed: int) -> None:
+    path, obstacles = _instance(300 + seed)
+    lat = TimingLattice.build(compute_xobs(path, obstacles), step=0.2, v_min=0.0, v_max=10.0,
+                              a_max=3.0, start_speed=10.0)
+    whole = earliest_arrival(lat)
+    pieces = DPSearch(lat)
+    while not pieces.done:
+        pieces.advance(int(np.random.default_rng(seed).integers(1, 500)))
+    res = pieces.result()
+    assert (res.feasible, res.arrival_time, res.message, res.states_expanded) == (
+        whole.feasible, whole.arrival_time, whole.message, whole.states_expanded)
+    assert np.array_equal(res.levels, whole.levels)
+
+
+def test_vt_returns_the_dp_timing_when_the_dp_ends_first() -> None:
+    path, obstacles = _instance(7, n_obstacles=3, parks=False)
+    space = PathTimeSpace(path, obstacles)
+    lat = TimingLattice.build(space.xobs, step=0.2, v_min=0.0, v_max=10.0, a_max=3.0,
+                              start_speed=10.0)
+    dp = earliest_arrival(lat)
+    assert dp.feasible
+    cfg = VTConfig(feasibility_check_after=1, dp_states_per_iteration=10**9)
+    res = VTPlanner(space, cfg, seed=0).solve(TimingProblem(10.0), Budget(max_iterations=50))
+    assert res.success and "dynamic-programming" in res.message
+    assert res.arrival_time == dp.arrival_time
+    off = VTPlanner(space, cfg, seed=0, dp_when_stuck=False).solve(
+        TimingProblem(10.0), Budget(max_iterations=50, max_seconds=None))
+    assert "dynamic-programming" not in off.message

@@ -1,0 +1,90 @@
+"""Benchmark of budget accuracy: wall time of IRRT and DSBP against their budget, set-up included.
+
+Square maps of 100, 300, 700 and 1000 m with ten long walls; one car (IRRT) or four cars
+(DSBP) crossing the map; budgets 0.1, 0.5 and 2 s; goal radii 5 m, 600 m and 1e6 m (the
+reachability check must clip its grid to the map). Every run starts with empty distance-field
+caches, so the set-up (the lazily tiled field, the goal check, the connectivity proof when
+affordable) is inside the measured time; compiled kernels are loaded once by a warm-up run
+first. Prints wall time over budget (median and worst of ``--repeats`` runs), whether the worst
+is within 10 %, and the process's peak RSS so far, with the machine line (and its load
+average) before and after.
+
+    python benchmarks/planner_budget.py [--repeats 3] [--sides 100 1000] [--goal-radii 5 1e6]
+"""
+
+from __future__ import annotations
+
+import argparse
+import resource
+import time
+
+import numpy as np
+
+from dsbp_env.machine_info import machine_summary
+from dsbp_env.scenarios.scenario import Scenario, VehicleSpec
+from planners import Budget, DSBPPlanner, IRRTPlanner, PlanningProblem, PlanningSpace
+from planners import distance_field as df
+
+BUDGETS = (0.1, 0.5, 2.0)  # [s]
+
+
+def _walls(side: float) -> tuple:
+    step = side / 12
+    return tuple(((step * (i + 1), 0.15 * side), (step * (i + 1) + 2.0, 0.15 * side),
+                  (step * (i + 1) + 2.0, 0.85 * side), (step * (i + 1), 0.85 * side))
+                 for i in range(10))
+
+
+def _scenario(side: float, goal_radius: float) -> Scenario:
+    cars = tuple(VehicleSpec(start=(4.0, 10.0 + 10 * i, 0.0), goal=(side - 20, side - 20 - 10 * i),
+                             goal_radius=goal_radius, priority=i) for i in range(4))
+    return Scenario(name=f"walls_{side:g}", bounds=(0.0, 0.0, side, side), obstacles=_walls(side),
+                    vehicles=cars)
+
+
+def _clear_caches() -> None:
+    df._WHOLE_CACHE.clear()
+    df._TILED_CACHE.clear()
+
+
+def _run(name: str, sc: Scenario, budget_s: float, seed: int) -> float:
+    """Wall time [s] of one run from empty caches."""
+    _clear_caches()
+    t0 = time.perf_counter()
+    if name == "IRRT":
+        IRRTPlanner(PlanningSpace.from_scenario(sc), seed=seed).solve(
+            PlanningProblem.from_scenario(sc, 0), Budget(max_seconds=budget_s))
+    else:
+        DSBPPlanner.for_scenario(sc, seed=seed).solve(sc, Budget(max_seconds=budget_s))
+    return time.perf_counter() - t0
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--sides", type=float, nargs="+", default=[100.0, 300.0, 700.0, 1000.0])
+    ap.add_argument("--goal-radii", type=float, nargs="+", default=[5.0, 600.0, 1e6])
+    args = ap.parse_args()
+    print(f"machine: {machine_summary()}")
+    _run("DSBP", _scenario(100.0, 5.0), 0.5, 0)  # warm-up: loads the compiled kernels
+    print("planner  map[m]  goal_r[m]  budget[s]  wall/budget median  worst  <=1.1  RSS[MB]")
+    worst_all = 0.0
+    for side in args.sides:
+        for goal_r in args.goal_radii:
+            sc = _scenario(side, goal_r)
+            for budget_s in BUDGETS:
+                for name in ("IRRT", "DSBP"):
+                    ratios = [_run(name, sc, budget_s, rep) / budget_s
+                              for rep in range(args.repeats)]
+                    worst_all = max(worst_all, max(ratios))
+                    rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+                    print(f"{name:7s} {side:7.0f} {goal_r:9.3g} {budget_s:9.1f}  "
+                          f"{np.median(ratios):18.3f}  {max(ratios):5.3f}  "
+                          f"{'yes' if max(ratios) <= 1.1 else 'NO':>5s}  {rss:7.0f}",
+                          flush=True)
+    print(f"worst wall/budget over all runs: {worst_all:.3f}")
+    print(f"machine: {machine_summary()}")
+
+
+if __name__ == "__main__":
+    main()

@@ -33,9 +33,10 @@ Documented choices where the paper is silent or garbled:
   the curve before the path end is checked;
 - VT is incomplete. So that it never spends its whole budget on an impossible timing, from
   ``feasibility_check_after`` iterations (500) without reaching s = 1 on it runs the exact DP
-  of :mod:`planners.dp_timing` alongside, ``dp_states_per_iteration`` (16) DP states per VT
-  iteration (about as much time as VT's own work; the DP costs 0.1-1 s on a 16-car map, VT
-  a few ms): if no lattice timing exists it stops with INFEASIBLE and the DP's reason. If the
+  of :mod:`planners.dp_timing` alongside, ``dp_states_per_iteration`` (32) DP states per VT
+  iteration (about as much time as VT's own work; the whole DP costs 0.05-0.3 s on a 16-car
+  map, VT a few ms): if no lattice timing exists it stops with INFEASIBLE and the DP's reason
+  (with an iterations-only budget the proof is finished when the budget ends). If the
   DP finds the earliest arrival first, VT is stuck (in the paper's experiments VT always
   arrives long before): ``dp_when_stuck`` (on) returns the DP's timing, otherwise the budget
   stops the search (TIMEOUT). ``dp_fallback`` (off) runs the whole DP at the check instead
@@ -91,7 +92,7 @@ class VTConfig:
     xobs_dt: float = 0.05  # X_obs row height [s]
     xobs_ds: float = 0.2  # X_obs column width [m]
     feasibility_check_after: int = 500  # iterations without success before the DP starts
-    dp_states_per_iteration: int = 16  # DP work alongside VT from then on (states per iteration)
+    dp_states_per_iteration: int = 32  # DP work alongside VT from then on (states per iteration)
     dp_fallback: bool = False  # at that check, run the whole DP; return its timing if one exists
     dp_when_stuck: bool = True  # return the DP's timing if the DP ends before VT reaches s = 1
     goal_policy: str = "leave"  # "leave": gone at its path end; "park": stays there at rest
@@ -319,7 +320,11 @@ class VTPlanner:
                     return iterations + 1, verdict
             iterations += search.advance(self.rng, n)
             if search.reached:
-                break
+                return iterations, None
+        if dp is not None and budget.max_seconds is None:  # an iteration budget: finish the
+            dp.advance()  # proof, so that the status does not depend on the DP's pace
+            if dp.done and not dp.result().feasible:
+                return iterations, dp.result()
         return iterations, None
 
     def _dp_step(self, dp: DPSearch, n: int) -> DPResult | None:

@@ -5,9 +5,9 @@ Square maps of 100, 300, 700 and 1000 m with ten long walls; one car (IRRT) or f
 reachability check must clip its grid to the map). Every run starts with empty distance-field
 caches, so the set-up (the lazily tiled field, the goal check, the connectivity proof when
 affordable) is inside the measured time; compiled kernels are loaded once by a warm-up run
-first. Prints wall time over budget (median and worst of ``--repeats`` runs), whether the worst
-is within 10 %, and the process's peak RSS so far, with the machine line (and its load
-average) before and after.
+first (a one-off cost of the process, printed). Prints wall time over budget (median and worst
+of ``--repeats`` runs), whether the worst is within 10 %, and the process's peak RSS so far,
+with the machine line (and its load average) before and after.
 
     python benchmarks/planner_budget.py [--repeats 3] [--sides 100 1000] [--goal-radii 5 1e6]
 """
@@ -66,7 +66,10 @@ def main() -> None:
     ap.add_argument("--goal-radii", type=float, nargs="+", default=[5.0, 600.0, 1e6])
     args = ap.parse_args()
     print(f"machine: {machine_summary()}")
-    _run("DSBP", _scenario(100.0, 5.0), 0.5, 0)  # warm-up: loads the compiled kernels
+    cpu = time.process_time()
+    wall = _run("DSBP", _scenario(100.0, 5.0), 0.5, 0)  # warm-up: loads the compiled kernels
+    print(f"warm-up (first DSBP call of the process, 0.5 s budget; loads the compiled kernels "
+          f"once): wall {wall:.2f} s, CPU {time.process_time() - cpu:.2f} s")
     print("planner  map[m]  goal_r[m]  budget[s]  wall/budget median  worst  <=1.1  RSS[MB]")
     worst_all = 0.0
     for side in args.sides:

@@ -16,7 +16,12 @@ seconds of each stage (IRRT paths, X_obs grids, VT timings) and the passes made;
 stage, the exponent ``p`` of a least-squares fit ``time ~ N^p`` over the forest series. The
 machine line (with its load average) is printed before and after.
 
+``--clock cpu`` makes the planners' clock (``time.perf_counter``) the process CPU time for the
+whole run, so budgets and stage times are CPU seconds: on a machine shared with other busy
+processes a wall-clock budget measures the load as much as the planner.
+
     python benchmarks/planner_scale.py [--seeds 10] [--budget 30] [--counts 8 12 16 20]
+                                       [--clock wall|cpu]
 """
 
 from __future__ import annotations
@@ -84,9 +89,13 @@ def main() -> None:
                     help="car counts of the forest series")
     ap.add_argument("--open-counts", type=int, nargs="*", default=[20, 30],
                     help="car counts of the open series (10, 20 or 30)")
+    ap.add_argument("--clock", choices=("wall", "cpu"), default="wall",
+                    help="the planners' clock: wall time or process CPU time")
     args = ap.parse_args()
+    if args.clock == "cpu":
+        time.perf_counter = time.process_time  # budgets and stage times in CPU seconds
     print(f"machine: {machine_summary()}")
-    print(f"budget {args.budget:g} s per run, {args.seeds} seeds per row")
+    print(f"budget {args.budget:g} s ({args.clock} clock) per run, {args.seeds} seeds per row")
     print("series    N  success  <=5s wall <=5s cpu  wall[s]  cpu[s]  irrt   xobs   vt     "
           "passes  failures (first)")
     forest: dict[int, list[dict]] = {}

@@ -32,6 +32,7 @@ prefilter (centre distance <= sum of circumradii), processed in chunks of rows t
 from __future__ import annotations
 
 import math
+from collections import OrderedDict
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
 
@@ -195,6 +196,27 @@ def _obstacle_rows(
     return path.pose_at_s(s[1]), half
 
 
+_ROWS_CACHE: OrderedDict[tuple[int, float], tuple[TimedTrajectory, NDArray[np.float64],
+                                                   NDArray[np.float64]]] = OrderedDict()
+_ROWS_CACHE_SIZE = 256
+
+
+def _rows_cached(obstacle: TimedTrajectory, dt: float
+                 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """``_obstacle_rows`` of this very trajectory object, kept for the next cars (a DSBP pass
+    computes the X_obs of every car against the same higher-priority trajectories)."""
+    key = (id(obstacle), dt)
+    hit = _ROWS_CACHE.get(key)
+    if hit is not None and hit[0] is obstacle:
+        _ROWS_CACHE.move_to_end(key)
+        return hit[1], hit[2]
+    pose, half = _obstacle_rows(obstacle, dt)
+    _ROWS_CACHE[key] = (obstacle, pose, half)
+    while len(_ROWS_CACHE) > _ROWS_CACHE_SIZE:
+        _ROWS_CACHE.popitem(last=False)
+    return pose, half
+
+
 def compute_xobs(
     path: Trajectory,
     obstacles: Sequence[TimedTrajectory],
@@ -234,7 +256,7 @@ def compute_xobs(
     tail_blocker = np.full(n_cols, -1, dtype=np.int16)
     for j, ob in enumerate(obstacles):
         ident = ob.vehicle if ob.vehicle >= 0 else j
-        pose_o, half_o = _obstacle_rows(ob, dt)
+        pose_o, half_o = _rows_cached(ob, float(dt))
         _mark(occupied, blocker, pose_s, half_s, pose_o, half_o + margin, ident, prune)
         if ob.parks:
             end = ob.path.poses[-1][None]

@@ -33,7 +33,7 @@ from collections import Counter
 import numpy as np
 
 import dsbp_env
-from dsbp_env.machine_info import machine_summary
+from dsbp_env._util.machine_info import machine_summary
 from planners import Budget, DSBPPlanner
 
 OPEN_SIZE = {10: 120.0, 20: 150.0, 30: 180.0}  # open-map sides [m] (the benchmark set's)

@@ -46,7 +46,8 @@ def lattice_constants(
     horizon: float = 0.0,
     v_max: float = 1.0,
 ) -> tuple[FloatArray, IntArray]:
-    """``(fc, ic)`` of a lattice, with the VT sampling settings (unused by the DP)."""
+    """``(fc, ic)`` of a lattice, with the VT sampling settings (unused by the DP); the speed
+    caps (``TimingLattice.caps``, rows ``s_lo, s_hi, highest level``) follow in ``fc[8:]``."""
     big_l = lat.grid.path_length
     fc = np.array(
         [
@@ -58,6 +59,7 @@ def lattice_constants(
             lat.goal_units,
             lat.park_clear,
             lat.grid.ds,
+            *(() if lat.caps is None else lat.caps.ravel()),
         ]
     )
     ic = np.array(
@@ -74,6 +76,7 @@ def lattice_constants(
             int(line_max),
             math.ceil(lat.goal_units) + 2,
             lat.c_max - lat.c_min + 1,
+            0 if lat.caps is None else lat.caps.shape[0],
         ],
         np.int64,
     )
@@ -151,6 +154,17 @@ def _step_free(
         if lo < big_l - 1e-12 and _range_blocked(
             i * m + j, min(lo, big_l), hi, cum, tail_cum, fc, ic
         ):
+            return False
+    return _within_caps(bf * unit, min(prev, big_l), max(cf, c2f), fc, ic)
+
+
+@jit
+def _within_caps(s0: float, s1: float, top: float, fc: FloatArray, ic: IntArray) -> bool:
+    """``TimingLattice._within_caps``: no cap whose s range meets [s0, s1] [m] is below the
+    step's highest level ``top``."""
+    for k in range(ic[12]):
+        lo, hi, cap = fc[8 + 3 * k], fc[9 + 3 * k], fc[10 + 3 * k]
+        if s0 <= hi + 1e-9 and s1 >= lo - 1e-9 and top > cap + 1e-9:
             return False
     return True
 

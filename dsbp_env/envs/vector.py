@@ -36,6 +36,7 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode
 from numpy.typing import ArrayLike, NDArray
 
+from dsbp_env._util.types import BoolArray, FloatArray
 from dsbp_env.core.batch import BatchWorld, WorldTables
 from dsbp_env.core.safety import check_world_settings
 from dsbp_env.envs.action_types import ActionType, make_action_type
@@ -46,9 +47,6 @@ from dsbp_env.envs.rewards import REWARD_TERMS
 from dsbp_env.envs.scenario_source import ScenarioLike, ScenarioSource
 from dsbp_env.envs.transition import goal_distance, start_poses, step_batch
 from dsbp_env.scenarios.scenario import Scenario
-
-FloatArray = NDArray[np.float64]
-BoolArray = NDArray[np.bool_]
 
 AUTORESET_MODES: tuple[str, ...] = ("next_step", "same_step")
 VECTOR_INFO_KEYS: tuple[str, ...] = (
@@ -181,7 +179,8 @@ class DSBPVectorEnv:
         self.action_space = spaces.Box(np.broadcast_to(a_low, (b, n, 2)),
                                        np.broadcast_to(a_high, (b, n, 2)), dtype=np.float32)
         self.core = BatchWorld(b, n, substep=cfg.substep, integrator=cfg.integrator,
-                               wreck_policy=cfg.wreck_policy, on_nonphysical="flag")
+                               wreck_policy=cfg.wreck_policy, on_nonphysical="flag",
+                               goal_policy=cfg.goal_policy)
         self._fixed = None if self._source.is_drawn else self._checked_tables(template)
         self._tables: list[WorldTables | None] = [self._fixed] * b
         if self._fixed is not None:
@@ -389,10 +388,11 @@ class DSBPVectorEnv:
             renderer = Renderer(sc, cfg.render_width, cfg.render_height)
             self._renderers[world] = renderer
         core = self.core
-        gone = core.finished[world] | (core.crashed[world] & (not core.remain))
+        parked = core.finished[world] & core.park
+        gone = (core.finished[world] & ~parked) | (core.crashed[world] & (not core.remain))
         t = core.substeps[world] * core.h
         caption = f"{sc.name}  world {world}  t = {t:.1f} s  step {self._steps[world]}"
-        return renderer.draw(core.states[world, :, :3], alive=core.alive[world],
+        return renderer.draw(core.states[world, :, :3], alive=core.alive[world] | parked,
                              caption=caption, reached=gone)
 
     def close(self) -> None:

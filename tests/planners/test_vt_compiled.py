@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from _vt_reference import ReferenceVTPlanner, reference_earliest_arrival
-from _vt_synthetic import arc_path, straight_path
+from helpers.vt_reference import ReferenceVTPlanner, reference_earliest_arrival
+from helpers.vt_synthetic import arc_path, straight_path
 
 from planners.dp_timing import DPSearch, earliest_arrival
 from planners.path_time_space import PathTimeSpace, TimingProblem
@@ -182,3 +182,30 @@ def test_vt_returns_the_dp_timing_when_the_dp_ends_first() -> None:
     off = VTPlanner(space, cfg, seed=0, dp_when_stuck=False).solve(
         TimingProblem(10.0), Budget(max_iterations=50, max_seconds=None))
     assert "dynamic-programming" not in off.message
+
+
+def _with_reverse_run(path: Trajectory, seed: int) -> Trajectory:
+    """``path`` with a middle run driven in reverse at 2 m/s (speed caps and two cusps)."""
+    rng = np.random.default_rng(seed)
+    states = path.states.copy()
+    n = len(path)
+    a = int(rng.integers(1, n // 2))
+    b = int(rng.integers(a + 1, n))
+    states[a:b, 3] = -2.0
+    return Trajectory(path.t, states, path.steer)
+
+
+@pytest.mark.parametrize("seed", range(8))
+def test_compiled_vt_and_dp_respect_speed_caps_as_numpy_does(seed: int) -> None:
+    path, obstacles = _instance(400 + seed)
+    path = _with_reverse_run(path, seed)
+    cfg = _config(seed)
+    space = PathTimeSpace(path, obstacles)
+    budget = Budget(max_iterations=1500, max_seconds=None)
+    fast = VTPlanner(space, cfg, seed=seed).solve(TimingProblem(10.0), budget)
+    ref = ReferenceVTPlanner(space, cfg, seed=seed).solve(TimingProblem(10.0), budget)
+    _same(fast, ref)
+    assert fast.lattice is not None and fast.lattice.caps is not None
+    a, b = earliest_arrival(fast.lattice), reference_earliest_arrival(fast.lattice)
+    assert (a.feasible, a.arrival_time, a.states_expanded) == (
+        b.feasible, b.arrival_time, b.states_expanded)

@@ -43,14 +43,15 @@ STAGES = ("irrt", "xobs", "vt")
 def run_one(n: int, n_obstacles: int, size: float, seed: int, budget_s: float) -> dict:
     """One DSBP run; its outcome and times."""
     scenario = dsbp_env.procedural_scenario(n, n_obstacles, seed, size)
-    cpu0 = time.process_time()
+    cpu0, wall0 = time.process_time(), time.monotonic()
     res = DSBPPlanner.for_scenario(scenario, seed=seed).solve(scenario,
                                                               Budget(max_seconds=budget_s))
+    wall = time.monotonic() - wall0
     kind = ""
     if res.failures:
         f = res.failures[0]
         kind = f"{f.stage}/{f.status.value}"
-    return {"success": res.success, "wall": res.seconds, "cpu": time.process_time() - cpu0,
+    return {"success": res.success, "wall": wall, "cpu": time.process_time() - cpu0,
             "attempts": res.attempts, "failure": kind, **res.stage_seconds}
 
 
@@ -73,7 +74,7 @@ def exponents(series: dict[int, list[dict]]) -> dict[str, float]:
     """Least-squares slope of log(median stage time) on log(N), per stage and in total."""
     ns = np.array(sorted(series), dtype=float)
     out = {}
-    for key in (*STAGES, "wall"):
+    for key in (*STAGES, "cpu", "wall"):
         med = np.array([np.median([r[key] for r in series[int(n)]]) for n in ns])
         keep = med > 0
         if keep.sum() >= 2:

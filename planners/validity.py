@@ -203,10 +203,11 @@ class DistanceFieldChecker:
         if i1 <= i0 or j1 <= j0:
             return False
         cy, cx = (g[1] - oy) / (h * t) - 0.5, (g[0] - ox) / (h * t) - 0.5
-        order = sorted(((a, b) for a in range(j0 // t, (j1 - 1) // t + 1)
-                        for b in range(i0 // t, (i1 - 1) // t + 1)),
-                       key=lambda ab: (ab[0] - cy) ** 2 + (ab[1] - cx) ** 2)
-        for a, b in order:
+        ta, tb = np.meshgrid(np.arange(j0 // t, (j1 - 1) // t + 1),
+                             np.arange(i0 // t, (i1 - 1) // t + 1), indexing="ij")
+        ta, tb = ta.ravel(), tb.ravel()
+        order = np.argsort((ta - cy) ** 2 + (tb - cx) ** 2, kind="stable")  # nearest first
+        for a, b in zip(ta[order].tolist(), tb[order].tolist(), strict=True):
             if time.perf_counter() > deadline:
                 return True
             ys = oy + (np.arange(max(a * t, j0), min((a + 1) * t, j1)) + 0.5) * h

@@ -3,7 +3,7 @@
 Two series of procedural scenarios (``dsbp_env.procedural_scenario``, routes that conflict near
 the centre), ``--seeds`` maps each:
 
-- ``forest``: a 120 m map with 10 obstacles, 8 / 12 / 16 / 20 cars;
+- ``forest``: 10 obstacles, 8 / 12 / 16 cars on a 120 m map (20 cars do not fit there: 150 m);
 - ``open``: no obstacles, 20 cars on 150 m and 30 cars on 180 m (the open maps of
   ``dsbp experiments benchmark``).
 
@@ -13,7 +13,7 @@ its CPU time (``time.process_time``, less sensitive to other processes). Printed
 success within the budget, within 5 s of wall time and within 5 s of CPU time (a run that
 finished in under 5 s would have finished under a 5 s budget too), median times, the median
 seconds of each stage (IRRT paths, X_obs grids, VT timings) and the passes made; then, per
-stage, the exponent ``p`` of a least-squares fit ``time ~ N^p`` over the forest series. The
+stage, the exponent ``p`` of a least-squares fit ``time ~ N^p`` over the 120 m forests. The
 machine line (with its load average) is printed before and after.
 
 ``--clock cpu`` makes the planners' clock (``time.perf_counter``) the process CPU time for the
@@ -100,16 +100,16 @@ def main() -> None:
     print("series    N  success  <=5s wall <=5s cpu  wall[s]  cpu[s]  irrt   xobs   vt     "
           "passes  failures (first)")
     forest: dict[int, list[dict]] = {}
-    rows = [("forest", n, 10, 120.0) for n in args.counts]
+    rows = [("forest", n, 10, 120.0 if n <= 16 else 150.0) for n in args.counts]
     rows += [("open", n, 0, OPEN_SIZE[n]) for n in args.open_counts]
     for label, n, n_obs, size in rows:
         runs = [run_one(n, n_obs, size, seed, args.budget) for seed in range(args.seeds)]
-        if label == "forest":
+        if label == "forest" and n <= 16:  # the exponents: one map size
             forest[n] = runs
         print(summary_row(label, n, runs), flush=True)
     if len(forest) >= 2:
         fit = exponents(forest)
-        print("exponents (median time ~ N^p, forest series): "
+        print("exponents (median time ~ N^p, forest series on 120 m): "
               + ", ".join(f"{k} {v:.2f}" for k, v in fit.items()))
     print(f"machine: {machine_summary()}")
 

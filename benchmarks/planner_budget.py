@@ -6,10 +6,14 @@ reachability check must clip its grid to the map). Every run starts with empty d
 caches, so the set-up (the lazily tiled field, the goal check, the connectivity proof when
 affordable) is inside the measured time; compiled kernels are loaded once by a warm-up run
 first (a one-off cost of the process, printed). Prints wall time over budget (median and worst
-of ``--repeats`` runs), whether the worst is within 10 %, and the process's peak RSS so far,
-with the machine line (and its load average) before and after.
+of ``--repeats`` runs), the worst CPU time over budget, whether the worst is within 10 % (on the
+planners' clock), and the process's peak RSS so far, with the machine line (and its load
+average) before and after. ``--clock cpu`` makes the planners' clock (``time.perf_counter``)
+the process CPU time: on a shared machine a wall-clock budget also measures the waiting for a
+core.
 
     python benchmarks/planner_budget.py [--repeats 3] [--sides 100 1000] [--goal-radii 5 1e6]
+                                        [--clock wall|cpu]
 """
 
 from __future__ import annotations
@@ -47,16 +51,16 @@ def _clear_caches() -> None:
     df._TILED_CACHE.clear()
 
 
-def _run(name: str, sc: Scenario, budget_s: float, seed: int) -> float:
-    """Wall time [s] of one run from empty caches."""
+def _run(name: str, sc: Scenario, budget_s: float, seed: int) -> tuple[float, float]:
+    """Wall and CPU time [s] of one run from empty caches."""
     _clear_caches()
-    t0 = time.perf_counter()
+    t0, c0 = time.monotonic(), time.process_time()
     if name == "IRRT":
         IRRTPlanner(PlanningSpace.from_scenario(sc), seed=seed).solve(
             PlanningProblem.from_scenario(sc, 0), Budget(max_seconds=budget_s))
     else:
         DSBPPlanner.for_scenario(sc, seed=seed).solve(sc, Budget(max_seconds=budget_s))
-    return time.perf_counter() - t0
+    return time.monotonic() - t0, time.process_time() - c0
 
 
 def main() -> None:
@@ -64,28 +68,35 @@ def main() -> None:
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--sides", type=float, nargs="+", default=[100.0, 300.0, 700.0, 1000.0])
     ap.add_argument("--goal-radii", type=float, nargs="+", default=[5.0, 600.0, 1e6])
+    ap.add_argument("--clock", choices=("wall", "cpu"), default="wall",
+                    help="the planners' clock: wall time, or process CPU time (shared machines)")
     args = ap.parse_args()
+    if args.clock == "cpu":
+        time.perf_counter = time.process_time  # budgets in CPU seconds
     print(f"machine: {machine_summary()}")
-    cpu = time.process_time()
-    wall = _run("DSBP", _scenario(100.0, 5.0), 0.5, 0)  # warm-up: loads the compiled kernels
+    wall, cpu = _run("DSBP", _scenario(100.0, 5.0), 0.5, 0)  # warm-up: loads the kernels
     print(f"warm-up (first DSBP call of the process, 0.5 s budget; loads the compiled kernels "
-          f"once): wall {wall:.2f} s, CPU {time.process_time() - cpu:.2f} s")
-    print("planner  map[m]  goal_r[m]  budget[s]  wall/budget median  worst  <=1.1  RSS[MB]")
+          f"once): wall {wall:.2f} s, CPU {cpu:.2f} s")
+    print(f"budgets on the {args.clock} clock; ratios of the worst run over the budget")
+    print("planner  map[m]  goal_r[m]  budget[s]  wall/budget median  worst  cpu/budget worst  "
+          "<=1.1  RSS[MB]")
     worst_all = 0.0
     for side in args.sides:
         for goal_r in args.goal_radii:
             sc = _scenario(side, goal_r)
             for budget_s in BUDGETS:
                 for name in ("IRRT", "DSBP"):
-                    ratios = [_run(name, sc, budget_s, rep) / budget_s
-                              for rep in range(args.repeats)]
-                    worst_all = max(worst_all, max(ratios))
+                    times = np.array([_run(name, sc, budget_s, rep)
+                                      for rep in range(args.repeats)]) / budget_s
+                    on_clock = times[:, 1] if args.clock == "cpu" else times[:, 0]
+                    worst_all = max(worst_all, float(on_clock.max()))
                     rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
                     print(f"{name:7s} {side:7.0f} {goal_r:9.3g} {budget_s:9.1f}  "
-                          f"{np.median(ratios):18.3f}  {max(ratios):5.3f}  "
-                          f"{'yes' if max(ratios) <= 1.1 else 'NO':>5s}  {rss:7.0f}",
+                          f"{np.median(times[:, 0]):18.3f}  {times[:, 0].max():5.3f}  "
+                          f"{times[:, 1].max():16.3f}  "
+                          f"{'yes' if on_clock.max() <= 1.1 else 'NO':>5s}  {rss:7.0f}",
                           flush=True)
-    print(f"worst wall/budget over all runs: {worst_all:.3f}")
+    print(f"worst {args.clock} time / budget over all runs: {worst_all:.3f}")
     print(f"machine: {machine_summary()}")
 
 

@@ -40,7 +40,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from dsbp_env.integrators import get_integrator, integrate
+from dsbp_env.integrators import Integrator, get_integrator, integrate
 from dsbp_env.integrators.speed_range import lateral_matrix, ray_limits
 from dsbp_env.vehicle.dynamics import bicycle_dynamics
 from dsbp_env.vehicle.params import VehicleParams
@@ -146,6 +146,80 @@ def step_inflation(
     return 0.5 * chord / n_interp + accel * dt * dt / 4.0 + offset_max * dth * dth / 8.0
 
 
+def _advance(
+    integrator: Integrator,
+    x: NDArray[np.float64],
+    d: NDArray[np.float64],
+    params: VehicleParams,
+    h: float,
+    n_sub: int,
+) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
+    """One planner step of ``n_sub`` integrator sub-steps; non-finite members stay put."""
+    integrator.reset()  # what a fresh integrate(method, x, d, h, n_sub) call does
+
+    def rhs(z: NDArray[np.float64]) -> NDArray[np.float64]:
+        return bicycle_dynamics(z, d, params)
+
+    x_new = x
+    for _ in range(n_sub):
+        x_new = np.asarray(integrator.step(rhs, x_new, h), dtype=np.float64)
+    finite = np.isfinite(x_new).all(axis=1)
+    return np.where(finite[:, None], x_new, x), finite
+
+
+def _step_free(
+    checker: DistanceFieldChecker,
+    x: NDArray[np.float64],
+    x_new: NDArray[np.float64],
+    w: NDArray[np.float64],
+    dt: float,
+    off: float,
+    n_interp: int,
+) -> NDArray[np.bool_]:
+    """Whether the step from ``x`` to ``x_new`` (R, 6) is collision-free, per member."""
+    p0, p1 = x[:, :3], x_new[:, :3].copy()
+    p1[:, 2] = p0[:, 2] + wrap_angle(p1[:, 2] - p0[:, 2])
+    poses = p0 + w * (p1 - p0)  # (q, R, 3): interpolated poses and the new state
+    extra = step_inflation(x, x_new, dt, off, n_interp)
+    return checker.is_valid(poses, extra).all(axis=0)
+
+
+def _in_goal(
+    running: NDArray[np.bool_],
+    x_new: NDArray[np.float64],
+    goal: NDArray[np.float64],
+    goal_radius: float,
+    end_allowed: Callable[[NDArray[np.float64]], NDArray[np.bool_]] | None,
+) -> NDArray[np.bool_]:
+    """Running members inside the goal disc (and allowed to end there by ``end_allowed``)."""
+    gx, gy = x_new[:, 0] - goal[0], x_new[:, 1] - goal[1]
+    in_goal = running & (gx * gx + gy * gy <= goal_radius * goal_radius)
+    if end_allowed is not None and in_goal.any():
+        in_goal[in_goal] &= end_allowed(x_new[in_goal])
+    return in_goal
+
+
+def _buffers(
+    states: NDArray[np.float64], n_max: int
+) -> tuple[
+    NDArray[np.float64],
+    NDArray[np.float64],
+    NDArray[np.int64],
+    NDArray[np.bool_],
+    NDArray[np.int64],
+]:
+    """extend_batch's outputs before the first step: trajectory (from ``states``), steering,
+    steps used, validity and goal step (-1: not reached)."""
+    r = states.shape[0]
+    traj = np.empty((n_max + 1, r, 6))
+    traj[0] = states
+    steer = np.zeros((n_max, r))
+    n_used = np.zeros(r, dtype=np.int64)
+    ok = np.ones(r, dtype=bool)
+    goal_step = np.full(r, -1, dtype=np.int64)
+    return traj, steer, n_used, ok, goal_step
+
+
 def extend_batch(
     states: NDArray[np.float64],
     targets: NDArray[np.float64],
@@ -173,14 +247,8 @@ def extend_batch(
     ends as soon as every member has stopped, or at ``deadline`` (``time.perf_counter()``
     seconds; the steps made so far are kept).
     """
-    r = states.shape[0]
     n_max = int(n_limit.max())
-    traj = np.empty((n_max + 1, r, 6))
-    steer = np.zeros((n_max, r))
-    traj[0] = states
-    n_used = np.zeros(r, dtype=np.int64)
-    ok = np.ones(r, dtype=bool)
-    goal_step = np.full(r, -1, dtype=np.int64)
+    traj, steer, n_used, ok, goal_step = _buffers(states, n_max)
     running = n_limit > 0
     reach2 = (np.abs(states[:, 3]) * dt) ** 2
     off = float(np.max(np.abs(checker.disc_offsets)))
@@ -192,31 +260,15 @@ def extend_batch(
     with np.errstate(over="ignore", invalid="ignore"):
         for i in range(n_max):
             d = steering_toward(x, targets, params, lookahead)
-            integrator.reset()  # what a fresh integrate(method, x, d, h, n_sub) call does
-
-            def rhs(z: NDArray[np.float64], d: NDArray[np.float64] = d) -> NDArray[np.float64]:
-                return bicycle_dynamics(z, d, params)
-
-            x_new = x
-            for _ in range(n_sub):
-                x_new = np.asarray(integrator.step(rhs, x_new, h), dtype=np.float64)
-            finite = np.isfinite(x_new).all(axis=1)
-            x_new = np.where(finite[:, None], x_new, x)
+            x_new, finite = _advance(integrator, x, d, params, h, n_sub)
             traj[i + 1] = x_new
             steer[i] = d
             last = i + 1
-            p0, p1 = x[:, :3], x_new[:, :3].copy()
-            p1[:, 2] = p0[:, 2] + wrap_angle(p1[:, 2] - p0[:, 2])
-            poses = p0 + w * (p1 - p0)  # (q, R, 3): interpolated poses and the new state
-            extra = step_inflation(x, x_new, dt, off, n_interp)
-            free = checker.is_valid(poses, extra).all(axis=0) & finite
+            free = _step_free(checker, x, x_new, w, dt, off, n_interp) & finite
             ok &= free | ~running
             running &= free
             n_used += running
-            gx, gy = x_new[:, 0] - goal[0], x_new[:, 1] - goal[1]
-            in_goal = running & (gx * gx + gy * gy <= goal_radius * goal_radius)
-            if end_allowed is not None and in_goal.any():
-                in_goal[in_goal] &= end_allowed(x_new[in_goal])
+            in_goal = _in_goal(running, x_new, goal, goal_radius, end_allowed)
             goal_step[in_goal & (goal_step < 0)] = i + 1
             tx, ty = x_new[:, 0] - targets[:, 0], x_new[:, 1] - targets[:, 1]
             running &= ~in_goal & (tx * tx + ty * ty > reach2) & (n_used < n_limit)

@@ -160,6 +160,19 @@ class DSBPVectorEnv:
         template = self._source.template
         self.possible_agents: list[str] = [f"car_{i}" for i in range(template.n_vehicles)]
         self.n_agents = n = template.n_vehicles
+        self._build_spaces(template, cfg, b, n)
+        self.core = BatchWorld(b, n, substep=cfg.substep, integrator=cfg.integrator,
+                               wreck_policy=cfg.wreck_policy, on_nonphysical="flag",
+                               goal_policy=cfg.goal_policy)
+        self._fixed = None if self._source.is_drawn else self._checked_tables(template)
+        self._tables: list[WorldTables | None] = [self._fixed] * b
+        if self._fixed is not None:
+            for w in range(b):
+                self.core.set_tables(w, self._fixed)
+        self._init_episode_state(b, n, cfg.trail_length if render_mode is not None else 1)
+
+    def _build_spaces(self, template: Scenario, cfg: EnvConfig, b: int, n: int) -> None:
+        """The action type, observation builder and the single and batched spaces."""
         self.action_type: ActionType = make_action_type(
             cfg.action_type, [v.params for v in template.vehicles])
         x0, y0, x1, y1 = template.bounds
@@ -179,14 +192,9 @@ class DSBPVectorEnv:
             np.broadcast_to(self._obs.high, (b, n, d)), dtype=np.float32)
         self.action_space = spaces.Box(np.broadcast_to(a_low, (b, n, 2)),
                                        np.broadcast_to(a_high, (b, n, 2)), dtype=np.float32)
-        self.core = BatchWorld(b, n, substep=cfg.substep, integrator=cfg.integrator,
-                               wreck_policy=cfg.wreck_policy, on_nonphysical="flag",
-                               goal_policy=cfg.goal_policy)
-        self._fixed = None if self._source.is_drawn else self._checked_tables(template)
-        self._tables: list[WorldTables | None] = [self._fixed] * b
-        if self._fixed is not None:
-            for w in range(b):
-                self.core.set_tables(w, self._fixed)
+
+    def _init_episode_state(self, b: int, n: int, t: int) -> None:
+        """Per-world episode state (zeroed) and a trail ring buffer of ``t`` positions."""
         self.np_random: list[np.random.Generator | None] = [None] * b
         self._live = np.zeros((b, n), dtype=bool)
         self._distance = np.zeros((b, n))
@@ -196,7 +204,6 @@ class DSBPVectorEnv:
         self._renderers: dict[int, Any] = {}
         # Trails for rendering (as the parallel env's World keeps them): a ring buffer of the
         # last trail_length positions per world, only with a render_mode.
-        t = cfg.trail_length if render_mode is not None else 1
         self._trail = np.zeros((b, t, n, 2))
         self._trail_n = np.zeros(b, dtype=np.int64)
         self._trail_head = np.zeros(b, dtype=np.int64)

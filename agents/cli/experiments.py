@@ -3,9 +3,16 @@
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 
 from agents.cli.types import float_in, int_in
-from planners.experiments import benchmark_set
+from planners.experiments.benchmark_set import (
+    CATEGORIES,
+    MODES,
+    POLICIES,
+    write_benchmark,
+    write_witness_check,
+)
 from planners.experiments.irrt_study import ROAD_MAPS, write_irrt_study
 from planners.experiments.multi_vehicle import write_multi_study
 from planners.experiments.vehicle_scaling import write_scaling_study
@@ -30,6 +37,24 @@ def _run_scaling(args: argparse.Namespace) -> int:
     print(write_scaling_study(args.out, args.max_vehicles, args.seeds, args.obstacles,
                               args.budget))
     print(f"wrote {args.out}/scaling_runs.csv, scaling.md and scaling.png")
+    return 0
+
+
+def _run_benchmark(args: argparse.Namespace) -> int:
+    out = Path(args.out)
+    if args.witness_check:
+        if not args.witnesses:
+            raise ValueError("--witness-check needs --witnesses DIR")
+        print(write_witness_check(out, Path(args.witnesses), args.categories, args.seeds))
+        print(f"wrote {out / 'witnesses.md'}")
+        return 0
+    summarize = [Path(f) for f in args.summarize] if args.summarize else None
+    witnesses = Path(args.witnesses) if args.witnesses else None
+    print(write_benchmark(out, args.categories, args.seeds, args.budget, args.modes,
+                          args.policies, jobs=args.jobs, summarize=summarize,
+                          witnesses=witnesses, note=args.note))
+    print(f"wrote {out / 'benchmark.md'}" + ("" if summarize else
+                                             f" and {out / 'benchmark_runs.csv'}"))
     return 0
 
 
@@ -71,6 +96,30 @@ def _add_multi(studies: argparse._SubParsersAction) -> None:
     p.set_defaults(func=_run_multi)
 
 
+def _add_benchmark(studies: argparse._SubParsersAction) -> None:
+    p = studies.add_parser("benchmark",
+                           help="the benchmark categories, paper DSBP vs alternatives")
+    p.add_argument("--seeds", type=int_in(1, 10_000), default=10,
+                   help="instances per category (10)")
+    p.add_argument("--budget", type=float_in(0.0, 3600.0, low_open=True), default=30.0,
+                   help="DSBP budget per run [s] (30)")
+    p.add_argument("--categories", nargs="+", default=list(CATEGORIES), choices=list(CATEGORIES))
+    p.add_argument("--modes", nargs="+", default=list(MODES), choices=list(MODES))
+    p.add_argument("--policies", nargs="+", default=list(POLICIES), choices=list(POLICIES))
+    p.add_argument("--jobs", type=int_in(1, 64), default=1,
+                   help="runs in parallel, one process each (1)")
+    p.add_argument("--summarize", nargs="+", metavar="CSV", default=None,
+                   help="only write the table of earlier runs (their benchmark_runs.csv files)")
+    p.add_argument("--witnesses", default=None, metavar="DIR",
+                   help="keep one verified plan per instance in DIR/<category>.json (a plan "
+                        "already there is kept; with --witness-check only re-check them)")
+    p.add_argument("--witness-check", action="store_true",
+                   help="re-verify the witnesses in --witnesses and report per category")
+    p.add_argument("--note", default="", help="a sentence added to the table's header")
+    p.add_argument("--out", default="results/benchmark", help="output folder")
+    p.set_defaults(func=_run_benchmark)
+
+
 def add_parser(sub: argparse._SubParsersAction) -> None:
     """Add ``dsbp experiments irrt|scaling|multi|benchmark``."""
     experiments = sub.add_parser(
@@ -81,4 +130,4 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     _add_irrt(studies)
     _add_scaling(studies)
     _add_multi(studies)
-    benchmark_set.register(studies)  # its parser moves here once the benchmark work settles
+    _add_benchmark(studies)

@@ -23,7 +23,6 @@ checks. Writes ``benchmark_runs.csv`` and ``benchmark.md`` under ``--out``.
 
 from __future__ import annotations
 
-import argparse
 import csv
 import dataclasses
 import io
@@ -36,7 +35,6 @@ import numpy as np
 from dsbp_env._util.atomic_io import write_text_atomic
 from dsbp_env._util.machine_info import machine_summary
 from dsbp_env._util.progress import progress_bar
-from dsbp_env.cli_types import float_in, int_in
 from dsbp_env.scenarios.scenario import Scenario, VehicleSpec
 from dsbp_env.vehicle.params import VehicleParams
 from planners.experiments import witness
@@ -261,30 +259,6 @@ def run_benchmark(categories: list[str], seeds: int, budget_s: float, modes: lis
     return rows
 
 
-def register(sub: argparse._SubParsersAction) -> None:
-    """Add ``dsbp experiments benchmark``."""
-    p = sub.add_parser("benchmark", help="the benchmark categories, paper DSBP vs alternatives")
-    p.add_argument("--seeds", type=int_in(1, 10_000), default=10,
-                   help="instances per category (10)")
-    p.add_argument("--budget", type=float_in(0.0, 3600.0, low_open=True), default=30.0,
-                   help="DSBP budget per run [s] (30)")
-    p.add_argument("--categories", nargs="+", default=list(CATEGORIES), choices=list(CATEGORIES))
-    p.add_argument("--modes", nargs="+", default=list(MODES), choices=list(MODES))
-    p.add_argument("--policies", nargs="+", default=list(POLICIES), choices=list(POLICIES))
-    p.add_argument("--jobs", type=int_in(1, 64), default=1,
-                   help="runs in parallel, one process each (1)")
-    p.add_argument("--summarize", nargs="+", metavar="CSV", default=None,
-                   help="only write the table of earlier runs (their benchmark_runs.csv files)")
-    p.add_argument("--witnesses", default=None, metavar="DIR",
-                   help="keep one verified plan per instance in DIR/<category>.json (a plan "
-                        "already there is kept; with --witness-check only re-check them)")
-    p.add_argument("--witness-check", action="store_true",
-                   help="re-verify the witnesses in --witnesses and report per category")
-    p.add_argument("--note", default="", help="a sentence added to the table's header")
-    p.add_argument("--out", default="results/benchmark", help="output folder")
-    p.set_defaults(func=run)
-
-
 def _keep_witness(folder: Path, row: dict[str, Any], cache: dict[str, dict]) -> None:
     """Store ``row``'s plan as its instance's witness unless one is stored already."""
     plan = row.pop("_plan", None)
@@ -354,42 +328,43 @@ def _first_of_each(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
     return out
 
 
-def run(args: argparse.Namespace) -> int:
-    """Execute ``dsbp experiments benchmark``."""
-    out = Path(args.out)
-    if args.witness_check:
-        if not args.witnesses:
-            raise ValueError("--witness-check needs --witnesses DIR")
-        md = check_witnesses(Path(args.witnesses), args.categories, args.seeds)
-        write_text_atomic(out / "witnesses.md", f"# Witness plans\n\n{md}")
-        print(md)
-        print(f"wrote {out / 'witnesses.md'}")
-        return 0
-    if args.summarize:
-        rows = _first_of_each([r for f in args.summarize for r in read_rows(Path(f))])
-        header = f"Runs read from {len(args.summarize)} file(s)"
-    else:
-        if args.seeds < 1 or not args.budget > 0:
-            raise ValueError("need --seeds >= 1 and --budget > 0")
+def write_witness_check(out: Path, witnesses: Path, categories: list[str], seeds: int) -> str:
+    """Re-verify the witnesses in ``witnesses``; write ``out/witnesses.md`` and return it."""
+    md = check_witnesses(witnesses, categories, seeds)
+    write_text_atomic(out / "witnesses.md", f"# Witness plans\n\n{md}")
+    return md
 
+
+def write_benchmark(out: Path, categories: list[str], seeds: int, budget_s: float,
+                    modes: list[str], policies: list[str], *, jobs: int = 1,
+                    summarize: list[Path] | None = None, witnesses: Path | None = None,
+                    note: str = "") -> str:
+    """Run the benchmark (or, with ``summarize``, read earlier ``benchmark_runs.csv`` files).
+
+    Writes ``out/benchmark.md`` (and ``out/benchmark_runs.csv``, updated after every run, when
+    running) and returns the markdown. ``witnesses``: keep one verified plan per instance there.
+    """
+    if summarize:
+        rows = _first_of_each([r for f in summarize for r in read_rows(Path(f))])
+        header = f"Runs read from {len(summarize)} file(s)"
+    else:
+        if seeds < 1 or not budget_s > 0:
+            raise ValueError(f"need seeds >= 1 and budget > 0 s, got {seeds} and {budget_s}")
         cache: dict[str, dict] = {}
 
         def save(so_far: list[dict[str, Any]]) -> None:
-            if args.witnesses:
-                _keep_witness(Path(args.witnesses), so_far[-1], cache)
+            if witnesses is not None:
+                _keep_witness(Path(witnesses), so_far[-1], cache)
             so_far[-1].pop("_plan", None)
             write_text_atomic(out / "benchmark_runs.csv", _csv_text(so_far))
 
-        rows = run_benchmark(args.categories, args.seeds, args.budget, args.modes,
-                             args.policies, jobs=args.jobs, on_row=save)
-        header = (f"machine: {machine_summary()}\n\n{args.seeds} instances per category, "
-                  f"budget {args.budget:g} s, {args.jobs} run(s) in parallel")
+        rows = run_benchmark(categories, seeds, budget_s, modes, policies, jobs=jobs,
+                             on_row=save)
+        header = (f"machine: {machine_summary()}\n\n{seeds} instances per category, "
+                  f"budget {budget_s:g} s, {jobs} run(s) in parallel")
         write_text_atomic(out / "benchmark_runs.csv", _csv_text(rows))
-    note = f" {args.note}" if args.note else ""
+    note = f" {note}" if note else ""
     md = (f"# Benchmark categories\n\n{header}; every plan verified with exact geometry "
           f"every 0.02 s.{note}\n\n" + summary_markdown(rows))
     write_text_atomic(out / "benchmark.md", md)
-    print(md)
-    print(f"wrote {out / 'benchmark.md'}" + ("" if args.summarize else
-                                             f" and {out / 'benchmark_runs.csv'}"))
-    return 0
+    return md

@@ -27,7 +27,6 @@ from dsbp_env.scenarios.scenario import Scenario
 from planners.dsbp import DSBPConfig, DSBPPlanner, DSBPResult
 from planners.result import Budget
 from planners.rrt import IRRTConfig
-from planners.vt import VTConfig
 
 MIN_MARGIN_FACTOR = 0.125  # smallest margin, relative to the configured one
 MAX_MARGIN_FACTOR = 3.0  # largest margin, relative to the configured one
@@ -132,13 +131,7 @@ def plan_with_retries(request: PlanRequest, config: ExpertConfig, rng: np.random
     for _ in range(config.plan_attempts):
         attempts += 1
         request = with_speeds(base_request, f_speed) if np.any(f_speed < 1.0) else base_request
-        dsbp_cfg = DSBPConfig(
-            path_planner=config.path_planner,
-            path_options=IRRTConfig(k=1 if config.path_planner == "rrt" else IRRTConfig.k,
-                                    margin=config.obstacle_margin * f_obs),
-            vt=VTConfig(margin=config.vehicle_margin * f_veh),
-            goal_policy=request.goal_policy,
-        )
+        dsbp_cfg = _scaled_planner(config, f_obs, f_veh, request.goal_policy)
         planner = DSBPPlanner.for_scenario(request.scenario, dsbp_cfg,
                                            seed=int(rng.integers(2**31 - 1)))
         budget = Budget(max_iterations=config.plan_iterations, max_seconds=config.plan_seconds)
@@ -164,3 +157,16 @@ def plan_with_retries(request: PlanRequest, config: ExpertConfig, rng: np.random
     assert best is not None
     return PlanOutcome(best[3], best[1], attempts, time.perf_counter() - t0,
                        accepted=bool(best[0][0]), evaluation=best[2])
+
+
+def _scaled_planner(config: ExpertConfig, f_obs: float, f_veh: float,
+                    goal_policy: str) -> DSBPConfig:
+    """``config.planner`` with its margins scaled by ``f_obs`` / ``f_veh``, for ``goal_policy``."""
+    p = config.planner
+    options = p.path_options or IRRTConfig(k=1 if p.path_planner == "rrt" else IRRTConfig.k)
+    return dataclasses.replace(
+        p,
+        goal_policy=goal_policy,
+        path_options=dataclasses.replace(options, margin=options.margin * f_obs),
+        vt=dataclasses.replace(p.vt, margin=p.vt.margin * f_veh, goal_policy=goal_policy),
+    )

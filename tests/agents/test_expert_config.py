@@ -19,16 +19,33 @@ def test_config_rejects_unknown_and_bad_values() -> None:
         ExpertConfig.from_dict({"lookahed": 1.0})
     with pytest.raises(ValueError, match="steering"):
         ExpertConfig(steering="lqr")
-    with pytest.raises(ValueError, match="vehicle_margin"):
-        ExpertConfig(vehicle_margin=-0.1)
+    with pytest.raises(ValueError, match=r"VTConfig.margin"):
+        ExpertConfig.from_dict({"planner": {"vt": {"margin": -0.1}}})
     with pytest.raises(ValueError, match="plan_attempts"):
         ExpertConfig(plan_attempts=0)
     with pytest.raises(TypeError, match="verify"):
         ExpertConfig(verify=1)
-    cfg = ExpertConfig.from_dict({"steering": "stanley", "obstacle_margin": 0.4})
+    cfg = ExpertConfig.from_dict({"steering": "stanley",
+                                  "planner": {"path_options": {"margin": 0.4}}})
+    assert cfg.obstacle_margin == 0.4 and cfg.vehicle_margin == 0.6
     assert cfg.replace(seed=3).seed == 3 and ExpertConfig.from_dict(cfg.to_dict()) == cfg
     with pytest.raises(ValueError, match="unknown key"):
         DSBPExpert(nonsense=1)
+
+
+def test_margins_derive_from_the_planner_and_old_keys_are_deprecated() -> None:
+    cfg = ExpertConfig()
+    assert (cfg.obstacle_margin, cfg.vehicle_margin, cfg.path_planner) == (
+        cfg.planner.path_options.margin, cfg.planner.vt.margin, cfg.planner.path_planner)
+    with pytest.warns(DeprecationWarning, match="obstacle_margin"):
+        old = ExpertConfig.from_dict({"obstacle_margin": 0.4, "path_planner": "rrt"})
+    assert old.obstacle_margin == 0.4 and old.planner.path_options.margin == 0.4
+    assert old.path_planner == "rrt" and old.planner.path_options.k == 1
+    assert "obstacle_margin" not in old.to_dict() and ExpertConfig.from_dict(old.to_dict()) == old
+    with pytest.warns(DeprecationWarning), pytest.raises(ValueError, match="vehicle_margin"):
+        ExpertConfig(vehicle_margin=-0.1)
+    with pytest.warns(DeprecationWarning), pytest.raises(TypeError, match="path_planner"):
+        ExpertConfig(path_planner=1)
 
 
 def test_registry_overlays_and_act_before_reset() -> None:

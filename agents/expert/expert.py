@@ -42,7 +42,7 @@ from agents.expert.planning import (
     PlanOutcome,
     PlanRequest,
     RetryHint,
-    current_scenario,
+    plan_request,
     plan_with_retries,
 )
 from agents.expert.prediction import Prediction, Predictor
@@ -171,7 +171,7 @@ class DSBPExpert(BasePolicy):
     def _plan(self, world: World, cars: IntArray, env: DSBPParallelEnv) -> None:
         """Plan ``cars`` from their current states (verified if configured); new tracker."""
         cfg = self.config
-        request = current_scenario(world, cars)
+        request = plan_request(world, cars)
         evaluate = None
         if cfg.verify:
             if self._predictor is None or not self._predictor.matches(world):

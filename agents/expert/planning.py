@@ -1,6 +1,7 @@
 """Planning requests of the expert: the world as it is now, solved by DSBP with retries.
 
-``current_scenario`` turns the env's world into a ``Scenario`` for the cars still driving:
+``plan_request`` turns the env's world into a ``PlanRequest`` (a ``Scenario`` and the cars'
+speeds) for the cars still driving:
 their TRUE current poses become the starts (privileged information), finished cars are left
 out (they have left the world; under ``goal_policy="park"`` they stay, as static polygon
 obstacles, and DSBP plans with the same goal policy), and wrecks that remain
@@ -13,6 +14,7 @@ from __future__ import annotations
 
 import dataclasses
 import time
+import warnings
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
@@ -55,13 +57,8 @@ class PlanOutcome:
     accepted: bool = True  # the evaluation accepted it (False: the best of failed attempts)
     evaluation: Any = None  # what the evaluation returned for it (e.g. a Prediction)
 
-    @property
-    def n_timed(self) -> int:
-        """Cars with a timed trajectory."""
-        return sum(p.timing is not None for p in self.result.plans)
 
-
-def current_scenario(world: World, cars: IntArray) -> PlanRequest:
+def plan_request(world: World, cars: IntArray) -> PlanRequest:
     """The request for world cars ``cars`` from their current states (see module docstring)."""
     base = world.scenario
     cars = np.asarray(cars, dtype=np.int64)
@@ -79,6 +76,13 @@ def current_scenario(world: World, cars: IntArray) -> PlanRequest:
     scenario = Scenario(base.name, base.bounds, tuple(obstacles), vehicles, base.description)
     return PlanRequest(scenario, cars, np.maximum(world.states[cars, 3], 0.0),
                        world.goal_policy)
+
+
+def current_scenario(world: World, cars: IntArray) -> PlanRequest:
+    """Deprecated name of :func:`plan_request` (it returns a ``PlanRequest``, not a Scenario)."""
+    warnings.warn("current_scenario is deprecated; use plan_request (it returns a PlanRequest)",
+                  DeprecationWarning, stacklevel=2)
+    return plan_request(world, cars)
 
 
 @dataclass(frozen=True)

@@ -34,7 +34,7 @@ from __future__ import annotations
 import json
 import os
 import time
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any, TextIO
 
@@ -247,10 +247,3 @@ class MultiCarVecEnv(VecEnv):
         self._monitor.write("#" + json.dumps(header) + "\n")
         self._monitor.write(",".join(MONITOR_FIELDS) + "\n")
         self._monitor.flush()
-
-
-def slot_indices(n_envs: int, n_cars: int) -> Iterable[tuple[int, int, int]]:
-    """``(slot, world, car)`` triples in slot order."""
-    for k in range(n_envs):
-        for i in range(n_cars):
-            yield k * n_cars + i, k, i

@@ -37,7 +37,7 @@ from dsbp_env._util.machine_info import machine_summary
 from planners import Budget, DSBPPlanner
 
 OPEN_SIZE = {10: 120.0, 20: 150.0, 30: 180.0}  # open-map sides [m] (the benchmark set's)
-STAGES = ("irrt", "xobs", "vt")
+STAGES = ("paths", "xobs", "vt")
 
 
 def run_one(n: int, n_obstacles: int, size: float, seed: int, budget_s: float) -> dict:
@@ -97,7 +97,7 @@ def main() -> None:
         time.perf_counter = time.process_time  # budgets and stage times in CPU seconds
     print(f"machine: {machine_summary()}")
     print(f"budget {args.budget:g} s ({args.clock} clock) per run, {args.seeds} seeds per row")
-    print("series    N  success  <=5s wall <=5s cpu  wall[s]  cpu[s]  irrt   xobs   vt     "
+    print("series    N  success  <=5s wall <=5s cpu  wall[s]  cpu[s]  paths  xobs   vt     "
           "passes  failures (first)")
     forest: dict[int, list[dict]] = {}
     rows = [("forest", n, 10, 120.0 if n <= 16 else 150.0) for n in args.counts]

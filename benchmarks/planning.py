@@ -88,7 +88,7 @@ def main() -> int:
              "|---|---:|---:|---:|---:|---:|---:|---:|---|---:|---:|"]
     for name in TIMED:
         rows = results[name]
-        irrt_rate = sum(r["irrt_iter"] for r in rows) / max(sum(r["irrt"] for r in rows), 1e-9)
+        irrt_rate = sum(r["irrt_iter"] for r in rows) / max(sum(r["paths"] for r in rows), 1e-9)
         vt_rate = sum(r["vt_iter"] for r in rows) / max(sum(r["vt"] for r in rows), 1e-9)
         ratios = np.array([r["ratio"] for r in rows if "ratio" in r])
         lines.append(

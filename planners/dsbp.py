@@ -80,7 +80,21 @@ from planners.xobs import XObsGrid, compute_xobs, rect_overlap
 
 PATH_PLANNERS: tuple[str, ...] = ("irrt", "rrt")
 MODES: tuple[str, ...] = ("paper", "alternatives")
-STAGES: tuple[str, ...] = ("irrt", "xobs", "vt")
+STAGES: tuple[str, ...] = ("paths", "xobs", "vt")
+
+
+class StageSeconds(dict):
+    """``DSBPResult.stage_seconds``: a dict of stage -> seconds whose deprecated key ``"irrt"``
+    (the path stage, also when RRT runs) still reads ``"paths"`` with a DeprecationWarning."""
+
+    def __missing__(self, key: str) -> float:
+        if key == "irrt":
+            warnings.warn('stage_seconds["irrt"] is deprecated; use stage_seconds["paths"] (the '
+                          "path planner's time, IRRT or RRT)", DeprecationWarning, stacklevel=2)
+            return self["paths"]
+        raise KeyError(key)
+
+
 REVERSE_DP_AFTER = 100  # VT iterations before a path with cusps takes the DP's timing
 FAST_PROOF = 50  # VT iterations before the DP check in mode "alternatives"
 MIN_EXTENSION = 5.0  # shortest IRRT extension in mode "alternatives" [m]
@@ -226,7 +240,8 @@ class DSBPResult(PlannerResult):
     status: PlannerStatus  # EXACT iff every car has a timed trajectory
     plans: tuple[VehiclePlan, ...]  # indexed by vehicle index
     order: tuple[int, ...]  # vehicle indices, highest priority first
-    stage_seconds: dict[str, float]  # wall-clock time per stage ("irrt", "xobs", "vt") [s]
+    # wall-clock time per stage [s]: "paths" (the path planner, IRRT or RRT), "xobs", "vt"
+    stage_seconds: dict[str, float]
     seconds: float  # total wall-clock time [s]
     failures: tuple[VehicleFailure, ...] = ()
     scenario: str = ""
@@ -306,7 +321,7 @@ class DSBPPlanner:
         t0 = time.perf_counter()
         order = tuple(scenario.priority_order())
         n = len(order)
-        stage = dict.fromkeys(STAGES, 0.0)
+        stage = StageSeconds.fromkeys(STAGES, 0.0)
 
         def remaining() -> Budget | None:
             if budget.max_seconds is None:
@@ -461,7 +476,7 @@ class DSBPPlanner:
                 problem = problem.excluding(np.array(parked))
             planner = self.config.make_path_planner(spaces[v], seeds[rank], problem.speed)
             res = planner.solve(problem, sub)
-            stage["irrt"] += time.perf_counter() - ts
+            stage["paths"] += time.perf_counter() - ts
             paths[v] = res
             if res.success and self.config.goal_policy == "park":
                 p = scenario.vehicles[v].params
@@ -602,7 +617,7 @@ class DSBPPlanner:
         clearance = 2.0 * self.config.vt.margin + DETOUR_SLACK
         alts = detour_paths(ctx.spaces[v], problem, path, timed, clearance,
                             2 * self.config.n_alternatives, deadline)
-        ctx.stage["irrt"] += time.perf_counter() - ts
+        ctx.stage["paths"] += time.perf_counter() - ts
         for alt in alts[: 2 * self.config.n_alternatives]:
             if ctx.remaining() is None:
                 break
@@ -633,7 +648,7 @@ class DSBPPlanner:
                                                     problem.speed)
             ts = time.perf_counter()
             alt = via_point_path(space, problem, via, planner.solve, sub)
-            ctx.stage["irrt"] += time.perf_counter() - ts
+            ctx.stage["paths"] += time.perf_counter() - ts
             if alt is None:
                 continue
             plan = self._time_car(ctx, v, rank, alt, timed)

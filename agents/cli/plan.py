@@ -90,7 +90,7 @@ def run(args: argparse.Namespace) -> int:
                                     folder / f"plan_{scenario.name}_seed{args.seed}.png")
         sep = doc["min_separation_m"]
         print(f"{scenario.name}: {result.status.value} in {result.seconds:.3f} s "
-              f"(IRRT {result.stage_seconds['irrt']:.3f} s, X_obs "
+              f"({args.planner.upper()} {result.stage_seconds['paths']:.3f} s, X_obs "
               f"{result.stage_seconds['xobs']:.3f} s, VT {result.stage_seconds['vt']:.3f} s); "
               f"min separation {'n/a' if sep is None else f'{sep:.2f} m'}")
         for v in doc["vehicles"]:

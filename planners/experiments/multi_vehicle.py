@@ -27,7 +27,7 @@ from planners.separation import min_separation
 
 SCENARIOS: tuple[str, ...] = ("obstacle_rich", "narrow_passage")
 PAPER = {"obstacle_rich": (6.0, 10.0), "narrow_passage": (7.0, 11.0)}  # maneuver, computation [s]
-FIELDS = ("scenario", "seed", "success", "seconds", "irrt_s", "xobs_s", "vt_s",
+FIELDS = ("scenario", "seed", "success", "seconds", "paths_s", "xobs_s", "vt_s",
           "maneuver_s", "maneuver_top_s", "maneuver_per_vehicle_s", "min_separation_m",
           "vt_over_dp")
 
@@ -44,7 +44,7 @@ def run_multi(seeds: int = 20, budget_s: float = 5.0, out: Path | None = None,
         for seed in range(seeds):
             res = DSBPPlanner.for_scenario(sc, seed=seed).solve(sc, Budget(max_seconds=budget_s))
             row: dict[str, Any] = {"scenario": name, "seed": seed, "success": res.success,
-                                   "seconds": res.seconds, "irrt_s": res.stage_seconds["irrt"],
+                                   "seconds": res.seconds, "paths_s": res.stage_seconds["paths"],
                                    "xobs_s": res.stage_seconds["xobs"],
                                    "vt_s": res.stage_seconds["vt"]}
             if res.success:

@@ -24,7 +24,7 @@ from planners.dsbp import DSBPPlanner
 from planners.figures.scaling import write_scaling_figure
 from planners.result import Budget
 
-FIELDS = ("n_vehicles", "seed", "planner", "success", "status", "seconds", "irrt_s", "xobs_s",
+FIELDS = ("n_vehicles", "seed", "planner", "success", "status", "seconds", "paths_s", "xobs_s",
           "vt_s", "max_maneuver_s", "failure")
 
 def run_scaling(max_vehicles: int = 8, seeds: int = 10, n_obstacles: int = 10,
@@ -48,7 +48,7 @@ def run_scaling(max_vehicles: int = 8, seeds: int = 10, n_obstacles: int = 10,
         rows.append({
             "n_vehicles": n, "seed": seed, "planner": planner, "success": res.success,
             "status": res.status.value, "seconds": res.seconds,
-            "irrt_s": res.stage_seconds["irrt"], "xobs_s": res.stage_seconds["xobs"],
+            "paths_s": res.stage_seconds["paths"], "xobs_s": res.stage_seconds["xobs"],
             "vt_s": res.stage_seconds["vt"],
             "max_maneuver_s": max(ends) if ends and res.success else float("nan"),
             "failure": str(res.failures[0]) if res.failures else "",
@@ -70,10 +70,10 @@ def summary_markdown(rows: Sequence[dict[str, Any]]) -> str:
                 continue
             t = np.array([r["seconds"] for r in sel])
             q1, q3 = np.percentile(t, [25, 75])
-            stage = {k: np.median([r[k] for r in sel]) for k in ("irrt_s", "xobs_s", "vt_s")}
+            stage = {k: np.median([r[k] for r in sel]) for k in ("paths_s", "xobs_s", "vt_s")}
             succ = 100.0 * np.mean([r["success"] for r in sel])
             lines.append(f"| {n} | {planner.upper()} | {np.median(t):.3f} [{q1:.3f}, {q3:.3f}] "
-                         f"| {stage['irrt_s']:.3f} | {stage['xobs_s']:.4f} | {stage['vt_s']:.4f} "
+                         f"| {stage['paths_s']:.3f} | {stage['xobs_s']:.4f} | {stage['vt_s']:.4f} "
                          f"| {succ:.0f} % ({len(sel)}) |")
     return "\n".join(lines) + "\n"
 

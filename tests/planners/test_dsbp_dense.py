@@ -41,7 +41,9 @@ def _check_plan(result, margin: float) -> None:
     for plan in result.plans:
         assert plan.path_result is not None and plan.path_result.success
         assert plan.timing.path_length == pytest.approx(plan.path_result.path.length)
-    assert set(result.stage_seconds) == {"irrt", "xobs", "vt"}
+    assert set(result.stage_seconds) == {"paths", "xobs", "vt"}
+    with pytest.warns(DeprecationWarning, match="paths"):
+        assert result.stage_seconds["irrt"] == result.stage_seconds["paths"]
     assert result.seconds >= sum(result.stage_seconds.values()) - 1e-6
 
 

@@ -139,3 +139,18 @@ def main(argv: Sequence[str] | None = None) -> int:
         return _fail(name_from_argv(argv), "interrupted", EXIT_INTERRUPTED)
     return run_command(args)
 
+
+def console_main() -> NoReturn:
+    """The console script: ``main()``, then exit with its code. After Ctrl-C the process
+    ends at once, once its streams are flushed: an interrupt can land in the middle of a
+    numba/LLVM compilation, and the half-built compiler objects would otherwise print
+    "Exception ignored" tracebacks from their finalizers at interpreter exit."""
+    code = main()
+    if code == EXIT_INTERRUPTED:
+        for stream in (sys.stdout, sys.stderr):
+            try:
+                stream.flush()
+            except (OSError, ValueError):
+                pass
+        os._exit(code)
+    sys.exit(code)

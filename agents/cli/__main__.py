@@ -1,7 +1,5 @@
 """``python -m agents.cli``: the ``dsbp`` command."""
 
-import sys
+from agents.cli import console_main
 
-from agents.cli import main
-
-sys.exit(main())
+console_main()

@@ -19,7 +19,7 @@ def _commands(tmp: Path) -> dict[str, list[str]]:
         "plan": ["plan", "--scenario", "procedural:12:20:0", "--budget", "120", "--out",
                  str(tmp / "plan")],
         "scenarios validate": ["scenarios", "validate", *["obstacle_rich"] * 20000],
-        "integrators": ["integrators", "--out", str(tmp / "int")],
+        "integrators": ["integrators", "--repeats", "200", "--out", str(tmp / "int")],
         "experiments irrt": ["experiments", "irrt", "--seeds", "1000", "--no-progress",
                              "--out", str(tmp / "irrt")],
         "train": ["train", "--out", str(tmp / "m"), "--timesteps", "10000000",
@@ -36,12 +36,13 @@ def _env() -> dict[str, str]:
 
 @pytest.fixture(scope="module")
 def startup_wait() -> float:
-    """Seconds to wait before the interrupt: well past the time ``dsbp --help`` takes here
-    (the start-up imports every package; a loaded machine can take many seconds)."""
+    """Seconds to wait before the interrupt: past the time ``dsbp --help`` takes here (the
+    start-up imports every package; a loaded machine can take many seconds), and well before
+    the commands below end (each runs for over 4x that time)."""
     t0 = time.perf_counter()
     subprocess.run([sys.executable, "-m", "agents.cli", "--help"], env=_env(), check=True,
                    stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, timeout=120)
-    return min(60.0, max(4.0, 3.0 * (time.perf_counter() - t0)))
+    return min(60.0, max(4.0, 1.5 * (time.perf_counter() - t0)))
 
 
 @pytest.mark.parametrize("name", ["plan", "scenarios validate", "integrators",

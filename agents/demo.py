@@ -44,26 +44,35 @@ def _expert_available() -> bool:
         return False
     return True
 
+
 def shipped_rl_policies() -> tuple[str, ...]:
     """The shipped RL baselines (``ppo``, ``sac``, ``bc`` specs) that can be driven: their zip
     with the rl extra (torch, stable-baselines3), their exported ``.npz`` without it."""
 
     suffix = ".zip" if rl_available() else ".npz"
-    return tuple(kind for kind, name in SHIPPED_MODELS.items()
-                 if (MODELS_DIR / name).with_suffix(suffix).is_file())
+    return tuple(
+        kind
+        for kind, name in SHIPPED_MODELS.items()
+        if (MODELS_DIR / name).with_suffix(suffix).is_file()
+    )
+
 
 def rl_backend() -> str:
     """How the shipped RL models run: ``"SB3 (torch)"`` or ``"NumPy (.npz)"``."""
 
     return "SB3 (torch)" if rl_available() else "NumPy (.npz)"
 
+
 def write_grid(report: Any, folder: Path) -> Path:
     """``folder/grid.mp4``: the first episode of every policy, tiled and labelled."""
 
     first = {m.policy: m for m in report.result.episodes if m.episode == 0}
-    tiles = [(f"{label}{_outcome(first.get(label))}", path)
-             for (_group, label), path in report.result.videos.items()]  # in policy order
+    tiles = [
+        (f"{label}{_outcome(first.get(label))}", path)
+        for (_group, label), path in report.result.videos.items()
+    ]  # in policy order
     return write_video_grid(tiles, folder / "grid.mp4", columns=3 if len(tiles) > 4 else 2)
+
 
 def _outcome(m: Any) -> str:
     """`` - success`` or `` - fail: <what the cars that failed hit>`` of an episode."""
@@ -72,6 +81,7 @@ def _outcome(m: Any) -> str:
     if m.success:
         return " - success"
     return " - fail: " + ", ".join(sorted({o for o in m.outcomes if o != "goal"}))
+
 
 def plan_first_episode(scenario: str, seed: int) -> tuple[Any, Any, str]:
     """(scenario, DSBPResult, source) of the plan the expert makes at the start of an episode.
@@ -82,7 +92,6 @@ def plan_first_episode(scenario: str, seed: int) -> tuple[Any, Any, str]:
     """
 
     if _expert_available():
-
         env = parallel_env(scenario)
         try:
             env.reset(seed=seed)
@@ -98,8 +107,15 @@ def plan_first_episode(scenario: str, seed: int) -> tuple[Any, Any, str]:
     result = DSBPPlanner.for_scenario(sc, seed=seed).solve(sc, Budget(max_seconds=5.0))
     return sc, result, "DSBPPlanner"
 
-def run_demo(out: str | os.PathLike[str] = "results", *, seed: int = 0, episodes: int = 5,
-             workers: int = 1, progress: bool = True) -> int:
+
+def run_demo(
+    out: str | os.PathLike[str] = "results",
+    *,
+    seed: int = 0,
+    episodes: int = 5,
+    workers: int = 1,
+    progress: bool = True,
+) -> int:
     """Run the demo into ``out/demo``; returns the exit code (0)."""
 
     if isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 1:
@@ -116,24 +132,36 @@ def run_demo(out: str | os.PathLike[str] = "results", *, seed: int = 0, episodes
     # 2. the expert and the baselines in the env
     rl = shipped_rl_policies()
     policies = (("dsbp",) if expert else ()) + rl + BASELINES
-    report = evaluate([SCENARIO], list(policies), folder, episodes=episodes, seed=seed,
-                      workers=workers, video=True, progress=progress,
-                      command=f"dsbp evaluate --scenario {SCENARIO} "
-                      + " ".join(f"--policy {p}" for p in policies)
-                      + f" --episodes {episodes} --seed {seed} --video --out {folder}")
+    report = evaluate(
+        [SCENARIO],
+        list(policies),
+        folder,
+        episodes=episodes,
+        seed=seed,
+        workers=workers,
+        video=True,
+        progress=progress,
+        command=f"dsbp evaluate --scenario {SCENARIO} "
+        + " ".join(f"--policy {p}" for p in policies)
+        + f" --episodes {episodes} --seed {seed} --video --out {folder}",
+    )
     grid = write_grid(report, folder)
     # 3. summary
     print(f"demo: {SCENARIO}, {scenario.n_vehicles} cars")
-    print(f"plan ({source}): {result.status.value} in {result.seconds:.2f} s; maneuver times "
-          + ", ".join(f"{tr.t_end:.1f} s" for tr in trajs)
-          + (f"; planned min separation {sep:.2f} m" if sep != float("inf") else ""))
+    print(
+        f"plan ({source}): {result.status.value} in {result.seconds:.2f} s; maneuver times "
+        + ", ".join(f"{tr.t_end:.1f} s" for tr in trajs)
+        + (f"; planned min separation {sep:.2f} m" if sep != float("inf") else "")
+    )
     if not expert:
         print("note: agents.expert is not available, so only the baselines were driven")
     if rl:
         print(f"RL baselines ({', '.join(rl)}): the shipped models, run by {rl_backend()}")
     else:
-        print("note: no shipped RL model file was found (agents/models/*.zip with the rl "
-              "extra, *.npz without), so no RL policy was driven")
+        print(
+            "note: no shipped RL model file was found (agents/models/*.zip with the rl "
+            "extra, *.npz without), so no RL policy was driven"
+        )
     print()
     print(markdown_table(report.rows), end="")
     print()
@@ -141,7 +169,9 @@ def run_demo(out: str | os.PathLike[str] = "results", *, seed: int = 0, episodes
     print(f"video grid (first episode of every policy, same seed): {grid}")
     for (_group, label), path in report.result.videos.items():
         print(f"video ({label}): {path}")
-    print(f"metrics table: {report.files['markdown']} (also {report.files['csv'].name}, "
-          f"{report.files['json'].name}, episodes.jsonl)")
+    print(
+        f"metrics table: {report.files['markdown']} (also {report.files['csv'].name}, "
+        f"{report.files['json'].name}, episodes.jsonl)"
+    )
     print(f"demo finished in {time.perf_counter() - t0:.1f} s")
     return 0

@@ -36,16 +36,19 @@ penv.reset(seed=0)
 penv.step(np.zeros((4, 4, 2)))
 print(time.perf_counter() - t0, time.process_time() - c0)
 """
-BASE = ("import time; t0, c0 = time.perf_counter(), time.process_time(); "
-        "import numpy, gymnasium, pettingzoo; "
-        "print(time.perf_counter() - t0, time.process_time() - c0)")
+BASE = (
+    "import time; t0, c0 = time.perf_counter(), time.process_time(); "
+    "import numpy, gymnasium, pettingzoo; "
+    "print(time.perf_counter() - t0, time.process_time() - c0)"
+)
 
 
 def run(code: str, cache: str) -> tuple[float, float]:
     """(in-process wall seconds, in-process CPU seconds) of one child process."""
     env = {**os.environ, "NUMBA_CACHE_DIR": cache}
-    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
-                         text=True, check=True)
+    out = subprocess.run(
+        [sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True
+    )
     wall, cpu = out.stdout.strip().splitlines()[-1].split()
     return float(wall), float(cpu)
 
@@ -63,14 +66,16 @@ def main(argv: list[str] | None = None) -> int:
         base = min(run(BASE, cache) for _ in range(3))
         fresh = run(CHILD, cache)
         warm = min(run(CHILD, cache) for _ in range(max(args.warm_runs, 1)))
-    lines = [f"Machine: {machine_summary()}", "",
-             "| start | wall [s] | CPU [s] |", "|---|---|---|",
-             f"| fresh numba cache: import + compile + build + first steps | {fresh[0]:.2f} | "
-             f"{fresh[1]:.2f} |",
-             f"| warm cache (cache hit), best of {args.warm_runs} | {warm[0]:.2f} | "
-             f"{warm[1]:.2f} |",
-             f"| for scale: import numpy, gymnasium, pettingzoo | {base[0]:.2f} | "
-             f"{base[1]:.2f} |"]
+    lines = [
+        f"Machine: {machine_summary()}",
+        "",
+        "| start | wall [s] | CPU [s] |",
+        "|---|---|---|",
+        f"| fresh numba cache: import + compile + build + first steps | {fresh[0]:.2f} | "
+        f"{fresh[1]:.2f} |",
+        f"| warm cache (cache hit), best of {args.warm_runs} | {warm[0]:.2f} | {warm[1]:.2f} |",
+        f"| for scale: import numpy, gymnasium, pettingzoo | {base[0]:.2f} | {base[1]:.2f} |",
+    ]
     report = "\n".join(lines) + "\n"
     print(report)
     if args.out is not None:

@@ -44,8 +44,11 @@ N_CARS, N_OBSTACLES, N_BEAMS = 4, 20, 32
 MPE2_VERSION = "1.2.0"  # the peer versions the README quotes (pinned in the Makefile)
 VMAS_VERSION = "1.5.2"
 HIGHWAY_ENV_VERSION = "1.12.2"
-PEERS = (("mpe2", "mpe2", MPE2_VERSION), ("vmas", "vmas", VMAS_VERSION),
-         ("highway_env", "highway-env", HIGHWAY_ENV_VERSION))
+PEERS = (
+    ("mpe2", "mpe2", MPE2_VERSION),
+    ("vmas", "vmas", VMAS_VERSION),
+    ("highway_env", "highway-env", HIGHWAY_ENV_VERSION),
+)
 
 
 class Clock:
@@ -64,10 +67,14 @@ class Clock:
         self.wall += time.perf_counter() - self._w
 
     def row(self, name: str, version: str) -> dict[str, object]:
-        return {"name": name, "version": version, "steps": self.steps,
-                "agent_steps_cpu": self.agent_steps / self.cpu,
-                "agent_steps_wall": self.agent_steps / self.wall,
-                "env_steps_cpu": self.steps / self.cpu}
+        return {
+            "name": name,
+            "version": version,
+            "steps": self.steps,
+            "agent_steps_cpu": self.agent_steps / self.cpu,
+            "agent_steps_wall": self.agent_steps / self.wall,
+            "env_steps_cpu": self.steps / self.cpu,
+        }
 
 
 def _pursuit(obs: np.ndarray, rng: np.random.Generator) -> np.ndarray:
@@ -81,8 +88,11 @@ def dsbp_parallel(steps: int) -> dict[str, object]:
     """The PettingZoo parallel env (one world); restarts when a car ends (reset untimed)."""
     import dsbp_env
 
-    env = dsbp_env.parallel_env(dsbp_env.procedural_scenario(N_CARS, N_OBSTACLES, 0),
-                                action_type="normalized", max_steps=10**6)
+    env = dsbp_env.parallel_env(
+        dsbp_env.procedural_scenario(N_CARS, N_OBSTACLES, 0),
+        action_type="normalized",
+        max_steps=10**6,
+    )
     rng = np.random.default_rng(0)
     obs, _ = env.reset(seed=0)
     clock = Clock()
@@ -104,8 +114,12 @@ def dsbp_vector(n_worlds: int, steps: int) -> dict[str, object]:
     """The vector env with ``n_worlds`` worlds; autoresets (next step) are timed."""
     import dsbp_env
 
-    env = dsbp_env.vector_env(dsbp_env.procedural_scenario(N_CARS, N_OBSTACLES, 0),
-                              num_envs=n_worlds, action_type="normalized", max_steps=10**6)
+    env = dsbp_env.vector_env(
+        dsbp_env.procedural_scenario(N_CARS, N_OBSTACLES, 0),
+        num_envs=n_worlds,
+        action_type="normalized",
+        max_steps=10**6,
+    )
     rng = np.random.default_rng(0)
     obs, _ = env.reset(seed=0)
     clock = Clock()
@@ -127,8 +141,10 @@ def mpe2_spread(steps: int) -> dict[str, object]:
     env = simple_spread_v4.parallel_env(N=N_CARS, max_cycles=10**7, continuous_actions=True)
     env.reset(seed=0)
     rng = np.random.default_rng(0)
-    pool = [{a: rng.uniform(0.0, 1.0, 5).astype(np.float32) for a in env.possible_agents}
-            for _ in range(64)]
+    pool = [
+        {a: rng.uniform(0.0, 1.0, 5).astype(np.float32) for a in env.possible_agents}
+        for _ in range(64)
+    ]
     clock = Clock()
     for k in range(steps + 200):
         if k == 200:
@@ -147,13 +163,21 @@ def vmas_navigation(steps: int, n_worlds: int = 1024) -> dict[str, object]:
     import vmas
 
     torch.set_num_threads(1)
-    env = vmas.make_env("navigation", num_envs=n_worlds, device="cpu",
-                        continuous_actions=True, seed=0, n_agents=N_CARS,
-                        n_lidar_rays=N_BEAMS)
+    env = vmas.make_env(
+        "navigation",
+        num_envs=n_worlds,
+        device="cpu",
+        continuous_actions=True,
+        seed=0,
+        n_agents=N_CARS,
+        n_lidar_rays=N_BEAMS,
+    )
     env.reset()
     gen = torch.Generator().manual_seed(0)
-    pool = [[torch.rand((n_worlds, 2), generator=gen) * 2.0 - 1.0 for _ in range(N_CARS)]
-            for _ in range(16)]
+    pool = [
+        [torch.rand((n_worlds, 2), generator=gen) * 2.0 - 1.0 for _ in range(N_CARS)]
+        for _ in range(16)
+    ]
     clock = Clock()
     with torch.no_grad():
         for k in range(steps + 5):
@@ -164,8 +188,7 @@ def vmas_navigation(steps: int, n_worlds: int = 1024) -> dict[str, object]:
                 env.step(actions)
             clock.steps += n_worlds
             clock.agent_steps += n_worlds * N_CARS
-    return clock.row(f"VMAS navigation CPU ({n_worlds} worlds, {N_BEAMS} rays)",
-                     _version("vmas"))
+    return clock.row(f"VMAS navigation CPU ({n_worlds} worlds, {N_BEAMS} rays)", _version("vmas"))
 
 
 def highway(steps: int) -> dict[str, object]:
@@ -209,11 +232,15 @@ def require_peer(module: str, dist: str, pinned: str) -> Any:
         found = version(dist)
         imported = importlib.import_module(module)
     except (ImportError, PackageNotFoundError) as exc:
-        raise SystemExit(f"env_throughput: peer {dist}=={pinned} is missing ({exc}); install it "
-                         "with `make install-bench`") from None
+        raise SystemExit(
+            f"env_throughput: peer {dist}=={pinned} is missing ({exc}); install it "
+            "with `make install-bench`"
+        ) from None
     if found != pinned:
-        raise SystemExit(f"env_throughput: peer {dist} {found} is installed, the README quotes "
-                         f"{dist}=={pinned}; install it with `make install-bench`")
+        raise SystemExit(
+            f"env_throughput: peer {dist} {found} is installed, the README quotes "
+            f"{dist}=={pinned}; install it with `make install-bench`"
+        )
     return imported
 
 
@@ -223,9 +250,13 @@ def render_fps(frames: int, lidar: bool, trail_steps: int = 150) -> tuple[float,
     Returns (wall, CPU, trail points)."""
     import dsbp_env
 
-    env = dsbp_env.parallel_env(dsbp_env.procedural_scenario(N_CARS, N_OBSTACLES, 0),
-                                render_mode="rgb_array", render_lidar=lidar,
-                                action_type="physical", max_steps=10**6)
+    env = dsbp_env.parallel_env(
+        dsbp_env.procedural_scenario(N_CARS, N_OBSTACLES, 0),
+        render_mode="rgb_array",
+        render_lidar=lidar,
+        action_type="physical",
+        max_steps=10**6,
+    )
     env.reset(seed=0)
     for _ in range(trail_steps):
         env.step({a: np.array([0.5, 2.0]) for a in env.agents})
@@ -243,8 +274,14 @@ def render_fps(frames: int, lidar: bool, trail_steps: int = 150) -> tuple[float,
 def baseline(python: str, steps: int) -> dict[str, object]:
     """The parallel env timed in another interpreter (``--worker``), same work."""
     env = {**os.environ, "PYTHONDONTWRITEBYTECODE": "1"}
-    out = subprocess.run([python, __file__, "--worker", str(steps)], capture_output=True,
-                         text=True, check=False, env=env, cwd=Path(__file__).parent)
+    out = subprocess.run(
+        [python, __file__, "--worker", str(steps)],
+        capture_output=True,
+        text=True,
+        check=False,
+        env=env,
+        cwd=Path(__file__).parent,
+    )
     if out.returncode != 0:
         raise SystemExit(f"baseline interpreter {python} failed:\n{out.stderr}")
     row = json.loads(out.stdout.strip().splitlines()[-1])
@@ -256,10 +293,14 @@ def main(argv: list[str] | None = None) -> int:
     """Run every measurement and print (and optionally write) a Markdown report."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=2000, help="parallel/MPE2/highway steps")
-    parser.add_argument("--batch-steps", type=int, default=100,
-                        help="steps of the batched envs (vector, VMAS)")
-    parser.add_argument("--baseline-python", default=None,
-                        help="an interpreter whose dsbp_env is the version to compare with")
+    parser.add_argument(
+        "--batch-steps", type=int, default=100, help="steps of the batched envs (vector, VMAS)"
+    )
+    parser.add_argument(
+        "--baseline-python",
+        default=None,
+        help="an interpreter whose dsbp_env is the version to compare with",
+    )
     parser.add_argument("--out", type=Path, default=None, help="also write the report here")
     parser.add_argument("--worker", type=int, default=None, help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
@@ -277,27 +318,35 @@ def main(argv: list[str] | None = None) -> int:
     if args.baseline_python:
         rows.append(baseline(args.baseline_python, args.steps))
     rows += [dsbp_vector(b, args.batch_steps) for b in (64, 256, 1024)]
-    rows += [mpe2_spread(args.steps), vmas_navigation(args.batch_steps),
-             highway(args.steps)]
+    rows += [mpe2_spread(args.steps), vmas_navigation(args.batch_steps), highway(args.steps)]
     vmas_rate = rows[-2]["agent_steps_cpu"]
-    lines = [f"Machine: {machine_summary()}", "",
-             f"dsbp: {N_CARS} cars, {N_BEAMS} beams, {N_OBSTACLES} obstacles; step only, "
-             "actions prepared outside the timed region, steady state.", "",
-             "| env | version | agent-steps/s (CPU) | agent-steps/s (wall) | world-steps/s (CPU) "
-             "| agent-steps / VMAS (CPU) |", "|---|---|---|---|---|---|"]
+    lines = [
+        f"Machine: {machine_summary()}",
+        "",
+        f"dsbp: {N_CARS} cars, {N_BEAMS} beams, {N_OBSTACLES} obstacles; step only, "
+        "actions prepared outside the timed region, steady state.",
+        "",
+        "| env | version | agent-steps/s (CPU) | agent-steps/s (wall) | world-steps/s (CPU) "
+        "| agent-steps / VMAS (CPU) |",
+        "|---|---|---|---|---|---|",
+    ]
     for r in rows:
-        lines.append(f"| {r['name']} | {r['version']} | {r['agent_steps_cpu']:,.0f} | "
-                     f"{r['agent_steps_wall']:,.0f} | {r['env_steps_cpu']:,.0f} | "
-                     f"{r['agent_steps_cpu'] / vmas_rate:.2f} |")
+        lines.append(
+            f"| {r['name']} | {r['version']} | {r['agent_steps_cpu']:,.0f} | "
+            f"{r['agent_steps_wall']:,.0f} | {r['env_steps_cpu']:,.0f} | "
+            f"{r['agent_steps_cpu'] / vmas_rate:.2f} |"
+        )
         print(lines[-1], flush=True)
     if args.baseline_python:
         ratio = rows[0]["env_steps_cpu"] / rows[1]["env_steps_cpu"]
         lines += ["", f"dsbp parallel env-steps/s, this version / baseline: {ratio:.2f}x"]
     big = next(r for r in rows if r["name"] == "dsbp vector env (B = 1024)")
     mpe = next(r for r in rows if r["name"].startswith("MPE2"))
-    lines += [f"dsbp vector B = 1024 / VMAS: {big['agent_steps_cpu'] / vmas_rate:.2f}x; "
-              f"/ MPE2: {big['agent_steps_cpu'] / mpe['agent_steps_cpu']:.1f}x (agent-steps/s, "
-              "CPU)"]
+    lines += [
+        f"dsbp vector B = 1024 / VMAS: {big['agent_steps_cpu'] / vmas_rate:.2f}x; "
+        f"/ MPE2: {big['agent_steps_cpu'] / mpe['agent_steps_cpu']:.1f}x (agent-steps/s, "
+        "CPU)"
+    ]
     report = "\n".join(lines) + "\n"
     print(report)
     if args.out is not None:

@@ -33,8 +33,11 @@ from dsbp_env._util.atomic_io import write_text_atomic  # noqa: E402
 from dsbp_env._util.machine_info import machine_summary  # noqa: E402
 
 NUMPY_V2 = {"NPY_DISABLE_CPU_FEATURES": "X86_V3 X86_V4 AVX512_ICL AVX512_SPR"}
-TORCH_DEFAULT = {"ATEN_CPU_CAPABILITY": "default", "MKL_ENABLE_INSTRUCTIONS": "SSE4_2",
-                 "ONEDNN_MAX_CPU_ISA": "SSE41"}
+TORCH_DEFAULT = {
+    "ATEN_CPU_CAPABILITY": "default",
+    "MKL_ENABLE_INSTRUCTIONS": "SSE4_2",
+    "ONEDNN_MAX_CPU_ISA": "SSE41",
+}
 VARIANTS: dict[str, dict[str, str]] = {
     "this CPU's kernels": {},
     "NumPy x86-64-v2 kernels": NUMPY_V2,
@@ -46,9 +49,26 @@ POLICIES = ("ppo", "naive", "random")
 
 def run_variant(env_vars: dict[str, str], episodes: int, out: Path) -> list[Any]:
     """``dsbp evaluate`` in a subprocess with ``env_vars``; its episodes."""
-    cmd = [sys.executable, "-m", "agents.cli", "evaluate", "--scenario", f"procedural:{episodes}",
-           "--scenario", "intersection", "--env", "start_jitter_xy=1.0", "--episodes",
-           str(episodes), "--seed", "0", "--no-figures", "--no-progress", "--out", str(out)]
+    cmd = [
+        sys.executable,
+        "-m",
+        "agents.cli",
+        "evaluate",
+        "--scenario",
+        f"procedural:{episodes}",
+        "--scenario",
+        "intersection",
+        "--env",
+        "start_jitter_xy=1.0",
+        "--episodes",
+        str(episodes),
+        "--seed",
+        "0",
+        "--no-figures",
+        "--no-progress",
+        "--out",
+        str(out),
+    ]
     for p in POLICIES:
         cmd += ["--policy", p]
     env = {**os.environ, "PYGAME_HIDE_SUPPORT_PROMPT": "1", **env_vars}
@@ -74,19 +94,29 @@ def compare(reference: list[Any], other: list[Any]) -> dict[str, float]:
         d_path = max(d_path, _max_diff(m.path_length_m, r.path_length_m))
         if m.outcomes == r.outcomes:
             d_same = max(d_same, _max_diff(m.returns, r.returns))
-    return {"episodes": len(other), "differ": differ, "outcome": outcome,
-            "return": d_return, "same": d_same, "path": d_path}
+    return {
+        "episodes": len(other),
+        "differ": differ,
+        "outcome": outcome,
+        "return": d_return,
+        "same": d_same,
+        "path": d_path,
+    }
 
 
 def table(rows: dict[str, dict[str, float]]) -> str:
     """The comparison as a Markdown table."""
-    lines = ["| kernels | episodes | episodes not bit-identical | outcome changed | "
-             "max return difference | same, where the outcome is unchanged | "
-             "max path-length difference [m] |",
-             "|---|---|---|---|---|---|---|"]
+    lines = [
+        "| kernels | episodes | episodes not bit-identical | outcome changed | "
+        "max return difference | same, where the outcome is unchanged | "
+        "max path-length difference [m] |",
+        "|---|---|---|---|---|---|---|",
+    ]
     for name, r in rows.items():
-        lines.append(f"| {name} | {r['episodes']} | {r['differ']} | {r['outcome']} | "
-                     f"{r['return']:.3g} | {r['same']:.3g} | {r['path']:.3g} |")
+        lines.append(
+            f"| {name} | {r['episodes']} | {r['differ']} | {r['outcome']} | "
+            f"{r['return']:.3g} | {r['same']:.3g} | {r['path']:.3g} |"
+        )
     return "\n".join(lines) + "\n"
 
 
@@ -99,13 +129,17 @@ def main() -> int:
     if args.episodes < 1:
         raise SystemExit("--episodes must be >= 1")
     with tempfile.TemporaryDirectory() as tmp:
-        runs = {name: run_variant(v, args.episodes, Path(tmp) / str(i))
-                for i, (name, v) in enumerate(VARIANTS.items())}
+        runs = {
+            name: run_variant(v, args.episodes, Path(tmp) / str(i))
+            for i, (name, v) in enumerate(VARIANTS.items())
+        }
     reference = runs["this CPU's kernels"]
     rows = {name: compare(reference, eps) for name, eps in runs.items()}
-    text = (f"`python benchmarks/evaluation_kernels.py --episodes {args.episodes}`: procedural:"
-            f"{args.episodes} and intersection (start jitter 1 m), policies "
-            f"{', '.join(POLICIES)}, seed 0\n\n{table(rows)}\n{machine_summary()}\n")
+    text = (
+        f"`python benchmarks/evaluation_kernels.py --episodes {args.episodes}`: procedural:"
+        f"{args.episodes} and intersection (start jitter 1 m), policies "
+        f"{', '.join(POLICIES)}, seed 0\n\n{table(rows)}\n{machine_summary()}\n"
+    )
     print(text, end="")
     if args.out:
         write_text_atomic(Path(args.out), text)

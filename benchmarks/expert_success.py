@@ -61,9 +61,13 @@ def gusts(rate: float, sigma: float, seed: int) -> Callable[[Any, int], None]:
     return push
 
 
-def run_scenario(name: str, episodes: int, config: ExpertConfig,
-                 env_config: dict[str, Any], gust: tuple[float, float] = (0.0, 0.0)
-                 ) -> list[EpisodeOutcome]:
+def run_scenario(
+    name: str,
+    episodes: int,
+    config: ExpertConfig,
+    env_config: dict[str, Any],
+    gust: tuple[float, float] = (0.0, 0.0),
+) -> list[EpisodeOutcome]:
     """``episodes`` expert episodes on ``name`` (or one per procedural seed)."""
     expert = DSBPExpert(config)
     outcomes = []
@@ -91,27 +95,28 @@ def summarize(name: str, outcomes: list[EpisodeOutcome]) -> dict[str, Any]:
         "scenario": name,
         "episodes": n,
         "success_rate": len(ok) / n,
-        "car_success_rate": sum(o.cars_at_goal for o in outcomes) / sum(o.n_cars for o in
-                                                                          outcomes),
+        "car_success_rate": sum(o.cars_at_goal for o in outcomes) / sum(o.n_cars for o in outcomes),
         "collisions": {k: sum(o.collisions[k] for o in outcomes) for k in COLLISION_KINDS},
         "truncated_cars": sum(o.truncated for o in outcomes),
         "mean_makespan_s": float(np.mean([o.makespan for o in ok])) if ok else float("nan"),
         "ms_per_decision": 1e3 * seconds / max(decisions, 1),
         "planning_ms_per_episode": 1e3 * plan_s / n,
         "replans_per_episode": sum(float(o.info.get("replans", 0)) for o in outcomes) / n,
-        "dsbp_calls_per_episode": sum(float(o.info.get("plan_attempts", 0)) for o in outcomes)
-        / n,
+        "dsbp_calls_per_episode": sum(float(o.info.get("plan_attempts", 0)) for o in outcomes) / n,
         "failed_seeds": [o.seed for o in outcomes if not o.success],
     }
 
 
 def markdown(rows: list[dict[str, Any]], header: str) -> str:
     """The rows as a Markdown table."""
-    lines = [header, "",
-             "| scenario | episodes | success | car success | collisions (obst/veh/bound) | "
-             "truncated cars | mean makespan [s] | ms / decision | planning ms / episode | "
-             "replans / ep. | DSBP calls / ep. |",
-             "|---|---|---|---|---|---|---|---|---|---|---|"]
+    lines = [
+        header,
+        "",
+        "| scenario | episodes | success | car success | collisions (obst/veh/bound) | "
+        "truncated cars | mean makespan [s] | ms / decision | planning ms / episode | "
+        "replans / ep. | DSBP calls / ep. |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
     for r in rows:
         c = r["collisions"]
         lines.append(
@@ -119,7 +124,8 @@ def markdown(rows: list[dict[str, Any]], header: str) -> str:
             f"{100 * r['car_success_rate']:.1f} % | {c['obstacle']}/{c['vehicle']}/"
             f"{c['boundary']} | {r['truncated_cars']} | {r['mean_makespan_s']:.2f} | "
             f"{r['ms_per_decision']:.1f} | {r['planning_ms_per_episode']:.0f} | "
-            f"{r['replans_per_episode']:.2f} | {r['dsbp_calls_per_episode']:.2f} |")
+            f"{r['replans_per_episode']:.2f} | {r['dsbp_calls_per_episode']:.2f} |"
+        )
     return "\n".join(lines) + "\n"
 
 
@@ -130,10 +136,18 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--scenarios", nargs="+", default=list(SCENARIOS), choices=SCENARIOS)
     parser.add_argument("--config", default="{}", help="ExpertConfig fields as JSON")
     parser.add_argument("--env-config", default="{}", help="EnvConfig fields as JSON")
-    parser.add_argument("--gust-rate", type=float, default=0.0,
-                        help="probability per decision that a random car is pushed")
-    parser.add_argument("--gust-sigma", type=float, default=0.5,
-                        help="standard deviation of a push sideways [m] (heading: sigma/4 rad)")
+    parser.add_argument(
+        "--gust-rate",
+        type=float,
+        default=0.0,
+        help="probability per decision that a random car is pushed",
+    )
+    parser.add_argument(
+        "--gust-sigma",
+        type=float,
+        default=0.5,
+        help="standard deviation of a push sideways [m] (heading: sigma/4 rad)",
+    )
     parser.add_argument("--json", action="store_true", help="print the rows as JSON")
     parser.add_argument("--out", type=Path, help="also write the Markdown table here")
     args = parser.parse_args(argv)
@@ -148,20 +162,36 @@ def main(argv: list[str] | None = None) -> int:
     t0 = time.perf_counter()
     for name in args.scenarios:
         ts = time.perf_counter()
-        rows.append(summarize(name, run_scenario(name, args.episodes, config, env_config,
-                                                 (args.gust_rate, args.gust_sigma))))
+        rows.append(
+            summarize(
+                name,
+                run_scenario(
+                    name, args.episodes, config, env_config, (args.gust_rate, args.gust_sigma)
+                ),
+            )
+        )
         r = rows[-1]
-        print(f"{name:15s} success {100 * r['success_rate']:5.1f} %  "
-              f"({time.perf_counter() - ts:.0f} s)  failed seeds {r['failed_seeds']}",
-              flush=True)
-    gust = (f", gusts: rate {args.gust_rate} / decision, sigma {args.gust_sigma} m"
-            if args.gust_rate > 0 else "")
-    header = (f"DSBP expert{gust}, {args.episodes} episodes per scenario "
-              f"({time.perf_counter() - t0:.0f} s wall); machine: {machine_summary()}")
+        print(
+            f"{name:15s} success {100 * r['success_rate']:5.1f} %  "
+            f"({time.perf_counter() - ts:.0f} s)  failed seeds {r['failed_seeds']}",
+            flush=True,
+        )
+    gust = (
+        f", gusts: rate {args.gust_rate} / decision, sigma {args.gust_sigma} m"
+        if args.gust_rate > 0
+        else ""
+    )
+    header = (
+        f"DSBP expert{gust}, {args.episodes} episodes per scenario "
+        f"({time.perf_counter() - t0:.0f} s wall); machine: {machine_summary()}"
+    )
     table = markdown(rows, header)
     if args.json:
-        print(json.dumps({"machine": machine_summary(), "config": config.to_dict(), "rows": rows},
-                         indent=2))
+        print(
+            json.dumps(
+                {"machine": machine_summary(), "config": config.to_dict(), "rows": rows}, indent=2
+            )
+        )
     else:
         print()
         print(table)

@@ -46,7 +46,14 @@ from dsbp_env.envs.parallel import DSBPParallelEnv, parallel_env
 from dsbp_env.envs.scenario_source import ScenarioLike
 
 MONITOR_FIELDS: tuple[str, ...] = (
-    "r", "l", "t", "success", "collision", "total_steps", "env_index", "car"
+    "r",
+    "l",
+    "t",
+    "success",
+    "collision",
+    "total_steps",
+    "env_index",
+    "car",
 )
 
 
@@ -72,8 +79,9 @@ class LoopMultiCarVecEnv(VecEnv):
     ) -> None:
         if isinstance(n_envs, bool) or not isinstance(n_envs, int) or n_envs < 1:
             raise ValueError(f"n_envs must be an int >= 1, got {n_envs!r}")
-        if not (isinstance(reward_scale, int | float) and np.isfinite(reward_scale)
-                and reward_scale > 0):
+        if not (
+            isinstance(reward_scale, int | float) and np.isfinite(reward_scale) and reward_scale > 0
+        ):
             raise ValueError(f"reward_scale must be a finite number > 0, got {reward_scale!r}")
         cfg = dict(env_config or {})
         if cfg.get("action_type", "normalized") != "normalized":
@@ -173,14 +181,22 @@ class LoopMultiCarVecEnv(VecEnv):
         for k in sorted({j // self.n_cars for j in self._get_indices(indices)}):
             setattr(self.envs[k], attr_name, value)
 
-    def env_method(self, method_name: str, *method_args: Any, indices: VecEnvIndices = None,
-                   **method_kwargs: Any) -> list[Any]:
+    def env_method(
+        self,
+        method_name: str,
+        *method_args: Any,
+        indices: VecEnvIndices = None,
+        **method_kwargs: Any,
+    ) -> list[Any]:
         """Call a method of the env copy behind each requested slot."""
-        return [getattr(self.envs[j // self.n_cars], method_name)(*method_args, **method_kwargs)
-                for j in self._get_indices(indices)]
+        return [
+            getattr(self.envs[j // self.n_cars], method_name)(*method_args, **method_kwargs)
+            for j in self._get_indices(indices)
+        ]
 
-    def env_is_wrapped(self, wrapper_class: type[gym.Wrapper], indices: VecEnvIndices = None
-                       ) -> list[bool]:
+    def env_is_wrapped(
+        self, wrapper_class: type[gym.Wrapper], indices: VecEnvIndices = None
+    ) -> list[bool]:
         """Always False: the copies are PettingZoo envs, not Gymnasium wrappers."""
         return [False for _ in self._get_indices(indices)]
 
@@ -205,8 +221,14 @@ class LoopMultiCarVecEnv(VecEnv):
         self._ep_return[sl] = 0.0
         self._ep_length[sl] = 0
 
-    def _episode_info(self, k: int, agent: str, final_obs: np.ndarray, env_info: Mapping[str, Any],
-                      truncated: bool) -> dict[str, Any]:
+    def _episode_info(
+        self,
+        k: int,
+        agent: str,
+        final_obs: np.ndarray,
+        env_info: Mapping[str, Any],
+        truncated: bool,
+    ) -> dict[str, Any]:
         j = k * self.n_cars + self._index[agent]
         ep = {
             "r": round(float(self._ep_return[j]), 6),
@@ -216,8 +238,16 @@ class LoopMultiCarVecEnv(VecEnv):
         success = bool(env_info.get("goal_reached", False))
         collision = env_info.get("collision")
         if self._monitor is not None:
-            row = [ep["r"], ep["l"], ep["t"], int(success), collision or "",
-                   self.total_steps, k, agent]
+            row = [
+                ep["r"],
+                ep["l"],
+                ep["t"],
+                int(success),
+                collision or "",
+                self.total_steps,
+                k,
+                agent,
+            ]
             self._monitor.write(",".join(str(x) for x in row) + "\n")
             self._monitor.flush()
         return {
@@ -231,9 +261,12 @@ class LoopMultiCarVecEnv(VecEnv):
     def _open_monitor(self, path: Path) -> None:
         path.parent.mkdir(parents=True, exist_ok=True)
         self._monitor = path.open("w", encoding="utf-8")
-        header = {"t_start": self._t_start, "env_id": "dsbp_v0", "n_cars": self.n_cars,
-                  "n_envs": len(self.envs)}
+        header = {
+            "t_start": self._t_start,
+            "env_id": "dsbp_v0",
+            "n_cars": self.n_cars,
+            "n_envs": len(self.envs),
+        }
         self._monitor.write("#" + json.dumps(header) + "\n")
         self._monitor.write(",".join(MONITOR_FIELDS) + "\n")
         self._monitor.flush()
-

@@ -28,8 +28,10 @@ import sys
 from dsbp_env._util.machine_info import machine_summary
 
 if importlib.util.find_spec("benchmarl") is None:  # make bench runs .venv, without it
-    print("marl_throughput: skipped, BenchMARL is not installed (run it with "
-          ".venv-torchrl/bin/python, made by `make install-clients`)")
+    print(
+        "marl_throughput: skipped, BenchMARL is not installed (run it with "
+        ".venv-torchrl/bin/python, made by `make install-clients`)"
+    )
     sys.exit(0)
 
 import torch
@@ -66,14 +68,20 @@ def main() -> int:
     n = len(collect)
     seconds = sum(collect) + sum(train)
     fps = n * cfg.frames_per_batch / seconds
-    print(f"{cfg.algo} on {cfg.scenario} ({n_cars} cars), {cfg.num_envs} worlds, "
-          f"{cfg.frames_per_batch} frames per iteration, {cfg.minibatch_iters} passes of "
-          f"{cfg.frames_per_batch // cfg.minibatch_size} minibatches, MLP {list(cfg.num_cells)}")
+    print(
+        f"{cfg.algo} on {cfg.scenario} ({n_cars} cars), {cfg.num_envs} worlds, "
+        f"{cfg.frames_per_batch} frames per iteration, {cfg.minibatch_iters} passes of "
+        f"{cfg.frames_per_batch // cfg.minibatch_size} minibatches, MLP {list(cfg.num_cells)}"
+    )
     print(f"iterations timed: {n} (after the first)")
-    print(f"frames/s: {fps:,.0f}; samples/s (frames x cars): {fps * n_cars:,.0f}; "
-          f"live-car samples/s: {fps * n_cars * sum(alive) / n:,.0f}")
-    print(f"collection {sum(collect) / seconds:.0%} / training {sum(train) / seconds:.0%} "
-          f"of the time; 2e7 samples would take {2e7 / (fps * n_cars) / 3600:.2f} h")
+    print(
+        f"frames/s: {fps:,.0f}; samples/s (frames x cars): {fps * n_cars:,.0f}; "
+        f"live-car samples/s: {fps * n_cars * sum(alive) / n:,.0f}"
+    )
+    print(
+        f"collection {sum(collect) / seconds:.0%} / training {sum(train) / seconds:.0%} "
+        f"of the time; 2e7 samples would take {2e7 / (fps * n_cars) / 3600:.2f} h"
+    )
     print(f"machine: {machine_summary({'torch': torch.__version__})}")
     return 0
 

@@ -67,16 +67,20 @@ def main() -> None:
     args = parser.parse_args()
     torch.set_num_threads(1)
     print(machine_summary())
-    print("| model | algo | observations | max abs difference | SB3 ms / decision | "
-          "NumPy ms / decision |")
+    print(
+        "| model | algo | observations | max abs difference | SB3 ms / decision | "
+        "NumPy ms / decision |"
+    )
     print("|---|---|---:|---:|---:|---:|")
     for zip_path in sorted(MODELS_DIR.glob("*.zip")):
         sb3, npz = SB3Policy(zip_path), NumpyActorPolicy(zip_path.with_suffix(".npz"))
         obs = observations(sb3)
         expected, _ = sb3.model.predict(obs, deterministic=True)
         diff = float(np.abs(npz.actor.act(obs) - expected).max())
-        print(f"| {zip_path.stem} | {sb3.algo} | {len(obs)} | {diff:.1e} | "
-              f"{decision_ms(sb3, args.repeats):.3f} | {decision_ms(npz, args.repeats):.3f} |")
+        print(
+            f"| {zip_path.stem} | {sb3.algo} | {len(obs)} | {diff:.1e} | "
+            f"{decision_ms(sb3, args.repeats):.3f} | {decision_ms(npz, args.repeats):.3f} |"
+        )
 
 
 if __name__ == "__main__":

@@ -34,16 +34,30 @@ BUDGETS = (0.1, 0.5, 2.0)  # [s]
 
 def _walls(side: float) -> tuple:
     step = side / 12
-    return tuple(((step * (i + 1), 0.15 * side), (step * (i + 1) + 2.0, 0.15 * side),
-                  (step * (i + 1) + 2.0, 0.85 * side), (step * (i + 1), 0.85 * side))
-                 for i in range(10))
+    return tuple(
+        (
+            (step * (i + 1), 0.15 * side),
+            (step * (i + 1) + 2.0, 0.15 * side),
+            (step * (i + 1) + 2.0, 0.85 * side),
+            (step * (i + 1), 0.85 * side),
+        )
+        for i in range(10)
+    )
 
 
 def _scenario(side: float, goal_radius: float) -> Scenario:
-    cars = tuple(VehicleSpec(start=(4.0, 10.0 + 10 * i, 0.0), goal=(side - 20, side - 20 - 10 * i),
-                             goal_radius=goal_radius, priority=i) for i in range(4))
-    return Scenario(name=f"walls_{side:g}", bounds=(0.0, 0.0, side, side), obstacles=_walls(side),
-                    vehicles=cars)
+    cars = tuple(
+        VehicleSpec(
+            start=(4.0, 10.0 + 10 * i, 0.0),
+            goal=(side - 20, side - 20 - 10 * i),
+            goal_radius=goal_radius,
+            priority=i,
+        )
+        for i in range(4)
+    )
+    return Scenario(
+        name=f"walls_{side:g}", bounds=(0.0, 0.0, side, side), obstacles=_walls(side), vehicles=cars
+    )
 
 
 def _clear_caches() -> None:
@@ -57,7 +71,8 @@ def _run(name: str, sc: Scenario, budget_s: float, seed: int) -> tuple[float, fl
     t0, c0 = time.monotonic(), time.process_time()
     if name == "IRRT":
         IRRTPlanner(PlanningSpace.from_scenario(sc), seed=seed).solve(
-            PlanningProblem.from_scenario(sc, 0), Budget(max_seconds=budget_s))
+            PlanningProblem.from_scenario(sc, 0), Budget(max_seconds=budget_s)
+        )
     else:
         DSBPPlanner.for_scenario(sc, seed=seed).solve(sc, Budget(max_seconds=budget_s))
     return time.monotonic() - t0, time.process_time() - c0
@@ -68,34 +83,46 @@ def main() -> None:
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--sides", type=float, nargs="+", default=[100.0, 300.0, 700.0, 1000.0])
     ap.add_argument("--goal-radii", type=float, nargs="+", default=[5.0, 600.0, 1e6])
-    ap.add_argument("--clock", choices=("wall", "cpu"), default="wall",
-                    help="the planners' clock: wall time, or process CPU time (shared machines)")
+    ap.add_argument(
+        "--clock",
+        choices=("wall", "cpu"),
+        default="wall",
+        help="the planners' clock: wall time, or process CPU time (shared machines)",
+    )
     args = ap.parse_args()
     if args.clock == "cpu":
         time.perf_counter = time.process_time  # budgets in CPU seconds
     print(f"machine: {machine_summary()}")
     wall, cpu = _run("DSBP", _scenario(100.0, 5.0), 0.5, 0)  # warm-up: loads the kernels
-    print(f"warm-up (first DSBP call of the process, 0.5 s budget; loads the compiled kernels "
-          f"once): wall {wall:.2f} s, CPU {cpu:.2f} s")
+    print(
+        f"warm-up (first DSBP call of the process, 0.5 s budget; loads the compiled kernels "
+        f"once): wall {wall:.2f} s, CPU {cpu:.2f} s"
+    )
     print(f"budgets on the {args.clock} clock; ratios of the worst run over the budget")
-    print("planner  map[m]  goal_r[m]  budget[s]  wall/budget median  worst  cpu/budget worst  "
-          "<=1.1  RSS[MB]")
+    print(
+        "planner  map[m]  goal_r[m]  budget[s]  wall/budget median  worst  cpu/budget worst  "
+        "<=1.1  RSS[MB]"
+    )
     worst_all = 0.0
     for side in args.sides:
         for goal_r in args.goal_radii:
             sc = _scenario(side, goal_r)
             for budget_s in BUDGETS:
                 for name in ("IRRT", "DSBP"):
-                    times = np.array([_run(name, sc, budget_s, rep)
-                                      for rep in range(args.repeats)]) / budget_s
+                    times = (
+                        np.array([_run(name, sc, budget_s, rep) for rep in range(args.repeats)])
+                        / budget_s
+                    )
                     on_clock = times[:, 1] if args.clock == "cpu" else times[:, 0]
                     worst_all = max(worst_all, float(on_clock.max()))
                     rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
-                    print(f"{name:7s} {side:7.0f} {goal_r:9.3g} {budget_s:9.1f}  "
-                          f"{np.median(times[:, 0]):18.3f}  {times[:, 0].max():5.3f}  "
-                          f"{times[:, 1].max():16.3f}  "
-                          f"{'yes' if on_clock.max() <= 1.1 else 'NO':>5s}  {rss:7.0f}",
-                          flush=True)
+                    print(
+                        f"{name:7s} {side:7.0f} {goal_r:9.3g} {budget_s:9.1f}  "
+                        f"{np.median(times[:, 0]):18.3f}  {times[:, 0].max():5.3f}  "
+                        f"{times[:, 1].max():16.3f}  "
+                        f"{'yes' if on_clock.max() <= 1.1 else 'NO':>5s}  {rss:7.0f}",
+                        flush=True,
+                    )
     print(f"worst {args.clock} time / budget over all runs: {worst_all:.3f}")
     print(f"machine: {machine_summary()}")
 

@@ -44,15 +44,22 @@ def run_one(n: int, n_obstacles: int, size: float, seed: int, budget_s: float) -
     """One DSBP run; its outcome and times."""
     scenario = dsbp_env.procedural_scenario(n, n_obstacles, seed, size)
     cpu0, wall0 = time.process_time(), time.monotonic()
-    res = DSBPPlanner.for_scenario(scenario, seed=seed).solve(scenario,
-                                                              Budget(max_seconds=budget_s))
+    res = DSBPPlanner.for_scenario(scenario, seed=seed).solve(
+        scenario, Budget(max_seconds=budget_s)
+    )
     wall = time.monotonic() - wall0
     kind = ""
     if res.failures:
         f = res.failures[0]
         kind = f"{f.stage}/{f.status.value}"
-    return {"success": res.success, "wall": wall, "cpu": time.process_time() - cpu0,
-            "attempts": res.attempts, "failure": kind, **res.stage_seconds}
+    return {
+        "success": res.success,
+        "wall": wall,
+        "cpu": time.process_time() - cpu0,
+        "attempts": res.attempts,
+        "failure": kind,
+        **res.stage_seconds,
+    }
 
 
 def summary_row(label: str, n: int, runs: list[dict]) -> str:
@@ -65,9 +72,11 @@ def summary_row(label: str, n: int, runs: list[dict]) -> str:
     stage = " ".join(f"{np.median([r[s] for r in runs]):6.3f}" for s in STAGES)
     fails = Counter(r["failure"] for r in runs if not r["success"])
     why = ", ".join(f"{k} x{v}" for k, v in fails.most_common()) or "-"
-    return (f"{label:7s} {n:3d} {len(ok):3d}/{len(runs):<3d} {in5:3d}/{len(runs):<3d} "
-            f"{in5cpu:3d}/{len(runs):<3d} {np.median(wall):7.2f} {np.median(cpu):7.2f} "
-            f"{stage}  {np.median([r['attempts'] for r in runs]):4.1f}  {why}")
+    return (
+        f"{label:7s} {n:3d} {len(ok):3d}/{len(runs):<3d} {in5:3d}/{len(runs):<3d} "
+        f"{in5cpu:3d}/{len(runs):<3d} {np.median(wall):7.2f} {np.median(cpu):7.2f} "
+        f"{stage}  {np.median([r['attempts'] for r in runs]):4.1f}  {why}"
+    )
 
 
 def exponents(series: dict[int, list[dict]]) -> dict[str, float]:
@@ -86,19 +95,35 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", type=int, default=10)
     ap.add_argument("--budget", type=float, default=30.0, help="wall-clock budget per run [s]")
-    ap.add_argument("--counts", type=int, nargs="+", default=[8, 12, 16, 20],
-                    help="car counts of the forest series")
-    ap.add_argument("--open-counts", type=int, nargs="*", default=[20, 30],
-                    help="car counts of the open series (10, 20 or 30)")
-    ap.add_argument("--clock", choices=("wall", "cpu"), default="wall",
-                    help="the planners' clock: wall time or process CPU time")
+    ap.add_argument(
+        "--counts",
+        type=int,
+        nargs="+",
+        default=[8, 12, 16, 20],
+        help="car counts of the forest series",
+    )
+    ap.add_argument(
+        "--open-counts",
+        type=int,
+        nargs="*",
+        default=[20, 30],
+        help="car counts of the open series (10, 20 or 30)",
+    )
+    ap.add_argument(
+        "--clock",
+        choices=("wall", "cpu"),
+        default="wall",
+        help="the planners' clock: wall time or process CPU time",
+    )
     args = ap.parse_args()
     if args.clock == "cpu":
         time.perf_counter = time.process_time  # budgets and stage times in CPU seconds
     print(f"machine: {machine_summary()}")
     print(f"budget {args.budget:g} s ({args.clock} clock) per run, {args.seeds} seeds per row")
-    print("series    N  success  <=5s wall <=5s cpu  wall[s]  cpu[s]  paths  xobs   vt     "
-          "passes  failures (first)")
+    print(
+        "series    N  success  <=5s wall <=5s cpu  wall[s]  cpu[s]  paths  xobs   vt     "
+        "passes  failures (first)"
+    )
     forest: dict[int, list[dict]] = {}
     rows = [("forest", n, 10, 120.0 if n <= 16 else 150.0) for n in args.counts]
     rows += [("open", n, 0, OPEN_SIZE[n]) for n in args.open_counts]
@@ -109,8 +134,10 @@ def main() -> None:
         print(summary_row(label, n, runs), flush=True)
     if len(forest) >= 2:
         fit = exponents(forest)
-        print("exponents (median time ~ N^p, forest series on 120 m): "
-              + ", ".join(f"{k} {v:.2f}" for k, v in fit.items()))
+        print(
+            "exponents (median time ~ N^p, forest series on 120 m): "
+            + ", ".join(f"{k} {v:.2f}" for k, v in fit.items())
+        )
     print(f"machine: {machine_summary()}")
 
 

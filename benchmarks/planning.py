@@ -45,15 +45,23 @@ def run_scenario(name: str, seeds: int, budget_s: float) -> list[dict[str, float
         c0 = time.process_time()
         res = DSBPPlanner.for_scenario(sc, seed=seed).solve(sc, Budget(max_seconds=budget_s))
         cpu = time.process_time() - c0
-        row = {"success": float(res.success), "wall": res.seconds, "cpu": cpu,
-               **{k: v for k, v in res.stage_seconds.items()}}
-        irrt_it = sum(p.path_result.stats.iterations for p in res.plans
-                      if p.path_result is not None)
+        row = {
+            "success": float(res.success),
+            "wall": res.seconds,
+            "cpu": cpu,
+            **{k: v for k, v in res.stage_seconds.items()},
+        }
+        irrt_it = sum(
+            p.path_result.stats.iterations for p in res.plans if p.path_result is not None
+        )
         vt_it = sum(p.vt_result.stats.iterations for p in res.plans if p.vt_result is not None)
         row["irrt_iter"], row["vt_iter"] = float(irrt_it), float(vt_it)
         if res.success:
-            ratios = [p.vt_result.arrival_time / earliest_arrival(p.vt_result.lattice)
-                      .arrival_time for p in res.plans if p.vt_result is not None]
+            ratios = [
+                p.vt_result.arrival_time / earliest_arrival(p.vt_result.lattice).arrival_time
+                for p in res.plans
+                if p.vt_result is not None
+            ]
             row["ratio"] = float(np.max(ratios)) if ratios else float("nan")
             row["maneuver"] = max(tr.t_end for tr in res.trajectories)
             row["sep"] = min_separation(res.trajectories) if sc.n_vehicles > 1 else np.inf
@@ -80,12 +88,15 @@ def main() -> int:
         t0 = time.perf_counter()
         results[name] = run_scenario(name, args.seeds, args.budget)
         print(f"  {name}: {args.seeds} runs in {time.perf_counter() - t0:.1f} s", flush=True)
-    lines = [f"Machine: {info}. One core (BLAS threads 1), {args.seeds} seeds per scenario, "
-             f"budget {args.budget:g} s.", "",
-             "| scenario | total median wall (s) | total median CPU (s) | IRRT (s) | X_obs (s) "
-             "| VT (s) | IRRT iter/s | VT iter/s | VT / DP arrival median (p90, max) | "
-             "maneuver median (s) | paper computation (s) |",
-             "|---|---:|---:|---:|---:|---:|---:|---:|---|---:|---:|"]
+    lines = [
+        f"Machine: {info}. One core (BLAS threads 1), {args.seeds} seeds per scenario, "
+        f"budget {args.budget:g} s.",
+        "",
+        "| scenario | total median wall (s) | total median CPU (s) | IRRT (s) | X_obs (s) "
+        "| VT (s) | IRRT iter/s | VT iter/s | VT / DP arrival median (p90, max) | "
+        "maneuver median (s) | paper computation (s) |",
+        "|---|---:|---:|---:|---:|---:|---:|---:|---|---:|---:|",
+    ]
     for name in TIMED:
         rows = results[name]
         irrt_rate = sum(r["irrt_iter"] for r in rows) / max(sum(r["paths"] for r in rows), 1e-9)
@@ -96,16 +107,23 @@ def main() -> int:
             f"{_med(rows, 'irrt'):.3f} | {_med(rows, 'xobs'):.4f} | {_med(rows, 'vt'):.4f} | "
             f"{irrt_rate:,.0f} | {vt_rate:,.0f} | {np.median(ratios):.3f} "
             f"({np.percentile(ratios, 90):.3f}, {np.max(ratios):.3f}) | "
-            f"{_med(rows, 'maneuver'):.2f} | {PAPER_COMPUTATION[name]:g} |")
-    lines += ["", "| scenario | vehicles | success within budget | total median wall (s) | "
-              "worst wall (s) | least separation (m) |", "|---|---:|---:|---:|---:|---:|"]
+            f"{_med(rows, 'maneuver'):.2f} | {PAPER_COMPUTATION[name]:g} |"
+        )
+    lines += [
+        "",
+        "| scenario | vehicles | success within budget | total median wall (s) | "
+        "worst wall (s) | least separation (m) |",
+        "|---|---:|---:|---:|---:|---:|",
+    ]
     for name, rows in results.items():
         n = dsbp_env.load_scenario(name).n_vehicles
         succ = 100.0 * np.mean([r["success"] for r in rows])
         seps = [r["sep"] for r in rows if "sep" in r and np.isfinite(r["sep"])]
         sep = f"{min(seps):.2f}" if seps else "n/a"
-        lines.append(f"| {name} | {n} | {succ:.0f} % | {_med(rows, 'wall'):.3f} | "
-                     f"{max(r['wall'] for r in rows):.3f} | {sep} |")
+        lines.append(
+            f"| {name} | {n} | {succ:.0f} % | {_med(rows, 'wall'):.3f} | "
+            f"{max(r['wall'] for r in rows):.3f} | {sep} |"
+        )
     text = "\n".join(lines) + "\n"
     print(text)
     out = Path(args.out)

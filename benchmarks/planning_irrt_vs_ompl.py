@@ -51,8 +51,9 @@ DT = 0.1  # propagation step [s]
 MAX_STEPS = 10  # longest control duration (1 s, our horizon)
 
 
-def ompl_solve(planner_name: str, problem: PlanningProblem, checker: DistanceFieldChecker,
-               budget_s: float) -> dict[str, object]:
+def ompl_solve(
+    planner_name: str, problem: PlanningProblem, checker: DistanceFieldChecker, budget_s: float
+) -> dict[str, object]:
     """One OMPL run: time to first solution, exact or not, path length [m]."""
     from ompl import base as ob
     from ompl import control as oc
@@ -61,8 +62,9 @@ def ompl_solve(planner_name: str, problem: PlanningProblem, checker: DistanceFie
     space = ob.RealVectorStateSpace(5)
     bounds = ob.RealVectorBounds(5)
     x0, y0, x1, y1 = checker.bounds
-    for i, (lo, hi) in enumerate([(x0, x1), (y0, y1), (-math.pi, math.pi), (-10.0, 10.0),
-                                  (-5.0, 5.0)]):
+    for i, (lo, hi) in enumerate(
+        [(x0, x1), (y0, y1), (-math.pi, math.pi), (-10.0, 10.0), (-5.0, 5.0)]
+    ):
         bounds.setLow(i, lo)
         bounds.setHigh(i, hi)
     space.setBounds(bounds)
@@ -109,7 +111,8 @@ def ompl_solve(planner_name: str, problem: PlanningProblem, checker: DistanceFie
     ss.setGoal(DiscGoal(si))
     if planner_name in ("KPIECE1", "EST"):
         space.registerDefaultProjection(
-            ob.RealVectorOrthogonalProjectionEvaluator(space, [2.5, 2.5], [0, 1]))
+            ob.RealVectorOrthogonalProjectionEvaluator(space, [2.5, 2.5], [0, 1])
+        )
     planner = getattr(oc, planner_name)(si)
     if planner_name == "RRT":
         planner.setGoalBias(0.2)
@@ -123,22 +126,29 @@ def ompl_solve(planner_name: str, problem: PlanningProblem, checker: DistanceFie
         path = ss.getSolutionPath()
         path.interpolate()
         geo = path.asGeometric()
-        pts = np.array([[geo.getState(i)[0], geo.getState(i)[1]]
-                        for i in range(geo.getStateCount())])
+        pts = np.array(
+            [[geo.getState(i)[0], geo.getState(i)[1]] for i in range(geo.getStateCount())]
+        )
         length = float(np.sum(np.hypot(*np.diff(pts, axis=0).T)))
-    return {"success": exact, "seconds": min(seconds, budget_s) if exact else budget_s,
-            "path_length_m": length}
+    return {
+        "success": exact,
+        "seconds": min(seconds, budget_s) if exact else budget_s,
+        "path_length_m": length,
+    }
 
 
-def ours_solve(name: str, seed: int, problem: PlanningProblem, space: PlanningSpace,
-               budget_s: float) -> dict[str, object]:
+def ours_solve(
+    name: str, seed: int, problem: PlanningProblem, space: PlanningSpace, budget_s: float
+) -> dict[str, object]:
     """One run of our IRRT or RRT."""
     cls = IRRTPlanner if name == "IRRT" else RRTPlanner
     planner = cls(space, seed=seed)
     res = planner.solve(problem, Budget(max_seconds=budget_s))
-    return {"success": res.success,
-            "seconds": res.stats.seconds if res.success else budget_s,
-            "path_length_m": res.path.length if res.success else float("nan")}
+    return {
+        "success": res.success,
+        "seconds": res.stats.seconds if res.success else budget_s,
+        "path_length_m": res.path.length if res.success else float("nan"),
+    }
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -173,12 +183,16 @@ def main(argv: list[str] | None = None) -> int:
                     row = ours_solve(name, seed, problem, space, args.budget)
                 runs.append({"map": m, "planner": name, "seed": seed, **row})
             sel = [r for r in runs if r["map"] == m and r["planner"] == name]
-            print(f"  {m:10s} {name:11s} success {np.mean([r['success'] for r in sel]):.0%} "
-                  f"median {np.median([r['seconds'] for r in sel]):.3f} s", flush=True)
+            print(
+                f"  {m:10s} {name:11s} success {np.mean([r['success'] for r in sel]):.0%} "
+                f"median {np.median([r['seconds'] for r in sel]):.3f} s",
+                flush=True,
+            )
     lines = [
         f"Time to first solution, median over {args.seeds} runs (a failure counts its "
         f"{args.budget:g} s budget); path length median over successes; same dynamics (rk4, "
-        "0.1 s steps) and validity checker for all.", "",
+        "0.1 s steps) and validity checker for all.",
+        "",
         "| map | planner | success | median time [s] | time / IRRT | median length [m] |",
         "|---|---|---:|---:|---:|---:|",
     ]
@@ -191,14 +205,18 @@ def main(argv: list[str] | None = None) -> int:
             sel = [r for r in runs if r["map"] == m and r["planner"] == name]
             ok = [float(r["path_length_m"]) for r in sel if r["success"]]
             length = f"{np.median(ok):.1f}" if ok else "–"
-            lines.append(f"| {m} | {name} | {100 * np.mean([r['success'] for r in sel]):.0f} % "
-                         f"| {med[name]:.3f} | {med[name] / med['IRRT']:.2f} | {length} |")
+            lines.append(
+                f"| {m} | {name} | {100 * np.mean([r['success'] for r in sel]):.0f} % "
+                f"| {med[name]:.3f} | {med[name] / med['IRRT']:.2f} | {length} |"
+            )
     lines += ["", f"Machine: {machine}.", ""]
     md = "\n".join(lines)
     out = Path(args.out)
     write_text_atomic(out / "summary.md", md)
-    write_text_atomic(out / "runs.csv", _csv_text(runs, ["map", "planner", "seed", "success",
-                                                     "seconds", "path_length_m"]))
+    write_text_atomic(
+        out / "runs.csv",
+        _csv_text(runs, ["map", "planner", "seed", "success", "seconds", "path_length_m"]),
+    )
     print(md)
     sys.stdout.flush()
     os._exit(0)  # OMPL 2.0.1 bindings can be noisy at interpreter shutdown

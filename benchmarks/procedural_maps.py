@@ -33,18 +33,29 @@ from dsbp_env._util.atomic_io import write_text_atomic
 from dsbp_env._util.machine_info import machine_summary
 
 CASES = ((2, 10), (4, 20))
-_FIRST_CALL = ("import time; c = time.process_time(); "
-               "from dsbp_env.scenarios.procedural import procedural_scenario; "
-               "procedural_scenario(4, 20, 0); print(time.process_time() - c)")
+_FIRST_CALL = (
+    "import time; c = time.process_time(); "
+    "from dsbp_env.scenarios.procedural import procedural_scenario; "
+    "procedural_scenario(4, 20, 0); print(time.process_time() - c)"
+)
 
 
 def first_call_seconds() -> tuple[float, float]:
     """(fresh-cache, warm-cache) CPU seconds of a new process's first map, imports included."""
     with tempfile.TemporaryDirectory(prefix="dsbp-numba-") as cache:
         env = {**os.environ, "NUMBA_CACHE_DIR": cache}
-        out = [float(subprocess.run([sys.executable, "-c", _FIRST_CALL], env=env, check=True,
-                                    capture_output=True, text=True).stdout.split()[-1])
-               for _ in range(2)]
+        out = [
+            float(
+                subprocess.run(
+                    [sys.executable, "-c", _FIRST_CALL],
+                    env=env,
+                    check=True,
+                    capture_output=True,
+                    text=True,
+                ).stdout.split()[-1]
+            )
+            for _ in range(2)
+        ]
     return out[0], out[1]
 
 
@@ -104,10 +115,15 @@ def main() -> None:
         parser.error("--seeds must be >= 1")
     machine = machine_summary({"numba": numba.__version__, "shapely": shapely.__version__})
     fresh, warm = first_call_seconds()
-    lines = [f"Machine: {machine}", "",
-             f"First map in a new process (imports included, CPU): {fresh:.2f} s with an empty "
-             f"numba cache (compile), {warm:.2f} s with the cache filled", "",
-             "| cars / obstacles | what | ms median | ms p95 |", "|---|---|---:|---:|"]
+    lines = [
+        f"Machine: {machine}",
+        "",
+        f"First map in a new process (imports included, CPU): {fresh:.2f} s with an empty "
+        f"numba cache (compile), {warm:.2f} s with the cache filled",
+        "",
+        "| cars / obstacles | what | ms median | ms p95 |",
+        "|---|---|---:|---:|",
+    ]
     for nv, no in CASES:
         med, p95 = time_maps(nv, no, args.seeds)
         lines.append(f"| {nv} / {no} | procedural_scenario | {med:.2f} | {p95:.2f} |")

@@ -51,20 +51,21 @@ def bench(n_cars: int, beams: int, trail: int, seconds: float, tree: bool) -> fl
         for i in range(1, 401):
             step = rng.normal(size=2)
             pts[i] = np.clip(pts[rng.integers(i)] + 3.0 * step / np.linalg.norm(step), 0, 100)
-        parents = [int(np.argmin(np.linalg.norm(pts[:i] - pts[i], axis=1))) for i in
-                   range(1, 401)]
+        parents = [int(np.argmin(np.linalg.norm(pts[:i] - pts[i], axis=1))) for i in range(1, 401)]
         overlays = [TreeOverlay(np.stack([pts[1:], pts[parents]], axis=1), vehicle=0)]
     frames, t0 = 0, time.perf_counter()
     while True:
         t = 0.1 * frames
-        poses = start + np.array([np.cos(start[:, 2]), np.sin(start[:, 2]), 0 * start[:, 2]]).T \
-            * min(t, 30.0)
+        poses = start + np.array(
+            [np.cos(start[:, 2]), np.sin(start[:, 2]), 0 * start[:, 2]]
+        ).T * min(t, 30.0)
         trails = [steady_trail(poses[k], trail) for k in range(n_cars)]
         ranges = rng.uniform(5.0, 50.0, (n_cars, beams))
         ang = poses[:, 2:3] + angles
         ends = poses[:, None, :2] + ranges[..., None] * np.stack([np.cos(ang), np.sin(ang)], -1)
-        frame = renderer.draw(poses, trails=trails, lidar_endpoints=ends, overlays=overlays,
-                              caption=f"t = {t:.1f} s")
+        frame = renderer.draw(
+            poses, trails=trails, lidar_endpoints=ends, overlays=overlays, caption=f"t = {t:.1f} s"
+        )
         assert frame.shape == (600, 600, 3)
         frames += 1
         if time.perf_counter() - t0 >= seconds:
@@ -77,16 +78,22 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seconds", type=float, default=2.0, help="time per configuration")
     parser.add_argument("--beams", type=int, default=32, help="lidar rays per car")
-    parser.add_argument("--trail", type=int, default=STEADY_TRAIL,
-                        help="trail points per car (default 151: after 150 control steps)")
+    parser.add_argument(
+        "--trail",
+        type=int,
+        default=STEADY_TRAIL,
+        help="trail points per car (default 151: after 150 control steps)",
+    )
     args = parser.parse_args()
     if hasattr(os, "sched_setaffinity"):
         os.sched_setaffinity(0, {min(os.sched_getaffinity(0))})
     import pygame
 
     print(f"machine: {machine_summary({'pygame': pygame.version.ver})}")
-    print(f"Renderer.draw -> 600x600 rgb_array, {args.beams} rays and {args.trail}-point "
-          "trails per car, 10 obstacles")
+    print(
+        f"Renderer.draw -> 600x600 rgb_array, {args.beams} rays and {args.trail}-point "
+        "trails per car, 10 obstacles"
+    )
     print(f"{'cars':>5} {'frames/s':>10} {'+ 400-edge tree':>16}")
     for n in (2, 4, 8):
         plain = bench(n, args.beams, args.trail, args.seconds, tree=False)

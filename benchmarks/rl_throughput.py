@@ -90,8 +90,12 @@ def timed(fn: Callable[[], object]) -> tuple[float, float]:
 
 def make_env(config: TrainConfig, adapter: type, scenario: str) -> MultiCarVecEnv:
     """A training VecEnv of ``config`` with the given adapter class and scenario."""
-    env = adapter(scenario, n_envs=config.n_envs, env_config=config.env_config,
-                  reward_scale=config.reward_scale)
+    env = adapter(
+        scenario,
+        n_envs=config.n_envs,
+        env_config=config.env_config,
+        reward_scale=config.reward_scale,
+    )
     env.seed(config.seed)
     return env
 
@@ -110,8 +114,9 @@ def _timed_method(obj: object, name: str, phases: dict[str, float], key: str) ->
     setattr(obj, name, call)
 
 
-def ppo_rate(config: TrainConfig, adapter: type, scenario: str, samples: int
-             ) -> tuple[float, float, int, dict[str, float]]:
+def ppo_rate(
+    config: TrainConfig, adapter: type, scenario: str, samples: int
+) -> tuple[float, float, int, dict[str, float]]:
     """(samples/s wall, samples/s CPU, samples, CPU seconds per phase) of ``PPO.learn`` for
     ``samples`` samples. Phases: ``train`` (the gradient phase, ``PPO.train``), ``env``
     (``VecEnv.step_wait``) and ``sb3`` (the rest of the collection: policy forward,
@@ -146,22 +151,31 @@ def env_rate(config: TrainConfig, adapter: type, samples: int) -> tuple[float, f
     return n / wall, n / cpu
 
 
-def baseline_rate(rev: str, samples: int, n_envs: int
-                  ) -> tuple[float, float, int, dict[str, float]]:
+def baseline_rate(
+    rev: str, samples: int, n_envs: int
+) -> tuple[float, float, int, dict[str, float]]:
     """PPO samples/s (wall, CPU) of git revision ``rev``'s own code, in a subprocess, with
     the CPU seconds of its phases (as ``ppo_rate``)."""
     with tempfile.TemporaryDirectory(prefix="dsbp-baseline-") as tmp:
         tree = Path(tmp) / "tree"
-        subprocess.run(["git", "-C", str(ROOT), "worktree", "add", "--detach", "-q", str(tree),
-                        rev], check=True)
+        subprocess.run(
+            ["git", "-C", str(ROOT), "worktree", "add", "--detach", "-q", str(tree), rev],
+            check=True,
+        )
         try:
             env = {**os.environ, "PYTHONPATH": str(tree)}
-            out = subprocess.run([sys.executable, "-c", _BASELINE_SNIPPET, str(samples),
-                                  str(n_envs)],
-                                 cwd=tree, env=env, check=True, capture_output=True, text=True)
+            out = subprocess.run(
+                [sys.executable, "-c", _BASELINE_SNIPPET, str(samples), str(n_envs)],
+                cwd=tree,
+                env=env,
+                check=True,
+                capture_output=True,
+                text=True,
+            )
         finally:
-            subprocess.run(["git", "-C", str(ROOT), "worktree", "remove", "--force", str(tree)],
-                           check=True)
+            subprocess.run(
+                ["git", "-C", str(ROOT), "worktree", "remove", "--force", str(tree)], check=True
+            )
     r = json.loads(out.stdout.strip().splitlines()[-1])
     phases = {"train": r["train"], "env": r["env"], "sb3": r["cpu"] - r["train"] - r["env"]}
     return r["n"] / r["wall"], r["n"] / r["cpu"], int(r["n"]), phases
@@ -192,15 +206,30 @@ def main() -> int:
     """Run the measurements and print them as a Markdown table with the machine."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--scale", type=float, default=1.0, help="multiply every sample count")
-    parser.add_argument("--baseline-rev", default=None,
-                        help="git revision whose own pipeline is timed as the baseline")
-    parser.add_argument("--out", default="benchmarks/results/rl/throughput.md",
-                        help="the printed table is also written here (Markdown)")
-    parser.add_argument("--n-envs", type=int, nargs="+", default=[4, 16],
-                        help="worlds per VecEnv to measure (4 is the dsbp train default)")
-    parser.add_argument("--repeat", type=int, default=1,
-                        help="PPO rows: best (highest samples per CPU-s) of this many runs, "
-                             "interleaved (steadier on a loaded machine)")
+    parser.add_argument(
+        "--baseline-rev",
+        default=None,
+        help="git revision whose own pipeline is timed as the baseline",
+    )
+    parser.add_argument(
+        "--out",
+        default="benchmarks/results/rl/throughput.md",
+        help="the printed table is also written here (Markdown)",
+    )
+    parser.add_argument(
+        "--n-envs",
+        type=int,
+        nargs="+",
+        default=[4, 16],
+        help="worlds per VecEnv to measure (4 is the dsbp train default)",
+    )
+    parser.add_argument(
+        "--repeat",
+        type=int,
+        default=1,
+        help="PPO rows: best (highest samples per CPU-s) of this many runs, "
+        "interleaved (steadier on a loaded machine)",
+    )
     args = parser.parse_args()
     if any(n < 1 for n in args.n_envs):
         parser.error("--n-envs must be >= 1")
@@ -216,52 +245,84 @@ def main() -> int:
         lines.append(text)
 
     config = TrainConfig.from_dict({"checkpoint_every": 0, "sac": {"learning_starts": 500}})
-    counts = {k: max(2048, int(v * args.scale)) for k, v in
-              {"vecenv": 20_000, "ppo": 16_384, "sac": 4_000}.items()}
+    counts = {
+        k: max(2048, int(v * args.scale))
+        for k, v in {"vecenv": 20_000, "ppo": 16_384, "sac": 4_000}.items()
+    }
     fixed = f"procedural:{config.n_cars}:{config.n_obstacles}:0"
     emit(machine_summary({"torch": torch.__version__}))
-    emit(f"config: {config.n_cars} cars, {config.n_obstacles} obstacles, {config.n_envs} worlds "
-          f"({config.n_envs * config.n_cars} samples per step), PPO n_steps {config.ppo.n_steps}, "
-          f"batch {config.ppo.batch_size}, {config.ppo.n_epochs} epochs, MLP {config.net_arch}\n")
+    emit(
+        f"config: {config.n_cars} cars, {config.n_obstacles} obstacles, {config.n_envs} worlds "
+        f"({config.n_envs * config.n_cars} samples per step), PPO n_steps {config.ppo.n_steps}, "
+        f"batch {config.ppo.batch_size}, {config.ppo.n_epochs} epochs, MLP {config.net_arch}\n"
+    )
     emit("| what | samples/s wall | samples/s per CPU-s | note |\n|---|---:|---:|---|")
     for n_envs in args.n_envs:
         cfg = config.replace(n_envs=n_envs)
         tag = f"{n_envs} worlds" + (" (default)" if n_envs == config.n_envs else "")
         runs: dict[str, Callable[[], tuple]] = {
             "new": lambda cfg=cfg: ppo_rate(cfg, MultiCarVecEnv, "procedural", counts["ppo"]),
-            "old": lambda cfg=cfg: ppo_rate(cfg, LoopMultiCarVecEnv, "procedural",
-                                            counts["ppo"]),
+            "old": lambda cfg=cfg: ppo_rate(cfg, LoopMultiCarVecEnv, "procedural", counts["ppo"]),
         }
         if args.baseline_rev is not None:
-            runs["base"] = lambda n_envs=n_envs: baseline_rate(args.baseline_rev,
-                                                               counts["ppo"], n_envs)
+            runs["base"] = lambda n_envs=n_envs: baseline_rate(
+                args.baseline_rev, counts["ppo"], n_envs
+            )
         if n_envs == config.n_envs:
             runs["fixed"] = lambda cfg=cfg: ppo_rate(cfg, MultiCarVecEnv, fixed, counts["ppo"])
         best = _best_of(runs, args.repeat)
         new = best["new"]
-        emit(_row(f"PPO.learn, MultiCarVecEnv (vector env), procedural, {tag}", *new[:2],
-                   f"{new[2]} samples; CPU per sample: {_phases(new[3], new[2])}"), flush=True)
+        emit(
+            _row(
+                f"PPO.learn, MultiCarVecEnv (vector env), procedural, {tag}",
+                *new[:2],
+                f"{new[2]} samples; CPU per sample: {_phases(new[3], new[2])}",
+            ),
+            flush=True,
+        )
         old = best["old"]
-        emit(_row(f"PPO.learn, previous loop adapter, procedural, {tag}", *old[:2],
-                   f"new / previous = {new[1] / old[1]:.2f}x; {_phases(old[3], old[2])}"),
-             flush=True)
+        emit(
+            _row(
+                f"PPO.learn, previous loop adapter, procedural, {tag}",
+                *old[:2],
+                f"new / previous = {new[1] / old[1]:.2f}x; {_phases(old[3], old[2])}",
+            ),
+            flush=True,
+        )
         if args.baseline_rev is not None:
             base = best["base"]
             # Amdahl: even a free env leaves the gradient phase and SB3's own collection.
             bound = (base[2] / base[1]) / ((new[3]["train"] + new[3]["sb3"]) * base[2] / new[2])
-            emit(_row(f"PPO.learn, revision {args.baseline_rev} (its env and adapter), {tag}",
-                       *base[:2], f"new / baseline = {new[1] / base[1]:.2f}x; "
-                       f"{_phases(base[3], base[2])}; bound with a free env: {bound:.2f}x"),
-                 flush=True)
+            emit(
+                _row(
+                    f"PPO.learn, revision {args.baseline_rev} (its env and adapter), {tag}",
+                    *base[:2],
+                    f"new / baseline = {new[1] / base[1]:.2f}x; "
+                    f"{_phases(base[3], base[2])}; bound with a free env: {bound:.2f}x",
+                ),
+                flush=True,
+            )
         if n_envs == config.n_envs:
             fix = best["fixed"]
-            emit(_row(f"PPO.learn, MultiCarVecEnv, fixed map {fixed}, {tag}", *fix[:2],
-                       f"procedural / fixed = {new[1] / fix[1]:.2f}"), flush=True)
+            emit(
+                _row(
+                    f"PPO.learn, MultiCarVecEnv, fixed map {fixed}, {tag}",
+                    *fix[:2],
+                    f"procedural / fixed = {new[1] / fix[1]:.2f}",
+                ),
+                flush=True,
+            )
     env_new = env_rate(config, MultiCarVecEnv, counts["vecenv"])
     env_old = env_rate(config, LoopMultiCarVecEnv, counts["vecenv"])
     emit(_row("VecEnv alone, random actions, MultiCarVecEnv", *env_new), flush=True)
-    emit(_row("VecEnv alone, random actions, previous loop adapter", *env_old,
-               f"new / previous = {env_new[1] / env_old[1]:.2f}x"), flush=True)
+    emit(
+        _row(
+            "VecEnv alone, random actions, previous loop adapter",
+            *env_old,
+            f"new / previous = {env_new[1] / env_old[1]:.2f}x",
+        ),
+        flush=True,
+    )
     sac_env = make_env(config, MultiCarVecEnv, "procedural")
     sac = build_model(config.replace(algo="sac"), sac_env)
     wall, cpu = timed(lambda: sac.learn(counts["sac"]))

@@ -85,7 +85,8 @@ def _register_gymnasium_envs() -> None:
 
     if "dsbp_env/SingleCar-v0" not in gymnasium.registry:
         gymnasium.register(
-            id="dsbp_env/SingleCar-v0", entry_point="dsbp_env.envs.single_car:SingleCarEnv",
+            id="dsbp_env/SingleCar-v0",
+            entry_point="dsbp_env.envs.single_car:SingleCarEnv",
             vector_entry_point="dsbp_env.envs.single_car_vector:SingleCarVectorEnv",
             max_episode_steps=500,  # EnvConfig.max_steps's default (TimeLimit wrapper)
         )

@@ -9,5 +9,8 @@ from dsbp_env._util.atomic_io import (  # noqa: F401
     write_text_atomic,
 )
 
-warnings.warn("dsbp_env.atomic_io is deprecated; it moved to dsbp_env._util.atomic_io",
-              DeprecationWarning, stacklevel=2)
+warnings.warn(
+    "dsbp_env.atomic_io is deprecated; it moved to dsbp_env._util.atomic_io",
+    DeprecationWarning,
+    stacklevel=2,
+)

@@ -6,5 +6,9 @@ import warnings
 from dsbp_env._util.argtypes import MAX_SEED, float_in, int_in, seed_arg  # noqa: F401
 from dsbp_env.errors import one_line, short  # noqa: F401
 
-warnings.warn("dsbp_env.cli_types is deprecated; use agents.cli.types (argument types) and "
-              "dsbp_env.errors (short, one_line)", DeprecationWarning, stacklevel=2)
+warnings.warn(
+    "dsbp_env.cli_types is deprecated; use agents.cli.types (argument types) and "
+    "dsbp_env.errors (short, one_line)",
+    DeprecationWarning,
+    stacklevel=2,
+)

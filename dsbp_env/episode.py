@@ -47,22 +47,26 @@ class EpisodeStats:
 class EpisodeHook:
     """Called by the episode loop; every method does nothing by default."""
 
-    def on_reset(self, env: Any, observations: Mapping[str, Any],
-                 infos: Mapping[str, Any]) -> None:
+    def on_reset(self, env: Any, observations: Mapping[str, Any], infos: Mapping[str, Any]) -> None:
         """After ``env.reset`` and the policy's reset."""
 
     def before_act(self, env: Any, step: int) -> None:
         """Before the policy's ``act`` at control step ``step`` (0-based)."""
 
-    def on_actions(self, env: Any, observations: Mapping[str, Any],
-                   actions: Actions) -> Actions:
+    def on_actions(self, env: Any, observations: Mapping[str, Any], actions: Actions) -> Actions:
         """The actions the env will apply (return ``actions`` to keep the policy's)."""
         del env, observations
         return actions
 
-    def on_step(self, env: Any, actions: Actions, rewards: Mapping[str, float],
-                terminations: Mapping[str, bool], truncations: Mapping[str, bool],
-                infos: Mapping[str, Any]) -> None:
+    def on_step(
+        self,
+        env: Any,
+        actions: Actions,
+        rewards: Mapping[str, float],
+        terminations: Mapping[str, bool],
+        truncations: Mapping[str, bool],
+        infos: Mapping[str, Any],
+    ) -> None:
         """After every ``env.step``."""
 
     def on_end(self, env: Any, stats: EpisodeStats) -> None:
@@ -76,8 +80,11 @@ class RecordFrames(EpisodeHook):
     must have ``render_mode="rgb_array"``.
     """
 
-    def __init__(self, sink: Callable[[NDArray[np.uint8]], None] | None = None,
-                 draw: Callable[[Any], None] | None = None) -> None:
+    def __init__(
+        self,
+        sink: Callable[[NDArray[np.uint8]], None] | None = None,
+        draw: Callable[[Any], None] | None = None,
+    ) -> None:
         self.frames: list[NDArray[np.uint8]] = []
         self._sink = sink if sink is not None else self.frames.append
         self._draw = draw
@@ -87,18 +94,24 @@ class RecordFrames(EpisodeHook):
             self._draw(env)
         frame = env.render()
         if frame is None:
-            raise ValueError("env.render() returned None; create the env with "
-                             "render_mode='rgb_array'")
+            raise ValueError(
+                "env.render() returned None; create the env with render_mode='rgb_array'"
+            )
         self._sink(np.asarray(frame))
 
-    def on_reset(self, env: Any, observations: Mapping[str, Any],
-                 infos: Mapping[str, Any]) -> None:
+    def on_reset(self, env: Any, observations: Mapping[str, Any], infos: Mapping[str, Any]) -> None:
         """Record the start frame."""
         self._record(env)
 
-    def on_step(self, env: Any, actions: Actions, rewards: Mapping[str, float],
-                terminations: Mapping[str, bool], truncations: Mapping[str, bool],
-                infos: Mapping[str, Any]) -> None:
+    def on_step(
+        self,
+        env: Any,
+        actions: Actions,
+        rewards: Mapping[str, float],
+        terminations: Mapping[str, bool],
+        truncations: Mapping[str, bool],
+        infos: Mapping[str, Any],
+    ) -> None:
         """Record the frame after the step."""
         self._record(env)
 
@@ -109,20 +122,27 @@ def _act_function(policy: Any) -> Callable[[Mapping[str, Any], Any], Actions]:
         return act
     if callable(policy):
         return policy
-    raise TypeError(f"policy must have act(observations, env) or be callable, got "
-                    f"{type(policy).__name__}")
+    raise TypeError(
+        f"policy must have act(observations, env) or be callable, got {type(policy).__name__}"
+    )
 
 
 def check_max_steps(max_steps: int | None) -> None:
     """A ValueError unless ``max_steps`` is None or an int >= 0."""
     if max_steps is not None and (
-            isinstance(max_steps, bool) or not isinstance(max_steps, int) or max_steps < 0):
+        isinstance(max_steps, bool) or not isinstance(max_steps, int) or max_steps < 0
+    ):
         raise ValueError(f"max_steps must be None or an int >= 0, got {max_steps!r}")
 
 
-def iter_episode(env: Any, policy: Any, seed: int | None = None, *,
-                 hooks: Iterable[EpisodeHook] = (), max_steps: int | None = None
-                 ) -> Generator[int, None, EpisodeStats]:
+def iter_episode(
+    env: Any,
+    policy: Any,
+    seed: int | None = None,
+    *,
+    hooks: Iterable[EpisodeHook] = (),
+    max_steps: int | None = None,
+) -> Generator[int, None, EpisodeStats]:
     """The episode loop as a generator: yields 0 after the reset and the step count after
     every step; returns the :class:`EpisodeStats` (``StopIteration.value``)."""
     check_max_steps(max_steps)
@@ -165,9 +185,14 @@ def iter_episode(env: Any, policy: Any, seed: int | None = None, *,
     return stats
 
 
-def run_episode(env: Any, policy: Any, seed: int | None = None, *,
-                hooks: Iterable[EpisodeHook] = (), max_steps: int | None = None
-                ) -> EpisodeStats:
+def run_episode(
+    env: Any,
+    policy: Any,
+    seed: int | None = None,
+    *,
+    hooks: Iterable[EpisodeHook] = (),
+    max_steps: int | None = None,
+) -> EpisodeStats:
     """Drive one episode (see the module docstring); returns its :class:`EpisodeStats`.
 
     ``max_steps`` (default: ``env.config.max_steps``, where the env truncates every car) stops
@@ -181,10 +206,15 @@ def run_episode(env: Any, policy: Any, seed: int | None = None, *,
             return stop.value
 
 
-def episode_frames(env: Any, policy: Any, seed: int | None = None, *,
-                   hooks: Iterable[EpisodeHook] = (), max_steps: int | None = None,
-                   draw: Callable[[Any], None] | None = None
-                   ) -> Generator[NDArray[np.uint8], None, EpisodeStats]:
+def episode_frames(
+    env: Any,
+    policy: Any,
+    seed: int | None = None,
+    *,
+    hooks: Iterable[EpisodeHook] = (),
+    max_steps: int | None = None,
+    draw: Callable[[Any], None] | None = None,
+) -> Generator[NDArray[np.uint8], None, EpisodeStats]:
     """The episode loop yielding the start frame and one frame per step (``RecordFrames``,
     after the other hooks); returns the :class:`EpisodeStats` (``StopIteration.value``)."""
     pending: list[NDArray[np.uint8]] = []

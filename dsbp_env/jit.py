@@ -57,15 +57,19 @@ def _dsbp_locator(base: type) -> type:
     def get_source_stamp(self: Any) -> Any:
         return (base.get_source_stamp(self), _kernel_sources_digest())
 
-    return type(f"Dsbp{base.__name__}", (base,), {
-        "from_function": classmethod(from_function), "get_source_stamp": get_source_stamp})
+    return type(
+        f"Dsbp{base.__name__}",
+        (base,),
+        {"from_function": classmethod(from_function), "get_source_stamp": get_source_stamp},
+    )
 
 
 def _install_locators() -> None:
     impl = caching.CacheImpl
     if not getattr(impl, "_dsbp_locators", False):
         impl._locator_classes = [_dsbp_locator(b) for b in impl._locator_classes] + list(
-            impl._locator_classes)
+            impl._locator_classes
+        )
         impl._dsbp_locators = True
 
 

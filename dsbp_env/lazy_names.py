@@ -5,5 +5,8 @@ import warnings
 
 from dsbp_env._util.extras import lazy_extras as lazy_attributes  # noqa: F401
 
-warnings.warn("dsbp_env.lazy_names is deprecated; use dsbp_env._util.extras.lazy_extras",
-              DeprecationWarning, stacklevel=2)
+warnings.warn(
+    "dsbp_env.lazy_names is deprecated; use dsbp_env._util.extras.lazy_extras",
+    DeprecationWarning,
+    stacklevel=2,
+)

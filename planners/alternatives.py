@@ -33,9 +33,13 @@ VIA_RADIUS = 1.0  # goal disc of the first leg [m]
 _DRAWS = 512  # via-point candidates drawn per alternative
 
 
-def sample_via_point(rng: np.random.Generator, space: PlanningSpace, path: Trajectory,
-                     avoid: NDArray[np.float64] | None = None, gap: float = 0.0
-                     ) -> NDArray[np.float64] | None:
+def sample_via_point(
+    rng: np.random.Generator,
+    space: PlanningSpace,
+    path: Trajectory,
+    avoid: NDArray[np.float64] | None = None,
+    gap: float = 0.0,
+) -> NDArray[np.float64] | None:
     """A via point (2,) [m] where the car fits in any heading, at least ``gap`` + the via
     radius [m] from every point of ``avoid`` (M, 2) (the higher-priority paths: a place to wait
     beside them), or None if none of ``_DRAWS`` candidates qualifies."""
@@ -45,7 +49,8 @@ def sample_via_point(rng: np.random.Generator, space: PlanningSpace, path: Traje
     base = path.positions[rng.integers(path.positions.shape[0], size=_DRAWS - half)]
     ang = rng.uniform(-np.pi, np.pi, _DRAWS - half)
     near = base + rng.uniform(3.0, 15.0, _DRAWS - half)[:, None] * np.column_stack(
-        [np.cos(ang), np.sin(ang)])
+        [np.cos(ang), np.sin(ang)]
+    )
     cand = np.empty((_DRAWS, 2))
     cand[0::2], cand[1::2] = uniform, near  # alternate the two kinds
     ok = space.checker.clearance(cand) >= 0.5 * space.params.length + space.margin
@@ -67,9 +72,13 @@ def join(first: Trajectory, second: Trajectory) -> Trajectory:
     return Trajectory(t, states, steer)
 
 
-def via_point_path(space: PlanningSpace, problem: PlanningProblem, via: NDArray[np.float64],
-                   solve: Callable[[PlanningProblem, Budget], PlanResult], budget: Budget
-                   ) -> PlanResult | None:
+def via_point_path(
+    space: PlanningSpace,
+    problem: PlanningProblem,
+    via: NDArray[np.float64],
+    solve: Callable[[PlanningProblem, Budget], PlanResult],
+    budget: Budget,
+) -> PlanResult | None:
     """A path start -> ``via`` -> goal (both legs with ``solve``), or None if a leg fails."""
     leg1 = PlanningProblem(problem.start, via, VIA_RADIUS)
     if space.check_problem(leg1, budget) is not None:
@@ -83,11 +92,18 @@ def via_point_path(space: PlanningSpace, problem: PlanningProblem, via: NDArray[
     second = solve(leg2, half)
     if not second.success:
         return None
-    stats = PlanStats(first.stats.iterations + second.stats.iterations,
-                      first.stats.nodes + second.stats.nodes,
-                      first.stats.seconds + second.stats.seconds)
-    return PlanResult(PlannerStatus.EXACT, join(first.path, second.path), second.tree, stats,
-                      f"path through the via point ({via[0]:.1f}, {via[1]:.1f})")
+    stats = PlanStats(
+        first.stats.iterations + second.stats.iterations,
+        first.stats.nodes + second.stats.nodes,
+        first.stats.seconds + second.stats.seconds,
+    )
+    return PlanResult(
+        PlannerStatus.EXACT,
+        join(first.path, second.path),
+        second.tree,
+        stats,
+        f"path through the via point ({via[0]:.1f}, {via[1]:.1f})",
+    )
 
 
 def _half(budget: Budget) -> Budget:
@@ -120,12 +136,14 @@ def leads(scenario: Scenario, a: int, path: Trajectory) -> bool:
     d = np.hypot(pos[:, 0] - x, pos[:, 1] - y)
     k = int(np.argmin(d))
     heading = float(path.states[k, 2])
-    return bool(d[k] <= scenario.vehicles[a].params.width and k > 0
-                and np.cos(heading - th) > LEADER_COS)
+    return bool(
+        d[k] <= scenario.vehicles[a].params.width and k > 0 and np.cos(heading - th) > LEADER_COS
+    )
 
 
-def leaders_first(order: tuple[int, ...], scenario: Scenario,
-                  paths: dict[int, PlanResult]) -> tuple[int, ...]:
+def leaders_first(
+    order: tuple[int, ...], scenario: Scenario, paths: dict[int, PlanResult]
+) -> tuple[int, ...]:
     """``order`` with every leader (:func:`leads`) moved just before its followers.
 
     Stable: cars without a leader relation keep their order; at most ``n^2`` moves (a cycle of
@@ -134,9 +152,17 @@ def leaders_first(order: tuple[int, ...], scenario: Scenario,
     out = list(order)
     n = len(out)
     for _ in range(n * n):
-        move = next(((i, j) for i in range(n) for j in range(i + 1, n)
-                     if out[i] in paths and paths[out[i]].success
-                     and leads(scenario, out[j], paths[out[i]].path)), None)
+        move = next(
+            (
+                (i, j)
+                for i in range(n)
+                for j in range(i + 1, n)
+                if out[i] in paths
+                and paths[out[i]].success
+                and leads(scenario, out[j], paths[out[i]].path)
+            ),
+            None,
+        )
         if move is None:
             break
         i, j = move

@@ -64,9 +64,13 @@ def _prepared_obstacles(obstacles: tuple[NDArray[np.float64], ...], h: float) ->
     return out
 
 
-def _occupancy(xs: NDArray[np.float64], ys: NDArray[np.float64],
-               bounds: tuple[float, float, float, float], geoms: list,
-               h: float) -> NDArray[np.bool_]:
+def _occupancy(
+    xs: NDArray[np.float64],
+    ys: NDArray[np.float64],
+    bounds: tuple[float, float, float, float],
+    geoms: list,
+    h: float,
+) -> NDArray[np.bool_]:
     """Occupied cells (len(ys), len(xs)) of the cell centres ``xs`` x ``ys``."""
     x_min, y_min, x_max, y_max = bounds
     eps = 1e-9
@@ -94,7 +98,8 @@ class DistanceField:
     origin: tuple[float, float]  # lower-left corner of cell (0, 0) [m]
     resolution: float  # cell side h [m]
     labels: dict[float, NDArray[np.int32]] = field(  # free-space components by threshold
-        default_factory=dict, compare=False, repr=False)
+        default_factory=dict, compare=False, repr=False
+    )
 
     @property
     def raster_error(self) -> float:
@@ -130,8 +135,10 @@ def build_distance_field(
     h = float(resolution)
     ny, nx = raster_shape(bounds, h)
     if nx * ny > MAX_FIELD_CELLS:
-        raise ValueError(f"distance field of {nx}x{ny} cells is too large; raise the resolution "
-                         f"(now {h} m) or shrink the bounds {bounds}")
+        raise ValueError(
+            f"distance field of {nx}x{ny} cells is too large; raise the resolution "
+            f"(now {h} m) or shrink the bounds {bounds}"
+        )
     ox, oy = bounds[0] - h, bounds[1] - h
     xs = ox + (np.arange(nx) + 0.5) * h
     ys = oy + (np.arange(ny) + 0.5) * h
@@ -149,9 +156,14 @@ class TiledDistanceField:
     :meth:`DistanceField.lookup`; ``tiles_built`` counts the tiles made so far.
     """
 
-    def __init__(self, bounds: tuple[float, float, float, float],
-                 obstacles: tuple[NDArray[np.float64], ...], resolution: float = 0.1,
-                 cap: float = 4.0, tile: int = 128) -> None:
+    def __init__(
+        self,
+        bounds: tuple[float, float, float, float],
+        obstacles: tuple[NDArray[np.float64], ...],
+        resolution: float = 0.1,
+        cap: float = 4.0,
+        tile: int = 128,
+    ) -> None:
         self.bounds = tuple(float(v) for v in bounds)
         self.resolution = h = float(resolution)
         self.cap = float(cap)
@@ -182,8 +194,12 @@ class TiledDistanceField:
         xs = self.origin[0] + (np.arange(i0, i0 + t + 2 * w) + 0.5) * h
         ys = self.origin[1] + (np.arange(j0, j0 + t + 2 * w) + 0.5) * h
         b = self._boxes
-        near = (b[:, 0] <= xs[-1] + h) & (b[:, 2] >= xs[0] - h) & (b[:, 1] <= ys[-1] + h) & (
-            b[:, 3] >= ys[0] - h)
+        near = (
+            (b[:, 0] <= xs[-1] + h)
+            & (b[:, 2] >= xs[0] - h)
+            & (b[:, 1] <= ys[-1] + h)
+            & (b[:, 3] >= ys[0] - h)
+        )
         geoms = [g for g, k in zip(self._geoms, near, strict=True) if k]
         occ = _occupancy(xs, ys, self.bounds, geoms, h)  # type: ignore[arg-type]
         if occ.all():
@@ -191,11 +207,11 @@ class TiledDistanceField:
         elif not occ.any():
             values = np.full((t, t), self.cap)
         else:
-            values = distance_transform_edt(~occ, sampling=h)[w:w + t, w:w + t]
+            values = distance_transform_edt(~occ, sampling=h)[w : w + t, w : w + t]
         slot = self.tiles_built
         values = np.minimum(values, self.cap)
         if self._dense is not None:
-            self._dense[ty * t:(ty + 1) * t, tx * t:(tx + 1) * t] = values
+            self._dense[ty * t : (ty + 1) * t, tx * t : (tx + 1) * t] = values
         else:
             if slot == self._store.shape[0]:
                 grown = np.zeros((max(2 * slot, 4), t, t), dtype=np.float64)
@@ -243,33 +259,44 @@ def _cached(cache: OrderedDict, key: tuple[object, ...], make):  # type: ignore[
     return value
 
 
-def world_key(bounds: tuple[float, ...], obstacles: tuple[NDArray[np.float64], ...]
-              ) -> tuple[object, ...]:
+def world_key(
+    bounds: tuple[float, ...], obstacles: tuple[NDArray[np.float64], ...]
+) -> tuple[object, ...]:
     """Hashable key of a static world (bounds and obstacles) for caching fields."""
-    return (tuple(bounds), tuple(p.tobytes() for p in obstacles),
-            tuple(p.shape[0] for p in obstacles))
+    return (
+        tuple(bounds),
+        tuple(p.tobytes() for p in obstacles),
+        tuple(p.shape[0] for p in obstacles),
+    )
 
 
-def whole_field(bounds: tuple[float, float, float, float],
-                obstacles: tuple[NDArray[np.float64], ...], resolution: float = 0.1
-                ) -> DistanceField:
+def whole_field(
+    bounds: tuple[float, float, float, float],
+    obstacles: tuple[NDArray[np.float64], ...],
+    resolution: float = 0.1,
+) -> DistanceField:
     """The whole distance field of a world, built once and cached (LRU of 8 worlds)."""
     key = (*world_key(bounds, obstacles), float(resolution))
-    return _cached(_WHOLE_CACHE, key,
-                   lambda: build_distance_field(bounds, obstacles, resolution))
+    return _cached(_WHOLE_CACHE, key, lambda: build_distance_field(bounds, obstacles, resolution))
 
 
-def whole_field_is_cached(bounds: tuple[float, float, float, float],
-                          obstacles: tuple[NDArray[np.float64], ...],
-                          resolution: float = 0.1) -> bool:
+def whole_field_is_cached(
+    bounds: tuple[float, float, float, float],
+    obstacles: tuple[NDArray[np.float64], ...],
+    resolution: float = 0.1,
+) -> bool:
     """True when :func:`whole_field` would return at once."""
     return (*world_key(bounds, obstacles), float(resolution)) in _WHOLE_CACHE
 
 
-def tiled_field(bounds: tuple[float, float, float, float],
-                obstacles: tuple[NDArray[np.float64], ...], resolution: float = 0.1,
-                cap: float = 4.0) -> TiledDistanceField:
+def tiled_field(
+    bounds: tuple[float, float, float, float],
+    obstacles: tuple[NDArray[np.float64], ...],
+    resolution: float = 0.1,
+    cap: float = 4.0,
+) -> TiledDistanceField:
     """The lazily tiled field of a world (shared and cached, LRU of 8 worlds)."""
     key = (*world_key(bounds, obstacles), float(resolution), float(cap))
-    return _cached(_TILED_CACHE, key,
-                   lambda: TiledDistanceField(bounds, obstacles, resolution, cap))
+    return _cached(
+        _TILED_CACHE, key, lambda: TiledDistanceField(bounds, obstacles, resolution, cap)
+    )

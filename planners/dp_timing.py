@@ -59,8 +59,12 @@ class DPSearch:
         self.lattice = lattice
         v_top = lattice.c_max * lattice.dv
         if max_time is None:
-            max_time = lattice.grid.t_clear + lattice.grid.path_length / v_top + v_top / (
-                lattice.dv / lattice.step * lattice.q) + 10.0
+            max_time = (
+                lattice.grid.t_clear
+                + lattice.grid.path_length / v_top
+                + v_top / (lattice.dv / lattice.step * lattice.q)
+                + 10.0
+            )
         self.n_stages = max(1, math.ceil(max_time / lattice.step))
         # (the message's bound; park_clear <= t_clear, so it never changes the stages)
         self.max_time = max(max_time, lattice.park_clear + 10.0)
@@ -68,8 +72,10 @@ class DPSearch:
         if not lattice.start_free():
             self.early = "the start (t = 0, s = 0) lies in X_obs"
         elif not math.isfinite(lattice.park_clear):
-            self.early = ("the path end lies in a parked higher-priority car's footprint (the "
-                          "car could never park there)")
+            self.early = (
+                "the path end lies in a parked higher-priority car's footprint (the "
+                "car could never park there)"
+            )
         self.fc, self.ic = lattice_constants(lattice)
         n_lev = lattice.c_max - lattice.c_min + 1
         size = (math.ceil(lattice.goal_units) + 1) * n_lev
@@ -99,9 +105,22 @@ class DPSearch:
             return
         t = time.perf_counter()
         grid = self.lattice.grid
-        self.hist = dp_advance(limit, self.n_stages, self.fc, self.ic, grid._cum,
-                               grid._tail_cum, self.prog, self.best, self.cur, self.mark,
-                               self.parent_of, self.touched, *self.hist, self.starts)
+        self.hist = dp_advance(
+            limit,
+            self.n_stages,
+            self.fc,
+            self.ic,
+            grid._cum,
+            grid._tail_cum,
+            self.prog,
+            self.best,
+            self.cur,
+            self.mark,
+            self.parent_of,
+            self.touched,
+            *self.hist,
+            self.starts,
+        )
         self.seconds += time.perf_counter() - t
 
     def result(self) -> DPResult:
@@ -114,18 +133,41 @@ class DPSearch:
             return _infeasible(self.seconds, 0, self.early)
         if outcome == 1:
             flat, level, x = int(self.best[1]), int(self.best[2]), float(self.best[0])
-            levels = np.append(dp_backtrack(*self.hist, self.starts, i, flat,
-                                            lat.c_max - lat.c_min + 1, lat.c_min), level)
+            levels = np.append(
+                dp_backtrack(
+                    *self.hist, self.starts, i, flat, lat.c_max - lat.c_min + 1, lat.c_min
+                ),
+                level,
+            )
             knots = timing_from_levels(lat, 0, 0, levels, x)
-            return DPResult(True, (i + x) * lat.step, levels, x, knots, expanded,
-                            self.seconds, "earliest arrival found")
+            return DPResult(
+                True,
+                (i + x) * lat.step,
+                levels,
+                x,
+                knots,
+                expanded,
+                self.seconds,
+                "earliest arrival found",
+            )
         if outcome == 2:
-            return _infeasible(self.seconds, expanded,
-                               f"every timing enters X_obs by t = {(i + 1) * lat.step:.2f} s")
+            return _infeasible(
+                self.seconds,
+                expanded,
+                f"every timing enters X_obs by t = {(i + 1) * lat.step:.2f} s",
+            )
         return _infeasible(self.seconds, expanded, f"no arrival within {self.max_time:.1f} s")
 
 
 def _infeasible(seconds: float, expanded: int, message: str) -> DPResult:
     empty = np.zeros(0)
-    return DPResult(False, math.inf, np.zeros(0, np.int64), math.nan, (empty, empty, empty),
-                    expanded, seconds, message)
+    return DPResult(
+        False,
+        math.inf,
+        np.zeros(0, np.int64),
+        math.nan,
+        (empty, empty, empty),
+        expanded,
+        seconds,
+        message,
+    )

@@ -89,8 +89,12 @@ class StageSeconds(dict):
 
     def __missing__(self, key: str) -> float:
         if key == "irrt":
-            warnings.warn('stage_seconds["irrt"] is deprecated; use stage_seconds["paths"] (the '
-                          "path planner's time, IRRT or RRT)", DeprecationWarning, stacklevel=2)
+            warnings.warn(
+                'stage_seconds["irrt"] is deprecated; use stage_seconds["paths"] (the '
+                "path planner's time, IRRT or RRT)",
+                DeprecationWarning,
+                stacklevel=2,
+            )
             return self["paths"]
         raise KeyError(key)
 
@@ -104,8 +108,7 @@ DETOUR_SLACK = 0.05  # detours clear opposing paths by twice the VT margin plus 
 
 def _path_options(where: str, value: Any) -> IRRTConfig | None:
     if value is not None and not isinstance(value, IRRTConfig):
-        raise ConfigTypeError(f"{where} must be an IRRTConfig or None, got "
-                              f"{type(value).__name__}")
+        raise ConfigTypeError(f"{where} must be an IRRTConfig or None, got {type(value).__name__}")
     return value
 
 
@@ -129,19 +132,28 @@ class DSBPConfig:
 
     def __post_init__(self) -> None:
         if isinstance(self.path_options, Mapping):
-            warnings.warn("DSBPConfig(path_options=dict) is deprecated; pass an IRRTConfig",
-                          DeprecationWarning, stacklevel=3)
+            warnings.warn(
+                "DSBPConfig(path_options=dict) is deprecated; pass an IRRTConfig",
+                DeprecationWarning,
+                stacklevel=3,
+            )
             object.__setattr__(self, "path_options", self._options_from_dict(self.path_options))
         validate_fields(self)
         if self.vt.goal_policy != self.goal_policy:
             if self.vt.goal_policy != "leave":
-                raise ConfigError(f"DSBPConfig.goal_policy {self.goal_policy!r} differs from "
-                                  f"vt.goal_policy {self.vt.goal_policy!r}")
+                raise ConfigError(
+                    f"DSBPConfig.goal_policy {self.goal_policy!r} differs from "
+                    f"vt.goal_policy {self.vt.goal_policy!r}"
+                )
             object.__setattr__(self, "vt", replace(self.vt, goal_policy=self.goal_policy))
-        if self.path_planner == "rrt" and self.path_options is not None and (
-                self.path_options.k != 1):
-            raise ConfigError(f"DSBPConfig.path_options.k: RRT has k = 1, got "
-                              f"{self.path_options.k}")
+        if (
+            self.path_planner == "rrt"
+            and self.path_options is not None
+            and (self.path_options.k != 1)
+        ):
+            raise ConfigError(
+                f"DSBPConfig.path_options.k: RRT has k = 1, got {self.path_options.k}"
+            )
 
     def _options_from_dict(self, data: Mapping[str, Any]) -> IRRTConfig:
         """IRRTConfig from a dict of its fields (k defaults to 1 for RRT)."""
@@ -172,8 +184,11 @@ class DSBPConfig:
         """
         if self.mode == "paper":
             return self.vt
-        return replace(self.vt, dp_fallback=True, feasibility_check_after=min(
-            self.vt.feasibility_check_after, FAST_PROOF))
+        return replace(
+            self.vt,
+            dp_fallback=True,
+            feasibility_check_after=min(self.vt.feasibility_check_after, FAST_PROOF),
+        )
 
     def path_config(self) -> IRRTConfig:
         """The path planner's settings (``path_options``, or the defaults; K = 1 for RRT)."""
@@ -184,11 +199,13 @@ class DSBPConfig:
     def path_space(self, world: PlanningSpace, params: VehicleParams) -> PlanningSpace:
         """One car's planning space: ``world`` with its parameters and the path checker's."""
         c = self.path_config()
-        return world.with_vehicle(params, margin=c.margin, resolution=c.resolution,
-                                  n_discs=c.n_discs)
+        return world.with_vehicle(
+            params, margin=c.margin, resolution=c.resolution, n_discs=c.n_discs
+        )
 
-    def make_path_planner(self, space: PlanningSpace, seed: int | None,
-                          speed: float | None = None) -> IRRTPlanner:
+    def make_path_planner(
+        self, space: PlanningSpace, seed: int | None, speed: float | None = None
+    ) -> IRRTPlanner:
         """A fresh path planner of the configured kind in ``space``.
 
         Mode ``"alternatives"``: for a car of nominal ``speed`` [m/s] and the default
@@ -276,12 +293,22 @@ class DSBPPlanner:
     ``DSBPPlanner(config, seed=...)`` takes the world from the scenario at ``solve``.
     """
 
-    def __init__(self, space: PlanningSpace | DSBPConfig | None = None,
-                 config: DSBPConfig | None = None, *, seed: int | None = None,
-                 **overrides: Any) -> None:
+    def __init__(
+        self,
+        space: PlanningSpace | DSBPConfig | None = None,
+        config: DSBPConfig | None = None,
+        *,
+        seed: int | None = None,
+        **overrides: Any,
+    ) -> None:
         space, config = legacy_space_and_config(
-            "DSBPPlanner", space, config, PlanningSpace, DSBPConfig,
-            "DSBPPlanner(PlanningSpace.from_scenario(scenario), config, seed=...)")
+            "DSBPPlanner",
+            space,
+            config,
+            PlanningSpace,
+            DSBPConfig,
+            "DSBPPlanner(PlanningSpace.from_scenario(scenario), config, seed=...)",
+        )
         self.space = space
         base = config if config is not None else DSBPConfig()
         if not isinstance(base, DSBPConfig):
@@ -294,13 +321,23 @@ class DSBPPlanner:
         self.rng = np.random.default_rng(seed)
 
     @classmethod
-    def for_scenario(cls, scenario: Scenario, config: DSBPConfig | None = None, *,
-                     seed: int | None = None, **overrides: Any) -> DSBPPlanner:
+    def for_scenario(
+        cls,
+        scenario: Scenario,
+        config: DSBPConfig | None = None,
+        *,
+        seed: int | None = None,
+        **overrides: Any,
+    ) -> DSBPPlanner:
         """``DSBPPlanner(PlanningSpace.from_scenario(scenario), config, seed=seed)``."""
         return cls(PlanningSpace.from_scenario(scenario), config, seed=seed, **overrides)
 
-    def solve(self, scenario: Scenario, budget: Budget | None = None,
-              start_speeds: Sequence[float] | NDArray[np.float64] | None = None) -> DSBPResult:
+    def solve(
+        self,
+        scenario: Scenario,
+        budget: Budget | None = None,
+        start_speeds: Sequence[float] | NDArray[np.float64] | None = None,
+    ) -> DSBPResult:
         """Plan and time every car of ``scenario`` within ``budget`` (default 5 s in total).
 
         ``start_speeds`` (optional, one per vehicle, [m/s] >= 0) are the cars' current speeds
@@ -335,15 +372,23 @@ class DSBPPlanner:
             return DSBPResult(
                 status=failures[0].status,
                 plans=tuple(VehiclePlan(v, order.index(v), None, None) for v in range(n)),
-                order=order, stage_seconds=stage, seconds=time.perf_counter() - t0,
-                failures=tuple(failures), scenario=scenario.name, attempts=0)
+                order=order,
+                stage_seconds=stage,
+                seconds=time.perf_counter() - t0,
+                failures=tuple(failures),
+                scenario=scenario.name,
+                attempts=0,
+            )
         attempts = 0
         while True:
             attempts += 1
-            plans, failures, used = self._attempt(scenario, spaces, order, starts, stage,
-                                                  remaining)
-            if not (failures and attempts <= self.config.restarts and remaining() is not None
-                    and all(f.stage != "path" for f in failures)):
+            plans, failures, used = self._attempt(scenario, spaces, order, starts, stage, remaining)
+            if not (
+                failures
+                and attempts <= self.config.restarts
+                and remaining() is not None
+                and all(f.stage != "path" for f in failures)
+            ):
                 break
         status = PlannerStatus.EXACT
         if failures:
@@ -366,14 +411,22 @@ class DSBPPlanner:
         if world is None:
             world = PlanningSpace.from_scenario(scenario)
         elif not world.same_world(scenario):
-            raise ValueError(f"scenario {scenario.name!r} has other bounds or obstacles than "
-                             "the planner's PlanningSpace")
-        return {v: self.config.path_space(world, spec.params)
-                for v, spec in enumerate(scenario.vehicles)}
+            raise ValueError(
+                f"scenario {scenario.name!r} has other bounds or obstacles than "
+                "the planner's PlanningSpace"
+            )
+        return {
+            v: self.config.path_space(world, spec.params)
+            for v, spec in enumerate(scenario.vehicles)
+        }
 
-
-    def _setup_failures(self, scenario: Scenario, spaces: dict[int, PlanningSpace],
-                        order: tuple[int, ...], budget: Budget) -> list[VehicleFailure]:
+    def _setup_failures(
+        self,
+        scenario: Scenario,
+        spaces: dict[int, PlanningSpace],
+        order: tuple[int, ...],
+        budget: Budget,
+    ) -> list[VehicleFailure]:
         """Every car's start and goal checked before any car is planned (stage ``"setup"``).
 
         Per car: the path planner's checks (start valid with its margin, goal inside the bounds,
@@ -388,10 +441,15 @@ class DSBPPlanner:
         margin = self.config.vt.margin
         for a, b in _overlapping_starts(scenario, margin):
             lower = max(a, b, key=order.index)
-            failures.append(VehicleFailure(
-                lower, "setup", PlannerStatus.INVALID_START,
-                f"start footprint within {2 * margin} m (twice the VT margin) of vehicle "
-                f"{min(a, b, key=order.index)}'s start"))
+            failures.append(
+                VehicleFailure(
+                    lower,
+                    "setup",
+                    PlannerStatus.INVALID_START,
+                    f"start footprint within {2 * margin} m (twice the VT margin) of vehicle "
+                    f"{min(a, b, key=order.index)}'s start",
+                )
+            )
         return failures
 
     def _attempt(
@@ -417,18 +475,29 @@ class DSBPPlanner:
         failures: list[VehicleFailure] = []
         paths: dict[int, PlanResult] = {}
         self._plan_paths(scenario, spaces, order, seeds, stage, remaining, paths, failures)
-        ctx = _Pass(scenario, spaces, starts, {v: seeds[n + r] for r, v in enumerate(order)},
-                    stage, remaining, paths)
+        ctx = _Pass(
+            scenario,
+            spaces,
+            starts,
+            {v: seeds[n + r] for r, v in enumerate(order)},
+            stage,
+            remaining,
+            paths,
+        )
         if self.config.mode == "alternatives" and not failures:
             order = leaders_first(order, scenario, paths)
         plans, timing_failures = self._time_paths(ctx, order)
         if self.config.mode == "alternatives" and not failures:
-            order, plans, timing_failures = self._priority_search(ctx, order, plans,
-                                                                  timing_failures)
+            order, plans, timing_failures = self._priority_search(
+                ctx, order, plans, timing_failures
+            )
         return plans, failures + timing_failures, order
 
     def _priority_search(
-        self, ctx: _Pass, order: tuple[int, ...], plans: dict[int, VehiclePlan],
+        self,
+        ctx: _Pass,
+        order: tuple[int, ...],
+        plans: dict[int, VehiclePlan],
         failures: list[VehicleFailure],
     ) -> tuple[tuple[int, ...], dict[int, VehiclePlan], list[VehicleFailure]]:
         """Mode ``"alternatives"``: while a car cannot be timed, promote it before its blocker.
@@ -452,10 +521,17 @@ class DSBPPlanner:
             plans, failures = self._time_paths(ctx, order)
         return order, plans, failures
 
-    def _plan_paths(self, scenario: Scenario, spaces: dict[int, PlanningSpace],
-                    order: tuple[int, ...], seeds: list[int], stage: dict[str, float],
-                    remaining: Callable[[], Budget | None], paths: dict[int, PlanResult],
-                    failures: list[VehicleFailure]) -> None:
+    def _plan_paths(
+        self,
+        scenario: Scenario,
+        spaces: dict[int, PlanningSpace],
+        order: tuple[int, ...],
+        seeds: list[int],
+        stage: dict[str, float],
+        remaining: Callable[[], Budget | None],
+        paths: dict[int, PlanResult],
+        failures: list[VehicleFailure],
+    ) -> None:
         """Stage 1, the paper's first loop: a path per car, in priority order.
 
         Goal policy ``"park"``: a car's path may not end where a higher-priority car parks
@@ -467,8 +543,11 @@ class DSBPPlanner:
         for rank, v in enumerate(order):
             sub = _path_share(remaining(), len(order) - rank)
             if sub is None:
-                failures.append(VehicleFailure(v, "path", PlannerStatus.TIMEOUT,
-                                               "the DSBP budget ran out before its path"))
+                failures.append(
+                    VehicleFailure(
+                        v, "path", PlannerStatus.TIMEOUT, "the DSBP budget ran out before its path"
+                    )
+                )
                 continue
             ts = time.perf_counter()
             problem = PlanningProblem.from_scenario(scenario, v)
@@ -482,13 +561,19 @@ class DSBPPlanner:
                 p = scenario.vehicles[v].params
                 parked.append([*res.path.poses[-1], p.length / 2 + grow, p.width / 2 + grow])
             if not res.success:
-                failures.append(VehicleFailure(
-                    v, "path", res.status,
-                    f"{self.config.path_planner.upper()} found no path to the goal: "
-                    f"{res.message or res.status.value}"))
+                failures.append(
+                    VehicleFailure(
+                        v,
+                        "path",
+                        res.status,
+                        f"{self.config.path_planner.upper()} found no path to the goal: "
+                        f"{res.message or res.status.value}",
+                    )
+                )
 
-    def _time_paths(self, ctx: _Pass, order: tuple[int, ...]
-                    ) -> tuple[dict[int, VehiclePlan], list[VehicleFailure]]:
+    def _time_paths(
+        self, ctx: _Pass, order: tuple[int, ...]
+    ) -> tuple[dict[int, VehiclePlan], list[VehicleFailure]]:
         """Stage 2, the paper's second loop: the top car at its speed, VT for the others."""
         failures: list[VehicleFailure] = []
         plans: dict[int, VehiclePlan] = {}
@@ -501,9 +586,14 @@ class DSBPPlanner:
                 blocked_by = v if blocked_by is None else blocked_by
                 continue
             if blocked_by is not None:
-                failures.append(VehicleFailure(
-                    v, "skipped", PlannerStatus.INFEASIBLE,
-                    f"not timed: higher-priority vehicle {blocked_by} has no plan"))
+                failures.append(
+                    VehicleFailure(
+                        v,
+                        "skipped",
+                        PlannerStatus.INFEASIBLE,
+                        f"not timed: higher-priority vehicle {blocked_by} has no plan",
+                    )
+                )
                 plans[v] = VehiclePlan(v, rank, res, None)
                 continue
             plans[v] = plan = self._plan_car(ctx, order[: rank + 1], res, timed)
@@ -511,16 +601,29 @@ class DSBPPlanner:
                 timed.append(plan.timing)
                 continue
             if plan.vt_result is None:
-                failures.append(VehicleFailure(v, "timing", PlannerStatus.TIMEOUT,
-                                               "the DSBP budget ran out before its timing"))
+                failures.append(
+                    VehicleFailure(
+                        v,
+                        "timing",
+                        PlannerStatus.TIMEOUT,
+                        "the DSBP budget ran out before its timing",
+                    )
+                )
             else:
-                failures.append(VehicleFailure(v, "timing", plan.vt_result.status,
-                                               _timing_reason(plan.vt_result, order[:rank])))
+                failures.append(
+                    VehicleFailure(
+                        v,
+                        "timing",
+                        plan.vt_result.status,
+                        _timing_reason(plan.vt_result, order[:rank]),
+                    )
+                )
             blocked_by = v
         return plans, failures
 
-    def _plan_car(self, ctx: _Pass, prefix: tuple[int, ...], res: PlanResult,
-                  timed: list[TimedTrajectory]) -> VehiclePlan:
+    def _plan_car(
+        self, ctx: _Pass, prefix: tuple[int, ...], res: PlanResult, timed: list[TimedTrajectory]
+    ) -> VehiclePlan:
         """The plan of car ``prefix[-1]`` behind the cars ``prefix[:-1]`` (timed in ``timed``).
 
         A success is remembered for its prefix, so that the priority search does not time the
@@ -548,56 +651,80 @@ class DSBPPlanner:
         starts = ctx.starts
         if has_reverse(res.path):  # stop at every cusp (planners.gears)
             v0 = spec.speed if starts is None else float(starts[v])
-            knots = stop_and_go_knots(res.path, v0, spec.speed, spec.params.max_reverse_speed,
-                                      self.config.vt.a_max)
+            knots = stop_and_go_knots(
+                res.path, v0, spec.speed, spec.params.max_reverse_speed, self.config.vt.a_max
+            )
             tt = TimedTrajectory(res.path, *knots, length=length, width=width, vehicle=v)
         elif starts is None or abs(starts[v] - spec.speed) <= 1e-6:
-            tt = TimedTrajectory.constant_speed(res.path, spec.speed, length=length,
-                                                width=width, vehicle=v)
+            tt = TimedTrajectory.constant_speed(
+                res.path, spec.speed, length=length, width=width, vehicle=v
+            )
         else:
-            tt = _ramp_timing(res.path, float(starts[v]), spec.speed, self.config.vt.a_max,
-                              length, width, v)
+            tt = _ramp_timing(
+                res.path, float(starts[v]), spec.speed, self.config.vt.a_max, length, width, v
+            )
         tt = replace(tt, parks=self.config.goal_policy == "park")
         return VehiclePlan(v, 0, res, tt)
 
-    def _time_car(self, ctx: _Pass, v: int, rank: int, res: PlanResult,
-                  timed: list[TimedTrajectory]) -> VehiclePlan:
+    def _time_car(
+        self, ctx: _Pass, v: int, rank: int, res: PlanResult, timed: list[TimedTrajectory]
+    ) -> VehiclePlan:
         """VT for car ``v`` on ``res.path`` against the cars in ``timed``."""
         spec = ctx.scenario.vehicles[v]
         length, width = spec.params.length, spec.params.width
         vt_cfg = self.config.timing_config()
         ts = time.perf_counter()
-        grid = compute_xobs(res.path, timed, length=length, width=width,
-                            margin=vt_cfg.margin, dt=vt_cfg.xobs_dt, ds=vt_cfg.xobs_ds)
+        grid = compute_xobs(
+            res.path,
+            timed,
+            length=length,
+            width=width,
+            margin=vt_cfg.margin,
+            dt=vt_cfg.xobs_dt,
+            ds=vt_cfg.xobs_ds,
+        )
         ctx.stage["xobs"] += time.perf_counter() - ts
         sub = ctx.remaining()
         if sub is None:
             return VehiclePlan(v, rank, res, None, None, grid)
         if has_reverse(res.path):  # cusps: VT's extensions rarely stop there; the DP does
-            vt_cfg = replace(vt_cfg, dp_fallback=True, feasibility_check_after=min(
-                vt_cfg.feasibility_check_after, REVERSE_DP_AFTER))
+            vt_cfg = replace(
+                vt_cfg,
+                dp_fallback=True,
+                feasibility_check_after=min(vt_cfg.feasibility_check_after, REVERSE_DP_AFTER),
+            )
         start_speed = spec.speed if vt_cfg.v_max is None else min(spec.speed, vt_cfg.v_max)
         if ctx.starts is not None:  # top speed stays the nominal one, start at its speed
             vt_cfg = replace(vt_cfg, v_max=start_speed)
             start_speed = min(float(ctx.starts[v]), start_speed)
         ts = time.perf_counter()
-        vt_space = PathTimeSpace(res.path, tuple(timed), length, width, vt_cfg.margin,
-                                 vt_cfg.xobs_dt, vt_cfg.xobs_ds, v, grid)
+        vt_space = PathTimeSpace(
+            res.path,
+            tuple(timed),
+            length,
+            width,
+            vt_cfg.margin,
+            vt_cfg.xobs_dt,
+            vt_cfg.xobs_ds,
+            v,
+            grid,
+        )
         vt_res = VTPlanner(vt_space, vt_cfg, seed=ctx.vt_seeds[v]).solve(
-            TimingProblem(start_speed), sub)
+            TimingProblem(start_speed), sub
+        )
         ctx.stage["vt"] += time.perf_counter() - ts
         _check_gear_timing(vt_res)
         return VehiclePlan(v, rank, res, vt_res.timing, vt_res, grid)
 
-    def _alternatives(self, ctx: _Pass, v: int, rank: int, timed: list[TimedTrajectory],
-                      failed: VehiclePlan) -> VehiclePlan:
+    def _alternatives(
+        self, ctx: _Pass, v: int, rank: int, timed: list[TimedTrajectory], failed: VehiclePlan
+    ) -> VehiclePlan:
         """Step-aside detours, then via-point paths for car ``v``; the first VT can time."""
         if failed.vt_result is None or failed.path_result is None:
             return failed
         problem = PlanningProblem.from_scenario(ctx.scenario, v)
         if self.config.goal_policy == "park":
-            problem = problem.excluding(_parking_places(ctx.scenario, ctx.paths, v,
-                                                        self.config.vt))
+            problem = problem.excluding(_parking_places(ctx.scenario, ctx.paths, v, self.config.vt))
         plan = self._detours(ctx, v, rank, timed, problem, failed.path_result.path)
         if plan is None and ctx.via:
             plan = self._via_points(ctx, v, rank, timed, problem, failed.path_result.path)
@@ -605,18 +732,25 @@ class DSBPPlanner:
             return failed
         return plan
 
-    def _detours(self, ctx: _Pass, v: int, rank: int, timed: list[TimedTrajectory],
-                 problem: PlanningProblem, path: Trajectory) -> VehiclePlan | None:
+    def _detours(
+        self,
+        ctx: _Pass,
+        v: int,
+        rank: int,
+        timed: list[TimedTrajectory],
+        problem: PlanningProblem,
+        path: Trajectory,
+    ) -> VehiclePlan | None:
         """Up to ``n_alternatives`` step-aside detours (:mod:`planners.step_aside`) timed."""
         sub = ctx.remaining()
         if sub is None or self.config.n_alternatives == 0:
             return None
-        deadline = math.inf if sub.max_seconds is None else time.perf_counter() + (
-            sub.max_seconds)
+        deadline = math.inf if sub.max_seconds is None else time.perf_counter() + (sub.max_seconds)
         ts = time.perf_counter()
         clearance = 2.0 * self.config.vt.margin + DETOUR_SLACK
-        alts = detour_paths(ctx.spaces[v], problem, path, timed, clearance,
-                            2 * self.config.n_alternatives, deadline)
+        alts = detour_paths(
+            ctx.spaces[v], problem, path, timed, clearance, 2 * self.config.n_alternatives, deadline
+        )
         ctx.stage["paths"] += time.perf_counter() - ts
         for alt in alts[: 2 * self.config.n_alternatives]:
             if ctx.remaining() is None:
@@ -627,8 +761,15 @@ class DSBPPlanner:
                 return plan
         return None
 
-    def _via_points(self, ctx: _Pass, v: int, rank: int, timed: list[TimedTrajectory],
-                    problem: PlanningProblem, path: Trajectory) -> VehiclePlan | None:
+    def _via_points(
+        self,
+        ctx: _Pass,
+        v: int,
+        rank: int,
+        timed: list[TimedTrajectory],
+        problem: PlanningProblem,
+        path: Trajectory,
+    ) -> VehiclePlan | None:
         """Up to ``n_alternatives`` via-point paths (:mod:`planners.alternatives`) timed."""
         rng = np.random.default_rng(ctx.vt_seeds[v])
         space = ctx.spaces[v]
@@ -642,10 +783,10 @@ class DSBPPlanner:
             if sub is None or via is None:
                 break
             if sub.max_seconds is not None:  # a share of what is left, at most VIA_SECONDS
-                sub = Budget(sub.max_iterations,
-                             min(VIA_SECONDS, sub.max_seconds / (n_alt - k + 1)))
-            planner = self.config.make_path_planner(space, int(rng.integers(2**62)),
-                                                    problem.speed)
+                sub = Budget(
+                    sub.max_iterations, min(VIA_SECONDS, sub.max_seconds / (n_alt - k + 1))
+                )
+            planner = self.config.make_path_planner(space, int(rng.integers(2**62)), problem.speed)
             ts = time.perf_counter()
             alt = via_point_path(space, problem, via, planner.solve, sub)
             ctx.stage["paths"] += time.perf_counter() - ts
@@ -681,8 +822,10 @@ def _check_gear_timing(vt_res: VTResult) -> None:
         return
     why = cap_violation(tt.s_knots, tt.v_knots, speed_caps(tt.path), lat.dv)
     if why is not None:
-        raise RuntimeError(f"VT returned a timing of vehicle {tt.vehicle} that does not keep "
-                           f"its gears' speed caps: {why}")
+        raise RuntimeError(
+            f"VT returned a timing of vehicle {tt.vehicle} that does not keep "
+            f"its gears' speed caps: {why}"
+        )
 
 
 def _path_share(left: Budget | None, cars_left: int) -> Budget | None:
@@ -699,8 +842,9 @@ def _blockers(grid: XObsGrid) -> set[int]:
     return {int(b) for b in who if b >= 0}
 
 
-def _parking_places(scenario: Scenario, paths: dict[int, PlanResult], v: int,
-                    vt: VTConfig) -> NDArray[np.float64]:
+def _parking_places(
+    scenario: Scenario, paths: dict[int, PlanResult], v: int, vt: VTConfig
+) -> NDArray[np.float64]:
     """(K, 5) last poses of every other planned car, grown as in stage 1 (``"park"``)."""
     grow = 2.0 * vt.margin + vt.xobs_ds
     rows = []
@@ -729,15 +873,15 @@ def _overlapping_starts(scenario: Scenario, margin: float) -> list[tuple[int, in
     if n < 2:
         return []
     pose = np.array([s.start for s in specs], dtype=np.float64)
-    half = np.array([(s.params.length / 2 + margin, s.params.width / 2 + margin)
-                     for s in specs])
+    half = np.array([(s.params.length / 2 + margin, s.params.width / 2 + margin) for s in specs])
     ia, ib = np.triu_indices(n, 1)
     hit = rect_overlap(pose[ia, :2], pose[ia, 2], half[ia], pose[ib, :2], pose[ib, 2], half[ib])
     return [(int(a), int(b)) for a, b in zip(ia[hit], ib[hit], strict=True)]
 
 
-def _check_start_speeds(start_speeds: Sequence[float] | NDArray[np.float64] | None,
-                        scenario: Scenario) -> NDArray[np.float64] | None:
+def _check_start_speeds(
+    start_speeds: Sequence[float] | NDArray[np.float64] | None, scenario: Scenario
+) -> NDArray[np.float64] | None:
     """The validated ``(n,)`` start speeds, or None."""
     if start_speeds is None:
         return None
@@ -745,30 +889,57 @@ def _check_start_speeds(start_speeds: Sequence[float] | NDArray[np.float64] | No
     if arr.shape != (scenario.n_vehicles,) or not np.all(np.isfinite(arr)) or np.any(arr < 0):
         raise ValueError(
             f"start_speeds must be {scenario.n_vehicles} finite speeds >= 0 m/s (one per "
-            f"vehicle of {scenario.name!r}), got {start_speeds!r}")
+            f"vehicle of {scenario.name!r}), got {start_speeds!r}"
+        )
     return arr
 
 
-def _ramp_timing(path: Trajectory, v0: float, v_top: float, a_max: float, length: float,
-                 width: float, vehicle: int) -> TimedTrajectory:
+def _ramp_timing(
+    path: Trajectory,
+    v0: float,
+    v_top: float,
+    a_max: float,
+    length: float,
+    width: float,
+    vehicle: int,
+) -> TimedTrajectory:
     """From ``v0`` to ``v_top`` at ``a_max`` [m/s^2], then constant (or the path ends first)."""
     big_l = path.length
     d_ramp = abs(v_top * v_top - v0 * v0) / (2.0 * a_max)
     if big_l <= 1e-9:
-        return TimedTrajectory(path, np.array([0.0, 1e-6]), np.zeros(2), np.full(2, v0),
-                               length=length, width=width, vehicle=vehicle)
+        return TimedTrajectory(
+            path,
+            np.array([0.0, 1e-6]),
+            np.zeros(2),
+            np.full(2, v0),
+            length=length,
+            width=width,
+            vehicle=vehicle,
+        )
     if d_ramp >= big_l:  # the path ends during the speed change
         sign = 1.0 if v_top > v0 else -1.0
         v_end = math.sqrt(max(v0 * v0 + sign * 2.0 * a_max * big_l, 0.0))
         t_end = 2.0 * big_l / max(v0 + v_end, 1e-9)
-        return TimedTrajectory(path, np.array([0.0, t_end]), np.array([0.0, big_l]),
-                               np.array([v0, v_end]), length=length, width=width,
-                               vehicle=vehicle)
+        return TimedTrajectory(
+            path,
+            np.array([0.0, t_end]),
+            np.array([0.0, big_l]),
+            np.array([v0, v_end]),
+            length=length,
+            width=width,
+            vehicle=vehicle,
+        )
     t1 = abs(v_top - v0) / a_max
     t_end = t1 + (big_l - d_ramp) / v_top
-    return TimedTrajectory(path, np.array([0.0, t1, t_end]), np.array([0.0, d_ramp, big_l]),
-                           np.array([v0, v_top, v_top]), length=length, width=width,
-                           vehicle=vehicle)
+    return TimedTrajectory(
+        path,
+        np.array([0.0, t1, t_end]),
+        np.array([0.0, d_ramp, big_l]),
+        np.array([v0, v_top, v_top]),
+        length=length,
+        width=width,
+        vehicle=vehicle,
+    )
 
 
 def _timing_reason(res: VTResult, higher: tuple[int, ...]) -> str:

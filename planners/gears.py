@@ -81,8 +81,9 @@ def speed_caps(path: Trajectory, reverse_speed: float | None = None) -> FloatArr
     return np.array(rows, dtype=np.float64).reshape(-1, 3)
 
 
-def _ramp(d: float, v_in: float, v_top: float, v_out: float, a: float
-          ) -> list[tuple[float, float, float]]:
+def _ramp(
+    d: float, v_in: float, v_top: float, v_out: float, a: float
+) -> list[tuple[float, float, float]]:
     """Knot increments ``(dt, ds, v)`` of a trapezoid over ``d`` [m]: from ``v_in`` up to at
     most ``v_top`` and down to ``v_out`` at ``a`` [m/s^2] (a triangle when too short)."""
     if d <= 1e-12:
@@ -111,8 +112,9 @@ def _ramp(d: float, v_in: float, v_top: float, v_out: float, a: float
     return out
 
 
-def stop_and_go_knots(path: Trajectory, v0: float, v_forward: float, v_reverse: float,
-                      a_max: float) -> tuple[FloatArray, FloatArray, FloatArray]:
+def stop_and_go_knots(
+    path: Trajectory, v0: float, v_forward: float, v_reverse: float, a_max: float
+) -> tuple[FloatArray, FloatArray, FloatArray]:
     """Timing knots ``(t, s, v)`` of the fastest trapezoid profile that stops at every cusp.
 
     From ``v0`` [m/s] (0 when the path starts in reverse), each gear run at up to
@@ -145,16 +147,18 @@ def stop_and_go_knots(path: Trajectory, v0: float, v_forward: float, v_reverse: 
     return np.array(t), s_arr, np.array(v)
 
 
-def _speed_at(s: FloatArray, s0: FloatArray, s1: FloatArray, v0: FloatArray,
-              v1: FloatArray) -> FloatArray:
+def _speed_at(
+    s: FloatArray, s0: FloatArray, s1: FloatArray, v0: FloatArray, v1: FloatArray
+) -> FloatArray:
     """Speed at arc length ``s`` within knot intervals ``[s0, s1]`` (constant acceleration:
     ``v^2`` is linear in ``s``)."""
     w = np.clip((s - s0) / np.where(s1 > s0, s1 - s0, 1.0), 0.0, 1.0)
     return np.sqrt(np.maximum(v0 * v0 + w * (v1 * v1 - v0 * v0), 0.0))
 
 
-def cap_violation(s_knots: FloatArray, v_knots: FloatArray, caps: FloatArray,
-                  cusp_speed: float) -> str | None:
+def cap_violation(
+    s_knots: FloatArray, v_knots: FloatArray, caps: FloatArray, cusp_speed: float
+) -> str | None:
     """Why a timing (knots ``s`` [m], ``v`` [m/s], constant acceleration between knots)
     breaks the ``speed_caps`` rows ``caps``, or None: faster than a reverse run's cap within
     the run, or faster than ``cusp_speed`` [m/s] where it crosses a cusp."""
@@ -165,8 +169,12 @@ def cap_violation(s_knots: FloatArray, v_knots: FloatArray, caps: FloatArray,
         top = np.maximum(_speed_at(a, s0, s1, v0, v1), _speed_at(b, s0, s1, v0, v1))
         limit = cusp_speed if hi <= lo else cap
         if np.any(meets & (top > limit + 1e-6)):
-            where = f"the cusp at s = {lo:.2f} m" if hi <= lo else (
-                f"the reverse run {lo:.2f}-{hi:.2f} m")
-            return (f"{float(np.max(top[meets])):.2f} m/s on {where}, above its limit "
-                    f"{limit:.2f} m/s")
+            where = (
+                f"the cusp at s = {lo:.2f} m"
+                if hi <= lo
+                else (f"the reverse run {lo:.2f}-{hi:.2f} m")
+            )
+            return (
+                f"{float(np.max(top[meets])):.2f} m/s on {where}, above its limit {limit:.2f} m/s"
+            )
     return None

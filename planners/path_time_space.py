@@ -41,9 +41,19 @@ class PathTimeSpace:
             raise ValueError("VT path is empty (the path planner failed); nothing to time")
         object.__setattr__(self, "moving_obstacles", tuple(self.moving_obstacles))
         if self.xobs is None:
-            object.__setattr__(self, "xobs", compute_xobs(
-                self.path, self.moving_obstacles, length=self.length, width=self.width,
-                margin=self.margin, dt=self.dt, ds=self.ds))
+            object.__setattr__(
+                self,
+                "xobs",
+                compute_xobs(
+                    self.path,
+                    self.moving_obstacles,
+                    length=self.length,
+                    width=self.width,
+                    margin=self.margin,
+                    dt=self.dt,
+                    ds=self.ds,
+                ),
+            )
         elif not isinstance(self.xobs, XObsGrid):
             raise TypeError(f"xobs must be an XObsGrid, got {type(self.xobs).__name__}")
 

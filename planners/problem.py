@@ -39,8 +39,10 @@ def check_bounds(bounds: object) -> tuple[float, float, float, float]:
     """Finite ``(x_min, y_min, x_max, y_max)`` with positive extent, or a ValueError."""
     b = tuple(float(v) for v in bounds)  # type: ignore[attr-defined]
     if len(b) != 4 or not all(math.isfinite(v) for v in b) or b[2] <= b[0] or b[3] <= b[1]:
-        raise ValueError(f"bounds must be finite (x_min, y_min, x_max, y_max) with "
-                         f"x_max > x_min and y_max > y_min, got {bounds!r}")
+        raise ValueError(
+            f"bounds must be finite (x_min, y_min, x_max, y_max) with "
+            f"x_max > x_min and y_max > y_min, got {bounds!r}"
+        )
     return b  # type: ignore[return-value]
 
 
@@ -63,8 +65,10 @@ class PlanningProblem:
     def __post_init__(self) -> None:
         start = np.array(self.start, dtype=np.float64).reshape(-1)
         if start.shape != (6,) or not np.all(np.isfinite(start)):
-            raise ValueError(f"start must be a finite (6,) state (X, Y, theta, v_x, v_y, r), "
-                             f"got {np.asarray(self.start).shape}")
+            raise ValueError(
+                f"start must be a finite (6,) state (X, Y, theta, v_x, v_y, r), "
+                f"got {np.asarray(self.start).shape}"
+            )
         if not start[3] > 0:
             raise ValueError(f"start speed v_x must be finite and > 0 m/s, got {start[3]!r}")
         goal = np.array(self.goal, dtype=np.float64).reshape(-1)
@@ -74,8 +78,10 @@ class PlanningProblem:
             raise ValueError(f"goal_radius must be finite and > 0, got {self.goal_radius!r}")
         excl = np.array(self.goal_exclusions, dtype=np.float64).reshape(-1, 5)
         if not (np.all(np.isfinite(excl)) and np.all(excl[:, 3:] > 0)):
-            raise ValueError("goal_exclusions must be finite (x, y, theta, half length, half "
-                             "width) rows with positive half sizes")
+            raise ValueError(
+                "goal_exclusions must be finite (x, y, theta, half length, half "
+                "width) rows with positive half sizes"
+            )
         excl.setflags(write=False)
         object.__setattr__(self, "goal_exclusions", excl)
         start.setflags(write=False)
@@ -106,16 +112,24 @@ class PlanningProblem:
             raise TypeError(f"scenario must be a Scenario, got {type(scenario).__name__}")
         n = scenario.n_vehicles
         if not isinstance(vehicle_index, int | np.integer) or not 0 <= vehicle_index < n:
-            raise ValueError(f"vehicle_index must be in 0..{n - 1} for scenario "
-                             f"{scenario.name!r}, got {vehicle_index!r}")
+            raise ValueError(
+                f"vehicle_index must be in 0..{n - 1} for scenario "
+                f"{scenario.name!r}, got {vehicle_index!r}"
+            )
         spec = scenario.vehicles[int(vehicle_index)]
         x, y, th = spec.start
         if not (math.isfinite(spec.speed) and spec.speed > 0):
             raise ValueError(f"speed must be finite and > 0 m/s, got {spec.speed!r}")
-        problem = cls(np.array([x, y, th, spec.speed, 0.0, 0.0]), np.asarray(spec.goal),
-                      float(spec.goal_radius))
-        world = (check_bounds(scenario.bounds), as_polygons(scenario.obstacle_arrays()),
-                 spec.params)
+        problem = cls(
+            np.array([x, y, th, spec.speed, 0.0, 0.0]),
+            np.asarray(spec.goal),
+            float(spec.goal_radius),
+        )
+        world = (
+            check_bounds(scenario.bounds),
+            as_polygons(scenario.obstacle_arrays()),
+            spec.params,
+        )
         return problem._with_world(world)
 
     @classmethod
@@ -159,14 +173,21 @@ class PlanningProblem:
     def _keep_world(self, out: PlanningProblem) -> PlanningProblem:
         return out._with_world(self._world) if self._world is not None else out  # type: ignore
 
-    def end_allowed(self, poses: NDArray[np.float64], length: float, width: float
-                    ) -> NDArray[np.bool_]:
+    def end_allowed(
+        self, poses: NDArray[np.float64], length: float, width: float
+    ) -> NDArray[np.bool_]:
         """(R,) whether a ``length`` x ``width`` car at poses (R, 3+) avoids every exclusion."""
         poses = np.asarray(poses, dtype=np.float64)
         ok = np.ones(poses.shape[0], dtype=bool)
         half = np.array([0.5 * length, 0.5 * width])
         for ex in self.goal_exclusions:
             r = poses.shape[0]
-            ok &= ~rect_overlap(poses[:, :2], poses[:, 2], np.tile(half, (r, 1)),
-                                np.tile(ex[:2], (r, 1)), np.full(r, ex[2]), np.tile(ex[3:], (r, 1)))
+            ok &= ~rect_overlap(
+                poses[:, :2],
+                poses[:, 2],
+                np.tile(half, (r, 1)),
+                np.tile(ex[:2], (r, 1)),
+                np.full(r, ex[2]),
+                np.tile(ex[3:], (r, 1)),
+            )
         return ok

@@ -100,8 +100,7 @@ class IRRTConfig:
     def __post_init__(self) -> None:
         validate_fields(self)
         if self.horizon < self.dt - 1e-12:
-            raise ConfigError(
-                f"IRRTConfig.horizon ({self.horizon} s) must be >= dt ({self.dt} s)")
+            raise ConfigError(f"IRRTConfig.horizon ({self.horizon} s) must be >= dt ({self.dt} s)")
 
     @property
     def n_steps(self) -> int:
@@ -143,9 +142,12 @@ class IRRTPlanner:
         if not isinstance(space, PlanningSpace):
             if space is not None:  # the old first positional argument, k
                 options = {"k": space, **options}
-            warnings.warn(f"{type(self).__name__}() without a PlanningSpace is deprecated; use "
-                          f"{type(self).__name__}(space, config, seed=...)",
-                          DeprecationWarning, stacklevel=2)
+            warnings.warn(
+                f"{type(self).__name__}() without a PlanningSpace is deprecated; use "
+                f"{type(self).__name__}(space, config, seed=...)",
+                DeprecationWarning,
+                stacklevel=2,
+            )
             space = None
         self.space = space
         self.config = _merged_config(config, self._fixed_options(options))
@@ -160,12 +162,15 @@ class IRRTPlanner:
             return self.space
         hint = problem.world_hint
         if hint is None:
-            raise TypeError(f"{type(self).__name__} has no PlanningSpace and the problem holds "
-                            "no world; build the planner as "
-                            f"{type(self).__name__}(space, config, seed=...)")
+            raise TypeError(
+                f"{type(self).__name__} has no PlanningSpace and the problem holds "
+                "no world; build the planner as "
+                f"{type(self).__name__}(space, config, seed=...)"
+            )
         c = self.config
-        return PlanningSpace(hint[0], hint[1], hint[2], margin=c.margin,
-                             resolution=c.resolution, n_discs=c.n_discs)
+        return PlanningSpace(
+            hint[0], hint[1], hint[2], margin=c.margin, resolution=c.resolution, n_discs=c.n_discs
+        )
 
     def solve(self, problem: PlanningProblem, budget: Budget | None = None) -> PlanResult:
         """Plan from ``problem.start`` to its goal disc within ``budget`` (default 5 s)."""
@@ -176,8 +181,9 @@ class IRRTPlanner:
             raise TypeError(f"budget must be a Budget, got {type(budget).__name__}")
         t0 = time.perf_counter()
         space = self._space_for(problem)
-        search = _Search(self.config, space, problem, self.rng, self._substeps(space, problem),
-                         budget, t0)
+        search = _Search(
+            self.config, space, problem, self.rng, self._substeps(space, problem), budget, t0
+        )
         early = search.early_result()
         if early is not None:
             return early
@@ -205,14 +211,16 @@ class IRRTPlanner:
         """Integrator substeps per planner step for ``problem`` (config or stability rule)."""
         return self._substeps(self._space_for(problem), problem)
 
-    def check_problem(self, problem: PlanningProblem, budget: Budget | None = None
-                      ) -> tuple[PlannerStatus, str] | None:
+    def check_problem(
+        self, problem: PlanningProblem, budget: Budget | None = None
+    ) -> tuple[PlannerStatus, str] | None:
         """INVALID_START / INVALID_GOAL / INFEASIBLE without searching (``PlanningSpace``)."""
         return self._space_for(problem).check_problem(problem, budget)
 
 
-def _end_check(problem: PlanningProblem, space: PlanningSpace
-               ) -> Callable[[NDArray[np.float64]], NDArray[np.bool_]] | None:
+def _end_check(
+    problem: PlanningProblem, space: PlanningSpace
+) -> Callable[[NDArray[np.float64]], NDArray[np.bool_]] | None:
     """Where the goal disc counts (the problem's exclusions), or None when it all does."""
     if not problem.goal_exclusions.size:
         return None
@@ -220,11 +228,13 @@ def _end_check(problem: PlanningProblem, space: PlanningSpace
 
     def end_ok(x: NDArray[np.float64]) -> NDArray[np.bool_]:
         return problem.end_allowed(x, p.length, p.width)
+
     return end_ok
 
 
-def _merged_config(config: IRRTConfig | dict[str, Any] | None,
-                   options: dict[str, Any]) -> IRRTConfig:
+def _merged_config(
+    config: IRRTConfig | dict[str, Any] | None, options: dict[str, Any]
+) -> IRRTConfig:
     """``config`` (an IRRTConfig, a dict or None) with single fields overridden by ``options``."""
     if isinstance(config, dict):
         config = IRRTConfig.from_dict(config)
@@ -250,8 +260,16 @@ class _Members:
 class _Search:
     """One ``IRRTPlanner.solve`` run: the tree and the sample / extend / insert steps."""
 
-    def __init__(self, cfg: IRRTConfig, space: PlanningSpace, problem: PlanningProblem,
-                 rng: np.random.Generator, n_sub: int, budget: Budget, t0: float) -> None:
+    def __init__(
+        self,
+        cfg: IRRTConfig,
+        space: PlanningSpace,
+        problem: PlanningProblem,
+        rng: np.random.Generator,
+        n_sub: int,
+        budget: Budget,
+        t0: float,
+    ) -> None:
         self.cfg, self.space, self.problem, self.rng = cfg, space, problem, rng
         self.budget, self.t0 = budget, t0
         self.start = np.array(problem.start, dtype=np.float64)
@@ -282,19 +300,28 @@ class _Search:
             return self.result(early[0], Trajectory.empty(), early[1])
         start, end_ok = self.start, self.end_ok
         if math.hypot(*(start[:2] - self.goal)) <= self.problem.goal_radius and (
-                end_ok is None or end_ok(start[None])[0]):
-            return self.result(PlannerStatus.EXACT, self.tree.trajectory_to(0, self.cfg.dt),
-                               "start already in the goal region")
+            end_ok is None or end_ok(start[None])[0]
+        ):
+            return self.result(
+                PlannerStatus.EXACT,
+                self.tree.trajectory_to(0, self.cfg.dt),
+                "start already in the goal region",
+            )
         return None
 
     def final_result(self) -> PlanResult:
         """APPROXIMATE (the node nearest the goal) or TIMEOUT once the budget is spent."""
         if self.best != 0 and self.h_best < self.h_start:
             return self.result(
-                PlannerStatus.APPROXIMATE, self.tree.trajectory_to(self.best, self.cfg.dt),
-                f"budget exhausted; path to the node {self.h_best:.2f} m from the goal")
-        return self.result(PlannerStatus.TIMEOUT, Trajectory.empty(),
-                           "budget exhausted with no progress toward the goal")
+                PlannerStatus.APPROXIMATE,
+                self.tree.trajectory_to(self.best, self.cfg.dt),
+                f"budget exhausted; path to the node {self.h_best:.2f} m from the goal",
+            )
+        return self.result(
+            PlannerStatus.TIMEOUT,
+            Trajectory.empty(),
+            "budget exhausted with no progress toward the goal",
+        )
 
     def has_budget(self) -> bool:
         max_s, max_it = self.budget.max_seconds, self.budget.max_iterations
@@ -310,8 +337,11 @@ class _Search:
         b = cfg.batch if max_it is None else min(cfg.batch, max_it - self.it)
         self.it += b
         use_goal = rng.random(b) < cfg.goal_bias
-        samples = np.where(use_goal[:, None], rng.uniform(self.g_lo, self.g_hi, (b, 2)),
-                           rng.uniform(self.lo, self.hi, (b, 2)))
+        samples = np.where(
+            use_goal[:, None],
+            rng.uniform(self.g_lo, self.g_hi, (b, 2)),
+            rng.uniform(self.lo, self.hi, (b, 2)),
+        )
         gears = np.ones(b, dtype=np.int64)
         if self.v_rev > 0.0:
             gears[rng.random(b) < cfg.reverse_probability] = -1
@@ -327,8 +357,9 @@ class _Search:
         rows = np.maximum(kv, 0).reshape(r)
         x0 = tree.states[rows]
         cusp = np.zeros(r, dtype=bool)
-        look: NDArray[np.float64] | float = (cfg.lookahead if cfg.lookahead is not None
-                                             else self.problem.speed * cfg.horizon)
+        look: NDArray[np.float64] | float = (
+            cfg.lookahead if cfg.lookahead is not None else self.problem.speed * cfg.horizon
+        )
         if self.v_rev > 0.0:
             gear = np.repeat(gears, k)
             cusp = (x0[:, 3] < 0.0) != (gear < 0)
@@ -338,8 +369,9 @@ class _Search:
             x0[cusp, 4:] = 0.0
             if cfg.lookahead is None:
                 look = np.where(gear < 0, self.v_rev, self.problem.speed) * cfg.horizon
-        return _Members(near, rows, (kv >= 0).reshape(r), np.repeat(samples, k, axis=0), x0,
-                        cusp, look)
+        return _Members(
+            near, rows, (kv >= 0).reshape(r), np.repeat(samples, k, axis=0), x0, cusp, look
+        )
 
     def extend(self, m: _Members) -> Extensions:
         """Steer and integrate every member in one batch (frontier-matched durations)."""
@@ -352,9 +384,19 @@ class _Search:
             n_lim = np.full(m.rows.size, n_steps)
         n_lim = np.where(m.exists, n_lim, 0)
         return self.space.propagate_while_valid(
-            m.x0, m.target, n_lim, dt=cfg.dt, method=cfg.integrator, lookahead=m.lookahead,
-            n_interp=cfg.n_interp, goal=self.goal, goal_radius=self.problem.goal_radius,
-            n_sub=self.n_sub, end_allowed=self.end_ok, deadline=self.deadline)
+            m.x0,
+            m.target,
+            n_lim,
+            dt=cfg.dt,
+            method=cfg.integrator,
+            lookahead=m.lookahead,
+            n_interp=cfg.n_interp,
+            goal=self.goal,
+            goal_radius=self.problem.goal_radius,
+            n_sub=self.n_sub,
+            end_allowed=self.end_ok,
+            deadline=self.deadline,
+        )
 
     def insert(self, m: _Members, ext: Extensions) -> PlanResult | None:
         """Add per sample the member with the least ``F = g + H``; EXACT when one reaches the
@@ -372,8 +414,9 @@ class _Search:
         if at_goal.any():
             j = int(np.argmin(np.where(at_goal, g_end, np.inf)))
             node = self._add(traj, steer, n_i, m.rows, g_end, np.array([j]))[0]
-            return self.result(PlannerStatus.EXACT, tree.trajectory_to(int(node), dt),
-                               "reached the goal region")
+            return self.result(
+                PlannerStatus.EXACT, tree.trajectory_to(int(node), dt), "reached the goal region"
+            )
         end_xy = traj[n_i, cols, :2]
         h_end = np.hypot(end_xy[:, 0] - self.goal[0], end_xy[:, 1] - self.goal[1])
         b = r // k
@@ -390,15 +433,26 @@ class _Search:
             self.h_best, self.best = float(h_new[jb]), int(ids[jb])
         return None
 
-    def _add(self, traj: NDArray[np.float64], steer: NDArray[np.float64],
-             n_i: NDArray[np.int64], rows: NDArray[np.int64], g_end: NDArray[np.float64],
-             sel: NDArray[np.int64]) -> NDArray[np.int64]:
+    def _add(
+        self,
+        traj: NDArray[np.float64],
+        steer: NDArray[np.float64],
+        n_i: NDArray[np.int64],
+        rows: NDArray[np.int64],
+        g_end: NDArray[np.float64],
+        sel: NDArray[np.int64],
+    ) -> NDArray[np.int64]:
         """Append the members ``sel`` as nodes (their end states, edges and inputs)."""
         tree = self.tree
         ends = n_i[sel]
-        return tree.add(traj[ends, sel], rows[sel], g_end[sel], tree.step[rows[sel]] + ends,
-                        [traj[1 : e + 1, j].copy() for e, j in zip(ends, sel, strict=True)],
-                        [steer[:e, j].copy() for e, j in zip(ends, sel, strict=True)])
+        return tree.add(
+            traj[ends, sel],
+            rows[sel],
+            g_end[sel],
+            tree.step[rows[sel]] + ends,
+            [traj[1 : e + 1, j].copy() for e, j in zip(ends, sel, strict=True)],
+            [steer[:e, j].copy() for e, j in zip(ends, sel, strict=True)],
+        )
 
 
 class RRTPlanner(IRRTPlanner):

@@ -25,8 +25,9 @@ def pairwise_distances(
     trajs = list(trajectories)
     t_end = max((tr.t_end for tr in trajs), default=0.0)
     t = np.arange(0.0, t_end + 0.5 * dt, dt)
-    polys = [shapely.polygons(footprint_corners(tr.pose_at(t), tr.length, tr.width))
-             for tr in trajs]
+    polys = [
+        shapely.polygons(footprint_corners(tr.pose_at(t), tr.length, tr.width)) for tr in trajs
+    ]
     present = [tr.is_present(t) for tr in trajs]
     pairs = [(i, j) for i in range(len(trajs)) for j in range(i + 1, len(trajs))]
     dist = np.full((t.size, len(pairs)), np.nan)

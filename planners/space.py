@@ -46,26 +46,35 @@ class PlanningSpace:
             raise TypeError(f"params must be a VehicleParams, got {type(self.params).__name__}")
         object.__setattr__(self, "bounds", check_bounds(self.bounds))
         object.__setattr__(self, "obstacles", as_polygons(self.obstacles))
-        object.__setattr__(self, "checker", DistanceFieldChecker(
-            self, self.params, self.margin, self.resolution, self.n_discs))
+        object.__setattr__(
+            self,
+            "checker",
+            DistanceFieldChecker(self, self.params, self.margin, self.resolution, self.n_discs),
+        )
 
     @classmethod
-    def from_scenario(cls, scenario: Scenario, vehicle_index: int = 0, **checker: float
-                      ) -> PlanningSpace:
+    def from_scenario(
+        cls, scenario: Scenario, vehicle_index: int = 0, **checker: float
+    ) -> PlanningSpace:
         """The world of ``scenario`` with car ``vehicle_index``'s parameters.
 
         ``checker`` may set ``margin``, ``resolution`` and ``n_discs``.
         """
         if not isinstance(scenario, Scenario):
             raise TypeError(f"scenario must be a Scenario, got {type(scenario).__name__}")
-        params = (scenario.vehicles[int(vehicle_index)].params if scenario.n_vehicles
-                  else DEFAULT_PARAMS)
+        params = (
+            scenario.vehicles[int(vehicle_index)].params if scenario.n_vehicles else DEFAULT_PARAMS
+        )
         return cls(scenario.bounds, tuple(scenario.obstacle_arrays()), params, **checker)
 
     def with_vehicle(self, params: VehicleParams, **checker: float) -> PlanningSpace:
         """The same world for another car (and optionally other checker settings)."""
-        kw = {"margin": self.margin, "resolution": self.resolution, "n_discs": self.n_discs,
-              **checker}
+        kw = {
+            "margin": self.margin,
+            "resolution": self.resolution,
+            "n_discs": self.n_discs,
+            **checker,
+        }
         if params == self.params and all(getattr(self, k) == v for k, v in kw.items()):
             return self
         return PlanningSpace(self.bounds, self.obstacles, params, **kw)  # type: ignore[arg-type]
@@ -88,10 +97,17 @@ class PlanningSpace:
         return stable_substeps(method, self.params, speed, dt)
 
     def propagate_while_valid(
-        self, states: NDArray[np.float64], targets: NDArray[np.float64],
-        n_limit: NDArray[np.int64], *, dt: float = 0.1, method: str = "rk4",
-        lookahead: float | None = None, n_interp: int = 4,
-        goal: NDArray[np.float64] | None = None, goal_radius: float = 0.0,
+        self,
+        states: NDArray[np.float64],
+        targets: NDArray[np.float64],
+        n_limit: NDArray[np.int64],
+        *,
+        dt: float = 0.1,
+        method: str = "rk4",
+        lookahead: float | None = None,
+        n_interp: int = 4,
+        goal: NDArray[np.float64] | None = None,
+        goal_radius: float = 0.0,
         n_sub: int | None = None,
         end_allowed: Callable[[NDArray[np.float64]], NDArray[np.bool_]] | None = None,
         deadline: float = math.inf,
@@ -110,13 +126,26 @@ class PlanningSpace:
             n_sub = self.substeps(method, speed, dt)
         look = lookahead if lookahead is not None else max(speed, 1e-3)
         g = np.full(2, np.inf) if goal is None else np.asarray(goal, dtype=np.float64)
-        return extend_batch(states, np.asarray(targets, dtype=np.float64),
-                            np.asarray(n_limit, dtype=np.int64), self.checker, self.params, dt,
-                            method, look, n_interp, g, goal_radius, n_sub, end_allowed,
-                            deadline)
+        return extend_batch(
+            states,
+            np.asarray(targets, dtype=np.float64),
+            np.asarray(n_limit, dtype=np.int64),
+            self.checker,
+            self.params,
+            dt,
+            method,
+            look,
+            n_interp,
+            g,
+            goal_radius,
+            n_sub,
+            end_allowed,
+            deadline,
+        )
 
-    def check_problem(self, problem: PlanningProblem, budget: Budget | None = None,
-                      t0: float | None = None) -> tuple[PlannerStatus, str] | None:
+    def check_problem(
+        self, problem: PlanningProblem, budget: Budget | None = None, t0: float | None = None
+    ) -> tuple[PlannerStatus, str] | None:
         """INVALID_START / INVALID_GOAL / INFEASIBLE without searching (None if plannable).
 
         Cheap: the start and the goal disc are looked up in the lazily tiled field; the
@@ -127,20 +156,25 @@ class PlanningSpace:
         t0 = time.perf_counter() if t0 is None else t0
         checker, start = self.checker, problem.start
         if not bool(checker.is_valid(start[None, :3])[0]):
-            return (PlannerStatus.INVALID_START,
-                    f"start pose {tuple(np.round(start[:3], 3))} is out of bounds or within the "
-                    f"planner margin {checker.margin} m of an obstacle or the bounds (the "
-                    f"scenario validator asks for no margin; lower the margin to plan from it)")
+            return (
+                PlannerStatus.INVALID_START,
+                f"start pose {tuple(np.round(start[:3], 3))} is out of bounds or within the "
+                f"planner margin {checker.margin} m of an obstacle or the bounds (the "
+                f"scenario validator asks for no margin; lower the margin to plan from it)",
+            )
         bad_goal = self._goal_problem(problem, budget, t0)
         if bad_goal is not None:
             return PlannerStatus.INVALID_GOAL, bad_goal
         max_s = budget.max_seconds
         left = math.inf if max_s is None else max_s - (time.perf_counter() - t0)
         if checker.connectivity_cost() <= 0.25 * left and not checker.goal_reachable(
-                start[:2], problem.goal, problem.goal_radius):
-            return (PlannerStatus.INFEASIBLE,
-                    "the goal disc is not connected to the start in the free space of the "
-                    "distance field (walled off or too narrow for the car plus margin)")
+            start[:2], problem.goal, problem.goal_radius
+        ):
+            return (
+                PlannerStatus.INFEASIBLE,
+                "the goal disc is not connected to the start in the free space of the "
+                "distance field (walled off or too narrow for the car plus margin)",
+            )
         return None
 
     def _goal_problem(self, problem: PlanningProblem, budget: Budget, t0: float) -> str | None:

@@ -88,8 +88,9 @@ def stable_step(method: str, params: VehicleParams, speed: float) -> float:
     step that keeps ``h lambda`` in the method's stability region (``inf``: A-stable).
     """
     steers = np.linspace(0.0, params.max_steer, _N_STEER)
-    eig = np.array([np.linalg.eigvals(lateral_matrix(float(speed), float(d), params))
-                    for d in steers])
+    eig = np.array(
+        [np.linalg.eigvals(lateral_matrix(float(speed), float(d), params)) for d in steers]
+    )
     return float(ray_limits(method, eig).min())
 
 
@@ -114,8 +115,9 @@ def propagate(
 
     Each step of ``dt`` is ``n_sub`` substeps of ``dt / n_sub``; the initial row is included.
     """
-    traj = integrate(method, states, steer, dt / n_sub, n_steps * n_sub, params=params,
-                     return_trajectory=True)
+    traj = integrate(
+        method, states, steer, dt / n_sub, n_steps * n_sub, params=params, return_trajectory=True
+    )
     return traj[::n_sub]
 
 

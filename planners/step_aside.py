@@ -69,14 +69,28 @@ def _resample(path: Trajectory, ds: float = _REF_DS) -> NDArray[np.float64]:
 
 def _others(timed: Sequence[TimedTrajectory]) -> NDArray[np.float64]:
     """(K, 5) poses (x, y, theta, half length, half width) along the other cars' paths."""
-    rows = [np.column_stack([_resample(tt.path, 1.0), np.full((max(2, math.ceil(
-        tt.path.length) + 1), 2), (0.5 * tt.length, 0.5 * tt.width))]) for tt in timed]
+    rows = [
+        np.column_stack(
+            [
+                _resample(tt.path, 1.0),
+                np.full(
+                    (max(2, math.ceil(tt.path.length) + 1), 2), (0.5 * tt.length, 0.5 * tt.width)
+                ),
+            ]
+        )
+        for tt in timed
+    ]
     return np.concatenate(rows) if rows else np.zeros((0, 5))
 
 
-def find_pockets(space: PlanningSpace, path: Trajectory, timed: Sequence[TimedTrajectory],
-                 clearance: float, max_pockets: int, in_time_only: bool = False
-                 ) -> list[tuple[float, float]]:
+def find_pockets(
+    space: PlanningSpace,
+    path: Trajectory,
+    timed: Sequence[TimedTrajectory],
+    clearance: float,
+    max_pockets: int,
+    in_time_only: bool = False,
+) -> list[tuple[float, float]]:
     """Up to ``max_pockets`` (s [m], signed offset [m]) places beside ``path`` (see above);
     ``in_time_only``: only those the car reaches in time."""
     if path.length < 2.0 * POCKET_STEP:
@@ -93,8 +107,9 @@ def find_pockets(space: PlanningSpace, path: Trajectory, timed: Sequence[TimedTr
     for side in (1.0, -1.0):
         d = side * offsets  # (D,)
         pts = base[:, None, :2] + d[None, :, None] * normal[:, None, :]  # (S, D, 2)
-        poses = np.concatenate([pts, np.broadcast_to(base[:, None, 2:3], (*pts.shape[:2], 1))],
-                               axis=2)
+        poses = np.concatenate(
+            [pts, np.broadcast_to(base[:, None, 2:3], (*pts.shape[:2], 1))], axis=2
+        )
         ok = space.is_valid(poses)  # (S, D)
         for i in np.flatnonzero(ok.any(axis=1)):
             if _clear_of(base[i], half, others):  # room on the path itself: VT waits there
@@ -128,12 +143,14 @@ def _passes(timed: Sequence[TimedTrajectory], dt: float = 0.2) -> NDArray[np.flo
 def _first_pass(passes: NDArray[np.float64], pose: NDArray[np.float64]) -> float:
     """First time [s] an opposing or crossing car comes within ``REACH`` [m] of ``pose``."""
     near = (np.hypot(passes[:, 1] - pose[0], passes[:, 2] - pose[1]) < REACH) & (
-        np.cos(passes[:, 3] - pose[2]) < _CROSS_COS)
+        np.cos(passes[:, 3] - pose[2]) < _CROSS_COS
+    )
     return float(passes[near, 0].min()) if near.any() else math.inf
 
 
-def _clear_of(pose: NDArray[np.float64], half: NDArray[np.float64],
-              others: NDArray[np.float64]) -> bool:
+def _clear_of(
+    pose: NDArray[np.float64], half: NDArray[np.float64], others: NDArray[np.float64]
+) -> bool:
     """True if the grown footprint at ``pose`` misses every opposing or crossing pose."""
     if others.shape[0] == 0:
         return True
@@ -142,31 +159,48 @@ def _clear_of(pose: NDArray[np.float64], half: NDArray[np.float64],
     if o.shape[0] == 0:
         return True
     k = o.shape[0]
-    hit = rect_overlap(np.tile(pose[:2], (k, 1)), np.full(k, pose[2]), np.tile(half, (k, 1)),
-                       o[:, :2], o[:, 2], o[:, 3:5])
+    hit = rect_overlap(
+        np.tile(pose[:2], (k, 1)),
+        np.full(k, pose[2]),
+        np.tile(half, (k, 1)),
+        o[:, :2],
+        o[:, 2],
+        o[:, 3:5],
+    )
     return not bool(hit.any())
 
 
-def _reference(ref: NDArray[np.float64], s_ref: NDArray[np.float64], s0: float, d: float,
-               hold: float, ramp: float) -> NDArray[np.float64]:
+def _reference(
+    ref: NDArray[np.float64],
+    s_ref: NDArray[np.float64],
+    s0: float,
+    d: float,
+    hold: float,
+    ramp: float,
+) -> NDArray[np.float64]:
     """(M, 2) reference positions: ``ref`` shifted by ``d b(s)`` along its left normal."""
     u = np.abs(s_ref - s0) - hold
-    bump = np.where(u <= 0.0, 1.0, np.where(u >= ramp, 0.0,
-                                            0.5 * (1.0 + np.cos(np.pi * u / ramp))))
+    bump = np.where(u <= 0.0, 1.0, np.where(u >= ramp, 0.0, 0.5 * (1.0 + np.cos(np.pi * u / ramp))))
     normal = np.column_stack([-np.sin(ref[:, 2]), np.cos(ref[:, 2])])
     return ref[:, :2] + (d * bump)[:, None] * normal
 
 
-def detour_paths(space: PlanningSpace, problem: PlanningProblem, path: Trajectory,
-                 timed: Sequence[TimedTrajectory], clearance: float, max_pockets: int = 6,
-                 deadline: float = math.inf, in_time_only: bool = False) -> list[PlanResult]:
+def detour_paths(
+    space: PlanningSpace,
+    problem: PlanningProblem,
+    path: Trajectory,
+    timed: Sequence[TimedTrajectory],
+    clearance: float,
+    max_pockets: int = 6,
+    deadline: float = math.inf,
+    in_time_only: bool = False,
+) -> list[PlanResult]:
     """Tracked detour paths (EXACT results) through the pockets beside ``path``, best first.
 
     Pockets are looked for with ``clearance + POCKET_SLACK`` [m]; a tracked detour is kept
     only if one of its poses clears the opposing and crossing paths by ``clearance`` [m].
     """
-    pockets = find_pockets(space, path, timed, clearance + POCKET_SLACK, max_pockets,
-                           in_time_only)
+    pockets = find_pockets(space, path, timed, clearance + POCKET_SLACK, max_pockets, in_time_only)
     if not pockets:
         return []
     ref = _resample(path)
@@ -179,15 +213,30 @@ def detour_paths(space: PlanningSpace, problem: PlanningProblem, path: Trajector
     ranked = []  # (shape index, pocket index): one detour per pocket first, then the next
     for k, ((s0, d, _, ramp), traj) in enumerate(zip(keys, tracked, strict=True)):
         if traj is not None and any(_clear_of(q, half, others) for q in traj.poses):
-            ranked.append((k % len(SHAPES), k // len(SHAPES), PlanResult(
-                PlannerStatus.EXACT, traj, Tree.empty(), PlanStats(0, 0, 0.0),
-                f"step-aside detour: {d:+.2f} m beside s = {s0:.1f} m, ramps of {ramp:g} m")))
+            ranked.append(
+                (
+                    k % len(SHAPES),
+                    k // len(SHAPES),
+                    PlanResult(
+                        PlannerStatus.EXACT,
+                        traj,
+                        Tree.empty(),
+                        PlanStats(0, 0, 0.0),
+                        f"step-aside detour: {d:+.2f} m beside s = {s0:.1f} m, ramps of {ramp:g} m",
+                    ),
+                )
+            )
     ranked.sort(key=lambda item: item[:2])
     return [res for _, _, res in ranked]
 
 
-def track(space: PlanningSpace, problem: PlanningProblem, refs: list[NDArray[np.float64]],
-          deadline: float = math.inf, dt: float = 0.1) -> list[Trajectory | None]:
+def track(
+    space: PlanningSpace,
+    problem: PlanningProblem,
+    refs: list[NDArray[np.float64]],
+    deadline: float = math.inf,
+    dt: float = 0.1,
+) -> list[Trajectory | None]:
     """Follow each reference polyline (M_i, 2) from ``problem.start`` by pure pursuit.
 
     All members advance one planner step ``dt`` [s] per propagation call; a member ends in the
@@ -217,8 +266,16 @@ def track(space: PlanningSpace, problem: PlanningProblem, refs: list[NDArray[np.
         for k, m in enumerate(run):
             targets[k], idx[m] = _target(refs[m], idx[m], x[m], look)
         ext = space.propagate_while_valid(
-            x[run], targets, np.ones(run.size, dtype=np.int64), dt=dt, lookahead=look, n_sub=n_sub,
-            goal=problem.goal, goal_radius=problem.goal_radius, end_allowed=end_ok)
+            x[run],
+            targets,
+            np.ones(run.size, dtype=np.int64),
+            dt=dt,
+            lookahead=look,
+            n_sub=n_sub,
+            goal=problem.goal,
+            goal_radius=problem.goal_radius,
+            end_allowed=end_ok,
+        )
         for k, m in enumerate(run):
             if not ext.ok[k] or ext.n_used[k] < 1:
                 alive[m] = False
@@ -238,8 +295,9 @@ def track(space: PlanningSpace, problem: PlanningProblem, refs: list[NDArray[np.
     return out
 
 
-def _target(ref: NDArray[np.float64], i: int, state: NDArray[np.float64], look: float
-            ) -> tuple[NDArray[np.float64], int]:
+def _target(
+    ref: NDArray[np.float64], i: int, state: NDArray[np.float64], look: float
+) -> tuple[NDArray[np.float64], int]:
     """The look-ahead point of ``ref`` from ``state`` and the updated nearest index."""
     hi = min(ref.shape[0], i + 40)
     d = np.hypot(ref[i:hi, 0] - state[0], ref[i:hi, 1] - state[1])

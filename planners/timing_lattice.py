@@ -94,9 +94,18 @@ class TimingLattice:
         if speed_caps is not None and len(speed_caps):
             caps = np.array(speed_caps, dtype=np.float64).reshape(-1, 3)
             caps[:, 2] = np.maximum(np.floor(caps[:, 2] / dv + 1e-9), 1.0)
-        return cls(grid=grid, step=float(step), substeps=int(m), dv=float(dv), q=int(q),
-                   c_min=int(c_min), c_max=int(c_max), c0=int(c0),
-                   park_clear=grid.end_clear_time() if parks else 0.0, caps=caps)
+        return cls(
+            grid=grid,
+            step=float(step),
+            substeps=int(m),
+            dv=float(dv),
+            q=int(q),
+            c_min=int(c_min),
+            c_max=int(c_max),
+            c0=int(c0),
+            park_clear=grid.end_clear_time() if parks else 0.0,
+            caps=caps,
+        )
 
     @property
     def unit(self) -> float:
@@ -139,12 +148,14 @@ class TimingLattice:
         blocked = self.grid.range_blocked(rows, np.minimum(lo, big_l), hi) & relevant
         free = ~np.any(blocked, axis=-1)
         if self.caps is not None:
-            free &= self._within_caps(pos[..., 0], np.minimum(pos[..., -1], big_l),
-                                      np.maximum(cc[..., 0], c22[..., 0]))
+            free &= self._within_caps(
+                pos[..., 0], np.minimum(pos[..., -1], big_l), np.maximum(cc[..., 0], c22[..., 0])
+            )
         return free
 
-    def _within_caps(self, s0: NDArray[np.float64], s1: NDArray[np.float64],
-                     top: NDArray[np.float64]) -> NDArray[np.bool_]:
+    def _within_caps(
+        self, s0: NDArray[np.float64], s1: NDArray[np.float64], top: NDArray[np.float64]
+    ) -> NDArray[np.bool_]:
         """Whether steps over ``[s0, s1]`` [m] with highest level ``top`` respect the caps."""
         caps = self.caps
         assert caps is not None
@@ -154,8 +165,7 @@ class TimingLattice:
 
     def start_free(self) -> bool:
         """Whether the start (t = 0, s = 0) is outside X_obs."""
-        return not bool(self.grid.range_blocked(np.array([0]), np.array([0.0]),
-                                                np.array([0.0]))[0])
+        return not bool(self.grid.range_blocked(np.array([0]), np.array([0.0]), np.array([0.0]))[0])
 
 
 def timing_from_levels(

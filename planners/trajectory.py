@@ -41,8 +41,9 @@ class Trajectory:
                 f"Trajectory.t and .steer must have shape ({m},) like states, got t {t.shape}, "
                 f"steer {steer.shape}"
             )
-        if not (np.all(np.isfinite(t)) and np.all(np.isfinite(states))
-                and np.all(np.isfinite(steer))):
+        if not (
+            np.all(np.isfinite(t)) and np.all(np.isfinite(states)) and np.all(np.isfinite(steer))
+        ):
             raise ValueError("Trajectory arrays must be finite (found NaN or inf)")
         if m > 1 and np.any(np.diff(t) <= 0.0):
             raise ValueError("Trajectory.t must be strictly increasing")

@@ -23,8 +23,14 @@ class TreeBuffer:
         self.edges: list[NDArray[np.float64]] = []
         self.edge_steer: list[NDArray[np.float64]] = []
         self._grow(max(int(capacity), 2))
-        self.add(root[None], np.array([-1]), np.zeros(1), np.zeros(1, np.int64),
-                 [np.zeros((0, 6))], [np.zeros(0)])
+        self.add(
+            root[None],
+            np.array([-1]),
+            np.zeros(1),
+            np.zeros(1, np.int64),
+            [np.zeros((0, 6))],
+            [np.zeros(0)],
+        )
 
     def _grow(self, cap: int) -> None:
         n = self.n

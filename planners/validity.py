@@ -47,8 +47,14 @@ from planners.distance_field import (
 )
 from planners.problem import PlanningProblem, as_polygons, check_bounds
 
-__all__ = ["DistanceField", "DistanceFieldChecker", "TiledDistanceField",
-           "build_distance_field", "cached_distance_field", "disc_cover"]
+__all__ = [
+    "DistanceField",
+    "DistanceFieldChecker",
+    "TiledDistanceField",
+    "build_distance_field",
+    "cached_distance_field",
+    "disc_cover",
+]
 
 
 def cached_distance_field(world: object, resolution: float = 0.1) -> DistanceField:
@@ -57,22 +63,30 @@ def cached_distance_field(world: object, resolution: float = 0.1) -> DistanceFie
     return whole_field(bounds, obstacles, resolution)
 
 
-def _world_of(world: object) -> tuple[tuple[float, float, float, float],
-                                      tuple[NDArray[np.float64], ...], VehicleParams]:
+def _world_of(
+    world: object,
+) -> tuple[tuple[float, float, float, float], tuple[NDArray[np.float64], ...], VehicleParams]:
     """(bounds, obstacles, params) of a space-like object, a Scenario or a hinted problem."""
     if isinstance(world, Scenario):
         params = world.vehicles[0].params if world.n_vehicles else DEFAULT_PARAMS
         return check_bounds(world.bounds), as_polygons(world.obstacle_arrays()), params
     if isinstance(world, PlanningProblem):
         if world.world_hint is None:
-            raise TypeError("DistanceFieldChecker: this PlanningProblem holds no world; pass "
-                            "a PlanningSpace or a Scenario")
+            raise TypeError(
+                "DistanceFieldChecker: this PlanningProblem holds no world; pass "
+                "a PlanningSpace or a Scenario"
+            )
         return world.world_hint
     if hasattr(world, "bounds") and hasattr(world, "obstacles"):
-        return (check_bounds(world.bounds), as_polygons(world.obstacles),  # type: ignore
-                getattr(world, "params", DEFAULT_PARAMS))
-    raise TypeError("DistanceFieldChecker needs a PlanningSpace, a Scenario or a "
-                    f"PlanningProblem, got {type(world).__name__}")
+        return (
+            check_bounds(world.bounds),
+            as_polygons(world.obstacles),  # type: ignore
+            getattr(world, "params", DEFAULT_PARAMS),
+        )
+    raise TypeError(
+        "DistanceFieldChecker needs a PlanningSpace, a Scenario or a "
+        f"PlanningProblem, got {type(world).__name__}"
+    )
 
 
 def disc_cover(length: float, width: float, n_discs: int) -> tuple[NDArray[np.float64], float]:
@@ -111,7 +125,8 @@ class DistanceFieldChecker:
         self.margin = float(margin)
         self.resolution = float(resolution)
         self.disc_offsets, self.disc_radius = disc_cover(
-            self.params.length, self.params.width, n_discs)
+            self.params.length, self.params.width, n_discs
+        )
         self.cap = max(4.0, self.threshold + 2.5)
         self.tiles: TiledDistanceField = tiled_field(bounds, obstacles, self.resolution, self.cap)
         self.raster_error = self.resolution * math.sqrt(2.0)
@@ -183,8 +198,9 @@ class DistanceFieldChecker:
         """Field value a car centre needs when its rectangle clears everything by the margin."""
         return self.params.width / 2 + self.margin - self._err - 1e-9
 
-    def goal_has_room(self, goal_xy: ArrayLike, goal_radius: float,
-                      deadline: float = math.inf) -> bool:
+    def goal_has_room(
+        self, goal_xy: ArrayLike, goal_radius: float, deadline: float = math.inf
+    ) -> bool:
         """False proves that no car centre in the goal disc can clear obstacles by the margin.
 
         Looks at the cells that meet the disc (clipped to the raster), tile by tile from the
@@ -196,15 +212,22 @@ class DistanceFieldChecker:
         tiles, h, t = self.tiles, self.resolution, self.tiles.tile
         ox, oy = tiles.origin
         ny, nx = tiles.shape
-        j0, j1 = (max(math.floor((g[1] - r - oy) / h), 0),
-                  min(math.floor((g[1] + r - oy) / h) + 1, ny))
-        i0, i1 = (max(math.floor((g[0] - r - ox) / h), 0),
-                  min(math.floor((g[0] + r - ox) / h) + 1, nx))
+        j0, j1 = (
+            max(math.floor((g[1] - r - oy) / h), 0),
+            min(math.floor((g[1] + r - oy) / h) + 1, ny),
+        )
+        i0, i1 = (
+            max(math.floor((g[0] - r - ox) / h), 0),
+            min(math.floor((g[0] + r - ox) / h) + 1, nx),
+        )
         if i1 <= i0 or j1 <= j0:
             return False
         cy, cx = (g[1] - oy) / (h * t) - 0.5, (g[0] - ox) / (h * t) - 0.5
-        ta, tb = np.meshgrid(np.arange(j0 // t, (j1 - 1) // t + 1),
-                             np.arange(i0 // t, (i1 - 1) // t + 1), indexing="ij")
+        ta, tb = np.meshgrid(
+            np.arange(j0 // t, (j1 - 1) // t + 1),
+            np.arange(i0 // t, (i1 - 1) // t + 1),
+            indexing="ij",
+        )
         ta, tb = ta.ravel(), tb.ravel()
         order = np.argsort((ta - cy) ** 2 + (tb - cx) ** 2, kind="stable")  # nearest first
         for a, b in zip(ta[order].tolist(), tb[order].tolist(), strict=True):
@@ -239,17 +262,22 @@ class DistanceFieldChecker:
         if comp == 0:
             return False
         g = np.asarray(goal_xy, dtype=np.float64)
-        win = disc_window(field.origin, self.resolution, field.shape, g,
-                          float(goal_radius) + self.resolution)
+        win = disc_window(
+            field.origin, self.resolution, field.shape, g, float(goal_radius) + self.resolution
+        )
         if win is None:
             return False
         rows, cols, mask = win
         return bool(np.any(lab[rows, cols][mask] == comp))
 
 
-def disc_window(origin: tuple[float, float], h: float, shape: tuple[int, int],
-                centre: NDArray[np.float64], r: float
-                ) -> tuple[slice, slice, NDArray[np.bool_]] | None:
+def disc_window(
+    origin: tuple[float, float],
+    h: float,
+    shape: tuple[int, int],
+    centre: NDArray[np.float64],
+    r: float,
+) -> tuple[slice, slice, NDArray[np.bool_]] | None:
     """Rows, columns and mask of the raster cells whose centre lies within ``r`` of ``centre``.
 
     Clipped to the raster (so a huge ``r`` costs at most the raster); None if no cell.

@@ -147,12 +147,22 @@ class VTPlanner:
     start_speed=..., xobs=..., vehicle=...)``.
     """
 
-    def __init__(self, space: PathTimeSpace | VTConfig | None = None,
-                 config: VTConfig | None = None, *, seed: int | None = None,
-                 **overrides: Any) -> None:
+    def __init__(
+        self,
+        space: PathTimeSpace | VTConfig | None = None,
+        config: VTConfig | None = None,
+        *,
+        seed: int | None = None,
+        **overrides: Any,
+    ) -> None:
         space, config = legacy_space_and_config(
-            "VTPlanner", space, config, PathTimeSpace, VTConfig,
-            "VTPlanner(space, config, seed=...).solve(TimingProblem(v0), budget)")
+            "VTPlanner",
+            space,
+            config,
+            PathTimeSpace,
+            VTConfig,
+            "VTPlanner(space, config, seed=...).solve(TimingProblem(v0), budget)",
+        )
         base = config if config is not None else VTConfig()
         if not isinstance(base, VTConfig):
             raise TypeError(f"config must be a VTConfig, got {type(base).__name__}")
@@ -165,23 +175,30 @@ class VTPlanner:
         self.rng = np.random.default_rng(seed)
 
     # ------------------------------------------------------------------ public
-    def solve(self, problem: TimingProblem | Trajectory | None = None,
-              budget: Budget | Sequence[TimedTrajectory] | None = None, *args: Any,
-              **kwargs: Any) -> VTResult:
+    def solve(
+        self,
+        problem: TimingProblem | Trajectory | None = None,
+        budget: Budget | Sequence[TimedTrajectory] | None = None,
+        *args: Any,
+        **kwargs: Any,
+    ) -> VTResult:
         """Time the space's path from ``problem.start_speed`` within ``budget`` (default 5 s)."""
         if self.space is None:
             return self._solve_legacy(problem, budget, *args, **kwargs)  # type: ignore[arg-type]
         if args or kwargs:
-            raise TypeError("VTPlanner.solve(problem, budget) takes no other arguments when the "
-                            "planner has a PathTimeSpace")
+            raise TypeError(
+                "VTPlanner.solve(problem, budget) takes no other arguments when the "
+                "planner has a PathTimeSpace"
+            )
         problem = TimingProblem() if problem is None else problem
         if not isinstance(problem, TimingProblem):
             raise TypeError(f"solve needs a TimingProblem, got {type(problem).__name__}")
         if budget is not None and not isinstance(budget, Budget):
             raise TypeError(f"budget must be a Budget, got {type(budget).__name__}")
         sp = self.space
-        return self._solve(sp.path, budget, sp.length, sp.width, problem.start_speed, sp.xobs,
-                           sp.vehicle)
+        return self._solve(
+            sp.path, budget, sp.length, sp.width, problem.start_speed, sp.xobs, sp.vehicle
+        )
 
     def _solve_legacy(
         self,
@@ -200,13 +217,31 @@ class VTPlanner:
         if path.is_empty:
             raise ValueError("VT path is empty (the path planner failed); nothing to time")
         cfg = self.config
-        grid = xobs if xobs is not None else compute_xobs(
-            path, moving_obstacles, length=length, width=width, margin=cfg.margin,
-            dt=cfg.xobs_dt, ds=cfg.xobs_ds)
+        grid = (
+            xobs
+            if xobs is not None
+            else compute_xobs(
+                path,
+                moving_obstacles,
+                length=length,
+                width=width,
+                margin=cfg.margin,
+                dt=cfg.xobs_dt,
+                ds=cfg.xobs_ds,
+            )
+        )
         return self._solve(path, budget, length, width, start_speed, grid, vehicle)
 
-    def _solve(self, path: Trajectory, budget: Budget | None, length: float, width: float,
-               start_speed: float | None, grid: XObsGrid, vehicle: int) -> VTResult:
+    def _solve(
+        self,
+        path: Trajectory,
+        budget: Budget | None,
+        length: float,
+        width: float,
+        start_speed: float | None,
+        grid: XObsGrid,
+        vehicle: int,
+    ) -> VTResult:
         """Time ``path`` (footprint ``length`` x ``width`` [m]) through the region ``grid``."""
         budget = budget if budget is not None else Budget()
         t0 = time.perf_counter()
@@ -223,68 +258,144 @@ class VTPlanner:
         if starts_in_reverse(path):  # a path that backs out first starts from rest
             start_speed = 0.0
         lattice = TimingLattice.build(
-            grid, step=cfg.time_step, v_min=cfg.v_min, v_max=v_max, a_max=cfg.a_max,
-            start_speed=start_speed, q=cfg.speed_levels_per_step,
-            parks=cfg.goal_policy == "park", speed_caps=speed_caps(path))
+            grid,
+            step=cfg.time_step,
+            v_min=cfg.v_min,
+            v_max=v_max,
+            a_max=cfg.a_max,
+            start_speed=start_speed,
+            q=cfg.speed_levels_per_step,
+            parks=cfg.goal_policy == "park",
+            speed_caps=speed_caps(path),
+        )
         if not lattice.start_free():
             who = grid.cell_blocker(0.0, 0.0)
             return self._failure(
-                PlannerStatus.INVALID_START, grid, lattice, t0,
-                f"the start pose overlaps higher-priority vehicle {who} at t = 0")
+                PlannerStatus.INVALID_START,
+                grid,
+                lattice,
+                t0,
+                f"the start pose overlaps higher-priority vehicle {who} at t = 0",
+            )
         if path.length <= 1e-9 and lattice.park_clear > 0.0:
             return self._failure(
-                PlannerStatus.INFEASIBLE, grid, lattice, t0,
-                "a zero-length path parks at once, but a higher-priority car crosses its pose")
+                PlannerStatus.INFEASIBLE,
+                grid,
+                lattice,
+                t0,
+                "a zero-length path parks at once, but a higher-priority car crosses its pose",
+            )
         if path.length <= 1e-9:
-            timing = TimedTrajectory(path, np.array([0.0, 1e-6]), np.zeros(2),
-                                     np.zeros(2), length=length, width=width, vehicle=vehicle,
-                                     parks=self.config.goal_policy == "park")
+            timing = TimedTrajectory(
+                path,
+                np.array([0.0, 1e-6]),
+                np.zeros(2),
+                np.zeros(2),
+                length=length,
+                width=width,
+                vehicle=vehicle,
+                parks=self.config.goal_policy == "park",
+            )
             tree = Tree(np.zeros((1, 2)), np.array([-1]))
-            return VTResult(PlannerStatus.EXACT, timing, tree,
-                            PlanStats(0, 1, time.perf_counter() - t0), grid, lattice, 1e-6,
-                            "zero-length path")
+            return VTResult(
+                PlannerStatus.EXACT,
+                timing,
+                tree,
+                PlanStats(0, 1, time.perf_counter() - t0),
+                grid,
+                lattice,
+                1e-6,
+                "zero-length path",
+            )
         return self._search(path, lattice, budget, t0, v_max, length, width, vehicle)
 
     # ------------------------------------------------------------------ internals
-    def _failure(self, status: PlannerStatus, grid: XObsGrid, lattice: TimingLattice | None,
-                 t0: float, message: str, tree: Tree | None = None,
-                 iterations: int = 0) -> VTResult:
+    def _failure(
+        self,
+        status: PlannerStatus,
+        grid: XObsGrid,
+        lattice: TimingLattice | None,
+        t0: float,
+        message: str,
+        tree: Tree | None = None,
+        iterations: int = 0,
+    ) -> VTResult:
         tree = tree if tree is not None else Tree(np.zeros((1, 2)), np.array([-1]))
         stats = PlanStats(iterations, tree.n_nodes, time.perf_counter() - t0)
         return VTResult(status, None, tree, stats, grid, lattice, math.nan, message)
 
-    def _search(self, path: Trajectory, lat: TimingLattice, budget: Budget, t0: float,
-                v_max: float, length: float, width: float, vehicle: int) -> VTResult:
+    def _search(
+        self,
+        path: Trajectory,
+        lat: TimingLattice,
+        budget: Budget,
+        t0: float,
+        v_max: float,
+        length: float,
+        width: float,
+        vehicle: int,
+    ) -> VTResult:
         """The VT iterations (compiled, :mod:`planners.vt_kernels`) until s = 1, the budget
         or the DP proof that no timing exists; then the result."""
         cfg = self.config
         horizon = lat.grid.t_clear + path.length / v_max + v_max / cfg.a_max + 2.0
-        search = VTSearch.start(cfg.k, cfg.max_edge_time, cfg.line_sample_speed == "max", lat,
-                                horizon, v_max)
+        search = VTSearch.start(
+            cfg.k, cfg.max_edge_time, cfg.line_sample_speed == "max", lat, horizon, v_max
+        )
         iterations, dp = self._iterate(search, budget, t0)
         if dp is not None and dp.feasible:
-            return self._from_dp(path, lat, dp, t0, iterations, search.n_nodes, length, width,
-                                 vehicle)
+            return self._from_dp(
+                path, lat, dp, t0, iterations, search.n_nodes, length, width, vehicle
+            )
         tree = search.tree()
         stats = PlanStats(iterations, search.n_nodes, time.perf_counter() - t0)
         if dp is not None:
             return VTResult(
-                PlannerStatus.INFEASIBLE, None, tree, stats, lat.grid, lat, math.nan,
+                PlannerStatus.INFEASIBLE,
+                None,
+                tree,
+                stats,
+                lat.grid,
+                lat,
+                math.nan,
                 f"no timing exists within the limits (dynamic programming over the lattice: "
-                f"{dp.message})")
+                f"{dp.message})",
+            )
         if not search.reached:
             return VTResult(
-                PlannerStatus.TIMEOUT, None, tree, stats, lat.grid, lat, math.nan,
-                f"VT budget exhausted after {iterations} iterations without reaching s = 1")
+                PlannerStatus.TIMEOUT,
+                None,
+                tree,
+                stats,
+                lat.grid,
+                lat,
+                math.nan,
+                f"VT budget exhausted after {iterations} iterations without reaching s = 1",
+            )
         t_k, s_k, v_k = search.timing_knots()
-        timing = TimedTrajectory(path, t_k, s_k, v_k, length=length, width=width,
-                                 vehicle=vehicle, parks=cfg.goal_policy == "park")
+        timing = TimedTrajectory(
+            path,
+            t_k,
+            s_k,
+            v_k,
+            length=length,
+            width=width,
+            vehicle=vehicle,
+            parks=cfg.goal_policy == "park",
+        )
         goal_time = search.goal[2]
-        return VTResult(PlannerStatus.EXACT, timing, tree, stats, lat.grid, lat, goal_time,
-                        f"reached s = 1 at t = {goal_time:.2f} s")
+        return VTResult(
+            PlannerStatus.EXACT,
+            timing,
+            tree,
+            stats,
+            lat.grid,
+            lat,
+            goal_time,
+            f"reached s = 1 at t = {goal_time:.2f} s",
+        )
 
-    def _iterate(self, search: VTSearch, budget: Budget, t0: float
-                 ) -> tuple[int, DPResult | None]:
+    def _iterate(self, search: VTSearch, budget: Budget, t0: float) -> tuple[int, DPResult | None]:
         """Iterate until s = 1 or the budget; returns the iterations made and the DP result
         when it ended the search (no timing exists, or VT returns the DP's timing)."""
         check_at = self.config.feasibility_check_after - 1  # iterations before the DP starts
@@ -321,15 +432,39 @@ class VTPlanner:
         res = dp.result()
         return res if (not res.feasible or cfg.dp_fallback or cfg.dp_when_stuck) else None
 
-    def _from_dp(self, path: Trajectory, lat: TimingLattice, dp: DPResult, t0: float,
-                 iterations: int, n_nodes: int, length: float, width: float,
-                 vehicle: int) -> VTResult:
+    def _from_dp(
+        self,
+        path: Trajectory,
+        lat: TimingLattice,
+        dp: DPResult,
+        t0: float,
+        iterations: int,
+        n_nodes: int,
+        length: float,
+        width: float,
+        vehicle: int,
+    ) -> VTResult:
         t_k, s_k, v_k = dp.knots
-        timing = TimedTrajectory(path, t_k, s_k, v_k, length=length, width=width,
-                                 vehicle=vehicle, parks=self.config.goal_policy == "park")
-        tree = Tree(np.column_stack([t_k, s_k / path.length]),
-                    np.arange(-1, t_k.size - 1))
+        timing = TimedTrajectory(
+            path,
+            t_k,
+            s_k,
+            v_k,
+            length=length,
+            width=width,
+            vehicle=vehicle,
+            parks=self.config.goal_policy == "park",
+        )
+        tree = Tree(np.column_stack([t_k, s_k / path.length]), np.arange(-1, t_k.size - 1))
         stats = PlanStats(iterations, n_nodes, time.perf_counter() - t0)
-        return VTResult(PlannerStatus.EXACT, timing, tree, stats, lat.grid, lat,
-                        dp.arrival_time, f"VT did not reach s = 1 in {iterations} iterations; "
-                        f"timing from the dynamic-programming fallback")
+        return VTResult(
+            PlannerStatus.EXACT,
+            timing,
+            tree,
+            stats,
+            lat.grid,
+            lat,
+            dp.arrival_time,
+            f"VT did not reach s = 1 in {iterations} iterations; "
+            f"timing from the dynamic-programming fallback",
+        )

@@ -547,15 +547,17 @@ def dp_advance(
     while prog[3] == 0 and (limit < 0 or prog[1] - first < limit):
         i, n_cur = prog[0], prog[2]
         prog[1] += n_cur
-        m = _dp_stage(i, cur[:n_cur], n_lev, ic[3], cum, tail_cum, fc, ic, mark, parent_of,
-                      touched, best)
+        m = _dp_stage(
+            i, cur[:n_cur], n_lev, ic[3], cum, tail_cum, fc, ic, mark, parent_of, touched, best
+        )
         if math.isfinite(best[0]):
             prog[3] = 1
         elif m == 0:
             prog[3] = 2
         else:
-            hist_s, hist_p = _store_stage(i, m, touched, mark, parent_of, cur, hist_s, hist_p,
-                                          starts)
+            hist_s, hist_p = _store_stage(
+                i, m, touched, mark, parent_of, cur, hist_s, hist_p, starts
+            )
             prog[0], prog[2] = i + 1, m
             if i + 1 >= n_stages:
                 prog[3] = 3

@@ -68,8 +68,11 @@ class XObsGrid:
         cum = np.zeros((occ.shape[0], occ.shape[1] + 1), dtype=np.int32)
         np.cumsum(occ, axis=1, out=cum[:, 1:])
         tail = np.zeros(occ.shape[1], bool) if self.tail is None else np.asarray(self.tail, bool)
-        who = (np.full(occ.shape[1], -1, np.int16) if self.tail_blocker is None
-               else np.asarray(self.tail_blocker, np.int16))
+        who = (
+            np.full(occ.shape[1], -1, np.int16)
+            if self.tail_blocker is None
+            else np.asarray(self.tail_blocker, np.int16)
+        )
         object.__setattr__(self, "occupied", occ)
         object.__setattr__(self, "_cum", cum)
         object.__setattr__(self, "tail", tail)
@@ -191,19 +194,22 @@ def _obstacle_rows(
     path = obstacle.path
     tv = np.interp(s, path.arc_length, heading_variation(path))
     radius = 0.5 * math.hypot(obstacle.length, obstacle.width)
-    grow = np.maximum(s[1] - s[0] + radius * (tv[1] - tv[0]),
-                      s[2] - s[1] + radius * (tv[2] - tv[1]))
+    grow = np.maximum(
+        s[1] - s[0] + radius * (tv[1] - tv[0]), s[2] - s[1] + radius * (tv[2] - tv[1])
+    )
     half = np.column_stack([0.5 * obstacle.length + grow, 0.5 * obstacle.width + grow])
     return path.pose_at_s(s[1]), half
 
 
-_ROWS_CACHE: OrderedDict[tuple[int, float], tuple[TimedTrajectory, NDArray[np.float64],
-                                                   NDArray[np.float64]]] = OrderedDict()
+_ROWS_CACHE: OrderedDict[
+    tuple[int, float], tuple[TimedTrajectory, NDArray[np.float64], NDArray[np.float64]]
+] = OrderedDict()
 _ROWS_CACHE_SIZE = 256
 
 
-def _rows_cached(obstacle: TimedTrajectory, dt: float
-                 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+def _rows_cached(
+    obstacle: TimedTrajectory, dt: float
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """``_obstacle_rows`` of this very trajectory object, kept for the next cars (a DSBP pass
     computes the X_obs of every car against the same higher-priority trajectories)."""
     key = (id(obstacle), dt)
@@ -270,14 +276,28 @@ def compute_xobs(
             blocker[a0:] = np.where((blocker[a0:] < 0) & cols, ident, blocker[a0:])
             tail_blocker[cols[0] & ~tail] = ident
             tail |= cols[0]
-    return XObsGrid(dt=float(dt), ds=float(ds), path_length=path.length, occupied=occupied,
-                    blocker=blocker, margin=float(margin), tail=tail, tail_blocker=tail_blocker)
+    return XObsGrid(
+        dt=float(dt),
+        ds=float(ds),
+        path_length=path.length,
+        occupied=occupied,
+        blocker=blocker,
+        margin=float(margin),
+        tail=tail,
+        tail_blocker=tail_blocker,
+    )
 
 
-def _mark(occupied: NDArray[np.bool_], blocker: NDArray[np.int16],
-          pose_s: NDArray[np.float64], half_s: NDArray[np.float64],
-          pose_o: NDArray[np.float64], half_o: NDArray[np.float64], ident: int,
-          prune: bool = True) -> None:
+def _mark(
+    occupied: NDArray[np.bool_],
+    blocker: NDArray[np.int16],
+    pose_s: NDArray[np.float64],
+    half_s: NDArray[np.float64],
+    pose_o: NDArray[np.float64],
+    half_o: NDArray[np.float64],
+    ident: int,
+    prune: bool = True,
+) -> None:
     """Mark row k where the k-th obstacle footprint (pose_o, half_o) meets a path column.
 
     ``prune`` (default): skip the pair when the swept bounding boxes never meet, and find the
@@ -290,25 +310,33 @@ def _mark(occupied: NDArray[np.bool_], blocker: NDArray[np.int16],
         return
     pairs = _near_pairs_pruned if prune else _near_pairs_dense
     for ia, ib in pairs(pose_s, rad_s, pose_o, rad_o):
-        hit = rect_overlap(pose_s[ib, :2], pose_s[ib, 2], half_s[ib],
-                           pose_o[ia, :2], pose_o[ia, 2], half_o[ia])
+        hit = rect_overlap(
+            pose_s[ib, :2], pose_s[ib, 2], half_s[ib], pose_o[ia, :2], pose_o[ia, 2], half_o[ia]
+        )
         ra, rb = ia[hit], ib[hit]
         fresh = ~occupied[ra, rb]
         blocker[ra[fresh], rb[fresh]] = ident
         occupied[ra, rb] = True
 
 
-def _boxes_apart(pose_s: NDArray[np.float64], rad_s: NDArray[np.float64],
-                 pose_o: NDArray[np.float64], rad_o: NDArray[np.float64]) -> bool:
+def _boxes_apart(
+    pose_s: NDArray[np.float64],
+    rad_s: NDArray[np.float64],
+    pose_o: NDArray[np.float64],
+    rad_o: NDArray[np.float64],
+) -> bool:
     """Whether the bounding boxes of all the path's and all the obstacle's circles are apart."""
     lo_s, hi_s = (pose_s[:, :2] - rad_s[:, None]).min(0), (pose_s[:, :2] + rad_s[:, None]).max(0)
     lo_o, hi_o = (pose_o[:, :2] - rad_o[:, None]).min(0), (pose_o[:, :2] + rad_o[:, None]).max(0)
     return bool(np.any(hi_o < lo_s) or np.any(hi_s < lo_o))
 
 
-def _near_pairs_dense(pose_s: NDArray[np.float64], rad_s: NDArray[np.float64],
-                      pose_o: NDArray[np.float64], rad_o: NDArray[np.float64]
-                      ) -> Iterator[tuple[NDArray[np.int64], NDArray[np.int64]]]:
+def _near_pairs_dense(
+    pose_s: NDArray[np.float64],
+    rad_s: NDArray[np.float64],
+    pose_o: NDArray[np.float64],
+    rad_o: NDArray[np.float64],
+) -> Iterator[tuple[NDArray[np.int64], NDArray[np.int64]]]:
     """Near (row, column) pairs by brute force, in chunks of rows."""
     rows_per_chunk = max(1, _CHUNK_PAIRS // pose_s.shape[0])
     for a0 in range(0, pose_o.shape[0], rows_per_chunk):
@@ -321,15 +349,25 @@ def _near_pairs_dense(pose_s: NDArray[np.float64], rad_s: NDArray[np.float64],
             yield ia + a0, ib
 
 
-def _near_pairs_pruned(pose_s: NDArray[np.float64], rad_s: NDArray[np.float64],
-                       pose_o: NDArray[np.float64], rad_o: NDArray[np.float64]
-                       ) -> Iterator[tuple[NDArray[np.int64], NDArray[np.int64]]]:
+def _near_pairs_pruned(
+    pose_s: NDArray[np.float64],
+    rad_s: NDArray[np.float64],
+    pose_o: NDArray[np.float64],
+    rad_o: NDArray[np.float64],
+) -> Iterator[tuple[NDArray[np.int64], NDArray[np.int64]]]:
     """The same pairs, coarse-to-fine (compiled)."""
     size = min(pose_o.shape[0] * pose_s.shape[0], 1 << 16)
     while True:
         ia, ib = np.empty(size, np.int64), np.empty(size, np.int64)
-        m = near_pairs(np.ascontiguousarray(pose_o[:, :2]), rad_o,
-                       np.ascontiguousarray(pose_s[:, :2]), rad_s, _BLOCK, ia, ib)
+        m = near_pairs(
+            np.ascontiguousarray(pose_o[:, :2]),
+            rad_o,
+            np.ascontiguousarray(pose_s[:, :2]),
+            rad_s,
+            _BLOCK,
+            ia,
+            ib,
+        )
         if m >= 0:
             break
         size *= 4

@@ -42,9 +42,14 @@ def _imported_names(tree: ast.AST, module: str, is_package: bool) -> set[str]:
                     package = package.rpartition(".")[0]
                 base = f"{package}.{base}" if base else package
             names.update(f"{base}.{alias.name}" for alias in node.names)
-        elif (isinstance(node, ast.Call) and isinstance(node.func, ast.Attribute)
-              and node.func.attr == "import_module" and node.args
-              and isinstance(node.args[0], ast.Constant) and isinstance(node.args[0].value, str)):
+        elif (
+            isinstance(node, ast.Call)
+            and isinstance(node.func, ast.Attribute)
+            and node.func.attr == "import_module"
+            and node.args
+            and isinstance(node.args[0], ast.Constant)
+            and isinstance(node.args[0].value, str)
+        ):
             names.add(node.args[0].value)
     return names
 
@@ -54,8 +59,9 @@ def import_graph() -> dict[str, set[str]]:
     modules = module_files()
     graph = {}
     for module, path in modules.items():
-        names = _imported_names(ast.parse(path.read_text("utf-8")), module,
-                                path.name == "__init__.py")
+        names = _imported_names(
+            ast.parse(path.read_text("utf-8")), module, path.name == "__init__.py"
+        )
         graph[module] = {o for n in names if (o := _owner(n, modules)) and o != module}
     return graph
 
@@ -108,9 +114,13 @@ def test_the_packages_have_no_import_cycle() -> None:
 
 def test_the_layers_import_one_way() -> None:
     graph = import_graph()
-    upward = sorted((m, d) for m, deps in graph.items() for d in deps
-                    if (m.startswith("dsbp_env") and not d.startswith("dsbp_env"))
-                    or (m.startswith("planners") and d.startswith("agents")))
+    upward = sorted(
+        (m, d)
+        for m, deps in graph.items()
+        for d in deps
+        if (m.startswith("dsbp_env") and not d.startswith("dsbp_env"))
+        or (m.startswith("planners") and d.startswith("agents"))
+    )
     assert upward == []
 
 

@@ -44,16 +44,27 @@ from agents.cli.exits import (  # noqa: F401 (the exit codes are public here)
 from dsbp_env.errors import one_line
 
 # Every command, in ``dsbp --help`` order (``train`` also adds ``export-npz``).
-COMMANDS = (demo, evaluate, plan, experiments, scenarios, integrators, train, rollout,
-            learning_curves)
+COMMANDS = (
+    demo,
+    evaluate,
+    plan,
+    experiments,
+    scenarios,
+    integrators,
+    train,
+    rollout,
+    learning_curves,
+)
+
 
 class OneLineParser(argparse.ArgumentParser):
     """An ArgumentParser whose usage errors are one line (and exit 2)."""
 
     def error(self, message: str) -> NoReturn:
         """Print ``PROG: error: MESSAGE (see PROG --help)`` and exit 2."""
-        self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {one_line(message)} "
-                                  f"(see {self.prog} --help)\n")
+        self.exit(
+            EXIT_BAD_INPUT, f"{self.prog}: error: {one_line(message)} (see {self.prog} --help)\n"
+        )
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -61,7 +72,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser = OneLineParser(
         prog="dsbp",
         description="Decoupled sampling-based planning for several cars: env, planners, agents.",
-        epilog=EXIT_CODES, formatter_class=argparse.RawDescriptionHelpFormatter,
+        epilog=EXIT_CODES,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     sub.required = True

@@ -38,9 +38,14 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         "yaw_rate_stability.png.",
     )
     p.add_argument("--out", default="results/integrators", help="output folder")
-    p.add_argument("--horizon", type=float_in(0.0, 600.0, low_open=True), default=None,
-                   help="horizon [s] (default 3)")
-    p.add_argument("--repeats", type=int_in(1, 1000), default=None,
-                   help="timed runs per step (default 5)")
+    p.add_argument(
+        "--horizon",
+        type=float_in(0.0, 600.0, low_open=True),
+        default=None,
+        help="horizon [s] (default 3)",
+    )
+    p.add_argument(
+        "--repeats", type=int_in(1, 1000), default=None, help="timed runs per step (default 5)"
+    )
     p.add_argument("--quick", action="store_true", help="5 steps, 1 repeat (a few seconds)")
     p.set_defaults(func=_run)

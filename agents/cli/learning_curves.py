@@ -22,11 +22,18 @@ def _run(args: argparse.Namespace) -> int:
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
     """Add ``dsbp learning-curves LABEL=monitor.csv ... --out PNG``."""
-    p = sub.add_parser("learning-curves", help="plot training runs' learning curves (PNG)",
-                       description="Mean car-episode return and success rate against training "
-                       "samples, one curve per monitor CSV.")
+    p = sub.add_parser(
+        "learning-curves",
+        help="plot training runs' learning curves (PNG)",
+        description="Mean car-episode return and success rate against training "
+        "samples, one curve per monitor CSV.",
+    )
     p.add_argument("monitors", nargs="+", help="LABEL=path/to/NAME.monitor.csv (or a path)")
     p.add_argument("--out", required=True, help="PNG to write")
-    p.add_argument("--window", type=int_in(1, 10**6), default=200,
-                   help="rolling-mean window (episodes, default 200)")
+    p.add_argument(
+        "--window",
+        type=int_in(1, 10**6),
+        default=200,
+        help="rolling-mean window (episodes, default 200)",
+    )
     p.set_defaults(func=_run)

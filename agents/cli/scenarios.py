@@ -51,16 +51,20 @@ def _cmd_list(args: argparse.Namespace) -> int:
 def _cmd_show(args: argparse.Namespace) -> int:
     s = load_scenario(args.scenario)
     info = _summary(s)
-    print(f"{s.name}: {info['cars']} car(s), {info['obstacles']} obstacle(s), bounds "
-          f"{list(s.bounds)}")
+    print(
+        f"{s.name}: {info['cars']} car(s), {info['obstacles']} obstacle(s), bounds {list(s.bounds)}"
+    )
     if s.description:
         print(f"  {s.description}")
     for k, v in enumerate(s.vehicles):
-        print(f"  car_{k}: start {list(v.start)} goal {list(v.goal)} r={v.goal_radius} m "
-              f"speed={v.speed} m/s priority={v.priority}")
+        print(
+            f"  car_{k}: start {list(v.start)} goal {list(v.goal)} r={v.goal_radius} m "
+            f"speed={v.speed} m/s priority={v.priority}"
+        )
     if args.out:
-        out = write_png(scenario_picture(s, args.size, args.size, routes=not args.no_routes),
-                        args.out)
+        out = write_png(
+            scenario_picture(s, args.size, args.size, routes=not args.no_routes), args.out
+        )
         print(f"wrote {out}")
     return 0
 
@@ -87,17 +91,24 @@ def _cmd_validate(args: argparse.Namespace) -> int:
             failed += 1
             continue
         reach = disc_reachable(s)
-        note = "" if reach.all() else (
-            f" (warning: no disc-sized route to the goal for car(s) "
-            f"{[int(i) for i in (~reach).nonzero()[0]]})"
+        note = (
+            ""
+            if reach.all()
+            else (
+                f" (warning: no disc-sized route to the goal for car(s) "
+                f"{[int(i) for i in (~reach).nonzero()[0]]})"
+            )
         )
         tight = [k for k, d in enumerate(start_clearances(s)) if d < PLANNER_MARGIN]
         if tight:
-            note += (f" (warning: car(s) {tight} start closer than the planners' "
-                     f"{PLANNER_MARGIN} m margin to an obstacle or the bounds: valid for the "
-                     "env, INVALID_START for the planners)")
-        print(f"OK   {source}: {s.name}, {s.n_vehicles} car(s), {len(s.obstacles)} obstacle(s)"
-              + note)
+            note += (
+                f" (warning: car(s) {tight} start closer than the planners' "
+                f"{PLANNER_MARGIN} m margin to an obstacle or the bounds: valid for the "
+                "env, INVALID_START for the planners)"
+            )
+        print(
+            f"OK   {source}: {s.name}, {s.n_vehicles} car(s), {len(s.obstacles)} obstacle(s)" + note
+        )
     return 1 if failed else 0
 
 
@@ -120,15 +131,17 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p = cmds.add_parser("show", help="describe a scenario and optionally draw it to a PNG")
     p.add_argument("scenario", help="built-in name, JSON file or procedural:NV:NO:SEED")
     p.add_argument("--out", help="PNG file to write")
-    p.add_argument("--size", type=int_in(16, 8192), default=600,
-                   help="picture size [px] (default 600)")
+    p.add_argument(
+        "--size", type=int_in(16, 8192), default=600, help="picture size [px] (default 600)"
+    )
     p.add_argument("--no-routes", action="store_true", help="omit the straight start-goal lines")
     p.set_defaults(func=_cmd_show)
 
     p = cmds.add_parser("gallery", help="draw every built-in scenario into a directory")
     p.add_argument("--out", required=True, help="output directory")
-    p.add_argument("--size", type=int_in(16, 8192), default=400,
-                   help="tile size [px] (default 400)")
+    p.add_argument(
+        "--size", type=int_in(16, 8192), default=400, help="tile size [px] (default 400)"
+    )
     p.set_defaults(func=_cmd_gallery)
 
     p = cmds.add_parser("validate", help="check scenario files (exit code 1 if any is bad)")
@@ -139,7 +152,11 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--vehicles", type=int_in(1, 64), required=True, help="number of cars")
     p.add_argument("--obstacles", type=int_in(0, 1000), required=True, help="number of obstacles")
     p.add_argument("--seed", type=seed_arg, required=True, help="random seed")
-    p.add_argument("--map-size", type=float_in(10.0, 100_000.0), default=100.0,
-                   help="map side [m] (default 100)")
+    p.add_argument(
+        "--map-size",
+        type=float_in(10.0, 100_000.0),
+        default=100.0,
+        help="map side [m] (default 100)",
+    )
     p.add_argument("--out", required=True, help="JSON file to write")
     p.set_defaults(func=_cmd_generate)

@@ -25,37 +25,72 @@ class MetricsHook(EpisodeHook):
     def __init__(self) -> None:
         self.recorder = EpisodeRecorder()
 
-    def on_reset(self, env: Any, observations: Mapping[str, Any],
-                 infos: Mapping[str, Any]) -> None:
+    def on_reset(self, env: Any, observations: Mapping[str, Any], infos: Mapping[str, Any]) -> None:
         """Remember the cars and their start poses."""
         self.recorder.start(env)
 
-    def on_step(self, env: Any, actions: Mapping[str, Any], rewards: Mapping[str, float],
-                terminations: Mapping[str, bool], truncations: Mapping[str, bool],
-                infos: Mapping[str, Any]) -> None:
+    def on_step(
+        self,
+        env: Any,
+        actions: Mapping[str, Any],
+        rewards: Mapping[str, float],
+        terminations: Mapping[str, bool],
+        truncations: Mapping[str, bool],
+        infos: Mapping[str, Any],
+    ) -> None:
         """Account for one step."""
-        self.recorder.record_step(env, dict(rewards), dict(terminations), dict(truncations),
-                                  dict(infos))
+        self.recorder.record_step(
+            env, dict(rewards), dict(terminations), dict(truncations), dict(infos)
+        )
 
-    def metrics(self, env: Any, policy: Policy, stats: EpisodeStats, *, group: str,
-                scenario_index: int, episode: int, label: str | None) -> EpisodeMetrics:
+    def metrics(
+        self,
+        env: Any,
+        policy: Policy,
+        stats: EpisodeStats,
+        *,
+        group: str,
+        scenario_index: int,
+        episode: int,
+        label: str | None,
+    ) -> EpisodeMetrics:
         """The episode's metrics, with the loop's timing and the policy's episode info."""
         rec = self.recorder
         rec.reset_seconds, rec.act_seconds = stats.reset_seconds, stats.act_seconds
         rec.decisions = stats.decisions
         extra_fn = getattr(policy, "episode_info", None)
         extra_stats = getattr(policy, "stats", None)  # e.g. the expert's replans
-        extra = dict(extra_fn()) if callable(extra_fn) else dict(extra_stats) if isinstance(
-            extra_stats, dict) else {}
+        extra = (
+            dict(extra_fn())
+            if callable(extra_fn)
+            else dict(extra_stats)
+            if isinstance(extra_stats, dict)
+            else {}
+        )
         name = label or str(getattr(policy, "name", type(policy).__name__))
-        return rec.finish(env, group=group, scenario_index=scenario_index, policy=name,
-                          episode=episode, seed=stats.seed if stats.seed is not None else 0,
-                          wall_s=stats.wall_seconds, extra=_jsonable(extra))
+        return rec.finish(
+            env,
+            group=group,
+            scenario_index=scenario_index,
+            policy=name,
+            episode=episode,
+            seed=stats.seed if stats.seed is not None else 0,
+            wall_s=stats.wall_seconds,
+            extra=_jsonable(extra),
+        )
 
 
-def episode_frames(env: Any, policy: Policy, seed: int, *, render: bool, group: str = "",
-                   scenario_index: int = 0, episode: int = 0, label: str | None = None
-                   ) -> Frames:
+def episode_frames(
+    env: Any,
+    policy: Policy,
+    seed: int,
+    *,
+    render: bool,
+    group: str = "",
+    scenario_index: int = 0,
+    episode: int = 0,
+    label: str | None = None,
+) -> Frames:
     """Drive ``env`` with ``policy`` from ``env.reset(seed=seed)`` until no car is left.
 
     A generator: with ``render=True`` (the env must have ``render_mode="rgb_array"``) it yields
@@ -69,12 +104,14 @@ def episode_frames(env: Any, policy: Policy, seed: int, *, render: bool, group: 
     """
     hook = MetricsHook()
     if render:
-        stats = yield from env_episode_frames(env, policy, seed, hooks=[hook],
-                                              draw=lambda e: _draw_overlays(e, policy))
+        stats = yield from env_episode_frames(
+            env, policy, seed, hooks=[hook], draw=lambda e: _draw_overlays(e, policy)
+        )
     else:
         stats = dsbp_run_episode(env, policy, seed, hooks=[hook])
-    return hook.metrics(env, policy, stats, group=group, scenario_index=scenario_index,
-                        episode=episode, label=label)
+    return hook.metrics(
+        env, policy, stats, group=group, scenario_index=scenario_index, episode=episode, label=label
+    )
 
 
 def run_episode(env: Any, policy: Policy, seed: int, **kwargs: Any) -> EpisodeMetrics:
@@ -87,8 +124,9 @@ def run_episode(env: Any, policy: Policy, seed: int, **kwargs: Any) -> EpisodeMe
             return stop.value
 
 
-def run_episode_video(env: Any, policy: Policy, seed: int, path: str | os.PathLike[str],
-                      **kwargs: Any) -> EpisodeMetrics:
+def run_episode_video(
+    env: Any, policy: Policy, seed: int, path: str | os.PathLike[str], **kwargs: Any
+) -> EpisodeMetrics:
     """One measured episode streamed to an MP4/GIF at ``path`` (atomic; fps = 1 / period).
 
     ``env`` must have ``render_mode="rgb_array"``. The metrics equal ``run_episode``'s.

@@ -31,6 +31,7 @@ class EvaluationReport:
     files: dict[str, Path]
     document: dict[str, Any]  # the content of summary.json (what --json prints)
 
+
 def _entries(policies: Sequence[str | PolicyEntry]) -> tuple[PolicyEntry, ...]:
     out = []
     for p in policies:
@@ -39,19 +40,24 @@ def _entries(policies: Sequence[str | PolicyEntry]) -> tuple[PolicyEntry, ...]:
         elif isinstance(p, str):
             out.append(PolicyEntry(spec=p))
         else:
-            raise TypeError(f"a policy must be a spec string such as 'naive' or a PolicyEntry, "
-                            f"got {type(p).__name__}")
+            raise TypeError(
+                f"a policy must be a spec string such as 'naive' or a PolicyEntry, "
+                f"got {type(p).__name__}"
+            )
     return tuple(out)
 
-def _meta(result: EvaluationResult, files: dict[str, Path],
-          command: str | None = None) -> dict[str, Any]:
+
+def _meta(
+    result: EvaluationResult, files: dict[str, Path], command: str | None = None
+) -> dict[str, Any]:
 
     cfg = asdict(result.config)
     return {
         "command": command,
         "machine": machine_summary(),
-        "scenarios": [{"name": g.name, "spec": g.spec, "n_scenarios": len(g.scenarios)}
-                      for g in result.groups],
+        "scenarios": [
+            {"name": g.name, "spec": g.spec, "n_scenarios": len(g.scenarios)} for g in result.groups
+        ],
         "policies": list(result.labels),
         "episodes_per_scenario": cfg["episodes"],
         "seed": cfg["seed"],
@@ -60,11 +66,23 @@ def _meta(result: EvaluationResult, files: dict[str, Path],
         "files": {k: str(v) for k, v in sorted(files.items())},
     }
 
-def evaluate(scenarios: Sequence[str | ScenarioGroup], policies: Sequence[str | PolicyEntry],
-             out_dir: str | os.PathLike[str], *, episodes: int = 10, seed: int = 0,
-             workers: int = 1, video: bool = False, figures: bool = True, progress: bool = True,
-             resume: bool = False, env: dict[str, Any] | None = None,
-             command: str | None = None, backend: Backend | None = None) -> EvaluationReport:
+
+def evaluate(
+    scenarios: Sequence[str | ScenarioGroup],
+    policies: Sequence[str | PolicyEntry],
+    out_dir: str | os.PathLike[str],
+    *,
+    episodes: int = 10,
+    seed: int = 0,
+    workers: int = 1,
+    video: bool = False,
+    figures: bool = True,
+    progress: bool = True,
+    resume: bool = False,
+    env: dict[str, Any] | None = None,
+    command: str | None = None,
+    backend: Backend | None = None,
+) -> EvaluationReport:
     """Evaluate every policy on every scenario and write the report to ``out_dir``.
 
     ``scenarios`` are ``--scenario`` strings (see ``agents.evaluation.scenarios``) or groups;
@@ -76,25 +94,32 @@ def evaluate(scenarios: Sequence[str | ScenarioGroup], policies: Sequence[str | 
     runs the episodes elsewhere, e.g. ``RayBackend("auto")`` on a Ray cluster (default:
     ``workers`` local processes).
     """
-    config = EvaluationConfig(episodes=episodes, seed=seed, workers=workers, video=video,
-                              progress=progress, env=dict(env or {}))
+    config = EvaluationConfig(
+        episodes=episodes,
+        seed=seed,
+        workers=workers,
+        video=video,
+        progress=progress,
+        env=dict(env or {}),
+    )
     if isinstance(scenarios, str):
         scenarios = [scenarios]
     if isinstance(policies, str):
         policies = [policies]
-    groups = check_unique(tuple(g if isinstance(g, ScenarioGroup) else resolve_scenario(g)
-                                for g in scenarios))
+    groups = check_unique(
+        tuple(g if isinstance(g, ScenarioGroup) else resolve_scenario(g) for g in scenarios)
+    )
     names = [g.name for g in groups]
     entries = _entries(policies)
     labels = prepare_policies(entries, groups, config.env)
     if Path(out_dir).is_dir():
         remove_report(out_dir)
-    result = run_evaluation(groups, entries, config, out_dir, resume=resume, labels=labels,
-                            backend=backend)
+    result = run_evaluation(
+        groups, entries, config, out_dir, resume=resume, labels=labels, backend=backend
+    )
     files: dict[str, Path] = {"episodes_jsonl": result.episodes_path}
     rows = summarize(result.episodes, names, labels)
     if figures:
-
         files.update(write_figures(rows, out_dir))
     for (group, label), path in result.videos.items():
         files[f"video:{group}:{label}"] = path

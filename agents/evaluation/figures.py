@@ -32,8 +32,9 @@ def _pyplot() -> Any:
     return plt
 
 
-def _layout(rows: Sequence[dict[str, Any]]) -> tuple[list[str], list[str], dict[tuple[str, str],
-                                                                             dict[str, Any]]]:
+def _layout(
+    rows: Sequence[dict[str, Any]],
+) -> tuple[list[str], list[str], dict[tuple[str, str], dict[str, Any]]]:
     scenarios = list(dict.fromkeys(r["scenario"] for r in rows))
     policies = list(dict.fromkeys(r["policy"] for r in rows))
     return scenarios, policies, {(r["scenario"], r["policy"]): r for r in rows}
@@ -48,12 +49,19 @@ def _save(fig: Any, path: Path, dpi: int = 100) -> Path:
         plt.close(fig)
 
 
-def _grouped_bars(rows: Sequence[dict[str, Any]], key: str, ylabel: str, title: str,
-                  err: str | None = None, ylim: tuple[float, float] | None = None) -> Any:
+def _grouped_bars(
+    rows: Sequence[dict[str, Any]],
+    key: str,
+    ylabel: str,
+    title: str,
+    err: str | None = None,
+    ylim: tuple[float, float] | None = None,
+) -> Any:
     plt = _pyplot()
     scenarios, policies, table = _layout(rows)
-    fig, ax = plt.subplots(figsize=(max(5.0, 1.6 * len(scenarios) * max(1, len(policies)) / 2),
-                                    3.6))
+    fig, ax = plt.subplots(
+        figsize=(max(5.0, 1.6 * len(scenarios) * max(1, len(policies)) / 2), 3.6)
+    )
     width = 0.8 / max(1, len(policies))
     x = np.arange(len(scenarios))
     for k, policy in enumerate(policies):
@@ -61,8 +69,10 @@ def _grouped_bars(rows: Sequence[dict[str, Any]], key: str, ylabel: str, title: 
         heights = [np.nan if v is None else v for v in vals]
         yerr = None
         if err is not None:
-            yerr = [np.nan if table.get((s, policy), {}).get(err) is None
-                    else table[(s, policy)][err] for s in scenarios]
+            yerr = [
+                np.nan if table.get((s, policy), {}).get(err) is None else table[(s, policy)][err]
+                for s in scenarios
+            ]
         pos = x - 0.4 + width * (k + 0.5)
         ax.bar(pos, heights, width, yerr=yerr, capsize=3, label=policy)
         for px, v in zip(pos, vals, strict=True):
@@ -80,8 +90,13 @@ def _grouped_bars(rows: Sequence[dict[str, Any]], key: str, ylabel: str, title: 
 
 def success_figure(rows: Sequence[dict[str, Any]]) -> Any:
     """Success rate (every car at its goal) per scenario and policy, with 95 % intervals."""
-    fig = _grouped_bars(rows, "success_rate", "success rate", "Episodes with every car at its "
-                        "goal (95 % Wilson interval)", ylim=(0.0, 1.05))
+    fig = _grouped_bars(
+        rows,
+        "success_rate",
+        "success rate",
+        "Episodes with every car at its goal (95 % Wilson interval)",
+        ylim=(0.0, 1.05),
+    )
     ax = fig.axes[0]
     scenarios, policies, table = _layout(rows)
     width = 0.8 / max(1, len(policies))
@@ -101,9 +116,14 @@ def outcome_figure(rows: Sequence[dict[str, Any]]) -> Any:
     scenarios, policies, table = _layout(rows)
     ncols = min(3, len(scenarios))
     nrows = -(-len(scenarios) // ncols)
-    fig, axes = plt.subplots(nrows, ncols, figsize=(max(3.5, 1.6 + 0.75 * len(policies)) * ncols,
-                                                    3.4 * nrows), squeeze=False, sharey=True)
-    for ax in axes.ravel()[len(scenarios):]:
+    fig, axes = plt.subplots(
+        nrows,
+        ncols,
+        figsize=(max(3.5, 1.6 + 0.75 * len(policies)) * ncols, 3.4 * nrows),
+        squeeze=False,
+        sharey=True,
+    )
+    for ax in axes.ravel()[len(scenarios) :]:
         ax.set_visible(False)
     for ax, s in zip(axes.ravel(), scenarios, strict=False):
         x = np.arange(len(policies))
@@ -126,13 +146,18 @@ def outcome_figure(rows: Sequence[dict[str, Any]]) -> Any:
 
 def makespan_figure(rows: Sequence[dict[str, Any]]) -> Any:
     """Mean makespan of the successful episodes (n/a where no episode succeeded)."""
-    return _grouped_bars(rows, "makespan_s", "makespan [s]",
-                         "Time until the last car reaches its goal (successful episodes)",
-                         err="makespan_std_s")
+    return _grouped_bars(
+        rows,
+        "makespan_s",
+        "makespan [s]",
+        "Time until the last car reaches its goal (successful episodes)",
+        err="makespan_std_s",
+    )
 
 
-def write_figures(rows: Sequence[dict[str, Any]], out_dir: str | os.PathLike[str]
-                  ) -> dict[str, Path]:
+def write_figures(
+    rows: Sequence[dict[str, Any]], out_dir: str | os.PathLike[str]
+) -> dict[str, Path]:
     """Write ``success_rate.png``, ``outcomes.png`` and ``makespan.png``; returns the paths."""
     out = Path(out_dir)
     if not rows:

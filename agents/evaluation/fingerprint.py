@@ -37,10 +37,12 @@ _MISSING = "<not set>"
 class ResumeMismatch(ValueError):
     """The records of an earlier run were made with other settings than this run's."""
 
+
 def digest(value: Any) -> str:
     """A short SHA-256 of ``value``'s canonical JSON (sorted keys)."""
     text = json.dumps(value, sort_keys=True, default=repr, allow_nan=True)
     return hashlib.sha256(text.encode("utf-8")).hexdigest()[:16]
+
 
 def package_version() -> str:
     """The installed dsbp version (``"unknown"`` when not installed)."""
@@ -51,13 +53,16 @@ def package_version() -> str:
     except PackageNotFoundError:
         return "unknown"
 
+
 def scenario_digest(group: ScenarioGroup) -> str:
     """A digest of the group's scenarios (a procedural set: its generator arguments)."""
     scenarios = group.scenarios
     if isinstance(scenarios, ProceduralScenarios):
-        return digest({"procedural": [scenarios.count, scenarios.cars, scenarios.obstacles,
-                                      scenarios.seed]})
+        return digest(
+            {"procedural": [scenarios.count, scenarios.cars, scenarios.obstacles, scenarios.seed]}
+        )
     return digest([s.to_dict() for s in scenarios])
+
 
 def policy_description(policy: Policy) -> Any:
     """What decides the policy's actions: ``policy.fingerprint()``, else its type and config."""
@@ -70,15 +75,22 @@ def policy_description(policy: Policy) -> Any:
     kind = type(policy)
     return {"type": f"{kind.__module__}.{kind.__qualname__}", "config": config}
 
-def episode_fingerprint(group: ScenarioGroup, policy: Policy, env: dict[str, Any],
-                        env_kwargs: dict[str, Any]) -> dict[str, Any]:
+
+def episode_fingerprint(
+    group: ScenarioGroup, policy: Policy, env: dict[str, Any], env_kwargs: dict[str, Any]
+) -> dict[str, Any]:
     """The fingerprint of an episode of ``policy`` on ``group`` (``env``: the evaluation's
     overrides; ``env_kwargs``: every key the env is built with)."""
 
     env = json.loads(json.dumps(env, sort_keys=True, default=repr))  # as read back from JSON
-    return {"package": package_version(), "env": env,
-            "env_config": digest(EnvConfig.from_dict(dict(env_kwargs)).to_dict()),
-            "scenario": scenario_digest(group), "policy": digest(policy_description(policy))}
+    return {
+        "package": package_version(),
+        "env": env,
+        "env_config": digest(EnvConfig.from_dict(dict(env_kwargs)).to_dict()),
+        "scenario": scenario_digest(group),
+        "policy": digest(policy_description(policy)),
+    }
+
 
 def differences(recorded: Any, expected: dict[str, Any]) -> list[str]:
     """What differs between a record's fingerprint and this run's, in words (empty: none)."""
@@ -96,28 +108,37 @@ def differences(recorded: Any, expected: dict[str, Any]) -> list[str]:
         out.append("the policy (its model file or settings)")
     return out
 
+
 def _env_differences(recorded: Any, expected: dict[str, Any]) -> list[str]:
     if not isinstance(recorded, dict):
         return ["the env settings"]
     keys = sorted(set(recorded) | set(expected))
-    return [f"env {k}: {recorded.get(k, _MISSING)!r} in the records vs "
-            f"{expected.get(k, _MISSING)!r} now" for k in keys
-            if recorded.get(k, _MISSING) != expected.get(k, _MISSING)]
+    return [
+        f"env {k}: {recorded.get(k, _MISSING)!r} in the records vs "
+        f"{expected.get(k, _MISSING)!r} now"
+        for k in keys
+        if recorded.get(k, _MISSING) != expected.get(k, _MISSING)
+    ]
 
-def check_resumable(path: Any, group: str, label: str, recorded: Any,
-                    expected: dict[str, Any]) -> None:
+
+def check_resumable(
+    path: Any, group: str, label: str, recorded: Any, expected: dict[str, Any]
+) -> None:
     """Raise ``ResumeMismatch`` if a record of (group, label) in ``path`` was made otherwise."""
     diff = differences(recorded, expected)
     if diff:
         raise ResumeMismatch(
             f"cannot resume from {path}: its episodes of policy {label!r} on {group!r} were run "
             f"with other settings ({'; '.join(diff)}); run again without resuming (it starts "
-            "over) or with the earlier settings")
+            "over) or with the earlier settings"
+        )
+
 
 # ---------------------------------------------------------------------------- records
 def record_line(metrics: EpisodeMetrics, fingerprint: dict[str, Any]) -> str:
     """One line of ``episodes.jsonl``: the episode's metrics and its fingerprint."""
     return json.dumps({**metrics.to_dict(), FINGERPRINT_KEY: fingerprint}, allow_nan=False)
+
 
 def load_records(path: str | os.PathLike[str]) -> list[tuple[EpisodeMetrics, Any]]:
     """(metrics, fingerprint or None) of every line of ``episodes.jsonl``.
@@ -141,16 +162,24 @@ def load_records(path: str | os.PathLike[str]) -> list[tuple[EpisodeMetrics, Any
             raise ValueError(f"{path}: line {number} is not an episode record: {exc}") from None
     return out
 
-def resumed_episodes(path: Path, wanted: Callable[[EpisodeMetrics], bool],
-                     expected: Mapping[tuple[str, str], dict[str, Any]]
-                     ) -> dict[tuple[str, int, str, int], EpisodeMetrics]:
+
+def resumed_episodes(
+    path: Path,
+    wanted: Callable[[EpisodeMetrics], bool],
+    expected: Mapping[tuple[str, str], dict[str, Any]],
+) -> dict[tuple[str, int, str, int], EpisodeMetrics]:
     """The records in ``path`` of episodes this run ``wanted``, by key; a wanted record whose
     fingerprint differs from ``expected[(group, policy)]`` raises ``ResumeMismatch``."""
     done: dict[tuple[str, int, str, int], EpisodeMetrics] = {}
     for metrics, fingerprint in load_records(path):
         if not wanted(metrics):
             continue
-        check_resumable(path, metrics.group, metrics.policy, fingerprint,
-                        expected[(metrics.group, metrics.policy)])
+        check_resumable(
+            path,
+            metrics.group,
+            metrics.policy,
+            fingerprint,
+            expected[(metrics.group, metrics.policy)],
+        )
         done[metrics.key] = metrics
     return done

@@ -60,8 +60,10 @@ def load_heldout(name: str) -> tuple[Scenario, ...]:
     cars = HELDOUT_SETS[name]
     bad = [s.name for s in scenarios if s.n_vehicles != cars]
     if bad or len(scenarios) != data["generator"]["count"]:
-        raise ValueError(f"{path.name}: expected {data['generator']['count']} scenarios of "
-                         f"{cars} cars; wrong: {bad[:3]}")
+        raise ValueError(
+            f"{path.name}: expected {data['generator']['count']} scenarios of "
+            f"{cars} cars; wrong: {bad[:3]}"
+        )
     return scenarios
 
 
@@ -72,11 +74,20 @@ def heldout_document(name: str) -> dict:
 
     cars = HELDOUT_SETS[name]
     seeds = range(HELDOUT_SEEDS_FROM, HELDOUT_SEEDS_FROM + HELDOUT_COUNT)
-    return {"format": HELDOUT_FORMAT, "version": HELDOUT_VERSION, "name": name,
-            "generator": {"cars": cars, "obstacles": HELDOUT_OBSTACLES,
-                          "seeds_from": HELDOUT_SEEDS_FROM, "count": HELDOUT_COUNT},
-            "scenarios": [scenario_to_dict(procedural_scenario(cars, HELDOUT_OBSTACLES, s))
-                          for s in seeds]}
+    return {
+        "format": HELDOUT_FORMAT,
+        "version": HELDOUT_VERSION,
+        "name": name,
+        "generator": {
+            "cars": cars,
+            "obstacles": HELDOUT_OBSTACLES,
+            "seeds_from": HELDOUT_SEEDS_FROM,
+            "count": HELDOUT_COUNT,
+        },
+        "scenarios": [
+            scenario_to_dict(procedural_scenario(cars, HELDOUT_OBSTACLES, s)) for s in seeds
+        ],
+    }
 
 
 def write_heldout(names: Sequence[str] = tuple(HELDOUT_SETS)) -> list[Path]:
@@ -87,8 +98,9 @@ def write_heldout(names: Sequence[str] = tuple(HELDOUT_SETS)) -> list[Path]:
     for name in names:
         path = heldout_path(name)
         if path.exists():
-            raise FileExistsError(f"{path.name} exists: held-out maps are frozen; delete it "
-                                  "by hand to redraw the set")
+            raise FileExistsError(
+                f"{path.name} exists: held-out maps are frozen; delete it by hand to redraw the set"
+            )
         doc = heldout_document(name)
         head = {k: v for k, v in doc.items() if k != "scenarios"}
         body = ",\n".join(json.dumps(s, sort_keys=True) for s in doc["scenarios"])
@@ -100,10 +112,16 @@ def write_heldout(names: Sequence[str] = tuple(HELDOUT_SETS)) -> list[Path]:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """``python -m agents.evaluation.heldout --write [NAME ...]``."""
-    p = argparse.ArgumentParser(prog="python -m agents.evaluation.heldout",
-                                description=__doc__.split("\n")[0])
-    p.add_argument("--write", nargs="*", metavar="NAME", default=None,
-                   help=f"write these sets (default all: {', '.join(HELDOUT_SETS)})")
+    p = argparse.ArgumentParser(
+        prog="python -m agents.evaluation.heldout", description=__doc__.split("\n")[0]
+    )
+    p.add_argument(
+        "--write",
+        nargs="*",
+        metavar="NAME",
+        default=None,
+        help=f"write these sets (default all: {', '.join(HELDOUT_SETS)})",
+    )
     args = p.parse_args(argv)
     if args.write is None:
         for name in HELDOUT_SETS:

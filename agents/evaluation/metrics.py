@@ -123,8 +123,9 @@ def _is_timing(key: str) -> bool:
     return key.endswith(("seconds", "_s", "_ms"))
 
 
-def min_footprint_separation(poses: FloatArray, active: BoolArray, length: FloatArray,
-                             width: FloatArray) -> float | None:
+def min_footprint_separation(
+    poses: FloatArray, active: BoolArray, length: FloatArray, width: FloatArray
+) -> float | None:
     """Least exact footprint distance [m] over samples and pairs of active cars.
 
     Args:
@@ -148,8 +149,11 @@ def min_footprint_separation(poses: FloatArray, active: BoolArray, length: Float
         return None
     rows = np.flatnonzero(both.any(axis=1))
     sub = poses[rows].reshape(-1, 3)
-    corners = footprint_corners(sub, np.tile(np.asarray(length, float), rows.size),
-                                np.tile(np.asarray(width, float), rows.size))
+    corners = footprint_corners(
+        sub,
+        np.tile(np.asarray(length, float), rows.size),
+        np.tile(np.asarray(width, float), rows.size),
+    )
     polys = shapely.polygons(corners).reshape(rows.size, n)
     mask = both[rows]
     dist = shapely.distance(polys[:, i][mask], polys[:, j][mask])
@@ -202,8 +206,14 @@ class EpisodeRecorder:
         self._active = [np.ones(n, dtype=bool)]
         self._driving = np.ones(n, dtype=bool)
 
-    def record_step(self, env: Any, rewards: dict[str, float], terminations: dict[str, bool],
-                    truncations: dict[str, bool], infos: dict[str, dict[str, Any]]) -> None:
+    def record_step(
+        self,
+        env: Any,
+        rewards: dict[str, float],
+        terminations: dict[str, bool],
+        truncations: dict[str, bool],
+        infos: dict[str, dict[str, Any]],
+    ) -> None:
         """Account for one ``env.step``: poses after it, rewards, and the cars that stopped."""
         self.steps += 1
         self._poses.append(env.world.states[:, :3].copy())
@@ -227,9 +237,18 @@ class EpisodeRecorder:
                 self.outcomes[k] = "timeout"
                 self._driving[k] = False
 
-    def finish(self, env: Any, *, group: str, scenario_index: int, policy: str, episode: int,
-               seed: int, wall_s: float = 0.0, extra: dict[str, Any] | None = None
-               ) -> EpisodeMetrics:
+    def finish(
+        self,
+        env: Any,
+        *,
+        group: str,
+        scenario_index: int,
+        policy: str,
+        episode: int,
+        seed: int,
+        wall_s: float = 0.0,
+        extra: dict[str, Any] | None = None,
+    ) -> EpisodeMetrics:
         """The metrics of the finished episode (cars still driving count as timeouts)."""
         outcomes = tuple(o if o is not None else "timeout" for o in self.outcomes)
         n = len(outcomes)
@@ -270,8 +289,7 @@ class EpisodeRecorder:
             makespan_s=makespan,
             arrival_times_s=tuple(arrivals),
             path_length_m=tuple(round(float(x), 6) for x in lengths),
-            mean_path_length_m=(round(float(np.mean(goal_lengths)), 6) if goal_lengths
-                                else None),
+            mean_path_length_m=(round(float(np.mean(goal_lengths)), 6) if goal_lengths else None),
             min_separation_m=_finite_or_none(None if sep is None else round(sep, 6)),
             episode_return=round(float(self.returns.sum()), 9),
             returns=tuple(round(float(r), 9) for r in self.returns),

@@ -47,7 +47,8 @@ def _require_ray() -> Any:
         from gymnasium.error import DependencyNotInstalled
 
         raise DependencyNotInstalled(
-            "the ray backend needs Ray: pip install 'dsbp[ray]' (on every node of the cluster)")
+            "the ray backend needs Ray: pip install 'dsbp[ray]' (on every node of the cluster)"
+        )
     return ray
 
 
@@ -85,8 +86,9 @@ class RayBackend:
 
     def __post_init__(self) -> None:
         _require_ray()
-        if self.address is not None and (not isinstance(self.address, str)
-                                         or not self.address.strip()):
+        if self.address is not None and (
+            not isinstance(self.address, str) or not self.address.strip()
+        ):
             raise ValueError(f"address must be 'auto' or HOST:PORT, got {self.address!r}")
         for name, low in (("max_retries", 0), ("max_in_flight", 1)):
             value = getattr(self, name)
@@ -95,9 +97,15 @@ class RayBackend:
             if isinstance(value, bool) or not isinstance(value, int) or value < low:
                 raise ValueError(f"{name} must be an int >= {low}, got {value!r}")
 
-    def execute(self, tasks: Iterable[Task], n_tasks: int, groups: tuple[ScenarioGroup, ...],
-                entries: tuple[PolicyEntry, ...], labels: tuple[str, ...],
-                config: EvaluationConfig) -> Generator[Result, None, None]:
+    def execute(
+        self,
+        tasks: Iterable[Task],
+        n_tasks: int,
+        groups: tuple[ScenarioGroup, ...],
+        entries: tuple[PolicyEntry, ...],
+        labels: tuple[str, ...],
+        config: EvaluationConfig,
+    ) -> Generator[Result, None, None]:
         """Results of the ``n_tasks`` tasks of ``tasks`` as they finish on the cluster."""
         if n_tasks <= 0:
             return
@@ -106,8 +114,9 @@ class RayBackend:
         pending: dict[Any, Task] = {}
         try:
             payload = r.put((groups, entries, labels, dict(config.env)))
-            remote = r.remote(max_retries=self.max_retries, retry_exceptions=False,
-                              num_cpus=1)(_run_remote)
+            remote = r.remote(max_retries=self.max_retries, retry_exceptions=False, num_cpus=1)(
+                _run_remote
+            )
             key = payload.hex()
             limit = self.max_in_flight or max(2, 2 * int(r.cluster_resources().get("CPU", 1)))
             queue = iter(tasks)
@@ -130,16 +139,19 @@ class RayBackend:
         """Initialise Ray unless this process already did; True if we started it here."""
         if r.is_initialized():
             return False
-        kwargs: dict[str, Any] = {"runtime_env": {"env_vars": dict(_WORKER_ENV)},
-                                  "log_to_driver": False}
+        kwargs: dict[str, Any] = {
+            "runtime_env": {"env_vars": dict(_WORKER_ENV)},
+            "log_to_driver": False,
+        }
         if self.address is None:  # a new instance on this machine, on loopback only
-            kwargs.update(address="local", include_dashboard=False,
-                          _node_ip_address="127.0.0.1")
+            kwargs.update(address="local", include_dashboard=False, _node_ip_address="127.0.0.1")
         try:
             r.init(**{"address": self.address, **kwargs})
         except ConnectionError as exc:
-            raise ValueError(f"cannot reach the Ray cluster at {self.address!r}: {exc} (start "
-                             "it with `ray start --head`, or give its HOST:PORT)") from None
+            raise ValueError(
+                f"cannot reach the Ray cluster at {self.address!r}: {exc} (start "
+                "it with `ray start --head`, or give its HOST:PORT)"
+            ) from None
         return True
 
 
@@ -151,8 +163,11 @@ def _fetch(r: Any, ref: Any, task: Task, retries: int) -> Result:
         cause = exc.cause if isinstance(exc.cause, BaseException) else exc
         return task, None, f"on the Ray worker: {type(cause).__name__}: {_first_line(cause)}"
     except r.exceptions.RayError as exc:  # the worker or its node died, beyond the retries
-        return task, None, (f"Ray worker lost after {retries} retries "
-                            f"({type(exc).__name__}: {_first_line(exc)})")
+        return (
+            task,
+            None,
+            (f"Ray worker lost after {retries} retries ({type(exc).__name__}: {_first_line(exc)})"),
+        )
 
 
 def _first_line(exc: BaseException) -> str:

@@ -34,20 +34,65 @@ from dsbp_env._util.atomic_io import write_text_atomic
 from dsbp_env.errors import one_line
 
 SUMMARY_FIELDS: tuple[str, ...] = (
-    "scenario", "policy", "episodes", "n_scenarios", "cars", "success_rate", "success_ci95_low",
-    "success_ci95_high", "car_success_rate", "crash_obstacle_rate", "crash_vehicle_rate",
-    "crash_boundary_rate", "timeout_rate", "collision_episode_rate", "makespan_s",
-    "makespan_std_s", "path_length_m", "min_separation_m", "min_separation_min_m",
-    "return_mean", "return_std", "compute_ms_per_decision", "reset_ms", "steps_mean",
+    "scenario",
+    "policy",
+    "episodes",
+    "n_scenarios",
+    "cars",
+    "success_rate",
+    "success_ci95_low",
+    "success_ci95_high",
+    "car_success_rate",
+    "crash_obstacle_rate",
+    "crash_vehicle_rate",
+    "crash_boundary_rate",
+    "timeout_rate",
+    "collision_episode_rate",
+    "makespan_s",
+    "makespan_std_s",
+    "path_length_m",
+    "min_separation_m",
+    "min_separation_min_m",
+    "return_mean",
+    "return_std",
+    "compute_ms_per_decision",
+    "reset_ms",
+    "steps_mean",
 )
 # Files derived from episodes.jsonl (removed before a run, so none is older than the records).
-REPORT_FILES: tuple[str, ...] = ("summary.csv", "summary.json", "summary.md", "episodes.csv",
-                                 "success_rate.png", "outcomes.png", "makespan.png")
+REPORT_FILES: tuple[str, ...] = (
+    "summary.csv",
+    "summary.json",
+    "summary.md",
+    "episodes.csv",
+    "success_rate.png",
+    "outcomes.png",
+    "makespan.png",
+)
 EPISODE_CSV_FIELDS: tuple[str, ...] = (
-    "group", "scenario", "scenario_index", "policy", "episode", "seed", "n_cars", "success",
-    "per_car_success", "outcomes", "collisions_obstacle", "collisions_vehicle",
-    "collisions_boundary", "timeouts", "makespan_s", "mean_path_length_m", "min_separation_m",
-    "episode_return", "steps", "sim_time_s", "decisions", "compute_ms_per_decision", "reset_ms",
+    "group",
+    "scenario",
+    "scenario_index",
+    "policy",
+    "episode",
+    "seed",
+    "n_cars",
+    "success",
+    "per_car_success",
+    "outcomes",
+    "collisions_obstacle",
+    "collisions_vehicle",
+    "collisions_boundary",
+    "timeouts",
+    "makespan_s",
+    "mean_path_length_m",
+    "min_separation_m",
+    "episode_return",
+    "steps",
+    "sim_time_s",
+    "decisions",
+    "compute_ms_per_decision",
+    "reset_ms",
     "wall_s",
 )
 
@@ -82,8 +127,12 @@ def summarize_group(episodes: Sequence[EpisodeMetrics]) -> dict[str, Any]:
     low, high = wilson_interval(succ, n)
     outcomes = [o for m in episodes for o in m.outcomes]
     makespans = [m.makespan_s for m in episodes if m.makespan_s is not None]
-    lengths = [length for m in episodes for length, ok in zip(m.path_length_m, m.per_car_success,
-                                                              strict=True) if ok]
+    lengths = [
+        length
+        for m in episodes
+        for length, ok in zip(m.path_length_m, m.per_car_success, strict=True)
+        if ok
+    ]
     seps = [m.min_separation_m for m in episodes if m.min_separation_m is not None]
     returns = [m.episode_return for m in episodes]
     decisions = sum(m.decisions for m in episodes)
@@ -105,7 +154,9 @@ def summarize_group(episodes: Sequence[EpisodeMetrics]) -> dict[str, Any]:
         "timeout_rate": outcomes.count("timeout") / cars,
         "collision_episode_rate": sum(
             (m.collisions_obstacle + m.collisions_vehicle + m.collisions_boundary) > 0
-            for m in episodes) / n,
+            for m in episodes
+        )
+        / n,
         "makespan_s": _mean(makespans),
         "makespan_std_s": _std(makespans),
         "path_length_m": _mean(lengths),
@@ -119,17 +170,20 @@ def summarize_group(episodes: Sequence[EpisodeMetrics]) -> dict[str, Any]:
     }
 
 
-def summarize(episodes: Sequence[EpisodeMetrics], groups: Sequence[str] | None = None,
-              policies: Sequence[str] | None = None) -> list[dict[str, Any]]:
+def summarize(
+    episodes: Sequence[EpisodeMetrics],
+    groups: Sequence[str] | None = None,
+    policies: Sequence[str] | None = None,
+) -> list[dict[str, Any]]:
     """Summary rows in (group, policy) order (the given orders, else first appearance)."""
     by_key: dict[tuple[str, str], list[EpisodeMetrics]] = {}
     for m in episodes:
         by_key.setdefault((m.group, m.policy), []).append(m)
     g_order = list(groups) if groups is not None else list(dict.fromkeys(m.group for m in episodes))
-    p_order = (list(policies) if policies is not None
-               else list(dict.fromkeys(m.policy for m in episodes)))
-    return [summarize_group(by_key[(g, p)]) for g in g_order for p in p_order
-            if (g, p) in by_key]
+    p_order = (
+        list(policies) if policies is not None else list(dict.fromkeys(m.policy for m in episodes))
+    )
+    return [summarize_group(by_key[(g, p)]) for g in g_order for p in p_order if (g, p) in by_key]
 
 
 # ---------------------------------------------------------------------------- formats
@@ -172,20 +226,24 @@ def _num(x: float | None, digits: int = 1) -> str:
 
 def markdown_table(rows: Sequence[dict[str, Any]]) -> str:
     """The summary as a Markdown table (per-car crash rates: obstacle / vehicle / boundary)."""
-    head = ("| scenario | policy | episodes | success | car success | crash obst. / veh. / bound."
-            " | timeout | makespan [s] | path [m] | min sep. [m] | return | ms / decision "
-            "| reset [ms] |")
+    head = (
+        "| scenario | policy | episodes | success | car success | crash obst. / veh. / bound."
+        " | timeout | makespan [s] | path [m] | min sep. [m] | return | ms / decision "
+        "| reset [ms] |"
+    )
     lines = [head, "|" + "---|" * 13]
     for r in rows:
-        crash = " / ".join(_pct(r[k]) for k in ("crash_obstacle_rate", "crash_vehicle_rate",
-                                                 "crash_boundary_rate"))
+        crash = " / ".join(
+            _pct(r[k]) for k in ("crash_obstacle_rate", "crash_vehicle_rate", "crash_boundary_rate")
+        )
         lines.append(
             f"| {md_cell(r['scenario'])} | {md_cell(r['policy'])} | {r['episodes']} "
             f"| {_pct(r['success_rate'])} "
             f"| {_pct(r['car_success_rate'])} | {crash} | {_pct(r['timeout_rate'])} "
             f"| {_num(r['makespan_s'])} | {_num(r['path_length_m'])} "
             f"| {_num(r['min_separation_m'], 2)} | {_num(r['return_mean'])} "
-            f"| {_num(r['compute_ms_per_decision'], 2)} | {_num(r['reset_ms'], 0)} |")
+            f"| {_num(r['compute_ms_per_decision'], 2)} | {_num(r['reset_ms'], 0)} |"
+        )
     return "\n".join(lines) + "\n"
 
 
@@ -201,9 +259,13 @@ def remove_report(out_dir: str | os.PathLike[str]) -> None:
         (Path(out_dir) / name).unlink(missing_ok=True)
 
 
-def write_report(episodes: Sequence[EpisodeMetrics], out_dir: str | os.PathLike[str],
-                 meta: dict[str, Any] | None = None, groups: Sequence[str] | None = None,
-                 policies: Sequence[str] | None = None) -> dict[str, Path]:
+def write_report(
+    episodes: Sequence[EpisodeMetrics],
+    out_dir: str | os.PathLike[str],
+    meta: dict[str, Any] | None = None,
+    groups: Sequence[str] | None = None,
+    policies: Sequence[str] | None = None,
+) -> dict[str, Path]:
     """Write ``summary.csv``, ``summary.json``, ``summary.md`` and ``episodes.csv`` (atomic).
 
     Returns the paths by kind (``csv``, ``json``, ``markdown``, ``episodes_csv``).
@@ -218,9 +280,11 @@ def write_report(episodes: Sequence[EpisodeMetrics], out_dir: str | os.PathLike[
         title += f"Machine: {meta['machine']}.\n\n"
     return {
         "csv": write_text_atomic(out / "summary.csv", rows_to_csv(rows, SUMMARY_FIELDS)),
-        "json": write_text_atomic(out / "summary.json",
-                             json.dumps(doc, indent=2, allow_nan=False) + "\n"),
+        "json": write_text_atomic(
+            out / "summary.json", json.dumps(doc, indent=2, allow_nan=False) + "\n"
+        ),
         "markdown": write_text_atomic(out / "summary.md", title + markdown_table(rows)),
-        "episodes_csv": write_text_atomic(out / "episodes.csv", rows_to_csv(
-            [m.to_dict() for m in episodes], EPISODE_CSV_FIELDS)),
+        "episodes_csv": write_text_atomic(
+            out / "episodes.csv", rows_to_csv([m.to_dict() for m in episodes], EPISODE_CSV_FIELDS)
+        ),
     }

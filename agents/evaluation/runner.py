@@ -70,6 +70,7 @@ class EvaluationError(RuntimeError):
         self.path = path
         self.finished = finished
 
+
 @dataclass(frozen=True)
 class PolicyEntry:
     """One evaluated policy: a ``make_policy`` spec, or a picklable zero-argument factory.
@@ -94,9 +95,11 @@ class PolicyEntry:
         try:
             return make_policy(self.spec)
         except ImportError as exc:
-            raise ValueError(f"policy {self.spec!r} is not available: {exc} (is its package "
-                             "installed? SB3 models need the rl extra: pip install 'dsbp[rl]')"
-                             ) from exc
+            raise ValueError(
+                f"policy {self.spec!r} is not available: {exc} (is its package "
+                "installed? SB3 models need the rl extra: pip install 'dsbp[rl]')"
+            ) from exc
+
 
 @dataclass(frozen=True)
 class EvaluationConfig:
@@ -114,6 +117,7 @@ class EvaluationConfig:
     def __post_init__(self) -> None:
         validate_fields(self)
 
+
 @dataclass(frozen=True)
 class Task:
     """One episode to run."""
@@ -125,19 +129,26 @@ class Task:
     seed: int
     video: str | None = None  # video path (the first episode per group and policy)
 
+
 class Backend(Protocol):
     """Where the episodes run: ``execute`` yields ``(task, metrics, error)`` as they finish."""
 
-    def execute(self, tasks: Iterable[Task], n_tasks: int, groups: tuple[ScenarioGroup, ...],
-                entries: tuple[PolicyEntry, ...], labels: tuple[str, ...],
-                config: EvaluationConfig
-                ) -> Generator[tuple[Task, EpisodeMetrics | None, str | None], None, None]:
+    def execute(
+        self,
+        tasks: Iterable[Task],
+        n_tasks: int,
+        groups: tuple[ScenarioGroup, ...],
+        entries: tuple[PolicyEntry, ...],
+        labels: tuple[str, ...],
+        config: EvaluationConfig,
+    ) -> Generator[tuple[Task, EpisodeMetrics | None, str | None], None, None]:
         """Run the ``n_tasks`` tasks of the (lazy) iterable ``tasks``; an episode's exception
         comes back as its error text.
 
         The runner closes the generator on an error or Ctrl-C: stop the work there.
         """
         ...
+
 
 @dataclass
 class EvaluationResult:
@@ -151,24 +162,33 @@ class EvaluationResult:
     episodes_path: Path
     videos: dict[tuple[str, str], Path] = field(default_factory=dict)  # (group, policy) -> mp4
 
+
 def episode_seed(seed: int, group: str, scenario_index: int, episode: int) -> int:
     """The env/policy seed of one episode: a 32-bit hash of (seed, group, scenario, episode)."""
-    ss = np.random.SeedSequence(entropy=int(seed), spawn_key=(
-        zlib.crc32(group.encode("utf-8")), int(scenario_index), int(episode)))
+    ss = np.random.SeedSequence(
+        entropy=int(seed),
+        spawn_key=(zlib.crc32(group.encode("utf-8")), int(scenario_index), int(episode)),
+    )
     return int(ss.generate_state(1, np.uint32)[0])
+
 
 def safe_name(text: str) -> str:
     """``text`` reduced to characters that are safe in file names."""
     out = "".join(c if c.isalnum() or c in "-_." else "_" for c in text)
     return out.strip("._") or "x"
 
+
 def video_path(out_dir: Path, group: str, label: str) -> Path:
     """Where the video of (group, policy) goes."""
     return out_dir / VIDEOS_DIR / f"{safe_name(group)}__{safe_name(label)}.mp4"
 
+
 # ---------------------------------------------------------------------------- validation
-def prepare_policies(entries: Sequence[PolicyEntry], groups: Sequence[ScenarioGroup],
-                     env_config: dict[str, Any] | None = None) -> tuple[str, ...]:
+def prepare_policies(
+    entries: Sequence[PolicyEntry],
+    groups: Sequence[ScenarioGroup],
+    env_config: dict[str, Any] | None = None,
+) -> tuple[str, ...]:
     """Build every policy once and check it against every scenario group; returns the labels.
 
     Raises a ValueError naming the policy (unknown name, missing model file, a model whose
@@ -192,19 +212,24 @@ def prepare_policies(entries: Sequence[PolicyEntry], groups: Sequence[ScenarioGr
                     try:
                         check(env)
                     except ValueError as exc:
-                        raise ValueError(f"policy {short(label)} does not fit scenario "
-                                         f"{short(group.name)}: {exc}") from None
+                        raise ValueError(
+                            f"policy {short(label)} does not fit scenario "
+                            f"{short(group.name)}: {exc}"
+                        ) from None
             finally:
                 env.close()
     return tuple(labels)
+
 
 def _env_kwargs(env_config: dict[str, Any] | None, policy: Policy) -> dict[str, Any]:
     """The policy's settings, then the evaluation's (which win: ``check_env`` then refuses a
     model whose recorded settings they contradict)."""
     return {**policy_env_overrides(policy), **(env_config or {})}
 
-def iter_tasks(groups: Sequence[ScenarioGroup], labels: Sequence[str], config: EvaluationConfig,
-               out_dir: Path) -> Iterator[Task]:
+
+def iter_tasks(
+    groups: Sequence[ScenarioGroup], labels: Sequence[str], config: EvaluationConfig, out_dir: Path
+) -> Iterator[Task]:
     """Every episode of the evaluation, one at a time, in (group, policy, episode) order.
 
     Episode ``e`` of a group of ``n`` scenarios drives scenario ``e % n`` (a procedural set of
@@ -214,14 +239,18 @@ def iter_tasks(groups: Sequence[ScenarioGroup], labels: Sequence[str], config: E
         n = len(group.scenarios)
         for p, label in enumerate(labels):
             for e in range(config.episodes):
-                video = (str(video_path(out_dir, group.name, label))
-                         if config.video and e == 0 else None)
+                video = (
+                    str(video_path(out_dir, group.name, label)) if config.video and e == 0 else None
+                )
                 yield Task(g, e % n, p, e, episode_seed(config.seed, group.name, e % n, e), video)
 
-def make_tasks(groups: Sequence[ScenarioGroup], labels: Sequence[str], config: EvaluationConfig,
-               out_dir: Path) -> list[Task]:
+
+def make_tasks(
+    groups: Sequence[ScenarioGroup], labels: Sequence[str], config: EvaluationConfig, out_dir: Path
+) -> list[Task]:
     """Every episode of the evaluation as a list (``iter_tasks`` without the memory)."""
     return list(iter_tasks(groups, labels, config, out_dir))
+
 
 def available_cpus() -> int:
     """CPUs this process may run on."""
@@ -229,16 +258,23 @@ def available_cpus() -> int:
         return max(1, len(os.sched_getaffinity(0)))
     return max(1, os.cpu_count() or 1)
 
+
 def local_workers(requested: int, n_tasks: int) -> int:
     """Worker processes of the local backend: ``requested``, at most one per CPU and task."""
     return max(1, min(requested, available_cpus(), n_tasks))
+
 
 # ---------------------------------------------------------------------------- workers
 class _Worker:
     """Per-process state: the groups, the policy entries, and caches of policies and envs."""
 
-    def __init__(self, groups: Sequence[ScenarioGroup], entries: Sequence[PolicyEntry],
-                 labels: Sequence[str], env_config: dict[str, Any]) -> None:
+    def __init__(
+        self,
+        groups: Sequence[ScenarioGroup],
+        entries: Sequence[PolicyEntry],
+        labels: Sequence[str],
+        env_config: dict[str, Any],
+    ) -> None:
         self.groups = tuple(groups)
         self.entries = tuple(entries)
         self.labels = tuple(labels)
@@ -262,8 +298,11 @@ class _Worker:
         env = self.envs.get(key)
         if env is None:
             scenario = self.groups[task.group].scenarios[task.scenario]
-            env = parallel_env(scenario, render_mode="rgb_array" if render else None,
-                               **_env_kwargs(self.env_config, policy))
+            env = parallel_env(
+                scenario,
+                render_mode="rgb_array" if render else None,
+                **_env_kwargs(self.env_config, policy),
+            )
             self.envs[key] = env
             while len(self.envs) > _ENV_CACHE_SIZE:
                 _, old = self.envs.popitem(last=False)
@@ -276,8 +315,12 @@ class _Worker:
 
         policy = self.policy(task.policy)
         env = self.env(task, policy)
-        kwargs = {"group": self.groups[task.group].name, "scenario_index": task.scenario,
-                  "episode": task.episode, "label": self.labels[task.policy]}
+        kwargs = {
+            "group": self.groups[task.group].name,
+            "scenario_index": task.scenario,
+            "episode": task.episode,
+            "label": self.labels[task.policy],
+        }
         if task.video is not None:
             Path(task.video).parent.mkdir(parents=True, exist_ok=True)
             return run_episode_video(env, policy, task.seed, task.video, **kwargs)
@@ -288,16 +331,22 @@ class _Worker:
             env.close()
         self.envs.clear()
 
+
 _STATE: _Worker | None = None
 
 
-def _init_worker(groups: Sequence[ScenarioGroup], entries: Sequence[PolicyEntry],
-                 labels: Sequence[str], env_config: dict[str, Any]) -> None:
+def _init_worker(
+    groups: Sequence[ScenarioGroup],
+    entries: Sequence[PolicyEntry],
+    labels: Sequence[str],
+    env_config: dict[str, Any],
+) -> None:
     global _STATE
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the main process handles Ctrl-C
     os.environ.setdefault("OMP_NUM_THREADS", "1")
     os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")
     _STATE = _Worker(groups, entries, labels, env_config)
+
 
 def _run_task(task: Task) -> tuple[Task, EpisodeMetrics | None, str | None]:
     """Run one task in a worker; an exception comes back as text (the main process reports)."""
@@ -307,6 +356,7 @@ def _run_task(task: Task) -> tuple[Task, EpisodeMetrics | None, str | None]:
     except Exception as exc:  # reported by the main process, which stops the evaluation
         return task, None, f"{type(exc).__name__}: {exc}"
 
+
 # ---------------------------------------------------------------------------- files
 def load_episodes(path: str | os.PathLike[str]) -> list[EpisodeMetrics]:
     """The episodes of an ``episodes.jsonl`` file; an incomplete LAST line is skipped.
@@ -315,49 +365,75 @@ def load_episodes(path: str | os.PathLike[str]) -> list[EpisodeMetrics]:
     """
     return [metrics for metrics, _ in load_records(path)]
 
-def _write_jsonl(path: Path, records: Sequence[EpisodeMetrics],
-                 prints: Mapping[tuple[str, str], dict[str, Any]]) -> None:
+
+def _write_jsonl(
+    path: Path, records: Sequence[EpisodeMetrics], prints: Mapping[tuple[str, str], dict[str, Any]]
+) -> None:
     text = "".join(record_line(m, prints[(m.group, m.policy)]) + "\n" for m in records)
     write_text_atomic(path, text, make_parents=False)
 
-def evaluation_fingerprints(groups: Sequence[ScenarioGroup], entries: Sequence[PolicyEntry],
-                            labels: Sequence[str], env_config: dict[str, Any]
-                            ) -> dict[tuple[str, str], dict[str, Any]]:
+
+def evaluation_fingerprints(
+    groups: Sequence[ScenarioGroup],
+    entries: Sequence[PolicyEntry],
+    labels: Sequence[str],
+    env_config: dict[str, Any],
+) -> dict[tuple[str, str], dict[str, Any]]:
     """The fingerprint of the episodes of every (group, policy label)."""
     out = {}
     for entry, label in zip(entries, labels, strict=True):
         policy = entry.build()
         for group in groups:
             out[(group.name, label)] = episode_fingerprint(
-                group, policy, env_config, _env_kwargs(env_config, policy))
+                group, policy, env_config, _env_kwargs(env_config, policy)
+            )
     return out
 
-def _wanted(groups: Sequence[ScenarioGroup], labels: Sequence[str], config: EvaluationConfig
-            ) -> Callable[[EpisodeMetrics], bool]:
+
+def _wanted(
+    groups: Sequence[ScenarioGroup], labels: Sequence[str], config: EvaluationConfig
+) -> Callable[[EpisodeMetrics], bool]:
     """Whether a record is an episode of this evaluation (group, scenario, policy, seed)."""
     sizes = {g.name: len(g.scenarios) for g in groups}
 
     def wanted(m: EpisodeMetrics) -> bool:
         n = sizes.get(m.group)
-        return (n is not None and m.policy in labels and 0 <= m.episode < config.episodes
-                and m.scenario_index == m.episode % n
-                and m.seed == episode_seed(config.seed, m.group, m.scenario_index, m.episode))
+        return (
+            n is not None
+            and m.policy in labels
+            and 0 <= m.episode < config.episodes
+            and m.scenario_index == m.episode % n
+            and m.seed == episode_seed(config.seed, m.group, m.scenario_index, m.episode)
+        )
 
     return wanted
 
-def _pending(tasks: Iterable[Task], done: Mapping[tuple[str, int, str, int], Any],
-             groups: Sequence[ScenarioGroup], labels: Sequence[str]) -> Iterator[Task]:
+
+def _pending(
+    tasks: Iterable[Task],
+    done: Mapping[tuple[str, int, str, int], Any],
+    groups: Sequence[ScenarioGroup],
+    labels: Sequence[str],
+) -> Iterator[Task]:
     """The tasks not in ``done`` (and those whose video is missing)."""
     for t in tasks:
-        if ((groups[t.group].name, t.scenario, labels[t.policy], t.episode) not in done
-                or (t.video is not None and not Path(t.video).is_file())):
+        if (groups[t.group].name, t.scenario, labels[t.policy], t.episode) not in done or (
+            t.video is not None and not Path(t.video).is_file()
+        ):
             yield t
 
+
 # ---------------------------------------------------------------------------- main loop
-def run_evaluation(groups: Sequence[ScenarioGroup], entries: Sequence[PolicyEntry],
-                   config: EvaluationConfig, out_dir: str | os.PathLike[str], *,
-                   resume: bool = False, labels: Sequence[str] | None = None,
-                   backend: Backend | None = None) -> EvaluationResult:
+def run_evaluation(
+    groups: Sequence[ScenarioGroup],
+    entries: Sequence[PolicyEntry],
+    config: EvaluationConfig,
+    out_dir: str | os.PathLike[str],
+    *,
+    resume: bool = False,
+    labels: Sequence[str] | None = None,
+    backend: Backend | None = None,
+) -> EvaluationResult:
     """Run every (scenario, policy, episode) and return the sorted episodes.
 
     Writes ``out_dir/episodes.jsonl`` as episodes finish (and videos under ``out_dir/videos``
@@ -379,20 +455,32 @@ def run_evaluation(groups: Sequence[ScenarioGroup], entries: Sequence[PolicyEntr
     labels = tuple(labels)
     path = out / EPISODES_FILE
     prints = evaluation_fingerprints(groups, entries, labels, config.env)
-    done = (resumed_episodes(path, _wanted(groups, labels, config), prints)
-            if resume and path.is_file() else {})
+    done = (
+        resumed_episodes(path, _wanted(groups, labels, config), prints)
+        if resume and path.is_file()
+        else {}
+    )
     _write_jsonl(path, [done[k] for k in sorted(done)], prints)
-    videos = {(g.name, label): video_path(out, g.name, label) for g in groups
-              for label in labels} if config.video else {}
+    videos = (
+        {(g.name, label): video_path(out, g.name, label) for g in groups for label in labels}
+        if config.video
+        else {}
+    )
     total = len(groups) * len(labels) * config.episodes
-    n_todo = total - len(done) + sum(
-        (g, 0, label, 0) in done and not v.is_file() for (g, label), v in videos.items())
+    n_todo = (
+        total
+        - len(done)
+        + sum((g, 0, label, 0) in done and not v.is_file() for (g, label), v in videos.items())
+    )
     todo = _pending(iter_tasks(groups, labels, config, out), done, groups, labels)
     results = dict(done)
     execute = _execute if backend is None else backend.execute
     finished = execute(todo, n_todo, groups, entries, labels, config)
-    with open(path, "a", encoding="utf-8") as fh, _progress(config, total, total - n_todo) as bar, \
-            closing(finished):  # stops the pool at once on an error or Ctrl-C
+    with (
+        open(path, "a", encoding="utf-8") as fh,
+        _progress(config, total, total - n_todo) as bar,
+        closing(finished),
+    ):  # stops the pool at once on an error or Ctrl-C
         for task, metrics, error in finished:
             if error is not None or metrics is None:
                 raise _episode_error(task, error, groups, labels, path, len(results))
@@ -404,30 +492,47 @@ def run_evaluation(groups: Sequence[ScenarioGroup], entries: Sequence[PolicyEntr
     episodes = [results[k] for k in sorted(results, key=_sort_key(groups, labels))]
     return EvaluationResult(groups, labels, config, episodes, out, path, videos)
 
-def _sort_key(groups: Sequence[ScenarioGroup], labels: Sequence[str]
-              ) -> Callable[[tuple[str, int, str, int]], tuple[int, int, int, int]]:
+
+def _sort_key(
+    groups: Sequence[ScenarioGroup], labels: Sequence[str]
+) -> Callable[[tuple[str, int, str, int]], tuple[int, int, int, int]]:
     g_index = {g.name: i for i, g in enumerate(groups)}
     p_index = {label: i for i, label in enumerate(labels)}
     return lambda k: (g_index[k[0]], k[1], p_index[k[2]], k[3])
 
-def _episode_error(task: Task, error: str | None, groups: Sequence[ScenarioGroup],
-                   labels: Sequence[str], path: Path, finished: int) -> EvaluationError:
+
+def _episode_error(
+    task: Task,
+    error: str | None,
+    groups: Sequence[ScenarioGroup],
+    labels: Sequence[str],
+    path: Path,
+    finished: int,
+) -> EvaluationError:
     group = groups[task.group]
     return EvaluationError(
         f"episode {task.episode} of policy {labels[task.policy]!r} on scenario "
         f"{short(group.scenarios[task.scenario].name)} (group {short(group.name)}, seed "
         f"{task.seed}) failed: {error}; the {finished} finished episodes are in {path}",
-        path, finished)
+        path,
+        finished,
+    )
+
 
 def _batches(tasks: Iterable[Task], size: int) -> Iterator[list[Task]]:
     it = iter(tasks)
     while batch := list(itertools.islice(it, size)):
         yield batch
 
-def _execute(tasks: Iterable[Task], n_tasks: int, groups: tuple[ScenarioGroup, ...],
-             entries: tuple[PolicyEntry, ...], labels: tuple[str, ...],
-             config: EvaluationConfig
-             ) -> Generator[tuple[Task, EpisodeMetrics | None, str | None], None, None]:
+
+def _execute(
+    tasks: Iterable[Task],
+    n_tasks: int,
+    groups: tuple[ScenarioGroup, ...],
+    entries: tuple[PolicyEntry, ...],
+    labels: tuple[str, ...],
+    config: EvaluationConfig,
+) -> Generator[tuple[Task, EpisodeMetrics | None, str | None], None, None]:
     """Results of ``tasks`` as they finish (in this process, or on a pool of local workers:
     ``local_workers``; the tasks are handed out in batches, never all at once)."""
     global _STATE
@@ -445,8 +550,9 @@ def _execute(tasks: Iterable[Task], n_tasks: int, groups: tuple[ScenarioGroup, .
             _STATE = previous
         return
     ctx = multiprocessing.get_context("spawn")
-    pool = ctx.Pool(workers, initializer=_init_worker,
-                    initargs=(groups, entries, labels, config.env))
+    pool = ctx.Pool(
+        workers, initializer=_init_worker, initargs=(groups, entries, labels, config.env)
+    )
     try:
         for batch in _batches(tasks, workers * _BATCH_PER_WORKER):
             yield from pool.imap_unordered(_run_task, batch, chunksize=1)
@@ -455,6 +561,14 @@ def _execute(tasks: Iterable[Task], n_tasks: int, groups: tuple[ScenarioGroup, .
         pool.terminate()
         pool.join()
 
+
 def _progress(config: EvaluationConfig, total: int, initial: int) -> Any:
-    return progress_bar(total, "evaluate", unit="episode", enabled=config.progress,
-                        initial=initial, file=sys.stderr, dynamic_ncols=True)
+    return progress_bar(
+        total,
+        "evaluate",
+        unit="episode",
+        enabled=config.progress,
+        initial=initial,
+        file=sys.stderr,
+        dynamic_ncols=True,
+    )

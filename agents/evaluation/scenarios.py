@@ -35,8 +35,11 @@ from dsbp_env.errors import short
 from dsbp_env.scenarios.scenario import Scenario
 
 PROCEDURAL_PREFIX = "procedural:"
-PROCEDURAL_DEFAULTS: dict[str, int] = {"cars": TRAINING_PROCEDURAL_SIZE[0],
-                                        "obstacles": TRAINING_PROCEDURAL_SIZE[1], "seed": 0}
+PROCEDURAL_DEFAULTS: dict[str, int] = {
+    "cars": TRAINING_PROCEDURAL_SIZE[0],
+    "obstacles": TRAINING_PROCEDURAL_SIZE[1],
+    "seed": 0,
+}
 
 
 class ProceduralScenarios(Sequence[Scenario]):
@@ -75,8 +78,10 @@ class ProceduralScenarios(Sequence[Scenario]):
         return {**self.__dict__, "_cache": OrderedDict()}
 
     def __repr__(self) -> str:
-        return (f"ProceduralScenarios(count={self.count}, cars={self.cars}, "
-                f"obstacles={self.obstacles}, seed={self.seed})")
+        return (
+            f"ProceduralScenarios(count={self.count}, cars={self.cars}, "
+            f"obstacles={self.obstacles}, seed={self.seed})"
+        )
 
 
 @dataclass(frozen=True)
@@ -101,7 +106,7 @@ def parse_procedural_set(spec: str) -> tuple[int, dict[str, int]] | None:
     """
     if not spec.startswith(PROCEDURAL_PREFIX):
         return None
-    parts = spec[len(PROCEDURAL_PREFIX):].split(":")
+    parts = spec[len(PROCEDURAL_PREFIX) :].split(":")
     if len(parts) == 3 and all(p.strip().lstrip("-").isdigit() for p in parts):
         return None  # procedural:N_VEHICLES:N_OBSTACLES:SEED, one scenario
     try:
@@ -125,8 +130,9 @@ def parse_procedural_set(spec: str) -> tuple[int, dict[str, int]] | None:
         try:
             options[key] = int(value)
         except ValueError:
-            raise ValueError(f"scenario {spec!r}: option {key!r} needs an integer, got "
-                             f"{value!r}") from None
+            raise ValueError(
+                f"scenario {spec!r}: option {key!r} needs an integer, got {value!r}"
+            ) from None
     low = {"cars": 1, "obstacles": 0, "seed": 0}
     for key, minimum in low.items():
         if options[key] < minimum:
@@ -137,8 +143,9 @@ def parse_procedural_set(spec: str) -> tuple[int, dict[str, int]] | None:
 def resolve_scenario(spec: str) -> ScenarioGroup:
     """The ``ScenarioGroup`` of one ``--scenario`` argument (module table)."""
     if not isinstance(spec, str) or not spec.strip():
-        raise ValueError(f"a scenario must be a built-in name, a JSON file or 'procedural:N', "
-                         f"got {spec!r}")
+        raise ValueError(
+            f"a scenario must be a built-in name, a JSON file or 'procedural:N', got {spec!r}"
+        )
     spec = spec.strip()
     from agents.evaluation.heldout import HELDOUT_SETS, load_heldout
 
@@ -165,7 +172,9 @@ def check_unique(groups: tuple[ScenarioGroup, ...]) -> tuple[ScenarioGroup, ...]
     seen: dict[str, str] = {}
     for g in groups:
         if g.name in seen:
-            raise ValueError(f"scenario {short(g.name)} is given twice ("
-                             f"{short(seen[g.name])} and {short(g.spec)}); give each once")
+            raise ValueError(
+                f"scenario {short(g.name)} is given twice ("
+                f"{short(seen[g.name])} and {short(g.spec)}); give each once"
+            )
         seen[g.name] = g.spec
     return groups

@@ -25,9 +25,13 @@ _BACKGROUND = (255, 255, 255)
 _TEXT = (20, 20, 20)
 
 
-def write_video_grid(videos: Sequence[tuple[str, str | os.PathLike[str]]],
-                     out: str | os.PathLike[str], *, columns: int | None = None,
-                     scale: int = 2) -> Path:
+def write_video_grid(
+    videos: Sequence[tuple[str, str | os.PathLike[str]]],
+    out: str | os.PathLike[str],
+    *,
+    columns: int | None = None,
+    scale: int = 2,
+) -> Path:
     """Write the grid of ``videos`` (``(label, path)`` pairs, in reading order) to ``out``."""
     if not videos:
         raise ValueError("write_video_grid needs at least one (label, video) pair")
@@ -52,8 +56,9 @@ def write_video_grid(videos: Sequence[tuple[str, str | os.PathLike[str]]],
             reader.close()
 
 
-def _grid_frames(readers: Sequence[Any], titles: Sequence[NDArray[np.uint8]], columns: int,
-                 scale: int) -> Iterator[NDArray[np.uint8]]:
+def _grid_frames(
+    readers: Sequence[Any], titles: Sequence[NDArray[np.uint8]], columns: int, scale: int
+) -> Iterator[NDArray[np.uint8]]:
     iters = [iter(r) for r in readers]
     last: list[NDArray[np.uint8] | None] = [None] * len(iters)
     while True:
@@ -79,8 +84,9 @@ def _downscale(frame: NDArray[np.uint8], scale: int) -> NDArray[np.uint8]:
     return ((total + scale * scale // 2) // (scale * scale)).astype(np.uint8)
 
 
-def _tile(frames: Sequence[NDArray[np.uint8]], titles: Sequence[NDArray[np.uint8]],
-          columns: int) -> NDArray[np.uint8]:
+def _tile(
+    frames: Sequence[NDArray[np.uint8]], titles: Sequence[NDArray[np.uint8]], columns: int
+) -> NDArray[np.uint8]:
     h = max(f.shape[0] for f in frames) + TITLE_HEIGHT
     w = max(f.shape[1] for f in frames)
     rows = math.ceil(len(titles) / columns)
@@ -88,10 +94,11 @@ def _tile(frames: Sequence[NDArray[np.uint8]], titles: Sequence[NDArray[np.uint8
     for k, (frame, title) in enumerate(zip(frames, titles, strict=False)):
         y, x = (k // columns) * h, (k % columns) * w
         th, tw = min(title.shape[0], TITLE_HEIGHT), min(title.shape[1], w)
-        grid[y + (TITLE_HEIGHT - th) // 2:y + (TITLE_HEIGHT - th) // 2 + th,
-             x + 4:x + 4 + min(tw, w - 4)] = title[:th, :min(tw, w - 4)]
-        grid[y + TITLE_HEIGHT:y + TITLE_HEIGHT + frame.shape[0],
-             x:x + frame.shape[1]] = frame
+        grid[
+            y + (TITLE_HEIGHT - th) // 2 : y + (TITLE_HEIGHT - th) // 2 + th,
+            x + 4 : x + 4 + min(tw, w - 4),
+        ] = title[:th, : min(tw, w - 4)]
+        grid[y + TITLE_HEIGHT : y + TITLE_HEIGHT + frame.shape[0], x : x + frame.shape[1]] = frame
     return grid
 
 
@@ -102,6 +109,5 @@ def _title(label: str) -> NDArray[np.uint8]:
 
     if not pygame.font.get_init():
         pygame.font.init()
-    surface = pygame.font.Font(None, TITLE_HEIGHT - 4).render(str(label), True, _TEXT,
-                                                               _BACKGROUND)
+    surface = pygame.font.Font(None, TITLE_HEIGHT - 4).render(str(label), True, _TEXT, _BACKGROUND)
     return np.ascontiguousarray(pygame.surfarray.array3d(surface).transpose(1, 0, 2))

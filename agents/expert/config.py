@@ -89,15 +89,24 @@ class ExpertConfig:
     # ``from_dict`` names only what differs from ``default_planner()``
     planner: DSBPConfig = instance(DSBPConfig, default_planner)
 
-    def __post_init__(self, path_planner: str | None, obstacle_margin: float | None,
-                      vehicle_margin: float | None) -> None:
+    def __post_init__(
+        self, path_planner: str | None, obstacle_margin: float | None, vehicle_margin: float | None
+    ) -> None:
         validate_fields(self)
-        given = {k: v for k, v in zip(DEPRECATED_KEYS, (path_planner, obstacle_margin,
-                                                        vehicle_margin), strict=True)
-                 if v is not None}
+        given = {
+            k: v
+            for k, v in zip(
+                DEPRECATED_KEYS, (path_planner, obstacle_margin, vehicle_margin), strict=True
+            )
+            if v is not None
+        }
         if given:
-            warnings.warn(f"ExpertConfig({', '.join(given)}=...) is deprecated; set them in "
-                          "ExpertConfig.planner (a DSBPConfig)", DeprecationWarning, stacklevel=3)
+            warnings.warn(
+                f"ExpertConfig({', '.join(given)}=...) is deprecated; set them in "
+                "ExpertConfig.planner (a DSBPConfig)",
+                DeprecationWarning,
+                stacklevel=3,
+            )
             object.__setattr__(self, "planner", _with_deprecated(self.planner, given))
 
     def to_dict(self) -> dict[str, Any]:
@@ -129,11 +138,15 @@ def _planner_dict(changes: dict[str, Any]) -> dict[str, Any]:
     merged = asdict(default_planner())
     for key, value in changes.items():
         base = merged.get(key)
-        merged[key] = {**base, **value} if isinstance(base, dict) and isinstance(
-            value, dict) else value
+        merged[key] = (
+            {**base, **value} if isinstance(base, dict) and isinstance(value, dict) else value
+        )
     options = changes.get("path_options")
-    if merged.get("path_planner") == "rrt" and isinstance(merged.get("path_options"), dict) and (
-            not isinstance(options, dict) or "k" not in options):
+    if (
+        merged.get("path_planner") == "rrt"
+        and isinstance(merged.get("path_options"), dict)
+        and (not isinstance(options, dict) or "k" not in options)
+    ):
         merged["path_options"]["k"] = 1
     return merged
 
@@ -163,8 +176,11 @@ def _set_vehicle_margin(planner: DSBPConfig, margin: float) -> DSBPConfig:
     return replace(planner, vt=replace(planner.vt, margin=margin))
 
 
-_SETTERS = {"path_planner": _set_path_planner, "obstacle_margin": _set_obstacle_margin,
-            "vehicle_margin": _set_vehicle_margin}
+_SETTERS = {
+    "path_planner": _set_path_planner,
+    "obstacle_margin": _set_obstacle_margin,
+    "vehicle_margin": _set_vehicle_margin,
+}
 
 
 def _planner_property(doc: str, get: Any) -> property:
@@ -174,11 +190,13 @@ def _planner_property(doc: str, get: Any) -> property:
 # The deprecated keys read from ``planner`` (set after the dataclass so that they stay InitVars).
 ExpertConfig.path_planner = _planner_property(  # type: ignore[assignment]
     "The path planner (``planner.path_planner``): 'irrt' or 'rrt'.",
-    lambda self: self.planner.path_planner)
+    lambda self: self.planner.path_planner,
+)
 ExpertConfig.obstacle_margin = _planner_property(  # type: ignore[assignment]
     "The path planner's clearance from obstacles/bounds [m] (``planner.path_options.margin``).",
-    lambda self: (self.planner.path_options or IRRTConfig()).margin)
+    lambda self: (self.planner.path_options or IRRTConfig()).margin,
+)
 ExpertConfig.vehicle_margin = _planner_property(  # type: ignore[assignment]
     "VT's inflation of every car's footprint [m] (``planner.vt.margin``).",
-    lambda self: self.planner.vt.margin)
-
+    lambda self: self.planner.vt.margin,
+)

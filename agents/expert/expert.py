@@ -75,8 +75,9 @@ class DSBPExpert(BasePolicy):
 
     name = "dsbp"
 
-    def __init__(self, config: ExpertConfig | dict[str, Any] | None = None,
-                 **overrides: Any) -> None:
+    def __init__(
+        self, config: ExpertConfig | dict[str, Any] | None = None, **overrides: Any
+    ) -> None:
         if config is None:
             cfg = ExpertConfig()
         elif isinstance(config, ExpertConfig):
@@ -85,7 +86,8 @@ class DSBPExpert(BasePolicy):
             cfg = ExpertConfig.from_dict(config)
         else:
             raise TypeError(
-                f"config must be an ExpertConfig, a dict or None, got {type(config).__name__}")
+                f"config must be an ExpertConfig, a dict or None, got {type(config).__name__}"
+            )
         self.config = cfg.replace(**overrides) if overrides else cfg
         self.rng = np.random.default_rng(self.config.seed)
         self.outcome: PlanOutcome | None = None
@@ -111,8 +113,13 @@ class DSBPExpert(BasePolicy):
         world = _world(env)
         self._world, self._last_time, self._last_alive = world, world.time, world.alive.copy()
         self.rng = np.random.default_rng(self.config.seed if seed is None else seed)
-        self.stats = {"decisions": 0, "replans": 0, "plan_seconds": 0.0, "act_seconds": 0.0,
-                      "plan_attempts": 0}
+        self.stats = {
+            "decisions": 0,
+            "replans": 0,
+            "plan_seconds": 0.0,
+            "act_seconds": 0.0,
+            "plan_attempts": 0,
+        }
         self.replan_log = []
         self._last_replan = -np.inf
         self._paths, self._trees = {}, {}
@@ -128,8 +135,12 @@ class DSBPExpert(BasePolicy):
         if not agents:
             return {}
         world = _world(env)
-        if (self.outcome is None or world is not self._world or world.time < self._last_time
-                or np.any(world.alive & ~self._last_alive)):
+        if (
+            self.outcome is None
+            or world is not self._world
+            or world.time < self._last_time
+            or np.any(world.alive & ~self._last_alive)
+        ):
             self.reset(env)  # a new episode that nobody announced (e.g. record_episode)
         self._last_time, self._last_alive = world.time, world.alive.copy()
         t0 = time.perf_counter()
@@ -147,8 +158,11 @@ class DSBPExpert(BasePolicy):
 
         items: list[Any] = []
         if self.config.draw_trees:
-            items += [TreeOverlay(seg, width=1, vehicle=int(i)) for i, seg in self._trees.items()
-                      if seg.size]
+            items += [
+                TreeOverlay(seg, width=1, vehicle=int(i))
+                for i, seg in self._trees.items()
+                if seg.size
+            ]
         items += [PathOverlay(p, width=2, vehicle=int(i)) for i, p in self._paths.items()]
         return tuple(items)
 
@@ -178,14 +192,14 @@ class DSBPExpert(BasePolicy):
                 self._predictor = Predictor(world, env.config.n_substeps, cfg.verify_clearance)
             steps_left = env.config.max_steps - round(world.time / env.config.control_period)
 
-            def evaluate(result: DSBPResult
-                         ) -> tuple[bool, tuple[float, ...], Any, RetryHint]:
+            def evaluate(result: DSBPResult) -> tuple[bool, tuple[float, ...], Any, RetryHint]:
                 self._install(world, request, result)
                 pred = self._predict(world, env, steps_left)
                 static = pred.static_crashes()
                 slow = tuple(int(j) for j in np.flatnonzero(static[request.cars]))
-                hint = RetryHint(1.5 if slow else 1.0, 1.5 if pred.collided("vehicle") else 1.0,
-                                 slow)
+                hint = RetryHint(
+                    1.5 if slow else 1.0, 1.5 if pred.collided("vehicle") else 1.0, slow
+                )
                 return pred.success, (float(pred.n_finished),), pred, hint
 
         outcome = plan_with_retries(request, cfg, self.rng, evaluate)
@@ -193,8 +207,9 @@ class DSBPExpert(BasePolicy):
         self.stats["plan_seconds"] += outcome.seconds
         self.stats["plan_attempts"] += outcome.attempts
         self._install(world, request, outcome.result)
-        self._prediction = outcome.evaluation if isinstance(outcome.evaluation, Prediction) \
-            else None
+        self._prediction = (
+            outcome.evaluation if isinstance(outcome.evaluation, Prediction) else None
+        )
         self._last_replan = world.time
         for j, p in enumerate(outcome.result.plans):
             car = int(request.cars[j])
@@ -207,8 +222,11 @@ class DSBPExpert(BasePolicy):
     def _install(self, world: World, request: PlanRequest, result: DSBPResult) -> None:
         """Make ``result`` the tracked plan, starting now."""
         self._t_plan = world.time
-        timed = [(int(request.cars[j]), p.timing) for j, p in enumerate(result.plans)
-                 if p.timing is not None]
+        timed = [
+            (int(request.cars[j]), p.timing)
+            for j, p in enumerate(result.plans)
+            if p.timing is not None
+        ]
         self._row = np.full(world.n, -1, dtype=np.int64)
         for j, (car, _) in enumerate(timed):
             self._row[car] = j
@@ -242,20 +260,23 @@ class DSBPExpert(BasePolicy):
         tracker = self._tracker.copy() if self._tracker is not None else None
         horizon = steps_left
         if tracker is not None:
-            plan_steps = (float(tracker.ref.t_end.max()) + self.config.end_horizon) \
-                / env.config.control_period
+            plan_steps = (
+                float(tracker.ref.t_end.max()) + self.config.end_horizon
+            ) / env.config.control_period
             horizon = min(steps_left, int(np.ceil(plan_steps)))
         action_type = env.unwrapped.action_type
 
-        def commands(states: FloatArray, live: BoolArray, t: float
-                     ) -> tuple[FloatArray, FloatArray]:
+        def commands(
+            states: FloatArray, live: BoolArray, t: float
+        ) -> tuple[FloatArray, FloatArray]:
             steer, speed, _ = self._all_commands(tracker, world, states, t)
             return _env_roundtrip(action_type, steer, speed)
 
         return self._predictor.run(world, commands, 0.0, horizon)
 
-    def _all_commands(self, tracker: PathTracker | None, world: World, states: FloatArray,
-                      t: float) -> tuple[FloatArray, FloatArray, TrackingErrors | None]:
+    def _all_commands(
+        self, tracker: PathTracker | None, world: World, states: FloatArray, t: float
+    ) -> tuple[FloatArray, FloatArray, TrackingErrors | None]:
         """Physical (steer, speed) (n,) of every world car at plan time ``t`` [s] (cars
         without a plan: (0, 0)), and the tracking errors of the planned cars."""
         steer = np.zeros(world.n)
@@ -269,8 +290,9 @@ class DSBPExpert(BasePolicy):
         steer[self._cars], speed[self._cars] = st, sp
         return steer, speed, errors
 
-    def _commands(self, world: World, idx: IntArray, env: DSBPParallelEnv
-                  ) -> tuple[FloatArray, FloatArray]:
+    def _commands(
+        self, world: World, idx: IntArray, env: DSBPParallelEnv
+    ) -> tuple[FloatArray, FloatArray]:
         """Physical (steer, speed) of world cars ``idx``; replans first if needed."""
         reason = self._replan_reason(world, idx)
         if reason is not None:
@@ -278,8 +300,9 @@ class DSBPExpert(BasePolicy):
             self.stats["replans"] += 1
             self._plan(world, idx, env)
             self._publish(env)
-        steer, speed, errors = self._all_commands(self._tracker, world, world.states,
-                                                  world.time - self._t_plan)
+        steer, speed, errors = self._all_commands(
+            self._tracker, world, world.states, world.time - self._t_plan
+        )
         self._errors = errors
         return steer[idx], speed[idx]
 
@@ -308,8 +331,11 @@ class DSBPExpert(BasePolicy):
             limit = cfg.replan_fraction * cfg.verify_clearance
             side = np.abs(cross) + half * np.abs(np.sin(h))
             total = np.hypot(along, cross) + half * np.abs(np.sin(h))
-            checks = (("cross_track", side > limit, side), ("timing", total > limit, total),
-                      ("heading", np.abs(h) > cfg.max_heading_error, np.abs(h)))
+            checks = (
+                ("cross_track", side > limit, side),
+                ("timing", total > limit, total),
+                ("heading", np.abs(h) > cfg.max_heading_error, np.abs(h)),
+            )
         else:
             if self._tracker is None:
                 return None
@@ -335,8 +361,9 @@ class DSBPExpert(BasePolicy):
             env.set_overlays(self.overlays())
 
 
-def _env_roundtrip(action_type: ActionType, steer: FloatArray, speed: FloatArray
-                   ) -> tuple[FloatArray, FloatArray]:
+def _env_roundtrip(
+    action_type: ActionType, steer: FloatArray, speed: FloatArray
+) -> tuple[FloatArray, FloatArray]:
     """The commands (n,) as the env applies them after ``physical_to_env`` (float32 actions,
     clipped; normalized ones mapped back), so that a prediction matches the env exactly."""
     a = action_type.applied(np.column_stack((steer, speed)))
@@ -348,5 +375,6 @@ def _world(env: DSBPParallelEnv) -> World:
     if not isinstance(world, World):
         raise TypeError(
             "DSBPExpert needs a dsbp_env DSBPParallelEnv after env.reset() (its .world holds "
-            f"the true car states), got {type(env).__name__}")
+            f"the true car states), got {type(env).__name__}"
+        )
     return world

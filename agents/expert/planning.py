@@ -67,21 +67,23 @@ def plan_request(world: World, cars: IntArray) -> PlanRequest:
     if world.goal_policy == "park":
         wrecks += list(np.flatnonzero(world.finished))
     for i in wrecks:
-        corners = footprint_corners(world.states[i:i + 1, :3], world.length[i], world.width[i])
+        corners = footprint_corners(world.states[i : i + 1, :3], world.length[i], world.width[i])
         obstacles.append(tuple((float(x), float(y)) for x, y in corners[0]))
     vehicles = tuple(
         dataclasses.replace(base.vehicles[i], start=tuple(float(v) for v in world.states[i, :3]))
         for i in cars
     )
     scenario = Scenario(base.name, base.bounds, tuple(obstacles), vehicles, base.description)
-    return PlanRequest(scenario, cars, np.maximum(world.states[cars, 3], 0.0),
-                       world.goal_policy)
+    return PlanRequest(scenario, cars, np.maximum(world.states[cars, 3], 0.0), world.goal_policy)
 
 
 def current_scenario(world: World, cars: IntArray) -> PlanRequest:
     """Deprecated name of :func:`plan_request` (it returns a ``PlanRequest``, not a Scenario)."""
-    warnings.warn("current_scenario is deprecated; use plan_request (it returns a PlanRequest)",
-                  DeprecationWarning, stacklevel=2)
+    warnings.warn(
+        "current_scenario is deprecated; use plan_request (it returns a PlanRequest)",
+        DeprecationWarning,
+        stacklevel=2,
+    )
     return plan_request(world, cars)
 
 
@@ -101,14 +103,21 @@ attempts; the hint adapts the next attempt."""
 
 def with_speeds(request: PlanRequest, factors: FloatArray) -> PlanRequest:
     """``request`` with every vehicle's nominal speed scaled by ``factors`` (m,)."""
-    vehicles = tuple(dataclasses.replace(v, speed=v.speed * float(f))
-                     for v, f in zip(request.scenario.vehicles, factors, strict=True))
-    return dataclasses.replace(request, scenario=dataclasses.replace(request.scenario,
-                                                                     vehicles=vehicles))
+    vehicles = tuple(
+        dataclasses.replace(v, speed=v.speed * float(f))
+        for v, f in zip(request.scenario.vehicles, factors, strict=True)
+    )
+    return dataclasses.replace(
+        request, scenario=dataclasses.replace(request.scenario, vehicles=vehicles)
+    )
 
 
-def plan_with_retries(request: PlanRequest, config: ExpertConfig, rng: np.random.Generator,
-                      evaluate: Evaluation | None = None) -> PlanOutcome:
+def plan_with_retries(
+    request: PlanRequest,
+    config: ExpertConfig,
+    rng: np.random.Generator,
+    evaluate: Evaluation | None = None,
+) -> PlanOutcome:
     """Solve ``request`` with DSBP, up to ``config.plan_attempts`` times (see module doc).
 
     Every attempt draws its planner seed from ``rng``; the budget is
@@ -136,8 +145,9 @@ def plan_with_retries(request: PlanRequest, config: ExpertConfig, rng: np.random
         attempts += 1
         request = with_speeds(base_request, f_speed) if np.any(f_speed < 1.0) else base_request
         dsbp_cfg = _scaled_planner(config, f_obs, f_veh, request.goal_policy)
-        planner = DSBPPlanner.for_scenario(request.scenario, dsbp_cfg,
-                                           seed=int(rng.integers(2**31 - 1)))
+        planner = DSBPPlanner.for_scenario(
+            request.scenario, dsbp_cfg, seed=int(rng.integers(2**31 - 1))
+        )
         budget = Budget(max_iterations=config.plan_iterations, max_seconds=config.plan_seconds)
         result = planner.solve(request.scenario, budget, start_speeds=request.start_speeds)
         timed = float(sum(p.timing is not None for p in result.plans))
@@ -159,12 +169,19 @@ def plan_with_retries(request: PlanRequest, config: ExpertConfig, rng: np.random
         for j in hint.slow_down:
             f_speed[j] = max(f_speed[j] * SLOW_FACTOR, MIN_SPEED_FACTOR)
     assert best is not None
-    return PlanOutcome(best[3], best[1], attempts, time.perf_counter() - t0,
-                       accepted=bool(best[0][0]), evaluation=best[2])
+    return PlanOutcome(
+        best[3],
+        best[1],
+        attempts,
+        time.perf_counter() - t0,
+        accepted=bool(best[0][0]),
+        evaluation=best[2],
+    )
 
 
-def _scaled_planner(config: ExpertConfig, f_obs: float, f_veh: float,
-                    goal_policy: str) -> DSBPConfig:
+def _scaled_planner(
+    config: ExpertConfig, f_obs: float, f_veh: float, goal_policy: str
+) -> DSBPConfig:
     """``config.planner`` with its margins scaled by ``f_obs`` / ``f_veh``, for ``goal_policy``."""
     p = config.planner
     options = p.path_options or IRRTConfig(k=1 if p.path_planner == "rrt" else IRRTConfig.k)

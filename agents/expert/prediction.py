@@ -81,9 +81,14 @@ class Prediction:
 def grown_scenario(scenario: Scenario, clearance: float) -> Scenario:
     """``scenario`` with every car's footprint grown by ``clearance`` [m] on each side."""
     vehicles = tuple(
-        dataclasses.replace(v, params=dataclasses.replace(
-            v.params, length=v.params.length + 2.0 * clearance,
-            width=v.params.width + 2.0 * clearance))
+        dataclasses.replace(
+            v,
+            params=dataclasses.replace(
+                v.params,
+                length=v.params.length + 2.0 * clearance,
+                width=v.params.width + 2.0 * clearance,
+            ),
+        )
         for v in scenario.vehicles
     )
     return dataclasses.replace(scenario, vehicles=vehicles)
@@ -102,20 +107,27 @@ class Predictor:
         self.clearance = float(clearance)
         self.n_substeps = int(n_substeps)
         self.control_period = world.h * self.n_substeps
-        self.sim = World(grown_scenario(world.scenario, self.clearance), substep=world.h,
-                         integrator=world.integrator_name, wreck_policy=world.wreck_policy,
-                         trail_length=1, goal_policy=world.goal_policy)
+        self.sim = World(
+            grown_scenario(world.scenario, self.clearance),
+            substep=world.h,
+            integrator=world.integrator_name,
+            wreck_policy=world.wreck_policy,
+            trail_length=1,
+            goal_policy=world.goal_policy,
+        )
         self.scenario = world.scenario
 
     def matches(self, world: World) -> bool:
         """Whether this predictor was built for ``world``'s scenario and settings."""
-        return (world.scenario is self.scenario and world.h == self.sim.h
-                and world.integrator_name == self.sim.integrator_name
-                and world.wreck_policy == self.sim.wreck_policy
-                and world.goal_policy == self.sim.goal_policy)
+        return (
+            world.scenario is self.scenario
+            and world.h == self.sim.h
+            and world.integrator_name == self.sim.integrator_name
+            and world.wreck_policy == self.sim.wreck_policy
+            and world.goal_policy == self.sim.goal_policy
+        )
 
-    def run(self, world: World, commands: CommandFn, t_plan: float, max_steps: int
-            ) -> Prediction:
+    def run(self, world: World, commands: CommandFn, t_plan: float, max_steps: int) -> Prediction:
         """Drive the copy from ``world``'s current state for up to ``max_steps`` control steps
         (``commands`` as in ``CommandFn``; plan time starts at ``t_plan`` [s])."""
         sim = self.sim
@@ -139,6 +151,12 @@ class Predictor:
             sim.step(self.n_substeps)
             states.append(sim.states.copy())
             alive.append(sim.alive.copy())
-        return Prediction(np.stack(states), np.stack(alive), sim.finished & planned,
-                          sim.crashed & planned, planned, self.clearance,
-                          sim.collision.copy())
+        return Prediction(
+            np.stack(states),
+            np.stack(alive),
+            sim.finished & planned,
+            sim.crashed & planned,
+            planned,
+            self.clearance,
+            sim.collision.copy(),
+        )

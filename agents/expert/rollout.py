@@ -49,16 +49,25 @@ class EpisodeOutcome:
         return 1e3 * self.act_seconds / max(self.decisions, 1)
 
 
-def run_episode(env: DSBPParallelEnv, policy: Policy, seed: int | None = None,
-                max_steps: int | None = None,
-                disturb: Callable[[DSBPParallelEnv, int], None] | None = None) -> EpisodeOutcome:
+def run_episode(
+    env: DSBPParallelEnv,
+    policy: Policy,
+    seed: int | None = None,
+    max_steps: int | None = None,
+    disturb: Callable[[DSBPParallelEnv, int], None] | None = None,
+) -> EpisodeOutcome:
     """Reset ``env`` with ``seed``, let ``policy`` drive until no agent is left.
 
     ``disturb(env, step)``, if given, runs before every decision (e.g. to push a car).
     """
     hooks = [_Disturb(disturb)] if disturb is not None else []
-    stats = run_env_episode(env, policy, seed, hooks=hooks,
-                            max_steps=env.config.max_steps if max_steps is None else max_steps)
+    stats = run_env_episode(
+        env,
+        policy,
+        seed,
+        hooks=hooks,
+        max_steps=env.config.max_steps if max_steps is None else max_steps,
+    )
     world = env.world
     assert world is not None
     kinds = [COLLISION_KINDS[k - 1] for k in world.collision.tolist() if k > 0]
@@ -69,11 +78,24 @@ def run_episode(env: DSBPParallelEnv, policy: Policy, seed: int | None = None,
     info: dict[str, Any] = {}
     policy_stats = getattr(policy, "stats", None)
     if isinstance(policy_stats, Mapping):
-        info = {k: policy_stats[k] for k in ("replans", "plan_seconds", "plan_attempts")
-                if k in policy_stats}
-    return EpisodeOutcome(seed, world.scenario.name, world.n, at_goal, collisions, truncated,
-                          makespan, stats.steps, stats.decisions,
-                          stats.reset_seconds + stats.act_seconds, info)
+        info = {
+            k: policy_stats[k]
+            for k in ("replans", "plan_seconds", "plan_attempts")
+            if k in policy_stats
+        }
+    return EpisodeOutcome(
+        seed,
+        world.scenario.name,
+        world.n,
+        at_goal,
+        collisions,
+        truncated,
+        makespan,
+        stats.steps,
+        stats.decisions,
+        stats.reset_seconds + stats.act_seconds,
+        info,
+    )
 
 
 class _Disturb(EpisodeHook):
@@ -87,8 +109,12 @@ class _Disturb(EpisodeHook):
         self._disturb(env, step)
 
 
-def run_episodes(scenario: ScenarioLike, policy: Policy, seeds: Iterable[int],
-                 env_config: Mapping[str, Any] | None = None) -> list[EpisodeOutcome]:
+def run_episodes(
+    scenario: ScenarioLike,
+    policy: Policy,
+    seeds: Iterable[int],
+    env_config: Mapping[str, Any] | None = None,
+) -> list[EpisodeOutcome]:
     """One ``EpisodeOutcome`` per seed on one env of ``scenario`` (``env_config``: EnvConfig
     keys)."""
     env = parallel_env(scenario, **dict(env_config or {}))

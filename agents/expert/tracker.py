@@ -129,8 +129,7 @@ class TrackingReference:
         length = np.array([tt.path_length for tt in trajectories])
         t_end = np.array([tt.t_end for tt in trajectories])
         runs = _stack_runs([_runs(gears, a) for (_, _, a, _, gears) in rows])
-        return cls(points, heading, arc, curv, n_points, length, tk, sk, vk, n_knots, t_end,
-                   *runs)
+        return cls(points, heading, arc, curv, n_points, length, tk, sk, vk, n_knots, t_end, *runs)
 
     @property
     def n(self) -> int:
@@ -169,8 +168,9 @@ class TrackingReference:
         return p, h, c
 
 
-def _path_row(tt: TimedTrajectory
-              ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, IntArray]:
+def _path_row(
+    tt: TimedTrajectory,
+) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, IntArray]:
     """Points, unwrapped headings, arc lengths, curvatures and segment gears of one path plus
     its extension."""
     st = tt.path.states
@@ -194,8 +194,9 @@ def _path_row(tt: TimedTrajectory
     return p, h, arc, c, gears
 
 
-def _runs(gears: IntArray, arc: FloatArray) -> tuple[FloatArray, FloatArray, IntArray, IntArray,
-                                                     IntArray]:
+def _runs(
+    gears: IntArray, arc: FloatArray
+) -> tuple[FloatArray, FloatArray, IntArray, IntArray, IntArray]:
     """Start / end arc lengths, gear, first and last segment of each gear run of one row."""
     change = np.flatnonzero(gears[1:] != gears[:-1]) + 1
     first = np.concatenate([[0], change]).astype(np.int64)
@@ -205,8 +206,9 @@ def _runs(gears: IntArray, arc: FloatArray) -> tuple[FloatArray, FloatArray, Int
     return arc[first].astype(np.float64), end, gears[first], first, last
 
 
-def _stack_runs(per_row: list[tuple[FloatArray, FloatArray, IntArray, IntArray, IntArray]]
-                ) -> tuple[FloatArray, FloatArray, IntArray, IntArray, IntArray, IntArray]:
+def _stack_runs(
+    per_row: list[tuple[FloatArray, FloatArray, IntArray, IntArray, IntArray]],
+) -> tuple[FloatArray, FloatArray, IntArray, IntArray, IntArray, IntArray]:
     """The rows' runs, padded to the most runs (start inf, the last run repeated)."""
     g = max(r[0].size for r in per_row)
     n = len(per_row)
@@ -273,8 +275,11 @@ class PathTracker:
         self.lf = np.asarray(lf, dtype=np.float64)
         self.max_steer = np.asarray(max_steer, dtype=np.float64)
         self.max_speed = np.asarray(max_speed, dtype=np.float64)
-        self.max_reverse_speed = (np.zeros_like(self.max_speed) if max_reverse_speed is None
-                                  else np.asarray(max_reverse_speed, dtype=np.float64))
+        self.max_reverse_speed = (
+            np.zeros_like(self.max_speed)
+            if max_reverse_speed is None
+            else np.asarray(max_reverse_speed, dtype=np.float64)
+        )
         self.steering = steering
         self.lookahead_time = lookahead_time
         self.lookahead_min = lookahead_min
@@ -333,8 +338,9 @@ class PathTracker:
         return TrackingErrors(s, cross, heading, s - s_ref, s_ref, v_ref)
 
     # ------------------------------------------------------------------ commands
-    def commands(self, states: FloatArray, t: FloatArray, errors: TrackingErrors
-                 ) -> tuple[FloatArray, FloatArray]:
+    def commands(
+        self, states: FloatArray, t: FloatArray, errors: TrackingErrors
+    ) -> tuple[FloatArray, FloatArray]:
         """Steer [rad] and speed [m/s] commands (n,) for states (n, 6) at plan times t (n,)."""
         steer = self._steer(states, errors)
         _, v_ahead = self.ref.timing(t + self.speed_preview)
@@ -342,8 +348,9 @@ class PathTracker:
         late = t > self.ref.t_end
         speed = np.where(late, np.maximum(speed, self.end_speed), speed)
         back = self._gear() < 0
-        speed = np.where(back, -np.clip(speed, 0.0, self.max_reverse_speed),
-                         np.clip(speed, 0.0, self.max_speed))
+        speed = np.where(
+            back, -np.clip(speed, 0.0, self.max_reverse_speed), np.clip(speed, 0.0, self.max_speed)
+        )
         return steer, speed
 
     def _gear(self) -> IntArray:
@@ -364,12 +371,12 @@ class PathTracker:
         else:
             delta = self._stanley(xy, th, v)
             if back.any():
-                delta = np.where(back, self._pursuit(xy, th, errors.s + v * tau, v, back),
-                                 delta)
+                delta = np.where(back, self._pursuit(xy, th, errors.s + v * tau, v, back), delta)
         return np.clip(delta, -self.max_steer, self.max_steer)
 
-    def _pursuit(self, xy: FloatArray, th: FloatArray, s_pred: FloatArray, v: FloatArray,
-                 back: BoolArray) -> FloatArray:
+    def _pursuit(
+        self, xy: FloatArray, th: FloatArray, s_pred: FloatArray, v: FloatArray, back: BoolArray
+    ) -> FloatArray:
         """Pure pursuit from the predicted poses, backwards for the ``back`` cars, toward a
         target that stays within the tracked gear run."""
         rows = np.arange(self.ref.n)
@@ -382,8 +389,11 @@ class PathTracker:
         alpha = wrap_angle(np.arctan2(dy, dx) - th - np.where(back, np.pi, 0.0))
         alpha = np.clip(alpha, -0.5 * np.pi, 0.5 * np.pi)
         kappa = 2.0 * np.sin(alpha) / dist
-        return np.where(back, -np.arctan(kappa * big_l),
-                        np.arctan(kappa * big_l) + self.understeer * v * v * kappa)
+        return np.where(
+            back,
+            -np.arctan(kappa * big_l),
+            np.arctan(kappa * big_l) + self.understeer * v * v * kappa,
+        )
 
     def _stanley(self, xy: FloatArray, th: FloatArray, v: FloatArray) -> FloatArray:
         """Stanley at the front axle of the predicted pose, with curvature feed-forward."""

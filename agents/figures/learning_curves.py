@@ -1,6 +1,6 @@
 """Learning curves (PNG) from the monitor CSVs of ``dsbp train``.
 
-    python -m agents.figures.learning_curves --out curves.png ppo=models/ppo.monitor.csv ...
+python -m agents.figures.learning_curves --out curves.png ppo=models/ppo.monitor.csv ...
 """
 
 from __future__ import annotations
@@ -26,9 +26,12 @@ def rolling_mean(values: np.ndarray, window: int) -> np.ndarray:
     return (c[idx] - c[lo]) / (idx - lo)
 
 
-def plot_learning_curves(monitors: Mapping[str, str | os.PathLike[str]],
-                         out: str | os.PathLike[str], window: int = 200,
-                         title: str = "RL training on procedural scenarios") -> Path:
+def plot_learning_curves(
+    monitors: Mapping[str, str | os.PathLike[str]],
+    out: str | os.PathLike[str],
+    window: int = 200,
+    title: str = "RL training on procedural scenarios",
+) -> Path:
     """Two panels (mean car-episode return, success rate) vs training samples; returns the PNG."""
     import matplotlib
 
@@ -47,10 +50,17 @@ def plot_learning_curves(monitors: Mapping[str, str | os.PathLike[str]],
         succ = np.array([r["success"] for r in rows], dtype=np.float64)
         ax_r.plot(x, rolling_mean(ret, window), label=label)
         ax_s.plot(x, rolling_mean(succ, window), label=label)
-    ax_r.set(xlabel="training samples (car steps)", ylabel=f"return (mean of last {window})",
-             title="car-episode return")
-    ax_s.set(xlabel="training samples (car steps)", ylabel="goal reached (fraction)",
-             title="success rate", ylim=(-0.02, 1.02))
+    ax_r.set(
+        xlabel="training samples (car steps)",
+        ylabel=f"return (mean of last {window})",
+        title="car-episode return",
+    )
+    ax_s.set(
+        xlabel="training samples (car steps)",
+        ylabel="goal reached (fraction)",
+        title="success rate",
+        ylim=(-0.02, 1.02),
+    )
     for ax in (ax_r, ax_s):
         ax.grid(alpha=0.3)
         ax.legend(fontsize=8)
@@ -59,8 +69,9 @@ def plot_learning_curves(monitors: Mapping[str, str | os.PathLike[str]],
     return _save(fig, Path(out))
 
 
-def plot_bc_loss(losses: Sequence[float], out: str | os.PathLike[str],
-                 label: str = "imitation loss") -> Path:
+def plot_bc_loss(
+    losses: Sequence[float], out: str | os.PathLike[str], label: str = "imitation loss"
+) -> Path:
     """Behaviour-cloning training loss per epoch; returns the PNG path."""
     import matplotlib
 
@@ -84,4 +95,3 @@ def _save(fig: object, target: Path) -> Path:
         return save_figure_atomic(fig, target, format="png")
     finally:
         plt.close(fig)  # type: ignore[arg-type]
-

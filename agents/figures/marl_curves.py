@@ -41,9 +41,12 @@ def read_series(path: str | os.PathLike[str], window: int) -> tuple[np.ndarray, 
     return x, t, rolling_mean(y, 20 * window)
 
 
-def plot_marl_curves(series: Mapping[str, str | os.PathLike[str]],
-                     out: str | os.PathLike[str], window: int = 5,
-                     title: str = "training on 4-car procedural maps") -> Path:
+def plot_marl_curves(
+    series: Mapping[str, str | os.PathLike[str]],
+    out: str | os.PathLike[str],
+    window: int = 5,
+    title: str = "training on 4-car procedural maps",
+) -> Path:
     """Two panels (goal rate vs samples, vs wall-clock minutes); returns the PNG."""
     import matplotlib
 
@@ -57,10 +60,17 @@ def plot_marl_curves(series: Mapping[str, str | os.PathLike[str]],
         x, t, y = read_series(path, window)
         ax_s.plot(x, y, label=label)
         ax_t.plot(t / 60.0, y, label=label)
-    ax_s.set(xlabel="training samples (car steps)", ylabel="car episodes at goal (fraction)",
-             ylim=(-0.02, 1.02), title="against samples")
-    ax_t.set(xlabel="training wall-clock [min] (2 shared cores)", ylim=(-0.02, 1.02),
-             title="against wall-clock")
+    ax_s.set(
+        xlabel="training samples (car steps)",
+        ylabel="car episodes at goal (fraction)",
+        ylim=(-0.02, 1.02),
+        title="against samples",
+    )
+    ax_t.set(
+        xlabel="training wall-clock [min] (2 shared cores)",
+        ylim=(-0.02, 1.02),
+        title="against wall-clock",
+    )
     for ax in (ax_s, ax_t):
         ax.grid(alpha=0.3)
         ax.legend(fontsize=8)

@@ -49,8 +49,14 @@ class RunSettings:
 
 def _algorithm_config(algo: str) -> Any:
     algorithms = require("benchmarl.algorithms", "marl")
-    name = {"mappo": "MappoConfig", "ippo": "IppoConfig", "masac": "MasacConfig",
-            "isac": "IsacConfig", "maddpg": "MaddpgConfig", "iddpg": "IddpgConfig"}[algo]
+    name = {
+        "mappo": "MappoConfig",
+        "ippo": "IppoConfig",
+        "masac": "MasacConfig",
+        "isac": "IsacConfig",
+        "maddpg": "MaddpgConfig",
+        "iddpg": "IddpgConfig",
+    }[algo]
     return getattr(algorithms, name).get_from_yaml()
 
 
@@ -67,8 +73,9 @@ def experiment_config(settings: RunSettings) -> Any:
     config.sampling_device = config.train_device = config.buffer_device = "cpu"
     for key, value in settings.experiment:
         if key not in known:
-            raise ValueError(f"--set {key}: not an ExperimentConfig field; fields: "
-                             f"{', '.join(sorted(known))}")
+            raise ValueError(
+                f"--set {key}: not an ExperimentConfig field; fields: {', '.join(sorted(known))}"
+            )
         setattr(config, key, value)
     out = Path(settings.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -84,10 +91,13 @@ def build_experiment(settings: RunSettings) -> Any:
     mlp = require("benchmarl.models.mlp", "marl")
     task = dsbp_task(settings.scenario, **dict(settings.env))
     return experiment.Experiment(
-        task=task, algorithm_config=_algorithm_config(settings.algo),
+        task=task,
+        algorithm_config=_algorithm_config(settings.algo),
         model_config=mlp.MlpConfig.get_from_yaml(),
-        critic_model_config=mlp.MlpConfig.get_from_yaml(), seed=settings.seed,
-        config=experiment_config(settings))
+        critic_model_config=mlp.MlpConfig.get_from_yaml(),
+        seed=settings.seed,
+        config=experiment_config(settings),
+    )
 
 
 def run(settings: RunSettings) -> Any:
@@ -112,20 +122,40 @@ def _pairs(items: Sequence[str], flag: str) -> tuple[tuple[str, Any], ...]:
 
 
 def _parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="python -m agents.marl.benchmarl_run", description=__doc__,
-                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = argparse.ArgumentParser(
+        prog="python -m agents.marl.benchmarl_run",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     p.add_argument("--algo", default="mappo", help=f"one of {', '.join(ALGORITHMS)}")
-    p.add_argument("--scenario", default="intersection",
-                   help="built-in name, 'procedural', 'procedural:V:O:SEED' or a JSON file")
+    p.add_argument(
+        "--scenario",
+        default="intersection",
+        help="built-in name, 'procedural', 'procedural:V:O:SEED' or a JSON file",
+    )
     p.add_argument("--frames", type=int, default=1_000_000, help="env frames to train for")
-    p.add_argument("--frames-per-batch", type=int, default=None,
-                   help="frames collected per iteration (default: BenchMARL's)")
+    p.add_argument(
+        "--frames-per-batch",
+        type=int,
+        default=None,
+        help="frames collected per iteration (default: BenchMARL's)",
+    )
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--out", default="results/benchmarl", help="output folder")
-    p.add_argument("--env", action="append", default=[], metavar="KEY=VALUE",
-                   help="an EnvConfig key, e.g. --env max_steps=300; repeat for several")
-    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
-                   help="an ExperimentConfig field, e.g. --set lr=0.0003; repeat for several")
+    p.add_argument(
+        "--env",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="an EnvConfig key, e.g. --env max_steps=300; repeat for several",
+    )
+    p.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="an ExperimentConfig field, e.g. --set lr=0.0003; repeat for several",
+    )
     return p
 
 
@@ -135,17 +165,25 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     args = _parser().parse_args(argv)
     try:
-        settings = RunSettings(algo=args.algo, scenario=args.scenario, frames=args.frames,
-                               frames_per_batch=args.frames_per_batch, seed=args.seed,
-                               out=args.out, env=_pairs(args.env, "--env"),
-                               experiment=_pairs(args.set, "--set"))
+        settings = RunSettings(
+            algo=args.algo,
+            scenario=args.scenario,
+            frames=args.frames,
+            frames_per_batch=args.frames_per_batch,
+            seed=args.seed,
+            out=args.out,
+            env=_pairs(args.env, "--env"),
+            experiment=_pairs(args.set, "--set"),
+        )
         exp = build_experiment(settings)
     except (ValueError, TypeError, FileNotFoundError, DependencyNotInstalled) as exc:
         print(f"benchmarl_run: error: {exc}", file=sys.stderr)
         return 2
     exp.run()
-    print(f"trained {exp.total_frames} frames in {exp.n_iters_performed} iterations; "
-          f"results in {exp.folder_name}")
+    print(
+        f"trained {exp.total_frames} frames in {exp.n_iters_performed} iterations; "
+        f"results in {exp.folder_name}"
+    )
     return 0
 
 

@@ -45,23 +45,33 @@ def check_task_config(config: dict[str, Any]) -> dict[str, Any]:
         raise TypeError(f"the dsbp task config must be a dict, got {type(config).__name__}")
     out = dict(config)
     if "scenario" not in out:
-        raise ValueError("the dsbp task config needs 'scenario' (a built-in name, "
-                         "'procedural', 'procedural:V:O:SEED' or a JSON file)")
+        raise ValueError(
+            "the dsbp task config needs 'scenario' (a built-in name, "
+            "'procedural', 'procedural:V:O:SEED' or a JSON file)"
+        )
     EnvConfig.from_dict({k: v for k, v in out.items() if k != "scenario"})
     return out
 
 
-def make_torchrl_env(config: dict[str, Any], seed: int | None, device: Any,
-                     render: bool = True) -> Any:
+def make_torchrl_env(
+    config: dict[str, Any], seed: int | None, device: Any, render: bool = True
+) -> Any:
     """``PettingZooWrapper(parallel_env(**config), done_on_any=False, use_mask=True)``."""
     from dsbp_env.envs.parallel import parallel_env
 
     env_kwargs = {k: v for k, v in config.items() if k != "scenario"}
-    env = parallel_env(config["scenario"], render_mode="rgb_array" if render else None,
-                       **env_kwargs)
+    env = parallel_env(
+        config["scenario"], render_mode="rgb_array" if render else None, **env_kwargs
+    )
     return _pettingzoo.PettingZooWrapper(
-        env, return_state=True, group_map={GROUP: list(env.possible_agents)}, use_mask=True,
-        done_on_any=False, seed=seed, device=device)
+        env,
+        return_state=True,
+        group_map={GROUP: list(env.possible_agents)},
+        use_mask=True,
+        done_on_any=False,
+        seed=seed,
+        device=device,
+    )
 
 
 def _only(spec: Any, groups: Any, keep: str) -> Any:
@@ -82,8 +92,9 @@ class DSBPTaskClass(_common.TaskClass):
     def __init__(self, name: str, config: dict[str, Any]) -> None:
         super().__init__(name, check_task_config(config or {"scenario": name.lower()}))
 
-    def get_env_fun(self, num_envs: int, continuous_actions: bool, seed: int | None,
-                    device: Any) -> Any:
+    def get_env_fun(
+        self, num_envs: int, continuous_actions: bool, seed: int | None, device: Any
+    ) -> Any:
         """A picklable zero-argument env factory (BenchMARL batches it with a SerialEnv)."""
         return functools.partial(make_torchrl_env, dict(self.config), seed, device)
 
@@ -103,8 +114,9 @@ class DSBPTaskClass(_common.TaskClass):
         """The env's ``max_steps`` (``max_cycles`` is its alias)."""
         from dsbp_env.envs.config import EnvConfig
 
-        return EnvConfig.from_dict({k: v for k, v in self.config.items()
-                                    if k != "scenario"}).max_steps
+        return EnvConfig.from_dict(
+            {k: v for k, v in self.config.items() if k != "scenario"}
+        ).max_steps
 
     def group_map(self, env: Any) -> dict[str, list[str]]:
         """One group, ``"car"``, with every car."""

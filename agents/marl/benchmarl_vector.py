@@ -57,7 +57,7 @@ def scenario_source(scenario: Any, config: dict[str, Any]) -> Any:
         return scenario
     from dsbp_env.scenarios.curriculum import CurriculumScenarios
 
-    kinds = [k.strip() for k in scenario[len(CURRICULUM_PREFIX):].split(",") if k.strip()]
+    kinds = [k.strip() for k in scenario[len(CURRICULUM_PREFIX) :].split(",") if k.strip()]
     return CurriculumScenarios(kinds, n_vehicles=_env_config(config).n_vehicles)
 
 
@@ -66,8 +66,9 @@ def make_vector_env(config: dict[str, Any], num_envs: int, seed: int | None) -> 
     from agents.marl.torchrl_vector import DSBPTorchRLVectorEnv
 
     env_kwargs = {k: v for k, v in config.items() if k not in TASK_KEYS}
-    env = DSBPTorchRLVectorEnv(scenario_source(config["scenario"], config), num_envs=num_envs,
-                               info=True, **env_kwargs)
+    env = DSBPTorchRLVectorEnv(
+        scenario_source(config["scenario"], config), num_envs=num_envs, info=True, **env_kwargs
+    )
     if seed is not None:
         env.set_seed(seed)
     return env
@@ -84,16 +85,23 @@ def check_vector_task_config(config: dict[str, Any]) -> dict[str, Any]:
     if not isinstance(config, dict):
         raise TypeError(f"the dsbp vector task config must be a dict, got {type(config).__name__}")
     if "scenario" not in config:
-        raise ValueError("the dsbp vector task config needs 'scenario' (a built-in name, "
-                         "'procedural', a JSON file, ...)")
-    for key, default in (("reward_scale", 1.0), ("separation_penalty", 0.0),
-                         ("separation_distance", 8.0)):
+        raise ValueError(
+            "the dsbp vector task config needs 'scenario' (a built-in name, "
+            "'procedural', a JSON file, ...)"
+        )
+    for key, default in (
+        ("reward_scale", 1.0),
+        ("separation_penalty", 0.0),
+        ("separation_distance", 8.0),
+    ):
         value = config.get(key, default)
         zero_ok = key == "separation_penalty"
-        if isinstance(value, bool) or not isinstance(value, int | float) or not (
-                value > 0 or (zero_ok and value == 0)):
-            raise ValueError(f"{key} must be a number {'>=' if zero_ok else '>'} 0, got "
-                             f"{value!r}")
+        if (
+            isinstance(value, bool)
+            or not isinstance(value, int | float)
+            or not (value > 0 or (zero_ok and value == 0))
+        ):
+            raise ValueError(f"{key} must be a number {'>=' if zero_ok else '>'} 0, got {value!r}")
     _env_config(config)
     scenario_source(config["scenario"], config)  # a bad curriculum kind is named here
     return dict(config)
@@ -105,8 +113,9 @@ class DSBPVectorTaskClass(_common.TaskClass):
     def __init__(self, name: str, config: dict[str, Any]) -> None:
         super().__init__(name, check_vector_task_config(config))
 
-    def get_env_fun(self, num_envs: int, continuous_actions: bool, seed: int | None,
-                    device: Any) -> Any:
+    def get_env_fun(
+        self, num_envs: int, continuous_actions: bool, seed: int | None, device: Any
+    ) -> Any:
         """A picklable factory of a ``num_envs``-world env (already vectorized)."""
         return functools.partial(make_vector_env, dict(self.config), num_envs, seed)
 
@@ -122,14 +131,23 @@ class DSBPVectorTaskClass(_common.TaskClass):
         if float(self.config.get("separation_penalty", 0.0)) > 0:
             from agents.marl.shaping import SeparationShaping
 
-            out.append(SeparationShaping(float(self.config["separation_penalty"]),
-                                         float(self.config.get("separation_distance", 8.0))))
-        out.append(_transforms.ObservationNorm(loc=-(high + low) / width, scale=2.0 / width,
-                                               in_keys=["state"], standard_normal=False))
+            out.append(
+                SeparationShaping(
+                    float(self.config["separation_penalty"]),
+                    float(self.config.get("separation_distance", 8.0)),
+                )
+            )
+        out.append(
+            _transforms.ObservationNorm(
+                loc=-(high + low) / width,
+                scale=2.0 / width,
+                in_keys=["state"],
+                standard_normal=False,
+            )
+        )
         scale = float(self.config.get("reward_scale", 1.0))
         if scale != 1.0:
-            out.append(_transforms.RewardScaling(loc=0.0, scale=scale,
-                                                 in_keys=[(GROUP, "reward")]))
+            out.append(_transforms.RewardScaling(loc=0.0, scale=scale, in_keys=[(GROUP, "reward")]))
         return out
 
     def supports_continuous_actions(self) -> bool:
@@ -227,8 +245,10 @@ class MaskedClipPPOLoss(_ppo.ClipPPOLoss):
             if isinstance(key, str) and key.startswith("loss_"):
                 value = out.get(key)
                 value = value.reshape(mask.shape) if value.numel() == mask.numel() else value
-                out.set(key, (value * mask).sum() / weight if value.shape == mask.shape
-                        else value.mean())
+                out.set(
+                    key,
+                    (value * mask).sum() / weight if value.shape == mask.shape else value.mean(),
+                )
         return out
 
 
@@ -281,8 +301,9 @@ MASKED_ALGORITHMS = {"mappo": MaskedMappoConfig, "ippo": MaskedIppoConfig}
 def masked_algorithm_config(algo: str, **changes: Any) -> Any:
     """BenchMARL's default YAML config of ``algo`` (mappo / ippo), masked, with ``changes``."""
     if algo not in MASKED_ALGORITHMS:
-        raise ValueError(f"unknown algorithm {algo!r}; choose one of "
-                         f"{', '.join(MASKED_ALGORITHMS)}")
+        raise ValueError(
+            f"unknown algorithm {algo!r}; choose one of {', '.join(MASKED_ALGORITHMS)}"
+        )
     base = {"mappo": _algorithms.MappoConfig, "ippo": _algorithms.IppoConfig}[algo].get_from_yaml()
     values = {**base.__dict__}
     for key, value in changes.items():

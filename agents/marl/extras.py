@@ -15,4 +15,5 @@ def require(module: str, extra: str) -> ModuleType:
 
         raise DependencyNotInstalled(
             f"{module} cannot be imported ({exc}); install the extra: pip install 'dsbp[{extra}]' "
-            "(see the README, 'Use with...', for the tested versions)") from exc
+            "(see the README, 'Use with...', for the tested versions)"
+        ) from exc

@@ -48,13 +48,19 @@ class FixedAgents(BaseParallelWrapper):
         obs, rewards, terms, truncs, infos = self.env.step(live)
         for agent in list(obs):
             if terms.get(agent) or truncs.get(agent):
-                self._final[agent] = (obs[agent], bool(terms[agent]), bool(truncs[agent]),
-                                      infos.get(agent, {}))
+                self._final[agent] = (
+                    obs[agent],
+                    bool(terms[agent]),
+                    bool(truncs[agent]),
+                    infos.get(agent, {}),
+                )
         for agent, (last_obs, term, trunc, info) in self._final.items():
             if agent not in obs:
                 obs[agent], rewards[agent] = last_obs, 0.0
                 terms[agent], truncs[agent], infos[agent] = term, trunc, info
         self._running = bool(self.env.agents)
         order = self.env.possible_agents
-        return tuple({a: d[a] for a in order if a in d}  # type: ignore[return-value]
-                     for d in (obs, rewards, terms, truncs, infos))
+        return tuple(
+            {a: d[a] for a in order if a in d}  # type: ignore[return-value]
+            for d in (obs, rewards, terms, truncs, infos)
+        )

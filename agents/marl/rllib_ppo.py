@@ -59,9 +59,16 @@ def _policy_mapping(agent_id: Any, *args: Any, **kwargs: Any) -> str:
     return POLICY
 
 
-def ppo_config(env_config: dict[str, Any], *, num_env_runners: int = 0, seed: int = 0,
-               train_batch_size: int = 4000, minibatch_size: int = 256, num_epochs: int = 5,
-               lr: float = 3e-4) -> Any:
+def ppo_config(
+    env_config: dict[str, Any],
+    *,
+    num_env_runners: int = 0,
+    seed: int = 0,
+    train_batch_size: int = 4000,
+    minibatch_size: int = 256,
+    num_epochs: int = 5,
+    lr: float = 3e-4,
+) -> Any:
     """An RLlib ``PPOConfig`` (new API stack) of one PPO policy shared by every car.
 
     ``env_config``: keywords of ``dsbp_env.parallel_env`` (``scenario``, EnvConfig keys).
@@ -80,8 +87,12 @@ def ppo_config(env_config: dict[str, Any], *, num_env_runners: int = 0, seed: in
         .env_runners(num_env_runners=num_env_runners, num_envs_per_env_runner=1)
         .multi_agent(policies={POLICY}, policy_mapping_fn=_policy_mapping)
         .rl_module(rl_module_spec=MultiRLModuleSpec(rl_module_specs={POLICY: RLModuleSpec()}))
-        .training(train_batch_size_per_learner=train_batch_size, minibatch_size=minibatch_size,
-                  num_epochs=num_epochs, lr=lr)
+        .training(
+            train_batch_size_per_learner=train_batch_size,
+            minibatch_size=minibatch_size,
+            num_epochs=num_epochs,
+            lr=lr,
+        )
         .debugging(seed=seed)
     )
 
@@ -92,15 +103,20 @@ def summarize(result: dict[str, Any]) -> dict[str, float]:
     learner = result.get("learners", {}).get(POLICY, {})
     return {
         "iteration": float(result.get("training_iteration", math.nan)),
-        "env_steps": float(result.get("num_env_steps_sampled_lifetime",
-                                      runners.get("num_env_steps_sampled_lifetime", math.nan))),
+        "env_steps": float(
+            result.get(
+                "num_env_steps_sampled_lifetime",
+                runners.get("num_env_steps_sampled_lifetime", math.nan),
+            )
+        ),
         "episode_return_mean": float(runners.get("episode_return_mean", math.nan)),
         "total_loss": float(learner.get("total_loss", math.nan)),
     }
 
 
-def train(config: Any, iterations: int, *, checkpoint_dir: str | None = None,
-          log: Any = None) -> tuple[Any, list[dict[str, float]]]:
+def train(
+    config: Any, iterations: int, *, checkpoint_dir: str | None = None, log: Any = None
+) -> tuple[Any, list[dict[str, float]]]:
     """Build the algorithm, run ``iterations`` of ``train()``; returns it and the summaries."""
     if iterations < 1:
         raise ValueError(f"iterations must be >= 1, got {iterations}")
@@ -116,20 +132,33 @@ def train(config: Any, iterations: int, *, checkpoint_dir: str | None = None,
 
 
 def _parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="python -m agents.marl.rllib_ppo", description=__doc__,
-                                formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--scenario", default="intersection",
-                   help="built-in name, 'procedural', 'procedural:V:O:SEED' or a JSON file")
+    p = argparse.ArgumentParser(
+        prog="python -m agents.marl.rllib_ppo",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument(
+        "--scenario",
+        default="intersection",
+        help="built-in name, 'procedural', 'procedural:V:O:SEED' or a JSON file",
+    )
     p.add_argument("--iterations", type=int, default=20, help="PPO iterations (default 20)")
-    p.add_argument("--num-env-runners", type=int, default=0,
-                   help="RLlib env-runner actors (0: sample in this process)")
+    p.add_argument(
+        "--num-env-runners",
+        type=int,
+        default=0,
+        help="RLlib env-runner actors (0: sample in this process)",
+    )
     p.add_argument("--train-batch", type=int, default=4000, help="env steps per iteration")
     p.add_argument("--minibatch", type=int, default=256)
     p.add_argument("--epochs", type=int, default=5)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--max-steps", type=int, default=None, help="EnvConfig.max_steps")
-    p.add_argument("--address", default=None,
-                   help="Ray cluster to join ('auto' or HOST:PORT); default: a local instance")
+    p.add_argument(
+        "--address",
+        default=None,
+        help="Ray cluster to join ('auto' or HOST:PORT); default: a local instance",
+    )
     p.add_argument("--checkpoint", default=None, help="folder for the final checkpoint")
     return p
 
@@ -157,9 +186,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     else:
         ray.init(address=args.address)
     try:
-        config = ppo_config(env, num_env_runners=args.num_env_runners, seed=args.seed,
-                            train_batch_size=args.train_batch, minibatch_size=args.minibatch,
-                            num_epochs=args.epochs)
+        config = ppo_config(
+            env,
+            num_env_runners=args.num_env_runners,
+            seed=args.seed,
+            train_batch_size=args.train_batch,
+            minibatch_size=args.minibatch,
+            num_epochs=args.epochs,
+        )
         algo, _ = train(config, args.iterations, checkpoint_dir=args.checkpoint, log=sys.stdout)
         algo.stop()
     finally:

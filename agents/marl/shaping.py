@@ -43,8 +43,10 @@ class SeparationShaping(_transforms.Transform):
 
     def __init__(self, penalty: float, distance: float = 8.0) -> None:
         if not penalty >= 0 or not distance > 0:
-            raise ValueError(f"separation shaping needs penalty >= 0 and distance > 0 m, got "
-                             f"{penalty!r}, {distance!r}")
+            raise ValueError(
+                f"separation shaping needs penalty >= 0 and distance > 0 m, got "
+                f"{penalty!r}, {distance!r}"
+            )
         super().__init__(in_keys=["state"], out_keys=[(GROUP, "reward")])
         self.penalty, self.distance = float(penalty), float(distance)
 

@@ -54,7 +54,11 @@ import dsbp_env  # noqa: E402  (after the optional imports, so a missing library
 
 TensorDict = _tensordict.TensorDict
 Bounded, Categorical, Composite, Unbounded = (
-    _data.Bounded, _data.Categorical, _data.Composite, _data.Unbounded)
+    _data.Bounded,
+    _data.Categorical,
+    _data.Composite,
+    _data.Unbounded,
+)
 GROUP = "agents"
 
 
@@ -65,12 +69,15 @@ class DSBPTorchRLVectorEnv(_common.EnvBase):
     ``config`` as for ``dsbp_env.vector_env``. The spec layout is the module docstring's.
     """
 
-    def __init__(self, scenario: Any = "intersection", num_envs: int = 1, info: bool = False,
-                 **config: Any) -> None:
-        vec = dsbp_env.vector_env(scenario=scenario, num_envs=num_envs,
-                                  autoreset_mode="next_step", **config)
-        super().__init__(batch_size=torch.Size([vec.num_envs]), device="cpu",
-                         allow_done_after_reset=True)
+    def __init__(
+        self, scenario: Any = "intersection", num_envs: int = 1, info: bool = False, **config: Any
+    ) -> None:
+        vec = dsbp_env.vector_env(
+            scenario=scenario, num_envs=num_envs, autoreset_mode="next_step", **config
+        )
+        super().__init__(
+            batch_size=torch.Size([vec.num_envs]), device="cpu", allow_done_after_reset=True
+        )
         self.vector_env = vec
         self.info = bool(info)
         b, n = vec.num_envs, vec.n_agents
@@ -89,29 +96,67 @@ class DSBPTorchRLVectorEnv(_common.EnvBase):
         obs_space, state_space = vec.observation_space, vec.single_state_space
         group = (b, n)
         self.observation_spec = Composite(
-            {GROUP: Composite({
-                "observation": _box((b, n, d), obs_space.low, obs_space.high),
-                "mask": Categorical(2, shape=group, dtype=torch.bool),
-                **({"info": Composite({
-                    "goal_reached": Categorical(2, shape=group, dtype=torch.bool),
-                    "collision": Categorical(4, shape=group, dtype=torch.int64),
-                }, shape=group)} if self.info else {}),
-            }, shape=group),
-             "state": _box((b, state_space.shape[0]), state_space.low, state_space.high)},
-            shape=(b,))
+            {
+                GROUP: Composite(
+                    {
+                        "observation": _box((b, n, d), obs_space.low, obs_space.high),
+                        "mask": Categorical(2, shape=group, dtype=torch.bool),
+                        **(
+                            {
+                                "info": Composite(
+                                    {
+                                        "goal_reached": Categorical(
+                                            2, shape=group, dtype=torch.bool
+                                        ),
+                                        "collision": Categorical(4, shape=group, dtype=torch.int64),
+                                    },
+                                    shape=group,
+                                )
+                            }
+                            if self.info
+                            else {}
+                        ),
+                    },
+                    shape=group,
+                ),
+                "state": _box((b, state_space.shape[0]), state_space.low, state_space.high),
+            },
+            shape=(b,),
+        )
         self.full_action_spec = Composite(
-            {GROUP: Composite({"action": _box((b, n, 2), np.broadcast_to(
-                vec.action_low, (b, n, 2)), np.broadcast_to(vec.action_high, (b, n, 2)))},
-                shape=group)}, shape=(b,))
+            {
+                GROUP: Composite(
+                    {
+                        "action": _box(
+                            (b, n, 2),
+                            np.broadcast_to(vec.action_low, (b, n, 2)),
+                            np.broadcast_to(vec.action_high, (b, n, 2)),
+                        )
+                    },
+                    shape=group,
+                )
+            },
+            shape=(b,),
+        )
         self.full_reward_spec = Composite(
-            {GROUP: Composite({"reward": Unbounded(shape=(b, n, 1), dtype=torch.float32)},
-                              shape=group)}, shape=(b,))
+            {
+                GROUP: Composite(
+                    {"reward": Unbounded(shape=(b, n, 1), dtype=torch.float32)}, shape=group
+                )
+            },
+            shape=(b,),
+        )
         flags = ("done", "terminated", "truncated")
         self.full_done_spec = Composite(
-            {**{k: Categorical(2, shape=(b, 1), dtype=torch.bool) for k in flags},
-             GROUP: Composite({k: Categorical(2, shape=(b, n, 1), dtype=torch.bool)
-                               for k in flags}, shape=group)},
-            shape=(b,))
+            {
+                **{k: Categorical(2, shape=(b, 1), dtype=torch.bool) for k in flags},
+                GROUP: Composite(
+                    {k: Categorical(2, shape=(b, n, 1), dtype=torch.bool) for k in flags},
+                    shape=group,
+                ),
+            },
+            shape=(b,),
+        )
 
     # ------------------------------------------------------------------ TorchRL API
     def _set_seed(self, seed: int | None) -> None:
@@ -137,8 +182,10 @@ class DSBPTorchRLVectorEnv(_common.EnvBase):
         vec = self.vector_env
         waiting = np.flatnonzero(vec.needs_reset)
         if waiting.size:
-            raise RuntimeError(f"world {int(waiting[0])} is done: reset it (the '_reset' mask) "
-                               "before stepping it again")
+            raise RuntimeError(
+                f"world {int(waiting[0])} is done: reset it (the '_reset' mask) "
+                "before stepping it again"
+            )
         actions = tensordict.get((GROUP, "action")).detach().cpu().numpy()
         obs, rewards, terminated, truncated, infos = vec.step(actions)
         self._last_obs = obs
@@ -172,20 +219,26 @@ class DSBPTorchRLVectorEnv(_common.EnvBase):
             "truncated": torch.from_numpy(self._ended_trunc[..., None].copy()),
         }
         if self.info:
-            group["info"] = TensorDict({
-                "goal_reached": torch.from_numpy(np.asarray(self._goal, dtype=bool).copy()),
-                "collision": torch.from_numpy(np.asarray(self._collision, dtype=np.int64)),
-            }, batch_size=alive.shape)
+            group["info"] = TensorDict(
+                {
+                    "goal_reached": torch.from_numpy(np.asarray(self._goal, dtype=bool).copy()),
+                    "collision": torch.from_numpy(np.asarray(self._collision, dtype=np.int64)),
+                },
+                batch_size=alive.shape,
+            )
         if rewards is not None:
             group["reward"] = torch.from_numpy(rewards.astype(np.float32)[..., None])
         b, n = alive.shape
-        return TensorDict({
-            GROUP: TensorDict(group, batch_size=(b, n)),
-            "state": torch.from_numpy(vec.state()),
-            "done": torch.from_numpy(ended[:, None].copy()),
-            "terminated": torch.from_numpy((ended & ~truncated)[:, None].copy()),
-            "truncated": torch.from_numpy(truncated[:, None].copy()),
-        }, batch_size=(b,))
+        return TensorDict(
+            {
+                GROUP: TensorDict(group, batch_size=(b, n)),
+                "state": torch.from_numpy(vec.state()),
+                "done": torch.from_numpy(ended[:, None].copy()),
+                "terminated": torch.from_numpy((ended & ~truncated)[:, None].copy()),
+                "truncated": torch.from_numpy(truncated[:, None].copy()),
+            },
+            batch_size=(b,),
+        )
 
 
 def _box(shape: tuple[int, ...], low: Any, high: Any) -> Any:
@@ -194,5 +247,9 @@ def _box(shape: tuple[int, ...], low: Any, high: Any) -> Any:
     high = np.broadcast_to(np.asarray(high, dtype=np.float32), shape)
     if not (np.isfinite(low).all() and np.isfinite(high).all()):
         return Unbounded(shape=shape, dtype=torch.float32)
-    return Bounded(torch.from_numpy(low.copy()), torch.from_numpy(high.copy()), shape=shape,
-                   dtype=torch.float32)
+    return Bounded(
+        torch.from_numpy(low.copy()),
+        torch.from_numpy(high.copy()),
+        shape=shape,
+        dtype=torch.float32,
+    )

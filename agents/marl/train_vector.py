@@ -67,19 +67,30 @@ class VectorRunConfig:
         if self.algo not in ALGOS:
             raise ValueError(f"algo must be one of {ALGOS}, got {self.algo!r}")
         object.__setattr__(self, "num_cells", tuple(int(c) for c in self.num_cells))
-        for name in ("num_envs", "frames", "frames_per_batch", "minibatch_size",
-                     "minibatch_iters", "checkpoint_every", "evaluation_every",
-                     "evaluation_worlds"):
+        for name in (
+            "num_envs",
+            "frames",
+            "frames_per_batch",
+            "minibatch_size",
+            "minibatch_iters",
+            "checkpoint_every",
+            "evaluation_every",
+            "evaluation_worlds",
+        ):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or value < 1:
                 raise ValueError(f"{name} must be an int >= 1, got {value!r}")
         for name in ("checkpoint_every", "evaluation_every"):
             if getattr(self, name) % self.frames_per_batch:
-                raise ValueError(f"{name} ({getattr(self, name)}) must be a multiple of "
-                                 f"frames_per_batch ({self.frames_per_batch})")
+                raise ValueError(
+                    f"{name} ({getattr(self, name)}) must be a multiple of "
+                    f"frames_per_batch ({self.frames_per_batch})"
+                )
         if self.frames_per_batch % self.num_envs:
-            raise ValueError(f"frames_per_batch ({self.frames_per_batch}) must be a multiple "
-                             f"of num_envs ({self.num_envs})")
+            raise ValueError(
+                f"frames_per_batch ({self.frames_per_batch}) must be a multiple "
+                f"of num_envs ({self.num_envs})"
+            )
 
     @classmethod
     def from_dict(cls, data: dict[str, Any], where: str = "config") -> VectorRunConfig:
@@ -110,8 +121,9 @@ class VectorRunConfig:
         import dsbp_env
         from agents.marl.benchmarl_vector import scenario_source
 
-        return dsbp_env.vector_env(scenario_source(self.scenario, self.env), num_envs=1,
-                                   **self.env).n_agents
+        return dsbp_env.vector_env(
+            scenario_source(self.scenario, self.env), num_envs=1, **self.env
+        ).n_agents
 
 
 def experiment_config(cfg: VectorRunConfig, out: Path) -> Any:
@@ -119,14 +131,25 @@ def experiment_config(cfg: VectorRunConfig, out: Path) -> Any:
     experiment = require("benchmarl.experiment", "marl")
     config = experiment.ExperimentConfig.get_from_yaml()
     values = {
-        "max_n_frames": cfg.frames, "on_policy_collected_frames_per_batch": cfg.frames_per_batch,
-        "on_policy_n_envs_per_worker": cfg.num_envs, "on_policy_minibatch_size": cfg.minibatch_size,
-        "on_policy_n_minibatch_iters": cfg.minibatch_iters, "lr": cfg.lr, "gamma": cfg.gamma,
-        "loggers": ["csv"], "render": False, "create_json": True,
-        "evaluation_interval": cfg.evaluation_every, "evaluation_episodes": cfg.evaluation_worlds,
-        "checkpoint_interval": cfg.checkpoint_every, "checkpoint_at_end": True,
-        "keep_checkpoints_num": 3, "save_folder": str(out),
-        "sampling_device": "cpu", "train_device": "cpu", "buffer_device": "cpu",
+        "max_n_frames": cfg.frames,
+        "on_policy_collected_frames_per_batch": cfg.frames_per_batch,
+        "on_policy_n_envs_per_worker": cfg.num_envs,
+        "on_policy_minibatch_size": cfg.minibatch_size,
+        "on_policy_n_minibatch_iters": cfg.minibatch_iters,
+        "lr": cfg.lr,
+        "gamma": cfg.gamma,
+        "loggers": ["csv"],
+        "render": False,
+        "create_json": True,
+        "evaluation_interval": cfg.evaluation_every,
+        "evaluation_episodes": cfg.evaluation_worlds,
+        "checkpoint_interval": cfg.checkpoint_every,
+        "checkpoint_at_end": True,
+        "keep_checkpoints_num": 3,
+        "save_folder": str(out),
+        "sampling_device": "cpu",
+        "train_device": "cpu",
+        "buffer_device": "cpu",
     }
     for key, value in values.items():
         setattr(config, key, value)
@@ -139,17 +162,27 @@ def build_experiment(cfg: VectorRunConfig, out: Path, seed: int) -> Any:
 
     experiment = require("benchmarl.experiment", "marl")
     mlp = require("benchmarl.models.mlp", "marl")
-    task = dsbp_vector_task(cfg.scenario, reward_scale=cfg.reward_scale,
-                            separation_penalty=cfg.separation_penalty,
-                            separation_distance=cfg.separation_distance, **cfg.env)
-    algo = masked_algorithm_config(cfg.algo, lmbda=cfg.lmbda, entropy_coef=cfg.entropy_coef,
-                                   clip_epsilon=cfg.clip_epsilon)
+    task = dsbp_vector_task(
+        cfg.scenario,
+        reward_scale=cfg.reward_scale,
+        separation_penalty=cfg.separation_penalty,
+        separation_distance=cfg.separation_distance,
+        **cfg.env,
+    )
+    algo = masked_algorithm_config(
+        cfg.algo, lmbda=cfg.lmbda, entropy_coef=cfg.entropy_coef, clip_epsilon=cfg.clip_epsilon
+    )
     model = mlp.MlpConfig.get_from_yaml()
     model.num_cells = list(cfg.num_cells)
     out.mkdir(parents=True, exist_ok=True)
-    return experiment.Experiment(task=task, algorithm_config=algo, model_config=model,
-                                 critic_model_config=model, seed=seed,
-                                 config=experiment_config(cfg, out))
+    return experiment.Experiment(
+        task=task,
+        algorithm_config=algo,
+        model_config=model,
+        critic_model_config=model,
+        seed=seed,
+        config=experiment_config(cfg, out),
+    )
 
 
 def checkpoints(out: Path) -> list[Path]:
@@ -210,8 +243,10 @@ def _take_lock(out: Path) -> Path:
         except OSError:
             alive = False
         if alive:
-            raise ValueError(f"{out} is being trained by process {pid} ({path}); use another "
-                             "--out or stop that process")
+            raise ValueError(
+                f"{out} is being trained by process {pid} ({path}); use another "
+                "--out or stop that process"
+            )
         path.unlink()
     with open(path, "x") as fh:
         fh.write(str(os.getpid()))
@@ -228,8 +263,7 @@ def train(cfg: VectorRunConfig, out: Path, seed: int, resume: bool = False) -> A
     try:
         _write_run_file(out, cfg, seed)
         start = newest_checkpoint(out) if resume else None
-        exp = (reload(start, cfg.frames) if start is not None
-               else build_experiment(cfg, out, seed))
+        exp = reload(start, cfg.frames) if start is not None else build_experiment(cfg, out, seed)
         exp.run()
         write_curve(out, cfg.n_cars)
     finally:
@@ -243,14 +277,15 @@ def actor_arrays(exp: Any) -> dict[str, Any]:
 
     policy = exp.group_policies["agents"]
     params = dict(policy.named_parameters())
-    weights = sorted((k for k in params if k.endswith(".weight")),
-                     key=lambda k: int(k.rsplit(".", 2)[-2]))
+    weights = sorted(
+        (k for k in params if k.endswith(".weight")), key=lambda k: int(k.rsplit(".", 2)[-2])
+    )
     if any(params[k].ndim != 2 for k in weights):
         raise ValueError("only actors with shared parameters (share_policy_params) export")
     arrays: dict[str, Any] = {}
     for i, key in enumerate(weights):
         w = params[key].detach().numpy().astype(np.float32)
-        b = params[key[:-len("weight")] + "bias"].detach().numpy().astype(np.float32)
+        b = params[key[: -len("weight")] + "bias"].detach().numpy().astype(np.float32)
         if i < len(weights) - 1:
             arrays[f"w{i}"], arrays[f"b{i}"] = w, b
         else:  # logits = (loc, scale) per action entry: the deterministic action is tanh(loc)
@@ -283,17 +318,27 @@ def export(out: Path, target: Path, checkpoint: Path | None = None) -> Path:
     if env_cfg["action_type"] != "normalized":
         raise ValueError("only models trained on normalized actions export")
     header = {
-        "format": NPZ_FORMAT, "format_version": NPZ_VERSION, "sb3_algo": cfg.algo.upper(),
-        "library": "benchmarl", "policy_class": "shared MLP actor, TanhNormal (deterministic)",
+        "format": NPZ_FORMAT,
+        "format_version": NPZ_VERSION,
+        "sb3_algo": cfg.algo.upper(),
+        "library": "benchmarl",
+        "policy_class": "shared MLP actor, TanhNormal (deterministic)",
         "hidden": [int(arrays[f"w{i}"].shape[0]) for i in range(len(cfg.num_cells))],
-        "activation": "tanh", "output": "tanh",
-        "observation_shape": [int(arrays["w0"].shape[1])], "action_shape": [n_out],
+        "activation": "tanh",
+        "output": "tanh",
+        "observation_shape": [int(arrays["w0"].shape[1])],
+        "action_shape": [n_out],
         "preprocessing": "float32 cast (flat Box observations; normalized by the env itself)",
-        "action_type": "normalized", "env_config": {k: env_cfg[k] for k in MODEL_ENV_KEYS},
-        "trained_on": {"scenario": cfg.scenario, "frames": int(exp.total_frames),
-                       "samples": int(exp.total_frames) * cfg.n_cars, "seed": record["seed"],
-                       "checkpoint": checkpoint.name,
-                       **{k: env_cfg[k] for k in ("n_vehicles", "n_obstacles", "max_steps")}},
+        "action_type": "normalized",
+        "env_config": {k: env_cfg[k] for k in MODEL_ENV_KEYS},
+        "trained_on": {
+            "scenario": cfg.scenario,
+            "frames": int(exp.total_frames),
+            "samples": int(exp.total_frames) * cfg.n_cars,
+            "seed": record["seed"],
+            "checkpoint": checkpoint.name,
+            **{k: env_cfg[k] for k in ("n_vehicles", "n_obstacles", "max_steps")},
+        },
         "run_config": cfg.to_dict(),
     }
     write_npz(target, {"header": np.array(json.dumps(header, sort_keys=True)), **arrays})
@@ -322,10 +367,12 @@ def write_npz(path: Path, arrays: dict[str, Any]) -> Path:
 
 
 CURVE_COLUMNS = {  # curve.csv column -> BenchMARL scalar file
-    "frames": "counters_total_frames", "wall_s": "timers_total_time",
+    "frames": "counters_total_frames",
+    "wall_s": "timers_total_time",
     "train_return": "collection_agents_reward_episode_reward_mean",
     "eval_return": "eval_agents_reward_episode_reward_mean",
-    "goal_rate": "dsbp_goal_rate", "collision_rate": "dsbp_collision_rate",
+    "goal_rate": "dsbp_goal_rate",
+    "collision_rate": "dsbp_collision_rate",
     "alive_fraction": "dsbp_alive_fraction",
 }
 
@@ -354,23 +401,37 @@ def write_curve(out: Path, n_cars: int) -> Path:
     for s in steps:
         frames = int(columns["frames"][s])
         rest = [columns[k].get(s) for k in list(CURVE_COLUMNS)[2:]]
-        lines.append(",".join([str(s), str(frames), str(frames * n_cars),
-                               f"{columns['wall_s'].get(s, float('nan')):.2f}",
-                               *("" if v is None else f"{v:.5g}" for v in rest)]))
+        lines.append(
+            ",".join(
+                [
+                    str(s),
+                    str(frames),
+                    str(frames * n_cars),
+                    f"{columns['wall_s'].get(s, float('nan')):.2f}",
+                    *("" if v is None else f"{v:.5g}" for v in rest),
+                ]
+            )
+        )
     return write_text_atomic(Path(out) / "curve.csv", "\n".join(lines) + "\n")
 
 
 def _parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="python -m agents.marl.train_vector",
-                                description=__doc__.split("\n\n")[0],
-                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p = argparse.ArgumentParser(
+        prog="python -m agents.marl.train_vector",
+        description=__doc__.split("\n\n")[0],
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     p.add_argument("--config", required=True, help="JSON file of VectorRunConfig keys")
     p.add_argument("--out", required=True, help="run folder")
     p.add_argument("--seed", type=int, default=0, help="training seed (default 0)")
     p.add_argument("--frames", type=int, default=None, help="override the config's frames")
     p.add_argument("--resume", action="store_true", help="continue from the newest checkpoint")
-    p.add_argument("--export", default=None, metavar="PATH.npz",
-                   help="only export the newest checkpoint's actor to PATH.npz")
+    p.add_argument(
+        "--export",
+        default=None,
+        metavar="PATH.npz",
+        help="only export the newest checkpoint's actor to PATH.npz",
+    )
     p.add_argument("--threads", type=int, default=1, help="torch threads (default 1)")
     return p
 
@@ -392,8 +453,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (ValueError, TypeError, FileNotFoundError, DependencyNotInstalled) as exc:
         print(f"train_vector: error: {exc}", file=sys.stderr)
         return 2
-    print(f"trained {exp.total_frames} frames ({exp.total_frames * cfg.n_cars} samples) in "
-          f"{exp.total_time:.0f} s; results in {exp.folder_name}")
+    print(
+        f"trained {exp.total_frames} frames ({exp.total_frames * cfg.n_cars} samples) in "
+        f"{exp.total_time:.0f} s; results in {exp.folder_name}"
+    )
     return 0
 
 

@@ -23,4 +23,3 @@ __all__ = [
     "policy_env_overrides",
     "policy_overlays",
 ]
-

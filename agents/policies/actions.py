@@ -27,13 +27,15 @@ def physical_limits(env: DSBPParallelEnv) -> tuple[FloatArray, FloatArray]:
     return env.unwrapped.action_type.bounds()
 
 
-def physical_to_env(env: DSBPParallelEnv, indices: NDArray[np.int64], physical: FloatArray
-                    ) -> NDArray[np.float32]:
+def physical_to_env(
+    env: DSBPParallelEnv, indices: NDArray[np.int64], physical: FloatArray
+) -> NDArray[np.float32]:
     """``(m, 2)`` physical commands of cars ``indices`` in the env's action space (clipped)."""
     return env.unwrapped.action_type.from_physical(physical, indices).astype(np.float32)
 
 
-def normalized_to_env(env: DSBPParallelEnv, indices: NDArray[np.int64], normalized: FloatArray
-                      ) -> NDArray[np.float32]:
+def normalized_to_env(
+    env: DSBPParallelEnv, indices: NDArray[np.int64], normalized: FloatArray
+) -> NDArray[np.float32]:
     """``(m, 2)`` normalized ``[-1, 1]`` actions of cars ``indices`` in the env's action space."""
     return env.unwrapped.action_type.from_normalized(normalized, indices).astype(np.float32)

@@ -78,8 +78,9 @@ class NumpyActor:
         """``(n, *obs_shape)`` observations -> ``(n, *action_shape)`` float32 actions."""
         x = np.asarray(observations, dtype=np.float32).astype(np.float64)
         if x.shape[1:] != self.observation_shape:
-            raise ValueError(f"observations must have shape (n, {self.observation_shape}), "
-                             f"got {x.shape}")
+            raise ValueError(
+                f"observations must have shape (n, {self.observation_shape}), got {x.shape}"
+            )
         activation = ACTIVATIONS[self.header["activation"]]
         for w, b in self.weights[:-1]:
             x = activation(x @ w.T + b)
@@ -87,7 +88,8 @@ class NumpyActor:
         mean = x @ w.T + b
         if self.header["output"] == "tanh":  # SAC: squashed mean, then scaled to the bounds
             action = self.action_low + 0.5 * (np.tanh(mean) + 1.0) * (
-                self.action_high - self.action_low)
+                self.action_high - self.action_low
+            )
         else:  # PPO / BC: the Gaussian mean, clipped to the bounds
             action = np.clip(mean, self.action_low, self.action_high)
         return action.astype(np.float32)
@@ -104,7 +106,8 @@ def npz_file(path: str | os.PathLike[str]) -> Path:
     if not file.is_file():
         raise MissingModelError(
             f"exported model file not found: {file} (write it with `dsbp export-npz "
-            f"{file.with_suffix('.zip')}`, which needs the rl extra)")
+            f"{file.with_suffix('.zip')}`, which needs the rl extra)"
+        )
     return file
 
 
@@ -139,12 +142,16 @@ def _header(file: Path, arrays: dict[str, NDArray[Any]]) -> dict[str, Any]:
     if not isinstance(header, dict) or header.get("format") != NPZ_FORMAT:
         raise ValueError(f"{file} is not an exported dsbp actor (format {NPZ_FORMAT!r})")
     if header.get("format_version") != NPZ_VERSION:
-        raise ValueError(f"{file}: format_version {header.get('format_version')!r} is not "
-                         f"supported (this version reads {NPZ_VERSION}); re-export the model")
+        raise ValueError(
+            f"{file}: format_version {header.get('format_version')!r} is not "
+            f"supported (this version reads {NPZ_VERSION}); re-export the model"
+        )
     if header.get("activation") not in ACTIVATIONS or header.get("output") not in OUTPUTS:
-        raise ValueError(f"{file}: activation {header.get('activation')!r} / output "
-                         f"{header.get('output')!r} not supported ({sorted(ACTIVATIONS)} / "
-                         f"{list(OUTPUTS)})")
+        raise ValueError(
+            f"{file}: activation {header.get('activation')!r} / output "
+            f"{header.get('output')!r} not supported ({sorted(ACTIVATIONS)} / "
+            f"{list(OUTPUTS)})"
+        )
     return header
 
 
@@ -152,13 +159,17 @@ def _check_shapes(file: Path, header: dict[str, Any], weights: Any, low: Any, hi
     width = int(np.prod(header["observation_shape"]))
     for i, (w, b) in enumerate(weights):
         if w.ndim != 2 or w.shape[1] != width or b.shape != (w.shape[0],):
-            raise ValueError(f"{file}: layer {i} has weights {w.shape} and bias {b.shape}, "
-                             f"expected ({b.shape[0] if b.ndim else '?'}, {width})")
+            raise ValueError(
+                f"{file}: layer {i} has weights {w.shape} and bias {b.shape}, "
+                f"expected ({b.shape[0] if b.ndim else '?'}, {width})"
+            )
         width = w.shape[0]
     shape = tuple(header["action_shape"])
     if (width,) != shape or low.shape != shape or high.shape != shape:
-        raise ValueError(f"{file}: the output layer ({width}) or the action bounds "
-                         f"({low.shape}, {high.shape}) do not match action_shape {shape}")
+        raise ValueError(
+            f"{file}: the output layer ({width}) or the action bounds "
+            f"({low.shape}, {high.shape}) do not match action_shape {shape}"
+        )
 
 
 class NumpyActorPolicy(BasePolicy):
@@ -175,15 +186,17 @@ class NumpyActorPolicy(BasePolicy):
         name: label in tables (default: the file's stem).
     """
 
-    def __init__(self, path: str | os.PathLike[str], algo: str | None = None,
-                 name: str | None = None) -> None:
+    def __init__(
+        self, path: str | os.PathLike[str], algo: str | None = None, name: str | None = None
+    ) -> None:
         self.path = npz_file(path)
         self.actor = load_actor(self.path)
         self.config = self.actor.header
         self.algo = str(self.config.get("sb3_algo", "")).upper()
         if algo is not None and algo.upper() != self.algo:
-            raise ValueError(f"{self.path} was exported from an SB3 {self.algo} model, not "
-                             f"{algo.upper()}")
+            raise ValueError(
+                f"{self.path} was exported from an SB3 {self.algo} model, not {algo.upper()}"
+            )
         self._trained_env = recorded_settings(self.path, self.config)
         self.name = name or self.path.stem
         self._checked: int | None = None
@@ -200,13 +213,19 @@ class NumpyActorPolicy(BasePolicy):
     def fingerprint(self) -> dict[str, Any]:
         """What decides this policy's actions: the .npz file and the settings."""
         digest = hashlib.sha256(self.path.read_bytes()).hexdigest()
-        return {"type": "NumpyActorPolicy", "algo": self.algo, "deterministic": True,
-                "model_sha256": digest, "env": self.env_overrides()}
+        return {
+            "type": "NumpyActorPolicy",
+            "algo": self.algo,
+            "deterministic": True,
+            "model_sha256": digest,
+            "env": self.env_overrides(),
+        }
 
     def check_env(self, env: DSBPParallelEnv) -> None:
         """Raise a ValueError if ``env``'s spaces or settings differ from the model's."""
-        check_model_env(self.path, self.observation_shape, self.actor.action_shape,
-                        self.env_overrides(), env)
+        check_model_env(
+            self.path, self.observation_shape, self.actor.action_shape, self.env_overrides(), env
+        )
 
     def reset(self, env: DSBPParallelEnv, seed: int | None = None) -> None:
         """Check the env (once per env object); the actions are deterministic."""

@@ -31,15 +31,33 @@ from agents.policies.protocol import Policy
 from agents.policies.random_policy import RandomPolicy
 from agents.policies.sb3_policy import MissingModelError, SB3Policy
 
-POLICY_NAMES: tuple[str, ...] = ("random", "naive", "dsbp", "ppo", "sac", "bc", "sb3", "mappo",
-                                 "ippo")
+POLICY_NAMES: tuple[str, ...] = (
+    "random",
+    "naive",
+    "dsbp",
+    "ppo",
+    "sac",
+    "bc",
+    "sb3",
+    "mappo",
+    "ippo",
+)
 MODELS_DIR = Path(__file__).resolve().parent.parent / "models"
-SHIPPED_MODELS: dict[str, str] = {"ppo": "ppo_2car.zip", "sac": "sac_2car.zip",
-                                  "bc": "bc_dagger_2car.zip"}
+SHIPPED_MODELS: dict[str, str] = {
+    "ppo": "ppo_2car.zip",
+    "sac": "sac_2car.zip",
+    "bc": "bc_dagger_2car.zip",
+}
 # BenchMARL actors exported to .npz (``python -m agents.marl.train_vector --export``)
 MARL_MODELS: dict[str, str] = {"mappo": "mappo_4car.npz", "ippo": "ippo_4car.npz"}
-_ALGO_OF: dict[str, str | None] = {"ppo": "PPO", "sac": "SAC", "bc": None, "sb3": None,
-                                   "mappo": "MAPPO", "ippo": "IPPO"}
+_ALGO_OF: dict[str, str | None] = {
+    "ppo": "PPO",
+    "sac": "SAC",
+    "bc": None,
+    "sb3": None,
+    "mappo": "MAPPO",
+    "ippo": "IPPO",
+}
 
 
 def make_policy(spec: str, seed: int | None = None) -> Policy:
@@ -60,13 +78,10 @@ def make_policy(spec: str, seed: int | None = None) -> Policy:
     if kind in ("random", "naive", "dsbp") and sep:
         raise ValueError(f"policy {kind!r} takes no argument, got {spec!r}")
     if kind == "random":
-
         return RandomPolicy(seed)
     if kind == "naive":
-
         return NaivePolicy()
     if kind == "dsbp":
-
         return DSBPExpert()
     if sep and not arg.strip():
         raise ValueError(f"policy spec {spec!r} has an empty path after '='")
@@ -75,6 +90,7 @@ def make_policy(spec: str, seed: int | None = None) -> Policy:
     path = Path(arg.strip()) if sep else MODELS_DIR / {**SHIPPED_MODELS, **MARL_MODELS}[kind]
     label = kind if not sep else f"{kind}:{path.stem}"
     return model_policy(path, _ALGO_OF[kind], label)
+
 
 def model_policy(path: Path, algo: str | None, label: str) -> Policy:
     """``SB3Policy`` of ``path``, or ``NumpyActorPolicy`` of its ``.npz`` when ``path`` ends
@@ -89,13 +105,14 @@ def model_policy(path: Path, algo: str | None, label: str) -> Policy:
         raise MissingModelError(
             f"{path} needs torch and stable-baselines3 (pip install 'dsbp[rl]'), and its "
             f"exported actor {npz} does not exist (write it with `dsbp export-npz {path}` "
-            "where the rl extra is installed)")
+            "where the rl extra is installed)"
+        )
     return NumpyActorPolicy(npz, algo=algo, name=label)
+
 
 def rl_available() -> bool:
     """Whether torch and stable-baselines3 can be imported (the rl extra)."""
     try:
-        return all(importlib.util.find_spec(m) is not None
-                   for m in ("torch", "stable_baselines3"))
+        return all(importlib.util.find_spec(m) is not None for m in ("torch", "stable_baselines3"))
     except (ImportError, ValueError):  # a blocked or half-imported module
         return False

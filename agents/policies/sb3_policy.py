@@ -17,7 +17,11 @@ SB3_ALGOS: tuple[str, ...] = ("PPO", "SAC")
 # EnvConfig keys that change what an observation or an action means, or the time between two
 # decisions: a model only fits an env with the same values (recorded in NAME.json).
 OBSERVATION_KEYS: tuple[str, ...] = (
-    "observations", "lidar_beams", "lidar_fov", "lidar_range", "k_nearest",
+    "observations",
+    "lidar_beams",
+    "lidar_fov",
+    "lidar_range",
+    "k_nearest",
     "normalize_observations",
 )
 ACTION_KEYS: tuple[str, ...] = ("action_type",)  # the model's: "normalized" (the policy
@@ -47,8 +51,13 @@ class SB3Policy(BasePolicy):
         name: label in tables (default: the file's stem).
     """
 
-    def __init__(self, path: str | os.PathLike[str], algo: str | None = None,
-                 deterministic: bool = True, name: str | None = None) -> None:
+    def __init__(
+        self,
+        path: str | os.PathLike[str],
+        algo: str | None = None,
+        deterministic: bool = True,
+        name: str | None = None,
+    ) -> None:
         from agents.rl.artifacts import read_model_config
 
         self.path = model_file(path)
@@ -78,13 +87,23 @@ class SB3Policy(BasePolicy):
     def fingerprint(self) -> dict[str, Any]:
         """What decides this policy's actions: the model file, its config and the settings."""
         digest = hashlib.sha256(self.path.read_bytes()).hexdigest()
-        return {"type": "SB3Policy", "algo": self.algo, "deterministic": self.deterministic,
-                "model_sha256": digest, "env": self.env_overrides()}
+        return {
+            "type": "SB3Policy",
+            "algo": self.algo,
+            "deterministic": self.deterministic,
+            "model_sha256": digest,
+            "env": self.env_overrides(),
+        }
 
     def check_env(self, env: DSBPParallelEnv) -> None:
         """Raise a ValueError if ``env``'s spaces or observation settings differ from the model."""
-        check_model_env(self.path, self.observation_shape,
-                        tuple(self.model.action_space.shape or ()), self.env_overrides(), env)
+        check_model_env(
+            self.path,
+            self.observation_shape,
+            tuple(self.model.action_space.shape or ()),
+            self.env_overrides(),
+            env,
+        )
 
     def reset(self, env: DSBPParallelEnv, seed: int | None = None) -> None:
         """Check the env (once per env object); seed the model's sampling if not deterministic."""
@@ -116,9 +135,13 @@ def _norm(value: Any) -> Any:
     return list(value) if isinstance(value, tuple | list) else value
 
 
-def check_model_env(path: Path, observation_shape: tuple[int, ...],
-                    action_shape: tuple[int, ...], trained_env: dict[str, Any],
-                    env: DSBPParallelEnv) -> None:
+def check_model_env(
+    path: Path,
+    observation_shape: tuple[int, ...],
+    action_shape: tuple[int, ...],
+    trained_env: dict[str, Any],
+    env: DSBPParallelEnv,
+) -> None:
     """Raise a ValueError if ``env``'s spaces or settings differ from those of the model at
     ``path`` (its observation and action shapes and its recorded ``trained_env`` settings)."""
     agent = env.possible_agents[0]
@@ -146,11 +169,15 @@ def check_model_env(path: Path, observation_shape: tuple[int, ...],
         )
 
 
-def mismatched_settings(trained: dict[str, Any], env_cfg: dict[str, Any]
-                        ) -> dict[str, tuple[Any, Any]]:
+def mismatched_settings(
+    trained: dict[str, Any], env_cfg: dict[str, Any]
+) -> dict[str, tuple[Any, Any]]:
     """``{key: (trained value, env value)}`` of the keys whose values differ (or are missing)."""
-    return {k: (v, env_cfg.get(k, "<missing>")) for k, v in trained.items()
-            if k not in env_cfg or _norm(env_cfg[k]) != _norm(v)}
+    return {
+        k: (v, env_cfg.get(k, "<missing>"))
+        for k, v in trained.items()
+        if k not in env_cfg or _norm(env_cfg[k]) != _norm(v)
+    }
 
 
 def model_file(path: str | os.PathLike[str]) -> Path:
@@ -176,16 +203,21 @@ def recorded_settings(path: Path, config: dict[str, Any]) -> dict[str, Any]:
         return {}
     env_cfg = config.get("env_config")
     if not isinstance(env_cfg, dict):
-        raise ValueError(f"model config of {path}: 'env_config' must be an object of the "
-                         "EnvConfig settings the model was trained with")
+        raise ValueError(
+            f"model config of {path}: 'env_config' must be an object of the "
+            "EnvConfig settings the model was trained with"
+        )
     missing = [k for k in MODEL_ENV_KEYS if k not in env_cfg]
     if missing:
         raise ValueError(
             f"model config of {path}: env_config does not record {missing}; add the values "
-            "the model was trained with (every observation, action and timing setting)")
+            "the model was trained with (every observation, action and timing setting)"
+        )
     if env_cfg["action_type"] != "normalized":
-        raise ValueError(f"model config of {path}: action_type {env_cfg['action_type']!r} is "
-                         "not supported (SB3 models act in normalized [-1, 1] actions)")
+        raise ValueError(
+            f"model config of {path}: action_type {env_cfg['action_type']!r} is "
+            "not supported (SB3 models act in normalized [-1, 1] actions)"
+        )
     return {k: env_cfg[k] for k in MODEL_ENV_KEYS}
 
 

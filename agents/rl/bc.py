@@ -67,25 +67,36 @@ class Demonstrations:
         """(train, held-out) by episode: the last ``fraction`` of the episodes are held out."""
         cut = self.n_episodes - max(1, round(fraction * self.n_episodes))
         if cut < 1:
-            raise ValueError(f"need at least 2 demonstration episodes to hold some out, got "
-                             f"{self.n_episodes}")
+            raise ValueError(
+                f"need at least 2 demonstration episodes to hold some out, got {self.n_episodes}"
+            )
         train, held = self.episode < cut, self.episode >= cut
         return self._subset(train, cut), self._subset(held, self.n_episodes - cut)
 
     def merged(self, other: Demonstrations) -> Demonstrations:
         """Both datasets in one (``other``'s episodes renumbered after this one's)."""
         n = self.n_episodes + other.n_episodes
-        rate = (self.car_success_rate * self.n_episodes
-                + other.car_success_rate * other.n_episodes) / n
+        rate = (
+            self.car_success_rate * self.n_episodes + other.car_success_rate * other.n_episodes
+        ) / n
         return Demonstrations(
             np.concatenate((self.observations, other.observations)),
             np.concatenate((self.actions, other.actions)),
             np.concatenate((self.returns, other.returns)),
-            np.concatenate((self.episode, other.episode + self.n_episodes)), n, rate)
+            np.concatenate((self.episode, other.episode + self.n_episodes)),
+            n,
+            rate,
+        )
 
     def _subset(self, mask: NDArray[np.bool_], n_episodes: int) -> Demonstrations:
-        return Demonstrations(self.observations[mask], self.actions[mask], self.returns[mask],
-                              self.episode[mask], n_episodes, self.car_success_rate)
+        return Demonstrations(
+            self.observations[mask],
+            self.actions[mask],
+            self.returns[mask],
+            self.episode[mask],
+            n_episodes,
+            self.car_success_rate,
+        )
 
 
 class _Demonstrator(EpisodeHook):
@@ -95,8 +106,9 @@ class _Demonstrator(EpisodeHook):
     ``beta`` and the learner's otherwise; the recorded action is always the teacher's.
     """
 
-    def __init__(self, learner: Policy | None, beta: float, mix: np.random.Generator,
-                 reward_scale: float) -> None:
+    def __init__(
+        self, learner: Policy | None, beta: float, mix: np.random.Generator, reward_scale: float
+    ) -> None:
         self.learner, self.beta, self.mix, self.reward_scale = learner, beta, mix, reward_scale
         self.per_car: dict[str, tuple[list[np.ndarray], list[np.ndarray], list[float]]] = {}
         self.cars = self.successes = 0
@@ -117,11 +129,14 @@ class _Demonstrator(EpisodeHook):
             return actions
         own = self.learner.act(observations, env)
         use_teacher = self.mix.random(len(observations)) < self.beta
-        return {a: actions[a] if t else own[a]
-                for a, t in zip(observations, use_teacher.tolist(), strict=True)}
+        return {
+            a: actions[a] if t else own[a]
+            for a, t in zip(observations, use_teacher.tolist(), strict=True)
+        }
 
-    def on_step(self, env: Any, actions: Any, rewards: Any, terminations: Any,
-                truncations: Any, infos: Any) -> None:
+    def on_step(
+        self, env: Any, actions: Any, rewards: Any, terminations: Any, truncations: Any, infos: Any
+    ) -> None:
         """Record the rewards and count the cars that finished."""
         for a, r in rewards.items():
             self.per_car[a][2].append(float(r) * self.reward_scale)
@@ -140,8 +155,11 @@ class _Rows:
         self.ret: list[np.ndarray] = []
         self.ep: list[np.ndarray] = []
 
-    def add(self, per_car: dict[str, tuple[list[np.ndarray], list[np.ndarray], list[float]]],
-            episode: int) -> None:
+    def add(
+        self,
+        per_car: dict[str, tuple[list[np.ndarray], list[np.ndarray], list[float]]],
+        episode: int,
+    ) -> None:
         for o_list, a_list, r_list in per_car.values():
             if not o_list:
                 continue
@@ -183,28 +201,37 @@ def collect_demonstrations(
     env = parallel_env(scenario, **{**(env_config or {}), "action_type": "normalized"})
     demo = _Demonstrator(learner, beta, np.random.default_rng(seed), reward_scale)
     rows, teacher_errors = _Rows(gamma), 0
-    for e in tqdm(range(n_episodes), desc="demonstrations", unit="episode",
-                  disable=not progress_bar):
+    for e in tqdm(
+        range(n_episodes), desc="demonstrations", unit="episode", disable=not progress_bar
+    ):
         demo.seed = seed + e
         try:
             run_episode(env, teacher, seed + e, hooks=[demo])
         except Exception as exc:
             if learner is None:
                 raise
-            warnings.warn(f"teacher {getattr(teacher, 'name', teacher)!r} failed in DAgger "
-                          f"episode seed {seed + e}: {exc!r}; episode dropped",
-                          RuntimeWarning, stacklevel=2)
+            warnings.warn(
+                f"teacher {getattr(teacher, 'name', teacher)!r} failed in DAgger "
+                f"episode seed {seed + e}: {exc!r}; episode dropped",
+                RuntimeWarning,
+                stacklevel=2,
+            )
             teacher_errors += 1
             continue
         rows.add(demo.per_car, e)
     env.close()
     if not rows.obs:
-        raise ValueError(f"no demonstrations collected: the teacher failed in all {n_episodes} "
-                         "episodes")
+        raise ValueError(
+            f"no demonstrations collected: the teacher failed in all {n_episodes} episodes"
+        )
     return Demonstrations(
-        np.concatenate(rows.obs), np.concatenate(rows.act),
-        np.concatenate(rows.ret).astype(np.float32), np.concatenate(rows.ep), n_episodes,
-        demo.successes / max(demo.cars, 1), teacher_errors,
+        np.concatenate(rows.obs),
+        np.concatenate(rows.act),
+        np.concatenate(rows.ret).astype(np.float32),
+        np.concatenate(rows.ep),
+        n_episodes,
+        demo.successes / max(demo.cars, 1),
+        teacher_errors,
     )
 
 
@@ -228,8 +255,9 @@ def imitation_loss(policy: ActorCriticPolicy | SACPolicy, demos: Demonstrations)
         return float(((policy.actor(obs, deterministic=True) - act) ** 2).mean())
 
 
-def policy_actions(policy: ActorCriticPolicy | SACPolicy, observations: NDArray[np.float32]
-                   ) -> NDArray[np.float32]:
+def policy_actions(
+    policy: ActorCriticPolicy | SACPolicy, observations: NDArray[np.float32]
+) -> NDArray[np.float32]:
     """The policy's deterministic (mean) normalized actions for ``observations`` (N, D)."""
     obs = torch.as_tensor(observations)
     with torch.no_grad():
@@ -239,9 +267,14 @@ def policy_actions(policy: ActorCriticPolicy | SACPolicy, observations: NDArray[
         return policy.actor(obs, deterministic=True).numpy()
 
 
-def _minibatch_epochs(opt: torch.optim.Optimizer,
-                      batch_loss: Callable[[torch.Tensor], tuple[torch.Tensor, torch.Tensor]],
-                      n: int, epochs: int, batch_size: int, gen: torch.Generator) -> list[float]:
+def _minibatch_epochs(
+    opt: torch.optim.Optimizer,
+    batch_loss: Callable[[torch.Tensor], tuple[torch.Tensor, torch.Tensor]],
+    n: int,
+    epochs: int,
+    batch_size: int,
+    gen: torch.Generator,
+) -> list[float]:
     """Shuffled minibatch descent on ``batch_loss(indices) -> (loss, reported)``.
 
     Each epoch draws one permutation of ``range(n)`` from ``gen``; returns per epoch the
@@ -252,7 +285,7 @@ def _minibatch_epochs(opt: torch.optim.Optimizer,
         perm = torch.randperm(n, generator=gen)
         total = 0.0
         for start in range(0, n, batch_size):
-            b = perm[start:start + batch_size]
+            b = perm[start : start + batch_size]
             loss, reported = batch_loss(b)
             opt.zero_grad()
             loss.backward()
@@ -262,9 +295,17 @@ def _minibatch_epochs(opt: torch.optim.Optimizer,
     return history
 
 
-def fit_actor_critic(policy: ActorCriticPolicy, demos: Demonstrations, *, epochs: int = 30,
-                     batch_size: int = 256, learning_rate: float = 1e-3, value_coef: float = 0.5,
-                     min_log_std: float = -1.5, seed: int = 0) -> list[float]:
+def fit_actor_critic(
+    policy: ActorCriticPolicy,
+    demos: Demonstrations,
+    *,
+    epochs: int = 30,
+    batch_size: int = 256,
+    learning_rate: float = 1e-3,
+    value_coef: float = 0.5,
+    min_log_std: float = -1.5,
+    seed: int = 0,
+) -> list[float]:
     """Max log-likelihood of the teacher actions (+ value regression); per-epoch mean NLL."""
     gen = torch.Generator().manual_seed(seed)
     obs = torch.as_tensor(demos.observations)
@@ -285,9 +326,15 @@ def fit_actor_critic(policy: ActorCriticPolicy, demos: Demonstrations, *, epochs
     return history
 
 
-def fit_sac_actor(policy: SACPolicy, demos: Demonstrations, *, epochs: int = 30,
-                  batch_size: int = 256, learning_rate: float = 1e-3, seed: int = 0
-                  ) -> list[float]:
+def fit_sac_actor(
+    policy: SACPolicy,
+    demos: Demonstrations,
+    *,
+    epochs: int = 30,
+    batch_size: int = 256,
+    learning_rate: float = 1e-3,
+    seed: int = 0,
+) -> list[float]:
     """MSE between SAC's deterministic (tanh-squashed mean) action and the teacher's."""
     gen = torch.Generator().manual_seed(seed)
     obs = torch.as_tensor(demos.observations)
@@ -318,12 +365,10 @@ class NetworkPolicy(BasePolicy):
         if not agents:
             return {}
         u = policy_actions(self.network, np.stack([observations[a] for a in agents]))
-        return dict(zip(agents, normalized_to_env(env, agent_indices(env, agents), u),
-                        strict=True))
+        return dict(zip(agents, normalized_to_env(env, agent_indices(env, agents), u), strict=True))
 
 
-def action_correlation(policy: ActorCriticPolicy | SACPolicy, demos: Demonstrations
-                       ) -> list[float]:
+def action_correlation(policy: ActorCriticPolicy | SACPolicy, demos: Demonstrations) -> list[float]:
     """Pearson correlation of the policy's and the teacher's steer and speed actions."""
     pred = policy_actions(policy, demos.observations)
     out = []
@@ -334,42 +379,75 @@ def action_correlation(policy: ActorCriticPolicy | SACPolicy, demos: Demonstrati
     return out
 
 
-def _fit(config: TrainConfig, policy: ActorCriticPolicy | SACPolicy, demos: Demonstrations,
-         epochs: int, seed: int) -> list[float]:
+def _fit(
+    config: TrainConfig,
+    policy: ActorCriticPolicy | SACPolicy,
+    demos: Demonstrations,
+    epochs: int,
+    seed: int,
+) -> list[float]:
     """Fit the ``config.bc.into`` network to ``demos``; the loss per epoch."""
     if config.bc.into == "ppo":
-        return fit_actor_critic(policy, demos, epochs=epochs, batch_size=config.bc.batch_size,
-                                min_log_std=config.bc.min_log_std, seed=seed)
-    return fit_sac_actor(policy, demos, epochs=epochs, batch_size=config.bc.batch_size,
-                         seed=seed)
+        return fit_actor_critic(
+            policy,
+            demos,
+            epochs=epochs,
+            batch_size=config.bc.batch_size,
+            min_log_std=config.bc.min_log_std,
+            seed=seed,
+        )
+    return fit_sac_actor(policy, demos, epochs=epochs, batch_size=config.bc.batch_size, seed=seed)
 
 
-def _dagger_rounds(config: TrainConfig, teacher: Policy, model: Any, demos: Demonstrations,
-                   held: Demonstrations, progress_bar: bool
-                   ) -> tuple[list[float], list[dict[str, Any]]]:
+def _dagger_rounds(
+    config: TrainConfig,
+    teacher: Policy,
+    model: Any,
+    demos: Demonstrations,
+    held: Demonstrations,
+    progress_bar: bool,
+) -> tuple[list[float], list[dict[str, Any]]]:
     """``config.bc.dagger_rounds`` rounds: the clone drives, the teacher labels, refit on all."""
     losses: list[float] = []
     rounds = []
     for k in range(config.bc.dagger_rounds):
         beta = config.bc.dagger_beta ** (k + 1)
         extra = collect_demonstrations(
-            teacher, config.bc.dagger_episodes, env_config=config.env_config,
-            seed=config.seed + 100_000 * (k + 1), gamma=config.gamma,
-            reward_scale=config.reward_scale, progress_bar=progress_bar,
-            learner=NetworkPolicy(model.policy), beta=beta,
+            teacher,
+            config.bc.dagger_episodes,
+            env_config=config.env_config,
+            seed=config.seed + 100_000 * (k + 1),
+            gamma=config.gamma,
+            reward_scale=config.reward_scale,
+            progress_bar=progress_bar,
+            learner=NetworkPolicy(model.policy),
+            beta=beta,
         )
         demos = demos.merged(extra)
-        losses += _fit(config, model.policy, demos, max(1, config.bc.epochs // 2),
-                       config.seed + k + 1)
-        rounds.append({"round": k + 1, "beta": round(beta, 4), "samples": len(extra),
-                       "teacher_errors": extra.teacher_errors,
-                       "car_success_rate_while_collecting": round(extra.car_success_rate, 4),
-                       "heldout_loss": round(imitation_loss(model.policy, held), 5)})
+        losses += _fit(
+            config, model.policy, demos, max(1, config.bc.epochs // 2), config.seed + k + 1
+        )
+        rounds.append(
+            {
+                "round": k + 1,
+                "beta": round(beta, 4),
+                "samples": len(extra),
+                "teacher_errors": extra.teacher_errors,
+                "car_success_rate_while_collecting": round(extra.car_success_rate, 4),
+                "heldout_loss": round(imitation_loss(model.policy, held), 5),
+            }
+        )
     return losses, rounds
 
 
-def train_bc(config: TrainConfig, out: str | os.PathLike[str], *, progress_bar: bool = True,
-             write_figure: bool = True, teacher: Policy | None = None) -> TrainResult:
+def train_bc(
+    config: TrainConfig,
+    out: str | os.PathLike[str],
+    *,
+    progress_bar: bool = True,
+    write_figure: bool = True,
+    teacher: Policy | None = None,
+) -> TrainResult:
     """``dsbp train --algo bc``: demonstrations, fit, then the model files (like ``train``)."""
     stem = model_stem(out)
     stem.parent.mkdir(parents=True, exist_ok=True)
@@ -378,8 +456,13 @@ def train_bc(config: TrainConfig, out: str | os.PathLike[str], *, progress_bar: 
     torch.manual_seed(config.seed)
     start = time.perf_counter()
     demos = collect_demonstrations(
-        teacher, config.bc.demo_episodes, env_config=config.env_config, seed=config.seed,
-        gamma=config.gamma, reward_scale=config.reward_scale, progress_bar=progress_bar,
+        teacher,
+        config.bc.demo_episodes,
+        env_config=config.env_config,
+        seed=config.seed,
+        gamma=config.gamma,
+        reward_scale=config.reward_scale,
+        progress_bar=progress_bar,
     )
     collect_s = time.perf_counter() - start
     train_demos, held = demos.split(0.1) if demos.n_episodes >= 2 else (demos, demos)
@@ -394,19 +477,23 @@ def train_bc(config: TrainConfig, out: str | os.PathLike[str], *, progress_bar: 
         summary = run_summary(config, model, env, None, time.perf_counter() - start)
     finally:
         env.close()
-    summary |= {"timesteps": 0, "samples_per_second": None, "bc": {
-        "teacher": getattr(teacher, "name", type(teacher).__name__),
-        "demo_episodes": demos.n_episodes,
-        "demo_samples": len(demos),
-        "teacher_car_success_rate": round(demos.car_success_rate, 4),
-        "collect_seconds": round(collect_s, 2),
-        "heldout_loss_before": round(before, 5),
-        "heldout_loss_after": round(imitation_loss(model.policy, held), 5),
-        "train_loss_per_epoch": [round(x, 5) for x in losses],
-        "heldout_action_correlation": action_correlation(model.policy, held),
-        "loss": "negative log-likelihood" if config.bc.into == "ppo" else "action MSE",
-        "dagger": dagger,
-    }}
+    summary |= {
+        "timesteps": 0,
+        "samples_per_second": None,
+        "bc": {
+            "teacher": getattr(teacher, "name", type(teacher).__name__),
+            "demo_episodes": demos.n_episodes,
+            "demo_samples": len(demos),
+            "teacher_car_success_rate": round(demos.car_success_rate, 4),
+            "collect_seconds": round(collect_s, 2),
+            "heldout_loss_before": round(before, 5),
+            "heldout_loss_after": round(imitation_loss(model.policy, held), 5),
+            "train_loss_per_epoch": [round(x, 5) for x in losses],
+            "heldout_action_correlation": action_correlation(model.policy, held),
+            "loss": "negative log-likelihood" if config.bc.into == "ppo" else "action MSE",
+            "dagger": dagger,
+        },
+    }
     cfg_path = write_json_atomic(summary, config_path(stem))
     figure = None
     if write_figure:

@@ -34,8 +34,9 @@ class TrainResult:
     summary: dict[str, Any]
 
 
-def make_training_env(config: TrainConfig, monitor_path: str | os.PathLike[str] | None = None
-                      ) -> MultiCarVecEnv:
+def make_training_env(
+    config: TrainConfig, monitor_path: str | os.PathLike[str] | None = None
+) -> MultiCarVecEnv:
     """The VecEnv of ``config``: ``n_envs`` procedural env copies with ``n_cars`` cars each."""
     return MultiCarVecEnv(
         "procedural",
@@ -46,28 +47,50 @@ def make_training_env(config: TrainConfig, monitor_path: str | os.PathLike[str] 
     )
 
 
-def build_model(config: TrainConfig, env: MultiCarVecEnv, tensorboard: str | None = None,
-                algo: str | None = None) -> BaseAlgorithm:
+def build_model(
+    config: TrainConfig,
+    env: MultiCarVecEnv,
+    tensorboard: str | None = None,
+    algo: str | None = None,
+) -> BaseAlgorithm:
     """A fresh PPO or SAC (``algo`` overrides ``config.algo``) seeded with ``config.seed``."""
     kind = algo or (config.bc.into if config.algo == "bc" else config.algo)
     arch = list(config.net_arch)
     if kind == "ppo":
         return PPO(
-            "MlpPolicy", env, learning_rate=config.learning_rate, n_steps=config.ppo.n_steps,
-            batch_size=config.ppo.batch_size, n_epochs=config.ppo.n_epochs, gamma=config.gamma,
-            gae_lambda=config.ppo.gae_lambda, clip_range=config.ppo.clip_range,
-            ent_coef=config.ppo.ent_coef, seed=config.seed, device="cpu", verbose=0,
+            "MlpPolicy",
+            env,
+            learning_rate=config.learning_rate,
+            n_steps=config.ppo.n_steps,
+            batch_size=config.ppo.batch_size,
+            n_epochs=config.ppo.n_epochs,
+            gamma=config.gamma,
+            gae_lambda=config.ppo.gae_lambda,
+            clip_range=config.ppo.clip_range,
+            ent_coef=config.ppo.ent_coef,
+            seed=config.seed,
+            device="cpu",
+            verbose=0,
             tensorboard_log=tensorboard,
-            policy_kwargs={"net_arch": {"pi": arch, "vf": arch},
-                           "log_std_init": config.ppo.log_std_init},
+            policy_kwargs={
+                "net_arch": {"pi": arch, "vf": arch},
+                "log_std_init": config.ppo.log_std_init,
+            },
         )
     if kind == "sac":
         return SAC(
-            "MlpPolicy", env, learning_rate=config.learning_rate,
-            buffer_size=config.sac.buffer_size, learning_starts=config.sac.learning_starts,
+            "MlpPolicy",
+            env,
+            learning_rate=config.learning_rate,
+            buffer_size=config.sac.buffer_size,
+            learning_starts=config.sac.learning_starts,
             batch_size=config.sac.batch_size,
-            gamma=config.gamma, train_freq=config.sac.train_freq,
-            gradient_steps=config.sac.gradient_steps, seed=config.seed, device="cpu", verbose=0,
+            gamma=config.gamma,
+            train_freq=config.sac.train_freq,
+            gradient_steps=config.sac.gradient_steps,
+            seed=config.seed,
+            device="cpu",
+            verbose=0,
             tensorboard_log=tensorboard,
             policy_kwargs={"net_arch": {"pi": arch, "qf": arch}},
         )
@@ -79,8 +102,13 @@ def full_env_config(env: MultiCarVecEnv) -> dict[str, Any]:
     return env.config.to_dict()
 
 
-def run_summary(config: TrainConfig, model: BaseAlgorithm, env: MultiCarVecEnv,
-                monitor: Path | None, wall: float) -> dict[str, Any]:
+def run_summary(
+    config: TrainConfig,
+    model: BaseAlgorithm,
+    env: MultiCarVecEnv,
+    monitor: Path | None,
+    wall: float,
+) -> dict[str, Any]:
     """The config JSON content: config, spaces, versions and the measured figures."""
     stats = monitor_stats(monitor) if monitor is not None else {}
     return {
@@ -95,8 +123,15 @@ def run_summary(config: TrainConfig, model: BaseAlgorithm, env: MultiCarVecEnv,
         "wall_seconds": round(wall, 2),
         "samples_per_second": round(model.num_timesteps / wall, 1) if wall > 0 else None,
         "final": stats,
-        "machine": {"cpu": cpu_model(), "cores": os.cpu_count(), "torch_threads":
-                    torch.get_num_threads(), "python": platform.python_version()},
-        "versions": {"stable_baselines3": stable_baselines3.__version__,
-                     "torch": torch.__version__, "numpy": np.__version__},
+        "machine": {
+            "cpu": cpu_model(),
+            "cores": os.cpu_count(),
+            "torch_threads": torch.get_num_threads(),
+            "python": platform.python_version(),
+        },
+        "versions": {
+            "stable_baselines3": stable_baselines3.__version__,
+            "torch": torch.__version__,
+            "numpy": np.__version__,
+        },
     }

@@ -141,18 +141,26 @@ class TrainConfig:
     def __post_init__(self) -> None:
         validate_fields(self)
         if self.init_bc is not None and self.algo == "bc":
-            raise ConfigError("TrainConfig.init_bc initialises PPO or SAC from a BC model; "
-                              "algo 'bc' fits a network to demonstrations")
+            raise ConfigError(
+                "TrainConfig.init_bc initialises PPO or SAC from a BC model; "
+                "algo 'bc' fits a network to demonstrations"
+            )
         for bad in ("action_type", "n_vehicles", "n_obstacles"):
             if bad in self.env:
-                raise ConfigError(f"TrainConfig.env must not set {bad!r}: actions are normalized "
-                                  "and the cars/obstacles come from n_cars / n_obstacles")
+                raise ConfigError(
+                    f"TrainConfig.env must not set {bad!r}: actions are normalized "
+                    "and the cars/obstacles come from n_cars / n_obstacles"
+                )
 
     @property
     def env_config(self) -> dict[str, Any]:
         """The ``EnvConfig`` keys of the training env (normalized actions, procedural sizes)."""
-        return {**self.env, "n_vehicles": self.n_cars, "n_obstacles": self.n_obstacles,
-                "action_type": "normalized"}
+        return {
+            **self.env,
+            "n_vehicles": self.n_cars,
+            "n_obstacles": self.n_obstacles,
+            "action_type": "normalized",
+        }
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-friendly dict, the sub-configs nested (``from_dict`` inverts it)."""
@@ -188,7 +196,12 @@ def _nested(data: Any) -> Any:
     for key, (sub, name) in LEGACY_KEYS.items():
         if key in data:
             nested = out.get(sub)
-            base = dict(nested) if isinstance(nested, dict) else asdict(nested) if (
-                nested is not None) else {}
+            base = (
+                dict(nested)
+                if isinstance(nested, dict)
+                else asdict(nested)
+                if (nested is not None)
+                else {}
+            )
             out[sub] = {**base, name: data[key]}
     return out

@@ -36,15 +36,16 @@ def export_npz(model: str | os.PathLike[str], out: str | os.PathLike[str] | None
     """
     path = model_file(model)
     if not config_path(path).is_file():
-        raise ValueError(f"{path} has no config JSON ({config_path(path).name}) recording the "
-                         "env settings it was trained with; the export needs them")
+        raise ValueError(
+            f"{path} has no config JSON ({config_path(path).name}) recording the "
+            "env settings it was trained with; the export needs them"
+        )
     policy = SB3Policy(path)
     arrays, header = actor_arrays(policy)
     target = Path(out) if out is not None else path.with_suffix(".npz")
     if target.suffix != ".npz":
         raise ValueError(f"the .npz path must end in .npz, got {str(target)!r}")
-    header["source"] = {"file": path.name,
-                        "sha256": hashlib.sha256(path.read_bytes()).hexdigest()}
+    header["source"] = {"file": path.name, "sha256": hashlib.sha256(path.read_bytes()).hexdigest()}
     write_npz(target, {"header": np.array(json.dumps(header, sort_keys=True)), **arrays})
     return target
 
@@ -54,8 +55,10 @@ def actor_arrays(policy: SB3Policy) -> tuple[dict[str, NDArray[Any]], dict[str, 
     sb3 = policy.model.policy
     obs_space = policy.model.observation_space
     if type(obs_space).__name__ != "Box" or len(obs_space.shape or ()) != 1:
-        raise ValueError(f"{policy.path}: only flat Box observations export (SB3 preprocesses "
-                         f"them by a float cast only), got {obs_space}")
+        raise ValueError(
+            f"{policy.path}: only flat Box observations export (SB3 preprocesses "
+            f"them by a float cast only), got {obs_space}"
+        )
     if policy.algo == "SAC":
         actor = sb3.actor
         if actor.use_sde:
@@ -74,12 +77,17 @@ def actor_arrays(policy: SB3Policy) -> tuple[dict[str, NDArray[Any]], dict[str, 
     arrays["action_low"] = np.asarray(space.low, dtype=np.float32)
     arrays["action_high"] = np.asarray(space.high, dtype=np.float32)
     header = {
-        "format": NPZ_FORMAT, "format_version": NPZ_VERSION, "sb3_algo": policy.algo,
-        "policy_class": type(sb3).__name__, "hidden": [int(lin.out_features) for lin in linears],
-        "activation": activations, "output": output,
+        "format": NPZ_FORMAT,
+        "format_version": NPZ_VERSION,
+        "sb3_algo": policy.algo,
+        "policy_class": type(sb3).__name__,
+        "hidden": [int(lin.out_features) for lin in linears],
+        "activation": activations,
+        "output": output,
         "observation_shape": list(policy.observation_shape),
         "preprocessing": "float32 cast (flat Box observations; normalized by the env itself)",
-        "action_shape": list(space.shape), "action_type": "normalized",
+        "action_shape": list(space.shape),
+        "action_type": "normalized",
         "env_config": policy.env_overrides(),  # every observation, action, timing setting
         "trained_on": _trained_on(policy.config),
         "versions": dict(policy.config.get("versions", {})),
@@ -90,8 +98,11 @@ def actor_arrays(policy: SB3Policy) -> tuple[dict[str, NDArray[Any]], dict[str, 
 def _trained_on(config: dict[str, Any]) -> dict[str, Any]:
     """The training scenarios and budget recorded in the model's config JSON (informative)."""
     env = config.get("env_config", {})
-    return {"scenario": config.get("scenario"), "timesteps": config.get("timesteps"),
-            **{k: env[k] for k in ("n_vehicles", "n_obstacles", "max_steps") if k in env}}
+    return {
+        "scenario": config.get("scenario"),
+        "timesteps": config.get("timesteps"),
+        **{k: env[k] for k in ("n_vehicles", "n_obstacles", "max_steps") if k in env},
+    }
 
 
 def _flatten_only(sb3: Any) -> bool:
@@ -105,12 +116,20 @@ def _split(path: Path, layers: Any) -> tuple[list[Any], str]:
     import torch
 
     linears = [m for m in layers if isinstance(m, torch.nn.Linear)]
-    names = {_ACTIVATION_NAMES.get(type(m).__name__, type(m).__name__) for m in layers
-             if not isinstance(m, torch.nn.Linear)}
-    if len(names) != 1 or not names <= set(_ACTIVATION_NAMES.values()) or \
-            len(layers) != 2 * len(linears):
-        raise ValueError(f"{path}: the actor must alternate Linear layers and one activation of "
-                         f"{sorted(_ACTIVATION_NAMES)}, got {[type(m).__name__ for m in layers]}")
+    names = {
+        _ACTIVATION_NAMES.get(type(m).__name__, type(m).__name__)
+        for m in layers
+        if not isinstance(m, torch.nn.Linear)
+    }
+    if (
+        len(names) != 1
+        or not names <= set(_ACTIVATION_NAMES.values())
+        or len(layers) != 2 * len(linears)
+    ):
+        raise ValueError(
+            f"{path}: the actor must alternate Linear layers and one activation of "
+            f"{sorted(_ACTIVATION_NAMES)}, got {[type(m).__name__ for m in layers]}"
+        )
     return linears, names.pop()
 
 

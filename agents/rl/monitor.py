@@ -38,7 +38,14 @@ def read_monitor(path: str | os.PathLike[str]) -> list[dict[str, Any]]:
     for row in csv.DictReader(lines):
         if row.get("total_steps") in (None, ""):
             continue  # a line cut off by an interrupted run
-        rows.append({"r": float(row["r"]), "l": int(row["l"]), "t": float(row["t"]),
-                     "success": int(row["success"]), "collision": row["collision"],
-                     "total_steps": int(row["total_steps"])})
+        rows.append(
+            {
+                "r": float(row["r"]),
+                "l": int(row["l"]),
+                "t": float(row["t"]),
+                "success": int(row["success"]),
+                "collision": row["collision"],
+                "total_steps": int(row["total_steps"]),
+            }
+        )
     return rows

@@ -22,8 +22,14 @@ from dsbp_env.episode import run_episode
 HELD_OUT_SEED = 1_000_000  # evaluation seeds start here (training resets never use them)
 
 
-def rollout_stats(policy: Policy, scenario: ScenarioLike, episodes: int, *, seed: int = 0,
-                  env_config: Mapping[str, Any] | None = None) -> dict[str, Any]:
+def rollout_stats(
+    policy: Policy,
+    scenario: ScenarioLike,
+    episodes: int,
+    *,
+    seed: int = 0,
+    env_config: Mapping[str, Any] | None = None,
+) -> dict[str, Any]:
     """Per-car and per-episode success, collision kinds and mean car return over ``episodes``."""
     if isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 1:
         raise ValueError(f"episodes must be an int >= 1, got {episodes!r}")
@@ -45,8 +51,9 @@ def rollout_stats(policy: Policy, scenario: ScenarioLike, episodes: int, *, seed
         returns += [stats.returns[a] for a in env.possible_agents]
     n_cars = len(car_success)
     return {
-        "scenario": getattr(env.scenario, "name", str(scenario)) if not isinstance(
-            scenario, str) or scenario != "procedural" else "procedural",
+        "scenario": getattr(env.scenario, "name", str(scenario))
+        if not isinstance(scenario, str) or scenario != "procedural"
+        else "procedural",
         "episodes": episodes,
         "seed": seed,
         "car_success_rate": round(float(np.mean(car_success)), 4),
@@ -54,4 +61,3 @@ def rollout_stats(policy: Policy, scenario: ScenarioLike, episodes: int, *, seed
         "collision_rate": {k: round(v / n_cars, 4) for k, v in kinds.items()},
         "mean_car_return": round(float(np.mean(returns)), 3),
     }
-

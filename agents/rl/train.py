@@ -59,8 +59,10 @@ class AtomicCheckpoint(BaseCallback):
         if self.every > 0 and self.num_timesteps >= self._next:
             stem = self.folder / f"{self.name}_{self.num_timesteps}"
             save_model_atomic(self.model, stem)
-            write_json_atomic({**self.meta, "timesteps": int(self.num_timesteps),
-                               "checkpoint": True}, config_path(stem))
+            write_json_atomic(
+                {**self.meta, "timesteps": int(self.num_timesteps), "checkpoint": True},
+                config_path(stem),
+            )
             self._next += self.every
         return True
 
@@ -74,8 +76,9 @@ def init_from_bc(model: BaseAlgorithm, bc_path: str | os.PathLike[str]) -> None:
     try:
         bc = cls.load(path, device="cpu")
     except Exception as exc:  # SB3 raises various errors for a zip of another algorithm
-        raise ConfigError(f"TrainConfig.init_bc: {path} is not a {cls.__name__} model ({exc})"
-                          ) from exc
+        raise ConfigError(
+            f"TrainConfig.init_bc: {path} is not a {cls.__name__} model ({exc})"
+        ) from exc
     try:
         model.policy.load_state_dict(bc.policy.state_dict())
     except RuntimeError as exc:
@@ -85,20 +88,31 @@ def init_from_bc(model: BaseAlgorithm, bc_path: str | os.PathLike[str]) -> None:
         ) from exc
 
 
-def train(config: TrainConfig, out: str | os.PathLike[str], *, progress_bar: bool = True,
-          tensorboard: str | None = None, write_figure: bool = True) -> TrainResult:
+def train(
+    config: TrainConfig,
+    out: str | os.PathLike[str],
+    *,
+    progress_bar: bool = True,
+    tensorboard: str | None = None,
+    write_figure: bool = True,
+) -> TrainResult:
     """Run the PPO or SAC training of ``config`` and write the model files next to ``out`` (see
     module); behaviour cloning is :func:`agents.rl.bc.train_bc`.
 
     ``tensorboard``: a folder for TensorBoard logs (needs the tensorboard package).
     """
     if config.algo == "bc":
-        warnings.warn("train() with algo 'bc' is deprecated; call agents.rl.bc.train_bc",
-                      DeprecationWarning, stacklevel=2)
+        warnings.warn(
+            "train() with algo 'bc' is deprecated; call agents.rl.bc.train_bc",
+            DeprecationWarning,
+            stacklevel=2,
+        )
         return train_bc(config, out, progress_bar=progress_bar, write_figure=write_figure)
     if tensorboard is not None and importlib.util.find_spec("tensorboard") is None:
-        raise DependencyNotInstalled("TensorBoard logs need the tensorboard package: install "
-                                     "the rl extra (pip install 'dsbp[rl]')")
+        raise DependencyNotInstalled(
+            "TensorBoard logs need the tensorboard package: install "
+            "the rl extra (pip install 'dsbp[rl]')"
+        )
     stem = model_stem(out)
     stem.parent.mkdir(parents=True, exist_ok=True)
     monitor = stem.with_name(stem.name + ".monitor.csv")
@@ -109,16 +123,29 @@ def train(config: TrainConfig, out: str | os.PathLike[str], *, progress_bar: boo
             init_from_bc(model, config.init_bc)
         callbacks = []
         if config.checkpoint_every > 0:
-            meta = {"sb3_algo": type(model).__name__, "train_config": config.to_dict(),
-                    "env_config": full_env_config(env), "scenario": "procedural",
-                    "observation_shape": list(env.observation_space.shape or ()),
-                    "action_shape": list(env.action_space.shape or ())}
-            callbacks.append(AtomicCheckpoint(config.checkpoint_every,
-                                              stem.with_name(stem.name + "_checkpoints"),
-                                              stem.name, meta))
+            meta = {
+                "sb3_algo": type(model).__name__,
+                "train_config": config.to_dict(),
+                "env_config": full_env_config(env),
+                "scenario": "procedural",
+                "observation_shape": list(env.observation_space.shape or ()),
+                "action_shape": list(env.action_space.shape or ()),
+            }
+            callbacks.append(
+                AtomicCheckpoint(
+                    config.checkpoint_every,
+                    stem.with_name(stem.name + "_checkpoints"),
+                    stem.name,
+                    meta,
+                )
+            )
         start = time.perf_counter()
-        model.learn(total_timesteps=config.timesteps, callback=callbacks,
-                    progress_bar=progress_bar, tb_log_name=stem.name)
+        model.learn(
+            total_timesteps=config.timesteps,
+            callback=callbacks,
+            progress_bar=progress_bar,
+            tb_log_name=stem.name,
+        )
         wall = time.perf_counter() - start
         model_path = save_model_atomic(model, stem)
         summary = run_summary(config, model, env, monitor, wall)
@@ -129,5 +156,3 @@ def train(config: TrainConfig, out: str | os.PathLike[str], *, progress_bar: boo
     if write_figure:
         figure = plot_learning_curves({stem.name: monitor}, stem.with_suffix(".png"))
     return TrainResult(model_path, cfg_path, monitor, figure, summary)
-
-

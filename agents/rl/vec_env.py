@@ -51,12 +51,18 @@ from dsbp_env.envs.scenario_source import ScenarioLike
 from dsbp_env.envs.vector import DSBPVectorEnv, vector_env
 
 MONITOR_FIELDS: tuple[str, ...] = (
-    "r", "l", "t", "success", "collision", "total_steps", "env_index", "car"
+    "r",
+    "l",
+    "t",
+    "success",
+    "collision",
+    "total_steps",
+    "env_index",
+    "car",
 )
 
 
-def make_batched_env(scenario: ScenarioLike, n_envs: int, cfg: Mapping[str, Any]
-                     ) -> DSBPVectorEnv:
+def make_batched_env(scenario: ScenarioLike, n_envs: int, cfg: Mapping[str, Any]) -> DSBPVectorEnv:
     """The batched env behind the adapter: ``n_envs`` worlds, same-step autoreset."""
     return vector_env(scenario, num_envs=n_envs, autoreset_mode="same_step", **cfg)
 
@@ -83,8 +89,9 @@ class MultiCarVecEnv(VecEnv):
     ) -> None:
         if isinstance(n_envs, bool) or not isinstance(n_envs, int) or n_envs < 1:
             raise ValueError(f"n_envs must be an int >= 1, got {n_envs!r}")
-        if not (isinstance(reward_scale, int | float) and np.isfinite(reward_scale)
-                and reward_scale > 0):
+        if not (
+            isinstance(reward_scale, int | float) and np.isfinite(reward_scale) and reward_scale > 0
+        ):
             raise ValueError(f"reward_scale must be a finite number > 0, got {reward_scale!r}")
         cfg = dict(env_config or {})
         if cfg.get("action_type", "normalized") != "normalized":
@@ -137,7 +144,8 @@ class MultiCarVecEnv(VecEnv):
         """Step every world once; black-death padding for cars that are done (module doc)."""
         s, d = self.num_envs, self._dim
         obs3, rew2, term2, trunc2, inf = self.vec.step(
-            self._actions.reshape(self.n_worlds, self.n_cars, 2))
+            self._actions.reshape(self.n_worlds, self.n_cars, 2)
+        )
         self.total_steps += s
         real = inf["active"].reshape(s)  # slot held a live car during this step
         ended_world = inf["_final_obs"]  # the world ended and was reset
@@ -157,9 +165,12 @@ class MultiCarVecEnv(VecEnv):
                 final = final_obs[j] if ended[j] else obs[j]
                 code = int(collision[j])
                 infos[j] = self._episode_info(
-                    j, final, bool(goal[j]),
+                    j,
+                    final,
+                    bool(goal[j]),
                     None if code == NO_COLLISION else collision_name(code),
-                    bool(trunc[j] and not term[j]))
+                    bool(trunc[j] and not term[j]),
+                )
                 if not ended[j]:
                     obs[j] = 0.0  # padding from the next step on
         for j in np.flatnonzero(~real).tolist():
@@ -192,14 +203,20 @@ class MultiCarVecEnv(VecEnv):
         """Set an attribute on the vector env (shared by every slot)."""
         setattr(self.vec, attr_name, value)
 
-    def env_method(self, method_name: str, *method_args: Any, indices: VecEnvIndices = None,
-                   **method_kwargs: Any) -> list[Any]:
+    def env_method(
+        self,
+        method_name: str,
+        *method_args: Any,
+        indices: VecEnvIndices = None,
+        **method_kwargs: Any,
+    ) -> list[Any]:
         """Call a method of the vector env once; its result for each requested slot."""
         result = getattr(self.vec, method_name)(*method_args, **method_kwargs)
         return [result for _ in self._get_indices(indices)]
 
-    def env_is_wrapped(self, wrapper_class: type[gym.Wrapper], indices: VecEnvIndices = None
-                       ) -> list[bool]:
+    def env_is_wrapped(
+        self, wrapper_class: type[gym.Wrapper], indices: VecEnvIndices = None
+    ) -> list[bool]:
         """Always False: the worlds are not Gymnasium envs behind wrappers."""
         return [False for _ in self._get_indices(indices)]
 
@@ -218,8 +235,9 @@ class MultiCarVecEnv(VecEnv):
         """``(num_envs,)`` which slots hold a live car (False: padding)."""
         return self._alive.copy()
 
-    def _episode_info(self, j: int, final_obs: np.ndarray, success: bool,
-                      collision: str | None, truncated: bool) -> dict[str, Any]:
+    def _episode_info(
+        self, j: int, final_obs: np.ndarray, success: bool, collision: str | None, truncated: bool
+    ) -> dict[str, Any]:
         ep = {
             "r": round(float(self._ep_return[j]), 6),
             "l": int(self._ep_length[j]),
@@ -227,8 +245,16 @@ class MultiCarVecEnv(VecEnv):
         }
         if self._monitor is not None:
             k, i = divmod(j, self.n_cars)
-            row = [ep["r"], ep["l"], ep["t"], int(success), collision or "",
-                   self.total_steps, k, self.agent_names[i]]
+            row = [
+                ep["r"],
+                ep["l"],
+                ep["t"],
+                int(success),
+                collision or "",
+                self.total_steps,
+                k,
+                self.agent_names[i],
+            ]
             self._monitor.write(",".join(str(x) for x in row) + "\n")
             self._monitor.flush()
         return {
@@ -242,8 +268,12 @@ class MultiCarVecEnv(VecEnv):
     def _open_monitor(self, path: Path) -> None:
         path.parent.mkdir(parents=True, exist_ok=True)
         self._monitor = path.open("w", encoding="utf-8")
-        header = {"t_start": self._t_start, "env_id": DSBPParallelEnv.metadata["name"],
-                  "n_cars": self.n_cars, "n_envs": self.n_worlds}
+        header = {
+            "t_start": self._t_start,
+            "env_id": DSBPParallelEnv.metadata["name"],
+            "n_cars": self.n_cars,
+            "n_envs": self.n_worlds,
+        }
         self._monitor.write("#" + json.dumps(header) + "\n")
         self._monitor.write(",".join(MONITOR_FIELDS) + "\n")
         self._monitor.flush()

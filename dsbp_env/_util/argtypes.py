@@ -27,6 +27,7 @@ def _range_text(lo: float, hi: float | None, low_open: bool) -> str:
 
 def int_in(lo: int, hi: int | None = None) -> Callable[[str], int]:
     """An argparse type: an integer in ``[lo, hi]`` (``hi`` None: no upper bound)."""
+
     def parse(text: str) -> int:
         try:
             value = int(text)
@@ -34,16 +35,19 @@ def int_in(lo: int, hi: int | None = None) -> Callable[[str], int]:
             raise argparse.ArgumentTypeError(f"must be an integer, got {short(text)}") from None
         if value < lo or (hi is not None and value > hi):
             raise argparse.ArgumentTypeError(
-                f"must be an integer in {_range_text(lo, hi, False)}, got {value}")
+                f"must be an integer in {_range_text(lo, hi, False)}, got {value}"
+            )
         return value
 
     parse.__name__ = "integer"
     return parse
 
 
-def float_in(lo: float, hi: float | None = None, *, low_open: bool = False
-             ) -> Callable[[str], float]:
+def float_in(
+    lo: float, hi: float | None = None, *, low_open: bool = False
+) -> Callable[[str], float]:
     """An argparse type: a finite number in ``[lo, hi]`` (``(lo, hi]`` with ``low_open``)."""
+
     def parse(text: str) -> float:
         try:
             value = float(text)
@@ -52,7 +56,8 @@ def float_in(lo: float, hi: float | None = None, *, low_open: bool = False
         too_low = value <= lo if low_open else value < lo
         if not math.isfinite(value) or too_low or (hi is not None and value > hi):
             raise argparse.ArgumentTypeError(
-                f"must be a number in {_range_text(lo, hi, low_open)}, got {text}")
+                f"must be a number in {_range_text(lo, hi, low_open)}, got {text}"
+            )
         return value
 
     parse.__name__ = "number"

@@ -39,8 +39,9 @@ def atomic_path(path: str | os.PathLike[str], *, make_parents: bool = True) -> I
         if target.parent.exists():
             raise NotADirectoryError(errno.ENOTDIR, "Not a directory", str(target.parent))
         raise FileNotFoundError(f"directory {str(target.parent)!r} does not exist")
-    fd, tmp_name = tempfile.mkstemp(prefix=f".{target.stem}.", suffix=target.suffix,
-                                    dir=target.parent)
+    fd, tmp_name = tempfile.mkstemp(
+        prefix=f".{target.stem}.", suffix=target.suffix, dir=target.parent
+    )
     os.close(fd)
     tmp = Path(tmp_name)
     try:
@@ -53,25 +54,30 @@ def atomic_path(path: str | os.PathLike[str], *, make_parents: bool = True) -> I
         raise
 
 
-def write_text_atomic(path: str | os.PathLike[str], text: str, *,
-                      make_parents: bool = True) -> Path:
+def write_text_atomic(
+    path: str | os.PathLike[str], text: str, *, make_parents: bool = True
+) -> Path:
     """Write ``text`` to ``path`` as UTF-8, exactly as given (no newline translation)."""
-    with atomic_path(path, make_parents=make_parents) as tmp, \
-            open(tmp, "w", encoding="utf-8", newline="") as fh:
+    with (
+        atomic_path(path, make_parents=make_parents) as tmp,
+        open(tmp, "w", encoding="utf-8", newline="") as fh,
+    ):
         fh.write(text)
     return Path(path)
 
 
-def write_bytes_atomic(path: str | os.PathLike[str], data: bytes, *,
-                       make_parents: bool = True) -> Path:
+def write_bytes_atomic(
+    path: str | os.PathLike[str], data: bytes, *, make_parents: bool = True
+) -> Path:
     """Write ``data`` to ``path`` atomically; returns the path."""
     with atomic_path(path, make_parents=make_parents) as tmp:
         tmp.write_bytes(data)
     return Path(path)
 
 
-def save_figure_atomic(fig: Any, path: str | os.PathLike[str], *, make_parents: bool = True,
-                       **savefig_kwargs: Any) -> Path:
+def save_figure_atomic(
+    fig: Any, path: str | os.PathLike[str], *, make_parents: bool = True, **savefig_kwargs: Any
+) -> Path:
     """Save a matplotlib figure to ``path`` atomically (``format`` from the suffix by default).
 
     ``savefig_kwargs`` go to ``fig.savefig`` (e.g. ``dpi=100, bbox_inches="tight"``). The figure

@@ -9,8 +9,9 @@ from typing import Any
 from dsbp_env.errors import ConfigError, short_repr
 
 
-def checked_config_dict(cls: type, data: Any, where: str | None = None, *,
-                        noun: str = "key") -> dict[str, Any]:
+def checked_config_dict(
+    cls: type, data: Any, where: str | None = None, *, noun: str = "key"
+) -> dict[str, Any]:
     """A copy of ``data`` after checking it is a dict whose keys are fields of dataclass ``cls``.
 
     A non-mapping or unknown keys raise a :class:`~dsbp_env.errors.ConfigError` naming them and

@@ -28,7 +28,8 @@ def require(module: str, extra: str, *, what: str | None = None) -> ModuleType:
         missing = getattr(exc, "name", None) or str(exc)
         raise DependencyNotInstalled(
             f"{what or module} needs {missing}, which is not installed: install the {extra} "
-            f"extra (pip install 'dsbp[{extra}]')") from exc
+            f"extra (pip install 'dsbp[{extra}]')"
+        ) from exc
 
 
 def lazy_extras(

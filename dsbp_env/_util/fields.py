@@ -58,14 +58,17 @@ class Real:
             as_float = float(value)
         except OverflowError:  # an int beyond the float range
             as_float = math.inf
-        low_bad = self.lo is not None and (as_float < self.lo or (
-            self.lo_open and as_float == self.lo))
+        low_bad = self.lo is not None and (
+            as_float < self.lo or (self.lo_open and as_float == self.lo)
+        )
         high_bad = self.hi is not None and as_float > self.hi
         if low_bad or high_bad or not math.isfinite(as_float):
             bounds = _bound_text(self.lo, self.hi, self.lo_open)
             joined = ", " if self.hi is not None else " and "
-            raise ConfigError(f"{where} must be finite{joined + bounds if bounds else ''}, "
-                              f"got {short_repr(value)}")
+            raise ConfigError(
+                f"{where} must be finite{joined + bounds if bounds else ''}, "
+                f"got {short_repr(value)}"
+            )
         return as_float
 
 
@@ -85,11 +88,13 @@ class Int:
             none = "None or " if self.optional else ""
             raise ConfigTypeError(
                 f"{where} must be {none}an int{' ' + bounds if bounds else ''}, "
-                f"got {short_repr(value)}")
+                f"got {short_repr(value)}"
+            )
         value = int(value)
         if (self.lo is not None and value < self.lo) or (self.hi is not None and value > self.hi):
             raise ConfigError(
-                f"{where} must be an int {_bound_text(self.lo, self.hi, False)}, got {value}")
+                f"{where} must be an int {_bound_text(self.lo, self.hi, False)}, got {value}"
+            )
         return value
 
 
@@ -144,7 +149,8 @@ class Instance:
             return self.cls.from_dict(dict(value))
         if not isinstance(value, self.cls):
             raise ConfigTypeError(
-                f"{where} must be a {self.cls.__name__}, got {type(value).__name__}")
+                f"{where} must be a {self.cls.__name__}, got {type(value).__name__}"
+            )
         return value
 
 
@@ -170,30 +176,40 @@ class Items:
 
     def __call__(self, where: str, value: Any) -> Any:
         if isinstance(value, str | bytes | Mapping) or not hasattr(value, "__iter__"):
-            raise ConfigTypeError(f"{where} must be a tuple of {self.what}, got "
-                                  f"{short_repr(value)}")
+            raise ConfigTypeError(
+                f"{where} must be a tuple of {self.what}, got {short_repr(value)}"
+            )
         items = tuple(value)
         if not items and not self.allow_empty:
-            raise ConfigError(f"{where} must be a non-empty tuple of {self.what}, got "
-                              f"{short_repr(value)}")
+            raise ConfigError(
+                f"{where} must be a non-empty tuple of {self.what}, got {short_repr(value)}"
+            )
         return tuple(self.item(f"{where}[{i}]", v) for i, v in enumerate(items))
 
 
-def _field(check: Callable[[str, Any], Any], default: Any = MISSING,
-           default_factory: Any = MISSING) -> Any:
+def _field(
+    check: Callable[[str, Any], Any], default: Any = MISSING, default_factory: Any = MISSING
+) -> Any:
     if default_factory is not MISSING:
         return field(default_factory=default_factory, metadata={CHECK: check})
     return field(default=default, metadata={CHECK: check})
 
 
-def real(default: float | None, lo: float | None = None, hi: float | None = None, *,
-         lo_open: bool = False, optional: bool = False) -> Any:
+def real(
+    default: float | None,
+    lo: float | None = None,
+    hi: float | None = None,
+    *,
+    lo_open: bool = False,
+    optional: bool = False,
+) -> Any:
     """A real field (see :class:`Real`)."""
     return _field(Real(lo, hi, lo_open, optional), default)
 
 
-def integer(default: int | None, lo: int | None = None, hi: int | None = None, *,
-            optional: bool = False) -> Any:
+def integer(
+    default: int | None, lo: int | None = None, hi: int | None = None, *, optional: bool = False
+) -> Any:
     """An integer field (see :class:`Int`)."""
     return _field(Int(lo, hi, optional), default)
 
@@ -223,8 +239,13 @@ def mapping(default_factory: Callable[[], Any], what: str = "a dict") -> Any:
     return _field(Dict(what), default_factory=default_factory)
 
 
-def items(default: tuple[Any, ...], item: Callable[[str, Any], Any], what: str, *,
-          allow_empty: bool = False) -> Any:
+def items(
+    default: tuple[Any, ...],
+    item: Callable[[str, Any], Any],
+    what: str,
+    *,
+    allow_empty: bool = False,
+) -> Any:
     """A tuple field whose items each pass ``item`` (e.g. ``Int(lo=1)``)."""
     return _field(Items(item, what, allow_empty), default)
 

@@ -47,16 +47,22 @@ def machine_info(libraries: Mapping[str, str] | None = None) -> dict[str, Any]:
     }
 
 
-def machine_summary(libraries: Mapping[str, str] | None = None, *,
-                    include_load: bool = True) -> str:
+def machine_summary(
+    libraries: Mapping[str, str] | None = None, *, include_load: bool = True
+) -> str:
     """One line: CPU model, logical cores, OS, Python, NumPy (and ``libraries``) versions, load.
 
     ``libraries`` adds versions of other packages a benchmark depends on, e.g.
     ``{"shapely": shapely.__version__}``; ``include_load=False`` leaves out the load average.
     """
     info = machine_info(libraries)
-    parts = [info["cpu"], f"{info['logical_cores']} logical cores", info["os"],
-             f"Python {info['python']}", f"NumPy {info['numpy']}"]
+    parts = [
+        info["cpu"],
+        f"{info['logical_cores']} logical cores",
+        info["os"],
+        f"Python {info['python']}",
+        f"NumPy {info['numpy']}",
+    ]
     parts += [f"{name} {version}" for name, version in (libraries or {}).items()]
     if include_load and info["load_average"] is not None:
         parts.append("load average " + " ".join(f"{x:.2f}" for x in info["load_average"]))

@@ -54,8 +54,9 @@ class WorldTables:
     when they build the tables of a scenario.
     """
 
-    def __init__(self, scenario: Scenario, substep: float,
-                 obstacles: ObstacleSet | None = None) -> None:
+    def __init__(
+        self, scenario: Scenario, substep: float, obstacles: ObstacleSet | None = None
+    ) -> None:
         self.scenario = scenario
         self.obstacles = obstacles or ObstacleSet(scenario.obstacle_arrays(), scenario.bounds)
         specs = scenario.vehicles
@@ -64,9 +65,18 @@ class WorldTables:
         car = np.empty((n, ph.N_CAR))
         for i, v in enumerate(specs):
             p = v.params
-            car[i] = (p.length, p.width, p.max_steer_rate * substep, p.max_accel, p.max_brake,
-                      v.goal[0], v.goal[1], v.goal_radius**2, 0.5 * math.hypot(p.length, p.width),
-                      NONPHYSICAL_SPEED_FACTOR * p.max_speed)
+            car[i] = (
+                p.length,
+                p.width,
+                p.max_steer_rate * substep,
+                p.max_accel,
+                p.max_brake,
+                v.goal[0],
+                v.goal[1],
+                v.goal_radius**2,
+                0.5 * math.hypot(p.length, p.width),
+                NONPHYSICAL_SPEED_FACTOR * p.max_speed,
+            )
         self.car = car
         obs = self.obstacles
         self.nq = obs.n_pieces
@@ -93,9 +103,17 @@ class BatchWorld:
             goes on with the other worlds).
     """
 
-    def __init__(self, n_worlds: int, n_cars: int, *, substep: float = 0.05,
-                 integrator: str = "rk4", wreck_policy: str = "remain",
-                 on_nonphysical: str = "raise", goal_policy: str = "leave") -> None:
+    def __init__(
+        self,
+        n_worlds: int,
+        n_cars: int,
+        *,
+        substep: float = 0.05,
+        integrator: str = "rk4",
+        wreck_policy: str = "remain",
+        on_nonphysical: str = "raise",
+        goal_policy: str = "leave",
+    ) -> None:
         if wreck_policy not in WRECK_POLICIES:
             raise ValueError(f"wreck_policy must be one of {WRECK_POLICIES}, got {wreck_policy!r}")
         if goal_policy not in GOAL_POLICIES:
@@ -163,8 +181,10 @@ class BatchWorld:
     def set_tables(self, b: int, tables: WorldTables) -> None:
         """Put the scenario of ``tables`` into world ``b`` (grows the padded tables)."""
         if tables.car.shape[0] != self.n:
-            raise ValueError(f"scenario {tables.scenario.name!r} has {tables.car.shape[0]} cars, "
-                             f"this batch has {self.n} per world")
+            raise ValueError(
+                f"scenario {tables.scenario.name!r} has {tables.car.shape[0]} cars, "
+                f"this batch has {self.n} per world"
+            )
         q, w, s = self.pv.shape[1], self.pv.shape[2], self.seg.shape[1]
         if tables.nq > q or tables.w > w or tables.seg.shape[0] > s:
             old = [t for t in self.tables]
@@ -230,12 +250,37 @@ class BatchWorld:
             changed = self._step_python(int(n_substeps), act, bad)
         else:
             changed = ph.step_worlds(
-                int(n_substeps), self.h, self.method, self.rk_a, self.rk_b, self.n_stages,
-                self.remain, self.park, act, self.prm, self.car, self.states, self.steer,
-                self.steer_command, self.speed_command, self.alive, self.finished,
-                self.crashed, self.collision, self.collided_with, self.event_time,
-                self.substeps, self.hist, self.hist_n, self.pv, self.pn, self.pbox, self.nq,
-                self.bounds, bad)
+                int(n_substeps),
+                self.h,
+                self.method,
+                self.rk_a,
+                self.rk_b,
+                self.n_stages,
+                self.remain,
+                self.park,
+                act,
+                self.prm,
+                self.car,
+                self.states,
+                self.steer,
+                self.steer_command,
+                self.speed_command,
+                self.alive,
+                self.finished,
+                self.crashed,
+                self.collision,
+                self.collided_with,
+                self.event_time,
+                self.substeps,
+                self.hist,
+                self.hist_n,
+                self.pv,
+                self.pn,
+                self.pbox,
+                self.nq,
+                self.bounds,
+                bad,
+            )
         self.nonphysical = bad.any(axis=1)
         if self.nonphysical.any():
             if self.on_nonphysical == "raise":
@@ -254,42 +299,78 @@ class BatchWorld:
             f"car(s) {idx}: speed above {NONPHYSICAL_SPEED_FACTOR:g} x max_speed "
             f"({self.car[w, idx, ph.CAR_SPEED_LIMIT] / NONPHYSICAL_SPEED_FACTOR} m/s) or "
             f"non-finite values; integrator {self.integrator_name!r} at substep {self.h:g} s "
-            "is unsuitable here")
+            "is unsuitable here"
+        )
 
     def _step_python(self, n_sub: int, act: BoolArray, bad: BoolArray) -> BoolArray:
         """Implicit integrators: NumPy Newton per world, compiled actuators and checks."""
         if self._python_integrators is None:
-            self._python_integrators = [get_integrator(self.integrator_name)
-                                        for _ in range(self.n_worlds)]
+            self._python_integrators = [
+                get_integrator(self.integrator_name) for _ in range(self.n_worlds)
+            ]
         changed = np.zeros((self.n_worlds, self.n), dtype=bool)
         accel = np.zeros(self.n)
         for b in np.flatnonzero(act & self.alive.any(axis=1)):
             event = False
             for k in range(n_sub):
-                ph.advance_world(b, self.h, 0, self.rk_a, self.rk_b, 1, self.prm, self.car,
-                                 self.states, self.steer, self.steer_command,
-                                 self.speed_command, self.alive, self.hist, self.hist_n, accel,
-                                 False)
+                ph.advance_world(
+                    b,
+                    self.h,
+                    0,
+                    self.rk_a,
+                    self.rk_b,
+                    1,
+                    self.prm,
+                    self.car,
+                    self.states,
+                    self.steer,
+                    self.steer_command,
+                    self.speed_command,
+                    self.alive,
+                    self.hist,
+                    self.hist_n,
+                    accel,
+                    False,
+                )
                 live = np.flatnonzero(self.alive[b])
                 prm = np.ascontiguousarray(self.prm[b, live])
                 co = batch_coefficients(np.ascontiguousarray(self.steer[b, live]), prm)
                 acc = np.ascontiguousarray(accel[live])
 
-                def f(x: FloatArray, co: FloatArray = co, acc: FloatArray = acc,
-                      prm: FloatArray = prm) -> FloatArray:
+                def f(
+                    x: FloatArray, co: FloatArray = co, acc: FloatArray = acc, prm: FloatArray = prm
+                ) -> FloatArray:
                     x = np.ascontiguousarray(x)
                     return batch_rhs(x, *heading_trig(x), co, acc, prm)
 
                 with np.errstate(over="ignore", invalid="ignore"):
                     self.states[b, live] = self._python_integrators[b].step(
-                        f, self.states[b, live], self.h)
+                        f, self.states[b, live], self.h
+                    )
                 if ph.flag_nonphysical(b, self.car, self.states, self.alive, bad):
                     break
                 event |= ph.check_world(
-                    b, k, self.h, self.remain, self.park, self.car, self.states, self.alive,
-                    self.finished, self.crashed, self.collision, self.collided_with,
-                    self.event_time, self.substeps, self.pv, self.pn, self.pbox, self.nq,
-                    self.bounds, changed)
+                    b,
+                    k,
+                    self.h,
+                    self.remain,
+                    self.park,
+                    self.car,
+                    self.states,
+                    self.alive,
+                    self.finished,
+                    self.crashed,
+                    self.collision,
+                    self.collided_with,
+                    self.event_time,
+                    self.substeps,
+                    self.pv,
+                    self.pn,
+                    self.pbox,
+                    self.nq,
+                    self.bounds,
+                    changed,
+                )
             self.substeps[b] += n_sub
             if event:
                 self.restart_history(b)
@@ -298,12 +379,22 @@ class BatchWorld:
     # ------------------------------------------------------------------ sensing
     def collision_report(self, b: int) -> tuple[BoolArray, BoolArray, BoolArray]:
         """Masks ``(hit_obstacle, out_of_bounds, hit_car)`` of world ``b``'s current poses."""
-        return ph.collision_masks(b, self.car, self.states, self.present()[b], self.pv,
-                                  self.pn, self.pbox, self.nq, self.bounds)
+        return ph.collision_masks(
+            b,
+            self.car,
+            self.states,
+            self.present()[b],
+            self.pv,
+            self.pn,
+            self.pbox,
+            self.nq,
+            self.bounds,
+        )
 
     def corners(self, b: int) -> FloatArray:
         """Footprint corners ``(N, 4, 2)`` of world ``b``'s cars (counter-clockwise)."""
         from dsbp_env.geometry import footprint_corners
 
-        return footprint_corners(self.states[b, :, :3], self.car[b, :, ph.CAR_LENGTH],
-                                 self.car[b, :, ph.CAR_WIDTH])
+        return footprint_corners(
+            self.states[b, :, :3], self.car[b, :, ph.CAR_LENGTH], self.car[b, :, ph.CAR_WIDTH]
+        )

@@ -27,8 +27,9 @@ class GroupDynamics:
         self._co = np.zeros((0, 7))
         self._accel = np.zeros(0)
 
-    def set_inputs(self, steer: FloatArray, accel: FloatArray, vx: FloatArray | None = None
-                   ) -> None:
+    def set_inputs(
+        self, steer: FloatArray, accel: FloatArray, vx: FloatArray | None = None
+    ) -> None:
         """Hold steer angles ``delta`` [rad] and accelerations [m/s^2] ``(n,)`` for a substep."""
         steer = np.ascontiguousarray(steer, dtype=np.float64)
         self._prm = np.ascontiguousarray(np.broadcast_to(self._row, (steer.shape[0], 11)))

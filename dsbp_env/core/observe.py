@@ -23,22 +23,40 @@ PART_SIZES_FIXED = {PART_EGO: 6, PART_GOAL: 3}
 
 
 @jit
-def present_corners(b: int, car: FloatArray, states: FloatArray, present: NDArray[np.bool_],
-                    out: FloatArray) -> int:
+def present_corners(
+    b: int, car: FloatArray, states: FloatArray, present: NDArray[np.bool_], out: FloatArray
+) -> int:
     """Corners of world ``b``'s present cars into ``out (N, 4, 2)``; returns how many."""
     m = 0
     for j in range(states.shape[1]):
         if present[b, j]:
-            car_corners(states[b, j, 0], states[b, j, 1], states[b, j, 2], car[b, j, CAR_LENGTH],
-                        car[b, j, CAR_WIDTH], out, m)
+            car_corners(
+                states[b, j, 0],
+                states[b, j, 1],
+                states[b, j, 2],
+                car[b, j, CAR_LENGTH],
+                car[b, j, CAR_WIDTH],
+                out,
+                m,
+            )
             m += 1
     return m
 
 
 @jit
-def lidar_world(b: int, i: int, r: float, states: FloatArray, seg: FloatArray,
-                ns: NDArray[np.int64], cc: FloatArray, m: int, cos_k: FloatArray,
-                sin_k: FloatArray, out: FloatArray) -> None:
+def lidar_world(
+    b: int,
+    i: int,
+    r: float,
+    states: FloatArray,
+    seg: FloatArray,
+    ns: NDArray[np.int64],
+    cc: FloatArray,
+    m: int,
+    cos_k: FloatArray,
+    sin_k: FloatArray,
+    out: FloatArray,
+) -> None:
     """Lidar scan ``out (n_beams,)`` of car ``i`` of world ``b`` (cars ``cc[:m]``; beam
     offsets with cos ``cos_k`` and sin ``sin_k``)."""
     x = states[b, i]
@@ -46,8 +64,9 @@ def lidar_world(b: int, i: int, r: float, states: FloatArray, seg: FloatArray,
 
 
 @jit
-def _neighbors(b: int, i: int, k: int, states: FloatArray, present: NDArray[np.bool_],
-               row: FloatArray) -> None:
+def _neighbors(
+    b: int, i: int, k: int, states: FloatArray, present: NDArray[np.bool_], row: FloatArray
+) -> None:
     """The ``k`` nearest other present cars of car ``i`` (7 entries each) into ``row``."""
     n = states.shape[1]
     xi = states[b, i]
@@ -84,13 +103,26 @@ def _neighbors(b: int, i: int, k: int, states: FloatArray, present: NDArray[np.b
 
 
 @jit
-def observe_worlds(parts: NDArray[np.int64], r: float, cos_k: FloatArray,
-                   sin_k: FloatArray, k_near: int, inv_scale: NDArray[np.float32],
-                   normalize: bool, low: NDArray[np.float32], high: NDArray[np.float32],
-                   observe: NDArray[np.bool_], present: NDArray[np.bool_], car: FloatArray,
-                   states: FloatArray, steer: FloatArray, seg: FloatArray,
-                   ns: NDArray[np.int64], out: NDArray[np.float32],
-                   scans: FloatArray) -> None:
+def observe_worlds(
+    parts: NDArray[np.int64],
+    r: float,
+    cos_k: FloatArray,
+    sin_k: FloatArray,
+    k_near: int,
+    inv_scale: NDArray[np.float32],
+    normalize: bool,
+    low: NDArray[np.float32],
+    high: NDArray[np.float32],
+    observe: NDArray[np.bool_],
+    present: NDArray[np.bool_],
+    car: FloatArray,
+    states: FloatArray,
+    steer: FloatArray,
+    seg: FloatArray,
+    ns: NDArray[np.int64],
+    out: NDArray[np.float32],
+    scans: FloatArray,
+) -> None:
     """Observations ``out (B, N, D)`` of the ``observe (B, N)`` cars (other rows untouched);
     the raw lidar distances go to ``scans (B, N, n_beams)``."""
     n_worlds, n = observe.shape
@@ -129,7 +161,7 @@ def observe_worlds(parts: NDArray[np.int64], r: float, cos_k: FloatArray,
                         row[o + k] = scans[b, i, k]
                     o += n_beams
                 else:
-                    _neighbors(b, i, k_near, states, present, row[o:o + 7 * k_near])
+                    _neighbors(b, i, k_near, states, present, row[o : o + 7 * k_near])
                     o += 7 * k_near
             for e in range(d):
                 v = np.float32(row[e])

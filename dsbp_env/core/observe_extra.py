@@ -23,16 +23,18 @@ FloatArray = NDArray[np.float64]
 
 
 @jit
-def _nearest(b: int, i: int, k: int, states: FloatArray, present: NDArray[np.bool_],
-             order: NDArray[np.int64]) -> int:
+def _nearest(
+    b: int, i: int, k: int, states: FloatArray, present: NDArray[np.bool_], order: NDArray[np.int64]
+) -> int:
     """The indices of the ``k`` nearest other present cars of car ``i`` into ``order``;
     returns how many there are."""
     n = states.shape[1]
     dist = np.full(n, np.inf)
     for j in range(n):
         if j != i and present[b, j]:
-            dist[j] = math.hypot(states[b, j, 0] - states[b, i, 0],
-                                 states[b, j, 1] - states[b, i, 1])
+            dist[j] = math.hypot(
+                states[b, j, 0] - states[b, i, 0], states[b, j, 1] - states[b, i, 1]
+            )
     count = 0
     for _slot in range(min(k, n - 1)):
         best = -1
@@ -54,9 +56,17 @@ def _world_velocity(x: FloatArray) -> tuple[float, float]:
 
 
 @jit
-def neighbor_extras(k: int, t_max: float, far: float, observe: NDArray[np.bool_],
-                    present: NDArray[np.bool_], car: FloatArray, states: FloatArray,
-                    ttca: FloatArray, goals: FloatArray) -> None:
+def neighbor_extras(
+    k: int,
+    t_max: float,
+    far: float,
+    observe: NDArray[np.bool_],
+    present: NDArray[np.bool_],
+    car: FloatArray,
+    states: FloatArray,
+    ttca: FloatArray,
+    goals: FloatArray,
+) -> None:
     """Fill ``ttca (B, N, 2 k)`` and ``goals (B, N, 3 k)`` for the ``observe (B, N)`` cars
     (module docstring); other rows are left as they are."""
     n_worlds, n = observe.shape

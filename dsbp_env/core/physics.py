@@ -40,8 +40,18 @@ from dsbp_env.jit import jit
 from dsbp_env.vehicle.model import blend_params, coefficients, derivative
 
 # Columns of the per-car constant table.
-(CAR_LENGTH, CAR_WIDTH, CAR_STEER_STEP, CAR_MAX_ACCEL, CAR_MAX_BRAKE, CAR_GOAL_X, CAR_GOAL_Y,
- CAR_GOAL_R2, CAR_RADIUS, CAR_SPEED_LIMIT) = range(10)
+(
+    CAR_LENGTH,
+    CAR_WIDTH,
+    CAR_STEER_STEP,
+    CAR_MAX_ACCEL,
+    CAR_MAX_BRAKE,
+    CAR_GOAL_X,
+    CAR_GOAL_Y,
+    CAR_GOAL_R2,
+    CAR_RADIUS,
+    CAR_SPEED_LIMIT,
+) = range(10)
 N_CAR = 10  # CAR_SPEED_LIMIT: speeds above it are non-physical (dsbp_env.core.safety)
 NO_COLLISION, OBSTACLE, VEHICLE, BOUNDARY = 0, 1, 2, 3
 METHOD_RK, METHOD_AB4 = 0, 1
@@ -49,9 +59,14 @@ _AB4 = (55.0 / 24.0, -59.0 / 24.0, 37.0 / 24.0, -9.0 / 24.0)
 
 
 @jit
-def _stage_derivative(xi: FloatArray, accel: float, co: tuple[float, ...],
-                      bp: tuple[float, float, float, float, float], ks: FloatArray, st: int
-                      ) -> None:
+def _stage_derivative(
+    xi: FloatArray,
+    accel: float,
+    co: tuple[float, ...],
+    bp: tuple[float, float, float, float, float],
+    ks: FloatArray,
+    st: int,
+) -> None:
     """``ks[st] = f(xi)`` for one car."""
     d = derivative(xi[3], xi[4], xi[5], math.cos(xi[2]), math.sin(xi[2]), accel, co, bp)
     for k in range(6):
@@ -59,10 +74,20 @@ def _stage_derivative(xi: FloatArray, accel: float, co: tuple[float, ...],
 
 
 @jit
-def _rk_step(states: FloatArray, b: int, i: int, co: tuple[float, ...],
-             bp: tuple[float, float, float, float, float], accel: float, h: float,
-             rk_a: FloatArray, rk_b: FloatArray, n_stages: int, ks: FloatArray,
-             xi: FloatArray) -> None:
+def _rk_step(
+    states: FloatArray,
+    b: int,
+    i: int,
+    co: tuple[float, ...],
+    bp: tuple[float, float, float, float, float],
+    accel: float,
+    h: float,
+    rk_a: FloatArray,
+    rk_b: FloatArray,
+    n_stages: int,
+    ks: FloatArray,
+    xi: FloatArray,
+) -> None:
     """One explicit Runge-Kutta step of car ``i`` of world ``b``, in place."""
     for st in range(n_stages):
         for d in range(6):
@@ -83,9 +108,19 @@ def _rk_step(states: FloatArray, b: int, i: int, co: tuple[float, ...],
 
 
 @jit
-def _ab4_step(states: FloatArray, b: int, i: int, co: tuple[float, ...],
-              bp: tuple[float, float, float, float, float], accel: float, h: float,
-              hist: FloatArray, n_hist: int, ks: FloatArray, xi: FloatArray) -> None:
+def _ab4_step(
+    states: FloatArray,
+    b: int,
+    i: int,
+    co: tuple[float, ...],
+    bp: tuple[float, float, float, float, float],
+    accel: float,
+    h: float,
+    hist: FloatArray,
+    n_hist: int,
+    ks: FloatArray,
+    xi: FloatArray,
+) -> None:
     """One Adams-Bashforth 4 step of car ``i`` of world ``b`` (RK4 while ``n_hist`` < 4),
     in place; ``hist[b, :, i]`` holds f_n ... f_{n-3} of this car (shifted here)."""
     for d in range(6):
@@ -103,21 +138,39 @@ def _ab4_step(states: FloatArray, b: int, i: int, co: tuple[float, ...],
             _stage_derivative(xi, accel, co, bp, ks, st)
         for d in range(6):
             states[b, i, d] = states[b, i, d] + (h / 6.0) * (
-                ks[0, d] + 2.0 * ks[1, d] + 2.0 * ks[2, d] + ks[3, d])
+                ks[0, d] + 2.0 * ks[1, d] + 2.0 * ks[2, d] + ks[3, d]
+            )
     else:
         w0, w1, w2, w3 = _AB4
         for d in range(6):
             states[b, i, d] = states[b, i, d] + h * (
-                w0 * hist[b, 0, i, d] + w1 * hist[b, 1, i, d] + w2 * hist[b, 2, i, d]
-                + w3 * hist[b, 3, i, d])
+                w0 * hist[b, 0, i, d]
+                + w1 * hist[b, 1, i, d]
+                + w2 * hist[b, 2, i, d]
+                + w3 * hist[b, 3, i, d]
+            )
 
 
 @jit
-def advance_world(b: int, h: float, method: int, rk_a: FloatArray, rk_b: FloatArray,
-                  n_stages: int, prm: FloatArray, car: FloatArray, states: FloatArray,
-                  steer: FloatArray, steer_cmd: FloatArray, speed_cmd: FloatArray,
-                  alive: BoolArray, hist: FloatArray, hist_n: IntArray, accel_out: FloatArray,
-                  integrate: bool) -> None:
+def advance_world(
+    b: int,
+    h: float,
+    method: int,
+    rk_a: FloatArray,
+    rk_b: FloatArray,
+    n_stages: int,
+    prm: FloatArray,
+    car: FloatArray,
+    states: FloatArray,
+    steer: FloatArray,
+    steer_cmd: FloatArray,
+    speed_cmd: FloatArray,
+    alive: BoolArray,
+    hist: FloatArray,
+    hist_n: IntArray,
+    accel_out: FloatArray,
+    integrate: bool,
+) -> None:
     """Actuators (and, if ``integrate``, one integrator step) of world ``b``'s alive cars;
     the accelerations go to ``accel_out (N,)``."""
     n = states.shape[1]
@@ -152,13 +205,21 @@ def advance_world(b: int, h: float, method: int, rk_a: FloatArray, rk_b: FloatAr
 
 @jit
 def _corners_of(b: int, car: FloatArray, states: FloatArray, j: int, cc: FloatArray) -> None:
-    car_corners(states[b, j, 0], states[b, j, 1], states[b, j, 2], car[b, j, CAR_LENGTH],
-                car[b, j, CAR_WIDTH], cc, j)
+    car_corners(
+        states[b, j, 0],
+        states[b, j, 1],
+        states[b, j, 2],
+        car[b, j, CAR_LENGTH],
+        car[b, j, CAR_WIDTH],
+        cc,
+        j,
+    )
 
 
 @jit
-def _vehicle_hit(b: int, i: int, car: FloatArray, states: FloatArray, present: BoolArray,
-                 cc: FloatArray) -> int:
+def _vehicle_hit(
+    b: int, i: int, car: FloatArray, states: FloatArray, present: BoolArray, cc: FloatArray
+) -> int:
     """Index of the first present car that car ``i`` of world ``b`` overlaps, or -1."""
     for j in range(states.shape[1]):
         if j == i or not present[j]:
@@ -171,12 +232,28 @@ def _vehicle_hit(b: int, i: int, car: FloatArray, states: FloatArray, present: B
 
 
 @jit
-def check_world(b: int, k: int, h: float, remain: bool, park: bool, car: FloatArray,
-                states: FloatArray,
-                alive: BoolArray, finished: BoolArray, crashed: BoolArray,
-                collision: IntArray, collided_with: IntArray, event_time: FloatArray,
-                substeps: IntArray, pv: FloatArray, pn: IntArray, pbox: FloatArray,
-                nq: IntArray, bounds: FloatArray, changed: BoolArray) -> bool:
+def check_world(
+    b: int,
+    k: int,
+    h: float,
+    remain: bool,
+    park: bool,
+    car: FloatArray,
+    states: FloatArray,
+    alive: BoolArray,
+    finished: BoolArray,
+    crashed: BoolArray,
+    collision: IntArray,
+    collided_with: IntArray,
+    event_time: FloatArray,
+    substeps: IntArray,
+    pv: FloatArray,
+    pn: IntArray,
+    pbox: FloatArray,
+    nq: IntArray,
+    bounds: FloatArray,
+    changed: BoolArray,
+) -> bool:
     """Checks and events of world ``b`` after its substep ``k`` of this step; returns
     whether some car stopped (``park``: a car that reaches its goal stays, at rest)."""
     n = states.shape[1]
@@ -224,8 +301,9 @@ def check_world(b: int, k: int, h: float, remain: bool, park: bool, car: FloatAr
 
 
 @jit
-def flag_nonphysical(b: int, car: FloatArray, states: FloatArray, alive: BoolArray,
-                     bad: BoolArray) -> bool:
+def flag_nonphysical(
+    b: int, car: FloatArray, states: FloatArray, alive: BoolArray, bad: BoolArray
+) -> bool:
     """Mark in ``bad (B, N)`` world ``b``'s alive cars whose state is non-finite or faster
     than ``CAR_SPEED_LIMIT``; returns whether there was one."""
     found = False
@@ -235,22 +313,47 @@ def flag_nonphysical(b: int, car: FloatArray, states: FloatArray, alive: BoolArr
         finite = True
         for d in range(6):
             finite = finite and math.isfinite(states[b, i, d])
-        if not (finite and math.hypot(states[b, i, 3], states[b, i, 4])
-                <= car[b, i, CAR_SPEED_LIMIT]):
+        if not (
+            finite and math.hypot(states[b, i, 3], states[b, i, 4]) <= car[b, i, CAR_SPEED_LIMIT]
+        ):
             bad[b, i] = True
             found = True
     return found
 
 
 @jit
-def step_worlds(n_sub: int, h: float, method: int, rk_a: FloatArray, rk_b: FloatArray,
-                n_stages: int, remain: bool, park: bool, active: BoolArray, prm: FloatArray,
-                car: FloatArray, states: FloatArray, steer: FloatArray, steer_cmd: FloatArray,
-                speed_cmd: FloatArray, alive: BoolArray, finished: BoolArray,
-                crashed: BoolArray, collision: IntArray, collided_with: IntArray,
-                event_time: FloatArray, substeps: IntArray, hist: FloatArray,
-                hist_n: IntArray, pv: FloatArray, pn: IntArray, pbox: FloatArray,
-                nq: IntArray, bounds: FloatArray, bad: BoolArray) -> BoolArray:
+def step_worlds(
+    n_sub: int,
+    h: float,
+    method: int,
+    rk_a: FloatArray,
+    rk_b: FloatArray,
+    n_stages: int,
+    remain: bool,
+    park: bool,
+    active: BoolArray,
+    prm: FloatArray,
+    car: FloatArray,
+    states: FloatArray,
+    steer: FloatArray,
+    steer_cmd: FloatArray,
+    speed_cmd: FloatArray,
+    alive: BoolArray,
+    finished: BoolArray,
+    crashed: BoolArray,
+    collision: IntArray,
+    collided_with: IntArray,
+    event_time: FloatArray,
+    substeps: IntArray,
+    hist: FloatArray,
+    hist_n: IntArray,
+    pv: FloatArray,
+    pn: IntArray,
+    pbox: FloatArray,
+    nq: IntArray,
+    bounds: FloatArray,
+    bad: BoolArray,
+) -> BoolArray:
     """Advance every ``active`` world that has an alive car by ``n_sub`` substeps; returns
     the cars whose status changed ``(B, N)``. A world in which an alive car becomes
     non-physical stops at that substep, unchecked, with the car marked in ``bad (B, N)``."""
@@ -262,13 +365,49 @@ def step_worlds(n_sub: int, h: float, method: int, rk_a: FloatArray, rk_b: Float
             continue
         event = False
         for k in range(n_sub):
-            advance_world(b, h, method, rk_a, rk_b, n_stages, prm, car, states, steer,
-                          steer_cmd, speed_cmd, alive, hist, hist_n, accel, True)
+            advance_world(
+                b,
+                h,
+                method,
+                rk_a,
+                rk_b,
+                n_stages,
+                prm,
+                car,
+                states,
+                steer,
+                steer_cmd,
+                speed_cmd,
+                alive,
+                hist,
+                hist_n,
+                accel,
+                True,
+            )
             if flag_nonphysical(b, car, states, alive, bad):
                 break
-            if check_world(b, k, h, remain, park, car, states, alive, finished, crashed,
-                           collision, collided_with, event_time, substeps, pv, pn, pbox, nq,
-                           bounds, changed):
+            if check_world(
+                b,
+                k,
+                h,
+                remain,
+                park,
+                car,
+                states,
+                alive,
+                finished,
+                crashed,
+                collision,
+                collided_with,
+                event_time,
+                substeps,
+                pv,
+                pn,
+                pbox,
+                nq,
+                bounds,
+                changed,
+            ):
                 event = True
         substeps[b] += n_sub
         if event:
@@ -277,9 +416,17 @@ def step_worlds(n_sub: int, h: float, method: int, rk_a: FloatArray, rk_b: Float
 
 
 @jit
-def collision_masks(b: int, car: FloatArray, states: FloatArray, present: BoolArray,
-                    pv: FloatArray, pn: IntArray, pbox: FloatArray, nq: IntArray,
-                    bounds: FloatArray) -> tuple[BoolArray, BoolArray, BoolArray]:
+def collision_masks(
+    b: int,
+    car: FloatArray,
+    states: FloatArray,
+    present: BoolArray,
+    pv: FloatArray,
+    pn: IntArray,
+    pbox: FloatArray,
+    nq: IntArray,
+    bounds: FloatArray,
+) -> tuple[BoolArray, BoolArray, BoolArray]:
     """``(hit_obstacle, out_of_bounds, hit_car)`` of world ``b``'s current poses (every car;
     cars collide with the ``present (N,)`` ones)."""
     n = states.shape[1]

@@ -49,8 +49,9 @@ NONPHYSICAL_SPEED_FACTOR = 2.0
 def check_stability(scenario: Scenario, substep: float, integrator: str) -> None:
     """Refuse an integrator/substep combination that is unstable for some car."""
     if integrator not in INTEGRATORS:
-        raise ConfigError(f"integrator: unknown integrator {integrator!r}; valid names: "
-                          f"{', '.join(INTEGRATORS)}")
+        raise ConfigError(
+            f"integrator: unknown integrator {integrator!r}; valid names: {', '.join(INTEGRATORS)}"
+        )
     seen = set()
     for k, spec in enumerate(scenario.vehicles):
         if spec.params in seen:
@@ -75,12 +76,15 @@ def thinnest_obstacle_width(pieces: ObstacleSet | Sequence[NDArray[np.float64]])
     """
     if isinstance(pieces, ObstacleSet):
         return pieces.thinnest_width
-    return min((caliper_width(np.ascontiguousarray(p, dtype=np.float64), len(p))
-                for p in pieces), default=math.inf)
+    return min(
+        (caliper_width(np.ascontiguousarray(p, dtype=np.float64), len(p)) for p in pieces),
+        default=math.inf,
+    )
 
 
-def check_tunnelling(scenario: Scenario, substep: float,
-                     pieces: ObstacleSet | Sequence[NDArray[np.float64]]) -> None:
+def check_tunnelling(
+    scenario: Scenario, substep: float, pieces: ObstacleSet | Sequence[NDArray[np.float64]]
+) -> None:
     """Refuse a substep at which a car could pass through an obstacle or a car unchecked."""
     speed = np.array([v.params.max_speed for v in scenario.vehicles])
     width = np.array([min(v.params.width, v.params.length) for v in scenario.vehicles])
@@ -96,8 +100,9 @@ def check_tunnelling(scenario: Scenario, substep: float,
             f"through the obstacle; use a substep <= "
             f"{TUNNELLING_FRACTION * (width[k] + w_min) / speed[k]:.3g} s"
         )
-    pair = (travel[:, None] + travel[None, :]) > TUNNELLING_FRACTION * (width[:, None]
-                                                                         + width[None, :])
+    pair = (travel[:, None] + travel[None, :]) > TUNNELLING_FRACTION * (
+        width[:, None] + width[None, :]
+    )
     np.fill_diagonal(pair, False)
     if pair.any():
         i, j = (int(a) for a in np.argwhere(pair)[0])
@@ -110,8 +115,12 @@ def check_tunnelling(scenario: Scenario, substep: float,
         )
 
 
-def check_world_settings(scenario: Scenario, substep: float, integrator: str,
-                         pieces: ObstacleSet | Sequence[NDArray[np.float64]]) -> None:
+def check_world_settings(
+    scenario: Scenario,
+    substep: float,
+    integrator: str,
+    pieces: ObstacleSet | Sequence[NDArray[np.float64]],
+) -> None:
     """Both construction-time rules (stability, then tunnelling); ``pieces`` is the checked
     obstacles' ``ObstacleSet`` or its convex pieces (``ObstacleSet.pieces``)."""
     check_stability(scenario, substep, integrator)

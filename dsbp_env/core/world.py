@@ -42,14 +42,21 @@ from dsbp_env.geometry.lidar import _check_beams, beam_angles
 from dsbp_env.scenarios.scenario import Scenario
 from dsbp_env.vehicle.params import VehicleParams
 
-NO_COLLISION, OBSTACLE, VEHICLE, BOUNDARY = (ph.NO_COLLISION, ph.OBSTACLE, ph.VEHICLE,
-                                             ph.BOUNDARY)
+NO_COLLISION, OBSTACLE, VEHICLE, BOUNDARY = (ph.NO_COLLISION, ph.OBSTACLE, ph.VEHICLE, ph.BOUNDARY)
 COLLISION_NAMES: tuple[str | None, ...] = (None, "obstacle", "vehicle", "boundary")
 """``COLLISION_NAMES[world.collision[i]]`` is the collision kind of car ``i`` (None: none)."""
 
 _STATE_FIELDS: tuple[str, ...] = (
-    "states", "steer", "steer_command", "speed_command", "alive", "finished", "crashed",
-    "collision", "collided_with", "event_time",
+    "states",
+    "steer",
+    "steer_command",
+    "speed_command",
+    "alive",
+    "finished",
+    "crashed",
+    "collision",
+    "collided_with",
+    "event_time",
 )
 
 
@@ -113,8 +120,14 @@ class World:
             raise ValueError(f"goal_policy must be one of {GOAL_POLICIES}, got {goal_policy!r}")
         self.scenario = scenario
         self.n = n = scenario.n_vehicles
-        self._core = BatchWorld(1, n, substep=substep, integrator=integrator,
-                                wreck_policy=wreck_policy, goal_policy=goal_policy)
+        self._core = BatchWorld(
+            1,
+            n,
+            substep=substep,
+            integrator=integrator,
+            wreck_policy=wreck_policy,
+            goal_policy=goal_policy,
+        )
         self.h = self._core.h
         self.integrator_name = integrator
         self.wreck_policy = wreck_policy
@@ -219,8 +232,9 @@ class World:
         return [stacked[:, i] for i in range(self.n)]
 
     # ------------------------------------------------------------------ stepping
-    def set_commands(self, steer: FloatArray, speed: FloatArray, mask: BoolArray | None = None
-                     ) -> None:
+    def set_commands(
+        self, steer: FloatArray, speed: FloatArray, mask: BoolArray | None = None
+    ) -> None:
         """Set held commands (steer [rad], speed [m/s]) of all cars, or of ``mask`` only.
 
         The caller clips them to the actuator limits (the env does).
@@ -266,8 +280,19 @@ class World:
         idx = np.asarray(indices, dtype=np.int64).reshape(-1)
         out = np.empty((idx.size, int(n_beams)))
         for row, i in enumerate(idx):
-            lidar_world(0, int(i), float(max_range), core.states, core.seg, core.ns, cc, m,
-                        cos_k, sin_k, out[row])
+            lidar_world(
+                0,
+                int(i),
+                float(max_range),
+                core.states,
+                core.seg,
+                core.ns,
+                cc,
+                m,
+                cos_k,
+                sin_k,
+                out[row],
+            )
         return out
 
     def lidar_endpoints(self, distances: FloatArray, indices: IntArray, fov: float) -> FloatArray:

@@ -101,8 +101,7 @@ class ActionType:
         """The action that commands ``physical`` (clipped to the physical bounds first)."""
         raise NotImplementedError
 
-    def from_normalized(self, normalized: ArrayLike, cars: ArrayLike | None = None
-                        ) -> FloatArray:
+    def from_normalized(self, normalized: ArrayLike, cars: ArrayLike | None = None) -> FloatArray:
         """The action for a normalized ``[-1, 1]`` action (what a trained policy outputs)."""
         raise NotImplementedError
 
@@ -123,8 +122,9 @@ class PhysicalAction(ActionType):
     name = "physical"
 
     def space(self, car: int) -> spaces.Box:
-        return spaces.Box(self.low[car].astype(np.float32), self.high[car].astype(np.float32),
-                          dtype=np.float32)
+        return spaces.Box(
+            self.low[car].astype(np.float32), self.high[car].astype(np.float32), dtype=np.float32
+        )
 
     def clip(self, action: ArrayLike, cars: ArrayLike | None = None) -> FloatArray:
         lo, hi = self.bounds(cars)
@@ -136,8 +136,7 @@ class PhysicalAction(ActionType):
     def from_physical(self, physical: ArrayLike, cars: ArrayLike | None = None) -> FloatArray:
         return self.clip(physical, cars)
 
-    def from_normalized(self, normalized: ArrayLike, cars: ArrayLike | None = None
-                        ) -> FloatArray:
+    def from_normalized(self, normalized: ArrayLike, cars: ArrayLike | None = None) -> FloatArray:
         return self._denormalize(normalized, cars)
 
 
@@ -158,8 +157,7 @@ class NormalizedAction(ActionType):
     def from_physical(self, physical: ArrayLike, cars: ArrayLike | None = None) -> FloatArray:
         return self._normalize(physical, cars)
 
-    def from_normalized(self, normalized: ArrayLike, cars: ArrayLike | None = None
-                        ) -> FloatArray:
+    def from_normalized(self, normalized: ArrayLike, cars: ArrayLike | None = None) -> FloatArray:
         return self.clip(normalized, cars)
 
 

@@ -41,8 +41,9 @@ TRAINING_PROCEDURAL_SIZE: tuple[int, int] = (2, 10)
 
 def _parts(where: str, value: Any) -> str:
     if value not in ALL_OBSERVATION_PART_NAMES:
-        raise ConfigError(f"{where}: unknown part {short_repr(value)}; valid: "
-                          f"{ALL_OBSERVATION_PART_NAMES}")
+        raise ConfigError(
+            f"{where}: unknown part {short_repr(value)}; valid: {ALL_OBSERVATION_PART_NAMES}"
+        )
     return value
 
 
@@ -79,8 +80,9 @@ class EnvConfig:
     start_jitter_heading: float = real(0.0, 0.0, 2.0 * math.pi)  # uniform start-heading jitter
     # half-width [rad]
     # --- observations ---------------------------------------------------------------------
-    observations: tuple[str, ...] = items(OBSERVATION_PART_NAMES, _parts,
-                                          f"part names from {ALL_OBSERVATION_PART_NAMES}")  # parts,
+    observations: tuple[str, ...] = items(
+        OBSERVATION_PART_NAMES, _parts, f"part names from {ALL_OBSERVATION_PART_NAMES}"
+    )  # parts,
     # in this order
     lidar_beams: int = integer(32, 1, 4096)  # number of beams
     lidar_fov: float = real(2.0 * math.pi, 1e-3, 2.0 * math.pi)  # field of view, centred on

@@ -33,10 +33,17 @@ NO_COLLISION = 0
 NO_AGENT = -1
 REWARD_KEYS: tuple[str, ...] = tuple(f"reward_{t}" for t in REWARD_TERMS)
 INFO_KEYS: tuple[str, ...] = (
-    "collision", "collided_with", "goal_reached", "distance_to_goal", *REWARD_KEYS,
+    "collision",
+    "collided_with",
+    "goal_reached",
+    "distance_to_goal",
+    *REWARD_KEYS,
 )
 INFO_TYPES: dict[str, type] = {
-    "collision": int, "collided_with": int, "goal_reached": bool, "distance_to_goal": float,
+    "collision": int,
+    "collided_with": int,
+    "goal_reached": bool,
+    "distance_to_goal": float,
     **dict.fromkeys(REWARD_KEYS, float),
 }
 
@@ -44,8 +51,11 @@ INFO_TYPES: dict[str, type] = {
 def collision_name(code: int) -> str:
     """The name of collision kind ``code`` (``"none"``, ``"obstacle"``, ``"vehicle"``,
     ``"boundary"``); an unknown code raises a ValueError."""
-    if isinstance(code, bool) or not 0 <= int(code) < len(COLLISION_KIND_NAMES) or code != int(
-            code):
+    if (
+        isinstance(code, bool)
+        or not 0 <= int(code) < len(COLLISION_KIND_NAMES)
+        or code != int(code)
+    ):
         raise ValueError(
             f"unknown collision code {code!r}; codes: {dict(enumerate(COLLISION_KIND_NAMES))}"
         )
@@ -62,8 +72,9 @@ def collision_code(name: str) -> int:
         ) from None
 
 
-def agent_info(collision: int, collided_with: int, goal_reached: bool, distance: float,
-               rewards: list[float]) -> dict[str, Any]:
+def agent_info(
+    collision: int, collided_with: int, goal_reached: bool, distance: float, rewards: list[float]
+) -> dict[str, Any]:
     """One agent's info dict with the documented keys and types (``rewards`` in
     ``REWARD_TERMS`` order; the arguments are Python numbers, e.g. from ``tolist()``)."""
     progress, goal, crash, time = rewards

@@ -114,6 +114,7 @@ class EgoPart(ObservationPart):
             Entry("steer", "rad", -0.5 * math.pi, 0.5 * math.pi),
         ]
 
+
 class GoalPart(ObservationPart):
     """Distance [m] to the goal centre and the cos / sin of its bearing in the ego frame."""
 
@@ -126,6 +127,7 @@ class GoalPart(ObservationPart):
             Entry("goal_sin_bearing", "-", -1.0, 1.0),
         ]
 
+
 class LidarPart(ObservationPart):
     """``lidar_beams`` distances [m] in ``[0, lidar_range]`` (obstacles, bounds, other cars)."""
 
@@ -135,12 +137,20 @@ class LidarPart(ObservationPart):
         r = config.lidar_range
         return [Entry(f"lidar_{k}", "m", 0.0, r, r) for k in range(config.lidar_beams)]
 
+
 class NeighborsPart(ObservationPart):
     """The ``k_nearest`` nearest other present cars: relative pose and velocity, ego frame."""
 
     name = "neighbors"
-    FIELDS: ClassVar[tuple[str, ...]] = ("dx", "dy", "cos_dtheta", "sin_dtheta", "dv_x", "dv_y",
-                                         "present")
+    FIELDS: ClassVar[tuple[str, ...]] = (
+        "dx",
+        "dy",
+        "cos_dtheta",
+        "sin_dtheta",
+        "dv_x",
+        "dv_y",
+        "present",
+    )
 
     def _entries(self, config: EnvConfig, limits: Limits) -> list[Entry]:
         r, d, v = config.lidar_range, limits.distance, 2.0 * limits.speed_bound
@@ -157,6 +167,7 @@ class NeighborsPart(ObservationPart):
             ]
         return out
 
+
 class NeighborTTCAPart(ObservationPart):
     """Per nearest other car: time [s] to the closest approach and the distance [m] then."""
 
@@ -165,8 +176,10 @@ class NeighborTTCAPart(ObservationPart):
     def _entries(self, config: EnvConfig, limits: Limits) -> list[Entry]:
         out: list[Entry] = []
         for j in range(config.k_nearest):
-            out += [Entry(f"car{j}_ttca", "s", 0.0, TTCA_HORIZON, TTCA_HORIZON),
-                    Entry(f"car{j}_dcpa", "m", 0.0, limits.distance, config.lidar_range)]
+            out += [
+                Entry(f"car{j}_ttca", "s", 0.0, TTCA_HORIZON, TTCA_HORIZON),
+                Entry(f"car{j}_dcpa", "m", 0.0, limits.distance, config.lidar_range),
+            ]
         return out
 
 
@@ -178,16 +191,17 @@ class NeighborGoalsPart(ObservationPart):
     def _entries(self, config: EnvConfig, limits: Limits) -> list[Entry]:
         out: list[Entry] = []
         for j in range(config.k_nearest):
-            out += [Entry(f"car{j}_goal_cos", "-", -1.0, 1.0),
-                    Entry(f"car{j}_goal_sin", "-", -1.0, 1.0),
-                    Entry(f"car{j}_goal_distance", "m", 0.0, limits.distance,
-                          config.lidar_range)]
+            out += [
+                Entry(f"car{j}_goal_cos", "-", -1.0, 1.0),
+                Entry(f"car{j}_goal_sin", "-", -1.0, 1.0),
+                Entry(f"car{j}_goal_distance", "m", 0.0, limits.distance, config.lidar_range),
+            ]
         return out
 
 
 OBSERVATION_PARTS: dict[str, type[ObservationPart]] = {
-    cls.name: cls for cls in (EgoPart, GoalPart, LidarPart, NeighborsPart, NeighborTTCAPart,
-                              NeighborGoalsPart)
+    cls.name: cls
+    for cls in (EgoPart, GoalPart, LidarPart, NeighborsPart, NeighborTTCAPart, NeighborGoalsPart)
 }
 EXTRA_PARTS: tuple[str, ...] = ("neighbor_ttca", "neighbor_goals")  # not in the core kernel
 
@@ -220,8 +234,9 @@ class ObservationBuilder:
         core = [p.name not in EXTRA_PARTS for p in self.parts for _ in p.entries]
         self._core_cols = np.flatnonzero(core)  # columns the core kernel computes
         self._extra = len(self._core_cols) < self.dim
-        self._codes = np.array([_PART_CODES[p.name] for p in self.parts
-                                if p.name not in EXTRA_PARTS], dtype=np.int64)
+        self._codes = np.array(
+            [_PART_CODES[p.name] for p in self.parts if p.name not in EXTRA_PARTS], dtype=np.int64
+        )
         self._limits = limits
         offsets = beam_angles(config.lidar_beams, config.lidar_fov)
         self._cos_k, self._sin_k = np.cos(offsets), np.sin(offsets)
@@ -232,8 +247,9 @@ class ObservationBuilder:
         """A new ``Box`` of this layout (the env builds one per agent)."""
         return spaces.Box(self.low, self.high, shape=(self.dim,), dtype=np.float32)
 
-    def compute_batch(self, core: BatchWorld, observe: NDArray[np.bool_],
-                      out: NDArray[np.float32] | None = None) -> NDArray[np.float32]:
+    def compute_batch(
+        self, core: BatchWorld, observe: NDArray[np.bool_], out: NDArray[np.float32] | None = None
+    ) -> NDArray[np.float32]:
         """Observations ``(B, N, dim)`` float32 of the ``observe (B, N)`` cars of ``core``
         (rows of other cars are zero, or left as they are in ``out``)."""
         cfg = self.config
@@ -245,14 +261,30 @@ class ObservationBuilder:
         if self._extra:
             return self._compute_with_extras(core, observe, out)
         observe_worlds(
-            self._codes, cfg.lidar_range, self._cos_k, self._sin_k, cfg.k_nearest,
-            self._inv_scale, self._normalize, self.low, self.high,
-            observe, core.present(), core.car,
-            core.states, core.steer, core.seg, core.ns, out, self.last_scan)
+            self._codes,
+            cfg.lidar_range,
+            self._cos_k,
+            self._sin_k,
+            cfg.k_nearest,
+            self._inv_scale,
+            self._normalize,
+            self.low,
+            self.high,
+            observe,
+            core.present(),
+            core.car,
+            core.states,
+            core.steer,
+            core.seg,
+            core.ns,
+            out,
+            self.last_scan,
+        )
         return out
 
-    def _compute_with_extras(self, core: BatchWorld, observe: NDArray[np.bool_],
-                             out: NDArray[np.float32]) -> NDArray[np.float32]:
+    def _compute_with_extras(
+        self, core: BatchWorld, observe: NDArray[np.bool_], out: NDArray[np.float32]
+    ) -> NDArray[np.float32]:
         """The core parts by the core kernel into their columns, the optional neighbour parts
         (``dsbp_env.core.observe_extra``) into theirs, each normalized and clipped."""
         cfg, cols = self.config, self._core_cols
@@ -260,15 +292,38 @@ class ObservationBuilder:
         if cols.size:
             tmp = np.zeros((b, n, cols.size), dtype=np.float32)
             observe_worlds(
-                self._codes, cfg.lidar_range, self._cos_k, self._sin_k, cfg.k_nearest,
-                np.ascontiguousarray(self._inv_scale[cols]), self._normalize,
-                np.ascontiguousarray(self.low[cols]), np.ascontiguousarray(self.high[cols]),
-                observe, core.present(), core.car, core.states, core.steer, core.seg,
-                core.ns, tmp, self.last_scan)
+                self._codes,
+                cfg.lidar_range,
+                self._cos_k,
+                self._sin_k,
+                cfg.k_nearest,
+                np.ascontiguousarray(self._inv_scale[cols]),
+                self._normalize,
+                np.ascontiguousarray(self.low[cols]),
+                np.ascontiguousarray(self.high[cols]),
+                observe,
+                core.present(),
+                core.car,
+                core.states,
+                core.steer,
+                core.seg,
+                core.ns,
+                tmp,
+                self.last_scan,
+            )
         k = cfg.k_nearest
         ttca, goals = np.zeros((b, n, 2 * k)), np.zeros((b, n, 3 * k))
-        neighbor_extras(k, TTCA_HORIZON, self._limits.distance, observe, core.present(),
-                        core.car, core.states, ttca, goals)
+        neighbor_extras(
+            k,
+            TTCA_HORIZON,
+            self._limits.distance,
+            observe,
+            core.present(),
+            core.car,
+            core.states,
+            ttca,
+            goals,
+        )
         o = 0
         rows = np.nonzero(observe)
         for part in self.parts:
@@ -277,9 +332,10 @@ class ObservationBuilder:
                 raw = (ttca if part.name == "neighbor_ttca" else goals).astype(np.float32)
                 block = raw[rows]
                 if self._normalize:
-                    block = block * self._inv_scale[o:o + width]
-                out[rows[0], rows[1], o:o + width] = np.clip(
-                    block, self.low[o:o + width], self.high[o:o + width])
+                    block = block * self._inv_scale[o : o + width]
+                out[rows[0], rows[1], o : o + width] = np.clip(
+                    block, self.low[o : o + width], self.high[o : o + width]
+                )
             o += width
         if cols.size:
             sub = out[rows]  # (M, D): the observed rows
@@ -301,5 +357,4 @@ class ObservationBuilder:
         return "\n".join(rows)
 
 
-_PART_CODES = {"ego": PART_EGO, "goal": PART_GOAL, "lidar": PART_LIDAR,
-               "neighbors": PART_NEIGHBORS}
+_PART_CODES = {"ego": PART_EGO, "goal": PART_GOAL, "lidar": PART_LIDAR, "neighbors": PART_NEIGHBORS}

@@ -56,8 +56,19 @@ from dsbp_env.scenarios.scenario import Scenario
 AgentID = str
 _ONE_WORLD = np.ones(1, dtype=bool)
 STATE_FIELDS: tuple[str, ...] = (
-    "X", "Y", "cos_theta", "sin_theta", "v_x", "v_y", "r", "steer", "goal_x", "goal_y",
-    "alive", "crashed", "finished",
+    "X",
+    "Y",
+    "cos_theta",
+    "sin_theta",
+    "v_x",
+    "v_y",
+    "r",
+    "steer",
+    "goal_x",
+    "goal_y",
+    "alive",
+    "crashed",
+    "finished",
 )
 
 
@@ -242,8 +253,10 @@ class DSBPParallelEnv(ParallelEnv[AgentID, np.ndarray, np.ndarray]):
             )
         self.render_mode = render_mode
         fps = 1.0 / self.config.control_period
-        self.metadata = {**type(self).metadata, "render_fps": round(fps) if
-                         math.isclose(fps, round(fps)) else fps}
+        self.metadata = {
+            **type(self).metadata,
+            "render_fps": round(fps) if math.isclose(fps, round(fps)) else fps,
+        }
         self._source = ScenarioSource(scenario, self.config)
         template = self._source.template
         cfg = self.config
@@ -252,8 +265,10 @@ class DSBPParallelEnv(ParallelEnv[AgentID, np.ndarray, np.ndarray]):
         self.agents: list[AgentID] = []
         self._action_type = self._make_action_type(template)
         x0, y0, x1, y1 = template.bounds
-        limits = Limits(speed=float(self._action_type.high[:, 1].max()),
-                        distance=float(math.hypot(x1 - x0, y1 - y0)))
+        limits = Limits(
+            speed=float(self._action_type.high[:, 1].max()),
+            distance=float(math.hypot(x1 - x0, y1 - y0)),
+        )
         self._obs = ObservationBuilder(cfg, limits)
         self.observation_spaces: dict[AgentID, spaces.Box] = {
             a: self._obs.space() for a in self.possible_agents
@@ -364,7 +379,9 @@ class DSBPParallelEnv(ParallelEnv[AgentID, np.ndarray, np.ndarray]):
             self.render()
         return observations, infos
 
-    def step(self, actions: Mapping[AgentID, Any]) -> tuple[
+    def step(
+        self, actions: Mapping[AgentID, Any]
+    ) -> tuple[
         dict[AgentID, np.ndarray],
         dict[AgentID, float],
         dict[AgentID, bool],
@@ -381,8 +398,15 @@ class DSBPParallelEnv(ParallelEnv[AgentID, np.ndarray, np.ndarray]):
         self._apply_actions(actions)
         live = self._live
         self._steps += 1
-        tr = step_batch(world._core, self.config, self._obs, self._is_live[None],
-                        self._distance[None], np.array([self._steps]), _ONE_WORLD)
+        tr = step_batch(
+            world._core,
+            self.config,
+            self._obs,
+            self._is_live[None],
+            self._distance[None],
+            np.array([self._steps]),
+            _ONE_WORLD,
+        )
         world.record_trail()
         self._distance = tr.distance[0]
         after = self._distance
@@ -484,11 +508,23 @@ class DSBPParallelEnv(ParallelEnv[AgentID, np.ndarray, np.ndarray]):
         if world is None:
             raise RuntimeError("call reset() before state()")
         s = world.states
-        block = np.column_stack((
-            s[:, 0], s[:, 1], np.cos(s[:, 2]), np.sin(s[:, 2]), s[:, 3], s[:, 4], s[:, 5],
-            world.steer, world.goal[:, 0], world.goal[:, 1], world.alive, world.crashed,
-            world.finished,
-        ))
+        block = np.column_stack(
+            (
+                s[:, 0],
+                s[:, 1],
+                np.cos(s[:, 2]),
+                np.sin(s[:, 2]),
+                s[:, 3],
+                s[:, 4],
+                s[:, 5],
+                world.steer,
+                world.goal[:, 0],
+                world.goal[:, 1],
+                world.alive,
+                world.crashed,
+                world.finished,
+            )
+        )
         frac = min(self._steps / self.config.max_steps, 1.0)
         state = np.append(block.ravel(), frac).astype(np.float32)
         space = self.state_space
@@ -555,8 +591,9 @@ class DSBPParallelEnv(ParallelEnv[AgentID, np.ndarray, np.ndarray]):
         world = self.world
         assert world is not None
         ends = np.repeat(world.states[:, None, :2], scan.shape[2], axis=1)
-        ends[self._live] = world.lidar_endpoints(scan[0, self._live], self._live,
-                                                 self.config.lidar_fov)
+        ends[self._live] = world.lidar_endpoints(
+            scan[0, self._live], self._live, self.config.lidar_fov
+        )
         self._lidar_ends = ends
 
     def close(self) -> None:
@@ -582,8 +619,7 @@ class DSBPParallelEnv(ParallelEnv[AgentID, np.ndarray, np.ndarray]):
 
     def _check_limits(self, scenario: Scenario) -> None:
         action_type = self._make_action_type(scenario)
-        if self.config.action_type == "physical" and not action_type.same_bounds(
-                self._action_type):
+        if self.config.action_type == "physical" and not action_type.same_bounds(self._action_type):
             raise ValueError(
                 f"scenario {scenario.name!r} has other steer/speed limits than the env's action "
                 "spaces; a scenario factory must keep the VehicleParams limits fixed"
@@ -603,12 +639,16 @@ def _state_bounds(scenario: Scenario, limits: Limits) -> tuple[FloatArray, Float
 
 def _state_space(scenario: Scenario, limits: Limits, n: int) -> spaces.Box:
     lo, hi = _state_bounds(scenario, limits)
-    return spaces.Box(np.append(np.tile(lo, n), 0.0).astype(np.float32),
-                      np.append(np.tile(hi, n), 1.0).astype(np.float32), dtype=np.float32)
+    return spaces.Box(
+        np.append(np.tile(lo, n), 0.0).astype(np.float32),
+        np.append(np.tile(hi, n), 1.0).astype(np.float32),
+        dtype=np.float32,
+    )
 
 
-def _make_config(config: EnvConfig | Mapping[str, Any] | None, overrides: dict[str, Any]
-                 ) -> EnvConfig:
+def _make_config(
+    config: EnvConfig | Mapping[str, Any] | None, overrides: dict[str, Any]
+) -> EnvConfig:
     if config is None:
         base: dict[str, Any] = {}
     elif isinstance(config, EnvConfig):

@@ -29,17 +29,36 @@ REWARD_TERMS: tuple[str, ...] = ("progress", "goal", "collision", "time")
 def reward_weights(config: EnvConfig) -> FloatArray:
     """``(4,)`` the per-step constants of the terms: progress per metre, goal bonus,
     collision penalty (negative), time penalty per step (negative)."""
-    return np.array([config.reward_progress, config.reward_goal, -config.reward_collision,
-                     -config.reward_time * config.control_period])
+    return np.array(
+        [
+            config.reward_progress,
+            config.reward_goal,
+            -config.reward_collision,
+            -config.reward_time * config.control_period,
+        ]
+    )
 
 
 @jit
-def score_worlds(weights: FloatArray, car: FloatArray, states: FloatArray,
-                 live: BoolArray, active: BoolArray, nonphysical: BoolArray,
-                 finished: BoolArray, crashed: BoolArray, distance: FloatArray,
-                 steps: NDArray[np.int64], max_steps: int, after: FloatArray,
-                 terms: FloatArray, rewards: FloatArray, scored: BoolArray,
-                 terminated: BoolArray, truncated: BoolArray) -> None:
+def score_worlds(
+    weights: FloatArray,
+    car: FloatArray,
+    states: FloatArray,
+    live: BoolArray,
+    active: BoolArray,
+    nonphysical: BoolArray,
+    finished: BoolArray,
+    crashed: BoolArray,
+    distance: FloatArray,
+    steps: NDArray[np.int64],
+    max_steps: int,
+    after: FloatArray,
+    terms: FloatArray,
+    rewards: FloatArray,
+    scored: BoolArray,
+    terminated: BoolArray,
+    truncated: BoolArray,
+) -> None:
     """One control step's scores of ``B`` worlds of ``N`` cars after the physics step.
 
     ``car (B, N, N_CAR)`` the core's per-car constants (goal centres), ``states (B, N, 6)``;
@@ -71,5 +90,4 @@ def score_worlds(weights: FloatArray, car: FloatArray, states: FloatArray,
             terms[b, i, 0], terms[b, i, 1], terms[b, i, 2], terms[b, i, 3] = t0, t1, t2, t3
             rewards[b, i] = ((t0 + t1) + t2) + t3
             terminated[b, i] = reached or crash
-            truncated[b, i] = (ok and not (reached or crash) and steps[b] >= max_steps
-                               ) or diverged
+            truncated[b, i] = (ok and not (reached or crash) and steps[b] >= max_steps) or diverged

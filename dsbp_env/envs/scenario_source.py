@@ -46,7 +46,6 @@ class ScenarioSource:
         elif isinstance(scenario, str) and scenario == PROCEDURAL:
             self.factory = ProceduralFactory(config.n_vehicles, config.n_obstacles)
         elif isinstance(scenario, str | os.PathLike):
-
             self.fixed = load_scenario(scenario)
         elif callable(scenario):
             self.factory = scenario
@@ -55,11 +54,19 @@ class ScenarioSource:
                 "scenario must be a built-in name, 'procedural', a path to a .json file, a "
                 f"Scenario or a callable rng -> Scenario, got {type(scenario).__name__}"
             )
-        self.template = self.fixed if self.fixed is not None else validate_scenario(
-            self._call(np.random.default_rng(0))
+        self.template = (
+            self.fixed
+            if self.fixed is not None
+            else validate_scenario(self._call(np.random.default_rng(0)))
         )
-        self.name = self.template.name if self.fixed is not None else (
-            PROCEDURAL if isinstance(scenario, str) else getattr(scenario, "__name__", "factory")
+        self.name = (
+            self.template.name
+            if self.fixed is not None
+            else (
+                PROCEDURAL
+                if isinstance(scenario, str)
+                else getattr(scenario, "__name__", "factory")
+            )
         )
 
     @property
@@ -89,6 +96,7 @@ class ScenarioSource:
             )
         return scenario
 
+
 @dataclass(frozen=True)
 class ProceduralFactory:
     """The ``"procedural"`` scenario source: ``procedural_scenario(n_vehicles, n_obstacles,
@@ -101,5 +109,4 @@ class ProceduralFactory:
 
     def __call__(self, rng: np.random.Generator) -> Scenario:
 
-        return procedural_scenario(self.n_vehicles, self.n_obstacles,
-                                   int(rng.integers(2**31 - 1)))
+        return procedural_scenario(self.n_vehicles, self.n_obstacles, int(rng.integers(2**31 - 1)))

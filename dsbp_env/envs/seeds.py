@@ -13,8 +13,9 @@ def checked_seed(seed: Any) -> int | None:
     if seed is None:
         return None
     if isinstance(seed, bool) or not isinstance(seed, numbers.Integral):
-        raise ValueError(f"seed must be None or an int >= 0, got {type(seed).__name__} "
-                         f"{str(seed)[:40]}")
+        raise ValueError(
+            f"seed must be None or an int >= 0, got {type(seed).__name__} {str(seed)[:40]}"
+        )
     if seed < 0:
         raise ValueError(f"seed must be None or an int >= 0, got {int(seed)}")
     return int(seed)

@@ -27,16 +27,19 @@ from dsbp_env.envs.vector import DSBPVectorEnv
 SINGLE_CAR_OBSERVATIONS: tuple[str, ...] = ("ego", "goal", "lidar")
 
 
-def single_car_config_kwargs(config: EnvConfig | Mapping[str, Any] | None,
-                             config_kwargs: dict[str, Any]) -> dict[str, Any]:
+def single_car_config_kwargs(
+    config: EnvConfig | Mapping[str, Any] | None, config_kwargs: dict[str, Any]
+) -> dict[str, Any]:
     """``SingleCarEnv``'s defaults on top of the user's keys: one car, and no ``neighbors``
     observation part unless ``observations`` is given."""
     kwargs = dict(config_kwargs)
     if "n_vehicles" not in kwargs and not (isinstance(config, Mapping) and "n_vehicles" in config):
         kwargs["n_vehicles"] = 1
     explicit = "observations" in kwargs or (
-        config.observations != EnvConfig().observations if isinstance(config, EnvConfig)
-        else isinstance(config, Mapping) and "observations" in config)
+        config.observations != EnvConfig().observations
+        if isinstance(config, EnvConfig)
+        else isinstance(config, Mapping) and "observations" in config
+    )
     if not explicit:
         kwargs["observations"] = SINGLE_CAR_OBSERVATIONS
     return kwargs
@@ -95,13 +98,22 @@ class SingleCarVectorEnv(VectorEnv):
     ) -> None:
         cfg = _make_config(config, single_car_config_kwargs(config, config_kwargs))
         if max_episode_steps is not None and max_episode_steps != -1:
-            if isinstance(max_episode_steps, bool) or not isinstance(
-                    max_episode_steps, int | np.integer) or max_episode_steps < 1:
-                raise ValueError("max_episode_steps must be an int >= 1, -1 or None, got "
-                                 f"{max_episode_steps!r}")
+            if (
+                isinstance(max_episode_steps, bool)
+                or not isinstance(max_episode_steps, int | np.integer)
+                or max_episode_steps < 1
+            ):
+                raise ValueError(
+                    f"max_episode_steps must be an int >= 1, -1 or None, got {max_episode_steps!r}"
+                )
             cfg = cfg.replace(max_steps=min(cfg.max_steps, int(max_episode_steps)))
-        self._vec = DSBPVectorEnv(scenario, num_envs=num_envs, render_mode=render_mode,
-                                  autoreset_mode=autoreset_mode, config=cfg)
+        self._vec = DSBPVectorEnv(
+            scenario,
+            num_envs=num_envs,
+            render_mode=render_mode,
+            autoreset_mode=autoreset_mode,
+            config=cfg,
+        )
         if self._vec.n_agents != 1:
             raise ValueError(
                 f"SingleCarVectorEnv needs a single-car scenario, but it has "
@@ -110,11 +122,14 @@ class SingleCarVectorEnv(VectorEnv):
         self.num_envs = self._vec.num_envs
         self.config = self._vec.config
         self.render_mode = render_mode
-        self.metadata = {**type(self).metadata,
-                         "autoreset_mode": self._vec.metadata["autoreset_mode"]}
+        self.metadata = {
+            **type(self).metadata,
+            "autoreset_mode": self._vec.metadata["autoreset_mode"],
+        }
         self.single_observation_space = self._vec.single_observation_space
-        self.single_action_space = spaces.Box(self._vec.action_low[0], self._vec.action_high[0],
-                                              dtype=np.float32)
+        self.single_action_space = spaces.Box(
+            self._vec.action_low[0], self._vec.action_high[0], dtype=np.float32
+        )
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
 
@@ -123,16 +138,23 @@ class SingleCarVectorEnv(VectorEnv):
         """The underlying one-car ``DSBPVectorEnv``."""
         return self._vec
 
-    def reset(self, *, seed: int | Sequence[int] | None = None,
-              options: dict[str, Any] | None = None
-              ) -> tuple[NDArray[np.float32], dict[str, Any]]:
+    def reset(
+        self, *, seed: int | Sequence[int] | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[NDArray[np.float32], dict[str, Any]]:
         """Reset every world; world b gets seed ``seed + b`` (or ``seed[b]``)."""
         obs, infos = self._vec.reset(seed=seed, options=options)  # checks the seed
         super().reset(seed=int(seed) if isinstance(seed, int | np.integer) else None)
         return obs[:, 0], self._infos(infos)
 
-    def step(self, actions: Any) -> tuple[NDArray[np.float32], NDArray[np.float64],
-                                          NDArray[np.bool_], NDArray[np.bool_], dict[str, Any]]:
+    def step(
+        self, actions: Any
+    ) -> tuple[
+        NDArray[np.float32],
+        NDArray[np.float64],
+        NDArray[np.bool_],
+        NDArray[np.bool_],
+        dict[str, Any],
+    ]:
         """Step every world one control period (or reset it, see Autoreset)."""
         act = np.asarray(actions, dtype=np.float64)
         if act.shape != (self.num_envs, 2):
@@ -155,7 +177,8 @@ class SingleCarVectorEnv(VectorEnv):
         out: dict[str, Any] = {}
         for key, value in infos.items():
             if key in ("alive", "active", "collided_with", "reset", "nonphysical") or (
-                    key.startswith("_")):
+                key.startswith("_")
+            ):
                 continue
             if key == "final_obs":
                 out[key], out["_final_obs"] = value[:, 0], infos["_final_obs"]

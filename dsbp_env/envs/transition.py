@@ -43,8 +43,14 @@ def goal_distance(core: BatchWorld) -> FloatArray:
     return np.sqrt(dx * dx + dy * dy)
 
 
-def start_poses(core: BatchWorld, b: int, base: FloatArray, nominal: FloatArray,
-                config: EnvConfig, rng: np.random.Generator) -> FloatArray:
+def start_poses(
+    core: BatchWorld,
+    b: int,
+    base: FloatArray,
+    nominal: FloatArray,
+    config: EnvConfig,
+    rng: np.random.Generator,
+) -> FloatArray:
     """World ``b``'s start poses: ``base`` plus the configured jitter from ``rng``, redrawn
     (up to 20 times, then ``base``) while the jittered cars collide."""
     cfg = config
@@ -59,9 +65,15 @@ def start_poses(core: BatchWorld, b: int, base: FloatArray, nominal: FloatArray,
     return base
 
 
-def step_batch(core: BatchWorld, config: EnvConfig, observer: ObservationBuilder,
-               live: BoolArray, distance: FloatArray, steps: NDArray[np.int64],
-               active: BoolArray) -> Transition:
+def step_batch(
+    core: BatchWorld,
+    config: EnvConfig,
+    observer: ObservationBuilder,
+    live: BoolArray,
+    distance: FloatArray,
+    steps: NDArray[np.int64],
+    active: BoolArray,
+) -> Transition:
     """Step the ``active`` worlds one control period and score the ``live (B, N)`` cars.
 
     ``distance`` is the goal distance before the step, ``steps`` the control steps done
@@ -75,11 +87,26 @@ def step_batch(core: BatchWorld, config: EnvConfig, observer: ObservationBuilder
     after, rewards = np.empty((b, n)), np.empty((b, n))
     terms = np.empty((b, n, len(REWARD_TERMS)))
     scored, terminated, truncated = (np.empty((b, n), dtype=bool) for _ in range(3))
-    score_worlds(reward_weights(cfg), core.car, core.states, np.ascontiguousarray(live),
-                 np.ascontiguousarray(active), core.nonphysical, core.finished, core.crashed,
-                 np.ascontiguousarray(distance, dtype=np.float64),
-                 np.ascontiguousarray(steps, dtype=np.int64), cfg.max_steps, after, terms,
-                 rewards, scored, terminated, truncated)
+    score_worlds(
+        reward_weights(cfg),
+        core.car,
+        core.states,
+        np.ascontiguousarray(live),
+        np.ascontiguousarray(active),
+        core.nonphysical,
+        core.finished,
+        core.crashed,
+        np.ascontiguousarray(distance, dtype=np.float64),
+        np.ascontiguousarray(steps, dtype=np.int64),
+        cfg.max_steps,
+        after,
+        terms,
+        rewards,
+        scored,
+        terminated,
+        truncated,
+    )
     obs = observer.compute_batch(core, scored)
-    return Transition(obs, rewards, terminated, truncated, terms, after,
-                      scored & ~(terminated | truncated))
+    return Transition(
+        obs, rewards, terminated, truncated, terms, after, scored & ~(terminated | truncated)
+    )

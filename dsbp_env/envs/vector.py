@@ -51,8 +51,15 @@ from dsbp_env.scenarios.scenario import Scenario
 
 AUTORESET_MODES: tuple[str, ...] = ("next_step", "same_step")
 VECTOR_INFO_KEYS: tuple[str, ...] = (
-    "alive", "active", "collision", "collided_with", "goal_reached", "distance_to_goal",
-    *(f"reward_{t}" for t in REWARD_TERMS), "reset", "nonphysical",
+    "alive",
+    "active",
+    "collision",
+    "collided_with",
+    "goal_reached",
+    "distance_to_goal",
+    *(f"reward_{t}" for t in REWARD_TERMS),
+    "reset",
+    "nonphysical",
 )
 
 
@@ -153,17 +160,28 @@ class DSBPVectorEnv:
         self.config = cfg = _make_config(config, config_kwargs)
         self.render_mode = render_mode
         self.num_envs = b = int(num_envs)
-        self.metadata = {**type(self).metadata, "autoreset_mode": (
-            AutoresetMode.NEXT_STEP if self.autoreset_mode == "next_step"
-            else AutoresetMode.SAME_STEP)}
+        self.metadata = {
+            **type(self).metadata,
+            "autoreset_mode": (
+                AutoresetMode.NEXT_STEP
+                if self.autoreset_mode == "next_step"
+                else AutoresetMode.SAME_STEP
+            ),
+        }
         self._source = ScenarioSource(scenario, cfg)
         template = self._source.template
         self.possible_agents: list[str] = [f"car_{i}" for i in range(template.n_vehicles)]
         self.n_agents = n = template.n_vehicles
         self._build_spaces(template, cfg, b, n)
-        self.core = BatchWorld(b, n, substep=cfg.substep, integrator=cfg.integrator,
-                               wreck_policy=cfg.wreck_policy, on_nonphysical="flag",
-                               goal_policy=cfg.goal_policy)
+        self.core = BatchWorld(
+            b,
+            n,
+            substep=cfg.substep,
+            integrator=cfg.integrator,
+            wreck_policy=cfg.wreck_policy,
+            on_nonphysical="flag",
+            goal_policy=cfg.goal_policy,
+        )
         self._fixed = None if self._source.is_drawn else self._checked_tables(template)
         self._tables: list[WorldTables | None] = [self._fixed] * b
         if self._fixed is not None:
@@ -174,10 +192,13 @@ class DSBPVectorEnv:
     def _build_spaces(self, template: Scenario, cfg: EnvConfig, b: int, n: int) -> None:
         """The action type, observation builder and the single and batched spaces."""
         self.action_type: ActionType = make_action_type(
-            cfg.action_type, [v.params for v in template.vehicles])
+            cfg.action_type, [v.params for v in template.vehicles]
+        )
         x0, y0, x1, y1 = template.bounds
-        limits = Limits(speed=float(self.action_type.high[:, 1].max()),
-                        distance=float(math.hypot(x1 - x0, y1 - y0)))
+        limits = Limits(
+            speed=float(self.action_type.high[:, 1].max()),
+            distance=float(math.hypot(x1 - x0, y1 - y0)),
+        )
         self._obs = ObservationBuilder(cfg, limits)
         self.single_observation_space: spaces.Box = self._obs.space()
         self.obs_dim = d = self._obs.dim
@@ -189,9 +210,12 @@ class DSBPVectorEnv:
         self.action_high: NDArray[np.float32] = a_high
         self.observation_space = spaces.Box(
             np.broadcast_to(self._obs.low, (b, n, d)),
-            np.broadcast_to(self._obs.high, (b, n, d)), dtype=np.float32)
-        self.action_space = spaces.Box(np.broadcast_to(a_low, (b, n, 2)),
-                                       np.broadcast_to(a_high, (b, n, 2)), dtype=np.float32)
+            np.broadcast_to(self._obs.high, (b, n, d)),
+            dtype=np.float32,
+        )
+        self.action_space = spaces.Box(
+            np.broadcast_to(a_low, (b, n, 2)), np.broadcast_to(a_high, (b, n, 2)), dtype=np.float32
+        )
 
     def _init_episode_state(self, b: int, n: int, t: int) -> None:
         """Per-world episode state (zeroed) and a trail ring buffer of ``t`` positions."""
@@ -221,8 +245,9 @@ class DSBPVectorEnv:
         ``next_step`` autoreset only)."""
         return self._needs_reset.copy()
 
-    def reset_worlds(self, worlds: ArrayLike, observations: NDArray[np.float32]
-                     ) -> NDArray[np.float32]:
+    def reset_worlds(
+        self, worlds: ArrayLike, observations: NDArray[np.float32]
+    ) -> NDArray[np.float32]:
         """Reset the worlds of the ``(B,)`` mask ``worlds`` now, each from its own generator
         (as an autoreset does), for a caller that drives resets itself (e.g. TorchRL's
         ``"_reset"`` mask). Returns a copy of ``observations (B, N, D)`` whose rows of those
@@ -255,8 +280,9 @@ class DSBPVectorEnv:
         return self._obs.table()
 
     # ------------------------------------------------------------------ episode
-    def reset(self, seed: int | Sequence[int] | None = None, options: dict[str, Any] | None = None
-              ) -> tuple[NDArray[np.float32], dict[str, np.ndarray]]:
+    def reset(
+        self, seed: int | Sequence[int] | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[NDArray[np.float32], dict[str, np.ndarray]]:
         """Reset every world; world b gets seed ``seed + b`` (see the class docstring)."""
         for w, s in enumerate(_world_seeds(seed, self.num_envs)):
             self.np_random[w], _ = seeding.np_random(s)
@@ -264,8 +290,9 @@ class DSBPVectorEnv:
         self._needs_reset[:] = False
         self._started = True
         obs = self._obs.compute_batch(self.core, self._live)
-        infos = self._infos(np.zeros((self.num_envs, self.n_agents, len(REWARD_TERMS))),
-                            self._live.copy())
+        infos = self._infos(
+            np.zeros((self.num_envs, self.n_agents, len(REWARD_TERMS))), self._live.copy()
+        )
         infos["reset"][:] = True
         return obs, infos
 
@@ -280,7 +307,8 @@ class DSBPVectorEnv:
             if cfg.action_type == "physical" and not action_type.same_bounds(self.action_type):
                 raise ValueError(
                     f"scenario {sc.name!r} has other steer/speed limits than the env's action "
-                    "spaces; a scenario factory must keep the VehicleParams limits fixed")
+                    "spaces; a scenario factory must keep the VehicleParams limits fixed"
+                )
             self.action_type = action_type
             self._tables[w] = self._checked_tables(sc)
             self.core.set_tables(w, self._tables[w])
@@ -305,9 +333,9 @@ class DSBPVectorEnv:
         check_world_settings(scenario, cfg.substep, cfg.integrator, tables.obstacles)
         return tables
 
-    def step(self, actions: ArrayLikeActions) -> tuple[
-        NDArray[np.float32], FloatArray, BoolArray, BoolArray, dict[str, np.ndarray]
-    ]:
+    def step(
+        self, actions: ArrayLikeActions
+    ) -> tuple[NDArray[np.float32], FloatArray, BoolArray, BoolArray, dict[str, np.ndarray]]:
         """Step every world one control period (or reset it, see Autoreset)."""
         if not self._started:
             raise RuntimeError("call reset() before step()")
@@ -320,8 +348,7 @@ class DSBPVectorEnv:
         np.copyto(core.speed_command, phys[..., 1], where=acting)
         stepping = ~resetting
         self._steps += stepping
-        tr = step_batch(core, self.config, self._obs, acting, self._distance, self._steps,
-                        stepping)
+        tr = step_batch(core, self.config, self._obs, acting, self._distance, self._steps, stepping)
         self._distance = np.where(stepping[:, None], tr.distance, self._distance)
         if self.render_mode is not None:
             self._record_trails(np.flatnonzero(stepping))
@@ -382,14 +409,28 @@ class DSBPVectorEnv:
         s = core.states
         from dsbp_env.core.physics import CAR_GOAL_X, CAR_GOAL_Y
 
-        block = np.stack((
-            s[..., 0], s[..., 1], np.cos(s[..., 2]), np.sin(s[..., 2]), s[..., 3], s[..., 4],
-            s[..., 5], core.steer, core.car[..., CAR_GOAL_X], core.car[..., CAR_GOAL_Y],
-            core.alive, core.crashed, core.finished,
-        ), axis=-1)
+        block = np.stack(
+            (
+                s[..., 0],
+                s[..., 1],
+                np.cos(s[..., 2]),
+                np.sin(s[..., 2]),
+                s[..., 3],
+                s[..., 4],
+                s[..., 5],
+                core.steer,
+                core.car[..., CAR_GOAL_X],
+                core.car[..., CAR_GOAL_Y],
+                core.alive,
+                core.crashed,
+                core.finished,
+            ),
+            axis=-1,
+        )
         frac = np.minimum(self._steps / self.config.max_steps, 1.0)
-        state = np.concatenate((block.reshape(self.num_envs, -1), frac[:, None]),
-                               axis=1).astype(np.float32)
+        state = np.concatenate((block.reshape(self.num_envs, -1), frac[:, None]), axis=1).astype(
+            np.float32
+        )
         space = self.single_state_space
         return np.clip(state, space.low, space.high)
 
@@ -414,10 +455,14 @@ class DSBPVectorEnv:
         gone = (core.finished[world] & ~parked) | (core.crashed[world] & (not core.remain))
         t = core.substeps[world] * core.h
         caption = f"{sc.name}  t = {t:.1f} s  step {self._steps[world]}"  # as parallel_env
-        return renderer.draw(core.states[world, :, :3], alive=core.alive[world] | parked,
-                             trails=self.trails(world),
-                             lidar_endpoints=self._lidar_endpoints(world), caption=caption,
-                             reached=gone)
+        return renderer.draw(
+            core.states[world, :, :3],
+            alive=core.alive[world] | parked,
+            trails=self.trails(world),
+            lidar_endpoints=self._lidar_endpoints(world),
+            caption=caption,
+            reached=gone,
+        )
 
     def trails(self, world: int) -> list[FloatArray]:
         """Per car of world ``world``, its recorded positions ``(M, 2)`` (oldest first, at most
@@ -447,8 +492,9 @@ class DSBPVectorEnv:
         states = self.core.states[world]
         ends = np.repeat(states[:, None, :2], scan.shape[2], axis=1)
         seen = self._rays[world]
-        ends[seen] = lidar_endpoints(states[seen, :2], states[seen, 2], scan[world, seen],
-                                     self.config.lidar_fov)
+        ends[seen] = lidar_endpoints(
+            states[seen, :2], states[seen, 2], scan[world, seen], self.config.lidar_fov
+        )
         return ends
 
     def close(self) -> None:
@@ -459,8 +505,11 @@ class DSBPVectorEnv:
 
     # ------------------------------------------------------------------ helpers
     def _check_world(self, world: int) -> None:
-        if isinstance(world, bool) or not isinstance(world, int | np.integer) or not (
-                0 <= world < self.num_envs):
+        if (
+            isinstance(world, bool)
+            or not isinstance(world, int | np.integer)
+            or not (0 <= world < self.num_envs)
+        ):
             raise ValueError(f"world must be an int in [0, {self.num_envs}), got {world!r}")
 
     def _check_actions(self, actions: ArrayLikeActions) -> FloatArray:
@@ -477,7 +526,8 @@ class DSBPVectorEnv:
             w, i = (int(v) for v in np.argwhere(bad)[0])
             raise ValueError(
                 f"action of world {w}, car {self.possible_agents[i]!r} is not finite: "
-                f"{act[w, i].tolist()}")
+                f"{act[w, i].tolist()}"
+            )
         return act
 
 
@@ -505,10 +555,12 @@ def _world_seeds(seed: int | Sequence[int] | None, b: int) -> list[int | None]:
             raise ValueError(f"seed must be >= 0, got {seed}")
         return [int(seed) + w for w in range(b)]
     seeds = list(seed)
-    if len(seeds) != b or not all(isinstance(s, int | np.integer) and not isinstance(s, bool)
-                                  and s >= 0 for s in seeds):
-        raise ValueError(f"seed must be None, an int >= 0 or {b} ints >= 0 (one per world), "
-                         f"got {seed!r}")
+    if len(seeds) != b or not all(
+        isinstance(s, int | np.integer) and not isinstance(s, bool) and s >= 0 for s in seeds
+    ):
+        raise ValueError(
+            f"seed must be None, an int >= 0 or {b} ints >= 0 (one per world), got {seed!r}"
+        )
     return [int(s) for s in seeds]
 
 
@@ -520,5 +572,10 @@ def vector_env(
     **config: Any,
 ) -> DSBPVectorEnv:
     """``num_envs`` batched worlds (see ``DSBPVectorEnv`` for the full specification)."""
-    return DSBPVectorEnv(scenario=scenario, num_envs=num_envs, render_mode=render_mode,
-                         autoreset_mode=autoreset_mode, **config)
+    return DSBPVectorEnv(
+        scenario=scenario,
+        num_envs=num_envs,
+        render_mode=render_mode,
+        autoreset_mode=autoreset_mode,
+        **config,
+    )

@@ -70,8 +70,9 @@ def _counter_clockwise(poly: NDArray[np.float64]) -> NDArray[np.float64]:
     return poly if pk.signed_area2(poly, len(poly)) > 0.0 else poly[::-1].copy()
 
 
-def _raw_table(polygons: Sequence[ArrayLike]) -> tuple[list[NDArray[np.float64]],
-                                                       NDArray[np.float64], NDArray[np.int64]]:
+def _raw_table(
+    polygons: Sequence[ArrayLike],
+) -> tuple[list[NDArray[np.float64]], NDArray[np.float64], NDArray[np.int64]]:
     """The input polygons as ``(M_i, 2)`` arrays and one padded ``(P, V, 2)`` table with the
     counts; malformed input raises the validator's error naming ``polygons[i]``."""
     if isinstance(polygons, np.ndarray) and polygons.ndim == 2:
@@ -93,8 +94,9 @@ def _raw_table(polygons: Sequence[ArrayLike]) -> tuple[list[NDArray[np.float64]]
     return arrays, raw, counts
 
 
-def _checked_polygons(polygons: Sequence[ArrayLike]) -> tuple[NDArray[np.float64],
-                                                              NDArray[np.int64]]:
+def _checked_polygons(
+    polygons: Sequence[ArrayLike],
+) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
     """Validated counter-clockwise polygons ``(P, V, 2)`` (padding repeats vertex 0) and their
     vertex counts: compiled checks, and the GEOS-backed validator
     (``segments.obstacle_polygon``) for any polygon they do not certify (it raises the error
@@ -153,8 +155,17 @@ class ObstacleSet:
         self._set_segments(polys, poly_n)
         # The kernels get the writable tables (one compiled signature); the attributes are
         # read-only views.
-        for name in ("aabbs", "pv", "pn", "pbox", "piece_width", "piece_polygon", "segments",
-                     "segment_polygon", "lidar_table"):
+        for name in (
+            "aabbs",
+            "pv",
+            "pn",
+            "pbox",
+            "piece_width",
+            "piece_polygon",
+            "segments",
+            "segment_polygon",
+            "lidar_table",
+        ):
             setattr(self, name, _read_only(getattr(self, name)))
 
     @functools.cached_property
@@ -177,8 +188,9 @@ class ObstacleSet:
         pbox, width = np.zeros((cap, 4)), np.zeros(cap)
         q = pk.partition_polygons(polys, poly_n, pv, pn, owner, pbox, width)
         if q < 0:
-            raise ValueError(f"polygons[{-1 - q}] is not a simple polygon (it could not be "
-                             "triangulated)")
+            raise ValueError(
+                f"polygons[{-1 - q}] is not a simple polygon (it could not be triangulated)"
+            )
         self._pv, self._pn, self._pbox = pv[None, :q], pn[None, :q], pbox[None, :q]
         self._owner = owner[:q]
         self.pv, self.pn, self.pbox = self._pv[0], self._pn[0], self._pbox[0]
@@ -196,8 +208,15 @@ class ObstacleSet:
         self.segments: NDArray[np.float64] = np.empty((n_seg, 2, 2))
         self.segment_polygon: NDArray[np.intp] = np.empty(n_seg, dtype=np.intp)
         self._lidar = np.empty((n_seg, 6))  # rows (ax, ay, bx, by, ex, ey) for the lidar
-        pk.edge_tables(polys, poly_n, np.array(self.bounds), self.aabbs, self.segments,
-                       self.segment_polygon, self._lidar)
+        pk.edge_tables(
+            polys,
+            poly_n,
+            np.array(self.bounds),
+            self.aabbs,
+            self.segments,
+            self.segment_polygon,
+            self._lidar,
+        )
         self.lidar_table: NDArray[np.float64] = self._lidar
 
     @property
@@ -223,8 +242,10 @@ class ObstacleSet:
         """
         c = check_corners(corners)
         out = np.empty(c.shape[0], dtype=np.int64)
-        if kernels.obstacle_indices(c, self._pv, self._pn, self._pbox, self._nq, self._owner,
-                                    out) >= 0:
+        if (
+            kernels.obstacle_indices(c, self._pv, self._pn, self._pbox, self._nq, self._owner, out)
+            >= 0
+        ):
             raise ValueError(
                 "corners must be counter-clockwise rectangles with positive area "
                 "(as footprint_corners returns them)"

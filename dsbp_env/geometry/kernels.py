@@ -28,8 +28,9 @@ TINY = 1e-150
 
 
 @jit
-def car_corners(x: float, y: float, theta: float, length: float, width: float,
-                out: FloatArray, j: int) -> None:
+def car_corners(
+    x: float, y: float, theta: float, length: float, width: float, out: FloatArray, j: int
+) -> None:
     """Corners ``out[j] (4, 2)`` of a footprint, counter-clockwise from rear-right."""
     c, s = math.cos(theta), math.sin(theta)
     hl, hw = 0.5 * length, 0.5 * width
@@ -44,8 +45,9 @@ def car_corners(x: float, y: float, theta: float, length: float, width: float,
 def out_of_bounds(cc: FloatArray, i: int, bounds: FloatArray, b: int) -> bool:
     """Whether rectangle ``cc[i] (4, 2)`` touches or leaves world ``b``'s bounds."""
     for k in range(4):
-        if not (bounds[b, 0] < cc[i, k, 0] < bounds[b, 2]
-                and bounds[b, 1] < cc[i, k, 1] < bounds[b, 3]):
+        if not (
+            bounds[b, 0] < cc[i, k, 0] < bounds[b, 2] and bounds[b, 1] < cc[i, k, 1] < bounds[b, 3]
+        ):
             return True
     return False
 
@@ -79,8 +81,15 @@ def rect_hits_piece(cc: FloatArray, i: int, pv: FloatArray, b: int, q: int, nv: 
 
 
 @jit
-def first_piece_hit(cc: FloatArray, i: int, pv: FloatArray, pn: NDArray[np.int64],
-                    pbox: FloatArray, nq: NDArray[np.int64], b: int) -> int:
+def first_piece_hit(
+    cc: FloatArray,
+    i: int,
+    pv: FloatArray,
+    pn: NDArray[np.int64],
+    pbox: FloatArray,
+    nq: NDArray[np.int64],
+    b: int,
+) -> int:
     """Index of the first convex piece of world ``b`` that rectangle ``cc[i]`` touches (-1:
     none). Pieces are numbered polygon by polygon, so it belongs to the lowest-index hit
     polygon."""
@@ -89,15 +98,27 @@ def first_piece_hit(cc: FloatArray, i: int, pv: FloatArray, pn: NDArray[np.int64
     y0 = min(cc[i, 0, 1], cc[i, 1, 1], cc[i, 2, 1], cc[i, 3, 1])
     y1 = max(cc[i, 0, 1], cc[i, 1, 1], cc[i, 2, 1], cc[i, 3, 1])
     for q in range(nq[b]):
-        if (x0 <= pbox[b, q, 2] and y0 <= pbox[b, q, 3] and x1 >= pbox[b, q, 0]
-                and y1 >= pbox[b, q, 1] and rect_hits_piece(cc, i, pv, b, q, pn[b, q])):
+        if (
+            x0 <= pbox[b, q, 2]
+            and y0 <= pbox[b, q, 3]
+            and x1 >= pbox[b, q, 0]
+            and y1 >= pbox[b, q, 1]
+            and rect_hits_piece(cc, i, pv, b, q, pn[b, q])
+        ):
             return q
     return -1
 
 
 @jit
-def rect_hits_obstacles(cc: FloatArray, i: int, pv: FloatArray, pn: NDArray[np.int64],
-                        pbox: FloatArray, nq: NDArray[np.int64], b: int) -> bool:
+def rect_hits_obstacles(
+    cc: FloatArray,
+    i: int,
+    pv: FloatArray,
+    pn: NDArray[np.int64],
+    pbox: FloatArray,
+    nq: NDArray[np.int64],
+    b: int,
+) -> bool:
     """Whether rectangle ``cc[i]`` touches any convex piece of world ``b``."""
     return first_piece_hit(cc, i, pv, pn, pbox, nq, b) >= 0
 
@@ -113,9 +134,15 @@ def rect_area2(cc: FloatArray, i: int) -> float:
 
 
 @jit
-def obstacle_indices(cc: FloatArray, pv: FloatArray, pn: NDArray[np.int64], pbox: FloatArray,
-                     nq: NDArray[np.int64], owner: NDArray[np.int64],
-                     out: NDArray[np.int64]) -> int:
+def obstacle_indices(
+    cc: FloatArray,
+    pv: FloatArray,
+    pn: NDArray[np.int64],
+    pbox: FloatArray,
+    nq: NDArray[np.int64],
+    owner: NDArray[np.int64],
+    out: NDArray[np.int64],
+) -> int:
     """``out[i]``: the lowest-index polygon (``owner`` of its pieces) rectangle ``cc[i]``
     touches in world 0, -1 if none. Returns the first rectangle that is not
     counter-clockwise with positive area (-1: all are)."""
@@ -160,8 +187,9 @@ def point_in_ring(px: float, py: float, poly: FloatArray, m: int) -> bool:
 
 
 @jit
-def points_in_rings(pts: FloatArray, polys: FloatArray, poly_n: NDArray[np.int64],
-                    out: NDArray[np.bool_]) -> None:
+def points_in_rings(
+    pts: FloatArray, polys: FloatArray, poly_n: NDArray[np.int64], out: NDArray[np.bool_]
+) -> None:
     """``out[i]``: point ``pts[i]`` lies inside any ring ``polys[k, :poly_n[k]]``."""
     for i in range(pts.shape[0]):
         out[i] = False
@@ -172,8 +200,7 @@ def points_in_rings(pts: FloatArray, polys: FloatArray, poly_n: NDArray[np.int64
 
 
 @jit
-def footprints(poses: FloatArray, length: FloatArray, width: FloatArray,
-               out: FloatArray) -> None:
+def footprints(poses: FloatArray, length: FloatArray, width: FloatArray, out: FloatArray) -> None:
     """Corners ``out (N, 4, 2)`` of footprints ``poses (N, 3)`` with per-car dimensions."""
     for j in range(poses.shape[0]):
         car_corners(poses[j, 0], poses[j, 1], poses[j, 2], length[j], width[j], out, j)
@@ -199,9 +226,20 @@ def rects_overlap(cc: FloatArray, i: int, j: int) -> bool:
 
 
 @jit
-def _segment_hits(ox: float, oy: float, r: float, ax: float, ay: float, bx: float, by: float,
-                  ex: float, ey: float, cos_b: FloatArray, sin_b: FloatArray, out: FloatArray
-                  ) -> None:
+def _segment_hits(
+    ox: float,
+    oy: float,
+    r: float,
+    ax: float,
+    ay: float,
+    bx: float,
+    by: float,
+    ex: float,
+    ey: float,
+    cos_b: FloatArray,
+    sin_b: FloatArray,
+    out: FloatArray,
+) -> None:
     """Lidar update of ``out`` by one one-sided segment ``a -> b`` (edge ``e = b - a``).
 
     Only a front face (origin on the free, right side: ``tn < 0``) within range can be hit.
@@ -227,9 +265,19 @@ def _segment_hits(ox: float, oy: float, r: float, ax: float, ay: float, bx: floa
 
 
 @jit
-def scan(ox: float, oy: float, heading: float, r: float, seg: FloatArray, ns: int,
-         cars: FloatArray, n_cars: int, cos_k: FloatArray, sin_k: FloatArray, out: FloatArray
-         ) -> None:
+def scan(
+    ox: float,
+    oy: float,
+    heading: float,
+    r: float,
+    seg: FloatArray,
+    ns: int,
+    cars: FloatArray,
+    n_cars: int,
+    cos_k: FloatArray,
+    sin_k: FloatArray,
+    out: FloatArray,
+) -> None:
     """Lidar ``out (n_beams,)`` [m] from ``(ox, oy)`` against ``seg[:ns]`` and the
     footprints ``cars[:n_cars] (M, 4, 2)`` (as ``dsbp_env.geometry.lidar_scan``).
 
@@ -246,8 +294,20 @@ def scan(ox: float, oy: float, heading: float, r: float, seg: FloatArray, ns: in
         sin_b[k] = sh * cos_k[k] + ch * sin_k[k]
         out[k] = r
     for s in range(ns):
-        _segment_hits(ox, oy, r, seg[s, 0], seg[s, 1], seg[s, 2], seg[s, 3], seg[s, 4],
-                      seg[s, 5], cos_b, sin_b, out)
+        _segment_hits(
+            ox,
+            oy,
+            r,
+            seg[s, 0],
+            seg[s, 1],
+            seg[s, 2],
+            seg[s, 3],
+            seg[s, 4],
+            seg[s, 5],
+            cos_b,
+            sin_b,
+            out,
+        )
     for c in range(n_cars):
         for k in range(4):
             k1 = (k + 1) % 4
@@ -256,9 +316,17 @@ def scan(ox: float, oy: float, heading: float, r: float, seg: FloatArray, ns: in
 
 
 @jit
-def scan_origins(o: FloatArray, h: FloatArray, r: float, seg: FloatArray, cars: FloatArray,
-                 own: NDArray[np.int64], cos_k: FloatArray, sin_k: FloatArray,
-                 out: FloatArray) -> None:
+def scan_origins(
+    o: FloatArray,
+    h: FloatArray,
+    r: float,
+    seg: FloatArray,
+    cars: FloatArray,
+    own: NDArray[np.int64],
+    cos_k: FloatArray,
+    sin_k: FloatArray,
+    out: FloatArray,
+) -> None:
     """Lidar ``out[i] (n_beams,)`` of origin ``o[i]`` with heading ``h[i]`` (as :func:`scan`)
     against ``seg`` and every footprint of ``cars (M, 4, 2)`` except row ``own[i]``."""
     m = cars.shape[0]
@@ -270,5 +338,4 @@ def scan_origins(o: FloatArray, h: FloatArray, r: float, seg: FloatArray, cars: 
                 for k in range(4):
                     others[n_cars, k, 0], others[n_cars, k, 1] = cars[c, k, 0], cars[c, k, 1]
                 n_cars += 1
-        scan(o[i, 0], o[i, 1], h[i], r, seg, seg.shape[0], others, n_cars, cos_k, sin_k,
-             out[i])
+        scan(o[i, 0], o[i, 1], h[i], r, seg, seg.shape[0], others, n_cars, cos_k, sin_k, out[i])

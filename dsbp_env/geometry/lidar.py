@@ -155,6 +155,15 @@ def lidar_scan(
     offsets = beam_angles(n_beams, fov)
     cars = np.zeros((0, 4, 2)) if cc is None else np.ascontiguousarray(cc)
     own = np.full(n, -1, dtype=np.int64) if si is None else si.astype(np.int64)
-    kernels.scan_origins(np.ascontiguousarray(o), np.ascontiguousarray(h), r,
-                         obstacles._lidar, cars, own, np.cos(offsets), np.sin(offsets), out)
+    kernels.scan_origins(
+        np.ascontiguousarray(o),
+        np.ascontiguousarray(h),
+        r,
+        obstacles._lidar,
+        cars,
+        own,
+        np.cos(offsets),
+        np.sin(offsets),
+        out,
+    )
     return out

@@ -93,8 +93,12 @@ def _edges_apart(p: np.ndarray, i: int, j: int, m: int, eps: float) -> bool:
     i1, j1 = (i + 1) % m, (j + 1) % m
     ax, ay, bx, by = p[i, 0], p[i, 1], p[i1, 0], p[i1, 1]
     cx, cy, dx, dy = p[j, 0], p[j, 1], p[j1, 0], p[j1, 1]
-    if (max(ax, bx) < min(cx, dx) or max(cx, dx) < min(ax, bx)
-            or max(ay, by) < min(cy, dy) or max(cy, dy) < min(ay, by)):
+    if (
+        max(ax, bx) < min(cx, dx)
+        or max(cx, dx) < min(ax, bx)
+        or max(ay, by) < min(cy, dy)
+        or max(cy, dy) < min(ay, by)
+    ):
         return True
     d1, d2 = _cross(ax, ay, bx, by, cx, cy), _cross(ax, ay, bx, by, dx, dy)
     if (d1 > eps and d2 > eps) or (d1 < -eps and d2 < -eps):
@@ -131,9 +135,11 @@ def simple_certified(p: np.ndarray, m: int) -> bool:
 def _tri_contains(p: np.ndarray, j: int, a: int, b: int, c: int) -> bool:
     """Closed point-in-triangle test of vertex ``j`` for the CCW triangle ``a, b, c``."""
     px, py = p[j, 0], p[j, 1]
-    return (_cross(p[a, 0], p[a, 1], p[b, 0], p[b, 1], px, py) >= 0.0
-            and _cross(p[b, 0], p[b, 1], p[c, 0], p[c, 1], px, py) >= 0.0
-            and _cross(p[c, 0], p[c, 1], p[a, 0], p[a, 1], px, py) >= 0.0)
+    return (
+        _cross(p[a, 0], p[a, 1], p[b, 0], p[b, 1], px, py) >= 0.0
+        and _cross(p[b, 0], p[b, 1], p[c, 0], p[c, 1], px, py) >= 0.0
+        and _cross(p[c, 0], p[c, 1], p[a, 0], p[a, 1], px, py) >= 0.0
+    )
 
 
 @jit
@@ -185,8 +191,10 @@ def _ear_clip(p: np.ndarray, m: int, tris: np.ndarray) -> int:
         if nt < 0:
             return -1
         n -= 1
-    if _cross(p[idx[0], 0], p[idx[0], 1], p[idx[1], 0], p[idx[1], 1], p[idx[2], 0],
-              p[idx[2], 1]) > 0.0:
+    if (
+        _cross(p[idx[0], 0], p[idx[0], 1], p[idx[1], 0], p[idx[1], 1], p[idx[2], 0], p[idx[2], 1])
+        > 0.0
+    ):
         tris[nt, 0], tris[nt, 1], tris[nt, 2] = idx[0], idx[1], idx[2]
         nt += 1
     return nt
@@ -214,8 +222,9 @@ def _ring_convex(p: np.ndarray, ring: np.ndarray, n: int) -> bool:
 
 
 @jit
-def _merged(pieces: np.ndarray, counts: np.ndarray, pa: int, ka: int, pb: int,
-            out: np.ndarray) -> int:
+def _merged(
+    pieces: np.ndarray, counts: np.ndarray, pa: int, ka: int, pb: int, out: np.ndarray
+) -> int:
     """Union of pieces ``pa`` (edge ``u -> v`` at position ``ka``) and ``pb`` (edge
     ``v -> u``) into ``out``: ``pa`` from ``v`` around to ``u``, then ``pb``'s vertices
     strictly between ``u`` and ``v``. Returns its vertex count."""
@@ -235,8 +244,9 @@ def _merged(pieces: np.ndarray, counts: np.ndarray, pa: int, ka: int, pb: int,
 
 
 @jit
-def _owner_of_edge(pieces: np.ndarray, counts: np.ndarray, order: np.ndarray, n_pieces: int,
-                   u: int, v: int) -> int:
+def _owner_of_edge(
+    pieces: np.ndarray, counts: np.ndarray, order: np.ndarray, n_pieces: int, u: int, v: int
+) -> int:
     """Position in ``order`` of the piece holding the directed edge ``u -> v`` (-1: none)."""
     for s in range(n_pieces):
         q = order[s]
@@ -248,8 +258,14 @@ def _owner_of_edge(pieces: np.ndarray, counts: np.ndarray, order: np.ndarray, n_
 
 
 @jit
-def _merge_once(p: np.ndarray, pieces: np.ndarray, counts: np.ndarray, order: np.ndarray,
-                n_pieces: int, cand: np.ndarray) -> bool:
+def _merge_once(
+    p: np.ndarray,
+    pieces: np.ndarray,
+    counts: np.ndarray,
+    order: np.ndarray,
+    n_pieces: int,
+    cand: np.ndarray,
+) -> bool:
     """Merge the first pair of pieces (in piece and edge order) whose union is convex."""
     for sa in range(n_pieces):
         pa = order[sa]
@@ -270,8 +286,7 @@ def _merge_once(p: np.ndarray, pieces: np.ndarray, counts: np.ndarray, order: np
 
 
 @jit
-def convex_partition(p: np.ndarray, m: int, out: np.ndarray, out_n: np.ndarray,
-                     q0: int) -> int:
+def convex_partition(p: np.ndarray, m: int, out: np.ndarray, out_n: np.ndarray, q0: int) -> int:
     """Convex CCW pieces of the simple CCW polygon ``p[:m]``: piece ``k`` has the vertices
     ``out[q0 + k, :out_n[q0 + k]]`` (room for ``max(m - 2, 1)`` pieces of ``m`` vertices
     needed). Returns the number of pieces, -1 if the polygon could not be triangulated (not
@@ -324,8 +339,9 @@ def caliper_width(pv: np.ndarray, n: int) -> float:
 
 
 @jit
-def prepare_polygons(raw: np.ndarray, raw_n: np.ndarray, polys: np.ndarray,
-                     poly_n: np.ndarray, codes: np.ndarray) -> int:
+def prepare_polygons(
+    raw: np.ndarray, raw_n: np.ndarray, polys: np.ndarray, poly_n: np.ndarray, codes: np.ndarray
+) -> int:
     """:func:`prepare_polygon` and :func:`simple_certified` for every polygon; ``codes``
     gets each one's code (``POLY_NOT_TRIANGULATED`` where simplicity is undecided). Returns
     the index of the first polygon that is not ``POLY_OK`` (-1: all are)."""
@@ -342,8 +358,15 @@ def prepare_polygons(raw: np.ndarray, raw_n: np.ndarray, polys: np.ndarray,
 
 
 @jit
-def partition_polygons(polys: np.ndarray, poly_n: np.ndarray, pv: np.ndarray, pn: np.ndarray,
-                       owner: np.ndarray, pbox: np.ndarray, width: np.ndarray) -> int:
+def partition_polygons(
+    polys: np.ndarray,
+    poly_n: np.ndarray,
+    pv: np.ndarray,
+    pn: np.ndarray,
+    owner: np.ndarray,
+    pbox: np.ndarray,
+    width: np.ndarray,
+) -> int:
     """Convex pieces of every polygon, polygon by polygon, into ``pv (Q, W, 2)``, ``pn``,
     ``owner`` (polygon index), ``pbox`` ``(x_min, y_min, x_max, y_max)`` and ``width``
     (caliper width). ``Q`` must be at least ``sum(max(n - 2, 1))``. Returns the number of
@@ -369,8 +392,15 @@ def partition_polygons(polys: np.ndarray, poly_n: np.ndarray, pv: np.ndarray, pn
 
 
 @jit
-def edge_tables(polys: np.ndarray, poly_n: np.ndarray, bounds: np.ndarray, aabbs: np.ndarray,
-                seg: np.ndarray, seg_owner: np.ndarray, lidar: np.ndarray) -> None:
+def edge_tables(
+    polys: np.ndarray,
+    poly_n: np.ndarray,
+    bounds: np.ndarray,
+    aabbs: np.ndarray,
+    seg: np.ndarray,
+    seg_owner: np.ndarray,
+    lidar: np.ndarray,
+) -> None:
     """Polygon boxes ``aabbs (P, 4)`` and the static segments: every polygon edge
     (counter-clockwise, polygon by polygon), then the 4 boundary edges (clockwise from
     ``(x_min, y_min)``), as ``seg (S, 2, 2)``, their polygon ``seg_owner (S,)`` (-1: bounds)
@@ -382,10 +412,14 @@ def edge_tables(polys: np.ndarray, poly_n: np.ndarray, bounds: np.ndarray, aabbs
         aabbs[i, 2], aabbs[i, 3] = polys[i, 0, 0], polys[i, 0, 1]
         for k in range(m):
             k1 = (k + 1) % m
-            aabbs[i, 0], aabbs[i, 1] = min(aabbs[i, 0], polys[i, k, 0]), min(aabbs[i, 1],
-                                                                             polys[i, k, 1])
-            aabbs[i, 2], aabbs[i, 3] = max(aabbs[i, 2], polys[i, k, 0]), max(aabbs[i, 3],
-                                                                             polys[i, k, 1])
+            aabbs[i, 0], aabbs[i, 1] = (
+                min(aabbs[i, 0], polys[i, k, 0]),
+                min(aabbs[i, 1], polys[i, k, 1]),
+            )
+            aabbs[i, 2], aabbs[i, 3] = (
+                max(aabbs[i, 2], polys[i, k, 0]),
+                max(aabbs[i, 3], polys[i, k, 1]),
+            )
             seg[s, 0, 0], seg[s, 0, 1] = polys[i, k, 0], polys[i, k, 1]
             seg[s, 1, 0], seg[s, 1, 1] = polys[i, k1, 0], polys[i, k1, 1]
             seg_owner[s] = i

@@ -52,8 +52,14 @@ def _checked_start(x0: ArrayLike, rtol: float, atol: float) -> NDArray[np.float6
     return x
 
 
-def _first_step(x: NDArray[np.float64], k1: NDArray[np.float64], t_end: float, rtol: float,
-                atol: float, h0: float | None) -> float:
+def _first_step(
+    x: NDArray[np.float64],
+    k1: NDArray[np.float64],
+    t_end: float,
+    rtol: float,
+    atol: float,
+    h0: float | None,
+) -> float:
     """``h0``, or the Hairer-Norsett-Wanner starting step from the first derivative scale."""
     if h0 is not None:
         return min(check_step(h0, "h0"), t_end)
@@ -64,8 +70,9 @@ def _first_step(x: NDArray[np.float64], k1: NDArray[np.float64], t_end: float, r
     return min(h, t_end)
 
 
-def _dopri5_step(f: RHS, x: NDArray[np.float64], k1: NDArray[np.float64], h: float
-                 ) -> tuple[NDArray[np.float64], NDArray[np.float64], list[NDArray[np.float64]]]:
+def _dopri5_step(
+    f: RHS, x: NDArray[np.float64], k1: NDArray[np.float64], h: float
+) -> tuple[NDArray[np.float64], NDArray[np.float64], list[NDArray[np.float64]]]:
     """One Dormand-Prince step: the 5th-order point, the error estimate and the stages."""
     assert DOPRI5.b_err is not None
     a, e = DOPRI5.a, DOPRI5.b - DOPRI5.b_err

@@ -29,6 +29,7 @@ def vehicle_rhs(
     """
     d = np.asarray(steer, dtype=np.float64)
     if d.ndim != 1 or (accel is not None and np.shape(accel) != d.shape):
+
         def f_any(x: FloatArray) -> FloatArray:
             return bicycle_dynamics(x, steer, params, accel)
 

@@ -54,8 +54,9 @@ class SpeedRangeLimit:
     eigenvalue: complex  # the binding eigenvalue of A [1/s]
 
 
-def lateral_matrix(vx: float, steer: float, params: VehicleParams = DEFAULT_PARAMS
-                   ) -> NDArray[np.float64]:
+def lateral_matrix(
+    vx: float, steer: float, params: VehicleParams = DEFAULT_PARAMS
+) -> NDArray[np.float64]:
     """The blended 2x2 matrix ``A`` of ``d(v_y, r)/dt`` at speed ``vx`` [m/s] and steer [rad]."""
     w = float(dynamic_weight(np.float64(vx), params))
     a_kin = -np.eye(2) / params.kinematic_relaxation_time
@@ -79,13 +80,14 @@ def ray_limits(method: str, lam: NDArray[np.complex128]) -> NDArray[np.float64]:
         todo = np.flatnonzero(np.isinf(hi))
         if todo.size == 0:
             break
-        rho = _RHO[start:start + _CHUNK]
+        rho = _RHO[start : start + _CHUNK]
         bad = amplification_array(method, d[todo, None] * rho[None, :]) > 1.0 + _TOL
         hit = bad.any(axis=1)
         first = np.argmax(bad, axis=1)[hit]
         hi[todo[hit]] = rho[first]
-        lo[todo[hit]] = np.where(first > 0, rho[np.maximum(first - 1, 0)],
-                                 _RHO[start - 1] if start else 0.0)
+        lo[todo[hit]] = np.where(
+            first > 0, rho[np.maximum(first - 1, 0)], _RHO[start - 1] if start else 0.0
+        )
     found = np.isfinite(hi)
     hi = np.where(found, hi, 1.0)
     for _ in range(50):
@@ -113,9 +115,12 @@ def _limit_at(method: str, params: VehicleParams, vx: float, steer: float) -> fl
 
 
 @lru_cache(maxsize=256)
-def speed_range_limit(method: str, params: VehicleParams = DEFAULT_PARAMS,
-                      v_max: float | None = None, max_steer: float | None = None
-                      ) -> SpeedRangeLimit:
+def speed_range_limit(
+    method: str,
+    params: VehicleParams = DEFAULT_PARAMS,
+    v_max: float | None = None,
+    max_steer: float | None = None,
+) -> SpeedRangeLimit:
     """The binding (step, speed, steer, eigenvalue) of :func:`max_stable_substep`."""
     v_max = params.max_speed if v_max is None else float(v_max)
     max_steer = params.max_steer if max_steer is None else float(max_steer)
@@ -132,8 +137,12 @@ def speed_range_limit(method: str, params: VehicleParams = DEFAULT_PARAMS,
     best_v, best_h = float(speeds[i]), float(h[i, j])
     if math.isfinite(best_h) and 0 < i:  # refine between the neighbouring grid speeds
         a, b = float(speeds[i - 1]), float(speeds[min(i + 1, speeds.size - 1)])
-        res = minimize_scalar(lambda v: _limit_at(method, params, v, steers[j]),
-                              bounds=(a, b), method="bounded", options={"xatol": 1e-6})
+        res = minimize_scalar(
+            lambda v: _limit_at(method, params, v, steers[j]),
+            bounds=(a, b),
+            method="bounded",
+            options={"xatol": 1e-6},
+        )
         if res.fun < best_h:
             best_v, best_h = float(res.x), float(res.fun)
     eig_best = np.linalg.eigvals(lateral_matrix(best_v, steers[j], params))
@@ -141,8 +150,12 @@ def speed_range_limit(method: str, params: VehicleParams = DEFAULT_PARAMS,
     return SpeedRangeLimit(best_h, best_v, float(steers[j]), complex(binding))
 
 
-def max_stable_substep(method: str, params: VehicleParams = DEFAULT_PARAMS,
-                       v_max: float | None = None, max_steer: float | None = None) -> float:
+def max_stable_substep(
+    method: str,
+    params: VehicleParams = DEFAULT_PARAMS,
+    v_max: float | None = None,
+    max_steer: float | None = None,
+) -> float:
     """Largest step [s] at which ``method`` is linearly stable for every speed in ``[0, v_max]``.
 
     ``v_max`` defaults to ``params.max_speed`` [m/s] and ``max_steer`` to ``params.max_steer``

@@ -15,23 +15,35 @@ from dsbp_env.render.renderer import Renderer, _import_pygame
 from dsbp_env.scenarios.scenario import Scenario
 
 
-def scenario_picture(scenario: Scenario, width: int = 600, height: int = 600, *,
-                     routes: bool = True, caption: str | None = None) -> NDArray[np.uint8]:
+def scenario_picture(
+    scenario: Scenario,
+    width: int = 600,
+    height: int = 600,
+    *,
+    routes: bool = True,
+    caption: str | None = None,
+) -> NDArray[np.uint8]:
     """The scenario with every car at its start and (optionally) its straight start-goal line."""
     renderer = Renderer(scenario, width, height)
     poses = np.array([v.start for v in scenario.vehicles], dtype=np.float64)
-    overlays = [
-        PathOverlay(np.array([v.start[:2], v.goal], dtype=np.float64), vehicle=i, width=1)
-        for i, v in enumerate(scenario.vehicles)
-    ] if routes else []
-    frame = renderer.draw(poses, overlays=overlays,
-                          caption=scenario.name if caption is None else caption)
+    overlays = (
+        [
+            PathOverlay(np.array([v.start[:2], v.goal], dtype=np.float64), vehicle=i, width=1)
+            for i, v in enumerate(scenario.vehicles)
+        ]
+        if routes
+        else []
+    )
+    frame = renderer.draw(
+        poses, overlays=overlays, caption=scenario.name if caption is None else caption
+    )
     renderer.close()
     return frame
 
 
-def montage(tiles: Sequence[NDArray[np.uint8]], columns: int, gap: int = 4,
-            fill: int = 255) -> NDArray[np.uint8]:
+def montage(
+    tiles: Sequence[NDArray[np.uint8]], columns: int, gap: int = 4, fill: int = 255
+) -> NDArray[np.uint8]:
     """Arrange equally sized ``(H, W, 3)`` tiles in a grid, ``gap`` pixels apart."""
     if not tiles:
         raise ValueError("montage needs at least one tile")
@@ -40,11 +52,12 @@ def montage(tiles: Sequence[NDArray[np.uint8]], columns: int, gap: int = 4,
         raise ValueError("montage tiles must all have the same shape")
     columns = max(1, min(columns, len(tiles)))
     rows = -(-len(tiles) // columns)
-    out = np.full((rows * h + (rows - 1) * gap, columns * w + (columns - 1) * gap, 3), fill,
-                  dtype=np.uint8)
+    out = np.full(
+        (rows * h + (rows - 1) * gap, columns * w + (columns - 1) * gap, 3), fill, dtype=np.uint8
+    )
     for k, tile in enumerate(tiles):
         r, c = divmod(k, columns)
-        out[r * (h + gap):r * (h + gap) + h, c * (w + gap):c * (w + gap) + w] = tile
+        out[r * (h + gap) : r * (h + gap) + h, c * (w + gap) : c * (w + gap) + w] = tile
     return out
 
 

@@ -25,8 +25,8 @@ from dsbp_env.render import colors
 from dsbp_env.render.overlays import Overlay, PathOverlay, TreeOverlay, overlay_color
 from dsbp_env.scenarios.scenario import Scenario
 
-_RGB_MASKS = (0x0000FF, 0x00FF00, 0xFF0000, 0) if np.little_endian else (
-    0xFF0000, 0x00FF00, 0x0000FF, 0
+_RGB_MASKS = (
+    (0x0000FF, 0x00FF00, 0xFF0000, 0) if np.little_endian else (0xFF0000, 0x00FF00, 0x0000FF, 0)
 )
 
 
@@ -42,8 +42,9 @@ def _import_pygame() -> Any:
 _FRONT_LEFT_FIRST = np.array([2, 3, 0, 1])
 
 
-def car_corners(poses: NDArray[np.float64], length: NDArray[np.float64],
-                width: NDArray[np.float64]) -> NDArray[np.float64]:
+def car_corners(
+    poses: NDArray[np.float64], length: NDArray[np.float64], width: NDArray[np.float64]
+) -> NDArray[np.float64]:
     """Footprint corners ``(N, 4, 2)``, counter-clockwise from the front-left one, of cars at
     ``poses`` (N, 3) (:func:`~dsbp_env.geometry.footprint_corners`, which starts rear-right)."""
     return footprint_corners(poses, length, width)[:, _FRONT_LEFT_FIRST]
@@ -59,13 +60,22 @@ class Renderer:
         grid: spacing of the faint grid lines [m]; ``None`` for no grid.
     """
 
-    def __init__(self, scenario: Scenario, width: int = 600, height: int = 600, *,
-                 padding: int = 8, grid: float | None = 10.0) -> None:
+    def __init__(
+        self,
+        scenario: Scenario,
+        width: int = 600,
+        height: int = 600,
+        *,
+        padding: int = 8,
+        grid: float | None = 10.0,
+    ) -> None:
         for name, value in (("width", width), ("height", height)):
             if isinstance(value, bool) or not isinstance(value, int) or value < 32:
                 raise ValueError(f"Renderer {name} must be an int >= 32 px, got {value!r}")
-        if isinstance(padding, bool) or not isinstance(padding, int) or not (
-            0 <= padding < min(width, height) // 4
+        if (
+            isinstance(padding, bool)
+            or not isinstance(padding, int)
+            or not (0 <= padding < min(width, height) // 4)
         ):
             raise ValueError(f"Renderer padding must be an int in [0, min(size)/4), got {padding}")
         if grid is not None and not (math.isfinite(grid) and grid > 0):
@@ -130,8 +140,9 @@ class Renderer:
         for k, spec in enumerate(self.scenario.vehicles):
             centre = self.world_to_pixel(spec.goal).tolist()
             radius = max(2, round(spec.goal_radius * self.scale))
-            pg.draw.circle(surf, colors.blend(self._colors[k], colors.BACKGROUND, 0.75),
-                           centre, radius)
+            pg.draw.circle(
+                surf, colors.blend(self._colors[k], colors.BACKGROUND, 0.75), centre, radius
+            )
             pg.draw.circle(surf, self._colors[k], centre, radius, width=2)
             label = self._small_font.render(str(k), True, self._colors[k])
             surf.blit(label, label.get_rect(center=centre))
@@ -176,8 +187,9 @@ class Renderer:
         n = self.scenario.n_vehicles
         poses_arr = np.asarray(poses, dtype=np.float64)
         if poses_arr.shape != (n, 3):
-            raise ValueError(f"poses must have shape ({n}, 3) for this scenario, got "
-                             f"{poses_arr.shape}")
+            raise ValueError(
+                f"poses must have shape ({n}, 3) for this scenario, got {poses_arr.shape}"
+            )
         if not np.all(np.isfinite(poses_arr)):
             raise ValueError("poses contain non-finite values")
         alive_arr = self._flags(alive, True, "alive")
@@ -211,8 +223,13 @@ class Renderer:
             if len(pts) >= 2:
                 self._pg.draw.lines(surf, self._colors[k], False, pts.tolist(), 2)
 
-    def _draw_cars(self, surf: Any, poses: NDArray[np.float64], alive: NDArray[np.bool_],
-                   reached: NDArray[np.bool_]) -> None:
+    def _draw_cars(
+        self,
+        surf: Any,
+        poses: NDArray[np.float64],
+        alive: NDArray[np.bool_],
+        reached: NDArray[np.bool_],
+    ) -> None:
         """Live cars in their colour with a heading marker; wrecks grey with a red cross; cars
         that reached their goal are not drawn."""
         pg = self._pg
@@ -261,8 +278,13 @@ class Renderer:
         c, s = np.cos(poses[:, 2])[:, None], np.sin(poses[:, 2])[:, None]
         return np.stack([poses[:, 0:1] + c * u - s * v, poses[:, 1:2] + s * u + c * v], axis=-1)
 
-    def _draw_rays(self, surf: Any, poses: NDArray[np.float64], ends: NDArray[np.float64],
-                   visible: NDArray[np.bool_]) -> None:
+    def _draw_rays(
+        self,
+        surf: Any,
+        poses: NDArray[np.float64],
+        ends: NDArray[np.float64],
+        visible: NDArray[np.bool_],
+    ) -> None:
         # One polyline per car that goes origin -> end -> origin -> next end ...
         n, b = ends.shape[:2]
         path = np.empty((n, 2 * b, 2), dtype=np.float64)
@@ -275,14 +297,11 @@ class Renderer:
     def _draw_overlay(self, surf: Any, ov: Overlay) -> None:
         pg = self._pg
         if not isinstance(ov, PathOverlay | TreeOverlay):
-            raise TypeError(
-                f"overlays must be PathOverlay or TreeOverlay, got {type(ov).__name__}"
-            )
+            raise TypeError(f"overlays must be PathOverlay or TreeOverlay, got {type(ov).__name__}")
         color = overlay_color(ov)
         if isinstance(ov, PathOverlay):
             if len(ov.points) >= 2:
-                pg.draw.lines(surf, color, False, self.world_to_pixel(ov.points).tolist(),
-                              ov.width)
+                pg.draw.lines(surf, color, False, self.world_to_pixel(ov.points).tolist(), ov.width)
         else:
             line = pg.draw.line
             for a, b in self.world_to_pixel(ov.segments).tolist():
@@ -293,8 +312,9 @@ class Renderer:
         """Display ``frame`` in a window (opened on first call) and pump window events."""
         frame = np.ascontiguousarray(frame, dtype=np.uint8)
         if frame.shape != (self.height, self.width, 3):
-            raise ValueError(f"frame must have shape ({self.height}, {self.width}, 3), got "
-                             f"{frame.shape}")
+            raise ValueError(
+                f"frame must have shape ({self.height}, {self.width}, 3), got {frame.shape}"
+            )
         pg = self._pg or _import_pygame()
         self._pg = pg
         if self._window is None:

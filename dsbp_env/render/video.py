@@ -49,8 +49,9 @@ def _checked(frames: Iterable[Any]) -> Iterator[NDArray[np.uint8]]:
         yield arr
 
 
-def write_video(frames: Iterable[NDArray[np.uint8]], path: str | os.PathLike[str],
-                fps: float) -> Path:
+def write_video(
+    frames: Iterable[NDArray[np.uint8]], path: str | os.PathLike[str], fps: float
+) -> Path:
     """Write ``(H, W, 3)`` uint8 frames to ``path`` (.mp4 or .gif) at ``fps`` frames/s.
 
     ``frames`` may be a generator (MP4 frames are streamed). Returns the path written.
@@ -61,8 +62,10 @@ def write_video(frames: Iterable[NDArray[np.uint8]], path: str | os.PathLike[str
         raise ValueError(
             f"unsupported video file {str(path)!r}: the suffix must be one of {VIDEO_SUFFIXES}"
         )
-    if isinstance(fps, bool) or not isinstance(fps, int | float) or not (
-        math.isfinite(fps) and fps > 0
+    if (
+        isinstance(fps, bool)
+        or not isinstance(fps, int | float)
+        or not (math.isfinite(fps) and fps > 0)
     ):
         raise ValueError(f"fps must be a finite number > 0, got {fps!r}")
     try:
@@ -76,8 +79,15 @@ def write_video(frames: Iterable[NDArray[np.uint8]], path: str | os.PathLike[str
         count = 0
         if suffix == ".mp4":
             writer = imageio.get_writer(
-                str(tmp), format="FFMPEG", mode="I", fps=float(fps), codec="libx264",
-                quality=7, pixelformat="yuv420p", macro_block_size=1, ffmpeg_log_level="error",
+                str(tmp),
+                format="FFMPEG",
+                mode="I",
+                fps=float(fps),
+                codec="libx264",
+                quality=7,
+                pixelformat="yuv420p",
+                macro_block_size=1,
+                ffmpeg_log_level="error",
             )
             try:
                 for frame in _checked(frames):
@@ -92,8 +102,14 @@ def write_video(frames: Iterable[NDArray[np.uint8]], path: str | os.PathLike[str
                 import imageio.v3 as iio
 
                 # GIF frame durations are in milliseconds (multiples of 10 ms in the format).
-                iio.imwrite(str(tmp), np.stack(all_frames), extension=".gif", plugin="pillow",
-                            duration=1000.0 / fps, loop=0)
+                iio.imwrite(
+                    str(tmp),
+                    np.stack(all_frames),
+                    extension=".gif",
+                    plugin="pillow",
+                    duration=1000.0 / fps,
+                    loop=0,
+                )
         if count == 0:
             raise ValueError("write_video got no frames")
     return path
@@ -130,8 +146,9 @@ def record_episode(
 
     def frames() -> Iterator[NDArray[np.uint8]]:
         nonlocal count
-        loop = episode_frames(env, policy, seed,
-                              max_steps=10_000_000 if max_steps is None else max_steps)
+        loop = episode_frames(
+            env, policy, seed, max_steps=10_000_000 if max_steps is None else max_steps
+        )
         while True:
             try:
                 frame = next(loop)
@@ -143,5 +160,11 @@ def record_episode(
 
     out = write_video(frames(), path, fps)
     stats = done["stats"]
-    return {"path": str(out), "frames": count, "fps": fps, "steps": stats.steps,
-            "returns": stats.returns, "final_infos": stats.final_infos}
+    return {
+        "path": str(out),
+        "frames": count,
+        "fps": fps,
+        "steps": stats.steps,
+        "returns": stats.returns,
+        "final_infos": stats.final_infos,
+    }

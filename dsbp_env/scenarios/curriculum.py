@@ -54,18 +54,27 @@ def _rect(x0: float, y0: float, x1: float, y1: float) -> Polygon:
     return ((x0, y0), (x1, y0), (x1, y1), (x0, y1))
 
 
-def _car(x: float, y: float, heading: float, gx: float, gy: float, speed: float,
-         priority: int) -> VehicleSpec:
-    return VehicleSpec(start=(round(x, 3), round(y, 3), round(heading, 4)),
-                       goal=(round(gx, 3), round(gy, 3)), goal_radius=GOAL_RADIUS,
-                       speed=round(speed, 2), priority=priority)
+def _car(
+    x: float, y: float, heading: float, gx: float, gy: float, speed: float, priority: int
+) -> VehicleSpec:
+    return VehicleSpec(
+        start=(round(x, 3), round(y, 3), round(heading, 4)),
+        goal=(round(gx, 3), round(gy, 3)),
+        goal_radius=GOAL_RADIUS,
+        speed=round(speed, 2),
+        priority=priority,
+    )
 
 
 def _crossing(rng: np.random.Generator, n: int) -> tuple[list[Polygon], list[VehicleSpec]]:
     cx, cy = 50.0 + rng.uniform(-5, 5, 2)
     h = rng.uniform(7.0, 10.0)  # road half-width
-    blocks = [_rect(0, 0, cx - h, cy - h), _rect(cx + h, 0, SIZE, cy - h),
-              _rect(0, cy + h, cx - h, SIZE), _rect(cx + h, cy + h, SIZE, SIZE)]
+    blocks = [
+        _rect(0, 0, cx - h, cy - h),
+        _rect(cx + h, 0, SIZE, cy - h),
+        _rect(0, cy + h, cx - h, SIZE),
+        _rect(cx + h, cy + h, SIZE, SIZE),
+    ]
     # arm k: direction of travel (unit) and lane offset (right-hand traffic)
     arms = [((1, 0), (0, -1)), ((0, 1), (1, 0)), ((-1, 0), (0, 1)), ((0, -1), (-1, 0))]
     first = int(rng.integers(4))
@@ -89,13 +98,16 @@ def _merge(rng: np.random.Generator, n: int) -> tuple[list[Polygon], list[Vehicl
     xm = rng.uniform(35, 42) if n <= 4 else rng.uniform(44, 48)
     length, x_open = rng.uniform(12, 16), 78.0
     top, bottom = cy + t + w, cy - t - w
-    walls = [_rect(0, cy - t, xm, cy + t),  # divider
-             _rect(0, top, xm, SIZE), ((xm, top), (xm + length, cy + e), (xm + length, SIZE),
-                                       (xm, SIZE)), _rect(xm + length, cy + e, x_open, SIZE),
-             _rect(0, 0, xm, bottom), ((xm, 0), (xm + length, 0), (xm + length, cy - e),
-                                       (xm, bottom)), _rect(xm + length, 0, x_open, cy - e)]
-    goals = [(88.0 + 6.0 * (k % 2), cy + 10.0 * ((k // 2) - 1.5) + 3.0 * (k % 2))
-             for k in range(n)]
+    walls = [
+        _rect(0, cy - t, xm, cy + t),  # divider
+        _rect(0, top, xm, SIZE),
+        ((xm, top), (xm + length, cy + e), (xm + length, SIZE), (xm, SIZE)),
+        _rect(xm + length, cy + e, x_open, SIZE),
+        _rect(0, 0, xm, bottom),
+        ((xm, 0), (xm + length, 0), (xm + length, cy - e), (xm, bottom)),
+        _rect(xm + length, 0, x_open, cy - e),
+    ]
+    goals = [(88.0 + 6.0 * (k % 2), cy + 10.0 * ((k // 2) - 1.5) + 3.0 * (k % 2)) for k in range(n)]
     order = rng.permutation(n)
     offsets = rng.uniform(5.0, 12.0 if n <= 4 else 8.0, 2)  # of the first car of each lane
     cars = []
@@ -110,8 +122,10 @@ def _merge(rng: np.random.Generator, n: int) -> tuple[list[Polygon], list[Vehicl
 def _narrow(rng: np.random.Generator, n: int) -> tuple[list[Polygon], list[VehicleSpec]]:
     cx = 50.0 + rng.uniform(-4, 4)
     gap_y, gap = 50.0 + rng.uniform(-15, 15), rng.uniform(7.0, 10.0)
-    walls = [_rect(cx - 2, 0, cx + 2, gap_y - 0.5 * gap),
-             _rect(cx - 2, gap_y + 0.5 * gap, cx + 2, SIZE)]
+    walls = [
+        _rect(cx - 2, 0, cx + 2, gap_y - 0.5 * gap),
+        _rect(cx - 2, gap_y + 0.5 * gap, cx + 2, SIZE),
+    ]
     rows = np.linspace(15.0, 85.0, max(2, math.ceil(n / 2)))
     cars = []
     for i, p in enumerate(rng.permutation(n)):
@@ -131,22 +145,32 @@ def curriculum_map(kind: str, n_vehicles: int, rng: np.random.Generator) -> Scen
     """A valid map of ``kind`` with ``n_vehicles`` cars drawn from ``rng``."""
     if kind not in _BUILDERS:
         raise ValueError(f"curriculum: unknown kind {kind!r}; valid: {', '.join(KINDS)}")
-    if isinstance(n_vehicles, bool) or not isinstance(n_vehicles, int | np.integer) or not (
-            1 <= n_vehicles <= MAX_VEHICLES):
-        raise ValueError(f"curriculum: n_vehicles must be an int in [1, {MAX_VEHICLES}], got "
-                         f"{n_vehicles!r}")
+    if (
+        isinstance(n_vehicles, bool)
+        or not isinstance(n_vehicles, int | np.integer)
+        or not (1 <= n_vehicles <= MAX_VEHICLES)
+    ):
+        raise ValueError(
+            f"curriculum: n_vehicles must be an int in [1, {MAX_VEHICLES}], got {n_vehicles!r}"
+        )
     last: Exception | None = None
     for _ in range(_MAX_TRIES):
         obstacles, cars = _BUILDERS[kind](rng, int(n_vehicles))
-        scenario = Scenario(name=f"curriculum_{kind}_v{n_vehicles}", bounds=(0.0, 0.0, SIZE, SIZE),
-                            obstacles=tuple(obstacles), vehicles=tuple(cars),
-                            description=f"Curriculum map: {kind}, {n_vehicles} cars.")
+        scenario = Scenario(
+            name=f"curriculum_{kind}_v{n_vehicles}",
+            bounds=(0.0, 0.0, SIZE, SIZE),
+            obstacles=tuple(obstacles),
+            vehicles=tuple(cars),
+            description=f"Curriculum map: {kind}, {n_vehicles} cars.",
+        )
         try:
             return validate_scenario(scenario)
         except ScenarioError as exc:
             last = exc
-    raise ValueError(f"curriculum: no valid {kind} map with {n_vehicles} cars in {_MAX_TRIES} "
-                     f"draws (last: {last})")
+    raise ValueError(
+        f"curriculum: no valid {kind} map with {n_vehicles} cars in {_MAX_TRIES} "
+        f"draws (last: {last})"
+    )
 
 
 def curriculum_scenario(kind: str, n_vehicles: int, seed: int) -> Scenario:
@@ -154,9 +178,13 @@ def curriculum_scenario(kind: str, n_vehicles: int, seed: int) -> Scenario:
     if isinstance(seed, bool) or not isinstance(seed, int | np.integer) or seed < 0:
         raise ValueError(f"curriculum: seed must be an int >= 0, got {seed!r}")
     scenario = curriculum_map(kind, n_vehicles, np.random.default_rng(int(seed)))
-    return Scenario(name=f"{scenario.name}_s{seed}", bounds=scenario.bounds,
-                    obstacles=scenario.obstacles, vehicles=scenario.vehicles,
-                    description=scenario.description)
+    return Scenario(
+        name=f"{scenario.name}_s{seed}",
+        bounds=scenario.bounds,
+        obstacles=scenario.obstacles,
+        vehicles=scenario.vehicles,
+        description=scenario.description,
+    )
 
 
 class CurriculumScenarios:
@@ -168,18 +196,30 @@ class CurriculumScenarios:
         weights: relative frequency of each kind (default: equal).
     """
 
-    def __init__(self, kinds: Sequence[str] = KINDS, n_vehicles: int = 4,
-                 weights: Sequence[float] | None = None) -> None:
+    def __init__(
+        self,
+        kinds: Sequence[str] = KINDS,
+        n_vehicles: int = 4,
+        weights: Sequence[float] | None = None,
+    ) -> None:
         self.kinds = tuple(kinds)
         bad = [k for k in self.kinds if k not in (*KINDS, PROCEDURAL)]
         if not self.kinds or bad:
-            raise ValueError(f"curriculum: kinds must be a non-empty subset of "
-                             f"{(*KINDS, PROCEDURAL)}, got {list(kinds)!r}")
+            raise ValueError(
+                f"curriculum: kinds must be a non-empty subset of "
+                f"{(*KINDS, PROCEDURAL)}, got {list(kinds)!r}"
+            )
         w = np.ones(len(self.kinds)) if weights is None else np.asarray(weights, dtype=float)
-        if w.shape != (len(self.kinds),) or not np.all(np.isfinite(w)) or np.any(w < 0) or \
-                w.sum() <= 0:
-            raise ValueError(f"curriculum: weights must be {len(self.kinds)} numbers >= 0 with "
-                             f"a positive sum, got {weights!r}")
+        if (
+            w.shape != (len(self.kinds),)
+            or not np.all(np.isfinite(w))
+            or np.any(w < 0)
+            or w.sum() <= 0
+        ):
+            raise ValueError(
+                f"curriculum: weights must be {len(self.kinds)} numbers >= 0 with "
+                f"a positive sum, got {weights!r}"
+            )
         self.weights = tuple(float(x) for x in w / w.sum())
         self.n_vehicles = int(n_vehicles)
         curriculum_map(KINDS[0], self.n_vehicles, np.random.default_rng(0))  # checks n
@@ -193,5 +233,7 @@ class CurriculumScenarios:
         return curriculum_map(kind, self.n_vehicles, rng)
 
     def __repr__(self) -> str:
-        return (f"CurriculumScenarios(kinds={self.kinds}, n_vehicles={self.n_vehicles}, "
-                f"weights={self.weights})")
+        return (
+            f"CurriculumScenarios(kinds={self.kinds}, n_vehicles={self.n_vehicles}, "
+            f"weights={self.weights})"
+        )

@@ -158,8 +158,10 @@ def read_scenario_file(path: str | os.PathLike[str], *, validate: bool = True) -
         raise FileNotFoundError(f"scenario file {str(path)!r} does not exist")
     size = path.stat().st_size
     if size > MAX_SCENARIO_FILE_BYTES:
-        raise ScenarioError(f"scenario file {path.name!r}: {size} bytes is larger than the "
-                            f"{MAX_SCENARIO_FILE_BYTES} bytes allowed")
+        raise ScenarioError(
+            f"scenario file {path.name!r}: {size} bytes is larger than the "
+            f"{MAX_SCENARIO_FILE_BYTES} bytes allowed"
+        )
     raw = path.read_bytes()
     try:
         data = parse_scenario_json(_decode(raw))
@@ -180,7 +182,7 @@ def builtin_scenario(name: str) -> Scenario:
 
 
 def _procedural_from_spec(spec: str) -> Scenario:
-    parts = spec[len(PROCEDURAL_PREFIX):].split(":")
+    parts = spec[len(PROCEDURAL_PREFIX) :].split(":")
     try:
         n_vehicles, n_obstacles, seed = (int(p) for p in parts)
     except ValueError:
@@ -194,9 +196,7 @@ def _procedural_from_spec(spec: str) -> Scenario:
         raise ScenarioError(f"procedural scenario spec {spec!r}: {exc}") from None
 
 
-def load_scenario(
-    source: str | os.PathLike[str] | Scenario, *, validate: bool = True
-) -> Scenario:
+def load_scenario(source: str | os.PathLike[str] | Scenario, *, validate: bool = True) -> Scenario:
     """A scenario from a built-in name, a JSON path, a ``Scenario`` or a procedural spec.
 
     ``validate=False`` skips the geometric checks (use it to build deliberately broken

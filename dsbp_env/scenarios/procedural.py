@@ -60,15 +60,22 @@ class _ObstacleField:
     Otherwise each candidate is checked with :func:`disc_reachable` (exact, slower).
     """
 
-    def __init__(self, bounds: tuple[float, float, float, float],
-                 vehicles: list[VehicleSpec], min_gap: float, start_clearance: float,
-                 goal_radius: float) -> None:
+    def __init__(
+        self,
+        bounds: tuple[float, float, float, float],
+        vehicles: list[VehicleSpec],
+        min_gap: float,
+        start_clearance: float,
+        goal_radius: float,
+    ) -> None:
         x0, y0, x1, y1 = bounds
         self.bounds, self.vehicles, self.min_gap = bounds, vehicles, float(min_gap)
         self.inner = np.array([x0 + min_gap, y0 + min_gap, x1 - min_gap, y1 - min_gap])
         self.discs = np.array(
             [(*v.start[:2], start_clearance) for v in vehicles]
-            + [(*v.goal, goal_radius + 3.0) for v in vehicles], dtype=np.float64)
+            + [(*v.goal, goal_radius + 3.0) for v in vehicles],
+            dtype=np.float64,
+        )
         rho = max(v.params.circumradius for v in vehicles) + _REACH_MARGIN
         centres = self.discs[:, :2]
         inside = bool(np.all((centres > [x0 + rho, y0 + rho]) & (centres < [x1 - rho, y1 - rho])))
@@ -78,12 +85,18 @@ class _ObstacleField:
         self.hull_gap = 2.0 * rho + 1e-6 if self.by_construction else -1.0
         self.polygons: list[Polygon] = []
 
-    def fill(self, rng: np.random.Generator, n: int, radius: tuple[float, float],
-             name: str) -> tuple[Polygon, ...]:
+    def fill(
+        self, rng: np.random.Generator, n: int, radius: tuple[float, float], name: str
+    ) -> tuple[Polygon, ...]:
         """Place ``n`` obstacles with candidates drawn from ``rng``; ValueError if one fails."""
         v = kernels.MAX_VERTICES
-        self._tables = (np.zeros((n, v, 2)), np.zeros(n, dtype=np.int64), np.zeros((n, v, 2)),
-                        np.zeros(n, dtype=np.int64), np.zeros((n, 3)))
+        self._tables = (
+            np.zeros((n, v, 2)),
+            np.zeros(n, dtype=np.int64),
+            np.zeros((n, v, 2)),
+            np.zeros(n, dtype=np.int64),
+            np.zeros((n, 3)),
+        )
         self._out = (np.zeros((v, 2)), np.zeros((v, 2)), np.zeros(5))
         block, start, attempt = self._draw(rng, radius), 0, 0
         while len(self.polygons) < n:
@@ -97,30 +110,60 @@ class _ObstacleField:
                 start = c
         return tuple(self.polygons)
 
-    def _place_all(self, block: tuple[np.ndarray, ...], start: int, attempt: int,
-                   name: str) -> tuple[int, int]:
+    def _place_all(
+        self, block: tuple[np.ndarray, ...], start: int, attempt: int, name: str
+    ) -> tuple[int, int]:
         """Every remaining obstacle in one compiled call (no reachability check needed);
         returns (next candidate, attempt)."""
         placed, placed_n = self._tables[:2]
         k0 = len(self.polygons)
         k, c, attempt = kernels.place_obstacles(
-            *block, start, attempt, _MAX_TRIES_OBSTACLE, self.inner, self.discs,
-            self.hull_clearance, *self._tables, k0, self.min_gap, self.hull_gap, *self._out)
-        self.polygons.extend(tuple(map(tuple, placed[j, : placed_n[j]].tolist()))
-                             for j in range(k0, k))
+            *block,
+            start,
+            attempt,
+            _MAX_TRIES_OBSTACLE,
+            self.inner,
+            self.discs,
+            self.hull_clearance,
+            *self._tables,
+            k0,
+            self.min_gap,
+            self.hull_gap,
+            *self._out,
+        )
+        self.polygons.extend(
+            tuple(map(tuple, placed[j, : placed_n[j]].tolist())) for j in range(k0, k)
+        )
         return c, attempt
 
-    def _place_one(self, block: tuple[np.ndarray, ...], start: int, attempt: int,
-                   name: str) -> tuple[int, int]:
+    def _place_one(
+        self, block: tuple[np.ndarray, ...], start: int, attempt: int, name: str
+    ) -> tuple[int, int]:
         """The next candidate that passes the compiled checks, kept if the goals stay
         reachable; returns (next candidate, attempt)."""
         placed, placed_n, hulls, hulls_n, circles = self._tables
         out, out_hull, info = self._out
         k = len(self.polygons)
         c, attempt = kernels.next_obstacle(
-            *block, start, attempt, _MAX_TRIES_OBSTACLE, self.inner, self.discs,
-            self.hull_clearance, placed, placed_n, hulls, hulls_n, circles, k,
-            self.min_gap, self.hull_gap, out, out_hull, info)
+            *block,
+            start,
+            attempt,
+            _MAX_TRIES_OBSTACLE,
+            self.inner,
+            self.discs,
+            self.hull_clearance,
+            placed,
+            placed_n,
+            hulls,
+            hulls_n,
+            circles,
+            k,
+            self.min_gap,
+            self.hull_gap,
+            out,
+            out_hull,
+            info,
+        )
         if c < 0 or c == _BLOCK:
             return c, attempt
         m, h = int(info[0]), int(info[1])
@@ -132,8 +175,9 @@ class _ObstacleField:
             attempt = 0
         return c + 1, attempt
 
-    def _draw(self, rng: np.random.Generator,
-              radius: tuple[float, float]) -> tuple[np.ndarray, ...]:
+    def _draw(
+        self, rng: np.random.Generator, radius: tuple[float, float]
+    ) -> tuple[np.ndarray, ...]:
         """Random parameters of ``_BLOCK`` candidates (centre, size, shape), one array each."""
         v = kernels.MAX_VERTICES
         lo, hi = self.inner[:2], self.inner[2:]
@@ -170,8 +214,9 @@ def _ring_layout(n: int) -> tuple[float, float, float]:
     return spacing, goal_offset, min(math.pi / 4, 0.3 * spacing)
 
 
-def _draw_ring(rng: np.random.Generator, n: int, bounds: tuple[float, float, float, float],
-               edge_margin: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _draw_ring(
+    rng: np.random.Generator, n: int, bounds: tuple[float, float, float, float], edge_margin: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """One candidate draw: starts ``(n, 2)``, goals ``(n, 2)`` and start headings ``(n,)``."""
     x0, y0, x1, y1 = bounds
     cx, cy = 0.5 * (x0 + x1), 0.5 * (y0 + y1)
@@ -195,13 +240,21 @@ def _separated(starts: np.ndarray, goals: np.ndarray, goal_radius: float) -> boo
     ss = np.linalg.norm(starts[:, None] - starts[None], axis=-1) + np.eye(n) * 1e9
     gg = np.linalg.norm(goals[:, None] - goals[None], axis=-1) + np.eye(n) * 1e9
     gs = np.linalg.norm(goals[:, None] - starts[None], axis=-1)
-    return bool(ss.min() >= 2.0 * rho + 2.0 and gg.min() >= 2.0 * goal_radius
-                and gs.min() >= goal_radius + 3.0 + rho)
+    return bool(
+        ss.min() >= 2.0 * rho + 2.0
+        and gg.min() >= 2.0 * goal_radius
+        and gs.min() >= goal_radius + 3.0 + rho
+    )
 
 
-def _vehicle_specs(starts: np.ndarray, goals: np.ndarray, heading: np.ndarray,
-                   speeds: np.ndarray, priorities: np.ndarray,
-                   goal_radius: float) -> list[VehicleSpec]:
+def _vehicle_specs(
+    starts: np.ndarray,
+    goals: np.ndarray,
+    heading: np.ndarray,
+    speeds: np.ndarray,
+    priorities: np.ndarray,
+    goal_radius: float,
+) -> list[VehicleSpec]:
     """The cars, with positions rounded to 1 mm, headings to 0.1 mrad, speeds to 1 cm/s."""
     return [
         VehicleSpec(
@@ -215,9 +268,14 @@ def _vehicle_specs(starts: np.ndarray, goals: np.ndarray, heading: np.ndarray,
     ]
 
 
-def _place_cars(rng: np.random.Generator, n: int, bounds: tuple[float, float, float, float],
-                edge_margin: float, goal_radius: float,
-                speed_range: tuple[float, float]) -> list[VehicleSpec]:
+def _place_cars(
+    rng: np.random.Generator,
+    n: int,
+    bounds: tuple[float, float, float, float],
+    edge_margin: float,
+    goal_radius: float,
+    speed_range: tuple[float, float],
+) -> list[VehicleSpec]:
     """Cars on the ring (module doc, step 1), redrawn until separated."""
     priorities = rng.permutation(n)
     for _ in range(_MAX_TRIES_CARS):
@@ -233,23 +291,27 @@ def _place_cars(rng: np.random.Generator, n: int, bounds: tuple[float, float, fl
 
 
 def _check_counts(n_vehicles: int, n_obstacles: int, seed: int) -> None:
-    for name, value, low in (("n_vehicles", n_vehicles, 1), ("n_obstacles", n_obstacles, 0),
-                             ("seed", seed, 0)):
+    for name, value, low in (
+        ("n_vehicles", n_vehicles, 1),
+        ("n_obstacles", n_obstacles, 0),
+        ("seed", seed, 0),
+    ):
         if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < low:
             raise ValueError(f"procedural_scenario: {name} must be an int >= {low}, got {value!r}")
 
 
 def _check_size(size: float | tuple[float, float]) -> tuple[float, float]:
-    width, height = (float(size), float(size)) if isinstance(size, int | float) else map(
-        float, size
+    width, height = (
+        (float(size), float(size)) if isinstance(size, int | float) else map(float, size)
     )
     if not (math.isfinite(width) and math.isfinite(height) and min(width, height) >= 30.0):
         raise ValueError(f"procedural_scenario: size must be >= 30 m per side, got {size!r}")
     return width, height
 
 
-def _check_ranges(speed_range: tuple[float, float],
-                  obstacle_radius: tuple[float, float]) -> tuple[tuple[float, float], ...]:
+def _check_ranges(
+    speed_range: tuple[float, float], obstacle_radius: tuple[float, float]
+) -> tuple[tuple[float, float], ...]:
     lo, hi = speed_range
     if not (0.0 < lo <= hi <= DEFAULT_PARAMS.max_speed):
         raise ValueError(
@@ -258,8 +320,9 @@ def _check_ranges(speed_range: tuple[float, float],
         )
     r_lo, r_hi = obstacle_radius
     if not (0.0 < r_lo <= r_hi):
-        raise ValueError(f"procedural_scenario: need 0 < obstacle_radius[0] <= [1], got "
-                         f"{obstacle_radius!r}")
+        raise ValueError(
+            f"procedural_scenario: need 0 < obstacle_radius[0] <= [1], got {obstacle_radius!r}"
+        )
     return (float(lo), float(hi)), (float(r_lo), float(r_hi))
 
 
@@ -314,8 +377,7 @@ def procedural_scenario(
     return validate_scenario(scenario)
 
 
-def _valid_by_construction(scenario: Scenario, edge_margin: float,
-                           start_clearance: float) -> bool:
+def _valid_by_construction(scenario: Scenario, edge_margin: float, start_clearance: float) -> bool:
     """Whether the construction alone guarantees what ``validate_scenario`` checks.
 
     Polygons are simple by construction (convex hulls, or star-shaped with strictly increasing
@@ -329,8 +391,14 @@ def _valid_by_construction(scenario: Scenario, edge_margin: float,
     for v in scenario.vehicles:
         circ = v.params.circumradius
         gx, gy = v.goal
-        if not (edge_margin > circ + 1e-3 and start_clearance >= circ
-                and math.isfinite(v.goal_radius) and v.goal_radius > 0.0
-                and x0 < gx < x1 and y0 < gy < y1 and 0.0 < v.speed <= v.params.max_speed):
+        if not (
+            edge_margin > circ + 1e-3
+            and start_clearance >= circ
+            and math.isfinite(v.goal_radius)
+            and v.goal_radius > 0.0
+            and x0 < gx < x1
+            and y0 < gy < y1
+            and 0.0 < v.speed <= v.params.max_speed
+        ):
             return False
     return True

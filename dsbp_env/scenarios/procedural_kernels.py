@@ -28,8 +28,9 @@ def _cross(ox: float, oy: float, ax: float, ay: float, bx: float, by: float) -> 
 
 
 @jit
-def point_segment_distance(px: float, py: float, ax: float, ay: float, bx: float,
-                           by: float) -> float:
+def point_segment_distance(
+    px: float, py: float, ax: float, ay: float, bx: float, by: float
+) -> float:
     """Euclidean distance from point p to the closed segment ab [m]."""
     dx, dy = bx - ax, by - ay
     den = dx * dx + dy * dy
@@ -40,8 +41,9 @@ def point_segment_distance(px: float, py: float, ax: float, ay: float, bx: float
 
 
 @jit
-def segment_distance(ax: float, ay: float, bx: float, by: float, cx: float, cy: float,
-                     dx: float, dy: float) -> float:
+def segment_distance(
+    ax: float, ay: float, bx: float, by: float, cx: float, cy: float, dx: float, dy: float
+) -> float:
     """Distance between the closed segments ab and cd (0 if they cross or touch) [m]."""
     d1 = _cross(cx, cy, dx, dy, ax, ay)
     d2 = _cross(cx, cy, dx, dy, bx, by)
@@ -52,10 +54,14 @@ def segment_distance(ax: float, ay: float, bx: float, by: float, cx: float, cy: 
     ):
         return 0.0
     return min(
-        min(point_segment_distance(ax, ay, cx, cy, dx, dy),
-            point_segment_distance(bx, by, cx, cy, dx, dy)),
-        min(point_segment_distance(cx, cy, ax, ay, bx, by),
-            point_segment_distance(dx, dy, ax, ay, bx, by)),
+        min(
+            point_segment_distance(ax, ay, cx, cy, dx, dy),
+            point_segment_distance(bx, by, cx, cy, dx, dy),
+        ),
+        min(
+            point_segment_distance(cx, cy, ax, ay, bx, by),
+            point_segment_distance(dx, dy, ax, ay, bx, by),
+        ),
     )
 
 
@@ -81,8 +87,9 @@ def point_polygon_distance(px: float, py: float, poly: np.ndarray, m: int) -> fl
     best = math.inf
     for i in range(m):
         j = (i + 1) % m
-        best = min(best, point_segment_distance(px, py, poly[i, 0], poly[i, 1],
-                                                poly[j, 0], poly[j, 1]))
+        best = min(
+            best, point_segment_distance(px, py, poly[i, 0], poly[i, 1], poly[j, 0], poly[j, 1])
+        )
     return best
 
 
@@ -97,8 +104,12 @@ def polygons_closer(p: np.ndarray, m: int, q: np.ndarray, k: int, gap: float) ->
         for j in range(k):
             j2 = (j + 1) % k
             cx, cy, dx, dy = q[j, 0], q[j, 1], q[j2, 0], q[j2, 1]
-            if (min(cx, dx) - max(ax, bx) >= gap or min(ax, bx) - max(cx, dx) >= gap
-                    or min(cy, dy) - max(ay, by) >= gap or min(ay, by) - max(cy, dy) >= gap):
+            if (
+                min(cx, dx) - max(ax, bx) >= gap
+                or min(ax, bx) - max(cx, dx) >= gap
+                or min(cy, dy) - max(ay, by) >= gap
+                or min(ay, by) - max(cy, dy) >= gap
+            ):
                 continue
             if segment_distance(ax, ay, bx, by, cx, cy, dx, dy) < gap:
                 return True
@@ -112,8 +123,10 @@ def convex_hull(pts: np.ndarray, m: int, out: np.ndarray) -> int:
     order = np.empty(MAX_VERTICES, dtype=np.int64)
     for i in range(m):  # insertion sort by (x, y)
         j = i
-        while j > 0 and (pts[order[j - 1], 0] > pts[i, 0] or (
-                pts[order[j - 1], 0] == pts[i, 0] and pts[order[j - 1], 1] > pts[i, 1])):
+        while j > 0 and (
+            pts[order[j - 1], 0] > pts[i, 0]
+            or (pts[order[j - 1], 0] == pts[i, 0] and pts[order[j - 1], 1] > pts[i, 1])
+        ):
             order[j] = order[j - 1]
             j -= 1
         order[j] = i
@@ -123,8 +136,10 @@ def convex_hull(pts: np.ndarray, m: int, out: np.ndarray) -> int:
         o = order[idx] if idx < m else order[2 * m - 2 - idx]
         x, y = pts[o, 0], pts[o, 1]
         floor = 2 if idx < m else lower
-        while n >= floor and _cross(work[n - 2, 0], work[n - 2, 1], work[n - 1, 0],
-                                    work[n - 1, 1], x, y) <= 0.0:
+        while (
+            n >= floor
+            and _cross(work[n - 2, 0], work[n - 2, 1], work[n - 1, 0], work[n - 1, 1], x, y) <= 0.0
+        ):
             n -= 1
         work[n, 0], work[n, 1] = x, y
         n += 1
@@ -144,9 +159,18 @@ def _copy_rows(src: np.ndarray, dst: np.ndarray, n: int) -> None:
 
 
 @jit
-def draw_polygon(cx: float, cy: float, radius: float, n: int, jitter: np.ndarray,
-                 rotation: float, unit: np.ndarray, convex: bool, out: np.ndarray,
-                 scratch: np.ndarray) -> int:
+def draw_polygon(
+    cx: float,
+    cy: float,
+    radius: float,
+    n: int,
+    jitter: np.ndarray,
+    rotation: float,
+    unit: np.ndarray,
+    convex: bool,
+    out: np.ndarray,
+    scratch: np.ndarray,
+) -> int:
     """A convex or star-shaped polygon of size ``radius`` around (cx, cy), vertices rounded
     to 1 mm; returns its vertex count (``out`` holds the vertices, counter-clockwise).
 
@@ -172,8 +196,17 @@ def draw_polygon(cx: float, cy: float, radius: float, n: int, jitter: np.ndarray
 
 
 @jit
-def _clear_of_discs(poly: np.ndarray, m: int, hull: np.ndarray, h: int, cx: float,
-                    cy: float, rad: float, discs: np.ndarray, hull_clearance: float) -> bool:
+def _clear_of_discs(
+    poly: np.ndarray,
+    m: int,
+    hull: np.ndarray,
+    h: int,
+    cx: float,
+    cy: float,
+    rad: float,
+    discs: np.ndarray,
+    hull_clearance: float,
+) -> bool:
     """Every closed disc (x, y, r) misses the polygon (distance > r), and its centre is farther
     than ``hull_clearance`` from the polygon's convex hull (skipped if negative). The polygon
     lies within ``rad`` of (cx, cy), which skips the exact test for far discs."""
@@ -190,10 +223,23 @@ def _clear_of_discs(poly: np.ndarray, m: int, hull: np.ndarray, h: int, cx: floa
 
 
 @jit
-def _clear_of_obstacles(poly: np.ndarray, m: int, hull: np.ndarray, h: int, cx: float,
-                        cy: float, rad: float, placed: np.ndarray, placed_n: np.ndarray,
-                        hulls: np.ndarray, hulls_n: np.ndarray, circles: np.ndarray,
-                        n_placed: int, min_gap: float, hull_gap: float) -> bool:
+def _clear_of_obstacles(
+    poly: np.ndarray,
+    m: int,
+    hull: np.ndarray,
+    h: int,
+    cx: float,
+    cy: float,
+    rad: float,
+    placed: np.ndarray,
+    placed_n: np.ndarray,
+    hulls: np.ndarray,
+    hulls_n: np.ndarray,
+    circles: np.ndarray,
+    n_placed: int,
+    min_gap: float,
+    hull_gap: float,
+) -> bool:
     """At least ``min_gap`` to every placed obstacle, and hulls at least ``hull_gap`` apart
     (skipped if negative). Bounding circles skip the exact test for far obstacles."""
     for j in range(n_placed):
@@ -208,14 +254,32 @@ def _clear_of_obstacles(poly: np.ndarray, m: int, hull: np.ndarray, h: int, cx: 
 
 
 @jit
-def next_obstacle(centres: np.ndarray, sizes: np.ndarray, counts: np.ndarray,
-                  jitters: np.ndarray, rotations: np.ndarray, units: np.ndarray,
-                  convex: np.ndarray, start: int, attempt: int, max_tries: int,
-                  inner: np.ndarray, discs: np.ndarray, hull_clearance: float,
-                  placed: np.ndarray, placed_n: np.ndarray, hulls: np.ndarray,
-                  hulls_n: np.ndarray, circles: np.ndarray, n_placed: int, min_gap: float,
-                  hull_gap: float, out: np.ndarray, out_hull: np.ndarray,
-                  out_info: np.ndarray) -> tuple[int, int]:
+def next_obstacle(
+    centres: np.ndarray,
+    sizes: np.ndarray,
+    counts: np.ndarray,
+    jitters: np.ndarray,
+    rotations: np.ndarray,
+    units: np.ndarray,
+    convex: np.ndarray,
+    start: int,
+    attempt: int,
+    max_tries: int,
+    inner: np.ndarray,
+    discs: np.ndarray,
+    hull_clearance: float,
+    placed: np.ndarray,
+    placed_n: np.ndarray,
+    hulls: np.ndarray,
+    hulls_n: np.ndarray,
+    circles: np.ndarray,
+    n_placed: int,
+    min_gap: float,
+    hull_gap: float,
+    out: np.ndarray,
+    out_hull: np.ndarray,
+    out_info: np.ndarray,
+) -> tuple[int, int]:
     """Scan candidates ``start, start + 1, ...`` of a block for the next obstacle.
 
     Candidate ``c`` has the base centre ``centres[c]`` and size ``sizes[c]``, shrunk with the
@@ -234,8 +298,18 @@ def next_obstacle(centres: np.ndarray, sizes: np.ndarray, counts: np.ndarray,
         attempt += 1
         cx, cy = centres[c, 0], centres[c, 1]
         n = counts[c]
-        m = draw_polygon(cx, cy, shrink * sizes[c], n, jitters[c], rotations[c], units[c],
-                         convex[c], out, scratch)
+        m = draw_polygon(
+            cx,
+            cy,
+            shrink * sizes[c],
+            n,
+            jitters[c],
+            rotations[c],
+            units[c],
+            convex[c],
+            out,
+            scratch,
+        )
         ok = True
         rad = 0.0
         for i in range(m):
@@ -250,8 +324,23 @@ def next_obstacle(centres: np.ndarray, sizes: np.ndarray, counts: np.ndarray,
             _copy_rows(out, out_hull, m)
         if not _clear_of_discs(out, m, out_hull, h, cx, cy, rad, discs, hull_clearance):
             continue
-        if not _clear_of_obstacles(out, m, out_hull, h, cx, cy, rad, placed, placed_n, hulls,
-                                   hulls_n, circles, n_placed, min_gap, hull_gap):
+        if not _clear_of_obstacles(
+            out,
+            m,
+            out_hull,
+            h,
+            cx,
+            cy,
+            rad,
+            placed,
+            placed_n,
+            hulls,
+            hulls_n,
+            circles,
+            n_placed,
+            min_gap,
+            hull_gap,
+        ):
             continue
         out_info[0], out_info[1], out_info[2], out_info[3], out_info[4] = m, h, cx, cy, rad
         return c, attempt
@@ -259,24 +348,64 @@ def next_obstacle(centres: np.ndarray, sizes: np.ndarray, counts: np.ndarray,
 
 
 @jit
-def place_obstacles(centres: np.ndarray, sizes: np.ndarray, counts: np.ndarray,
-                    jitters: np.ndarray, rotations: np.ndarray, units: np.ndarray,
-                    convex: np.ndarray, start: int, attempt: int, max_tries: int,
-                    inner: np.ndarray, discs: np.ndarray, hull_clearance: float,
-                    placed: np.ndarray, placed_n: np.ndarray, hulls: np.ndarray,
-                    hulls_n: np.ndarray, circles: np.ndarray, n_placed: int, min_gap: float,
-                    hull_gap: float, out: np.ndarray, out_hull: np.ndarray,
-                    out_info: np.ndarray) -> tuple[int, int, int]:
+def place_obstacles(
+    centres: np.ndarray,
+    sizes: np.ndarray,
+    counts: np.ndarray,
+    jitters: np.ndarray,
+    rotations: np.ndarray,
+    units: np.ndarray,
+    convex: np.ndarray,
+    start: int,
+    attempt: int,
+    max_tries: int,
+    inner: np.ndarray,
+    discs: np.ndarray,
+    hull_clearance: float,
+    placed: np.ndarray,
+    placed_n: np.ndarray,
+    hulls: np.ndarray,
+    hulls_n: np.ndarray,
+    circles: np.ndarray,
+    n_placed: int,
+    min_gap: float,
+    hull_gap: float,
+    out: np.ndarray,
+    out_hull: np.ndarray,
+    out_info: np.ndarray,
+) -> tuple[int, int, int]:
     """:func:`next_obstacle` repeatedly, committing every accepted candidate to the placed
     tables, until all ``placed.shape[0]`` obstacles are placed or the block runs out (when
     no other acceptance check is needed). Returns ``(placed, next candidate, attempt)``; the
     candidate is the block length when the block ran out, -1 after ``max_tries``."""
     k, c = n_placed, start
     while k < placed.shape[0]:
-        c, attempt = next_obstacle(centres, sizes, counts, jitters, rotations, units, convex,
-                                   c, attempt, max_tries, inner, discs, hull_clearance,
-                                   placed, placed_n, hulls, hulls_n, circles, k, min_gap,
-                                   hull_gap, out, out_hull, out_info)
+        c, attempt = next_obstacle(
+            centres,
+            sizes,
+            counts,
+            jitters,
+            rotations,
+            units,
+            convex,
+            c,
+            attempt,
+            max_tries,
+            inner,
+            discs,
+            hull_clearance,
+            placed,
+            placed_n,
+            hulls,
+            hulls_n,
+            circles,
+            k,
+            min_gap,
+            hull_gap,
+            out,
+            out_hull,
+            out_info,
+        )
         if c < 0 or c == sizes.shape[0]:
             return k, c, attempt
         m, h = int(out_info[0]), int(out_info[1])

@@ -22,9 +22,11 @@ def disc_free_space(scenario: Scenario, radius: float) -> shapely.Geometry:
     if radius < 0.0:
         raise ValueError(f"radius must be >= 0 m, got {radius}")
     x0, y0, x1, y1 = scenario.bounds
-    inner = box(x0 + radius, y0 + radius, x1 - radius, y1 - radius) if (
-        x1 - x0 > 2 * radius and y1 - y0 > 2 * radius
-    ) else shapely.Polygon()
+    inner = (
+        box(x0 + radius, y0 + radius, x1 - radius, y1 - radius)
+        if (x1 - x0 > 2 * radius and y1 - y0 > 2 * radius)
+        else shapely.Polygon()
+    )
     if not scenario.obstacles:
         return inner
     grown = shapely.union_all(

@@ -31,8 +31,11 @@ Polygon = tuple[Point, ...]
 _WRITERS: dict[str, Callable[..., Any]] = {}
 
 
-def register_writers(*, to_dict: Callable[[Scenario], dict[str, Any]],
-                     save: Callable[[Scenario, str | os.PathLike[str]], Path]) -> None:
+def register_writers(
+    *,
+    to_dict: Callable[[Scenario], dict[str, Any]],
+    save: Callable[[Scenario, str | os.PathLike[str]], Path],
+) -> None:
     """Give ``Scenario.to_dict`` / ``Scenario.save`` the functions they delegate to."""
     _WRITERS.update(to_dict=to_dict, save=save)
 

@@ -195,8 +195,9 @@ def _vehicle(data: Any, where: str) -> VehicleSpec:
     d = _check_keys(data, where, VEHICLE_KEYS_REQUIRED, VEHICLE_KEYS_OPTIONAL)
     start = _numbers(d["start"], f"{where}.start", 3, "a pose [x, y, heading]")
     goal = _numbers(d["goal"], f"{where}.goal", 2, "a point [x, y]")
-    goal_radius = _positive(d.get("goal_radius", _VEHICLE_DEFAULTS.goal_radius),
-                            f"{where}.goal_radius", "m")
+    goal_radius = _positive(
+        d.get("goal_radius", _VEHICLE_DEFAULTS.goal_radius), f"{where}.goal_radius", "m"
+    )
     speed = _positive(d.get("speed", _VEHICLE_DEFAULTS.speed), f"{where}.speed", "m/s")
     priority = _integer(d.get("priority", _VEHICLE_DEFAULTS.priority), f"{where}.priority")
     params = _params(d.get("params", DEFAULT_PARAMS), f"{where}.params")
@@ -228,15 +229,17 @@ def parse_scenario_data(data: Any, *, default_name: str | None = None) -> Scenar
     bounds = _bounds(d["bounds"], "bounds")
     obstacles_raw = _sequence(d["obstacles"], "obstacles")
     if len(obstacles_raw) > MAX_OBSTACLES:
-        raise ScenarioError(f"obstacles: {len(obstacles_raw)} obstacles; at most "
-                            f"{MAX_OBSTACLES} are allowed")
+        raise ScenarioError(
+            f"obstacles: {len(obstacles_raw)} obstacles; at most {MAX_OBSTACLES} are allowed"
+        )
     obstacles = tuple(_polygon(p, f"obstacles[{i}]") for i, p in enumerate(obstacles_raw))
     vehicles_raw = _sequence(d["vehicles"], "vehicles")
     if len(vehicles_raw) == 0:
         raise ScenarioError("vehicles: a scenario needs at least one vehicle")
     if len(vehicles_raw) > MAX_VEHICLES:
-        raise ScenarioError(f"vehicles: {len(vehicles_raw)} vehicles; at most {MAX_VEHICLES} "
-                            "are allowed")
+        raise ScenarioError(
+            f"vehicles: {len(vehicles_raw)} vehicles; at most {MAX_VEHICLES} are allowed"
+        )
     vehicles = tuple(_vehicle(v, f"vehicles[{i}]") for i, v in enumerate(vehicles_raw))
     return Scenario(
         name=name, bounds=bounds, obstacles=obstacles, vehicles=vehicles, description=description
@@ -282,8 +285,9 @@ def _obstacle_polygons(scenario: Scenario) -> list[ShapelyPolygon]:
     return polys
 
 
-def _first_hit(tree: shapely.STRtree, geom: shapely.Geometry, predicate: str,
-               below: int | None = None) -> int | None:
+def _first_hit(
+    tree: shapely.STRtree, geom: shapely.Geometry, predicate: str, below: int | None = None
+) -> int | None:
     """Lowest index of a tree geometry meeting ``geom`` (only indices < ``below``), or None."""
     hits = tree.query(geom, predicate=predicate)
     if below is not None:
@@ -291,8 +295,9 @@ def _first_hit(tree: shapely.STRtree, geom: shapely.Geometry, predicate: str,
     return int(hits.min()) if hits.size else None
 
 
-def _check_start(scenario: Scenario, k: int, obstacles: shapely.STRtree,
-                 footprints: shapely.STRtree) -> None:
+def _check_start(
+    scenario: Scenario, k: int, obstacles: shapely.STRtree, footprints: shapely.STRtree
+) -> None:
     """Start ``k`` strictly inside the bounds (the env's boundary rule), clear of the obstacles
     and of the earlier starts."""
     spec, where = scenario.vehicles[k], f"vehicles[{k}]"

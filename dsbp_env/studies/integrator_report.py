@@ -83,8 +83,10 @@ def _eigen_text(result: IntegratorStudyResult) -> str:
     mag = abs(lam)
     zeta = -lam.real / mag if mag > 0 else 1.0
     if abs(lam.imag) > 0:
-        return (f"{lam.real:.2f} ± {abs(lam.imag):.2f}i 1/s (|λ| = {mag:.2f} 1/s, damping "
-                f"ratio {zeta:.2f})")
+        return (
+            f"{lam.real:.2f} ± {abs(lam.imag):.2f}i 1/s (|λ| = {mag:.2f} 1/s, damping "
+            f"ratio {zeta:.2f})"
+        )
     return ", ".join(f"{e.real:.2f}" for e in result.eigenvalues) + " 1/s"
 
 
@@ -98,14 +100,11 @@ def _measured_text(result: IntegratorStudyResult) -> str:
         f"{m} from h = {h:g} s" for m, h in first_unstable.items() if h is not None
     )
     agree = all(r.stable == r.linear_stable for r in result.rows)
-    return (
-        f" Measured on the step grid, the solution diverges for {measured or 'no method'}"
-        + (
-            ", exactly where the linear theory predicts (every row's `stable` equals "
-            "`linear_stable` in the CSV)."
-            if agree
-            else "; see `stable` vs `linear_stable` in the CSV for where theory and run differ."
-        )
+    return f" Measured on the step grid, the solution diverges for {measured or 'no method'}" + (
+        ", exactly where the linear theory predicts (every row's `stable` equals "
+        "`linear_stable` in the CSV)."
+        if agree
+        else "; see `stable` vs `linear_stable` in the CSV for where theory and run differ."
     )
 
 
@@ -180,8 +179,16 @@ def _severity(result: IntegratorStudyResult) -> str:
     )
 
 
-_ORDERS = {"euler": 1, "backward_euler": 1, "trapezoidal": 2, "rk3": 3, "rk4": 4, "rk6": 6,
-           "dopri5": 5, "ab4": 4}
+_ORDERS = {
+    "euler": 1,
+    "backward_euler": 1,
+    "trapezoidal": 2,
+    "rk3": 3,
+    "rk4": 4,
+    "rk6": 6,
+    "dopri5": 5,
+    "ab4": 4,
+}
 
 
 def _intro_lines(result: IntegratorStudyResult) -> list[str]:
@@ -266,8 +273,13 @@ _STYLES = ("--", "-", ":", "-.")
 _CURVE_COLORS = ("tab:blue", "tab:red", "tab:green", "tab:purple")
 
 
-def _plot_method(ax: Any, result: IntegratorStudyResult, method: str, steps: list[float],
-                 ylim: tuple[float, float]) -> None:
+def _plot_method(
+    ax: Any,
+    result: IntegratorStudyResult,
+    method: str,
+    steps: list[float],
+    ylim: tuple[float, float],
+) -> None:
     """One panel: the reference and the method's yaw rate at each figure step."""
     ref = result.reference
     ax.plot(ref.t, ref.r, color="black", lw=1.6, label="reference")
@@ -280,8 +292,16 @@ def _plot_method(ax: Any, result: IntegratorStudyResult, method: str, steps: lis
         shown = np.clip(np.where(np.isfinite(c.r[: last + 1]), c.r[: last + 1], ylim[1]), *ylim)
         label = f"h={h:g} s" + ("" if c.stable else " (diverged)")
         color = _CURVE_COLORS[k % 4]
-        ax.plot(c.t[: last + 1], shown, _STYLES[k % 4], color=color, marker="o", ms=2.5,
-                lw=1.2, label=label)
+        ax.plot(
+            c.t[: last + 1],
+            shown,
+            _STYLES[k % 4],
+            color=color,
+            marker="o",
+            ms=2.5,
+            lw=1.2,
+            label=label,
+        )
         if np.any(out):  # the curve leaves the plot here: mark it and stop drawing
             ax.plot(c.t[last], shown[-1], "x", color=color, ms=10, mew=2.5)
     limit = result.stability_limits[method]

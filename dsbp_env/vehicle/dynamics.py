@@ -98,15 +98,17 @@ def bicycle_dynamics(
     n = x.shape[0] if x.ndim == 2 else -1
     if n >= 0 and delta.shape in ((), (n,)) and acc.shape in ((), (n,)):  # the common case
         xc = np.ascontiguousarray(x)
-        return uniform_rhs(xc, *heading_trig(xc), delta.reshape(-1), acc.reshape(-1),
-                           _param_row(params))
+        return uniform_rhs(
+            xc, *heading_trig(xc), delta.reshape(-1), acc.reshape(-1), _param_row(params)
+        )
     lead = np.broadcast_shapes(x.shape[:-1], delta.shape, acc.shape)
     flat = np.ascontiguousarray(np.broadcast_to(x, (*lead, STATE_DIM))).reshape(-1, STATE_DIM)
     m = flat.shape[0]
     d = np.ascontiguousarray(np.broadcast_to(delta, lead)).reshape(m)
     a = np.ascontiguousarray(np.broadcast_to(acc, lead)).reshape(m)
     return uniform_rhs(flat, *heading_trig(flat), d, a, _param_row(params)).reshape(
-        *lead, STATE_DIM)
+        *lead, STATE_DIM
+    )
 
 
 _ZERO = np.zeros(())

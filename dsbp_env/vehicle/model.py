@@ -36,12 +36,21 @@ N_COEFFS = 7
 def param_row(params: VehicleParams) -> NDArray[np.float64]:
     """The ``(N_PARAMS,)`` float64 row of ``params`` the kernels read."""
     p = params
-    return np.array([
-        p.mass, p.yaw_inertia, p.lf, p.lr, p.cornering_stiffness_front,
-        p.cornering_stiffness_rear, 1.0 / p.wheelbase, p.kinematic_speed_low,
-        p.kinematic_speed_high, 1.0 / (p.kinematic_speed_high - p.kinematic_speed_low),
-        1.0 / p.kinematic_relaxation_time,
-    ])
+    return np.array(
+        [
+            p.mass,
+            p.yaw_inertia,
+            p.lf,
+            p.lr,
+            p.cornering_stiffness_front,
+            p.cornering_stiffness_rear,
+            1.0 / p.wheelbase,
+            p.kinematic_speed_low,
+            p.kinematic_speed_high,
+            1.0 / (p.kinematic_speed_high - p.kinematic_speed_low),
+            1.0 / p.kinematic_relaxation_time,
+        ]
+    )
 
 
 @jit
@@ -50,13 +59,15 @@ def coefficients(steer: float, prm: NDArray[np.float64], p: int) -> tuple[float,
     m, iz, lf, lr, cr = prm[p, P_MASS], prm[p, P_IZ], prm[p, P_LF], prm[p, P_LR], prm[p, P_CR]
     cfc = prm[p, P_CF] * math.cos(steer)  # C_af cos(delta)
     cfd = cfc * steer
-    return (cfc * (-1.0 / m) - cr / m,
-            cfc * (-lf / m) + cr * lr / m,
-            cfc * (-lf / iz) + cr * lr / iz,
-            cfc * (-lf * lf / iz) - cr * lr * lr / iz,
-            cfd * (1.0 / m),
-            cfd * (lf / iz),
-            math.tan(steer) * prm[p, P_INV_L])
+    return (
+        cfc * (-1.0 / m) - cr / m,
+        cfc * (-lf / m) + cr * lr / m,
+        cfc * (-lf / iz) + cr * lr / iz,
+        cfc * (-lf * lf / iz) - cr * lr * lr / iz,
+        cfd * (1.0 / m),
+        cfd * (lf / iz),
+        math.tan(steer) * prm[p, P_INV_L],
+    )
 
 
 @jit
@@ -66,9 +77,16 @@ def blend_params(prm: NDArray[np.float64], p: int) -> tuple[float, float, float,
 
 
 @jit
-def derivative(vx: float, vy: float, r: float, c: float, s: float, accel: float,
-               co: tuple[float, ...], bp: tuple[float, float, float, float, float]
-               ) -> tuple[float, float, float, float, float, float]:
+def derivative(
+    vx: float,
+    vy: float,
+    r: float,
+    c: float,
+    s: float,
+    accel: float,
+    co: tuple[float, ...],
+    bp: tuple[float, float, float, float, float],
+) -> tuple[float, float, float, float, float, float]:
     """``dx/dt`` of one car: speeds ``vx, vy`` [m/s], yaw rate ``r``, heading ``cos``/``sin``,
     acceleration, held-steer coefficients ``co`` and ``bp = blend_params(...)``."""
     lo, hi, inv_span, inv_tau, lr = bp
@@ -90,8 +108,7 @@ def derivative(vx: float, vy: float, r: float, c: float, s: float, accel: float,
 
 
 @jit
-def batch_coefficients(steer: NDArray[np.float64], prm: NDArray[np.float64]
-                       ) -> NDArray[np.float64]:
+def batch_coefficients(steer: NDArray[np.float64], prm: NDArray[np.float64]) -> NDArray[np.float64]:
     """Coefficient rows ``(n, N_COEFFS)`` of ``n`` cars with parameter rows ``prm (n, P)``."""
     n = steer.shape[0]
     co = np.empty((n, N_COEFFS))
@@ -103,26 +120,37 @@ def batch_coefficients(steer: NDArray[np.float64], prm: NDArray[np.float64]
 
 
 @jit
-def batch_rhs(x: NDArray[np.float64], cos_th: NDArray[np.float64],
-              sin_th: NDArray[np.float64], co: NDArray[np.float64],
-              accel: NDArray[np.float64], prm: NDArray[np.float64]) -> NDArray[np.float64]:
+def batch_rhs(
+    x: NDArray[np.float64],
+    cos_th: NDArray[np.float64],
+    sin_th: NDArray[np.float64],
+    co: NDArray[np.float64],
+    accel: NDArray[np.float64],
+    prm: NDArray[np.float64],
+) -> NDArray[np.float64]:
     """``dx/dt`` ``(n, 6)`` of states ``x (n, 6)`` (heading trig ``(n,)``, coefficient rows
     ``co``, accelerations ``(n,)``, parameter rows ``prm (n, P)``)."""
     n = x.shape[0]
     out = np.empty((n, 6))
     for i in range(n):
         ci = (co[i, 0], co[i, 1], co[i, 2], co[i, 3], co[i, 4], co[i, 5], co[i, 6])
-        d = derivative(x[i, 3], x[i, 4], x[i, 5], cos_th[i], sin_th[i], accel[i], ci,
-                       blend_params(prm, i))
+        d = derivative(
+            x[i, 3], x[i, 4], x[i, 5], cos_th[i], sin_th[i], accel[i], ci, blend_params(prm, i)
+        )
         for k in range(6):
             out[i, k] = d[k]
     return out
 
 
 @jit
-def uniform_rhs(x: NDArray[np.float64], cos_th: NDArray[np.float64],
-                sin_th: NDArray[np.float64], steer: NDArray[np.float64],
-                accel: NDArray[np.float64], prm: NDArray[np.float64]) -> NDArray[np.float64]:
+def uniform_rhs(
+    x: NDArray[np.float64],
+    cos_th: NDArray[np.float64],
+    sin_th: NDArray[np.float64],
+    steer: NDArray[np.float64],
+    accel: NDArray[np.float64],
+    prm: NDArray[np.float64],
+) -> NDArray[np.float64]:
     """``dx/dt`` ``(n, 6)`` of ``n`` cars sharing one parameter row ``prm (1, P)``;
     ``steer`` and ``accel`` are ``(n,)`` or ``(1,)`` (one value for every car)."""
     n = x.shape[0]
@@ -134,8 +162,16 @@ def uniform_rhs(x: NDArray[np.float64], cos_th: NDArray[np.float64],
     for i in range(n):
         if not one_steer:
             co = coefficients(steer[i], prm, 0)
-        d = derivative(x[i, 3], x[i, 4], x[i, 5], cos_th[i], sin_th[i],
-                       accel[0] if one_accel else accel[i], co, bp)
+        d = derivative(
+            x[i, 3],
+            x[i, 4],
+            x[i, 5],
+            cos_th[i],
+            sin_th[i],
+            accel[0] if one_accel else accel[i],
+            co,
+            bp,
+        )
         for k in range(6):
             out[i, k] = d[k]
     return out

@@ -77,8 +77,11 @@ class VehicleParams:
     def understeer_gradient(self) -> float:
         """K_us = m (L_r / C_af - L_f / C_ar) / L [rad s^2 / m] (> 0: understeer)."""
         m, L = self.mass, self.wheelbase
-        return m * (self.lr / self.cornering_stiffness_front
-                    - self.lf / self.cornering_stiffness_rear) / L
+        return (
+            m
+            * (self.lr / self.cornering_stiffness_front - self.lf / self.cornering_stiffness_rear)
+            / L
+        )
 
     @property
     def circumradius(self) -> float:

@@ -42,16 +42,29 @@ from planners.experiments.witness import verify
 
 MODES: tuple[str, ...] = ("paper", "alternatives")
 POLICIES: tuple[str, ...] = ("leave", "park")
-FIELDS = ("category", "seed", "mode", "goal_policy", "status", "success", "seconds",
-          "makespan_s", "obstacle_clear", "cars_apart", "cars_apart_parked", "verified")
+FIELDS = (
+    "category",
+    "seed",
+    "mode",
+    "goal_policy",
+    "status",
+    "success",
+    "seconds",
+    "makespan_s",
+    "obstacle_clear",
+    "cars_apart",
+    "cars_apart_parked",
+    "verified",
+)
 
 
 def _box(x0: float, y0: float, x1: float, y1: float) -> tuple:
     return ((x0, y0), (x1, y0), (x1, y1), (x0, y1))
 
 
-def _corridor_swap(n: int, rng: np.random.Generator, bay_depth: float = 9.0,
-                   bay_len: float = 22.0) -> Scenario:
+def _corridor_swap(
+    n: int, rng: np.random.Generator, bay_depth: float = 9.0, bay_len: float = 22.0
+) -> Scenario:
     """A 6 m corridor along y = 20 with a bay above; cars alternate from both ends.
 
     The ``ceil(n / 2)`` cars heading east start at x = 6, 15, ... and the others, heading
@@ -60,9 +73,12 @@ def _corridor_swap(n: int, rng: np.random.Generator, bay_depth: float = 9.0,
     car behind it under the goal policy ``"park"``.
     """
     bx = 40.0 + rng.uniform(-4, 4)
-    obstacles = (_box(0, 0, 100, 17), _box(0, 23, bx - bay_len / 2, 40),
-                 _box(bx + bay_len / 2, 23, 100, 40), _box(bx - bay_len / 2, 23 + bay_depth,
-                                                         bx + bay_len / 2, 40))
+    obstacles = (
+        _box(0, 0, 100, 17),
+        _box(0, 23, bx - bay_len / 2, 40),
+        _box(bx + bay_len / 2, 23, 100, 40),
+        _box(bx - bay_len / 2, 23 + bay_depth, bx + bay_len / 2, 40),
+    )
     n_east = (n + 1) // 2
     n_west = n // 2
     cars = []
@@ -70,26 +86,39 @@ def _corridor_swap(n: int, rng: np.random.Generator, bay_depth: float = 9.0,
         k = i // 2
         jitter = rng.uniform(-1.0, 1.0)
         if i % 2 == 0:
-            cars.append(VehicleSpec(start=(6.0 + 9.0 * k + jitter, 20.0, 0.0),
-                                    goal=(94.0 - 9.0 * (n_east - 1 - k), 20.0),
-                                    goal_radius=3.0, speed=8.0, priority=i))
+            cars.append(
+                VehicleSpec(
+                    start=(6.0 + 9.0 * k + jitter, 20.0, 0.0),
+                    goal=(94.0 - 9.0 * (n_east - 1 - k), 20.0),
+                    goal_radius=3.0,
+                    speed=8.0,
+                    priority=i,
+                )
+            )
         else:
-            cars.append(VehicleSpec(start=(94.0 - 9.0 * k + jitter, 20.0, np.pi),
-                                    goal=(6.0 + 9.0 * (n_west - 1 - k), 20.0),
-                                    goal_radius=3.0, speed=8.0, priority=i))
-    return Scenario(name=f"swap{n}", bounds=(0.0, 0.0, 100.0, 40.0), obstacles=obstacles,
-                    vehicles=tuple(cars))
+            cars.append(
+                VehicleSpec(
+                    start=(94.0 - 9.0 * k + jitter, 20.0, np.pi),
+                    goal=(6.0 + 9.0 * (n_west - 1 - k), 20.0),
+                    goal_radius=3.0,
+                    speed=8.0,
+                    priority=i,
+                )
+            )
+    return Scenario(
+        name=f"swap{n}", bounds=(0.0, 0.0, 100.0, 40.0), obstacles=obstacles, vehicles=tuple(cars)
+    )
 
 
 def _window(rng: np.random.Generator) -> Scenario:
     gy = 40.0 + rng.uniform(-5, 5)
     wall = (_box(38, 0, 42, gy - 4.5), _box(38, gy + 4.5, 42, 80))
-    cars = (VehicleSpec(start=(8.0, 20.0, 0.0), goal=(72.0, 60.0), goal_radius=4.0),
-            VehicleSpec(start=(8.0, 60.0, 0.0), goal=(72.0, 20.0), goal_radius=4.0, priority=1),
-            VehicleSpec(start=(72.0, 30.0, np.pi), goal=(8.0, 50.0), goal_radius=4.0,
-                        priority=2),
-            VehicleSpec(start=(72.0, 50.0, np.pi), goal=(8.0, 30.0), goal_radius=4.0,
-                        priority=3))
+    cars = (
+        VehicleSpec(start=(8.0, 20.0, 0.0), goal=(72.0, 60.0), goal_radius=4.0),
+        VehicleSpec(start=(8.0, 60.0, 0.0), goal=(72.0, 20.0), goal_radius=4.0, priority=1),
+        VehicleSpec(start=(72.0, 30.0, np.pi), goal=(8.0, 50.0), goal_radius=4.0, priority=2),
+        VehicleSpec(start=(72.0, 50.0, np.pi), goal=(8.0, 30.0), goal_radius=4.0, priority=3),
+    )
     return Scenario(name="window4", bounds=(0.0, 0.0, 80.0, 80.0), obstacles=wall, vehicles=cars)
 
 
@@ -101,18 +130,27 @@ def _goals_starts(rng: np.random.Generator) -> Scenario:
     for i in range(3):
         nxt = pts[(i + 1) % 3]
         head = float(np.arctan2(*(nxt - pts[i])[::-1]))
-        cars.append(VehicleSpec(start=(*pts[i], head), goal=tuple(nxt), goal_radius=3.0,
-                                priority=i))
-    return Scenario(name="goals_starts", bounds=(0.0, 0.0, 80.0, 80.0),
-                    obstacles=(_box(36, 36, 44, 44),), vehicles=tuple(cars))
+        cars.append(
+            VehicleSpec(start=(*pts[i], head), goal=tuple(nxt), goal_radius=3.0, priority=i)
+        )
+    return Scenario(
+        name="goals_starts",
+        bounds=(0.0, 0.0, 80.0, 80.0),
+        obstacles=(_box(36, 36, 44, 44),),
+        vehicles=tuple(cars),
+    )
 
 
 def _wall_start(rng: np.random.Generator) -> Scenario:
     gap = 4.0 + rng.uniform(-0.5, 0.5)
-    return Scenario(name="wall_start", bounds=(0.0, 0.0, 60.0, 40.0),
-                    obstacles=(_box(10.0 + 2.25 + gap, 5, 14.0 + 2.25 + gap, 35),),
-                    vehicles=(VehicleSpec(start=(10.0, 20.0, 0.0), goal=(50.0, 20.0),
-                                          goal_radius=3.0, speed=5.0),))
+    return Scenario(
+        name="wall_start",
+        bounds=(0.0, 0.0, 60.0, 40.0),
+        obstacles=(_box(10.0 + 2.25 + gap, 5, 14.0 + 2.25 + gap, 35),),
+        vehicles=(
+            VehicleSpec(start=(10.0, 20.0, 0.0), goal=(50.0, 20.0), goal_radius=3.0, speed=5.0),
+        ),
+    )
 
 
 def _wall_reverse(rng: np.random.Generator) -> Scenario:
@@ -122,13 +160,28 @@ def _wall_reverse(rng: np.random.Generator) -> Scenario:
     cars = []
     for i, y in enumerate((13.0, 27.0)):
         front = 30.0 + 2.25 + rng.uniform(3.0, 5.0)  # front bumper to wall: 3-5 m
-        obstacles += [_box(front, y - 3.6, front + 2.0, y + 3.6),
-                      _box(29.0, y + 2.6, front, y + 3.6), _box(29.0, y - 3.6, front, y - 2.6)]
+        obstacles += [
+            _box(front, y - 3.6, front + 2.0, y + 3.6),
+            _box(29.0, y + 2.6, front, y + 3.6),
+            _box(29.0, y - 3.6, front, y - 2.6),
+        ]
         goal = (10.0 + rng.uniform(-3.0, 3.0), 35.0 if i == 0 else 5.0)  # their routes cross
-        cars.append(VehicleSpec(start=(30.0, y, 0.0), goal=goal, goal_radius=3.0, speed=5.0,
-                                priority=i, params=params))
-    return Scenario(name="wall_reverse", bounds=(0.0, 0.0, 60.0, 40.0),
-                    obstacles=tuple(obstacles), vehicles=tuple(cars))
+        cars.append(
+            VehicleSpec(
+                start=(30.0, y, 0.0),
+                goal=goal,
+                goal_radius=3.0,
+                speed=5.0,
+                priority=i,
+                params=params,
+            )
+        )
+    return Scenario(
+        name="wall_reverse",
+        bounds=(0.0, 0.0, 60.0, 40.0),
+        obstacles=tuple(obstacles),
+        vehicles=tuple(cars),
+    )
 
 
 def _at_speed(v: float) -> Callable[[np.random.Generator], Scenario]:
@@ -138,6 +191,7 @@ def _at_speed(v: float) -> Callable[[np.random.Generator], Scenario]:
         sc = dsbp_env.load_scenario("obstacle_rich")
         cars = tuple(dataclasses.replace(c, speed=v) for c in sc.vehicles)
         return dataclasses.replace(sc, name=f"speed{v:g}", vehicles=cars)
+
     return make
 
 
@@ -146,6 +200,7 @@ def _procedural(n: int, n_obstacles: int, size: float) -> Callable[[np.random.Ge
         import dsbp_env
 
         return dsbp_env.procedural_scenario(n, n_obstacles, int(rng.integers(2**31)), size)
+
     return make
 
 
@@ -177,8 +232,7 @@ def make_instance(category: str, seed: int) -> Scenario:
     return CATEGORIES[category](np.random.default_rng(seed))
 
 
-def run_one(category: str, seed: int, mode: str, policy: str, budget_s: float
-            ) -> dict[str, Any]:
+def run_one(category: str, seed: int, mode: str, policy: str, budget_s: float) -> dict[str, Any]:
     """Plan one instance with one mode and goal policy, then verify it."""
     from planners.dsbp import DSBPConfig, DSBPPlanner
     from planners.result import Budget
@@ -186,17 +240,26 @@ def run_one(category: str, seed: int, mode: str, policy: str, budget_s: float
     sc = make_instance(category, seed)
     cfg = DSBPConfig(mode=mode, goal_policy=policy)
     res = DSBPPlanner.for_scenario(sc, cfg, seed=seed).solve(sc, Budget(max_seconds=budget_s))
-    row: dict[str, Any] = {"category": category, "seed": seed, "mode": mode,
-                           "goal_policy": policy, "status": res.status.value,
-                           "success": res.success, "seconds": round(res.seconds, 4)}
+    row: dict[str, Any] = {
+        "category": category,
+        "seed": seed,
+        "mode": mode,
+        "goal_policy": policy,
+        "status": res.status.value,
+        "success": res.success,
+        "seconds": round(res.seconds, 4),
+    }
     if res.success:
         trajs = list(res.trajectories)
         checks = verify(sc, trajs)
         row.update(checks)
         row["makespan_s"] = round(max(tr.t_end for tr in trajs), 3)
         need_parked = policy == "park"
-        row["verified"] = checks["obstacle_clear"] and checks["cars_apart"] and (
-            checks["cars_apart_parked"] or not need_parked)
+        row["verified"] = (
+            checks["obstacle_clear"]
+            and checks["cars_apart"]
+            and (checks["cars_apart_parked"] or not need_parked)
+        )
         if all(checks.values()):  # a solution under both goal policies: a witness
             row["_plan"] = witness.to_record(trajs, mode, policy)
     return row
@@ -204,11 +267,15 @@ def run_one(category: str, seed: int, mode: str, policy: str, budget_s: float
 
 def summary_markdown(rows: list[dict[str, Any]]) -> str:
     """Per category, mode and policy: success, verified, median time and makespan."""
-    lines = ["| category | mode | goal policy | success | verified | median time (s) | "
-             "median makespan (s) | leave plans colliding with parked cars |",
-             "|---|---|---|---:|---:|---:|---:|---:|"]
-    keys = sorted({(r["category"], r["mode"], r["goal_policy"]) for r in rows},
-                  key=lambda k: (list(CATEGORIES).index(k[0]), k[1], k[2]))
+    lines = [
+        "| category | mode | goal policy | success | verified | median time (s) | "
+        "median makespan (s) | leave plans colliding with parked cars |",
+        "|---|---|---|---:|---:|---:|---:|---:|",
+    ]
+    keys = sorted(
+        {(r["category"], r["mode"], r["goal_policy"]) for r in rows},
+        key=lambda k: (list(CATEGORIES).index(k[0]), k[1], k[2]),
+    )
     for cat, mode, pol in keys:
         sel = [r for r in rows if (r["category"], r["mode"], r["goal_policy"]) == (cat, mode, pol)]
         ok = [r for r in sel if r["success"]]
@@ -216,8 +283,10 @@ def summary_markdown(rows: list[dict[str, Any]]) -> str:
         t = np.median([r["seconds"] for r in sel])
         ms = np.median([r["makespan_s"] for r in ok]) if ok else float("nan")
         bad = sum(not r.get("cars_apart_parked", True) for r in ok) if pol == "leave" else ""
-        lines.append(f"| {cat} | {mode} | {pol} | {len(ok)}/{len(sel)} | {ver}/{len(ok)} | "
-                     f"{t:.2f} | {ms:.1f} | {bad} |")
+        lines.append(
+            f"| {cat} | {mode} | {pol} | {len(ok)}/{len(sel)} | {ver}/{len(ok)} | "
+            f"{t:.2f} | {ms:.1f} | {bad} |"
+        )
     return "\n".join(lines) + "\n"
 
 
@@ -225,16 +294,27 @@ def _run_job(job: tuple[str, int, str, str, float]) -> dict[str, Any]:
     return run_one(*job)
 
 
-def run_benchmark(categories: list[str], seeds: int, budget_s: float, modes: list[str],
-                  policies: list[str], progress: bool = True, jobs: int = 1,
-                  on_row: Callable[[list[dict[str, Any]]], None] | None = None,
-                  ) -> list[dict[str, Any]]:
+def run_benchmark(
+    categories: list[str],
+    seeds: int,
+    budget_s: float,
+    modes: list[str],
+    policies: list[str],
+    progress: bool = True,
+    jobs: int = 1,
+    on_row: Callable[[list[dict[str, Any]]], None] | None = None,
+) -> list[dict[str, Any]]:
     """Every (category, seed, mode, policy) run, verified, in ``jobs`` processes.
 
     ``on_row`` (optional) is called with the rows so far after every run (e.g. to save them).
     """
-    work = [(c, s, m, p, budget_s) for c in categories for s in range(seeds) for m in modes
-            for p in policies]
+    work = [
+        (c, s, m, p, budget_s)
+        for c in categories
+        for s in range(seeds)
+        for m in modes
+        for p in policies
+    ]
     bar = progress_bar(len(work), "benchmark", enabled=progress)
     rows: list[dict[str, Any]] = []
 
@@ -277,8 +357,11 @@ def check_witnesses(folder: Path, categories: list[str], seeds: int) -> str:
     lines = ["| category | instances with a verified witness | without |", "|---|---:|---|"]
     for cat in categories:
         stored = witness.load(folder, cat)
-        ok = [s for s in range(seeds)
-              if s in stored and witness.check(make_instance(cat, s), stored[s])]
+        ok = [
+            s
+            for s in range(seeds)
+            if s in stored and witness.check(make_instance(cat, s), stored[s])
+        ]
         missing = [s for s in range(seeds) if s not in ok]
         lines.append(f"| {cat} | {len(ok)}/{seeds} | {missing or ''} |")
     return "\n".join(lines) + "\n"
@@ -335,10 +418,19 @@ def write_witness_check(out: Path, witnesses: Path, categories: list[str], seeds
     return md
 
 
-def write_benchmark(out: Path, categories: list[str], seeds: int, budget_s: float,
-                    modes: list[str], policies: list[str], *, jobs: int = 1,
-                    summarize: list[Path] | None = None, witnesses: Path | None = None,
-                    note: str = "") -> str:
+def write_benchmark(
+    out: Path,
+    categories: list[str],
+    seeds: int,
+    budget_s: float,
+    modes: list[str],
+    policies: list[str],
+    *,
+    jobs: int = 1,
+    summarize: list[Path] | None = None,
+    witnesses: Path | None = None,
+    note: str = "",
+) -> str:
     """Run the benchmark (or, with ``summarize``, read earlier ``benchmark_runs.csv`` files).
 
     Writes ``out/benchmark.md`` (and ``out/benchmark_runs.csv``, updated after every run, when
@@ -358,13 +450,16 @@ def write_benchmark(out: Path, categories: list[str], seeds: int, budget_s: floa
             so_far[-1].pop("_plan", None)
             write_text_atomic(out / "benchmark_runs.csv", _csv_text(so_far))
 
-        rows = run_benchmark(categories, seeds, budget_s, modes, policies, jobs=jobs,
-                             on_row=save)
-        header = (f"machine: {machine_summary()}\n\n{seeds} instances per category, "
-                  f"budget {budget_s:g} s, {jobs} run(s) in parallel")
+        rows = run_benchmark(categories, seeds, budget_s, modes, policies, jobs=jobs, on_row=save)
+        header = (
+            f"machine: {machine_summary()}\n\n{seeds} instances per category, "
+            f"budget {budget_s:g} s, {jobs} run(s) in parallel"
+        )
         write_text_atomic(out / "benchmark_runs.csv", _csv_text(rows))
     note = f" {note}" if note else ""
-    md = (f"# Benchmark categories\n\n{header}; every plan verified with exact geometry "
-          f"every 0.02 s.{note}\n\n" + summary_markdown(rows))
+    md = (
+        f"# Benchmark categories\n\n{header}; every plan verified with exact geometry "
+        f"every 0.02 s.{note}\n\n" + summary_markdown(rows)
+    )
     write_text_atomic(out / "benchmark.md", md)
     return md

@@ -40,8 +40,19 @@ from planners.rrt import IRRTPlanner, RRTPlanner
 from planners.space import PlanningSpace
 
 ROAD_MAPS: tuple[str, ...] = ("open_field", "slalom", "bug_trap", "maze", "corridor")
-FIELDS = ("map", "planner", "seed", "status", "success", "seconds", "iterations", "nodes",
-          "path_length_m", "duration_s")
+FIELDS = (
+    "map",
+    "planner",
+    "seed",
+    "status",
+    "success",
+    "seconds",
+    "iterations",
+    "nodes",
+    "path_length_m",
+    "duration_s",
+)
+
 
 def _csv_text(rows: Sequence[dict[str, object]], fields: Sequence[str]) -> str:
     buf = io.StringIO()
@@ -50,6 +61,7 @@ def _csv_text(rows: Sequence[dict[str, object]], fields: Sequence[str]) -> str:
     for row in rows:
         writer.writerow({k: row[k] for k in fields})
     return buf.getvalue()
+
 
 def run_study(
     maps: Sequence[str] = ROAD_MAPS,
@@ -69,8 +81,7 @@ def run_study(
     factories: dict[str, Callable[[PlanningSpace, int], IRRTPlanner]] = {
         "IRRT": lambda sp, s: IRRTPlanner(sp, {"k": k}, seed=s),
         "RRT": lambda sp, s: RRTPlanner(sp, seed=s),
-        "IRRT-literal": lambda sp, s: IRRTPlanner(sp, {"k": k, "match_frontier": False},
-                                                  seed=s),
+        "IRRT-literal": lambda sp, s: IRRTPlanner(sp, {"k": k, "match_frontier": False}, seed=s),
     }
     jobs = [(m, p, s) for m in maps for p in ("IRRT", "RRT") for s in range(seeds)]
     jobs += [(m, "IRRT-literal", s) for m in maps for s in range(literal_seeds)]
@@ -88,21 +99,28 @@ def run_study(
     try:
         for m, planner, seed in jobs:
             limit = literal_budget_s if planner == "IRRT-literal" else budget_s
-            res = factories[planner](spaces[m], seed).solve(problems[m],
-                                                             Budget(max_seconds=limit))
-            runs.append({
-                "map": m, "planner": planner, "seed": seed, "status": res.status.name,
-                "success": bool(res.success), "seconds": round(res.stats.seconds, 5),
-                "iterations": res.stats.iterations, "nodes": res.stats.nodes,
-                "path_length_m": round(res.path.length, 3) if res.success else "",
-                "duration_s": round(res.path.duration, 3) if res.success else "",
-            })
+            res = factories[planner](spaces[m], seed).solve(problems[m], Budget(max_seconds=limit))
+            runs.append(
+                {
+                    "map": m,
+                    "planner": planner,
+                    "seed": seed,
+                    "status": res.status.name,
+                    "success": bool(res.success),
+                    "seconds": round(res.stats.seconds, 5),
+                    "iterations": res.stats.iterations,
+                    "nodes": res.stats.nodes,
+                    "path_length_m": round(res.path.length, 3) if res.success else "",
+                    "duration_s": round(res.path.duration, 3) if res.success else "",
+                }
+            )
             if seed == 0:
                 examples[(planner, m)] = res
             bar.update(1)
     finally:
         bar.close()
     return runs, build, examples, scenarios
+
 
 def summarize(runs: Sequence[dict[str, object]]) -> list[dict[str, object]]:
     """Per (map, planner): n, success rate, median/IQR of time (all runs) and length (successes)."""
@@ -111,22 +129,35 @@ def summarize(runs: Sequence[dict[str, object]]) -> list[dict[str, object]]:
     for m, p in keys:
         sel = [r for r in runs if r["map"] == m and r["planner"] == p]
         t = np.array([float(r["seconds"]) for r in sel])  # type: ignore[arg-type]
-        lengths = np.array([float(r["path_length_m"]) for r in sel  # type: ignore[arg-type]
-                            if r["success"]])
+        lengths = np.array(
+            [
+                float(r["path_length_m"])
+                for r in sel  # type: ignore[arg-type]
+                if r["success"]
+            ]
+        )
         q = np.percentile(t, [25, 50, 75])
         lq = np.percentile(lengths, [25, 50, 75]) if lengths.size else np.full(3, np.nan)
-        out.append({
-            "map": m, "planner": p, "runs": len(sel),
-            "success_rate": round(float(np.mean([bool(r["success"]) for r in sel])), 3),
-            "time_median_s": round(float(q[1]), 4), "time_q25_s": round(float(q[0]), 4),
-            "time_q75_s": round(float(q[2]), 4),
-            "length_median_m": round(float(lq[1]), 2), "length_q25_m": round(float(lq[0]), 2),
-            "length_q75_m": round(float(lq[2]), 2),
-        })
+        out.append(
+            {
+                "map": m,
+                "planner": p,
+                "runs": len(sel),
+                "success_rate": round(float(np.mean([bool(r["success"]) for r in sel])), 3),
+                "time_median_s": round(float(q[1]), 4),
+                "time_q25_s": round(float(q[0]), 4),
+                "time_q75_s": round(float(q[2]), 4),
+                "length_median_m": round(float(lq[1]), 2),
+                "length_q25_m": round(float(lq[0]), 2),
+                "length_q75_m": round(float(lq[2]), 2),
+            }
+        )
     return out
 
-def markdown_table(summary: Sequence[dict[str, object]], build: dict[str, float],
-                   budget_s: float, machine: str) -> str:
+
+def markdown_table(
+    summary: Sequence[dict[str, object]], build: dict[str, float], budget_s: float, machine: str
+) -> str:
     """The README table: IRRT next to RRT per map, with the time ratio."""
     lines = [
         f"IRRT (K = 4) vs RRT (K = 1), budget {budget_s:g} s per run. Time: median "
@@ -146,27 +177,44 @@ def markdown_table(summary: Sequence[dict[str, object]], build: dict[str, float]
             ratio = ""
             if p == "IRRT" and rrt is not None and float(rrt["time_median_s"]) > 0:
                 ratio = f"{float(s['time_median_s']) / float(rrt['time_median_s']):.2f}"
-            length = ("–" if np.isnan(float(s["length_median_m"])) else
-                      f"{s['length_median_m']:.1f} [{s['length_q25_m']:.1f}, "
-                      f"{s['length_q75_m']:.1f}]")
+            length = (
+                "–"
+                if np.isnan(float(s["length_median_m"]))
+                else f"{s['length_median_m']:.1f} [{s['length_q25_m']:.1f}, "
+                f"{s['length_q75_m']:.1f}]"
+            )
             lines.append(
                 f"| {m} | {p} | {s['runs']} | {100 * float(s['success_rate']):.0f} % | "
                 f"{s['time_median_s']:.3f} [{s['time_q25_s']:.3f}, {s['time_q75_s']:.3f}] | "
-                f"{length} | {ratio} |")
-    lines += ["", "Distance-field build (once per map, shared, not in the times above): "
-              + ", ".join(f"{m} {t:.2f} s" for m, t in build.items()) + ".",
-              "", f"Machine: {machine}.", ""]
+                f"{length} | {ratio} |"
+            )
+    lines += [
+        "",
+        "Distance-field build (once per map, shared, not in the times above): "
+        + ", ".join(f"{m} {t:.2f} s" for m, t in build.items())
+        + ".",
+        "",
+        f"Machine: {machine}.",
+        "",
+    ]
     return "\n".join(lines)
 
-def write_irrt_study(out: str | os.PathLike[str], maps: Sequence[str] = ROAD_MAPS,
-                     seeds: int = 30, budget_s: float = 5.0, literal_seeds: int = 5,
-                     progress: bool = True) -> str:
+
+def write_irrt_study(
+    out: str | os.PathLike[str],
+    maps: Sequence[str] = ROAD_MAPS,
+    seeds: int = 30,
+    budget_s: float = 5.0,
+    literal_seeds: int = 5,
+    progress: bool = True,
+) -> str:
     """Run the study and write ``runs.csv``, ``summary.csv``, ``summary.md``,
     ``distributions.png`` and ``examples.png`` into ``out``; returns the markdown."""
     out = Path(out)
     maps = tuple(maps) if maps else ROAD_MAPS
     runs, build, examples, scenarios = run_study(
-        maps, seeds, budget_s, literal_seeds=literal_seeds, progress=progress)
+        maps, seeds, budget_s, literal_seeds=literal_seeds, progress=progress
+    )
     summary = summarize(runs)
     machine = machine_summary()
     write_text_atomic(out / "runs.csv", _csv_text(runs, FIELDS))

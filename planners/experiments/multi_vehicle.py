@@ -27,12 +27,25 @@ from planners.separation import min_separation
 
 SCENARIOS: tuple[str, ...] = ("obstacle_rich", "narrow_passage")
 PAPER = {"obstacle_rich": (6.0, 10.0), "narrow_passage": (7.0, 11.0)}  # maneuver, computation [s]
-FIELDS = ("scenario", "seed", "success", "seconds", "paths_s", "xobs_s", "vt_s",
-          "maneuver_s", "maneuver_top_s", "maneuver_per_vehicle_s", "min_separation_m",
-          "vt_over_dp")
+FIELDS = (
+    "scenario",
+    "seed",
+    "success",
+    "seconds",
+    "paths_s",
+    "xobs_s",
+    "vt_s",
+    "maneuver_s",
+    "maneuver_top_s",
+    "maneuver_per_vehicle_s",
+    "min_separation_m",
+    "vt_over_dp",
+)
 
-def run_multi(seeds: int = 20, budget_s: float = 5.0, out: Path | None = None,
-              progress: bool = True) -> list[dict[str, Any]]:
+
+def run_multi(
+    seeds: int = 20, budget_s: float = 5.0, out: Path | None = None, progress: bool = True
+) -> list[dict[str, Any]]:
     """Run DSBP on both scenarios; write the seed-0 figures to ``out`` when given."""
 
     if seeds < 1 or budget_s <= 0:
@@ -43,18 +56,29 @@ def run_multi(seeds: int = 20, budget_s: float = 5.0, out: Path | None = None,
         sc = dsbp_env.load_scenario(name)
         for seed in range(seeds):
             res = DSBPPlanner.for_scenario(sc, seed=seed).solve(sc, Budget(max_seconds=budget_s))
-            row: dict[str, Any] = {"scenario": name, "seed": seed, "success": res.success,
-                                   "seconds": res.seconds, "paths_s": res.stage_seconds["paths"],
-                                   "xobs_s": res.stage_seconds["xobs"],
-                                   "vt_s": res.stage_seconds["vt"]}
+            row: dict[str, Any] = {
+                "scenario": name,
+                "seed": seed,
+                "success": res.success,
+                "seconds": res.seconds,
+                "paths_s": res.stage_seconds["paths"],
+                "xobs_s": res.stage_seconds["xobs"],
+                "vt_s": res.stage_seconds["vt"],
+            }
             if res.success:
                 ends = [tr.t_end for tr in res.trajectories]
-                ratios = [p.vt_result.arrival_time / earliest_arrival(p.vt_result.lattice)
-                          .arrival_time for p in res.plans if p.vt_result is not None]
-                row.update(maneuver_s=max(ends), maneuver_top_s=ends[res.order[0]],
-                           maneuver_per_vehicle_s=" ".join(f"{e:.2f}" for e in ends),
-                           min_separation_m=min_separation(res.trajectories),
-                           vt_over_dp=float(np.max(ratios)))
+                ratios = [
+                    p.vt_result.arrival_time / earliest_arrival(p.vt_result.lattice).arrival_time
+                    for p in res.plans
+                    if p.vt_result is not None
+                ]
+                row.update(
+                    maneuver_s=max(ends),
+                    maneuver_top_s=ends[res.order[0]],
+                    maneuver_per_vehicle_s=" ".join(f"{e:.2f}" for e in ends),
+                    min_separation_m=min_separation(res.trajectories),
+                    vt_over_dp=float(np.max(ratios)),
+                )
             if out is not None and seed == 0:
                 write_four_panel(sc, res, out / f"four_panel_{name}.png")
             rows.append(row)
@@ -62,13 +86,16 @@ def run_multi(seeds: int = 20, budget_s: float = 5.0, out: Path | None = None,
     bar.close()
     return rows
 
+
 def summary_markdown(rows: list[dict[str, Any]]) -> str:
     """Markdown table beside the paper's numbers."""
-    lines = ["| scenario | success | maneuver time median [IQR] (s) | highest-priority car (s) | "
-             "paper maneuver (s) | "
-             "computation time median [IQR] (s) | paper computation (s) | min separation "
-             "(m, worst) | VT / DP arrival (median) |",
-             "|---|---:|---|---:|---:|---|---:|---:|---:|"]
+    lines = [
+        "| scenario | success | maneuver time median [IQR] (s) | highest-priority car (s) | "
+        "paper maneuver (s) | "
+        "computation time median [IQR] (s) | paper computation (s) | min separation "
+        "(m, worst) | VT / DP arrival (median) |",
+        "|---|---:|---|---:|---:|---|---:|---:|---:|",
+    ]
     for name in SCENARIOS:
         sel = [r for r in rows if r["scenario"] == name]
         ok = [r for r in sel if r["success"]]
@@ -82,11 +109,14 @@ def summary_markdown(rows: list[dict[str, Any]]) -> str:
             f"| {name} | {len(ok)}/{len(sel)} | {np.median(m):.2f} "
             f"[{np.percentile(m, 25):.2f}, {np.percentile(m, 75):.2f}] | {top:.2f} | {pm:g} | "
             f"{np.median(t):.3f} [{np.percentile(t, 25):.3f}, {np.percentile(t, 75):.3f}] | "
-            f"{pc:g} | {sep:.2f} | {ratio:.3f} |")
+            f"{pc:g} | {sep:.2f} | {ratio:.3f} |"
+        )
     return "\n".join(lines) + "\n"
 
-def write_multi_study(out: str | os.PathLike[str], seeds: int = 20, budget_s: float = 5.0,
-                      progress: bool = True) -> str:
+
+def write_multi_study(
+    out: str | os.PathLike[str], seeds: int = 20, budget_s: float = 5.0, progress: bool = True
+) -> str:
     """Run the study and write ``multi_runs.csv``, ``multi.md`` and the seed-0 four-panel
     figures into ``out``; returns the markdown."""
     out = Path(out)
@@ -96,9 +126,11 @@ def write_multi_study(out: str | os.PathLike[str], seeds: int = 20, budget_s: fl
     w.writeheader()
     w.writerows(rows)
     write_text_atomic(out / "multi_runs.csv", buf.getvalue())
-    md = ("# DSBP on the paper's two multi-vehicle scenarios\n\n"
-          f"{seeds} seeds each, budget {budget_s:g} s. Maneuver time = the last car's "
-          "arrival (the lower-priority car, which yields); computation time = total DSBP "
-          "wall-clock time.\n\n" + summary_markdown(rows))
+    md = (
+        "# DSBP on the paper's two multi-vehicle scenarios\n\n"
+        f"{seeds} seeds each, budget {budget_s:g} s. Maneuver time = the last car's "
+        "arrival (the lower-priority car, which yields); computation time = total DSBP "
+        "wall-clock time.\n\n" + summary_markdown(rows)
+    )
     write_text_atomic(out / "multi.md", md)
     return md

@@ -24,12 +24,29 @@ from planners.dsbp import DSBPPlanner
 from planners.figures.scaling import write_scaling_figure
 from planners.result import Budget
 
-FIELDS = ("n_vehicles", "seed", "planner", "success", "status", "seconds", "paths_s", "xobs_s",
-          "vt_s", "max_maneuver_s", "failure")
+FIELDS = (
+    "n_vehicles",
+    "seed",
+    "planner",
+    "success",
+    "status",
+    "seconds",
+    "paths_s",
+    "xobs_s",
+    "vt_s",
+    "max_maneuver_s",
+    "failure",
+)
 
-def run_scaling(max_vehicles: int = 8, seeds: int = 10, n_obstacles: int = 10,
-                budget_s: float = 5.0, planners: Sequence[str] = ("irrt", "rrt"),
-                progress: bool = True) -> list[dict[str, Any]]:
+
+def run_scaling(
+    max_vehicles: int = 8,
+    seeds: int = 10,
+    n_obstacles: int = 10,
+    budget_s: float = 5.0,
+    planners: Sequence[str] = ("irrt", "rrt"),
+    progress: bool = True,
+) -> list[dict[str, Any]]:
     """Run the study; one row per (vehicle count, seed, planner)."""
 
     if max_vehicles < 1 or seeds < 1 or n_obstacles < 0 or budget_s <= 0:
@@ -43,25 +60,36 @@ def run_scaling(max_vehicles: int = 8, seeds: int = 10, n_obstacles: int = 10,
         if key not in scenarios:
             scenarios[key] = dsbp_env.procedural_scenario(n, n_obstacles, seed)
         res = DSBPPlanner.for_scenario(scenarios[key], seed=seed, path_planner=planner).solve(
-            scenarios[key], Budget(max_seconds=budget_s))
+            scenarios[key], Budget(max_seconds=budget_s)
+        )
         ends = [tr.t_end for tr in res.trajectories if tr is not None]
-        rows.append({
-            "n_vehicles": n, "seed": seed, "planner": planner, "success": res.success,
-            "status": res.status.value, "seconds": res.seconds,
-            "paths_s": res.stage_seconds["paths"], "xobs_s": res.stage_seconds["xobs"],
-            "vt_s": res.stage_seconds["vt"],
-            "max_maneuver_s": max(ends) if ends and res.success else float("nan"),
-            "failure": str(res.failures[0]) if res.failures else "",
-        })
+        rows.append(
+            {
+                "n_vehicles": n,
+                "seed": seed,
+                "planner": planner,
+                "success": res.success,
+                "status": res.status.value,
+                "seconds": res.seconds,
+                "paths_s": res.stage_seconds["paths"],
+                "xobs_s": res.stage_seconds["xobs"],
+                "vt_s": res.stage_seconds["vt"],
+                "max_maneuver_s": max(ends) if ends and res.success else float("nan"),
+                "failure": str(res.failures[0]) if res.failures else "",
+            }
+        )
         bar.update(1)
     bar.close()
     return rows
 
+
 def summary_markdown(rows: Sequence[dict[str, Any]]) -> str:
     """Markdown table: per vehicle count and planner, time median [IQR], stages, success."""
-    lines = ["| vehicles | path planner | total time median [IQR] (s) | IRRT/RRT stage (s) | "
-             "X_obs (s) | VT (s) | success |",
-             "|---:|---|---|---:|---:|---:|---:|"]
+    lines = [
+        "| vehicles | path planner | total time median [IQR] (s) | IRRT/RRT stage (s) | "
+        "X_obs (s) | VT (s) | success |",
+        "|---:|---|---|---:|---:|---:|---:|",
+    ]
     ns = sorted({r["n_vehicles"] for r in rows})
     for n in ns:
         for planner in sorted({r["planner"] for r in rows}):
@@ -72,10 +100,13 @@ def summary_markdown(rows: Sequence[dict[str, Any]]) -> str:
             q1, q3 = np.percentile(t, [25, 75])
             stage = {k: np.median([r[k] for r in sel]) for k in ("paths_s", "xobs_s", "vt_s")}
             succ = 100.0 * np.mean([r["success"] for r in sel])
-            lines.append(f"| {n} | {planner.upper()} | {np.median(t):.3f} [{q1:.3f}, {q3:.3f}] "
-                         f"| {stage['paths_s']:.3f} | {stage['xobs_s']:.4f} | {stage['vt_s']:.4f} "
-                         f"| {succ:.0f} % ({len(sel)}) |")
+            lines.append(
+                f"| {n} | {planner.upper()} | {np.median(t):.3f} [{q1:.3f}, {q3:.3f}] "
+                f"| {stage['paths_s']:.3f} | {stage['xobs_s']:.4f} | {stage['vt_s']:.4f} "
+                f"| {succ:.0f} % ({len(sel)}) |"
+            )
     return "\n".join(lines) + "\n"
+
 
 def write_csv(rows: Sequence[dict[str, Any]], path: Path) -> None:
     """Write the rows as CSV (atomic)."""
@@ -85,18 +116,27 @@ def write_csv(rows: Sequence[dict[str, Any]], path: Path) -> None:
     w.writerows(rows)
     write_text_atomic(path, buf.getvalue())
 
-def write_scaling_study(out: str | os.PathLike[str], max_vehicles: int = 8, seeds: int = 10,
-                        n_obstacles: int = 10, budget_s: float = 5.0,
-                        progress: bool = True) -> str:
+
+def write_scaling_study(
+    out: str | os.PathLike[str],
+    max_vehicles: int = 8,
+    seeds: int = 10,
+    n_obstacles: int = 10,
+    budget_s: float = 5.0,
+    progress: bool = True,
+) -> str:
     """Run the study and write ``scaling_runs.csv``, ``scaling.md`` and ``scaling.png`` into
     ``out``; returns the markdown."""
     rows = run_scaling(max_vehicles, seeds, n_obstacles, budget_s, progress=progress)
     out = Path(out)
     write_csv(rows, out / "scaling_runs.csv")
-    md = ("# DSBP computation time vs number of vehicles\n\n"
-          f"Procedural scenarios with {n_obstacles} obstacles, {seeds} seeds per count, "
-          f"budget {budget_s:g} s per run.\n\n" + summary_markdown(rows))
+    md = (
+        "# DSBP computation time vs number of vehicles\n\n"
+        f"Procedural scenarios with {n_obstacles} obstacles, {seeds} seeds per count, "
+        f"budget {budget_s:g} s per run.\n\n" + summary_markdown(rows)
+    )
     write_text_atomic(out / "scaling.md", md)
-    write_scaling_figure(rows, out / "scaling.png",
-                         title=f"DSBP on procedural scenarios ({seeds} seeds per count)")
+    write_scaling_figure(
+        rows, out / "scaling.png", title=f"DSBP on procedural scenarios ({seeds} seeds per count)"
+    )
     return md

@@ -32,14 +32,21 @@ def to_record(trajectories: list[TimedTrajectory], mode: str, policy: str) -> di
     cars = []
     for tr in trajectories:
         p = tr.path
-        cars.append({
-            "t": np.round(p.t, 4).tolist(),
-            "pose": np.column_stack([np.round(p.states[:, :2], 4),
-                                     np.round(p.states[:, 2], 5)]).tolist(),
-            "knots": np.round(np.column_stack([tr.t_knots, tr.s_knots, tr.v_knots]), 6)
-            .tolist(),
-            "length": tr.length, "width": tr.width, "vehicle": tr.vehicle, "parks": tr.parks,
-        })
+        cars.append(
+            {
+                "t": np.round(p.t, 4).tolist(),
+                "pose": np.column_stack(
+                    [np.round(p.states[:, :2], 4), np.round(p.states[:, 2], 5)]
+                ).tolist(),
+                "knots": np.round(
+                    np.column_stack([tr.t_knots, tr.s_knots, tr.v_knots]), 6
+                ).tolist(),
+                "length": tr.length,
+                "width": tr.width,
+                "vehicle": tr.vehicle,
+                "parks": tr.parks,
+            }
+        )
     return {"mode": mode, "goal_policy": policy, "cars": cars}
 
 
@@ -50,16 +57,25 @@ def from_record(record: dict[str, Any]) -> list[TimedTrajectory]:
         pose = np.asarray(car["pose"], dtype=np.float64)
         states = np.zeros((pose.shape[0], 6))
         states[:, :3] = pose
-        path = Trajectory(np.asarray(car["t"], dtype=np.float64), states,
-                          np.zeros(pose.shape[0]))
+        path = Trajectory(np.asarray(car["t"], dtype=np.float64), states, np.zeros(pose.shape[0]))
         knots = np.asarray(car["knots"], dtype=np.float64)
         s = np.clip(knots[:, 1], 0.0, path.length)
         t, v = knots[:, 0], knots[:, 2]
         if t.size > 1:  # rounding moves the knots a little: keep them consistent
             s = np.concatenate([[s[0]], s[0] + np.cumsum(0.5 * (v[:-1] + v[1:]) * np.diff(t))])
             s = np.minimum(s, path.length)
-        out.append(TimedTrajectory(path, t, s, v, length=car["length"], width=car["width"],
-                                   vehicle=car["vehicle"], parks=car["parks"]))
+        out.append(
+            TimedTrajectory(
+                path,
+                t,
+                s,
+                v,
+                length=car["length"],
+                width=car["width"],
+                vehicle=car["vehicle"],
+                parks=car["parks"],
+            )
+        )
     return out
 
 
@@ -85,8 +101,9 @@ def verify(scenario: Scenario, trajectories: list, dt: float = 0.02) -> dict[str
     t_end = max(tr.t_end for tr in trajectories)
     t = np.arange(0.0, t_end + 0.5 * dt, dt)
     box = shapely.box(*scenario.bounds)
-    walls = shapely.union_all([shapely.Polygon(p) for p in scenario.obstacle_arrays()] or
-                              [shapely.Point(-1e9, -1e9)])
+    walls = shapely.union_all(
+        [shapely.Polygon(p) for p in scenario.obstacle_arrays()] or [shapely.Point(-1e9, -1e9)]
+    )
     clear = True
     for tr in trajectories:
         polys = shapely.polygons(footprint_corners(tr.pose_at(t), tr.length, tr.width))
@@ -114,7 +131,6 @@ def load(folder: Path, category: str) -> dict[int, dict[str, Any]]:
 def save(folder: Path, category: str, witnesses: dict[int, dict[str, Any]]) -> Path:
     """Write the witnesses of ``category`` (atomically) and return the file."""
     path = Path(folder) / f"{category}.json"
-    text = json.dumps({str(k): witnesses[k] for k in sorted(witnesses)},
-                      separators=(",", ":"))
+    text = json.dumps({str(k): witnesses[k] for k in sorted(witnesses)}, separators=(",", ":"))
     write_text_atomic(path, text + "\n")
     return path

@@ -23,8 +23,16 @@ from planners.dsbp import DSBPResult, VehiclePlan
 from planners.separation import pairwise_distances
 from planners.timed_trajectory import TimedTrajectory
 
-_OTHER_COLORS = ("tab:blue", "tab:green", "tab:orange", "tab:purple", "tab:brown", "tab:pink",
-                 "tab:olive", "tab:cyan")
+_OTHER_COLORS = (
+    "tab:blue",
+    "tab:green",
+    "tab:orange",
+    "tab:purple",
+    "tab:brown",
+    "tab:pink",
+    "tab:olive",
+    "tab:cyan",
+)
 
 
 def vehicle_colors(result: DSBPResult) -> dict[int, str]:
@@ -35,8 +43,7 @@ def vehicle_colors(result: DSBPResult) -> dict[int, str]:
     return colors
 
 
-def _draw_paths(ax: Axes, scenario: Scenario, result: DSBPResult,
-                colors: dict[int, str]) -> None:
+def _draw_paths(ax: Axes, scenario: Scenario, result: DSBPResult, colors: dict[int, str]) -> None:
     """(a) the obstacles, every car's path tree, path, start and goal disc."""
     x0, y0, x1, y1 = scenario.bounds
     for poly in scenario.obstacles:
@@ -50,8 +57,13 @@ def _draw_paths(ax: Axes, scenario: Scenario, result: DSBPResult,
                 ax.add_collection(LineCollection(seg, colors=c, linewidths=0.4, alpha=0.35))
             if not plan.path_result.path.is_empty:
                 xy = plan.path_result.path.positions
-                ax.plot(xy[:, 0], xy[:, 1], color=c, lw=2.2,
-                        label=f"vehicle {plan.vehicle} (rank {plan.rank})")
+                ax.plot(
+                    xy[:, 0],
+                    xy[:, 1],
+                    color=c,
+                    lw=2.2,
+                    label=f"vehicle {plan.vehicle} (rank {plan.rank})",
+                )
         ax.plot(*spec.start[:2], "o", color=c, ms=6)
         ax.add_patch(Circle(spec.goal, spec.goal_radius, fill=False, ec=c, ls="--"))
     ax.set_xlim(x0, x1)
@@ -72,11 +84,26 @@ def _draw_st_map(ax: Axes, plan: VehiclePlan | None) -> None:
         return
     vt = plan.vt_result
     grid = vt.xobs
-    t_max = max(grid.t_clear, plan.timing.t_end if plan.timing else 0.0,
-                float(np.max(vt.tree.positions[:, 0])), 1.0) * 1.05
+    t_max = (
+        max(
+            grid.t_clear,
+            plan.timing.t_end if plan.timing else 0.0,
+            float(np.max(vt.tree.positions[:, 0])),
+            1.0,
+        )
+        * 1.05
+    )
     if grid.n_rows:
-        ax.imshow(grid.occupied.T, origin="lower", aspect="auto", cmap="Greys", vmin=0, vmax=1,
-                  interpolation="nearest", extent=(0.0, grid.t_clear, 0.0, 1.0))
+        ax.imshow(
+            grid.occupied.T,
+            origin="lower",
+            aspect="auto",
+            cmap="Greys",
+            vmin=0,
+            vmax=1,
+            interpolation="nearest",
+            extent=(0.0, grid.t_clear, 0.0, 1.0),
+        )
     seg = vt.tree.segments()
     if seg.size:
         ax.add_collection(LineCollection(seg, colors="tab:blue", linewidths=0.6))
@@ -97,9 +124,15 @@ def _draw_speeds(ax: Axes, result: DSBPResult, colors: dict[int, str]) -> None:
             continue
         t = np.linspace(0.0, plan.timing.t_end, 300)
         top = plan.rank == 0
-        ax.plot(t, plan.timing.speed_at(t), color=colors[plan.vehicle],
-                lw=3.0 if top else 1.6, ls="-" if top else "--", zorder=2 if top else 3,
-                label=f"vehicle {plan.vehicle}")
+        ax.plot(
+            t,
+            plan.timing.speed_at(t),
+            color=colors[plan.vehicle],
+            lw=3.0 if top else 1.6,
+            ls="-" if top else "--",
+            zorder=2 if top else 3,
+            label=f"vehicle {plan.vehicle}",
+        )
     ax.set_xlabel("t [s]")
     ax.set_ylabel("speed [m/s]")
     ax.set_ylim(bottom=0.0)
@@ -123,8 +156,13 @@ def _draw_distances(ax: Axes, trajs: list[TimedTrajectory], margin: float) -> No
     ax.set_title("(d) distance between vehicles")
 
 
-def four_panel_figure(scenario: Scenario, result: DSBPResult, *, st_vehicle: int | None = None,
-                      title: str | None = None) -> Figure:
+def four_panel_figure(
+    scenario: Scenario,
+    result: DSBPResult,
+    *,
+    st_vehicle: int | None = None,
+    title: str | None = None,
+) -> Figure:
     """Build the four-panel matplotlib figure of a DSBP result (returns the Figure).
 
     (b) shows ``st_vehicle`` (default: the lowest-priority timed car).
@@ -145,15 +183,17 @@ def four_panel_figure(scenario: Scenario, result: DSBPResult, *, st_vehicle: int
         ax.grid(alpha=0.3)
     if title is None:
         times = ", ".join(f"{tr.t_end:.1f}" for tr in trajs)
-        title = (f"DSBP on {scenario.name}: planning {result.seconds:.2f} s, "
-                 f"maneuver times [{times}] s")
+        title = (
+            f"DSBP on {scenario.name}: planning {result.seconds:.2f} s, maneuver times [{times}] s"
+        )
     fig.suptitle(title)
     fig.tight_layout()
     return fig
 
 
-def write_four_panel(scenario: Scenario, result: DSBPResult, path: str | os.PathLike[str],
-                     **kwargs: Any) -> Path:
+def write_four_panel(
+    scenario: Scenario, result: DSBPResult, path: str | os.PathLike[str], **kwargs: Any
+) -> Path:
     """Draw and save the four-panel figure as PNG (atomic); returns the path."""
     fig = four_panel_figure(scenario, result, **kwargs)
     return save_figure_atomic(fig, path, dpi=100, bbox_inches="tight")

@@ -25,18 +25,30 @@ def plot_distributions(
 
     fig, axes = plt.subplots(1, 2, figsize=(11, 4))
     width = 0.8 / max(len(planners), 1)
-    for ax, key, label in ((axes[0], "seconds", "planning time [s]"),
-                           (axes[1], "path_length_m", "path length [m]")):
+    for ax, key, label in (
+        (axes[0], "seconds", "planning time [s]"),
+        (axes[1], "path_length_m", "path length [m]"),
+    ):
         for j, planner in enumerate(planners):
-            data = [[float(r[key]) for r in runs  # type: ignore[arg-type]
-                     if r["map"] == m and r["planner"] == planner and r["success"]]
-                    for m in maps]
+            data = [
+                [
+                    float(r[key])
+                    for r in runs  # type: ignore[arg-type]
+                    if r["map"] == m and r["planner"] == planner and r["success"]
+                ]
+                for m in maps
+            ]
             pos = np.arange(len(maps)) + (j - (len(planners) - 1) / 2) * width
             keep = [i for i, d in enumerate(data) if d]
             if not keep:
                 continue
-            bp = ax.boxplot([data[i] for i in keep], positions=pos[keep], widths=width * 0.9,
-                            patch_artist=True, showfliers=True)
+            bp = ax.boxplot(
+                [data[i] for i in keep],
+                positions=pos[keep],
+                widths=width * 0.9,
+                patch_artist=True,
+                showfliers=True,
+            )
             for box in bp["boxes"]:
                 box.set_facecolor(COLORS.get(planner, "tab:green"))
                 box.set_alpha(0.6)
@@ -65,9 +77,9 @@ def plot_examples(
     from matplotlib.collections import LineCollection
 
     maps = list(scenarios)
-    fig, axes = plt.subplots(len(planners), len(maps), figsize=(3.2 * len(maps),
-                                                                3.2 * len(planners)),
-                             squeeze=False)
+    fig, axes = plt.subplots(
+        len(planners), len(maps), figsize=(3.2 * len(maps), 3.2 * len(planners)), squeeze=False
+    )
     for i, planner in enumerate(planners):
         for j, name in enumerate(maps):
             ax = axes[i, j]
@@ -81,12 +93,18 @@ def plot_examples(
             if res is not None:
                 seg = res.tree.segments()
                 if len(seg):
-                    ax.add_collection(LineCollection(seg, colors=COLORS.get(planner, "k"),
-                                                     linewidths=0.3, alpha=0.5))
+                    ax.add_collection(
+                        LineCollection(
+                            seg, colors=COLORS.get(planner, "k"), linewidths=0.3, alpha=0.5
+                        )
+                    )
                 if not res.path.is_empty:
                     ax.plot(*res.path.positions.T, color="k", lw=1.8)
-                ax.set_title(f"{planner} / {name}\n{res.status.name}, "
-                             f"{res.path.length:.0f} m, {res.stats.seconds:.2f} s", fontsize=8)
+                ax.set_title(
+                    f"{planner} / {name}\n{res.status.name}, "
+                    f"{res.path.length:.0f} m, {res.stats.seconds:.2f} s",
+                    fontsize=8,
+                )
             ax.plot(*spec.start[:2], "o", color="tab:green")
             ax.set_xlim(x0, x1)
             ax.set_ylim(y0, y1)

@@ -13,8 +13,9 @@ from dsbp_env._util.atomic_io import save_figure_atomic
 _COLORS = {"irrt": "tab:red", "rrt": "tab:blue"}
 
 
-def write_scaling_figure(rows: Sequence[Mapping[str, object]], path: str | os.PathLike[str],
-                         title: str = "") -> Path:
+def write_scaling_figure(
+    rows: Sequence[Mapping[str, object]], path: str | os.PathLike[str], title: str = ""
+) -> Path:
     """Median (IQR band) total planning time vs number of vehicles per path planner."""
     import matplotlib
 

@@ -14,8 +14,17 @@ import pytest
 
 from agents.cli import EXIT_BAD_INPUT, EXIT_OS_ERROR, build_parser, main
 
-EVAL = ["evaluate", "--scenario", "open_field", "--policy", "naive", "--max-steps", "5",
-        "--no-progress", "--no-figures"]
+EVAL = [
+    "evaluate",
+    "--scenario",
+    "open_field",
+    "--policy",
+    "naive",
+    "--max-steps",
+    "5",
+    "--no-progress",
+    "--no-figures",
+]
 
 
 def _run(capsys: pytest.CaptureFixture[str], argv: list[str]) -> tuple[int, str, str]:
@@ -33,8 +42,18 @@ def _one_line(err: str) -> str:
 
 def _commands_writing_to(out: Path) -> list[list[str]]:
     return [
-        ["scenarios", "generate", "--vehicles", "2", "--obstacles", "3", "--seed", "0",
-         "--out", str(out / "x.json")],
+        [
+            "scenarios",
+            "generate",
+            "--vehicles",
+            "2",
+            "--obstacles",
+            "3",
+            "--seed",
+            "0",
+            "--out",
+            str(out / "x.json"),
+        ],
         ["scenarios", "gallery", "--out", str(out)],
         ["scenarios", "show", "open_field", "--size", "64", "--out", str(out / "x.png")],
         [*EVAL, "--episodes", "1", "--out", str(out)],
@@ -44,8 +63,9 @@ def _commands_writing_to(out: Path) -> list[list[str]]:
 
 
 @pytest.mark.parametrize("k", range(6))
-def test_out_that_is_a_file_exits_74_with_one_line(tmp_path: Path, k: int,
-                                                    capsys: pytest.CaptureFixture[str]) -> None:
+def test_out_that_is_a_file_exits_74_with_one_line(
+    tmp_path: Path, k: int, capsys: pytest.CaptureFixture[str]
+) -> None:
     blocker = tmp_path / "file"
     blocker.write_text("not a folder")
     argv = _commands_writing_to(blocker)[k]
@@ -57,21 +77,38 @@ def test_out_that_is_a_file_exits_74_with_one_line(tmp_path: Path, k: int,
 
 
 def test_plan_json_prints_nothing_when_its_file_cannot_be_written(
-        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     blocker = tmp_path / "file"
     blocker.write_text("")
-    code, out, err = _run(capsys, ["plan", "--scenario", "open_field", "--budget", "2",
-                                   "--json", "--out", str(blocker)])
+    code, out, err = _run(
+        capsys,
+        ["plan", "--scenario", "open_field", "--budget", "2", "--json", "--out", str(blocker)],
+    )
     assert code == EXIT_OS_ERROR
     assert out == ""  # no JSON on stdout followed by an error
     _one_line(err)
 
 
-def test_name_longer_than_255_bytes_exits_74(tmp_path: Path,
-                                             capsys: pytest.CaptureFixture[str]) -> None:
+def test_name_longer_than_255_bytes_exits_74(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     out = tmp_path / ("n" * 300 + ".json")
-    code, _, err = _run(capsys, ["scenarios", "generate", "--vehicles", "1", "--obstacles", "0",
-                                 "--seed", "0", "--out", str(out)])
+    code, _, err = _run(
+        capsys,
+        [
+            "scenarios",
+            "generate",
+            "--vehicles",
+            "1",
+            "--obstacles",
+            "0",
+            "--seed",
+            "0",
+            "--out",
+            str(out),
+        ],
+    )
     assert code == EXIT_OS_ERROR
     assert "too long" in _one_line(err)
 
@@ -89,20 +126,35 @@ def test_read_only_folder_exits_74(tmp_path: Path, capsys: pytest.CaptureFixture
     assert "ermission denied" in _one_line(err)
 
 
-def test_permission_error_exits_74(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
-                                   capsys: pytest.CaptureFixture[str]) -> None:
+def test_permission_error_exits_74(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
     def refuse(*args: object, **kwargs: object) -> None:
         raise PermissionError(errno.EACCES, "Permission denied", str(tmp_path / "x.json"))
 
     monkeypatch.setattr("agents.cli.scenarios.save_scenario", refuse)
-    code, _, err = _run(capsys, ["scenarios", "generate", "--vehicles", "1", "--obstacles",
-                                 "0", "--seed", "0", "--out", str(tmp_path / "x.json")])
+    code, _, err = _run(
+        capsys,
+        [
+            "scenarios",
+            "generate",
+            "--vehicles",
+            "1",
+            "--obstacles",
+            "0",
+            "--seed",
+            "0",
+            "--out",
+            str(tmp_path / "x.json"),
+        ],
+    )
     assert code == EXIT_OS_ERROR
     assert _one_line(err).endswith(f"{tmp_path / 'x.json'}: Permission denied")
 
 
-def test_full_disk_leaves_no_stale_summary(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
-                                           capsys: pytest.CaptureFixture[str]) -> None:
+def test_full_disk_leaves_no_stale_summary(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
     out = tmp_path / "e"
     assert _run(capsys, [*EVAL, "--episodes", "2", "--out", str(out)])[0] == 0
     assert (out / "summary.md").is_file()
@@ -125,9 +177,27 @@ def test_file_size_limit_exits_74(tmp_path: Path) -> None:
 
     out = tmp_path / "big.json"
     proc = subprocess.run(
-        [sys.executable, "-m", "agents.cli", "scenarios", "generate", "--vehicles", "4",
-         "--obstacles", "20", "--seed", "0", "--out", str(out)],
-        capture_output=True, text=True, preexec_fn=limit, timeout=120, check=False)
+        [
+            sys.executable,
+            "-m",
+            "agents.cli",
+            "scenarios",
+            "generate",
+            "--vehicles",
+            "4",
+            "--obstacles",
+            "20",
+            "--seed",
+            "0",
+            "--out",
+            str(out),
+        ],
+        capture_output=True,
+        text=True,
+        preexec_fn=limit,
+        timeout=120,
+        check=False,
+    )
     assert proc.returncode == EXIT_OS_ERROR, proc.stderr
     assert "File too large" in _one_line(proc.stderr)
     assert not out.exists() and not list(tmp_path.iterdir())  # no partial file is left
@@ -142,38 +212,65 @@ def test_help_documents_the_exit_codes(capsys: pytest.CaptureFixture[str]) -> No
 
 
 # ---------------------------------------------------------------------------- bad input
-@pytest.mark.parametrize(("argv", "needle"), [
-    (["plan", "--scenario", "open_field", "--dt", "1e-8"],
-     "argument --dt: must be a number in [0.001, 10], got 1e-8"),
-    (["plan", "--scenario", "open_field", "--seed", "-1"],
-     "argument --seed: must be an integer in [0, 4294967295], got -1"),
-    (["plan", "--scenario", "open_field", "--budget", "nan"], "argument --budget"),
-    (["train", "--out", "m", "--threads", "0"], "argument --threads: must be an integer in [1"),
-    (["train", "--out", "m", "--net-arch", "a,b"], "--net-arch must be comma-separated"),
-    (["train", "--out", "m", "--env", "{bad"], "--env: not valid JSON"),
-    (["train", "--out", "m", "--env", "[1]"], "--env: must be a JSON object of keys, got a list"),
-    (["evaluate", "--scenario", "open_field", "--policy", "naive", "--seed", "-3"],
-     "argument --seed"),
-    (["evaluate", "--scenario", "open_field", "--policy", "naive", "--max-steps", "0"],
-     "argument --max-steps"),
-    (["demo", "--episodes", "0"], "argument --episodes"),
-    (["scenarios", "generate", "--vehicles", "0", "--obstacles", "1", "--seed", "0", "--out",
-      "x.json"], "argument --vehicles"),
-    (["scenarios", "show", "open_field", "--size", "0"], "argument --size"),
-    (["integrators", "--repeats", "0"], "argument --repeats"),
-    (["experiments", "irrt", "--seeds", "0"], "argument --seeds"),
-    (["experiments", "scaling", "--max-vehicles", "1000"], "argument --max-vehicles"),
-    (["experiments", "benchmark", "--budget", "0"], "argument --budget"),
-])
+@pytest.mark.parametrize(
+    ("argv", "needle"),
+    [
+        (
+            ["plan", "--scenario", "open_field", "--dt", "1e-8"],
+            "argument --dt: must be a number in [0.001, 10], got 1e-8",
+        ),
+        (
+            ["plan", "--scenario", "open_field", "--seed", "-1"],
+            "argument --seed: must be an integer in [0, 4294967295], got -1",
+        ),
+        (["plan", "--scenario", "open_field", "--budget", "nan"], "argument --budget"),
+        (["train", "--out", "m", "--threads", "0"], "argument --threads: must be an integer in [1"),
+        (["train", "--out", "m", "--net-arch", "a,b"], "--net-arch must be comma-separated"),
+        (["train", "--out", "m", "--env", "{bad"], "--env: not valid JSON"),
+        (
+            ["train", "--out", "m", "--env", "[1]"],
+            "--env: must be a JSON object of keys, got a list",
+        ),
+        (
+            ["evaluate", "--scenario", "open_field", "--policy", "naive", "--seed", "-3"],
+            "argument --seed",
+        ),
+        (
+            ["evaluate", "--scenario", "open_field", "--policy", "naive", "--max-steps", "0"],
+            "argument --max-steps",
+        ),
+        (["demo", "--episodes", "0"], "argument --episodes"),
+        (
+            [
+                "scenarios",
+                "generate",
+                "--vehicles",
+                "0",
+                "--obstacles",
+                "1",
+                "--seed",
+                "0",
+                "--out",
+                "x.json",
+            ],
+            "argument --vehicles",
+        ),
+        (["scenarios", "show", "open_field", "--size", "0"], "argument --size"),
+        (["integrators", "--repeats", "0"], "argument --repeats"),
+        (["experiments", "irrt", "--seeds", "0"], "argument --seeds"),
+        (["experiments", "scaling", "--max-vehicles", "1000"], "argument --max-vehicles"),
+        (["experiments", "benchmark", "--budget", "0"], "argument --budget"),
+    ],
+)
 def test_bad_numbers_and_json_exit_2_naming_the_option(
-        argv: list[str], needle: str, capsys: pytest.CaptureFixture[str]) -> None:
+    argv: list[str], needle: str, capsys: pytest.CaptureFixture[str]
+) -> None:
     code, _, err = _run(capsys, argv)
     assert code == EXIT_BAD_INPUT
     assert needle in _one_line(err)
 
 
-def test_config_file_that_holds_a_list(tmp_path: Path,
-                                       capsys: pytest.CaptureFixture[str]) -> None:
+def test_config_file_that_holds_a_list(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     path = tmp_path / "c.json"
     path.write_text("[1, 2]")
     code, _, err = _run(capsys, ["train", "--out", str(tmp_path / "m"), "--config", str(path)])
@@ -189,36 +286,41 @@ def _model_copy(tmp_path: Path) -> Path:
     return zip_path
 
 
-def test_corrupt_model_json_is_named(tmp_path: Path,
-                                     capsys: pytest.CaptureFixture[str]) -> None:
+def test_corrupt_model_json_is_named(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     zip_path = _model_copy(tmp_path)
     zip_path.with_suffix(".json").write_text('{"sb3_algo": "PPO",')
-    code, _, err = _run(capsys, [*EVAL, "--policy", f"sb3={zip_path}", "--out",
-                                 str(tmp_path / "e")])
+    code, _, err = _run(
+        capsys, [*EVAL, "--policy", f"sb3={zip_path}", "--out", str(tmp_path / "e")]
+    )
     assert code == EXIT_BAD_INPUT
     assert f"model config {zip_path.with_suffix('.json')} is not valid JSON" in _one_line(err)
 
 
-def test_model_json_without_the_settings_is_refused(tmp_path: Path,
-                                                    capsys: pytest.CaptureFixture[str]) -> None:
+def test_model_json_without_the_settings_is_refused(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     zip_path = _model_copy(tmp_path)
-    zip_path.with_suffix(".json").write_text(json.dumps(
-        {"sb3_algo": "PPO", "env_config": {"normalize_observations": True}}))
-    code, _, err = _run(capsys, [*EVAL, "--policy", f"sb3={zip_path}", "--out",
-                                 str(tmp_path / "e")])
+    zip_path.with_suffix(".json").write_text(
+        json.dumps({"sb3_algo": "PPO", "env_config": {"normalize_observations": True}})
+    )
+    code, _, err = _run(
+        capsys, [*EVAL, "--policy", f"sb3={zip_path}", "--out", str(tmp_path / "e")]
+    )
     assert code == EXIT_BAD_INPUT
     assert "does not record ['observations', 'lidar_beams'" in _one_line(err)
 
 
-def test_model_path_that_is_a_directory_or_a_fifo(tmp_path: Path,
-                                                  capsys: pytest.CaptureFixture[str]) -> None:
+def test_model_path_that_is_a_directory_or_a_fifo(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     folder = tmp_path / "model.zip"
     folder.mkdir()
     fifo = tmp_path / "fifo.zip"
     os.mkfifo(fifo)
     for path, kind in ((folder, "is a directory"), (fifo, "is not a regular file")):
-        code, _, err = _run(capsys, [*EVAL, "--policy", f"ppo={path}", "--out",
-                                     str(tmp_path / "e")])
+        code, _, err = _run(
+            capsys, [*EVAL, "--policy", f"ppo={path}", "--out", str(tmp_path / "e")]
+        )
         assert code == EXIT_BAD_INPUT
         assert f"model path {path} {kind}" in _one_line(err)
 
@@ -228,15 +330,26 @@ def test_the_commands_are_an_explicit_list() -> None:
 
     sub = next(a for a in build_parser()._actions if a.dest == "command")
     names = set(sub.choices)
-    assert names == {"demo", "evaluate", "plan", "experiments", "scenarios", "integrators",
-                     "train", "export-npz", "rollout", "learning-curves"}
+    assert names == {
+        "demo",
+        "evaluate",
+        "plan",
+        "experiments",
+        "scenarios",
+        "integrators",
+        "train",
+        "export-npz",
+        "rollout",
+        "learning-curves",
+    }
     assert all(hasattr(command, "add_parser") for command in cli.COMMANDS)
 
 
-@pytest.mark.parametrize("argv", [["train", "--out", "m", "--timesteps", "10"],
-                                  ["export-npz", "m.zip"]])
+@pytest.mark.parametrize(
+    "argv", [["train", "--out", "m", "--timesteps", "10"], ["export-npz", "m.zip"]]
+)
 def test_a_missing_extra_names_the_extra_to_install(
-        argv: list[str], monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+    argv: list[str], monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
 ) -> None:
     monkeypatch.setitem(sys.modules, "torch", None)  # `import torch` raises ImportError
     code, _, err = _run(capsys, argv)
@@ -250,5 +363,17 @@ def test_a_type_error_is_a_bug_not_bad_input(monkeypatch: pytest.MonkeyPatch) ->
 
     monkeypatch.setattr("agents.cli.scenarios.procedural_scenario", broken)
     with pytest.raises(TypeError, match="a bug"):
-        main(["scenarios", "generate", "--vehicles", "1", "--obstacles", "0", "--seed", "0",
-              "--out", "never.json"])
+        main(
+            [
+                "scenarios",
+                "generate",
+                "--vehicles",
+                "1",
+                "--obstacles",
+                "0",
+                "--seed",
+                "0",
+                "--out",
+                "never.json",
+            ]
+        )

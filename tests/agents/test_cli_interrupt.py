@@ -16,22 +16,59 @@ from agents.cli import EXIT_INTERRUPTED
 
 def _commands(tmp: Path) -> dict[str, list[str]]:
     return {
-        "plan": ["plan", "--scenario", "procedural:12:20:0", "--budget", "120", "--out",
-                 str(tmp / "plan")],
+        "plan": [
+            "plan",
+            "--scenario",
+            "procedural:12:20:0",
+            "--budget",
+            "120",
+            "--out",
+            str(tmp / "plan"),
+        ],
         "scenarios validate": ["scenarios", "validate", *["obstacle_rich"] * 20000],
         "integrators": ["integrators", "--repeats", "200", "--out", str(tmp / "int")],
-        "experiments irrt": ["experiments", "irrt", "--seeds", "1000", "--no-progress",
-                             "--out", str(tmp / "irrt")],
-        "train": ["train", "--out", str(tmp / "m"), "--timesteps", "10000000",
-                  "--no-progress", "--checkpoint-every", "0"],
-        "evaluate": ["evaluate", "--scenario", "narrow_passage", "--policy", "naive",
-                     "--episodes", "1000000", "--no-progress", "--out", str(tmp / "e")],
+        "experiments irrt": [
+            "experiments",
+            "irrt",
+            "--seeds",
+            "1000",
+            "--no-progress",
+            "--out",
+            str(tmp / "irrt"),
+        ],
+        "train": [
+            "train",
+            "--out",
+            str(tmp / "m"),
+            "--timesteps",
+            "10000000",
+            "--no-progress",
+            "--checkpoint-every",
+            "0",
+        ],
+        "evaluate": [
+            "evaluate",
+            "--scenario",
+            "narrow_passage",
+            "--policy",
+            "naive",
+            "--episodes",
+            "1000000",
+            "--no-progress",
+            "--out",
+            str(tmp / "e"),
+        ],
     }
 
 
 def _env() -> dict[str, str]:
-    return {**os.environ, "PYGAME_HIDE_SUPPORT_PROMPT": "1", "SDL_VIDEODRIVER": "dummy",
-            "MPLBACKEND": "Agg", "OMP_NUM_THREADS": "1"}
+    return {
+        **os.environ,
+        "PYGAME_HIDE_SUPPORT_PROMPT": "1",
+        "SDL_VIDEODRIVER": "dummy",
+        "MPLBACKEND": "Agg",
+        "OMP_NUM_THREADS": "1",
+    }
 
 
 @pytest.fixture(scope="module")
@@ -40,19 +77,31 @@ def startup_wait() -> float:
     start-up imports every package; a loaded machine can take many seconds), and well before
     the commands below end (each runs for over 4x that time)."""
     t0 = time.perf_counter()
-    subprocess.run([sys.executable, "-m", "agents.cli", "--help"], env=_env(), check=True,
-                   stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, timeout=120)
+    subprocess.run(
+        [sys.executable, "-m", "agents.cli", "--help"],
+        env=_env(),
+        check=True,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        timeout=120,
+    )
     return min(60.0, max(4.0, 1.5 * (time.perf_counter() - t0)))
 
 
-@pytest.mark.parametrize("name", ["plan", "scenarios validate", "integrators",
-                                  "experiments irrt", "train", "evaluate"])
-def test_sigint_prints_one_line_and_exits_130(tmp_path: Path, name: str,
-                                              startup_wait: float) -> None:
+@pytest.mark.parametrize(
+    "name", ["plan", "scenarios validate", "integrators", "experiments irrt", "train", "evaluate"]
+)
+def test_sigint_prints_one_line_and_exits_130(
+    tmp_path: Path, name: str, startup_wait: float
+) -> None:
     env = _env()
-    proc = subprocess.Popen([sys.executable, "-m", "agents.cli", *_commands(tmp_path)[name]],
-                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
-                            env=env)
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "agents.cli", *_commands(tmp_path)[name]],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=env,
+    )
     time.sleep(startup_wait)
     assert proc.poll() is None, f"dsbp {name} ended before the interrupt"
     proc.send_signal(signal.SIGINT)

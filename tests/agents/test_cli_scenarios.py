@@ -80,7 +80,8 @@ def test_generate_and_validate(tmp_path: Path, capsys: pytest.CaptureFixture[str
 
 
 def test_validate_warns_of_starts_inside_the_planners_margin(
-        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     import dataclasses
 
     from dsbp_env.scenarios.validation import PLANNER_MARGIN, start_clearances

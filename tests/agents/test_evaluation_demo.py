@@ -16,8 +16,9 @@ from agents.evaluation import (
 )
 
 
-def test_demo_writes_figure_video_and_metrics(tmp_path: Path,
-                                              capsys: pytest.CaptureFixture[str]) -> None:
+def test_demo_writes_figure_video_and_metrics(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     assert main(["demo", "--out", str(tmp_path), "--episodes", "1"]) == 0
     out = capsys.readouterr().out
     folder = tmp_path / "demo"
@@ -67,8 +68,13 @@ def test_demo_drives_the_rl_baselines_without_torch(tmp_path: Path) -> None:
     import subprocess
     import sys
 
-    run = subprocess.run([sys.executable, "-c", BLOCKED_DEMO, str(tmp_path)], check=False,
-                         capture_output=True, text=True, timeout=300)
+    run = subprocess.run(
+        [sys.executable, "-c", BLOCKED_DEMO, str(tmp_path)],
+        check=False,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert run.returncode == 0, run.stderr
     assert "RL baselines (ppo, sac, bc): the shipped models, run by NumPy (.npz)" in run.stdout
     folder = tmp_path / "demo"
@@ -80,9 +86,15 @@ def test_demo_drives_the_rl_baselines_without_torch(tmp_path: Path) -> None:
 
 def test_expert_results_do_not_depend_on_the_workers(tmp_path: Path) -> None:
     groups = (resolve_scenario("narrow_passage"),)
-    runs = [run_evaluation(groups, (PolicyEntry("dsbp"),), EvaluationConfig(
-        episodes=2, seed=3, workers=w, progress=False), tmp_path / str(w)).episodes
-        for w in (1, 2)]
+    runs = [
+        run_evaluation(
+            groups,
+            (PolicyEntry("dsbp"),),
+            EvaluationConfig(episodes=2, seed=3, workers=w, progress=False),
+            tmp_path / str(w),
+        ).episodes
+        for w in (1, 2)
+    ]
     assert [m.deterministic_dict() for m in runs[0]] == [m.deterministic_dict() for m in runs[1]]
     assert all(m.success for m in runs[0])
     assert runs[0][0].reset_ms > 0 and runs[0][0].min_separation_m > 0

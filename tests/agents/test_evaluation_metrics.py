@@ -24,19 +24,25 @@ from dsbp_env.geometry import footprint_corners
 
 def test_separation_of_two_side_by_side_cars_is_the_gap_between_footprints() -> None:
     poses = np.array([[[0.0, 0.0, 0.0], [0.0, 5.0, 0.0]]])  # (T=1, N=2, 3)
-    d = min_footprint_separation(poses, np.ones((1, 2), bool), np.array([4.0, 4.0]),
-                                 np.array([2.0, 2.0]))
+    d = min_footprint_separation(
+        poses, np.ones((1, 2), bool), np.array([4.0, 4.0]), np.array([2.0, 2.0])
+    )
     assert d == pytest.approx(5.0 - 2.0)
     # nose to tail on one axis: gap = 10 - length
     poses = np.array([[[0.0, 0.0, 0.0], [10.0, 0.0, 0.0]]])
-    d = min_footprint_separation(poses, np.ones((1, 2), bool), np.array([4.0, 4.0]),
-                                 np.array([2.0, 2.0]))
+    d = min_footprint_separation(
+        poses, np.ones((1, 2), bool), np.array([4.0, 4.0]), np.array([2.0, 2.0])
+    )
     assert d == pytest.approx(6.0)
 
 
 def test_separation_is_zero_on_overlap_and_ignores_inactive_cars() -> None:
-    poses = np.array([[[0.0, 0.0, 0.3], [1.0, 0.5, -0.4], [30.0, 0.0, 0.0]],
-                      [[0.0, 0.0, 0.3], [20.0, 0.0, 0.0], [30.0, 0.0, 0.0]]])
+    poses = np.array(
+        [
+            [[0.0, 0.0, 0.3], [1.0, 0.5, -0.4], [30.0, 0.0, 0.0]],
+            [[0.0, 0.0, 0.3], [20.0, 0.0, 0.0], [30.0, 0.0, 0.0]],
+        ]
+    )
     ones = np.full(3, 4.0), np.full(3, 2.0)
     assert min_footprint_separation(poses, np.ones((2, 3), bool), *ones) == 0.0
     # without car 1 at sample 0, only the far pairs count
@@ -51,8 +57,12 @@ def test_separation_matches_shapely_on_random_rotated_pairs() -> None:
     rng = np.random.default_rng(0)
     poses = np.column_stack((rng.uniform(0, 12, (200, 2)), rng.uniform(-np.pi, np.pi, 200)))
     poses = poses.reshape(100, 2, 3)
-    got = [min_footprint_separation(p[None], np.ones((1, 2), bool), np.array([4.5, 4.5]),
-                                    np.array([1.8, 1.8])) for p in poses]
+    got = [
+        min_footprint_separation(
+            p[None], np.ones((1, 2), bool), np.array([4.5, 4.5]), np.array([1.8, 1.8])
+        )
+        for p in poses
+    ]
     c = footprint_corners(poses.reshape(-1, 3), 4.5, 1.8).reshape(100, 2, 4, 2)
     want = shapely.distance(shapely.polygons(c[:, 0]), shapely.polygons(c[:, 1]))
     np.testing.assert_allclose(got, want, atol=1e-9)
@@ -116,8 +126,9 @@ def test_boundary_and_obstacle_crashes_and_timeouts() -> None:
 
 def test_episode_record_round_trip() -> None:
     env = dsbp_env.parallel_env("narrow_passage")
-    m = run_episode(env, NaivePolicy(), seed=1, group="g", scenario_index=2, episode=5,
-                    label="naive_x")
+    m = run_episode(
+        env, NaivePolicy(), seed=1, group="g", scenario_index=2, episode=5, label="naive_x"
+    )
     back = EpisodeMetrics.from_dict(json.loads(json.dumps(m.to_dict())))
     assert back == m and back.key == ("g", 2, "naive_x", 5)
     with pytest.raises(ValueError, match="unknown key"):

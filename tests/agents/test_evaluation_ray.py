@@ -42,9 +42,14 @@ RAY_ENV = {"RAY_USAGE_STATS_ENABLED": "0", "PYGAME_HIDE_SUPPORT_PROMPT": "1"}
 def local_cluster() -> Iterator[None]:
     """A Ray instance of 2 CPUs in this process, shut down after the module."""
     os.environ.update(RAY_ENV)
-    ray.init(address="local", num_cpus=2, include_dashboard=False, log_to_driver=False,
-             _node_ip_address="127.0.0.1",
-             runtime_env={"env_vars": {"PYTHONPATH": HELPERS, "OMP_NUM_THREADS": "1"}})
+    ray.init(
+        address="local",
+        num_cpus=2,
+        include_dashboard=False,
+        log_to_driver=False,
+        _node_ip_address="127.0.0.1",
+        runtime_env={"env_vars": {"PYTHONPATH": HELPERS, "OMP_NUM_THREADS": "1"}},
+    )
     try:
         yield
     finally:
@@ -60,10 +65,15 @@ def _jsonl_keys(path: Path) -> list[tuple]:
 
 
 def test_ray_gives_the_local_results_and_resumes(local_cluster: None, tmp_path: Path) -> None:
-    groups = (resolve_scenario("narrow_passage"),
-              ScenarioGroup("parallel_lanes", "parallel_lanes", (parallel_lanes(),)))
-    entries = (PolicyEntry("naive"), PolicyEntry("random"),
-               PolicyEntry(factory=make_straight, label="straight"))
+    groups = (
+        resolve_scenario("narrow_passage"),
+        ScenarioGroup("parallel_lanes", "parallel_lanes", (parallel_lanes(),)),
+    )
+    entries = (
+        PolicyEntry("naive"),
+        PolicyEntry("random"),
+        PolicyEntry(factory=make_straight, label="straight"),
+    )
     cfg = EvaluationConfig(episodes=3, seed=11, progress=False, env={"max_steps": 120})
     local = run_evaluation(groups, entries, cfg, tmp_path / "local")
     remote = run_evaluation(groups, entries, cfg, tmp_path / "ray", backend=RayBackend())
@@ -87,8 +97,7 @@ def test_a_dead_worker_is_retried_and_counted_once(local_cluster: None, tmp_path
     bad = episode_seed(3, "narrow_passage", 0, 2)
     marker = tmp_path / "crashed"
     dying = PolicyEntry(factory=functools.partial(make_dying, bad, str(marker)), label="dying")
-    res = run_evaluation(groups, (dying,), cfg, tmp_path / "ray",
-                         backend=RayBackend(max_retries=2))
+    res = run_evaluation(groups, (dying,), cfg, tmp_path / "ray", backend=RayBackend(max_retries=2))
     assert marker.is_file()  # a worker process really died on episode 2
     assert [m.episode for m in res.episodes] == [0, 1, 2, 3]
     assert sorted(k[3] for k in _jsonl_keys(res.episodes_path)) == [0, 1, 2, 3]
@@ -109,14 +118,29 @@ def test_a_worker_that_always_dies_is_an_error(local_cluster: None, tmp_path: Pa
     assert [m.episode for m in load_episodes(tmp_path / "ray" / EPISODES_FILE)] == [0]
 
 
-@pytest.mark.parametrize(("argv", "needle"), [
-    (["--address", "auto"], "--address is for --backend ray"),
-    (["--backend", "ray", "--workers", "2"], "--workers is for --backend local"),
-])
-def test_backend_options_are_checked(capsys: pytest.CaptureFixture[str], tmp_path: Path,
-                                     argv: list[str], needle: str) -> None:
-    code = main(["evaluate", "--no-progress", "--scenario", "narrow_passage", "--policy",
-                 "naive", "--out", str(tmp_path), *argv])
+@pytest.mark.parametrize(
+    ("argv", "needle"),
+    [
+        (["--address", "auto"], "--address is for --backend ray"),
+        (["--backend", "ray", "--workers", "2"], "--workers is for --backend local"),
+    ],
+)
+def test_backend_options_are_checked(
+    capsys: pytest.CaptureFixture[str], tmp_path: Path, argv: list[str], needle: str
+) -> None:
+    code = main(
+        [
+            "evaluate",
+            "--no-progress",
+            "--scenario",
+            "narrow_passage",
+            "--policy",
+            "naive",
+            "--out",
+            str(tmp_path),
+            *argv,
+        ]
+    )
     assert code == 2
     assert needle in capsys.readouterr().err
 
@@ -130,17 +154,26 @@ def _free_port() -> int:
 
 def _start_node(args: list[str], temp_dir: str, log: Path) -> subprocess.Popen:
     """``ray start --block`` in its own process group (its processes die with it)."""
-    cmd = [str(Path(sys.executable).with_name("ray")), "start", "--block", "--num-cpus=1",
-           "--node-ip-address=127.0.0.1", f"--temp-dir={temp_dir}",
-           f"--dashboard-agent-listen-port={_free_port()}",
-           f"--dashboard-agent-grpc-port={_free_port()}",
-           f"--metrics-export-port={_free_port()}", f"--runtime-env-agent-port={_free_port()}",
-           "--disable-usage-stats", *args]
+    cmd = [
+        str(Path(sys.executable).with_name("ray")),
+        "start",
+        "--block",
+        "--num-cpus=1",
+        "--node-ip-address=127.0.0.1",
+        f"--temp-dir={temp_dir}",
+        f"--dashboard-agent-listen-port={_free_port()}",
+        f"--dashboard-agent-grpc-port={_free_port()}",
+        f"--metrics-export-port={_free_port()}",
+        f"--runtime-env-agent-port={_free_port()}",
+        "--disable-usage-stats",
+        *args,
+    ]
     env = {**os.environ, **RAY_ENV}
     env.pop("RAY_ADDRESS", None)
     with open(log, "ab") as fh:
-        return subprocess.Popen(cmd, env=env, stdout=fh, stderr=subprocess.STDOUT,
-                                start_new_session=True)
+        return subprocess.Popen(
+            cmd, env=env, stdout=fh, stderr=subprocess.STDOUT, start_new_session=True
+        )
 
 
 def _stop(proc: subprocess.Popen) -> None:
@@ -179,30 +212,78 @@ def test_two_node_cluster_on_loopback(tmp_path: Path) -> None:
     env = {**os.environ, **RAY_ENV}
     env.pop("RAY_ADDRESS", None)
     try:
-        nodes.append(_start_node(["--head", f"--port={port}", "--include-dashboard=false",
-                                  f"--ray-client-server-port={_free_port()}"],
-                                 f"{temp}/head", log))
+        nodes.append(
+            _start_node(
+                [
+                    "--head",
+                    f"--port={port}",
+                    "--include-dashboard=false",
+                    f"--ray-client-server-port={_free_port()}",
+                ],
+                f"{temp}/head",
+                log,
+            )
+        )
         nodes.append(_start_node([f"--address={address}"], f"{temp}/worker", log))
-        probe = subprocess.run([sys.executable, "-c", _NODES, address], env=env,
-                               capture_output=True, text=True, timeout=150)
-        assert probe.stdout.split() == ["2", "2"], (probe.stdout, probe.stderr[-2000:],
-                                                    log.read_text()[-2000:])
-        common = ["-m", "agents.cli", "evaluate", "--scenario", "narrow_passage", "--policy",
-                  "naive", "--policy", "random", "--episodes", "3", "--seed", "5",
-                  "--no-figures", "--json"]
-        on_ray = subprocess.run([sys.executable, *common, "--out", str(tmp_path / "ray"),
-                                 "--backend", "ray", "--address", address],
-                                cwd=ROOT, env=env, capture_output=True, text=True, timeout=240)
+        probe = subprocess.run(
+            [sys.executable, "-c", _NODES, address],
+            env=env,
+            capture_output=True,
+            text=True,
+            timeout=150,
+        )
+        assert probe.stdout.split() == ["2", "2"], (
+            probe.stdout,
+            probe.stderr[-2000:],
+            log.read_text()[-2000:],
+        )
+        common = [
+            "-m",
+            "agents.cli",
+            "evaluate",
+            "--scenario",
+            "narrow_passage",
+            "--policy",
+            "naive",
+            "--policy",
+            "random",
+            "--episodes",
+            "3",
+            "--seed",
+            "5",
+            "--no-figures",
+            "--json",
+        ]
+        on_ray = subprocess.run(
+            [
+                sys.executable,
+                *common,
+                "--out",
+                str(tmp_path / "ray"),
+                "--backend",
+                "ray",
+                "--address",
+                address,
+            ],
+            cwd=ROOT,
+            env=env,
+            capture_output=True,
+            text=True,
+            timeout=240,
+        )
         assert on_ray.returncode == 0, on_ray.stderr[-3000:]
         assert "evaluate" in on_ray.stderr  # the progress bar, as episodes finish
     finally:
         for proc in reversed(nodes):
             _stop(proc)
         shutil.rmtree(temp, ignore_errors=True)
-    local = run_evaluation((resolve_scenario("narrow_passage"),),
-                           (PolicyEntry("naive"), PolicyEntry("random")),
-                           EvaluationConfig(episodes=3, seed=5, progress=False),
-                           tmp_path / "local")
+    local = run_evaluation(
+        (resolve_scenario("narrow_passage"),),
+        (PolicyEntry("naive"), PolicyEntry("random")),
+        EvaluationConfig(episodes=3, seed=5, progress=False),
+        tmp_path / "local",
+    )
     remote = load_episodes(tmp_path / "ray" / EPISODES_FILE)
     assert sorted(json.dumps(d, sort_keys=True) for d in _det(remote)) == sorted(
-        json.dumps(d, sort_keys=True) for d in _det(local.episodes))
+        json.dumps(d, sort_keys=True) for d in _det(local.episodes)
+    )

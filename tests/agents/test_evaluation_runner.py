@@ -32,8 +32,10 @@ ROOT = Path(__file__).resolve().parents[2]
 
 
 def _groups() -> tuple[ScenarioGroup, ...]:
-    return (resolve_scenario("narrow_passage"),
-            ScenarioGroup("parallel_lanes", "parallel_lanes", (parallel_lanes(),)))
+    return (
+        resolve_scenario("narrow_passage"),
+        ScenarioGroup("parallel_lanes", "parallel_lanes", (parallel_lanes(),)),
+    )
 
 
 def _det(episodes):
@@ -42,8 +44,13 @@ def _det(episodes):
 
 def test_episode_seeds_are_deterministic_and_policy_independent(tmp_path: Path) -> None:
     assert episode_seed(0, "a", 0, 1) == episode_seed(0, "a", 0, 1)
-    seeds = {episode_seed(s, g, i, e) for s in (0, 1) for g in ("a", "b") for i in (0, 1)
-             for e in range(5)}
+    seeds = {
+        episode_seed(s, g, i, e)
+        for s in (0, 1)
+        for g in ("a", "b")
+        for i in (0, 1)
+        for e in range(5)
+    }
     assert len(seeds) == 2 * 2 * 2 * 5
     cfg = EvaluationConfig(episodes=3, seed=7)
     tasks = make_tasks(_groups(), ("p", "q"), cfg, tmp_path)
@@ -55,12 +62,16 @@ def test_episode_seeds_are_deterministic_and_policy_independent(tmp_path: Path) 
 
 
 def test_one_and_two_workers_give_identical_results(tmp_path: Path) -> None:
-    entries = (PolicyEntry("naive"), PolicyEntry("random"),
-               PolicyEntry(factory=make_straight, label="straight"))
+    entries = (
+        PolicyEntry("naive"),
+        PolicyEntry("random"),
+        PolicyEntry(factory=make_straight, label="straight"),
+    )
     runs = {}
     for workers in (1, 2):
-        cfg = EvaluationConfig(episodes=3, seed=11, workers=workers, progress=False,
-                               env={"max_steps": 120})
+        cfg = EvaluationConfig(
+            episodes=3, seed=11, workers=workers, progress=False, env={"max_steps": 120}
+        )
         res = run_evaluation(_groups(), entries, cfg, tmp_path / f"w{workers}")
         runs[workers] = res.episodes
         on_disk = sorted(_det(load_episodes(res.episodes_path)), key=json.dumps)
@@ -104,12 +115,32 @@ def test_failure_in_a_worker_process_is_reported(tmp_path: Path) -> None:
 
 def test_killed_evaluation_leaves_valid_per_episode_records(tmp_path: Path) -> None:
     out = tmp_path / "eval"
-    cmd = [sys.executable, "-m", "agents.cli", "evaluate", "--scenario", "intersection",
-           "--policy", "random", "--episodes", "400", "--workers", "2", "--no-progress",
-           "--out", str(out)]
+    cmd = [
+        sys.executable,
+        "-m",
+        "agents.cli",
+        "evaluate",
+        "--scenario",
+        "intersection",
+        "--policy",
+        "random",
+        "--episodes",
+        "400",
+        "--workers",
+        "2",
+        "--no-progress",
+        "--out",
+        str(out),
+    ]
     env = {**os.environ, "PYGAME_HIDE_SUPPORT_PROMPT": "1"}
-    proc = subprocess.Popen(cmd, cwd=ROOT, env=env, stdout=subprocess.DEVNULL,
-                            stderr=subprocess.PIPE, start_new_session=True)
+    proc = subprocess.Popen(
+        cmd,
+        cwd=ROOT,
+        env=env,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        start_new_session=True,
+    )
     path = out / EPISODES_FILE
     try:
         deadline = time.monotonic() + 90
@@ -130,8 +161,12 @@ def test_killed_evaluation_leaves_valid_per_episode_records(tmp_path: Path) -> N
 
 
 def test_load_episodes_skips_a_cut_last_line_only(tmp_path: Path) -> None:
-    res = run_evaluation((resolve_scenario("narrow_passage"),), (PolicyEntry("naive"),),
-                         EvaluationConfig(episodes=3, progress=False), tmp_path)
+    res = run_evaluation(
+        (resolve_scenario("narrow_passage"),),
+        (PolicyEntry("naive"),),
+        EvaluationConfig(episodes=3, progress=False),
+        tmp_path,
+    )
     text = res.episodes_path.read_text()
     cut = tmp_path / "cut.jsonl"
     cut.write_text(text + text.splitlines()[0][:40])
@@ -145,10 +180,12 @@ def test_load_episodes_skips_a_cut_last_line_only(tmp_path: Path) -> None:
 def test_video_of_the_first_episode_matches_its_metrics(tmp_path: Path) -> None:
     groups = (resolve_scenario("narrow_passage"),)
     entries = (PolicyEntry("naive"),)
-    with_video = run_evaluation(groups, entries, EvaluationConfig(
-        episodes=2, video=True, progress=False), tmp_path / "v")
-    plain = run_evaluation(groups, entries, EvaluationConfig(episodes=2, progress=False),
-                           tmp_path / "p")
+    with_video = run_evaluation(
+        groups, entries, EvaluationConfig(episodes=2, video=True, progress=False), tmp_path / "v"
+    )
+    plain = run_evaluation(
+        groups, entries, EvaluationConfig(episodes=2, progress=False), tmp_path / "p"
+    )
     assert _det(with_video.episodes) == _det(plain.episodes)
     video = with_video.videos[("narrow_passage", "naive")]
     assert video.name == "narrow_passage__naive.mp4"

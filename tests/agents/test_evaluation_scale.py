@@ -42,10 +42,25 @@ def test_tasks_are_made_one_at_a_time(tmp_path: Path) -> None:
 
 def _start(tmp_path: Path, *argv: str) -> subprocess.Popen[str]:
     env = {**os.environ, "PYGAME_HIDE_SUPPORT_PROMPT": "1", "OMP_NUM_THREADS": "1"}
-    return subprocess.Popen([sys.executable, "-m", "agents.cli", "evaluate", "--policy",
-                             "naive", "--max-steps", "2", "--out", str(tmp_path), *argv],
-                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
-                            env=env)
+    return subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "agents.cli",
+            "evaluate",
+            "--policy",
+            "naive",
+            "--max-steps",
+            "2",
+            "--out",
+            str(tmp_path),
+            *argv,
+        ],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=env,
+    )
 
 
 def _records_within(path: Path, seconds: float) -> int:
@@ -57,10 +72,13 @@ def _records_within(path: Path, seconds: float) -> int:
     return 0
 
 
-@pytest.mark.parametrize("argv", [
-    ("--scenario", "procedural:100000", "--episodes", "100000", "--no-progress"),
-    ("--scenario", "open_field", "--episodes", "1000000000"),
-])
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ("--scenario", "procedural:100000", "--episodes", "100000", "--no-progress"),
+        ("--scenario", "open_field", "--episodes", "1000000000"),
+    ],
+)
 def test_huge_evaluations_start_at_once(tmp_path: Path, argv: tuple[str, ...]) -> None:
     proc = _start(tmp_path, *argv)
     try:
@@ -73,13 +91,28 @@ def test_huge_evaluations_start_at_once(tmp_path: Path, argv: tuple[str, ...]) -
         assert "/1000000000" in err
 
 
-def test_workers_are_capped_at_the_cpus(tmp_path: Path,
-                                        capsys: pytest.CaptureFixture[str]) -> None:
+def test_workers_are_capped_at_the_cpus(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     cpus = available_cpus()
     assert local_workers(1000, 10**9) == cpus and local_workers(1000, 1) == 1
-    code = main(["evaluate", "--scenario", "open_field", "--policy", "naive", "--episodes", "2",
-                 "--max-steps", "3", "--workers", "1000", "--no-progress", "--no-figures",
-                 "--out", str(tmp_path)])
+    code = main(
+        [
+            "evaluate",
+            "--scenario",
+            "open_field",
+            "--policy",
+            "naive",
+            "--episodes",
+            "2",
+            "--max-steps",
+            "3",
+            "--workers",
+            "1000",
+            "--no-progress",
+            "--no-figures",
+            "--out",
+            str(tmp_path),
+        ]
+    )
     err = capsys.readouterr().err
     assert code == 0
     assert f"note: --workers 1000 capped at {cpus}, the number of CPUs" in err

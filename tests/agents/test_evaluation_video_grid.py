@@ -27,9 +27,11 @@ def read(path: Path) -> list[np.ndarray]:
 
 
 def test_grid_tiles_labels_and_holds_the_last_frame(tmp_path: Path) -> None:
-    videos = [("dark", solid_video(tmp_path / "a.mp4", 40, 5)),
-              ("light", solid_video(tmp_path / "b.mp4", 200, 12)),
-              ("mid", solid_video(tmp_path / "c.mp4", 120, 3))]
+    videos = [
+        ("dark", solid_video(tmp_path / "a.mp4", 40, 5)),
+        ("light", solid_video(tmp_path / "b.mp4", 200, 12)),
+        ("mid", solid_video(tmp_path / "c.mp4", 120, 3)),
+    ]
     out = write_video_grid(videos, tmp_path / "grid.mp4", columns=2, scale=2)
     frames = read(out)
     assert len(frames) == 12  # the longest video; the others hold their last frame
@@ -37,9 +39,9 @@ def test_grid_tiles_labels_and_holds_the_last_frame(tmp_path: Path) -> None:
     assert frames[-1].shape == (2 * h, 2 * 30, 3)
     for k, (_label, _path) in enumerate(videos):
         y, x = (k // 2) * h, (k % 2) * 30
-        tile = frames[-1][y + TITLE_HEIGHT + 3:y + h - 3, x + 3:x + 27].astype(int)
+        tile = frames[-1][y + TITLE_HEIGHT + 3 : y + h - 3, x + 3 : x + 27].astype(int)
         assert abs(tile.mean() - (40, 200, 120)[k]) < 6
-        title = frames[0][y + 2:y + TITLE_HEIGHT - 2, x:x + 30].astype(int)
+        title = frames[0][y + 2 : y + TITLE_HEIGHT - 2, x : x + 30].astype(int)
         assert title.min() < 128 < title.max()  # dark text on the white label bar
     assert not list(tmp_path.glob(".grid*"))  # written atomically
 

@@ -25,8 +25,9 @@ def test_config_rejects_unknown_and_bad_values() -> None:
         ExpertConfig(plan_attempts=0)
     with pytest.raises(TypeError, match="verify"):
         ExpertConfig(verify=1)
-    cfg = ExpertConfig.from_dict({"steering": "stanley",
-                                  "planner": {"path_options": {"margin": 0.4}}})
+    cfg = ExpertConfig.from_dict(
+        {"steering": "stanley", "planner": {"path_options": {"margin": 0.4}}}
+    )
     assert cfg.obstacle_margin == 0.4 and cfg.vehicle_margin == 0.6
     assert cfg.replace(seed=3).seed == 3 and ExpertConfig.from_dict(cfg.to_dict()) == cfg
     with pytest.raises(ValueError, match="unknown key"):
@@ -36,7 +37,10 @@ def test_config_rejects_unknown_and_bad_values() -> None:
 def test_margins_derive_from_the_planner_and_old_keys_are_deprecated() -> None:
     cfg = ExpertConfig()
     assert (cfg.obstacle_margin, cfg.vehicle_margin, cfg.path_planner) == (
-        cfg.planner.path_options.margin, cfg.planner.vt.margin, cfg.planner.path_planner)
+        cfg.planner.path_options.margin,
+        cfg.planner.vt.margin,
+        cfg.planner.path_planner,
+    )
     with pytest.warns(DeprecationWarning, match="obstacle_margin"):
         old = ExpertConfig.from_dict({"obstacle_margin": 0.4, "path_planner": "rrt"})
     assert old.obstacle_margin == 0.4 and old.planner.path_options.margin == 0.4

@@ -44,8 +44,8 @@ def test_narrow_passage_all_cars_reach_goals(seed: int) -> None:
     pred = expert._prediction
     assert pred is not None and pred.success
     k = min(pred.steps, states.shape[0] - 1)
-    both = pred.alive[:k + 1] & alive[:k + 1]
-    np.testing.assert_allclose(pred.states[:k + 1][both], states[:k + 1][both], atol=1e-9)
+    both = pred.alive[: k + 1] & alive[: k + 1]
+    np.testing.assert_allclose(pred.states[: k + 1][both], states[: k + 1][both], atol=1e-9)
     assert expert.stats["replans"] == 0
 
 

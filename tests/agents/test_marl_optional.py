@@ -23,11 +23,14 @@ def test_agents_marl_imports_without_the_libraries() -> None:
             module.DSBPTask  # noqa: B018 (the lazy import is the point)
 
 
-@pytest.mark.parametrize(("module", "library", "extra"), [
-    ("agents.marl.benchmarl_task", "benchmarl", "marl"),
-    ("agents.marl.torchrl_vector", "torchrl.envs", "marl"),
-    ("agents.marl.rllib_ppo", "ray.rllib.env.wrappers.pettingzoo_env", "rllib"),
-])
+@pytest.mark.parametrize(
+    ("module", "library", "extra"),
+    [
+        ("agents.marl.benchmarl_task", "benchmarl", "marl"),
+        ("agents.marl.torchrl_vector", "torchrl.envs", "marl"),
+        ("agents.marl.rllib_ppo", "ray.rllib.env.wrappers.pettingzoo_env", "rllib"),
+    ],
+)
 def test_a_missing_library_names_its_extra(module: str, library: str, extra: str) -> None:
     try:
         importlib.import_module(library)

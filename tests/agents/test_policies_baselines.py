@@ -70,9 +70,12 @@ def test_naive_collides_on_crossing_scenarios(scenario: str) -> None:
 def test_naive_reaches_the_goal_alone_and_commands_nominal_speed() -> None:
     from dsbp_env.scenarios.scenario import Scenario, VehicleSpec
 
-    scenario = Scenario("alone", (0.0, 0.0, 100.0, 100.0), (), (
-        VehicleSpec(start=(20.0, 20.0, 0.0), goal=(60.0, 80.0), speed=8.0),
-    ))
+    scenario = Scenario(
+        "alone",
+        (0.0, 0.0, 100.0, 100.0),
+        (),
+        (VehicleSpec(start=(20.0, 20.0, 0.0), goal=(60.0, 80.0), speed=8.0),),
+    )
     env = dsbp_env.parallel_env(scenario, action_type="physical")
     obs, _ = env.reset(seed=0)
     act = NaivePolicy().act(obs, env)["car_0"]
@@ -84,10 +87,15 @@ def test_naive_reaches_the_goal_alone_and_commands_nominal_speed() -> None:
 def test_naive_steers_toward_the_goal_side() -> None:
     from dsbp_env.scenarios.scenario import Scenario, VehicleSpec
 
-    scenario = Scenario("turn", (0.0, 0.0, 100.0, 100.0), (), (
-        VehicleSpec(start=(50.0, 50.0, 0.0), goal=(50.0, 90.0)),  # goal to the left
-        VehicleSpec(start=(50.0, 20.0, 0.0), goal=(50.0, 5.0)),  # goal to the right
-    ))
+    scenario = Scenario(
+        "turn",
+        (0.0, 0.0, 100.0, 100.0),
+        (),
+        (
+            VehicleSpec(start=(50.0, 50.0, 0.0), goal=(50.0, 90.0)),  # goal to the left
+            VehicleSpec(start=(50.0, 20.0, 0.0), goal=(50.0, 5.0)),  # goal to the right
+        ),
+    )
     env = dsbp_env.parallel_env(scenario, action_type="physical")
     obs, _ = env.reset(seed=0)
     act = NaivePolicy().act(obs, env)

@@ -61,8 +61,11 @@ def test_numpy_actor_equals_the_torch_model(name: str) -> None:
     np.testing.assert_allclose(got, expected, rtol=0, atol=1e-5)
     assert np.abs(got).max() <= 1.0
     assert np.ptp(got, axis=0).min() > 0.1  # the observations do move the actions
-    env = dsbp_env.parallel_env("intersection", action_type="physical", **{
-        k: v for k, v in sb3.env_overrides().items() if k != "action_type"})
+    env = dsbp_env.parallel_env(
+        "intersection",
+        action_type="physical",
+        **{k: v for k, v in sb3.env_overrides().items() if k != "action_type"},
+    )
     o, _ = env.reset(seed=0)
     sb3.reset(env, 0)
     npz.reset(env, 0)
@@ -96,8 +99,10 @@ def test_export_npz_cli(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> N
     assert str(out) in capsys.readouterr().out
     assert main(["export-npz", str(tmp_path / "none.zip")]) == 2
     assert "none.zip" in capsys.readouterr().err
-    assert main(["export-npz", str(MODELS_DIR / "ppo_2car.zip"), "--out",
-                 str(tmp_path / "x.zip")]) == 2
+    assert (
+        main(["export-npz", str(MODELS_DIR / "ppo_2car.zip"), "--out", str(tmp_path / "x.zip")])
+        == 2
+    )
     assert ".npz" in capsys.readouterr().err and not (tmp_path / "x.zip").exists()
 
 
@@ -120,8 +125,11 @@ def test_shipped_npz_loads_and_drives(name: str) -> None:
 
 def test_npz_refuses_an_env_with_other_settings() -> None:
     policy = make_policy(f"ppo={MODELS_DIR / 'ppo_2car.npz'}")
-    for key, value in (("lidar_range", 100.0), ("control_period", 0.2),
-                       ("observations", ["goal", "ego", "lidar", "neighbors"])):
+    for key, value in (
+        ("lidar_range", 100.0),
+        ("control_period", 0.2),
+        ("observations", ["goal", "ego", "lidar", "neighbors"]),
+    ):
         env = dsbp_env.parallel_env("narrow_passage", **{**policy.env_overrides(), key: value})
         with pytest.raises(ValueError, match=rf"ppo_2car\.npz.*mismatching keys \['{key}'\]"):
             policy.reset(env, 0)
@@ -196,8 +204,13 @@ BLOCKED = textwrap.dedent("""
 
 @pytest.mark.parametrize("spec", ["ppo", "sac", "bc"])
 def test_shipped_policies_drive_an_episode_with_torch_blocked(spec: str) -> None:
-    run = subprocess.run([sys.executable, "-c", BLOCKED, spec], capture_output=True, text=True,
-                         timeout=120, check=False)
+    run = subprocess.run(
+        [sys.executable, "-c", BLOCKED, spec],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        check=False,
+    )
     assert run.returncode == 0, run.stderr
     result = json.loads(run.stdout.strip().splitlines()[-1])
     assert result["type"] == "NumpyActorPolicy" and result["torch"] is True
@@ -213,15 +226,43 @@ def test_shipped_policies_drive_an_episode_with_torch_blocked(spec: str) -> None
 
 
 def test_evaluate_takes_an_npz_and_refuses_other_settings(
-        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     npz = MODELS_DIR / "ppo_2car.npz"
-    assert main(["evaluate", "--scenario", "narrow_passage", "--policy", f"ppo={npz}",
-                 "--episodes", "1", "--no-progress", "--out", str(tmp_path / "ok")]) == 0
+    assert (
+        main(
+            [
+                "evaluate",
+                "--scenario",
+                "narrow_passage",
+                "--policy",
+                f"ppo={npz}",
+                "--episodes",
+                "1",
+                "--no-progress",
+                "--out",
+                str(tmp_path / "ok"),
+            ]
+        )
+        == 0
+    )
     rows = json.loads((tmp_path / "ok" / "summary.json").read_text())["rows"]
     assert [(r["policy"], r["success_rate"]) for r in rows] == [("ppo:ppo_2car", 1.0)]
     capsys.readouterr()
-    code = main(["evaluate", "--scenario", "narrow_passage", "--policy", f"ppo={npz}", "--env",
-                 "control_period=0.2", "--no-progress", "--out", str(tmp_path / "bad")])
+    code = main(
+        [
+            "evaluate",
+            "--scenario",
+            "narrow_passage",
+            "--policy",
+            f"ppo={npz}",
+            "--env",
+            "control_period=0.2",
+            "--no-progress",
+            "--out",
+            str(tmp_path / "bad"),
+        ]
+    )
     err = capsys.readouterr().err
     assert code == 2 and "ppo_2car.npz" in err and "mismatching keys ['control_period']" in err
     assert not (tmp_path / "bad" / "episodes.jsonl").exists()

@@ -99,9 +99,13 @@ def test_action_shape_mismatch(model_zip, monkeypatch) -> None:
 
 @pytest.mark.parametrize(
     ("spec", "exc", "match"),
-    [("ppx", ValueError, "unknown policy 'ppx'.*random, naive, dsbp, ppo, sac"),
-     ("random=3", ValueError, "takes no argument"), ("ppo=", ValueError, "empty path"),
-     ("sb3", ValueError, "needs a path"), (3, TypeError, "must be a str")],
+    [
+        ("ppx", ValueError, "unknown policy 'ppx'.*random, naive, dsbp, ppo, sac"),
+        ("random=3", ValueError, "takes no argument"),
+        ("ppo=", ValueError, "empty path"),
+        ("sb3", ValueError, "needs a path"),
+        (3, TypeError, "must be a str"),
+    ],
 )
 def test_registry_errors(spec, exc, match: str) -> None:
     with pytest.raises(exc, match=match):

@@ -37,8 +37,12 @@ def test_shipped_model_loads_and_drives_the_builtin_scenarios(name: str) -> None
         assert all(env.action_space(a).contains(actions[a]) for a in env.agents)
 
 
-SAME_SHAPE_CHANGES = [("observations", ["goal", "ego", "lidar", "neighbors"]),
-                      ("lidar_range", 100.0), ("lidar_fov", math.pi), ("control_period", 0.2)]
+SAME_SHAPE_CHANGES = [
+    ("observations", ["goal", "ego", "lidar", "neighbors"]),
+    ("lidar_range", 100.0),
+    ("lidar_fov", math.pi),
+    ("control_period", 0.2),
+]
 
 
 @pytest.mark.parametrize("name", sorted(p.name for p in MODELS_DIR.glob("*.zip")))
@@ -51,7 +55,10 @@ def test_shipped_model_records_and_checks_every_setting(name: str) -> None:
     assert recorded["normalize_observations"] is True and recorded["action_type"] == "normalized"
     assert recorded["observations"] == ["ego", "goal", "lidar", "neighbors"]
     assert (recorded["lidar_range"], recorded["control_period"], recorded["substep"]) == (
-        50.0, 0.1, 0.05)
+        50.0,
+        0.1,
+        0.05,
+    )
     policy.check_env(dsbp_env.parallel_env("narrow_passage", **recorded))  # fits
     for key, value in SAME_SHAPE_CHANGES:  # same observation shape, other meaning
         env = dsbp_env.parallel_env("narrow_passage", **{**recorded, key: value})
@@ -61,11 +68,24 @@ def test_shipped_model_records_and_checks_every_setting(name: str) -> None:
 
 
 def test_evaluate_refuses_env_settings_the_model_was_not_trained_with(
-        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     from agents.cli import main
 
-    code = main(["evaluate", "--scenario", "narrow_passage", "--policy", "ppo", "--env",
-                 "lidar_range=100", "--no-progress", "--out", str(tmp_path)])
+    code = main(
+        [
+            "evaluate",
+            "--scenario",
+            "narrow_passage",
+            "--policy",
+            "ppo",
+            "--env",
+            "lidar_range=100",
+            "--no-progress",
+            "--out",
+            str(tmp_path),
+        ]
+    )
     err = capsys.readouterr().err
     assert code == 2 and "mismatching keys ['lidar_range']" in err
     assert not (tmp_path / "episodes.jsonl").exists()

@@ -23,8 +23,13 @@ from agents.rl.train import build_model, init_from_bc, make_training_env
 
 torch.set_num_threads(1)
 # Heading jitter makes the naive teacher steer (else it drives straight: steer ~ 0 always).
-DEMO_ENV = {"normalize_observations": True, "max_steps": 150, "start_jitter_heading": 0.6,
-            "n_vehicles": 2, "n_obstacles": 3}
+DEMO_ENV = {
+    "normalize_observations": True,
+    "max_steps": 150,
+    "start_jitter_heading": 0.6,
+    "n_vehicles": 2,
+    "n_obstacles": 3,
+}
 
 
 @pytest.fixture(scope="module")
@@ -46,8 +51,7 @@ def test_demonstrations_record_live_cars_in_normalized_actions(demos) -> None:
 
 
 def test_discounted_returns() -> None:
-    np.testing.assert_allclose(discounted_returns(np.array([1.0, 0.0, 2.0]), 0.5),
-                               [1.5, 1.0, 2.0])
+    np.testing.assert_allclose(discounted_returns(np.array([1.0, 0.0, 2.0]), 0.5), [1.5, 1.0, 2.0])
 
 
 def test_bc_reduces_the_imitation_loss_and_copies_the_teacher(demos) -> None:
@@ -76,10 +80,15 @@ def test_sac_actor_fit_reduces_mse(demos) -> None:
 
 
 def test_train_bc_writes_a_model_that_initialises_ppo(tmp_path) -> None:
-    cfg = tiny_config(algo="bc", teacher="naive", demo_episodes=6, bc_epochs=20,
-                      dagger_rounds=1, dagger_episodes=2,
-                      env={"normalize_observations": True, "max_steps": 60,
-                           "start_jitter_heading": 0.5})
+    cfg = tiny_config(
+        algo="bc",
+        teacher="naive",
+        demo_episodes=6,
+        bc_epochs=20,
+        dagger_rounds=1,
+        dagger_episodes=2,
+        env={"normalize_observations": True, "max_steps": 60, "start_jitter_heading": 0.5},
+    )
     res = train_bc(cfg, tmp_path / "bc", progress_bar=False)
     data = json.loads(res.config_path.read_text())
     bc = data["bc"]
@@ -95,13 +104,16 @@ def test_train_bc_writes_a_model_that_initialises_ppo(tmp_path) -> None:
 def test_dagger_labels_learner_states_with_the_teacher() -> None:
     env_config = {**DEMO_ENV, "max_steps": 40}
     plain = collect_demonstrations(NaivePolicy(), 2, env_config=env_config, seed=1)
-    same = collect_demonstrations(NaivePolicy(), 2, env_config=env_config, seed=1,
-                                  learner=RandomPolicy(0), beta=1.0)
+    same = collect_demonstrations(
+        NaivePolicy(), 2, env_config=env_config, seed=1, learner=RandomPolicy(0), beta=1.0
+    )
     np.testing.assert_array_equal(plain.observations, same.observations)
-    mixed = collect_demonstrations(NaivePolicy(), 2, env_config=env_config, seed=1,
-                                   learner=RandomPolicy(0), beta=0.0)
+    mixed = collect_demonstrations(
+        NaivePolicy(), 2, env_config=env_config, seed=1, learner=RandomPolicy(0), beta=0.0
+    )
     assert mixed.observations.shape != plain.observations.shape or not np.array_equal(
-        mixed.observations, plain.observations)
+        mixed.observations, plain.observations
+    )
     # labels are the teacher's: nominal speed 8-10 m/s -> normalized in [-0.2, 0]
     assert np.all((mixed.actions[:, 1] >= -0.2 - 1e-6) & (mixed.actions[:, 1] <= 1e-6))
     merged = plain.merged(mixed)
@@ -127,8 +139,9 @@ class FlakyTeacher(NaivePolicy):
 def test_dagger_drops_episodes_where_the_teacher_fails() -> None:
     env_config = {**DEMO_ENV, "max_steps": 20}
     with pytest.warns(RuntimeWarning, match="planner failure"):
-        d = collect_demonstrations(FlakyTeacher(), 4, env_config=env_config, seed=0,
-                                   learner=RandomPolicy(0), beta=0.5)
+        d = collect_demonstrations(
+            FlakyTeacher(), 4, env_config=env_config, seed=0, learner=RandomPolicy(0), beta=0.5
+        )
     assert d.teacher_errors == 2 and set(np.unique(d.episode)) == {0, 2}
     with pytest.raises(RuntimeError, match="planner failure"):
         collect_demonstrations(FlakyTeacher(), 2, env_config=env_config, seed=0)
@@ -144,8 +157,27 @@ def test_any_policy_can_teach() -> None:
 def test_cli_bc(tmp_path, capsys) -> None:
     from agents.cli import main
 
-    code = main(["train", "--algo", "bc", "--teacher", "naive", "--demo-episodes", "3",
-                 "--bc-epochs", "3", "--out", str(tmp_path / "bc_cli"), "--no-progress",
-                 "--n-envs", "1", "--net-arch", "16", "--env", '{"max_steps": 40}'])
+    code = main(
+        [
+            "train",
+            "--algo",
+            "bc",
+            "--teacher",
+            "naive",
+            "--demo-episodes",
+            "3",
+            "--bc-epochs",
+            "3",
+            "--out",
+            str(tmp_path / "bc_cli"),
+            "--no-progress",
+            "--n-envs",
+            "1",
+            "--net-arch",
+            "16",
+            "--env",
+            '{"max_steps": 40}',
+        ]
+    )
     assert code == 0
     assert "bc: " in capsys.readouterr().out and (tmp_path / "bc_cli.zip").is_file()

@@ -57,8 +57,10 @@ def test_saved_model_loads_and_matches(ppo_run) -> None:
 
 
 def test_same_seed_same_weights_other_seed_differs(tmp_path) -> None:
-    runs = [train(tiny_config(seed=s), tmp_path / f"r{i}", progress_bar=False,
-                  write_figure=False) for i, s in enumerate((5, 5, 6))]
+    runs = [
+        train(tiny_config(seed=s), tmp_path / f"r{i}", progress_bar=False, write_figure=False)
+        for i, s in enumerate((5, 5, 6))
+    ]
     from stable_baselines3 import PPO
 
     w = [params(PPO.load(r.model_path, device="cpu")) for r in runs]
@@ -71,8 +73,12 @@ def test_same_seed_same_weights_other_seed_differs(tmp_path) -> None:
 
 
 def test_sac_tiny_run(tmp_path) -> None:
-    r = train(tiny_config(algo="sac", timesteps=96), tmp_path / "sac", progress_bar=False,
-              write_figure=False)
+    r = train(
+        tiny_config(algo="sac", timesteps=96),
+        tmp_path / "sac",
+        progress_bar=False,
+        write_figure=False,
+    )
     assert json.loads(r.config_path.read_text())["sb3_algo"] == "SAC"
 
 
@@ -98,9 +104,15 @@ def test_init_from_bc_copies_weights_and_checks_arch(ppo_run, tmp_path) -> None:
 
 @pytest.mark.parametrize(
     ("changes", "match"),
-    [({"algo": "a2c"}, "algo"), ({"timesteps": 0}, "timesteps"), ({"net_arch": []}, "net_arch"),
-     ({"bogus": 1}, "unknown key"), ({"env": {"action_type": "physical"}}, "action_type"),
-     ({"gamma": 1.5}, "gamma"), ({"teacher": "oracle"}, "teacher")],
+    [
+        ({"algo": "a2c"}, "algo"),
+        ({"timesteps": 0}, "timesteps"),
+        ({"net_arch": []}, "net_arch"),
+        ({"bogus": 1}, "unknown key"),
+        ({"env": {"action_type": "physical"}}, "action_type"),
+        ({"gamma": 1.5}, "gamma"),
+        ({"teacher": "oracle"}, "teacher"),
+    ],
 )
 def test_config_errors(changes: dict, match: str) -> None:
     with pytest.raises(ValueError, match=match):
@@ -114,9 +126,29 @@ def test_cli_train_and_errors(tmp_path, capsys) -> None:
     import importlib.util
 
     tb = ["--tensorboard", str(tmp_path / "tb")] if importlib.util.find_spec("tensorboard") else []
-    code = main(["train", "--algo", "ppo", "--timesteps", "64", "--out", str(out), "--n-envs",
-                 "1", "--n-obstacles", "2", "--net-arch", "16", "--no-progress",
-                 "--checkpoint-every", "0", "--env", '{"max_steps": 50}', *tb])
+    code = main(
+        [
+            "train",
+            "--algo",
+            "ppo",
+            "--timesteps",
+            "64",
+            "--out",
+            str(out),
+            "--n-envs",
+            "1",
+            "--n-obstacles",
+            "2",
+            "--net-arch",
+            "16",
+            "--no-progress",
+            "--checkpoint-every",
+            "0",
+            "--env",
+            '{"max_steps": 50}',
+            *tb,
+        ]
+    )
     assert code == 0
     if tb:
         assert list((tmp_path / "tb").glob("cli_ppo_1/events.out.tfevents.*"))
@@ -133,13 +165,13 @@ def test_cli_train_and_errors(tmp_path, capsys) -> None:
 def test_train_config_has_one_sub_config_per_algorithm_and_reads_the_flat_form() -> None:
     from agents.rl.config import LEGACY_KEYS, BCConfig, PPOConfig, SACConfig
 
-    cfg = TrainConfig.from_dict({"n_steps": 64, "sac_batch_size": 32, "bc_epochs": 7,
-                                 "teacher": "dsbp", "bc_into": "sac"})
+    cfg = TrainConfig.from_dict(
+        {"n_steps": 64, "sac_batch_size": 32, "bc_epochs": 7, "teacher": "dsbp", "bc_into": "sac"}
+    )
     assert cfg.ppo == PPOConfig(n_steps=64) and cfg.sac == SACConfig(batch_size=32)
     assert cfg.bc == BCConfig(epochs=7, teacher="dsbp", into="sac")
     assert TrainConfig.from_dict(cfg.to_dict()) == cfg
-    assert set(cfg.to_dict()) >= {"ppo", "sac", "bc"} and not set(cfg.to_dict()) & set(
-        LEGACY_KEYS)
+    assert set(cfg.to_dict()) >= {"ppo", "sac", "bc"} and not set(cfg.to_dict()) & set(LEGACY_KEYS)
     with pytest.raises(ValueError, match=r"PPOConfig: unknown key"):
         TrainConfig.from_dict({"ppo": {"n_stepz": 3}})
     models = Path(__file__).resolve().parents[2] / "agents" / "models"

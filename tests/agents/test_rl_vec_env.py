@@ -49,7 +49,7 @@ def test_black_death_when_one_car_dies_mid_episode() -> None:
         ref_obs, *_ = ref.step({a: np.zeros(2, np.float32) for a in ref.agents})
     np.testing.assert_array_equal(crash["terminal_observation"], ref_obs["car_0"])
     # padding: zero observations, zero rewards, not done, flagged, until car_1 finishes
-    for obs, rew, done, infos in history[t0 + 1:t1]:
+    for obs, rew, done, infos in history[t0 + 1 : t1]:
         assert np.all(obs[0] == 0) and rew[0] == 0 and not done[0] and infos[0]["padding"]
         assert np.any(obs[1] != 0) and not done[1] and "padding" not in infos[1]
     # car_1 reaches its goal; the padded slot closes with a zero terminal observation
@@ -74,8 +74,7 @@ def test_truncation_is_flagged_for_bootstrapping() -> None:
 
 def test_seeding_makes_rollouts_identical_and_seeds_differ() -> None:
     def rollout(seed: int) -> np.ndarray:
-        vec = MultiCarVecEnv("procedural", n_envs=2,
-                             env_config={"n_vehicles": 2, "n_obstacles": 3})
+        vec = MultiCarVecEnv("procedural", n_envs=2, env_config={"n_vehicles": 2, "n_obstacles": 3})
         vec.seed(seed)
         frames = [vec.reset()]
         rng = np.random.default_rng(0)
@@ -107,8 +106,7 @@ def test_monitor_csv_has_one_row_per_car_episode(tmp_path) -> None:
 def test_reward_scale_scales_learner_rewards_not_reported_returns() -> None:
     out = {}
     for scale in (1.0, 0.1):
-        vec = MultiCarVecEnv(crash_scenario(), env_config={"max_steps": 200},
-                             reward_scale=scale)
+        vec = MultiCarVecEnv(crash_scenario(), env_config={"max_steps": 200}, reward_scale=scale)
         vec.reset()
         total, ep = 0.0, None
         while ep is None:
@@ -122,8 +120,11 @@ def test_reward_scale_scales_learner_rewards_not_reported_returns() -> None:
 
 @pytest.mark.parametrize(
     ("kwargs", "match"),
-    [({"n_envs": 0}, "n_envs"), ({"reward_scale": 0.0}, "reward_scale"),
-     ({"env_config": {"action_type": "physical"}}, "normalized")],
+    [
+        ({"n_envs": 0}, "n_envs"),
+        ({"reward_scale": 0.0}, "reward_scale"),
+        ({"env_config": {"action_type": "physical"}}, "normalized"),
+    ],
 )
 def test_bad_arguments(kwargs: dict, match: str) -> None:
     with pytest.raises(ValueError, match=match):
@@ -141,8 +142,9 @@ def _reference_rollout(scenario, n_worlds: int, cfg: dict, seed: int, actions: n
     """Oracle: per-slot outputs built from one ``parallel_env`` per world, world k seeded with
     ``seed + k * n`` and reset (without a seed) when its last car is done, with the black-death
     rules of the module docstring."""
-    envs = [dsbp_env.parallel_env(scenario, action_type="normalized", **cfg)
-            for _ in range(n_worlds)]
+    envs = [
+        dsbp_env.parallel_env(scenario, action_type="normalized", **cfg) for _ in range(n_worlds)
+    ]
     names = envs[0].possible_agents
     n = len(names)
     first = [envs[k].reset(seed=seed + k * n)[0] for k in range(n_worlds)]
@@ -152,8 +154,9 @@ def _reference_rollout(scenario, n_worlds: int, cfg: dict, seed: int, actions: n
         rew, done = np.zeros(n_worlds * n), np.zeros(n_worlds * n, bool)
         term_obs, truncated = {}, {}
         for k, env in enumerate(envs):
-            o, r, te, tr, _ = env.step({a: act[k * n + i] for i, a in enumerate(names)
-                                        if a in env.agents})
+            o, r, te, tr, _ = env.step(
+                {a: act[k * n + i] for i, a in enumerate(names) if a in env.agents}
+            )
             for a, ob in o.items():
                 j = k * n + names.index(a)
                 rew[j] = r[a]

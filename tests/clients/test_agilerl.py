@@ -25,16 +25,22 @@ STEPS = 120  # vector steps per learn: two 60-step episodes per env
 
 
 def _vec_env(wrappers=None):
-    return make_multi_agent_vect_envs(dsbp_env.parallel_env, num_envs=N_ENVS,
-                                      extra_wrappers=wrappers, **ENV)
+    return make_multi_agent_vect_envs(
+        dsbp_env.parallel_env, num_envs=N_ENVS, extra_wrappers=wrappers, **ENV
+    )
 
 
 def _ippo(env) -> IPPO:
     torch.manual_seed(0)  # IPPO samples its actions with torch
     agents = env.possible_agents
-    return IPPO(observation_spaces=[env.single_observation_space(a) for a in agents],
-                action_spaces=[env.single_action_space(a) for a in agents], agent_ids=agents,
-                learn_step=128, batch_size=64, update_epochs=1)
+    return IPPO(
+        observation_spaces=[env.single_observation_space(a) for a in agents],
+        action_spaces=[env.single_action_space(a) for a in agents],
+        agent_ids=agents,
+        learn_step=128,
+        batch_size=64,
+        update_epochs=1,
+    )
 
 
 def _collect_and_learn(env, algo: IPPO, steps: int) -> tuple[dict, int, int]:
@@ -52,32 +58,46 @@ def _collect_and_learn(env, algo: IPPO, steps: int) -> tuple[dict, int, int]:
         prev = np.array([done[a] for a in agents])
         after_finish += int(((prev == 1) & ~(prev == 1).all(0)[None, :]).sum())
         action, log_prob, _, value = algo.get_action(obs=obs, infos=info)
-        clipped = {a: np.clip(x, env.single_action_space(a).low, env.single_action_space(a).high)
-                   for a, x in action.items()}
+        clipped = {
+            a: np.clip(x, env.single_action_space(a).low, env.single_action_space(a).high)
+            for a, x in action.items()
+        }
         next_obs, reward, term, trunc, info = env.step(clipped)
         for a in obs:
-            for key, item in (("s", obs[a]), ("a", action[a]), ("lp", log_prob[a]),
-                              ("r", reward[a]), ("d", done[a]), ("v", value[a])):
+            for key, item in (
+                ("s", obs[a]),
+                ("a", action[a]),
+                ("lp", log_prob[a]),
+                ("r", reward[a]),
+                ("d", done[a]),
+                ("v", value[a]),
+            ):
                 buf[key][a].append(item)
             nan_rewards += int(np.isnan(np.asarray(reward[a], dtype=float)).sum())
-        done = {a: np.logical_or(np.nan_to_num(term[a]), np.nan_to_num(trunc[a])).astype(float)
-                for a in term}
+        done = {
+            a: np.logical_or(np.nan_to_num(term[a]), np.nan_to_num(trunc[a])).astype(float)
+            for a in term
+        }
         obs = next_obs
     loss = algo.learn((buf["s"], buf["a"], buf["lp"], buf["r"], buf["d"], buf["v"], obs, done))
     return loss, nan_rewards, after_finish
 
 
 def _finite_weights(algo: IPPO) -> bool:
-    return all(bool(np.isfinite(p.detach().numpy()).all())
-               for actor in algo.actors.values() for p in actor.parameters())
+    return all(
+        bool(np.isfinite(p.detach().numpy()).all())
+        for actor in algo.actors.values()
+        for p in actor.parameters()
+    )
 
 
 def test_ippo_trainer_runs_on_the_vector_env() -> None:
     env = _vec_env([FixedAgents])
     try:
         algo = _ippo(env)
-        pop, fitness = train_multi_agent_on_policy(env, "dsbp", "IPPO", [algo], max_steps=512,
-                                                   evo_steps=256, eval_loop=1, verbose=False)
+        pop, fitness = train_multi_agent_on_policy(
+            env, "dsbp", "IPPO", [algo], max_steps=512, evo_steps=256, eval_loop=1, verbose=False
+        )
         assert len(fitness) == 1 and math.isfinite(fitness[0])
         assert pop[0].steps >= 512
         assert _finite_weights(pop[0])

@@ -13,11 +13,28 @@ pytest.importorskip("benchmarl")
 
 from agents.marl import DSBPTask, benchmarl_run, dsbp_task
 
-FAST = ["--set", "on_policy_n_envs_per_worker=2", "--set", "on_policy_minibatch_size=250",
-        "--set", "on_policy_n_minibatch_iters=2", "--set", "off_policy_n_envs_per_worker=2",
-        "--set", "off_policy_n_optimizer_steps=5", "--set", "off_policy_train_batch_size=64",
-        "--set", "evaluation_interval=1000", "--set", "evaluation_episodes=1",
-        "--set", "render=false", "--set", "checkpoint_at_end=false"]
+FAST = [
+    "--set",
+    "on_policy_n_envs_per_worker=2",
+    "--set",
+    "on_policy_minibatch_size=250",
+    "--set",
+    "on_policy_n_minibatch_iters=2",
+    "--set",
+    "off_policy_n_envs_per_worker=2",
+    "--set",
+    "off_policy_n_optimizer_steps=5",
+    "--set",
+    "off_policy_train_batch_size=64",
+    "--set",
+    "evaluation_interval=1000",
+    "--set",
+    "evaluation_episodes=1",
+    "--set",
+    "render=false",
+    "--set",
+    "checkpoint_at_end=false",
+]
 
 
 def _last(folder: Path, name: str) -> float:
@@ -43,9 +60,23 @@ def test_task_spec_and_config_errors() -> None:
 
 @pytest.mark.parametrize("algo", ["mappo", "ippo"])
 def test_2000_frames_in_one_command(algo: str, tmp_path: Path, capsys) -> None:
-    code = benchmarl_run.main(["--algo", algo, "--scenario", "intersection", "--frames",
-                               "2000", "--frames-per-batch", "1000", "--env", "max_steps=100",
-                               "--out", str(tmp_path), *FAST])
+    code = benchmarl_run.main(
+        [
+            "--algo",
+            algo,
+            "--scenario",
+            "intersection",
+            "--frames",
+            "2000",
+            "--frames-per-batch",
+            "1000",
+            "--env",
+            "max_steps=100",
+            "--out",
+            str(tmp_path),
+            *FAST,
+        ]
+    )
     assert code == 0
     assert "trained 2000 frames in 2 iterations" in capsys.readouterr().out
     assert _last(tmp_path, "counters_total_frames") == 2000
@@ -56,11 +87,22 @@ def test_2000_frames_in_one_command(algo: str, tmp_path: Path, capsys) -> None:
 
 def test_masac_2000_frames_procedural(tmp_path: Path) -> None:
     settings = benchmarl_run.RunSettings(
-        algo="masac", scenario="procedural", frames=2000, frames_per_batch=1000,
-        out=str(tmp_path), env=(("max_steps", 100), ("n_vehicles", 3), ("n_obstacles", 5)),
-        experiment=tuple((k, v) for k, v in (
-            ("off_policy_n_envs_per_worker", 2), ("off_policy_n_optimizer_steps", 5),
-            ("off_policy_train_batch_size", 64), ("evaluation", False))))
+        algo="masac",
+        scenario="procedural",
+        frames=2000,
+        frames_per_batch=1000,
+        out=str(tmp_path),
+        env=(("max_steps", 100), ("n_vehicles", 3), ("n_obstacles", 5)),
+        experiment=tuple(
+            (k, v)
+            for k, v in (
+                ("off_policy_n_envs_per_worker", 2),
+                ("off_policy_n_optimizer_steps", 5),
+                ("off_policy_train_batch_size", 64),
+                ("evaluation", False),
+            )
+        ),
+    )
     exp = benchmarl_run.run(settings)
     assert exp.total_frames == 2000 and exp.n_iters_performed == 2
     assert exp.group_map == {"car": ["car_0", "car_1", "car_2"]}

@@ -23,10 +23,20 @@ from agents.marl.benchmarl_vector import (  # noqa: E402
 from agents.marl.train_vector import VectorRunConfig  # noqa: E402
 
 ENV = {"n_vehicles": 3, "n_obstacles": 4, "max_steps": 40, "normalize_observations": True}
-TINY = {"algo": "mappo", "scenario": "procedural", "env": ENV, "num_envs": 8, "frames": 640,
-        "frames_per_batch": 320, "minibatch_size": 160, "minibatch_iters": 1,
-        "num_cells": [16, 16], "checkpoint_every": 320, "evaluation_every": 320,
-        "evaluation_worlds": 2}
+TINY = {
+    "algo": "mappo",
+    "scenario": "procedural",
+    "env": ENV,
+    "num_envs": 8,
+    "frames": 640,
+    "frames_per_batch": 320,
+    "minibatch_size": 160,
+    "minibatch_iters": 1,
+    "num_cells": [16, 16],
+    "checkpoint_every": 320,
+    "evaluation_every": 320,
+    "evaluation_worlds": 2,
+}
 
 
 def test_task_specs_and_config_errors() -> None:
@@ -157,8 +167,14 @@ def test_separation_term_penalises_close_pairs_of_live_cars() -> None:
 
 def test_study_options_train(tmp_path: Path) -> None:
     """The curriculum scenario and the separation shaping in a one-iteration run."""
-    cfg, out = _run(tmp_path, "ippo", scenario="curriculum:crossing,narrow", frames=320,
-                    separation_penalty=0.5, separation_distance=6.0)
+    cfg, out = _run(
+        tmp_path,
+        "ippo",
+        scenario="curriculum:crossing,narrow",
+        frames=320,
+        separation_penalty=0.5,
+        separation_distance=6.0,
+    )
     exp = train_vector.reload(train_vector.newest_checkpoint(out))
     names = [type(t).__name__ for t in exp.test_env.transform]
     assert names[0] == "SeparationShaping" and exp.total_frames == 320

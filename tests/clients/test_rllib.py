@@ -23,8 +23,13 @@ BATCH = 240
 
 @pytest.fixture(scope="module")
 def ray_local():
-    ray.init(address="local", num_cpus=2, include_dashboard=False, log_to_driver=False,
-             _node_ip_address="127.0.0.1")
+    ray.init(
+        address="local",
+        num_cpus=2,
+        include_dashboard=False,
+        log_to_driver=False,
+        _node_ip_address="127.0.0.1",
+    )
     try:
         yield
     finally:
@@ -38,8 +43,14 @@ def _weights(algo) -> np.ndarray:
 
 @pytest.mark.parametrize("runners", [0, 1])
 def test_shared_policy_ppo_trains_two_iterations(ray_local, runners: int) -> None:
-    config = ppo_config(ENV, num_env_runners=runners, seed=0, train_batch_size=BATCH,
-                        minibatch_size=120, num_epochs=1)
+    config = ppo_config(
+        ENV,
+        num_env_runners=runners,
+        seed=0,
+        train_batch_size=BATCH,
+        minibatch_size=120,
+        num_epochs=1,
+    )
     algo, rows = train(config, 2)
     try:
         before = _weights(algo)
@@ -59,17 +70,24 @@ def test_shared_policy_ppo_trains_two_iterations(ray_local, runners: int) -> Non
 def _wall_and_lane() -> Scenario:
     """car_0 faces the left boundary 8 m away (it crashes on step 8 at 5 m/s); car_1 drives."""
     return Scenario(
-        name="wall_and_lane", bounds=(0.0, 0.0, 100.0, 100.0), obstacles=(),
-        vehicles=(VehicleSpec(start=(8.0, 80.0, math.pi), goal=(60.0, 80.0)),
-                  VehicleSpec(start=(20.0, 20.0, 0.0), goal=(90.0, 20.0))))
+        name="wall_and_lane",
+        bounds=(0.0, 0.0, 100.0, 100.0),
+        obstacles=(),
+        vehicles=(
+            VehicleSpec(start=(8.0, 80.0, math.pi), goal=(60.0, 80.0)),
+            VehicleSpec(start=(20.0, 20.0, 0.0), goal=(90.0, 20.0)),
+        ),
+    )
 
 
 def _drive_to_the_end(env) -> tuple[dict, dict]:
     par = env.par_env
     env.reset(seed=0)
     for _ in range(8):
-        actions = {a: par.unwrapped.action_type.from_physical(
-            [0.0, 5.0], par.possible_agents.index(a)) for a in par.agents}
+        actions = {
+            a: par.unwrapped.action_type.from_physical([0.0, 5.0], par.possible_agents.index(a))
+            for a in par.agents
+        }
         _, _, terms, truncs, _ = env.step(actions)
     return terms, truncs
 

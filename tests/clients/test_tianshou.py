@@ -41,8 +41,7 @@ def test_the_episode_ends_when_the_first_car_ends() -> None:
     env.reset(seed=3)
     rng = np.random.default_rng(0)
     for _ in range(4 * 100):
-        _, _, term, trunc, _ = env.step(rng.uniform(env.action_space.low,
-                                                    env.action_space.high))
+        _, _, term, trunc, _ = env.step(rng.uniform(env.action_space.low, env.action_space.high))
         if term or trunc:
             break
     assert term or trunc

@@ -28,8 +28,12 @@ def test_wrapper_specs_and_default_rollout() -> None:
 
 
 def test_rollout_until_the_last_car_with_done_on_any_false() -> None:
-    env = PettingZooWrapper(dsbp_env.parallel_env("intersection", max_steps=80), seed=1,
-                            use_mask=True, done_on_any=False)
+    env = PettingZooWrapper(
+        dsbp_env.parallel_env("intersection", max_steps=80),
+        seed=1,
+        use_mask=True,
+        done_on_any=False,
+    )
     check_env_specs(env, seed=1)
     td = env.rollout(200, break_when_any_done=False)  # actions for finished cars are sent too
     car_done = td["next", "car", "done"].squeeze(-1)
@@ -46,6 +50,7 @@ def test_rollout_until_the_last_car_with_done_on_any_false() -> None:
     assert float(rewards[~mask & ~finished_before].abs().min()) > 0  # its last reward counts
     info = td["next", "car", "info"]
     assert set(info["collision"][mask].long().unique().tolist()) <= set(
-        range(len(COLLISION_KIND_NAMES)))
+        range(len(COLLISION_KIND_NAMES))
+    )
     assert int(info["collided_with"].min()) >= -1 and int(info["collided_with"].max()) < 4
     env.close()

@@ -59,8 +59,7 @@ def test_rollout_shapes_and_finite_values() -> None:
 
 def test_rollout_equals_the_vector_env() -> None:
     _, td = _rollout()
-    vec = dsbp_env.vector_env(SCENARIO, num_envs=B, max_steps=MAX_STEPS,
-                              autoreset_mode="same_step")
+    vec = dsbp_env.vector_env(SCENARIO, num_envs=B, max_steps=MAX_STEPS, autoreset_mode="same_step")
     obs, _ = vec.reset(seed=SEED)
     for t in range(STEPS):
         np.testing.assert_array_equal(td[GROUP, "observation"][:, t].numpy(), obs)
@@ -68,8 +67,9 @@ def test_rollout_equals_the_vector_env() -> None:
         actions = td[GROUP, "action"][:, t].numpy()
         obs, rewards, terms, truncs, infos = vec.step(actions)
         nxt = td["next"][:, t]
-        np.testing.assert_array_equal(nxt[GROUP, "reward"].squeeze(-1).numpy(),
-                                      rewards.astype(np.float32))
+        np.testing.assert_array_equal(
+            nxt[GROUP, "reward"].squeeze(-1).numpy(), rewards.astype(np.float32)
+        )
         ended = infos["_final_obs"]
         final = np.where(ended[:, None, None], infos["final_obs"], obs)
         np.testing.assert_array_equal(nxt[GROUP, "observation"].numpy(), final)

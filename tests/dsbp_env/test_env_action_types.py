@@ -43,12 +43,14 @@ def test_round_trip_and_clipping_vectorised_over_leading_dims(cls):
 def test_normalized_maps_ends_and_centre_linearly():
     at = NormalizedAction.from_params(PARAMS)
     u = np.array([[-1.0, -1.0], [1.0, 1.0], [0.0, 0.0]])
-    np.testing.assert_allclose(at.to_physical(u, cars=[1, 1, 1]),
-                               [[-0.4, 0.0], [0.4, 10.0], [0.0, 5.0]])
+    np.testing.assert_allclose(
+        at.to_physical(u, cars=[1, 1, 1]), [[-0.4, 0.0], [0.4, 10.0], [0.0, 5.0]]
+    )
     np.testing.assert_allclose(at.to_physical([[2.0, -3.0]], cars=[0]), [[0.6, 0.0]])
     np.testing.assert_allclose(at.from_normalized([[0.3, 2.0]], cars=[0]), [[0.3, 1.0]])
-    np.testing.assert_allclose(PhysicalAction.from_params(PARAMS).from_normalized(
-        [[0.0, 0.0]], cars=[1]), [[0.0, 5.0]])
+    np.testing.assert_allclose(
+        PhysicalAction.from_params(PARAMS).from_normalized([[0.0, 0.0]], cars=[1]), [[0.0, 5.0]]
+    )
 
 
 def test_reverse_gear_only_changes_the_bounds():

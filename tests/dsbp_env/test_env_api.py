@@ -88,8 +88,14 @@ def test_single_car_env_episode_and_shared_rng():
     while not done:
         _obs, reward, terminated, truncated, info = env.step(env.action_space.sample())
         assert isinstance(reward, float) and set(info) == set(dsbp_env.INFO_KEYS) == {
-            "collision", "collided_with", "goal_reached", "distance_to_goal",
-            "reward_progress", "reward_goal", "reward_collision", "reward_time",
+            "collision",
+            "collided_with",
+            "goal_reached",
+            "distance_to_goal",
+            "reward_progress",
+            "reward_goal",
+            "reward_collision",
+            "reward_time",
         }
         done = terminated or truncated
         steps += 1

@@ -24,8 +24,9 @@ def _random_episode_infos(env, seed):
     _, infos = env.reset(seed=seed)
     seen = [infos]
     while env.agents:
-        actions = {a: rng.uniform(env.action_space(a).low, env.action_space(a).high)
-                   for a in env.agents}
+        actions = {
+            a: rng.uniform(env.action_space(a).low, env.action_space(a).high) for a in env.agents
+        }
         seen.append(env.step(actions)[4])
     return seen
 
@@ -106,8 +107,9 @@ def _continue(env, steps, seed=5):
     for _ in range(steps):
         if not env.agents:
             break
-        actions = {a: rng.uniform(env.action_space(a).low, env.action_space(a).high)
-                   for a in env.agents}
+        actions = {
+            a: rng.uniform(env.action_space(a).low, env.action_space(a).high) for a in env.agents
+        }
         obs, rew, term, trunc, infos = env.step(actions)
         out.append(({a: o.tolist() for a, o in obs.items()}, rew, term, trunc, infos))
     return out, env.state().tolist(), env.np_random.random()
@@ -123,8 +125,9 @@ COPIERS = {
 @pytest.mark.parametrize("how", sorted(COPIERS))
 @pytest.mark.parametrize("scenario", ["intersection", "procedural"])
 def test_parallel_env_copy_before_and_after_render_continues_identically(how, scenario):
-    env = dsbp_env.parallel_env(scenario, render_mode="rgb_array", n_vehicles=2,
-                                n_obstacles=4, max_steps=40)
+    env = dsbp_env.parallel_env(
+        scenario, render_mode="rgb_array", n_vehicles=2, n_obstacles=4, max_steps=40
+    )
     env.reset(seed=1)
     before = COPIERS[how](env)
     for _ in range(3):
@@ -176,10 +179,16 @@ def test_single_car_spec_has_max_episode_steps():
 
 
 def test_record_video_writes_a_video_of_single_car(tmp_path):
-    env = gymnasium.make("dsbp_env/SingleCar-v0", scenario="slalom", render_mode="rgb_array",
-                         max_steps=15, max_episode_steps=15)
-    env = gymnasium.wrappers.RecordVideo(env, str(tmp_path / "videos"),
-                                         episode_trigger=lambda e: True, disable_logger=True)
+    env = gymnasium.make(
+        "dsbp_env/SingleCar-v0",
+        scenario="slalom",
+        render_mode="rgb_array",
+        max_steps=15,
+        max_episode_steps=15,
+    )
+    env = gymnasium.wrappers.RecordVideo(
+        env, str(tmp_path / "videos"), episode_trigger=lambda e: True, disable_logger=True
+    )
     env.reset(seed=0)
     done = False
     while not done:

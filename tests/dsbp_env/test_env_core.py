@@ -59,8 +59,7 @@ def test_world_matches_a_reference_rk4_loop():
 def test_every_integrator_drives_the_env(name):
     # at a substep within the method's speed-range stability limit (ab4, euler: below 0.05 s)
     n_sub = max(2, math.ceil(0.1 / min(max_stable_substep(name), 0.1)))
-    env = dsbp_env.parallel_env("intersection", integrator=name, max_steps=30,
-                                substep=0.1 / n_sub)
+    env = dsbp_env.parallel_env("intersection", integrator=name, max_steps=30, substep=0.1 / n_sub)
     obs, _ = env.reset(seed=0)
     rng = np.random.default_rng(0)
     while env.agents:

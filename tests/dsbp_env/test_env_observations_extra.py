@@ -44,14 +44,18 @@ def test_values_on_the_intersection_start() -> None:
 
 
 def test_empty_slots_and_normalization() -> None:
-    env = dsbp_env.parallel_env("narrow_passage", k_nearest=3, normalize_observations=True,
-                                observations=("neighbor_ttca", "neighbor_goals"))
+    env = dsbp_env.parallel_env(
+        "narrow_passage",
+        k_nearest=3,
+        normalize_observations=True,
+        observations=("neighbor_ttca", "neighbor_goals"),
+    )
     obs, _ = env.reset(seed=0)
     row = obs["car_0"]  # two cars: slots 2 and 3 are empty
     space = env.observation_space("car_0")
     assert space.contains(row)
     np.testing.assert_allclose(row[2:6:2], [1.0, 1.0])  # 10 s / 10 s
-    np.testing.assert_array_equal(row[6 + 3:], 0.0)
+    np.testing.assert_array_equal(row[6 + 3 :], 0.0)
 
 
 def test_vector_env_equals_parallel_env() -> None:

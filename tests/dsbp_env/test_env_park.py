@@ -24,8 +24,9 @@ def queue_scenario():
 
 
 def _drive_straight(goal_policy, speed=5.0, **config):
-    env = dsbp_env.parallel_env(queue_scenario(), goal_policy=goal_policy,
-                                action_type="physical", **config)
+    env = dsbp_env.parallel_env(
+        queue_scenario(), goal_policy=goal_policy, action_type="physical", **config
+    )
     env.reset(seed=0)
     last = {}
     while env.agents:
@@ -54,9 +55,15 @@ def _footprint(pose, p):
 def test_parked_car_is_checked_exactly_at_every_substep():
     # car_1 creeps toward the parked car_0 one substep per step: the env reports the
     # collision at the first substep whose exact footprints intersect, not one later.
-    env = dsbp_env.parallel_env(queue_scenario(), goal_policy="park", action_type="physical",
-                                control_period=0.02, substep=0.02, start_speed="zero",
-                                max_steps=5000)
+    env = dsbp_env.parallel_env(
+        queue_scenario(),
+        goal_policy="park",
+        action_type="physical",
+        control_period=0.02,
+        substep=0.02,
+        start_speed="zero",
+        max_steps=5000,
+    )
     env.reset(seed=0)
     world = env.world
     p = world.params
@@ -65,7 +72,8 @@ def test_parked_car_is_checked_exactly_at_every_substep():
         acts = {a: np.array([0.0, 2.0]) for a in env.agents}
         _, _, term, _, infos = env.step(acts)
         overlap = world.finished[0] and _footprint(world.states[1, :3], p[1]).intersects(
-            _footprint(world.states[0, :3], p[0]))
+            _footprint(world.states[0, :3], p[0])
+        )
         if term.get("car_1"):
             hit_step = k
             assert overlap, "collision reported without an exact overlap"
@@ -76,8 +84,14 @@ def test_parked_car_is_checked_exactly_at_every_substep():
 
 
 def test_parked_car_is_seen_by_lidar_neighbors_and_state():
-    env = dsbp_env.parallel_env(queue_scenario(), goal_policy="park", action_type="physical",
-                                lidar_beams=8, k_nearest=1, observations=("lidar", "neighbors"))
+    env = dsbp_env.parallel_env(
+        queue_scenario(),
+        goal_policy="park",
+        action_type="physical",
+        lidar_beams=8,
+        k_nearest=1,
+        observations=("lidar", "neighbors"),
+    )
     env.reset(seed=0)
     while env.agents and not env.world.finished[0]:
         env.step({a: np.array([0.0, 5.0]) for a in env.agents})
@@ -95,8 +109,14 @@ def test_parked_car_is_seen_by_lidar_neighbors_and_state():
     assert state[0, 4:7].tolist() == [0.0, 0.0, 0.0]  # v_x, v_y, r
     assert state[0, 10:].tolist() == [0.0, 0.0, 1.0]  # alive, crashed, finished
     # under "leave" the same car has left: nothing ahead of car_1 but the bounds
-    env = dsbp_env.parallel_env(queue_scenario(), goal_policy="leave", action_type="physical",
-                                lidar_beams=8, k_nearest=1, observations=("lidar", "neighbors"))
+    env = dsbp_env.parallel_env(
+        queue_scenario(),
+        goal_policy="leave",
+        action_type="physical",
+        lidar_beams=8,
+        k_nearest=1,
+        observations=("lidar", "neighbors"),
+    )
     env.reset(seed=0)
     while not env.world.finished[0]:
         obs, *_ = env.step({a: np.array([0.0, 5.0]) for a in env.agents})
@@ -110,8 +130,9 @@ def test_vector_env_equals_parallel_envs_with_park():
         car(40.0, 30.0, goal=(52.0, 30.0), radius=5.0, speed=5.0),
         car(20.0, 30.0, goal=(70.0, 30.0), radius=5.0, speed=5.0),
     )
-    episodes = _run_equivalence(sc, 3, 160, action_type="normalized", max_steps=40,
-                                goal_policy="park", start_jitter_xy=0.5)
+    episodes = _run_equivalence(
+        sc, 3, 160, action_type="normalized", max_steps=40, goal_policy="park", start_jitter_xy=0.5
+    )
     assert episodes >= 3
     venv = dsbp_env.vector_env(sc, num_envs=1, goal_policy="park")
     assert venv.core.park

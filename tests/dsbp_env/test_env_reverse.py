@@ -28,11 +28,11 @@ def test_max_reverse_speed_sets_the_lower_speed_bound_and_the_normalized_map():
     np.testing.assert_array_equal(low[:, 1], [0.0, -2.0])
     np.testing.assert_array_equal(high[:, 1], [20.0, 20.0])
     at = NormalizedAction.from_params([VehicleParams(), REVERSE])
-    np.testing.assert_allclose(at.to_physical([[0.0, -1.0], [0.0, -1.0]]),
-                               [[0.0, 0.0], [0.0, -2.0]])
+    np.testing.assert_allclose(
+        at.to_physical([[0.0, -1.0], [0.0, -1.0]]), [[0.0, 0.0], [0.0, -2.0]]
+    )
     stand = -1.0 + 2.0 * 2.0 / 22.0  # the normalized action of standstill with reverse
-    np.testing.assert_allclose(at.to_physical([[0.0, stand]], cars=[1]), [[0.0, 0.0]],
-                               atol=1e-12)
+    np.testing.assert_allclose(at.to_physical([[0.0, stand]], cars=[1]), [[0.0, 0.0]], atol=1e-12)
     env = dsbp_env.parallel_env(reverse_scenario(), action_type="physical")
     assert env.action_space("car_0").low[1] == -2.0
 
@@ -46,8 +46,9 @@ def test_reverse_is_bounded_to_the_kinematic_regime_and_max_speed():
 
 
 def test_car_backs_up_kinematically_under_the_actuator_limits():
-    env = dsbp_env.parallel_env(reverse_scenario(), action_type="physical", start_speed="zero",
-                                max_steps=100)
+    env = dsbp_env.parallel_env(
+        reverse_scenario(), action_type="physical", start_speed="zero", max_steps=100
+    )
     env.reset(seed=0)
     world = env.world
     env.step({"car_0": np.array([0.0, -5.0])})  # clipped to -2 m/s
@@ -68,10 +69,13 @@ def test_car_backs_up_kinematically_under_the_actuator_limits():
 
 def test_reverse_lateral_matrix_is_the_rest_one_so_the_stability_rule_covers_it():
     for v in (-3.0, -1.0, -0.2):
-        np.testing.assert_array_equal(lateral_matrix(v, 0.6, REVERSE),
-                                      lateral_matrix(0.0, 0.6, REVERSE))
-    assert speed_range_limit("rk4", REVERSE).substep == speed_range_limit(
-        "rk4", VehicleParams()).substep
+        np.testing.assert_array_equal(
+            lateral_matrix(v, 0.6, REVERSE), lateral_matrix(0.0, 0.6, REVERSE)
+        )
+    assert (
+        speed_range_limit("rk4", REVERSE).substep
+        == speed_range_limit("rk4", VehicleParams()).substep
+    )
 
 
 def test_default_cars_cannot_reverse_and_keep_their_mapping():

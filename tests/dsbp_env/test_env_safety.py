@@ -20,8 +20,9 @@ SMALL = VehicleParams(length=0.5, width=0.5)
 
 def _thin_wall(params: VehicleParams = SMALL, x: float = 40.5):
     """A car at 20 m/s heading east at a 0.2 m thick wall whose face is at x = 50."""
-    spec = VehicleSpec(start=(x, 10.0, 0.0), goal=(60.0, 10.0), goal_radius=2.0, speed=20.0,
-                       params=params)
+    spec = VehicleSpec(
+        start=(x, 10.0, 0.0), goal=(60.0, 10.0), goal_radius=2.0, speed=20.0, params=params
+    )
     return scenario(spec, obstacles=(box(50.0, 0.5, 50.2, 19.5),), bounds=(0, 0, 100, 20))
 
 
@@ -41,8 +42,9 @@ def test_unstable_integrator_at_the_default_substep_is_refused(name: str) -> Non
         dsbp_env.parallel_env("intersection", integrator=name)
     msg = str(info.value)
     assert f"'{name}'" in msg and "substep 0.05 s" in msg and f"{limit:.4g} s" in msg
-    ok = dsbp_env.parallel_env("intersection", integrator=name, max_steps=20,
-                               substep=0.1 / np.ceil(0.1 / limit))
+    ok = dsbp_env.parallel_env(
+        "intersection", integrator=name, max_steps=20, substep=0.1 / np.ceil(0.1 / limit)
+    )
     ok.reset(seed=0)
     while ok.agents:
         ok.step({a: ok.action_space(a).sample() for a in ok.agents})
@@ -94,8 +96,9 @@ def test_builtin_scenarios_pass_at_the_defaults() -> None:
 
 def test_thinnest_obstacle_width() -> None:
     def width(*polys) -> float:
-        return safety.thinnest_obstacle_width(ObstacleSet([np.array(p) for p in polys],
-                                                          (-50, -50, 50, 50)).pieces)
+        return safety.thinnest_obstacle_width(
+            ObstacleSet([np.array(p) for p in polys], (-50, -50, 50, 50)).pieces
+        )
 
     assert width(box(0, 0, 3, 0.2), box(5, 5, 9, 9)) == pytest.approx(0.2)
     l_shape = ((0, 0), (10, 0), (10, 0.5), (0.5, 0.5), (0.5, 10), (0, 10))  # 0.5 m thin arms

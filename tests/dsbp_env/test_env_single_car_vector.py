@@ -19,16 +19,19 @@ CASES = [
 
 
 def _pair(kwargs: dict, n: int, mode: AutoresetMode):
-    vec = gym.make_vec(ENV_ID, num_envs=n, vectorization_mode="vector_entry_point",
-                       autoreset_mode=mode, **kwargs)
-    sync = SyncVectorEnv([lambda: gym.make(ENV_ID, **kwargs) for _ in range(n)],
-                         autoreset_mode=mode)
+    vec = gym.make_vec(
+        ENV_ID, num_envs=n, vectorization_mode="vector_entry_point", autoreset_mode=mode, **kwargs
+    )
+    sync = SyncVectorEnv(
+        [lambda: gym.make(ENV_ID, **kwargs) for _ in range(n)], autoreset_mode=mode
+    )
     return vec, sync
 
 
 def test_make_vec_builds_the_batched_env() -> None:
-    vec = gym.make_vec(ENV_ID, num_envs=8, vectorization_mode="vector_entry_point",
-                       scenario="slalom")
+    vec = gym.make_vec(
+        ENV_ID, num_envs=8, vectorization_mode="vector_entry_point", scenario="slalom"
+    )
     single = gym.make(ENV_ID, scenario="slalom")
     assert isinstance(vec.unwrapped, SingleCarVectorEnv) and vec.num_envs == 8
     assert vec.metadata["autoreset_mode"] == AutoresetMode.NEXT_STEP
@@ -55,8 +58,9 @@ def test_next_step_matches_sync_vector_env(kwargs: dict) -> None:
             np.testing.assert_array_equal(x, y)
         assert a[0] in vec.observation_space
         both = a[4]["_distance_to_goal"] & b[4]["_distance_to_goal"]
-        np.testing.assert_array_equal(a[4]["distance_to_goal"][both],
-                                      b[4]["distance_to_goal"][both])
+        np.testing.assert_array_equal(
+            a[4]["distance_to_goal"][both], b[4]["distance_to_goal"][both]
+        )
         episodes += int(np.sum(a[2] | a[3]))
     assert episodes >= 6  # several autoresets per world
 
@@ -75,15 +79,17 @@ def test_same_step_matches_sync_vector_env() -> None:
         done = a[2] | a[3]
         np.testing.assert_array_equal(a[4]["_final_obs"], done)
         if done.any():
-            np.testing.assert_array_equal(a[4]["final_obs"][done],
-                                          np.stack(b[4]["final_obs"][done]))
+            np.testing.assert_array_equal(
+                a[4]["final_obs"][done], np.stack(b[4]["final_obs"][done])
+            )
             ended += int(done.sum())
     assert ended >= 3
 
 
 def test_gymnasium_vector_wrappers_count_episodes() -> None:
     env = gym.wrappers.vector.RecordEpisodeStatistics(
-        SingleCarVectorEnv(num_envs=2, scenario="slalom", max_steps=10))
+        SingleCarVectorEnv(num_envs=2, scenario="slalom", max_steps=10)
+    )
     env.reset(seed=0)
     lengths = []
     for _ in range(25):
@@ -111,8 +117,13 @@ def test_render_every_world_and_errors() -> None:
 
 
 def test_max_episode_steps_caps_the_episode_like_time_limit() -> None:
-    vec = gym.make_vec(ENV_ID, num_envs=2, vectorization_mode="vector_entry_point",
-                       scenario="open_field", max_episode_steps=7)
+    vec = gym.make_vec(
+        ENV_ID,
+        num_envs=2,
+        vectorization_mode="vector_entry_point",
+        scenario="open_field",
+        max_episode_steps=7,
+    )
     assert vec.unwrapped.config.max_steps == 7
     vec.reset(seed=0)
     truncs = [vec.step(np.zeros((2, 2), np.float32))[3] for _ in range(7)]

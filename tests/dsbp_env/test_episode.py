@@ -23,8 +23,9 @@ class _Log(EpisodeHook):
     def before_act(self, env: Any, step: int) -> None:
         self.calls.append(f"act{step}")
 
-    def on_step(self, env: Any, actions: Any, rewards: Any, terminations: Any,
-                truncations: Any, infos: Any) -> None:
+    def on_step(
+        self, env: Any, actions: Any, rewards: Any, terminations: Any, truncations: Any, infos: Any
+    ) -> None:
         self.calls.append("step")
         for a, r in rewards.items():
             self.rewards[a] = self.rewards.get(a, 0.0) + r
@@ -56,8 +57,10 @@ def test_a_hook_may_replace_the_actions() -> None:
     env = dsbp_env.parallel_env("open_field", max_steps=10)
     fast = run_episode(env, _straight, seed=0)
     slow = run_episode(env, _straight, seed=0, hooks=[_Brake()])
-    assert slow.final_infos["car_0"]["distance_to_goal"] > fast.final_infos["car_0"][
-        "distance_to_goal"]
+    assert (
+        slow.final_infos["car_0"]["distance_to_goal"]
+        > fast.final_infos["car_0"]["distance_to_goal"]
+    )
 
 
 def test_policy_objects_are_reset_with_the_seed_and_max_steps_stops_early() -> None:
@@ -82,8 +85,9 @@ def test_policy_objects_are_reset_with_the_seed_and_max_steps_stops_early() -> N
 
 
 def test_frames_are_the_start_and_one_per_step() -> None:
-    env = dsbp_env.parallel_env("intersection", max_steps=5, render_mode="rgb_array",
-                                render_width=64, render_height=64)
+    env = dsbp_env.parallel_env(
+        "intersection", max_steps=5, render_mode="rgb_array", render_width=64, render_height=64
+    )
     record = RecordFrames()
     stats = run_episode(env, _straight, seed=0, hooks=[record])
     assert len(record.frames) == stats.steps + 1 == 6

@@ -27,12 +27,16 @@ from dsbp_env.vehicle.params import VehicleParams
 
 COUNTS: Counter[str] = Counter()  # examples run per property, and how many were rejected
 BASE = scenario_to_dict(dsbp_env.load_scenario("slalom"))
-FUZZ = settings(deadline=5000, derandomize=True, database=None,
-                suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
+FUZZ = settings(
+    deadline=5000,
+    derandomize=True,
+    database=None,
+    suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large],
+)
 
 numbers = st.one_of(
-    st.integers(-10**400, 10**400),
-    st.integers(-10**7, 10**7),
+    st.integers(-(10**400), 10**400),
+    st.integers(-(10**7), 10**7),
     st.floats(allow_nan=True, allow_infinity=True),
     st.floats(-1e3, 1e3),
     st.sampled_from([0, -0.0, 1e-320, 1e308, -1e308, 1e6, 1e6 + 1]),
@@ -40,8 +44,9 @@ numbers = st.one_of(
 scalars = st.one_of(st.none(), st.booleans(), numbers, st.text(max_size=20))
 json_values = st.recursive(
     scalars,
-    lambda inner: st.lists(inner, max_size=5) | st.dictionaries(st.text(max_size=8), inner,
-                                                               max_size=4),
+    lambda inner: (
+        st.lists(inner, max_size=5) | st.dictionaries(st.text(max_size=8), inner, max_size=4)
+    ),
     max_leaves=20,
 )
 
@@ -105,16 +110,21 @@ def test_fuzz_whole_documents(doc: Any) -> None:
 
 
 @settings(FUZZ, max_examples=250)
-@given(st.one_of(
-    st.binary(max_size=300),
-    st.tuples(st.integers(0, 2000), st.integers(0, 20), st.text(max_size=10)).map(
-        lambda t: (lambda s: (s[: t[0]] + t[2] + s[t[0] + t[1]:]).encode("utf-8"))(
-            json.dumps(BASE))),
-    st.sampled_from(["utf-16", "latin-1", "utf-32"]).map(
-        lambda enc: json.dumps({**BASE, "name": "ñ"}, ensure_ascii=False).encode(enc)),
-    st.integers(1, 3000).map(lambda n: ("[" * n + "]" * n).encode()),
-    st.integers(300, 6000).map(lambda n: ('{"name": ' + "7" * n + "}").encode()),
-))
+@given(
+    st.one_of(
+        st.binary(max_size=300),
+        st.tuples(st.integers(0, 2000), st.integers(0, 20), st.text(max_size=10)).map(
+            lambda t: (lambda s: (s[: t[0]] + t[2] + s[t[0] + t[1] :]).encode("utf-8"))(
+                json.dumps(BASE)
+            )
+        ),
+        st.sampled_from(["utf-16", "latin-1", "utf-32"]).map(
+            lambda enc: json.dumps({**BASE, "name": "ñ"}, ensure_ascii=False).encode(enc)
+        ),
+        st.integers(1, 3000).map(lambda n: ("[" * n + "]" * n).encode()),
+        st.integers(300, 6000).map(lambda n: ('{"name": ' + "7" * n + "}").encode()),
+    )
+)
 def test_fuzz_scenario_files(raw: bytes) -> None:
     COUNTS["files"] += 1
     with tempfile.TemporaryDirectory() as tmp:
@@ -129,8 +139,14 @@ def test_fuzz_scenario_files(raw: bytes) -> None:
 
 
 @settings(FUZZ, max_examples=150)
-@given(st.integers(0, len(BASE["vehicles"]) - 1), st.floats(-40, 40), st.floats(-40, 40),
-       st.floats(-4, 4), st.sampled_from([0.0, 1.0, 10.0, 60.0]), st.booleans())
+@given(
+    st.integers(0, len(BASE["vehicles"]) - 1),
+    st.floats(-40, 40),
+    st.floats(-40, 40),
+    st.floats(-4, 4),
+    st.sampled_from([0.0, 1.0, 10.0, 60.0]),
+    st.booleans(),
+)
 def test_fuzz_a_start_that_validates_does_not_crash_at_rest(
     k: int, dx: float, dy: float, dtheta: float, shrink: float, snap: bool
 ) -> None:
@@ -208,8 +224,14 @@ def test_fuzz_env_settings_build_and_run_or_refuse(
         v["speed"] = min(v["speed"], max_speed)
     try:
         sc = scenario_from_dict(doc)
-        env = dsbp_env.parallel_env(sc, substep=substep, control_period=substep * k,
-                                    integrator=integrator, max_steps=15, action_type="physical")
+        env = dsbp_env.parallel_env(
+            sc,
+            substep=substep,
+            control_period=substep * k,
+            integrator=integrator,
+            max_steps=15,
+            action_type="physical",
+        )
     except (ScenarioError, ConfigError) as exc:
         COUNTS["env settings refused"] += 1
         _check_message(exc)
@@ -217,9 +239,13 @@ def test_fuzz_env_settings_build_and_run_or_refuse(
     env.reset(seed=0)
     rng = np.random.default_rng(0)
     while env.agents:
-        _, rewards, *_ = env.step({a: env.action_space(a).sample() * 0 + np.array(
-            [rng.uniform(-0.6, 0.6), rng.uniform(0, max_speed)], dtype=np.float32)
-            for a in env.agents})
+        _, rewards, *_ = env.step(
+            {
+                a: env.action_space(a).sample() * 0
+                + np.array([rng.uniform(-0.6, 0.6), rng.uniform(0, max_speed)], dtype=np.float32)
+                for a in env.agents
+            }
+        )
         assert all(math.isfinite(r) and abs(r) < 1e4 for r in rewards.values())
 
 

@@ -169,8 +169,9 @@ def test_compiled_scan_matches_the_numpy_oracle(fov: float) -> None:
     for _ in range(20):
         polys = [
             c + np.column_stack((np.cos(t), np.sin(t))) * rng.uniform(1, 5, t.size)[:, None]
-            for c, t in ((rng.uniform(5, 55, 2), np.sort(rng.uniform(0, 2 * np.pi, 7)))
-                         for _ in range(6))
+            for c, t in (
+                (rng.uniform(5, 55, 2), np.sort(rng.uniform(0, 2 * np.pi, 7))) for _ in range(6)
+            )
         ]
         polys = [p for p in polys if shapely.Polygon(p).is_valid]
         obs = ObstacleSet(polys, (0.0, 0.0, 60.0, 60.0))

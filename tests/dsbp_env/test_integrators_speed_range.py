@@ -43,8 +43,7 @@ def test_lateral_matrix_is_the_models_jacobian() -> None:
             dx[k] = eps
             diff = bicycle_dynamics(x + dx, 0.2) - bicycle_dynamics(x - dx, 0.2)
             cols.append(diff[4:] / (2 * eps))
-        np.testing.assert_allclose(np.array(cols).T, lateral_matrix(vx, 0.2), rtol=1e-6,
-                                   atol=1e-6)
+        np.testing.assert_allclose(np.array(cols).T, lateral_matrix(vx, 0.2), rtol=1e-6, atol=1e-6)
 
 
 @pytest.mark.parametrize("method", EXPLICIT)
@@ -63,14 +62,23 @@ def test_binding_speed_is_in_the_blend_band() -> None:
     lim = speed_range_limit("rk4")
     p = DEFAULT_PARAMS
     assert p.kinematic_speed_low < lim.speed < p.kinematic_speed_high
-    assert lim.substep < max_stable_substep("rk4", v_max=0.5) == pytest.approx(
-        2.785293563 * p.kinematic_relaxation_time, rel=1e-6)  # RK4 real interval x tau
+    assert (
+        lim.substep
+        < max_stable_substep("rk4", v_max=0.5)
+        == pytest.approx(2.785293563 * p.kinematic_relaxation_time, rel=1e-6)
+    )  # RK4 real interval x tau
 
 
 def test_default_limits() -> None:
     # the README's figures
-    quoted = {"euler": 0.0411, "rk3": 0.0517, "rk4": 0.0573, "rk6": 0.0587, "dopri5": 0.0680,
-              "ab4": 0.0062}
+    quoted = {
+        "euler": 0.0411,
+        "rk3": 0.0517,
+        "rk4": 0.0573,
+        "rk6": 0.0587,
+        "dopri5": 0.0680,
+        "ab4": 0.0062,
+    }
     for method, value in quoted.items():
         assert max_stable_substep(method) == pytest.approx(value, abs=6e-5), method
     assert speed_range_limit("rk4").speed == pytest.approx(2.51, abs=0.01)

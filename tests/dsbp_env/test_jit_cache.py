@@ -13,10 +13,18 @@ def test_unwritable_cache_dir_falls_back_to_in_memory_with_one_message(tmp_path)
     blocker = tmp_path / "a_file"
     blocker.write_text("not a directory")  # a path below a file is unwritable, even for root
     env = {**os.environ, "NUMBA_CACHE_DIR": str(blocker / "cache")}
-    code = ("import numpy as np, dsbp_env, dsbp_env.core, dsbp_env.envs.observations;"
-            "print(dsbp_env.bicycle_dynamics(np.zeros((1, 6)), 0.1).shape)")
-    out = subprocess.run([sys.executable, "-W", "always", "-c", code], env=env,
-                         capture_output=True, text=True, timeout=300, check=False)
+    code = (
+        "import numpy as np, dsbp_env, dsbp_env.core, dsbp_env.envs.observations;"
+        "print(dsbp_env.bicycle_dynamics(np.zeros((1, 6)), 0.1).shape)"
+    )
+    out = subprocess.run(
+        [sys.executable, "-W", "always", "-c", code],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=300,
+        check=False,
+    )
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip() == "(1, 6)"
     assert out.stderr.count("compiling in memory") == 1
@@ -71,18 +79,40 @@ def test_installed_non_editable_package_caches_its_kernels(tmp_path):
     src.mkdir()
     for name in ("pyproject.toml", "README.md"):
         shutil.copy(root / name, src / name)
-    shutil.copytree(root / "dsbp_env", src / "dsbp_env",
-                    ignore=shutil.ignore_patterns("__pycache__"))
+    shutil.copytree(
+        root / "dsbp_env", src / "dsbp_env", ignore=shutil.ignore_patterns("__pycache__")
+    )
     site = tmp_path / "site"
-    subprocess.run([sys.executable, "-m", "pip", "install", "--quiet", "--no-deps",
-                    "--no-build-isolation", "--target", str(site), str(src)],
-                   check=True, capture_output=True, timeout=600)
+    subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "pip",
+            "install",
+            "--quiet",
+            "--no-deps",
+            "--no-build-isolation",
+            "--target",
+            str(site),
+            str(src),
+        ],
+        check=True,
+        capture_output=True,
+        timeout=600,
+    )
     env = {k: v for k, v in os.environ.items() if k != "NUMBA_CACHE_DIR"}
     env["PYTHONPATH"] = str(site)
     runs = []
     for _ in range(2):
-        out = subprocess.run([sys.executable, "-c", _COMPILES], env=env, cwd=tmp_path,
-                             capture_output=True, text=True, timeout=600, check=False)
+        out = subprocess.run(
+            [sys.executable, "-c", _COMPILES],
+            env=env,
+            cwd=tmp_path,
+            capture_output=True,
+            text=True,
+            timeout=600,
+            check=False,
+        )
         assert out.returncode == 0, out.stderr
         path, n = out.stdout.split()[-2:]
         runs.append(int(n))

@@ -26,8 +26,11 @@ def _segments_min_distance(p0, p1, q0, q1, samples: int = 60) -> float:
 
 def _closest_pair(scenario) -> float:
     routes = [(v.start[:2], v.goal) for v in scenario.vehicles]
-    return min(_segments_min_distance(*routes[i], *routes[j])
-               for i in range(len(routes)) for j in range(i + 1, len(routes)))
+    return min(
+        _segments_min_distance(*routes[i], *routes[j])
+        for i in range(len(routes))
+        for j in range(i + 1, len(routes))
+    )
 
 
 @pytest.mark.parametrize("kind", KINDS)

@@ -13,8 +13,18 @@ from dsbp_env.scenarios import procedural_kernels as k
 def _polygon(rng: np.random.Generator, convex: bool, centre=(0.0, 0.0), radius=5.0):
     out, scratch = np.zeros((k.MAX_VERTICES, 2)), np.zeros((k.MAX_VERTICES, 2))
     n = int(rng.integers(5, 10))
-    m = k.draw_polygon(centre[0], centre[1], radius, n, rng.uniform(-0.3, 0.3, 9),
-                       rng.uniform(0, 2 * math.pi), rng.random(9), convex, out, scratch)
+    m = k.draw_polygon(
+        centre[0],
+        centre[1],
+        radius,
+        n,
+        rng.uniform(-0.3, 0.3, 9),
+        rng.uniform(0, 2 * math.pi),
+        rng.random(9),
+        convex,
+        out,
+        scratch,
+    )
     return out, m
 
 
@@ -41,7 +51,8 @@ def test_convex_hull_matches_shapely() -> None:
         h = k.convex_hull(pts, m, out)
         ref = shapely.MultiPoint(pts[:m]).convex_hull
         assert shapely.Polygon(out[:h]).equals_exact(ref.normalize(), 1e-12) or math.isclose(
-            shapely.Polygon(out[:h]).symmetric_difference(ref).area, 0.0, abs_tol=1e-12)
+            shapely.Polygon(out[:h]).symmetric_difference(ref).area, 0.0, abs_tol=1e-12
+        )
         assert h == len(ref.exterior.coords) - 1
 
 
@@ -52,8 +63,9 @@ def test_point_and_polygon_distances_match_shapely() -> None:
         q, n = _polygon(rng, i % 3 == 0, tuple(rng.uniform(-14, 14, 2)))
         sp, sq = shapely.Polygon(p[:m]), shapely.Polygon(q[:n])
         x, y = rng.uniform(-9, 9, 2)
-        assert math.isclose(k.point_polygon_distance(x, y, p, m),
-                            sp.distance(shapely.Point(x, y)), abs_tol=1e-9)
+        assert math.isclose(
+            k.point_polygon_distance(x, y, p, m), sp.distance(shapely.Point(x, y)), abs_tol=1e-9
+        )
         d = sp.distance(sq)
         for gap in (0.5 * d, d - 1e-6, d + 1e-6, 2.0 * d + 1.0):
             if gap > 0.0:

@@ -64,10 +64,12 @@ def test_sliver_obstacle_fails_validation_like_the_env() -> None:
 
 @pytest.mark.parametrize("value", [1e308, -1e7, 1e6 + 1])
 def test_coordinates_are_bounded(value: float) -> None:
-    _raises(_with(bounds=[0, 0, value, 100]) if value > 0 else _with(bounds=[value, 0, 100, 100]),
-            "bounds[", "out of range")
-    _raises(_with(vehicles=[{"start": [10, 20, value], "goal": [90, 80]}]),
-            "vehicles[0].start[2]")
+    _raises(
+        _with(bounds=[0, 0, value, 100]) if value > 0 else _with(bounds=[value, 0, 100, 100]),
+        "bounds[",
+        "out of range",
+    )
+    _raises(_with(vehicles=[{"start": [10, 20, value], "goal": [90, 80]}]), "vehicles[0].start[2]")
 
 
 def _load_text(tmp_path: Path, text: str | bytes) -> str:
@@ -94,9 +96,14 @@ def test_deep_nesting(tmp_path: Path) -> None:
     assert "obstacles" in _load_text(tmp_path, json.dumps({**BASE, "obstacles": [[[[[[]]]]]]}))
 
 
-@pytest.mark.parametrize(("literal", "field"), [("NaN", "vehicles[0].speed"),
-                                                 ("Infinity", "vehicles[0].speed"),
-                                                 ("-Infinity", "vehicles[0].speed")])
+@pytest.mark.parametrize(
+    ("literal", "field"),
+    [
+        ("NaN", "vehicles[0].speed"),
+        ("Infinity", "vehicles[0].speed"),
+        ("-Infinity", "vehicles[0].speed"),
+    ],
+)
 def test_non_finite_literals_name_the_field(tmp_path: Path, literal: str, field: str) -> None:
     d = json.loads(json.dumps(BASE))
     d["vehicles"][0]["speed"] = "@"
@@ -104,12 +111,18 @@ def test_non_finite_literals_name_the_field(tmp_path: Path, literal: str, field:
     assert f"{field}: must be finite" in msg
 
 
-@pytest.mark.parametrize(("encoded", "fragment"), [
-    (json.dumps({**BASE, "name": "café"}, ensure_ascii=False).encode("latin-1"), "not UTF-8"),
-    (json.dumps(BASE).encode("utf-16"), "UTF-16"),
-    (json.dumps(BASE).encode("utf-16-le"), "NUL bytes"),
-    (bytes(np.random.default_rng(0).integers(0, 256, 4096, dtype=np.uint8)), "save it as UTF-8"),
-])
+@pytest.mark.parametrize(
+    ("encoded", "fragment"),
+    [
+        (json.dumps({**BASE, "name": "café"}, ensure_ascii=False).encode("latin-1"), "not UTF-8"),
+        (json.dumps(BASE).encode("utf-16"), "UTF-16"),
+        (json.dumps(BASE).encode("utf-16-le"), "NUL bytes"),
+        (
+            bytes(np.random.default_rng(0).integers(0, 256, 4096, dtype=np.uint8)),
+            "save it as UTF-8",
+        ),
+    ],
+)
 def test_non_utf8_files(tmp_path: Path, encoded: bytes, fragment: str) -> None:
     assert fragment in _load_text(tmp_path, encoded)
 
@@ -140,8 +153,10 @@ def test_huge_polygon_is_refused_quickly_with_little_memory() -> None:
 
 
 def test_many_cars_and_obstacles_validate_in_n_log_n_or_are_capped() -> None:
-    cars = [{"start": [10.0 + 8 * (i % 100), 10.0 + 6 * (i // 100), 0.0], "goal": [5, 5]}
-            for i in range(1000)]
+    cars = [
+        {"start": [10.0 + 8 * (i % 100), 10.0 + 6 * (i // 100), 0.0], "goal": [5, 5]}
+        for i in range(1000)
+    ]
     blocks = [[[x, 70], [x + 1, 70], [x + 1, 71]] for x in np.arange(5.0, 805.0, 0.4)]
     t = time.perf_counter()
     scenario_from_dict(_with(bounds=[0, 0, 820, 80], vehicles=cars, obstacles=blocks))

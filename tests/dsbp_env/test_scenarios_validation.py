@@ -109,8 +109,12 @@ BAD_CASES: list[tuple[str, dict[str, Any], type[Exception], tuple[str, ...]]] = 
         ValueError,
         ("vehicles[1].start", "[x, y, heading]"),
     ),
-    ("start str", edited("vehicles.0.start", [5, "50", 0]), ScenarioError,
-     ("vehicles[0].start[1]",)),
+    (
+        "start str",
+        edited("vehicles.0.start", [5, "50", 0]),
+        ScenarioError,
+        ("vehicles[0].start[1]",),
+    ),
     (
         "heading nan",
         edited("vehicles.0.start", [5, 50, math.nan]),
@@ -143,8 +147,12 @@ BAD_CASES: list[tuple[str, dict[str, Any], type[Exception], tuple[str, ...]]] = 
         ScenarioError,
         ("vehicles[1].priority", "integer"),
     ),
-    ("priority bool", edited("vehicles.1.priority", True), ScenarioError,
-     ("vehicles[1].priority",)),
+    (
+        "priority bool",
+        edited("vehicles.1.priority", True),
+        ScenarioError,
+        ("vehicles[1].priority",),
+    ),
     (
         "params unknown",
         edited("vehicles.0.params", {"mas": 1.0}),

@@ -23,8 +23,11 @@ def test_known_keys_give_a_copy() -> None:
 
 
 def test_unknown_keys_and_non_dicts() -> None:
-    with pytest.raises(ConfigError, match=r"_Cfg: unknown key\(s\) \['gamma'\]; valid: \['alpha', "
-                                         r"'beta'\]"):
+    with pytest.raises(
+        ConfigError,
+        match=r"_Cfg: unknown key\(s\) \['gamma'\]; valid: \['alpha', "
+        r"'beta'\]",
+    ):
         checked_config_dict(_Cfg, {"alpha": 1.0, "gamma": 0})
     with pytest.raises(ValueError, match=r"planner: unknown option\(s\) \['x'\]"):
         checked_config_dict(_Cfg, {"x": 0}, "planner", noun="option")

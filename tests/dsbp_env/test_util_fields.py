@@ -23,8 +23,21 @@ from planners.result import Budget
 from planners.rrt import IRRTConfig
 from planners.vt import VTConfig
 
-CONFIGS = (EnvConfig, VehicleParams, IntegratorStudyConfig, IRRTConfig, VTConfig, DSBPConfig,
-           Budget, ExpertConfig, TrainConfig, PPOConfig, SACConfig, BCConfig, EvaluationConfig)
+CONFIGS = (
+    EnvConfig,
+    VehicleParams,
+    IntegratorStudyConfig,
+    IRRTConfig,
+    VTConfig,
+    DSBPConfig,
+    Budget,
+    ExpertConfig,
+    TrainConfig,
+    PPOConfig,
+    SACConfig,
+    BCConfig,
+    EvaluationConfig,
+)
 
 
 @pytest.mark.parametrize("cls", CONFIGS, ids=lambda c: c.__name__)
@@ -58,13 +71,15 @@ class _Cfg:
 
 @pytest.mark.parametrize(
     ("changes", "match"),
-    [({"n": 11}, r"_Cfg\.n must be an int in \[0, 10\], got 11"),
-     ({"n": True}, r"_Cfg\.n must be an int in \[0, 10\], got True"),
-     ({"x": 0.0}, r"_Cfg\.x must be finite and > 0, got 0\.0"),
-     ({"x": math.nan}, r"_Cfg\.x must be finite and > 0, got nan"),
-     ({"x": 10**400}, r"_Cfg\.x must be finite and > 0, got 1000"),
-     ({"y": 2.0}, r"_Cfg\.y must be finite, in \[-1, 1\], got 2\.0"),
-     ({"y": "0"}, r"_Cfg\.y must be a number, got '0'")],
+    [
+        ({"n": 11}, r"_Cfg\.n must be an int in \[0, 10\], got 11"),
+        ({"n": True}, r"_Cfg\.n must be an int in \[0, 10\], got True"),
+        ({"x": 0.0}, r"_Cfg\.x must be finite and > 0, got 0\.0"),
+        ({"x": math.nan}, r"_Cfg\.x must be finite and > 0, got nan"),
+        ({"x": 10**400}, r"_Cfg\.x must be finite and > 0, got 1000"),
+        ({"y": 2.0}, r"_Cfg\.y must be finite, in \[-1, 1\], got 2\.0"),
+        ({"y": "0"}, r"_Cfg\.y must be a number, got '0'"),
+    ],
 )
 def test_messages_name_the_field_and_the_rule(changes: dict, match: str) -> None:
     with pytest.raises(ConfigError, match=match):

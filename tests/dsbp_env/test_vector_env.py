@@ -21,8 +21,7 @@ def _assert_world_matches(b, obs, out, par_obs, par_out, agents):
     vec_rew, vec_term, vec_trunc, vec_infos = out
     par_rew, par_term, par_trunc, par_infos = par_out
     active = vec_infos["active"][b]
-    assert [a for i, a in enumerate(agents) if active[i]] == sorted(
-        par_obs, key=agents.index)
+    assert [a for i, a in enumerate(agents) if active[i]] == sorted(par_obs, key=agents.index)
     for i, a in enumerate(agents):
         if a not in par_obs:
             assert not obs[b, i].any() and vec_rew[b, i] == 0.0
@@ -56,51 +55,65 @@ def _run_equivalence(scenario, n_worlds, n_steps, seed=11, **config):
             if infos["reset"][b]:
                 p_obs, _ = penv.reset()
                 episodes += 1
-                _assert_world_matches(b, obs, (rew, term, trunc, infos), p_obs, (None,) * 4,
-                                      agents)
+                _assert_world_matches(b, obs, (rew, term, trunc, infos), p_obs, (None,) * 4, agents)
                 assert not rew[b].any() and not term[b].any()
                 continue
             acts = {a: actions[b, agents.index(a)] for a in penv.agents}
             p_out = penv.step(acts)
-            _assert_world_matches(b, obs, (rew, term, trunc, infos), p_out[0], p_out[1:],
-                                  agents)
+            _assert_world_matches(b, obs, (rew, term, trunc, infos), p_out[0], p_out[1:], agents)
             assert [agents[i] for i in np.flatnonzero(infos["alive"][b])] == penv.agents
     return episodes
 
 
 def test_builtin_scenario_worlds_equal_seeded_parallel_envs():
-    episodes = _run_equivalence("intersection", 3, 160, action_type="normalized", max_steps=40,
-                                start_jitter_xy=0.5, start_jitter_heading=0.05)
+    episodes = _run_equivalence(
+        "intersection",
+        3,
+        160,
+        action_type="normalized",
+        max_steps=40,
+        start_jitter_xy=0.5,
+        start_jitter_heading=0.05,
+    )
     assert episodes >= 3  # full episodes and autoresets were compared
 
 
-@pytest.mark.parametrize(("integrator", "substep"),
-                         [("ab4", 0.005), ("trapezoidal", 0.05), ("euler", 0.025)])
+@pytest.mark.parametrize(
+    ("integrator", "substep"), [("ab4", 0.005), ("trapezoidal", 0.05), ("euler", 0.025)]
+)
 def test_every_kind_of_integrator_gives_the_same_worlds(integrator, substep):
     # ab4 keeps a per-world history; the implicit methods run their Newton loop per world
     # (substeps within each method's stability limit, which the env enforces)
-    episodes = _run_equivalence("intersection", 2, 40, action_type="normalized", max_steps=15,
-                                integrator=integrator, substep=substep)
+    episodes = _run_equivalence(
+        "intersection",
+        2,
+        40,
+        action_type="normalized",
+        max_steps=15,
+        integrator=integrator,
+        substep=substep,
+    )
     assert episodes >= 2
 
 
 def test_json_file_scenario_worlds_equal_seeded_parallel_envs(tmp_path):
     path = tmp_path / "map.json"
     save_scenario(procedural_scenario(3, 6, seed=4), path)
-    episodes = _run_equivalence(str(path), 2, 120, action_type="normalized", max_steps=30,
-                                wreck_policy="remove")
+    episodes = _run_equivalence(
+        str(path), 2, 120, action_type="normalized", max_steps=30, wreck_policy="remove"
+    )
     assert episodes >= 2
 
 
 def test_procedural_worlds_equal_seeded_parallel_envs():
-    episodes = _run_equivalence("procedural", 2, 100, action_type="normalized", max_steps=30,
-                                n_vehicles=3, n_obstacles=6)
+    episodes = _run_equivalence(
+        "procedural", 2, 100, action_type="normalized", max_steps=30, n_vehicles=3, n_obstacles=6
+    )
     assert episodes >= 2
 
 
 def test_same_step_autoreset_puts_the_final_observation_in_infos():
-    venv = dsbp_env.vector_env("intersection", num_envs=2, autoreset_mode="same_step",
-                               max_steps=5)
+    venv = dsbp_env.vector_env("intersection", num_envs=2, autoreset_mode="same_step", max_steps=5)
     ref = dsbp_env.vector_env("intersection", num_envs=2, max_steps=5)
     obs, _ = venv.reset(seed=3)
     ref.reset(seed=3)
@@ -137,8 +150,9 @@ def test_seeds_arrays_spaces_and_errors():
 
 
 def test_render_a_chosen_world():
-    venv = dsbp_env.vector_env("procedural", num_envs=2, render_mode="rgb_array",
-                               n_vehicles=2, n_obstacles=3)
+    venv = dsbp_env.vector_env(
+        "procedural", num_envs=2, render_mode="rgb_array", n_vehicles=2, n_obstacles=3
+    )
     venv.reset(seed=0)
     f0, f1 = venv.render(world=0), venv.render(world=1)
     assert f0.shape == f1.shape and f0.dtype == np.uint8 and (f0 != f1).any()

@@ -14,8 +14,14 @@ def test_no_nan_or_inf_in_1e6_batched_agent_steps():
     # speed straight at whatever is ahead, a quarter full speed at full lock, and a quarter
     # seek walls: full speed, steering toward the nearest lidar return.
     b = 2048
-    env = dsbp_env.vector_env("procedural:4:20:3", num_envs=b, action_type="normalized",
-                              max_steps=40, start_jitter_xy=1.0, start_jitter_heading=0.3)
+    env = dsbp_env.vector_env(
+        "procedural:4:20:3",
+        num_envs=b,
+        action_type="normalized",
+        max_steps=40,
+        start_jitter_xy=1.0,
+        start_jitter_heading=0.3,
+    )
     obs, infos = env.reset(seed=0)
     low, high = env.single_observation_space.low, env.single_observation_space.high
     rng = np.random.default_rng(0)
@@ -26,10 +32,10 @@ def test_no_nan_or_inf_in_1e6_batched_agent_steps():
     while agent_steps < 1_000_000:
         actions = rng.uniform(-1.0, 1.0, (b, env.n_agents, 2))
         actions[q:, :, 1] = 1.0
-        actions[q:2 * q, :, 0] = 0.0
-        actions[2 * q:3 * q, :, 0] = 1.0
-        nearest = angles[obs[3 * q:, :, 9:9 + beams].argmin(axis=2)]
-        actions[3 * q:, :, 0] = np.clip(nearest / (np.pi / 4), -1.0, 1.0)
+        actions[q : 2 * q, :, 0] = 0.0
+        actions[2 * q : 3 * q, :, 0] = 1.0
+        nearest = angles[obs[3 * q :, :, 9 : 9 + beams].argmin(axis=2)]
+        actions[3 * q :, :, 0] = np.clip(nearest / (np.pi / 4), -1.0, 1.0)
         obs, rew, _, _, infos = env.step(actions)
         act = infos["active"]
         rows = obs[act]

@@ -27,8 +27,12 @@ def parallel_lanes() -> Scenario:
         obstacles=(),
         vehicles=(
             VehicleSpec(start=(10.0, 40.0, 0.0), goal=(60.0, 40.0), goal_radius=3.0, speed=10.0),
-            VehicleSpec(start=(10.0, 40.0 + LANE_GAP, 0.0), goal=(60.0, 40.0 + LANE_GAP),
-                        goal_radius=3.0, speed=10.0),
+            VehicleSpec(
+                start=(10.0, 40.0 + LANE_GAP, 0.0),
+                goal=(60.0, 40.0 + LANE_GAP),
+                goal_radius=3.0,
+                speed=10.0,
+            ),
         ),
     )
 

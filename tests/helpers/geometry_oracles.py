@@ -140,8 +140,6 @@ def _scan_dense(
     return 1.0 / np.maximum(inv_dist.max(axis=2), 1.0 / r)
 
 
-
-
 Point = tuple[float, float]
 
 
@@ -237,17 +235,27 @@ def convex_pieces(polygon: NDArray[np.float64], name: str = "polygon") -> list[N
     return [polygon[p] for p in pieces]
 
 
-def lidar_scan_numpy(origins: np.ndarray, headings: np.ndarray, n_beams: int, max_range: float,
-                     obstacles: ObstacleSet, car_corners: np.ndarray | None = None,
-                     self_index: np.ndarray | None = None, fov: float = _TWO_PI) -> np.ndarray:
+def lidar_scan_numpy(
+    origins: np.ndarray,
+    headings: np.ndarray,
+    n_beams: int,
+    max_range: float,
+    obstacles: ObstacleSet,
+    car_corners: np.ndarray | None = None,
+    self_index: np.ndarray | None = None,
+    fov: float = _TWO_PI,
+) -> np.ndarray:
     """The previous NumPy ``lidar_scan`` (sparse wedge expansion for a full circle, dense
     otherwise), same arguments, no input checks."""
     from dsbp_env.geometry import beam_angles
 
     o = np.asarray(origins, dtype=np.float64)
     h = np.asarray(headings, dtype=np.float64)
-    cc = None if car_corners is None or len(car_corners) == 0 else np.asarray(car_corners,
-                                                                              dtype=np.float64)
+    cc = (
+        None
+        if car_corners is None or len(car_corners) == 0
+        else np.asarray(car_corners, dtype=np.float64)
+    )
     seg = _segment_table(obstacles, cc)
     si = None if self_index is None or cc is None else np.asarray(self_index, dtype=np.intp)
     if si is not None and si.max() < 0:

@@ -36,14 +36,17 @@ def footprints(poses: NDArray[np.float64], params: VehicleParams) -> NDArray[np.
 
 
 def exact_clearance(
-    poses: NDArray[np.float64], params: VehicleParams, bounds: tuple[float, ...],
+    poses: NDArray[np.float64],
+    params: VehicleParams,
+    bounds: tuple[float, ...],
     obstacles: tuple,
 ) -> NDArray[np.float64]:
     """Exact distance [m] of each footprint to the obstacles and the outside (< 0: touching)."""
     rects = footprints(poses, params)
     box = shapely.box(*bounds)
-    outside = shapely.difference(shapely.box(bounds[0] - 50, bounds[1] - 50, bounds[2] + 50,
-                                             bounds[3] + 50), box)
+    outside = shapely.difference(
+        shapely.box(bounds[0] - 50, bounds[1] - 50, bounds[2] + 50, bounds[3] + 50), box
+    )
     world = shapely.union_all([outside, *[shapely.Polygon(p) for p in obstacles]])
     dist = shapely.distance(rects, world)
     hit = shapely.intersects(rects, world)

@@ -38,8 +38,16 @@ def _backtrack(
 
 def _infeasible(t0: float, expanded: int, message: str) -> DPResult:
     empty = np.zeros(0)
-    return DPResult(False, math.inf, np.zeros(0, np.int64), math.nan, (empty, empty, empty),
-                    expanded, time.perf_counter() - t0, message)
+    return DPResult(
+        False,
+        math.inf,
+        np.zeros(0, np.int64),
+        math.nan,
+        (empty, empty, empty),
+        expanded,
+        time.perf_counter() - t0,
+        message,
+    )
 
 
 def reference_earliest_arrival(lattice: TimingLattice, max_time: float | None = None) -> DPResult:

@@ -12,8 +12,9 @@ from planners.timed_trajectory import TimedTrajectory
 from planners.trajectory import Trajectory
 
 
-def straight_path(p0: tuple[float, float], heading: float, length: float, v: float = 10.0,
-                  dt: float = 0.05) -> Trajectory:
+def straight_path(
+    p0: tuple[float, float], heading: float, length: float, v: float = 10.0, dt: float = 0.05
+) -> Trajectory:
     """A straight constant-speed Trajectory of ``length`` [m] from ``p0`` along ``heading``."""
     n = round(length / (v * dt))
     t = np.arange(n + 1) * dt
@@ -25,8 +26,14 @@ def straight_path(p0: tuple[float, float], heading: float, length: float, v: flo
     return Trajectory(t, st, np.zeros(n + 1))
 
 
-def arc_path(center: tuple[float, float], radius: float, a0: float, a1: float, v: float = 10.0,
-             dt: float = 0.05) -> Trajectory:
+def arc_path(
+    center: tuple[float, float],
+    radius: float,
+    a0: float,
+    a1: float,
+    v: float = 10.0,
+    dt: float = 0.05,
+) -> Trajectory:
     """A circular-arc Trajectory (counter-clockwise from angle a0 to a1 [rad])."""
     n = max(2, round(radius * (a1 - a0) / (v * dt)))
     ang = np.linspace(a0, a1, n + 1)

@@ -57,19 +57,40 @@ def test_a_witness_round_trips_and_a_tampered_one_fails(tmp_path) -> None:
     car["pose"] = [[x, y + 1.5, th] for x, y, th in car["pose"]]  # through another car
     bad["cars"] = [car, *bad["cars"][1:]]
     assert witness.from_record(bad)[0].path.length > 0 and not witness.check(
-        make_instance("goals_starts", 1), bad)  # it no longer starts at its start
+        make_instance("goals_starts", 1), bad
+    )  # it no longer starts at its start
     assert witness.load(tmp_path, "swap2") == {}
 
 
 def test_runs_saved_as_csv_read_back_and_counted_once(tmp_path) -> None:
     from planners.experiments.benchmark_set import _csv_text, _first_of_each, read_rows
 
-    rows = [{"category": "swap2", "seed": 0, "mode": "alternatives", "goal_policy": "park",
-             "status": "exact", "success": True, "seconds": 1.5, "makespan_s": 14.0,
-             "obstacle_clear": True, "cars_apart": True, "cars_apart_parked": True,
-             "verified": True, "_plan": {"not": "written"}},
-            {"category": "swap2", "seed": 1, "mode": "paper", "goal_policy": "park",
-             "status": "infeasible", "success": False, "seconds": 9.0}]
+    rows = [
+        {
+            "category": "swap2",
+            "seed": 0,
+            "mode": "alternatives",
+            "goal_policy": "park",
+            "status": "exact",
+            "success": True,
+            "seconds": 1.5,
+            "makespan_s": 14.0,
+            "obstacle_clear": True,
+            "cars_apart": True,
+            "cars_apart_parked": True,
+            "verified": True,
+            "_plan": {"not": "written"},
+        },
+        {
+            "category": "swap2",
+            "seed": 1,
+            "mode": "paper",
+            "goal_policy": "park",
+            "status": "infeasible",
+            "success": False,
+            "seconds": 9.0,
+        },
+    ]
     path = tmp_path / "runs.csv"
     path.write_text(_csv_text(rows))
     back = read_rows(path)

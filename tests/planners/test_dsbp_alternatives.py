@@ -18,25 +18,28 @@ def _box(x0: float, y0: float, x1: float, y1: float) -> tuple:
 def _head_on() -> Scenario:
     # a 12 m corridor with a 20 m x 14 m bay: the two cars drive head-on along its axis
     return Scenario(
-        name="head_on_bay", bounds=(0.0, 0.0, 80.0, 40.0),
+        name="head_on_bay",
+        bounds=(0.0, 0.0, 80.0, 40.0),
         obstacles=(_box(0, 0, 80, 14), _box(0, 26, 30, 40), _box(50, 26, 80, 40)),
-        vehicles=(VehicleSpec(start=(5.0, 20.0, 0.0), goal=(75.0, 20.0), goal_radius=3.0),
-                  VehicleSpec(start=(75.0, 20.0, np.pi), goal=(5.0, 20.0), goal_radius=3.0,
-                              priority=1)))
+        vehicles=(
+            VehicleSpec(start=(5.0, 20.0, 0.0), goal=(75.0, 20.0), goal_radius=3.0),
+            VehicleSpec(start=(75.0, 20.0, np.pi), goal=(5.0, 20.0), goal_radius=3.0, priority=1),
+        ),
+    )
 
 
 @pytest.mark.parametrize("seed", [2, 3])
 def test_alternatives_time_a_head_on_swap_in_one_pass(seed: int) -> None:
     sc = _head_on()
     res = DSBPPlanner.for_scenario(sc, DSBPConfig(mode="alternatives"), seed=seed).solve(
-        sc, Budget(max_seconds=60.0))  # a few seconds; generous for a loaded machine
+        sc, Budget(max_seconds=60.0)
+    )  # a few seconds; generous for a loaded machine
     assert res.status is PlannerStatus.EXACT, res.message
     assert res.attempts == 1  # no restart with fresh paths was needed
     assert min_separation(res.trajectories, dt=0.02) >= 2 * 0.25 - 1e-6
     for plan in res.plans:  # every path, alternative or not, is a consistent timed path
         path = plan.path_result.path
-        assert np.all(np.diff(path.t) > 0) and plan.timing.path_length == pytest.approx(
-            path.length)
+        assert np.all(np.diff(path.t) > 0) and plan.timing.path_length == pytest.approx(path.length)
 
 
 def test_promote_moves_a_car_before_its_highest_blocker() -> None:
@@ -52,8 +55,9 @@ def test_via_points_fit_the_car_and_keep_away_from_other_paths() -> None:
     line = np.column_stack([np.linspace(5, 75, 200), np.full(200, 20.0)])
     from planners.trajectory import Trajectory
 
-    path = Trajectory(np.arange(200) * 0.1, np.column_stack(
-        [line, np.zeros((200, 4))]), np.zeros(200))
+    path = Trajectory(
+        np.arange(200) * 0.1, np.column_stack([line, np.zeros((200, 4))]), np.zeros(200)
+    )
     rng = np.random.default_rng(0)
     for _ in range(20):
         w = sample_via_point(rng, space, path, line, 3.0)
@@ -76,8 +80,12 @@ def test_leaders_come_before_the_cars_behind_them() -> None:
         length = abs(spec.goal[0] - spec.start[0])
         from helpers.vt_synthetic import straight_path
 
-        line[v] = PlanResult(PlannerStatus.EXACT, straight_path(spec.start[:2], heading, length),
-                             Tree.empty(), PlanStats(0, 0, 0.0))
+        line[v] = PlanResult(
+            PlannerStatus.EXACT,
+            straight_path(spec.start[:2], heading, length),
+            Tree.empty(),
+            PlanStats(0, 0, 0.0),
+        )
     out = leaders_first((0, 1, 2, 3), sc, line)
     assert out.index(2) < out.index(0) and out.index(3) < out.index(1)
     assert leaders_first((2, 3, 0, 1), sc, line) == (2, 3, 0, 1)  # already so: unchanged

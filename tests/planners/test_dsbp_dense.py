@@ -99,9 +99,15 @@ def test_dsbp_reports_which_vehicle_cannot_be_timed_and_why() -> None:
 
 
 def test_dsbp_reports_path_failure() -> None:
-    wall = tuple(((x0, y0), (x1, y0), (x1, y1), (x0, y1)) for x0, y0, x1, y1 in (
-        (55.0, 25.0, 78.0, 27.0), (55.0, 53.0, 78.0, 55.0), (55.0, 25.0, 57.0, 55.0),
-        (76.0, 25.0, 78.0, 55.0)))
+    wall = tuple(
+        ((x0, y0), (x1, y0), (x1, y1), (x0, y1))
+        for x0, y0, x1, y1 in (
+            (55.0, 25.0, 78.0, 27.0),
+            (55.0, 53.0, 78.0, 55.0),
+            (55.0, 25.0, 57.0, 55.0),
+            (76.0, 25.0, 78.0, 55.0),
+        )
+    )
     sc = Scenario(
         name="walled_goal",
         bounds=(0.0, 0.0, 80.0, 80.0),
@@ -133,8 +139,10 @@ def test_dsbp_checks_every_start_and_goal_before_planning() -> None:
     res = DSBPPlanner.for_scenario(sc, seed=0).solve(sc, ITERATION_BUDGET)
     assert res.seconds < 1.0 and res.attempts == 0
     got = {(f.vehicle, f.stage, f.status) for f in res.failures}
-    assert got == {(1, "setup", PlannerStatus.INVALID_GOAL),
-                   (2, "setup", PlannerStatus.INVALID_START)}
+    assert got == {
+        (1, "setup", PlannerStatus.INVALID_GOAL),
+        (2, "setup", PlannerStatus.INVALID_START),
+    }
     assert "margin" in next(f.reason for f in res.failures if f.vehicle == 2)
 
 
@@ -145,24 +153,29 @@ def test_dsbp_bad_input() -> None:
         DSBPConfig.from_dict({"planner": "rrt"})
     with pytest.raises(ValueError, match="k must be an int >= 1"):
         DSBPConfig(path_options=IRRTConfig(k=0))
-    with pytest.warns(DeprecationWarning, match="IRRTConfig"), pytest.raises(
-            ValueError, match=r"DSBPConfig.path_options: IRRTConfig.k must be an int >= 1"):
+    with (
+        pytest.warns(DeprecationWarning, match="IRRTConfig"),
+        pytest.raises(
+            ValueError, match=r"DSBPConfig.path_options: IRRTConfig.k must be an int >= 1"
+        ),
+    ):
         DSBPConfig(path_options={"k": 0})
     with pytest.warns(DeprecationWarning, match="IRRTConfig"):
         assert DSBPConfig(path_options={"margin": 0.4}).path_config() == IRRTConfig(margin=0.4)
     assert DSBPConfig(path_planner="rrt").path_config().k == 1
-    assert DSBPConfig.from_dict({"path_planner": "rrt", "path_options": {"margin": 0.4}}
-                                ).path_config() == IRRTConfig(k=1, margin=0.4)
+    assert DSBPConfig.from_dict(
+        {"path_planner": "rrt", "path_options": {"margin": 0.4}}
+    ).path_config() == IRRTConfig(k=1, margin=0.4)
     with pytest.raises(ValueError, match="RRT has k = 1"):
         DSBPConfig(path_planner="rrt", path_options=IRRTConfig(k=3))
     with pytest.raises(ValueError, match="restarts"):
         DSBPConfig(restarts=-1)
     with pytest.raises(TypeError, match="Scenario"):
-        DSBPPlanner.for_scenario(dsbp_env.load_scenario("obstacle_rich")).solve(
-            "obstacle_rich")  # type: ignore[arg-type]
+        DSBPPlanner.for_scenario(dsbp_env.load_scenario("obstacle_rich")).solve("obstacle_rich")  # type: ignore[arg-type]
     with pytest.warns(DeprecationWarning, match="PlanningSpace"):
         DSBPPlanner(seed=0)
     with pytest.raises(ValueError, match="other bounds or obstacles"):
         DSBPPlanner.for_scenario(dsbp_env.load_scenario("obstacle_rich")).solve(
-            dsbp_env.load_scenario("narrow_passage"))
+            dsbp_env.load_scenario("narrow_passage")
+        )
     assert DSBPConfig.from_dict({"vt": {"k": 6}}).vt.k == 6

@@ -54,53 +54,63 @@ def test_a_parked_car_is_present_for_ever_and_blocks_its_columns() -> None:
 def test_vt_waits_to_park_until_its_place_stays_clear() -> None:
     # the higher-priority car drives through the end of my path at t = 5.5..6.5 s; parked
     # there earlier I would be hit, so in park mode I may arrive only after it has passed
-    hp = TimedTrajectory.constant_speed(straight_path((-60.0, 0.0), 0.0, 120.0), 10.0,
-                                        vehicle=0)
+    hp = TimedTrajectory.constant_speed(straight_path((-60.0, 0.0), 0.0, 120.0), 10.0, vehicle=0)
     mine = straight_path((0.0, -30.0), np.pi / 2, 30.0)  # ends at (0, 0), reached at 3 s
     leave = VTPlanner(PathTimeSpace(mine, [hp], vehicle=1), VTConfig(), seed=0).solve(
-        TimingProblem(), ITERATION_BUDGET)
+        TimingProblem(), ITERATION_BUDGET
+    )
     park_cfg = VTConfig(goal_policy="park")
     park = VTPlanner(PathTimeSpace(mine, [hp], vehicle=1), park_cfg, seed=0).solve(
-        TimingProblem(), ITERATION_BUDGET)
+        TimingProblem(), ITERATION_BUDGET
+    )
     assert leave.success and park.success, (leave.message, park.message)
     assert park.timing.parks and not leave.timing.parks
     clear = park.xobs.end_clear_time()
     assert 5.5 < clear < 7.5
     assert leave.arrival_time < clear <= park.arrival_time + 1e-9
     assert min_separation([hp, park.timing], 0.02) >= 0.5 - 1e-6
-    lat = TimingLattice.build(park.xobs, step=0.2, v_min=0.0, v_max=10.0, a_max=3.0,
-                              start_speed=10.0, parks=True)
+    lat = TimingLattice.build(
+        park.xobs, step=0.2, v_min=0.0, v_max=10.0, a_max=3.0, start_speed=10.0, parks=True
+    )
     dp = earliest_arrival(lat)
     assert dp.feasible and clear - 1e-9 <= dp.arrival_time <= park.arrival_time + 1e-9
 
 
 def test_vt_refuses_to_park_in_a_parked_cars_place() -> None:
-    hp = TimedTrajectory.constant_speed(straight_path((-30.0, 0.0), 0.0, 30.0), 10.0,
-                                        vehicle=0, parks=True)  # parks at (0, 0)
+    hp = TimedTrajectory.constant_speed(
+        straight_path((-30.0, 0.0), 0.0, 30.0), 10.0, vehicle=0, parks=True
+    )  # parks at (0, 0)
     mine = straight_path((0.0, -20.0), np.pi / 2, 19.0)  # ends 1 m from it
-    res = VTPlanner(PathTimeSpace(mine, [hp], vehicle=1), VTConfig(goal_policy="park"),
-                    seed=0).solve(TimingProblem(), ITERATION_BUDGET)
+    res = VTPlanner(
+        PathTimeSpace(mine, [hp], vehicle=1), VTConfig(goal_policy="park"), seed=0
+    ).solve(TimingProblem(), ITERATION_BUDGET)
     assert res.status is PlannerStatus.INFEASIBLE and "parked" in res.message
 
 
 def _parking_conflict() -> Scenario:
     # car 1 (lower priority) would park at (60, ~41), on car 0's lane, before car 0 passes
     return Scenario(
-        name="park_on_lane", bounds=(0.0, 0.0, 100.0, 80.0), obstacles=(),
+        name="park_on_lane",
+        bounds=(0.0, 0.0, 100.0, 80.0),
+        obstacles=(),
         vehicles=(
             VehicleSpec(start=(5.0, 40.0, 0.0), goal=(95.0, 40.0), goal_radius=3.0, priority=0),
-            VehicleSpec(start=(60.0, 8.0, np.pi / 2), goal=(60.0, 44.0), goal_radius=3.0,
-                        priority=1),
-            VehicleSpec(start=(30.0, 72.0, -np.pi / 2), goal=(30.0, 42.0), goal_radius=3.0,
-                        priority=2),
-        ))
+            VehicleSpec(
+                start=(60.0, 8.0, np.pi / 2), goal=(60.0, 44.0), goal_radius=3.0, priority=1
+            ),
+            VehicleSpec(
+                start=(30.0, 72.0, -np.pi / 2), goal=(30.0, 42.0), goal_radius=3.0, priority=2
+            ),
+        ),
+    )
 
 
 @pytest.mark.parametrize("seed", [0, 1, 2])
 def test_dsbp_park_plans_are_apart_with_cars_parked(seed: int) -> None:
     sc = _parking_conflict()
     park = DSBPPlanner.for_scenario(sc, DSBPConfig(goal_policy="park"), seed=seed).solve(
-        sc, ITERATION_BUDGET)
+        sc, ITERATION_BUDGET
+    )
     assert park.status is PlannerStatus.EXACT, park.message
     trajs = park.trajectories
     assert all(tr.parks for tr in trajs)
@@ -151,5 +161,11 @@ def test_irrt_paths_do_not_end_in_an_excluded_parking_place() -> None:
         assert res.success, res.message
         end = res.path.poses[-1]
         assert np.hypot(*(end[:2] - base.goal)) <= base.goal_radius
-        assert not rect_overlap(end[None, :2], end[None, 2], np.array([[2.25, 0.9]]),
-                                taken[:, :2], taken[:, 2], taken[:, 3:])[0]
+        assert not rect_overlap(
+            end[None, :2],
+            end[None, 2],
+            np.array([[2.25, 0.9]]),
+            taken[:, :2],
+            taken[:, 2],
+            taken[:, 3:],
+        )[0]

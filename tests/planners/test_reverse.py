@@ -72,11 +72,12 @@ def test_irrt_backs_out_of_a_bay_only_with_reverse():
         if a > 0 or g[a] < 0:  # a cusp: the run sets off at rest in its gear
             x[0, 3:] = (-2.0 if g[a] < 0 else 5.0, 0.0, 0.0)
         for k in range(a, b):
-            x = integrate("rk4", x, path.steer[k:k + 1], 0.1 / n_sub, n_sub, params=REVERSE)
+            x = integrate("rk4", x, path.steer[k : k + 1], 0.1 / n_sub, n_sub, params=REVERSE)
         np.testing.assert_allclose(x[0], path.states[b], atol=1e-9)
     forward_only = _bay(params=VehicleParams())
     res_f = IRRTPlanner(PlanningSpace.from_scenario(forward_only, 0), {}, seed=1).solve(
-        PlanningProblem.from_scenario(forward_only, 0), Budget(max_iterations=400))
+        PlanningProblem.from_scenario(forward_only, 0), Budget(max_iterations=400)
+    )
     assert res_f.status is not PlannerStatus.EXACT
 
 
@@ -120,8 +121,9 @@ def test_vt_and_dp_keep_the_caps_of_a_path_with_cusps():
 
     path = _two_gear_path()
     cfg = VTConfig(dp_fallback=True, feasibility_check_after=50, v_max=5.0)
-    res = VTPlanner(PathTimeSpace(path), cfg, seed=0).solve(TimingProblem(0.0),
-                                                             Budget(max_seconds=5.0))
+    res = VTPlanner(PathTimeSpace(path), cfg, seed=0).solve(
+        TimingProblem(0.0), Budget(max_seconds=5.0)
+    )
     assert res.status is PlannerStatus.EXACT
     tt = res.timing
     lat = res.lattice
@@ -139,7 +141,8 @@ def test_vt_and_dp_keep_the_caps_of_a_path_with_cusps():
 def test_dsbp_times_two_cars_backing_out_of_bays_and_exact_checks_pass(policy):
     sc = make_instance("wall_reverse", 0)
     res = DSBPPlanner.for_scenario(sc, DSBPConfig(goal_policy=policy), seed=0).solve(
-        sc, Budget(max_seconds=20.0))
+        sc, Budget(max_seconds=20.0)
+    )
     assert res.success, res.message
     assert all(has_reverse(p.path_result.path) for p in res.plans)
     checks = verify(sc, list(res.trajectories))
@@ -153,8 +156,9 @@ def test_dsbp_times_two_cars_backing_out_of_bays_and_exact_checks_pass(policy):
 
 def test_a_forward_only_car_facing_a_wall_leaves_budget_for_the_cars_after_it():
     wall = make_instance("wall_start", 0)  # forward only: its path cannot be found
-    other = dataclasses.replace(wall.vehicles[0], start=(10.0, 37.0, 0.0), goal=(50.0, 37.0),
-                                priority=1)
+    other = dataclasses.replace(
+        wall.vehicles[0], start=(10.0, 37.0, 0.0), goal=(50.0, 37.0), priority=1
+    )
     sc = dataclasses.replace(wall, vehicles=(wall.vehicles[0], other))
     res = DSBPPlanner.for_scenario(sc, DSBPConfig(), seed=0).solve(sc, Budget(max_seconds=3.0))
     assert not res.success

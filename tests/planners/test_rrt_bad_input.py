@@ -47,8 +47,9 @@ def test_goal_outside_or_inside_an_obstacle(goal: tuple[float, float]) -> None:
 
 
 def test_walled_off_goal_is_infeasible_quickly() -> None:
-    problem = PlanningProblem.from_poses((5.0, 5.0, 0.0), (48.0, 28.0), BOUNDS, _walled_box(),
-                                         goal_radius=2.0)
+    problem = PlanningProblem.from_poses(
+        (5.0, 5.0, 0.0), (48.0, 28.0), BOUNDS, _walled_box(), goal_radius=2.0
+    )
     t0 = time.perf_counter()
     res = IRRTPlanner(space_for(problem), seed=0).solve(problem, Budget(max_seconds=2.0))
     assert res.status is PlannerStatus.INFEASIBLE and res.path.is_empty
@@ -71,8 +72,9 @@ def test_budget_runs_out_without_hanging() -> None:
 
 
 def test_start_in_goal_is_exact() -> None:
-    problem = PlanningProblem.from_poses((52.0, 30.0, 0.0), (55.0, 30.0), BOUNDS, OBSTACLES,
-                                         goal_radius=4.0)
+    problem = PlanningProblem.from_poses(
+        (52.0, 30.0, 0.0), (55.0, 30.0), BOUNDS, OBSTACLES, goal_radius=4.0
+    )
     res = IRRTPlanner(space_for(problem)).solve(problem)
     assert res.success and len(res.path) == 1
 
@@ -139,10 +141,22 @@ def test_bad_problems_raise(kwargs: dict, match: str) -> None:
 
 
 def _big_map(side: float, goal_radius: float) -> PlanningProblem:
-    posts = tuple(((100.0 + 50 * i, 100.0), (110.0 + 50 * i, 100.0), (110.0 + 50 * i, 600.0),
-                   (100.0 + 50 * i, 600.0)) for i in range(10))
-    return PlanningProblem.from_poses((10.0, 10.0, 0.0), (side - 20, side - 20),
-                                      (0.0, 0.0, side, side), posts, goal_radius=goal_radius)
+    posts = tuple(
+        (
+            (100.0 + 50 * i, 100.0),
+            (110.0 + 50 * i, 100.0),
+            (110.0 + 50 * i, 600.0),
+            (100.0 + 50 * i, 600.0),
+        )
+        for i in range(10)
+    )
+    return PlanningProblem.from_poses(
+        (10.0, 10.0, 0.0),
+        (side - 20, side - 20),
+        (0.0, 0.0, side, side),
+        posts,
+        goal_radius=goal_radius,
+    )
 
 
 @pytest.mark.parametrize("goal_radius", [5.0, 600.0, 1e6])

@@ -43,8 +43,15 @@ def test_paths_are_collision_free_when_sampled_densely(solved) -> None:
         tr = res.path
         dt = float(tr.t[1] - tr.t[0])
         # the true motion between samples: re-integrate each step with 20 substeps
-        fine = integrate("rk4", tr.states[:-1], tr.steer[:-1], dt / sub, sub,
-                         params=DEFAULT_PARAMS, return_trajectory=True)  # (sub+1, M-1, 6)
+        fine = integrate(
+            "rk4",
+            tr.states[:-1],
+            tr.steer[:-1],
+            dt / sub,
+            sub,
+            params=DEFAULT_PARAMS,
+            return_trajectory=True,
+        )  # (sub+1, M-1, 6)
         poses = fine[..., :3].reshape(-1, 3)
         clr = exact_clearance(poses, DEFAULT_PARAMS, BOUNDS, OBSTACLES)
         assert np.all(clr > 0.0), "a returned path collides"
@@ -106,8 +113,14 @@ def test_builtin_road_map_path_is_collision_free(name: str) -> None:
     assert res.success
     tr = res.path
     dt = float(tr.t[1] - tr.t[0])
-    fine = integrate("rk4", tr.states[:-1], tr.steer[:-1], dt / 10, 10, params=DEFAULT_PARAMS,
-                     return_trajectory=True)
-    clr = exact_clearance(fine[..., :3].reshape(-1, 3), DEFAULT_PARAMS, sc.bounds,
-                          sc.obstacles)
+    fine = integrate(
+        "rk4",
+        tr.states[:-1],
+        tr.steer[:-1],
+        dt / 10,
+        10,
+        params=DEFAULT_PARAMS,
+        return_trajectory=True,
+    )
+    clr = exact_clearance(fine[..., :3].reshape(-1, 3), DEFAULT_PARAMS, sc.bounds, sc.obstacles)
     assert np.all(clr > 0.0)

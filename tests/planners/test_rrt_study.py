@@ -13,8 +13,9 @@ from planners.experiments import irrt_study
 
 
 def test_one_seed_study_writes_its_outputs(tmp_path: Path) -> None:
-    md = irrt_study.write_irrt_study(tmp_path, maps=["corridor"], seeds=1, budget_s=3.0,
-                                     literal_seeds=0, progress=False)
+    md = irrt_study.write_irrt_study(
+        tmp_path, maps=["corridor"], seeds=1, budget_s=3.0, literal_seeds=0, progress=False
+    )
     assert md == (tmp_path / "summary.md").read_text()
     rows = list(csv.DictReader((tmp_path / "runs.csv").open()))
     assert {r["planner"] for r in rows} == {"IRRT", "RRT"}
@@ -31,8 +32,9 @@ def test_cli_registration_and_bad_arguments() -> None:
     parser = argparse.ArgumentParser()
     sub = parser.add_subparsers(dest="study")
     experiments.add_parser(sub)
-    args = parser.parse_args(["experiments", "irrt", "--seeds", "3", "--budget", "1.5", "--out",
-                              "x"])
+    args = parser.parse_args(
+        ["experiments", "irrt", "--seeds", "3", "--budget", "1.5", "--out", "x"]
+    )
     assert args.seeds == 3 and args.budget == 1.5 and args.func is experiments._run_irrt
     with pytest.raises(ValueError, match="seeds must be an int >= 1"):
         irrt_study.run_study(("corridor",), seeds=0, progress=False)

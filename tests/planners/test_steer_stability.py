@@ -79,7 +79,14 @@ def test_a_slow_car_finds_a_collision_free_path_on_a_builtin(speed: float) -> No
     tr = res.path
     assert np.allclose(tr.states[:, 3], speed) and np.all(np.abs(tr.states[:, 4:]) < 2.0)
     sub = planner.substeps_for(problem)
-    fine = integrate("rk4", tr.states[:-1], tr.steer[:-1], 0.1 / (10 * sub), 10 * sub,
-                     params=space.params, return_trajectory=True)
+    fine = integrate(
+        "rk4",
+        tr.states[:-1],
+        tr.steer[:-1],
+        0.1 / (10 * sub),
+        10 * sub,
+        params=space.params,
+        return_trajectory=True,
+    )
     clr = exact_clearance(fine[..., :3].reshape(-1, 3), space.params, sc.bounds, sc.obstacles)
     assert np.min(clr) >= 0.3 - 0.02

@@ -21,13 +21,15 @@ def _corridor() -> tuple[PlanningSpace, PlanningProblem, TimedTrajectory]:
     problem = PlanningProblem.from_scenario(sc, 0)
     start = sc.vehicles[1].start
     other = TimedTrajectory.constant_speed(
-        straight_path(start[:2], np.pi, start[0] - 9.0, v=8.0), 8.0, vehicle=1)
+        straight_path(start[:2], np.pi, start[0] - 9.0, v=8.0), 8.0, vehicle=1
+    )
     return space, problem, other
 
 
 def _own_path(problem: PlanningProblem) -> object:
-    return straight_path(problem.start[:2], 0.0, float(problem.goal[0] - problem.start[0]) - 2.0,
-                         v=problem.speed)
+    return straight_path(
+        problem.start[:2], 0.0, float(problem.goal[0] - problem.start[0]) - 2.0, v=problem.speed
+    )
 
 
 def test_pockets_lie_in_the_bay_and_clear_the_opposing_path() -> None:
@@ -64,8 +66,9 @@ def test_detours_are_valid_tracked_paths_to_the_goal() -> None:
 def test_step_aside_mode_solves_a_head_on_swap_verified(category: str, seed: int) -> None:
     sc = make_instance(category, seed)
     for policy in ("leave", "park"):
-        res = DSBPPlanner.for_scenario(sc, DSBPConfig(mode="alternatives", goal_policy=policy),
-                                       seed=seed).solve(sc, Budget(max_seconds=60.0))
+        res = DSBPPlanner.for_scenario(
+            sc, DSBPConfig(mode="alternatives", goal_policy=policy), seed=seed
+        ).solve(sc, Budget(max_seconds=60.0))
         assert res.status is PlannerStatus.EXACT, res.message
         checks = verify(sc, list(res.trajectories))
         assert checks["obstacle_clear"] and checks["cars_apart"]
@@ -77,6 +80,7 @@ def test_step_aside_mode_solves_a_head_on_swap_verified(category: str, seed: int
 def test_paper_mode_cannot_time_the_swap() -> None:
     sc = make_instance("swap2", 0)
     res = DSBPPlanner.for_scenario(sc, DSBPConfig(restarts=0), seed=0).solve(
-        sc, Budget(max_seconds=30.0))
+        sc, Budget(max_seconds=30.0)
+    )
     assert res.status is PlannerStatus.INFEASIBLE, res.message
     assert res.failures[0].stage == "timing"

@@ -31,10 +31,13 @@ def test_clearance_is_a_lower_bound_of_the_exact_distance(checker: DistanceField
     pts = rng.uniform([-1, -1], [61, 41], (4000, 2))
     box = shapely.box(*BOUNDS)
     world = shapely.union_all([shapely.Polygon(p) for p in OBSTACLES])
-    exact = np.minimum(shapely.distance(shapely.points(pts), world),
-                       shapely.distance(shapely.points(pts), box.exterior))
+    exact = np.minimum(
+        shapely.distance(shapely.points(pts), world),
+        shapely.distance(shapely.points(pts), box.exterior),
+    )
     inside = shapely.contains_xy(box, pts[:, 0], pts[:, 1]) & ~shapely.intersects_xy(
-        world, pts[:, 0], pts[:, 1])
+        world, pts[:, 0], pts[:, 1]
+    )
     clr = checker.clearance(pts)
     assert np.all(clr[inside] <= exact[inside] + 1e-9)
     assert np.all(clr[~inside] <= 0.0)
@@ -54,8 +57,9 @@ def test_tiled_field_equals_the_whole_field_below_its_cap(checker: DistanceField
 
 def test_accepted_poses_clear_every_obstacle_by_the_margin(checker: DistanceFieldChecker) -> None:
     rng = np.random.default_rng(2)
-    poses = np.column_stack([rng.uniform(0, 60, 20000), rng.uniform(0, 40, 20000),
-                             rng.uniform(-np.pi, np.pi, 20000)])
+    poses = np.column_stack(
+        [rng.uniform(0, 60, 20000), rng.uniform(0, 40, 20000), rng.uniform(-np.pi, np.pi, 20000)]
+    )
     ok = checker.is_valid(poses)
     exact = exact_clearance(poses, checker.params, BOUNDS, OBSTACLES)
     assert ok.sum() > 5000

@@ -156,23 +156,29 @@ def test_compiled_dp_equals_numpy_formulation(seed: int) -> None:
 @pytest.mark.parametrize("seed", range(6))
 def test_dp_in_pieces_equals_one_run(seed: int) -> None:
     path, obstacles = _instance(300 + seed)
-    lat = TimingLattice.build(compute_xobs(path, obstacles), step=0.2, v_min=0.0, v_max=10.0,
-                              a_max=3.0, start_speed=10.0)
+    lat = TimingLattice.build(
+        compute_xobs(path, obstacles), step=0.2, v_min=0.0, v_max=10.0, a_max=3.0, start_speed=10.0
+    )
     whole = earliest_arrival(lat)
     pieces = DPSearch(lat)
     while not pieces.done:
         pieces.advance(int(np.random.default_rng(seed).integers(1, 500)))
     res = pieces.result()
     assert (res.feasible, res.arrival_time, res.message, res.states_expanded) == (
-        whole.feasible, whole.arrival_time, whole.message, whole.states_expanded)
+        whole.feasible,
+        whole.arrival_time,
+        whole.message,
+        whole.states_expanded,
+    )
     assert np.array_equal(res.levels, whole.levels)
 
 
 def test_vt_returns_the_dp_timing_when_the_dp_ends_first() -> None:
     path, obstacles = _instance(7, n_obstacles=3, parks=False)
     space = PathTimeSpace(path, obstacles)
-    lat = TimingLattice.build(space.xobs, step=0.2, v_min=0.0, v_max=10.0, a_max=3.0,
-                              start_speed=10.0)
+    lat = TimingLattice.build(
+        space.xobs, step=0.2, v_min=0.0, v_max=10.0, a_max=3.0, start_speed=10.0
+    )
     dp = earliest_arrival(lat)
     assert dp.feasible
     cfg = VTConfig(feasibility_check_after=1, dp_states_per_iteration=10**9)
@@ -180,7 +186,8 @@ def test_vt_returns_the_dp_timing_when_the_dp_ends_first() -> None:
     assert res.success and "dynamic-programming" in res.message
     assert res.arrival_time == dp.arrival_time
     off = VTPlanner(space, cfg, seed=0, dp_when_stuck=False).solve(
-        TimingProblem(10.0), Budget(max_iterations=50, max_seconds=None))
+        TimingProblem(10.0), Budget(max_iterations=50, max_seconds=None)
+    )
     assert "dynamic-programming" not in off.message
 
 
@@ -208,4 +215,7 @@ def test_compiled_vt_and_dp_respect_speed_caps_as_numpy_does(seed: int) -> None:
     assert fast.lattice is not None and fast.lattice.caps is not None
     a, b = earliest_arrival(fast.lattice), reference_earliest_arrival(fast.lattice)
     assert (a.feasible, a.arrival_time, a.states_expanded) == (
-        b.feasible, b.arrival_time, b.states_expanded)
+        b.feasible,
+        b.arrival_time,
+        b.states_expanded,
+    )

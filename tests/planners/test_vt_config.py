@@ -17,11 +17,19 @@ pytestmark = pytest.mark.filterwarnings("ignore::DeprecationWarning")
 
 @pytest.mark.parametrize(
     ("kwargs", "match"),
-    [({"k": 0}, "k"), ({"a_max": 0.0}, "a_max"), ({"a_max": -1.0}, "a_max"),
-     ({"v_max": 0.0}, "v_max"), ({"v_min": -1.0}, "v_min"), ({"time_step": 0.0}, "time_step"),
-     ({"v_min": 5.0, "v_max": 4.0}, "v_max"), ({"max_edge_time": -1.0}, "max_edge_time"),
-     ({"xobs_ds": 0.0}, "xobs_ds"), ({"margin": -0.1}, "margin"),
-     ({"line_sample_speed": "fast"}, "line_sample_speed")],
+    [
+        ({"k": 0}, "k"),
+        ({"a_max": 0.0}, "a_max"),
+        ({"a_max": -1.0}, "a_max"),
+        ({"v_max": 0.0}, "v_max"),
+        ({"v_min": -1.0}, "v_min"),
+        ({"time_step": 0.0}, "time_step"),
+        ({"v_min": 5.0, "v_max": 4.0}, "v_max"),
+        ({"max_edge_time": -1.0}, "max_edge_time"),
+        ({"xobs_ds": 0.0}, "xobs_ds"),
+        ({"margin": -0.1}, "margin"),
+        ({"line_sample_speed": "fast"}, "line_sample_speed"),
+    ],
 )
 def test_vt_config_rejects_bad_limits(kwargs: dict, match: str) -> None:
     with pytest.raises(ValueError, match=match):
@@ -63,8 +71,7 @@ def test_timed_trajectory_queries_and_presence() -> None:
     path = straight_path((0.0, 0.0), 0.0, 20.0)
     tt = TimedTrajectory.constant_speed(path, 10.0, vehicle=2)
     assert tt.t_end == pytest.approx(2.0)
-    np.testing.assert_allclose(tt.pose_at(np.array([0.0, 1.0])), [[0, 0, 0], [10, 0, 0]],
-                               atol=1e-9)
+    np.testing.assert_allclose(tt.pose_at(np.array([0.0, 1.0])), [[0, 0, 0], [10, 0, 0]], atol=1e-9)
     assert tt.pose_at(np.zeros((2, 3))).shape == (2, 3, 3)
     assert list(tt.is_present(np.array([-0.1, 0.0, 2.0, 2.1]))) == [False, True, True, False]
     rows = tt.sample(0.3)

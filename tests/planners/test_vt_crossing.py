@@ -89,7 +89,8 @@ def test_vt_cannot_wait_when_v_min_positive_reports_failure() -> None:
     assert "dynamic programming" in res.message and res.stats.seconds < 2.0
     assert not earliest_arrival(res.lattice).feasible
     short = VTPlanner(VTConfig(v_min=8.0, feasibility_check_after=10**6), seed=0).solve(
-        path, [hp], Budget(max_seconds=0.2))
+        path, [hp], Budget(max_seconds=0.2)
+    )
     assert short.status is PlannerStatus.TIMEOUT and short.timing is None
     waited = VTPlanner(seed=0).solve(path, [hp], ITERATION_BUDGET)
     assert waited.success and waited.arrival_time > hp.t_end - 1.0

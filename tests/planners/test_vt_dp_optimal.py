@@ -43,8 +43,7 @@ def test_dp_matches_brute_force(cross_time: float) -> None:
     hp = TimedTrajectory.constant_speed(lane, 12.0 / cross_time, length=2.0, width=1.0)
     grid = compute_xobs(path, [hp], length=2.0, width=1.0, dt=0.05, ds=0.2)
     assert grid.occupied.any()
-    lat = TimingLattice.build(grid, step=0.4, v_min=0.0, v_max=4.0, a_max=2.0,
-                              start_speed=4.0)
+    lat = TimingLattice.build(grid, step=0.4, v_min=0.0, v_max=4.0, a_max=2.0, start_speed=4.0)
     dp = earliest_arrival(lat)
     brute = _brute_force(lat, max_steps=16)
     assert dp.feasible
@@ -62,7 +61,6 @@ def test_dp_reports_infeasible() -> None:
     park = straight_path((-0.5, 0.0), 0.0, 1.0, v=0.1)
     hp = TimedTrajectory.constant_speed(park, 1.0 / 20.0)  # sits on the path end for 20 s
     grid = compute_xobs(path, [hp])
-    lat = TimingLattice.build(grid, step=0.2, v_min=3.0, v_max=4.0, a_max=2.0,
-                              start_speed=4.0)
+    lat = TimingLattice.build(grid, step=0.2, v_min=3.0, v_max=4.0, a_max=2.0, start_speed=4.0)
     dp = earliest_arrival(lat)
     assert not dp.feasible and math.isinf(dp.arrival_time) and dp.message

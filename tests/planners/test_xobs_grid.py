@@ -56,8 +56,8 @@ def test_xobs_sat_matches_shapely() -> None:
     got = _rect_overlap(ca, tha, ha, cb, thb, hb)
     pa = np.column_stack([ca, tha])
     pb = np.column_stack([cb, thb])
-    polys_a = [rect_polygons(pa[i:i + 1], 2 * ha[i, 0], 2 * ha[i, 1])[0] for i in range(n)]
-    polys_b = [rect_polygons(pb[i:i + 1], 2 * hb[i, 0], 2 * hb[i, 1])[0] for i in range(n)]
+    polys_a = [rect_polygons(pa[i : i + 1], 2 * ha[i, 0], 2 * ha[i, 1])[0] for i in range(n)]
+    polys_b = [rect_polygons(pb[i : i + 1], 2 * hb[i, 0], 2 * hb[i, 1])[0] for i in range(n)]
     want = shapely.intersects(np.array(polys_a), np.array(polys_b))
     assert np.array_equal(got, want)
 
@@ -68,8 +68,7 @@ def test_xobs_range_query_and_bad_input() -> None:
     a_row = round(3.0 / grid.dt)
     assert grid.range_blocked(np.array([a_row]), np.array([0.0]), np.array([59.0]))[0]
     assert not grid.range_blocked(np.array([a_row]), np.array([0.0]), np.array([5.0]))[0]
-    assert not grid.range_blocked(np.array([grid.n_rows + 5]), np.array([0.0]),
-                                  np.array([60.0]))[0]
+    assert not grid.range_blocked(np.array([grid.n_rows + 5]), np.array([0.0]), np.array([60.0]))[0]
     with pytest.raises(ValueError, match="dt"):
         compute_xobs(b, [hp], dt=0.0)
     with pytest.raises(ValueError, match="margin"):

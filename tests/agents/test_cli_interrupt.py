@@ -72,10 +72,35 @@ def _env() -> dict[str, str]:
 
 
 @pytest.fixture(scope="module")
-def startup_wait() -> float:
+def startup_wait(tmp_path_factory: pytest.TempPathFactory) -> float:
     """Seconds to wait before the interrupt: past the time ``dsbp --help`` takes here (the
     start-up imports every package; a loaded machine can take many seconds), and well before
-    the commands below end (each runs for over 4x that time)."""
+    the commands below end (each runs for over 4x that time). The planner's and the env's
+    kernels are compiled into numba's cache first: a Ctrl-C that lands inside LLVM's compile
+    callbacks cannot be turned into the one-line message (a known limitation)."""
+    out = tmp_path_factory.mktemp("warm")
+    for warm_up in (
+        ["plan", "--scenario", "intersection", "--budget", "2", "--json"],
+        [
+            "evaluate",
+            "--scenario",
+            "intersection",
+            "--policy",
+            "naive",
+            "--episodes",
+            "1",
+            "--no-progress",
+            "--out",
+            str(out),
+        ],
+    ):
+        subprocess.run(
+            [sys.executable, "-m", "agents.cli", *warm_up],
+            env=_env(),
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+            timeout=600,
+        )
     t0 = time.perf_counter()
     subprocess.run(
         [sys.executable, "-m", "agents.cli", "--help"],

@@ -92,7 +92,8 @@ COMMA := ,
 CLIENT_ENV := DSBP_CLIENT_TESTS=1 RAY_USAGE_STATS_ENABLED=0 OMP_NUM_THREADS=1
 
 # $(1): venv folder, $(2): dsbp extras, $(3): pinned packages, $(4): modules to import,
-# $(5): distributions whose versions are printed
+# $(5): distributions whose versions are printed, $(6): the dsbp command the venv serves
+# (its --help must run: the venv has the dsbp console script)
 define client_venv
 	rm -rf $(1)
 	$(PY) -m venv $(1)
@@ -104,17 +105,18 @@ define client_venv
 	$(1)/bin/python -c "import sys, torch; v = torch.__version__; \
 		sys.exit(None if v.endswith('+cpu') else f'error: $(1) has torch {v}, not the CPU wheel')"
 	$(1)/bin/python -c "import importlib; [importlib.import_module(m) for m in '$(4)'.split()]"
+	$(1)/bin/dsbp $(6) --help > /dev/null
 	$(1)/bin/python -c "from importlib.metadata import version as v; \
 		print('$(1):', *(f'{d}=={v(d)}' for d in '$(5) torch gymnasium pettingzoo numpy'.split()))"
 	touch $(1)/.stamp
 endef
 
 .venv-torchrl/.stamp: pyproject.toml
-	$(call client_venv,.venv-torchrl,marl$(COMMA)tianshou,$(CLIENT_PINS_TORCHRL),benchmarl torchrl tianshou,benchmarl torchrl tensordict tianshou)
+	$(call client_venv,.venv-torchrl,marl$(COMMA)tianshou,$(CLIENT_PINS_TORCHRL),benchmarl torchrl tianshou,benchmarl torchrl tensordict tianshou,marl train)
 .venv-rllib/.stamp: pyproject.toml
-	$(call client_venv,.venv-rllib,rllib,$(CLIENT_PINS_RLLIB),ray.rllib,ray)
+	$(call client_venv,.venv-rllib,rllib,$(CLIENT_PINS_RLLIB),ray.rllib,ray,marl rllib)
 .venv-agilerl/.stamp: pyproject.toml
-	$(call client_venv,.venv-agilerl,agilerl,$(CLIENT_PINS_AGILERL),agilerl.algorithms.ippo,agilerl peft)
+	$(call client_venv,.venv-agilerl,agilerl,$(CLIENT_PINS_AGILERL),agilerl.algorithms.ippo,agilerl peft,marl)
 
 install-clients: .venv-torchrl/.stamp .venv-rllib/.stamp .venv-agilerl/.stamp
 

@@ -119,7 +119,7 @@ def run_demo(
     """Run the demo into ``out/demo``; returns the exit code (0)."""
 
     if isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 1:
-        raise ValueError(f"--episodes must be >= 1, got {episodes!r}")
+        raise ValueError(f"the demo's episodes must be an int >= 1, got {episodes!r}")
     folder = Path(out) / "demo"
     folder.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
@@ -127,41 +127,14 @@ def run_demo(
     # 1. the plan of the first episode (the same seed as the evaluation's episode 0)
     scenario, result, source = plan_first_episode(SCENARIO, episode_seed(seed, SCENARIO, 0, 0))
     figure = write_four_panel(scenario, result, folder / f"four_panel_{SCENARIO}.png")
-    trajs = [tr for tr in result.trajectories if tr is not None]
-    sep = min_separation(trajs) if len(trajs) >= 2 else float("inf")
     # 2. the expert and the baselines in the env
     rl = shipped_rl_policies()
     policies = (("dsbp",) if expert else ()) + rl + BASELINES
-    report = evaluate(
-        [SCENARIO],
-        list(policies),
-        folder,
-        episodes=episodes,
-        seed=seed,
-        workers=workers,
-        video=True,
-        progress=progress,
-        command=f"dsbp evaluate --scenario {SCENARIO} "
-        + " ".join(f"--policy {p}" for p in policies)
-        + f" --episodes {episodes} --seed {seed} --video --out {folder}",
-    )
+    report = _evaluate(folder, policies, episodes, seed, workers, progress)
     grid = write_grid(report, folder)
     # 3. summary
-    print(f"demo: {SCENARIO}, {scenario.n_vehicles} cars")
-    print(
-        f"plan ({source}): {result.status.value} in {result.seconds:.2f} s; maneuver times "
-        + ", ".join(f"{tr.t_end:.1f} s" for tr in trajs)
-        + (f"; planned min separation {sep:.2f} m" if sep != float("inf") else "")
-    )
-    if not expert:
-        print("note: agents.expert is not available, so only the baselines were driven")
-    if rl:
-        print(f"RL baselines ({', '.join(rl)}): the shipped models, run by {rl_backend()}")
-    else:
-        print(
-            "note: no shipped RL model file was found (agents/models/*.zip with the rl "
-            "extra, *.npz without), so no RL policy was driven"
-        )
+    _print_plan(scenario, result, source)
+    _print_notes(expert, rl)
     print()
     print(markdown_table(report.rows), end="")
     print()
@@ -175,3 +148,50 @@ def run_demo(
     )
     print(f"demo finished in {time.perf_counter() - t0:.1f} s")
     return 0
+
+
+def _evaluate(
+    folder: Path,
+    policies: tuple[str, ...],
+    episodes: int,
+    seed: int,
+    workers: int,
+    progress: bool,
+) -> Any:
+    """``evaluate`` of every policy on the demo scenario, with videos."""
+    return evaluate(
+        [SCENARIO],
+        list(policies),
+        folder,
+        episodes=episodes,
+        seed=seed,
+        workers=workers,
+        video=True,
+        progress=progress,
+        command=f"dsbp evaluate --scenario {SCENARIO} "
+        + " ".join(f"--policy {p}" for p in policies)
+        + f" --episodes {episodes} --seed {seed} --video --out {folder}",
+    )
+
+
+def _print_plan(scenario: Any, result: Any, source: str) -> None:
+    trajs = [tr for tr in result.trajectories if tr is not None]
+    sep = min_separation(trajs) if len(trajs) >= 2 else float("inf")
+    print(f"demo: {SCENARIO}, {scenario.n_vehicles} cars")
+    print(
+        f"plan ({source}): {result.status.value} in {result.seconds:.2f} s; maneuver times "
+        + ", ".join(f"{tr.t_end:.1f} s" for tr in trajs)
+        + (f"; planned min separation {sep:.2f} m" if sep != float("inf") else "")
+    )
+
+
+def _print_notes(expert: bool, rl: tuple[str, ...]) -> None:
+    if not expert:
+        print("note: agents.expert is not available, so only the baselines were driven")
+    if rl:
+        print(f"RL baselines ({', '.join(rl)}): the shipped models, run by {rl_backend()}")
+    else:
+        print(
+            "note: no shipped RL model file was found (agents/models/*.zip with the rl "
+            "extra, *.npz without), so no RL policy was driven"
+        )

@@ -27,8 +27,10 @@ from agents.cli import (
     demo,
     evaluate,
     experiments,
+    heldout,
     integrators,
     learning_curves,
+    marl,
     plan,
     rollout,
     scenarios,
@@ -47,6 +49,7 @@ from dsbp_env.errors import one_line
 COMMANDS = (
     demo,
     evaluate,
+    heldout,
     plan,
     experiments,
     scenarios,
@@ -54,6 +57,7 @@ COMMANDS = (
     train,
     rollout,
     learning_curves,
+    marl,
 )
 
 
@@ -82,13 +86,20 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+# The commands with subcommands, and the namespace key of their subcommand.
+_GROUPS = {
+    "scenarios": "scenarios_command",
+    "experiments": "study",
+    "marl": "marl_command",
+    "heldout": "heldout_command",
+}
+
+
 def command_name(args: argparse.Namespace) -> str:
     """``dsbp COMMAND [SUBCOMMAND]`` of the parsed arguments."""
-    parts = [getattr(args, k, None) for k in ("command", "scenarios_command", "study")]
+    keys = ("command", *_GROUPS.values())
+    parts = [getattr(args, k, None) for k in keys]
     return " ".join(["dsbp", *(p for p in parts if p)])
-
-
-_GROUPS = ("scenarios", "experiments")  # commands with subcommands
 
 
 def name_from_argv(argv: Sequence[str]) -> str:

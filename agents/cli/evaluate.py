@@ -26,20 +26,8 @@ EXAMPLE = (
 )
 
 
-def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
-    """Add ``dsbp evaluate`` to the subcommands."""
-    p = sub.add_parser(
-        "evaluate",
-        help="compare policies (expert, RL models, baselines) on scenarios",
-        description="Run --episodes episodes of every --policy on every --scenario and write a "
-        "table per scenario and policy: success rate, per-car success, collision rates "
-        "(obstacle / vehicle / boundary), makespan, path length, minimum separation, episode "
-        "return and compute per decision. Files in --out: episodes.jsonl (one line per finished "
-        "episode, written at once), episodes.csv, summary.csv, summary.json, summary.md, "
-        "success_rate.png, outcomes.png, makespan.png, and with --video "
-        "videos/SCENARIO__POLICY.mp4 (the first episode).",
-        epilog=f"example: {EXAMPLE}",
-    )
+def _add_what_arguments(p: argparse.ArgumentParser) -> None:
+    """What is evaluated: the scenarios and the policies."""
     p.add_argument(
         "--scenario",
         action="append",
@@ -59,6 +47,10 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
         help="dsbp, naive, random, ppo, sac, bc (shipped models), ppo=PATH, sac=PATH, "
         "bc=PATH or sb3=PATH; repeat for several",
     )
+
+
+def _add_run_arguments(p: argparse.ArgumentParser) -> None:
+    """How the episodes run: how many, seeded how, on which workers."""
     p.add_argument(
         "--episodes",
         type=int_in(1, MAX_EPISODES),
@@ -88,6 +80,10 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
         "is part of; HOST:PORT: its head node); default: a new Ray instance on this "
         "machine",
     )
+
+
+def _add_output_arguments(p: argparse.ArgumentParser) -> None:
+    """What is written, the env settings, and resuming."""
     p.add_argument("--out", default="results/eval", help="output folder (default results/eval)")
     p.add_argument(
         "--video",
@@ -121,6 +117,24 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
     )
     p.add_argument("--no-figures", action="store_true", help="skip the PNG bar charts")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
+def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
+    """Add ``dsbp evaluate`` to the subcommands."""
+    p = sub.add_parser(
+        "evaluate",
+        help="compare policies (expert, RL models, baselines) on scenarios",
+        description="Run --episodes episodes of every --policy on every --scenario and write a "
+        "table per scenario and policy: success rate, per-car success, collision rates "
+        "(obstacle / vehicle / boundary), makespan, path length, minimum separation, episode "
+        "return and compute per decision. Files in --out: episodes.jsonl (one line per finished "
+        "episode, written at once), episodes.csv, summary.csv, summary.json, summary.md, "
+        "success_rate.png, outcomes.png, makespan.png, and with --video "
+        "videos/SCENARIO__POLICY.mp4 (the first episode).",
+        epilog=f"example: {EXAMPLE}",
+    )
+    for add in (_add_what_arguments, _add_run_arguments, _add_output_arguments):
+        add(p)
     p.set_defaults(func=run)
     return p
 

@@ -164,17 +164,8 @@ def _add_export_parser(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=_run_export_npz)
 
 
-def add_parser(sub: argparse._SubParsersAction) -> None:
-    """Add ``dsbp train`` and ``dsbp export-npz``."""
-    _add_export_parser(sub)
-    p = sub.add_parser(
-        "train",
-        help="train a PPO/SAC/BC baseline on procedural scenarios (extra rl)",
-        description="Train one policy shared by all cars on procedurally generated scenarios "
-        "(new scenario per episode, normalized actions, black-death padding). "
-        "Writes OUT.zip, OUT.json (config + figures), OUT.monitor.csv, OUT.png and "
-        "OUT_checkpoints/.",
-    )
+def _add_run_arguments(p: argparse.ArgumentParser) -> None:
+    """What is trained, for how long, and where it goes."""
     p.add_argument(
         "--algo",
         choices=ALGOS,
@@ -192,92 +183,127 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         "--seed", type=int_in(0, MAX_SEED), default=None, help="seed of torch and the envs (0)"
     )
     p.add_argument(
-        "--n-cars",
-        dest="n_cars",
-        type=int_in(1, 64),
-        default=None,
-        help="cars per procedural scenario (2)",
-    )
-    p.add_argument(
-        "--n-obstacles",
-        dest="n_obstacles",
-        type=int_in(0, 1000),
-        default=None,
-        help="obstacles per procedural scenario (10)",
-    )
-    p.add_argument(
-        "--n-envs",
-        dest="n_envs",
-        type=int_in(1, 256),
-        default=None,
-        help="env copies stepped together (4)",
-    )
-    p.add_argument(
-        "--net-arch", dest="net_arch", default=None, help="hidden layers, e.g. 128,128 (default)"
-    )
-    p.add_argument(
-        "--learning-rate",
-        dest="learning_rate",
-        type=float_in(0.0, 1.0, low_open=True),
-        default=None,
-    )
-    p.add_argument(
-        "--checkpoint-every",
-        dest="checkpoint_every",
-        type=int_in(0, 10**10),
-        default=None,
-        help="samples between checkpoints (50000; 0: none)",
-    )
-    p.add_argument("--tensorboard", default=None, help="TensorBoard log folder (optional)")
-    p.add_argument(
-        "--init-bc",
-        dest="init_bc",
-        default=None,
-        help="initialise the PPO policy from this BC model zip",
-    )
-    p.add_argument(
-        "--teacher",
-        choices=TEACHERS,
-        default=None,
-        help="teacher of --algo bc (dsbp: the DSBP expert)",
-    )
-    p.add_argument(
-        "--bc-into",
-        dest="bc_into",
-        choices=BC_TARGETS,
-        default=None,
-        help="network fitted by BC: PPO's actor-critic (default) or SAC's actor",
-    )
-    p.add_argument(
-        "--demo-episodes",
-        dest="demo_episodes",
-        type=int_in(1, 10**6),
-        default=None,
-        help="teacher episodes for BC (50)",
-    )
-    p.add_argument("--bc-epochs", dest="bc_epochs", type=int_in(1, 10**5), default=None)
-    p.add_argument(
-        "--dagger-rounds",
-        dest="dagger_rounds",
-        type=int_in(0, 100),
-        default=None,
-        help="DAgger rounds after BC: the clone drives, the teacher labels (0)",
-    )
-    p.add_argument(
-        "--dagger-episodes",
-        dest="dagger_episodes",
-        type=int_in(1, 10**6),
-        default=None,
-        help="episodes per DAgger round (50)",
-    )
-    p.add_argument(
-        "--env", default=None, help="JSON of EnvConfig overrides, e.g. '{\"max_steps\": 400}'"
-    )
-    p.add_argument(
         "--config",
         default=None,
         help="JSON file of TrainConfig keys (or a model's config JSON) to start from",
     )
     p.add_argument("--threads", type=int_in(1, 256), default=1, help="torch threads (default 1)")
     p.add_argument("--no-progress", dest="no_progress", action="store_true", help="no progress bar")
+
+
+def _add_env_arguments(p: argparse.ArgumentParser) -> None:
+    """The training scenarios and env copies."""
+    g = p.add_argument_group("training envs")
+    g.add_argument(
+        "--n-cars",
+        dest="n_cars",
+        type=int_in(1, 64),
+        default=None,
+        help="cars per procedural scenario (2)",
+    )
+    g.add_argument(
+        "--n-obstacles",
+        dest="n_obstacles",
+        type=int_in(0, 1000),
+        default=None,
+        help="obstacles per procedural scenario (10)",
+    )
+    g.add_argument(
+        "--n-envs",
+        dest="n_envs",
+        type=int_in(1, 256),
+        default=None,
+        help="env copies stepped together (4)",
+    )
+    g.add_argument(
+        "--env", default=None, help="JSON of EnvConfig overrides, e.g. '{\"max_steps\": 400}'"
+    )
+
+
+def _add_learner_arguments(p: argparse.ArgumentParser) -> None:
+    """The network, optimiser, checkpoints and logs of PPO / SAC."""
+    g = p.add_argument_group("PPO / SAC")
+    g.add_argument(
+        "--net-arch", dest="net_arch", default=None, help="hidden layers, e.g. 128,128 (default)"
+    )
+    g.add_argument(
+        "--learning-rate",
+        dest="learning_rate",
+        type=float_in(0.0, 1.0, low_open=True),
+        default=None,
+    )
+    g.add_argument(
+        "--checkpoint-every",
+        dest="checkpoint_every",
+        type=int_in(0, 10**10),
+        default=None,
+        help="samples between checkpoints (50000; 0: none)",
+    )
+    g.add_argument("--tensorboard", default=None, help="TensorBoard log folder (optional)")
+    g.add_argument(
+        "--init-bc",
+        dest="init_bc",
+        default=None,
+        help="initialise the PPO policy from this BC model zip",
+    )
+
+
+def _add_imitation_arguments(p: argparse.ArgumentParser) -> None:
+    """Behaviour cloning and DAgger."""
+    g = p.add_argument_group("behaviour cloning (--algo bc)")
+    g.add_argument(
+        "--teacher",
+        choices=TEACHERS,
+        default=None,
+        help="teacher of --algo bc (dsbp: the DSBP expert)",
+    )
+    g.add_argument(
+        "--bc-into",
+        dest="bc_into",
+        choices=BC_TARGETS,
+        default=None,
+        help="network fitted by BC: PPO's actor-critic (default) or SAC's actor",
+    )
+    g.add_argument(
+        "--demo-episodes",
+        dest="demo_episodes",
+        type=int_in(1, 10**6),
+        default=None,
+        help="teacher episodes for BC (50)",
+    )
+    g.add_argument("--bc-epochs", dest="bc_epochs", type=int_in(1, 10**5), default=None)
+    g.add_argument(
+        "--dagger-rounds",
+        dest="dagger_rounds",
+        type=int_in(0, 100),
+        default=None,
+        help="DAgger rounds after BC: the clone drives, the teacher labels (0)",
+    )
+    g.add_argument(
+        "--dagger-episodes",
+        dest="dagger_episodes",
+        type=int_in(1, 10**6),
+        default=None,
+        help="episodes per DAgger round (50)",
+    )
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    """Add ``dsbp train`` and ``dsbp export-npz``."""
+    _add_export_parser(sub)
+    p = sub.add_parser(
+        "train",
+        help="train a PPO/SAC/BC baseline on procedural scenarios (extra rl)",
+        description="Train one policy shared by all cars on procedurally generated scenarios "
+        "(new scenario per episode, normalized actions, black-death padding). "
+        "Writes OUT.zip, OUT.json (config + figures), OUT.monitor.csv, OUT.png and "
+        "OUT_checkpoints/.",
+    )
+    for add in (
+        _add_run_arguments,
+        _add_env_arguments,
+        _add_learner_arguments,
+        _add_imitation_arguments,
+    ):
+        add(p)
     p.set_defaults(func=_run_train)

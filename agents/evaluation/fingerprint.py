@@ -59,7 +59,7 @@ def scenario_digest(group: ScenarioGroup) -> str:
     scenarios = group.scenarios
     if isinstance(scenarios, ProceduralScenarios):
         return digest(
-            {"procedural": [scenarios.count, scenarios.cars, scenarios.obstacles, scenarios.seed]}
+            {"procedural": [scenarios.count, scenarios.n_cars, scenarios.obstacles, scenarios.seed]}
         )
     return digest([s.to_dict() for s in scenarios])
 

@@ -14,15 +14,14 @@ File layout::
      "generator": {"cars": 4, "obstacles": 10, "seeds_from": 1000000, "count": 100},
      "scenarios": [<scenario dict as in a scenario JSON file>, ...]}
 
-``python -m agents.evaluation.heldout --write`` writes the files from the CURRENT generator
-(only to create a new set: it refuses to overwrite an existing file).
+``write_heldout`` (``dsbp heldout write``) writes the files from the CURRENT generator (only
+to create a new set: it refuses to overwrite an existing file); ``dsbp heldout list`` lists
+the sets.
 """
 
 from __future__ import annotations
 
-import argparse
 import json
-import sys
 from collections.abc import Sequence
 from functools import cache
 from pathlib import Path
@@ -94,13 +93,14 @@ def write_heldout(names: Sequence[str] = tuple(HELDOUT_SETS)) -> list[Path]:
     """Write the sets ``names`` that have no file yet (one scenario per line)."""
     from dsbp_env._util.atomic_io import write_text_atomic
 
-    written = []
-    for name in names:
-        path = heldout_path(name)
+    paths = [heldout_path(name) for name in names]
+    for path in paths:  # every set first: nothing is written when one is refused
         if path.exists():
             raise FileExistsError(
                 f"{path.name} exists: held-out maps are frozen; delete it by hand to redraw the set"
             )
+    written = []
+    for name, path in zip(names, paths, strict=True):
         doc = heldout_document(name)
         head = {k: v for k, v in doc.items() if k != "scenarios"}
         body = ",\n".join(json.dumps(s, sort_keys=True) for s in doc["scenarios"])
@@ -110,31 +110,5 @@ def write_heldout(names: Sequence[str] = tuple(HELDOUT_SETS)) -> list[Path]:
     return written
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    """``python -m agents.evaluation.heldout --write [NAME ...]``."""
-    p = argparse.ArgumentParser(
-        prog="python -m agents.evaluation.heldout", description=__doc__.split("\n")[0]
-    )
-    p.add_argument(
-        "--write",
-        nargs="*",
-        metavar="NAME",
-        default=None,
-        help=f"write these sets (default all: {', '.join(HELDOUT_SETS)})",
-    )
-    args = p.parse_args(argv)
-    if args.write is None:
-        for name in HELDOUT_SETS:
-            print(name, heldout_path(name), len(load_heldout(name)), "scenarios")
-        return 0
-    try:
-        for path in write_heldout(args.write or tuple(HELDOUT_SETS)):
-            print("wrote", path)
-    except (ValueError, FileExistsError) as exc:
-        print(f"heldout: error: {exc}", file=sys.stderr)
-        return 2
-    return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())
+if __name__ == "__main__":  # the command line moved to the dsbp CLI
+    raise SystemExit("python -m agents.evaluation.heldout moved: use `dsbp heldout`")

@@ -175,6 +175,18 @@ def _finite_or_none(x: float | None) -> float | None:
     return float(x)
 
 
+def _arrival_times(event: Any, reached: tuple[bool, ...]) -> list[float | None]:
+    """Per car, the time [s] it reached its goal (``event``: the world's event times), or
+    None (not reached, or no finite event time)."""
+    arrivals: list[float | None] = []
+    for k, at_goal in enumerate(reached):
+        if at_goal and event is not None and math.isfinite(float(event[k])):
+            arrivals.append(round(float(event[k]), 9))
+        else:
+            arrivals.append(None)
+    return arrivals
+
+
 class EpisodeRecorder:
     """Collects what the metrics need while an episode runs (poses, outcomes, rewards, timing).
 
@@ -254,15 +266,7 @@ class EpisodeRecorder:
         n = len(outcomes)
         reached = tuple(o == "goal" for o in outcomes)
         world = env.world
-        event = getattr(world, "event_time", None)
-        arrivals: list[float | None] = []
-        for k in range(n):
-            if not reached[k]:
-                arrivals.append(None)
-            elif event is not None and math.isfinite(float(event[k])):
-                arrivals.append(round(float(event[k]), 9))
-            else:  # fall back to the control step of the event
-                arrivals.append(None)
+        arrivals = _arrival_times(getattr(world, "event_time", None), reached)
         success = all(reached)
         done_times = [a for a in arrivals if a is not None]
         makespan = max(done_times) if success and len(done_times) == n else None

@@ -473,14 +473,27 @@ def run_evaluation(
         + sum((g, 0, label, 0) in done and not v.is_file() for (g, label), v in videos.items())
     )
     todo = _pending(iter_tasks(groups, labels, config, out), done, groups, labels)
-    results = dict(done)
     execute = _execute if backend is None else backend.execute
     finished = execute(todo, n_todo, groups, entries, labels, config)
-    with (
-        open(path, "a", encoding="utf-8") as fh,
-        _progress(config, total, total - n_todo) as bar,
-        closing(finished),
-    ):  # stops the pool at once on an error or Ctrl-C
+    with _progress(config, total, total - n_todo) as bar:
+        results = _record(finished, dict(done), path, prints, groups, labels, bar)
+    episodes = [results[k] for k in sorted(results, key=_sort_key(groups, labels))]
+    return EvaluationResult(groups, labels, config, episodes, out, path, videos)
+
+
+def _record(
+    finished: Generator[tuple[Task, EpisodeMetrics | None, str | None], None, None],
+    results: dict[tuple[str, int, str, int], EpisodeMetrics],
+    path: Path,
+    prints: Mapping[tuple[str, str], dict[str, Any]],
+    groups: Sequence[ScenarioGroup],
+    labels: Sequence[str],
+    bar: Any,
+) -> dict[tuple[str, int, str, int], EpisodeMetrics]:
+    """Append each finished episode to ``path`` (once) and into ``results``; a failed
+    episode raises an ``EvaluationError`` naming it."""
+    with open(path, "a", encoding="utf-8") as fh, closing(finished):
+        # closing(): stops the pool at once on an error or Ctrl-C
         for task, metrics, error in finished:
             if error is not None or metrics is None:
                 raise _episode_error(task, error, groups, labels, path, len(results))
@@ -489,8 +502,7 @@ def run_evaluation(
                 fh.flush()
             results[metrics.key] = metrics
             bar.update(1)
-    episodes = [results[k] for k in sorted(results, key=_sort_key(groups, labels))]
-    return EvaluationResult(groups, labels, config, episodes, out, path, videos)
+    return results
 
 
 def _sort_key(

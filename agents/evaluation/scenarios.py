@@ -25,6 +25,7 @@ depend on the evaluation's ``--seed``, so runs with other seeds drive the same m
 
 from __future__ import annotations
 
+import warnings
 from collections import OrderedDict
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -48,9 +49,17 @@ class ProceduralScenarios(Sequence[Scenario]):
 
     _CACHE = 16
 
-    def __init__(self, count: int, cars: int, obstacles: int, seed: int) -> None:
-        self.count, self.cars, self.obstacles, self.seed = count, cars, obstacles, seed
+    def __init__(self, count: int, n_cars: int, obstacles: int, seed: int) -> None:
+        self.count, self.n_cars, self.obstacles, self.seed = count, n_cars, obstacles, seed
         self._cache: OrderedDict[int, Scenario] = OrderedDict()
+
+    @property
+    def cars(self) -> int:
+        """Deprecated alias of ``n_cars`` (the agents' name for the number of cars)."""
+        warnings.warn(
+            "ProceduralScenarios.cars is deprecated; use n_cars", DeprecationWarning, stacklevel=2
+        )
+        return self.n_cars
 
     def __len__(self) -> int:
         return self.count
@@ -69,7 +78,7 @@ class ProceduralScenarios(Sequence[Scenario]):
         if k not in self._cache:
             from dsbp_env.scenarios.procedural import procedural_scenario
 
-            self._cache[k] = procedural_scenario(self.cars, self.obstacles, self.seed + k)
+            self._cache[k] = procedural_scenario(self.n_cars, self.obstacles, self.seed + k)
             while len(self._cache) > self._CACHE:
                 self._cache.popitem(last=False)
         return self._cache[k]
@@ -79,7 +88,7 @@ class ProceduralScenarios(Sequence[Scenario]):
 
     def __repr__(self) -> str:
         return (
-            f"ProceduralScenarios(count={self.count}, cars={self.cars}, "
+            f"ProceduralScenarios(count={self.count}, n_cars={self.n_cars}, "
             f"obstacles={self.obstacles}, seed={self.seed})"
         )
 

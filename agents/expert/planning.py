@@ -144,21 +144,10 @@ def plan_with_retries(
     for _ in range(config.plan_attempts):
         attempts += 1
         request = with_speeds(base_request, f_speed) if np.any(f_speed < 1.0) else base_request
-        dsbp_cfg = _scaled_planner(config, f_obs, f_veh, request.goal_policy)
-        planner = DSBPPlanner.for_scenario(
-            request.scenario, dsbp_cfg, seed=int(rng.integers(2**31 - 1))
-        )
-        budget = Budget(max_iterations=config.plan_iterations, max_seconds=config.plan_seconds)
-        result = planner.solve(request.scenario, budget, start_speeds=request.start_speeds)
+        result = _solve_once(request, config, rng, f_obs, f_veh)
+        plan_failures += not result.success
+        ok, score, payload, hint = _judge(result, evaluate, plan_failures)
         timed = float(sum(p.timing is not None for p in result.plans))
-        if not result.success:
-            plan_failures += 1
-            ok, score, payload = False, (-1.0,), None
-            hint = RetryHint(0.5, 0.5) if plan_failures >= 2 else RetryHint()
-        elif evaluate is None:
-            ok, score, payload, hint = True, (), None, RetryHint()
-        else:
-            ok, score, payload, hint = evaluate(result)
         key = (float(ok), *score, timed)
         if best is None or key > best[0]:
             best = (key, result, payload, request)
@@ -177,6 +166,35 @@ def plan_with_retries(
         accepted=bool(best[0][0]),
         evaluation=best[2],
     )
+
+
+def _solve_once(
+    request: PlanRequest,
+    config: ExpertConfig,
+    rng: np.random.Generator,
+    f_obs: float,
+    f_veh: float,
+) -> DSBPResult:
+    """One DSBP attempt with the margins scaled by ``f_obs`` / ``f_veh`` (seed from ``rng``)."""
+    dsbp_cfg = _scaled_planner(config, f_obs, f_veh, request.goal_policy)
+    planner = DSBPPlanner.for_scenario(
+        request.scenario, dsbp_cfg, seed=int(rng.integers(2**31 - 1))
+    )
+    budget = Budget(max_iterations=config.plan_iterations, max_seconds=config.plan_seconds)
+    return planner.solve(request.scenario, budget, start_speeds=request.start_speeds)
+
+
+def _judge(
+    result: DSBPResult, evaluate: Evaluation | None, plan_failures: int
+) -> tuple[bool, tuple[float, ...], Any, RetryHint]:
+    """``(accepted, score, payload, hint)`` of one attempt: a plan that does not time every
+    car is rejected (and from the second such failure the margins are halved)."""
+    if not result.success:
+        hint = RetryHint(0.5, 0.5) if plan_failures >= 2 else RetryHint()
+        return False, (-1.0,), None, hint
+    if evaluate is None:
+        return True, (), None, RetryHint()
+    return evaluate(result)
 
 
 def _scaled_planner(

@@ -1,6 +1,6 @@
 """Learning curves (PNG) from the monitor CSVs of ``dsbp train``.
 
-python -m agents.figures.learning_curves --out curves.png ppo=models/ppo.monitor.csv ...
+dsbp learning-curves --out curves.png ppo=models/ppo.monitor.csv ...
 """
 
 from __future__ import annotations
@@ -95,3 +95,7 @@ def _save(fig: object, target: Path) -> Path:
         return save_figure_atomic(fig, target, format="png")
     finally:
         plt.close(fig)  # type: ignore[arg-type]
+
+
+if __name__ == "__main__":  # the command line moved to the dsbp CLI
+    raise SystemExit("python -m agents.figures.learning_curves moved: use `dsbp learning-curves`")

@@ -3,17 +3,17 @@
 Importing ``agents.marl`` needs none of the libraries; its names resolve on first use:
 
 * ``DSBPTask``, ``DSBPTaskClass``, ``dsbp_task`` (``agents.marl.benchmarl_task``, extra
-  ``marl``): a BenchMARL task for any dsbp scenario; ``python -m agents.marl.benchmarl_run``
+  ``marl``): a BenchMARL task for any dsbp scenario; ``dsbp marl benchmarl``
   trains BenchMARL's MAPPO, IPPO or MASAC on it.
 * ``DSBPTorchRLVectorEnv`` (``agents.marl.torchrl_vector``, extra ``marl``): a TorchRL
   ``EnvBase`` with ``batch_size=[B]`` over ``dsbp_env.vector_env`` (``VmasEnv``'s layout plus
   a ``state`` entry and a per-car mask).
 * ``dsbp_vector_task``, ``DSBPVectorTaskClass`` (``agents.marl.benchmarl_vector``, extra
   ``marl``): the BenchMARL task over ``DSBPTorchRLVectorEnv``, with MAPPO / IPPO whose losses
-  are masked to live cars; ``python -m agents.marl.train_vector --config FILE`` trains from a
-  config file (checkpoints, ``--resume``, ``--export`` to ``.npz``).
+  are masked to live cars; ``dsbp marl train --config FILE`` trains from a config
+  file (checkpoints, ``--resume``, ``--export`` to ``.npz``).
 * ``agents.marl.rllib_ppo`` (extra ``rllib``): shared-policy PPO on RLlib's new API stack
-  through ``ParallelPettingZooEnv``; ``python -m agents.marl.rllib_ppo``.
+  through ``ParallelPettingZooEnv``; ``dsbp marl rllib``.
 * ``FixedAgents`` (``agents.marl.fixed_agents``, PettingZoo only): keeps finished cars in the
   step dicts, for clients that need fixed agent sets (AgileRL).
 

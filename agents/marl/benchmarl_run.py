@@ -1,21 +1,18 @@
 """Train BenchMARL's MAPPO, IPPO, MASAC (or another of its algorithms) on a dsbp scenario.
 
-    python -m agents.marl.benchmarl_run --algo mappo --scenario intersection --frames 1000000
+    dsbp marl benchmarl --algo mappo --scenario intersection --frames 1000000
 
 It builds ``Experiment(task=dsbp_task(scenario, **env), algorithm_config=<algo>.get_from_yaml(),
 model_config=MlpConfig, critic_model_config=MlpConfig, config=ExperimentConfig)`` with
-BenchMARL's default YAML settings, except those given here, and runs it on the CPU. Results
-(CSV scalars, the JSON of BenchMARL's reports, checkpoints) go under ``--out``. Extra
-BenchMARL experiment settings: ``--set KEY=VALUE`` (an ``ExperimentConfig`` field, e.g.
-``--set lr=0.0003``); EnvConfig keys: ``--env KEY=VALUE`` (e.g. ``--env max_steps=300``).
+BenchMARL's default YAML settings, except those given in ``RunSettings``, and runs it on the
+CPU. Results (CSV scalars, the JSON of BenchMARL's reports, checkpoints) go under
+``RunSettings.out``. ``RunSettings.experiment`` sets further ``ExperimentConfig`` fields
+(``--set lr=0.0003`` on the command line), ``RunSettings.env`` EnvConfig keys (``--env
+max_steps=300``). The command line is ``dsbp marl benchmarl`` (``agents.cli.marl``).
 """
 
 from __future__ import annotations
 
-import argparse
-import json
-import sys
-from collections.abc import Sequence
 from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Any
@@ -40,7 +37,9 @@ class RunSettings:
 
     def __post_init__(self) -> None:
         if self.algo not in ALGORITHMS:
-            raise ValueError(f"unknown --algo {self.algo!r}; choose one of {', '.join(ALGORITHMS)}")
+            raise ValueError(
+                f"unknown algorithm {self.algo!r}; choose one of {', '.join(ALGORITHMS)}"
+            )
         for name in ("frames", "frames_per_batch"):
             value = getattr(self, name)
             if value is not None and (not isinstance(value, int) or value < 1):
@@ -74,7 +73,7 @@ def experiment_config(settings: RunSettings) -> Any:
     for key, value in settings.experiment:
         if key not in known:
             raise ValueError(
-                f"--set {key}: not an ExperimentConfig field; fields: {', '.join(sorted(known))}"
+                f"{key}: not an ExperimentConfig field; fields: {', '.join(sorted(known))}"
             )
         setattr(config, key, value)
     out = Path(settings.out)
@@ -107,85 +106,5 @@ def run(settings: RunSettings) -> Any:
     return exp
 
 
-def _pairs(items: Sequence[str], flag: str) -> tuple[tuple[str, Any], ...]:
-    out = []
-    for item in items:
-        key, sep, text = item.partition("=")
-        if not sep or not key.strip():
-            raise ValueError(f"{flag} {item!r}: use KEY=VALUE")
-        try:
-            value = json.loads(text)
-        except json.JSONDecodeError:
-            value = text
-        out.append((key.strip(), value))
-    return tuple(out)
-
-
-def _parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(
-        prog="python -m agents.marl.benchmarl_run",
-        description=__doc__,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-    )
-    p.add_argument("--algo", default="mappo", help=f"one of {', '.join(ALGORITHMS)}")
-    p.add_argument(
-        "--scenario",
-        default="intersection",
-        help="built-in name, 'procedural', 'procedural:V:O:SEED' or a JSON file",
-    )
-    p.add_argument("--frames", type=int, default=1_000_000, help="env frames to train for")
-    p.add_argument(
-        "--frames-per-batch",
-        type=int,
-        default=None,
-        help="frames collected per iteration (default: BenchMARL's)",
-    )
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--out", default="results/benchmarl", help="output folder")
-    p.add_argument(
-        "--env",
-        action="append",
-        default=[],
-        metavar="KEY=VALUE",
-        help="an EnvConfig key, e.g. --env max_steps=300; repeat for several",
-    )
-    p.add_argument(
-        "--set",
-        action="append",
-        default=[],
-        metavar="KEY=VALUE",
-        help="an ExperimentConfig field, e.g. --set lr=0.0003; repeat for several",
-    )
-    return p
-
-
-def main(argv: Sequence[str] | None = None) -> int:
-    """Command line; bad input exits 2 with one line naming it."""
-    from gymnasium.error import DependencyNotInstalled
-
-    args = _parser().parse_args(argv)
-    try:
-        settings = RunSettings(
-            algo=args.algo,
-            scenario=args.scenario,
-            frames=args.frames,
-            frames_per_batch=args.frames_per_batch,
-            seed=args.seed,
-            out=args.out,
-            env=_pairs(args.env, "--env"),
-            experiment=_pairs(args.set, "--set"),
-        )
-        exp = build_experiment(settings)
-    except (ValueError, TypeError, FileNotFoundError, DependencyNotInstalled) as exc:
-        print(f"benchmarl_run: error: {exc}", file=sys.stderr)
-        return 2
-    exp.run()
-    print(
-        f"trained {exp.total_frames} frames in {exp.n_iters_performed} iterations; "
-        f"results in {exp.folder_name}"
-    )
-    return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())
+if __name__ == "__main__":  # the command line moved to the dsbp CLI
+    raise SystemExit("python -m agents.marl.benchmarl_run moved: use `dsbp marl benchmarl`")

@@ -1,23 +1,22 @@
 """Shared-policy PPO on RLlib's new API stack for any dsbp scenario (extra ``rllib``).
 
-    python -m agents.marl.rllib_ppo --scenario intersection --iterations 50 --num-env-runners 2
+    dsbp marl rllib --scenario intersection --iterations 50 --num-env-runners 2
 
 Every car maps to one policy ("shared": parameter sharing); the env goes through RLlib's
 ``ParallelPettingZooEnv`` (``DSBPMultiAgentEnv`` below). Scaling out is RLlib's own:
-``--num-env-runners N`` samples on N Ray actors (0: in this process), and with ``--address`` they
-are placed on a running Ray cluster (``ray start --head`` on one machine, ``ray start
---address=HEAD:PORT`` on the others), so training uses every machine's cores.
+``ppo_config(num_env_runners=N)`` (``--num-env-runners N``) samples on N Ray actors (0: in
+this process), and with ``train_on_ray(address=...)`` (``--address``) they are placed on a
+running Ray cluster (``ray start --head`` on one machine, ``ray start --address=HEAD:PORT`` on
+the others), so training uses every machine's cores.
 
 RLlib 2.6x pins gymnasium 1.2.2: install it in its own virtual environment
-(``pip install 'dsbp[rllib]' torch==2.13.0``).
+(``pip install 'dsbp[rllib]' torch==2.13.0``). The command line is ``dsbp marl rllib``
+(``agents.cli.marl``).
 """
 
 from __future__ import annotations
 
-import argparse
 import math
-import sys
-from collections.abc import Sequence
 from typing import Any
 
 from agents.marl.extras import require
@@ -131,75 +130,30 @@ def train(
     return algo, rows
 
 
-def _parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(
-        prog="python -m agents.marl.rllib_ppo",
-        description=__doc__,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-    )
-    p.add_argument(
-        "--scenario",
-        default="intersection",
-        help="built-in name, 'procedural', 'procedural:V:O:SEED' or a JSON file",
-    )
-    p.add_argument("--iterations", type=int, default=20, help="PPO iterations (default 20)")
-    p.add_argument(
-        "--num-env-runners",
-        type=int,
-        default=0,
-        help="RLlib env-runner actors (0: sample in this process)",
-    )
-    p.add_argument("--train-batch", type=int, default=4000, help="env steps per iteration")
-    p.add_argument("--minibatch", type=int, default=256)
-    p.add_argument("--epochs", type=int, default=5)
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--max-steps", type=int, default=None, help="EnvConfig.max_steps")
-    p.add_argument(
-        "--address",
-        default=None,
-        help="Ray cluster to join ('auto' or HOST:PORT); default: a local instance",
-    )
-    p.add_argument("--checkpoint", default=None, help="folder for the final checkpoint")
-    return p
-
-
-def main(argv: Sequence[str] | None = None) -> int:
-    """Command line: train, print one line per iteration; bad input exits 2."""
-    args = _parser().parse_args(argv)
+def train_on_ray(
+    config: Any,
+    iterations: int,
+    *,
+    address: str | None = None,
+    checkpoint_dir: str | None = None,
+    log: Any = None,
+) -> list[dict[str, float]]:
+    """``train`` inside a Ray session: a new local instance on loopback (``address=None``) or
+    the cluster at ``address`` (``"auto"`` or ``HOST:PORT``); the algorithm is stopped and
+    Ray shut down afterwards. Returns the per-iteration summaries."""
     import ray
 
-    env: dict[str, Any] = {"scenario": args.scenario}
-    if args.max_steps is not None:
-        env["max_steps"] = args.max_steps
-    try:
-        for name in ("iterations", "train_batch", "minibatch", "epochs"):
-            if getattr(args, name) < 1:
-                raise ValueError(f"--{name.replace('_', '-')} must be >= 1")
-        if args.num_env_runners < 0:
-            raise ValueError("--num-env-runners must be >= 0")
-        make_env(env).close()  # a bad scenario or key fails here, with its own message
-    except (ValueError, TypeError, FileNotFoundError) as exc:
-        print(f"rllib_ppo: error: {exc}", file=sys.stderr)
-        return 2
-    if args.address is None:  # a new instance on this machine, on loopback only
+    if address is None:  # a new instance on this machine, on loopback only
         ray.init(address="local", include_dashboard=False, _node_ip_address="127.0.0.1")
     else:
-        ray.init(address=args.address)
+        ray.init(address=address)
     try:
-        config = ppo_config(
-            env,
-            num_env_runners=args.num_env_runners,
-            seed=args.seed,
-            train_batch_size=args.train_batch,
-            minibatch_size=args.minibatch,
-            num_epochs=args.epochs,
-        )
-        algo, _ = train(config, args.iterations, checkpoint_dir=args.checkpoint, log=sys.stdout)
+        algo, rows = train(config, iterations, checkpoint_dir=checkpoint_dir, log=log)
         algo.stop()
     finally:
         ray.shutdown()
-    return 0
+    return rows
 
 
-if __name__ == "__main__":
-    sys.exit(main())
+if __name__ == "__main__":  # the command line moved to the dsbp CLI
+    raise SystemExit("python -m agents.marl.rllib_ppo moved: use `dsbp marl rllib`")

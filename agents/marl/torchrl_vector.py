@@ -92,37 +92,8 @@ class DSBPTorchRLVectorEnv(_common.EnvBase):
     # ------------------------------------------------------------------ specs
     def _make_specs(self) -> None:
         vec = self.vector_env
-        b, n, d = vec.num_envs, vec.n_agents, vec.obs_dim
-        obs_space, state_space = vec.observation_space, vec.single_state_space
-        group = (b, n)
-        self.observation_spec = Composite(
-            {
-                GROUP: Composite(
-                    {
-                        "observation": _box((b, n, d), obs_space.low, obs_space.high),
-                        "mask": Categorical(2, shape=group, dtype=torch.bool),
-                        **(
-                            {
-                                "info": Composite(
-                                    {
-                                        "goal_reached": Categorical(
-                                            2, shape=group, dtype=torch.bool
-                                        ),
-                                        "collision": Categorical(4, shape=group, dtype=torch.int64),
-                                    },
-                                    shape=group,
-                                )
-                            }
-                            if self.info
-                            else {}
-                        ),
-                    },
-                    shape=group,
-                ),
-                "state": _box((b, state_space.shape[0]), state_space.low, state_space.high),
-            },
-            shape=(b,),
-        )
+        b, n = vec.num_envs, vec.n_agents
+        self.observation_spec = self._observation_spec(b, n)
         self.full_action_spec = Composite(
             {
                 GROUP: Composite(
@@ -133,7 +104,7 @@ class DSBPTorchRLVectorEnv(_common.EnvBase):
                             np.broadcast_to(vec.action_high, (b, n, 2)),
                         )
                     },
-                    shape=group,
+                    shape=(b, n),
                 )
             },
             shape=(b,),
@@ -141,18 +112,49 @@ class DSBPTorchRLVectorEnv(_common.EnvBase):
         self.full_reward_spec = Composite(
             {
                 GROUP: Composite(
-                    {"reward": Unbounded(shape=(b, n, 1), dtype=torch.float32)}, shape=group
+                    {"reward": Unbounded(shape=(b, n, 1), dtype=torch.float32)}, shape=(b, n)
                 )
             },
             shape=(b,),
         )
+        self.full_done_spec = self._done_spec(b, n)
+
+    def _observation_spec(self, b: int, n: int) -> Any:
+        """Per car ``observation``, ``mask`` (and with ``info`` its goal and collision), and
+        the world's ``state``."""
+        vec = self.vector_env
+        obs_space, state_space = vec.observation_space, vec.single_state_space
+        group = (b, n)
+        cars = {
+            "observation": _box((b, n, vec.obs_dim), obs_space.low, obs_space.high),
+            "mask": Categorical(2, shape=group, dtype=torch.bool),
+        }
+        if self.info:
+            cars["info"] = Composite(
+                {
+                    "goal_reached": Categorical(2, shape=group, dtype=torch.bool),
+                    "collision": Categorical(4, shape=group, dtype=torch.int64),
+                },
+                shape=group,
+            )
+        return Composite(
+            {
+                GROUP: Composite(cars, shape=group),
+                "state": _box((b, state_space.shape[0]), state_space.low, state_space.high),
+            },
+            shape=(b,),
+        )
+
+    @staticmethod
+    def _done_spec(b: int, n: int) -> Any:
+        """``done`` / ``terminated`` / ``truncated`` per world and per car."""
         flags = ("done", "terminated", "truncated")
-        self.full_done_spec = Composite(
+        return Composite(
             {
                 **{k: Categorical(2, shape=(b, 1), dtype=torch.bool) for k in flags},
                 GROUP: Composite(
                     {k: Categorical(2, shape=(b, n, 1), dtype=torch.bool) for k in flags},
-                    shape=group,
+                    shape=(b, n),
                 ),
             },
             shape=(b,),

@@ -1,33 +1,32 @@
 """Train MAPPO / IPPO (BenchMARL) on the vector env from a config file; resume; export.
 
-    python -m agents.marl.train_vector --config agents/marl/configs/mappo_4car.json \
+    dsbp marl train --config agents/marl/configs/mappo_4car.json \
         --out results/marl/mappo_4car_s0 --seed 0          # train (checkpoints as it goes)
-    python -m agents.marl.train_vector --config ... --out ... --resume   # continue a cut run
-    python -m agents.marl.train_vector --config ... --out ... --export agents/models/X.npz
+    dsbp marl train --config ... --out ... --resume        # continue a cut run
+    dsbp marl train --config ... --out ... --export agents/models/X.npz
 
 The config file (JSON, ``VectorRunConfig``'s fields, an unknown key is an error) holds
 everything a run depends on: algorithm, scenario and EnvConfig keys, the number of worlds,
 frames, PPO settings and network. A "frame" is one step of one world; the samples (agent-
 steps, one car's transition) are ``frames * n_cars``: the figures report both.
 
-``--out`` holds BenchMARL's experiment folder (CSV scalars, ``checkpoints/checkpoint_F.pt``
-every ``checkpoint_every`` frames, the last 3 kept), ``run.json`` (the config and seed) and,
-while a process trains there, ``train.lock`` (its pid: a second trainer is refused).
-``--resume`` restarts from the newest checkpoint that loads (a checkpoint cut by a crash is
-skipped) up to ``frames``; a run cut between checkpoints repeats at most
-``checkpoint_every`` frames. ``curve.csv`` (frames, samples, wall-clock seconds, returns,
-goal and collision rates per iteration) is rewritten at the end and by ``--export``.
-``--export PATH.npz`` writes the deterministic actor of the newest checkpoint as a plain-
-array model that ``agents.policies.numpy_policy.NumpyActorPolicy`` drives without torch.
+The run folder (``out``, ``--out``) holds BenchMARL's experiment folder (CSV scalars,
+``checkpoints/checkpoint_F.pt`` every ``checkpoint_every`` frames, the last 3 kept),
+``run.json`` (the config and seed) and, while a process trains there, ``train.lock`` (its
+pid: a second trainer is refused). ``train(..., resume=True)`` (``--resume``) restarts from
+the newest checkpoint that loads (a checkpoint cut by a crash is skipped) up to ``frames``; a
+run cut between checkpoints repeats at most ``checkpoint_every`` frames. ``curve.csv``
+(frames, samples, wall-clock seconds, returns, goal and collision rates per iteration) is
+rewritten at the end and by ``export``. ``export(out, PATH.npz)`` (``--export``) writes the
+deterministic actor of the newest checkpoint as a plain-array model that
+``agents.policies.numpy_policy.NumpyActorPolicy`` drives without torch. The command line is
+``dsbp marl train`` (``agents.cli.marl``).
 """
 
 from __future__ import annotations
 
-import argparse
 import json
-import sys
-from collections.abc import Sequence
-from dataclasses import asdict, dataclass, field, fields, replace
+from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
@@ -36,6 +35,11 @@ from agents.marl.extras import require
 ALGOS = ("mappo", "ippo")
 RUN_FILE = "run.json"
 LOCK_FILE = "train.lock"  # the pid of the process training in the folder
+
+
+class RunFolderError(ValueError):
+    """The run folder cannot take this training: it holds another run, a run that was not
+    asked to be resumed, or is being trained by another live process."""
 
 
 @dataclass(frozen=True)
@@ -225,7 +229,7 @@ def _write_run_file(out: Path, cfg: VectorRunConfig, seed: int) -> None:
         recorded = VectorRunConfig.from_dict({**old["config"], "frames": cfg.frames})
         same = recorded.to_dict() == record["config"]
         if not same or old["seed"] != seed:
-            raise ValueError(f"{path} records another run ({old}); use another --out")
+            raise RunFolderError(f"{path} records another run ({old}); train into another folder")
     write_text_atomic(path, json.dumps(record, indent=2, sort_keys=True) + "\n")
 
 
@@ -243,9 +247,9 @@ def _take_lock(out: Path) -> Path:
         except OSError:
             alive = False
         if alive:
-            raise ValueError(
-                f"{out} is being trained by process {pid} ({path}); use another "
-                "--out or stop that process"
+            raise RunFolderError(
+                f"{out} is being trained by process {pid} ({path}); train into another "
+                "folder or stop that process"
             )
         path.unlink()
     with open(path, "x") as fh:
@@ -257,7 +261,7 @@ def train(cfg: VectorRunConfig, out: Path, seed: int, resume: bool = False) -> A
     """Run (or with ``resume`` continue) the training; returns the finished experiment."""
     out = Path(out)
     if not resume and checkpoints(out):
-        raise ValueError(f"{out} already holds a run; pass --resume to continue it")
+        raise RunFolderError(f"{out} already holds a run; resume it or train into another folder")
     out.mkdir(parents=True, exist_ok=True)
     lock = _take_lock(out)
     try:
@@ -303,7 +307,7 @@ def export(out: Path, target: Path, checkpoint: Path | None = None) -> Path:
     from dsbp_env.envs.config import EnvConfig
 
     if target.suffix != ".npz":
-        raise ValueError(f"--export must end in .npz, got {str(target)!r}")
+        raise ValueError(f"the exported model must end in .npz, got {str(target)!r}")
     checkpoint = checkpoint or newest_checkpoint(out)
     if checkpoint is None:
         raise ValueError(f"{out} holds no checkpoint to export")
@@ -415,50 +419,5 @@ def write_curve(out: Path, n_cars: int) -> Path:
     return write_text_atomic(Path(out) / "curve.csv", "\n".join(lines) + "\n")
 
 
-def _parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(
-        prog="python -m agents.marl.train_vector",
-        description=__doc__.split("\n\n")[0],
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-    )
-    p.add_argument("--config", required=True, help="JSON file of VectorRunConfig keys")
-    p.add_argument("--out", required=True, help="run folder")
-    p.add_argument("--seed", type=int, default=0, help="training seed (default 0)")
-    p.add_argument("--frames", type=int, default=None, help="override the config's frames")
-    p.add_argument("--resume", action="store_true", help="continue from the newest checkpoint")
-    p.add_argument(
-        "--export",
-        default=None,
-        metavar="PATH.npz",
-        help="only export the newest checkpoint's actor to PATH.npz",
-    )
-    p.add_argument("--threads", type=int, default=1, help="torch threads (default 1)")
-    return p
-
-
-def main(argv: Sequence[str] | None = None) -> int:
-    """Command line; bad input exits 2 with one line naming it."""
-    from gymnasium.error import DependencyNotInstalled
-
-    args = _parser().parse_args(argv)
-    try:
-        require("torch", "marl").set_num_threads(max(1, args.threads))
-        cfg = VectorRunConfig.from_file(args.config)
-        if args.frames is not None:
-            cfg = replace(cfg, frames=args.frames)
-        if args.export is not None:
-            print("wrote", export(Path(args.out), Path(args.export)))
-            return 0
-        exp = train(cfg, Path(args.out), args.seed, resume=args.resume)
-    except (ValueError, TypeError, FileNotFoundError, DependencyNotInstalled) as exc:
-        print(f"train_vector: error: {exc}", file=sys.stderr)
-        return 2
-    print(
-        f"trained {exp.total_frames} frames ({exp.total_frames * cfg.n_cars} samples) in "
-        f"{exp.total_time:.0f} s; results in {exp.folder_name}"
-    )
-    return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())
+if __name__ == "__main__":  # the command line moved to the dsbp CLI
+    raise SystemExit("python -m agents.marl.train_vector moved: use `dsbp marl train`")

@@ -48,7 +48,7 @@ SHIPPED_MODELS: dict[str, str] = {
     "sac": "sac_2car.zip",
     "bc": "bc_dagger_2car.zip",
 }
-# BenchMARL actors exported to .npz (``python -m agents.marl.train_vector --export``)
+# BenchMARL actors exported to .npz (``dsbp marl train --export``)
 MARL_MODELS: dict[str, str] = {"mappo": "mappo_4car.npz", "ippo": "ippo_4car.npz"}
 _ALGO_OF: dict[str, str | None] = {
     "ppo": "PPO",

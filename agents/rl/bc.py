@@ -111,7 +111,7 @@ class _Demonstrator(EpisodeHook):
     ) -> None:
         self.learner, self.beta, self.mix, self.reward_scale = learner, beta, mix, reward_scale
         self.per_car: dict[str, tuple[list[np.ndarray], list[np.ndarray], list[float]]] = {}
-        self.cars = self.successes = 0
+        self.car_episodes = self.successes = 0
         self.seed = 0  # the episode's seed (the learner is reset with it)
 
     def on_reset(self, env: Any, observations: Any, infos: Any) -> None:
@@ -141,7 +141,7 @@ class _Demonstrator(EpisodeHook):
         for a, r in rewards.items():
             self.per_car[a][2].append(float(r) * self.reward_scale)
             if terminations[a] or truncations[a]:
-                self.cars += 1
+                self.car_episodes += 1
                 self.successes += int(bool(infos[a]["goal_reached"]))
 
 
@@ -230,7 +230,7 @@ def collect_demonstrations(
         np.concatenate(rows.ret).astype(np.float32),
         np.concatenate(rows.ep),
         n_episodes,
-        demo.successes / max(demo.cars, 1),
+        demo.successes / max(demo.car_episodes, 1),
         teacher_errors,
     )
 

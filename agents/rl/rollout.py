@@ -61,3 +61,7 @@ def rollout_stats(
         "collision_rate": {k: round(v / n_cars, 4) for k, v in kinds.items()},
         "mean_car_return": round(float(np.mean(returns)), 3),
     }
+
+
+if __name__ == "__main__":  # the command line moved to the dsbp CLI
+    raise SystemExit("python -m agents.rl.rollout moved: use `dsbp rollout`")

@@ -88,6 +88,24 @@ def init_from_bc(model: BaseAlgorithm, bc_path: str | os.PathLike[str]) -> None:
         ) from exc
 
 
+def _checkpoint_callbacks(
+    config: TrainConfig, model: BaseAlgorithm, env: Any, stem: Path
+) -> list[BaseCallback]:
+    """The ``AtomicCheckpoint`` of a run (none with ``checkpoint_every`` 0)."""
+    if config.checkpoint_every <= 0:
+        return []
+    meta = {
+        "sb3_algo": type(model).__name__,
+        "train_config": config.to_dict(),
+        "env_config": full_env_config(env),
+        "scenario": "procedural",
+        "observation_shape": list(env.observation_space.shape or ()),
+        "action_shape": list(env.action_space.shape or ()),
+    }
+    folder = stem.with_name(stem.name + "_checkpoints")
+    return [AtomicCheckpoint(config.checkpoint_every, folder, stem.name, meta)]
+
+
 def train(
     config: TrainConfig,
     out: str | os.PathLike[str],
@@ -121,24 +139,7 @@ def train(
         model = build_model(config, env, tensorboard)
         if config.init_bc is not None:
             init_from_bc(model, config.init_bc)
-        callbacks = []
-        if config.checkpoint_every > 0:
-            meta = {
-                "sb3_algo": type(model).__name__,
-                "train_config": config.to_dict(),
-                "env_config": full_env_config(env),
-                "scenario": "procedural",
-                "observation_shape": list(env.observation_space.shape or ()),
-                "action_shape": list(env.action_space.shape or ()),
-            }
-            callbacks.append(
-                AtomicCheckpoint(
-                    config.checkpoint_every,
-                    stem.with_name(stem.name + "_checkpoints"),
-                    stem.name,
-                    meta,
-                )
-            )
+        callbacks = _checkpoint_callbacks(config, model, env, stem)
         start = time.perf_counter()
         model.learn(
             total_timesteps=config.timesteps,

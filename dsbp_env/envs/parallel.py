@@ -409,39 +409,47 @@ class DSBPParallelEnv(ParallelEnv[AgentID, np.ndarray, np.ndarray]):
         )
         world.record_trail()
         self._distance = tr.distance[0]
-        after = self._distance
-        reached = world.finished[live]
-        obs = tr.obs[0, live]
-        rewards_arr = tr.rewards[0, live]
-        terms = tr.terms[0, live]
+        self._remember_lidar()
         terminated = tr.terminated[0, live]
         truncated = tr.truncated[0, live]
-        self._remember_lidar()
-
-        agents = self.agents
-        observations = dict(zip(agents, obs, strict=True))
-        rewards = dict(zip(agents, rewards_arr.tolist(), strict=True))
-        term_l = terminated.tolist()
-        trunc_l = truncated.tolist()
-        terminations = dict(zip(agents, term_l, strict=True))
-        truncations = dict(zip(agents, trunc_l, strict=True))
-        kinds = world.collision[live].tolist()
-        others = world.collided_with[live].tolist()
-        dist = after[live].tolist()
-        rows = terms.tolist()
-        goals = reached.tolist()
-        infos = {
-            a: agent_info(kinds[j], others[j], goals[j], dist[j], rows[j])
-            for j, a in enumerate(agents)
-        }
+        dicts = self._step_dicts(tr, live, terminated, truncated)
         done = terminated | truncated
         if done.any():
             keep = ~done
-            self.agents = [a for a, k in zip(agents, keep.tolist(), strict=True) if k]
+            self.agents = [a for a, k in zip(self.agents, keep.tolist(), strict=True) if k]
             self._live = live[keep]
             self._is_live[live[done]] = False
         if self.render_mode == "human":
             self.render()
+        return dicts
+
+    def _step_dicts(
+        self, tr: Any, live: np.ndarray, terminated: np.ndarray, truncated: np.ndarray
+    ) -> tuple[
+        dict[AgentID, np.ndarray],
+        dict[AgentID, float],
+        dict[AgentID, bool],
+        dict[AgentID, bool],
+        dict[AgentID, dict[str, Any]],
+    ]:
+        """PettingZoo's five dicts of one step's ``tr`` for the cars ``live`` (before those
+        that ended are dropped)."""
+        world = self.world
+        assert world is not None
+        agents = self.agents
+        observations = dict(zip(agents, tr.obs[0, live], strict=True))
+        rewards = dict(zip(agents, tr.rewards[0, live].tolist(), strict=True))
+        terminations = dict(zip(agents, terminated.tolist(), strict=True))
+        truncations = dict(zip(agents, truncated.tolist(), strict=True))
+        kinds = world.collision[live].tolist()
+        others = world.collided_with[live].tolist()
+        dist = self._distance[live].tolist()
+        rows = tr.terms[0, live].tolist()
+        goals = world.finished[live].tolist()
+        infos = {
+            a: agent_info(kinds[j], others[j], goals[j], dist[j], rows[j])
+            for j, a in enumerate(agents)
+        }
         return observations, rewards, terminations, truncations, infos
 
     def _apply_actions(self, actions: Mapping[AgentID, Any]) -> None:

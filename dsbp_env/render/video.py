@@ -76,43 +76,55 @@ def write_video(
         ) from None
 
     with atomic_path(path, make_parents=False) as tmp:
-        count = 0
         if suffix == ".mp4":
-            writer = imageio.get_writer(
-                str(tmp),
-                format="FFMPEG",
-                mode="I",
-                fps=float(fps),
-                codec="libx264",
-                quality=7,
-                pixelformat="yuv420p",
-                macro_block_size=1,
-                ffmpeg_log_level="error",
-            )
-            try:
-                for frame in _checked(frames):
-                    writer.append_data(_pad_even(frame))
-                    count += 1
-            finally:
-                writer.close()
+            count = _write_mp4(imageio, frames, tmp, float(fps))
         else:
-            all_frames = list(_checked(frames))
-            count = len(all_frames)
-            if count:
-                import imageio.v3 as iio
-
-                # GIF frame durations are in milliseconds (multiples of 10 ms in the format).
-                iio.imwrite(
-                    str(tmp),
-                    np.stack(all_frames),
-                    extension=".gif",
-                    plugin="pillow",
-                    duration=1000.0 / fps,
-                    loop=0,
-                )
+            count = _write_gif(frames, tmp, float(fps))
         if count == 0:
             raise ValueError("write_video got no frames")
     return path
+
+
+def _write_mp4(imageio: Any, frames: Iterable[Any], tmp: Path, fps: float) -> int:
+    """Stream ``frames`` into an H.264 MP4 at ``tmp``; returns how many were written."""
+    count = 0
+    writer = imageio.get_writer(
+        str(tmp),
+        format="FFMPEG",
+        mode="I",
+        fps=fps,
+        codec="libx264",
+        quality=7,
+        pixelformat="yuv420p",
+        macro_block_size=1,
+        ffmpeg_log_level="error",
+    )
+    try:
+        for frame in _checked(frames):
+            writer.append_data(_pad_even(frame))
+            count += 1
+    finally:
+        writer.close()
+    return count
+
+
+def _write_gif(frames: Iterable[Any], tmp: Path, fps: float) -> int:
+    """Write ``frames`` as a looping GIF at ``tmp`` (nothing without frames); returns how
+    many there were."""
+    all_frames = list(_checked(frames))
+    if all_frames:
+        import imageio.v3 as iio
+
+        # GIF frame durations are in milliseconds (multiples of 10 ms in the format).
+        iio.imwrite(
+            str(tmp),
+            np.stack(all_frames),
+            extension=".gif",
+            plugin="pillow",
+            duration=1000.0 / fps,
+            loop=0,
+        )
+    return len(all_frames)
 
 
 def record_episode(

@@ -341,6 +341,8 @@ def test_the_commands_are_an_explicit_list() -> None:
         "export-npz",
         "rollout",
         "learning-curves",
+        "heldout",
+        "marl",
     }
     assert all(hasattr(command, "add_parser") for command in cli.COMMANDS)
 

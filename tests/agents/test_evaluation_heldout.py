@@ -6,12 +6,12 @@ import json
 
 import pytest
 
+from agents.cli import main
 from agents.evaluation.heldout import (
     HELDOUT_COUNT,
     HELDOUT_SETS,
     heldout_path,
     load_heldout,
-    main,
 )
 from agents.evaluation.scenarios import resolve_scenario
 from dsbp_env.scenarios.io import scenario_to_dict
@@ -59,7 +59,7 @@ def test_evaluate_resolves_a_set_by_name() -> None:
 
 
 def test_write_refuses_to_overwrite_a_frozen_set(capsys: pytest.CaptureFixture[str]) -> None:
-    assert main(["--write", "heldout4"]) == 2
+    assert main(["heldout", "write", "heldout2", "heldout4"]) == 2
     assert "frozen" in capsys.readouterr().err
     with pytest.raises(ValueError, match="unknown held-out map set 'heldout5'"):
         heldout_path("heldout5")

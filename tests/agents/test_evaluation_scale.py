@@ -31,6 +31,13 @@ def test_procedural_set_is_made_lazily() -> None:
     assert copy.scenarios[3].to_dict() == group.scenarios[3].to_dict()
 
 
+def test_procedural_set_counts_its_cars_as_n_cars() -> None:
+    scenarios = resolve_scenario("procedural:5:cars=3:obstacles=2").scenarios
+    assert scenarios.n_cars == 3 and scenarios[0].n_vehicles == 3
+    with pytest.warns(DeprecationWarning, match="use n_cars"):
+        assert scenarios.cars == 3
+
+
 def test_tasks_are_made_one_at_a_time(tmp_path: Path) -> None:
     from agents.evaluation.runner import EvaluationConfig
 

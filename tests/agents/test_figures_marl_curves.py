@@ -6,7 +6,8 @@ from pathlib import Path
 
 import numpy as np
 
-from agents.figures.marl_curves import main, read_series
+from agents.cli import main
+from agents.figures.marl_curves import read_series
 
 CURVE = """iteration,frames,samples,wall_s,train_return,eval_return,goal_rate,collision_rate,\
 alive_fraction
@@ -33,5 +34,5 @@ def test_series_and_figure(tmp_path: Path) -> None:
     np.testing.assert_array_equal(x, [40, 80])
     np.testing.assert_allclose(y, [1.0, 0.5])  # rolling mean over 20 car episodes
     out = tmp_path / "c.png"
-    assert main(["--out", str(out), f"mappo={curve}", f"ppo={monitor}"]) == 0
+    assert main(["marl", "curves", "--out", str(out), f"mappo={curve}", f"ppo={monitor}"]) == 0
     assert out.read_bytes()[:4] == b"\x89PNG"

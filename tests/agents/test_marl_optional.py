@@ -45,9 +45,9 @@ def test_a_missing_library_names_its_extra(module: str, library: str, extra: str
 def test_benchmarl_run_without_benchmarl_is_one_line(capsys) -> None:
     if importlib.util.find_spec("benchmarl") is not None:
         pytest.skip("benchmarl is installed here")
-    from agents.marl import benchmarl_run
+    from agents.cli import main
 
-    assert benchmarl_run.main(["--algo", "mappo", "--frames", "10"]) == 2
+    assert main(["marl", "benchmarl", "--algo", "mappo", "--frames", "10"]) == 2
     assert "dsbp[marl]" in capsys.readouterr().err
 
 

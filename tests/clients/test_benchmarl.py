@@ -11,6 +11,7 @@ import pytest
 
 pytest.importorskip("benchmarl")
 
+from agents.cli import main
 from agents.marl import DSBPTask, benchmarl_run, dsbp_task
 
 FAST = [
@@ -60,8 +61,10 @@ def test_task_spec_and_config_errors() -> None:
 
 @pytest.mark.parametrize("algo", ["mappo", "ippo"])
 def test_2000_frames_in_one_command(algo: str, tmp_path: Path, capsys) -> None:
-    code = benchmarl_run.main(
+    code = main(
         [
+            "marl",
+            "benchmarl",
             "--algo",
             algo,
             "--scenario",
@@ -110,5 +113,7 @@ def test_masac_2000_frames_procedural(tmp_path: Path) -> None:
 
 
 def test_bad_algorithm_is_one_line(capsys) -> None:
-    assert benchmarl_run.main(["--algo", "qmix"]) == 2
-    assert "unknown --algo 'qmix'" in capsys.readouterr().err
+    assert main(["marl", "benchmarl", "--algo", "qmix"]) == 2
+    assert "argument --algo: invalid choice: 'qmix'" in capsys.readouterr().err
+    with pytest.raises(ValueError, match="unknown algorithm 'qmix'"):
+        benchmarl_run.RunSettings(algo="qmix")

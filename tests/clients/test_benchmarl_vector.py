@@ -1,5 +1,6 @@
 """BenchMARL on the vector env: the task's specs, the masked PPO loss, a short MAPPO / IPPO
-run with a checkpoint, ``--resume``, and the .npz export driving the parallel env."""
+run with a checkpoint, resuming (``dsbp marl train --resume``), and the .npz export driving
+the parallel env."""
 
 from __future__ import annotations
 
@@ -13,6 +14,7 @@ torch = pytest.importorskip("torch")
 pytest.importorskip("benchmarl")
 
 import dsbp_env  # noqa: E402
+from agents.cli import main  # noqa: E402
 from agents.marl import train_vector  # noqa: E402
 from agents.marl.benchmarl_vector import (  # noqa: E402
     GROUP,
@@ -99,12 +101,17 @@ def test_masked_loss_ignores_dead_cars(tmp_path: Path) -> None:
 
 
 @pytest.mark.parametrize("algo", ["mappo", "ippo"])
-def test_run_checkpoints_resumes_and_exports(tmp_path: Path, algo: str) -> None:
+def test_run_checkpoints_resumes_and_exports(tmp_path: Path, algo: str, capsys) -> None:
     cfg, out = _run(tmp_path, algo)
     frames = sorted(int(p.stem.split("_")[1]) for p in train_vector.checkpoints(out))
     assert frames == [320, 640]
-    with pytest.raises(ValueError, match="--resume"):
+    with pytest.raises(train_vector.RunFolderError, match="already holds a run; resume it"):
         train_vector.train(cfg, out, seed=1)
+    config = tmp_path / "config.json"
+    config.write_text(json.dumps(cfg.to_dict()))
+    command = ["marl", "train", "--config", str(config), "--out", str(out)]
+    assert main(command) == 2  # the command names its flags
+    assert "(--resume continues a run; --out names another folder)" in capsys.readouterr().err
     import os
 
     assert not (out / train_vector.LOCK_FILE).exists()
@@ -118,7 +125,9 @@ def test_run_checkpoints_resumes_and_exports(tmp_path: Path, algo: str) -> None:
     curve = (out / "curve.csv").read_text().splitlines()
     assert curve[0].startswith("iteration,frames,samples,wall_s")
     assert [int(r.split(",")[2]) for r in curve[1:]] == [320 * 3, 640 * 3, 960 * 3]
-    npz = train_vector.export(out, tmp_path / f"{algo}.npz")
+    npz = tmp_path / f"{algo}.npz"
+    assert main([*command, "--export", str(npz)]) == 0
+    assert capsys.readouterr().out == f"wrote {npz}\n"
     _check_export(exp, npz, algo)
 
 

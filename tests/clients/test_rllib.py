@@ -102,9 +102,9 @@ def test_episode_ends_when_the_last_cars_end_for_different_reasons() -> None:
 
 
 def test_command_line_bad_input_is_one_line(capsys) -> None:
-    from agents.marl.rllib_ppo import main
+    from agents.cli import main
 
-    assert main(["--scenario", "atlantis", "--iterations", "1"]) == 2
+    assert main(["marl", "rllib", "--scenario", "atlantis", "--iterations", "1"]) == 2
     assert "atlantis" in capsys.readouterr().err
-    assert main(["--iterations", "0"]) == 2
-    assert "--iterations must be >= 1" in capsys.readouterr().err
+    assert main(["marl", "rllib", "--iterations", "0"]) == 2
+    assert "argument --iterations: must be an integer in [1" in capsys.readouterr().err

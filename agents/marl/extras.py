@@ -1,19 +1,9 @@
-"""Import an optional library, or raise ``DependencyNotInstalled`` naming the dsbp extra."""
+"""``require(module, extra)`` for the client libraries: the packages' one mechanism for optional
+extras (``dsbp_env._util.extras.require``), which raises Gymnasium's ``DependencyNotInstalled``
+naming the dsbp extra to install (the README's "Use with..." table gives the tested versions)."""
 
 from __future__ import annotations
 
-import importlib
-from types import ModuleType
+from dsbp_env._util.extras import require
 
-
-def require(module: str, extra: str) -> ModuleType:
-    """``import module``; if it is missing, a ``DependencyNotInstalled`` naming ``extra``."""
-    try:
-        return importlib.import_module(module)
-    except ImportError as exc:
-        from gymnasium.error import DependencyNotInstalled
-
-        raise DependencyNotInstalled(
-            f"{module} cannot be imported ({exc}); install the extra: pip install 'dsbp[{extra}]' "
-            "(see the README, 'Use with...', for the tested versions)"
-        ) from exc
+__all__ = ["require"]

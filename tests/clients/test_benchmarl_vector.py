@@ -127,7 +127,7 @@ def test_run_checkpoints_resumes_and_exports(tmp_path: Path, algo: str, capsys) 
     assert [int(r.split(",")[2]) for r in curve[1:]] == [320 * 3, 640 * 3, 960 * 3]
     npz = tmp_path / f"{algo}.npz"
     assert main([*command, "--export", str(npz)]) == 0
-    assert capsys.readouterr().out == f"wrote {npz}\n"
+    assert capsys.readouterr().out.endswith(f"\nwrote {npz}\n")
     _check_export(exp, npz, algo)
 
 

@@ -26,11 +26,21 @@ deterministic actor of the newest checkpoint as a plain-array model that
 from __future__ import annotations
 
 import json
-from dataclasses import asdict, dataclass, field, fields
+from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 from typing import Any
 
 from agents.marl.extras import require
+from dsbp_env._util.fields import (
+    Int,
+    choice,
+    integer,
+    items,
+    mapping,
+    real,
+    text,
+    validate_fields,
+)
 
 ALGOS = ("mappo", "ippo")
 RUN_FILE = "run.json"
@@ -46,44 +56,33 @@ class RunFolderError(ValueError):
 class VectorRunConfig:
     """One BenchMARL run on ``DSBPTorchRLVectorEnv`` (units: frames = world steps)."""
 
-    algo: str = "mappo"  # mappo (centralized critic on env.state()) or ippo
-    scenario: str = "procedural"  # any scenario the vector env takes
-    env: dict[str, Any] = field(default_factory=dict)  # EnvConfig keys
-    reward_scale: float = 0.1  # learner's reward = env reward * reward_scale
-    separation_penalty: float = 0.0  # shaping per close pair and step (0: off)
-    separation_distance: float = 8.0  # [m] centre distance below which pairs are penalised
-    num_envs: int = 32  # worlds stepped together
-    frames: int = 1_000_000  # world steps to train for
-    frames_per_batch: int = 3200  # world steps collected per iteration
-    minibatch_size: int = 800  # world steps per minibatch
-    minibatch_iters: int = 4  # passes over each collected batch
-    lr: float = 3e-4
-    gamma: float = 0.99
-    lmbda: float = 0.95  # GAE lambda
-    entropy_coef: float = 0.0
-    clip_epsilon: float = 0.2
-    num_cells: tuple[int, ...] = (128, 128)  # actor and critic hidden layers (tanh)
-    checkpoint_every: int = 64_000  # frames between checkpoints (a multiple of the batch)
-    evaluation_every: int = 64_000  # frames between BenchMARL's deterministic evaluations
-    evaluation_worlds: int = 8  # episodes per evaluation (one per world)
+    algo: str = choice("mappo", ALGOS)  # mappo (centralized critic on env.state()) or ippo
+    scenario: str = text("procedural")  # any scenario the vector env takes
+    env: dict[str, Any] = mapping(dict, "a dict of EnvConfig keys")  # EnvConfig keys
+    reward_scale: float = real(0.1, lo=0.0, lo_open=True)  # learner's reward = env reward * it
+    separation_penalty: float = real(0.0, lo=0.0)  # shaping per close pair and step (0: off)
+    # [m] centre distance below which pairs are penalised
+    separation_distance: float = real(8.0, lo=0.0, lo_open=True)
+    num_envs: int = integer(32, lo=1)  # worlds stepped together
+    frames: int = integer(1_000_000, lo=1)  # world steps to train for
+    frames_per_batch: int = integer(3200, lo=1)  # world steps collected per iteration
+    minibatch_size: int = integer(800, lo=1)  # world steps per minibatch
+    minibatch_iters: int = integer(4, lo=1)  # passes over each collected batch
+    lr: float = real(3e-4, lo=0.0, lo_open=True)
+    gamma: float = real(0.99, lo=0.0, hi=1.0)
+    lmbda: float = real(0.95, lo=0.0, hi=1.0)  # GAE lambda
+    entropy_coef: float = real(0.0, lo=0.0)
+    clip_epsilon: float = real(0.2, lo=0.0, lo_open=True)
+    # actor and critic hidden layers (tanh)
+    num_cells: tuple[int, ...] = items((128, 128), Int(lo=1), "layer widths")
+    # frames between checkpoints and between BenchMARL's deterministic evaluations (multiples
+    # of the batch)
+    checkpoint_every: int = integer(64_000, lo=1)
+    evaluation_every: int = integer(64_000, lo=1)
+    evaluation_worlds: int = integer(8, lo=1)  # episodes per evaluation (one per world)
 
     def __post_init__(self) -> None:
-        if self.algo not in ALGOS:
-            raise ValueError(f"algo must be one of {ALGOS}, got {self.algo!r}")
-        object.__setattr__(self, "num_cells", tuple(int(c) for c in self.num_cells))
-        for name in (
-            "num_envs",
-            "frames",
-            "frames_per_batch",
-            "minibatch_size",
-            "minibatch_iters",
-            "checkpoint_every",
-            "evaluation_every",
-            "evaluation_worlds",
-        ):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-                raise ValueError(f"{name} must be an int >= 1, got {value!r}")
+        validate_fields(self)
         for name in ("checkpoint_every", "evaluation_every"):
             if getattr(self, name) % self.frames_per_batch:
                 raise ValueError(

@@ -146,12 +146,26 @@ def test_bad_input_exits_2_with_one_line(
     assert not list(tmp_path.iterdir())  # nothing written
 
 
-def test_a_bad_config_key_is_named(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+@pytest.mark.parametrize(
+    ("values", "needle"),
+    [
+        ({"algo": "mappo", "learning_rate": 0.1}, "c.json: unknown key(s) ['learning_rate']"),
+        ({"num_cells": 5}, "VectorRunConfig.num_cells must be a tuple of layer widths, got 5"),
+        ({"num_cells": [64, 0]}, "VectorRunConfig.num_cells[1] must be an int >= 1, got 0"),
+        ({"lr": "fast"}, "VectorRunConfig.lr must be a number, got 'fast'"),
+        ({"gamma": 1.5}, "VectorRunConfig.gamma must be finite, in [0, 1], got 1.5"),
+        ({"env": [1]}, "VectorRunConfig.env must be a dict of EnvConfig keys"),
+        ({"checkpoint_every": 100}, "must be a multiple of frames_per_batch"),
+    ],
+)
+def test_a_bad_config_value_is_named(
+    values: dict, needle: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     config = tmp_path / "c.json"
-    config.write_text(json.dumps({"algo": "mappo", "learning_rate": 0.1}))
+    config.write_text(json.dumps(values))
     code, _, err = _run(capsys, ["marl", "train", "--config", str(config), "--out", "r"])
     assert code == EXIT_BAD_INPUT
-    assert "c.json: unknown key(s) ['learning_rate']" in _one_line(err)
+    assert needle in _one_line(err)
 
 
 def test_a_file_that_is_no_curve_is_named(

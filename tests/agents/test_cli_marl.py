@@ -205,3 +205,128 @@ def test_the_old_module_commands_point_to_dsbp(module: str) -> None:
     )
     assert proc.returncode == 1
     assert f"python -m {module} moved: use `dsbp " in proc.stderr
+
+
+# ------------------------------------------------- the wiring, with the libraries stubbed
+class _Experiment:
+    total_frames, total_time, n_iters_performed, folder_name = 640, 3.0, 2, "run/exp"
+
+    def run(self) -> None:
+        self.ran = True
+
+
+def _no_extras(monkeypatch: pytest.MonkeyPatch, modules: dict | None = None) -> list:
+    """Stub ``require`` of the marl commands: ``modules[name]`` or a do-nothing module."""
+    import types
+
+    asked = []
+
+    def require(module: str, extra: str, *, what: str | None = None) -> object:
+        asked.append((module, extra))
+        stub = types.SimpleNamespace(set_num_threads=lambda n: None)
+        return (modules or {}).get(module, stub)
+
+    monkeypatch.setattr("agents.cli.marl.require", require)
+    return asked
+
+
+def test_marl_train_trains_resumes_and_exports(
+    monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str], tmp_path: Path
+) -> None:
+    from agents.marl import train_vector
+
+    asked = _no_extras(monkeypatch)
+    calls = []
+    monkeypatch.setattr(train_vector.VectorRunConfig, "n_cars", property(lambda self: 4))
+    monkeypatch.setattr(
+        train_vector, "train", lambda *a, **k: calls.append(("train", a, k)) or _Experiment()
+    )
+    monkeypatch.setattr(
+        train_vector, "export", lambda out, target: calls.append(("export", out, target)) or target
+    )
+    base = ["marl", "train", "--config", str(CONFIG), "--out", str(tmp_path / "r")]
+    code, out, _ = _run(capsys, [*base, "--seed", "3", "--frames", "6400", "--resume"])
+    assert code == 0 and out == "trained 640 frames (2560 samples) in 3 s; results in run/exp\n"
+    (_, (cfg, folder, seed), kwargs), *_ = calls
+    assert (cfg.frames, folder, seed, kwargs) == (6400, tmp_path / "r", 3, {"resume": True})
+    assert ("benchmarl", "marl") in asked and ("torch", "marl") in asked
+    code, out, _ = _run(capsys, [*base, "--export", str(tmp_path / "m.npz")])
+    assert code == 0 and calls[-1] == ("export", tmp_path / "r", tmp_path / "m.npz")
+
+
+def test_marl_train_names_the_flags_of_a_busy_run_folder(
+    monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from agents.marl import train_vector
+
+    _no_extras(monkeypatch)
+
+    def busy(*args: object, **kwargs: object) -> None:
+        raise train_vector.RunFolderError("r already holds a run; resume it")
+
+    monkeypatch.setattr(train_vector, "train", busy)
+    code, _, err = _run(capsys, ["marl", "train", "--config", str(CONFIG), "--out", "r"])
+    assert code == EXIT_BAD_INPUT
+    assert _one_line(err).endswith(
+        "r already holds a run; resume it (--resume continues a run; --out names another folder)"
+    )
+
+
+def test_marl_benchmarl_passes_its_settings(
+    monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from agents.marl import benchmarl_run
+
+    _no_extras(monkeypatch)
+    seen = []
+    monkeypatch.setattr(
+        benchmarl_run, "build_experiment", lambda s: seen.append(s) or _Experiment()
+    )
+    argv = ["marl", "benchmarl", "--algo", "ippo", "--frames", "640", "--seed", "2"]
+    argv += ["--env", "max_steps=100", "--set", "lr=0.001", "--set", "loggers=[]"]
+    code, out, _ = _run(capsys, argv)
+    assert code == 0 and out == "trained 640 frames in 2 iterations; results in run/exp\n"
+    assert seen == [
+        benchmarl_run.RunSettings(
+            algo="ippo",
+            frames=640,
+            seed=2,
+            env=(("max_steps", 100),),
+            experiment=(("lr", 0.001), ("loggers", [])),
+        )
+    ]
+
+
+def test_marl_rllib_builds_the_config_and_trains_on_ray(
+    monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    import types
+
+    calls = []
+    rllib = types.SimpleNamespace(
+        make_env=lambda env: (
+            calls.append(("make_env", env)) or types.SimpleNamespace(close=lambda: None)
+        ),
+        ppo_config=lambda env, **kw: calls.append(("ppo_config", env, kw)) or "CONFIG",
+        train_on_ray=lambda config, n, **kw: calls.append(("train_on_ray", config, n, kw)),
+    )
+    _no_extras(monkeypatch, {"agents.marl.rllib_ppo": rllib})
+    argv = ["marl", "rllib", "--scenario", "merge", "--iterations", "3", "--max-steps", "50"]
+    argv += ["--num-env-runners", "2", "--train-batch", "800", "--address", "auto"]
+    code, _, _ = _run(capsys, argv)
+    assert code == 0
+    env = {"scenario": "merge", "max_steps": 50}
+    assert calls[0] == ("make_env", env)
+    assert calls[1] == (
+        "ppo_config",
+        env,
+        {
+            "num_env_runners": 2,
+            "seed": 0,
+            "train_batch_size": 800,
+            "minibatch_size": 256,
+            "num_epochs": 5,
+        },
+    )
+    assert calls[2][:3] == ("train_on_ray", "CONFIG", 3)
+    assert calls[2][3]["address"] == "auto" and calls[2][3]["checkpoint_dir"] is None

@@ -4,8 +4,8 @@ Every command is a module of this package with ``add_parser(subparsers)``; its p
 ``func``, which receives the parsed namespace and returns an exit code. ``COMMANDS`` lists
 them in ``dsbp --help`` order. This package is the top of the import chain (``dsbp_env`` <-
 ``planners`` <- ``agents`` <- ``agents.cli``) and the only code that knows flags and exit
-codes. Commands that need an optional extra (torch for ``train``) import it when they run
-and otherwise say which extra to install.
+codes. Commands that need an optional extra (torch for ``train``, BenchMARL or RLlib for
+``marl``) import it when they run and otherwise say which extra to install.
 
 Errors are mapped to exit codes here, once for every command (``EXIT_CODES``), with one line
 on stderr: the library raises domain errors (``ValueError`` subclasses for bad input,

@@ -197,14 +197,13 @@ def test_heldout_list_names_every_set(capsys: pytest.CaptureFixture[str]) -> Non
         "agents.rl.rollout",
     ],
 )
+@pytest.mark.filterwarnings("ignore:.*found in sys.modules:RuntimeWarning")  # re-run in-process
 def test_the_old_module_commands_point_to_dsbp(module: str) -> None:
-    import subprocess
+    import runpy
 
-    proc = subprocess.run(
-        [sys.executable, "-m", module, "--help"], capture_output=True, text=True, timeout=120
-    )
-    assert proc.returncode == 1
-    assert f"python -m {module} moved: use `dsbp " in proc.stderr
+    with pytest.raises(SystemExit) as exc:  # what ``python -m MODULE`` runs
+        runpy.run_module(module, run_name="__main__")
+    assert str(exc.value.code).startswith(f"python -m {module} moved: use `dsbp ")
 
 
 # ------------------------------------------------- the wiring, with the libraries stubbed

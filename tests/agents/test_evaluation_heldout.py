@@ -63,3 +63,13 @@ def test_write_refuses_to_overwrite_a_frozen_set(capsys: pytest.CaptureFixture[s
     assert "frozen" in capsys.readouterr().err
     with pytest.raises(ValueError, match="unknown held-out map set 'heldout5'"):
         heldout_path("heldout5")
+
+
+def test_write_refuses_before_it_writes_any_set(
+    tmp_path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    monkeypatch.setattr("agents.evaluation.heldout.HELDOUT_DIR", tmp_path)
+    (tmp_path / "heldout4.json").write_text("{}")
+    assert main(["heldout", "write", "heldout2", "heldout4"]) == 2
+    assert "heldout4.json exists: held-out maps are frozen" in capsys.readouterr().err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["heldout4.json"]

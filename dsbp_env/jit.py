@@ -10,6 +10,10 @@ Numba stamps a cached function with its own source file only, so a kernel whose 
 another file changed would load stale machine code. The dsbp kernels are therefore stamped
 with a digest of EVERY dsbp_env source file that defines kernels (``_kernel_sources_digest``):
 editing any of them recompiles them all. Other packages' numba functions are unaffected.
+
+Compile time (``benchmarks/compile_time.py``): a call from compiled code never specializes
+on literal arguments (one version per argument type), and kernels that only other kernels
+call are marked ``jit(inner=True)``: they get no Python entry point to build and emit.
 """
 
 from __future__ import annotations
@@ -24,7 +28,8 @@ from pathlib import Path
 from typing import Any, TypeVar
 
 import numba
-from numba.core import caching
+from numba.core import caching, types
+from numba.core.registry import CPUDispatcher
 
 F = TypeVar("F", bound=Callable[..., Any])
 _warned = False
@@ -102,13 +107,57 @@ def _warn_once(reason: str) -> None:
         )
 
 
-def jit(func: F) -> F:
-    """``numba.njit(cache=True)(func)``, or ``njit(cache=False)`` if caching is impossible."""
+class _Dispatcher(CPUDispatcher):
+    """numba's CPU dispatcher, but a call from compiled code never specializes on literal
+    arguments: ``f(x, 0)`` compiles (and caches) the same ``int64`` version as ``f(x, i)``
+    instead of a second ``Literal[int](0)`` one. (numba types a loop counter that starts at
+    0 as that literal first, so without this many kernels compiled twice.)"""
+
+    def get_call_template(self, args: Any, kws: Any) -> Any:
+        args = tuple(types.unliteral(a) for a in args)
+        kws = {k: types.unliteral(v) for k, v in kws.items()}
+        return super().get_call_template(args, kws)
+
+
+class _InnerDispatcher(_Dispatcher):
+    """A kernel compiled without a Python entry point (``jit(inner=True)``): its versions
+    are never registered for calls from Python, and such a call raises a TypeError."""
+
+    def add_overload(self, cres: Any) -> None:
+        self.overloads[tuple(cres.signature.args)] = cres
+
+    def _compile_for_args(self, *args: Any, **kws: Any) -> Any:
+        raise TypeError(
+            f"{self.py_func.__module__}.{self.py_func.__name__} is an inner kernel "
+            "(jit(inner=True)): call it from compiled code only"
+        )
+
+
+def _njit(func: Callable[..., Any], cache: bool, inner: bool) -> Any:
+    options: dict[str, Any] = {"nopython": True, "boundscheck": None}
+    if inner:
+        options.update(no_cpython_wrapper=True, no_cfunc_wrapper=True)
+    cls = _InnerDispatcher if inner else _Dispatcher
+    disp = cls(py_func=func, locals={}, targetoptions=options)
+    if cache:
+        disp.enable_caching()
+    return disp
+
+
+def jit(func: F | None = None, *, inner: bool = False) -> Any:
+    """``numba.njit(cache=True)(func)``, or ``njit(cache=False)`` if caching is impossible.
+
+    ``@jit(inner=True)``: a kernel called only from other kernels. It gets no Python (or C)
+    entry point, which numba would otherwise build, optimise and emit for every kernel
+    (about a third of a small kernel's compile time); calling it from Python is an error.
+    """
+    if func is None:
+        return functools.partial(jit, inner=inner)
     problem = _cache_dir_problem()
     if problem is None:
         try:
-            return numba.njit(cache=True)(func)  # type: ignore[no-any-return]
+            return _njit(func, cache=True, inner=inner)
         except RuntimeError as exc:  # numba: "cannot cache function ...: no locator available"
             problem = f"numba cannot write its cache ({exc})"
     _warn_once(problem)
-    return numba.njit(cache=False)(func)  # type: ignore[no-any-return]
+    return _njit(func, cache=False, inner=inner)

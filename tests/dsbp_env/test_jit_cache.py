@@ -8,6 +8,9 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
+import pytest
+
 
 def test_unwritable_cache_dir_falls_back_to_in_memory_with_one_message(tmp_path):
     blocker = tmp_path / "a_file"
@@ -53,9 +56,13 @@ _COMPILES = """
 import numpy as np
 from numba.core import event
 n = [0]
+seen = {}
 class Count(event.Listener):
     def on_start(self, e):
-        n[0] += e.data["dispatcher"].py_func.__module__.startswith("dsbp_env.")
+        d = e.data["dispatcher"]
+        if d.py_func.__module__.startswith("dsbp_env."):
+            n[0] += 1
+            seen[d] = seen.get(d, 0) + 1
     def on_end(self, e):
         pass
 event.register("numba:compile", Count())
@@ -66,7 +73,8 @@ env.step({a: env.action_space(a).sample() for a in env.agents})
 venv = dsbp_env.vector_env("procedural", num_envs=2, n_vehicles=2, n_obstacles=4)
 venv.reset(seed=0)
 venv.step(np.zeros((2, 2, 2)))
-print(dsbp_env.__file__, n[0])
+twice = sorted(d.py_func.__name__ for d, k in seen.items() if k > 1)
+print(dsbp_env.__file__, ",".join(twice) or "-", n[0])
 """
 
 
@@ -102,7 +110,7 @@ def test_installed_non_editable_package_caches_its_kernels(tmp_path):
     )
     env = {k: v for k, v in os.environ.items() if k != "NUMBA_CACHE_DIR"}
     env["PYTHONPATH"] = str(site)
-    runs = []
+    runs, twice = [], []
     for _ in range(2):
         out = subprocess.run(
             [sys.executable, "-c", _COMPILES],
@@ -114,8 +122,23 @@ def test_installed_non_editable_package_caches_its_kernels(tmp_path):
             check=False,
         )
         assert out.returncode == 0, out.stderr
-        path, n = out.stdout.split()[-2:]
+        path, dup, n = out.stdout.split()[-3:]
         runs.append(int(n))
+        twice.append(dup)
         assert Path(path).is_relative_to(site)  # the installed copy, not the repository
     assert runs[0] > 10 and runs[1] == 0
+    assert twice[0] == "-"  # no kernel compiled twice (e.g. for a literal 0 argument)
     assert list((site / "dsbp_env").rglob("__pycache__/*.nbi"))
+
+
+def test_inner_kernel_called_from_python_is_a_type_error():
+    # an inner kernel has no Python entry point: calling it must not crash the interpreter,
+    # also after a compiled caller has compiled it
+    from dsbp_env.geometry import polygon_kernels as pk
+
+    ring = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]])
+    polys, n = ring[None].copy(), np.array([4])
+    first = pk.prepare_polygons(polys, n, np.empty_like(polys), np.empty(1, np.int64), n.copy())
+    assert first == -1
+    with pytest.raises(TypeError, match="inner kernel"):
+        pk.prepare_polygon(ring, 4, np.empty_like(ring))

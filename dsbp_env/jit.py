@@ -12,8 +12,8 @@ with a digest of EVERY dsbp_env source file that defines kernels (``_kernel_sour
 editing any of them recompiles them all. Other packages' numba functions are unaffected.
 
 Compile time (``benchmarks/compile_time.py``): a call from compiled code never specializes
-on literal arguments (one version per argument type), and kernels that only other kernels
-call are marked ``jit(inner=True)``: they get no Python entry point to build and emit.
+on literal arguments (one version per argument type), and it links versions built without
+numba's Python entry point (compiled only when Python calls the kernel).
 """
 
 from __future__ import annotations
@@ -22,6 +22,7 @@ import functools
 import hashlib
 import os
 import tempfile
+import types as types_module
 import warnings
 from collections.abc import Callable
 from pathlib import Path
@@ -107,7 +108,7 @@ def _warn_once(reason: str) -> None:
         )
 
 
-class _Dispatcher(CPUDispatcher):
+class _UnliteralDispatcher(CPUDispatcher):
     """numba's CPU dispatcher, but a call from compiled code never specializes on literal
     arguments: ``f(x, 0)`` compiles (and caches) the same ``int64`` version as ``f(x, i)``
     instead of a second ``Literal[int](0)`` one. (numba types a loop counter that starts at
@@ -119,45 +120,73 @@ class _Dispatcher(CPUDispatcher):
         return super().get_call_template(args, kws)
 
 
-class _InnerDispatcher(_Dispatcher):
-    """A kernel compiled without a Python entry point (``jit(inner=True)``): its versions
-    are never registered for calls from Python, and such a call raises a TypeError."""
+class _InnerDispatcher(_UnliteralDispatcher):
+    """The versions of a kernel that compiled code calls: no Python (or C) entry point.
+    They are never registered for calls from Python; such a call raises a TypeError."""
 
     def add_overload(self, cres: Any) -> None:
         self.overloads[tuple(cres.signature.args)] = cres
 
     def _compile_for_args(self, *args: Any, **kws: Any) -> Any:
-        raise TypeError(
-            f"{self.py_func.__module__}.{self.py_func.__name__} is an inner kernel "
-            "(jit(inner=True)): call it from compiled code only"
+        raise TypeError(f"{self.py_func.__qualname__} has no Python entry point")
+
+
+_INNER_OPTIONS = {"no_cpython_wrapper": True, "no_cfunc_wrapper": True}
+_INNER_SUFFIX = "__inner"  # the twin's qualname: its own cache files
+
+
+class _Dispatcher(_UnliteralDispatcher):
+    """A kernel: calls from Python compile (and cache) versions with numba's Python entry
+    point; calls from compiled code type and link the versions of an inner twin (the same
+    Python function) that have none. numba would otherwise build, optimise and emit an entry
+    point for every kernel any kernel calls (about a third of a small kernel's compile
+    time, more for many array arguments)."""
+
+    def __init__(self, py_func: Callable[..., Any], *args: Any, **kwargs: Any) -> None:
+        super().__init__(py_func, *args, **kwargs)
+        twin = types_module.FunctionType(
+            py_func.__code__,
+            py_func.__globals__,
+            py_func.__name__,
+            py_func.__defaults__,
+            py_func.__closure__,
         )
+        twin.__qualname__ = py_func.__qualname__ + _INNER_SUFFIX
+        twin.__module__ = py_func.__module__
+        twin.__kwdefaults__ = py_func.__kwdefaults__
+        options = {**self.targetoptions, **_INNER_OPTIONS}
+        self._inner = _InnerDispatcher(twin, locals=dict(self.locals), targetoptions=options)
+
+    def enable_caching(self) -> None:
+        super().enable_caching()
+        self._inner.enable_caching()
+
+    def get_call_template(self, args: Any, kws: Any) -> Any:
+        """Typing of a call from compiled code: the inner twin's versions."""
+        args = tuple(types.unliteral(a) for a in args)
+        kws = {k: types.unliteral(v) for k, v in kws.items()}
+        return self._inner.get_call_template(args, kws)
+
+    def get_overload(self, sig: Any) -> Any:
+        """Lowering of a call from compiled code: the inner twin's version."""
+        return self._inner.get_overload(sig)
 
 
-def _njit(func: Callable[..., Any], cache: bool, inner: bool) -> Any:
-    options: dict[str, Any] = {"nopython": True, "boundscheck": None}
-    if inner:
-        options.update(no_cpython_wrapper=True, no_cfunc_wrapper=True)
-    cls = _InnerDispatcher if inner else _Dispatcher
-    disp = cls(py_func=func, locals={}, targetoptions=options)
+def _njit(func: Callable[..., Any], cache: bool) -> Any:
+    disp = _Dispatcher(func, locals={}, targetoptions={"nopython": True, "boundscheck": None})
     if cache:
         disp.enable_caching()
     return disp
 
 
-def jit(func: F | None = None, *, inner: bool = False) -> Any:
-    """``numba.njit(cache=True)(func)``, or ``njit(cache=False)`` if caching is impossible.
-
-    ``@jit(inner=True)``: a kernel called only from other kernels. It gets no Python (or C)
-    entry point, which numba would otherwise build, optimise and emit for every kernel
-    (about a third of a small kernel's compile time); calling it from Python is an error.
-    """
-    if func is None:
-        return functools.partial(jit, inner=inner)
+def jit(func: F) -> F:
+    """``numba.njit(cache=True)(func)`` (see the module doc), or ``cache=False`` if caching
+    is impossible."""
     problem = _cache_dir_problem()
     if problem is None:
         try:
-            return _njit(func, cache=True, inner=inner)
+            return _njit(func, cache=True)  # type: ignore[no-any-return]
         except RuntimeError as exc:  # numba: "cannot cache function ...: no locator available"
             problem = f"numba cannot write its cache ({exc})"
     _warn_once(problem)
-    return _njit(func, cache=False, inner=inner)
+    return _njit(func, cache=False)  # type: ignore[no-any-return]

@@ -63,7 +63,7 @@ def lidar_world(
     scan(x[0], x[1], x[2], r, seg[b], ns[b], cc, m, cos_k, sin_k, out)
 
 
-@jit(inner=True)
+@jit
 def _neighbors(
     b: int, i: int, k: int, states: FloatArray, present: NDArray[np.bool_], row: FloatArray
 ) -> None:

@@ -22,7 +22,7 @@ from dsbp_env.jit import jit
 FloatArray = NDArray[np.float64]
 
 
-@jit(inner=True)
+@jit
 def _nearest(
     b: int, i: int, k: int, states: FloatArray, present: NDArray[np.bool_], order: NDArray[np.int64]
 ) -> int:
@@ -49,7 +49,7 @@ def _nearest(
     return count
 
 
-@jit(inner=True)
+@jit
 def _world_velocity(x: FloatArray) -> tuple[float, float]:
     c, s = math.cos(x[2]), math.sin(x[2])
     return x[3] * c - x[4] * s, x[3] * s + x[4] * c

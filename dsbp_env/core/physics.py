@@ -58,7 +58,7 @@ METHOD_RK, METHOD_AB4 = 0, 1
 _AB4 = (55.0 / 24.0, -59.0 / 24.0, 37.0 / 24.0, -9.0 / 24.0)
 
 
-@jit(inner=True)
+@jit
 def _stage_derivative(
     xi: FloatArray,
     accel: float,
@@ -73,7 +73,7 @@ def _stage_derivative(
         ks[st, k] = d[k]
 
 
-@jit(inner=True)
+@jit
 def _rk_step(
     states: FloatArray,
     b: int,
@@ -107,7 +107,7 @@ def _rk_step(
                 states[b, i, d] = states[b, i, d] + hb * ks[st, d]
 
 
-@jit(inner=True)
+@jit
 def _ab4_step(
     states: FloatArray,
     b: int,
@@ -203,7 +203,7 @@ def advance_world(
         hist_n[b] = n_hist
 
 
-@jit(inner=True)
+@jit
 def _corners_of(b: int, car: FloatArray, states: FloatArray, j: int, cc: FloatArray) -> None:
     car_corners(
         states[b, j, 0],
@@ -216,7 +216,7 @@ def _corners_of(b: int, car: FloatArray, states: FloatArray, j: int, cc: FloatAr
     )
 
 
-@jit(inner=True)
+@jit
 def _vehicle_hit(
     b: int, i: int, car: FloatArray, states: FloatArray, present: BoolArray, cc: FloatArray
 ) -> int:

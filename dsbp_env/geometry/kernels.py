@@ -41,7 +41,7 @@ def car_corners(
         out[j, k, 1] = lx[k] * s + ly[k] * c + y
 
 
-@jit(inner=True)
+@jit
 def out_of_bounds(cc: FloatArray, i: int, bounds: FloatArray, b: int) -> bool:
     """Whether rectangle ``cc[i] (4, 2)`` touches or leaves world ``b``'s bounds."""
     for k in range(4):
@@ -52,7 +52,7 @@ def out_of_bounds(cc: FloatArray, i: int, bounds: FloatArray, b: int) -> bool:
     return False
 
 
-@jit(inner=True)
+@jit
 def rect_hits_piece(cc: FloatArray, i: int, pv: FloatArray, b: int, q: int, nv: int) -> bool:
     """Exact rectangle ``cc[i]`` vs convex CCW piece ``pv[b, q, :nv]`` (contact is a hit)."""
     for e in range(4):  # all piece vertices strictly outside a rectangle edge?
@@ -80,7 +80,7 @@ def rect_hits_piece(cc: FloatArray, i: int, pv: FloatArray, b: int, q: int, nv: 
     return True
 
 
-@jit(inner=True)
+@jit
 def first_piece_hit(
     cc: FloatArray,
     i: int,
@@ -109,7 +109,7 @@ def first_piece_hit(
     return -1
 
 
-@jit(inner=True)
+@jit
 def rect_hits_obstacles(
     cc: FloatArray,
     i: int,
@@ -123,7 +123,7 @@ def rect_hits_obstacles(
     return first_piece_hit(cc, i, pv, pn, pbox, nq, b) >= 0
 
 
-@jit(inner=True)
+@jit
 def rect_area2(cc: FloatArray, i: int) -> float:
     """Twice the signed area of rectangle ``cc[i]`` (positive: counter-clockwise)."""
     s = 0.0
@@ -172,7 +172,7 @@ def pairs_overlap(cc: FloatArray, out: NDArray[np.bool_]) -> None:
                 out[t, i, j] = out[t, j, i] = rects_overlap(cc[t], i, j)
 
 
-@jit(inner=True)
+@jit
 def point_in_ring(px: float, py: float, poly: FloatArray, m: int) -> bool:
     """Even-odd (crossing-number) rule for ring ``poly[:m]``; points exactly on the boundary
     may go either way."""
@@ -206,7 +206,7 @@ def footprints(poses: FloatArray, length: FloatArray, width: FloatArray, out: Fl
         car_corners(poses[j, 0], poses[j, 1], poses[j, 2], length[j], width[j], out, j)
 
 
-@jit(inner=True)
+@jit
 def rects_overlap(cc: FloatArray, i: int, j: int) -> bool:
     """Exact overlap of rectangles ``cc[i]`` and ``cc[j]`` by separating axes (contact
     overlaps)."""
@@ -225,7 +225,7 @@ def rects_overlap(cc: FloatArray, i: int, j: int) -> bool:
     return True
 
 
-@jit(inner=True)
+@jit
 def _segment_hits(
     ox: float,
     oy: float,

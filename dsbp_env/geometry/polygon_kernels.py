@@ -47,7 +47,7 @@ def signed_area2(p: np.ndarray, m: int) -> float:
     return s
 
 
-@jit(inner=True)
+@jit
 def _has_area(p: np.ndarray, m: int) -> bool:
     """``|area| > 1e-12 size^2`` (size: the largest coordinate offset from the mean)."""
     mx, my = 0.0, 0.0
@@ -62,7 +62,7 @@ def _has_area(p: np.ndarray, m: int) -> bool:
     return abs(0.5 * signed_area2(p, m)) > 1e-12 * max(scale * scale, 1e-300)
 
 
-@jit(inner=True)
+@jit
 def prepare_polygon(src: np.ndarray, n: int, out: np.ndarray) -> tuple[int, int]:
     """Checked counter-clockwise copy of ``src[:n]`` into ``out``: ``(vertices, code)``."""
     m = 0
@@ -87,7 +87,7 @@ def prepare_polygon(src: np.ndarray, n: int, out: np.ndarray) -> tuple[int, int]
     return m, POLY_OK
 
 
-@jit(inner=True)
+@jit
 def _edges_apart(p: np.ndarray, i: int, j: int, m: int, eps: float) -> bool:
     """Whether edges ``i`` and ``j`` (non-adjacent) are certainly disjoint."""
     i1, j1 = (i + 1) % m, (j + 1) % m
@@ -107,7 +107,7 @@ def _edges_apart(p: np.ndarray, i: int, j: int, m: int, eps: float) -> bool:
     return (d3 > eps and d4 > eps) or (d3 < -eps and d4 < -eps)
 
 
-@jit(inner=True)
+@jit
 def simple_certified(p: np.ndarray, m: int) -> bool:
     """Whether ring ``p[:m]`` is certainly simple (see the module doc; False: undecided)."""
     if m < 4:
@@ -131,7 +131,7 @@ def simple_certified(p: np.ndarray, m: int) -> bool:
     return True
 
 
-@jit(inner=True)
+@jit
 def _tri_contains(p: np.ndarray, j: int, a: int, b: int, c: int) -> bool:
     """Closed point-in-triangle test of vertex ``j`` for the CCW triangle ``a, b, c``."""
     px, py = p[j, 0], p[j, 1]
@@ -142,12 +142,12 @@ def _tri_contains(p: np.ndarray, j: int, a: int, b: int, c: int) -> bool:
     )
 
 
-@jit(inner=True)
+@jit
 def _same_point(p: np.ndarray, j: int, k: int) -> bool:
     return p[j, 0] == p[k, 0] and p[j, 1] == p[k, 1]
 
 
-@jit(inner=True)
+@jit
 def _is_ear(p: np.ndarray, idx: np.ndarray, n: int, i0: int, i1: int, i2: int) -> bool:
     """No remaining vertex (other than the corners, or equal to ``i0`` / ``i2``) lies in the
     closed triangle ``i0, i1, i2``."""
@@ -160,7 +160,7 @@ def _is_ear(p: np.ndarray, idx: np.ndarray, n: int, i0: int, i1: int, i2: int) -
     return True
 
 
-@jit(inner=True)
+@jit
 def _clip_one(p: np.ndarray, idx: np.ndarray, n: int, tris: np.ndarray, nt: int) -> int:
     """Remove one vertex of ``idx[:n]`` (a straight angle, or an ear appended to ``tris``);
     returns the new triangle count, -1 if no vertex can go (not a simple polygon)."""
@@ -210,7 +210,7 @@ def ring_convex(p: np.ndarray, m: int) -> bool:
     return True
 
 
-@jit(inner=True)
+@jit
 def _ring_convex(p: np.ndarray, ring: np.ndarray, n: int) -> bool:
     """Whether the CCW ring of vertex indices ``ring[:n]`` is convex (straight angles
     allowed)."""
@@ -221,7 +221,7 @@ def _ring_convex(p: np.ndarray, ring: np.ndarray, n: int) -> bool:
     return True
 
 
-@jit(inner=True)
+@jit
 def _merged(
     pieces: np.ndarray, counts: np.ndarray, pa: int, ka: int, pb: int, out: np.ndarray
 ) -> int:
@@ -243,7 +243,7 @@ def _merged(
     return n
 
 
-@jit(inner=True)
+@jit
 def _owner_of_edge(
     pieces: np.ndarray, counts: np.ndarray, order: np.ndarray, n_pieces: int, u: int, v: int
 ) -> int:
@@ -257,7 +257,7 @@ def _owner_of_edge(
     return -1
 
 
-@jit(inner=True)
+@jit
 def _merge_once(
     p: np.ndarray,
     pieces: np.ndarray,

@@ -27,7 +27,7 @@ def _cross(ox: float, oy: float, ax: float, ay: float, bx: float, by: float) -> 
     return (ax - ox) * (by - oy) - (ay - oy) * (bx - ox)
 
 
-@jit(inner=True)
+@jit
 def point_segment_distance(
     px: float, py: float, ax: float, ay: float, bx: float, by: float
 ) -> float:
@@ -40,7 +40,7 @@ def point_segment_distance(
     return math.sqrt(ex * ex + ey * ey)
 
 
-@jit(inner=True)
+@jit
 def segment_distance(
     ax: float, ay: float, bx: float, by: float, cx: float, cy: float, dx: float, dy: float
 ) -> float:
@@ -65,7 +65,7 @@ def segment_distance(
     )
 
 
-@jit(inner=True)
+@jit
 def point_in_polygon(px: float, py: float, poly: np.ndarray, m: int) -> bool:
     """Even-odd rule (points on the boundary may go either way; callers also check edges)."""
     inside = False
@@ -150,7 +150,7 @@ def convex_hull(pts: np.ndarray, m: int, out: np.ndarray) -> int:
     return n
 
 
-@jit(inner=True)
+@jit
 def _copy_rows(src: np.ndarray, dst: np.ndarray, n: int) -> None:
     """``dst[:n] = src[:n]`` for (M, 2) arrays, as a loop (a slice assignment costs numba
     seconds of compile time)."""
@@ -195,7 +195,7 @@ def draw_polygon(
     return n
 
 
-@jit(inner=True)
+@jit
 def _clear_of_discs(
     poly: np.ndarray,
     m: int,
@@ -222,7 +222,7 @@ def _clear_of_discs(
     return True
 
 
-@jit(inner=True)
+@jit
 def _clear_of_obstacles(
     poly: np.ndarray,
     m: int,

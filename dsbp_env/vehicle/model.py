@@ -53,7 +53,7 @@ def param_row(params: VehicleParams) -> NDArray[np.float64]:
     )
 
 
-@jit(inner=True)
+@jit
 def coefficients(steer: float, prm: NDArray[np.float64], p: int) -> tuple[float, ...]:
     """The held-steer coefficients (``C_*`` order) of the car with parameter row ``prm[p]``."""
     m, iz, lf, lr, cr = prm[p, P_MASS], prm[p, P_IZ], prm[p, P_LF], prm[p, P_LR], prm[p, P_CR]
@@ -70,7 +70,7 @@ def coefficients(steer: float, prm: NDArray[np.float64], p: int) -> tuple[float,
     )
 
 
-@jit(inner=True)
+@jit
 def blend_params(prm: NDArray[np.float64], p: int) -> tuple[float, float, float, float, float]:
     """``(kinematic_speed_low, kinematic_speed_high, 1 / span, 1 / tau, L_r)`` of row ``p``."""
     return (prm[p, P_LO], prm[p, P_HI], prm[p, P_INV_SPAN], prm[p, P_INV_TAU], prm[p, P_LR])

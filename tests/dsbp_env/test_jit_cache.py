@@ -131,14 +131,18 @@ def test_installed_non_editable_package_caches_its_kernels(tmp_path):
     assert list((site / "dsbp_env").rglob("__pycache__/*.nbi"))
 
 
-def test_inner_kernel_called_from_python_is_a_type_error():
-    # an inner kernel has no Python entry point: calling it must not crash the interpreter,
-    # also after a compiled caller has compiled it
+def test_kernel_called_from_compiled_code_and_from_python():
+    # compiled callers link a version without a Python entry point (an inner twin); a call
+    # from Python compiles its own version, and the twin refuses Python calls cleanly
     from dsbp_env.geometry import polygon_kernels as pk
 
-    ring = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]])
+    ring = np.array([[0.0, 0.0], [0.0, 1.0], [1.0, 1.0], [1.0, 0.0]])  # clockwise
     polys, n = ring[None].copy(), np.array([4])
-    first = pk.prepare_polygons(polys, n, np.empty_like(polys), np.empty(1, np.int64), n.copy())
-    assert first == -1
-    with pytest.raises(TypeError, match="inner kernel"):
-        pk.prepare_polygon(ring, 4, np.empty_like(ring))
+    out, out_n, codes = np.empty_like(polys), np.empty(1, np.int64), np.empty(1, np.int64)
+    assert pk.prepare_polygons(polys, n, out, out_n, codes) == -1
+    single = np.empty_like(ring)
+    assert pk.prepare_polygon(ring, 4, single) == (4, pk.POLY_OK)
+    np.testing.assert_array_equal(single, out[0])
+    assert pk.signed_area2(single, 4) > 0.0
+    with pytest.raises(TypeError, match="no Python entry point"):
+        pk.prepare_polygon._inner(ring, 4, single)

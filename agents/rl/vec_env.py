@@ -142,50 +142,74 @@ class MultiCarVecEnv(VecEnv):
 
     def step_wait(self) -> VecEnvStepReturn:
         """Step every world once; black-death padding for cars that are done (module doc)."""
-        s, d = self.num_envs, self._dim
+        s = self.num_envs
         obs3, rew2, term2, trunc2, inf = self.vec.step(
             self._actions.reshape(self.n_worlds, self.n_cars, 2)
         )
         self.total_steps += s
-        real = inf["active"].reshape(s)  # slot held a live car during this step
-        ended_world = inf["_final_obs"]  # the world ended and was reset
+        # The vector env's arrays are new in every step: they are ours to reshape and edit.
+        obs = obs3.reshape(s, self._dim)
         rew = rew2.reshape(s)
-        term, trunc = term2.reshape(s), trunc2.reshape(s)
-        car_done = real & (term | trunc)
+        real = inf["active"].reshape(s)  # slot held a live car during this step
+        # Rows that are not active are neither terminated nor truncated (vector env), so
+        # these are the cars whose episode ended in this step.
+        dones = (term2 | trunc2).reshape(s)
         self._ep_return += rew  # zero for padded slots
         self._ep_length += real
-        obs = obs3.reshape(s, d).copy()
         infos: list[dict[str, Any]] = [{} for _ in range(s)]
-        dones = car_done.copy()
-        if car_done.any():
-            final_obs = inf["final_obs"].reshape(s, d)
-            ended = np.repeat(ended_world, self.n_cars)
-            collision, goal = inf["collision"].reshape(s), inf["goal_reached"].reshape(s)
-            for j in np.flatnonzero(car_done).tolist():
-                final = final_obs[j] if ended[j] else obs[j]
-                code = int(collision[j])
-                infos[j] = self._episode_info(
-                    j,
-                    final,
-                    bool(goal[j]),
-                    None if code == NO_COLLISION else collision_name(code),
-                    bool(trunc[j] and not term[j]),
-                )
-                if not ended[j]:
-                    obs[j] = 0.0  # padding from the next step on
-        for j in np.flatnonzero(~real).tolist():
-            infos[j]["padding"] = True
+        if dones.any():
+            self._close_car_episodes(obs, dones, term2.reshape(s), trunc2.reshape(s), inf, infos)
+        if not real.all():
+            for j in np.flatnonzero(~real).tolist():
+                infos[j]["padding"] = True
+        ended_world = inf["_final_obs"]  # the world ended and was reset
+        if ended_world.any():
+            self._close_worlds(ended_world, dones, infos)
+        self._alive = inf["alive"].reshape(s)
+        rewards = (rew * self.reward_scale).astype(np.float32)
+        return obs, rewards, dones, infos
+
+    def _close_car_episodes(
+        self,
+        obs: np.ndarray,
+        car_done: np.ndarray,
+        term: np.ndarray,
+        trunc: np.ndarray,
+        inf: dict[str, np.ndarray],
+        infos: list[dict[str, Any]],
+    ) -> None:
+        """The episode infos of the cars done in this step; their slots are padded from the
+        next step on (zero observation) unless their world was reset."""
+        ended_world = inf["_final_obs"]
+        final_obs = inf["final_obs"].reshape(self.num_envs, self._dim)
+        collision = inf["collision"].reshape(self.num_envs)
+        goal = inf["goal_reached"].reshape(self.num_envs)
+        for j in np.flatnonzero(car_done).tolist():
+            ended = ended_world[j // self.n_cars]
+            code = int(collision[j])
+            infos[j] = self._episode_info(
+                j,
+                final_obs[j] if ended else obs[j],
+                bool(goal[j]),
+                None if code == NO_COLLISION else collision_name(code),
+                bool(trunc[j] and not term[j]),
+            )
+            if not ended:
+                obs[j] = 0.0  # padding from the next step on
+
+    def _close_worlds(
+        self, ended_world: np.ndarray, dones: np.ndarray, infos: list[dict[str, Any]]
+    ) -> None:
+        """Worlds that ended and were reset: their padded slots close with a zero terminal
+        observation, and every slot's episode statistics restart."""
         for k in np.flatnonzero(ended_world).tolist():
             for j in range(k * self.n_cars, (k + 1) * self.n_cars):
-                if not car_done[j]:  # a padded slot closes with a zero terminal observation
+                if not dones[j]:  # a padded slot closes with a zero terminal observation
                     dones[j] = True
                     infos[j]["terminal_observation"] = self._zero_obs.copy()
                     infos[j]["TimeLimit.truncated"] = False
                 self._ep_return[j] = 0.0
                 self._ep_length[j] = 0
-        self._alive = inf["alive"].reshape(s).copy()
-        rewards = (rew * self.reward_scale).astype(np.float32)
-        return obs, rewards, dones, infos
 
     def close(self) -> None:
         """Close the vector env and the monitor file."""

@@ -39,6 +39,12 @@ def physical_bounds(params: Sequence[VehicleParams]) -> tuple[FloatArray, FloatA
     return np.column_stack((-ms, -mr)), np.column_stack((ms, mv))
 
 
+def _clip(x: FloatArray, lo: ArrayLike, hi: ArrayLike) -> FloatArray:
+    """``np.clip(x, lo, hi)`` for ``lo <= hi`` (NaN stays NaN), without ``np.clip``'s
+    per-call overhead (this runs every step)."""
+    return np.minimum(np.maximum(x, lo), hi)
+
+
 class ActionType:
     """Base class: bounds and the normalized <-> physical maps shared by every action type."""
 
@@ -82,7 +88,7 @@ class ActionType:
 
     def _denormalize(self, normalized: ArrayLike, cars: ArrayLike | None) -> FloatArray:
         lo, hi = self.bounds(cars)
-        u = np.clip(np.asarray(normalized, dtype=np.float64), -1.0, 1.0)
+        u = _clip(np.asarray(normalized, dtype=np.float64), -1.0, 1.0)
         return lo + 0.5 * (u + 1.0) * (hi - lo)
 
     def space(self, car: int) -> spaces.Box:
@@ -128,7 +134,7 @@ class PhysicalAction(ActionType):
 
     def clip(self, action: ArrayLike, cars: ArrayLike | None = None) -> FloatArray:
         lo, hi = self.bounds(cars)
-        return np.clip(np.asarray(action, dtype=np.float64), lo, hi)
+        return _clip(np.asarray(action, dtype=np.float64), lo, hi)
 
     def to_physical(self, action: ArrayLike, cars: ArrayLike | None = None) -> FloatArray:
         return self.clip(action, cars)
@@ -149,7 +155,7 @@ class NormalizedAction(ActionType):
         return spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
 
     def clip(self, action: ArrayLike, cars: ArrayLike | None = None) -> FloatArray:
-        return np.clip(np.asarray(action, dtype=np.float64), -1.0, 1.0)
+        return _clip(np.asarray(action, dtype=np.float64), -1.0, 1.0)
 
     def to_physical(self, action: ArrayLike, cars: ArrayLike | None = None) -> FloatArray:
         return self._denormalize(action, cars)

@@ -73,13 +73,16 @@ def step_batch(
     distance: FloatArray,
     steps: NDArray[np.int64],
     active: BoolArray,
+    *,
+    weights: FloatArray | None = None,
 ) -> Transition:
     """Step the ``active`` worlds one control period and score the ``live (B, N)`` cars.
 
     ``distance`` is the goal distance before the step, ``steps`` the control steps done
     after this one (truncation at ``config.max_steps``). Inactive worlds' rows are zero.
     A world that turned non-physical (``core.nonphysical``, with a flagging core) is
-    truncated: its live cars get truncated=True, reward 0 and observation 0.
+    truncated: its live cars get truncated=True, reward 0 and observation 0. ``weights``
+    are ``reward_weights(config)`` (computed here if not given).
     """
     cfg = config
     core.step(cfg.n_substeps, active)
@@ -88,7 +91,7 @@ def step_batch(
     terms = np.empty((b, n, len(REWARD_TERMS)))
     scored, terminated, truncated = (np.empty((b, n), dtype=bool) for _ in range(3))
     score_worlds(
-        reward_weights(cfg),
+        reward_weights(cfg) if weights is None else weights,
         core.car,
         core.states,
         np.ascontiguousarray(live),

@@ -43,7 +43,7 @@ from dsbp_env.envs.action_types import ActionType, make_action_type
 from dsbp_env.envs.config import EnvConfig
 from dsbp_env.envs.observations import Limits, ObservationBuilder
 from dsbp_env.envs.parallel import _make_config, _state_space
-from dsbp_env.envs.rewards import REWARD_TERMS
+from dsbp_env.envs.rewards import REWARD_TERMS, reward_weights
 from dsbp_env.envs.scenario_source import ScenarioLike, ScenarioSource
 from dsbp_env.envs.transition import goal_distance, start_poses, step_batch
 from dsbp_env.geometry import lidar_endpoints
@@ -188,6 +188,10 @@ class DSBPVectorEnv:
             for w in range(b):
                 self.core.set_tables(w, self._fixed)
         self._init_episode_state(b, n, cfg.trail_length if render_mode is not None else 1)
+        # Constants of every step.
+        self._weights = reward_weights(cfg)
+        self._reward_keys = tuple(f"reward_{t}" for t in REWARD_TERMS)
+        self._every_world = np.ones(b, dtype=bool)
 
     def _build_spaces(self, template: Scenario, cfg: EnvConfig, b: int, n: int) -> None:
         """The action type, observation builder and the single and batched spaces."""
@@ -340,64 +344,97 @@ class DSBPVectorEnv:
         if not self._started:
             raise RuntimeError("call reset() before step()")
         act = self._check_actions(actions)
-        resetting = self._needs_reset.copy()
-        acting = self._live & ~resetting[:, None]
+        resetting = self._needs_reset
+        any_reset = bool(resetting.any())
+        if any_reset:  # next_step autoreset: those worlds are reset instead of stepped
+            stepping = ~resetting
+            acting = self._live & stepping[:, None]
+        else:
+            stepping, acting = self._every_world, self._live
         phys = self.action_type.to_physical(act)
         core = self.core
         np.copyto(core.steer_command, phys[..., 0], where=acting)
         np.copyto(core.speed_command, phys[..., 1], where=acting)
-        stepping = ~resetting
         self._steps += stepping
-        tr = step_batch(core, self.config, self._obs, acting, self._distance, self._steps, stepping)
-        self._distance = np.where(stepping[:, None], tr.distance, self._distance)
+        tr = step_batch(
+            core,
+            self.config,
+            self._obs,
+            acting,
+            self._distance,
+            self._steps,
+            stepping,
+            weights=self._weights,
+        )
+        # Rows of worlds not stepped are zero in ``tr``: those worlds are reset just below,
+        # which sets their goal distances and live cars.
+        self._distance, self._live = tr.distance, tr.live
         if self.render_mode is not None:
             self._record_trails(np.flatnonzero(stepping))
             self._rays[stepping] = acting[stepping]
-        active = acting.copy()
-        self._live = np.where(stepping[:, None], tr.live, self._live)
-        obs = tr.obs
-        for w in np.flatnonzero(resetting):
-            self._reset_world(w)
-        if resetting.any():
+        obs, active = tr.obs, acting  # ``acting`` is no longer the env's own ``_live``
+        if any_reset:
+            for w in np.flatnonzero(resetting).tolist():
+                self._reset_world(w)
             fresh = np.zeros_like(self._live)
             fresh[resetting] = True
             self._obs.compute_batch(core, fresh, obs)
-            active |= fresh
-        ended = stepping & ~self._live.any(axis=1)
-        infos = self._infos(tr.terms, active)
-        infos["reset"] = resetting.copy()
-        infos["nonphysical"] = core.nonphysical & stepping
-        self._needs_reset = resetting & False
-        if ended.any():
-            if self.autoreset_mode == "same_step":
-                infos["final_obs"] = obs.copy()
-                infos["_final_obs"] = ended
-                for w in np.flatnonzero(ended):
-                    self._reset_world(w)
-                obs[ended] = 0.0
-                self._obs.compute_batch(core, np.where(ended[:, None], self._live, False), obs)
-                infos["reset"] |= ended
-            else:
-                self._needs_reset = ended
+            active = active | fresh
+            self._needs_reset = np.zeros(self.num_envs, dtype=bool)
+        infos = self._step_infos(tr.terms, active, resetting if any_reset else None)
+        has_live = self._live.any(axis=1)
+        if not has_live.all():
+            self._end_worlds(~has_live, obs, infos)
         elif self.autoreset_mode == "same_step":
-            infos["final_obs"] = np.zeros_like(obs)
-            infos["_final_obs"] = ended
+            infos["final_obs"] = np.zeros(obs.shape, dtype=np.float32)
+            infos["_final_obs"] = np.zeros(self.num_envs, dtype=bool)
         infos["alive"] = self._live.copy()
         return obs, tr.rewards, tr.terminated, tr.truncated, infos
 
-    def _infos(self, terms: FloatArray, active: BoolArray) -> dict[str, np.ndarray]:
+    def _end_worlds(
+        self, ended: BoolArray, obs: NDArray[np.float32], infos: dict[str, np.ndarray]
+    ) -> None:
+        """The worlds of ``ended (B,)`` have no live car left: reset them now (``same_step``,
+        their final observations go to ``infos["final_obs"]`` and ``obs`` gets their reset
+        observations) or mark them for the next step (``next_step``)."""
+        if self.autoreset_mode != "same_step":
+            self._needs_reset = ended
+            return
+        infos["final_obs"] = obs.copy()
+        infos["_final_obs"] = ended
+        for w in np.flatnonzero(ended).tolist():
+            self._reset_world(w)
+        obs[ended] = 0.0
+        self._obs.compute_batch(self.core, self._live & ended[:, None], obs)
+        infos["reset"] |= ended
+
+    def _step_infos(
+        self, terms: FloatArray, active: BoolArray, resetting: BoolArray | None
+    ) -> dict[str, np.ndarray]:
+        """The info arrays of a step (``alive`` is set by the caller at the end)."""
         core = self.core
         infos: dict[str, np.ndarray] = {
-            "alive": self._live.copy(),
+            "alive": self._live,
             "active": active,
             "collision": np.where(active, core.collision, 0),
             "collided_with": np.where(active, core.collided_with, -1),
             "goal_reached": core.finished & active,
             "distance_to_goal": np.where(active, self._distance, 0.0),
         }
-        for k, t in enumerate(REWARD_TERMS):
-            infos[f"reward_{t}"] = terms[..., k]
-        infos["reset"] = np.zeros(self.num_envs, dtype=bool)
+        for k, name in enumerate(self._reward_keys):
+            infos[name] = terms[..., k]
+        if resetting is None:
+            infos["reset"] = np.zeros(self.num_envs, dtype=bool)
+            infos["nonphysical"] = core.nonphysical.copy()
+        else:
+            infos["reset"] = resetting.copy()
+            infos["nonphysical"] = core.nonphysical & ~resetting
+        return infos
+
+    def _infos(self, terms: FloatArray, active: BoolArray) -> dict[str, np.ndarray]:
+        """The info arrays after ``reset`` (every world reset, none stepped)."""
+        infos = self._step_infos(terms, active, None)
+        infos["alive"] = self._live.copy()
         infos["nonphysical"] = np.zeros(self.num_envs, dtype=bool)
         return infos
 
@@ -520,6 +557,8 @@ class DSBPVectorEnv:
             raise ValueError(f"actions must be a float array of shape {shape}: {exc}") from None
         if act.shape != shape:
             raise ValueError(f"actions must have shape {shape} (worlds, cars, 2), got {act.shape}")
+        if np.isfinite(act).all():
+            return act
         acting = self._live & ~self._needs_reset[:, None]
         bad = acting & ~np.isfinite(act).all(axis=2)
         if bad.any():

@@ -38,7 +38,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from dsbp_env._util.types import BoolArray, FloatArray
 from dsbp_env.core.batch import BatchWorld, WorldTables
-from dsbp_env.core.safety import check_world_settings
+from dsbp_env.core.safety import check_stability, check_tunnelling
 from dsbp_env.envs.action_types import ActionType, make_action_type
 from dsbp_env.envs.config import EnvConfig
 from dsbp_env.envs.observations import Limits, ObservationBuilder
@@ -192,6 +192,8 @@ class DSBPVectorEnv:
         self._weights = reward_weights(cfg)
         self._reward_keys = tuple(f"reward_{t}" for t in REWARD_TERMS)
         self._every_world = np.ones(b, dtype=bool)
+        self._cars: tuple[Any, ...] | None = None  # VehicleParams of the last drawn scenario
+        self._next_step = self.autoreset_mode == "next_step"
 
     def _build_spaces(self, template: Scenario, cfg: EnvConfig, b: int, n: int) -> None:
         """The action type, observation builder and the single and batched spaces."""
@@ -307,14 +309,12 @@ class DSBPVectorEnv:
         cfg = self.config
         if self._source.is_drawn:
             sc = self._source.draw(rng)
-            action_type = make_action_type(cfg.action_type, [v.params for v in sc.vehicles])
-            if cfg.action_type == "physical" and not action_type.same_bounds(self.action_type):
-                raise ValueError(
-                    f"scenario {sc.name!r} has other steer/speed limits than the env's action "
-                    "spaces; a scenario factory must keep the VehicleParams limits fixed"
-                )
-            self.action_type = action_type
-            self._tables[w] = self._checked_tables(sc)
+            cars = tuple(v.params for v in sc.vehicles)
+            new_cars = cars != self._cars  # the action type and stability depend on them only
+            if new_cars:
+                self._use_action_type(sc)
+            self._tables[w] = self._checked_tables(sc, stability=new_cars)
+            self._cars = cars
             self.core.set_tables(w, self._tables[w])
         sc = self.scenario(w)
         base = np.array([v.start for v in sc.vehicles], dtype=np.float64).reshape(-1, 3)
@@ -329,12 +329,28 @@ class DSBPVectorEnv:
             self._rays[w] = True
             self._record_trails(np.arange(w, w + 1))
 
-    def _checked_tables(self, scenario: Scenario) -> WorldTables:
+    def _use_action_type(self, sc: Scenario) -> None:
+        """The action type of ``sc``'s cars (the limits of a drawn scenario's cars must not
+        change under physical actions)."""
+        cfg = self.config
+        action_type = make_action_type(cfg.action_type, [v.params for v in sc.vehicles])
+        if cfg.action_type == "physical" and not action_type.same_bounds(self.action_type):
+            raise ValueError(
+                f"scenario {sc.name!r} has other steer/speed limits than the env's action "
+                "spaces; a scenario factory must keep the VehicleParams limits fixed"
+            )
+        self.action_type = action_type
+
+    def _checked_tables(self, scenario: Scenario, stability: bool = True) -> WorldTables:
         """The core tables of ``scenario``; refuses unstable or tunnelling settings (as the
-        parallel env's World does, ``dsbp_env.core.safety``)."""
+        parallel env's World does, ``dsbp_env.core.safety``). ``stability=False`` skips the
+        stability rule, which depends on the cars' ``VehicleParams`` only (for the next
+        scenario of a source with the cars of the previous one)."""
         cfg = self.config
         tables = WorldTables(scenario, cfg.substep)
-        check_world_settings(scenario, cfg.substep, cfg.integrator, tables.obstacles)
+        if stability:
+            check_stability(scenario, cfg.substep, cfg.integrator)
+        check_tunnelling(scenario, cfg.substep, tables.obstacles)
         return tables
 
     def step(
@@ -345,7 +361,7 @@ class DSBPVectorEnv:
             raise RuntimeError("call reset() before step()")
         act = self._check_actions(actions)
         resetting = self._needs_reset
-        any_reset = bool(resetting.any())
+        any_reset = self._next_step and bool(resetting.any())  # never with same_step
         if any_reset:  # next_step autoreset: those worlds are reset instead of stepped
             stepping = ~resetting
             acting = self._live & stepping[:, None]

@@ -149,19 +149,29 @@ def _reference_rollout(scenario, n_worlds: int, cfg: dict, seed: int, actions: n
     n = len(names)
     first = [envs[k].reset(seed=seed + k * n)[0] for k in range(n_worlds)]
     out = []
+    ret, length = np.zeros(n_worlds * n), np.zeros(n_worlds * n, np.int64)
     for act in actions:
         obs = np.zeros((n_worlds * n, 62), np.float32)
         rew, done = np.zeros(n_worlds * n), np.zeros(n_worlds * n, bool)
-        term_obs, truncated = {}, {}
+        term_obs, truncated, episode = {}, {}, {}
         for k, env in enumerate(envs):
-            o, r, te, tr, _ = env.step(
+            o, r, te, tr, inf = env.step(
                 {a: act[k * n + i] for i, a in enumerate(names) if a in env.agents}
             )
             for a, ob in o.items():
                 j = k * n + names.index(a)
                 rew[j] = r[a]
+                ret[j] += r[a]
+                length[j] += 1
                 if te[a] or tr[a]:
                     done[j], term_obs[j], truncated[j] = True, ob, bool(tr[a] and not te[a])
+                    code = inf[a]["collision"]
+                    episode[j] = (
+                        round(float(ret[j]), 6),
+                        int(length[j]),
+                        bool(inf[a]["goal_reached"]),
+                        None if code == 0 else dsbp_env.collision_name(code),
+                    )
                 else:
                     obs[j] = ob
             if not env.agents:
@@ -170,16 +180,18 @@ def _reference_rollout(scenario, n_worlds: int, cfg: dict, seed: int, actions: n
                     if not done[j]:
                         done[j], term_obs[j], truncated[j] = True, np.zeros(62, np.float32), False
                 o, _ = env.reset()
+                ret[k * n : (k + 1) * n], length[k * n : (k + 1) * n] = 0.0, 0
                 for a, ob in o.items():
                     obs[k * n + names.index(a)] = ob
-        out.append((obs, rew, done, term_obs, truncated))
+        out.append((obs, rew, done, term_obs, truncated, episode))
     return np.stack([f[a] for f in first for a in names]), out
 
 
 @pytest.mark.parametrize("scenario", ["procedural", "narrow_passage"])
 def test_matches_one_parallel_env_per_world(scenario: str) -> None:
-    """Every slot's observation, reward, done, terminal observation and truncation flag equal
-    the per-world parallel envs' over several episodes (procedural worlds draw new maps)."""
+    """Every slot's observation, reward, done, terminal observation, truncation flag and
+    episode infos (return, length, success, collision) equal the per-world parallel envs'
+    over several episodes (procedural worlds draw new maps)."""
     cfg = {"n_vehicles": 2, "n_obstacles": 4, "max_steps": 25}
     if scenario != "procedural":
         cfg = {"max_steps": 25, "start_jitter_xy": 1.0}
@@ -191,14 +203,22 @@ def test_matches_one_parallel_env_per_world(scenario: str) -> None:
     vec.seed(7)
     np.testing.assert_array_equal(vec.reset(), first)
     n_done = 0
-    for act, (obs, rew, done, term_obs, truncated) in zip(actions, expected, strict=True):
+    for act, (obs, rew, done, term_obs, truncated, episode) in zip(actions, expected, strict=True):
         got_obs, got_rew, got_done, infos = vec.step(act)
         np.testing.assert_array_equal(got_obs, obs)
         np.testing.assert_array_equal(got_rew, (rew * 0.5).astype(np.float32))
         np.testing.assert_array_equal(got_done, done)
+        assert got_obs.dtype == np.float32 and got_obs.flags.c_contiguous
         for j in np.flatnonzero(done):
             np.testing.assert_array_equal(infos[j]["terminal_observation"], term_obs[j])
             assert infos[j]["TimeLimit.truncated"] is truncated[j]
+        for j in range(vec.num_envs):
+            if j in episode:
+                ep, info = episode[j], infos[j]
+                assert (info["episode"]["r"], info["episode"]["l"]) == ep[:2]
+                assert info["is_success"] is ep[2] and info["collision"] == ep[3]
+            else:
+                assert "episode" not in infos[j]
         for j in np.flatnonzero(~vec.alive & ~done):
             assert infos[j]["padding"] and np.all(got_obs[j] == 0) and got_rew[j] == 0
         n_done += int(done.sum())

@@ -233,3 +233,39 @@ def test_reset_worlds_gives_the_autoreset_observations_of_those_worlds():
     assert fresh[ended].tobytes() == obs_a[ended].tobytes()
     assert fresh[~ended].tobytes() == obs_b[~ended].tobytes()
     assert not b.needs_reset.any() and b.alive[ended].all()
+
+
+def test_every_drawn_scenario_is_checked_for_stability_and_tunnelling():
+    """A factory's scenarios are checked at every draw: a thin wall that the same cars could
+    tunnel through, or cars of other parameters that are unstable at the substep, are refused
+    (the stability rule is re-run whenever the cars change)."""
+    from dsbp_env.errors import ConfigError
+    from dsbp_env.scenarios.scenario import Scenario, VehicleSpec
+    from dsbp_env.vehicle import VehicleParams
+
+    def one_car(params: VehicleParams, wall: bool) -> Scenario:
+        spec = VehicleSpec(
+            start=(20.0, 10.0, 0.0), goal=(90.0, 10.0), goal_radius=2.0, speed=20.0, params=params
+        )
+        walls = (((50.0, 0.5), (50.2, 0.5), (50.2, 19.5), (50.0, 19.5)),) if wall else ()
+        return Scenario("drawn", (0.0, 0.0, 100.0, 20.0), walls, (spec,))
+
+    small, light = VehicleParams(length=0.5, width=0.5), VehicleParams(mass=900.0)
+    draws = iter(
+        [
+            one_car(small, False),  # the template
+            one_car(small, False),
+            one_car(small, True),
+            one_car(small, False),
+            one_car(light, False),
+            one_car(small, False),
+        ]
+    )
+    venv = dsbp_env.vector_env(lambda rng: next(draws), num_envs=1)
+    venv.reset(seed=0)
+    with pytest.raises(ConfigError, match="could pass through the obstacle"):
+        venv.reset(seed=1)
+    venv.reset(seed=2)
+    with pytest.raises(ConfigError, match=r"'rk4' is unstable at substep 0\.05 s"):
+        venv.reset(seed=3)
+    venv.reset(seed=4)

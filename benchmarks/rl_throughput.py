@@ -16,7 +16,9 @@ One sample = one car for one control step. Everything uses the ``dsbp train`` de
    worlds), the figure the targets refer to ("today's").
 
 Wall-clock and process CPU time are both reported (the CPU figure is the one-core cost, less
-sensitive to other load on the machine); ratios use CPU time.
+sensitive to other load on the machine); ratios use CPU time. With ``--repeat`` the rows are
+run in turn (new, previous, baseline, fixed map, then again), so that a change of load hits
+all of them; the load average is printed at the start and at the end.
 
     python benchmarks/rl_throughput.py --baseline-rev c930adc   # 16k PPO samples per row
     python benchmarks/rl_throughput.py --scale 0.25 --n-envs 4  # quicker
@@ -49,7 +51,7 @@ from agents.rl.config import TrainConfig
 from agents.rl.train import build_model
 from agents.rl.vec_env import MultiCarVecEnv
 from dsbp_env._util.atomic_io import write_text_atomic
-from dsbp_env._util.machine_info import machine_summary
+from dsbp_env._util.machine_info import load_average, machine_summary
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -292,13 +294,16 @@ def main() -> int:
         if args.baseline_rev is not None:
             base = best["base"]
             # Amdahl: even a free env leaves the gradient phase and SB3's own collection.
-            bound = (base[2] / base[1]) / ((new[3]["train"] + new[3]["sb3"]) * base[2] / new[2])
+            rest = (new[3]["train"] + new[3]["sb3"]) / new[2]  # CPU s per sample
+            bound = (1.0 / base[1]) / rest
+            budget = 1e6 * (1.0 / (3.0 * base[1]) - rest)  # env µs per sample for 3x
             emit(
                 _row(
                     f"PPO.learn, revision {args.baseline_rev} (its env and adapter), {tag}",
                     *base[:2],
                     f"new / baseline = {new[1] / base[1]:.2f}x; "
-                    f"{_phases(base[3], base[2])}; bound with a free env: {bound:.2f}x",
+                    f"{_phases(base[3], base[2])}; bound with a free env: {bound:.2f}x; "
+                    f"3x needs the env at <= {budget:.0f} µs per sample",
                 ),
                 flush=True,
             )
@@ -329,6 +334,9 @@ def main() -> int:
     n = int(sac.num_timesteps)
     emit(_row("SAC.learn, MultiCarVecEnv", n / wall, n / cpu, f"{n} samples"))
     sac_env.close()
+    load = load_average()
+    if load is not None:
+        emit("\nload average at the end: " + " ".join(f"{x:.2f}" for x in load))
     write_text_atomic(args.out, "\n".join(lines) + "\n")
     return 0
 

@@ -89,7 +89,9 @@ def step_batch(
     b, n = live.shape
     after, rewards = np.empty((b, n)), np.empty((b, n))
     terms = np.empty((b, n, len(REWARD_TERMS)))
-    scored, terminated, truncated = (np.empty((b, n), dtype=bool) for _ in range(3))
+    scored = np.empty((b, n), dtype=bool)
+    terminated = np.empty((b, n), dtype=bool)
+    truncated = np.empty((b, n), dtype=bool)
     score_worlds(
         reward_weights(cfg) if weights is None else weights,
         core.car,

@@ -135,6 +135,44 @@ def ppo_rate(
     return n / wall, n / cpu, n, phases
 
 
+def env_breakdown(config: TrainConfig, samples: int) -> dict[str, float]:
+    """CPU µs per VecEnv step inside ``PPO.learn`` (procedural maps, after a warm-up
+    rollout): the whole ``step_wait``, the three compiled kernels, the world resets, and the
+    rest (the Python of the vector env and the adapter). An instrumented run: its timers
+    (two ``process_time`` calls around each part) add a few µs per step."""
+    import dsbp_env.core.batch as batch
+    import dsbp_env.envs.observations as observations
+    import dsbp_env.envs.transition as transition
+    from dsbp_env.envs.vector import DSBPVectorEnv
+
+    acc: dict[str, float] = {}
+    patched = [
+        (batch.ph, "step_worlds", "kernels"),
+        (observations, "observe_worlds", "kernels"),
+        (transition, "score_worlds", "kernels"),
+        (DSBPVectorEnv, "_reset_world", "resets"),
+    ]
+    saved = [getattr(obj, name) for obj, name, _ in patched]
+    try:
+        for obj, name, key in patched:
+            acc[key] = 0.0
+            _timed_method(obj, name, acc, key)
+        env = make_env(config, MultiCarVecEnv, "procedural")
+        model = build_model(config, env)
+        model.learn(2048)
+        _timed_method(env, "step_wait", acc, "step_wait")
+        acc.update(dict.fromkeys(("step_wait", "kernels", "resets"), 0.0))
+        model.learn(samples, reset_num_timesteps=False)
+        steps = (model.num_timesteps - 2048) / env.num_envs
+        env.close()
+    finally:
+        for (obj, name, _), fn in zip(patched, saved, strict=True):
+            setattr(obj, name, fn)
+    per = {k: 1e6 * v / steps for k, v in acc.items()}
+    per["rest"] = per["step_wait"] - per["kernels"] - per["resets"]
+    return per
+
+
 def env_rate(config: TrainConfig, adapter: type, samples: int) -> tuple[float, float]:
     """(samples/s wall, samples/s CPU) of the VecEnv alone under random actions."""
     env = make_env(config, adapter, "procedural")
@@ -188,16 +226,28 @@ def _phases(p: dict[str, float], n: int) -> str:
     return ", ".join(f"{k} {1e6 * p[k] / n:.0f} µs" for k in ("env", "sb3", "train"))
 
 
-def _best_of(runs: dict[str, Callable[[], tuple]], repeat: int) -> dict[str, tuple]:
-    """Each run ``repeat`` times, interleaved; per name the result with the most samples per
-    CPU second."""
+def _best_of(
+    runs: dict[str, Callable[[], tuple]], repeat: int
+) -> tuple[dict[str, tuple], dict[str, dict[str, float]]]:
+    """Each run ``repeat`` times, interleaved. Per name: the result with the most samples per
+    CPU second, and the smallest CPU µs per sample of each phase over the repeats (on a
+    loaded machine a phase's minimum is the steadiest estimate of its own cost)."""
     best: dict[str, tuple] = {}
+    low: dict[str, dict[str, float]] = {}
     for _ in range(repeat):
         for name, run in runs.items():
             r = run()
             if name not in best or r[1] > best[name][1]:
                 best[name] = r
-    return best
+            per = {k: 1e6 * v / r[2] for k, v in r[3].items()}
+            low[name] = {k: min(v, low.get(name, per)[k]) for k, v in per.items()}
+    return best, low
+
+
+def _phase_sum(p: dict[str, float]) -> str:
+    return " + ".join(f"{k} {p[k]:.0f}" for k in ("env", "sb3", "train")) + (
+        f" = {sum(p.values()):.0f} µs"
+    )
 
 
 def _row(name: str, wall: float, cpu: float, extra: str = "") -> str:
@@ -272,7 +322,7 @@ def main() -> int:
             )
         if n_envs == config.n_envs:
             runs["fixed"] = lambda cfg=cfg: ppo_rate(cfg, MultiCarVecEnv, fixed, counts["ppo"])
-        best = _best_of(runs, args.repeat)
+        best, low = _best_of(runs, args.repeat)
         new = best["new"]
         emit(
             _row(
@@ -307,6 +357,14 @@ def main() -> int:
                 ),
                 flush=True,
             )
+        if args.baseline_rev is not None and args.repeat > 1:
+            lo_new, lo_base = sum(low["new"].values()), sum(low["base"].values())
+            emit(
+                f"| per-phase minimum over the {args.repeat} runs, CPU µs per sample, {tag} | "
+                f"| | new {_phase_sum(low['new'])}; revision {args.baseline_rev} "
+                f"{_phase_sum(low['base'])}; ratio {lo_base / lo_new:.2f}x |",
+                flush=True,
+            )
         if n_envs == config.n_envs:
             fix = best["fixed"]
             emit(
@@ -317,6 +375,14 @@ def main() -> int:
                 ),
                 flush=True,
             )
+    parts = env_breakdown(config, counts["ppo"])
+    emit(
+        "| inside PPO.learn: CPU µs per VecEnv step, procedural (instrumented run) | | | "
+        f"step_wait {parts['step_wait']:.0f} = compiled kernels {parts['kernels']:.0f} + world "
+        f"resets {parts['resets']:.0f} + Python of the vector env and adapter "
+        f"{parts['rest']:.0f} |",
+        flush=True,
+    )
     env_new = env_rate(config, MultiCarVecEnv, counts["vecenv"])
     env_old = env_rate(config, LoopMultiCarVecEnv, counts["vecenv"])
     emit(_row("VecEnv alone, random actions, MultiCarVecEnv", *env_new), flush=True)

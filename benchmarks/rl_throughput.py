@@ -250,6 +250,18 @@ def _phase_sum(p: dict[str, float]) -> str:
     )
 
 
+def _same_train_ratios(new: dict[str, float], base: dict[str, float]) -> str:
+    """Baseline / new CPU per sample with the gradient phase (identical work on both sides:
+    same network, settings and samples) set to the smaller, then the larger of the two
+    measured figures: the ratio without the load's noise on the shared part."""
+    out = []
+    for train in sorted((new["train"], base["train"])):
+        b = base["env"] + base["sb3"] + train
+        n = new["env"] + new["sb3"] + train
+        out.append(f"{b / n:.2f}x")
+    return " / ".join(out)
+
+
 def _row(name: str, wall: float, cpu: float, extra: str = "") -> str:
     return f"| {name} | {wall:,.0f} | {cpu:,.0f} | {extra} |"
 
@@ -362,7 +374,9 @@ def main() -> int:
             emit(
                 f"| per-phase minimum over the {args.repeat} runs, CPU µs per sample, {tag} | "
                 f"| | new {_phase_sum(low['new'])}; revision {args.baseline_rev} "
-                f"{_phase_sum(low['base'])}; ratio {lo_base / lo_new:.2f}x |",
+                f"{_phase_sum(low['base'])}; ratio {lo_base / lo_new:.2f}x; with one "
+                f"gradient-phase cost for both (the same work; the smaller / larger of the two): "
+                f"{_same_train_ratios(low['new'], low['base'])} |",
                 flush=True,
             )
         if n_envs == config.n_envs:

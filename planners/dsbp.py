@@ -38,9 +38,10 @@ Mode (``DSBPConfig.mode``): ``"paper"`` (default) is Algorithm 3 as above. ``"al
   the timings (each order at most once); when no new order helps, the last order is timed once
   more with up to ``n_alternatives`` random via-point paths (:mod:`planners.alternatives`,
   at most ``VIA_SECONDS`` each);
-- VT runs its exact DP proof after at most ``FAST_PROOF`` iterations and returns the DP's
-  timing when its own search has not finished (``DSBPConfig.timing_config``), so that an
-  impossible timing costs little.
+- VT starts its exact DP proof alongside its own search after at most ``FAST_PROOF``
+  iterations instead of 500 (``DSBPConfig.timing_config``), so that an impossible timing
+  costs little; a car VT times as fast as in ``"paper"`` gets the same timing (the DP draws
+  no random numbers), or the DP's earliest arrival if the DP ends first.
 
 Same statuses, failures, restarts and shared budget as ``"paper"``.
 Randomness: one ``np.random.Generator`` seeded from ``seed``; every ``solve`` draws entropy
@@ -178,15 +179,16 @@ class DSBPConfig:
         return cls(**data)
 
     def timing_config(self) -> VTConfig:
-        """The VT settings DSBP times with: ``vt``; in mode ``"alternatives"`` VT runs its DP
-        proof after at most ``FAST_PROOF`` iterations and falls back to the DP's timing, so
-        that a car that cannot be timed is known at once and the step-aside search can go on.
+        """The VT settings DSBP times with: ``vt``; in mode ``"alternatives"`` VT's DP proof
+        runs alongside its search from at most ``FAST_PROOF`` iterations on, so that a car
+        that cannot be timed is known soon and the step-aside search can go on. (Not the
+        whole DP at once: that costs 0.1-0.3 s per car on an open map of 20 cars, where VT
+        alone times most cars in a few ms.)
         """
         if self.mode == "paper":
             return self.vt
         return replace(
             self.vt,
-            dp_fallback=True,
             feasibility_check_after=min(self.vt.feasibility_check_after, FAST_PROOF),
         )
 

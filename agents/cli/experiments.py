@@ -8,6 +8,7 @@ from pathlib import Path
 from agents.cli.types import float_in, int_in
 from planners.experiments.benchmark_set import (
     CATEGORIES,
+    CLOCKS,
     MODES,
     POLICIES,
     write_benchmark,
@@ -66,6 +67,7 @@ def _run_benchmark(args: argparse.Namespace) -> int:
             summarize=summarize,
             witnesses=witnesses,
             note=args.note,
+            clock=args.clock,
         )
     )
     print(
@@ -175,6 +177,13 @@ def _add_benchmark(studies: argparse._SubParsersAction) -> None:
         help="re-verify the witnesses in --witnesses and report per category",
     )
     p.add_argument("--note", default="", help="a sentence added to the table's header")
+    p.add_argument(
+        "--clock",
+        choices=list(CLOCKS),
+        default="wall",
+        help="the budgets' clock: wall time (default) or process CPU time (steadier on a "
+        "shared machine)",
+    )
     p.add_argument("--out", default="results/benchmark", help="output folder")
     p.set_defaults(func=_run_benchmark)
 

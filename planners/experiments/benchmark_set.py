@@ -19,14 +19,22 @@ against the obstacles and the bounds, and every pair of cars, under the plan's g
 also with every car parked at its goal (so a ``"leave"`` plan that would collide with parked
 cars is counted). Rows: category, seed, mode, goal policy, status, seconds, makespan and the
 checks. Writes ``benchmark_runs.csv`` and ``benchmark.md`` under ``--out``.
+
+Clock (``clock``): ``"wall"`` (default) gives every run a wall-clock budget; ``"cpu"`` makes
+the planners' clock (``time.perf_counter``) the process CPU time during each run, so that
+budgets and the ``seconds`` column are CPU seconds. On a machine shared with other busy
+processes a wall-clock budget measures the load as much as the planner (at a load average of
+20 on 2 cores, a 60 s wall budget is about 6 CPU seconds). The column ``clock`` says which.
 """
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import dataclasses
 import io
-from collections.abc import Callable
+import time
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -42,6 +50,7 @@ from planners.experiments.witness import verify
 
 MODES: tuple[str, ...] = ("paper", "alternatives")
 POLICIES: tuple[str, ...] = ("leave", "park")
+CLOCKS: tuple[str, ...] = ("wall", "cpu")
 FIELDS = (
     "category",
     "seed",
@@ -55,6 +64,7 @@ FIELDS = (
     "cars_apart",
     "cars_apart_parked",
     "verified",
+    "clock",
 )
 
 
@@ -232,14 +242,33 @@ def make_instance(category: str, seed: int) -> Scenario:
     return CATEGORIES[category](np.random.default_rng(seed))
 
 
-def run_one(category: str, seed: int, mode: str, policy: str, budget_s: float) -> dict[str, Any]:
-    """Plan one instance with one mode and goal policy, then verify it."""
+@contextlib.contextmanager
+def planner_clock(clock: str) -> Iterator[None]:
+    """Within the block, ``"cpu"``: ``time.perf_counter`` (the planners' clock) reads the
+    process CPU time; ``"wall"``: unchanged."""
+    if clock not in CLOCKS:
+        raise ValueError(f"unknown benchmark clock {clock!r}; valid: {list(CLOCKS)}")
+    saved = time.perf_counter
+    if clock == "cpu":
+        time.perf_counter = time.process_time
+    try:
+        yield
+    finally:
+        time.perf_counter = saved
+
+
+def run_one(
+    category: str, seed: int, mode: str, policy: str, budget_s: float, clock: str = "wall"
+) -> dict[str, Any]:
+    """Plan one instance with one mode and goal policy (budget on ``clock``), then verify it."""
     from planners.dsbp import DSBPConfig, DSBPPlanner
     from planners.result import Budget
 
     sc = make_instance(category, seed)
     cfg = DSBPConfig(mode=mode, goal_policy=policy)
-    res = DSBPPlanner.for_scenario(sc, cfg, seed=seed).solve(sc, Budget(max_seconds=budget_s))
+    with planner_clock(clock):
+        planner = DSBPPlanner.for_scenario(sc, cfg, seed=seed)
+        res = planner.solve(sc, Budget(max_seconds=budget_s))
     row: dict[str, Any] = {
         "category": category,
         "seed": seed,
@@ -248,6 +277,7 @@ def run_one(category: str, seed: int, mode: str, policy: str, budget_s: float) -
         "status": res.status.value,
         "success": res.success,
         "seconds": round(res.seconds, 4),
+        "clock": clock,
     }
     if res.success:
         trajs = list(res.trajectories)
@@ -268,9 +298,9 @@ def run_one(category: str, seed: int, mode: str, policy: str, budget_s: float) -
 def summary_markdown(rows: list[dict[str, Any]]) -> str:
     """Per category, mode and policy: success, verified, median time and makespan."""
     lines = [
-        "| category | mode | goal policy | success | verified | median time (s) | "
+        "| category | mode | goal policy | success | verified | median time (s) | clock | "
         "median makespan (s) | leave plans colliding with parked cars |",
-        "|---|---|---|---:|---:|---:|---:|---:|",
+        "|---|---|---|---:|---:|---:|---|---:|---:|",
     ]
     keys = sorted(
         {(r["category"], r["mode"], r["goal_policy"]) for r in rows},
@@ -283,14 +313,15 @@ def summary_markdown(rows: list[dict[str, Any]]) -> str:
         t = np.median([r["seconds"] for r in sel])
         ms = np.median([r["makespan_s"] for r in ok]) if ok else float("nan")
         bad = sum(not r.get("cars_apart_parked", True) for r in ok) if pol == "leave" else ""
+        clocks = ", ".join(sorted({r.get("clock", "wall") for r in sel}))
         lines.append(
             f"| {cat} | {mode} | {pol} | {len(ok)}/{len(sel)} | {ver}/{len(ok)} | "
-            f"{t:.2f} | {ms:.1f} | {bad} |"
+            f"{t:.2f} | {clocks} | {ms:.1f} | {bad} |"
         )
     return "\n".join(lines) + "\n"
 
 
-def _run_job(job: tuple[str, int, str, str, float]) -> dict[str, Any]:
+def _run_job(job: tuple[str, int, str, str, float, str]) -> dict[str, Any]:
     return run_one(*job)
 
 
@@ -303,13 +334,17 @@ def run_benchmark(
     progress: bool = True,
     jobs: int = 1,
     on_row: Callable[[list[dict[str, Any]]], None] | None = None,
+    clock: str = "wall",
 ) -> list[dict[str, Any]]:
     """Every (category, seed, mode, policy) run, verified, in ``jobs`` processes.
 
-    ``on_row`` (optional) is called with the rows so far after every run (e.g. to save them).
+    ``on_row`` (optional) is called with the rows so far after every run (e.g. to save them);
+    ``clock``: the budgets' clock (``"wall"`` or ``"cpu"``, see the module docstring).
     """
+    if clock not in CLOCKS:
+        raise ValueError(f"unknown benchmark clock {clock!r}; valid: {list(CLOCKS)}")
     work = [
-        (c, s, m, p, budget_s)
+        (c, s, m, p, budget_s, clock)
         for c in categories
         for s in range(seeds)
         for m in modes
@@ -376,16 +411,17 @@ def _csv_text(rows: list[dict[str, Any]]) -> str:
 
 
 def read_rows(path: Path) -> list[dict[str, Any]]:
-    """Rows of a ``benchmark_runs.csv`` with their types back (bools, numbers, blanks)."""
+    """Rows of a ``benchmark_runs.csv`` with their types back (bools, numbers, blanks); a file
+    written before the ``clock`` column was added reads as ``clock = "wall"``."""
     try:
         text = path.read_text()
     except OSError as exc:
         raise OSError(f"cannot read benchmark runs {path}: {exc.strerror}") from exc
     rows = []
     for raw in csv.DictReader(io.StringIO(text)):
-        if set(raw) != set(FIELDS):
+        if set(raw) not in (set(FIELDS), set(FIELDS) - {"clock"}):
             raise ValueError(f"{path} is not a benchmark_runs.csv (columns {sorted(raw)})")
-        row: dict[str, Any] = {}
+        row: dict[str, Any] = {"clock": "wall"}
         for k, v in raw.items():
             if v in ("True", "False"):
                 row[k] = v == "True"
@@ -430,11 +466,13 @@ def write_benchmark(
     summarize: list[Path] | None = None,
     witnesses: Path | None = None,
     note: str = "",
+    clock: str = "wall",
 ) -> str:
     """Run the benchmark (or, with ``summarize``, read earlier ``benchmark_runs.csv`` files).
 
     Writes ``out/benchmark.md`` (and ``out/benchmark_runs.csv``, updated after every run, when
-    running) and returns the markdown. ``witnesses``: keep one verified plan per instance there.
+    running) and returns the markdown. ``witnesses``: keep one verified plan per instance there;
+    ``clock``: the budgets' clock, ``"wall"`` or ``"cpu"`` (see the module docstring).
     """
     if summarize:
         rows = _first_of_each([r for f in summarize for r in read_rows(Path(f))])
@@ -443,6 +481,7 @@ def write_benchmark(
         if seeds < 1 or not budget_s > 0:
             raise ValueError(f"need seeds >= 1 and budget > 0 s, got {seeds} and {budget_s}")
         cache: dict[str, dict] = {}
+        before = machine_summary()
 
         def save(so_far: list[dict[str, Any]]) -> None:
             if witnesses is not None:
@@ -450,10 +489,13 @@ def write_benchmark(
             so_far[-1].pop("_plan", None)
             write_text_atomic(out / "benchmark_runs.csv", _csv_text(so_far))
 
-        rows = run_benchmark(categories, seeds, budget_s, modes, policies, jobs=jobs, on_row=save)
+        rows = run_benchmark(
+            categories, seeds, budget_s, modes, policies, jobs=jobs, on_row=save, clock=clock
+        )
         header = (
-            f"machine: {machine_summary()}\n\n{seeds} instances per category, "
-            f"budget {budget_s:g} s, {jobs} run(s) in parallel"
+            f"machine at the start: {before}\n\nmachine at the end: {machine_summary()}\n\n"
+            f"{seeds} instances per category, budget {budget_s:g} s ({clock} clock), "
+            f"{jobs} run(s) in parallel"
         )
         write_text_atomic(out / "benchmark_runs.csv", _csv_text(rows))
     note = f" {note}" if note else ""

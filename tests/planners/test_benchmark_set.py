@@ -43,6 +43,23 @@ def test_a_benchmark_run_is_planned_and_verified() -> None:
     assert row["makespan_s"] > 0 and row["cars_apart_parked"]
 
 
+def test_the_cpu_clock_budgets_process_time_and_is_restored() -> None:
+    import time
+
+    from planners.experiments.benchmark_set import planner_clock
+
+    wall = time.perf_counter
+    with planner_clock("cpu"):
+        assert time.perf_counter is time.process_time
+        time.sleep(0.2)  # sleeping takes no CPU time
+    assert time.perf_counter is wall
+    with pytest.raises(ValueError, match="unknown benchmark clock 'gpu'"):
+        with planner_clock("gpu"):
+            pass
+    row = run_one("forest2", 0, "paper", "leave", 60.0, clock="cpu")
+    assert row["clock"] == "cpu" and row["success"] and time.perf_counter is wall
+
+
 def test_a_witness_round_trips_and_a_tampered_one_fails(tmp_path) -> None:
     from planners.experiments import witness
 
@@ -97,6 +114,12 @@ def test_runs_saved_as_csv_read_back_and_counted_once(tmp_path) -> None:
     assert back[0]["success"] is True and back[0]["makespan_s"] == 14.0 and "_plan" not in back[0]
     assert back[1]["success"] is False and "makespan_s" not in back[1]
     assert _first_of_each(back + back) == back
+    assert back[0]["clock"] == "wall"
+    old = "\n".join(  # a file from before the clock column reads as wall-clock runs
+        ",".join(line.split(",")[:-1]) for line in path.read_text().splitlines()
+    )
+    (tmp_path / "old.csv").write_text(old + "\n")
+    assert read_rows(tmp_path / "old.csv") == back
     (tmp_path / "other.csv").write_text("a,b\n1,2\n")
     with pytest.raises(ValueError, match=r"is not a benchmark_runs\.csv"):
         read_rows(tmp_path / "other.csv")

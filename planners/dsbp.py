@@ -669,12 +669,21 @@ class DSBPPlanner:
         return VehiclePlan(v, 0, res, tt)
 
     def _time_car(
-        self, ctx: _Pass, v: int, rank: int, res: PlanResult, timed: list[TimedTrajectory]
+        self,
+        ctx: _Pass,
+        v: int,
+        rank: int,
+        res: PlanResult,
+        timed: list[TimedTrajectory],
+        whole_dp: bool = False,
     ) -> VehiclePlan:
-        """VT for car ``v`` on ``res.path`` against the cars in ``timed``."""
+        """VT for car ``v`` on ``res.path`` against the cars in ``timed``; ``whole_dp``: the
+        whole DP at VT's check (for the step-aside paths, most of which cannot be timed)."""
         spec = ctx.scenario.vehicles[v]
         length, width = spec.params.length, spec.params.width
         vt_cfg = self.config.timing_config()
+        if whole_dp:
+            vt_cfg = replace(vt_cfg, dp_fallback=True)
         ts = time.perf_counter()
         grid = compute_xobs(
             res.path,
@@ -743,7 +752,8 @@ class DSBPPlanner:
         problem: PlanningProblem,
         path: Trajectory,
     ) -> VehiclePlan | None:
-        """Up to ``n_alternatives`` step-aside detours (:mod:`planners.step_aside`) timed."""
+        """Up to ``2 n_alternatives`` step-aside detours (:mod:`planners.step_aside`) timed;
+        pockets the car reaches too late only in the last-resort pass (``ctx.via``)."""
         sub = ctx.remaining()
         if sub is None or self.config.n_alternatives == 0:
             return None
@@ -751,13 +761,20 @@ class DSBPPlanner:
         ts = time.perf_counter()
         clearance = 2.0 * self.config.vt.margin + DETOUR_SLACK
         alts = detour_paths(
-            ctx.spaces[v], problem, path, timed, clearance, 2 * self.config.n_alternatives, deadline
+            ctx.spaces[v],
+            problem,
+            path,
+            timed,
+            clearance,
+            2 * self.config.n_alternatives,
+            deadline,
+            in_time_only=not ctx.via,
         )
         ctx.stage["paths"] += time.perf_counter() - ts
         for alt in alts[: 2 * self.config.n_alternatives]:
             if ctx.remaining() is None:
                 break
-            plan = self._time_car(ctx, v, rank, alt, timed)
+            plan = self._time_car(ctx, v, rank, alt, timed, whole_dp=True)
             if plan.success:
                 ctx.paths[v] = alt
                 return plan
@@ -794,7 +811,7 @@ class DSBPPlanner:
             ctx.stage["paths"] += time.perf_counter() - ts
             if alt is None:
                 continue
-            plan = self._time_car(ctx, v, rank, alt, timed)
+            plan = self._time_car(ctx, v, rank, alt, timed, whole_dp=True)
             if plan.success:
                 ctx.paths[v] = alt
                 return plan

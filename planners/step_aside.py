@@ -12,11 +12,13 @@ place while the other cars pass (``v_min = 0``).
    parallel to its path, is valid in the planning space (static margin) and its footprint,
    grown by ``clearance`` [m], overlaps no pose of the *other* cars' paths that drive against
    or across it (headings more than 60 degrees apart; cars going the same way are left to
-   VT), where the car on its path itself does not (there VT can already wait). Pockets the
-   car reaches at its nominal speed ``SLACK`` [s] before an opposing car comes within
-   ``REACH`` [m] come
-   first, farthest along the path first (a car behind may need the room behind it); they are
-   spread along the path (at least ``SPREAD`` [m] apart).
+   VT), where the car on its path itself does not (there VT can already wait); the pocket
+   then lies up to ``DEPTH`` [m] deeper where the room goes on (a tracked detour falls short
+   of its reference in a short pocket, and VT needs it clear for a while). Pockets the car
+   reaches at its nominal speed ``SLACK`` [s] before an opposing car comes within ``REACH``
+   [m] come first, farthest along the path first (a car behind may need the room behind it);
+   they are spread along the path (at least ``SPREAD`` [m] apart). DSBP's step-aside mode
+   tries the others (``in_time_only=False``) only as its last resort.
 2. **Reference.** The own path, resampled every 0.5 m, shifted by ``d b(s)`` along its left
    normal, where the bump ``b`` is 1 over a hold length around the pocket and rises and
    falls as a half cosine over a ramp length (``SHAPES``: gentle ramps need long pockets,
@@ -56,6 +58,8 @@ SPREAD = 1.5  # least distance between two chosen pockets along the path [m]
 # (half length of the fully shifted part, ramp length) [m] of the detours tried per pocket:
 # short pockets (alcoves) need steep ramps, steep ramps need a short hold
 SHAPES = ((0.5, 3.5), (1.0, 4.0), (1.0, 5.0), (1.5, 6.0), (2.5, 8.0), (2.5, 12.0))
+DEPTH = 1.0  # a pocket lies up to this much [m] deeper than the least clear offset (room
+# permitting)
 POCKET_SLACK = 0.6  # extra clearance of the pockets over the tracked detours [m]
 _REF_DS = 0.5  # reference resampling [m]
 _CROSS_COS = 0.5  # other-path poses with cos(heading difference) below this count
@@ -117,7 +121,8 @@ def find_pockets(
             for j in np.flatnonzero(ok[i]):
                 if _clear_of(poses[i, j], half, others):
                     late = _first_pass(passes, poses[i, j]) <= s[i] / speed + SLACK
-                    found.append((bool(late), float(s[i]), float(d[j])))
+                    k = _deeper(ok[i], j)
+                    found.append((bool(late), float(s[i]), float(d[k])))
                     break
     found.sort(key=lambda f: (f[0], -f[1]))  # in time first, then farthest along
     chosen: list[tuple[float, float]] = []
@@ -129,6 +134,16 @@ def find_pockets(
         if len(chosen) >= max_pockets:
             break
     return chosen
+
+
+def _deeper(ok: NDArray[np.bool_], j: int) -> int:
+    """The offset index up to ``DEPTH`` [m] beyond ``j`` to which ``ok`` stays true from ``j``
+    (a tracked detour falls short of its reference in a short pocket: the extra depth keeps
+    it clear of the opposing car for longer)."""
+    k = j
+    while k + 1 < ok.size and k + 1 - j <= round(DEPTH / OFFSET_STEP) and ok[k + 1]:
+        k += 1
+    return k
 
 
 def _passes(timed: Sequence[TimedTrajectory], dt: float = 0.2) -> NDArray[np.float64]:

@@ -47,6 +47,31 @@ def test_pockets_lie_in_the_bay_and_clear_the_opposing_path() -> None:
     assert not find_pockets(space, path, [], clearance=1.0, max_pockets=3)  # no need
 
 
+def test_pockets_go_deeper_than_the_least_clear_offset_where_there_is_room() -> None:
+    from planners.step_aside import DEPTH, OFFSET_STEP
+
+    space, problem, other = _corridor()  # swap2's bay is 9 m deep: room to go deeper
+    path = _own_path(problem)
+    pockets = find_pockets(space, path, [other], clearance=1.0, max_pockets=6)
+    half = np.array([2.25 + 1.0, 0.9 + 1.0])
+    lane = shapely.LineString(other.path.positions).buffer(0.9 + 1e-6)
+    for s, d in pockets:
+        x, y, th = path.pose_at_s(s)
+        least = d - DEPTH  # one offset step nearer is not clear
+        nearer = footprint_corners(np.array([[x, y + least - OFFSET_STEP, th]]), *2 * half)[0]
+        assert shapely.Polygon(nearer).intersects(lane)
+        assert space.is_valid(np.array([[x, y + d, th], [x, y + least, th]])).all()
+
+
+def test_a_short_alcove_is_deep_enough_for_a_single_pass() -> None:
+    sc = make_instance("alcove", 1)  # its least clear offsets gave no timing in one pass
+    res = DSBPPlanner.for_scenario(
+        sc, DSBPConfig(mode="alternatives", goal_policy="park", restarts=0), seed=1
+    ).solve(sc, Budget(max_seconds=60.0))
+    assert res.status is PlannerStatus.EXACT, res.message
+    assert all(verify(sc, list(res.trajectories)).values())
+
+
 def test_detours_are_valid_tracked_paths_to_the_goal() -> None:
     space, problem, other = _corridor()
     out = detour_paths(space, problem, _own_path(problem), [other], clearance=0.55)

@@ -90,3 +90,25 @@ def test_leaders_come_before_the_cars_behind_them() -> None:
     assert out.index(2) < out.index(0) and out.index(3) < out.index(1)
     assert leaders_first((2, 3, 0, 1), sc, line) == (2, 3, 0, 1)  # already so: unchanged
     assert leaders_first((1, 0), make_instance("swap2", 0), {0: line[0], 1: line[1]}) == (1, 0)
+
+
+def test_step_aside_mode_keeps_the_papers_plan_when_vt_times_every_car() -> None:
+    from planners.experiments.benchmark_set import make_instance
+
+    sc = make_instance("open10", 0)  # ten cars, no obstacles: VT times every car at once
+    runs = {
+        mode: DSBPPlanner.for_scenario(sc, DSBPConfig(mode=mode), seed=0).solve(
+            sc, Budget(max_seconds=120.0)
+        )
+        for mode in ("paper", "alternatives")
+    }
+    paper, step = runs["paper"], runs["alternatives"]
+    assert paper.success and step.success and step.attempts == 1
+    assert step.order == paper.order  # no leader moved, no car promoted
+    cfg = DSBPConfig(mode="alternatives").timing_config()
+    assert not cfg.dp_fallback and cfg.feasibility_check_after == 50  # DP alongside VT
+    for a, b in zip(paper.plans, step.plans, strict=True):  # the same plan, car by car: the
+        # DP alongside VT draws no random numbers, and VT arrives before the DP ends here
+        assert np.array_equal(a.path_result.path.states, b.path_result.path.states)
+        assert np.array_equal(a.timing.t_knots, b.timing.t_knots)
+        assert np.array_equal(a.timing.s_knots, b.timing.s_knots)

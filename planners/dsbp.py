@@ -38,9 +38,10 @@ Mode (``DSBPConfig.mode``): ``"paper"`` (default) is Algorithm 3 as above. ``"al
   the timings (each order at most once); when no new order helps, the last order is timed once
   more with up to ``n_alternatives`` random via-point paths (:mod:`planners.alternatives`,
   at most ``VIA_SECONDS`` each);
-- VT runs its exact DP proof after at most ``FAST_PROOF`` iterations and returns the DP's
-  timing when its own search has not finished (``DSBPConfig.timing_config``), so that an
-  impossible timing costs little.
+- VT starts its exact DP proof alongside its own search after at most ``FAST_PROOF``
+  iterations instead of 500 (``DSBPConfig.timing_config``), so that an impossible timing
+  costs little; a car VT times as fast as in ``"paper"`` gets the same timing (the DP draws
+  no random numbers), or the DP's earliest arrival if the DP ends first.
 
 Same statuses, failures, restarts and shared budget as ``"paper"``.
 Randomness: one ``np.random.Generator`` seeded from ``seed``; every ``solve`` draws entropy
@@ -178,15 +179,16 @@ class DSBPConfig:
         return cls(**data)
 
     def timing_config(self) -> VTConfig:
-        """The VT settings DSBP times with: ``vt``; in mode ``"alternatives"`` VT runs its DP
-        proof after at most ``FAST_PROOF`` iterations and falls back to the DP's timing, so
-        that a car that cannot be timed is known at once and the step-aside search can go on.
+        """The VT settings DSBP times with: ``vt``; in mode ``"alternatives"`` VT's DP proof
+        runs alongside its search from at most ``FAST_PROOF`` iterations on, so that a car
+        that cannot be timed is known soon and the step-aside search can go on. (Not the
+        whole DP at once: that costs 0.1-0.3 s per car on an open map of 20 cars, where VT
+        alone times most cars in a few ms.)
         """
         if self.mode == "paper":
             return self.vt
         return replace(
             self.vt,
-            dp_fallback=True,
             feasibility_check_after=min(self.vt.feasibility_check_after, FAST_PROOF),
         )
 
@@ -667,12 +669,21 @@ class DSBPPlanner:
         return VehiclePlan(v, 0, res, tt)
 
     def _time_car(
-        self, ctx: _Pass, v: int, rank: int, res: PlanResult, timed: list[TimedTrajectory]
+        self,
+        ctx: _Pass,
+        v: int,
+        rank: int,
+        res: PlanResult,
+        timed: list[TimedTrajectory],
+        whole_dp: bool = False,
     ) -> VehiclePlan:
-        """VT for car ``v`` on ``res.path`` against the cars in ``timed``."""
+        """VT for car ``v`` on ``res.path`` against the cars in ``timed``; ``whole_dp``: the
+        whole DP at VT's check (for the step-aside paths, most of which cannot be timed)."""
         spec = ctx.scenario.vehicles[v]
         length, width = spec.params.length, spec.params.width
         vt_cfg = self.config.timing_config()
+        if whole_dp:
+            vt_cfg = replace(vt_cfg, dp_fallback=True)
         ts = time.perf_counter()
         grid = compute_xobs(
             res.path,
@@ -741,7 +752,8 @@ class DSBPPlanner:
         problem: PlanningProblem,
         path: Trajectory,
     ) -> VehiclePlan | None:
-        """Up to ``n_alternatives`` step-aside detours (:mod:`planners.step_aside`) timed."""
+        """Up to ``2 n_alternatives`` step-aside detours (:mod:`planners.step_aside`) timed;
+        pockets the car reaches too late only in the last-resort pass (``ctx.via``)."""
         sub = ctx.remaining()
         if sub is None or self.config.n_alternatives == 0:
             return None
@@ -749,13 +761,20 @@ class DSBPPlanner:
         ts = time.perf_counter()
         clearance = 2.0 * self.config.vt.margin + DETOUR_SLACK
         alts = detour_paths(
-            ctx.spaces[v], problem, path, timed, clearance, 2 * self.config.n_alternatives, deadline
+            ctx.spaces[v],
+            problem,
+            path,
+            timed,
+            clearance,
+            2 * self.config.n_alternatives,
+            deadline,
+            in_time_only=not ctx.via,
         )
         ctx.stage["paths"] += time.perf_counter() - ts
         for alt in alts[: 2 * self.config.n_alternatives]:
             if ctx.remaining() is None:
                 break
-            plan = self._time_car(ctx, v, rank, alt, timed)
+            plan = self._time_car(ctx, v, rank, alt, timed, whole_dp=True)
             if plan.success:
                 ctx.paths[v] = alt
                 return plan
@@ -792,7 +811,7 @@ class DSBPPlanner:
             ctx.stage["paths"] += time.perf_counter() - ts
             if alt is None:
                 continue
-            plan = self._time_car(ctx, v, rank, alt, timed)
+            plan = self._time_car(ctx, v, rank, alt, timed, whole_dp=True)
             if plan.success:
                 ctx.paths[v] = alt
                 return plan

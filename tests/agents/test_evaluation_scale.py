@@ -89,7 +89,9 @@ def _records_within(path: Path, seconds: float) -> int:
 def test_huge_evaluations_start_at_once(tmp_path: Path, argv: tuple[str, ...]) -> None:
     proc = _start(tmp_path, *argv)
     try:
-        assert _records_within(tmp_path / "episodes.jsonl", 30.0) >= 1
+        # all the episodes would take hours: the first record comes after one episode
+        # (plus imports and a cold numba cache, slow on a loaded machine)
+        assert _records_within(tmp_path / "episodes.jsonl", 120.0) >= 1
     finally:
         proc.send_signal(signal.SIGINT)
         _, err = proc.communicate(timeout=60)

@@ -141,9 +141,9 @@ def _ring(n: int, wiggle: float = 0.0) -> list[list[float]]:
 
 def test_huge_polygon_is_refused_quickly_with_little_memory() -> None:
     before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
-    t = time.perf_counter()
+    t = time.process_time()  # CPU time: a loaded machine cannot fail it
     _raises(_with(obstacles=[_ring(10_000)]), "obstacles[0]", "10000 vertices", "at most 1000")
-    assert time.perf_counter() - t < 1.0
+    assert time.process_time() - t < 1.0
     # the simplicity check is GEOS's (n log n): a 1000-vertex crossing ring is found at once
     bad = _ring(1000)
     bad[10], bad[500] = bad[500], bad[10]
@@ -158,8 +158,8 @@ def test_many_cars_and_obstacles_validate_in_n_log_n_or_are_capped() -> None:
         for i in range(1000)
     ]
     blocks = [[[x, 70], [x + 1, 70], [x + 1, 71]] for x in np.arange(5.0, 805.0, 0.4)]
-    t = time.perf_counter()
+    t = time.process_time()
     scenario_from_dict(_with(bounds=[0, 0, 820, 80], vehicles=cars, obstacles=blocks))
-    assert time.perf_counter() - t < 5.0  # was O(cars x (cars + obstacles)) shapely calls
+    assert time.process_time() - t < 5.0  # was O(cars x (cars + obstacles)) shapely calls
     _raises(_with(vehicles=cars * 2), "vehicles", "at most 1000")
     _raises(_with(obstacles=blocks * 2), "obstacles", "at most 2000")

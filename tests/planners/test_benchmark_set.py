@@ -125,7 +125,7 @@ def test_runs_saved_as_csv_read_back_and_counted_once(tmp_path) -> None:
         read_rows(tmp_path / "other.csv")
 
 
-@pytest.mark.parametrize("category", ["swap2", "alcove", "window4"])
+@pytest.mark.parametrize("category", ["swap2", "swap3", "swap4", "alcove", "window4"])
 def test_the_committed_witnesses_solve_their_instances(category: str) -> None:
     from pathlib import Path
 

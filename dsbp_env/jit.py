@@ -132,7 +132,7 @@ class _InnerDispatcher(_UnliteralDispatcher):
 
 
 _INNER_OPTIONS = {"no_cpython_wrapper": True, "no_cfunc_wrapper": True}
-_INNER_SUFFIX = "__inner"  # the twin's qualname: its own cache files
+_INNER_SUFFIX = "__inner"  # the twin's qualname (numba's messages, symbol names)
 
 
 class _Dispatcher(_UnliteralDispatcher):
@@ -140,7 +140,8 @@ class _Dispatcher(_UnliteralDispatcher):
     point; calls from compiled code type and link the versions of an inner twin (the same
     Python function) that have none. numba would otherwise build, optimise and emit an entry
     point for every kernel any kernel calls (about a third of a small kernel's compile
-    time, more for many array arguments)."""
+    time, more for many array arguments). The twins are not cached themselves: a cached
+    kernel's machine code includes the code of the kernels it calls."""
 
     def __init__(self, py_func: Callable[..., Any], *args: Any, **kwargs: Any) -> None:
         super().__init__(py_func, *args, **kwargs)
@@ -156,10 +157,6 @@ class _Dispatcher(_UnliteralDispatcher):
         twin.__kwdefaults__ = py_func.__kwdefaults__
         options = {**self.targetoptions, **_INNER_OPTIONS}
         self._inner = _InnerDispatcher(twin, locals=dict(self.locals), targetoptions=options)
-
-    def enable_caching(self) -> None:
-        super().enable_caching()
-        self._inner.enable_caching()
 
     def get_call_template(self, args: Any, kws: Any) -> Any:
         """Typing of a call from compiled code: the inner twin's versions."""

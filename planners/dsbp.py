@@ -23,11 +23,24 @@ so it stops being an obstacle then; ``"park"`` - it stays there at rest: VT trea
 higher-priority cars as static obstacles from their arrival on, a car may arrive only when its
 parking place stays clear of the higher-priority cars for ever, and no path ends in a higher-
 priority car's parking place.
-Restarts (beyond the paper): prioritized decoupled planning can be infeasible for a given set
-of paths (e.g. a higher-priority path runs head-on through a lower-priority car's lane; VT's
-exact DP check proves it). Then, while the budget lasts, DSBP makes up to ``restarts`` (3) new
-passes with fresh paths; ``DSBPResult.attempts`` counts the passes, and a path failure (the
-path planner already used the budget, or proved the goal unreachable) is not retried.
+Restarts (beyond the paper, whose Algorithm 3 is one pass: ``restarts=0``): prioritized
+decoupled planning can be infeasible for a given set of paths (e.g. a higher-priority path runs
+head-on through a lower-priority car's lane; VT's exact DP check proves it). Then, while the
+budget lasts, DSBP makes up to ``restarts`` (8) new passes; ``DSBPResult.attempts`` counts the
+passes, and a path failure (the path planner already used the budget, or proved the goal
+unreachable) is not retried. What a new pass re-plans (``DSBPConfig.replan``):
+
+- ``"failed"`` (default): only the car whose timing failed gets a fresh path (a fresh child
+  seed), ``REPLAN_ALONE`` (2) times; when it fails a third time, the cars that block it in
+  its X_obs grid get fresh paths too. Every other car keeps its path, and a car's plan
+  behind unchanged cars (same prefix of the order, same paths) is reused, so a pass costs
+  one or a few IRRT runs and the timings from the first re-planned car on. Goal policy
+  ``"park"``: a kept path that would end in a re-planned higher-priority car's new parking
+  place is re-planned as well.
+- ``"all"``: fresh paths for every car (the behaviour before ``replan`` existed, then with
+  at most 3 restarts).
+
+A first pass is the same under both, so a run that needs no restart is unchanged.
 Mode (``DSBPConfig.mode``): ``"paper"`` (default) is Algorithm 3 as above. ``"alternatives"``
 (the step-aside mode) lets lower-priority cars get out of the way:
 
@@ -80,6 +93,7 @@ from planners.xobs import XObsGrid, compute_xobs, rect_overlap
 
 PATH_PLANNERS: tuple[str, ...] = ("irrt", "rrt")
 MODES: tuple[str, ...] = ("paper", "alternatives")
+REPLAN_POLICIES: tuple[str, ...] = ("failed", "all")
 STAGES: tuple[str, ...] = ("paths", "xobs", "vt")
 
 
@@ -100,6 +114,7 @@ class StageSeconds(dict):
 
 
 REVERSE_DP_AFTER = 100  # VT iterations before a path with cusps takes the DP's timing
+REPLAN_ALONE = 2  # timing failures of a car that re-plan only its path (then its blockers too)
 FAST_PROOF = 50  # VT iterations before the DP check in mode "alternatives"
 MIN_EXTENSION = 5.0  # shortest IRRT extension in mode "alternatives" [m]
 VIA_SECONDS = 2.0  # longest budget of one via-point path [s]
@@ -121,8 +136,10 @@ class DSBPConfig:
     path_options: IRRTConfig | None = field(default=None, metadata={CHECK: _path_options})
     # the path planner's settings; None: IRRTConfig's defaults (with k = 1 for RRT)
     vt: VTConfig = instance(VTConfig, VTConfig)  # velocity tuning settings
-    restarts: int = integer(3, lo=0)  # new passes (fresh paths) after a timing failure,
+    restarts: int = integer(8, lo=0)  # new passes (fresh paths) after a timing failure,
     # budget permitting
+    replan: str = choice("failed", REPLAN_POLICIES)  # what a restart re-plans: "failed" (the
+    # car whose timing failed, then its blockers) or "all" (every car)
     goal_policy: str = choice("leave", GOAL_POLICIES)  # "leave" (the paper, the env's
     # default) or "park"
     mode: str = choice("paper", MODES)  # "paper" (Algorithm 3) or "alternatives" (step-aside
@@ -380,9 +397,12 @@ class DSBPPlanner:
                 attempts=0,
             )
         attempts = 0
+        carry = _Carry()
         while True:
             attempts += 1
-            plans, failures, used = self._attempt(scenario, spaces, order, starts, stage, remaining)
+            plans, failures, used = self._attempt(
+                scenario, spaces, order, starts, stage, remaining, carry
+            )
             if not (
                 failures
                 and attempts <= self.config.restarts
@@ -390,6 +410,7 @@ class DSBPPlanner:
                 and all(f.stage != "path" for f in failures)
             ):
                 break
+            carry = self._next_carry(carry, plans, failures[0])
         status = PlannerStatus.EXACT
         if failures:
             status = failures[0].status
@@ -452,6 +473,22 @@ class DSBPPlanner:
             )
         return failures
 
+    def _next_carry(
+        self, carry: _Carry, plans: dict[int, VehiclePlan], first: VehicleFailure
+    ) -> _Carry:
+        """What the next pass keeps (``DSBPConfig.replan``): nothing (``"all"``), or every
+        path but the failed car's, and its blockers' once it has failed before (``"failed"``).
+        """
+        if self.config.replan == "all":
+            return _Carry()
+        v = first.vehicle
+        failed = {**carry.failed, v: carry.failed.get(v, 0) + 1}
+        replan = {v}
+        grid = plans[v].xobs if v in plans else None
+        if failed[v] > REPLAN_ALONE and grid is not None:
+            replan |= _blockers(grid)
+        return _Carry(carry.paths, carry.cache, replan, failed)
+
     def _attempt(
         self,
         scenario: Scenario,
@@ -460,9 +497,12 @@ class DSBPPlanner:
         starts: NDArray[np.float64] | None,
         stage: dict[str, float],
         remaining: Callable[[], Budget | None],
+        carry: _Carry,
     ) -> tuple[dict[int, VehiclePlan], list[VehicleFailure], tuple[int, ...]]:
         """One pass of the paper's two loops (paths, then timings) with fresh child seeds.
 
+        ``carry`` holds what an earlier pass left (kept paths, plans by prefix, the cars to
+        re-plan; see ``DSBPConfig.replan``); it is updated with this pass's paths.
         Mode ``"alternatives"``: cars are first reordered so that a car starting ahead of
         another on that car's path comes first (:func:`planners.alternatives.leaders_first`);
         a car VT cannot time gets step-aside detours, and when none can be timed, the
@@ -473,8 +513,12 @@ class DSBPPlanner:
         children = np.random.SeedSequence(int(self.rng.integers(2**63))).spawn(2 * n)
         seeds = [int(c.generate_state(1, np.uint64)[0] >> np.uint64(1)) for c in children]
         failures: list[VehicleFailure] = []
-        paths: dict[int, PlanResult] = {}
-        self._plan_paths(scenario, spaces, order, seeds, stage, remaining, paths, failures)
+        paths: dict[int, PlanResult] = dict(carry.paths)
+        fresh = self._plan_paths(
+            scenario, spaces, order, seeds, stage, remaining, paths, failures, carry.replan
+        )
+        carry.paths = dict(paths)
+        carry.forget(fresh)
         ctx = _Pass(
             scenario,
             spaces,
@@ -483,6 +527,7 @@ class DSBPPlanner:
             stage,
             remaining,
             paths,
+            cache=carry.cache,
         )
         if self.config.mode == "alternatives" and not failures:
             order = leaders_first(order, scenario, paths)
@@ -531,17 +576,29 @@ class DSBPPlanner:
         remaining: Callable[[], Budget | None],
         paths: dict[int, PlanResult],
         failures: list[VehicleFailure],
-    ) -> None:
+        replan: set[int] | None = None,
+    ) -> set[int]:
         """Stage 1, the paper's first loop: a path per car, in priority order.
 
-        Goal policy ``"park"``: a car's path may not end where a higher-priority car parks
-        (its last pose, grown by twice the VT margin plus one X_obs column).
+        ``replan``: the cars to plan anew (None: all of them); the others keep their path in
+        ``paths``. Goal policy ``"park"``: a car's path may not end where a higher-priority car
+        parks (its last pose, grown by twice the VT margin plus one X_obs column); a kept path
+        that does is planned anew. Returns the cars planned anew.
         """
         parked: list[list[float]] = []
         vt = self.config.vt
         grow = 2.0 * vt.margin + vt.xobs_ds
+        fresh: set[int] = set()
         for rank, v in enumerate(order):
-            sub = _path_share(remaining(), len(order) - rank)
+            problem = PlanningProblem.from_scenario(scenario, v)
+            if parked:
+                problem = problem.excluding(np.array(parked))
+            if _keeps_path(v, replan, paths, problem, scenario):
+                self._park(parked, scenario, v, paths[v], grow)
+                continue
+            fresh.add(v)
+            left = len(order) - rank if replan is None else _to_plan(order[rank:], replan, paths)
+            sub = _path_share(remaining(), left)
             if sub is None:
                 failures.append(
                     VehicleFailure(
@@ -550,16 +607,11 @@ class DSBPPlanner:
                 )
                 continue
             ts = time.perf_counter()
-            problem = PlanningProblem.from_scenario(scenario, v)
-            if parked:
-                problem = problem.excluding(np.array(parked))
             planner = self.config.make_path_planner(spaces[v], seeds[rank], problem.speed)
             res = planner.solve(problem, sub)
             stage["paths"] += time.perf_counter() - ts
             paths[v] = res
-            if res.success and self.config.goal_policy == "park":
-                p = scenario.vehicles[v].params
-                parked.append([*res.path.poses[-1], p.length / 2 + grow, p.width / 2 + grow])
+            self._park(parked, scenario, v, res, grow)
             if not res.success:
                 failures.append(
                     VehicleFailure(
@@ -570,6 +622,16 @@ class DSBPPlanner:
                         f"{res.message or res.status.value}",
                     )
                 )
+        return fresh
+
+    def _park(
+        self, parked: list[list[float]], scenario: Scenario, v: int, res: PlanResult, grow: float
+    ) -> None:
+        """Goal policy ``"park"``: add car ``v``'s parking place (last pose, grown) to
+        ``parked``."""
+        if res.success and self.config.goal_policy == "park":
+            p = scenario.vehicles[v].params
+            parked.append([*res.path.poses[-1], p.length / 2 + grow, p.width / 2 + grow])
 
     def _time_paths(
         self, ctx: _Pass, order: tuple[int, ...]
@@ -812,6 +874,43 @@ class _Pass:
     paths: dict[int, PlanResult]
     via: bool = False  # mode "alternatives": also try via-point paths
     cache: dict[tuple[int, ...], VehiclePlan] = field(default_factory=dict)  # by prefix
+
+
+@dataclass
+class _Carry:
+    """What a DSBP pass leaves to the next one (``DSBPConfig.replan``)."""
+
+    paths: dict[int, PlanResult] = field(default_factory=dict)  # the last pass's paths
+    cache: dict[tuple[int, ...], VehiclePlan] = field(default_factory=dict)  # plans by prefix
+    replan: set[int] | None = None  # cars to plan anew (None: every car)
+    failed: dict[int, int] = field(default_factory=dict)  # timing failures per car so far
+
+    def forget(self, cars: set[int]) -> None:
+        """Drop the plans of every prefix that holds one of ``cars`` (their paths changed)."""
+        for prefix in [p for p in self.cache if cars.intersection(p)]:
+            del self.cache[prefix]
+
+
+def _keeps_path(
+    v: int,
+    replan: set[int] | None,
+    paths: dict[int, PlanResult],
+    problem: PlanningProblem,
+    scenario: Scenario,
+) -> bool:
+    """Whether car ``v`` keeps its earlier path: it is not to be re-planned, it has one, and
+    the path ends where ``problem`` allows (goal policy ``"park"``)."""
+    if replan is None or v in replan or v not in paths or not paths[v].success:
+        return False
+    if not problem.goal_exclusions.size:
+        return True
+    p = scenario.vehicles[v].params
+    return bool(problem.end_allowed(paths[v].path.poses[-1:], p.length, p.width)[0])
+
+
+def _to_plan(rest: tuple[int, ...], replan: set[int], paths: dict[int, PlanResult]) -> int:
+    """How many cars of ``rest`` (the current one first) will be planned anew (at least 1)."""
+    return max(1, sum(v in replan or v not in paths for v in rest))
 
 
 def _check_gear_timing(vt_res: VTResult) -> None:

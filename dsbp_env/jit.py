@@ -46,11 +46,12 @@ def _kernel_sources_digest() -> str:
 
 
 def _dsbp_locator(base: type) -> type:
-    """``base`` (a numba cache locator) restricted to dsbp_env functions, with a stamp that
-    covers every kernel source file."""
+    """``base`` (a numba cache locator) restricted to dsbp_env (and planners) functions, with
+    a stamp that covers every dsbp_env kernel source file (the planners' kernels call the
+    vehicle model's)."""
 
     def from_function(cls: type, py_func: Callable[..., Any], py_file: str) -> Any:
-        if not py_func.__module__.startswith("dsbp_env."):
+        if not py_func.__module__.startswith(("dsbp_env.", "planners.")):
             return None
         return base.from_function.__func__(cls, py_func, py_file)  # type: ignore[attr-defined]
 

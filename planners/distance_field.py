@@ -221,6 +221,21 @@ class TiledDistanceField:
         self._slot[ty, tx] = slot
         self.tiles_built += 1
 
+    def build_tile(self, key: int) -> None:
+        """Build tile ``key = ty * n_tiles_x + tx`` (nothing if it is built)."""
+        ty, tx = divmod(int(key), self._slot.shape[1])
+        if self._slot[ty, tx] < 0:
+            self._build_tile(ty, tx)
+
+    def kernel_arrays(
+        self,
+    ) -> tuple[NDArray[np.int64], NDArray[np.float64], NDArray[np.float64], bool]:
+        """``(slot, dense, store, use_dense)`` for compiled lookups: the slot of every tile
+        (-1: not built), the dense array (small worlds; else a (1, 1) dummy) and the stack of
+        tiles (large worlds). Valid until the next tile is built."""
+        dense = self._dense if self._dense is not None else np.zeros((1, 1))
+        return self._slot, dense, self._store, self._dense is not None
+
     def lookup(self, points: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
         """Field values (…,) at the cells of points (…, 2) and whether they lie on the raster."""
         h, t = self.resolution, self.tile

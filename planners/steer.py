@@ -41,9 +41,22 @@ import numpy as np
 from numpy.typing import NDArray
 
 from dsbp_env.integrators import Integrator, get_integrator, integrate
+from dsbp_env.integrators.explicit import ExplicitRungeKutta
 from dsbp_env.integrators.speed_range import lateral_matrix, ray_limits
 from dsbp_env.vehicle.dynamics import bicycle_dynamics
+from dsbp_env.vehicle.model import param_row
 from dsbp_env.vehicle.params import VehicleParams
+from planners.irrt_kernels import (
+    DONE,
+    NEED_TILE,
+    S_GOAL_R2,
+    S_GX,
+    S_GY,
+    extend_steps,
+    field_view,
+    finish_step,
+    settings_row,
+)
 from planners.validity import DistanceFieldChecker
 
 
@@ -222,6 +235,84 @@ def _buffers(
     return traj, steer, n_used, ok, goal_step
 
 
+def _extend_compiled(
+    states: NDArray[np.float64],
+    targets: NDArray[np.float64],
+    n_limit: NDArray[np.int64],
+    checker: DistanceFieldChecker,
+    params: VehicleParams,
+    step: tuple[float, int, NDArray[np.float64], float, int],
+    integrator: ExplicitRungeKutta,
+    lookahead: float | NDArray[np.float64],
+    end_allowed: Callable[[NDArray[np.float64]], NDArray[np.bool_]] | None,
+    deadline: float,
+) -> Extensions:
+    """:func:`extend_batch` by the compiled kernel (explicit Runge-Kutta methods)."""
+    dt, n_interp, goal, goal_radius, n_sub = step
+    r, n_max = states.shape[0], int(n_limit.max())
+    traj, steer, n_used, ok, goal_step = _buffers(states, n_max)
+    running = n_limit > 0
+    tab = integrator.tableau
+    n_st = int(np.flatnonzero(tab.b)[-1]) + 1  # trailing zero-weight stages are skipped
+    a = np.ascontiguousarray(tab.a[:n_st, :n_st], dtype=np.float64)
+    b = np.ascontiguousarray(tab.b[:n_st], dtype=np.float64)
+    prm = param_row(params)[None]
+    offsets = np.ascontiguousarray(checker.disc_offsets, dtype=np.float64)
+    goal4 = (float(goal[0]), float(goal[1]), float(goal_radius), end_allowed is not None)
+    car = (params.wheelbase, params.understeer_gradient, params.max_steer)
+    par = settings_row(dt, n_sub, n_interp, goal4, car, checker)
+    look = np.ascontiguousarray(np.broadcast_to(lookahead, (r,)), dtype=np.float64)
+    reach2 = (np.abs(states[:, 3]) * dt) ** 2
+    tg = np.ascontiguousarray(targets, dtype=np.float64)
+    args = (tg, n_limit, look, reach2, prm, a, b, offsets)
+    i = last = 0
+    with np.errstate(over="ignore", invalid="ignore"):
+        while True:
+            slot, dense, store, _ = field_view(checker)
+            i, code, key = extend_steps(
+                i, traj, steer, n_used, ok, running, goal_step, *args, slot, dense, store, par
+            )
+            last = i
+            if code == DONE:
+                break
+            if code == NEED_TILE:
+                checker.tiles.build_tile(key)
+            else:  # NEED_END after step i: the goal disc counts only where the caller allows
+                last = i = i + 1
+                if not _finish_end(i, traj, n_used, running, goal_step, args, par, end_allowed):
+                    break
+                if i >= n_max:
+                    break
+            if time.perf_counter() >= deadline:
+                break
+    ok &= n_used > 0
+    return Extensions(traj[: last + 1], steer[:last], n_used, ok, goal_step)
+
+
+def _finish_end(
+    i: int,
+    traj: NDArray[np.float64],
+    n_used: NDArray[np.int64],
+    running: NDArray[np.bool_],
+    goal_step: NDArray[np.int64],
+    args: tuple,
+    par: NDArray[np.float64],
+    end_allowed: Callable[[NDArray[np.float64]], NDArray[np.bool_]] | None,
+) -> bool:
+    """End of step ``i - 1`` with ``end_allowed`` asked about the members in the goal disc;
+    True if any member still runs."""
+    tg, n_limit, _, reach2 = args[:4]
+    x = traj[i]
+    ex, ey = x[:, 0] - par[S_GX], x[:, 1] - par[S_GY]
+    ask = running & (ex * ex + ey * ey <= par[S_GOAL_R2])
+    end_ok = np.ones(x.shape[0], dtype=bool)
+    if ask.any() and end_allowed is not None:
+        end_ok[ask] = end_allowed(x[ask])
+    return bool(
+        finish_step(i - 1, traj, n_used, running, goal_step, tg, n_limit, reach2, par, end_ok)
+    )
+
+
 def extend_batch(
     states: NDArray[np.float64],
     targets: NDArray[np.float64],
@@ -237,6 +328,7 @@ def extend_batch(
     n_sub: int = 1,
     end_allowed: Callable[[NDArray[np.float64]], NDArray[np.bool_]] | None = None,
     deadline: float = math.inf,
+    compiled: bool = True,
 ) -> Extensions:
     """Steer every member (R, 6) toward its target (R, 2) for at most ``n_limit`` (R,) steps.
 
@@ -248,8 +340,29 @@ def extend_batch(
     target (within one step of travel), enters the goal disc or uses up ``n_limit``; the loop
     ends as soon as every member has stopped, or at ``deadline`` (``time.perf_counter()``
     seconds; the steps made so far are kept).
+
+    Explicit Runge-Kutta methods (rk4, the default, and the other tableau methods) run in
+    the compiled kernel :func:`planners.irrt_kernels.extend_steps` (the same steps, with the
+    deadline checked whenever the kernel returns to build a tile of the field, and at the
+    end); the other integrators in NumPy, step by step. Past ``n_used`` a member's rows are
+    not meaningful (the kernel repeats its last state there). ``compiled=False`` takes the
+    NumPy steps for every method (the reference the kernel is tested against).
     """
     n_max = int(n_limit.max())
+    integrator = get_integrator(method)
+    if compiled and isinstance(integrator, ExplicitRungeKutta) and n_max > 0:
+        return _extend_compiled(
+            states,
+            targets,
+            n_limit,
+            checker,
+            params,
+            (dt, n_interp, goal, goal_radius, n_sub),
+            integrator,
+            lookahead,
+            end_allowed,
+            deadline,
+        )
     traj, steer, n_used, ok, goal_step = _buffers(states, n_max)
     running = n_limit > 0
     reach2 = (np.abs(states[:, 3]) * dt) ** 2
@@ -257,7 +370,6 @@ def extend_batch(
     w = (np.arange(1, n_interp + 1) / n_interp)[:, None, None]  # (q, 1, 1)
     x = states
     last = 0
-    integrator = get_integrator(method)
     h = dt / n_sub
     with np.errstate(over="ignore", invalid="ignore"):
         for i in range(n_max):

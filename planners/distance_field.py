@@ -17,7 +17,8 @@ Two forms with the same cells and the same values:
 - :class:`DistanceField` rasterises the whole world at once (cost proportional to the map
   area: about 0.15 s per million cells). Only the connectivity proof of the planners needs it.
 - :class:`TiledDistanceField` builds square tiles of ``tile`` cells on first use, each from a
-  window that extends ``cap`` [m] beyond the tile, and clips values at ``cap``. Distances up to
+  window that extends ``cap`` [m] beyond the tile (or, once the whole field of the world is
+  cached, as a slice of it), and clips values at ``cap``. Distances up to
   ``cap`` are exactly those of the whole field (every occupied cell within ``cap`` of a tile cell
   lies in its window); larger ones read as ``cap``, still a lower bound. Set-up is therefore
   independent of the map size, and a query costs only the tiles it touches.
@@ -171,6 +172,7 @@ class TiledDistanceField:
         self.shape = raster_shape(self.bounds, h)  # type: ignore[arg-type]
         self.origin = (self.bounds[0] - h, self.bounds[1] - h)
         self.halo = math.ceil(self.cap / h) + 1
+        self._whole_key = (*world_key(self.bounds, obstacles), h)  # type: ignore[arg-type]
         self._geoms = _prepared_obstacles(obstacles, h)
         self._boxes = np.array([g.bounds for g in self._geoms]).reshape(-1, 4)
         nty, ntx = (math.ceil(n / self.tile) for n in self.shape)
@@ -189,6 +191,14 @@ class TiledDistanceField:
         return self.resolution * math.sqrt(2.0)
 
     def _build_tile(self, ty: int, tx: int) -> None:
+        whole = _WHOLE_CACHE.get(self._whole_key)
+        if whole is not None:  # the same cells and values: a slice (clipped at cap)
+            t = self.tile
+            values = np.zeros((t, t))  # past the raster: outside the bounds, occupied
+            part = whole.values[ty * t : (ty + 1) * t, tx * t : (tx + 1) * t]
+            values[: part.shape[0], : part.shape[1]] = part
+            self._store_tile(ty, tx, values)
+            return
         h, t, w = self.resolution, self.tile, self.halo
         i0, j0 = tx * t - w, ty * t - w
         xs = self.origin[0] + (np.arange(i0, i0 + t + 2 * w) + 0.5) * h
@@ -208,6 +218,11 @@ class TiledDistanceField:
             values = np.full((t, t), self.cap)
         else:
             values = distance_transform_edt(~occ, sampling=h)[w : w + t, w : w + t]
+        self._store_tile(ty, tx, values)
+
+    def _store_tile(self, ty: int, tx: int, values: NDArray[np.float64]) -> None:
+        """Keep the (tile, tile) ``values`` of tile ``(ty, tx)``, clipped at ``cap``."""
+        t = self.tile
         slot = self.tiles_built
         values = np.minimum(values, self.cap)
         if self._dense is not None:

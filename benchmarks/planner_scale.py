@@ -7,7 +7,8 @@ the centre), ``--seeds`` maps each:
 - ``open``: no obstacles, 20 cars on 150 m and 30 cars on 180 m (the open maps of
   ``dsbp experiments benchmark``).
 
-Each run is DSBP (paper mode, goal policy ``leave``) with a wall-clock budget of ``--budget``
+Each run is DSBP (paper mode, goal policy ``leave``; restarts re-plan the failed car,
+``--replan all``: every car) with a wall-clock budget of ``--budget``
 seconds (generous by default, since the machine may be shared) and reports its wall time and
 its CPU time (``time.process_time``, less sensitive to other processes). Printed per row:
 success within the budget, within 5 s of wall time and within 5 s of CPU time (a run that
@@ -21,7 +22,7 @@ whole run, so budgets and stage times are CPU seconds: on a machine shared with 
 processes a wall-clock budget measures the load as much as the planner.
 
     python benchmarks/planner_scale.py [--seeds 10] [--budget 30] [--counts 8 12 16 20]
-                                       [--clock wall|cpu]
+                                       [--clock wall|cpu] [--replan failed|all]
 """
 
 from __future__ import annotations
@@ -40,11 +41,13 @@ OPEN_SIZE = {10: 120.0, 20: 150.0, 30: 180.0}  # open-map sides [m] (the benchma
 STAGES = ("paths", "xobs", "vt")
 
 
-def run_one(n: int, n_obstacles: int, size: float, seed: int, budget_s: float) -> dict:
+def run_one(
+    n: int, n_obstacles: int, size: float, seed: int, budget_s: float, replan: str = "failed"
+) -> dict:
     """One DSBP run; its outcome and times."""
     scenario = dsbp_env.procedural_scenario(n, n_obstacles, seed, size)
     cpu0, wall0 = time.process_time(), time.monotonic()
-    res = DSBPPlanner.for_scenario(scenario, seed=seed).solve(
+    res = DSBPPlanner.for_scenario(scenario, seed=seed, replan=replan).solve(
         scenario, Budget(max_seconds=budget_s)
     )
     wall = time.monotonic() - wall0
@@ -115,11 +118,20 @@ def main() -> None:
         default="wall",
         help="the planners' clock: wall time or process CPU time",
     )
+    ap.add_argument(
+        "--replan",
+        choices=("failed", "all"),
+        default="failed",
+        help="what a restart re-plans (DSBPConfig.replan)",
+    )
     args = ap.parse_args()
     if args.clock == "cpu":
         time.perf_counter = time.process_time  # budgets and stage times in CPU seconds
     print(f"machine: {machine_summary()}")
-    print(f"budget {args.budget:g} s ({args.clock} clock) per run, {args.seeds} seeds per row")
+    print(
+        f"budget {args.budget:g} s ({args.clock} clock) per run, {args.seeds} seeds per row, "
+        f"restarts re-plan {args.replan!r}"
+    )
     print(
         "series    N  success  <=5s wall <=5s cpu  wall[s]  cpu[s]  paths  xobs   vt     "
         "passes  failures (first)"
@@ -128,7 +140,9 @@ def main() -> None:
     rows = [("forest", n, 10, 120.0 if n <= 16 else 150.0) for n in args.counts]
     rows += [("open", n, 0, OPEN_SIZE[n]) for n in args.open_counts]
     for label, n, n_obs, size in rows:
-        runs = [run_one(n, n_obs, size, seed, args.budget) for seed in range(args.seeds)]
+        runs = [
+            run_one(n, n_obs, size, seed, args.budget, args.replan) for seed in range(args.seeds)
+        ]
         if label == "forest" and n <= 16:  # the exponents: one map size
             forest[n] = runs
         print(summary_row(label, n, runs), flush=True)

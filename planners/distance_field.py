@@ -39,6 +39,7 @@ _BUFFER_SLACK = 1.01  # covers the chord error of shapely's round buffer (quad_s
 _CACHE_SIZE = 8
 MAX_FIELD_CELLS = 50_000_000  # refuse whole fields larger than this
 DENSE_MAX_CELLS = 4_000_000  # tiled fields up to this size keep one dense array (32 MB)
+RESERVE_TILES = 4096  # tiles the stack of a large world reserves (address space, 512 MB)
 SECONDS_PER_CELL = 2.0e-7  # rough cost of a whole field per cell (for budget decisions) [s]
 
 World = tuple[tuple[float, float, float, float], tuple[NDArray[np.float64], ...]]
@@ -182,7 +183,10 @@ class TiledDistanceField:
         self._dense: NDArray[np.float64] | None = None
         if nty * ntx * self.tile * self.tile <= DENSE_MAX_CELLS:
             self._dense = np.zeros((nty * self.tile, ntx * self.tile))
-        self._store = np.zeros((0, self.tile, self.tile), dtype=np.float64)
+        # reserved at once: np.zeros maps untouched pages lazily, so only built tiles cost
+        # memory, and the stack is copied (a pause of the planner) only past the reserve
+        reserve = 0 if self._dense is not None else min(nty * ntx, RESERVE_TILES)
+        self._store = np.zeros((reserve, self.tile, self.tile), dtype=np.float64)
         self.tiles_built = 0
 
     @property

@@ -276,6 +276,8 @@ def _extend_compiled(
             if code == DONE:
                 break
             if code == NEED_TILE:
+                if time.perf_counter() >= deadline:
+                    break  # no new tile past the deadline
                 checker.tiles.build_tile(key)
             else:  # NEED_END after step i: the goal disc counts only where the caller allows
                 last = i = i + 1

@@ -32,6 +32,7 @@ of returned paths checks that this bound holds.
 
 from __future__ import annotations
 
+import functools
 import math
 import time
 from collections.abc import Callable
@@ -92,6 +93,7 @@ SUBSTEP_SAFETY = 0.9  # substeps are at most this fraction of the linear stabili
 _N_STEER = 7  # steer angles in [0, max_steer] checked by stable_substeps
 
 
+@functools.lru_cache(maxsize=256)
 def stable_step(method: str, params: VehicleParams, speed: float) -> float:
     """Largest linearly stable step [s] of ``method`` at the constant speed ``v_x`` [m/s].
 
@@ -99,6 +101,7 @@ def stable_step(method: str, params: VehicleParams, speed: float) -> float:
     is held (``dsbp_env.integrators.speed_range.lateral_matrix``, kinematic blend included); the
     limit is the least over the eigenvalues of ``A`` at every steer in ``[0, max_steer]`` of the
     step that keeps ``h lambda`` in the method's stability region (``inf``: A-stable).
+    Cached (a pure function of its arguments; every path planner asks for it).
     """
     steers = np.linspace(0.0, params.max_steer, _N_STEER)
     eig = np.array(

@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 import dsbp_env
-from planners.dsbp import DSBPConfig, DSBPPlanner, _Carry
+from planners.dsbp import DSBPConfig, DSBPPlanner, _Carry, _keeps_path
+from planners.problem import PlanningProblem
 from planners.result import Budget, PlannerStatus
 from planners.separation import min_separation
 
@@ -67,3 +68,18 @@ def test_a_changed_path_forgets_the_plans_behind_it() -> None:
 def test_replan_policy_is_checked() -> None:
     with pytest.raises(ValueError, match="replan"):
         DSBPConfig(replan="some")
+
+
+def test_a_kept_path_that_ends_in_a_new_parking_place_is_planned_anew() -> None:
+    sc = _scenario(2)
+    res = DSBPPlanner.for_scenario(sc, seed=2, goal_policy="park").solve(sc, BUDGET)
+    assert res.success, res.message
+    paths = {v: p.path_result for v, p in enumerate(res.plans)}
+    v = res.order[-1]
+    end = paths[v].path.poses[-1]
+    free = PlanningProblem.from_scenario(sc, v)
+    assert _keeps_path(v, {res.order[0]}, paths, free, sc)  # not to re-plan, ends where allowed
+    assert not _keeps_path(v, {v}, paths, free, sc)  # to re-plan
+    assert not _keeps_path(v, None, paths, free, sc)  # every car re-planned
+    taken = free.excluding(np.array([[end[0], end[1], end[2], 2.5, 1.0]]))
+    assert not _keeps_path(v, {res.order[0]}, paths, taken, sc)  # its end is now a car's place

@@ -4,8 +4,8 @@ Every command is a module of this package with ``add_parser(subparsers)``; its p
 ``func``, which receives the parsed namespace and returns an exit code. ``COMMANDS`` lists
 them in ``dsbp --help`` order. This package is the top of the import chain (``dsbp_env`` <-
 ``planners`` <- ``agents`` <- ``agents.cli``) and the only code that knows flags and exit
-codes. Commands that need an optional extra (torch for ``train``) import it when they run
-and otherwise say which extra to install.
+codes. Commands that need an optional extra (torch for ``train``, BenchMARL or RLlib for
+``marl``) import it when they run and otherwise say which extra to install.
 
 Errors are mapped to exit codes here, once for every command (``EXIT_CODES``), with one line
 on stderr: the library raises domain errors (``ValueError`` subclasses for bad input,
@@ -27,8 +27,10 @@ from agents.cli import (
     demo,
     evaluate,
     experiments,
+    heldout,
     integrators,
     learning_curves,
+    marl,
     plan,
     rollout,
     scenarios,
@@ -47,6 +49,7 @@ from dsbp_env.errors import one_line
 COMMANDS = (
     demo,
     evaluate,
+    heldout,
     plan,
     experiments,
     scenarios,
@@ -54,6 +57,7 @@ COMMANDS = (
     train,
     rollout,
     learning_curves,
+    marl,
 )
 
 
@@ -82,13 +86,20 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+# The commands with subcommands, and the namespace key of their subcommand.
+_GROUPS = {
+    "scenarios": "scenarios_command",
+    "experiments": "study",
+    "marl": "marl_command",
+    "heldout": "heldout_command",
+}
+
+
 def command_name(args: argparse.Namespace) -> str:
     """``dsbp COMMAND [SUBCOMMAND]`` of the parsed arguments."""
-    parts = [getattr(args, k, None) for k in ("command", "scenarios_command", "study")]
+    keys = ("command", *_GROUPS.values())
+    parts = [getattr(args, k, None) for k in keys]
     return " ".join(["dsbp", *(p for p in parts if p)])
-
-
-_GROUPS = ("scenarios", "experiments")  # commands with subcommands
 
 
 def name_from_argv(argv: Sequence[str]) -> str:

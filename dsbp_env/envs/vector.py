@@ -38,12 +38,12 @@ from numpy.typing import ArrayLike, NDArray
 
 from dsbp_env._util.types import BoolArray, FloatArray
 from dsbp_env.core.batch import BatchWorld, WorldTables
-from dsbp_env.core.safety import check_world_settings
+from dsbp_env.core.safety import check_stability, check_tunnelling
 from dsbp_env.envs.action_types import ActionType, make_action_type
 from dsbp_env.envs.config import EnvConfig
 from dsbp_env.envs.observations import Limits, ObservationBuilder
 from dsbp_env.envs.parallel import _make_config, _state_space
-from dsbp_env.envs.rewards import REWARD_TERMS
+from dsbp_env.envs.rewards import REWARD_TERMS, reward_weights
 from dsbp_env.envs.scenario_source import ScenarioLike, ScenarioSource
 from dsbp_env.envs.transition import goal_distance, start_poses, step_batch
 from dsbp_env.geometry import lidar_endpoints
@@ -188,6 +188,12 @@ class DSBPVectorEnv:
             for w in range(b):
                 self.core.set_tables(w, self._fixed)
         self._init_episode_state(b, n, cfg.trail_length if render_mode is not None else 1)
+        # Constants of every step.
+        self._weights = reward_weights(cfg)
+        self._reward_keys = tuple(f"reward_{t}" for t in REWARD_TERMS)
+        self._every_world = np.ones(b, dtype=bool)
+        self._cars: tuple[Any, ...] | None = None  # VehicleParams of the last drawn scenario
+        self._next_step = self.autoreset_mode == "next_step"
 
     def _build_spaces(self, template: Scenario, cfg: EnvConfig, b: int, n: int) -> None:
         """The action type, observation builder and the single and batched spaces."""
@@ -303,14 +309,12 @@ class DSBPVectorEnv:
         cfg = self.config
         if self._source.is_drawn:
             sc = self._source.draw(rng)
-            action_type = make_action_type(cfg.action_type, [v.params for v in sc.vehicles])
-            if cfg.action_type == "physical" and not action_type.same_bounds(self.action_type):
-                raise ValueError(
-                    f"scenario {sc.name!r} has other steer/speed limits than the env's action "
-                    "spaces; a scenario factory must keep the VehicleParams limits fixed"
-                )
-            self.action_type = action_type
-            self._tables[w] = self._checked_tables(sc)
+            cars = tuple(v.params for v in sc.vehicles)
+            new_cars = cars != self._cars  # the action type and stability depend on them only
+            if new_cars:
+                self._use_action_type(sc)
+            self._tables[w] = self._checked_tables(sc, stability=new_cars)
+            self._cars = cars
             self.core.set_tables(w, self._tables[w])
         sc = self.scenario(w)
         base = np.array([v.start for v in sc.vehicles], dtype=np.float64).reshape(-1, 3)
@@ -325,12 +329,28 @@ class DSBPVectorEnv:
             self._rays[w] = True
             self._record_trails(np.arange(w, w + 1))
 
-    def _checked_tables(self, scenario: Scenario) -> WorldTables:
+    def _use_action_type(self, sc: Scenario) -> None:
+        """The action type of ``sc``'s cars (the limits of a drawn scenario's cars must not
+        change under physical actions)."""
+        cfg = self.config
+        action_type = make_action_type(cfg.action_type, [v.params for v in sc.vehicles])
+        if cfg.action_type == "physical" and not action_type.same_bounds(self.action_type):
+            raise ValueError(
+                f"scenario {sc.name!r} has other steer/speed limits than the env's action "
+                "spaces; a scenario factory must keep the VehicleParams limits fixed"
+            )
+        self.action_type = action_type
+
+    def _checked_tables(self, scenario: Scenario, stability: bool = True) -> WorldTables:
         """The core tables of ``scenario``; refuses unstable or tunnelling settings (as the
-        parallel env's World does, ``dsbp_env.core.safety``)."""
+        parallel env's World does, ``dsbp_env.core.safety``). ``stability=False`` skips the
+        stability rule, which depends on the cars' ``VehicleParams`` only (for the next
+        scenario of a source with the cars of the previous one)."""
         cfg = self.config
         tables = WorldTables(scenario, cfg.substep)
-        check_world_settings(scenario, cfg.substep, cfg.integrator, tables.obstacles)
+        if stability:
+            check_stability(scenario, cfg.substep, cfg.integrator)
+        check_tunnelling(scenario, cfg.substep, tables.obstacles)
         return tables
 
     def step(
@@ -340,64 +360,97 @@ class DSBPVectorEnv:
         if not self._started:
             raise RuntimeError("call reset() before step()")
         act = self._check_actions(actions)
-        resetting = self._needs_reset.copy()
-        acting = self._live & ~resetting[:, None]
+        resetting = self._needs_reset
+        any_reset = self._next_step and bool(resetting.any())  # never with same_step
+        if any_reset:  # next_step autoreset: those worlds are reset instead of stepped
+            stepping = ~resetting
+            acting = self._live & stepping[:, None]
+        else:
+            stepping, acting = self._every_world, self._live
         phys = self.action_type.to_physical(act)
         core = self.core
         np.copyto(core.steer_command, phys[..., 0], where=acting)
         np.copyto(core.speed_command, phys[..., 1], where=acting)
-        stepping = ~resetting
         self._steps += stepping
-        tr = step_batch(core, self.config, self._obs, acting, self._distance, self._steps, stepping)
-        self._distance = np.where(stepping[:, None], tr.distance, self._distance)
+        tr = step_batch(
+            core,
+            self.config,
+            self._obs,
+            acting,
+            self._distance,
+            self._steps,
+            stepping,
+            weights=self._weights,
+        )
+        # Rows of worlds not stepped are zero in ``tr``: those worlds are reset just below,
+        # which sets their goal distances and live cars.
+        self._distance, self._live = tr.distance, tr.live
         if self.render_mode is not None:
             self._record_trails(np.flatnonzero(stepping))
             self._rays[stepping] = acting[stepping]
-        active = acting.copy()
-        self._live = np.where(stepping[:, None], tr.live, self._live)
-        obs = tr.obs
-        for w in np.flatnonzero(resetting):
-            self._reset_world(w)
-        if resetting.any():
+        obs, active = tr.obs, acting  # ``acting`` is no longer the env's own ``_live``
+        if any_reset:
+            for w in np.flatnonzero(resetting).tolist():
+                self._reset_world(w)
             fresh = np.zeros_like(self._live)
             fresh[resetting] = True
             self._obs.compute_batch(core, fresh, obs)
-            active |= fresh
-        ended = stepping & ~self._live.any(axis=1)
-        infos = self._infos(tr.terms, active)
-        infos["reset"] = resetting.copy()
-        infos["nonphysical"] = core.nonphysical & stepping
-        self._needs_reset = resetting & False
-        if ended.any():
-            if self.autoreset_mode == "same_step":
-                infos["final_obs"] = obs.copy()
-                infos["_final_obs"] = ended
-                for w in np.flatnonzero(ended):
-                    self._reset_world(w)
-                obs[ended] = 0.0
-                self._obs.compute_batch(core, np.where(ended[:, None], self._live, False), obs)
-                infos["reset"] |= ended
-            else:
-                self._needs_reset = ended
+            active = active | fresh
+            self._needs_reset = np.zeros(self.num_envs, dtype=bool)
+        infos = self._step_infos(tr.terms, active, resetting if any_reset else None)
+        has_live = self._live.any(axis=1)
+        if not has_live.all():
+            self._end_worlds(~has_live, obs, infos)
         elif self.autoreset_mode == "same_step":
-            infos["final_obs"] = np.zeros_like(obs)
-            infos["_final_obs"] = ended
+            infos["final_obs"] = np.zeros(obs.shape, dtype=np.float32)
+            infos["_final_obs"] = np.zeros(self.num_envs, dtype=bool)
         infos["alive"] = self._live.copy()
         return obs, tr.rewards, tr.terminated, tr.truncated, infos
 
-    def _infos(self, terms: FloatArray, active: BoolArray) -> dict[str, np.ndarray]:
+    def _end_worlds(
+        self, ended: BoolArray, obs: NDArray[np.float32], infos: dict[str, np.ndarray]
+    ) -> None:
+        """The worlds of ``ended (B,)`` have no live car left: reset them now (``same_step``,
+        their final observations go to ``infos["final_obs"]`` and ``obs`` gets their reset
+        observations) or mark them for the next step (``next_step``)."""
+        if self.autoreset_mode != "same_step":
+            self._needs_reset = ended
+            return
+        infos["final_obs"] = obs.copy()
+        infos["_final_obs"] = ended
+        for w in np.flatnonzero(ended).tolist():
+            self._reset_world(w)
+        obs[ended] = 0.0
+        self._obs.compute_batch(self.core, self._live & ended[:, None], obs)
+        infos["reset"] |= ended
+
+    def _step_infos(
+        self, terms: FloatArray, active: BoolArray, resetting: BoolArray | None
+    ) -> dict[str, np.ndarray]:
+        """The info arrays of a step (``alive`` is set by the caller at the end)."""
         core = self.core
         infos: dict[str, np.ndarray] = {
-            "alive": self._live.copy(),
+            "alive": self._live,
             "active": active,
             "collision": np.where(active, core.collision, 0),
             "collided_with": np.where(active, core.collided_with, -1),
             "goal_reached": core.finished & active,
             "distance_to_goal": np.where(active, self._distance, 0.0),
         }
-        for k, t in enumerate(REWARD_TERMS):
-            infos[f"reward_{t}"] = terms[..., k]
-        infos["reset"] = np.zeros(self.num_envs, dtype=bool)
+        for k, name in enumerate(self._reward_keys):
+            infos[name] = terms[..., k]
+        if resetting is None:
+            infos["reset"] = np.zeros(self.num_envs, dtype=bool)
+            infos["nonphysical"] = core.nonphysical.copy()
+        else:
+            infos["reset"] = resetting.copy()
+            infos["nonphysical"] = core.nonphysical & ~resetting
+        return infos
+
+    def _infos(self, terms: FloatArray, active: BoolArray) -> dict[str, np.ndarray]:
+        """The info arrays after ``reset`` (every world reset, none stepped)."""
+        infos = self._step_infos(terms, active, None)
+        infos["alive"] = self._live.copy()
         infos["nonphysical"] = np.zeros(self.num_envs, dtype=bool)
         return infos
 
@@ -520,6 +573,8 @@ class DSBPVectorEnv:
             raise ValueError(f"actions must be a float array of shape {shape}: {exc}") from None
         if act.shape != shape:
             raise ValueError(f"actions must have shape {shape} (worlds, cars, 2), got {act.shape}")
+        if np.isfinite(act).all():
+            return act
         acting = self._live & ~self._needs_reset[:, None]
         bad = acting & ~np.isfinite(act).all(axis=2)
         if bad.any():

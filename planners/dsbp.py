@@ -479,8 +479,8 @@ class DSBPPlanner:
         self, carry: _Carry, plans: dict[int, VehiclePlan], first: VehicleFailure
     ) -> _Carry:
         """What the next pass keeps (``DSBPConfig.replan``): nothing (``"all"``), or every
-        path but the failed car's, and its blockers' once it has failed before (``"failed"``).
-        """
+        path but the failed car's, and but its blockers' too once it has failed more than
+        ``REPLAN_ALONE`` times (``"failed"``)."""
         if self.config.replan == "all":
             return _Carry()
         v = first.vehicle

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 import pytest
 
@@ -117,10 +119,12 @@ def test_dsbp_reports_path_failure() -> None:
             VehicleSpec(start=(40.0, 5.0, np.pi / 2), goal=(40.0, 75.0), priority=1),
         ),
     )
+    cpu = time.process_time()
     res = DSBPPlanner.for_scenario(sc, seed=0).solve(sc, Budget(max_seconds=2.0))
-    assert not res.success and res.seconds < 4.0
+    cpu = time.process_time() - cpu  # CPU seconds: a loaded machine cannot fail the test
+    assert not res.success and res.attempts == 0  # reported before any car is planned
     assert res.failures[0].vehicle == 0 and res.failures[0].stage == "setup"
-    assert res.status is PlannerStatus.INFEASIBLE and res.seconds < 1.0
+    assert res.status is PlannerStatus.INFEASIBLE and cpu < 1.0
 
 
 def test_dsbp_checks_every_start_and_goal_before_planning() -> None:

@@ -17,7 +17,8 @@ Two forms with the same cells and the same values:
 - :class:`DistanceField` rasterises the whole world at once (cost proportional to the map
   area: about 0.15 s per million cells). Only the connectivity proof of the planners needs it.
 - :class:`TiledDistanceField` builds square tiles of ``tile`` cells on first use, each from a
-  window that extends ``cap`` [m] beyond the tile, and clips values at ``cap``. Distances up to
+  window that extends ``cap`` [m] beyond the tile (or, once the whole field of the world is
+  cached, as a slice of it), and clips values at ``cap``. Distances up to
   ``cap`` are exactly those of the whole field (every occupied cell within ``cap`` of a tile cell
   lies in its window); larger ones read as ``cap``, still a lower bound. Set-up is therefore
   independent of the map size, and a query costs only the tiles it touches.
@@ -38,6 +39,7 @@ _BUFFER_SLACK = 1.01  # covers the chord error of shapely's round buffer (quad_s
 _CACHE_SIZE = 8
 MAX_FIELD_CELLS = 50_000_000  # refuse whole fields larger than this
 DENSE_MAX_CELLS = 4_000_000  # tiled fields up to this size keep one dense array (32 MB)
+RESERVE_TILES = 4096  # tiles the stack of a large world reserves (address space, 512 MB)
 SECONDS_PER_CELL = 2.0e-7  # rough cost of a whole field per cell (for budget decisions) [s]
 
 World = tuple[tuple[float, float, float, float], tuple[NDArray[np.float64], ...]]
@@ -171,6 +173,7 @@ class TiledDistanceField:
         self.shape = raster_shape(self.bounds, h)  # type: ignore[arg-type]
         self.origin = (self.bounds[0] - h, self.bounds[1] - h)
         self.halo = math.ceil(self.cap / h) + 1
+        self._whole_key = (*world_key(self.bounds, obstacles), h)  # type: ignore[arg-type]
         self._geoms = _prepared_obstacles(obstacles, h)
         self._boxes = np.array([g.bounds for g in self._geoms]).reshape(-1, 4)
         nty, ntx = (math.ceil(n / self.tile) for n in self.shape)
@@ -180,7 +183,10 @@ class TiledDistanceField:
         self._dense: NDArray[np.float64] | None = None
         if nty * ntx * self.tile * self.tile <= DENSE_MAX_CELLS:
             self._dense = np.zeros((nty * self.tile, ntx * self.tile))
-        self._store = np.zeros((0, self.tile, self.tile), dtype=np.float64)
+        # reserved at once: np.zeros maps untouched pages lazily, so only built tiles cost
+        # memory, and the stack is copied (a pause of the planner) only past the reserve
+        reserve = 0 if self._dense is not None else min(nty * ntx, RESERVE_TILES)
+        self._store = np.zeros((reserve, self.tile, self.tile), dtype=np.float64)
         self.tiles_built = 0
 
     @property
@@ -189,6 +195,14 @@ class TiledDistanceField:
         return self.resolution * math.sqrt(2.0)
 
     def _build_tile(self, ty: int, tx: int) -> None:
+        whole = _WHOLE_CACHE.get(self._whole_key)
+        if whole is not None:  # the same cells and values: a slice (clipped at cap)
+            t = self.tile
+            values = np.zeros((t, t))  # past the raster: outside the bounds, occupied
+            part = whole.values[ty * t : (ty + 1) * t, tx * t : (tx + 1) * t]
+            values[: part.shape[0], : part.shape[1]] = part
+            self._store_tile(ty, tx, values)
+            return
         h, t, w = self.resolution, self.tile, self.halo
         i0, j0 = tx * t - w, ty * t - w
         xs = self.origin[0] + (np.arange(i0, i0 + t + 2 * w) + 0.5) * h
@@ -208,6 +222,11 @@ class TiledDistanceField:
             values = np.full((t, t), self.cap)
         else:
             values = distance_transform_edt(~occ, sampling=h)[w : w + t, w : w + t]
+        self._store_tile(ty, tx, values)
+
+    def _store_tile(self, ty: int, tx: int, values: NDArray[np.float64]) -> None:
+        """Keep the (tile, tile) ``values`` of tile ``(ty, tx)``, clipped at ``cap``."""
+        t = self.tile
         slot = self.tiles_built
         values = np.minimum(values, self.cap)
         if self._dense is not None:
@@ -220,6 +239,21 @@ class TiledDistanceField:
             self._store[slot] = values
         self._slot[ty, tx] = slot
         self.tiles_built += 1
+
+    def build_tile(self, key: int) -> None:
+        """Build tile ``key = ty * n_tiles_x + tx`` (nothing if it is built)."""
+        ty, tx = divmod(int(key), self._slot.shape[1])
+        if self._slot[ty, tx] < 0:
+            self._build_tile(ty, tx)
+
+    def kernel_arrays(
+        self,
+    ) -> tuple[NDArray[np.int64], NDArray[np.float64], NDArray[np.float64], bool]:
+        """``(slot, dense, store, use_dense)`` for compiled lookups: the slot of every tile
+        (-1: not built), the dense array (small worlds; else a (1, 1) dummy) and the stack of
+        tiles (large worlds). Valid until the next tile is built."""
+        dense = self._dense if self._dense is not None else np.zeros((1, 1))
+        return self._slot, dense, self._store, self._dense is not None
 
     def lookup(self, points: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.bool_]]:
         """Field values (…,) at the cells of points (…, 2) and whether they lie on the raster."""

@@ -12,14 +12,23 @@ from pathlib import Path
 import pytest
 
 from agents.cli import EXIT_INTERRUPTED
+from planners.experiments.benchmark_set import make_instance
 
 
 def _commands(tmp: Path) -> dict[str, list[str]]:
+    # 30 cars in the open, step-aside mode, cars parked: about 12 s of planning on an idle
+    # machine (a map the planner gives up on would end before the interrupt)
+    open30 = tmp / "open30.json"
+    make_instance("open30", 0).save(open30)
     return {
         "plan": [
             "plan",
             "--scenario",
-            "procedural:12:20:0",
+            str(open30),
+            "--mode",
+            "alternatives",
+            "--goal-policy",
+            "park",
             "--budget",
             "120",
             "--out",

@@ -166,7 +166,10 @@ def test_large_map_set_up_is_lazy(goal_radius: float) -> None:
     from planners.validity import DistanceFieldChecker
 
     problem = _big_map(700.0, goal_radius)
-    res = IRRTPlanner(space_for(problem), seed=0).solve(problem, Budget(max_seconds=0.1))
+    tiles = DistanceFieldChecker(problem).tiles  # shared by every planner on this world
+    before = tiles.tiles_built
+    # an iteration cap as well, so that a fast machine's search does not reach more tiles
+    budget = Budget(max_iterations=200, max_seconds=0.1)
+    res = IRRTPlanner(space_for(problem), seed=0).solve(problem, budget)
     assert res.status in (PlannerStatus.APPROXIMATE, PlannerStatus.TIMEOUT, PlannerStatus.EXACT)
-    tiles = DistanceFieldChecker(problem).tiles
-    assert tiles.tiles_built < 0.05 * tiles._slot.size
+    assert tiles.tiles_built - before < 0.05 * tiles._slot.size

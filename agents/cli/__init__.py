@@ -135,12 +135,29 @@ def _quiet_stdout() -> None:
         pass
 
 
+def _caused_by_interrupt(exc: BaseException) -> bool:
+    """True if a KeyboardInterrupt is in the chain of causes of ``exc``: compiled code that
+    calls back into Python reports an interrupt there as a SystemError caused by it."""
+    seen: set[int] = set()
+    cause: BaseException | None = exc
+    while cause is not None and id(cause) not in seen:
+        if isinstance(cause, KeyboardInterrupt):
+            return True
+        seen.add(id(cause))
+        cause = cause.__cause__ or cause.__context__
+    return False
+
+
 def run_command(args: argparse.Namespace) -> int:
     """Call ``args.func(args)`` and map its errors to an exit code and one line on stderr."""
     name = command_name(args)
     try:
         return int(args.func(args) or 0)
     except KeyboardInterrupt:
+        return _fail(name, "interrupted", EXIT_INTERRUPTED)
+    except SystemError as exc:  # Ctrl-C inside a Python call made by compiled (numba) code
+        if not _caused_by_interrupt(exc):
+            raise
         return _fail(name, "interrupted", EXIT_INTERRUPTED)
     except (ValueError, FileNotFoundError, DependencyNotInstalled) as exc:
         return _fail(name, f"error: {exc}", EXIT_BAD_INPUT)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import argparse
 import os
 import signal
 import subprocess
@@ -11,7 +12,7 @@ from pathlib import Path
 
 import pytest
 
-from agents.cli import EXIT_INTERRUPTED
+from agents.cli import EXIT_INTERRUPTED, run_command
 from planners.experiments.benchmark_set import make_instance
 
 
@@ -89,6 +90,7 @@ def startup_wait(tmp_path_factory: pytest.TempPathFactory) -> float:
     callbacks cannot be turned into the one-line message (a known limitation)."""
     out = tmp_path_factory.mktemp("warm")
     for warm_up in (
+        _commands(out)["plan"],  # the same plan in full: every kernel it runs is cached
         ["plan", "--scenario", "intersection", "--budget", "2", "--json"],
         [
             "evaluate",
@@ -147,3 +149,25 @@ def test_sigint_prints_one_line_and_exits_130(
     lines = [line for line in err.splitlines() if line.strip()]
     assert "Traceback" not in err
     assert len(lines) == 1 and lines[0].startswith(f"dsbp {name}: interrupted"), err
+
+
+def _raise_system_error(cause: BaseException) -> None:
+    try:
+        raise cause
+    except BaseException as exc:
+        raise SystemError("returned a result with an exception set") from exc
+
+
+def test_interrupt_reported_by_compiled_code_is_an_interrupt(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    # compiled (numba) code that calls back into Python turns a Ctrl-C there into a
+    # SystemError caused by the KeyboardInterrupt
+    args = argparse.Namespace(
+        command="plan", func=lambda a: _raise_system_error(KeyboardInterrupt())
+    )
+    assert run_command(args) == EXIT_INTERRUPTED
+    assert capsys.readouterr().err.strip() == "dsbp plan: interrupted"
+    other = argparse.Namespace(command="plan", func=lambda a: _raise_system_error(ValueError()))
+    with pytest.raises(SystemError):
+        run_command(other)

@@ -21,6 +21,10 @@ from typing import Any
 
 from agents.marl.extras import require
 
+if __name__ == "__main__":  # the command line moved to the dsbp CLI (checked before the
+    # RLlib import below, so that the pointer shows without RLlib too)
+    raise SystemExit("python -m agents.marl.rllib_ppo moved: use `dsbp marl rllib`")
+
 _pz = require("ray.rllib.env.wrappers.pettingzoo_env", "rllib")
 
 ENV_NAME = "dsbp_parallel"
@@ -153,7 +157,3 @@ def train_on_ray(
     finally:
         ray.shutdown()
     return rows
-
-
-if __name__ == "__main__":  # the command line moved to the dsbp CLI
-    raise SystemExit("python -m agents.marl.rllib_ppo moved: use `dsbp marl rllib`")

@@ -195,6 +195,7 @@ def test_heldout_list_names_every_set(capsys: pytest.CaptureFixture[str]) -> Non
         "agents.figures.marl_curves",
         "agents.figures.learning_curves",
         "agents.rl.rollout",
+        "agents.marl.rllib_ppo",  # points there even without RLlib installed
     ],
 )
 @pytest.mark.filterwarnings("ignore:.*found in sys.modules:RuntimeWarning")  # re-run in-process

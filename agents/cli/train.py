@@ -126,13 +126,19 @@ def _run_train(args: argparse.Namespace) -> int:
     config = TrainConfig.from_dict(train_values(args))
     torch = require("torch", "rl", what="dsbp train")
     torch.set_num_threads(args.threads)
+    if config.algo == "bc" and args.resume:
+        raise ValueError("--resume continues a PPO or SAC run; --algo bc has no checkpoints")
     if config.algo == "bc":
         bc = require("agents.rl.bc", "rl", what="dsbp train")
         result = bc.train_bc(config, args.out, progress_bar=not args.no_progress)
     else:
         rl_train = require("agents.rl.train", "rl", what="dsbp train")
         result = rl_train.train(
-            config, args.out, progress_bar=not args.no_progress, tensorboard=args.tensorboard
+            config,
+            args.out,
+            progress_bar=not args.no_progress,
+            tensorboard=args.tensorboard,
+            resume=args.resume,
         )
     _print_result(result)
     return 0
@@ -238,6 +244,12 @@ def _add_learner_arguments(p: argparse.ArgumentParser) -> None:
         type=int_in(0, 10**10),
         default=None,
         help="samples between checkpoints (50000; 0: none)",
+    )
+    g.add_argument(
+        "--resume",
+        action="store_true",
+        help="continue a cut run from the newest checkpoint of OUT_checkpoints/ (same config "
+        "and seed; at most --checkpoint-every samples are repeated)",
     )
     g.add_argument("--tensorboard", default=None, help="TensorBoard log folder (optional)")
     g.add_argument(

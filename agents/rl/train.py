@@ -7,7 +7,9 @@
 * ``NAME.json``: the ``TrainConfig``, the env config, spaces, versions and the measured
   figures (wall time, samples/s, final mean return and success rate);
 * ``NAME.monitor.csv``: one row per car episode (SB3 monitor format);
-* ``NAME_checkpoints/NAME_<steps>.zip`` every ``checkpoint_every`` samples;
+* ``NAME_checkpoints/NAME_<steps>.zip`` every ``checkpoint_every`` samples (with its JSON:
+  the config, the samples and the training seconds so far; ``resume=True`` continues from the
+  newest one, ``agents.rl.resume``);
 * ``NAME.png``: the learning curve (``agents.figures.learning_curves``).
 """
 
@@ -17,6 +19,7 @@ import importlib.util
 import os
 import time
 import warnings
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -27,7 +30,7 @@ from stable_baselines3.common.callbacks import BaseCallback
 from agents.figures.learning_curves import plot_learning_curves
 from agents.rl.artifacts import config_path, model_stem, save_model_atomic, write_json_atomic
 from agents.rl.bc import train_bc
-from agents.rl.builders import (  # noqa: F401 (SB3_CLASSES, make_training_env: public here too)
+from agents.rl.builders import (
     SB3_CLASSES,
     TrainResult,
     build_model,
@@ -37,6 +40,8 @@ from agents.rl.builders import (  # noqa: F401 (SB3_CLASSES, make_training_env: 
 )
 from agents.rl.config import TrainConfig
 from agents.rl.monitor import monitor_stats, read_monitor  # noqa: F401 (public here too)
+from agents.rl.resume import Checkpoint, MonitorMerge, checkpoint_folder, checkpoints, resume_seed
+from agents.rl.vec_env import MultiCarVecEnv
 from dsbp_env.errors import ConfigError
 
 
@@ -44,26 +49,49 @@ class AtomicCheckpoint(BaseCallback):
     """Every ``every`` samples, save ``folder/NAME_<steps>.zip`` and its config JSON (atomic).
 
     ``meta`` goes into each checkpoint's JSON (algorithm, configs, spaces), so that a
-    checkpoint loads like a final model (``make_policy("sb3=...")``).
+    checkpoint loads like a final model (``make_policy("sb3=...")``), with the samples and the
+    training seconds so far (``seconds_before``: those of the parts before a resume).
+    ``on_save`` runs after each checkpoint (a resumed run merges its monitor there).
     """
 
-    def __init__(self, every: int, folder: Path, name: str, meta: dict[str, Any]) -> None:
+    def __init__(
+        self,
+        every: int,
+        folder: Path,
+        name: str,
+        meta: dict[str, Any],
+        *,
+        start: int = 0,
+        seconds_before: float = 0.0,
+        on_save: Callable[[], Any] | None = None,
+    ) -> None:
         super().__init__()
         self.every = every
         self.folder = folder
         self.name = name
         self.meta = meta
-        self._next = every
+        self._next = (start // every + 1) * every if every > 0 else 0
+        self.seconds_before = seconds_before
+        self.on_save = on_save
+        self._t0 = time.perf_counter()
 
     def _on_step(self) -> bool:
         if self.every > 0 and self.num_timesteps >= self._next:
             stem = self.folder / f"{self.name}_{self.num_timesteps}"
             save_model_atomic(self.model, stem)
+            seconds = self.seconds_before + time.perf_counter() - self._t0
             write_json_atomic(
-                {**self.meta, "timesteps": int(self.num_timesteps), "checkpoint": True},
+                {
+                    **self.meta,
+                    "timesteps": int(self.num_timesteps),
+                    "wall_seconds": round(seconds, 2),
+                    "checkpoint": True,
+                },
                 config_path(stem),
             )
-            self._next += self.every
+            if self.on_save is not None:
+                self.on_save()
+            self._next = (self.num_timesteps // self.every + 1) * self.every
         return True
 
 
@@ -89,7 +117,11 @@ def init_from_bc(model: BaseAlgorithm, bc_path: str | os.PathLike[str]) -> None:
 
 
 def _checkpoint_callbacks(
-    config: TrainConfig, model: BaseAlgorithm, env: Any, stem: Path
+    config: TrainConfig,
+    model: BaseAlgorithm,
+    env: Any,
+    stem: Path,
+    resumed: tuple[Checkpoint, MonitorMerge] | None = None,
 ) -> list[BaseCallback]:
     """The ``AtomicCheckpoint`` of a run (none with ``checkpoint_every`` 0)."""
     if config.checkpoint_every <= 0:
@@ -102,8 +134,42 @@ def _checkpoint_callbacks(
         "observation_shape": list(env.observation_space.shape or ()),
         "action_shape": list(env.action_space.shape or ()),
     }
-    folder = stem.with_name(stem.name + "_checkpoints")
-    return [AtomicCheckpoint(config.checkpoint_every, folder, stem.name, meta)]
+    folder = checkpoint_folder(stem)
+    if resumed is None:
+        return [AtomicCheckpoint(config.checkpoint_every, folder, stem.name, meta)]
+    ckpt, merge = resumed
+    return [
+        AtomicCheckpoint(
+            config.checkpoint_every,
+            folder,
+            stem.name,
+            meta,
+            start=ckpt.timesteps,
+            seconds_before=merge.seconds,
+            on_save=merge.write,
+        )
+    ]
+
+
+def _load_checkpoint(
+    config: TrainConfig, stem: Path, monitor: Path
+) -> tuple[BaseAlgorithm, MultiCarVecEnv, Checkpoint, MonitorMerge]:
+    """The model, env and monitor merge of a resumed run (``agents.rl.resume``)."""
+    found = checkpoints(stem, config.to_dict())
+    cls = SB3_CLASSES["PPO" if config.algo == "ppo" else "SAC"]
+    for ckpt in found:
+        merge = MonitorMerge(monitor, ckpt)
+        env = make_training_env(config, monitor_path=merge.part)
+        try:
+            model = cls.load(ckpt.path, env=env, device="cpu")
+        except Exception as exc:  # a damaged zip: try the next older one
+            env.close()
+            warnings.warn(f"--resume: skipping {ckpt.path} ({exc})", stacklevel=2)
+            continue
+        model.num_timesteps = ckpt.timesteps
+        model.set_random_seed(resume_seed(config.seed, ckpt.timesteps))
+        return model, env, ckpt, merge
+    raise ConfigError(f"--resume: no checkpoint of {stem.name} loads; start without --resume")
 
 
 def train(
@@ -113,11 +179,13 @@ def train(
     progress_bar: bool = True,
     tensorboard: str | None = None,
     write_figure: bool = True,
+    resume: bool = False,
 ) -> TrainResult:
     """Run the PPO or SAC training of ``config`` and write the model files next to ``out`` (see
     module); behaviour cloning is :func:`agents.rl.bc.train_bc`.
 
     ``tensorboard``: a folder for TensorBoard logs (needs the tensorboard package).
+    ``resume``: continue from the newest checkpoint of this config (``agents.rl.resume``).
     """
     if config.algo == "bc":
         warnings.warn(
@@ -134,21 +202,33 @@ def train(
     stem = model_stem(out)
     stem.parent.mkdir(parents=True, exist_ok=True)
     monitor = stem.with_name(stem.name + ".monitor.csv")
-    env = make_training_env(config, monitor_path=monitor)
+    resumed: tuple[Checkpoint, MonitorMerge] | None = None
+    if resume:
+        model, env, ckpt, merge = _load_checkpoint(config, stem, monitor)
+        model.tensorboard_log = tensorboard
+        resumed = (ckpt, merge)
+    else:
+        env = make_training_env(config, monitor_path=monitor)
     try:
-        model = build_model(config, env, tensorboard)
-        if config.init_bc is not None:
-            init_from_bc(model, config.init_bc)
-        callbacks = _checkpoint_callbacks(config, model, env, stem)
+        if resumed is None:
+            model = build_model(config, env, tensorboard)
+            if config.init_bc is not None:
+                init_from_bc(model, config.init_bc)
+        callbacks = _checkpoint_callbacks(config, model, env, stem, resumed)
+        done = resumed[0].timesteps if resumed else 0
         start = time.perf_counter()
-        model.learn(
-            total_timesteps=config.timesteps,
-            callback=callbacks,
-            progress_bar=progress_bar,
-            tb_log_name=stem.name,
-        )
-        wall = time.perf_counter() - start
+        if done < config.timesteps:
+            model.learn(
+                total_timesteps=config.timesteps - done,
+                callback=callbacks,
+                progress_bar=progress_bar,
+                tb_log_name=stem.name,
+                reset_num_timesteps=resumed is None,
+            )
+        wall = time.perf_counter() - start + (resumed[1].seconds if resumed else 0.0)
         model_path = save_model_atomic(model, stem)
+        if resumed is not None:
+            resumed[1].finish()  # the part's rows are flushed as they are written
         summary = run_summary(config, model, env, monitor, wall)
     finally:
         env.close()

@@ -4,7 +4,8 @@
    evaluation episode) and write the paper's four-panel figure.
 2. Drive the expert (``DSBPExpert``) in the env beside the shipped RL baselines (PPO, SAC and
    behaviour cloning: SB3 models with the rl extra, else their exported ``.npz`` actors in
-   NumPy, same actions) and the naive and random baselines for a few seeded episodes; write the
+   NumPy, same actions; MAPPO and IPPO: their exported ``.npz`` actors) and the naive and
+   random baselines for a few seeded episodes; write the
    metrics table (Markdown, CSV, JSON), the bar charts, an MP4 of the first episode of every
    policy and ``grid.mp4``: those first episodes (same scenario and seed) side by side, each
    tile labelled with the policy and its outcome.
@@ -25,7 +26,13 @@ from agents.evaluation.evaluate import evaluate
 from agents.evaluation.report import markdown_table
 from agents.evaluation.runner import episode_seed
 from agents.evaluation.video_grid import write_video_grid
-from agents.policies.registry import MODELS_DIR, SHIPPED_MODELS, make_policy, rl_available
+from agents.policies.registry import (
+    MARL_MODELS,
+    MODELS_DIR,
+    SHIPPED_MODELS,
+    make_policy,
+    rl_available,
+)
 from dsbp_env.envs.parallel import parallel_env
 from dsbp_env.scenarios.io import load_scenario
 from planners.dsbp import DSBPPlanner
@@ -46,15 +53,17 @@ def _expert_available() -> bool:
 
 
 def shipped_rl_policies() -> tuple[str, ...]:
-    """The shipped RL baselines (``ppo``, ``sac``, ``bc`` specs) that can be driven: their zip
-    with the rl extra (torch, stable-baselines3), their exported ``.npz`` without it."""
+    """The shipped RL baselines that can be driven: ``ppo``, ``sac``, ``bc`` (their zip with
+    the rl extra (torch, stable-baselines3), their exported ``.npz`` without it), then
+    ``mappo`` and ``ippo`` (their ``.npz``, with or without torch)."""
 
     suffix = ".zip" if rl_available() else ".npz"
-    return tuple(
+    sb3 = tuple(
         kind
         for kind, name in SHIPPED_MODELS.items()
         if (MODELS_DIR / name).with_suffix(suffix).is_file()
     )
+    return sb3 + tuple(kind for kind, name in MARL_MODELS.items() if (MODELS_DIR / name).is_file())
 
 
 def rl_backend() -> str:
@@ -71,7 +80,8 @@ def write_grid(report: Any, folder: Path) -> Path:
         (f"{label}{_outcome(first.get(label))}", path)
         for (_group, label), path in report.result.videos.items()
     ]  # in policy order
-    return write_video_grid(tiles, folder / "grid.mp4", columns=3 if len(tiles) > 4 else 2)
+    columns = 4 if len(tiles) > 6 else 3 if len(tiles) > 4 else 2
+    return write_video_grid(tiles, folder / "grid.mp4", columns=columns)
 
 
 def _outcome(m: Any) -> str:
@@ -189,7 +199,14 @@ def _print_notes(expert: bool, rl: tuple[str, ...]) -> None:
     if not expert:
         print("note: agents.expert is not available, so only the baselines were driven")
     if rl:
-        print(f"RL baselines ({', '.join(rl)}): the shipped models, run by {rl_backend()}")
+        sb3 = [k for k in rl if k in SHIPPED_MODELS]
+        marl = [k for k in rl if k in MARL_MODELS]
+        print(
+            f"RL baselines ({', '.join(rl)}): the shipped models; "
+            + (f"{', '.join(sb3)} run by {rl_backend()}" if sb3 else "")
+            + ("; " if sb3 and marl else "")
+            + (f"{', '.join(marl)} (BenchMARL) by NumPy (.npz)" if marl else "")
+        )
     else:
         print(
             "note: no shipped RL model file was found (agents/models/*.zip with the rl "

@@ -10,6 +10,9 @@
 * ``NAME_checkpoints/NAME_<steps>.zip`` every ``checkpoint_every`` samples (with its JSON:
   the config, the samples and the training seconds so far; ``resume=True`` continues from the
   newest one, ``agents.rl.resume``);
+* ``NAME.curve.csv``: the monitor in bins of one PPO rollout (10,000 samples for SAC): goal
+  rate, collision rate and return of the car episodes that ended in each (``dsbp marl curves``
+  reads it; a fraction of the monitor's size);
 * ``NAME.png``: the learning curve (``agents.figures.learning_curves``).
 """
 
@@ -39,7 +42,11 @@ from agents.rl.builders import (
     run_summary,
 )
 from agents.rl.config import TrainConfig
-from agents.rl.monitor import monitor_stats, read_monitor  # noqa: F401 (public here too)
+from agents.rl.monitor import (  # noqa: F401 (monitor_stats, read_monitor: public here too)
+    monitor_stats,
+    read_monitor,
+    write_monitor_curve,
+)
 from agents.rl.resume import Checkpoint, MonitorMerge, checkpoint_folder, checkpoints, resume_seed
 from agents.rl.vec_env import MultiCarVecEnv
 from dsbp_env.errors import ConfigError
@@ -233,6 +240,8 @@ def train(
     finally:
         env.close()
     cfg_path = write_json_atomic(summary, config_path(stem))
+    every = config.ppo.n_steps * config.n_envs * config.n_cars if config.algo == "ppo" else 10_000
+    write_monitor_curve(monitor, stem.with_name(stem.name + ".curve.csv"), every)
     figure = None
     if write_figure:
         figure = plot_learning_curves({stem.name: monitor}, stem.with_suffix(".png"))

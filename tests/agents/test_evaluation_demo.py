@@ -29,19 +29,20 @@ def test_demo_writes_figure_video_and_metrics(
     rows = {r["policy"]: r for r in json.loads((folder / "summary.json").read_text())["rows"]}
     from agents.demo import shipped_rl_policies
 
-    assert shipped_rl_policies() == ("ppo", "sac", "bc")
-    assert set(rows) == {"dsbp", "ppo", "sac", "bc", "naive", "random"}
+    assert shipped_rl_policies() == ("ppo", "sac", "bc", "mappo", "ippo")
+    assert set(rows) == {"dsbp", "ppo", "sac", "bc", "mappo", "ippo", "naive", "random"}
     assert rows["naive"]["crash_vehicle_rate"] == 1.0
     assert rows["dsbp"]["success_rate"] == 1.0  # the expert's first episode on narrow_passage
     assert rows["ppo"]["success_rate"] == 1.0  # the shipped PPO solves narrow_passage too
     assert "| narrow_passage | dsbp |" in (folder / "summary.md").read_text()
     assert "plan (DSBP expert): exact" in out and str(figure) in out
-    assert "run by SB3 (torch)" in out and f"{folder / 'grid.mp4'}" in out
+    assert "ppo, sac, bc run by SB3 (torch); mappo, ippo (BenchMARL) by NumPy (.npz)" in out
+    assert f"{folder / 'grid.mp4'}" in out
     assert_grid(folder, rows)
 
 
 def assert_grid(folder: Path, rows: dict) -> None:
-    """grid.mp4: 2 x 3 tiles of half-size frames, as long as the longest first episode."""
+    """grid.mp4: 2 x 4 tiles of half-size frames, as long as the longest first episode."""
     import imageio.v2 as imageio
 
     from agents.evaluation.video_grid import TITLE_HEIGHT
@@ -49,10 +50,10 @@ def assert_grid(folder: Path, rows: dict) -> None:
     reader = imageio.get_reader(str(folder / "grid.mp4"))
     frames = [f for f in reader]
     reader.close()
-    assert frames[0].shape == (2 * (300 + TITLE_HEIGHT), 3 * 300, 3)
+    assert frames[0].shape == (2 * (300 + TITLE_HEIGHT), 4 * 300, 3)
     episodes = [json.loads(line) for line in (folder / "episodes.jsonl").read_text().splitlines()]
     longest = max(e["steps"] for e in episodes if e["episode"] == 0)
-    assert len(frames) == longest + 1 and len(rows) == 6
+    assert len(frames) == longest + 1 and len(rows) == 8
 
 
 BLOCKED_DEMO = """
@@ -76,10 +77,13 @@ def test_demo_drives_the_rl_baselines_without_torch(tmp_path: Path) -> None:
         timeout=300,
     )
     assert run.returncode == 0, run.stderr
-    assert "RL baselines (ppo, sac, bc): the shipped models, run by NumPy (.npz)" in run.stdout
+    assert (
+        "RL baselines (ppo, sac, bc, mappo, ippo): the shipped models; ppo, sac, bc run by "
+        "NumPy (.npz); mappo, ippo (BenchMARL) by NumPy (.npz)" in run.stdout
+    )
     folder = tmp_path / "demo"
     rows = {r["policy"]: r for r in json.loads((folder / "summary.json").read_text())["rows"]}
-    assert set(rows) == {"dsbp", "ppo", "sac", "bc", "naive", "random"}
+    assert set(rows) == {"dsbp", "ppo", "sac", "bc", "mappo", "ippo", "naive", "random"}
     assert rows["ppo"]["success_rate"] == 1.0 and rows["naive"]["success_rate"] == 0.0
     assert_grid(folder, rows)
 

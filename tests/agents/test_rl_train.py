@@ -11,6 +11,7 @@ import torch
 from helpers.rl import tiny_config
 
 from agents.rl.config import TrainConfig
+from agents.rl.monitor import read_monitor
 from agents.rl.train import build_model, init_from_bc, make_training_env, train
 
 torch.set_num_threads(1)
@@ -43,6 +44,22 @@ def test_outputs_written_beside_the_model(ppo_run) -> None:
     assert data["env_config"]["n_vehicles"] == 2
     assert TrainConfig.from_dict(data["train_config"]) == tiny_config(checkpoint_every=64)
     assert data["samples_per_second"] > 0
+
+
+def test_curve_bins_the_monitor_by_rollout(ppo_run) -> None:
+    from agents.rl.monitor import monitor_curve
+
+    rows = read_monitor(ppo_run.monitor_path)
+    text = ppo_run.monitor_path.with_name("tiny.curve.csv").read_text().splitlines()
+    assert text[0] == "iteration,samples,wall_s,car_episodes,goal_rate,collision_rate,mean_return"
+    curve = monitor_curve(ppo_run.monitor_path, 64)  # one rollout: 32 steps x 2 cars
+    assert len(text) == len(curve) + 1 and sum(c["car_episodes"] for c in curve) == len(rows)
+    for c in curve:
+        ended = [r for r in rows if c["samples"] - 64 < r["total_steps"] <= c["samples"]]
+        assert c["car_episodes"] == len(ended)
+        assert c["goal_rate"] == pytest.approx(np.mean([r["success"] for r in ended]), abs=1e-4)
+    with pytest.raises(ValueError, match="every must be an int >= 1"):
+        monitor_curve(ppo_run.monitor_path, 0)
 
 
 def test_saved_model_loads_and_matches(ppo_run) -> None:

@@ -211,10 +211,17 @@ def newest_checkpoint(out: Path) -> Path | None:
     return None
 
 
-def reload(checkpoint: Path, frames: int | None = None) -> Any:
-    """The experiment of ``checkpoint`` (BenchMARL's ``reload_from_file``)."""
+def reload(checkpoint: Path, frames: int | None = None, *, in_place: bool = False) -> Any:
+    """The experiment of ``checkpoint`` (BenchMARL's ``reload_from_file``).
+
+    ``in_place``: BenchMARL writes its experiment files (config, logs) beside the checkpoint,
+    not into the ``save_folder`` recorded at training time (a relative one would be resolved
+    against the current folder).
+    """
     experiment = require("benchmarl.experiment", "marl")
-    patch = {} if frames is None else {"max_n_frames": frames}
+    patch: dict[str, Any] = {} if frames is None else {"max_n_frames": frames}
+    if in_place:
+        patch["save_folder"] = str(checkpoint.resolve().parent.parent.parent)
     return experiment.Experiment.reload_from_file(str(checkpoint), experiment_patch=patch)
 
 
@@ -312,7 +319,7 @@ def export(out: Path, target: Path, checkpoint: Path | None = None) -> Path:
         raise ValueError(f"{out} holds no checkpoint to export")
     record = json.loads((out / RUN_FILE).read_text())
     cfg = VectorRunConfig.from_dict(record["config"])
-    exp = reload(checkpoint)
+    exp = reload(checkpoint, in_place=True)
     arrays = actor_arrays(exp)
     n_out = arrays["w_out"].shape[0]
     arrays["action_low"] = -np.ones(n_out, dtype=np.float32)

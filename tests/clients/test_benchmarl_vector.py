@@ -129,6 +129,19 @@ def test_run_checkpoints_resumes_and_exports(tmp_path: Path, algo: str, capsys) 
     assert main([*command, "--export", str(npz)]) == 0
     assert capsys.readouterr().out.endswith(f"\nwrote {npz}\n")
     _check_export(exp, npz, algo)
+    # a copy of the run exports the same actor and writes nothing into the run it came from
+    import shutil
+
+    copy = tmp_path / "copy"
+    shutil.copytree(out, copy)
+    files = {p: p.read_bytes() for p in out.rglob("*") if p.is_file()}
+    again = tmp_path / "again.npz"
+    assert (
+        main(["marl", "train", "--config", str(config), "--out", str(copy), "--export", str(again)])
+        == 0
+    )
+    assert {p: p.read_bytes() for p in out.rglob("*") if p.is_file()} == files
+    assert again.read_bytes() == npz.read_bytes()
 
 
 def _check_export(exp, npz: Path, algo: str) -> None:

@@ -39,6 +39,7 @@ from dsbp_env._util.machine_info import machine_summary  # noqa: E402
 
 EVAL = ROOT / "benchmarks" / "results" / "marl" / "eval"
 EXPERT = "dsbp"
+ORDER = ("intersection", "obstacle_rich", "narrow_passage", "heldout2", "heldout4", "heldout8")
 SEED = re.compile(r"^(?P<model>.+)_s(?P<seed>\d+)$")
 
 
@@ -118,7 +119,8 @@ def full_table(summary: list[dict[str, str]], ratios: dict) -> list[str]:
 
 
 def pivot(summary: list[dict[str, str]]) -> list[str]:
-    scenarios = list(dict.fromkeys(r["scenario"] for r in summary))
+    found = dict.fromkeys(r["scenario"] for r in summary)
+    scenarios = [s for s in ORDER if s in found] + [s for s in found if s not in ORDER]
     policies = list(dict.fromkeys(r["policy"] for r in summary))
     cell = {(r["scenario"], r["policy"]): success_cell(r) for r in summary}
     lines = ["| policy | " + " | ".join(scenarios) + " |", "|---|" + "---|" * len(scenarios)]

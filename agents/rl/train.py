@@ -179,6 +179,34 @@ def _load_checkpoint(
     raise ConfigError(f"--resume: no checkpoint of {stem.name} loads; start without --resume")
 
 
+def _learn(
+    config: TrainConfig,
+    model: BaseAlgorithm,
+    env: MultiCarVecEnv,
+    stem: Path,
+    resumed: tuple[Checkpoint, MonitorMerge] | None,
+    progress_bar: bool,
+) -> tuple[Path, dict[str, Any]]:
+    """Learn up to ``config.timesteps`` samples, save the model; (its path, the run summary)."""
+    callbacks = _checkpoint_callbacks(config, model, env, stem, resumed)
+    done = resumed[0].timesteps if resumed else 0
+    start = time.perf_counter()
+    if done < config.timesteps:
+        model.learn(
+            total_timesteps=config.timesteps - done,
+            callback=callbacks,
+            progress_bar=progress_bar,
+            tb_log_name=stem.name,
+            reset_num_timesteps=resumed is None,
+        )
+    wall = time.perf_counter() - start + (resumed[1].seconds if resumed else 0.0)
+    model_path = save_model_atomic(model, stem)
+    if resumed is not None:
+        resumed[1].finish()  # the part's rows are flushed as they are written
+    monitor = stem.with_name(stem.name + ".monitor.csv")
+    return model_path, run_summary(config, model, env, monitor, wall)
+
+
 def train(
     config: TrainConfig,
     out: str | os.PathLike[str],
@@ -210,6 +238,7 @@ def train(
     stem.parent.mkdir(parents=True, exist_ok=True)
     monitor = stem.with_name(stem.name + ".monitor.csv")
     resumed: tuple[Checkpoint, MonitorMerge] | None = None
+    model: BaseAlgorithm | None = None
     if resume:
         model, env, ckpt, merge = _load_checkpoint(config, stem, monitor)
         model.tensorboard_log = tensorboard
@@ -217,26 +246,11 @@ def train(
     else:
         env = make_training_env(config, monitor_path=monitor)
     try:
-        if resumed is None:
+        if model is None:
             model = build_model(config, env, tensorboard)
             if config.init_bc is not None:
                 init_from_bc(model, config.init_bc)
-        callbacks = _checkpoint_callbacks(config, model, env, stem, resumed)
-        done = resumed[0].timesteps if resumed else 0
-        start = time.perf_counter()
-        if done < config.timesteps:
-            model.learn(
-                total_timesteps=config.timesteps - done,
-                callback=callbacks,
-                progress_bar=progress_bar,
-                tb_log_name=stem.name,
-                reset_num_timesteps=resumed is None,
-            )
-        wall = time.perf_counter() - start + (resumed[1].seconds if resumed else 0.0)
-        model_path = save_model_atomic(model, stem)
-        if resumed is not None:
-            resumed[1].finish()  # the part's rows are flushed as they are written
-        summary = run_summary(config, model, env, monitor, wall)
+        model_path, summary = _learn(config, model, env, stem, resumed, progress_bar)
     finally:
         env.close()
     cfg_path = write_json_atomic(summary, config_path(stem))

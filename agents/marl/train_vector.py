@@ -214,9 +214,10 @@ def newest_checkpoint(out: Path) -> Path | None:
 def reload(checkpoint: Path, frames: int | None = None, *, in_place: bool = False) -> Any:
     """The experiment of ``checkpoint`` (BenchMARL's ``reload_from_file``).
 
-    ``in_place``: BenchMARL writes its experiment files (config, logs) beside the checkpoint,
-    not into the ``save_folder`` recorded at training time (a relative one would be resolved
-    against the current folder).
+    ``in_place``: BenchMARL writes its experiment files (config, logs, checkpoints) beside the
+    checkpoint, not into the ``save_folder`` recorded at training time (a run copied to
+    another folder, or trained with a relative ``--out`` from another current folder, would
+    otherwise write there).
     """
     experiment = require("benchmarl.experiment", "marl")
     patch: dict[str, Any] = {} if frames is None else {"max_n_frames": frames}
@@ -273,7 +274,11 @@ def train(cfg: VectorRunConfig, out: Path, seed: int, resume: bool = False) -> A
     try:
         _write_run_file(out, cfg, seed)
         start = newest_checkpoint(out) if resume else None
-        exp = reload(start, cfg.frames) if start is not None else build_experiment(cfg, out, seed)
+        exp = (
+            reload(start, cfg.frames, in_place=True)
+            if start is not None
+            else build_experiment(cfg, out, seed)
+        )
         exp.run()
         write_curve(out, cfg.n_cars)
     finally:

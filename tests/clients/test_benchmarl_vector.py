@@ -142,6 +142,14 @@ def test_run_checkpoints_resumes_and_exports(tmp_path: Path, algo: str, capsys) 
     )
     assert {p: p.read_bytes() for p in out.rglob("*") if p.is_file()} == files
     assert again.read_bytes() == npz.read_bytes()
+    # and resuming another copy trains there: its curve grows, the original run is untouched
+    other = tmp_path / "other"
+    shutil.copytree(out, other)
+    longer = VectorRunConfig.from_dict({**cfg.to_dict(), "frames": 1280})
+    assert train_vector.train(longer, other, seed=1, resume=True).total_frames == 1280
+    assert {p: p.read_bytes() for p in out.rglob("*") if p.is_file()} == files
+    rows = (other / "curve.csv").read_text().splitlines()[1:]
+    assert [int(r.split(",")[2]) for r in rows] == [320 * 3, 640 * 3, 960 * 3, 1280 * 3]
 
 
 def _check_export(exp, npz: Path, algo: str) -> None:

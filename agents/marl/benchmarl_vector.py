@@ -23,6 +23,8 @@ return at the step it ends, a time-limit ``truncated`` bootstraps from the criti
 The learner sees the ``state`` mapped from its Box bounds to [-1, 1] (TorchRL
 ``ObservationNorm``: the raw state holds positions in metres) and the rewards multiplied by
 ``reward_scale`` (task key, default 1; a ``RewardScaling`` transform); the env is unchanged.
+With the task key ``critic_observations`` the critic's ``state`` also holds every car's
+observation (``agents.marl.critic_state``: the state alone has no obstacles).
 Study options (task keys, off by default): ``separation_penalty`` / ``separation_distance``
 (reward shaping for separation, ``agents.marl.shaping``) and the scenario
 ``"curriculum:crossing,merge,narrow[,procedural]"`` (crossing-heavy maps,
@@ -45,7 +47,13 @@ Composite = require("torchrl.data", "marl").Composite
 
 ENV_NAME = "dsbp_vector"
 GROUP = "agents"
-TASK_KEYS = ("scenario", "reward_scale", "separation_penalty", "separation_distance")
+TASK_KEYS = (
+    "scenario",
+    "reward_scale",
+    "separation_penalty",
+    "separation_distance",
+    "critic_observations",
+)
 CURRICULUM_PREFIX = "curriculum:"
 
 
@@ -102,6 +110,10 @@ def check_vector_task_config(config: dict[str, Any]) -> dict[str, Any]:
             or not (value > 0 or (zero_ok and value == 0))
         ):
             raise ValueError(f"{key} must be a number {'>=' if zero_ok else '>'} 0, got {value!r}")
+    if not isinstance(config.get("critic_observations", False), bool):
+        raise ValueError(
+            f"critic_observations must be true or false, got {config['critic_observations']!r}"
+        )
     _env_config(config)
     scenario_source(config["scenario"], config)  # a bad curriculum kind is named here
     return dict(config)
@@ -122,7 +134,9 @@ class DSBPVectorTaskClass(_common.TaskClass):
     def get_env_transforms(self, env: Any) -> list[Any]:
         """The separation shaping (``separation_penalty`` > 0, ``agents.marl.shaping``), the
         ``state`` mapped to [-1, 1] from its Box bounds (an ``ObservationNorm``), and
-        ``RewardScaling`` of the cars' rewards when ``reward_scale`` is not 1."""
+        cars' observations appended to it for MAPPO's critic (``critic_observations``,
+        ``agents.marl.critic_state``), and ``RewardScaling`` of the cars' rewards when
+        ``reward_scale`` is not 1."""
         space = env.vector_env.single_state_space
         low = torch.as_tensor(space.low, dtype=torch.float32)
         high = torch.as_tensor(space.high, dtype=torch.float32)
@@ -145,6 +159,10 @@ class DSBPVectorTaskClass(_common.TaskClass):
                 standard_normal=False,
             )
         )
+        if self.config.get("critic_observations", False):
+            from agents.marl.critic_state import CriticStateWithObservations
+
+            out.append(CriticStateWithObservations(GROUP))
         scale = float(self.config.get("reward_scale", 1.0))
         if scale != 1.0:
             out.append(_transforms.RewardScaling(loc=0.0, scale=scale, in_keys=[(GROUP, "reward")]))

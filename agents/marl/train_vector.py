@@ -34,6 +34,7 @@ from agents.marl.extras import require
 from dsbp_env._util.fields import (
     Int,
     choice,
+    flag,
     integer,
     items,
     mapping,
@@ -63,6 +64,8 @@ class VectorRunConfig:
     separation_penalty: float = real(0.0, lo=0.0)  # shaping per close pair and step (0: off)
     # [m] centre distance below which pairs are penalised
     separation_distance: float = real(8.0, lo=0.0, lo_open=True)
+    # mappo: the critic reads env.state() and every car's observation (agents.marl.critic_state)
+    critic_observations: bool = flag(False)
     num_envs: int = integer(32, lo=1)  # worlds stepped together
     frames: int = integer(1_000_000, lo=1)  # world steps to train for
     frames_per_batch: int = integer(3200, lo=1)  # world steps collected per iteration
@@ -83,6 +86,11 @@ class VectorRunConfig:
 
     def __post_init__(self) -> None:
         validate_fields(self)
+        if self.critic_observations and self.algo != "mappo":
+            raise ValueError(
+                f"critic_observations is a mappo setting (its centralized critic); "
+                f"algo is {self.algo!r}"
+            )
         for name in ("checkpoint_every", "evaluation_every"):
             if getattr(self, name) % self.frames_per_batch:
                 raise ValueError(
@@ -170,6 +178,7 @@ def build_experiment(cfg: VectorRunConfig, out: Path, seed: int) -> Any:
         reward_scale=cfg.reward_scale,
         separation_penalty=cfg.separation_penalty,
         separation_distance=cfg.separation_distance,
+        critic_observations=cfg.critic_observations,
         **cfg.env,
     )
     algo = masked_algorithm_config(

@@ -70,6 +70,40 @@ def test_state_is_normalized_for_the_critic() -> None:
     assert mapped.abs().max() <= 1.0 + 1e-5 and not torch.equal(mapped, state)
 
 
+def test_critic_state_holds_every_cars_observation() -> None:
+    from torchrl.envs import Compose, TransformedEnv
+
+    task = dsbp_vector_task("intersection", max_steps=50, critic_observations=True)
+    env = task.get_env_fun(2, True, 0, "cpu")()
+    n, d = env.vector_env.n_agents, env.vector_env.obs_dim
+    wrapped = TransformedEnv(env, task.get_env_transforms(env)[0])  # the state's norm only
+    both = TransformedEnv(env, Compose(*[t.clone() for t in task.get_env_transforms(env)]))
+    assert task.state_spec(both)["state"].shape == (13 * n + 1 + n * d,)
+    for td in (both.reset(), both.rand_step(both.reset())["next"]):
+        state, obs = td["state"], td[GROUP, "observation"]
+        assert state.shape == (2, 13 * n + 1 + n * d)
+        assert torch.equal(state[:, 13 * n + 1 :], obs.flatten(-2))
+    head = wrapped.reset()["state"]
+    assert torch.equal(both.reset()["state"][:, : 13 * n + 1], head)
+    with pytest.raises(ValueError, match="critic_observations"):
+        dsbp_vector_task("intersection", critic_observations="yes")
+    with pytest.raises(ValueError, match="mappo setting"):
+        VectorRunConfig.from_dict({**TINY, "algo": "ippo", "critic_observations": True})
+
+
+def test_mappo_critic_reads_state_and_observations(tmp_path: Path) -> None:
+    cars = ENV["n_vehicles"]
+    widths = {}
+    for flag in (False, True):
+        cfg = VectorRunConfig.from_dict({**TINY, "critic_observations": flag})
+        experiment = train_vector.build_experiment(cfg, tmp_path / str(flag), seed=0)
+        critic = experiment.losses[GROUP].critic_network
+        first = next(m for m in critic.modules() if isinstance(m, torch.nn.Linear))
+        widths[flag] = first.in_features
+    obs_dim = dsbp_env.vector_env("procedural", num_envs=1, **ENV).obs_dim
+    assert widths == {False: 13 * cars + 1, True: 13 * cars + 1 + cars * obs_dim}
+
+
 def _run(tmp_path: Path, algo: str, **changes) -> tuple[VectorRunConfig, Path]:
     cfg = VectorRunConfig.from_dict({**TINY, "algo": algo, **changes})
     out = tmp_path / algo

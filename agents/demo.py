@@ -42,6 +42,9 @@ from planners.separation import min_separation
 
 SCENARIO = "narrow_passage"
 BASELINES: tuple[str, ...] = ("naive", "random")
+# SB3 PPO trained on the vector env with 2x10^7 samples (agents/rl/configs/ppo_4car_vec.json),
+# the best RL baseline of the evaluation on heldout4
+VECTOR_PPO = "ppo_4car_vec"
 
 
 def _expert_available() -> bool:
@@ -53,8 +56,9 @@ def _expert_available() -> bool:
 
 
 def shipped_rl_policies() -> tuple[str, ...]:
-    """The shipped RL baselines that can be driven: ``ppo``, ``sac``, ``bc`` (their zip with
-    the rl extra (torch, stable-baselines3), their exported ``.npz`` without it), then
+    """The policy specs of the shipped RL baselines that can be driven: ``ppo``, ``sac``,
+    ``bc`` (their zip with the rl extra (torch, stable-baselines3), their exported ``.npz``
+    without it), the best SB3 PPO of the evaluation (``VECTOR_PPO``, same rule), then
     ``mappo`` and ``ippo`` (their ``.npz``, with or without torch)."""
 
     suffix = ".zip" if rl_available() else ".npz"
@@ -63,7 +67,16 @@ def shipped_rl_policies() -> tuple[str, ...]:
         for kind, name in SHIPPED_MODELS.items()
         if (MODELS_DIR / name).with_suffix(suffix).is_file()
     )
-    return sb3 + tuple(kind for kind, name in MARL_MODELS.items() if (MODELS_DIR / name).is_file())
+    vector = MODELS_DIR / f"{VECTOR_PPO}{suffix}"
+    best = (f"ppo={vector}",) if vector.is_file() else ()
+    marl = tuple(kind for kind, name in MARL_MODELS.items() if (MODELS_DIR / name).is_file())
+    return sb3 + best + marl
+
+
+def policy_label(spec: str) -> str:
+    """The evaluation's label of a policy spec: ``ppo`` or ``ppo:NAME`` for ``ppo=.../NAME``."""
+    kind, sep, arg = spec.partition("=")
+    return f"{kind}:{Path(arg).stem}" if sep else kind
 
 
 def rl_backend() -> str:
@@ -80,8 +93,7 @@ def write_grid(report: Any, folder: Path) -> Path:
         (f"{label}{_outcome(first.get(label))}", path)
         for (_group, label), path in report.result.videos.items()
     ]  # in policy order
-    columns = 4 if len(tiles) > 6 else 3 if len(tiles) > 4 else 2
-    return write_video_grid(tiles, folder / "grid.mp4", columns=columns)
+    return write_video_grid(tiles, folder / "grid.mp4", columns=3 if len(tiles) > 4 else 2)
 
 
 def _outcome(m: Any) -> str:
@@ -199,10 +211,10 @@ def _print_notes(expert: bool, rl: tuple[str, ...]) -> None:
     if not expert:
         print("note: agents.expert is not available, so only the baselines were driven")
     if rl:
-        sb3 = [k for k in rl if k in SHIPPED_MODELS]
+        sb3 = [policy_label(k) for k in rl if k.partition("=")[0] in SHIPPED_MODELS]
         marl = [k for k in rl if k in MARL_MODELS]
         print(
-            f"RL baselines ({', '.join(rl)}): the shipped models; "
+            f"RL baselines ({', '.join(policy_label(k) for k in rl)}): the shipped models; "
             + (f"{', '.join(sb3)} run by {rl_backend()}" if sb3 else "")
             + ("; " if sb3 and marl else "")
             + (f"{', '.join(marl)} (BenchMARL) by NumPy (.npz)" if marl else "")

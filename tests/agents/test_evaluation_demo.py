@@ -15,6 +15,8 @@ from agents.evaluation import (
     run_evaluation,
 )
 
+RL_ROWS = ("ppo", "sac", "bc", "ppo:ppo_4car_vec", "mappo", "ippo")
+
 
 def test_demo_writes_figure_video_and_metrics(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
@@ -28,21 +30,26 @@ def test_demo_writes_figure_video_and_metrics(
     assert video.stat().st_size > 10_000
     rows = {r["policy"]: r for r in json.loads((folder / "summary.json").read_text())["rows"]}
     from agents.demo import shipped_rl_policies
+    from agents.policies.registry import MODELS_DIR
 
-    assert shipped_rl_policies() == ("ppo", "sac", "bc", "mappo", "ippo")
-    assert set(rows) == {"dsbp", "ppo", "sac", "bc", "mappo", "ippo", "naive", "random"}
+    vector = f"ppo={MODELS_DIR / 'ppo_4car_vec.zip'}"
+    assert shipped_rl_policies() == ("ppo", "sac", "bc", vector, "mappo", "ippo")
+    assert set(rows) == {"dsbp", *RL_ROWS, "naive", "random"}
     assert rows["naive"]["crash_vehicle_rate"] == 1.0
     assert rows["dsbp"]["success_rate"] == 1.0  # the expert's first episode on narrow_passage
     assert rows["ppo"]["success_rate"] == 1.0  # the shipped PPO solves narrow_passage too
     assert "| narrow_passage | dsbp |" in (folder / "summary.md").read_text()
     assert "plan (DSBP expert): exact" in out and str(figure) in out
-    assert "ppo, sac, bc run by SB3 (torch); mappo, ippo (BenchMARL) by NumPy (.npz)" in out
+    assert (
+        "ppo, sac, bc, ppo:ppo_4car_vec run by SB3 (torch); mappo, ippo (BenchMARL) by NumPy "
+        "(.npz)" in out
+    )
     assert f"{folder / 'grid.mp4'}" in out
     assert_grid(folder, rows)
 
 
 def assert_grid(folder: Path, rows: dict) -> None:
-    """grid.mp4: 2 x 4 tiles of half-size frames, as long as the longest first episode."""
+    """grid.mp4: 3 x 3 tiles of half-size frames, as long as the longest first episode."""
     import imageio.v2 as imageio
 
     from agents.evaluation.video_grid import TITLE_HEIGHT
@@ -50,10 +57,10 @@ def assert_grid(folder: Path, rows: dict) -> None:
     reader = imageio.get_reader(str(folder / "grid.mp4"))
     frames = [f for f in reader]
     reader.close()
-    assert frames[0].shape == (2 * (300 + TITLE_HEIGHT), 4 * 300, 3)
+    assert frames[0].shape == (3 * (300 + TITLE_HEIGHT), 3 * 300, 3)
     episodes = [json.loads(line) for line in (folder / "episodes.jsonl").read_text().splitlines()]
     longest = max(e["steps"] for e in episodes if e["episode"] == 0)
-    assert len(frames) == longest + 1 and len(rows) == 8
+    assert len(frames) == longest + 1 and len(rows) == 9
 
 
 BLOCKED_DEMO = """
@@ -78,12 +85,13 @@ def test_demo_drives_the_rl_baselines_without_torch(tmp_path: Path) -> None:
     )
     assert run.returncode == 0, run.stderr
     assert (
-        "RL baselines (ppo, sac, bc, mappo, ippo): the shipped models; ppo, sac, bc run by "
-        "NumPy (.npz); mappo, ippo (BenchMARL) by NumPy (.npz)" in run.stdout
+        "RL baselines (ppo, sac, bc, ppo:ppo_4car_vec, mappo, ippo): the shipped models; ppo, "
+        "sac, bc, ppo:ppo_4car_vec run by NumPy (.npz); mappo, ippo (BenchMARL) by NumPy (.npz)"
+        in run.stdout
     )
     folder = tmp_path / "demo"
     rows = {r["policy"]: r for r in json.loads((folder / "summary.json").read_text())["rows"]}
-    assert set(rows) == {"dsbp", "ppo", "sac", "bc", "mappo", "ippo", "naive", "random"}
+    assert set(rows) == {"dsbp", *RL_ROWS, "naive", "random"}
     assert rows["ppo"]["success_rate"] == 1.0 and rows["naive"]["success_rate"] == 0.0
     assert_grid(folder, rows)
 

@@ -161,6 +161,9 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     folders = args.folders or sorted(p.parent for p in EVAL.glob("*/summary.csv"))
     summary, episodes, machines = load(folders)
+    policies = list(dict.fromkeys(r["policy"] for r in summary))
+    rank = {s: i for i, s in enumerate(ORDER)}
+    summary.sort(key=lambda r: (rank.get(r["scenario"], len(ORDER)), policies.index(r["policy"])))
     ratios = makespan_ratios(episodes)
     text = [
         "# Planner vs RL: every evaluation folder joined",

@@ -120,6 +120,8 @@ FAST_PROOF = 50  # VT iterations before the DP check in mode "alternatives"
 MIN_EXTENSION = 5.0  # shortest IRRT extension in mode "alternatives" [m]
 VIA_SECONDS = 2.0  # longest budget of one via-point path [s]
 DETOUR_SLACK = 0.05  # detours clear opposing paths by twice the VT margin plus this [m]
+DETOUR_SHARE = 0.25  # a car's detours (made and timed) get at most this share of the seconds
+# left, so that the priority search still has time when each detour's DP is slow
 
 
 def _path_options(where: str, value: Any) -> IRRTConfig | None:
@@ -814,12 +816,17 @@ class DSBPPlanner:
         problem: PlanningProblem,
         path: Trajectory,
     ) -> VehiclePlan | None:
-        """Up to ``2 n_alternatives`` step-aside detours (:mod:`planners.step_aside`) timed;
-        pockets the car reaches too late only in the last-resort pass (``ctx.via``)."""
+        """Up to ``2 n_alternatives`` step-aside detours (:mod:`planners.step_aside`) timed,
+        within ``DETOUR_SHARE`` of the seconds left; pockets the car reaches too late only in
+        the last-resort pass (``ctx.via``)."""
         sub = ctx.remaining()
         if sub is None or self.config.n_alternatives == 0:
             return None
-        deadline = math.inf if sub.max_seconds is None else time.perf_counter() + (sub.max_seconds)
+        deadline = (
+            math.inf
+            if sub.max_seconds is None
+            else time.perf_counter() + DETOUR_SHARE * sub.max_seconds
+        )
         ts = time.perf_counter()
         clearance = 2.0 * self.config.vt.margin + DETOUR_SLACK
         alts = detour_paths(
@@ -834,7 +841,7 @@ class DSBPPlanner:
         )
         ctx.stage["paths"] += time.perf_counter() - ts
         for alt in alts[: 2 * self.config.n_alternatives]:
-            if ctx.remaining() is None:
+            if ctx.remaining() is None or time.perf_counter() >= deadline:
                 break
             plan = self._time_car(ctx, v, rank, alt, timed, whole_dp=True)
             if plan.success:

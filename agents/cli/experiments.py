@@ -68,6 +68,7 @@ def _run_benchmark(args: argparse.Namespace) -> int:
             witnesses=witnesses,
             note=args.note,
             clock=args.clock,
+            only_seeds=args.only_seeds,
         )
     )
     print(
@@ -152,6 +153,14 @@ def _add_benchmark(studies: argparse._SubParsersAction) -> None:
         help="DSBP budget per run [s] (30)",
     )
     p.add_argument("--categories", nargs="+", default=list(CATEGORIES), choices=list(CATEGORIES))
+    p.add_argument(
+        "--only-seeds",
+        nargs="+",
+        type=int_in(0, 9_999),
+        default=None,
+        metavar="SEED",
+        help="run only these of the --seeds instances (e.g. to complete a category)",
+    )
     p.add_argument("--modes", nargs="+", default=list(MODES), choices=list(MODES))
     p.add_argument("--policies", nargs="+", default=list(POLICIES), choices=list(POLICIES))
     p.add_argument(

@@ -321,6 +321,18 @@ def summary_markdown(rows: list[dict[str, Any]]) -> str:
     return "\n".join(lines) + "\n"
 
 
+def _chosen_seeds(seeds: int, only_seeds: list[int] | None) -> list[int]:
+    """``range(seeds)``, or the ``only_seeds`` among them (refusing any outside it)."""
+    if only_seeds is None:
+        return list(range(seeds))
+    bad = [s for s in only_seeds if not 0 <= s < seeds]
+    if bad or not only_seeds:
+        raise ValueError(
+            f"only_seeds must be a non-empty subset of 0..{seeds - 1}, got {only_seeds}"
+        )
+    return sorted(set(only_seeds))
+
+
 def _run_job(job: tuple[str, int, str, str, float, str]) -> dict[str, Any]:
     return run_one(*job)
 
@@ -335,18 +347,21 @@ def run_benchmark(
     jobs: int = 1,
     on_row: Callable[[list[dict[str, Any]]], None] | None = None,
     clock: str = "wall",
+    only_seeds: list[int] | None = None,
 ) -> list[dict[str, Any]]:
     """Every (category, seed, mode, policy) run, verified, in ``jobs`` processes.
 
     ``on_row`` (optional) is called with the rows so far after every run (e.g. to save them);
-    ``clock``: the budgets' clock (``"wall"`` or ``"cpu"``, see the module docstring).
+    ``clock``: the budgets' clock (``"wall"`` or ``"cpu"``, see the module docstring);
+    ``only_seeds``: run only these of the ``seeds`` instances (e.g. to complete a category).
     """
     if clock not in CLOCKS:
         raise ValueError(f"unknown benchmark clock {clock!r}; valid: {list(CLOCKS)}")
+    chosen = _chosen_seeds(seeds, only_seeds)
     work = [
         (c, s, m, p, budget_s, clock)
         for c in categories
-        for s in range(seeds)
+        for s in chosen
         for m in modes
         for p in policies
     ]
@@ -467,12 +482,14 @@ def write_benchmark(
     witnesses: Path | None = None,
     note: str = "",
     clock: str = "wall",
+    only_seeds: list[int] | None = None,
 ) -> str:
     """Run the benchmark (or, with ``summarize``, read earlier ``benchmark_runs.csv`` files).
 
     Writes ``out/benchmark.md`` (and ``out/benchmark_runs.csv``, updated after every run, when
     running) and returns the markdown. ``witnesses``: keep one verified plan per instance there;
-    ``clock``: the budgets' clock, ``"wall"`` or ``"cpu"`` (see the module docstring).
+    ``clock``: the budgets' clock, ``"wall"`` or ``"cpu"`` (see the module docstring);
+    ``only_seeds``: run only these instances of the ``seeds``.
     """
     if summarize:
         rows = _first_of_each([r for f in summarize for r in read_rows(Path(f))])
@@ -490,11 +507,21 @@ def write_benchmark(
             write_text_atomic(out / "benchmark_runs.csv", _csv_text(so_far))
 
         rows = run_benchmark(
-            categories, seeds, budget_s, modes, policies, jobs=jobs, on_row=save, clock=clock
+            categories,
+            seeds,
+            budget_s,
+            modes,
+            policies,
+            jobs=jobs,
+            on_row=save,
+            clock=clock,
+            only_seeds=only_seeds,
         )
         header = (
             f"machine at the start: {before}\n\nmachine at the end: {machine_summary()}\n\n"
-            f"{seeds} instances per category, budget {budget_s:g} s ({clock} clock), "
+            f"{seeds} instances per category"
+            + (f" (run: {_chosen_seeds(seeds, only_seeds)})" if only_seeds else "")
+            + f", budget {budget_s:g} s ({clock} clock), "
             f"{jobs} run(s) in parallel"
         )
         write_text_atomic(out / "benchmark_runs.csv", _csv_text(rows))

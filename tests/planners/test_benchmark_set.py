@@ -125,6 +125,18 @@ def test_runs_saved_as_csv_read_back_and_counted_once(tmp_path) -> None:
         read_rows(tmp_path / "other.csv")
 
 
+def test_only_seeds_runs_just_those_instances_and_refuses_others() -> None:
+    from planners.experiments.benchmark_set import run_benchmark
+
+    rows = run_benchmark(
+        ["goals_starts"], 3, 10.0, ["paper"], ["park"], progress=False, only_seeds=[2, 0]
+    )
+    assert [r["seed"] for r in rows] == [0, 2] and all(r["verified"] for r in rows)
+    for bad in ([3], [-1], []):
+        with pytest.raises(ValueError, match="only_seeds must be a non-empty subset of 0..2"):
+            run_benchmark(["goals_starts"], 3, 10.0, ["paper"], ["park"], only_seeds=bad)
+
+
 @pytest.mark.parametrize("category", ["swap2", "swap3", "swap4", "alcove", "window4"])
 def test_the_committed_witnesses_solve_their_instances(category: str) -> None:
     from pathlib import Path

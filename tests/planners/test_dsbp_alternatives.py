@@ -112,3 +112,48 @@ def test_step_aside_mode_keeps_the_papers_plan_when_vt_times_every_car() -> None
         assert np.array_equal(a.path_result.path.states, b.path_result.path.states)
         assert np.array_equal(a.timing.t_knots, b.timing.t_knots)
         assert np.array_equal(a.timing.s_knots, b.timing.s_knots)
+
+
+def test_detours_leave_time_for_the_priority_search(monkeypatch: pytest.MonkeyPatch) -> None:
+    # every detour timing "costs" 20 s (a fake clock): a car's detours stop once they have
+    # used DETOUR_SHARE of the seconds left, so the priority search keeps the rest
+    import math
+    import time
+
+    import planners.dsbp as dsbp
+
+    real = time.perf_counter
+    offset = [0.0]
+    monkeypatch.setattr(time, "perf_counter", lambda: real() + offset[0])
+    batches: list[list[float]] = []  # per _detours call: seconds left, then one 0 per timing
+    inside = [False]
+    time_car, detours = dsbp.DSBPPlanner._time_car, dsbp.DSBPPlanner._detours
+
+    def slow_time_car(self, ctx, v, rank, res, timed, whole_dp=False):
+        plan = time_car(self, ctx, v, rank, res, timed, whole_dp)
+        if not whole_dp:
+            return plan
+        if inside[0]:
+            batches[-1].append(0.0)
+        offset[0] += 20.0
+        return dsbp.VehiclePlan(v, rank, res, None)  # no detour can be timed
+
+    def counted_detours(self, ctx, *args):
+        left = ctx.remaining()
+        batches.append([math.inf if left is None else left.max_seconds])
+        inside[0] = True
+        try:
+            return detours(self, ctx, *args)
+        finally:
+            inside[0] = False
+
+    monkeypatch.setattr(dsbp.DSBPPlanner, "_time_car", slow_time_car)
+    monkeypatch.setattr(dsbp.DSBPPlanner, "_detours", counted_detours)
+    sc = _head_on()
+    DSBPPlanner.for_scenario(sc, DSBPConfig(mode="alternatives"), seed=2).solve(
+        sc, Budget(max_seconds=100.0)
+    )
+    timed = [b for b in batches if len(b) > 1]
+    assert timed, "no detour was timed"
+    for left, *calls in timed:  # at most one timing starts after the share is used
+        assert 20.0 * (len(calls) - 1) < dsbp.DETOUR_SHARE * left

@@ -10,6 +10,8 @@ Categories (each instance is built from a seed, which moves the cars and the ope
 - ``open10``, ``open20``, ``open30``: open maps;
 - ``wall_start``: a car that starts facing a wall 4 m away (needs reverse: forward-only
   planners are expected to fail; kept to show it);
+- ``wall_start_reverse``: the same instances with the reverse gear (``max_reverse_speed``
+  2 m/s);
 - ``wall_reverse``: two cars nose-in in bays, each facing its wall 3-5 m away, with the reverse
   gear (``max_reverse_speed`` 2 m/s): they back out, and the second is timed around the first;
 - ``speed2``, ``speed3``, ``speed5``: ``obstacle_rich`` with every car at 2, 3 or 5 m/s.
@@ -163,6 +165,14 @@ def _wall_start(rng: np.random.Generator) -> Scenario:
     )
 
 
+def _wall_start_reverse(rng: np.random.Generator) -> Scenario:
+    """The ``wall_start`` instance of the same seed, with the reverse gear (2 m/s)."""
+    sc = _wall_start(rng)
+    params = VehicleParams(max_reverse_speed=2.0)
+    cars = tuple(dataclasses.replace(c, params=params) for c in sc.vehicles)
+    return dataclasses.replace(sc, name="wall_start_reverse", vehicles=cars)
+
+
 def _wall_reverse(rng: np.random.Generator) -> Scenario:
     """Two cars nose-in in bays, each facing its bay's wall 3-5 m away; reverse at 2 m/s."""
     params = VehicleParams(max_reverse_speed=2.0)
@@ -228,6 +238,7 @@ CATEGORIES: dict[str, Callable[[np.random.Generator], Scenario]] = {
     "open20": _procedural(20, 0, 150.0),
     "open30": _procedural(30, 0, 180.0),
     "wall_start": _wall_start,
+    "wall_start_reverse": _wall_start_reverse,
     "wall_reverse": _wall_reverse,
     "speed2": _at_speed(2.0),
     "speed3": _at_speed(3.0),

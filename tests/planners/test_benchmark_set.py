@@ -133,11 +133,13 @@ def test_only_seeds_runs_just_those_instances_and_refuses_others() -> None:
     )
     assert [r["seed"] for r in rows] == [0, 2] and all(r["verified"] for r in rows)
     for bad in ([3], [-1], []):
-        with pytest.raises(ValueError, match="only_seeds must be a non-empty subset of 0..2"):
+        with pytest.raises(ValueError, match=r"only_seeds must be a non-empty subset of 0\.\.2"):
             run_benchmark(["goals_starts"], 3, 10.0, ["paper"], ["park"], only_seeds=bad)
 
 
-@pytest.mark.parametrize("category", ["swap2", "swap3", "swap4", "alcove", "window4"])
+@pytest.mark.parametrize(
+    "category", ["swap2", "swap3", "swap4", "alcove", "window4", "wall_start_reverse"]
+)
 def test_the_committed_witnesses_solve_their_instances(category: str) -> None:
     from pathlib import Path
 
@@ -148,3 +150,17 @@ def test_the_committed_witnesses_solve_their_instances(category: str) -> None:
     assert len(stored) >= 8
     for seed in sorted(stored)[:2]:
         assert witness.check(make_instance(category, seed), stored[seed])
+
+
+def test_wall_start_reverse_is_wall_start_with_the_reverse_gear() -> None:
+    for seed in range(3):
+        fwd, rev = make_instance("wall_start", seed), make_instance("wall_start_reverse", seed)
+        assert fwd.obstacles == rev.obstacles and fwd.bounds == rev.bounds
+        for a, b in zip(fwd.vehicles, rev.vehicles, strict=True):
+            assert (a.start, a.goal, a.goal_radius, a.speed) == (
+                b.start,
+                b.goal,
+                b.goal_radius,
+                b.speed,
+            )
+            assert a.params.max_reverse_speed == 0.0 and b.params.max_reverse_speed == 2.0

@@ -10,6 +10,8 @@ Categories (each instance is built from a seed, which moves the cars and the ope
 - ``open10``, ``open20``, ``open30``: open maps;
 - ``wall_start``: a car that starts facing a wall 4 m away (needs reverse: forward-only
   planners are expected to fail; kept to show it);
+- ``wall_start_reverse``: the same instances with the reverse gear (``max_reverse_speed``
+  2 m/s);
 - ``wall_reverse``: two cars nose-in in bays, each facing its wall 3-5 m away, with the reverse
   gear (``max_reverse_speed`` 2 m/s): they back out, and the second is timed around the first;
 - ``speed2``, ``speed3``, ``speed5``: ``obstacle_rich`` with every car at 2, 3 or 5 m/s.
@@ -163,6 +165,14 @@ def _wall_start(rng: np.random.Generator) -> Scenario:
     )
 
 
+def _wall_start_reverse(rng: np.random.Generator) -> Scenario:
+    """The ``wall_start`` instance of the same seed, with the reverse gear (2 m/s)."""
+    sc = _wall_start(rng)
+    params = VehicleParams(max_reverse_speed=2.0)
+    cars = tuple(dataclasses.replace(c, params=params) for c in sc.vehicles)
+    return dataclasses.replace(sc, name="wall_start_reverse", vehicles=cars)
+
+
 def _wall_reverse(rng: np.random.Generator) -> Scenario:
     """Two cars nose-in in bays, each facing its bay's wall 3-5 m away; reverse at 2 m/s."""
     params = VehicleParams(max_reverse_speed=2.0)
@@ -228,6 +238,7 @@ CATEGORIES: dict[str, Callable[[np.random.Generator], Scenario]] = {
     "open20": _procedural(20, 0, 150.0),
     "open30": _procedural(30, 0, 180.0),
     "wall_start": _wall_start,
+    "wall_start_reverse": _wall_start_reverse,
     "wall_reverse": _wall_reverse,
     "speed2": _at_speed(2.0),
     "speed3": _at_speed(3.0),
@@ -321,6 +332,18 @@ def summary_markdown(rows: list[dict[str, Any]]) -> str:
     return "\n".join(lines) + "\n"
 
 
+def _chosen_seeds(seeds: int, only_seeds: list[int] | None) -> list[int]:
+    """``range(seeds)``, or the ``only_seeds`` among them (refusing any outside it)."""
+    if only_seeds is None:
+        return list(range(seeds))
+    bad = [s for s in only_seeds if not 0 <= s < seeds]
+    if bad or not only_seeds:
+        raise ValueError(
+            f"only_seeds must be a non-empty subset of 0..{seeds - 1}, got {only_seeds}"
+        )
+    return sorted(set(only_seeds))
+
+
 def _run_job(job: tuple[str, int, str, str, float, str]) -> dict[str, Any]:
     return run_one(*job)
 
@@ -335,18 +358,21 @@ def run_benchmark(
     jobs: int = 1,
     on_row: Callable[[list[dict[str, Any]]], None] | None = None,
     clock: str = "wall",
+    only_seeds: list[int] | None = None,
 ) -> list[dict[str, Any]]:
     """Every (category, seed, mode, policy) run, verified, in ``jobs`` processes.
 
     ``on_row`` (optional) is called with the rows so far after every run (e.g. to save them);
-    ``clock``: the budgets' clock (``"wall"`` or ``"cpu"``, see the module docstring).
+    ``clock``: the budgets' clock (``"wall"`` or ``"cpu"``, see the module docstring);
+    ``only_seeds``: run only these of the ``seeds`` instances (e.g. to complete a category).
     """
     if clock not in CLOCKS:
         raise ValueError(f"unknown benchmark clock {clock!r}; valid: {list(CLOCKS)}")
+    chosen = _chosen_seeds(seeds, only_seeds)
     work = [
         (c, s, m, p, budget_s, clock)
         for c in categories
-        for s in range(seeds)
+        for s in chosen
         for m in modes
         for p in policies
     ]
@@ -467,12 +493,14 @@ def write_benchmark(
     witnesses: Path | None = None,
     note: str = "",
     clock: str = "wall",
+    only_seeds: list[int] | None = None,
 ) -> str:
     """Run the benchmark (or, with ``summarize``, read earlier ``benchmark_runs.csv`` files).
 
     Writes ``out/benchmark.md`` (and ``out/benchmark_runs.csv``, updated after every run, when
     running) and returns the markdown. ``witnesses``: keep one verified plan per instance there;
-    ``clock``: the budgets' clock, ``"wall"`` or ``"cpu"`` (see the module docstring).
+    ``clock``: the budgets' clock, ``"wall"`` or ``"cpu"`` (see the module docstring);
+    ``only_seeds``: run only these instances of the ``seeds``.
     """
     if summarize:
         rows = _first_of_each([r for f in summarize for r in read_rows(Path(f))])
@@ -490,11 +518,21 @@ def write_benchmark(
             write_text_atomic(out / "benchmark_runs.csv", _csv_text(so_far))
 
         rows = run_benchmark(
-            categories, seeds, budget_s, modes, policies, jobs=jobs, on_row=save, clock=clock
+            categories,
+            seeds,
+            budget_s,
+            modes,
+            policies,
+            jobs=jobs,
+            on_row=save,
+            clock=clock,
+            only_seeds=only_seeds,
         )
         header = (
             f"machine at the start: {before}\n\nmachine at the end: {machine_summary()}\n\n"
-            f"{seeds} instances per category, budget {budget_s:g} s ({clock} clock), "
+            f"{seeds} instances per category"
+            + (f" (run: {_chosen_seeds(seeds, only_seeds)})" if only_seeds else "")
+            + f", budget {budget_s:g} s ({clock} clock), "
             f"{jobs} run(s) in parallel"
         )
         write_text_atomic(out / "benchmark_runs.csv", _csv_text(rows))

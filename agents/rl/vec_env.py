@@ -143,7 +143,7 @@ class MultiCarVecEnv(VecEnv):
     def step_wait(self) -> VecEnvStepReturn:
         """Step every world once; black-death padding for cars that are done (module doc)."""
         s = self.num_envs
-        obs3, rew2, term2, trunc2, inf = self.vec.step(
+        obs3, rew2, term2, trunc2, inf = self.vec.step_arrays(
             self._actions.reshape(self.n_worlds, self.n_cars, 2)
         )
         self.total_steps += s
@@ -153,20 +153,19 @@ class MultiCarVecEnv(VecEnv):
         real = inf["active"].reshape(s)  # slot held a live car during this step
         # Rows that are not active are neither terminated nor truncated (vector env), so
         # these are the cars whose episode ended in this step.
-        dones = (term2 | trunc2).reshape(s)
+        dones = inf["done"].reshape(s)
         self._ep_return += rew  # zero for padded slots
         self._ep_length += real
         infos: list[dict[str, Any]] = [{} for _ in range(s)]
-        if dones.any():
+        if "collision" in inf:  # a car is done in this step
             self._close_car_episodes(obs, dones, term2.reshape(s), trunc2.reshape(s), inf, infos)
         if not real.all():
             for j in np.flatnonzero(~real).tolist():
                 infos[j]["padding"] = True
-        ended_world = inf["_final_obs"]  # the world ended and was reset
-        if ended_world.any():
-            self._close_worlds(ended_world, dones, infos)
-        self._alive = inf["alive"].reshape(s)
-        rewards = (rew * self.reward_scale).astype(np.float32)
+        if "final_obs" in inf:  # a world ended and was reset
+            self._close_worlds(inf["_final_obs"], dones, infos)
+        self._alive = inf["alive"].reshape(s).copy()
+        rewards = (rew if self.reward_scale == 1.0 else rew * self.reward_scale).astype(np.float32)
         return obs, rewards, dones, infos
 
     def _close_car_episodes(
@@ -180,8 +179,12 @@ class MultiCarVecEnv(VecEnv):
     ) -> None:
         """The episode infos of the cars done in this step; their slots are padded from the
         next step on (zero observation) unless their world was reset."""
-        ended_world = inf["_final_obs"]
-        final_obs = inf["final_obs"].reshape(self.num_envs, self._dim)
+        if "final_obs" in inf:
+            ended_world = inf["_final_obs"]
+            final_obs = inf["final_obs"].reshape(self.num_envs, self._dim)
+        else:
+            ended_world = np.zeros(self.n_worlds, dtype=bool)
+            final_obs = obs
         collision = inf["collision"].reshape(self.num_envs)
         goal = inf["goal_reached"].reshape(self.num_envs)
         for j in np.flatnonzero(car_done).tolist():

@@ -58,6 +58,9 @@ class ActionType:
         if not (np.isfinite(lo).all() and np.isfinite(hi).all() and (hi >= lo).all()):
             raise ValueError(f"action bounds must be finite with high >= low, got {lo}, {hi}")
         self.low, self.high = lo, hi
+        self._span = hi - lo  # of every car (``_denormalize`` runs every step)
+        for a in (lo, hi, self._span):
+            a.flags.writeable = False
 
     @classmethod
     def from_params(cls, params: Sequence[VehicleParams]) -> ActionType:
@@ -87,9 +90,13 @@ class ActionType:
         return np.clip(2.0 * (p - lo) / span - 1.0, -1.0, 1.0)
 
     def _denormalize(self, normalized: ArrayLike, cars: ArrayLike | None) -> FloatArray:
-        lo, hi = self.bounds(cars)
         u = _clip(np.asarray(normalized, dtype=np.float64), -1.0, 1.0)
-        return lo + 0.5 * (u + 1.0) * (hi - lo)
+        if cars is None:
+            lo, span = self.low, self._span
+        else:
+            ix = np.asarray(cars, dtype=np.int64)
+            lo, span = self.low[ix], self._span[ix]
+        return lo + 0.5 * (u + 1.0) * span
 
     def space(self, car: int) -> spaces.Box:
         """The float32 action ``Box`` of car ``car``."""

@@ -32,6 +32,7 @@ class Transition:
     terms: FloatArray  # (B, N, len(REWARD_TERMS))
     distance: FloatArray  # goal distance after the step [m]
     live: BoolArray  # cars still live after the step
+    done: BoolArray  # terminated | truncated
 
 
 def goal_distance(core: BatchWorld) -> FloatArray:
@@ -112,6 +113,5 @@ def step_batch(
         truncated,
     )
     obs = observer.compute_batch(core, scored)
-    return Transition(
-        obs, rewards, terminated, truncated, terms, after, scored & ~(terminated | truncated)
-    )
+    done = terminated | truncated
+    return Transition(obs, rewards, terminated, truncated, terms, after, scored & ~done, done)

@@ -46,6 +46,7 @@ from dsbp_env.envs.parallel import _make_config, _state_space
 from dsbp_env.envs.rewards import REWARD_TERMS, reward_weights
 from dsbp_env.envs.scenario_source import ScenarioLike, ScenarioSource
 from dsbp_env.envs.transition import goal_distance, start_poses, step_batch
+from dsbp_env.envs.vector_kernels import hold_commands
 from dsbp_env.geometry import lidar_endpoints
 from dsbp_env.scenarios.scenario import Scenario
 
@@ -357,6 +358,23 @@ class DSBPVectorEnv:
         self, actions: ArrayLikeActions
     ) -> tuple[NDArray[np.float32], FloatArray, BoolArray, BoolArray, dict[str, np.ndarray]]:
         """Step every world one control period (or reset it, see Autoreset)."""
+        return self._step(actions, True)
+
+    def step_arrays(
+        self, actions: ArrayLikeActions
+    ) -> tuple[NDArray[np.float32], FloatArray, BoolArray, BoolArray, dict[str, np.ndarray]]:
+        """``step`` for adapters that read only a few infos (the SB3 ``VecEnv``): the same
+        step and the same five outputs, but ``infos`` holds only ``active``, ``done``
+        (``terminations | truncations``, a new array) and ``alive`` (the env's own array:
+        copy it to keep it), plus ``collision`` and ``goal_reached`` when a car is done in
+        this step, and ``final_obs`` / ``_final_obs`` / ``reset`` only when a world was
+        (auto)reset in this call."""
+        return self._step(actions, False)
+
+    def _step(
+        self, actions: ArrayLikeActions, full: bool
+    ) -> tuple[NDArray[np.float32], FloatArray, BoolArray, BoolArray, dict[str, np.ndarray]]:
+        """One step; ``full``: every info array (``step``), else ``step_arrays``'s."""
         if not self._started:
             raise RuntimeError("call reset() before step()")
         act = self._check_actions(actions)
@@ -367,11 +385,17 @@ class DSBPVectorEnv:
             acting = self._live & stepping[:, None]
         else:
             stepping, acting = self._every_world, self._live
-        phys = self.action_type.to_physical(act)
         core = self.core
-        np.copyto(core.steer_command, phys[..., 0], where=acting)
-        np.copyto(core.speed_command, phys[..., 1], where=acting)
-        self._steps += stepping
+        phys = self.action_type.to_physical(act)
+        bad = hold_commands(
+            act, phys, acting, core.steer_command, core.speed_command, self._steps, stepping
+        )
+        if bad >= 0:
+            w, i = divmod(bad, self.n_agents)
+            raise ValueError(
+                f"action of world {w}, car {self.possible_agents[i]!r} is not finite: "
+                f"{act[w, i].tolist()}"
+            )
         tr = step_batch(
             core,
             self.config,
@@ -397,14 +421,24 @@ class DSBPVectorEnv:
             self._obs.compute_batch(core, fresh, obs)
             active = active | fresh
             self._needs_reset = np.zeros(self.num_envs, dtype=bool)
-        infos = self._step_infos(tr.terms, active, resetting if any_reset else None)
-        has_live = self._live.any(axis=1)
-        if not has_live.all():
-            self._end_worlds(~has_live, obs, infos)
-        elif self.autoreset_mode == "same_step":
+        any_done = bool(tr.done.any())
+        if full:
+            infos = self._step_infos(tr.terms, active, resetting if any_reset else None)
+        else:
+            infos = {"active": active, "done": tr.done}
+            if any_done:  # the events of this step, read before a world is reset below
+                infos["collision"] = np.where(active, core.collision, 0)
+                infos["goal_reached"] = core.finished & active
+            if any_reset:
+                infos["reset"] = resetting.copy()
+        # A world's last car can only leave in a step in which a car is done.
+        ended = ~self._live.any(axis=1) if any_done else None
+        if ended is not None and ended.any():
+            self._end_worlds(ended, obs, infos)
+        elif full and self.autoreset_mode == "same_step":
             infos["final_obs"] = np.zeros(obs.shape, dtype=np.float32)
             infos["_final_obs"] = np.zeros(self.num_envs, dtype=bool)
-        infos["alive"] = self._live.copy()
+        infos["alive"] = self._live.copy() if full else self._live
         return obs, tr.rewards, tr.terminated, tr.truncated, infos
 
     def _end_worlds(
@@ -422,7 +456,7 @@ class DSBPVectorEnv:
             self._reset_world(w)
         obs[ended] = 0.0
         self._obs.compute_batch(self.core, self._live & ended[:, None], obs)
-        infos["reset"] |= ended
+        infos["reset"] = infos["reset"] | ended if "reset" in infos else ended.copy()
 
     def _step_infos(
         self, terms: FloatArray, active: BoolArray, resetting: BoolArray | None
@@ -566,23 +600,15 @@ class DSBPVectorEnv:
             raise ValueError(f"world must be an int in [0, {self.num_envs}), got {world!r}")
 
     def _check_actions(self, actions: ArrayLikeActions) -> FloatArray:
+        """``actions`` as a float64 ``(B, N, 2)`` array (the step checks that the alive cars'
+        rows are finite)."""
         shape = (self.num_envs, self.n_agents, 2)
         try:
-            act = np.asarray(actions, dtype=np.float64)
+            act = np.ascontiguousarray(actions, dtype=np.float64)
         except (TypeError, ValueError) as exc:
             raise ValueError(f"actions must be a float array of shape {shape}: {exc}") from None
         if act.shape != shape:
             raise ValueError(f"actions must have shape {shape} (worlds, cars, 2), got {act.shape}")
-        if np.isfinite(act).all():
-            return act
-        acting = self._live & ~self._needs_reset[:, None]
-        bad = acting & ~np.isfinite(act).all(axis=2)
-        if bad.any():
-            w, i = (int(v) for v in np.argwhere(bad)[0])
-            raise ValueError(
-                f"action of world {w}, car {self.possible_agents[i]!r} is not finite: "
-                f"{act[w, i].tolist()}"
-            )
         return act
 
 

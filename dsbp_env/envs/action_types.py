@@ -28,6 +28,7 @@ from gymnasium import spaces
 from numpy.typing import ArrayLike
 
 from dsbp_env._util.types import FloatArray
+from dsbp_env.envs.action_kernels import CLIP, DENORMALIZE, map_actions
 from dsbp_env.vehicle.params import VehicleParams
 
 
@@ -39,16 +40,44 @@ def physical_bounds(params: Sequence[VehicleParams]) -> tuple[FloatArray, FloatA
     return np.column_stack((-ms, -mr)), np.column_stack((ms, mv))
 
 
-def _clip(x: FloatArray, lo: ArrayLike, hi: ArrayLike) -> FloatArray:
-    """``np.clip(x, lo, hi)`` for ``lo <= hi`` (NaN stays NaN), without ``np.clip``'s
-    per-call overhead (this runs every step)."""
-    return np.minimum(np.maximum(x, lo), hi)
+_UNIT_LOW = np.full(2, -1.0)
+_UNIT_HIGH = np.full(2, 1.0)
+
+
+def _rows(bounds: FloatArray, shape: tuple[int, ...]) -> FloatArray:
+    """``bounds (..., 2)`` as ``(K, 2)`` rows for ``map_actions`` on an array of ``shape``
+    (row ``r`` of the flattened array takes row ``r % K``)."""
+    if shape[len(shape) - bounds.ndim :] != bounds.shape:
+        bounds = np.broadcast_to(bounds, shape)
+    return np.ascontiguousarray(bounds.reshape(-1, 2), dtype=np.float64)
+
+
+def _mapped(kind: int, action: ArrayLike, lo: FloatArray, hi: FloatArray) -> FloatArray:
+    """``action (..., 2)`` mapped by ``kind`` (``dsbp_env.envs.action_kernels``) with the
+    bounds ``lo`` / ``hi`` broadcasting with it; a new float64 array."""
+    x = np.asarray(action, dtype=np.float64)
+    shape = np.broadcast_shapes(x.shape, lo.shape)
+    if shape[-1:] != (2,):
+        raise ValueError(f"actions must have shape (..., 2), got {x.shape}")
+    if x.shape != shape:
+        x = np.broadcast_to(x, shape)
+    out = np.empty(shape)
+    map_actions(
+        kind,
+        np.ascontiguousarray(x).reshape(-1, 2),
+        _rows(lo, shape),
+        _rows(hi, shape),
+        out.reshape(-1, 2),
+    )
+    return out
 
 
 class ActionType:
     """Base class: bounds and the normalized <-> physical maps shared by every action type."""
 
     name: ClassVar[str] = ""
+    # ``to_physical`` as a ``dsbp_env.envs.action_kernels`` mapping (for compiled callers)
+    kernel_kind: ClassVar[int] = CLIP
 
     def __init__(self, low: ArrayLike, high: ArrayLike) -> None:
         lo = np.array(low, dtype=np.float64, ndmin=2)
@@ -58,9 +87,6 @@ class ActionType:
         if not (np.isfinite(lo).all() and np.isfinite(hi).all() and (hi >= lo).all()):
             raise ValueError(f"action bounds must be finite with high >= low, got {lo}, {hi}")
         self.low, self.high = lo, hi
-        self._span = hi - lo  # of every car (``_denormalize`` runs every step)
-        for a in (lo, hi, self._span):
-            a.flags.writeable = False
 
     @classmethod
     def from_params(cls, params: Sequence[VehicleParams]) -> ActionType:
@@ -90,13 +116,7 @@ class ActionType:
         return np.clip(2.0 * (p - lo) / span - 1.0, -1.0, 1.0)
 
     def _denormalize(self, normalized: ArrayLike, cars: ArrayLike | None) -> FloatArray:
-        u = _clip(np.asarray(normalized, dtype=np.float64), -1.0, 1.0)
-        if cars is None:
-            lo, span = self.low, self._span
-        else:
-            ix = np.asarray(cars, dtype=np.int64)
-            lo, span = self.low[ix], self._span[ix]
-        return lo + 0.5 * (u + 1.0) * span
+        return _mapped(DENORMALIZE, normalized, *self.bounds(cars))
 
     def space(self, car: int) -> spaces.Box:
         """The float32 action ``Box`` of car ``car``."""
@@ -140,8 +160,7 @@ class PhysicalAction(ActionType):
         )
 
     def clip(self, action: ArrayLike, cars: ArrayLike | None = None) -> FloatArray:
-        lo, hi = self.bounds(cars)
-        return _clip(np.asarray(action, dtype=np.float64), lo, hi)
+        return _mapped(CLIP, action, *self.bounds(cars))
 
     def to_physical(self, action: ArrayLike, cars: ArrayLike | None = None) -> FloatArray:
         return self.clip(action, cars)
@@ -157,12 +176,13 @@ class NormalizedAction(ActionType):
     """Actions in ``[-1, 1]^2``, mapped linearly onto each car's physical bounds."""
 
     name = "normalized"
+    kernel_kind = DENORMALIZE
 
     def space(self, car: int) -> spaces.Box:
         return spaces.Box(-1.0, 1.0, shape=(2,), dtype=np.float32)
 
     def clip(self, action: ArrayLike, cars: ArrayLike | None = None) -> FloatArray:
-        return _clip(np.asarray(action, dtype=np.float64), -1.0, 1.0)
+        return _mapped(CLIP, action, _UNIT_LOW, _UNIT_HIGH)
 
     def to_physical(self, action: ArrayLike, cars: ArrayLike | None = None) -> FloatArray:
         return self._denormalize(action, cars)

@@ -39,6 +39,7 @@ from numpy.typing import ArrayLike, NDArray
 from dsbp_env._util.types import BoolArray, FloatArray
 from dsbp_env.core.batch import BatchWorld, WorldTables
 from dsbp_env.core.safety import check_stability, check_tunnelling
+from dsbp_env.envs.action_kernels import hold_commands
 from dsbp_env.envs.action_types import ActionType, make_action_type
 from dsbp_env.envs.config import EnvConfig
 from dsbp_env.envs.observations import Limits, ObservationBuilder
@@ -46,7 +47,6 @@ from dsbp_env.envs.parallel import _make_config, _state_space
 from dsbp_env.envs.rewards import REWARD_TERMS, reward_weights
 from dsbp_env.envs.scenario_source import ScenarioLike, ScenarioSource
 from dsbp_env.envs.transition import goal_distance, start_poses, step_batch
-from dsbp_env.envs.vector_kernels import hold_commands
 from dsbp_env.geometry import lidar_endpoints
 from dsbp_env.scenarios.scenario import Scenario
 
@@ -386,9 +386,17 @@ class DSBPVectorEnv:
         else:
             stepping, acting = self._every_world, self._live
         core = self.core
-        phys = self.action_type.to_physical(act)
+        at = self.action_type
         bad = hold_commands(
-            act, phys, acting, core.steer_command, core.speed_command, self._steps, stepping
+            at.kernel_kind,
+            act,
+            at.low,
+            at.high,
+            acting,
+            core.steer_command,
+            core.speed_command,
+            self._steps,
+            stepping,
         )
         if bad >= 0:
             w, i = divmod(bad, self.n_agents)

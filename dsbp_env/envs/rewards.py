@@ -58,7 +58,10 @@ def score_worlds(
     scored: BoolArray,
     terminated: BoolArray,
     truncated: BoolArray,
-) -> None:
+    done: BoolArray,
+    live_after: BoolArray,
+    ended: BoolArray,
+) -> int:
     """One control step's scores of ``B`` worlds of ``N`` cars after the physics step.
 
     ``car (B, N, N_CAR)`` the core's per-car constants (goal centres), ``states (B, N, 6)``;
@@ -67,11 +70,14 @@ def score_worlds(
     ``steps (B,)`` the control steps done.
     Writes ``after`` (goal distance, 0 where diverged), ``terms (B, N, 4)`` and ``rewards``
     (their sum, in order; 0 for cars not scored), ``scored`` (live, stepped, not diverged),
-    ``terminated`` (reached or crashed) and ``truncated`` (``max_steps`` reached, or
-    diverged).
+    ``terminated`` (reached or crashed), ``truncated`` (``max_steps`` reached, or
+    diverged), ``done`` (either), ``live_after`` (scored and not done) and ``ended (B,)``
+    (a stepped world without a live car left). Returns the number of done cars.
     """
     n_worlds, n = live.shape
+    n_done = 0
     for b in range(n_worlds):
+        left = False
         for i in range(n):
             diverged = nonphysical[b] and live[b, i]
             if diverged:
@@ -91,3 +97,9 @@ def score_worlds(
             rewards[b, i] = ((t0 + t1) + t2) + t3
             terminated[b, i] = reached or crash
             truncated[b, i] = (ok and not (reached or crash) and steps[b] >= max_steps) or diverged
+            done[b, i] = terminated[b, i] or truncated[b, i]
+            live_after[b, i] = ok and not done[b, i]
+            left = left or live_after[b, i]
+            n_done += done[b, i]
+        ended[b] = active[b] and not left
+    return n_done

@@ -33,6 +33,8 @@ class Transition:
     distance: FloatArray  # goal distance after the step [m]
     live: BoolArray  # cars still live after the step
     done: BoolArray  # terminated | truncated
+    n_done: int  # done cars
+    ended: BoolArray  # (B,) stepped worlds without a live car left
 
 
 def goal_distance(core: BatchWorld) -> FloatArray:
@@ -90,10 +92,9 @@ def step_batch(
     b, n = live.shape
     after, rewards = np.empty((b, n)), np.empty((b, n))
     terms = np.empty((b, n, len(REWARD_TERMS)))
-    scored = np.empty((b, n), dtype=bool)
-    terminated = np.empty((b, n), dtype=bool)
-    truncated = np.empty((b, n), dtype=bool)
-    score_worlds(
+    scored, terminated, truncated, done, left = np.empty((5, b, n), dtype=bool)
+    ended = np.empty(b, dtype=bool)
+    n_done = score_worlds(
         reward_weights(cfg) if weights is None else weights,
         core.car,
         core.states,
@@ -111,7 +112,11 @@ def step_batch(
         scored,
         terminated,
         truncated,
+        done,
+        left,
+        ended,
     )
     obs = observer.compute_batch(core, scored)
-    done = terminated | truncated
-    return Transition(obs, rewards, terminated, truncated, terms, after, scored & ~done, done)
+    return Transition(
+        obs, rewards, terminated, truncated, terms, after, left, done, int(n_done), ended
+    )

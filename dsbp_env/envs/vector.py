@@ -429,7 +429,7 @@ class DSBPVectorEnv:
             self._obs.compute_batch(core, fresh, obs)
             active = active | fresh
             self._needs_reset = np.zeros(self.num_envs, dtype=bool)
-        any_done = bool(tr.done.any())
+        any_done = tr.n_done > 0
         if full:
             infos = self._step_infos(tr.terms, active, resetting if any_reset else None)
         else:
@@ -439,10 +439,10 @@ class DSBPVectorEnv:
                 infos["goal_reached"] = core.finished & active
             if any_reset:
                 infos["reset"] = resetting.copy()
-        # A world's last car can only leave in a step in which a car is done.
-        ended = ~self._live.any(axis=1) if any_done else None
-        if ended is not None and ended.any():
-            self._end_worlds(ended, obs, infos)
+        # A stepped world starts every step with a live car (ended worlds are reset), so
+        # only a step in which a car is done can end one.
+        if any_done and tr.ended.any():
+            self._end_worlds(tr.ended, obs, infos)
         elif full and self.autoreset_mode == "same_step":
             infos["final_obs"] = np.zeros(obs.shape, dtype=np.float32)
             infos["_final_obs"] = np.zeros(self.num_envs, dtype=bool)

@@ -156,12 +156,10 @@ class MultiCarVecEnv(VecEnv):
         dones = inf["done"].reshape(s)
         self._ep_return += rew  # zero for padded slots
         self._ep_length += real
-        infos: list[dict[str, Any]] = [{} for _ in range(s)]
-        if "collision" in inf:  # a car is done in this step
+        # A new dict per slot (callers such as VecMonitor or VecNormalize edit them).
+        infos: list[dict[str, Any]] = [{} if r else {"padding": True} for r in real.tolist()]
+        if "collision" in inf:  # a car is done in this step (a done slot is not padding)
             self._close_car_episodes(obs, dones, term2.reshape(s), trunc2.reshape(s), inf, infos)
-        if not real.all():
-            for j in np.flatnonzero(~real).tolist():
-                infos[j]["padding"] = True
         if "final_obs" in inf:  # a world ended and was reset
             self._close_worlds(inf["_final_obs"], dones, infos)
         self._alive = inf["alive"].reshape(s).copy()

@@ -94,3 +94,38 @@ def test_single_car_and_aec_expose_the_action_type():
     assert single.unwrapped.collision_name(3) == "boundary"
     aec = dsbp_env.env("intersection", action_type="physical")
     assert aec.unwrapped.action_type.name == "physical"
+
+
+@pytest.mark.parametrize("cls", [PhysicalAction, NormalizedAction])
+def test_compiled_mapping_equals_the_numpy_formulas_bit_for_bit(cls):
+    """Oracle: ``min(max(x, lo), hi)`` and ``lo + 0.5 (clip(u, -1, 1) + 1) (hi - lo)``,
+    NaN kept, infinities clipped, over leading dimensions and per-car selections."""
+    at = cls.from_params([*PARAMS, VehicleParams(max_reverse_speed=2.0)])
+    lo, hi = at.low, at.high
+    rng = np.random.default_rng(1)
+    x = rng.uniform(-30.0, 30.0, size=(7, 3, 2))
+    x[0, 0] = [np.nan, np.inf]
+    x[1, 2] = [-np.inf, -0.0]
+    x[2, 1] = [-1.0, 1.0]
+
+    def clip(v, a, b):
+        return np.minimum(np.maximum(v, a), b)
+
+    def oracle(v, a, b):
+        if cls is PhysicalAction:
+            return clip(v, a, b)
+        return a + 0.5 * (clip(v, -1.0, 1.0) + 1.0) * (b - a)
+
+    cars = np.array([2, 0, 1, 1, 0, 2, 2])
+    for got, want in (
+        (at.to_physical(x), oracle(x, lo, hi)),
+        (at.to_physical(x[:, 1], cars), oracle(x[:, 1], lo[cars], hi[cars])),
+        (at.to_physical(x[3, 0], 1), oracle(x[3, 0], lo[1], hi[1])),
+        (at.to_physical(x[4, 0]), oracle(x[4, 0], lo, hi)),  # one action for every car
+    ):
+        assert got.shape == want.shape and got.dtype == np.float64
+        assert got.tobytes() == want.tobytes()
+    unit = clip(x, -1.0, 1.0) if cls is NormalizedAction else clip(x, lo, hi)
+    assert at.clip(x).tobytes() == unit.tobytes()
+    with pytest.raises(ValueError):
+        at.to_physical(np.zeros((3, 3)))

@@ -269,3 +269,37 @@ def test_every_drawn_scenario_is_checked_for_stability_and_tunnelling():
     with pytest.raises(ConfigError, match=r"'rk4' is unstable at substep 0\.05 s"):
         venv.reset(seed=3)
     venv.reset(seed=4)
+
+
+def test_step_arrays_is_step_with_fewer_infos():
+    """``step_arrays`` (the SB3 VecEnv's step) gives the same arrays as ``step`` over
+    episodes that end and autoreset, and its infos agree with ``step``'s."""
+    kw = {"num_envs": 3, "autoreset_mode": "same_step", "max_steps": 40}
+    full, lean = (dsbp_env.vector_env("procedural", **kw) for _ in range(2))
+    full.reset(seed=5)
+    lean.reset(seed=5)
+    rng = np.random.default_rng(0)
+    ended = done_steps = 0
+    for _ in range(120):
+        act = rng.uniform(-1.0, 1.0, size=(3, full.n_agents, 2))
+        a = full.step(act)
+        b = lean.step_arrays(act)
+        for x, y in zip(a[:4], b[:4], strict=True):
+            assert x.dtype == y.dtype and x.tobytes() == y.tobytes()
+        fi, li = a[4], b[4]
+        np.testing.assert_array_equal(li["done"], a[2] | a[3])
+        for key in ("active", "alive"):
+            np.testing.assert_array_equal(li[key], fi[key])
+        if li["done"].any():
+            done_steps += 1
+            for key in ("collision", "goal_reached"):
+                np.testing.assert_array_equal(li[key], fi[key])
+        else:
+            assert "collision" not in li
+        if fi["_final_obs"].any():
+            ended += 1
+            for key in ("final_obs", "_final_obs", "reset"):
+                np.testing.assert_array_equal(li[key], fi[key])
+        else:
+            assert "final_obs" not in li and not fi["reset"].any()
+    assert ended >= 3 and done_steps >= 3

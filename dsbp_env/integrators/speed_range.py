@@ -17,7 +17,8 @@ A fixed-step method with step ``h`` is linearly stable when every ``h lambda`` l
 stability region. :func:`max_stable_substep` returns the largest ``h`` for which that holds for
 every eigenvalue at every speed in ``[0, v_max]`` and every steer ``|delta| <= max_steer``:
 a grid search over (speed, steer), each eigenvalue's limit found along its ray by a scan and a
-bisection, then a bounded refinement in speed around the binding grid point. Eigenvalues with
+bisection, then a bounded refinement in speed around the binding grid point (Brent's
+minimisation, :func:`bounded_minimum`). Eigenvalues with
 ``Re lambda >= 0`` (an oversteering car beyond its critical speed grows physically) are not
 counted. The A-stable implicit methods return ``inf``. Results are cached per argument set.
 Reverse (``v_x < 0``) has ``w = 0``, so ``A = A_kin`` as at ``v_x = 0``: the limit over
@@ -27,12 +28,12 @@ Reverse (``v_x < 0``) has ``w = 0``, so ``A = A_kin`` as at ``v_x = 0``: the lim
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from functools import lru_cache
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.optimize import minimize_scalar
 
 from dsbp_env.integrators.stability import A_STABLE, amplification_array
 from dsbp_env.vehicle.dynamics import dynamic_weight, lateral_jacobian
@@ -42,6 +43,9 @@ _RHO = np.arange(1, 601) * 0.02  # |h lambda| scanned along each ray (explicit r
 _CHUNK = 25  # ray points evaluated per pass
 _TOL = 1e-12  # growth factor above 1 + _TOL counts as unstable
 _N_STEER = 5  # steer angles in [0, max_steer] (A depends on delta through cos(delta) only)
+_XATOL = 1e-6  # absolute speed tolerance of the refinement [m/s]
+_GOLD = 0.5 * (3.0 - math.sqrt(5.0))  # golden-section fraction
+_SQRT_EPS = math.sqrt(2.2e-16)
 
 
 @dataclass(frozen=True)
@@ -100,6 +104,63 @@ def ray_limits(method: str, lam: NDArray[np.complex128]) -> NDArray[np.float64]:
     return out
 
 
+def bounded_minimum(
+    f: Callable[[float], float], a: float, b: float, xatol: float = _XATOL, max_iter: int = 500
+) -> tuple[float, float]:
+    """``(x, f(x))`` of a local minimum of ``f`` on ``[a, b]`` to within about ``xatol``.
+
+    Brent's method: golden-section steps, replaced by a parabola through the three best points
+    when that parabola's minimum falls inside the bracket and the step shrinks fast enough;
+    ``f`` is never evaluated closer than the tolerance to a previous point or to the ends.
+    """
+    if not (math.isfinite(a) and math.isfinite(b) and a <= b):
+        raise ValueError(f"bounded_minimum: need finite a <= b, got [{a!r}, {b!r}]")
+    x = w = v = a + _GOLD * (b - a)
+    fx = fw = fv = f(x)
+    step = prev = 0.0  # last step and the one before it
+    for _ in range(max_iter):
+        mid = 0.5 * (a + b)
+        tol = _SQRT_EPS * abs(x) + xatol / 3.0
+        if abs(x - mid) <= 2.0 * tol - 0.5 * (b - a):
+            break
+        golden = True
+        if abs(prev) > tol:  # try the parabola through (v, w, x)
+            r = (x - w) * (fx - fv)
+            q = (x - v) * (fx - fw)
+            p = (x - v) * q - (x - w) * r
+            q = 2.0 * (q - r)
+            if q > 0.0:
+                p = -p
+            q = abs(q)
+            if abs(p) < abs(0.5 * q * prev) and q * (a - x) < p < q * (b - x):
+                prev, step = step, p / q
+                golden = False
+                u = x + step
+                if u - a < 2.0 * tol or b - u < 2.0 * tol:  # too close to an end
+                    step = math.copysign(tol, mid - x)
+        if golden:
+            prev = (a if x >= mid else b) - x
+            step = _GOLD * prev
+        u = x + (step if abs(step) >= tol else math.copysign(tol, step))
+        fu = f(u)
+        if fu <= fx:
+            if u >= x:
+                a = x
+            else:
+                b = x
+            v, fv, w, fw, x, fx = w, fw, x, fx, u, fu
+        else:
+            if u < x:
+                a = u
+            else:
+                b = u
+            if fu <= fw or w == x:
+                v, fv, w, fw = w, fw, u, fu
+            elif fu <= fv or v in (x, w):
+                v, fv = u, fu
+    return x, fx
+
+
 def _speed_grid(params: VehicleParams, v_max: float) -> NDArray[np.float64]:
     lo, hi = params.kinematic_speed_low, params.kinematic_speed_high
     pts = [np.array([0.0]), np.linspace(lo, hi, 41)]
@@ -137,14 +198,9 @@ def speed_range_limit(
     best_v, best_h = float(speeds[i]), float(h[i, j])
     if math.isfinite(best_h) and 0 < i:  # refine between the neighbouring grid speeds
         a, b = float(speeds[i - 1]), float(speeds[min(i + 1, speeds.size - 1)])
-        res = minimize_scalar(
-            lambda v: _limit_at(method, params, v, steers[j]),
-            bounds=(a, b),
-            method="bounded",
-            options={"xatol": 1e-6},
-        )
-        if res.fun < best_h:
-            best_v, best_h = float(res.x), float(res.fun)
+        v_ref, h_ref = bounded_minimum(lambda v: _limit_at(method, params, v, steers[j]), a, b)
+        if h_ref < best_h:
+            best_v, best_h = float(v_ref), float(h_ref)
     eig_best = np.linalg.eigvals(lateral_matrix(best_v, steers[j], params))
     binding = eig_best[int(np.argmin(ray_limits(method, eig_best)))]
     return SpeedRangeLimit(best_h, best_v, float(steers[j]), complex(binding))

@@ -3,12 +3,15 @@
 from __future__ import annotations
 
 import math
+import subprocess
+import sys
 
 import numpy as np
 import pytest
 
 from dsbp_env.integrators import INTEGRATORS, integrate
 from dsbp_env.integrators.speed_range import (
+    bounded_minimum,
     lateral_matrix,
     max_stable_substep,
     speed_range_limit,
@@ -98,3 +101,54 @@ def test_limit_shrinks_with_stiffer_tyres_and_is_cached() -> None:
     for _ in range(3):
         max_stable_substep("ab4", stiff, 15.0)
     assert speed_range_limit.cache_info().hits >= before + 2
+
+
+def test_bounded_minimum_finds_interior_and_end_minima() -> None:
+    from scipy.optimize import minimize_scalar
+
+    cases = [
+        (lambda x: (x - 1.3) ** 2 + 0.5, 0.0, 5.0, 1.3),
+        (lambda x: abs(x - 0.7), 0.0, 1.0, 0.7),  # a kink: golden-section steps only
+        (lambda x: math.cos(x), 2.0, 5.0, math.pi),
+        (lambda x: x, 2.0, 3.0, 2.0),  # minimum at an end
+        (lambda x: -x * x, -1.0, 0.5, -1.0),
+    ]
+    for f, a, b, x_min in cases:
+        x, fx = bounded_minimum(f, a, b, xatol=1e-6)
+        assert a <= x <= b
+        assert abs(x - x_min) < 1e-5
+        assert fx == f(x)
+        ref = minimize_scalar(f, bounds=(a, b), method="bounded", options={"xatol": 1e-6})
+        assert abs(x - ref.x) < 1e-5 and fx <= ref.fun + 1e-9
+
+
+def test_bounded_minimum_refuses_a_bad_interval() -> None:
+    for a, b in [(1.0, 0.0), (0.0, math.inf), (math.nan, 1.0)]:
+        with pytest.raises(ValueError, match="bounded_minimum"):
+            bounded_minimum(lambda x: x, a, b)
+
+
+def test_refinement_matches_the_former_scipy_values() -> None:
+    # (method, params, v_max) -> (substep, binding speed) from scipy's bounded minimize_scalar
+    # (xatol 1e-6), which the refinement used before bounded_minimum replaced it
+    stiff = VehicleParams(cornering_stiffness_front=160_000.0, cornering_stiffness_rear=160_000.0)
+    old = [
+        ("euler", DEFAULT_PARAMS, None, 0.04112011347997625, 2.5075493795323767),
+        ("rk3", DEFAULT_PARAMS, None, 0.05166218648839952, 2.507549379530787),
+        ("rk4", DEFAULT_PARAMS, None, 0.05726579370112131, 2.507549379542255),
+        ("rk6", DEFAULT_PARAMS, None, 0.05872176265699143, 2.50754937952661),
+        ("dopri5", DEFAULT_PARAMS, None, 0.06798322348717464, 2.5075493795434007),
+        ("ab4", DEFAULT_PARAMS, None, 0.006168017022002614, 2.507549379606661),
+        ("rk4", VehicleParams(mass=900.0), None, 0.04245780254417674, 2.5931361347021347),
+        ("ab4", stiff, 15.0, 0.00313107875893151, 2.6449415138757097),
+    ]
+    for method, params, v_max, substep, speed in old:
+        lim = speed_range_limit(method, params, v_max)
+        assert lim.substep == pytest.approx(substep, rel=1e-12, abs=0.0), method
+        assert lim.speed == pytest.approx(speed, abs=1e-6), method
+
+
+def test_import_dsbp_env_does_not_import_scipy_optimize() -> None:
+    code = "import sys, dsbp_env; print('scipy.optimize' in sys.modules)"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "False"

@@ -29,8 +29,10 @@ from pathlib import Path
 from typing import Any, TypeVar
 
 import numba
-from numba.core import caching, types
+from numba.core import caching, codegen, compiler, sigutils, typed_passes, types
+from numba.core.compiler_machinery import LoweringPass, register_pass
 from numba.core.registry import CPUDispatcher
+from numba.core.runtime import rtsys
 
 F = TypeVar("F", bound=Callable[..., Any])
 _warned = False
@@ -121,19 +123,76 @@ class _UnliteralDispatcher(CPUDispatcher):
         return super().get_call_template(args, kws)
 
 
+class _InnerLibrary(codegen.JITCodeLibrary):
+    """The code library of an inner twin's version: optimised LLVM IR that compiled callers
+    link in, never machine code of its own (nothing calls it by address)."""
+
+    def _finalize_final_module(self) -> None:
+        self._finalize_dynamic_globals()
+        self._verify_declare_only_symbols()
+        self._finalized = True
+
+
+@register_pass(mutates_CFG=False, analysis_only=False)
+class _NoEntryPoint(LoweringPass):  # type: ignore[misc]
+    """Before lowering: no Python or C entry point and no machine code (``_InnerLibrary``).
+    The compile's flags stay those of a kernel until here, so the implementations numba
+    builds for NumPy and builtin calls while typing it are shared with the kernels'."""
+
+    _name = "dsbp_no_entry_point"
+
+    def __init__(self) -> None:
+        LoweringPass.__init__(self)
+
+    def run_pass(self, state: Any) -> bool:
+        state.flags.no_cpython_wrapper = True
+        state.flags.no_cfunc_wrapper = True
+        state.flags.no_compile = True
+        state.library = _InnerLibrary(state.targetctx.codegen(), state.func_id.func_qualname)
+        return True
+
+
+class _InnerCompiler(compiler.CompilerBase):  # type: ignore[misc]
+    """numba's nopython pipeline with ``_NoEntryPoint`` before the lowering."""
+
+    def define_pipelines(self) -> list[Any]:
+        pm = compiler.DefaultPassBuilder.define_nopython_pipeline(self.state)
+        pm.add_pass_after(_NoEntryPoint, typed_passes.AnnotateTypes)
+        pm.finalize()
+        return [pm]
+
+
 class _InnerDispatcher(_UnliteralDispatcher):
-    """The versions of a kernel that compiled code calls: no Python (or C) entry point.
-    They are never registered for calls from Python; such a call raises a TypeError."""
+    """The versions of a kernel that compiled code calls: no Python (or C) entry point and
+    no machine code. They are never registered for calls from Python; such a call raises a
+    TypeError. Compiled callers find a version by its function descriptor."""
 
     def add_overload(self, cres: Any) -> None:
+        self.targetctx.insert_user_function(cres.fndesc, cres.fndesc, [cres.library])
         self.overloads[tuple(cres.signature.args)] = cres
+
+    def get_overload(self, sig: Any) -> Any:
+        args, _ = sigutils.normalize_signature(sig)
+        return self.overloads[tuple(args)].fndesc
 
     def _compile_for_args(self, *args: Any, **kws: Any) -> Any:
         raise TypeError(f"{self.py_func.__qualname__} has no Python entry point")
 
 
-_INNER_OPTIONS = {"no_cpython_wrapper": True, "no_cfunc_wrapper": True}
 _INNER_SUFFIX = "__inner"  # the twin's qualname (numba's messages, symbol names)
+
+
+class _FunctionCache(caching.FunctionCache):  # type: ignore[misc]
+    """numba's cache of a kernel, but a cache hit does not load numba's typing and lowering
+    registries (about 0.2 s at a warm start, which only needs machine code): it starts the
+    runtime (NRT), which loaded code calls. The first real compile loads them (numba's
+    compiler refreshes its contexts itself)."""
+
+    def load_overload(self, sig: Any, target_context: Any) -> Any:
+        rtsys.initialize(target_context)
+        with self._guard_against_spurious_io_errors():
+            return self._load_overload(sig, target_context)
+        return None  # the guard swallowed an I/O error: a cache miss
 
 
 class _Dispatcher(_UnliteralDispatcher):
@@ -156,8 +215,12 @@ class _Dispatcher(_UnliteralDispatcher):
         twin.__qualname__ = py_func.__qualname__ + _INNER_SUFFIX
         twin.__module__ = py_func.__module__
         twin.__kwdefaults__ = py_func.__kwdefaults__
-        options = {**self.targetoptions, **_INNER_OPTIONS}
-        self._inner = _InnerDispatcher(twin, locals=dict(self.locals), targetoptions=options)
+        self._inner = _InnerDispatcher(
+            twin,
+            locals=dict(self.locals),
+            targetoptions=dict(self.targetoptions),
+            pipeline_class=_InnerCompiler,
+        )
 
     def get_call_template(self, args: Any, kws: Any) -> Any:
         """Typing of a call from compiled code: the inner twin's versions."""
@@ -166,8 +229,11 @@ class _Dispatcher(_UnliteralDispatcher):
         return self._inner.get_call_template(args, kws)
 
     def get_overload(self, sig: Any) -> Any:
-        """Lowering of a call from compiled code: the inner twin's version."""
+        """Lowering of a call from compiled code: the inner twin's version (its key)."""
         return self._inner.get_overload(sig)
+
+    def enable_caching(self) -> None:
+        self._cache = _FunctionCache(self.py_func)
 
 
 def _njit(func: Callable[..., Any], cache: bool) -> Any:

@@ -124,8 +124,13 @@ class _UnliteralDispatcher(CPUDispatcher):
 
 
 class _InnerLibrary(codegen.JITCodeLibrary):
-    """The code library of an inner twin's version: optimised LLVM IR that compiled callers
-    link in, never machine code of its own (nothing calls it by address)."""
+    """The code library of an inner twin's version: LLVM IR that compiled callers link in,
+    never machine code of its own (nothing calls it by address). Its module gets numba's
+    per-function optimisation only: the module passes (inlining, the full pipeline) run once,
+    on the kernel that links it, instead of again at every level of the call tree."""
+
+    def _optimize_final_module(self) -> None:
+        pass
 
     def _finalize_final_module(self) -> None:
         self._finalize_dynamic_globals()

@@ -313,24 +313,16 @@ class BatchWorld:
         for b in np.flatnonzero(act & self.alive.any(axis=1)):
             event = False
             for k in range(n_sub):
-                ph.advance_world(
+                ph.actuate_world(
                     b,
                     self.h,
-                    0,
-                    self.rk_a,
-                    self.rk_b,
-                    1,
-                    self.prm,
                     self.car,
                     self.states,
                     self.steer,
                     self.steer_command,
                     self.speed_command,
                     self.alive,
-                    self.hist,
-                    self.hist_n,
                     accel,
-                    False,
                 )
                 live = np.flatnonzero(self.alive[b])
                 prm = np.ascontiguousarray(self.prm[b, live])

@@ -2,7 +2,8 @@
 
 ``step_worlds`` advances every active world of a batch by ``n_sub`` substeps of ``h``; per
 substep and world: the actuators, one integrator step of every alive car (explicit
-Runge-Kutta from a Butcher tableau, or Adams-Bashforth 4 with a per-world history), then the
+Runge-Kutta from a Butcher tableau, or Adams-Bashforth 4 with a per-world history: one
+compiled substep loop per family, so a process compiles only the family it uses), then the
 exact checks of every alive car against the obstacle pieces, the bounds, the other present
 cars (alive ones, wrecks under ``wreck_policy="remain"`` and parked cars under
 ``goal_policy="park"``, at their substep-start status) and its goal disc. A car that parks
@@ -31,6 +32,7 @@ Array arguments of a batch of ``B`` worlds with ``N`` car slots (see ``BatchWorl
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 
@@ -152,55 +154,30 @@ def _ab4_step(
 
 
 @jit
-def advance_world(
+def actuate_world(
     b: int,
     h: float,
-    method: int,
-    rk_a: FloatArray,
-    rk_b: FloatArray,
-    n_stages: int,
-    prm: FloatArray,
     car: FloatArray,
     states: FloatArray,
     steer: FloatArray,
     steer_cmd: FloatArray,
     speed_cmd: FloatArray,
     alive: BoolArray,
-    hist: FloatArray,
-    hist_n: IntArray,
     accel_out: FloatArray,
-    integrate: bool,
 ) -> None:
-    """Actuators (and, if ``integrate``, one integrator step) of world ``b``'s alive cars;
-    the accelerations go to ``accel_out (N,)``."""
-    n = states.shape[1]
+    """Actuators of world ``b``'s alive cars: the new steer angles go to ``steer``, the
+    accelerations to ``accel_out (N,)``."""
     inv_h = 1.0 / h
-    ks = np.empty((max(n_stages, 4), 6))
-    xi = np.empty(6)
-    n_hist = min(hist_n[b] + 1, 4)
-    prm_b = prm[b]
-    for i in range(n):
+    for i in range(states.shape[1]):
         if not alive[b, i]:
             continue
         step = car[b, i, CAR_STEER_STEP]
-        st = steer[b, i] + min(max(steer_cmd[b, i] - steer[b, i], -step), step)
-        steer[b, i] = st
+        steer[b, i] = steer[b, i] + min(max(steer_cmd[b, i] - steer[b, i], -step), step)
         vx = states[b, i, 3]
         up, down = car[b, i, CAR_MAX_ACCEL], car[b, i, CAR_MAX_BRAKE]
         if vx < 0.0 or (vx == 0.0 and speed_cmd[b, i] < 0.0):  # reverse: speeding up
             up, down = down, up  # backwards is a negative acceleration
-        acc = min(max((speed_cmd[b, i] - vx) * inv_h, -down), up)
-        accel_out[i] = acc
-        if not integrate:
-            continue
-        co = coefficients(st, prm_b, i)
-        bp = blend_params(prm_b, i)
-        if method == METHOD_RK:
-            _rk_step(states, b, i, co, bp, acc, h, rk_a, rk_b, n_stages, ks, xi)
-        else:
-            _ab4_step(states, b, i, co, bp, acc, h, hist, n_hist, ks, xi)
-    if method == METHOD_AB4 and integrate:
-        hist_n[b] = n_hist
+        accel_out[i] = min(max((speed_cmd[b, i] - vx) * inv_h, -down), up)
 
 
 @jit
@@ -321,98 +298,113 @@ def flag_nonphysical(
     return found
 
 
-@jit
-def step_worlds(
-    n_sub: int,
-    h: float,
-    method: int,
-    rk_a: FloatArray,
-    rk_b: FloatArray,
-    n_stages: int,
-    remain: bool,
-    park: bool,
-    active: BoolArray,
-    prm: FloatArray,
-    car: FloatArray,
-    states: FloatArray,
-    steer: FloatArray,
-    steer_cmd: FloatArray,
-    speed_cmd: FloatArray,
-    alive: BoolArray,
-    finished: BoolArray,
-    crashed: BoolArray,
-    collision: IntArray,
-    collided_with: IntArray,
-    event_time: FloatArray,
-    substeps: IntArray,
-    hist: FloatArray,
-    hist_n: IntArray,
-    pv: FloatArray,
-    pn: IntArray,
-    pbox: FloatArray,
-    nq: IntArray,
-    bounds: FloatArray,
-    bad: BoolArray,
-) -> BoolArray:
-    """Advance every ``active`` world that has an alive car by ``n_sub`` substeps; returns
-    the cars whose status changed ``(B, N)``. A world in which an alive car becomes
-    non-physical stops at that substep, unchecked, with the car marked in ``bad (B, N)``."""
-    n_worlds, n = alive.shape
-    changed = np.zeros((n_worlds, n), dtype=np.bool_)
-    accel = np.empty(n)
-    for b in range(n_worlds):
-        if not active[b] or not alive[b].any():
-            continue
-        event = False
-        for k in range(n_sub):
-            advance_world(
-                b,
-                h,
-                method,
-                rk_a,
-                rk_b,
-                n_stages,
-                prm,
-                car,
-                states,
-                steer,
-                steer_cmd,
-                speed_cmd,
-                alive,
-                hist,
-                hist_n,
-                accel,
-                True,
-            )
-            if flag_nonphysical(b, car, states, alive, bad):
-                break
-            if check_world(
-                b,
-                k,
-                h,
-                remain,
-                park,
-                car,
-                states,
-                alive,
-                finished,
-                crashed,
-                collision,
-                collided_with,
-                event_time,
-                substeps,
-                pv,
-                pn,
-                pbox,
-                nq,
-                bounds,
-                changed,
-            ):
-                event = True
-        substeps[b] += n_sub
-        if event:
-            hist_n[b] = 0  # a car froze: the multistep history restarts (as a new trajectory)
-    return changed
+def _substep_kernel(ab4: bool) -> Any:
+    """The compiled substep loop of one integrator family (``ab4``: Adams-Bashforth 4, else
+    explicit Runge-Kutta). ``ab4`` is a constant of the compiled code: each family compiles
+    (and caches) only its own stepper, when a world first uses it."""
+
+    def step_worlds(
+        n_sub: int,
+        h: float,
+        rk_a: FloatArray,
+        rk_b: FloatArray,
+        n_stages: int,
+        remain: bool,
+        park: bool,
+        active: BoolArray,
+        prm: FloatArray,
+        car: FloatArray,
+        states: FloatArray,
+        steer: FloatArray,
+        steer_cmd: FloatArray,
+        speed_cmd: FloatArray,
+        alive: BoolArray,
+        finished: BoolArray,
+        crashed: BoolArray,
+        collision: IntArray,
+        collided_with: IntArray,
+        event_time: FloatArray,
+        substeps: IntArray,
+        hist: FloatArray,
+        hist_n: IntArray,
+        pv: FloatArray,
+        pn: IntArray,
+        pbox: FloatArray,
+        nq: IntArray,
+        bounds: FloatArray,
+        bad: BoolArray,
+    ) -> BoolArray:
+        n_worlds, n = alive.shape
+        changed = np.zeros((n_worlds, n), dtype=np.bool_)
+        accel = np.empty(n)
+        ks = np.empty((max(n_stages, 4), 6))
+        xi = np.empty(6)
+        for b in range(n_worlds):
+            if not active[b] or not alive[b].any():
+                continue
+            event = False
+            for k in range(n_sub):
+                actuate_world(b, h, car, states, steer, steer_cmd, speed_cmd, alive, accel)
+                n_hist = min(hist_n[b] + 1, 4)
+                prm_b = prm[b]
+                for i in range(n):
+                    if not alive[b, i]:
+                        continue
+                    co = coefficients(steer[b, i], prm_b, i)
+                    bp = blend_params(prm_b, i)
+                    if ab4:  # a constant: numba compiles this branch only
+                        _ab4_step(states, b, i, co, bp, accel[i], h, hist, n_hist, ks, xi)
+                    else:
+                        _rk_step(states, b, i, co, bp, accel[i], h, rk_a, rk_b, n_stages, ks, xi)
+                if ab4:
+                    hist_n[b] = n_hist
+                if flag_nonphysical(b, car, states, alive, bad):
+                    break
+                if check_world(
+                    b,
+                    k,
+                    h,
+                    remain,
+                    park,
+                    car,
+                    states,
+                    alive,
+                    finished,
+                    crashed,
+                    collision,
+                    collided_with,
+                    event_time,
+                    substeps,
+                    pv,
+                    pn,
+                    pbox,
+                    nq,
+                    bounds,
+                    changed,
+                ):
+                    event = True
+            substeps[b] += n_sub
+            if event:
+                hist_n[b] = 0  # a car froze: the multistep history restarts (a new trajectory)
+        return changed
+
+    step_worlds.__qualname__ = "step_worlds_ab4" if ab4 else "step_worlds_rk"
+    return jit(step_worlds)
+
+
+_STEP_WORLDS = {METHOD_RK: _substep_kernel(False), METHOD_AB4: _substep_kernel(True)}
+
+
+def step_worlds(n_sub: int, h: float, method: int, *tables: Any) -> BoolArray:
+    """Advance every ``active`` world that has an alive car by ``n_sub`` substeps of ``h``
+    with integrator family ``method`` (``METHOD_RK`` or ``METHOD_AB4``); returns the cars
+    whose status changed ``(B, N)``. A world in which an alive car becomes non-physical
+    stops at that substep, unchecked, with the car marked in ``bad (B, N)``.
+
+    ``tables``: ``rk_a, rk_b, n_stages, remain, park, active, prm, car, states, steer,
+    steer_cmd, speed_cmd, alive, finished, crashed, collision, collided_with, event_time,
+    substeps, hist, hist_n, pv, pn, pbox, nq, bounds, bad`` (the module doc)."""
+    return _STEP_WORLDS[method](n_sub, h, *tables)  # type: ignore[no-any-return]
 
 
 @jit

@@ -73,7 +73,8 @@ def _neighbors(
     ci, si = math.cos(xi[2]), math.sin(xi[2])
     vix = xi[3] * ci - xi[4] * si  # world-frame velocity (v_x + i v_y) * u_i
     viy = xi[3] * si + xi[4] * ci
-    dist = np.full(n, np.inf)
+    dist = np.empty(n)
+    dist[:] = np.inf
     for j in range(n):
         if j != i and present[b, j]:
             dist[j] = math.hypot(states[b, j, 0] - xi[0], states[b, j, 1] - xi[1])

@@ -236,9 +236,12 @@ def check_world(
     n = states.shape[1]
     cc = np.empty((n, 4, 2))
     present = np.empty(n, dtype=np.bool_)
-    kind = np.zeros(n, dtype=np.int64)
-    other = np.full(n, -1, dtype=np.int64)
-    reached = np.zeros(n, dtype=np.bool_)
+    kind = np.empty(n, dtype=np.int64)  # np.empty + fill: no np.zeros / np.full to compile
+    other = np.empty(n, dtype=np.int64)
+    reached = np.empty(n, dtype=np.bool_)
+    kind[:] = NO_COLLISION
+    other[:] = -1
+    reached[:] = False
     for j in range(n):
         present[j] = alive[b, j] or (remain and crashed[b, j]) or (park and finished[b, j])
         if present[j]:
@@ -335,7 +338,8 @@ def _substep_kernel(ab4: bool) -> Any:
         bad: BoolArray,
     ) -> BoolArray:
         n_worlds, n = alive.shape
-        changed = np.zeros((n_worlds, n), dtype=np.bool_)
+        changed = np.empty((n_worlds, n), dtype=np.bool_)
+        changed[:] = False
         accel = np.empty(n)
         ks = np.empty((max(n_stages, 4), 6))
         xi = np.empty(6)

@@ -14,7 +14,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from dsbp_env._util.types import FloatArray
-from dsbp_env.core.physics import CAR_GOAL_X, CAR_GOAL_Y, CAR_LENGTH, CAR_WIDTH
+from dsbp_env.core.physics import CAR_GOAL_X, CAR_GOAL_Y, CAR_LENGTH, CAR_WIDTH, row_any
 from dsbp_env.geometry.kernels import car_corners, scan
 from dsbp_env.jit import jit
 
@@ -132,7 +132,7 @@ def observe_worlds(
     row = np.empty(d)
     n_beams = cos_k.shape[0]
     for b in range(n_worlds):
-        if not observe[b].any():
+        if not row_any(observe, b):
             continue
         m = present_corners(b, car, states, present, cc)
         for i in range(n):

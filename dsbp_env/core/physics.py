@@ -61,6 +61,16 @@ _AB4 = (55.0 / 24.0, -59.0 / 24.0, 37.0 / 24.0, -9.0 / 24.0)
 
 
 @jit
+def row_any(mask: BoolArray, b: int) -> bool:
+    """Whether ``mask[b]`` has a True entry (NumPy's ``any`` would make a cached kernel
+    import numba's linear-algebra module, and so SciPy's, at load)."""
+    for i in range(mask.shape[1]):
+        if mask[b, i]:
+            return True
+    return False
+
+
+@jit
 def _stage_derivative(
     xi: FloatArray,
     accel: float,
@@ -344,7 +354,7 @@ def _substep_kernel(ab4: bool) -> Any:
         ks = np.empty((max(n_stages, 4), 6))
         xi = np.empty(6)
         for b in range(n_worlds):
-            if not active[b] or not alive[b].any():
+            if not active[b] or not row_any(alive, b):
                 continue
             event = False
             for k in range(n_sub):

@@ -200,6 +200,29 @@ class _FunctionCache(caching.FunctionCache):  # type: ignore[misc]
         return None  # the guard swallowed an I/O error: a cache miss
 
 
+class _LazyCache:
+    """A kernel's ``_FunctionCache``, made when the kernel first compiles or loads: finding
+    and checking its cache directory costs about 0.5 ms per kernel, which an import of the
+    package would otherwise pay for every kernel. If numba finds no writable cache
+    location then, the kernel compiles in memory (said once, as at import)."""
+
+    def __init__(self, py_func: Callable[..., Any]) -> None:
+        self._py_func = py_func
+
+    @functools.cached_property
+    def _cache(self) -> Any:
+        try:
+            return _FunctionCache(self._py_func)
+        except RuntimeError as exc:  # numba: "cannot cache function ...: no locator available"
+            _warn_once(f"numba cannot write its cache ({exc})")
+            return caching.NullCache()
+
+    def __getattr__(self, name: str) -> Any:  # load_overload, save_overload, _impl, ...
+        if name == "_cache":  # not made yet, or failed while being made
+            raise AttributeError(name)
+        return getattr(self._cache, name)
+
+
 class _Dispatcher(_UnliteralDispatcher):
     """A kernel: calls from Python compile (and cache) versions with numba's Python entry
     point; calls from compiled code type and link the versions of an inner twin (the same
@@ -208,8 +231,10 @@ class _Dispatcher(_UnliteralDispatcher):
     time, more for many array arguments). The twins are not cached themselves: a cached
     kernel's machine code includes the code of the kernels it calls."""
 
-    def __init__(self, py_func: Callable[..., Any], *args: Any, **kwargs: Any) -> None:
-        super().__init__(py_func, *args, **kwargs)
+    @functools.cached_property
+    def _inner(self) -> _InnerDispatcher:
+        """The twin, made when compiled code first calls the kernel (import stays cheap)."""
+        py_func = self.py_func
         twin = types_module.FunctionType(
             py_func.__code__,
             py_func.__globals__,
@@ -220,7 +245,7 @@ class _Dispatcher(_UnliteralDispatcher):
         twin.__qualname__ = py_func.__qualname__ + _INNER_SUFFIX
         twin.__module__ = py_func.__module__
         twin.__kwdefaults__ = py_func.__kwdefaults__
-        self._inner = _InnerDispatcher(
+        return _InnerDispatcher(
             twin,
             locals=dict(self.locals),
             targetoptions=dict(self.targetoptions),
@@ -238,7 +263,7 @@ class _Dispatcher(_UnliteralDispatcher):
         return self._inner.get_overload(sig)
 
     def enable_caching(self) -> None:
-        self._cache = _FunctionCache(self.py_func)
+        self._cache = _LazyCache(self.py_func)
 
 
 def _njit(func: Callable[..., Any], cache: bool) -> Any:
@@ -253,9 +278,6 @@ def jit(func: F) -> F:
     is impossible."""
     problem = _cache_dir_problem()
     if problem is None:
-        try:
-            return _njit(func, cache=True)  # type: ignore[no-any-return]
-        except RuntimeError as exc:  # numba: "cannot cache function ...: no locator available"
-            problem = f"numba cannot write its cache ({exc})"
+        return _njit(func, cache=True)  # type: ignore[no-any-return]
     _warn_once(problem)
     return _njit(func, cache=False)  # type: ignore[no-any-return]

@@ -40,10 +40,10 @@ def test_kernels_are_stamped_with_every_kernel_source():
     # dsbp_env file that defines kernels, so an edited callee in another file recompiles its
     # callers instead of loading stale code.
     from dsbp_env import jit
-    from dsbp_env.core.physics import step_worlds
+    from dsbp_env.core.physics import check_world
     from dsbp_env.vehicle.model import derivative
 
-    locator = step_worlds._cache._impl.locator
+    locator = check_world._cache._impl.locator
     assert type(locator).__name__.startswith("Dsbp")
     stamp = locator.get_source_stamp()
     assert stamp[1] == jit._kernel_sources_digest()

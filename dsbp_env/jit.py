@@ -13,7 +13,10 @@ editing any of them recompiles them all. Other packages' numba functions are una
 
 Compile time (``benchmarks/compile_time.py``): a call from compiled code never specializes
 on literal arguments (one version per argument type), and it links versions built without
-numba's Python entry point (compiled only when Python calls the kernel).
+numba's Python entry point (compiled only when Python calls the kernel), without machine code
+of their own and without module-level optimisation (it runs once, in the calling kernel).
+Start-up: a kernel's twin and cache are made at its first use, and a cache hit loads the
+machine code without numba's typing and lowering registries.
 """
 
 from __future__ import annotations

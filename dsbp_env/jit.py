@@ -270,7 +270,9 @@ class _Dispatcher(_UnliteralDispatcher):
 
 
 def _njit(func: Callable[..., Any], cache: bool) -> Any:
-    disp = _Dispatcher(func, locals={}, targetoptions={"nopython": True, "boundscheck": None})
+    # no C entry point (``cfunc`` wrapper): nothing takes a kernel's address
+    options = {"nopython": True, "boundscheck": None, "no_cfunc_wrapper": True}
+    disp = _Dispatcher(func, locals={}, targetoptions=options)
     if cache:
         disp.enable_caching()
     return disp

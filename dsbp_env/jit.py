@@ -33,6 +33,7 @@ from typing import Any, TypeVar
 
 import numba
 from numba.core import caching, codegen, compiler, sigutils, typed_passes, types
+from numba.core import dispatcher as dispatcher_module
 from numba.core.compiler_machinery import LoweringPass, register_pass
 from numba.core.registry import CPUDispatcher
 from numba.core.runtime import rtsys
@@ -114,11 +115,38 @@ def _warn_once(reason: str) -> None:
         )
 
 
+class _Flags(compiler.Flags):  # type: ignore[misc]
+    """numba's compile flags with a faster ``values()`` (the same dict): typing looks up
+    numba's NumPy and builtin implementations under the current flags, comparing them
+    tens of thousands of times per fresh start, and numba builds that dict from one property
+    call per option."""
+
+    __slots__ = ()
+    _DEFAULTS = types_module.MappingProxyType(
+        {name: opt.default for name, opt in compiler.Flags.options.items()}
+    )
+
+    def values(self) -> dict[str, Any]:
+        out = dict(self._DEFAULTS)
+        out.update(self._values)
+        return out
+
+
+class _FunctionCompiler(dispatcher_module._FunctionCompiler):  # type: ignore[misc]
+    def _customize_flags(self, flags: Any) -> Any:
+        return _Flags(flags)
+
+
 class _UnliteralDispatcher(CPUDispatcher):
     """numba's CPU dispatcher, but a call from compiled code never specializes on literal
     arguments: ``f(x, 0)`` compiles (and caches) the same ``int64`` version as ``f(x, i)``
     instead of a second ``Literal[int](0)`` one. (numba types a loop counter that starts at
-    0 as that literal first, so without this many kernels compiled twice.)"""
+    0 as that literal first, so without this many kernels compiled twice.) Its compiles use
+    ``_Flags``."""
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        self._compiler.__class__ = _FunctionCompiler
 
     def get_call_template(self, args: Any, kws: Any) -> Any:
         args = tuple(types.unliteral(a) for a in args)

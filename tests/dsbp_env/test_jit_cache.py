@@ -146,3 +146,39 @@ def test_kernel_called_from_compiled_code_and_from_python():
     assert pk.signed_area2(single, 4) > 0.0
     with pytest.raises(TypeError, match="no Python entry point"):
         pk.prepare_polygon._inner(ring, 4, single)
+
+
+def test_fast_compile_flags_have_numbas_values():
+    from numba.core import compiler
+
+    from dsbp_env.jit import _Flags
+
+    flags = compiler.Flags()
+    flags.no_cpython_wrapper = True
+    flags.boundscheck = None
+    fast = _Flags(flags)
+    assert fast.values() == flags.values() and list(fast.values()) == list(flags.values())
+    assert fast == flags and hash(fast) == hash(flags)
+    fast.no_cfunc_wrapper = True
+    assert fast.values() != flags.values() and fast.copy() == fast
+
+
+_RK_ONLY = """
+import numpy as np, dsbp_env
+from dsbp_env.core import physics as ph
+env = dsbp_env.parallel_env("intersection")
+env.reset(seed=0)
+env.step({a: env.action_space(a).sample() for a in env.agents})
+ab4, rk = ph._STEP_WORLDS[ph.METHOD_AB4], ph._STEP_WORLDS[ph.METHOD_RK]
+print(len(ab4.overloads), "_inner" in vars(ph._ab4_step), len(rk.overloads))
+"""
+
+
+def test_the_ab4_substep_loop_compiles_only_when_used():
+    # one compiled substep loop per integrator family: an rk4 env neither compiles nor loads
+    # the Adams-Bashforth one (nor the twin of its stepper)
+    out = subprocess.run(
+        [sys.executable, "-c", _RK_ONLY], capture_output=True, text=True, timeout=600, check=False
+    )
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.split()[-3:] == ["0", "False", "1"]

@@ -13,7 +13,10 @@ editing any of them recompiles them all. Other packages' numba functions are una
 
 Compile time (``benchmarks/compile_time.py``): a call from compiled code never specializes
 on literal arguments (one version per argument type), and it links versions built without
-numba's Python entry point (compiled only when Python calls the kernel).
+numba's Python entry point (compiled only when Python calls the kernel), without machine code
+of their own and without module-level optimisation (it runs once, in the calling kernel).
+Start-up: a kernel's twin and cache are made at its first use, and a cache hit loads the
+machine code without numba's typing and lowering registries.
 """
 
 from __future__ import annotations
@@ -29,8 +32,11 @@ from pathlib import Path
 from typing import Any, TypeVar
 
 import numba
-from numba.core import caching, types
+from numba.core import caching, codegen, compiler, sigutils, typed_passes, types
+from numba.core import dispatcher as dispatcher_module
+from numba.core.compiler_machinery import LoweringPass, register_pass
 from numba.core.registry import CPUDispatcher
+from numba.core.runtime import rtsys
 
 F = TypeVar("F", bound=Callable[..., Any])
 _warned = False
@@ -109,11 +115,38 @@ def _warn_once(reason: str) -> None:
         )
 
 
+class _Flags(compiler.Flags):  # type: ignore[misc]
+    """numba's compile flags with a faster ``values()`` (the same dict): typing looks up
+    numba's NumPy and builtin implementations under the current flags, comparing them
+    tens of thousands of times per fresh start, and numba builds that dict from one property
+    call per option."""
+
+    __slots__ = ()
+    _DEFAULTS = types_module.MappingProxyType(
+        {name: opt.default for name, opt in compiler.Flags.options.items()}
+    )
+
+    def values(self) -> dict[str, Any]:
+        out = dict(self._DEFAULTS)
+        out.update(self._values)
+        return out
+
+
+class _FunctionCompiler(dispatcher_module._FunctionCompiler):  # type: ignore[misc]
+    def _customize_flags(self, flags: Any) -> Any:
+        return _Flags(flags)
+
+
 class _UnliteralDispatcher(CPUDispatcher):
     """numba's CPU dispatcher, but a call from compiled code never specializes on literal
     arguments: ``f(x, 0)`` compiles (and caches) the same ``int64`` version as ``f(x, i)``
     instead of a second ``Literal[int](0)`` one. (numba types a loop counter that starts at
-    0 as that literal first, so without this many kernels compiled twice.)"""
+    0 as that literal first, so without this many kernels compiled twice.) Its compiles use
+    ``_Flags``."""
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        self._compiler.__class__ = _FunctionCompiler
 
     def get_call_template(self, args: Any, kws: Any) -> Any:
         args = tuple(types.unliteral(a) for a in args)
@@ -121,19 +154,104 @@ class _UnliteralDispatcher(CPUDispatcher):
         return super().get_call_template(args, kws)
 
 
+class _InnerLibrary(codegen.JITCodeLibrary):
+    """The code library of an inner twin's version: LLVM IR that compiled callers link in,
+    never machine code of its own (nothing calls it by address). Its module gets numba's
+    per-function optimisation only: the module passes (inlining, the full pipeline) run once,
+    on the kernel that links it, instead of again at every level of the call tree."""
+
+    def _optimize_final_module(self) -> None:
+        pass
+
+    def _finalize_final_module(self) -> None:
+        self._finalize_dynamic_globals()
+        self._verify_declare_only_symbols()
+        self._finalized = True
+
+
+@register_pass(mutates_CFG=False, analysis_only=False)
+class _NoEntryPoint(LoweringPass):  # type: ignore[misc]
+    """Before lowering: no Python or C entry point and no machine code (``_InnerLibrary``).
+    The compile's flags stay those of a kernel until here, so the implementations numba
+    builds for NumPy and builtin calls while typing it are shared with the kernels'."""
+
+    _name = "dsbp_no_entry_point"
+
+    def __init__(self) -> None:
+        LoweringPass.__init__(self)
+
+    def run_pass(self, state: Any) -> bool:
+        state.flags.no_cpython_wrapper = True
+        state.flags.no_cfunc_wrapper = True
+        state.flags.no_compile = True
+        state.library = _InnerLibrary(state.targetctx.codegen(), state.func_id.func_qualname)
+        return True
+
+
+class _InnerCompiler(compiler.CompilerBase):  # type: ignore[misc]
+    """numba's nopython pipeline with ``_NoEntryPoint`` before the lowering."""
+
+    def define_pipelines(self) -> list[Any]:
+        pm = compiler.DefaultPassBuilder.define_nopython_pipeline(self.state)
+        pm.add_pass_after(_NoEntryPoint, typed_passes.AnnotateTypes)
+        pm.finalize()
+        return [pm]
+
+
 class _InnerDispatcher(_UnliteralDispatcher):
-    """The versions of a kernel that compiled code calls: no Python (or C) entry point.
-    They are never registered for calls from Python; such a call raises a TypeError."""
+    """The versions of a kernel that compiled code calls: no Python (or C) entry point and
+    no machine code. They are never registered for calls from Python; such a call raises a
+    TypeError. Compiled callers find a version by its function descriptor."""
 
     def add_overload(self, cres: Any) -> None:
+        self.targetctx.insert_user_function(cres.fndesc, cres.fndesc, [cres.library])
         self.overloads[tuple(cres.signature.args)] = cres
+
+    def get_overload(self, sig: Any) -> Any:
+        args, _ = sigutils.normalize_signature(sig)
+        return self.overloads[tuple(args)].fndesc
 
     def _compile_for_args(self, *args: Any, **kws: Any) -> Any:
         raise TypeError(f"{self.py_func.__qualname__} has no Python entry point")
 
 
-_INNER_OPTIONS = {"no_cpython_wrapper": True, "no_cfunc_wrapper": True}
 _INNER_SUFFIX = "__inner"  # the twin's qualname (numba's messages, symbol names)
+
+
+class _FunctionCache(caching.FunctionCache):  # type: ignore[misc]
+    """numba's cache of a kernel, but a cache hit does not load numba's typing and lowering
+    registries (about 0.2 s at a warm start, which only needs machine code): it starts the
+    runtime (NRT), which loaded code calls. The first real compile loads them (numba's
+    compiler refreshes its contexts itself)."""
+
+    def load_overload(self, sig: Any, target_context: Any) -> Any:
+        rtsys.initialize(target_context)
+        with self._guard_against_spurious_io_errors():
+            return self._load_overload(sig, target_context)
+        return None  # the guard swallowed an I/O error: a cache miss
+
+
+class _LazyCache:
+    """A kernel's ``_FunctionCache``, made when the kernel first compiles or loads: finding
+    and checking its cache directory costs about 0.5 ms per kernel, which an import of the
+    package would otherwise pay for every kernel. If numba finds no writable cache
+    location then, the kernel compiles in memory (said once, as at import)."""
+
+    def __init__(self, py_func: Callable[..., Any]) -> None:
+        self._py_func = py_func
+
+    @functools.cached_property
+    def _cache(self) -> Any:
+        try:
+            return _FunctionCache(self._py_func)
+        except RuntimeError as exc:  # numba: "cannot cache function ...: no locator available"
+            _warn_once(f"numba cannot write its cache ({exc})")
+            return caching.NullCache()
+
+    def __getattr__(self, name: str) -> Any:  # load_overload, save_overload, _impl, ...
+        if name == "_cache":  # not made yet, or failed while being made
+            raise AttributeError(name)
+        return getattr(self._cache, name)
 
 
 class _Dispatcher(_UnliteralDispatcher):
@@ -144,8 +262,10 @@ class _Dispatcher(_UnliteralDispatcher):
     time, more for many array arguments). The twins are not cached themselves: a cached
     kernel's machine code includes the code of the kernels it calls."""
 
-    def __init__(self, py_func: Callable[..., Any], *args: Any, **kwargs: Any) -> None:
-        super().__init__(py_func, *args, **kwargs)
+    @functools.cached_property
+    def _inner(self) -> _InnerDispatcher:
+        """The twin, made when compiled code first calls the kernel (import stays cheap)."""
+        py_func = self.py_func
         twin = types_module.FunctionType(
             py_func.__code__,
             py_func.__globals__,
@@ -156,8 +276,12 @@ class _Dispatcher(_UnliteralDispatcher):
         twin.__qualname__ = py_func.__qualname__ + _INNER_SUFFIX
         twin.__module__ = py_func.__module__
         twin.__kwdefaults__ = py_func.__kwdefaults__
-        options = {**self.targetoptions, **_INNER_OPTIONS}
-        self._inner = _InnerDispatcher(twin, locals=dict(self.locals), targetoptions=options)
+        return _InnerDispatcher(
+            twin,
+            locals=dict(self.locals),
+            targetoptions=dict(self.targetoptions),
+            pipeline_class=_InnerCompiler,
+        )
 
     def get_call_template(self, args: Any, kws: Any) -> Any:
         """Typing of a call from compiled code: the inner twin's versions."""
@@ -166,12 +290,17 @@ class _Dispatcher(_UnliteralDispatcher):
         return self._inner.get_call_template(args, kws)
 
     def get_overload(self, sig: Any) -> Any:
-        """Lowering of a call from compiled code: the inner twin's version."""
+        """Lowering of a call from compiled code: the inner twin's version (its key)."""
         return self._inner.get_overload(sig)
+
+    def enable_caching(self) -> None:
+        self._cache = _LazyCache(self.py_func)
 
 
 def _njit(func: Callable[..., Any], cache: bool) -> Any:
-    disp = _Dispatcher(func, locals={}, targetoptions={"nopython": True, "boundscheck": None})
+    # no C entry point (``cfunc`` wrapper): nothing takes a kernel's address
+    options = {"nopython": True, "boundscheck": None, "no_cfunc_wrapper": True}
+    disp = _Dispatcher(func, locals={}, targetoptions=options)
     if cache:
         disp.enable_caching()
     return disp
@@ -182,9 +311,6 @@ def jit(func: F) -> F:
     is impossible."""
     problem = _cache_dir_problem()
     if problem is None:
-        try:
-            return _njit(func, cache=True)  # type: ignore[no-any-return]
-        except RuntimeError as exc:  # numba: "cannot cache function ...: no locator available"
-            problem = f"numba cannot write its cache ({exc})"
+        return _njit(func, cache=True)  # type: ignore[no-any-return]
     _warn_once(problem)
     return _njit(func, cache=False)  # type: ignore[no-any-return]

@@ -14,7 +14,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from dsbp_env._util.types import FloatArray
-from dsbp_env.core.physics import CAR_GOAL_X, CAR_GOAL_Y, CAR_LENGTH, CAR_WIDTH
+from dsbp_env.core.physics import CAR_GOAL_X, CAR_GOAL_Y, CAR_LENGTH, CAR_WIDTH, row_any
 from dsbp_env.geometry.kernels import car_corners, scan
 from dsbp_env.jit import jit
 
@@ -73,7 +73,8 @@ def _neighbors(
     ci, si = math.cos(xi[2]), math.sin(xi[2])
     vix = xi[3] * ci - xi[4] * si  # world-frame velocity (v_x + i v_y) * u_i
     viy = xi[3] * si + xi[4] * ci
-    dist = np.full(n, np.inf)
+    dist = np.empty(n)
+    dist[:] = np.inf
     for j in range(n):
         if j != i and present[b, j]:
             dist[j] = math.hypot(states[b, j, 0] - xi[0], states[b, j, 1] - xi[1])
@@ -131,7 +132,7 @@ def observe_worlds(
     row = np.empty(d)
     n_beams = cos_k.shape[0]
     for b in range(n_worlds):
-        if not observe[b].any():
+        if not row_any(observe, b):
             continue
         m = present_corners(b, car, states, present, cc)
         for i in range(n):

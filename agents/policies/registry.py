@@ -11,7 +11,7 @@ spec                    policy
 ``bc`` / ``bc=PATH``    ``SB3Policy`` of a behaviour-cloned zip (default: ``bc_dagger_2car``)
 ``sb3=PATH``            ``SB3Policy``, algorithm read from the config JSON beside the zip
 ``mappo`` / ``ippo``    ``NumpyActorPolicy`` of a BenchMARL actor exported to ``.npz``
-(``=PATH``)             (default: the shipped ``mappo_4car_s1.npz`` / ``ippo_4car_s1.npz``)
+(``=PATH``)             (default: seed 1 of each headline config, ``mappo_4car_obs_critic_s1.npz`` / ``ippo_4car_s1.npz``)
 ======================= ================================================================
 
 Without torch or stable-baselines3 (the base install), the SB3 specs drive the exported actor
@@ -49,8 +49,12 @@ SHIPPED_MODELS: dict[str, str] = {
     "bc": "bc_dagger_2car.zip",
 }
 # BenchMARL actors exported to .npz (``dsbp marl train --export``)
-# (the 2x10^7-sample runs: IPPO's best seed on heldout4; MAPPO's only finished seed)
-MARL_MODELS: dict[str, str] = {"mappo": "mappo_4car_s1.npz", "ippo": "ippo_4car_s1.npz"}
+# (2x10^7 samples; seed 1 of each headline config, fixed by rule, not picked by evaluation;
+# MAPPO's is the observation critic, since the state-only critic collapses)
+MARL_MODELS: dict[str, str] = {
+    "mappo": "mappo_4car_obs_critic_s1.npz",
+    "ippo": "ippo_4car_s1.npz",
+}
 _ALGO_OF: dict[str, str | None] = {
     "ppo": "PPO",
     "sac": "SAC",

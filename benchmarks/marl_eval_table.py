@@ -41,6 +41,17 @@ EVAL = ROOT / "benchmarks" / "results" / "marl" / "eval"
 EXPERT = "dsbp"
 ORDER = ("intersection", "obstacle_rich", "narrow_passage", "heldout2", "heldout4", "heldout8")
 SEED = re.compile(r"^(?P<model>.+)_s(?P<seed>\d+)$")
+# models shipped under a name without ``_sK`` before their other seeds were trained:
+# name -> (model, training seed recorded in the model's config JSON)
+UNSUFFIXED_SEEDS: dict[str, tuple[str, int]] = {"ppo_4car_vec": ("ppo_4car_vec", 0)}
+
+
+def model_seed(stem: str) -> tuple[str, int] | None:
+    """(model, training seed) of a policy's model name, or None when it names no seed."""
+    if stem in UNSUFFIXED_SEEDS:
+        return UNSUFFIXED_SEEDS[stem]
+    m = SEED.match(stem)
+    return (m["model"], int(m["seed"])) if m else None
 
 
 def _rows(path: Path) -> list[dict[str, str]]:
@@ -133,10 +144,9 @@ def seed_table(summary: list[dict[str, str]]) -> list[str]:
     """Mean and spread of the success over the training seeds of each model."""
     by_model: dict[tuple[str, str], dict[int, float]] = defaultdict(dict)
     for r in summary:
-        stem = r["policy"].partition(":")[2]
-        m = SEED.match(stem)
-        if m:
-            by_model[(r["scenario"], m["model"])][int(m["seed"])] = float(r["success_rate"])
+        found = model_seed(r["policy"].partition(":")[2])
+        if found:
+            by_model[(r["scenario"], found[0])][found[1]] = float(r["success_rate"])
     lines = [
         "| scenario | model | seeds | success per seed | mean ± std |",
         "|---|---|---|---|---|",

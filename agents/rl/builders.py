@@ -16,6 +16,7 @@ from stable_baselines3 import PPO, SAC
 from stable_baselines3.common.base_class import BaseAlgorithm
 
 from agents.rl.config import TrainConfig
+from agents.rl.lean_ppo import lean_ppo
 from agents.rl.monitor import monitor_stats
 from agents.rl.vec_env import MultiCarVecEnv
 from dsbp_env._util.machine_info import cpu_model
@@ -57,7 +58,7 @@ def build_model(
     kind = algo or (config.bc.into if config.algo == "bc" else config.algo)
     arch = list(config.net_arch)
     if kind == "ppo":
-        return PPO(
+        model = PPO(
             "MlpPolicy",
             env,
             learning_rate=config.learning_rate,
@@ -77,6 +78,8 @@ def build_model(
                 "log_std_init": config.ppo.log_std_init,
             },
         )
+        lean_ppo(model)  # the same values with less work (agents.rl.lean_ppo)
+        return model
     if kind == "sac":
         return SAC(
             "MlpPolicy",

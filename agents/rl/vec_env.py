@@ -110,7 +110,6 @@ class MultiCarVecEnv(VecEnv):
         super().__init__(n_envs * self.n_cars, obs_space, act_space)
         self.reward_scale = float(reward_scale)
         self._dim = int(np.prod(obs_space.shape))
-        self._alive = np.zeros(self.num_envs, dtype=bool)
         self._ep_return = np.zeros(self.num_envs)
         self._ep_length = np.zeros(self.num_envs, dtype=np.int64)
         self._actions = np.zeros((self.num_envs, 2), dtype=np.float32)
@@ -125,8 +124,7 @@ class MultiCarVecEnv(VecEnv):
     def reset(self) -> np.ndarray:
         """Reset every world (with the seeds given to ``seed`` if any); ``(num_envs, D)``."""
         seeds = [self._seeds[k * self.n_cars] for k in range(self.n_worlds)]
-        obs, infos = self.vec.reset(seed=None if any(s is None for s in seeds) else seeds)
-        self._alive = infos["alive"].reshape(-1).copy()
+        obs, _ = self.vec.reset(seed=None if any(s is None for s in seeds) else seeds)
         self._ep_return[:] = 0.0
         self._ep_length[:] = 0
         self._reset_seeds()
@@ -162,7 +160,6 @@ class MultiCarVecEnv(VecEnv):
             self._close_car_episodes(obs, dones, term2.reshape(s), trunc2.reshape(s), inf, infos)
         if "final_obs" in inf:  # a world ended and was reset
             self._close_worlds(inf["_final_obs"], dones, infos)
-        self._alive = inf["alive"].reshape(s).copy()
         rewards = (rew if self.reward_scale == 1.0 else rew * self.reward_scale).astype(np.float32)
         return obs, rewards, dones, infos
 
@@ -257,8 +254,8 @@ class MultiCarVecEnv(VecEnv):
 
     @property
     def alive(self) -> np.ndarray:
-        """``(num_envs,)`` which slots hold a live car (False: padding)."""
-        return self._alive.copy()
+        """``(num_envs,)`` which slots hold a live car (False: padding), a copy."""
+        return self.vec.alive.reshape(self.num_envs)
 
     def _episode_info(
         self, j: int, final_obs: np.ndarray, success: bool, collision: str | None, truncated: bool

@@ -245,12 +245,12 @@ class BatchWorld:
         the cars whose status changed ``(B, N)``. A world with no alive car does not advance."""
         act = self._all if active is None else np.asarray(active, dtype=bool)
         bad = np.zeros((self.n_worlds, self.n), dtype=bool)
-        t0 = self.substeps * self.h
+        n_sub = int(n_substeps)
         if self.method < 0:
-            changed = self._step_python(int(n_substeps), act, bad)
+            changed = self._step_python(n_sub, act, bad)
         else:
             changed = ph.step_worlds(
-                int(n_substeps),
+                n_sub,
                 self.h,
                 self.method,
                 self.rk_a,
@@ -281,11 +281,15 @@ class BatchWorld:
                 self.bounds,
                 bad,
             )
+        # ``count_nonzero`` is the cheap test (a step almost never diverges).
+        if not np.count_nonzero(bad):
+            self.nonphysical = np.zeros(self.n_worlds, dtype=bool)
+            return changed
         self.nonphysical = bad.any(axis=1)
-        if self.nonphysical.any():
-            if self.on_nonphysical == "raise":
-                self._raise_nonphysical(bad, int(n_substeps), t0)
-            self.alive[self.nonphysical] = False  # the world cannot go on from there
+        if self.on_nonphysical == "raise":
+            # Every world with a flagged car was stepped: its step began n_sub substeps ago.
+            self._raise_nonphysical(bad, n_sub, (self.substeps - n_sub) * self.h)
+        self.alive[self.nonphysical] = False  # the world cannot go on from there
         return changed
 
     def _raise_nonphysical(self, bad: BoolArray, n_sub: int, t0: FloatArray) -> None:

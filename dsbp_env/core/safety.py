@@ -83,9 +83,14 @@ def thinnest_obstacle_width(pieces: ObstacleSet | Sequence[NDArray[np.float64]])
 
 
 def check_tunnelling(
-    scenario: Scenario, substep: float, pieces: ObstacleSet | Sequence[NDArray[np.float64]]
+    scenario: Scenario,
+    substep: float,
+    pieces: ObstacleSet | Sequence[NDArray[np.float64]],
+    pairs: bool = True,
 ) -> None:
-    """Refuse a substep at which a car could pass through an obstacle or a car unchecked."""
+    """Refuse a substep at which a car could pass through an obstacle or a car unchecked.
+    ``pairs=False`` skips the car-car rule, which depends on the cars' ``VehicleParams``
+    only (for a new map with the cars of a checked scenario)."""
     speed = np.array([v.params.max_speed for v in scenario.vehicles])
     width = np.array([min(v.params.width, v.params.length) for v in scenario.vehicles])
     travel = speed * substep
@@ -100,6 +105,8 @@ def check_tunnelling(
             f"through the obstacle; use a substep <= "
             f"{TUNNELLING_FRACTION * (width[k] + w_min) / speed[k]:.3g} s"
         )
+    if not pairs:
+        return
     pair = (travel[:, None] + travel[None, :]) > TUNNELLING_FRACTION * (
         width[:, None] + width[None, :]
     )

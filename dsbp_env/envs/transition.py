@@ -16,6 +16,7 @@ from numpy.typing import NDArray
 
 from dsbp_env._util.types import BoolArray, FloatArray
 from dsbp_env.core.batch import BatchWorld
+from dsbp_env.core.physics import CAR_GOAL_X, CAR_GOAL_Y
 from dsbp_env.envs.config import EnvConfig
 from dsbp_env.envs.observations import ObservationBuilder
 from dsbp_env.envs.rewards import REWARD_TERMS, reward_weights, score_worlds
@@ -37,12 +38,14 @@ class Transition:
     ended: BoolArray  # (B,) stepped worlds without a live car left
 
 
-def goal_distance(core: BatchWorld) -> FloatArray:
-    """``(B, N)`` distance [m] of every car's centre to its goal centre."""
-    from dsbp_env.core.physics import CAR_GOAL_X, CAR_GOAL_Y
-
-    dx = core.states[..., 0] - core.car[..., CAR_GOAL_X]
-    dy = core.states[..., 1] - core.car[..., CAR_GOAL_Y]
+def goal_distance(core: BatchWorld, world: int | None = None) -> FloatArray:
+    """``(B, N)`` distance [m] of every car's centre to its goal centre, or ``(N,)`` of
+    world ``world`` only (the same values)."""
+    states, car = (
+        (core.states, core.car) if world is None else (core.states[world], core.car[world])
+    )
+    dx = states[..., 0] - car[..., CAR_GOAL_X]
+    dy = states[..., 1] - car[..., CAR_GOAL_Y]
     return np.sqrt(dx * dx + dy * dy)
 
 

@@ -324,7 +324,7 @@ class DSBPVectorEnv:
         self.core.reset_world(w, start_poses(self.core, w, base, nominal, cfg, rng), speeds)
         self._live[w] = True
         self._steps[w] = 0
-        self._distance[w] = goal_distance(self.core)[w]
+        self._distance[w] = goal_distance(self.core, w)
         if self.render_mode is not None:
             self._trail_n[w] = self._trail_head[w] = 0
             self._rays[w] = True
@@ -345,13 +345,14 @@ class DSBPVectorEnv:
     def _checked_tables(self, scenario: Scenario, stability: bool = True) -> WorldTables:
         """The core tables of ``scenario``; refuses unstable or tunnelling settings (as the
         parallel env's World does, ``dsbp_env.core.safety``). ``stability=False`` skips the
-        stability rule, which depends on the cars' ``VehicleParams`` only (for the next
-        scenario of a source with the cars of the previous one)."""
+        stability rule and the car-car tunnelling rule, which depend on the cars'
+        ``VehicleParams`` only (for the next scenario of a source with the cars of the
+        previous one)."""
         cfg = self.config
         tables = WorldTables(scenario, cfg.substep)
         if stability:
             check_stability(scenario, cfg.substep, cfg.integrator)
-        check_tunnelling(scenario, cfg.substep, tables.obstacles)
+        check_tunnelling(scenario, cfg.substep, tables.obstacles, pairs=stability)
         return tables
 
     def step(

@@ -114,3 +114,17 @@ def test_non_physical_state_raises(poke: tuple[int, float]) -> None:
     env.world.states[1, col] = value  # as a diverging integrator would leave it
     with pytest.raises(NonPhysicalStateError, match=r"car\(s\) \[1\]"):
         env.step({a: env.action_space(a).sample() for a in env.agents})
+
+
+def test_pairs_false_skips_only_the_car_car_rule() -> None:
+    """The vector env checks a new map with the cars of a checked scenario this way."""
+    sc = scenario(car(20.0, 50.0, goal=(190.0, 50.0)), car(180.0, 50.0, np.pi, goal=(10.0, 50.0)))
+    obstacles = ObstacleSet(sc.obstacle_arrays(), sc.bounds)
+    with pytest.raises(ConfigError, match="each other"):
+        safety.check_tunnelling(sc, 0.1, obstacles)
+    safety.check_tunnelling(sc, 0.1, obstacles, pairs=False)
+    thin = _thin_wall()
+    with pytest.raises(ConfigError, match="thinnest obstacle"):
+        safety.check_tunnelling(
+            thin, 0.05, ObstacleSet(thin.obstacle_arrays(), thin.bounds), pairs=False
+        )

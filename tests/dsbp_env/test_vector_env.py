@@ -303,3 +303,15 @@ def test_step_arrays_is_step_with_fewer_infos():
         else:
             assert "final_obs" not in li and not fi["reset"].any()
     assert ended >= 3 and done_steps >= 3
+
+
+def test_goal_distance_of_one_world_is_its_row() -> None:
+    from dsbp_env.envs.transition import goal_distance
+
+    env = dsbp_env.vector_env("procedural", num_envs=3, n_vehicles=2, n_obstacles=2)
+    env.reset(seed=4)
+    env.step(np.zeros((3, 2, 2)))
+    full = goal_distance(env.core)
+    assert full.shape == (3, 2)
+    for w in range(3):
+        np.testing.assert_array_equal(goal_distance(env.core, w), full[w])

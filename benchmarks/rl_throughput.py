@@ -11,9 +11,10 @@ One sample = one car for one control step. Everything uses the ``dsbp train`` de
    slot, so the rollout grows with the worlds, batch size and epochs do not change);
 2. the same on a fixed map (``procedural:2:10:0``) against a new procedural map per episode;
 3. the VecEnv alone with random actions (both adapters), and ``SAC.learn`` (new adapter);
-4. with ``--baseline-rev REV``: ``PPO.learn`` with the code of git revision ``REV`` (its own
-   env and adapter, checked out into a temporary worktree and run in a subprocess, same
-   worlds), the figure the targets refer to ("today's").
+4. with ``--baseline-rev REV [REV ...]``: ``PPO.learn`` with the code of each git revision
+   (its own env, adapter and PPO set-up, checked out into a temporary worktree and run in a
+   subprocess, same worlds); the first is the figure the targets refer to ("today's"), a
+   second one (e.g. the previous release) shows a round's change in the same run.
 
 Wall-clock and process CPU time are both reported (the CPU figure is the one-core cost, less
 sensitive to other load on the machine); ratios use CPU time. With ``--repeat`` the rows are
@@ -24,6 +25,7 @@ all of them; the load average is printed at the start and at the end.
     python benchmarks/rl_throughput.py --scale 0.25 --n-envs 4  # quicker
     python benchmarks/rl_throughput.py --baseline-rev c930adc --n-envs 4 --repeat 3  # loaded
                                                                     # machine: best of 3
+    python benchmarks/rl_throughput.py --baseline-rev c930adc d31a9a3 --n-envs 4 --repeat 3
 
 The table is also written to ``--out`` (Markdown, atomically).
 """
@@ -55,13 +57,20 @@ from dsbp_env._util.machine_info import load_average, machine_summary
 
 ROOT = Path(__file__).resolve().parent.parent
 
-# Run in the baseline revision's tree: PPO.learn with that revision's defaults (same settings).
+# Run in the baseline revision's tree: PPO.learn with that revision's defaults (same settings),
+# after a warm-up.
 _BASELINE_SNIPPET = """
 import json, sys, time, torch
 torch.set_num_threads(1)
 from agents.rl.config import TrainConfig
 from agents.rl.train import build_model, make_training_env
 config = TrainConfig(checkpoint_every=0, n_envs=int(sys.argv[2]))
+# Warm-up outside the timed region (imports, torch, a revision's numba kernels: compiled or
+# loaded from the cache), as the in-process rows are warm after their first run.
+warm_env = make_training_env(config)
+warm_env.seed(1)
+build_model(config, warm_env).learn(2048)
+warm_env.close()
 env = make_training_env(config)
 env.seed(0)
 model = build_model(config, env)
@@ -262,6 +271,41 @@ def _same_train_ratios(new: dict[str, float], base: dict[str, float]) -> str:
     return " / ".join(out)
 
 
+def _emit_baselines(
+    emit: Callable[[str], None],
+    revs: list[str],
+    best: dict[str, tuple],
+    low: dict[str, dict[str, float]],
+    tag: str,
+    repeat: int,
+) -> None:
+    """The rows of the baseline revisions (the first one is "today's", the figure the
+    targets refer to: with the bound and the env budget for 3x)."""
+    new = best["new"]
+    for k, rev in enumerate(revs):
+        base = best[f"base:{rev}"]
+        note = f"new / baseline = {new[1] / base[1]:.2f}x; {_phases(base[3], base[2])}"
+        if k == 0:
+            # Amdahl: even a free env leaves the gradient phase and SB3's own collection.
+            rest = (new[3]["train"] + new[3]["sb3"]) / new[2]  # CPU s per sample
+            bound = (1.0 / base[1]) / rest
+            budget = 1e6 * (1.0 / (3.0 * base[1]) - rest)  # env µs per sample for 3x
+            note += (
+                f"; bound with a free env: {bound:.2f}x; 3x needs the env at <= {budget:.0f} µs "
+                "per sample"
+            )
+        emit(_row(f"PPO.learn, revision {rev} (its env and adapter), {tag}", *base[:2], note))
+        if repeat > 1:
+            lo_new, lo_base = sum(low["new"].values()), sum(low[f"base:{rev}"].values())
+            emit(
+                f"| per-phase minimum over the {repeat} runs, CPU µs per sample, {tag} | "
+                f"| | new {_phase_sum(low['new'])}; revision {rev} "
+                f"{_phase_sum(low[f'base:{rev}'])}; ratio {lo_base / lo_new:.2f}x; with one "
+                f"gradient-phase cost for both (the same work; the smaller / larger of the two): "
+                f"{_same_train_ratios(low['new'], low[f'base:{rev}'])} |"
+            )
+
+
 def _row(name: str, wall: float, cpu: float, extra: str = "") -> str:
     return f"| {name} | {wall:,.0f} | {cpu:,.0f} | {extra} |"
 
@@ -272,8 +316,10 @@ def main() -> int:
     parser.add_argument("--scale", type=float, default=1.0, help="multiply every sample count")
     parser.add_argument(
         "--baseline-rev",
+        nargs="+",
         default=None,
-        help="git revision whose own pipeline is timed as the baseline",
+        help="git revisions whose own pipelines are timed as baselines (the first is the "
+        "one the targets refer to; a second one shows the last round's change in the same run)",
     )
     parser.add_argument(
         "--out",
@@ -328,9 +374,9 @@ def main() -> int:
             "new": lambda cfg=cfg: ppo_rate(cfg, MultiCarVecEnv, "procedural", counts["ppo"]),
             "old": lambda cfg=cfg: ppo_rate(cfg, LoopMultiCarVecEnv, "procedural", counts["ppo"]),
         }
-        if args.baseline_rev is not None:
-            runs["base"] = lambda n_envs=n_envs: baseline_rate(
-                args.baseline_rev, counts["ppo"], n_envs
+        for rev in args.baseline_rev or ():
+            runs[f"base:{rev}"] = lambda n_envs=n_envs, rev=rev: baseline_rate(
+                rev, counts["ppo"], n_envs
             )
         if n_envs == config.n_envs:
             runs["fixed"] = lambda cfg=cfg: ppo_rate(cfg, MultiCarVecEnv, fixed, counts["ppo"])
@@ -353,32 +399,7 @@ def main() -> int:
             ),
             flush=True,
         )
-        if args.baseline_rev is not None:
-            base = best["base"]
-            # Amdahl: even a free env leaves the gradient phase and SB3's own collection.
-            rest = (new[3]["train"] + new[3]["sb3"]) / new[2]  # CPU s per sample
-            bound = (1.0 / base[1]) / rest
-            budget = 1e6 * (1.0 / (3.0 * base[1]) - rest)  # env µs per sample for 3x
-            emit(
-                _row(
-                    f"PPO.learn, revision {args.baseline_rev} (its env and adapter), {tag}",
-                    *base[:2],
-                    f"new / baseline = {new[1] / base[1]:.2f}x; "
-                    f"{_phases(base[3], base[2])}; bound with a free env: {bound:.2f}x; "
-                    f"3x needs the env at <= {budget:.0f} µs per sample",
-                ),
-                flush=True,
-            )
-        if args.baseline_rev is not None and args.repeat > 1:
-            lo_new, lo_base = sum(low["new"].values()), sum(low["base"].values())
-            emit(
-                f"| per-phase minimum over the {args.repeat} runs, CPU µs per sample, {tag} | "
-                f"| | new {_phase_sum(low['new'])}; revision {args.baseline_rev} "
-                f"{_phase_sum(low['base'])}; ratio {lo_base / lo_new:.2f}x; with one "
-                f"gradient-phase cost for both (the same work; the smaller / larger of the two): "
-                f"{_same_train_ratios(low['new'], low['base'])} |",
-                flush=True,
-            )
+        _emit_baselines(emit, args.baseline_rev or [], best, low, tag, args.repeat)
         if n_envs == config.n_envs:
             fix = best["fixed"]
             emit(

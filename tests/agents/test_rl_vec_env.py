@@ -256,3 +256,25 @@ def test_dsbp_train_uses_the_batched_vec_env() -> None:
     assert env.vec.num_envs == 3 and env.num_envs == 3 * config.n_cars
     assert env.vec.metadata["autoreset_mode"].name == "SAME_STEP"
     env.close()
+
+
+def test_infos_are_one_dict_per_slot_and_alive_is_a_copy() -> None:
+    """SB3's VecMonitor / VecNormalize edit the info dicts: every slot needs its own."""
+    from stable_baselines3.common.vec_env import VecMonitor
+
+    vec = MultiCarVecEnv("narrow_passage", n_envs=2)
+    mon = VecMonitor(vec)
+    mon.reset()
+    zeros = np.zeros((4, 2), np.float32)
+    for _ in range(3):
+        mon.step_async(zeros)
+        *_, infos = mon.step_wait()
+        assert len({id(i) for i in infos}) == 4
+        infos[0]["edited"] = True
+        assert not any("edited" in i for i in infos[1:])
+    alive = vec.alive
+    assert alive.shape == (4,) and alive.all()
+    alive[:] = False
+    assert vec.alive.all()
+    np.testing.assert_array_equal(vec.alive, vec.vec.alive.reshape(4))
+    mon.close()

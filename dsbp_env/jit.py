@@ -22,7 +22,9 @@ machine code without numba's typing and lowering registries.
 from __future__ import annotations
 
 import functools
+import gc
 import hashlib
+import operator
 import os
 import tempfile
 import types as types_module
@@ -32,11 +34,15 @@ from pathlib import Path
 from typing import Any, TypeVar
 
 import numba
-from numba.core import caching, codegen, compiler, sigutils, typed_passes, types
+from numba.core import caching, cgutils, codegen, compiler, sigutils, typed_passes, types
 from numba.core import dispatcher as dispatcher_module
 from numba.core.compiler_machinery import LoweringPass, register_pass
+from numba.core.errors import TypingError
+from numba.core.extending import intrinsic
 from numba.core.registry import CPUDispatcher
 from numba.core.runtime import rtsys
+from numba.core.typing import signature
+from numba.np import arrayobj
 
 F = TypeVar("F", bound=Callable[..., Any])
 _warned = False
@@ -283,6 +289,20 @@ class _Dispatcher(_UnliteralDispatcher):
             pipeline_class=_InnerCompiler,
         )
 
+    def compile(self, sig: Any) -> Any:
+        """numba's compile (or cache load) of one version, with Python's cyclic garbage
+        collector paused while it runs: numba's typing and lowering allocate millions of
+        objects, so the collector would otherwise scan the whole heap (numba's registries
+        included) again and again, about an eighth of a fresh start's CPU time. What the
+        compile leaves for the collector is collected as usual afterwards."""
+        if not gc.isenabled():
+            return super().compile(sig)
+        gc.disable()
+        try:
+            return super().compile(sig)
+        finally:
+            gc.enable()
+
     def get_call_template(self, args: Any, kws: Any) -> Any:
         """Typing of a call from compiled code: the inner twin's versions."""
         args = tuple(types.unliteral(a) for a in args)
@@ -314,3 +334,62 @@ def jit(func: F) -> F:
         return _njit(func, cache=True)  # type: ignore[no-any-return]
     _warn_once(problem)
     return _njit(func, cache=False)  # type: ignore[no-any-return]
+
+
+def _extremum(op: Callable[[Any, Any], bool], typingctx: Any, args: tuple[Any, ...]) -> Any:
+    """Typing and code of ``max`` (``op``: ``>``) / ``min`` (``<``) of scalars, as numba's
+    builtins: the arguments unified to one type, then ``acc = v if op(v, acc) else acc``
+    from left to right (Python's order, so NaN handling is the same)."""
+    ty = typingctx.unify_types(*args)
+    if ty is None or not all(isinstance(a, (types.Number, types.Boolean)) for a in args):
+        raise TypingError(f"max_of / min_of take numbers of one kind, got {args}")
+    ty = types.unliteral(ty)
+
+    def codegen(context: Any, builder: Any, sig: Any, llargs: Any) -> Any:
+        cmp = context.get_function(op, signature(types.boolean, ty, ty))
+        values = cgutils.unpack_tuple(builder, llargs[0])
+        acc = None
+        for value, vty in zip(values, sig.args[0], strict=True):
+            v = context.cast(builder, value, vty, ty)
+            acc = v if acc is None else builder.select(cmp(builder, (v, acc)), v, acc)
+        return acc
+
+    return signature(ty, types.StarArgTuple.from_types(args)), codegen
+
+
+@intrinsic
+def max_of(typingctx: Any, *args: Any) -> Any:
+    """``max(a, b, ...)`` of numbers in compiled code, the same result as numba's builtin.
+    Numba compiles its builtin as a separate function (with machine code of its own) for
+    every argument-type tuple; this is inlined code instead (``benchmarks/compile_time.py``)."""
+    return _extremum(operator.gt, typingctx, args)
+
+
+@intrinsic
+def min_of(typingctx: Any, *args: Any) -> Any:
+    """``min(a, b, ...)`` of numbers in compiled code (``max_of``)."""
+    return _extremum(operator.lt, typingctx, args)
+
+
+@intrinsic
+def empty(typingctx: Any, shape: Any, dtype: Any) -> Any:
+    """``np.empty(shape, dtype)`` in compiled code (``shape``: an int or a tuple of ints,
+    ``dtype``: a NumPy scalar type such as ``np.float64``; always given): a new C-contiguous
+    array, numba's own allocation code, inlined. Numba compiles ``np.empty`` as a separate
+    function (with machine code of its own) for every shape type and dtype
+    (``benchmarks/compile_time.py``)."""
+    if isinstance(shape, types.Integer):
+        ndim = 1
+    elif isinstance(shape, types.BaseTuple) and all(isinstance(t, types.Integer) for t in shape):
+        ndim = len(shape)
+    else:
+        raise TypingError(f"empty: shape must be an int or a tuple of ints, got {shape}")
+    if not isinstance(dtype, types.NumberClass):
+        raise TypingError(f"empty: dtype must be a NumPy scalar type, got {dtype}")
+    array_type = types.Array(dtype.instance_type, ndim, "C")
+
+    def codegen(context: Any, builder: Any, sig: Any, llargs: Any) -> Any:
+        shapes = arrayobj._parse_shape(context, builder, sig.args[0], llargs[0])
+        return arrayobj._empty_nd_impl(context, builder, array_type, shapes)._getvalue()
+
+    return signature(array_type, shape, dtype), codegen

@@ -16,7 +16,7 @@ from numpy.typing import NDArray
 from dsbp_env._util.types import FloatArray
 from dsbp_env.core.physics import CAR_GOAL_X, CAR_GOAL_Y, CAR_LENGTH, CAR_WIDTH, row_any
 from dsbp_env.geometry.kernels import car_corners, scan
-from dsbp_env.jit import jit
+from dsbp_env.jit import empty, jit, max_of, min_of
 
 PART_EGO, PART_GOAL, PART_LIDAR, PART_NEIGHBORS = 0, 1, 2, 3
 PART_SIZES_FIXED = {PART_EGO: 6, PART_GOAL: 3}
@@ -73,14 +73,14 @@ def _neighbors(
     ci, si = math.cos(xi[2]), math.sin(xi[2])
     vix = xi[3] * ci - xi[4] * si  # world-frame velocity (v_x + i v_y) * u_i
     viy = xi[3] * si + xi[4] * ci
-    dist = np.empty(n)
+    dist = empty(n, np.float64)
     dist[:] = np.inf
     for j in range(n):
         if j != i and present[b, j]:
             dist[j] = math.hypot(states[b, j, 0] - xi[0], states[b, j, 1] - xi[1])
     for s in range(7 * k):
         row[s] = 0.0
-    for slot in range(min(k, n - 1)):
+    for slot in range(min_of(k, n - 1)):
         best = -1
         for j in range(n):  # stable: the lowest index among equal distances
             if dist[j] < np.inf and (best < 0 or dist[j] < dist[best]):
@@ -128,8 +128,8 @@ def observe_worlds(
     the raw lidar distances go to ``scans (B, N, n_beams)``."""
     n_worlds, n = observe.shape
     d = out.shape[2]
-    cc = np.empty((n, 4, 2))
-    row = np.empty(d)
+    cc = empty((n, 4, 2), np.float64)
+    row = empty(d, np.float64)
     n_beams = cos_k.shape[0]
     for b in range(n_worlds):
         if not row_any(observe, b):
@@ -168,4 +168,4 @@ def observe_worlds(
                 v = np.float32(row[e])
                 if normalize:
                     v = v * inv_scale[e]
-                out[b, i, e] = min(max(v, low[e]), high[e])
+                out[b, i, e] = min_of(max_of(v, low[e]), high[e])

@@ -17,7 +17,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from dsbp_env.core.physics import CAR_GOAL_X, CAR_GOAL_Y
-from dsbp_env.jit import jit
+from dsbp_env.jit import empty, jit, max_of, min_of
 
 FloatArray = NDArray[np.float64]
 
@@ -36,7 +36,7 @@ def _nearest(
                 states[b, j, 0] - states[b, i, 0], states[b, j, 1] - states[b, i, 1]
             )
     count = 0
-    for _slot in range(min(k, n - 1)):
+    for _slot in range(min_of(k, n - 1)):
         best = -1
         for j in range(n):
             if dist[j] < np.inf and (best < 0 or dist[j] < dist[best]):
@@ -70,7 +70,7 @@ def neighbor_extras(
     """Fill ``ttca (B, N, 2 k)`` and ``goals (B, N, 3 k)`` for the ``observe (B, N)`` cars
     (module docstring); other rows are left as they are."""
     n_worlds, n = observe.shape
-    order = np.empty(max(k, 1), dtype=np.int64)
+    order = empty(max_of(k, 1), np.int64)
     for b in range(n_worlds):
         for i in range(n):
             if not observe[b, i]:
@@ -91,7 +91,7 @@ def neighbor_extras(
                 vjx, vjy = _world_velocity(xj)
                 vx, vy = vjx - vix, vjy - viy
                 vv = vx * vx + vy * vy
-                t = 0.0 if vv < 1e-12 else min(max(-(px * vx + py * vy) / vv, 0.0), t_max)
+                t = 0.0 if vv < 1e-12 else min_of(max_of(-(px * vx + py * vy) / vv, 0.0), t_max)
                 ttca[b, i, 2 * slot] = t
                 ttca[b, i, 2 * slot + 1] = math.hypot(px + vx * t, py + vy * t)
                 gx, gy = car[b, j, CAR_GOAL_X] - xj[0], car[b, j, CAR_GOAL_Y] - xj[1]

@@ -38,7 +38,7 @@ import numpy as np
 
 from dsbp_env._util.types import BoolArray, FloatArray, IntArray
 from dsbp_env.geometry.kernels import car_corners, out_of_bounds, rect_hits_obstacles, rects_overlap
-from dsbp_env.jit import jit
+from dsbp_env.jit import empty, jit, max_of, min_of
 from dsbp_env.vehicle.model import blend_params, coefficients, derivative
 
 # Columns of the per-car constant table.
@@ -182,12 +182,12 @@ def actuate_world(
         if not alive[b, i]:
             continue
         step = car[b, i, CAR_STEER_STEP]
-        steer[b, i] = steer[b, i] + min(max(steer_cmd[b, i] - steer[b, i], -step), step)
+        steer[b, i] = steer[b, i] + min_of(max_of(steer_cmd[b, i] - steer[b, i], -step), step)
         vx = states[b, i, 3]
         up, down = car[b, i, CAR_MAX_ACCEL], car[b, i, CAR_MAX_BRAKE]
         if vx < 0.0 or (vx == 0.0 and speed_cmd[b, i] < 0.0):  # reverse: speeding up
             up, down = down, up  # backwards is a negative acceleration
-        accel_out[i] = min(max((speed_cmd[b, i] - vx) * inv_h, -down), up)
+        accel_out[i] = min_of(max_of((speed_cmd[b, i] - vx) * inv_h, -down), up)
 
 
 @jit
@@ -244,11 +244,11 @@ def check_world(
     """Checks and events of world ``b`` after its substep ``k`` of this step; returns
     whether some car stopped (``park``: a car that reaches its goal stays, at rest)."""
     n = states.shape[1]
-    cc = np.empty((n, 4, 2))
-    present = np.empty(n, dtype=np.bool_)
-    kind = np.empty(n, dtype=np.int64)  # np.empty + fill: no np.zeros / np.full to compile
-    other = np.empty(n, dtype=np.int64)
-    reached = np.empty(n, dtype=np.bool_)
+    cc = empty((n, 4, 2), np.float64)
+    present = empty(n, np.bool_)
+    kind = empty(n, np.int64)  # np.empty + fill: no np.zeros / np.full to compile
+    other = empty(n, np.int64)
+    reached = empty(n, np.bool_)
     kind[:] = NO_COLLISION
     other[:] = -1
     reached[:] = False
@@ -348,18 +348,18 @@ def _substep_kernel(ab4: bool) -> Any:
         bad: BoolArray,
     ) -> BoolArray:
         n_worlds, n = alive.shape
-        changed = np.empty((n_worlds, n), dtype=np.bool_)
+        changed = empty((n_worlds, n), np.bool_)
         changed[:] = False
-        accel = np.empty(n)
-        ks = np.empty((max(n_stages, 4), 6))
-        xi = np.empty(6)
+        accel = empty(n, np.float64)
+        ks = empty((max_of(n_stages, 4), 6), np.float64)
+        xi = empty(6, np.float64)
         for b in range(n_worlds):
             if not active[b] or not row_any(alive, b):
                 continue
             event = False
             for k in range(n_sub):
                 actuate_world(b, h, car, states, steer, steer_cmd, speed_cmd, alive, accel)
-                n_hist = min(hist_n[b] + 1, 4)
+                n_hist = min_of(hist_n[b] + 1, 4)
                 prm_b = prm[b]
                 for i in range(n):
                     if not alive[b, i]:
@@ -436,7 +436,7 @@ def collision_masks(
     """``(hit_obstacle, out_of_bounds, hit_car)`` of world ``b``'s current poses (every car;
     cars collide with the ``present (N,)`` ones)."""
     n = states.shape[1]
-    cc = np.empty((n, 4, 2))
+    cc = empty((n, 4, 2), np.float64)
     for j in range(n):
         _corners_of(b, car, states, j, cc)
     hit_obs = np.zeros(n, dtype=np.bool_)

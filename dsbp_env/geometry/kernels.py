@@ -21,7 +21,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from dsbp_env._util.types import FloatArray
-from dsbp_env.jit import jit
+from dsbp_env.jit import empty, jit, max_of, min_of
 
 TWO_PI = 2.0 * math.pi
 TINY = 1e-150
@@ -93,10 +93,10 @@ def first_piece_hit(
     """Index of the first convex piece of world ``b`` that rectangle ``cc[i]`` touches (-1:
     none). Pieces are numbered polygon by polygon, so it belongs to the lowest-index hit
     polygon."""
-    x0 = min(cc[i, 0, 0], cc[i, 1, 0], cc[i, 2, 0], cc[i, 3, 0])
-    x1 = max(cc[i, 0, 0], cc[i, 1, 0], cc[i, 2, 0], cc[i, 3, 0])
-    y0 = min(cc[i, 0, 1], cc[i, 1, 1], cc[i, 2, 1], cc[i, 3, 1])
-    y1 = max(cc[i, 0, 1], cc[i, 1, 1], cc[i, 2, 1], cc[i, 3, 1])
+    x0 = min_of(cc[i, 0, 0], cc[i, 1, 0], cc[i, 2, 0], cc[i, 3, 0])
+    x1 = max_of(cc[i, 0, 0], cc[i, 1, 0], cc[i, 2, 0], cc[i, 3, 0])
+    y0 = min_of(cc[i, 0, 1], cc[i, 1, 1], cc[i, 2, 1], cc[i, 3, 1])
+    y1 = max_of(cc[i, 0, 1], cc[i, 1, 1], cc[i, 2, 1], cc[i, 3, 1])
     for q in range(nq[b]):
         if (
             x0 <= pbox[b, q, 2]
@@ -218,8 +218,8 @@ def rects_overlap(cc: FloatArray, i: int, j: int) -> bool:
             for k in range(1, 4):
                 pa = cc[i, k, 0] * ax + cc[i, k, 1] * ay
                 pb = cc[j, k, 0] * ax + cc[j, k, 1] * ay
-                lo_a, hi_a = min(lo_a, pa), max(hi_a, pa)
-                lo_b, hi_b = min(lo_b, pb), max(hi_b, pb)
+                lo_a, hi_a = min_of(lo_a, pa), max_of(hi_a, pa)
+                lo_b, hi_b = min_of(lo_b, pb), max_of(hi_b, pb)
             if hi_a < lo_b or hi_b < lo_a:
                 return False
     return True
@@ -252,16 +252,16 @@ def _segment_hits(
     tn = wax * wby - way * wbx
     if not tn < 0.0:  # back face or edge-on: never the first hit
         return
-    dx = max(min(ax, bx) - ox, 0.0, ox - max(ax, bx))
-    dy = max(min(ay, by) - oy, 0.0, oy - max(ay, by))
+    dx = max_of(min_of(ax, bx) - ox, 0.0, ox - max_of(ax, bx))
+    dy = max_of(min_of(ay, by) - oy, 0.0, oy - max_of(ay, by))
     if dx * dx + dy * dy > r * r * (1.0 + 1e-9):  # out of range
         return
     for k in range(cos_b.shape[0]):
         c, s = cos_b[k], sin_b[k]
         u = wbx * s - wby * c
         w = c * way - s * wax
-        dist = tn / min(c * ey - s * ex, -TINY)
-        out[k] = min(out[k], dist if (u >= 0.0) & (w >= 0.0) else np.inf)
+        dist = tn / min_of(c * ey - s * ex, -TINY)
+        out[k] = min_of(out[k], dist if (u >= 0.0) & (w >= 0.0) else np.inf)
 
 
 @jit
@@ -287,8 +287,8 @@ def scan(
     """
     n_beams = cos_k.shape[0]
     ch, sh = math.cos(heading), math.sin(heading)
-    cos_b = np.empty(n_beams)
-    sin_b = np.empty(n_beams)
+    cos_b = empty(n_beams, np.float64)
+    sin_b = empty(n_beams, np.float64)
     for k in range(n_beams):
         cos_b[k] = ch * cos_k[k] - sh * sin_k[k]
         sin_b[k] = sh * cos_k[k] + ch * sin_k[k]
@@ -330,7 +330,7 @@ def scan_origins(
     """Lidar ``out[i] (n_beams,)`` of origin ``o[i]`` with heading ``h[i]`` (as :func:`scan`)
     against ``seg`` and every footprint of ``cars (M, 4, 2)`` except row ``own[i]``."""
     m = cars.shape[0]
-    others = np.empty((max(m, 1), 4, 2))
+    others = empty((max_of(m, 1), 4, 2), np.float64)
     for i in range(o.shape[0]):
         n_cars = 0
         for c in range(m):

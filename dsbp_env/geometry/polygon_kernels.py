@@ -25,7 +25,7 @@ import math
 
 import numpy as np
 
-from dsbp_env.jit import jit
+from dsbp_env.jit import empty, jit, max_of, min_of
 
 # prepare_polygon's codes
 POLY_OK, POLY_FEW_VERTICES, POLY_NOT_FINITE, POLY_ZERO_AREA, POLY_NOT_TRIANGULATED = range(5)
@@ -58,8 +58,8 @@ def _has_area(p: np.ndarray, m: int) -> bool:
     my /= m
     scale = 0.0
     for k in range(m):
-        scale = max(scale, abs(p[k, 0] - mx), abs(p[k, 1] - my))
-    return abs(0.5 * signed_area2(p, m)) > 1e-12 * max(scale * scale, 1e-300)
+        scale = max_of(scale, abs(p[k, 0] - mx), abs(p[k, 1] - my))
+    return abs(0.5 * signed_area2(p, m)) > 1e-12 * max_of(scale * scale, 1e-300)
 
 
 @jit
@@ -94,10 +94,10 @@ def _edges_apart(p: np.ndarray, i: int, j: int, m: int, eps: float) -> bool:
     ax, ay, bx, by = p[i, 0], p[i, 1], p[i1, 0], p[i1, 1]
     cx, cy, dx, dy = p[j, 0], p[j, 1], p[j1, 0], p[j1, 1]
     if (
-        max(ax, bx) < min(cx, dx)
-        or max(cx, dx) < min(ax, bx)
-        or max(ay, by) < min(cy, dy)
-        or max(cy, dy) < min(ay, by)
+        max_of(ax, bx) < min_of(cx, dx)
+        or max_of(cx, dx) < min_of(ax, bx)
+        or max_of(ay, by) < min_of(cy, dy)
+        or max_of(cy, dy) < min_of(ay, by)
     ):
         return True
     d1, d2 = _cross(ax, ay, bx, by, cx, cy), _cross(ax, ay, bx, by, dx, dy)
@@ -114,7 +114,7 @@ def simple_certified(p: np.ndarray, m: int) -> bool:
         return True
     size = 0.0
     for k in range(m):
-        size = max(size, abs(p[k, 0] - p[0, 0]), abs(p[k, 1] - p[0, 1]))
+        size = max_of(size, abs(p[k, 0] - p[0, 0]), abs(p[k, 1] - p[0, 1]))
     eps = 1e-9 * size * size  # cross products are O(size^2): a relative margin
     for k in range(m):  # adjacent edges a->b->c must not fold back (collinear, reversed)
         a, c = (k - 1) % m, (k + 1) % m
@@ -182,7 +182,7 @@ def _clip_one(p: np.ndarray, idx: np.ndarray, n: int, tris: np.ndarray, nt: int)
 def _ear_clip(p: np.ndarray, m: int, tris: np.ndarray) -> int:
     """Counter-clockwise triangles (vertex indices) of the simple CCW ring ``p[:m]``; their
     number, -1 if the ring could not be triangulated."""
-    idx = np.empty(m, dtype=np.int64)
+    idx = empty(m, np.int64)
     for k in range(m):
         idx[k] = k
     n, nt = m, 0
@@ -296,18 +296,18 @@ def convex_partition(p: np.ndarray, m: int, out: np.ndarray, out_n: np.ndarray, 
             out[q0, k, 0], out[q0, k, 1] = p[k, 0], p[k, 1]
         out_n[q0] = m
         return 1
-    tris = np.empty((max(m - 2, 1), 3), dtype=np.int64)
+    tris = empty((max_of(m - 2, 1), 3), np.int64)
     nt = _ear_clip(p, m, tris)
     if nt < 0:
         return -1
-    pieces = np.empty((nt, m), dtype=np.int64)
-    counts = np.empty(nt, dtype=np.int64)
-    order = np.empty(nt, dtype=np.int64)
+    pieces = empty((nt, m), np.int64)
+    counts = empty(nt, np.int64)
+    order = empty(nt, np.int64)
     for t in range(nt):
         pieces[t, 0], pieces[t, 1], pieces[t, 2] = tris[t, 0], tris[t, 1], tris[t, 2]
         counts[t] = 3
         order[t] = t
-    cand = np.empty(m, dtype=np.int64)
+    cand = empty(m, np.int64)
     n_pieces = nt
     while _merge_once(p, pieces, counts, order, n_pieces, cand):
         n_pieces -= 1
@@ -328,13 +328,13 @@ def caliper_width(pv: np.ndarray, n: int) -> float:
     for e in range(n):
         e1 = (e + 1) % n
         nx, ny = -(pv[e1, 1] - pv[e, 1]), pv[e1, 0] - pv[e, 0]
-        norm = max(math.sqrt(nx * nx + ny * ny), 1e-300)
+        norm = max_of(math.sqrt(nx * nx + ny * ny), 1e-300)
         nx, ny = nx / norm, ny / norm
         lo, hi = np.inf, -np.inf
         for k in range(n):
             d = pv[k, 0] * nx + pv[k, 1] * ny
-            lo, hi = min(lo, d), max(hi, d)
-        best = min(best, hi - lo)
+            lo, hi = min_of(lo, d), max_of(hi, d)
+        best = min_of(best, hi - lo)
     return best
 
 
@@ -381,8 +381,8 @@ def partition_polygons(
             x0 = x1 = pv[s, 0, 0]
             y0 = y1 = pv[s, 0, 1]
             for t in range(1, pn[s]):
-                x0, x1 = min(x0, pv[s, t, 0]), max(x1, pv[s, t, 0])
-                y0, y1 = min(y0, pv[s, t, 1]), max(y1, pv[s, t, 1])
+                x0, x1 = min_of(x0, pv[s, t, 0]), max_of(x1, pv[s, t, 0])
+                y0, y1 = min_of(y0, pv[s, t, 1]), max_of(y1, pv[s, t, 1])
             pbox[s, 0], pbox[s, 1], pbox[s, 2], pbox[s, 3] = x0, y0, x1, y1
             width[s] = caliper_width(pv[s], pn[s])
             for t in range(pn[s], pv.shape[1]):  # padding repeats vertex 0
@@ -413,12 +413,12 @@ def edge_tables(
         for k in range(m):
             k1 = (k + 1) % m
             aabbs[i, 0], aabbs[i, 1] = (
-                min(aabbs[i, 0], polys[i, k, 0]),
-                min(aabbs[i, 1], polys[i, k, 1]),
+                min_of(aabbs[i, 0], polys[i, k, 0]),
+                min_of(aabbs[i, 1], polys[i, k, 1]),
             )
             aabbs[i, 2], aabbs[i, 3] = (
-                max(aabbs[i, 2], polys[i, k, 0]),
-                max(aabbs[i, 3], polys[i, k, 1]),
+                max_of(aabbs[i, 2], polys[i, k, 0]),
+                max_of(aabbs[i, 3], polys[i, k, 1]),
             )
             seg[s, 0, 0], seg[s, 0, 1] = polys[i, k, 0], polys[i, k, 1]
             seg[s, 1, 0], seg[s, 1, 1] = polys[i, k1, 0], polys[i, k1, 1]

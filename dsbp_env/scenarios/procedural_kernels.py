@@ -16,7 +16,7 @@ import math
 
 import numpy as np
 
-from dsbp_env.jit import jit
+from dsbp_env.jit import empty, jit, max_of, min_of
 
 MAX_VERTICES = 9  # candidates have 5..9 vertices
 MIN_VERTICES = 5
@@ -35,7 +35,7 @@ def point_segment_distance(
     dx, dy = bx - ax, by - ay
     den = dx * dx + dy * dy
     t = 0.0 if den == 0.0 else ((px - ax) * dx + (py - ay) * dy) / den
-    t = min(1.0, max(0.0, t))
+    t = min_of(1.0, max_of(0.0, t))
     ex, ey = ax + t * dx - px, ay + t * dy - py
     return math.sqrt(ex * ex + ey * ey)
 
@@ -53,12 +53,12 @@ def segment_distance(
         (d3 > 0.0 and d4 < 0.0) or (d3 < 0.0 and d4 > 0.0)
     ):
         return 0.0
-    return min(
-        min(
+    return min_of(
+        min_of(
             point_segment_distance(ax, ay, cx, cy, dx, dy),
             point_segment_distance(bx, by, cx, cy, dx, dy),
         ),
-        min(
+        min_of(
             point_segment_distance(cx, cy, ax, ay, bx, by),
             point_segment_distance(dx, dy, ax, ay, bx, by),
         ),
@@ -87,7 +87,7 @@ def point_polygon_distance(px: float, py: float, poly: np.ndarray, m: int) -> fl
     best = math.inf
     for i in range(m):
         j = (i + 1) % m
-        best = min(
+        best = min_of(
             best, point_segment_distance(px, py, poly[i, 0], poly[i, 1], poly[j, 0], poly[j, 1])
         )
     return best
@@ -105,10 +105,10 @@ def polygons_closer(p: np.ndarray, m: int, q: np.ndarray, k: int, gap: float) ->
             j2 = (j + 1) % k
             cx, cy, dx, dy = q[j, 0], q[j, 1], q[j2, 0], q[j2, 1]
             if (
-                min(cx, dx) - max(ax, bx) >= gap
-                or min(ax, bx) - max(cx, dx) >= gap
-                or min(cy, dy) - max(ay, by) >= gap
-                or min(ay, by) - max(cy, dy) >= gap
+                min_of(cx, dx) - max_of(ax, bx) >= gap
+                or min_of(ax, bx) - max_of(cx, dx) >= gap
+                or min_of(cy, dy) - max_of(ay, by) >= gap
+                or min_of(ay, by) - max_of(cy, dy) >= gap
             ):
                 continue
             if segment_distance(ax, ay, bx, by, cx, cy, dx, dy) < gap:
@@ -120,7 +120,7 @@ def polygons_closer(p: np.ndarray, m: int, q: np.ndarray, k: int, gap: float) ->
 def convex_hull(pts: np.ndarray, m: int, out: np.ndarray) -> int:
     """Counter-clockwise convex hull of ``pts[:m]`` (m <= MAX_VERTICES) into ``out``; returns
     its vertex count. Andrew's monotone chain; collinear points are dropped."""
-    order = np.empty(MAX_VERTICES, dtype=np.int64)
+    order = empty(MAX_VERTICES, np.int64)
     for i in range(m):  # insertion sort by (x, y)
         j = i
         while j > 0 and (
@@ -130,7 +130,7 @@ def convex_hull(pts: np.ndarray, m: int, out: np.ndarray) -> int:
             order[j] = order[j - 1]
             j -= 1
         order[j] = i
-    work = np.empty((2 * MAX_VERTICES, 2))
+    work = empty((2 * MAX_VERTICES, 2), np.float64)
     n, lower = 0, 2
     for idx in range(2 * m - 1):  # lower chain, then upper chain back to the first point
         o = order[idx] if idx < m else order[2 * m - 2 - idx]
@@ -290,11 +290,11 @@ def next_obstacle(
     ``(len, attempt)`` when the block ran out, or ``(-1, attempt)`` after ``max_tries``
     attempts.
     """
-    scratch = np.empty((MAX_VERTICES, 2))
+    scratch = empty((MAX_VERTICES, 2), np.float64)
     for c in range(start, sizes.shape[0]):
         if attempt >= max_tries:
             return -1, attempt
-        shrink = max(0.25, 1.0 - 1.5 * attempt / max_tries)
+        shrink = max_of(0.25, 1.0 - 1.5 * attempt / max_tries)
         attempt += 1
         cx, cy = centres[c, 0], centres[c, 1]
         n = counts[c]
@@ -314,7 +314,7 @@ def next_obstacle(
         rad = 0.0
         for i in range(m):
             x, y = out[i, 0], out[i, 1]
-            rad = max(rad, math.hypot(x - cx, y - cy))
+            rad = max_of(rad, math.hypot(x - cx, y - cy))
             if x < inner[0] or x > inner[2] or y < inner[1] or y > inner[3]:
                 ok = False
         if not ok:

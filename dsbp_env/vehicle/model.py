@@ -22,7 +22,7 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
-from dsbp_env.jit import jit
+from dsbp_env.jit import empty, jit, max_of, min_of
 from dsbp_env.vehicle.params import VehicleParams
 
 # Parameter row of one car (``param_row``).
@@ -91,11 +91,11 @@ def derivative(
     acceleration, held-steer coefficients ``co`` and ``bp = blend_params(...)``."""
     lo, hi, inv_span, inv_tau, lr = bp
     dynamic_only = vx >= hi
-    inv_v = 1.0 / vx if dynamic_only else 1.0 / max(vx, lo)
+    inv_v = 1.0 / vx if dynamic_only else 1.0 / max_of(vx, lo)
     dvy = (co[C_A11] * vy + co[C_A12] * r) * inv_v + co[C_B1] - vx * r
     dr = (co[C_A21] * vy + co[C_A22] * r) * inv_v + co[C_B2]
     if not dynamic_only:
-        u = min(max((vx - lo) * inv_span, 0.0), 1.0)
+        u = min_of(max_of((vx - lo) * inv_span, 0.0), 1.0)
         w = u * u * (3.0 - 2.0 * u)
         curv = co[C_CURV]
         curv_a = curv * accel
@@ -111,7 +111,7 @@ def derivative(
 def batch_coefficients(steer: NDArray[np.float64], prm: NDArray[np.float64]) -> NDArray[np.float64]:
     """Coefficient rows ``(n, N_COEFFS)`` of ``n`` cars with parameter rows ``prm (n, P)``."""
     n = steer.shape[0]
-    co = np.empty((n, N_COEFFS))
+    co = empty((n, N_COEFFS), np.float64)
     for i in range(n):
         row = coefficients(steer[i], prm, i)
         for k in range(N_COEFFS):
@@ -131,7 +131,7 @@ def batch_rhs(
     """``dx/dt`` ``(n, 6)`` of states ``x (n, 6)`` (heading trig ``(n,)``, coefficient rows
     ``co``, accelerations ``(n,)``, parameter rows ``prm (n, P)``)."""
     n = x.shape[0]
-    out = np.empty((n, 6))
+    out = empty((n, 6), np.float64)
     for i in range(n):
         ci = (co[i, 0], co[i, 1], co[i, 2], co[i, 3], co[i, 4], co[i, 5], co[i, 6])
         d = derivative(
@@ -154,7 +154,7 @@ def uniform_rhs(
     """``dx/dt`` ``(n, 6)`` of ``n`` cars sharing one parameter row ``prm (1, P)``;
     ``steer`` and ``accel`` are ``(n,)`` or ``(1,)`` (one value for every car)."""
     n = x.shape[0]
-    out = np.empty((n, 6))
+    out = empty((n, 6), np.float64)
     one_steer = steer.shape[0] == 1
     one_accel = accel.shape[0] == 1
     bp = blend_params(prm, 0)

@@ -49,7 +49,7 @@ _warned = False
 
 
 _PACKAGE = Path(__file__).resolve().parent
-_MARK = b"from dsbp_env.jit import jit"
+_MARK = b"from dsbp_env.jit import "  # a kernel file imports jit (and its intrinsics)
 
 
 @functools.cache

@@ -223,6 +223,33 @@ class _InnerDispatcher(_UnliteralDispatcher):
 
 _INNER_SUFFIX = "__inner"  # the twin's qualname (numba's messages, symbol names)
 
+_compiling = 0  # > 0 while a dsbp kernel compiles (``_Dispatcher.compile``)
+_call_types: dict[tuple[Any, ...], Any] = {}
+_numba_get_call_type = types.Function.get_call_type
+
+
+def _remembered_call_type(self: Any, context: Any, args: Any, kws: Any) -> Any:
+    """numba's ``Function.get_call_type`` (the typing of a call of a builtin or NumPy
+    function, an operator included), remembered per function type, typing context and
+    argument types while a dsbp kernel compiles. numba tries every template registered for
+    the function each time (``getitem`` has dozens: lists, dicts, strings, arrays, ...),
+    about a millisecond per call site; the kernels' thousands of call sites have about a
+    hundred distinct typings. A typing's result depends on those types only, and its side
+    effects (the implementation key numba's lowering looks up, compiled overloads) stay in
+    numba's tables; a failed typing is not remembered (it raises again)."""
+    if not _compiling:
+        return _numba_get_call_type(self, context, args, kws)
+    key = (self, context, tuple(args), tuple(kws.items()))
+    sig = _call_types.get(key)
+    if sig is None:
+        sig = _numba_get_call_type(self, context, args, kws)
+        if sig is not None:
+            _call_types[key] = sig
+    return sig
+
+
+types.Function.get_call_type = _remembered_call_type
+
 
 class _FunctionCache(caching.FunctionCache):  # type: ignore[misc]
     """numba's cache of a kernel, but a cache hit does not load numba's typing and lowering
@@ -295,13 +322,16 @@ class _Dispatcher(_UnliteralDispatcher):
         objects, so the collector would otherwise scan the whole heap (numba's registries
         included) again and again, about an eighth of a fresh start's CPU time. What the
         compile leaves for the collector is collected as usual afterwards."""
-        if not gc.isenabled():
-            return super().compile(sig)
+        global _compiling
+        paused = gc.isenabled()
         gc.disable()
+        _compiling += 1
         try:
             return super().compile(sig)
         finally:
-            gc.enable()
+            _compiling -= 1
+            if paused:
+                gc.enable()
 
     def get_call_template(self, args: Any, kws: Any) -> Any:
         """Typing of a call from compiled code: the inner twin's versions."""

@@ -182,3 +182,144 @@ def test_the_ab4_substep_loop_compiles_only_when_used():
     )
     assert out.returncode == 0, out.stderr
     assert out.stdout.split()[-3:] == ["0", "False", "1"]
+
+
+def test_max_of_and_min_of_are_pythons_max_and_min():
+    # the kernels' inlined max/min: Python's left-to-right choice (NaN included), the
+    # arguments unified to one type (int with float gives float), two to four arguments
+    import math
+
+    from dsbp_env.jit import jit, max_of, min_of
+
+    @jit
+    def extremes(a: float, b: float, c: float, i: int) -> tuple[float, ...]:
+        return (
+            max_of(a, b),
+            min_of(a, b),
+            max_of(a, b, c),
+            min_of(c, b, a),
+            max_of(a, i),
+            min_of(i, a, b, c),
+        )
+
+    values = [-1.5, 0.0, 2.0, math.nan, math.inf]
+    for a in values:
+        for b in values:
+            for c in values:
+                for i in (-3, 0, 7):
+                    want = (max(a, b), min(a, b), max(a, b, c), min(c, b, a))
+                    want += (max(a, float(i)), min(float(i), a, b, c))
+                    got = extremes(a, b, c, i)
+                    assert repr(got) == repr(tuple(float(x) for x in want)), (a, b, c, i)
+
+    @jit
+    def int_max(i: int, j: int) -> int:
+        return max_of(i, j, 0) + min_of(i, j)
+
+    assert int_max(-4, 9) == 9 - 4 and isinstance(int_max(2, 3), int)
+
+
+def test_empty_is_a_new_c_contiguous_array_of_the_shape_and_dtype():
+    from dsbp_env.jit import empty, jit
+
+    @jit
+    def make(n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        a = empty(n, np.float64)
+        b = empty((n, 3), np.int64)
+        c = empty((2, n, 4), np.bool_)
+        a[:] = 1.5
+        b[:] = 7
+        c[:] = True
+        return a, b, c
+
+    a, b, c = make(5)
+    assert (a.shape, a.dtype, b.shape, b.dtype, c.shape, c.dtype) == (
+        (5,),
+        np.float64,
+        (5, 3),
+        np.int64,
+        (2, 5, 4),
+        np.bool_,
+    )
+    assert all(x.flags.c_contiguous and x.flags.writeable for x in (a, b, c))
+    assert (a == 1.5).all() and (b == 7).all() and c.all()
+    with pytest.raises(ValueError, match="negative dimensions"):
+        make(-1)
+
+
+def test_call_typings_are_remembered_only_while_a_kernel_compiles():
+    # numba's typing of builtin / operator calls is remembered while a dsbp kernel
+    # compiles, not outside; a failed typing is not remembered (it fails again, clearly)
+    import operator
+
+    from numba.core import errors, types
+    from numba.core.registry import cpu_target
+
+    from dsbp_env import jit as jit_module
+
+    @jit_module.jit
+    def total(x: np.ndarray) -> float:
+        s = 0.0
+        for i in range(x.shape[0]):
+            s += x[i]
+        return s
+
+    assert total(np.arange(4.0)) == 6.0
+    assert jit_module._compiling == 0 and jit_module._call_types
+    ctx = cpu_target.typing_context
+    ctx.refresh()
+    getitem = ctx.resolve_value_type(operator.getitem)
+    arr = types.Array(types.float32, 3, "C")
+    before = len(jit_module._call_types)
+    sig = getitem.get_call_type(ctx, (arr, types.UniTuple(types.int64, 3)), {})
+    assert sig.return_type == types.float32 and len(jit_module._call_types) == before
+
+    @jit_module.jit
+    def bad(x: np.ndarray) -> float:
+        return x["no"]  # a string index of a float array: no typing
+
+    for _ in range(2):
+        with pytest.raises(errors.TypingError):
+            bad(np.arange(3.0))
+        assert jit_module._compiling == 0
+
+
+_NUMBA_BUILTINS = """
+import numpy as np
+from numba.core import event
+names = set()
+class Seen(event.Listener):
+    def on_start(self, e):
+        f = e.data["dispatcher"].py_func
+        if not f.__module__.startswith("dsbp_env."):
+            names.add(f.__qualname__.split(".")[0])
+    def on_end(self, e):
+        pass
+event.register("numba:compile", Seen())
+import dsbp_env
+env = dsbp_env.parallel_env("intersection")
+env.reset(seed=0)
+env.step({a: env.action_space(a).sample() for a in env.agents})
+venv = dsbp_env.vector_env("procedural", num_envs=2, n_vehicles=2, n_obstacles=4)
+venv.reset(seed=0)
+venv.step(np.zeros((2, 2, 2)))
+print(",".join(sorted(names)) or "-")
+"""
+
+
+def test_the_kernels_compile_no_numba_max_min_or_empty_functions(tmp_path):
+    # max / min / np.empty in the kernels are inlined (max_of, min_of, empty), not numba's
+    # builtins, which compile a separate function per argument types: a fresh start compiles
+    # none of those
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "cache")}
+    out = subprocess.run(
+        [sys.executable, "-c", _NUMBA_BUILTINS],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=600,
+        check=False,
+    )
+    assert out.returncode == 0, out.stderr
+    compiled = set(out.stdout.split()[-1].split(","))
+    assert not compiled & {"ol_max", "ol_min", "ol_np_empty"}, compiled

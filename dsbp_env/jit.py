@@ -15,6 +15,10 @@ Compile time (``benchmarks/compile_time.py``): a call from compiled code never s
 on literal arguments (one version per argument type), and it links versions built without
 numba's Python entry point (compiled only when Python calls the kernel), without machine code
 of their own and without module-level optimisation (it runs once, in the calling kernel).
+While a kernel compiles, Python's cyclic garbage collector is paused and numba's typing of
+builtin / NumPy / operator calls is remembered per argument types (``_remembered_call_type``);
+``max_of`` / ``min_of`` / ``empty`` are the kernels' ``max`` / ``min`` / ``np.empty`` as inlined
+intrinsics (numba compiles its own as separate functions, one per argument types).
 Start-up: a kernel's twin and cache are made at its first use, and a cache hit loads the
 machine code without numba's typing and lowering registries.
 """

@@ -12,6 +12,15 @@ import numpy as np
 import pytest
 
 
+def _python(*args: str, env: dict[str, str] | None = None, timeout: float = 600) -> str:
+    """stderr + stdout of ``python *args`` in a new process, which must succeed."""
+    out = subprocess.run(
+        [sys.executable, *args], env=env, capture_output=True, text=True, timeout=timeout
+    )
+    assert out.returncode == 0, out.stderr
+    return out.stderr + "\n" + out.stdout
+
+
 def test_unwritable_cache_dir_falls_back_to_in_memory_with_one_message(tmp_path):
     blocker = tmp_path / "a_file"
     blocker.write_text("not a directory")  # a path below a file is unwritable, even for root
@@ -20,18 +29,10 @@ def test_unwritable_cache_dir_falls_back_to_in_memory_with_one_message(tmp_path)
         "import numpy as np, dsbp_env, dsbp_env.core, dsbp_env.envs.observations;"
         "print(dsbp_env.bicycle_dynamics(np.zeros((1, 6)), 0.1).shape)"
     )
-    out = subprocess.run(
-        [sys.executable, "-W", "always", "-c", code],
-        env=env,
-        capture_output=True,
-        text=True,
-        timeout=300,
-        check=False,
-    )
-    assert out.returncode == 0, out.stderr
-    assert out.stdout.strip() == "(1, 6)"
-    assert out.stderr.count("compiling in memory") == 1
-    assert "NUMBA_CACHE_DIR" in out.stderr
+    out = _python("-W", "always", "-c", code, env=env, timeout=300)
+    assert out.splitlines()[-1] == "(1, 6)"
+    assert out.count("compiling in memory") == 1
+    assert "NUMBA_CACHE_DIR" in out
     assert not (blocker / "cache").exists()
 
 
@@ -52,7 +53,19 @@ def test_kernels_are_stamped_with_every_kernel_source():
     assert derivative._cache._impl.locator.get_source_stamp()[1] == stamp[1]
 
 
-_COMPILES = """
+# the first steps of a parallel env and a procedural vector env (everything they compile)
+_FIRST_STEPS = """
+import dsbp_env
+env = dsbp_env.parallel_env("intersection")
+env.reset(seed=0)
+env.step({a: env.action_space(a).sample() for a in env.agents})
+venv = dsbp_env.vector_env("procedural", num_envs=2, n_vehicles=2, n_obstacles=4)
+venv.reset(seed=0)
+venv.step(np.zeros((2, 2, 2)))
+"""
+
+_COMPILES = (
+    """
 import numpy as np
 from numba.core import event
 n = [0]
@@ -66,16 +79,13 @@ class Count(event.Listener):
     def on_end(self, e):
         pass
 event.register("numba:compile", Count())
-import dsbp_env
-env = dsbp_env.parallel_env("intersection")
-env.reset(seed=0)
-env.step({a: env.action_space(a).sample() for a in env.agents})
-venv = dsbp_env.vector_env("procedural", num_envs=2, n_vehicles=2, n_obstacles=4)
-venv.reset(seed=0)
-venv.step(np.zeros((2, 2, 2)))
+"""
+    + _FIRST_STEPS
+    + """
 twice = sorted(d.py_func.__name__ for d, k in seen.items() if k > 1)
 print(dsbp_env.__file__, ",".join(twice) or "-", n[0])
 """
+)
 
 
 def test_installed_non_editable_package_caches_its_kernels(tmp_path):
@@ -284,7 +294,8 @@ def test_call_typings_are_remembered_only_while_a_kernel_compiles():
         assert jit_module._compiling == 0
 
 
-_NUMBA_BUILTINS = """
+_NUMBA_BUILTINS = (
+    """
 import numpy as np
 from numba.core import event
 names = set()
@@ -296,15 +307,12 @@ class Seen(event.Listener):
     def on_end(self, e):
         pass
 event.register("numba:compile", Seen())
-import dsbp_env
-env = dsbp_env.parallel_env("intersection")
-env.reset(seed=0)
-env.step({a: env.action_space(a).sample() for a in env.agents})
-venv = dsbp_env.vector_env("procedural", num_envs=2, n_vehicles=2, n_obstacles=4)
-venv.reset(seed=0)
-venv.step(np.zeros((2, 2, 2)))
+"""
+    + _FIRST_STEPS
+    + """
 print(",".join(sorted(names)) or "-")
 """
+)
 
 
 def test_the_kernels_compile_no_numba_max_min_or_empty_functions(tmp_path):
@@ -312,14 +320,5 @@ def test_the_kernels_compile_no_numba_max_min_or_empty_functions(tmp_path):
     # builtins, which compile a separate function per argument types: a fresh start compiles
     # none of those
     env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "cache")}
-    out = subprocess.run(
-        [sys.executable, "-c", _NUMBA_BUILTINS],
-        env=env,
-        capture_output=True,
-        text=True,
-        timeout=600,
-        check=False,
-    )
-    assert out.returncode == 0, out.stderr
-    compiled = set(out.stdout.split()[-1].split(","))
+    compiled = set(_python("-c", _NUMBA_BUILTINS, env=env).split()[-1].split(","))
     assert not compiled & {"ol_max", "ol_min", "ol_np_empty"}, compiled

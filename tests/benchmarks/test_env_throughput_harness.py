@@ -2,26 +2,18 @@
 
 from __future__ import annotations
 
-import importlib.util
 import os
-import sys
-from pathlib import Path
 
 import pytest
+from helpers.scripts import load_benchmark
 
 os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")
 os.environ.setdefault("SDL_VIDEODRIVER", "dummy")
-SCRIPT = Path(__file__).parents[2] / "benchmarks" / "env_throughput.py"
 
 
 @pytest.fixture(scope="module")
 def bench():
-    spec = importlib.util.spec_from_file_location("env_throughput", SCRIPT)
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    sys.modules["env_throughput"] = module
-    spec.loader.exec_module(module)
-    return module
+    return load_benchmark("env_throughput")
 
 
 def test_missing_peer_stops_the_script_loudly(bench) -> None:

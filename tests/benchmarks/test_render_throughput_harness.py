@@ -2,22 +2,12 @@
 
 from __future__ import annotations
 
-import importlib.util
-import sys
-from pathlib import Path
-
 import numpy as np
-
-SCRIPT = Path(__file__).parents[2] / "benchmarks" / "render_throughput.py"
+from helpers.scripts import load_benchmark
 
 
 def _module():
-    spec = importlib.util.spec_from_file_location("render_throughput", SCRIPT)
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    sys.modules["render_throughput"] = module
-    spec.loader.exec_module(module)
-    return module
+    return load_benchmark("render_throughput")
 
 
 def test_trails_are_long_and_end_at_the_car() -> None:

@@ -3,23 +3,13 @@ baseline's warm-up outside the timed region."""
 
 from __future__ import annotations
 
-import importlib.util
-import sys
-from pathlib import Path
-
 import pytest
-
-SCRIPT = Path(__file__).parents[2] / "benchmarks" / "rl_throughput.py"
+from helpers.scripts import load_benchmark
 
 
 @pytest.fixture(scope="module")
 def bench():
-    spec = importlib.util.spec_from_file_location("rl_throughput", SCRIPT)
-    assert spec is not None and spec.loader is not None
-    module = importlib.util.module_from_spec(spec)
-    sys.modules["rl_throughput"] = module
-    spec.loader.exec_module(module)
-    return module
+    return load_benchmark("rl_throughput")
 
 
 def _result(rate: float) -> tuple:

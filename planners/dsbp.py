@@ -83,7 +83,14 @@ from planners.deprecation import legacy_space_and_config
 from planners.gears import cap_violation, has_reverse, speed_caps, stop_and_go_knots
 from planners.path_time_space import PathTimeSpace, TimingProblem
 from planners.problem import PlanningProblem
-from planners.result import Budget, PlannerResult, PlannerStatus, PlanResult, PlanStats
+from planners.result import (
+    Budget,
+    DeadlinePassed,
+    PlannerResult,
+    PlannerStatus,
+    PlanResult,
+    PlanStats,
+)
 from planners.rrt import IRRTConfig, IRRTPlanner, RRTPlanner
 from planners.space import PlanningSpace
 from planners.step_aside import detour_paths
@@ -388,7 +395,7 @@ class DSBPPlanner:
             return Budget(budget.max_iterations, left) if left > 1e-3 else None
 
         spaces = self._spaces(scenario)
-        failures = self._setup_failures(scenario, spaces, order, budget)
+        failures = self._setup_failures(scenario, spaces, order, budget, t0)
         if failures:
             return DSBPResult(
                 status=failures[0].status,
@@ -451,8 +458,10 @@ class DSBPPlanner:
         spaces: dict[int, PlanningSpace],
         order: tuple[int, ...],
         budget: Budget,
+        t0: float,
     ) -> list[VehicleFailure]:
-        """Every car's start and goal checked before any car is planned (stage ``"setup"``).
+        """Every car's start and goal checked before any car is planned (stage ``"setup"``),
+        within ``budget`` from ``t0`` (``time.perf_counter()`` seconds).
 
         Per car: the path planner's checks (start valid with its margin, goal inside the bounds,
         outside obstacles and with room, goal connected to the start when affordable); per pair
@@ -460,7 +469,8 @@ class DSBPPlanner:
         """
         failures = []
         for v in order:
-            early = spaces[v].check_problem(PlanningProblem.from_scenario(scenario, v), budget)
+            problem = PlanningProblem.from_scenario(scenario, v)
+            early = spaces[v].check_problem(problem, budget, t0)
             if early is not None:
                 failures.append(VehicleFailure(v, "setup", early[0], early[1]))
         margin = self.config.vt.margin
@@ -748,17 +758,25 @@ class DSBPPlanner:
         vt_cfg = self.config.timing_config()
         if whole_dp:
             vt_cfg = replace(vt_cfg, dp_fallback=True)
+        sub = ctx.remaining()
+        if sub is None:
+            return VehiclePlan(v, rank, res, None)
         ts = time.perf_counter()
-        grid = compute_xobs(
-            res.path,
-            timed,
-            length=length,
-            width=width,
-            margin=vt_cfg.margin,
-            dt=vt_cfg.xobs_dt,
-            ds=vt_cfg.xobs_ds,
-        )
-        ctx.stage["xobs"] += time.perf_counter() - ts
+        try:
+            grid = compute_xobs(
+                res.path,
+                timed,
+                length=length,
+                width=width,
+                margin=vt_cfg.margin,
+                dt=vt_cfg.xobs_dt,
+                ds=vt_cfg.xobs_ds,
+                deadline=_deadline(sub),
+            )
+        except DeadlinePassed:  # reported as TIMEOUT: the budget ran out before its timing
+            return VehiclePlan(v, rank, res, None)
+        finally:
+            ctx.stage["xobs"] += time.perf_counter() - ts
         sub = ctx.remaining()
         if sub is None:
             return VehiclePlan(v, rank, res, None, None, grid)
@@ -963,8 +981,12 @@ def _path_share(left: Budget | None, cars_left: int) -> Budget | None:
 
 def _blockers(grid: XObsGrid) -> set[int]:
     """Vehicle indices that block some cell of ``grid`` (the tail included)."""
-    who = set(np.unique(grid.blocker).tolist()) | set(np.unique(grid.tail_blocker).tolist())
-    return {int(b) for b in who if b >= 0}
+    return grid.blockers()
+
+
+def _deadline(sub: Budget) -> float:
+    """The ``time.perf_counter()`` second at which ``sub``'s seconds run out (inf: none)."""
+    return math.inf if sub.max_seconds is None else time.perf_counter() + sub.max_seconds
 
 
 def _parking_places(
@@ -1070,7 +1092,7 @@ def _ramp_timing(
 def _timing_reason(res: VTResult, higher: tuple[int, ...]) -> str:
     """Explain a VT failure, naming the cars that block it."""
     grid = res.xobs
-    who = sorted({int(b) for b in np.unique(grid.blocker) if b >= 0})
+    who = sorted(grid.blockers(tail=False))
     base = res.message or res.status.value
     if who:
         return f"VT found no timing avoiding vehicle(s) {who}: {base}"

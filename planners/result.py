@@ -14,6 +14,7 @@ Statuses (``PlannerStatus``):
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass, field
 from enum import Enum
 from typing import Any
@@ -65,6 +66,21 @@ class Budget:
         if self.max_iterations is not None and iterations >= self.max_iterations:
             return True
         return self.max_seconds is not None and seconds >= self.max_seconds
+
+
+class DeadlinePassed(TimeoutError):
+    """A phase stopped at its deadline (``time.perf_counter()`` seconds) before it ended.
+
+    Raised between bounded chunks of work (no half-built result escapes); the planner that set
+    the deadline reports ``TIMEOUT``.
+    """
+
+
+def check_deadline(deadline: float, phase: str) -> None:
+    """Raise :class:`DeadlinePassed` (naming ``phase``) once ``time.perf_counter()`` has
+    reached ``deadline``."""
+    if time.perf_counter() >= deadline:
+        raise DeadlinePassed(f"{phase} stopped at its deadline")
 
 
 @dataclass(frozen=True)

@@ -79,6 +79,8 @@ from planners.vt_search import VTSearch
 from planners.xobs import XObsGrid, compute_xobs
 
 _CHUNK = 64  # iterations per compiled call (the budget is checked between calls)
+DP_CHUNK_STATES = 1 << 15  # DP states per call of the whole DP (``dp_fallback``), the budget
+# checked between calls
 GOAL_POLICIES: tuple[str, ...] = ("leave", "park")
 LINE_SAMPLE_SPEEDS: tuple[str, ...] = ("slope", "max")
 
@@ -399,6 +401,7 @@ class VTPlanner:
         """Iterate until s = 1 or the budget; returns the iterations made and the DP result
         when it ended the search (no timing exists, or VT returns the DP's timing)."""
         check_at = self.config.feasibility_check_after - 1  # iterations before the DP starts
+        deadline = math.inf if budget.max_seconds is None else t0 + budget.max_seconds
         iterations, dp = 0, None
         while not budget.exhausted(iterations, time.perf_counter() - t0):
             n = _CHUNK
@@ -408,7 +411,7 @@ class VTPlanner:
                 n = min(n, check_at - iterations)
             else:
                 dp = dp if dp is not None else DPSearch(search.lattice)
-                verdict = self._dp_step(dp, n)
+                verdict = self._dp_step(dp, n, deadline)
                 if verdict is not None:  # (the check counts as an iteration, as it always did)
                     return iterations + 1, verdict
             iterations += search.advance(self.rng, n)
@@ -420,13 +423,18 @@ class VTPlanner:
                 return iterations, dp.result()
         return iterations, None
 
-    def _dp_step(self, dp: DPSearch, n: int) -> DPResult | None:
-        """Run the DP alongside the next ``n`` VT iterations (all of it with ``dp_fallback``);
-        its result if it ends the search now."""
+    def _dp_step(self, dp: DPSearch, n: int, deadline: float) -> DPResult | None:
+        """Run the DP alongside the next ``n`` VT iterations (all of it with ``dp_fallback``,
+        ``DP_CHUNK_STATES`` states at a time until ``deadline``); its result if it ends the
+        search now."""
         cfg = self.config
         if dp.arrived:  # the DP's timing was declined before: VT goes on
             return None
-        dp.advance(-1 if cfg.dp_fallback else cfg.dp_states_per_iteration * n)
+        if cfg.dp_fallback:
+            while not dp.done and time.perf_counter() < deadline:
+                dp.advance(DP_CHUNK_STATES)
+        else:
+            dp.advance(cfg.dp_states_per_iteration * n)
         if not dp.done:
             return None
         res = dp.result()

@@ -40,10 +40,12 @@ import numpy as np
 from numpy.typing import NDArray
 
 from dsbp_env.vehicle.params import DEFAULT_PARAMS
+from planners.result import check_deadline
 from planners.timed_trajectory import TimedTrajectory
 from planners.trajectory import Trajectory
 from planners.xobs_kernels import near_pairs
 
+CHUNK_CELLS = 1 << 20  # grid cells per chunk of work between two deadline checks
 _CHUNK_PAIRS = 1 << 20  # (rows x columns) per chunk of the brute-force prefilter
 _BLOCK = 8  # rows or columns per block of the coarse-to-fine prefilter
 
@@ -60,13 +62,15 @@ class XObsGrid:
     margin: float = 0.25  # inflation of every footprint [m]
     tail: NDArray[np.bool_] | None = None  # (B,) columns blocked in every row >= A (parked cars)
     tail_blocker: NDArray[np.int16] | None = None  # (B,) parked car blocking each column, or -1
-    _cum: NDArray[np.int32] = field(init=False, repr=False)
+    # (A, B + 1) running counts of occupied cells along each row; computed when None
+    _cum: NDArray[np.int32] | None = field(default=None, repr=False, compare=False)
     _tail_cum: NDArray[np.int32] = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         occ = np.asarray(self.occupied, dtype=bool)
-        cum = np.zeros((occ.shape[0], occ.shape[1] + 1), dtype=np.int32)
-        np.cumsum(occ, axis=1, out=cum[:, 1:])
+        cum = self._cum if self._cum is not None else row_counts(occ)
+        if cum.shape != (occ.shape[0], occ.shape[1] + 1):
+            raise ValueError(f"XObsGrid: _cum has shape {cum.shape}, occupied {occ.shape}")
         tail = np.zeros(occ.shape[1], bool) if self.tail is None else np.asarray(self.tail, bool)
         who = (
             np.full(occ.shape[1], -1, np.int16)
@@ -123,6 +127,13 @@ class XObsGrid:
         r = np.where(inside, rows, 0)
         count = self._cum[r, hi + 1] - self._cum[r, lo]
         return (inside & (count > 0)) | tail
+
+    def blockers(self, tail: bool = True) -> set[int]:
+        """Vehicle indices that block some stored cell, and (``tail``) some tail column."""
+        who = [self.blocker[self.occupied]]  # (free cells have no blocker)
+        if tail:
+            who.append(self.tail_blocker[self.tail])  # type: ignore[index]
+        return {int(b) for b in np.unique(np.concatenate(who)) if b >= 0}
 
     def cell_blocker(self, t: float, s: float) -> int:
         """Vehicle index blocking the cell that contains (t [s], s [m]), or -1."""
@@ -234,12 +245,17 @@ def compute_xobs(
     dt: float = 0.05,
     ds: float = 0.2,
     prune: bool = True,
+    deadline: float = math.inf,
 ) -> XObsGrid:
     """X_obs of a car (footprint ``length`` x ``width`` [m]) on ``path`` among moving cars.
 
     ``obstacles`` are the higher-priority cars' timed trajectories; ``blocker`` records their
     ``vehicle`` index (or their position in ``obstacles`` when that is -1). ``prune=False``
     tests every (row, column) pair by brute force (same grid; for tests and benchmarks).
+    ``deadline`` (``time.perf_counter()`` seconds) is checked before each moving car and
+    between chunks of at most ``CHUNK_CELLS`` grid cells; once it has passed,
+    :class:`planners.result.DeadlinePassed` is raised (a 1 km path among cars that drive for
+    two minutes has a grid of some 10^7 cells).
     """
     if path.is_empty:
         raise ValueError("compute_xobs: the path is empty (its planner failed)")
@@ -253,15 +269,19 @@ def compute_xobs(
             raise TypeError(
                 f"compute_xobs: obstacle {j} must be a TimedTrajectory, got {type(ob).__name__}"
             )
+    check_deadline(deadline, "X_obs")
     pose_s, half_s = _path_cells(path, length, width, ds)
     half_s = half_s + margin
     n_cols = pose_s.shape[0]
     n_rows = max((math.ceil(ob.t_end / dt - 1e-9) for ob in obstacles), default=0)
     occupied = np.zeros((n_rows, n_cols), dtype=bool)
-    blocker = np.full((n_rows, n_cols), -1, dtype=np.int16)
+    blocker = np.empty((n_rows, n_cols), dtype=np.int16)
+    for rows in _row_chunks(n_rows, n_cols, deadline):
+        blocker[rows] = -1
     tail = np.zeros(n_cols, dtype=bool)
     tail_blocker = np.full(n_cols, -1, dtype=np.int16)
     for j, ob in enumerate(obstacles):
+        check_deadline(deadline, "X_obs")
         ident = ob.vehicle if ob.vehicle >= 0 else j
         pose_o, half_o = _rows_cached(ob, float(dt))
         _mark(occupied, blocker, pose_s, half_s, pose_o, half_o + margin, ident, prune)
@@ -272,8 +292,9 @@ def compute_xobs(
             who = np.full((1, n_cols), -1, dtype=np.int16)
             _mark(cols, who, pose_s, half_s, end, half_end, ident, prune)
             a0 = math.ceil(ob.t_end / dt - 1e-9)
-            occupied[a0:] |= cols
-            blocker[a0:] = np.where((blocker[a0:] < 0) & cols, ident, blocker[a0:])
+            for rows in _row_chunks(n_rows, n_cols, deadline, a0):
+                blocker[rows] = np.where((blocker[rows] < 0) & cols, ident, blocker[rows])
+                occupied[rows] |= cols
             tail_blocker[cols[0] & ~tail] = ident
             tail |= cols[0]
     return XObsGrid(
@@ -285,7 +306,33 @@ def compute_xobs(
         margin=float(margin),
         tail=tail,
         tail_blocker=tail_blocker,
+        _cum=row_counts(occupied, deadline),
     )
+
+
+def _row_chunks(n_rows: int, n_cols: int, deadline: float, first: int = 0) -> Iterator[slice]:
+    """Slices of rows ``first`` .. ``n_rows - 1`` of at most ``CHUNK_CELLS`` cells each, with
+    ``deadline`` checked before each (:func:`planners.result.check_deadline`)."""
+    step = max(1, CHUNK_CELLS // max(n_cols, 1))
+    for a0 in range(first, n_rows, step):
+        check_deadline(deadline, "X_obs")
+        yield slice(a0, min(a0 + step, n_rows))
+
+
+def row_counts(occupied: NDArray[np.bool_], deadline: float = math.inf) -> NDArray[np.int32]:
+    """(A, B + 1) running counts of ``occupied`` (A, B) along each row (column 0 is zero).
+
+    Only rows that hold an occupied cell are summed (the others stay zero: most rows of a long
+    path's grid are free), ``CHUNK_CELLS`` cells at a time, ``deadline`` checked before each.
+    """
+    n_rows, n_cols = occupied.shape
+    cum = np.zeros((n_rows, n_cols + 1), dtype=np.int32)
+    for rows in _row_chunks(n_rows, n_cols, deadline):
+        block = occupied[rows]
+        busy = np.flatnonzero(block.any(axis=1))
+        if busy.size:
+            cum[rows.start + busy, 1:] = np.cumsum(block[busy], axis=1, dtype=np.int32)
+    return cum
 
 
 def _mark(

@@ -4,13 +4,13 @@ Square maps of 100, 300, 700 and 1000 m with ten long walls; one car (IRRT) or f
 (DSBP) crossing the map; budgets 0.1, 0.5 and 2 s; goal radii 5 m, 600 m and 1e6 m (the
 reachability check must clip its grid to the map). Every run starts with empty distance-field
 caches, so the set-up (the lazily tiled field, the goal check, the connectivity proof when
-affordable) is inside the measured time; compiled kernels are loaded once by a warm-up run
-first (a one-off cost of the process, printed). Prints wall time over budget (median and worst
-of ``--repeats`` runs), the worst CPU time over budget, whether the worst is within 10 % (on the
-planners' clock), and the process's peak RSS so far, with the machine line (and its load
-average) before and after. ``--clock cpu`` makes the planners' clock (``time.perf_counter``)
-the process CPU time: on a shared machine a wall-clock budget also measures the waiting for a
-core.
+affordable) is inside the measured time; compiled kernels (IRRT, X_obs, VT, its DP) are loaded
+once by warm-up runs first (a one-off cost of the process, printed). Run ``r`` of a row has
+seed ``r``. Prints wall time over budget (median and worst of ``--repeats`` runs), the worst CPU
+time over budget, whether the worst is within 10 % (on the planners' clock), and the process's
+peak RSS so far, with the machine line (and its load average) before and after. ``--clock
+cpu`` makes the planners' clock (``time.perf_counter``) the process CPU time: on a shared
+machine a wall-clock budget also measures the waiting for a core.
 
     python benchmarks/planner_budget.py [--repeats 3] [--sides 100 1000] [--goal-radii 5 1e6]
                                         [--clock wall|cpu]
@@ -24,10 +24,12 @@ import time
 
 import numpy as np
 
+from dsbp_env import procedural_scenario
 from dsbp_env._util.machine_info import machine_summary
 from dsbp_env.scenarios.scenario import Scenario, VehicleSpec
-from planners import Budget, DSBPPlanner, IRRTPlanner, PlanningProblem, PlanningSpace
+from planners import Budget, DSBPConfig, DSBPPlanner, IRRTPlanner, PlanningProblem, PlanningSpace
 from planners import distance_field as df
+from planners.vt import VTConfig
 
 BUDGETS = (0.1, 0.5, 2.0)  # [s]
 
@@ -78,6 +80,17 @@ def _run(name: str, sc: Scenario, budget_s: float, seed: int) -> tuple[float, fl
     return time.monotonic() - t0, time.process_time() - c0
 
 
+def _warm_up() -> tuple[float, float]:
+    """Wall and CPU time [s] of the warm-up: DSBP on the 100 m map (0.5 s budget), then on a
+    small two-car map, once as is and once with VT's whole DP (every kernel a run can use)."""
+    t0, c0 = time.monotonic(), time.process_time()
+    _run("DSBP", _scenario(100.0, 5.0), 0.5, 0)
+    small = procedural_scenario(2, 3, 0, 50.0)
+    for cfg in (DSBPConfig(), DSBPConfig(vt=VTConfig(dp_fallback=True, feasibility_check_after=1))):
+        DSBPPlanner.for_scenario(small, cfg, seed=0).solve(small, Budget(max_seconds=5.0))
+    return time.monotonic() - t0, time.process_time() - c0
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeats", type=int, default=3)
@@ -93,10 +106,10 @@ def main() -> None:
     if args.clock == "cpu":
         time.perf_counter = time.process_time  # budgets in CPU seconds
     print(f"machine: {machine_summary()}")
-    wall, cpu = _run("DSBP", _scenario(100.0, 5.0), 0.5, 0)  # warm-up: loads the kernels
+    wall, cpu = _warm_up()
     print(
-        f"warm-up (first DSBP call of the process, 0.5 s budget; loads the compiled kernels "
-        f"once): wall {wall:.2f} s, CPU {cpu:.2f} s"
+        f"warm-up (first DSBP calls of the process; load the compiled kernels of IRRT, X_obs, "
+        f"VT and its DP once): wall {wall:.2f} s, CPU {cpu:.2f} s"
     )
     print(f"budgets on the {args.clock} clock; ratios of the worst run over the budget")
     print(

@@ -6,9 +6,12 @@
   same lattice (median, 90th percentile, worst).
 - Success within a 5 s budget over ``--seeds`` seeds (default 100) on every built-in scenario.
 
-Runs on one core (BLAS threads pinned to 1). Writes ``results/dsbp/planning.md``.
+Runs on one core (BLAS threads pinned to 1). ``--clock cpu`` makes the planners' clock
+(``time.perf_counter``: budgets and stage times) the process CPU time, for a machine shared
+with other jobs; the wall and CPU totals are measured apart either way. Prints and writes the
+machine line (and its load average) before and after. Writes ``results/dsbp/planning.md``.
 
-    python benchmarks/planning.py [--seeds 100] [--budget 5]
+    python benchmarks/planning.py [--seeds 100] [--budget 5] [--clock wall|cpu]
 """
 
 from __future__ import annotations
@@ -42,12 +45,12 @@ def run_scenario(name: str, seeds: int, budget_s: float) -> list[dict[str, float
     sc = dsbp_env.load_scenario(name)
     rows = []
     for seed in range(seeds):
-        c0 = time.process_time()
+        w0, c0 = time.monotonic(), time.process_time()
         res = DSBPPlanner.for_scenario(sc, seed=seed).solve(sc, Budget(max_seconds=budget_s))
         cpu = time.process_time() - c0
         row = {
             "success": float(res.success),
-            "wall": res.seconds,
+            "wall": time.monotonic() - w0,
             "cpu": cpu,
             **{k: v for k, v in res.stage_seconds.items()},
         }
@@ -80,17 +83,31 @@ def main() -> int:
     ap.add_argument("--seeds", type=int, default=100)
     ap.add_argument("--budget", type=float, default=5.0)
     ap.add_argument("--out", default="results/dsbp")
+    ap.add_argument(
+        "--clock",
+        choices=("wall", "cpu"),
+        default="wall",
+        help="the planners' clock (budgets, stage times): wall time, or process CPU time",
+    )
     args = ap.parse_args()
+    if args.clock == "cpu":
+        time.perf_counter = time.process_time
     info = machine_summary()
     print(f"machine: {info}", flush=True)
     results = {}
     for name in dsbp_env.BUILTIN_SCENARIOS:
-        t0 = time.perf_counter()
+        t0 = time.monotonic()
         results[name] = run_scenario(name, args.seeds, args.budget)
-        print(f"  {name}: {args.seeds} runs in {time.perf_counter() - t0:.1f} s", flush=True)
+        print(f"  {name}: {args.seeds} runs in {time.monotonic() - t0:.1f} s", flush=True)
+    end = machine_summary()
+    print(f"machine: {end}", flush=True)
     lines = [
-        f"Machine: {info}. One core (BLAS threads 1), {args.seeds} seeds per scenario, "
-        f"budget {args.budget:g} s.",
+        f"    python benchmarks/planning.py --seeds {args.seeds} --budget {args.budget:g} "
+        f"--clock {args.clock}",
+        "",
+        f"Machine at the start: {info}. At the end: {end}. One core (BLAS threads 1), "
+        f"{args.seeds} seeds per scenario, budget {args.budget:g} s on the {args.clock} clock "
+        f"(the planners' clock: budgets and the IRRT, X_obs and VT stage times).",
         "",
         "| scenario | total median wall (s) | total median CPU (s) | IRRT (s) | X_obs (s) "
         "| VT (s) | IRRT iter/s | VT iter/s | VT / DP arrival median (p90, max) | "
@@ -104,7 +121,7 @@ def main() -> int:
         ratios = np.array([r["ratio"] for r in rows if "ratio" in r])
         lines.append(
             f"| {name} | {_med(rows, 'wall'):.3f} | {_med(rows, 'cpu'):.3f} | "
-            f"{_med(rows, 'irrt'):.3f} | {_med(rows, 'xobs'):.4f} | {_med(rows, 'vt'):.4f} | "
+            f"{_med(rows, 'paths'):.3f} | {_med(rows, 'xobs'):.4f} | {_med(rows, 'vt'):.4f} | "
             f"{irrt_rate:,.0f} | {vt_rate:,.0f} | {np.median(ratios):.3f} "
             f"({np.percentile(ratios, 90):.3f}, {np.max(ratios):.3f}) | "
             f"{_med(rows, 'maneuver'):.2f} | {PAPER_COMPUTATION[name]:g} |"

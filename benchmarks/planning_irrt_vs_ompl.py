@@ -16,10 +16,14 @@ independent repetitions; ours use seeds 0..N-1.
 
 Prints, per map and planner: success rate, median time to the first solution (all runs, a
 failure counted at its budget), median path length in metres (``PathControl.length()`` is in
-seconds, so the length is summed from the interpolated states), and the time ratio to IRRT.
+seconds, so the length is summed from the interpolated states), and the time ratio to IRRT,
+with the machine line (and its load average) before and after. ``--clock cpu`` measures every
+planner, and bounds its budget, in process CPU seconds (ours: the planners' clock
+``time.perf_counter`` becomes ``time.process_time``; OMPL: a termination condition on the same
+clock instead of its wall-clock timer), for a machine shared with other jobs.
 Writes ``results/irrt_ompl/summary.md`` and ``runs.csv``.
 
-    .venv/bin/python benchmarks/planning_irrt_vs_ompl.py [--seeds 10] [--budget 5]
+    .venv/bin/python benchmarks/planning_irrt_vs_ompl.py [--seeds 10] [--budget 5] [--clock cpu]
 """
 
 from __future__ import annotations
@@ -52,7 +56,11 @@ MAX_STEPS = 10  # longest control duration (1 s, our horizon)
 
 
 def ompl_solve(
-    planner_name: str, problem: PlanningProblem, checker: DistanceFieldChecker, budget_s: float
+    planner_name: str,
+    problem: PlanningProblem,
+    checker: DistanceFieldChecker,
+    budget_s: float,
+    cpu: bool = False,
 ) -> dict[str, object]:
     """One OMPL run: time to first solution, exact or not, path length [m]."""
     from ompl import base as ob
@@ -118,7 +126,10 @@ def ompl_solve(
         planner.setGoalBias(0.2)
     ss.setPlanner(planner)
     t0 = time.perf_counter()
-    ss.solve(budget_s)
+    if cpu:  # OMPL's own timer is the wall clock: stop it on the CPU clock instead
+        ss.solve(ob.PlannerTerminationCondition(lambda: time.perf_counter() - t0 >= budget_s))
+    else:
+        ss.solve(budget_s)
     seconds = time.perf_counter() - t0
     exact = bool(ss.haveExactSolutionPath())
     length = float("nan")
@@ -158,6 +169,12 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--budget", type=float, default=5.0, help="seconds per run")
     ap.add_argument("--maps", nargs="*", default=list(ROAD_MAPS), choices=ROAD_MAPS)
     ap.add_argument("--out", default="results/irrt_ompl")
+    ap.add_argument(
+        "--clock",
+        choices=("wall", "cpu"),
+        default="wall",
+        help="every planner's clock and budget: wall time, or process CPU time (shared machines)",
+    )
     args = ap.parse_args(argv)
     try:
         import ompl
@@ -166,8 +183,12 @@ def main(argv: list[str] | None = None) -> int:
         print("OMPL is not installed: .venv/bin/pip install ompl==2.0.1", file=sys.stderr)
         return 1
     ou.setLogLevel(ou.LogLevel.LOG_NONE)
-    machine = machine_summary({"OMPL": getattr(ompl, "__version__", "2.0.1")})
+    if args.clock == "cpu":
+        time.perf_counter = time.process_time  # ours and OMPL's budgets in CPU seconds
+    libraries = {"OMPL": getattr(ompl, "__version__", "2.0.1")}
+    machine = machine_summary(libraries)
     print(f"machine: {machine}")
+    print(f"times and budgets on the {args.clock} clock")
     planners = ("IRRT", "RRT", "oc.RRT", "oc.KPIECE1", "oc.EST")
     runs: list[dict[str, object]] = []
     for m in args.maps:
@@ -178,7 +199,7 @@ def main(argv: list[str] | None = None) -> int:
         for name in planners:
             for seed in range(args.seeds):
                 if name.startswith("oc."):
-                    row = ompl_solve(name[3:], problem, checker, args.budget)
+                    row = ompl_solve(name[3:], problem, checker, args.budget, args.clock == "cpu")
                 else:
                     row = ours_solve(name, seed, problem, space, args.budget)
                 runs.append({"map": m, "planner": name, "seed": seed, **row})
@@ -188,10 +209,14 @@ def main(argv: list[str] | None = None) -> int:
                 f"median {np.median([r['seconds'] for r in sel]):.3f} s",
                 flush=True,
             )
+    unit = "CPU seconds" if args.clock == "cpu" else "wall seconds"
     lines = [
-        f"Time to first solution, median over {args.seeds} runs (a failure counts its "
-        f"{args.budget:g} s budget); path length median over successes; same dynamics (rk4, "
-        "0.1 s steps) and validity checker for all.",
+        f"Time to first solution in {unit}, median over {args.seeds} runs (a failure counts "
+        f"its {args.budget:g} s budget); path length median over successes; same dynamics "
+        "(rk4, 0.1 s steps) and validity checker for all.",
+        "",
+        f"    python benchmarks/planning_irrt_vs_ompl.py --seeds {args.seeds} --budget "
+        f"{args.budget:g} --clock {args.clock}",
         "",
         "| map | planner | success | median time [s] | time / IRRT | median length [m] |",
         "|---|---|---:|---:|---:|---:|",
@@ -209,7 +234,9 @@ def main(argv: list[str] | None = None) -> int:
                 f"| {m} | {name} | {100 * np.mean([r['success'] for r in sel]):.0f} % "
                 f"| {med[name]:.3f} | {med[name] / med['IRRT']:.2f} | {length} |"
             )
-    lines += ["", f"Machine: {machine}.", ""]
+    end = machine_summary(libraries)
+    print(f"machine: {end}")
+    lines += ["", f"Machine at the start: {machine}.", "", f"At the end: {end}.", ""]
     md = "\n".join(lines)
     out = Path(args.out)
     write_text_atomic(out / "summary.md", md)

@@ -35,6 +35,8 @@ import shapely
 from numpy.typing import NDArray
 from scipy.ndimage import distance_transform_edt
 
+from planners.lazy_memory import lazy_zeros
+
 _BUFFER_SLACK = 1.01  # covers the chord error of shapely's round buffer (quad_segs=8: 0.5 %)
 _CACHE_SIZE = 8
 MAX_FIELD_CELLS = 50_000_000  # refuse whole fields larger than this
@@ -182,11 +184,12 @@ class TiledDistanceField:
         # ones: a growing stack of tiles addressed through their slot
         self._dense: NDArray[np.float64] | None = None
         if nty * ntx * self.tile * self.tile <= DENSE_MAX_CELLS:
-            self._dense = np.zeros((nty * self.tile, ntx * self.tile))
-        # reserved at once: np.zeros maps untouched pages lazily, so only built tiles cost
-        # memory, and the stack is copied (a pause of the planner) only past the reserve
+            self._dense = lazy_zeros((nty * self.tile, ntx * self.tile))
+        # reserved at once: untouched pages are mapped lazily (small pages, planners.lazy_memory),
+        # so only built tiles cost memory, and the stack is copied (a pause of the planner) only
+        # past the reserve
         reserve = 0 if self._dense is not None else min(nty * ntx, RESERVE_TILES)
-        self._store = np.zeros((reserve, self.tile, self.tile), dtype=np.float64)
+        self._store = lazy_zeros((reserve, self.tile, self.tile))
         self.tiles_built = 0
 
     @property
@@ -233,7 +236,7 @@ class TiledDistanceField:
             self._dense[ty * t : (ty + 1) * t, tx * t : (tx + 1) * t] = values
         else:
             if slot == self._store.shape[0]:
-                grown = np.zeros((max(2 * slot, 4), t, t), dtype=np.float64)
+                grown = lazy_zeros((max(2 * slot, 4), t, t))
                 grown[:slot] = self._store
                 self._store = grown
             self._store[slot] = values

@@ -40,6 +40,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from dsbp_env.vehicle.params import DEFAULT_PARAMS
+from planners.lazy_memory import lazy_zeros
 from planners.result import check_deadline
 from planners.timed_trajectory import TimedTrajectory
 from planners.trajectory import Trajectory
@@ -274,8 +275,8 @@ def compute_xobs(
     half_s = half_s + margin
     n_cols = pose_s.shape[0]
     n_rows = max((math.ceil(ob.t_end / dt - 1e-9) for ob in obstacles), default=0)
-    occupied = np.zeros((n_rows, n_cols), dtype=bool)
-    blocker = np.empty((n_rows, n_cols), dtype=np.int16)
+    occupied = lazy_zeros((n_rows, n_cols), bool)  # (small pages: planners.lazy_memory)
+    blocker = lazy_zeros((n_rows, n_cols), np.int16)
     for rows in _row_chunks(n_rows, n_cols, deadline):
         blocker[rows] = -1
     tail = np.zeros(n_cols, dtype=bool)
@@ -326,7 +327,7 @@ def row_counts(occupied: NDArray[np.bool_], deadline: float = math.inf) -> NDArr
     path's grid are free), ``CHUNK_CELLS`` cells at a time, ``deadline`` checked before each.
     """
     n_rows, n_cols = occupied.shape
-    cum = np.zeros((n_rows, n_cols + 1), dtype=np.int32)
+    cum = lazy_zeros((n_rows, n_cols + 1), np.int32)
     for rows in _row_chunks(n_rows, n_cols, deadline):
         block = occupied[rows]
         busy = np.flatnonzero(block.any(axis=1))

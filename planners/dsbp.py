@@ -97,7 +97,7 @@ from planners.step_aside import detour_paths
 from planners.timed_trajectory import TimedTrajectory
 from planners.trajectory import Trajectory
 from planners.vt import GOAL_POLICIES, VTConfig, VTPlanner, VTResult
-from planners.xobs import XObsGrid, compute_xobs, rect_overlap
+from planners.xobs import XObsGrid, rect_overlap
 
 PATH_PLANNERS: tuple[str, ...] = ("irrt", "rrt")
 MODES: tuple[str, ...] = ("paper", "alternatives")
@@ -763,16 +763,7 @@ class DSBPPlanner:
             return VehiclePlan(v, rank, res, None)
         ts = time.perf_counter()
         try:
-            grid = compute_xobs(
-                res.path,
-                timed,
-                length=length,
-                width=width,
-                margin=vt_cfg.margin,
-                dt=vt_cfg.xobs_dt,
-                ds=vt_cfg.xobs_ds,
-                deadline=_deadline(sub),
-            )
+            grid = vt_cfg.xobs_grid(res.path, timed, length, width, _deadline(sub))
         except DeadlinePassed:  # reported as TIMEOUT: the budget ran out before its timing
             return VehiclePlan(v, rank, res, None)
         finally:

@@ -124,6 +124,27 @@ class VTConfig:
         """Build from a dict; unknown keys raise a ValueError naming them."""
         return cls(**checked_config_dict(cls, data))
 
+    def xobs_grid(
+        self,
+        path: Trajectory,
+        moving_obstacles: Sequence[TimedTrajectory],
+        length: float,
+        width: float,
+        deadline: float = math.inf,
+    ) -> XObsGrid:
+        """X_obs of a ``length`` x ``width`` [m] car on ``path`` with this margin and grid
+        (:func:`planners.xobs.compute_xobs`, ``deadline`` included)."""
+        return compute_xobs(
+            path,
+            moving_obstacles,
+            length=length,
+            width=width,
+            margin=self.margin,
+            dt=self.xobs_dt,
+            ds=self.xobs_ds,
+            deadline=deadline,
+        )
+
 
 @dataclass(frozen=True)
 class VTResult(PlannerResult):
@@ -219,19 +240,7 @@ class VTPlanner:
         if path.is_empty:
             raise ValueError("VT path is empty (the path planner failed); nothing to time")
         cfg = self.config
-        grid = (
-            xobs
-            if xobs is not None
-            else compute_xobs(
-                path,
-                moving_obstacles,
-                length=length,
-                width=width,
-                margin=cfg.margin,
-                dt=cfg.xobs_dt,
-                ds=cfg.xobs_ds,
-            )
-        )
+        grid = xobs if xobs is not None else cfg.xobs_grid(path, moving_obstacles, length, width)
         return self._solve(path, budget, length, width, start_speed, grid, vehicle)
 
     def _solve(

@@ -8,12 +8,13 @@ affordable) is inside the measured time; compiled kernels (IRRT, X_obs, VT, its 
 once by warm-up runs first (a one-off cost of the process, printed). Run ``r`` of a row has
 seed ``r``. Prints wall time over budget (median and worst of ``--repeats`` runs), the worst CPU
 time over budget, whether the worst is within 10 % (on the planners' clock), and the process's
-peak RSS so far, with the machine line (and its load average) before and after. ``--clock
-cpu`` makes the planners' clock (``time.perf_counter``) the process CPU time: on a shared
-machine a wall-clock budget also measures the waiting for a core.
+peak RSS so far, how many DSBP runs reached the timing stage (X_obs and VT: the phase that
+overran the 2 s budgets before it checked the deadline), with the machine line (and its load
+average) before and after. ``--clock cpu`` makes the planners' clock (``time.perf_counter``) the
+process CPU time: on a shared machine a wall-clock budget also measures the waiting for a core.
 
     python benchmarks/planner_budget.py [--repeats 3] [--sides 100 1000] [--goal-radii 5 1e6]
-                                        [--clock wall|cpu]
+                                        [--budgets 0.1 2] [--clock wall|cpu]
 """
 
 from __future__ import annotations
@@ -67,17 +68,20 @@ def _clear_caches() -> None:
     df._TILED_CACHE.clear()
 
 
-def _run(name: str, sc: Scenario, budget_s: float, seed: int) -> tuple[float, float]:
-    """Wall and CPU time [s] of one run from empty caches."""
+def _run(name: str, sc: Scenario, budget_s: float, seed: int) -> tuple[float, float, bool]:
+    """Wall and CPU time [s] of one run from empty caches, and whether DSBP reached its timing
+    stage (X_obs begun for some car)."""
     _clear_caches()
     t0, c0 = time.monotonic(), time.process_time()
+    timed = False
     if name == "IRRT":
         IRRTPlanner(PlanningSpace.from_scenario(sc), seed=seed).solve(
             PlanningProblem.from_scenario(sc, 0), Budget(max_seconds=budget_s)
         )
     else:
-        DSBPPlanner.for_scenario(sc, seed=seed).solve(sc, Budget(max_seconds=budget_s))
-    return time.monotonic() - t0, time.process_time() - c0
+        res = DSBPPlanner.for_scenario(sc, seed=seed).solve(sc, Budget(max_seconds=budget_s))
+        timed = res.stage_seconds["xobs"] > 0.0
+    return time.monotonic() - t0, time.process_time() - c0, timed
 
 
 def _warm_up() -> tuple[float, float]:
@@ -96,6 +100,7 @@ def main() -> None:
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--sides", type=float, nargs="+", default=[100.0, 300.0, 700.0, 1000.0])
     ap.add_argument("--goal-radii", type=float, nargs="+", default=[5.0, 600.0, 1e6])
+    ap.add_argument("--budgets", type=float, nargs="+", default=list(BUDGETS))
     ap.add_argument(
         "--clock",
         choices=("wall", "cpu"),
@@ -114,18 +119,17 @@ def main() -> None:
     print(f"budgets on the {args.clock} clock; ratios of the worst run over the budget")
     print(
         "planner  map[m]  goal_r[m]  budget[s]  wall/budget median  worst  cpu/budget worst  "
-        "<=1.1  RSS[MB]"
+        "<=1.1  RSS[MB]  timed"
     )
     worst_all = 0.0
     for side in args.sides:
         for goal_r in args.goal_radii:
             sc = _scenario(side, goal_r)
-            for budget_s in BUDGETS:
+            for budget_s in args.budgets:
                 for name in ("IRRT", "DSBP"):
-                    times = (
-                        np.array([_run(name, sc, budget_s, rep) for rep in range(args.repeats)])
-                        / budget_s
-                    )
+                    runs = np.array([_run(name, sc, budget_s, rep) for rep in range(args.repeats)])
+                    times = runs[:, :2] / budget_s
+                    timed = f"{int(runs[:, 2].sum())}/{args.repeats}" if name == "DSBP" else "-"
                     on_clock = times[:, 1] if args.clock == "cpu" else times[:, 0]
                     worst_all = max(worst_all, float(on_clock.max()))
                     rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
@@ -133,7 +137,7 @@ def main() -> None:
                         f"{name:7s} {side:7.0f} {goal_r:9.3g} {budget_s:9.1f}  "
                         f"{np.median(times[:, 0]):18.3f}  {times[:, 0].max():5.3f}  "
                         f"{times[:, 1].max():16.3f}  "
-                        f"{'yes' if on_clock.max() <= 1.1 else 'NO':>5s}  {rss:7.0f}",
+                        f"{'yes' if on_clock.max() <= 1.1 else 'NO':>5s}  {rss:7.0f}  {timed:>5s}",
                         flush=True,
                     )
     print(f"worst {args.clock} time / budget over all runs: {worst_all:.3f}")

@@ -129,8 +129,8 @@ def main() -> int:
     lines += [
         "",
         "| scenario | vehicles | success within budget | total median wall (s) | "
-        "worst wall (s) | least separation (m) |",
-        "|---|---:|---:|---:|---:|---:|",
+        "worst wall (s) | total median CPU (s) | worst CPU (s) | least separation (m) |",
+        "|---|---:|---:|---:|---:|---:|---:|---:|",
     ]
     for name, rows in results.items():
         n = dsbp_env.load_scenario(name).n_vehicles
@@ -139,7 +139,8 @@ def main() -> int:
         sep = f"{min(seps):.2f}" if seps else "n/a"
         lines.append(
             f"| {name} | {n} | {succ:.0f} % | {_med(rows, 'wall'):.3f} | "
-            f"{max(r['wall'] for r in rows):.3f} | {sep} |"
+            f"{max(r['wall'] for r in rows):.3f} | {_med(rows, 'cpu'):.3f} | "
+            f"{max(r['cpu'] for r in rows):.3f} | {sep} |"
         )
     text = "\n".join(lines) + "\n"
     print(text)

@@ -40,7 +40,16 @@ def _run_multi(args: argparse.Namespace) -> int:
 
 
 def _run_scaling(args: argparse.Namespace) -> int:
-    print(write_scaling_study(args.out, args.max_vehicles, args.seeds, args.obstacles, args.budget))
+    print(
+        write_scaling_study(
+            args.out,
+            args.max_vehicles,
+            args.seeds,
+            args.obstacles,
+            args.budget,
+            clock=args.clock,
+        )
+    )
     print(f"wrote {args.out}/scaling_runs.csv, scaling.md and scaling.png")
     return 0
 
@@ -107,6 +116,16 @@ def _add_irrt(studies: argparse._SubParsersAction) -> None:
     p.set_defaults(func=_run_irrt)
 
 
+def _add_clock(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--clock",
+        choices=list(CLOCKS),
+        default="wall",
+        help="the budgets' clock: wall time (default) or process CPU time (steadier on a "
+        "shared machine)",
+    )
+
+
 def _add_scaling(studies: argparse._SubParsersAction) -> None:
     p = studies.add_parser("scaling", help="DSBP time vs number of vehicles (IRRT vs RRT)")
     p.add_argument(
@@ -124,6 +143,7 @@ def _add_scaling(studies: argparse._SubParsersAction) -> None:
         default=5.0,
         help="DSBP budget per run [s] (5)",
     )
+    _add_clock(p)
     p.add_argument("--out", default="results/scaling", help="output folder")
     p.set_defaults(func=_run_scaling)
 
@@ -186,13 +206,7 @@ def _add_benchmark(studies: argparse._SubParsersAction) -> None:
         help="re-verify the witnesses in --witnesses and report per category",
     )
     p.add_argument("--note", default="", help="a sentence added to the table's header")
-    p.add_argument(
-        "--clock",
-        choices=list(CLOCKS),
-        default="wall",
-        help="the budgets' clock: wall time (default) or process CPU time (steadier on a "
-        "shared machine)",
-    )
+    _add_clock(p)
     p.add_argument("--out", default="results/benchmark", help="output folder")
     p.set_defaults(func=_run_benchmark)
 

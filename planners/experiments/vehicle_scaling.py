@@ -2,7 +2,8 @@
 
 The paper's time figure: for 1..8 cars on procedural scenarios
 (``dsbp_env.procedural_scenario(n, n_obstacles, seed)``, routes that conflict near the map
-centre), DSBP is run with IRRT paths and with RRT paths (same VT, same seeds, same budget).
+centre), DSBP is run with IRRT paths and with RRT paths (same VT, same seeds, same budget),
+after an untimed warm-up of the set-up both share (the cached distance field).
 Writes ``scaling_runs.csv``, ``scaling.md`` and ``scaling.png`` under ``--out``.
 """
 
@@ -19,10 +20,14 @@ import numpy as np
 
 import dsbp_env
 from dsbp_env._util.atomic_io import write_text_atomic
+from dsbp_env._util.machine_info import machine_summary
 from dsbp_env._util.progress import progress_bar
-from planners.dsbp import DSBPPlanner
+from planners.dsbp import DSBPConfig, DSBPPlanner
+from planners.experiments.benchmark_set import planner_clock
 from planners.figures.scaling import write_scaling_figure
+from planners.problem import PlanningProblem
 from planners.result import Budget
+from planners.space import PlanningSpace
 
 FIELDS = (
     "n_vehicles",
@@ -59,6 +64,7 @@ def run_scaling(
         key = (n, seed)
         if key not in scenarios:
             scenarios[key] = dsbp_env.procedural_scenario(n, n_obstacles, seed)
+            _warm_world(scenarios[key])
         res = DSBPPlanner.for_scenario(scenarios[key], seed=seed, path_planner=planner).solve(
             scenarios[key], Budget(max_seconds=budget_s)
         )
@@ -81,6 +87,16 @@ def run_scaling(
         bar.update(1)
     bar.close()
     return rows
+
+
+def _warm_world(scenario: Any) -> None:
+    """Build the cached set-up both path planners share (the distance field around every start
+    and goal, the connectivity proof's field), untimed, so that neither pays it for the other
+    (steady state)."""
+    world = PlanningSpace.from_scenario(scenario)
+    cfg = DSBPConfig()
+    for v, spec in enumerate(scenario.vehicles):
+        cfg.path_space(world, spec.params).check_problem(PlanningProblem.from_scenario(scenario, v))
 
 
 def summary_markdown(rows: Sequence[dict[str, Any]]) -> str:
@@ -124,16 +140,23 @@ def write_scaling_study(
     n_obstacles: int = 10,
     budget_s: float = 5.0,
     progress: bool = True,
+    clock: str = "wall",
 ) -> str:
     """Run the study and write ``scaling_runs.csv``, ``scaling.md`` and ``scaling.png`` into
-    ``out``; returns the markdown."""
-    rows = run_scaling(max_vehicles, seeds, n_obstacles, budget_s, progress=progress)
+    ``out``; returns the markdown. ``clock``: the planners' clock, budgets and times included
+    (``"wall"``, or ``"cpu"``: the process CPU time, steadier on a shared machine)."""
+    start = machine_summary()
+    with planner_clock(clock):
+        rows = run_scaling(max_vehicles, seeds, n_obstacles, budget_s, progress=progress)
     out = Path(out)
     write_csv(rows, out / "scaling_runs.csv")
+    unit = "CPU seconds" if clock == "cpu" else "wall seconds"
     md = (
         "# DSBP computation time vs number of vehicles\n\n"
         f"Procedural scenarios with {n_obstacles} obstacles, {seeds} seeds per count, "
-        f"budget {budget_s:g} s per run.\n\n" + summary_markdown(rows)
+        f"budget {budget_s:g} s per run; budgets and times in {unit}.\n\n"
+        f"Machine at the start: {start}. At the end: {machine_summary()}.\n\n"
+        + summary_markdown(rows)
     )
     write_text_atomic(out / "scaling.md", md)
     write_scaling_figure(

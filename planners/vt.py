@@ -107,8 +107,8 @@ class VTConfig:
     # DP starts
     dp_states_per_iteration: int = integer(32, lo=1)  # DP work alongside VT from then on
     # (states expanded per VT iteration)
-    dp_fallback: bool = flag(False)  # at that check, run the whole DP; return its timing if one
-    # exists
+    dp_fallback: bool = flag(False)  # at that check, run the whole DP (DP_CHUNK_STATES states
+    # at a time, within the budget); return its timing if one exists
     dp_when_stuck: bool = flag(True)  # return the DP's timing if the DP ends before VT reaches
     # s = 1
     goal_policy: str = choice("leave", GOAL_POLICIES)  # "leave": gone at its path end;

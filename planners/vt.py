@@ -79,6 +79,8 @@ from planners.vt_search import VTSearch
 from planners.xobs import XObsGrid, compute_xobs
 
 _CHUNK = 64  # iterations per compiled call (the budget is checked between calls)
+DP_CHUNK_STATES = 1 << 15  # DP states per call of the whole DP (``dp_fallback``), the budget
+# checked between calls
 GOAL_POLICIES: tuple[str, ...] = ("leave", "park")
 LINE_SAMPLE_SPEEDS: tuple[str, ...] = ("slope", "max")
 
@@ -105,8 +107,8 @@ class VTConfig:
     # DP starts
     dp_states_per_iteration: int = integer(32, lo=1)  # DP work alongside VT from then on
     # (states expanded per VT iteration)
-    dp_fallback: bool = flag(False)  # at that check, run the whole DP; return its timing if one
-    # exists
+    dp_fallback: bool = flag(False)  # at that check, run the whole DP (DP_CHUNK_STATES states
+    # at a time, within the budget); return its timing if one exists
     dp_when_stuck: bool = flag(True)  # return the DP's timing if the DP ends before VT reaches
     # s = 1
     goal_policy: str = choice("leave", GOAL_POLICIES)  # "leave": gone at its path end;
@@ -121,6 +123,27 @@ class VTConfig:
     def from_dict(cls, data: dict[str, Any]) -> VTConfig:
         """Build from a dict; unknown keys raise a ValueError naming them."""
         return cls(**checked_config_dict(cls, data))
+
+    def xobs_grid(
+        self,
+        path: Trajectory,
+        moving_obstacles: Sequence[TimedTrajectory],
+        length: float,
+        width: float,
+        deadline: float = math.inf,
+    ) -> XObsGrid:
+        """X_obs of a ``length`` x ``width`` [m] car on ``path`` with this margin and grid
+        (:func:`planners.xobs.compute_xobs`, ``deadline`` included)."""
+        return compute_xobs(
+            path,
+            moving_obstacles,
+            length=length,
+            width=width,
+            margin=self.margin,
+            dt=self.xobs_dt,
+            ds=self.xobs_ds,
+            deadline=deadline,
+        )
 
 
 @dataclass(frozen=True)
@@ -217,19 +240,7 @@ class VTPlanner:
         if path.is_empty:
             raise ValueError("VT path is empty (the path planner failed); nothing to time")
         cfg = self.config
-        grid = (
-            xobs
-            if xobs is not None
-            else compute_xobs(
-                path,
-                moving_obstacles,
-                length=length,
-                width=width,
-                margin=cfg.margin,
-                dt=cfg.xobs_dt,
-                ds=cfg.xobs_ds,
-            )
-        )
+        grid = xobs if xobs is not None else cfg.xobs_grid(path, moving_obstacles, length, width)
         return self._solve(path, budget, length, width, start_speed, grid, vehicle)
 
     def _solve(
@@ -399,6 +410,7 @@ class VTPlanner:
         """Iterate until s = 1 or the budget; returns the iterations made and the DP result
         when it ended the search (no timing exists, or VT returns the DP's timing)."""
         check_at = self.config.feasibility_check_after - 1  # iterations before the DP starts
+        deadline = math.inf if budget.max_seconds is None else t0 + budget.max_seconds
         iterations, dp = 0, None
         while not budget.exhausted(iterations, time.perf_counter() - t0):
             n = _CHUNK
@@ -408,7 +420,7 @@ class VTPlanner:
                 n = min(n, check_at - iterations)
             else:
                 dp = dp if dp is not None else DPSearch(search.lattice)
-                verdict = self._dp_step(dp, n)
+                verdict = self._dp_step(dp, n, deadline)
                 if verdict is not None:  # (the check counts as an iteration, as it always did)
                     return iterations + 1, verdict
             iterations += search.advance(self.rng, n)
@@ -420,13 +432,18 @@ class VTPlanner:
                 return iterations, dp.result()
         return iterations, None
 
-    def _dp_step(self, dp: DPSearch, n: int) -> DPResult | None:
-        """Run the DP alongside the next ``n`` VT iterations (all of it with ``dp_fallback``);
-        its result if it ends the search now."""
+    def _dp_step(self, dp: DPSearch, n: int, deadline: float) -> DPResult | None:
+        """Run the DP alongside the next ``n`` VT iterations (all of it with ``dp_fallback``,
+        ``DP_CHUNK_STATES`` states at a time until ``deadline``); its result if it ends the
+        search now."""
         cfg = self.config
         if dp.arrived:  # the DP's timing was declined before: VT goes on
             return None
-        dp.advance(-1 if cfg.dp_fallback else cfg.dp_states_per_iteration * n)
+        if cfg.dp_fallback:
+            while not dp.done and time.perf_counter() < deadline:
+                dp.advance(DP_CHUNK_STATES)
+        else:
+            dp.advance(cfg.dp_states_per_iteration * n)
         if not dp.done:
             return None
         res = dp.result()

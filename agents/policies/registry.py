@@ -11,7 +11,8 @@ spec                    policy
 ``bc`` / ``bc=PATH``    ``SB3Policy`` of a behaviour-cloned zip (default: ``bc_dagger_2car``)
 ``sb3=PATH``            ``SB3Policy``, algorithm read from the config JSON beside the zip
 ``mappo`` / ``ippo``    ``NumpyActorPolicy`` of a BenchMARL actor exported to ``.npz``
-(``=PATH``)             (default: seed 1 of each headline config, ``mappo_4car_obs_critic_s1.npz`` / ``ippo_4car_s1.npz``)
+(``=PATH``)             (default: seed 1 of each headline config,
+                        ``mappo_4car_obs_critic_s1.npz`` / ``ippo_4car_s1.npz``)
 ======================= ================================================================
 
 Without torch or stable-baselines3 (the base install), the SB3 specs drive the exported actor

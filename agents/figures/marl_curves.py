@@ -66,9 +66,10 @@ def plot_marl_curves(
         raise ValueError("plot_marl_curves needs at least one curve")
     data = {label: read_series(path, window) for label, path in series.items()}
     fig, (ax_s, ax_t) = plt.subplots(1, 2, figsize=(10, 3.8), dpi=100)
-    for label, (x, t, y) in data.items():
-        ax_s.plot(x, y, label=label)
-        ax_t.plot(t / 60.0, y, label=label)
+    for i, (label, (x, t, y)) in enumerate(data.items()):
+        style = ("-", "--", ":")[(i // 10) % 3]  # the colour cycle has 10 colours
+        ax_s.plot(x, y, style, label=label)
+        ax_t.plot(t / 60.0, y, style, label=label)
     ax_s.set(
         xlabel="training samples (car steps)",
         ylabel="car episodes at goal (fraction)",
